@@ -1,0 +1,28 @@
+"""mrrtool — analyses for mobile modular and reconfigurable robots from their joint logs.
+
+Public API::
+
+    from mrrtool import read_log, write_log, load_robot, JointLog
+    log = read_log("run.mcap", robot=load_robot("mrr-2link"))
+"""
+
+__version__ = "0.1.0"
+
+from .errors import BadInput, MissingSignal, MrrError, NotConverged, UsageError  # noqa: E402
+from .io import read_log, write_log  # noqa: E402
+from .log import JointLog  # noqa: E402
+from .robot import RobotModel, load_robot  # noqa: E402
+
+__all__ = [
+    "__version__",
+    "JointLog",
+    "RobotModel",
+    "load_robot",
+    "read_log",
+    "write_log",
+    "MrrError",
+    "BadInput",
+    "MissingSignal",
+    "NotConverged",
+    "UsageError",
+]

@@ -1,0 +1,81 @@
+"""Friction models of the joint module (SPEC §1.1–1.2): static load-dependent Stribeck
+Eq. (2.20)–(2.23), its linear-in-parameters form Eq. (2.24)–(2.28), and LuGre Eq. (2.16).
+
+All torques are motor side (N·m); ``dq`` is the link velocity (rad/s) as in the thesis; the load
+``tau_s`` is the link-side torque-sensor reading, reflected to the motor side inside ``g_load``.
+Functions broadcast over numpy arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .robot import Friction
+
+
+def g_load(tau_s, gear_ratio: float, g1: float, g2: float):
+    """Load factor g_l of Eq. (2.23), evaluated on the load reflected to the motor, τ_s/γ.
+
+    Departs from a literal reading of the thesis (which would use link-side τ_s and give
+    absurd Coulomb levels with Table 3.2's g1, g2): see SPEC §7.1.
+    """
+    tau = np.asarray(tau_s) / gear_ratio
+    return 1.0 + g1 * np.abs(tau) + g2 * tau * tau
+
+
+def stribeck(dq, tau_s, fr: Friction, gear_ratio: float):
+    """Fr(q̇, τ_s) = B q̇ + (g_l Fc + Fs e^{−Fτ q̇²}) sign q̇, Eq. (2.22)."""
+    dq = np.asarray(dq)
+    gl = g_load(tau_s, gear_ratio, fr.g1, fr.g2)
+    return fr.B * dq + (gl * fr.Fc + fr.Fs * np.exp(-fr.Ftau * dq * dq)) * np.sign(dq)
+
+
+def regressor(dq, tau_s, nominal: Friction, gear_ratio: float):
+    """Y(q̇, τ_s) and Φ(q̇) with Fr = Y θ + Φ sign q̇, Eq. (2.24)–(2.28) as restated in SPEC §1.2.
+
+    The exponential is linearised about the nominal F̂s, F̂τ, so at θ = θ̂ the result equals
+    Eq. (2.22) exactly.
+
+    Returns
+    -------
+    Y : (..., 4) columns [q̇, g_l sign q̇, e^{−F̂τ q̇²} sign q̇, −F̂s q̇² e^{−F̂τ q̇²} sign q̇]
+    phi : (...,) F̂s F̂τ q̇² e^{−F̂τ q̇²}
+    """
+    dq = np.asarray(dq, dtype=float)
+    s = np.sign(dq)
+    dq2 = dq * dq
+    ex = np.exp(-nominal.Ftau * dq2)
+    gl = g_load(tau_s, gear_ratio, nominal.g1, nominal.g2)
+    Y = np.stack([dq, gl * s, ex * s, -nominal.Fs * dq2 * ex * s], axis=-1)
+    phi = nominal.Fs * nominal.Ftau * dq2 * ex
+    return Y, phi
+
+
+@dataclass(frozen=True)
+class LuGre:
+    """Dynamic LuGre friction, Eq. (2.16): Fr = P0 z + P1 ż + B q̇,
+    ż = q̇ − P0 |q̇| z / g(q̇), g = Fc + Fs exp(−|q̇/q̇_s|^α_s).
+
+    Built from a static model (same B, Fc, Fs, q̇_s = 1/sqrt(Fτ), α_s = 2) plus bristle
+    stiffness P0 (N·m/rad) and damping P1 (N·m·s/rad); the thesis's illustration uses
+    [P0, P1] = [2600, 170] for torques in the N·m range.
+    """
+
+    static: Friction
+    P0: float = 2600.0
+    P1: float = 170.0
+    alpha_s: float = 2.0
+
+    def g(self, dq):
+        qs = 1.0 / np.sqrt(self.static.Ftau)
+        return self.static.Fc + self.static.Fs * np.exp(-np.abs(dq / qs) ** self.alpha_s)
+
+    def zdot(self, z, dq):
+        """Bristle state derivative ż, Eq. (2.16)."""
+        return dq - self.P0 * np.abs(dq) * z / self.g(dq)
+
+    def force(self, z, dq):
+        """Friction torque for bristle state z at velocity q̇."""
+        return self.P0 * z + self.P1 * self.zdot(z, dq) + self.static.B * dq

@@ -1,0 +1,147 @@
+"""Put streams recorded at different rates on one time base and build the JointLog.
+
+A ``Stream`` is one signal as a reader found it: sample times (s, relative to the read's t0) and
+an ``(M, K)`` value block with K column names (joint names, base fields, truth channels). The
+reference time base is the ``q`` stream's (the joint-state stream), else the first joint signal
+present. Continuous signals are interpolated linearly; ``mode`` is held (previous sample);
+before a stream's first or after its last sample the edge value is held. Every such choice is
+written to ``meta["alignment"]`` (and printed to stderr by the CLI).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import BadInput
+from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
+
+HELD_SIGNALS = ("mode",)
+
+
+@dataclass(frozen=True)
+class Stream:
+    t: np.ndarray  # (M,) float64 s
+    values: np.ndarray  # (M, K) float64
+    names: tuple[str, ...]
+    topic: str = ""
+
+
+@dataclass(frozen=True)
+class RawLog:
+    """What a reader found, before alignment.
+
+    ``meta`` holds ``source``, ``format``, recorded metadata and ``topics``: a list of
+    ``{"topic", "type", "count", "rate_hz"}`` for everything in the file (used or not).
+    """
+
+    streams: dict[str, Stream]
+    meta: dict
+    t0_ns: int = 0
+    truth_values: dict = field(default_factory=dict)
+
+
+def prepare(stream: Stream, signal: str, source: str, sort: bool, notes: list[str]) -> Stream:
+    """Check a stream's timestamps; with ``sort`` repair decreasing/duplicate ones and say so."""
+    t = stream.t
+    steps = np.diff(t)
+    if steps.size and np.any(steps <= 0):
+        bad = int(np.sum(steps <= 0))
+        k = int(np.argmax(steps <= 0)) + 1
+        if not sort:
+            kind = "duplicate" if steps[k - 1] == 0 else "decreasing"
+            raise BadInput(
+                f"{source}: {signal} ({stream.topic}): {bad} {kind} timestamps "
+                f"(first at sample {k}, t={t[k]:.6f} s after t={t[k - 1]:.6f} s); "
+                "use --sort to sort and drop duplicates"
+            )
+        order = np.argsort(t, kind="stable")
+        t_sorted = t[order]
+        keep = np.concatenate([[True], np.diff(t_sorted) > 0])
+        notes.append(
+            f"{signal} ({stream.topic}): sorted {bad} out-of-order samples, "
+            f"dropped {int((~keep).sum())} duplicate timestamps"
+        )
+        stream = Stream(t_sorted[keep], stream.values[order][keep], stream.names, stream.topic)
+    return stream
+
+
+def resample(stream: Stream, t_ref: np.ndarray, hold: bool) -> np.ndarray:
+    """Values of ``stream`` at ``t_ref``: linear interpolation, or previous-sample hold."""
+    if stream.t.shape == t_ref.shape and np.array_equal(stream.t, t_ref):
+        return stream.values
+    if hold:
+        idx = np.clip(np.searchsorted(stream.t, t_ref, side="right") - 1, 0, stream.t.size - 1)
+        return stream.values[idx]
+    out = np.empty((t_ref.size, stream.values.shape[1]))
+    for k in range(stream.values.shape[1]):
+        out[:, k] = np.interp(t_ref, stream.t, stream.values[:, k])
+    return out
+
+
+def build_log(raw: RawLog, joint_order: tuple[str, ...] | None = None, sort: bool = False) -> JointLog:
+    """Align the streams found in one file into a JointLog (see module docstring)."""
+    source = raw.meta.get("source", "log")
+    try:
+        return _build(raw.streams, source, raw.meta, raw.t0_ns, joint_order, sort, raw.truth_values)
+    except BadInput as err:
+        msg = str(err)
+        raise BadInput(msg if msg.startswith(source) else f"{source}: {msg}") from None
+
+
+def _build(streams, source, meta, t0_ns, joint_order, sort, truth_values) -> JointLog:
+    notes: list[str] = list(meta.get("alignment", []))
+    streams = {s: prepare(st, s, source, sort, notes) for s, st in streams.items()}
+    joint_streams = {s: st for s, st in streams.items() if s in JOINT_SIGNALS}
+    ref_name = "q" if "q" in joint_streams else next(iter(joint_streams), None)
+    if ref_name is None:
+        ref_name = next(iter(streams), None)
+    if ref_name is None:
+        present = ", ".join(t["topic"] for t in meta.get("topics", [])) or "none"
+        raise BadInput(f"{source}: no recognised signal in the file (topics/columns present: {present})")
+    ref = streams[ref_name]
+    names = _joint_names(joint_streams, joint_order)
+    fields: dict = {}
+    for signal, st in streams.items():
+        expected = {"base": BASE_FIELDS, "wrench": WRENCH_FIELDS}.get(signal)
+        if signal in JOINT_SIGNALS:
+            st = _reorder(st, names)
+        elif expected is not None:
+            st = _reorder(st, expected)
+        values = resample(st, ref.t, hold=signal in HELD_SIGNALS)
+        if values is not st.values:
+            how = "held (previous sample)" if signal in HELD_SIGNALS else "interpolated linearly"
+            rate = st.t.size / max(st.t[-1] - st.t[0], 1e-12) if st.t.size > 1 else 0.0
+            notes.append(f"{signal} ({st.topic}, {st.t.size} samples, ~{rate:.0f} Hz): {how} onto {ref_name}'s time base")
+            outside = int(np.sum((ref.t < st.t[0]) | (ref.t > st.t[-1])))
+            if outside:
+                notes.append(f"{signal}: {outside} samples outside its recorded span, edge value held")
+        if signal == "truth":
+            fields["truth"] = {n: values[:, k].copy() for k, n in enumerate(st.names)}
+        else:
+            fields[signal] = values
+    truth = dict(fields.pop("truth", {}))
+    truth.update(truth_values)
+    meta = dict(meta, alignment=notes, time_base=f"{ref_name} ({ref.topic})")
+    return JointLog(t=ref.t, joint_names=names, truth=truth, meta=meta, t0_ns=t0_ns, **fields)
+
+
+def _joint_names(joint_streams, joint_order) -> tuple[str, ...]:
+    if joint_order:
+        return tuple(joint_order)
+    first = joint_streams.get("q") or next(iter(joint_streams.values()), None)
+    return first.names if first is not None else ()
+
+
+def _reorder(st: Stream, names: tuple[str, ...]) -> Stream:
+    if st.names == tuple(names):
+        return st
+    missing = [n for n in names if n not in st.names]
+    if missing:
+        raise BadInput(
+            f"joint-name mismatch: {st.topic} carries {list(st.names)} but {list(missing)} "
+            f"are expected (joints {list(names)})"
+        )
+    idx = [st.names.index(n) for n in names]
+    return Stream(st.t, st.values[:, idx], tuple(names), st.topic)

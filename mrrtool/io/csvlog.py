@@ -1,0 +1,234 @@
+"""CSV logs: our canonical wide form (read and write) and the layouts users already have.
+
+Canonical form: an optional first line ``# mrrtool {json}`` (absolute start ``t0_ns``, scalar
+ground truth, recorded metadata), then a header ``time,j1/q,j1/dq,...,base/x,...,wrist/fx,...,
+truth/<name>`` and one row per sample; ``time`` is seconds from ``t0_ns``. Floats are written with
+Python's shortest round-trip repr, so a CSV round trip is exact.
+
+Also read:
+- PlotJuggler exports: time column ``__time`` or ``time`` (absolute seconds), series named
+  ``<topic>/<joint>/<field>`` (``/joint_states/j1/position``), empty cells where a series has no
+  sample — each series keeps its own sample times and is aligned afterwards;
+- ``rostopic echo -p``: ``%time`` (ns), ``field.header.stamp``, ``field.name0..``,
+  ``field.position0..``, ``field.velocity0..``, ``field.effort0..`` — read as a JointState topic;
+- any other CSV with a time column (``t``, ``time``, ``timestamp``, ``__time``): its columns are
+  listed, and ``--topic SIGNAL=COLUMN`` maps them onto one joint ``j1``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import BadInput
+from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
+from .align import RawLog, Stream
+from .topics import DEFAULT_TOPICS, Source
+
+HEADER_TAG = "# mrrtool "
+TIME_COLUMNS = ("time", "__time", "%time", "t", "timestamp")
+GROUPS = {"base": ("base", BASE_FIELDS), "wrench": ("wrist", WRENCH_FIELDS)}
+
+
+def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
+    """Read a CSV log (any layout in the module docstring) into streams."""
+    source = str(path)
+    raw = sys.stdin.buffer.read() if source == "-" else None
+    first = _first_line(raw, source)
+    header_meta = {}
+    skip = 0
+    if first.startswith(HEADER_TAG):
+        try:
+            header_meta = json.loads(first[len(HEADER_TAG):])
+        except json.JSONDecodeError as err:
+            raise BadInput(f"{source}: line 1: bad mrrtool header JSON: {err.msg}") from None
+        skip = 1
+    try:
+        frame = pd.read_csv(io.BytesIO(raw) if raw is not None else source, skiprows=skip,
+                            engine="c", low_memory=False)
+    except pd.errors.EmptyDataError:
+        raise BadInput(f"{source}: empty file; expected a CSV header line and rows") from None
+    except (pd.errors.ParserError, UnicodeDecodeError) as err:
+        raise BadInput(f"{source}: not a readable CSV: {str(err).splitlines()[0]}") from None
+    if frame.shape[0] == 0:
+        raise BadInput(f"{source}: CSV has a header but no rows")
+    columns = [str(c) for c in frame.columns]
+    time_col = next((c for c in TIME_COLUMNS if c in columns), None)
+    if time_col is None:
+        raise BadInput(
+            f"{source}: no time column; expected one of {', '.join(TIME_COLUMNS)}, found {columns[:8]}"
+        )
+    present = [c for c in columns if c != time_col]
+    meta = {"source": source, "topics_present": present,
+            "topics": [{"topic": c, "type": "csv column", "count": int(frame[c].notna().sum())} for c in present]}
+    if time_col == "%time":
+        return _read_rostopic(frame, source, meta, mapping)
+    times = _numeric(frame[time_col], time_col, source)
+    if any(c.startswith("/") for c in columns):
+        layout, t0_ns = "plotjuggler-csv", int(round(np.nanmin(times) * 1e9))
+        t = times - np.nanmin(times)
+        streams = _plotjuggler_streams(frame, t, mapping)
+    elif any(_canonical(c) for c in columns):
+        layout, t0_ns, t = "csv", int(header_meta.get("t0_ns", 0)), times
+        streams = _canonical_streams(frame, t, source)
+    else:
+        layout, t0_ns, t = "plain-csv", 0, times - times[0]
+        streams = _plain_streams(frame, t, mapping, columns, source)
+    recorded = header_meta.get("meta", {})
+    meta = {**recorded, **meta, "format": layout}
+    return RawLog(streams, meta, t0_ns=t0_ns, truth_values=header_meta.get("truth", {}))
+
+
+def write_csv(log: JointLog, path: Path, persisted_meta: dict) -> None:
+    """Write ``log`` in the canonical wide form (exact round trip)."""
+    cols: dict[str, np.ndarray] = {"time": log.t}
+    for j, name in enumerate(log.joint_names):
+        for signal in JOINT_SIGNALS:
+            value = getattr(log, signal)
+            if value is not None:
+                cols[f"{name}/{signal}"] = value[:, j]
+    for attr, (prefix, fields) in GROUPS.items():
+        value = getattr(log, attr)
+        if value is not None:
+            cols.update({f"{prefix}/{f}": value[:, k] for k, f in enumerate(fields)})
+    cols.update({f"truth/{k}": v for k, v in log.truth_series.items()})
+    header = {"format": "mrrtool-csv/1", "t0_ns": log.t0_ns, "truth": log.truth_values,
+              "meta": persisted_meta}
+    with open(path, "w", newline="") as fh:
+        fh.write(HEADER_TAG + json.dumps(header, default=_json_default) + "\n")
+        pd.DataFrame(cols).to_csv(fh, index=False)
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot store {type(value).__name__} in the CSV header")
+
+
+def _first_line(raw: bytes | None, source: str) -> str:
+    if raw is not None:
+        data = raw[:65536]
+    else:
+        try:
+            with open(source, "rb") as fh:
+                data = fh.read(65536)
+        except FileNotFoundError:
+            raise BadInput(f"{source}: no such file") from None
+        except OSError as err:
+            raise BadInput(f"{source}: cannot read: {err.strerror}") from None
+    if not data.strip():
+        raise BadInput(f"{source}: empty file; expected a CSV header line and rows")
+    return data.split(b"\n", 1)[0].decode("utf-8", errors="replace").rstrip("\r")
+
+
+def _numeric(series: pd.Series, column: str, source: str) -> np.ndarray:
+    values = pd.to_numeric(series, errors="coerce").to_numpy(dtype=np.float64)
+    bad = np.isnan(values) & series.notna().to_numpy()
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise BadInput(f"{source}: column {column}, row {k + 2}: expected a number, found {series.iloc[k]!r}")
+    return values
+
+
+def _canonical(column: str) -> tuple[str, str] | None:
+    head, sep, tail = column.rpartition("/")
+    if not sep or not head:
+        return None
+    if tail in JOINT_SIGNALS or head == "truth" or (head, tail) in _GROUP_COLUMNS:
+        return head, tail
+    return None
+
+
+_GROUP_COLUMNS = {(prefix, f) for prefix, fields in GROUPS.values() for f in fields}
+
+
+def _canonical_streams(frame: pd.DataFrame, t: np.ndarray, source: str) -> dict[str, Stream]:
+    per_signal: dict[str, dict[str, np.ndarray]] = {}
+    for column in frame.columns:
+        parsed = _canonical(str(column))
+        if parsed is None:
+            continue
+        head, tail = parsed
+        values = _numeric(frame[column], column, source)
+        if head == "truth":
+            per_signal.setdefault("truth", {})[tail] = values
+        elif (head, tail) in _GROUP_COLUMNS:
+            signal = "base" if head == "base" else "wrench"
+            per_signal.setdefault(signal, {})[tail] = values
+        else:
+            per_signal.setdefault(tail, {})[head] = values
+    streams = {}
+    for signal, cols in per_signal.items():
+        expected = {"base": BASE_FIELDS, "wrench": WRENCH_FIELDS}.get(signal)
+        if expected and set(cols) != set(expected):
+            raise BadInput(f"{source}: {signal} columns {sorted(cols)} incomplete; expected {list(expected)}")
+        names = tuple(cols)
+        streams[signal] = Stream(t, np.column_stack([cols[n] for n in names]), names, f"{signal} columns")
+    _check_joint_sets(streams, source)
+    return streams
+
+
+def _check_joint_sets(streams: dict[str, Stream], source: str) -> None:
+    sets = {s: set(st.names) for s, st in streams.items() if s in JOINT_SIGNALS}
+    if len({frozenset(v) for v in sets.values()}) > 1:
+        detail = "; ".join(f"{s}: {sorted(v)}" for s, v in sets.items())
+        raise BadInput(f"{source}: joint-name mismatch between signals ({detail})")
+
+
+def _plotjuggler_streams(frame, t, mapping) -> dict[str, Stream]:
+    """Series ``<topic>/<joint>/<field>`` for each mapped signal, each with its own samples."""
+    streams = {}
+    for signal, src in mapping.items():
+        if signal not in JOINT_SIGNALS:
+            continue
+        pattern = re.compile(re.escape(src.topic) + r"/([^/]+)/" + re.escape(src.field) + r"$")
+        cols = {m.group(1): c for c in frame.columns if (m := pattern.match(str(c)))}
+        if not cols:
+            continue
+        names = tuple(cols)
+        block = np.column_stack([frame[cols[n]].to_numpy(dtype=np.float64) for n in names])
+        rows = ~np.isnan(block).any(axis=1)
+        if rows.any():
+            streams[signal] = Stream(t[rows], block[rows], names, src.topic)
+    return streams
+
+
+def _plain_streams(frame, t, mapping, columns, source) -> dict[str, Stream]:
+    """Columns named by ``--topic SIGNAL=COLUMN`` overrides, as joint ``j1``."""
+    streams = {}
+    for signal, src in mapping.items():
+        if signal in JOINT_SIGNALS and src != DEFAULT_TOPICS[signal]:
+            if src.topic not in columns:
+                raise BadInput(f"{source}: --topic {signal}={src.topic}: no such column; columns are {columns}")
+            streams[signal] = Stream(t, _numeric(frame[src.topic], src.topic, source)[:, None], ("j1",), src.topic)
+    return streams
+
+
+def _read_rostopic(frame, source, meta, mapping) -> RawLog:
+    """``rostopic echo -p`` of a JointState topic."""
+    stamp = frame.get("field.header.stamp")
+    ns = (stamp if stamp is not None and (stamp > 0).all() else frame["%time"]).to_numpy(np.int64)
+    t0 = int(ns.min())
+    t = (ns - t0) / 1e9
+    name_cols = sorted((c for c in frame.columns if re.fullmatch(r"field\.name\d+", c)),
+                       key=lambda c: int(c[10:]))
+    names = tuple(str(frame[c].iloc[0]) for c in name_cols)
+    streams = {}
+    for signal, src in mapping.items():
+        if signal not in JOINT_SIGNALS or src.topic != DEFAULT_TOPICS["q"].topic:
+            continue
+        cols = [f"field.{src.field}{k}" for k in range(len(names))]
+        if all(c in frame.columns for c in cols) and names:
+            block = np.column_stack([_numeric(frame[c], c, source) for c in cols])
+            streams[signal] = Stream(t, block, names, "rostopic echo -p")
+    if not streams:
+        raise BadInput(f"{source}: rostopic CSV without field.nameK/field.positionK columns (not a JointState echo)")
+    return RawLog(streams, {**meta, "format": "rostopic-csv"}, t0_ns=t0)

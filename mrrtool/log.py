@@ -1,0 +1,194 @@
+"""JointLog: the one in-memory log type every analysis reads (ARCHITECTURE.md, SPEC §1).
+
+Signals are time-first ``(N, J)`` float64 arrays in SI units: ``q``, ``dq`` (rad, rad/s,
+link side), ``tau_cmd`` (motor torque command, N·m, motor side), ``tau_s`` (joint torque
+sensor, N·m, link side), ``q_des`` (rad), ``mode`` (see ``MODE_*``). Any may be absent (None).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import BadInput, MissingSignal
+
+JOINT_SIGNALS = ("q", "dq", "tau_cmd", "tau_s", "q_des", "mode")
+BASE_FIELDS = ("x", "y", "yaw")
+WRENCH_FIELDS = ("fx", "fy", "fz", "tx", "ty", "tz")
+
+MODE_PASSIVE = 0  # free, friction compensated, Eq. (3.7)
+MODE_ACTIVE = 1  # position control, Eq. (3.11)
+MODE_TORQUE = 2  # open-loop torque (e.g. J2 during door estimation)
+MODE_NAMES = {MODE_PASSIVE: "passive", MODE_ACTIVE: "active", MODE_TORQUE: "torque"}
+
+
+@dataclass(frozen=True, eq=False)
+class JointLog:
+    """A recorded (or simulated) run of one robot, on one time base.
+
+    Parameters
+    ----------
+    t : (N,) float64, seconds from ``t0_ns``; strictly increasing.
+    joint_names : J joint names, unique.
+    q, dq, tau_cmd, tau_s, q_des, mode : (N, J) float64 or None.
+    base : (N, 3) [x, y, yaw] of the mobile base (m, m, rad) or None.
+    wrench : (N, 6) [fx fy fz tx ty tz] at the wrist (N, N·m) or None.
+    truth : ground truth; (N,) float arrays are time series, anything else a JSON value.
+    meta : provenance (source file, format, topics used, alignment notes, phases...).
+    t0_ns : absolute start time, ns since the Unix epoch (or robot time when not known).
+    """
+
+    t: np.ndarray
+    joint_names: tuple[str, ...]
+    q: np.ndarray | None = None
+    dq: np.ndarray | None = None
+    tau_cmd: np.ndarray | None = None
+    tau_s: np.ndarray | None = None
+    q_des: np.ndarray | None = None
+    mode: np.ndarray | None = None
+    base: np.ndarray | None = None
+    wrench: np.ndarray | None = None
+    truth: dict[str, Any] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+    t0_ns: int = 0
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        t = np.ascontiguousarray(self.t, dtype=np.float64)
+        if t.ndim != 1 or t.size == 0:
+            raise BadInput(f"log time must be a non-empty 1-D array, got shape {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise BadInput(f"log time has {int(np.sum(~np.isfinite(t)))} non-finite values")
+        steps = np.diff(t)
+        if np.any(steps <= 0):
+            k = int(np.argmax(steps <= 0))
+            raise BadInput(
+                f"log time is not strictly increasing: sample {k + 1} at t={t[k + 1]:.6f} s "
+                f"follows t={t[k]:.6f} s ({int(np.sum(steps <= 0))} such samples); "
+                "use --sort to repair"
+            )
+        set_(self, "t", t)
+        names = tuple(str(n) for n in self.joint_names)
+        if len(set(names)) != len(names):
+            raise BadInput(f"duplicate joint names: {list(names)}")
+        set_(self, "joint_names", names)
+        n, j = t.size, len(names)
+        for name in JOINT_SIGNALS:
+            set_(self, name, _checked(name, getattr(self, name), (n, j), t, names))
+        set_(self, "base", _checked("base", self.base, (n, 3), t, BASE_FIELDS))
+        set_(self, "wrench", _checked("wrench", self.wrench, (n, 6), t, WRENCH_FIELDS))
+        truth = {}
+        for key, value in self.truth.items():
+            if isinstance(value, np.ndarray) and value.ndim == 1 and value.size == n:
+                value = _checked(f"truth/{key}", value[:, None], (n, 1), t, ("",))[:, 0]
+            truth[str(key)] = value
+        set_(self, "truth", truth)
+        set_(self, "meta", dict(self.meta))
+        set_(self, "t0_ns", int(self.t0_ns))
+
+    # -- shape -----------------------------------------------------------------------
+    @property
+    def n_samples(self) -> int:
+        return int(self.t.size)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def rate_hz(self) -> float:
+        """Median sample rate."""
+        return float(1.0 / np.median(np.diff(self.t))) if self.t.size > 1 else 0.0
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """Names of the per-joint signals present."""
+        return tuple(s for s in JOINT_SIGNALS if getattr(self, s) is not None)
+
+    @property
+    def truth_series(self) -> dict[str, np.ndarray]:
+        return {k: v for k, v in self.truth.items() if isinstance(v, np.ndarray)}
+
+    @property
+    def truth_values(self) -> dict[str, Any]:
+        return {k: v for k, v in self.truth.items() if not isinstance(v, np.ndarray)}
+
+    # -- access ----------------------------------------------------------------------
+    def require(self, *signals: str, what: str = "this analysis") -> None:
+        """Raise MissingSignal naming every absent signal and the ones that are present."""
+        missing = [s for s in signals if getattr(self, s) is None]
+        if missing:
+            src = self.meta.get("source", "log")
+            have = ", ".join(self.signals) or "none"
+            topics = self.meta.get("topics_present")
+            hint = f"; topics present: {', '.join(topics)}" if topics else ""
+            raise MissingSignal(
+                f"{src}: {what} needs {', '.join(missing)} but the log has only [{have}]{hint}"
+            )
+
+    def joint_index(self, joint: str | int) -> int:
+        """Index of a joint given by name or 1-based number."""
+        if isinstance(joint, str) and joint in self.joint_names:
+            return self.joint_names.index(joint)
+        try:
+            k = int(joint)
+        except (TypeError, ValueError):
+            k = 0
+        if 1 <= k <= self.n_joints:
+            return k - 1
+        raise BadInput(f"no joint {joint!r} in the log; joints are {list(self.joint_names)}")
+
+    def replace(self, **changes: Any) -> JointLog:
+        """A new log with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def window(self, t_start: float | None = None, t_end: float | None = None) -> JointLog:
+        """The samples with t_start <= t <= t_end (time base kept, not shifted)."""
+        lo = -np.inf if t_start is None else t_start
+        hi = np.inf if t_end is None else t_end
+        keep = (self.t >= lo) & (self.t <= hi)
+        if not np.any(keep):
+            raise BadInput(
+                f"window {t_start}:{t_end} s holds no samples; the log spans "
+                f"{self.t[0]:.3f}..{self.t[-1]:.3f} s"
+            )
+        return self.select(keep)
+
+    def select(self, index: np.ndarray) -> JointLog:
+        """A new log with the samples picked by a boolean mask or index array."""
+        changes: dict[str, Any] = {"t": self.t[index]}
+        for name in (*JOINT_SIGNALS, "base", "wrench"):
+            value = getattr(self, name)
+            if value is not None:
+                changes[name] = value[index]
+        changes["truth"] = {
+            k: (v[index] if isinstance(v, np.ndarray) else v) for k, v in self.truth.items()
+        }
+        return self.replace(**changes)
+
+
+def _checked(name, value, shape, t, columns) -> np.ndarray | None:
+    if value is None:
+        return None
+    arr = np.array(value, dtype=np.float64, copy=True)
+    if arr.shape != shape:
+        raise BadInput(f"signal {name}: expected shape {shape}, got {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        rows, cols = np.nonzero(bad)
+        col = columns[cols[0]] if cols[0] < len(columns) else cols[0]
+        where = f"{name}[{col}]" if col != "" else name
+        raise BadInput(
+            f"signal {name} has {int(bad.sum())} non-finite samples "
+            f"(first: {where} at t={t[rows[0]]:.6f} s, sample {int(rows[0])})"
+        )
+    arr.setflags(write=False)
+    return arr
+

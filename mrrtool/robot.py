@@ -1,0 +1,421 @@
+"""Robot files (TOML), the RobotModel they describe, and the built-in robots.
+
+A robot file needs only the keys shown in the README (name, joints with gear ratio, rotor
+inertia, torque limit, position limits and nominal friction, and ``[arm] link_lengths`` where a
+door analysis uses them); every other key has a documented default, listed with its meaning in
+``KEY_DOCS`` and printed as a comment by ``mrrtool robot show``. One mechanism serves built-ins
+and user files: built-ins are TOML files in ``mrrtool/robots/`` read by the same validator.
+
+Kinematic convention for simulation: joint i sits at ``origin`` (m) in the frame of link i-1
+(zero rotation at q = 0) and turns about ``axis`` (unit vector in that frame). Link i's centre of
+mass ``com`` and principal inertia ``inertia`` are in link i's frame. The rotor axis of module i is
+taken parallel to its joint axis (z_mi = z_i), as in a modular joint.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import BadInput, UsageError
+
+FRICTION_KEYS = ("B", "Fc", "Fs", "Ftau", "g1", "g2")
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Load-dependent Stribeck friction, Eq. (2.22), motor side (N·m, N·m·s/rad, s²/rad²)."""
+
+    B: float
+    Fc: float
+    Fs: float
+    Ftau: float
+    g1: float = 0.0
+    g2: float = 0.0
+
+    @property
+    def theta(self) -> np.ndarray:
+        """θ = [B, Fc, Fs, Fτ], Eq. (2.27)."""
+        return np.array([self.B, self.Fc, self.Fs, self.Ftau])
+
+
+@dataclass(frozen=True)
+class Link:
+    """Rigid link carried by a joint (simulation only)."""
+
+    mass: float = 1.0
+    com: tuple[float, float, float] = (0.1, 0.0, 0.0)
+    inertia: tuple[float, float, float] = (0.001, 0.005, 0.005)
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One joint module: motor, harmonic drive (ratio γ), joint torque sensor."""
+
+    name: str
+    gear_ratio: float
+    rotor_inertia: float
+    torque_limit: float
+    position_limits: tuple[float, float]
+    friction: Friction
+    velocity_limit: float = 3.0
+    passive_compensation: tuple[float, float] | None = None
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    link: Link = field(default_factory=Link)
+
+    @property
+    def M(self) -> float:
+        """Reflected rotor inertia M_i = I_mi γ_i, Eq. (3.1) (kg·m²·γ, motor-side units)."""
+        return self.rotor_inertia * self.gear_ratio
+
+    @property
+    def compensation(self) -> tuple[float, float]:
+        """Passive-mode feed-forward F_m [positive, negative direction], Eq. (3.7), motor side.
+
+        Default 0.8·(Fc + Fs): most of the breakaway friction, as in Table 3.1 (~80 % less
+        external torque needed).
+        """
+        if self.passive_compensation is not None:
+            return self.passive_compensation
+        level = 0.8 * (self.friction.Fc + self.friction.Fs)
+        return (level, level)
+
+    @property
+    def passive_threshold(self) -> tuple[float, float]:
+        """Link-side torque a passive joint needs before it moves, per direction (N·m)."""
+        breakaway = self.friction.Fc + self.friction.Fs
+        return tuple(max(0.0, self.gear_ratio * (breakaway - c)) for c in self.compensation)
+
+
+@dataclass(frozen=True)
+class Base:
+    """Differential-drive mobile base (door task)."""
+
+    footprint: tuple[float, float] = (0.90, 0.65)
+    wheel_track: float = 0.50
+    max_speed: float = 0.3
+    max_yaw_rate: float = 1.0
+    max_wheel_speed: float = 0.4
+
+
+@dataclass(frozen=True)
+class Arm:
+    """Door-robot arm geometry, Eq. (4.3)-(4.5)."""
+
+    link_lengths: tuple[float, float, float, float] = (0.25, 0.35, 0.35, 0.15)
+    mount: tuple[float, float, float] = (0.30, 0.0, 0.55)
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Sensor models used by the simulator (the ``realistic`` noise level)."""
+
+    encoder_lines: int = 4096
+    torque_noise: float = 0.02
+    torque_bias: float = 0.005
+    velocity_filter_hz: float = 200.0
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    name: str
+    joints: tuple[Joint, ...]
+    description: str = ""
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    arm: Arm = field(default_factory=Arm)
+    base: Base = field(default_factory=Base)
+    sensors: Sensors = field(default_factory=Sensors)
+    topics: dict[str, str] = field(default_factory=dict)
+    source: str = ""
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joints)
+
+    def joint(self, name: str) -> Joint:
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise BadInput(f"robot {self.name}: no joint {name!r}; joints are {list(self.joint_names)}")
+
+    def for_joints(self, names: tuple[str, ...]) -> RobotModel:
+        """This robot restricted/reordered to a log's joint names (must all exist)."""
+        missing = [n for n in names if n not in self.joint_names]
+        if missing:
+            raise BadInput(
+                f"joint-name mismatch: log joints {missing} are not in robot {self.name} "
+                f"(robot joints {list(self.joint_names)}); pass --robot with a matching file"
+            )
+        return dataclasses.replace(self, joints=tuple(self.joint(n) for n in names))
+
+    def with_friction(self, friction: dict[str, Friction]) -> RobotModel:
+        joints = tuple(
+            dataclasses.replace(j, friction=friction.get(j.name, j.friction)) for j in self.joints
+        )
+        return dataclasses.replace(self, joints=joints)
+
+
+# --------------------------------------------------------------------------------------
+# loading and validation
+
+BUILTIN = ("mrr-2link", "mrr-3dof", "mobile-mrr")
+
+KEY_DOCS = {
+    "name": "robot name",
+    "description": "free text",
+    "gravity": "gravity vector in the base frame, m/s^2 (simulation)",
+    "joints.name": "joint name, as in the logs' JointState.name",
+    "joints.gear_ratio": "speed-reducer ratio gamma (harmonic drive)",
+    "joints.rotor_inertia": "rotor inertia I_m, kg m^2",
+    "joints.torque_limit": "motor torque limit tau_max, N m, motor side",
+    "joints.position_limits": "[lower, upper] link angle, rad",
+    "joints.velocity_limit": "link speed limit, rad/s (default 3.0)",
+    "joints.passive_compensation": "passive-mode F_m [positive, negative], N m motor side, Eq. (3.7) (default 0.8*(Fc+Fs))",
+    "joints.origin": "joint position in the previous link's frame at q = 0, m (simulation)",
+    "joints.axis": "joint axis in the previous link's frame (simulation; default [0, 0, 1])",
+    "joints.friction.B": "viscous friction, N m s/rad, motor side, Eq. (2.22)",
+    "joints.friction.Fc": "Coulomb friction, N m, motor side",
+    "joints.friction.Fs": "static (Stribeck) friction, N m, motor side",
+    "joints.friction.Ftau": "Stribeck shape F_tau = 1/dq_s^2, s^2/rad^2",
+    "joints.friction.g1": "load dependence g_l = 1 + g1|tau| + g2 tau^2 (tau = tau_s/gamma, SPEC 7.1)",
+    "joints.friction.g2": "see g1",
+    "joints.link.mass": "link mass, kg (simulation; default 1.0)",
+    "joints.link.com": "link centre of mass in its own frame, m",
+    "joints.link.inertia": "principal inertia about the centre of mass, kg m^2",
+    "arm.link_lengths": "l1..l4 of the door robot, m, Eq. (4.3)-(4.5) (default 0.25, 0.35, 0.35, 0.15)",
+    "arm.mount": "arm base {O} relative to the base centre [ahead, left, up], m (default 0.30, 0, 0.55)",
+    "base.footprint": "base rectangle [length, width], m (default 0.90 x 0.65, PowerBot-sized)",
+    "base.wheel_track": "distance between the drive wheels, m",
+    "base.max_speed": "base speed limit, m/s",
+    "base.max_yaw_rate": "base yaw-rate limit, rad/s",
+    "base.max_wheel_speed": "wheel rim speed limit, m/s",
+    "sensors.encoder_lines": "motor encoder lines (x4 quadrature, x gear ratio at the link)",
+    "sensors.torque_noise": "torque-sensor noise sigma, N m",
+    "sensors.torque_bias": "torque-sensor bias, N m",
+    "sensors.velocity_filter_hz": "cut-off of the drive's velocity filter, Hz",
+    "topics": "per-signal topic overrides, e.g. q = \"/arm/joint_states:position\"",
+}
+
+
+def load_robot(spec: str | Path | None, default: str = "mrr-2link") -> RobotModel:
+    """A built-in robot by name, or a robot TOML file by path."""
+    spec = default if spec is None else spec
+    text_spec = str(spec)
+    if text_spec in BUILTIN:
+        text = resources.files("mrrtool").joinpath("robots", f"{text_spec}.toml").read_text()
+        return parse_robot(text, source=f"built-in:{text_spec}")
+    path = Path(text_spec)
+    if not path.exists():
+        raise UsageError(
+            f"--robot {text_spec}: neither a built-in robot ({', '.join(BUILTIN)}) nor a file"
+        )
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise BadInput(f"{path}: cannot read robot file: {err.strerror}") from None
+    return parse_robot(text, source=str(path))
+
+
+def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
+    """Validate a robot TOML document into a RobotModel (one-line errors naming the key)."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise BadInput(f"{source}: not valid TOML: {err}") from None
+    reader = _Keys(doc, source)
+    joints_raw = reader.take("joints", list, required=True)
+    if not joints_raw:
+        raise BadInput(f"{source}: [[joints]] is empty; expected at least one joint")
+    joints = tuple(_parse_joint(j, f"{source}: joints[{k}]") for k, j in enumerate(joints_raw))
+    names = [j.name for j in joints]
+    if len(set(names)) != len(names):
+        raise BadInput(f"{source}: duplicate joint names {names}")
+    arm_raw = _Keys(reader.take("arm", dict, default={}), f"{source}: [arm]")
+    base_raw = _Keys(reader.take("base", dict, default={}), f"{source}: [base]")
+    sens_raw = _Keys(reader.take("sensors", dict, default={}), f"{source}: [sensors]")
+    topics = reader.take("topics", dict, default={})
+    for k, v in topics.items():
+        if not isinstance(v, str):
+            raise BadInput(f"{source}: topics.{k} must be a string \"TOPIC[:FIELD]\", got {v!r}")
+    model = RobotModel(
+        name=reader.take("name", str, required=True),
+        description=reader.take("description", str, default=""),
+        gravity=reader.vector("gravity", 3, default=(0.0, 0.0, -9.81)),
+        joints=joints,
+        arm=Arm(
+            link_lengths=arm_raw.vector("link_lengths", 4, default=Arm.link_lengths, positive=True),
+            mount=arm_raw.vector("mount", 3, default=Arm.mount),
+        ),
+        base=Base(
+            footprint=base_raw.vector("footprint", 2, default=Base.footprint, positive=True),
+            wheel_track=base_raw.number("wheel_track", Base.wheel_track, positive=True),
+            max_speed=base_raw.number("max_speed", Base.max_speed, positive=True),
+            max_yaw_rate=base_raw.number("max_yaw_rate", Base.max_yaw_rate, positive=True),
+            max_wheel_speed=base_raw.number("max_wheel_speed", Base.max_wheel_speed, positive=True),
+        ),
+        sensors=Sensors(
+            encoder_lines=int(sens_raw.number("encoder_lines", Sensors.encoder_lines, positive=True)),
+            torque_noise=sens_raw.number("torque_noise", Sensors.torque_noise),
+            torque_bias=sens_raw.number("torque_bias", Sensors.torque_bias),
+            velocity_filter_hz=sens_raw.number(
+                "velocity_filter_hz", Sensors.velocity_filter_hz, positive=True
+            ),
+        ),
+        topics=dict(topics),
+        source=source,
+    )
+    for part in (reader, arm_raw, base_raw, sens_raw):
+        part.reject_unknown()
+    return model
+
+
+def _parse_joint(raw: Any, where: str) -> Joint:
+    if not isinstance(raw, dict):
+        raise BadInput(f"{where}: expected a table, got {type(raw).__name__}")
+    keys = _Keys(raw, where)
+    name = keys.take("name", str, required=True)
+    where = f"{where} ({name})"
+    keys.where = where
+    fr = _Keys(keys.take("friction", dict, required=True), f"{where}: friction")
+    friction = Friction(**{k: fr.number(k, None if k not in ("g1", "g2") else 0.0) for k in FRICTION_KEYS})
+    for k in ("B", "Fc", "Fs", "Ftau"):
+        if getattr(friction, k) < 0:
+            raise BadInput(f"{where}: friction.{k} must be >= 0, got {getattr(friction, k)}")
+    lk = _Keys(keys.take("link", dict, default={}), f"{where}: link")
+    lo, hi = keys.vector("position_limits", 2, required=True)
+    if not lo < hi:
+        raise BadInput(f"{where}: position_limits must be [lower, upper] with lower < upper, got [{lo}, {hi}]")
+    comp = keys.vector("passive_compensation", 2, default=None)
+    axis = np.array(keys.vector("axis", 3, default=(0.0, 0.0, 1.0)))
+    if not np.linalg.norm(axis) > 0:
+        raise BadInput(f"{where}: axis must be a non-zero 3-vector, got {axis.tolist()}")
+    joint = Joint(
+        name=name,
+        gear_ratio=keys.number("gear_ratio", None, positive=True),
+        rotor_inertia=keys.number("rotor_inertia", None, positive=True),
+        torque_limit=keys.number("torque_limit", None, positive=True),
+        position_limits=(lo, hi),
+        friction=friction,
+        velocity_limit=keys.number("velocity_limit", 3.0, positive=True),
+        passive_compensation=comp,
+        origin=keys.vector("origin", 3, default=(0.0, 0.0, 0.0)),
+        axis=tuple(float(a) for a in axis / np.linalg.norm(axis)),
+        link=Link(
+            mass=lk.number("mass", Link.mass, positive=True),
+            com=lk.vector("com", 3, default=Link.com),
+            inertia=lk.vector("inertia", 3, default=Link.inertia, positive=True),
+        ),
+    )
+    for part in (keys, fr, lk):
+        part.reject_unknown()
+    return joint
+
+
+class _Keys:
+    """Reads typed keys from one TOML table and remembers which were used."""
+
+    def __init__(self, table: dict, where: str):
+        self.table, self.where, self.used = table, where, set()
+
+    def take(self, key, kind, required=False, default=None):
+        if key not in self.table:
+            if required:
+                raise BadInput(f"{self.where}: missing required key '{key}'")
+            return default
+        self.used.add(key)
+        value = self.table[key]
+        if not isinstance(value, kind):
+            raise BadInput(
+                f"{self.where}: key '{key}' must be a {kind.__name__}, got {type(value).__name__} {value!r}"
+            )
+        return value
+
+    def number(self, key, default, positive=False) -> float:
+        value = self.take(key, (int, float), required=default is None, default=default)
+        if isinstance(value, bool) or not math.isfinite(value):
+            raise BadInput(f"{self.where}: key '{key}' must be a finite number, got {value!r}")
+        if positive and not value > 0:
+            raise BadInput(f"{self.where}: key '{key}' must be > 0, got {value!r}")
+        return float(value)
+
+    def vector(self, key, n, default=None, required=False, positive=False):
+        value = self.take(key, list, required=required, default=default)
+        if value is None:
+            return None
+        ok = len(value) == n and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value
+        )
+        if not ok or (positive and any(v <= 0 for v in value)):
+            kind = "positive numbers" if positive else "numbers"
+            raise BadInput(f"{self.where}: key '{key}' must be a list of {n} {kind}, got {value!r}")
+        return tuple(float(v) for v in value)
+
+    def reject_unknown(self) -> None:
+        unknown = sorted(set(self.table) - self.used)
+        if unknown:
+            raise BadInput(f"{self.where}: unknown key '{unknown[0]}' (see `mrrtool robot show` for the keys)")
+
+
+# --------------------------------------------------------------------------------------
+# writing
+
+
+def robot_to_toml(model: RobotModel) -> str:
+    """A complete, commented TOML document describing ``model`` (parses back to it)."""
+    out = [f"# mrrtool robot file. Every key is shown; comments give meaning, unit and default."]
+    out += _kv("name", model.name, "name")
+    if model.description:
+        out += _kv("description", model.description, "description")
+    out += _kv("gravity", model.gravity, "gravity")
+    for j in model.joints:
+        thr = ", ".join(f"{v:.3g}" for v in j.passive_threshold)
+        out += ["", "[[joints]]"]
+        for key in ("name", "gear_ratio", "rotor_inertia", "torque_limit", "position_limits",
+                    "velocity_limit"):
+            out += _kv(key, getattr(j, key), f"joints.{key}")
+        out += _kv("passive_compensation", j.compensation, "joints.passive_compensation")
+        out.append(f"# -> passive joint needs about [{thr}] N m (link side) before it moves")
+        out += _kv("origin", j.origin, "joints.origin")
+        out += _kv("axis", j.axis, "joints.axis")
+        out.append("[joints.friction]")
+        for key in FRICTION_KEYS:
+            out += _kv(key, getattr(j.friction, key), f"joints.friction.{key}")
+        out.append("[joints.link]")
+        for key in ("mass", "com", "inertia"):
+            out += _kv(key, getattr(j.link, key), f"joints.link.{key}")
+    for section in ("arm", "base", "sensors"):
+        obj = getattr(model, section)
+        out += ["", f"[{section}]"]
+        for f in dataclasses.fields(obj):
+            out += _kv(f.name, getattr(obj, f.name), f"{section}.{f.name}")
+    out += ["", f"# {KEY_DOCS['topics']}", "[topics]"]
+    out += [f"{k} = {_toml_value(v)}" for k, v in model.topics.items()]
+    return "\n".join(out) + "\n"
+
+
+def _kv(key: str, value: Any, doc_key: str) -> list[str]:
+    return [f"{key} = {_toml_value(value)}  # {KEY_DOCS[doc_key]}"]
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    return repr(float(value))
