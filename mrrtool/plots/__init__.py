@@ -1,0 +1,30 @@
+"""Figures. One module per analysis (``plots/friction.py``, ``plots/door.py``...), each
+function ``fn(result, ...) -> Figure`` with no global state; the Agg backend, never ``show()``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+from matplotlib.figure import Figure  # noqa: E402
+
+from ..output import atomic_path  # noqa: E402
+
+
+def new_figure(rows: int = 1, cols: int = 1, size=(8.0, 5.0), **kwargs):
+    """A Figure (not registered with pyplot) and its axes array, always 2-D."""
+    fig = Figure(figsize=size, layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False, **kwargs)
+    return fig, axes
+
+
+def save_figure(fig: Figure, path: str | Path, inputs: tuple = ()) -> Path:
+    """Save atomically; the format comes from the extension (png, svg, pdf)."""
+    path = Path(path)
+    fmt = path.suffix.lstrip(".").lower() or "png"
+    with atomic_path(path, inputs) as tmp:
+        fig.savefig(tmp, format=fmt, dpi=120)
+    return path
