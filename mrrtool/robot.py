@@ -337,9 +337,9 @@ class _Keys:
         self.used.add(key)
         value = self.table[key]
         if not isinstance(value, kind):
-            raise BadInput(
-                f"{self.where}: key '{key}' must be a {kind.__name__}, got {type(value).__name__} {value!r}"
-            )
+            kinds = kind if isinstance(kind, tuple) else (kind,)
+            expected = "number" if float in kinds else " or ".join(k.__name__ for k in kinds)
+            raise BadInput(f"{self.where}: key '{key}' must be a {expected}, got {type(value).__name__} {value!r}")
         return value
 
     def number(self, key, default, positive=False) -> float:

@@ -18,8 +18,8 @@ from .detect import detect_format, write_format
 from .topics import topic_map
 
 # meta keys a reader fills in; everything else in meta was recorded and is written back
-READER_KEYS = ("source", "format", "topics_present", "alignment", "time_base", "topics_used",
-               "skipped", "message_counts")
+READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "time_base",
+               "topics_used", "skipped", "message_counts")
 
 
 def read_raw(
@@ -73,7 +73,7 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
         if kind == "csv":
             from .csvlog import write_csv
 
-            write_csv(log, tmp, meta)
+            write_csv(log, tmp, meta, compress=str(path).lower().endswith(".gz"))
         else:
             from .rosbag import write_ros
 
@@ -86,4 +86,4 @@ def persisted_meta(log: JointLog) -> dict:
     return {k: v for k, v in log.meta.items() if k not in READER_KEYS}
 
 
-__all__ = ["read_log", "read_raw", "write_log", "detect_format", "RawLog", "Stream", "build_log"]
+__all__ = ["READER_KEYS", "read_log", "read_raw", "write_log", "detect_format", "RawLog", "Stream", "build_log"]

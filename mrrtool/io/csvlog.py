@@ -5,6 +5,8 @@ ground truth, recorded metadata), then a header ``time,j1/q,j1/dq,...,base/x,...
 truth/<name>`` and one row per sample; ``time`` is seconds from ``t0_ns``. Floats are written with
 Python's shortest round-trip repr, so a CSV round trip is exact.
 
+``.csv.gz`` (gzip) files are read and written transparently.
+
 Also read:
 - PlotJuggler exports: time column ``__time`` or ``time`` (absolute seconds), series named
   ``<topic>/<joint>/<field>`` (``/joint_states/j1/position``), empty cells where a series has no
@@ -17,6 +19,7 @@ Also read:
 
 from __future__ import annotations
 
+import gzip
 import io
 import json
 import re
@@ -49,9 +52,10 @@ def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
         except json.JSONDecodeError as err:
             raise BadInput(f"{source}: line 1: bad mrrtool header JSON: {err.msg}") from None
         skip = 1
+    compression = "gzip" if raw is None and _is_gzip(source) else None
     try:
         frame = pd.read_csv(io.BytesIO(raw) if raw is not None else source, skiprows=skip,
-                            engine="c", low_memory=False)
+                            engine="c", low_memory=False, compression=compression)
     except pd.errors.EmptyDataError:
         raise BadInput(f"{source}: empty file; expected a CSV header line and rows") from None
     except (pd.errors.ParserError, UnicodeDecodeError) as err:
@@ -85,8 +89,8 @@ def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
     return RawLog(streams, meta, t0_ns=t0_ns, truth_values=header_meta.get("truth", {}))
 
 
-def write_csv(log: JointLog, path: Path, persisted_meta: dict) -> None:
-    """Write ``log`` in the canonical wide form (exact round trip)."""
+def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = False) -> None:
+    """Write ``log`` in the canonical wide form (exact round trip); gzip it with ``compress``."""
     cols: dict[str, np.ndarray] = {"time": log.t}
     for j, name in enumerate(log.joint_names):
         for signal in JOINT_SIGNALS:
@@ -100,7 +104,7 @@ def write_csv(log: JointLog, path: Path, persisted_meta: dict) -> None:
     cols.update({f"truth/{k}": v for k, v in log.truth_series.items()})
     header = {"format": "mrrtool-csv/1", "t0_ns": log.t0_ns, "truth": log.truth_values,
               "meta": persisted_meta}
-    with open(path, "w", newline="") as fh:
+    with (gzip.open(path, "wt", newline="") if compress else open(path, "w", newline="")) as fh:
         fh.write(HEADER_TAG + json.dumps(header, default=_json_default) + "\n")
         pd.DataFrame(cols).to_csv(fh, index=False)
 
@@ -113,17 +117,22 @@ def _json_default(value):
     raise TypeError(f"cannot store {type(value).__name__} in the CSV header")
 
 
+def _is_gzip(source: str) -> bool:
+    with open(source, "rb") as fh:
+        return fh.read(2) == b"\x1f\x8b"
+
+
 def _first_line(raw: bytes | None, source: str) -> str:
     if raw is not None:
         data = raw[:65536]
     else:
         try:
-            with open(source, "rb") as fh:
+            with (gzip.open(source, "rb") if _is_gzip(source) else open(source, "rb")) as fh:
                 data = fh.read(65536)
         except FileNotFoundError:
             raise BadInput(f"{source}: no such file") from None
-        except OSError as err:
-            raise BadInput(f"{source}: cannot read: {err.strerror}") from None
+        except (OSError, EOFError) as err:
+            raise BadInput(f"{source}: cannot read: {getattr(err, 'strerror', None) or err}") from None
     if not data.strip():
         raise BadInput(f"{source}: empty file; expected a CSV header line and rows")
     return data.split(b"\n", 1)[0].decode("utf-8", errors="replace").rstrip("\r")

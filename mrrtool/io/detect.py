@@ -4,14 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import BadInput
+from ..errors import BadInput, UsageError
 
 ROS1_MAGIC = b"#ROSBAG V2.0"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 SQLITE_MAGIC = b"SQLite format 3\x00"
+GZIP_MAGIC = b"\x1f\x8b"
 
 READ_FORMATS = ("csv", "ros1", "ros2-dir", "ros2-db3", "ros2-mcap", "mcap")
-WRITE_FORMATS = {".csv": "csv", ".bag": "ros1", ".mcap": "ros2-mcap", ".db3": "ros2-db3"}
+WRITE_FORMATS = {".csv": "csv", ".csv.gz": "csv", ".bag": "ros1", ".mcap": "ros2-mcap", ".db3": "ros2-db3"}
 
 
 def detect_format(path: str | Path) -> str:
@@ -36,6 +37,8 @@ def detect_format(path: str | Path) -> str:
         return "ros1"
     if head.startswith(SQLITE_MAGIC):
         return "ros2-db3"
+    if head.startswith(GZIP_MAGIC):
+        return "csv"  # gzip-compressed CSV; csvlog checks the content
     if head.startswith(MCAP_MAGIC):
         return "ros2-mcap" if _mcap_profile(p) == "ros2" else "mcap"
     if b"\x00" not in head and _is_text(head):
@@ -50,13 +53,14 @@ def write_format(path: str | Path, fmt: str | None = None) -> str:
     """The format to write ``path`` in: ``fmt`` if given, else from the file extension."""
     if fmt:
         if fmt not in WRITE_FORMATS.values():
-            raise BadInput(f"--format {fmt}: cannot write; writable: {', '.join(WRITE_FORMATS.values())}")
+            raise UsageError(f"--format {fmt}: cannot write; writable: {', '.join(WRITE_FORMATS.values())}")
         return fmt
-    suffix = Path(path).suffix.lower()
+    name = Path(path).name.lower()
+    suffix = ".csv.gz" if name.endswith(".csv.gz") else Path(path).suffix.lower()
     if str(path) == "-":
         return "csv"
     if suffix not in WRITE_FORMATS:
-        raise BadInput(
+        raise UsageError(
             f"{path}: cannot tell the output format from '{suffix or 'no extension'}'; "
             f"use one of {', '.join(WRITE_FORMATS)} or --format"
         )

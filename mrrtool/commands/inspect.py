@@ -1,0 +1,55 @@
+"""``mrrtool inspect LOG``."""
+
+import click
+
+from ..log import JOINT_SIGNALS
+from ..summary import summarize
+from ..io.topics import parse_topic_options
+from ._common import emit_json, get_robot, robot_option
+
+
+@click.command("inspect")
+@click.argument("log_path", metavar="LOG")
+@robot_option()
+@click.option("--topic", "topic_specs", multiple=True, metavar="SIGNAL=TOPIC[:FIELD]",
+              help="Read SIGNAL from another topic/field (repeatable).")
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable output (schema mrrtool.inspect/1).")
+def command(log_path, robot_spec, topic_specs, as_json):
+    """Describe a log: format, start, duration, topics (type, count, rate), joints, signals per
+    joint, gaps and non-finite samples.
+
+    \b
+    Example:
+      mrrtool inspect run.mcap
+      mrrtool inspect nightly.bag --json | jq .signals
+    """
+    summary = summarize(log_path, get_robot(robot_spec), parse_topic_options(topic_specs))
+    if as_json:
+        emit_json(summary.to_dict())
+        return 0
+    s = summary
+    click.echo(f"file       {s.source}")
+    click.echo(f"format     {s.format}")
+    click.echo(f"start      {s.start_time}")
+    click.echo(f"duration   {s.duration_s:.3f} s, {s.n_samples} samples on the joint time base")
+    if s.topics:
+        click.echo("topics")
+        for t in s.topics:
+            rate = t.get("rate_hz")
+            rate_txt = f"{rate:9.1f} Hz" if rate else " " * 12
+            click.echo(f"  {t['topic']:40s} {t.get('count', ''):>8} msgs {rate_txt}  {t.get('type', '')}")
+    click.echo(f"joints     {', '.join(s.joint_names) or '(none)'}")
+    for signal, names in s.signals.items():
+        label = signal if signal in JOINT_SIGNALS else f"{signal} (fields)"
+        click.echo(f"  {label:16s} {', '.join(names)}")
+    if s.truth:
+        click.echo(f"truth      {', '.join(s.truth)}")
+    for signal, g in s.gaps.items():
+        click.echo(f"gaps       {signal}: {g['count']} (longest {g['longest_s']:.4f} s at t={g['longest_at_s']:.3f} s)")
+    for signal, nf in s.nonfinite.items():
+        click.echo(f"non-finite {signal}: {nf['count']} samples (first {nf['first_column']} at t={nf['first_t_s']:.6f} s)")
+    for note in s.notes:
+        click.echo(f"note       {note}")
+    for problem in s.problems:
+        click.echo(f"problem    {problem}")
+    return 0

@@ -1,0 +1,55 @@
+import numpy as np
+import pytest
+
+from mrrtool import BadInput, JointLog, MissingSignal
+
+
+def test_shapes_are_validated():
+    t = np.arange(3) / 10
+    with pytest.raises(BadInput, match=r"signal q: expected shape \(3, 2\), got \(3, 1\)"):
+        JointLog(t=t, joint_names=("a", "b"), q=np.zeros((3, 1)))
+
+
+def test_time_must_increase_and_error_says_where():
+    with pytest.raises(BadInput, match=r"sample 2 at t=0.100000 s follows t=0.200000 s"):
+        JointLog(t=np.array([0.0, 0.2, 0.1]), joint_names=("a",))
+
+
+def test_nonfinite_samples_reported_with_count_and_place():
+    q = np.zeros((4, 2))
+    q[2, 1] = np.nan
+    q[3, 1] = np.inf
+    with pytest.raises(BadInput, match=r"q has 2 non-finite samples \(first: q\[b\] at t=0.200000 s, sample 2\)"):
+        JointLog(t=np.arange(4) / 10, joint_names=("a", "b"), q=q)
+
+
+def test_arrays_are_copied_and_read_only():
+    q = np.zeros((2, 1))
+    log = JointLog(t=np.arange(2.0), joint_names=("a",), q=q)
+    q[0, 0] = 5.0
+    assert log.q[0, 0] == 0.0
+    with pytest.raises(ValueError):
+        log.q[0, 0] = 1.0
+
+
+def test_require_names_missing_and_present_signals():
+    log = JointLog(t=np.arange(2.0), joint_names=("a",), q=np.zeros((2, 1)), meta={"source": "x.bag"})
+    with pytest.raises(MissingSignal, match=r"x.bag: friction needs tau_cmd, tau_s but the log has only \[q\]"):
+        log.require("q", "tau_cmd", "tau_s", what="friction")
+
+
+def test_window_and_select_keep_truth_series_aligned(full_log):
+    w = full_log.window(0.1, 0.2)
+    assert w.t[0] == pytest.approx(0.1) and w.t[-1] == pytest.approx(0.2)
+    assert w.n_samples == 101
+    np.testing.assert_array_equal(w.truth["door_angle"], full_log.truth["door_angle"][100:201])
+    assert w.truth["fault_type"] == "ramp"
+    with pytest.raises(BadInput, match="holds no samples"):
+        full_log.window(5, 6)
+
+
+def test_joint_index_by_name_or_number(full_log):
+    assert full_log.joint_index("j2") == 1
+    assert full_log.joint_index("3") == 2
+    with pytest.raises(BadInput, match="no joint 'j9'"):
+        full_log.joint_index("j9")

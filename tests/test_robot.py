@@ -1,0 +1,96 @@
+import dataclasses
+
+import pytest
+
+from mrrtool import BadInput, UsageError, load_robot
+from mrrtool.robot import BUILTIN, parse_robot, robot_to_toml
+
+MINIMAL = """
+name = "example"
+[[joints]]
+name = "j1"
+gear_ratio = 101
+rotor_inertia = 0.168e-4      # kg m^2
+torque_limit = 0.3            # N m, motor side
+position_limits = [-3.1416, 3.1416]
+[joints.friction]             # nominal values, Eq. (2.22), motor side
+B = 0.12
+Fc = 0.015
+Fs = 0.0152
+Ftau = 100.0
+g1 = 4.9
+g2 = 0.6
+[arm]
+link_lengths = [0.25, 0.35, 0.35, 0.15]   # l1..l4, m (used by the door robot)
+"""
+
+
+def test_minimal_file_from_the_issue_loads_with_defaults():
+    robot = parse_robot(MINIMAL)
+    j = robot.joints[0]
+    assert robot.name == "example" and robot.joint_names == ("j1",)
+    assert j.gear_ratio == 101 and j.M == pytest.approx(0.168e-4 * 101)
+    assert j.friction.theta.tolist() == [0.12, 0.015, 0.0152, 100.0]
+    assert j.compensation == pytest.approx((0.8 * 0.0302, 0.8 * 0.0302))
+    assert robot.arm.link_lengths == (0.25, 0.35, 0.35, 0.15)
+    assert robot.base.footprint == (0.90, 0.65)
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (("gear_ratio = 101", "gear_ratio = \"a\""), r"joints\[0\] \(j1\): key 'gear_ratio' must be a number, got str"),
+        (("Fs = 0.0152\n", ""), r"joints\[0\] \(j1\): friction: missing required key 'Fs'"),
+        (("position_limits = [-3.1416, 3.1416]", "position_limits = [1, -1]"), r"lower < upper"),
+        (("link_lengths = [0.25, 0.35, 0.35, 0.15]", "link_lengths = [0.25, 0.35]"), r"\[arm\]: key 'link_lengths' must be a list of 4 positive numbers"),
+        (("B = 0.12", "B = 0.12\nBogus = 1"), r"friction: unknown key 'Bogus'"),
+        (("name = \"example\"", "name = "), r"not valid TOML"),
+    ],
+)
+def test_wrong_files_get_one_line_naming_the_key(edit, message):
+    text = MINIMAL.replace(*edit)
+    with pytest.raises(BadInput, match=message) as err:
+        parse_robot(text, source="my.toml")
+    assert "\n" not in str(err.value) and str(err.value).startswith("my.toml")
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_builtins_round_trip_through_show(name):
+    robot = load_robot(name)
+    text = robot_to_toml(robot)
+    again = parse_robot(text)
+    assert robot_to_toml(again) == text
+    for a, b in zip(robot.joints, again.joints):
+        assert a.friction == b.friction and a.position_limits == b.position_limits
+        assert a.compensation == pytest.approx(b.compensation)
+
+
+def test_table_values_of_builtins():
+    two = load_robot("mrr-2link")
+    three = load_robot("mrr-3dof")
+    # Table 5.1 = columns 'joint 2' and 'joint 3' of Table 3.2
+    assert [j.friction for j in two.joints] == [j.friction for j in three.joints[1:]]
+    assert three.joints[0].friction.theta.tolist() == [0.24, 0.025, 0.0324, 85.0]
+    assert three.joints[0].friction.g1 == 5.1 and three.joints[2].friction.g2 == 0.8
+    mobile = load_robot("mobile-mrr")
+    assert mobile.n_joints == 5 and mobile.arm.link_lengths == (0.25, 0.35, 0.35, 0.15)
+    # DAUJ residual friction about 2 N m link side (SPEC §5)
+    assert mobile.joint("j4").passive_threshold[0] == pytest.approx(2.0, abs=0.1)
+    # Table 3.1: compensation cuts the base joint's external torque by ~79 % / ~84 %
+    j1 = mobile.joint("j1")
+    full = j1.gear_ratio * (j1.friction.Fc + j1.friction.Fs)
+    assert 1 - j1.passive_threshold[0] / full == pytest.approx(0.79, abs=0.01)
+    assert 1 - j1.passive_threshold[1] / full == pytest.approx(0.84, abs=0.01)
+
+
+def test_unknown_robot_is_a_usage_error():
+    with pytest.raises(UsageError, match="neither a built-in robot"):
+        load_robot("no-such-robot")
+
+
+def test_for_joints_reorders_and_reports_mismatch():
+    robot = load_robot("mrr-3dof")
+    assert robot.for_joints(("j3", "j1")).joint_names == ("j3", "j1")
+    with pytest.raises(BadInput, match=r"joint-name mismatch: log joints \['elbow'\]"):
+        robot.for_joints(("j1", "elbow"))
+    assert dataclasses.replace(robot).name == "mrr-3dof"
