@@ -19,13 +19,18 @@ from .topics import topic_map
 
 # meta keys a reader fills in; everything else in meta was recorded and is written back
 READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "time_base",
-               "topics_used", "skipped", "message_counts")
+               "topics_used", "skipped", "message_counts", "reader_notes")
 
 
 def read_raw(
-    path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None
+    path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
+    progress=None,
 ) -> RawLog:
-    """The streams of a log as found in the file, before alignment (see ``read_log``)."""
+    """The streams of a log as found in the file, before alignment (see ``read_log``).
+
+    ``progress``: optional ``callback(messages_done, messages_total)`` for bag/MCAP reads
+    (``mrrtool.progress.progress_bar`` draws one on a terminal).
+    """
     fmt = detect_format(path)
     mapping = topic_map({**(robot.topics if robot else {}), **(topics or {})})
     if fmt == "csv":
@@ -35,10 +40,10 @@ def read_raw(
     if fmt == "mcap":
         from .mcap_json import read_mcap_json
 
-        return read_mcap_json(Path(path), mapping)
+        return read_mcap_json(Path(path), mapping, robot, progress=progress)
     from .rosbag import read_ros
 
-    return read_ros(Path(path), fmt, mapping, robot)
+    return read_ros(Path(path), fmt, mapping, robot, progress=progress)
 
 
 def read_log(
@@ -46,6 +51,7 @@ def read_log(
     robot: RobotModel | None = None,
     topics: dict[str, str] | None = None,
     sort: bool = False,
+    progress=None,
 ) -> JointLog:
     """Read any supported log into a JointLog.
 
@@ -57,8 +63,9 @@ def read_log(
         commands) and its ``[topics]`` table.
     topics : ``{signal: "TOPIC[:FIELD]"}`` overrides (win over the robot's table).
     sort : repair decreasing or duplicate timestamps instead of refusing them.
+    progress : optional ``callback(done, total)`` called while a bag/MCAP is read.
     """
-    raw = read_raw(path, robot, topics)
+    raw = read_raw(path, robot, topics, progress=progress)
     return build_log(raw, joint_order=robot.joint_names if robot else None, sort=sort)
 
 

@@ -1,0 +1,67 @@
+"""Benchmark: ``identify_friction`` on 10 minutes of 1 kHz, 3-joint data (issue #3: <= 5 s).
+
+Data: an ideal sweep of mrr-3dof (``mrrtool.friction_excitation.synthetic_sweep``, static
+model, realistic noise) stretched to 600 s. Prints wall time per method for the library call
+and, with ``--cli``, for the whole command on a CSV of the same log (reading included).
+The machine may be shared: figures are then pessimistic. OpenBLAS threads under contention can
+cost a lot: compare with OPENBLAS_NUM_THREADS=1.
+
+    .venv/bin/python bench/bench_friction_id.py [--cli]
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mrrtool.friction_excitation import sweep_plan, synthetic_sweep
+from mrrtool.friction_id import identify_friction
+from mrrtool.robot import load_robot
+
+DURATION = 600.0
+
+
+def main() -> None:
+    robot = load_robot("mrr-3dof")
+    base = sweep_plan(robot.joints[0])
+    n_runs = len(base.loads) * len(base.speeds) * 2
+    plan = type(base)(base.speeds, base.loads, DURATION / n_runs - base.ramp_time, base.ramp_time)
+    log = synthetic_sweep(robot, plan=plan, seed=0)
+    print(f"log: {log.n_samples} samples x {log.n_joints} joints, {log.duration:.0f} s at {log.rate_hz:.0f} Hz; "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, {os.cpu_count()} CPUs")
+    truth = log.truth["friction"]
+    for method in ("lsq", "filtered"):
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            fit = identify_friction(log, robot, method=method)
+            times.append(time.perf_counter() - t0)
+        worst = max(abs(getattr(j.friction, k) / truth[j.name][k] - 1) for j in fit.joints
+                    for k in ("B", "Fc", "Fs", "Ftau", "g1", "g2"))
+        print(f"identify_friction method={method:8s}: best {min(times):.2f} s, median {np.median(times):.2f} s "
+              f"(3 joints x 10 min); worst parameter error {100 * worst:.2f} %")
+    if "--cli" in sys.argv:
+        from click.testing import CliRunner
+
+        from mrrtool.cli import cli
+        from mrrtool.io import write_log
+
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "sweep10min.csv"
+            write_log(log, path)
+            for method in ("lsq", "filtered"):
+                t0 = time.perf_counter()
+                res = CliRunner().invoke(cli, ["identify-friction", str(path), "--robot", "mrr-3dof",
+                                               "--method", method, "--json"])
+                dt = time.perf_counter() - t0
+                print(f"mrrtool identify-friction (CSV read + fit + JSON) method={method:8s}: {dt:.2f} s "
+                      f"(exit {res.exit_code})")
+
+
+if __name__ == "__main__":
+    main()

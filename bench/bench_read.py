@@ -1,0 +1,131 @@
+"""Read speed of mrrtool's log readers (issue #2, "Speed").
+
+A 1-hour, 1 kHz, 6-joint recording (3.6 M sensor_msgs/JointState with position, velocity and
+effort) is generated into /tmp (reused on later runs), written as ROS2 MCAP, ROS1 bag and
+canonical CSV, and each is read back with ``mrrtool.read_log`` in a fresh subprocess. Printed per
+format: wall time, messages (rows) per second, peak RSS of the reading process, the size of the
+resulting JointLog arrays and the ratio of the two. Also: rosbags' own per-message deserialisation
+rate on the same MCAP, for comparison. Figures only, no assertions. The machine is shared: figures
+measured while other jobs run are pessimistic.
+
+    .venv/bin/python bench/bench_read.py            # full size (3.6 M messages)
+    .venv/bin/python bench/bench_read.py --n 200000 # quicker
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+OUT = Path(os.environ.get("MRRTOOL_BENCH_DIR", "/tmp/mrrtool-bench"))
+JOINTS = 6
+
+
+def make_log(n: int):
+    from mrrtool.log import JointLog
+
+    t = np.arange(n) * 1e-3  # 1 kHz; multiples of 1 ms are exact on the ns grid after rounding
+    k = np.arange(JOINTS)
+    phase = t[:, None] * (0.5 + 0.1 * k) * 2 * np.pi
+    q = 0.8 * np.sin(phase) + 0.01 * k
+    dq = 0.8 * (0.5 + 0.1 * k) * 2 * np.pi * np.cos(phase)
+    rng = np.random.default_rng(0)
+    tau = 2.0 * np.sin(0.7 * phase + 0.3) + 0.05 * rng.standard_normal((n, JOINTS))
+    return JointLog(t=t, joint_names=tuple(f"j{i + 1}" for i in range(JOINTS)), q=q, dq=dq, tau_s=tau,
+                    meta={"bench": "read"}, t0_ns=1_700_000_000_000_000_000)
+
+
+def generate(n: int) -> dict[str, Path]:
+    from mrrtool.io import write_log
+
+    OUT.mkdir(parents=True, exist_ok=True)
+    paths = {fmt: OUT / f"js_{n}.{ext}" for fmt, ext in (("ros2-mcap", "mcap"), ("ros1", "bag"), ("csv", "csv"))}
+    log = None
+    for fmt, path in paths.items():
+        if path.exists():
+            continue
+        if log is None:
+            t = time.perf_counter()
+            log = make_log(n)
+            print(f"generated {n} samples in memory in {time.perf_counter() - t:.1f} s", file=sys.stderr)
+        t = time.perf_counter()
+        write_log(log, path)
+        dt = time.perf_counter() - t
+        print(f"wrote {path} ({path.stat().st_size / 1e6:.0f} MB) in {dt:.1f} s "
+              f"({n / dt / 1e3:.0f} k messages/s)", file=sys.stderr)
+    return paths
+
+
+def measure(path: str) -> None:
+    """Run in a subprocess: read_log once, print JSON figures."""
+    from mrrtool.io import read_log
+
+    t = time.perf_counter()
+    log = read_log(path)
+    dt = time.perf_counter() - t
+    arrays = log.t.nbytes + sum(getattr(log, s).nbytes for s in log.signals)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    print(json.dumps({"n": log.n_samples, "seconds": dt, "arrays_bytes": arrays, "peak_rss": peak,
+                      "signals": list(log.signals), "joints": log.n_joints}))
+
+
+def measure_baseline(path: str, limit: int) -> None:
+    """rosbags alone: iterate the MCAP and deserialize each JointState (first ``limit``)."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    t = time.perf_counter()
+    n = 0
+    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+        for conn, _, raw in reader.messages():
+            if conn.topic != "/joint_states":
+                continue
+            reader.deserialize(raw, conn.msgtype)
+            n += 1
+            if n >= limit:
+                break
+    print(json.dumps({"n": n, "seconds": time.perf_counter() - t}))
+
+
+def run(cmd: list[str]) -> dict:
+    out = subprocess.run([sys.executable, __file__, *cmd], check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=3_600_000, help="messages (default 3.6 M = 1 h at 1 kHz)")
+    ap.add_argument("--measure", help=argparse.SUPPRESS)
+    ap.add_argument("--baseline", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.measure:
+        return measure(args.measure)
+    if args.baseline:
+        return measure_baseline(args.baseline, 200_000)
+    paths = generate(args.n)
+    print(f"read_log of a {args.n}-message, {JOINTS}-joint JointState recording "
+          f"(position, velocity, effort); nproc={os.cpu_count()}, load={os.getloadavg()[0]:.1f}")
+    print(f"{'format':10} {'seconds':>8} {'k msg/s':>9} {'peak MB':>8} {'arrays MB':>10} {'peak/arrays':>12}")
+    for fmt, path in paths.items():
+        r = run(["--measure", str(path)])
+        if r["n"] != args.n:
+            print(f"{fmt}: read {r['n']} messages, expected {args.n}: figure below is not meaningful")
+        rate = r["n"] / r["seconds"]
+        print(f"{fmt:10} {r['seconds']:8.2f} {rate / 1e3:9.0f} {r['peak_rss'] / 1e6:8.0f} "
+              f"{r['arrays_bytes'] / 1e6:10.0f} {r['peak_rss'] / r['arrays_bytes']:12.2f}")
+    b = run(["--baseline", str(paths["ros2-mcap"])])
+    print(f"baseline: rosbags AnyReader + deserialize_cdr on the MCAP: {b['n'] / b['seconds'] / 1e3:.0f} k msg/s "
+          f"(first {b['n']} messages)")
+    print(f"load average after the run: {os.getloadavg()[0]:.1f} (figures are pessimistic on a shared machine)")
+
+
+if __name__ == "__main__":
+    main()

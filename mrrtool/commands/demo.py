@@ -1,0 +1,68 @@
+"""``mrrtool demo [-o DIR] [--simulate]``: every analysis on the bundled samples, one report."""
+
+from __future__ import annotations
+
+import time
+
+import click
+
+from ..demo import demo_jobs, find_samples, load_manifest, make_samples
+from ..demo import build_report
+from ..report import write_report
+from ._common import emit_json, info
+from .report import summary_text
+
+
+@click.command("demo")
+@click.option("-o", "--out", "out_dir", default="demo-out", show_default=True, metavar="DIR",
+              help="Folder for report.html, report.md (+ report-figures/) and report.json.")
+@click.option("--simulate", is_flag=True,
+              help="Simulate fresh logs (into DIR/logs) instead of using the bundled samples.")
+@click.option("--seed", type=int, default=1, show_default=True, help="Seed for --simulate.")
+@click.option("--samples", "samples_dir", default=None, metavar="DIR",
+              help="Use the samples in DIR (a folder with manifest.json) [default: the bundled ones].")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=2, show_default=True,
+              help="Analyses run in parallel processes.")
+@click.option("--json", "as_json", is_flag=True, help="Print the report's data (schema mrrtool.report/1) instead of the summary.")
+def command(out_dir, simulate, seed, samples_dir, jobs, as_json):
+    """Run every analysis — friction identification, controller replay, door estimation, path
+    planning, the door-task comparison (multi-mode vs all-active), fault detection on each
+    fault type — on the bundled sample logs and write one report (DIR/report.html, self-contained,
+    and DIR/report.md). Offline, headless, under a minute.
+
+    \b
+    Example:
+      mrrtool demo -o demo-out && xdg-open demo-out/report.html
+      mrrtool demo --simulate -o fresh    # simulate the logs first (seeded)
+    """
+    start = time.perf_counter()
+    folder = None if simulate else find_samples(samples_dir)
+    if folder is None:
+        if not simulate:
+            info("bundled samples not found (looked in $MRRTOOL_SAMPLES, the source checkout and "
+                 "<prefix>/share/mrrtool/samples); simulating them instead")
+        folder = f"{out_dir}/logs"
+        info(f"simulating the sample logs into {folder} (seed {seed})")
+        manifest = make_samples(folder, seed=seed)
+        source = f"freshly simulated logs (seed {seed}) in {folder}"
+    else:
+        manifest = load_manifest(folder)
+        source = f"the bundled sample logs in {folder}"
+    jobs_list = demo_jobs(manifest, folder)
+    info(f"running {len(jobs_list)} analyses on {source}")
+
+    def done(job, sections):
+        for s in sections:
+            info(f"  {s.title}: {s.status}" + (f" ({s.seconds:.1f} s)" if s.seconds is not None else ""))
+
+    report = build_report(jobs_list, "mrrtool demo report", workers=jobs, on_done=done,
+                          intro=f"Every mrrtool analysis on {source}. Each section's figures come from "
+                                "the same library and plot functions the single commands use.")
+    paths = write_report(report, out_dir)
+    info(f"wrote {paths['html']} and {paths['markdown']} in {time.perf_counter() - start:.1f} s")
+    if as_json:
+        emit_json(report.to_dict())
+    else:
+        click.echo(summary_text(report))
+        click.echo(f"report: {paths['html']}")
+    return 0

@@ -1,0 +1,266 @@
+"""``mrrtool detect-faults LOG`` and ``mrrtool detect-faults calibrate LOG -o thresholds.json``.
+
+``detect-faults`` is a click group whose first argument, when it is not a sub-verb, is the LOG of
+the default action (``run``), so ``detect-faults LOG --json`` and ``detect-faults calibrate ...``
+both work.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from ..errors import BadInput, UsageError
+from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorSettings
+from ..faults.thresholds import ThresholdSpec, parse_threshold
+from ..output import dumps, to_jsonable
+from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output
+
+
+class DefaultGroup(click.Group):
+    """A group that runs ``default`` when the first argument is not one of its sub-verbs."""
+
+    default = "run"
+
+    def parse_args(self, ctx, args):
+        if args and args[0] not in self.commands and args[0] not in ("-h", "--help"):
+            args = [self.default, *args]
+        elif not args:
+            args = [self.default]
+        return super().parse_args(ctx, args)
+
+    def format_usage(self, ctx, formatter):
+        formatter.write_usage(ctx.command_path, "LOG [OPTIONS] | calibrate FAULT_FREE_LOG -o FILE")
+
+
+def _gamma(text: str) -> tuple:
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise UsageError(f"--gamma {text}: expected 4 comma-separated numbers, e.g. 3.5,2,2.25,3") from None
+    if len(vals) != 4:
+        raise UsageError(f"--gamma {text}: expected 4 numbers (diag of Γ), got {len(vals)}")
+    return vals
+
+
+def estimator_options(func):
+    opts = [
+        click.option("--estimator", type=click.Choice(ESTIMATORS), default="distributed", show_default=True,
+                     help="distributed Eq. (5.21) (own joint only), centralized Eq. (5.15) (δ_f from the lower joints), nominal (no adaptation)."),
+        click.option("--adaptation", type=click.Choice(ADAPTATIONS), default="gradient", show_default=True,
+                     help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); normalized: converges in seconds."),
+        click.option("--alpha", type=float, default=1.0, show_default=True, help="Filter gain α of f(t) = α e^{−βt}."),
+        click.option("--beta", type=float, default=10.0, show_default=True, help="Filter pole β (1/s)."),
+        click.option("--gamma", "gamma_text", default=",".join(f"{g:g}" for g in THESIS_GAMMA), show_default=True,
+                     help="diag(Γ) for [B, Fc, Fs, Fτ]."),
+        click.option("--sigma0", type=float, default=0.1, show_default=True, help="σ0 of the switching σ-modification Eq. (5.23)."),
+        click.option("--m0", type=float, default=None, help="M0 of Eq. (5.23) [default: 1.5·‖θ_nominal‖]."),
+        click.option("--rate", "normalized_rate", type=float, default=2.0, show_default=True,
+                     help="Rate λ_n (1/s) of --adaptation normalized."),
+        click.option("--theta0-pct", type=float, default=0.0, show_default=True,
+                     help="Start θ̂ at nominal·(1 ± PCT/100), signs +,−,+,− for B, Fc, Fs, Fτ (the thesis used 30)."),
+    ]
+    for o in reversed(opts):
+        func = o(func)
+    return func
+
+
+def _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate) -> EstimatorSettings:
+    return EstimatorSettings(estimator=estimator, adaptation=adaptation, alpha=alpha, beta=beta,
+                             gamma=_gamma(gamma_text), sigma0=sigma0, m0=m0, normalized_rate=normalized_rate)
+
+
+def _load(log_reader, path, robot_spec):
+    robot = get_robot(robot_spec) if robot_spec else None
+    log = log_reader(path, robot)
+    if robot is None:
+        name = log.meta.get("robot")
+        from ..robot import BUILTIN
+
+        robot = get_robot(name if name in BUILTIN else None, default="mrr-2link")
+    return log, robot
+
+
+@click.group("detect-faults", cls=DefaultGroup, invoke_without_command=False)
+def command():
+    """Distributed actuator-fault detection (thesis ch. 5): per joint, from its own τ_cmd, τ_s, q̇.
+
+    \b
+    Examples:
+      mrrtool detect-faults run.mcap --json
+      mrrtool detect-faults calibrate fault_free.mcap -o thresholds.json
+      mrrtool detect-faults run.mcap --threshold adaptive --calibration thresholds.json --fail-on-fault
+      mrrtool detect-faults run.mcap --threshold cusum --adaptation normalized --plot faults.png
+      robot_logger | mrrtool detect-faults - --follow
+    """
+
+
+@command.command("run")
+@click.argument("log", metavar="LOG")
+@robot_option()
+@log_options
+@estimator_options
+@click.option("--threshold", "threshold_text", default="sliding", show_default=True, metavar="METHOD",
+              help="Residual evaluation: bound (Eq. 5.19–5.20, App. 2), adaptive (Eq. 5.44, needs --calibration), "
+                   "sliding (Remark 7), fixed:VALUE (N·m), cusum (two-sided CUSUM on the normalised innovation).")
+@click.option("--calibration", "calibration_path", type=click.Path(dir_okay=False), default=None,
+              help="thresholds.json from `detect-faults calibrate` (ρc, tc per joint).")
+@click.option("--window", type=float, default=10.0, show_default=True, help="sliding: window W (s).")
+@click.option("--margin", type=float, default=1.5, show_default=True, help="sliding: factor on the window maximum.")
+@click.option("--eps", type=float, default=5e-5, show_default=True, help="ε allowance added to dead zones (N·m, filtered).")
+@click.option("--bound-pct", type=float, default=50.0, show_default=True, help="bound: θ within nominal ± PCT %.")
+@click.option("--drift", type=float, default=2.0, show_default=True, help="cusum: drift ν (residual scales).")
+@click.option("--cusum-h", type=float, default=20.0, show_default=True, help="cusum: decision threshold h.")
+@click.option("--json", "as_json", is_flag=True, help="Machine output (schema mrrtool.detection/1) on stdout.")
+@click.option("--fail-on-fault", is_flag=True, help="Exit 1 if any joint raised an alarm.")
+@click.option("--residuals", "residuals_out", default=None, metavar="OUT",
+              help="Write e, thresholds, statistic and alarms per joint as a time series (.csv or .mcap/.bag/.db3).")
+@click.option("--plot", "plot_out", default=None, metavar="FILE", help="Figure (png/svg/pdf): τ_f vs τ̂_f, e with threshold, zoom on the alarm.")
+@click.option("--follow", is_flag=True, help="Read canonical CSV rows from LOG (use - for stdin) as they arrive; print alarms as JSON lines.")
+def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate,
+        theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h, as_json,
+        fail_on_fault, residuals_out, plot_out, follow):
+    """Detect actuator faults in LOG (see `mrrtool detect-faults --help`)."""
+    from ..faults.calibrate import load_calibration
+
+    settings = _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate)
+    spec = parse_threshold(threshold_text, window=window, margin=margin, eps=eps, bound_pct=bound_pct,
+                           drift=drift, h=cusum_h)
+    calibration = None
+    if calibration_path:
+        calibration, cal_est = load_calibration(calibration_path)
+        mine = settings.to_dict()
+        diff = [k for k in ("estimator", "adaptation", "alpha", "beta", "gamma", "sigma0")
+                if k in cal_est and cal_est[k] != mine[k]]
+        if diff:
+            warn(f"{calibration_path} was made with other estimator settings ({', '.join(diff)}); ρc may not fit")
+    if spec.method == "adaptive" and calibration is None:
+        raise UsageError("--threshold adaptive needs --calibration thresholds.json "
+                         "(make one with `mrrtool detect-faults calibrate FAULT_FREE_LOG -o thresholds.json`)")
+    if follow:
+        return _follow(log, robot_spec, settings, spec, calibration, theta0_pct, fail_on_fault)
+    from ..faults.detector import detect
+
+    data, robot = _load(log_reader, log, robot_spec)
+    det = detect(data, robot, settings, spec, calibration, theta0_pct=theta0_pct, inputs=(log,))
+    for note in det.notes:
+        warn(note)
+    if residuals_out:
+        from ..faults.detector import residual_log
+        from ..io import write_log
+
+        write_log(residual_log(det, data), residuals_out, inputs=(log,))
+        info(f"wrote residuals to {residuals_out}")
+    if plot_out:
+        from ..plots import save_figure
+        from ..plots.faults import plot_detection
+
+        save_figure(plot_detection(det), plot_out, inputs=(log,))
+        info(f"wrote {plot_out}")
+    if as_json:
+        emit_json(det.to_dict())
+    else:
+        click.echo(_table(det))
+    return 1 if (fail_on_fault and det.any_alarm) else 0
+
+
+def _fmt(v, spec="{:.4g}"):
+    return "-" if v is None else spec.format(v)
+
+
+def _table(det) -> str:
+    truth = bool(det.truth)
+    head = f"{'joint':8s} {'alarm':5s} {'first_s':>9s} {'type':14s} {'conf':>5s} {'peak|e|':>9s} {'threshold':>9s}"
+    if truth:
+        head += f" {'T_f':>7s} {'delay_ms':>8s} {'false':>5s}"
+    lines = [f"detect-faults: estimator {det.estimator.estimator}/{det.estimator.adaptation}, "
+             f"threshold {det.threshold.label}, {det.t.size} samples, {det.t[-1] - det.t[0]:.2f} s", head]
+    for j in det.joints:
+        d = j.to_dict(det.t)
+        row = (f"{j.name:8s} {('yes' if d['alarm'] else 'no'):5s} {_fmt(d['first_alarm_s'], '{:.3f}'):>9s} "
+               f"{(d['fault_type'] or '-'):14s} {_fmt(d['fault_confidence'], '{:.2f}'):>5s} "
+               f"{d['peak_residual']:9.3g} {d['threshold']:9.3g}")
+        if truth:
+            row += f" {_fmt(j.truth_fault_s, '{:.3f}'):>7s} {_fmt(j.delay_ms, '{:.1f}'):>8s} {_fmt(j.false_alarms, '{:d}'):>5s}"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_fault) -> int:
+    from ..faults.follow import StreamingDetector
+
+    robot = get_robot(robot_spec, default="mrr-2link")
+    stream = sys.stdin if path == "-" else open(path)  # noqa: SIM115
+    header = None
+    det = None
+    any_alarm = False
+    lineno = 0
+    try:
+        while True:
+            line = stream.readline()
+            if not line:
+                break
+            lineno += 1
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            cells = line.split(",")
+            if header is None:
+                header = cells
+                try:
+                    tcol = next(i for i, c in enumerate(header) if c in ("time", "t", "__time"))
+                except StopIteration:
+                    raise BadInput(f"{path}: line {lineno}: --follow needs a header with a time column and "
+                                   "JOINT/dq, JOINT/tau_cmd, JOINT/tau_s columns") from None
+                names = [c.split("/")[0] for c in header if c.endswith("/tau_cmd")]
+                cols = {}
+                for sig in ("dq", "tau_cmd", "tau_s"):
+                    try:
+                        cols[sig] = [header.index(f"{n}/{sig}") for n in names]
+                    except ValueError:
+                        raise BadInput(f"{path}: line {lineno}: --follow needs columns "
+                                       f"{', '.join(f'{n}/{sig}' for n in names)}; header has {header}") from None
+                if not names:
+                    raise BadInput(f"{path}: line {lineno}: no JOINT/tau_cmd columns in the header {header}")
+                det = StreamingDetector(robot, names, settings, spec, calibration, theta0_pct)
+                continue
+            try:
+                vals = [float(c) for c in cells]
+                ev = det.step(vals[tcol], [vals[i] for i in cols["dq"]], [vals[i] for i in cols["tau_cmd"]],
+                              [vals[i] for i in cols["tau_s"]])
+            except (ValueError, IndexError):
+                raise BadInput(f"{path}: line {lineno}: expected {len(header)} numbers, found {line[:80]!r}") from None
+            for e in ev:
+                any_alarm |= e.event == "alarm"
+                sys.stdout.write(json.dumps(to_jsonable(e.to_dict())) + "\n")
+                sys.stdout.flush()
+    finally:
+        if stream is not sys.stdin:
+            stream.close()
+    return 1 if (fail_on_fault and any_alarm) else 0
+
+
+@command.command("calibrate")
+@click.argument("log", metavar="FAULT_FREE_LOG")
+@click.option("-o", "--out", "out", required=True, metavar="FILE", help="thresholds.json to write (- for stdout).")
+@robot_option()
+@log_options
+@estimator_options
+@click.option("--margin", type=float, default=1.5, show_default=True, help="ρc = margin · settled max|e| + ε.")
+@click.option("--eps", type=float, default=5e-5, show_default=True, help="ε (N·m, filtered).")
+def calibrate_cmd(log, out, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0,
+                  normalized_rate, theta0_pct, margin, eps):
+    """Measure ρc and tc per joint (Eq. 5.44) on a fault-free log; write thresholds.json."""
+    from ..faults.calibrate import calibrate
+
+    settings = _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate)
+    data, robot = _load(log_reader, log, robot_spec)
+    cal = calibrate(data, robot, settings, margin=margin, eps=eps, theta0_pct=theta0_pct, inputs=(log,))
+    for note in cal.notes:
+        warn(note)
+    write_output(out, dumps(cal.to_dict()) + "\n", inputs=(log,))
+    for name, c in cal.joints.items():
+        info(f"{name}: rho_c = {c.rho_c:.4g} N·m, t_c = {c.t_c:.3f} s")
+    return 0

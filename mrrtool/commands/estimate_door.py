@@ -1,0 +1,112 @@
+"""``mrrtool estimate-door LOG``: door radius, knob height, hinge and base pose (thesis sec. 4.5.2)."""
+
+from __future__ import annotations
+
+import math
+
+import click
+
+from ..door import METHODS, estimate_door
+from ..errors import UsageError
+from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output
+from ..output import dumps
+
+
+def parse_window(text: str | None) -> tuple[float | None, float | None] | None:
+    """``T0:T1`` (either side may be empty) -> (t0, t1) seconds; None -> None."""
+    if text is None:
+        return None
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise UsageError(f"--window {text!r}: expected T0:T1 in seconds, e.g. 2.0:5.5 or :5.5")
+    try:
+        lo = float(parts[0]) if parts[0].strip() else None
+        hi = float(parts[1]) if parts[1].strip() else None
+    except ValueError:
+        raise UsageError(f"--window {text!r}: T0 and T1 must be numbers (seconds)") from None
+    if lo is not None and hi is not None and not lo < hi:
+        raise UsageError(f"--window {text!r}: T0 must be below T1")
+    return lo, hi
+
+
+@click.command("estimate-door")
+@click.argument("log_path", metavar="LOG")
+@robot_option(default="mobile-mrr")
+@log_options
+@click.option("--method", type=click.Choice(METHODS), default="geometric", show_default=True,
+              help="Circle fit: geometric (orthogonal distance, seeded by hyper), hyper, taubin, or kasa (the thesis's LLS, Eq. 4.8).")
+@click.option("--window", metavar="T0:T1", help="Estimation window, s [default: the log's 'estimation' phase, else the whole log].")
+@click.option("--max-radius-sigma", type=click.FloatRange(min=0, min_open=True), default=0.01, show_default=True,
+              metavar="M", help="Warn (exit 4 with --strict) when the radius's 1-sigma exceeds this, m.")
+@click.option("--initial-door-angle", type=float, default=0.0, show_default=True, metavar="DEG",
+              help="Door angle at the window's first sample (0 = closed), degrees.")
+@click.option("--strict", is_flag=True, help="Exit 4 when the arc is too short for --max-radius-sigma.")
+@click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.door/1 JSON on stdout.")
+@click.option("-o", "--out", metavar="FILE", help="Also write the JSON to FILE.")
+@click.option("--plot", metavar="FILE", help="Figure of the arc, fitted circle, hinge and base (png/svg/pdf).")
+def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, initial_door_angle,
+            strict, as_json, out, plot):
+    """Estimate the door (radius r, knob height h, hinge) and the base pose from a trial opening.
+
+    The base stands still while J2 pulls the door open a few degrees; the knob's arc (forward
+    kinematics Eq. 4.3-4.5 of the logged q1..q5) is fitted with a circle, Eq. (4.6)-(4.8).
+    The hinge comes out in the base frame without knowing the base heading; theta2d, theta3d
+    follow from Eq. (4.9).
+
+    \b
+    Example:
+      mrrtool estimate-door run.mcap --json | mrrtool plan-path - -o path.csv
+    """
+    robot = get_robot(robot_spec, "mobile-mrr")
+    log = log_reader(log_path, robot)
+    est = estimate_door(log, robot, method=method, window=parse_window(window),
+                        max_radius_sigma=max_radius_sigma,
+                        initial_door_angle=math.radians(initial_door_angle), inputs=(log_path,))
+    for w in est.warnings:
+        warn(f"{log_path}: {w}")
+    data = est.to_dict()
+    if out:
+        write_output(out, dumps(data) + "\n", inputs=(log_path,))
+        info(f"wrote {out}")
+    if as_json:
+        emit_json(data)
+    else:
+        click.echo(_human(est))
+    if plot:
+        from ..plots import save_figure
+        from ..plots.door import plot_door_estimate
+
+        save_figure(plot_door_estimate(est), plot, inputs=(log_path,))
+        info(f"wrote {plot}")
+    if strict and est.arc_too_short:
+        return 4
+    return 0
+
+
+def _human(est) -> str:
+    ci = est.ci95
+
+    def row(name, value, key=None, scale=1.0, unit="m"):
+        iv = ci.get(key) if key else None
+        txt = f"  {name:<26}{value * scale:>10.4f} {unit}"
+        if iv:
+            txt += f"   95% [{iv[0] * scale:.4f}, {iv[1] * scale:.4f}]"
+        return txt
+
+    x1, y1 = est.base_in_door_frame
+    bx, by, byaw = est.base_pose
+    lines = [
+        f"door estimate ({est.method}, {est.n_samples} samples, window {est.window[0]:.3f}:{est.window[1]:.3f} s, arc {est.arc_deg:.2f} deg)",
+        row("radius r", est.radius, "radius_m"),
+        row("knob height h (above {O})", est.knob_height, "knob_height_m"),
+        row("hinge in base x", est.hinge_in_base[0], "hinge_in_base_x_m"),
+        row("hinge in base y", est.hinge_in_base[1], "hinge_in_base_y_m"),
+        f"  {'(x1, y1) in {G}':<26}{x1:>10.4f} {y1:.4f} m",
+        f"  {'base pose in {G}':<26}{bx:>10.4f} {by:.4f} m, yaw {math.degrees(byaw):.2f} deg",
+        f"  {'hinge side / opening':<26}{est.hinge_side:>10} / {est.opening_sense}",
+        f"  {'door angle at end':<26}{math.degrees(est.door_angle_end):>10.2f} deg",
+        row("theta2d", est.theta2d, "theta2d_rad", scale=180 / math.pi, unit="deg"),
+        f"  {'theta3d':<26}{math.degrees(est.theta3d):>10.4f} deg",
+        f"  {'rms residual':<26}{est.rms * 1000:>10.3f} mm",
+    ]
+    return "\n".join(lines)

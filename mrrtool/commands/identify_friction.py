@@ -1,0 +1,119 @@
+"""``mrrtool identify-friction LOG``: Eq. (2.22) friction parameters per joint (issue #3 §2)."""
+
+from __future__ import annotations
+
+import click
+
+from ..errors import BadInput, NotConverged
+from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
+from ..robot import BUILTIN, robot_to_toml
+from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output
+
+
+@click.command("identify-friction")
+@click.argument("log_path", metavar="LOG")
+@robot_option()
+@log_options
+@click.option("--method", type=click.Choice(METHODS), default="lsq", show_default=True,
+              help="lsq: least squares on Eq. (3.1) with q'' from a Savitzky-Golay differentiator; "
+                   "filtered: the acceleration-free form through f(t) = alpha e^(-beta t) (SPEC 3.2).")
+@click.option("--joint", "joints", multiple=True, metavar="J",
+              help="Joint name or 1-based number (repeatable) [default: all].")
+@click.option("--beta", type=click.FloatRange(min=0, min_open=True), default=10.0, show_default=True,
+              help="Filter pole beta, 1/s (filtered method); alpha = beta.")
+@click.option("--fix", "fix", multiple=True, type=click.Choice(PARAMS),
+              help="Hold a parameter at the robot file's nominal value (repeatable).")
+@click.option("--fm-fraction", type=click.FloatRange(0, 1, min_open=True), default=0.9, show_default=True,
+              help="Passive compensation F_m as a fraction of the lowest sliding friction per direction.")
+@click.option("--fit-inertia", is_flag=True,
+              help="Also fit the reflected inertia M (for drives the robot file does not describe).")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.friction/1).")
+@click.option("--strict", is_flag=True, help="Exit 4 when the data do not excite a parameter.")
+@click.option("--write-robot", "robot_out", metavar="FILE",
+              help="Write the robot TOML with the identified friction and F_m ('-' for stdout).")
+@click.option("--plot", "plot_out", metavar="FILE", help="Friction vs velocity figure (png, svg, pdf).")
+def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_fraction, fit_inertia,
+            as_json, strict, robot_out, plot_out):
+    """Identify B, Fc, Fs, Ftau, g1, g2 of Eq. (2.22) per joint from tau_cmd, tau_s and q/dq.
+
+    Parameters the data cannot determine (no tau_s, no load variation, no slow runs) are held at
+    the robot file's nominal values and named in a warning, with the data that would be needed.
+
+    \b
+    Examples:
+      mrrtool simulate friction-sweep -o sweep.csv
+      mrrtool identify-friction sweep.csv --robot mrr-3dof --json
+      mrrtool identify-friction sweep.csv --method filtered --write-robot mine.toml --plot fr.png
+      mrrtool identify-friction motor.csv --topic dq=velocity --topic tau_cmd=torque
+    """
+    robot = get_robot(robot_spec) if robot_spec else None
+    try:
+        log = log_reader(log_path, robot)
+    except BadInput as err:
+        if "no recognised signal" not in str(err):
+            raise
+        raise BadInput(f"{err}; identify-friction needs tau_cmd and dq or q (tau_s for the load term): "
+                       "map columns with --topic tau_cmd=NAME --topic dq=NAME [--topic tau_s=NAME]") from None
+    if robot is None:
+        name = str(log.meta.get("robot", ""))
+        robot = get_robot(name if name in BUILTIN else "mrr-2link")
+        info(f"no --robot given; using {robot.name} for gear ratios, rotor inertias and nominal friction")
+    robot = robot.for_joints(log.joint_names)
+    fit = identify_friction(log, robot, method=method, joints=list(joints) or None, beta=beta,
+                            alpha=beta, fix=fix, fm_fraction=fm_fraction, fit_inertia=fit_inertia,
+                            inputs=[log_path])
+    for note in fit.notes:
+        info(note)
+    for message in fit.warnings:
+        warn(message)
+    if plot_out:
+        from ..plots import save_figure
+        from ..plots.friction import plot_friction
+
+        save_figure(plot_friction(fit), plot_out, inputs=(log_path,))
+        info(f"wrote {plot_out}")
+    if robot_out:
+        new = _with_compensation(robot.with_friction(fit.friction_map()), fit)
+        write_output(robot_out, robot_to_toml(new), inputs=(log_path,))
+        if robot_out != "-":
+            info(f"wrote {robot_out}")
+    if as_json:
+        emit_json(fit.to_dict())
+    else:
+        click.echo(_table(fit))
+    if strict and fit.warnings:
+        raise NotConverged(f"{log_path}: --strict: {len(fit.warnings)} excitation warning(s); "
+                           f"first: {fit.warnings[0]}")
+    return 0
+
+
+def _with_compensation(robot, fit):
+    """The robot with F_m of the fit as passive_compensation (RobotModel has no setter)."""
+    import dataclasses
+
+    fm = fit.compensation_map()
+    joints = tuple(dataclasses.replace(j, passive_compensation=fm[j.name]) if j.name in fm else j
+                   for j in robot.joints)
+    return dataclasses.replace(robot, joints=joints)
+
+
+def _table(fit) -> str:
+    lines = [f"friction fit ({fit.method}, robot {fit.robot})"]
+    for j in fit.joints:
+        lines.append("")
+        lines.append(f"joint {j.name}: {j.n_samples} samples, rms {j.rms:.3g} N m "
+                     f"(equation residual {j.rms_equation:.3g} N m)")
+        lines.append(f"  {'param':6s} {'estimate':>11s} {'95 % interval':>25s} {'nominal':>10s}  unit")
+        for k in PARAMS:
+            v = getattr(j.friction, k)
+            ci = j.ci95[k]
+            ci_txt = "fixed (nominal)" if ci is None else f"[{ci[0]:.4g}, {ci[1]:.4g}]"
+            lines.append(f"  {k:6s} {v:11.4g} {ci_txt:>25s} {getattr(j.nominal, k):10.4g}  {UNITS[k]}")
+        if j.M_fitted:
+            lines.append(f"  {'M':6s} {j.M:11.4g} {'[%.4g, %.4g]' % j.ci95['M']:>25s}  (fitted inertia, kg m^2)")
+        red = j.reduction
+        lines.append(f"  passive F_m [pos, neg] = [{j.F_m[0]:.4g}, {j.F_m[1]:.4g}] N m (motor side)")
+        lines.append(f"  external torque to move (link side): without {j.passive_torque_without[0]:.3g} / "
+                     f"{j.passive_torque_without[1]:.3g} N m, with {j.passive_torque_with[0]:.3g} / "
+                     f"{j.passive_torque_with[1]:.3g} N m -> {100 * red[0]:.0f} % / {100 * red[1]:.0f} % less")
+    return "\n".join(lines)

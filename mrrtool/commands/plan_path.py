@@ -1,0 +1,127 @@
+"""``mrrtool plan-path DOOR_JSON``: the base path that opens the door (thesis sec. 4.5.3)."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import click
+
+from ..door import door_estimate_from_dict
+from ..errors import BadInput, UsageError
+from ..planning import plan_path
+from ._common import emit_json, get_robot, info, robot_option, warn
+
+
+def _read_door(path: str):
+    try:
+        text = sys.stdin.read() if path == "-" else open(path, encoding="utf-8").read()
+    except OSError as err:
+        raise BadInput(f"{path}: cannot read the door estimate: {err.strerror}") from None
+    src = "stdin" if path == "-" else path
+    if not text.strip():
+        raise BadInput(f"{src}: empty; expected the JSON of `mrrtool estimate-door --json`")
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise BadInput(f"{src}: not JSON ({err.msg} at line {err.lineno}); expected `estimate-door --json` output") from None
+    return door_estimate_from_dict(doc, source=src)
+
+
+def _parse_pose(text: str | None):
+    if text is None:
+        return None
+    try:
+        x, y, yaw = (float(v) for v in text.split(","))
+    except ValueError:
+        raise UsageError(f"--start-pose {text!r}: expected X,Y,YAW_DEG (m, m, degrees) in the door frame") from None
+    return (x, y, math.radians(yaw))
+
+
+@click.command("plan-path")
+@click.argument("door_json", metavar="DOOR_JSON")
+@robot_option(default="mobile-mrr")
+@click.option("--open-angle", type=click.FloatRange(0, 180, min_open=True), default=90.0, show_default=True,
+              metavar="DEG", help="Target door angle, degrees.")
+@click.option("--start-pose", metavar="X,Y,YAW_DEG", help="Base start pose in the door frame [default: the estimate's].")
+@click.option("--resolution-deg", type=click.FloatRange(min=0.05), default=1.0, show_default=True, help="Safe-margin door-angle step, deg.")
+@click.option("--resolution-m", type=click.FloatRange(min=0.002), default=0.01, show_default=True, help="Safe-margin base-position step, m.")
+@click.option("--door-width", type=click.FloatRange(min=0, min_open=True), default=None, help="Leaf width, m [default: radius + 0.06].")
+@click.option("--wall", is_flag=True, help="Also keep the base off the wall plane beside the doorway.")
+@click.option("--accel-limit", type=click.FloatRange(min=0, min_open=True), default=0.3, show_default=True, help="Base acceleration limit, m/s^2.")
+@click.option("--dt", type=click.FloatRange(min=1e-3), default=0.02, show_default=True, help="Output sample period, s.")
+@click.option("--mc-error", "mc_errors", type=float, multiple=True, default=(0.02, 0.10), show_default=True,
+              help="Base tracking-error amplitude for the Monte-Carlo check, m (repeatable).")
+@click.option("--mc-runs", type=click.IntRange(min=0), default=200, show_default=True, help="Monte-Carlo runs per error level.")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("-o", "--out", metavar="FILE", help="Path samples: .csv, .json, .mcap or .bag (nav_msgs/Path), or - for CSV on stdout.")
+@click.option("--format", "fmt", type=click.Choice(["csv", "json", "mcap", "bag"]), default=None, help="Format of -o when the extension does not tell.")
+@click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.path/1 summary on stdout.")
+@click.option("--plot", metavar="FILE", help="Figure: door, margin band, path, footprints, joint angles.")
+def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resolution_m, door_width, wall,
+            accel_limit, dt, mc_errors, mc_runs, seed, out, fmt, as_json, plot):
+    """Plan the base path that pulls the door open (safe margin, Hermite spline Eq. 4.10-4.14).
+
+    DOOR_JSON is the output of `estimate-door --json` (a file, or - for stdin). The path is in
+    the door frame (hinge at the origin, closed leaf on x, opening towards +y), checked at every
+    sample (reach, joint limits, collision) and by Monte-Carlo with base tracking errors.
+
+    \b
+    Example:
+      mrrtool estimate-door run.mcap --json | mrrtool plan-path - -o path.csv --plot path.png
+    """
+    if out == "-" and as_json:
+        raise UsageError("-o - and --json both write to stdout; choose one")
+    est = _read_door(door_json)
+    robot = get_robot(robot_spec, "mobile-mrr")
+    bp = plan_path(est, robot, open_angle_deg=open_angle, start_pose=_parse_pose(start_pose),
+                   resolution_deg=resolution_deg, resolution_m=resolution_m, door_width=door_width,
+                   wall=wall, accel_limit=accel_limit, dt=dt, mc_errors=tuple(mc_errors), mc_runs=mc_runs,
+                   seed=seed, inputs=(door_json,))
+    for w in bp.warnings:
+        warn(w)
+    for mc in bp.monte_carlo:
+        if mc["success_rate"] < 1.0:
+            warn(f"Monte-Carlo with {mc['tracking_error_m'] * 100:.0f} cm tracking error: "
+                 f"{mc['success_rate'] * 100:.1f} % of {mc['runs']} runs stay within every constraint")
+    if out:
+        from ..io.pathfile import path_csv_text, write_path
+
+        if out == "-":
+            sys.stdout.write(path_csv_text(bp))
+        else:
+            write_path(bp, out, fmt, inputs=(door_json,))
+            info(f"wrote {out}: {bp.t.size} samples, {bp.duration:.2f} s")
+    if as_json:
+        emit_json(bp.to_dict())
+    elif out != "-":
+        click.echo(_human(bp))
+    if plot:
+        from ..plots import save_figure
+        from ..plots.path import plot_base_path
+
+        save_figure(plot_base_path(bp), plot, inputs=(door_json,))
+        info(f"wrote {plot}")
+    return 0
+
+
+def _human(bp) -> str:
+    v = bp.validation
+    lines = [
+        f"base path to {math.degrees(bp.open_angle):.1f} deg (hinge {'right' if bp.side > 0 else 'left'}): "
+        f"{bp.length:.3f} m in {bp.duration:.2f} s, {len(bp.knots)} knots, {v['cusps']} cusp(s)",
+        f"  door angle {math.degrees(bp.door_angle[0]):.1f} -> {v['final_door_angle_deg']:.1f} deg; "
+        f"hold theta2d {math.degrees(bp.theta2d):.2f} deg, theta3d {math.degrees(bp.theta3d):.2f} deg",
+        f"  every sample valid: {'yes' if v['all_valid'] else 'NO'}; min q4 margin {v['min_q4_margin_deg']:.1f} deg, "
+        f"min leaf clearance {v['min_clearance_m'] * 100:.1f} cm, max |q4| {v['max_abs_q4_deg']:.1f} deg",
+        f"  base limits respected: {'yes' if v['within_base_limits'] else 'NO'} (max v {v['max_speed_mps']:.3f} m/s, "
+        f"max omega {v['max_yaw_rate_radps']:.3f} rad/s, max wheel {v['max_wheel_speed_mps']:.3f} m/s)",
+    ]
+    for mc in bp.monte_carlo:
+        q4 = mc["min_q4_margin_deg"]
+        lines.append(
+            f"  Monte-Carlo {mc['tracking_error_m'] * 100:.0f} cm: {mc['success_rate'] * 100:.1f} % of {mc['runs']} runs valid, "
+            f"min q4 margin {q4:.1f} deg, min clearance {mc['min_clearance_m'] * 100:.1f} cm"
+        )
+    return "\n".join(lines)

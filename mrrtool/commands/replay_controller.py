@@ -1,0 +1,168 @@
+"""``mrrtool replay-controller LOG`` (open loop / --resimulate) and ``replay-controller passive LOG``."""
+
+from __future__ import annotations
+
+import click
+
+from ..errors import UsageError
+from ..robot import BUILTIN
+from ._common import emit_json, get_robot, info, log_options, robot_option, warn
+
+
+class _DefaultGroup(click.Group):
+    """A group whose first argument, when not a sub-command, is the LOG of the default command."""
+
+    def parse_args(self, ctx, args):
+        if args and args[0] not in self.commands and args[0] not in ("-h", "--help"):
+            args = ["run", *args]
+        return super().parse_args(ctx, args)
+
+
+@click.group("replay-controller", cls=_DefaultGroup)
+def command():
+    """Run the distributed controller (Eq. 3.11-3.35) over a recorded log.
+
+    \b
+    Open loop (default): recompute u_i, tau_i from the logged q, dq, tau_s, q_des and compare
+    with the logged tau_cmd. --resimulate: drive the built-in plant with the logged q_des
+    and other gains (--set lambda=30 ...) and report the tracking error.
+    `replay-controller passive LOG`: Table 3.1 from a passive-test log.
+
+    \b
+    Examples:
+      mrrtool replay-controller run.csv
+      mrrtool replay-controller run.csv --resimulate --set lambda=15 --json
+      mrrtool replay-controller passive passive.csv
+    """
+
+
+def _parse_sets(sets) -> dict:
+    out = {}
+    for item in sets:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise UsageError(f"--set {item}: expected NAME=VALUE, e.g. --set lambda=30")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise UsageError(f"--set {item}: {value!r} is not a number") from None
+    return out
+
+
+def _robot_for(log, robot_spec):
+    if robot_spec:
+        return get_robot(robot_spec)
+    name = str(log.meta.get("robot", ""))
+    robot = get_robot(name if name in BUILTIN else "mrr-2link")
+    info(f"no --robot given; using {robot.name}")
+    return robot
+
+
+@command.command("run")
+@click.argument("log_path", metavar="LOG")
+@robot_option()
+@log_options
+@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
+              help="Gain override (repeatable): lambda, k1, k2, k3, rho_fq, eps_u, rho_fv, eps_p, rho_jd, eps_d, "
+                   "rho_v, eps_v, sign_band, load_term.")
+@click.option("--resimulate", is_flag=True, help="Closed loop: drive the built-in plant with the logged q_des.")
+@click.option("--friction", type=click.Choice(["static", "lugre"]), default="static", show_default=True,
+              help="--resimulate: plant friction model.")
+@click.option("--noise", type=click.Choice(["none", "realistic"]), default="realistic", show_default=True,
+              help="--resimulate: sensor noise.")
+@click.option("--seed", type=int, default=0, show_default=True, help="--resimulate: random seed.")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
+@click.option("--plot", "plot_out", metavar="FILE", help="Tracking, error, torque-sensor and command panels.")
+def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, seed, as_json, plot_out):
+    """Replay the controller over LOG (open loop, or closed loop with --resimulate)."""
+    from ..replay import replay_closed_loop, replay_open_loop
+
+    robot0 = get_robot(robot_spec) if robot_spec else None
+    log = log_reader(log_path, robot0)
+    robot = robot0 or _robot_for(log, None)
+    overrides = _parse_sets(sets)
+    if resimulate:
+        result = replay_closed_loop(log, robot, overrides, friction=friction, noise=noise, seed=seed,
+                                    inputs=(log_path,))
+    else:
+        result = replay_open_loop(log, robot, overrides, inputs=(log_path,))
+    for note in result.notes:
+        info(note)
+    if plot_out:
+        from ..plots import save_figure
+        from ..plots.control import plot_replay
+
+        save_figure(plot_replay(result), plot_out, inputs=(log_path,))
+        info(f"wrote {plot_out}")
+    if as_json:
+        emit_json(result.to_dict())
+    else:
+        click.echo(_table(result))
+    return 0
+
+
+def _fmt(x, spec=".3g"):
+    return "-" if x is None else format(x, spec)
+
+
+def _table(result) -> str:
+    lines = [f"controller replay ({result.kind}, robot {result.robot}, lambda {result.gains.lam:g})"]
+    if result.kind == "open-loop":
+        lines.append(f"{'joint':8s} {'samples':>8s} {'rms dtau':>10s} {'max dtau':>10s} "
+                     f"{'rms e':>9s} {'max e':>9s}")
+        for j in result.joints:
+            lines.append(f"{j.name:8s} {j.n_compared:8d} {_fmt(j.tau_rms_diff):>10s} {_fmt(j.tau_max_diff):>10s} "
+                         f"{_fmt(j.tracking_rms_deg, '.4f'):>9s} {_fmt(j.tracking_max_deg, '.4f'):>9s}")
+        lines.append("dtau: recomputed minus logged tau_cmd, N m (motor side); e: logged q - q_des, deg")
+    else:
+        lines.append(f"{'joint':8s} {'rms e':>9s} {'max e':>9s} {'logged rms':>11s} {'logged max':>11s}")
+        for j in result.joints:
+            lines.append(f"{j.name:8s} {_fmt(j.tracking_rms_deg, '.4f'):>9s} {_fmt(j.tracking_max_deg, '.4f'):>9s} "
+                         f"{_fmt(j.logged_tracking_rms_deg, '.4f'):>11s} {_fmt(j.logged_tracking_max_deg, '.4f'):>11s}")
+        lines.append("e: resimulated q - logged q_des, deg (logged: the recorded run)")
+    return "\n".join(lines)
+
+
+@command.command("passive")
+@click.argument("log_path", metavar="LOG")
+@robot_option()
+@log_options
+@click.option("--joint", default=None, metavar="J", help="The passive joint [default: from the log].")
+@click.option("--motion-threshold", type=click.FloatRange(min=0, min_open=True), default=5e-5, show_default=True,
+              help="Encoder motion (rad) that counts as 'the joint turned'.")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
+@click.option("--plot", "plot_out", metavar="FILE", help="Torque sensor and angle per push.")
+def passive(log_path, robot_spec, log_reader, joint, motion_threshold, as_json, plot_out):
+    """Table 3.1: external torque needed to turn a passive joint, with/without compensation."""
+    from ..replay import passive_analysis
+
+    robot = get_robot(robot_spec) if robot_spec else None
+    log = log_reader(log_path, robot)
+    result = passive_analysis(log, joint=joint, motion_threshold=motion_threshold, inputs=(log_path,))
+    for note in result.notes:
+        warn(note) if "did not turn" in note else info(note)
+    if plot_out:
+        from ..plots import save_figure
+        from ..plots.control import plot_passive
+
+        save_figure(plot_passive(result), plot_out, inputs=(log_path,))
+        info(f"wrote {plot_out}")
+    if as_json:
+        emit_json(result.to_dict())
+        return 0
+    lines = [f"passive joint {result.joint}: external torque to turn it (link side, N m)",
+             f"{'direction':10s} {'without (a)':>12s} {'with (b)':>10s} {'b/a':>6s} {'reduction':>10s}"]
+    for d, row in result.table.items():
+        a = _fmt(row.get("without")) if row.get("without") is not None else (
+            f">{row['without_max_reached']:.3g}" if row.get("without_max_reached") is not None else "-")
+        b = _fmt(row.get("with")) if row.get("with") is not None else (
+            f">{row['with_max_reached']:.3g}" if row.get("with_max_reached") is not None else "-")
+        ratio = "-" if row.get("ratio") is None else f"{100 * row['ratio']:.0f} %"
+        red = "-" if row.get("reduction") is None else f"{100 * row['reduction']:.0f} %"
+        lines.append(f"{d:10s} {a:>12s} {b:>10s} {ratio:>6s} {red:>10s}")
+    pred = result.truth.get("breakaway_predicted")
+    if pred:
+        lines.append("model prediction (truth): " + ", ".join(
+            f"{d} {_fmt(v.get('without'))} / {_fmt(v.get('with'))}" for d, v in pred.items()))
+    click.echo("\n".join(lines))
+    return 0

@@ -1,0 +1,363 @@
+"""Working-mode controllers of the joint modules (SPEC §2, thesis sec. 3.3–3.4).
+
+- Passive mode, Eq. (3.7): τ_i = F_mi sign(q̇_i) with F_m per direction
+  (``Joint.compensation``). Below a velocity dead band the direction comes from the torque
+  sensor: the link is being pushed towards −sign(τ_s) (τ_s is the torque the reducer delivers to
+  the link, so a static external push τ_ext gives τ_s = −τ_ext). Below both dead bands: τ = 0.
+- Active mode, the distributed controller with joint torque sensing, Eq. (3.11), (3.15)–(3.35):
+  τ_i = τ_si/γ_i + u_i with u_i built from joint i's own q_i, q̇_i, τ_si and q_id only.
+- Torque mode: an open-loop torque given by the caller (e.g. J2 during door estimation).
+
+Readings (SPEC §7.2–7.3): exp(−F̂τ q̇²) (the thesis prints +); the inner branch of (3.33) uses
+ε_v. Vector-valued saturation terms use the Euclidean norm: −ρ x/‖x‖ if ‖x‖ > ε, else −ρ x/ε.
+The nominal friction term of (3.20) is (F̂c + F̂s e^{−F̂τ q̇²}) sign q̇ as printed (no g_l); the
+load-dependent remainder is left to Y_i(u_pc + u_pv), whose second column carries g_l
+(``Gains.load_term=True`` puts g_l(τ_s/γ) F̂c in the nominal term instead).
+
+Departure (ours): sign(q̇_i) in the nominal friction term and in Y_i is taken from the motion
+trend sign(q̇_id) when |q̇_i| < ``Gains.sign_band`` (0.005 rad/s), the rule sec. 3.3 gives for
+passive joints. With a quantised, differentiated encoder velocity, sign(q̇) chatters at every
+velocity reversal and the ±(F̂c + F̂s) switching excites the reducer: with the literal sign the
+fault-experiment error reaches 0.8–1.3°; with the trend sign it stays below 0.01°.
+
+Discrete implementation (ours; the thesis gives the continuous law): the law runs once per
+control sample. q̇_id and q̈_id come from backward differences of the q_id samples, so a
+controller fed only the logged q_des reproduces the commands exactly (``replay``). The
+integrals of (3.22), (3.27), (3.32) are forward-Euler sums updated before use and only while the
+joint is active. θ̂_j^i = z_miᵀ z_j and Θ̂_kj^i = z_miᵀ (z_k × z_j) are the *nominal* alignments,
+computed at the home configuration q = 0 (a distributed joint does not know the others' angles;
+the adaptive/robust terms absorb the difference, as the thesis intends).
+
+One implementation: the per-sample law is a numba kernel (``controller_step``) used by the
+simulator, by ``replay`` and by ``DistributedController`` for other plants.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .errors import UsageError
+from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE
+from .robot import RobotModel
+
+__all__ = ["Gains", "PassiveParams", "DistributedController", "controller_arrays",
+           "controller_step", "run_controller", "passive_torque", "GAIN_NAMES"]
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains of the distributed active controller, Eq. (3.15)–(3.35). Same for every joint.
+
+    Defaults (ours: the thesis gives none) make the controller track the fault-experiment
+    trajectory of SPEC §3.6 on ``mrr-2link`` with max |e| well below 0.5° per joint, with and
+    without realistic sensor noise. Reasoning, motor side with M = I_m γ ≈ 1.7e-3:
+
+    - ``lam`` λ = 30 1/s: error dynamics ë + 2λė + λ²e (critically damped), bandwidth well
+      below the 1 kHz loop and the 200 Hz velocity filter.
+    - ``rho_fq``/``eps_u`` (3.21): 4 mN·m bound on non-parametric friction error, boundary layer
+      0.01 rad/s → robust gain 0.4 N·m·s/rad; with λ keeps dt·(λ + gain/M) < 0.3 (stable at 1 kHz).
+    - ``k1`` (3.22): 0.02 → adaptation of the friction error at a few rad/s.
+    - ``rho_fv``/``eps_p`` (3.23): 2 mN·m on the variable parametric error, layer 0.01.
+    - ``k2``, ``k3`` (3.27), (3.32): 1e7, because the coupling regressors I_j^i, J_kj^i are of
+      order I_m ≈ 1.7e-5 (so k·‖I‖² ≈ 6e-3, comparable to k1‖Y‖²).
+    - ``rho_jd`` (3.26): 2 rad/s² bound on the lower joints' acceleration; ``rho_v`` = ρ_kvρ_jv
+      (3.31): 1 (rad/s)²; ``eps_d``, ``eps_v``: 1e-6 (σ, β are I_m-scaled: I_m·r).
+    """
+
+    lam: float = 30.0
+    k1: float = 0.02
+    k2: float = 1.0e7
+    k3: float = 1.0e7
+    rho_fq: float = 0.004
+    eps_u: float = 0.01
+    rho_fv: float = 0.002
+    eps_p: float = 0.01
+    rho_jd: float = 2.0
+    eps_d: float = 1.0e-6
+    rho_v: float = 1.0
+    eps_v: float = 1.0e-6
+    load_term: bool = False
+    sign_band: float = 0.005
+
+    def with_overrides(self, overrides: dict[str, float]) -> Gains:
+        """A copy with ``{name: value}`` changed (names as fields, or ``lambda`` for ``lam``)."""
+        changes = {}
+        for key, value in overrides.items():
+            name = "lam" if key == "lambda" else key
+            if name not in GAIN_NAMES:
+                raise UsageError(f"--set {key}: unknown gain; gains are {', '.join(('lambda',) + GAIN_NAMES[1:])}")
+            changes[name] = bool(value) if name == "load_term" else float(value)
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+GAIN_NAMES = tuple(f.name for f in dataclasses.fields(Gains))
+
+
+@dataclass(frozen=True)
+class PassiveParams:
+    """Passive-mode direction logic, Eq. (3.7).
+
+    ``velocity_deadband`` (rad/s): above it sign(q̇) gives the direction. ``torque_deadband``
+    (N·m, link side): below the velocity band, |τ_s| above it gives the direction −sign(τ_s);
+    it must exceed the torque sensor's bias + noise (0.005 + 3·0.02 N·m for the built-ins).
+    """
+
+    velocity_deadband: float = 0.01
+    torque_deadband: float = 0.1
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+# parameter-table columns of the kernel (one row per joint)
+(_GAMMA, _IM, _M, _B, _FC, _FS, _FTAU, _G1, _G2, _LAM, _K1, _K2, _K3, _RFQ, _EU, _RFV, _EP,
+ _RJD, _ED, _RV, _EV, _FMP, _FMN, _VDB, _TDB, _LOAD, _SB) = range(27)
+_NP = 27
+
+
+def _home_axes(robot: RobotModel) -> np.ndarray:
+    """Joint axes z_j in the base frame at q = 0 (every joint frame has zero rotation)."""
+    return np.array([j.axis for j in robot.joints], dtype=float)
+
+
+def controller_arrays(robot: RobotModel, gains: Gains = Gains(), passive: PassiveParams = PassiveParams(),
+                      nominal: RobotModel | None = None, compensation: dict | None = None):
+    """Pack the controller's parameters for the kernel.
+
+    Parameters
+    ----------
+    robot : gives γ, I_m, the axes and (unless ``nominal``) the nominal friction θ̂, F_m.
+    nominal : robot whose friction/compensation the controller believes (default ``robot``).
+    compensation : optional {joint: (F_m+, F_m−)} overriding ``Joint.compensation``.
+
+    Returns
+    -------
+    P : (n, 26) per-joint parameters; TH : (n, n) θ̂_j^i; THK : (n, n, n) Θ̂_kj^i.
+    """
+    nom = robot if nominal is None else nominal.for_joints(robot.joint_names)
+    n = robot.n_joints
+    P = np.zeros((n, _NP))
+    for i, (j, jn) in enumerate(zip(robot.joints, nom.joints)):
+        fr = jn.friction
+        fm = (compensation or {}).get(j.name, jn.compensation)
+        P[i, [_GAMMA, _IM, _M]] = j.gear_ratio, j.rotor_inertia, j.M
+        P[i, [_B, _FC, _FS, _FTAU, _G1, _G2]] = fr.B, fr.Fc, fr.Fs, fr.Ftau, fr.g1, fr.g2
+        P[i, [_LAM, _K1, _K2, _K3]] = gains.lam, gains.k1, gains.k2, gains.k3
+        P[i, [_RFQ, _EU, _RFV, _EP]] = gains.rho_fq, gains.eps_u, gains.rho_fv, gains.eps_p
+        P[i, [_RJD, _ED, _RV, _EV]] = gains.rho_jd, gains.eps_d, gains.rho_v, gains.eps_v
+        P[i, [_FMP, _FMN]] = fm
+        P[i, [_VDB, _TDB]] = passive.velocity_deadband, passive.torque_deadband
+        P[i, _LOAD] = 1.0 if gains.load_term else 0.0
+        P[i, _SB] = gains.sign_band
+    z = _home_axes(robot)
+    TH = z @ z.T  # TH[i, j] = z_mi . z_j with z_mi = z_i
+    THK = np.zeros((n, n, n))
+    for i in range(n):
+        for k in range(n):
+            for j in range(n):
+                THK[i, k, j] = z[i] @ np.cross(z[k], z[j])
+    return P, TH, THK
+
+
+def new_state(n: int):
+    """Zeroed controller state: ∫Yᵀr (n,4), ∫I_jᵀr (n,n,2), ∫J_kjᵀr (n,n,n,2), q_d history (n,3)."""
+    return (np.zeros((n, 4)), np.zeros((n, n, 2)), np.zeros((n, n, n, 2)), np.zeros((n, 3)))
+
+
+@njit(cache=True)
+def _sat(x, rho, eps):
+    """Scalar saturation-type robust term of Eq. (3.21)."""
+    ax = abs(x)
+    if ax > eps:
+        return -rho * x / ax
+    return -rho * x / eps
+
+
+@njit(cache=True)
+def _sat_gain(norm, rho, eps):
+    """Factor g with sat-robust(x) = −g·x for a vector of norm ``norm``, Eq. (3.23), (3.28), (3.33)."""
+    if norm > eps:
+        return rho / norm
+    return rho / eps
+
+
+@njit(cache=True)
+def passive_torque(dq, tau_s, fm_pos, fm_neg, v_db, t_db):
+    """Passive-mode feed-forward τ = F_m sign(q̇), Eq. (3.7), with the dead-band logic above."""
+    if dq > v_db:
+        return fm_pos
+    if dq < -v_db:
+        return -fm_neg
+    if tau_s < -t_db:
+        return fm_pos
+    if tau_s > t_db:
+        return -fm_neg
+    return 0.0
+
+
+@njit(cache=True)
+def controller_step(P, TH, THK, iY, iI, iJ, hist, mode, q, dq, tau_s, qd, tau_ff, comp, dt,
+                    tau_out, u_out, e_out):
+    """One control sample for all joints (each joint uses only its own signals).
+
+    Parameters
+    ----------
+    P, TH, THK : from ``controller_arrays``.
+    iY, iI, iJ, hist : controller state (``new_state``), updated in place.
+    mode : (n,) MODE_PASSIVE / MODE_ACTIVE / MODE_TORQUE.
+    q, dq, tau_s, qd : (n,) measured angle (rad), velocity (rad/s), torque sensor (N·m, link
+        side) and desired angle (rad).
+    tau_ff : (n,) torque-mode command (N·m, motor side); comp : (n,) passive compensation scale
+        (1 = Eq. (3.7), 0 = no compensation).
+    dt : time since the previous sample (s); 0 on the first sample.
+    tau_out, u_out, e_out : (n,) outputs τ_i (Eq. 3.11), u_i (Eq. 3.35; 0 when not active), e_i.
+    """
+    n = q.shape[0]
+    for i in range(n):
+        # desired velocity/acceleration from the q_d samples (backward differences)
+        cnt = hist[i, 2]
+        dqd = 0.0
+        ddqd = 0.0
+        if cnt >= 1.0 and dt > 0.0:
+            dqd = (qd[i] - hist[i, 0]) / dt
+            if cnt >= 2.0:
+                ddqd = (dqd - hist[i, 1]) / dt
+        hist[i, 0] = qd[i]
+        hist[i, 1] = dqd
+        hist[i, 2] = min(cnt + 1.0, 2.0)
+        e = q[i] - qd[i]
+        e_out[i] = e
+        m = mode[i]
+        if m == 0:  # passive, Eq. (3.7)
+            u_out[i] = 0.0
+            tau_out[i] = comp[i] * passive_torque(dq[i], tau_s[i], P[i, 21], P[i, 22], P[i, 23], P[i, 24])
+            continue
+        if m == 2:  # open-loop torque
+            u_out[i] = 0.0
+            tau_out[i] = tau_ff[i]
+            continue
+        gam = P[i, 0]
+        im = P[i, 1]
+        M = P[i, 2]
+        lam = P[i, 9]
+        de = dq[i] - dqd
+        r = de + lam * e                       # (3.16)
+        a = ddqd - 2.0 * lam * de - lam * lam * e  # (3.17)
+        v = dq[i]
+        # sign(q̇), from the motion trend q̇_d inside the dead band (module docstring)
+        s = 0.0
+        if v > P[i, 26]:
+            s = 1.0
+        elif v < -P[i, 26]:
+            s = -1.0
+        elif dqd > 0.0:
+            s = 1.0
+        elif dqd < 0.0:
+            s = -1.0
+        ex = np.exp(-P[i, 6] * v * v)          # SPEC 7.2: minus sign
+        tl = tau_s[i] / gam
+        gl = 1.0 + P[i, 7] * abs(tl) + P[i, 8] * tl * tl  # g_l on τ_s/γ, SPEC 7.1
+        y0 = v
+        y1 = gl * s
+        y2 = ex * s
+        y3 = -P[i, 5] * v * v * ex * s
+        coul = P[i, 4]
+        if P[i, 25] > 0.5:
+            coul = gl * P[i, 4]
+        u = M * a + P[i, 3] * v + (coul + P[i, 5] * ex) * s
+        u += _sat(r, P[i, 13], P[i, 14])       # u_u, (3.21)
+        # parametric compensators (3.22), (3.23): ς = Yᵀ r
+        z0 = y0 * r
+        z1 = y1 * r
+        z2 = y2 * r
+        z3 = y3 * r
+        iY[i, 0] += dt * z0
+        iY[i, 1] += dt * z1
+        iY[i, 2] += dt * z2
+        iY[i, 3] += dt * z3
+        gv = _sat_gain(np.sqrt(z0 * z0 + z1 * z1 + z2 * z2 + z3 * z3), P[i, 15], P[i, 16])
+        k1 = P[i, 10]
+        u += y0 * (-k1 * iY[i, 0] - gv * z0) + y1 * (-k1 * iY[i, 1] - gv * z1)
+        u += y2 * (-k1 * iY[i, 2] - gv * z2) + y3 * (-k1 * iY[i, 3] - gv * z3)
+        # acceleration coupling of the lower joints (3.24)-(3.28)
+        for j in range(i):
+            c0 = im * TH[i, j]
+            c1 = im
+            s0 = c0 * r
+            s1 = c1 * r
+            iI[i, j, 0] += dt * s0
+            iI[i, j, 1] += dt * s1
+            g = _sat_gain(np.sqrt(s0 * s0 + s1 * s1), P[i, 17], P[i, 18])
+            u += c0 * (-P[i, 11] * iI[i, j, 0] - g * s0) + c1 * (-P[i, 11] * iI[i, j, 1] - g * s1)
+        # velocity-product coupling (3.29)-(3.33), j = 2..i-1, k < j (1-based)
+        for j in range(1, i):
+            for k in range(j):
+                c0 = im * THK[i, k, j]
+                c1 = im
+                b0 = c0 * r
+                b1 = c1 * r
+                iJ[i, k, j, 0] += dt * b0
+                iJ[i, k, j, 1] += dt * b1
+                g = _sat_gain(np.sqrt(b0 * b0 + b1 * b1), P[i, 19], P[i, 20])
+                u += c0 * (-P[i, 12] * iJ[i, k, j, 0] - g * b0) + c1 * (-P[i, 12] * iJ[i, k, j, 1] - g * b1)
+        u_out[i] = u
+        tau_out[i] = tau_s[i] / gam + u     # (3.11)
+
+
+@njit(cache=True)
+def run_controller(P, TH, THK, t, mode, q, dq, tau_s, qd, tau_ff, comp):
+    """The controller over recorded arrays (N, n), open loop. Returns τ, u, e (N, n)."""
+    N, n = q.shape
+    iY = np.zeros((n, 4))
+    iI = np.zeros((n, n, 2))
+    iJ = np.zeros((n, n, n, 2))
+    hist = np.zeros((n, 3))
+    tau = np.zeros((N, n))
+    u = np.zeros((N, n))
+    e = np.zeros((N, n))
+    for k in range(N):
+        dt = 0.0
+        if k > 0:
+            dt = t[k] - t[k - 1]
+        controller_step(P, TH, THK, iY, iI, iJ, hist, mode[k], q[k], dq[k], tau_s[k], qd[k],
+                        tau_ff[k], comp[k], dt, tau[k], u[k], e[k])
+    return tau, u, e
+
+
+class DistributedController:
+    """Per-sample use of the controllers for any n-joint robot (e.g. another plant).
+
+    ``step`` takes one sample of measured signals and returns the motor torques τ (N·m).
+    """
+
+    def __init__(self, robot: RobotModel, gains: Gains = Gains(), passive: PassiveParams = PassiveParams(),
+                 nominal: RobotModel | None = None, compensation: dict | None = None):
+        self.robot, self.gains, self.passive = robot, gains, passive
+        self.P, self.TH, self.THK = controller_arrays(robot, gains, passive, nominal, compensation)
+        self.reset()
+
+    def reset(self) -> None:
+        self._state = new_state(self.robot.n_joints)
+        self._t_prev = None
+
+    def step(self, t: float, q, dq, tau_s, q_des, mode=None, tau_ff=None, compensation=None) -> np.ndarray:
+        """Motor torques at time ``t`` (s) from (n,) measurements; ``mode`` defaults to active."""
+        n = self.robot.n_joints
+        f = lambda x, d: np.full(n, d, float) if x is None else np.asarray(x, float).reshape(n)
+        dt = 0.0 if self._t_prev is None else float(t - self._t_prev)
+        self._t_prev = float(t)
+        mode_arr = np.full(n, MODE_ACTIVE, np.int64) if mode is None else np.asarray(mode, np.int64).reshape(n)
+        tau, u, e = np.zeros(n), np.zeros(n), np.zeros(n)
+        controller_step(self.P, self.TH, self.THK, *self._state, mode_arr, f(q, 0), f(dq, 0),
+                        f(tau_s, 0), f(q_des, 0), f(tau_ff, 0), f(compensation, 1), dt, tau, u, e)
+        return tau
+
+
+assert (MODE_PASSIVE, MODE_ACTIVE, MODE_TORQUE) == (0, 1, 2)

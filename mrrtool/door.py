@@ -1,0 +1,588 @@
+"""Door-opening arm kinematics, Eq. (4.3)-(4.5), and door estimation, Eq. (4.6)-(4.9).
+
+Frame conventions (shared by ``planning.py`` and the door-task simulator; keep them stable)
+--------------------------------------------------------------------------------------
+All frames are right-handed with z up; angles are radians, positive counter-clockwise seen
+from above; positions in metres.
+
+Base frame {B}
+    Origin at the base centre on the floor; x forward, y left (ROS REP-103). A base *pose*
+    ``(x, y, yaw)`` is the position of {B}'s origin and the angle of its x axis in {G}.
+
+Arm frame {O}
+    The thesis's arm base frame. Origin on the J1 (turret) axis at ``robot.arm.mount`` =
+    [ahead, left, up] in {B} (default 0.30, 0, 0.55 m). Its axes are {B}'s turned by +90 deg
+    about z: x_O = y_B (left), y_O = -x_B (backward). So at q = 0 the arm points along -y_O =
+    the base's forward direction, at height l1 (Eq. 4.3-4.5 at q = 0). ``yaw_O = yaw_B + pi/2``.
+    Point conversion {O} -> {B}: ``p_B = mount_xy + (-p_O.y, p_O.x)``.
+
+Door frame {G}
+    Origin on the hinge axis at the height of {O} (thesis Fig. 4.4), z up, and
+    *y_G points to the side the door opens towards* (a pull door: the robot's side), so the
+    closed leaf lies along the x_G axis and a robot squarely facing the door has yaw_B = -pi/2
+    and {O} parallel to {G} -- exactly the thesis's setting, in which Eq. (4.3)-(4.4) hold
+    with the thesis's (x1, y1) = position of {O}'s origin in {G}.
+    ``side`` s = +1: the knob is at +x_G (closed knob at (r, 0)); seen from the robot facing
+    the door the hinge is on its RIGHT and the door opens counter-clockwise (seen from above).
+    s = -1: knob at -x_G, hinge on the robot's LEFT, door opens clockwise.
+    The two cases are mirror images (x -> -x): ``planning.py`` plans s = +1 and mirrors.
+
+Door angle phi
+    0 when closed, growing as the door opens (towards +y_G). Knob position in {G}:
+    ``(s r cos phi, r sin phi)`` at height 0 of {G} = ``h`` above {O} ... in {O} terms the
+    knob's height above {O}'s origin is ``h`` (Eq. 4.2), above the floor ``h + mount_z``.
+    Leaf direction (hinge -> free edge) angle in {G}: ``beta(phi) = phi`` (s = +1) or
+    ``pi - phi`` (s = -1). The leaf's face on the robot's side has outward normal
+    ``n(phi) = (-s sin phi, cos phi)``. Nominal grasp: the wrist link l4 is horizontal along
+    -n (the gripper approaches the leaf along its normal), so J4 sits at ``knob + l4 n``.
+
+Estimation assumption (where the thesis is silent): the door is closed (phi = 0) at the
+first sample of the estimation window (it was latched when grasped); this fixes the
+direction of x_G and hence the base heading in {G}. ``initial_door_angle`` overrides it.
+"Hinge side" is as seen by the robot facing the door; "opening sense" is the knob's sense of
+rotation seen from above ("ccw" or "cw"), the same in {B}, {O} and {G}.
+
+Joint angles ``q`` are (N, 5) [q1..q5] = thesis theta1..theta5, link side, radians, in the
+robot's joint order (the first five joints of the ``mobile-mrr`` robot).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize, stats
+
+from .errors import BadInput, MissingSignal, NotConverged, UsageError
+from .log import JointLog
+from .results import envelope
+from .robot import RobotModel
+
+SCHEMA = "mrrtool.door/1"
+METHODS = ("geometric", "taubin", "hyper", "kasa")
+
+
+# --------------------------------------------------------------------------------------
+# kinematics, Eq. (4.3)-(4.5)
+
+
+def planar_reach(q: np.ndarray, link_lengths) -> tuple[np.ndarray, np.ndarray]:
+    """L_x, L_y of Eq. (4.3)-(4.4): the knob's horizontal offset from {O}'s origin, in {O}.
+
+    Parameters
+    ----------
+    q : (N, >=5) joint angles, rad (only q1..q5 used).
+    link_lengths : (l1, l2, l3, l4), m.
+
+    Returns
+    -------
+    L_x, L_y : (N,) arrays, m.
+    """
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape[1] < 5:
+        raise BadInput(f"door kinematics needs q of shape (N, 5), got {q.shape}")
+    _, l2, l3, l4 = (float(v) for v in link_lengths)
+    t1, t2, t3, t4, t5 = (q[:, k] for k in range(5))
+    c1, s1, c2 = np.cos(t1), np.sin(t1), np.cos(t2)
+    c4, s4, c5, s5 = np.cos(t4), np.sin(t4), np.cos(t5), np.sin(t5)
+    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
+    lx = l4 * c5 * (c1 * s4 + s1 * c4 * c23) + l2 * s1 * c2 + l3 * s1 * c23 - l4 * s1 * s5 * s23
+    ly = l4 * c5 * (s1 * s4 - c1 * c4 * c23) - l2 * c1 * c2 - l3 * c1 * c23 + l4 * c1 * s5 * s23
+    return lx, ly
+
+
+def forward_kinematics(q: np.ndarray, link_lengths) -> np.ndarray:
+    """Gripper tip in {O}, Eq. (4.3)-(4.5) with (x1, y1) = 0: (N, 3) [L_x, L_y, z_e], m.
+
+    Add (x1, y1) -- {O}'s origin in {G} -- to the first two columns for the thesis's
+    (x_e, y_e) in {G} when {O} is parallel to {G}.
+    """
+    q = np.asarray(q, dtype=float)
+    lx, ly = planar_reach(q, link_lengths)
+    l1, l2, l3, l4 = (float(v) for v in link_lengths)
+    t2, t3, t4, t5 = (q[:, k] for k in range(1, 5))
+    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
+    ze = l1 + l4 * np.sin(t5) * c23 + l4 * np.cos(t4) * np.cos(t5) * s23 + l2 * np.sin(t2) + l3 * s23
+    return np.column_stack([lx, ly, ze])
+
+
+def wrist_direction(q: np.ndarray, link_lengths) -> np.ndarray:
+    """Horizontal direction (N,) in {O} of the wrist link J4 -> tip (the l4 terms of Eq. 4.3-4.4), rad."""
+    q = np.asarray(q, dtype=float)
+    t1, t2, t3, t4, t5 = (q[:, k] for k in range(5))
+    c1, s1, c4, s4, c5, s5 = np.cos(t1), np.sin(t1), np.cos(t4), np.sin(t4), np.cos(t5), np.sin(t5)
+    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
+    wx = c5 * (c1 * s4 + s1 * c4 * c23) - s1 * s5 * s23
+    wy = c5 * (s1 * s4 - c1 * c4 * c23) + c1 * s5 * s23
+    return np.arctan2(wy, wx)
+
+
+def locked_forearm_length(robot: RobotModel, theta2d: float) -> float:
+    """Horizontal J1->J4 length with J2, J3 locked at theta2d, -theta2d: l2 cos(theta2d) + l3."""
+    _, l2, l3, _ = robot.arm.link_lengths
+    return float(l2 * math.cos(theta2d) + l3)
+
+
+def theta2d_for_height(h: float, robot: RobotModel) -> float:
+    """Eq. (4.9): theta2d = asin((h - l1) / l2); raises BadInput when the knob is out of reach."""
+    l1, l2, _, _ = robot.arm.link_lengths
+    ratio = (h - l1) / l2
+    if abs(ratio) > 1:
+        raise BadInput(
+            f"knob height {h:.3f} m above the arm base is out of reach for l1={l1}, l2={l2} "
+            f"(Eq. 4.9 needs |h - l1| <= l2)"
+        )
+    return float(math.asin(ratio))
+
+
+def o_to_base(p_o: np.ndarray, robot: RobotModel) -> np.ndarray:
+    """Planar points (..., 2) from {O} to {B}: p_B = mount_xy + (-y_O, x_O)."""
+    p_o = np.asarray(p_o, dtype=float)
+    mx, my, _ = robot.arm.mount
+    return np.stack([mx - p_o[..., 1], my + p_o[..., 0]], axis=-1)
+
+
+def base_to_o(p_b: np.ndarray, robot: RobotModel) -> np.ndarray:
+    """Planar points (..., 2) from {B} to {O} (inverse of ``o_to_base``)."""
+    p_b = np.asarray(p_b, dtype=float)
+    mx, my, _ = robot.arm.mount
+    return np.stack([p_b[..., 1] - my, mx - p_b[..., 0]], axis=-1)
+
+
+# --------------------------------------------------------------------------------------
+# circle fits on planar points (N, 2); each returns (cx, cy, r)
+
+
+def fit_circle_kasa(p: np.ndarray) -> tuple[float, float, float]:
+    """The thesis's linear least squares, Eq. (4.6)-(4.8), in its own parameterisation.
+
+    Rows of P are [1, 2 L_x, 2 L_y], W = L_x^2 + L_y^2, lambda = [r^2 - x1^2 - y1^2, -x1, -y1];
+    with {O} parallel to {G} the centre (hinge) in {O} is (-x1, -y1) = (lambda_2, lambda_3).
+    Biased towards small radii on short noisy arcs (the thesis's own caveat, sec. 4.5.2).
+    """
+    p = np.asarray(p, dtype=float)
+    P = np.column_stack([np.ones(len(p)), 2 * p[:, 0], 2 * p[:, 1]])
+    W = p[:, 0] ** 2 + p[:, 1] ** 2
+    lam, *_ = np.linalg.lstsq(P, W, rcond=None)
+    x1, y1 = -lam[1], -lam[2]
+    r2 = lam[0] + x1 * x1 + y1 * y1
+    return float(-x1), float(-y1), float(math.sqrt(max(r2, 0.0)))
+
+
+def fit_circle_taubin(p: np.ndarray) -> tuple[float, float, float]:
+    """Taubin's algebraic fit (SVD form, after Chernov): nearly unbiased, never fails."""
+    p = np.asarray(p, dtype=float)
+    c = p.mean(axis=0)
+    X, Y = p[:, 0] - c[0], p[:, 1] - c[1]
+    Z = X * X + Y * Y
+    zm = Z.mean()
+    z0 = (Z - zm) / (2 * math.sqrt(zm))
+    _, _, vt = np.linalg.svd(np.column_stack([z0, X, Y]), full_matrices=False)
+    a = vt[2].copy()
+    a0 = a[0] / (2 * math.sqrt(zm))
+    a3 = -zm * a0
+    cx, cy = -a[1] / (2 * a0), -a[2] / (2 * a0)
+    r = math.sqrt(a[1] ** 2 + a[2] ** 2 - 4 * a0 * a3) / (2 * abs(a0))
+    return float(cx + c[0]), float(cy + c[1]), float(r)
+
+
+def fit_circle_hyper(p: np.ndarray) -> tuple[float, float, float]:
+    """Al-Sharadqah & Chernov's 'hyper' fit (HyperSVD): algebraic, essential bias removed."""
+    p = np.asarray(p, dtype=float)
+    c = p.mean(axis=0)
+    X, Y = p[:, 0] - c[0], p[:, 1] - c[1]
+    Z = X * X + Y * Y
+    M = np.column_stack([Z, X, Y, np.ones_like(Z)])
+    _, s, vt = np.linalg.svd(M, full_matrices=False)
+    v = vt.T
+    if s[3] / s[0] < 1e-12:
+        a = v[:, 3]
+    else:
+        Wm = v @ np.diag(s) @ vt
+        R = M.mean(axis=0)
+        N = np.array([[8 * R[0], 4 * R[1], 4 * R[2], 2.0],
+                      [4 * R[1], 1.0, 0.0, 0.0],
+                      [4 * R[2], 0.0, 1.0, 0.0],
+                      [2.0, 0.0, 0.0, 0.0]])
+        ev, evec = np.linalg.eig(Wm @ np.linalg.inv(N) @ Wm)
+        ev = ev.real
+        order = np.argsort(ev)
+        pos = [k for k in order if ev[k] > 0]
+        k = pos[0] if pos else order[0]
+        a = np.linalg.solve(Wm, evec[:, k].real)
+    cx, cy = -a[1] / (2 * a[0]), -a[2] / (2 * a[0])
+    r = math.sqrt(a[1] ** 2 + a[2] ** 2 - 4 * a[0] * a[3]) / (2 * abs(a[0]))
+    return float(cx + c[0]), float(cy + c[1]), float(r)
+
+
+def fit_circle_geometric(p: np.ndarray, seed: tuple[float, float, float] | None = None
+                         ) -> tuple[float, float, float]:
+    """Orthogonal-distance (geometric) fit: minimise sum (|p_k - c| - r)^2, Levenberg-Marquardt.
+
+    Seeded by the hyper fit. Unlike Eq. (4.8) this is the maximum-likelihood estimate for
+    isotropic Gaussian noise on the knob positions, hence accurate on short arcs.
+    """
+    p = np.asarray(p, dtype=float)
+    x0 = np.array(seed if seed is not None else fit_circle_hyper(p), dtype=float)
+    shift = p.mean(axis=0)
+    q = p - shift
+    x0[:2] -= shift
+
+    def fun(x):
+        return np.hypot(q[:, 0] - x[0], q[:, 1] - x[1]) - x[2]
+
+    def jac(x):
+        d = np.hypot(q[:, 0] - x[0], q[:, 1] - x[1])
+        d = np.where(d > 0, d, 1e-12)
+        return np.column_stack([-(q[:, 0] - x[0]) / d, -(q[:, 1] - x[1]) / d, -np.ones(len(q))])
+
+    sol = optimize.least_squares(fun, x0, jac=jac, method="lm", xtol=1e-12, ftol=1e-12)
+    if not sol.success or not np.all(np.isfinite(sol.x)):
+        raise NotConverged(f"geometric circle fit did not converge: {sol.message}")
+    cx, cy, r = sol.x
+    return float(cx + shift[0]), float(cy + shift[1]), float(abs(r))
+
+
+FITS = {
+    "kasa": fit_circle_kasa,
+    "taubin": fit_circle_taubin,
+    "hyper": fit_circle_hyper,
+    "geometric": fit_circle_geometric,
+}
+
+
+def circle_covariance(p: np.ndarray, cx: float, cy: float, r: float) -> tuple[np.ndarray, float]:
+    """Linearised covariance of (cx, cy, r) under the geometric residual model, and the rms.
+
+    cov = s^2 (J^T J)^-1 with s^2 = RSS / (N - 3): the Gauss-Newton covariance of the
+    orthogonal-distance fit (valid for the geometric fit; for the algebraic fits it describes
+    the spread, not their bias).
+    """
+    p = np.asarray(p, dtype=float)
+    dx, dy = p[:, 0] - cx, p[:, 1] - cy
+    d = np.hypot(dx, dy)
+    res = d - r
+    J = np.column_stack([-dx / d, -dy / d, -np.ones(len(p))])
+    dof = max(len(p) - 3, 1)
+    s2 = float(res @ res) / dof
+    try:
+        cov = s2 * np.linalg.inv(J.T @ J)
+    except np.linalg.LinAlgError:
+        cov = np.full((3, 3), np.inf)
+    return cov, float(math.sqrt(float(res @ res) / len(p)))
+
+
+# --------------------------------------------------------------------------------------
+# the estimate
+
+
+@dataclass(frozen=True, eq=False)
+class DoorEstimate:
+    """Door parameters and the base's pose from a trial opening, Eq. (4.1)-(4.9).
+
+    Attributes (SI, radians; frames in the module docstring)
+    ----------
+    radius : r, hinge axis to knob, m.
+    knob_height : h, knob above {O}'s origin, m (Eq. 4.2).
+    hinge_in_base : (2,) hinge axis position in {B} -- needs no base heading (SPEC 4.3).
+    hinge_in_arm : (2,) hinge axis position in {O}.
+    base_in_door_frame : (2,) the thesis's (x1, y1): {O}'s origin in {G}.
+    base_pose : (3,) base pose (x, y, yaw) in {G} (needs the closed-at-start assumption).
+    side : +1 hinge on the robot's right (opens ccw), -1 on its left (opens cw).
+    door_angle_start, door_angle_end : door angle at the window's first / last sample, rad.
+    grasp_yaw : horizontal angle of the wrist link (J4 -> knob) from the leaf's inward normal
+        reversed (-n), ccw in {G}; 0 = gripper square to the leaf. The grasp is rigid, so this
+        is constant; the planner uses it.
+    theta2d, theta3d : Eq. (4.9), rad.
+    arc_deg : angle the knob swept about the fitted hinge, degrees.
+    sigma : 1-sigma of each quantity; ci95 : {name: [lo, hi]} 95 % intervals.
+    rms : rms orthogonal residual of the knob points about the circle, m.
+    points_base : (N, 2) knob points in {B} (for plots; not in ``to_dict``).
+    """
+
+    method: str
+    radius: float
+    knob_height: float
+    hinge_in_base: np.ndarray
+    hinge_in_arm: np.ndarray
+    base_in_door_frame: np.ndarray
+    base_pose: np.ndarray
+    side: int
+    door_angle_start: float
+    door_angle_end: float
+    grasp_yaw: float
+    theta2d: float
+    theta3d: float
+    arc_deg: float
+    rms: float
+    n_samples: int
+    window: tuple[float, float]
+    sigma: dict = field(default_factory=dict)
+    ci95: dict = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    robot: str = ""
+    link_lengths: tuple[float, float, float, float] = (0.25, 0.35, 0.35, 0.15)
+    mount: tuple[float, float, float] = (0.30, 0.0, 0.55)
+    max_radius_sigma: float | None = None
+    extra_degrees_needed: float = 0.0
+    inputs: tuple = ()
+    points_base: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def hinge_side(self) -> str:
+        return "right" if self.side > 0 else "left"
+
+    @property
+    def opening_sense(self) -> str:
+        return "ccw" if self.side > 0 else "cw"
+
+    @property
+    def arc_too_short(self) -> bool:
+        return self.extra_degrees_needed > 0
+
+    def to_dict(self) -> dict:
+        d = envelope(SCHEMA, list(self.inputs))
+        d.update(
+            method=self.method,
+            robot=self.robot,
+            radius_m=self.radius,
+            knob_height_m=self.knob_height,
+            knob_height_above_floor_m=self.knob_height + self.mount[2],
+            hinge_in_base_m=list(self.hinge_in_base),
+            hinge_in_arm_frame_m=list(self.hinge_in_arm),
+            base_in_door_frame_m=list(self.base_in_door_frame),
+            base_pose_in_door_frame=list(self.base_pose),
+            hinge_side=self.hinge_side,
+            opening_sense=self.opening_sense,
+            door_angle_start_deg=math.degrees(self.door_angle_start),
+            door_angle_end_deg=math.degrees(self.door_angle_end),
+            grasp_yaw_rad=self.grasp_yaw,
+            theta2d_rad=self.theta2d,
+            theta3d_rad=self.theta3d,
+            arc_deg=self.arc_deg,
+            rms_m=self.rms,
+            n_samples=self.n_samples,
+            window_s=list(self.window),
+            sigma=dict(self.sigma),
+            ci95={k: list(v) for k, v in self.ci95.items()},
+            max_radius_sigma_m=self.max_radius_sigma,
+            arc_too_short=self.arc_too_short,
+            extra_degrees_needed=self.extra_degrees_needed,
+            warnings=list(self.warnings),
+            link_lengths_m=list(self.link_lengths),
+            mount_m=list(self.mount),
+            frames=("{B} base: x fwd, y left; {O} arm: {B} turned +90 deg about z at mount; "
+                    "{G} door: origin on hinge at {O} height, closed leaf on x, y to the opening side"),
+        )
+        return d
+
+
+def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
+    """Rebuild a DoorEstimate from its ``to_dict()`` (what ``plan-path`` reads)."""
+    if not isinstance(d, dict) or d.get("schema") != SCHEMA:
+        found = d.get("schema") if isinstance(d, dict) else type(d).__name__
+        raise BadInput(f"{source}: expected a {SCHEMA} document (from estimate-door --json), found {found!r}")
+    try:
+        side = 1 if d["hinge_side"] == "right" else -1
+        return DoorEstimate(
+            method=str(d["method"]),
+            radius=float(d["radius_m"]),
+            knob_height=float(d["knob_height_m"]),
+            hinge_in_base=np.array(d["hinge_in_base_m"], dtype=float),
+            hinge_in_arm=np.array(d.get("hinge_in_arm_frame_m", [np.nan, np.nan]), dtype=float),
+            base_in_door_frame=np.array(d["base_in_door_frame_m"], dtype=float),
+            base_pose=np.array(d["base_pose_in_door_frame"], dtype=float),
+            side=side,
+            door_angle_start=math.radians(float(d.get("door_angle_start_deg", 0.0))),
+            door_angle_end=math.radians(float(d.get("door_angle_end_deg", 0.0))),
+            grasp_yaw=float(d.get("grasp_yaw_rad", 0.0)),
+            theta2d=float(d["theta2d_rad"]),
+            theta3d=float(d["theta3d_rad"]),
+            arc_deg=float(d.get("arc_deg", float("nan"))),
+            rms=float(d.get("rms_m", float("nan"))),
+            n_samples=int(d.get("n_samples", 0)),
+            window=tuple(d.get("window_s", (float("nan"), float("nan")))),
+            sigma=dict(d.get("sigma", {})),
+            ci95={k: tuple(v) for k, v in d.get("ci95", {}).items()},
+            warnings=tuple(d.get("warnings", ())),
+            robot=str(d.get("robot", "")),
+            link_lengths=tuple(d.get("link_lengths_m", (0.25, 0.35, 0.35, 0.15))),
+            mount=tuple(d.get("mount_m", (0.30, 0.0, 0.55))),
+        )
+    except (KeyError, TypeError, ValueError) as err:
+        raise BadInput(f"{source}: malformed {SCHEMA} document: {type(err).__name__}: {err}") from None
+
+
+def estimation_window(log: JointLog, window: tuple[float | None, float | None] | None) -> tuple[float, float]:
+    """The window to use: ``window`` if given, else meta ``phases["estimation"]``, else the whole log."""
+    if window is not None:
+        lo = log.t[0] if window[0] is None else float(window[0])
+        hi = log.t[-1] if window[1] is None else float(window[1])
+        return float(lo), float(hi)
+    phases = log.meta.get("phases") or {}
+    est = phases.get("estimation") if isinstance(phases, dict) else None
+    if est is not None:
+        try:
+            lo, hi = float(est[0]), float(est[1])
+        except (TypeError, ValueError, IndexError):
+            raise BadInput(f"{log.meta.get('source', 'log')}: meta phases.estimation must be [t0, t1], got {est!r}") from None
+        return lo, hi
+    return float(log.t[0]), float(log.t[-1])
+
+
+def _edge_angle(t: np.ndarray, ang: np.ndarray, first: bool) -> float:
+    """Knob angle at the window's first (last) sample: a quadratic fitted to the first (last) 2 %
+    of samples, evaluated there (averages the noise without the drift bias of a mean)."""
+    k = min(len(ang), max(5, len(ang) // 50))
+    sl = slice(0, k) if first else slice(len(ang) - k, len(ang))
+    tt, aa = t[sl] - t[sl][0], ang[sl]
+    if np.ptp(tt) <= 0:
+        return float(np.mean(aa))
+    c = np.polyfit(tt, aa, 2 if k >= 10 else 1)
+    return float(np.polyval(c, tt[0] if first else tt[-1]))
+
+
+def estimate_door(
+    log: JointLog,
+    robot: RobotModel,
+    method: str = "geometric",
+    window: tuple[float | None, float | None] | None = None,
+    max_radius_sigma: float | None = 0.01,
+    initial_door_angle: float = 0.0,
+    inputs: tuple = (),
+) -> DoorEstimate:
+    """Estimate r, h, the hinge and the base pose from the knob's arc, Eq. (4.1)-(4.9).
+
+    Parameters
+    ----------
+    log : JointLog with ``q`` for (at least) the first five joints of ``robot`` (J1..J5).
+    robot : the door robot (``robot.arm.link_lengths``, ``robot.arm.mount``).
+    method : "geometric" (default: orthogonal-distance fit seeded by the hyper fit),
+        "hyper", "taubin", or "kasa" (the thesis's LLS, Eq. 4.8).
+    window : (t0, t1) s, or None for meta ``phases["estimation"]`` or else the whole log.
+    max_radius_sigma : m; when the 1-sigma of r exceeds it, a warning names how many more
+        degrees of opening would be needed, assuming the same sampling per degree
+        (sigma_r ~ arc^-2.5 at fixed samples per degree, arc^-2 at fixed N). None: no check.
+    initial_door_angle : door angle at the window's first sample, rad (0: closed).
+
+    Notes
+    -----
+    The fit runs in {O} (no base heading needed); the hinge in {B} follows by the fixed
+    mount transform. h is the mean of z_e, Eq. (4.2); theta2d, theta3d by Eq. (4.9).
+    95 % intervals: Gauss-Newton covariance of the geometric fit, t quantile; h: t interval
+    of the mean. Both assume independent noise on the knob samples.
+    """
+    if method not in FITS:
+        raise UsageError(f"--method {method!r}: choose one of {', '.join(METHODS)}")
+    log.require("q", what="door estimation")
+    if log.n_joints < 5:
+        raise BadInput(f"{log.meta.get('source', 'log')}: door estimation needs q1..q5 (5 joints), log has {log.n_joints}: {list(log.joint_names)}")
+    t0, t1 = estimation_window(log, window)
+    part = log.window(t0, t1)
+    src = log.meta.get("source", "log")
+    n = part.n_samples
+    if n < 10:
+        raise NotConverged(f"{src}: estimation window {t0:.3f}:{t1:.3f} s holds {n} samples; need at least 10")
+    ll = tuple(float(v) for v in robot.arm.link_lengths)
+    tip = forward_kinematics(part.q[:, :5], ll)
+    pts = tip[:, :2]
+    spread = float(np.hypot(*np.ptp(pts, axis=0)))
+    if spread < 1e-4:
+        raise NotConverged(f"{src}: the knob did not move in the window {t0:.3f}:{t1:.3f} s (it spans {spread * 1000:.3f} mm); the door must open a few degrees")
+    try:
+        cx, cy, r = FITS[method](pts)
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as err:
+        raise NotConverged(f"{src}: circle fit ({method}) failed on the window {t0:.3f}:{t1:.3f} s: {err}") from None
+    if not (np.isfinite(r) and r > 0):
+        raise NotConverged(f"{src}: circle fit ({method}) gave no finite radius; is the door moving in the window?")
+    cov, rms = circle_covariance(pts, cx, cy, r)
+    ang = np.unwrap(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx))
+    a_start, a_end = _edge_angle(part.t, ang, True), _edge_angle(part.t, ang, False)
+    sweep = a_end - a_start
+    arc_deg = float(np.degrees(ang.max() - ang.min()))
+    if abs(sweep) < 1e-6 or arc_deg < 0.05:
+        raise NotConverged(f"{src}: the knob did not move in the window {t0:.3f}:{t1:.3f} s (arc {arc_deg:.3g} deg); the door must open a few degrees")
+    side = 1 if sweep > 0 else -1
+    door_start = float(initial_door_angle)
+    door_end = door_start + abs(sweep)
+
+    z = tip[:, 2]
+    h = float(z.mean())
+    sd_h = float(z.std(ddof=1) / math.sqrt(n)) if n > 1 else float("inf")
+    theta2d = theta2d_for_height(h, robot)
+    theta3d = -theta2d
+
+    # frames: hinge in {B}; {G} from the closed-leaf direction (closed at window start)
+    hinge_o = np.array([cx, cy])
+    hinge_b = o_to_base(hinge_o, robot)
+    a_closed = a_start - side * door_start  # knob angle in {O} with the door closed
+    xg_in_o = a_closed if side > 0 else a_closed + math.pi
+    yaw_o = _wrap(-xg_in_o)
+    Rg = _rot(yaw_o)
+    x1y1 = -(Rg @ hinge_o)
+    yaw_b = _wrap(yaw_o - math.pi / 2)
+    mount_xy = np.array(robot.arm.mount[:2])
+    base_xy = x1y1 - _rot(yaw_b) @ mount_xy
+    base_pose = np.array([base_xy[0], base_xy[1], yaw_b])
+    # grasp: wrist direction (in {G}) against the reversed leaf normal, per sample (rigid grasp)
+    phi_k = door_start + side * (ang - a_start)
+    wd_g = wrist_direction(part.q[:, :5], ll) + yaw_o
+    gy = _wrap(wd_g - np.arctan2(-np.cos(phi_k), side * np.sin(phi_k)))
+    grasp_yaw = float(math.atan2(np.mean(np.sin(gy)), np.mean(np.cos(gy))))
+
+    # uncertainty: (cx, cy, r) in {O} -> hinge in {B} by the rotation (x_B = -y_O, y_B = x_O)
+    tq = float(stats.t.ppf(0.975, max(n - 3, 1)))
+    A = np.array([[0.0, -1.0], [1.0, 0.0]])
+    cov_hb = A @ cov[:2, :2] @ A.T
+    sd_r = float(math.sqrt(max(cov[2, 2], 0.0)))
+    sd_hx, sd_hy = (float(math.sqrt(max(v, 0.0))) for v in np.diag(cov_hb))
+    l2 = ll[1]
+    sd_t2 = sd_h / (l2 * math.cos(theta2d)) if abs(math.cos(theta2d)) > 0 else float("inf")
+    sigma = {
+        "radius_m": sd_r,
+        "knob_height_m": sd_h,
+        "hinge_in_base_x_m": sd_hx,
+        "hinge_in_base_y_m": sd_hy,
+        "theta2d_rad": sd_t2,
+    }
+    th = float(stats.t.ppf(0.975, max(n - 1, 1)))
+    ci95 = {
+        "radius_m": (r - tq * sd_r, r + tq * sd_r),
+        "knob_height_m": (h - th * sd_h, h + th * sd_h),
+        "hinge_in_base_x_m": (hinge_b[0] - tq * sd_hx, hinge_b[0] + tq * sd_hx),
+        "hinge_in_base_y_m": (hinge_b[1] - tq * sd_hy, hinge_b[1] + tq * sd_hy),
+        "theta2d_rad": (theta2d - th * sd_t2, theta2d + th * sd_t2),
+    }
+    warnings: list[str] = []
+    extra = 0.0
+    if max_radius_sigma is not None and sd_r > max_radius_sigma:
+        need = arc_deg * (sd_r / max_radius_sigma) ** (1 / 2.5)
+        extra = float(max(need - arc_deg, 0.1))
+        warnings.append(
+            f"arc of {arc_deg:.1f} deg too short: radius sigma {sd_r * 1000:.1f} mm exceeds "
+            f"--max-radius-sigma {max_radius_sigma * 1000:.1f} mm; open the door about "
+            f"{extra:.1f} deg more (~{need:.1f} deg in all) during estimation"
+        )
+    if method == "kasa":
+        warnings.append("kasa (Eq. 4.8) is biased towards small radii on short noisy arcs; its intervals ignore that bias")
+    return DoorEstimate(
+        method=method, radius=float(r), knob_height=h, hinge_in_base=hinge_b, hinge_in_arm=hinge_o,
+        base_in_door_frame=x1y1, base_pose=base_pose, side=side,
+        door_angle_start=door_start, door_angle_end=float(door_end), grasp_yaw=grasp_yaw,
+        theta2d=theta2d, theta3d=theta3d, arc_deg=arc_deg, rms=rms, n_samples=n,
+        window=(float(part.t[0]), float(part.t[-1])), sigma=sigma,
+        ci95={k: (float(a), float(b)) for k, (a, b) in ci95.items()}, warnings=tuple(warnings),
+        robot=robot.name, link_lengths=ll, mount=tuple(float(v) for v in robot.arm.mount),
+        max_radius_sigma=max_radius_sigma, extra_degrees_needed=extra, inputs=tuple(inputs),
+        points_base=o_to_base(pts, robot),
+    )
+
+
+def _rot(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s], [s, c]])
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi if np.ndim(a) else float((a + math.pi) % (2 * math.pi) - math.pi)

@@ -1,0 +1,98 @@
+"""Measure ρc and tc of the adaptive dead zone, Eq. (5.44), on a fault-free run (SPEC §3.5).
+
+Per joint, on the residual e of the same estimator settings the detection will use:
+
+- L = max |e| over the second half of the run (the settled level);
+- tc = the last time before that at which |e| exceeded L (0 if never): the convergence time;
+- ρc = margin · L + ε (margin 1.5 by default: the thesis gives no number; a fault-free run never
+  shows the true supremum, Remark 7);
+- scale = robust σ of the CUSUM innovation w after tc (floor for the CUSUM normaliser).
+
+The file (``mrrtool.fault-calibration/1``) records the estimator settings; using it with other
+settings draws a warning.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BadInput
+from ..log import JointLog
+from ..results import envelope
+from ..robot import RobotModel
+from .detector import detect
+from .estimator import EstimatorSettings
+from .thresholds import JointCalibration, ThresholdSpec, innovation
+
+SCHEMA = "mrrtool.fault-calibration/1"
+
+
+@dataclass(frozen=True)
+class Calibration:
+    joints: dict[str, JointCalibration]
+    estimator: EstimatorSettings
+    margin: float
+    inputs: tuple = ()
+    notes: tuple = ()
+
+    def to_dict(self) -> dict:
+        d = envelope(SCHEMA, list(self.inputs))
+        d.update(estimator=self.estimator.to_dict(), margin=self.margin,
+                 joints={k: v.to_dict() for k, v in self.joints.items()}, notes=list(self.notes))
+        return d
+
+
+def calibrate(log: JointLog, robot: RobotModel, estimator: EstimatorSettings | None = None,
+              margin: float = 1.5, eps: float = 5e-5, theta0_pct: float = 0.0, inputs: tuple = ()) -> Calibration:
+    """ρc, tc (and the CUSUM scale) per joint from a fault-free ``log`` (see module docstring)."""
+    estimator = estimator or EstimatorSettings()
+    if log.duration < 1.0:
+        raise BadInput(f"{log.meta.get('source', 'log')}: calibration needs at least 1 s of fault-free data, "
+                       f"found {log.duration:.3f} s")
+    tv = log.truth_values
+    notes = []
+    if tv.get("fault_type") not in (None, "", "none"):
+        notes.append(f"the log's truth says it has a {tv['fault_type']} fault at {tv.get('fault_time')} s; "
+                     "calibrating on it anyway")
+    det = detect(log, robot, estimator, ThresholdSpec(method="fixed", value=np.inf), theta0_pct=theta0_pct,
+                 isolate_faults=False)
+    t = det.t - det.t[0]
+    half = t >= t[-1] / 2
+    dt = float(np.median(np.diff(det.t)))
+    out = {}
+    for j in det.joints:
+        ae = np.abs(j.e)
+        level = float(ae[half].max())
+        above = np.flatnonzero(ae > level)
+        tc = float(t[above[-1]]) if above.size else 0.0
+        w = innovation(j.e, dt, estimator.alpha, estimator.beta)[t > tc]
+        scale = float(1.4826 * np.median(np.abs(w - np.median(w)))) if w.size > 10 else None
+        out[j.name] = JointCalibration(rho_c=margin * level + eps, t_c=tc, scale=scale)
+    return Calibration(joints=out, estimator=estimator, margin=margin, inputs=tuple(inputs), notes=tuple(notes))
+
+
+def load_calibration(path: str | Path) -> tuple[dict[str, JointCalibration], dict]:
+    """Read a calibration file → ({joint: JointCalibration}, estimator settings it was made with)."""
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text())
+    except OSError as err:
+        raise BadInput(f"{p}: cannot read calibration file: {err.strerror}") from None
+    except json.JSONDecodeError as err:
+        raise BadInput(f"{p}: not JSON ({err.msg} at line {err.lineno}); expected a file written by "
+                       "`mrrtool detect-faults calibrate`") from None
+    if not isinstance(doc, dict) or doc.get("schema") != SCHEMA or not isinstance(doc.get("joints"), dict):
+        raise BadInput(f"{p}: expected schema {SCHEMA} with a 'joints' table, found "
+                       f"{doc.get('schema') if isinstance(doc, dict) else type(doc).__name__}")
+    joints = {}
+    for name, v in doc["joints"].items():
+        try:
+            joints[name] = JointCalibration(rho_c=float(v["rho_c"]), t_c=float(v["t_c"]),
+                                            scale=None if v.get("scale") is None else float(v["scale"]))
+        except (KeyError, TypeError, ValueError):
+            raise BadInput(f"{p}: joints.{name} needs numbers rho_c and t_c, found {v!r}") from None
+    return joints, doc.get("estimator", {})

@@ -1,0 +1,235 @@
+"""The per-joint fault-detection pipeline and its result, ``Detection`` (schema ``mrrtool.detection/1``).
+
+For each joint, using ONLY that joint's τ_cmd, τ_s, q̇ (the distributed property of sec. 5.3;
+``centralized`` also reads the lower joints' q, q̇ for δ_f, Eq. 5.15):
+filters (Eq. 5.6–5.13) → estimator + adaptive law (Eq. 5.21–5.23) → residual evaluation
+(Eq. 5.19–5.20, 5.44, Remark 7, CUSUM) → isolation of the first alarm → truth comparison.
+
+Truth comparison (logs from ``mrrtool simulate fault-experiment``): ``truth_fault_s`` = T_f on the
+faulty joint; ``delay_ms`` = first alarm at or after T_f minus T_f; ``false_alarms`` = alarm
+episodes (rising edges) before T_f on the faulty joint and anywhere on the other joints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import BadInput
+from ..log import JointLog
+from ..results import envelope
+from ..robot import Friction, RobotModel
+from .estimator import (EstimatorSettings, estimate, filtered_coupling, joint_regression, m0_for)
+from .filters import timing_jitter
+from .isolation import Isolation, isolate
+from .thresholds import JointCalibration, ThresholdSpec, alarm_episodes, evaluate
+
+SCHEMA = "mrrtool.detection/1"
+
+
+@dataclass(frozen=True, eq=False)
+class JointDetection:
+    name: str
+    e: np.ndarray  # (N,) prediction error, N·m (filtered)
+    stat: np.ndarray  # (N,) tested statistic (|e|, or the CUSUM statistic)
+    threshold: np.ndarray  # (N,)
+    alarm: np.ndarray  # (N,) bool
+    tau_f: np.ndarray  # (N,) f * τ_cmd
+    theta0: np.ndarray
+    theta_final: np.ndarray
+    first_alarm_s: float | None
+    isolation: Isolation | None
+    truth_fault_s: float | None = None
+    delay_ms: float | None = None
+    false_alarms: int | None = None
+    is_fault_joint: bool | None = None
+
+    @property
+    def tau_hat_f(self) -> np.ndarray:
+        """τ̂_f = τ_f − e, Eq. (5.14)."""
+        return self.tau_f - self.e
+
+    @property
+    def alarm_any(self) -> bool:
+        return self.first_alarm_s is not None
+
+    def threshold_at_alarm(self) -> float:
+        if self.first_alarm_s is None:
+            return float(np.median(self.threshold))
+        k = int(np.argmax(self.alarm))
+        return float(self.threshold[k])
+
+    def to_dict(self, t: np.ndarray) -> dict:
+        d = {
+            "name": self.name,
+            "alarm": self.alarm_any,
+            "first_alarm_s": self.first_alarm_s,
+            "fault_type": self.isolation.fault_type if self.isolation else None,
+            "fault_confidence": self.isolation.confidence if self.isolation else None,
+            "isolation": self.isolation.to_dict() if self.isolation else None,
+            "peak_residual": float(np.max(np.abs(self.e))),
+            "peak_stat": float(np.max(self.stat)),
+            "threshold": self.threshold_at_alarm(),
+            "alarm_episodes": int(alarm_episodes(self.alarm).size),
+            "alarm_fraction": float(np.mean(self.alarm)),
+            "theta_hat_initial": dict(zip(("B", "Fc", "Fs", "Ftau"), map(float, self.theta0))),
+            "theta_hat_final": dict(zip(("B", "Fc", "Fs", "Ftau"), map(float, self.theta_final))),
+        }
+        if self.false_alarms is not None:
+            d.update(truth_fault_s=self.truth_fault_s, delay_ms=self.delay_ms, false_alarms=self.false_alarms,
+                     fault_joint=self.is_fault_joint)
+        return d
+
+
+@dataclass(frozen=True, eq=False)
+class Detection:
+    t: np.ndarray
+    joints: tuple[JointDetection, ...]
+    estimator: EstimatorSettings
+    threshold: ThresholdSpec
+    inputs: tuple = ()
+    truth: dict = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+    @property
+    def any_alarm(self) -> bool:
+        return any(j.alarm_any for j in self.joints)
+
+    def joint(self, name: str) -> JointDetection:
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise BadInput(f"no joint {name!r} in the detection; joints are {[j.name for j in self.joints]}")
+
+    def to_dict(self) -> dict:
+        d = envelope(SCHEMA, list(self.inputs))
+        d.update(
+            estimator=self.estimator.to_dict(),
+            threshold=self.threshold.to_dict() | {"label": self.threshold.label},
+            duration_s=float(self.t[-1] - self.t[0]),
+            n_samples=int(self.t.size),
+            any_alarm=self.any_alarm,
+            joints=[j.to_dict(self.t) for j in self.joints],
+            notes=list(self.notes),
+        )
+        if self.truth:
+            d["truth"] = self.truth
+        return d
+
+
+def perturbed_theta(nominal: Friction, pct: float, pattern=(1, -1, 1, -1)) -> np.ndarray:
+    """θ̂(0) = nominal · (1 + s_j pct/100) with alternating signs s_j (the thesis's "±30 %")."""
+    return nominal.theta * (1 + np.asarray(pattern, dtype=float) * pct / 100.0)
+
+
+def detect(log: JointLog, robot: RobotModel, estimator: EstimatorSettings | None = None,
+           threshold: ThresholdSpec | None = None, calibration: dict[str, JointCalibration] | None = None,
+           theta0: dict[str, np.ndarray] | None = None, theta0_pct: float = 0.0, isolate_faults: bool = True,
+           inputs: tuple = ()) -> Detection:
+    """Run the detector on every joint of ``log`` (see module docstring).
+
+    Parameters
+    ----------
+    log : JointLog with dq, tau_cmd, tau_s (and q for ``centralized``).
+    robot : gives M = I_m γ, γ, the nominal θ (``Joint.friction``) and τ_max per joint.
+    calibration : {joint: JointCalibration} for ``adaptive`` (and the CUSUM scale).
+    theta0 : initial estimates per joint; default nominal perturbed by ``theta0_pct`` (±, alternating).
+    """
+    threshold = threshold or ThresholdSpec()
+    return detect_multi(log, robot, estimator, (threshold,), calibration, theta0, theta0_pct, isolate_faults,
+                        inputs)[0]
+
+
+def detect_multi(log: JointLog, robot: RobotModel, estimator: EstimatorSettings | None,
+                 thresholds: tuple[ThresholdSpec, ...], calibration=None, theta0=None, theta0_pct: float = 0.0,
+                 isolate_faults: bool = True, inputs: tuple = ()) -> list[Detection]:
+    """``detect`` for several residual-evaluation methods sharing one estimation pass."""
+    estimator = estimator or EstimatorSettings()
+    need = ("dq", "tau_cmd", "tau_s") + (("q",) if estimator.estimator == "centralized" else ())
+    log.require(*need, what="detect-faults")
+    if log.n_samples < 10:
+        raise BadInput(f"{log.meta.get('source', 'log')}: detect-faults needs at least 10 samples, found {log.n_samples}")
+    robot = robot.for_joints(log.joint_names)
+    dt = float(np.median(np.diff(log.t)))
+    notes = []
+    jit = timing_jitter(log.t)
+    if jit > 0.01:
+        notes.append(f"sample times deviate up to {jit:.0%} from the median step {dt * 1e3:.3f} ms; "
+                     "filters use the median step")
+    delta = None
+    if estimator.estimator == "centralized":
+        delta = filtered_coupling(robot.joints, log.q, log.dq, estimator, dt)
+    truth = _truth(log)
+    per_spec: list[list[JointDetection]] = [[] for _ in thresholds]
+    for i, jt in enumerate(robot.joints):
+        nominal = jt.friction
+        reg = joint_regression(log.dq[:, i], log.tau_cmd[:, i], log.tau_s[:, i], jt, nominal, estimator, dt,
+                               log.t, None if delta is None else delta[:, i])
+        th0 = (np.asarray(theta0[jt.name], dtype=float) if theta0 and jt.name in theta0
+               else perturbed_theta(nominal, theta0_pct))
+        est = estimate(reg, th0, estimator, dt, m0_for(nominal, estimator), nominal.theta)
+        cal = (calibration or {}).get(jt.name)
+        stuck = None
+        for out, spec in zip(per_spec, thresholds):
+            stat, thr = evaluate(spec, log.t, est.e, dt, reg.Yf, est.theta, nominal.theta, cal,
+                                 estimator.alpha, estimator.beta, jt.name, reg.stuck, reg.stick_f)
+            alarm = stat > thr
+            k = int(np.argmax(alarm)) if alarm.any() else None
+            iso = None
+            if k is not None and isolate_faults:
+                stuck = reg.stuck
+                kf = max(0, k - int(round(0.1 / dt)))
+                e_frozen = reg.r - reg.Yf @ est.theta[kf]
+                iso = isolate(log.t, e_frozen, log.tau_cmd[:, i], k, jt.torque_limit, estimator.alpha,
+                              estimator.beta, dt, stuck=stuck, Yf=reg.Yf)
+            jd = JointDetection(name=jt.name, e=est.e, stat=stat, threshold=thr, alarm=alarm, tau_f=reg.tau_f,
+                                theta0=th0, theta_final=est.theta_final,
+                                first_alarm_s=None if k is None else float(log.t[k]), isolation=iso)
+            out.append(_with_truth(jd, log.t, truth))
+    return [Detection(t=log.t, joints=tuple(out), estimator=estimator, threshold=spec, inputs=tuple(inputs),
+                      truth=truth, notes=tuple(notes)) for out, spec in zip(per_spec, thresholds)]
+
+
+def _truth(log: JointLog) -> dict:
+    tv = log.truth_values
+    if "fault_type" not in tv and "fault_time" not in tv:
+        return {}
+    ftype = tv.get("fault_type")
+    ftype = None if ftype in (None, "", "none") else str(ftype)
+    return {"fault_type": ftype, "fault_joint": tv.get("fault_joint") if ftype else None,
+            "fault_time": float(tv["fault_time"]) if ftype and tv.get("fault_time") is not None else None}
+
+
+def _with_truth(jd: JointDetection, t: np.ndarray, truth: dict) -> JointDetection:
+    if not truth:
+        return jd
+    import dataclasses
+
+    starts = alarm_episodes(jd.alarm)
+    is_fault = truth.get("fault_type") is not None and truth.get("fault_joint") == jd.name
+    if is_fault:
+        tf = truth["fault_time"]
+        false = int(np.sum(t[starts] < tf))
+        after = np.flatnonzero(jd.alarm & (t >= tf))
+        delay = float((t[after[0]] - tf) * 1e3) if after.size else None
+        return dataclasses.replace(jd, truth_fault_s=tf, delay_ms=delay, false_alarms=false, is_fault_joint=True)
+    return dataclasses.replace(jd, truth_fault_s=None, delay_ms=None, false_alarms=int(starts.size),
+                               is_fault_joint=False)
+
+
+def residual_log(det: Detection, source: JointLog | None = None) -> JointLog:
+    """The detection as a JointLog whose truth series carry, per joint, ``e_<j>``, ``threshold_<j>``,
+    ``stat_<j>``, ``alarm_<j>`` (0/1), ``tau_f_<j>`` and ``tau_hat_f_<j>`` — to write next to the
+    original data (CSV columns ``truth/...``, or a ``/truth`` JointState topic in a bag)."""
+    series = {}
+    for j in det.joints:
+        thr = np.where(np.isfinite(j.threshold), j.threshold, np.nan)
+        thr = np.nan_to_num(thr, nan=float(np.nanmax(thr)) if np.isfinite(thr).any() else 0.0)
+        series.update({f"e_{j.name}": j.e, f"threshold_{j.name}": thr, f"stat_{j.name}": j.stat,
+                       f"alarm_{j.name}": j.alarm.astype(float), f"tau_f_{j.name}": j.tau_f,
+                       f"tau_hat_f_{j.name}": j.tau_hat_f})
+    meta = {"scenario": "detect-faults residuals", "detection": {"threshold": det.threshold.label,
+                                                               "estimator": det.estimator.estimator}}
+    return JointLog(t=det.t, joint_names=tuple(j.name for j in det.joints), truth=series, meta=meta,
+                    t0_ns=source.t0_ns if source is not None else 0)

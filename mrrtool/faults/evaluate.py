@@ -1,0 +1,218 @@
+"""The randomised detector study behind ``mrrtool evaluate-detector`` (issue #4 §2).
+
+Each run ``i`` (seed ``seed + i``) simulates the thesis's fault experiment (``mrrtool.sim.scenarios.
+fault_experiment``) with, drawn at random: the sensor seed; the torque-sensor noise level
+(× U(0.5, 2) of the robot's ``sensors.torque_noise``); parameter drift (the plant's B, Fc, Fs, Fτ
+each × U(1 − drift, 1 + drift), the detector keeps the robot's nominal θ as θ̂(0) — the thesis's
+"±30 %"); the fault type (none, free-swinging, ramp, saturated, equally likely), joint and time
+T_f ~ U(10, 25) s; the fault size (ramp ϑ log-uniform in [0.005, 1] N·m/s, saturation level
+τ_max ~ U(0.03, 0.3) N·m, so the step ζ at T_f ranges from a few mN·m up). Runs end 1 s after
+T_f (30 s without fault).
+
+Every residual-evaluation method sees the same runs and the same estimator pass. Per method:
+detection rate (alarm on the faulty joint within 1 s of T_f), delay median and 95th percentile per
+fault type, false alarms per hour of fault-free data (alarm episodes on any joint before T_f, or in
+the whole fault-free run, divided by that time — robot hours, all joints watched at once), the
+smallest ramp rate above which every ramp was detected, and the same for the step size
+|τ_act − τ_cmd| at T_f of saturation faults. ``adaptive`` uses ρc, tc calibrated once on a
+separate fault-free run (seed − 1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+import multiprocessing as mp
+
+import numpy as np
+
+from ..results import envelope
+from ..robot import Friction, RobotModel, load_robot
+from .calibrate import calibrate
+from .detector import detect_multi
+from .estimator import EstimatorSettings
+from .thresholds import ThresholdSpec, alarm_episodes, parse_threshold
+
+SCHEMA = "mrrtool.detector-evaluation/1"
+DEFAULT_METHODS = ("bound", "adaptive", "sliding", "cusum")
+FAULTS = (None, "free-swinging", "ramp", "saturated")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    index: int
+    seed: int
+    fault: str | None
+    joint: str
+    fault_time: float
+    ramp_rate: float
+    torque_max: float
+    noise_scale: float
+    drift: tuple[float, ...]  # per joint × 4 multipliers, flattened
+    duration: float
+
+
+def draw_runs(n: int, seed: int, robot: RobotModel, drift: float = 0.3, duration: float = 30.0) -> list[RunSpec]:
+    rng = np.random.default_rng(seed)
+    runs = []
+    for i in range(n):
+        fault = FAULTS[int(rng.integers(0, len(FAULTS)))]
+        joint = robot.joint_names[int(rng.integers(0, robot.n_joints))]
+        tf = float(rng.uniform(10.0, min(25.0, duration - 1.5)))
+        runs.append(RunSpec(
+            index=i, seed=seed + i, fault=fault, joint=joint, fault_time=tf,
+            ramp_rate=float(10 ** rng.uniform(math.log10(0.005), 0.0)),
+            torque_max=float(rng.uniform(0.03, 0.3)),
+            noise_scale=float(rng.uniform(0.5, 2.0)),
+            drift=tuple(float(x) for x in rng.uniform(1 - drift, 1 + drift, size=4 * robot.n_joints)),
+            duration=(tf + 1.0) if fault else duration,
+        ))
+    return runs
+
+
+def _plant(robot: RobotModel, run: RunSpec) -> RobotModel:
+    fr = {}
+    for k, j in enumerate(robot.joints):
+        m = run.drift[4 * k: 4 * k + 4]
+        f = j.friction
+        fr[j.name] = Friction(B=f.B * m[0], Fc=f.Fc * m[1], Fs=f.Fs * m[2], Ftau=f.Ftau * m[3], g1=f.g1, g2=f.g2)
+    sensors = dataclasses.replace(robot.sensors, torque_noise=robot.sensors.torque_noise * run.noise_scale)
+    return dataclasses.replace(robot.with_friction(fr), sensors=sensors)
+
+
+def simulate_run(robot: RobotModel, run: RunSpec):
+    from ..sim.scenarios import fault_experiment
+
+    return fault_experiment(robot=_plant(robot, run), fault=run.fault, fault_joint=run.joint,
+                            fault_time=run.fault_time, ramp_rate=run.ramp_rate, torque_max=run.torque_max,
+                            noise="realistic", seed=run.seed, duration=run.duration, nominal=robot)
+
+
+def _one(args) -> dict:
+    robot, run, specs, estimator, calibration = args
+    log = simulate_run(robot, run)
+    dets = detect_multi(log, robot, estimator, specs, calibration, isolate_faults=True)
+    t = log.t
+    tf = run.fault_time if run.fault else None
+    free_time = (tf if tf is not None else float(t[-1])) - float(t[0])
+    step = None
+    if run.fault == "saturated":
+        k = int(np.searchsorted(t, tf))
+        jn = run.joint
+        step = float(abs(log.truth[f"tau_act_{jn}"][k] - log.tau_cmd[k, robot.joint_names.index(jn)]))
+    out = {"run": dataclasses.asdict(run), "fault_free_s": free_time, "step": step, "methods": {}}
+    for spec, det in zip(specs, dets):
+        fa = 0
+        delay = None
+        iso = None
+        for j in det.joints:
+            starts = alarm_episodes(j.alarm)
+            if tf is None:
+                fa += int(starts.size)
+            else:
+                fa += int(np.sum(t[starts] < tf))
+            if run.fault and j.name == run.joint:
+                after = np.flatnonzero(j.alarm & (t >= tf) & (t <= tf + 1.0))
+                if after.size:
+                    delay = float((t[after[0]] - tf) * 1e3)
+                    iso = j.isolation.fault_type if j.isolation else None
+        out["methods"][spec.label] = {"false_alarms": fa, "delay_ms": delay, "isolated_as": iso}
+    return out
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    runs: tuple[dict, ...]
+    methods: tuple[str, ...]
+    estimator: EstimatorSettings
+    summary: dict
+    settings: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        d = envelope(SCHEMA, [])
+        d.update(settings=self.settings, estimator=self.estimator.to_dict(), methods=self.summary,
+                 runs=list(self.runs))
+        return d
+
+
+def _smallest_detectable(sizes_detected: list[tuple[float, bool]]) -> float | None:
+    """Smallest size s such that every run with size ≥ s was detected (None if the largest was missed)."""
+    if not sizes_detected:
+        return None
+    pts = sorted(sizes_detected)
+    ok = None
+    for size, det in reversed(pts):
+        if not det:
+            break
+        ok = size
+    return ok
+
+
+def summarise(results: list[dict], labels: tuple[str, ...]) -> dict:
+    hours = sum(r["fault_free_s"] for r in results) / 3600.0
+    summary = {}
+    for lab in labels:
+        m = {"fault_free_hours": hours}
+        fa = sum(r["methods"][lab]["false_alarms"] for r in results)
+        m["false_alarms"] = fa
+        m["false_alarms_per_hour"] = fa / hours if hours > 0 else None
+        per = {}
+        all_det = []
+        for fault in FAULTS[1:]:
+            rs = [r for r in results if r["run"]["fault"] == fault]
+            delays = [r["methods"][lab]["delay_ms"] for r in rs]
+            got = [d for d in delays if d is not None]
+            iso_ok = [r["methods"][lab]["isolated_as"] == fault for r in rs if r["methods"][lab]["delay_ms"] is not None]
+            per[fault] = {
+                "runs": len(rs),
+                "detection_rate": (len(got) / len(rs)) if rs else None,
+                "delay_median_ms": float(np.median(got)) if got else None,
+                "delay_p95_ms": float(np.percentile(got, 95)) if got else None,
+                "isolation_accuracy": (float(np.mean(iso_ok)) if iso_ok else None),
+            }
+            all_det += [d is not None for d in delays]
+        m["per_fault"] = per
+        m["detection_rate"] = float(np.mean(all_det)) if all_det else None
+        ramps = [(r["run"]["ramp_rate"], r["methods"][lab]["delay_ms"] is not None) for r in results
+                 if r["run"]["fault"] == "ramp"]
+        steps = [(r["step"], r["methods"][lab]["delay_ms"] is not None) for r in results
+                 if r["run"]["fault"] == "saturated"]
+        m["smallest_detectable_ramp_rate"] = _smallest_detectable(ramps)
+        m["smallest_detectable_step"] = _smallest_detectable(steps)
+        summary[lab] = m
+    return summary
+
+
+def evaluate_detector(n_runs: int, seed: int = 1, methods=DEFAULT_METHODS, robot: RobotModel | None = None,
+                      estimator: EstimatorSettings | None = None, drift: float = 0.3, duration: float = 30.0,
+                      jobs: int = 1, progress=None) -> Evaluation:
+    """Run the randomised study (module docstring) and summarise it per method."""
+    robot = robot or load_robot("mrr-2link")
+    estimator = estimator or EstimatorSettings()
+    specs = tuple(parse_threshold(m) if isinstance(m, str) else m for m in methods)
+    calibration = None
+    if any(s.method == "adaptive" for s in specs):
+        from ..sim.scenarios import fault_experiment
+
+        cal_log = fault_experiment(robot=robot, fault=None, noise="realistic", seed=seed - 1, duration=duration)
+        calibration = calibrate(cal_log, robot, estimator).joints
+    runs = draw_runs(n_runs, seed, robot, drift, duration)
+    tasks = [(robot, r, specs, estimator, calibration) for r in runs]
+    results = []
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")) as ex:
+            for res in ex.map(_one, tasks, chunksize=1):
+                results.append(res)
+                if progress:
+                    progress(len(results), n_runs)
+    else:
+        for task in tasks:
+            results.append(_one(task))
+            if progress:
+                progress(len(results), n_runs)
+    labels = tuple(s.label for s in specs)
+    return Evaluation(runs=tuple(results), methods=labels, estimator=estimator, summary=summarise(results, labels),
+                      settings={"runs": n_runs, "seed": seed, "drift": drift, "duration": duration,
+                                "calibration": {k: v.to_dict() for k, v in (calibration or {}).items()}})

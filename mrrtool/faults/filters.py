@@ -1,0 +1,82 @@
+"""The f(t) = α e^{−βt} filters of the fault detector, Eq. (5.6)–(5.13), SPEC §3.2.
+
+Every filtered signal is the convolution x_f = f * x (transfer α/(s+β), zero initial state at
+the first sample). The convolution is discretised *exactly* for an input that is linear between
+samples (first-order hold, "foh") or constant between samples (zero-order hold, "zoh") and run
+with ``scipy.signal.lfilter`` — no Euler loops. FOH is the default for measured signals (q̇, τ_s
+vary continuously); a command held by the drive over each sample period is exactly ZOH.
+
+The acceleration-free term of Eq. (5.10)–(5.12), by integration by parts (SPEC §3.2, reading 7.8):
+
+    f * (M q̈) = α M q̇ − β f * (M q̇) − α e^{−βt} M q̇(0)
+
+Sampling: the discretisation uses one step h, the median sample interval; logs with jitter are
+accepted and ``timing_jitter`` reports how far they are from uniform.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import lfilter
+
+from ..errors import BadInput
+
+
+def coefficients(alpha: float, beta: float, dt: float, hold: str = "foh") -> tuple[float, float, float]:
+    """(b0, b1, a) with y[k] = a y[k−1] + b0 x[k] + b1 x[k−1], the exact discretisation of
+    y = (α e^{−βt}) * x over one step ``dt`` for the given input hold."""
+    if not (alpha > 0 and beta > 0 and dt > 0):
+        raise BadInput(f"filter needs alpha > 0, beta > 0, dt > 0; got alpha={alpha}, beta={beta}, dt={dt}")
+    a = float(np.exp(-beta * dt))
+    c0 = -np.expm1(-beta * dt) / beta  # ∫_0^h e^{-β(h-s)} ds
+    if hold == "zoh":
+        return 0.0, float(alpha * c0), a
+    if hold != "foh":
+        raise BadInput(f"filter hold must be 'foh' or 'zoh', got {hold!r}")
+    # c1 = ∫_0^h e^{-β(h-s)} s ds = h c0 − (1 − a − βh a)/β²
+    bh = beta * dt
+    # series for small βh avoids cancellation: (1 − a − βh a)/β² = h²(1/2 − βh/3 + (βh)²/8 − ...)
+    if bh < 1e-3:
+        tail = dt * dt * (0.5 - bh / 3.0 + bh * bh / 8.0 - bh**3 / 30.0)
+    else:
+        tail = (1.0 - a - bh * a) / (beta * beta)
+    c1 = dt * c0 - tail
+    return float(alpha * c1 / dt), float(alpha * (c0 - c1 / dt)), a
+
+
+def lowpass(x: np.ndarray, alpha: float, beta: float, dt: float, hold: str = "foh") -> np.ndarray:
+    """x_f = f * x along axis 0 (time), f(t) = α e^{−βt}, x_f(t_0) = 0, Eq. (5.6)–(5.7).
+
+    Parameters
+    ----------
+    x : (N,) or (N, K) samples at a uniform step ``dt`` (s).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    b0, b1, a = coefficients(alpha, beta, dt, hold)
+    # initial state makes y[0] = 0 (the convolution integral over an empty interval)
+    zi = -b0 * x[:1]
+    y, _ = lfilter([b0, b1], [1.0, -a], x, axis=0, zi=zi)
+    return y
+
+
+def accel_free_term(dq: np.ndarray, M: float, alpha: float, beta: float, dt: float,
+                    t: np.ndarray | None = None, hold: str = "foh") -> np.ndarray:
+    """f * (M q̈) without q̈: α M q̇ − β f*(M q̇) − α e^{−βt} M q̇(0), SPEC §3.2 (Eq. 5.10–5.12).
+
+    ``t`` is the time from the first sample (defaults to k·dt).
+    """
+    dq = np.asarray(dq, dtype=np.float64)
+    tt = (np.arange(dq.shape[0]) * dt) if t is None else (np.asarray(t) - t[0])
+    decay = np.exp(-beta * tt)
+    if dq.ndim > 1:
+        decay = decay[:, None]
+    return M * (alpha * dq - beta * lowpass(dq, alpha, beta, dt, hold) - alpha * decay * dq[:1])
+
+
+def timing_jitter(t: np.ndarray) -> float:
+    """max |Δt − median Δt| / median Δt (0 for a uniform log)."""
+    if t.size < 3:
+        return 0.0
+    d = np.diff(t)
+    h = float(np.median(d))
+    return float(np.max(np.abs(d - h)) / h)

@@ -1,0 +1,120 @@
+"""Fault isolation: which SPEC §3.1 fault explains the residual after an alarm?
+
+Under hypothesis H the fault signal ζ_H = τ_cmd − τ_act,H is known up to the onset T_f (and ϑ):
+
+    free-swinging  ζ = τ_cmd                                  (τ_act = 0)
+    saturated      ζ = τ_cmd − τ_max sign(τ_cmd(T_f))         (τ_act stuck at the limit)
+    ramp           ζ = ϑ (t − T_f), ϑ fitted (either sign)     (τ_act = τ_cmd − ϑ(t − T_f))
+
+With θ̂ frozen just before the alarm, e(t) ≈ c0 + c1 (t − T_f) − Y_f(t) θ̃ + f * ζ_H (Eq. 5.16:
+e = −Y_f θ̃ + ζ_f; the frozen estimate's error θ̃ is fitted on the ``history``
+seconds before the search window and its −Y_f θ̃ removed, since it changes with the motion after a fault). For each H and each T_f on a 1 ms grid before the alarm the
+least-squares fit is computed over [alarm − pre, alarm + window]; hypotheses are compared by BIC
+(ramp has one more parameter). ``confidence`` is the BIC weight of the winner; if even the
+winner explains less than ``min_explained`` of the residual's deviation from the linear baseline,
+the answer is ``unknown``. The fit stops where the joint sticks (|q̇| ≤ the estimator's stick
+velocity): a free-swinging joint soon comes to rest, and at rest its friction is indeterminate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .filters import lowpass
+
+HYPOTHESES = ("free-swinging", "saturated", "ramp")
+
+
+@dataclass(frozen=True)
+class Isolation:
+    fault_type: str
+    confidence: float
+    onset_s: float | None
+    explained: float
+    ramp_rate: float | None = None
+
+    def to_dict(self):
+        return {"fault_type": self.fault_type, "confidence": self.confidence, "onset_s": self.onset_s,
+                "explained": self.explained, "ramp_rate": self.ramp_rate}
+
+
+def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float, beta: float, dt: float,
+            window: float = 0.05, search: float = 0.08, pre: float = 0.05, min_explained: float = 0.7,
+            stuck=None, Yf=None, history: float = 2.0) -> Isolation:
+    """Classify the fault behind an alarm at sample ``k_alarm`` (see module docstring).
+
+    e_frozen : (N,) residual recomputed with θ̂ frozen before the alarm; tau_cmd : (N,) N·m.
+    """
+    n = t.size
+    kw = max(3, int(round(window / dt)))
+    ks = max(1, int(round(search / dt)))
+    kp = max(2, int(round(pre / dt)))
+    k_end = min(n, k_alarm + kw + 1)
+    k_lo = max(0, k_alarm - ks - kp)
+    if stuck is not None:  # a stuck joint's friction is indeterminate: fit only until it sticks
+        st = stuck[k_lo:k_end]
+        into = np.flatnonzero(st[1:] & ~st[:-1]) + 1  # transitions into sticking
+        into = into[into > kp + 2]
+        if into.size:
+            k_end = k_lo + int(into[0])
+    seg_t = t[k_lo:k_end]
+    seg_e = e_frozen[k_lo:k_end]
+    seg_u = tau_cmd[k_lo:k_end]
+    m = seg_t.size
+    nuis = None
+    if Yf is not None:  # −Y_f θ̃: the frozen estimate's own error changes with the motion after a fault;
+        # θ̃ (all four) is fitted on the fault-free history before the search window and removed
+        kh = max(0, k_lo - int(round(history / dt)))
+        if k_lo - kh > 20:
+            H = np.column_stack([np.ones(k_lo - kh), Yf[kh:k_lo]])
+            coef, *_ = np.linalg.lstsq(H, e_frozen[kh:k_lo], rcond=None)
+            seg_e = seg_e - Yf[k_lo:k_end] @ coef[1:]
+    if m < 6:
+        return Isolation("unknown", 0.0, None, 0.0)
+    best: dict[str, tuple] = {}
+    base_rss = None
+    onsets = range(max(k_lo + 1, k_alarm - ks), min(k_alarm, k_end - 3) + 1)
+    for kf in onsets:
+        j = kf - k_lo
+        tau = seg_t - seg_t[j]
+        A0 = np.column_stack([np.ones(m), tau] + ([] if nuis is None else [nuis]))
+        if base_rss is None:
+            coef, *_ = np.linalg.lstsq(A0, seg_e, rcond=None)
+            base_rss = float(np.sum((seg_e - A0 @ coef) ** 2))
+        step = (np.arange(m) >= j).astype(float)
+        sign = np.sign(seg_u[j]) or 1.0
+        for h in HYPOTHESES:
+            if h == "free-swinging":
+                zeta = seg_u * step
+            elif h == "saturated":
+                zeta = (seg_u - torque_max * sign) * step
+            else:
+                zeta = tau * step
+            zf = lowpass(zeta, alpha, beta, dt, "foh")
+            if h == "ramp":
+                A = np.column_stack([A0, zf])
+                coef, *_ = np.linalg.lstsq(A, seg_e, rcond=None)
+                rss = float(np.sum((seg_e - A @ coef) ** 2))
+                extra = float(coef[2])
+            else:
+                coef, *_ = np.linalg.lstsq(A0, seg_e - zf, rcond=None)
+                rss = float(np.sum((seg_e - zf - A0 @ coef) ** 2))
+                extra = None
+            if h not in best or rss < best[h][0]:
+                best[h] = (rss, kf, extra)
+    k0 = 3 if nuis is None else 4
+    n_par = {"free-swinging": k0, "saturated": k0, "ramp": k0 + 1}  # c0, c1, (θ̃,) T_f (+ ϑ)
+    tiny = 1e-30 + 1e-12 * (base_rss or 0.0)
+    bic = {h: m * np.log(best[h][0] / m + tiny) + n_par[h] * np.log(m) for h in HYPOTHESES}
+    bmin = min(bic.values())
+    weights = {h: np.exp(-0.5 * (bic[h] - bmin)) for h in HYPOTHESES}
+    total = sum(weights.values())
+    winner = min(bic, key=bic.get)
+    rss, kf, extra = best[winner]
+    explained = 1.0 - rss / base_rss if base_rss and base_rss > 0 else 0.0
+    conf = float(weights[winner] / total)
+    if explained < min_explained:
+        return Isolation("unknown", float(1.0 - explained), float(t[kf]), float(max(explained, 0.0)))
+    return Isolation(winner, conf, float(t[kf]), float(explained), extra if winner == "ramp" else None)

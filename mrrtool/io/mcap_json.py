@@ -1,0 +1,203 @@
+"""Non-ROS MCAP logs with JSON messages (the ``mcap`` package).
+
+Messages use the field names of the ROS types (``topics.py`` gives the default topic per signal):
+JointState-like ``{"header": {"stamp": {"sec", "nanosec"}}, "name": [...], "position": [...],
+"velocity": [...], "effort": [...]}``; ``{"data": [...]}`` (Float64MultiArray-like, in the
+robot's joint order) for ``tau_cmd``/``q_des``/``mode``; Odometry/PoseStamped-like ``pose`` for
+``base``; WrenchStamped-like ``wrench`` for ``wrench``; ``{"data": "<json>"}`` for ``meta``. Times
+are ``header.stamp`` when present and non-zero, else the record's ``log_time``.
+
+The seeking reader (summary, indexes) is tried first; when it raises (e.g. mcap 1.6 raises
+KeyError on files with a chunk index but no channels/schemas repeated in the summary) the file is
+read again from the start with the streaming reader. Channels whose message encoding is not JSON
+are listed in ``meta["topics"]`` and noted in ``meta["skipped"]``. A truncated or corrupt file is
+refused with one ``BadInput`` line.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BadInput
+from ..log import JOINT_SIGNALS
+from . import columnar as col
+from .align import RawLog, Stream
+from .rosbag import (_Found, _joint_state_signals, _message_signal, _one_line, _report_notes, _t0, _Topic,
+                     joint_columns_from_messages)
+from .topics import DEFAULT_TOPICS, Source
+
+
+@dataclass
+class _Channel:
+    id: int
+    topic: str
+    encoding: str
+    schema: str
+    count: int = 0
+    first_ns: int | None = None
+    last_ns: int | None = None
+    msgs: list = field(default_factory=list)
+    logs: list = field(default_factory=list)
+    bad: int = 0
+    error: str = ""
+
+
+def read_mcap_json(path: Path, mapping: dict[str, Source], robot=None, progress=None) -> RawLog:
+    """Read the mapped topics of a JSON MCAP into streams (see the module docstring)."""
+    path = Path(path)
+    wanted = {src.topic for src in mapping.values()}
+    notes = []
+    try:
+        channels = _scan(path, wanted, seeking=True, progress=progress)
+    except Exception as err:  # the seeking reader rejects some valid files: stream instead
+        notes.append(f"seeking reader failed ({_one_line(err)}); read with the streaming reader")
+        try:
+            channels = _scan(path, wanted, seeking=False, progress=progress)
+        except Exception as err2:
+            raise BadInput(f"{path}: cannot read MCAP (truncated or corrupt?): {_one_line(err2)}") from None
+    return _streams(path, channels, mapping, robot, notes)
+
+
+def _scan(path: Path, wanted: set[str], seeking: bool, progress=None) -> dict[int, _Channel]:
+    channels: dict[int, _Channel] = {}
+    schemas: dict[int, str] = {}
+    seen = [0, 0]  # messages so far, expected total (from the summary's statistics, if any)
+
+    def channel(ch, schema_name) -> _Channel:
+        c = channels.get(ch.id)
+        if c is None:
+            c = channels[ch.id] = _Channel(ch.id, ch.topic, ch.message_encoding, schema_name)
+        return c
+
+    def message(c: _Channel, log_time: int, data: bytes) -> None:
+        seen[0] += 1
+        if progress is not None and seen[0] % 4096 == 0:
+            progress(seen[0], max(seen))
+        c.count += 1
+        c.first_ns = log_time if c.first_ns is None else min(c.first_ns, log_time)
+        c.last_ns = log_time if c.last_ns is None else max(c.last_ns, log_time)
+        if c.topic in wanted and c.encoding.lower() == "json":
+            try:
+                c.msgs.append(json.loads(data))
+                c.logs.append(log_time)
+            except (ValueError, UnicodeDecodeError) as err:
+                c.bad += 1
+                c.error = c.error or _one_line(err)
+
+    with open(path, "rb") as fh:
+        if seeking:
+            from mcap.reader import SeekingReader
+
+            reader = SeekingReader(fh)
+            summary = reader.get_summary()
+            if summary is not None:
+                if summary.statistics is not None:
+                    seen[1] = summary.statistics.message_count
+                for sc in summary.schemas.values():
+                    schemas[sc.id] = sc.name
+                for ch in summary.channels.values():
+                    channel(ch, schemas.get(ch.schema_id, ""))
+            for schema, ch, msg in reader.iter_messages(log_time_order=True):
+                c = channel(ch, schema.name if schema is not None else "")
+                message(c, msg.log_time, msg.data)
+        else:
+            from mcap.records import Channel, Message, Schema
+            from mcap.stream_reader import StreamReader
+
+            for rec in StreamReader(fh).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec.name
+                elif isinstance(rec, Channel):
+                    channel(rec, schemas.get(rec.schema_id, ""))
+                elif isinstance(rec, Message):
+                    c = channels.get(rec.channel_id)
+                    if c is not None:  # a message before its channel record: not valid MCAP
+                        message(c, rec.log_time, rec.data)
+            for c in channels.values():  # streaming order is file order; sort like the seeking reader
+                if c.logs and any(b < a for a, b in zip(c.logs, c.logs[1:])):
+                    order = sorted(range(len(c.logs)), key=c.logs.__getitem__)
+                    c.msgs = [c.msgs[i] for i in order]
+                    c.logs = [c.logs[i] for i in order]
+    if progress is not None and seen[0]:
+        progress(seen[0], seen[0])
+    return channels
+
+
+def _streams(path: Path, channels: dict[int, _Channel], mapping, robot, notes) -> RawLog:
+    source = str(path)
+    by_topic: dict[str, list[_Channel]] = {}
+    for c in channels.values():
+        by_topic.setdefault(c.topic, []).append(c)
+    skipped = []
+    for topic, chans in by_topic.items():
+        for c in chans:
+            if c.encoding.lower() != "json":
+                skipped.append(f"{topic} (schema {c.schema or '?'}): message encoding {c.encoding!r} is not JSON; skipped")
+            if c.bad:
+                skipped.append(f"{topic}: {c.bad} messages are not valid JSON ({c.error})")
+    found: dict[str, _Found] = {}
+    found_topic: dict[str, str] = {}
+    used: dict[str, str] = {}
+    recorded, truth_values, t0_recorded = {}, {}, None
+    for signal, src in mapping.items():
+        chans = by_topic.get(src.topic)
+        if not chans:
+            if src != DEFAULT_TOPICS.get(signal):
+                present = ", ".join(sorted(by_topic)) or "none"
+                raise BadInput(f"{source}: --topic {signal}={src.topic}: no such topic; topics present: {present}")
+            continue
+        pairs = sorted(((lt, m) for c in chans for lt, m in zip(c.logs, c.msgs)), key=lambda p: p[0])
+        if not pairs:
+            continue
+        log_ns = np.array([p[0] for p in pairs], dtype=np.int64)
+        msgs = [p[1] for p in pairs]
+        topic = _Topic(src.topic, "json", len(msgs))
+        first = msgs[0] if isinstance(msgs[0], dict) else {}
+        if signal in JOINT_SIGNALS or signal == "truth":
+            if "name" in first:
+                report = col.DecodeReport()
+                cols = joint_columns_from_messages(msgs, log_ns, report)
+                _report_notes(topic, report, skipped)
+                out = _joint_state_signals(cols, [(signal, src)], topic, skipped)
+                if signal in out:
+                    found[signal], found_topic[signal] = out[signal], src.topic
+                    used[signal] = f"{src.topic}:{src.field}"
+                continue
+            if "data" in first and isinstance(first["data"], list) and signal != "truth":
+                block = _message_signal(signal, src, "json-array", msgs, log_ns, robot, topic, source, skipped)
+            else:
+                skipped.append(f"{signal}: {src.topic} messages have neither 'name' (JointState-like) nor a 'data' array")
+                continue
+        else:
+            block = _message_signal(signal, src, "json", msgs, log_ns, robot, topic, source, skipped)
+        if isinstance(block, dict):
+            recorded = dict(block.get("meta") or {})
+            truth_values = dict(block.get("truth") or {})
+            t0_recorded = block.get("t0_ns")
+            used[signal] = f"{src.topic}:{src.field}"
+        elif block is not None:
+            found[signal], found_topic[signal] = block, src.topic
+            used[signal] = f"{src.topic}:{src.field}"
+    t0 = _t0(found, t0_recorded)
+    streams = {s: Stream((f.t_ns - t0) / 1e9, f.values, f.names, found_topic[s]) for s, f in found.items()}
+    listing = []
+    for topic in sorted(by_topic):
+        chans = by_topic[topic]
+        count = sum(c.count for c in chans)
+        firsts = [c.first_ns for c in chans if c.first_ns is not None]
+        lasts = [c.last_ns for c in chans if c.last_ns is not None]
+        rate = None
+        if count > 1 and firsts and max(lasts) > min(firsts):
+            rate = round((count - 1) / ((max(lasts) - min(firsts)) / 1e9), 3)
+        kind = chans[0].schema or chans[0].encoding
+        listing.append({"topic": topic, "type": kind, "count": count, "rate_hz": rate})
+    meta = {**recorded, "source": source, "format": "mcap", "topics": listing,
+            "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
+            "message_counts": {t["topic"]: t["count"] for t in listing}}
+    if notes:
+        meta["reader_notes"] = notes
+    return RawLog(streams, meta, t0_ns=t0, truth_values=truth_values)

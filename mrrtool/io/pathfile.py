@@ -1,0 +1,194 @@
+"""Base paths (``planning.BasePath``) to files: CSV, JSON, and nav_msgs/Path in MCAP or a ROS1 bag.
+
+- CSV: one row per sample, columns ``t, x, y, yaw, v, omega, door_angle, q1, q4`` (SI, rad,
+  door frame {G}); a ``# mrrtool.path/1 ...`` comment line first names the frame and theta2d/3d.
+- JSON: the summary (``BasePath.to_dict()``) plus ``samples`` {column: [values]}.
+- ``.mcap`` (ROS2, CDR) / ``.bag`` (ROS1): one ``nav_msgs/Path`` on ``/mrrtool/base_path``
+  (frame_id ``door``; each pose stamped ``t0_ns + t``, yaw as a z-axis quaternion), and the
+  JSON summary as ``std_msgs/String`` on ``/mrrtool/path_summary``. Written with rosbags'
+  writers, atomically.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BadInput, UsageError
+from ..output import atomic_path, dumps
+
+COLUMNS = ("t", "x", "y", "yaw", "v", "omega", "door_angle", "q1", "q4")
+PATH_TOPIC = "/mrrtool/base_path"
+SUMMARY_TOPIC = "/mrrtool/path_summary"
+PATH_FORMATS = {".csv": "csv", ".json": "json", ".mcap": "mcap", ".bag": "bag"}
+
+
+def path_format(path: str | Path, fmt: str | None = None) -> str:
+    if fmt:
+        if fmt not in PATH_FORMATS.values():
+            raise UsageError(f"--format {fmt}: choose one of {', '.join(PATH_FORMATS.values())}")
+        return fmt
+    if str(path) == "-":
+        return "csv"
+    suffix = Path(path).suffix.lower()
+    if suffix not in PATH_FORMATS:
+        raise UsageError(f"{path}: cannot tell the path format from '{suffix or 'no extension'}'; use .csv, .json, .mcap or .bag")
+    return PATH_FORMATS[suffix]
+
+
+def path_csv_text(bp) -> str:
+    """The CSV text of a BasePath's samples (17 significant digits)."""
+    cols = bp.samples()
+    arr = np.column_stack([cols[c] for c in COLUMNS])
+    buf = io.StringIO()
+    buf.write(f"# mrrtool.path/1 frame=door side={'right' if bp.side > 0 else 'left'} "
+              f"theta2d_rad={bp.theta2d!r} theta3d_rad={bp.theta3d!r}\n")
+    buf.write(",".join(COLUMNS) + "\n")
+    np.savetxt(buf, arr, delimiter=",", fmt="%.17g")
+    return buf.getvalue()
+
+
+def path_json_text(bp) -> str:
+    d = bp.to_dict()
+    d["samples"] = {c: v for c, v in bp.samples().items()}
+    return dumps(d) + "\n"
+
+
+def write_path(bp, path: str | Path, fmt: str | None = None, inputs: tuple = (), t0_ns: int = 0) -> Path:
+    """Write the path samples in the format of ``path``'s extension (or ``fmt``), atomically."""
+    kind = path_format(path, fmt)
+    with atomic_path(path, inputs) as tmp:
+        if kind == "csv":
+            tmp.write_text(path_csv_text(bp))
+        elif kind == "json":
+            tmp.write_text(path_json_text(bp))
+        elif kind == "mcap":
+            _write_mcap(bp, tmp, t0_ns)
+        else:
+            _write_bag(bp, tmp, t0_ns)
+    return Path(path)
+
+
+def read_path_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Columns of a path CSV written by ``write_path`` (for round trips and downstream tools)."""
+    try:
+        arr = np.loadtxt(path, delimiter=",", comments="#", skiprows=2, ndmin=2)
+    except (OSError, ValueError) as err:
+        raise BadInput(f"{path}: not a mrrtool path CSV: {err}") from None
+    if arr.shape[1] != len(COLUMNS):
+        raise BadInput(f"{path}: expected {len(COLUMNS)} columns {COLUMNS}, found {arr.shape[1]}")
+    return {c: arr[:, k] for k, c in enumerate(COLUMNS)}
+
+
+def _stamp(t0_ns: int, t: float):
+    ns = int(t0_ns) + int(round(t * 1e9))
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def _path_msg(bp, store, t0_ns: int):
+    T = store.types
+    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    Pose, PoseStamped = T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/PoseStamped"]
+    Point, Quat = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Quaternion"]
+    poses = []
+    for t, x, y, yaw in zip(bp.t.tolist(), bp.x.tolist(), bp.y.tolist(), bp.yaw.tolist()):
+        sec, nsec = _stamp(t0_ns, t)
+        poses.append(PoseStamped(
+            header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id="door"),
+            pose=Pose(position=Point(x=x, y=y, z=0.0),
+                      orientation=Quat(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))),
+        ))
+    sec, nsec = _stamp(t0_ns, 0.0)
+    return T["nav_msgs/msg/Path"](header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id="door"), poses=poses)
+
+
+def _summary_msg(bp, store):
+    return store.types["std_msgs/msg/String"](data=dumps(bp.to_dict()))
+
+
+def _write_mcap(bp, path: Path, t0_ns: int) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    bag = folder / "bag"
+    try:
+        with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            c1 = writer.add_connection(PATH_TOPIC, "nav_msgs/msg/Path", typestore=store)
+            c2 = writer.add_connection(SUMMARY_TOPIC, "std_msgs/msg/String", typestore=store)
+            writer.write(c1, int(t0_ns), bytes(store.serialize_cdr(_path_msg(bp, store, t0_ns), "nav_msgs/msg/Path")))
+            writer.write(c2, int(t0_ns), bytes(store.serialize_cdr(_summary_msg(bp, store), "std_msgs/msg/String")))
+        files = [p for p in bag.iterdir() if p.suffix == ".mcap"]
+        if len(files) != 1:
+            raise RuntimeError(f"rosbag2 writer produced {len(files)} mcap files, expected 1")
+        os.replace(files[0], path)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _write_bag(bp, path: Path, t0_ns: int) -> None:
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    msg = _path_msg_ros1(bp, store, t0_ns)
+    with Writer(path) as writer:
+        c1 = writer.add_connection(PATH_TOPIC, "nav_msgs/msg/Path", typestore=store)
+        c2 = writer.add_connection(SUMMARY_TOPIC, "std_msgs/msg/String", typestore=store)
+        writer.write(c1, max(int(t0_ns), 1), bytes(store.serialize_ros1(msg, "nav_msgs/msg/Path")))
+        writer.write(c2, max(int(t0_ns), 1), bytes(store.serialize_ros1(_summary_msg(bp, store), "std_msgs/msg/String")))
+
+
+def _path_msg_ros1(bp, store, t0_ns: int):
+    T = store.types
+    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    Pose, PoseStamped = T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/PoseStamped"]
+    Point, Quat = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Quaternion"]
+    poses = []
+    for k, (t, x, y, yaw) in enumerate(zip(bp.t.tolist(), bp.x.tolist(), bp.y.tolist(), bp.yaw.tolist())):
+        sec, nsec = _stamp(t0_ns, t)
+        poses.append(PoseStamped(
+            header=Header(seq=k, stamp=Time(sec=sec, nanosec=nsec), frame_id="door"),
+            pose=Pose(position=Point(x=x, y=y, z=0.0),
+                      orientation=Quat(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))),
+        ))
+    sec, nsec = _stamp(t0_ns, 0.0)
+    return T["nav_msgs/msg/Path"](header=Header(seq=0, stamp=Time(sec=sec, nanosec=nsec), frame_id="door"), poses=poses)
+
+
+def read_path_bag(path: str | Path) -> dict[str, np.ndarray]:
+    """t, x, y, yaw of the nav_msgs/Path in a file written by ``write_path`` (.mcap or .bag)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    p = Path(path)
+    if p.suffix.lower() == ".bag":
+        from rosbags.rosbag1 import Reader
+
+        store = get_typestore(Stores.ROS1_NOETIC)
+        with Reader(p) as reader:
+            raws = [(c.topic, raw) for c, _, raw in reader.messages()]
+        msgs = [store.deserialize_ros1(raw, "nav_msgs/msg/Path") for topic, raw in raws if topic == PATH_TOPIC]
+    else:
+        from mcap.reader import make_reader
+
+        store = get_typestore(Stores.ROS2_HUMBLE)
+        with open(p, "rb") as fh:
+            msgs = [store.deserialize_cdr(m.data, "nav_msgs/msg/Path")
+                    for _, ch, m in make_reader(fh).iter_messages(topics=[PATH_TOPIC])]
+    if len(msgs) != 1:
+        raise BadInput(f"{path}: expected one nav_msgs/Path on {PATH_TOPIC}, found {len(msgs)}")
+    poses = msgs[0].poses
+    t0 = msgs[0].header.stamp.sec * 1_000_000_000 + msgs[0].header.stamp.nanosec
+    t = np.array([(ps.header.stamp.sec * 1_000_000_000 + ps.header.stamp.nanosec - t0) * 1e-9 for ps in poses])
+    x = np.array([ps.pose.position.x for ps in poses])
+    y = np.array([ps.pose.position.y for ps in poses])
+    yaw = np.array([2 * math.atan2(ps.pose.orientation.z, ps.pose.orientation.w) for ps in poses])
+    return {"t": t, "x": x, "y": y, "yaw": yaw}

@@ -1,0 +1,345 @@
+"""Controller replay over recorded logs (issue #3 §3, SPEC §2).
+
+- ``replay_open_loop``: recompute u_i and τ_i of Eq. (3.11)–(3.35) (and the passive law (3.7))
+  sample by sample from the logged q, q̇, τ_s, q_des and mode, with given gains and nominal
+  parameters; compare with the logged τ_cmd per joint (RMS, max). A log of our own simulator
+  replays to numerical precision because both run the same kernel (``control.controller_step``)
+  on the same samples. Gains, dead bands, nominal friction and F_m default to those recorded in
+  the log's meta ``controller`` (our simulator writes them), else to ``Gains()`` and the robot's.
+  Samples in torque mode (open-loop commands, not reconstructible) are replayed as logged and
+  left out of the comparison.
+- ``replay_closed_loop`` (``--resimulate``): drive the built-in plant (``sim.plant``) with the
+  logged q_des and modes and the chosen gains; the external torques of the log's truth
+  (``tau_ext_<joint>``) are applied when present. Reports tracking error per joint.
+- ``passive_analysis``: Table 3.1 from a passive-test log: per push, the external torque when
+  the joint starts to turn, read from the torque sensor (quasi-static: |τ_s| = |τ_ext| while the
+  motor sticks), with and without compensation, the ratio b/a and the reduction per direction.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .control import Gains, PassiveParams, controller_arrays, run_controller
+from .errors import BadInput, MissingSignal, UsageError
+from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
+from .results import envelope
+from .robot import Friction, RobotModel
+
+SCHEMA = "mrrtool.replay/1"
+
+
+@dataclass(frozen=True)
+class JointReplay:
+    name: str
+    n_compared: int
+    tau_rms_diff: float | None
+    tau_max_diff: float | None
+    tracking_rms_deg: float | None
+    tracking_max_deg: float | None
+    logged_tracking_rms_deg: float | None = None
+    logged_tracking_max_deg: float | None = None
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True, eq=False)
+class ReplayResult:
+    """Open-loop or closed-loop replay. Arrays (N, n) are kept for plots, not serialised."""
+
+    kind: str  # "open-loop" | "resimulate"
+    robot: str
+    joints: tuple[JointReplay, ...]
+    gains: Gains
+    t: np.ndarray
+    q: np.ndarray
+    q_des: np.ndarray
+    tau_s: np.ndarray
+    tau_logged: np.ndarray | None
+    tau_replayed: np.ndarray
+    joint_names: tuple[str, ...]
+    notes: tuple[str, ...] = ()
+    inputs: tuple = ()
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def error(self) -> np.ndarray:
+        return self.q - self.q_des
+
+    def to_dict(self) -> dict:
+        d = envelope(SCHEMA, self.inputs)
+        d.update({"kind": self.kind, "robot": self.robot, "gains": self.gains.to_dict(),
+                  "settings": self.settings, "joints": [j.to_dict() for j in self.joints],
+                  "notes": list(self.notes)})
+        return d
+
+
+def _stats(x: np.ndarray) -> tuple[float, float]:
+    if x.size == 0:
+        return None, None
+    return float(np.sqrt(np.mean(x * x))), float(np.max(np.abs(x)))
+
+
+def controller_settings(log: JointLog, robot: RobotModel, overrides: dict | None = None):
+    """Gains, passive dead bands, nominal robot and F_m for replaying ``log``: recorded in the log's
+    meta ``controller`` when present, else defaults; ``overrides`` ({name: value}) on top."""
+    rec = log.meta.get("controller") if isinstance(log.meta.get("controller"), dict) else {}
+    gains = Gains()
+    if isinstance(rec.get("gains"), dict):
+        known = {k: v for k, v in rec["gains"].items() if k in {f.name for f in dataclasses.fields(Gains)}}
+        gains = dataclasses.replace(gains, **known)
+    gains = gains.with_overrides(overrides or {})
+    passive = PassiveParams(**rec["passive"]) if isinstance(rec.get("passive"), dict) else PassiveParams()
+    nominal = robot
+    if isinstance(rec.get("nominal_friction"), dict):
+        fr = {k: Friction(**v) for k, v in rec["nominal_friction"].items() if k in robot.joint_names}
+        nominal = robot.with_friction(fr)
+    comp = None
+    if isinstance(rec.get("compensation"), dict):
+        comp = {k: tuple(v) for k, v in rec["compensation"].items() if k in robot.joint_names}
+    return gains, passive, nominal, comp
+
+
+def replay_open_loop(log: JointLog, robot: RobotModel, overrides: dict | None = None,
+                     inputs: tuple = ()) -> ReplayResult:
+    """Recompute τ_i (Eq. 3.11) from the logged signals and compare with the logged τ_cmd.
+
+    Parameters
+    ----------
+    log : needs q, dq, tau_s, q_des (and tau_cmd for the comparison); mode defaults to active.
+    robot : gear ratios, rotor inertias, axes (restricted to the log's joints).
+    overrides : gain overrides, e.g. {"lambda": 30}.
+    """
+    log.require("q", "dq", "tau_s", "q_des", what="replay-controller")
+    robot = robot.for_joints(log.joint_names)
+    gains, passive, nominal, comp = controller_settings(log, robot, overrides)
+    P, TH, THK = controller_arrays(robot, gains, passive, nominal, comp)
+    N, n = log.q.shape
+    mode = log.mode if log.mode is not None else np.full((N, n), float(MODE_ACTIVE))
+    tau_ff = log.tau_cmd if log.tau_cmd is not None else np.zeros((N, n))
+    comp_on = _compensation_on(log, mode)
+    tau, u, e = run_controller(P, TH, THK, log.t, np.ascontiguousarray(mode), log.q, log.dq, log.tau_s,
+                               log.q_des, np.ascontiguousarray(tau_ff), comp_on)
+    notes = []
+    joints = []
+    track = log.q - log.q_des
+    for i, name in enumerate(log.joint_names):
+        active = mode[:, i] == MODE_ACTIVE
+        tr = _stats(np.rad2deg(track[active, i]))
+        if log.tau_cmd is None:
+            diff = (None, None)
+            m = 0
+        else:
+            keep = mode[:, i] != MODE_TORQUE
+            diff = _stats(tau[keep, i] - log.tau_cmd[keep, i])
+            m = int(keep.sum())
+        joints.append(JointReplay(name, m, diff[0], diff[1], tr[0], tr[1]))
+    if log.tau_cmd is None:
+        notes.append("the log has no tau_cmd: recomputed commands only, nothing to compare with")
+    if not isinstance(log.meta.get("controller"), dict):
+        notes.append("no controller settings recorded in the log: default gains and the robot's nominal friction")
+    return ReplayResult("open-loop", robot.name, tuple(joints), gains, log.t, log.q, log.q_des, log.tau_s,
+                        log.tau_cmd, tau, log.joint_names, tuple(notes), tuple(inputs),
+                        {"overrides": dict(overrides or {})})
+
+
+def _compensation_on(log: JointLog, mode: np.ndarray) -> np.ndarray:
+    """Passive compensation on/off per sample: from the passive-test phases when recorded
+    (``compensation`` false → off during the phase and the rest after it), else on."""
+    comp = np.ones(mode.shape)
+    phases = log.meta.get("phases")
+    joint = log.meta.get("passive_joint")
+    if isinstance(phases, list) and joint in log.joint_names:
+        i = log.joint_names.index(joint)
+        starts = [p["t_start"] for p in phases] + [np.inf]
+        for p, nxt in zip(phases, starts[1:]):
+            m = (log.t >= p["t_start"]) & (log.t < nxt)
+            comp[m, i] = 1.0 if p.get("compensation", True) else 0.0
+        first = log.t < phases[0]["t_start"]
+        comp[first, i] = 1.0 if phases[0].get("compensation", True) else 0.0
+    return np.ascontiguousarray(comp)
+
+
+def replay_closed_loop(log: JointLog, robot: RobotModel, overrides: dict | None = None,
+                       friction: str = "static", noise: str = "realistic", seed: int = 0,
+                       inputs: tuple = ()) -> ReplayResult:
+    """Drive the built-in plant with the logged q_des (and modes) under the chosen gains.
+
+    The plant's truth is ``robot``'s friction; the controller's nominal values come from the log's
+    meta when recorded (as in ``replay_open_loop``). External torques: the log's truth series
+    ``tau_ext_<joint>`` when present, else none.
+    """
+    from .sim.plant import simulate
+
+    log.require("q_des", what="replay-controller --resimulate")
+    robot = robot.for_joints(log.joint_names)
+    gains, passive, nominal, comp = controller_settings(log, robot, overrides)
+    N, n = log.q_des.shape
+    mode = log.mode if log.mode is not None else np.full((N, n), float(MODE_ACTIVE))
+    if np.any(mode == MODE_TORQUE) and log.tau_cmd is None:
+        raise MissingSignal(f"{log.meta.get('source', 'log')}: torque-mode samples need the logged tau_cmd to resimulate")
+    tau_ff = log.tau_cmd if log.tau_cmd is not None else np.zeros((N, n))
+    ext = np.zeros((N, n))
+    notes = []
+    found = [name for name in log.joint_names if f"tau_ext_{name}" in log.truth]
+    for i, name in enumerate(log.joint_names):
+        if name in found:
+            ext[:, i] = log.truth[f"tau_ext_{name}"]
+    if found:
+        notes.append(f"external torques from the log's truth applied on {', '.join(found)}")
+    steps = np.diff(log.t)
+    if steps.size and (steps.max() - steps.min()) > 1e-6 * max(steps.mean(), 1e-12) + 1e-9:
+        notes.append("the log's time steps are not uniform: the plant follows them as recorded")
+    run = simulate(robot, log.t, log.q_des, mode, tau_ff=tau_ff, compensation_on=_compensation_on(log, mode),
+                   tau_ext=ext, friction=friction, noise=noise, seed=seed, gains=gains, passive=passive,
+                   nominal=nominal, compensation=comp)
+    joints = []
+    for i, name in enumerate(log.joint_names):
+        active = mode[:, i] == MODE_ACTIVE
+        tr = _stats(np.rad2deg(run.q[active, i] - log.q_des[active, i]))
+        logged = _stats(np.rad2deg(log.q[active, i] - log.q_des[active, i])) if log.q is not None else (None, None)
+        joints.append(JointReplay(name, int(active.sum()), None, None, tr[0], tr[1], logged[0], logged[1]))
+    return ReplayResult("resimulate", robot.name, tuple(joints), gains, log.t, run.q, log.q_des, run.tau_s,
+                        log.tau_cmd, run.tau_cmd, log.joint_names, tuple(notes), tuple(inputs),
+                        {"overrides": dict(overrides or {}), "friction": friction, "noise": noise, "seed": seed})
+
+
+# --------------------------------------------------------------------------------------
+# passive analysis (Table 3.1)
+
+
+@dataclass(frozen=True)
+class Push:
+    name: str
+    direction: int
+    compensation: bool
+    t_start: float
+    t_end: float
+    moved: bool
+    t_move: float | None
+    torque: float  # N·m, link side: torque at motion onset (or the largest reached if it never moved)
+    truth_torque: float | None = None
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True, eq=False)
+class PassiveResult:
+    joint: str
+    pushes: tuple[Push, ...]
+    table: dict  # {direction: {without, with, ratio, reduction}}
+    truth: dict
+    t: np.ndarray
+    tau_s: np.ndarray
+    q: np.ndarray
+    inputs: tuple = ()
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        d = envelope(SCHEMA, self.inputs)
+        d.update({"kind": "passive", "joint": self.joint, "table": self.table,
+                  "pushes": [p.to_dict() for p in self.pushes], "truth": self.truth, "notes": list(self.notes)})
+        return d
+
+
+def passive_analysis(log: JointLog, joint: str | None = None, motion_threshold: float = 5e-5,
+                     inputs: tuple = ()) -> PassiveResult:
+    """External torque needed to turn a passive joint, per direction, without/with compensation.
+
+    Pushes come from the log's meta ``phases`` (our passive-test scenario) or, without them, are
+    found as the runs of at least 0.2 s where |τ_s − rest level| exceeds max(0.2 N·m, 10 % of its
+    largest value);
+    compensation is then "on" when τ_cmd is non-zero during the push. The joint has started to turn
+    when the encoder angle has moved ``motion_threshold`` rad (5e-5 rad ≈ 13 counts at γ = 101)
+    in the push direction; the torque needed is the largest |τ_s − rest level| before that.
+    """
+    log.require("q", "tau_s", what="replay-controller passive")
+    name = joint or log.meta.get("passive_joint")
+    if name is None:
+        if log.mode is not None:
+            passive = [n for k, n in enumerate(log.joint_names) if np.all(log.mode[:, k] == MODE_PASSIVE)]
+            name = passive[0] if passive else None
+        if name is None:
+            raise UsageError("replay-controller passive: cannot tell which joint was passive; pass --joint J")
+    i = log.joint_index(name)
+    name = log.joint_names[i]
+    ts, q = log.tau_s[:, i], log.q[:, i]
+    phases = log.meta.get("phases") if log.meta.get("passive_joint") == name else None
+    notes = []
+    if not phases:
+        phases = _detect_pushes(log, i)
+        notes.append(f"no recorded phases: {len(phases)} push(es) detected from the torque sensor")
+    if not phases:
+        raise BadInput(f"{log.meta.get('source', 'log')}: joint {name}: no push found in tau_s "
+                       "(expected runs of external torque on a passive joint)")
+    pushes = []
+    for p in phases:
+        m = (log.t >= p["t_start"]) & (log.t < p["t_end"])
+        if not m.any():
+            continue
+        before = (log.t >= p["t_start"] - 0.3) & (log.t < p["t_start"])
+        rest = float(np.median(ts[before])) if before.any() else 0.0
+        d = int(p["direction"])
+        load = -(ts[m] - rest) * d  # push torque in its direction (τ_s = −τ_ext)
+        moved_mask = (q[m] - q[m][0]) * d > motion_threshold
+        moved = bool(moved_mask.any())
+        k = int(np.argmax(moved_mask)) if moved else int(m.sum())
+        torque = float(np.max(load[: max(k, 1)]))
+        t_move = float(log.t[m][k]) if moved else None
+        truth_t = None
+        key = f"tau_ext_{name}"
+        if key in log.truth and moved:
+            truth_t = float(np.max(np.abs(log.truth[key][m][: max(k, 1)])))
+        pushes.append(Push(p.get("name", f"push-{len(pushes) + 1}"), d, bool(p.get("compensation", False)),
+                           float(p["t_start"]), float(p["t_end"]), moved, t_move, torque, truth_t))
+    table = {}
+    for dname, d in (("positive", 1), ("negative", -1)):
+        row = {}
+        for key, flag in (("without", False), ("with", True)):
+            cand = [p for p in pushes if p.direction == d and p.compensation == flag]
+            if cand:
+                p = cand[0]
+                row[key] = p.torque if p.moved else None
+                row[f"{key}_max_reached"] = None if p.moved else p.torque
+        a, b = row.get("without"), row.get("with")
+        row["ratio"] = b / a if a and b is not None else None
+        row["reduction"] = 1 - b / a if a and b is not None else None
+        table[dname] = row
+        for key in ("without", "with"):
+            if f"{key}_max_reached" in row and row[key] is None and row[f"{key}_max_reached"] is not None:
+                notes.append(f"{dname} push {key} compensation: the joint did not turn up to "
+                             f"{row[f'{key}_max_reached']:.3g} N·m")
+    truth = {k: log.truth[k] for k in ("breakaway_predicted", "compensation", "friction") if k in log.truth}
+    return PassiveResult(name, tuple(pushes), table, truth, log.t, ts, q, tuple(inputs), tuple(notes))
+
+
+def _detect_pushes(log: JointLog, i: int) -> list[dict]:
+    ts = log.tau_s[:, i]
+    rest = float(np.median(ts))
+    dev = ts - rest
+    thr = max(0.2, 0.1 * float(np.max(np.abs(dev))))
+    on = np.abs(dev) > thr
+    edges = np.flatnonzero(np.diff(on.astype(int)))
+    starts = list(edges[~on[edges]] + 1) if edges.size else []
+    if on[0]:
+        starts = [0] + starts
+    phases = []
+    for s in starts:
+        off = np.flatnonzero(~on[s:])
+        e = s + (int(off[0]) if off.size else int(on.size - s))
+        if log.t[e - 1] - log.t[s] < 0.2:  # release transients, not pushes
+            continue
+        # extend back to where the torque began to rise (5 % of the threshold)
+        b = s
+        while b > 0 and abs(dev[b - 1]) > 0.05 * thr:
+            b -= 1
+        d = -int(np.sign(np.median(dev[s:e])))
+        comp = bool(log.tau_cmd is not None and np.any(np.abs(log.tau_cmd[s:e, i]) > 0))
+        phases.append({"name": f"push-{len(phases) + 1}", "t_start": float(log.t[b]), "t_end": float(log.t[e - 1]),
+                       "direction": d, "compensation": comp})
+    return phases

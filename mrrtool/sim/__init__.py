@@ -1,0 +1,6 @@
+"""The built-in integrator: plant (joint modules + links + sensors), scenarios (SPEC §5).
+
+See ``plant.py`` for the physics and documented choices, ``scenarios.py`` for the scenarios.
+"""
+
+from .plant import Fault, PlantOptions, SimRun, simulate  # noqa: F401

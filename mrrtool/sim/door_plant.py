@@ -1,0 +1,593 @@
+"""Door + grasp + arm + base physics of the door task (thesis ch. 4; SPEC §4.4, §5).
+
+Frames, angles and ``side`` are those of ``mrrtool.door`` (door frame {G}: hinge on the origin,
+closed leaf on x_G, the door opening towards +y_G; door angle phi; base pose (x, y, yaw) of the
+base centre in {G}; arm frame {O} = {B} turned +90 deg at ``robot.arm.mount``).
+
+Two models, one per kind of motion:
+
+1. **Pre-opening (estimation + switch), base still** -- ``closed_chain``. The arm and the door
+   form a closed chain: the grasp holds the knob's position (3 constraints) and keeps the
+   approach axis along the leaf's inward normal -n(phi) (2 constraints); rotation about the
+   knob's own axis is free (a knob turns). Five joints + the door angle - five constraints = one
+   degree of freedom, so ``q(phi)`` follows from phi alone (solved by Newton on Eq. 4.3-4.5 and
+   the chain's orientation ``Rz(q1) Rx(-q23) Rz(q4) Rx(-q5)``, which reproduces Eq. 4.3-4.5).
+   During estimation J2 drives that one DOF; J2's torque is obtained from the virtual work of
+   the chain (``mechanism_torques``): J2 q2' = tau_door - sum_passive tau_i q_i' (q' = dq/dphi),
+   with tau_door = I phi'' + hinge friction + spring (quasi-static arm, dynamic door). The
+   grasp compliance is kept: the tip trails the knob by |F|/k along the pull direction.
+   Consequence (noted, not a choice): with the base still, bringing J2/J3 back to theta2d /
+   theta3d runs the same chain backwards, so the door returns to the angle at which
+   ``|J4(phi) - J1| = L`` -- the angle ``planning.door_state`` predicts for the start pose.
+
+2. **Opening phase** -- ``opening_kernel`` (numba). With J2/J3 at theta2d/theta3d the problem is
+   planar (SPEC §4.4 hint): body A (links 1-3) turns about J1 on the moving base, body B (links
+   4-5, J5 locked by its own friction since nothing loads it) turns about J4; the door leaf
+   turns about the hinge. Coupled by the grasp, a spring-damper in the plane (``GraspModel``:
+   2e4 N/m, 50 N m/rad about the vertical, SPEC §5) whose rest pose is the pose at the start of
+   the phase, so the grasp force is the internal force. Rigid-body dynamics of A + B with the
+   base's J1 acceleration and yaw as inputs (the base is a velocity-controlled differential
+   drive, much heavier than the arm: kinematic), rotor inertias I_m gamma^2 on each joint.
+   Joint friction is Eq. (2.22) on the link side (gamma Fr(q', tau_s)); passive joints get the
+   feed-forward of Eq. (3.7) (``mrrtool.control.passive_torque``), so they stick until the
+   external torque passes gamma (g_l Fc + Fs - F_m) ~ ``Joint.passive_threshold`` (Karnopp
+   stick-slip: a stuck joint holds any torque below that, exactly). Passive joints use g_l = 1:
+   a back-driven joint transmits only its own friction, and evaluating g_l on it makes the
+   breakaway a fixed point 1/(1 - g1 Fc) times larger (x4.3 for the mobile MRR's J1), which
+   contradicts the measured Table 3.1 thresholds the robot's compensation reproduces (the
+   thesis's ~2 N m for the DAUJ). Active joints: link-side
+   PD on the planned angles with friction feed-forward and the motor torque limit (the tracking
+   behaviour of a position-controlled joint, not the distributed law's adaptive terms). Joint
+   limits are hard stops (stiff spring-dampers). Door: leaf inertia, hinge friction ("clamp",
+   Coulomb with stiction + small viscous), optional closing spring, door stop at phi = 0.
+   Semi-implicit Euler at ``dt`` (default 0.5 ms).
+
+Wrist force sensor (``wrist_wrench``): at the DAUJ centre (J4/J5 intersection), tared with the
+gripper hanging free, so it reads the grasp wrench the knob exerts on the gripper, moved to the
+DAUJ centre. Sensor frame: z along the approach axis (towards the knob), x vertical up, y = z x x
+(to the right of the approach). So ``fz`` is the pull (positive = tension), ``fy`` the lateral
+force, ``tx`` the torque about the vertical (the yaw axis of the DAUJ, J4), ``ty`` about the
+pitch axis (J5). In the planar phase fx, ty, tz carry no load.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy.interpolate import CubicSpline
+
+from ..control import passive_torque
+from ..door import forward_kinematics
+from ..errors import BadInput, NotConverged
+from ..robot import Joint, RobotModel
+
+G_ACC = 9.81
+
+
+# --------------------------------------------------------------------------------------
+# parameters
+
+
+@dataclass(frozen=True)
+class DoorModel:
+    """The door simulator (thesis Fig. 4.8). SI units, radians.
+
+    radius : hinge axis to knob, m. knob_height : knob above {O}, m (h of Eq. 4.2).
+    side : +1 hinge on the robot's right (door opens ccw), -1 on its left.
+    leaf_inertia : kg m^2 about the hinge. hinge_friction : the clamp, Coulomb N m (static = same).
+    hinge_viscous : N m s/rad (ours, small). spring : closing spring N m/rad (0: none).
+    """
+
+    radius: float = 0.84
+    knob_height: float = 0.40
+    side: int = 1
+    leaf_inertia: float = 4.0
+    hinge_friction: float = 10.0
+    hinge_viscous: float = 0.2
+    spring: float = 0.0
+
+    def knob(self, phi):
+        phi = np.asarray(phi, dtype=float)
+        return np.stack([self.side * self.radius * np.cos(phi), self.radius * np.sin(phi)], axis=-1)
+
+    def normal(self, phi):
+        """Inward normal n(phi) of the leaf's face on the robot's side (= opening direction)."""
+        phi = np.asarray(phi, dtype=float)
+        return np.stack([-self.side * np.sin(phi), np.cos(phi)], axis=-1)
+
+    def resisting_torque(self, phi, dphi, ddphi, v_eps: float = 2e-3):
+        """Torque the knob force must supply about the hinge (smooth Coulomb for prescribed motion)."""
+        return (self.leaf_inertia * ddphi + self.hinge_friction * np.tanh(dphi / v_eps)
+                + self.hinge_viscous * dphi + self.spring * phi)
+
+
+@dataclass(frozen=True)
+class GraspModel:
+    """Firm grasp as a spring-damper (SPEC §5): translational k (N/m) in the plane, rotational
+    about the vertical (N m/rad), each with damping (ours: about 0.5 of critical)."""
+
+    k_trans: float = 2.0e4
+    c_trans: float = 250.0
+    k_rot: float = 50.0
+    c_rot: float = 3.0
+
+
+@dataclass(frozen=True)
+class ActiveGains:
+    """Link-side PD of a position-controlled joint in the planar model (ours): ~20 Hz bandwidth."""
+
+    bandwidth_hz: float = 20.0
+    damping: float = 0.8
+
+
+@dataclass(frozen=True)
+class PlanarArm:
+    """The arm with J2/J3 locked: body A (links 1-3) about J1, body B (links 4-5) about J4.
+
+    forearm : L, horizontal J1 -> J4, m. wrist : l4, m. m_a, c_a, i_a: mass, com distance from
+    J1, inertia about the com (vertical). m_b, c_b, i_b likewise from J4. Link com distances
+    are taken along each link (|com_y| of the robot file, the links extend along -y there).
+    """
+
+    forearm: float
+    wrist: float
+    m_a: float
+    c_a: float
+    i_a: float
+    m_b: float
+    c_b: float
+    i_b: float
+
+    @classmethod
+    def from_robot(cls, robot: RobotModel, q2: float, q3: float) -> PlanarArm:
+        j = robot.joints
+        l1, l2, l3, l4 = robot.arm.link_lengths
+        dist = [0.0, abs(j[1].link.com[1]) * math.cos(q2),
+                l2 * math.cos(q2) + abs(j[2].link.com[1]) * math.cos(q2 + q3)]
+        m = [j[k].link.mass for k in range(3)]
+        izz = [j[k].link.inertia[2] for k in range(3)]
+        m_a = sum(m)
+        c_a = sum(mk * dk for mk, dk in zip(m, dist)) / m_a
+        i_j1 = sum(iz + mk * dk * dk for iz, mk, dk in zip(izz, m, dist))
+        distb = [abs(j[3].link.com[1]), abs(j[4].link.com[1])]
+        mb = [j[3].link.mass, j[4].link.mass]
+        izb = [j[3].link.inertia[2], j[4].link.inertia[2]]
+        m_b = sum(mb)
+        c_b = sum(mk * dk for mk, dk in zip(mb, distb)) / m_b
+        i_j4 = sum(iz + mk * dk * dk for iz, mk, dk in zip(izb, mb, distb))
+        return cls(
+            forearm=float(l2 * math.cos(q2) + l3 * math.cos(q2 + q3)), wrist=float(l4),
+            m_a=m_a, c_a=c_a, i_a=i_j1 - m_a * c_a * c_a, m_b=m_b, c_b=c_b, i_b=i_j4 - m_b * c_b * c_b,
+        )
+
+
+def joint_row(j: Joint) -> np.ndarray:
+    """Kernel parameter row of one joint: gamma, I_r, B, Fc, Fs, Ftau, g1, g2, Fm+, Fm-, tau_max, lo, hi."""
+    fm = j.compensation
+    f = j.friction
+    return np.array([j.gear_ratio, j.rotor_inertia * j.gear_ratio ** 2, f.B, f.Fc, f.Fs, f.Ftau,
+                     f.g1, f.g2, fm[0], fm[1], j.torque_limit, j.position_limits[0],
+                     j.position_limits[1]], dtype=float)
+
+
+# --------------------------------------------------------------------------------------
+# pre-opening: the closed chain (base still)
+
+
+def _j1(pose, mount) -> np.ndarray:
+    x, y, yaw = (float(v) for v in pose)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([x + c * mount[0] - s * mount[1], y + s * mount[0] + c * mount[1]])
+
+
+def approach_axis(q: np.ndarray) -> np.ndarray:
+    """Unit approach axis (J5 -> tip) in {O} for q (N, 5): the l4 column of Eq. (4.3)-(4.5)."""
+    t1, t2, t3, t4, t5 = (q[:, k] for k in range(5))
+    c1, s1, c4, s4, c5, s5 = np.cos(t1), np.sin(t1), np.cos(t4), np.sin(t4), np.cos(t5), np.sin(t5)
+    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
+    ax = c5 * (c1 * s4 + s1 * c4 * c23) - s1 * s5 * s23
+    ay = c5 * (s1 * s4 - c1 * c4 * c23) + c1 * s5 * s23
+    az = s5 * c23 + c4 * c5 * s23
+    return np.column_stack([ax, ay, az])
+
+
+def tip_in_door_frame(q: np.ndarray, pose, robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """Tip (N, 3) [x, y, z above {O}] and approach axis (N, 3) in {G} for joint angles q (N, 5)."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    ll = robot.arm.link_lengths
+    tip_o = forward_kinematics(q, ll)
+    app_o = approach_axis(q)
+    yaw_o = float(pose[2]) + math.pi / 2
+    c, s = math.cos(yaw_o), math.sin(yaw_o)
+    p1 = _j1(pose, robot.arm.mount)
+    tip = np.column_stack([p1[0] + c * tip_o[:, 0] - s * tip_o[:, 1],
+                           p1[1] + s * tip_o[:, 0] + c * tip_o[:, 1], tip_o[:, 2]])
+    app = np.column_stack([c * app_o[:, 0] - s * app_o[:, 1], s * app_o[:, 0] + c * app_o[:, 1], app_o[:, 2]])
+    return tip, app
+
+
+def _chain_residuals(Q, phi, pull, pose, robot, door: DoorModel, k_trans: float) -> np.ndarray:
+    """Closed-chain residuals (M, 5) for a batch of joint vectors Q (M, 5) at door angle phi."""
+    tip, app = tip_in_door_frame(Q, pose, robot)
+    n = door.normal(phi)
+    target = door.knob(phi) + (pull / k_trans) * n  # the tip trails the knob by |F|/k
+    leaf = np.array([door.side * math.cos(phi), math.sin(phi)])
+    return np.column_stack([tip[:, 0] - target[0], tip[:, 1] - target[1], tip[:, 2] - door.knob_height,
+                            app[:, 2], app[:, :2] @ leaf])
+
+
+_H = 1e-7
+_STENCIL = np.vstack([np.zeros(5), _H * np.eye(5), -_H * np.eye(5)])
+
+
+def _newton(q0, phi, pull, pose, robot, door, k_trans, tol=1e-12, iters=30):
+    """Newton on the closed chain; returns q and dq/dpull (implicit differentiation)."""
+    q = np.array(q0, dtype=float)
+    J = None
+    for _ in range(iters):
+        R = _chain_residuals(q + _STENCIL, phi, pull, pose, robot, door, k_trans)
+        r = R[0]
+        J = (R[1:6] - R[6:11]).T / (2 * _H)
+        if np.max(np.abs(r)) < tol:
+            break
+        q = q + np.linalg.solve(J, -r)
+    r = _chain_residuals(q[None, :], phi, pull, pose, robot, door, k_trans)[0]
+    if np.max(np.abs(r)) > 1e-9:
+        raise NotConverged(
+            f"door task: the arm cannot hold the knob at door angle {math.degrees(phi):.2f} deg from base "
+            f"pose {np.round(pose, 3).tolist()} (closed-chain residual {np.max(np.abs(r)):.2e} m)"
+        )
+    n = door.normal(phi)
+    dr_df = np.array([-n[0] / k_trans, -n[1] / k_trans, 0.0, 0.0, 0.0])
+    return q, np.linalg.solve(J, -dr_df)
+
+
+def _chain_residuals_batch(Q, phi, pull, pose, robot, door: DoorModel, k_trans: float) -> np.ndarray:
+    """Closed-chain residuals (N, 5) for joint vectors Q (N, 5) at door angles phi (N,)."""
+    tip, app = tip_in_door_frame(Q, pose, robot)
+    n = door.normal(phi)
+    target = door.knob(phi) + (pull / k_trans)[:, None] * n
+    leaf = np.column_stack([door.side * np.cos(phi), np.sin(phi)])
+    return np.column_stack([tip[:, 0] - target[:, 0], tip[:, 1] - target[:, 1], tip[:, 2] - door.knob_height,
+                            app[:, 2], np.sum(app[:, :2] * leaf, axis=1)])
+
+
+def refine_chain(q, phi, pull, pose, robot, door: DoorModel, k_trans: float, iters: int = 2) -> np.ndarray:
+    """Newton steps on the closed chain for every sample at once (q (N, 5) near the solution)."""
+    q = np.array(q, dtype=float)
+    phi = np.asarray(phi, dtype=float)
+    pull = np.asarray(pull, dtype=float)
+    n = len(q)
+    for _ in range(iters):
+        Q = (q[:, None, :] + _STENCIL[None, :, :]).reshape(-1, 5)
+        R = _chain_residuals_batch(Q, np.repeat(phi, 11), np.repeat(pull, 11), pose, robot, door,
+                                   k_trans).reshape(n, 11, 5)
+        J = np.transpose(R[:, 1:6] - R[:, 6:11], (0, 2, 1)) / (2 * _H)
+        q = q + np.linalg.solve(J, -R[:, 0, :, None])[..., 0]
+    return q
+
+
+def planar_guess(phi: float, pose, robot: RobotModel, door: DoorModel) -> np.ndarray:
+    """A seed for ``closed_chain``: J2/J3 at the Eq. (4.9) angles, q1/q4 from the plane triangle."""
+    l1, l2, l3, l4 = robot.arm.link_lengths
+    t2 = math.asin(max(-1.0, min(1.0, (door.knob_height - l1) / l2)))
+    L = l2 * math.cos(t2) + l3
+    n = door.normal(phi)
+    j4 = door.knob(phi) + l4 * n
+    p1 = _j1(pose, robot.arm.mount)
+    fore = math.atan2(j4[1] - p1[1], j4[0] - p1[0])
+    wrist = math.atan2(-n[1], -n[0])
+    del L
+    return np.array([_wrap(fore - pose[2]), t2, -t2, _wrap(wrist - fore), 0.0])
+
+
+@dataclass(frozen=True, eq=False)
+class ChainCurve:
+    """q(phi) of the closed chain on a grid, with spline interpolation and derivatives."""
+
+    phi: np.ndarray
+    q: np.ndarray
+    dq_dpull: np.ndarray | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "_spline", CubicSpline(self.phi, self.q, axis=0))
+        if self.dq_dpull is not None:
+            object.__setattr__(self, "_dspline", CubicSpline(self.phi, self.dq_dpull, axis=0))
+
+    def compliance(self, phi) -> np.ndarray:
+        """dq/dpull (..., 5), rad/N: how the grasp's stretch under the pull moves the joints."""
+        return self._dspline(np.asarray(phi, dtype=float))
+
+    def __call__(self, phi, nu: int = 0) -> np.ndarray:
+        return self._spline(np.asarray(phi, dtype=float), nu)
+
+    def phi_where_q2(self, q2: float) -> float | None:
+        """Door angle on the chain where J2 is at q2 (first crossing from phi = 0), or None."""
+        d = self.q[:, 1] - q2
+        idx = np.nonzero(np.sign(d[1:]) != np.sign(d[:-1]))[0]
+        if d[0] == 0:
+            return float(self.phi[0])
+        if idx.size == 0:
+            return None
+        k = int(idx[0])
+        lo, hi = float(self.phi[k]), float(self.phi[k + 1])
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if np.sign(self(mid)[1] - q2) == np.sign(d[k]):
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi)
+
+
+def closed_chain(pose, robot: RobotModel, door: DoorModel, phi_max: float, pull=None,
+                 k_trans: float = 2.0e4, n_grid: int = 241) -> ChainCurve:
+    """Solve the pre-opening closed chain q(phi), 0 <= phi <= phi_max, by continuation.
+
+    ``pull(phi)`` (N, optional) is the knob force along the opening direction; the tip trails
+    the knob by pull/k_trans; ``ChainCurve.compliance`` gives dq/dpull for other pulls. Raises NotConverged if the knob leaves the arm's reach and
+    BadInput if a joint leaves its limits.
+    """
+    phis = np.linspace(0.0, phi_max, n_grid)
+    qs = np.empty((n_grid, 5))
+    dqdf = np.empty((n_grid, 5))
+    q = planar_guess(0.0, pose, robot, door)
+    for k, ph in enumerate(phis):
+        f = 0.0 if pull is None else float(pull(ph))
+        q, dqdf[k] = _newton(q if k == 0 else 2 * qs[k - 1] - (qs[k - 2] if k > 1 else qs[k - 1]),
+                             ph, f, pose, robot, door, k_trans)
+        qs[k] = q
+    lo = np.array([j.position_limits[0] for j in robot.joints[:5]])
+    hi = np.array([j.position_limits[1] for j in robot.joints[:5]])
+    bad = (qs < lo) | (qs > hi)
+    if bad.any():
+        k, i = np.argwhere(bad)[0]
+        raise BadInput(
+            f"door task: holding the knob from base pose {np.round(pose, 3).tolist()} needs "
+            f"{robot.joints[i].name} = {math.degrees(qs[k, i]):.1f} deg at door angle "
+            f"{math.degrees(phis[k]):.1f} deg, outside its limits; move the base start"
+        )
+    return ChainCurve(phi=phis, q=qs, dq_dpull=dqdf)
+
+
+def gravity_loads(q: np.ndarray, robot: RobotModel, approach_z: np.ndarray | None = None) -> np.ndarray:
+    """Static gravity torques (N, 5) the pitch joints J2, J3, J5 carry (link side, + = holding up).
+
+    Horizontal lever arms of the link masses along the thesis geometry (link k's com at
+    |com_y| along link k); J1, J4 (vertical axes in the opening phase) carry none.
+    """
+    q = np.atleast_2d(q)
+    j = robot.joints
+    _, l2, l3, _ = robot.arm.link_lengths
+    m2, m3, m4, m5 = (j[k].link.mass for k in (1, 2, 3, 4))
+    d2, d3, d4, d5 = (abs(j[k].link.com[1]) for k in (1, 2, 3, 4))
+    c2, c23 = np.cos(q[:, 1]), np.cos(q[:, 1] + q[:, 2])
+    cw = np.ones(len(q)) if approach_z is None else np.sqrt(np.clip(1 - approach_z ** 2, 0, 1))
+    wrist = (m4 * d4 + m5 * d5) * cw
+    out = np.zeros((len(q), 5))
+    out[:, 4] = G_ACC * m5 * d5 * cw
+    out[:, 2] = G_ACC * (m3 * d3 * c23 + (m4 + m5) * l3 * c23 + wrist)
+    out[:, 1] = G_ACC * (m2 * d2 * c2 + m3 * (l2 * c2 + d3 * c23) + (m4 + m5) * (l2 * c2 + l3 * c23) + wrist)
+    return out
+
+
+def link_friction(dq, tau_s, row: np.ndarray, smooth: float = 1e-3):
+    """Link-side friction gamma Fr(q', tau_s) of Eq. (2.22) (smooth sign for prescribed motion)."""
+    gam, B, Fc, Fs, Ft, g1, g2 = row[0], row[2], row[3], row[4], row[5], row[6], row[7]
+    tau = np.asarray(tau_s) / gam
+    gl = 1.0 + g1 * np.abs(tau) + g2 * tau * tau
+    sg = np.tanh(np.asarray(dq) / smooth)
+    return gam * (B * dq + (gl * Fc + Fs * np.exp(-Ft * dq * dq)) * sg)
+
+
+# --------------------------------------------------------------------------------------
+# opening phase: the planar kernel
+
+# output columns of the kernel (one row per log sample)
+(O_PHI, O_DPHI, O_Q1, O_DQ1, O_Q4, O_DQ4, O_TS1, O_TS4, O_TM1, O_TM4, O_FX, O_FY, O_TG,
+ O_TZJ4, O_DDQ1, O_DDQ4, O_STUCK1, O_STUCK4) = range(18)
+N_OUT = 18
+
+
+@njit(cache=True)
+def _fric(dq, taus, r):
+    gam = r[0]
+    tau = taus / gam
+    gl = 1.0 + r[6] * abs(tau) + r[7] * tau * tau
+    sg = 1.0 if dq > 0 else (-1.0 if dq < 0 else 0.0)
+    return gam * (r[2] * dq + (gl * r[3] + r[4] * math.exp(-r[5] * dq * dq)) * sg), gam * (gl * r[3] + r[4])
+
+
+@njit(cache=True)
+def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt, n_sub, n_log, out):
+    """Integrate the planar opening phase; fills ``out`` (n_log, N_OUT), returns the final state.
+
+    arm = [L, l4, m_a, c_a, i_a, m_b, c_b, i_b]; door = [side, r, I, F_h, b_h, k_s];
+    grasp = [k_t, c_t, k_r, c_r]; j1r/j4r = ``joint_row``; base (n_log*n_sub+1, 9) per step:
+    J1 x, y, vx, vy, ax, ay, yaw, yaw rate, yaw accel; qdes (same rows, 6): q1d, dq1d, ddq1d,
+    q4d, dq4d, ddq4d (used when active[i]); x0 = [phi, dphi, q1, dq1, q4, dq4];
+    rest = [d_t, d_n, w0] grasp rest offset in the leaf frame and yaw offset;
+    active = [a1, a4, kp1, kd1, kp4, kd4].
+    """
+    L, l4, m_a, c_a, i_a, m_b, c_b, i_b = arm[0], arm[1], arm[2], arm[3], arm[4], arm[5], arm[6], arm[7]
+    side, rad, Id, Fh, bh, ks = door[0], door[1], door[2], door[3], door[4], door[5]
+    kt, ct, kr, cr = grasp[0], grasp[1], grasp[2], grasp[3]
+    phi, dphi, q1, dq1, q4, dq4 = x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]
+    v_eps = 1e-4
+    k_stop, c_stop = 2000.0, 20.0
+    ts1, ts4 = 0.0, 0.0
+    step = 0
+    for k in range(n_log):
+        for sub in range(n_sub):
+            b = base[step]
+            px, py, vx, vy, ax_, ay_, psi, dpsi, ddpsi = b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8]
+            a = psi + q1
+            w = a + q4
+            da = dpsi + dq1
+            dw = da + dq4
+            ca, sa, cw, sw = math.cos(a), math.sin(a), math.cos(w), math.sin(w)
+            # tip and its velocity
+            j4x, j4y = px + L * ca, py + L * sa
+            tx_, ty_ = j4x + l4 * cw, j4y + l4 * sw
+            vtx = vx - L * sa * da - l4 * sw * dw
+            vty = vy + L * ca * da + l4 * cw * dw
+            # grasp attachment point on the leaf (rest offset in the leaf frame)
+            cp, sp = math.cos(phi), math.sin(phi)
+            ex, ey = side * cp, sp  # leaf direction
+            nx, ny = -side * sp, cp  # inward normal
+            kx = side * rad * cp + rest[0] * ex + rest[1] * nx
+            ky = rad * sp + rest[0] * ey + rest[1] * ny
+            # attachment velocity: rotation about the hinge at side*dphi... (d/dphi of position)
+            dkx = (-side * rad * sp + rest[0] * (-side * sp) + rest[1] * (-side * cp)) * dphi
+            dky = (rad * cp + rest[0] * cp + rest[1] * (-sp)) * dphi
+            Fx = -kt * (tx_ - kx) - ct * (vtx - dkx)
+            Fy = -kt * (ty_ - ky) - ct * (vty - dky)
+            psin = -0.5 * math.pi + side * phi
+            Tg = -kr * (w - psin - rest[2]) - cr * (dw - side * dphi)
+            # generalised forces of the grasp (absolute angles a, w)
+            Qa = L * (-sa * Fx + ca * Fy)
+            Qw = l4 * (-sw * Fx + cw * Fy) + Tg
+            # mass matrix (absolute), coriolis, base acceleration
+            Maa = m_a * c_a * c_a + i_a + m_b * L * L
+            Mww = m_b * c_b * c_b + i_b
+            Maw = m_b * L * c_b * math.cos(q4)
+            hh = m_b * L * c_b * math.sin(q4)
+            ba = (m_a * c_a + m_b * L) * (-sa * ax_ + ca * ay_)
+            bw = m_b * c_b * (-sw * ax_ + cw * ay_)
+            Ra = Qa + hh * dw * dw - ba - (Maa + Maw) * ddpsi
+            Rw = Qw - hh * da * da - bw - (Maw + Mww) * ddpsi
+            # relative coordinates q1, q4: theta = T q + psi, T = [[1, 0], [1, 1]]
+            M11 = Maa + 2 * Maw + Mww + j1r[1]
+            M12 = Maw + Mww
+            M22 = Mww + j4r[1]
+            R1 = Ra + Rw
+            R2 = Rw
+            # hard stops
+            if q1 < j1r[11]:
+                R1 += -k_stop * (q1 - j1r[11]) - c_stop * dq1
+            elif q1 > j1r[12]:
+                R1 += -k_stop * (q1 - j1r[12]) - c_stop * dq1
+            if q4 < j4r[11]:
+                R2 += -k_stop * (q4 - j4r[11]) - c_stop * dq4
+            elif q4 > j4r[12]:
+                R2 += -k_stop * (q4 - j4r[12]) - c_stop * dq4
+            # joint torques
+            # g_l(tau_s/gamma) only for driven joints: see the module docstring
+            f1, brk1 = _fric(dq1, ts1 if active[0] > 0.5 else 0.0, j1r)
+            f4, brk4 = _fric(dq4, ts4 if active[1] > 0.5 else 0.0, j4r)
+            stuck1 = False
+            stuck4 = False
+            if active[0] > 0.5:
+                qd = qdes[step]
+                u = active[2] * (qd[0] - q1) + active[3] * (qd[1] - dq1) + M11 * qd[2]
+                tm1 = (u + f1) / j1r[0]
+                tm1 = min(max(tm1, -j1r[10]), j1r[10])
+                u1 = j1r[0] * tm1 - f1
+            else:
+                tm1 = passive_torque(dq1, ts1, j1r[8], j1r[9], 0.01, 0.1)
+                u1 = j1r[0] * tm1 - f1
+                stuck1 = abs(dq1) < v_eps
+            if active[1] > 0.5:
+                qd = qdes[step]
+                u = active[4] * (qd[3] - q4) + active[5] * (qd[4] - dq4) + M22 * qd[5]
+                tm4 = (u + f4) / j4r[0]
+                tm4 = min(max(tm4, -j4r[10]), j4r[10])
+                u4 = j4r[0] * tm4 - f4
+            else:
+                tm4 = passive_torque(dq4, ts4, j4r[8], j4r[9], 0.01, 0.1)
+                u4 = j4r[0] * tm4 - f4
+                stuck4 = abs(dq4) < v_eps
+            # Karnopp stick-slip for the passive joints (at most two passes)
+            for _it in range(3):
+                if stuck1 and stuck4:
+                    a1 = -dq1 / dt
+                    a4 = -dq4 / dt
+                    h1 = M11 * a1 + M12 * a4 - R1
+                    h4 = M12 * a1 + M22 * a4 - R2
+                elif stuck1:
+                    # q1 held, q4 free with torque u4
+                    a1 = -dq1 / dt
+                    a4 = (R2 + u4 - M12 * a1) / M22
+                    h1 = M11 * a1 + M12 * a4 - R1
+                    h4 = u4
+                elif stuck4:
+                    a4 = -dq4 / dt
+                    a1 = (R1 + u1 - M12 * a4) / M11
+                    h4 = M12 * a1 + M22 * a4 - R2
+                    h1 = u1
+                else:
+                    det = M11 * M22 - M12 * M12
+                    a1 = (M22 * (R1 + u1) - M12 * (R2 + u4)) / det
+                    a4 = (M11 * (R2 + u4) - M12 * (R1 + u1)) / det
+                    h1, h4 = u1, u4
+                changed = False
+                if stuck1:
+                    # the held torque h1; breakaway with the compensation helping the motion
+                    d = -1.0 if h1 > 0 else 1.0
+                    fm = j1r[8] if d > 0 else j1r[9]
+                    thr = brk1 - j1r[0] * fm
+                    if abs(h1) > thr:
+                        stuck1 = False
+                        u1 = d * j1r[0] * fm - d * brk1
+                        changed = True
+                if stuck4:
+                    d = -1.0 if h4 > 0 else 1.0
+                    fm = j4r[8] if d > 0 else j4r[9]
+                    thr = brk4 - j4r[0] * fm
+                    if abs(h4) > thr:
+                        stuck4 = False
+                        u4 = d * j4r[0] * fm - d * brk4
+                        changed = True
+                if not changed:
+                    break
+            if stuck1:
+                u1 = h1
+            if stuck4:
+                u4 = h4
+            # door (its own Karnopp)
+            # reaction of the grasp on the leaf about the hinge, in the sense of phi
+            tau_k = side * (-(kx * Fy - ky * Fx) - Tg)
+            tau_d = tau_k - bh * dphi - ks * phi
+            if phi < 0.0:
+                tau_d += -k_stop * 10.0 * phi - c_stop * 5.0 * dphi
+            if abs(dphi) < v_eps and abs(tau_d + Id * dphi / dt) <= Fh:
+                ddphi = -dphi / dt
+            else:
+                sd = dphi if abs(dphi) >= v_eps else tau_d
+                ddphi = (tau_d - (Fh if sd > 0 else -Fh)) / Id
+            # reducer torques on the links (sensor), the rotor inertia is on the motor side
+            ts1 = u1 - j1r[1] * a1
+            ts4 = u4 - j4r[1] * a4
+            # semi-implicit Euler; a sliding passive joint (or the door) whose velocity
+            # reverses within a step stops there (Karnopp: it is checked for sticking next step)
+            o1, o4, od = dq1, dq4, dphi
+            dq1 += a1 * dt
+            dq4 += a4 * dt
+            dphi += ddphi * dt
+            if stuck1 or (active[0] < 0.5 and o1 * dq1 < 0.0):
+                dq1 = 0.0
+            if stuck4 or (active[1] < 0.5 and o4 * dq4 < 0.0):
+                dq4 = 0.0
+            if od * dphi < 0.0 or (abs(od) < v_eps and ddphi == -od / dt):
+                dphi = 0.0
+            q1 += dq1 * dt
+            q4 += dq4 * dt
+            phi += dphi * dt
+            step += 1
+        o = out[k]
+        o[0], o[1], o[2], o[3], o[4], o[5] = phi, dphi, q1, dq1, q4, dq4
+        o[6], o[7], o[8], o[9] = ts1, ts4, tm1, tm4
+        o[10], o[11], o[12] = Fx, Fy, Tg
+        # torque of the grasp wrench about J4 (vertical): Tg + (tip - J4) x F
+        o[13] = Tg + l4 * (cw * Fy - sw * Fx)
+        o[14], o[15] = a1, a4
+        o[16] = 1.0 if stuck1 else 0.0
+        o[17] = 1.0 if stuck4 else 0.0
+    return np.array([phi, dphi, q1, dq1, q4, dq4])
+
+
+def _wrap(a):
+    return (a + math.pi) % (2 * math.pi) - math.pi

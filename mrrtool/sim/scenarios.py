@@ -1,0 +1,419 @@
+"""Scenarios of the built-in integrator (SPEC §5): each returns a JointLog with ground truth.
+
+- ``fault_experiment`` — SPEC §3.6: the 2-link MRR tracking q_d = 0.5·Amp(1 − cos(πnt/t_ex)),
+  hand torque pulses on link 1, optional actuator fault (SPEC §3.1, §7.4).
+- ``friction_sweep`` — constant-velocity runs both ways over speeds spanning the Stribeck and
+  viscous regions, at several loads (Fig. 2.4 data, for identification).
+- ``passive_test`` — Table 3.1: a slowly increasing external torque turns a passive joint, with
+  and without the feed-forward compensation of Eq. (3.7), in both directions.
+
+Every log carries truth scalars ``friction`` {joint: {B, Fc, Fs, Ftau, g1, g2}} (the plant's
+values), truth series ``tau_act_<joint>`` (torque the actuator delivered, motor side),
+``tau_ext_<joint>`` (external torque on the link, N·m) and ``q_link_<joint>`` (true link angle;
+the logged ``q`` is the motor encoder reflected through γ), and meta ``scenario``, ``robot``,
+``noise``, ``seed``, ``friction_model``, ``controller`` (gains, passive dead bands and the
+nominal friction the controller used, so ``replay-controller`` can reproduce τ_cmd).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..control import Gains, PassiveParams
+from ..errors import UsageError
+from ..log import MODE_ACTIVE, MODE_PASSIVE, JointLog
+from ..robot import FRICTION_KEYS, RobotModel, load_robot
+from .plant import Fault, PlantOptions, SimRun, simulate
+
+RATE_HZ = 1000.0
+
+# SPEC §3.6
+AMP_DEG = 10.0
+T_EX = 30.0
+N_CYCLES = 12
+PULSES = ((8.0, 1.0, 3.0), (14.0, 1.0, -3.0))  # (start s, length s, torque N·m) on link 1
+PULSE_EDGE = 0.1  # s, raised-cosine edges centred on the nominal pulse edges
+FAULT_KINDS = ("free-swinging", "ramp", "saturated")
+
+
+def _robot(robot, default: str) -> RobotModel:
+    if robot is None or isinstance(robot, str):
+        return load_robot(robot, default=default)
+    return robot
+
+
+def _time(duration: float, rate: float = RATE_HZ) -> np.ndarray:
+    if not duration > 0:
+        raise UsageError(f"--duration {duration}: must be > 0 s")
+    n = int(round(duration * rate)) + 1
+    return np.arange(n) / rate
+
+
+def desired_trajectory(t, amp_deg: float = AMP_DEG, t_ex: float = T_EX, n: int = N_CYCLES):
+    """q_d(t) = 0.5·Amp·(1 − cos(π n t / t_ex)) in rad, SPEC §3.6; returns q_d, q̇_d, q̈_d."""
+    amp = np.deg2rad(amp_deg)
+    w = np.pi * n / t_ex
+    return 0.5 * amp * (1 - np.cos(w * t)), 0.5 * amp * w * np.sin(w * t), 0.5 * amp * w * w * np.cos(w * t)
+
+
+def smooth_pulse(t, start: float, length: float, level: float, edge: float = PULSE_EDGE):
+    """``level`` between ``start`` and ``start + length`` with raised-cosine edges of ``edge`` s
+    centred on the two nominal edges (so the pulse's integral is level·length)."""
+    def step(t0):
+        x = np.clip((t - (t0 - edge / 2)) / edge, 0.0, 1.0)
+        return 0.5 - 0.5 * np.cos(np.pi * x)
+
+    return level * (step(start) - step(start + length))
+
+
+def _friction_truth(robot: RobotModel) -> dict:
+    return {j.name: {k: float(getattr(j.friction, k)) for k in FRICTION_KEYS} for j in robot.joints}
+
+
+def _controller_meta(robot, gains, passive, nominal, compensation) -> dict:
+    nom = robot if nominal is None else nominal.for_joints(robot.joint_names)
+    return {
+        "law": "distributed (3.11)-(3.35) / passive (3.7)",
+        "gains": gains.to_dict(),
+        "passive": passive.to_dict(),
+        "nominal_friction": _friction_truth(nom),
+        "compensation": {j.name: list((compensation or {}).get(j.name, jn.compensation))
+                         for j, jn in zip(robot.joints, nom.joints)},
+    }
+
+
+def _to_log(run: SimRun, robot: RobotModel, truth: dict, meta: dict) -> JointLog:
+    names = robot.joint_names
+    series = {}
+    for i, name in enumerate(names):
+        series[f"tau_act_{name}"] = run.tau_act[:, i]
+        series[f"tau_ext_{name}"] = run.tau_ext[:, i]
+        series[f"q_link_{name}"] = run.q_link[:, i]
+    return JointLog(
+        t=run.t, joint_names=names, q=run.q, dq=run.dq, tau_cmd=run.tau_cmd, tau_s=run.tau_s,
+        q_des=run.q_des, mode=run.mode, truth={**truth, **series}, meta=meta,
+    )
+
+
+def fault_experiment(
+    robot=None,
+    fault: str | None = None,
+    fault_joint: str = "j1",
+    fault_time: float = 29.0,
+    ramp_rate: float = 1.0,
+    torque_max: float | None = None,
+    noise: str = "realistic",
+    seed: int = 0,
+    duration: float = 30.0,
+    friction: str = "static",
+    pulses: bool = True,
+    gains: Gains = Gains(),
+    nominal: RobotModel | None = None,
+    options: PlantOptions = PlantOptions(),
+) -> JointLog:
+    """The thesis's fault-detection experiment, SPEC §3.6, on ``mrr-2link`` by default.
+
+    Every joint tracks q_d(t) = 0.5·Amp(1 − cos(πnt/t_ex)) (Amp 10°, t_ex 30 s, n 12) with the
+    distributed controller at 1 kHz; hand torques +3 N·m (8–9 s) and −3 N·m (14–15 s) act on
+    link 1 (smooth edges, ``pulses=False`` removes them). Fault (SPEC §3.1, §7.4), from the first
+    sample at or after ``fault_time`` on ``fault_joint``:
+
+    - ``free-swinging``: τ_act = 0;
+    - ``ramp``: τ_act = τ_cmd − ϑ(t − T_f), ϑ = ``ramp_rate`` N·m/s (clipped at the motor's limit);
+    - ``saturated``: τ_act = τ_max·sign(τ_cmd(T_f)), τ_max = ``torque_max`` or the joint's limit.
+
+    ``robot`` is a RobotModel or a built-in name; its friction is the plant's truth (pass
+    ``robot.with_friction({...})`` for drift) and, unless ``nominal`` is given, also what the
+    controller believes. Returns a JointLog with q, dq, tau_cmd (the controller's τ_i, Eq. (3.11):
+    what the drive was told), tau_s, q_des, mode and the truth listed in the module docstring plus
+    scalars ``fault_type`` ("none" without fault), ``fault_joint``, ``fault_time``,
+    ``ramp_rate``, ``torque_max``.
+    """
+    robot = _robot(robot, "mrr-2link")
+    if fault in (None, "none"):
+        fault = None
+    elif fault not in FAULT_KINDS:
+        raise UsageError(f"--fault {fault!r}: expected one of {', '.join(FAULT_KINDS)}")
+    fj = robot.joint(fault_joint).name
+    t = _time(duration)
+    N, n = t.size, robot.n_joints
+    qd = np.repeat(desired_trajectory(t)[0][:, None], n, axis=1)
+    mode = np.full((N, n), MODE_ACTIVE, float)
+    tau_ext = np.zeros((N, n))
+    if pulses:
+        for start, length, level in PULSES:
+            tau_ext[:, 0] += smooth_pulse(t, start, length, level)
+    tmax = robot.joint(fj).torque_limit if torque_max is None else float(torque_max)
+    faults = (Fault(fault, fj, fault_time, ramp_rate, tmax),) if fault else ()
+    passive = PassiveParams()
+    run = simulate(robot, t, qd, mode, tau_ext=tau_ext, faults=faults, friction=friction, noise=noise,
+                   seed=seed, gains=gains, passive=passive, nominal=nominal, options=options)
+    truth = {
+        "fault_type": fault or "none",
+        "fault_joint": fj if fault else None,
+        "fault_time": float(fault_time) if fault else None,
+        "ramp_rate": float(ramp_rate) if fault == "ramp" else None,
+        "torque_max": tmax if fault == "saturated" else None,
+        "friction": _friction_truth(robot),
+        "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)},
+    }
+    meta = {
+        "scenario": "fault-experiment",
+        "robot": robot.name,
+        "noise": noise,
+        "seed": int(seed),
+        "friction_model": friction,
+        "trajectory": {"amp_deg": AMP_DEG, "t_ex": T_EX, "n": N_CYCLES},
+        "pulses": [list(p) for p in PULSES] if pulses else [],
+        "controller": _controller_meta(robot, gains, passive, nominal, None),
+    }
+    return _to_log(run, robot, truth, meta)
+
+
+# --------------------------------------------------------------------------------------
+# friction sweep
+
+SWEEP_TIMING = {"load_ramp": 0.4, "accel": 0.2, "hold": 0.6, "rest": 0.1}  # s
+SWEEP_LOAD_FRACTIONS = (0.0, 0.2, 0.4)  # of γ·torque_limit, link side
+SWEEP_N_SPEEDS = 12
+
+
+def sweep_speeds(robot: RobotModel, joint: str, loads, n: int = SWEEP_N_SPEEDS) -> np.ndarray:
+    """Default sweep speeds of one joint (rad/s): geometric from 0.1·q̇_s (q̇_s = 1/√Fτ, deep in
+    the Stribeck region) up to the speed whose steady torque at the largest load stays below 80 %
+    of the motor limit (B v + g_l Fc + Fs + load/γ ≤ 0.8 τ_max), at most the velocity limit."""
+    j = robot.joint(joint)
+    fr = j.friction
+    qs = 1.0 / np.sqrt(fr.Ftau) if fr.Ftau > 0 else 0.1
+    lmax = max(abs(float(x)) for x in loads) / j.gear_ratio
+    gl = 1 + fr.g1 * lmax + fr.g2 * lmax * lmax
+    room = 0.8 * j.torque_limit - lmax - gl * fr.Fc - fr.Fs
+    vmax = min(j.velocity_limit, room / fr.B if fr.B > 0 else j.velocity_limit)
+    if not vmax > 0.1 * qs * 1.5:
+        raise UsageError(f"friction sweep of {robot.name}/{joint}: the largest load {lmax * j.gear_ratio:.3g} N·m "
+                         f"leaves no torque for motion within the limit {j.torque_limit} N·m; pass smaller --load values")
+    return np.geomspace(0.1 * qs, vmax, n)
+
+
+def _velocity_segment(tt, v, accel, hold):
+    """Velocity of one run: raised-cosine acceleration, hold, deceleration (starting at tt=0)."""
+    up = np.clip(tt / accel, 0, 1)
+    down = np.clip((tt - accel - hold) / accel, 0, 1)
+    return v * ((0.5 - 0.5 * np.cos(np.pi * up)) - (0.5 - 0.5 * np.cos(np.pi * down)))
+
+
+def friction_sweep(
+    robot=None,
+    joints=None,
+    speeds=None,
+    loads=None,
+    noise: str = "realistic",
+    seed: int = 0,
+    friction: str = "static",
+    duration: float | None = None,
+    gains: Gains = Gains(),
+    options: PlantOptions = PlantOptions(),
+) -> JointLog:
+    """Constant-velocity runs in both directions over a speed range, at several loads.
+
+    The swept ``joints`` (default all) move together, each with its own speed list (same length),
+    the others hold their position; every joint is in active mode (distributed controller).
+    For each load level (external torque on the link, N·m, applied at rest with a 0.4 s ramp)
+    and each speed: accelerate (0.2 s), hold the speed 0.6 s, decelerate (0.2 s), rest 0.1 s,
+    then the same backwards. ``duration`` (s) rescales every segment so the log lasts about that
+    long (default: the natural length, ≈ 80 s for 12 speeds × 3 loads).
+
+    Parameters
+    ----------
+    speeds : rad/s, the same for every swept joint (default ``sweep_speeds`` per joint: 12
+        values from 0.1/√Fτ to the torque-limited maximum).
+    loads : link-side N·m, the same for every swept joint (default 0, 0.2, 0.4 × γ·τ_max).
+
+    Truth: ``friction`` (plant values); meta ``segments``: list of constant-velocity holds
+    {t_start, t_end, direction (+1/−1), speed {joint: rad/s}, load {joint: N·m}}.
+    """
+    robot = _robot(robot, "mrr-2link")
+    sweep = tuple(robot.joint(j).name for j in (joints or robot.joint_names))
+    if isinstance(sweep, str):
+        sweep = (sweep,)
+    n = robot.n_joints
+    idx = [robot.joint_names.index(j) for j in sweep]
+    load_tab = {}
+    speed_tab = {}
+    for j in sweep:
+        jt = robot.joint(j)
+        lv = [float(x) for x in loads] if loads is not None else [round(f * jt.gear_ratio * jt.torque_limit, 9) for f in SWEEP_LOAD_FRACTIONS]
+        load_tab[j] = lv
+        speed_tab[j] = np.asarray(speeds, float) if speeds is not None else sweep_speeds(robot, j, lv)
+    n_loads = len(next(iter(load_tab.values())))
+    n_speeds = len(next(iter(speed_tab.values())))
+    if n_loads == 0 or n_speeds == 0 or any(np.any(np.asarray(s) <= 0) for s in speed_tab.values()):
+        raise UsageError("friction sweep: need at least one load and one positive speed")
+    tm = dict(SWEEP_TIMING)
+    natural = n_loads * (tm["load_ramp"] + tm["rest"] + n_speeds * 2 * (2 * tm["accel"] + tm["hold"] + tm["rest"]))
+    if duration is not None:
+        scale = float(duration) / natural
+        tm = {k: v * scale for k, v in tm.items()}
+    total = natural if duration is None else float(duration)
+    t = _time(total)
+    N = t.size
+    vel = np.zeros((N, n))
+    tau_ext = np.zeros((N, n))
+    segments = []
+    t_cur = 0.0
+    prev_load = np.zeros(n)
+    run_len = 2 * tm["accel"] + tm["hold"]
+    for li in range(n_loads):
+        new_load = prev_load.copy()
+        for j, i in zip(sweep, idx):
+            new_load[i] = load_tab[j][li]
+        ramp = np.clip((t - t_cur) / tm["load_ramp"], 0, 1)
+        ramp = 0.5 - 0.5 * np.cos(np.pi * ramp)
+        seg = t >= t_cur
+        tau_ext[seg] = prev_load + (new_load - prev_load) * ramp[seg, None]
+        prev_load = new_load
+        t_cur += tm["load_ramp"] + tm["rest"]
+        for si in range(n_speeds):
+            for direction in (1.0, -1.0):
+                tt = t - t_cur
+                m = (tt >= 0) & (tt <= run_len)
+                for j, i in zip(sweep, idx):
+                    vel[m, i] += direction * _velocity_segment(tt[m], speed_tab[j][si], tm["accel"], tm["hold"])
+                segments.append({
+                    "t_start": round(t_cur + tm["accel"], 9), "t_end": round(t_cur + tm["accel"] + tm["hold"], 9),
+                    "direction": int(direction),
+                    "speed": {j: float(speed_tab[j][si]) for j in sweep},
+                    "load": {j: float(load_tab[j][li]) for j in sweep},
+                })
+                t_cur += run_len + tm["rest"]
+    dt = np.diff(t, prepend=t[0])
+    qd = np.cumsum(0.5 * (vel + np.vstack([vel[:1], vel[:-1]])) * dt[:, None], axis=0)
+    mode = np.full((N, n), MODE_ACTIVE, float)
+    passive = PassiveParams()
+    run = simulate(robot, t, qd, mode, tau_ext=tau_ext, friction=friction, noise=noise, seed=seed,
+                   gains=gains, passive=passive, options=options)
+    truth = {"friction": _friction_truth(robot),
+             "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)}}
+    meta = {
+        "scenario": "friction-sweep", "robot": robot.name, "noise": noise, "seed": int(seed),
+        "friction_model": friction, "swept_joints": list(sweep), "segments": segments,
+        "controller": _controller_meta(robot, gains, passive, None, None),
+    }
+    return _to_log(run, robot, truth, meta)
+
+
+# --------------------------------------------------------------------------------------
+# passive test (Table 3.1)
+
+PASSIVE_HAND_SPEED = 0.04  # rad/s: the hand's target moves at this speed (torque rate K_h·v_h)
+PASSIVE_REST = 1.0  # s between pushes
+PASSIVE_FOLLOW = 1.5  # s of pushing after the predicted breakaway
+
+
+def breakaway_torque(joint, compensation: float = 0.0) -> float | None:
+    """Link-side external torque (N·m) that starts a passive joint moving, static model (2.22):
+    the smallest T ≥ 0 with T/γ + F_m = g_l(T/γ) Fc + Fs (SPEC §7.1: g_l on τ_s/γ, and a static
+    push gives |τ_s| = T). None when friction grows faster than the load (no breakaway)."""
+    fr, gam = joint.friction, joint.gear_ratio
+    # g2 Fc x² + (g1 Fc − 1) x + (Fc + Fs − F_m) = 0, x = T/γ
+    a, b, c = fr.g2 * fr.Fc, fr.g1 * fr.Fc - 1.0, fr.Fc + fr.Fs - compensation
+    if c <= 0:
+        return 0.0
+    if abs(a) < 1e-15:
+        return gam * c / -b if b < 0 else None
+    disc = b * b - 4 * a * c
+    if disc < 0:
+        return None
+    x = (-b - np.sqrt(disc)) / (2 * a)
+    return float(gam * x) if x >= 0 else None
+
+
+def passive_test(
+    robot="mobile-mrr",
+    joint: str = "j1",
+    noise: str = "realistic",
+    seed: int = 0,
+    duration: float | None = None,
+    friction: str = "static",
+    hand_speed: float = PASSIVE_HAND_SPEED,
+    options: PlantOptions = PlantOptions(),
+) -> JointLog:
+    """Table 3.1: external torque needed to turn a passive joint, with and without compensation.
+
+    ``joint`` is in passive mode (Eq. 3.7) throughout; the other joints hold their pose (active).
+    Four pushes, each followed by a rest: without compensation positive, negative, then with
+    compensation (F_m per direction, ``Joint.compensation``) positive, negative. A push is a
+    compliant hand (``PlantOptions.hand_stiffness`` 200 N·m/rad, damping 10 N·m·s/rad) whose
+    target moves away from the link at ``hand_speed`` (0.04 rad/s → the torque rises at
+    ≈8 N·m/s while the joint sticks); after breakaway the joint follows the hand and the torque
+    falls to the sliding level, as with a person turning the joint. Each push lasts until
+    ``PASSIVE_FOLLOW`` s after the predicted breakaway (``breakaway_torque``), or until the
+    torque reaches 3·γ(Fc + Fs) when the model predicts none. ``duration`` rescales the pushes.
+
+    While the joint sticks τ_s = −τ_ext (quasi-static), so the log alone gives the torque needed
+    (``replay.passive_analysis``). Truth: ``friction``, ``compensation`` {joint: [F_m+, F_m−]},
+    ``breakaway_predicted`` {direction: {without, with}} (N·m or None), series tau_ext_<joint>.
+    Meta ``phases``: [{name, t_start, t_end, direction, compensation}], ``passive_joint``.
+    """
+    robot = _robot(robot, "mobile-mrr")
+    jt = robot.joint(joint)
+    jn = jt.name
+    i = robot.joint_names.index(jn)
+    n = robot.n_joints
+    comp = jt.compensation
+    rate = options.hand_stiffness * hand_speed
+    cap = 3.0 * jt.gear_ratio * (jt.friction.Fc + jt.friction.Fs)
+    plan = []
+    predicted = {"positive": {}, "negative": {}}
+    for use_comp in (False, True):
+        for direction, dname, fm in ((1.0, "positive", comp[0]), (-1.0, "negative", comp[1])):
+            tb = breakaway_torque(jt, fm if use_comp else 0.0)
+            predicted[dname]["with" if use_comp else "without"] = tb
+            length = (tb / rate + PASSIVE_FOLLOW) if tb is not None and tb < cap else cap / rate
+            plan.append((("with" if use_comp else "without") + "-" + dname, direction, use_comp, length))
+    natural = sum(p[3] + PASSIVE_REST for p in plan) + PASSIVE_REST
+    scale = 1.0 if duration is None else float(duration) / natural
+    t = _time(natural * scale)
+    N = t.size
+    q0 = np.zeros(n)
+    from .plant import static_torques  # local: only this scenario needs it
+
+    hold = q0 + static_torques(robot, q0) / options.stiffness  # motor angles at rest
+    qd = np.repeat(hold[None, :], N, axis=0)
+    mode = np.full((N, n), MODE_ACTIVE, float)
+    mode[:, i] = MODE_PASSIVE
+    comp_on = np.ones((N, n))
+    hand_on = np.zeros((N, n))
+    q_hand = np.zeros((N, n))
+    phases = []
+    t_cur = PASSIVE_REST * scale
+    for name, direction, use_comp, length in plan:
+        t_a, t_b = round(t_cur, 9), round(t_cur + length * scale, 9)
+        t_c = round(t_b + PASSIVE_REST * scale, 9)
+        m = (t >= t_a) & (t < t_b)
+        hand_on[m, i] = 1.0
+        q_hand[m, i] = direction * hand_speed / scale * (t[m] - t_a)
+        comp_on[(t >= t_a) & (t < t_c), i] = 1.0 if use_comp else 0.0
+        phases.append({"name": name, "t_start": t_a, "t_end": t_b, "direction": int(direction),
+                       "compensation": bool(use_comp)})
+        t_cur = t_c
+    comp_on[t < phases[0]["t_start"], i] = 1.0 if phases[0]["compensation"] else 0.0
+    comp_on[t >= t_cur, i] = 1.0 if phases[-1]["compensation"] else 0.0
+    passive = PassiveParams()
+    run = simulate(robot, t, qd, mode, compensation_on=comp_on, hand_on=hand_on, q_hand=q_hand,
+                   friction=friction, noise=noise, seed=seed, passive=passive, q0=q0, options=options)
+    truth = {
+        "friction": _friction_truth(robot),
+        "compensation": {jn: [float(comp[0]), float(comp[1])]},
+        "breakaway_predicted": predicted,
+        "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)},
+    }
+    meta = {
+        "scenario": "passive-test", "robot": robot.name, "noise": noise, "seed": int(seed),
+        "friction_model": friction, "passive_joint": jn, "phases": phases,
+        "hand": {"stiffness": options.hand_stiffness, "damping": options.hand_damping, "speed": hand_speed},
+        "controller": _controller_meta(robot, Gains(), passive, None, None),
+    }
+    return _to_log(run, robot, truth, meta)

@@ -1,0 +1,84 @@
+"""Hermite cubic splines through knots, Eq. (4.10)-(4.14) and Appendix 1 of the thesis.
+
+Per segment i (local parameter s in [0, 1]), in each coordinate:
+
+    X_i(s) = a_i (s-1)^2 (2s+1) + b_i s^2 (3-2s) + c_i s (s-1)^2 - d_i s^2 (1-s)     (4.10)
+
+with a_i = p_i, b_i = p_{i+1}, c_i = eta_{i-1}, d_i = eta_i (4.14; 1-based segments, 0-based
+eta). C2 continuity at the interior knots gives the tridiagonal system (4.13) (SPEC 7.6):
+
+    eta_0 = v_init;  eta_{i-1} + 4 eta_i + eta_{i+1} = 3 (p_{i+1} - p_{i-1});  eta_{n-1} = v_final
+
+solved here as a banded system (``scipy.linalg.solve_banded``), all coordinates at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_banded
+
+from .errors import BadInput
+
+
+def knot_slopes(p: np.ndarray, v_init, v_final) -> np.ndarray:
+    """eta (n, d) of Eq. (4.13) for knots p (n, d) and end slopes v_init, v_final (d,)."""
+    p = np.asarray(p, dtype=float)
+    if p.ndim == 1:
+        p = p[:, None]
+    n = p.shape[0]
+    if n < 2:
+        raise BadInput(f"a Hermite path needs at least 2 knots, got {n}")
+    v0 = np.broadcast_to(np.asarray(v_init, dtype=float), p.shape[1:])
+    v1 = np.broadcast_to(np.asarray(v_final, dtype=float), p.shape[1:])
+    ab = np.zeros((3, n))
+    ab[1, :] = 4.0
+    ab[1, 0] = ab[1, -1] = 1.0
+    ab[0, 2:] = 1.0  # upper diagonal: row i has 1 at column i+1 (rows 1..n-2)
+    ab[2, :-2] = 1.0  # lower diagonal: row i has 1 at column i-1 (rows 1..n-2)
+    rhs = np.empty_like(p)
+    rhs[0], rhs[-1] = v0, v1
+    if n > 2:
+        rhs[1:-1] = 3.0 * (p[2:] - p[:-2])
+    return solve_banded((1, 1), ab, rhs)
+
+
+@dataclass(frozen=True, eq=False)
+class HermitePath:
+    """Piecewise Hermite cubic through knots (n, d); segment i spans u in [i, i+1]."""
+
+    knots: np.ndarray
+    eta: np.ndarray
+
+    @property
+    def n_segments(self) -> int:
+        return self.knots.shape[0] - 1
+
+    def coefficients(self) -> dict[str, np.ndarray]:
+        """a, b, c, d per segment (n-1, d), Eq. (4.14)."""
+        return {"a": self.knots[:-1], "b": self.knots[1:], "c": self.eta[:-1], "d": self.eta[1:]}
+
+    def evaluate(self, u: np.ndarray, order: int = 0) -> np.ndarray:
+        """Position (order 0) or d^k/du^k (order 1, 2) at global parameters u (M,) -> (M, d)."""
+        u = np.asarray(u, dtype=float)
+        i = np.clip(np.floor(u).astype(int), 0, self.n_segments - 1)
+        s = (u - i)[:, None]
+        a, b, c, d = self.knots[i], self.knots[i + 1], self.eta[i], self.eta[i + 1]
+        if order == 0:
+            h = ((s - 1) ** 2 * (2 * s + 1), s * s * (3 - 2 * s), s * (s - 1) ** 2, -s * s * (1 - s))
+        elif order == 1:
+            h = (6 * s * s - 6 * s, 6 * s - 6 * s * s, 3 * s * s - 4 * s + 1, 3 * s * s - 2 * s)
+        elif order == 2:
+            h = (12 * s - 6, 6 - 12 * s, 6 * s - 4, 6 * s - 2)
+        else:
+            raise ValueError("order must be 0, 1 or 2")
+        return h[0] * a + h[1] * b + h[2] * c + h[3] * d
+
+
+def hermite_path(p: np.ndarray, v_init, v_final) -> HermitePath:
+    """The C2 Hermite spline of Eq. (4.10)-(4.14) through knots p (n, d)."""
+    p = np.asarray(p, dtype=float)
+    if p.ndim == 1:
+        p = p[:, None]
+    return HermitePath(knots=p.copy(), eta=knot_slopes(p, v_init, v_final))

@@ -1,0 +1,145 @@
+"""``mrrtool batch``: process pool over logs, JSON lines in input order, worst exit code."""
+
+import json
+
+import click
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from mrrtool import JointLog, write_log
+from mrrtool.batch import BatchTask, make_tasks, run_batch, run_task, worst_exit_code
+from mrrtool.cli import cli
+from mrrtool.errors import NotConverged
+from mrrtool.results import sha256_of
+
+
+@pytest.fixture
+def logs(tmp_path):
+    """Three good CSV logs of different lengths, one malformed, one missing."""
+    paths = []
+    for k, n in enumerate((200, 300, 400)):
+        t = np.arange(n) / 1000.0
+        log = JointLog(t=t, joint_names=("j1", "j2"), q=np.c_[np.sin(t * (k + 1)), np.cos(t)],
+                       tau_s=np.zeros((n, 2)))
+        p = tmp_path / f"run{k}.csv"
+        write_log(log, p)
+        paths.append(str(p))
+    bad = tmp_path / "bad.csv"
+    bad.write_text("stamp,j1/q\n0.0,1.0\n")  # no time column: refused (exit 3)
+    return {"good": paths, "bad": str(bad), "missing": str(tmp_path / "nope.csv")}
+
+
+def _records(output: str) -> list[dict]:
+    return [json.loads(line) for line in output.splitlines() if line.strip()]
+
+
+def test_batch_inspect_pool_reports_each_log_in_order(logs):
+    paths = [logs["good"][0], logs["bad"], logs["good"][1], logs["missing"], logs["good"][2]]
+    result = CliRunner().invoke(cli, ["batch", "inspect", *paths, "--jobs", "2"])
+    recs = _records(result.stdout)
+    assert [r["log"] for r in recs] == paths
+    assert [r["exit_code"] for r in recs] == [0, 3, 0, 3, 0]
+    assert result.exit_code == 3
+    for path, rec in zip(paths, recs):
+        assert rec["sha256"] == sha256_of(path)
+        if rec["exit_code"] == 0:
+            assert "error" not in rec
+            assert rec["result"]["schema"] == "mrrtool.inspect/1"
+            assert rec["result"]["samples"] == {p: n for p, n in zip(logs["good"], (200, 300, 400))}[path]
+        else:
+            assert "result" not in rec
+            assert path.split("/")[-1] in rec["error"]
+    assert "no time column" in recs[1]["error"]
+    assert recs[3]["sha256"] is None
+    assert "2 failed" in result.stderr
+
+
+def test_batch_all_good_exits_zero_and_passes_args(logs):
+    result = CliRunner().invoke(cli, ["batch", "inspect", *logs["good"], "-j", "3", "--args", "--robot mrr-2link"])
+    assert result.exit_code == 0, result.output
+    recs = _records(result.stdout)
+    assert len(recs) == 3 and all(r["exit_code"] == 0 for r in recs)
+
+
+def test_batch_reads_paths_from_stdin(logs):
+    text = "# nightly\n" + "\n".join(logs["good"][:2]) + "\n\n"
+    result = CliRunner().invoke(cli, ["batch", "inspect", "--from", "-", "-j", "1"], input=text)
+    assert result.exit_code == 0, result.output
+    assert [r["log"] for r in _records(result.stdout)] == logs["good"][:2]
+
+
+def test_batch_usage_errors():
+    runner = CliRunner()
+    assert runner.invoke(cli, ["batch", "inspect"]).exit_code == 2  # no logs
+    res = runner.invoke(cli, ["batch", "inspect", "x.csv", "--executor", "dask", "--scheduler", "tcp://h:8786"])
+    assert res.exit_code == 2
+    assert "dask" in res.stderr
+    assert runner.invoke(cli, ["batch", "inspect", "x.csv", "--scheduler", "tcp://h:1"]).exit_code == 2
+    assert runner.invoke(cli, ["batch", "inspect", "x.csv", "--args", "'unclosed"]).exit_code == 2
+
+
+def test_batch_unknown_subcommand_is_a_usage_error_per_log(logs):
+    result = CliRunner().invoke(cli, ["batch", "no-such-command", logs["good"][0], "-j", "1"])
+    (rec,) = _records(result.stdout)
+    assert rec["exit_code"] == 2 and "no-such-command" in rec["error"]
+    assert result.exit_code == 2
+
+
+# a group of our own for outcomes the real commands cannot be made to give on demand
+@click.group()
+def fake():
+    pass
+
+
+@fake.command("judge")
+@click.argument("log")
+@click.option("--json", "as_json", is_flag=True)
+def judge(log, as_json):
+    if "converge" in log:
+        raise NotConverged(f"{log}: not enough excitation")
+    if "crash" in log:
+        raise RuntimeError("boom")
+    click.echo("mrrtool: warning: something to note", err=True)
+    click.echo(json.dumps({"log": log, "fault": "fault" in log}))
+    return 1 if "fault" in log else 0
+
+
+class _FakeGroup(click.Group):
+    """Maps errors to exit codes like mrrtool's group (its main is what run_task calls)."""
+
+    def main(self, args=None, **kw):
+        from mrrtool.errors import MrrError
+
+        try:
+            return super().main(args, **kw)
+        except MrrError as exc:
+            click.echo(f"mrrtool: error: {exc}", err=True)
+            return exc.exit_code
+
+
+fake.__class__ = _FakeGroup
+FAKE = f"{__name__}:fake"  # run_task takes the group by name
+
+
+def test_run_task_outcomes():
+    ok = run_task(BatchTask(0, "judge", "a.csv"), FAKE)
+    assert ok.exit_code == 0 and ok.result == {"log": "a.csv", "fault": False}
+    assert ok.messages == ("mrrtool: warning: something to note",)
+    found = run_task(BatchTask(1, "judge", "fault.csv"), FAKE)
+    assert found.exit_code == 1 and found.result["fault"] is True and found.error is None
+    nc = run_task(BatchTask(2, "judge", "converge.csv"), FAKE)
+    assert nc.exit_code == 4 and nc.error == "converge.csv: not enough excitation" and nc.result is None
+    bug = run_task(BatchTask(3, "judge", "crash.csv"), FAKE)
+    assert bug.exit_code == 70 and "boom" in bug.error
+
+
+def test_run_batch_pool_keeps_order_and_worst_code():
+    tasks = make_tasks("judge", ["a", "fault", "converge", "b", "crash", "c"])
+    seen = []
+    recs = list(run_batch(tasks, jobs=2, on_done=seen.append, group=FAKE))
+    assert [r.log for r in recs] == ["a", "fault", "converge", "b", "crash", "c"]
+    assert [r.exit_code for r in recs] == [0, 1, 4, 0, 70, 0]
+    assert sorted(r.index for r in seen) == list(range(6))
+    assert worst_exit_code(r.exit_code for r in recs) == 70
+    assert worst_exit_code([0, 1, 0]) == 1 and worst_exit_code([]) == 0

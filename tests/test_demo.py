@@ -1,0 +1,129 @@
+"""The demo's machinery (jobs → sections, failures kept, sample discovery) and the demo itself."""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from mrrtool.cli import cli
+from mrrtool.demo import AnalysisJob, RUNNERS, find_samples, load_manifest, run_job, run_jobs
+from mrrtool.errors import BadInput, UsageError
+
+REPO = Path(__file__).resolve().parents[1]
+SAMPLES = REPO / "data" / "samples"
+
+
+def test_failed_jobs_become_failed_sections(tmp_path):
+    missing = str(tmp_path / "missing.csv")
+    (sec,), robots = run_job(AnalysisJob("faults", "f", "Fault detection", (missing,)))
+    assert sec.status == "failed" and "missing.csv" in sec.error and robots == {}
+    assert sec.inputs == ({"path": missing, "sha256": None},)
+    (sec,), _ = run_job(AnalysisJob("nonsense", "n", "Nonsense", (missing,)))
+    assert sec.status == "failed" and "unknown analysis 'nonsense'" in sec.error
+    assert sec.seconds is not None and sec.seconds >= 0
+
+
+def test_run_jobs_pool_keeps_job_order(tmp_path):
+    jobs = [AnalysisJob("faults", f"f{k}", f"F{k}", (str(tmp_path / f"x{k}.csv"),)) for k in range(4)]
+    sections, _ = run_jobs(jobs, workers=2)
+    assert [s.key for s in sections] == ["f0", "f1", "f2", "f3"]
+    assert all(f"x{k}.csv" in s.error for k, s in enumerate(sections))
+
+
+def test_every_demo_analysis_has_a_runner():
+    assert {"friction", "replay", "passive", "door", "door-task", "faults"} <= set(RUNNERS)
+
+
+def test_find_samples(tmp_path, monkeypatch):
+    monkeypatch.delenv("MRRTOOL_SAMPLES", raising=False)
+    with pytest.raises(UsageError):
+        find_samples(tmp_path)  # explicit folder without a manifest
+    (tmp_path / "manifest.json").write_text(json.dumps({"schema": "mrrtool.samples/1", "samples": []}))
+    assert find_samples(tmp_path) == tmp_path
+    monkeypatch.setenv("MRRTOOL_SAMPLES", str(tmp_path))
+    assert find_samples() == tmp_path
+    (tmp_path / "manifest.json").write_text("{}")
+    with pytest.raises(BadInput):
+        load_manifest(tmp_path)
+
+
+# ------------------------------------------------------------------------------------------
+# the demo itself, on the bundled samples (the README's main job)
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo") / "demo-out"
+    result = CliRunner().invoke(cli, ["demo", "-o", str(out), "--samples", str(SAMPLES), "--json"])
+    assert result.exit_code == 0, result.output
+    return out, json.loads(result.stdout)
+
+
+def _sections(data):
+    return {s["key"]: s for s in data["sections"]}
+
+
+def test_demo_runs_every_analysis(demo):
+    out, data = demo
+    secs = _sections(data)
+    expected = {"friction", "replay", "passive", "door", "door-path", "door-task", "fault-free",
+                "fault-free-swinging", "fault-ramp", "fault-saturated", "formats"}
+    assert set(secs) == expected
+    failed = {k: s["error"] for k, s in secs.items() if s["status"] == "failed"}
+    assert failed == {}
+    # every analysis with a picture has its figures, made by the library's plot functions
+    for key in expected - {"formats"}:
+        assert secs[key]["figures"], f"{key}: no figure ({secs[key]['notes']})"
+    assert data["robots"] == ["mobile-mrr", "mrr-2link"]
+    manifest = load_manifest(SAMPLES)
+    shas = {str(SAMPLES / e["file"]): e["sha256"] for e in manifest["samples"]}
+    assert {i["path"]: i["sha256"] for i in data["inputs"]} == shas
+
+
+def test_demo_findings_match_the_truth(demo):
+    _, data = demo
+    secs = _sections(data)
+    fit = {j["name"]: j for j in secs["friction"]["result"]["joints"]}
+    truth = {"j1": {"B": 0.12, "Fc": 0.015, "Fs": 0.0152}, "j2": {"B": 0.1, "Fc": 0.0124, "Fs": 0.0143}}
+    for name, params in truth.items():
+        for k, v in params.items():
+            assert fit[name][k] == pytest.approx(v, rel=0.05), (name, k)
+    door = secs["door"]["result"]
+    assert door["radius_m"] == pytest.approx(0.84, abs=0.015)
+    assert door["knob_height_m"] == pytest.approx(0.40, abs=0.01)
+    assert secs["door-path"]["result"]["validation"]["all_valid"] is True
+    assert secs["fault-free"]["status"] == "ok"
+    assert not any(j["alarm"] for j in secs["fault-free"]["result"]["joints"])
+    for key, joint in (("fault-free-swinging", "j1"), ("fault-ramp", "j2"), ("fault-saturated", "j1")):
+        joints = {j["name"]: j for j in secs[key]["result"]["joints"]}
+        assert joints[joint]["alarm"], key
+        assert 0 <= joints[joint]["delay_ms"] < 500, key
+        assert not any(j["alarm"] for n, j in joints.items() if n != joint), key
+    replay = secs["replay"]["result"]["joints"]
+    assert all(j["tau_max_diff"] < 1e-3 for j in replay)  # rounding of the stored sample only
+    assert secs["formats"]["result"]["max_abs_difference"] == 0.0
+
+
+def test_demo_report_files(demo):
+    out, data = demo
+    page = (out / "report.html").read_text()
+    n_figures = sum(len(s["figures"]) for s in data["sections"])
+    assert page.count("<img ") == n_figures
+    assert not re.search(r'(src|href)="(?!data:|#)', page)  # self-contained
+    md = (out / "report.md").read_text()
+    assert md.count("![") == n_figures
+    assert all((out / m).is_file() for m in re.findall(r"\]\((report-figures/[^)]+)\)", md))
+    assert json.loads((out / "report.json").read_text())["sections"] == data["sections"]
+
+
+def test_demo_report_in_headless_browser(demo):
+    from mrrtool.report import browser_check, find_browser
+
+    if find_browser() is None:
+        pytest.skip("no chromium/chrome found (apt-get install -y chromium, or set MRRTOOL_BROWSER)")
+    out, data = demo
+    check = browser_check(out / "report.html")
+    assert check.console == ()
+    assert check.figures_decoded == sum(len(s["figures"]) for s in data["sections"]) and check.ok

@@ -1,0 +1,290 @@
+"""Door kinematics (Eq. 4.3-4.5) and estimation (Eq. 4.6-4.9 + the robust default fit)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mrrtool.door import (
+    door_estimate_from_dict, estimate_door, fit_circle_geometric, fit_circle_hyper, fit_circle_kasa,
+    fit_circle_taubin, forward_kinematics, o_to_base, base_to_o, theta2d_for_height, wrist_direction,
+)
+from mrrtool.errors import NotConverged
+from mrrtool.log import JointLog
+from mrrtool.robot import load_robot
+
+ROBOT = load_robot("mobile-mrr")
+LL = ROBOT.arm.link_lengths
+
+
+# ---------------------------------------------------------------------------------------
+# synthesis: a known door, knob points on the arc, inverse kinematics, noise
+
+
+def _rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s], [s, c]])
+
+
+def knob_in_o(phi, r, h, side, base_pose, robot=ROBOT):
+    """Knob positions (N, 3) in {O} for door angles phi, door frame {G} conventions."""
+    knob_g = np.column_stack([side * r * np.cos(phi), r * np.sin(phi)])
+    bx, by, byaw = base_pose
+    mount = np.array(robot.arm.mount[:2])
+    o_origin = np.array([bx, by]) + _rz(byaw) @ mount
+    yaw_o = byaw + math.pi / 2
+    p = (knob_g - o_origin) @ _rz(yaw_o)  # = R(-yaw_o) (knob - o)
+    return np.column_stack([p, np.full(len(phi), h)])
+
+
+def _wrist_pitch(q, ll=LL):
+    c23, s23 = np.cos(q[:, 1] + q[:, 2]), np.sin(q[:, 1] + q[:, 2])
+    return np.sin(q[:, 4]) * c23 + np.cos(q[:, 3]) * np.cos(q[:, 4]) * s23  # z of the wrist link / l4
+
+
+def inverse_kinematics(target, wrist_o, q0, ll=LL, iters=30):
+    """q (N, 5) by Newton with continuation along the samples: FK(q) = target (N, 3), the wrist
+    link horizontal and pointing along ``wrist_o`` (N,) in {O} (a rigid grasp on the leaf)."""
+    n = len(target)
+
+    def resid(q, sl):
+        f = forward_kinematics(q, ll) - target[sl]
+        dw = np.angle(np.exp(1j * (wrist_direction(q, ll) - wrist_o[sl])))
+        return np.column_stack([f, 0.15 * dw, 0.15 * _wrist_pitch(q, ll)])
+
+    guess = np.asarray(q0, dtype=float)
+    out = np.empty((n, 5))
+    for a in range(0, n, 25):
+        sl = slice(a, min(a + 25, n))
+        x = np.tile(guess, (sl.stop - sl.start, 1))
+        for _ in range(iters):
+            f = resid(x, sl)
+            J = np.empty((len(x), 5, 5))
+            for k in range(5):
+                dx = x.copy()
+                dx[:, k] += 1e-7
+                J[:, :, k] = (resid(dx, sl) - f) / 1e-7
+            x -= np.clip(np.linalg.solve(J, f[..., None])[..., 0], -0.2, 0.2)
+        assert np.max(np.abs(resid(x, sl))) < 1e-9
+        out[sl] = x
+        guess = x[-1]
+    return out
+
+
+def synth_log(r=0.84, h=0.40, side=1, base_pose=(0.84, 1.11, -math.pi / 2), arc_deg=12.0, n=600,
+              q_noise=0.0, seed=0, duration=3.0, phases=None, pre=0.0, grasp_yaw=0.0):
+    """A JointLog of an estimation phase: the door opens 0 -> arc_deg while J2 pulls and the
+    other joints follow; the gripper holds the knob rigidly (wrist horizontal, at ``grasp_yaw``
+    from the leaf's reversed normal), so q1..q5 follow by inverse kinematics."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, duration, n)
+    frac = np.clip((t - pre) / (duration - pre), 0, 1)
+    phi = np.radians(arc_deg) * (3 * frac**2 - 2 * frac**3)
+    th2 = theta2d_for_height(h, ROBOT)
+    yaw_o = base_pose[2] + math.pi / 2
+    wrist_o = np.arctan2(-np.cos(phi), side * np.sin(phi)) + grasp_yaw - yaw_o
+    target = knob_in_o(phi, r, h, side, base_pose)
+    q1_0 = math.atan2(target[0, 0], -target[0, 1])
+    q = inverse_kinematics(target, wrist_o, [q1_0, th2, -th2, float(wrist_o[0]) + math.pi / 2 - q1_0, 0.0])
+    q = q + rng.normal(0, q_noise, q.shape) if q_noise else q
+    meta = {"source": "synthetic"}
+    if phases:
+        meta["phases"] = phases
+    return JointLog(t=t, joint_names=ROBOT.joint_names, q=q, meta=meta,
+                    truth={"radius": r, "knob_height": h, "door_angle": phi})
+
+
+def noisy_arc(r, arc_deg, n, sigma, rng, centre=(-0.84, -0.82), a0=None):
+    a0 = rng.uniform(0, 2 * np.pi) if a0 is None else a0
+    a = a0 + np.radians(arc_deg) * np.linspace(0, 1, n)
+    p = np.column_stack([centre[0] + r * np.cos(a), centre[1] + r * np.sin(a)])
+    return p + rng.normal(0, sigma, p.shape)
+
+
+# ---------------------------------------------------------------------------------------
+# kinematics
+
+
+def _rx(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rz3(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def test_forward_kinematics_matches_an_independent_chain():
+    """Eq. (4.3)-(4.5) equal the chain J1 about z, J2/J3 pitch (about -x), J4 local z, J5 local pitch."""
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-1.2, 1.2, (50, 5))
+    got = forward_kinematics(q, LL)
+    for k in range(len(q)):
+        R = _rz3(q[k, 0])
+        p = np.array([0, 0, LL[0]])
+        R = R @ _rx(-q[k, 1]); p = p + R @ [0, -LL[1], 0]
+        R = R @ _rx(-q[k, 2]); p = p + R @ [0, -LL[2], 0]
+        R = R @ _rz3(q[k, 3]) @ _rx(-q[k, 4]); p = p + R @ [0, -LL[3], 0]
+        np.testing.assert_allclose(got[k], p, atol=1e-12)
+
+
+def test_zero_pose_points_along_minus_y_at_height_l1():
+    tip = forward_kinematics(np.zeros((1, 5)), LL)[0]
+    np.testing.assert_allclose(tip, [0.0, -(LL[1] + LL[2] + LL[3]), LL[0]], atol=1e-15)
+
+
+def test_theta2d_locks_the_knob_height():
+    h = 0.40
+    th = theta2d_for_height(h, ROBOT)
+    assert th == pytest.approx(math.asin((h - LL[0]) / LL[1]))
+    z = forward_kinematics(np.array([[0.3, th, -th, 0.2, 0.0]]), LL)[0, 2]
+    assert z == pytest.approx(h, abs=1e-12)
+
+
+def test_frame_conversions_round_trip():
+    p = np.array([[0.1, -0.7], [-0.84, -0.816]])
+    np.testing.assert_allclose(base_to_o(o_to_base(p, ROBOT), ROBOT), p, atol=1e-15)
+    # arm pointing straight ahead (-y_O) is the base's +x
+    np.testing.assert_allclose(o_to_base(np.array([0.0, -1.0]), ROBOT), [1.30, 0.0])
+
+
+# ---------------------------------------------------------------------------------------
+# circle fits
+
+
+@pytest.mark.parametrize("fit", [fit_circle_kasa, fit_circle_taubin, fit_circle_hyper, fit_circle_geometric])
+def test_fits_are_exact_on_clean_arcs(fit):
+    rng = np.random.default_rng(0)
+    p = noisy_arc(0.84, 15.0, 200, 0.0, rng, centre=(-0.3, 1.2))
+    cx, cy, r = fit(p)
+    assert (cx, cy, r) == pytest.approx((-0.3, 1.2, 0.84), abs=1e-8)
+
+
+@pytest.mark.parametrize("arc, target_geo, kasa_at_least", [(10.0, 0.015, 0.2), (20.0, 0.004, 0.02)])
+def test_geometric_fit_meets_the_issue_targets_where_kasa_fails(arc, target_geo, kasa_at_least):
+    """2000-point arcs, 1 mm noise, r = 0.84 m: median |dr| geometric <= 15 mm at 10 deg, <= 4 mm at 20 deg."""
+    rng = np.random.default_rng(42)
+    err_geo, err_kasa = [], []
+    for _ in range(60):
+        p = noisy_arc(0.84, arc, 2000, 0.001, rng)
+        err_geo.append(abs(fit_circle_geometric(p)[2] - 0.84))
+        err_kasa.append(abs(fit_circle_kasa(p)[2] - 0.84))
+    assert np.median(err_geo) <= target_geo
+    assert np.median(err_kasa) >= kasa_at_least  # issue: ~440 mm at 10 deg, ~50 mm at 20 deg
+
+
+# ---------------------------------------------------------------------------------------
+# estimation from joint logs
+
+
+def test_estimate_recovers_the_door_and_frames():
+    base = (0.82, 1.10, math.radians(-92.0))
+    log = synth_log(base_pose=base, q_noise=2e-5, seed=1)
+    est = estimate_door(log, ROBOT)
+    assert est.radius == pytest.approx(0.84, abs=2e-3)
+    assert est.knob_height == pytest.approx(0.40, abs=1e-4)
+    assert est.side == 1 and est.hinge_side == "right" and est.opening_sense == "ccw"
+    assert est.theta2d == pytest.approx(theta2d_for_height(0.40, ROBOT), abs=1e-3)
+    assert est.theta3d == -est.theta2d
+    np.testing.assert_allclose(est.base_pose[:2], base[:2], atol=5e-3)
+    assert est.base_pose[2] == pytest.approx(base[2], abs=math.radians(0.5))
+    # hinge in the base frame = inverse of the base pose in {G}
+    c, s = math.cos(base[2]), math.sin(base[2])
+    hinge_b = np.array([[c, s], [-s, c]]) @ (-np.array(base[:2]))
+    np.testing.assert_allclose(est.hinge_in_base, hinge_b, atol=5e-3)
+    # the thesis's (x1, y1): {O}'s origin in {G}
+    o = np.array(base[:2]) + np.array([c, s]) * ROBOT.arm.mount[0]
+    np.testing.assert_allclose(est.base_in_door_frame, o, atol=5e-3)
+    assert est.arc_deg == pytest.approx(12.0, abs=0.2)
+    assert est.door_angle_end == pytest.approx(math.radians(12.0), abs=math.radians(0.2))
+    lo, hi = est.ci95["radius_m"]
+    assert lo < 0.84 < hi
+
+
+def test_left_hinged_door_is_recognised():
+    base = (-0.84, 1.11, -math.pi / 2)
+    est = estimate_door(synth_log(side=-1, base_pose=base), ROBOT)
+    assert est.side == -1 and est.hinge_side == "left" and est.opening_sense == "cw"
+    np.testing.assert_allclose(est.base_pose, base, atol=1e-4)
+    assert est.radius == pytest.approx(0.84, abs=1e-6)
+
+
+def test_kasa_method_is_the_thesis_lls_and_exact_without_noise():
+    est = estimate_door(synth_log(), ROBOT, method="kasa")
+    assert est.method == "kasa" and est.radius == pytest.approx(0.84, abs=1e-6)
+    np.testing.assert_allclose(est.base_in_door_frame, [0.84, 0.81], atol=1e-5)
+
+
+def test_window_defaults_to_the_estimation_phase():
+    # the first second is junk (door not moving yet, knob elsewhere would bias nothing) -- use a phase
+    log = synth_log(duration=4.0, pre=1.0, phases={"estimation": [1.0, 4.0]}, n=800)
+    est = estimate_door(log, ROBOT)
+    assert est.window[0] >= 1.0 and est.n_samples < 800
+    explicit = estimate_door(log, ROBOT, window=(None, None))
+    assert explicit.n_samples == 800
+
+
+def test_short_arc_warns_with_degrees_needed():
+    log = synth_log(arc_deg=3.0, q_noise=3e-4, seed=2)
+    est = estimate_door(log, ROBOT, max_radius_sigma=0.002)
+    assert est.arc_too_short and est.extra_degrees_needed > 0
+    assert "more" in est.warnings[0] and f"{est.extra_degrees_needed:.1f}" in est.warnings[0]
+    relaxed = estimate_door(log, ROBOT, max_radius_sigma=10.0)
+    assert not relaxed.arc_too_short
+
+
+def test_still_door_is_not_converged():
+    log = synth_log(arc_deg=0.0)
+    with pytest.raises(NotConverged, match="did not move"):
+        estimate_door(log, ROBOT)
+
+
+def test_dict_round_trip():
+    est = estimate_door(synth_log(q_noise=1e-5), ROBOT)
+    d = est.to_dict()
+    assert d["schema"] == "mrrtool.door/1"
+    for key in ("radius_m", "knob_height_m", "hinge_in_base_m", "base_in_door_frame_m", "theta2d_rad",
+                "theta3d_rad", "arc_deg", "method", "ci95", "rms_m"):
+        assert key in d
+    back = door_estimate_from_dict(d)
+    assert back.radius == est.radius and back.side == est.side
+    np.testing.assert_allclose(back.base_pose, est.base_pose)
+
+
+# ---------------------------------------------------------------------------------------
+# interval coverage (the issue: 95 +- 3 % over many seeded arcs)
+
+
+@pytest.mark.parametrize("arc", [10.0, 20.0])
+def test_interval_coverage_on_noisy_arcs(arc):
+    from mrrtool.door import circle_covariance
+    from scipy import stats
+
+    rng = np.random.default_rng(11)
+    n, hits = 400, np.zeros(3)
+    tq = stats.t.ppf(0.975, 2000 - 3)
+    for _ in range(n):
+        p = noisy_arc(0.84, arc, 2000, 0.001, rng)
+        cx, cy, r = fit_circle_geometric(p)
+        cov, _ = circle_covariance(p, cx, cy, r)
+        sd = np.sqrt(np.diag(cov))
+        hits += np.abs([cx + 0.84, cy + 0.82, r - 0.84]) <= tq * sd
+    assert np.all(np.abs(hits / n - 0.95) <= 0.03), hits / n
+
+
+def test_interval_coverage_of_estimate_door_from_noisy_joint_logs():
+    """r, h and the hinge in {B}: the estimate's own ci95 covers the truth 95 +- 3 % of the time."""
+    rng = np.random.default_rng(7)
+    clean = synth_log(q_noise=0.0)
+    c, s = 0.0, -1.0  # base yaw -90 deg
+    hinge_b = np.array([[c, s], [-s, c]]) @ (-np.array([0.84, 1.11]))
+    truth = {"radius_m": 0.84, "knob_height_m": 0.40,
+             "hinge_in_base_x_m": hinge_b[0], "hinge_in_base_y_m": hinge_b[1]}
+    n, hits = 500, np.zeros(4)
+    for _ in range(n):
+        est = estimate_door(clean.replace(q=clean.q + rng.normal(0, 3e-4, clean.q.shape)), ROBOT)
+        hits += [est.ci95[k][0] <= v <= est.ci95[k][1] for k, v in truth.items()]
+    assert np.all(np.abs(hits / n - 0.95) <= 0.03), hits / n
