@@ -11,6 +11,7 @@ cost a lot: compare with OPENBLAS_NUM_THREADS=1.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import tempfile
@@ -29,22 +30,24 @@ DURATION = 600.0
 def main() -> None:
     robot = load_robot("mrr-3dof")
     base = sweep_plan(robot.joints[0])
-    n_runs = len(base.loads) * len(base.speeds) * 2
-    plan = type(base)(base.speeds, base.loads, DURATION / n_runs - base.ramp_time, base.ramp_time)
+    n_runs = len(base.pairs) * 2
+    plan = dataclasses.replace(base, run_time=DURATION / n_runs - base.ramp_time)
     log = synthetic_sweep(robot, plan=plan, seed=0)
-    print(f"log: {log.n_samples} samples x {log.n_joints} joints, {log.duration:.0f} s at {log.rate_hz:.0f} Hz; "
+    print(f"load average {os.getloadavg()[0]:.1f}; log: {log.n_samples} samples x {log.n_joints} joints, {log.duration:.0f} s at {log.rate_hz:.0f} Hz; "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, {os.cpu_count()} CPUs")
     truth = log.truth["friction"]
     for method in ("lsq", "filtered"):
-        times = []
+        times, cpu = [], []
         for _ in range(3):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             fit = identify_friction(log, robot, method=method)
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
         worst = max(abs(getattr(j.friction, k) / truth[j.name][k] - 1) for j in fit.joints
                     for k in ("B", "Fc", "Fs", "Ftau", "g1", "g2"))
-        print(f"identify_friction method={method:8s}: best {min(times):.2f} s, median {np.median(times):.2f} s "
-              f"(3 joints x 10 min); worst parameter error {100 * worst:.2f} %")
+        print(f"identify_friction method={method:8s}: wall best {min(times):.2f} s, median "
+              f"{np.median(times):.2f} s; CPU best {min(cpu):.2f} s (3 joints x 10 min); "
+              f"worst parameter error {100 * worst:.2f} %")
     if "--cli" in sys.argv:
         from click.testing import CliRunner
 
@@ -54,6 +57,11 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "sweep10min.csv"
             write_log(log, path)
+            from mrrtool.io import read_log
+
+            t0 = time.perf_counter()
+            read_log(path)
+            print(f"read_log of the 10-minute CSV alone: {time.perf_counter() - t0:.2f} s")
             for method in ("lsq", "filtered"):
                 t0 = time.perf_counter()
                 res = CliRunner().invoke(cli, ["identify-friction", str(path), "--robot", "mrr-3dof",

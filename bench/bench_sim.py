@@ -18,12 +18,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _best(fn, repeat=3):
-    times = []
+    """Best wall time and the CPU time of that run (CPU time is less sensitive to a busy machine)."""
+    best = None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        if best is None or wall < best[0]:
+            best = (wall, cpu)
+    return best, out
 
 
 def main() -> None:
@@ -37,15 +40,35 @@ def main() -> None:
     print(f"import {t_import:.2f} s; first call (numba kernels from cache, or JIT compile when the cache "
           f"is cold) {t_first:.2f} s")
 
+    def report(label, timing, log):
+        wall, cpu = timing
+        print(f"{label}: wall {wall:.3f} s -> {log.duration / wall:.1f}x real time "
+              f"(CPU {cpu:.3f} s -> {log.duration / cpu:.1f}x)")
+
     for noise in ("realistic", "none"):
-        dt, log = _best(lambda: fault_experiment(noise=noise))
-        print(f"fault_experiment 30 s, 2 joints, 1 kHz, noise={noise}: {dt:.3f} s -> {log.duration / dt:.1f}x real time")
-    dt, log = _best(lambda: fault_experiment(friction="lugre"))
-    print(f"fault_experiment with LuGre friction: {dt:.3f} s -> {log.duration / dt:.1f}x real time")
-    dt, log = _best(lambda: friction_sweep(), repeat=1)
-    print(f"friction_sweep (mrr-2link, {log.duration:.0f} s): {dt:.2f} s -> {log.duration / dt:.1f}x real time")
-    dt, log = _best(lambda: passive_test(), repeat=1)
-    print(f"passive_test (mobile-mrr, 5 joints, {log.duration:.0f} s): {dt:.2f} s -> {log.duration / dt:.1f}x real time")
+        report(f"fault_experiment 30 s, 2 joints, 1 kHz, noise={noise}", *_best(lambda: fault_experiment(noise=noise)))
+    report("fault_experiment with LuGre friction", *_best(lambda: fault_experiment(friction="lugre")))
+    timing, log = _best(lambda: friction_sweep(), repeat=1)
+    report(f"friction_sweep (mrr-2link, {log.duration:.0f} s)", timing, log)
+    timing, log = _best(lambda: passive_test(), repeat=1)
+    report(f"passive_test (mobile-mrr, 5 joints, {log.duration:.0f} s)", timing, log)
+
+    # controller replay (open loop) and the per-sample controller API
+    from mrrtool.control import DistributedController
+    from mrrtool.replay import replay_open_loop
+    from mrrtool.robot import load_robot
+
+    log = fault_experiment()
+    robot = load_robot("mrr-2link")
+    replay_open_loop(log.window(0, 0.01), robot)
+    report("replay_open_loop over the 30 s log", *_best(lambda: replay_open_loop(log, robot))[:1], log)
+    ctl = DistributedController(robot)
+    ctl.step(0.0, [0, 0], [0, 0], [0, 0], [0, 0])
+    t0 = time.perf_counter()
+    for k in range(1, 5001):
+        ctl.step(k * 1e-3, [0.01, 0], [0.1, 0], [0.5, 0], [0, 0])
+    print(f"DistributedController.step (Python call per sample, 2 joints): "
+          f"{(time.perf_counter() - t0) / 5000 * 1e6:.1f} µs per sample")
 
     # end to end through the CLI (process start, imports, simulation, CSV write)
     exe = Path(sys.executable).with_name("mrrtool")

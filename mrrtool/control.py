@@ -66,6 +66,11 @@ class Gains:
       order I_m ≈ 1.7e-5 (so k·‖I‖² ≈ 6e-3, comparable to k1‖Y‖²).
     - ``rho_jd`` (3.26): 2 rad/s² bound on the lower joints' acceleration; ``rho_v`` = ρ_kvρ_jv
       (3.31): 1 (rad/s)²; ``eps_d``, ``eps_v``: 1e-6 (σ, β are I_m-scaled: I_m·r).
+    - ``load_term`` False: (3.20) as printed (SPEC §2.2). For arms whose joints carry large
+      τ_s (gravity), set it True: g_l(τ_s/γ) F̂c as in the model (3.8). Measured, 10 s of the
+      fault-experiment trajectory on ``mobile-mrr``: max |e| 2.2° (j2) → 0.1°; mrr-2link
+      0.006° → 0.0006°.
+    - ``sign_band`` 0.005 rad/s: see the module docstring (departure).
     """
 
     lam: float = 30.0
@@ -91,6 +96,10 @@ class Gains:
             if name not in GAIN_NAMES:
                 raise UsageError(f"--set {key}: unknown gain; gains are {', '.join(('lambda',) + GAIN_NAMES[1:])}")
             changes[name] = bool(value) if name == "load_term" else float(value)
+            if name != "load_term" and not (changes[name] > 0 if name.startswith("eps") or name == "lam"
+                                            else changes[name] >= 0):
+                need = "> 0" if name.startswith("eps") or name == "lam" else ">= 0"
+                raise UsageError(f"--set {key}={value}: must be {need}")
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import BadInput, MrrError, UsageError
-from .report import Report, ReportFigure, Section, failed_section, make_report, section_from_result
+from .report import Report, ReportFigure, Section, failed_section, fmt, make_report, section_from_result
 from .robot import BUILTIN, RobotModel, load_robot, robot_to_toml
 
 MANIFEST = "manifest.json"
@@ -88,18 +88,18 @@ def run_job(job: AnalysisJob) -> tuple[list[Section], dict[str, str]]:
         sections, robots = fn(job)
         robots = {r.name: robot_to_toml(r) for r in robots}
     except MrrError as err:
-        sections, robots = [_failed(job, str(err), start)], {}
+        sections, robots = [_failed(job, str(err), start, err.exit_code)], {}
     except ImportError as err:  # an analysis module this build does not have
-        sections, robots = [_failed(job, f"analysis not available: {err}", start)], {}
+        sections, robots = [_failed(job, f"analysis not available: {err}", start, 70)], {}
     # the job's wall time goes on its first section
     if sections and sections[0].seconds is None:
         sections[0] = dataclasses.replace(sections[0], seconds=time.perf_counter() - start)
     return sections, robots
 
 
-def _failed(job: AnalysisJob, message: str, start: float) -> Section:
+def _failed(job: AnalysisJob, message: str, start: float, exit_code: int) -> Section:
     return failed_section(job.key, job.title, message, job.params, inputs=job.logs, robot=job.robot,
-                          seconds=time.perf_counter() - start)
+                          seconds=time.perf_counter() - start, exit_code=exit_code)
 
 
 def run_jobs(jobs: Sequence[AnalysisJob], workers: int = 1,
@@ -136,31 +136,24 @@ def build_report(jobs: Sequence[AnalysisJob], title: str, workers: int = 1, intr
 # helpers for runners
 
 
-def figures(*pairs) -> list[ReportFigure]:
-    """(matplotlib Figure, title) pairs → ReportFigures (figures closed afterwards)."""
-    out = []
-    for fig, title in pairs:
-        if fig is None:
-            continue
-        out.append(ReportFigure.from_matplotlib(fig, title))
-    return out
-
-
 # --------------------------------------------------------------------------------------
 # samples
 
 
 def find_samples(explicit: str | Path | None = None) -> Path | None:
-    """The folder holding the bundled samples' manifest, or None."""
-    candidates = []
-    if os.environ.get("MRRTOOL_SAMPLES"):
-        candidates.append(Path(os.environ["MRRTOOL_SAMPLES"]))
-    here = Path(__file__).resolve().parent
-    candidates += [here.parent / "data" / "samples", Path(sys.prefix) / "share" / "mrrtool" / "samples"]
+    """The folder holding the samples' manifest: ``explicit`` (must have one), else
+    $MRRTOOL_SAMPLES, the source checkout's data/samples, the install's share/mrrtool/samples
+    (pyproject ``data-files``); None when there is none."""
+    import sysconfig
+
     if explicit:
         if not (Path(explicit) / MANIFEST).is_file():
             raise UsageError(f"--samples {explicit}: no {MANIFEST} there (make one with scripts/make_samples.py)")
         return Path(explicit)
+    candidates = [Path(os.environ["MRRTOOL_SAMPLES"])] if os.environ.get("MRRTOOL_SAMPLES") else []
+    candidates.append(Path(__file__).resolve().parent.parent / "data" / "samples")
+    for prefix in dict.fromkeys((sysconfig.get_path("data"), sys.prefix)):
+        candidates.append(Path(prefix) / "share" / "mrrtool" / "samples")
     for c in candidates:
         if (c / MANIFEST).is_file():
             return c
@@ -203,23 +196,9 @@ def plots(module: str, calls: Sequence[tuple[str, tuple, dict, str]]) -> tuple[l
         except Exception as err:  # noqa: BLE001 — a plotting bug must not lose the analysis
             notes.append(f"figure '{title}' failed: {type(err).__name__}: {err}")
             continue
-        figs.extend(figures((fig, title)))
+        if fig is not None:
+            figs.append(ReportFigure.from_matplotlib(fig, title))
     return figs, notes
-
-
-def truth_figures(estimate: dict[str, float], truth: dict[str, float], unit: dict[str, str] | None = None,
-                  prefix: str = "") -> list[tuple[str, str]]:
-    """Key figures 'name: estimate (truth T, ±x %)' for the quantities present in both."""
-    from .report import fmt
-
-    out = []
-    for k, v in estimate.items():
-        tv = truth.get(k)
-        if v is None or tv is None or not isinstance(tv, (int, float)) or isinstance(tv, bool):
-            continue
-        rel = f", {100.0 * (v - tv) / tv:+.1f} %" if tv else ""
-        out.append((f"{prefix}{k}", f"{fmt(v, (unit or {}).get(k, ''))} (truth {fmt(tv)}{rel})"))
-    return out
 
 
 # --------------------------------------------------------------------------------------
@@ -229,8 +208,6 @@ def truth_figures(estimate: dict[str, float], truth: dict[str, float], unit: dic
 @runner("friction")
 def _friction(job: AnalysisJob):
     from .friction_id import PARAMS, identify_friction
-    from .report import fmt
-
     log, robot = load(job)
     params = {"method": "lsq", **job.params}
     fit = identify_friction(log, robot, inputs=job.logs, **params)
@@ -243,7 +220,9 @@ def _friction(job: AnalysisJob):
         for k in PARAMS:
             v, tv, ci = getattr(j.friction, k), t.get(k), j.ci95.get(k)
             err = 100.0 * (v - tv) / tv if tv else None
-            if err is not None:
+            if k in j.fixed:
+                errs.append(f"{k} fixed")
+            elif err is not None:
                 errs.append(f"{k} {err:+.1f} %")
             table.append((j.name, k + (" (fixed)" if k in j.fixed else ""), fmt(v),
                           "–" if ci is None else f"[{fmt(ci[0])}, {fmt(ci[1])}]", fmt(tv),
@@ -254,15 +233,15 @@ def _friction(job: AnalysisJob):
             key.append((f"{j.name} B, Fc, Fs", f"{fmt(j.friction.B)}, {fmt(j.friction.Fc)}, {fmt(j.friction.Fs)}"))
         key.append((f"{j.name} RMS, F_m", f"{fmt(j.rms, 'N·m', 3)}, F_m [{fmt(j.F_m[0], '', 3)}, {fmt(j.F_m[1], '', 3)}] N·m"))
     notes += list(fit.warnings)
-    return [section_from_result(job.key, job.title, fit, figs, params, robot.name, notes,
+    used = {**params, **fit.settings}
+    return [section_from_result(job.key, job.title, fit, figs, used, robot.name, notes,
                                 key_figures=key, table=table)], [robot]
 
 
 @runner("door")
 def _door(job: AnalysisJob):
     from .door import estimate_door
-    from .report import fmt
-
+    start = time.perf_counter()
     log, robot = load(job)
     dparams = dict(job.params.get("door", {}))
     est = estimate_door(log, robot, inputs=job.logs, **dparams)
@@ -283,24 +262,29 @@ def _door(job: AnalysisJob):
                                                   f" (truth {fmt(tv['radius'])}, {1e3 * (d['radius_m'] - tv['radius']):+.1f} mm)")),
            ("hinge in base", f"[{d['hinge_in_base_m'][0]:.3f}, {d['hinge_in_base_m'][1]:.3f}] m, {d['hinge_side']} side"),
            ("knob height h", fmt(d["knob_height_m"], "m")), ("arc", f"{d['arc_deg']:.1f}° over {d['n_samples']} samples")]
-    door = section_from_result(job.key, "Door estimation", est, figs, dparams, robot.name,
-                               notes + list(est.warnings), key_figures=key, table=table)
+    used = {"method": est.method, "window_s": list(est.window), "max_radius_sigma_m": est.max_radius_sigma, **dparams}
+    door = section_from_result(job.key, job.title, est, figs, used, robot.name,
+                               notes + list(est.warnings), key_figures=key, table=table,
+                               seconds=time.perf_counter() - start)
     return [door, *_path_sections(job, est, robot)], [robot]
 
 
 def _path_sections(job: AnalysisJob, est, robot: RobotModel) -> list[Section]:
-    key, title = f"{job.key}-path", "Base path planning"
+    key = f"{job.key}-path"
+    title = "Base path planning" + (job.title[job.title.index(":"):] if ":" in job.title else "")
     start = time.perf_counter()
     pparams = dict(job.params.get("path", {}))
     try:
         from .planning import plan_path
 
-        path = plan_path(est, robot, **pparams)
+        path = plan_path(est, robot, **{"inputs": job.logs, **pparams})
     except (MrrError, ImportError) as err:
         return [failed_section(key, title, str(err), pparams, inputs=job.logs, robot=robot.name,
-                               seconds=time.perf_counter() - start)]
-    figs, notes = plots("path", [("plot_path", (path,), {}, "door, margin band, path and base footprints")])
-    return [section_from_result(key, title, path, figs, pparams, robot.name, notes,
+                               seconds=time.perf_counter() - start, exit_code=getattr(err, "exit_code", 70))]
+    figs, notes = plots("path", [("plot_base_path", (path,), {}, "door, margin band, path and base footprints (Figs. 4.5–4.7)")])
+    d = path.to_dict()
+    used = {"open_angle_deg": d["open_angle_deg"], "limits": d["limits"], **pparams}
+    return [section_from_result(key, title, path, figs, used, robot.name, notes + list(path.warnings),
                                 seconds=time.perf_counter() - start)]
 
 
@@ -314,8 +298,6 @@ def _faults(job: AnalysisJob):
     kwargs = {k: v for k, v in params.items() if k not in ("threshold",)}
     det = detect(log, robot, threshold=parse_threshold(params["threshold"]), inputs=job.logs, **kwargs)
     figs, notes = plots("faults", [("plot_detection", (det,), {}, "τ_f vs τ̂_f, residual with threshold, zoom at the alarm")])
-    from .report import fmt
-
     table = [("joint", "alarm", "first alarm", "isolated as", "delay", "false alarms", "peak |e|", "threshold")]
     for j in det.to_dict()["joints"]:
         conf = j.get("fault_confidence")
@@ -323,7 +305,8 @@ def _faults(job: AnalysisJob):
                       "–" if not j.get("fault_type") else j["fault_type"] + ("" if conf is None else f" ({conf:.0%})"),
                       fmt(j.get("delay_ms"), "ms", 3), fmt(j.get("false_alarms")),
                       fmt(j["peak_residual"], "N·m", 3), fmt(j["threshold"], "N·m", 3)))
-    return [section_from_result(job.key, job.title, det, figs, params, robot.name, notes + list(det.notes),
+    used = {"estimator": det.estimator.to_dict(), "threshold": det.threshold.to_dict(), **kwargs}
+    return [section_from_result(job.key, job.title, det, figs, used, robot.name, notes + list(det.notes),
                                 table=table)], [robot]
 
 
@@ -366,10 +349,10 @@ def sample_specs(seed: int = 1) -> list[SampleSpec]:
         SampleSpec("fault-saturated.csv.gz", ("faults",), "fault experiment, saturated j1 at 9.5 s",
                    "fault_experiment", dict(fault="saturated", fault_joint="j1", **fault)),
         SampleSpec("door-task.csv.gz", ("door", "door-task"), "door task, multi-mode, mobile-mrr",
-                   "door_task", dict(seed=seed + 4), truth_series=True, rate_hz=100.0),
+                   "door_task", dict(seed=seed + 4), truth_series=True, rate_hz=50.0),
         SampleSpec("door-task-all-active.csv.gz", ("door-task",), "door task, all-active, 2 cm base error",
                    "door_task", dict(seed=seed + 4, all_active=True, base_error=0.02), truth_series=True,
-                   rate_hz=100.0),
+                   rate_hz=50.0),
         SampleSpec("formats/fault-free-excerpt.bag", ("formats",), "2 s excerpt at 100 Hz (ROS1 bag)",
                    "excerpt", dict(of="fault-free.csv.gz", seconds=2.0), rate_hz=100.0),
         SampleSpec("formats/fault-free-excerpt.mcap", ("formats",), "2 s excerpt at 100 Hz (ROS2 MCAP)",
@@ -381,23 +364,24 @@ def sample_specs(seed: int = 1) -> list[SampleSpec]:
     ]
 
 
-def simulate_sample(spec: SampleSpec, made: dict[str, Any] | None = None):
-    """The JointLog of one sample (``made``: logs simulated so far, by file, for excerpts)."""
+def simulate_sample(spec: SampleSpec, folder: str | Path | None = None):
+    """The JointLog of one sample; an excerpt reads its source sample back from ``folder``."""
     p = dict(spec.params)
     if spec.scenario == "excerpt":
-        src = (made or {}).get(p["of"])
-        if src is None:
+        from .io import read_log
+
+        src_path = Path(folder or ".") / p["of"]
+        if not src_path.is_file():
             raise UsageError(f"sample {spec.file}: excerpt of {p['of']} needs that sample first")
-        log = src.window(src.t[0], src.t[0] + p["seconds"])
-    elif spec.scenario == "door_task":
+        src = read_log(src_path)
+        return src.window(src.t[0], src.t[0] + p["seconds"])
+    if spec.scenario == "door_task":
         from .sim.door_task import simulate_door_task
 
-        log = simulate_door_task(**p)
-    else:
-        from .sim import scenarios
+        return simulate_door_task(**p)
+    from .sim import scenarios
 
-        log = getattr(scenarios, spec.scenario)(**p)
-    return log
+    return getattr(scenarios, spec.scenario)(**p)
 
 
 def prepare_sample(log, spec: SampleSpec):
@@ -420,31 +404,52 @@ def prepare_sample(log, spec: SampleSpec):
     return log.replace(**changes)
 
 
-def make_samples(folder: str | Path, seed: int = 1, specs: Sequence[SampleSpec] | None = None,
-                 on_done: Callable[[SampleSpec, Path], None] | None = None) -> dict:
-    """Simulate every sample into ``folder`` and write its ``manifest.json``; return the manifest."""
-    from . import __version__
+def make_sample(spec: SampleSpec, folder: str | Path) -> dict:
+    """Simulate, prepare and write one sample; return its manifest entry."""
     from .io import write_log
-    from .output import dumps, write_text
     from .results import sha256_of
 
+    path = Path(folder) / spec.file
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_log(prepare_sample(simulate_sample(spec, folder), spec), path)
+    return {"file": spec.file, "roles": list(spec.roles), "title": spec.title, "scenario": spec.scenario,
+            "params": spec.params, "rate_hz": spec.rate_hz, "bytes": path.stat().st_size,
+            "sha256": sha256_of(path)}
+
+
+def make_samples(folder: str | Path, seed: int = 1, specs: Sequence[SampleSpec] | None = None,
+                 on_done: Callable[[SampleSpec, Path], None] | None = None, workers: int = 1) -> dict:
+    """Simulate every sample into ``folder`` and write its ``manifest.json``; return the manifest.
+
+    Simulations run on ``workers`` processes; excerpts are cut afterwards from the written files.
+    """
+    from . import __version__
+    from .output import dumps, write_text
+
     folder = Path(folder)
-    made: dict[str, Any] = {}
-    entries = []
-    for spec in specs or sample_specs(seed):
-        log = simulate_sample(spec, made)
-        made[spec.file] = log
-        path = folder / spec.file
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_log(prepare_sample(log, spec), path)
-        entries.append({"file": spec.file, "roles": list(spec.roles), "title": spec.title,
-                        "scenario": spec.scenario, "params": spec.params, "rate_hz": spec.rate_hz,
-                        "bytes": path.stat().st_size, "sha256": sha256_of(path)})
+    specs = list(specs or sample_specs(seed))
+    entries: dict[str, dict] = {}
+
+    def finish(spec, entry):
+        entries[spec.file] = entry
         if on_done:
-            on_done(spec, path)
+            on_done(spec, folder / spec.file)
+
+    first = [s for s in specs if s.scenario != "excerpt"]
+    if workers > 1 and len(first) > 1:
+        with ProcessPoolExecutor(max_workers=min(workers, len(first))) as pool:
+            futures = [(spec, pool.submit(make_sample, spec, folder)) for spec in first]
+            for spec, fut in futures:
+                finish(spec, fut.result())
+    else:
+        for spec in first:
+            finish(spec, make_sample(spec, folder))
+    for spec in specs:
+        if spec.scenario == "excerpt":
+            finish(spec, make_sample(spec, folder))
     manifest = {"schema": "mrrtool.samples/1", "made_by": "scripts/make_samples.py (mrrtool.demo.make_samples)",
                 "mrrtool_version": __version__, "seed": seed, "decimals": SAMPLE_DECIMALS,
-                "samples": entries}
+                "samples": [entries[s.file] for s in specs]}
     write_text(folder / MANIFEST, dumps(manifest) + "\n")
     return manifest
 
@@ -522,7 +527,6 @@ def compare_logs(a, b) -> float:
 @runner("formats")
 def _formats(job: AnalysisJob):
     from .io import read_log
-    from .report import fmt
     from .summary import summarize
 
     logs = {p: read_log(p) for p in job.logs}
@@ -548,8 +552,6 @@ def _formats(job: AnalysisJob):
 @runner("replay")
 def _replay(job: AnalysisJob):
     from .replay import replay_open_loop
-    from .report import fmt
-
     log, robot = load(job)
     params = dict(job.params)
     res = replay_open_loop(log, robot, overrides=params or None, inputs=job.logs)
@@ -568,15 +570,14 @@ def _replay(job: AnalysisJob):
     if any(v != 0 for v in SAMPLE_DECIMALS.values()) and "sample" in log.meta:
         notes.append("the sample's signals are rounded (manifest 'decimals'), so the replay differs from the "
                      "logged command by about the rounding, not by numerical precision")
-    return [section_from_result(job.key, job.title, res, figs, params, robot.name, notes, finding=finding,
+    used = {"gains": res.gains.to_dict(), **res.settings, **params}
+    return [section_from_result(job.key, job.title, res, figs, used, robot.name, notes, finding=finding,
                                 key_figures=key, table=table)], [robot]
 
 
 @runner("passive")
 def _passive(job: AnalysisJob):
     from .replay import passive_analysis
-    from .report import fmt
-
     log, robot = load(job)
     params = dict(job.params)
     res = passive_analysis(log, inputs=job.logs, **params)
@@ -589,7 +590,8 @@ def _passive(job: AnalysisJob):
         key.append((f"{direction}", f"{fmt(row.get('without'), 'N·m', 3)} → {fmt(row.get('with'), 'N·m', 3)}"
                                     + ("" if row.get("reduction") is None else f" ({100 * row['reduction']:.0f} % less)")))
     finding = f"passive {res.joint}: external torque needed without → with compensation (Table 3.1 layout)"
-    return [section_from_result(job.key, job.title, res, figs, params, robot.name, notes + list(res.notes),
+    used = {"joint": res.joint, **params}
+    return [section_from_result(job.key, job.title, res, figs, used, robot.name, notes + list(res.notes),
                                 finding=finding, key_figures=key, table=table)], [robot]
 
 
@@ -616,8 +618,6 @@ class DoorTaskComparison:
 
 @runner("door-task")
 def _door_task(job: AnalysisJob):
-    from .report import fmt
-
     runs, calls, robots = [], [], []
     for path in job.logs:
         log, robot = load(job, path)
@@ -629,7 +629,7 @@ def _door_task(job: AnalysisJob):
         tv = log.truth_values
         runs.append({"log": Path(path).name, "mode": summary.get("mode"), "base_error_m": tv.get("base_error"),
                      "heading_offset_deg": tv.get("heading_offset_deg"), **summary})
-        calls.append(("plot_door_task", (log,), {}, f"{summary.get('mode')}: door angle, wrist wrench and joint traces ({Path(path).name})"))
+        calls.append(("plot_door_task", (log,), {"threshold": summary.get("passive_threshold_nm")}, f"{summary.get('mode')}: door angle, wrist wrench and joint traces ({Path(path).name})"))
     figs, notes = plots("door_task", calls)
     multi = next((r for r in runs if r.get("mode") == "multi-mode"), None)
     active = next((r for r in runs if r.get("mode") == "all-active"), None)

@@ -54,7 +54,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, stats
 
-from .errors import BadInput, MissingSignal, NotConverged, UsageError
+from .errors import BadInput, NotConverged, UsageError
 from .log import JointLog
 from .results import envelope
 from .robot import RobotModel

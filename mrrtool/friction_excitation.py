@@ -25,44 +25,61 @@ from .robot import RobotModel
 @dataclass(frozen=True)
 class SweepPlan:
     """Constant-speed runs (rad/s, positive; each run is done in both directions) per load level
-    (link-side τ_s, N·m)."""
+    (link-side τ_s, N·m). ``runs`` lists the (speed, load) pairs actually run, in order (default:
+    every speed at every load)."""
 
     speeds: tuple[float, ...]
     loads: tuple[float, ...]
     run_time: float
     ramp_time: float
+    runs: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def pairs(self) -> tuple[tuple[float, float], ...]:
+        return self.runs or tuple((v, load) for load in self.loads for v in self.speeds)
 
     @property
     def duration(self) -> float:
-        return len(self.loads) * len(self.speeds) * 2 * (self.run_time + self.ramp_time)
+        return len(self.pairs) * 2 * (self.run_time + self.ramp_time)
 
 
-def sweep_plan(joint, n_speeds: int = 9, run_time: float = 1.0, ramp_time: float = 0.15) -> SweepPlan:
-    """Runs that excite B, Fc, Fs, Fτ (speeds 0.2…10 q̇_s, log-spaced) and g1, g2 (loads making
-    g1·|τ_s/γ| reach ~2, at four levels including zero and both signs)."""
+def sweep_plan(joint, n_speeds: int = 9, run_time: float = 1.0, ramp_time: float = 0.15,
+               torque_margin: float = 0.9) -> SweepPlan:
+    """Runs that excite B, Fc, Fs, Fτ (speeds 0.2…10 q̇_s, log-spaced) and g1, g2 (four load
+    levels, zero and both signs, the largest making g1·|τ_s/γ| ≈ 2 or as much as the motor can
+    hold), within the motor's torque limit: at a load, only the speeds whose steady torque
+    B q̇ + g_l Fc + Fs + |τ_s|/γ stays below ``torque_margin`` × τ_max are run — heavy loads at
+    low speeds only. The thesis's own sweep is not described (its values were "determined
+    off-line"); this is what the identification needs."""
     fr = joint.friction
     qs = 1.0 / math.sqrt(fr.Ftau) if fr.Ftau > 0 else 0.1
     speeds = tuple(float(v) for v in np.geomspace(0.2 * qs, 10.0 * qs, n_speeds))
     g1 = max(abs(fr.g1), 1.0)
-    top = 2.0 * joint.gear_ratio / g1  # g1 |tau_s/gamma| = 2 at the largest load
-    loads = (0.0, 0.5 * top, -0.75 * top, top)
-    return SweepPlan(speeds=speeds, loads=tuple(float(x) for x in loads), run_time=run_time,
-                     ramp_time=ramp_time)
+    gamma, limit = joint.gear_ratio, torque_margin * joint.torque_limit
+
+    def steady(v, load):
+        return float(stribeck(v, load, fr, gamma)) + abs(load) / gamma
+
+    top = 2.0 * gamma / g1  # g1 |tau_s/gamma| = 2 at the largest load
+    while top > 0 and steady(speeds[1], top) > limit:  # at least two speeds at every load
+        top *= 0.95
+    loads = tuple(float(x) for x in (0.0, 0.5 * top, -0.75 * top, top))
+    runs = tuple((v, load) for load in loads for v in speeds if steady(v, load) <= limit)
+    return SweepPlan(speeds=speeds, loads=loads, run_time=run_time, ramp_time=ramp_time, runs=runs)
 
 
 def velocity_profile(plan: SweepPlan, rate_hz: float = 1000.0):
     """t, q̇, q̈, τ_s (link side) of the plan: cosine ramps between constant-speed runs."""
     h = 1.0 / rate_hz
     levels, loads = [], []
-    for load in plan.loads:
-        for v in plan.speeds:
-            for d in (1.0, -1.0):
-                levels.append(d * v)
-                loads.append(load)
+    for v, load in plan.pairs:
+        for d in (1.0, -1.0):
+            levels.append(d * v)
+            loads.append(load)
     n_run = int(round(plan.run_time / h))
     n_ramp = max(2, int(round(plan.ramp_time / h)))
     w = 0.5 - 0.5 * np.cos(np.pi * np.arange(n_ramp) / n_ramp)
-    dq, tau_s, prev_v, prev_l = [], [], 0.0, plan.loads[0]
+    dq, tau_s, prev_v, prev_l = [], [], 0.0, plan.pairs[0][1]
     for v, load in zip(levels, loads):
         dq += [prev_v + (v - prev_v) * w, np.full(n_run, v)]
         tau_s += [prev_l + (load - prev_l) * w, np.full(n_run, load)]
@@ -86,7 +103,7 @@ def synthetic_sweep(
 ) -> JointLog:
     """An ideal identification log for every joint of ``robot`` (static model, Eq. (2.22)).
 
-    τ_cmd = M q̈ + Fr(q̇, τ_s) + τ_s/γ exactly; with ``noise`` the logged ``dq`` carries white
+    τ_cmd = M q̈ + Fr(q̇, τ_s) + τ_s/γ exactly (Fr = 0 at rest); with ``noise`` the logged ``dq`` carries white
     noise (σ ``velocity_noise``) through the drive's first-order velocity filter, ``tau_s`` the
     robot's torque-sensor σ and bias, ``tau_cmd`` white noise σ ``torque_cmd_noise`` (current
     ripple). ``friction="lugre"`` uses the LuGre model Eq. (2.16) instead (default bristle
@@ -95,13 +112,14 @@ def synthetic_sweep(
     """
     rng = np.random.default_rng(seed)
     cols = {"q": [], "dq": [], "tau_cmd": [], "tau_s": []}
-    t = None
-    for joint in robot.joints:
-        p = plan or sweep_plan(joint)
-        t_j, dq, ddq, tau_s = velocity_profile(p, rate_hz)
-        if t is not None and t_j.size != t.size:
-            raise ValueError("joints need plans of equal duration")
-        t = t_j
+    profiles = [velocity_profile(plan or sweep_plan(joint), rate_hz)[1:] for joint in robot.joints]
+    n = max(p[0].size for p in profiles)
+    t = np.arange(n) / rate_hz
+    for joint, (dq, ddq, tau_s) in zip(robot.joints, profiles):
+        # a joint whose plan is shorter rests (at its last load) until the others finish
+        pad = n - dq.size
+        dq, ddq = np.pad(dq, (0, pad)), np.pad(ddq, (0, pad))
+        tau_s = np.pad(tau_s, (0, pad), mode="edge")
         if friction == "lugre":
             fr = _lugre_torque(LuGre(joint.friction), dq, 1.0 / rate_hz)
         else:

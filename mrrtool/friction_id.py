@@ -28,6 +28,11 @@ Choices where thesis and issue are silent (documented here, visible in the resul
 - Samples with |q̇| below a dead band (4 × the velocity noise, at least ``v_min``) are not used:
   in stiction the friction is not a function of q̇. The filtered estimator restarts its filter at
   the start of every run above the dead band (t0 above), so stuck phases do not leak into it.
+- g_l is evaluated on the raw τ_s reading. Known limitation (errors in variables): sensor noise
+  biases |τ_s| upwards near zero load, so on long logs Fc comes out ~0.1 % low and g1 ~0.2 %
+  high, beyond their (then tiny) intervals. Smoothing τ_s removes that on ideal data but made
+  g2 worse on the simulator's logs, whose true τ_s has fast content (elastic joint) that the
+  convex g_l responds to; raw is the better default.
 - Initial values: with Fτ fixed the model is linear in [B, Fc, Fc·g1, Fc·g2, Fs]; a grid over
   Fτ ∈ [1, 10⁴] s²/rad² with linear least squares gives a global start, refined by a small
   bounded Levenberg–Marquardt on the 6×6 normal equations with the analytic Jacobian (scipy's
@@ -125,6 +130,7 @@ class JointFrictionFit:
     nfev: int
     M: float = 0.0
     M_fitted: bool = False
+    notes: tuple[str, ...] = ()
 
     @property
     def reduction(self) -> tuple[float, float]:
@@ -163,6 +169,7 @@ class JointFrictionFit:
                 "units": "N m, link side",
             },
             "warnings": list(self.warnings),
+            "notes": list(self.notes),
             "excitation": self.excitation,
             "binned": self.binned.to_dict(),
         }
@@ -178,10 +185,12 @@ class FrictionFit:
     notes: tuple[str, ...] = ()
     inputs: tuple[str, ...] = ()
     robot: str = ""
+    skipped: tuple[str, ...] = ()
 
     @property
     def warnings(self) -> tuple[str, ...]:
-        return tuple(w for j in self.joints for w in j.warnings)
+        """Every joint's excitation warnings, then the joints that could not be fitted."""
+        return tuple(w for j in self.joints for w in j.warnings) + self.skipped
 
     def joint(self, name: str) -> JointFrictionFit:
         for j in self.joints:
@@ -203,6 +212,7 @@ class FrictionFit:
             "settings": self.settings,
             "joints": [j.to_dict() for j in self.joints],
             "warnings": list(self.warnings),
+            "skipped": list(self.skipped),
             "notes": list(self.notes),
         })
         return out
@@ -248,6 +258,17 @@ class SegmentFilter:
 
 # --------------------------------------------------------------------------------------
 # the model and its Jacobian
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """a·b without BLAS: multithreaded BLAS level-1/2 calls are 5-20x slower than this loop
+    on a busy machine (measured on the shared 2-core box), and they gain nothing at p ≤ 7."""
+    return float(np.einsum("i,i->", a, b))
+
+
+def _mv(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A (k, n) times b (n,) without BLAS (see ``_dot``)."""
+    return np.einsum("ij,j->i", A, b)
 
 
 def _model(p: dict, dq, s, tl, atl, tl2):
@@ -398,17 +419,25 @@ def identify_friction(
                            f"{list(robot.joint_names)}); pass --robot with a matching file")
     prep, notes = _prepare(log, sg_window, src)
     guard = max(1, int(round(0.5 * sg_window / prep.h)))
-    fits = []
+    fits, skipped = [], []
     for name in names:
         j = log.joint_index(name)
-        fits.append(_fit_joint(prep, j, name, robot.joint(name), method, alpha, beta, v_min,
-                               fm_fraction, tuple(fix), src, guard, fit_inertia))
+        try:
+            fits.append(_fit_joint(prep, j, name, robot.joint(name), method, alpha, beta, v_min,
+                                   fm_fraction, tuple(fix), src, guard, fit_inertia))
+        except NotConverged as err:
+            if joints:  # asked for by name: the user wants to know
+                raise
+            skipped.append(f"{err} (joint skipped)")
+    if not fits:
+        raise NotConverged(skipped[0] if len(skipped) == 1 else
+                           f"{src}: no joint could be fitted; first: {skipped[0]}")
     settings = {"alpha": alpha, "beta": beta, "sg_window": sg_window, "sg_polyorder": 3,
                 "v_min": v_min, "fm_fraction": fm_fraction, "fixed_by_user": list(fix),
                 "sample_rate_hz": 1.0 / prep.h,
                 "model": "Eq. (2.22), g_l on tau_s/gamma (SPEC 7.1); Eq. (3.1) without delta"}
     return FrictionFit(method=method, joints=tuple(fits), settings=settings, notes=tuple(notes),
-                       inputs=tuple(str(p) for p in inputs), robot=robot.name)
+                       inputs=tuple(str(p) for p in inputs), robot=robot.name, skipped=tuple(skipped))
 
 
 def _require_signals(log: JointLog, src: str) -> None:
@@ -514,10 +543,26 @@ def _fit_joint(prep: _Prepared, j: int, name: str, joint, method, alpha, beta, v
     tau_s = prep.tau_s[:, j] if has_load else np.zeros_like(tau)
     tl = tau_s / gamma
     warnings: list[str] = []
+    late_warnings: list[str] = []
 
     sigma_v = _noise_sigma(prep.dq_raw[:, j], h)
     v_db = max(v_min, 4.0 * sigma_v)
     moving = np.abs(dq_s) > v_db
+    notes: list[str] = []
+    # at the motor torque limit the delivered torque is not the command: leave those samples out
+    # (a command far above the limit means the robot file does not describe this drive)
+    saturated = np.abs(tau) >= 0.995 * joint.torque_limit
+    n_sat = int(np.sum(saturated & moving))
+    tau_max = float(np.max(np.abs(tau)))
+    if n_sat and tau_max > 1.5 * joint.torque_limit:
+        late_warnings.append(
+            f"{where}: tau_cmd reaches {tau_max:.3g} N m, far above the robot file's torque limit "
+            f"{joint.torque_limit:g} N m: wrong --robot or units? (samples above the limit kept)")
+        n_sat = 0
+    elif n_sat:
+        moving &= ~saturated
+        notes.append(f"{where}: {n_sat} moving samples with |tau_cmd| at the torque limit "
+                     f"{joint.torque_limit:g} N m left out (delivered torque unknown there)")
     if method == "lsq":
         # the SG window around a stuck sample is contaminated: drop half a window around
         stuck = np.convolve((~moving).astype(float), np.ones(2 * guard + 1), mode="same") > 0
@@ -548,6 +593,7 @@ def _fit_joint(prep: _Prepared, j: int, name: str, joint, method, alpha, beta, v
         "samples_positive": n_pos, "samples_negative": n_neg,
         "samples_below_stribeck_velocity": n_low, "stribeck_velocity_reference": qs_nom,
         "load_range_link_side": [float(lo_l * gamma), float(hi_l * gamma)] if has_load else None,
+        "saturated_samples": n_sat,
     }
     if min(n_pos, n_neg) < n_need:
         which = "negative" if n_neg < n_need else "positive"
@@ -576,14 +622,12 @@ def _fit_joint(prep: _Prepared, j: int, name: str, joint, method, alpha, beta, v
             f"nominal; need constant-speed runs between ~{max(0.2 * qs_nom, v_db):.3g} and "
             f"{2 * qs_nom:.3g} rad/s")
         fixed |= {"Fs", "Ftau"}
-    if v_abs.max() < 3.0 * qs_nom and "B" not in fixed:
-        warnings.append(
-            f"{where}: fastest run {v_abs.max():.3g} rad/s is below 3x the Stribeck velocity "
-            f"({3 * qs_nom:.3g} rad/s): B is confounded with the Stribeck term; need runs up to "
-            f"~{10 * qs_nom:.3g} rad/s")
+    # (B needs no a priori check: over a narrow speed range the interval check below catches
+    # a B confounded with the Stribeck term, and on the thesis trajectory, 0.11 rad/s at most,
+    # B is still found to ±2 %.)
 
     # --- the regression target --------------------------------------------------------
-    s = np.sign(dq_model)
+    s = np.sign(dq_s)  # the run direction (smoothed velocity), also for the filtered model
     atl, tl2 = np.abs(tl), tl * tl
     idx = np.flatnonzero(keep)
     if method == "filtered":
@@ -605,33 +649,25 @@ def _fit_joint(prep: _Prepared, j: int, name: str, joint, method, alpha, beta, v
     yk = y[idx]
     design = _Design(dq_model, s, atl, tl2, idx, filt, K[idx] if fit_inertia else None)
 
-    # --- initial values: grid over Ftau, linear in the rest -----------------------------
+    # --- fit; a load factor the data cannot even sign is held at nominal and the fit redone ---
     p0 = {**{k: getattr(nominal, k) for k in PARAMS}, "M": M}
-    p_start = _initial(p0, fixed, design, yk)
-    free = [k for k in PARAMS if k not in fixed] + (["M"] if fit_inertia else [])
-
-    def unpack(x):
-        p = dict(p0)
-        p.update(zip(free, x))
-        return p
-
-    def fun(x):
-        return design.model(unpack(x)) - yk
-
-    def jac(x):
-        return design.jacobian(unpack(x), free)
-
-    x0 = np.array([p_start[k] for k in free])
-    lb = np.array([_LOWER[k] for k in free])
-    x0 = np.maximum(x0, np.where(np.isfinite(lb), lb + 1e-9, x0))
-    sol = _levenberg_marquardt(fun, jac, x0, lb)
-    if not sol.success or not np.all(np.isfinite(sol.x)):
-        raise NotConverged(f"{where}: friction fit did not converge ({sol.message}); "
-                           "check the excitation or hold parameters at nominal with --fix")
-    p = unpack(sol.x)
+    while True:
+        free = [k for k in PARAMS if k not in fixed] + (["M"] if fit_inertia else [])
+        sol, unpack = _solve(design, yk, p0, fixed, free, where)
+        half95 = _half_widths(sol.jac.T, sol.fun, free)
+        p = unpack(sol.x)
+        weak = [k for k in ("g2", "g1") if k in free
+                and not half95[k] < abs(p[k])]  # 95 % interval contains zero: sign unknown
+        if not weak:
+            break
+        k = weak[0]
+        warnings.append(
+            f"{where}: {k} is not determined by these data ({p[k]:.4g} ± {half95[k]:.3g}, the 95 % "
+            f"interval contains 0): held at nominal {p0[k]:g} and refitted; "
+            f"{_hint(k, gamma, qs_nom, hi_l * gamma, half95[k] / max(abs(p[k]), 1e-12))}")
+        fixed.add(k)
     r = sol.fun
     rms = float(np.sqrt(np.mean(r * r)))
-    half95 = _half_widths(sol.jac.T, r, free)
     ci95 = {k: ((float(p[k] - half95[k]), float(p[k] + half95[k])) if k in half95 else None)
             for k in (*PARAMS, "M")}
     if not fit_inertia:
@@ -642,10 +678,11 @@ def _fit_joint(prep: _Prepared, j: int, name: str, joint, method, alpha, beta, v
         if not np.isfinite(half) or half > 0.5 * max(abs(p[k]), 1e-12):
             warnings.append(
                 f"{where}: {k} = {p[k]:.4g} is poorly determined by these data (95 % interval "
-                f"[{lo:.4g}, {hi:.4g}]); {_hint(k, gamma, qs_nom)}")
+                f"[{lo:.4g}, {hi:.4g}]); "
+                f"{_hint(k, gamma, qs_nom, hi_l * gamma, half / max(abs(p[k]), 1e-12))}")
     fr_hat = Friction(**{k: float(p[k]) for k in PARAMS})
     yc = yk - yk.mean()
-    explained = 1.0 - float(r @ r) / max(float(yc @ yc), 1e-300)
+    explained = 1.0 - _dot(r, r) / max(_dot(yc, yc), 1e-300)
     excitation["variance_explained"] = explained
     if explained < 0.5:
         warnings.append(
@@ -674,10 +711,10 @@ def _fit_joint(prep: _Prepared, j: int, name: str, joint, method, alpha, beta, v
     asym = []
     for d in (1.0, -1.0):
         # extra friction *magnitude* c in direction d: y − Fr ≈ c sign q̇ there
-        ind = ((np.sign(dq_model) == d) & keep).astype(float)
+        ind = ((s == d) & keep).astype(float)
         g = design.rows(d * ind)
-        den = float(g @ g)
-        asym.append(float(-(r @ g) / den) if den > 0 and np.sum(ind) >= n_need else 0.0)
+        den = _dot(g, g)
+        asym.append(float(-_dot(r, g) / den) if den > 0 and np.sum(ind) >= n_need else 0.0)
     asym = tuple(asym)
     vgrid = np.geomspace(1e-9, max(5.0 * qs, 2.0 * float(v_abs.max()), 1e-3), 6001)
     fr_min = float(np.min(_model(p, vgrid, 1.0, 0.0, 0.0, 0.0)[0]))
@@ -691,9 +728,36 @@ def _fit_joint(prep: _Prepared, j: int, name: str, joint, method, alpha, beta, v
         name=name, gear_ratio=gamma, friction=fr_hat, nominal=nominal, ci95=ci95,
         fixed=tuple(k for k in PARAMS if k in fixed), rms=rms, rms_equation=rms_eq, n_samples=n_fit,
         asymmetry=asym, breakaway=brk, F_m=fm, passive_torque_without=without,
-        passive_torque_with=with_, warnings=tuple(warnings), excitation=excitation, binned=binned,
+        passive_torque_with=with_, warnings=tuple(warnings + late_warnings), excitation=excitation,
+        binned=binned,
         converged=bool(sol.success), nfev=int(sol.nfev), M=M, M_fitted=bool(fit_inertia),
+        notes=tuple(notes),
     )
+
+
+def _solve(design: _Design, yk: np.ndarray, p0: dict, fixed: set, free: list, where: str):
+    """Grid start (:func:`_initial`) and Levenberg–Marquardt for the ``free`` parameters."""
+    p_start = _initial(p0, fixed, design, yk)
+
+    def unpack(x):
+        p = dict(p0)
+        p.update(zip(free, x))
+        return p
+
+    def fun(x):
+        return design.model(unpack(x)) - yk
+
+    def jac(x):
+        return design.jacobian(unpack(x), free)
+
+    x0 = np.array([p_start[k] for k in free])
+    lb = np.array([_LOWER[k] for k in free])
+    x0 = np.maximum(x0, np.where(np.isfinite(lb), lb + 1e-9, x0))
+    sol = _levenberg_marquardt(fun, jac, x0, lb)
+    if not sol.success or not np.all(np.isfinite(sol.x)):
+        raise NotConverged(f"{where}: friction fit did not converge ({sol.message}); "
+                           "check the excitation or hold parameters at nominal with --fix")
+    return sol, unpack
 
 
 @dataclass(frozen=True)
@@ -717,14 +781,14 @@ def _levenberg_marquardt(fun, jac, x0, lb, max_iter: int = 200, ftol: float = 1e
     """
     x = np.array(x0, dtype=float)
     r = fun(x)
-    cost = float(r @ r)
+    cost = _dot(r, r)
     nfev, lam = 1, 1e-3
     if not np.isfinite(cost):
         return _Solution(x, r, jac(x), nfev, False, "non-finite residual at the start")
     J = jac(x)
     for _ in range(max_iter):
         A = J @ J.T
-        g = J @ r
+        g = _mv(J, r)
         d = np.maximum(np.diag(A), 1e-300)
         # active set: parameters on their bound whose gradient points outwards stay there
         on_bound = np.isfinite(lb) & (x <= np.where(np.isfinite(lb), lb, 0.0) + 1e-12)
@@ -743,7 +807,7 @@ def _levenberg_marquardt(fun, jac, x0, lb, max_iter: int = 200, ftol: float = 1e
             x_new = np.maximum(x + dx, lb)
             r_new = fun(x_new)
             nfev += 1
-            cost_new = float(r_new @ r_new)
+            cost_new = _dot(r_new, r_new)
             if np.isfinite(cost_new) and cost_new <= cost:
                 improved = True
                 break
@@ -760,14 +824,22 @@ def _levenberg_marquardt(fun, jac, x0, lb, max_iter: int = 200, ftol: float = 1e
     return _Solution(x, r, J, nfev, False, f"no convergence in {max_iter} iterations")
 
 
-def _hint(k: str, gamma: float, qs: float) -> str:
+def _hint(k: str, gamma: float, qs: float, load_max: float = 0.0, rel_half: float = np.inf) -> str:
+    """What data would pin parameter k down (its interval to about ±25 %)."""
     if k in ("g1", "g2"):
+        # the g1 (g2) column grows like the load (its square): interval ∝ 1/L (1/L²)
+        power = 1.0 if k == "g1" else 2.0
+        if load_max > 0 and np.isfinite(rel_half):
+            need = load_max * (rel_half / 0.25) ** (1.0 / power)
+            return (f"need loads up to ~{need:.3g} N m link side (now {load_max:.3g}), or about "
+                    f"{(rel_half / 0.25) ** 2:.2g}x as much data at the present loads")
         return f"vary the load more widely (link-side tau_s over tens of N m with gamma = {gamma:g})"
     if k in ("Fs", "Ftau"):
         return f"add slow runs around the Stribeck velocity (~{0.2 * qs:.3g}-{2 * qs:.3g} rad/s)"
     if k == "M":
         return "add accelerations (speed changes) of both signs"
-    return "add runs over a wider speed range in both directions"
+    return (f"add constant-speed runs in both directions up to ~{10 * qs:.3g} rad/s "
+            f"(10x the Stribeck velocity)")
 
 
 def _initial(p0: dict, fixed: set, design: _Design, yk) -> dict:
@@ -798,27 +870,29 @@ def _initial(p0: dict, fixed: set, design: _Design, yk) -> dict:
     step = 1 if design.filt is not None else max(1, yk.size // 100_000)
     X0 = np.array(base_cols)[:, ::step] if base_cols else np.zeros((0, yk[::step].size))  # (k, n)
     y0 = y0[::step]
-    G0, b0, yy = X0 @ X0.T, X0 @ y0, float(y0 @ y0)
+    G0, b0, yy = X0 @ X0.T, _mv(X0, y0), _dot(y0, y0)
     best = None
+    cols = names + ([] if "Fs" in fixed else ["Fs"])
+    nonneg = np.array([k in ("B", "Fc", "Fs", "M") for k in cols])
     for ftau in grid:
         e_col = design.E(float(ftau)) if step == 1 else design.E_sub(float(ftau), step)
         if "Fs" in fixed:
             y = y0 - p0["Fs"] * e_col
-            G, b, c = G0, X0 @ y, float(y @ y)
+            G, b, c = G0, _mv(X0, y), _dot(y, y)
         else:
-            xe = X0 @ e_col
-            G = np.block([[G0, xe[:, None]], [xe[None, :], np.array([[e_col @ e_col]])]])
-            b, c = np.append(b0, e_col @ y0), yy
+            xe = _mv(X0, e_col)
+            G = np.block([[G0, xe[:, None]], [xe[None, :], np.array([[_dot(e_col, e_col)]])]])
+            b, c = np.append(b0, _dot(e_col, y0)), yy
         if G.shape[0] == 0:
             coef, rss = np.zeros(0), c
         else:
-            coef = np.linalg.lstsq(G, b, rcond=None)[0]
-            rss = c - float(b @ coef)
+            coef = _bounded_normal_solve(G, b, nonneg)
+            rss = c - 2.0 * float(b @ coef) + float(coef @ G @ coef)
         if best is None or rss < best[0]:
             best = (rss, ftau, coef)
     _, ftau, coef = best
     p = dict(p0)
-    vals = dict(zip(names + ([] if "Fs" in fixed else ["Fs"]), coef))
+    vals = dict(zip(cols, coef))
     if "Ftau" not in fixed:
         p["Ftau"] = float(ftau)
     for k in ("B", "Fc", "Fs", "M"):
@@ -833,6 +907,26 @@ def _initial(p0: dict, fixed: set, design: _Design, yk) -> dict:
     return p
 
 
+def _bounded_normal_solve(G: np.ndarray, b: np.ndarray, nonneg: np.ndarray) -> np.ndarray:
+    """argmin xᵀGx − 2bᵀx with x_i ≥ 0 where ``nonneg``: the linear least-squares problem given by
+    its normal equations, solved as ‖Rx − R⁻ᵀb‖ with G = RᵀR (B, Fc, Fs, M cannot be negative;
+    clipping an unconstrained solution gave poor starts on narrow speed ranges)."""
+    from scipy.optimize import lsq_linear
+
+    k = G.shape[0]
+    scale = np.sqrt(np.maximum(np.diag(G), 1e-300))
+    Gs = G / np.outer(scale, scale) + 1e-12 * np.eye(k)
+    bs = b / scale
+    try:
+        R = np.linalg.cholesky(Gs).T
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(G, b, rcond=None)[0]
+    z = np.linalg.solve(R.T, bs)
+    lb = np.where(nonneg, 0.0, -np.inf)
+    sol = lsq_linear(R, z, bounds=(lb, np.full(k, np.inf)), method="bvls")
+    return sol.x / scale
+
+
 def _half_widths(J: np.ndarray, r: np.ndarray, names) -> dict[str, float]:
     """Half-widths of 95 % intervals: the larger of the classical s²(JᵀJ)⁻¹ and the sandwich
     covariance with a batch-means long-run covariance of the score (coloured residuals)."""
@@ -845,7 +939,7 @@ def _half_widths(J: np.ndarray, r: np.ndarray, names) -> dict[str, float]:
     except np.linalg.LinAlgError:
         return {nm: np.inf for nm in names}
     dof = max(n - k, 1)
-    s2 = float(r @ r) / dof
+    s2 = _dot(r, r) / dof
     cov_iid = s2 * Ainv
     L = _block_length(r)
     nb = n // L

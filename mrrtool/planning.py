@@ -6,10 +6,11 @@ axis, the door opening towards +y; base pose (x, y, yaw) of the base centre in {
 
 Opening-phase model (SPEC 4.4 geometry hint). J2, J3 are held at theta2d, -theta2d, so J4's
 axis is vertical, q5 = 0 and the problem is planar. The gripper holds the knob with the wrist
-link l4 along the leaf's inward normal (J4 = knob + l4 n(phi)), i.e. the wrist is fixed to the
-leaf. J1 sits at the base's arm mount; J1 -> J4 is the locked forearm of horizontal length
-L = l2 cos(theta2d) + l3. For a base pose the chain hinge -> J4 -> J1 is a triangle with sides
-a = sqrt(r^2 + l4^2) and L, so the door angle, q1 and q4 follow from the base pose alone
+link l4 along the leaf's inward normal turned by ``grasp_yaw`` (0: J4 = knob + l4 n(phi)), i.e.
+the wrist is fixed to the leaf. J1 sits at the base's arm mount; J1 -> J4 is the locked forearm
+of horizontal length L = l2 cos(theta2d) + l3. For a base pose the chain hinge -> J4 -> J1 is a
+triangle with sides |J4| (= sqrt(r^2 + l4^2) at grasp_yaw 0) and L, so the door angle, q1 and q4
+follow from the base pose alone
 (``door_state``); q4 = 0 is the "wrist straight" middle of the margin.
 
 Angles of the joints (s = +1; a mirrored door, s = -1, is planned mirrored in x and every
@@ -18,17 +19,21 @@ vertical-axis angle -- yaw, q1, q4, omega -- changes sign in the mirror):
     forearm direction (J1 -> J4) in {G} = yaw + q1
     wrist direction   (J4 -> knob) in {G} = yaw + q1 + q4 = phi - pi/2 (+ grasp_yaw)
 
-Where the thesis is silent (choices made here, documented in ``plan_path``):
-- the base heading along the path is its tangent (reversing allowed, no cusp);
-- knots: start = the estimated base pose (door at the angle reached during estimation);
-  intermediate and final = the "unchanged arm" pose (q1 as at the start, q4 = 0) at the middle
-  and final door angle; end slopes along the start/final headings (a differential drive cannot
-  move sideways), so the Hermite path is feasible for a differential drive; the intermediate
-  knot is then moved inside the margin to maximise the validated clearance;
+Where the thesis is silent (choices made here, details in ``plan_path``):
+- the start is the estimated base pose; the door angle there is what the grasp triangle gives
+  with J2/J3 locked (``door_state``), which may differ from the angle the estimation phase
+  reached (the arm re-extends when J2/J3 go to theta2d/theta3d);
+- the grasp is rigid at the yaw the estimation measured (``DoorEstimate.grasp_yaw``);
+- the base heading is the path tangent (a differential drive cannot move sideways; reversing
+  and stops to reverse -- cusps -- allowed). The thesis's single intermediate knot between a
+  start facing the door and the final pose gives no valid path for our default geometry, so
+  the path is designed in (door angle, q1, q4) space under the nonholonomic constraint
+  (``configuration_candidates``), checked, chosen for robustness, and then represented by the
+  thesis's Hermite spline through knots taken from it (split at cusps);
 - the door leaf is a segment of width ``door_width`` (default r + 0.06 m) from the hinge; the
   wall is optional (``wall=True``) and is the line y = 0 outside the doorway;
-- time law: trapezoid-like profile under the speed, yaw-rate, wheel-speed limits of
-  ``robot.base`` and an acceleration limit (default 0.3 m/s^2, ours), starting and ending at rest.
+- time law: under the speed, yaw-rate, wheel-speed limits of ``robot.base`` and an acceleration
+  limit (default 0.3 m/s^2, ours), at rest at the start, the end and every cusp.
 """
 
 from __future__ import annotations
@@ -416,7 +421,7 @@ def safe_margin(geom: DoorGeometry, phi_from: float, phi_to: float, nominal_q1=0
 class BasePath:
     """A planned base path in the door frame {G} (``mrrtool.door`` conventions).
 
-    Samples (uniform ``dt``): ``t`` s, ``x, y`` m (base centre), ``yaw`` rad, ``v`` m/s
+    Samples (uniform ``dt``, the last step shorter so the path ends at the goal): ``t`` s, ``x, y`` m (base centre), ``yaw`` rad, ``v`` m/s
     (signed: < 0 when reversing), ``omega`` rad/s, ``door_angle`` rad (what the plan expects
     the door to be at), ``q1, q4`` rad (expected passive-joint angles). J2/J3 are held at
     ``theta2d``/``theta3d`` (Eq. 4.9) throughout.
@@ -522,15 +527,19 @@ def rigid_q1(geom: DoorGeometry, near: float = 0.0) -> float:
     return min(sols, key=lambda q: abs(float(_wrap(q - near))))
 
 
-def _lateral_coeffs(phi, q1, q4, g: DoorGeometry, h: float = 1e-6):
-    """n . dp/d(phi, q1, q4): lateral (across the heading) base velocity per unit rate."""
+def _lateral_coeffs(phi, q1, q4, g: DoorGeometry):
+    """n . dp/d(phi, q1, q4): sideways base velocity per unit rate of each, canonical side.
+
+    With p the base centre relative to the hinge and u, n the heading and its left normal:
+    the whole configuration turns rigidly with phi, so n . dp/dphi = u . p; turning the base
+    about J1 (q1) gives mount_x; bending the wrist (q4) gives L cos(q1) + mount_x.
+    """
     P = pose_for_door(phi, q1, q4, g)
-    n = np.stack([-np.sin(P[..., 2]), np.cos(P[..., 2])], axis=-1)
-    out = []
-    for d in ((h, 0, 0), (0, h, 0), (0, 0, h)):
-        Q = pose_for_door(phi + d[0], q1 + d[1], q4 + d[2], g)
-        out.append(np.sum(n * (Q[..., :2] - P[..., :2]), axis=-1) / h)
-    return out
+    D = np.cos(P[..., 2]) * P[..., 0] + np.sin(P[..., 2]) * P[..., 1]
+    mx = g.mount_xy[0]
+    M = np.full_like(D, mx)
+    K = g.forearm * np.cos(np.asarray(q1, dtype=float)) + mx
+    return D, M, K + 0 * D
 
 
 def _smoothstep(x):
@@ -539,7 +548,7 @@ def _smoothstep(x):
 
 
 def configuration_candidates(g: DoorGeometry, phi_s: float, q1_s: float, q4_s: float, phi_t: float,
-                             n: int = 241) -> dict[str, np.ndarray]:
+                             n: int = 161) -> dict[str, np.ndarray]:
     """Nonholonomic opening motions as schedules in (door angle, q1, q4), canonical side.
 
     A differential drive cannot move sideways: n . dp = 0, i.e.
@@ -557,8 +566,8 @@ def configuration_candidates(g: DoorGeometry, phi_s: float, q1_s: float, q4_s: f
             for q4f in np.radians(np.arange(-20.0, 20.1, 2.5)):
                 rows.append((0, sa, sb, q4f))
     q1r = {rigid_q1(g, q1_s), rigid_q1(g, q1_s + math.pi)}
-    for sa in (0.0, 0.15, 0.3, 0.45):
-        for sb in (0.25, 0.45, 0.7, 1.0):
+    for sa in (0.0, 0.3):
+        for sb in (0.3, 0.7, 1.0):
             for base in q1r:
                 for dq in np.radians(np.arange(-20.0, 20.1, 5.0)):
                     rows.append((1, sa, sb, q1_s + float(_wrap(base + dq - q1_s))))
@@ -615,7 +624,7 @@ def _piece_spline(pose: np.ndarray, direction: float, knot_spacing: float) -> He
     seg1 = float(np.hypot(*(knots[-1] - knots[-2])))
     u0 = direction * np.array([math.cos(pose[0, 2]), math.sin(pose[0, 2])])
     u1 = direction * np.array([math.cos(pose[-1, 2]), math.sin(pose[-1, 2])])
-    return hermite_path(knots, u0 * seg0, u1 * seg1)
+    return hermite_path(knots, u0 * seg0, u1 * seg1), pose[idx]
 
 
 def plan_path(
@@ -682,6 +691,12 @@ def plan_path(
             f"--open-angle {open_angle_deg:g} deg: the door is already at {math.degrees(phi_s):.1f} deg; ask for more"
         )
     warnings: list[str] = []
+    if abs(phi_s - estimate.door_angle_end) > math.radians(2):
+        warnings.append(
+            f"with J2/J3 locked at theta2d/theta3d the arm holds the door at {math.degrees(phi_s):.1f} deg, "
+            f"not the {math.degrees(estimate.door_angle_end):.1f} deg the estimation phase left it at "
+            "(the arm re-extends); the path starts from there"
+        )
     if not bool(st0["valid"]):
         warnings.append(
             f"start pose violates a constraint (q4 {math.degrees(q4_s):.1f} deg, "
@@ -701,9 +716,11 @@ def plan_path(
     q4m = np.nanmin(chk["q4_margin"], axis=1)
     q1m = np.nanmin(chk["q1_margin"], axis=1)
     clr = np.min(chk["clearance"], axis=1)
-    # robustness proxy: the base position error each margin tolerates (m); a q4 margin of
-    # x rad tolerates about x * L / (1 + m / L) of sideways J1 error (see door_state)
-    tol = np.minimum.reduce([clr, q4m * g.forearm / (1 + g.mount_xy[0] / g.forearm), 0.3 * q1m])
+    # robustness proxy: the base position error each margin tolerates (m). A sideways J1 error
+    # d turns the forearm by about d / L, and a heading error moves J1 by mount_x * dyaw, so a
+    # q4 margin of x rad tolerates roughly x * L / 2 of base error (an empirical factor; the
+    # Monte-Carlo below decides among the best candidates)
+    tol = np.minimum.reduce([clr, q4m * g.forearm / 2, 0.3 * q1m])
     score = np.where(ok, tol - 0.02 * cusps - 0.01 * length, -np.inf)
     if not np.isfinite(score).any():
         raise NotConverged(
@@ -712,11 +729,11 @@ def plan_path(
             f"candidate violates reach, a joint limit or collision (best q4 margin {math.degrees(np.nanmax(q4m)):.1f} deg)"
         )
     # the best few by the proxy are checked by Monte-Carlo at the largest tracking error
-    top = np.argsort(-score)[: min(8, int(np.isfinite(score).sum()))]
+    top = np.argsort(-score)[: min(16, int(np.isfinite(score).sum()))]
     if mc_errors and mc_runs > 0:
         e_max = float(max(mc_errors))
         tt = np.linspace(0.0, 1.0, pose.shape[1])
-        rate = [monte_carlo(pose[i], tt, g, e_max, max(mc_runs // 2, 20), seed)["success_rate"] for i in top]
+        rate = [monte_carlo(pose[i], tt, g, e_max, 40, seed)["success_rate"] for i in top]
         order = sorted(range(len(top)), key=lambda k: (-rate[k], -score[top[k]]))
         score_best = top[order[0]]
     else:
@@ -729,7 +746,8 @@ def plan_path(
     for i0, i1, dirn in _direction_runs(ideal):
         seg = ideal[i0:i1 + 1]
         if len(seg) >= 2:
-            pieces.append((_piece_spline(seg, dirn, knot_spacing), dirn, seg[0, 2], seg[-1, 2]))
+            spline, knot_poses = _piece_spline(seg, dirn, knot_spacing)
+            pieces.append((spline, dirn, seg[0, 2], seg[-1, 2], knot_poses))
     choice = {"family": "q4 schedule" if cand["family"][best] == 0 else "q1 schedule",
               "door_wait_fraction": float(cand["sigma_a"][best]),
               "schedule_fraction": float(cand["sigma_b"][best]),
@@ -779,36 +797,38 @@ def time_law(path: HermitePath, robot: RobotModel, accel_limit: float, n: int = 
 def _finish(pieces, start_c, margin, geom, g, estimate, robot, phi_t, accel_limit, dt,
             mc_errors, mc_runs, seed, warnings, inputs, choice) -> BasePath:
     """Time law per cusp-free piece (at rest at both ends), uniform resampling, validation."""
-    ts, ps, yaws, vs, ws = [], [], [], [], []
-    t_off = 0.0
+    laws = [time_law(sp, robot, accel_limit) for sp, *_ in pieces]
+    ends = np.cumsum([law[1][-1] for law in laws])
+    T_total = float(ends[-1])
+    t = np.arange(0.0, T_total, dt)
+    if T_total - t[-1] > 1e-9:
+        t = np.append(t, T_total)
+    which = np.minimum(np.searchsorted(ends, t, side="right"), len(pieces) - 1)
+    which[-1] = len(pieces) - 1
+    starts = np.concatenate([[0.0], ends[:-1]])
+    p = np.empty((len(t), 2))
+    yaw = np.empty(len(t))
+    v = np.empty(len(t))
+    omega = np.empty(len(t))
     yaw_prev = float(start_c[2])
-    for spline, dirn, yaw_a, yaw_b in pieces:
-        u_d, t_d, v_d, k_d = time_law(spline, robot, accel_limit)
-        T = float(t_d[-1])
-        t = np.arange(0.0, T, dt)
-        t = np.append(t, T) if (T - t[-1]) > 1e-9 else t
-        if ts:
-            t = t[1:]
-        u = np.interp(t, t_d, u_d)
+    for k, ((spline, dirn, yaw_a, yaw_b, _), (u_d, t_d, v_d, k_d)) in enumerate(zip(pieces, laws)):
+        sel = which == k
+        if not sel.any():
+            continue
+        tl = np.clip(t[sel] - starts[k], 0.0, t_d[-1])
+        u = np.interp(tl, t_d, u_d)
         d1 = spline.evaluate(u, 1)
-        yaw = _heading(d1, dirn)
-        # tangent vanishes only at the ends: use the ideal headings there
+        yw = _heading(d1, dirn)
+        # the tangent vanishes only at the ends of a piece: use the planned headings there
         small = np.hypot(d1[:, 0], d1[:, 1]) < 1e-9
-        yaw = np.where(small, np.interp(u, [0, spline.n_segments], [yaw_a, yaw_b]), yaw)
-        yaw = yaw + 2 * np.pi * np.round((yaw_prev - yaw[0]) / (2 * np.pi))
-        yaw_prev = float(yaw[-1])
-        speed = np.interp(t, t_d, v_d)
-        ts.append(t + t_off)
-        ps.append(spline.evaluate(u))
-        yaws.append(yaw)
-        vs.append(dirn * speed)
-        ws.append(np.interp(u, u_d, k_d) * speed)
-        t_off += T
-    t = np.concatenate(ts)
-    p = np.concatenate(ps)
-    yaw = np.concatenate(yaws)
-    v = np.concatenate(vs)
-    omega = np.concatenate(ws)
+        yw = np.where(small, np.interp(u, [0, spline.n_segments], [yaw_a, yaw_b]), yw)
+        yw = yw + 2 * np.pi * np.round((yaw_prev - yw[0]) / (2 * np.pi))
+        yaw_prev = float(yw[-1])
+        speed = np.interp(tl, t_d, v_d)
+        p[sel] = spline.evaluate(u)
+        yaw[sel] = yw
+        v[sel] = dirn * speed
+        omega[sel] = np.interp(u, u_d, k_d) * speed
     pose_c = np.column_stack([p, yaw])
     chk = pose_checks(pose_c, g)
     phi = chk["phi"]
@@ -839,12 +859,10 @@ def _finish(pieces, start_c, margin, geom, g, estimate, robot, phi_t, accel_limi
     if abs(validation["final_door_angle_deg"] - math.degrees(phi_t)) > 1.0:
         warnings.append(f"the path ends with the door at {validation['final_door_angle_deg']:.1f} deg, "
                         f"not {math.degrees(phi_t):.1f} deg")
-    mc = [monte_carlo(pose_c, t, g, e, mc_runs, seed + k) for k, e in enumerate(mc_errors)]
+    mc = [monte_carlo(pose_c, t, g, e, mc_runs, seed + k) for k, e in enumerate(mc_errors)] if mc_runs > 0 else []
     out = mirror_pose(pose_c, geom.side)
     s = 1.0 if geom.side > 0 else -1.0
-    knots_c = np.concatenate([np.column_stack([sp.knots, np.full(len(sp.knots), np.nan)]) for sp, *_ in pieces])
-    kyaw = np.interp(np.arange(len(knots_c)), np.linspace(0, len(knots_c) - 1, len(yaw)), yaw)
-    knots_c[:, 2] = kyaw
+    knots_c = np.concatenate([kp for *_, kp in pieces])
     return BasePath(
         t=t, x=out[:, 0], y=out[:, 1], yaw=np.unwrap(out[:, 2]),
         v=v, omega=s * omega, door_angle=phi, q1=s * chk["q1"], q4=s * chk["q4"],

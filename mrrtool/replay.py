@@ -165,26 +165,34 @@ def _compensation_on(log: JointLog, mode: np.ndarray) -> np.ndarray:
 
 
 def replay_closed_loop(log: JointLog, robot: RobotModel, overrides: dict | None = None,
-                       friction: str = "static", noise: str = "realistic", seed: int = 0,
+                       friction: str = "static", noise: str = "realistic", seed: int | None = None,
                        inputs: tuple = ()) -> ReplayResult:
     """Drive the built-in plant with the logged q_des (and modes) under the chosen gains.
 
-    The plant's truth is ``robot``'s friction; the controller's nominal values come from the log's
-    meta when recorded (as in ``replay_open_loop``). External torques: the log's truth series
-    ``tau_ext_<joint>`` when present, else none.
+    The plant's friction is the log's truth ``friction`` when recorded (a simulated log), else
+    ``robot``'s; the controller's nominal values come from the log's meta when recorded (as in
+    ``replay_open_loop``). External torques: the log's truth series ``tau_ext_<joint>`` when
+    present, else none. ``seed`` defaults to the log's recorded seed (else 0), so a simulated log
+    with unchanged gains resimulates to itself.
     """
     from .sim.plant import simulate
 
     log.require("q_des", what="replay-controller --resimulate")
     robot = robot.for_joints(log.joint_names)
     gains, passive, nominal, comp = controller_settings(log, robot, overrides)
+    notes = []
+    truth_fr = log.truth.get("friction")
+    if isinstance(truth_fr, dict) and all(isinstance(truth_fr.get(n), dict) for n in log.joint_names):
+        robot = robot.with_friction({n: Friction(**truth_fr[n]) for n in log.joint_names})
+        notes.append("plant friction: the log's truth values")
+    if seed is None:
+        seed = int(log.meta.get("seed", 0)) if str(log.meta.get("seed", "0")).lstrip("-").isdigit() else 0
     N, n = log.q_des.shape
     mode = log.mode if log.mode is not None else np.full((N, n), float(MODE_ACTIVE))
     if np.any(mode == MODE_TORQUE) and log.tau_cmd is None:
         raise MissingSignal(f"{log.meta.get('source', 'log')}: torque-mode samples need the logged tau_cmd to resimulate")
     tau_ff = log.tau_cmd if log.tau_cmd is not None else np.zeros((N, n))
     ext = np.zeros((N, n))
-    notes = []
     found = [name for name in log.joint_names if f"tau_ext_{name}" in log.truth]
     for i, name in enumerate(log.joint_names):
         if name in found:

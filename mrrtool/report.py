@@ -31,13 +31,13 @@ from typing import Any
 
 from . import __version__
 from .output import atomic_path, to_jsonable, write_text
-from .results import envelope
+from .results import envelope, sha256_of
 
 STATUS_ORDER = ("failed", "finding", "warning", "ok")
 #: key figures shown per analysis in the summary table (all of them in its section)
 SUMMARY_FIGURES = 4
 #: an SVG larger than this is replaced by a PNG (dense time series make huge SVGs)
-MAX_SVG_BYTES = 1_500_000
+MAX_SVG_BYTES = 600_000
 
 
 # --------------------------------------------------------------------------------------
@@ -98,6 +98,7 @@ class Section:
     error: str | None = None
     seconds: float | None = None
     table: tuple[tuple[str, ...], ...] = ()  # optional detail table: header row, then rows
+    exit_code: int = 0  # for a failed section: the exit code of its error (ARCHITECTURE.md)
 
     def __post_init__(self) -> None:
         if self.status not in STATUS_ORDER:
@@ -112,7 +113,7 @@ class Section:
             "key_figures": dict(self.key_figures), "parameters": self.parameters,
             "figures": [{"title": f.title, "mime": f.mime, "bytes": len(f.data)} for f in self.figures],
             "robot": self.robot, "inputs": list(self.inputs), "notes": list(self.notes),
-            "error": self.error, "seconds": self.seconds, "table": [list(r) for r in self.table],
+            "error": self.error, "exit_code": self.exit_code, "seconds": self.seconds, "table": [list(r) for r in self.table],
             "result": self.result,
         }
 
@@ -139,6 +140,11 @@ class Report:
         return out
 
     @property
+    def exit_code(self) -> int:
+        """The worst exit code of the sections (0 when every analysis produced a result)."""
+        return max((s.exit_code for s in self.sections), default=0)
+
+    @property
     def status(self) -> str:
         """The most serious section status."""
         statuses = {s.status for s in self.sections}
@@ -147,7 +153,7 @@ class Report:
     def to_dict(self) -> dict:
         out = envelope("mrrtool.report/1")
         out["inputs"] = self.inputs
-        out.update({"title": self.title, "created": self.created, "status": self.status,
+        out.update({"title": self.title, "created": self.created, "status": self.status, "exit_code": self.exit_code,
                     "robots": sorted(self.robots), "sections": [s.to_dict() for s in self.sections]})
         return out
 
@@ -195,11 +201,12 @@ def section_from_result(
 
 def failed_section(key: str, title: str, error: str, parameters: dict[str, Any] | None = None,
                    inputs: Sequence[str | Path] = (), robot: str | None = None,
-                   seconds: float | None = None) -> Section:
+                   seconds: float | None = None, exit_code: int = 70) -> Section:
     """A section for an analysis that raised instead of producing a result."""
     return Section(key=key, title=title, status="failed", finding=f"failed: {error}",
                    parameters=to_jsonable(dict(parameters or {})), robot=robot,
-                   inputs=tuple(envelope("x", list(inputs))["inputs"]), error=error, seconds=seconds)
+                   inputs=tuple({"path": str(p), "sha256": sha256_of(p)} for p in inputs), error=error, seconds=seconds,
+                   exit_code=exit_code)
 
 
 Summariser = Callable[[dict], tuple[str, str, list[tuple[str, str]]]]
@@ -270,7 +277,7 @@ def _detection_summary(data):
     joints = _joints(data)
     alarms = [j for j in joints if j.get("alarm")]
     figs = []
-    for j in joints:
+    for j in sorted(joints, key=lambda j: not j.get("alarm")):  # alarmed joints first
         if j.get("alarm"):
             text = f"alarm at {fmt(j.get('first_alarm_s'), 's', 6)}, {j.get('fault_type') or 'unknown'}"
             if j.get("delay_ms") is not None:
@@ -513,6 +520,13 @@ def write_report(report: Report, out_dir: str | Path, name: str = "report", inpu
     for rel, data in files.items():
         with atomic_path(out / rel, inputs) as tmp:
             tmp.write_bytes(data)
+    # figures of an earlier report in the same folder that this one does not have
+    fig_dir = out / f"{name}-figures"
+    if fig_dir.is_dir():
+        keep = {Path(rel).name for rel in files}
+        for old in fig_dir.iterdir():
+            if old.name not in keep and re.fullmatch(r"[A-Za-z0-9_-]+-\d+\.(svg|png)", old.name):
+                old.unlink()
     write_text(paths["markdown"], md, inputs)
     from .output import dumps
 

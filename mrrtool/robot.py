@@ -81,7 +81,9 @@ class Joint:
         """Passive-mode feed-forward F_m [positive, negative direction], Eq. (3.7), motor side.
 
         Default 0.8·(Fc + Fs): most of the breakaway friction, as in Table 3.1 (~80 % less
-        external torque needed).
+        external torque needed). Where F_m exceeds the sliding friction (Fc + B q̇) a passive joint
+        that has started to move keeps moving slowly on its own compensation, as a compensated
+        drive does; set ``passive_compensation`` explicitly to trade breakaway reduction for that.
         """
         if self.passive_compensation is not None:
             return self.passive_compensation

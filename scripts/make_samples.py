@@ -25,6 +25,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(REPO / "data" / "samples"), help="output folder")
     ap.add_argument("--seed", type=int, default=1, help="base seed of the simulations")
+    ap.add_argument("--jobs", type=int, default=2, help="simulations run in parallel")
     args = ap.parse_args()
     out = Path(args.out)
     if out.exists():  # start clean so no stale sample survives
@@ -38,7 +39,7 @@ def main() -> int:
     def done(spec, path):
         print(f"{path.stat().st_size / 1e3:8.1f} kB  {spec.file:36s} {spec.title}", file=sys.stderr)
 
-    manifest = make_samples(out, seed=args.seed, on_done=done)
+    manifest = make_samples(out, seed=args.seed, on_done=done, workers=args.jobs)
     total = sum(e["bytes"] for e in manifest["samples"])
     print(f"{len(manifest['samples'])} samples, {total / 1e6:.2f} MB in {out} "
           f"({time.perf_counter() - start:.1f} s)", file=sys.stderr)

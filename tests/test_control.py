@@ -106,6 +106,10 @@ def test_gain_overrides():
     assert g.lam == 12 and g.k1 == 0.5 and g.rho_fq == Gains().rho_fq
     with pytest.raises(UsageError, match="unknown gain"):
         Gains().with_overrides({"kp": 1})
+    with pytest.raises(UsageError, match="must be > 0"):
+        Gains().with_overrides({"eps_u": 0})
+    with pytest.raises(UsageError, match="must be >= 0"):
+        Gains().with_overrides({"k1": -1})
 
 
 def test_distributed_controller_holds_gravity_robot():
@@ -118,3 +122,15 @@ def test_distributed_controller_holds_gravity_robot():
     run = simulate(robot, t, qd, np.ones((t.size, 3)), noise="realistic")
     err = np.rad2deg(np.abs(run.q - qd)).max(axis=0)
     assert np.all(err < 0.5), err
+
+
+def test_trend_sign_is_what_keeps_tracking_with_quantised_velocity():
+    """The documented departure: with the literal sign(q̇) of a quantised, differentiated encoder
+    velocity the error at velocity reversals exceeds 0.5°; with the trend sign it stays tiny."""
+    from mrrtool.sim.scenarios import fault_experiment
+
+    literal = fault_experiment(duration=6.0, gains=Gains(sign_band=0.0))
+    trend = fault_experiment(duration=6.0)
+    err = lambda log: np.rad2deg(np.abs(log.q - log.q_des)).max()
+    assert err(literal) > 0.5
+    assert err(trend) < 0.05

@@ -4,6 +4,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -127,3 +128,25 @@ def test_demo_report_in_headless_browser(demo):
     check = browser_check(out / "report.html")
     assert check.console == ()
     assert check.figures_decoded == sum(len(s["figures"]) for s in data["sections"]) and check.ok
+
+
+def test_make_samples_pool_and_excerpt(tmp_path):
+    """Simulations on a pool, excerpts cut from the written files, manifest in spec order."""
+    from mrrtool import read_log
+    from mrrtool.demo import SampleSpec, compare_logs, make_samples
+
+    specs = [
+        SampleSpec("a.csv.gz", ("faults",), "a", "fault_experiment", dict(duration=0.6, seed=4, pulses=False)),
+        SampleSpec("cut/a.mcap", ("formats",), "cut", "excerpt", dict(of="a.csv.gz", seconds=0.2), rate_hz=100.0),
+        SampleSpec("b.csv", ("passive",), "b", "fault_experiment",
+                   dict(duration=0.4, seed=5, fault="saturated", fault_time=0.2)),
+    ]
+    manifest = make_samples(tmp_path, specs=specs, workers=2)
+    assert [e["file"] for e in manifest["samples"]] == ["a.csv.gz", "cut/a.mcap", "b.csv"]
+    assert load_manifest(tmp_path) == json.loads(json.dumps(manifest))
+    a, cut = read_log(tmp_path / "a.csv.gz"), read_log(tmp_path / "cut" / "a.mcap")
+    assert a.n_samples == 601 and cut.n_samples == 21
+    assert compare_logs(cut, a.window(0.0, 0.2).select(slice(0, None, 10))) == 0.0
+    assert read_log(tmp_path / "b.csv").truth_values["fault_type"] == "saturated"
+    assert a.meta["sample"]["decimals"]["tau_s"] == 5
+    assert np.array_equal(np.round(a.tau_s, 5), a.tau_s) and not np.array_equal(np.round(a.tau_s, 4), a.tau_s)

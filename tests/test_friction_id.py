@@ -1,6 +1,5 @@
 """Friction identification (mrrtool.friction_id): recovered parameters against known truth."""
 
-import math
 
 import numpy as np
 import pytest
@@ -335,3 +334,56 @@ def test_simulated_lugre_sweep_fit_completes_and_reports_rms():
             truth = log.truth["friction"][j.name]
             assert j.friction.B == pytest.approx(truth["B"], rel=0.1)
             assert j.friction.Fc + j.friction.Fs == pytest.approx(truth["Fc"] + truth["Fs"], rel=0.1)
+
+
+def test_joint_without_motion_is_skipped_unless_asked_for(robot, sweep):
+    still = sweep.dq.copy()
+    still[:, 1] = 1e-5
+    log = sweep.window(0, 30.0).replace(dq=still[: sweep.window(0, 30.0).n_samples])
+    fit = identify_friction(log, robot)
+    assert [j.name for j in fit.joints] == ["j1"]
+    assert len(fit.skipped) == 1 and "j2" in fit.skipped[0] and "skipped" in fit.warnings[-1]
+    assert fit.to_dict()["skipped"] == list(fit.skipped)
+    with pytest.raises(NotConverged, match="j2"):
+        identify_friction(log, robot, joints=["j2"])
+
+
+def test_simulated_fault_experiment_trajectory():
+    """The thesis's own trajectory (SPEC 3.6): slow sinusoids, small loads. B, Fc, Fs come out;
+    the load factors cannot be signed from 3 N m pulses and are held at nominal, with a warning."""
+    scenarios = pytest.importorskip("mrrtool.sim.scenarios")
+    log = scenarios.fault_experiment(seed=2)
+    robot = load_robot("mrr-2link")
+    for method in ("lsq", "filtered"):
+        fit = identify_friction(log, robot, method=method)
+        for j in fit.joints:
+            truth = log.truth["friction"][j.name]
+            for k in ("B", "Fc", "Fs"):
+                assert getattr(j.friction, k) == pytest.approx(truth[k], rel=0.05), (method, j.name, k)
+            assert "g2" in j.fixed
+        j2 = fit.joint("j2")
+        assert any("no load variation" in w for w in j2.warnings)  # only link 1 is pushed
+
+
+def test_samples_at_the_torque_limit_are_left_out():
+    import dataclasses
+
+    base = load_robot("mrr-2link").for_joints(("j1",))
+    log = synthetic_sweep(base, plan=sweep_plan(base.joints[0], run_time=0.5), seed=9)
+    limit = 0.9 * float(np.max(np.abs(log.tau_cmd)))
+    robot = dataclasses.replace(base, joints=(dataclasses.replace(base.joints[0], torque_limit=limit),))
+    # the drive delivered at most `limit`, but the log records a larger command there
+    tau = np.where(np.abs(log.tau_cmd) >= limit, 1.3 * log.tau_cmd, log.tau_cmd)
+    bad = log.replace(tau_cmd=tau)
+    j = identify_friction(bad, robot).joints[0]
+    assert j.excitation["saturated_samples"] > 100
+    assert any("torque limit" in n for n in j.notes)
+    for k in ("B", "Fc", "Fs"):
+        assert getattr(j.friction, k) == pytest.approx(getattr(base.joints[0].friction, k), rel=0.02)
+    # with a robot file that does not know the limit, the same log is fitted badly
+    loose = dataclasses.replace(base, joints=(dataclasses.replace(base.joints[0], torque_limit=10.0),))
+    try:
+        naive = identify_friction(bad, loose, joints=["j1"]).joints[0]
+    except NotConverged:
+        return  # the inconsistent samples drive Fc -> 0, g1, g2 -> infinity: no fit at all
+    assert abs(naive.friction.B / 0.12 - 1) > 0.05 or abs(naive.friction.Fc / 0.015 - 1) > 0.05

@@ -2,7 +2,6 @@
 
 import json
 
-import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -133,3 +132,16 @@ def test_simulate_then_identify_round_trip(tmp_path):
     for j in doc["joints"]:
         for k in ("B", "Fc", "Fs"):
             assert j[k] == pytest.approx(truth[j["name"]][k], rel=0.05)
+
+
+def test_write_robot_to_stdout_and_option_conflicts(sweep_csv):
+    path, truth = sweep_csv
+    result = run("identify-friction", path, "--robot", "mrr-2link", "--joint", "2", "--write-robot", "-")
+    assert result.exit_code == 0, result.stderr
+    from mrrtool.robot import parse_robot
+
+    robot = parse_robot(result.stdout)  # stdout is the TOML only
+    assert robot.joint("j2").friction.Fc == pytest.approx(truth["j2"]["Fc"], rel=0.05)
+    assert robot.joint("j1").friction.Fc == 0.015  # not fitted: the robot file's value is kept
+    clash = run("identify-friction", path, "--write-robot", "-", "--json")
+    assert clash.exit_code == 2 and "stdout" in clash.stderr

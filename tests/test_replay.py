@@ -65,7 +65,7 @@ def test_open_loop_needs_signals():
 def test_resimulate_tracks_and_gains_matter(fe_csv):
     log = read_log(fe_csv[0])
     robot = load_robot("mrr-2link")
-    same = replay_closed_loop(log, robot, noise="realistic", seed=5)
+    same = replay_closed_loop(log, robot, noise="realistic")  # seed 5 from the log's meta
     # same plant, gains, seed and inputs: the resimulation is the recorded run
     np.testing.assert_allclose(same.q, log.q, atol=1e-12)
     slow = replay_closed_loop(log, robot, {"lambda": 3, "rho_fq": 0.0, "rho_fv": 0.0, "k1": 0.0}, noise="none")
@@ -145,3 +145,11 @@ def test_plots(fe_csv, passive_csv):
     fig = plot_passive(pres)
     assert len(fig.axes) == 2 and fig.axes[0].get_ylabel().startswith("torque sensor j1")
     assert len([ln for ln in fig.axes[0].lines if ln.get_linestyle() == ":"]) == 4
+
+
+def test_open_loop_replays_passive_modes_exactly(passive_csv):
+    """Passive-mode samples (Eq. 3.7 with compensation switched per phase) replay exactly too."""
+    log = read_log(passive_csv[0])
+    res = replay_open_loop(log, load_robot("mrr-2link"))
+    assert all(j.tau_max_diff < 1e-12 for j in res.joints)
+    assert np.abs(log.tau_cmd[:, 0]).max() > 0.02  # the compensation was really applied

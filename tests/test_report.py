@@ -3,6 +3,7 @@
 import base64
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -151,6 +152,9 @@ def test_markdown_and_write(report, tmp_path):
     assert (out / "report-figures" / "friction-1.svg").read_bytes().startswith(b"<svg")
     assert json.loads(paths["json"].read_text())["status"] == "failed"
     assert not list(out.glob(".*part"))  # atomic writes left nothing behind
+    # a smaller report in the same folder leaves no stale figure behind
+    write_report(make_report("smaller", rep.sections[:1], rep.robots), out)
+    assert sorted(p.name for p in (out / "report-figures").iterdir()) == ["friction-1.svg"]
 
 
 def test_large_svg_falls_back_to_png(monkeypatch):
@@ -189,3 +193,68 @@ def test_browser_check_catches_a_broken_image_and_console_errors(tmp_path):
     assert check.figure_error is not None and check.figures_decoded is None
     assert any("boom" in line for line in check.console)
     assert not check.ok
+
+
+# ------------------------------------------------------------------------------------------
+# the command
+
+SAMPLES = Path(__file__).resolve().parents[1] / "data" / "samples"
+
+
+def test_report_command_runs_analyses_and_adds_saved_results(tmp_path):
+    from click.testing import CliRunner
+
+    from mrrtool.cli import cli
+
+    ramp = str(SAMPLES / "fault-ramp.csv.gz")
+    saved = tmp_path / "door.json"
+    saved.write_text(json.dumps({"schema": "mrrtool.door/1", "radius_m": 0.83, "arc_deg": 14.0,
+                                 "method": "kasa", "knob_height_m": 0.4}))
+    missing = str(tmp_path / "missing.csv")
+    out = tmp_path / "rep"
+    res = CliRunner().invoke(cli, ["report", "--faults", ramp, "--faults", missing, "--result", str(saved),
+                                   "-o", str(out), "--title", "nightly", "--json"])
+    assert res.exit_code == 3, res.output  # the missing log's bad-input code, after writing the report
+    data = json.loads(res.stdout)
+    assert data["title"] == "nightly" and data["exit_code"] == 3
+    secs = {s["key"]: s for s in data["sections"]}
+    assert list(secs) == ["faults-1", "faults-2", "result-1"]
+    det = secs["faults-1"]
+    assert det["status"] == "finding" and det["figures"]
+    assert det["finding"].startswith("fault detected on j2")
+    assert det["inputs"] == [{"path": ramp, "sha256": sha256_of(ramp)}]
+    assert secs["faults-2"]["status"] == "failed" and "missing.csv" in secs["faults-2"]["error"]
+    assert secs["result-1"]["finding"] == "door r = 0.83 m from a 14 ° arc (kasa)"
+    assert (out / "report.html").is_file() and (out / "report.md").is_file()
+    assert "mrr-2link" in data["robots"]
+
+
+def test_report_command_usage():
+    from click.testing import CliRunner
+
+    from mrrtool.cli import cli
+
+    res = CliRunner().invoke(cli, ["report", "-o", "x"])
+    assert res.exit_code == 2 and "nothing to report" in res.stderr
+
+
+def test_report_from_batch_json_lines(tmp_path):
+    from click.testing import CliRunner
+
+    from mrrtool.cli import cli
+
+    det = {"schema": "mrrtool.detection/1", "joints": [{"name": "j1", "alarm": True, "first_alarm_s": 3.5,
+                                                         "fault_type": "ramp"}]}
+    lines = [{"log": "/runs/a.mcap", "sha256": "ab", "exit_code": 1, "result": det},
+             {"log": "/runs/b.mcap", "sha256": None, "exit_code": 3, "error": "/runs/b.mcap: no such file"}]
+    jsonl = tmp_path / "nightly.jsonl"
+    jsonl.write_text("\n".join(json.dumps(x) for x in lines) + "\n")
+    res = CliRunner().invoke(cli, ["report", "--result", str(jsonl), "-o", str(tmp_path / "o"), "--json"])
+    assert res.exit_code == 3, res.output
+    secs = json.loads(res.stdout)["sections"]
+    assert [(s["key"], s["title"], s["status"]) for s in secs] == [
+        ("result-1-1", "detection: a.mcap", "finding"), ("result-1-2", "batch: b.mcap", "failed")]
+    assert secs[0]["finding"] == "fault detected on j1 (ramp)" and secs[1]["exit_code"] == 3
+    bad = tmp_path / "bad.json"
+    bad.write_text("{nope")
+    assert CliRunner().invoke(cli, ["report", "--result", str(bad), "-o", str(tmp_path / "o2")]).exit_code == 3

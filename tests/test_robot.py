@@ -76,9 +76,10 @@ def test_table_values_of_builtins():
     assert mobile.n_joints == 5 and mobile.arm.link_lengths == (0.25, 0.35, 0.35, 0.15)
     # DAUJ residual friction about 2 N m link side (SPEC §5)
     assert mobile.joint("j4").passive_threshold[0] == pytest.approx(2.0, abs=0.1)
-    # Table 3.1: compensation cuts the base joint's external torque by ~79 % / ~84 %
+    # Table 3.1: 36.3 N m without compensation; compensation cuts it by ~79 % / ~84 %
     j1 = mobile.joint("j1")
     full = j1.gear_ratio * (j1.friction.Fc + j1.friction.Fs)
+    assert full == pytest.approx(36.3, abs=0.2)
     assert 1 - j1.passive_threshold[0] / full == pytest.approx(0.79, abs=0.01)
     assert 1 - j1.passive_threshold[1] / full == pytest.approx(0.84, abs=0.01)
 

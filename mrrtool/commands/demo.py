@@ -8,7 +8,7 @@ import click
 
 from ..demo import demo_jobs, find_samples, load_manifest, make_samples
 from ..demo import build_report
-from ..report import write_report
+from ..report import render_markdown, write_report
 from ._common import emit_json, info
 from .report import summary_text
 
@@ -24,11 +24,14 @@ from .report import summary_text
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=2, show_default=True,
               help="Analyses run in parallel processes.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report's data (schema mrrtool.report/1) instead of the summary.")
-def command(out_dir, simulate, seed, samples_dir, jobs, as_json):
+@click.option("--markdown", "as_markdown", is_flag=True,
+              help="Print the report as Markdown (figures listed by title) instead of the summary, e.g. for a CI log.")
+def command(out_dir, simulate, seed, samples_dir, jobs, as_json, as_markdown):
     """Run every analysis — friction identification, controller replay, door estimation, path
     planning, the door-task comparison (multi-mode vs all-active), fault detection on each
     fault type — on the bundled sample logs and write one report (DIR/report.html, self-contained,
-    and DIR/report.md). Offline, headless, under a minute.
+    and DIR/report.md). Offline, headless, under a minute. Exit code 0 when every analysis
+    produced a result, else the worst failure's, after the report is written.
 
     \b
     Example:
@@ -43,7 +46,7 @@ def command(out_dir, simulate, seed, samples_dir, jobs, as_json):
                  "<prefix>/share/mrrtool/samples); simulating them instead")
         folder = f"{out_dir}/logs"
         info(f"simulating the sample logs into {folder} (seed {seed})")
-        manifest = make_samples(folder, seed=seed)
+        manifest = make_samples(folder, seed=seed, workers=jobs)
         source = f"freshly simulated logs (seed {seed}) in {folder}"
     else:
         manifest = load_manifest(folder)
@@ -62,7 +65,9 @@ def command(out_dir, simulate, seed, samples_dir, jobs, as_json):
     info(f"wrote {paths['html']} and {paths['markdown']} in {time.perf_counter() - start:.1f} s")
     if as_json:
         emit_json(report.to_dict())
+    elif as_markdown:
+        click.echo(render_markdown(report, figure_dir=None)[0], nl=False)
     else:
         click.echo(summary_text(report))
         click.echo(f"report: {paths['html']}")
-    return 0
+    return report.exit_code

@@ -94,6 +94,10 @@ def command():
       mrrtool detect-faults run.mcap --threshold adaptive --calibration thresholds.json --fail-on-fault
       mrrtool detect-faults run.mcap --threshold cusum --adaptation normalized --plot faults.png
       robot_logger | mrrtool detect-faults - --follow
+
+    \b
+    `detect-faults LOG ...` runs the default sub-verb `run`; its options (estimator, threshold,
+    adaptation, outputs): `mrrtool detect-faults run --help`.
     """
 
 
@@ -122,7 +126,12 @@ def command():
 def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate,
         theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h, as_json,
         fail_on_fault, residuals_out, plot_out, follow):
-    """Detect actuator faults in LOG (see `mrrtool detect-faults --help`)."""
+    """Detect actuator faults in LOG (the default; `detect-faults LOG` is the same).
+
+    Per joint: filtered torque τ_f vs its estimate τ̂_f (Eq. 5.21), prediction error e and the
+    chosen residual evaluation; the first alarm is classified (free-swinging, ramp, saturated,
+    unknown). With ground truth in the log (simulated runs) the delay and false alarms are shown.
+    """
     from ..faults.calibrate import load_calibration
 
     settings = _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate)
@@ -252,7 +261,11 @@ def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_f
 @click.option("--eps", type=float, default=5e-5, show_default=True, help="ε (N·m, filtered).")
 def calibrate_cmd(log, out, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0,
                   normalized_rate, theta0_pct, margin, eps):
-    """Measure ρc and tc per joint (Eq. 5.44) on a fault-free log; write thresholds.json."""
+    """Measure ρc, tc per joint on a fault-free log and write thresholds.json.
+
+    ρc, tc are the adaptive dead zone's parameters, Eq. (5.44): use the same estimator options
+    here as in the detection that reads the file.
+    """
     from ..faults.calibrate import calibrate
 
     settings = _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate)

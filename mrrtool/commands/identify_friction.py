@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from ..errors import BadInput, NotConverged
+from ..errors import BadInput, NotConverged, UsageError
 from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
 from ..robot import BUILTIN, robot_to_toml
 from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output
@@ -42,10 +42,12 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
     \b
     Examples:
       mrrtool simulate friction-sweep -o sweep.csv
-      mrrtool identify-friction sweep.csv --robot mrr-3dof --json
+      mrrtool identify-friction sweep.csv --json          # robot from the log (mrr-2link)
       mrrtool identify-friction sweep.csv --method filtered --write-robot mine.toml --plot fr.png
-      mrrtool identify-friction motor.csv --topic dq=velocity --topic tau_cmd=torque
+      mrrtool identify-friction motor.csv --topic dq=velocity --topic tau_cmd=torque --fit-inertia
     """
+    if robot_out == "-" and as_json:
+        raise UsageError("--write-robot - and --json both want stdout; write the robot to a file")
     robot = get_robot(robot_spec) if robot_spec else None
     try:
         log = log_reader(log_path, robot)
@@ -57,12 +59,14 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
     if robot is None:
         name = str(log.meta.get("robot", ""))
         robot = get_robot(name if name in BUILTIN else "mrr-2link")
-        info(f"no --robot given; using {robot.name} for gear ratios, rotor inertias and nominal friction")
+        where = "the log's robot" if name in BUILTIN else "the default robot"
+        info(f"no --robot given; using {where} {robot.name} for gear ratios, rotor inertias and "
+             "nominal friction")
     robot = robot.for_joints(log.joint_names)
     fit = identify_friction(log, robot, method=method, joints=list(joints) or None, beta=beta,
                             alpha=beta, fix=fix, fm_fraction=fm_fraction, fit_inertia=fit_inertia,
                             inputs=[log_path])
-    for note in fit.notes:
+    for note in (*fit.notes, *(n for j in fit.joints for n in j.notes)):
         info(note)
     for message in fit.warnings:
         warn(message)
@@ -79,7 +83,7 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
             info(f"wrote {robot_out}")
     if as_json:
         emit_json(fit.to_dict())
-    else:
+    elif robot_out != "-":  # with --write-robot -, stdout carries the TOML only
         click.echo(_table(fit))
     if strict and fit.warnings:
         raise NotConverged(f"{log_path}: --strict: {len(fit.warnings)} excitation warning(s); "

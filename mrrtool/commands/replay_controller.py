@@ -70,7 +70,7 @@ def _robot_for(log, robot_spec):
               help="--resimulate: plant friction model.")
 @click.option("--noise", type=click.Choice(["none", "realistic"]), default="realistic", show_default=True,
               help="--resimulate: sensor noise.")
-@click.option("--seed", type=int, default=0, show_default=True, help="--resimulate: random seed.")
+@click.option("--seed", type=int, default=None, help="--resimulate: random seed [default: the log's recorded seed, else 0].")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
 @click.option("--plot", "plot_out", metavar="FILE", help="Tracking, error, torque-sensor and command panels.")
 def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, seed, as_json, plot_out):

@@ -9,14 +9,14 @@ import click
 
 from ..demo import AnalysisJob, build_report
 from ..errors import BadInput
-from ..report import make_report, section_from_result, write_report
+from ..report import failed_section, make_report, render_markdown, section_from_result, write_report
 from ._common import emit_json, info
 
 KINDS = (
     ("friction", "Friction identification", "identify friction, Eq. (2.22), on LOG (a friction sweep)"),
     ("replay", "Controller replay", "replay the distributed controller, Eq. (3.11)-(3.35), on LOG"),
     ("passive", "Passive-mode test", "passive-mode compensation test (Table 3.1 layout) on LOG"),
-    ("door", "Door estimation and base path", "estimate the door from LOG's trial opening and plan the base path"),
+    ("door", "Door estimation", "estimate the door from LOG's trial opening and plan the base path"),
     ("door-task", "Door-opening run", "door-opening wrench and joint traces of LOG (a door-task run)"),
     ("faults", "Fault detection", "distributed fault detection, Eq. (5.21)-(5.23), on LOG"),
 )
@@ -32,7 +32,8 @@ def _options(func):
 @click.command("report")
 @_options
 @click.option("--result", "result_files", multiple=True, metavar="JSON",
-              help="Add a section from a saved --json result of any command (repeatable; no figures).")
+              help="Add sections from a saved --json result of any command, or from `mrrtool batch` "
+                   "JSON lines (one section per log) (repeatable; no figures).")
 @click.option("--robot", "robot_spec", default=None, metavar="NAME|FILE",
               help="Robot for every analysis [default: mrr-2link for joint-level logs, mobile-mrr for door logs].")
 @click.option("-o", "--out", "out_dir", required=True, metavar="DIR",
@@ -41,16 +42,21 @@ def _options(func):
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Analyses run in parallel processes.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report's data (schema mrrtool.report/1) instead of the summary.")
+@click.option("--markdown", "as_markdown", is_flag=True,
+              help="Print the report as Markdown (figures listed by title) instead of the summary, e.g. for a CI log.")
 def command(friction_logs, replay_logs, passive_logs, door_logs, door_task_logs, faults_logs,
-            result_files, robot_spec, out_dir, title, jobs, as_json):
+            result_files, robot_spec, out_dir, title, jobs, as_json, as_markdown):
     """Run the analyses asked for and write one report: a summary table first, then a section
     per analysis with its plots, the parameters used, the robot file, the input files with
     sha256 and the mrrtool version. The HTML embeds every figure; it opens without a server.
+    An analysis that fails is reported in its section and the others still run; the exit code
+    is then the worst failure's (3 bad input, 4 not converged...), after the report is written.
 
     \b
     Example:
       mrrtool report --friction sweep.csv --faults ramp.mcap --faults free.mcap -o out/
       mrrtool detect-faults run.bag --json > det.json; mrrtool report --result det.json -o out/
+      mrrtool batch detect-faults nightly/*.mcap > n.jsonl; mrrtool report --result n.jsonl -o out/
     """
     given = {"friction": friction_logs, "replay": replay_logs, "passive": passive_logs,
              "door": door_logs, "door-task": door_task_logs, "faults": faults_logs}
@@ -64,30 +70,51 @@ def command(friction_logs, replay_logs, passive_logs, door_logs, door_task_logs,
         raise click.UsageError("nothing to report: give at least one of --friction/--replay/--passive/"
                                "--door/--door-task/--faults LOG or --result JSON")
     report = build_report(jobs_list, title, workers=jobs) if jobs_list else make_report(title, [])
-    extra = [_result_section(path, n) for n, path in enumerate(result_files, 1)]
+    extra = [sec for n, path in enumerate(result_files, 1) for sec in _result_sections(path, n)]
     if extra:
         report = make_report(report.title, [*report.sections, *extra], report.robots, report.intro)
     paths = write_report(report, out_dir, inputs=tuple([*result_files, *(l for j in jobs_list for l in j.logs)]))
     info(f"wrote {paths['html']}, {paths['markdown']} and {paths['json']}")
     if as_json:
         emit_json(report.to_dict())
+    elif as_markdown:
+        click.echo(render_markdown(report, figure_dir=None)[0], nl=False)
     else:
         click.echo(summary_text(report))
-    return 0
+    return report.exit_code
 
 
-def _result_section(path: str, n: int):
+def _result_sections(path: str, n: int) -> list:
+    """Sections from a saved ``--json`` result, or from ``mrrtool batch`` JSON lines (one each)."""
     try:
-        data = json.loads(Path(path).read_text())
+        text = Path(path).read_text()
     except OSError as err:
         raise BadInput(f"{path}: cannot read: {err.strerror}") from None
-    except json.JSONDecodeError as err:
-        raise BadInput(f"{path}: not a JSON result (from a command's --json): {err}") from None
-    if not isinstance(data, dict) or "schema" not in data:
-        raise BadInput(f"{path}: expected a mrrtool --json result with a 'schema' key")
-    name = str(data["schema"]).split("/")[0].removeprefix("mrrtool.")
-    return section_from_result(f"result-{n}", f"{name}: {Path(path).name}", data,
-                               notes=[f"from saved result {path}"])
+    try:
+        docs = [json.loads(text)]
+    except json.JSONDecodeError:
+        try:
+            docs = [json.loads(line) for line in text.splitlines() if line.strip()]
+        except json.JSONDecodeError as err:
+            raise BadInput(f"{path}: neither a JSON result (a command's --json) nor JSON lines "
+                           f"(mrrtool batch): {err}") from None
+    sections = []
+    for k, data in enumerate(docs, 1):
+        key = f"result-{n}" if len(docs) == 1 else f"result-{n}-{k}"
+        if isinstance(data, dict) and "exit_code" in data and "log" in data:  # a batch record
+            name = Path(str(data["log"])).name
+            if "error" in data:
+                sections.append(failed_section(key, f"batch: {name}", str(data["error"]), inputs=[data["log"]],
+                                               exit_code=int(data["exit_code"])))
+                continue
+            data = data.get("result")
+        if not isinstance(data, dict) or "schema" not in data:
+            raise BadInput(f"{path}: expected a mrrtool --json result with a 'schema' key (record {k})")
+        label = str(data["schema"]).split("/")[0].removeprefix("mrrtool.")
+        sections.append(section_from_result(key, f"{label}: {Path(path).name}" if len(docs) == 1 else
+                                            f"{label}: {Path(str(docs[k - 1].get('log', path))).name}",
+                                            data, notes=[f"from saved result {path}"]))
+    return sections
 
 
 def summary_text(report, figures: int = 1) -> str:

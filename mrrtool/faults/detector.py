@@ -12,6 +12,7 @@ episodes (rising edges) before T_f on the faulty joint and anywhere on the other
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,7 +36,7 @@ class JointDetection:
     stat: np.ndarray  # (N,) tested statistic (|e|, or the CUSUM statistic)
     threshold: np.ndarray  # (N,)
     alarm: np.ndarray  # (N,) bool
-    tau_f: np.ndarray  # (N,) f * τ_cmd
+    regression: object  # estimator.JointRegression (τ_f is filtered from it on demand)
     theta0: np.ndarray
     theta_final: np.ndarray
     first_alarm_s: float | None
@@ -44,6 +45,11 @@ class JointDetection:
     delay_ms: float | None = None
     false_alarms: int | None = None
     is_fault_joint: bool | None = None
+
+    @functools.cached_property
+    def tau_f(self) -> np.ndarray:
+        """f * τ_cmd, Eq. (5.6)."""
+        return self.regression.tau_f
 
     @property
     def tau_hat_f(self) -> np.ndarray:
@@ -173,7 +179,8 @@ def detect_multi(log: JointLog, robot: RobotModel, estimator: EstimatorSettings 
         stuck = None
         for out, spec in zip(per_spec, thresholds):
             stat, thr = evaluate(spec, log.t, est.e, dt, reg.Yf, est.theta, nominal.theta, cal,
-                                 estimator.alpha, estimator.beta, jt.name, reg.stuck, reg.stick_f)
+                                 estimator.alpha, estimator.beta, jt.name, reg.stuck,
+                                 reg.stick_f if spec.method == "bound" else None, reg.brk)
             alarm = stat > thr
             k = int(np.argmax(alarm)) if alarm.any() else None
             iso = None
@@ -183,7 +190,7 @@ def detect_multi(log: JointLog, robot: RobotModel, estimator: EstimatorSettings 
                 e_frozen = reg.r - reg.Yf @ est.theta[kf]
                 iso = isolate(log.t, e_frozen, log.tau_cmd[:, i], k, jt.torque_limit, estimator.alpha,
                               estimator.beta, dt, stuck=stuck, Yf=reg.Yf)
-            jd = JointDetection(name=jt.name, e=est.e, stat=stat, threshold=thr, alarm=alarm, tau_f=reg.tau_f,
+            jd = JointDetection(name=jt.name, e=est.e, stat=stat, threshold=thr, alarm=alarm, regression=reg,
                                 theta0=th0, theta_final=est.theta_final,
                                 first_alarm_s=None if k is None else float(log.t[k]), isolation=iso)
             out.append(_with_truth(jd, log.t, truth))
@@ -212,7 +219,7 @@ def _with_truth(jd: JointDetection, t: np.ndarray, truth: dict) -> JointDetectio
         tf = truth["fault_time"]
         false = int(np.sum(t[starts] < tf))
         after = np.flatnonzero(jd.alarm & (t >= tf))
-        delay = float((t[after[0]] - tf) * 1e3) if after.size else None
+        delay = round(float((t[after[0]] - tf) * 1e3), 6) if after.size else None
         return dataclasses.replace(jd, truth_fault_s=tf, delay_ms=delay, false_alarms=false, is_fault_joint=True)
     return dataclasses.replace(jd, truth_fault_s=None, delay_ms=None, false_alarms=int(starts.size),
                                is_fault_joint=False)

@@ -78,15 +78,32 @@ class EstimatorSettings:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class JointRegression:
     """The measurable pieces of Eq. (5.21) for one joint: e = r − Y_f θ̂."""
 
     r: np.ndarray  # (N,)
-    Yf: np.ndarray  # (N, 4)
-    tau_f: np.ndarray  # (N,) f * τ_cmd, Eq. (5.6)
-    stuck: np.ndarray | None = None  # (N,) bool, |q̇| ≤ stick velocity
-    stick_f: np.ndarray | None = None  # (N,) f * (1[stuck] (ĝ_l F̂c + F̂s)): filtered breakaway while stuck
+    Yf: np.ndarray  # (N, 4) (a view of a row-major (4, N) block)
+    tau_cmd: np.ndarray  # (N,) raw command (τ_f is filtered on demand)
+    stuck: np.ndarray  # (N,) bool, |q̇| ≤ stick velocity
+    brk: np.ndarray  # (N,) nominal breakaway ĝ_l F̂c + F̂s, unfiltered
+    alpha: float = 1.0
+    beta: float = 10.0
+    dt: float = 1e-3
+    hold: str = "foh"
+
+    def filtered(self, x) -> np.ndarray:
+        return lowpass(x, self.alpha, self.beta, self.dt, self.hold)
+
+    @property
+    def tau_f(self) -> np.ndarray:
+        """f * τ_cmd, Eq. (5.6)."""
+        return self.filtered(self.tau_cmd)
+
+    @property
+    def stick_f(self) -> np.ndarray:
+        """f * (1[stuck] · breakaway): the filtered hold friction while stuck (``bound``)."""
+        return self.filtered(self.stuck * self.brk)
 
 
 @dataclass(frozen=True)
@@ -99,27 +116,92 @@ class Estimate:
 
 def joint_regression(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, settings: EstimatorSettings,
                      dt: float, t=None, delta=None) -> JointRegression:
-    """r, Y_f and τ_f of one joint from its own q̇, τ_cmd, τ_s (Eq. 5.6–5.13, 5.21).
+    """r and Y_f of one joint from its own q̇, τ_cmd, τ_s (Eq. 5.6–5.13, 5.21).
 
-    ``delta`` (N,) is δ_i of Eq. (3.3)–(3.5) already in its filtered form f * δ_i (centralized only).
+    By linearity of f * the five filtered channels are one ``lfilter`` call over a row-major
+    (5, N) block (the elementwise front end before it is one compiled loop): r = f * (τ_cmd − τ_s/γ − Φσ + βM q̇) − αM q̇ + αM e^{−βt} q̇(0) (the q̈-free term of
+    SPEC §3.2 folded in) and the four columns of Y_f. σ is the stick-aware sign (``friction_sign``).
+    ``delta`` (N,) is f * δ_i of Eq. (3.3)–(3.5) (centralized only).
     """
-    dq = np.asarray(dq, dtype=np.float64)
-    tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
-    tau_s = np.asarray(tau_s, dtype=np.float64)
-    sig = friction_sign(dq, tau_cmd, tau_s, joint, nominal, settings.stick_velocity, settings.stick_hold)
-    Y, phi = regressor(np.maximum(np.abs(dq), 1e-300), tau_s, nominal, joint.gear_ratio)  # unsigned …
-    Y[:, 0] = dq
-    Y[:, 1:] *= sig[:, None]  # … then signed by the stick-aware sign
-    u = tau_s / joint.gear_ratio + phi * sig
-    stuck = np.abs(dq) <= settings.stick_velocity
-    brk = stuck * (np.abs(Y[:, 1]) / np.maximum(np.abs(sig), 1e-300) * nominal.Fc + nominal.Fs)
-    stack = np.column_stack([tau_cmd, u, Y, brk])
-    filt = lowpass(stack, settings.alpha, settings.beta, dt, settings.hold)
-    tau_f = filt[:, 0]
-    r = tau_f - filt[:, 1] - accel_free_term(dq, joint.M, settings.alpha, settings.beta, dt, t, settings.hold)
+    dq = np.ascontiguousarray(dq, dtype=np.float64)
+    tau_cmd = np.ascontiguousarray(tau_cmd, dtype=np.float64)
+    tau_s = np.ascontiguousarray(tau_s, dtype=np.float64)
+    n = dq.size
+    al, be, M = settings.alpha, settings.beta, joint.M
+    rows = np.empty((5, n))
+    stuck = np.empty(n, dtype=np.bool_)
+    brk = np.empty(n)
+    regressor_rows(dq, tau_cmd, tau_s, joint.gear_ratio, M, be, nominal.Fc, nominal.Fs, nominal.Ftau, nominal.g1,
+                   nominal.g2, settings.stick_velocity, settings.stick_hold, rows, stuck, brk)
+    filt = _lowpass_rows(rows, al, be, dt, settings.hold)
+    if t is None:
+        tt = np.arange(n) * dt
+    else:
+        tt = np.asarray(t, dtype=np.float64) - t[0]
+    r = filt[0]
+    acc_correction(r, dq, tt, al * M, be)
     if delta is not None:
         r = r - delta
-    return JointRegression(r=r, Yf=np.ascontiguousarray(filt[:, 2:6]), tau_f=tau_f, stuck=stuck, stick_f=filt[:, 6])
+    return JointRegression(r=r, Yf=filt[1:5].T, tau_cmd=tau_cmd, stuck=stuck, brk=brk, alpha=al, beta=be, dt=dt,
+                           hold=settings.hold)
+
+
+def _regressor_rows_py(dq, tau_cmd, tau_s, g, M, beta, Fc, Fs, Ft, g1, g2, v_stick, hold_max, rows, stuck, brk):
+    """Elementwise front end (fused, no temporaries): rows = [τ_cmd − τ_s/γ − Φσ + βM q̇, Y0..Y3]
+    with σ the stick-aware sign, plus the stuck mask and the nominal breakaway. Same arithmetic as
+    ``friction.regressor`` (Eq. 2.24–2.28) with sign → σ (``friction_sign``)."""
+    for k in range(dq.shape[0]):
+        v = dq[k]
+        x = tau_s[k] / g
+        gl = 1.0 + g1 * abs(x) + g2 * x * x
+        b = gl * Fc + Fs
+        brk[k] = b
+        st = abs(v) <= v_stick
+        stuck[k] = st and v_stick > 0
+        if stuck[k]:
+            h = (tau_cmd[k] - x) / max(b, 1e-12)
+            sg = min(max(h, -hold_max), hold_max)
+        else:
+            sg = 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
+        v2 = v * v
+        ex = np.exp(-Ft * v2) * sg
+        y3 = v2 * ex
+        rows[0, k] = tau_cmd[k] - x - Fs * Ft * y3 + beta * M * v
+        rows[1, k] = v
+        rows[2, k] = gl * sg
+        rows[3, k] = ex
+        rows[4, k] = -Fs * y3
+
+
+def _acc_correction_py(r, dq, tt, aM, beta):
+    """r −= αM q̇ − αM q̇(0) e^{−βt} (the rest of the q̈-free term, SPEC §3.2), in place."""
+    d0 = aM * dq[0]
+    for k in range(r.shape[0]):
+        r[k] -= aM * dq[k]
+        if d0 != 0.0 and beta * tt[k] < 745.0:  # e^{−βt} underflows after that
+            r[k] += d0 * np.exp(-beta * tt[k])
+
+
+def _lowpass_rows(rows: np.ndarray, alpha, beta, dt, hold) -> np.ndarray:
+    """``filters.lowpass`` along the last axis of a row-major block (contiguous, twice as fast)."""
+    from scipy.signal import lfilter
+
+    from .filters import coefficients
+
+    b0, b1, a = coefficients(alpha, beta, dt, hold)
+    y, _ = lfilter([b0, b1], [1.0, -a], rows, axis=-1, zi=-b0 * rows[:, :1])
+    return y
+
+
+def _sign_and_stuck(dq, tau_cmd, tau_s, g, brk, stick_velocity, stick_hold):
+    s = np.sign(dq)
+    stuck = np.abs(dq) <= stick_velocity
+    if stick_velocity > 0 and stuck.any():
+        hold = (tau_cmd[stuck] - tau_s[stuck] / g) / np.maximum(brk[stuck], 1e-12)
+        s[stuck] = np.clip(hold, -stick_hold, stick_hold)
+    elif stick_velocity <= 0:
+        stuck = np.zeros_like(stuck)
+    return s, stuck
 
 
 def friction_sign(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, stick_velocity: float,
@@ -134,20 +216,13 @@ def friction_sign(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, stick_vel
     at every reversal). Uses only this joint's own τ_cmd and τ_s, so detection stays distributed.
     A fault while the joint is stuck is only seen once the joint moves (it is harmless before).
     """
-    s = np.sign(dq)
-    if stick_velocity <= 0:
-        return s
-    stick = np.abs(dq) <= stick_velocity
-    if not stick.any():
-        return s
     from ..friction import g_load
 
-    gl = g_load(tau_s[stick], joint.gear_ratio, nominal.g1, nominal.g2)
-    brk = gl * nominal.Fc + nominal.Fs
-    hold = (tau_cmd[stick] - tau_s[stick] / joint.gear_ratio) / np.maximum(brk, 1e-12)
-    s = s.copy()
-    s[stick] = np.clip(hold, -stick_hold, stick_hold)
-    return s
+    dq = np.asarray(dq, dtype=np.float64)
+    tau_s = np.asarray(tau_s, dtype=np.float64)
+    brk = g_load(tau_s, joint.gear_ratio, nominal.g1, nominal.g2) * nominal.Fc + nominal.Fs
+    return _sign_and_stuck(dq, np.asarray(tau_cmd, dtype=np.float64), tau_s, joint.gear_ratio, brk,
+                           stick_velocity, stick_hold)[0]
 
 
 def m0_for(nominal: Friction, settings: EstimatorSettings) -> float:
@@ -238,9 +313,13 @@ try:  # numba is a declared dependency; the fallback keeps the library importabl
     from numba import njit
 
     adapt_kernel = njit(cache=True, nogil=True)(_adapt_py)
+    regressor_rows = njit(cache=True, nogil=True)(_regressor_rows_py)
+    acc_correction = njit(cache=True, nogil=True)(_acc_correction_py)
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
     adapt_kernel = _adapt_py
+    regressor_rows = _regressor_rows_py
+    acc_correction = _acc_correction_py
     HAVE_NUMBA = False
 
 

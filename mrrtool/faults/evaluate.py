@@ -14,8 +14,9 @@ detection rate (alarm on the faulty joint within 1 s of T_f), delay median and 9
 fault type, false alarms per hour of fault-free data (alarm episodes on any joint before T_f, or in
 the whole fault-free run, divided by that time — robot hours, all joints watched at once), the
 smallest ramp rate above which every ramp was detected, and the same for the step size
-|τ_act − τ_cmd| at T_f of saturation faults. ``adaptive`` uses ρc, tc calibrated once on a
-separate fault-free run (seed − 1).
+|τ_act − τ_cmd| at T_f of saturation faults. ``adaptive`` uses ρc, tc calibrated per run on a
+separate 30 s fault-free run of the same drifted robot (another sensor seed) — as a user would
+calibrate their own robot once.
 """
 
 from __future__ import annotations
@@ -91,8 +92,15 @@ def simulate_run(robot: RobotModel, run: RunSpec):
 
 
 def _one(args) -> dict:
-    robot, run, specs, estimator, calibration = args
+    robot, run, specs, estimator, calibrate_adaptive = args
     log = simulate_run(robot, run)
+    calibration = None
+    if calibrate_adaptive:  # ρc, tc measured on a separate fault-free run of the same (drifted) robot
+        from ..sim.scenarios import fault_experiment
+
+        cal_log = fault_experiment(robot=_plant(robot, run), fault=None, noise="realistic",
+                                   seed=run.seed + 1_000_003, duration=30.0, nominal=robot)
+        calibration = calibrate(cal_log, robot, estimator).joints
     dets = detect_multi(log, robot, estimator, specs, calibration, isolate_faults=True)
     t = log.t
     tf = run.fault_time if run.fault else None
@@ -116,7 +124,7 @@ def _one(args) -> dict:
             if run.fault and j.name == run.joint:
                 after = np.flatnonzero(j.alarm & (t >= tf) & (t <= tf + 1.0))
                 if after.size:
-                    delay = float((t[after[0]] - tf) * 1e3)
+                    delay = round(float((t[after[0]] - tf) * 1e3), 6)
                     iso = j.isolation.fault_type if j.isolation else None
         out["methods"][spec.label] = {"false_alarms": fa, "delay_ms": delay, "isolated_as": iso}
     return out
@@ -192,14 +200,9 @@ def evaluate_detector(n_runs: int, seed: int = 1, methods=DEFAULT_METHODS, robot
     robot = robot or load_robot("mrr-2link")
     estimator = estimator or EstimatorSettings()
     specs = tuple(parse_threshold(m) if isinstance(m, str) else m for m in methods)
-    calibration = None
-    if any(s.method == "adaptive" for s in specs):
-        from ..sim.scenarios import fault_experiment
-
-        cal_log = fault_experiment(robot=robot, fault=None, noise="realistic", seed=seed - 1, duration=duration)
-        calibration = calibrate(cal_log, robot, estimator).joints
+    adaptive = any(s.method == "adaptive" for s in specs)
     runs = draw_runs(n_runs, seed, robot, drift, duration)
-    tasks = [(robot, r, specs, estimator, calibration) for r in runs]
+    tasks = [(robot, r, specs, estimator, adaptive) for r in runs]
     results = []
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")) as ex:
@@ -215,4 +218,4 @@ def evaluate_detector(n_runs: int, seed: int = 1, methods=DEFAULT_METHODS, robot
     labels = tuple(s.label for s in specs)
     return Evaluation(runs=tuple(results), methods=labels, estimator=estimator, summary=summarise(results, labels),
                       settings={"runs": n_runs, "seed": seed, "drift": drift, "duration": duration,
-                                "calibration": {k: v.to_dict() for k, v in (calibration or {}).items()}})
+                                "adaptive_calibration": "per run, on a separate 30 s fault-free run of the same robot"})

@@ -6,7 +6,8 @@ Each step updates the exact FOH filter recursions of ``filters.lowpass`` (the sa
 so batch and stream agree to rounding), the adaptive law Eq. (5.22)–(5.23) (same update as the
 kernel), and the residual evaluation: ``fixed``, ``bound``, ``adaptive`` and ``cusum`` are causal
 recursions; ``sliding`` keeps a monotone deque for the trailing window maximum. The step ``dt``
-is taken from the first two samples. After an alarm the last seconds are kept in a ring buffer
+is taken from the first two samples. The per-sample arithmetic is one compiled kernel
+(``_stream_kernel``), a few microseconds for a 6-joint robot. After an alarm the last seconds are kept in a ring buffer
 and ``isolation.isolate`` classifies the fault once the isolation window has passed.
 """
 
@@ -19,12 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import BadInput
-from ..friction import g_load
 from ..robot import RobotModel
 from .detector import perturbed_theta
 from .estimator import EstimatorSettings, m0_for
 from .filters import coefficients
 from .isolation import isolate
+from ._stream_kernel import step_kernel
 from .thresholds import JointCalibration, ThresholdSpec
 
 HISTORY_S = 2.5  # ring buffer for isolation (history fit 2 s + search + window)
@@ -82,183 +83,98 @@ class StreamingDetector:
     # -- set-up on the second sample (dt known) --
     def _init(self, dt: float):
         J = len(self.names)
+        est, thr = self.est, self.thr
         self.dt = dt
-        b0, b1, a = coefficients(self.est.alpha, self.est.beta, dt, self.est.hold)
-        self.b0, self.b1, self.a = b0, b1, a
-        self.bw0, self.bw1, self.aw = coefficients(self.est.alpha, self.est.beta, dt, "foh")
-        self.y = np.zeros((J, 8))  # filtered [tau_cmd, u, Y0..Y3, dq, breakaway while stuck]
-        self.x_prev = self._x0
-        self.win = max(1, int(round(self.thr.window / dt)))
-        if self.win % 2 == 0:
-            self.win += 1
-        self.guard = max(0, int(round(self.thr.guard / dt)))
-        self.deques = [collections.deque() for _ in range(J)]
-        self.ae_hist = collections.deque(maxlen=self.guard + 1)
-        self.lam = min(1.0, dt / self.thr.baseline_s)
-        self.g_cusum = max(1, int(round(self.thr.guard / dt)))
-        self.mu = None
-        self.mad = None
-        self.lam_fast = min(1.0, dt / self.thr.release_tau)
-        self.hold = int(round(self.thr.release_s / dt))
+        b0, b1, a = coefficients(est.alpha, est.beta, dt, est.hold)
+        bw0, bw1, aw = coefficients(est.alpha, est.beta, dt, "foh")
+        win = max(1, int(round(thr.window / dt)))
+        win += 1 - win % 2
+        guard = max(0, int(round(thr.guard / dt)))
+        g_c = max(1, int(round(thr.cusum_guard / dt)))
+        method = {"fixed": 0, "bound": 1, "adaptive": 2, "sliding": 3, "cusum": 4}[thr.method]
+        adapt = 0 if est.estimator == "nominal" else (2 if est.adaptation == "normalized" else 1)
+        self.P = np.array([a, b0, b1, aw, bw0, bw1, est.alpha, est.beta, adapt, est.sigma0, est.normalized_rate,
+                           est.normalized_eps, est.stick_velocity, est.stick_hold, method,
+                           thr.value if thr.value is not None else 0.0, thr.eps, thr.bound_pct, thr.delta_bar,
+                           thr.margin, thr.drift, thr.h, thr.clip, int(round(thr.warmup / dt)),
+                           int(round(thr.release_s / dt)), min(1.0, dt / thr.baseline_s),
+                           min(1.0, dt / thr.release_tau), g_c, win, guard, 0.0, dt, thr.stick_allow])
+        js = self.robot.joints
+        self.nomp = np.column_stack([self.nom, [j.gear_ratio for j in js], [j.M for j in js],
+                                     [j.friction.g1 for j in js], [j.friction.g2 for j in js], self.m0])
+        cal = self.cal
+        self.rho_c = np.array([cal[n].rho_c if n in cal else np.inf for n in self.names])
+        self.t_c = np.array([cal[n].t_c if n in cal else 0.0 for n in self.names])
+        self.floor = np.array([max(thr.min_scale, (cal[n].scale or 0.0) if n in cal else 0.0) for n in self.names])
+        self.y = np.zeros((J, 8))
+        self.x_prev = np.zeros((J, 8))
+        self.dq0 = np.zeros(J)
         self.e_prev = np.zeros(J)
-        self.gp = np.zeros(J)
-        self.gm = np.zeros(J)
+        self.cs = np.zeros((J, 6))
+        self.ring_mu = np.zeros((g_c + 1, J))
+        self.ring_s = np.zeros((g_c + 1, J))
+        self.ae_ring = np.zeros((guard + 1, J))
+        self.dq_idx = np.zeros((win + 1, J), dtype=np.int64)
+        self.dq_val = np.zeros((win + 1, J))
+        self.dq_head = np.zeros(J, dtype=np.int64)
+        self.dq_tail = np.zeros(J, dtype=np.int64)
+        self.o_e, self.o_stat, self.o_level, self.o_r = (np.zeros(J) for _ in range(4))
+        self.o_yf = np.zeros((J, 4))
+        self.o_th = np.zeros((J, 4))
         nh = int(round(HISTORY_S / dt))
         self.hist = {k: np.zeros((nh, J)) for k in ("t", "r", "tau_cmd", "dq", "e")}
         self.hist["Yf"] = np.zeros((nh, J, 4))
         self.hist["theta"] = np.zeros((nh, J, 4))
         self.nh = nh
 
-    def _inputs(self, dq, tau_cmd, tau_s):
-        """Per-joint [tau_cmd, u, Y0..Y3, dq] with the stick-aware sign (estimator.friction_sign)."""
-        B, Fc, Fs, Ft = self.nom.T
-        s = np.sign(dq)
-        gl = g_load(tau_s, self.gamma_ratio, self.g1, self.g2)
-        if self.est.stick_velocity > 0:
-            stick = np.abs(dq) <= self.est.stick_velocity
-            if stick.any():
-                brk = gl * Fc + Fs
-                hold = np.clip((tau_cmd - tau_s / self.gamma_ratio) / np.maximum(brk, 1e-12), -self.est.stick_hold, self.est.stick_hold)
-                s = np.where(stick, hold, s)
-        dq2 = dq * dq
-        ex = np.exp(-Ft * dq2)
-        Y = np.stack([dq, gl * s, ex * s, -Fs * dq2 * ex * s], axis=1)
-        phi = Fs * Ft * dq2 * ex
-        u = tau_s / self.gamma_ratio + phi * s
-        stuck = np.abs(dq) <= self.est.stick_velocity
-        brk = stuck * (gl * Fc + Fs)
-        return np.column_stack([tau_cmd, u, Y, dq, brk])
-
     def step(self, t: float, dq, tau_cmd, tau_s) -> list[Event]:
-        """Process one sample (arrays over joints); returns the events it raised."""
-        dq = np.asarray(dq, float)
-        tau_cmd = np.asarray(tau_cmd, float)
-        tau_s = np.asarray(tau_s, float)
-        x = self._inputs(dq, tau_cmd, tau_s)
-        out: list[Event] = []
+        """Process one sample (sequences over joints, in ``joint_names`` order); returns its events."""
+        dq = np.asarray(dq, dtype=np.float64)
+        tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
+        tau_s = np.asarray(tau_s, dtype=np.float64)
         if self.k == 0:
             self.t0 = t
-            self._x0 = x
-            self._dq0 = dq.copy()
-            self._pending_first = (t, x, dq, tau_cmd)
+            self._first = (t, dq, tau_cmd, tau_s)
             self.k = 1
-            return out
+            return []
+        out: list[Event] = []
         if self.k == 1:
             self._init(t - self.t0)
-            # replay sample 0 (filters start at 0)
-            t_first, x_first, dq_first, tc_first = self._pending_first
-            self.y[:] = 0.0
-            self.x_prev = x_first
-            out += self._after_filter(0, t_first, dq_first, tc_first)
-        kk = self.k
-        self.y = self.a * self.y + self.b0 * x + self.b1 * self.x_prev
-        self.x_prev = x
-        out += self._after_filter(kk, t, dq, tau_cmd)
+            out += self._sample(0, *self._first)
+        out += self._sample(self.k, t, dq, tau_cmd, tau_s)
         self.k += 1
         return out
 
-    def _after_filter(self, k, t, dq, tau_cmd) -> list[Event]:
-        est, thr = self.est, self.thr
-        al, be = est.alpha, est.beta
-        tt = t - self.t0
-        accel = self.M * (al * dq - be * self.y[:, 6] - al * math.exp(-be * tt) * self._dq0)
-        r = self.y[:, 0] - self.y[:, 1] - accel
-        Yf = self.y[:, 2:6]
-        th = self.theta
-        e = r - np.einsum("jk,jk->j", Yf, th)
-        # ring buffer (before the update: θ̂ used for e[k])
+    def _sample(self, k, t, dq, tau_cmd, tau_s) -> list[Event]:
+        step_kernel(k, t - self.t0, dq, tau_cmd, tau_s, self.P, self.nomp, self.gam, self.rho_c, self.t_c,
+                    self.floor, self.y, self.x_prev, self.theta, self.dq0, self.e_prev, self.cs, self.ring_mu,
+                    self.ring_s, self.ae_ring, self.dq_idx, self.dq_val, self.dq_head, self.dq_tail,
+                    self.o_e, self.o_stat, self.o_level, self.o_r, self.o_yf, self.o_th)
         i = k % self.nh
         H = self.hist
         H["t"][i] = t
-        H["r"][i] = r
+        H["r"][i] = self.o_r
         H["tau_cmd"][i] = tau_cmd
         H["dq"][i] = dq
-        H["e"][i] = e
-        H["Yf"][i] = Yf
-        H["theta"][i] = th
-        # adaptive law (same update as estimator._adapt_py)
-        if est.estimator != "nominal":
-            norm = np.sqrt(np.sum(th * th, axis=1))
-            sig = np.where(norm < self.m0, 0.0, np.where(norm <= 2 * self.m0, est.sigma0 * (norm / self.m0 - 1), est.sigma0))
-            if est.adaptation == "normalized":
-                scale = self.dt * est.normalized_rate / (est.normalized_eps + np.sum(self.gam * Yf * Yf, axis=1))
-                self.theta = (1 - self.dt * est.normalized_rate * sig)[:, None] * th + self.gam * (scale * e)[:, None] * Yf
-            else:
-                self.theta = th + self.gam * self.dt * (Yf * e[:, None] - sig[:, None] * th)
-        stat, level = self._evaluate(k, tt, e, Yf, th, np.abs(dq) <= est.stick_velocity)
-        alarm = stat > level
+        H["e"][i] = self.o_e
+        H["Yf"][i] = self.o_yf
+        H["theta"][i] = self.o_th
+        alarm = self.o_stat > self.o_level
         out = []
-        for j in np.flatnonzero(alarm != self.alarm):
-            kind = "alarm" if alarm[j] else "clear"
-            if alarm[j] and self.first_alarm[j] is None:
-                self.first_alarm[j] = t
-                if self.isolate_faults:
-                    self.pending_iso.append((j, k))
-            out.append(Event(float(t), self.names[j], kind, {"stat": float(stat[j]), "threshold": float(level[j]),
-                                                             "residual": float(e[j])}))
-        self.alarm = alarm
+        if (alarm != self.alarm).any():
+            for j in np.flatnonzero(alarm != self.alarm):
+                kind = "alarm" if alarm[j] else "clear"
+                if alarm[j] and self.first_alarm[j] is None:
+                    self.first_alarm[j] = t
+                    if self.isolate_faults:
+                        self.pending_iso.append((j, k))
+                out.append(Event(float(t), self.names[j], kind, {"stat": float(self.o_stat[j]),
+                                                                 "threshold": float(self.o_level[j]),
+                                                                 "residual": float(self.o_e[j])}))
+            self.alarm = alarm
         if self.pending_iso:
             out += self._isolations(k)
-        self.e_prev = e
         return out
-
-    def _evaluate(self, k, tt, e, Yf, th, stuck):
-        thr = self.thr
-        ae = np.abs(e)
-        if thr.method == "fixed":
-            return ae, np.full_like(ae, thr.value)
-        if thr.method == "bound":
-            lo = self.nom * (1 - thr.bound_pct / 100)
-            hi = self.nom * (1 + thr.bound_pct / 100)
-            width = np.maximum(np.abs(lo - th), np.abs(hi - th))
-            return ae, (np.sum(np.abs(Yf) * width, axis=1) + thr.delta_bar + thr.eps
-                        + thr.bound_pct / 100 * self.y[:, 7])
-        if thr.method == "adaptive":
-            rc = np.array([self.cal[n].rho_c for n in self.names])
-            tc = np.array([self.cal[n].t_c for n in self.names])
-            return ae, np.where(tt <= tc, ae + thr.eps, rc)
-        if thr.method == "sliding":
-            # trailing window [k-g-w+1, k-g] of |e|; deque holds (index, value), decreasing values
-            self.ae_hist.append((k, ae.copy()))
-            level = ae + thr.eps
-            if len(self.ae_hist) == self.ae_hist.maxlen:
-                kin, vin = self.ae_hist[0]
-                for j, dqe in enumerate(self.deques):
-                    while dqe and dqe[-1][1] <= vin[j]:
-                        dqe.pop()
-                    dqe.append((kin, vin[j]))
-                    while dqe[0][0] <= kin - self.win:
-                        dqe.popleft()
-                if k >= self.win + self.guard:
-                    level = np.array([thr.margin * dqe[0][1] + thr.eps for dqe in self.deques])
-            return ae, level
-        # cusum: the recursion of thresholds._cusum_py, vectorised over joints
-        w = (e - self.aw * self.e_prev) / (self.bw0 + self.bw1) if k > 0 else np.zeros_like(e)
-        if self.mu is None:
-            self.mu = w.copy()
-            self.mad = np.zeros_like(w)
-            self.since = np.full(e.size, self.hold + 1)
-            self.ring_mu = np.zeros((self.g_cusum + 1, e.size))
-            self.ring_s = np.zeros((self.g_cusum + 1, e.size))
-        self.since = np.where(stuck, 0, self.since + 1)
-        quiet = self.since <= self.hold
-        self.mu = np.where(quiet, self.mu + self.lam_fast * (w - self.mu), self.mu + self.lam * (w - self.mu))
-        self.mad = np.where(quiet, self.mad, self.mad + self.lam * (np.abs(w - self.mu) - self.mad))
-        i = k % (self.g_cusum + 1)
-        self.ring_mu[i] = self.mu
-        self.ring_s[i] = self.mad * 1.2533
-        j = (k - self.g_cusum) % (self.g_cusum + 1) if k >= self.g_cusum else 0
-        mud = np.where(quiet, self.mu, self.ring_mu[j])
-        floor = np.array([max(thr.min_scale, (self.cal[n].scale or 0) if n in self.cal else 0) for n in self.names])
-        sd = np.maximum(self.ring_s[j], floor)
-        z = np.clip((w - mud) / sd, -thr.clip, thr.clip)
-        reset = quiet | (k < int(round(thr.warmup / self.dt)))
-        z = np.where(reset, 0.0, z)
-        self.gp = np.where(reset, 0.0, self.gp)
-        self.gm = np.where(reset, 0.0, self.gm)
-        self.gp = np.maximum(0, self.gp + z - thr.drift)
-        self.gm = np.maximum(0, self.gm - z - thr.drift)
-        return np.maximum(self.gp, self.gm), np.full_like(z, thr.h)
 
     def _isolations(self, k) -> list[Event]:
         out = []

@@ -92,7 +92,8 @@ def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float,
                 zeta = (seg_u - torque_max * sign) * step
             else:
                 zeta = tau * step
-            zf = lowpass(zeta, alpha, beta, dt, "foh")
+            zf = np.zeros(m)  # the fault starts AT t_j (a jump, not a ramp-in from t_{j-1})
+            zf[j:] = lowpass(zeta[j:], alpha, beta, dt, "foh")
             if h == "ramp":
                 A = np.column_stack([A0, zf])
                 coef, *_ = np.linalg.lstsq(A, seg_e, rcond=None)

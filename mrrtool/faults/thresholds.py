@@ -16,8 +16,9 @@ Every method returns ``stat`` (the quantity tested) and ``threshold`` series; al
   and scaled by exponentially weighted mean and mean-absolute-deviation (time constant
   ``baseline_s``, delayed by the guard), n = clip((w − μ)/s, ±clip), and
   g⁺ = max(0, g⁺ + n − ν), g⁻ = max(0, g⁻ − n − ν); stat = max(g⁺, g⁻), threshold = h.
-  While the joint sticks and for ``release_s`` after it breaks away the statistic is held at 0 and
-  the baseline re-learns fast: at each reversal w steps by twice the friction error (see ``_cusum_py``).
+  While the joint sticks, and for ``release_s`` after it breaks away, only deviations beyond a
+  multiple of the nominal breakaway count and the baseline re-learns fast: at each reversal w steps
+  by twice the friction error (see ``_cusum_py``).
 """
 
 from __future__ import annotations
@@ -52,8 +53,10 @@ class ThresholdSpec:
     min_scale: float = 1e-4  # cusum: floor of the scale of w (N·m, unfiltered)
     clip: float = 10.0  # cusum: |n| clipped here (one-sample spikes cannot alarm alone)
     warmup: float = 2.0  # cusum: no decision before this time, s (baseline learning)
-    release_s: float = 0.35  # cusum: no decision while stuck and this long after breakaway, s
-    release_tau: float = 0.05  # cusum: baseline time constant during that time, s
+    release_s: float = 0.15  # cusum: no decision while stuck and this long after breakaway, s
+    release_tau: float = 0.02  # cusum: baseline time constant during that time, s
+    cusum_guard: float = 0.05  # cusum: delay of the baseline, s (must be < release_s)
+    stick_allow: float = 0.5  # cusum: while stuck, torque beyond (1 + this) × nominal breakaway is a fault
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -96,7 +99,7 @@ class JointCalibration:
 
 def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=None, theta=None, nominal=None,
              calibration: JointCalibration | None = None, alpha: float = 1.0, beta: float = 10.0,
-             joint: str = "", stuck=None, stick_f=None) -> tuple[np.ndarray, np.ndarray]:
+             joint: str = "", stuck=None, stick_f=None, brk=None) -> tuple[np.ndarray, np.ndarray]:
     """(stat, threshold) series for one joint's residual e (see module docstring).
 
     ``stuck`` (bool) and ``stick_f`` (filtered breakaway while stuck) come from
@@ -123,7 +126,7 @@ def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=No
         return ae, thr
     if spec.method == "sliding":
         return ae, sliding_threshold(ae, tt, dt, spec)
-    return cusum(e, dt, spec, alpha, beta, calibration, stuck)
+    return cusum(e, dt, spec, alpha, beta, calibration, stuck, brk)
 
 
 def sliding_threshold(ae: np.ndarray, tt: np.ndarray, dt: float, spec: ThresholdSpec) -> np.ndarray:
@@ -157,25 +160,29 @@ def _ewma(x: np.ndarray, lam: float) -> np.ndarray:
 
 
 def cusum(e: np.ndarray, dt: float, spec: ThresholdSpec, alpha: float, beta: float,
-          calibration: JointCalibration | None = None, stuck=None) -> tuple[np.ndarray, np.ndarray]:
+          calibration: JointCalibration | None = None, stuck=None, brk=None) -> tuple[np.ndarray, np.ndarray]:
     """Two-sided CUSUM on the normalised innovation (module docstring), one pass of ``cusum_kernel``."""
     w = innovation(e, dt, alpha, beta)
     floor = spec.min_scale
     if calibration is not None and calibration.scale:
         floor = max(floor, calibration.scale)
     st = np.zeros(e.size, dtype=np.bool_) if stuck is None else np.ascontiguousarray(stuck, dtype=np.bool_)
-    stat = cusum_kernel(w, st, min(1.0, dt / spec.baseline_s), min(1.0, dt / spec.release_tau),
-                        max(1, int(round(spec.guard / dt))), int(round(spec.release_s / dt)),
+    bk = np.zeros(e.size) if brk is None else np.ascontiguousarray(brk, dtype=np.float64)
+    stat = cusum_kernel(w, st, bk, spec.stick_allow, min(1.0, dt / spec.baseline_s), min(1.0, dt / spec.release_tau),
+                        max(1, int(round(spec.cusum_guard / dt))), int(round(spec.release_s / dt)),
                         int(round(spec.warmup / dt)), spec.drift, spec.clip, floor)
     return stat, np.full_like(e, spec.h)
 
 
-def _cusum_py(w, stuck, lam, lam_fast, guard, hold, warmup, drift, clip, floor):
+def _cusum_py(w, stuck, brk, allow, lam, lam_fast, guard, hold, warmup, drift, clip, floor):
     """CUSUM recursion. Baseline μ and scale s are exponentially weighted (λ), read ``guard`` samples
     late so a fault does not pull them before it is detected. While the joint sticks, and for
-    ``hold`` samples after it breaks away, the statistic does not accumulate and μ follows fast
-    (λ_fast): at every reversal the unfiltered residual steps by twice the friction error, which is
-    not a fault (a fault at that instant is seen ``hold`` samples later)."""
+    ``hold`` samples after it breaks away, μ follows fast (λ_fast) and only deviations beyond
+    2·allow × the nominal breakaway accumulate: at every reversal the unfiltered residual steps by
+    twice the friction error, which is not a fault. While stuck, the stick
+    model explains up to the nominal breakaway; only the excess beyond ``allow`` × breakaway more
+    accumulates (a free-swinging joint at rest is found when its command exceeds what friction
+    could hold)."""
     n = w.shape[0]
     out = np.empty(n)
     ring_mu = np.empty(guard + 1)
@@ -191,8 +198,10 @@ def _cusum_py(w, stuck, lam, lam_fast, guard, hold, warmup, drift, clip, floor):
             since = 0
         else:
             since += 1
-        quiet = since <= hold
-        if quiet:
+        quiet = since <= hold and not stuck[k]
+        if stuck[k]:
+            pass  # the baseline describes sliding friction: frozen while stuck
+        elif quiet:
             mu = mu + lam_fast * (x - mu)
         else:
             mu = mu + lam * (x - mu)
@@ -211,13 +220,22 @@ def _cusum_py(w, stuck, lam, lam_fast, guard, hold, warmup, drift, clip, floor):
             mud = mu
         if sd < floor:
             sd = floor
-        z = (x - mud) / sd
+        if stuck[k]:  # stuck: only torque beyond (1 + allow) × the nominal breakaway counts
+            ex = abs(x) - allow * brk[k]
+            z = 0.0 if ex <= 0 else (ex if x > 0 else -ex) / sd
+        elif quiet:  # just broke away: the residual may step by up to 2·allow × breakaway
+            d = x - mud
+            ex = abs(d) - 2.0 * allow * brk[k]
+            z = 0.0 if ex <= 0 else (ex if d > 0 else -ex) / sd
+        else:
+            z = (x - mud) / sd
         if z > clip:
             z = clip
         elif z < -clip:
             z = -clip
-        if k < warmup or quiet:
+        if k < warmup:
             z = 0.0
+        if since == 1:  # breakaway: the sliding statistic starts afresh
             gp = 0.0
             gm = 0.0
         gp = max(0.0, gp + z - drift)

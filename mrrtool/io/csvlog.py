@@ -141,9 +141,12 @@ def _first_line(raw: bytes | None, source: str) -> str:
 
 
 def _fast_canonical(raw: bytes | None, source: str, skip: int) -> pd.DataFrame | None:
-    """Read speed only: a canonical CSV whose cells are all finite numbers parses ~2x faster as
-    float64 without NA detection. None (use the general path, which reports problems) if the
-    header is not canonical or any cell is empty, non-numeric, nan or inf."""
+    """Read speed and memory only: a canonical CSV whose cells are all finite numbers is parsed as
+    float64 without NA detection, in parallel byte ranges, into per-column arrays
+    (``columnar.parse_float_csv``). None (use the general path, which reports problems) if the
+    header is not canonical or any cell is empty, non-numeric or nan."""
+    from .columnar import parse_float_csv
+
     head = raw[: 1 << 20] if raw is not None else _head_bytes(source)
     lines = head.split(b"\n", skip + 1)
     if len(lines) <= skip + 1:
@@ -151,12 +154,10 @@ def _fast_canonical(raw: bytes | None, source: str, skip: int) -> pd.DataFrame |
     columns = lines[skip].decode("utf-8", errors="replace").rstrip("\r").split(",")
     if columns[0] != "time" or len(set(columns)) != len(columns) or not all(_canonical(c) for c in columns[1:]):
         return None
-    try:
-        frame = pd.read_csv(io.BytesIO(raw) if raw is not None else source, skiprows=skip, engine="c",
-                            dtype=np.float64, na_filter=False)
-    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
+    cols = parse_float_csv(source if raw is None else raw, len(head) - len(lines[skip + 1]), columns)
+    if cols is None:
         return None
-    return frame if frame.shape[0] and list(frame.columns) == columns else None
+    return pd.DataFrame(cols, copy=False)
 
 
 def _head_bytes(source: str) -> bytes:
@@ -168,6 +169,8 @@ def _head_bytes(source: str) -> bytes:
 
 
 def _numeric(series: pd.Series, column: str, source: str) -> np.ndarray:
+    if series.dtype == np.float64:  # already numbers: no copy (to_numeric would make one)
+        return series.to_numpy()
     values = pd.to_numeric(series, errors="coerce").to_numpy(dtype=np.float64)
     bad = np.isnan(values) & series.notna().to_numpy()
     if bad.any():

@@ -26,8 +26,8 @@ from ..errors import BadInput
 from ..log import JOINT_SIGNALS
 from . import columnar as col
 from .align import RawLog, Stream
-from .rosbag import (_Found, _joint_state_signals, _message_signal, _one_line, _report_notes, _t0, _Topic,
-                     joint_columns_from_messages)
+from .rosbag import (_Found, _joint_state_signals, _message_signal, _meta_parts, _one_line, _report_notes, _t0,
+                     _Topic, joint_columns_from_messages)
 from .topics import DEFAULT_TOPICS, Source
 
 
@@ -175,9 +175,7 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping, robot, notes) -
         else:
             block = _message_signal(signal, src, "json", msgs, log_ns, robot, topic, source, skipped)
         if isinstance(block, dict):
-            recorded = dict(block.get("meta") or {})
-            truth_values = dict(block.get("truth") or {})
-            t0_recorded = block.get("t0_ns")
+            recorded, truth_values, t0_recorded = _meta_parts(block)
             used[signal] = f"{src.topic}:{src.field}"
         elif block is not None:
             found[signal], found_topic[signal] = block, src.topic

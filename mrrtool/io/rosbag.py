@@ -24,16 +24,18 @@ embedded definitions do not resolve (PR2: ``MSG: roslib/Header``) still reads. R
 from the embedded definitions, else a default ROS2 store (Humble). A rosbag2 folder whose
 metadata makes rosbags yield nothing (QoS mismatch in v4 metadata), that has no metadata.yaml
 (split bag) or whose metadata cannot be used is read from its bare storage files. Channels whose
-type cannot be resolved are listed in ``meta["skipped"]`` and left out; a truncated or corrupt
-file is refused with one ``BadInput`` line.
+type cannot be resolved are listed in ``meta["skipped"]`` and left out; an MCAP whose chunks
+lack message indexes (rosbags then yields nothing) is read with the mcap stream reader; a
+truncated or corrupt file is refused with one ``BadInput`` line.
 
 Speed: JointState topics are decoded column-wise (``columnar.py``), straight from MCAP chunks
 (via the message indexes) and ROS1 chunks (via the bag's index data), without per-message Python
 objects; other storages feed the same decoder in batches from rosbags' raw iterator.
 
 Writing (``write_ros``): the default topics for whatever signals the log has, via rosbags'
-writers; JointState payloads are serialized column-wise. Float64 values are stored bit-exact and
-stamps as ``t0_ns + round(t·1e9)`` ns; the base yaw goes through a quaternion chosen (among the
+writers; JointState payloads are serialized column-wise (Odometry and WrenchStamped through a
+byte template located with sentinel values). Float64 values are stored bit-exact and stamps as
+``t0_ns + round(t·1e9)`` ns (a time off the ns grid moves by at most 0.5 ns, once); the base yaw goes through a quaternion chosen (among the
 nearest representable ones) so that the reader's formula gives back the same float64 (exact for
 yaw in [-π, π]; other angles come back wrapped). Recorded metadata, ``t0_ns`` and scalar truth
 go to ``/mrrtool/meta``.
@@ -248,13 +250,46 @@ class _RosbagsContainer:
 
     def batches(self, topic: _Topic) -> Iterator[col.RawBatch]:
         if topic.columnar and self.mcap_files and not topic.no_fast:
+            got = 0
             try:
-                yield from self._mcap_fast(topic)
+                for batch in self._mcap_fast(topic):
+                    got += batch.size
+                    yield batch
+                if got < topic.count:  # e.g. chunks without message indexes for this channel
+                    raise col.FormatError(f"the message indexes locate {got} of {topic.count} messages")
                 return
             except col.FormatError as err:
                 self.notes.append(f"{topic.name}: fast MCAP decode not possible ({err}); read message by message")
                 raise _Restart from None
-        yield from self._generic(topic)
+        got = 0
+        for batch in self._generic(topic):
+            got += batch.size
+            yield batch
+        if got == 0 and topic.count and self.mcap_files:
+            # rosbags locates MCAP messages through the message indexes; without them it yields none
+            self.notes.append(f"{topic.name}: rosbags yields none of the {topic.count} messages; "
+                              "read with the mcap stream reader")
+            yield from self._mcap_stream(topic)
+
+    def _mcap_stream(self, topic: _Topic) -> Iterator[col.RawBatch]:
+        from mcap.records import Channel, Message
+        from mcap.stream_reader import StreamReader
+
+        for path in self.mcap_files:
+            ids: set[int] = set()
+            datas, times = [], []
+            with open(path, "rb") as fh:
+                for rec in StreamReader(fh).records:
+                    if isinstance(rec, Channel) and rec.topic == topic.name:
+                        ids.add(rec.id)
+                    elif isinstance(rec, Message) and rec.channel_id in ids:
+                        datas.append(rec.data)
+                        times.append(rec.log_time)
+                        if len(datas) >= BATCH:
+                            yield col.RawBatch.from_messages(datas, times)
+                            datas, times = [], []
+            if datas:
+                yield col.RawBatch.from_messages(datas, times)
 
     def _mcap_fast(self, topic: _Topic) -> Iterator[col.RawBatch]:
         from mcap.reader import make_reader
@@ -494,9 +529,7 @@ def _read(cont, path: Path, fmt: str, mapping: dict[str, Source], robot, progres
             if signal == "meta":
                 meta_doc = out.get("meta")
                 if meta_doc is not None:
-                    recorded = dict(meta_doc.get("meta") or {})
-                    truth_values = dict(meta_doc.get("truth") or {})
-                    t0_recorded = meta_doc.get("t0_ns")
+                    recorded, truth_values, t0_recorded = _meta_parts(meta_doc)
                     used["meta"] = f"{name}:{src.field}"
                 continue
             if signal in out:
@@ -504,10 +537,11 @@ def _read(cont, path: Path, fmt: str, mapping: dict[str, Source], robot, progres
                 found_topic[signal] = name
                 used[signal] = f"{name}:{src.field}"
     t0 = _t0(found, t0_recorded)
-    streams = {}
+    streams, times = {}, {}
     for signal, f in found.items():
-        t = (f.t_ns - t0) / 1e9
-        streams[signal] = Stream(t, f.values, f.names, found_topic[signal])
+        if id(f.t_ns) not in times:  # signals of one topic share one time array
+            times[id(f.t_ns)] = (f.t_ns - t0) / 1e9
+        streams[signal] = Stream(times[id(f.t_ns)], f.values, f.names, found_topic[signal])
     listing = [_listing(t, cont.duration_ns) for t in sorted(cont.topics.values(), key=lambda t: t.name)]
     meta = {
         **recorded,
@@ -522,6 +556,15 @@ def _read(cont, path: Path, fmt: str, mapping: dict[str, Source], robot, progres
     if cont.notes:
         meta["reader_notes"] = list(cont.notes)
     return RawLog(streams, meta, t0_ns=t0, truth_values=truth_values)
+
+
+def _meta_parts(doc: dict) -> tuple[dict, dict, int | None]:
+    """(recorded meta, scalar truth, t0_ns) from a ``/mrrtool/meta`` JSON document."""
+    meta = doc.get("meta")
+    truth = doc.get("truth")
+    t0 = doc.get("t0_ns")
+    return (dict(meta) if isinstance(meta, dict) else {}, dict(truth) if isinstance(truth, dict) else {},
+            t0 if isinstance(t0, int) and not isinstance(t0, bool) else None)
 
 
 def _t0(found: dict[str, _Found], recorded) -> int:
@@ -974,13 +1017,183 @@ def _write_ros1(log, path: Path, stamps, persisted_meta) -> None:
         _write_all(writer, conns, payloads)
 
 
+BULK_WRITE = True  # tests switch it off to compare with rosbags' per-message writes
+
+
 def _write_all(writer, conns, payloads) -> None:
+    """All messages in time order: in bulk (whole chunks at a time) where the writer's chunk
+    bookkeeping is the one we know, else one ``writer.write`` call per message."""
     ts, which, row = _interleaved(payloads)
-    blocks = [p[3] for p in payloads]
+    blocks = [np.frombuffer(p[3][0], dtype=np.uint8)[None, :] if isinstance(p[3], list) else p[3]
+              for p in payloads]
+    bulk = None
+    if BULK_WRITE:
+        bulk = _Ros1Bulk.make(writer) or _McapBulk.make(writer)
+    if bulk is not None:
+        bulk.write(conns, ts, which, row, blocks)
+        return
     write = writer.write
     for t, k, r in zip(ts.tolist(), which.tolist(), row.tolist()):
-        b = blocks[k]
-        write(conns[k], t, b[r] if isinstance(b, list) else b[r].tobytes())
+        write(conns[k], t, blocks[k][r].tobytes())
+
+
+class _Bulk:
+    """Writes the message records of whole chunks at once into a rosbags writer's open chunk,
+    keeping its bookkeeping exactly as ``writer.write`` would (same bytes, same chunk breaks:
+    ``tests/io/test_rosbag.py`` compares the files byte for byte). Used only when the writer
+    has the internal layout of rosbags 0.11; otherwise messages go through ``writer.write``."""
+
+    overhead = 0
+    threshold = 0
+
+    def write(self, conns, ts, which, row, blocks) -> None:
+        lengths = np.array([b.shape[1] for b in blocks], dtype=np.int64)
+        sizes = lengths[which] + self.overhead
+        cum = np.cumsum(sizes)
+        a, n = 0, ts.size
+        while a < n:
+            start = self.chunk_size()
+            base = cum[a - 1] if a else 0
+            # rosbags closes a chunk right after the message that takes it past the threshold
+            e = int(np.searchsorted(cum, base + (self.threshold - start), side="right"))
+            b = min(n, e + 1)
+            self.put(conns, ts[a:b], which[a:b], row[a:b], blocks, sizes[a:b], start)
+            a = b
+
+    def records(self, conns, ts, which, row, blocks, sizes, start) -> tuple[bytes, np.ndarray]:
+        offs = np.zeros(sizes.size, dtype=np.int64)
+        np.cumsum(sizes[:-1], out=offs[1:])
+        kinds = np.unique(which)
+        if kinds.size == 1:  # one topic: the records are simply consecutive rows
+            k = int(kinds[0])
+            body = np.concatenate([self.header(conns[k], ts, blocks[k].shape[1]), blocks[k][row]], axis=1)
+            return body.tobytes(), offs + start
+        buf = np.empty(int(sizes.sum()), dtype=np.uint8)
+        for k in kinds:
+            m = which == k
+            rec = self.header(conns[k], ts[m], blocks[k].shape[1])
+            body = np.concatenate([rec, blocks[k][row[m]]], axis=1)
+            buf[offs[m][:, None] + np.arange(body.shape[1])] = body
+        return buf.tobytes(), offs + start
+
+
+def _first_seen(which: np.ndarray) -> np.ndarray:
+    """Distinct values in order of first appearance (the order rosbags' dicts see them in)."""
+    _, first = np.unique(which, return_index=True)
+    return which[np.sort(first)]
+
+
+class _McapBulk(_Bulk):
+    overhead = 31
+    threshold = 2**20
+
+    @classmethod
+    def make(cls, writer):
+        st = getattr(writer, "storage", None)
+        needed = ("chunk", "close_chunk", "channel_stats", "message_start_time", "message_end_time")
+        if type(st).__name__ != "McapWriter" or not all(hasattr(st, x) for x in needed):
+            return None
+        if not all(hasattr(st.chunk, x) for x in ("bio", "msgs", "message_start_time", "message_end_time")):
+            return None
+        if getattr(writer, "compression_mode", None) is None or writer.compression_mode.name != "NONE":
+            return None
+        bulk = cls()
+        bulk.writer, bulk.st = writer, st
+        return bulk
+
+    def chunk_size(self) -> int:
+        return self.st.chunk.bio.tell()
+
+    def header(self, conn, ts, length) -> np.ndarray:
+        n = ts.size
+        rec = np.zeros((n, 31), dtype=np.uint8)
+        rec[:, 0] = 0x05
+        rec[:, 1:9] = np.frombuffer(np.uint64(22 + length).tobytes(), dtype=np.uint8)
+        rec[:, 9:11] = np.frombuffer(np.uint16(conn.id).tobytes(), dtype=np.uint8)
+        t = ts.astype("<u8").view(np.uint8).reshape(n, 8)
+        rec[:, 15:23] = t
+        rec[:, 23:31] = t
+        return rec
+
+    def put(self, conns, ts, which, row, blocks, sizes, start) -> None:
+        st, w = self.st, self.writer
+        data, offs = self.records(conns, ts, which, row, blocks, sizes, start)
+        ch = st.chunk
+        for k in _first_seen(which):
+            m = which == k
+            cid = conns[k].id
+            ch.msgs[cid].extend(zip(ts[m].tolist(), offs[m].tolist()))
+            st.channel_stats[cid] += int(m.sum())
+            w.counts[cid] += int(m.sum())
+        lo, hi = int(ts.min()), int(ts.max())
+        st.message_start_time = min(lo, st.message_start_time)
+        st.message_end_time = max(hi, st.message_end_time)
+        ch.message_start_time = min(lo, ch.message_start_time)
+        ch.message_end_time = max(hi, ch.message_end_time)
+        w.min_timestamp = min(lo, w.min_timestamp)
+        w.max_timestamp = max(hi, w.max_timestamp)
+        ch.bio.write(data)
+        if ch.bio.tell() > self.threshold:
+            st.close_chunk()
+
+
+class _Ros1Bulk(_Bulk):
+    @classmethod
+    def make(cls, writer):
+        if type(writer).__name__ != "Writer" or not hasattr(writer, "chunk_threshold") or not hasattr(writer, "chunks"):
+            return None
+        chunk = writer.chunks[-1] if writer.chunks else None
+        if chunk is None or not all(hasattr(chunk, x) for x in ("data", "connections", "start", "end")):
+            return None
+        if getattr(writer, "compression_format", "none") != "none":
+            return None
+        from rosbags.rosbag1.writer import Header, RecordType
+
+        import io as _io
+
+        probe = _io.BytesIO()
+        h = Header()
+        h.set_uint32("conn", 0x5A5A5A5A)
+        h.set_time("time", 0x3C3C3C3C * 10**9 + 0x1E1E1E1E)
+        h.write(probe, RecordType.MSGDATA)
+        tmpl = probe.getvalue()
+        bulk = cls()
+        bulk.writer = writer
+        bulk.template = np.frombuffer(tmpl + bytes(4), dtype=np.uint8)
+        bulk.conn_at = tmpl.find(np.uint32(0x5A5A5A5A).tobytes())
+        bulk.time_at = tmpl.find(np.uint32(0x3C3C3C3C).tobytes())
+        if bulk.conn_at < 0 or bulk.time_at < 0:
+            return None
+        bulk.overhead = len(tmpl) + 4
+        bulk.threshold = writer.chunk_threshold
+        return bulk
+
+    def chunk_size(self) -> int:
+        return self.writer.chunks[-1].data.tell()
+
+    def header(self, conn, ts, length) -> np.ndarray:
+        n = ts.size
+        rec = np.empty((n, self.overhead), dtype=np.uint8)
+        rec[:] = self.template
+        rec[:, self.conn_at : self.conn_at + 4] = np.frombuffer(np.uint32(conn.id).tobytes(), dtype=np.uint8)
+        sec, nsec = np.divmod(ts, 10**9)
+        rec[:, self.time_at : self.time_at + 4] = sec.astype("<u4").view(np.uint8).reshape(n, 4)
+        rec[:, self.time_at + 4 : self.time_at + 8] = nsec.astype("<u4").view(np.uint8).reshape(n, 4)
+        rec[:, self.overhead - 4 :] = np.frombuffer(np.uint32(length).tobytes(), dtype=np.uint8)
+        return rec
+
+    def put(self, conns, ts, which, row, blocks, sizes, start) -> None:
+        w = self.writer
+        chunk = w.chunks[-1]
+        data, offs = self.records(conns, ts, which, row, blocks, sizes, start)
+        for k in _first_seen(which):
+            m = which == k
+            chunk.connections[conns[k].id].extend(zip(ts[m].tolist(), offs[m].tolist()))
+        chunk.start = min(int(ts.min()), chunk.start)
+        chunk.end = max(int(ts.max()), chunk.end)
+        chunk.data.write(data)
+        if chunk.data.tell() > self.threshold:
+            w.write_chunk(chunk)
 
 
 def _write_ros2(log, path: Path, stamps, persisted_meta, kind) -> None:

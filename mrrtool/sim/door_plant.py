@@ -37,7 +37,8 @@ Two models, one per kind of motion:
    contradicts the measured Table 3.1 thresholds the robot's compensation reproduces (the
    thesis's ~2 N m for the DAUJ). Active joints: link-side
    PD on the planned angles with friction feed-forward and the motor torque limit (the tracking
-   behaviour of a position-controlled joint, not the distributed law's adaptive terms). Joint
+   behaviour of a position-controlled joint, not the distributed law's adaptive terms); their
+   friction keeps g_l(tau_s/gamma) and the same stick-slip logic. Joint
    limits are hard stops (stiff spring-dampers). Door: leaf inertia, hinge friction ("clamp",
    Coulomb with stiction + small viscous), optional closing spring, door stop at phi = 0.
    Semi-implicit Euler at ``dt`` (default 0.5 ms).
@@ -324,12 +325,13 @@ class ChainCurve:
 
 
 def closed_chain(pose, robot: RobotModel, door: DoorModel, phi_max: float, pull=None,
-                 k_trans: float = 2.0e4, n_grid: int = 241) -> ChainCurve:
+                 k_trans: float = 2.0e4, n_grid: int = 241, limits_upto: float | None = None) -> ChainCurve:
     """Solve the pre-opening closed chain q(phi), 0 <= phi <= phi_max, by continuation.
 
     ``pull(phi)`` (N, optional) is the knob force along the opening direction; the tip trails
-    the knob by pull/k_trans; ``ChainCurve.compliance`` gives dq/dpull for other pulls. Raises NotConverged if the knob leaves the arm's reach and
-    BadInput if a joint leaves its limits.
+    the knob by pull/k_trans; ``ChainCurve.compliance`` gives dq/dpull for other pulls.
+    Raises NotConverged if the knob leaves the arm's reach and BadInput if a joint leaves its
+    limits (checked up to ``limits_upto``, default phi_max).
     """
     phis = np.linspace(0.0, phi_max, n_grid)
     qs = np.empty((n_grid, 5))
@@ -342,13 +344,15 @@ def closed_chain(pose, robot: RobotModel, door: DoorModel, phi_max: float, pull=
         qs[k] = q
     lo = np.array([j.position_limits[0] for j in robot.joints[:5]])
     hi = np.array([j.position_limits[1] for j in robot.joints[:5]])
-    bad = (qs < lo) | (qs > hi)
+    upto = phi_max if limits_upto is None else limits_upto
+    bad = ((qs < lo) | (qs > hi)) & (phis[:, None] <= upto + 1e-12)
     if bad.any():
         k, i = np.argwhere(bad)[0]
         raise BadInput(
             f"door task: holding the knob from base pose {np.round(pose, 3).tolist()} needs "
             f"{robot.joints[i].name} = {math.degrees(qs[k, i]):.1f} deg at door angle "
-            f"{math.degrees(phis[k]):.1f} deg, outside its limits; move the base start"
+            f"{math.degrees(phis[k]):.1f} deg, outside its limits; open less during estimation "
+            "or move the base start"
         )
     return ChainCurve(phi=phis, q=qs, dq_dpull=dqdf)
 
@@ -478,29 +482,27 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
             # g_l(tau_s/gamma) only for driven joints: see the module docstring
             f1, brk1 = _fric(dq1, ts1 if active[0] > 0.5 else 0.0, j1r)
             f4, brk4 = _fric(dq4, ts4 if active[1] > 0.5 else 0.0, j4r)
-            stuck1 = False
-            stuck4 = False
+            # motor torques on the links: PD + friction feed-forward (active) or Eq. (3.7)
             if active[0] > 0.5:
                 qd = qdes[step]
                 u = active[2] * (qd[0] - q1) + active[3] * (qd[1] - dq1) + M11 * qd[2]
-                tm1 = (u + f1) / j1r[0]
-                tm1 = min(max(tm1, -j1r[10]), j1r[10])
-                u1 = j1r[0] * tm1 - f1
+                tm1 = min(max((u + f1) / j1r[0], -j1r[10]), j1r[10])
             else:
                 tm1 = passive_torque(dq1, ts1, j1r[8], j1r[9], 0.01, 0.1)
-                u1 = j1r[0] * tm1 - f1
-                stuck1 = abs(dq1) < v_eps
             if active[1] > 0.5:
                 qd = qdes[step]
                 u = active[4] * (qd[3] - q4) + active[5] * (qd[4] - dq4) + M22 * qd[5]
-                tm4 = (u + f4) / j4r[0]
-                tm4 = min(max(tm4, -j4r[10]), j4r[10])
-                u4 = j4r[0] * tm4 - f4
+                tm4 = min(max((u + f4) / j4r[0], -j4r[10]), j4r[10])
             else:
                 tm4 = passive_torque(dq4, ts4, j4r[8], j4r[9], 0.01, 0.1)
-                u4 = j4r[0] * tm4 - f4
-                stuck4 = abs(dq4) < v_eps
-            # Karnopp stick-slip for the passive joints (at most two passes)
+            m1 = j1r[0] * tm1
+            m4 = j4r[0] * tm4
+            u1 = m1 - f1
+            u4 = m4 - f4
+            # Karnopp stick-slip (every joint): a joint at rest sticks while the friction it
+            # needs, |h - m|, stays below the breakaway; else it slides with kinetic friction
+            stuck1 = abs(dq1) < v_eps
+            stuck4 = abs(dq4) < v_eps
             for _it in range(3):
                 if stuck1 and stuck4:
                     a1 = -dq1 / dt
@@ -508,7 +510,6 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
                     h1 = M11 * a1 + M12 * a4 - R1
                     h4 = M12 * a1 + M22 * a4 - R2
                 elif stuck1:
-                    # q1 held, q4 free with torque u4
                     a1 = -dq1 / dt
                     a4 = (R2 + u4 - M12 * a1) / M22
                     h1 = M11 * a1 + M12 * a4 - R1
@@ -524,23 +525,14 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
                     a4 = (M11 * (R2 + u4) - M12 * (R1 + u1)) / det
                     h1, h4 = u1, u4
                 changed = False
-                if stuck1:
-                    # the held torque h1; breakaway with the compensation helping the motion
-                    d = -1.0 if h1 > 0 else 1.0
-                    fm = j1r[8] if d > 0 else j1r[9]
-                    thr = brk1 - j1r[0] * fm
-                    if abs(h1) > thr:
-                        stuck1 = False
-                        u1 = d * j1r[0] * fm - d * brk1
-                        changed = True
-                if stuck4:
-                    d = -1.0 if h4 > 0 else 1.0
-                    fm = j4r[8] if d > 0 else j4r[9]
-                    thr = brk4 - j4r[0] * fm
-                    if abs(h4) > thr:
-                        stuck4 = False
-                        u4 = d * j4r[0] * fm - d * brk4
-                        changed = True
+                if stuck1 and abs(h1 - m1) > brk1:
+                    stuck1 = False
+                    u1 = m1 + (brk1 if h1 - m1 > 0 else -brk1)
+                    changed = True
+                if stuck4 and abs(h4 - m4) > brk4:
+                    stuck4 = False
+                    u4 = m4 + (brk4 if h4 - m4 > 0 else -brk4)
+                    changed = True
                 if not changed:
                     break
             if stuck1:
@@ -561,15 +553,15 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
             # reducer torques on the links (sensor), the rotor inertia is on the motor side
             ts1 = u1 - j1r[1] * a1
             ts4 = u4 - j4r[1] * a4
-            # semi-implicit Euler; a sliding passive joint (or the door) whose velocity
-            # reverses within a step stops there (Karnopp: it is checked for sticking next step)
+            # semi-implicit Euler; a sliding joint (or the door) whose velocity reverses within
+            # a step stops there (Karnopp: it is checked for sticking next step)
             o1, o4, od = dq1, dq4, dphi
             dq1 += a1 * dt
             dq4 += a4 * dt
             dphi += ddphi * dt
-            if stuck1 or (active[0] < 0.5 and o1 * dq1 < 0.0):
+            if stuck1 or o1 * dq1 < 0.0:
                 dq1 = 0.0
-            if stuck4 or (active[1] < 0.5 and o4 * dq4 < 0.0):
+            if stuck4 or o4 * dq4 < 0.0:
                 dq4 = 0.0
             if od * dphi < 0.0 or (abs(od) < v_eps and ddphi == -od / dt):
                 dphi = 0.0

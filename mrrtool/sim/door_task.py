@@ -26,12 +26,22 @@ Base errors (where the thesis is silent; ours):
   cannot slip sideways *and* keep its heading).
 - The log's ``base`` is the odometry: the believed pose (in the believed door frame), plus noise.
 
+Other choices (ours): the plan gets the estimate with ``door_angle_end`` replaced by the angle
+the robot reads off its arm after the switch (``planning.door_state`` of the start pose), not
+the estimation's last angle (the door swung back, see phase 2). The base opens the door slowly
+(0.1 m/s, 0.15 rad/s, 0.02 m/s^2; ``run_door_task`` says why). J2's torque in phase 1 is what
+the prescribed opening needs (inverse dynamics), so "J2 torque" is logged, not chosen.
+
 Truth: series ``door_angle``, ``base_true_x/y/yaw`` (in the true door frame {G});
 scalars ``radius``, ``knob_height`` (above {O}), ``hinge`` = hinge position in {B} at the start
 (comparable with the estimate's ``hinge_in_base_m``), ``hinge_side``, ``base_start`` (true pose
 in {G}), ``estimate`` (what the robot used), ``success`` and the run's figures (``summary``).
 
-Sensors (``noise="realistic"``): encoder quantisation 2 pi/(4 lines gamma) at the link, velocity
+Sensors (``noise="realistic"``): encoder quantisation 2 pi/(4 lines gamma) at the link plus
+white angle noise of 2e-5 rad (~5 counts; ours: torsional micro-motion of reducer and grasp,
+edge jitter). Without it the only angle error is quantisation, which repeats while a joint is
+slow (and per-module sampling jitter is velocity-dependent); both make i.i.d. confidence
+intervals of the door estimate too narrow at the 10-micrometre level. Velocity
 by differencing + the drive's low-pass, torque sensor noise/bias from ``robot.sensors``, wrist
 force sensor noise 0.2 N / 0.02 N m (ours), odometry noise 1 mm / 0.001 rad (ours). The
 summary's peak forces and torques are taken from the sensor model before noise.
@@ -56,7 +66,8 @@ from . import door_plant as dp
 
 WRENCH_NOISE = (0.2, 0.02)  # N, N m (ours)
 ODOM_NOISE = (0.001, 0.001)  # m, rad (ours)
-# success: door within this of the target (a 10 cm base error at ~1 m from the hinge moves the
+ANGLE_NOISE = 2e-5  # rad rms per joint and sample, ~5 counts (ours, see the module docstring)
+# success: door opened to at least target - this (a 10 cm base error at ~1 m from the hinge moves the
 # final angle by ~5 deg), every joint inside its limits, grasp deflection below 2 cm
 DOOR_TOLERANCE_DEG = 5.0
 
@@ -86,12 +97,15 @@ def _robot(robot) -> RobotModel:
 def nominal_start(robot: RobotModel, door: dp.DoorModel, standoff: float = 0.01) -> np.ndarray:
     """Base pose in {G} facing the door squarely, J1 on the knob's normal at L + l4 + standoff.
 
-    L from the true knob height (Eq. 4.9). The 1 cm standoff leaves the door slightly ajar after
-    the switch (a closer base would have to push the door into its frame).
+    L from the true knob height (Eq. 4.9). The standoff (1 cm, at most half the arm's stretch
+    beyond L) leaves the door slightly ajar after the switch (a closer base would have to push
+    the door into its frame).
     """
     l1, l2, l3, l4 = robot.arm.link_lengths
     t2 = math.asin((door.knob_height - l1) / l2)
     L = l2 * math.cos(t2) + l3
+    stretch = math.sqrt(max((l2 + l3) ** 2 - (door.knob_height - l1) ** 2, 0.0)) - L
+    standoff = min(standoff, 0.5 * stretch)
     j1 = np.array([door.side * door.radius, l4 + L + standoff])
     yaw = -math.pi / 2
     mx, my = robot.arm.mount[:2]
@@ -179,7 +193,8 @@ def _sensors(rng, robot, q, tau_s, dt, noisy: bool):
         return q.copy(), dq, tau_s.copy()
     res = np.array([2 * np.pi / (4 * robot.sensors.encoder_lines * j.gear_ratio) for j in robot.joints[:5]])
     offs = rng.uniform(0, 1, size=5) * res
-    qm = np.round((q + offs) / res) * res - offs
+    # white link-angle noise of a few counts (ours), then the encoder's quantisation
+    qm = np.round((q + rng.normal(0.0, ANGLE_NOISE, size=q.shape) + offs) / res) * res - offs
     raw = np.vstack([np.zeros((1, 5)), np.diff(qm, axis=0) / dt])
     alpha = 1.0 - math.exp(-2 * math.pi * robot.sensors.velocity_filter_hz * dt)
     dqm = np.empty_like(raw)
@@ -189,6 +204,27 @@ def _sensors(rng, robot, q, tau_s, dt, noisy: bool):
         dqm[k] = acc
     tsm = tau_s + robot.sensors.torque_bias + rng.normal(0.0, robot.sensors.torque_noise, size=tau_s.shape)
     return qm, dqm, tsm
+
+
+def _check_start(start, model: RobotModel, door: dp.DoorModel) -> None:
+    """The grasp chain needs |J4 - J1| (J4 = knob + l4 n, door closed) between the locked-arm
+    length L (Eq. 4.9; else J2/J3 could not reach theta2d without pushing the door into its
+    frame) and the stretched arm's horizontal reach at the knob's height."""
+    l1, l2, l3, l4 = model.arm.link_lengths
+    if abs(door.knob_height - l1) > l2 + l3:
+        raise BadInput(f"door task: knob {door.knob_height} m above the arm base is out of reach (l1={l1}, l2+l3={l2 + l3})")
+    t2 = math.asin(max(-1.0, min(1.0, (door.knob_height - l1) / l2)))
+    lo = l2 * math.cos(t2) + l3
+    hi = math.sqrt((l2 + l3) ** 2 - (door.knob_height - l1) ** 2)
+    j4 = door.knob(0.0) + l4 * door.normal(0.0)
+    d = float(np.hypot(*(j4 - dp._j1(start, model.arm.mount))))
+    if not lo <= d <= hi:
+        raise BadInput(
+            f"door task: base start pose {np.round(start, 3).tolist()} puts J1 {d:.3f} m from the grasped "
+            f"wrist (J4); the task needs {lo:.3f}..{hi:.3f} m (J2/J3 at theta2d reach {lo:.3f} m, the "
+            f"stretched arm {hi:.3f} m): move --hinge by {(lo - d if d < lo else hi - d) * 100:+.1f} cm "
+            "along the door's normal"
+        )
 
 
 def run_door_task(
@@ -216,6 +252,7 @@ def run_door_task(
     gains: dp.ActiveGains = dp.ActiveGains(),
     base_speed: float = 0.1,
     base_yaw_rate: float = 0.15,
+    base_accel: float = 0.02,
 ) -> DoorTaskRun:
     """Simulate the door task end to end; see the module docstring.
 
@@ -236,6 +273,10 @@ def run_door_task(
         robot's): the passive joints' viscous friction (gamma B, 10 N m s/rad at the DAUJ) adds
         to their threshold in proportion to how fast the base makes them turn, so the door is
         opened slowly, as in the thesis (its wrist torque stayed within 0.3 N m of the threshold).
+    base_accel : the plan's acceleration limit, m/s^2 (ours). The plan's yaw acceleration is
+        curvature x this; near a cusp (the base stops and reverses while turning) 0.3 m/s^2 gives
+        ~4 rad/s^2 (0.02: ~0.25), whose inertial torque on the arm (~2 kg m^2 about J1) alone
+        reaches J1's passive threshold and kicks the wrist.
     """
     if noise not in ("none", "realistic"):
         raise UsageError(f"--noise {noise!r}: expected none or realistic")
@@ -246,6 +287,9 @@ def run_door_task(
             raise UsageError(f"--{name} must be > 0, got {val}")
     if hinge_friction < 0 or spring < 0 or base_error < 0:
         raise UsageError("--hinge-friction, --spring and --base-error must be >= 0")
+    if not 0 < estimation_angle_deg < open_angle_deg:
+        raise UsageError(f"estimation angle {estimation_angle_deg} deg must be > 0 and below the target "
+                         f"{open_angle_deg} deg")
     model = _robot(robot)
     rng = np.random.default_rng(seed)
     noisy = noise == "realistic"
@@ -253,8 +297,7 @@ def run_door_task(
     door = dp.DoorModel(radius=radius, knob_height=knob_height, side=side, leaf_inertia=leaf_inertia,
                         hinge_friction=hinge_friction, spring=spring)
     start = nominal_start(model, door) if hinge is None else pose_from_hinge(hinge)
-    if side < 0 and hinge is None:
-        start = np.array([start[0], start[1], start[2]])
+    _check_start(start, model, door)
     j = model.joints[:5]
     rows = [dp.joint_row(jj) for jj in j]
     gam = np.array([r[0] for r in rows])
@@ -264,10 +307,12 @@ def run_door_task(
 
     # ---------------------------------------------------------------- pre-opening
     phi_e = math.radians(estimation_angle_deg)
-    # the chain at three grasp loads; q(phi, pull) quadratic in the pull (exact to ~1e-10 rad)
-    f_ref = 20.0
+    # the chain at three grasp loads; q(phi, pull) quadratic in the pull, then Newton-refined
+    f_ref = max(20.0, 1.5 * (hinge_friction + spring * phi_e + leaf_inertia * 6 * phi_e / estimation_time ** 2)
+                / radius)
     chain0, chain_p, chain_m = (
-        dp.closed_chain(start, model, door, phi_e * 1.15, pull=(lambda p, f=f: f), k_trans=grasp.k_trans, n_grid=61)
+        dp.closed_chain(start, model, door, phi_e * 1.15, pull=(lambda p, f=f: f), k_trans=grasp.k_trans, n_grid=61,
+                        limits_upto=phi_e)
         for f in (0.0, f_ref, -f_ref))
     t_pre, t_hold = 0.1, 0.05  # short: a still encoder repeats its quantisation error
     t_est_end = t_pre + estimation_time + t_hold
@@ -324,6 +369,15 @@ def run_door_task(
                       driven=(1, 2), rows=rows, gam=gam, i_r=i_r)
     q_end = q_s[-1]
     phi0 = float(phi_sw[-1])
+    lim = np.array([jj.torque_limit for jj in j])
+    for name, part in (("estimation", pre_log), ("switch", sw_log)):
+        over = np.abs(part["tau_cmd"]) > lim
+        if over.any():
+            k, i = np.argwhere(over)[0]
+            raise BadInput(
+                f"door task: the {name} phase needs {j[i].name} motor torque {part['tau_cmd'][k, i]:.2f} N m, "
+                f"beyond its limit {lim[i]:g} N m; open slower (estimation time) or reduce the hinge friction"
+            )
 
     # ---------------------------------------------------------------- plan
     dpsi = math.radians(heading_offset_deg)
@@ -343,7 +397,7 @@ def run_door_task(
                        "with J2/J3 at theta2d/theta3d")
     est_now = dataclasses.replace(est, door_angle_end=phi_now)
     path = plan_path(est_now, slow, open_angle_deg=open_angle_deg, start_pose=tuple(belief_start),
-                     mc_errors=(), seed=seed)
+                     accel_limit=base_accel, mc_errors=(), seed=seed)
     sign = float(rng.choice([-1.0, 1.0]))
     true_poses = true_base_path(path, belief_start, start, base_error, sign)
 
@@ -394,7 +448,7 @@ def run_door_task(
         rows[0], rows[3], base, qdes, act, x0, rest, h, n_sub, n_log, out)
     t_o = t_open0 + np.arange(n_log) * dt_log
     op = _opening_log(out, q_end, base[n_sub::n_sub][:n_log], arm, model, rows, gam, i_r, all_active,
-                      qdes[n_sub::n_sub][:n_log])
+                      qdes[n_sub::n_sub][:n_log], (est.theta2d, est.theta3d))
 
     # ---------------------------------------------------------------- assemble
     t = np.concatenate([t_a, t_o])
@@ -495,7 +549,7 @@ def _pre_log(t, q, dq, ddq, dq0, tau_door, pull, grav, modes, driven, rows, gam,
     return {"q": q, "tau_s": tau_s, "tau_cmd": tau_cmd, "wrench": wrench, "tau_link": tau_link}
 
 
-def _opening_log(out, q_end, base, arm, model, rows, gam, i_r, all_active, qdes):
+def _opening_log(out, q_end, base, arm, model, rows, gam, i_r, all_active, qdes, theta_d):
     n = len(out)
     q = np.tile(q_end, (n, 1))
     q[:, 0] = out[:, dp.O_Q1]
@@ -515,7 +569,7 @@ def _opening_log(out, q_end, base, arm, model, rows, gam, i_r, all_active, qdes)
     m = MODE_ACTIVE if all_active else MODE_PASSIVE
     mode = np.tile([m, MODE_ACTIVE, MODE_ACTIVE, m, MODE_PASSIVE], (n, 1))
     q_des = q.copy()
-    q_des[:, 1:3] = q_end[1:3]
+    q_des[:, 1:3] = theta_d  # what J2/J3 are commanded to (Eq. 4.9 from the estimate)
     if all_active:
         q_des[:, 0] = qdes[:, 0]
         q_des[:, 3] = qdes[:, 3]
@@ -552,7 +606,7 @@ def _summary(model, t, q, wrench, door_angle, out, op, t_open0, open_angle_deg, 
     defl = np.hypot(out[:, dp.O_FX], out[:, dp.O_FY]) / grasp.k_trans
     final = math.degrees(float(door_angle[-1]))
     limits_ok = bool(margin.min() >= 0)
-    door_ok = abs(final - open_angle_deg) <= DOOR_TOLERANCE_DEG
+    door_ok = final >= open_angle_deg - DOOR_TOLERANCE_DEG
     grasp_ok = bool(defl.max() < 0.02)
     thr = float(min(model.joints[3].passive_threshold))
     return {

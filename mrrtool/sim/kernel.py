@@ -261,7 +261,7 @@ def _g_load(tau_s, gam, g1, g2):
 @njit(cache=True)
 def simulate_kernel(PP, origin, axis, com, inertia, grav, lugre, n_sub, t,
                     CP, TH, THK, mode, qd, tau_ff, comp, tau_ext_in, hand_on, q_hand,
-                    ftype, fk, framp, ftmax, res, vel_alpha, noisy, tau_noise, bias,
+                    ftype, fk, ftime, framp, ftmax, res, vel_alpha, noisy, tau_noise, bias,
                     x0, out):
     """Closed-loop simulation over the control samples ``t`` (N,).
 
@@ -331,7 +331,7 @@ def simulate_kernel(PP, origin, axis, com, inertia, grav, lugre, n_sub, t,
                 if ftype[i] == F_FREE:
                     act = 0.0
                 elif ftype[i] == F_RAMP:
-                    act = min(max(cmd - framp[i] * (t[k] - t[fk[i]]), -lim), lim)
+                    act = min(max(cmd - framp[i] * (t[k] - ftime[i]), -lim), lim)
                 elif ftype[i] == F_SAT:
                     if k == fk[i]:
                         sat_sign[i] = 1.0 if cmd >= 0.0 else -1.0

@@ -175,6 +175,7 @@ def simulate(
 
     ftype = np.zeros(n, np.int64)
     fk = np.zeros(n, np.int64)
+    ftime = np.zeros(n)
     framp = np.zeros(n)
     ftmax = np.zeros(n)
     for f in faults:
@@ -185,6 +186,7 @@ def simulate(
         fk[i] = int(np.searchsorted(t, f.time - 1e-9))
         if fk[i] >= N:
             ftype[i] = kn.F_NONE
+        ftime[i] = f.time
         framp[i] = f.ramp_rate
         ftmax[i] = robot.joints[i].torque_limit if f.torque_max is None else f.torque_max
 
@@ -204,6 +206,6 @@ def simulate(
     out = np.zeros((len(SIGNALS), N, n))
     kn.simulate_kernel(PP, origin, axis, com, inertia, grav, np.array([1.0 if friction == "lugre" else 0.0]),
                        int(options.substeps), t, CP, TH, THK, mode, q_des, tau_ff, comp, tau_ext, hand_on,
-                       q_hand, ftype, fk, framp, ftmax, res, alpha, noisy, tau_noise, bias, x0, out)
+                       q_hand, ftype, fk, ftime, framp, ftmax, res, alpha, noisy, tau_noise, bias, x0, out)
     signals = {name: out[k] for k, name in enumerate(SIGNALS)}
     return SimRun(t=t, signals=signals, mode=mode, q_des=q_des, bias=bias, options=options)

@@ -44,6 +44,15 @@ def _robot(robot, default: str) -> RobotModel:
     return robot
 
 
+def _joint_name(robot: RobotModel, spec) -> str:
+    """A joint given by name or 1-based number."""
+    if str(spec) in robot.joint_names:
+        return str(spec)
+    if str(spec).isdigit() and 1 <= int(spec) <= robot.n_joints:
+        return robot.joint_names[int(spec) - 1]
+    return robot.joint(str(spec)).name  # raises BadInput naming the joints
+
+
 def _time(duration: float, rate: float = RATE_HZ) -> np.ndarray:
     if not duration > 0:
         raise UsageError(f"--duration {duration}: must be > 0 s")
@@ -136,7 +145,7 @@ def fault_experiment(
         fault = None
     elif fault not in FAULT_KINDS:
         raise UsageError(f"--fault {fault!r}: expected one of {', '.join(FAULT_KINDS)}")
-    fj = robot.joint(fault_joint).name
+    fj = _joint_name(robot, fault_joint)
     t = _time(duration)
     N, n = t.size, robot.n_joints
     qd = np.repeat(desired_trajectory(t)[0][:, None], n, axis=1)
@@ -176,18 +185,32 @@ def fault_experiment(
 # friction sweep
 
 SWEEP_TIMING = {"load_ramp": 0.4, "accel": 0.2, "hold": 0.6, "rest": 0.1}  # s
-SWEEP_LOAD_FRACTIONS = (0.0, 0.2, 0.4)  # of γ·torque_limit, link side
+SWEEP_LOAD_FRACTIONS = (0.0, 0.2, 0.4, 0.53)  # of γ·torque_limit, link side; 0.53 excites g2 (Eq. 2.23)
 SWEEP_N_SPEEDS = 12
+
+
+def gravity_bound(robot: RobotModel, joint: str) -> float:
+    """Largest |G_i| (N·m, link side) of ``joint`` over its own angle, the others at 0 (the sweep
+    turns one joint ±1 rad about the home pose; 0 for a robot without gravity)."""
+    from .plant import static_torques
+
+    if not np.any(np.asarray(robot.gravity)):
+        return 0.0
+    i = robot.joint_names.index(joint)
+    qs = np.zeros((73, robot.n_joints))
+    qs[:, i] = np.linspace(-np.pi, np.pi, 73)
+    return float(max(abs(static_torques(robot, q)[i]) for q in qs))
 
 
 def sweep_speeds(robot: RobotModel, joint: str, loads, n: int = SWEEP_N_SPEEDS) -> np.ndarray:
     """Default sweep speeds of one joint (rad/s): geometric from 0.1·q̇_s (q̇_s = 1/√Fτ, deep in
-    the Stribeck region) up to the speed whose steady torque at the largest load stays below 80 %
-    of the motor limit (B v + g_l Fc + Fs + load/γ ≤ 0.8 τ_max), at most the velocity limit."""
+    the Stribeck region) up to the speed whose steady torque at the largest load (plus the largest
+    gravity torque, ``gravity_bound``) stays below 80 % of the motor limit
+    (B v + g_l Fc + Fs + load/γ ≤ 0.8 τ_max), at most the velocity limit."""
     j = robot.joint(joint)
     fr = j.friction
     qs = 1.0 / np.sqrt(fr.Ftau) if fr.Ftau > 0 else 0.1
-    lmax = max(abs(float(x)) for x in loads) / j.gear_ratio
+    lmax = (max(abs(float(x)) for x in loads) + gravity_bound(robot, j.name)) / j.gear_ratio
     gl = 1 + fr.g1 * lmax + fr.g2 * lmax * lmax
     room = 0.8 * j.torque_limit - lmax - gl * fr.Fc - fr.Fs
     vmax = min(j.velocity_limit, room / fr.B if fr.B > 0 else j.velocity_limit)
@@ -235,9 +258,9 @@ def friction_sweep(
     {t_start, t_end, direction (+1/−1), speed {joint: rad/s}, load {joint: N·m}}.
     """
     robot = _robot(robot, "mrr-2link")
-    sweep = tuple(robot.joint(j).name for j in (joints or robot.joint_names))
-    if isinstance(sweep, str):
-        sweep = (sweep,)
+    if isinstance(joints, str):
+        joints = [joints]
+    sweep = tuple(_joint_name(robot, j) for j in (joints or robot.joint_names))
     n = robot.n_joints
     idx = [robot.joint_names.index(j) for j in sweep]
     load_tab = {}
@@ -358,8 +381,8 @@ def passive_test(
     Meta ``phases``: [{name, t_start, t_end, direction, compensation}], ``passive_joint``.
     """
     robot = _robot(robot, "mobile-mrr")
-    jt = robot.joint(joint)
-    jn = jt.name
+    jn = _joint_name(robot, joint)
+    jt = robot.joint(jn)
     i = robot.joint_names.index(jn)
     n = robot.n_joints
     comp = jt.compensation
@@ -410,9 +433,13 @@ def passive_test(
         "breakaway_predicted": predicted,
         "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)},
     }
+    notes = [f"{robot.name}/{jn}: Eq. (2.22) predicts no breakaway ({d}, {w} compensation): the load-dependent "
+             f"Coulomb term rises faster than the push (g1·Fc = {jt.friction.g1 * jt.friction.Fc:.2f} per unit of "
+             f"tau_s/gamma); pushed up to {cap:.3g} N·m; check the robot file's g1, g2"
+             for d, v in predicted.items() for w, tb in v.items() if tb is None]
     meta = {
         "scenario": "passive-test", "robot": robot.name, "noise": noise, "seed": int(seed),
-        "friction_model": friction, "passive_joint": jn, "phases": phases,
+        "friction_model": friction, "passive_joint": jn, "phases": phases, "notes": notes,
         "hand": {"stiffness": options.hand_stiffness, "damping": options.hand_damping, "speed": hand_speed},
         "controller": _controller_meta(robot, Gains(), passive, None, None),
     }

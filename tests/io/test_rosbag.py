@@ -465,3 +465,98 @@ def test_compressed_mcap_chunks_zstd_rosbags_and_lz4_mcap_writer(tmp_path):
         np.testing.assert_array_equal(log.q, q)
         np.testing.assert_array_equal(log.dq, -q)
         np.testing.assert_array_equal(log.t, (t_ns - t_ns[0]) / 1e9)
+
+
+@pytest.mark.parametrize("threads", [1, 3])
+def test_parallel_float_csv_parse_is_exact(tmp_path, threads):
+    rng = np.random.default_rng(13)
+    n, cols = 5000, ["time", "j1/q", "j1/dq", "j2/q"]
+    data = rng.normal(size=(n, 4)) * 10.0 ** rng.integers(-300, 300, size=(n, 4))
+    data[:5] = [[5e-324, -0.0, 1.7976931348623157e308, 1.0], [0.1, 0.2, 0.30000000000000004, 7.0],
+                [1e22, -1e-22, 123456789012345678.0, 2.0], [3.0, 4.0, 5.0, 6.0], [2.5, 2.5, 2.5, 2.5]]
+    body = "".join(",".join(repr(float(v)) for v in row) + "\n" for row in data)
+    path = tmp_path / "f.csv"
+    path.write_text("# header line\n" + ",".join(cols) + "\n" + body)
+    start = len("# header line\n" + ",".join(cols) + "\n")
+    out = col.parse_float_csv(str(path), start, cols, threads=threads, min_split=0)
+    assert list(out) == cols
+    np.testing.assert_array_equal(np.column_stack([out[c] for c in cols]), data)  # bit-exact
+    from_bytes = col.parse_float_csv(path.read_bytes(), start, cols)
+    np.testing.assert_array_equal(from_bytes["j2/q"], data[:, 3])
+    for bad in ("nan", "", "x"):
+        broken = tmp_path / "b.csv"
+        lines = body.splitlines()
+        lines[4000] = ",".join([bad, "1", "2", "3"])
+        broken.write_text(",".join(cols) + "\n" + "\n".join(lines) + "\n")
+        assert col.parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, threads=threads, min_split=0) is None
+    lines = body.splitlines()
+    lines[10] = "inf,-inf,1e999,1"  # what the general path does too: infinities (JointLog reports them)
+    broken.write_text(",".join(cols) + "\n" + "\n".join(lines) + "\n")
+    out = col.parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, threads=threads, min_split=0)
+    assert out["time"][10] == np.inf and out["j1/q"][10] == -np.inf and out["j1/dq"][10] == np.inf
+
+
+def test_mcap_without_message_indexes_is_still_read(tmp_path):
+    """A ROS2 MCAP whose chunks carry no message indexes: the chunk reader cannot locate the
+    messages and notices the shortfall against the recorded count; rosbags yields none either
+    (it relies on the indexes too), so the mcap stream reader reads them."""
+    from mcap.writer import IndexType
+    from mcap.writer import Writer as McapWriter
+
+    n = 500
+    t_ns = 10**9 + np.arange(n) * 10**6
+    q = np.random.default_rng(14).normal(size=(n, 2))
+    p = tmp_path / "nomx.mcap"
+    with open(p, "wb") as fh:
+        mw = McapWriter(fh, chunk_size=4000, index_types=IndexType.CHUNK)
+        mw.start(profile="ros2", library="test")
+        sid = mw.register_schema(name=JS, encoding="ros2msg", data=TS2.generate_msgdef(JS, ros_version=2)[0].encode())
+        cid = mw.register_channel(topic="/joint_states", message_encoding="cdr", schema_id=sid)
+        for i, t in enumerate(t_ns):
+            mw.add_message(cid, log_time=int(t), publish_time=int(t),
+                           data=bytes(TS2.serialize_cdr(joint_state(TS2, t, ["a", "b"], q[i]), JS)))
+        mw.finish()
+    log = read_log(p)
+    np.testing.assert_array_equal(log.q, q)
+    assert any("fast MCAP decode not possible" in s for s in log.meta["reader_notes"])
+    assert any("mcap stream reader" in s for s in log.meta["reader_notes"])
+
+
+def test_joint_name_mismatch_between_topics_is_refused(tmp_path):
+    t_ns = 10**9 + np.arange(10) * 10**6
+    topics = {
+        "/joint_states": (JS, [(int(t), joint_state(TS2, t, ["a", "b", "c"], [1.0, 2.0, 3.0])) for t in t_ns]),
+        "/joint_commands": (JS, [(int(t), joint_state(TS2, t, ["a", "b", "x"], (), (), [1.0, 2.0, 3.0])) for t in t_ns]),
+    }
+    p = write_ros2(tmp_path / "mismatch.mcap", topics)
+    with pytest.raises(BadInput, match=r"joint-name mismatch: /joint_commands carries \['a', 'b', 'x'\]"):
+        read_log(p)
+
+
+@pytest.mark.parametrize("ext", ["bag", "mcap"])
+def test_bulk_writer_output_is_byte_identical_to_rosbags_per_message_writes(tmp_path, full_log, monkeypatch, ext):
+    from mrrtool.io import rosbag
+
+    n = 6000  # > 1 MiB of messages: several chunks, so chunk breaks are compared too
+    t = np.arange(n) / 1000.0
+    rng = np.random.default_rng(15)
+    big = JointLog(t=t, joint_names=("j1", "j2", "j3"), q=rng.normal(size=(n, 3)), dq=rng.normal(size=(n, 3)),
+                   tau_s=rng.normal(size=(n, 3)), base=rng.normal(size=(n, 3)), wrench=rng.normal(size=(n, 6)),
+                   truth={"x": 1.0}, meta={"k": "v"}, t0_ns=123)
+    m = 20000  # one topic only: chunks after the first hold a single topic (the other code path)
+    single = JointLog(t=np.arange(m) / 1000.0, joint_names=("a", "b"), q=rng.normal(size=(m, 2)), t0_ns=10**18)
+    cls = rosbag._Ros1Bulk if ext == "bag" else rosbag._McapBulk
+    calls = []
+    real_put = cls.put
+    monkeypatch.setattr(cls, "put", lambda self, *a: (calls.append(1), real_put(self, *a)))
+    for log, name in ((full_log, "small"), (big, "big"), (single, "single")):
+        fast = write_log(log, tmp_path / f"{name}_fast.{ext}")
+        assert calls, "the bulk path was not taken"
+        calls.clear()
+        monkeypatch.setattr(rosbag, "BULK_WRITE", False)
+        slow = write_log(log, tmp_path / f"{name}_slow.{ext}")
+        monkeypatch.setattr(rosbag, "BULK_WRITE", True)
+        assert fast.read_bytes() == slow.read_bytes()
+    assert (tmp_path / f"big_fast.{ext}").stat().st_size > 3 * 2**20
+    assert (tmp_path / f"single_fast.{ext}").stat().st_size > 1.5 * 2**20
+    np.testing.assert_array_equal(read_log(tmp_path / f"single_fast.{ext}").q, single.q)

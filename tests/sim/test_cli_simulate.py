@@ -38,7 +38,6 @@ def test_friction_sweep_cli_lugre_mcap(tmp_path):
     seg = log.meta["segments"][-1]
     assert seg["load"] == {"j2": 5.0} and seg["speed"] == {"j2": 0.5} and seg["direction"] == -1
     m = (log.t > seg["t_start"] + 0.3) & (log.t < seg["t_end"])
-    assert np.mean(log.dq[m, 1]) == np.float64(np.mean(log.dq[m, 1]))
     assert abs(np.mean(log.dq[m, 1]) + 0.5) < 0.01
     assert np.abs(log.dq[:, 0]).max() < 0.05  # j1 holds
 

@@ -78,3 +78,42 @@ def test_passive_breakaway_matches_static_model(compensation):
     assert moving.any()
     fm = robot.joint("j1").compensation[0] * compensation
     assert ext[k, 0] == pytest.approx(breakaway_torque(robot.joint("j1"), fm), abs=0.02)
+
+
+def test_lugre_steady_state_and_presliding():
+    """LuGre (2.16) with our parameters: at constant speed its friction equals Eq. (2.22); below
+    breakaway the motor only deflects the bristles (presliding, < 2·z_b) instead of sticking dead."""
+    robot = load_robot("mrr-2link")
+    fr = robot.joint("j2").friction
+    t = np.arange(3001) / 1000.0
+    N = t.size
+    mode = np.column_stack([np.full(N, MODE_PASSIVE), np.full(N, MODE_TORQUE)])
+    for tau, sliding in ((0.06, True), (0.02, False)):
+        run = simulate(robot, t, np.zeros((N, 2)), mode, tau_ff=np.column_stack([np.zeros(N), np.full(N, tau)]),
+                       compensation_on=np.zeros((N, 2)), noise="none", friction="lugre")
+        v = run.dq_motor[-1, 1]
+        if sliding:
+            assert stribeck(v, run.tau_s_true[-1, 1], fr, 101.0) == pytest.approx(tau, rel=5e-3)
+        else:
+            assert abs(v) < 1e-6
+            assert 0 < run.q_motor[-1, 1] < 2 * 2e-4
+
+
+def test_motor_equation_includes_rotor_coupling_delta():
+    """Eq. (3.2) for joint 2 of the planar 2-link: M q̈_m2 + I_m2 q̈_1 + Fr + τ_s/γ = τ_act; the
+    residual with δ_2 = I_m2 z_2ᵀz_1 q̈_1 is far smaller than δ_2 itself."""
+    robot = load_robot("mrr-2link")
+    t = np.arange(3001) / 1000.0
+    N = t.size
+    tff = np.column_stack([0.15 * np.sin(2 * np.pi * t), np.full(N, 0.08)])
+    run = simulate(robot, t, np.zeros((N, 2)), np.full((N, 2), MODE_TORQUE), tau_ff=tff, noise="none")
+    acc_m = (run.dq_motor[2:, 1] - run.dq_motor[:-2, 1]) / 2e-3
+    acc_1 = (run.dq_link[2:, 0] - run.dq_link[:-2, 0]) / 2e-3
+    k = slice(1, -1)
+    j2 = robot.joint("j2")
+    fr = stribeck(run.dq_motor[k, 1], run.tau_s_true[k, 1], j2.friction, 101.0)
+    without = j2.M * acc_m + fr + run.tau_s_true[k, 1] / 101.0 - run.tau_act[k, 1]
+    delta = j2.rotor_inertia * acc_1
+    rms = lambda x: np.sqrt(np.mean(x * x))
+    assert rms(without + delta) < 0.25 * rms(without)
+    assert rms(without) == pytest.approx(rms(delta), rel=0.1)

@@ -1,5 +1,7 @@
 """Scenarios: tracking, fault semantics, truth, sweeps."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -7,7 +9,13 @@ from mrrtool.friction import stribeck
 from mrrtool.io import read_log, write_log
 from mrrtool.robot import load_robot
 from mrrtool.sim.plant import simulate
-from mrrtool.sim.scenarios import desired_trajectory, fault_experiment, friction_sweep, passive_test
+from mrrtool.sim.scenarios import (
+    SWEEP_LOAD_FRACTIONS,
+    desired_trajectory,
+    fault_experiment,
+    friction_sweep,
+    passive_test,
+)
 
 
 @pytest.fixture(scope="module")
@@ -109,7 +117,7 @@ def test_friction_sweep_steady_segments_follow_eq_2_22():
     robot = load_robot("mrr-2link")
     log = friction_sweep(noise="none", duration=30.0)
     segs = log.meta["segments"]
-    assert len(segs) == 3 * 12 * 2
+    assert len(segs) == len(SWEEP_LOAD_FRACTIONS) * 12 * 2
     speeds = [s["speed"]["j1"] for s in segs]
     assert min(speeds) == pytest.approx(0.01) and max(speeds) > 0.5  # Stribeck to viscous
     for s in segs[::5]:
@@ -132,3 +140,34 @@ def test_passive_test_phases_and_truth():
     assert pred["positive"]["without"] == pytest.approx(3.293, abs=0.01)
     assert pred["positive"]["with"] < 0.3 * pred["positive"]["without"]
     assert log.truth["compensation"]["j1"] == list(load_robot("mrr-2link").joint("j1").compensation)
+
+
+def test_parameter_drift_truth_and_robust_tracking():
+    """The plant uses the passed robot's friction (drift); the controller keeps the nominal one
+    and its adaptive/robust terms still hold the error below 0.5°."""
+    from mrrtool.robot import Friction
+
+    nominal = load_robot("mrr-2link")
+    drift = {j.name: Friction(**{**j.friction.__dict__, "B": 1.3 * j.friction.B, "Fc": 1.3 * j.friction.Fc,
+                                 "Fs": 0.7 * j.friction.Fs}) for j in nominal.joints}
+    log = fault_experiment(robot=nominal.with_friction(drift), nominal=nominal, duration=6.0)
+    assert log.truth["friction"]["j1"]["B"] == pytest.approx(1.3 * 0.12)
+    assert log.meta["controller"]["nominal_friction"]["j1"]["B"] == 0.12
+    err = np.rad2deg(np.abs(log.q - log.q_des)).max(axis=0)
+    assert np.all(err < 0.5), err
+
+
+def test_breakaway_torque_closed_form():
+    from mrrtool.sim.scenarios import breakaway_torque
+
+    j = load_robot("mrr-2link").joint("j1")
+    T = breakaway_torque(j)
+    x = T / 101
+    # T/γ = g_l(T/γ) Fc + Fs
+    assert x == pytest.approx((1 + 4.9 * x + 0.6 * x * x) * 0.015 + 0.0152, rel=1e-12)
+    assert T == pytest.approx(3.2932, abs=1e-3)
+    mob = load_robot("mobile-mrr").joint("j1")  # built-in: no load term, Table 3.1 exactly
+    assert breakaway_torque(mob) == pytest.approx(101 * 0.36)  # 36.3 N·m
+    assert breakaway_torque(mob, 0.285) == pytest.approx(101 * (0.36 - 0.285))  # 7.6 N·m
+    loaded = dataclasses.replace(mob, friction=dataclasses.replace(mob.friction, g1=5.1, g2=0.65))
+    assert breakaway_torque(loaded) is None  # g1·Fc = 0.765: friction outgrows any push

@@ -57,13 +57,15 @@ def _hinge(ctx, param, value):
               help="Run the issue #5 comparison cases instead and print the table; -o receives it "
                    "(Markdown, or JSON for a .json name).")
 @click.option("--json", "as_json", is_flag=True, help="With --compare: JSON on stdout; else the run's summary.")
+@click.option("--plot", "plot_path", default=None, metavar="FILE",
+              help="Figure of the run (door angle, wrist torques and forces, base path).")
 def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hinge, hinge_side, leaf_inertia,
             hinge_friction, spring, open_angle_deg, base_error, heading_offset_deg, all_active, rate_hz,
-            method, compare, as_json):
+            method, compare, as_json, plot_path):
     """Grasped knob -> trial opening by J2 (estimation) -> estimate-door -> plan-path -> J1, J4, J5
     passive, J2/J3 to theta2d/theta3d -> the base drives the path and pulls the door open.
 
-    The log's meta ``phases`` marks the estimation phase, so `mrrtool estimate-door LOG` uses it.
+    The log's meta "phases" marks the estimation phase, so `mrrtool estimate-door LOG` uses it.
     --duration does not apply (the plan sets the length).
 
     \b
@@ -106,4 +108,11 @@ def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hi
          f"{'success' if s['success'] else 'FAILED'}")
     if as_json:
         emit_json({"schema": "mrrtool.door-task/1", **s})
-    return write_simulated(run.log, out, fmt)
+    code = write_simulated(run.log, out, fmt)
+    if plot_path:
+        from ...plots import save_figure
+        from ...plots.door_task import plot_door_task
+
+        save_figure(plot_door_task(run.log), plot_path)
+        info(f"wrote {plot_path}")
+    return code

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from ...robot import load_robot
+from .._common import warn
 from ...sim.scenarios import passive_test
 from . import scenario_options, write_simulated
 from .fault_experiment import _joint_index
@@ -30,4 +31,6 @@ def command(robot_spec, noise, seed, duration, out, fmt, joint, friction, hand_s
     joint = robot.joints[_joint_index(robot, joint)].name
     log = passive_test(robot=robot, joint=joint, noise=noise, seed=seed, duration=duration, friction=friction,
                        hand_speed=hand_speed)
+    for note in log.meta.get("notes", []):
+        warn(note)
     return write_simulated(log, out, fmt)

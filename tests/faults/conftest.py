@@ -1,0 +1,27 @@
+"""Shared simulator runs for the fault-detection tests (each simulated once per session)."""
+
+import functools
+
+import pytest
+
+from mrrtool import load_robot
+
+
+@functools.lru_cache(maxsize=None)
+def sim(fault=None, joint="j1", noise="none", seed=0, duration=None, pulses=True, fault_time=29.0):
+    from mrrtool.sim.scenarios import fault_experiment
+
+    if duration is None:
+        duration = 30.0 if fault is None else fault_time + 0.25
+    return fault_experiment(fault=fault, fault_joint=joint, noise=noise, seed=seed, duration=duration,
+                            pulses=pulses, fault_time=fault_time)
+
+
+@pytest.fixture(scope="session")
+def robot():
+    return load_robot("mrr-2link")
+
+
+@pytest.fixture(scope="session")
+def simlog():
+    return sim

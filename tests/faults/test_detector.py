@@ -1,0 +1,93 @@
+"""Reproduction of the thesis's experiment (SPEC §3.6, Table 5.2) on the project simulator."""
+
+import numpy as np
+import pytest
+
+from mrrtool.faults.detector import detect, detect_multi
+from mrrtool.faults.estimator import EstimatorSettings
+from mrrtool.faults.thresholds import ThresholdSpec, parse_threshold
+
+FAULTS = ("free-swinging", "saturated", "ramp")
+JOINTS = ("j1", "j2")
+
+
+# -- thesis conditions: no noise, nominal parameters exact ---------------------------------
+
+def test_thesis_conditions_fault_free_with_pulses_has_no_alarm(robot, simlog):
+    log = simlog(None, noise="none")
+    assert log.meta["pulses"]  # the hand torques of sec. 5.4 are in the run
+    for det in detect_multi(log, robot, None, (ThresholdSpec(), parse_threshold("cusum"), parse_threshold("bound"))):
+        for j in det.joints:
+            assert not j.alarm_any, (det.threshold.label, j.name, j.first_alarm_s)
+            assert j.false_alarms == 0
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("joint", JOINTS)
+def test_thesis_conditions_delays(robot, simlog, fault, joint):
+    log = simlog(fault, joint, noise="none")
+    det = detect(log, robot)
+    j = det.joint(joint)
+    limit = 20.0 if fault == "ramp" else 5.0
+    assert j.delay_ms is not None and 0 <= j.delay_ms <= limit, (fault, joint, j.delay_ms)
+    assert j.false_alarms == 0
+    assert j.truth_fault_s == pytest.approx(29.0)
+    assert j.isolation.fault_type == fault
+    other = det.joint("j2" if joint == "j1" else "j1")
+    assert other.first_alarm_s is None or other.first_alarm_s >= 29.0  # nothing before the fault
+
+
+# -- realistic noise, θ̂(0) = θ ± 30 % ------------------------------------------------------
+
+REFERENCE_MS = {"free-swinging": 30.0, "saturated": 3.0, "ramp": 35.0}  # "do at least as well"
+
+
+def test_realistic_fault_free_no_false_alarm(robot, simlog):
+    log = simlog(None, noise="realistic")
+    specs = (ThresholdSpec(), parse_threshold("cusum"), parse_threshold("bound"))
+    for adaptation in ("gradient", "normalized"):
+        for det in detect_multi(log, robot, EstimatorSettings(adaptation=adaptation), specs, theta0_pct=30):
+            for j in det.joints:
+                assert j.false_alarms == 0, (adaptation, det.threshold.label, j.name, j.first_alarm_s)
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("joint", JOINTS)
+def test_realistic_delays_within_reference(robot, simlog, fault, joint):
+    log = simlog(fault, joint, noise="realistic")
+    sliding, cusum = detect_multi(log, robot, None, (ThresholdSpec(), parse_threshold("cusum")), theta0_pct=30)
+    for det in (sliding, cusum):
+        j = det.joint(joint)
+        assert j.false_alarms == 0
+        assert j.delay_ms is not None and j.delay_ms <= REFERENCE_MS[fault], (det.threshold.label, j.delay_ms)
+    # the statistical stage is at least as fast as the dead zone
+    assert cusum.joint(joint).delay_ms <= sliding.joint(joint).delay_ms + 1.0
+
+
+def test_centralized_and_json_fields(robot, simlog):
+    log = simlog("saturated", "j2", noise="none")
+    det = detect(log, robot, EstimatorSettings(estimator="centralized"))
+    assert det.joint("j2").delay_ms <= 5.0
+    d = det.to_dict()
+    assert d["schema"] == "mrrtool.detection/1"
+    j2 = next(j for j in d["joints"] if j["name"] == "j2")
+    for key in ("name", "alarm", "first_alarm_s", "fault_type", "peak_residual", "threshold", "theta_hat_final",
+                "truth_fault_s", "delay_ms", "false_alarms"):
+        assert key in j2
+    assert j2["fault_type"] == "saturated" and j2["alarm"] is True
+    assert set(j2["theta_hat_final"]) == {"B", "Fc", "Fs", "Ftau"}
+
+
+def test_distributed_uses_only_the_joints_own_signals(robot, simlog):
+    log = simlog(None, noise="realistic")
+    rng = np.random.default_rng(0)
+    other = log.replace(q=log.q.copy(), dq=log.dq.copy(), tau_cmd=log.tau_cmd.copy(), tau_s=log.tau_s.copy())
+    for name in ("q", "dq", "tau_cmd", "tau_s"):
+        getattr(other, name)[:, 0] = rng.normal(size=log.n_samples)  # scramble joint 1 entirely
+    a = detect(log, robot, theta0_pct=30).joint("j2")
+    b = detect(other, robot, theta0_pct=30).joint("j2")
+    np.testing.assert_array_equal(a.e, b.e)
+    np.testing.assert_array_equal(a.alarm, b.alarm)
+    # the centralized estimator does read joint 1 (δ_f of Eq. 5.15)
+    c = detect(other, robot, EstimatorSettings(estimator="centralized"), theta0_pct=30).joint("j2")
+    assert not np.array_equal(a.e, c.e)

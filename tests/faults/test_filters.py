@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from mrrtool.errors import BadInput
+from mrrtool.faults.filters import accel_free_term, coefficients, lowpass, timing_jitter
+
+AL, BE, H = 1.0, 10.0, 1e-3
+
+
+def test_foh_is_exact_for_piecewise_linear_input():
+    t = np.arange(2001) * H
+    x = 1 + 2 * t
+    y = lowpass(x, AL, BE, H)
+    e = np.exp(-BE * t)
+    exact = AL * ((1 - e) / BE + 2 * (t / BE - (1 - e) / BE**2))
+    assert y[0] == 0.0
+    np.testing.assert_allclose(y, exact, atol=1e-14)
+
+
+def test_zoh_is_exact_for_held_input():
+    # a held step of 1 from t=0: y(t) = α(1 − e^{−βt})/β at the samples
+    t = np.arange(500) * H
+    y = lowpass(np.ones_like(t), AL, BE, H, hold="zoh")
+    np.testing.assert_allclose(y, AL * (1 - np.exp(-BE * t)) / BE, atol=1e-15)
+
+
+def test_sinusoid_matches_convolution_and_columns_are_independent():
+    t = np.arange(3001) * H
+    x = np.column_stack([np.sin(3 * t), 2 * np.sin(3 * t)])
+    y = lowpass(x, 2.0, BE, H)
+    exact = 2.0 * (BE * np.sin(3 * t) - 3 * np.cos(3 * t) + 3 * np.exp(-BE * t)) / (BE**2 + 9)
+    np.testing.assert_allclose(y[:, 0], exact, atol=2e-7)
+    np.testing.assert_allclose(y[:, 1], 2 * y[:, 0], rtol=1e-12)
+
+
+def test_acceleration_free_term_equals_filtered_inertia_torque():
+    # q̇ = sin 3t + 0.5, q̈ = 3 cos 3t: f*(M q̈) in closed form
+    t = np.arange(3001) * H
+    M = 1.7e-3
+    got = accel_free_term(np.sin(3 * t) + 0.5, M, AL, BE, H)
+    exact = M * AL * (BE * 3 * np.cos(3 * t) + 9 * np.sin(3 * t) - 3 * BE * np.exp(-BE * t)) / (BE**2 + 9)
+    np.testing.assert_allclose(got, exact, atol=3e-6 * M)
+
+
+def test_small_step_series_branch_is_continuous():
+    a = coefficients(1.0, 1e-3, 0.999, "foh")  # βh just below the series switch
+    b = coefficients(1.0, 1e-3, 1.001, "foh")
+    assert a[0] == pytest.approx(b[0], rel=1e-2) and a[1] == pytest.approx(b[1], rel=1e-2)
+
+
+def test_bad_filter_arguments_and_jitter():
+    with pytest.raises(BadInput):
+        coefficients(1.0, -1.0, H)
+    with pytest.raises(BadInput):
+        coefficients(1.0, 1.0, H, hold="cubic")
+    t = np.arange(10) * H
+    assert timing_jitter(t) == pytest.approx(0.0, abs=1e-9)
+    t2 = t.copy()
+    t2[5] += 0.5 * H
+    assert timing_jitter(t2) == pytest.approx(0.5, rel=1e-6)

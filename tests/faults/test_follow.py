@@ -1,0 +1,32 @@
+"""Streaming detection gives the batch pipeline's answers, sample for sample."""
+
+import numpy as np
+import pytest
+
+from mrrtool.faults.detector import detect
+from mrrtool.faults.estimator import EstimatorSettings
+from mrrtool.faults.follow import StreamingDetector
+from mrrtool.faults.thresholds import JointCalibration, parse_threshold
+
+
+@pytest.mark.parametrize("method", ["sliding", "cusum", "bound", "fixed:3e-4", "adaptive"])
+@pytest.mark.parametrize("adaptation", ["gradient", "normalized"])
+def test_stream_equals_batch(robot, simlog, method, adaptation):
+    log = simlog("saturated", "j2", noise="realistic", seed=2, duration=12.0, fault_time=11.5)
+    est = EstimatorSettings(adaptation=adaptation)
+    spec = parse_threshold(method, window=2.0)
+    cal = {n: JointCalibration(rho_c=4e-4, t_c=1.0, scale=None) for n in log.joint_names}
+    det = detect(log, robot, est, spec, cal, theta0_pct=30)
+    sd = StreamingDetector(robot, log.joint_names, est, spec, cal, theta0_pct=30)
+    events = []
+    for k in range(log.n_samples):
+        events += sd.step(log.t[k], log.dq[k], log.tau_cmd[k], log.tau_s[k])
+    for i, j in enumerate(det.joints):
+        alarms = [e.t for e in events if e.joint == j.name and e.event == "alarm"]
+        batch_starts = det.t[np.flatnonzero(np.diff(j.alarm.astype(int), prepend=0) == 1)]
+        np.testing.assert_allclose(alarms, batch_starts)
+        isos = [e.data["fault_type"] for e in events if e.joint == j.name and e.event == "isolation"]
+        if j.isolation is not None:
+            assert isos == [j.isolation.fault_type]
+    np.testing.assert_allclose(sd.theta, [j.theta_final for j in det.joints], rtol=1e-9)
+    assert det.joint("j2").first_alarm_s is not None

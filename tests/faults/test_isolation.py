@@ -1,0 +1,43 @@
+import numpy as np
+import pytest
+
+from mrrtool.faults.filters import lowpass
+from mrrtool.faults.isolation import isolate
+
+DT = 1e-3
+
+
+def _case(kind, n=4000, kf=3500):
+    t = np.arange(n) * DT
+    tau_cmd = 0.03 + 0.01 * np.sin(2 * t)
+    zeta = np.zeros(n)
+    if kind == "free-swinging":
+        zeta[kf:] = tau_cmd[kf:]
+    elif kind == "saturated":
+        zeta[kf:] = tau_cmd[kf:] - 0.3
+    else:
+        zeta[kf:] = 1.0 * (t[kf:] - t[kf])
+    rng = np.random.default_rng(0)
+    e = lowpass(zeta, 1.0, 10.0, DT) + 1e-6 * rng.normal(size=n) + 2e-5 * np.sin(3 * t)
+    return t, e, tau_cmd, kf
+
+
+@pytest.mark.parametrize("kind", ["free-swinging", "saturated", "ramp"])
+def test_each_hypothesis_is_recognised_with_its_onset(kind):
+    t, e, tau_cmd, kf = _case(kind)
+    k_alarm = kf + 6
+    iso = isolate(t, e, tau_cmd, k_alarm, 0.3, 1.0, 10.0, DT)
+    assert iso.fault_type == kind
+    assert iso.confidence > 0.9
+    assert iso.onset_s == pytest.approx(t[kf], abs=1.5e-3)
+    if kind == "ramp":
+        assert iso.ramp_rate == pytest.approx(1.0, rel=0.05)
+
+
+def test_no_fault_shape_is_unknown():
+    n = 4000
+    t = np.arange(n) * DT
+    rng = np.random.default_rng(1)
+    e = 1e-4 * rng.normal(size=n)  # an alarm on pure noise
+    iso = isolate(t, e, 0.03 * np.ones(n), 3500, 0.3, 1.0, 10.0, DT)
+    assert iso.fault_type == "unknown"

@@ -1,0 +1,218 @@
+"""The door task end to end (issue #5 §3-§4): estimation -> estimate-door -> plan-path -> opening."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from mrrtool.cli import cli
+from mrrtool.io import read_log
+from mrrtool.log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE
+from mrrtool.plots.door_task import plot_door_task
+from mrrtool.sim.door_task import (ComparisonRow, comparison_table, estimate_covers_truth, run_door_task,
+                                   simulate_door_task)
+
+
+@pytest.fixture(scope="module")
+def default_run():
+    return run_door_task()  # realistic noise, seed 0, full 90 deg opening
+
+
+@pytest.fixture(scope="module")
+def mm_2cm():
+    return run_door_task(base_error=0.02, noise="none")
+
+
+@pytest.fixture(scope="module")
+def aa_2cm():
+    return run_door_task(base_error=0.02, all_active=True, noise="none")
+
+
+def test_default_run_opens_the_door(default_run):
+    s = default_run.summary
+    log = default_run.log
+    assert s["success"]
+    assert math.degrees(log.truth["door_angle"][-1]) == pytest.approx(90.0, abs=1.5)
+    # every joint inside its limits over the whole log
+    lo = np.array([j[0] for j in (jj.position_limits for jj in default_run_robot(log))])
+    hi = np.array([j[1] for j in (jj.position_limits for jj in default_run_robot(log))])
+    assert np.all((log.q >= lo) & (log.q <= hi))
+    assert s["joint_limit_margin_deg"] > 1.0
+
+
+def default_run_robot(log):
+    from mrrtool.robot import load_robot
+
+    return load_robot(log.meta["robot"]).joints[:5]
+
+
+def test_default_peak_wrist_torque_near_the_passive_threshold(default_run):
+    """Thesis sec. 4.6: wrist torque < 2.3 N m with a ~2 N m DAUJ threshold."""
+    s = default_run.summary
+    thr = s["passive_threshold_nm"]
+    assert thr == pytest.approx(2.02)
+    assert abs(s["peak_wrist_torque_nm"] - thr) <= 0.5
+    # the pull along the approach axis is the large force component (Fig. 4.10)
+    assert s["peak_pull_force_n"] > s["peak_lateral_force_n"]
+    # the hinge clamp's 10 N m at r = 0.84 m needs ~12 N of pull
+    assert 10.0 < s["peak_pull_force_n"] < 25.0
+
+
+def test_estimate_within_its_own_ci(default_run):
+    est = default_run.estimate
+    tr = default_run.log.truth
+    assert estimate_covers_truth(default_run)
+    assert est.radius == pytest.approx(tr["radius"], abs=2e-3)
+    assert est.knob_height == pytest.approx(tr["knob_height"], abs=1e-3)
+    np.testing.assert_allclose(est.hinge_in_base, tr["hinge"], atol=2e-3)
+    assert est.side == 1 and 10.0 < est.arc_deg < 14.0
+
+
+def test_log_layout(default_run):
+    log = default_run.log
+    assert log.joint_names == ("j1", "j2", "j3", "j4", "j5")
+    for sig in ("q", "dq", "tau_cmd", "tau_s", "q_des", "mode", "base", "wrench"):
+        assert getattr(log, sig) is not None, sig
+    ph = log.meta["phases"]
+    assert set(ph) >= {"estimation", "opening"}
+    est = (log.t >= ph["estimation"][0]) & (log.t <= ph["estimation"][1])
+    opening = log.t >= ph["opening"][0]
+    # estimation: J2 in torque mode, the others passive; opening: J1, J4, J5 passive, J2/J3 active
+    np.testing.assert_array_equal(log.mode[est][0], [MODE_PASSIVE, MODE_TORQUE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE])
+    np.testing.assert_array_equal(log.mode[opening][0], [MODE_PASSIVE, MODE_ACTIVE, MODE_ACTIVE, MODE_PASSIVE, MODE_PASSIVE])
+    # the door was closed at the start and opened 12 deg during estimation, base still
+    d = np.degrees(log.truth["door_angle"])
+    assert d[0] == 0.0 and d[est].max() == pytest.approx(12.0, abs=0.01)
+    assert np.ptp(log.truth["base_true_x"][est]) == 0.0
+    # J2/J3 held at the estimate's theta2d/theta3d while opening
+    np.testing.assert_allclose(log.q_des[opening][:, 1], default_run.estimate.theta2d, atol=1e-12)
+    assert np.abs(log.q[opening][:, 1] + log.q[opening][:, 2]).max() < 1e-3
+    # truth values
+    for key in ("radius", "knob_height", "hinge", "estimate", "success", "base_start"):
+        assert key in log.truth
+    assert log.truth["success"] is True
+
+
+def test_heading_offset_2deg():
+    run = run_door_task(heading_offset_deg=2.0, noise="none")
+    s = run.summary
+    assert s["success"]
+    assert s["peak_wrist_torque_nm"] <= 3.5  # thesis: 3 N m
+    # the true path is the plan turned by 2 deg about the hinge: the base ends ~2 deg off
+    tr = run.log.truth
+    end_true = math.atan2(tr["base_true_y"][-1], tr["base_true_x"][-1])
+    end_plan = math.atan2(run.path.y[-1], run.path.x[-1])
+    assert math.degrees(end_true - end_plan) == pytest.approx(2.0, abs=0.1)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_base_error_10cm(seed):
+    run = run_door_task(base_error=0.10, seed=seed, noise="none")
+    s = run.summary
+    assert s["success"] and s["joints_within_limits"]
+    tr = run.log.truth
+    belief = run.log.base
+    err = np.hypot(tr["base_true_x"] - belief[:, 0], tr["base_true_y"] - belief[:, 1])
+    assert err.max() == pytest.approx(0.10, abs=0.01)
+
+
+def test_all_active_builds_internal_forces(mm_2cm, aa_2cm):
+    """Conventional all-active arm with the same 2 cm base error: >= 10x the internal force."""
+    mm, aa = mm_2cm.summary, aa_2cm.summary
+    assert mm["success"]
+    assert aa["peak_lateral_force_n"] >= 10 * mm["peak_lateral_force_n"]
+    assert aa["peak_wrist_torque_nm"] >= 10 * mm["peak_wrist_torque_nm"]
+    log = aa_2cm.log
+    opening = log.t >= log.meta["phases"]["opening"][0]
+    assert np.all(log.mode[opening][:, [0, 3]] == MODE_ACTIVE)
+
+
+def test_comparison_table(default_run, mm_2cm, aa_2cm):
+    rows = []
+    for name, run in (("multi-mode", default_run), ("multi-mode, base error 2 cm", mm_2cm),
+                      ("all-active, base error 2 cm", aa_2cm)):
+        s = run.summary
+        rows.append(ComparisonRow(name, s["success"], s["final_door_angle_deg"], s["peak_wrist_force_n"],
+                                  s["peak_lateral_force_n"], s["peak_wrist_torque_nm"],
+                                  s["joint_limit_margin_deg"], estimate_covers_truth(run)))
+    table = comparison_table(rows)
+    lines = table.splitlines()
+    assert len(lines) == 5 and lines[0].startswith("| case |")
+    assert "| all-active, base error 2 cm | yes |" in table
+
+
+def test_reproducible_and_no_noise():
+    a = simulate_door_task(noise="none", open_angle_deg=40.0)
+    b = simulate_door_task(noise="none", open_angle_deg=40.0)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.wrench, b.wrench)
+    assert math.degrees(a.truth["door_angle"][-1]) == pytest.approx(40.0, abs=1.5)
+
+
+def test_left_hinged_door():
+    run = run_door_task(hinge_side="left", open_angle_deg=60.0, noise="none")
+    assert run.estimate.side == -1
+    assert run.summary["success"]
+    assert math.degrees(run.log.truth["door_angle"][-1]) == pytest.approx(60.0, abs=1.5)
+
+
+def test_plot(default_run):
+    fig = plot_door_task(default_run.log)
+    axes = fig.get_axes()
+    assert len(axes) == 4
+    labels = [a.get_ylabel() for a in axes]
+    assert "wrist torque (N m)" in labels and "y_G (m)" in labels
+    tq = axes[1]
+    assert any(line.get_label() == "passive threshold" for line in tq.get_lines())
+    assert any(line.get_label() == "base (truth)" for line in axes[3].get_lines())
+
+
+def test_cli_simulate_and_estimate(tmp_path):
+    out = tmp_path / "door.csv"
+    runner = CliRunner()
+    res = runner.invoke(cli, ["simulate", "door-task", "-o", str(out), "--open-angle-deg", "45", "--json"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout)
+    assert summary["schema"] == "mrrtool.door-task/1" and summary["success"]
+    log = read_log(out)
+    assert log.meta["phases"]["estimation"][0] == 0.0
+    assert log.truth["radius"] == 0.84
+    # estimate-door picks the estimation phase by default and finds the simulated door
+    res = runner.invoke(cli, ["estimate-door", str(out), "--robot", "mobile-mrr", "--json"])
+    assert res.exit_code == 0, res.output
+    est = json.loads(res.stdout)
+    assert est["radius_m"] == pytest.approx(0.84, abs=2e-3)
+    assert est["hinge_in_base_m"] == pytest.approx(log.truth["hinge"], abs=2e-3)
+    lo, hi = est["ci95"]["radius_m"]
+    assert lo <= 0.84 <= hi
+
+
+def test_cli_rejects_duration(tmp_path):
+    res = CliRunner().invoke(cli, ["simulate", "door-task", "-o", str(tmp_path / "x.csv"), "--duration", "3"])
+    assert res.exit_code == 2
+
+
+def test_hinge_pose_turned_base():
+    """A base turned 5 deg about J1 (the thesis's 'different initial heading'): the estimate finds
+    the hinge in {B} and the heading, the plan starts there, the door opens."""
+    from mrrtool.sim import door_plant as dp
+    from mrrtool.sim.door_task import _robot, hinge_in_base, nominal_start
+
+    robot = _robot("mobile-mrr")
+    p0 = nominal_start(robot, dp.DoorModel())
+    j1 = dp._j1(p0, robot.arm.mount)
+    yaw = p0[2] + math.radians(5.0)
+    pose = np.array([j1[0] - 0.3 * math.cos(yaw), j1[1] - 0.3 * math.sin(yaw), yaw])
+    hb = hinge_in_base(pose)
+    run = run_door_task(hinge=(hb[0], hb[1], math.degrees(-yaw)), noise="none", open_angle_deg=60.0)
+    np.testing.assert_allclose(run.estimate.hinge_in_base, hb, atol=1e-4)
+    np.testing.assert_allclose(run.estimate.base_pose, pose, atol=1e-4)
+    assert run.summary["success"]
+
+
+def test_unreachable_hinge_is_bad_input(tmp_path):
+    res = CliRunner().invoke(cli, ["simulate", "door-task", "-o", str(tmp_path / "x.csv"), "--hinge", "1.20,-0.84,90"])
+    assert res.exit_code == 3
+    assert "along the door's normal" in res.stderr

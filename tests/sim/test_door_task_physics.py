@@ -1,0 +1,176 @@
+"""Door-task physics alone (no estimator, no planner): closed chain, grasp, stick-slip kernel."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mrrtool.door import theta2d_for_height
+from mrrtool.planning import DoorGeometry, door_state, j4_position, knob_position
+from mrrtool.robot import load_robot
+from mrrtool.sim import door_plant as dp
+from mrrtool.sim.door_task import hinge_in_base, nominal_start, pose_from_hinge
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("mobile-mrr")
+
+
+@pytest.fixture(scope="module")
+def door():
+    return dp.DoorModel()
+
+
+def test_door_conventions_match_planning(robot, door):
+    est = type("E", (), {"radius": door.radius, "side": 1, "theta2d": 0.44, "knob_height": door.knob_height})
+    geom = DoorGeometry.from_estimate(est, robot)
+    phi = np.radians([0.0, 30.0, 90.0])
+    np.testing.assert_allclose(door.knob(phi), knob_position(phi, geom), atol=1e-12)
+    np.testing.assert_allclose(door.knob(phi) + geom.wrist * door.normal(phi), j4_position(phi, geom), atol=1e-12)
+
+
+def test_hinge_pose_round_trip(robot, door):
+    pose = nominal_start(robot, door)
+    hb = hinge_in_base(pose)
+    back = pose_from_hinge((hb[0], hb[1], math.degrees(-pose[2])))
+    np.testing.assert_allclose(back, pose, atol=1e-12)
+    # facing the door squarely (yaw -90 deg): the hinge is ahead and to the right
+    assert hb[0] > 0 and hb[1] < 0
+
+
+def test_closed_chain_holds_the_knob(robot, door):
+    """Every sample of q(phi): tip on the knob, approach along -n, z = h (Eq. 4.1-4.5)."""
+    pose = nominal_start(robot, door)
+    chain = dp.closed_chain(pose, robot, door, math.radians(14), n_grid=31)
+    phi = np.radians(np.linspace(0, 14, 57))
+    q = dp.refine_chain(chain(phi), phi, np.zeros_like(phi), pose, robot, door, 2e4)
+    tip, app = dp.tip_in_door_frame(q, pose, robot)
+    np.testing.assert_allclose(tip[:, :2], door.knob(phi), atol=1e-10)
+    np.testing.assert_allclose(tip[:, 2], door.knob_height, atol=1e-10)
+    np.testing.assert_allclose(app[:, :2], -door.normal(phi), atol=1e-9)
+    # the tip in {O} is Eq. (4.3)-(4.5): the knob circle about the hinge has radius r
+    assert np.allclose(np.hypot(tip[:, 0], tip[:, 1]), door.radius, atol=1e-10)
+    # the joints move as a one-DOF mechanism: J2 rises and J3 folds as the door opens
+    assert np.all(np.diff(q[:, 1]) > 0) and np.all(np.diff(q[:, 2]) < 0)
+
+
+def test_switch_angle_is_the_planar_triangle(robot, door):
+    """J2 back at theta2d on the chain <=> J2/J3 locked, q5 = 0 and the door where planning's
+    triangle (SPEC 4.4 hint) puts it for that base pose."""
+    pose = nominal_start(robot, door)
+    chain = dp.closed_chain(pose, robot, door, math.radians(12), n_grid=41)
+    t2 = theta2d_for_height(door.knob_height, robot)
+    phi_t = chain.phi_where_q2(t2)
+    q = chain(phi_t)
+    assert q[1] + q[2] == pytest.approx(0.0, abs=1e-6)
+    assert q[4] == pytest.approx(0.0, abs=1e-6)
+    est = type("E", (), {"radius": door.radius, "side": 1, "theta2d": t2, "knob_height": door.knob_height})
+    st = door_state(pose, DoorGeometry.from_estimate(est, robot))
+    assert phi_t == pytest.approx(float(st["phi"]), abs=1e-5)  # spline-interpolated chain
+    assert q[0] == pytest.approx(float(st["q1"]), abs=1e-5)
+    assert q[3] == pytest.approx(float(st["q4"]), abs=1e-5)
+    # the 1 cm standoff leaves the door ajar by about 0.7 deg
+    assert 0.3 < math.degrees(phi_t) < 1.2
+
+
+def test_closed_chain_grasp_stretch(robot, door):
+    """Under a pull the tip trails the knob by F/k along the opening direction."""
+    pose = nominal_start(robot, door)
+    chain = dp.closed_chain(pose, robot, door, math.radians(4), pull=lambda p: 20.0, n_grid=9)
+    phi = chain.phi
+    tip, _ = dp.tip_in_door_frame(chain.q, pose, robot)
+    d = tip[:, :2] - door.knob(phi)
+    np.testing.assert_allclose(np.sum(d * door.normal(phi), axis=1), 20.0 / 2e4, atol=1e-10)
+
+
+def test_gravity_loads(robot):
+    """J2 carries the whole outboard arm, J3 less, J5 the gripper; J1, J4 nothing."""
+    q = np.array([[0.3, 0.0, 0.0, 0.2, 0.0]])
+    g = dp.gravity_loads(q, robot)[0]
+    j = robot.joints
+    m5, d5 = j[4].link.mass, abs(j[4].link.com[1])
+    assert g[4] == pytest.approx(9.81 * m5 * d5)
+    assert g[1] > g[2] > g[4] > 0
+    assert g[0] == 0 and g[3] == 0
+
+
+def _arm(robot):
+    t2 = theta2d_for_height(0.40, robot)
+    return dp.PlanarArm.from_robot(robot, t2, -t2)
+
+
+def _kernel_run(robot, base_rows, n_log, n_sub=4, dt=1e-3, hinge_friction=1e6, active=None, qdes=None):
+    arm = _arm(robot)
+    rows = [dp.joint_row(j) for j in robot.joints]
+    out = np.zeros((n_log, dp.N_OUT))
+    act = np.zeros(6) if active is None else active
+    qd = np.zeros((len(base_rows), 6)) if qdes is None else qdes
+    dp.opening_kernel(
+        np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),
+        np.array([1.0, 0.84, 4.0, hinge_friction, 0.2, 0.0]),
+        np.array([2e4, 250.0, 50.0, 3.0]), rows[0], rows[3], base_rows, qd, act,
+        np.zeros(6), np.zeros(3), dt / n_sub, n_sub, n_log, out)
+    return arm, out
+
+
+def _base_about_j1(robot, arm, t, yaw_rate):
+    """Base rows turning about the J1 axis, with J1 placed so the knob is at rest (q = 0)."""
+    yaw0 = -math.pi / 2
+    j1 = np.array([0.84, arm.forearm + arm.wrist])
+    yaw = yaw0 + yaw_rate * t
+    rows = np.zeros((len(t), 9))
+    rows[:, 0], rows[:, 1] = j1
+    rows[:, 6], rows[:, 7] = yaw, yaw_rate
+    return rows
+
+
+def test_kernel_at_rest_stays_at_rest(robot):
+    t = np.arange(2001) * 2.5e-4
+    arm = _arm(robot)
+    _, out = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.0), 500)
+    assert np.all(out[:, [dp.O_DQ1, dp.O_DQ4, dp.O_DPHI]] == 0.0)
+    assert np.abs(out[:, [dp.O_FX, dp.O_FY]]).max() < 1e-9
+
+
+def test_kernel_passive_breakaway_at_threshold(robot):
+    """The base turns about J1 with the door locked: the passive joints stick, then slip when the
+    torque passes Joint.passive_threshold (Eq. 3.7 with Eq. 2.22, Karnopp)."""
+    t = np.arange(4 * 3000 + 1) * 2.5e-4
+    arm = _arm(robot)
+    _, out = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000)
+    thr1 = robot.joints[0].passive_threshold
+    thr4 = robot.joints[3].passive_threshold
+    # J1 turned with the base at first, then slipped (the base turns, the arm must stay)
+    moving1 = np.abs(out[:, dp.O_DQ1]) > 1e-3
+    assert moving1.any()
+    k = int(np.argmax(moving1))
+    # as J1 breaks away (turning negative: its 5.76 N m side) it carries its breakaway torque
+    held = np.abs(out[k:k + 5, dp.O_TS1])
+    assert np.all((held >= thr1[1] - 0.05) & (held <= thr1[1] + 1.0))
+    # meanwhile J4 (threshold 2.02 N m) is loaded below its threshold and stays stuck
+    assert np.all(out[k:k + 5, dp.O_STUCK4] == 1.0)
+    assert np.all(np.abs(out[k:k + 5, dp.O_TS4]) < min(thr4))
+    # the wrist torque never goes far beyond J4's threshold while it can slip
+    assert np.abs(out[:, dp.O_TZJ4]).max() <= max(thr4) + 0.6
+
+
+def test_kernel_active_joint_is_stiff(robot):
+    """Active (PD) J1, J4 holding q = 0 against the same motion: far larger internal forces."""
+    t = np.arange(4 * 3000 + 1) * 2.5e-4
+    arm = _arm(robot)
+    rows = [dp.joint_row(j) for j in robot.joints]
+    M22 = arm.m_b * arm.c_b ** 2 + arm.i_b + rows[3][1]
+    M11 = arm.m_a * arm.c_a ** 2 + arm.i_a + arm.m_b * (arm.forearm + arm.c_b) ** 2 + rows[0][1]
+    w = 2 * math.pi * 20
+    act = np.array([1.0, 1.0, M11 * w * w, 2 * 0.8 * M11 * w, M22 * w * w, 2 * 0.8 * M22 * w])
+    _, out_a = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000, active=act)
+    _, out_p = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000)
+    force = lambda o: np.hypot(o[:, dp.O_FX], o[:, dp.O_FY]).max()  # noqa: E731
+    assert np.isfinite(out_a).all()
+    # the active J1 resists the base with all it has: it runs into its motor torque limit
+    assert np.abs(out_a[:, dp.O_TM1]).max() == pytest.approx(robot.joints[0].torque_limit)
+    assert np.abs(out_a[:, dp.O_TZJ4]).max() > 5 * np.abs(out_p[:, dp.O_TZJ4]).max()
+    assert force(out_a) > 10 * force(out_p)
+    # the motor torque limit binds: J4 cannot exceed gamma * torque_limit on the link
+    assert np.abs(out_a[:, dp.O_TM4]).max() <= robot.joints[3].torque_limit + 1e-12

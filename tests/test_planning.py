@@ -1,0 +1,204 @@
+"""Base path planning: opening-phase geometry, safe margin, the planned path and its checks."""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mrrtool.door import estimate_door
+from mrrtool.planning import (
+    DoorGeometry, _canonical, _lateral_coeffs, door_state, footprint_clearance, mirror_pose,
+    plan_path, pose_checks, pose_for_door, rigid_q1, safe_margin,
+)
+from mrrtool.robot import load_robot
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_door import synth_log  # noqa: E402
+
+ROBOT = load_robot("mobile-mrr")
+
+
+@pytest.fixture(scope="module")
+def estimate():
+    return estimate_door(synth_log(q_noise=5e-5, seed=3), ROBOT)
+
+
+@pytest.fixture(scope="module")
+def plan(estimate):
+    return plan_path(estimate, ROBOT, mc_runs=60)
+
+
+def _geom(side=1, grasp_yaw=0.0):
+    th = math.asin(0.15 / 0.35)
+    return DoorGeometry(radius=0.84, side=side, theta2d=th, forearm=0.35 * math.cos(th) + 0.35, wrist=0.15,
+                        mount_xy=(0.30, 0.0), footprint=(0.9, 0.65), door_width=0.9,
+                        q1_limits=(-math.pi, math.pi), q4_limits=(-0.5236, 0.5236), grasp_yaw=grasp_yaw)
+
+
+@pytest.mark.parametrize("side", [1, -1])
+@pytest.mark.parametrize("grasp_yaw", [0.0, 0.1])
+def test_door_state_inverts_pose_for_door(side, grasp_yaw):
+    g = _geom(side, grasp_yaw)
+    rng = np.random.default_rng(0)
+    phi = rng.uniform(0, 1.6, 200)
+    q1 = rng.uniform(-2.5, 2.5, 200)
+    q4 = rng.uniform(-0.5, 0.5, 200)
+    st = door_state(pose_for_door(phi, q1, q4, g), g)
+    assert st["reach"].all()
+    np.testing.assert_allclose(st["phi"], phi, atol=1e-9)
+    np.testing.assert_allclose(st["q1"], q1, atol=1e-9)
+    np.testing.assert_allclose(st["q4"], q4, atol=1e-9)
+
+
+def test_square_base_in_front_of_a_closed_door():
+    """Base squarely in front (yaw -90 deg), wrist straight: knob at (r, 0), q1 = q4 = 0."""
+    g = _geom()
+    L = g.forearm
+    pose = np.array([0.84, 0.15 + L + 0.30, -math.pi / 2])
+    st = door_state(pose, g)
+    assert st["phi"] == pytest.approx(0.0, abs=1e-12)
+    assert st["q1"] == pytest.approx(0.0, abs=1e-12) and st["q4"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_mirror_is_an_involution_and_left_door_mirrors_right():
+    pose = np.array([[0.3, 1.2, -1.0], [-0.5, 0.9, 2.5]])
+    np.testing.assert_allclose(mirror_pose(mirror_pose(pose, -1), -1), pose, atol=1e-12)
+    gr, gl = _geom(1), _geom(-1)
+    st_r = door_state(pose, gr)
+    st_l = door_state(mirror_pose(pose, -1), gl)
+    np.testing.assert_allclose(st_l["phi"], st_r["phi"], atol=1e-12)
+    np.testing.assert_allclose(st_l["q4"], -st_r["q4"], atol=1e-12)
+
+
+def test_footprint_clearance_exact_cases():
+    pose = np.array([[0, 0, 0.0], [0, 0, math.pi / 2], [2, 0, 0.0]])
+    a = np.array([[1, -1], [0.3, -1], [0, 1.0]])
+    b = np.array([[1, 1], [0.3, 1], [0, 2.0]])
+    got = footprint_clearance(pose, a, b, (0.9, 0.65))
+    np.testing.assert_allclose(got, [0.55, 0.0, math.hypot(1.55, 0.675)], atol=1e-12)
+
+
+def test_lateral_coefficients_match_finite_differences():
+    g = _geom(1, 0.05)
+    g = replace(g, mount_xy=(0.3, 0.07))
+    rng = np.random.default_rng(2)
+    phi, q1, q4 = rng.uniform(0, 1.5, 20), rng.uniform(-2, 2, 20), rng.uniform(-0.5, 0.5, 20)
+    P = pose_for_door(phi, q1, q4, g)
+    n = np.stack([-np.sin(P[:, 2]), np.cos(P[:, 2])], axis=-1)
+    got = _lateral_coeffs(phi, q1, q4, g)
+    h = 1e-6
+    for k, d in enumerate(((h, 0, 0), (0, h, 0), (0, 0, h))):
+        Q = pose_for_door(phi + d[0], q1 + d[1], q4 + d[2], g)
+        fd = np.sum(n * (Q[:, :2] - P[:, :2]), axis=1) / h
+        np.testing.assert_allclose(got[k], fd, atol=1e-5)
+
+
+def test_rigid_q1_puts_the_hinge_on_the_axle_line():
+    g = _geom()
+    q1 = rigid_q1(g, 0.0)
+    D, M, K = _lateral_coeffs(np.array([0.4]), np.array([q1]), np.array([0.0]), g)
+    assert abs(D[0]) < 1e-5  # turning about the hinge needs no sideways base motion
+    pose = pose_for_door(0.4, q1, 0.0, g)
+    heading = np.array([math.cos(pose[2]), math.sin(pose[2])])
+    assert abs(heading @ (np.zeros(2) - pose[:2])) < 1e-9  # the hinge is straight beside the base centre
+
+
+def test_safe_margin_cells_pass_every_check():
+    g = _geom()
+    m = safe_margin(g, 0.0, math.radians(90), 0.0, resolution_deg=15, resolution_m=0.02)
+    assert m.valid.shape[0] == 7 and m.valid.any(axis=(1, 2)).all()
+    k = 3
+    xy = m.cell_centres(k, g)[m.valid[k]]
+    assert len(xy) > 100
+    # every valid cell is within reach of J4 (|base - J4| <= L + mount) and the grasp triangle closes
+    from mrrtool.planning import j4_position
+    d = np.hypot(*(xy - j4_position(m.phi[k], g)).T)
+    assert d.max() <= g.forearm + 0.30 + 1e-9
+    assert m.depth.max() > 0.05
+    nominal = pose_for_door(m.phi, 0.0, 0.0, g)
+    assert (m.depth_at(m.phi, nominal[:, :2], g) >= 0).all()
+
+
+def test_plan_opens_the_door_within_every_limit(plan, estimate):
+    v = plan.validation
+    assert v["all_valid"] and v["within_base_limits"] and v["door_monotonic"]
+    assert plan.door_angle[-1] == pytest.approx(math.radians(90), abs=math.radians(0.5))
+    assert v["min_q4_margin_deg"] > 5
+    assert v["min_clearance_m"] > 0.03
+    assert plan.theta2d == estimate.theta2d and plan.theta3d == -estimate.theta2d
+    np.testing.assert_allclose([plan.x[0], plan.y[0], plan.yaw[0]], estimate.base_pose, atol=1e-9)
+    b = ROBOT.base
+    assert np.max(np.abs(plan.v)) <= b.max_speed * 1.001
+    assert np.max(np.abs(plan.omega)) <= b.max_yaw_rate * 1.001
+    assert np.max(np.abs(plan.v) + np.abs(plan.omega) * b.wheel_track / 2) <= b.max_wheel_speed * 1.001
+    assert abs(plan.v[0]) < 1e-12 and abs(plan.v[-1]) < 1e-12
+    np.testing.assert_allclose(np.diff(plan.t)[:-1], 0.02, atol=1e-9)  # uniform; the last step ends at the goal
+    assert 0 < plan.t[-1] - plan.t[-2] <= 0.02 + 1e-12
+
+
+def test_plan_is_differential_drive_feasible(plan):
+    """Heading along the tangent: no sideways motion, and (v, omega) integrate back to the path."""
+    dx, dy = np.diff(plan.x), np.diff(plan.y)
+    ym = plan.yaw[:-1] + 0.5 * np.diff(plan.yaw)
+    sideways = -np.sin(ym) * dx + np.cos(ym) * dy
+    assert np.max(np.abs(sideways)) < 2e-4
+    dt = np.diff(plan.t)
+    yaw = plan.yaw[0] + np.concatenate([[0], np.cumsum(0.5 * (plan.omega[1:] + plan.omega[:-1]) * dt)])
+    assert np.max(np.abs(yaw - plan.yaw)) < math.radians(2)
+    along = np.cos(ym) * dx + np.sin(ym) * dy
+    np.testing.assert_allclose(along, 0.5 * (plan.v[1:] + plan.v[:-1]) * dt, atol=2e-3)
+
+
+def test_plan_samples_agree_with_the_door_model(plan):
+    g = _canonical(plan.geometry)
+    chk = pose_checks(mirror_pose(plan.pose, plan.side), g)
+    np.testing.assert_allclose(chk["phi"], plan.door_angle, atol=1e-12)
+    assert np.all(np.abs(plan.q4) <= 0.5236)
+
+
+def test_monte_carlo_reports_both_error_levels(plan):
+    mc = {m["tracking_error_m"]: m for m in plan.monte_carlo}
+    assert set(mc) == {0.02, 0.10}
+    assert mc[0.02]["success_rate"] == 1.0 and mc[0.02]["min_q4_margin_deg"] > 0
+    assert mc[0.10]["success_rate"] >= 0.75  # geometry-limited: see the report
+    assert mc[0.10]["max_abs_q4_deg"] > mc[0.02]["max_abs_q4_deg"]  # bigger errors, bigger excursions
+
+
+def test_left_hinged_plan_is_the_mirror_image(estimate, plan):
+    est_l = replace(estimate, side=-1, base_pose=mirror_pose(estimate.base_pose, -1),
+                    grasp_yaw=-estimate.grasp_yaw)
+    left = plan_path(est_l, ROBOT, mc_runs=60)
+    np.testing.assert_allclose(left.x, -plan.x, atol=1e-9)
+    np.testing.assert_allclose(left.y, plan.y, atol=1e-9)
+    np.testing.assert_allclose(left.door_angle, plan.door_angle, atol=1e-9)
+    np.testing.assert_allclose(left.q4, -plan.q4, atol=1e-9)
+    np.testing.assert_allclose(left.omega, -plan.omega, atol=1e-9)
+
+
+def test_summary_dict(plan):
+    d = plan.to_dict()
+    assert d["schema"] == "mrrtool.path/1"
+    assert d["final_door_angle_deg"] == pytest.approx(90, abs=0.5)
+    assert d["validation"]["all_valid"] is True
+    assert len(d["spline_pieces"]) == d["validation"]["cusps"] + 1
+    for piece in d["spline_pieces"]:
+        assert len(piece["a"]) == len(piece["knots"]) - 1
+
+
+def test_unreachable_open_angle_is_a_usage_error(estimate):
+    from mrrtool.errors import UsageError
+
+    with pytest.raises(UsageError, match="already"):
+        plan_path(estimate, ROBOT, open_angle_deg=0.5, mc_runs=0)
+
+
+def test_start_pose_too_far_is_bad_input(estimate):
+    from mrrtool.errors import BadInput
+
+    with pytest.raises(BadInput, match="cannot hold the knob"):
+        plan_path(estimate, ROBOT, start_pose=(0.84, 3.0, -math.pi / 2), mc_runs=0)

@@ -1,0 +1,110 @@
+"""plan-path on the command line: estimate-door --json | plan-path -, output formats, plot."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from mrrtool.cli import cli
+from mrrtool.io import write_log
+from mrrtool.io.pathfile import read_path_bag, read_path_csv
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_door import synth_log  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def door_json(tmp_path_factory):
+    d = tmp_path_factory.mktemp("door")
+    log = d / "door.csv"
+    write_log(synth_log(q_noise=5e-5, seed=3), log)
+    res = CliRunner().invoke(cli, ["estimate-door", str(log), "--json"])
+    assert res.exit_code == 0, res.output
+    return res.stdout
+
+
+def test_pipe_from_estimate_door_to_csv(door_json, tmp_path):
+    out = tmp_path / "path.csv"
+    res = CliRunner().invoke(cli, ["plan-path", "-", "-o", str(out), "--mc-runs", "30", "--json"], input=door_json)
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout)
+    assert summary["schema"] == "mrrtool.path/1"
+    assert summary["validation"]["all_valid"]
+    assert summary["final_door_angle_deg"] == pytest.approx(90, abs=0.5)
+    assert [m["tracking_error_m"] for m in summary["monte_carlo"]] == [0.02, 0.10]
+    cols = read_path_csv(out)
+    assert set(cols) >= {"t", "x", "y", "yaw", "v", "omega", "door_angle"}
+    assert cols["t"].size == summary["n_samples"]
+    assert math.degrees(cols["door_angle"][-1]) == pytest.approx(90, abs=0.5)
+    assert out.read_text().startswith("# mrrtool.path/1 frame=door")
+
+
+def test_open_angle_and_csv_on_stdout(door_json):
+    res = CliRunner().invoke(cli, ["plan-path", "-", "--open-angle", "60", "--mc-runs", "0", "-o", "-"], input=door_json)
+    assert res.exit_code == 0, res.output
+    lines = res.stdout.splitlines()
+    assert lines[1].startswith("t,x,y,yaw,v,omega")
+    last = np.array(lines[-1].split(","), dtype=float)
+    assert math.degrees(last[6]) == pytest.approx(60, abs=0.5)
+
+
+@pytest.mark.parametrize("ext", ["mcap", "bag", "json"])
+def test_path_formats_round_trip(door_json, tmp_path, ext):
+    door = tmp_path / "door.json"
+    door.write_text(door_json)
+    out = tmp_path / f"path.{ext}"
+    csv = tmp_path / "path.csv"
+    for target in (out, csv):
+        res = CliRunner().invoke(cli, ["plan-path", str(door), "--mc-runs", "0", "-o", str(target)])
+        assert res.exit_code == 0, res.output
+    ref = read_path_csv(csv)
+    if ext == "json":
+        got = json.loads(out.read_text())["samples"]
+        got = {k: np.array(v) for k, v in got.items()}
+        assert json.loads(out.read_text())["inputs"][0]["sha256"]
+    else:
+        got = read_path_bag(out)
+    np.testing.assert_allclose(got["x"], ref["x"], atol=1e-12)
+    np.testing.assert_allclose(got["y"], ref["y"], atol=1e-12)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (got["yaw"] - ref["yaw"]))), 0, atol=1e-9)
+    np.testing.assert_allclose(got["t"], ref["t"], atol=1e-9)
+
+
+def test_plot_and_human_output(door_json, tmp_path):
+    png = tmp_path / "path.png"
+    res = CliRunner().invoke(cli, ["plan-path", "-", "--mc-runs", "20", "--plot", str(png)], input=door_json)
+    assert res.exit_code == 0, res.output
+    assert "every sample valid: yes" in res.stdout and "Monte-Carlo 10 cm" in res.stdout
+    assert png.exists() and png.stat().st_size > 5000
+
+
+def test_plot_axes(door_json):
+    from mrrtool.door import door_estimate_from_dict
+    from mrrtool.planning import plan_path
+    from mrrtool.plots.path import plot_base_path
+    from mrrtool.robot import load_robot
+
+    bp = plan_path(door_estimate_from_dict(json.loads(door_json)), load_robot("mobile-mrr"), mc_runs=0)
+    fig = plot_base_path(bp)
+    ax, ax2 = fig.axes[:2]
+    labels = [l.get_label() for l in ax.get_lines()]
+    for want in ("base path", "door leaf", "hinge", "Hermite knots", "base footprint"):
+        assert want in labels
+    assert any("safe margin" in s for s in labels)
+    assert len(ax.patches) >= 6  # footprints
+    assert {l.get_label() for l in ax2.get_lines()} >= {"door angle", "q1 (passive)", "q4 (passive)"}
+    np.testing.assert_allclose(ax.get_lines()[labels.index("base path")].get_xdata(), bp.x)
+
+
+def test_bad_door_json_exit_codes(tmp_path):
+    assert CliRunner().invoke(cli, ["plan-path", "-"], input="").exit_code == 3
+    assert CliRunner().invoke(cli, ["plan-path", "-"], input="{not json").exit_code == 3
+    assert CliRunner().invoke(cli, ["plan-path", "-"], input='{"schema": "mrrtool.path/1"}').exit_code == 3
+    assert CliRunner().invoke(cli, ["plan-path", str(tmp_path / "none.json")]).exit_code == 3
+    assert CliRunner().invoke(cli, ["plan-path", "-", "--start-pose", "1,2"], input="{}").exit_code in (2, 3)
