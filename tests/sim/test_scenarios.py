@@ -119,7 +119,8 @@ def test_friction_sweep_steady_segments_follow_eq_2_22():
     segs = log.meta["segments"]
     assert len(segs) == len(SWEEP_LOAD_FRACTIONS) * 12 * 2
     speeds = [s["speed"]["j1"] for s in segs]
-    assert min(speeds) == pytest.approx(0.01) and max(speeds) > 0.5  # Stribeck to viscous
+    # from the Stribeck region to well past it (3 Stribeck velocities: e^(-Ftau dq^2) < 1e-4)
+    assert min(speeds) == pytest.approx(0.01) and max(speeds) > 3 / np.sqrt(robot.joint("j1").friction.Ftau)
     for s in segs[::5]:
         m = (log.t > s["t_start"] + 0.3 * (s["t_end"] - s["t_start"])) & (log.t < s["t_end"])
         for i, j in enumerate(log.joint_names):
