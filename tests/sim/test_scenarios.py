@@ -115,7 +115,7 @@ def test_realistic_sensors():
 def test_friction_sweep_steady_segments_follow_eq_2_22():
     """Constant-speed holds: τ_cmd − τ_s/γ = Fr(q̇, τ_s) (M q̈ = 0), both directions, all loads."""
     robot = load_robot("mrr-2link")
-    log = friction_sweep(noise="none", duration=30.0)
+    log = friction_sweep(noise="none", duration=40.0)  # 0.4 s per constant-speed segment
     segs = log.meta["segments"]
     assert len(segs) == len(SWEEP_LOAD_FRACTIONS) * 12 * 2
     speeds = [s["speed"]["j1"] for s in segs]
