@@ -11,11 +11,8 @@ from click.testing import CliRunner
 from mrrtool.cli import cli
 from mrrtool.io import write_log
 
-import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))  # --import-mode=importlib: make the sibling importable
-from test_door import synth_log  # noqa: E402
+from door_logs import synth_log
 
 
 @pytest.fixture()

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +15,7 @@ from mrrtool.planning import (
 )
 from mrrtool.robot import load_robot
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_door import synth_log  # noqa: E402
+from door_logs import synth_log
 
 ROBOT = load_robot("mobile-mrr")
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,8 +13,7 @@ from mrrtool.cli import cli
 from mrrtool.io import write_log
 from mrrtool.io.pathfile import read_path_bag, read_path_csv
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_door import synth_log  # noqa: E402
+from door_logs import synth_log
 
 
 @pytest.fixture(scope="module")

@@ -81,9 +81,12 @@ def test_centralized_and_json_fields(robot, simlog):
 def test_distributed_uses_only_the_joints_own_signals(robot, simlog):
     log = simlog(None, noise="realistic")
     rng = np.random.default_rng(0)
-    other = log.replace(q=log.q.copy(), dq=log.dq.copy(), tau_cmd=log.tau_cmd.copy(), tau_s=log.tau_s.copy())
+    changed = {}
     for name in ("q", "dq", "tau_cmd", "tau_s"):
-        getattr(other, name)[:, 0] = rng.normal(size=log.n_samples)  # scramble joint 1 entirely
+        x = getattr(log, name).copy()
+        x[:, 0] = rng.normal(size=log.n_samples)  # scramble joint 1 entirely
+        changed[name] = x
+    other = log.replace(**changed)
     a = detect(log, robot, theta0_pct=30).joint("j2")
     b = detect(other, robot, theta0_pct=30).joint("j2")
     np.testing.assert_array_equal(a.e, b.e)
