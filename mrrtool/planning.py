@@ -181,7 +181,6 @@ def pose_for_door(phi, q1, q4, geom: DoorGeometry) -> np.ndarray:
 def _canonical(geom: DoorGeometry) -> DoorGeometry:
     if geom.side > 0:
         return geom
-    from dataclasses import replace
 
     mx, my = geom.mount_xy
     return replace(geom, side=1, mount_xy=(mx, -my), grasp_yaw=-geom.grasp_yaw)

@@ -376,7 +376,7 @@ class _Keys:
 
 def robot_to_toml(model: RobotModel) -> str:
     """A complete, commented TOML document describing ``model`` (parses back to it)."""
-    out = [f"# mrrtool robot file. Every key is shown; comments give meaning, unit and default."]
+    out = ["# mrrtool robot file. Every key is shown; comments give meaning, unit and default."]
     out += _kv("name", model.name, "name")
     if model.description:
         out += _kv("description", model.description, "description")
