@@ -2,8 +2,7 @@
 
 A 1-hour, 1 kHz, 6-joint recording (3.6 M sensor_msgs/JointState with position, velocity and
 effort) is generated into /tmp (reused on later runs), written as ROS2 MCAP, ROS1 bag and
-canonical CSV (ROS formats with ``mrrtool.write_log``; the CSV with a row-block writer here, since
-pandas' ``to_csv`` takes minutes at this size), and each is read back with ``mrrtool.read_log`` in a
+canonical CSV (all with ``mrrtool.write_log``), and each is read back with ``mrrtool.read_log`` in a
 fresh subprocess. Printed per
 format: wall time, messages (rows) per second, peak RSS of the reading process, the size of the
 resulting JointLog arrays and the ratio of the two. Also: rosbags' own per-message deserialisation
@@ -45,23 +44,6 @@ def make_log(n: int):
                     meta={"bench": "read"}, t0_ns=1_700_000_000_000_000_000)
 
 
-def write_csv_fast(log, path: Path) -> None:
-    """The canonical CSV (header line, ``time,<joint>/<signal>...``, shortest round-trip floats),
-    written row block by row block: pandas' ``to_csv`` takes minutes at 3.6 M x 19 values. The
-    reader validates what it reads (the benchmark checks the sample count)."""
-    from mrrtool.io.csvlog import HEADER_TAG
-
-    names = ["time"] + [f"{j}/{s}" for j in log.joint_names for s in log.signals]
-    block = np.column_stack([log.t] + [getattr(log, s)[:, k] for k in range(log.n_joints) for s in log.signals])
-    header = {"format": "mrrtool-csv/1", "t0_ns": log.t0_ns, "truth": {}, "meta": dict(log.meta)}
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "w") as fh:
-        fh.write(HEADER_TAG + json.dumps(header) + "\n" + ",".join(names) + "\n")
-        for a in range(0, block.shape[0], 100_000):
-            fh.write("\n".join(",".join(map(repr, row)) for row in block[a : a + 100_000].tolist()) + "\n")
-    tmp.replace(path)
-
-
 def generate(n: int) -> dict[str, Path]:
     from mrrtool.io import write_log
 
@@ -76,10 +58,7 @@ def generate(n: int) -> dict[str, Path]:
             log = make_log(n)
             print(f"generated {n} samples in memory in {time.perf_counter() - t:.1f} s", file=sys.stderr)
         t = time.perf_counter()
-        if fmt == "csv":
-            write_csv_fast(log, path)
-        else:
-            write_log(log, path)
+        write_log(log, path)
         dt = time.perf_counter() - t
         print(f"wrote {path} ({path.stat().st_size / 1e6:.0f} MB) in {dt:.1f} s "
               f"({n / dt / 1e3:.0f} k messages/s)", file=sys.stderr)

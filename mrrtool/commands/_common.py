@@ -12,6 +12,7 @@ from ..io import read_log
 from ..io.topics import parse_topic_options
 from ..log import JointLog
 from ..output import dumps, write_text
+from ..progress import progress_bar
 from ..robot import RobotModel, load_robot
 
 
@@ -36,7 +37,12 @@ def log_options(func):
 
 
 def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool) -> JointLog:
-    log = read_log(path, robot=robot, topics=topics, sort=sort)
+    bar = progress_bar(f"reading {path}")
+    try:
+        log = read_log(path, robot=robot, topics=topics, sort=sort, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
     report_notes(log)
     return log
 
@@ -44,6 +50,8 @@ def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool) -> Join
 def report_notes(log: JointLog) -> None:
     """Alignment and repair notes of a freshly read log, to stderr."""
     for note in log.meta.get("alignment", []):
+        click.echo(f"mrrtool: {log.meta.get('source', 'log')}: {note}", err=True)
+    for note in log.meta.get("reader_notes", []):
         click.echo(f"mrrtool: {log.meta.get('source', 'log')}: {note}", err=True)
     for note in log.meta.get("skipped", []):
         click.echo(f"mrrtool: warning: {log.meta.get('source', 'log')}: {note}", err=True)

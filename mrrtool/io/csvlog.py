@@ -35,6 +35,7 @@ from .align import RawLog, Stream
 from .topics import DEFAULT_TOPICS, Source
 
 HEADER_TAG = "# mrrtool "
+WRITE_BLOCK_ROWS = 100_000  # rows formatted per write (repr: shortest exact float text)
 TIME_COLUMNS = ("time", "__time", "%time", "t", "timestamp")
 GROUPS = {"base": ("base", BASE_FIELDS), "wrench": ("wrist", WRENCH_FIELDS)}
 
@@ -106,9 +107,13 @@ def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = 
     cols.update({f"truth/{k}": v for k, v in log.truth_series.items()})
     header = {"format": "mrrtool-csv/1", "t0_ns": log.t0_ns, "truth": log.truth_values,
               "meta": persisted_meta}
+    block = np.column_stack(list(cols.values()))
     with (gzip.open(path, "wt", newline="") if compress else open(path, "w", newline="")) as fh:
         fh.write(HEADER_TAG + json.dumps(header, default=_json_default) + "\n")
-        pd.DataFrame(cols).to_csv(fh, index=False)
+        fh.write(",".join(cols) + "\n")
+        for start in range(0, block.shape[0], WRITE_BLOCK_ROWS):
+            rows = block[start:start + WRITE_BLOCK_ROWS].tolist()
+            fh.write("\n".join(",".join(map(repr, row)) for row in rows) + "\n")
 
 
 def _json_default(value):

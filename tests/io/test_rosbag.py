@@ -560,3 +560,20 @@ def test_bulk_writer_output_is_byte_identical_to_rosbags_per_message_writes(tmp_
     assert (tmp_path / f"big_fast.{ext}").stat().st_size > 3 * 2**20
     assert (tmp_path / f"single_fast.{ext}").stat().st_size > 1.5 * 2**20
     np.testing.assert_array_equal(read_log(tmp_path / f"single_fast.{ext}").q, single.q)
+
+
+@pytest.mark.parametrize("compression", ["LZ4", "BZ2"])
+def test_compressed_ros1_chunks_use_the_index_reader(tmp_path, compression):
+    from rosbags.rosbag1 import Writer
+
+    p = tmp_path / f"{compression}.bag"
+    w = Writer(p)
+    w.set_compression(getattr(Writer.CompressionFormat, compression))
+    n = 3000
+    with w:
+        c = w.add_connection("/joint_states", JS, typestore=TS1)
+        for i in range(n):
+            w.write(c, 10**9 + i * 10**6, TS1.serialize_ros1(joint_state(TS1, 10**9 + i * 10**6, ["a"], [float(i)]), JS))
+    log = read_log(p)
+    np.testing.assert_array_equal(log.q[:, 0], np.arange(n))
+    assert "reader_notes" not in log.meta  # no fallback to rosbags' reader
