@@ -14,9 +14,17 @@ import click
 
 from ..errors import BadInput, UsageError
 from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorSettings
-from ..faults.thresholds import ThresholdSpec, parse_threshold
+from ..faults.thresholds import parse_threshold
 from ..output import dumps, to_jsonable
-from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output
+from ._common import (
+    emit_json,
+    get_robot,
+    info,
+    log_options,
+    robot_option,
+    warn,
+    write_output,
+)
 
 
 class DefaultGroup(click.Group):
@@ -184,8 +192,9 @@ def _table(det) -> str:
     head = f"{'joint':8s} {'alarm':5s} {'first_s':>9s} {'type':14s} {'conf':>5s} {'peak|e|':>9s} {'threshold':>9s}"
     if truth:
         head += f" {'T_f':>7s} {'delay_ms':>8s} {'false':>5s}"
-    lines = [f"detect-faults: estimator {det.estimator.estimator}/{det.estimator.adaptation}, "
-             f"threshold {det.threshold.label}, {det.t.size} samples, {det.t[-1] - det.t[0]:.2f} s", head]
+    title = (f"detect-faults: estimator {det.estimator.estimator}/{det.estimator.adaptation}, "
+             f"threshold {det.threshold.label}, {det.t.size} samples, {det.t[-1] - det.t[0]:.2f} s")
+    lines = [title, head]
     for j in det.joints:
         d = j.to_dict(det.t)
         row = (f"{j.name:8s} {('yes' if d['alarm'] else 'no'):5s} {_fmt(d['first_alarm_s'], '{:.3f}'):>9s} "

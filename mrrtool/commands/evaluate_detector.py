@@ -7,8 +7,8 @@ import sys
 import click
 
 from ..faults.estimator import ADAPTATIONS, EstimatorSettings
-from ._common import emit_json, get_robot, info, write_output
 from ..output import dumps
+from ._common import emit_json, get_robot, info, write_output
 
 
 @click.command("evaluate-detector")

@@ -27,7 +27,6 @@ def _step(k, tt, dq, tau_cmd, tau_s,
     for j in range(J):
         gr = nom[j, 4]
         M = nom[j, 5]
-        B = nom[j, 0]
         Fc = nom[j, 1]
         Fs = nom[j, 2]
         Ft = nom[j, 3]

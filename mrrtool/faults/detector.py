@@ -21,7 +21,13 @@ from ..errors import BadInput
 from ..log import JointLog
 from ..results import envelope
 from ..robot import Friction, RobotModel
-from .estimator import (EstimatorSettings, estimate, filtered_coupling, joint_regression, m0_for)
+from .estimator import (
+    EstimatorSettings,
+    estimate,
+    filtered_coupling,
+    joint_regression,
+    m0_for,
+)
 from .filters import timing_jitter
 from .isolation import Isolation, isolate
 from .thresholds import JointCalibration, ThresholdSpec, alarm_episodes, evaluate
@@ -189,7 +195,7 @@ def detect_multi(log: JointLog, robot: RobotModel, estimator: EstimatorSettings 
                 kf = max(0, k - int(round(0.1 / dt)))
                 e_frozen = reg.r - reg.Yf @ est.theta[kf]
                 iso = isolate(log.t, e_frozen, log.tau_cmd[:, i], k, jt.torque_limit, estimator.alpha,
-                              estimator.beta, dt, stuck=stuck, Yf=reg.Yf)
+                              estimator.beta, dt, stuck=stuck, Yf=reg.Yf, brk=reg.brk)
             jd = JointDetection(name=jt.name, e=est.e, stat=stat, threshold=thr, alarm=alarm, regression=reg,
                                 theta0=th0, theta_final=est.theta_final,
                                 first_alarm_s=None if k is None else float(log.t[k]), isolation=iso)

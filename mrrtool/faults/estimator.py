@@ -24,14 +24,13 @@ The recursion is the one small kernel compiled with numba (pure-Python fallback 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import BadInput
-from ..friction import regressor
 from ..robot import Friction, Joint
-from .filters import accel_free_term, lowpass
+from .filters import lowpass
 
 ESTIMATORS = ("distributed", "centralized", "nominal")
 ADAPTATIONS = ("gradient", "normalized")
@@ -123,9 +122,9 @@ def joint_regression(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, settin
     SPEC §3.2 folded in) and the four columns of Y_f. σ is the stick-aware sign (``friction_sign``).
     ``delta`` (N,) is f * δ_i of Eq. (3.3)–(3.5) (centralized only).
     """
-    dq = np.ascontiguousarray(dq, dtype=np.float64)
-    tau_cmd = np.ascontiguousarray(tau_cmd, dtype=np.float64)
-    tau_s = np.ascontiguousarray(tau_s, dtype=np.float64)
+    dq = np.asarray(dq, dtype=np.float64)  # columns of (N, J) arrays: strided views, no copies
+    tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
+    tau_s = np.asarray(tau_s, dtype=np.float64)
     n = dq.size
     al, be, M = settings.alpha, settings.beta, joint.M
     rows = np.empty((5, n))

@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing as mp
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-import multiprocessing as mp
 
 import numpy as np
 
@@ -34,7 +34,7 @@ from ..robot import Friction, RobotModel, load_robot
 from .calibrate import calibrate
 from .detector import detect_multi
 from .estimator import EstimatorSettings
-from .thresholds import ThresholdSpec, alarm_episodes, parse_threshold
+from .thresholds import alarm_episodes, parse_threshold
 
 SCHEMA = "mrrtool.detector-evaluation/1"
 DEFAULT_METHODS = ("bound", "adaptive", "sliding", "cusum")

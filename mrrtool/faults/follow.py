@@ -13,19 +13,17 @@ and ``isolation.isolate`` classifies the fault once the isolation window has pas
 
 from __future__ import annotations
 
-import collections
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import BadInput
 from ..robot import RobotModel
+from ._stream_kernel import step_kernel
 from .detector import perturbed_theta
 from .estimator import EstimatorSettings, m0_for
 from .filters import coefficients
 from .isolation import isolate
-from ._stream_kernel import step_kernel
 from .thresholds import JointCalibration, ThresholdSpec
 
 HISTORY_S = 2.5  # ring buffer for isolation (history fit 2 s + search + window)
@@ -122,7 +120,7 @@ class StreamingDetector:
         self.o_yf = np.zeros((J, 4))
         self.o_th = np.zeros((J, 4))
         nh = int(round(HISTORY_S / dt))
-        self.hist = {k: np.zeros((nh, J)) for k in ("t", "r", "tau_cmd", "dq", "e")}
+        self.hist = {k: np.zeros((nh, J)) for k in ("t", "r", "tau_cmd", "tau_s", "dq", "e")}
         self.hist["Yf"] = np.zeros((nh, J, 4))
         self.hist["theta"] = np.zeros((nh, J, 4))
         self.nh = nh
@@ -155,6 +153,7 @@ class StreamingDetector:
         H["t"][i] = t
         H["r"][i] = self.o_r
         H["tau_cmd"][i] = tau_cmd
+        H["tau_s"][i] = tau_s
         H["dq"][i] = dq
         H["e"][i] = self.o_e
         H["Yf"][i] = self.o_yf
@@ -176,6 +175,12 @@ class StreamingDetector:
             out += self._isolations(k)
         return out
 
+    def _breakaway(self, j, tau_s):
+        from ..friction import g_load
+
+        jt = self.robot.joints[j]
+        return g_load(tau_s, jt.gear_ratio, jt.friction.g1, jt.friction.g2) * jt.friction.Fc + jt.friction.Fs
+
     def _isolations(self, k) -> list[Event]:
         out = []
         kw = int(round(0.05 / self.dt))
@@ -193,7 +198,8 @@ class StreamingDetector:
             e_frozen = H["r"][idx, j] - Yf @ th
             iso = isolate(H["t"][idx, j], e_frozen, H["tau_cmd"][idx, j], n - 1 - (k - ka), float(self.tmax[j]),
                           self.est.alpha, self.est.beta, self.dt,
-                          stuck=np.abs(H["dq"][idx, j]) <= self.est.stick_velocity, Yf=Yf)
+                          stuck=np.abs(H["dq"][idx, j]) <= self.est.stick_velocity, Yf=Yf,
+                          brk=self._breakaway(j, H["tau_s"][idx, j]))
             out.append(Event(float(H["t"][idx[-1], j]), self.names[j], "isolation", iso.to_dict()))
         self.pending_iso = keep
         return out

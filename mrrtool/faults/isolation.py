@@ -3,17 +3,20 @@
 Under hypothesis H the fault signal ζ_H = τ_cmd − τ_act,H is known up to the onset T_f (and ϑ):
 
     free-swinging  ζ = τ_cmd                                  (τ_act = 0)
-    saturated      ζ = τ_cmd − τ_max sign(τ_cmd(T_f))         (τ_act stuck at the limit)
+    saturated      ζ = τ_cmd − L sign(τ_cmd(T_f)), 0 < L ≤ τ_max fitted   (τ_act stuck at a level)
     ramp           ζ = ϑ (t − T_f), ϑ fitted (either sign)     (τ_act = τ_cmd − ϑ(t − T_f))
 
 With θ̂ frozen just before the alarm, e(t) ≈ c0 + c1 (t − T_f) − Y_f(t) θ̃ + f * ζ_H (Eq. 5.16:
 e = −Y_f θ̃ + ζ_f; the frozen estimate's error θ̃ is fitted on the ``history``
 seconds before the search window and its −Y_f θ̃ removed, since it changes with the motion after a fault). For each H and each T_f on a 1 ms grid before the alarm the
 least-squares fit is computed over [alarm − pre, alarm + window]; hypotheses are compared by BIC
-(ramp has one more parameter). ``confidence`` is the BIC weight of the winner; if even the
+(ramp and saturated have one more parameter than free-swinging, which is saturated with L = 0). ``confidence`` is the BIC weight of the winner; if even the
 winner explains less than ``min_explained`` of the residual's deviation from the linear baseline,
 the answer is ``unknown``. The fit stops where the joint sticks (|q̇| ≤ the estimator's stick
 velocity): a free-swinging joint soon comes to rest, and at rest its friction is indeterminate.
+Coming to rest while the command exceeds 1.2 × the nominal breakaway is itself evidence of lost
+torque: a ``ramp`` verdict is then changed to ``free-swinging`` if that fit also explains the
+residual (``min_explained``).
 """
 
 from __future__ import annotations
@@ -34,15 +37,16 @@ class Isolation:
     onset_s: float | None
     explained: float
     ramp_rate: float | None = None
+    saturation_level: float | None = None
 
     def to_dict(self):
         return {"fault_type": self.fault_type, "confidence": self.confidence, "onset_s": self.onset_s,
-                "explained": self.explained, "ramp_rate": self.ramp_rate}
+                "explained": self.explained, "ramp_rate": self.ramp_rate, "saturation_level": self.saturation_level}
 
 
 def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float, beta: float, dt: float,
             window: float = 0.05, search: float = 0.08, pre: float = 0.05, min_explained: float = 0.7,
-            stuck=None, Yf=None, history: float = 2.0) -> Isolation:
+            stuck=None, Yf=None, history: float = 2.0, brk=None) -> Isolation:
     """Classify the fault behind an alarm at sample ``k_alarm`` (see module docstring).
 
     e_frozen : (N,) residual recomputed with θ̂ frozen before the alarm; tau_cmd : (N,) N·m.
@@ -59,6 +63,10 @@ def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float,
         into = into[into > kp + 2]
         if into.size:
             k_end = k_lo + int(into[0])
+    # kinematic evidence: the joint came to rest right after the fault although the command exceeds
+    # what friction can hold (1.2 × nominal breakaway): the actuator delivers no torque
+    stopped_loaded = (stuck is not None and brk is not None and k_end < min(n, k_alarm + kw + 1)
+                      and abs(tau_cmd[k_end]) > 1.2 * brk[k_end])
     seg_t = t[k_lo:k_end]
     seg_e = e_frozen[k_lo:k_end]
     seg_u = tau_cmd[k_lo:k_end]
@@ -94,11 +102,22 @@ def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float,
                 zeta = tau * step
             zf = np.zeros(m)  # the fault starts AT t_j (a jump, not a ramp-in from t_{j-1})
             zf[j:] = lowpass(zeta[j:], alpha, beta, dt, "foh")
-            if h == "ramp":
+            if h == "saturated":  # τ_act = L sign(τ_cmd(T_f)), the level L fitted (0 < L ≤ τ_max)
+                zc = np.zeros(m)
+                zc[j:] = lowpass(seg_u[j:], alpha, beta, dt, "foh")
+                zs = np.zeros(m)
+                zs[j:] = lowpass(np.full(m - j, sign), alpha, beta, dt, "foh")
+                A = np.column_stack([A0, -zs])
+                coef, *_ = np.linalg.lstsq(A, seg_e - zc, rcond=None)
+                level = float(np.clip(coef[-1], 0.0, torque_max))
+                coef0, *_ = np.linalg.lstsq(A0, seg_e - zc + level * zs, rcond=None)
+                rss = float(np.sum((seg_e - zc + level * zs - A0 @ coef0) ** 2))
+                extra = level
+            elif h == "ramp":
                 A = np.column_stack([A0, zf])
                 coef, *_ = np.linalg.lstsq(A, seg_e, rcond=None)
                 rss = float(np.sum((seg_e - A @ coef) ** 2))
-                extra = float(coef[2])
+                extra = float(coef[-1])
             else:
                 coef, *_ = np.linalg.lstsq(A0, seg_e - zf, rcond=None)
                 rss = float(np.sum((seg_e - zf - A0 @ coef) ** 2))
@@ -106,16 +125,26 @@ def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float,
             if h not in best or rss < best[h][0]:
                 best[h] = (rss, kf, extra)
     k0 = 3 if nuis is None else 4
-    n_par = {"free-swinging": k0, "saturated": k0, "ramp": k0 + 1}  # c0, c1, (θ̃,) T_f (+ ϑ)
+    n_par = {"free-swinging": k0, "saturated": k0 + 1, "ramp": k0 + 1}  # c0, c1, T_f (+ L or ϑ)
     tiny = 1e-30 + 1e-12 * (base_rss or 0.0)
     bic = {h: m * np.log(best[h][0] / m + tiny) + n_par[h] * np.log(m) for h in HYPOTHESES}
     bmin = min(bic.values())
     weights = {h: np.exp(-0.5 * (bic[h] - bmin)) for h in HYPOTHESES}
     total = sum(weights.values())
     winner = min(bic, key=bic.get)
+    if winner == "saturated" and best["saturated"][2] < 0.25 * abs(tau_cmd[best["saturated"][1]]):
+        winner = "free-swinging"  # stuck at ≈ 0: that is a free-swinging joint
+        weights[winner] += weights["saturated"]
+        weights["saturated"] = 0.0
+    free_ok = base_rss and base_rss > 0 and 1.0 - best["free-swinging"][0] / base_rss >= min_explained
+    if stopped_loaded and winner == "ramp" and free_ok:
+        winner = "free-swinging"
+        weights[winner] += weights["ramp"]
+        weights["ramp"] = 0.0
     rss, kf, extra = best[winner]
     explained = 1.0 - rss / base_rss if base_rss and base_rss > 0 else 0.0
     conf = float(weights[winner] / total)
     if explained < min_explained:
         return Isolation("unknown", float(1.0 - explained), float(t[kf]), float(max(explained, 0.0)))
-    return Isolation(winner, conf, float(t[kf]), float(explained), extra if winner == "ramp" else None)
+    return Isolation(winner, conf, float(t[kf]), float(explained), extra if winner == "ramp" else None,
+                     extra if winner == "saturated" else None)

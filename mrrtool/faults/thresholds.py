@@ -26,7 +26,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d
 from scipy.signal import lfilter
 
 from ..errors import UsageError
@@ -113,8 +112,11 @@ def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=No
     if spec.method == "bound":
         theta_lo = nominal * (1 - spec.bound_pct / 100.0)
         theta_hi = nominal * (1 + spec.bound_pct / 100.0)
-        width = np.maximum(np.abs(theta_lo - theta), np.abs(theta_hi - theta))
-        rho = np.einsum("nk,nk->n", np.abs(Yf), width) + spec.delta_bar + spec.eps
+        rho = np.full(e.shape, spec.delta_bar + spec.eps)
+        for c in range(4):  # column by column: Y_f is a strided view, θ̂ may be a broadcast
+            th = theta[:, c]
+            width = np.maximum(np.abs(theta_lo[c] - th), np.abs(theta_hi[c] - th))
+            rho += np.abs(Yf[:, c]) * width
         if stick_f is not None:
             rho = rho + spec.bound_pct / 100.0 * stick_f
         return ae, rho
@@ -130,19 +132,39 @@ def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=No
 
 
 def sliding_threshold(ae: np.ndarray, tt: np.ndarray, dt: float, spec: ThresholdSpec) -> np.ndarray:
-    n = ae.size
+    """ρ[k] = margin · max(|e|[k−G−W+1 … k−G]) + ε once k ≥ W + G, else |e| + ε (Remark 7)."""
     w = max(1, int(round(spec.window / dt)))
     g = max(0, int(round(spec.guard / dt)))
     if w % 2 == 0:
         w += 1
-    centred = maximum_filter1d(ae, size=w, mode="nearest")
-    shift = (w - 1) // 2 + g  # trailing window [k-g-w+1, k-g]
-    thr = np.empty(n)
-    thr[shift:] = spec.margin * centred[: n - shift] + spec.eps if shift < n else 0
-    thr[:shift] = ae[:shift] + spec.eps
-    settle = min(n, w + g)
-    thr[:settle] = ae[:settle] + spec.eps
-    return thr
+    out = np.empty(ae.size)
+    trailing_max_kernel(np.ascontiguousarray(ae), w, g, spec.margin, spec.eps, out)
+    return out
+
+
+def _trailing_max_py(ae, w, g, margin, eps, out):
+    """Monotone-deque running maximum (O(N)); the same recursion as the streaming kernel."""
+    n = ae.shape[0]
+    cap = w + 1
+    idx = np.empty(cap, dtype=np.int64)
+    val = np.empty(cap)
+    head = 0
+    tail = 0
+    for k in range(n):
+        level = ae[k] + eps
+        if k >= g:
+            kin = k - g
+            vin = ae[kin]
+            while tail > head and val[(tail - 1) % cap] <= vin:
+                tail -= 1
+            idx[tail % cap] = kin
+            val[tail % cap] = vin
+            tail += 1
+            while idx[head % cap] <= kin - w:
+                head += 1
+            if k >= w + g:
+                level = margin * val[head % cap] + eps
+        out[k] = level
 
 
 def innovation(e: np.ndarray, dt: float, alpha: float, beta: float) -> np.ndarray:
@@ -218,8 +240,7 @@ def _cusum_py(w, stuck, brk, allow, lam, lam_fast, guard, hold, warmup, drift, c
             sd = ring_s[0]
         if quiet:  # during a reversal the guard-delayed baseline must not lag: use the current one
             mud = mu
-        if sd < floor:
-            sd = floor
+        sd = max(sd, floor)
         if stuck[k]:  # stuck: only torque beyond (1 + allow) × the nominal breakaway counts
             ex = abs(x) - allow * brk[k]
             z = 0.0 if ex <= 0 else (ex if x > 0 else -ex) / sd
@@ -240,7 +261,7 @@ def _cusum_py(w, stuck, brk, allow, lam, lam_fast, guard, hold, warmup, drift, c
             gm = 0.0
         gp = max(0.0, gp + z - drift)
         gm = max(0.0, gm - z - drift)
-        out[k] = gp if gp > gm else gm
+        out[k] = max(gm, gp)
     return out
 
 
@@ -248,8 +269,10 @@ try:
     from numba import njit
 
     cusum_kernel = njit(cache=True, nogil=True)(_cusum_py)
+    trailing_max_kernel = njit(cache=True, nogil=True)(_trailing_max_py)
 except ImportError:  # pragma: no cover
     cusum_kernel = _cusum_py
+    trailing_max_kernel = _trailing_max_py
 
 
 def alarm_episodes(alarm: np.ndarray) -> np.ndarray:
@@ -259,4 +282,4 @@ def alarm_episodes(alarm: np.ndarray) -> np.ndarray:
     return starts
 
 
-__all__ = ["ThresholdSpec", "parse_threshold", "JointCalibration", "evaluate", "alarm_episodes", "METHODS", "replace"]
+__all__ = ["METHODS", "JointCalibration", "ThresholdSpec", "alarm_episodes", "evaluate", "parse_threshold", "replace"]

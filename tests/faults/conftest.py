@@ -7,7 +7,7 @@ import pytest
 from mrrtool import load_robot
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def sim(fault=None, joint="j1", noise="none", seed=0, duration=None, pulses=True, fault_time=29.0):
     from mrrtool.sim.scenarios import fault_experiment
 

@@ -110,3 +110,14 @@ def test_evaluate_detector_tiny(tmp_path):
     assert m["fault_free_hours"] > 0 and m["false_alarms_per_hour"] is not None
     full = json.loads(out.read_text())
     assert len(full["runs"]) == 2
+
+
+def test_missing_signal_is_bad_input(tmp_path):
+    from mrrtool import JointLog
+
+    t = np.arange(100) * 1e-3
+    p = tmp_path / "q_only.csv"
+    write_log(JointLog(t=t, joint_names=("j1", "j2"), q=np.zeros((100, 2))), p)
+    r = run(["detect-faults", str(p)])
+    assert r.exit_code == 3
+    assert "tau_cmd" in r.stderr and "tau_s" in r.stderr

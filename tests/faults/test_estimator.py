@@ -2,8 +2,16 @@ import numpy as np
 import pytest
 
 from mrrtool.errors import BadInput
-from mrrtool.faults.estimator import (EstimatorSettings, JointRegression, _adapt_py, adapt_kernel,
-                                      adaptation_time_constant, estimate, friction_sign, joint_regression)
+from mrrtool.faults.estimator import (
+    EstimatorSettings,
+    JointRegression,
+    _adapt_py,
+    adapt_kernel,
+    adaptation_time_constant,
+    estimate,
+    friction_sign,
+    joint_regression,
+)
 
 
 def _pe_regression(n=20000, seed=0):

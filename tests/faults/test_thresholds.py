@@ -3,8 +3,14 @@ import pytest
 
 from mrrtool.errors import UsageError
 from mrrtool.faults.filters import lowpass
-from mrrtool.faults.thresholds import (JointCalibration, ThresholdSpec, alarm_episodes, evaluate, innovation,
-                                       parse_threshold)
+from mrrtool.faults.thresholds import (
+    JointCalibration,
+    ThresholdSpec,
+    alarm_episodes,
+    evaluate,
+    innovation,
+    parse_threshold,
+)
 
 DT = 1e-3
 
