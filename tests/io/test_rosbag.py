@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from log_asserts import assert_same_log
 from rosbags.typesys import Stores, get_typestore
 
 from mrrtool import BadInput, JointLog, read_log, write_log
@@ -14,25 +15,10 @@ from mrrtool.io import columnar as col
 from mrrtool.io import read_raw
 from mrrtool.io.rosbag import quat_to_yaw, read_ros, yaw_to_quat
 from mrrtool.io.topics import topic_map
-from mrrtool.log import JOINT_SIGNALS
 
 TS2 = get_typestore(Stores.ROS2_HUMBLE)
 TS1 = get_typestore(Stores.ROS1_NOETIC)
 JS = "sensor_msgs/msg/JointState"
-
-
-def assert_same_log(a: JointLog, b: JointLog):
-    assert a.joint_names == b.joint_names and a.t0_ns == b.t0_ns
-    np.testing.assert_array_equal(a.t, b.t)
-    for name in (*JOINT_SIGNALS, "base", "wrench"):
-        x, y = getattr(a, name), getattr(b, name)
-        assert (x is None) == (y is None), name
-        if x is not None:
-            np.testing.assert_array_equal(x, y, err_msg=name)  # bit-exact float64
-    assert a.truth_values == b.truth_values
-    assert a.truth_series.keys() == b.truth_series.keys()
-    for k in a.truth_series:
-        np.testing.assert_array_equal(a.truth_series[k], b.truth_series[k])
 
 
 # ------------------------------------------------------------------------------------------
