@@ -208,6 +208,7 @@ def plots(module: str, calls: Sequence[tuple[str, tuple, dict, str]]) -> tuple[l
 @runner("friction")
 def _friction(job: AnalysisJob):
     from .friction_id import PARAMS, identify_friction
+
     log, robot = load(job)
     params = {"method": "lsq", **job.params}
     fit = identify_friction(log, robot, inputs=job.logs, **params)
@@ -241,6 +242,7 @@ def _friction(job: AnalysisJob):
 @runner("door")
 def _door(job: AnalysisJob):
     from .door import estimate_door
+
     start = time.perf_counter()
     log, robot = load(job)
     dparams = dict(job.params.get("door", {}))
@@ -294,7 +296,7 @@ def _faults(job: AnalysisJob):
     from .faults.thresholds import parse_threshold
 
     log, robot = load(job)
-    params = {"threshold": "bound", **job.params}
+    params = {"threshold": "cusum", **job.params}
     kwargs = {k: v for k, v in params.items() if k not in ("threshold",)}
     det = detect(log, robot, threshold=parse_threshold(params["threshold"]), inputs=job.logs, **kwargs)
     figs, notes = plots("faults", [("plot_detection", (det,), {}, "τ_f vs τ̂_f, residual with threshold, zoom at the alarm")])
@@ -337,7 +339,7 @@ def sample_specs(seed: int = 1) -> list[SampleSpec]:
     fault = dict(duration=10.5, fault_time=9.5, seed=seed)
     return [
         SampleSpec("friction-sweep.csv.gz", ("friction",), "friction sweep, mrr-2link",
-                   "friction_sweep", dict(duration=20.0, seed=seed + 1)),
+                   "friction_sweep", dict(duration=30.0, seed=seed + 1)),
         SampleSpec("passive-test.csv.gz", ("passive",), "passive-mode test, mrr-2link j1",
                    "passive_test", dict(robot="mrr-2link", joint="j1", duration=10.0, seed=seed + 2)),
         SampleSpec("fault-free.csv.gz", ("replay", "faults"), "fault experiment, no fault (hand pulse at 8 s)",
@@ -552,6 +554,7 @@ def _formats(job: AnalysisJob):
 @runner("replay")
 def _replay(job: AnalysisJob):
     from .replay import replay_open_loop
+
     log, robot = load(job)
     params = dict(job.params)
     res = replay_open_loop(log, robot, overrides=params or None, inputs=job.logs)
@@ -578,6 +581,7 @@ def _replay(job: AnalysisJob):
 @runner("passive")
 def _passive(job: AnalysisJob):
     from .replay import passive_analysis
+
     log, robot = load(job)
     params = dict(job.params)
     res = passive_analysis(log, inputs=job.logs, **params)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import json
 import shlex
 import sys
 
@@ -9,10 +11,11 @@ import click
 
 from ..batch import default_jobs, make_tasks, run_batch, worst_exit_code
 from ..errors import UsageError
+from ..output import to_jsonable
 from ._common import info
 
 
-@click.command("batch", context_settings={"ignore_unknown_options": False})
+@click.command("batch")
 @click.argument("subcommand", metavar="COMMAND")
 @click.argument("logs", nargs=-1, metavar="LOGS...")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
@@ -68,18 +71,15 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
     jobs = jobs or default_jobs()
     info(f"batch: {subcommand} over {len(tasks)} logs with {min(jobs, len(tasks))} workers")
 
-    bar = None
-    if sys.stderr.isatty():
-        bar = click.progressbar(length=len(tasks), label="mrrtool batch", file=sys.stderr)
-        bar.__enter__()
     records = []
-    try:
-        for record in run_batch(tasks, jobs, on_done=(lambda r: bar.update(1)) if bar else None):
+    with contextlib.ExitStack() as stack:
+        on_done = None
+        if sys.stderr.isatty():  # progress only on a terminal
+            bar = stack.enter_context(click.progressbar(length=len(tasks), label="mrrtool batch", file=sys.stderr))
+            on_done = lambda record: bar.update(1)  # noqa: E731
+        for record in run_batch(tasks, jobs, on_done=on_done):
             records.append(record)
             click.echo(_line(record))
-    finally:
-        if bar is not None:
-            bar.__exit__(None, None, None)
     failed = [r for r in records if not r.ok]
     for r in failed:
         info(f"batch: {r.log}: exit {r.exit_code}: {r.error}")
@@ -89,8 +89,4 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
 
 
 def _line(record) -> str:
-    import json
-
-    from ..output import to_jsonable
-
     return json.dumps(to_jsonable(record.to_dict()), separators=(",", ":"))

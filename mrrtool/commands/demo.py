@@ -6,11 +6,11 @@ import time
 
 import click
 
-from ..demo import demo_jobs, find_samples, load_manifest, make_samples
-from ..demo import build_report
-from ..report import render_markdown, write_report
-from ._common import emit_json, info
-from .report import summary_text
+from ..batch import default_jobs
+from ..demo import build_report, demo_jobs, find_samples, load_manifest, make_samples
+from ..report import write_report
+from ._common import info
+from .report import emit_report
 
 
 @click.command("demo")
@@ -21,8 +21,8 @@ from .report import summary_text
 @click.option("--seed", type=int, default=1, show_default=True, help="Seed for --simulate.")
 @click.option("--samples", "samples_dir", default=None, metavar="DIR",
               help="Use the samples in DIR (a folder with manifest.json) [default: the bundled ones].")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=2, show_default=True,
-              help="Analyses run in parallel processes.")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+              help="Analyses run in parallel processes [default: the CPU count].")
 @click.option("--json", "as_json", is_flag=True, help="Print the report's data (schema mrrtool.report/1) instead of the summary.")
 @click.option("--markdown", "as_markdown", is_flag=True,
               help="Print the report as Markdown (figures listed by title) instead of the summary, e.g. for a CI log.")
@@ -39,6 +39,7 @@ def command(out_dir, simulate, seed, samples_dir, jobs, as_json, as_markdown):
       mrrtool demo --simulate -o fresh    # simulate the logs first (seeded)
     """
     start = time.perf_counter()
+    jobs = jobs or default_jobs()
     folder = None if simulate else find_samples(samples_dir)
     if folder is None:
         if not simulate:
@@ -63,11 +64,5 @@ def command(out_dir, simulate, seed, samples_dir, jobs, as_json, as_markdown):
                                 "the same library and plot functions the single commands use.")
     paths = write_report(report, out_dir)
     info(f"wrote {paths['html']} and {paths['markdown']} in {time.perf_counter() - start:.1f} s")
-    if as_json:
-        emit_json(report.to_dict())
-    elif as_markdown:
-        click.echo(render_markdown(report, figure_dir=None)[0], nl=False)
-    else:
-        click.echo(summary_text(report))
-        click.echo(f"report: {paths['html']}")
+    emit_report(report, as_json, as_markdown, footer=f"report: {paths['html']}")
     return report.exit_code

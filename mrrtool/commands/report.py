@@ -75,13 +75,20 @@ def command(friction_logs, replay_logs, passive_logs, door_logs, door_task_logs,
         report = make_report(report.title, [*report.sections, *extra], report.robots, report.intro)
     paths = write_report(report, out_dir, inputs=tuple([*result_files, *(l for j in jobs_list for l in j.logs)]))
     info(f"wrote {paths['html']}, {paths['markdown']} and {paths['json']}")
+    emit_report(report, as_json, as_markdown)
+    return report.exit_code
+
+
+def emit_report(report, as_json: bool, as_markdown: bool, footer: str = "") -> None:
+    """The report on stdout: its data (--json), its Markdown (--markdown) or the summary."""
     if as_json:
         emit_json(report.to_dict())
     elif as_markdown:
         click.echo(render_markdown(report, figure_dir=None)[0], nl=False)
     else:
         click.echo(summary_text(report))
-    return report.exit_code
+        if footer:
+            click.echo(footer)
 
 
 def _result_sections(path: str, n: int) -> list:

@@ -201,7 +201,21 @@ def detect_multi(log: JointLog, robot: RobotModel, estimator: EstimatorSettings 
                                 first_alarm_s=None if k is None else float(log.t[k]), isolation=iso)
             out.append(_with_truth(jd, log.t, truth))
     return [Detection(t=log.t, joints=tuple(out), estimator=estimator, threshold=spec, inputs=tuple(inputs),
-                      truth=truth, notes=tuple(notes)) for out, spec in zip(per_spec, thresholds)]
+                      truth=truth, notes=tuple(notes + _blind_start(spec, log.t)))
+            for out, spec in zip(per_spec, thresholds)]
+
+
+def _blind_start(spec: ThresholdSpec, t: np.ndarray) -> list[str]:
+    """A note when the sliding window (Remark 7) fills only late in the log: before it has, the
+    threshold is |e| + ε (Eq. 5.44) and no alarm can be raised."""
+    if spec.method != "sliding":
+        return []
+    blind, span = spec.window + spec.guard, float(t[-1] - t[0])
+    if blind < 0.2 * span:
+        return []
+    return [f"sliding threshold: no alarm is possible before its {spec.window:g} s window "
+            f"(+ {spec.guard:g} s guard) has filled, i.e. before t = {t[0] + blind:.1f} s, "
+            f"{min(1.0, blind / span):.0%} of this {span:.1f} s log; use a shorter --window or --threshold cusum"]
 
 
 def _truth(log: JointLog) -> dict:

@@ -19,6 +19,7 @@ Also read:
 
 from __future__ import annotations
 
+import contextlib
 import gzip
 import io
 import json
@@ -108,12 +109,24 @@ def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = 
     header = {"format": "mrrtool-csv/1", "t0_ns": log.t0_ns, "truth": log.truth_values,
               "meta": persisted_meta}
     block = np.column_stack(list(cols.values()))
-    with (gzip.open(path, "wt", newline="") if compress else open(path, "w", newline="")) as fh:
+    with _open_text_out(path, compress) as fh:
         fh.write(HEADER_TAG + json.dumps(header, default=_json_default) + "\n")
         fh.write(",".join(cols) + "\n")
         for start in range(0, block.shape[0], WRITE_BLOCK_ROWS):
             rows = block[start:start + WRITE_BLOCK_ROWS].tolist()
             fh.write("\n".join(",".join(map(repr, row)) for row in rows) + "\n")
+
+
+@contextlib.contextmanager
+def _open_text_out(path: Path, compress: bool):
+    """A text stream; gzip without name or time stamp, so equal data give identical files."""
+    if not compress:
+        with open(path, "w", newline="") as fh:
+            yield fh
+        return
+    with open(path, "wb") as raw, gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as gz:
+        with io.TextIOWrapper(gz, newline="") as fh:
+            yield fh
 
 
 def _json_default(value):

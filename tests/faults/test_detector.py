@@ -94,3 +94,15 @@ def test_distributed_uses_only_the_joints_own_signals(robot, simlog):
     # the centralized estimator does read joint 1 (δ_f of Eq. 5.15)
     c = detect(other, robot, EstimatorSettings(estimator="centralized"), theta0_pct=30).joint("j2")
     assert not np.array_equal(a.e, c.e)
+
+
+def test_sliding_window_longer_than_the_log_is_said_and_cusum_detects(robot, simlog):
+    """A 10.5 s log with the fault at 9.5 s: the 10 s sliding window never fills before the fault,
+    so that method cannot alarm — the detector must say so; CUSUM needs no settled window."""
+    log = simlog("saturated", "j1", noise="realistic", duration=10.5, fault_time=9.5)
+    sliding = detect(log, robot, threshold=parse_threshold("sliding"))
+    assert any("no alarm is possible before" in n and "t = 10.2 s" in n for n in sliding.notes)
+    assert not detect(log, robot, threshold=parse_threshold("sliding", window=1.0)).notes
+    cusum = detect(log, robot, threshold=parse_threshold("cusum"))
+    j1 = cusum.joints[0]
+    assert not cusum.notes and j1.first_alarm_s is not None and 0 <= j1.delay_ms <= 20

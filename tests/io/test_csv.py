@@ -121,3 +121,9 @@ def test_missing_file_and_unknown_format(tmp_path):
     junk.write_bytes(b"\x00\x01\x02garbage")
     with pytest.raises(BadInput, match="unknown format"):
         read_log(junk)
+
+
+def test_gzip_output_is_byte_identical_for_equal_logs(tmp_path, full_log):
+    a = write_log(full_log, tmp_path / "a.csv.gz").read_bytes()
+    b = write_log(full_log, tmp_path / "b.csv.gz").read_bytes()
+    assert a == b  # no file name or time stamp in the gzip header: samples are reproducible
