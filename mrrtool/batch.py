@@ -8,9 +8,10 @@ becomes the task's ``result``; a non-zero exit other than 1 (a finding asked for
 Records come back in input order (a finished record waits for the ones before it), so two runs
 over the same logs give the same output line for line.
 
-The executor is a ``concurrent.futures`` process pool on this machine. A Dask cluster would run
-the same ``run_task`` function per log (``client.map(run_task, tasks)``); it is not wired in
-because ``dask.distributed`` is not a dependency (see ``mrrtool batch --help``).
+The executor is a ``concurrent.futures`` process pool on this machine, or any other
+``concurrent.futures`` executor — ``mrrtool batch --executor dask`` passes a Dask cluster's
+``client.get_executor()``, so the same ``run_task`` runs on the cluster's workers (optional
+dependency: ``pip install 'mrrtool[dask]'``).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import json
 import os
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
@@ -175,16 +176,18 @@ def run_batch(
     jobs: int | None = None,
     on_done: Callable[[BatchRecord], None] | None = None,
     group: str | None = None,
+    executor: Executor | None = None,
 ) -> Iterator[BatchRecord]:
     """Run ``tasks`` on a process pool of ``jobs`` workers; yield records in input order.
 
     ``on_done`` is called for each record as soon as it finishes (for a progress bar).
-    ``jobs=1`` runs in this process, without a pool.
+    ``jobs=1`` runs in this process, without a pool. ``executor``: any ``concurrent.futures``
+    executor to use instead of the local pool (e.g. a Dask cluster's ``client.get_executor()``).
     """
     jobs = default_jobs() if jobs is None else int(jobs)
     if jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {jobs}")
-    if jobs == 1 or len(tasks) == 1:
+    if executor is None and (jobs == 1 or len(tasks) == 1):
         for task in tasks:
             record = run_task(task, group)
             if on_done:
@@ -194,7 +197,9 @@ def run_batch(
     pending: dict[int, BatchRecord] = {}
     next_index = 0
     order = [t.index for t in tasks]
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) as pool:
+    pool_context = (ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) if executor is None
+                    else contextlib.nullcontext(executor))
+    with pool_context as pool:
         futures = {pool.submit(run_task, task, group): task for task in tasks}
         for future in as_completed(futures):
             task = futures[future]

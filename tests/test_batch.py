@@ -72,9 +72,8 @@ def test_batch_reads_paths_from_stdin(logs):
 def test_batch_usage_errors():
     runner = CliRunner()
     assert runner.invoke(cli, ["batch", "inspect"]).exit_code == 2  # no logs
-    res = runner.invoke(cli, ["batch", "inspect", "x.csv", "--executor", "dask", "--scheduler", "tcp://h:8786"])
-    assert res.exit_code == 2
-    assert "dask" in res.stderr
+    res = runner.invoke(cli, ["batch", "inspect", "x.csv", "--executor", "dask"])
+    assert res.exit_code == 2 and "--executor dask and --scheduler ADDR go together" in res.stderr
     assert runner.invoke(cli, ["batch", "inspect", "x.csv", "--scheduler", "tcp://h:1"]).exit_code == 2
     assert runner.invoke(cli, ["batch", "inspect", "x.csv", "--args", "'unclosed"]).exit_code == 2
 
@@ -143,3 +142,18 @@ def test_run_batch_pool_keeps_order_and_worst_code():
     assert sorted(r.index for r in seen) == list(range(6))
     assert worst_exit_code(r.exit_code for r in recs) == 70
     assert worst_exit_code([0, 1, 0]) == 1 and worst_exit_code([]) == 0
+
+
+def test_batch_on_a_local_dask_cluster_matches_the_local_pool(logs):
+    """The same tasks on a dask.distributed LocalCluster (loopback only): same records, same exit."""
+    distributed = pytest.importorskip("dask.distributed", reason="optional extra: pip install '.[dask]'")
+    paths = [*logs["good"], logs["bad"]]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None, host="127.0.0.1") as cluster:
+        on_dask = CliRunner().invoke(cli, ["batch", "inspect", *paths, "--executor", "dask",
+                                           "--scheduler", cluster.scheduler_address])
+    local = CliRunner().invoke(cli, ["batch", "inspect", *paths, "-j", "2"])
+    assert on_dask.exit_code == local.exit_code == 3, on_dask.output
+    strip = lambda r: {k: v for k, v in r.items() if k != "seconds"}  # noqa: E731
+    assert [strip(r) for r in _records(on_dask.stdout)] == [strip(r) for r in _records(local.stdout)]
+    assert "Dask cluster at tcp://127.0.0.1" in on_dask.stderr

@@ -25,8 +25,8 @@ from ._common import info
 @click.option("--from", "from_file", type=click.File("r"), default=None, metavar="FILE",
               help="Read more log paths from FILE, one per line ('-' for stdin; # comments).")
 @click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
-              help="local: a process pool on this machine. dask: a dask.distributed cluster "
-                   "(needs --scheduler; NOT available in this version, see below).")
+              help="local: a process pool on this machine. dask: the workers of a dask.distributed "
+                   "cluster (needs --scheduler and pip install 'mrrtool[dask]').")
 @click.option("--scheduler", default=None, metavar="ADDR", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
 def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
     """Run COMMAND with --json on each of LOGS; one JSON line per log on stdout.
@@ -43,23 +43,14 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
       find /data -name '*.bag' | mrrtool batch detect-faults --from -
 
     \b
-    On a Dask cluster (planned): `--executor dask --scheduler tcp://HOST:8786` would send the
-    same per-log task (mrrtool.batch.run_task) to the cluster's workers instead of local
-    processes; each worker needs mrrtool installed and the logs on a shared path. dask is not
-    a dependency of this version, so --executor dask exits with code 2 and says so.
+    On a Dask cluster: `pip install 'mrrtool[dask]'` here and on every worker, put the logs on
+    a path all workers see, start `dask scheduler` and `dask worker tcp://HOST:8786` on the
+    machines, then `mrrtool batch detect-faults /shared/*.mcap --executor dask --scheduler
+    tcp://HOST:8786`. Each log is the same task (mrrtool.batch.run_task) as with the local pool;
+    the output and exit code are the same.
     """
-    if executor == "dask":
-        try:
-            import dask.distributed  # noqa: F401
-        except ImportError:
-            raise UsageError(
-                "--executor dask needs dask.distributed, which is not installed "
-                "(pip install 'dask[distributed]'); use the default --executor local"
-            ) from None
-        raise UsageError("--executor dask is documented but not implemented in this version; "
-                         "use the default --executor local")
-    if scheduler is not None:
-        raise UsageError("--scheduler is only used with --executor dask")
+    if (executor == "dask") != (scheduler is not None):
+        raise UsageError("--executor dask and --scheduler ADDR go together")
     paths = list(logs)
     if from_file is not None:
         paths += [ln.strip() for ln in from_file if ln.strip() and not ln.lstrip().startswith("#")]
@@ -69,7 +60,8 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
         raise UsageError(f"--args {extra!r}: {err}") from None
     tasks = make_tasks(subcommand, paths, args)
     jobs = jobs or default_jobs()
-    info(f"batch: {subcommand} over {len(tasks)} logs with {min(jobs, len(tasks))} workers")
+    where = f"the Dask cluster at {scheduler}" if executor == "dask" else f"{min(jobs, len(tasks))} workers"
+    info(f"batch: {subcommand} over {len(tasks)} logs with {where}")
 
     records = []
     with contextlib.ExitStack() as stack:
@@ -77,7 +69,8 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
         if sys.stderr.isatty():  # progress only on a terminal
             bar = stack.enter_context(click.progressbar(length=len(tasks), label="mrrtool batch", file=sys.stderr))
             on_done = lambda record: bar.update(1)  # noqa: E731
-        for record in run_batch(tasks, jobs, on_done=on_done):
+        pool = stack.enter_context(_dask_client(scheduler)).get_executor() if executor == "dask" else None
+        for record in run_batch(tasks, jobs, on_done=on_done, executor=pool):
             records.append(record)
             click.echo(_line(record))
     failed = [r for r in records if not r.ok]
@@ -90,3 +83,16 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
 
 def _line(record) -> str:
     return json.dumps(to_jsonable(record.to_dict()), separators=(",", ":"))
+
+
+def _dask_client(scheduler: str):
+    """A dask.distributed Client for ``scheduler`` (a context manager), with one-line errors."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise UsageError("--executor dask needs dask.distributed, which is not installed "
+                         "(pip install 'mrrtool[dask]'); or use the default --executor local") from None
+    try:
+        return Client(scheduler, timeout="5s")
+    except (OSError, TimeoutError) as err:
+        raise UsageError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({err})") from None
