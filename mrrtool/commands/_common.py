@@ -75,6 +75,21 @@ def info(message: str) -> None:
     click.echo(f"mrrtool: {message}", err=True)
 
 
+def write_plot(path: str | None, plot: str, result, inputs: tuple = ()) -> None:
+    """With ``--plot PATH``: draw ``result`` with ``mrrtool.plots.<plot>`` ("module.function")
+    and save it atomically. matplotlib is imported only when a plot is asked for."""
+    if not path:
+        return
+    import importlib
+
+    from ..plots import save_figure
+
+    module, function = plot.rsplit(".", 1)
+    draw = getattr(importlib.import_module(f"mrrtool.plots.{module}"), function)
+    save_figure(draw(result), path, inputs=inputs)
+    info(f"wrote {path}")
+
+
 def write_output(path: str, text: str, inputs: tuple = ()) -> None:
     """Text to a file (atomically) or to stdout for ``-``."""
     if path == "-":

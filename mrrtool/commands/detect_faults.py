@@ -24,6 +24,7 @@ from ._common import (
     robot_option,
     warn,
     write_output,
+    write_plot,
 )
 
 
@@ -170,12 +171,7 @@ def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_t
 
         write_log(residual_log(det, data), residuals_out, inputs=(log,))
         info(f"wrote residuals to {residuals_out}")
-    if plot_out:
-        from ..plots import save_figure
-        from ..plots.faults import plot_detection
-
-        save_figure(plot_detection(det), plot_out, inputs=(log,))
-        info(f"wrote {plot_out}")
+    write_plot(plot_out, "faults.plot_detection", det, (log,))
     if as_json:
         emit_json(det.to_dict())
     else:

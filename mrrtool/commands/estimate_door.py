@@ -8,7 +8,7 @@ import click
 
 from ..door import METHODS, estimate_door
 from ..errors import UsageError
-from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output
+from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
 from ..output import dumps
 
 
@@ -72,12 +72,7 @@ def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, 
         emit_json(data)
     else:
         click.echo(_human(est))
-    if plot:
-        from ..plots import save_figure
-        from ..plots.door import plot_door_estimate
-
-        save_figure(plot_door_estimate(est), plot, inputs=(log_path,))
-        info(f"wrote {plot}")
+    write_plot(plot, "door.plot_door_estimate", est, (log_path,))
     if strict and est.arc_too_short:
         return 4
     return 0

@@ -7,7 +7,7 @@ import click
 from ..errors import BadInput, NotConverged, UsageError
 from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
 from ..robot import BUILTIN, robot_to_toml
-from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output
+from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
 
 
 @click.command("identify-friction")
@@ -70,12 +70,7 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
         info(note)
     for message in fit.warnings:
         warn(message)
-    if plot_out:
-        from ..plots import save_figure
-        from ..plots.friction import plot_friction
-
-        save_figure(plot_friction(fit), plot_out, inputs=(log_path,))
-        info(f"wrote {plot_out}")
+    write_plot(plot_out, "friction.plot_friction", fit, (log_path,))
     if robot_out:
         new = _with_compensation(robot.with_friction(fit.friction_map()), fit)
         write_output(robot_out, robot_to_toml(new), inputs=(log_path,))

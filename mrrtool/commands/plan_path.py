@@ -11,7 +11,7 @@ import click
 from ..door import door_estimate_from_dict
 from ..errors import BadInput, UsageError
 from ..planning import plan_path
-from ._common import emit_json, get_robot, info, robot_option, warn
+from ._common import emit_json, get_robot, info, robot_option, warn, write_plot
 
 
 def _read_door(path: str):
@@ -97,12 +97,7 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
         emit_json(bp.to_dict())
     elif out != "-":
         click.echo(_human(bp))
-    if plot:
-        from ..plots import save_figure
-        from ..plots.path import plot_base_path
-
-        save_figure(plot_base_path(bp), plot, inputs=(door_json,))
-        info(f"wrote {plot}")
+    write_plot(plot, "path.plot_base_path", bp, (door_json,))
     return 0
 
 

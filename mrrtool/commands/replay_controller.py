@@ -6,7 +6,7 @@ import click
 
 from ..errors import UsageError
 from ..robot import BUILTIN
-from ._common import emit_json, get_robot, info, log_options, robot_option, warn
+from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_plot
 
 
 class _DefaultGroup(click.Group):
@@ -88,12 +88,7 @@ def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, see
         result = replay_open_loop(log, robot, overrides, inputs=(log_path,))
     for note in result.notes:
         info(note)
-    if plot_out:
-        from ..plots import save_figure
-        from ..plots.control import plot_replay
-
-        save_figure(plot_replay(result), plot_out, inputs=(log_path,))
-        info(f"wrote {plot_out}")
+    write_plot(plot_out, "control.plot_replay", result, (log_path,))
     if as_json:
         emit_json(result.to_dict())
     else:
@@ -141,12 +136,7 @@ def passive(log_path, robot_spec, log_reader, joint, motion_threshold, as_json, 
     result = passive_analysis(log, joint=joint, motion_threshold=motion_threshold, inputs=(log_path,))
     for note in result.notes:
         warn(note) if "did not turn" in note else info(note)
-    if plot_out:
-        from ..plots import save_figure
-        from ..plots.control import plot_passive
-
-        save_figure(plot_passive(result), plot_out, inputs=(log_path,))
-        info(f"wrote {plot_out}")
+    write_plot(plot_out, "control.plot_passive", result, (log_path,))
     if as_json:
         emit_json(result.to_dict())
         return 0

@@ -8,7 +8,7 @@ from ...errors import UsageError
 from ...output import dumps
 from ...robot import load_robot
 from ...sim.door_task import comparison_table, door_task_comparison, run_door_task
-from .._common import emit_json, info, warn, write_output
+from .._common import emit_json, info, warn, write_output, write_plot
 from . import scenario_options, write_simulated
 
 
@@ -109,10 +109,5 @@ def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hi
     if as_json:
         emit_json({"schema": "mrrtool.door-task/1", **s})
     code = write_simulated(run.log, out, fmt)
-    if plot_path:
-        from ...plots import save_figure
-        from ...plots.door_task import plot_door_task
-
-        save_figure(plot_door_task(run.log), plot_path)
-        info(f"wrote {plot_path}")
+    write_plot(plot_path, "door_task.plot_door_task", run.log)
     return code
