@@ -24,7 +24,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from .errors import UsageError
@@ -82,24 +82,6 @@ class BatchRecord:
             out["messages"] = list(self.messages)
         out["seconds"] = round(self.seconds, 3)
         return out
-
-
-@dataclass(frozen=True)
-class BatchSummary:
-    """Counts per exit code and the worst one (the batch's exit code)."""
-
-    records: tuple[BatchRecord, ...] = field(default_factory=tuple)
-
-    @property
-    def exit_code(self) -> int:
-        return worst_exit_code(r.exit_code for r in self.records)
-
-    @property
-    def counts(self) -> dict[int, int]:
-        counts: dict[int, int] = {}
-        for r in self.records:
-            counts[r.exit_code] = counts.get(r.exit_code, 0) + 1
-        return dict(sorted(counts.items()))
 
 
 def worst_exit_code(codes) -> int:

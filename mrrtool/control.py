@@ -148,7 +148,7 @@ def controller_arrays(robot: RobotModel, gains: Gains = Gains(), passive: Passiv
 
     Returns
     -------
-    P : (n, 26) per-joint parameters; TH : (n, n) θ̂_j^i; THK : (n, n, n) Θ̂_kj^i.
+    P : (n, 27) per-joint parameters; TH : (n, n) θ̂_j^i; THK : (n, n, n) Θ̂_kj^i.
     """
     nom = robot if nominal is None else nominal.for_joints(robot.joint_names)
     n = robot.n_joints

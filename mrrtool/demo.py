@@ -91,6 +91,8 @@ def run_job(job: AnalysisJob) -> tuple[list[Section], dict[str, str]]:
         sections, robots = [_failed(job, str(err), start, err.exit_code)], {}
     except ImportError as err:  # an analysis module this build does not have
         sections, robots = [_failed(job, f"analysis not available: {err}", start, 70)], {}
+    except Exception as err:  # noqa: BLE001 — a bug in one analysis must not lose the others
+        sections, robots = [_failed(job, f"internal error: {type(err).__name__}: {err}", start, 70)], {}
     # the job's wall time goes on its first section
     if sections and sections[0].seconds is None:
         sections[0] = dataclasses.replace(sections[0], seconds=time.perf_counter() - start)
@@ -130,10 +132,6 @@ def build_report(jobs: Sequence[AnalysisJob], title: str, workers: int = 1, intr
                  on_done=None) -> Report:
     sections, robots = run_jobs(jobs, workers, on_done)
     return make_report(title, sections, robots, intro)
-
-
-# --------------------------------------------------------------------------------------
-# helpers for runners
 
 
 # --------------------------------------------------------------------------------------

@@ -384,8 +384,10 @@ def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
         found = d.get("schema") if isinstance(d, dict) else type(d).__name__
         raise BadInput(f"{source}: expected a {SCHEMA} document (from estimate-door --json), found {found!r}")
     try:
+        if d["hinge_side"] not in ("right", "left"):
+            raise ValueError(f"hinge_side must be 'right' or 'left', got {d['hinge_side']!r}")
         side = 1 if d["hinge_side"] == "right" else -1
-        return DoorEstimate(
+        est = DoorEstimate(
             method=str(d["method"]),
             radius=float(d["radius_m"]),
             knob_height=float(d["knob_height_m"]),
@@ -410,8 +412,16 @@ def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
             link_lengths=tuple(d.get("link_lengths_m", (0.25, 0.35, 0.35, 0.15))),
             mount=tuple(d.get("mount_m", (0.30, 0.0, 0.55))),
         )
-    except (KeyError, TypeError, ValueError) as err:
+    except (KeyError, TypeError, ValueError, AttributeError) as err:
         raise BadInput(f"{source}: malformed {SCHEMA} document: {type(err).__name__}: {err}") from None
+    shapes = {"hinge_in_base_m": (est.hinge_in_base, (2,)), "base_in_door_frame_m": (est.base_in_door_frame, (2,)),
+              "base_pose_in_door_frame": (est.base_pose, (3,))}
+    for key, (arr, shape) in shapes.items():
+        if arr.shape != shape or not np.all(np.isfinite(arr)):
+            raise BadInput(f"{source}: {key} must be {shape[0]} finite numbers, found {d[key]!r}")
+    if not (math.isfinite(est.radius) and est.radius > 0):
+        raise BadInput(f"{source}: radius_m must be a positive number, found {d['radius_m']!r}")
+    return est
 
 
 def estimation_window(log: JointLog, window: tuple[float | None, float | None] | None) -> tuple[float, float]:

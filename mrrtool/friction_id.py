@@ -18,7 +18,9 @@ and ``q``/``dq`` with two estimators:
     is filtered inside the residual (f*Fr(q̇, τ_s; θ)). Filtering is the exact discretisation of
     α/(s+β) for a piecewise-linear input (first-order hold), with ``scipy.signal.lfilter``.
     α defaults to β (unit DC gain: the filtered residual is in N·m). Filtered rows are used every
-    0.05/(βh) samples (5 at β = 10 s⁻¹, 1 kHz): they are smooth over 1/β, so nothing is lost.
+    0.05/(βh) samples (5 at β = 10 s⁻¹, 1 kHz): they are smooth over 1/β, so nothing is lost;
+    at most every 10 ms, since the filter restarts with every run (a small β would otherwise
+    leave a handful of rows and an exactly-determined, silently wrong fit).
 
 Both fit M = I_m γ from the robot file unless ``fit_inertia`` (then M is one more linear
 parameter: for drives the robot file does not describe, e.g. a plain motor log).
@@ -322,9 +324,6 @@ class _Design:
             self._Q = (ftau, self.rows(self.dq2 * self._es_full(ftau)))
         return self._Q[1]
 
-    def EQ(self, ftau: float):
-        return self.E(ftau), self.Q(ftau)
-
     def model(self, p):
         E = self.E(p["Ftau"])
         fr = p["B"] * self.D + p["Fc"] * (self.S + p["g1"] * self.A + p["g2"] * self.T) + p["Fs"] * E
@@ -412,7 +411,8 @@ def identify_friction(
     _require_signals(log, src)
     if log.n_samples < 50:
         raise BadInput(f"{src}: {log.n_samples} samples; friction identification needs at least 50")
-    names = [log.joint_names[log.joint_index(j)] for j in joints] if joints else list(log.joint_names)
+    names = (list(dict.fromkeys(log.joint_names[log.joint_index(j)] for j in joints)) if joints  # each once
+             else list(log.joint_names))
     for n in names:
         if n not in robot.joint_names:
             raise BadInput(f"{src}: joint {n!r} is not in robot {robot.name} (joints "
@@ -632,7 +632,7 @@ def _fit_joint(prep: _Prepared, j: int, name: str, joint, method, alpha, beta, v
     idx = np.flatnonzero(keep)
     if method == "filtered":
         # filtered signals are smooth over 1/β: every D-th row carries (nearly) all the information
-        idx = idx[:: max(1, int(0.05 / (beta * h)))]
+        idx = idx[:: max(1, min(int(0.05 / (beta * h)), int(round(0.01 / h))))]
     if method == "lsq":
         filt = None
         y = tau - tau_s / gamma

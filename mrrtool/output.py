@@ -21,10 +21,12 @@ def atomic_path(path: str | Path, inputs: tuple = ()) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success rename it over ``path``.
 
     On an exception the temporary file (or folder) is removed and ``path`` is untouched.
-    Refuses a ``path`` that is one of ``inputs``.
+    Refuses a ``path`` that is one of ``inputs`` or an existing folder (never deleted).
     """
     target = Path(path)
     refuse_overwrite_input(target, inputs)
+    if target.is_dir():
+        raise UsageError(f"output {target} is an existing folder; give a file name")
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
     os.close(fd)
@@ -32,8 +34,6 @@ def atomic_path(path: str | Path, inputs: tuple = ()) -> Iterator[Path]:
     tmp.unlink()  # the writer creates it (file or folder)
     try:
         yield tmp
-        if target.is_dir():
-            shutil.rmtree(target)
         os.replace(tmp, target)
     finally:
         if tmp.is_dir():

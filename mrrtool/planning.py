@@ -610,8 +610,8 @@ def _direction_runs(pose: np.ndarray, min_len: float = 0.02) -> list[tuple[int, 
     return [(a, b, dirn) for a, b, dirn, _ in merged]
 
 
-def _piece_spline(pose: np.ndarray, direction: float, knot_spacing: float) -> HermitePath:
-    """Hermite spline (Eq. 4.10-4.14) through knots picked from one cusp-free run of poses."""
+def _piece_spline(pose: np.ndarray, direction: float, knot_spacing: float) -> tuple[HermitePath, np.ndarray]:
+    """Hermite spline (Eq. 4.10-4.14) through knots picked from one cusp-free run of poses, and the knot poses."""
     xy = pose[:, :2]
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     nk = max(3, int(math.ceil(s[-1] / knot_spacing)) + 1)

@@ -153,7 +153,7 @@ def _compensation_on(log: JointLog, mode: np.ndarray) -> np.ndarray:
     comp = np.ones(mode.shape)
     phases = log.meta.get("phases")
     joint = log.meta.get("passive_joint")
-    if isinstance(phases, list) and joint in log.joint_names:
+    if isinstance(phases, list) and phases and joint in log.joint_names:
         i = log.joint_names.index(joint)
         starts = [p["t_start"] for p in phases] + [np.inf]
         for p, nxt in zip(phases, starts[1:]):

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .errors import UsageError
 from .output import atomic_path, to_jsonable, write_text
 from .results import envelope, sha256_of
 
@@ -189,12 +190,14 @@ def section_from_result(
     """
     data = to_jsonable(result.to_dict() if hasattr(result, "to_dict") else dict(result))
     auto_status, auto_finding, auto_figures = summarise(data)
+    inputs = data.get("inputs")  # a saved result's may be anything: keep the {"path", "sha256"} items
+    inputs = tuple(i for i in inputs if isinstance(i, dict)) if isinstance(inputs, list) else ()
     return Section(
         key=key, title=title, status=status or auto_status,
         finding=auto_finding if finding is None else finding,
         key_figures=tuple(auto_figures if key_figures is None else key_figures),
         figures=tuple(figures), parameters=to_jsonable(dict(parameters or {})), result=data,
-        inputs=tuple(data.get("inputs", ())), robot=robot, notes=tuple(notes), seconds=seconds,
+        inputs=inputs, robot=robot, notes=tuple(notes), seconds=seconds,
         table=tuple(tuple(str(c) for c in row) for row in table),
     )
 
@@ -509,10 +512,18 @@ def _md(text: Any) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
-def write_report(report: Report, out_dir: str | Path, name: str = "report", inputs: tuple = ()) -> dict[str, Path]:
-    """Write ``DIR/NAME.html`` (self-contained), ``DIR/NAME.md`` + ``DIR/figures/`` and
-    ``DIR/NAME.json`` (the report's data without figure bytes), each atomically."""
+def check_out_dir(out_dir: str | Path) -> Path:
+    """``out_dir`` as a Path; UsageError if it exists and is not a folder (e.g. an input file)."""
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"-o {out}: exists and is not a folder; the report needs an output folder")
+    return out
+
+
+def write_report(report: Report, out_dir: str | Path, name: str = "report", inputs: tuple = ()) -> dict[str, Path]:
+    """Write ``DIR/NAME.html`` (self-contained), ``DIR/NAME.md`` + ``DIR/NAME-figures/`` and
+    ``DIR/NAME.json`` (the report's data without figure bytes), each atomically."""
+    out = check_out_dir(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"html": out / f"{name}.html", "markdown": out / f"{name}.md", "json": out / f"{name}.json"}
     write_text(paths["html"], render_html(report), inputs)

@@ -15,6 +15,7 @@ taken parallel to its joint axis (z_mi = z_i), as in a modular joint.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -413,7 +414,8 @@ def _kv(key: str, value: Any, doc_key: str) -> list[str]:
 
 def _toml_value(value: Any) -> str:
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        # a TOML basic string: JSON's escapes (\\ \" \n \t \uXXXX ...) are all valid TOML ones
+        return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(value, (tuple, list)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, bool):

@@ -1,6 +1,7 @@
 """The CLI conventions: exit codes, one-line errors, JSON on stdout, help with examples."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +9,8 @@ from click.testing import CliRunner
 
 from mrrtool import __version__, read_log, write_log
 from mrrtool.cli import cli
+
+SAMPLES = Path(__file__).resolve().parents[1] / "data" / "samples"
 
 
 def run(*args, input=None):
@@ -78,6 +81,8 @@ def test_convert_round_trip_and_refuses_output_equal_input(tmp_path, full_log):
         (lambda p: p.write_bytes(b""), 3, "empty file"),
         (lambda p: p.write_bytes(b"\x00\x99junk\x00"), 3, "unknown format"),
         (lambda p: p.write_text("time,j1/q\n0,1\n0,2\n"), 3, "duplicate timestamps"),
+        (lambda p: p.write_text('# mrrtool [1, 2]\ntime,j1/q\n0,1\n'), 3, "header must be a JSON object"),
+        (lambda p: p.write_text('# mrrtool {"t0_ns": "abc"}\ntime,j1/q\n0,1\n'), 3, "t0_ns must be an integer"),
     ],
 )
 def test_bad_input_gets_one_line_and_exit_code(tmp_path, setup, code, message):
@@ -103,3 +108,30 @@ def test_unknown_output_extension_is_a_usage_error(tmp_path, full_log):
     src = write_log(full_log, tmp_path / "a.csv")
     result = run("convert", src, tmp_path / "a.xyz")
     assert result.exit_code == 2 and "cannot tell the output format" in result.stderr
+
+
+def test_plot_with_an_unknown_extension_is_a_usage_error(tmp_path):
+    src = tmp_path / "passive.csv.gz"
+    src.write_bytes((SAMPLES / "passive-test.csv.gz").read_bytes())
+    result = run("replay-controller", "passive", src, "--plot", tmp_path / "fig.nonsense")
+    assert result.exit_code == 2 and "fig.nonsense" in result.stderr and "Traceback" not in result.stderr
+    assert not list(tmp_path.glob("*fig*"))
+
+
+def test_output_onto_an_existing_folder_is_refused_and_the_folder_kept(tmp_path, full_log):
+    src = write_log(full_log, tmp_path / "a.csv")
+    folder = tmp_path / "out.csv"
+    folder.mkdir()
+    (folder / "keep.txt").write_text("precious")
+    result = run("convert", src, folder)
+    assert result.exit_code == 2 and "is an existing folder" in result.stderr
+    assert (folder / "keep.txt").read_text() == "precious"
+
+
+@pytest.mark.parametrize("command", [["estimate-door", "x.csv"], ["identify-friction", "x.csv"],
+                                     ["detect-faults", "x.csv"], ["replay-controller", "x.csv"],
+                                     ["plan-path", "door.json"], ["simulate", "door-task", "-o", "o.csv"]])
+def test_unknown_plot_format_is_refused_before_any_work(tmp_path, command):
+    result = run(*command, "--plot", tmp_path / "fig.xyz")
+    assert result.exit_code == 2 and "use one of .png, .svg, .pdf" in result.output
+    assert not list(tmp_path.iterdir())

@@ -26,6 +26,15 @@ def test_failed_jobs_become_failed_sections(tmp_path):
     assert sec.seconds is not None and sec.seconds >= 0
 
 
+def test_a_bug_in_one_analysis_becomes_a_failed_section(monkeypatch):
+    def broken(job):
+        raise ZeroDivisionError("boom")
+
+    monkeypatch.setitem(RUNNERS, "broken", broken)
+    (sec,), robots = run_job(AnalysisJob("broken", "b", "Broken", ()))
+    assert sec.status == "failed" and sec.exit_code == 70 and "ZeroDivisionError: boom" in sec.error
+
+
 def test_run_jobs_pool_keeps_job_order(tmp_path):
     jobs = [AnalysisJob("faults", f"f{k}", f"F{k}", (str(tmp_path / f"x{k}.csv"),)) for k in range(4)]
     sections, _ = run_jobs(jobs, workers=2)

@@ -94,3 +94,7 @@ def test_bad_inputs_exit_codes(tmp_path, door_log):
     assert _run(["estimate-door", str(door_log), "--window", "5:1"]).exit_code == 2
     assert _run(["estimate-door", str(door_log), "--window", "100:200"]).exit_code == 3
     assert _run(["estimate-door", str(tmp_path / "missing.csv")]).exit_code in (2, 3)
+
+
+def test_non_finite_initial_door_angle_is_a_usage_error(door_log):
+    assert _run(["estimate-door", str(door_log), "--initial-door-angle", "nan"]).exit_code == 2

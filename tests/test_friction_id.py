@@ -51,6 +51,15 @@ def test_static_sweep_recovers_truth_both_methods(robot, sweep, method):
             assert lo < getattr(j.friction, k) < hi
 
 
+def test_filtered_small_beta_keeps_enough_rows(robot, sweep):
+    """A slow filter (beta = 0.001 1/s) once thinned the rows to every 50000th: an exactly determined
+    fit with rms ~0 and wrong parameters. The rows are now kept at least every 10 ms."""
+    fit = identify_friction(sweep, robot, method="filtered", beta=0.001)
+    for name, err in _errors(fit, sweep.truth["friction"]).items():
+        for k in ("B", "Fc", "Fs", "Ftau"):
+            assert abs(err[k]) < TIGHT[k], (name, k, err[k])
+
+
 def test_intervals_match_the_scatter_over_seeds():
     """The 95 % interval half-width / 1.96 is the estimate's real standard deviation (within 2x)."""
     robot = load_robot("mrr-2link").for_joints(("j1",))

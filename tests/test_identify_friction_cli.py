@@ -145,3 +145,13 @@ def test_write_robot_to_stdout_and_option_conflicts(sweep_csv):
     assert robot.joint("j1").friction.Fc == 0.015  # not fitted: the robot file's value is kept
     clash = run("identify-friction", path, "--write-robot", "-", "--json")
     assert clash.exit_code == 2 and "stdout" in clash.stderr
+
+
+def test_write_robot_never_over_the_input_robot_file(sweep_csv, tmp_path):
+    path, _ = sweep_csv
+    mine = tmp_path / "mine.toml"
+    assert run("identify-friction", path, "--joint", "2", "--write-robot", mine).exit_code == 0
+    before = mine.read_bytes()
+    result = run("identify-friction", path, "--joint", "2", "--robot", mine, "--write-robot", mine)
+    assert result.exit_code == 2 and "input" in result.stderr
+    assert mine.read_bytes() == before

@@ -104,4 +104,31 @@ def test_bad_door_json_exit_codes(tmp_path):
     assert CliRunner().invoke(cli, ["plan-path", "-"], input="{not json").exit_code == 3
     assert CliRunner().invoke(cli, ["plan-path", "-"], input='{"schema": "mrrtool.path/1"}').exit_code == 3
     assert CliRunner().invoke(cli, ["plan-path", str(tmp_path / "none.json")]).exit_code == 3
+    binary = tmp_path / "log.csv.gz"
+    binary.write_bytes(b"\x1f\x8b\x08\x00\xff\xfe")
+    res = CliRunner().invoke(cli, ["plan-path", str(binary)])
+    assert res.exit_code == 3 and "not a text file" in res.stderr
     assert CliRunner().invoke(cli, ["plan-path", "-", "--start-pose", "1,2"], input="{}").exit_code in (2, 3)
+
+
+def test_malformed_door_fields_are_bad_input(door_json):
+    for key, value in (("radius_m", -1.0), ("hinge_in_base_m", [1.0]), ("base_pose_in_door_frame", [1.0, 2.0]),
+                       ("ci95", [1]), ("hinge_side", "up")):
+        doc = json.loads(door_json)
+        doc[key] = value
+        res = CliRunner().invoke(cli, ["plan-path", "-", "--mc-runs", "0"], input=json.dumps(doc))
+        assert res.exit_code == 3, (key, res.output)
+        assert key.split("_m")[0] in res.stderr or key in res.stderr or "malformed" in res.stderr
+
+
+def test_stdout_follows_format_and_bad_extension_is_usage_error(door_json, tmp_path):
+    res = CliRunner().invoke(cli, ["plan-path", "-", "--mc-runs", "0", "-o", "-", "--format", "json"], input=door_json)
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["schema"] == "mrrtool.path/1"
+    assert CliRunner().invoke(cli, ["plan-path", "-", "-o", "-", "--format", "bag"], input=door_json).exit_code == 2
+    assert CliRunner().invoke(cli, ["plan-path", "-", "-o", str(tmp_path / "p.txt")], input=door_json).exit_code == 2
+
+
+def test_bad_mc_error_is_usage_error(door_json):
+    for e in ("nan", "-0.05"):
+        assert CliRunner().invoke(cli, ["plan-path", "-", "--mc-error", e], input=door_json).exit_code == 2

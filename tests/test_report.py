@@ -238,6 +238,18 @@ def test_report_command_usage():
     assert res.exit_code == 2 and "nothing to report" in res.stderr
 
 
+def test_report_refuses_an_output_folder_that_is_a_file(tmp_path):
+    from click.testing import CliRunner
+
+    from mrrtool.cli import cli
+
+    saved = tmp_path / "det.json"
+    saved.write_text(json.dumps({"schema": "mrrtool.detection/1"}))
+    res = CliRunner().invoke(cli, ["report", "--result", str(saved), "-o", str(saved)])
+    assert res.exit_code == 2 and "is not a folder" in res.stderr
+    assert json.loads(saved.read_text()) == {"schema": "mrrtool.detection/1"}
+
+
 def test_report_from_batch_json_lines(tmp_path):
     from click.testing import CliRunner
 
@@ -258,3 +270,21 @@ def test_report_from_batch_json_lines(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text("{nope")
     assert CliRunner().invoke(cli, ["report", "--result", str(bad), "-o", str(tmp_path / "o2")]).exit_code == 3
+
+
+@pytest.mark.parametrize("doc, code", [
+    ({"schema": "x", "inputs": "abc"}, 0),
+    ({"schema": "x", "inputs": [5]}, 0),
+    ({"log": "a.mcap", "exit_code": "x", "error": "e"}, 3),
+    ({"log": ["a.mcap"], "exit_code": 3, "error": "e"}, 3),
+])
+def test_report_from_odd_saved_results_gives_an_exit_code_not_a_crash(tmp_path, doc, code):
+    from click.testing import CliRunner
+
+    from mrrtool.cli import cli
+
+    saved = tmp_path / "saved.json"
+    saved.write_text(json.dumps(doc))
+    res = CliRunner().invoke(cli, ["report", "--result", str(saved), "-o", str(tmp_path / "out")])
+    assert res.exit_code == code, res.output
+    assert "internal error" not in res.stderr

@@ -65,6 +65,12 @@ def test_builtins_round_trip_through_show(name):
         assert a.compensation == pytest.approx(b.compensation)
 
 
+@pytest.mark.parametrize("text", ["line one\nline two", 'tab\t"quoted" back\\slash', "ctrl \x01 del \x7f", "° τ"])
+def test_show_escapes_strings_so_the_file_parses_back(text):
+    robot = dataclasses.replace(load_robot("mrr-2link"), description=text)
+    assert parse_robot(robot_to_toml(robot)).description == text
+
+
 def test_table_values_of_builtins():
     two = load_robot("mrr-2link")
     three = load_robot("mrr-3dof")

@@ -75,6 +75,17 @@ def info(message: str) -> None:
     click.echo(f"mrrtool: {message}", err=True)
 
 
+PLOT_FORMATS = (".png", ".svg", ".pdf")
+
+
+def check_plot_path(ctx, param, value: str | None) -> str | None:
+    """Click callback for ``--plot FILE``: refuse an unknown figure format before any work."""
+    if value is not None and not value.lower().endswith(PLOT_FORMATS):
+        raise click.BadParameter(f"{value!r}: the figure format comes from the extension; use one of "
+                                 f"{', '.join(PLOT_FORMATS)}")
+    return value
+
+
 def write_plot(path: str | None, plot: str, result, inputs: tuple = ()) -> None:
     """With ``--plot PATH``: draw ``result`` with ``mrrtool.plots.<plot>`` ("module.function")
     and save it atomically. matplotlib is imported only when a plot is asked for."""

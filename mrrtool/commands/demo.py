@@ -8,7 +8,7 @@ import click
 
 from ..batch import default_jobs
 from ..demo import build_report, demo_jobs, find_samples, load_manifest, make_samples
-from ..report import write_report
+from ..report import check_out_dir, write_report
 from ._common import info
 from .report import emit_report
 
@@ -39,6 +39,7 @@ def command(out_dir, simulate, seed, samples_dir, jobs, as_json, as_markdown):
       mrrtool demo --simulate -o fresh    # simulate the logs first (seeded)
     """
     start = time.perf_counter()
+    check_out_dir(out_dir)
     jobs = jobs or default_jobs()
     folder = None if simulate else find_samples(samples_dir)
     if folder is None:

@@ -8,6 +8,7 @@ both work.
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 import click
@@ -17,6 +18,7 @@ from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorS
 from ..faults.thresholds import parse_threshold
 from ..output import dumps, to_jsonable
 from ._common import (
+    check_plot_path,
     emit_json,
     get_robot,
     info,
@@ -130,7 +132,7 @@ def command():
 @click.option("--fail-on-fault", is_flag=True, help="Exit 1 if any joint raised an alarm.")
 @click.option("--residuals", "residuals_out", default=None, metavar="OUT",
               help="Write e, thresholds, statistic and alarms per joint as a time series (.csv or .mcap/.bag/.db3).")
-@click.option("--plot", "plot_out", default=None, metavar="FILE", help="Figure (png/svg/pdf): τ_f vs τ̂_f, e with threshold, zoom on the alarm.")
+@click.option("--plot", "plot_out", callback=check_plot_path, default=None, metavar="FILE", help="Figure (png/svg/pdf): τ_f vs τ̂_f, e with threshold, zoom on the alarm.")
 @click.option("--follow", is_flag=True, help="Read canonical CSV rows from LOG (use - for stdin) as they arrive; print alarms as JSON lines.")
 def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate,
         theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h, as_json,
@@ -158,6 +160,9 @@ def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_t
         raise UsageError("--threshold adaptive needs --calibration thresholds.json "
                          "(make one with `mrrtool detect-faults calibrate FAULT_FREE_LOG -o thresholds.json`)")
     if follow:
+        if residuals_out or plot_out:
+            raise UsageError("--follow prints alarms as JSON lines as they happen; --residuals and --plot "
+                             "need the whole log: run without --follow")
         return _follow(log, robot_spec, settings, spec, calibration, theta0_pct, fail_on_fault)
     from ..faults.detector import detect
 
@@ -206,11 +211,15 @@ def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_f
     from ..faults.follow import StreamingDetector
 
     robot = get_robot(robot_spec, default="mrr-2link")
-    stream = sys.stdin if path == "-" else open(path)  # noqa: SIM115
+    try:
+        stream = sys.stdin if path == "-" else open(path)  # noqa: SIM115
+    except OSError as err:
+        raise BadInput(f"{path}: cannot read the log: {err.strerror}") from None
     header = None
     det = None
     any_alarm = False
     lineno = 0
+    t_prev = None
     try:
         while True:
             line = stream.readline()
@@ -242,6 +251,13 @@ def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_f
                 continue
             try:
                 vals = [float(c) for c in cells]
+                if not all(math.isfinite(v) for v in vals):
+                    raise BadInput(f"{path}: line {lineno}: non-finite value in {line[:80]!r}; "
+                                   "--follow needs finite numbers in every column")
+                if t_prev is not None and not vals[tcol] > t_prev:
+                    raise BadInput(f"{path}: line {lineno}: time {vals[tcol]:g} s does not increase "
+                                   f"(previous row {t_prev:g} s)")
+                t_prev = vals[tcol]
                 ev = det.step(vals[tcol], [vals[i] for i in cols["dq"]], [vals[i] for i in cols["tau_cmd"]],
                               [vals[i] for i in cols["tau_s"]])
             except (ValueError, IndexError):

@@ -8,7 +8,7 @@ import click
 
 from ..door import METHODS, estimate_door
 from ..errors import UsageError
-from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
+from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
 from ..output import dumps
 
 
@@ -43,7 +43,7 @@ def parse_window(text: str | None) -> tuple[float | None, float | None] | None:
 @click.option("--strict", is_flag=True, help="Exit 4 when the arc is too short for --max-radius-sigma.")
 @click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.door/1 JSON on stdout.")
 @click.option("-o", "--out", metavar="FILE", help="Also write the JSON to FILE.")
-@click.option("--plot", metavar="FILE", help="Figure of the arc, fitted circle, hinge and base (png/svg/pdf).")
+@click.option("--plot", callback=check_plot_path, metavar="FILE", help="Figure of the arc, fitted circle, hinge and base (png/svg/pdf).")
 def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, initial_door_angle,
             strict, as_json, out, plot):
     """Estimate the door (radius r, knob height h, hinge) and the base pose from a trial opening.
@@ -57,6 +57,8 @@ def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, 
     Example:
       mrrtool estimate-door run.mcap --json | mrrtool plan-path - -o path.csv
     """
+    if not math.isfinite(initial_door_angle):
+        raise UsageError(f"--initial-door-angle {initial_door_angle}: expected a finite angle in degrees")
     robot = get_robot(robot_spec, "mobile-mrr")
     log = log_reader(log_path, robot)
     est = estimate_door(log, robot, method=method, window=parse_window(window),

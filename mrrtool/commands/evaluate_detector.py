@@ -6,6 +6,7 @@ import sys
 
 import click
 
+from ..errors import UsageError
 from ..faults.estimator import ADAPTATIONS, EstimatorSettings
 from ..output import dumps
 from ._common import emit_json, get_robot, info, write_output
@@ -32,6 +33,15 @@ def command(runs, seed, methods, adaptation, drift, robot_spec, jobs, as_json, o
     """
     from ..faults.evaluate import DEFAULT_METHODS, evaluate_detector
 
+    if not 0 <= drift < 1:  # also rejects nan; drift >= 1 would give the plant negative friction
+        raise UsageError(f"--drift {drift:g}: expected 0 <= DRIFT < 1 (plant θ × U(1 ± DRIFT))")
+    from ..faults.thresholds import parse_threshold
+
+    for m in methods:  # the shared parser names --threshold; this command's option is --method
+        try:
+            parse_threshold(m)
+        except UsageError as err:
+            raise UsageError(str(err).replace("--threshold", "--method")) from None
     robot = get_robot(robot_spec, default="mrr-2link")
     tty = sys.stderr.isatty()
 

@@ -7,7 +7,7 @@ import click
 from ..errors import BadInput, NotConverged, UsageError
 from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
 from ..robot import BUILTIN, robot_to_toml
-from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
+from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
 
 
 @click.command("identify-friction")
@@ -31,7 +31,7 @@ from ._common import emit_json, get_robot, info, log_options, robot_option, warn
 @click.option("--strict", is_flag=True, help="Exit 4 when the data do not excite a parameter.")
 @click.option("--write-robot", "robot_out", metavar="FILE",
               help="Write the robot TOML with the identified friction and F_m ('-' for stdout).")
-@click.option("--plot", "plot_out", metavar="FILE", help="Friction vs velocity figure (png, svg, pdf).")
+@click.option("--plot", "plot_out", callback=check_plot_path, metavar="FILE", help="Friction vs velocity figure (png, svg, pdf).")
 def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_fraction, fit_inertia,
             as_json, strict, robot_out, plot_out):
     """Identify B, Fc, Fs, Ftau, g1, g2 of Eq. (2.22) per joint from tau_cmd, tau_s and q/dq.
@@ -73,7 +73,8 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
     write_plot(plot_out, "friction.plot_friction", fit, (log_path,))
     if robot_out:
         new = _with_compensation(robot.with_friction(fit.friction_map()), fit)
-        write_output(robot_out, robot_to_toml(new), inputs=(log_path,))
+        robot_file = (robot_spec,) if robot_spec and robot_spec not in BUILTIN else ()
+        write_output(robot_out, robot_to_toml(new), inputs=(log_path, *robot_file))  # never over an input
         if robot_out != "-":
             info(f"wrote {robot_out}")
     if as_json:

@@ -11,7 +11,7 @@ import click
 from ..door import door_estimate_from_dict
 from ..errors import BadInput, UsageError
 from ..planning import plan_path
-from ._common import emit_json, get_robot, info, robot_option, warn, write_plot
+from ._common import check_plot_path, emit_json, get_robot, info, robot_option, warn, write_plot
 
 
 def _read_door(path: str):
@@ -19,6 +19,8 @@ def _read_door(path: str):
         text = sys.stdin.read() if path == "-" else open(path, encoding="utf-8").read()
     except OSError as err:
         raise BadInput(f"{path}: cannot read the door estimate: {err.strerror}") from None
+    except UnicodeDecodeError:
+        raise BadInput(f"{path}: not a text file; expected the JSON of `mrrtool estimate-door --json`") from None
     src = "stdin" if path == "-" else path
     if not text.strip():
         raise BadInput(f"{src}: empty; expected the JSON of `mrrtool estimate-door --json`")
@@ -58,7 +60,7 @@ def _parse_pose(text: str | None):
 @click.option("-o", "--out", metavar="FILE", help="Path samples: .csv, .json, .mcap or .bag (nav_msgs/Path), or - for CSV on stdout.")
 @click.option("--format", "fmt", type=click.Choice(["csv", "json", "mcap", "bag"]), default=None, help="Format of -o when the extension does not tell.")
 @click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.path/1 summary on stdout.")
-@click.option("--plot", metavar="FILE", help="Figure: door, margin band, path, footprints, joint angles.")
+@click.option("--plot", callback=check_plot_path, metavar="FILE", help="Figure: door, margin band, path, footprints, joint angles.")
 def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resolution_m, door_width, wall,
             accel_limit, dt, mc_errors, mc_runs, seed, out, fmt, as_json, plot):
     """Plan the base path that pulls the door open (safe margin, Hermite spline Eq. 4.10-4.14).
@@ -73,6 +75,15 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
     """
     if out == "-" and as_json:
         raise UsageError("-o - and --json both write to stdout; choose one")
+    if out == "-" and fmt in ("mcap", "bag"):
+        raise UsageError(f"-o - writes CSV or JSON to stdout, not --format {fmt}; give a file name")
+    bad = [e for e in mc_errors if not (math.isfinite(e) and e >= 0)]
+    if bad:
+        raise UsageError(f"--mc-error {bad[0]}: expected a tracking-error amplitude >= 0, m")
+    if out and out != "-":
+        from ..io.pathfile import path_format
+
+        path_format(out, fmt)  # a bad extension is a usage error before any planning
     est = _read_door(door_json)
     robot = get_robot(robot_spec, "mobile-mrr")
     bp = plan_path(est, robot, open_angle_deg=open_angle, start_pose=_parse_pose(start_pose),
@@ -86,10 +97,10 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
             warn(f"Monte-Carlo with {mc['tracking_error_m'] * 100:.0f} cm tracking error: "
                  f"{mc['success_rate'] * 100:.1f} % of {mc['runs']} runs stay within every constraint")
     if out:
-        from ..io.pathfile import path_csv_text, write_path
+        from ..io.pathfile import path_csv_text, path_json_text, write_path
 
         if out == "-":
-            sys.stdout.write(path_csv_text(bp))
+            sys.stdout.write(path_json_text(bp) if fmt == "json" else path_csv_text(bp))
         else:
             write_path(bp, out, fmt, inputs=(door_json,))
             info(f"wrote {out}: {bp.t.size} samples, {bp.duration:.2f} s")
@@ -117,6 +128,6 @@ def _human(bp) -> str:
         q4 = mc["min_q4_margin_deg"]
         lines.append(
             f"  Monte-Carlo {mc['tracking_error_m'] * 100:.0f} cm: {mc['success_rate'] * 100:.1f} % of {mc['runs']} runs valid, "
-            f"min q4 margin {q4:.1f} deg, min clearance {mc['min_clearance_m'] * 100:.1f} cm"
+            f"min q4 margin {'-' if q4 is None else f'{q4:.1f}'} deg, min clearance {mc['min_clearance_m'] * 100:.1f} cm"
         )
     return "\n".join(lines)

@@ -6,7 +6,7 @@ import click
 
 from ..errors import UsageError
 from ..robot import BUILTIN
-from ._common import emit_json, get_robot, info, log_options, robot_option, warn, write_plot
+from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_plot
 
 
 class _DefaultGroup(click.Group):
@@ -72,7 +72,7 @@ def _robot_for(log, robot_spec):
               help="--resimulate: sensor noise.")
 @click.option("--seed", type=int, default=None, help="--resimulate: random seed [default: the log's recorded seed, else 0].")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
-@click.option("--plot", "plot_out", metavar="FILE", help="Tracking, error, torque-sensor and command panels.")
+@click.option("--plot", "plot_out", callback=check_plot_path, metavar="FILE", help="Tracking, error, torque-sensor and command panels.")
 def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, seed, as_json, plot_out):
     """Replay the controller over LOG (open loop, or closed loop with --resimulate)."""
     from ..replay import replay_closed_loop, replay_open_loop
@@ -126,7 +126,7 @@ def _table(result) -> str:
 @click.option("--motion-threshold", type=click.FloatRange(min=0, min_open=True), default=5e-5, show_default=True,
               help="Encoder motion (rad) that counts as 'the joint turned'.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
-@click.option("--plot", "plot_out", metavar="FILE", help="Torque sensor and angle per push.")
+@click.option("--plot", "plot_out", callback=check_plot_path, metavar="FILE", help="Torque sensor and angle per push.")
 def passive(log_path, robot_spec, log_reader, joint, motion_threshold, as_json, plot_out):
     """Table 3.1: external torque needed to turn a passive joint, with/without compensation."""
     from ..replay import passive_analysis

@@ -9,7 +9,7 @@ import click
 
 from ..demo import AnalysisJob, build_report
 from ..errors import BadInput
-from ..report import failed_section, make_report, render_markdown, section_from_result, write_report
+from ..report import check_out_dir, failed_section, make_report, render_markdown, section_from_result, write_report
 from ._common import emit_json, info
 
 KINDS = (
@@ -58,6 +58,7 @@ def command(friction_logs, replay_logs, passive_logs, door_logs, door_task_logs,
       mrrtool detect-faults run.bag --json > det.json; mrrtool report --result det.json -o out/
       mrrtool batch detect-faults nightly/*.mcap > n.jsonl; mrrtool report --result n.jsonl -o out/
     """
+    check_out_dir(out_dir)
     given = {"friction": friction_logs, "replay": replay_logs, "passive": passive_logs,
              "door": door_logs, "door-task": door_task_logs, "faults": faults_logs}
     jobs_list = []
@@ -110,9 +111,11 @@ def _result_sections(path: str, n: int) -> list:
         key = f"result-{n}" if len(docs) == 1 else f"result-{n}-{k}"
         if isinstance(data, dict) and "exit_code" in data and "log" in data:  # a batch record
             name = Path(str(data["log"])).name
+            if not isinstance(data["exit_code"], int):
+                raise BadInput(f"{path}: record {k}: exit_code must be an integer, found {data['exit_code']!r}")
             if "error" in data:
-                sections.append(failed_section(key, f"batch: {name}", str(data["error"]), inputs=[data["log"]],
-                                               exit_code=int(data["exit_code"])))
+                sections.append(failed_section(key, f"batch: {name}", str(data["error"]), inputs=[str(data["log"])],
+                                               exit_code=data["exit_code"]))
                 continue
             data = data.get("result")
         if not isinstance(data, dict) or "schema" not in data:

@@ -224,13 +224,19 @@ def _truth(log: JointLog) -> dict:
         return {}
     ftype = tv.get("fault_type")
     ftype = None if ftype in (None, "", "none") else str(ftype)
-    return {"fault_type": ftype, "fault_joint": tv.get("fault_joint") if ftype else None,
-            "fault_time": float(tv["fault_time"]) if ftype and tv.get("fault_time") is not None else None}
+    tf = tv.get("fault_time") if ftype else None
+    if tf is not None:
+        try:
+            tf = float(tf)
+        except (TypeError, ValueError):
+            raise BadInput(f"{log.meta.get('source', 'log')}: truth fault_time must be a number (s), "
+                           f"found {tf!r}") from None
+    return {"fault_type": ftype, "fault_joint": tv.get("fault_joint") if ftype else None, "fault_time": tf}
 
 
 def _with_truth(jd: JointDetection, t: np.ndarray, truth: dict) -> JointDetection:
-    if not truth:
-        return jd
+    if not truth or (truth.get("fault_type") is not None and truth.get("fault_time") is None):
+        return jd  # no truth, or a fault without its time: nothing to compare against
     import dataclasses
 
     starts = alarm_episodes(jd.alarm)

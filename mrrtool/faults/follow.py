@@ -57,11 +57,7 @@ class StreamingDetector:
                 raise BadInput(f"--threshold adaptive needs calibration for joints {missing}")
         J = len(self.names)
         js = self.robot.joints
-        self.gamma_ratio = np.array([j.gear_ratio for j in js])
-        self.M = np.array([j.M for j in js])
         self.nom = np.array([j.friction.theta for j in js])  # (J, 4)
-        self.g1 = np.array([j.friction.g1 for j in js])
-        self.g2 = np.array([j.friction.g2 for j in js])
         self.tmax = np.array([j.torque_limit for j in js])
         self.theta = np.array([perturbed_theta(j.friction, theta0_pct) for j in js])
         self.theta0 = self.theta.copy()

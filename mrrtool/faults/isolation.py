@@ -71,7 +71,6 @@ def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float,
     seg_e = e_frozen[k_lo:k_end]
     seg_u = tau_cmd[k_lo:k_end]
     m = seg_t.size
-    nuis = None
     if Yf is not None:  # −Y_f θ̃: the frozen estimate's own error changes with the motion after a fault;
         # θ̃ (all four) is fitted on the fault-free history before the search window and removed
         kh = max(0, k_lo - int(round(history / dt)))
@@ -87,7 +86,7 @@ def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float,
     for kf in onsets:
         j = kf - k_lo
         tau = seg_t - seg_t[j]
-        A0 = np.column_stack([np.ones(m), tau] + ([] if nuis is None else [nuis]))
+        A0 = np.column_stack([np.ones(m), tau])
         if base_rss is None:
             coef, *_ = np.linalg.lstsq(A0, seg_e, rcond=None)
             base_rss = float(np.sum((seg_e - A0 @ coef) ** 2))
@@ -124,8 +123,7 @@ def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float,
                 extra = None
             if h not in best or rss < best[h][0]:
                 best[h] = (rss, kf, extra)
-    k0 = 3 if nuis is None else 4
-    n_par = {"free-swinging": k0, "saturated": k0 + 1, "ramp": k0 + 1}  # c0, c1, T_f (+ L or ϑ)
+    n_par = {"free-swinging": 3, "saturated": 4, "ramp": 4}  # c0, c1, T_f (+ L or ϑ)
     tiny = 1e-30 + 1e-12 * (base_rss or 0.0)
     bic = {h: m * np.log(best[h][0] / m + tiny) + n_par[h] * np.log(m) for h in HYPOTHESES}
     bmin = min(bic.values())

@@ -23,10 +23,9 @@ Every method returns ``stat`` (the quantity tested) and ``threshold`` series; al
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ..errors import UsageError
 from .filters import coefficients
@@ -44,7 +43,7 @@ class ThresholdSpec:
     bound_pct: float = 50.0  # bound: θ within nominal ± this %
     delta_bar: float = 0.0  # bound: |δ_f| allowance in the distributed case
     window: float = 10.0  # sliding: W, s
-    guard: float = 0.2  # sliding / cusum: G, s
+    guard: float = 0.2  # sliding: G, s (cusum has its own cusum_guard)
     margin: float = 1.5  # sliding: factor on the window maximum
     drift: float = 2.0  # cusum: ν (in units of the residual scale)
     h: float = 20.0  # cusum: decision threshold
@@ -176,11 +175,6 @@ def innovation(e: np.ndarray, dt: float, alpha: float, beta: float) -> np.ndarra
     return w
 
 
-def _ewma(x: np.ndarray, lam: float) -> np.ndarray:
-    y, _ = lfilter([lam], [1.0, lam - 1.0], x, zi=np.array([(1 - lam) * x[0]]))
-    return y
-
-
 def cusum(e: np.ndarray, dt: float, spec: ThresholdSpec, alpha: float, beta: float,
           calibration: JointCalibration | None = None, stuck=None, brk=None) -> tuple[np.ndarray, np.ndarray]:
     """Two-sided CUSUM on the normalised innovation (module docstring), one pass of ``cusum_kernel``."""
@@ -282,4 +276,4 @@ def alarm_episodes(alarm: np.ndarray) -> np.ndarray:
     return starts
 
 
-__all__ = ["METHODS", "JointCalibration", "ThresholdSpec", "alarm_episodes", "evaluate", "parse_threshold", "replace"]
+__all__ = ["METHODS", "JointCalibration", "ThresholdSpec", "alarm_episodes", "evaluate", "parse_threshold"]

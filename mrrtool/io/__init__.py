@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import BadInput
 from ..log import JointLog
 from ..output import atomic_path
 from ..robot import RobotModel
@@ -77,14 +78,17 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
     kind = write_format(path, fmt)
     meta = persisted_meta(log)
     with atomic_path(path, inputs) as tmp:
-        if kind == "csv":
-            from .csvlog import write_csv
+        try:
+            if kind == "csv":
+                from .csvlog import write_csv
 
-            write_csv(log, tmp, meta, compress=str(path).lower().endswith(".gz"))
-        else:
-            from .rosbag import write_ros
+                write_csv(log, tmp, meta, compress=str(path).lower().endswith(".gz"))
+            else:
+                from .rosbag import write_ros
 
-            write_ros(log, tmp, kind, meta)
+                write_ros(log, tmp, kind, meta)
+        except BadInput as err:  # name the output, not its temporary file
+            raise type(err)(str(err).replace(str(tmp), str(path))) from None
     return Path(path)
 
 

@@ -53,6 +53,7 @@ def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
             header_meta = json.loads(first[len(HEADER_TAG):])
         except json.JSONDecodeError as err:
             raise BadInput(f"{source}: line 1: bad mrrtool header JSON: {err.msg}") from None
+        _check_header(header_meta, source)
         skip = 1
     compression = "gzip" if raw is None and _is_gzip(source) else None
     frame = _fast_canonical(raw, source, skip) if compression is None else None
@@ -91,6 +92,18 @@ def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
     recorded = header_meta.get("meta", {})
     meta = {**recorded, **meta, "format": layout}
     return RawLog(streams, meta, t0_ns=t0_ns, truth_values=header_meta.get("truth", {}))
+
+
+def _check_header(header: object, source: str) -> None:
+    """BadInput unless the ``# mrrtool {json}`` header has the types ``read_csv`` relies on."""
+    if not isinstance(header, dict):
+        raise BadInput(f"{source}: line 1: mrrtool header must be a JSON object, found {type(header).__name__}")
+    t0 = header.get("t0_ns", 0)
+    if isinstance(t0, bool) or not isinstance(t0, (int, float)) or not 0 <= t0 < 2**63:
+        raise BadInput(f"{source}: line 1: mrrtool header t0_ns must be an integer (ns) in [0, 2^63), found {t0!r}")
+    for key in ("truth", "meta"):
+        if not isinstance(header.get(key, {}), dict):
+            raise BadInput(f"{source}: line 1: mrrtool header {key} must be a JSON object")
 
 
 def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = False) -> None:

@@ -718,9 +718,9 @@ def _stamp_ns(msg, log_ns: int) -> int:
         sec = _get(st, "sec")
         nsec = _get(st, "nanosec") if not isinstance(st, dict) or "nanosec" in st else st.get("nsec", 0)
         ns = int(sec) * 1_000_000_000 + int(nsec)
-    except (AttributeError, KeyError, TypeError):
+    except (AttributeError, KeyError, TypeError, ValueError, OverflowError):  # e.g. JSON "sec": "x"
         return log_ns
-    return ns if ns != 0 else log_ns
+    return ns if 0 < ns < 2**63 else log_ns
 
 
 def quat_to_yaw(x, y, z, w):
@@ -882,6 +882,10 @@ def write_ros(log: JointLog, path: Path, kind: str, persisted_meta: dict) -> Non
     to it and its single storage file moved into place).
     """
     path = Path(path)
+    first, last = log.t0_ns + log.t[0] * 1e9, log.t0_ns + log.t[-1] * 1e9
+    if first < 0 or last >= 2.0**63:
+        raise BadInput(f"{path}: absolute times {first:.0f}..{last:.0f} ns are outside what a ROS bag "
+                       "can store (0 to 2^63 ns since the epoch)")
     stamps = log.t0_ns + np.rint(log.t * 1e9).astype(np.int64)
     if np.any(np.diff(stamps) <= 0):
         raise BadInput(f"{path}: time steps below 1 ns cannot be stored in a ROS bag")

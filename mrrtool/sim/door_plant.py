@@ -13,7 +13,7 @@ Two models, one per kind of motion:
    degree of freedom, so ``q(phi)`` follows from phi alone (solved by Newton on Eq. 4.3-4.5 and
    the chain's orientation ``Rz(q1) Rx(-q23) Rz(q4) Rx(-q5)``, which reproduces Eq. 4.3-4.5).
    During estimation J2 drives that one DOF; J2's torque is obtained from the virtual work of
-   the chain (``mechanism_torques``): J2 q2' = tau_door - sum_passive tau_i q_i' (q' = dq/dphi),
+   the chain (``door_task._pre_log``): J2 q2' = tau_door - sum_passive tau_i q_i' (q' = dq/dphi),
    with tau_door = I phi'' + hinge friction + spring (quasi-static arm, dynamic door). The
    grasp compliance is kept: the tip trails the knob by |F|/k along the pull direction.
    Consequence (noted, not a choice): with the base still, bringing J2/J3 back to theta2d /
@@ -41,9 +41,9 @@ Two models, one per kind of motion:
    friction keeps g_l(tau_s/gamma) and the same stick-slip logic. Joint
    limits are hard stops (stiff spring-dampers). Door: leaf inertia, hinge friction ("clamp",
    Coulomb with stiction + small viscous), optional closing spring, door stop at phi = 0.
-   Semi-implicit Euler at ``dt`` (default 0.5 ms).
+   Semi-implicit Euler at ``run_door_task``'s ``dt`` (default 1 ms).
 
-Wrist force sensor (``wrist_wrench``): at the DAUJ centre (J4/J5 intersection), tared with the
+Wrist force sensor (``door_task._pre_log`` / ``_opening_log``): at the DAUJ centre (J4/J5 intersection), tared with the
 gripper hanging free, so it reads the grasp wrench the knob exerts on the gripper, moved to the
 DAUJ centre. Sensor frame: z along the approach axis (towards the knob), x vertical up, y = z x x
 (to the right of the approach). So ``fz`` is the pull (positive = tension), ``fy`` the lateral
@@ -273,15 +273,13 @@ def refine_chain(q, phi, pull, pose, robot, door: DoorModel, k_trans: float, ite
 
 def planar_guess(phi: float, pose, robot: RobotModel, door: DoorModel) -> np.ndarray:
     """A seed for ``closed_chain``: J2/J3 at the Eq. (4.9) angles, q1/q4 from the plane triangle."""
-    l1, l2, l3, l4 = robot.arm.link_lengths
+    l1, l2, _, l4 = robot.arm.link_lengths
     t2 = math.asin(max(-1.0, min(1.0, (door.knob_height - l1) / l2)))
-    L = l2 * math.cos(t2) + l3
     n = door.normal(phi)
     j4 = door.knob(phi) + l4 * n
     p1 = _j1(pose, robot.arm.mount)
     fore = math.atan2(j4[1] - p1[1], j4[0] - p1[0])
     wrist = math.atan2(-n[1], -n[0])
-    del L
     return np.array([_wrap(fore - pose[2]), t2, -t2, _wrap(wrist - fore), 0.0])
 
 
@@ -357,7 +355,7 @@ def closed_chain(pose, robot: RobotModel, door: DoorModel, phi_max: float, pull=
     return ChainCurve(phi=phis, q=qs, dq_dpull=dqdf)
 
 
-def gravity_loads(q: np.ndarray, robot: RobotModel, approach_z: np.ndarray | None = None) -> np.ndarray:
+def gravity_loads(q: np.ndarray, robot: RobotModel) -> np.ndarray:
     """Static gravity torques (N, 5) the pitch joints J2, J3, J5 carry (link side, + = holding up).
 
     Horizontal lever arms of the link masses along the thesis geometry (link k's com at
@@ -369,10 +367,9 @@ def gravity_loads(q: np.ndarray, robot: RobotModel, approach_z: np.ndarray | Non
     m2, m3, m4, m5 = (j[k].link.mass for k in (1, 2, 3, 4))
     d2, d3, d4, d5 = (abs(j[k].link.com[1]) for k in (1, 2, 3, 4))
     c2, c23 = np.cos(q[:, 1]), np.cos(q[:, 1] + q[:, 2])
-    cw = np.ones(len(q)) if approach_z is None else np.sqrt(np.clip(1 - approach_z ** 2, 0, 1))
-    wrist = (m4 * d4 + m5 * d5) * cw
+    wrist = m4 * d4 + m5 * d5
     out = np.zeros((len(q), 5))
-    out[:, 4] = G_ACC * m5 * d5 * cw
+    out[:, 4] = G_ACC * m5 * d5
     out[:, 2] = G_ACC * (m3 * d3 * c23 + (m4 + m5) * l3 * c23 + wrist)
     out[:, 1] = G_ACC * (m2 * d2 * c2 + m3 * (l2 * c2 + d3 * c23) + (m4 + m5) * (l2 * c2 + l3 * c23) + wrist)
     return out

@@ -56,7 +56,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..control import PassiveParams
 from ..door import DoorEstimate, estimate_door
 from ..errors import BadInput, UsageError
 from ..log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
@@ -296,6 +295,11 @@ def run_door_task(
     side = 1 if hinge_side == "right" else -1
     door = dp.DoorModel(radius=radius, knob_height=knob_height, side=side, leaf_inertia=leaf_inertia,
                         hinge_friction=hinge_friction, spring=spring)
+    l1, l2, _, _ = model.arm.link_lengths
+    if abs(knob_height - l1) > l2:  # theta2d of Eq. (4.9) must exist (nominal_start, truth)
+        raise BadInput(f"door task: knob {knob_height} m above the arm base is out of reach: Eq. (4.9) "
+                       f"needs |knob height - l1| <= l2 (l1={l1}, l2={l2}); try --knob-height between "
+                       f"{l1 - l2:.2f} and {l1 + l2:.2f} m")
     start = nominal_start(model, door) if hinge is None else pose_from_hinge(hinge)
     _check_start(start, model, door)
     j = model.joints[:5]
@@ -447,7 +451,7 @@ def run_door_task(
         np.array([grasp.k_trans, grasp.c_trans, grasp.k_rot, grasp.c_rot]),
         rows[0], rows[3], base, qdes, act, x0, rest, h, n_sub, n_log, out)
     t_o = t_open0 + np.arange(n_log) * dt_log
-    op = _opening_log(out, q_end, base[n_sub::n_sub][:n_log], arm, model, rows, gam, i_r, all_active,
+    op = _opening_log(out, q_end, base[n_sub::n_sub][:n_log], model, gam, all_active,
                       qdes[n_sub::n_sub][:n_log], (est.theta2d, est.theta3d))
 
     # ---------------------------------------------------------------- assemble
@@ -549,7 +553,7 @@ def _pre_log(t, q, dq, ddq, dq0, tau_door, pull, grav, modes, driven, rows, gam,
     return {"q": q, "tau_s": tau_s, "tau_cmd": tau_cmd, "wrench": wrench, "tau_link": tau_link}
 
 
-def _opening_log(out, q_end, base, arm, model, rows, gam, i_r, all_active, qdes, theta_d):
+def _opening_log(out, q_end, base, model, gam, all_active, qdes, theta_d):
     n = len(out)
     q = np.tile(q_end, (n, 1))
     q[:, 0] = out[:, dp.O_Q1]
@@ -561,11 +565,7 @@ def _opening_log(out, q_end, base, arm, model, rows, gam, i_r, all_active, qdes,
     tau_cmd = grav / gam[None, :]
     tau_cmd[:, 0] = out[:, dp.O_TM1]
     tau_cmd[:, 3] = out[:, dp.O_TM4]
-    pp = PassiveParams()
-    from ..control import passive_torque
-
-    r5 = rows[4]
-    tau_cmd[:, 4] += passive_torque(0.0, 0.0, r5[8], r5[9], pp.velocity_deadband, pp.torque_deadband)
+    # J5 (passive, at rest, unloaded in the plane): Eq. (3.7) gives 0, only the gravity feed-forward
     m = MODE_ACTIVE if all_active else MODE_PASSIVE
     mode = np.tile([m, MODE_ACTIVE, MODE_ACTIVE, m, MODE_PASSIVE], (n, 1))
     q_des = q.copy()

@@ -146,6 +146,10 @@ def fault_experiment(
         raise UsageError(f"--fault {fault!r}: expected one of {', '.join(FAULT_KINDS)}")
     fj = _joint_name(robot, fault_joint)
     t = _time(duration)
+    if fault and not fault_time <= t[-1]:
+        # the plant would inject nothing while the truth says "faulty"
+        raise UsageError(f"--fault-time {fault_time:g} s is after the end of the run ({t[-1]:g} s): "
+                         "the log would carry no fault; pass a larger --duration or an earlier --fault-time")
     N, n = t.size, robot.n_joints
     qd = np.repeat(desired_trajectory(t)[0][:, None], n, axis=1)
     mode = np.full((N, n), MODE_ACTIVE, float)
@@ -245,13 +249,14 @@ def friction_sweep(
     For each load level (external torque on the link, N·m, applied at rest with a 0.4 s ramp)
     and each speed: accelerate (0.2 s), hold the speed 0.6 s, decelerate (0.2 s), rest 0.1 s,
     then the same backwards. ``duration`` (s) rescales every segment so the log lasts about that
-    long (default: the natural length, ≈ 80 s for 12 speeds × 3 loads).
+    long (default: the natural length, ≈ 108 s for 12 speeds × 4 loads).
 
     Parameters
     ----------
     speeds : rad/s, the same for every swept joint (default ``sweep_speeds`` per joint: 12
         values from 0.1/√Fτ to the torque-limited maximum).
-    loads : link-side N·m, the same for every swept joint (default 0, 0.2, 0.4 × γ·τ_max).
+    loads : link-side N·m, the same for every swept joint (default ``SWEEP_LOAD_FRACTIONS``:
+        0, 0.2, 0.4, 0.53 × γ·τ_max).
 
     Truth: ``friction`` (plant values); meta ``segments``: list of constant-velocity holds
     {t_start, t_end, direction (+1/−1), speed {joint: rad/s}, load {joint: N·m}}.
@@ -259,7 +264,8 @@ def friction_sweep(
     robot = _robot(robot, "mrr-2link")
     if isinstance(joints, str):
         joints = [joints]
-    sweep = tuple(_joint_name(robot, j) for j in (joints or robot.joint_names))
+    # each joint once: a repeated joint would add its velocity profile twice
+    sweep = tuple(dict.fromkeys(_joint_name(robot, j) for j in (joints or robot.joint_names)))
     n = robot.n_joints
     idx = [robot.joint_names.index(j) for j in sweep]
     load_tab = {}

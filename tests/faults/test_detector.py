@@ -106,3 +106,14 @@ def test_sliding_window_longer_than_the_log_is_said_and_cusum_detects(robot, sim
     cusum = detect(log, robot, threshold=parse_threshold("cusum"))
     j1 = cusum.joints[0]
     assert not cusum.notes and j1.first_alarm_s is not None and 0 <= j1.delay_ms <= 20
+
+
+def test_truth_without_a_usable_fault_time(robot, simlog):
+    from mrrtool.errors import BadInput
+
+    log = simlog("saturated", "j2", noise="none")
+    values = {k: v for k, v in log.truth.items() if k != "fault_time"}
+    det = detect(log.replace(truth=values), robot)  # a fault but no time: nothing to compare against
+    assert det.joint("j2").delay_ms is None and det.joint("j2").first_alarm_s is not None
+    with pytest.raises(BadInput, match="fault_time"):
+        detect(log.replace(truth={**values, "fault_time": "soon"}), robot)

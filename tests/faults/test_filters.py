@@ -46,6 +46,12 @@ def test_small_step_series_branch_is_continuous():
     a = coefficients(1.0, 1e-3, 0.999, "foh")  # βh just below the series switch
     b = coefficients(1.0, 1e-3, 1.001, "foh")
     assert a[0] == pytest.approx(b[0], rel=1e-2) and a[1] == pytest.approx(b[1], rel=1e-2)
+    # the series branch equals the closed form (whose cancellation costs only ~1e-10 at βh = 1e-3)
+    beta, dt = 1e-3, 0.999
+    ea, bh = np.exp(-beta * dt), beta * dt
+    c0 = -np.expm1(-bh) / beta
+    c1 = dt * c0 - (1 - ea - bh * ea) / beta**2
+    assert a[0] == pytest.approx(c1 / dt, rel=1e-8) and a[1] == pytest.approx(c0 - c1 / dt, rel=1e-8)
 
 
 def test_bad_filter_arguments_and_jitter():

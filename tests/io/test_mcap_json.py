@@ -142,3 +142,20 @@ def test_truncated_json_mcap_is_refused(tmp_path):
     with pytest.raises(BadInput) as err:
         read_log(cut)
     assert str(cut) in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("sec", ["x", 1e30, -5])
+def test_unusable_header_stamps_fall_back_to_the_log_time(tmp_path, sec):
+    path = tmp_path / "odd.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        w.start(profile="", library="mrrtool-tests")
+        ch = w.register_channel(topic="/joint_states", message_encoding="json", schema_id=0)
+        for i in range(3):
+            t = T0 + i * 10_000_000
+            w.add_message(ch, log_time=t, publish_time=t, data=json.dumps({
+                "header": {"stamp": {"sec": sec, "nanosec": 0}}, "name": ["a"], "position": [float(i)]}).encode())
+        w.finish()
+    log = read_log(path)
+    assert log.t0_ns == T0 and np.allclose(log.t, [0.0, 0.01, 0.02])
+    assert log.q[:, 0].tolist() == [0.0, 1.0, 2.0]

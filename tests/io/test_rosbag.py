@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -563,3 +564,13 @@ def test_compressed_ros1_chunks_use_the_index_reader(tmp_path, compression):
     log = read_log(p)
     np.testing.assert_array_equal(log.q[:, 0], np.arange(n))
     assert "reader_notes" not in log.meta  # no fallback to rosbags' reader
+
+
+@pytest.mark.parametrize("suffix", [".bag", ".mcap", ".db3"])
+def test_times_a_bag_cannot_hold_are_refused_naming_the_output(tmp_path, suffix):
+    src = tmp_path / "neg.csv"
+    src.write_text("time,j1/q\n-1,1\n0,2\n")
+    out = tmp_path / f"out{suffix}"
+    with pytest.raises(BadInput, match=rf"^{re.escape(str(out))}: absolute times .* outside"):
+        write_log(read_log(src), out)
+    assert not out.exists() and not list(tmp_path.glob(".out*"))

@@ -25,6 +25,10 @@ def test_fault_experiment_cli_errors(tmp_path):
     assert r.exit_code == 2 and "j1, j2" in r.output
     r = CliRunner().invoke(cli, ["simulate", "fault-experiment", "--fault", "stuck", "-o", str(tmp_path / "x.csv")])
     assert r.exit_code == 2
+    # a fault after the end of the run would leave a fault-free log whose truth says "faulty"
+    r = CliRunner().invoke(cli, ["simulate", "fault-experiment", "--fault", "ramp", "--fault-time", "5",
+                                 "--duration", "1", "-o", str(tmp_path / "x.csv")])
+    assert r.exit_code == 2 and "after the end of the run" in r.output
 
 
 def test_friction_sweep_cli_lugre_mcap(tmp_path):

@@ -216,3 +216,13 @@ def test_unreachable_hinge_is_bad_input(tmp_path):
     res = CliRunner().invoke(cli, ["simulate", "door-task", "-o", str(tmp_path / "x.csv"), "--hinge", "1.20,-0.84,90"])
     assert res.exit_code == 3
     assert "along the door's normal" in res.stderr
+
+
+def test_unreachable_knob_height_and_open_angle(tmp_path):
+    """A knob beyond Eq. (4.9)'s reach is bad input (it crashed in asin), an opening beyond 180 deg
+    a usage error."""
+    out = str(tmp_path / "x.csv")
+    res = CliRunner().invoke(cli, ["simulate", "door-task", "-o", out, "--knob-height", "0.7"])
+    assert res.exit_code == 3 and "Eq. (4.9)" in res.stderr
+    res = CliRunner().invoke(cli, ["simulate", "door-task", "-o", out, "--open-angle-deg", "400"])
+    assert res.exit_code == 2

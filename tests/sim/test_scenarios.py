@@ -133,6 +133,15 @@ def test_friction_sweep_steady_segments_follow_eq_2_22():
             assert measured == pytest.approx(fr, rel=0.03, abs=3e-4)
 
 
+def test_friction_sweep_repeated_joint_runs_once():
+    """--joint j2 --joint 2 sweeps j2 once (the profile used to be added twice: double speed)."""
+    log = friction_sweep(joints=["j2", "2"], speeds=[0.5], loads=[0.0], noise="none")
+    assert log.meta["swept_joints"] == ["j2"]
+    seg = log.meta["segments"][0]
+    m = (log.t > seg["t_start"] + 0.3) & (log.t < seg["t_end"])
+    assert np.mean(log.dq[m, 1]) == pytest.approx(0.5, rel=0.01)
+
+
 def test_passive_test_phases_and_truth():
     log = passive_test(robot="mrr-2link", noise="none")
     names = [p["name"] for p in log.meta["phases"]]

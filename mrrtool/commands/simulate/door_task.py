@@ -8,7 +8,7 @@ from ...errors import UsageError
 from ...output import dumps
 from ...robot import load_robot
 from ...sim.door_task import comparison_table, door_task_comparison, run_door_task
-from .._common import emit_json, info, warn, write_output, write_plot
+from .._common import check_plot_path, emit_json, info, warn, write_output, write_plot
 from . import scenario_options, write_simulated
 
 
@@ -41,7 +41,7 @@ def _hinge(ctx, param, value):
               help="Hinge friction (the clamp), Coulomb, N m.")
 @click.option("--spring", type=click.FloatRange(min=0), default=0.0, show_default=True,
               help="Closing spring, N m/rad.")
-@click.option("--open-angle-deg", type=click.FloatRange(min=0, min_open=True), default=90.0, show_default=True,
+@click.option("--open-angle-deg", type=click.FloatRange(0, 180, min_open=True), default=90.0, show_default=True,
               help="Target door angle, deg.")
 @click.option("--base-error", type=click.FloatRange(min=0), default=0.0, show_default=True,
               help="Base tracking error odometry does not see, m (lateral, grows along the path).")
@@ -57,7 +57,7 @@ def _hinge(ctx, param, value):
               help="Run the issue #5 comparison cases instead and print the table; -o receives it "
                    "(Markdown, or JSON for a .json name).")
 @click.option("--json", "as_json", is_flag=True, help="With --compare: JSON on stdout; else the run's summary.")
-@click.option("--plot", "plot_path", default=None, metavar="FILE",
+@click.option("--plot", "plot_path", callback=check_plot_path, default=None, metavar="FILE",
               help="Figure of the run (door angle, wrist torques and forces, base path).")
 def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hinge, hinge_side, leaf_inertia,
             hinge_friction, spring, open_angle_deg, base_error, heading_offset_deg, all_active, rate_hz,

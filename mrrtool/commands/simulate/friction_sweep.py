@@ -25,13 +25,13 @@ def _floats(text):
 @click.option("--speeds", default=None, metavar="V1,V2,...",
               help="Speeds, rad/s [default: 12 from 0.1/sqrt(Ftau) to the torque-limited maximum].")
 @click.option("--loads", default=None, metavar="L1,L2,...",
-              help="External link torques, N·m [default: 0, 0.2, 0.4 x gear_ratio x torque_limit].")
+              help="External link torques, N·m [default: 0, 0.2, 0.4, 0.53 x gear_ratio x torque_limit].")
 @click.option("--friction", type=click.Choice(["static", "lugre"]), default="static", show_default=True,
               help="Plant friction: static Eq. (2.22) or LuGre Eq. (2.16).")
 def command(robot_spec, noise, seed, duration, out, fmt, joints, speeds, loads, friction):
     """Constant-velocity runs in both directions over the Stribeck and viscous regions at several
     loads (Fig. 2.4 data). Truth: the plant's friction parameters; meta: the hold segments.
-    The default length is about 80 s; --duration rescales every segment.
+    The default length is about 110 s; --duration rescales every segment.
 
     \b
     Example:
