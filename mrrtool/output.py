@@ -75,5 +75,14 @@ def to_jsonable(value: Any) -> Any:
     return value
 
 
+def json_default(value: Any) -> Any:
+    """``json.dumps(default=...)`` for numpy scalars and arrays (exact values, NaN kept)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot store a {type(value).__name__} as JSON")
+
+
 def dumps(value: Any) -> str:
     return json.dumps(to_jsonable(value), indent=2)

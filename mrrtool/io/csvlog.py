@@ -31,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import BadInput
+from ..output import json_default
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from .align import RawLog, Stream
 from .topics import DEFAULT_TOPICS, Source
@@ -123,7 +124,7 @@ def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = 
               "meta": persisted_meta}
     block = np.column_stack(list(cols.values()))
     with _open_text_out(path, compress) as fh:
-        fh.write(HEADER_TAG + json.dumps(header, default=_json_default) + "\n")
+        fh.write(HEADER_TAG + json.dumps(header, default=json_default) + "\n")
         fh.write(",".join(cols) + "\n")
         for start in range(0, block.shape[0], WRITE_BLOCK_ROWS):
             rows = block[start:start + WRITE_BLOCK_ROWS].tolist()
@@ -140,14 +141,6 @@ def _open_text_out(path: Path, compress: bool):
     with open(path, "wb") as raw, gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as gz:
         with io.TextIOWrapper(gz, newline="") as fh:
             yield fh
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"cannot store {type(value).__name__} in the CSV header")
 
 
 def _is_gzip(source: str) -> bool:

@@ -91,21 +91,26 @@ def _stamp(t0_ns: int, t: float):
     return ns // 1_000_000_000, ns % 1_000_000_000
 
 
-def _path_msg(bp, store, t0_ns: int):
+def _path_msg(bp, store, t0_ns: int, ros1: bool = False):
+    """The plan as nav_msgs/Path in {G} (frame "door"); ROS1 headers also carry ``seq``."""
     T = store.types
     Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
     Pose, PoseStamped = T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/PoseStamped"]
     Point, Quat = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Quaternion"]
-    poses = []
-    for t, x, y, yaw in zip(bp.t.tolist(), bp.x.tolist(), bp.y.tolist(), bp.yaw.tolist()):
+
+    def header(k: int, t: float):
         sec, nsec = _stamp(t0_ns, t)
+        seq = {"seq": k} if ros1 else {}
+        return Header(**seq, stamp=Time(sec=sec, nanosec=nsec), frame_id="door")
+
+    poses = []
+    for k, (t, x, y, yaw) in enumerate(zip(bp.t.tolist(), bp.x.tolist(), bp.y.tolist(), bp.yaw.tolist())):
         poses.append(PoseStamped(
-            header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id="door"),
+            header=header(k, t),
             pose=Pose(position=Point(x=x, y=y, z=0.0),
                       orientation=Quat(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))),
         ))
-    sec, nsec = _stamp(t0_ns, 0.0)
-    return T["nav_msgs/msg/Path"](header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id="door"), poses=poses)
+    return T["nav_msgs/msg/Path"](header=header(0, 0.0), poses=poses)
 
 
 def _summary_msg(bp, store):
@@ -138,29 +143,12 @@ def _write_bag(bp, path: Path, t0_ns: int) -> None:
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC)
-    msg = _path_msg_ros1(bp, store, t0_ns)
+    msg = _path_msg(bp, store, t0_ns, ros1=True)
     with Writer(path) as writer:
         c1 = writer.add_connection(PATH_TOPIC, "nav_msgs/msg/Path", typestore=store)
         c2 = writer.add_connection(SUMMARY_TOPIC, "std_msgs/msg/String", typestore=store)
         writer.write(c1, max(int(t0_ns), 1), bytes(store.serialize_ros1(msg, "nav_msgs/msg/Path")))
         writer.write(c2, max(int(t0_ns), 1), bytes(store.serialize_ros1(_summary_msg(bp, store), "std_msgs/msg/String")))
-
-
-def _path_msg_ros1(bp, store, t0_ns: int):
-    T = store.types
-    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
-    Pose, PoseStamped = T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/PoseStamped"]
-    Point, Quat = T["geometry_msgs/msg/Point"], T["geometry_msgs/msg/Quaternion"]
-    poses = []
-    for k, (t, x, y, yaw) in enumerate(zip(bp.t.tolist(), bp.x.tolist(), bp.y.tolist(), bp.yaw.tolist())):
-        sec, nsec = _stamp(t0_ns, t)
-        poses.append(PoseStamped(
-            header=Header(seq=k, stamp=Time(sec=sec, nanosec=nsec), frame_id="door"),
-            pose=Pose(position=Point(x=x, y=y, z=0.0),
-                      orientation=Quat(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))),
-        ))
-    sec, nsec = _stamp(t0_ns, 0.0)
-    return T["nav_msgs/msg/Path"](header=Header(seq=0, stamp=Time(sec=sec, nanosec=nsec), frame_id="door"), poses=poses)
 
 
 def read_path_bag(path: str | Path) -> dict[str, np.ndarray]:

@@ -56,6 +56,7 @@ from typing import Callable, Iterator
 import numpy as np
 
 from ..errors import BadInput
+from ..output import json_default
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from . import columnar as col
 from .align import RawLog, Stream
@@ -917,19 +918,11 @@ def _payloads(log: JointLog, stamps: np.ndarray, persisted_meta: dict, store, en
     if log.wrench is not None:
         out.append(("/wrist/wrench", WRENCH, stamps, _encode_wrench(log.wrench, stamps, store, encoding)))
     doc = {"format": "mrrtool-ros/1", "t0_ns": int(log.t0_ns), "truth": log.truth_values, "meta": persisted_meta}
-    text = json.dumps(doc, default=_json_default)
+    text = json.dumps(doc, default=json_default)
     msg = store.types[STRING](data=text)
     raw = store.serialize_cdr(msg, STRING) if encoding == "cdr" else store.serialize_ros1(msg, STRING)
     out.append(("/mrrtool/meta", STRING, stamps[:1], [bytes(raw)]))
     return out
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"cannot store {type(value).__name__} in /mrrtool/meta")
 
 
 def _sentinel_encoder(store, msgtype: str, encoding: str, build: Callable, nfloat: int):
