@@ -13,12 +13,11 @@ import statistics
 import sys
 import time
 
-
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 
-from mrrtool.door import estimate_door  # noqa: E402
-from mrrtool.planning import _canonical, DoorGeometry, plan_path, safe_margin  # noqa: E402
-from mrrtool.robot import load_robot  # noqa: E402
+from mrrtool.door import estimate_door
+from mrrtool.planning import DoorGeometry, _canonical, plan_path, safe_margin
+from mrrtool.robot import load_robot
 
 
 def main(repeats: int = 5) -> None:

@@ -8,10 +8,10 @@ Public API::
 
 __version__ = "0.1.0"
 
-from .errors import BadInput, MissingSignal, MrrError, NotConverged, UsageError  # noqa: E402
-from .io import read_log, write_log  # noqa: E402
-from .log import JointLog  # noqa: E402
-from .robot import RobotModel, load_robot  # noqa: E402
+from .errors import BadInput, MissingSignal, MrrError, NotConverged, UsageError
+from .io import read_log, write_log
+from .log import JointLog
+from .robot import RobotModel, load_robot
 
 __all__ = [
     "__version__",

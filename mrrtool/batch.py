@@ -108,7 +108,7 @@ def run_task(task: BatchTask, group: str | None = None) -> BatchRecord:
             code = group.main(args=task.argv, prog_name="mrrtool", standalone_mode=False)
         except SystemExit as exc:  # a command that exits by itself
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-        except Exception as exc:  # noqa: BLE001 — the group maps errors; this is a bug there
+        except Exception as exc:
             code = EXIT_BUG
             print(f"mrrtool: internal error: {type(exc).__name__}: {exc}", file=err)
     seconds = time.perf_counter() - start
@@ -189,7 +189,7 @@ def run_batch(
                 record = future.result()
             except BrokenProcessPool as exc:
                 record = _crashed(task, f"worker process died ({exc})")
-            except Exception as exc:  # noqa: BLE001 — pickling or a bug: report, keep going
+            except Exception as exc:
                 record = _crashed(task, f"{type(exc).__name__}: {exc}")
             if on_done:
                 on_done(record)

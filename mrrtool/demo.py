@@ -91,7 +91,7 @@ def run_job(job: AnalysisJob) -> tuple[list[Section], dict[str, str]]:
         sections, robots = [_failed(job, str(err), start, err.exit_code)], {}
     except ImportError as err:  # an analysis module this build does not have
         sections, robots = [_failed(job, f"analysis not available: {err}", start, 70)], {}
-    except Exception as err:  # noqa: BLE001 — a bug in one analysis must not lose the others
+    except Exception as err:
         sections, robots = [_failed(job, f"internal error: {type(err).__name__}: {err}", start, 70)], {}
     # the job's wall time goes on its first section
     if sections and sections[0].seconds is None:
@@ -191,7 +191,7 @@ def plots(module: str, calls: Sequence[tuple[str, tuple, dict, str]]) -> tuple[l
         except MrrError as err:
             notes.append(f"figure '{title}' not drawn: {err}")
             continue
-        except Exception as err:  # noqa: BLE001 — a plotting bug must not lose the analysis
+        except Exception as err:
             notes.append(f"figure '{title}' failed: {type(err).__name__}: {err}")
             continue
         if fig is not None:

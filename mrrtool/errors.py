@@ -1,8 +1,13 @@
 """Project errors. Each carries the process exit code the CLI maps it to.
 
-Exit codes (ARCHITECTURE.md): 0 ok, 1 finding asked for (e.g. ``--fail-on-fault``),
+Exit codes (``docs/cli.md``): 0 ok, 1 finding asked for (e.g. ``--fail-on-fault``),
 2 usage error, 3 bad input data, 4 analysis did not converge / not enough excitation, 70 bug.
+
+Library code raises these with messages that name Python parameters, never command-line flags;
+the commands translate (``mrrtool.commands._base``).
 """
+
+from __future__ import annotations
 
 
 class MrrError(Exception):
@@ -17,6 +22,20 @@ class UsageError(MrrError):
     exit_code = 2
 
 
+class InvalidParameter(UsageError, ValueError):
+    """A library function was called with a value it cannot use.
+
+    ``parameter`` is the name of the Python parameter (``window_s``); the commands show the
+    matching command-line flag instead. Being a ``ValueError`` too, it is what Python callers
+    expect from a bad argument.
+    """
+
+    def __init__(self, parameter: str, problem: str):
+        super().__init__(f"{parameter}: {problem}")
+        self.parameter = parameter
+        self.problem = problem
+
+
 class BadInput(MrrError):
     """An input file is missing, unreadable, malformed or inconsistent."""
 
@@ -24,7 +43,15 @@ class BadInput(MrrError):
 
 
 class MissingSignal(BadInput):
-    """A signal an analysis needs is not in the log."""
+    """A signal an analysis needs is not in the log.
+
+    ``signals`` names the missing signals (``("tau_cmd",)``) so callers can react without
+    matching on the message text.
+    """
+
+    def __init__(self, message: str, signals: tuple[str, ...] = ()):
+        super().__init__(message)
+        self.signals = tuple(signals)
 
 
 class NotConverged(MrrError):

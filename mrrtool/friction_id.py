@@ -62,8 +62,9 @@ Choices where thesis and issue are silent (documented here, visible in the resul
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from scipy.signal import lfilter, savgol_filter

@@ -130,7 +130,8 @@ class JointLog:
             topics = self.meta.get("topics_present")
             hint = f"; topics present: {', '.join(topics)}" if topics else ""
             raise MissingSignal(
-                f"{src}: {what} needs {', '.join(missing)} but the log has only [{have}]{hint}"
+                f"{src}: {what} needs {', '.join(missing)} but the log has only [{have}]{hint}",
+                signals=tuple(missing),
             )
 
     def joint_index(self, joint: str | int) -> int:

@@ -162,7 +162,7 @@ class Report:
 def make_report(title: str, sections: Iterable[Section], robots: dict[str, str] | None = None,
                 intro: str = "") -> Report:
     """A Report stamped with the current UTC time."""
-    created = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+    created = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
     return Report(title, tuple(sections), dict(robots or {}), created, intro)
 
 

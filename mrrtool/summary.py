@@ -41,7 +41,7 @@ class LogSummary:
     def start_time(self) -> str:
         """ISO-8601 UTC when the stamps are Unix time, else robot/sim time in seconds."""
         if self.t0_ns > 946684800 * 10**9:  # after 2000-01-01: Unix epoch
-            stamp = _dt.datetime.fromtimestamp(self.t0_ns / 1e9, tz=_dt.timezone.utc)
+            stamp = _dt.datetime.fromtimestamp(self.t0_ns / 1e9, tz=_dt.UTC)
             return stamp.isoformat(timespec="milliseconds")
         return f"{self.t0_ns / 1e9:.3f} s (robot/sim time, not Unix time)"
 

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from mrrtool.door import theta2d_for_height, wrist_direction, forward_kinematics
+from mrrtool.door import forward_kinematics, theta2d_for_height, wrist_direction
 from mrrtool.log import JointLog
 from mrrtool.robot import load_robot
 

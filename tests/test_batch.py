@@ -154,6 +154,6 @@ def test_batch_on_a_local_dask_cluster_matches_the_local_pool(logs):
                                            "--scheduler", cluster.scheduler_address])
     local = CliRunner().invoke(cli, ["batch", "inspect", *paths, "-j", "2"])
     assert on_dask.exit_code == local.exit_code == 3, on_dask.output
-    strip = lambda r: {k: v for k, v in r.items() if k != "seconds"}  # noqa: E731
+    strip = lambda r: {k: v for k, v in r.items() if k != "seconds"}
     assert [strip(r) for r in _records(on_dask.stdout)] == [strip(r) for r in _records(local.stdout)]
     assert "Dask cluster at tcp://127.0.0.1" in on_dask.stderr

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from mrrtool.control import (DistributedController, Gains, controller_arrays, passive_torque,
-                             run_controller)
+from mrrtool.control import DistributedController, Gains, controller_arrays, passive_torque, run_controller
 from mrrtool.errors import UsageError
 from mrrtool.log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE
 from mrrtool.robot import load_robot

@@ -9,7 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from mrrtool.cli import cli
-from mrrtool.demo import AnalysisJob, RUNNERS, find_samples, load_manifest, run_job, run_jobs
+from mrrtool.demo import RUNNERS, AnalysisJob, find_samples, load_manifest, run_job, run_jobs
 from mrrtool.errors import BadInput, UsageError
 
 REPO = Path(__file__).resolve().parents[1]

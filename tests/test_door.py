@@ -6,15 +6,21 @@ import math
 
 import numpy as np
 import pytest
-
-from mrrtool.door import (
-    door_estimate_from_dict, estimate_door, fit_circle_geometric, fit_circle_hyper, fit_circle_kasa,
-    fit_circle_taubin, forward_kinematics, o_to_base, base_to_o, theta2d_for_height,
-)
-from mrrtool.errors import NotConverged
-
 from door_logs import LL, ROBOT, knob_in_o, noisy_arc, synth_log  # noqa: F401
 
+from mrrtool.door import (
+    base_to_o,
+    door_estimate_from_dict,
+    estimate_door,
+    fit_circle_geometric,
+    fit_circle_hyper,
+    fit_circle_kasa,
+    fit_circle_taubin,
+    forward_kinematics,
+    o_to_base,
+    theta2d_for_height,
+)
+from mrrtool.errors import NotConverged
 
 # ---------------------------------------------------------------------------------------
 # kinematics
@@ -173,8 +179,9 @@ def test_dict_round_trip():
 
 @pytest.mark.parametrize("arc", [10.0, 20.0])
 def test_interval_coverage_on_noisy_arcs(arc):
-    from mrrtool.door import circle_covariance
     from scipy import stats
+
+    from mrrtool.door import circle_covariance
 
     rng = np.random.default_rng(11)
     n, hits = 400, np.zeros(3)

@@ -7,12 +7,10 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from door_logs import synth_log
 
 from mrrtool.cli import cli
 from mrrtool.io import write_log
-
-
-from door_logs import synth_log
 
 
 @pytest.fixture()

@@ -7,15 +7,23 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from door_logs import synth_log
 
 from mrrtool.door import estimate_door
 from mrrtool.planning import (
-    DoorGeometry, _canonical, _lateral_coeffs, door_state, footprint_clearance, mirror_pose,
-    plan_path, pose_checks, pose_for_door, rigid_q1, safe_margin,
+    DoorGeometry,
+    _canonical,
+    _lateral_coeffs,
+    door_state,
+    footprint_clearance,
+    mirror_pose,
+    plan_path,
+    pose_checks,
+    pose_for_door,
+    rigid_q1,
+    safe_margin,
 )
 from mrrtool.robot import load_robot
-
-from door_logs import synth_log
 
 ROBOT = load_robot("mobile-mrr")
 

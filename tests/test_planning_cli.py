@@ -8,12 +8,11 @@ import math
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from door_logs import synth_log
 
 from mrrtool.cli import cli
 from mrrtool.io import write_log
 from mrrtool.io.pathfile import read_path_bag, read_path_csv
-
-from door_logs import synth_log
 
 
 @pytest.fixture(scope="module")

@@ -12,10 +12,10 @@ from mrrtool import __version__
 from mrrtool.plots import new_figure
 from mrrtool.report import (
     ReportFigure,
-    browser_check,
-    find_browser,
     Section,
+    browser_check,
     failed_section,
+    find_browser,
     make_report,
     render_html,
     render_markdown,

@@ -12,10 +12,11 @@ import click
 from ..batch import default_jobs, make_tasks, run_batch, worst_exit_code
 from ..errors import UsageError
 from ..output import to_jsonable
+from ._base import Command
 from ._common import info
 
 
-@click.command("batch")
+@click.command("batch", cls=Command)
 @click.argument("subcommand", metavar="COMMAND")
 @click.argument("logs", nargs=-1, metavar="LOGS...")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
@@ -68,7 +69,7 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
         on_done = None
         if sys.stderr.isatty():  # progress only on a terminal
             bar = stack.enter_context(click.progressbar(length=len(tasks), label="mrrtool batch", file=sys.stderr))
-            on_done = lambda record: bar.update(1)  # noqa: E731
+            on_done = lambda record: bar.update(1)
         pool = stack.enter_context(_dask_client(scheduler)).get_executor() if executor == "dask" else None
         for record in run_batch(tasks, jobs, on_done=on_done, executor=pool):
             records.append(record)

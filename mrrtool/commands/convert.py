@@ -4,10 +4,11 @@ import click
 
 from ..io import write_log
 from ..output import refuse_overwrite_input
+from ._base import Command
 from ._common import get_robot, info, log_options, robot_option
 
 
-@click.command("convert")
+@click.command("convert", cls=Command)
 @click.argument("src", metavar="IN")
 @click.argument("dst", metavar="OUT")
 @robot_option()

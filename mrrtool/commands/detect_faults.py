@@ -17,6 +17,7 @@ from ..errors import BadInput, UsageError
 from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorSettings
 from ..faults.thresholds import parse_threshold
 from ..output import dumps, to_jsonable
+from ._base import DefaultGroup
 from ._common import (
     check_plot_path,
     emit_json,
@@ -30,18 +31,7 @@ from ._common import (
 )
 
 
-class DefaultGroup(click.Group):
-    """A group that runs ``default`` when the first argument is not one of its sub-verbs."""
-
-    default = "run"
-
-    def parse_args(self, ctx, args):
-        if args and args[0] not in self.commands and args[0] not in ("-h", "--help"):
-            args = [self.default, *args]
-        elif not args:
-            args = [self.default]
-        return super().parse_args(ctx, args)
-
+class _Usage(DefaultGroup):
     def format_usage(self, ctx, formatter):
         formatter.write_usage(ctx.command_path, "LOG [OPTIONS] | calibrate FAULT_FREE_LOG -o FILE")
 
@@ -94,7 +84,7 @@ def _load(log_reader, path, robot_spec):
     return log, robot
 
 
-@click.group("detect-faults", cls=DefaultGroup, invoke_without_command=False)
+@click.group("detect-faults", cls=_Usage, invoke_without_command=False)
 def command():
     """Distributed actuator-fault detection (thesis ch. 5): per joint, from its own τ_cmd, τ_s, q̇.
 
@@ -212,7 +202,7 @@ def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_f
 
     robot = get_robot(robot_spec, default="mrr-2link")
     try:
-        stream = sys.stdin if path == "-" else open(path)  # noqa: SIM115
+        stream = sys.stdin if path == "-" else open(path)
     except OSError as err:
         raise BadInput(f"{path}: cannot read the log: {err.strerror}") from None
     header = None

@@ -8,8 +8,9 @@ import click
 
 from ..door import METHODS, estimate_door
 from ..errors import UsageError
-from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
 from ..output import dumps
+from ._base import Command
+from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
 
 
 def parse_window(text: str | None) -> tuple[float | None, float | None] | None:
@@ -29,7 +30,7 @@ def parse_window(text: str | None) -> tuple[float | None, float | None] | None:
     return lo, hi
 
 
-@click.command("estimate-door")
+@click.command("estimate-door", cls=Command)
 @click.argument("log_path", metavar="LOG")
 @robot_option(default="mobile-mrr")
 @log_options

@@ -9,10 +9,11 @@ import click
 from ..errors import UsageError
 from ..faults.estimator import ADAPTATIONS, EstimatorSettings
 from ..output import dumps
+from ._base import Command
 from ._common import emit_json, get_robot, info, write_output
 
 
-@click.command("evaluate-detector")
+@click.command("evaluate-detector", cls=Command)
 @click.option("--runs", type=click.IntRange(min=1), default=200, show_default=True, help="Number of randomised simulations.")
 @click.option("--seed", type=int, default=1, show_default=True, help="Seed of run 0 (run i uses seed + i).")
 @click.option("--method", "methods", multiple=True, metavar="METHOD",

@@ -7,10 +7,11 @@ import click
 from ..errors import BadInput, NotConverged, UsageError
 from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
 from ..robot import BUILTIN, robot_to_toml
+from ._base import Command
 from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
 
 
-@click.command("identify-friction")
+@click.command("identify-friction", cls=Command)
 @click.argument("log_path", metavar="LOG")
 @robot_option()
 @log_options

@@ -2,13 +2,14 @@
 
 import click
 
+from ..io.topics import parse_topic_options
 from ..log import JOINT_SIGNALS
 from ..summary import summarize
-from ..io.topics import parse_topic_options
+from ._base import Command
 from ._common import emit_json, get_robot, robot_option
 
 
-@click.command("inspect")
+@click.command("inspect", cls=Command)
 @click.argument("log_path", metavar="LOG")
 @robot_option()
 @click.option("--topic", "topic_specs", multiple=True, metavar="SIGNAL=TOPIC[:FIELD]",

@@ -11,6 +11,7 @@ import click
 from ..door import door_estimate_from_dict
 from ..errors import BadInput, UsageError
 from ..planning import plan_path
+from ._base import Command
 from ._common import check_plot_path, emit_json, get_robot, info, robot_option, warn, write_plot
 
 
@@ -41,7 +42,7 @@ def _parse_pose(text: str | None):
     return (x, y, math.radians(yaw))
 
 
-@click.command("plan-path")
+@click.command("plan-path", cls=Command)
 @click.argument("door_json", metavar="DOOR_JSON")
 @robot_option(default="mobile-mrr")
 @click.option("--open-angle", type=click.FloatRange(0, 180, min_open=True), default=90.0, show_default=True,

@@ -6,19 +6,11 @@ import click
 
 from ..errors import UsageError
 from ..robot import BUILTIN
+from ._base import DefaultGroup
 from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_plot
 
 
-class _DefaultGroup(click.Group):
-    """A group whose first argument, when not a sub-command, is the LOG of the default command."""
-
-    def parse_args(self, ctx, args):
-        if args and args[0] not in self.commands and args[0] not in ("-h", "--help"):
-            args = ["run", *args]
-        return super().parse_args(ctx, args)
-
-
-@click.group("replay-controller", cls=_DefaultGroup)
+@click.group("replay-controller", cls=DefaultGroup)
 def command():
     """Run the distributed controller (Eq. 3.11-3.35) over a recorded log.
 

@@ -10,6 +10,7 @@ import click
 from ..demo import AnalysisJob, build_report
 from ..errors import BadInput
 from ..report import check_out_dir, failed_section, make_report, render_markdown, section_from_result, write_report
+from ._base import Command
 from ._common import emit_json, info
 
 KINDS = (
@@ -29,7 +30,7 @@ def _options(func):
     return func
 
 
-@click.command("report")
+@click.command("report", cls=Command)
 @_options
 @click.option("--result", "result_files", multiple=True, metavar="JSON",
               help="Add sections from a saved --json result of any command, or from `mrrtool batch` "

@@ -3,9 +3,10 @@
 import click
 
 from ..robot import BUILTIN, load_robot, robot_to_toml
+from ._base import Group
 
 
-@click.group("robot")
+@click.group("robot", cls=Group)
 def command():
     """Built-in robots and robot files.
 

@@ -31,8 +31,8 @@ import numpy as np
 import pandas as pd
 
 from ..errors import BadInput
-from ..output import json_default
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
+from ..output import json_default
 from .align import RawLog, Stream
 from .topics import DEFAULT_TOPICS, Source
 

@@ -26,8 +26,17 @@ from ..errors import BadInput
 from ..log import JOINT_SIGNALS
 from . import columnar as col
 from .align import RawLog, Stream
-from .rosbag import (_Found, _joint_state_signals, _message_signal, _meta_parts, _one_line, _report_notes, _t0,
-                     _Topic, joint_columns_from_messages)
+from .rosbag import (
+    _Found,
+    _joint_state_signals,
+    _message_signal,
+    _meta_parts,
+    _one_line,
+    _report_notes,
+    _t0,
+    _Topic,
+    joint_columns_from_messages,
+)
 from .topics import DEFAULT_TOPICS, Source
 
 

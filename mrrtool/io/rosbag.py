@@ -49,15 +49,15 @@ import math
 import os
 import shutil
 import tempfile
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator
 
 import numpy as np
 
 from ..errors import BadInput
-from ..output import json_default
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
+from ..output import json_default
 from . import columnar as col
 from .align import RawLog, Stream
 from .topics import DEFAULT_TOPICS, Source
@@ -89,7 +89,7 @@ def _stock(name: str):
     return get_typestore(getattr(Stores, name))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _stock_md5(msgtype: str) -> str:
     store = _stock("ROS1_NOETIC")
     return store.generate_msgdef(msgtype)[1] if msgtype in store.types else ""
@@ -1144,9 +1144,9 @@ class _Ros1Bulk(_Bulk):
             return None
         if getattr(writer, "compression_format", "none") != "none":
             return None
-        from rosbags.rosbag1.writer import Header, RecordType
-
         import io as _io
+
+        from rosbags.rosbag1.writer import Header, RecordType
 
         probe = _io.BytesIO()
         h = Header()

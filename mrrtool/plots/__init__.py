@@ -9,9 +9,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.figure import Figure
 
-from ..output import atomic_path  # noqa: E402
+from ..output import atomic_path
 
 
 def new_figure(rows: int = 1, cols: int = 1, size=(8.0, 5.0), **kwargs):

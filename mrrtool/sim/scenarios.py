@@ -17,7 +17,6 @@ nominal friction the controller used, so ``replay-controller`` can reproduce τ_
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from ..control import Gains, PassiveParams

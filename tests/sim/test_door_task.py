@@ -11,8 +11,7 @@ from mrrtool.cli import cli
 from mrrtool.io import read_log
 from mrrtool.log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE
 from mrrtool.plots.door_task import plot_door_task
-from mrrtool.sim.door_task import (ComparisonRow, comparison_table, estimate_covers_truth, run_door_task,
-                                   simulate_door_task)
+from mrrtool.sim.door_task import ComparisonRow, comparison_table, estimate_covers_truth, run_door_task, simulate_door_task
 
 
 @pytest.fixture(scope="module")

@@ -166,7 +166,7 @@ def test_kernel_active_joint_is_stiff(robot):
     act = np.array([1.0, 1.0, M11 * w * w, 2 * 0.8 * M11 * w, M22 * w * w, 2 * 0.8 * M22 * w])
     _, out_a = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000, active=act)
     _, out_p = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000)
-    force = lambda o: np.hypot(o[:, dp.O_FX], o[:, dp.O_FY]).max()  # noqa: E731
+    force = lambda o: np.hypot(o[:, dp.O_FX], o[:, dp.O_FY]).max()
     assert np.isfinite(out_a).all()
     # the active J1 resists the base with all it has: it runs into its motor torque limit
     assert np.abs(out_a[:, dp.O_TM1]).max() == pytest.approx(robot.joints[0].torque_limit)

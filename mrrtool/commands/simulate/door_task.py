@@ -8,6 +8,7 @@ from ...errors import UsageError
 from ...output import dumps
 from ...robot import load_robot
 from ...sim.door_task import comparison_table, door_task_comparison, run_door_task
+from .._base import Command
 from .._common import check_plot_path, emit_json, info, warn, write_output, write_plot
 from . import scenario_options, write_simulated
 
@@ -24,7 +25,7 @@ def _hinge(ctx, param, value):
     return tuple(parts)
 
 
-@click.command("door-task")
+@click.command("door-task", cls=Command)
 @scenario_options("mobile-mrr", None)
 @click.option("--radius", type=click.FloatRange(min=0, min_open=True), default=0.84, show_default=True,
               help="Door radius, hinge axis to knob, m.")

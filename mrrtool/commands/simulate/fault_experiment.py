@@ -7,10 +7,11 @@ import click
 from ...errors import UsageError
 from ...robot import load_robot
 from ...sim.scenarios import FAULT_KINDS, fault_experiment
+from .._base import Command
 from . import scenario_options, write_simulated
 
 
-@click.command("fault-experiment")
+@click.command("fault-experiment", cls=Command)
 @scenario_options("mrr-2link", 30.0)
 @click.option("--fault", type=click.Choice(("none",) + FAULT_KINDS), default="none", show_default=True,
               help="Actuator fault injected at --fault-time (SPEC §3.1).")

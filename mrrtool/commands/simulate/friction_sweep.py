@@ -6,6 +6,7 @@ import click
 
 from ...robot import load_robot
 from ...sim.scenarios import friction_sweep
+from .._base import Command
 from . import scenario_options, write_simulated
 from .fault_experiment import _joint_index
 
@@ -19,7 +20,7 @@ def _floats(text):
         raise click.BadParameter(f"expected comma-separated numbers, got {text!r}") from None
 
 
-@click.command("friction-sweep")
+@click.command("friction-sweep", cls=Command)
 @scenario_options("mrr-2link", None)
 @click.option("--joint", "joints", multiple=True, metavar="J", help="Joint to sweep (repeatable) [default: all].")
 @click.option("--speeds", default=None, metavar="V1,V2,...",

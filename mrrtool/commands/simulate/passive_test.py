@@ -5,13 +5,14 @@ from __future__ import annotations
 import click
 
 from ...robot import load_robot
-from .._common import warn
 from ...sim.scenarios import passive_test
+from .._base import Command
+from .._common import warn
 from . import scenario_options, write_simulated
 from .fault_experiment import _joint_index
 
 
-@click.command("passive-test")
+@click.command("passive-test", cls=Command)
 @scenario_options("mobile-mrr", None)
 @click.option("--joint", default="j1", show_default=True, metavar="J", help="The passive joint.")
 @click.option("--friction", type=click.Choice(["static", "lugre"]), default="static", show_default=True,

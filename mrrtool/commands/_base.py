@@ -1,0 +1,60 @@
+"""The click classes every subcommand is built from.
+
+``Command`` turns a library :class:`~mrrtool.errors.InvalidParameter` (which names a Python
+parameter) into a usage error naming the command-line option; ``Group`` makes its
+sub-commands such commands; ``DefaultGroup`` runs a default sub-verb when the first argument is
+not one of its own (``detect-faults LOG`` = ``detect-faults run LOG``).
+"""
+
+from __future__ import annotations
+
+import click
+
+from ..errors import InvalidParameter
+
+
+class Command(click.Command):
+    """A click command that reports library parameter errors against its own options.
+
+    ``flags`` maps a library parameter name to the click parameter name where the two differ
+    (``{"window_s": "window"}``); otherwise the click parameter of the same name is used.
+    """
+
+    def __init__(self, *args, flags: dict[str, str] | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.flags = dict(flags or {})
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except InvalidParameter as exc:
+            raise self.usage_error(ctx, exc) from exc
+
+    def usage_error(self, ctx: click.Context, exc: InvalidParameter) -> click.UsageError:
+        name = self.flags.get(exc.parameter, exc.parameter)
+        for param in self.params:
+            if param.name == name:
+                return click.BadParameter(exc.problem, ctx=ctx, param=param)
+        return click.UsageError(str(exc), ctx=ctx)
+
+
+class Group(click.Group):
+    """A click group whose sub-commands (``@group.command()``) are :class:`Command` s."""
+
+    command_class = Command
+
+
+Group.group_class = Group
+
+
+class DefaultGroup(Group):
+    """A group that runs ``default`` when the first argument is not one of its sub-verbs."""
+
+    def __init__(self, *args, default: str = "run", **kwargs):
+        super().__init__(*args, **kwargs)
+        self.default = default
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        if not args or (args[0] not in self.commands and args[0] not in ("-h", "--help")):
+            args = [self.default, *args]
+        return super().parse_args(ctx, args)
