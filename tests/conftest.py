@@ -1,4 +1,4 @@
-"""Shared test fixtures: paths to the external data and small synthetic logs with known values."""
+"""Shared test fixtures: the path to the bundled third-party data and small synthetic logs with known values."""
 
 from pathlib import Path
 
@@ -7,14 +7,13 @@ import pytest
 
 from mrrtool import JointLog
 
-REPO = Path(__file__).resolve().parents[1]
-EXTERNAL = REPO.parent / "shared" / "data" / "external"
+# Unmodified files from public repositories; each folder's README gives its source and license.
+EXTERNAL = Path(__file__).resolve().parent / "data" / "external"
 
 
 @pytest.fixture
 def external() -> Path:
-    if not EXTERNAL.is_dir():
-        pytest.skip(f"external test data not found at {EXTERNAL}")
+    """The folder of bundled third-party recordings (ROS1/ROS2 bags, MCAP, CSV)."""
     return EXTERNAL
 
 

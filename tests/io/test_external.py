@@ -1,4 +1,4 @@
-"""Every file under shared/data/external/ is read correctly or refused with one BadInput line.
+"""Every file under tests/data/external/ is read correctly or refused with one BadInput line.
 
 Values are checked against an independent decode (rosbags' reader and deserialiser, pandas on
 the matching CSV). The files are never modified; truncation tests work on copies in tmp_path.
@@ -168,8 +168,6 @@ def test_conformance_mcaps_are_listed_and_refused(external):
 
 
 def _every_external_input():
-    if not EXTERNAL.is_dir():
-        return []
     items = [p for p in sorted(EXTERNAL.rglob("*")) if p.is_file()]
     items += [p for p in sorted(EXTERNAL.rglob("*")) if p.is_dir()]
     return [pytest.param(p, id=str(p.relative_to(EXTERNAL))) for p in items]
