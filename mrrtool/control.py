@@ -1,4 +1,4 @@
-"""Working-mode controllers of the joint modules (SPEC §2, thesis sec. 3.3–3.4).
+"""Working-mode controllers of the joint modules (thesis sec. 3.3–3.4).
 
 - Passive mode, Eq. (3.7): τ_i = F_mi sign(q̇_i) with F_m per direction
   (``Joint.compensation``). Below a velocity dead band the direction comes from the torque
@@ -8,13 +8,14 @@
   τ_i = τ_si/γ_i + u_i with u_i built from joint i's own q_i, q̇_i, τ_si and q_id only.
 - Torque mode: an open-loop torque given by the caller (e.g. J2 during door estimation).
 
-Readings (SPEC §7.2–7.3): exp(−F̂τ q̇²) (the thesis prints +); the inner branch of (3.33) uses
-ε_v. Vector-valued saturation terms use the Euclidean norm: −ρ x/‖x‖ if ‖x‖ > ε, else −ρ x/ε.
+Readings (docs/design.md, Interpretations of the thesis): exp(−F̂τ q̇²) as in the model (2.21)
+(Eq. (3.20), (3.34), (3.35) print +); the inner branch of (3.33) uses ε_v (it prints ε_p); g_l of
+(2.23) is evaluated on the motor-side load τ_s/γ. Vector-valued saturation terms use the Euclidean norm: −ρ x/‖x‖ if ‖x‖ > ε, else −ρ x/ε.
 The nominal friction term of (3.20) is (F̂c + F̂s e^{−F̂τ q̇²}) sign q̇ as printed (no g_l); the
 load-dependent remainder is left to Y_i(u_pc + u_pv), whose second column carries g_l
 (``Gains.load_term=True`` puts g_l(τ_s/γ) F̂c in the nominal term instead).
 
-Departure (ours): sign(q̇_i) in the nominal friction term and in Y_i is taken from the motion
+Departure (docs/design.md, Departures from the thesis): sign(q̇_i) in the nominal friction term and in Y_i is taken from the motion
 trend sign(q̇_id) when |q̇_i| < ``Gains.sign_band`` (0.005 rad/s), the rule sec. 3.3 gives for
 passive joints. With a quantised, differentiated encoder velocity, sign(q̇) chatters at every
 velocity reversal and the ±(F̂c + F̂s) switching excites the reducer: with the literal sign the
@@ -36,11 +37,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit
 
-from .errors import UsageError
+from .errors import InvalidParameter
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE
 from .robot import RobotModel
 
@@ -53,7 +55,7 @@ class Gains:
     """Gains of the distributed active controller, Eq. (3.15)–(3.35). Same for every joint.
 
     Defaults (ours: the thesis gives none) make the controller track the fault-experiment
-    trajectory of SPEC §3.6 on ``mrr-2link`` with max |e| well below 0.5° per joint, with and
+    trajectory (thesis sec. 5.4) on ``mrr-2link`` with max |e| well below 0.5° per joint, with and
     without realistic sensor noise. Reasoning, motor side with M = I_m γ ≈ 1.7e-3:
 
     - ``lam`` λ = 30 1/s: error dynamics ë + 2λė + λ²e (critically damped), bandwidth well
@@ -66,7 +68,7 @@ class Gains:
       order I_m ≈ 1.7e-5 (so k·‖I‖² ≈ 6e-3, comparable to k1‖Y‖²).
     - ``rho_jd`` (3.26): 2 rad/s² bound on the lower joints' acceleration; ``rho_v`` = ρ_kvρ_jv
       (3.31): 1 (rad/s)²; ``eps_d``, ``eps_v``: 1e-6 (σ, β are I_m-scaled: I_m·r).
-    - ``load_term`` False: (3.20) as printed (SPEC §2.2). For arms whose joints carry large
+    - ``load_term`` False: (3.20) as printed. For arms whose joints carry large
       τ_s (gravity), set it True: g_l(τ_s/γ) F̂c as in the model (3.8). Measured, 10 s of the
       fault-experiment trajectory on ``mobile-mrr``: max |e| 2.2° (j2) → 0.1°; mrr-2link
       0.006° → 0.0006°.
@@ -89,17 +91,20 @@ class Gains:
     sign_band: float = 0.005
 
     def with_overrides(self, overrides: dict[str, float]) -> Gains:
-        """A copy with ``{name: value}`` changed (names as fields, or ``lambda`` for ``lam``)."""
-        changes = {}
+        """A copy with ``overrides`` ({name: value}) changed; names as the fields, or ``lambda``
+        for ``lam``. Raises InvalidParameter("overrides", ...) for an unknown name or a value out of
+        range (λ and the ε's > 0, the others >= 0)."""
+        changes: dict[str, Any] = {}
         for key, value in overrides.items():
             name = "lam" if key == "lambda" else key
             if name not in GAIN_NAMES:
-                raise UsageError(f"--set {key}: unknown gain; gains are {', '.join(('lambda',) + GAIN_NAMES[1:])}")
+                raise InvalidParameter("overrides", f"{key}: unknown gain; gains are "
+                                                    f"{', '.join(('lambda',) + GAIN_NAMES[1:])}")
             changes[name] = bool(value) if name == "load_term" else float(value)
             if name != "load_term" and not (changes[name] > 0 if name.startswith("eps") or name == "lam"
                                             else changes[name] >= 0):
                 need = "> 0" if name.startswith("eps") or name == "lam" else ">= 0"
-                raise UsageError(f"--set {key}={value}: must be {need}")
+                raise InvalidParameter("overrides", f"{key}={value}: must be {need}")
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
@@ -153,10 +158,10 @@ def controller_arrays(robot: RobotModel, gains: Gains = Gains(), passive: Passiv
     nom = robot if nominal is None else nominal.for_joints(robot.joint_names)
     n = robot.n_joints
     P = np.zeros((n, _NP))
-    for i, (j, jn) in enumerate(zip(robot.joints, nom.joints)):
-        fr = jn.friction
-        fm = (compensation or {}).get(j.name, jn.compensation)
-        P[i, [_GAMMA, _IM, _M]] = j.gear_ratio, j.rotor_inertia, j.M
+    for i, (joint, believed) in enumerate(zip(robot.joints, nom.joints)):
+        fr = believed.friction
+        fm = (compensation or {}).get(joint.name, believed.compensation)
+        P[i, [_GAMMA, _IM, _M]] = joint.gear_ratio, joint.rotor_inertia, joint.M
         P[i, [_B, _FC, _FS, _FTAU, _G1, _G2]] = fr.B, fr.Fc, fr.Fs, fr.Ftau, fr.g1, fr.g2
         P[i, [_LAM, _K1, _K2, _K3]] = gains.lam, gains.k1, gains.k2, gains.k3
         P[i, [_RFQ, _EU, _RFV, _EP]] = gains.rho_fq, gains.eps_u, gains.rho_fv, gains.eps_p
@@ -199,7 +204,40 @@ def _sat_gain(norm, rho, eps):
 
 @njit(cache=True)
 def passive_torque(dq, tau_s, fm_pos, fm_neg, v_db, t_db):
-    """Passive-mode feed-forward τ = F_m sign(q̇), Eq. (3.7), with the dead-band logic above."""
+    """Passive-mode feed-forward τ = F_m sign(q̇), Eq. (3.7), with the dead-band logic above.
+
+    Parameters
+    ----------
+    dq : float
+        Link velocity q̇ (rad/s).
+    tau_s : float
+        Torque sensor (N·m, link side); a push τ_ext gives τ_s = −τ_ext.
+    fm_pos, fm_neg : float
+        F_m for positive and negative motion (N·m, motor side, ``Joint.compensation``).
+    v_db, t_db : float
+        Velocity (rad/s) and torque (N·m) dead bands (``PassiveParams``).
+
+    Returns
+    -------
+    float
+        Motor torque (N·m): ``fm_pos``, ``-fm_neg`` or 0 inside both dead bands.
+
+    References
+    ----------
+    Thesis Eq. (3.6)–(3.7), sec. 3.3 (passive working mode).
+
+    Examples
+    --------
+    Moving forward, pushed forward while still at rest, and at rest with a torque inside the band:
+
+    >>> from mrrtool.control import passive_torque
+    >>> passive_torque(0.05, 0.0, 0.046, 0.040, 0.01, 0.1)
+    0.046
+    >>> passive_torque(0.0, -0.5, 0.046, 0.040, 0.01, 0.1)
+    0.046
+    >>> passive_torque(0.0, 0.05, 0.046, 0.040, 0.01, 0.1)
+    0.0
+    """
     if dq > v_db:
         return fm_pos
     if dq < -v_db:
@@ -227,6 +265,29 @@ def controller_step(P, TH, THK, iY, iI, iJ, hist, mode, q, dq, tau_s, qd, tau_ff
         (1 = Eq. (3.7), 0 = no compensation).
     dt : time since the previous sample (s); 0 on the first sample.
     tau_out, u_out, e_out : (n,) outputs τ_i (Eq. 3.11), u_i (Eq. 3.35; 0 when not active), e_i.
+
+    References
+    ----------
+    Thesis Eq. (3.11), (3.15)–(3.35) (active mode), Eq. (3.7) (passive mode).
+
+    Examples
+    --------
+    First sample (dt = 0) of ``mrr-2link`` holding q_d = 0 with joint 1 at 0.01 rad, at rest,
+    sensing 0.2 N·m: r = λe = 0.3, a = −λ²e = −9, so u = M a − ρ_fq (robust term, |r| > ε_u)
+    = 1.6968e-3 · (−9) − 0.004 and τ = τ_s/γ + u = 0.2/101 + u:
+
+    >>> import numpy as np
+    >>> from mrrtool.control import controller_arrays, controller_step, new_state
+    >>> from mrrtool.log import MODE_ACTIVE
+    >>> from mrrtool.robot import load_robot
+    >>> P, TH, THK = controller_arrays(load_robot("mrr-2link"))
+    >>> tau, u, e = np.zeros(2), np.zeros(2), np.zeros(2)
+    >>> mode = np.full(2, MODE_ACTIVE)
+    >>> q, zero, tau_s = np.array([0.01, 0.0]), np.zeros(2), np.array([0.2, 0.0])
+    >>> controller_step(P, TH, THK, *new_state(2), mode, q, zero, tau_s, zero, zero, np.ones(2), 0.0,
+    ...                 tau, u, e)
+    >>> round(float(u[0]), 7), round(float(tau[0]), 7), float(u[1]), float(tau[1])
+    (-0.0192712, -0.017291, 0.0, 0.0)
     """
     n = q.shape[0]
     for i in range(n):
@@ -246,42 +307,42 @@ def controller_step(P, TH, THK, iY, iI, iJ, hist, mode, q, dq, tau_s, qd, tau_ff
         m = mode[i]
         if m == 0:  # passive, Eq. (3.7)
             u_out[i] = 0.0
-            tau_out[i] = comp[i] * passive_torque(dq[i], tau_s[i], P[i, 21], P[i, 22], P[i, 23], P[i, 24])
+            tau_out[i] = comp[i] * passive_torque(dq[i], tau_s[i], P[i, _FMP], P[i, _FMN], P[i, _VDB], P[i, _TDB])
             continue
         if m == 2:  # open-loop torque
             u_out[i] = 0.0
             tau_out[i] = tau_ff[i]
             continue
-        gam = P[i, 0]
-        im = P[i, 1]
-        M = P[i, 2]
-        lam = P[i, 9]
+        gam = P[i, _GAMMA]
+        im = P[i, _IM]
+        M = P[i, _M]
+        lam = P[i, _LAM]
         de = dq[i] - dqd
         r = de + lam * e                       # (3.16)
         a = ddqd - 2.0 * lam * de - lam * lam * e  # (3.17)
         v = dq[i]
         # sign(q̇), from the motion trend q̇_d inside the dead band (module docstring)
         s = 0.0
-        if v > P[i, 26]:
+        if v > P[i, _SB]:
             s = 1.0
-        elif v < -P[i, 26]:
+        elif v < -P[i, _SB]:
             s = -1.0
         elif dqd > 0.0:
             s = 1.0
         elif dqd < 0.0:
             s = -1.0
-        ex = np.exp(-P[i, 6] * v * v)          # SPEC 7.2: minus sign
+        ex = np.exp(-P[i, _FTAU] * v * v)          # minus sign as in (2.21); (3.20) prints +
         tl = tau_s[i] / gam
-        gl = 1.0 + P[i, 7] * abs(tl) + P[i, 8] * tl * tl  # g_l on τ_s/γ, SPEC 7.1
+        gl = 1.0 + P[i, _G1] * abs(tl) + P[i, _G2] * tl * tl  # g_l (2.23) on τ_s/γ (docs/design.md)
         y0 = v
         y1 = gl * s
         y2 = ex * s
-        y3 = -P[i, 5] * v * v * ex * s
-        coul = P[i, 4]
-        if P[i, 25] > 0.5:
-            coul = gl * P[i, 4]
-        u = M * a + P[i, 3] * v + (coul + P[i, 5] * ex) * s
-        u += _sat(r, P[i, 13], P[i, 14])       # u_u, (3.21)
+        y3 = -P[i, _FS] * v * v * ex * s
+        coul = P[i, _FC]
+        if P[i, _LOAD] > 0.5:
+            coul = gl * P[i, _FC]
+        u = M * a + P[i, _B] * v + (coul + P[i, _FS] * ex) * s
+        u += _sat(r, P[i, _RFQ], P[i, _EU])       # u_u, (3.21)
         # parametric compensators (3.22), (3.23): ς = Yᵀ r
         z0 = y0 * r
         z1 = y1 * r
@@ -291,8 +352,8 @@ def controller_step(P, TH, THK, iY, iI, iJ, hist, mode, q, dq, tau_s, qd, tau_ff
         iY[i, 1] += dt * z1
         iY[i, 2] += dt * z2
         iY[i, 3] += dt * z3
-        gv = _sat_gain(np.sqrt(z0 * z0 + z1 * z1 + z2 * z2 + z3 * z3), P[i, 15], P[i, 16])
-        k1 = P[i, 10]
+        gv = _sat_gain(np.sqrt(z0 * z0 + z1 * z1 + z2 * z2 + z3 * z3), P[i, _RFV], P[i, _EP])
+        k1 = P[i, _K1]
         u += y0 * (-k1 * iY[i, 0] - gv * z0) + y1 * (-k1 * iY[i, 1] - gv * z1)
         u += y2 * (-k1 * iY[i, 2] - gv * z2) + y3 * (-k1 * iY[i, 3] - gv * z3)
         # acceleration coupling of the lower joints (3.24)-(3.28)
@@ -303,8 +364,8 @@ def controller_step(P, TH, THK, iY, iI, iJ, hist, mode, q, dq, tau_s, qd, tau_ff
             s1 = c1 * r
             iI[i, j, 0] += dt * s0
             iI[i, j, 1] += dt * s1
-            g = _sat_gain(np.sqrt(s0 * s0 + s1 * s1), P[i, 17], P[i, 18])
-            u += c0 * (-P[i, 11] * iI[i, j, 0] - g * s0) + c1 * (-P[i, 11] * iI[i, j, 1] - g * s1)
+            g = _sat_gain(np.sqrt(s0 * s0 + s1 * s1), P[i, _RJD], P[i, _ED])
+            u += c0 * (-P[i, _K2] * iI[i, j, 0] - g * s0) + c1 * (-P[i, _K2] * iI[i, j, 1] - g * s1)
         # velocity-product coupling (3.29)-(3.33), j = 2..i-1, k < j (1-based)
         for j in range(1, i):
             for k in range(j):
@@ -314,8 +375,8 @@ def controller_step(P, TH, THK, iY, iI, iJ, hist, mode, q, dq, tau_s, qd, tau_ff
                 b1 = c1 * r
                 iJ[i, k, j, 0] += dt * b0
                 iJ[i, k, j, 1] += dt * b1
-                g = _sat_gain(np.sqrt(b0 * b0 + b1 * b1), P[i, 19], P[i, 20])
-                u += c0 * (-P[i, 12] * iJ[i, k, j, 0] - g * b0) + c1 * (-P[i, 12] * iJ[i, k, j, 1] - g * b1)
+                g = _sat_gain(np.sqrt(b0 * b0 + b1 * b1), P[i, _RV], P[i, _EV])
+                u += c0 * (-P[i, _K3] * iJ[i, k, j, 0] - g * b0) + c1 * (-P[i, _K3] * iJ[i, k, j, 1] - g * b1)
         u_out[i] = u
         tau_out[i] = tau_s[i] / gam + u     # (3.11)
 
@@ -354,7 +415,7 @@ class DistributedController:
 
     def reset(self) -> None:
         self._state = new_state(self.robot.n_joints)
-        self._t_prev = None
+        self._t_prev: float | None = None
 
     def step(self, t: float, q, dq, tau_s, q_des, mode=None, tau_ff=None, compensation=None) -> np.ndarray:
         """Motor torques at time ``t`` (s) from (n,) measurements; ``mode`` defaults to active."""
@@ -364,7 +425,7 @@ class DistributedController:
         self._t_prev = float(t)
         mode_arr = np.full(n, MODE_ACTIVE, np.int64) if mode is None else np.asarray(mode, np.int64).reshape(n)
         tau, u, e = np.zeros(n), np.zeros(n), np.zeros(n)
-        controller_step(self.P, self.TH, self.THK, *self._state, mode_arr, f(q, 0), f(dq, 0),
+        controller_step(self.P, self.TH, self.THK, *self._state, mode_arr, f(q, 0), f(dq, 0),  # type: ignore[call-arg]
                         f(tau_s, 0), f(q_des, 0), f(tau_ff, 0), f(compensation, 1), dt, tau, u, e)
         return tau
 

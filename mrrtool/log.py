@@ -1,4 +1,4 @@
-"""JointLog: the one in-memory log type every analysis reads (ARCHITECTURE.md, SPEC §1).
+"""JointLog: the one in-memory log type every analysis reads (docs/design.md, "Core types").
 
 Signals are time-first ``(N, J)`` float64 arrays in SI units: ``q``, ``dq`` (rad, rad/s,
 link side), ``tau_cmd`` (motor torque command, N·m, motor side), ``tau_s`` (joint torque
@@ -29,16 +29,48 @@ MODE_NAMES = {MODE_PASSIVE: "passive", MODE_ACTIVE: "active", MODE_TORQUE: "torq
 class JointLog:
     """A recorded (or simulated) run of one robot, on one time base.
 
+    The arrays are copied, checked and made read-only on construction; use :meth:`replace`,
+    :meth:`window` or :meth:`select` for a changed log.
+
     Parameters
     ----------
-    t : (N,) float64, seconds from ``t0_ns``; strictly increasing.
-    joint_names : J joint names, unique.
-    q, dq, tau_cmd, tau_s, q_des, mode : (N, J) float64 or None.
-    base : (N, 3) [x, y, yaw] of the mobile base (m, m, rad) or None.
-    wrench : (N, 6) [fx fy fz tx ty tz] at the wrist (N, N·m) or None.
-    truth : ground truth; (N,) float arrays are time series, anything else a JSON value.
-    meta : provenance (source file, format, topics used, alignment notes, phases...).
-    t0_ns : absolute start time, ns since the Unix epoch (or robot time when not known).
+    t : (N,) float64
+        Seconds from ``t0_ns``; strictly increasing.
+    joint_names : tuple of str
+        J joint names, unique.
+    q, dq, tau_cmd, tau_s, q_des, mode : (N, J) float64 or None
+        Per-joint signals (units in the module docstring); None when not recorded.
+    base : (N, 3) float64 or None
+        [x, y, yaw] of the mobile base (m, m, rad).
+    wrench : (N, 6) float64 or None
+        [fx fy fz tx ty tz] at the wrist (N, N·m).
+    truth : dict
+        Ground truth; (N,) float arrays are time series, anything else a JSON value.
+    meta : dict
+        Provenance (source file, format, topics used, alignment notes, phases...).
+    t0_ns : int
+        Absolute start time, ns since the Unix epoch (or robot time when not known).
+
+    Raises
+    ------
+    BadInput
+        Empty, non-finite or non-increasing time; duplicate joint names; a signal of the wrong
+        shape or with non-finite samples.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mrrtool import JointLog
+    >>> t = np.arange(5) / 100.0
+    >>> log = JointLog(t=t, joint_names=("j1", "j2"), q=np.zeros((5, 2)), dq=np.ones((5, 2)))
+    >>> log.n_samples, log.n_joints, log.signals, round(log.rate_hz, 6)
+    (5, 2, ('q', 'dq'), 100.0)
+    >>> log.window(0.01, 0.03).t
+    array([0.01, 0.02, 0.03])
+    >>> log.require("q", "tau_s", what="friction identification")
+    Traceback (most recent call last):
+    ...
+    mrrtool.errors.MissingSignal: log: friction identification needs tau_s but the log has only [q, dq]
     """
 
     t: np.ndarray
@@ -68,7 +100,7 @@ class JointLog:
             raise BadInput(
                 f"log time is not strictly increasing: sample {k + 1} at t={t[k + 1]:.6f} s "
                 f"follows t={t[k]:.6f} s ({int(np.sum(steps <= 0))} such samples); "
-                "use --sort to repair"
+                "read_log(..., sort=True) repairs this"
             )
         set_(self, "t", t)
         names = tuple(str(n) for n in self.joint_names)

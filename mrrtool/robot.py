@@ -21,11 +21,14 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import BadInput, UsageError
+from .errors import BadInput, InvalidParameter
+
+if TYPE_CHECKING:
+    from .log import JointLog
 
 FRICTION_KEYS = ("B", "Fc", "Fs", "Ftau", "g1", "g2")
 
@@ -95,7 +98,8 @@ class Joint:
     def passive_threshold(self) -> tuple[float, float]:
         """Link-side torque a passive joint needs before it moves, per direction (N·m)."""
         breakaway = self.friction.Fc + self.friction.Fs
-        return tuple(max(0.0, self.gear_ratio * (breakaway - c)) for c in self.compensation)
+        positive, negative = (max(0.0, self.gear_ratio * (breakaway - c)) for c in self.compensation)
+        return (positive, negative)
 
 
 @dataclass(frozen=True)
@@ -159,7 +163,7 @@ class RobotModel:
         if missing:
             raise BadInput(
                 f"joint-name mismatch: log joints {missing} are not in robot {self.name} "
-                f"(robot joints {list(self.joint_names)}); pass --robot with a matching file"
+                f"(robot joints {list(self.joint_names)}); use a robot file whose joint names match the log"
             )
         return dataclasses.replace(self, joints=tuple(self.joint(n) for n in names))
 
@@ -192,7 +196,8 @@ KEY_DOCS = {
     "joints.friction.Fc": "Coulomb friction, N m, motor side",
     "joints.friction.Fs": "static (Stribeck) friction, N m, motor side",
     "joints.friction.Ftau": "Stribeck shape F_tau = 1/dq_s^2, s^2/rad^2",
-    "joints.friction.g1": "load dependence g_l = 1 + g1|tau| + g2 tau^2 (tau = tau_s/gamma, SPEC 7.1)",
+    "joints.friction.g1": "load dependence g_l = 1 + g1|tau| + g2 tau^2, Eq. (2.23), on tau = tau_s/gamma "
+                           "(docs/design.md, Interpretations of the thesis)",
     "joints.friction.g2": "see g1",
     "joints.link.mass": "link mass, kg (simulation; default 1.0)",
     "joints.link.com": "link centre of mass in its own frame, m",
@@ -212,23 +217,69 @@ KEY_DOCS = {
 }
 
 
-def load_robot(spec: str | Path | None, default: str = "mrr-2link") -> RobotModel:
-    """A built-in robot by name, or a robot TOML file by path."""
-    spec = default if spec is None else spec
+def load_robot(robot_spec: str | Path | None, default: str = "mrr-2link") -> RobotModel:
+    """A built-in robot by name, or a robot TOML file by path.
+
+    Parameters
+    ----------
+    robot_spec : str, Path or None
+        A built-in name (``BUILTIN``) or the path of a robot TOML file; None for ``default``.
+    default : str
+        The built-in used when ``robot_spec`` is None.
+
+    Returns
+    -------
+    RobotModel
+        The validated robot; ``source`` says where it came from.
+
+    Raises
+    ------
+    InvalidParameter
+        ``robot_spec`` is neither a built-in name nor an existing file.
+    BadInput
+        The file cannot be read or is not a valid robot file (the message names the key).
+
+    Examples
+    --------
+    >>> from mrrtool.robot import load_robot
+    >>> robot = load_robot("mrr-2link")
+    >>> robot.joint_names, robot.source
+    (('j1', 'j2'), 'built-in:mrr-2link')
+    >>> load_robot(None, default="mobile-mrr").n_joints
+    5
+    """
+    spec = default if robot_spec is None else robot_spec
     text_spec = str(spec)
     if text_spec in BUILTIN:
         text = resources.files("mrrtool").joinpath("robots", f"{text_spec}.toml").read_text()
         return parse_robot(text, source=f"built-in:{text_spec}")
     path = Path(text_spec)
     if not path.exists():
-        raise UsageError(
-            f"--robot {text_spec}: neither a built-in robot ({', '.join(BUILTIN)}) nor a file"
+        raise InvalidParameter(
+            "robot_spec", f"{text_spec}: neither a built-in robot ({', '.join(BUILTIN)}) nor a file"
         )
     try:
         text = path.read_text()
     except OSError as err:
         raise BadInput(f"{path}: cannot read robot file: {err.strerror}") from None
     return parse_robot(text, source=str(path))
+
+
+def robot_for_log(log: JointLog, robot_spec: str | Path | RobotModel | None = None, *,
+                  default: str = "mrr-2link") -> RobotModel:
+    """The robot to analyse ``log`` with: the one given, else the built-in robot the log was
+    recorded with (``log.meta["robot"]``, written by the simulator), else ``default``.
+
+    ``robot_spec`` is a :class:`RobotModel` (returned as is), a built-in name or a robot file
+    (:func:`load_robot`), or None. The robot is not restricted to the log's joints
+    (:meth:`RobotModel.for_joints` does that).
+    """
+    if isinstance(robot_spec, RobotModel):
+        return robot_spec
+    if robot_spec is not None:
+        return load_robot(robot_spec)
+    recorded = log.meta.get("robot")
+    return load_robot(recorded if recorded in BUILTIN else default)
 
 
 def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
@@ -302,8 +353,10 @@ def _parse_joint(raw: Any, where: str) -> Joint:
         raise BadInput(f"{where}: position_limits must be [lower, upper] with lower < upper, got [{lo}, {hi}]")
     comp = keys.vector("passive_compensation", 2, default=None)
     axis = np.array(keys.vector("axis", 3, default=(0.0, 0.0, 1.0)))
-    if not np.linalg.norm(axis) > 0:
+    norm = float(np.linalg.norm(axis))
+    if not norm > 0:
         raise BadInput(f"{where}: axis must be a non-zero 3-vector, got {axis.tolist()}")
+    ax, ay, az = (float(a) for a in axis / norm)
     joint = Joint(
         name=name,
         gear_ratio=keys.number("gear_ratio", None, positive=True),
@@ -314,7 +367,7 @@ def _parse_joint(raw: Any, where: str) -> Joint:
         velocity_limit=keys.number("velocity_limit", 3.0, positive=True),
         passive_compensation=comp,
         origin=keys.vector("origin", 3, default=(0.0, 0.0, 0.0)),
-        axis=tuple(float(a) for a in axis / np.linalg.norm(axis)),
+        axis=(ax, ay, az),
         link=Link(
             mass=lk.number("mass", Link.mass, positive=True),
             com=lk.vector("com", 3, default=Link.com),
@@ -330,7 +383,8 @@ class _Keys:
     """Reads typed keys from one TOML table and remembers which were used."""
 
     def __init__(self, table: dict, where: str):
-        self.table, self.where, self.used = table, where, set()
+        self.table, self.where = table, where
+        self.used: set[str] = set()
 
     def take(self, key, kind, required=False, default=None):
         if key not in self.table:
@@ -376,7 +430,37 @@ class _Keys:
 
 
 def robot_to_toml(model: RobotModel) -> str:
-    """A complete, commented TOML document describing ``model`` (parses back to it)."""
+    """A complete, commented TOML document describing ``model``.
+
+    Every key is written, each with its meaning, unit and default as a comment (``KEY_DOCS``),
+    so the output is a template for a new robot file. It parses back to the same robot (with the
+    default passive compensation written out as explicit values) and to the same text.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The robot to describe.
+
+    Returns
+    -------
+    str
+        The TOML text, ending with a newline.
+
+    Examples
+    --------
+    >>> from mrrtool.robot import load_robot, parse_robot, robot_to_toml
+    >>> robot = load_robot("mrr-3dof")
+    >>> text = robot_to_toml(robot)
+    >>> text.splitlines()[1]
+    'name = "mrr-3dof"  # robot name'
+    >>> again = parse_robot(text)
+    >>> robot_to_toml(again) == text
+    True
+    >>> again.joint("j1").friction == robot.joint("j1").friction
+    True
+    >>> [round(f, 4) for f in again.joint("j1").compensation]
+    [0.0459, 0.0459]
+    """
     out = ["# mrrtool robot file. Every key is shown; comments give meaning, unit and default."]
     out += _kv("name", model.name, "name")
     if model.description:
