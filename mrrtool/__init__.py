@@ -8,7 +8,7 @@ Public API::
 
 __version__ = "0.1.0"
 
-from .errors import BadInput, MissingSignal, MrrError, NotConverged, UsageError
+from .errors import BadInput, InvalidParameter, MissingSignal, MrrError, NotConverged, UsageError
 from .io import read_log, write_log
 from .log import JointLog
 from .robot import RobotModel, load_robot
@@ -22,6 +22,7 @@ __all__ = [
     "write_log",
     "MrrError",
     "BadInput",
+    "InvalidParameter",
     "MissingSignal",
     "NotConverged",
     "UsageError",

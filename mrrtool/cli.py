@@ -1,7 +1,7 @@
 """The ``mrrtool`` command group.
 
 Subcommands are discovered: every module in ``mrrtool/commands/`` that defines ``command`` (a
-click command) is one, imported only when used. Errors map to exit codes (ARCHITECTURE.md):
+click command) is one, imported only when used. Errors map to exit codes (docs/cli.md):
 0 ok · 1 finding asked for · 2 usage · 3 bad input · 4 not converged / not enough excitation ·
 70 bug. Errors are one line on stderr; ``--debug`` (or MRRTOOL_DEBUG=1) shows the traceback.
 """

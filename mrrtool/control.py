@@ -10,7 +10,8 @@
 
 Readings (docs/design.md, Interpretations of the thesis): exp(−F̂τ q̇²) as in the model (2.21)
 (Eq. (3.20), (3.34), (3.35) print +); the inner branch of (3.33) uses ε_v (it prints ε_p); g_l of
-(2.23) is evaluated on the motor-side load τ_s/γ. Vector-valued saturation terms use the Euclidean norm: −ρ x/‖x‖ if ‖x‖ > ε, else −ρ x/ε.
+(2.23) is evaluated on the motor-side load τ_s/γ. Vector-valued saturation terms use the Euclidean
+norm: −ρ x/‖x‖ if ‖x‖ > ε, else −ρ x/ε.
 The nominal friction term of (3.20) is (F̂c + F̂s e^{−F̂τ q̇²}) sign q̇ as printed (no g_l); the
 load-dependent remainder is left to Y_i(u_pc + u_pv), whose second column carries g_l
 (``Gains.load_term=True`` puts g_l(τ_s/γ) F̂c in the nominal term instead).

@@ -115,7 +115,7 @@ class JointLog:
         truth = {}
         for key, value in self.truth.items():
             if isinstance(value, np.ndarray) and value.ndim == 1 and value.size == n:
-                value = _checked(f"truth/{key}", value[:, None], (n, 1), t, ("",))[:, 0]
+                value = _validated(f"truth/{key}", value[:, None], (n, 1), t, ("",))[:, 0]
             truth[str(key)] = value
         set_(self, "truth", truth)
         set_(self, "meta", dict(self.meta))
@@ -207,9 +207,15 @@ class JointLog:
         return self.replace(**changes)
 
 
-def _checked(name, value, shape, t, columns) -> np.ndarray | None:
-    if value is None:
-        return None
+def _checked(name: str, value: Any, shape: tuple[int, int], t: np.ndarray,
+             columns: tuple[str, ...]) -> np.ndarray | None:
+    """``value`` validated by :func:`_validated`, or None when absent."""
+    return None if value is None else _validated(name, value, shape, t, columns)
+
+
+def _validated(name: str, value: Any, shape: tuple[int, int], t: np.ndarray,
+               columns: tuple[str, ...]) -> np.ndarray:
+    """A read-only float64 copy of ``value``; BadInput for a wrong shape or non-finite samples."""
     arr = np.array(value, dtype=np.float64, copy=True)
     if arr.shape != shape:
         raise BadInput(f"signal {name}: expected shape {shape}, got {arr.shape}")

@@ -1,4 +1,4 @@
-"""Controller replay over recorded logs (issue #3 §3, SPEC §2).
+"""Controller replay over recorded logs (thesis sec. 3.3–3.4: the working-mode controllers).
 
 - ``replay_open_loop``: recompute u_i and τ_i of Eq. (3.11)–(3.35) (and the passive law (3.7))
   sample by sample from the logged q, q̇, τ_s, q_des and mode, with given gains and nominal
@@ -8,7 +8,7 @@
   the log's meta ``controller`` (our simulator writes them), else to ``Gains()`` and the robot's.
   Samples in torque mode (open-loop commands, not reconstructible) are replayed as logged and
   left out of the comparison.
-- ``replay_closed_loop`` (``--resimulate``): drive the built-in plant (``sim.plant``) with the
+- ``replay_closed_loop``: resimulate; drive the built-in plant (``sim.plant``) with the
   logged q_des and modes and the chosen gains; the external torques of the log's truth
   (``tau_ext_<joint>``) are applied when present. Reports tracking error per joint.
 - ``passive_analysis``: Table 3.1 from a passive-test log: per push, the external torque when
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .control import Gains, PassiveParams, controller_arrays, run_controller
-from .errors import BadInput, MissingSignal, UsageError
+from .errors import BadInput, InvalidParameter, MissingSignal
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
 from .results import envelope
 from .robot import Friction, RobotModel
@@ -78,16 +78,19 @@ class ReplayResult:
         return d
 
 
-def _stats(x: np.ndarray) -> tuple[float, float]:
+def _stats(x: np.ndarray) -> tuple[float | None, float | None]:
+    """RMS and max |x|; (None, None) for no samples."""
     if x.size == 0:
         return None, None
     return float(np.sqrt(np.mean(x * x))), float(np.max(np.abs(x)))
 
 
-def controller_settings(log: JointLog, robot: RobotModel, overrides: dict | None = None):
+def controller_settings(log: JointLog, robot: RobotModel, overrides: dict | None = None
+                        ) -> tuple[Gains, PassiveParams, RobotModel, dict | None]:
     """Gains, passive dead bands, nominal robot and F_m for replaying ``log``: recorded in the log's
     meta ``controller`` when present, else defaults; ``overrides`` ({name: value}) on top."""
-    rec = log.meta.get("controller") if isinstance(log.meta.get("controller"), dict) else {}
+    recorded = log.meta.get("controller")
+    rec: dict = recorded if isinstance(recorded, dict) else {}
     gains = Gains()
     if isinstance(rec.get("gains"), dict):
         known = {k: v for k, v in rec["gains"].items() if k in {f.name for f in dataclasses.fields(Gains)}}
@@ -104,17 +107,57 @@ def controller_settings(log: JointLog, robot: RobotModel, overrides: dict | None
     return gains, passive, nominal, comp
 
 
-def replay_open_loop(log: JointLog, robot: RobotModel, overrides: dict | None = None,
+def replay_open_loop(log: JointLog, robot: RobotModel, *, overrides: dict | None = None,
                      inputs: tuple = ()) -> ReplayResult:
     """Recompute τ_i (Eq. 3.11) from the logged signals and compare with the logged τ_cmd.
 
     Parameters
     ----------
-    log : needs q, dq, tau_s, q_des (and tau_cmd for the comparison); mode defaults to active.
-    robot : gear ratios, rotor inertias, axes (restricted to the log's joints).
-    overrides : gain overrides, e.g. {"lambda": 30}.
+    log : JointLog
+        Needs q, dq, tau_s, q_des (and tau_cmd for the comparison); mode defaults to active.
+    robot : RobotModel
+        Gear ratios, rotor inertias, axes (restricted to the log's joints).
+    overrides : dict, optional
+        Gain overrides on top of the recorded or default gains, e.g. ``{"lambda": 30}``
+        (:meth:`Gains.with_overrides`).
+    inputs : tuple
+        Input paths recorded in the result's envelope.
+
+    Returns
+    -------
+    ReplayResult
+        ``kind`` "open-loop"; per joint the RMS/max difference between recomputed and logged
+        τ_cmd (N·m, motor side; torque-mode samples left out) and the logged tracking error (deg).
+
+    Raises
+    ------
+    MissingSignal
+        q, dq, tau_s or q_des is not in the log.
+    InvalidParameter
+        ``overrides`` names an unknown gain or a value out of range.
+    BadInput
+        The log's joints are not in ``robot``.
+
+    References
+    ----------
+    Thesis Eq. (3.11), (3.15)–(3.35) (active mode) and (3.7) (passive mode).
+
+    Examples
+    --------
+    A log of the built-in simulator replays to its own commands exactly:
+
+    >>> from mrrtool.replay import replay_open_loop
+    >>> from mrrtool.robot import load_robot
+    >>> from mrrtool.sim.scenarios import fault_experiment
+    >>> log = fault_experiment(duration=0.2, noise="none")
+    >>> result = replay_open_loop(log, load_robot("mrr-2link"))
+    >>> [(j.name, j.n_compared, j.tau_max_diff) for j in result.joints]
+    [('j1', 201, 0.0), ('j2', 201, 0.0)]
+    >>> replay_open_loop(log, load_robot("mrr-2link"), overrides={"lambda": 60}).gains.lam
+    60.0
     """
-    log.require("q", "dq", "tau_s", "q_des", what="replay-controller")
+    log.require("q", "dq", "tau_s", "q_des", what="the open-loop controller replay")
+    assert log.q is not None and log.dq is not None and log.tau_s is not None and log.q_des is not None
     robot = robot.for_joints(log.joint_names)
     gains, passive, nominal, comp = controller_settings(log, robot, overrides)
     P, TH, THK = controller_arrays(robot, gains, passive, nominal, comp)
@@ -130,6 +173,7 @@ def replay_open_loop(log: JointLog, robot: RobotModel, overrides: dict | None = 
     for i, name in enumerate(log.joint_names):
         active = mode[:, i] == MODE_ACTIVE
         tr = _stats(np.rad2deg(track[active, i]))
+        diff: tuple[float | None, float | None]
         if log.tau_cmd is None:
             diff = (None, None)
             m = 0
@@ -164,7 +208,7 @@ def _compensation_on(log: JointLog, mode: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(comp)
 
 
-def replay_closed_loop(log: JointLog, robot: RobotModel, overrides: dict | None = None,
+def replay_closed_loop(log: JointLog, robot: RobotModel, *, overrides: dict | None = None,
                        friction: str = "static", noise: str = "realistic", seed: int | None = None,
                        inputs: tuple = ()) -> ReplayResult:
     """Drive the built-in plant with the logged q_des (and modes) under the chosen gains.
@@ -172,12 +216,57 @@ def replay_closed_loop(log: JointLog, robot: RobotModel, overrides: dict | None 
     The plant's friction is the log's truth ``friction`` when recorded (a simulated log), else
     ``robot``'s; the controller's nominal values come from the log's meta when recorded (as in
     ``replay_open_loop``). External torques: the log's truth series ``tau_ext_<joint>`` when
-    present, else none. ``seed`` defaults to the log's recorded seed (else 0), so a simulated log
-    with unchanged gains resimulates to itself.
+    present, else none.
+
+    Parameters
+    ----------
+    log : JointLog
+        Needs q_des (and tau_cmd where a joint is in torque mode); mode defaults to active.
+    robot : RobotModel
+        The plant (restricted to the log's joints).
+    overrides : dict, optional
+        Gain overrides, as in :func:`replay_open_loop`.
+    friction : {"static", "lugre"}
+        The plant's friction model.
+    noise : {"none", "realistic"}
+        The plant's sensor noise.
+    seed : int, optional
+        Noise seed; default the log's recorded seed (else 0), so a simulated log with unchanged
+        gains resimulates to itself.
+    inputs : tuple
+        Input paths recorded in the result's envelope.
+
+    Returns
+    -------
+    ReplayResult
+        ``kind`` "resimulate"; per joint the tracking error of the resimulated and the logged run
+        (deg, over the active samples).
+
+    Raises
+    ------
+    MissingSignal
+        q_des is not in the log, or torque-mode samples without tau_cmd.
+    InvalidParameter
+        ``overrides`` names an unknown gain or a value out of range.
+
+    References
+    ----------
+    Thesis Eq. (3.11), (3.15)–(3.35); the plant model of sec. 3.2.
+
+    Examples
+    --------
+    >>> from mrrtool.replay import replay_closed_loop
+    >>> from mrrtool.robot import load_robot
+    >>> from mrrtool.sim.scenarios import fault_experiment
+    >>> log = fault_experiment(duration=0.2, noise="none")
+    >>> result = replay_closed_loop(log, load_robot("mrr-2link"), noise="none")
+    >>> [(j.name, round(j.tracking_max_deg, 6) == round(j.logged_tracking_max_deg, 6)) for j in result.joints]
+    [('j1', True), ('j2', True)]
     """
     from .sim.plant import simulate
 
-    log.require("q_des", what="replay-controller --resimulate")
+    log.require("q_des", what="the closed-loop controller replay")
+    assert log.q_des is not None
     robot = robot.for_joints(log.joint_names)
     gains, passive, nominal, comp = controller_settings(log, robot, overrides)
     notes = []
@@ -255,7 +344,7 @@ class PassiveResult:
         return d
 
 
-def passive_analysis(log: JointLog, joint: str | None = None, motion_threshold: float = 5e-5,
+def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshold: float = 5e-5,
                      inputs: tuple = ()) -> PassiveResult:
     """External torque needed to turn a passive joint, per direction, without/with compensation.
 
@@ -265,27 +354,70 @@ def passive_analysis(log: JointLog, joint: str | None = None, motion_threshold: 
     compensation is then "on" when τ_cmd is non-zero during the push. The joint has started to turn
     when the encoder angle has moved ``motion_threshold`` rad (5e-5 rad ≈ 13 counts at γ = 101)
     in the push direction; the torque needed is the largest |τ_s − rest level| before that.
+
+    Parameters
+    ----------
+    log : JointLog
+        Needs q and tau_s; a passive-test log of the simulator also carries the phases and truth.
+    joint : str, optional
+        The passive joint (name or 1-based number); default the log's ``passive_joint``, else the
+        one joint in passive mode throughout.
+    motion_threshold : float
+        Encoder motion (rad) that counts as "the joint turned".
+    inputs : tuple
+        Input paths recorded in the result's envelope.
+
+    Returns
+    -------
+    PassiveResult
+        The pushes and, per direction, the torque without (a) and with (b) compensation (N·m,
+        link side), the ratio b/a and the reduction 1 − b/a.
+
+    Raises
+    ------
+    MissingSignal
+        q or tau_s is not in the log.
+    InvalidParameter
+        ``joint`` is not given and the log does not tell which joint was passive.
+    BadInput
+        No push found in the torque sensor, or no such joint.
+
+    References
+    ----------
+    Thesis sec. 3.3 (passive working mode), Eq. (3.7), Table 3.1.
+
+    Examples
+    --------
+    The built-in passive test on ``mobile-mrr`` (Table 3.1: 36.3 N·m, reduced by ~79 % / ~84 %):
+
+    >>> from mrrtool.replay import passive_analysis
+    >>> from mrrtool.sim.scenarios import passive_test
+    >>> result = passive_analysis(passive_test(noise="none"))
+    >>> result.joint, {d: (round(row["without"], 1), round(row["reduction"], 2)) for d, row in result.table.items()}
+    ('j1', {'positive': (36.5, 0.79), 'negative': (36.5, 0.84)})
     """
-    log.require("q", "tau_s", what="replay-controller passive")
+    log.require("q", "tau_s", what="the passive analysis")
+    assert log.q is not None and log.tau_s is not None
     name = joint or log.meta.get("passive_joint")
     if name is None:
         if log.mode is not None:
             passive = [n for k, n in enumerate(log.joint_names) if np.all(log.mode[:, k] == MODE_PASSIVE)]
             name = passive[0] if passive else None
         if name is None:
-            raise UsageError("replay-controller passive: cannot tell which joint was passive; pass --joint J")
+            raise InvalidParameter("joint", "cannot tell which joint was passive (the log records none and no "
+                                            "joint is passive throughout); name it")
     i = log.joint_index(name)
     name = log.joint_names[i]
     ts, q = log.tau_s[:, i], log.q[:, i]
     phases = log.meta.get("phases") if log.meta.get("passive_joint") == name else None
     notes = []
     if not phases:
-        phases = _detect_pushes(log, i)
+        phases = _detect_pushes(log, i, ts)
         notes.append(f"no recorded phases: {len(phases)} push(es) detected from the torque sensor")
     if not phases:
         raise BadInput(f"{log.meta.get('source', 'log')}: joint {name}: no push found in tau_s "
                        "(expected runs of external torque on a passive joint)")
-    pushes = []
+    pushes: list[Push] = []
     for p in phases:
         m = (log.t >= p["t_start"]) & (log.t < p["t_end"])
         if not m.any():
@@ -326,8 +458,9 @@ def passive_analysis(log: JointLog, joint: str | None = None, motion_threshold: 
     return PassiveResult(name, tuple(pushes), table, truth, log.t, ts, q, tuple(inputs), tuple(notes))
 
 
-def _detect_pushes(log: JointLog, i: int) -> list[dict]:
-    ts = log.tau_s[:, i]
+def _detect_pushes(log: JointLog, i: int, ts: np.ndarray) -> list[dict]:
+    """Runs of external torque on joint ``i`` (torque sensor ``ts``) as phases {t_start, t_end,
+    direction, compensation}."""
     rest = float(np.median(ts))
     dev = ts - rest
     thr = max(0.2, 0.1 * float(np.max(np.abs(dev))))
@@ -336,7 +469,7 @@ def _detect_pushes(log: JointLog, i: int) -> list[dict]:
     starts = list(edges[~on[edges]] + 1) if edges.size else []
     if on[0]:
         starts = [0] + starts
-    phases = []
+    phases: list[dict] = []
     for s in starts:
         off = np.flatnonzero(~on[s:])
         e = s + (int(off[0]) if off.size else int(on.size - s))

@@ -135,3 +135,12 @@ def test_unknown_plot_format_is_refused_before_any_work(tmp_path, command):
     result = run(*command, "--plot", tmp_path / "fig.xyz")
     assert result.exit_code == 2 and "use one of .png, .svg, .pdf" in result.output
     assert not list(tmp_path.iterdir())
+
+
+def test_an_unknown_robot_is_reported_against_the_option_that_named_it(tmp_path, full_log):
+    src = write_log(full_log, tmp_path / "a.csv")
+    result = run("inspect", src, "--robot", "no-such-robot")
+    assert result.exit_code == 2
+    assert "Invalid value for '--robot': no-such-robot: neither a built-in robot" in result.stderr
+    result = run("robot", "show", "no-such-robot")
+    assert result.exit_code == 2 and "Invalid value for 'NAME|FILE': no-such-robot: neither" in result.stderr

@@ -43,7 +43,7 @@ def test_open_loop_replays_simulator_log_exactly(fe_csv):
 
 def test_open_loop_with_other_gains_differs(fe_csv):
     log = read_log(fe_csv[0])
-    res = replay_open_loop(log, load_robot("mrr-2link"), {"lambda": 60})
+    res = replay_open_loop(log, load_robot("mrr-2link"), overrides={"lambda": 60})
     assert all(j.tau_max_diff > 1e-4 for j in res.joints)
     assert res.gains.lam == 60
 
@@ -68,7 +68,8 @@ def test_resimulate_tracks_and_gains_matter(fe_csv):
     same = replay_closed_loop(log, robot, noise="realistic")  # seed 5 from the log's meta
     # same plant, gains, seed and inputs: the resimulation is the recorded run
     np.testing.assert_allclose(same.q, log.q, atol=1e-12)
-    slow = replay_closed_loop(log, robot, {"lambda": 3, "rho_fq": 0.0, "rho_fv": 0.0, "k1": 0.0}, noise="none")
+    slow = replay_closed_loop(log, robot, overrides={"lambda": 3, "rho_fq": 0.0, "rho_fv": 0.0, "k1": 0.0},
+                              noise="none")
     for a, b in zip(same.joints, slow.joints):
         assert b.tracking_max_deg > 3 * a.tracking_max_deg
         assert a.tracking_max_deg == pytest.approx(a.logged_tracking_max_deg, rel=1e-9)
@@ -122,6 +123,18 @@ def test_cli_resimulate_set_and_plot(fe_csv, tmp_path):
     assert out.stat().st_size > 1000
     bad = CliRunner().invoke(cli, ["replay-controller", str(fe_csv[0]), "--set", "lambda"])
     assert bad.exit_code == 2
+
+
+def test_cli_names_the_option_of_a_bad_gain_or_a_missing_joint(fe_csv, tmp_path):
+    bad = CliRunner().invoke(cli, ["replay-controller", str(fe_csv[0]), "--set", "kp=1"])
+    assert bad.exit_code == 2 and "Invalid value for '--set': kp: unknown gain" in bad.stderr
+    bad = CliRunner().invoke(cli, ["replay-controller", str(fe_csv[0]), "--set", "eps_u=0"])
+    assert bad.exit_code == 2 and "Invalid value for '--set': eps_u=0.0: must be > 0" in bad.stderr
+    n = 50
+    path = write_log(JointLog(t=np.arange(n) / 100, joint_names=("a", "b"), q=np.zeros((n, 2)),
+                              tau_s=np.zeros((n, 2))), tmp_path / "no-passive-joint.csv")
+    bad = CliRunner().invoke(cli, ["replay-controller", "passive", str(path)])
+    assert bad.exit_code == 2 and "Invalid value for '--joint': cannot tell which joint was passive" in bad.stderr
 
 
 def test_cli_passive(passive_csv):

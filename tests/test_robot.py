@@ -1,9 +1,10 @@
 import dataclasses
 
+import numpy as np
 import pytest
 
-from mrrtool import BadInput, UsageError, load_robot
-from mrrtool.robot import BUILTIN, parse_robot, robot_to_toml
+from mrrtool import BadInput, InvalidParameter, JointLog, UsageError, load_robot
+from mrrtool.robot import BUILTIN, parse_robot, robot_for_log, robot_to_toml
 
 MINIMAL = """
 name = "example"
@@ -42,7 +43,8 @@ def test_minimal_file_from_the_issue_loads_with_defaults():
         (("gear_ratio = 101", "gear_ratio = \"a\""), r"joints\[0\] \(j1\): key 'gear_ratio' must be a number, got str"),
         (("Fs = 0.0152\n", ""), r"joints\[0\] \(j1\): friction: missing required key 'Fs'"),
         (("position_limits = [-3.1416, 3.1416]", "position_limits = [1, -1]"), r"lower < upper"),
-        (("link_lengths = [0.25, 0.35, 0.35, 0.15]", "link_lengths = [0.25, 0.35]"), r"\[arm\]: key 'link_lengths' must be a list of 4 positive numbers"),
+        (("link_lengths = [0.25, 0.35, 0.35, 0.15]", "link_lengths = [0.25, 0.35]"),
+         r"\[arm\]: key 'link_lengths' must be a list of 4 positive numbers"),
         (("B = 0.12", "B = 0.12\nBogus = 1"), r"friction: unknown key 'Bogus'"),
         (("name = \"example\"", "name = "), r"not valid TOML"),
     ],
@@ -80,7 +82,7 @@ def test_table_values_of_builtins():
     assert three.joints[0].friction.g1 == 5.1 and three.joints[2].friction.g2 == 0.8
     mobile = load_robot("mobile-mrr")
     assert mobile.n_joints == 5 and mobile.arm.link_lengths == (0.25, 0.35, 0.35, 0.15)
-    # DAUJ residual friction about 2 N m link side (SPEC §5)
+    # DAUJ residual friction about 2 N m link side (thesis sec. 4.6)
     assert mobile.joint("j4").passive_threshold[0] == pytest.approx(2.0, abs=0.1)
     # Table 3.1: 36.3 N m without compensation; compensation cuts it by ~79 % / ~84 %
     j1 = mobile.joint("j1")
@@ -93,6 +95,24 @@ def test_table_values_of_builtins():
 def test_unknown_robot_is_a_usage_error():
     with pytest.raises(UsageError, match="neither a built-in robot"):
         load_robot("no-such-robot")
+    with pytest.raises(InvalidParameter) as err:
+        load_robot("no-such-robot")
+    assert err.value.parameter == "robot_spec" and "--" not in str(err.value)
+
+
+def test_robot_for_log_given_else_recorded_else_default(tmp_path):
+    def log(**meta):
+        return JointLog(t=np.arange(3.0), joint_names=("j1", "j2"), meta=meta)
+
+    mine = tmp_path / "mine.toml"
+    mine.write_text(robot_to_toml(load_robot("mrr-3dof")))
+    assert robot_for_log(log(robot="mobile-mrr"), "mrr-2link").name == "mrr-2link"
+    assert robot_for_log(log(robot="mobile-mrr"), mine).source == str(mine)
+    given = load_robot("mrr-3dof")
+    assert robot_for_log(log(robot="mobile-mrr"), given) is given
+    assert robot_for_log(log(robot="mobile-mrr")).name == "mobile-mrr"
+    assert robot_for_log(log(robot="someone-elses-arm")).name == "mrr-2link"
+    assert robot_for_log(log(), default="mrr-3dof").name == "mrr-3dof"
 
 
 def test_for_joints_reorders_and_reports_mismatch():

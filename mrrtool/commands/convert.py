@@ -13,7 +13,8 @@ from ._common import get_robot, info, log_options, robot_option
 @click.argument("dst", metavar="OUT")
 @robot_option()
 @log_options
-@click.option("--format", "fmt", default=None, help="Output format when OUT's extension does not tell (csv, ros1, ros2-mcap, ros2-db3).")
+@click.option("--format", "fmt", default=None,
+              help="Output format when OUT's extension does not tell (csv, ros1, ros2-mcap, ros2-db3).")
 def command(src, dst, robot_spec, fmt, log_reader):
     """Convert a log between formats (CSV, .csv.gz, ROS1 .bag, ROS2 .mcap / .db3).
 

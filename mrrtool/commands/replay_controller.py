@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from ..errors import UsageError
-from ..robot import BUILTIN
+from ..robot import robot_for_log
 from ._base import DefaultGroup
 from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_plot
 
@@ -41,16 +41,7 @@ def _parse_sets(sets) -> dict:
     return out
 
 
-def _robot_for(log, robot_spec):
-    if robot_spec:
-        return get_robot(robot_spec)
-    name = str(log.meta.get("robot", ""))
-    robot = get_robot(name if name in BUILTIN else "mrr-2link")
-    info(f"no --robot given; using {robot.name}")
-    return robot
-
-
-@command.command("run")
+@command.command("run", flags={"overrides": "sets"})
 @click.argument("log_path", metavar="LOG")
 @robot_option()
 @log_options
@@ -64,20 +55,23 @@ def _robot_for(log, robot_spec):
               help="--resimulate: sensor noise.")
 @click.option("--seed", type=int, default=None, help="--resimulate: random seed [default: the log's recorded seed, else 0].")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
-@click.option("--plot", "plot_out", callback=check_plot_path, metavar="FILE", help="Tracking, error, torque-sensor and command panels.")
+@click.option("--plot", "plot_out", callback=check_plot_path, metavar="FILE",
+              help="Tracking, error, torque-sensor and command panels.")
 def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, seed, as_json, plot_out):
     """Replay the controller over LOG (open loop, or closed loop with --resimulate)."""
     from ..replay import replay_closed_loop, replay_open_loop
 
-    robot0 = get_robot(robot_spec) if robot_spec else None
-    log = log_reader(log_path, robot0)
-    robot = robot0 or _robot_for(log, None)
+    given = get_robot(robot_spec) if robot_spec else None
+    log = log_reader(log_path, given)
+    robot = robot_for_log(log, given)
+    if given is None:
+        info(f"no --robot given; using {robot.name}")
     overrides = _parse_sets(sets)
     if resimulate:
-        result = replay_closed_loop(log, robot, overrides, friction=friction, noise=noise, seed=seed,
+        result = replay_closed_loop(log, robot, overrides=overrides, friction=friction, noise=noise, seed=seed,
                                     inputs=(log_path,))
     else:
-        result = replay_open_loop(log, robot, overrides, inputs=(log_path,))
+        result = replay_open_loop(log, robot, overrides=overrides, inputs=(log_path,))
     for note in result.notes:
         info(note)
     write_plot(plot_out, "control.plot_replay", result, (log_path,))

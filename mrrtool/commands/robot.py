@@ -24,7 +24,7 @@ def list_robots():
         click.echo(f"{name:12s} {robot.n_joints} joints  {robot.description}")
 
 
-@command.command("show")
+@command.command("show", flags={"robot_spec": "spec"})
 @click.argument("spec", metavar="NAME|FILE")
 def show(spec):
     """Print a complete, commented robot TOML (a built-in or a file, validated)."""
