@@ -133,6 +133,8 @@ class Sensors:
 
 @dataclass(frozen=True)
 class RobotModel:
+    """A robot as a robot file describes it: joints in order, arm geometry, base, sensors."""
+
     name: str
     joints: tuple[Joint, ...]
     description: str = ""
