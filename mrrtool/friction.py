@@ -1,5 +1,5 @@
-"""Friction models of the joint module (SPEC §1.1–1.2): static load-dependent Stribeck
-Eq. (2.20)–(2.23), its linear-in-parameters form Eq. (2.24)–(2.28), and LuGre Eq. (2.16).
+"""Friction models of the joint module: static load-dependent Stribeck Eq. (2.20)–(2.23), its
+linear-in-parameters form Eq. (2.24)–(2.28), and LuGre Eq. (2.16).
 
 All torques are motor side (N·m); ``dq`` is the link velocity (rad/s) as in the thesis; the load
 ``tau_s`` is the link-side torque-sensor reading, reflected to the motor side inside ``g_load``.
@@ -19,29 +19,78 @@ def g_load(tau_s, gear_ratio: float, g1: float, g2: float):
     """Load factor g_l of Eq. (2.23), evaluated on the load reflected to the motor, τ_s/γ.
 
     Departs from a literal reading of the thesis (which would use link-side τ_s and give
-    absurd Coulomb levels with Table 3.2's g1, g2): see SPEC §7.1.
+    absurd Coulomb levels with Table 3.2's g1, g2): see docs/design.md (Interpretations of the
+    thesis).
+
+    Examples
+    --------
+    With Table 3.2's g1 ≈ 5, g2 ≈ 0.7 a link-side load of 20 N·m through γ = 100 raises the
+    Coulomb level about twofold:
+
+    >>> round(float(g_load(20.0, 100.0, 4.9, 0.65)), 3)
+    2.006
     """
     tau = np.asarray(tau_s) / gear_ratio
     return 1.0 + g1 * np.abs(tau) + g2 * tau * tau
 
 
 def stribeck(dq, tau_s, fr: Friction, gear_ratio: float):
-    """Fr(q̇, τ_s) = B q̇ + (g_l Fc + Fs e^{−Fτ q̇²}) sign q̇, Eq. (2.22)."""
+    """Static load-dependent Stribeck friction, Eq. (2.22) with g_l of Eq. (2.23).
+
+    Fr(q̇, τ_s) = B q̇ + (g_l(τ_s) Fc + Fs e^{−Fτ q̇²}) sign q̇, motor side, N·m.
+
+    Parameters
+    ----------
+    dq : array_like
+        Link velocity q̇, rad/s.
+    tau_s : array_like
+        Link-side torque-sensor reading τ_s, N·m (0 for no load term).
+    fr : Friction
+        B, Fc, Fs, Fτ, g1, g2.
+    gear_ratio : float
+        γ (the load enters g_l as τ_s/γ).
+
+    Returns
+    -------
+    numpy.ndarray
+        Fr, broadcast over ``dq`` and ``tau_s``.
+
+    References
+    ----------
+    S. Ahmad (2013), Eq. (2.20)–(2.23).
+
+    Examples
+    --------
+    >>> from mrrtool.robot import Friction
+    >>> fr = Friction(B=2.0, Fc=3.0, Fs=5.0, Ftau=100.0, g1=0.0, g2=0.0)
+    >>> [round(float(v), 3) for v in stribeck([0.0, 0.1, -0.1, 1.0], 0.0, fr, 1.0)]
+    [0.0, 5.039, -5.039, 5.0]
+    """
     dq = np.asarray(dq)
     gl = g_load(tau_s, gear_ratio, fr.g1, fr.g2)
     return fr.B * dq + (gl * fr.Fc + fr.Fs * np.exp(-fr.Ftau * dq * dq)) * np.sign(dq)
 
 
 def regressor(dq, tau_s, nominal: Friction, gear_ratio: float):
-    """Y(q̇, τ_s) and Φ(q̇) with Fr = Y θ + Φ sign q̇, Eq. (2.24)–(2.28) as restated in SPEC §1.2.
+    """Y(q̇, τ_s) and Φ(q̇) with Fr = Y θ + Φ sign q̇, θ = [B, Fc, Fs, Fτ], Eq. (2.24)–(2.28).
 
     The exponential is linearised about the nominal F̂s, F̂τ, so at θ = θ̂ the result equals
-    Eq. (2.22) exactly.
+    Eq. (2.22) exactly (the thesis's printed Eq. (2.26) is garbled; this is the form that
+    satisfies that check, docs/design.md, Interpretations of the thesis).
 
     Returns
     -------
     Y : (..., 4) columns [q̇, g_l sign q̇, e^{−F̂τ q̇²} sign q̇, −F̂s q̇² e^{−F̂τ q̇²} sign q̇]
     phi : (...,) F̂s F̂τ q̇² e^{−F̂τ q̇²}
+
+    Examples
+    --------
+    >>> from mrrtool.robot import Friction
+    >>> fr = Friction(B=2.0, Fc=3.0, Fs=5.0, Ftau=100.0, g1=0.1, g2=0.01)
+    >>> Y, phi = regressor(0.1, 2.0, fr, 1.0)
+    >>> theta = np.array([fr.B, fr.Fc, fr.Fs, fr.Ftau])
+    >>> bool(np.isclose(Y @ theta + phi, stribeck(0.1, 2.0, fr, 1.0)))
+    True
     """
     dq = np.asarray(dq, dtype=float)
     s = np.sign(dq)
@@ -61,6 +110,16 @@ class LuGre:
     Built from a static model (same B, Fc, Fs, q̇_s = 1/sqrt(Fτ), α_s = 2) plus bristle
     stiffness P0 (N·m/rad) and damping P1 (N·m·s/rad); the thesis's illustration uses
     [P0, P1] = [2600, 170] for torques in the N·m range.
+
+    Examples
+    --------
+    In steady sliding (ż = 0) LuGre gives the static curve B q̇ + g(q̇):
+
+    >>> from mrrtool.robot import Friction
+    >>> model = LuGre(Friction(B=2.0, Fc=3.0, Fs=5.0, Ftau=100.0, g1=0.0, g2=0.0))
+    >>> z = float(model.g(0.5)) / model.P0  # the steady bristle deflection at 0.5 rad/s
+    >>> round(float(model.force(z, 0.5)), 3)
+    4.0
     """
 
     static: Friction

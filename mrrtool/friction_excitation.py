@@ -108,7 +108,8 @@ def synthetic_sweep(
     robot's torque-sensor σ and bias, ``tau_cmd`` white noise σ ``torque_cmd_noise`` (current
     ripple). ``friction="lugre"`` uses the LuGre model Eq. (2.16) instead (default bristle
     parameters of :class:`mrrtool.friction.LuGre`, no load term), its bristle state advanced
-    exactly for the velocity held over each sample. Truth ``friction`` = {joint: {B, Fc, Fs, Ftau, g1, g2}} as the simulator stores it.
+    exactly for the velocity held over each sample. Truth ``friction`` = {joint: {B, Fc, Fs,
+    Ftau, g1, g2}} as the simulator stores it.
     """
     rng = np.random.default_rng(seed)
     cols = {"q": [], "dq": [], "tau_cmd": [], "tau_s": []}

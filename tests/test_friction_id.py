@@ -8,7 +8,8 @@ from scipy.signal import lfilter
 from mrrtool.errors import MissingSignal, NotConverged, UsageError
 from mrrtool.friction import stribeck
 from mrrtool.friction_excitation import SweepPlan, sweep_plan, synthetic_sweep, velocity_profile
-from mrrtool.friction_id import FrictionFit, SegmentFilter, exp_filter_coefficients, identify_friction
+from mrrtool.friction_fit import SegmentFilter, exp_filter_coefficients
+from mrrtool.friction_id import FrictionFit, identify_friction
 from mrrtool.log import JointLog
 from mrrtool.robot import Friction, load_robot
 
