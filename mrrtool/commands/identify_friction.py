@@ -1,10 +1,10 @@
-"""``mrrtool identify-friction LOG``: Eq. (2.22) friction parameters per joint (issue #3 §2)."""
+"""``mrrtool identify-friction LOG``: Eq. (2.22) friction parameters per joint."""
 
 from __future__ import annotations
 
 import click
 
-from ..errors import BadInput, NotConverged, UsageError
+from ..errors import BadInput, MissingSignal, NotConverged, UsageError
 from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
 from ..robot import BUILTIN, robot_to_toml
 from ._base import Command
@@ -17,7 +17,7 @@ from ._common import check_plot_path, emit_json, get_robot, info, log_options, r
 @log_options
 @click.option("--method", type=click.Choice(METHODS), default="lsq", show_default=True,
               help="lsq: least squares on Eq. (3.1) with q'' from a Savitzky-Golay differentiator; "
-                   "filtered: the acceleration-free form through f(t) = alpha e^(-beta t) (SPEC 3.2).")
+                   "filtered: the acceleration-free form through f(t) = alpha e^(-beta t) of Eq. (5.6)-(5.13).")
 @click.option("--joint", "joints", multiple=True, metavar="J",
               help="Joint name or 1-based number (repeatable) [default: all].")
 @click.option("--beta", type=click.FloatRange(min=0, min_open=True), default=10.0, show_default=True,
@@ -64,9 +64,13 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
         info(f"no --robot given; using {where} {robot.name} for gear ratios, rotor inertias and "
              "nominal friction")
     robot = robot.for_joints(log.joint_names)
-    fit = identify_friction(log, robot, method=method, joints=list(joints) or None, beta=beta,
-                            alpha=beta, fix=fix, fm_fraction=fm_fraction, fit_inertia=fit_inertia,
-                            inputs=[log_path])
+    try:
+        fit = identify_friction(log, robot, method=method, joints=list(joints) or None, beta=beta,
+                                alpha=beta, fix=fix, fm_fraction=fm_fraction, fit_inertia=fit_inertia,
+                                inputs=[log_path])
+    except MissingSignal as err:
+        mapping = " ".join(f"--topic {signal}=NAME" for signal in err.signals)
+        raise MissingSignal(f"{err}; map them with {mapping}", signals=err.signals) from None
     for note in (*fit.notes, *(n for j in fit.joints for n in j.notes)):
         info(note)
     for message in fit.warnings:
@@ -108,13 +112,17 @@ def _table(fit) -> str:
         for k in PARAMS:
             v = getattr(j.friction, k)
             ci = j.ci95[k]
-            ci_txt = "fixed (nominal)" if ci is None else f"[{ci[0]:.4g}, {ci[1]:.4g}]"
+            ci_txt = "fixed (nominal)" if ci is None else _interval(ci)
             lines.append(f"  {k:6s} {v:11.4g} {ci_txt:>25s} {getattr(j.nominal, k):10.4g}  {UNITS[k]}")
         if j.M_fitted:
-            lines.append(f"  {'M':6s} {j.M:11.4g} {'[%.4g, %.4g]' % j.ci95['M']:>25s}  (fitted inertia, kg m^2)")
+            lines.append(f"  {'M':6s} {j.M:11.4g} {_interval(j.ci95['M']):>25s}  (fitted inertia, kg m^2)")
         red = j.reduction
         lines.append(f"  passive F_m [pos, neg] = [{j.F_m[0]:.4g}, {j.F_m[1]:.4g}] N m (motor side)")
         lines.append(f"  external torque to move (link side): without {j.passive_torque_without[0]:.3g} / "
                      f"{j.passive_torque_without[1]:.3g} N m, with {j.passive_torque_with[0]:.3g} / "
                      f"{j.passive_torque_with[1]:.3g} N m -> {100 * red[0]:.0f} % / {100 * red[1]:.0f} % less")
     return "\n".join(lines)
+
+
+def _interval(ci) -> str:
+    return f"[{ci[0]:.4g}, {ci[1]:.4g}]"
