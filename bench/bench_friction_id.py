@@ -33,7 +33,8 @@ def main() -> None:
     n_runs = len(base.pairs) * 2
     plan = dataclasses.replace(base, run_time=DURATION / n_runs - base.ramp_time)
     log = synthetic_sweep(robot, plan=plan, seed=0)
-    print(f"load average {os.getloadavg()[0]:.1f}; log: {log.n_samples} samples x {log.n_joints} joints, {log.duration:.0f} s at {log.rate_hz:.0f} Hz; "
+    print(f"load average {os.getloadavg()[0]:.1f}; log: {log.n_samples} samples x {log.n_joints} joints, "
+          f"{log.duration:.0f} s at {log.rate_hz:.0f} Hz; "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, {os.cpu_count()} CPUs")
     truth = log.truth["friction"]
     for method in ("lsq", "filtered"):

@@ -16,7 +16,9 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 
 from mrrtool.door import estimate_door
-from mrrtool.planning import DoorGeometry, _canonical, plan_path, safe_margin
+from mrrtool.planning import DoorGeometry, plan_path
+from mrrtool.planning.geometry import canonical_geometry
+from mrrtool.planning.margin import safe_margin
 from mrrtool.robot import load_robot
 
 
@@ -36,7 +38,7 @@ def main(repeats: int = 5) -> None:
             times.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
         rows.append((label, statistics.median(times), min(times), statistics.median(cpu)))
-    g = _canonical(DoorGeometry.from_estimate(est, robot))
+    g = canonical_geometry(DoorGeometry.from_estimate(est, robot))
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()

@@ -5,7 +5,8 @@ Per segment i (local parameter s in [0, 1]), in each coordinate:
     X_i(s) = a_i (s-1)^2 (2s+1) + b_i s^2 (3-2s) + c_i s (s-1)^2 - d_i s^2 (1-s)     (4.10)
 
 with a_i = p_i, b_i = p_{i+1}, c_i = eta_{i-1}, d_i = eta_i (4.14; 1-based segments, 0-based
-eta). C2 continuity at the interior knots gives the tridiagonal system (4.13) (SPEC 7.6):
+eta). C2 continuity at the interior knots gives the tridiagonal system (4.13), with row i's
+right-hand side read as 3 (p_{i+1} - p_{i-1}) (docs/design.md, Interpretations of the thesis):
 
     eta_0 = v_init;  eta_{i-1} + 4 eta_i + eta_{i+1} = 3 (p_{i+1} - p_{i-1});  eta_{n-1} = v_final
 
@@ -77,7 +78,39 @@ class HermitePath:
 
 
 def hermite_path(p: np.ndarray, v_init, v_final) -> HermitePath:
-    """The C2 Hermite spline of Eq. (4.10)-(4.14) through knots p (n, d)."""
+    """The C2 Hermite spline of Eq. (4.10)-(4.14) through knots p (n, d).
+
+    Parameters
+    ----------
+    p : array_like, (n, d)
+        Knots, n >= 2 (a 1-D array is one coordinate).
+    v_init, v_final : array_like, (d,)
+        Slopes dX/du at the first and last knot (per unit segment parameter).
+
+    Returns
+    -------
+    HermitePath
+        Knots and knot slopes eta of Eq. (4.13); segment i spans u in [i, i+1].
+
+    Raises
+    ------
+    BadInput
+        Fewer than 2 knots.
+
+    References
+    ----------
+    S. Ahmad (2013), Eq. (4.10)-(4.14) and the worked example of Appendix 1.
+
+    Examples
+    --------
+    Appendix 1: knots (1, 1), (2, 1), (3, 2) with zero end velocities.
+
+    >>> path = hermite_path([[1, 1], [2, 1], [3, 2]], [0, 0], [0, 0])
+    >>> path.eta.tolist()
+    [[0.0, 0.0], [1.5, 0.75], [0.0, 0.0]]
+    >>> path.evaluate([0.0, 1.0, 2.0]).tolist()
+    [[1.0, 1.0], [2.0, 1.0], [3.0, 2.0]]
+    """
     p = np.asarray(p, dtype=float)
     if p.ndim == 1:
         p = p[:, None]

@@ -10,19 +10,11 @@ import pytest
 from door_logs import synth_log
 
 from mrrtool.door import estimate_door
-from mrrtool.planning import (
-    DoorGeometry,
-    _canonical,
-    _lateral_coeffs,
-    door_state,
-    footprint_clearance,
-    mirror_pose,
-    plan_path,
-    pose_checks,
-    pose_for_door,
-    rigid_q1,
-    safe_margin,
-)
+from mrrtool.planning import DoorGeometry, door_state, plan_path
+from mrrtool.planning.candidates import lateral_coefficients, rigid_q1
+from mrrtool.planning.constraints import footprint_clearance, pose_checks
+from mrrtool.planning.geometry import canonical_geometry, mirror_pose, pose_for_door
+from mrrtool.planning.margin import safe_margin
 from mrrtool.robot import load_robot
 
 ROBOT = load_robot("mobile-mrr")
@@ -95,7 +87,7 @@ def test_lateral_coefficients_match_finite_differences():
     phi, q1, q4 = rng.uniform(0, 1.5, 20), rng.uniform(-2, 2, 20), rng.uniform(-0.5, 0.5, 20)
     P = pose_for_door(phi, q1, q4, g)
     n = np.stack([-np.sin(P[:, 2]), np.cos(P[:, 2])], axis=-1)
-    got = _lateral_coeffs(phi, q1, q4, g)
+    got = lateral_coefficients(phi, q1, q4, g)
     h = 1e-6
     for k, d in enumerate(((h, 0, 0), (0, h, 0), (0, 0, h))):
         Q = pose_for_door(phi + d[0], q1 + d[1], q4 + d[2], g)
@@ -106,7 +98,7 @@ def test_lateral_coefficients_match_finite_differences():
 def test_rigid_q1_puts_the_hinge_on_the_axle_line():
     g = _geom()
     q1 = rigid_q1(g, 0.0)
-    D, M, K = _lateral_coeffs(np.array([0.4]), np.array([q1]), np.array([0.0]), g)
+    D, M, K = lateral_coefficients(np.array([0.4]), np.array([q1]), np.array([0.0]), g)
     assert abs(D[0]) < 1e-5  # turning about the hinge needs no sideways base motion
     pose = pose_for_door(0.4, q1, 0.0, g)
     heading = np.array([math.cos(pose[2]), math.sin(pose[2])])
@@ -121,7 +113,7 @@ def test_safe_margin_cells_pass_every_check():
     xy = m.cell_centres(k, g)[m.valid[k]]
     assert len(xy) > 100
     # every valid cell is within reach of J4 (|base - J4| <= L + mount) and the grasp triangle closes
-    from mrrtool.planning import j4_position
+    from mrrtool.planning.geometry import j4_position
     d = np.hypot(*(xy - j4_position(m.phi[k], g)).T)
     assert d.max() <= g.forearm + 0.30 + 1e-9
     assert m.depth.max() > 0.05
@@ -160,7 +152,7 @@ def test_plan_is_differential_drive_feasible(plan):
 
 
 def test_plan_samples_agree_with_the_door_model(plan):
-    g = _canonical(plan.geometry)
+    g = canonical_geometry(plan.geometry)
     chk = pose_checks(mirror_pose(plan.pose, plan.side), g)
     np.testing.assert_allclose(chk["phi"], plan.door_angle, atol=1e-12)
     assert np.all(np.abs(plan.q4) <= 0.5236)

@@ -89,12 +89,12 @@ def test_plot_axes(door_json):
     bp = plan_path(door_estimate_from_dict(json.loads(door_json)), load_robot("mobile-mrr"), mc_runs=0)
     fig = plot_base_path(bp)
     ax, ax2 = fig.axes[:2]
-    labels = [l.get_label() for l in ax.get_lines()]
+    labels = [line.get_label() for line in ax.get_lines()]
     for want in ("base path", "door leaf", "hinge", "Hermite knots", "base footprint"):
         assert want in labels
     assert any("safe margin" in s for s in labels)
     assert len(ax.patches) >= 6  # footprints
-    assert {l.get_label() for l in ax2.get_lines()} >= {"door angle", "q1 (passive)", "q4 (passive)"}
+    assert {line.get_label() for line in ax2.get_lines()} >= {"door angle", "q1 (passive)", "q4 (passive)"}
     np.testing.assert_allclose(ax.get_lines()[labels.index("base path")].get_xdata(), bp.x)
 
 

@@ -15,10 +15,14 @@ def test_appendix_1_worked_example_exactly():
     np.testing.assert_array_equal(path.eta[:, 0], [0.0, 1.5, 0.0])
     np.testing.assert_array_equal(path.eta[:, 1], [0.0, 0.75, 0.0])
     c = path.coefficients()
-    np.testing.assert_array_equal(c["a"][:, 0], [1, 2]); np.testing.assert_array_equal(c["b"][:, 0], [2, 3])
-    np.testing.assert_array_equal(c["c"][:, 0], [0, 1.5]); np.testing.assert_array_equal(c["d"][:, 0], [1.5, 0])
-    np.testing.assert_array_equal(c["a"][:, 1], [1, 1]); np.testing.assert_array_equal(c["b"][:, 1], [1, 2])
-    np.testing.assert_array_equal(c["c"][:, 1], [0, 0.75]); np.testing.assert_array_equal(c["d"][:, 1], [0.75, 0])
+    np.testing.assert_array_equal(c["a"][:, 0], [1, 2])
+    np.testing.assert_array_equal(c["b"][:, 0], [2, 3])
+    np.testing.assert_array_equal(c["c"][:, 0], [0, 1.5])
+    np.testing.assert_array_equal(c["d"][:, 0], [1.5, 0])
+    np.testing.assert_array_equal(c["a"][:, 1], [1, 1])
+    np.testing.assert_array_equal(c["b"][:, 1], [1, 2])
+    np.testing.assert_array_equal(c["c"][:, 1], [0, 0.75])
+    np.testing.assert_array_equal(c["d"][:, 1], [0.75, 0])
 
 
 def test_banded_solve_equals_the_dense_tridiagonal_system():

@@ -42,26 +42,33 @@ def _parse_pose(text: str | None):
     return (x, y, math.radians(yaw))
 
 
-@click.command("plan-path", cls=Command)
+@click.command("plan-path", cls=Command, flags={"open_angle_deg": "open_angle"})
 @click.argument("door_json", metavar="DOOR_JSON")
 @robot_option(default="mobile-mrr")
 @click.option("--open-angle", type=click.FloatRange(0, 180, min_open=True), default=90.0, show_default=True,
               metavar="DEG", help="Target door angle, degrees.")
 @click.option("--start-pose", metavar="X,Y,YAW_DEG", help="Base start pose in the door frame [default: the estimate's].")
-@click.option("--resolution-deg", type=click.FloatRange(min=0.05), default=1.0, show_default=True, help="Safe-margin door-angle step, deg.")
-@click.option("--resolution-m", type=click.FloatRange(min=0.002), default=0.01, show_default=True, help="Safe-margin base-position step, m.")
-@click.option("--door-width", type=click.FloatRange(min=0, min_open=True), default=None, help="Leaf width, m [default: radius + 0.06].")
+@click.option("--resolution-deg", type=click.FloatRange(min=0.05), default=1.0, show_default=True,
+              help="Safe-margin door-angle step, deg.")
+@click.option("--resolution-m", type=click.FloatRange(min=0.002), default=0.01, show_default=True,
+              help="Safe-margin base-position step, m.")
+@click.option("--door-width", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Leaf width, m [default: radius + 0.06].")
 @click.option("--wall", is_flag=True, help="Also keep the base off the wall plane beside the doorway.")
-@click.option("--accel-limit", type=click.FloatRange(min=0, min_open=True), default=0.3, show_default=True, help="Base acceleration limit, m/s^2.")
+@click.option("--accel-limit", type=click.FloatRange(min=0, min_open=True), default=0.3, show_default=True,
+              help="Base acceleration limit, m/s^2.")
 @click.option("--dt", type=click.FloatRange(min=1e-3), default=0.02, show_default=True, help="Output sample period, s.")
 @click.option("--mc-error", "mc_errors", type=float, multiple=True, default=(0.02, 0.10), show_default=True,
               help="Base tracking-error amplitude for the Monte-Carlo check, m (repeatable).")
 @click.option("--mc-runs", type=click.IntRange(min=0), default=200, show_default=True, help="Monte-Carlo runs per error level.")
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("-o", "--out", metavar="FILE", help="Path samples: .csv, .json, .mcap or .bag (nav_msgs/Path), or - for CSV on stdout.")
-@click.option("--format", "fmt", type=click.Choice(["csv", "json", "mcap", "bag"]), default=None, help="Format of -o when the extension does not tell.")
+@click.option("-o", "--out", metavar="FILE",
+              help="Path samples: .csv, .json, .mcap or .bag (nav_msgs/Path), or - for CSV on stdout.")
+@click.option("--format", "fmt", type=click.Choice(["csv", "json", "mcap", "bag"]), default=None,
+              help="Format of -o when the extension does not tell.")
 @click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.path/1 summary on stdout.")
-@click.option("--plot", callback=check_plot_path, metavar="FILE", help="Figure: door, margin band, path, footprints, joint angles.")
+@click.option("--plot", callback=check_plot_path, metavar="FILE",
+              help="Figure: door, margin band, path, footprints, joint angles.")
 def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resolution_m, door_width, wall,
             accel_limit, dt, mc_errors, mc_runs, seed, out, fmt, as_json, plot):
     """Plan the base path that pulls the door open (safe margin, Hermite spline Eq. 4.10-4.14).

@@ -21,9 +21,9 @@ def _footprint(pose, footprint):
 
 def margin_band(bp, cell: float = 0.02):
     """(X edges, Y edges, counts) of the safe-margin union in {G}, on a ``cell`` grid."""
-    from ..planning import _canonical
+    from ..planning.geometry import canonical_geometry
 
-    m, g = bp.margin, _canonical(bp.geometry)
+    m, g = bp.margin, canonical_geometry(bp.geometry)
     pts = []
     for k in range(0, len(m.phi), max(1, len(m.phi) // 45)):
         xy = m.cell_centres(k, g)[m.valid[k]]

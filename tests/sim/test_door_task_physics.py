@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from mrrtool.door import theta2d_for_height
-from mrrtool.planning import DoorGeometry, door_state, j4_position, knob_position
+from mrrtool.planning import DoorGeometry, door_state
+from mrrtool.planning.geometry import j4_position, knob_position
 from mrrtool.robot import load_robot
 from mrrtool.sim import door_plant as dp
 from mrrtool.sim.door_task import hinge_in_base, nominal_start, pose_from_hinge

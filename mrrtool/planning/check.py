@@ -1,0 +1,88 @@
+"""Checks of a planned path: every sample against the constraints, and Monte-Carlo tracking errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..robot import RobotModel
+from .constraints import pose_checks
+from .geometry import DoorGeometry, canonical_geometry
+from .margin import SafeMargin
+
+
+def validate(pose: np.ndarray, v: np.ndarray, omega: np.ndarray, g: DoorGeometry, margin: SafeMargin,
+             robot: RobotModel, cusps: int, choice: dict) -> tuple[dict, dict[str, np.ndarray]]:
+    """Check every sample of a timed path (canonical side): constraints (``pose_checks``), depth in
+    the safe margin, base speed, yaw-rate and wheel-speed limits. Returns the validation summary
+    (with the path's ``cusps`` and the candidate ``choice``) and the per-sample checks."""
+    chk = pose_checks(pose, g)
+    phi = chk["phi"]
+    depth = margin.depth_at(phi, pose[:, :2], g)
+    b = robot.base
+    wheel = np.abs(v) + np.abs(omega) * b.wheel_track / 2
+    validation = {
+        "all_valid": bool(chk["valid"].all()),
+        "n_invalid": int((~chk["valid"]).sum()),
+        "min_q4_margin_deg": math.degrees(float(np.nanmin(chk["q4_margin"]))),
+        "min_q1_margin_deg": math.degrees(float(np.nanmin(chk["q1_margin"]))),
+        "min_clearance_m": float(np.min(chk["clearance"])),
+        "min_position_margin_m": float(max(np.min(depth), 0.0)),
+        "max_abs_q4_deg": math.degrees(float(np.nanmax(np.abs(chk["q4"])))),
+        "max_speed_mps": float(np.max(np.abs(v))),
+        "max_yaw_rate_radps": float(np.max(np.abs(omega))),
+        "max_wheel_speed_mps": float(np.max(wheel)),
+        "final_door_angle_deg": math.degrees(float(phi[-1])),
+        "door_monotonic": bool(np.nanmin(np.diff(phi)) > -math.radians(0.2)),
+        "cusps": cusps,
+        "within_base_limits": bool(np.max(np.abs(v)) <= b.max_speed + 1e-9
+                                   and np.max(np.abs(omega)) <= b.max_yaw_rate * (1 + 1e-3)
+                                   and np.max(wheel) <= b.max_wheel_speed * (1 + 1e-3)),
+        "choice": choice,
+    }
+    return validation, chk
+
+
+def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: float, runs: int = 200,
+                seed: int = 0) -> dict:
+    """Validate a path (canonical side) under random base tracking errors of amplitude ``error``.
+
+    Error model (ours; the thesis only names the amplitude, sec. 4.6.1): a smooth random 2-D
+    position offset, the sum of three sinusoids per axis with 0.5-3 cycles over the run,
+    scaled so its largest norm is ``error``, faded in over the first 10 % of the run (the
+    base starts where it was estimated); plus a heading error of amplitude atan(error / 1 m)
+    of the same kind. Every sample of every run is checked (reach, joint limits, collision).
+    """
+    rng = np.random.default_rng(seed)
+    T = max(float(t[-1] - t[0]), 1e-9)
+    tau = (t - t[0]) / T
+
+    def smooth(shape_runs, dims):
+        f = rng.uniform(0.5, 3.0, size=(shape_runs, dims, 3))
+        ph = rng.uniform(0, 2 * np.pi, size=(shape_runs, dims, 3))
+        a = rng.normal(size=(shape_runs, dims, 3))
+        sig = np.sum(a[..., None] * np.sin(2 * np.pi * f[..., None] * tau + ph[..., None]), axis=2)
+        return np.moveaxis(sig, 1, 2)  # (runs, N, dims)
+
+    fade = 1 - np.exp(-tau / 0.1)
+    dp = smooth(runs, 2) * fade[None, :, None]
+    dp *= error / np.maximum(np.max(np.hypot(dp[..., 0], dp[..., 1]), axis=1), 1e-12)[:, None, None]
+    dy = smooth(runs, 1)[..., 0] * fade[None]
+    dy *= math.atan(error / 1.0) / np.maximum(np.max(np.abs(dy), axis=1), 1e-12)[:, None]
+    pert = pose[None].repeat(runs, axis=0)
+    pert[..., :2] += dp
+    pert[..., 2] += dy
+    chk = pose_checks(pert, canonical_geometry(geom))
+    ok = chk["valid"].all(axis=1)
+    return {
+        "tracking_error_m": float(error),
+        "runs": int(runs),
+        "success_rate": float(ok.mean()),
+        "min_q4_margin_deg": math.degrees(float(np.nanmin(chk["q4_margin"]))) if np.isfinite(chk["q4_margin"]).any() else None,
+        "min_clearance_m": float(np.min(chk["clearance"])),
+        "all_reachable": bool(chk["reach"].all()),
+        "max_abs_q4_deg": math.degrees(float(np.nanmax(np.abs(chk["q4"])))),
+        "final_door_angle_deg": [math.degrees(float(np.nanmin(chk["phi"][:, -1]))),
+                                 math.degrees(float(np.nanmax(chk["phi"][:, -1])))],
+    }

@@ -1,0 +1,90 @@
+"""Constraints on base poses: footprint clearance to the leaf (and wall), reach and joint limits."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import DoorGeometry, canonical_geometry, door_state
+
+
+def footprint_clearance(pose: np.ndarray, seg_a: np.ndarray, seg_b: np.ndarray,
+                        footprint: tuple[float, float]) -> np.ndarray:
+    """Distance (m) between the base rectangle at poses (..., 3) and segments a->b (..., 2).
+
+    0 where they intersect. Exact for a rectangle and a segment: the minimum over the
+    segment's end points to the rectangle and the rectangle's corners to the segment, with a
+    Liang-Barsky test for crossing. Centre of the footprint = the base centre.
+    """
+    pose = np.asarray(pose, dtype=float)
+    hx, hy = footprint[0] / 2, footprint[1] / 2
+    c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])
+
+    def to_base(p):
+        dx, dy = p[..., 0] - pose[..., 0], p[..., 1] - pose[..., 1]
+        return c * dx + s * dy, -s * dx + c * dy
+
+    ax, ay = to_base(seg_a)
+    bx, by = to_base(seg_b)
+
+    def point_rect(px, py):
+        ex = np.maximum(np.abs(px) - hx, 0.0)
+        ey = np.maximum(np.abs(py) - hy, 0.0)
+        return np.hypot(ex, ey)
+
+    dist = np.minimum(point_rect(ax, ay), point_rect(bx, by))
+    ux, uy = bx - ax, by - ay
+    ll = np.maximum(ux * ux + uy * uy, 1e-18)
+    for cx, cy in ((hx, hy), (hx, -hy), (-hx, hy), (-hx, -hy)):
+        t = np.clip(((cx - ax) * ux + (cy - ay) * uy) / ll, 0.0, 1.0)
+        dist = np.minimum(dist, np.hypot(ax + t * ux - cx, ay + t * uy - cy))
+    # Liang-Barsky: does the segment cross the rectangle?
+    t0 = np.zeros_like(ax)
+    t1 = np.ones_like(ax)
+    inside = np.ones(ax.shape, dtype=bool)
+    for p_, q_ in ((-ux, ax + hx), (ux, hx - ax), (-uy, ay + hy), (uy, hy - ay)):
+        par = np.abs(p_) < 1e-15
+        inside &= ~(par & (q_ < 0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(par, 0.0, q_ / np.where(par, 1.0, p_))
+        t0 = np.where(~par & (p_ < 0), np.maximum(t0, r), t0)
+        t1 = np.where(~par & (p_ > 0), np.minimum(t1, r), t1)
+    hit = inside & (t0 <= t1)
+    return np.where(hit, 0.0, dist)
+
+
+def obstacle_clearance(pose: np.ndarray, phi: np.ndarray, geom: DoorGeometry) -> np.ndarray:
+    """Clearance (m) of the footprint at poses (..., 3) to the leaf at door angle phi (and wall).
+
+    Canonical side (s = +1) inputs. The leaf is a segment of ``door_width`` from the hinge,
+    thickened by half its thickness; the wall (optional) is y = 0 for x <= 0 and x >= width.
+    """
+    pose = np.asarray(pose, dtype=float)
+    phi = np.broadcast_to(np.asarray(phi, dtype=float), pose.shape[:-1])
+    a = np.zeros(phi.shape + (2,))
+    b = np.stack([geom.door_width * np.cos(phi), geom.door_width * np.sin(phi)], axis=-1)
+    clr = footprint_clearance(pose, a, b, geom.footprint) - geom.leaf_thickness / 2
+    if geom.wall:
+        for x0, x1 in ((-3.0, 0.0), (geom.door_width, geom.door_width + 3.0)):
+            wa = np.broadcast_to(np.array([x0, 0.0]), a.shape)
+            wb = np.broadcast_to(np.array([x1, 0.0]), a.shape)
+            clr = np.minimum(clr, footprint_clearance(pose, wa, wb, geom.footprint))
+    return clr
+
+
+def pose_checks(pose: np.ndarray, geom: DoorGeometry, q_margin: float = 0.0) -> dict[str, np.ndarray]:
+    """Door angle, joint angles and constraint margins for base poses (..., 3), canonical side.
+
+    Returns phi, q1, q4, reach, clearance (m), q4_margin and q1_margin (rad to the nearest
+    limit; negative = violated) and ``valid`` (reach, joints within limits by ``q_margin``,
+    clearance > 0).
+    """
+    st = door_state(pose, canonical_geometry(geom))
+    phi, q1, q4, reach = st["phi"], st["q1"], st["q4"], st["reach"]
+    lo4, hi4 = geom.q4_limits
+    lo1, hi1 = geom.q1_limits
+    q4m = np.minimum(q4 - lo4, hi4 - q4)
+    q1m = np.minimum(q1 - lo1, hi1 - q1)
+    clr = obstacle_clearance(pose, np.nan_to_num(phi), geom)
+    valid = reach & (np.nan_to_num(q4m, nan=-1) >= q_margin) & (np.nan_to_num(q1m, nan=-1) >= q_margin) & (clr > 0)
+    return {"phi": phi, "q1": q1, "q4": q4, "reach": reach, "clearance": clr,
+            "q4_margin": q4m, "q1_margin": q1m, "valid": valid}
