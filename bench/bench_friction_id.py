@@ -1,4 +1,4 @@
-"""Benchmark: ``identify_friction`` on 10 minutes of 1 kHz, 3-joint data (issue #3: <= 5 s).
+"""Benchmark: ``identify_friction`` on 10 minutes of 1 kHz, 3-joint data (target: <= 5 s).
 
 Data: an ideal sweep of mrr-3dof (``mrrtool.friction_excitation.synthetic_sweep``, static
 model, realistic noise) stretched to 600 s. Prints wall time per method for the library call

@@ -1,7 +1,7 @@
 """Benchmark: plan-path at 1 deg and 1 cm margin resolution + spline + validation (+ Monte-Carlo).
 
 Run: .venv/bin/python bench/bench_plan.py
-Prints wall-clock figures (median of repeats). The issue's target: <= 2 s. The machine may be
+Prints wall-clock figures (median of repeats). Target: <= 2 s. The machine may be
 shared; figures taken while other jobs run are pessimistic.
 """
 

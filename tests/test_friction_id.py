@@ -14,7 +14,8 @@ from mrrtool.log import JointLog
 from mrrtool.robot import Friction, load_robot
 
 PARAMS = ("B", "Fc", "Fs", "Ftau", "g1", "g2")
-TIGHT = {"B": 0.05, "Fc": 0.05, "Fs": 0.05, "Ftau": 0.15, "g1": 0.15, "g2": 0.15}  # issue #3 targets
+# relative accuracy targets of the identification
+TIGHT = {"B": 0.05, "Fc": 0.05, "Fs": 0.05, "Ftau": 0.15, "g1": 0.15, "g2": 0.15}
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +84,7 @@ def test_lugre_log_fit_completes_and_reports_rms(robot):
         for j in fit.joints:
             assert j.converged and np.isfinite(j.rms) and j.rms > 0
             truth = log.truth["friction"][j.name]
-            # LuGre steady state is the static curve with g_l = 1 (SPEC 1.1): B, Fc, Fs close
+            # LuGre steady state is the static curve with g_l = 1 (Eq. (2.16) vs Eq. (2.20)): B, Fc, Fs close
             for k in ("B", "Fc", "Fs"):
                 assert getattr(j.friction, k) == pytest.approx(truth[k], rel=0.1), (method, k)
             # no load dependence in the LuGre data: g1 comes out near 0, not near the nominal 4.9
@@ -242,7 +243,7 @@ def test_segment_filter_restarts_like_separate_filters():
 
 
 def test_filtered_identity_removes_the_acceleration():
-    # f*(M q'') = alpha M q' - beta f*(M q') - alpha e^{-beta t} M q'(0)  (SPEC 3.2)
+    # f*(M q'') = alpha M q' - beta f*(M q') - alpha e^{-beta t} M q'(0)  (Eq. (5.6)-(5.13))
     alpha, beta, h = 1.0, 10.0, 1e-3
     t = np.arange(0, 2.0, h)
     dq = 0.3 + np.sin(3 * t)
@@ -358,7 +359,7 @@ def test_joint_without_motion_is_skipped_unless_asked_for(robot, sweep):
 
 
 def test_simulated_fault_experiment_trajectory():
-    """The thesis's own trajectory (SPEC 3.6): slow sinusoids, small loads. B, Fc, Fs come out;
+    """The thesis's own trajectory (sec. 3.6): slow sinusoids, small loads. B, Fc, Fs come out;
     the load factors cannot be signed from 3 N m pulses and are held at nominal, with a warning."""
     scenarios = pytest.importorskip("mrrtool.sim.scenarios")
     log = scenarios.fault_experiment(seed=2)

@@ -37,7 +37,8 @@ def test_stribeck_limits_breakaway_and_viscous():
 
 
 def test_g_load_on_reflected_torque_spec_7_1():
-    # SPEC 7.1: at tau_s = 20 N m and Table 3.2's g1 ~ 5, g2 ~ 0.7, g_l ~ 2.0 (not ~360)
+    # g_l on tau_s/gamma (docs/design.md, Interpretations of the thesis):
+    # at tau_s = 20 N m and Table 3.2's g1 ~ 5, g2 ~ 0.7, g_l ~ 2.0 (not ~360)
     assert g_load(20.0, GAMMA, 4.9, 0.6) == pytest.approx(1 + 4.9 * 20 / 101 + 0.6 * (20 / 101) ** 2)
     assert 1.9 < g_load(20.0, GAMMA, 5.1, 0.65) < 2.1
     assert g_load(-20.0, GAMMA, 4.9, 0.6) == g_load(20.0, GAMMA, 4.9, 0.6)
