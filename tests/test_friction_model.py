@@ -36,7 +36,7 @@ def test_stribeck_limits_breakaway_and_viscous():
     assert stribeck(2.0, 0.0, J2, GAMMA) == pytest.approx(0.24 + J2.Fc + J2.Fs * math.exp(-400), rel=1e-12)
 
 
-def test_g_load_on_reflected_torque_spec_7_1():
+def test_g_load_on_reflected_torque():
     # g_l on tau_s/gamma (docs/design.md, Interpretations of the thesis):
     # at tau_s = 20 N m and Table 3.2's g1 ~ 5, g2 ~ 0.7, g_l ~ 2.0 (not ~360)
     assert g_load(20.0, GAMMA, 4.9, 0.6) == pytest.approx(1 + 4.9 * 20 / 101 + 0.6 * (20 / 101) ** 2)
