@@ -9,7 +9,7 @@ Eq. (2.22)–(2.23) the data cannot determine, with the range of data that would
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -31,7 +31,6 @@ class PreparedLog:
     ddq: np.ndarray  # SG q̈ (lsq, plots)
     tau: np.ndarray
     tau_s: np.ndarray | None
-    notes: tuple[str, ...] = field(default=())
 
 
 def prepare_log(log: JointLog, sg_window: float, src: str) -> tuple[PreparedLog, list[str]]:
@@ -64,8 +63,7 @@ def prepare_log(log: JointLog, sg_window: float, src: str) -> tuple[PreparedLog,
         notes.append(f"{src}: no dq in the log; velocity derived from q by a Savitzky-Golay "
                      f"differentiator ({win} samples)")
     return PreparedLog(t=t, h=h, dq=dq, dq_raw=dq_raw, ddq=ddq, tau=signals["tau_cmd"],
-                     tau_s=signals["tau_s"]), notes
-
+                       tau_s=signals["tau_s"]), notes
 
 
 @dataclass(frozen=True)

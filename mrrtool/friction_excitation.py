@@ -79,13 +79,15 @@ def velocity_profile(plan: SweepPlan, rate_hz: float = 1000.0):
     n_run = int(round(plan.run_time / h))
     n_ramp = max(2, int(round(plan.ramp_time / h)))
     w = 0.5 - 0.5 * np.cos(np.pi * np.arange(n_ramp) / n_ramp)
-    dq, tau_s, prev_v, prev_l = [], [], 0.0, plan.pairs[0][1]
+    dq_parts: list[np.ndarray] = []
+    load_parts: list[np.ndarray] = []
+    prev_v, prev_l = 0.0, plan.pairs[0][1]
     for v, load in zip(levels, loads):
-        dq += [prev_v + (v - prev_v) * w, np.full(n_run, v)]
-        tau_s += [prev_l + (load - prev_l) * w, np.full(n_run, load)]
+        dq_parts += [prev_v + (v - prev_v) * w, np.full(n_run, v)]
+        load_parts += [prev_l + (load - prev_l) * w, np.full(n_run, load)]
         prev_v, prev_l = v, load
-    dq = np.concatenate(dq)
-    tau_s = np.concatenate(tau_s)
+    dq = np.concatenate(dq_parts)
+    tau_s = np.concatenate(load_parts)
     t = h * np.arange(dq.size)
     ddq = np.gradient(dq, h)
     return t, dq, ddq, tau_s
@@ -112,7 +114,7 @@ def synthetic_sweep(
     Ftau, g1, g2}} as the simulator stores it.
     """
     rng = np.random.default_rng(seed)
-    cols = {"q": [], "dq": [], "tau_cmd": [], "tau_s": []}
+    cols: dict[str, list[np.ndarray]] = {"q": [], "dq": [], "tau_cmd": [], "tau_s": []}
     profiles = [velocity_profile(plan or sweep_plan(joint), rate_hz)[1:] for joint in robot.joints]
     n = max(p[0].size for p in profiles)
     t = np.arange(n) / rate_hz
@@ -140,7 +142,8 @@ def synthetic_sweep(
     truth = {"friction": {j.name: {k: getattr(j.friction, k) for k in ("B", "Fc", "Fs", "Ftau", "g1", "g2")}
                           for j in robot.joints}}
     return JointLog(t=t, joint_names=robot.joint_names, truth=truth,
-                    meta={"scenario": "synthetic-friction-sweep", "robot": robot.name}, **arrays)
+                    meta={"scenario": "synthetic-friction-sweep", "robot": robot.name},
+                    q=arrays["q"], dq=arrays["dq"], tau_cmd=arrays["tau_cmd"], tau_s=arrays["tau_s"])
 
 
 def _lugre_torque(model: LuGre, dq: np.ndarray, h: float) -> np.ndarray:

@@ -238,27 +238,26 @@ def plan_path(
         open_angle_deg=open_angle_deg, start_pose=start_pose, resolution_deg=resolution_deg,
         resolution_m=resolution_m, door_width=door_width, wall=wall, accel_limit=accel_limit, dt=dt,
         knot_spacing=knot_spacing, mc_errors=tuple(mc_errors), mc_runs=mc_runs, seed=seed)
-    geom = DoorGeometry.from_estimate(estimate, robot, door_width=door_width, wall=wall)
+    return _plan(estimate, robot, settings, inputs)
+
+
+def _plan(estimate: DoorEstimate, robot: RobotModel, cfg: PlannerSettings, inputs: tuple) -> BasePath:
+    """The phases: start, choice of motion, safe margin, Hermite pieces, time law, checks, result."""
+    geom = DoorGeometry.from_estimate(estimate, robot, door_width=cfg.door_width, wall=cfg.wall)
     g = canonical_geometry(geom)
-    start, warnings = _start_state(estimate, geom, settings)
-    phi_t = settings.open_angle
-    cand, best, ideal = _choose_motion(g, start, settings)
-    nominal = nominal_poses(margin_angles(start.phi, phi_t, resolution_deg), cand["phi"][best], ideal)
-    margin = safe_margin(g, start.phi, phi_t, nominal, resolution_deg, resolution_m)
-    pieces = path_pieces(ideal, knot_spacing)
-    choice = {"family": "q4 schedule" if cand["family"][best] == 0 else "q1 schedule",
-              "door_wait_fraction": float(cand["sigma_a"][best]),
-              "schedule_fraction": float(cand["sigma_b"][best]),
-              "target_deg": math.degrees(float(cand["target"][best])),
-              "candidates": int(len(cand["phi"])), "valid_candidates": int(np.isfinite(cand["score"]).sum()),
-              "cusps": int(len(pieces) - 1)}
-    timed = timed_samples(pieces, float(start.pose[2]), robot, accel_limit, dt)
-    validation, chk = validate(timed.pose, timed.v, timed.omega, g, margin, robot, int(len(pieces) - 1), choice)
-    warnings += _validation_warnings(validation, phi_t)
-    mc = ([monte_carlo(timed.pose, timed.t, g, e, mc_runs, seed + k) for k, e in enumerate(settings.mc_errors)]
-          if mc_runs > 0 else [])
-    return _assemble(timed, chk, pieces, margin, geom, estimate, robot, settings, validation, mc,
-                     warnings, inputs)
+    start, warnings = _start_state(estimate, geom, cfg)
+    cand, best, ideal = _choose_motion(g, start, cfg)
+    nominal = nominal_poses(margin_angles(start.phi, cfg.open_angle, cfg.resolution_deg), cand["phi"][best], ideal)
+    margin = safe_margin(g, start.phi, cfg.open_angle, nominal, cfg.resolution_deg, cfg.resolution_m)
+    pieces = path_pieces(ideal, cfg.knot_spacing)
+    timed = timed_samples(pieces, float(start.pose[2]), robot, cfg.accel_limit, cfg.dt)
+    cusps = len(pieces) - 1
+    validation, chk = validate(timed.pose, timed.v, timed.omega, g, margin, robot, cusps,
+                               _choice(cand, best, cusps))
+    warnings += _validation_warnings(validation, cfg.open_angle)
+    mc = ([monte_carlo(timed.pose, timed.t, g, e, cfg.mc_runs, cfg.seed + k) for k, e in enumerate(cfg.mc_errors)]
+          if cfg.mc_runs > 0 else [])
+    return _assemble(timed, chk, pieces, margin, geom, estimate, robot, cfg, validation, mc, warnings, inputs)
 
 
 def _start_state(estimate: DoorEstimate, geom: DoorGeometry,
@@ -314,6 +313,16 @@ def _choose_motion(g: DoorGeometry, start: _Start,
     mc_error = float(max(settings.mc_errors)) if settings.mc_errors and settings.mc_runs > 0 else None
     best = choose_candidate(pose, score, g, mc_error, settings.seed)
     return {**cand, "score": score}, best, pose[best]
+
+
+def _choice(cand: dict[str, np.ndarray], best: int, cusps: int) -> dict:
+    """What was chosen among the candidates (reported in ``validation["choice"]``)."""
+    return {"family": "q4 schedule" if cand["family"][best] == 0 else "q1 schedule",
+            "door_wait_fraction": float(cand["sigma_a"][best]),
+            "schedule_fraction": float(cand["sigma_b"][best]),
+            "target_deg": math.degrees(float(cand["target"][best])),
+            "candidates": int(len(cand["phi"])), "valid_candidates": int(np.isfinite(cand["score"]).sum()),
+            "cusps": cusps}
 
 
 def _validation_warnings(validation: dict, phi_t: float) -> list[str]:
