@@ -43,7 +43,7 @@ class SweepPlan:
         return len(self.pairs) * 2 * (self.run_time + self.ramp_time)
 
 
-def sweep_plan(joint, n_speeds: int = 9, run_time: float = 1.0, ramp_time: float = 0.15,
+def sweep_plan(joint, *, n_speeds: int = 9, run_time: float = 1.0, ramp_time: float = 0.15,
                torque_margin: float = 0.9) -> SweepPlan:
     """Runs that excite B, Fc, Fs, Fτ (speeds 0.2…10 q̇_s, log-spaced) and g1, g2 (four load
     levels, zero and both signs, the largest making g1·|τ_s/γ| ≈ 2 or as much as the motor can
@@ -96,6 +96,7 @@ def velocity_profile(plan: SweepPlan, rate_hz: float = 1000.0):
 def synthetic_sweep(
     robot: RobotModel,
     plan: SweepPlan | None = None,
+    *,
     noise: bool = True,
     seed: int = 0,
     rate_hz: float = 1000.0,

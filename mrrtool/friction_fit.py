@@ -1,11 +1,11 @@
 """Numerics of the friction fit: the f(t) filter, the Eq. (2.22) design, the bounded solver, intervals.
 
-Used by :mod:`mrrtool.friction_id`, which prepares the data and interprets the results. Two
-fitting tools live here:
+Used by :mod:`mrrtool.friction_id`, which runs the fit and interprets the results. Two fitting
+tools live here:
 
-- the filter f(t) = α e^{−βt} of the acceleration-free estimator (thesis sec. 3.2.1, the
-  filtered form of Eq. (3.1)), discretised exactly for a piecewise-linear input and restarted at
-  the start of every run (:class:`SegmentFilter`);
+- the filter f(t) = α e^{−βt} of the acceleration-free estimator (the thesis's filtered
+  torques, Eq. (5.6)–(5.13), applied to Eq. (3.1)), discretised exactly for a piecewise-linear
+  input and restarted at the start of every run (:class:`SegmentFilter`);
 - the regression of Eq. (2.22)–(2.23) on those columns: a grid start over Fτ with linear least
   squares (with Fτ fixed the model is linear in [B, Fc, Fc·g1, Fc·g2, Fs], the form of
   Eq. (2.24)–(2.28)), a bounded Levenberg–Marquardt refinement, and 95 % intervals from a
