@@ -1,4 +1,4 @@
-"""Benchmark: ``identify_friction`` on 10 minutes of 1 kHz, 3-joint data (issue #3: <= 5 s).
+"""Benchmark: ``identify_friction`` on 10 minutes of 1 kHz, 3-joint data (target: <= 5 s).
 
 Data: an ideal sweep of mrr-3dof (``mrrtool.friction_excitation.synthetic_sweep``, static
 model, realistic noise) stretched to 600 s. Prints wall time per method for the library call
@@ -33,7 +33,8 @@ def main() -> None:
     n_runs = len(base.pairs) * 2
     plan = dataclasses.replace(base, run_time=DURATION / n_runs - base.ramp_time)
     log = synthetic_sweep(robot, plan=plan, seed=0)
-    print(f"load average {os.getloadavg()[0]:.1f}; log: {log.n_samples} samples x {log.n_joints} joints, {log.duration:.0f} s at {log.rate_hz:.0f} Hz; "
+    print(f"load average {os.getloadavg()[0]:.1f}; log: {log.n_samples} samples x {log.n_joints} joints, "
+          f"{log.duration:.0f} s at {log.rate_hz:.0f} Hz; "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, {os.cpu_count()} CPUs")
     truth = log.truth["friction"]
     for method in ("lsq", "filtered"):
