@@ -1,4 +1,4 @@
-"""How long `mrrtool demo` takes, per analysis and in total (the issue's budget: under a minute
+"""How long `mrrtool demo` takes, per analysis and in total (the demo's budget: under a minute
 on a 2-core machine). Prints figures, asserts nothing. The machine may be shared: figures
 measured while other work runs are pessimistic.
 
@@ -12,7 +12,8 @@ import os
 import tempfile
 import time
 
-from mrrtool.demo import build_report, demo_jobs, find_samples, load_manifest, make_samples
+from mrrtool.demo import build_report, demo_jobs
+from mrrtool.experiments.samples import find_samples, load_manifest, make_samples
 from mrrtool.report import write_report
 
 

@@ -1,22 +1,17 @@
 """The whole story in one run: every analysis on the bundled samples (or fresh simulations),
 assembled into one report (``mrrtool demo``, ``mrrtool report``).
 
-An ``AnalysisJob`` names one analysis (``kind``), the logs it reads, the robot and the
-parameters. ``run_job`` reads the logs, calls the analysis' library function and its plot
-functions (``mrrtool/plots/*.py``) — the same ones the single commands use — and returns the
-report ``Section``s. A job that fails becomes a ``failed`` section; the others still run.
-``run_jobs`` runs jobs on a small process pool (each job is independent).
-
-Samples: ``data/samples/`` holds ``manifest.json`` (written by ``scripts/make_samples.py``)
-naming each sample's role; ``find_samples()`` looks in ``$MRRTOOL_SAMPLES``, the source
-checkout, and ``<prefix>/share/mrrtool/samples`` (where ``pip install .`` puts them).
+An ``AnalysisJob`` names one analysis of the registry (:mod:`mrrtool.analyses`) by ``kind``, the
+logs it reads, the robot and the options. ``run_job`` calls the analysis' ``section`` function
+(below, one per analysis), which runs the registry's library runner and plot function — the same
+ones the single commands use — and returns the report ``Section``s. A job that fails becomes a
+``failed`` section; the others still run. ``run_jobs`` runs jobs on a small process pool (each job
+is independent). The samples themselves come from :mod:`mrrtool.experiments.samples`.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import sys
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -24,16 +19,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import BadInput, MrrError, UsageError
+from . import analyses
+from .analyses import Analysis
+from .errors import BadInput, MrrError
+from .experiments.samples import SAMPLE_DECIMALS, compare_logs
+from .log import JointLog
 from .report import Report, ReportFigure, Section, failed_section, fmt, make_report, section_from_result
-from .robot import BUILTIN, RobotModel, load_robot, robot_to_toml
-
-MANIFEST = "manifest.json"
+from .robot import RobotModel, robot_to_toml
 
 
 @dataclass(frozen=True)
 class AnalysisJob:
-    """One analysis to run and present: ``kind`` is a key of ``RUNNERS``."""
+    """One analysis to run and present: ``kind`` is the name of a registry analysis."""
 
     kind: str
     key: str
@@ -43,56 +40,32 @@ class AnalysisJob:
     params: dict[str, Any] = field(default_factory=dict)
 
 
-#: a runner returns its sections and the robots it used
-Runner = Callable[[AnalysisJob], tuple[list[Section], list[RobotModel]]]
-RUNNERS: dict[str, Runner] = {}
-DEFAULT_ROBOT = {"friction": "mrr-2link", "replay": "mrr-2link", "passive": "mrr-2link",
-                 "faults": "mrr-2link", "door": "mobile-mrr", "door-task": "mobile-mrr"}
-
-
-def runner(kind: str):
-    def register(fn: Runner) -> Runner:
-        RUNNERS[kind] = fn
-        return fn
-
-    return register
+#: what an analysis' ``section`` function returns: its sections and the robots it used
+Sections = tuple[list[Section], list[RobotModel]]
+#: a figure to draw: (positional arguments, keyword arguments, title)
+FigureCall = tuple[tuple[Any, ...], dict[str, Any], str]
 
 
 # --------------------------------------------------------------------------------------
 # running
 
 
-def load(job: AnalysisJob, path: str | None = None):
-    """Read a job's log and pick its robot: the job's, else the one the log records (a
-    built-in), else the kind's default; restricted to the log's joints. Returns (log, robot)."""
-    from .io import read_log
-
-    path = path or job.logs[0]
-    given = load_robot(job.robot) if job.robot else None
-    log = read_log(path, robot=given)
-    if given is None:
-        recorded = log.meta.get("robot")
-        given = load_robot(recorded if recorded in BUILTIN else DEFAULT_ROBOT.get(job.kind, "mrr-2link"))
-    return log, given.for_joints(log.joint_names)
-
-
 def run_job(job: AnalysisJob) -> tuple[list[Section], dict[str, str]]:
     """Run one job; return its sections and the robot files it used (name → TOML)."""
-    import dataclasses
-
     start = time.perf_counter()
+    robots: dict[str, str] = {}
     try:
-        fn = RUNNERS.get(job.kind)
-        if fn is None:
-            raise UsageError(f"unknown analysis {job.kind!r}; known: {', '.join(sorted(RUNNERS))}")
-        sections, robots = fn(job)
-        robots = {r.name: robot_to_toml(r) for r in robots}
+        analysis = analyses.get(job.kind)
+        if analysis.section is None:
+            raise MrrError(f"analysis {job.kind!r} has no report section")
+        sections, used = analyses.load_attribute(analysis.section)(analysis, job)
+        robots = {r.name: robot_to_toml(r) for r in used}
     except MrrError as err:
-        sections, robots = [_failed(job, str(err), start, err.exit_code)], {}
+        sections = [_failed(job, str(err), start, err.exit_code)]
     except ImportError as err:  # an analysis module this build does not have
-        sections, robots = [_failed(job, f"analysis not available: {err}", start, 70)], {}
+        sections = [_failed(job, f"analysis not available: {err}", start, 70)]
     except Exception as err:
-        sections, robots = [_failed(job, f"internal error: {type(err).__name__}: {err}", start, 70)], {}
+        sections = [_failed(job, f"internal error: {type(err).__name__}: {err}", start, 70)]
     # the job's wall time goes on its first section
     if sections and sections[0].seconds is None:
         sections[0] = dataclasses.replace(sections[0], seconds=time.perf_counter() - start)
@@ -104,7 +77,7 @@ def _failed(job: AnalysisJob, message: str, start: float, exit_code: int) -> Sec
                           seconds=time.perf_counter() - start, exit_code=exit_code)
 
 
-def run_jobs(jobs: Sequence[AnalysisJob], workers: int = 1,
+def run_jobs(jobs: Sequence[AnalysisJob], *, workers: int = 1,
              on_done: Callable[[AnalysisJob, list[Section]], None] | None = None
              ) -> tuple[list[Section], dict[str, str]]:
     """Run jobs (``workers`` processes when > 1); sections come back in job order."""
@@ -128,89 +101,87 @@ def run_jobs(jobs: Sequence[AnalysisJob], workers: int = 1,
     return sections, robots
 
 
-def build_report(jobs: Sequence[AnalysisJob], title: str, workers: int = 1, intro: str = "",
-                 on_done=None) -> Report:
-    sections, robots = run_jobs(jobs, workers, on_done)
+def build_report(jobs: Sequence[AnalysisJob], title: str, *, workers: int = 1, intro: str = "",
+                 on_done: Callable[[AnalysisJob, list[Section]], None] | None = None) -> Report:
+    """Run ``jobs`` and assemble their sections into one Report."""
+    sections, robots = run_jobs(jobs, workers=workers, on_done=on_done)
     return make_report(title, sections, robots, intro)
 
 
-# --------------------------------------------------------------------------------------
-# samples
+def options(analysis: Analysis, params: dict[str, Any]) -> dict[str, Any]:
+    """A job's options: the analysis' report defaults, overridden by the job's ``params``."""
+    return {**analysis.report_options, **params}
 
 
-def find_samples(explicit: str | Path | None = None) -> Path | None:
-    """The folder holding the samples' manifest: ``explicit`` (must have one), else
-    $MRRTOOL_SAMPLES, the source checkout's data/samples, the install's share/mrrtool/samples
-    (pyproject ``data-files``); None when there is none."""
-    import sysconfig
-
-    if explicit:
-        if not (Path(explicit) / MANIFEST).is_file():
-            raise UsageError(f"--samples {explicit}: no {MANIFEST} there (make one with scripts/make_samples.py)")
-        return Path(explicit)
-    candidates = [Path(os.environ["MRRTOOL_SAMPLES"])] if os.environ.get("MRRTOOL_SAMPLES") else []
-    candidates.append(Path(__file__).resolve().parent.parent / "data" / "samples")
-    for prefix in dict.fromkeys((sysconfig.get_path("data"), sys.prefix)):
-        candidates.append(Path(prefix) / "share" / "mrrtool" / "samples")
-    for c in candidates:
-        if (c / MANIFEST).is_file():
-            return c
-    return None
-
-
-def load_manifest(folder: Path) -> dict:
-    try:
-        data = json.loads((folder / MANIFEST).read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise BadInput(f"{folder / MANIFEST}: cannot read the samples manifest: {err}") from None
-    if data.get("schema") != "mrrtool.samples/1":
-        raise BadInput(f"{folder / MANIFEST}: expected schema mrrtool.samples/1, found {data.get('schema')!r}")
-    return data
-
-
-def plots(module: str, calls: Sequence[tuple[str, tuple, dict, str]]) -> tuple[list[ReportFigure], list[str]]:
-    """Call plot functions ``mrrtool.plots.<module>.<name>(*args, **kwargs)``.
+def figures(analysis: Analysis, calls: Sequence[FigureCall]) -> tuple[list[ReportFigure], list[str]]:
+    """Draw the analysis' figures, ``analysis.draw(*args, **kwargs)`` per call.
 
     Returns the rendered figures and a note for each figure that could not be made (a plot
     module not in this build, or a plot that raised) — the section still shows its numbers.
     """
-    import importlib
-
     figs, notes = [], []
-    try:
-        mod = importlib.import_module(f"mrrtool.plots.{module}")
-    except ImportError as err:
-        return [], [f"figures not available: mrrtool.plots.{module}: {err}"]
-    for name, args, kwargs, title in calls:
-        fn = getattr(mod, name, None)
-        if fn is None:
-            notes.append(f"figure '{title}' not available: mrrtool.plots.{module}.{name} missing")
-            continue
+    for args, kwargs, title in calls:
         try:
-            fig = fn(*args, **kwargs)
+            fig = analysis.draw(*args, **kwargs)
+        except ImportError as err:
+            notes.append(f"figure '{title}' not available: {analysis.plot}: {err}")
+            continue
         except MrrError as err:
             notes.append(f"figure '{title}' not drawn: {err}")
             continue
         except Exception as err:
             notes.append(f"figure '{title}' failed: {type(err).__name__}: {err}")
             continue
-        if fig is not None:
-            figs.append(ReportFigure.from_matplotlib(fig, title))
+        figs.append(ReportFigure.from_matplotlib(fig, title))
     return figs, notes
 
 
 # --------------------------------------------------------------------------------------
-# the analyses
+# the demo's jobs
 
 
-@runner("friction")
-def _friction(job: AnalysisJob):
-    from .friction_id import PARAMS, identify_friction
+def demo_jobs(manifest: dict, folder: str | Path) -> list[AnalysisJob]:
+    """The demo's analyses over the samples of ``manifest`` (files relative to ``folder``)."""
+    folder = Path(folder)
 
-    log, robot = load(job)
-    params = {"method": "lsq", **job.params}
-    fit = identify_friction(log, robot, inputs=job.logs, **params)
-    figs, notes = plots("friction", [("plot_friction", (fit,), {}, "friction vs velocity (Fig. 2.4 style)")])
+    def files(role: str) -> list[tuple[str, dict]]:
+        return [(str(folder / e["file"]), e) for e in manifest.get("samples", []) if role in e.get("roles", ())]
+
+    jobs = []
+    for path, _ in files("friction"):
+        jobs.append(AnalysisJob("identify-friction", "friction", "Friction identification", (path,), None,
+                                {"method": "lsq"}))
+    for path, _ in files("replay"):
+        jobs.append(AnalysisJob("replay-controller", "replay", "Controller replay (open loop)", (path,)))
+    for path, _ in files("passive"):
+        jobs.append(AnalysisJob("replay-controller passive", "passive", "Passive-mode compensation test", (path,)))
+    for path, _ in files("door"):
+        jobs.append(AnalysisJob("estimate-door", "door", "Door estimation", (path,)))
+    task = files("door-task")
+    if task:
+        jobs.append(AnalysisJob("door-task", "door-task", "Door task: multi-mode vs all-active",
+                                tuple(p for p, _ in task)))
+    for path, e in files("faults"):
+        stem = Path(e["file"]).name.split(".")[0]
+        jobs.append(AnalysisJob("detect-faults", stem, f"Fault detection: {e['title']}", (path,)))
+    fmt_files = files("formats")
+    if fmt_files:
+        jobs.append(AnalysisJob("formats", "formats", "Log formats (every reader)", tuple(p for p, _ in fmt_files)))
+    return jobs
+
+
+# --------------------------------------------------------------------------------------
+# each analysis as report sections (the registry's ``section`` functions)
+
+
+def friction_section(analysis: Analysis, job: AnalysisJob) -> Sections:
+    """Friction identification with a per-parameter table against the log's truth."""
+    from .friction_id import PARAMS
+
+    log, robot = analysis.read(job.logs[0], job.robot)
+    params = options(analysis, job.params)
+    fit = analysis.run(log, robot, inputs=job.logs, **params)
+    figs, notes = figures(analysis, [((fit,), {}, "friction vs velocity (Fig. 2.4 style)")])
     truth = log.truth.get("friction") if isinstance(log.truth.get("friction"), dict) else {}
     key, table = [], [("joint", "parameter", "estimate", "95 % interval", "truth", "error")]
     for j in fit.joints:
@@ -237,17 +208,16 @@ def _friction(job: AnalysisJob):
                                 key_figures=key, table=table)], [robot]
 
 
-@runner("door")
-def _door(job: AnalysisJob):
-    from .door import estimate_door
-
+def door_section(analysis: Analysis, job: AnalysisJob) -> Sections:
+    """Door estimation against the log's truth, then the base path planned from it."""
     start = time.perf_counter()
-    log, robot = load(job)
+    log, robot = analysis.read(job.logs[0], job.robot)
     dparams = dict(job.params.get("door", {}))
-    est = estimate_door(log, robot, inputs=job.logs, **dparams)
-    figs, notes = plots("door", [("plot_door_estimate", (est,), {}, "knob arc, fitted circle, hinge and base")])
+    est = analysis.run(log, robot, inputs=job.logs, **dparams)
+    figs, notes = figures(analysis, [((est,), {}, "knob arc, fitted circle, hinge and base")])
     d, tv = est.to_dict(), log.truth_values
-    hinge_t = tv.get("hinge") if isinstance(tv.get("hinge"), (list, tuple)) else [None, None]
+    hinge = tv.get("hinge")
+    hinge_t = list(hinge) if isinstance(hinge, (list, tuple)) else [None, None]
     rows = [("radius r", "radius_m", d["radius_m"], tv.get("radius"), "m"),
             ("knob height h", "knob_height_m", d["knob_height_m"], tv.get("knob_height"), "m"),
             ("hinge x in {B}", "hinge_x", d["hinge_in_base_m"][0], hinge_t[0], "m"),
@@ -258,8 +228,9 @@ def _door(job: AnalysisJob):
         ci = d["ci95"].get(k)
         table.append((label, fmt(v, unit), "–" if not ci else f"[{fmt(ci[0])}, {fmt(ci[1])}]", fmt(t),
                       "–" if t is None else f"{1e3 * (v - t):+.1f} mm" if unit == "m" else "–"))
-    key = [("radius", fmt(d["radius_m"], "m") + ("" if tv.get("radius") is None else
-                                                  f" (truth {fmt(tv['radius'])}, {1e3 * (d['radius_m'] - tv['radius']):+.1f} mm)")),
+    vs_truth = ("" if tv.get("radius") is None else
+                f" (truth {fmt(tv['radius'])}, {1e3 * (d['radius_m'] - tv['radius']):+.1f} mm)")
+    key = [("radius", fmt(d["radius_m"], "m") + vs_truth),
            ("hinge in base", f"[{d['hinge_in_base_m'][0]:.3f}, {d['hinge_in_base_m'][1]:.3f}] m, {d['hinge_side']} side"),
            ("knob height h", fmt(d["knob_height_m"], "m")), ("arc", f"{d['arc_deg']:.1f}° over {d['n_samples']} samples")]
     used = {"method": est.method, "window_s": list(est.window), "max_radius_sigma_m": est.max_radius_sigma, **dparams}
@@ -269,35 +240,31 @@ def _door(job: AnalysisJob):
     return [door, *_path_sections(job, est, robot)], [robot]
 
 
-def _path_sections(job: AnalysisJob, est, robot: RobotModel) -> list[Section]:
+def _path_sections(job: AnalysisJob, est: Any, robot: RobotModel) -> list[Section]:
+    planner = analyses.get("plan-path")
     key = f"{job.key}-path"
     title = "Base path planning" + (job.title[job.title.index(":"):] if ":" in job.title else "")
     start = time.perf_counter()
     pparams = dict(job.params.get("path", {}))
     try:
-        from .planning import plan_path
-
-        path = plan_path(est, robot, **{"inputs": job.logs, **pparams})
+        path = planner.run(est, robot, **{"inputs": job.logs, **pparams})
     except (MrrError, ImportError) as err:
         return [failed_section(key, title, str(err), pparams, inputs=job.logs, robot=robot.name,
                                seconds=time.perf_counter() - start, exit_code=getattr(err, "exit_code", 70))]
-    figs, notes = plots("path", [("plot_base_path", (path,), {}, "door, margin band, path and base footprints (Figs. 4.5–4.7)")])
+    figs, notes = figures(planner, [((path,), {}, "door, margin band, path and base footprints (Figs. 4.5–4.7)")])
     d = path.to_dict()
     used = {"open_angle_deg": d["open_angle_deg"], "limits": d["limits"], **pparams}
     return [section_from_result(key, title, path, figs, used, robot.name, notes + list(path.warnings),
                                 seconds=time.perf_counter() - start)]
 
 
-@runner("faults")
-def _faults(job: AnalysisJob):
-    from .faults.detector import detect
-    from .faults.thresholds import parse_threshold
-
-    log, robot = load(job)
-    params = {"threshold": "cusum", **job.params}
+def faults_section(analysis: Analysis, job: AnalysisJob) -> Sections:
+    """Fault detection with a per-joint table (alarm, isolation, delay, false alarms)."""
+    log, robot = analysis.read(job.logs[0], job.robot)
+    params = options(analysis, job.params)
     kwargs = {k: v for k, v in params.items() if k not in ("threshold",)}
-    det = detect(log, robot, threshold=parse_threshold(params["threshold"]), inputs=job.logs, **kwargs)
-    figs, notes = plots("faults", [("plot_detection", (det,), {}, "τ_f vs τ̂_f, residual with threshold, zoom at the alarm")])
+    det = analysis.run(log, robot, inputs=job.logs, **params)
+    figs, notes = figures(analysis, [((det,), {}, "τ_f vs τ̂_f, residual with threshold, zoom at the alarm")])
     table = [("joint", "alarm", "first alarm", "isolated as", "delay", "false alarms", "peak |e|", "threshold")]
     for j in det.to_dict()["joints"]:
         conf = j.get("fault_confidence")
@@ -310,260 +277,20 @@ def _faults(job: AnalysisJob):
                                 table=table)], [robot]
 
 
-# --------------------------------------------------------------------------------------
-# making the samples (scripts/make_samples.py, ``mrrtool demo --simulate``)
-
-#: decimals kept per signal in the samples: far below each sensor's resolution or noise
-#: (encoder 3.8e-6 rad, torque-sensor sigma 0.02 N m, wrist 0.2 N, odometry 1 mm), so the
-#: analyses see the same data, and gzip sees fewer meaningless digits (about 2.5x smaller).
-SAMPLE_DECIMALS = {"q": 8, "dq": 6, "tau_cmd": 6, "tau_s": 5, "q_des": 8, "base": 5, "wrench": 4}
-
-
-@dataclass(frozen=True)
-class SampleSpec:
-    """One bundled sample: which scenario made it and what the demo uses it for."""
-
-    file: str
-    roles: tuple[str, ...]
-    title: str
-    scenario: str
-    params: dict[str, Any]
-    truth_series: bool = False  # keep ground-truth time series (door angle...) in the file
-    rate_hz: float | None = None  # decimate to this rate (None: as simulated)
-
-
-def sample_specs(seed: int = 1) -> list[SampleSpec]:
-    """The bundled samples: short runs (fault near the end), one small log per format."""
-    fault = dict(duration=10.5, fault_time=9.5, seed=seed)
-    return [
-        SampleSpec("friction-sweep.csv.gz", ("friction",), "friction sweep, mrr-2link",
-                   "friction_sweep", dict(duration=30.0, seed=seed + 1)),
-        SampleSpec("passive-test.csv.gz", ("passive",), "passive-mode test, mrr-2link j1",
-                   "passive_test", dict(robot="mrr-2link", joint="j1", duration=10.0, seed=seed + 2)),
-        SampleSpec("fault-free.csv.gz", ("replay", "faults"), "fault experiment, no fault (hand pulse at 8 s)",
-                   "fault_experiment", dict(duration=10.5, seed=seed + 3)),
-        SampleSpec("fault-free-swinging.csv.gz", ("faults",), "fault experiment, free-swinging j1 at 9.5 s",
-                   "fault_experiment", dict(fault="free-swinging", fault_joint="j1", **fault)),
-        SampleSpec("fault-ramp.csv.gz", ("faults",), "fault experiment, ramp 1 N·m/s on j2 at 9.5 s",
-                   "fault_experiment", dict(fault="ramp", fault_joint="j2", ramp_rate=1.0, **fault)),
-        SampleSpec("fault-saturated.csv.gz", ("faults",), "fault experiment, saturated j1 at 9.5 s",
-                   "fault_experiment", dict(fault="saturated", fault_joint="j1", **fault)),
-        SampleSpec("door-task.csv.gz", ("door", "door-task"), "door task, multi-mode, mobile-mrr",
-                   "door_task", dict(seed=seed + 4), truth_series=True, rate_hz=50.0),
-        SampleSpec("door-task-all-active.csv.gz", ("door-task",), "door task, all-active, 2 cm base error",
-                   "door_task", dict(seed=seed + 4, all_active=True, base_error=0.02), truth_series=True,
-                   rate_hz=50.0),
-        SampleSpec("formats/fault-free-excerpt.bag", ("formats",), "2 s excerpt at 100 Hz (ROS1 bag)",
-                   "excerpt", dict(of="fault-free.csv.gz", seconds=2.0), rate_hz=100.0),
-        SampleSpec("formats/fault-free-excerpt.mcap", ("formats",), "2 s excerpt at 100 Hz (ROS2 MCAP)",
-                   "excerpt", dict(of="fault-free.csv.gz", seconds=2.0), rate_hz=100.0),
-        SampleSpec("formats/fault-free-excerpt.db3", ("formats",), "2 s excerpt at 100 Hz (ROS2 sqlite3)",
-                   "excerpt", dict(of="fault-free.csv.gz", seconds=2.0), rate_hz=100.0),
-        SampleSpec("formats/fault-free-excerpt.csv", ("formats",), "2 s excerpt at 100 Hz (CSV)",
-                   "excerpt", dict(of="fault-free.csv.gz", seconds=2.0), rate_hz=100.0),
-    ]
-
-
-def simulate_sample(spec: SampleSpec, folder: str | Path | None = None):
-    """The JointLog of one sample; an excerpt reads its source sample back from ``folder``."""
-    p = dict(spec.params)
-    if spec.scenario == "excerpt":
-        from .io import read_log
-
-        src_path = Path(folder or ".") / p["of"]
-        if not src_path.is_file():
-            raise UsageError(f"sample {spec.file}: excerpt of {p['of']} needs that sample first")
-        src = read_log(src_path)
-        return src.window(src.t[0], src.t[0] + p["seconds"])
-    if spec.scenario == "door_task":
-        from .sim.door_task import simulate_door_task
-
-        return simulate_door_task(**p)
-    from .sim import scenarios
-
-    return getattr(scenarios, spec.scenario)(**p)
-
-
-def prepare_sample(log, spec: SampleSpec):
-    """Decimate, drop truth series (unless kept), round to SAMPLE_DECIMALS."""
-    import numpy as np
-
-    if spec.rate_hz and log.rate_hz > spec.rate_hz * 1.01:
-        step = int(round(log.rate_hz / spec.rate_hz))
-        log = log.select(np.arange(0, log.n_samples, step))
-    truth = log.truth if spec.truth_series else log.truth_values
-    changes: dict[str, Any] = {"truth": truth}
-    for name, dec in SAMPLE_DECIMALS.items():
-        value = getattr(log, name)
-        if value is not None:
-            changes[name] = np.round(value, dec)
-    meta = dict(log.meta)
-    meta["sample"] = {"file": spec.file, "title": spec.title, "decimals": SAMPLE_DECIMALS,
-                      "rate_hz": spec.rate_hz, "truth_series_kept": spec.truth_series}
-    changes["meta"] = meta
-    return log.replace(**changes)
-
-
-def make_sample(spec: SampleSpec, folder: str | Path) -> dict:
-    """Simulate, prepare and write one sample; return its manifest entry."""
-    from .io import write_log
-    from .results import sha256_of
-
-    path = Path(folder) / spec.file
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_log(prepare_sample(simulate_sample(spec, folder), spec), path)
-    return {"file": spec.file, "roles": list(spec.roles), "title": spec.title, "scenario": spec.scenario,
-            "params": spec.params, "rate_hz": spec.rate_hz, "bytes": path.stat().st_size,
-            "sha256": sha256_of(path)}
-
-
-def make_samples(folder: str | Path, seed: int = 1, specs: Sequence[SampleSpec] | None = None,
-                 on_done: Callable[[SampleSpec, Path], None] | None = None, workers: int = 1) -> dict:
-    """Simulate every sample into ``folder`` and write its ``manifest.json``; return the manifest.
-
-    Simulations run on ``workers`` processes; excerpts are cut afterwards from the written files.
-    """
-    from . import __version__
-    from .output import dumps, write_text
-
-    folder = Path(folder)
-    specs = list(specs or sample_specs(seed))
-    entries: dict[str, dict] = {}
-
-    def finish(spec, entry):
-        entries[spec.file] = entry
-        if on_done:
-            on_done(spec, folder / spec.file)
-
-    first = [s for s in specs if s.scenario != "excerpt"]
-    if workers > 1 and len(first) > 1:
-        with ProcessPoolExecutor(max_workers=min(workers, len(first))) as pool:
-            futures = [(spec, pool.submit(make_sample, spec, folder)) for spec in first]
-            for spec, fut in futures:
-                finish(spec, fut.result())
-    else:
-        for spec in first:
-            finish(spec, make_sample(spec, folder))
-    for spec in specs:
-        if spec.scenario == "excerpt":
-            finish(spec, make_sample(spec, folder))
-    manifest = {"schema": "mrrtool.samples/1", "made_by": "scripts/make_samples.py (mrrtool.demo.make_samples)",
-                "mrrtool_version": __version__, "seed": seed, "decimals": SAMPLE_DECIMALS,
-                "samples": [entries[s.file] for s in specs]}
-    write_text(folder / MANIFEST, dumps(manifest) + "\n")
-    return manifest
-
-
-# --------------------------------------------------------------------------------------
-# the demo's jobs
-
-
-def demo_jobs(manifest: dict, folder: str | Path) -> list[AnalysisJob]:
-    """The demo's analyses over the samples of ``manifest`` (files relative to ``folder``)."""
-    folder = Path(folder)
-
-    def files(role):
-        return [(str(folder / e["file"]), e) for e in manifest.get("samples", []) if role in e.get("roles", ())]
-
-    jobs = []
-    for path, e in files("friction"):
-        jobs.append(AnalysisJob("friction", "friction", "Friction identification", (path,), None,
-                                {"method": "lsq"}))
-    for path, e in files("replay"):
-        jobs.append(AnalysisJob("replay", "replay", "Controller replay (open loop)", (path,)))
-    for path, e in files("passive"):
-        jobs.append(AnalysisJob("passive", "passive", "Passive-mode compensation test", (path,)))
-    for path, e in files("door"):
-        jobs.append(AnalysisJob("door", "door", "Door estimation", (path,)))
-    task = files("door-task")
-    if task:
-        jobs.append(AnalysisJob("door-task", "door-task", "Door task: multi-mode vs all-active",
-                                tuple(p for p, _ in task)))
-    for path, e in files("faults"):
-        stem = Path(e["file"]).name.split(".")[0]
-        jobs.append(AnalysisJob("faults", stem, f"Fault detection: {e['title']}", (path,)))
-    fmt = files("formats")
-    if fmt:
-        jobs.append(AnalysisJob("formats", "formats", "Log formats (every reader)", tuple(p for p, _ in fmt)))
-    return jobs
-
-
-@dataclass(frozen=True)
-class FormatCheck:
-    """Every reader on the same excerpt: what each file holds and how far it is from the CSV."""
-
-    files: tuple[dict[str, Any], ...]
-    reference: str
-    inputs: tuple[str, ...] = ()
-
-    @property
-    def max_difference(self) -> float:
-        return max((f["max_abs_difference"] for f in self.files if f["max_abs_difference"] is not None), default=0.0)
-
-    def to_dict(self) -> dict:
-        from .results import envelope
-
-        out = envelope("mrrtool.formats/1", list(self.inputs))
-        out.update(reference=self.reference, max_abs_difference=self.max_difference, files=list(self.files))
-        return out
-
-
-def compare_logs(a, b) -> float:
-    """Largest |a − b| over the time base and every signal both logs carry (inf if shapes differ)."""
-    import numpy as np
-
-    if a.n_samples != b.n_samples or a.joint_names != b.joint_names:
-        return float("inf")
-    diffs = [float(np.max(np.abs(a.t - b.t)))]
-    for name in ("q", "dq", "tau_cmd", "tau_s", "q_des", "mode", "base", "wrench"):
-        x, y = getattr(a, name), getattr(b, name)
-        if x is not None and y is not None:
-            diffs.append(float(np.max(np.abs(x - y))))
-        elif (x is None) != (y is None):
-            return float("inf")
-    return max(diffs)
-
-
-@runner("formats")
-def _formats(job: AnalysisJob):
-    from .io import read_log
-    from .summary import summarize
-
-    logs = {p: read_log(p) for p in job.logs}
-    reference = next((p for p in job.logs if p.endswith((".csv", ".csv.gz"))), job.logs[0])
-    files, key = [], []
-    for p in job.logs:
-        s = summarize(p)
-        diff = compare_logs(logs[p], logs[reference])
-        files.append({"file": Path(p).name, "format": s.format, "samples": s.n_samples, "duration_s": s.duration_s,
-                      "topics": len(s.topics), "joints": list(s.joint_names),
-                      "signals": sorted(s.signals), "max_abs_difference": diff})
-        same = "identical to the CSV" if diff == 0 else f"max |Δ| to the CSV {fmt(diff)}"
-        key.append((Path(p).name, f"{s.format}, {s.n_samples} samples, {len(s.topics)} topics/columns, {same}"))
-    result = FormatCheck(tuple(files), Path(reference).name, tuple(job.logs))
-    worst = result.max_difference
-    finding = (f"{len(files)} formats read; every signal identical to the CSV" if worst == 0 else
-               f"{len(files)} formats read; largest difference to the CSV {fmt(worst)}")
-    status = "ok" if worst < 1e-9 else "warning"
-    return [section_from_result(job.key, job.title, result, (), {}, None, status=status, finding=finding,
-                                key_figures=key)], []
-
-
-@runner("replay")
-def _replay(job: AnalysisJob):
-    from .replay import replay_open_loop
-
-    log, robot = load(job)
-    params = dict(job.params)
-    res = replay_open_loop(log, robot, overrides=params or None, inputs=job.logs)
-    figs, notes = plots("control", [("plot_replay", (res,), {}, "tracking, error, torque sensor and command (Figs. 3.4–3.7)")])
+def replay_section(analysis: Analysis, job: AnalysisJob) -> Sections:
+    """Open-loop controller replay: the recomputed command against the logged one."""
+    log, robot = analysis.read(job.logs[0], job.robot)
+    params = options(analysis, job.params)
+    res = analysis.run(log, robot, inputs=job.logs, **params)
+    figs, notes = figures(analysis, [((res,), {}, "tracking, error, torque sensor and command (Figs. 3.4–3.7)")])
     key, table = [], [("joint", "samples", "RMS |τ replayed − τ logged|", "max", "tracking RMS", "tracking max")]
     for j in res.joints:
+        tracking_rms = j.logged_tracking_rms_deg if j.logged_tracking_rms_deg is not None else j.tracking_rms_deg
+        tracking_max = j.logged_tracking_max_deg if j.logged_tracking_max_deg is not None else j.tracking_max_deg
         key.append((j.name, f"τ replay diff RMS {fmt(j.tau_rms_diff, 'N·m', 3)}, tracking max "
-                            f"{fmt(j.logged_tracking_max_deg if j.logged_tracking_max_deg is not None else j.tracking_max_deg, '°', 3)}"))
+                            f"{fmt(tracking_max, '°', 3)}"))
         table.append((j.name, j.n_compared, fmt(j.tau_rms_diff, "N·m", 3), fmt(j.tau_max_diff, "N·m", 3),
-                      fmt(j.logged_tracking_rms_deg if j.logged_tracking_rms_deg is not None else j.tracking_rms_deg, "°", 3),
-                      fmt(j.logged_tracking_max_deg if j.logged_tracking_max_deg is not None else j.tracking_max_deg, "°", 3)))
+                      fmt(tracking_rms, "°", 3), fmt(tracking_max, "°", 3)))
     worst = max((j.tau_max_diff or 0.0 for j in res.joints), default=0.0)
     finding = (f"open-loop replay of Eq. (3.11)–(3.35) over {log.duration:.1f} s: max |Δτ| {fmt(worst, 'N·m', 3)} "
                "to the logged command")
@@ -576,14 +303,12 @@ def _replay(job: AnalysisJob):
                                 key_figures=key, table=table)], [robot]
 
 
-@runner("passive")
-def _passive(job: AnalysisJob):
-    from .replay import passive_analysis
-
-    log, robot = load(job)
-    params = dict(job.params)
-    res = passive_analysis(log, inputs=job.logs, **params)
-    figs, notes = plots("control", [("plot_passive", (res,), {}, "passive joint: torque needed with and without compensation")])
+def passive_section(analysis: Analysis, job: AnalysisJob) -> Sections:
+    """The passive-mode test: torque needed per direction, without and with compensation."""
+    log, robot = analysis.read(job.logs[0], job.robot)
+    params = options(analysis, job.params)
+    res = analysis.run(log, robot, inputs=job.logs, **params)
+    figs, notes = figures(analysis, [((res,), {}, "passive joint: torque needed with and without compensation")])
     table = [("direction", "without compensation", "with compensation", "ratio", "reduction")]
     key = []
     for direction, row in res.table.items():
@@ -618,12 +343,11 @@ class DoorTaskComparison:
         return out
 
 
-@runner("door-task")
-def _door_task(job: AnalysisJob):
-    runs, calls, robots = [], [], []
-    for path in job.logs:
-        log, robot = load(job, path)
-        robots.append(robot)
+def compare_door_tasks(logs: Sequence[JointLog], *, inputs: Sequence[str]) -> DoorTaskComparison:
+    """The door-task runs ``logs`` (read from ``inputs``) side by side; BadInput for a log that
+    did not record a door-task summary."""
+    runs = []
+    for path, log in zip(inputs, logs):
         summary = log.truth_values.get("summary")
         if not isinstance(summary, dict):
             raise BadInput(f"{path}: no recorded door-task summary (truth 'summary'); is it a "
@@ -631,8 +355,6 @@ def _door_task(job: AnalysisJob):
         tv = log.truth_values
         runs.append({"log": Path(path).name, "mode": summary.get("mode"), "base_error_m": tv.get("base_error"),
                      "heading_offset_deg": tv.get("heading_offset_deg"), **summary})
-        calls.append(("plot_door_task", (log,), {"threshold": summary.get("passive_threshold_nm")}, f"{summary.get('mode')}: door angle, wrist wrench and joint traces ({Path(path).name})"))
-    figs, notes = plots("door_task", calls)
     multi = next((r for r in runs if r.get("mode") == "multi-mode"), None)
     active = next((r for r in runs if r.get("mode") == "all-active"), None)
     ratios = {}
@@ -640,7 +362,20 @@ def _door_task(job: AnalysisJob):
         for k in ("peak_lateral_force_n", "peak_wrist_force_n", "peak_wrist_torque_nm"):
             if multi.get(k):
                 ratios[k] = active[k] / multi[k]
-    result = DoorTaskComparison(tuple(runs), ratios, tuple(job.logs))
+    return DoorTaskComparison(tuple(runs), ratios, tuple(inputs))
+
+
+def door_task_section(analysis: Analysis, job: AnalysisJob) -> Sections:
+    """Door-task runs (multi-mode vs all-active): success, peak forces, their ratios."""
+    read = [analysis.read(path, job.robot) for path in job.logs]
+    logs, robots = [log for log, _ in read], [robot for _, robot in read]
+    result = analysis.run(logs, inputs=job.logs)
+    calls: list[FigureCall] = [
+        ((log,), {"threshold": run.get("passive_threshold_nm")},
+         f"{run.get('mode')}: door angle, wrist wrench and joint traces ({Path(path).name})")
+        for path, log, run in zip(job.logs, logs, result.runs)]
+    figs, notes = figures(analysis, calls)
+    runs, ratios = result.runs, result.ratios
     table = [("quantity", *[f"{r['mode']} ({r['log']})" for r in runs])]
     table.append(("success", *[fmt(r.get("success")) for r in runs]))
     for k in DOOR_TASK_FIGURES:
@@ -650,11 +385,64 @@ def _door_task(job: AnalysisJob):
                              f"peak wrist torque {fmt(r.get('peak_wrist_torque_nm'), 'N·m', 3)}, lateral force "
                              f"{fmt(r.get('peak_lateral_force_n'), 'N', 3)}") for r in runs]
     if "peak_lateral_force_n" in ratios:
-        key.append(("internal force all-active ÷ multi-mode", f"{ratios['peak_lateral_force_n']:.1f}× (lateral), "
-                                                             f"{ratios.get('peak_wrist_torque_nm', float('nan')):.1f}× (wrist torque)"))
+        torque_ratio = ratios.get("peak_wrist_torque_nm", float("nan"))
+        key.append(("internal force all-active ÷ multi-mode",
+                    f"{ratios['peak_lateral_force_n']:.1f}× (lateral), {torque_ratio:.1f}× (wrist torque)"))
     ok = all(r.get("success") for r in runs if r.get("mode") == "multi-mode")
     finding = ("multi-mode opening " + ("succeeded" if ok else "FAILED")
                + (f"; all-active builds {ratios['peak_lateral_force_n']:.1f}× the lateral (internal) force"
                   if "peak_lateral_force_n" in ratios else ""))
     return [section_from_result(job.key, job.title, result, figs, {}, robots[0].name if robots else None, notes,
                                 status="ok" if ok else "warning", finding=finding, key_figures=key, table=table)], robots
+
+
+@dataclass(frozen=True)
+class FormatCheck:
+    """Every reader on the same excerpt: what each file holds and how far it is from the CSV."""
+
+    files: tuple[dict[str, Any], ...]
+    reference: str
+    inputs: tuple[str, ...] = ()
+
+    @property
+    def max_difference(self) -> float:
+        return max((f["max_abs_difference"] for f in self.files if f["max_abs_difference"] is not None), default=0.0)
+
+    def to_dict(self) -> dict:
+        from .results import envelope
+
+        out = envelope("mrrtool.formats/1", list(self.inputs))
+        out.update(reference=self.reference, max_abs_difference=self.max_difference, files=list(self.files))
+        return out
+
+
+def check_formats(logs: Sequence[JointLog], *, inputs: Sequence[str]) -> FormatCheck:
+    """The same excerpt in every format (``logs`` read from ``inputs``), each compared with the CSV."""
+    describe = analyses.get("inspect")
+    by_path = dict(zip(inputs, logs))
+    reference = next((p for p in inputs if p.endswith((".csv", ".csv.gz"))), inputs[0])
+    files = []
+    for p in inputs:
+        s = describe.run(p)
+        files.append({"file": Path(p).name, "format": s.format, "samples": s.n_samples, "duration_s": s.duration_s,
+                      "topics": len(s.topics), "joints": list(s.joint_names),
+                      "signals": sorted(s.signals), "max_abs_difference": compare_logs(by_path[p], by_path[reference])})
+    return FormatCheck(tuple(files), Path(reference).name, tuple(inputs))
+
+
+def formats_section(analysis: Analysis, job: AnalysisJob) -> Sections:
+    """Every reader on the same excerpt: one line per file and its difference to the CSV."""
+    from .io import read_log
+
+    result = analysis.run([read_log(p) for p in job.logs], inputs=job.logs)
+    key = []
+    for f in result.files:
+        diff = f["max_abs_difference"]
+        same = "identical to the CSV" if diff == 0 else f"max |Δ| to the CSV {fmt(diff)}"
+        key.append((f["file"], f"{f['format']}, {f['samples']} samples, {f['topics']} topics/columns, {same}"))
+    worst = result.max_difference
+    finding = (f"{len(result.files)} formats read; every signal identical to the CSV" if worst == 0 else
+               f"{len(result.files)} formats read; largest difference to the CSV {fmt(worst)}")
+    status = "ok" if worst < 1e-9 else "warning"
+    return [section_from_result(job.key, job.title, result, (), {}, None, status=status, finding=finding,
+                                key_figures=key)], []

@@ -10,8 +10,9 @@ The data model is small:
 - ``Report`` — the sections, the robot files (``robot_to_toml``) and the mrrtool version.
 
 ``section_from_result`` builds a section from any result dict; the finding and key figures come
-from a per-schema summariser (``SUMMARISERS``, keyed by the result's ``schema`` name) with a
-generic fallback, so a new analysis appears in the report as soon as it has a ``to_dict()``.
+from the ``summary`` of the registry analysis whose results carry that ``schema``
+(:mod:`mrrtool.analyses`; the summaries are the ``*_summary`` functions below) with a generic
+fallback, so a new analysis appears in the report as soon as it has a ``to_dict()``.
 ``render_html`` / ``render_markdown`` present a Report; ``write_report`` writes both atomically.
 The analyses are run by the callers (``mrrtool.demo``, ``mrrtool report``), never here.
 """
@@ -24,13 +25,14 @@ import html
 import io
 import json
 import re
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import __version__
-from .errors import UsageError
+from . import __version__, analyses
+from .analyses import Summary
+from .errors import InvalidParameter
 from .output import atomic_path, to_jsonable, write_text
 from .results import envelope, sha256_of
 
@@ -99,7 +101,7 @@ class Section:
     error: str | None = None
     seconds: float | None = None
     table: tuple[tuple[str, ...], ...] = ()  # optional detail table: header row, then rows
-    exit_code: int = 0  # for a failed section: the exit code of its error (ARCHITECTURE.md)
+    exit_code: int = 0  # for a failed section: the exit code of its error (docs/cli.md)
 
     def __post_init__(self) -> None:
         if self.status not in STATUS_ORDER:
@@ -212,26 +214,12 @@ def failed_section(key: str, title: str, error: str, parameters: dict[str, Any] 
                    exit_code=exit_code)
 
 
-Summariser = Callable[[dict], tuple[str, str, list[tuple[str, str]]]]
-SUMMARISERS: dict[str, Summariser] = {}
-
-
-def summariser(schema: str):
-    """Register a summariser for results whose schema name (before ``/``) is ``schema``."""
-
-    def register(fn: Summariser) -> Summariser:
-        SUMMARISERS[schema] = fn
-        return fn
-
-    return register
-
-
-def summarise(data: dict) -> tuple[str, str, list[tuple[str, str]]]:
-    """(status, finding, key figures) of a result dict."""
-    schema = str(data.get("schema", "")).split("/")[0]
-    fn = SUMMARISERS.get(schema, _generic_summary)
+def summarise(data: dict) -> Summary:
+    """(status, finding, key figures) of a result dict, by the summary of its schema's analysis."""
+    analysis = analyses.for_schema(str(data.get("schema", "")))
     try:
-        return fn(data)
+        summary = analysis.summarise(data) if analysis is not None else None
+        return summary if summary is not None else _generic_summary(data)
     except (KeyError, TypeError, ValueError, IndexError) as err:  # a schema that moved on
         status, finding, figs = _generic_summary(data)
         return status, f"{finding} (summary incomplete: {type(err).__name__} {err})", figs
@@ -251,7 +239,7 @@ def fmt(value: Any, unit: str = "", digits: int = 4) -> str:
     return str(value)
 
 
-def _generic_summary(data: dict) -> tuple[str, str, list[tuple[str, str]]]:
+def _generic_summary(data: dict) -> Summary:
     skip = {"schema", "mrrtool_version", "inputs"}
     figs = [(k, fmt(v)) for k, v in data.items()
             if k not in skip and isinstance(v, (int, float, str, bool)) and len(str(v)) < 60][:8]
@@ -263,8 +251,8 @@ def _joints(data: dict) -> list[dict]:
     return list(joints.values()) if isinstance(joints, dict) else list(joints)
 
 
-@summariser("mrrtool.friction")
-def _friction_summary(data):
+def friction_summary(data: dict) -> Summary:
+    """Summary of an identify-friction result: parameters and fit RMS per joint."""
     joints = _joints(data)
     figs = []
     for j in joints:
@@ -275,8 +263,8 @@ def _friction_summary(data):
     return status, f"Eq. (2.22) friction identified for {len(joints)} joint(s)" + (f" ({method})" if method else ""), figs
 
 
-@summariser("mrrtool.detection")
-def _detection_summary(data):
+def detection_summary(data: dict) -> Summary:
+    """Summary of a detect-faults result: alarms per joint, checked against the truth if any."""
     joints = _joints(data)
     alarms = [j for j in joints if j.get("alarm")]
     figs = []
@@ -308,8 +296,8 @@ def _detection_summary(data):
     return ("finding" if alarms else "ok"), finding, figs
 
 
-@summariser("mrrtool.door")
-def _door_summary(data):
+def door_summary(data: dict) -> Summary:
+    """Summary of an estimate-door result: radius, knob height, hinge, arc, fit RMS."""
     ci = data.get("ci95") or {}
 
     def with_ci(name, unit, scale=1.0):
@@ -324,11 +312,12 @@ def _door_summary(data):
             ("hinge in base", fmt(data.get("hinge_in_base_m"), "m")), ("arc", fmt(data.get("arc_deg"), "°", 3)),
             ("fit RMS", fmt(None if data.get("rms_m") is None else data["rms_m"] * 1e3, "mm", 3))]
     status = "warning" if data.get("warnings") else "ok"
-    return status, f"door r = {fmt(data.get('radius_m'), 'm')} from a {fmt(data.get('arc_deg'), '°', 3)} arc ({data.get('method', '?')})", figs
+    finding = f"door r = {fmt(data.get('radius_m'), 'm')} from a {fmt(data.get('arc_deg'), '°', 3)} arc"
+    return status, f"{finding} ({data.get('method', '?')})", figs
 
 
-@summariser("mrrtool.path")
-def _path_summary(data):
+def path_summary(data: dict) -> Summary:
+    """Summary of a plan-path result: length, final door angle, clearances, Monte Carlo success."""
     v = data.get("validation") or {}
     figs = [("length, duration", f"{fmt(data.get('length_m'), 'm', 3)}, {fmt(data.get('duration_s'), 's', 3)}"),
             ("final door angle", fmt(v.get("final_door_angle_deg", data.get("final_door_angle_deg")), "°", 3)),
@@ -347,9 +336,11 @@ def _path_summary(data):
 # rendering
 
 _CSS = """
-body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#1d2330;line-height:1.45}
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;
+color:#1d2330;line-height:1.45}
 h1{font-size:1.7em;margin-bottom:.2em} h2{border-bottom:2px solid #dde3ec;padding-bottom:.2em;margin-top:2em}
-table{border-collapse:collapse;margin:.6em 0;font-size:.92em} th,td{border:1px solid #d3d9e3;padding:.3em .6em;text-align:left;vertical-align:top}
+table{border-collapse:collapse;margin:.6em 0;font-size:.92em}
+th,td{border:1px solid #d3d9e3;padding:.3em .6em;text-align:left;vertical-align:top}
 th{background:#f1f4f9} .meta{color:#5a6475;font-size:.9em}
 .status{font-weight:600;padding:.05em .5em;border-radius:.6em;font-size:.85em;white-space:nowrap}
 .st-ok{background:#d9f2df;color:#185c2b}.st-finding{background:#fde2c8;color:#8a3b00}
@@ -402,7 +393,8 @@ def render_html(report: Report) -> str:
             out.append(f"<tr><td><code>{_e(item.get('path'))}</code></td><td><code>{_e(item.get('sha256'))}</code></td></tr>")
         out.append("</table>")
     for name, toml in report.robots.items():
-        out.append(f'<details id="robot-{_e(_slug(name))}"><summary>robot file: {_e(name)}</summary><pre>{_e(toml)}</pre></details>')
+        out.append(f'<details id="robot-{_e(_slug(name))}"><summary>robot file: {_e(name)}</summary>'
+                   f"<pre>{_e(toml)}</pre></details>")
     out.append(f"<script>{_SCRIPT}</script></body></html>")
     return "\n".join(out) + "\n"
 
@@ -502,7 +494,8 @@ def render_markdown(report: Report, figure_dir: str | None = "figures") -> tuple
             lines += ["; ".join(meta), ""]
     lines += ["", "## Inputs, robots and version", "", f"mrrtool version `{__version__}`", ""]
     if report.inputs:
-        lines += ["| input file | sha256 |", "|---|---|"] + [f"| `{i.get('path')}` | `{i.get('sha256')}` |" for i in report.inputs] + [""]
+        lines += ["| input file | sha256 |", "|---|---|"]
+        lines += [f"| `{i.get('path')}` | `{i.get('sha256')}` |" for i in report.inputs] + [""]
     for name, toml in report.robots.items():
         lines += [f"Robot file `{name}`:", "", "```toml", toml.rstrip(), "```", ""]
     return "\n".join(lines).rstrip() + "\n", files
@@ -513,10 +506,10 @@ def _md(text: Any) -> str:
 
 
 def check_out_dir(out_dir: str | Path) -> Path:
-    """``out_dir`` as a Path; UsageError if it exists and is not a folder (e.g. an input file)."""
+    """``out_dir`` as a Path; InvalidParameter if it exists and is not a folder (e.g. an input file)."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
-        raise UsageError(f"-o {out}: exists and is not a folder; the report needs an output folder")
+        raise InvalidParameter("out_dir", f"{out}: exists and is not a folder; the report needs an output folder")
     return out
 
 

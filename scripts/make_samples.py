@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/make_samples.py [--out data/samples] [--seed 1]
 
-Every sample comes from mrrtool's own simulator (``mrrtool.demo.sample_specs`` lists them:
+Every sample comes from mrrtool's own simulator (``mrrtool.experiments.samples.sample_specs`` lists them:
 scenario, parameters, what the demo uses each for); ``manifest.json`` records each file's
 size and sha256. Signals are rounded far below sensor resolution (``SAMPLE_DECIMALS``) and the
 ground-truth time series dropped (except door-task) to keep the set small (about 3-4 MB).
@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from mrrtool.demo import MANIFEST, make_samples
+from mrrtool.experiments.samples import MANIFEST, make_samples
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -9,8 +9,11 @@ import pytest
 from click.testing import CliRunner
 
 from mrrtool.cli import cli
-from mrrtool.demo import RUNNERS, AnalysisJob, find_samples, load_manifest, run_job, run_jobs
+from mrrtool import analyses
+from mrrtool.analyses import Analysis
+from mrrtool.demo import AnalysisJob, run_job, run_jobs
 from mrrtool.errors import BadInput, UsageError
+from mrrtool.experiments.samples import find_samples, load_manifest
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLES = REPO / "data" / "samples"
@@ -18,7 +21,7 @@ SAMPLES = REPO / "data" / "samples"
 
 def test_failed_jobs_become_failed_sections(tmp_path):
     missing = str(tmp_path / "missing.csv")
-    (sec,), robots = run_job(AnalysisJob("faults", "f", "Fault detection", (missing,)))
+    (sec,), robots = run_job(AnalysisJob("detect-faults", "f", "Fault detection", (missing,)))
     assert sec.status == "failed" and "missing.csv" in sec.error and robots == {}
     assert sec.inputs == ({"path": missing, "sha256": None},)
     (sec,), _ = run_job(AnalysisJob("nonsense", "n", "Nonsense", (missing,)))
@@ -26,24 +29,28 @@ def test_failed_jobs_become_failed_sections(tmp_path):
     assert sec.seconds is not None and sec.seconds >= 0
 
 
-def test_a_bug_in_one_analysis_becomes_a_failed_section(monkeypatch):
-    def broken(job):
-        raise ZeroDivisionError("boom")
+def broken_section(analysis, job):
+    raise ZeroDivisionError("boom")
 
-    monkeypatch.setitem(RUNNERS, "broken", broken)
+
+def test_a_bug_in_one_analysis_becomes_a_failed_section(monkeypatch):
+    broken = Analysis("broken", "Broken", "builtins:len", "builtins:int", section=f"{__name__}:broken_section")
+    monkeypatch.setitem(analyses.ANALYSES, "broken", broken)
     (sec,), robots = run_job(AnalysisJob("broken", "b", "Broken", ()))
     assert sec.status == "failed" and sec.exit_code == 70 and "ZeroDivisionError: boom" in sec.error
 
 
 def test_run_jobs_pool_keeps_job_order(tmp_path):
-    jobs = [AnalysisJob("faults", f"f{k}", f"F{k}", (str(tmp_path / f"x{k}.csv"),)) for k in range(4)]
+    jobs = [AnalysisJob("detect-faults", f"f{k}", f"F{k}", (str(tmp_path / f"x{k}.csv"),)) for k in range(4)]
     sections, _ = run_jobs(jobs, workers=2)
     assert [s.key for s in sections] == ["f0", "f1", "f2", "f3"]
     assert all(f"x{k}.csv" in s.error for k, s in enumerate(sections))
 
 
-def test_every_demo_analysis_has_a_runner():
-    assert {"friction", "replay", "passive", "door", "door-task", "faults"} <= set(RUNNERS)
+def test_every_demo_analysis_has_a_section():
+    kinds = {"identify-friction", "replay-controller", "replay-controller passive", "estimate-door", "door-task",
+             "detect-faults", "formats"}
+    assert all(analyses.get(kind).section for kind in kinds)
 
 
 def test_find_samples(tmp_path, monkeypatch):
@@ -142,7 +149,7 @@ def test_demo_report_in_headless_browser(demo):
 def test_make_samples_pool_and_excerpt(tmp_path):
     """Simulations on a pool, excerpts cut from the written files, manifest in spec order."""
     from mrrtool import read_log
-    from mrrtool.demo import SampleSpec, compare_logs, make_samples
+    from mrrtool.experiments.samples import SampleSpec, compare_logs, make_samples
 
     specs = [
         SampleSpec("a.csv.gz", ("faults",), "a", "fault_experiment", dict(duration=0.6, seed=4, pulses=False)),

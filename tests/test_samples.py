@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mrrtool import read_log
-from mrrtool.demo import compare_logs, load_manifest, make_samples, sample_specs
+from mrrtool.experiments.samples import compare_logs, load_manifest, make_samples, sample_specs
 from mrrtool.results import sha256_of
 
 SAMPLES = Path(__file__).resolve().parents[1] / "data" / "samples"

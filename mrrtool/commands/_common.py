@@ -86,18 +86,16 @@ def check_plot_path(ctx, param, value: str | None) -> str | None:
     return value
 
 
-def write_plot(path: str | None, plot: str, result, inputs: tuple = ()) -> None:
-    """With ``--plot PATH``: draw ``result`` with ``mrrtool.plots.<plot>`` ("module.function")
-    and save it atomically. matplotlib is imported only when a plot is asked for."""
+def write_plot(path: str | None, analysis: str, result, inputs: tuple = ()) -> None:
+    """With ``--plot PATH``: draw ``result`` with the figure of the registry's ``analysis``
+    (:mod:`mrrtool.analyses`) and save it atomically. matplotlib is imported only when a plot
+    is asked for."""
     if not path:
         return
-    import importlib
-
+    from .. import analyses
     from ..plots import save_figure
 
-    module, function = plot.rsplit(".", 1)
-    draw = getattr(importlib.import_module(f"mrrtool.plots.{module}"), function)
-    save_figure(draw(result), path, inputs=inputs)
+    save_figure(analyses.get(analysis).draw(result), path, inputs=inputs)
     info(f"wrote {path}")
 
 

@@ -7,14 +7,15 @@ import time
 import click
 
 from ..batch import default_jobs
-from ..demo import build_report, demo_jobs, find_samples, load_manifest, make_samples
+from ..demo import build_report, demo_jobs
+from ..experiments.samples import find_samples, load_manifest, make_samples
 from ..report import check_out_dir, write_report
 from ._base import Command
 from ._common import info
 from .report import emit_report
 
 
-@click.command("demo", cls=Command)
+@click.command("demo", cls=Command, flags={"folder": "samples_dir"})
 @click.option("-o", "--out", "out_dir", default="demo-out", show_default=True, metavar="DIR",
               help="Folder for report.html, report.md (+ report-figures/) and report.json.")
 @click.option("--simulate", is_flag=True,

@@ -166,7 +166,7 @@ def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_t
 
         write_log(residual_log(det, data), residuals_out, inputs=(log,))
         info(f"wrote residuals to {residuals_out}")
-    write_plot(plot_out, "faults.plot_detection", det, (log,))
+    write_plot(plot_out, "detect-faults", det, (log,))
     if as_json:
         emit_json(det.to_dict())
     else:

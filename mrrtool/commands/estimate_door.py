@@ -75,7 +75,7 @@ def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, 
         emit_json(data)
     else:
         click.echo(_human(est))
-    write_plot(plot, "door.plot_door_estimate", est, (log_path,))
+    write_plot(plot, "estimate-door", est, (log_path,))
     if strict and est.arc_too_short:
         return 4
     return 0

@@ -71,7 +71,7 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
         info(note)
     for message in fit.warnings:
         warn(message)
-    write_plot(plot_out, "friction.plot_friction", fit, (log_path,))
+    write_plot(plot_out, "identify-friction", fit, (log_path,))
     if robot_out:
         new = _with_compensation(robot.with_friction(fit.friction_map()), fit)
         robot_file = (robot_spec,) if robot_spec and robot_spec not in BUILTIN else ()

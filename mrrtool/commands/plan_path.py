@@ -109,7 +109,7 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
         emit_json(bp.to_dict())
     elif out != "-":
         click.echo(_human(bp))
-    write_plot(plot, "path.plot_base_path", bp, (door_json,))
+    write_plot(plot, "plan-path", bp, (door_json,))
     return 0
 
 

@@ -80,7 +80,7 @@ def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, see
         result = replay_open_loop(log, robot, overrides, inputs=(log_path,))
     for note in result.notes:
         info(note)
-    write_plot(plot_out, "control.plot_replay", result, (log_path,))
+    write_plot(plot_out, "replay-controller", result, (log_path,))
     if as_json:
         emit_json(result.to_dict())
     else:
@@ -128,7 +128,7 @@ def passive(log_path, robot_spec, log_reader, joint, motion_threshold, as_json, 
     result = passive_analysis(log, joint=joint, motion_threshold=motion_threshold, inputs=(log_path,))
     for note in result.notes:
         warn(note) if "did not turn" in note else info(note)
-    write_plot(plot_out, "control.plot_passive", result, (log_path,))
+    write_plot(plot_out, "replay-controller passive", result, (log_path,))
     if as_json:
         emit_json(result.to_dict())
         return 0

@@ -13,19 +13,20 @@ from ..report import check_out_dir, failed_section, make_report, render_markdown
 from ._base import Command
 from ._common import emit_json, info
 
+#: the analyses ``report`` runs: (option, registry analysis, section label, help)
 KINDS = (
-    ("friction", "Friction identification", "identify friction, Eq. (2.22), on LOG (a friction sweep)"),
-    ("replay", "Controller replay", "replay the distributed controller, Eq. (3.11)-(3.35), on LOG"),
-    ("passive", "Passive-mode test", "passive-mode compensation test (Table 3.1 layout) on LOG"),
-    ("door", "Door estimation", "estimate the door from LOG's trial opening and plan the base path"),
-    ("door-task", "Door-opening run", "door-opening wrench and joint traces of LOG (a door-task run)"),
-    ("faults", "Fault detection", "distributed fault detection, Eq. (5.21)-(5.23), on LOG"),
+    ("friction", "identify-friction", "Friction identification", "identify friction, Eq. (2.22), on LOG (a friction sweep)"),
+    ("replay", "replay-controller", "Controller replay", "replay the distributed controller, Eq. (3.11)-(3.35), on LOG"),
+    ("passive", "replay-controller passive", "Passive-mode test", "passive-mode compensation test (Table 3.1 layout) on LOG"),
+    ("door", "estimate-door", "Door estimation", "estimate the door from LOG's trial opening and plan the base path"),
+    ("door-task", "door-task", "Door-opening run", "door-opening wrench and joint traces of LOG (a door-task run)"),
+    ("faults", "detect-faults", "Fault detection", "distributed fault detection, Eq. (5.21)-(5.23), on LOG"),
 )
 
 
 def _options(func):
-    for kind, _, help_ in reversed(KINDS):
-        func = click.option(f"--{kind}", f"{kind.replace('-', '_')}_logs", multiple=True, metavar="LOG",
+    for option, _, _, help_ in reversed(KINDS):
+        func = click.option(f"--{option}", f"{option.replace('-', '_')}_logs", multiple=True, metavar="LOG",
                             help=f"{help_[0].upper()}{help_[1:]} (repeatable).")(func)
     return func
 
@@ -63,11 +64,11 @@ def command(friction_logs, replay_logs, passive_logs, door_logs, door_task_logs,
     given = {"friction": friction_logs, "replay": replay_logs, "passive": passive_logs,
              "door": door_logs, "door-task": door_task_logs, "faults": faults_logs}
     jobs_list = []
-    for kind, label, _ in KINDS:
-        logs = given[kind]
+    for option, analysis, label, _ in KINDS:
+        logs = given[option]
         for n, log in enumerate(logs, 1):
-            key = kind if len(logs) == 1 else f"{kind}-{n}"
-            jobs_list.append(AnalysisJob(kind, key, f"{label}: {Path(log).name}", (log,), robot_spec))
+            key = option if len(logs) == 1 else f"{option}-{n}"
+            jobs_list.append(AnalysisJob(analysis, key, f"{label}: {Path(log).name}", (log,), robot_spec))
     if not jobs_list and not result_files:
         raise click.UsageError("nothing to report: give at least one of --friction/--replay/--passive/"
                                "--door/--door-task/--faults LOG or --result JSON")
@@ -75,7 +76,7 @@ def command(friction_logs, replay_logs, passive_logs, door_logs, door_task_logs,
     extra = [sec for n, path in enumerate(result_files, 1) for sec in _result_sections(path, n)]
     if extra:
         report = make_report(report.title, [*report.sections, *extra], report.robots, report.intro)
-    paths = write_report(report, out_dir, inputs=tuple([*result_files, *(l for j in jobs_list for l in j.logs)]))
+    paths = write_report(report, out_dir, inputs=tuple([*result_files, *(path for j in jobs_list for path in j.logs)]))
     info(f"wrote {paths['html']}, {paths['markdown']} and {paths['json']}")
     emit_report(report, as_json, as_markdown)
     return report.exit_code

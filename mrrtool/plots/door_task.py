@@ -28,13 +28,15 @@ def plot_door_task(log: JointLog, threshold: float | None = None) -> Figure:
     a_door, a_tq, a_f, a_xy = ax[0, 0], ax[0, 1], ax[1, 0], ax[1, 1]
     if "door_angle" in truth:
         a_door.plot(t, np.degrees(truth["door_angle"]), label="door angle (truth)")
+    q = log.q
     for k, name in ((0, "q1"), (3, "q4")):
-        if log.q is not None:
-            a_door.plot(t, np.degrees(log.q[:, k]), label=f"{name} ({log.joint_names[k]})")
+        if q is not None:
+            a_door.plot(t, np.degrees(q[:, k]), label=f"{name} ({log.joint_names[k]})")
     a_door.set_xlabel("time (s)")
     a_door.set_ylabel("angle (deg)")
     a_door.set_title("door and passive joints")
-    w = log.wrench
+    w, b = log.wrench, log.base
+    assert w is not None and b is not None  # log.require above
     a_tq.plot(t, w[:, 3], label="tx (yaw, J4)")
     a_tq.plot(t, w[:, 4], label="ty (pitch, J5)")
     thr = threshold if threshold is not None else truth.get("passive_threshold_j4")
@@ -52,10 +54,9 @@ def plot_door_task(log: JointLog, threshold: float | None = None) -> Figure:
     a_f.set_ylabel("wrist force (N)")
     a_f.set_title("wrist forces")
     for a in (a_door, a_tq, a_f):
-        for name, span in phases.items():
+        for span in phases.values():
             a.axvline(span[0], color="0.6", lw=0.6)
         a.legend(loc="best", fontsize=7)
-    b = log.base
     a_xy.plot(b[:, 0], b[:, 1], label="base (odometry)")
     if "base_true_x" in truth:
         a_xy.plot(truth["base_true_x"], truth["base_true_y"], label="base (truth)")

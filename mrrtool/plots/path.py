@@ -24,11 +24,8 @@ def margin_band(bp, cell: float = 0.02):
     from ..planning import _canonical
 
     m, g = bp.margin, _canonical(bp.geometry)
-    pts = []
-    for k in range(0, len(m.phi), max(1, len(m.phi) // 45)):
-        xy = m.cell_centres(k, g)[m.valid[k]]
-        pts.append(xy)
-    pts = np.concatenate(pts) if pts else np.zeros((0, 2))
+    cells = [m.cell_centres(k, g)[m.valid[k]] for k in range(0, len(m.phi), max(1, len(m.phi) // 45))]
+    pts = np.concatenate(cells) if cells else np.zeros((0, 2))
     if bp.side < 0:
         pts = pts * [-1.0, 1.0]
     if len(pts) == 0:

@@ -110,5 +110,5 @@ def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hi
     if as_json:
         emit_json({"schema": "mrrtool.door-task/1", **s})
     code = write_simulated(run.log, out, fmt)
-    write_plot(plot_path, "door_task.plot_door_task", run.log)
+    write_plot(plot_path, "door-task", run.log)
     return code

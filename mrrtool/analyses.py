@@ -1,0 +1,212 @@
+"""The analysis registry: one table from an analysis' name to everything that runs and shows it.
+
+Each :class:`Analysis` names, as ``"module:attribute"`` strings imported only when used (so
+importing this module stays cheap: no numpy, scipy, matplotlib or numba), its library
+``runner``, the ``result_type`` it returns, the ``plot`` function that draws it, the ``summary``
+that turns a saved result into a report line, and the ``section`` that presents a live result
+in the demo and the report. The single commands (``write_plot``), ``mrrtool batch``,
+``mrrtool demo`` and ``mrrtool report`` all look analyses up here (docs/design.md, "Data flow").
+
+How a runner is called depends on what the analysis ``reads``:
+
+- ``"log"``: ``runner(log, robot, *, inputs=(path,), **options)`` on a :class:`~mrrtool.log.JointLog`;
+- ``"path"``: ``runner(path, robot, **options)`` on the file itself (``inspect`` describes files
+  that do not read as a log);
+- ``"estimate"``: ``runner(door_estimate, robot, *, inputs, **options)`` (``plan-path``);
+- ``"logs"``: ``runner(logs, *, inputs=paths, **options)`` over several logs at once (the demo's
+  comparisons across files).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal
+
+from .errors import InvalidParameter
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from .log import JointLog
+    from .robot import RobotModel
+
+Reads = Literal["log", "path", "estimate", "logs"]
+#: (status, finding, key figures) of a saved result, for the report's summary table
+Summary = tuple[str, str, list[tuple[str, str]]]
+
+
+def load_attribute(spec: str) -> Any:
+    """The object a ``"module:attribute"`` string names (imports the module)."""
+    module, _, attribute = spec.partition(":")
+    return getattr(importlib.import_module(module), attribute)
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """One analysis: what runs it, what it returns, how it is drawn and summarised.
+
+    Parameters
+    ----------
+    name : the analysis' name, the command's name where there is one (``"estimate-door"``).
+    title : a human title for reports.
+    runner : ``"module:function"`` of the library function; its call depends on ``reads``.
+    result_type : ``"module:Class"`` of what the runner returns.
+    reads : ``"log"``, ``"path"``, ``"estimate"`` or ``"logs"`` (module docstring).
+    schema : the name (before ``/``) of the result's ``schema`` key, e.g. ``"mrrtool.door"``.
+    plot : ``"module:function"`` drawing a :class:`matplotlib.figure.Figure` from the result
+        (for ``door-task``: from a door-task log).
+    summary : ``"module:function"`` mapping a result dict to (status, finding, key figures).
+    section : ``"module:function"`` presenting a live result as report sections (demo, report).
+    robot : the built-in robot used when neither the caller nor the log names one.
+    finding : the result's attribute that is true for a finding (exit code 1 when asked for).
+    report_options : options the demo and the report pass unless a job sets them.
+    """
+
+    name: str
+    title: str
+    runner: str
+    result_type: str
+    reads: Reads = "log"
+    schema: str | None = None
+    plot: str | None = None
+    summary: str | None = None
+    section: str | None = None
+    robot: str = "mrr-2link"
+    finding: str | None = None
+    report_options: Mapping[str, Any] = field(default_factory=dict)
+
+    def run(self, *args: Any, **options: Any) -> Any:
+        """Call the library runner (see ``reads`` for its arguments)."""
+        return load_attribute(self.runner)(*args, **options)
+
+    def draw(self, *args: Any, **kwargs: Any) -> Figure:
+        """The analysis' figure of a result; InvalidParameter if it has none."""
+        if self.plot is None:
+            raise InvalidParameter("analysis", f"{self.name} has no figure")
+        figure: Figure = load_attribute(self.plot)(*args, **kwargs)
+        return figure
+
+    def summarise(self, data: dict) -> Summary | None:
+        """(status, finding, key figures) of a result dict; None without a summary function."""
+        return None if self.summary is None else load_attribute(self.summary)(data)
+
+    def read(self, path: str, robot: str | None = None, *, topics: dict[str, str] | None = None,
+             sort: bool = False) -> tuple[JointLog, RobotModel]:
+        """Read ``path`` and pick its robot: ``robot`` if given, else the one the log records
+        (a built-in), else this analysis' default; restricted to the log's joints."""
+        from .io import read_log
+        from .robot import BUILTIN, load_robot
+
+        given = load_robot(robot) if robot else None
+        log = read_log(path, robot=given, topics=topics, sort=sort)
+        if given is None:
+            recorded = log.meta.get("robot")
+            given = load_robot(recorded if recorded in BUILTIN else self.robot)
+        return log, given.for_joints(log.joint_names)
+
+
+def _analyses(*entries: Analysis) -> dict[str, Analysis]:
+    return {a.name: a for a in entries}
+
+
+ANALYSES: dict[str, Analysis] = _analyses(
+    Analysis("inspect", "Log summary", "mrrtool.summary:summarize", "mrrtool.summary:LogSummary",
+             reads="path", schema="mrrtool.inspect"),
+    Analysis("identify-friction", "Friction identification", "mrrtool.friction_id:identify_friction",
+             "mrrtool.friction_id:FrictionFit", schema="mrrtool.friction",
+             plot="mrrtool.plots.friction:plot_friction", summary="mrrtool.report:friction_summary",
+             section="mrrtool.demo:friction_section", report_options={"method": "lsq"}),
+    Analysis("replay-controller", "Controller replay", "mrrtool.analyses:replay_controller",
+             "mrrtool.replay:ReplayResult", schema="mrrtool.replay", plot="mrrtool.plots.control:plot_replay",
+             section="mrrtool.demo:replay_section"),
+    Analysis("replay-controller passive", "Passive-mode test", "mrrtool.analyses:passive_test",
+             "mrrtool.replay:PassiveResult", schema="mrrtool.replay", plot="mrrtool.plots.control:plot_passive",
+             section="mrrtool.demo:passive_section"),
+    Analysis("estimate-door", "Door estimation", "mrrtool.door:estimate_door", "mrrtool.door:DoorEstimate",
+             schema="mrrtool.door", plot="mrrtool.plots.door:plot_door_estimate",
+             summary="mrrtool.report:door_summary", section="mrrtool.demo:door_section", robot="mobile-mrr"),
+    Analysis("plan-path", "Base path planning", "mrrtool.planning:plan_path", "mrrtool.planning:BasePath",
+             reads="estimate", schema="mrrtool.path", plot="mrrtool.plots.path:plot_base_path",
+             summary="mrrtool.report:path_summary", robot="mobile-mrr"),
+    Analysis("detect-faults", "Fault detection", "mrrtool.analyses:detect_faults",
+             "mrrtool.faults.detector:Detection", schema="mrrtool.detection",
+             plot="mrrtool.plots.faults:plot_detection", summary="mrrtool.report:detection_summary",
+             section="mrrtool.demo:faults_section", finding="any_alarm", report_options={"threshold": "cusum"}),
+    Analysis("door-task", "Door task: multi-mode vs all-active", "mrrtool.demo:compare_door_tasks",
+             "mrrtool.demo:DoorTaskComparison", reads="logs", schema="mrrtool.door-task-comparison",
+             plot="mrrtool.plots.door_task:plot_door_task", section="mrrtool.demo:door_task_section",
+             robot="mobile-mrr"),
+    Analysis("formats", "Log formats (every reader)", "mrrtool.demo:check_formats", "mrrtool.demo:FormatCheck",
+             reads="logs", schema="mrrtool.formats", section="mrrtool.demo:formats_section"),
+)
+
+
+def get(name: str) -> Analysis:
+    """The analysis called ``name``.
+
+    Parameters
+    ----------
+    name : an analysis' name (``names()`` lists them).
+
+    Returns
+    -------
+    Analysis
+
+    Raises
+    ------
+    InvalidParameter
+        For a name that is not in the registry.
+
+    Examples
+    --------
+    >>> from mrrtool import analyses
+    >>> door = analyses.get("estimate-door")
+    >>> door.result_type, door.plot
+    ('mrrtool.door:DoorEstimate', 'mrrtool.plots.door:plot_door_estimate')
+    >>> analyses.get("detect-faults").summarise({"schema": "mrrtool.detection/1", "joints": []})
+    ('ok', 'no fault detected', [])
+    """
+    try:
+        return ANALYSES[name]
+    except KeyError:
+        raise InvalidParameter("analysis", f"unknown analysis {name!r}; known: {', '.join(names())}") from None
+
+
+def names() -> list[str]:
+    """Every analysis' name, sorted."""
+    return sorted(ANALYSES)
+
+
+def for_schema(schema: str) -> Analysis | None:
+    """The analysis whose results carry ``schema`` (the name before ``/``, or a full schema)."""
+    name = schema.split("/")[0]
+    return next((a for a in ANALYSES.values() if a.schema == name), None)
+
+
+# --------------------------------------------------------------------------------------
+# runners that give a library function the registry's call (``reads == "log"``)
+
+
+def detect_faults(log: JointLog, robot: RobotModel, *, threshold: str = "sliding", inputs: tuple = (),
+                  **options: Any) -> Any:
+    """Fault detection with the residual evaluation given by name (``parse_threshold``)."""
+    from .faults.detector import detect
+    from .faults.thresholds import parse_threshold
+
+    return detect(log, robot, threshold=parse_threshold(threshold), inputs=tuple(inputs), **options)
+
+
+def replay_controller(log: JointLog, robot: RobotModel, *, inputs: tuple = (), **gains: Any) -> Any:
+    """Open-loop controller replay; ``gains`` override the robot file's controller settings."""
+    from .replay import replay_open_loop
+
+    return replay_open_loop(log, robot, overrides=gains or None, inputs=tuple(inputs))
+
+
+def passive_test(log: JointLog, robot: RobotModel, *, inputs: tuple = (), **options: Any) -> Any:
+    """The passive-mode compensation test (the robot is not needed)."""
+    from .replay import passive_analysis
+
+    return passive_analysis(log, inputs=tuple(inputs), **options)
