@@ -20,7 +20,7 @@ How a runner is called depends on what the analysis ``reads``:
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -77,9 +77,14 @@ class Analysis:
     finding: str | None = None
     report_options: Mapping[str, Any] = field(default_factory=dict)
 
+    def run_function(self) -> Callable[..., Any]:
+        """The library runner itself (imports its module)."""
+        runner: Callable[..., Any] = load_attribute(self.runner)
+        return runner
+
     def run(self, *args: Any, **options: Any) -> Any:
         """Call the library runner (see ``reads`` for its arguments)."""
-        return load_attribute(self.runner)(*args, **options)
+        return self.run_function()(*args, **options)
 
     def draw(self, *args: Any, **kwargs: Any) -> Figure:
         """The analysis' figure of a result; InvalidParameter if it has none."""

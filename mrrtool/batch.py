@@ -1,61 +1,68 @@
-"""Run one mrrtool subcommand with ``--json`` over many logs (``mrrtool batch``).
+"""Run one registry analysis over many logs (``mrrtool batch``).
 
-Each log is one *task*: the subcommand is run in-process (``cli.main(..., standalone_mode=False)``)
-in a worker of a process pool, with its stdout and stderr captured. The JSON the command prints
-becomes the task's ``result``; a non-zero exit other than 1 (a finding asked for) becomes an
-``error`` carrying the command's one-line message. A failure in one log never stops the others.
+Each log is one *task*: a worker of a process pool looks the analysis up in the registry
+(:mod:`mrrtool.analyses`), reads the log and calls the analysis' library runner with the task's
+options. The result's ``to_dict()`` — the document the analysis' command prints with ``--json`` —
+becomes the task's ``result``; an error becomes an ``error`` carrying its one-line message and its
+exit code (a finding, exit code 1, only when the task asks for it). A failure in one log never
+stops the others.
 
 Records come back in input order (a finished record waits for the ones before it), so two runs
 over the same logs give the same output line for line.
 
 The executor is a ``concurrent.futures`` process pool on this machine, or any other
-``concurrent.futures`` executor — ``mrrtool batch --executor dask`` passes a Dask cluster's
-``client.get_executor()``, so the same ``run_task`` runs on the cluster's workers (optional
-dependency: ``pip install 'mrrtool[dask]'``).
+``concurrent.futures`` executor — e.g. a Dask cluster's ``client.get_executor()``, so the same
+``run_task`` runs on the cluster's workers (optional dependency: ``pip install 'mrrtool[dask]'``).
 """
 
 from __future__ import annotations
 
 import contextlib
-import io
+import inspect
 import json
 import os
 import time
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
-from .errors import UsageError
+from . import analyses
+from .analyses import Analysis
+from .errors import InvalidParameter, MrrError
 from .results import sha256_of
 
-#: exit code of a task whose worker died or raised outside the command (an internal error)
+#: exit code of a task whose worker died or whose analysis raised an unexpected error (a bug)
 EXIT_BUG = 70
+#: what the batch runs on one file: the analysis reads it as a log, or describes the file itself
+SINGLE_FILE = ("log", "path")
 
 
 @dataclass(frozen=True)
 class BatchTask:
-    """One command line to run: ``mrrtool COMMAND LOG *ARGS --json``."""
+    """One analysis on one log.
+
+    ``options`` are the library runner's keyword options; ``robot`` a built-in name or robot
+    file; ``topics`` and ``sort`` how the log is read; ``fail_on_finding`` makes a finding
+    (e.g. a fault alarm) exit code 1.
+    """
 
     index: int
-    command: str
+    analysis: str
     log: str
-    args: tuple[str, ...] = ()
-
-    @property
-    def argv(self) -> list[str]:
-        extra = list(self.args)
-        if "--json" not in extra:
-            extra.append("--json")
-        return [*self.command.split(), self.log, *extra]
+    options: Mapping[str, Any] = field(default_factory=dict)
+    robot: str | None = None
+    topics: Mapping[str, str] = field(default_factory=dict)
+    sort: bool = False
+    fail_on_finding: bool = False
 
 
 @dataclass(frozen=True)
 class BatchRecord:
     """The outcome of one log: ``{"log", "sha256", "exit_code", "result" | "error"}``.
 
-    ``messages`` holds the command's other stderr lines (notes, warnings); ``seconds`` the
+    ``messages`` holds the notes and warnings of reading and analysing the log; ``seconds`` the
     wall time the task took in its worker.
     """
 
@@ -84,7 +91,7 @@ class BatchRecord:
         return out
 
 
-def worst_exit_code(codes) -> int:
+def worst_exit_code(codes: Iterable[int]) -> int:
     """The batch's exit code: the largest of the tasks' codes (0 when there are none).
 
     With mrrtool's codes (0 ok, 1 finding, 2 usage, 3 bad input, 4 not converged, 70 bug)
@@ -94,84 +101,145 @@ def worst_exit_code(codes) -> int:
     return max(codes, default=0)
 
 
-def run_task(task: BatchTask, group: str | None = None) -> BatchRecord:
-    """Run one task in this process and capture what the command printed.
+def run_task(task: BatchTask, table: Mapping[str, Analysis] | None = None) -> BatchRecord:
+    """Run one task in this process.
 
-    ``group`` names the click group to run as ``"module:attribute"`` (a name, not the object,
-    so it crosses process boundaries); default ``mrrtool.cli:cli``.
+    ``table`` is the registry to look the analysis up in (default :data:`mrrtool.analyses.ANALYSES`);
+    it is a plain mapping of picklable :class:`~mrrtool.analyses.Analysis` entries, so it crosses
+    process boundaries.
     """
-    group = _resolve(group or "mrrtool.cli:cli")
-    out, err = io.StringIO(), io.StringIO()
     start = time.perf_counter()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = group.main(args=task.argv, prog_name="mrrtool", standalone_mode=False)
-        except SystemExit as exc:  # a command that exits by itself
-            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-        except Exception as exc:
-            code = EXIT_BUG
-            print(f"mrrtool: internal error: {type(exc).__name__}: {exc}", file=err)
-    seconds = time.perf_counter() - start
-    code = int(code) if isinstance(code, int) else 0
-    return _record(task, code, out.getvalue(), err.getvalue(), seconds)
+    messages: list[str] = []
+    try:
+        analysis = _lookup(task.analysis, table)
+        result = _analyse(analysis, task, messages)
+        data = json.loads(_dumps(result.to_dict() if hasattr(result, "to_dict") else result))
+        found = analysis.finding is not None and bool(getattr(result, analysis.finding))
+        code, error = (1 if task.fail_on_finding and found else 0), None
+    except MrrError as exc:
+        data, code, error = None, exc.exit_code, str(exc)
+    except Exception as exc:  # a bug in an analysis: reported in its record, the others still run
+        data, code, error = None, EXIT_BUG, f"internal error: {type(exc).__name__}: {exc}"
+    return BatchRecord(task.index, task.log, sha256_of(task.log), code, data, error, tuple(messages),
+                       time.perf_counter() - start)
 
 
-def _resolve(spec: str):
-    import importlib
-
-    module, _, attr = spec.partition(":")
-    return getattr(importlib.import_module(module), attr)
-
-
-def _record(task: BatchTask, code: int, stdout: str, stderr: str, seconds: float) -> BatchRecord:
-    lines = [ln for ln in stderr.splitlines() if ln.strip()]
-    result, error = None, None
-    if code in (0, 1):
-        try:
-            result = json.loads(stdout) if stdout.strip() else None
-        except json.JSONDecodeError:
-            # commands that print several JSON documents (one per line) are kept as a list
-            try:
-                result = [json.loads(ln) for ln in stdout.splitlines() if ln.strip()]
-            except json.JSONDecodeError:
-                code, error = EXIT_BUG, f"{task.command} printed no valid JSON on stdout"
-        if result is None and error is None:
-            code, error = EXIT_BUG, f"{task.command} printed nothing on stdout with --json"
+def _lookup(name: str, table: Mapping[str, Analysis] | None) -> Analysis:
+    if table is None:
+        analysis = analyses.get(name)
+    elif name in table:
+        analysis = table[name]
     else:
-        errors = [ln for ln in lines if "error" in ln.lower()] or lines
-        error = errors[-1] if errors else f"{task.command} exited with code {code}"
-        error = error.removeprefix("mrrtool: error: ").removeprefix("Error: ")
-    messages = tuple(ln for ln in lines if ln != error and not ln.endswith(error or "\0"))
-    return BatchRecord(task.index, task.log, sha256_of(task.log), code, result, error, messages, seconds)
+        raise InvalidParameter("analysis", f"unknown analysis {name!r}; known: {', '.join(sorted(table))}")
+    if analysis.reads not in SINGLE_FILE:
+        raise InvalidParameter("analysis", f"{name} does not analyse one log at a time")
+    return analysis
 
 
-def make_tasks(command: str, logs: Sequence[str], args: Sequence[str] = ()) -> list[BatchTask]:
-    if not command.strip():
-        raise UsageError("batch: COMMAND is empty; give an mrrtool subcommand such as inspect")
+def _analyse(analysis: Analysis, task: BatchTask, messages: list[str]) -> Any:
+    """Read the task's log as the analysis needs it and call the runner; notes go to ``messages``."""
+    options = dict(task.options)
+    _check_options(analysis, options)
+    if analysis.reads == "path":
+        from .robot import load_robot
+
+        if task.topics:
+            options["topics"] = dict(task.topics)
+        robot = load_robot(task.robot) if task.robot else None
+        result = analysis.run(task.log, robot, **options)
+    else:
+        log, robot = analysis.read(task.log, task.robot, topics=dict(task.topics), sort=task.sort)
+        source = log.meta.get("source", "log")
+        messages += [f"mrrtool: {source}: {note}" for key in ("alignment", "reader_notes")
+                     for note in log.meta.get(key, [])]
+        messages += [f"mrrtool: warning: {source}: {note}" for note in log.meta.get("skipped", [])]
+        result = analysis.run(log, robot, inputs=(task.log,), **options)
+    messages += [f"mrrtool: warning: {w}" for w in getattr(result, "warnings", ())]
+    return result
+
+
+def _check_options(analysis: Analysis, options: Mapping[str, Any]) -> None:
+    """InvalidParameter for an option the analysis' runner does not take."""
+    parameters = inspect.signature(analysis.run_function()).parameters
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
+        return
+    for name in options:
+        if name not in parameters or name in ("inputs",):
+            raise InvalidParameter(name, f"not an option of {analysis.name} "
+                                         f"(it takes {', '.join(p for p in parameters if p != 'inputs')})")
+
+
+def _dumps(value: Any) -> str:
+    from .output import dumps
+
+    return dumps(value)
+
+
+def make_tasks(analysis: str, logs: Sequence[str], *, options: Mapping[str, Any] | None = None,
+               robot: str | None = None, topics: Mapping[str, str] | None = None, sort: bool = False,
+               fail_on_finding: bool = False) -> list[BatchTask]:
+    """One task per log, all running ``analysis`` with the same options (see :class:`BatchTask`).
+
+    The analysis is looked up when each task runs, so an unknown name is reported per log.
+    """
+    if not analysis.strip():
+        raise InvalidParameter("analysis", "is empty; give an analysis such as inspect")
     if not logs:
-        raise UsageError("batch: no LOGS given (pass paths, or --from FILE with one path per line)")
-    return [BatchTask(i, command, str(log), tuple(args)) for i, log in enumerate(logs)]
+        raise InvalidParameter("logs", "no log given")
+    return [BatchTask(i, analysis, str(log), dict(options or {}), robot, dict(topics or {}), sort, fail_on_finding)
+            for i, log in enumerate(logs)]
 
 
 def run_batch(
     tasks: Sequence[BatchTask],
+    *,
     jobs: int | None = None,
     on_done: Callable[[BatchRecord], None] | None = None,
-    group: str | None = None,
+    table: Mapping[str, Analysis] | None = None,
     executor: Executor | None = None,
 ) -> Iterator[BatchRecord]:
-    """Run ``tasks`` on a process pool of ``jobs`` workers; yield records in input order.
+    """Run ``tasks`` on a process pool of ``jobs`` workers; yield the records in input order.
 
-    ``on_done`` is called for each record as soon as it finishes (for a progress bar).
-    ``jobs=1`` runs in this process, without a pool. ``executor``: any ``concurrent.futures``
-    executor to use instead of the local pool (e.g. a Dask cluster's ``client.get_executor()``).
+    Parameters
+    ----------
+    tasks : from :func:`make_tasks`.
+    jobs : worker processes (default: the CPU count); ``1`` runs in this process, without a pool.
+    on_done : called with each record as soon as it finishes (for a progress bar).
+    table : the registry to run from (default :data:`mrrtool.analyses.ANALYSES`).
+    executor : any ``concurrent.futures`` executor to use instead of the local pool (e.g. a Dask
+        cluster's ``client.get_executor()``).
+
+    Returns
+    -------
+    Iterator[BatchRecord]
+        One record per task, in the order of ``tasks``.
+
+    Raises
+    ------
+    InvalidParameter
+        For ``jobs`` < 1. Errors of the analyses themselves end up in their records.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from mrrtool import JointLog, write_log
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> folder = Path(tmp.name)
+    >>> t = np.arange(200) / 1000.0
+    >>> _ = write_log(JointLog(t=t, joint_names=("j1",), q=np.sin(t)[:, None]), folder / "run.csv")
+    >>> tasks = make_tasks("inspect", [str(folder / "run.csv"), str(folder / "missing.csv")])
+    >>> [(r.exit_code, r.result and r.result["samples"]) for r in run_batch(tasks, jobs=1)]
+    [(0, 200), (3, None)]
+    >>> tmp.cleanup()
     """
     jobs = default_jobs() if jobs is None else int(jobs)
     if jobs < 1:
-        raise UsageError(f"--jobs must be >= 1, got {jobs}")
+        raise InvalidParameter("jobs", f"must be >= 1, got {jobs}")
     if executor is None and (jobs == 1 or len(tasks) == 1):
         for task in tasks:
-            record = run_task(task, group)
+            record = run_task(task, table)
             if on_done:
                 on_done(record)
             yield record
@@ -179,18 +247,13 @@ def run_batch(
     pending: dict[int, BatchRecord] = {}
     next_index = 0
     order = [t.index for t in tasks]
-    pool_context = (ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) if executor is None
-                    else contextlib.nullcontext(executor))
+    pool_context: contextlib.AbstractContextManager[Executor] = (
+        ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) if executor is None
+        else contextlib.nullcontext(executor))
     with pool_context as pool:
-        futures = {pool.submit(run_task, task, group): task for task in tasks}
+        futures: dict[Future[BatchRecord], BatchTask] = {pool.submit(run_task, task, table): task for task in tasks}
         for future in as_completed(futures):
-            task = futures[future]
-            try:
-                record = future.result()
-            except BrokenProcessPool as exc:
-                record = _crashed(task, f"worker process died ({exc})")
-            except Exception as exc:
-                record = _crashed(task, f"{type(exc).__name__}: {exc}")
+            record = _outcome(future, futures[future])
             if on_done:
                 on_done(record)
             pending[record.index] = record
@@ -199,7 +262,14 @@ def run_batch(
                 next_index += 1
 
 
-def _crashed(task: BatchTask, message: str) -> BatchRecord:
+def _outcome(future: Future[BatchRecord], task: BatchTask) -> BatchRecord:
+    """The future's record, or a bug record when its worker died or could not run it."""
+    try:
+        return future.result()
+    except BrokenProcessPool as exc:
+        message = f"worker process died ({exc})"
+    except Exception as exc:  # the executor's own failure (e.g. a Dask worker lost): that task only
+        message = f"{type(exc).__name__}: {exc}"
     return BatchRecord(task.index, task.log, sha256_of(task.log), EXIT_BUG, error=message)
 
 

@@ -73,7 +73,7 @@ def run_job(job: AnalysisJob) -> tuple[list[Section], dict[str, str]]:
 
 
 def _failed(job: AnalysisJob, message: str, start: float, exit_code: int) -> Section:
-    return failed_section(job.key, job.title, message, job.params, inputs=job.logs, robot=job.robot,
+    return failed_section(job.key, job.title, message, parameters=job.params, inputs=job.logs, robot=job.robot,
                           seconds=time.perf_counter() - start, exit_code=exit_code)
 
 
@@ -105,7 +105,7 @@ def build_report(jobs: Sequence[AnalysisJob], title: str, *, workers: int = 1, i
                  on_done: Callable[[AnalysisJob, list[Section]], None] | None = None) -> Report:
     """Run ``jobs`` and assemble their sections into one Report."""
     sections, robots = run_jobs(jobs, workers=workers, on_done=on_done)
-    return make_report(title, sections, robots, intro)
+    return make_report(title, sections, robots=robots, intro=intro)
 
 
 def options(analysis: Analysis, params: dict[str, Any]) -> dict[str, Any]:
@@ -204,7 +204,7 @@ def friction_section(analysis: Analysis, job: AnalysisJob) -> Sections:
         key.append((f"{j.name} RMS, F_m", f"{fmt(j.rms, 'N·m', 3)}, F_m [{fmt(j.F_m[0], '', 3)}, {fmt(j.F_m[1], '', 3)}] N·m"))
     notes += list(fit.warnings)
     used = {**params, **fit.settings}
-    return [section_from_result(job.key, job.title, fit, figs, used, robot.name, notes,
+    return [section_from_result(job.key, job.title, fit, figures=figs, parameters=used, robot=robot.name, notes=notes,
                                 key_figures=key, table=table)], [robot]
 
 
@@ -234,8 +234,8 @@ def door_section(analysis: Analysis, job: AnalysisJob) -> Sections:
            ("hinge in base", f"[{d['hinge_in_base_m'][0]:.3f}, {d['hinge_in_base_m'][1]:.3f}] m, {d['hinge_side']} side"),
            ("knob height h", fmt(d["knob_height_m"], "m")), ("arc", f"{d['arc_deg']:.1f}° over {d['n_samples']} samples")]
     used = {"method": est.method, "window_s": list(est.window), "max_radius_sigma_m": est.max_radius_sigma, **dparams}
-    door = section_from_result(job.key, job.title, est, figs, used, robot.name,
-                               notes + list(est.warnings), key_figures=key, table=table,
+    door = section_from_result(job.key, job.title, est, figures=figs, parameters=used, robot=robot.name,
+                               notes=notes + list(est.warnings), key_figures=key, table=table,
                                seconds=time.perf_counter() - start)
     return [door, *_path_sections(job, est, robot)], [robot]
 
@@ -249,12 +249,13 @@ def _path_sections(job: AnalysisJob, est: Any, robot: RobotModel) -> list[Sectio
     try:
         path = planner.run(est, robot, **{"inputs": job.logs, **pparams})
     except (MrrError, ImportError) as err:
-        return [failed_section(key, title, str(err), pparams, inputs=job.logs, robot=robot.name,
+        return [failed_section(key, title, str(err), parameters=pparams, inputs=job.logs, robot=robot.name,
                                seconds=time.perf_counter() - start, exit_code=getattr(err, "exit_code", 70))]
     figs, notes = figures(planner, [((path,), {}, "door, margin band, path and base footprints (Figs. 4.5–4.7)")])
     d = path.to_dict()
     used = {"open_angle_deg": d["open_angle_deg"], "limits": d["limits"], **pparams}
-    return [section_from_result(key, title, path, figs, used, robot.name, notes + list(path.warnings),
+    return [section_from_result(key, title, path, figures=figs, parameters=used, robot=robot.name,
+                                notes=notes + list(path.warnings),
                                 seconds=time.perf_counter() - start)]
 
 
@@ -273,7 +274,8 @@ def faults_section(analysis: Analysis, job: AnalysisJob) -> Sections:
                       fmt(j.get("delay_ms"), "ms", 3), fmt(j.get("false_alarms")),
                       fmt(j["peak_residual"], "N·m", 3), fmt(j["threshold"], "N·m", 3)))
     used = {"estimator": det.estimator.to_dict(), "threshold": det.threshold.to_dict(), **kwargs}
-    return [section_from_result(job.key, job.title, det, figs, used, robot.name, notes + list(det.notes),
+    return [section_from_result(job.key, job.title, det, figures=figs, parameters=used, robot=robot.name,
+                                notes=notes + list(det.notes),
                                 table=table)], [robot]
 
 
@@ -299,7 +301,8 @@ def replay_section(analysis: Analysis, job: AnalysisJob) -> Sections:
         notes.append("the sample's signals are rounded (manifest 'decimals'), so the replay differs from the "
                      "logged command by about the rounding, not by numerical precision")
     used = {"gains": res.gains.to_dict(), **res.settings, **params}
-    return [section_from_result(job.key, job.title, res, figs, used, robot.name, notes, finding=finding,
+    return [section_from_result(job.key, job.title, res, figures=figs, parameters=used, robot=robot.name, notes=notes,
+                                finding=finding,
                                 key_figures=key, table=table)], [robot]
 
 
@@ -318,7 +321,8 @@ def passive_section(analysis: Analysis, job: AnalysisJob) -> Sections:
                                     + ("" if row.get("reduction") is None else f" ({100 * row['reduction']:.0f} % less)")))
     finding = f"passive {res.joint}: external torque needed without → with compensation (Table 3.1 layout)"
     used = {"joint": res.joint, **params}
-    return [section_from_result(job.key, job.title, res, figs, used, robot.name, notes + list(res.notes),
+    return [section_from_result(job.key, job.title, res, figures=figs, parameters=used, robot=robot.name,
+                                notes=notes + list(res.notes),
                                 finding=finding, key_figures=key, table=table)], [robot]
 
 
@@ -392,7 +396,8 @@ def door_task_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     finding = ("multi-mode opening " + ("succeeded" if ok else "FAILED")
                + (f"; all-active builds {ratios['peak_lateral_force_n']:.1f}× the lateral (internal) force"
                   if "peak_lateral_force_n" in ratios else ""))
-    return [section_from_result(job.key, job.title, result, figs, {}, robots[0].name if robots else None, notes,
+    return [section_from_result(job.key, job.title, result, figures=figs, robot=robots[0].name if robots else None,
+                                notes=notes,
                                 status="ok" if ok else "warning", finding=finding, key_figures=key, table=table)], robots
 
 
@@ -444,5 +449,5 @@ def formats_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     finding = (f"{len(result.files)} formats read; every signal identical to the CSV" if worst == 0 else
                f"{len(result.files)} formats read; largest difference to the CSV {fmt(worst)}")
     status = "ok" if worst < 1e-9 else "warning"
-    return [section_from_result(job.key, job.title, result, (), {}, None, status=status, finding=finding,
+    return [section_from_result(job.key, job.title, result, status=status, finding=finding,
                                 key_figures=key)], []

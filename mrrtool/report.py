@@ -161,7 +161,7 @@ class Report:
         return out
 
 
-def make_report(title: str, sections: Iterable[Section], robots: dict[str, str] | None = None,
+def make_report(title: str, sections: Iterable[Section], *, robots: dict[str, str] | None = None,
                 intro: str = "") -> Report:
     """A Report stamped with the current UTC time."""
     created = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
@@ -176,6 +176,7 @@ def section_from_result(
     key: str,
     title: str,
     result: Any,
+    *,
     figures: Sequence[ReportFigure] = (),
     parameters: dict[str, Any] | None = None,
     robot: str | None = None,
@@ -204,7 +205,7 @@ def section_from_result(
     )
 
 
-def failed_section(key: str, title: str, error: str, parameters: dict[str, Any] | None = None,
+def failed_section(key: str, title: str, error: str, *, parameters: dict[str, Any] | None = None,
                    inputs: Sequence[str | Path] = (), robot: str | None = None,
                    seconds: float | None = None, exit_code: int = 70) -> Section:
     """A section for an analysis that raised instead of producing a result."""
@@ -513,7 +514,7 @@ def check_out_dir(out_dir: str | Path) -> Path:
     return out
 
 
-def write_report(report: Report, out_dir: str | Path, name: str = "report", inputs: tuple = ()) -> dict[str, Path]:
+def write_report(report: Report, out_dir: str | Path, *, name: str = "report", inputs: tuple = ()) -> dict[str, Path]:
     """Write ``DIR/NAME.html`` (self-contained), ``DIR/NAME.md`` + ``DIR/NAME-figures/`` and
     ``DIR/NAME.json`` (the report's data without figure bytes), each atomically."""
     out = check_out_dir(out_dir)

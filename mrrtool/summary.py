@@ -1,4 +1,4 @@
-"""What is in a log file: ``mrrtool inspect`` (issue #2 §5).
+"""What is in a log file: ``mrrtool inspect`` (docs/cli.md).
 
 Reads the raw streams (``read_raw``) so that a file with problems — non-finite samples, gaps,
 out-of-order stamps, joint-name mismatches — is still described: problems are reported, not raised.

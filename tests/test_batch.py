@@ -1,13 +1,15 @@
 """``mrrtool batch``: process pool over logs, JSON lines in input order, worst exit code."""
 
 import json
+from dataclasses import dataclass
+from pathlib import Path
 
-import click
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from mrrtool import JointLog, write_log
+from mrrtool.analyses import Analysis
 from mrrtool.batch import BatchTask, make_tasks, run_batch, run_task, worst_exit_code
 from mrrtool.cli import cli
 from mrrtool.errors import NotConverged
@@ -85,47 +87,35 @@ def test_batch_unknown_subcommand_is_a_usage_error_per_log(logs):
     assert result.exit_code == 2
 
 
-# a group of our own for outcomes the real commands cannot be made to give on demand
-@click.group()
-def fake():
-    pass
+# an analysis of our own for outcomes the real analyses cannot be made to give on demand
+@dataclass(frozen=True)
+class Judgement:
+    log: str
+    fault: bool
+    warnings: tuple[str, ...] = ("something to note",)
+
+    def to_dict(self):
+        return {"log": self.log, "fault": self.fault}
 
 
-@fake.command("judge")
-@click.argument("log")
-@click.option("--json", "as_json", is_flag=True)
-def judge(log, as_json):
-    if "converge" in log:
-        raise NotConverged(f"{log}: not enough excitation")
-    if "crash" in log:
+def judge(path, robot, **options):
+    if "converge" in path:
+        raise NotConverged(f"{path}: not enough excitation")
+    if "crash" in path:
         raise RuntimeError("boom")
-    click.echo("mrrtool: warning: something to note", err=True)
-    click.echo(json.dumps({"log": log, "fault": "fault" in log}))
-    return 1 if "fault" in log else 0
+    return Judgement(path, "fault" in path)
 
 
-class _FakeGroup(click.Group):
-    """Maps errors to exit codes like mrrtool's group (its main is what run_task calls)."""
-
-    def main(self, args=None, **kw):
-        from mrrtool.errors import MrrError
-
-        try:
-            return super().main(args, **kw)
-        except MrrError as exc:
-            click.echo(f"mrrtool: error: {exc}", err=True)
-            return exc.exit_code
-
-
-fake.__class__ = _FakeGroup
-FAKE = f"{__name__}:fake"  # run_task takes the group by name
+# run_task takes the registry as a mapping of picklable entries, so it crosses to the workers
+FAKE = {"judge": Analysis("judge", "Judge", f"{__name__}:judge", f"{__name__}:Judgement", reads="path",
+                          finding="fault")}
 
 
 def test_run_task_outcomes():
-    ok = run_task(BatchTask(0, "judge", "a.csv"), FAKE)
+    ok = run_task(BatchTask(0, "judge", "a.csv", fail_on_finding=True), FAKE)
     assert ok.exit_code == 0 and ok.result == {"log": "a.csv", "fault": False}
     assert ok.messages == ("mrrtool: warning: something to note",)
-    found = run_task(BatchTask(1, "judge", "fault.csv"), FAKE)
+    found = run_task(BatchTask(1, "judge", "fault.csv", fail_on_finding=True), FAKE)
     assert found.exit_code == 1 and found.result["fault"] is True and found.error is None
     nc = run_task(BatchTask(2, "judge", "converge.csv"), FAKE)
     assert nc.exit_code == 4 and nc.error == "converge.csv: not enough excitation" and nc.result is None
@@ -134,9 +124,9 @@ def test_run_task_outcomes():
 
 
 def test_run_batch_pool_keeps_order_and_worst_code():
-    tasks = make_tasks("judge", ["a", "fault", "converge", "b", "crash", "c"])
+    tasks = make_tasks("judge", ["a", "fault", "converge", "b", "crash", "c"], fail_on_finding=True)
     seen = []
-    recs = list(run_batch(tasks, jobs=2, on_done=seen.append, group=FAKE))
+    recs = list(run_batch(tasks, jobs=2, on_done=seen.append, table=FAKE))
     assert [r.log for r in recs] == ["a", "fault", "converge", "b", "crash", "c"]
     assert [r.exit_code for r in recs] == [0, 1, 4, 0, 70, 0]
     assert sorted(r.index for r in seen) == list(range(6))
@@ -157,3 +147,24 @@ def test_batch_on_a_local_dask_cluster_matches_the_local_pool(logs):
     strip = lambda r: {k: v for k, v in r.items() if k != "seconds"}
     assert [strip(r) for r in _records(on_dask.stdout)] == [strip(r) for r in _records(local.stdout)]
     assert "Dask cluster at tcp://127.0.0.1" in on_dask.stderr
+
+
+SAMPLE = str(Path(__file__).resolve().parents[1] / "data" / "samples" / "fault-ramp.csv.gz")
+
+
+def test_batch_runs_the_library_and_gives_the_commands_json():
+    """A batch record's result is what `mrrtool COMMAND LOG --json` prints; --fail-on-fault makes
+    the alarm a finding (exit 1); an option the analysis does not take is a usage error per log."""
+    args = ["--threshold", "cusum"]
+    single = CliRunner().invoke(cli, ["detect-faults", SAMPLE, *args, "--json"])
+    assert single.exit_code == 0, single.output
+    batch = CliRunner().invoke(cli, ["batch", "detect-faults", SAMPLE, "-j", "1", "--args", " ".join(args)])
+    (rec,) = _records(batch.stdout)
+    assert batch.exit_code == 0 and rec["exit_code"] == 0
+    assert rec["result"] == json.loads(single.stdout)
+    found = CliRunner().invoke(cli, ["batch", "detect-faults", SAMPLE, "-j", "1", "--args",
+                                     "--threshold cusum --fail-on-fault"])
+    assert found.exit_code == 1 and _records(found.stdout)[0]["result"]["joints"][1]["alarm"] is True
+    wrong = CliRunner().invoke(cli, ["batch", "inspect", SAMPLE, "-j", "1", "--args", "--no-such 3"])
+    (rec,) = _records(wrong.stdout)
+    assert wrong.exit_code == 2 and "no_such: not an option of inspect" in rec["error"]

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from mrrtool.cli import cli
 from mrrtool import analyses
 from mrrtool.analyses import Analysis
+from mrrtool.cli import cli
 from mrrtool.demo import AnalysisJob, run_job, run_jobs
 from mrrtool.errors import BadInput, UsageError
 from mrrtool.experiments.samples import find_samples, load_manifest

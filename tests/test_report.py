@@ -70,7 +70,7 @@ def report(tmp_path):
                        inputs=[log]),
     ]
     robots = {"mrr-2link": robot_to_toml(load_robot("mrr-2link"))}
-    return make_report("mrrtool test report <&>", sections, robots), log
+    return make_report("mrrtool test report <&>", sections, robots=robots), log
 
 
 def test_summaries_from_schemas():
@@ -153,7 +153,7 @@ def test_markdown_and_write(report, tmp_path):
     assert json.loads(paths["json"].read_text())["status"] == "failed"
     assert not list(out.glob(".*part"))  # atomic writes left nothing behind
     # a smaller report in the same folder leaves no stale figure behind
-    write_report(make_report("smaller", rep.sections[:1], rep.robots), out)
+    write_report(make_report("smaller", rep.sections[:1], robots=rep.robots), out)
     assert sorted(p.name for p in (out / "report-figures").iterdir()) == ["friction-1.svg"]
 
 

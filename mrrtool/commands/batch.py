@@ -1,4 +1,4 @@
-"""``mrrtool batch COMMAND LOGS... [--jobs N]``: one analysis over many logs, JSON lines out."""
+"""``mrrtool batch ANALYSIS LOGS... [--jobs N]``: one analysis over many logs, JSON lines out."""
 
 from __future__ import annotations
 
@@ -6,23 +6,30 @@ import contextlib
 import json
 import shlex
 import sys
+from typing import Any
 
 import click
 
-from ..batch import default_jobs, make_tasks, run_batch, worst_exit_code
+from .. import analyses
+from ..batch import SINGLE_FILE, default_jobs, make_tasks, run_batch, worst_exit_code
 from ..errors import UsageError
+from ..io.topics import parse_topic_options
 from ..output import to_jsonable
 from ._base import Command
 from ._common import info
 
+#: options of ``--args`` that are not the runner's own: how the log is read and what exits 1
+TASK_OPTIONS = ("robot", "topic", "sort", "fail_on_fault", "json")
 
-@click.command("batch", cls=Command)
+
+@click.command("batch", cls=Command, flags={"analysis": "subcommand"})
 @click.argument("subcommand", metavar="COMMAND")
 @click.argument("logs", nargs=-1, metavar="LOGS...")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes [default: the CPU count].")
 @click.option("--args", "extra", default="", metavar="'OPTIONS'",
-              help="Options passed to every COMMAND run, as one quoted string (--json is added).")
+              help="Options for every run, as one quoted string: the analysis' own options as --name VALUE "
+                   "(e.g. --threshold cusum, --method lsq), and --robot, --topic, --sort, --fail-on-fault.")
 @click.option("--from", "from_file", type=click.File("r"), default=None, metavar="FILE",
               help="Read more log paths from FILE, one per line ('-' for stdin; # comments).")
 @click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
@@ -30,12 +37,13 @@ from ._common import info
                    "cluster (needs --scheduler and pip install 'mrrtool[dask]').")
 @click.option("--scheduler", default=None, metavar="ADDR", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
 def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
-    """Run COMMAND with --json on each of LOGS; one JSON line per log on stdout.
+    """Run the analysis COMMAND on each of LOGS; one JSON line per log on stdout.
 
-    Each line is {"log", "sha256", "exit_code", "result" | "error", "messages", "seconds"},
-    in the order the logs were given. A failing log is reported and the rest still run.
-    The exit code is the worst (largest) of the logs' exit codes. A progress bar is shown
-    on stderr when it is a terminal.
+    COMMAND is one of: {analyses}. Each log runs the analysis' library function in a worker
+    process; each line is {{"log", "sha256", "exit_code", "result" | "error", "messages", "seconds"}},
+    with "result" the document `mrrtool COMMAND LOG --json` prints, in the order the logs were
+    given. A failing log is reported and the rest still run. The exit code is the worst (largest)
+    of the logs' exit codes. A progress bar is shown on stderr when it is a terminal.
 
     \b
     Examples:
@@ -55,11 +63,18 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
     paths = list(logs)
     if from_file is not None:
         paths += [ln.strip() for ln in from_file if ln.strip() and not ln.lstrip().startswith("#")]
+    if not paths:
+        raise UsageError("batch: no LOGS given (pass paths, or --from FILE with one path per line)")
     try:
         args = shlex.split(extra)
     except ValueError as err:
         raise UsageError(f"--args {extra!r}: {err}") from None
-    tasks = make_tasks(subcommand, paths, args)
+    options = parse_options(args)
+    task_options = {k: options.pop(k) for k in TASK_OPTIONS if k in options}
+    topics = task_options.get("topic", ())
+    tasks = make_tasks(subcommand, paths, options=options, robot=task_options.get("robot"),
+                       topics=parse_topic_options(topics if isinstance(topics, tuple) else (topics,)),
+                       sort=bool(task_options.get("sort")), fail_on_finding=bool(task_options.get("fail_on_fault")))
     jobs = jobs or default_jobs()
     where = f"the Dask cluster at {scheduler}" if executor == "dask" else f"{min(jobs, len(tasks))} workers"
     info(f"batch: {subcommand} over {len(tasks)} logs with {where}")
@@ -71,7 +86,7 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
             bar = stack.enter_context(click.progressbar(length=len(tasks), label="mrrtool batch", file=sys.stderr))
             on_done = lambda record: bar.update(1)
         pool = stack.enter_context(_dask_client(scheduler)).get_executor() if executor == "dask" else None
-        for record in run_batch(tasks, jobs, on_done=on_done, executor=pool):
+        for record in run_batch(tasks, jobs=jobs, on_done=on_done, executor=pool):
             records.append(record)
             click.echo(_line(record))
     failed = [r for r in records if not r.ok]
@@ -80,6 +95,44 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
     worst = worst_exit_code(r.exit_code for r in records)
     info(f"batch: {len(records) - len(failed)} ok, {len(failed)} failed; exit code {worst}")
     return worst
+
+
+command.help = (command.help or "").format(
+    analyses=", ".join(a.name for a in analyses.ANALYSES.values() if a.reads in SINGLE_FILE))
+
+
+def parse_options(args: list[str]) -> dict[str, Any]:
+    """``--name VALUE``, ``--name=VALUE`` and ``--flag`` → {name: value} (dashes → underscores);
+    numbers become int or float; a name given twice collects a tuple."""
+    out: dict[str, Any] = {}
+    i = 0
+    while i < len(args):
+        token = args[i]
+        if not token.startswith("--") or token == "--":
+            raise UsageError(f"--args: expected --OPTION [VALUE], found {token!r}")
+        name, eq, text = token[2:].partition("=")
+        value: Any = text if eq else True
+        if not eq and i + 1 < len(args) and not args[i + 1].startswith("--"):
+            value = args[i + 1]
+            i += 1
+        key = name.replace("-", "_")
+        value = _number(value)
+        if key in out:
+            value = (*(out[key] if isinstance(out[key], tuple) else (out[key],)), value)
+        out[key] = value
+        i += 1
+    return out
+
+
+def _number(value: Any) -> Any:
+    if not isinstance(value, str):
+        return value
+    for kind in (int, float):
+        try:
+            return kind(value)
+        except ValueError:
+            pass
+    return value
 
 
 def _line(record) -> str:

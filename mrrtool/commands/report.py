@@ -75,7 +75,7 @@ def command(friction_logs, replay_logs, passive_logs, door_logs, door_task_logs,
     report = build_report(jobs_list, title, workers=jobs) if jobs_list else make_report(title, [])
     extra = [sec for n, path in enumerate(result_files, 1) for sec in _result_sections(path, n)]
     if extra:
-        report = make_report(report.title, [*report.sections, *extra], report.robots, report.intro)
+        report = make_report(report.title, [*report.sections, *extra], robots=report.robots, intro=report.intro)
     paths = write_report(report, out_dir, inputs=tuple([*result_files, *(path for j in jobs_list for path in j.logs)]))
     info(f"wrote {paths['html']}, {paths['markdown']} and {paths['json']}")
     emit_report(report, as_json, as_markdown)
