@@ -194,24 +194,48 @@ def for_schema(schema: str) -> Analysis | None:
 # runners that give a library function the registry's call (``reads == "log"``)
 
 
-def detect_faults(log: JointLog, robot: RobotModel, *, threshold: str = "sliding", inputs: tuple = (),
-                  **options: Any) -> Any:
-    """Fault detection with the residual evaluation given by name (``parse_threshold``)."""
+def detect_faults(log: JointLog, robot: RobotModel, *, threshold: str = "sliding", calibration: Any = None,
+                  theta0_pct: float = 0.0, isolate_faults: bool = True, inputs: tuple = (), **settings: Any) -> Any:
+    """Fault detection, Eq. (5.21)-(5.23), with the residual evaluation named by ``threshold``
+    (``parse_threshold``); ``settings`` are fields of ``ThresholdSpec`` (``window``, ``margin``,
+    ``h``...) or of ``EstimatorSettings`` (``estimator``, ``adaptation``, ``alpha``...)."""
+    from dataclasses import fields
+
     from .faults.detector import detect
-    from .faults.thresholds import parse_threshold
+    from .faults.estimator import EstimatorSettings
+    from .faults.thresholds import ThresholdSpec, parse_threshold
 
-    return detect(log, robot, threshold=parse_threshold(threshold), inputs=tuple(inputs), **options)
+    of_estimator = {f.name for f in fields(EstimatorSettings)}
+    of_threshold = {f.name for f in fields(ThresholdSpec)} - {"method", "value"}
+    for name in settings:
+        if name not in of_estimator | of_threshold:
+            raise InvalidParameter(name, "not an option of detect-faults (a field of the threshold or "
+                                         "estimator settings)")
+    estimator = {k: v for k, v in settings.items() if k in of_estimator}
+    spec = parse_threshold(threshold, **{k: v for k, v in settings.items() if k in of_threshold})
+    return detect(log, robot, estimator=EstimatorSettings(**estimator) if estimator else None, threshold=spec,
+                  calibration=calibration, theta0_pct=theta0_pct, isolate_faults=isolate_faults,
+                  inputs=tuple(inputs))
 
 
-def replay_controller(log: JointLog, robot: RobotModel, *, inputs: tuple = (), **gains: Any) -> Any:
-    """Open-loop controller replay; ``gains`` override the robot file's controller settings."""
-    from .replay import replay_open_loop
+def replay_controller(log: JointLog, robot: RobotModel, *, gains: Mapping[str, float] | None = None,
+                      resimulate: bool = False, friction: str = "static", noise: str = "realistic",
+                      seed: int | None = None, inputs: tuple = ()) -> Any:
+    """The controller, Eq. (3.11)-(3.35), over a log: open loop (recompute the command from the
+    logged signals), or with ``resimulate`` closed loop on the built-in plant; ``gains`` override
+    the robot file's controller gains."""
+    from .replay import replay_closed_loop, replay_open_loop
 
-    return replay_open_loop(log, robot, overrides=gains or None, inputs=tuple(inputs))
+    overrides = dict(gains) if gains else None
+    if resimulate:
+        return replay_closed_loop(log, robot, overrides=overrides, friction=friction, noise=noise, seed=seed,
+                                  inputs=tuple(inputs))
+    return replay_open_loop(log, robot, overrides=overrides, inputs=tuple(inputs))
 
 
-def passive_test(log: JointLog, robot: RobotModel, *, inputs: tuple = (), **options: Any) -> Any:
-    """The passive-mode compensation test (the robot is not needed)."""
+def passive_test(log: JointLog, robot: RobotModel, *, joint: str | None = None, motion_threshold: float = 5e-5,
+                 inputs: tuple = ()) -> Any:
+    """The passive-mode compensation test, Table 3.1 (the robot is not needed)."""
     from .replay import passive_analysis
 
-    return passive_analysis(log, inputs=tuple(inputs), **options)
+    return passive_analysis(log, joint=joint, motion_threshold=motion_threshold, inputs=tuple(inputs))

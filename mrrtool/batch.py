@@ -159,14 +159,15 @@ def _analyse(analysis: Analysis, task: BatchTask, messages: list[str]) -> Any:
 
 
 def _check_options(analysis: Analysis, options: Mapping[str, Any]) -> None:
-    """InvalidParameter for an option the analysis' runner does not take."""
-    parameters = inspect.signature(analysis.run_function()).parameters
-    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
-        return
+    """InvalidParameter for an option the analysis' runner does not take (its first two
+    parameters are the log and the robot; ``inputs`` is the task's log)."""
+    parameters = list(inspect.signature(analysis.run_function()).parameters.values())
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters):
+        return  # the runner checks its own options
+    accepted = [p.name for p in parameters[2:] if p.name != "inputs"]
     for name in options:
-        if name not in parameters or name in ("inputs",):
-            raise InvalidParameter(name, f"not an option of {analysis.name} "
-                                         f"(it takes {', '.join(p for p in parameters if p != 'inputs')})")
+        if name not in accepted:
+            raise InvalidParameter(name, f"not an option of {analysis.name} (it takes {', '.join(accepted)})")
 
 
 def _dumps(value: Any) -> str:
