@@ -337,11 +337,9 @@ def path_summary(data: dict) -> Summary:
 # rendering
 
 _CSS = """
-body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;
-color:#1d2330;line-height:1.45}
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#1d2330;line-height:1.45}
 h1{font-size:1.7em;margin-bottom:.2em} h2{border-bottom:2px solid #dde3ec;padding-bottom:.2em;margin-top:2em}
-table{border-collapse:collapse;margin:.6em 0;font-size:.92em}
-th,td{border:1px solid #d3d9e3;padding:.3em .6em;text-align:left;vertical-align:top}
+table{border-collapse:collapse;margin:.6em 0;font-size:.92em} th,td{border:1px solid #d3d9e3;padding:.3em .6em;text-align:left;vertical-align:top}
 th{background:#f1f4f9} .meta{color:#5a6475;font-size:.9em}
 .status{font-weight:600;padding:.05em .5em;border-radius:.6em;font-size:.85em;white-space:nowrap}
 .st-ok{background:#d9f2df;color:#185c2b}.st-finding{background:#fde2c8;color:#8a3b00}
@@ -351,7 +349,7 @@ figcaption{font-size:.88em;color:#4a5466}
 pre{background:#f6f8fb;border:1px solid #e1e6ee;padding:.7em;overflow:auto;font-size:.82em;max-height:28em}
 details{margin:.5em 0} summary{cursor:pointer;color:#24508f}
 code{font-size:.9em}
-"""
+"""  # noqa: E501 (one CSS rule per line)
 
 # sets data-figures="N" on <body> once every image has decoded, data-figures-error otherwise
 _SCRIPT = """
