@@ -1,4 +1,4 @@
-"""Speed of ``simulate door-task`` (issue #5: a full opening at >= 5x real time).
+"""Speed of ``simulate door-task`` (target: a full opening at >= 5x real time).
 
 Prints the simulated duration, the wall time, the real-time factor of the whole task and of its
 parts (closed-chain estimation phase, the tool's own estimate-door and plan-path, the planar
@@ -11,8 +11,8 @@ from __future__ import annotations
 import sys
 import time
 
+import mrrtool.experiments.door_task as dt
 import mrrtool.sim.door_plant as dp
-import mrrtool.sim.door_task as dt
 
 
 def main(repeats: int = 3) -> None:

@@ -1,4 +1,4 @@
-"""Simulator speed (issue #3 "Speed"): `simulate fault-experiment` (30 s, 2 joints, 1 kHz) must run
+"""Simulator speed: `simulate fault-experiment` (30 s, 2 joints, 1 kHz) must run
 at >= 10x real time. Prints figures, asserts nothing. The machine is shared: figures measured
 while other jobs run are pessimistic.
 
@@ -46,7 +46,8 @@ def main() -> None:
               f"(CPU {cpu:.3f} s -> {log.duration / cpu:.1f}x)")
 
     for noise in ("realistic", "none"):
-        report(f"fault_experiment 30 s, 2 joints, 1 kHz, noise={noise}", *_best(lambda: fault_experiment(noise=noise)))
+        report(f"fault_experiment 30 s, 2 joints, 1 kHz, noise={noise}",
+               *_best(lambda noise=noise: fault_experiment(noise=noise)))
     report("fault_experiment with LuGre friction", *_best(lambda: fault_experiment(friction="lugre")))
     timing, log = _best(lambda: friction_sweep(), repeat=1)
     report(f"friction_sweep (mrr-2link, {log.duration:.0f} s)", timing, log)

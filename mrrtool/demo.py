@@ -376,7 +376,7 @@ def simulate_sample(spec: SampleSpec, folder: str | Path | None = None):
         src = read_log(src_path)
         return src.window(src.t[0], src.t[0] + p["seconds"])
     if spec.scenario == "door_task":
-        from .sim.door_task import simulate_door_task
+        from .experiments.door_task import simulate_door_task
 
         return simulate_door_task(**p)
     from .sim import scenarios

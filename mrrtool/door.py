@@ -1,49 +1,11 @@
-"""Door-opening arm kinematics, Eq. (4.3)-(4.5), and door estimation, Eq. (4.6)-(4.9).
+"""Door estimation from a trial opening, Eq. (4.6)-(4.9): circle fits, uncertainty, the estimate.
 
-Frame conventions (shared by ``planning.py`` and the door-task simulator; keep them stable)
---------------------------------------------------------------------------------------
-All frames are right-handed with z up; angles are radians, positive counter-clockwise seen
-from above; positions in metres.
-
-Base frame {B}
-    Origin at the base centre on the floor; x forward, y left (ROS REP-103). A base *pose*
-    ``(x, y, yaw)`` is the position of {B}'s origin and the angle of its x axis in {G}.
-
-Arm frame {O}
-    The thesis's arm base frame. Origin on the J1 (turret) axis at ``robot.arm.mount`` =
-    [ahead, left, up] in {B} (default 0.30, 0, 0.55 m). Its axes are {B}'s turned by +90 deg
-    about z: x_O = y_B (left), y_O = -x_B (backward). So at q = 0 the arm points along -y_O =
-    the base's forward direction, at height l1 (Eq. 4.3-4.5 at q = 0). ``yaw_O = yaw_B + pi/2``.
-    Point conversion {O} -> {B}: ``p_B = mount_xy + (-p_O.y, p_O.x)``.
-
-Door frame {G}
-    Origin on the hinge axis at the height of {O} (thesis Fig. 4.4), z up, and
-    *y_G points to the side the door opens towards* (a pull door: the robot's side), so the
-    closed leaf lies along the x_G axis and a robot squarely facing the door has yaw_B = -pi/2
-    and {O} parallel to {G} -- exactly the thesis's setting, in which Eq. (4.3)-(4.4) hold
-    with the thesis's (x1, y1) = position of {O}'s origin in {G}.
-    ``side`` s = +1: the knob is at +x_G (closed knob at (r, 0)); seen from the robot facing
-    the door the hinge is on its RIGHT and the door opens counter-clockwise (seen from above).
-    s = -1: knob at -x_G, hinge on the robot's LEFT, door opens clockwise.
-    The two cases are mirror images (x -> -x): ``planning.py`` plans s = +1 and mirrors.
-
-Door angle phi
-    0 when closed, growing as the door opens (towards +y_G). Knob position in {G}:
-    ``(s r cos phi, r sin phi)`` at height 0 of {G} = ``h`` above {O} ... in {O} terms the
-    knob's height above {O}'s origin is ``h`` (Eq. 4.2), above the floor ``h + mount_z``.
-    Leaf direction (hinge -> free edge) angle in {G}: ``beta(phi) = phi`` (s = +1) or
-    ``pi - phi`` (s = -1). The leaf's face on the robot's side has outward normal
-    ``n(phi) = (-s sin phi, cos phi)``. Nominal grasp: the wrist link l4 is horizontal along
-    -n (the gripper approaches the leaf along its normal), so J4 sits at ``knob + l4 n``.
+Frames ({B} base, {O} arm, {G} door), the door angle and ``side`` are those of
+``mrrtool.kinematics``, which also holds the arm's forward kinematics, Eq. (4.3)-(4.5).
 
 Estimation assumption (where the thesis is silent): the door is closed (phi = 0) at the
 first sample of the estimation window (it was latched when grasped); this fixes the
 direction of x_G and hence the base heading in {G}. ``initial_door_angle`` overrides it.
-"Hinge side" is as seen by the robot facing the door; "opening sense" is the knob's sense of
-rotation seen from above ("ccw" or "cw"), the same in {B}, {O} and {G}.
-
-Joint angles ``q`` are (N, 5) [q1..q5] = thesis theta1..theta5, link side, radians, in the
-robot's joint order (the first five joints of the ``mobile-mrr`` robot).
 """
 
 from __future__ import annotations
@@ -54,100 +16,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, stats
 
-from .errors import BadInput, NotConverged, UsageError
+from .errors import BadInput, InvalidParameter, NotConverged
+from .kinematics import forward_kinematics, o_to_base, theta2d_for_height, wrap_angle, wrist_direction
 from .log import JointLog
 from .results import envelope
 from .robot import RobotModel
 
 SCHEMA = "mrrtool.door/1"
 METHODS = ("geometric", "taubin", "hyper", "kasa")
-
-
-# --------------------------------------------------------------------------------------
-# kinematics, Eq. (4.3)-(4.5)
-
-
-def planar_reach(q: np.ndarray, link_lengths) -> tuple[np.ndarray, np.ndarray]:
-    """L_x, L_y of Eq. (4.3)-(4.4): the knob's horizontal offset from {O}'s origin, in {O}.
-
-    Parameters
-    ----------
-    q : (N, >=5) joint angles, rad (only q1..q5 used).
-    link_lengths : (l1, l2, l3, l4), m.
-
-    Returns
-    -------
-    L_x, L_y : (N,) arrays, m.
-    """
-    q = np.asarray(q, dtype=float)
-    if q.ndim != 2 or q.shape[1] < 5:
-        raise BadInput(f"door kinematics needs q of shape (N, 5), got {q.shape}")
-    _, l2, l3, l4 = (float(v) for v in link_lengths)
-    t1, t2, t3, t4, t5 = (q[:, k] for k in range(5))
-    c1, s1, c2 = np.cos(t1), np.sin(t1), np.cos(t2)
-    c4, s4, c5, s5 = np.cos(t4), np.sin(t4), np.cos(t5), np.sin(t5)
-    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
-    lx = l4 * c5 * (c1 * s4 + s1 * c4 * c23) + l2 * s1 * c2 + l3 * s1 * c23 - l4 * s1 * s5 * s23
-    ly = l4 * c5 * (s1 * s4 - c1 * c4 * c23) - l2 * c1 * c2 - l3 * c1 * c23 + l4 * c1 * s5 * s23
-    return lx, ly
-
-
-def forward_kinematics(q: np.ndarray, link_lengths) -> np.ndarray:
-    """Gripper tip in {O}, Eq. (4.3)-(4.5) with (x1, y1) = 0: (N, 3) [L_x, L_y, z_e], m.
-
-    Add (x1, y1) -- {O}'s origin in {G} -- to the first two columns for the thesis's
-    (x_e, y_e) in {G} when {O} is parallel to {G}.
-    """
-    q = np.asarray(q, dtype=float)
-    lx, ly = planar_reach(q, link_lengths)
-    l1, l2, l3, l4 = (float(v) for v in link_lengths)
-    t2, t3, t4, t5 = (q[:, k] for k in range(1, 5))
-    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
-    ze = l1 + l4 * np.sin(t5) * c23 + l4 * np.cos(t4) * np.cos(t5) * s23 + l2 * np.sin(t2) + l3 * s23
-    return np.column_stack([lx, ly, ze])
-
-
-def wrist_direction(q: np.ndarray, link_lengths) -> np.ndarray:
-    """Horizontal direction (N,) in {O} of the wrist link J4 -> tip (the l4 terms of Eq. 4.3-4.4), rad."""
-    q = np.asarray(q, dtype=float)
-    t1, t2, t3, t4, t5 = (q[:, k] for k in range(5))
-    c1, s1, c4, s4, c5, s5 = np.cos(t1), np.sin(t1), np.cos(t4), np.sin(t4), np.cos(t5), np.sin(t5)
-    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
-    wx = c5 * (c1 * s4 + s1 * c4 * c23) - s1 * s5 * s23
-    wy = c5 * (s1 * s4 - c1 * c4 * c23) + c1 * s5 * s23
-    return np.arctan2(wy, wx)
-
-
-def locked_forearm_length(robot: RobotModel, theta2d: float) -> float:
-    """Horizontal J1->J4 length with J2, J3 locked at theta2d, -theta2d: l2 cos(theta2d) + l3."""
-    _, l2, l3, _ = robot.arm.link_lengths
-    return float(l2 * math.cos(theta2d) + l3)
-
-
-def theta2d_for_height(h: float, robot: RobotModel) -> float:
-    """Eq. (4.9): theta2d = asin((h - l1) / l2); raises BadInput when the knob is out of reach."""
-    l1, l2, _, _ = robot.arm.link_lengths
-    ratio = (h - l1) / l2
-    if abs(ratio) > 1:
-        raise BadInput(
-            f"knob height {h:.3f} m above the arm base is out of reach for l1={l1}, l2={l2} "
-            f"(Eq. 4.9 needs |h - l1| <= l2)"
-        )
-    return float(math.asin(ratio))
-
-
-def o_to_base(p_o: np.ndarray, robot: RobotModel) -> np.ndarray:
-    """Planar points (..., 2) from {O} to {B}: p_B = mount_xy + (-y_O, x_O)."""
-    p_o = np.asarray(p_o, dtype=float)
-    mx, my, _ = robot.arm.mount
-    return np.stack([mx - p_o[..., 1], my + p_o[..., 0]], axis=-1)
-
-
-def base_to_o(p_b: np.ndarray, robot: RobotModel) -> np.ndarray:
-    """Planar points (..., 2) from {B} to {O} (inverse of ``o_to_base``)."""
-    p_b = np.asarray(p_b, dtype=float)
-    mx, my, _ = robot.arm.mount
-    return np.stack([p_b[..., 1] - my, mx - p_b[..., 0]], axis=-1)
 
 
 # --------------------------------------------------------------------------------------
@@ -285,7 +161,7 @@ class DoorEstimate:
     ----------
     radius : r, hinge axis to knob, m.
     knob_height : h, knob above {O}'s origin, m (Eq. 4.2).
-    hinge_in_base : (2,) hinge axis position in {B} -- needs no base heading (SPEC 4.3).
+    hinge_in_base : (2,) hinge axis position in {B} -- needs no base heading (the fit runs in {O}).
     hinge_in_arm : (2,) hinge axis position in {O}.
     base_in_door_frame : (2,) the thesis's (x1, y1): {O}'s origin in {G}.
     base_pose : (3,) base pose (x, y, yaw) in {G} (needs the closed-at-start assumption).
@@ -382,7 +258,7 @@ def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
     """Rebuild a DoorEstimate from its ``to_dict()`` (what ``plan-path`` reads)."""
     if not isinstance(d, dict) or d.get("schema") != SCHEMA:
         found = d.get("schema") if isinstance(d, dict) else type(d).__name__
-        raise BadInput(f"{source}: expected a {SCHEMA} document (from estimate-door --json), found {found!r}")
+        raise BadInput(f"{source}: expected a {SCHEMA} document (the JSON of a door estimate), found {found!r}")
     try:
         if d["hinge_side"] not in ("right", "left"):
             raise ValueError(f"hinge_side must be 'right' or 'left', got {d['hinge_side']!r}")
@@ -456,6 +332,7 @@ def _edge_angle(t: np.ndarray, ang: np.ndarray, first: bool) -> float:
 def estimate_door(
     log: JointLog,
     robot: RobotModel,
+    *,
     method: str = "geometric",
     window: tuple[float | None, float | None] | None = None,
     max_radius_sigma: float | None = 0.01,
@@ -466,40 +343,91 @@ def estimate_door(
 
     Parameters
     ----------
-    log : JointLog with ``q`` for (at least) the first five joints of ``robot`` (J1..J5).
-    robot : the door robot (``robot.arm.link_lengths``, ``robot.arm.mount``).
-    method : "geometric" (default: orthogonal-distance fit seeded by the hyper fit),
-        "hyper", "taubin", or "kasa" (the thesis's LLS, Eq. 4.8).
-    window : (t0, t1) s, or None for meta ``phases["estimation"]`` or else the whole log.
-    max_radius_sigma : m; when the 1-sigma of r exceeds it, a warning names how many more
-        degrees of opening would be needed, assuming the same sampling per degree
-        (sigma_r ~ arc^-2.5 at fixed samples per degree, arc^-2 at fixed N). None: no check.
-    initial_door_angle : door angle at the window's first sample, rad (0: closed).
+    log : JointLog
+        ``q`` for (at least) the first five joints of ``robot`` (J1..J5), rad.
+    robot : RobotModel
+        The door robot (``robot.arm.link_lengths``, ``robot.arm.mount``).
+    method : str
+        "geometric" (default: orthogonal-distance fit seeded by the hyper fit), "hyper",
+        "taubin", or "kasa" (the thesis's linear least squares, Eq. 4.8).
+    window : (t0, t1) or None
+        Estimation window, s (either side None: the log's edge); None: meta
+        ``phases["estimation"]``, else the whole log.
+    max_radius_sigma : float or None
+        m; when the 1-sigma of r exceeds it, a warning names how many more degrees of opening
+        would be needed, assuming the same sampling per degree (sigma_r ~ arc^-2.5 at fixed
+        samples per degree, arc^-2 at fixed N). None: no check.
+    initial_door_angle : float
+        Door angle at the window's first sample, rad (0: closed).
+    inputs : tuple
+        Input file names recorded in the result's JSON envelope.
+
+    Returns
+    -------
+    DoorEstimate
+        r, h, the hinge in {B} and {O}, the base pose in {G}, theta2d/theta3d, 1-sigma and
+        95 % intervals, warnings.
+
+    Raises
+    ------
+    InvalidParameter
+        Unknown ``method``.
+    MissingSignal, BadInput
+        No ``q`` in the log, fewer than five joints, or a malformed estimation phase in meta.
+    NotConverged
+        Fewer than 10 samples in the window, a knob that did not move, or a failed fit.
 
     Notes
     -----
     The fit runs in {O} (no base heading needed); the hinge in {B} follows by the fixed
     mount transform. h is the mean of z_e, Eq. (4.2); theta2d, theta3d by Eq. (4.9).
     95 % intervals: Gauss-Newton covariance of the geometric fit, t quantile; h: t interval
-    of the mean. Both assume independent noise on the knob samples.
+    of the mean. Both assume independent noise on the knob samples. The geometric fit and the
+    intervals go beyond the thesis's Eq. (4.8): see docs/design.md (Departures from the thesis).
+
+    References
+    ----------
+    S. Ahmad (2013), sec. 4.5.2, Eq. (4.1)-(4.9); forward kinematics Eq. (4.3)-(4.5).
+
+    Examples
+    --------
+    A knob swept by J1 alone, J2/J3 at +-0.3 rad, wrist straight: the arc's centre is J1's axis
+    ({O}'s origin, 0.30 m ahead of the base centre), its radius the arm's horizontal reach
+    l2 cos 0.3 + l3 + l4, and theta2d = 0.3 rad:
+
+    >>> import numpy as np
+    >>> from mrrtool.log import JointLog
+    >>> from mrrtool.robot import load_robot
+    >>> robot = load_robot("mobile-mrr")
+    >>> q1 = np.linspace(0.0, 0.2, 50)
+    >>> q = np.column_stack([q1, np.full(50, 0.3), np.full(50, -0.3), np.zeros(50), np.zeros(50)])
+    >>> log = JointLog(t=np.linspace(0.0, 1.0, 50), joint_names=robot.joint_names[:5], q=q)
+    >>> est = estimate_door(log, robot)
+    >>> round(est.radius, 4), round(est.theta2d, 4), est.hinge_in_base.round(4).tolist()
+    (0.8344, 0.3, [0.3, 0.0])
     """
     if method not in FITS:
-        raise UsageError(f"--method {method!r}: choose one of {', '.join(METHODS)}")
+        raise InvalidParameter("method", f"{method!r}: choose one of {', '.join(METHODS)}")
     log.require("q", what="door estimation")
     if log.n_joints < 5:
-        raise BadInput(f"{log.meta.get('source', 'log')}: door estimation needs q1..q5 (5 joints), log has {log.n_joints}: {list(log.joint_names)}")
+        raise BadInput(f"{log.meta.get('source', 'log')}: door estimation needs q1..q5 (5 joints), "
+                       f"log has {log.n_joints}: {list(log.joint_names)}")
     t0, t1 = estimation_window(log, window)
     part = log.window(t0, t1)
     src = log.meta.get("source", "log")
     n = part.n_samples
     if n < 10:
         raise NotConverged(f"{src}: estimation window {t0:.3f}:{t1:.3f} s holds {n} samples; need at least 10")
-    ll = tuple(float(v) for v in robot.arm.link_lengths)
-    tip = forward_kinematics(part.q[:, :5], ll)
+    l1, l2, l3, l4 = (float(v) for v in robot.arm.link_lengths)
+    ll = (l1, l2, l3, l4)
+    q = part.q
+    assert q is not None  # log.require above
+    tip = forward_kinematics(q[:, :5], ll)
     pts = tip[:, :2]
     spread = float(np.hypot(*np.ptp(pts, axis=0)))
     if spread < 1e-4:
-        raise NotConverged(f"{src}: the knob did not move in the window {t0:.3f}:{t1:.3f} s (it spans {spread * 1000:.3f} mm); the door must open a few degrees")
+        raise NotConverged(f"{src}: the knob did not move in the window {t0:.3f}:{t1:.3f} s (it spans "
+                           f"{spread * 1000:.3f} mm); the door must open a few degrees")
     try:
         cx, cy, r = FITS[method](pts)
     except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as err:
@@ -512,7 +440,8 @@ def estimate_door(
     sweep = a_end - a_start
     arc_deg = float(np.degrees(ang.max() - ang.min()))
     if abs(sweep) < 1e-6 or arc_deg < 0.05:
-        raise NotConverged(f"{src}: the knob did not move in the window {t0:.3f}:{t1:.3f} s (arc {arc_deg:.3g} deg); the door must open a few degrees")
+        raise NotConverged(f"{src}: the knob did not move in the window {t0:.3f}:{t1:.3f} s (arc {arc_deg:.3g} deg); "
+                           "the door must open a few degrees")
     side = 1 if sweep > 0 else -1
     door_start = float(initial_door_angle)
     door_end = door_start + abs(sweep)
@@ -528,17 +457,18 @@ def estimate_door(
     hinge_b = o_to_base(hinge_o, robot)
     a_closed = a_start - side * door_start  # knob angle in {O} with the door closed
     xg_in_o = a_closed if side > 0 else a_closed + math.pi
-    yaw_o = _wrap(-xg_in_o)
+    yaw_o = wrap_angle(-xg_in_o)
     Rg = _rot(yaw_o)
     x1y1 = -(Rg @ hinge_o)
-    yaw_b = _wrap(yaw_o - math.pi / 2)
-    mount_xy = np.array(robot.arm.mount[:2])
+    yaw_b = wrap_angle(yaw_o - math.pi / 2)
+    mx, my, mz = robot.arm.mount
+    mount_xy = np.array([mx, my])
     base_xy = x1y1 - _rot(yaw_b) @ mount_xy
     base_pose = np.array([base_xy[0], base_xy[1], yaw_b])
     # grasp: wrist direction (in {G}) against the reversed leaf normal, per sample (rigid grasp)
     phi_k = door_start + side * (ang - a_start)
-    wd_g = wrist_direction(part.q[:, :5], ll) + yaw_o
-    gy = _wrap(wd_g - np.arctan2(-np.cos(phi_k), side * np.sin(phi_k)))
+    wd_g = wrist_direction(q[:, :5]) + yaw_o
+    gy = wrap_angle(wd_g - np.arctan2(-np.cos(phi_k), side * np.sin(phi_k)))
     grasp_yaw = float(math.atan2(np.mean(np.sin(gy)), np.mean(np.cos(gy))))
 
     # uncertainty: (cx, cy, r) in {O} -> hinge in {B} by the rotation (x_B = -y_O, y_B = x_O)
@@ -547,7 +477,6 @@ def estimate_door(
     cov_hb = A @ cov[:2, :2] @ A.T
     sd_r = float(math.sqrt(max(cov[2, 2], 0.0)))
     sd_hx, sd_hy = (float(math.sqrt(max(v, 0.0))) for v in np.diag(cov_hb))
-    l2 = ll[1]
     sd_t2 = sd_h / (l2 * math.cos(theta2d)) if abs(math.cos(theta2d)) > 0 else float("inf")
     sigma = {
         "radius_m": sd_r,
@@ -571,7 +500,7 @@ def estimate_door(
         extra = float(max(need - arc_deg, 0.1))
         warnings.append(
             f"arc of {arc_deg:.1f} deg too short: radius sigma {sd_r * 1000:.1f} mm exceeds "
-            f"--max-radius-sigma {max_radius_sigma * 1000:.1f} mm; open the door about "
+            f"the requested maximum of {max_radius_sigma * 1000:.1f} mm; open the door about "
             f"{extra:.1f} deg more (~{need:.1f} deg in all) during estimation"
         )
     if method == "kasa":
@@ -583,7 +512,7 @@ def estimate_door(
         theta2d=theta2d, theta3d=theta3d, arc_deg=arc_deg, rms=rms, n_samples=n,
         window=(float(part.t[0]), float(part.t[-1])), sigma=sigma,
         ci95={k: (float(a), float(b)) for k, (a, b) in ci95.items()}, warnings=tuple(warnings),
-        robot=robot.name, link_lengths=ll, mount=tuple(float(v) for v in robot.arm.mount),
+        robot=robot.name, link_lengths=ll, mount=(float(mx), float(my), float(mz)),
         max_radius_sigma=max_radius_sigma, extra_degrees_needed=extra, inputs=tuple(inputs),
         points_base=o_to_base(pts, robot),
     )
@@ -593,6 +522,3 @@ def _rot(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s], [s, c]])
 
-
-def _wrap(a):
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi if np.ndim(a) else float((a + math.pi) % (2 * math.pi) - math.pi)

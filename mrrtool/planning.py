@@ -44,8 +44,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy import ndimage
 
-from .door import DoorEstimate, locked_forearm_length
+from .door import DoorEstimate
 from .errors import BadInput, NotConverged, UsageError
+from .kinematics import locked_forearm_length
+from .kinematics import wrap_angle as _wrap
 from .results import envelope
 from .robot import RobotModel
 from .spline import HermitePath, hermite_path
@@ -184,10 +186,6 @@ def _canonical(geom: DoorGeometry) -> DoorGeometry:
 
     mx, my = geom.mount_xy
     return replace(geom, side=1, mount_xy=(mx, -my), grasp_yaw=-geom.grasp_yaw)
-
-
-def _wrap(a):
-    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
 
 
 # --------------------------------------------------------------------------------------

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from mrrtool.door import forward_kinematics, theta2d_for_height, wrist_direction
+from mrrtool.kinematics import forward_kinematics, theta2d_for_height, wrist_direction
 from mrrtool.log import JointLog
 from mrrtool.robot import load_robot
 
@@ -43,7 +43,7 @@ def inverse_kinematics(target, wrist_o, q0, ll=LL, iters=30):
 
     def resid(q, sl):
         f = forward_kinematics(q, ll) - target[sl]
-        dw = np.angle(np.exp(1j * (wrist_direction(q, ll) - wrist_o[sl])))
+        dw = np.angle(np.exp(1j * (wrist_direction(q) - wrist_o[sl])))
         return np.column_stack([f, 0.15 * dw, 0.15 * _wrist_pitch(q, ll)])
 
     guess = np.asarray(q0, dtype=float)

@@ -9,18 +9,15 @@ import pytest
 from door_logs import LL, ROBOT, knob_in_o, noisy_arc, synth_log  # noqa: F401
 
 from mrrtool.door import (
-    base_to_o,
     door_estimate_from_dict,
     estimate_door,
     fit_circle_geometric,
     fit_circle_hyper,
     fit_circle_kasa,
     fit_circle_taubin,
-    forward_kinematics,
-    o_to_base,
-    theta2d_for_height,
 )
-from mrrtool.errors import NotConverged
+from mrrtool.errors import InvalidParameter, NotConverged
+from mrrtool.kinematics import base_to_o, forward_kinematics, o_to_base, theta2d_for_height, wrap_angle
 
 # ---------------------------------------------------------------------------------------
 # kinematics
@@ -44,9 +41,12 @@ def test_forward_kinematics_matches_an_independent_chain():
     for k in range(len(q)):
         R = _rz3(q[k, 0])
         p = np.array([0, 0, LL[0]])
-        R = R @ _rx(-q[k, 1]); p = p + R @ [0, -LL[1], 0]
-        R = R @ _rx(-q[k, 2]); p = p + R @ [0, -LL[2], 0]
-        R = R @ _rz3(q[k, 3]) @ _rx(-q[k, 4]); p = p + R @ [0, -LL[3], 0]
+        R = R @ _rx(-q[k, 1])
+        p = p + R @ [0, -LL[1], 0]
+        R = R @ _rx(-q[k, 2])
+        p = p + R @ [0, -LL[2], 0]
+        R = R @ _rz3(q[k, 3]) @ _rx(-q[k, 4])
+        p = p + R @ [0, -LL[3], 0]
         np.testing.assert_allclose(got[k], p, atol=1e-12)
 
 
@@ -70,6 +70,20 @@ def test_frame_conversions_round_trip():
     np.testing.assert_allclose(o_to_base(np.array([0.0, -1.0]), ROBOT), [1.30, 0.0])
 
 
+def test_wrap_angle_for_floats_and_arrays():
+    assert float(wrap_angle(3 * math.pi / 2)) == pytest.approx(-math.pi / 2)
+    np.testing.assert_allclose(wrap_angle(np.array([0.0, 2 * math.pi + 0.1, -math.pi])), [0.0, 0.1, -math.pi])
+
+
+def test_bad_arguments_name_their_parameter():
+    with pytest.raises(InvalidParameter) as err:
+        estimate_door(synth_log(), ROBOT, method="circle")
+    assert err.value.parameter == "method" and "--" not in str(err.value)
+    with pytest.raises(InvalidParameter) as err:
+        forward_kinematics(np.zeros((3, 4)), LL)
+    assert err.value.parameter == "q"
+
+
 # ---------------------------------------------------------------------------------------
 # circle fits
 
@@ -83,7 +97,7 @@ def test_fits_are_exact_on_clean_arcs(fit):
 
 
 @pytest.mark.parametrize("arc, target_geo, kasa_at_least", [(10.0, 0.015, 0.2), (20.0, 0.004, 0.02)])
-def test_geometric_fit_meets_the_issue_targets_where_kasa_fails(arc, target_geo, kasa_at_least):
+def test_geometric_fit_meets_its_accuracy_targets_where_kasa_fails(arc, target_geo, kasa_at_least):
     """2000-point arcs, 1 mm noise, r = 0.84 m: median |dr| geometric <= 15 mm at 10 deg, <= 4 mm at 20 deg."""
     rng = np.random.default_rng(42)
     err_geo, err_kasa = [], []
@@ -92,7 +106,7 @@ def test_geometric_fit_meets_the_issue_targets_where_kasa_fails(arc, target_geo,
         err_geo.append(abs(fit_circle_geometric(p)[2] - 0.84))
         err_kasa.append(abs(fit_circle_kasa(p)[2] - 0.84))
     assert np.median(err_geo) <= target_geo
-    assert np.median(err_kasa) >= kasa_at_least  # issue: ~440 mm at 10 deg, ~50 mm at 20 deg
+    assert np.median(err_kasa) >= kasa_at_least  # ~440 mm at 10 deg, ~50 mm at 20 deg
 
 
 # ---------------------------------------------------------------------------------------
@@ -174,7 +188,7 @@ def test_dict_round_trip():
 
 
 # ---------------------------------------------------------------------------------------
-# interval coverage (the issue: 95 +- 3 % over many seeded arcs)
+# interval coverage (95 +- 3 % over many seeded arcs)
 
 
 @pytest.mark.parametrize("arc", [10.0, 20.0])

@@ -82,7 +82,7 @@ def test_plot_has_arc_circle_and_hinge(door_log):
     robot = load_robot("mobile-mrr")
     est = estimate_door(read_log(door_log, robot=robot), robot)
     ax = plot_door_estimate(est).axes[0]
-    labels = [l.get_label() for l in ax.get_lines()]
+    labels = [line.get_label() for line in ax.get_lines()]
     assert any("fitted circle" in s for s in labels) and "hinge" in labels
     assert any("knob samples" in s for s in labels)
     assert ax.get_xlabel().startswith("x_B")

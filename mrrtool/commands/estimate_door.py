@@ -35,8 +35,10 @@ def parse_window(text: str | None) -> tuple[float | None, float | None] | None:
 @robot_option(default="mobile-mrr")
 @log_options
 @click.option("--method", type=click.Choice(METHODS), default="geometric", show_default=True,
-              help="Circle fit: geometric (orthogonal distance, seeded by hyper), hyper, taubin, or kasa (the thesis's LLS, Eq. 4.8).")
-@click.option("--window", metavar="T0:T1", help="Estimation window, s [default: the log's 'estimation' phase, else the whole log].")
+              help="Circle fit: geometric (orthogonal distance, seeded by hyper), hyper, taubin, or kasa "
+                   "(the thesis's LLS, Eq. 4.8).")
+@click.option("--window", metavar="T0:T1",
+              help="Estimation window, s [default: the log's 'estimation' phase, else the whole log].")
 @click.option("--max-radius-sigma", type=click.FloatRange(min=0, min_open=True), default=0.01, show_default=True,
               metavar="M", help="Warn (exit 4 with --strict) when the radius's 1-sigma exceeds this, m.")
 @click.option("--initial-door-angle", type=float, default=0.0, show_default=True, metavar="DEG",
@@ -44,7 +46,8 @@ def parse_window(text: str | None) -> tuple[float | None, float | None] | None:
 @click.option("--strict", is_flag=True, help="Exit 4 when the arc is too short for --max-radius-sigma.")
 @click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.door/1 JSON on stdout.")
 @click.option("-o", "--out", metavar="FILE", help="Also write the JSON to FILE.")
-@click.option("--plot", callback=check_plot_path, metavar="FILE", help="Figure of the arc, fitted circle, hinge and base (png/svg/pdf).")
+@click.option("--plot", callback=check_plot_path, metavar="FILE",
+              help="Figure of the arc, fitted circle, hinge and base (png/svg/pdf).")
 def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, initial_door_angle,
             strict, as_json, out, plot):
     """Estimate the door (radius r, knob height h, hinge) and the base pose from a trial opening.
@@ -94,7 +97,8 @@ def _human(est) -> str:
     x1, y1 = est.base_in_door_frame
     bx, by, byaw = est.base_pose
     lines = [
-        f"door estimate ({est.method}, {est.n_samples} samples, window {est.window[0]:.3f}:{est.window[1]:.3f} s, arc {est.arc_deg:.2f} deg)",
+        f"door estimate ({est.method}, {est.n_samples} samples, window {est.window[0]:.3f}:{est.window[1]:.3f} s, "
+        f"arc {est.arc_deg:.2f} deg)",
         row("radius r", est.radius, "radius_m"),
         row("knob height h (above {O})", est.knob_height, "knob_height_m"),
         row("hinge in base x", est.hinge_in_base[0], "hinge_in_base_x_m"),

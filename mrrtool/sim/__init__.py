@@ -1,4 +1,4 @@
-"""The built-in integrator: plant (joint modules + links + sensors), scenarios (SPEC §5).
+"""The built-in integrator: plant (joint modules + links + sensors), scenarios (the thesis's experiments, simulated).
 
 See ``plant.py`` for the physics and documented choices, ``scenarios.py`` for the scenarios.
 """

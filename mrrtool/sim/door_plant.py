@@ -1,6 +1,6 @@
-"""Door + grasp + arm + base physics of the door task (thesis ch. 4; SPEC §4.4, §5).
+"""Door + grasp + arm + base physics of the door task (thesis ch. 4, sec. 4.5-4.6).
 
-Frames, angles and ``side`` are those of ``mrrtool.door`` (door frame {G}: hinge on the origin,
+Frames, angles and ``side`` are those of ``mrrtool.kinematics`` (door frame {G}: hinge on the origin,
 closed leaf on x_G, the door opening towards +y_G; door angle phi; base pose (x, y, yaw) of the
 base centre in {G}; arm frame {O} = {B} turned +90 deg at ``robot.arm.mount``).
 
@@ -13,7 +13,7 @@ Two models, one per kind of motion:
    degree of freedom, so ``q(phi)`` follows from phi alone (solved by Newton on Eq. 4.3-4.5 and
    the chain's orientation ``Rz(q1) Rx(-q23) Rz(q4) Rx(-q5)``, which reproduces Eq. 4.3-4.5).
    During estimation J2 drives that one DOF; J2's torque is obtained from the virtual work of
-   the chain (``door_task._pre_log``): J2 q2' = tau_door - sum_passive tau_i q_i' (q' = dq/dphi),
+   the chain (``door_signals.chain_phase_signals``): J2 q2' = tau_door - sum_passive tau_i q_i' (q' = dq/dphi),
    with tau_door = I phi'' + hinge friction + spring (quasi-static arm, dynamic door). The
    grasp compliance is kept: the tip trails the knob by |F|/k along the pull direction.
    Consequence (noted, not a choice): with the base still, bringing J2/J3 back to theta2d /
@@ -21,10 +21,10 @@ Two models, one per kind of motion:
    ``|J4(phi) - J1| = L`` -- the angle ``planning.door_state`` predicts for the start pose.
 
 2. **Opening phase** -- ``opening_kernel`` (numba). With J2/J3 at theta2d/theta3d the problem is
-   planar (SPEC §4.4 hint): body A (links 1-3) turns about J1 on the moving base, body B (links
+   planar (J4's axis is vertical when theta2 + theta3 = 0): body A (links 1-3) turns about J1 on the moving base, body B (links
    4-5, J5 locked by its own friction since nothing loads it) turns about J4; the door leaf
    turns about the hinge. Coupled by the grasp, a spring-damper in the plane (``GraspModel``:
-   2e4 N/m, 50 N m/rad about the vertical, SPEC §5) whose rest pose is the pose at the start of
+   2e4 N/m, 50 N m/rad about the vertical; ours) whose rest pose is the pose at the start of
    the phase, so the grasp force is the internal force. Rigid-body dynamics of A + B with the
    base's J1 acceleration and yaw as inputs (the base is a velocity-controlled differential
    drive, much heavier than the arm: kinematic), rotor inertias I_m gamma^2 on each joint.
@@ -41,9 +41,9 @@ Two models, one per kind of motion:
    friction keeps g_l(tau_s/gamma) and the same stick-slip logic. Joint
    limits are hard stops (stiff spring-dampers). Door: leaf inertia, hinge friction ("clamp",
    Coulomb with stiction + small viscous), optional closing spring, door stop at phi = 0.
-   Semi-implicit Euler at ``run_door_task``'s ``dt`` (default 1 ms).
+   Semi-implicit Euler at the door task's ``dt`` (default 1 ms).
 
-Wrist force sensor (``door_task._pre_log`` / ``_opening_log``): at the DAUJ centre (J4/J5 intersection), tared with the
+Wrist force sensor (``door_signals``): at the DAUJ centre (J4/J5 intersection), tared with the
 gripper hanging free, so it reads the grasp wrench the knob exerts on the gripper, moved to the
 DAUJ centre. Sensor frame: z along the approach axis (towards the knob), x vertical up, y = z x x
 (to the right of the approach). So ``fz`` is the pull (positive = tension), ``fy`` the lateral
@@ -54,15 +54,15 @@ pitch axis (J5). In the planar phase fx, ty, tz carry no load.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 from scipy.interpolate import CubicSpline
 
 from ..control import passive_torque
-from ..door import forward_kinematics
 from ..errors import BadInput, NotConverged
+from ..kinematics import approach_axis, arm_base_position, forward_kinematics, wrap_angle
 from ..robot import Joint, RobotModel
 
 G_ACC = 9.81
@@ -107,7 +107,7 @@ class DoorModel:
 
 @dataclass(frozen=True)
 class GraspModel:
-    """Firm grasp as a spring-damper (SPEC §5): translational k (N/m) in the plane, rotational
+    """Firm grasp as a spring-damper (ours): translational k (N/m) in the plane, rotational
     about the vertical (N m/rad), each with damping (ours: about 0.5 of critical)."""
 
     k_trans: float = 2.0e4
@@ -178,23 +178,6 @@ def joint_row(j: Joint) -> np.ndarray:
 # pre-opening: the closed chain (base still)
 
 
-def _j1(pose, mount) -> np.ndarray:
-    x, y, yaw = (float(v) for v in pose)
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([x + c * mount[0] - s * mount[1], y + s * mount[0] + c * mount[1]])
-
-
-def approach_axis(q: np.ndarray) -> np.ndarray:
-    """Unit approach axis (J5 -> tip) in {O} for q (N, 5): the l4 column of Eq. (4.3)-(4.5)."""
-    t1, t2, t3, t4, t5 = (q[:, k] for k in range(5))
-    c1, s1, c4, s4, c5, s5 = np.cos(t1), np.sin(t1), np.cos(t4), np.sin(t4), np.cos(t5), np.sin(t5)
-    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
-    ax = c5 * (c1 * s4 + s1 * c4 * c23) - s1 * s5 * s23
-    ay = c5 * (s1 * s4 - c1 * c4 * c23) + c1 * s5 * s23
-    az = s5 * c23 + c4 * c5 * s23
-    return np.column_stack([ax, ay, az])
-
-
 def tip_in_door_frame(q: np.ndarray, pose, robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
     """Tip (N, 3) [x, y, z above {O}] and approach axis (N, 3) in {G} for joint angles q (N, 5)."""
     q = np.atleast_2d(np.asarray(q, dtype=float))
@@ -203,7 +186,7 @@ def tip_in_door_frame(q: np.ndarray, pose, robot: RobotModel) -> tuple[np.ndarra
     app_o = approach_axis(q)
     yaw_o = float(pose[2]) + math.pi / 2
     c, s = math.cos(yaw_o), math.sin(yaw_o)
-    p1 = _j1(pose, robot.arm.mount)
+    p1 = arm_base_position(pose, robot.arm.mount)
     tip = np.column_stack([p1[0] + c * tip_o[:, 0] - s * tip_o[:, 1],
                            p1[1] + s * tip_o[:, 0] + c * tip_o[:, 1], tip_o[:, 2]])
     app = np.column_stack([c * app_o[:, 0] - s * app_o[:, 1], s * app_o[:, 0] + c * app_o[:, 1], app_o[:, 2]])
@@ -225,9 +208,8 @@ _STENCIL = np.vstack([np.zeros(5), _H * np.eye(5), -_H * np.eye(5)])
 
 
 def _newton(q0, phi, pull, pose, robot, door, k_trans, tol=1e-12, iters=30):
-    """Newton on the closed chain; returns q and dq/dpull (implicit differentiation)."""
+    """Newton on the closed chain; returns q."""
     q = np.array(q0, dtype=float)
-    J = None
     for _ in range(iters):
         R = _chain_residuals(q + _STENCIL, phi, pull, pose, robot, door, k_trans)
         r = R[0]
@@ -241,9 +223,7 @@ def _newton(q0, phi, pull, pose, robot, door, k_trans, tol=1e-12, iters=30):
             f"door task: the arm cannot hold the knob at door angle {math.degrees(phi):.2f} deg from base "
             f"pose {np.round(pose, 3).tolist()} (closed-chain residual {np.max(np.abs(r)):.2e} m)"
         )
-    n = door.normal(phi)
-    dr_df = np.array([-n[0] / k_trans, -n[1] / k_trans, 0.0, 0.0, 0.0])
-    return q, np.linalg.solve(J, -dr_df)
+    return q
 
 
 def _chain_residuals_batch(Q, phi, pull, pose, robot, door: DoorModel, k_trans: float) -> np.ndarray:
@@ -277,10 +257,10 @@ def planar_guess(phi: float, pose, robot: RobotModel, door: DoorModel) -> np.nda
     t2 = math.asin(max(-1.0, min(1.0, (door.knob_height - l1) / l2)))
     n = door.normal(phi)
     j4 = door.knob(phi) + l4 * n
-    p1 = _j1(pose, robot.arm.mount)
+    p1 = arm_base_position(pose, robot.arm.mount)
     fore = math.atan2(j4[1] - p1[1], j4[0] - p1[0])
     wrist = math.atan2(-n[1], -n[0])
-    return np.array([_wrap(fore - pose[2]), t2, -t2, _wrap(wrist - fore), 0.0])
+    return np.array([wrap_angle(fore - pose[2]), t2, -t2, wrap_angle(wrist - fore), 0.0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -289,16 +269,10 @@ class ChainCurve:
 
     phi: np.ndarray
     q: np.ndarray
-    dq_dpull: np.ndarray | None = None
+    _spline: CubicSpline = field(init=False, repr=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "_spline", CubicSpline(self.phi, self.q, axis=0))
-        if self.dq_dpull is not None:
-            object.__setattr__(self, "_dspline", CubicSpline(self.phi, self.dq_dpull, axis=0))
-
-    def compliance(self, phi) -> np.ndarray:
-        """dq/dpull (..., 5), rad/N: how the grasp's stretch under the pull moves the joints."""
-        return self._dspline(np.asarray(phi, dtype=float))
 
     def __call__(self, phi, nu: int = 0) -> np.ndarray:
         return self._spline(np.asarray(phi, dtype=float), nu)
@@ -327,18 +301,17 @@ def closed_chain(pose, robot: RobotModel, door: DoorModel, phi_max: float, pull=
     """Solve the pre-opening closed chain q(phi), 0 <= phi <= phi_max, by continuation.
 
     ``pull(phi)`` (N, optional) is the knob force along the opening direction; the tip trails
-    the knob by pull/k_trans; ``ChainCurve.compliance`` gives dq/dpull for other pulls.
+    the knob by pull/k_trans.
     Raises NotConverged if the knob leaves the arm's reach and BadInput if a joint leaves its
     limits (checked up to ``limits_upto``, default phi_max).
     """
     phis = np.linspace(0.0, phi_max, n_grid)
     qs = np.empty((n_grid, 5))
-    dqdf = np.empty((n_grid, 5))
     q = planar_guess(0.0, pose, robot, door)
     for k, ph in enumerate(phis):
         f = 0.0 if pull is None else float(pull(ph))
-        q, dqdf[k] = _newton(q if k == 0 else 2 * qs[k - 1] - (qs[k - 2] if k > 1 else qs[k - 1]),
-                             ph, f, pose, robot, door, k_trans)
+        q = _newton(q if k == 0 else 2 * qs[k - 1] - (qs[k - 2] if k > 1 else qs[k - 1]),
+                    ph, f, pose, robot, door, k_trans)
         qs[k] = q
     lo = np.array([j.position_limits[0] for j in robot.joints[:5]])
     hi = np.array([j.position_limits[1] for j in robot.joints[:5]])
@@ -352,7 +325,7 @@ def closed_chain(pose, robot: RobotModel, door: DoorModel, phi_max: float, pull=
             f"{math.degrees(phis[k]):.1f} deg, outside its limits; open less during estimation "
             "or move the base start"
         )
-    return ChainCurve(phi=phis, q=qs, dq_dpull=dqdf)
+    return ChainCurve(phi=phis, q=qs)
 
 
 def gravity_loads(q: np.ndarray, robot: RobotModel) -> np.ndarray:
@@ -393,6 +366,30 @@ def link_friction(dq, tau_s, row: np.ndarray, smooth: float = 1e-3):
 N_OUT = 18
 
 
+def base_inputs(t_fine, t_path, poses, mount) -> np.ndarray:
+    """The kernel's base rows (``opening_kernel``'s ``base``) at t_fine from base poses (M, 3) at t_path.
+
+    J1 position/velocity/acceleration and yaw/rate/acceleration (rows, 9) of a base that follows
+    the poses exactly (clamped cubic splines; at rest after the last pose).
+    """
+    cs = [CubicSpline(t_path, poses[:, k], bc_type="clamped") for k in range(3)]
+    tt = np.clip(t_fine, t_path[0], t_path[-1])
+    x, y, yaw = (c(tt) for c in cs)
+    vx, vy, w = (c(tt, 1) for c in cs)
+    ax, ay, dw = (c(tt, 2) for c in cs)
+    after = t_fine > t_path[-1]
+    for arr in (vx, vy, w, ax, ay, dw):
+        arr[after] = 0.0
+    mx, my = mount
+    c, s = np.cos(yaw), np.sin(yaw)
+    rx, ry = c * mx - s * my, s * mx + c * my  # R m
+    px, py = x + rx, y + ry
+    pvx, pvy = vx - w * ry, vy + w * rx
+    pax = ax - dw * ry - w * w * rx
+    pay = ay + dw * rx - w * w * ry
+    return np.column_stack([px, py, pvx, pvy, pax, pay, yaw, w, dw])
+
+
 @njit(cache=True)
 def _fric(dq, taus, r):
     gam = r[0]
@@ -422,7 +419,7 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
     ts1, ts4 = 0.0, 0.0
     step = 0
     for k in range(n_log):
-        for sub in range(n_sub):
+        for _sub in range(n_sub):
             b = base[step]
             px, py, vx, vy, ax_, ay_, psi, dpsi, ddpsi = b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8]
             a = psi + q1
@@ -577,6 +574,3 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
         o[17] = 1.0 if stuck4 else 0.0
     return np.array([phi, dphi, q1, dq1, q4, dq4])
 
-
-def _wrap(a):
-    return (a + math.pi) % (2 * math.pi) - math.pi

@@ -1,6 +1,6 @@
 """The integrator kernel (numba): serial-chain link dynamics, joint modules, sensors, controller.
 
-Model (SPEC §1.3, §5), per joint i, in link-side angle units:
+Model (thesis Eq. 3.1-3.5 with the friction of Eq. 2.16-2.23), per joint i, in link-side angle units:
 
 - motor (rotor reflected through γ): state q_mi, q̇_mi; Eq. (3.1)–(3.5):
   M_i q̈_mi + δ_i + Fr_i(q̇_mi, τ_si) + τ_si/γ_i = τ_act,i,  M_i = I_mi γ_i,
@@ -94,7 +94,7 @@ def kinematics(origin, axis, com, inertia, q, z, o, c, Iw, R, Rj, R2):
 
 @njit(cache=True)
 def mass_matrix(mass, z, o, c, Iw, ML, v3):
-    """Link inertia matrix M_L(q) = Σ_l m_l Jv_lᵀ Jv_l + Jω_lᵀ Iw_l Jω_l. v3: (3, 3) scratch."""
+    """Link inertia matrix M_L(q) = Σ_k m_k Jv_kᵀ Jv_k + Jω_kᵀ Iw_k Jω_k. v3: (3, 3) scratch."""
     n = z.shape[0]
     tmp_a = v3[0]
     tmp_b = v3[1]
@@ -102,17 +102,17 @@ def mass_matrix(mass, z, o, c, Iw, ML, v3):
     for a in range(n):
         for b in range(a, n):
             acc = 0.0
-            for l in range(b, n):
+            for k in range(b, n):
                 for m in range(3):
-                    d[m] = c[l, m] - o[a, m]
+                    d[m] = c[k, m] - o[a, m]
                 _cross(z[a], d, tmp_a)
                 for m in range(3):
-                    d[m] = c[l, m] - o[b, m]
+                    d[m] = c[k, m] - o[b, m]
                 _cross(z[b], d, tmp_b)
-                acc += mass[l] * (tmp_a[0] * tmp_b[0] + tmp_a[1] * tmp_b[1] + tmp_a[2] * tmp_b[2])
+                acc += mass[k] * (tmp_a[0] * tmp_b[0] + tmp_a[1] * tmp_b[1] + tmp_a[2] * tmp_b[2])
                 for m in range(3):
                     for p in range(3):
-                        acc += z[a, m] * Iw[l, m, p] * z[b, p]
+                        acc += z[a, m] * Iw[k, m, p] * z[b, p]
             ML[a, b] = acc
             ML[b, a] = acc
 

@@ -56,7 +56,7 @@ class PlantOptions:
 
 @dataclass(frozen=True)
 class Fault:
-    """An actuator fault on one joint, SPEC §3.1 / §7.4."""
+    """An actuator fault on one joint, Eq. (5.1), (5.4) (the ramp: docs/design.md, Interpretations)."""
 
     kind: str
     joint: str

@@ -1,7 +1,9 @@
-"""Scenarios of the built-in integrator (SPEC §5): each returns a JointLog with ground truth.
+"""Scenarios of the built-in integrator (the thesis's bench experiments, simulated): each returns a
+JointLog with ground truth.
 
-- ``fault_experiment`` — SPEC §3.6: the 2-link MRR tracking q_d = 0.5·Amp(1 − cos(πnt/t_ex)),
-  hand torque pulses on link 1, optional actuator fault (SPEC §3.1, §7.4).
+- ``fault_experiment`` — thesis sec. 5.4: the 2-link MRR tracking q_d = 0.5·Amp(1 − cos(πnt/t_ex)),
+  hand torque pulses on link 1, optional actuator fault (Eq. 5.1, 5.4; the ramp as read in docs/design.md,
+  Interpretations of the thesis).
 - ``friction_sweep`` — constant-velocity runs both ways over speeds spanning the Stribeck and
   viscous regions, at several loads (Fig. 2.4 data, for identification).
 - ``passive_test`` — Table 3.1: a slowly increasing external torque turns a passive joint, with
@@ -27,7 +29,7 @@ from .plant import Fault, PlantOptions, SimRun, simulate
 
 RATE_HZ = 1000.0
 
-# SPEC §3.6
+# thesis sec. 5.4
 AMP_DEG = 10.0
 T_EX = 30.0
 N_CYCLES = 12
@@ -59,7 +61,7 @@ def _time(duration: float, rate: float = RATE_HZ) -> np.ndarray:
 
 
 def desired_trajectory(t, amp_deg: float = AMP_DEG, t_ex: float = T_EX, n: int = N_CYCLES):
-    """q_d(t) = 0.5·Amp·(1 − cos(π n t / t_ex)) in rad, SPEC §3.6; returns q_d, q̇_d, q̈_d."""
+    """q_d(t) = 0.5·Amp·(1 − cos(π n t / t_ex)) in rad, thesis sec. 5.4; returns q_d, q̇_d, q̈_d."""
     amp = np.deg2rad(amp_deg)
     w = np.pi * n / t_ex
     return 0.5 * amp * (1 - np.cos(w * t)), 0.5 * amp * w * np.sin(w * t), 0.5 * amp * w * w * np.cos(w * t)
@@ -120,11 +122,11 @@ def fault_experiment(
     nominal: RobotModel | None = None,
     options: PlantOptions = PlantOptions(),
 ) -> JointLog:
-    """The thesis's fault-detection experiment, SPEC §3.6, on ``mrr-2link`` by default.
+    """The thesis's fault-detection experiment, thesis sec. 5.4, on ``mrr-2link`` by default.
 
     Every joint tracks q_d(t) = 0.5·Amp(1 − cos(πnt/t_ex)) (Amp 10°, t_ex 30 s, n 12) with the
     distributed controller at 1 kHz; hand torques +3 N·m (8–9 s) and −3 N·m (14–15 s) act on
-    link 1 (smooth edges, ``pulses=False`` removes them). Fault (SPEC §3.1, §7.4), from the first
+    link 1 (smooth edges, ``pulses=False`` removes them). Fault (Eq. 5.1, 5.4; docs/design.md, Interpretations), from the first
     sample at or after ``fault_time`` on ``fault_joint``:
 
     - ``free-swinging``: τ_act = 0;
@@ -271,7 +273,10 @@ def friction_sweep(
     speed_tab = {}
     for j in sweep:
         jt = robot.joint(j)
-        lv = [float(x) for x in loads] if loads is not None else [round(f * jt.gear_ratio * jt.torque_limit, 9) for f in SWEEP_LOAD_FRACTIONS]
+        if loads is not None:
+            lv = [float(x) for x in loads]
+        else:
+            lv = [round(f * jt.gear_ratio * jt.torque_limit, 9) for f in SWEEP_LOAD_FRACTIONS]
         load_tab[j] = lv
         speed_tab[j] = np.asarray(speeds, float) if speeds is not None else sweep_speeds(robot, j, lv)
     n_loads = len(next(iter(load_tab.values())))
@@ -341,7 +346,7 @@ PASSIVE_FOLLOW = 1.5  # s of pushing after the predicted breakaway
 
 def breakaway_torque(joint, compensation: float = 0.0) -> float | None:
     """Link-side external torque (N·m) that starts a passive joint moving, static model (2.22):
-    the smallest T ≥ 0 with T/γ + F_m = g_l(T/γ) Fc + Fs (SPEC §7.1: g_l on τ_s/γ, and a static
+    the smallest T ≥ 0 with T/γ + F_m = g_l(T/γ) Fc + Fs (g_l on τ_s/γ, docs/design.md Interpretations of the thesis; a static
     push gives |τ_s| = T). None when friction grows faster than the load (no breakaway)."""
     fr, gam = joint.friction, joint.gear_ratio
     # g2 Fc x² + (g1 Fc − 1) x + (Fc + Fs − F_m) = 0, x = T/γ

@@ -1,4 +1,4 @@
-"""The door task end to end (issue #5 §3-§4): estimation -> estimate-door -> plan-path -> opening."""
+"""The door task end to end (thesis sec. 4.5-4.6): estimation -> estimate-door -> plan-path -> opening."""
 
 import json
 import math
@@ -8,10 +8,16 @@ import pytest
 from click.testing import CliRunner
 
 from mrrtool.cli import cli
+from mrrtool.experiments.door_task import (
+    ComparisonRow,
+    comparison_table,
+    estimate_covers_truth,
+    run_door_task,
+    simulate_door_task,
+)
 from mrrtool.io import read_log
 from mrrtool.log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE
 from mrrtool.plots.door_task import plot_door_task
-from mrrtool.sim.door_task import ComparisonRow, comparison_table, estimate_covers_truth, run_door_task, simulate_door_task
 
 
 @pytest.fixture(scope="module")
@@ -196,12 +202,13 @@ def test_cli_rejects_duration(tmp_path):
 def test_hinge_pose_turned_base():
     """A base turned 5 deg about J1 (the thesis's 'different initial heading'): the estimate finds
     the hinge in {B} and the heading, the plan starts there, the door opens."""
+    from mrrtool.experiments.door_task import _robot, hinge_in_base, nominal_start
+    from mrrtool.kinematics import arm_base_position
     from mrrtool.sim import door_plant as dp
-    from mrrtool.sim.door_task import _robot, hinge_in_base, nominal_start
 
     robot = _robot("mobile-mrr")
     p0 = nominal_start(robot, dp.DoorModel())
-    j1 = dp._j1(p0, robot.arm.mount)
+    j1 = arm_base_position(p0, robot.arm.mount)
     yaw = p0[2] + math.radians(5.0)
     pose = np.array([j1[0] - 0.3 * math.cos(yaw), j1[1] - 0.3 * math.sin(yaw), yaw])
     hb = hinge_in_base(pose)

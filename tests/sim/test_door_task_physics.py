@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from mrrtool.door import theta2d_for_height
+from mrrtool.experiments.door_task import hinge_in_base, nominal_start, pose_from_hinge
+from mrrtool.kinematics import theta2d_for_height
 from mrrtool.planning import DoorGeometry, door_state, j4_position, knob_position
 from mrrtool.robot import load_robot
 from mrrtool.sim import door_plant as dp
-from mrrtool.sim.door_task import hinge_in_base, nominal_start, pose_from_hinge
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +57,7 @@ def test_closed_chain_holds_the_knob(robot, door):
 
 def test_switch_angle_is_the_planar_triangle(robot, door):
     """J2 back at theta2d on the chain <=> J2/J3 locked, q5 = 0 and the door where planning's
-    triangle (SPEC 4.4 hint) puts it for that base pose."""
+    triangle (J2/J3 at theta2d/theta3d: the opening phase is planar) puts it for that base pose."""
     pose = nominal_start(robot, door)
     chain = dp.closed_chain(pose, robot, door, math.radians(12), n_grid=41)
     t2 = theta2d_for_height(door.knob_height, robot)

@@ -1,4 +1,4 @@
-"""``mrrtool simulate SCENARIO -o LOG``: the built-in integrator's scenarios (SPEC §5).
+"""``mrrtool simulate SCENARIO -o LOG``: the built-in integrator's scenarios (docs/cli.md).
 
 Each module in this package that defines ``command`` is one scenario (``fault_experiment.py`` →
 ``simulate fault-experiment``). Scenario commands take ``@scenario_options`` (--robot, --noise,
@@ -30,7 +30,7 @@ class ScenarioGroup(click.Group):
 
 @click.group("simulate", cls=ScenarioGroup)
 def command():
-    """Synthesize realistic logs with ground truth (SPEC §5).
+    """Synthesize realistic logs with ground truth (the thesis's experiments, simulated).
 
     \b
     Example:
@@ -45,7 +45,8 @@ def scenario_options(default_robot: str, default_duration: float | None):
         @click.option("--robot", "robot_spec", default=default_robot, show_default=True, metavar="NAME|FILE",
                       help="Built-in robot or robot TOML.")
         @click.option("--noise", type=click.Choice(["none", "realistic"]), default="realistic", show_default=True,
-                      help="Sensor noise: none, or realistic (encoder quantisation, torque-sensor noise and bias from the robot's [sensors]).")
+                      help="Sensor noise: none, or realistic (encoder quantisation, torque-sensor noise and bias "
+                           "from the robot's [sensors]).")
         @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random generator.")
         @click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=default_duration,
                       show_default=True, help="Simulated time, s.")

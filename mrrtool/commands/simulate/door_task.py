@@ -1,13 +1,13 @@
-"""``mrrtool simulate door-task``: the whole door task of thesis ch. 4 (SPEC §4.5, §5)."""
+"""``mrrtool simulate door-task``: the whole door task of thesis ch. 4 (sec. 4.5-4.6)."""
 
 from __future__ import annotations
 
 import click
 
 from ...errors import UsageError
+from ...experiments.door_task import DoorTaskConfig, comparison_table, door_task_comparison, run_door_task
 from ...output import dumps
 from ...robot import load_robot
-from ...sim.door_task import comparison_table, door_task_comparison, run_door_task
 from .._base import Command
 from .._common import check_plot_path, emit_json, info, warn, write_output, write_plot
 from . import scenario_options, write_simulated
@@ -25,7 +25,7 @@ def _hinge(ctx, param, value):
     return tuple(parts)
 
 
-@click.command("door-task", cls=Command)
+@click.command("door-task", cls=Command, flags={"estimation_angle_deg": "open_angle_deg"})
 @scenario_options("mobile-mrr", None)
 @click.option("--radius", type=click.FloatRange(min=0, min_open=True), default=0.84, show_default=True,
               help="Door radius, hinge axis to knob, m.")
@@ -55,8 +55,8 @@ def _hinge(ctx, param, value):
 @click.option("--method", type=click.Choice(["geometric", "hyper", "taubin", "kasa"]), default="geometric",
               show_default=True, help="Door estimation method the robot uses (mrrtool.door).")
 @click.option("--compare", is_flag=True,
-              help="Run the issue #5 comparison cases instead and print the table; -o receives it "
-                   "(Markdown, or JSON for a .json name).")
+              help="Run the thesis's comparison cases instead (multi-mode vs all-active, heading and base "
+                   "errors) and print the table; -o receives it (Markdown, or JSON for a .json name).")
 @click.option("--json", "as_json", is_flag=True, help="With --compare: JSON on stdout; else the run's summary.")
 @click.option("--plot", "plot_path", callback=check_plot_path, default=None, metavar="FILE",
               help="Figure of the run (door angle, wrist torques and forces, base path).")
@@ -78,11 +78,11 @@ def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hi
     if duration is not None:
         raise UsageError("--duration does not apply to door-task: the planned path sets the length")
     robot = load_robot(robot_spec)
-    common = dict(robot=robot, radius=radius, knob_height=knob_height, hinge=hinge, hinge_side=hinge_side,
-                  leaf_inertia=leaf_inertia, hinge_friction=hinge_friction, spring=spring,
-                  open_angle_deg=open_angle_deg, noise=noise, seed=seed, rate_hz=rate_hz, method=method)
+    config = DoorTaskConfig(radius=radius, knob_height=knob_height, hinge=hinge, hinge_side=hinge_side,
+                            leaf_inertia=leaf_inertia, hinge_friction=hinge_friction, spring=spring,
+                            open_angle_deg=open_angle_deg, noise=noise, seed=seed, rate_hz=rate_hz, method=method)
     if compare:
-        rows = door_task_comparison(**common)
+        rows = door_task_comparison(robot, config=config)
         data = {"schema": "mrrtool.door-task-comparison/1", "rows": [r.to_dict() for r in rows]}
         mm = next((r for r in rows if r.case == "multi-mode, base error 2 cm"), None)
         aa = next((r for r in rows if r.case.startswith("all-active")), None)
@@ -100,7 +100,8 @@ def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hi
         write_output(out, dumps(data) + "\n" if out.endswith(".json") else table + "\n")
         info(f"wrote {out}")
         return 0
-    run = run_door_task(base_error=base_error, heading_offset_deg=heading_offset_deg, all_active=all_active, **common)
+    run = run_door_task(robot, config=config, base_error=base_error, heading_offset_deg=heading_offset_deg,
+                        all_active=all_active)
     s = run.summary
     for w in run.estimate.warnings:
         warn(f"estimate-door: {w}")

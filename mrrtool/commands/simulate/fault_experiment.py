@@ -1,4 +1,4 @@
-"""``mrrtool simulate fault-experiment``: the thesis's fault-detection run (SPEC §3.6)."""
+"""``mrrtool simulate fault-experiment``: the thesis's fault-detection run (sec. 5.4)."""
 
 from __future__ import annotations
 
@@ -14,11 +14,11 @@ from . import scenario_options, write_simulated
 @click.command("fault-experiment", cls=Command)
 @scenario_options("mrr-2link", 30.0)
 @click.option("--fault", type=click.Choice(("none",) + FAULT_KINDS), default="none", show_default=True,
-              help="Actuator fault injected at --fault-time (SPEC §3.1).")
+              help="Actuator fault injected at --fault-time (Eq. 5.1, 5.4).")
 @click.option("--fault-joint", default="j1", show_default=True, metavar="J", help="Faulty joint (name or 1-based number).")
 @click.option("--fault-time", type=float, default=29.0, show_default=True, help="Fault time T_f, s.")
 @click.option("--ramp-rate", type=float, default=1.0, show_default=True,
-              help="Ramp fault: tau_act = tau_cmd - rate*(t - T_f), N·m/s (SPEC §7.4).")
+              help="Ramp fault: tau_act = tau_cmd - rate*(t - T_f), N·m/s (docs/design.md, Interpretations of the thesis).")
 @click.option("--torque-max", type=float, default=None,
               help="Saturated fault level, N·m motor side [default: the joint's torque_limit].")
 @click.option("--friction", type=click.Choice(["static", "lugre"]), default="static", show_default=True,

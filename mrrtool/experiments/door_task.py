@@ -1,0 +1,827 @@
+"""The door task end to end: thesis sec. 4.5 in simulation, estimated and planned by the tool itself.
+
+The simulator (``mrrtool.sim.door_plant``, ``mrrtool.sim.door_signals``) plays the robot and the
+door; the robot uses the tool's own ``mrrtool.door.estimate_door`` and
+``mrrtool.planning.plan_path``. Phases (thesis sec. 4.5.1 steps 1-6; all on one ``rate_hz``
+time base, ``meta["phases"]`` gives each span):
+
+1. ``estimation`` (steps 1-2, sec. 4.5.2) -- base still, grasp closed, J2 in torque mode, J1, J3,
+   J4, J5 passive; the door opens ``estimation_angle_deg`` (default 12) over
+   ``estimation_time`` (3 s) after 0.1 s at rest. Closed chain of ``door_plant``: J2's torque
+   follows from the chain's virtual work. The robot then estimates the door from its sensed
+   joint angles.
+2. ``switch`` (steps 4-5) -- J2/J3 active, driven back to the *estimated* theta2d, theta3d
+   (Eq. 4.9) while J1, J4, J5 stay passive (2 s). With the base still the chain runs backwards:
+   the door returns to the angle the start pose holds with J2/J3 locked
+   (``planning.door_state``).
+3. ``opening`` (steps 3 and 6, sec. 4.5.3, 4.6) -- ``plan_path`` on the estimate; the base drives
+   the path (velocity-controlled differential drive, kinematic) and the door is pulled open
+   through the passive J1, J4 (multi-mode) or, with ``all_active``, through J1, J4
+   position-controlled along the plan's nominal q1, q4 (the conventional comparison, thesis
+   Fig. 4.3). ``settle`` s at rest close it.
+
+The hinge side is given (the thesis finds the opening direction by trial pushes after
+unlatching, sec. 6.1.1; not simulated), and the grasp is firm but compliant (a stiff
+spring-damper: the thesis assumes a firm grasp and observed minor relative motion, sec. 6.1.2).
+
+Base errors (where the thesis is silent; ours):
+
+- ``heading_offset_deg``: the robot's belief of its heading relative to the door is off by this
+  angle (the thesis's estimator assumes the base square to the door; here the estimate's door
+  frame is turned about the hinge). The plan is made in that belief and executed faithfully, so
+  the true path is the plan turned about the hinge.
+- ``base_error`` (m): a tracking error odometry does not see (wheel slip): the true path is the
+  believed one offset sideways by e(u) = ±base_error (1 - cos(pi u))/2, u = path progress (sign
+  from the seed), with the heading kept along the true path's tangent (a differential drive
+  cannot slip sideways *and* keep its heading).
+- The log's ``base`` is the odometry: the believed pose (in the believed door frame), plus noise.
+
+Other choices (ours): the plan gets the estimate with ``door_angle_end`` replaced by the angle
+the robot reads off its arm after the switch (``planning.door_state`` of the start pose), not
+the estimation's last angle (the door swung back, see phase 2). The base opens the door slowly
+(0.1 m/s, 0.15 rad/s, 0.02 m/s^2; ``DoorTaskConfig`` says why). J2's torque in phase 1 is what
+the prescribed opening needs (inverse dynamics), so "J2 torque" is logged, not chosen.
+
+Truth: series ``door_angle``, ``base_true_x/y/yaw`` (in the true door frame {G});
+scalars ``radius``, ``knob_height`` (above {O}), ``hinge`` = hinge position in {B} at the start
+(comparable with the estimate's ``hinge_in_base_m``), ``hinge_side``, ``base_start`` (true pose
+in {G}), ``estimate`` (what the robot used), ``success`` and the run's figures (``summary``).
+Sensors: ``mrrtool.sim.door_signals``. The summary's peak forces and torques are taken from
+the sensor model before noise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from ..door import DoorEstimate, estimate_door
+from ..errors import BadInput, InvalidParameter
+from ..kinematics import arm_base_position, theta2d_for_height, wrap_angle
+from ..log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
+from ..planning import BasePath, DoorGeometry, door_state, plan_path
+from ..robot import RobotModel, load_robot
+from ..sim import door_plant as dp
+from ..sim import door_signals as ds
+
+# success: door opened to at least target - this (a 10 cm base error at ~1 m from the hinge moves the
+# final angle by ~5 deg), every joint inside its limits, grasp deflection below 2 cm
+DOOR_TOLERANCE_DEG = 5.0
+# pre-opening timing, s (ours): at rest before the trial opening (short: a still encoder repeats
+# its quantisation error), held after it, and the switch of J2/J3 to theta2d/theta3d
+T_REST, T_HOLD, T_SWITCH = 0.1, 0.05, 2.0
+ESTIMATION_SEED_OFFSET = 7919  # the estimation phase's encoders read with their own generator
+
+
+@dataclass(frozen=True)
+class DoorTaskConfig:
+    """Everything a door-task run depends on besides the robot (SI units, degrees where named).
+
+    Attributes
+    ----------
+    radius, knob_height : the door, m (knob height above {O}; + mount height above the floor).
+    hinge : (x, y, yaw_deg) or None
+        The hinge position in the base frame {B} at the start and the direction of the closed
+        leaf (x_G) in {B}; None: base square to the door with J1 on the knob's normal
+        (``nominal_start``).
+    hinge_side : "right" or "left" as seen by the robot facing the door.
+    leaf_inertia (kg m^2), hinge_friction (the clamp, N m), spring (N m/rad) : the door.
+    open_angle_deg : target angle of the plan.
+    estimation_angle_deg, estimation_time : the trial opening, deg over s.
+    method : the circle fit the robot's ``estimate_door`` uses.
+    settle : s at rest after the path.
+    all_active : J1, J4 position-controlled along the plan (conventional comparison).
+    base_error (m), heading_offset_deg : base errors (module docstring).
+    base_speed, base_yaw_rate : the base's limits while opening (m/s, rad/s; ours, capped by the
+        robot's): the passive joints' viscous friction (gamma B, 10 N m s/rad at the DAUJ) adds
+        to their threshold in proportion to how fast the base makes them turn, so the door is
+        opened slowly, as in the thesis (its wrist torque stayed within 0.3 N m of the threshold).
+    base_accel : the plan's acceleration limit, m/s^2 (ours). The plan's yaw acceleration is
+        curvature x this; near a cusp (the base stops and reverses while turning) 0.3 m/s^2 gives
+        ~4 rad/s^2 (0.02: ~0.25), whose inertial torque on the arm (~2 kg m^2 about J1) alone
+        reaches J1's passive threshold and kicks the wrist.
+    noise : "none" | "realistic" (``mrrtool.sim.door_signals``). seed : random generator seed.
+    rate_hz : log rate; the physics runs at ``dt`` (s).
+    grasp, gains : the grasp's spring-damper and the position-controlled joints' PD.
+
+    Raises
+    ------
+    InvalidParameter
+        A value out of its range (checked on construction).
+    """
+
+    radius: float = 0.84
+    knob_height: float = 0.40
+    hinge: tuple[float, float, float] | None = None
+    hinge_side: str = "right"
+    leaf_inertia: float = 4.0
+    hinge_friction: float = 10.0
+    spring: float = 0.0
+    open_angle_deg: float = 90.0
+    estimation_angle_deg: float = 12.0
+    estimation_time: float = 3.0
+    method: str = "geometric"
+    settle: float = 1.0
+    all_active: bool = False
+    base_error: float = 0.0
+    heading_offset_deg: float = 0.0
+    base_speed: float = 0.1
+    base_yaw_rate: float = 0.15
+    base_accel: float = 0.02
+    noise: str = "realistic"
+    seed: int = 0
+    rate_hz: float = 250.0
+    dt: float = 1e-3
+    grasp: dp.GraspModel = dp.GraspModel()
+    gains: dp.ActiveGains = dp.ActiveGains()
+
+    def __post_init__(self) -> None:
+        if self.noise not in ("none", "realistic"):
+            raise InvalidParameter("noise", f"{self.noise!r}: expected none or realistic")
+        if self.hinge_side not in ("right", "left"):
+            raise InvalidParameter("hinge_side", f"{self.hinge_side!r}: expected right or left")
+        for name in ("radius", "leaf_inertia", "rate_hz"):
+            if not getattr(self, name) > 0:
+                raise InvalidParameter(name, f"must be > 0, got {getattr(self, name)}")
+        for name in ("hinge_friction", "spring", "base_error"):
+            if getattr(self, name) < 0:
+                raise InvalidParameter(name, f"must be >= 0, got {getattr(self, name)}")
+        if not 0 < self.estimation_angle_deg < self.open_angle_deg:
+            raise InvalidParameter(
+                "estimation_angle_deg", f"the trial opening of {self.estimation_angle_deg} deg must be > 0 and "
+                f"below the target opening of {self.open_angle_deg} deg")
+
+    @property
+    def side(self) -> int:
+        """+1 hinge on the robot's right (door opens ccw), -1 on its left."""
+        return 1 if self.hinge_side == "right" else -1
+
+    @property
+    def noisy(self) -> bool:
+        return self.noise == "realistic"
+
+    @property
+    def estimation_angle(self) -> float:
+        """The trial opening, rad."""
+        return math.radians(self.estimation_angle_deg)
+
+    def door(self) -> dp.DoorModel:
+        """The simulated door (thesis Fig. 4.8's door simulator)."""
+        return dp.DoorModel(radius=self.radius, knob_height=self.knob_height, side=self.side,
+                            leaf_inertia=self.leaf_inertia, hinge_friction=self.hinge_friction, spring=self.spring)
+
+
+@dataclass(frozen=True, eq=False)
+class DoorTaskRun:
+    """One simulated door task: the log plus what the robot used and the run's figures."""
+
+    log: JointLog
+    estimate: DoorEstimate
+    path: BasePath
+    summary: dict = field(default_factory=dict)
+
+
+# ------------------------------------------------------------------------------------------
+# geometry of the set-up
+
+
+def _robot(robot: str | RobotModel) -> RobotModel:
+    model = robot if isinstance(robot, RobotModel) else load_robot(robot, default="mobile-mrr")
+    if model.n_joints < 5:
+        raise BadInput(f"door task: robot {model.name} has {model.n_joints} joints; the door robot needs J1..J5")
+    return model
+
+
+def nominal_start(robot: RobotModel, door: dp.DoorModel, standoff: float = 0.01) -> np.ndarray:
+    """Base pose in {G} facing the door squarely, J1 on the knob's normal at L + l4 + standoff.
+
+    L from the true knob height (Eq. 4.9). The standoff (1 cm, at most half the arm's stretch
+    beyond L) leaves the door slightly ajar after the switch (a closer base would have to push
+    the door into its frame).
+    """
+    l1, l2, l3, l4 = robot.arm.link_lengths
+    t2 = theta2d_for_height(door.knob_height, robot)
+    L = l2 * math.cos(t2) + l3
+    stretch = math.sqrt(max((l2 + l3) ** 2 - (door.knob_height - l1) ** 2, 0.0)) - L
+    standoff = min(standoff, 0.5 * stretch)
+    j1 = np.array([door.side * door.radius, l4 + L + standoff])
+    yaw = -math.pi / 2
+    mx, my = robot.arm.mount[:2]
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([j1[0] - (c * mx - s * my), j1[1] - (s * mx + c * my), yaw])
+
+
+def hinge_in_base(pose: np.ndarray | Sequence[float]) -> np.ndarray:
+    """The hinge (origin of {G}) in {B} for a base pose (x, y, yaw) in {G}."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * (-x) + s * (-y), -s * (-x) + c * (-y)])
+
+
+def pose_from_hinge(hinge: Sequence[float]) -> np.ndarray:
+    """Base pose in {G} from the hinge pose in {B}: (x, y) m and the closed leaf's direction (deg)."""
+    hx, hy, yaw_deg = (float(v) for v in hinge)
+    yaw_g = math.radians(yaw_deg)  # x_G in {B}
+    yaw = -yaw_g
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([-(c * hx - s * hy), -(s * hx + c * hy), yaw])
+
+
+def _check_start(start: np.ndarray, model: RobotModel, door: dp.DoorModel) -> None:
+    """The grasp chain needs |J4 - J1| (J4 = knob + l4 n, door closed) between the locked-arm
+    length L (Eq. 4.9; else J2/J3 could not reach theta2d without pushing the door into its
+    frame) and the stretched arm's horizontal reach at the knob's height."""
+    l1, l2, l3, l4 = model.arm.link_lengths
+    if abs(door.knob_height - l1) > l2 + l3:
+        raise BadInput(f"door task: knob {door.knob_height} m above the arm base is out of reach (l1={l1}, l2+l3={l2 + l3})")
+    t2 = math.asin(max(-1.0, min(1.0, (door.knob_height - l1) / l2)))
+    lo = l2 * math.cos(t2) + l3
+    hi = math.sqrt((l2 + l3) ** 2 - (door.knob_height - l1) ** 2)
+    j4 = door.knob(0.0) + l4 * door.normal(0.0)
+    d = float(np.hypot(*(j4 - arm_base_position(start, model.arm.mount))))
+    if not lo <= d <= hi:
+        raise BadInput(
+            f"door task: base start pose {np.round(start, 3).tolist()} puts J1 {d:.3f} m from the grasped "
+            f"wrist (J4); the task needs {lo:.3f}..{hi:.3f} m (J2/J3 at theta2d reach {lo:.3f} m, the "
+            f"stretched arm {hi:.3f} m): move the hinge by {(lo - d if d < lo else hi - d) * 100:+.1f} cm "
+            "along the door's normal"
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class _Task:
+    """The robot, the door and the true base start of one run, and the joints' kernel rows."""
+
+    model: RobotModel
+    door: dp.DoorModel
+    start: np.ndarray
+    rows: list[np.ndarray]
+    dt_log: float
+
+    @property
+    def gam(self) -> np.ndarray:
+        return np.array([r[0] for r in self.rows])
+
+    @property
+    def i_r(self) -> np.ndarray:
+        return np.array([r[1] for r in self.rows])
+
+
+def _set_up(robot: str | RobotModel, cfg: DoorTaskConfig) -> _Task:
+    """Sec. 4.5.1 step 1: the robot grasps the knob of the closed door from its start pose."""
+    model = _robot(robot)
+    door = cfg.door()
+    l1, l2, _, _ = model.arm.link_lengths
+    if abs(cfg.knob_height - l1) > l2:  # theta2d of Eq. (4.9) must exist (nominal_start, truth)
+        raise BadInput(f"door task: knob {cfg.knob_height} m above the arm base is out of reach: Eq. (4.9) "
+                       f"needs |knob height - l1| <= l2 (l1={l1}, l2={l2}); try a knob height between "
+                       f"{l1 - l2:.2f} and {l1 + l2:.2f} m")
+    start = nominal_start(model, door) if cfg.hinge is None else pose_from_hinge(cfg.hinge)
+    _check_start(start, model, door)
+    return _Task(model=model, door=door, start=start, rows=[dp.joint_row(j) for j in model.joints[:5]],
+                 dt_log=1.0 / cfg.rate_hz)
+
+
+# ------------------------------------------------------------------------------------------
+# pre-opening: the closed grasp chain with the base still
+
+
+def _minjerk(u):
+    u = np.clip(u, 0.0, 1.0)
+    return u ** 3 * (10 - 15 * u + 6 * u * u), 30 * u ** 2 * (1 - u) ** 2, 60 * u * (1 - 3 * u + 2 * u * u)
+
+
+@dataclass(frozen=True, eq=False)
+class _Phase:
+    """One phase on the log's time base: its times, the true door angle and the true signals."""
+
+    t: np.ndarray
+    door_angle: np.ndarray
+    signals: ds.PhaseSignals
+
+
+@dataclass(frozen=True, eq=False)
+class _GraspChain:
+    """q(phi) of the grasp chain at no load and at +-f_ref, quadratic in the pull, Newton-refined."""
+
+    task: _Task
+    k_trans: float
+    f_ref: float
+    unloaded: dp.ChainCurve
+    pulled: dp.ChainCurve
+    pushed: dp.ChainCurve
+
+    @classmethod
+    def solve(cls, task: _Task, cfg: DoorTaskConfig) -> _GraspChain:
+        phi_e = cfg.estimation_angle
+        f_ref = max(20.0, 1.5 * (cfg.hinge_friction + cfg.spring * phi_e
+                                 + cfg.leaf_inertia * 6 * phi_e / cfg.estimation_time ** 2) / cfg.radius)
+        curves = [dp.closed_chain(task.start, task.model, task.door, phi_e * 1.15, pull=(lambda p, f=f: f),
+                                  k_trans=cfg.grasp.k_trans, n_grid=61, limits_upto=phi_e)
+                  for f in (0.0, f_ref, -f_ref)]
+        return cls(task, cfg.grasp.k_trans, f_ref, *curves)
+
+    def phase(self, t, phi, dphi, ddphi, mode: list[int], driven: tuple[int, ...], commanded: bool) -> _Phase:
+        """Signals of a prescribed door motion; ``driven`` joints carry the load (``commanded``: q_des = q)."""
+        task = self.task
+        tau_door = task.door.resisting_torque(phi, dphi, ddphi)
+        pull = tau_door / task.door.radius
+        q0, dq0, ddq0 = self.unloaded(phi), self.unloaded(phi, 1), self.unloaded(phi, 2)
+        qp, qm_ = self.pulled(phi), self.pushed(phi)
+        f = pull[:, None] / self.f_ref
+        q = q0 + f * (qp - qm_) / 2 + f * f * (qp - 2 * q0 + qm_) / 2
+        q = dp.refine_chain(q, phi, pull, task.start, task.model, task.door, self.k_trans)
+        dq = dq0 * dphi[:, None]
+        ddq = ddq0 * dphi[:, None] ** 2 + dq0 * ddphi[:, None]
+        grav = dp.gravity_loads(q, task.model)
+        signals = ds.chain_phase_signals(q, dq, ddq, dq0, tau_door, pull, grav, np.tile(mode, (len(q), 1)),
+                                         q if commanded else q * np.nan, driven, task.rows, task.gam, task.i_r)
+        return _Phase(t=t, door_angle=phi, signals=signals)
+
+
+@dataclass(frozen=True)
+class _PreOpeningTimes:
+    """The estimation and switch phases' samples (one time base from 0)."""
+
+    t: np.ndarray
+    in_estimation: np.ndarray
+    t_est_end: float
+
+    @classmethod
+    def of(cls, cfg: DoorTaskConfig, dt_log: float) -> _PreOpeningTimes:
+        t_est_end = T_REST + cfg.estimation_time + T_HOLD
+        t = np.arange(int(round((t_est_end + T_SWITCH) / dt_log))) * dt_log
+        return cls(t=t, in_estimation=t <= t_est_end, t_est_end=t_est_end)
+
+
+def _trial_opening(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes) -> _Phase:
+    """Sec. 4.5.1 step 2, sec. 4.5.2: J2 pulls the door a few degrees open, every other joint passive.
+
+    A minimum-jerk opening of ``estimation_angle_deg`` over ``estimation_time``; J2's torque is
+    what that motion needs (the chain's virtual work).
+    """
+    phi_e, T = cfg.estimation_angle, cfg.estimation_time
+    s1, ds1, dds1 = _minjerk((times.t - T_REST) / T)
+    keep = times.in_estimation
+    phi = np.where(keep, phi_e * s1, phi_e)
+    dphi = np.where(keep, phi_e * ds1 / T, 0.0)
+    ddphi = np.where(keep, phi_e * dds1 / T ** 2, 0.0)
+    return chain.phase(times.t[keep], phi[keep], dphi[keep], ddphi[keep],
+                       mode=[MODE_PASSIVE, MODE_TORQUE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE],
+                       driven=(1,), commanded=False)
+
+
+def _robot_estimate(task: _Task, cfg: DoorTaskConfig, trial: _Phase,
+                    times: _PreOpeningTimes) -> tuple[DoorEstimate, np.ndarray]:
+    """Sec. 4.5.2, Eq. (4.1)-(4.9): the robot estimates the door from its encoders' reading of the
+    trial opening (``estimate_door``); returns the estimate and those readings."""
+    rng = np.random.default_rng(cfg.seed + ESTIMATION_SEED_OFFSET)
+    q_read = ds.joint_sensor_readings(rng, task.model, trial.signals.q, trial.signals.tau_s, task.dt_log, cfg.noisy)[0]
+    log = JointLog(t=trial.t, joint_names=task.model.joint_names[:5], q=q_read)
+    return estimate_door(log, task.model, method=cfg.method, window=(0.0, times.t_est_end)), q_read
+
+
+def _switch(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, est: DoorEstimate) -> _Phase:
+    """Sec. 4.5.1 steps 4-5: J1, J4, J5 passive, J2/J3 commanded to the estimate's theta2d, theta3d (Eq. 4.9).
+
+    With the base still the chain runs back to the door angle where J2 reaches theta2d.
+    """
+    phi_e = cfg.estimation_angle
+    phi_t = chain.unloaded.phi_where_q2(est.theta2d)
+    if phi_t is None:
+        raise BadInput(
+            f"door task: from base pose {np.round(chain.task.start, 3).tolist()} J2 cannot reach theta2d = "
+            f"{math.degrees(est.theta2d):.1f} deg on the grasp chain (base too close to the door)"
+        )
+    t = times.t[~times.in_estimation]
+    s2, ds2, dds2 = _minjerk((t - times.t_est_end) / T_SWITCH)
+    phi = phi_e + (phi_t - phi_e) * s2
+    dphi = (phi_t - phi_e) * ds2 / T_SWITCH
+    ddphi = (phi_t - phi_e) * dds2 / T_SWITCH ** 2
+    return chain.phase(t, phi, dphi, ddphi, mode=[MODE_PASSIVE, MODE_ACTIVE, MODE_ACTIVE, MODE_PASSIVE, MODE_PASSIVE],
+                       driven=(1, 2), commanded=True)
+
+
+def _check_motor_torques(task: _Task, phases: dict[str, _Phase]) -> None:
+    """The pre-opening phases must stay within every motor's torque limit."""
+    joints = task.model.joints[:5]
+    lim = np.array([j.torque_limit for j in joints])
+    for name, phase in phases.items():
+        tau_cmd = phase.signals.tau_cmd
+        over = np.abs(tau_cmd) > lim
+        if over.any():
+            k, i = np.argwhere(over)[0]
+            raise BadInput(
+                f"door task: the {name} phase needs {joints[i].name} motor torque {tau_cmd[k, i]:.2f} N m, "
+                f"beyond its limit {lim[i]:g} N m; open slower (estimation time) or reduce the hinge friction"
+            )
+
+
+# ------------------------------------------------------------------------------------------
+# the plan and how the base really drives it
+
+
+@dataclass(frozen=True, eq=False)
+class _Drive:
+    """The plan in the robot's belief and how the base really drives it."""
+
+    path: BasePath
+    belief_start: np.ndarray
+    true_poses: np.ndarray
+    error_sign: float
+
+
+def _drive(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, rng: np.random.Generator) -> _Drive:
+    """Sec. 4.5.1 step 3, sec. 4.5.3: the base path from the estimate, in the robot's belief, and
+    the true poses the base drives (``true_base_path``: heading offset and unseen tracking error).
+
+    The believed start pose is the estimate's, turned by the heading offset. The plan starts
+    from the door angle the robot derives from its arm after the switch (J2/J3 locked, wrist
+    along the leaf normal: ``planning.door_state``); the door did not stay at the estimation's
+    last angle (the chain ran backwards).
+    """
+    model = task.model
+    dpsi = math.radians(cfg.heading_offset_deg)
+    c, s = math.cos(-dpsi), math.sin(-dpsi)
+    bp = est.base_pose
+    belief_start = np.array([c * bp[0] - s * bp[1], s * bp[0] + c * bp[1], bp[2] - dpsi])
+    slow = dataclasses.replace(model, base=dataclasses.replace(
+        model.base, max_speed=min(cfg.base_speed, model.base.max_speed),
+        max_yaw_rate=min(cfg.base_yaw_rate, model.base.max_yaw_rate)))
+    geom = DoorGeometry.from_estimate(est, model)
+    phi_now = float(door_state(belief_start, geom)["phi"])
+    if not np.isfinite(phi_now):
+        raise BadInput(f"door task: the base start pose {np.round(task.start, 3).tolist()} cannot hold the knob "
+                       "with J2/J3 at theta2d/theta3d")
+    est_now = dataclasses.replace(est, door_angle_end=phi_now)
+    path = plan_path(est_now, slow, open_angle_deg=cfg.open_angle_deg, start_pose=tuple(belief_start),
+                     accel_limit=cfg.base_accel, mc_errors=(), seed=cfg.seed)
+    sign = float(rng.choice([-1.0, 1.0]))
+    true_poses = true_base_path(path, belief_start, task.start, cfg.base_error, sign)
+    return _Drive(path=path, belief_start=belief_start, true_poses=true_poses, error_sign=sign)
+
+
+def _se2(pose):
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, x], [s, c, y], [0, 0, 1.0]])
+
+
+def _apply(T, xy_yaw):
+    p = np.asarray(xy_yaw, dtype=float)
+    xy = (T[:2, :2] @ p[:, :2].T).T + T[:2, 2]
+    return np.column_stack([xy, p[:, 2] + math.atan2(T[1, 0], T[0, 0])])
+
+
+def true_base_path(path: BasePath, belief_start, true_start, base_error: float, sign: float) -> np.ndarray:
+    """True base poses (M, 3) on the plan's time base: the believed path offset sideways by the
+    unseen tracking error, then mapped by T = P_true P_belief^-1 (heading offset, estimate error)."""
+    x, y, yaw, v = path.x, path.y, np.unwrap(path.yaw), path.v
+    t = path.t
+    ds_ = np.concatenate([[0.0], np.diff(t) * 0.5 * (v[1:] + v[:-1])])  # signed along x_B
+    sabs = np.cumsum(np.abs(ds_))
+    total = max(sabs[-1], 1e-9)
+    u = sabs / total
+    e = sign * base_error * 0.5 * (1 - np.cos(np.pi * u))
+    de_ds_abs = sign * base_error * 0.5 * np.pi * np.sin(np.pi * u) / total
+    de = de_ds_abs * np.sign(np.where(np.abs(v) > 1e-9, v, np.sign(np.median(v)) or 1.0))
+    dyaw = np.gradient(yaw)
+    dsig = np.gradient(np.cumsum(ds_))
+    kappa = np.where(np.abs(dsig) > 1e-9, dyaw / np.where(np.abs(dsig) > 1e-9, dsig, 1.0), 0.0)
+    kappa = np.clip(kappa, -5.0, 5.0)
+    nx, ny = -np.sin(yaw), np.cos(yaw)
+    # heading along the offset path's tangent; faded out where the base (nearly) stops, so a
+    # reversal does not ask for an instantaneous turn (the turn happens while it slows down)
+    fade = v * v / (v * v + 0.01 ** 2)
+    off = np.column_stack([x + e * nx, y + e * ny, yaw + fade * np.arctan2(de, 1 - kappa * e)])
+    T = _se2(true_start) @ np.linalg.inv(_se2(belief_start))
+    return _apply(T, off)
+
+
+# ------------------------------------------------------------------------------------------
+# opening: the planar kernel
+
+
+def _grasp_rest(arm: dp.PlanarArm, door: dp.DoorModel, base0: np.ndarray, q_end: np.ndarray, phi0: float) -> np.ndarray:
+    """The grasp's rest offset [along the leaf, along its normal, yaw] = the pose at the opening's start."""
+    side = door.side
+    a0 = base0[6] + q_end[0]
+    w0 = a0 + q_end[3]
+    tip0 = base0[:2] + arm.forearm * np.array([math.cos(a0), math.sin(a0)]) + arm.wrist * np.array(
+        [math.cos(w0), math.sin(w0)])
+    d = tip0 - door.knob(phi0)
+    lx, ly = side * math.cos(phi0), math.sin(phi0)
+    nx, ny = -side * math.sin(phi0), math.cos(phi0)
+    return np.array([d @ [lx, ly], d @ [nx, ny], wrap_angle(w0 - (-math.pi / 2 + side * phi0))])
+
+
+def _joint_control(arm: dp.PlanarArm, rows: list[np.ndarray], cfg: DoorTaskConfig) -> np.ndarray:
+    """The kernel's ``active`` vector: which of J1, J4 are position-controlled and their PD gains."""
+    omega_b = 2 * math.pi * cfg.gains.bandwidth_hz
+    M11 = arm.m_a * arm.c_a ** 2 + arm.i_a + arm.m_b * arm.forearm ** 2 + arm.m_b * arm.c_b ** 2 + arm.i_b + rows[0][1]
+    M22 = arm.m_b * arm.c_b ** 2 + arm.i_b + rows[3][1]
+    on = 1.0 if cfg.all_active else 0.0
+    return np.array([on, on, M11 * omega_b ** 2, 2 * cfg.gains.damping * M11 * omega_b,
+                     M22 * omega_b ** 2, 2 * cfg.gains.damping * M22 * omega_b])
+
+
+def _nominal_joint_targets(path: BasePath, q_end: np.ndarray, t_fine: np.ndarray, all_active: bool) -> np.ndarray:
+    """q1, q4 (and rates, accelerations) the plan expects (IK of the nominal knob path), offset so that
+    the controllers start where the arm is (the plan's own start differs by the estimate error).
+
+    Thesis Fig. 4.3's conventional all-active arm follows them; zeros in multi-mode.
+    """
+    qdes = np.zeros((len(t_fine), 6))
+    if not all_active:
+        return qdes
+    tp = path.t - path.t[0]
+    for col, key, k0 in ((0, "q1", 0), (3, "q4", 3)):
+        qq = np.asarray(getattr(path, key), dtype=float)
+        qq = qq - qq[0] + q_end[k0]
+        cs = CubicSpline(tp, qq, bc_type="clamped")
+        tt = np.clip(t_fine, tp[0], tp[-1])
+        qdes[:, col], qdes[:, col + 1], qdes[:, col + 2] = cs(tt), cs(tt, 1), cs(tt, 2)
+        qdes[t_fine > tp[-1], col + 1:col + 3] = 0.0
+    return qdes
+
+
+def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase,
+             drive: _Drive) -> tuple[_Phase, np.ndarray]:
+    """Sec. 4.5.1 step 6, sec. 4.6: the base drives the path (true poses) and pulls the door open.
+
+    Multi-mode: J1, J4, J5 passive (Eq. 3.7), J2/J3 held at theta2d/theta3d; ``all_active``: J1,
+    J4 position-controlled along the plan's nominal angles. Returns the phase and the kernel's
+    output rows (``door_plant.O_*`` columns).
+    """
+    model, door, dt_log, path = task.model, task.door, task.dt_log, drive.path
+    q_end = switch.signals.q[-1]
+    phi0 = float(switch.door_angle[-1])
+    t_open0 = switch.t[-1] + dt_log
+    n_log = int(round((float(path.t[-1]) + cfg.settle) / dt_log))
+    n_sub = max(1, int(round(dt_log / cfg.dt)))
+    h = dt_log / n_sub
+    t_fine = np.arange(n_log * n_sub + 1) * h
+    base = dp.base_inputs(t_fine, path.t - path.t[0], drive.true_poses, model.arm.mount[:2])
+    arm = dp.PlanarArm.from_robot(model, float(q_end[1]), float(q_end[2]))
+    rest = _grasp_rest(arm, door, base[0], q_end, phi0)
+    qdes = _nominal_joint_targets(path, q_end, t_fine, cfg.all_active)
+    out = np.zeros((n_log, dp.N_OUT))
+    x0 = np.array([phi0, 0.0, q_end[0], 0.0, q_end[3], 0.0])
+    grasp, rows = cfg.grasp, task.rows
+    dp.opening_kernel(
+        np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),
+        np.array([float(door.side), door.radius, door.leaf_inertia, door.hinge_friction, door.hinge_viscous, door.spring]),
+        np.array([grasp.k_trans, grasp.c_trans, grasp.k_rot, grasp.c_rot]),
+        rows[0], rows[3], base, qdes, _joint_control(arm, rows, cfg), x0, rest, h, n_sub, n_log, out)
+    signals = ds.opening_signals(out, q_end, base[n_sub::n_sub][:n_log], model, task.gam, cfg.all_active,
+                                 qdes[n_sub::n_sub][:n_log], (est.theta2d, est.theta3d))
+    return _Phase(t=t_open0 + np.arange(n_log) * dt_log, door_angle=out[:, dp.O_PHI], signals=signals), out
+
+
+# ------------------------------------------------------------------------------------------
+# the run
+
+
+def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskConfig | None = None,
+                  **options: Any) -> DoorTaskRun:
+    """Simulate the door task end to end (thesis sec. 4.5-4.6); see the module docstring.
+
+    Parameters
+    ----------
+    robot : str or RobotModel
+        Built-in name, robot TOML path, or model (J1..J5 of the door robot).
+    config : DoorTaskConfig, optional
+        The run's settings (default ``DoorTaskConfig()``).
+    **options
+        ``DoorTaskConfig`` fields overriding ``config`` (``base_error=0.02``, ``noise="none"``).
+
+    Returns
+    -------
+    DoorTaskRun
+        The log (sensor readings, modes, base odometry, wrench; ``truth`` and ``meta["phases"]``),
+        the estimate and the path the robot used, and the run's figures (``summary``).
+
+    Raises
+    ------
+    InvalidParameter
+        A setting out of its range.
+    BadInput
+        A door or start pose the arm cannot reach, or a phase beyond a motor's torque limit.
+    NotConverged
+        The closed chain or the door estimate could not be solved.
+
+    References
+    ----------
+    S. Ahmad (2013), sec. 4.5.1 (method, steps 1-6), 4.5.2 (Eq. 4.1-4.9), 4.5.3 (path),
+    4.6 (simulation and experiments), Fig. 4.3 (the all-active comparison).
+
+    Examples
+    --------
+    >>> cfg = DoorTaskConfig(noise="none", open_angle_deg=40.0)
+    >>> cfg.side, round(cfg.estimation_angle, 4)
+    (1, 0.2094)
+    >>> run = run_door_task(config=cfg)  # doctest: +SKIP
+    >>> run.summary["success"], round(run.summary["final_door_angle_deg"])  # doctest: +SKIP
+    (True, 40)
+    """
+    cfg = dataclasses.replace(config or DoorTaskConfig(), **options)
+    task = _set_up(robot, cfg)
+    rng = np.random.default_rng(cfg.seed)
+    chain = _GraspChain.solve(task, cfg)
+    times = _PreOpeningTimes.of(cfg, task.dt_log)
+    trial = _trial_opening(chain, cfg, times)
+    est, q_read = _robot_estimate(task, cfg, trial, times)
+    switch = _switch(chain, cfg, times, est)
+    _check_motor_torques(task, {"estimation": trial, "switch": switch})
+    drive = _drive(task, cfg, est, rng)
+    opening, out = _opening(task, cfg, est, switch, drive)
+    return _record(task, cfg, rng, est, drive, times, (trial, switch, opening), q_read, out)
+
+
+def simulate_door_task(robot: str | RobotModel = "mobile-mrr", **options: Any) -> JointLog:
+    """The door task as a JointLog (``run_door_task(...).log``); same parameters."""
+    return run_door_task(robot, **options).log
+
+
+# ------------------------------------------------------------------------------------------
+# the log and the run's figures
+
+
+def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: DoorEstimate, drive: _Drive,
+            times: _PreOpeningTimes, phases: tuple[_Phase, _Phase, _Phase], q_read: np.ndarray,
+            out: np.ndarray) -> DoorTaskRun:
+    """The phases through the robot's sensors as one log, with the truth and the run's figures."""
+    model, path = task.model, drive.path
+    trial, switch, opening = phases
+    sig = [p.signals for p in phases]
+    n_pre = len(trial.t) + len(switch.t)
+    t_open0 = float(opening.t[0])
+    t = np.concatenate([p.t for p in phases])
+    q = np.vstack([s.q for s in sig])
+    tau_s = np.vstack([s.tau_s for s in sig])
+    q_des = np.vstack([s.q_des for s in sig])
+    wrench = np.vstack([s.wrench for s in sig])
+    door_angle = np.concatenate([p.door_angle for p in phases])
+    t_o = opening.t - t_open0
+    belief = np.vstack([np.tile(drive.belief_start, (n_pre, 1)), _interp_poses(path, t_o)])
+    truth_pose = np.vstack([np.tile(task.start, (n_pre, 1)), _interp_poses_arr(path.t - path.t[0], drive.true_poses, t_o)])
+    qm, dqm, tsm = ds.joint_sensor_readings(rng, model, q, tau_s, task.dt_log, cfg.noisy)
+    qm[:len(q_read)] = q_read  # the estimation phase as the robot read it
+    wm, bm = ds.wrench_and_odometry_readings(rng, wrench, belief, cfg.noisy)
+    summary = _summary(model, t, q, wrench, door_angle, out, t_open0, cfg)
+    truth = {
+        "door_angle": door_angle, "base_true_x": truth_pose[:, 0], "base_true_y": truth_pose[:, 1],
+        "base_true_yaw": truth_pose[:, 2],
+        "radius": cfg.radius, "knob_height": cfg.knob_height, "hinge": [float(v) for v in hinge_in_base(task.start)],
+        "hinge_side": cfg.hinge_side, "base_start": [float(v) for v in task.start],
+        "theta2d": theta2d_for_height(cfg.knob_height, model),
+        "leaf_inertia": cfg.leaf_inertia, "hinge_friction": cfg.hinge_friction, "spring": cfg.spring,
+        "base_error": cfg.base_error, "base_error_sign": drive.error_sign, "heading_offset_deg": cfg.heading_offset_deg,
+        "all_active": bool(cfg.all_active), "open_angle_deg": cfg.open_angle_deg,
+        "passive_threshold_j4": float(min(model.joints[3].passive_threshold)),
+        "estimate": _estimate_summary(est), "success": bool(summary["success"]), "summary": summary,
+    }
+    meta = {
+        "scenario": "door-task", "robot": model.name, "noise": cfg.noise, "seed": cfg.seed, "rate_hz": cfg.rate_hz,
+        "phases": {"estimation": [0.0, float(times.t_est_end)], "switch": [float(times.t_est_end), float(switch.t[-1])],
+                   "opening": [t_open0, float(t[-1])]},
+        "wrench_frame": "DAUJ centre; z approach (pull +), x up, y right of approach; tx yaw (J4), ty pitch (J5)",
+        "base_frame": "odometry: believed pose in the believed door frame {G}",
+        "mode": "all-active" if cfg.all_active else "multi-mode",
+    }
+    log = JointLog(t=t, joint_names=model.joint_names[:5], q=qm, dq=dqm, tau_cmd=np.vstack([s.tau_cmd for s in sig]),
+                   tau_s=tsm, q_des=np.where(np.isnan(q_des), q, q_des),
+                   mode=np.vstack([s.mode for s in sig]).astype(float), base=bm, wrench=wm, truth=truth, meta=meta)
+    return DoorTaskRun(log=log, estimate=est, path=path, summary=summary)
+
+
+def _interp_poses(path: BasePath, t):
+    return _interp_poses_arr(path.t - path.t[0], np.column_stack([path.x, path.y, np.unwrap(path.yaw)]), t)
+
+
+def _interp_poses_arr(tp, poses, t):
+    tt = np.clip(t, tp[0], tp[-1])
+    return np.column_stack([np.interp(tt, tp, poses[:, k]) for k in range(3)])
+
+
+def _estimate_summary(est: DoorEstimate) -> dict:
+    """What the robot used, for the log's truth (a subset of ``DoorEstimate.to_dict``)."""
+    return {"method": est.method, "radius_m": est.radius, "knob_height_m": est.knob_height,
+            "hinge_in_base_m": [float(v) for v in est.hinge_in_base], "theta2d_rad": est.theta2d,
+            "base_pose_in_door_frame": [float(v) for v in est.base_pose],
+            "ci95": {k: list(v) for k, v in est.ci95.items()}, "arc_deg": est.arc_deg}
+
+
+def _summary(model: RobotModel, t, q, wrench, door_angle, out, t_open0: float, cfg: DoorTaskConfig) -> dict:
+    """Thesis sec. 4.6's figures of a run: success, final door angle, joint-limit margins, peak
+    wrist forces and torques during the opening, grasp deflection."""
+    lo = np.array([j.position_limits[0] for j in model.joints[:5]])
+    hi = np.array([j.position_limits[1] for j in model.joints[:5]])
+    margin = np.minimum(q - lo, hi - q)
+    per_joint = np.degrees(margin.min(axis=0))
+    opening = t >= t_open0
+    w = wrench[opening]
+    torque = np.hypot(np.hypot(w[:, 3], w[:, 4]), w[:, 5])
+    lateral = np.hypot(w[:, 0], w[:, 1])
+    force = np.linalg.norm(w[:, :3], axis=1)
+    defl = np.hypot(out[:, dp.O_FX], out[:, dp.O_FY]) / cfg.grasp.k_trans
+    final = math.degrees(float(door_angle[-1]))
+    limits_ok = bool(margin.min() >= 0)
+    door_ok = final >= cfg.open_angle_deg - DOOR_TOLERANCE_DEG
+    grasp_ok = bool(defl.max() < 0.02)
+    thr = float(min(model.joints[3].passive_threshold))
+    return {
+        "mode": "all-active" if cfg.all_active else "multi-mode",
+        "success": bool(limits_ok and door_ok and grasp_ok),
+        "final_door_angle_deg": final,
+        "door_reached_target": bool(door_ok),
+        "joints_within_limits": limits_ok,
+        "grasp_held": grasp_ok,
+        "joint_limit_margin_deg": float(per_joint.min()),
+        "joint_limit_margin_per_joint_deg": {n: float(v) for n, v in zip(model.joint_names[:5], per_joint)},
+        "peak_wrist_force_n": float(force.max()),
+        "peak_pull_force_n": float(np.max(np.abs(w[:, 2]))),
+        "peak_lateral_force_n": float(lateral.max()),
+        "peak_wrist_torque_nm": float(torque.max()),
+        "peak_grasp_deflection_m": float(defl.max()),
+        "passive_threshold_nm": thr,
+        "peak_j4_stuck_fraction": float(out[:, dp.O_STUCK4].mean()),
+        "opening_duration_s": float(t[-1] - t_open0),
+    }
+
+
+# ------------------------------------------------------------------------------------------
+# the comparison of thesis sec. 4.6 and Fig. 4.3: multi-mode vs all-active, heading and base errors
+
+COMPARISON_CASES: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("multi-mode", {}),
+    ("multi-mode, heading offset 2 deg", {"heading_offset_deg": 2.0}),
+    ("multi-mode, base error 10 cm", {"base_error": 0.10}),
+    ("multi-mode, base error 2 cm", {"base_error": 0.02}),
+    ("all-active, base error 2 cm", {"base_error": 0.02, "all_active": True}),
+)
+
+
+@dataclass(frozen=True)
+class ComparisonRow:
+    """One row of ``door_task_comparison`` (figures from ``DoorTaskRun.summary``)."""
+
+    case: str
+    success: bool
+    final_door_angle_deg: float
+    peak_wrist_force_n: float
+    peak_lateral_force_n: float
+    peak_wrist_torque_nm: float
+    joint_limit_margin_deg: float
+    estimate_in_ci95: bool
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def estimate_covers_truth(run: DoorTaskRun) -> bool:
+    """True when r, h and the hinge in {B} of the truth lie inside the estimate's own 95 % CIs."""
+    tr = run.log.truth
+    ci = run.estimate.ci95
+    checks = (("radius_m", tr["radius"]), ("knob_height_m", tr["knob_height"]),
+              ("hinge_in_base_x_m", tr["hinge"][0]), ("hinge_in_base_y_m", tr["hinge"][1]))
+    return all(ci[k][0] <= v <= ci[k][1] for k, v in checks)
+
+
+def door_task_comparison(robot: str | RobotModel = "mobile-mrr", *, cases=COMPARISON_CASES,
+                         config: DoorTaskConfig | None = None, **options: Any) -> list[ComparisonRow]:
+    """Run the comparison cases (``config`` + ``options``, then each case's overrides) and tabulate them.
+
+    Thesis sec. 4.6: multi-mode opening, with a 2 deg heading offset, with 10 cm and 2 cm base
+    errors, and the conventional all-active arm (Fig. 4.3) with the same 2 cm error as the
+    multi-mode row before it; ``internal_force_ratio`` in the CLI divides their lateral forces.
+    """
+    base = dataclasses.replace(config or DoorTaskConfig(), **options)
+    rows = []
+    for name, kw in cases:
+        run = run_door_task(robot, config=dataclasses.replace(base, **kw))
+        s = run.summary
+        rows.append(ComparisonRow(
+            case=name, success=bool(s["success"]), final_door_angle_deg=s["final_door_angle_deg"],
+            peak_wrist_force_n=s["peak_wrist_force_n"], peak_lateral_force_n=s["peak_lateral_force_n"],
+            peak_wrist_torque_nm=s["peak_wrist_torque_nm"], joint_limit_margin_deg=s["joint_limit_margin_deg"],
+            estimate_in_ci95=estimate_covers_truth(run)))
+    return rows
+
+
+def comparison_table(rows: list[ComparisonRow]) -> str:
+    """Markdown table of the comparison rows (README/report)."""
+    head = ("| case | success | final door angle (deg) | peak wrist force (N) | peak lateral force (N) "
+            "| peak wrist torque (N m) | joint-limit margin (deg) | estimate within its 95 % CI |")
+    out = [head, "|" + "---|" * 8]
+    for r in rows:
+        out.append(f"| {r.case} | {'yes' if r.success else 'no'} | {r.final_door_angle_deg:.1f} | "
+                   f"{r.peak_wrist_force_n:.1f} | {r.peak_lateral_force_n:.1f} | {r.peak_wrist_torque_nm:.2f} | "
+                   f"{r.joint_limit_margin_deg:.1f} | {'yes' if r.estimate_in_ci95 else 'no'} |")
+    return "\n".join(out)
