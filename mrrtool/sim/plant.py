@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..control import Gains, PassiveParams, controller_arrays
-from ..errors import UsageError
+from ..errors import InvalidParameter
 from ..robot import RobotModel
 from . import kernel as kn
 
@@ -153,9 +153,9 @@ def simulate(
         equilibrium (reducers preloaded with G(q0)).
     """
     if friction not in ("static", "lugre"):
-        raise UsageError(f"--friction {friction!r}: expected static or lugre")
+        raise InvalidParameter("friction", f"{friction!r}: expected static or lugre")
     if noise not in ("none", "realistic"):
-        raise UsageError(f"--noise {noise!r}: expected none or realistic")
+        raise InvalidParameter("noise", f"{noise!r}: expected none or realistic")
     t = np.ascontiguousarray(t, float)
     N, n = t.size, robot.n_joints
     z = lambda: np.zeros((N, n))
@@ -169,7 +169,7 @@ def simulate(
     for name, arr in (("q_des", q_des), ("mode", mode), ("tau_ff", tau_ff), ("compensation_on", comp),
                       ("tau_ext", tau_ext), ("hand_on", hand_on), ("q_hand", q_hand)):
         if arr.shape != (N, n):
-            raise UsageError(f"simulate: {name} must have shape {(N, n)}, got {arr.shape}")
+            raise InvalidParameter(name, f"must have shape {(N, n)}, got {arr.shape}")
     PP, origin, axis, com, inertia, grav = plant_arrays(robot, options)
     CP, TH, THK = controller_arrays(robot, gains, passive, nominal, compensation)
 
@@ -181,7 +181,7 @@ def simulate(
     for f in faults:
         i = robot.joint_names.index(robot.joint(f.joint).name)
         if f.kind not in FAULT_CODES:
-            raise UsageError(f"--fault {f.kind!r}: expected free-swinging, ramp or saturated")
+            raise InvalidParameter("faults", f"{f.kind!r}: expected free-swinging, ramp or saturated")
         ftype[i] = FAULT_CODES[f.kind]
         fk[i] = int(np.searchsorted(t, f.time - 1e-9))
         if fk[i] >= N:

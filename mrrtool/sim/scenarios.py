@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..control import Gains, PassiveParams
-from ..errors import UsageError
+from ..errors import InvalidParameter, UsageError
 from ..log import MODE_ACTIVE, MODE_PASSIVE, JointLog
 from ..robot import FRICTION_KEYS, RobotModel, load_robot
 from .plant import Fault, PlantOptions, SimRun, simulate
@@ -55,7 +55,7 @@ def _joint_name(robot: RobotModel, spec) -> str:
 
 def _time(duration: float, rate: float = RATE_HZ) -> np.ndarray:
     if not duration > 0:
-        raise UsageError(f"--duration {duration}: must be > 0 s")
+        raise InvalidParameter("duration", f"must be > 0 s, got {duration}")
     n = int(round(duration * rate)) + 1
     return np.arange(n) / rate
 
@@ -144,13 +144,13 @@ def fault_experiment(
     if fault in (None, "none"):
         fault = None
     elif fault not in FAULT_KINDS:
-        raise UsageError(f"--fault {fault!r}: expected one of {', '.join(FAULT_KINDS)}")
+        raise InvalidParameter("fault", f"{fault!r}: expected one of {', '.join(FAULT_KINDS)}")
     fj = _joint_name(robot, fault_joint)
     t = _time(duration)
     if fault and not fault_time <= t[-1]:
         # the plant would inject nothing while the truth says "faulty"
-        raise UsageError(f"--fault-time {fault_time:g} s is after the end of the run ({t[-1]:g} s): "
-                         "the log would carry no fault; pass a larger --duration or an earlier --fault-time")
+        raise InvalidParameter("fault_time", f"{fault_time:g} s is after the end of the run ({t[-1]:g} s): "
+                               "the log would carry no fault; use a longer duration or an earlier fault time")
     N, n = t.size, robot.n_joints
     qd = np.repeat(desired_trajectory(t)[0][:, None], n, axis=1)
     mode = np.full((N, n), MODE_ACTIVE, float)
@@ -219,8 +219,9 @@ def sweep_speeds(robot: RobotModel, joint: str, loads, n: int = SWEEP_N_SPEEDS) 
     room = 0.8 * j.torque_limit - lmax - gl * fr.Fc - fr.Fs
     vmax = min(j.velocity_limit, room / fr.B if fr.B > 0 else j.velocity_limit)
     if not vmax > 0.1 * qs * 1.5:
-        raise UsageError(f"friction sweep of {robot.name}/{joint}: the largest load {lmax * j.gear_ratio:.3g} N·m "
-                         f"leaves no torque for motion within the limit {j.torque_limit} N·m; pass smaller --load values")
+        raise InvalidParameter("loads", f"friction sweep of {robot.name}/{joint}: the largest load "
+                               f"{lmax * j.gear_ratio:.3g} N·m leaves no torque for motion within the limit "
+                               f"{j.torque_limit} N·m; use smaller loads")
     return np.geomspace(0.1 * qs, vmax, n)
 
 
