@@ -8,8 +8,10 @@ import pytest
 from click.testing import CliRunner
 
 from mrrtool.cli import cli
+from mrrtool.errors import InvalidParameter
 from mrrtool.experiments.door_task import (
     ComparisonRow,
+    DoorTaskConfig,
     comparison_table,
     estimate_covers_truth,
     run_door_task,
@@ -232,3 +234,14 @@ def test_unreachable_knob_height_and_open_angle(tmp_path):
     assert res.exit_code == 3 and "Eq. (4.9)" in res.stderr
     res = CliRunner().invoke(cli, ["simulate", "door-task", "-o", out, "--open-angle-deg", "400"])
     assert res.exit_code == 2
+
+
+def test_bad_settings_name_their_parameter_and_the_command_its_option(tmp_path):
+    with pytest.raises(InvalidParameter) as err:
+        DoorTaskConfig(open_angle_deg=10.0)
+    assert err.value.parameter == "estimation_angle_deg" and "--" not in str(err.value)
+    with pytest.raises(InvalidParameter) as err:
+        run_door_task(noise="loud")
+    assert err.value.parameter == "noise"
+    res = CliRunner().invoke(cli, ["simulate", "door-task", "-o", str(tmp_path / "x.csv"), "--open-angle-deg", "10"])
+    assert res.exit_code == 2 and "--open-angle-deg" in res.stderr
