@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from mrrtool.kinematics import forward_kinematics, theta2d_for_height, wrist_direction
+from mrrtool.kinematics import approach_axis, forward_kinematics, theta2d_for_height, wrap_angle, wrist_direction
 from mrrtool.log import JointLog
 from mrrtool.robot import load_robot
 
@@ -31,11 +31,6 @@ def knob_in_o(phi, r, h, side, base_pose, robot=ROBOT):
     return np.column_stack([p, np.full(len(phi), h)])
 
 
-def _wrist_pitch(q, ll=LL):
-    c23, s23 = np.cos(q[:, 1] + q[:, 2]), np.sin(q[:, 1] + q[:, 2])
-    return np.sin(q[:, 4]) * c23 + np.cos(q[:, 3]) * np.cos(q[:, 4]) * s23  # z of the wrist link / l4
-
-
 def inverse_kinematics(target, wrist_o, q0, ll=LL, iters=30):
     """q (N, 5) by Newton with continuation along the samples: FK(q) = target (N, 3), the wrist
     link horizontal and pointing along ``wrist_o`` (N,) in {O} (a rigid grasp on the leaf)."""
@@ -43,8 +38,8 @@ def inverse_kinematics(target, wrist_o, q0, ll=LL, iters=30):
 
     def resid(q, sl):
         f = forward_kinematics(q, ll) - target[sl]
-        dw = np.angle(np.exp(1j * (wrist_direction(q) - wrist_o[sl])))
-        return np.column_stack([f, 0.15 * dw, 0.15 * _wrist_pitch(q, ll)])
+        dw = wrap_angle(wrist_direction(q) - wrist_o[sl])
+        return np.column_stack([f, 0.15 * dw, 0.15 * approach_axis(q)[:, 2]])  # wrist link horizontal
 
     guess = np.asarray(q0, dtype=float)
     out = np.empty((n, 5))
