@@ -333,7 +333,7 @@ DOOR_TASK_FIGURES = ("peak_wrist_force_n", "peak_lateral_force_n", "peak_wrist_t
 @dataclass(frozen=True)
 class DoorTaskComparison:
     """Door-task runs side by side, from the figures each simulated run recorded (truth
-    ``summary``, ``mrrtool.sim.door_task``); ``ratios`` = all-active ÷ multi-mode."""
+    ``summary``, ``mrrtool.experiments.door_task``); ``ratios`` = all-active ÷ multi-mode."""
 
     runs: tuple[dict[str, Any], ...]
     ratios: dict[str, float]

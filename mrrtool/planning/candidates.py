@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 
+from ..kinematics import wrap_angle
 from .check import monte_carlo
 from .constraints import pose_checks
-from .geometry import DoorGeometry, canonical_geometry, j1_position, pose_for_door, wrap_angle
+from .geometry import DoorGeometry, canonical_geometry, j1_position, pose_for_door
 
 
 def rigid_q1(geom: DoorGeometry, near: float = 0.0) -> float:

@@ -23,8 +23,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..door import DoorEstimate, locked_forearm_length
+from ..door import DoorEstimate
 from ..errors import BadInput
+from ..kinematics import locked_forearm_length, wrap_angle
 from ..robot import RobotModel
 
 
@@ -155,9 +156,4 @@ def canonical_geometry(geom: DoorGeometry) -> DoorGeometry:
         return geom
     mx, my = geom.mount_xy
     return replace(geom, side=1, mount_xy=(mx, -my), grasp_yaw=-geom.grasp_yaw)
-
-
-def wrap_angle(a):
-    """Angles wrapped to [-pi, pi)."""
-    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
 

@@ -8,8 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from ..kinematics import wrap_angle
 from .constraints import obstacle_clearance
-from .geometry import DoorGeometry, canonical_geometry, door_state, j4_position, pose_for_door, wrap_angle
+from .geometry import DoorGeometry, canonical_geometry, door_state, j4_position, pose_for_door
 
 
 @dataclass(frozen=True, eq=False)

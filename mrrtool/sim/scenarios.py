@@ -1,7 +1,9 @@
-"""Scenarios of the built-in integrator (SPEC §5): each returns a JointLog with ground truth.
+"""Scenarios of the built-in integrator (the thesis's bench experiments, simulated): each returns a
+JointLog with ground truth.
 
-- ``fault_experiment`` — SPEC §3.6: the 2-link MRR tracking q_d = 0.5·Amp(1 − cos(πnt/t_ex)),
-  hand torque pulses on link 1, optional actuator fault (SPEC §3.1, §7.4).
+- ``fault_experiment`` — thesis sec. 5.4: the 2-link MRR tracking q_d = 0.5·Amp(1 − cos(πnt/t_ex)),
+  hand torque pulses on link 1, optional actuator fault (Eq. 5.1, 5.4; the ramp as read in docs/design.md,
+  Interpretations of the thesis).
 - ``friction_sweep`` — constant-velocity runs both ways over speeds spanning the Stribeck and
   viscous regions, at several loads (Fig. 2.4 data, for identification).
 - ``passive_test`` — Table 3.1: a slowly increasing external torque turns a passive joint, with
@@ -20,14 +22,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..control import Gains, PassiveParams
-from ..errors import UsageError
+from ..errors import InvalidParameter, UsageError
 from ..log import MODE_ACTIVE, MODE_PASSIVE, JointLog
 from ..robot import FRICTION_KEYS, RobotModel, load_robot
 from .plant import Fault, PlantOptions, SimRun, simulate
 
 RATE_HZ = 1000.0
 
-# SPEC §3.6
+# thesis sec. 5.4
 AMP_DEG = 10.0
 T_EX = 30.0
 N_CYCLES = 12
@@ -53,13 +55,13 @@ def _joint_name(robot: RobotModel, spec) -> str:
 
 def _time(duration: float, rate: float = RATE_HZ) -> np.ndarray:
     if not duration > 0:
-        raise UsageError(f"--duration {duration}: must be > 0 s")
+        raise InvalidParameter("duration", f"must be > 0 s, got {duration}")
     n = int(round(duration * rate)) + 1
     return np.arange(n) / rate
 
 
 def desired_trajectory(t, amp_deg: float = AMP_DEG, t_ex: float = T_EX, n: int = N_CYCLES):
-    """q_d(t) = 0.5·Amp·(1 − cos(π n t / t_ex)) in rad, SPEC §3.6; returns q_d, q̇_d, q̈_d."""
+    """q_d(t) = 0.5·Amp·(1 − cos(π n t / t_ex)) in rad, thesis sec. 5.4; returns q_d, q̇_d, q̈_d."""
     amp = np.deg2rad(amp_deg)
     w = np.pi * n / t_ex
     return 0.5 * amp * (1 - np.cos(w * t)), 0.5 * amp * w * np.sin(w * t), 0.5 * amp * w * w * np.cos(w * t)
@@ -120,11 +122,11 @@ def fault_experiment(
     nominal: RobotModel | None = None,
     options: PlantOptions = PlantOptions(),
 ) -> JointLog:
-    """The thesis's fault-detection experiment, SPEC §3.6, on ``mrr-2link`` by default.
+    """The thesis's fault-detection experiment, thesis sec. 5.4, on ``mrr-2link`` by default.
 
     Every joint tracks q_d(t) = 0.5·Amp(1 − cos(πnt/t_ex)) (Amp 10°, t_ex 30 s, n 12) with the
     distributed controller at 1 kHz; hand torques +3 N·m (8–9 s) and −3 N·m (14–15 s) act on
-    link 1 (smooth edges, ``pulses=False`` removes them). Fault (SPEC §3.1, §7.4), from the first
+    link 1 (smooth edges, ``pulses=False`` removes them). Fault (Eq. 5.1, 5.4; docs/design.md, Interpretations), from the first
     sample at or after ``fault_time`` on ``fault_joint``:
 
     - ``free-swinging``: τ_act = 0;
@@ -142,13 +144,13 @@ def fault_experiment(
     if fault in (None, "none"):
         fault = None
     elif fault not in FAULT_KINDS:
-        raise UsageError(f"--fault {fault!r}: expected one of {', '.join(FAULT_KINDS)}")
+        raise InvalidParameter("fault", f"{fault!r}: expected one of {', '.join(FAULT_KINDS)}")
     fj = _joint_name(robot, fault_joint)
     t = _time(duration)
     if fault and not fault_time <= t[-1]:
         # the plant would inject nothing while the truth says "faulty"
-        raise UsageError(f"--fault-time {fault_time:g} s is after the end of the run ({t[-1]:g} s): "
-                         "the log would carry no fault; pass a larger --duration or an earlier --fault-time")
+        raise InvalidParameter("fault_time", f"{fault_time:g} s is after the end of the run ({t[-1]:g} s): "
+                               "the log would carry no fault; use a longer duration or an earlier fault time")
     N, n = t.size, robot.n_joints
     qd = np.repeat(desired_trajectory(t)[0][:, None], n, axis=1)
     mode = np.full((N, n), MODE_ACTIVE, float)
@@ -217,8 +219,9 @@ def sweep_speeds(robot: RobotModel, joint: str, loads, n: int = SWEEP_N_SPEEDS) 
     room = 0.8 * j.torque_limit - lmax - gl * fr.Fc - fr.Fs
     vmax = min(j.velocity_limit, room / fr.B if fr.B > 0 else j.velocity_limit)
     if not vmax > 0.1 * qs * 1.5:
-        raise UsageError(f"friction sweep of {robot.name}/{joint}: the largest load {lmax * j.gear_ratio:.3g} N·m "
-                         f"leaves no torque for motion within the limit {j.torque_limit} N·m; pass smaller --load values")
+        raise InvalidParameter("loads", f"friction sweep of {robot.name}/{joint}: the largest load "
+                               f"{lmax * j.gear_ratio:.3g} N·m leaves no torque for motion within the limit "
+                               f"{j.torque_limit} N·m; use smaller loads")
     return np.geomspace(0.1 * qs, vmax, n)
 
 
@@ -271,7 +274,10 @@ def friction_sweep(
     speed_tab = {}
     for j in sweep:
         jt = robot.joint(j)
-        lv = [float(x) for x in loads] if loads is not None else [round(f * jt.gear_ratio * jt.torque_limit, 9) for f in SWEEP_LOAD_FRACTIONS]
+        if loads is not None:
+            lv = [float(x) for x in loads]
+        else:
+            lv = [round(f * jt.gear_ratio * jt.torque_limit, 9) for f in SWEEP_LOAD_FRACTIONS]
         load_tab[j] = lv
         speed_tab[j] = np.asarray(speeds, float) if speeds is not None else sweep_speeds(robot, j, lv)
     n_loads = len(next(iter(load_tab.values())))
@@ -341,7 +347,7 @@ PASSIVE_FOLLOW = 1.5  # s of pushing after the predicted breakaway
 
 def breakaway_torque(joint, compensation: float = 0.0) -> float | None:
     """Link-side external torque (N·m) that starts a passive joint moving, static model (2.22):
-    the smallest T ≥ 0 with T/γ + F_m = g_l(T/γ) Fc + Fs (SPEC §7.1: g_l on τ_s/γ, and a static
+    the smallest T ≥ 0 with T/γ + F_m = g_l(T/γ) Fc + Fs (g_l on τ_s/γ, docs/design.md Interpretations of the thesis; a static
     push gives |τ_s| = T). None when friction grows faster than the load (no breakaway)."""
     fr, gam = joint.friction, joint.gear_ratio
     # g2 Fc x² + (g1 Fc − 1) x + (Fc + Fs − F_m) = 0, x = T/γ
