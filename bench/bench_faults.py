@@ -1,4 +1,4 @@
-"""Benchmark of the fault detector (issue #4 "Speed"): prints figures, asserts nothing.
+"""Benchmark of the fault detector: prints figures, asserts nothing.
 
 1. detector core: joint-samples/s of ``faults.detect`` (filters + adaptive law + residual
    evaluation + isolation) on 1 h of a 6-joint, 1 kHz log (target ≥ 5 M/s, i.e. ≤ 5 s);
@@ -69,14 +69,14 @@ def main():
                             ("distributed/normalized + cusum", EstimatorSettings(adaptation="normalized"), "cusum"),
                             ("distributed/gradient + bound", EstimatorSettings(), "bound")]:
         t0, c0 = time.perf_counter(), time.process_time()
-        det = detect(log, robot, est, parse_threshold(thr))
+        det = detect(log, robot, estimator=est, threshold=parse_threshold(thr))
         el, cpu = time.perf_counter() - t0, time.process_time() - c0
         print(f"detector core [{label}]: wall {el:.2f} s -> {js / el / 1e6:.1f} M joint-samples/s; "
               f"CPU {cpu:.2f} s -> {js / cpu / 1e6:.1f} M/s (target >= 5 M/s); "
               f"alarms: {sum(j.alarm_any for j in det.joints)}")
         del det
 
-    sd = StreamingDetector(robot, log.joint_names, None, parse_threshold("sliding"))
+    sd = StreamingDetector(robot, log.joint_names, threshold=parse_threshold("sliding"))
     m = 20000
     t0 = time.perf_counter()
     for k in range(m):

@@ -102,7 +102,11 @@ def command():
     """
 
 
-@command.command("run")
+# library parameter → click parameter, where the names differ
+_FLAGS = {"gamma": "gamma_text", "method": "threshold_text", "value": "threshold_text", "calibration": "calibration_path"}
+
+
+@command.command("run", flags=_FLAGS)
 @click.argument("log", metavar="LOG")
 @robot_option()
 @log_options
@@ -157,7 +161,8 @@ def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_t
     from ..faults.detector import detect
 
     data, robot = _load(log_reader, log, robot_spec)
-    det = detect(data, robot, settings, spec, calibration, theta0_pct=theta0_pct, inputs=(log,))
+    det = detect(data, robot, estimator=settings, threshold=spec, calibration=calibration, theta0_pct=theta0_pct,
+                 inputs=(log,))
     for note in det.notes:
         warn(note)
     if residuals_out:
@@ -237,7 +242,8 @@ def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_f
                                        f"{', '.join(f'{n}/{sig}' for n in names)}; header has {header}") from None
                 if not names:
                     raise BadInput(f"{path}: line {lineno}: no JOINT/tau_cmd columns in the header {header}")
-                det = StreamingDetector(robot, names, settings, spec, calibration, theta0_pct)
+                det = StreamingDetector(robot, names, estimator=settings, threshold=spec, calibration=calibration,
+                                        theta0_pct=theta0_pct)
                 continue
             try:
                 vals = [float(c) for c in cells]
@@ -262,7 +268,7 @@ def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_f
     return 1 if (fail_on_fault and any_alarm) else 0
 
 
-@command.command("calibrate")
+@command.command("calibrate", flags=_FLAGS)
 @click.argument("log", metavar="FAULT_FREE_LOG")
 @click.option("-o", "--out", "out", required=True, metavar="FILE", help="thresholds.json to write (- for stdout).")
 @robot_option()
@@ -281,7 +287,7 @@ def calibrate_cmd(log, out, robot_spec, log_reader, estimator, adaptation, alpha
 
     settings = _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate)
     data, robot = _load(log_reader, log, robot_spec)
-    cal = calibrate(data, robot, settings, margin=margin, eps=eps, theta0_pct=theta0_pct, inputs=(log,))
+    cal = calibrate(data, robot, estimator=settings, margin=margin, eps=eps, theta0_pct=theta0_pct, inputs=(log,))
     for note in cal.notes:
         warn(note)
     write_output(out, dumps(cal.to_dict()) + "\n", inputs=(log,))

@@ -1,4 +1,4 @@
-"""``mrrtool evaluate-detector --runs N``: the randomised fault-detection study (issue #4 §2)."""
+"""``mrrtool evaluate-detector --runs N``: the randomised fault-detection study (``experiments.detector_study``)."""
 
 from __future__ import annotations
 
@@ -6,14 +6,13 @@ import sys
 
 import click
 
-from ..errors import UsageError
 from ..faults.estimator import ADAPTATIONS, EstimatorSettings
 from ..output import dumps
 from ._base import Command
 from ._common import emit_json, get_robot, info, write_output
 
 
-@click.command("evaluate-detector", cls=Command)
+@click.command("evaluate-detector", cls=Command, flags={"method": "methods", "value": "methods"})
 @click.option("--runs", type=click.IntRange(min=1), default=200, show_default=True, help="Number of randomised simulations.")
 @click.option("--seed", type=int, default=1, show_default=True, help="Seed of run 0 (run i uses seed + i).")
 @click.option("--method", "methods", multiple=True, metavar="METHOD",
@@ -32,17 +31,8 @@ def command(runs, seed, methods, adaptation, drift, robot_spec, jobs, as_json, o
     Example:
       mrrtool evaluate-detector --runs 300 --jobs 2 -o study.json
     """
-    from ..faults.evaluate import DEFAULT_METHODS, evaluate_detector
+    from ..experiments.detector_study import DEFAULT_METHODS, evaluate_detector
 
-    if not 0 <= drift < 1:  # also rejects nan; drift >= 1 would give the plant negative friction
-        raise UsageError(f"--drift {drift:g}: expected 0 <= DRIFT < 1 (plant θ × U(1 ± DRIFT))")
-    from ..faults.thresholds import parse_threshold
-
-    for m in methods:  # the shared parser names --threshold; this command's option is --method
-        try:
-            parse_threshold(m)
-        except UsageError as err:
-            raise UsageError(str(err).replace("--threshold", "--method")) from None
     robot = get_robot(robot_spec, default="mrr-2link")
     tty = sys.stderr.isatty()
 
@@ -50,8 +40,8 @@ def command(runs, seed, methods, adaptation, drift, robot_spec, jobs, as_json, o
         if tty:
             click.echo(f"\rmrrtool: run {done}/{total}", err=True, nl=done == total)
 
-    ev = evaluate_detector(runs, seed, tuple(methods) or DEFAULT_METHODS, robot,
-                           EstimatorSettings(adaptation=adaptation), drift, jobs=jobs, progress=progress)
+    ev = evaluate_detector(runs, seed=seed, methods=tuple(methods) or DEFAULT_METHODS, robot=robot,
+                           estimator=EstimatorSettings(adaptation=adaptation), drift=drift, jobs=jobs, progress=progress)
     doc = ev.to_dict()
     if out:
         write_output(out, dumps(doc) + "\n")

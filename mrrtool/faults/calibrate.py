@@ -1,11 +1,11 @@
-"""Measure ρc and tc of the adaptive dead zone, Eq. (5.44), on a fault-free run (SPEC §3.5).
+"""Measure ρc and tc of the adaptive dead zone, Eq. (5.44), on a fault-free run.
 
 Per joint, on the residual e of the same estimator settings the detection will use:
 
 - L = max |e| over the second half of the run (the settled level);
 - tc = the last time before that at which |e| exceeded L (0 if never): the convergence time;
 - ρc = margin · L + ε (margin 1.5 by default: the thesis gives no number; a fault-free run never
-  shows the true supremum, Remark 7);
+  shows the true supremum, Remark 7; docs/design.md, Interpretations of the thesis);
 - scale = robust σ of the CUSUM innovation w after tc (floor for the CUSUM normaliser).
 
 The file (``mrrtool.fault-calibration/1``) records the estimator settings; using it with other
@@ -46,9 +46,59 @@ class Calibration:
         return d
 
 
-def calibrate(log: JointLog, robot: RobotModel, estimator: EstimatorSettings | None = None,
+def calibrate(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | None = None,
               margin: float = 1.5, eps: float = 5e-5, theta0_pct: float = 0.0, inputs: tuple = ()) -> Calibration:
-    """ρc, tc (and the CUSUM scale) per joint from a fault-free ``log`` (see module docstring)."""
+    """Measure ρc, tc of the adaptive dead zone (and the CUSUM scale) per joint on a fault-free log.
+
+    Parameters
+    ----------
+    log : JointLog
+        A fault-free run of the robot (at least 1 s) with ``dq``, ``tau_cmd``, ``tau_s``.
+    robot : RobotModel
+        The nominal model the detection will use.
+    estimator : EstimatorSettings, optional
+        The estimator settings of the later detection (default the thesis's).
+    margin : float
+        ρc = margin · (max |e| over the second half of the run) + ``eps``.
+    eps : float
+        ε of Eq. (5.44), N·m (filtered).
+    theta0_pct : float
+        θ̂(0) = nominal · (1 ± theta0_pct/100), as in ``detect``.
+    inputs : tuple of str
+        Input paths recorded in the result.
+
+    Returns
+    -------
+    Calibration
+        ρc, tc and scale per joint (``to_dict``: schema ``mrrtool.fault-calibration/1``).
+
+    Raises
+    ------
+    BadInput
+        The log is shorter than 1 s (or ``detect`` rejects it).
+
+    References
+    ----------
+    Eq. (5.44) and Remark 7 (thesis sec. 5.4).
+
+    Examples
+    --------
+    A joint at constant speed whose command is its nominal friction plus 0.1 mN·m of noise:
+
+    >>> import numpy as np
+    >>> from mrrtool import JointLog, load_robot
+    >>> from mrrtool.faults.calibrate import calibrate
+    >>> from mrrtool.friction import stribeck
+    >>> robot = load_robot("mrr-2link").for_joints(("j1",))
+    >>> t = np.arange(2001) * 1e-3
+    >>> dq = np.full((t.size, 1), 0.1)
+    >>> noise = np.random.default_rng(0).normal(0.0, 1e-4, dq.shape)
+    >>> tau_cmd = stribeck(dq, 0.0, robot.joints[0].friction, robot.joints[0].gear_ratio) + noise
+    >>> log = JointLog(t=t, joint_names=("j1",), dq=dq, tau_cmd=tau_cmd, tau_s=np.zeros_like(dq))
+    >>> cal = calibrate(log, robot)
+    >>> round(cal.joints["j1"].rho_c, 6), cal.joints["j1"].t_c
+    (5.3e-05, 0.996)
+    """
     estimator = estimator or EstimatorSettings()
     if log.duration < 1.0:
         raise BadInput(f"{log.meta.get('source', 'log')}: calibration needs at least 1 s of fault-free data, "
@@ -58,8 +108,8 @@ def calibrate(log: JointLog, robot: RobotModel, estimator: EstimatorSettings | N
     if tv.get("fault_type") not in (None, "", "none"):
         notes.append(f"the log's truth says it has a {tv['fault_type']} fault at {tv.get('fault_time')} s; "
                      "calibrating on it anyway")
-    det = detect(log, robot, estimator, ThresholdSpec(method="fixed", value=np.inf), theta0_pct=theta0_pct,
-                 isolate_faults=False)
+    det = detect(log, robot, estimator=estimator, threshold=ThresholdSpec(method="fixed", value=np.inf),
+                 theta0_pct=theta0_pct, isolate_faults=False)
     t = det.t - det.t[0]
     half = t >= t[-1] / 2
     dt = float(np.median(np.diff(det.t)))

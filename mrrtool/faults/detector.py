@@ -13,6 +13,7 @@ episodes (rising edges) before T_f on the faulty joint and anywhere on the other
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -135,28 +136,92 @@ def perturbed_theta(nominal: Friction, pct: float, pattern=(1, -1, 1, -1)) -> np
     return nominal.theta * (1 + np.asarray(pattern, dtype=float) * pct / 100.0)
 
 
-def detect(log: JointLog, robot: RobotModel, estimator: EstimatorSettings | None = None,
+def detect(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | None = None,
            threshold: ThresholdSpec | None = None, calibration: dict[str, JointCalibration] | None = None,
            theta0: dict[str, np.ndarray] | None = None, theta0_pct: float = 0.0, isolate_faults: bool = True,
            inputs: tuple = ()) -> Detection:
-    """Run the detector on every joint of ``log`` (see module docstring).
+    """Detect actuator faults in every joint of ``log``, each from its own signals only.
+
+    Per joint: filters and regressor (``estimator.joint_regression``), prediction error and
+    adaptive law (``estimator.estimate``), residual evaluation (``thresholds.evaluate``),
+    isolation of the first alarm (``isolation.isolate``) and, for simulated logs with ground
+    truth, the detection delay and false alarms (module docstring).
 
     Parameters
     ----------
-    log : JointLog with dq, tau_cmd, tau_s (and q for ``centralized``).
-    robot : gives M = I_m γ, γ, the nominal θ (``Joint.friction``) and τ_max per joint.
-    calibration : {joint: JointCalibration} for ``adaptive`` (and the CUSUM scale).
-    theta0 : initial estimates per joint; default nominal perturbed by ``theta0_pct`` (±, alternating).
+    log : JointLog
+        Needs ``dq``, ``tau_cmd``, ``tau_s`` (and ``q`` for the centralized estimator), at least
+        10 samples at a (nearly) uniform step.
+    robot : RobotModel
+        Gives M = I_m γ, γ, the nominal θ (``Joint.friction``) and τ_max of each joint.
+    estimator : EstimatorSettings, optional
+        Filter, estimator and adaptive-law settings; default the thesis's (sec. 5.5).
+    threshold : ThresholdSpec, optional
+        Residual evaluation; default the sliding window of Remark 7.
+    calibration : dict of str to JointCalibration, optional
+        ρc, tc per joint for the ``adaptive`` threshold (and the CUSUM scale), from ``calibrate``.
+    theta0 : dict of str to array, optional
+        Initial estimates θ̂(0) per joint; default the nominal θ perturbed by ``theta0_pct``.
+    theta0_pct : float
+        θ̂(0) = nominal · (1 ± theta0_pct/100), signs +, −, +, − (the thesis used 30).
+    isolate_faults : bool
+        Classify the first alarm of each joint (free-swinging, saturated, ramp or unknown).
+    inputs : tuple of str
+        Input paths recorded in the result.
+
+    Returns
+    -------
+    Detection
+        Residual, statistic, threshold and alarms per joint (``to_dict``: schema
+        ``mrrtool.detection/1``).
+
+    Raises
+    ------
+    MissingSignal
+        The log lacks a signal the detector needs.
+    BadInput
+        Fewer than 10 samples, or ground truth with a fault time that is not a number.
+    InvalidParameter
+        ``adaptive`` threshold without a calibration for a joint (parameter ``calibration``).
+
+    References
+    ----------
+    Filters Eq. (5.6)–(5.13); prediction error Eq. (5.14), (5.21) (centralized (5.15)); adaptive
+    law Eq. (5.22)–(5.23); thresholds Eq. (5.19)–(5.20), (5.44), Remark 7 and Appendix 2
+    Eq. (2.9) (thesis ch. 5).
+
+    Examples
+    --------
+    Two joints at constant speed whose commands are exactly their nominal friction (q̈ = 0);
+    from 1.5 s joint 2's actuator stays at its level while the command rises by 0.05 N·m:
+
+    >>> import numpy as np
+    >>> from mrrtool import JointLog, load_robot
+    >>> from mrrtool.faults import ThresholdSpec, detect
+    >>> from mrrtool.friction import stribeck
+    >>> robot = load_robot("mrr-2link")
+    >>> t = np.arange(2001) * 1e-3
+    >>> dq = np.tile([0.1, -0.2], (t.size, 1))
+    >>> tau_cmd = np.column_stack([stribeck(dq[:, i], 0.0, j.friction, j.gear_ratio)
+    ...                            for i, j in enumerate(robot.joints)])
+    >>> tau_cmd[t >= 1.5, 1] += 0.05
+    >>> log = JointLog(t=t, joint_names=("j1", "j2"), dq=dq, tau_cmd=tau_cmd, tau_s=np.zeros_like(dq))
+    >>> det = detect(log, robot, threshold=ThresholdSpec(method="fixed", value=1e-3))
+    >>> [(j.name, j.first_alarm_s) for j in det.joints]
+    [('j1', None), ('j2', 1.522)]
+    >>> det.joint("j2").isolation.fault_type, det.joint("j2").isolation.onset_s
+    ('saturated', 1.499)
     """
     threshold = threshold or ThresholdSpec()
-    return detect_multi(log, robot, estimator, (threshold,), calibration, theta0, theta0_pct, isolate_faults,
-                        inputs)[0]
+    return detect_multi(log, robot, (threshold,), estimator=estimator, calibration=calibration, theta0=theta0,
+                        theta0_pct=theta0_pct, isolate_faults=isolate_faults, inputs=inputs)[0]
 
 
-def detect_multi(log: JointLog, robot: RobotModel, estimator: EstimatorSettings | None,
-                 thresholds: tuple[ThresholdSpec, ...], calibration=None, theta0=None, theta0_pct: float = 0.0,
-                 isolate_faults: bool = True, inputs: tuple = ()) -> list[Detection]:
-    """``detect`` for several residual-evaluation methods sharing one estimation pass."""
+def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[ThresholdSpec], *,
+                 estimator: EstimatorSettings | None = None, calibration: dict[str, JointCalibration] | None = None,
+                 theta0: dict[str, np.ndarray] | None = None, theta0_pct: float = 0.0, isolate_faults: bool = True,
+                 inputs: tuple = ()) -> list[Detection]:
+    """``detect`` for several residual evaluations sharing one estimation pass; one Detection each."""
     estimator = estimator or EstimatorSettings()
     need = ("dq", "tau_cmd", "tau_s") + (("q",) if estimator.estimator == "centralized" else ())
     log.require(*need, what="detect-faults")
@@ -182,7 +247,6 @@ def detect_multi(log: JointLog, robot: RobotModel, estimator: EstimatorSettings 
                else perturbed_theta(nominal, theta0_pct))
         est = estimate(reg, th0, estimator, dt, m0_for(nominal, estimator), nominal.theta)
         cal = (calibration or {}).get(jt.name)
-        stuck = None
         for out, spec in zip(per_spec, thresholds):
             stat, thr = evaluate(spec, log.t, est.e, dt, reg.Yf, est.theta, nominal.theta, cal,
                                  estimator.alpha, estimator.beta, jt.name, reg.stuck,
@@ -191,11 +255,10 @@ def detect_multi(log: JointLog, robot: RobotModel, estimator: EstimatorSettings 
             k = int(np.argmax(alarm)) if alarm.any() else None
             iso = None
             if k is not None and isolate_faults:
-                stuck = reg.stuck
                 kf = max(0, k - int(round(0.1 / dt)))
                 e_frozen = reg.r - reg.Yf @ est.theta[kf]
                 iso = isolate(log.t, e_frozen, log.tau_cmd[:, i], k, jt.torque_limit, estimator.alpha,
-                              estimator.beta, dt, stuck=stuck, Yf=reg.Yf, brk=reg.brk)
+                              estimator.beta, dt, stuck=reg.stuck, Yf=reg.Yf, brk=reg.brk)
             jd = JointDetection(name=jt.name, e=est.e, stat=stat, threshold=thr, alarm=alarm, regression=reg,
                                 theta0=th0, theta_final=est.theta_final,
                                 first_alarm_s=None if k is None else float(log.t[k]), isolation=iso)
@@ -215,7 +278,7 @@ def _blind_start(spec: ThresholdSpec, t: np.ndarray) -> list[str]:
         return []
     return [f"sliding threshold: no alarm is possible before its {spec.window:g} s window "
             f"(+ {spec.guard:g} s guard) has filled, i.e. before t = {t[0] + blind:.1f} s, "
-            f"{min(1.0, blind / span):.0%} of this {span:.1f} s log; use a shorter --window or --threshold cusum"]
+            f"{min(1.0, blind / span):.0%} of this {span:.1f} s log; use a shorter window or the cusum method"]
 
 
 def _truth(log: JointLog) -> dict:

@@ -1,30 +1,45 @@
 """Streaming detection (``detect-faults --follow``): the same pipeline as ``detector.detect``,
-one sample at a time, for every joint at once (numpy over joints), so alarms can be reported
-while a robot runs.
+one sample at a time, for every joint at once, so alarms can be reported while a robot runs.
 
-Each step updates the exact FOH filter recursions of ``filters.lowpass`` (the same coefficients,
-so batch and stream agree to rounding), the adaptive law Eq. (5.22)–(5.23) (same update as the
-kernel), and the residual evaluation: ``fixed``, ``bound``, ``adaptive`` and ``cusum`` are causal
-recursions; ``sliding`` keeps a monotone deque for the trailing window maximum. The step ``dt``
-is taken from the first two samples. The per-sample arithmetic is one compiled kernel
-(``_stream_kernel``), a few microseconds for a 6-joint robot. After an alarm the last seconds are kept in a ring buffer
-and ``isolation.isolate`` classifies the fault once the isolation window has passed.
+Each sample goes through the compiled steps of ``steps`` that the batch path loops over a whole
+log (front end, adaptive law, residual evaluation), so batch and stream agree bit for bit when
+they use the same step: the stream takes ``dt`` from its first two samples, the batch the median
+step of the log. ``stream_step`` is a few microseconds for a 6-joint robot. After an alarm the
+last seconds are kept in a ring buffer and ``isolation.isolate`` classifies the fault once the
+isolation window has passed.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
-from ..errors import BadInput
+from ..errors import InvalidParameter
 from ..robot import RobotModel
-from ._stream_kernel import step_kernel
 from .detector import perturbed_theta
-from .estimator import EstimatorSettings, m0_for
-from .filters import coefficients
+from .estimator import EstimatorSettings, adaptive_law, front_end, m0_for
 from .isolation import isolate
-from .thresholds import JointCalibration, ThresholdSpec
+from .steps import (
+    STICK,
+    YF,
+    AdaptiveLaw,
+    CusumState,
+    FilterState,
+    FrontEnd,
+    ResidualTest,
+    SlidingState,
+    cusum_state,
+    filter_state,
+    front_end_step,
+    predict_and_adapt,
+    residual_step,
+    sliding_state,
+)
+from .thresholds import JointCalibration, ThresholdSpec, residual_test
 
 HISTORY_S = 2.5  # ring buffer for isolation (history fit 2 s + search + window)
 
@@ -36,87 +51,98 @@ class Event:
     event: str  # "alarm" | "clear" | "isolation"
     data: dict
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
+        """The event as one JSON line's object."""
         return {"t": self.t, "joint": self.joint, "event": self.event, **self.data}
 
 
+class StreamOutputs(NamedTuple):
+    """What one sample produced, per joint."""
+
+    r: np.ndarray  # (J,)
+    yf: np.ndarray  # (J, 4)
+    theta: np.ndarray  # (J, 4) θ̂ used at this sample
+    e: np.ndarray  # (J,)
+    stat: np.ndarray  # (J,)
+    level: np.ndarray  # (J,)
+    stuck: np.ndarray  # (J,) bool
+    brk: np.ndarray  # (J,)
+
+
+def stream_outputs(n_joints: int) -> StreamOutputs:
+    return StreamOutputs(np.zeros(n_joints), np.zeros((n_joints, 4)), np.zeros((n_joints, 4)), np.zeros(n_joints),
+                         np.zeros(n_joints), np.zeros(n_joints), np.zeros(n_joints, dtype=np.bool_), np.zeros(n_joints))
+
+
+@njit(cache=True, nogil=True)
+def stream_step(fe: FrontEnd, law: AdaptiveLaw, test: ResidualTest, fs: FilterState, theta: np.ndarray,
+                sl: SlidingState, cs: CusumState, k: int, tt: float, dq, tau_cmd, tau_s, out: StreamOutputs) -> None:
+    """Sample k (time ``tt`` since the first) of every joint: front end → adaptive law → residual test."""
+    for j in range(dq.shape[0]):
+        r, stuck, brk = front_end_step(fe, fs, j, k, tt, dq[j], tau_cmd[j], tau_s[j])
+        y = fs.y[j]
+        out.r[j] = r
+        out.stuck[j] = stuck
+        out.brk[j] = brk
+        for c in range(4):
+            out.yf[j, c] = y[YF + c]
+            out.theta[j, c] = theta[j, c]
+        e = predict_and_adapt(law, theta, j, r, y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
+        out.e[j] = e
+        out.stat[j], out.level[j] = residual_step(test, sl, cs, j, k, tt, e, out.yf[j], out.theta[j], y[STICK],
+                                                  stuck, brk)
+
+
 class StreamingDetector:
-    def __init__(self, robot: RobotModel, joint_names, estimator: EstimatorSettings | None = None,
+    """``detect`` sample by sample: ``step(t, dq, tau_cmd, tau_s)`` returns the events of that sample."""
+
+    def __init__(self, robot: RobotModel, joint_names: Sequence[str], *, estimator: EstimatorSettings | None = None,
                  threshold: ThresholdSpec | None = None, calibration: dict[str, JointCalibration] | None = None,
                  theta0_pct: float = 0.0, isolate_faults: bool = True):
         self.robot = robot.for_joints(tuple(joint_names))
         self.names = self.robot.joint_names
         self.est = estimator or EstimatorSettings()
         if self.est.estimator == "centralized":
-            raise BadInput("--follow supports the distributed and nominal estimators (centralized needs batch δ_f)")
+            raise InvalidParameter("estimator", "streaming detection supports the distributed and nominal "
+                                   "estimators (centralized needs the whole log for δ_f)")
         self.thr = threshold or ThresholdSpec()
         self.cal = calibration or {}
         if self.thr.method == "adaptive":
             missing = [n for n in self.names if n not in self.cal]
             if missing:
-                raise BadInput(f"--threshold adaptive needs calibration for joints {missing}")
-        J = len(self.names)
+                raise InvalidParameter("calibration", f"the adaptive threshold needs a calibration for joints {missing}")
         js = self.robot.joints
         self.nom = np.array([j.friction.theta for j in js])  # (J, 4)
         self.tmax = np.array([j.torque_limit for j in js])
         self.theta = np.array([perturbed_theta(j.friction, theta0_pct) for j in js])
         self.theta0 = self.theta.copy()
-        gam = np.broadcast_to(np.asarray(self.est.gamma, dtype=float), (J, 4)).copy()
-        if self.est.adaptation == "normalized":
-            gam = gam * np.where(self.nom != 0, self.nom, 1.0) ** 2
-        self.gam = gam
         self.m0 = np.array([m0_for(j.friction, self.est) for j in js])
         self.isolate_faults = isolate_faults
         self.k = 0
-        self.dt = None
+        self.dt: float = 0.0
+        self.t0 = 0.0
+        self._first: tuple = ()
         self.events: list[Event] = []
-        self.alarm = np.zeros(J, bool)
-        self.first_alarm = [None] * J
+        self.alarm = np.zeros(len(js), bool)
+        self.first_alarm: list[float | None] = [None] * len(js)
         self.pending_iso: list[tuple[int, int]] = []  # (joint, k_alarm)
 
     # -- set-up on the second sample (dt known) --
     def _init(self, dt: float):
         J = len(self.names)
-        est, thr = self.est, self.thr
         self.dt = dt
-        b0, b1, a = coefficients(est.alpha, est.beta, dt, est.hold)
-        bw0, bw1, aw = coefficients(est.alpha, est.beta, dt, "foh")
-        win = max(1, int(round(thr.window / dt)))
-        win += 1 - win % 2
-        guard = max(0, int(round(thr.guard / dt)))
-        g_c = max(1, int(round(thr.cusum_guard / dt)))
-        method = {"fixed": 0, "bound": 1, "adaptive": 2, "sliding": 3, "cusum": 4}[thr.method]
-        adapt = 0 if est.estimator == "nominal" else (2 if est.adaptation == "normalized" else 1)
-        self.P = np.array([a, b0, b1, aw, bw0, bw1, est.alpha, est.beta, adapt, est.sigma0, est.normalized_rate,
-                           est.normalized_eps, est.stick_velocity, est.stick_hold, method,
-                           thr.value if thr.value is not None else 0.0, thr.eps, thr.bound_pct, thr.delta_bar,
-                           thr.margin, thr.drift, thr.h, thr.clip, int(round(thr.warmup / dt)),
-                           int(round(thr.release_s / dt)), min(1.0, dt / thr.baseline_s),
-                           min(1.0, dt / thr.release_tau), g_c, win, guard, 0.0, dt, thr.stick_allow])
         js = self.robot.joints
-        self.nomp = np.column_stack([self.nom, [j.gear_ratio for j in js], [j.M for j in js],
-                                     [j.friction.g1 for j in js], [j.friction.g2 for j in js], self.m0])
-        cal = self.cal
-        self.rho_c = np.array([cal[n].rho_c if n in cal else np.inf for n in self.names])
-        self.t_c = np.array([cal[n].t_c if n in cal else 0.0 for n in self.names])
-        self.floor = np.array([max(thr.min_scale, (cal[n].scale or 0.0) if n in cal else 0.0) for n in self.names])
-        self.y = np.zeros((J, 8))
-        self.x_prev = np.zeros((J, 8))
-        self.dq0 = np.zeros(J)
-        self.e_prev = np.zeros(J)
-        self.cs = np.zeros((J, 6))
-        self.ring_mu = np.zeros((g_c + 1, J))
-        self.ring_s = np.zeros((g_c + 1, J))
-        self.ae_ring = np.zeros((guard + 1, J))
-        self.dq_idx = np.zeros((win + 1, J), dtype=np.int64)
-        self.dq_val = np.zeros((win + 1, J))
-        self.dq_head = np.zeros(J, dtype=np.int64)
-        self.dq_tail = np.zeros(J, dtype=np.int64)
-        self.o_e, self.o_stat, self.o_level, self.o_r = (np.zeros(J) for _ in range(4))
-        self.o_yf = np.zeros((J, 4))
-        self.o_th = np.zeros((J, 4))
+        self.front = front_end(self.est, js, [j.friction for j in js], dt)
+        self.law = adaptive_law(self.est, self.nom, self.m0, dt)
+        self.test = residual_test(self.thr, dt, self.est.alpha, self.est.beta, self.nom,
+                                  [self.cal.get(n) for n in self.names])
+        self.filters = filter_state(J)
+        self.sliding = sliding_state(self.test, J)
+        self.cusum = cusum_state(self.test, J)
+        self.out = stream_outputs(J)
         nh = int(round(HISTORY_S / dt))
-        self.hist = {k: np.zeros((nh, J)) for k in ("t", "r", "tau_cmd", "tau_s", "dq", "e")}
+        self.hist = {k: np.zeros((nh, J)) for k in ("t", "r", "tau_cmd", "brk", "e")}
+        self.hist["stuck"] = np.zeros((nh, J), dtype=np.bool_)
         self.hist["Yf"] = np.zeros((nh, J, 4))
         self.hist["theta"] = np.zeros((nh, J, 4))
         self.nh = nh
@@ -140,21 +166,20 @@ class StreamingDetector:
         return out
 
     def _sample(self, k, t, dq, tau_cmd, tau_s) -> list[Event]:
-        step_kernel(k, t - self.t0, dq, tau_cmd, tau_s, self.P, self.nomp, self.gam, self.rho_c, self.t_c,
-                    self.floor, self.y, self.x_prev, self.theta, self.dq0, self.e_prev, self.cs, self.ring_mu,
-                    self.ring_s, self.ae_ring, self.dq_idx, self.dq_val, self.dq_head, self.dq_tail,
-                    self.o_e, self.o_stat, self.o_level, self.o_r, self.o_yf, self.o_th)
+        o = self.out
+        stream_step(self.front, self.law, self.test, self.filters, self.theta, self.sliding, self.cusum, k,
+                    t - self.t0, dq, tau_cmd, tau_s, o)
         i = k % self.nh
         H = self.hist
         H["t"][i] = t
-        H["r"][i] = self.o_r
+        H["r"][i] = o.r
         H["tau_cmd"][i] = tau_cmd
-        H["tau_s"][i] = tau_s
-        H["dq"][i] = dq
-        H["e"][i] = self.o_e
-        H["Yf"][i] = self.o_yf
-        H["theta"][i] = self.o_th
-        alarm = self.o_stat > self.o_level
+        H["stuck"][i] = o.stuck
+        H["brk"][i] = o.brk
+        H["e"][i] = o.e
+        H["Yf"][i] = o.yf
+        H["theta"][i] = o.theta
+        alarm = o.stat > o.level
         out = []
         if (alarm != self.alarm).any():
             for j in np.flatnonzero(alarm != self.alarm):
@@ -163,21 +188,15 @@ class StreamingDetector:
                     self.first_alarm[j] = t
                     if self.isolate_faults:
                         self.pending_iso.append((j, k))
-                out.append(Event(float(t), self.names[j], kind, {"stat": float(self.o_stat[j]),
-                                                                 "threshold": float(self.o_level[j]),
-                                                                 "residual": float(self.o_e[j])}))
+                out.append(Event(float(t), self.names[j], kind, {"stat": float(o.stat[j]),
+                                                                 "threshold": float(o.level[j]),
+                                                                 "residual": float(o.e[j])}))
             self.alarm = alarm
         if self.pending_iso:
             out += self._isolations(k)
         return out
 
-    def _breakaway(self, j, tau_s):
-        from ..friction import g_load
-
-        jt = self.robot.joints[j]
-        return g_load(tau_s, jt.gear_ratio, jt.friction.g1, jt.friction.g2) * jt.friction.Fc + jt.friction.Fs
-
-    def _isolations(self, k) -> list[Event]:
+    def _isolations(self, k: int) -> list[Event]:
         out = []
         kw = int(round(0.05 / self.dt))
         keep = []
@@ -194,8 +213,7 @@ class StreamingDetector:
             e_frozen = H["r"][idx, j] - Yf @ th
             iso = isolate(H["t"][idx, j], e_frozen, H["tau_cmd"][idx, j], n - 1 - (k - ka), float(self.tmax[j]),
                           self.est.alpha, self.est.beta, self.dt,
-                          stuck=np.abs(H["dq"][idx, j]) <= self.est.stick_velocity, Yf=Yf,
-                          brk=self._breakaway(j, H["tau_s"][idx, j]))
+                          stuck=H["stuck"][idx, j], Yf=Yf, brk=H["brk"][idx, j])
             out.append(Event(float(H["t"][idx[-1], j]), self.names[j], "isolation", iso.to_dict()))
         self.pending_iso = keep
         return out

@@ -1,5 +1,6 @@
-"""Residual evaluation: when is e(t) a fault? SPEC §3.5, Eq. (5.18)–(5.20), (5.44), Remark 7,
-Appendix 2 Eq. (2.9), and a CUSUM change detector (sec. 5.4 names it; the thesis does not build it).
+"""Residual evaluation: when is e(t) a fault? Eq. (5.18)–(5.20), (5.44), Remark 7, Appendix 2
+Eq. (2.9), and a CUSUM change detector (sec. 5.4 names it; the thesis does not build it; see
+docs/design.md, Departures from the thesis).
 
 Every method returns ``stat`` (the quantity tested) and ``threshold`` series; alarm = stat > threshold.
 
@@ -18,17 +19,31 @@ Every method returns ``stat`` (the quantity tested) and ``threshold`` series; al
   g⁺ = max(0, g⁺ + n − ν), g⁻ = max(0, g⁻ − n − ν); stat = max(g⁺, g⁻), threshold = h.
   While the joint sticks, and for ``release_s`` after it breaks away, only deviations beyond a
   multiple of the nominal breakaway count and the baseline re-learns fast: at each reversal w steps
-  by twice the friction error (see ``_cusum_py``).
+  by twice the friction error (see ``steps.cusum_stat``).
+
+The per-sample arithmetic of every method is in ``steps`` (compiled, shared with the streaming
+detector); ``residual_test`` turns a ``ThresholdSpec`` into its constants for a given step.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from ..errors import UsageError
+from ..errors import InvalidParameter
 from .filters import coefficients
+from .steps import (
+    BOUND,
+    METHOD_CODES,
+    ResidualTest,
+    cusum_state,
+    innovation_sample,
+    residual_step,
+    sliding_state,
+)
 
 METHODS = ("bound", "adaptive", "sliding", "fixed", "cusum")
 
@@ -58,29 +73,32 @@ class ThresholdSpec:
 
     def __post_init__(self):
         if self.method not in METHODS:
-            raise UsageError(f"--threshold must be one of bound, adaptive, sliding, fixed:VALUE, cusum; got {self.method!r}")
+            raise InvalidParameter("method", f"must be one of bound, adaptive, sliding, fixed:VALUE, cusum; got {self.method!r}")
         if self.method == "fixed" and (self.value is None or not self.value > 0):
-            raise UsageError(f"--threshold fixed:VALUE needs a positive VALUE (N·m), got {self.value!r}")
+            raise InvalidParameter("value", f"fixed:VALUE needs a positive VALUE (N·m), got {self.value!r}")
 
     @property
     def label(self) -> str:
+        """The method as the user writes it (``fixed:2e-4``)."""
         return f"fixed:{self.value:g}" if self.method == "fixed" else self.method
 
     def to_dict(self) -> dict:
+        """The settings as JSON-ready values."""
         return dict(self.__dict__)
 
 
-def parse_threshold(text: str, **overrides) -> ThresholdSpec:
-    """``bound|adaptive|sliding|cusum|fixed:VALUE`` → ThresholdSpec."""
-    text = text.strip()
-    if text.startswith("fixed"):
-        _, _, val = text.partition(":")
+def parse_threshold(method: str, **overrides) -> ThresholdSpec:
+    """``bound|adaptive|sliding|cusum|fixed:VALUE`` → ThresholdSpec (``overrides``: other fields)."""
+    method = method.strip()
+    if method.startswith("fixed"):
+        _, _, val = method.partition(":")
         try:
             value = float(val)
         except ValueError:
-            raise UsageError(f"--threshold {text}: expected fixed:VALUE with VALUE a number (N·m), e.g. fixed:2e-4") from None
+            raise InvalidParameter("method", f"{method}: expected fixed:VALUE with VALUE a number (N·m), "
+                                   "e.g. fixed:2e-4") from None
         return ThresholdSpec(method="fixed", value=value, **overrides)
-    return ThresholdSpec(method=text, **overrides)
+    return ThresholdSpec(method=method, **overrides)
 
 
 @dataclass(frozen=True)
@@ -91,8 +109,36 @@ class JointCalibration:
     t_c: float
     scale: float | None = None
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
+        """The calibration as JSON-ready values."""
         return {"rho_c": self.rho_c, "t_c": self.t_c, "scale": self.scale}
+
+
+def residual_test(spec: ThresholdSpec, dt: float, alpha: float, beta: float, nominal: np.ndarray,
+                  calibration: Sequence[JointCalibration | None]) -> ResidualTest:
+    """The constants of ``steps.residual_step`` for ``spec`` at step ``dt``, per joint.
+
+    ``nominal`` (J, 4) are the nominal θ (``bound``); ``calibration`` one entry per joint (ρc, tc
+    of ``adaptive`` and the CUSUM scale floor), None where there is none.
+    """
+    window = max(1, int(round(spec.window / dt)))
+    window += 1 - window % 2  # odd
+    w_b0, w_b1, w_a = coefficients(alpha, beta, dt, "foh")
+    frac = spec.bound_pct / 100.0
+    nominal = np.asarray(nominal, dtype=np.float64).reshape(-1, 4)
+    return ResidualTest(
+        method=METHOD_CODES[spec.method], value=float(spec.value or 0.0), eps=float(spec.eps),
+        theta_lo=nominal * (1 - frac), theta_hi=nominal * (1 + frac), bound_frac=frac,
+        delta_bar=float(spec.delta_bar),
+        rho_c=np.array([c.rho_c if c else np.inf for c in calibration], dtype=np.float64),
+        t_c=np.array([c.t_c if c else 0.0 for c in calibration], dtype=np.float64),
+        window=window, guard=max(0, int(round(spec.guard / dt))), margin=float(spec.margin),
+        w_a=w_a, w_b=w_b0 + w_b1, lam=min(1.0, dt / spec.baseline_s), lam_fast=min(1.0, dt / spec.release_tau),
+        cusum_guard=max(1, int(round(spec.cusum_guard / dt))), hold=int(round(spec.release_s / dt)),
+        warmup=int(round(spec.warmup / dt)), drift=float(spec.drift), h=float(spec.h), clip=float(spec.clip),
+        stick_allow=float(spec.stick_allow),
+        floor=np.array([max(spec.min_scale, c.scale) if c and c.scale else spec.min_scale for c in calibration],
+                       dtype=np.float64))
 
 
 def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=None, theta=None, nominal=None,
@@ -100,173 +146,53 @@ def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=No
              joint: str = "", stuck=None, stick_f=None, brk=None) -> tuple[np.ndarray, np.ndarray]:
     """(stat, threshold) series for one joint's residual e (see module docstring).
 
-    ``stuck`` (bool) and ``stick_f`` (filtered breakaway while stuck) come from
-    ``estimator.joint_regression``: ``bound`` adds bound_pct % of ``stick_f`` (the hold friction
-    is as uncertain as the parameters), ``cusum`` does not accumulate while the joint sticks.
+    ``stuck`` (bool), ``stick_f`` (filtered breakaway while stuck) and ``brk`` (nominal breakaway)
+    come from ``estimator.joint_regression``: ``bound`` adds bound_pct % of ``stick_f`` (the hold
+    friction is as uncertain as the parameters), ``cusum`` does not accumulate while the joint sticks.
     """
-    ae = np.abs(e)
-    tt = t - t[0]
-    if spec.method == "fixed":
-        return ae, np.full_like(e, spec.value)
+    if spec.method == "adaptive" and calibration is None:
+        raise InvalidParameter("calibration", f"the adaptive threshold needs ρc and tc for joint {joint}: "
+                               "calibrate on a fault-free log of this robot first")
+    n = e.size
+    test = residual_test(spec, dt, alpha, beta, np.zeros(4) if nominal is None else nominal, [calibration])
     if spec.method == "bound":
-        theta_lo = nominal * (1 - spec.bound_pct / 100.0)
-        theta_hi = nominal * (1 + spec.bound_pct / 100.0)
-        rho = np.full(e.shape, spec.delta_bar + spec.eps)
-        for c in range(4):  # column by column: Y_f is a strided view, θ̂ may be a broadcast
-            th = theta[:, c]
-            width = np.maximum(np.abs(theta_lo[c] - th), np.abs(theta_hi[c] - th))
-            rho += np.abs(Yf[:, c]) * width
-        if stick_f is not None:
-            rho = rho + spec.bound_pct / 100.0 * stick_f
-        return ae, rho
-    if spec.method == "adaptive":
-        if calibration is None:
-            raise UsageError(f"--threshold adaptive needs ρc and tc for joint {joint}: run "
-                             "`mrrtool detect-faults calibrate FAULT_FREE_LOG -o thresholds.json` and pass --calibration")
-        thr = np.where(tt <= calibration.t_c, ae + spec.eps, calibration.rho_c)
-        return ae, thr
-    if spec.method == "sliding":
-        return ae, sliding_threshold(ae, tt, dt, spec)
-    return cusum(e, dt, spec, alpha, beta, calibration, stuck, brk)
+        Yf = np.asarray(Yf, dtype=np.float64)
+        theta = np.asarray(theta, dtype=np.float64)
+    else:  # unused: one row stands in
+        Yf = theta = np.zeros((1, 4))
+    stat = np.empty(n)
+    level = np.empty(n)
+    tt = np.asarray(t, dtype=np.float64) - t[0]
+    stick_f = np.zeros(n) if stick_f is None else np.asarray(stick_f, dtype=np.float64)
+    stuck = np.zeros(n, dtype=np.bool_) if stuck is None else np.asarray(stuck, dtype=np.bool_)
+    brk = np.zeros(n) if brk is None else np.asarray(brk, dtype=np.float64)
+    _residual_loop(test, sliding_state(test, 1), cusum_state(test, 1), tt, np.asarray(e, dtype=np.float64), Yf, theta,
+                   stick_f, stuck, brk, stat, level)
+    return stat, level
 
 
-def sliding_threshold(ae: np.ndarray, tt: np.ndarray, dt: float, spec: ThresholdSpec) -> np.ndarray:
-    """ρ[k] = margin · max(|e|[k−G−W+1 … k−G]) + ε once k ≥ W + G, else |e| + ε (Remark 7)."""
-    w = max(1, int(round(spec.window / dt)))
-    g = max(0, int(round(spec.guard / dt)))
-    if w % 2 == 0:
-        w += 1
-    out = np.empty(ae.size)
-    trailing_max_kernel(np.ascontiguousarray(ae), w, g, spec.margin, spec.eps, out)
-    return out
-
-
-def _trailing_max_py(ae, w, g, margin, eps, out):
-    """Monotone-deque running maximum (O(N)); the same recursion as the streaming kernel."""
-    n = ae.shape[0]
-    cap = w + 1
-    idx = np.empty(cap, dtype=np.int64)
-    val = np.empty(cap)
-    head = 0
-    tail = 0
-    for k in range(n):
-        level = ae[k] + eps
-        if k >= g:
-            kin = k - g
-            vin = ae[kin]
-            while tail > head and val[(tail - 1) % cap] <= vin:
-                tail -= 1
-            idx[tail % cap] = kin
-            val[tail % cap] = vin
-            tail += 1
-            while idx[head % cap] <= kin - w:
-                head += 1
-            if k >= w + g:
-                level = margin * val[head % cap] + eps
-        out[k] = level
+@njit(cache=True, nogil=True)
+def _residual_loop(test, sl, cs, tt, e, Yf, theta, stick_f, stuck, brk, stat, level):
+    """``steps.residual_step`` over a whole joint (joint 0 of the states)."""
+    for k in range(e.shape[0]):
+        row = k if test.method == BOUND else 0
+        stat[k], level[k] = residual_step(test, sl, cs, 0, k, tt[k], e[k], Yf[row], theta[row], stick_f[k], stuck[k],
+                                          brk[k])
 
 
 def innovation(e: np.ndarray, dt: float, alpha: float, beta: float) -> np.ndarray:
-    """w[k] = (e[k] − a e[k−1]) / (b0 + b1): the filter of Eq. (5.6) undone (one-step), N·m."""
+    """w[k] = (e[k] − a e[k−1]) / (b0 + b1): the filter of Eq. (5.6) undone (one-step), N·m; w[0] = 0."""
     b0, b1, a = coefficients(alpha, beta, dt, "foh")
-    w = np.empty_like(e)
-    w[0] = 0.0
-    w[1:] = (e[1:] - a * e[:-1]) / (b0 + b1)
+    w = np.empty(e.size)
+    _innovation_loop(np.asarray(e, dtype=np.float64), a, b0 + b1, w)
     return w
 
 
-def cusum(e: np.ndarray, dt: float, spec: ThresholdSpec, alpha: float, beta: float,
-          calibration: JointCalibration | None = None, stuck=None, brk=None) -> tuple[np.ndarray, np.ndarray]:
-    """Two-sided CUSUM on the normalised innovation (module docstring), one pass of ``cusum_kernel``."""
-    w = innovation(e, dt, alpha, beta)
-    floor = spec.min_scale
-    if calibration is not None and calibration.scale:
-        floor = max(floor, calibration.scale)
-    st = np.zeros(e.size, dtype=np.bool_) if stuck is None else np.ascontiguousarray(stuck, dtype=np.bool_)
-    bk = np.zeros(e.size) if brk is None else np.ascontiguousarray(brk, dtype=np.float64)
-    stat = cusum_kernel(w, st, bk, spec.stick_allow, min(1.0, dt / spec.baseline_s), min(1.0, dt / spec.release_tau),
-                        max(1, int(round(spec.cusum_guard / dt))), int(round(spec.release_s / dt)),
-                        int(round(spec.warmup / dt)), spec.drift, spec.clip, floor)
-    return stat, np.full_like(e, spec.h)
-
-
-def _cusum_py(w, stuck, brk, allow, lam, lam_fast, guard, hold, warmup, drift, clip, floor):
-    """CUSUM recursion. Baseline μ and scale s are exponentially weighted (λ), read ``guard`` samples
-    late so a fault does not pull them before it is detected. While the joint sticks, and for
-    ``hold`` samples after it breaks away, μ follows fast (λ_fast) and only deviations beyond
-    2·allow × the nominal breakaway accumulate: at every reversal the unfiltered residual steps by
-    twice the friction error, which is not a fault. While stuck, the stick
-    model explains up to the nominal breakaway; only the excess beyond ``allow`` × breakaway more
-    accumulates (a free-swinging joint at rest is found when its command exceeds what friction
-    could hold)."""
-    n = w.shape[0]
-    out = np.empty(n)
-    ring_mu = np.empty(guard + 1)
-    ring_s = np.empty(guard + 1)
-    mu = w[0]
-    mad = 0.0
-    gp = 0.0
-    gm = 0.0
-    since = hold + 1  # samples since the joint last broke away
-    for k in range(n):
-        x = w[k]
-        if stuck[k]:
-            since = 0
-        else:
-            since += 1
-        quiet = since <= hold and not stuck[k]
-        if stuck[k]:
-            pass  # the baseline describes sliding friction: frozen while stuck
-        elif quiet:
-            mu = mu + lam_fast * (x - mu)
-        else:
-            mu = mu + lam * (x - mu)
-            mad = mad + lam * (abs(x - mu) - mad)
-        i = k % (guard + 1)
-        ring_mu[i] = mu
-        ring_s[i] = mad * 1.2533
-        if k >= guard:
-            j = (k - guard) % (guard + 1)
-            mud = ring_mu[j]
-            sd = ring_s[j]
-        else:
-            mud = ring_mu[0]
-            sd = ring_s[0]
-        if quiet:  # during a reversal the guard-delayed baseline must not lag: use the current one
-            mud = mu
-        sd = max(sd, floor)
-        if stuck[k]:  # stuck: only torque beyond (1 + allow) × the nominal breakaway counts
-            ex = abs(x) - allow * brk[k]
-            z = 0.0 if ex <= 0 else (ex if x > 0 else -ex) / sd
-        elif quiet:  # just broke away: the residual may step by up to 2·allow × breakaway
-            d = x - mud
-            ex = abs(d) - 2.0 * allow * brk[k]
-            z = 0.0 if ex <= 0 else (ex if d > 0 else -ex) / sd
-        else:
-            z = (x - mud) / sd
-        if z > clip:
-            z = clip
-        elif z < -clip:
-            z = -clip
-        if k < warmup:
-            z = 0.0
-        if since == 1:  # breakaway: the sliding statistic starts afresh
-            gp = 0.0
-            gm = 0.0
-        gp = max(0.0, gp + z - drift)
-        gm = max(0.0, gm - z - drift)
-        out[k] = max(gm, gp)
-    return out
-
-
-try:
-    from numba import njit
-
-    cusum_kernel = njit(cache=True, nogil=True)(_cusum_py)
-    trailing_max_kernel = njit(cache=True, nogil=True)(_trailing_max_py)
-except ImportError:  # pragma: no cover
-    cusum_kernel = _cusum_py
-    trailing_max_kernel = _trailing_max_py
+@njit(cache=True, nogil=True)
+def _innovation_loop(e, w_a, w_b, w):
+    w[0] = 0.0
+    for k in range(1, e.shape[0]):
+        w[k] = innovation_sample(e[k], e[k - 1], w_a, w_b)
 
 
 def alarm_episodes(alarm: np.ndarray) -> np.ndarray:

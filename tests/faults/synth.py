@@ -4,7 +4,7 @@ Each joint obeys Eq. (3.1) with δ = 0: M q̈ + Fr(q̇, τ_s) + τ_s/γ = τ_act
 of inertia J_L driven by the sensed torque: J_L q̈ = τ_s + τ_ext. So
 (M + J_L/γ) q̈ = τ_act − Fr(q̇, τ_s) + τ_ext/γ with τ_s = J_L q̈ − τ_ext (solved by fixed point).
 A PD + friction feed-forward controller runs at the log rate (command held, ZOH), the plant is
-integrated with RK4 substeps. Faults as SPEC §3.1.
+integrated with RK4 substeps. Faults as Eq. (5.1), (5.4) (the ramp read as τ_act = τ_cmd − ϑ (t − T_f)).
 """
 
 from __future__ import annotations

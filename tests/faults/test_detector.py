@@ -1,4 +1,4 @@
-"""Reproduction of the thesis's experiment (SPEC §3.6, Table 5.2) on the project simulator."""
+"""Reproduction of the thesis's experiment (sec. 5.5, Table 5.2) on the project simulator."""
 
 import numpy as np
 import pytest
@@ -16,7 +16,7 @@ JOINTS = ("j1", "j2")
 def test_thesis_conditions_fault_free_with_pulses_has_no_alarm(robot, simlog):
     log = simlog(None, noise="none")
     assert log.meta["pulses"]  # the hand torques of sec. 5.4 are in the run
-    for det in detect_multi(log, robot, None, (ThresholdSpec(), parse_threshold("cusum"), parse_threshold("bound"))):
+    for det in detect_multi(log, robot, (ThresholdSpec(), parse_threshold("cusum"), parse_threshold("bound"))):
         for j in det.joints:
             assert not j.alarm_any, (det.threshold.label, j.name, j.first_alarm_s)
             assert j.false_alarms == 0
@@ -46,7 +46,7 @@ def test_realistic_fault_free_no_false_alarm(robot, simlog):
     log = simlog(None, noise="realistic")
     specs = (ThresholdSpec(), parse_threshold("cusum"), parse_threshold("bound"))
     for adaptation in ("gradient", "normalized"):
-        for det in detect_multi(log, robot, EstimatorSettings(adaptation=adaptation), specs, theta0_pct=30):
+        for det in detect_multi(log, robot, specs, estimator=EstimatorSettings(adaptation=adaptation), theta0_pct=30):
             for j in det.joints:
                 assert j.false_alarms == 0, (adaptation, det.threshold.label, j.name, j.first_alarm_s)
 
@@ -55,7 +55,7 @@ def test_realistic_fault_free_no_false_alarm(robot, simlog):
 @pytest.mark.parametrize("joint", JOINTS)
 def test_realistic_delays_within_reference(robot, simlog, fault, joint):
     log = simlog(fault, joint, noise="realistic")
-    sliding, cusum = detect_multi(log, robot, None, (ThresholdSpec(), parse_threshold("cusum")), theta0_pct=30)
+    sliding, cusum = detect_multi(log, robot, (ThresholdSpec(), parse_threshold("cusum")), theta0_pct=30)
     for det in (sliding, cusum):
         j = det.joint(joint)
         assert j.false_alarms == 0
@@ -66,7 +66,7 @@ def test_realistic_delays_within_reference(robot, simlog, fault, joint):
 
 def test_centralized_and_json_fields(robot, simlog):
     log = simlog("saturated", "j2", noise="none")
-    det = detect(log, robot, EstimatorSettings(estimator="centralized"))
+    det = detect(log, robot, estimator=EstimatorSettings(estimator="centralized"))
     assert det.joint("j2").delay_ms <= 5.0
     d = det.to_dict()
     assert d["schema"] == "mrrtool.detection/1"
@@ -92,7 +92,7 @@ def test_distributed_uses_only_the_joints_own_signals(robot, simlog):
     np.testing.assert_array_equal(a.e, b.e)
     np.testing.assert_array_equal(a.alarm, b.alarm)
     # the centralized estimator does read joint 1 (δ_f of Eq. 5.15)
-    c = detect(other, robot, EstimatorSettings(estimator="centralized"), theta0_pct=30).joint("j2")
+    c = detect(other, robot, estimator=EstimatorSettings(estimator="centralized"), theta0_pct=30).joint("j2")
     assert not np.array_equal(a.e, c.e)
 
 

@@ -1,17 +1,17 @@
 import numpy as np
 import pytest
 
-from mrrtool.errors import BadInput
+from mrrtool.errors import InvalidParameter
 from mrrtool.faults.estimator import (
     EstimatorSettings,
     JointRegression,
-    _adapt_py,
-    adapt_kernel,
     adaptation_time_constant,
+    adaptive_law,
     estimate,
     friction_sign,
     joint_regression,
 )
+from mrrtool.faults.steps import predict_and_adapt
 
 
 def _pe_regression(n=20000, seed=0):
@@ -48,28 +48,30 @@ def test_sigma_modification_leaks_exactly_beyond_2M0():
 
 def test_compiled_kernel_equals_python_reference():
     reg, _ = _pe_regression(3000, seed=3)
+    law = adaptive_law(EstimatorSettings(adaptation="normalized"), np.ones((1, 4)), np.array([1.5]), 1e-3)
     out = []
-    for fn in (adapt_kernel, _adapt_py):
-        e = np.empty(3000)
-        th = np.empty((3000, 4))
-        fin = fn(reg.r, reg.Yf, np.full(4, 2.0), np.array([3.5, 2, 2.25, 3.0]), 0.1, 1.5, 1e-3, True, 2.0, 1e-10, e, th)
-        out.append((e, th, fin))
+    for fn in (predict_and_adapt, predict_and_adapt.py_func):
+        theta = np.full((1, 4), 2.0)
+        e = np.array([fn(law, theta, 0, reg.r[k], *reg.Yf[k]) for k in range(3000)])
+        out.append((e, theta[0]))
     np.testing.assert_allclose(out[0][0], out[1][0], rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(out[0][2], out[1][2], rtol=1e-12)
+    np.testing.assert_allclose(out[0][1], out[1][1], rtol=1e-12)
 
 
 def test_nominal_estimator_keeps_theta_and_settings_validate():
     reg, theta = _pe_regression(100)
     est = estimate(reg, theta, EstimatorSettings(estimator="nominal"), 1e-3, 10.0)
     np.testing.assert_allclose(est.e, 0.0, atol=1e-15)
-    with pytest.raises(BadInput):
+    with pytest.raises(InvalidParameter) as err:
         EstimatorSettings(estimator="magic")
-    with pytest.raises(BadInput):
+    assert err.value.parameter == "estimator"
+    with pytest.raises(InvalidParameter) as err:
         EstimatorSettings(gamma=(1.0, 2.0))
+    assert err.value.parameter == "gamma"
 
 
 def test_thesis_gains_adapt_slowly_on_the_experiment(robot, simlog):
-    """The issue's note, measured: with Γ = diag(3.5, 2, 2.25, 3) and ‖Y_f‖ ~ 0.1 the plain law
+    """Measured: with Γ = diag(3.5, 2, 2.25, 3) and ‖Y_f‖ ~ 0.1 the plain law
     needs far longer than the 30 s run in its slowest directions."""
     log = simlog(None, noise="none")
     jt = robot.joints[0]

@@ -1,4 +1,4 @@
-"""The randomised detector study behind ``mrrtool evaluate-detector`` (issue #4 §2).
+"""The randomised detector study behind ``mrrtool evaluate-detector``.
 
 Each run ``i`` (seed ``seed + i``) simulates the thesis's fault experiment (``mrrtool.sim.scenarios.
 fault_experiment``) with, drawn at random: the sensor seed; the torque-sensor noise level
@@ -24,17 +24,21 @@ from __future__ import annotations
 import dataclasses
 import math
 import multiprocessing as mp
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InvalidParameter
+from ..faults.calibrate import calibrate
+from ..faults.detector import detect_multi
+from ..faults.estimator import EstimatorSettings
+from ..faults.thresholds import ThresholdSpec, alarm_episodes, parse_threshold
+from ..log import JointLog
 from ..results import envelope
 from ..robot import Friction, RobotModel, load_robot
-from .calibrate import calibrate
-from .detector import detect_multi
-from .estimator import EstimatorSettings
-from .thresholds import alarm_episodes, parse_threshold
+from ..sim.scenarios import fault_experiment
 
 SCHEMA = "mrrtool.detector-evaluation/1"
 DEFAULT_METHODS = ("bound", "adaptive", "sliding", "cusum")
@@ -56,6 +60,7 @@ class RunSpec:
 
 
 def draw_runs(n: int, seed: int, robot: RobotModel, drift: float = 0.3, duration: float = 30.0) -> list[RunSpec]:
+    """The random draws of runs 0 … n − 1 (module docstring)."""
     rng = np.random.default_rng(seed)
     runs = []
     for i in range(n):
@@ -74,6 +79,7 @@ def draw_runs(n: int, seed: int, robot: RobotModel, drift: float = 0.3, duration
 
 
 def _plant(robot: RobotModel, run: RunSpec) -> RobotModel:
+    """The simulated robot of a run: friction drifted, torque-sensor noise scaled."""
     fr = {}
     for k, j in enumerate(robot.joints):
         m = run.drift[4 * k: 4 * k + 4]
@@ -83,25 +89,23 @@ def _plant(robot: RobotModel, run: RunSpec) -> RobotModel:
     return dataclasses.replace(robot.with_friction(fr), sensors=sensors)
 
 
-def simulate_run(robot: RobotModel, run: RunSpec):
-    from ..sim.scenarios import fault_experiment
-
+def simulate_run(robot: RobotModel, run: RunSpec) -> JointLog:
+    """The fault experiment of one run: the drifted, noisier plant, the detector's nominal ``robot``."""
     return fault_experiment(robot=_plant(robot, run), fault=run.fault, fault_joint=run.joint,
                             fault_time=run.fault_time, ramp_rate=run.ramp_rate, torque_max=run.torque_max,
                             noise="realistic", seed=run.seed, duration=run.duration, nominal=robot)
 
 
 def _one(args) -> dict:
+    """Simulate, (calibrate,) detect and score one run for every method."""
     robot, run, specs, estimator, calibrate_adaptive = args
     log = simulate_run(robot, run)
     calibration = None
     if calibrate_adaptive:  # ρc, tc measured on a separate fault-free run of the same (drifted) robot
-        from ..sim.scenarios import fault_experiment
-
         cal_log = fault_experiment(robot=_plant(robot, run), fault=None, noise="realistic",
                                    seed=run.seed + 1_000_003, duration=30.0, nominal=robot)
-        calibration = calibrate(cal_log, robot, estimator).joints
-    dets = detect_multi(log, robot, estimator, specs, calibration, isolate_faults=True)
+        calibration = calibrate(cal_log, robot, estimator=estimator).joints
+    dets = detect_multi(log, robot, specs, estimator=estimator, calibration=calibration, isolate_faults=True)
     t = log.t
     tf = run.fault_time if run.fault else None
     free_time = (tf if tf is not None else float(t[-1])) - float(t[0])
@@ -139,6 +143,7 @@ class Evaluation:
     settings: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
+        """Schema ``mrrtool.detector-evaluation/1``."""
         d = envelope(SCHEMA, [])
         d.update(settings=self.settings, estimator=self.estimator.to_dict(), methods=self.summary,
                  runs=list(self.runs))
@@ -159,6 +164,7 @@ def _smallest_detectable(sizes_detected: list[tuple[float, bool]]) -> float | No
 
 
 def summarise(results: list[dict], labels: tuple[str, ...]) -> dict:
+    """Per method: false alarms per hour, detection rates, delays and smallest detected faults."""
     hours = sum(r["fault_free_s"] for r in results) / 3600.0
     summary = {}
     for lab in labels:
@@ -193,10 +199,62 @@ def summarise(results: list[dict], labels: tuple[str, ...]) -> dict:
     return summary
 
 
-def evaluate_detector(n_runs: int, seed: int = 1, methods=DEFAULT_METHODS, robot: RobotModel | None = None,
-                      estimator: EstimatorSettings | None = None, drift: float = 0.3, duration: float = 30.0,
-                      jobs: int = 1, progress=None) -> Evaluation:
-    """Run the randomised study (module docstring) and summarise it per method."""
+def evaluate_detector(n_runs: int, *, seed: int = 1, methods: Sequence[str | ThresholdSpec] = DEFAULT_METHODS,
+                      robot: RobotModel | None = None, estimator: EstimatorSettings | None = None, drift: float = 0.3,
+                      duration: float = 30.0, jobs: int = 1,
+                      progress: Callable[[int, int], None] | None = None) -> Evaluation:
+    """Run the randomised detector study (module docstring) and summarise it per method.
+
+    Parameters
+    ----------
+    n_runs : int
+        Number of simulated runs; run i uses seed ``seed + i``.
+    seed : int
+        Seed of the draws and of run 0.
+    methods : sequence of str or ThresholdSpec
+        Residual evaluations to compare (``bound``, ``adaptive``, ``sliding``, ``cusum``,
+        ``fixed:VALUE``); all see the same runs and the same estimation pass.
+    robot : RobotModel, optional
+        The nominal robot (default ``mrr-2link``); each run's plant drifts from it.
+    estimator : EstimatorSettings, optional
+        Detector settings (default the thesis's).
+    drift : float
+        Plant parameters × U(1 − drift, 1 + drift), 0 ≤ drift < 1.
+    duration : float
+        Length of a fault-free run, s (faulty runs end 1 s after T_f).
+    jobs : int
+        Worker processes (fork).
+    progress : callable, optional
+        ``progress(done, total)`` after each run.
+
+    Returns
+    -------
+    Evaluation
+        Every run's outcome and the per-method summary (``to_dict``: schema
+        ``mrrtool.detector-evaluation/1``).
+
+    Raises
+    ------
+    InvalidParameter
+        A method that ``parse_threshold`` does not know (parameter ``method`` or ``value``), or
+        ``drift`` outside [0, 1).
+
+    References
+    ----------
+    The thesis's fault experiment, sec. 5.5 and Table 5.2; thresholds Eq. (5.19)–(5.20),
+    (5.44), Remark 7.
+
+    Examples
+    --------
+    >>> from mrrtool.experiments.detector_study import evaluate_detector
+    >>> ev = evaluate_detector(2, seed=3, methods=("cusum",), duration=12.0)
+    >>> [(r["run"]["fault"], round(r["methods"]["cusum"]["delay_ms"], 1)) for r in ev.runs]
+    [('saturated', 3.6), ('ramp', 23.1)]
+    >>> ev.summary["cusum"]["false_alarms"], ev.summary["cusum"]["detection_rate"]
+    (0, 1.0)
+    """
+    if not 0 <= drift < 1:  # also rejects nan; drift >= 1 would give the plant negative friction
+        raise InvalidParameter("drift", f"expected 0 <= drift < 1 (plant θ × U(1 ± drift)), got {drift:g}")
     robot = robot or load_robot("mrr-2link")
     estimator = estimator or EstimatorSettings()
     specs = tuple(parse_threshold(m) if isinstance(m, str) else m for m in methods)
