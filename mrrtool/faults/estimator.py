@@ -26,7 +26,6 @@ shared with the streaming detector); this module loops it over a joint's log.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +42,7 @@ from .steps import (
     YF,
     AdaptiveLaw,
     FrontEnd,
-    filter_state,
+    filter_memory,
     front_end_step,
     predict_and_adapt,
     stick_aware_sign,
@@ -128,19 +127,13 @@ class Estimate:
     m0: float
 
 
-def front_end(settings: EstimatorSettings, joints: Sequence[Joint], nominals: Sequence[Friction], dt: float) -> FrontEnd:
-    """The constants of ``steps.front_end_step`` for these joints (nominal friction per joint)."""
+def front_end(settings: EstimatorSettings, joint: Joint, nominal: Friction, dt: float) -> FrontEnd:
+    """The constants of ``steps.front_end_step`` for one joint with nominal friction ``nominal``."""
     b0, b1, a = coefficients(settings.alpha, settings.beta, dt, settings.hold)
-
-    def col(values) -> np.ndarray:
-        return np.array(values, dtype=np.float64)
-
     return FrontEnd(a=a, b0=b0, b1=b1, alpha=float(settings.alpha), beta=float(settings.beta),
                     stick_velocity=float(settings.stick_velocity), stick_hold=float(settings.stick_hold),
-                    gear_ratio=col([j.gear_ratio for j in joints]), M=col([j.M for j in joints]),
-                    Fc=col([f.Fc for f in nominals]), Fs=col([f.Fs for f in nominals]),
-                    Ftau=col([f.Ftau for f in nominals]), g1=col([f.g1 for f in nominals]),
-                    g2=col([f.g2 for f in nominals]))
+                    gear_ratio=float(joint.gear_ratio), M=float(joint.M), Fc=float(nominal.Fc), Fs=float(nominal.Fs),
+                    Ftau=float(nominal.Ftau), g1=float(nominal.g1), g2=float(nominal.g2))
 
 
 def joint_regression(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, settings: EstimatorSettings,
@@ -162,7 +155,7 @@ def joint_regression(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, settin
     stuck = np.empty(n, dtype=np.bool_)
     brk = np.empty(n)
     stick_f = np.empty(n)
-    _regression_loop(front_end(settings, [joint], [nominal], dt), filter_state(1), dq, tau_cmd, tau_s, tt, r, Yf, stuck,
+    _regression_loop(front_end(settings, joint, nominal, dt), filter_memory(), dq, tau_cmd, tau_s, tt, r, Yf, stuck,
                      brk, stick_f)
     if delta is not None:
         r = r - delta
@@ -171,13 +164,13 @@ def joint_regression(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, settin
 
 
 @njit(cache=True, nogil=True)
-def _regression_loop(fe, st, dq, tau_cmd, tau_s, tt, r, Yf, stuck, brk, stick_f):
-    """``steps.front_end_step`` over a whole joint (joint 0 of ``fe`` and ``st``)."""
+def _regression_loop(fe, mem, dq, tau_cmd, tau_s, tt, r, Yf, stuck, brk, stick_f):
+    """``steps.front_end_step`` over a whole joint."""
     for k in range(dq.shape[0]):
-        r[k], stuck[k], brk[k] = front_end_step(fe, st, 0, k, tt[k], dq[k], tau_cmd[k], tau_s[k])
+        r[k], stuck[k], brk[k], mem = front_end_step(fe, mem, k, tt[k], dq[k], tau_cmd[k], tau_s[k])
         for c in range(4):
-            Yf[k, c] = st.y[0, YF + c]
-        stick_f[k] = st.y[0, STICK]
+            Yf[k, c] = mem.y[YF + c]
+        stick_f[k] = mem.y[STICK]
 
 
 def friction_sign(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, stick_velocity: float,
@@ -215,20 +208,21 @@ def m0_for(nominal: Friction, settings: EstimatorSettings) -> float:
     return float(settings.m0 if settings.m0 is not None else settings.m0_factor * np.linalg.norm(nominal.theta))
 
 
-def adaptive_law(settings: EstimatorSettings, scales: np.ndarray, m0: np.ndarray, dt: float) -> AdaptiveLaw:
-    """The constants of ``steps.predict_and_adapt`` for joints whose parameter scales are ``scales`` (J, 4).
+def adaptive_law(settings: EstimatorSettings, scale: np.ndarray, m0: float, dt: float) -> AdaptiveLaw:
+    """The constants of ``steps.predict_and_adapt`` for a joint whose parameter scales are ``scale`` (4,).
 
     The normalized law works in relative parameters θ_j/θ̂_nom,j (Γ_eff = Γ diag(θ_nom²)), so
     B, Fc, Fs and Fτ — whose regressor columns differ by four orders of magnitude — adapt at
     comparable relative rates.
     """
-    gamma = np.broadcast_to(np.asarray(settings.gamma, dtype=np.float64), scales.shape).copy()
+    gamma = np.asarray(settings.gamma, dtype=np.float64)
     if settings.adaptation == "normalized":
-        scale = np.abs(scales)
-        gamma = gamma * np.where(scale > 0, scale, 1.0) ** 2
+        size = np.abs(np.asarray(scale, dtype=np.float64))
+        gamma = gamma * np.where(size > 0, size, 1.0) ** 2
     mode = FROZEN if settings.estimator == "nominal" else (NORMALIZED if settings.adaptation == "normalized" else GRADIENT)
+    g0, g1, g2, g3 = (float(g) for g in gamma)
     return AdaptiveLaw(mode=mode, dt=float(dt), sigma0=float(settings.sigma0), rate=float(settings.normalized_rate),
-                       eps=float(settings.normalized_eps), gamma=gamma, m0=np.asarray(m0, dtype=np.float64))
+                       eps=float(settings.normalized_eps), gamma=(g0, g1, g2, g3), m0=float(m0))
 
 
 def estimate(reg: JointRegression, theta0, settings: EstimatorSettings, dt: float, m0: float,
@@ -238,22 +232,22 @@ def estimate(reg: JointRegression, theta0, settings: EstimatorSettings, dt: floa
     ``nominal_theta`` sets the parameter scales of the normalized law (default ``theta0``).
     """
     theta0 = np.asarray(theta0, dtype=np.float64)
-    scales = theta0 if nominal_theta is None else np.asarray(nominal_theta, dtype=np.float64)
-    law = adaptive_law(settings, scales[None, :], np.array([m0]), dt)
+    law = adaptive_law(settings, theta0 if nominal_theta is None else nominal_theta, m0, dt)
     e = np.empty_like(reg.r)
     theta = np.empty((reg.r.size, 4))
-    final = theta0[None, :].copy()
-    _adapt_loop(law, reg.r, reg.Yf, final, e, theta)
-    return Estimate(e=e, theta=theta, theta_final=final[0], m0=m0)
+    th0, th1, th2, th3 = (float(x) for x in theta0)
+    final = _adapt_loop(law, reg.r, reg.Yf, (th0, th1, th2, th3), e, theta)
+    return Estimate(e=e, theta=theta, theta_final=np.array(final), m0=m0)
 
 
 @njit(cache=True, nogil=True)
 def _adapt_loop(law, r, Yf, theta, e_out, theta_out):
-    """``steps.predict_and_adapt`` over a whole joint; ``theta`` (1, 4) holds θ̂(0), then θ̂ final."""
+    """``steps.predict_and_adapt`` over a whole joint from θ̂(0) = ``theta``; returns θ̂ final."""
     for k in range(r.shape[0]):
         for c in range(4):
-            theta_out[k, c] = theta[0, c]
-        e_out[k] = predict_and_adapt(law, theta, 0, r[k], Yf[k, 0], Yf[k, 1], Yf[k, 2], Yf[k, 3])
+            theta_out[k, c] = theta[c]
+        e_out[k], theta = predict_and_adapt(law, theta, r[k], Yf[k, 0], Yf[k, 1], Yf[k, 2], Yf[k, 3])
+    return theta
 
 
 def adaptation_time_constant(Yf: np.ndarray, gamma=THESIS_GAMMA) -> np.ndarray:

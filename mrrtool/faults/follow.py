@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, typed
 
 from ..errors import InvalidParameter
 from ..robot import RobotModel
@@ -26,18 +26,12 @@ from .isolation import isolate
 from .steps import (
     STICK,
     YF,
-    AdaptiveLaw,
-    CusumState,
-    FilterState,
-    FrontEnd,
-    ResidualTest,
-    SlidingState,
-    cusum_state,
-    filter_state,
+    filter_memory,
     front_end_step,
     predict_and_adapt,
+    residual_buffers,
+    residual_memory,
     residual_step,
-    sliding_state,
 )
 from .thresholds import JointCalibration, ThresholdSpec, residual_test
 
@@ -75,22 +69,31 @@ def stream_outputs(n_joints: int) -> StreamOutputs:
 
 
 @njit(cache=True, nogil=True)
-def stream_step(fe: FrontEnd, law: AdaptiveLaw, test: ResidualTest, fs: FilterState, theta: np.ndarray,
-                sl: SlidingState, cs: CusumState, k: int, tt: float, dq, tau_cmd, tau_s, out: StreamOutputs) -> None:
-    """Sample k (time ``tt`` since the first) of every joint: front end → adaptive law → residual test."""
+def stream_step(fronts, laws, tests, filters, memories, buffers, theta: np.ndarray, k: int, tt: float, dq, tau_cmd, tau_s,
+                out: StreamOutputs) -> None:
+    """Sample k (time ``tt`` since the first) of every joint j: front end → adaptive law → residual test.
+
+    ``fronts``, ``laws``, ``tests`` and ``buffers`` are typed lists of each joint's constants and
+    windows (``steps``); ``filters`` and ``memories`` of its memory, replaced by the next one;
+    ``theta`` (J, 4) holds θ̂, advanced in place.
+    """
     for j in range(dq.shape[0]):
-        r, stuck, brk = front_end_step(fe, fs, j, k, tt, dq[j], tau_cmd[j], tau_s[j])
-        y = fs.y[j]
+        r, stuck, brk, fm = front_end_step(fronts[j], filters[j], k, tt, dq[j], tau_cmd[j], tau_s[j])
+        filters[j] = fm
+        y = fm.y
+        yf = (y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
+        th = (theta[j, 0], theta[j, 1], theta[j, 2], theta[j, 3])
+        e, th_next = predict_and_adapt(laws[j], th, r, yf[0], yf[1], yf[2], yf[3])
+        out.stat[j], out.level[j], memories[j] = residual_step(tests[j], buffers[j], memories[j], k, tt, e, yf, th,
+                                                               y[STICK], stuck, brk)
         out.r[j] = r
+        out.e[j] = e
         out.stuck[j] = stuck
         out.brk[j] = brk
         for c in range(4):
-            out.yf[j, c] = y[YF + c]
-            out.theta[j, c] = theta[j, c]
-        e = predict_and_adapt(law, theta, j, r, y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
-        out.e[j] = e
-        out.stat[j], out.level[j] = residual_step(test, sl, cs, j, k, tt, e, out.yf[j], out.theta[j], y[STICK],
-                                                  stuck, brk)
+            out.yf[j, c] = yf[c]
+            out.theta[j, c] = th[c]
+            theta[j, c] = th_next[c]
 
 
 class StreamingDetector:
@@ -132,13 +135,14 @@ class StreamingDetector:
         J = len(self.names)
         self.dt = dt
         js = self.robot.joints
-        self.front = front_end(self.est, js, [j.friction for j in js], dt)
-        self.law = adaptive_law(self.est, self.nom, self.m0, dt)
-        self.test = residual_test(self.thr, dt, self.est.alpha, self.est.beta, self.nom,
-                                  [self.cal.get(n) for n in self.names])
-        self.filters = filter_state(J)
-        self.sliding = sliding_state(self.test, J)
-        self.cusum = cusum_state(self.test, J)
+        tests = [residual_test(self.thr, dt, self.est.alpha, self.est.beta, self.nom[j], self.cal.get(n))
+                 for j, n in enumerate(self.names)]
+        self.fronts = typed.List([front_end(self.est, jt, jt.friction, dt) for jt in js])
+        self.laws = typed.List([adaptive_law(self.est, self.nom[j], self.m0[j], dt) for j in range(J)])
+        self.tests = typed.List(tests)
+        self.buffers = typed.List([residual_buffers(t) for t in tests])
+        self.filters = typed.List([filter_memory() for _ in range(J)])
+        self.memories = typed.List([residual_memory(t) for t in tests])
         self.out = stream_outputs(J)
         nh = int(round(HISTORY_S / dt))
         self.hist = {k: np.zeros((nh, J)) for k in ("t", "r", "tau_cmd", "brk", "e")}
@@ -167,7 +171,7 @@ class StreamingDetector:
 
     def _sample(self, k, t, dq, tau_cmd, tau_s) -> list[Event]:
         o = self.out
-        stream_step(self.front, self.law, self.test, self.filters, self.theta, self.sliding, self.cusum, k,
+        stream_step(self.fronts, self.laws, self.tests, self.filters, self.memories, self.buffers, self.theta, k,
                     t - self.t0, dq, tau_cmd, tau_s, o)
         i = k % self.nh
         H = self.hist

@@ -12,10 +12,13 @@ the same numbers bit for bit. One sample k of joint j goes through
 - ``residual_step``: the residual evaluation of ``thresholds`` (fixed, bound, adaptive dead
   zone, sliding window maximum, CUSUM).
 
-Constants come in named tuples of scalars and per-joint arrays (``FrontEnd``, ``AdaptiveLaw``,
-``ResidualTest``); the recursions' memory in named tuples of arrays indexed by joint
-(``FilterState``, ``SlidingState``, ``CusumState``). The builders that fill them from the user's
-settings live in ``estimator`` and ``thresholds``.
+Each step works on one joint. Its constants are a named tuple of scalars (``FrontEnd``,
+``AdaptiveLaw``, ``ResidualTest``); its scalar memory a named tuple passed in and returned
+(``FilterMemory``, θ̂ as a 4-tuple, ``ResidualMemory``), so a batch loop keeps it in registers;
+only the windows of past samples are arrays (``ResidualBuffers``). (Arrays inside the constants'
+tuples would cost numba a reference count per access, several times the arithmetic.) The
+builders that fill the constants from the user's settings live in ``estimator`` and
+``thresholds``.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ FROZEN, GRADIENT, NORMALIZED = 0, 1, 2
 # residual-evaluation methods (ResidualTest.method)
 FIXED, BOUND, ADAPTIVE, SLIDING, CUSUM = 0, 1, 2, 3, 4
 METHOD_CODES = {"fixed": FIXED, "bound": BOUND, "adaptive": ADAPTIVE, "sliding": SLIDING, "cusum": CUSUM}
-# the filtered channels of the front end (FilterState.y[j, channel])
+# the filtered channels of the front end (FilterMemory.y[channel])
 R_INPUT = 0  # τ_cmd − τ_s/γ − Φσ + βM q̇ (r before the acceleration-free correction)
 YF = 1  # Y_f occupies channels YF … YF + 3
 STICK = 5  # 1[stuck] · nominal breakaway (the ``bound`` allowance)
@@ -39,7 +42,7 @@ MAD_TO_SIGMA = 1.2533  # σ / mean absolute deviation of a normal distribution, 
 
 
 class FrontEnd(NamedTuple):
-    """Filter coefficients, stick detection and the nominal model of each joint (arrays over joints)."""
+    """Filter coefficients, stick detection and the nominal model of one joint."""
 
     a: float  # y[k] = b0 x[k] + (b1 x[k−1] + a y[k−1]), ``filters.coefficients``
     b0: float
@@ -48,39 +51,39 @@ class FrontEnd(NamedTuple):
     beta: float
     stick_velocity: float
     stick_hold: float
-    gear_ratio: np.ndarray  # γ
-    M: np.ndarray  # motor-side inertia I_m γ
-    Fc: np.ndarray
-    Fs: np.ndarray
-    Ftau: np.ndarray
-    g1: np.ndarray
-    g2: np.ndarray
+    gear_ratio: float  # γ
+    M: float  # motor-side inertia I_m γ
+    Fc: float
+    Fs: float
+    Ftau: float
+    g1: float
+    g2: float
 
 
 class AdaptiveLaw(NamedTuple):
-    """Eq. (5.22)–(5.23) discretised at the log step, per joint gains."""
+    """Eq. (5.22)–(5.23) of one joint, discretised at the log step."""
 
     mode: int  # FROZEN, GRADIENT or NORMALIZED
     dt: float
     sigma0: float
     rate: float  # λ_n of the normalised law
     eps: float  # ε_n of the normalised law
-    gamma: np.ndarray  # (J, 4) diag Γ (scaled by θ_nom² for the normalised law)
-    m0: np.ndarray  # (J,) M0 of Eq. (5.23)
+    gamma: tuple[float, float, float, float]  # diag Γ (scaled by θ_nom² for the normalised law)
+    m0: float  # M0 of Eq. (5.23)
 
 
 class ResidualTest(NamedTuple):
-    """Constants of one residual-evaluation method (``thresholds.ThresholdSpec`` in samples)."""
+    """Constants of one residual-evaluation method for one joint (``thresholds.ThresholdSpec`` in samples)."""
 
     method: int  # FIXED, BOUND, ADAPTIVE, SLIDING or CUSUM
     value: float  # fixed level
     eps: float  # ε of the dead zones
-    theta_lo: np.ndarray  # (J, 4) bound: nominal · (1 − bound_pct/100)
-    theta_hi: np.ndarray  # (J, 4) bound: nominal · (1 + bound_pct/100)
+    theta_lo: tuple[float, float, float, float]  # bound: nominal · (1 − bound_pct/100)
+    theta_hi: tuple[float, float, float, float]  # bound: nominal · (1 + bound_pct/100)
     bound_frac: float  # bound_pct / 100
     delta_bar: float
-    rho_c: np.ndarray  # (J,) adaptive dead zone after t_c
-    t_c: np.ndarray  # (J,)
+    rho_c: float  # adaptive dead zone after t_c
+    t_c: float
     window: int  # sliding: W samples (odd)
     guard: int  # sliding: G samples
     margin: float
@@ -95,57 +98,62 @@ class ResidualTest(NamedTuple):
     h: float
     clip: float
     stick_allow: float
-    floor: np.ndarray  # (J,) floor of the scale of w
+    floor: float  # floor of the scale of w
 
 
-class FilterState(NamedTuple):
-    y: np.ndarray  # (J, N_CHANNELS) filtered channels
-    x_prev: np.ndarray  # (J, N_CHANNELS) previous inputs
-    dq0: np.ndarray  # (J,) q̇ at the first sample
+class FilterMemory(NamedTuple):
+    """The filter recursion of one joint: channels R_INPUT, Y_f (4), STICK."""
+
+    y: tuple[float, float, float, float, float, float]  # filtered channels
+    u: tuple[float, float, float, float, float, float]  # their inputs at the previous sample
+    dq0: float  # q̇ at the first sample
 
 
-class SlidingState(NamedTuple):
-    """Trailing window maximum by a monotone deque (capacity W + 1) fed G samples late."""
+class ResidualMemory(NamedTuple):
+    """The scalar memory of the sliding window and the CUSUM of one joint."""
 
-    ring: np.ndarray  # (G + 1, J) the last |e| (the guard delay)
-    idx: np.ndarray  # (W + 1, J) int64 sample indices in the deque
-    val: np.ndarray  # (W + 1, J) their |e|
-    head: np.ndarray  # (J,) int64
-    tail: np.ndarray  # (J,) int64
-
-
-class CusumState(NamedTuple):
-    e_prev: np.ndarray  # (J,) e[k−1] for the innovation
-    mu: np.ndarray  # (J,) baseline of w
-    mad: np.ndarray  # (J,) mean absolute deviation of w
-    since: np.ndarray  # (J,) int64 samples since the joint last broke away
-    gp: np.ndarray  # (J,) g⁺
-    gm: np.ndarray  # (J,) g⁻
-    ring_mu: np.ndarray  # (guard + 1, J) delayed baseline
-    ring_s: np.ndarray  # (guard + 1, J) delayed scale
+    head: int  # sliding: deque head and tail (positions modulo W + 1)
+    tail: int
+    e_prev: float  # cusum: e[k−1] for the innovation
+    mu: float  # cusum: baseline of w
+    mad: float  # cusum: mean absolute deviation of w
+    since: int  # cusum: samples since the joint last broke away
+    gp: float  # cusum: g⁺
+    gm: float  # cusum: g⁻
 
 
-def filter_state(n_joints: int) -> FilterState:
-    return FilterState(np.zeros((n_joints, N_CHANNELS)), np.zeros((n_joints, N_CHANNELS)), np.zeros(n_joints))
+class ResidualBuffers(NamedTuple):
+    """Past samples of one joint."""
+
+    ring: np.ndarray  # (G + 1,) sliding: the last |e| (the guard delay)
+    idx: np.ndarray  # (W + 1,) int64 sliding: sample indices in the monotone deque
+    val: np.ndarray  # (W + 1,) sliding: their |e|
+    ring_mu: np.ndarray  # (cusum_guard + 1,) cusum: delayed baseline
+    ring_s: np.ndarray  # (cusum_guard + 1,) cusum: delayed scale
 
 
-def sliding_state(test: ResidualTest, n_joints: int) -> SlidingState:
+ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def filter_memory() -> FilterMemory:
+    return FilterMemory(ZERO6, ZERO6, 0.0)
+
+
+def residual_memory(test: ResidualTest) -> ResidualMemory:
+    return ResidualMemory(0, 0, 0.0, 0.0, 0.0, test.hold + 1, 0.0, 0.0)
+
+
+def residual_buffers(test: ResidualTest) -> ResidualBuffers:
     cap = test.window + 1
-    return SlidingState(np.zeros((test.guard + 1, n_joints)), np.zeros((cap, n_joints), dtype=np.int64),
-                        np.zeros((cap, n_joints)), np.zeros(n_joints, dtype=np.int64), np.zeros(n_joints, dtype=np.int64))
-
-
-def cusum_state(test: ResidualTest, n_joints: int) -> CusumState:
-    ring = (test.cusum_guard + 1, n_joints)
-    return CusumState(np.zeros(n_joints), np.zeros(n_joints), np.zeros(n_joints),
-                      np.full(n_joints, test.hold + 1, dtype=np.int64), np.zeros(n_joints), np.zeros(n_joints),
-                      np.zeros(ring), np.zeros(ring))
+    ring = test.cusum_guard + 1
+    return ResidualBuffers(np.zeros(test.guard + 1), np.zeros(cap, dtype=np.int64), np.zeros(cap), np.zeros(ring),
+                           np.zeros(ring))
 
 
 # ------------------------------------------------------------------------------------------------
 # front end: regressor, filters, r
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def stick_aware_sign(v, tau_cmd, x, brk, stick_velocity, stick_hold):
     """(σ, stuck): sign(q̇), or while stuck clip((τ_cmd − τ_s/γ) / breakaway, ±stick_hold)."""
     stuck = abs(v) <= stick_velocity and stick_velocity > 0
@@ -155,53 +163,49 @@ def stick_aware_sign(v, tau_cmd, x, brk, stick_velocity, stick_hold):
     return (1.0 if v > 0 else (-1.0 if v < 0 else 0.0)), False
 
 
-@njit(cache=True, nogil=True)
-def _filter_channel(fe, st, j, c, u, first):
-    if first:
-        st.y[j, c] = 0.0
-    else:
-        st.y[j, c] = fe.b0 * u + (fe.b1 * st.x_prev[j, c] + fe.a * st.y[j, c])
-    st.x_prev[j, c] = u
+@njit(cache=True, nogil=True, inline="always")
+def _lowpass(fe, u, u_prev, y):
+    """y[k] = b0 x[k] + (b1 x[k−1] + a y[k−1]) (the operation order of ``scipy.signal.lfilter``)."""
+    return fe.b0 * u + (fe.b1 * u_prev + fe.a * y)
 
 
-@njit(cache=True, nogil=True)
-def front_end_step(fe, st, j, k, tt, v, tau_cmd, tau_s):
-    """One sample of joint j: filter the regressor channels; return (r, stuck, breakaway).
+@njit(cache=True, nogil=True, inline="always")
+def front_end_step(fe, mem, k, tt, v, tau_cmd, tau_s):
+    """One sample of a joint: (r, stuck, breakaway, memory after the sample).
 
-    Y_f is then ``st.y[j, YF:YF + 4]`` and the filtered stick allowance ``st.y[j, STICK]``.
-    ``tt`` is the time since the first sample (k = 0), s.
+    The filtered Y_f is then ``memory.y[YF:YF + 4]`` and the filtered stick allowance
+    ``memory.y[STICK]``. ``tt`` is the time since the first sample (k = 0), s.
     """
-    M = fe.M[j]
-    Fs = fe.Fs[j]
-    x = tau_s / fe.gear_ratio[j]
-    gl = 1.0 + fe.g1[j] * abs(x) + fe.g2[j] * x * x
-    brk = gl * fe.Fc[j] + Fs
+    M = fe.M
+    Fs = fe.Fs
+    x = tau_s / fe.gear_ratio
+    gl = 1.0 + fe.g1 * abs(x) + fe.g2 * x * x
+    brk = gl * fe.Fc + Fs
     sg, stuck = stick_aware_sign(v, tau_cmd, x, brk, fe.stick_velocity, fe.stick_hold)
     v2 = v * v
-    ex = np.exp(-fe.Ftau[j] * v2) * sg
+    ex = np.exp(-fe.Ftau * v2) * sg
     y3 = v2 * ex
-    first = k == 0
-    if first:
-        st.dq0[j] = v
-    _filter_channel(fe, st, j, R_INPUT, tau_cmd - x - Fs * fe.Ftau[j] * y3 + fe.beta * M * v, first)
-    _filter_channel(fe, st, j, YF, v, first)
-    _filter_channel(fe, st, j, YF + 1, gl * sg, first)
-    _filter_channel(fe, st, j, YF + 2, ex, first)
-    _filter_channel(fe, st, j, YF + 3, -Fs * y3, first)
-    _filter_channel(fe, st, j, STICK, brk if stuck else 0.0, first)
+    u = (tau_cmd - x - Fs * fe.Ftau * y3 + fe.beta * M * v, v, gl * sg, ex, -Fs * y3, brk if stuck else 0.0)
+    if k == 0:  # the convolution over an empty interval
+        mem = FilterMemory(ZERO6, u, v)
+    else:
+        p, y = mem.u, mem.y
+        mem = FilterMemory((_lowpass(fe, u[0], p[0], y[0]), _lowpass(fe, u[1], p[1], y[1]),
+                            _lowpass(fe, u[2], p[2], y[2]), _lowpass(fe, u[3], p[3], y[3]),
+                            _lowpass(fe, u[4], p[4], y[4]), _lowpass(fe, u[5], p[5], y[5])), u, mem.dq0)
     # the rest of the acceleration-free term: r −= αM q̇ − αM q̇(0) e^{−βt}
     aM = fe.alpha * M
-    r = st.y[j, R_INPUT] - aM * v
-    d0 = aM * st.dq0[j]
+    r = mem.y[R_INPUT] - aM * v
+    d0 = aM * mem.dq0
     if d0 != 0.0 and fe.beta * tt < 745.0:  # e^{−βt} underflows after that
         r += d0 * np.exp(-fe.beta * tt)
-    return r, stuck, brk
+    return r, stuck, brk, mem
 
 
 # ------------------------------------------------------------------------------------------------
 # estimator: prediction error and adaptive law
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def sigma_modification(norm, sigma0, m0):
     """σ_s(‖θ̂‖) of Eq. (5.23): 0 inside M0, rising linearly to σ0 at 2 M0."""
     if norm < m0:
@@ -211,75 +215,72 @@ def sigma_modification(norm, sigma0, m0):
     return sigma0
 
 
-@njit(cache=True, nogil=True)
-def predict_and_adapt(law, theta, j, r, y0, y1, y2, y3):
-    """e = r − Y_f θ̂[k] (Eq. 5.14), then θ̂[k+1] into ``theta[j]`` (Eq. 5.22–5.23); returns e."""
-    th0, th1, th2, th3 = theta[j, 0], theta[j, 1], theta[j, 2], theta[j, 3]
+@njit(cache=True, nogil=True, inline="always")
+def predict_and_adapt(law, theta, r, y0, y1, y2, y3):
+    """(e, θ̂[k+1]): e = r − Y_f θ̂[k] (Eq. 5.14), then the law Eq. (5.22)–(5.23); θ̂ a 4-tuple."""
+    th0, th1, th2, th3 = theta
     e = r - (y0 * th0 + y1 * th1 + y2 * th2 + y3 * th3)
     if law.mode == FROZEN:
-        return e
-    sig = sigma_modification((th0 * th0 + th1 * th1 + th2 * th2 + th3 * th3) ** 0.5, law.sigma0, law.m0[j])
-    g0, g1, g2, g3 = law.gamma[j, 0], law.gamma[j, 1], law.gamma[j, 2], law.gamma[j, 3]
+        return e, theta
+    sig = sigma_modification((th0 * th0 + th1 * th1 + th2 * th2 + th3 * th3) ** 0.5, law.sigma0, law.m0)
+    g0, g1, g2, g3 = law.gamma
     dt = law.dt
     if law.mode == NORMALIZED:  # θ̇ = λ Γ Yᵀe/(ε + YΓYᵀ) − λ σ_s θ̂ (leakage not scaled by Γ)
         scale = dt * law.rate / (law.eps + g0 * y0 * y0 + g1 * y1 * y1 + g2 * y2 * y2 + g3 * y3 * y3)
         leak = 1.0 - dt * law.rate * sig
-        theta[j, 0] = leak * th0 + g0 * scale * y0 * e
-        theta[j, 1] = leak * th1 + g1 * scale * y1 * e
-        theta[j, 2] = leak * th2 + g2 * scale * y2 * e
-        theta[j, 3] = leak * th3 + g3 * scale * y3 * e
-    else:  # Eq. (5.22): θ̇ = Γ Yᵀ e − Γ σ_s θ̂, forward Euler
-        theta[j, 0] = th0 + g0 * dt * (y0 * e - sig * th0)
-        theta[j, 1] = th1 + g1 * dt * (y1 * e - sig * th1)
-        theta[j, 2] = th2 + g2 * dt * (y2 * e - sig * th2)
-        theta[j, 3] = th3 + g3 * dt * (y3 * e - sig * th3)
-    return e
+        return e, (leak * th0 + g0 * scale * y0 * e, leak * th1 + g1 * scale * y1 * e,
+                   leak * th2 + g2 * scale * y2 * e, leak * th3 + g3 * scale * y3 * e)
+    # Eq. (5.22): θ̇ = Γ Yᵀ e − Γ σ_s θ̂, forward Euler
+    return e, (th0 + g0 * dt * (y0 * e - sig * th0), th1 + g1 * dt * (y1 * e - sig * th1),
+               th2 + g2 * dt * (y2 * e - sig * th2), th3 + g3 * dt * (y3 * e - sig * th3))
 
 
 # ------------------------------------------------------------------------------------------------
 # residual evaluation
 
-@njit(cache=True, nogil=True)
-def bound_level(test, j, yf, theta, stick_f):
+@njit(cache=True, nogil=True, inline="always")
+def bound_level(test, yf, theta, stick_f):
     """ρ = Σ_c |Y_f,c| max(|θ_lo,c − θ̂_c|, |θ_hi,c − θ̂_c|) + δ̄ + ε (+ the stick allowance), App. 2 Eq. (2.9)."""
     level = test.delta_bar + test.eps
     for c in range(4):
         th = theta[c]
-        level += abs(yf[c]) * max(abs(test.theta_lo[j, c] - th), abs(test.theta_hi[j, c] - th))
+        level += abs(yf[c]) * max(abs(test.theta_lo[c] - th), abs(test.theta_hi[c] - th))
     return level + test.bound_frac * stick_f
 
 
-@njit(cache=True, nogil=True)
-def sliding_level(test, st, j, k, ae):
-    """margin · max(|e|[k−G−W+1 … k−G]) + ε once k ≥ W + G, else |e| + ε (Remark 7)."""
-    cap = test.window + 1
+@njit(cache=True, nogil=True, inline="always")
+def sliding_level(test, buf, mem, k, ae):
+    """(level, memory): margin · max(|e|[k−G−W+1 … k−G]) + ε once k ≥ W + G, else |e| + ε (Remark 7)."""
+    ring, idx, val = buf.ring, buf.idx, buf.val
     g = test.guard
-    st.ring[k % (g + 1), j] = ae
-    level = ae + test.eps
-    if k >= g:
-        kin = k - g
-        vin = st.ring[kin % (g + 1), j]
-        while st.tail[j] > st.head[j] and st.val[(st.tail[j] - 1) % cap, j] <= vin:
-            st.tail[j] -= 1
-        st.idx[st.tail[j] % cap, j] = kin
-        st.val[st.tail[j] % cap, j] = vin
-        st.tail[j] += 1
-        while st.idx[st.head[j] % cap, j] <= kin - test.window:
-            st.head[j] += 1
-        if k >= test.window + g:
-            level = test.margin * st.val[st.head[j] % cap, j] + test.eps
-    return level
+    window = test.window
+    cap = window + 1
+    ring[k % (g + 1)] = ae
+    if k < g:
+        return ae + test.eps, mem
+    kin = k - g  # push |e|[k − G] into the monotone deque, drop what left the window
+    vin = ring[kin % (g + 1)]
+    head, tail = mem.head, mem.tail
+    while tail > head and val[(tail - 1) % cap] <= vin:
+        tail -= 1
+    idx[tail % cap] = kin
+    val[tail % cap] = vin
+    tail += 1
+    while idx[head % cap] <= kin - window:
+        head += 1
+    level = test.margin * val[head % cap] + test.eps if k >= window + g else ae + test.eps
+    return level, ResidualMemory(head, tail, mem.e_prev, mem.mu, mem.mad, mem.since, mem.gp, mem.gm)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def innovation_sample(e, e_prev, w_a, w_b):
     """w = (e[k] − a e[k−1]) / (b0 + b1): the filter of Eq. (5.6) undone, one step."""
     return (e - w_a * e_prev) / w_b
 
 
-@njit(cache=True, nogil=True)
-def cusum_stat(test, st, j, k, e, stuck, brk):
-    """max(g⁺, g⁻) of the two-sided CUSUM on the normalised innovation (``thresholds``).
+@njit(cache=True, nogil=True, inline="always")
+def cusum_stat(test, buf, mem, k, e, stuck, brk):
+    """(max(g⁺, g⁻), memory) of the two-sided CUSUM on the normalised innovation (``thresholds``).
 
     Baseline μ and scale s are exponentially weighted (λ), read ``cusum_guard`` samples late so a
     fault does not pull them before it is detected. While the joint sticks, and for ``hold``
@@ -289,28 +290,23 @@ def cusum_stat(test, st, j, k, e, stuck, brk):
     the nominal breakaway; only the excess beyond ``allow`` × breakaway accumulates (a
     free-swinging joint at rest is found when its command exceeds what friction could hold).
     """
-    x = innovation_sample(e, st.e_prev[j], test.w_a, test.w_b) if k > 0 else 0.0
-    st.e_prev[j] = e
-    if stuck:
-        st.since[j] = 0
-    else:
-        st.since[j] += 1
-    quiet = st.since[j] <= test.hold and not stuck
-    mu = st.mu[j]
+    x = innovation_sample(e, mem.e_prev, test.w_a, test.w_b) if k > 0 else 0.0
+    since = 0 if stuck else mem.since + 1
+    quiet = since <= test.hold and not stuck
+    mu, mad = mem.mu, mem.mad
     if stuck:
         pass  # the baseline describes sliding friction: frozen while stuck
     elif quiet:
         mu = mu + test.lam_fast * (x - mu)
     else:
         mu = mu + test.lam * (x - mu)
-        st.mad[j] = st.mad[j] + test.lam * (abs(x - mu) - st.mad[j])
-    st.mu[j] = mu
+        mad = mad + test.lam * (abs(x - mu) - mad)
     g = test.cusum_guard
-    st.ring_mu[k % (g + 1), j] = mu
-    st.ring_s[k % (g + 1), j] = st.mad[j] * MAD_TO_SIGMA
+    buf.ring_mu[k % (g + 1)] = mu
+    buf.ring_s[k % (g + 1)] = mad * MAD_TO_SIGMA
     i = (k - g) % (g + 1) if k >= g else 0
-    mud = mu if quiet else st.ring_mu[i, j]  # during a reversal the delayed baseline must not lag
-    sd = max(st.ring_s[i, j], test.floor[j])
+    mud = mu if quiet else buf.ring_mu[i]  # during a reversal the delayed baseline must not lag
+    sd = max(buf.ring_s[i], test.floor)
     if stuck:  # stuck: only torque beyond (1 + allow) × the nominal breakaway counts
         ex = abs(x) - test.stick_allow * brk
         z = 0.0 if ex <= 0 else (ex if x > 0 else -ex) / sd
@@ -326,24 +322,36 @@ def cusum_stat(test, st, j, k, e, stuck, brk):
         z = -test.clip
     if k < test.warmup:
         z = 0.0
-    if st.since[j] == 1:  # breakaway: the sliding statistic starts afresh
-        st.gp[j] = 0.0
-        st.gm[j] = 0.0
-    st.gp[j] = max(0.0, st.gp[j] + z - test.drift)
-    st.gm[j] = max(0.0, st.gm[j] - z - test.drift)
-    return max(st.gm[j], st.gp[j])
+    gp, gm = mem.gp, mem.gm
+    if since == 1:  # breakaway: the sliding statistic starts afresh
+        gp = 0.0
+        gm = 0.0
+    gp = max(0.0, gp + z - test.drift)
+    gm = max(0.0, gm - z - test.drift)
+    return max(gm, gp), ResidualMemory(mem.head, mem.tail, e, mu, mad, since, gp, gm)
 
 
-@njit(cache=True, nogil=True)
-def residual_step(test, sl, cs, j, k, tt, e, yf, theta, stick_f, stuck, brk):
-    """(stat, level) of sample k of joint j; alarm = stat > level. ``yf``, ``theta``: Y_f and θ̂[k]."""
-    ae = abs(e)
+@njit(cache=True, nogil=True, inline="always")
+def dead_zone_level(test, tt, ae, yf, theta, stick_f):
+    """The threshold of the memoryless methods: fixed, bound (App. 2 Eq. 2.9), adaptive (Eq. 5.44)."""
     if test.method == FIXED:
-        return ae, test.value
+        return test.value
     if test.method == BOUND:
-        return ae, bound_level(test, j, yf, theta, stick_f)
-    if test.method == ADAPTIVE:  # Eq. (5.44)
-        return ae, (ae + test.eps if tt <= test.t_c[j] else test.rho_c[j])
+        return bound_level(test, yf, theta, stick_f)
+    return ae + test.eps if tt <= test.t_c else test.rho_c
+
+
+@njit(cache=True, nogil=True, inline="always")
+def residual_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
+    """(stat, level, memory) of sample k; alarm = stat > level.
+
+    ``yf`` and ``theta`` are Y_f and θ̂[k] (4-tuples), ``stick_f`` the filtered stick allowance.
+    """
+    ae = abs(e)
     if test.method == SLIDING:
-        return ae, sliding_level(test, sl, j, k, ae)
-    return cusum_stat(test, cs, j, k, e, stuck, brk), test.h
+        level, mem = sliding_level(test, buf, mem, k, ae)
+        return ae, level, mem
+    if test.method == CUSUM:
+        stat, mem = cusum_stat(test, buf, mem, k, e, stuck, brk)
+        return stat, test.h, mem
+    return ae, dead_zone_level(test, tt, ae, yf, theta, stick_f), mem

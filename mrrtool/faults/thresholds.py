@@ -27,7 +27,6 @@ detector); ``residual_test`` turns a ``ThresholdSpec`` into its constants for a 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,10 +38,12 @@ from .steps import (
     BOUND,
     METHOD_CODES,
     ResidualTest,
-    cusum_state,
+    cusum_stat,
+    dead_zone_level,
     innovation_sample,
-    residual_step,
-    sliding_state,
+    residual_buffers,
+    residual_memory,
+    sliding_level,
 )
 
 METHODS = ("bound", "adaptive", "sliding", "fixed", "cusum")
@@ -114,31 +115,30 @@ class JointCalibration:
         return {"rho_c": self.rho_c, "t_c": self.t_c, "scale": self.scale}
 
 
-def residual_test(spec: ThresholdSpec, dt: float, alpha: float, beta: float, nominal: np.ndarray,
-                  calibration: Sequence[JointCalibration | None]) -> ResidualTest:
-    """The constants of ``steps.residual_step`` for ``spec`` at step ``dt``, per joint.
+def residual_test(spec: ThresholdSpec, dt: float, alpha: float, beta: float, nominal,
+                  calibration: JointCalibration | None) -> ResidualTest:
+    """The constants of ``steps.residual_step`` for ``spec`` at step ``dt``, for one joint.
 
-    ``nominal`` (J, 4) are the nominal θ (``bound``); ``calibration`` one entry per joint (ρc, tc
-    of ``adaptive`` and the CUSUM scale floor), None where there is none.
+    ``nominal`` (4,) is the joint's nominal θ (``bound``); ``calibration`` its ρc, tc
+    (``adaptive``) and CUSUM scale floor, or None.
     """
     window = max(1, int(round(spec.window / dt)))
     window += 1 - window % 2  # odd
     w_b0, w_b1, w_a = coefficients(alpha, beta, dt, "foh")
     frac = spec.bound_pct / 100.0
-    nominal = np.asarray(nominal, dtype=np.float64).reshape(-1, 4)
+    lo0, lo1, lo2, lo3 = (float(x) for x in np.asarray(nominal, dtype=np.float64) * (1 - frac))
+    hi0, hi1, hi2, hi3 = (float(x) for x in np.asarray(nominal, dtype=np.float64) * (1 + frac))
+    cal = calibration
     return ResidualTest(
         method=METHOD_CODES[spec.method], value=float(spec.value or 0.0), eps=float(spec.eps),
-        theta_lo=nominal * (1 - frac), theta_hi=nominal * (1 + frac), bound_frac=frac,
-        delta_bar=float(spec.delta_bar),
-        rho_c=np.array([c.rho_c if c else np.inf for c in calibration], dtype=np.float64),
-        t_c=np.array([c.t_c if c else 0.0 for c in calibration], dtype=np.float64),
+        theta_lo=(lo0, lo1, lo2, lo3), theta_hi=(hi0, hi1, hi2, hi3), bound_frac=frac, delta_bar=float(spec.delta_bar),
+        rho_c=float(cal.rho_c) if cal else np.inf, t_c=float(cal.t_c) if cal else 0.0,
         window=window, guard=max(0, int(round(spec.guard / dt))), margin=float(spec.margin),
         w_a=w_a, w_b=w_b0 + w_b1, lam=min(1.0, dt / spec.baseline_s), lam_fast=min(1.0, dt / spec.release_tau),
         cusum_guard=max(1, int(round(spec.cusum_guard / dt))), hold=int(round(spec.release_s / dt)),
         warmup=int(round(spec.warmup / dt)), drift=float(spec.drift), h=float(spec.h), clip=float(spec.clip),
         stick_allow=float(spec.stick_allow),
-        floor=np.array([max(spec.min_scale, c.scale) if c and c.scale else spec.min_scale for c in calibration],
-                       dtype=np.float64))
+        floor=float(max(spec.min_scale, cal.scale) if cal and cal.scale else spec.min_scale))
 
 
 def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=None, theta=None, nominal=None,
@@ -154,30 +154,52 @@ def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=No
         raise InvalidParameter("calibration", f"the adaptive threshold needs ρc and tc for joint {joint}: "
                                "calibrate on a fault-free log of this robot first")
     n = e.size
-    test = residual_test(spec, dt, alpha, beta, np.zeros(4) if nominal is None else nominal, [calibration])
-    if spec.method == "bound":
-        Yf = np.asarray(Yf, dtype=np.float64)
-        theta = np.asarray(theta, dtype=np.float64)
-    else:  # unused: one row stands in
-        Yf = theta = np.zeros((1, 4))
+    test = residual_test(spec, dt, alpha, beta, np.zeros(4) if nominal is None else nominal, calibration)
+    e = np.asarray(e, dtype=np.float64)
     stat = np.empty(n)
     level = np.empty(n)
-    tt = np.asarray(t, dtype=np.float64) - t[0]
-    stick_f = np.zeros(n) if stick_f is None else np.asarray(stick_f, dtype=np.float64)
-    stuck = np.zeros(n, dtype=np.bool_) if stuck is None else np.asarray(stuck, dtype=np.bool_)
-    brk = np.zeros(n) if brk is None else np.asarray(brk, dtype=np.float64)
-    _residual_loop(test, sliding_state(test, 1), cusum_state(test, 1), tt, np.asarray(e, dtype=np.float64), Yf, theta,
-                   stick_f, stuck, brk, stat, level)
+    if spec.method == "sliding":
+        _sliding_loop(test, residual_buffers(test), residual_memory(test), e, stat, level)
+    elif spec.method == "cusum":
+        _cusum_loop(test, residual_buffers(test), residual_memory(test), e,
+                    np.zeros(n, dtype=np.bool_) if stuck is None else np.asarray(stuck, dtype=np.bool_),
+                    np.zeros(n) if brk is None else np.asarray(brk, dtype=np.float64), stat, level)
+    else:
+        if spec.method != "bound":  # unused: one row stands in
+            Yf = theta = np.zeros((1, 4))
+        _dead_zone_loop(test, np.asarray(t, dtype=np.float64) - t[0], e, np.asarray(Yf, dtype=np.float64),
+                        np.asarray(theta, dtype=np.float64),
+                        np.zeros(n) if stick_f is None else np.asarray(stick_f, dtype=np.float64), stat, level)
     return stat, level
 
 
+# One loop per kind of method: a loop that also compiled the others' branches would run slower.
+
 @njit(cache=True, nogil=True)
-def _residual_loop(test, sl, cs, tt, e, Yf, theta, stick_f, stuck, brk, stat, level):
-    """``steps.residual_step`` over a whole joint (joint 0 of the states)."""
+def _sliding_loop(test, buf, mem, e, stat, level):
+    """``steps.sliding_level`` over a whole joint."""
     for k in range(e.shape[0]):
-        row = k if test.method == BOUND else 0
-        stat[k], level[k] = residual_step(test, sl, cs, 0, k, tt[k], e[k], Yf[row], theta[row], stick_f[k], stuck[k],
-                                          brk[k])
+        stat[k] = abs(e[k])
+        level[k], mem = sliding_level(test, buf, mem, k, stat[k])
+
+
+@njit(cache=True, nogil=True)
+def _cusum_loop(test, buf, mem, e, stuck, brk, stat, level):
+    """``steps.cusum_stat`` over a whole joint."""
+    for k in range(e.shape[0]):
+        stat[k], mem = cusum_stat(test, buf, mem, k, e[k], stuck[k], brk[k])
+        level[k] = test.h
+
+
+@njit(cache=True, nogil=True)
+def _dead_zone_loop(test, tt, e, Yf, theta, stick_f, stat, level):
+    """``steps.dead_zone_level`` over a whole joint (``Yf``, ``theta`` one row per sample for bound)."""
+    bound = test.method == BOUND
+    for k in range(e.shape[0]):
+        i = k if bound else 0
+        stat[k] = abs(e[k])
+        level[k] = dead_zone_level(test, tt[k], stat[k], (Yf[i, 0], Yf[i, 1], Yf[i, 2], Yf[i, 3]),
+                                   (theta[i, 0], theta[i, 1], theta[i, 2], theta[i, 3]), stick_f[k])
 
 
 def innovation(e: np.ndarray, dt: float, alpha: float, beta: float) -> np.ndarray:

@@ -48,12 +48,14 @@ def test_sigma_modification_leaks_exactly_beyond_2M0():
 
 def test_compiled_kernel_equals_python_reference():
     reg, _ = _pe_regression(3000, seed=3)
-    law = adaptive_law(EstimatorSettings(adaptation="normalized"), np.ones((1, 4)), np.array([1.5]), 1e-3)
+    law = adaptive_law(EstimatorSettings(adaptation="normalized"), np.ones(4), 1.5, 1e-3)
     out = []
     for fn in (predict_and_adapt, predict_and_adapt.py_func):
-        theta = np.full((1, 4), 2.0)
-        e = np.array([fn(law, theta, 0, reg.r[k], *reg.Yf[k]) for k in range(3000)])
-        out.append((e, theta[0]))
+        theta = (2.0, 2.0, 2.0, 2.0)
+        e = np.empty(3000)
+        for k in range(3000):
+            e[k], theta = fn(law, theta, reg.r[k], *reg.Yf[k])
+        out.append((e, np.array(theta)))
     np.testing.assert_allclose(out[0][0], out[1][0], rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(out[0][1], out[1][1], rtol=1e-12)
 
