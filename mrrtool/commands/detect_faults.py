@@ -49,14 +49,17 @@ def _gamma(text: str) -> tuple:
 def estimator_options(func):
     opts = [
         click.option("--estimator", type=click.Choice(ESTIMATORS), default="distributed", show_default=True,
-                     help="distributed Eq. (5.21) (own joint only), centralized Eq. (5.15) (δ_f from the lower joints), nominal (no adaptation)."),
+                     help="distributed Eq. (5.21) (own joint only), centralized Eq. (5.15) (δ_f from the lower joints), "
+                          "nominal (no adaptation)."),
         click.option("--adaptation", type=click.Choice(ADAPTATIONS), default="gradient", show_default=True,
-                     help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); normalized: converges in seconds."),
+                     help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); "
+                          "normalized: converges in seconds."),
         click.option("--alpha", type=float, default=1.0, show_default=True, help="Filter gain α of f(t) = α e^{−βt}."),
         click.option("--beta", type=float, default=10.0, show_default=True, help="Filter pole β (1/s)."),
         click.option("--gamma", "gamma_text", default=",".join(f"{g:g}" for g in THESIS_GAMMA), show_default=True,
                      help="diag(Γ) for [B, Fc, Fs, Fτ]."),
-        click.option("--sigma0", type=float, default=0.1, show_default=True, help="σ0 of the switching σ-modification Eq. (5.23)."),
+        click.option("--sigma0", type=float, default=0.1, show_default=True,
+                     help="σ0 of the switching σ-modification Eq. (5.23)."),
         click.option("--m0", type=float, default=None, help="M0 of Eq. (5.23) [default: 1.5·‖θ_nominal‖]."),
         click.option("--rate", "normalized_rate", type=float, default=2.0, show_default=True,
                      help="Rate λ_n (1/s) of --adaptation normalized."),
@@ -126,8 +129,10 @@ _FLAGS = {"gamma": "gamma_text", "method": "threshold_text", "value": "threshold
 @click.option("--fail-on-fault", is_flag=True, help="Exit 1 if any joint raised an alarm.")
 @click.option("--residuals", "residuals_out", default=None, metavar="OUT",
               help="Write e, thresholds, statistic and alarms per joint as a time series (.csv or .mcap/.bag/.db3).")
-@click.option("--plot", "plot_out", callback=check_plot_path, default=None, metavar="FILE", help="Figure (png/svg/pdf): τ_f vs τ̂_f, e with threshold, zoom on the alarm.")
-@click.option("--follow", is_flag=True, help="Read canonical CSV rows from LOG (use - for stdin) as they arrive; print alarms as JSON lines.")
+@click.option("--plot", "plot_out", callback=check_plot_path, default=None, metavar="FILE",
+              help="Figure (png/svg/pdf): τ_f vs τ̂_f, e with threshold, zoom on the alarm.")
+@click.option("--follow", is_flag=True,
+              help="Read canonical CSV rows from LOG (use - for stdin) as they arrive; print alarms as JSON lines.")
 def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate,
         theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h, as_json,
         fail_on_fault, residuals_out, plot_out, follow):

@@ -27,6 +27,7 @@ import multiprocessing as mp
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -111,10 +112,11 @@ def _one(args) -> dict:
     free_time = (tf if tf is not None else float(t[-1])) - float(t[0])
     step = None
     if run.fault == "saturated":
-        k = int(np.searchsorted(t, tf))
+        k = int(np.searchsorted(t, run.fault_time))
         jn = run.joint
-        step = float(abs(log.truth[f"tau_act_{jn}"][k] - log.tau_cmd[k, robot.joint_names.index(jn)]))
-    out = {"run": dataclasses.asdict(run), "fault_free_s": free_time, "step": step, "methods": {}}
+        tau_cmd = cast(np.ndarray, log.tau_cmd)  # the simulator records every signal
+        step = float(abs(log.truth_series[f"tau_act_{jn}"][k] - tau_cmd[k, robot.joint_names.index(jn)]))
+    methods: dict[str, dict] = {}
     for spec, det in zip(specs, dets):
         fa = 0
         delay = None
@@ -125,13 +127,13 @@ def _one(args) -> dict:
                 fa += int(starts.size)
             else:
                 fa += int(np.sum(t[starts] < tf))
-            if run.fault and j.name == run.joint:
+            if tf is not None and j.name == run.joint:
                 after = np.flatnonzero(j.alarm & (t >= tf) & (t <= tf + 1.0))
                 if after.size:
                     delay = round(float((t[after[0]] - tf) * 1e3), 6)
                     iso = j.isolation.fault_type if j.isolation else None
-        out["methods"][spec.label] = {"false_alarms": fa, "delay_ms": delay, "isolated_as": iso}
-    return out
+        methods[spec.label] = {"false_alarms": fa, "delay_ms": delay, "isolated_as": iso}
+    return {"run": dataclasses.asdict(run), "fault_free_s": free_time, "step": step, "methods": methods}
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -24,6 +25,7 @@ from ..results import envelope
 from ..robot import Friction, RobotModel
 from .estimator import (
     EstimatorSettings,
+    JointRegression,
     estimate,
     filtered_coupling,
     joint_regression,
@@ -43,7 +45,7 @@ class JointDetection:
     stat: np.ndarray  # (N,) tested statistic (|e|, or the CUSUM statistic)
     threshold: np.ndarray  # (N,)
     alarm: np.ndarray  # (N,) bool
-    regression: object  # estimator.JointRegression (τ_f is filtered from it on demand)
+    regression: JointRegression  # τ_f is filtered from it on demand
     theta0: np.ndarray
     theta_final: np.ndarray
     first_alarm_s: float | None
@@ -228,6 +230,8 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
     if log.n_samples < 10:
         raise BadInput(f"{log.meta.get('source', 'log')}: detect-faults needs at least 10 samples, found {log.n_samples}")
     robot = robot.for_joints(log.joint_names)
+    # present after ``require``
+    dq, tau_cmd, tau_s = (cast(np.ndarray, x) for x in (log.dq, log.tau_cmd, log.tau_s))
     dt = float(np.median(np.diff(log.t)))
     notes = []
     jit = timing_jitter(log.t)
@@ -236,12 +240,12 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
                      "filters use the median step")
     delta = None
     if estimator.estimator == "centralized":
-        delta = filtered_coupling(robot.joints, log.q, log.dq, estimator, dt)
+        delta = filtered_coupling(robot.joints, cast(np.ndarray, log.q), dq, estimator, dt)
     truth = _truth(log)
     per_spec: list[list[JointDetection]] = [[] for _ in thresholds]
     for i, jt in enumerate(robot.joints):
         nominal = jt.friction
-        reg = joint_regression(log.dq[:, i], log.tau_cmd[:, i], log.tau_s[:, i], jt, nominal, estimator, dt,
+        reg = joint_regression(dq[:, i], tau_cmd[:, i], tau_s[:, i], jt, nominal, estimator, dt,
                                log.t, None if delta is None else delta[:, i])
         th0 = (np.asarray(theta0[jt.name], dtype=float) if theta0 and jt.name in theta0
                else perturbed_theta(nominal, theta0_pct))
@@ -257,7 +261,7 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
             if k is not None and isolate_faults:
                 kf = max(0, k - int(round(0.1 / dt)))
                 e_frozen = reg.r - reg.Yf @ est.theta[kf]
-                iso = isolate(log.t, e_frozen, log.tau_cmd[:, i], k, jt.torque_limit, estimator.alpha,
+                iso = isolate(log.t, e_frozen, tau_cmd[:, i], k, jt.torque_limit, estimator.alpha,
                               estimator.beta, dt, stuck=reg.stuck, Yf=reg.Yf, brk=reg.brk)
             jd = JointDetection(name=jt.name, e=est.e, stat=stat, threshold=thr, alarm=alarm, regression=reg,
                                 theta0=th0, theta_final=est.theta_final,

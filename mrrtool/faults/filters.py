@@ -1,12 +1,15 @@
-"""The f(t) = α e^{−βt} filters of the fault detector, Eq. (5.6)–(5.13), SPEC §3.2.
+"""The f(t) = α e^{−βt} filters of the fault detector, Eq. (5.6)–(5.13).
 
 Every filtered signal is the convolution x_f = f * x (transfer α/(s+β), zero initial state at
 the first sample). The convolution is discretised *exactly* for an input that is linear between
 samples (first-order hold, "foh") or constant between samples (zero-order hold, "zoh") and run
 with ``scipy.signal.lfilter`` — no Euler loops. FOH is the default for measured signals (q̇, τ_s
-vary continuously); a command held by the drive over each sample period is exactly ZOH.
+vary continuously); a command held by the drive over each sample period is exactly ZOH. The
+detector's front end runs the same recursion sample by sample (``steps.front_end_step``, in
+lfilter's order of operations, so the two agree bit for bit).
 
-The acceleration-free term of Eq. (5.10)–(5.12), by integration by parts (SPEC §3.2, reading 7.8):
+The acceleration-free term of Eq. (5.10)–(5.12), by integration by parts (the thesis prints f(t) * M q̇
+where (5.11) has ḟ(t) * M q̇; docs/design.md, Interpretations of the thesis):
 
     f * (M q̈) = α M q̇ − β f * (M q̇) − α e^{−βt} M q̇(0)
 
@@ -61,7 +64,7 @@ def lowpass(x: np.ndarray, alpha: float, beta: float, dt: float, hold: str = "fo
 
 def accel_free_term(dq: np.ndarray, M: float, alpha: float, beta: float, dt: float,
                     t: np.ndarray | None = None, hold: str = "foh") -> np.ndarray:
-    """f * (M q̈) without q̈: α M q̇ − β f*(M q̇) − α e^{−βt} M q̇(0), SPEC §3.2 (Eq. 5.10–5.12).
+    """f * (M q̈) without q̈: α M q̇ − β f*(M q̇) − α e^{−βt} M q̇(0), Eq. (5.10)–(5.12).
 
     ``t`` is the time from the first sample (defaults to k·dt).
     """

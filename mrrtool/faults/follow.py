@@ -64,6 +64,7 @@ class StreamOutputs(NamedTuple):
 
 
 def stream_outputs(n_joints: int) -> StreamOutputs:
+    """Zeroed outputs for ``n_joints`` joints."""
     return StreamOutputs(np.zeros(n_joints), np.zeros((n_joints, 4)), np.zeros((n_joints, 4)), np.zeros(n_joints),
                          np.zeros(n_joints), np.zeros(n_joints), np.zeros(n_joints, dtype=np.bool_), np.zeros(n_joints))
 
@@ -191,7 +192,7 @@ class StreamingDetector:
                 if alarm[j] and self.first_alarm[j] is None:
                     self.first_alarm[j] = t
                     if self.isolate_faults:
-                        self.pending_iso.append((j, k))
+                        self.pending_iso.append((int(j), k))
                 out.append(Event(float(t), self.names[j], kind, {"stat": float(o.stat[j]),
                                                                  "threshold": float(o.level[j]),
                                                                  "residual": float(o.e[j])}))

@@ -1,4 +1,5 @@
-"""Fault isolation: which SPEC §3.1 fault explains the residual after an alarm?
+"""Fault isolation: which fault of Eq. (5.1), (5.4) explains the residual after an alarm?
+(Beyond the thesis, which detects but does not isolate; docs/design.md, Departures from the thesis.)
 
 Under hypothesis H the fault signal ζ_H = τ_cmd − τ_act,H is known up to the onset T_f (and ϑ):
 
@@ -6,12 +7,16 @@ Under hypothesis H the fault signal ζ_H = τ_cmd − τ_act,H is known up to th
     saturated      ζ = τ_cmd − L sign(τ_cmd(T_f)), 0 < L ≤ τ_max fitted   (τ_act stuck at a level)
     ramp           ζ = ϑ (t − T_f), ϑ fitted (either sign)     (τ_act = τ_cmd − ϑ(t − T_f))
 
+(the thesis's ramp [M q̈ + N] = ϑ t read as a drift from T_f; docs/design.md, Interpretations of
+the thesis)
+
 With θ̂ frozen just before the alarm, e(t) ≈ c0 + c1 (t − T_f) − Y_f(t) θ̃ + f * ζ_H (Eq. 5.16:
-e = −Y_f θ̃ + ζ_f; the frozen estimate's error θ̃ is fitted on the ``history``
-seconds before the search window and its −Y_f θ̃ removed, since it changes with the motion after a fault). For each H and each T_f on a 1 ms grid before the alarm the
-least-squares fit is computed over [alarm − pre, alarm + window]; hypotheses are compared by BIC
-(ramp and saturated have one more parameter than free-swinging, which is saturated with L = 0). ``confidence`` is the BIC weight of the winner; if even the
-winner explains less than ``min_explained`` of the residual's deviation from the linear baseline,
+e = −Y_f θ̃ + ζ_f; the frozen estimate's error θ̃ is fitted on the ``history`` seconds before the
+search window and its −Y_f θ̃ removed, since it changes with the motion after a fault). For each
+H and each T_f on a 1 ms grid before the alarm the least-squares fit is computed over
+[alarm − pre, alarm + window]; hypotheses are compared by BIC (ramp and saturated have one more
+parameter than free-swinging, which is saturated with L = 0). ``confidence`` is the BIC weight of
+the winner; if even the winner explains less than ``min_explained`` of the residual's deviation from the linear baseline,
 the answer is ``unknown``. The fit stops where the joint sticks (|q̇| ≤ the estimator's stick
 velocity): a free-swinging joint soon comes to rest, and at rest its friction is indeterminate.
 Coming to rest while the command exceeds 1.2 × the nominal breakaway is itself evidence of lost
@@ -129,7 +134,7 @@ def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float,
     bmin = min(bic.values())
     weights = {h: np.exp(-0.5 * (bic[h] - bmin)) for h in HYPOTHESES}
     total = sum(weights.values())
-    winner = min(bic, key=bic.get)
+    winner = min(bic, key=lambda h: bic[h])
     if winner == "saturated" and best["saturated"][2] < 0.25 * abs(tau_cmd[best["saturated"][1]]):
         winner = "free-swinging"  # stuck at ≈ 0: that is a free-swinging joint
         weights[winner] += weights["saturated"]

@@ -37,7 +37,6 @@ METHOD_CODES = {"fixed": FIXED, "bound": BOUND, "adaptive": ADAPTIVE, "sliding":
 R_INPUT = 0  # τ_cmd − τ_s/γ − Φσ + βM q̇ (r before the acceleration-free correction)
 YF = 1  # Y_f occupies channels YF … YF + 3
 STICK = 5  # 1[stuck] · nominal breakaway (the ``bound`` allowance)
-N_CHANNELS = 6
 MAD_TO_SIGMA = 1.2533  # σ / mean absolute deviation of a normal distribution, √(π/2)
 
 
@@ -132,18 +131,21 @@ class ResidualBuffers(NamedTuple):
     ring_s: np.ndarray  # (cusum_guard + 1,) cusum: delayed scale
 
 
-ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # six channels at rest
 
 
 def filter_memory() -> FilterMemory:
+    """The memory before the first sample."""
     return FilterMemory(ZERO6, ZERO6, 0.0)
 
 
 def residual_memory(test: ResidualTest) -> ResidualMemory:
+    """The memory before the first sample (the joint counts as long broken away)."""
     return ResidualMemory(0, 0, 0.0, 0.0, 0.0, test.hold + 1, 0.0, 0.0)
 
 
 def residual_buffers(test: ResidualTest) -> ResidualBuffers:
+    """Empty windows sized for ``test``."""
     cap = test.window + 1
     ring = test.cusum_guard + 1
     return ResidualBuffers(np.zeros(test.guard + 1), np.zeros(cap, dtype=np.int64), np.zeros(cap), np.zeros(ring),
@@ -178,8 +180,8 @@ def front_end_step(fe, mem, k, tt, v, tau_cmd, tau_s):
     """
     M = fe.M
     Fs = fe.Fs
-    x = tau_s / fe.gear_ratio
-    gl = 1.0 + fe.g1 * abs(x) + fe.g2 * x * x
+    x = tau_s / fe.gear_ratio  # g_l of Eq. (2.23) on the load reflected to the motor (docs/design.md,
+    gl = 1.0 + fe.g1 * abs(x) + fe.g2 * x * x  # Interpretations of the thesis), as ``friction.g_load``
     brk = gl * fe.Fc + Fs
     sg, stuck = stick_aware_sign(v, tau_cmd, x, brk, fe.stick_velocity, fe.stick_hold)
     v2 = v * v

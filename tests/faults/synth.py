@@ -35,8 +35,7 @@ def plant_log(duration=6.0, fault=None, fault_joint="j1", fault_time=4.0, ramp_r
                                        Fs=f.Fs * friction_scale[2]) for f in fr_true]
     q = np.zeros(nj)
     dq = np.zeros(nj)
-    Q = np.zeros((n, nj)); DQ = np.zeros((n, nj)); TC = np.zeros((n, nj)); TS = np.zeros((n, nj))
-    TA = np.zeros((n, nj))
+    Q, DQ, TC, TS, TA = (np.zeros((n, nj)) for _ in range(5))
     kp, kd = 4.0, 0.4
     tau_f0 = {}
     rng = np.random.default_rng(seed)
@@ -51,9 +50,7 @@ def plant_log(duration=6.0, fault=None, fault_joint="j1", fault_time=4.0, ramp_r
     M = np.array([j.M for j in joints])
     G = np.array([j.gear_ratio for j in joints])
     JL = np.asarray(J_L, dtype=float)[:nj]
-    Bv = np.array([f.B for f in fr_true]); Fc = np.array([f.Fc for f in fr_true])
-    Fs = np.array([f.Fs for f in fr_true]); Ft = np.array([f.Ftau for f in fr_true])
-    g1 = np.array([f.g1 for f in fr_true]); g2 = np.array([f.g2 for f in fr_true])
+    Bv, Fc, Fs, Ft, g1, g2 = (np.array([getattr(f, name) for f in fr_true]) for name in ("B", "Fc", "Fs", "Ftau", "g1", "g2"))
 
     def accel(qq, vv, tau_act, tt):
         te = ext(tt)
@@ -92,13 +89,15 @@ def plant_log(duration=6.0, fault=None, fault_joint="j1", fault_time=4.0, ramp_r
         for s in range(substeps):
             ts0 = tk + s * hs
 
-            def f(x, tt):
+            def f(x, tt, act=act):
                 a, _ = accel(x[:nj], x[nj:], act, tt)
                 return np.concatenate([x[nj:], a])
 
             x = np.concatenate([q, dq])
-            k1 = f(x, ts0); k2 = f(x + hs / 2 * k1, ts0 + hs / 2)
-            k3 = f(x + hs / 2 * k2, ts0 + hs / 2); k4 = f(x + hs * k3, ts0 + hs)
+            k1 = f(x, ts0)
+            k2 = f(x + hs / 2 * k1, ts0 + hs / 2)
+            k3 = f(x + hs / 2 * k2, ts0 + hs / 2)
+            k4 = f(x + hs * k3, ts0 + hs)
             x = x + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             q, dq = x[:nj], x[nj:]
     if noise:

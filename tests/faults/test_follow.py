@@ -21,7 +21,7 @@ def test_stream_equals_batch(robot, simlog, method, adaptation):
     events = []
     for k in range(log.n_samples):
         events += sd.step(log.t[k], log.dq[k], log.tau_cmd[k], log.tau_s[k])
-    for i, j in enumerate(det.joints):
+    for j in det.joints:
         alarms = [e.t for e in events if e.joint == j.name and e.event == "alarm"]
         batch_starts = det.t[np.flatnonzero(np.diff(j.alarm.astype(int), prepend=0) == 1)]
         np.testing.assert_allclose(alarms, batch_starts)
