@@ -49,14 +49,17 @@ def _gamma(text: str) -> tuple:
 def estimator_options(func):
     opts = [
         click.option("--estimator", type=click.Choice(ESTIMATORS), default="distributed", show_default=True,
-                     help="distributed Eq. (5.21) (own joint only), centralized Eq. (5.15) (δ_f from the lower joints), nominal (no adaptation)."),
+                     help="distributed Eq. (5.21) (own joint only), centralized Eq. (5.15) (δ_f from the lower joints), "
+                          "nominal (no adaptation)."),
         click.option("--adaptation", type=click.Choice(ADAPTATIONS), default="gradient", show_default=True,
-                     help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); normalized: converges in seconds."),
+                     help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); "
+                          "normalized: converges in seconds."),
         click.option("--alpha", type=float, default=1.0, show_default=True, help="Filter gain α of f(t) = α e^{−βt}."),
         click.option("--beta", type=float, default=10.0, show_default=True, help="Filter pole β (1/s)."),
         click.option("--gamma", "gamma_text", default=",".join(f"{g:g}" for g in THESIS_GAMMA), show_default=True,
                      help="diag(Γ) for [B, Fc, Fs, Fτ]."),
-        click.option("--sigma0", type=float, default=0.1, show_default=True, help="σ0 of the switching σ-modification Eq. (5.23)."),
+        click.option("--sigma0", type=float, default=0.1, show_default=True,
+                     help="σ0 of the switching σ-modification Eq. (5.23)."),
         click.option("--m0", type=float, default=None, help="M0 of Eq. (5.23) [default: 1.5·‖θ_nominal‖]."),
         click.option("--rate", "normalized_rate", type=float, default=2.0, show_default=True,
                      help="Rate λ_n (1/s) of --adaptation normalized."),
@@ -102,7 +105,11 @@ def command():
     """
 
 
-@command.command("run")
+# library parameter → click parameter, where the names differ
+_FLAGS = {"gamma": "gamma_text", "method": "threshold_text", "value": "threshold_text", "calibration": "calibration_path"}
+
+
+@command.command("run", flags=_FLAGS)
 @click.argument("log", metavar="LOG")
 @robot_option()
 @log_options
@@ -122,8 +129,10 @@ def command():
 @click.option("--fail-on-fault", is_flag=True, help="Exit 1 if any joint raised an alarm.")
 @click.option("--residuals", "residuals_out", default=None, metavar="OUT",
               help="Write e, thresholds, statistic and alarms per joint as a time series (.csv or .mcap/.bag/.db3).")
-@click.option("--plot", "plot_out", callback=check_plot_path, default=None, metavar="FILE", help="Figure (png/svg/pdf): τ_f vs τ̂_f, e with threshold, zoom on the alarm.")
-@click.option("--follow", is_flag=True, help="Read canonical CSV rows from LOG (use - for stdin) as they arrive; print alarms as JSON lines.")
+@click.option("--plot", "plot_out", callback=check_plot_path, default=None, metavar="FILE",
+              help="Figure (png/svg/pdf): τ_f vs τ̂_f, e with threshold, zoom on the alarm.")
+@click.option("--follow", is_flag=True,
+              help="Read canonical CSV rows from LOG (use - for stdin) as they arrive; print alarms as JSON lines.")
 def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate,
         theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h, as_json,
         fail_on_fault, residuals_out, plot_out, follow):
@@ -157,7 +166,8 @@ def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_t
     from ..faults.detector import detect
 
     data, robot = _load(log_reader, log, robot_spec)
-    det = detect(data, robot, settings, spec, calibration, theta0_pct=theta0_pct, inputs=(log,))
+    det = detect(data, robot, estimator=settings, threshold=spec, calibration=calibration, theta0_pct=theta0_pct,
+                 inputs=(log,))
     for note in det.notes:
         warn(note)
     if residuals_out:
@@ -237,7 +247,8 @@ def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_f
                                        f"{', '.join(f'{n}/{sig}' for n in names)}; header has {header}") from None
                 if not names:
                     raise BadInput(f"{path}: line {lineno}: no JOINT/tau_cmd columns in the header {header}")
-                det = StreamingDetector(robot, names, settings, spec, calibration, theta0_pct)
+                det = StreamingDetector(robot, names, estimator=settings, threshold=spec, calibration=calibration,
+                                        theta0_pct=theta0_pct)
                 continue
             try:
                 vals = [float(c) for c in cells]
@@ -262,7 +273,7 @@ def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_f
     return 1 if (fail_on_fault and any_alarm) else 0
 
 
-@command.command("calibrate")
+@command.command("calibrate", flags=_FLAGS)
 @click.argument("log", metavar="FAULT_FREE_LOG")
 @click.option("-o", "--out", "out", required=True, metavar="FILE", help="thresholds.json to write (- for stdout).")
 @robot_option()
@@ -281,7 +292,7 @@ def calibrate_cmd(log, out, robot_spec, log_reader, estimator, adaptation, alpha
 
     settings = _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate)
     data, robot = _load(log_reader, log, robot_spec)
-    cal = calibrate(data, robot, settings, margin=margin, eps=eps, theta0_pct=theta0_pct, inputs=(log,))
+    cal = calibrate(data, robot, estimator=settings, margin=margin, eps=eps, theta0_pct=theta0_pct, inputs=(log,))
     for note in cal.notes:
         warn(note)
     write_output(out, dumps(cal.to_dict()) + "\n", inputs=(log,))

@@ -1,0 +1,359 @@
+"""The detector's per-sample arithmetic, written once and compiled with numba.
+
+The batch path (``estimator``, ``thresholds``) loops these steps over one joint's whole log; the
+streaming path (``follow``) calls them for every joint at each new sample. Both therefore give
+the same numbers bit for bit. One sample k of joint j goes through
+
+- ``front_end_step``: the stick-aware regressor (Eq. 2.24–2.28 with ``friction_sign``), the
+  exact FOH/ZOH recursion of the filter f(t) = α e^{−βt} (Eq. 5.6–5.13; ``filters``) on six
+  channels, and r of Eq. (5.21) with the acceleration-free term of Eq. (5.10)–(5.12);
+- ``predict_and_adapt``: e = r − Y_f θ̂ (Eq. 5.14, 5.21), then the adaptive law Eq. (5.22) with
+  the switching σ-modification Eq. (5.23) (or the normalised law);
+- ``residual_step``: the residual evaluation of ``thresholds`` (fixed, bound, adaptive dead
+  zone, sliding window maximum, CUSUM).
+
+Each step works on one joint. Its constants are a named tuple of scalars (``FrontEnd``,
+``AdaptiveLaw``, ``ResidualTest``); its scalar memory a named tuple passed in and returned
+(``FilterMemory``, θ̂ as a 4-tuple, ``ResidualMemory``), so a batch loop keeps it in registers;
+only the windows of past samples are arrays (``ResidualBuffers``). (Arrays inside the constants'
+tuples would cost numba a reference count per access, several times the arithmetic.) The
+builders that fill the constants from the user's settings live in ``estimator`` and
+``thresholds``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+# adaptation modes (AdaptiveLaw.mode)
+FROZEN, GRADIENT, NORMALIZED = 0, 1, 2
+# residual-evaluation methods (ResidualTest.method)
+FIXED, BOUND, ADAPTIVE, SLIDING, CUSUM = 0, 1, 2, 3, 4
+METHOD_CODES = {"fixed": FIXED, "bound": BOUND, "adaptive": ADAPTIVE, "sliding": SLIDING, "cusum": CUSUM}
+# the filtered channels of the front end (FilterMemory.y[channel])
+R_INPUT = 0  # τ_cmd − τ_s/γ − Φσ + βM q̇ (r before the acceleration-free correction)
+YF = 1  # Y_f occupies channels YF … YF + 3
+STICK = 5  # 1[stuck] · nominal breakaway (the ``bound`` allowance)
+MAD_TO_SIGMA = 1.2533  # σ / mean absolute deviation of a normal distribution, √(π/2)
+
+
+class FrontEnd(NamedTuple):
+    """Filter coefficients, stick detection and the nominal model of one joint."""
+
+    a: float  # y[k] = b0 x[k] + (b1 x[k−1] + a y[k−1]), ``filters.coefficients``
+    b0: float
+    b1: float
+    alpha: float
+    beta: float
+    stick_velocity: float
+    stick_hold: float
+    gear_ratio: float  # γ
+    M: float  # motor-side inertia I_m γ
+    Fc: float
+    Fs: float
+    Ftau: float
+    g1: float
+    g2: float
+
+
+class AdaptiveLaw(NamedTuple):
+    """Eq. (5.22)–(5.23) of one joint, discretised at the log step."""
+
+    mode: int  # FROZEN, GRADIENT or NORMALIZED
+    dt: float
+    sigma0: float
+    rate: float  # λ_n of the normalised law
+    eps: float  # ε_n of the normalised law
+    gamma: tuple[float, float, float, float]  # diag Γ (scaled by θ_nom² for the normalised law)
+    m0: float  # M0 of Eq. (5.23)
+
+
+class ResidualTest(NamedTuple):
+    """Constants of one residual-evaluation method for one joint (``thresholds.ThresholdSpec`` in samples)."""
+
+    method: int  # FIXED, BOUND, ADAPTIVE, SLIDING or CUSUM
+    value: float  # fixed level
+    eps: float  # ε of the dead zones
+    theta_lo: tuple[float, float, float, float]  # bound: nominal · (1 − bound_pct/100)
+    theta_hi: tuple[float, float, float, float]  # bound: nominal · (1 + bound_pct/100)
+    bound_frac: float  # bound_pct / 100
+    delta_bar: float
+    rho_c: float  # adaptive dead zone after t_c
+    t_c: float
+    window: int  # sliding: W samples (odd)
+    guard: int  # sliding: G samples
+    margin: float
+    w_a: float  # innovation w = (e[k] − w_a e[k−1]) / w_b
+    w_b: float
+    lam: float  # cusum: baseline rate dt / baseline_s
+    lam_fast: float  # cusum: baseline rate after breakaway, dt / release_tau
+    cusum_guard: int  # cusum: baseline delay, samples
+    hold: int  # cusum: samples after breakaway with the reversal allowance
+    warmup: int  # cusum: no decision before this sample
+    drift: float
+    h: float
+    clip: float
+    stick_allow: float
+    floor: float  # floor of the scale of w
+
+
+class FilterMemory(NamedTuple):
+    """The filter recursion of one joint: channels R_INPUT, Y_f (4), STICK."""
+
+    y: tuple[float, float, float, float, float, float]  # filtered channels
+    u: tuple[float, float, float, float, float, float]  # their inputs at the previous sample
+    dq0: float  # q̇ at the first sample
+
+
+class ResidualMemory(NamedTuple):
+    """The scalar memory of the sliding window and the CUSUM of one joint."""
+
+    head: int  # sliding: deque head and tail (positions modulo W + 1)
+    tail: int
+    e_prev: float  # cusum: e[k−1] for the innovation
+    mu: float  # cusum: baseline of w
+    mad: float  # cusum: mean absolute deviation of w
+    since: int  # cusum: samples since the joint last broke away
+    gp: float  # cusum: g⁺
+    gm: float  # cusum: g⁻
+
+
+class ResidualBuffers(NamedTuple):
+    """Past samples of one joint."""
+
+    ring: np.ndarray  # (G + 1,) sliding: the last |e| (the guard delay)
+    idx: np.ndarray  # (W + 1,) int64 sliding: sample indices in the monotone deque
+    val: np.ndarray  # (W + 1,) sliding: their |e|
+    ring_mu: np.ndarray  # (cusum_guard + 1,) cusum: delayed baseline
+    ring_s: np.ndarray  # (cusum_guard + 1,) cusum: delayed scale
+
+
+ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # six channels at rest
+
+
+def filter_memory() -> FilterMemory:
+    """The memory before the first sample."""
+    return FilterMemory(ZERO6, ZERO6, 0.0)
+
+
+def residual_memory(test: ResidualTest) -> ResidualMemory:
+    """The memory before the first sample (the joint counts as long broken away)."""
+    return ResidualMemory(0, 0, 0.0, 0.0, 0.0, test.hold + 1, 0.0, 0.0)
+
+
+def residual_buffers(test: ResidualTest) -> ResidualBuffers:
+    """Empty windows sized for ``test``."""
+    cap = test.window + 1
+    ring = test.cusum_guard + 1
+    return ResidualBuffers(np.zeros(test.guard + 1), np.zeros(cap, dtype=np.int64), np.zeros(cap), np.zeros(ring),
+                           np.zeros(ring))
+
+
+# ------------------------------------------------------------------------------------------------
+# front end: regressor, filters, r
+
+@njit(cache=True, nogil=True, inline="always")
+def stick_aware_sign(v, tau_cmd, x, brk, stick_velocity, stick_hold):
+    """(σ, stuck): sign(q̇), or while stuck clip((τ_cmd − τ_s/γ) / breakaway, ±stick_hold)."""
+    stuck = abs(v) <= stick_velocity and stick_velocity > 0
+    if stuck:
+        h = (tau_cmd - x) / max(brk, 1e-12)
+        return min(max(h, -stick_hold), stick_hold), True
+    return (1.0 if v > 0 else (-1.0 if v < 0 else 0.0)), False
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _lowpass(fe, u, u_prev, y):
+    """y[k] = b0 x[k] + (b1 x[k−1] + a y[k−1]) (the operation order of ``scipy.signal.lfilter``)."""
+    return fe.b0 * u + (fe.b1 * u_prev + fe.a * y)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def front_end_step(fe, mem, k, tt, v, tau_cmd, tau_s):
+    """One sample of a joint: (r, stuck, breakaway, memory after the sample).
+
+    The filtered Y_f is then ``memory.y[YF:YF + 4]`` and the filtered stick allowance
+    ``memory.y[STICK]``. ``tt`` is the time since the first sample (k = 0), s.
+    """
+    M = fe.M
+    Fs = fe.Fs
+    x = tau_s / fe.gear_ratio  # g_l of Eq. (2.23) on the load reflected to the motor (docs/design.md,
+    gl = 1.0 + fe.g1 * abs(x) + fe.g2 * x * x  # Interpretations of the thesis), as ``friction.g_load``
+    brk = gl * fe.Fc + Fs
+    sg, stuck = stick_aware_sign(v, tau_cmd, x, brk, fe.stick_velocity, fe.stick_hold)
+    v2 = v * v
+    ex = np.exp(-fe.Ftau * v2) * sg
+    y3 = v2 * ex
+    u = (tau_cmd - x - Fs * fe.Ftau * y3 + fe.beta * M * v, v, gl * sg, ex, -Fs * y3, brk if stuck else 0.0)
+    if k == 0:  # the convolution over an empty interval
+        mem = FilterMemory(ZERO6, u, v)
+    else:
+        p, y = mem.u, mem.y
+        mem = FilterMemory((_lowpass(fe, u[0], p[0], y[0]), _lowpass(fe, u[1], p[1], y[1]),
+                            _lowpass(fe, u[2], p[2], y[2]), _lowpass(fe, u[3], p[3], y[3]),
+                            _lowpass(fe, u[4], p[4], y[4]), _lowpass(fe, u[5], p[5], y[5])), u, mem.dq0)
+    # the rest of the acceleration-free term: r −= αM q̇ − αM q̇(0) e^{−βt}
+    aM = fe.alpha * M
+    r = mem.y[R_INPUT] - aM * v
+    d0 = aM * mem.dq0
+    if d0 != 0.0 and fe.beta * tt < 745.0:  # e^{−βt} underflows after that
+        r += d0 * np.exp(-fe.beta * tt)
+    return r, stuck, brk, mem
+
+
+# ------------------------------------------------------------------------------------------------
+# estimator: prediction error and adaptive law
+
+@njit(cache=True, nogil=True, inline="always")
+def sigma_modification(norm, sigma0, m0):
+    """σ_s(‖θ̂‖) of Eq. (5.23): 0 inside M0, rising linearly to σ0 at 2 M0."""
+    if norm < m0:
+        return 0.0
+    if norm <= 2.0 * m0:
+        return sigma0 * (norm / m0 - 1.0)
+    return sigma0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def predict_and_adapt(law, theta, r, y0, y1, y2, y3):
+    """(e, θ̂[k+1]): e = r − Y_f θ̂[k] (Eq. 5.14), then the law Eq. (5.22)–(5.23); θ̂ a 4-tuple."""
+    th0, th1, th2, th3 = theta
+    e = r - (y0 * th0 + y1 * th1 + y2 * th2 + y3 * th3)
+    if law.mode == FROZEN:
+        return e, theta
+    sig = sigma_modification((th0 * th0 + th1 * th1 + th2 * th2 + th3 * th3) ** 0.5, law.sigma0, law.m0)
+    g0, g1, g2, g3 = law.gamma
+    dt = law.dt
+    if law.mode == NORMALIZED:  # θ̇ = λ Γ Yᵀe/(ε + YΓYᵀ) − λ σ_s θ̂ (leakage not scaled by Γ)
+        scale = dt * law.rate / (law.eps + g0 * y0 * y0 + g1 * y1 * y1 + g2 * y2 * y2 + g3 * y3 * y3)
+        leak = 1.0 - dt * law.rate * sig
+        return e, (leak * th0 + g0 * scale * y0 * e, leak * th1 + g1 * scale * y1 * e,
+                   leak * th2 + g2 * scale * y2 * e, leak * th3 + g3 * scale * y3 * e)
+    # Eq. (5.22): θ̇ = Γ Yᵀ e − Γ σ_s θ̂, forward Euler
+    return e, (th0 + g0 * dt * (y0 * e - sig * th0), th1 + g1 * dt * (y1 * e - sig * th1),
+               th2 + g2 * dt * (y2 * e - sig * th2), th3 + g3 * dt * (y3 * e - sig * th3))
+
+
+# ------------------------------------------------------------------------------------------------
+# residual evaluation
+
+@njit(cache=True, nogil=True, inline="always")
+def bound_level(test, yf, theta, stick_f):
+    """ρ = Σ_c |Y_f,c| max(|θ_lo,c − θ̂_c|, |θ_hi,c − θ̂_c|) + δ̄ + ε (+ the stick allowance), App. 2 Eq. (2.9)."""
+    level = test.delta_bar + test.eps
+    for c in range(4):
+        th = theta[c]
+        level += abs(yf[c]) * max(abs(test.theta_lo[c] - th), abs(test.theta_hi[c] - th))
+    return level + test.bound_frac * stick_f
+
+
+@njit(cache=True, nogil=True, inline="always")
+def sliding_level(test, buf, mem, k, ae):
+    """(level, memory): margin · max(|e|[k−G−W+1 … k−G]) + ε once k ≥ W + G, else |e| + ε (Remark 7)."""
+    ring, idx, val = buf.ring, buf.idx, buf.val
+    g = test.guard
+    window = test.window
+    cap = window + 1
+    ring[k % (g + 1)] = ae
+    if k < g:
+        return ae + test.eps, mem
+    kin = k - g  # push |e|[k − G] into the monotone deque, drop what left the window
+    vin = ring[kin % (g + 1)]
+    head, tail = mem.head, mem.tail
+    while tail > head and val[(tail - 1) % cap] <= vin:
+        tail -= 1
+    idx[tail % cap] = kin
+    val[tail % cap] = vin
+    tail += 1
+    while idx[head % cap] <= kin - window:
+        head += 1
+    level = test.margin * val[head % cap] + test.eps if k >= window + g else ae + test.eps
+    return level, ResidualMemory(head, tail, mem.e_prev, mem.mu, mem.mad, mem.since, mem.gp, mem.gm)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def innovation_sample(e, e_prev, w_a, w_b):
+    """w = (e[k] − a e[k−1]) / (b0 + b1): the filter of Eq. (5.6) undone, one step."""
+    return (e - w_a * e_prev) / w_b
+
+
+@njit(cache=True, nogil=True, inline="always")
+def cusum_stat(test, buf, mem, k, e, stuck, brk):
+    """(max(g⁺, g⁻), memory) of the two-sided CUSUM on the normalised innovation (``thresholds``).
+
+    Baseline μ and scale s are exponentially weighted (λ), read ``cusum_guard`` samples late so a
+    fault does not pull them before it is detected. While the joint sticks, and for ``hold``
+    samples after it breaks away, μ follows fast (λ_fast) and only deviations beyond
+    2·allow × the nominal breakaway accumulate: at every reversal the unfiltered residual steps by
+    twice the friction error, which is not a fault. While stuck, the stick model explains up to
+    the nominal breakaway; only the excess beyond ``allow`` × breakaway accumulates (a
+    free-swinging joint at rest is found when its command exceeds what friction could hold).
+    """
+    x = innovation_sample(e, mem.e_prev, test.w_a, test.w_b) if k > 0 else 0.0
+    since = 0 if stuck else mem.since + 1
+    quiet = since <= test.hold and not stuck
+    mu, mad = mem.mu, mem.mad
+    if stuck:
+        pass  # the baseline describes sliding friction: frozen while stuck
+    elif quiet:
+        mu = mu + test.lam_fast * (x - mu)
+    else:
+        mu = mu + test.lam * (x - mu)
+        mad = mad + test.lam * (abs(x - mu) - mad)
+    g = test.cusum_guard
+    buf.ring_mu[k % (g + 1)] = mu
+    buf.ring_s[k % (g + 1)] = mad * MAD_TO_SIGMA
+    i = (k - g) % (g + 1) if k >= g else 0
+    mud = mu if quiet else buf.ring_mu[i]  # during a reversal the delayed baseline must not lag
+    sd = max(buf.ring_s[i], test.floor)
+    if stuck:  # stuck: only torque beyond (1 + allow) × the nominal breakaway counts
+        ex = abs(x) - test.stick_allow * brk
+        z = 0.0 if ex <= 0 else (ex if x > 0 else -ex) / sd
+    elif quiet:  # just broke away: the residual may step by up to 2·allow × breakaway
+        d = x - mud
+        ex = abs(d) - 2.0 * test.stick_allow * brk
+        z = 0.0 if ex <= 0 else (ex if d > 0 else -ex) / sd
+    else:
+        z = (x - mud) / sd
+    if z > test.clip:
+        z = test.clip
+    elif z < -test.clip:
+        z = -test.clip
+    if k < test.warmup:
+        z = 0.0
+    gp, gm = mem.gp, mem.gm
+    if since == 1:  # breakaway: the sliding statistic starts afresh
+        gp = 0.0
+        gm = 0.0
+    gp = max(0.0, gp + z - test.drift)
+    gm = max(0.0, gm - z - test.drift)
+    return max(gm, gp), ResidualMemory(mem.head, mem.tail, e, mu, mad, since, gp, gm)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def dead_zone_level(test, tt, ae, yf, theta, stick_f):
+    """The threshold of the memoryless methods: fixed, bound (App. 2 Eq. 2.9), adaptive (Eq. 5.44)."""
+    if test.method == FIXED:
+        return test.value
+    if test.method == BOUND:
+        return bound_level(test, yf, theta, stick_f)
+    return ae + test.eps if tt <= test.t_c else test.rho_c
+
+
+@njit(cache=True, nogil=True, inline="always")
+def residual_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
+    """(stat, level, memory) of sample k; alarm = stat > level.
+
+    ``yf`` and ``theta`` are Y_f and θ̂[k] (4-tuples), ``stick_f`` the filtered stick allowance.
+    """
+    ae = abs(e)
+    if test.method == SLIDING:
+        level, mem = sliding_level(test, buf, mem, k, ae)
+        return ae, level, mem
+    if test.method == CUSUM:
+        stat, mem = cusum_stat(test, buf, mem, k, e, stuck, brk)
+        return stat, test.h, mem
+    return ae, dead_zone_level(test, tt, ae, yf, theta, stick_f), mem
