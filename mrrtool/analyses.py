@@ -102,14 +102,11 @@ class Analysis:
         """Read ``path`` and pick its robot: ``robot`` if given, else the one the log records
         (a built-in), else this analysis' default; restricted to the log's joints."""
         from .io import read_log
-        from .robot import BUILTIN, load_robot
+        from .robot import load_robot, robot_for_log
 
         given = load_robot(robot) if robot else None
         log = read_log(path, robot=given, topics=topics, sort=sort)
-        if given is None:
-            recorded = log.meta.get("robot")
-            given = load_robot(recorded if recorded in BUILTIN else self.robot)
-        return log, given.for_joints(log.joint_names)
+        return log, robot_for_log(log, given, default=self.robot).for_joints(log.joint_names)
 
 
 def _analyses(*entries: Analysis) -> dict[str, Analysis]:

@@ -17,6 +17,7 @@ from ..errors import BadInput, UsageError
 from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorSettings
 from ..faults.thresholds import parse_threshold
 from ..output import dumps, to_jsonable
+from ..robot import robot_for_log
 from ._base import DefaultGroup
 from ._common import (
     check_plot_path,
@@ -79,12 +80,7 @@ def _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normal
 def _load(log_reader, path, robot_spec):
     robot = get_robot(robot_spec) if robot_spec else None
     log = log_reader(path, robot)
-    if robot is None:
-        name = log.meta.get("robot")
-        from ..robot import BUILTIN
-
-        robot = get_robot(name if name in BUILTIN else None, default="mrr-2link")
-    return log, robot
+    return log, robot_for_log(log, robot)
 
 
 @click.group("detect-faults", cls=_Usage, invoke_without_command=False)

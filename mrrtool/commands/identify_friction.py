@@ -6,7 +6,7 @@ import click
 
 from ..errors import BadInput, MissingSignal, NotConverged, UsageError
 from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
-from ..robot import BUILTIN, robot_to_toml
+from ..robot import BUILTIN, robot_for_log, robot_to_toml
 from ._base import Command
 from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
 
@@ -58,9 +58,8 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
         raise BadInput(f"{err}; identify-friction needs tau_cmd and dq or q (tau_s for the load term): "
                        "map columns with --topic tau_cmd=NAME --topic dq=NAME [--topic tau_s=NAME]") from None
     if robot is None:
-        name = str(log.meta.get("robot", ""))
-        robot = get_robot(name if name in BUILTIN else "mrr-2link")
-        where = "the log's robot" if name in BUILTIN else "the default robot"
+        robot = robot_for_log(log)
+        where = "the log's robot" if log.meta.get("robot") == robot.name else "the default robot"
         info(f"no --robot given; using {where} {robot.name} for gear ratios, rotor inertias and "
              "nominal friction")
     robot = robot.for_joints(log.joint_names)
