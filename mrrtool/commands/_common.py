@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import click
 
+from ..errors import BadInput, InvalidParameter, MissingSignal, UsageError
 from ..io import read_log
-from ..io.topics import parse_topic_options
+from ..io.errors import JointOrderUnknown, TopicNotFound, UnsortedTimestamps
 from ..log import JointLog
 from ..output import dumps, write_text
 from ..progress import progress_bar
@@ -36,15 +39,52 @@ def log_options(func):
     return wrapper
 
 
+def parse_topic_options(values: tuple[str, ...] | list[str]) -> dict[str, str]:
+    """``--topic`` values ``["q=/arm/js:position", ...]`` → ``{"q": "/arm/js:position"}``."""
+    out = {}
+    for item in values:
+        signal, sep, spec = item.partition("=")
+        if not sep or not spec:
+            raise UsageError(f"--topic {item}: expected SIGNAL=TOPIC[:FIELD], e.g. q=/joint_states:position")
+        out[signal.strip()] = spec.strip()
+    return out
+
+
 def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool) -> JointLog:
     bar = progress_bar(f"reading {path}")
     try:
-        log = read_log(path, robot=robot, topics=topics, sort=sort, progress=bar)
+        with flag_hints():
+            log = read_log(path, robot=robot, topics=topics, sort=sort, progress=bar)
     finally:
         if bar is not None:
             bar.close()
     report_notes(log)
     return log
+
+
+@contextlib.contextmanager
+def flag_hints() -> Iterator[None]:
+    """Around a log read: the readers' parameter-naming errors reworded with the flag that fixes
+    them (``topics`` → ``--topic``, ``robot`` → ``--robot``, ``sort`` → ``--sort``)."""
+    try:
+        yield
+    except (InvalidParameter, TopicNotFound, JointOrderUnknown, UnsortedTimestamps) as err:
+        raise _with_flag_hint(err) from None
+
+
+def _with_flag_hint(err: InvalidParameter | BadInput) -> Exception:
+    if isinstance(err, InvalidParameter) and err.parameter == "topics":
+        return UsageError(f"--topic {err.problem}")
+    if isinstance(err, TopicNotFound):
+        prefix = f"{err.where}: " if err.where else ""
+        return MissingSignal(f"{prefix}--topic {err.signal}={err.spec}: {err.problem}", signals=err.signals)
+    if isinstance(err, JointOrderUnknown):
+        return BadInput(str(err).replace("a robot model (robot=) gives the joint order",
+                                         "pass --robot NAME|FILE to give the joint order"))
+    if isinstance(err, UnsortedTimestamps):
+        return BadInput(str(err).replace("sort=True sorts them and drops duplicates",
+                                         "use --sort to sort and drop duplicates"))
+    return err
 
 
 def report_notes(log: JointLog) -> None:

@@ -2,11 +2,10 @@
 
 import click
 
-from ..io.topics import parse_topic_options
 from ..log import JOINT_SIGNALS
 from ..summary import summarize
 from ._base import Command
-from ._common import emit_json, get_robot, robot_option
+from ._common import emit_json, get_robot, parse_topic_options, robot_option
 
 
 @click.command("inspect", cls=Command)

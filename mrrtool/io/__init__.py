@@ -1,9 +1,25 @@
 """Log input/output: every supported format into and out of a JointLog.
 
-``read_log`` sniffs the format (``detect.py``), maps topics to signals (``topics.py``), reads
-the streams (``csvlog.py``, ``rosbag.py``, ``mcap_json.py``) and aligns them (``align.py``).
-``write_log`` picks the writer from the extension (``.csv``, ``.bag``, ``.mcap``, ``.db3``) and
-writes atomically. Recorded metadata (scenario, phases, scalar truth) survives every format.
+How a log travels (``read_log``)::
+
+    detect_format (detect.py)        what the file is, from its content
+    topic_map (topics.py)            which topic/field (or CSV column) feeds which signal
+    container                        the file's topics and raw message batches
+        open_ros1 (ros1bag.py)         ROS1 .bag: our index reader, rosbags as fallback
+        open_ros2 (rosbag2.py)         rosbag2 folder, bare .db3/.mcap (rosbags_container.py,
+                                       mcap_chunks.py for the MCAP chunk fast path)
+        read_mcap_json (mcap_json.py)  non-ROS MCAP with JSON messages (one scan)
+        read_csv (csvlog.py)           CSV layouts (straight to streams)
+    read_container (signals.py)      messages -> signal streams (a RawLog); the JointState bytes
+                                     are decoded column-wise by codec.py, types by typestore.py
+    build_log (align.py)             streams on one time base -> JointLog
+
+``write_log`` picks the writer from the extension (``.csv``/``.csv.gz``: ``csvlog.write_csv``;
+``.bag``, ``.mcap``, ``.db3``: ``writers.write_ros``) and writes atomically. Recorded metadata
+(scenario, phases, scalar truth) survives every format. The one place that touches rosbags'
+private writer state is ``rosbags_internals.py``. Errors: ``BadInput`` naming the file;
+``errors.py`` has the reader-specific subclasses (``TopicNotFound``, ``JointOrderUnknown``,
+``UnsortedTimestamps``) the command line turns into flag hints.
 """
 
 from __future__ import annotations
@@ -15,6 +31,7 @@ from ..log import JointLog
 from ..output import atomic_path
 from ..robot import RobotModel
 from .align import RawLog, Stream, build_log
+from .container import Progress
 from .detect import detect_format, write_format
 from .topics import topic_map
 
@@ -23,14 +40,54 @@ READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "tim
                "topics_used", "skipped", "message_counts", "reader_notes")
 
 
-def read_raw(
-    path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
-    progress=None,
-) -> RawLog:
-    """The streams of a log as found in the file, before alignment (see ``read_log``).
+def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
+             *, progress: Progress | None = None) -> RawLog:
+    """The streams of a log as found in the file, before alignment.
 
-    ``progress``: optional ``callback(messages_done, messages_total)`` for bag/MCAP reads
-    (``mrrtool.progress.progress_bar`` draws one on a terminal).
+    Parameters
+    ----------
+    path : str or Path
+        A log ``read_log`` accepts.
+    robot : RobotModel, optional
+        Its ``[topics]`` table and the joint order of ``Float64MultiArray`` topics.
+    topics : dict, optional
+        ``{signal: "TOPIC[:FIELD]"}`` overrides (win over the robot's table).
+    progress : callable, optional
+        ``callback(messages_done, messages_total)`` for bag/MCAP reads
+        (``mrrtool.progress.progress_bar`` draws one on a terminal).
+
+    Returns
+    -------
+    RawLog
+        One ``Stream`` per signal found (its own sample times, relative to ``t0_ns``) and the
+        reader's ``meta`` (``topics``, ``skipped``, ``reader_notes``, ...).
+
+    Raises
+    ------
+    BadInput
+        The file is missing, unreadable, truncated or inconsistent.
+    TopicNotFound
+        A ``topics`` override names a topic (column, field) the file does not have (a
+        ``MissingSignal``, so also a ``BadInput``).
+    JointOrderUnknown
+        A ``Float64MultiArray`` topic is mapped and no ``robot`` gives the joint order.
+    InvalidParameter
+        ``topics`` names an unknown signal or is not ``TOPIC[:FIELD]``.
+
+    Examples
+    --------
+    >>> import tempfile, numpy as np
+    >>> from pathlib import Path
+    >>> from mrrtool import JointLog
+    >>> from mrrtool.io import read_raw, write_log
+    >>> t = np.arange(5) * 0.01
+    >>> log = JointLog(t=t, joint_names=("j1", "j2"), q=np.column_stack([t, -t]))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     raw = read_raw(write_log(log, Path(d) / "log.mcap"))
+    >>> sorted(raw.streams), raw.streams["q"].names, raw.streams["q"].values.shape
+    (['q'], ('j1', 'j2'), (5, 2))
+    >>> raw.meta["format"], raw.meta["topics_used"]["q"]
+    ('ros2-mcap', '/joint_states:position')
     """
     fmt = detect_format(path)
     mapping = topic_map({**(robot.topics if robot else {}), **(topics or {})})
@@ -42,38 +99,115 @@ def read_raw(
         from .mcap_json import read_mcap_json
 
         return read_mcap_json(Path(path), mapping, robot, progress=progress)
-    from .rosbag import read_ros
+    from .signals import read_container
 
-    return read_ros(Path(path), fmt, mapping, robot, progress=progress)
+    path = Path(path)
+    with _open_container(path, fmt) as cont:
+        return read_container(cont, str(path), fmt, mapping, robot, progress)
 
 
-def read_log(
-    path: str | Path,
-    robot: RobotModel | None = None,
-    topics: dict[str, str] | None = None,
-    sort: bool = False,
-    progress=None,
-) -> JointLog:
+def _open_container(path: Path, fmt: str):
+    if fmt == "ros1":
+        from .ros1bag import open_ros1
+
+        return open_ros1(path)
+    from .rosbag2 import open_ros2
+
+    return open_ros2(path, fmt)
+
+
+def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
+             *, sort: bool = False, progress: Progress | None = None) -> JointLog:
     """Read any supported log into a JointLog.
 
     Parameters
     ----------
-    path : CSV file (or ``-`` for stdin), ROS1 ``.bag``, ROS2 bag folder, bare ``.db3`` or
-        ``.mcap`` (ROS2), or a non-ROS MCAP with JSON messages.
-    robot : optional robot model; gives the joint order (and the order of Float64MultiArray
-        commands) and its ``[topics]`` table.
-    topics : ``{signal: "TOPIC[:FIELD]"}`` overrides (win over the robot's table).
-    sort : repair decreasing or duplicate timestamps instead of refusing them.
-    progress : optional ``callback(done, total)`` called while a bag/MCAP is read.
+    path : str or Path
+        CSV file (``.csv``, ``.csv.gz``, or ``-`` for stdin), ROS1 ``.bag``, ROS2 bag folder,
+        bare ``.db3`` or ``.mcap`` (ROS2), or a non-ROS MCAP with JSON messages. The format is
+        told from the content, not the name.
+    robot : RobotModel, optional
+        Gives the joint order (and the order of ``Float64MultiArray`` commands) and its
+        ``[topics]`` table.
+    topics : dict, optional
+        ``{signal: "TOPIC[:FIELD]"}`` overrides (win over the robot's table).
+    sort : bool
+        Repair decreasing or duplicate timestamps instead of refusing them.
+    progress : callable, optional
+        ``callback(done, total)`` called while a bag/MCAP is read.
+
+    Returns
+    -------
+    JointLog
+        Every signal on the time base of ``q`` (else the first joint signal); ``meta`` says what
+        was read, interpolated or skipped.
+
+    Raises
+    ------
+    BadInput
+        As ``read_raw``; also ``UnsortedTimestamps`` (without ``sort``) and a joint-name
+        mismatch between signals.
+    InvalidParameter
+        A bad ``topics`` value.
+
+    Examples
+    --------
+    >>> import tempfile, numpy as np
+    >>> from pathlib import Path
+    >>> from mrrtool import JointLog
+    >>> from mrrtool.io import read_log, write_log
+    >>> t = np.arange(100) * 0.001
+    >>> log = JointLog(t=t, joint_names=("j1",), q=np.sin(t)[:, None], tau_cmd=np.cos(t)[:, None])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     back = [read_log(write_log(log, Path(d) / name)) for name in ("log.csv", "log.bag")]
+    >>> [(b.n_samples, b.joint_names, b.meta["format"]) for b in back]
+    [(100, ('j1',), 'csv'), (100, ('j1',), 'ros1')]
+    >>> all(np.array_equal(b.q, log.q) and np.array_equal(b.tau_cmd, log.tau_cmd) for b in back)
+    True
     """
     raw = read_raw(path, robot, topics, progress=progress)
     return build_log(raw, joint_order=robot.joint_names if robot else None, sort=sort)
 
 
 def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = ()) -> Path:
-    """Write ``log`` to ``path`` (format from the extension or ``fmt``), atomically.
+    """Write ``log`` to ``path``, atomically.
 
-    ``inputs`` are paths the output must not overwrite.
+    Parameters
+    ----------
+    log : JointLog
+        The log; its recorded ``meta`` (not what a reader filled in) is written too.
+    path : str or Path
+        The output; ``.csv``, ``.csv.gz``, ``.bag`` (ROS1), ``.mcap`` or ``.db3`` (ROS2).
+    fmt : str, optional
+        ``csv``, ``ros1``, ``ros2-mcap`` or ``ros2-db3`` when the extension does not tell.
+    inputs : tuple of paths
+        Paths the output must not overwrite.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InvalidParameter
+        ``fmt`` is unknown, or not given and the extension does not tell.
+    BadInput
+        The log's absolute times do not fit a ROS bag (before 1970, or below 1 ns steps).
+
+    Examples
+    --------
+    >>> import tempfile, numpy as np
+    >>> from pathlib import Path
+    >>> from mrrtool import JointLog
+    >>> from mrrtool.io import read_log, write_log
+    >>> log = JointLog(t=np.arange(3) * 0.5, joint_names=("a", "b"), q=np.eye(3)[:, :2],
+    ...                truth={"mass": 2.5}, t0_ns=10**18)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     out = write_log(log, Path(d) / "x.db3")
+    ...     back = read_log(out)
+    >>> out.name, back.t0_ns == log.t0_ns, back.truth["mass"], np.array_equal(back.q, log.q)
+    ('x.db3', True, 2.5, True)
     """
     kind = write_format(path, fmt)
     meta = persisted_meta(log)
@@ -84,7 +218,7 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
 
                 write_csv(log, tmp, meta, compress=str(path).lower().endswith(".gz"))
             else:
-                from .rosbag import write_ros
+                from .writers import write_ros
 
                 write_ros(log, tmp, kind, meta)
         except BadInput as err:  # name the output, not its temporary file

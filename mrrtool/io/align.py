@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import BadInput
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
+from .errors import UnsortedTimestamps
 
 HELD_SIGNALS = ("mode",)
 
@@ -51,10 +52,10 @@ def prepare(stream: Stream, signal: str, source: str, sort: bool, notes: list[st
         k = int(np.argmax(steps <= 0)) + 1
         if not sort:
             kind = "duplicate" if steps[k - 1] == 0 else "decreasing"
-            raise BadInput(
+            raise UnsortedTimestamps(
                 f"{source}: {signal} ({stream.topic}): {bad} {kind} timestamps "
                 f"(first at sample {k}, t={t[k]:.6f} s after t={t[k - 1]:.6f} s); "
-                "use --sort to sort and drop duplicates"
+                "sort=True sorts them and drops duplicates"
             )
         order = np.argsort(t, kind="stable")
         t_sorted = t[order]
@@ -86,8 +87,9 @@ def build_log(raw: RawLog, joint_order: tuple[str, ...] | None = None, sort: boo
     try:
         return _build(raw.streams, source, raw.meta, raw.t0_ns, joint_order, sort, raw.truth_values)
     except BadInput as err:
-        msg = str(err)
-        raise BadInput(msg if msg.startswith(source) else f"{source}: {msg}") from None
+        if str(err).startswith(source):
+            raise
+        raise BadInput(f"{source}: {err}") from None
 
 
 def _build(streams, source, meta, t0_ns, joint_order, sort, truth_values) -> JointLog:

@@ -14,7 +14,7 @@ Also read:
 - ``rostopic echo -p``: ``%time`` (ns), ``field.header.stamp``, ``field.name0..``,
   ``field.position0..``, ``field.velocity0..``, ``field.effort0..`` — read as a JointState topic;
 - any other CSV with a time column (``t``, ``time``, ``timestamp``, ``__time``): its columns are
-  listed, and ``--topic SIGNAL=COLUMN`` maps them onto one joint ``j1``.
+  listed, and ``topics={SIGNAL: COLUMN}`` maps them onto one joint ``j1``.
 """
 
 from __future__ import annotations
@@ -23,8 +23,10 @@ import contextlib
 import gzip
 import io
 import json
+import os
 import re
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +36,7 @@ from ..errors import BadInput
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from ..output import json_default
 from .align import RawLog, Stream
+from .errors import TopicNotFound
 from .topics import DEFAULT_TOPICS, Source
 
 HEADER_TAG = "# mrrtool "
@@ -167,10 +170,8 @@ def _first_line(raw: bytes | None, source: str) -> str:
 def _fast_canonical(raw: bytes | None, source: str, skip: int) -> pd.DataFrame | None:
     """Read speed and memory only: a canonical CSV whose cells are all finite numbers is parsed as
     float64 without NA detection, in parallel byte ranges, into per-column arrays
-    (``columnar.parse_float_csv``). None (use the general path, which reports problems) if the
+    (``parse_float_csv``). None (use the general path, which reports problems) if the
     header is not canonical or any cell is empty, non-numeric or nan."""
-    from .columnar import parse_float_csv
-
     head = raw[: 1 << 20] if raw is not None else _head_bytes(source)
     lines = head.split(b"\n", skip + 1)
     if len(lines) <= skip + 1:
@@ -267,12 +268,12 @@ def _plotjuggler_streams(frame, t, mapping) -> dict[str, Stream]:
 
 
 def _plain_streams(frame, t, mapping, columns, source) -> dict[str, Stream]:
-    """Columns named by ``--topic SIGNAL=COLUMN`` overrides, as joint ``j1``."""
+    """Columns named by ``topics={SIGNAL: COLUMN}`` overrides, as joint ``j1``."""
     streams = {}
     for signal, src in mapping.items():
         if signal in JOINT_SIGNALS and src != DEFAULT_TOPICS[signal]:
             if src.topic not in columns:
-                raise BadInput(f"{source}: --topic {signal}={src.topic}: no such column; columns are {columns}")
+                raise TopicNotFound(source, signal, src.topic, f"no such column; columns are {columns}")
             streams[signal] = Stream(t, _numeric(frame[src.topic], src.topic, source)[:, None], ("j1",), src.topic)
     return streams
 
@@ -297,3 +298,129 @@ def _read_rostopic(frame, source, meta, mapping) -> RawLog:
     if not streams:
         raise BadInput(f"{source}: rostopic CSV without field.nameK/field.positionK columns (not a JointState echo)")
     return RawLog(streams, {**meta, "format": "rostopic-csv"}, t0_ns=t0)
+
+
+# --------------------------------------------------------------------------------------------
+# CSV: all-float files parsed in parallel byte ranges (speed of the canonical CSV reader)
+# --------------------------------------------------------------------------------------------
+class _ByteRange(io.RawIOBase):
+    """A read-only view of bytes [start, end) of a file, for pandas' C parser."""
+
+    def __init__(self, path: str, start: int, end: int) -> None:
+        super().__init__()
+        self._fh = open(path, "rb")
+        self._fh.seek(start)
+        self._left = end - start
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, b) -> int:
+        n = min(len(b), self._left)
+        if n <= 0:
+            return 0
+        got = self._fh.readinto(memoryview(b)[:n])
+        self._left -= got
+        return got
+
+    def close(self) -> None:
+        self._fh.close()
+        super().close()
+
+
+def _threads() -> int:
+    """Parse threads: one per idle core (at most 4). On a busy machine extra threads only add
+    contention (measured: 2 threads 25-30 % slower than 1 at load 7 on 2 cores), so 1."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    try:
+        idle = cores - os.getloadavg()[0]
+    except OSError:
+        idle = 1.0
+    return max(1, min(int(idle), cores, 4))
+
+
+def _rows_guess(src, start: int, end: int) -> int:
+    """Rows in bytes [start, end), estimated from the line length in its first MB (+2%)."""
+    n = min(end - start, 1 << 20)
+    if isinstance(src, bytes):
+        head = src[start : start + n]
+    else:
+        with open(src, "rb") as fh:
+            fh.seek(start)
+            head = fh.read(n)
+    lines = head.count(b"\n")
+    return int((end - start) * lines / max(len(head), 1) * 1.02) + 1024
+
+
+def parse_float_csv(src: str | bytes, body_start: int, columns: list[str],
+                    threads: int | None = None, min_split: int = 8 << 20) -> dict[str, np.ndarray] | None:
+    """Parse the rows of a CSV whose every cell is a finite float into ``{column: (N,) float64}``.
+
+    ``src`` is a path (or the file's bytes), ``body_start`` the byte offset of the first data
+    row. Files above ``min_split`` bytes are cut at line boundaries into one byte range per core
+    (at most 4, or ``threads``) and the
+    ranges parsed concurrently (pandas' C tokenizer and float converter release the GIL); each
+    range fills preallocated per-column arrays chunk by chunk, so the peak is about one copy of
+    the result. The float conversion is pandas' (the same as the general CSV path; "inf" reads as
+    inf there too). Returns None if any cell is empty, text or nan, or a row has the wrong width.
+    """
+    size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
+    if size <= body_start:
+        return None
+    k = threads or _threads()
+    if isinstance(src, bytes) or size - body_start < min_split:
+        k = 1
+    bounds = [body_start]
+    if k > 1:
+        with open(src, "rb") as fh:
+            for i in range(1, k):
+                fh.seek(body_start + (size - body_start) * i // k)
+                fh.readline()
+                bounds.append(max(fh.tell(), bounds[-1]))
+    bounds.append(size)
+    ranges = list(zip(bounds[:-1], bounds[1:]))
+
+    def one(rng):
+        start, end = rng
+        handle = io.BytesIO(src[start:end]) if isinstance(src, bytes) else io.BufferedReader(
+            _ByteRange(src, start, end), 1 << 20)
+        cols: list[np.ndarray] = []
+        n = 0
+        try:
+            reader = pd.read_csv(handle, header=None, names=columns, engine="c", dtype=np.float64,
+                                 na_filter=False, chunksize=1 << 17)
+            for chunk in reader:
+                arr = chunk.to_numpy(dtype=np.float64, copy=False)
+                m = arr.shape[0]
+                if not cols:
+                    cols = [np.empty(max(_rows_guess(src, start, end), m)) for _ in columns]
+                if n + m > cols[0].size:
+                    cap = int((n + m) * 1.25) + 1024
+                    cols = [np.concatenate([c[:n], np.empty(cap - n)]) for c in cols]
+                for j, c in enumerate(cols):
+                    c[n : n + m] = arr[:, j]
+                n += m
+        except pd.errors.EmptyDataError:
+            return [np.empty(0) for _ in columns]
+        finally:
+            handle.close()
+        return [c[:n] for c in cols] if cols else [np.empty(0) for _ in columns]
+
+    try:
+        if len(ranges) == 1:
+            parts = [one(ranges[0])]
+        else:
+            with ThreadPoolExecutor(len(ranges)) as pool:
+                parts = list(pool.map(one, ranges))
+    except (ValueError, pd.errors.ParserError):
+        return None
+    out = {}
+    for j, name in enumerate(columns):
+        pieces = [p[j] for p in parts if p[j].size]
+        out[name] = pieces[0] if len(pieces) == 1 else np.concatenate(pieces) if pieces else np.empty(0)
+    if out[columns[0]].size == 0:
+        return None
+    return out

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
-from ..errors import BadInput, UsageError
+from ..errors import BadInput, InvalidParameter
 
 ROS1_MAGIC = b"#ROSBAG V2.0"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -13,6 +14,7 @@ GZIP_MAGIC = b"\x1f\x8b"
 
 READ_FORMATS = ("csv", "ros1", "ros2-dir", "ros2-db3", "ros2-mcap", "mcap")
 WRITE_FORMATS = {".csv": "csv", ".csv.gz": "csv", ".bag": "ros1", ".mcap": "ros2-mcap", ".db3": "ros2-db3"}
+WRITABLE = tuple(dict.fromkeys(WRITE_FORMATS.values()))
 
 
 def detect_format(path: str | Path) -> str:
@@ -53,27 +55,28 @@ def write_format(path: str | Path, fmt: str | None = None) -> str:
     """The format to write ``path`` in: ``fmt`` if given, else from the file extension."""
     if fmt:
         if fmt not in WRITE_FORMATS.values():
-            raise UsageError(f"--format {fmt}: cannot write; writable: {', '.join(WRITE_FORMATS.values())}")
+            raise InvalidParameter("fmt", f"{fmt!r} cannot be written; writable: {', '.join(WRITABLE)}")
         return fmt
     name = Path(path).name.lower()
     suffix = ".csv.gz" if name.endswith(".csv.gz") else Path(path).suffix.lower()
     if str(path) == "-":
         return "csv"
     if suffix not in WRITE_FORMATS:
-        raise UsageError(
-            f"{path}: cannot tell the output format from '{suffix or 'no extension'}'; "
-            f"use one of {', '.join(WRITE_FORMATS)} or --format"
+        raise InvalidParameter(
+            "fmt", f"{path}: cannot tell the output format from '{suffix or 'no extension'}'; "
+            f"use one of {', '.join(WRITE_FORMATS)} or give the format ({', '.join(WRITABLE)})"
         )
     return WRITE_FORMATS[suffix]
 
 
 def _mcap_profile(path: Path) -> str:
+    from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
     try:
         with open(path, "rb") as fh:
             return make_reader(fh).get_header().profile
-    except Exception:  # a truncated/odd file: let the reader report it properly
+    except (McapError, struct.error, OSError, ValueError):  # a truncated/odd file: let the reader report it
         return ""
 
 

@@ -19,25 +19,34 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..errors import BadInput
 from ..log import JOINT_SIGNALS
-from . import columnar as col
-from .align import RawLog, Stream
-from .rosbag import (
-    _Found,
-    _joint_state_signals,
-    _message_signal,
-    _meta_parts,
-    _one_line,
-    _report_notes,
-    _t0,
-    _Topic,
+from ..robot import RobotModel
+from .align import RawLog
+from .codec import DecodeReport
+from .container import Progress
+from .errors import TopicNotFound, one_line
+from .mcap_chunks import DECOMPRESS_ERRORS, MCAP_ERRORS
+from .signals import (
+    Recorded,
+    Samples,
+    choose_t0,
     joint_columns_from_messages,
+    joint_state_signals,
+    message_signal,
+    meta_document,
+    present,
+    report_notes,
+    streams_from_samples,
 )
 from .topics import DEFAULT_TOPICS, Source
+
+# what the mcap readers raise on a damaged file, and what decompressing its chunks raises
+SCAN_ERRORS = MCAP_ERRORS + (*DECOMPRESS_ERRORS, OSError, IndexError)
 
 
 @dataclass
@@ -55,28 +64,29 @@ class _Channel:
     error: str = ""
 
 
-def read_mcap_json(path: Path, mapping: dict[str, Source], robot=None, progress=None) -> RawLog:
+def read_mcap_json(path: Path, mapping: dict[str, Source], robot: RobotModel | None = None,
+                   progress: Progress | None = None) -> RawLog:
     """Read the mapped topics of a JSON MCAP into streams (see the module docstring)."""
     path = Path(path)
     wanted = {src.topic for src in mapping.values()}
     notes = []
     try:
         channels = _scan(path, wanted, seeking=True, progress=progress)
-    except Exception as err:  # the seeking reader rejects some valid files: stream instead
-        notes.append(f"seeking reader failed ({_one_line(err)}); read with the streaming reader")
+    except SCAN_ERRORS as err:  # the seeking reader rejects some valid files: stream instead
+        notes.append(f"seeking reader failed ({one_line(err)}); read with the streaming reader")
         try:
             channels = _scan(path, wanted, seeking=False, progress=progress)
-        except Exception as err2:
-            raise BadInput(f"{path}: cannot read MCAP (truncated or corrupt?): {_one_line(err2)}") from None
+        except SCAN_ERRORS as err2:
+            raise BadInput(f"{path}: cannot read MCAP (truncated or corrupt?): {one_line(err2)}") from None
     return _streams(path, channels, mapping, robot, notes)
 
 
-def _scan(path: Path, wanted: set[str], seeking: bool, progress=None) -> dict[int, _Channel]:
+def _scan(path: Path, wanted: set[str], seeking: bool, progress: Progress | None = None) -> dict[int, _Channel]:
     channels: dict[int, _Channel] = {}
     schemas: dict[int, str] = {}
     seen = [0, 0]  # messages so far, expected total (from the summary's statistics, if any)
 
-    def channel(ch, schema_name) -> _Channel:
+    def channel(ch: Any, schema_name: str) -> _Channel:
         c = channels.get(ch.id)
         if c is None:
             c = channels[ch.id] = _Channel(ch.id, ch.topic, ch.message_encoding, schema_name)
@@ -95,7 +105,7 @@ def _scan(path: Path, wanted: set[str], seeking: bool, progress=None) -> dict[in
                 c.logs.append(log_time)
             except (ValueError, UnicodeDecodeError) as err:
                 c.bad += 1
-                c.error = c.error or _one_line(err)
+                c.error = c.error or one_line(err)
 
     with open(path, "rb") as fh:
         if seeking:
@@ -123,9 +133,9 @@ def _scan(path: Path, wanted: set[str], seeking: bool, progress=None) -> dict[in
                 elif isinstance(rec, Channel):
                     channel(rec, schemas.get(rec.schema_id, ""))
                 elif isinstance(rec, Message):
-                    c = channels.get(rec.channel_id)
-                    if c is not None:  # a message before its channel record: not valid MCAP
-                        message(c, rec.log_time, rec.data)
+                    found = channels.get(rec.channel_id)
+                    if found is not None:  # a message before its channel record: not valid MCAP
+                        message(found, rec.log_time, rec.data)
             for c in channels.values():  # streaming order is file order; sort like the seeking reader
                 if c.logs and any(b < a for a, b in zip(c.logs, c.logs[1:])):
                     order = sorted(range(len(c.logs)), key=c.logs.__getitem__)
@@ -136,7 +146,8 @@ def _scan(path: Path, wanted: set[str], seeking: bool, progress=None) -> dict[in
     return channels
 
 
-def _streams(path: Path, channels: dict[int, _Channel], mapping, robot, notes) -> RawLog:
+def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Source], robot: RobotModel | None,
+             notes: list[str]) -> RawLog:
     source = str(path)
     by_topic: dict[str, list[_Channel]] = {}
     for c in channels.values():
@@ -148,49 +159,59 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping, robot, notes) -
                 skipped.append(f"{topic} (schema {c.schema or '?'}): message encoding {c.encoding!r} is not JSON; skipped")
             if c.bad:
                 skipped.append(f"{topic}: {c.bad} messages are not valid JSON ({c.error})")
-    found: dict[str, _Found] = {}
+    found: dict[str, Samples] = {}
     found_topic: dict[str, str] = {}
     used: dict[str, str] = {}
-    recorded, truth_values, t0_recorded = {}, {}, None
+    recorded = Recorded({}, {}, None)
     for signal, src in mapping.items():
-        chans = by_topic.get(src.topic)
+        chans = by_topic.get(src.topic, [])
         if not chans:
             if src != DEFAULT_TOPICS.get(signal):
-                present = ", ".join(sorted(by_topic)) or "none"
-                raise BadInput(f"{source}: --topic {signal}={src.topic}: no such topic; topics present: {present}")
+                raise TopicNotFound(source, signal, src.topic, f"no such topic; topics present: {present(by_topic)}")
             continue
         pairs = sorted(((lt, m) for c in chans for lt, m in zip(c.logs, c.msgs)), key=lambda p: p[0])
         if not pairs:
             continue
         log_ns = np.array([p[0] for p in pairs], dtype=np.int64)
         msgs = [p[1] for p in pairs]
-        topic = _Topic(src.topic, "json", len(msgs))
-        first = msgs[0] if isinstance(msgs[0], dict) else {}
-        if signal in JOINT_SIGNALS or signal == "truth":
-            if "name" in first:
-                report = col.DecodeReport()
-                cols = joint_columns_from_messages(msgs, log_ns, report)
-                _report_notes(topic, report, skipped)
-                out = _joint_state_signals(cols, [(signal, src)], topic, skipped)
-                if signal in out:
-                    found[signal], found_topic[signal] = out[signal], src.topic
-                    used[signal] = f"{src.topic}:{src.field}"
-                continue
-            if "data" in first and isinstance(first["data"], list) and signal != "truth":
-                block = _message_signal(signal, src, "json-array", msgs, log_ns, robot, topic, source, skipped)
-            else:
-                skipped.append(f"{signal}: {src.topic} messages have neither 'name' (JointState-like) nor a 'data' array")
-                continue
-        else:
-            block = _message_signal(signal, src, "json", msgs, log_ns, robot, topic, source, skipped)
-        if isinstance(block, dict):
-            recorded, truth_values, t0_recorded = _meta_parts(block)
-            used[signal] = f"{src.topic}:{src.field}"
-        elif block is not None:
+        if signal == "meta":
+            doc = meta_document("json", msgs, src.topic, skipped)
+            if doc is not None:
+                recorded = Recorded.from_doc(doc)
+                used[signal] = f"{src.topic}:{src.field}"
+            continue
+        block = _signal(signal, src, msgs, log_ns, robot, source, skipped)
+        if block is not None:
             found[signal], found_topic[signal] = block, src.topic
             used[signal] = f"{src.topic}:{src.field}"
-    t0 = _t0(found, t0_recorded)
-    streams = {s: Stream((f.t_ns - t0) / 1e9, f.values, f.names, found_topic[s]) for s, f in found.items()}
+    t0 = choose_t0(found, recorded.t0_ns)
+    listing = _listing(by_topic)
+    meta = {**recorded.meta, "source": source, "format": "mcap", "topics": listing,
+            "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
+            "message_counts": {t["topic"]: t["count"] for t in listing}}
+    if notes:
+        meta["reader_notes"] = notes
+    return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
+
+
+def _signal(signal: str, src: Source, msgs: list[Any], log_ns: np.ndarray, robot: RobotModel | None,
+            source: str, skipped: list[str]) -> Samples | None:
+    """One signal from the JSON messages of its topic, by what the first message looks like."""
+    first = msgs[0] if isinstance(msgs[0], dict) else {}
+    if signal not in JOINT_SIGNALS and signal != "truth":
+        return message_signal(signal, "json", msgs, log_ns, robot, src.topic, source, skipped)
+    if "name" in first:
+        report = DecodeReport()
+        cols = joint_columns_from_messages(msgs, log_ns, report)
+        report_notes(src.topic, report, skipped)
+        return joint_state_signals(cols, [(signal, src)], src.topic, skipped).get(signal)
+    if "data" in first and isinstance(first["data"], list) and signal != "truth":
+        return message_signal(signal, "json-array", msgs, log_ns, robot, src.topic, source, skipped)
+    skipped.append(f"{signal}: {src.topic} messages have neither 'name' (JointState-like) nor a 'data' array")
+    return None
+
+
+def _listing(by_topic: dict[str, list[_Channel]]) -> list[dict]:
     listing = []
     for topic in sorted(by_topic):
         chans = by_topic[topic]
@@ -202,9 +223,4 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping, robot, notes) -
             rate = round((count - 1) / ((max(lasts) - min(firsts)) / 1e9), 3)
         kind = chans[0].schema or chans[0].encoding
         listing.append({"topic": topic, "type": kind, "count": count, "rate_hz": rate})
-    meta = {**recorded, "source": source, "format": "mcap", "topics": listing,
-            "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
-            "message_counts": {t["topic"]: t["count"] for t in listing}}
-    if notes:
-        meta["reader_notes"] = notes
-    return RawLog(streams, meta, t0_ns=t0, truth_values=truth_values)
+    return listing

@@ -17,10 +17,11 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..errors import BadInput, UsageError
+from ..errors import BadInput, InvalidParameter, UsageError
 from ..output import atomic_path, dumps
 
 COLUMNS = ("t", "x", "y", "yaw", "v", "omega", "door_angle", "q1", "q4")
@@ -32,7 +33,7 @@ PATH_FORMATS = {".csv": "csv", ".json": "json", ".mcap": "mcap", ".bag": "bag"}
 def path_format(path: str | Path, fmt: str | None = None) -> str:
     if fmt:
         if fmt not in PATH_FORMATS.values():
-            raise UsageError(f"--format {fmt}: choose one of {', '.join(PATH_FORMATS.values())}")
+            raise InvalidParameter("fmt", f"{fmt!r}: choose one of {', '.join(PATH_FORMATS.values())}")
         return fmt
     if str(path) == "-":
         return "csv"
@@ -162,7 +163,7 @@ def read_path_bag(path: str | Path) -> dict[str, np.ndarray]:
         store = get_typestore(Stores.ROS1_NOETIC)
         with Reader(p) as reader:
             raws = [(c.topic, raw) for c, _, raw in reader.messages()]
-        msgs = [store.deserialize_ros1(raw, "nav_msgs/msg/Path") for topic, raw in raws if topic == PATH_TOPIC]
+        msgs: list[Any] = [store.deserialize_ros1(raw, "nav_msgs/msg/Path") for topic, raw in raws if topic == PATH_TOPIC]
     else:
         from mcap.reader import make_reader
 

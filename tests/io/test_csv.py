@@ -94,7 +94,7 @@ def test_non_numeric_cell_names_row_and_column(tmp_path):
 
 def test_decreasing_and_duplicate_timestamps_refused_or_sorted(tmp_path):
     path = _csv(tmp_path, "time,j1/q\n0.0,0\n0.2,2\n0.1,1\n0.1,1\n0.3,3\n")
-    with pytest.raises(BadInput, match=r"timestamps .*first at sample 2, t=0.100000 s after t=0.200000 s.*--sort"):
+    with pytest.raises(BadInput, match=r"timestamps .*first at sample 2, t=0.100000 s after t=0.200000 s.*sort=True"):
         read_log(path)
     log = read_log(path, sort=True)
     np.testing.assert_array_equal(log.t, [0.0, 0.1, 0.2, 0.3])

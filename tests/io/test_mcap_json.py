@@ -10,6 +10,7 @@ from mcap.writer import Writer
 
 from mrrtool import BadInput, read_log
 from mrrtool.io import detect_format, read_raw
+from mrrtool.io.errors import JointOrderUnknown
 
 N = 50
 T0 = 1_650_000_000_000_000_000
@@ -48,9 +49,10 @@ def write_json_mcap(path, with_stamps=True, extra=None, chunked=True):
             w.add_message(cmd, log_time=t + 7, publish_time=t, data=json.dumps({
                 **hdr, "name": ["c", "a", "b"], "effort": (10 * q[i, [2, 0, 1]]).tolist()}).encode())
             yaw = base[i, 2]
+            orientation = {"x": 0.0, "y": 0.0, "z": np.sin(yaw / 2), "w": np.cos(yaw / 2)}
             w.add_message(odom, log_time=t + 7, publish_time=t, data=json.dumps({
                 **hdr, "pose": {"pose": {"position": {"x": base[i, 0], "y": base[i, 1], "z": 0.0},
-                                         "orientation": {"x": 0.0, "y": 0.0, "z": np.sin(yaw / 2), "w": np.cos(yaw / 2)}}}}).encode())
+                                         "orientation": orientation}}}).encode())
             w.add_message(wr, log_time=t + 7, publish_time=t, data=json.dumps({
                 **hdr, "wrench": {"force": dict(zip("xyz", wrench[i, :3])), "torque": dict(zip("xyz", wrench[i, 3:]))}}).encode())
             w.add_message(img, log_time=t + 7, publish_time=t, data=b"\x08\x01")
@@ -123,7 +125,7 @@ def test_float_arrays_need_a_robot_and_bad_json_is_skipped(tmp_path):
         "/refs": lambda i: json.dumps({"data": [float(i + j) for j in range(k)]}).encode(),
         "/broken": lambda i: b"{not json" if i == 3 else b"{}",
     })
-    with pytest.raises(BadInput, match="--robot"):
+    with pytest.raises(JointOrderUnknown, match="robot="):
         read_raw(p, topics={"q_des": "/refs"})
     raw = read_raw(p, robot=robot, topics={"q_des": "/refs", "wrench": "/broken"})
     st = raw.streams["q_des"]

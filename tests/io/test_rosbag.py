@@ -1,4 +1,5 @@
-"""ROS1/ROS2 bag reading and writing (mrrtool.io.rosbag) and the columnar JointState codec."""
+"""ROS1/ROS2 bag reading and writing (mrrtool.io ros1bag, rosbag2, signals, writers) and the
+columnar JointState codec (mrrtool.io.codec)."""
 
 from __future__ import annotations
 
@@ -12,10 +13,13 @@ from log_asserts import assert_same_log
 from rosbags.typesys import Stores, get_typestore
 
 from mrrtool import BadInput, JointLog, read_log, write_log
-from mrrtool.io import columnar as col
-from mrrtool.io import read_raw
-from mrrtool.io.rosbag import quat_to_yaw, read_ros, yaw_to_quat
-from mrrtool.io.topics import topic_map
+from mrrtool.io import codec as col
+from mrrtool.io import mcap_chunks, read_raw, ros1bag
+from mrrtool.io.csvlog import parse_float_csv
+from mrrtool.io.errors import FormatError, JointOrderUnknown
+from mrrtool.io.signals import quat_to_yaw
+from mrrtool.io.typestore import deserializer
+from mrrtool.io.writers import yaw_to_quat
 
 TS2 = get_typestore(Stores.ROS2_HUMBLE)
 TS1 = get_typestore(Stores.ROS1_NOETIC)
@@ -103,7 +107,7 @@ def test_columnar_falls_back_per_message_for_big_endian_and_skips_garbage():
     raws[50] = raws[50][:9]  # truncated garbage
     report = col.DecodeReport()
     batch = col.RawBatch.from_messages(raws, list(range(len(raws))))
-    groups = col.decode_joint_states(batch, "cdr", lambda b: TS2.deserialize_cdr(b, JS), report)
+    groups = col.decode_joint_states(batch, "cdr", deserializer(TS2.deserialize_cdr, JS), report)
     check_groups(groups, msgs, skip=[50])
     assert report.per_message >= len(big) and report.undecodable == 1 and report.first_error
 
@@ -307,7 +311,7 @@ def test_float64multiarray_commands_need_the_robot_order(tmp_path):
         "/joint_commands": ("std_msgs/msg/Float64MultiArray", [(int(t), float_array(TS2, q[i] * 3)) for i, t in enumerate(t_ns)]),
     }
     p = write_ros2(tmp_path / "cmd.mcap", topics)
-    with pytest.raises(BadInput, match=r"Float64MultiArray.*--robot"):
+    with pytest.raises(JointOrderUnknown, match=r"Float64MultiArray.*robot="):
         read_log(p)
     log = read_log(p, robot=robot)
     assert log.joint_names == names
@@ -338,16 +342,16 @@ def test_fast_paths_and_their_fallbacks_agree(tmp_path, full_log, monkeypatch):
     fast_m, fast_b = read_log(m), read_log(b)
 
     def broken(*args, **kwargs):
-        raise col.FormatError("simulated")
+        raise FormatError("simulated")
         yield  # pragma: no cover
 
-    monkeypatch.setattr(col, "mcap_batches", broken)
+    monkeypatch.setattr(mcap_chunks, "mcap_batches", broken)
 
-    class NoIndex(col.Ros1Bag):
+    class NoIndex(ros1bag.Ros1Bag):
         def __init__(self, *a, **k):
-            raise col.FormatError("simulated")
+            raise FormatError("simulated")
 
-    monkeypatch.setattr(col, "Ros1Bag", NoIndex)
+    monkeypatch.setattr(ros1bag, "Ros1Bag", NoIndex)
     slow_m, slow_b = read_log(m), read_log(b)
     assert_same_log(fast_m, slow_m)
     assert_same_log(fast_b, slow_b)
@@ -358,7 +362,7 @@ def test_fast_paths_and_their_fallbacks_agree(tmp_path, full_log, monkeypatch):
 def test_progress_callback_reaches_the_total(tmp_path, full_log):
     p = write_log(full_log, tmp_path / "g.mcap")
     calls = []
-    read_ros(p, "ros2-mcap", topic_map(), None, progress=lambda done, total: calls.append((done, total)))
+    read_raw(p, progress=lambda done, total: calls.append((done, total)))
     assert calls and calls[-1][0] == calls[-1][1] and calls[-1][1] >= full_log.n_samples
 
 
@@ -465,21 +469,21 @@ def test_parallel_float_csv_parse_is_exact(tmp_path, threads):
     path = tmp_path / "f.csv"
     path.write_text("# header line\n" + ",".join(cols) + "\n" + body)
     start = len("# header line\n" + ",".join(cols) + "\n")
-    out = col.parse_float_csv(str(path), start, cols, threads=threads, min_split=0)
+    out = parse_float_csv(str(path), start, cols, threads=threads, min_split=0)
     assert list(out) == cols
     np.testing.assert_array_equal(np.column_stack([out[c] for c in cols]), data)  # bit-exact
-    from_bytes = col.parse_float_csv(path.read_bytes(), start, cols)
+    from_bytes = parse_float_csv(path.read_bytes(), start, cols)
     np.testing.assert_array_equal(from_bytes["j2/q"], data[:, 3])
     for bad in ("nan", "", "x"):
         broken = tmp_path / "b.csv"
         lines = body.splitlines()
         lines[4000] = ",".join([bad, "1", "2", "3"])
         broken.write_text(",".join(cols) + "\n" + "\n".join(lines) + "\n")
-        assert col.parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, threads=threads, min_split=0) is None
+        assert parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, threads=threads, min_split=0) is None
     lines = body.splitlines()
     lines[10] = "inf,-inf,1e999,1"  # what the general path does too: infinities (JointLog reports them)
     broken.write_text(",".join(cols) + "\n" + "\n".join(lines) + "\n")
-    out = col.parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, threads=threads, min_split=0)
+    out = parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, threads=threads, min_split=0)
     assert out["time"][10] == np.inf and out["j1/q"][10] == -np.inf and out["j1/dq"][10] == np.inf
 
 
@@ -522,7 +526,7 @@ def test_joint_name_mismatch_between_topics_is_refused(tmp_path):
 
 @pytest.mark.parametrize("ext", ["bag", "mcap"])
 def test_bulk_writer_output_is_byte_identical_to_rosbags_per_message_writes(tmp_path, full_log, monkeypatch, ext):
-    from mrrtool.io import rosbag
+    from mrrtool.io import rosbags_internals, writers
 
     n = 6000  # > 1 MiB of messages: several chunks, so chunk breaks are compared too
     t = np.arange(n) / 1000.0
@@ -532,7 +536,7 @@ def test_bulk_writer_output_is_byte_identical_to_rosbags_per_message_writes(tmp_
                    truth={"x": 1.0}, meta={"k": "v"}, t0_ns=123)
     m = 20000  # one topic only: chunks after the first hold a single topic (the other code path)
     single = JointLog(t=np.arange(m) / 1000.0, joint_names=("a", "b"), q=rng.normal(size=(m, 2)), t0_ns=10**18)
-    cls = rosbag._Ros1Bulk if ext == "bag" else rosbag._McapBulk
+    cls = rosbags_internals.Ros1BulkWriter if ext == "bag" else rosbags_internals.McapBulkWriter
     calls = []
     real_put = cls.put
     monkeypatch.setattr(cls, "put", lambda self, *a: (calls.append(1), real_put(self, *a)))
@@ -540,9 +544,9 @@ def test_bulk_writer_output_is_byte_identical_to_rosbags_per_message_writes(tmp_
         fast = write_log(log, tmp_path / f"{name}_fast.{ext}")
         assert calls, "the bulk path was not taken"
         calls.clear()
-        monkeypatch.setattr(rosbag, "BULK_WRITE", False)
+        monkeypatch.setattr(writers, "BULK_WRITE", False)
         slow = write_log(log, tmp_path / f"{name}_slow.{ext}")
-        monkeypatch.setattr(rosbag, "BULK_WRITE", True)
+        monkeypatch.setattr(writers, "BULK_WRITE", True)
         assert fast.read_bytes() == slow.read_bytes()
     assert (tmp_path / f"big_fast.{ext}").stat().st_size > 3 * 2**20
     assert (tmp_path / f"single_fast.{ext}").stat().st_size > 1.5 * 2**20
@@ -574,3 +578,28 @@ def test_times_a_bag_cannot_hold_are_refused_naming_the_output(tmp_path, suffix)
     with pytest.raises(BadInput, match=rf"^{re.escape(str(out))}: absolute times .* outside"):
         write_log(read_log(src), out)
     assert not out.exists() and not list(tmp_path.glob(".out*"))
+
+
+@pytest.mark.parametrize("ext", ["bag", "mcap"])
+def test_rosbags_private_writer_state_is_still_there(tmp_path, ext):
+    """The bulk writers fill rosbags' open chunks directly: fail loudly when a rosbags release
+    changes that private state (writing would silently fall back to the slow per-message path)."""
+    import rosbags
+    from rosbags.rosbag1 import Writer as Ros1Writer
+    from rosbags.rosbag2 import StoragePlugin
+    from rosbags.rosbag2 import Writer as Ros2Writer
+
+    from mrrtool.io import rosbags_internals
+
+    if ext == "bag":
+        writer = Ros1Writer(tmp_path / "probe.bag")
+    else:
+        writer = Ros2Writer(tmp_path / "probe", version=9, storage_plugin=StoragePlugin.MCAP)
+    with writer:
+        writer.add_connection("/joint_states", JS, typestore=TS1 if ext == "bag" else TS2)
+        missing = rosbags_internals.missing_state(writer)
+        assert not missing, (
+            f"rosbags {getattr(rosbags, '__version__', '?')} no longer has the writer state "
+            f"mrrtool/io/rosbags_internals.py fills ({', '.join(missing)}): update that module and the "
+            "rosbags bound in pyproject.toml")
+        assert rosbags_internals.bulk_writer(writer) is not None, "the bulk writer was refused"

@@ -1,5 +1,6 @@
-"""Columnar (vectorised) decoding and encoding of ``sensor_msgs/JointState``, and raw access to
-the message bytes of MCAP chunks and ROS1 bag chunks.
+"""The byte codec of the messages we decode and write column-wise: ``sensor_msgs/JointState`` in
+little-endian CDR (ROS2) and ROS1 serialization, and fixed-size messages (Odometry, WrenchStamped)
+through a sentinel template.
 
 Why: per-message deserialisation with rosbags manages ~40-75 k JointState messages/s, and its
 readers alone iterate ~100-200 k raw messages/s; a 1 kHz, 1-hour recording (3.6 M messages)
@@ -7,9 +8,9 @@ would take about a minute. JointState messages of one recording almost always sh
 layout (same joint names, same array lengths, same frame_id), so their values sit at the same
 offsets. The decoder therefore
 
-1. takes a batch of raw messages as one ``uint8`` buffer plus ``offsets``/``lengths`` (a whole
-   decompressed MCAP or ROS1 chunk, located with the file's message index, never one Python
-   ``bytes`` object per message);
+1. takes a batch of raw messages as one ``uint8`` buffer plus ``offsets``/``lengths``
+   (``RawBatch``: a whole decompressed MCAP or ROS1 chunk, never one Python ``bytes`` object per
+   message);
 2. groups messages by length, parses the first message of a group in Python to find its
    *layout* (where the stamp and the three float64 arrays are, which bytes are structure:
    encapsulation, frame_id, names, counts, padding), and keeps every message of the group whose
@@ -21,24 +22,17 @@ offsets. The decoder therefore
    in one length group) to a per-message deserialiser (rosbags) supplied by the caller.
 
 ``tests/io/test_rosbag.py`` checks it against rosbags' deserialiser on every field it fills, for
-thousands of varied messages. The encoder is the inverse (same-layout messages only) and is used by
-the bag writers.
-
-Also here, because they serve the same speed goal: ``Ros1Bag`` (a ROS1 v2.0 index reader that keeps
-the per-chunk index data as numpy arrays instead of one Python object per message, which is what
-makes rosbags' ROS1 reader slow to open on long bags), ``mcap_batches`` (message bytes straight
-from MCAP chunks through their message indexes) and ``parse_float_csv`` (the all-float canonical
-CSV parsed in parallel byte ranges).
+thousands of varied messages. The encoders are the inverse (same-layout messages only) and are
+used by the bag writers (``writers.py``).
 """
 
 from __future__ import annotations
 
-import bz2
-import io
-import os
+import math
 import struct
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -46,10 +40,6 @@ FIELDS = ("position", "velocity", "effort")
 MAX_LAYOUTS = 64  # distinct layouts tried per length group before falling back per message
 CDR_LE = b"\x00\x01\x00\x00"
 _U32 = struct.Struct("<I")
-
-
-class FormatError(Exception):
-    """A container (MCAP / ROS1 bag) could not be parsed by the fast path."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -99,15 +89,15 @@ def _gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
     return buf[offsets[:, None] + np.arange(width)]
 
 
-def _u32_at(buf: np.ndarray, positions: np.ndarray) -> np.ndarray:
+def u32_at(buf: np.ndarray, positions: np.ndarray) -> np.ndarray:
     """Little-endian uint32 at each position (vectorised), as int64."""
     b = buf[positions[:, None] + np.arange(4)].astype(np.int64)
     return b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16) | (b[:, 3] << 24)
 
 
-def _u64_at(buf: np.ndarray, positions: np.ndarray) -> np.ndarray:
-    lo = _u32_at(buf, positions)
-    hi = _u32_at(buf, positions + 4)
+def u64_at(buf: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    lo = u32_at(buf, positions)
+    hi = u32_at(buf, positions + 4)
     return lo | (hi << 32)
 
 
@@ -242,7 +232,11 @@ class DecodeReport:
     first_error: str = ""
 
 
-Deserializer = Callable[[bytes], object]
+Deserializer = Callable[[bytes], Any]  # raises ValueError (e.g. UndecodableMessage) on bad bytes
+
+
+class UndecodableMessage(ValueError):
+    """The bytes of one message do not deserialize (raised by a ``Deserializer``)."""
 
 
 def decode_joint_states(batch: RawBatch, encoding: str, deserialize: Deserializer | None,
@@ -286,7 +280,7 @@ def decode_joint_states(batch: RawBatch, encoding: str, deserialize: Deserialize
         if remaining.size:
             leftovers.append(rows[remaining])
     if leftovers:
-        groups.extend(_per_message(batch, np.sort(np.concatenate(leftovers)), deserialize, report))
+        groups.extend(decode_per_message(batch, np.sort(np.concatenate(leftovers)), deserialize, report))
     return groups
 
 
@@ -303,8 +297,10 @@ def _group_from_layout(block, picked, index, layout: Layout, stamp_dtype) -> Gro
     return Group(np.asarray(index, dtype=np.int64), sec * 1_000_000_000 + nsec, layout.names, values)
 
 
-def _per_message(batch: RawBatch, rows: np.ndarray, deserialize, report: DecodeReport) -> list[Group]:
-    """rosbags per message, for whatever the columnar path left; grouped by names/fields."""
+def decode_per_message(batch: RawBatch, rows: np.ndarray, deserialize: Deserializer | None,
+                       report: DecodeReport) -> list[Group]:
+    """Messages ``rows`` of ``batch`` one by one through ``deserialize`` (rosbags), for whatever the
+    columnar path cannot take; grouped by names/fields."""
     by_key: dict[tuple, list] = {}
     for i in rows:
         raw = batch.message(int(i))
@@ -321,7 +317,7 @@ def _per_message(batch: RawBatch, rows: np.ndarray, deserialize, report: DecodeR
                     vals[f] = arr
                 elif arr.size:
                     report.bad_arrays[f] = report.bad_arrays.get(f, 0) + 1
-        except Exception as err:  # malformed bytes: leave the message out, say so
+        except (ValueError, AttributeError, TypeError) as err:  # malformed bytes: leave the message out, say so
             report.undecodable += 1
             if not report.first_error:
                 report.first_error = f"{type(err).__name__}: {err}".splitlines()[0][:160]
@@ -522,430 +518,50 @@ def _template(names, counts, encoding, frame_id) -> tuple[bytes, list[int]]:
         buf += bytes(8 * cnt)
     return bytes(buf), offsets
 
-
 # --------------------------------------------------------------------------------------------
-# MCAP: message bytes of given channels, chunk by chunk, located through the message indexes
+# fixed-size messages (Odometry, WrenchStamped): a template located with sentinel values
 # --------------------------------------------------------------------------------------------
-def _decompress(data: bytes, compression: str, size: int) -> bytes:
-    if compression == "":
-        return data
-    if compression == "zstd":
-        import zstandard
+@dataclass(frozen=True)
+class FixedLayout:
+    """One serialized message of a fixed-size type, with the offsets of its stamp and floats."""
 
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == "lz4":
-        import lz4.frame
+    template: bytes
+    stamp: int  # offset of header.stamp.sec; nanosec follows
+    floats: tuple[int, ...]  # offsets of the float64 fields, in the order they were built
+    encoding: str  # "cdr" or "ros1"
 
-        return lz4.frame.decompress(data)
-    if compression == "bz2":
-        return bz2.decompress(data)
-    raise FormatError(f"unsupported chunk compression {compression!r}")
+    def fill(self, stamp_ns: np.ndarray, columns: Sequence[np.ndarray]) -> np.ndarray:
+        """``(N, L)`` uint8: the template with each row's stamp and float values written in."""
+        n = stamp_ns.size
+        out = np.empty((n, len(self.template)), dtype=np.uint8)
+        out[:] = np.frombuffer(self.template, dtype=np.uint8)
+        sec, nsec = np.divmod(stamp_ns, 1_000_000_000)
+        st = self.stamp
+        out[:, st : st + 4] = sec.astype("<i4" if self.encoding == "cdr" else "<u4").view(np.uint8).reshape(n, 4)
+        out[:, st + 4 : st + 8] = nsec.astype("<u4").view(np.uint8).reshape(n, 4)
+        for off, c in zip(self.floats, columns):
+            out[:, off : off + 8] = np.ascontiguousarray(c, dtype="<f8").view(np.uint8).reshape(n, 8)
+        return out
 
 
-def mcap_batches(fh, summary, channel_ids: set[int]) -> Iterator[RawBatch]:
-    """Raw messages of ``channel_ids`` from an indexed MCAP, one batch per chunk.
+def sentinel_layout(serialize: Callable[[int, int, list[float]], bytes], nfloat: int, encoding: str) -> FixedLayout:
+    """Serialize one message with distinctive sentinel values and locate them.
 
-    ``summary`` is ``mcap``'s ``Summary`` (chunk indexes with message-index offsets). Raises
-    ``FormatError`` if the indexes are missing or do not point at message records of those
-    channels (the caller then falls back to a record-by-record reader).
+    ``serialize(sec, nsec, floats)`` builds and serializes one message; the returned layout
+    writes N messages of that fixed-size type column-wise (``FixedLayout.fill``). ValueError if
+    a sentinel is not found exactly once (the type is not fixed-size).
     """
-    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
-    if not chunks:
-        raise FormatError("no chunk index")
-    wanted = [c for c in chunks if channel_ids & set(c.message_index_offsets)]
-    for ci in wanted:
-        fh.seek(ci.chunk_start_offset)
-        rec = fh.read(ci.chunk_length)
-        if len(rec) != ci.chunk_length or len(rec) < 49 or rec[0] != 0x06:
-            raise FormatError(f"no complete chunk record at byte {ci.chunk_start_offset}")
-        clen = _U32.unpack_from(rec, 37)[0]
-        compression = rec[41 : 41 + clen].decode("utf-8", errors="replace")
-        records_len = struct.unpack_from("<Q", rec, 41 + clen)[0]
-        start = 49 + clen
-        if start + records_len > len(rec):
-            raise FormatError(f"chunk at byte {ci.chunk_start_offset} is truncated")
-        records = _decompress(rec[start : start + records_len], compression, ci.uncompressed_size)
-        del rec
-        if len(records) != ci.uncompressed_size:
-            raise FormatError(f"chunk at byte {ci.chunk_start_offset}: size mismatch after decompression")
-        buf = np.frombuffer(records, dtype=np.uint8)
-        times, offs = [], []
-        for cid in sorted(channel_ids & set(ci.message_index_offsets)):
-            fh.seek(ci.message_index_offsets[cid])
-            mh = fh.read(15)
-            if len(mh) < 15 or mh[0] != 0x07:
-                raise FormatError(f"no message index at byte {ci.message_index_offsets[cid]}")
-            n_bytes = _U32.unpack_from(mh, 11)[0]
-            entries = np.frombuffer(fh.read(n_bytes), dtype=[("t", "<u8"), ("o", "<u8")])
-            if entries.size * 16 != n_bytes:
-                raise FormatError("truncated message index")
-            times.append(entries["t"].astype(np.int64))
-            offs.append(entries["o"].astype(np.int64))
-        if not offs:
-            continue
-        log_ns, rec = np.concatenate(times), np.concatenate(offs)
-        if len(offs) > 1:
-            order = np.argsort(rec, kind="stable")
-            log_ns, rec = log_ns[order], rec[order]
-        if rec.size and (rec.max() + 31 > buf.size or np.any(buf[rec] != 0x05)):
-            raise FormatError("message index does not point at message records")
-        rec_len = _u64_at(buf, rec + 1)
-        chan = buf[rec + 9].astype(np.int64) | (buf[rec + 10].astype(np.int64) << 8)
-        if not np.isin(chan, list(channel_ids)).all() or np.any(rec + 9 + rec_len > buf.size) or np.any(rec_len < 22):
-            raise FormatError("message index entries inconsistent with the chunk's records")
-        yield RawBatch(buf, rec + 31, rec_len - 22, log_ns)
-
-
-# --------------------------------------------------------------------------------------------
-# ROS1 bag v2.0: a lean index reader (connections, chunk infos, per-chunk index data)
-# --------------------------------------------------------------------------------------------
-@dataclass
-class Ros1Connection:
-    id: int
-    topic: str
-    msgtype: str  # as stored, e.g. "sensor_msgs/JointState"
-    md5sum: str
-    msgdef: str
-
-
-@dataclass
-class Ros1Chunk:
-    pos: int
-    compression: str
-    data_pos: int
-    data_len: int
-    index: dict[int, np.ndarray]  # conn id -> structured (sec, nsec, off)
-
-
-def _parse_header(b: bytes) -> dict[str, bytes]:
-    out, o = {}, 0
-    while o < len(b):
-        if o + 4 > len(b):
-            raise FormatError("record header field truncated")
-        n = _U32.unpack_from(b, o)[0]
-        o += 4
-        if o + n > len(b):
-            raise FormatError("record header field runs past the header")
-        name, sep, value = b[o : o + n].partition(b"=")
-        if not sep:
-            raise FormatError("record header field without '='")
-        out[name.decode("latin-1")] = value
-        o += n
-    return out
-
-
-_INDEX_DTYPE = np.dtype([("sec", "<u4"), ("nsec", "<u4"), ("off", "<u4")])
-
-
-class Ros1Bag:
-    """Reads the index of a ROS1 bag (v2.0) without one Python object per message."""
-
-    def __init__(self, fh, size: int) -> None:
-        self.fh, self.size = fh, size
-        magic = fh.read(13)
-        if magic != b"#ROSBAG V2.0\n":
-            raise FormatError("not a ROS1 bag v2.0 (bad magic)")
-        hdr, _ = self._record(13)
-        if hdr.get("op") != b"\x03":
-            raise FormatError("first record is not a bag header")
-        index_pos = struct.unpack("<Q", hdr["index_pos"])[0]
-        conn_count = _U32.unpack(hdr["conn_count"])[0]
-        chunk_count = _U32.unpack(hdr["chunk_count"])[0]
-        if hdr.get("encryptor"):
-            raise FormatError("encrypted bags are not supported")
-        if index_pos == 0:
-            raise FormatError("bag is not indexed (run `rosbag reindex`)")
-        if index_pos >= size:
-            raise FormatError(f"index position {index_pos} is beyond the end of the file ({size} bytes): truncated")
-        self.connections: dict[int, Ros1Connection] = {}
-        pos = index_pos
-        for _ in range(conn_count):
-            h, pos = self._record(pos)
-            if h.get("op") != b"\x07":
-                raise FormatError("expected a connection record in the index")
-            data = self._last_data
-            d = _parse_header(data)
-            cid = _U32.unpack(h["conn"])[0]
-            self.connections[cid] = Ros1Connection(
-                cid, h["topic"].decode("utf-8"), d.get("type", b"").decode("utf-8"),
-                d.get("md5sum", b"").decode("ascii", "replace"),
-                d.get("message_definition", b"").decode("utf-8", "replace"))
-        infos = []
-        for _ in range(chunk_count):
-            h, pos = self._record(pos)
-            if h.get("op") != b"\x06":
-                raise FormatError("expected a chunk info record in the index")
-            infos.append(struct.unpack("<Q", h["chunk_pos"])[0])
-        self.chunks: list[Ros1Chunk] = [self._chunk(p) for p in infos]
-
-    _last_data = b""
-
-    def _read(self, pos: int, n: int) -> bytes:
-        self.fh.seek(pos)
-        b = self.fh.read(n)
-        if len(b) != n:
-            raise FormatError(f"truncated at byte {pos + len(b)} (needed {n} bytes at {pos}, file has {self.size})")
-        return b
-
-    def _record(self, pos: int, want_data: bool = True) -> tuple[dict[str, bytes], int]:
-        hl = _U32.unpack(self._read(pos, 4))[0]
-        hdr = _parse_header(self._read(pos + 4, hl))
-        dl = _U32.unpack(self._read(pos + 4 + hl, 4))[0]
-        self._last_data_pos = pos + 8 + hl
-        self._last_data_len = dl
-        if want_data:
-            self._last_data = self._read(pos + 8 + hl, dl) if dl else b""
-        elif pos + 8 + hl + dl > self.size:
-            raise FormatError(f"record at byte {pos} runs past the end of the file: truncated")
-        return hdr, pos + 8 + hl + dl
-
-    def _chunk(self, pos: int) -> Ros1Chunk:
-        h, nxt = self._record(pos, want_data=False)
-        if h.get("op") != b"\x05":
-            raise FormatError(f"expected a chunk record at byte {pos}")
-        chunk = Ros1Chunk(pos, h.get("compression", b"none").decode(), self._last_data_pos,
-                          self._last_data_len, {})
-        # index data records follow the chunk, one per connection in it
-        while nxt < self.size:
-            hl = _U32.unpack(self._read(nxt, 4))[0]
-            hdr = _parse_header(self._read(nxt + 4, hl))
-            if hdr.get("op") != b"\x04":
-                break
-            dl = _U32.unpack(self._read(nxt + 4 + hl, 4))[0]
-            if _U32.unpack(hdr["ver"])[0] != 1:
-                raise FormatError("index data version is not 1")
-            cid = _U32.unpack(hdr["conn"])[0]
-            arr = np.frombuffer(self._read(nxt + 8 + hl, dl), dtype=_INDEX_DTYPE)
-            chunk.index[cid] = arr
-            nxt += 8 + hl + dl
-        return chunk
-
-    def times(self, cid: int) -> np.ndarray:
-        """Log times (ns) of every message of a connection, from the index (no data read)."""
-        parts = [c.index[cid] for c in self.chunks if cid in c.index]
-        if not parts:
-            return np.zeros(0, dtype=np.int64)
-        arr = np.concatenate(parts)
-        return arr["sec"].astype(np.int64) * 1_000_000_000 + arr["nsec"].astype(np.int64)
-
-    def chunk_data(self, chunk: Ros1Chunk) -> np.ndarray:
-        raw = self._read(chunk.data_pos, chunk.data_len)
-        comp = chunk.compression
-        if comp == "none":
-            data = raw
-        elif comp == "bz2":
-            data = bz2.decompress(raw)
-        elif comp == "lz4":
-            import lz4.frame
-
-            data = lz4.frame.decompress(raw)
-        else:
-            raise FormatError(f"unsupported chunk compression {comp!r}")
-        return np.frombuffer(data, dtype=np.uint8)
-
-    def batches(self, cids: set[int]) -> Iterator[RawBatch]:
-        """Raw messages of connections ``cids``, one batch per chunk."""
-        for chunk in self.chunks:
-            present = [c for c in sorted(cids) if c in chunk.index]
-            if not present:
-                continue
-            buf = self.chunk_data(chunk)
-            idx = np.concatenate([chunk.index[c] for c in present]) if len(present) > 1 else chunk.index[present[0]]
-            off = idx["off"].astype(np.int64)
-            log_ns = idx["sec"].astype(np.int64) * 1_000_000_000 + idx["nsec"].astype(np.int64)
-            if len(present) > 1:
-                order = np.argsort(off, kind="stable")
-                off, log_ns = off[order], log_ns[order]
-            data_off, data_len = self._locate(buf, off)
-            yield RawBatch(buf, data_off, data_len, log_ns)
-
-    @staticmethod
-    def _locate(buf: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Start and length of the message data of the records at ``off`` (vectorised, with a
-        per-record walk past any connection record an index entry points at)."""
-        if off.size == 0:
-            return off, off
-        if off.max() + 8 > buf.size:
-            raise FormatError("index data points past the end of its chunk")
-        hl = _u32_at(buf, off)
-        ok = (off + 8 + hl <= buf.size)
-        data_len = np.zeros_like(off)
-        data_off = off + 8 + hl
-        data_len[ok] = _u32_at(buf, off[ok] + 4 + hl[ok])
-        # the op field: check vectorised that each header holds b"op=\x02"
-        op_ok = _has_op(buf, off, hl, ok)
-        bad = np.flatnonzero(~(ok & op_ok))
-        for i in bad:  # walk records one by one (connection records before the data)
-            data_off[i], data_len[i] = _walk_to_message(buf, int(off[i]))
-        if np.any(data_off + data_len > buf.size):
-            raise FormatError("message data runs past the end of its chunk")
-        return data_off, data_len
-
-
-def _has_op(buf, off, hl, ok) -> np.ndarray:
-    """Vectorised: does the record header at ``off`` contain the field ``op=\\x02``?"""
-    res = np.zeros(off.size, dtype=bool)
-    if not ok.any():
-        return res
-    first = int(np.flatnonzero(ok)[0])
-    o0 = int(off[first])
-    header = buf[o0 + 4 : o0 + 4 + int(hl[first])].tobytes()
-    p, at = -1, 0
-    while at + 4 <= len(header):
-        n = _U32.unpack_from(header, at)[0]
-        if header[at + 4 : at + 7] == b"op=" and n == 4:
-            p = at
-            break
-        at += 4 + n
-    if p < 0:
-        return res
-    same = ok & (hl == hl[first])
-    idx = off[same] + 4 + p
-    pattern = np.frombuffer(_U32.pack(4) + b"op=\x02", dtype=np.uint8)
-    res[same] = (buf[idx[:, None] + np.arange(8)] == pattern).all(axis=1)
-    return res
-
-
-def _walk_to_message(buf: np.ndarray, pos: int) -> tuple[int, int]:
-    raw = buf  # numpy array; slice to bytes as needed
-    while True:
-        if pos + 4 > raw.size:
-            raise FormatError("record runs past the end of its chunk")
-        hl = int(_u32_at(raw, np.array([pos]))[0])
-        hdr = _parse_header(raw[pos + 4 : pos + 4 + hl].tobytes())
-        dl = int(_u32_at(raw, np.array([pos + 4 + hl]))[0])
-        if hdr.get("op") == b"\x02":
-            return pos + 8 + hl, dl
-        if hdr.get("op") != b"\x07":
-            raise FormatError("index entry does not point at message data")
-        pos += 8 + hl + dl
-
-
-# --------------------------------------------------------------------------------------------
-# CSV: all-float files parsed in parallel byte ranges (speed of the canonical CSV reader)
-# --------------------------------------------------------------------------------------------
-class _ByteRange(io.RawIOBase):
-    """A read-only view of bytes [start, end) of a file, for pandas' C parser."""
-
-    def __init__(self, path: str, start: int, end: int) -> None:
-        super().__init__()
-        self._fh = open(path, "rb")
-        self._fh.seek(start)
-        self._left = end - start
-
-    def readable(self) -> bool:
-        return True
-
-    def readinto(self, b) -> int:
-        n = min(len(b), self._left)
-        if n <= 0:
-            return 0
-        got = self._fh.readinto(memoryview(b)[:n])
-        self._left -= got
-        return got
-
-    def close(self) -> None:
-        self._fh.close()
-        super().close()
-
-
-def _threads() -> int:
-    """Parse threads: one per idle core (at most 4). On a busy machine extra threads only add
-    contention (measured: 2 threads 25-30 % slower than 1 at load 7 on 2 cores), so 1."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
-    try:
-        idle = cores - os.getloadavg()[0]
-    except OSError:
-        idle = 1.0
-    return max(1, min(int(idle), cores, 4))
-
-
-def _rows_guess(src, start: int, end: int) -> int:
-    """Rows in bytes [start, end), estimated from the line length in its first MB (+2%)."""
-    n = min(end - start, 1 << 20)
-    if isinstance(src, bytes):
-        head = src[start : start + n]
-    else:
-        with open(src, "rb") as fh:
-            fh.seek(start)
-            head = fh.read(n)
-    lines = head.count(b"\n")
-    return int((end - start) * lines / max(len(head), 1) * 1.02) + 1024
-
-
-def parse_float_csv(src: str | bytes, body_start: int, columns: list[str],
-                    threads: int | None = None, min_split: int = 8 << 20) -> dict[str, np.ndarray] | None:
-    """Parse the rows of a CSV whose every cell is a finite float into ``{column: (N,) float64}``.
-
-    ``src`` is a path (or the file's bytes), ``body_start`` the byte offset of the first data
-    row. Files above ``min_split`` bytes are cut at line boundaries into one byte range per core
-    (at most 4, or ``threads``) and the
-    ranges parsed concurrently (pandas' C tokenizer and float converter release the GIL); each
-    range fills preallocated per-column arrays chunk by chunk, so the peak is about one copy of
-    the result. The float conversion is pandas' (the same as the general CSV path; "inf" reads as
-    inf there too). Returns None if any cell is empty, text or nan, or a row has the wrong width.
-    """
-    import pandas as pd
-
-    size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
-    if size <= body_start:
-        return None
-    k = threads or _threads()
-    if isinstance(src, bytes) or size - body_start < min_split:
-        k = 1
-    bounds = [body_start]
-    if k > 1:
-        with open(src, "rb") as fh:
-            for i in range(1, k):
-                fh.seek(body_start + (size - body_start) * i // k)
-                fh.readline()
-                bounds.append(max(fh.tell(), bounds[-1]))
-    bounds.append(size)
-    ranges = list(zip(bounds[:-1], bounds[1:]))
-
-    def one(rng):
-        start, end = rng
-        handle = io.BytesIO(src[start:end]) if isinstance(src, bytes) else io.BufferedReader(
-            _ByteRange(src, start, end), 1 << 20)
-        cols: list[np.ndarray] = []
-        n = 0
-        try:
-            reader = pd.read_csv(handle, header=None, names=columns, engine="c", dtype=np.float64,
-                                 na_filter=False, chunksize=1 << 17)
-            for chunk in reader:
-                arr = chunk.to_numpy(dtype=np.float64, copy=False)
-                m = arr.shape[0]
-                if not cols:
-                    cols = [np.empty(max(_rows_guess(src, start, end), m)) for _ in columns]
-                if n + m > cols[0].size:
-                    cap = int((n + m) * 1.25) + 1024
-                    cols = [np.concatenate([c[:n], np.empty(cap - n)]) for c in cols]
-                for j, c in enumerate(cols):
-                    c[n : n + m] = arr[:, j]
-                n += m
-        except pd.errors.EmptyDataError:
-            return [np.empty(0) for _ in columns]
-        finally:
-            handle.close()
-        return [c[:n] for c in cols] if cols else [np.empty(0) for _ in columns]
-
-    try:
-        if len(ranges) == 1:
-            parts = [one(ranges[0])]
-        else:
-            from concurrent.futures import ThreadPoolExecutor
-
-            with ThreadPoolExecutor(len(ranges)) as pool:
-                parts = list(pool.map(one, ranges))
-    except (ValueError, pd.errors.ParserError):
-        return None
-    out = {}
-    for j, name in enumerate(columns):
-        pieces = [p[j] for p in parts if p[j].size]
-        out[name] = pieces[0] if len(pieces) == 1 else np.concatenate(pieces) if pieces else np.empty(0)
-    if out[columns[0]].size == 0:
-        return None
-    return out
+    sent = [math.ldexp(1.0 + (k + 1) / 1024.0, -1000 + 7 * k) for k in range(nfloat)]
+    sec, nsec = 0x5A5A5A5A, 0x3C3C3C3C
+    raw = bytes(serialize(sec, nsec, sent))
+    offs = []
+    for v in sent:
+        b = np.float64(v).tobytes()
+        at = raw.find(b)
+        if at < 0 or raw.find(b, at + 1) >= 0:
+            raise ValueError("cannot lay out the message column-wise")
+        offs.append(at)
+    st = raw.find(np.uint32(sec).tobytes())
+    if st < 0 or raw[st + 4 : st + 8] != np.uint32(nsec).tobytes():
+        raise ValueError("cannot find the stamp of the message")
+    return FixedLayout(raw, st, tuple(offs), encoding)

@@ -1,0 +1,40 @@
+"""The errors the readers raise beyond ``mrrtool.errors``, and one-line error text.
+
+Library messages name Python parameters (``topics``, ``robot``, ``sort``), never command-line
+flags; the command layer (``mrrtool.commands._common``) adds the flag hint from these types.
+"""
+
+from __future__ import annotations
+
+from ..errors import BadInput, MissingSignal
+
+
+class FormatError(Exception):
+    """A container (MCAP / ROS1 bag) could not be parsed by a fast path (a slower one may work)."""
+
+
+class TopicNotFound(MissingSignal):
+    """The topic (or CSV column, or field) that ``topics=`` maps a signal to is not in the file.
+
+    ``spec`` is the mapping value as given (``"TOPIC"`` or ``"TOPIC:FIELD"``), ``problem`` what is
+    wrong with it; the message reads ``"<where>: topics <signal>=<spec>: <problem>"``.
+    """
+
+    def __init__(self, where: str, signal: str, spec: str, problem: str):
+        prefix = f"{where}: " if where else ""
+        super().__init__(f"{prefix}topics {signal}={spec}: {problem}", signals=(signal,))
+        self.where, self.signal, self.spec, self.problem = where, signal, spec, problem
+
+
+class JointOrderUnknown(BadInput):
+    """A topic without joint names (``Float64MultiArray``) was read without a robot model."""
+
+
+class UnsortedTimestamps(BadInput):
+    """A stream has decreasing or duplicate timestamps and ``sort`` was not asked for."""
+
+
+def one_line(err: BaseException) -> str:
+    """``"ErrorType: first line of the message"`` (at most 160 characters of it)."""
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0][:160]}" if text else type(err).__name__

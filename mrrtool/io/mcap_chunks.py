@@ -1,0 +1,150 @@
+"""Message bytes straight from MCAP files, without one Python object per message.
+
+``mcap_batches`` reads whole chunks and locates the messages of the wanted channels through the
+chunk's message indexes (the fast path for JointState topics of ROS2 MCAP files);
+``stream_batches`` walks the records with the ``mcap`` stream reader (for files whose chunks lack
+message indexes, where rosbags yields nothing). Both yield ``codec.RawBatch`` es.
+"""
+
+from __future__ import annotations
+
+import bz2
+import struct
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO
+
+import lz4.frame
+import numpy as np
+import zstandard
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Channel, ChunkIndex, Message
+from mcap.stream_reader import StreamReader
+from mcap.summary import Summary
+
+from .codec import RawBatch, u64_at
+from .container import BATCH
+from .errors import FormatError, one_line
+
+_U32 = struct.Struct("<I")
+# what decompressing a damaged chunk raises: zstandard, lz4 (RuntimeError), bz2 (OSError, ValueError)
+DECOMPRESS_ERRORS = (zstandard.ZstdError, RuntimeError, OSError, ValueError, EOFError)
+# what the mcap package raises on a damaged file (plus KeyError: mcap 1.6 on a summary that
+# indexes channels it does not repeat)
+MCAP_ERRORS = (McapError, struct.error, ValueError, KeyError, EOFError)
+
+
+def _decompress(data: bytes, compression: str, size: int) -> bytes:
+    if compression == "":
+        return data
+    if compression == "zstd":
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        return lz4.frame.decompress(data)
+    if compression == "bz2":
+        return bz2.decompress(data)
+    raise FormatError(f"unsupported chunk compression {compression!r}")
+
+
+def read_summary(fh: IO[bytes]) -> Summary:
+    """The summary section of an MCAP file (``FormatError`` if it has none or it is unreadable)."""
+    try:
+        summary = make_reader(fh).get_summary()
+    except MCAP_ERRORS as err:
+        raise FormatError(f"no usable summary: {one_line(err)}") from None
+    if summary is None:
+        raise FormatError("no summary section")
+    return summary
+
+
+def topic_batches(path: Path, topic: str) -> Iterator[RawBatch]:
+    """Raw messages of ``topic`` from the indexed MCAP at ``path``, one batch per chunk."""
+    with open(path, "rb") as fh:
+        summary = read_summary(fh)
+        ids = {c.id for c in summary.channels.values() if c.topic == topic}
+        if ids:
+            yield from mcap_batches(fh, summary, ids)
+
+
+def mcap_batches(fh: IO[bytes], summary: Summary, channel_ids: set[int]) -> Iterator[RawBatch]:
+    """Raw messages of ``channel_ids`` from an indexed MCAP, one batch per chunk.
+
+    ``summary`` is ``mcap``'s ``Summary`` (chunk indexes with message-index offsets). Raises
+    ``FormatError`` if the indexes are missing or do not point at message records of those
+    channels (the caller then falls back to a record-by-record reader).
+    """
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    if not chunks:
+        raise FormatError("no chunk index")
+    for ci in chunks:
+        ids = sorted(channel_ids & set(ci.message_index_offsets))
+        if not ids:
+            continue
+        buf = _chunk_records(fh, ci)
+        log_ns, rec = _index_entries(fh, ci, ids)
+        if rec.size and (rec.max() + 31 > buf.size or np.any(buf[rec] != 0x05)):
+            raise FormatError("message index does not point at message records")
+        rec_len = u64_at(buf, rec + 1)
+        chan = buf[rec + 9].astype(np.int64) | (buf[rec + 10].astype(np.int64) << 8)
+        if not np.isin(chan, list(channel_ids)).all() or np.any(rec + 9 + rec_len > buf.size) or np.any(rec_len < 22):
+            raise FormatError("message index entries inconsistent with the chunk's records")
+        yield RawBatch(buf, rec + 31, rec_len - 22, log_ns)
+
+
+def _chunk_records(fh: IO[bytes], ci: ChunkIndex) -> np.ndarray:
+    """The decompressed records of one chunk, as uint8."""
+    fh.seek(ci.chunk_start_offset)
+    chunk = fh.read(ci.chunk_length)
+    if len(chunk) != ci.chunk_length or len(chunk) < 49 or chunk[0] != 0x06:
+        raise FormatError(f"no complete chunk record at byte {ci.chunk_start_offset}")
+    clen = _U32.unpack_from(chunk, 37)[0]
+    compression = chunk[41 : 41 + clen].decode("utf-8", errors="replace")
+    records_len = struct.unpack_from("<Q", chunk, 41 + clen)[0]
+    start = 49 + clen
+    if start + records_len > len(chunk):
+        raise FormatError(f"chunk at byte {ci.chunk_start_offset} is truncated")
+    records = _decompress(chunk[start : start + records_len], compression, ci.uncompressed_size)
+    if len(records) != ci.uncompressed_size:
+        raise FormatError(f"chunk at byte {ci.chunk_start_offset}: size mismatch after decompression")
+    return np.frombuffer(records, dtype=np.uint8)
+
+
+def _index_entries(fh: IO[bytes], ci: ChunkIndex, ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """(log times, record offsets) of channels ``ids`` in one chunk, in record order."""
+    times, offs = [], []
+    for cid in ids:
+        fh.seek(ci.message_index_offsets[cid])
+        mh = fh.read(15)
+        if len(mh) < 15 or mh[0] != 0x07:
+            raise FormatError(f"no message index at byte {ci.message_index_offsets[cid]}")
+        n_bytes = _U32.unpack_from(mh, 11)[0]
+        entries = np.frombuffer(fh.read(n_bytes), dtype=[("t", "<u8"), ("o", "<u8")])
+        if entries.size * 16 != n_bytes:
+            raise FormatError("truncated message index")
+        times.append(entries["t"].astype(np.int64))
+        offs.append(entries["o"].astype(np.int64))
+    log_ns, rec = np.concatenate(times), np.concatenate(offs)
+    if len(offs) > 1:
+        order = np.argsort(rec, kind="stable")
+        log_ns, rec = log_ns[order], rec[order]
+    return log_ns, rec
+
+
+def stream_batches(path: Path, topic: str) -> Iterator[RawBatch]:
+    """Raw messages of ``topic`` in file order, record by record (needs no index)."""
+    ids: set[int] = set()
+    datas: list[bytes] = []
+    times: list[int] = []
+    with open(path, "rb") as fh:
+        for rec in StreamReader(fh).records:
+            if isinstance(rec, Channel) and rec.topic == topic:
+                ids.add(rec.id)
+            elif isinstance(rec, Message) and rec.channel_id in ids:
+                datas.append(rec.data)
+                times.append(rec.log_time)
+                if len(datas) >= BATCH:
+                    yield RawBatch.from_messages(datas, times)
+                    datas, times = [], []
+    if datas:
+        yield RawBatch.from_messages(datas, times)

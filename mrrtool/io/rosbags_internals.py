@@ -1,0 +1,213 @@
+"""The one module that reaches into rosbags' private state (tested against rosbags 0.11; the
+dependency is bounded ``rosbags>=0.10,<0.12`` in ``pyproject.toml``).
+
+Bulk writing: rosbags' writers take one message per ``writer.write`` call, ~5 µs each; the bag
+writers (``writers.py``) instead put the message records of whole chunks at once into the
+writer's open chunk, keeping its bookkeeping (per-channel message indexes, counts, time spans,
+chunk breaks) exactly as ``writer.write`` would: same bytes (``tests/io/test_rosbag.py``
+compares the files byte for byte). ``bulk_writer`` returns None when the writer does not have
+the internal layout this module knows (then every message goes through ``writer.write``);
+``missing_state`` names what is missing, and a test fails on it, so a rosbags release that
+changes the layout is noticed rather than silently slow.
+
+Reading: ``mcap_storage_paths`` lists the MCAP files behind an opened rosbag2 reader.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rosbags.rosbag1.writer import Header, RecordType
+
+MCAP_STORAGE_STATE = ("chunk", "close_chunk", "channel_stats", "message_start_time", "message_end_time")
+MCAP_CHUNK_STATE = ("bio", "msgs", "message_start_time", "message_end_time")
+MCAP_WRITER_STATE = ("counts", "min_timestamp", "max_timestamp", "compression_mode")
+ROS1_WRITER_STATE = ("chunk_threshold", "chunks", "write_chunk", "compression_format")
+ROS1_CHUNK_STATE = ("data", "connections", "start", "end")
+
+
+def mcap_storage_paths(reader: Any) -> list[Path]:
+    """The ``.mcap`` storage files of an opened ``rosbags.rosbag2.Reader`` ([] if it has none or
+    its storage does not expose them)."""
+    return [Path(s.path) for s in getattr(reader.storage, "storages", [])
+            if str(getattr(s, "path", "")).endswith(".mcap")]
+
+
+def missing_state(writer: Any) -> list[str]:
+    """The private attributes the bulk path needs that an open rosbags writer lacks ([] = usable)."""
+    st = getattr(writer, "storage", None)
+    if st is not None:  # rosbags.rosbag2.Writer
+        if type(st).__name__ != "McapWriter":
+            return [f"storage is {type(st).__name__}, not McapWriter"]
+        missing = [f"writer.{x}" for x in MCAP_WRITER_STATE if not hasattr(writer, x)]
+        missing += [f"writer.storage.{x}" for x in MCAP_STORAGE_STATE if not hasattr(st, x)]
+        chunk = getattr(st, "chunk", None)
+        return missing + [f"writer.storage.chunk.{x}" for x in MCAP_CHUNK_STATE if not hasattr(chunk, x)]
+    missing = [f"writer.{x}" for x in ROS1_WRITER_STATE if not hasattr(writer, x)]
+    chunks = getattr(writer, "chunks", None) or [None]
+    return missing + [f"writer.chunks[-1].{x}" for x in ROS1_CHUNK_STATE if not hasattr(chunks[-1], x)]
+
+
+def bulk_writer(writer: Any) -> BulkWriter | None:
+    """A bulk writer into the open rosbags ``writer`` (MCAP storage or ROS1 bag, uncompressed),
+    or None where the per-message ``writer.write`` must be used."""
+    if missing_state(writer):
+        return None
+    if getattr(writer, "storage", None) is not None:
+        mode = writer.compression_mode
+        return McapBulkWriter(writer) if mode is not None and mode.name == "NONE" else None
+    return Ros1BulkWriter(writer) if writer.compression_format == "none" else None
+
+
+class BulkWriter:
+    """Writes message records chunk by chunk; subclasses know one writer's record format."""
+
+    overhead = 0  # record bytes besides the message data
+    threshold = 0  # chunk size at which the writer closes a chunk
+
+    def chunk_size(self) -> int:
+        raise NotImplementedError
+
+    def header(self, conn: Any, ts: np.ndarray, length: int) -> np.ndarray:
+        """``(n, overhead)`` uint8 record headers of n messages of ``length`` bytes on ``conn``."""
+        raise NotImplementedError
+
+    def put(self, conns: list[Any], ts: np.ndarray, which: np.ndarray, row: np.ndarray,
+            blocks: list[np.ndarray], sizes: np.ndarray, start: int) -> None:
+        """Append the records of one chunk's worth of messages and update the bookkeeping."""
+        raise NotImplementedError
+
+    def write(self, conns: list[Any], ts: np.ndarray, which: np.ndarray, row: np.ndarray,
+              blocks: list[np.ndarray]) -> None:
+        """Message i is row ``row[i]`` of ``blocks[which[i]]`` on ``conns[which[i]]`` at ``ts[i]``."""
+        lengths = np.array([b.shape[1] for b in blocks], dtype=np.int64)
+        sizes = lengths[which] + self.overhead
+        cum = np.cumsum(sizes)
+        a, n = 0, ts.size
+        while a < n:
+            start = self.chunk_size()
+            base = cum[a - 1] if a else 0
+            # rosbags closes a chunk right after the message that takes it past the threshold
+            e = int(np.searchsorted(cum, base + (self.threshold - start), side="right"))
+            b = min(n, e + 1)
+            self.put(conns, ts[a:b], which[a:b], row[a:b], blocks, sizes[a:b], start)
+            a = b
+
+    def records(self, conns: list[Any], ts: np.ndarray, which: np.ndarray, row: np.ndarray,
+                blocks: list[np.ndarray], sizes: np.ndarray, start: int) -> tuple[bytes, np.ndarray]:
+        """(record bytes, offset of each record in the chunk)."""
+        offs = np.zeros(sizes.size, dtype=np.int64)
+        np.cumsum(sizes[:-1], out=offs[1:])
+        kinds = np.unique(which)
+        if kinds.size == 1:  # one topic: the records are simply consecutive rows
+            k = int(kinds[0])
+            body = np.concatenate([self.header(conns[k], ts, blocks[k].shape[1]), blocks[k][row]], axis=1)
+            return body.tobytes(), offs + start
+        buf = np.empty(int(sizes.sum()), dtype=np.uint8)
+        for k in kinds:
+            m = which == k
+            rec = self.header(conns[k], ts[m], blocks[k].shape[1])
+            body = np.concatenate([rec, blocks[k][row[m]]], axis=1)
+            buf[offs[m][:, None] + np.arange(body.shape[1])] = body
+        return buf.tobytes(), offs + start
+
+
+def _first_seen(which: np.ndarray) -> np.ndarray:
+    """Distinct values in order of first appearance (the order rosbags' dicts see them in)."""
+    _, first = np.unique(which, return_index=True)
+    return which[np.sort(first)]
+
+
+class McapBulkWriter(BulkWriter):
+    """Into ``rosbags.rosbag2.Writer`` with MCAP storage (``writer.storage.chunk``)."""
+
+    overhead = 31
+    threshold = 2**20
+
+    def __init__(self, writer: Any) -> None:
+        self.writer, self.st = writer, writer.storage
+
+    def chunk_size(self) -> int:
+        return self.st.chunk.bio.tell()
+
+    def header(self, conn: Any, ts: np.ndarray, length: int) -> np.ndarray:
+        n = ts.size
+        rec = np.zeros((n, 31), dtype=np.uint8)
+        rec[:, 0] = 0x05
+        rec[:, 1:9] = np.frombuffer(np.uint64(22 + length).tobytes(), dtype=np.uint8)
+        rec[:, 9:11] = np.frombuffer(np.uint16(conn.id).tobytes(), dtype=np.uint8)
+        t = ts.astype("<u8").view(np.uint8).reshape(n, 8)
+        rec[:, 15:23] = t
+        rec[:, 23:31] = t
+        return rec
+
+    def put(self, conns, ts, which, row, blocks, sizes, start) -> None:
+        st, w = self.st, self.writer
+        data, offs = self.records(conns, ts, which, row, blocks, sizes, start)
+        ch = st.chunk
+        for k in _first_seen(which):
+            m = which == k
+            cid = conns[k].id
+            ch.msgs[cid].extend(zip(ts[m].tolist(), offs[m].tolist()))
+            st.channel_stats[cid] += int(m.sum())
+            w.counts[cid] += int(m.sum())
+        lo, hi = int(ts.min()), int(ts.max())
+        st.message_start_time = min(lo, st.message_start_time)
+        st.message_end_time = max(hi, st.message_end_time)
+        ch.message_start_time = min(lo, ch.message_start_time)
+        ch.message_end_time = max(hi, ch.message_end_time)
+        w.min_timestamp = min(lo, w.min_timestamp)
+        w.max_timestamp = max(hi, w.max_timestamp)
+        ch.bio.write(data)
+        if ch.bio.tell() > self.threshold:
+            st.close_chunk()
+
+
+class Ros1BulkWriter(BulkWriter):
+    """Into ``rosbags.rosbag1.Writer`` (``writer.chunks[-1]``)."""
+
+    def __init__(self, writer: Any) -> None:
+        probe = io.BytesIO()
+        h = Header()
+        h.set_uint32("conn", 0x5A5A5A5A)
+        h.set_time("time", 0x3C3C3C3C * 10**9 + 0x1E1E1E1E)
+        h.write(probe, RecordType.MSGDATA)
+        tmpl = probe.getvalue()
+        self.writer = writer
+        self.template = np.frombuffer(tmpl + bytes(4), dtype=np.uint8)
+        self.conn_at = tmpl.find(np.uint32(0x5A5A5A5A).tobytes())
+        self.time_at = tmpl.find(np.uint32(0x3C3C3C3C).tobytes())
+        if self.conn_at < 0 or self.time_at < 0:
+            raise RuntimeError("rosbags' ROS1 record header layout changed: conn/time fields not found")
+        self.overhead = len(tmpl) + 4
+        self.threshold = writer.chunk_threshold
+
+    def chunk_size(self) -> int:
+        return self.writer.chunks[-1].data.tell()
+
+    def header(self, conn: Any, ts: np.ndarray, length: int) -> np.ndarray:
+        n = ts.size
+        rec = np.empty((n, self.overhead), dtype=np.uint8)
+        rec[:] = self.template
+        rec[:, self.conn_at : self.conn_at + 4] = np.frombuffer(np.uint32(conn.id).tobytes(), dtype=np.uint8)
+        sec, nsec = np.divmod(ts, 10**9)
+        rec[:, self.time_at : self.time_at + 4] = sec.astype("<u4").view(np.uint8).reshape(n, 4)
+        rec[:, self.time_at + 4 : self.time_at + 8] = nsec.astype("<u4").view(np.uint8).reshape(n, 4)
+        rec[:, self.overhead - 4 :] = np.frombuffer(np.uint32(length).tobytes(), dtype=np.uint8)
+        return rec
+
+    def put(self, conns, ts, which, row, blocks, sizes, start) -> None:
+        w = self.writer
+        chunk = w.chunks[-1]
+        data, offs = self.records(conns, ts, which, row, blocks, sizes, start)
+        for k in _first_seen(which):
+            m = which == k
+            chunk.connections[conns[k].id].extend(zip(ts[m].tolist(), offs[m].tolist()))
+        chunk.start = min(int(ts.min()), chunk.start)
+        chunk.end = max(int(ts.max()), chunk.end)
+        chunk.data.write(data)
+        if chunk.data.tell() > self.threshold:
+            w.write_chunk(chunk)

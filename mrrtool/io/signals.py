@@ -1,0 +1,482 @@
+"""From messages to signals: the one place that knows which message field feeds which JointLog
+signal, for every reader (ROS1 bags, rosbag2, JSON MCAP).
+
+Per signal (``topics.py`` maps signals to topics):
+
+- ``q``/``dq``/``tau_s``/``tau_cmd``/``q_des``/``mode``/``truth``: ``sensor_msgs/JointState``, the
+  mapped field (position / velocity / effort), columns named by the message's joint names (matched
+  by name, so topics may list joints in different orders and a message whose names change
+  mid-stream still lands in the right columns). ``tau_cmd``, ``q_des`` and ``mode`` may also be
+  ``std_msgs/Float64MultiArray`` in the robot's joint order (needs ``robot``).
+- ``base``: ``nav_msgs/Odometry`` (also ``PoseStamped``, ``PoseWithCovarianceStamped``): x, y and
+  the yaw of the orientation quaternion (``quat_to_yaw``), in [-π, π].
+- ``wrench``: ``geometry_msgs/WrenchStamped`` (fx fy fz tx ty tz).
+- ``meta``: ``std_msgs/String`` with JSON ``{"truth": {...}, "meta": {...}, "t0_ns": int}``.
+
+Messages are ROS objects (rosbags) or JSON dicts with the same field names (message type
+``"json"``, ``"json-array"`` for ``{"data": [...]}``). Times are ``header.stamp`` when non-zero,
+else the container's log time. ``t0_ns`` is the recorded ``t0_ns`` of the meta message when
+present (so a written log reads back on its own time base), else the first time of the ``q``
+stream, else the earliest stream's (``choose_t0``).
+
+``read_container`` reads the mapped topics of a ``Container`` (``container.py``) into a
+``RawLog``: JointState topics through the columnar decoder (``codec.py``), other topics message by
+message.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import BadInput
+from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS
+from ..robot import RobotModel
+from . import codec
+from .align import RawLog, Stream
+from .container import Container, FastPathFailed, Progress, TopicInfo
+from .errors import JointOrderUnknown, TopicNotFound, one_line
+from .topics import DEFAULT_TOPICS, Source
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
+STRING = "std_msgs/msg/String"
+ODOMETRY = "nav_msgs/msg/Odometry"
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+BASE_TYPES = {  # type -> path to the geometry_msgs/Pose
+    ODOMETRY: ("pose", "pose"),
+    "geometry_msgs/msg/PoseStamped": ("pose",),
+    "geometry_msgs/msg/PoseWithCovarianceStamped": ("pose", "pose"),
+}
+WRENCH_TYPES = {WRENCH: ("wrench",)}
+JOINT_FIELDS = codec.FIELDS
+FIELD_ERRORS = (KeyError, AttributeError, TypeError, ValueError, IndexError)  # a message lacks a field
+
+SignalRequest = tuple[str, Source]  # (signal, where it comes from)
+
+
+@dataclass
+class Samples:
+    """One decoded signal: absolute times (ns), column names and an ``(M, K)`` value block."""
+
+    t_ns: np.ndarray
+    names: tuple[str, ...]
+    values: np.ndarray
+
+
+@dataclass
+class Recorded:
+    """What a ``/mrrtool/meta`` document recorded: metadata, scalar truth and ``t0_ns``."""
+
+    meta: dict
+    truth: dict
+    t0_ns: int | None
+
+    @classmethod
+    def from_doc(cls, doc: dict) -> Recorded:
+        meta, truth, t0 = doc.get("meta"), doc.get("truth"), doc.get("t0_ns")
+        return cls(dict(meta) if isinstance(meta, dict) else {}, dict(truth) if isinstance(truth, dict) else {},
+                   t0 if isinstance(t0, int) and not isinstance(t0, bool) else None)
+
+
+# --------------------------------------------------------------------------------------------
+# the container-driven read (ROS1, rosbag2)
+# --------------------------------------------------------------------------------------------
+def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, Source],
+                   robot: RobotModel | None = None, progress: Progress | None = None) -> RawLog:
+    """The streams of the topics ``mapping`` names, read from an open container.
+
+    ``source`` names the file in messages and ``meta``; ``fmt`` is the detected format. A
+    non-default mapping to a topic the container does not hold raises ``TopicNotFound``.
+    """
+    skipped = [f"{t.name} ({t.msgtype}): {t.reason}" for t in cont.topics.values() if t.decode is None]
+    wanted: dict[str, list[SignalRequest]] = {}
+    for signal, src in mapping.items():
+        topic = find_topic(cont.topics, src.topic)
+        if topic is None:
+            if src != DEFAULT_TOPICS.get(signal):
+                raise TopicNotFound(source, signal, src.topic, f"no such topic; topics present: {present(cont.topics)}")
+            continue
+        wanted.setdefault(topic.name, []).append((signal, src))
+    tick = _ticker(sum(cont.topics[t].count for t in wanted), progress)
+    found: dict[str, Samples] = {}
+    found_topic: dict[str, str] = {}
+    used: dict[str, str] = {}
+    read_counts: dict[str, int] = {}
+    recorded = Recorded({}, {}, None)
+    for name, signals in wanted.items():
+        topic = cont.topics[name]
+        if topic.decode is None:
+            continue  # already in skipped
+        out, meta_doc, count = _decode_topic(cont, topic, signals, robot, source, skipped, tick)
+        read_counts[name] = count
+        if topic.count and count < topic.count:
+            skipped.append(f"{name}: read {count} of the {topic.count} messages the file lists")
+        topic.count = max(count, topic.count) if count else topic.count
+        for signal, src in signals:
+            if signal == "meta":
+                if meta_doc is not None:
+                    recorded = Recorded.from_doc(meta_doc)
+                    used["meta"] = f"{name}:{src.field}"
+            elif signal in out:
+                found[signal], found_topic[signal] = out[signal], name
+                used[signal] = f"{name}:{src.field}"
+    t0 = choose_t0(found, recorded.t0_ns)
+    listing = [_listing(t, cont.duration_ns) for t in sorted(cont.topics.values(), key=lambda t: t.name)]
+    meta = {**recorded.meta, "source": source, "format": fmt, "topics": listing,
+            "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
+            "message_counts": read_counts}
+    if cont.notes:
+        meta["reader_notes"] = list(cont.notes)
+    return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
+
+
+def find_topic(topics: dict[str, TopicInfo], name: str) -> TopicInfo | None:
+    """The topic ``name``, with or without its leading ``/``."""
+    if name in topics:
+        return topics[name]
+    alt = name[1:] if name.startswith("/") else "/" + name
+    return topics.get(alt)
+
+
+def present(names: Iterable[str]) -> str:
+    """The topics (or columns) of a file, for a message."""
+    return ", ".join(sorted(names)) or "none"
+
+
+def _ticker(total: int, progress: Progress | None) -> Callable[[int], None]:
+    done = [0]
+
+    def tick(n: int) -> None:
+        done[0] += n
+        if progress is not None:
+            progress(done[0], total)
+
+    return tick
+
+
+def _listing(t: TopicInfo, duration_ns: int | None) -> dict:
+    rate = None
+    if t.count > 1 and t.first_ns is not None and t.last_ns is not None and t.last_ns > t.first_ns:
+        rate = (t.count - 1) / ((t.last_ns - t.first_ns) / 1e9)
+    elif t.count > 1 and duration_ns:
+        rate = t.count / (duration_ns / 1e9)  # whole-file span: an estimate for unread topics
+    return {"topic": t.name, "type": t.msgtype, "count": int(t.count),
+            "rate_hz": None if rate is None else round(rate, 3)}
+
+
+def _decode_topic(cont: Container, topic: TopicInfo, signals: list[SignalRequest], robot: RobotModel | None,
+                  source: str, skipped: list[str], tick: Callable[[int], None]
+                  ) -> tuple[dict[str, Samples], dict | None, int]:
+    """Decode one topic for the signals mapped to it: ({signal: Samples}, meta document, count).
+
+    Sets the topic's log-time span from what was read.
+    """
+    if topic.msgtype == JOINT_STATE:
+        try:
+            cols, report = _joint_state_columns(cont, topic, tick)
+        except FastPathFailed:
+            topic.no_fast = True
+            cols, report = _joint_state_columns(cont, topic, tick)
+        report_notes(topic.name, report, skipped)
+        if cols.log_ns.size:
+            topic.first_ns, topic.last_ns = int(cols.log_ns.min()), int(cols.log_ns.max())
+        return joint_state_signals(cols, signals, topic.name, skipped), None, int(cols.stamp_ns.size)
+    decode = topic.decode
+    assert decode is not None
+    msgs, logs = [], []
+    bad, first_error = 0, ""
+    for batch in cont.batches(topic):
+        for i in range(batch.size):
+            try:
+                msgs.append(decode(batch.message(i)))
+                logs.append(int(batch.log_ns[i]))
+            except ValueError as err:  # codec.UndecodableMessage
+                bad += 1
+                first_error = first_error or one_line(err)
+        tick(batch.size)
+    if bad:
+        skipped.append(f"{topic.name}: {bad} messages could not be decoded ({first_error})")
+    log_ns = np.asarray(logs, dtype=np.int64)
+    if log_ns.size:
+        topic.first_ns, topic.last_ns = int(log_ns.min()), int(log_ns.max())
+    out, meta_doc = message_signals(signals, topic.msgtype, msgs, log_ns, robot, topic.name, source, skipped)
+    return out, meta_doc, len(msgs)
+
+
+def _joint_state_columns(cont: Container, topic: TopicInfo, tick: Callable[[int], None]
+                         ) -> tuple[codec.JointStateColumns, codec.DecodeReport]:
+    report = codec.DecodeReport()
+    asm = codec.Assembler(topic.count)
+    decode = topic.decode if topic.columnar else None
+    for batch in cont.batches(topic):
+        if topic.columnar:
+            groups = codec.decode_joint_states(batch, cont.encoding, decode, report)
+        else:
+            groups = codec.decode_per_message(batch, np.arange(batch.size), topic.decode, report)
+        asm.add(batch.log_ns, groups)
+        tick(batch.size)
+    return asm.finish(), report
+
+
+# --------------------------------------------------------------------------------------------
+# signals from decoded messages (any reader)
+# --------------------------------------------------------------------------------------------
+def choose_t0(found: dict[str, Samples], recorded: int | None) -> int:
+    """The read's time origin (ns): the recorded ``t0_ns``, else the first ``q`` time, else the earliest."""
+    if recorded is not None:
+        return int(recorded)
+    if "q" in found and found["q"].t_ns.size:
+        return int(found["q"].t_ns[0])
+    firsts = [int(f.t_ns.min()) for f in found.values() if f.t_ns.size]
+    return min(firsts) if firsts else 0
+
+
+def streams_from_samples(found: dict[str, Samples], found_topic: dict[str, str], t0: int) -> dict[str, Stream]:
+    """Streams in seconds from ``t0``; signals of one topic share one time array."""
+    streams, times = {}, {}
+    for signal, f in found.items():
+        if id(f.t_ns) not in times:
+            times[id(f.t_ns)] = (f.t_ns - t0) / 1e9
+        streams[signal] = Stream(times[id(f.t_ns)], f.values, f.names, found_topic[signal])
+    return streams
+
+
+def joint_columns_from_messages(msgs: Sequence[Any], log_ns: np.ndarray, report: codec.DecodeReport
+                                ) -> codec.JointStateColumns:
+    """JointState-like messages (ROS objects or JSON dicts with ``name``, ``position``, ...,
+    ``header.stamp``) into columns, matched by joint name."""
+    by_key: dict[tuple, list] = {}
+    for i, m in enumerate(msgs):
+        try:
+            names = tuple(str(n) for n in get_field(m, "name"))
+            vals = {}
+            for f in JOINT_FIELDS:
+                arr = np.asarray(m.get(f, []) if isinstance(m, dict) else getattr(m, f), dtype=np.float64)
+                if arr.size and arr.size == len(names):
+                    vals[f] = arr
+                elif arr.size:
+                    report.bad_arrays[f] = report.bad_arrays.get(f, 0) + 1
+        except (KeyError, AttributeError, TypeError, ValueError) as err:
+            report.undecodable += 1
+            report.first_error = report.first_error or one_line(err)
+            continue
+        by_key.setdefault((names, tuple(sorted(vals))), []).append((i, stamp_ns(m, 0), vals))
+        report.per_message += 1
+    groups = [codec.Group(np.array([it[0] for it in items], dtype=np.int64),
+                          np.array([it[1] for it in items], dtype=np.int64), names,
+                          {f: np.vstack([it[2][f] for it in items]) for f in fields})
+              for (names, fields), items in by_key.items()]
+    asm = codec.Assembler(len(msgs))
+    asm.add(np.asarray(log_ns, dtype=np.int64), groups)
+    return asm.finish()
+
+
+def report_notes(topic: str, report: codec.DecodeReport, skipped: list[str]) -> None:
+    """What the JointState decoder left out, as ``meta["skipped"]`` lines."""
+    if report.undecodable:
+        skipped.append(f"{topic}: {report.undecodable} messages could not be decoded ({report.first_error})")
+    for f, n in report.bad_arrays.items():
+        skipped.append(f"{topic}: {n} messages have a {f} array whose length differs from their name list; ignored")
+
+
+def joint_state_signals(cols: codec.JointStateColumns, signals: Iterable[SignalRequest], topic: str,
+                        skipped: list[str]) -> dict[str, Samples]:
+    """The signals mapped to one JointState topic, from its columns (``TopicNotFound`` for a field
+    a JointState does not have)."""
+    out: dict[str, Samples] = {}
+    if cols.stamp_ns.size == 0:
+        return out
+    t_ns = np.where(cols.stamp_ns != 0, cols.stamp_ns, cols.log_ns)
+    for signal, src in signals:
+        if signal == "meta":
+            skipped.append(f"meta: {topic} is a JointState, expected std_msgs/String JSON")
+            continue
+        fld = src.field
+        if fld not in JOINT_FIELDS:
+            raise TopicNotFound("", signal, f"{topic}:{fld}",
+                                f"JointState has no field {fld!r}; use one of {', '.join(JOINT_FIELDS)}")
+        if fld not in cols.values:
+            skipped.append(f"{signal}: {topic} carries no {fld} values")
+            continue
+        carried = cols.carried[fld]
+        values = cols.values[fld]
+        if carried.all():
+            out[signal] = Samples(t_ns, cols.names, values)
+        else:
+            skipped.append(f"{signal}: {topic}: {int((~carried).sum())} of {carried.size} messages carry no {fld}; left out")
+            out[signal] = Samples(t_ns[carried], cols.names, values[carried])
+    return out
+
+
+def message_signals(signals: Iterable[SignalRequest], msgtype: str, msgs: Sequence[Any], log_ns: np.ndarray,
+                    robot: RobotModel | None, topic: str, source: str, skipped: list[str]
+                    ) -> tuple[dict[str, Samples], dict | None]:
+    """The (non-JointState) signals mapped to one topic: ({signal: Samples}, meta document or None)."""
+    out: dict[str, Samples] = {}
+    meta_doc = None
+    for signal, _ in signals:
+        if signal == "meta":
+            meta_doc = meta_document(msgtype, msgs, topic, skipped)
+            continue
+        block = message_signal(signal, msgtype, msgs, log_ns, robot, topic, source, skipped)
+        if block is not None:
+            out[signal] = block
+    return out, meta_doc
+
+
+def meta_document(msgtype: str, msgs: Sequence[Any], topic: str, skipped: list[str]) -> dict | None:
+    """The last JSON object of a ``std_msgs/String`` meta topic."""
+    if msgtype != STRING and msgtype != "json":
+        skipped.append(f"meta: {topic} is {msgtype}, expected std_msgs/String")
+        return None
+    for msg in reversed(msgs):
+        try:
+            doc = json.loads(get_field(msg, "data"))
+        except (ValueError, TypeError, KeyError, AttributeError) as err:
+            skipped.append(f"meta: {topic}: not JSON ({one_line(err)})")
+            return None
+        if isinstance(doc, dict):
+            return doc
+    return None
+
+
+def get_field(obj: Any, *path: str) -> Any:
+    """``obj.a.b`` or ``obj["a"]["b"]`` (ROS objects and JSON dicts alike)."""
+    for p in path:
+        obj = obj[p] if isinstance(obj, dict) else getattr(obj, p)
+    return obj
+
+
+def _has(obj: Any, *path: str) -> bool:
+    try:
+        get_field(obj, *path)
+    except (KeyError, AttributeError, TypeError):
+        return False
+    return True
+
+
+def stamp_ns(msg: Any, log_ns: int) -> int:
+    """``header.stamp`` in ns, or ``log_ns`` when it is missing, zero or out of range."""
+    try:
+        st = get_field(msg, "header", "stamp")
+        sec = get_field(st, "sec")
+        nsec = get_field(st, "nanosec") if not isinstance(st, dict) or "nanosec" in st else st.get("nsec", 0)
+        ns = int(sec) * 1_000_000_000 + int(nsec)
+    except (AttributeError, KeyError, TypeError, ValueError, OverflowError):  # e.g. JSON "sec": "x"
+        return log_ns
+    return ns if 0 < ns < 2**63 else log_ns
+
+
+def quat_to_yaw(x, y, z, w) -> np.ndarray:
+    """Yaw (rad, in [-π, π]) of a quaternion, vectorised.
+
+    The Z-Y-X yaw ``atan2(2(wz + xy), 1 - 2(y² + z²))`` in general; for a pure-yaw quaternion
+    (x = y = 0, what planar odometry publishes) the equivalent, better-conditioned and
+    scale-invariant ``2·atan2(z, w)``, wrapped into [-π, π].
+    """
+    x, y, z, w = (np.asarray(v, dtype=np.float64) for v in (x, y, z, w))
+    general = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    pure = 2.0 * np.arctan2(z, w)
+    pure = np.where(pure > np.pi, pure - 2 * np.pi, np.where(pure < -np.pi, pure + 2 * np.pi, pure))
+    return np.where((x == 0) & (y == 0), pure, general)
+
+
+def message_signal(signal: str, msgtype: str, msgs: Sequence[Any], log_ns: np.ndarray, robot: RobotModel | None,
+                   topic: str, source: str, skipped: list[str]) -> Samples | None:
+    """One non-JointState, non-meta signal from decoded messages (None, noted in ``skipped``,
+    when the topic's type does not carry it)."""
+    if not msgs:
+        return None
+    t_ns = np.array([stamp_ns(m, int(lt)) for m, lt in zip(msgs, log_ns)], dtype=np.int64)
+    if signal == "base":
+        return _base_signal(msgtype, msgs, t_ns, topic, skipped)
+    if signal == "wrench":
+        return _wrench_signal(msgtype, msgs, t_ns, topic, skipped)
+    if signal in JOINT_SIGNALS and msgtype in (MULTI_ARRAY, "json-array"):
+        return _array_signal(signal, msgtype, msgs, log_ns, robot, topic, source, skipped)
+    skipped.append(f"{signal}: {topic} is {msgtype}, which does not carry {signal}")
+    return None
+
+
+def _base_signal(msgtype: str, msgs: Sequence[Any], t_ns: np.ndarray, topic: str, skipped: list[str]) -> Samples | None:
+    pose_path = BASE_TYPES.get(msgtype)
+    if pose_path is None and msgtype == "json":
+        pose_path = ("pose", "pose") if _has(msgs[0], "pose", "pose") else ("pose",)
+    if pose_path is None:
+        skipped.append(f"base: {topic} is {msgtype}, expected nav_msgs/Odometry or a Pose(Stamped) type")
+        return None
+
+    def pose_row(m):
+        p = get_field(m, *pose_path)
+        pos, ori = get_field(p, "position"), get_field(p, "orientation")
+        return [get_field(pos, "x"), get_field(pos, "y"), get_field(ori, "x"), get_field(ori, "y"),
+                get_field(ori, "z"), get_field(ori, "w")]
+
+    keep, vals = _rows(msgs, pose_row, 6, "base", topic, skipped)
+    if vals is None:
+        return None
+    yaw = quat_to_yaw(vals[:, 2], vals[:, 3], vals[:, 4], vals[:, 5])
+    return Samples(t_ns[keep], BASE_FIELDS, np.column_stack([vals[:, 0], vals[:, 1], yaw]))
+
+
+def _wrench_signal(msgtype: str, msgs: Sequence[Any], t_ns: np.ndarray, topic: str, skipped: list[str]) -> Samples | None:
+    wpath = WRENCH_TYPES.get(msgtype) or (("wrench",) if msgtype == "json" else None)
+    if wpath is None:
+        skipped.append(f"wrench: {topic} is {msgtype}, expected geometry_msgs/WrenchStamped")
+        return None
+
+    def wrench_row(m):
+        w = get_field(m, *wpath)
+        f, tq = get_field(w, "force"), get_field(w, "torque")
+        return [get_field(f, "x"), get_field(f, "y"), get_field(f, "z"),
+                get_field(tq, "x"), get_field(tq, "y"), get_field(tq, "z")]
+
+    keep, vals = _rows(msgs, wrench_row, 6, "wrench", topic, skipped)
+    return None if vals is None else Samples(t_ns[keep], WRENCH_FIELDS, vals)
+
+
+def _array_signal(signal: str, msgtype: str, msgs: Sequence[Any], log_ns: np.ndarray, robot: RobotModel | None,
+                  topic: str, source: str, skipped: list[str]) -> Samples | None:
+    """A joint signal from ``Float64MultiArray`` (or JSON ``{"data": [...]}``) in the robot's joint order."""
+    if signal in ("q", "dq", "tau_s"):
+        skipped.append(f"{signal}: {topic} is {msgtype}; joint states need sensor_msgs/JointState")
+        return None
+    if robot is None:
+        raise JointOrderUnknown(f"{source}: {signal}: {topic} is std_msgs/Float64MultiArray, which carries no "
+                                "joint names; a robot model (robot=) gives the joint order")
+    names = tuple(robot.joint_names)
+    keep, _ = _rows(msgs, lambda m: [float(len(get_field(m, "data")))], 1, signal, topic, skipped)
+    if not keep.any():
+        return None
+    rows = [np.asarray(get_field(m, "data"), dtype=np.float64) for m, k in zip(msgs, keep) if k]
+    lengths = {r.size for r in rows}
+    if lengths != {len(names)}:
+        raise BadInput(f"{source}: {signal}: {topic} has arrays of length {sorted(lengths)}, "
+                       f"expected {len(names)} (robot joints {list(names)})")
+    # no header: the log time is the only time
+    return Samples(log_ns[keep].copy(), names, np.vstack(rows))
+
+
+def _rows(msgs: Sequence[Any], row: Callable[[Any], list], width: int, signal: str, topic: str,
+          skipped: list[str]) -> tuple[np.ndarray, np.ndarray | None]:
+    """Apply ``row`` to every message; messages lacking a field are left out (and noted)."""
+    keep = np.ones(len(msgs), dtype=bool)
+    out = np.empty((len(msgs), width))
+    first = ""
+    for i, m in enumerate(msgs):
+        try:
+            out[i] = row(m)
+        except FIELD_ERRORS as err:
+            keep[i] = False
+            first = first or one_line(err)
+    if not keep.all():
+        skipped.append(f"{signal}: {topic}: {int((~keep).sum())} of {keep.size} messages lack the "
+                       f"expected fields ({first}); left out")
+    if not keep.any():
+        return keep, None
+    return keep, out[keep]
