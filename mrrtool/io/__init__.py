@@ -31,7 +31,7 @@ from ..log import JointLog
 from ..output import atomic_path
 from ..robot import RobotModel
 from .align import RawLog, Stream, build_log
-from .container import Progress
+from .container import Container, Progress
 from .detect import detect_format, write_format
 from .topics import topic_map
 
@@ -106,7 +106,8 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
         return read_container(cont, str(path), fmt, mapping, robot, progress)
 
 
-def _open_container(path: Path, fmt: str):
+def _open_container(path: Path, fmt: str) -> Container:
+    """The open container of a ROS1 or ROS2 log (``BadInput`` if it cannot be opened)."""
     if fmt == "ros1":
         from .ros1bag import open_ros1
 

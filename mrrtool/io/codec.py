@@ -63,7 +63,7 @@ class RawBatch:
         return self.buf[a : a + int(self.lengths[i])].tobytes()
 
     @classmethod
-    def from_messages(cls, datas: list[bytes], log_ns: list[int]) -> RawBatch:
+    def from_messages(cls, datas: Sequence[bytes | memoryview], log_ns: Sequence[int]) -> RawBatch:
         lengths = np.fromiter((len(d) for d in datas), dtype=np.int64, count=len(datas))
         offsets = np.zeros(len(datas), dtype=np.int64)
         if len(datas) > 1:

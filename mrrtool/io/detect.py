@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import struct
 from pathlib import Path
 
 from ..errors import BadInput, InvalidParameter
@@ -70,13 +69,14 @@ def write_format(path: str | Path, fmt: str | None = None) -> str:
 
 
 def _mcap_profile(path: Path) -> str:
-    from mcap.exceptions import McapError
     from mcap.reader import make_reader
+
+    from .mcap_chunks import MCAP_ERRORS
 
     try:
         with open(path, "rb") as fh:
             return make_reader(fh).get_header().profile
-    except (McapError, struct.error, OSError, ValueError):  # a truncated/odd file: let the reader report it
+    except MCAP_ERRORS:  # a truncated/odd file: let the reader report it
         return ""
 
 

@@ -29,10 +29,12 @@ from .errors import FormatError, one_line
 
 _U32 = struct.Struct("<I")
 # what decompressing a damaged chunk raises: zstandard, lz4 (RuntimeError), bz2 (OSError, ValueError)
-DECOMPRESS_ERRORS = (zstandard.ZstdError, RuntimeError, OSError, ValueError, EOFError)
-# what the mcap package raises on a damaged file (plus KeyError: mcap 1.6 on a summary that
-# indexes channels it does not repeat)
-MCAP_ERRORS = (McapError, struct.error, ValueError, KeyError, EOFError)
+DECOMPRESS_ERRORS: tuple[type[BaseException], ...] = (zstandard.ZstdError, RuntimeError, OSError, ValueError, EOFError)
+# what the mcap package raises on a damaged file (KeyError: mcap 1.6 on a summary that indexes
+# channels it does not repeat; OverflowError, MemoryError: a corrupt record length it allocates;
+# it decompresses chunks with zstandard and lz4)
+MCAP_ERRORS: tuple[type[BaseException], ...] = (
+    McapError, struct.error, KeyError, IndexError, OverflowError, MemoryError, *DECOMPRESS_ERRORS)
 
 
 def _decompress(data: bytes, compression: str, size: int) -> bytes:

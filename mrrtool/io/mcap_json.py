@@ -30,7 +30,7 @@ from .align import RawLog
 from .codec import DecodeReport
 from .container import Progress
 from .errors import TopicNotFound, one_line
-from .mcap_chunks import DECOMPRESS_ERRORS, MCAP_ERRORS
+from .mcap_chunks import MCAP_ERRORS
 from .signals import (
     Recorded,
     Samples,
@@ -44,9 +44,6 @@ from .signals import (
     streams_from_samples,
 )
 from .topics import DEFAULT_TOPICS, Source
-
-# what the mcap readers raise on a damaged file, and what decompressing its chunks raises
-SCAN_ERRORS = MCAP_ERRORS + (*DECOMPRESS_ERRORS, OSError, IndexError)
 
 
 @dataclass
@@ -72,11 +69,11 @@ def read_mcap_json(path: Path, mapping: dict[str, Source], robot: RobotModel | N
     notes = []
     try:
         channels = _scan(path, wanted, seeking=True, progress=progress)
-    except SCAN_ERRORS as err:  # the seeking reader rejects some valid files: stream instead
+    except MCAP_ERRORS as err:  # the seeking reader rejects some valid files: stream instead
         notes.append(f"seeking reader failed ({one_line(err)}); read with the streaming reader")
         try:
             channels = _scan(path, wanted, seeking=False, progress=progress)
-        except SCAN_ERRORS as err2:
+        except MCAP_ERRORS as err2:
             raise BadInput(f"{path}: cannot read MCAP (truncated or corrupt?): {one_line(err2)}") from None
     return _streams(path, channels, mapping, robot, notes)
 

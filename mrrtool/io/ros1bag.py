@@ -19,7 +19,7 @@ from typing import IO
 
 import lz4.frame
 import numpy as np
-from rosbags.rosbag1 import Reader, ReaderError
+from rosbags.rosbag1 import Reader
 from rosbags.typesys.msg import normalize_msgtype
 
 from ..errors import BadInput
@@ -27,13 +27,14 @@ from .codec import RawBatch, u32_at
 from .container import ContainerBase, TopicInfo
 from .errors import FormatError, one_line
 from .mcap_chunks import DECOMPRESS_ERRORS
-from .rosbags_container import RosbagsContainer
+from .rosbags_container import ROSBAGS_ERRORS, RosbagsContainer
 from .typestore import ros1_decoder
 
 _U32 = struct.Struct("<I")
 # what a damaged bag makes our index reader raise besides FormatError (a header field of the
-# wrong size or missing, bytes that are not text, an index pointing outside its chunk)
-INDEX_ERRORS = (struct.error, KeyError, ValueError, IndexError, OSError)
+# wrong size or missing, bytes that are not text, an index pointing outside its chunk, a corrupt length)
+INDEX_ERRORS: tuple[type[BaseException], ...] = (struct.error, KeyError, ValueError, IndexError, OSError, OverflowError)
+CHUNK_ERRORS: tuple[type[BaseException], ...] = (FormatError, *INDEX_ERRORS, *DECOMPRESS_ERRORS)  # reading a damaged chunk
 
 
 @dataclass
@@ -296,7 +297,7 @@ class Ros1Container(ContainerBase):
     def batches(self, topic: TopicInfo) -> Iterator[RawBatch]:
         try:
             yield from self.bag.batches(set(topic.conns))
-        except (FormatError, *INDEX_ERRORS, *DECOMPRESS_ERRORS) as err:
+        except CHUNK_ERRORS as err:
             raise BadInput(f"{self.source}: {topic.name}: cannot read messages: {one_line(err)}") from None
 
     def close(self) -> None:
@@ -314,7 +315,7 @@ def open_ros1(path: Path) -> Ros1Container | RosbagsContainer:
     reader = Reader(path)
     try:
         reader.open()
-    except (ReaderError, *INDEX_ERRORS) as err:
+    except ROSBAGS_ERRORS as err:
         raise BadInput(f"{path}: cannot read ROS1 bag: {ours} ({one_line(err)})") from None
     cont = RosbagsContainer(path, [reader], "ros1", [])
     cont.notes.append(f"index reader: {ours}; read with rosbags")

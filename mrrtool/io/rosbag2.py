@@ -19,7 +19,7 @@ from .rosbags_container import ROSBAGS_ERRORS, RosbagsContainer
 from .rosbags_internals import mcap_storage_paths
 
 DEFAULT_STORE = "ROS2_HUMBLE"
-OPEN_ERRORS = ROSBAGS_ERRORS + (OSError, ValueError)
+OPEN_ERRORS: tuple[type[BaseException], ...] = ROSBAGS_ERRORS + (OSError, ValueError)
 
 
 def open_ros2(path: Path, fmt: str) -> RosbagsContainer:

@@ -29,19 +29,25 @@ from .errors import FormatError, one_line
 from .typestore import Decoder, ros1_decoder, ros2_decoder
 
 
-def _zstd_error() -> type[Exception]:
-    """The ``ZstdError`` of the zstd module rosbags' MCAP storage decompresses with."""
-    for name in ("compression.zstd", "backports.zstd", "zstandard"):  # Python >= 3.14, older, rosbags < 0.11
+def _storage_errors() -> tuple[type[BaseException], ...]:
+    """The error bases of the libraries under rosbags' storage plugins, whichever are installed:
+    sqlite (apsw from rosbags 0.11, the stdlib ``sqlite3`` before) and zstd (the stdlib module from
+    Python 3.14, ``backports.zstd`` before, ``zstandard`` before rosbags 0.11)."""
+    found: list[type[BaseException]] = [sqlite3.Error, zstandard.ZstdError]
+    for module, name in (("apsw", "Error"), ("compression.zstd", "ZstdError"), ("backports.zstd", "ZstdError")):
         try:
-            return importlib.import_module(name).ZstdError
+            found.append(getattr(importlib.import_module(module), name))
         except ImportError:
             continue
-    return zstandard.ZstdError
+    return tuple(found)
 
 
-# what rosbags' readers (and the storage libraries under them) raise on a damaged file
-ROSBAGS_ERRORS = (Ros1ReaderError, Ros2ReaderError, McapError, sqlite3.Error, struct.error, FormatError,
-                  _zstd_error(), *mcap_chunks.DECOMPRESS_ERRORS, KeyError, IndexError)
+# what rosbags' readers (and the storage libraries under them) raise on a damaged file; rosbags'
+# ROS1 reader checks some record sizes with ``assert``; MemoryError: a corrupt length or zstd
+# frame header that claims a huge size
+ROSBAGS_ERRORS: tuple[type[BaseException], ...] = (
+    Ros1ReaderError, Ros2ReaderError, McapError, struct.error, FormatError, *_storage_errors(),
+    *mcap_chunks.DECOMPRESS_ERRORS, KeyError, IndexError, OverflowError, AssertionError, MemoryError)
 
 
 class RosbagsContainer(ContainerBase):
@@ -121,6 +127,8 @@ class RosbagsContainer(ContainerBase):
                 continue
             datas, times = [], []
             for _, ts, data in reader.messages(connections=conns):
+                if not isinstance(data, (bytes, memoryview)):  # a row of a damaged sqlite3 file
+                    raise FormatError(f"a message holds {type(data).__name__}, not bytes (corrupt storage)")
                 datas.append(data)
                 times.append(ts)
                 if len(datas) >= BATCH:
