@@ -2,17 +2,21 @@
 
 How a log travels (``read_log``)::
 
-    detect_format (detect.py)        what the file is, from its content
-    topic_map (topics.py)            which topic/field (or CSV column) feeds which signal
-    container                        the file's topics and raw message batches
-        open_ros1 (ros1bag.py)         ROS1 .bag: our index reader, rosbags as fallback
-        open_ros2 (rosbag2.py)         rosbag2 folder, bare .db3/.mcap (rosbags_container.py,
-                                       mcap_chunks.py for the MCAP chunk fast path)
-        read_mcap_json (mcap_json.py)  non-ROS MCAP with JSON messages (one scan)
-        read_csv (csvlog.py)           CSV layouts (straight to streams)
-    read_container (signals.py)      messages -> signal streams (a RawLog); the JointState bytes
-                                     are decoded column-wise by codec.py, types by typestore.py
-    build_log (align.py)             streams on one time base -> JointLog
+    detect_format (detect.py)      what the file is, from its content
+    topic_map (topics.py)          which topic/field (or CSV column) feeds which signal
+    to a RawLog, one Stream per signal:
+      ROS1 .bag    open_ros1 (ros1bag.py) -> Container -> read_container (container.py)
+      ROS2         open_ros2 (rosbag2.py) -> Container -> read_container
+      JSON MCAP    read_mcap_json (mcap_json.py)
+      CSV          read_csv (csvlog.py)
+    build_log (align.py)           the streams on one time base -> JointLog
+
+A ``Container`` (``container.py``) lists a file's topics and yields raw message batches per
+topic: ``ros1bag.py`` (our ROS1 index reader), ``rosbags_container.py`` (rosbags' readers, for
+rosbag2 and as the ROS1 fallback) with ``mcap_chunks.py`` (message bytes straight from MCAP
+chunks). ``read_container`` decodes JointState topics column-wise (``codec.py``) and other topics
+through rosbags' type stores (``typestore.py``); ``signals.py`` turns the decoded messages into
+signals, for the JSON MCAP reader too.
 
 ``write_log`` picks the writer from the extension (``.csv``/``.csv.gz``: ``csvlog.write_csv``;
 ``.bag``, ``.mcap``, ``.db3``: ``writers.write_ros``) and writes atomically. Recorded metadata
@@ -99,7 +103,7 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
         from .mcap_json import read_mcap_json
 
         return read_mcap_json(Path(path), mapping, robot, progress=progress)
-    from .signals import read_container
+    from .container import read_container
 
     path = Path(path)
     with _open_container(path, fmt) as cont:

@@ -1,10 +1,12 @@
-"""The errors the readers raise beyond ``mrrtool.errors``, and one-line error text.
+"""The errors the readers raise beyond ``mrrtool.errors``, and the text helpers of their messages.
 
 Library messages name Python parameters (``topics``, ``robot``, ``sort``), never command-line
 flags; the command layer (``mrrtool.commands._common``) adds the flag hint from these types.
 """
 
 from __future__ import annotations
+
+from collections.abc import Iterable
 
 from ..errors import BadInput, MissingSignal
 
@@ -38,3 +40,8 @@ def one_line(err: BaseException) -> str:
     """``"ErrorType: first line of the message"`` (at most 160 characters of it)."""
     text = str(err).strip().splitlines()
     return f"{type(err).__name__}: {text[0][:160]}" if text else type(err).__name__
+
+
+def present(names: Iterable[str]) -> str:
+    """The topics (or columns) of a file, for a message: ``"/a, /b"`` or ``"none"``."""
+    return ", ".join(sorted(names)) or "none"

@@ -29,7 +29,7 @@ from ..robot import RobotModel
 from .align import RawLog
 from .codec import DecodeReport
 from .container import Progress
-from .errors import TopicNotFound, one_line
+from .errors import TopicNotFound, one_line, present
 from .mcap_chunks import MCAP_ERRORS
 from .signals import (
     Recorded,
@@ -39,7 +39,6 @@ from .signals import (
     joint_state_signals,
     message_signal,
     meta_document,
-    present,
     report_notes,
     streams_from_samples,
 )

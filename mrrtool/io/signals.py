@@ -19,9 +19,8 @@ else the container's log time. ``t0_ns`` is the recorded ``t0_ns`` of the meta m
 present (so a written log reads back on its own time base), else the first time of the ``q``
 stream, else the earliest stream's (``choose_t0``).
 
-``read_container`` reads the mapped topics of a ``Container`` (``container.py``) into a
-``RawLog``: JointState topics through the columnar decoder (``codec.py``), other topics message by
-message.
+The readers call these per topic: ``container.read_container`` (ROS1, rosbag2) and
+``mcap_json.read_mcap_json``.
 """
 
 from __future__ import annotations
@@ -37,10 +36,9 @@ from ..errors import BadInput
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS
 from ..robot import RobotModel
 from . import codec
-from .align import RawLog, Stream
-from .container import Container, FastPathFailed, Progress, TopicInfo
+from .align import Stream
 from .errors import JointOrderUnknown, TopicNotFound, one_line
-from .topics import DEFAULT_TOPICS, Source
+from .topics import Source
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
@@ -83,149 +81,6 @@ class Recorded:
                    t0 if isinstance(t0, int) and not isinstance(t0, bool) else None)
 
 
-# --------------------------------------------------------------------------------------------
-# the container-driven read (ROS1, rosbag2)
-# --------------------------------------------------------------------------------------------
-def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, Source],
-                   robot: RobotModel | None = None, progress: Progress | None = None) -> RawLog:
-    """The streams of the topics ``mapping`` names, read from an open container.
-
-    ``source`` names the file in messages and ``meta``; ``fmt`` is the detected format. A
-    non-default mapping to a topic the container does not hold raises ``TopicNotFound``.
-    """
-    skipped = [f"{t.name} ({t.msgtype}): {t.reason}" for t in cont.topics.values() if t.decode is None]
-    wanted: dict[str, list[SignalRequest]] = {}
-    for signal, src in mapping.items():
-        topic = find_topic(cont.topics, src.topic)
-        if topic is None:
-            if src != DEFAULT_TOPICS.get(signal):
-                raise TopicNotFound(source, signal, src.topic, f"no such topic; topics present: {present(cont.topics)}")
-            continue
-        wanted.setdefault(topic.name, []).append((signal, src))
-    tick = _ticker(sum(cont.topics[t].count for t in wanted), progress)
-    found: dict[str, Samples] = {}
-    found_topic: dict[str, str] = {}
-    used: dict[str, str] = {}
-    read_counts: dict[str, int] = {}
-    recorded = Recorded({}, {}, None)
-    for name, signals in wanted.items():
-        topic = cont.topics[name]
-        if topic.decode is None:
-            continue  # already in skipped
-        out, meta_doc, count = _decode_topic(cont, topic, signals, robot, source, skipped, tick)
-        read_counts[name] = count
-        if topic.count and count < topic.count:
-            skipped.append(f"{name}: read {count} of the {topic.count} messages the file lists")
-        topic.count = max(count, topic.count) if count else topic.count
-        for signal, src in signals:
-            if signal == "meta":
-                if meta_doc is not None:
-                    recorded = Recorded.from_doc(meta_doc)
-                    used["meta"] = f"{name}:{src.field}"
-            elif signal in out:
-                found[signal], found_topic[signal] = out[signal], name
-                used[signal] = f"{name}:{src.field}"
-    t0 = choose_t0(found, recorded.t0_ns)
-    listing = [_listing(t, cont.duration_ns) for t in sorted(cont.topics.values(), key=lambda t: t.name)]
-    meta = {**recorded.meta, "source": source, "format": fmt, "topics": listing,
-            "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
-            "message_counts": read_counts}
-    if cont.notes:
-        meta["reader_notes"] = list(cont.notes)
-    return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
-
-
-def find_topic(topics: dict[str, TopicInfo], name: str) -> TopicInfo | None:
-    """The topic ``name``, with or without its leading ``/``."""
-    if name in topics:
-        return topics[name]
-    alt = name[1:] if name.startswith("/") else "/" + name
-    return topics.get(alt)
-
-
-def present(names: Iterable[str]) -> str:
-    """The topics (or columns) of a file, for a message."""
-    return ", ".join(sorted(names)) or "none"
-
-
-def _ticker(total: int, progress: Progress | None) -> Callable[[int], None]:
-    done = [0]
-
-    def tick(n: int) -> None:
-        done[0] += n
-        if progress is not None:
-            progress(done[0], total)
-
-    return tick
-
-
-def _listing(t: TopicInfo, duration_ns: int | None) -> dict:
-    rate = None
-    if t.count > 1 and t.first_ns is not None and t.last_ns is not None and t.last_ns > t.first_ns:
-        rate = (t.count - 1) / ((t.last_ns - t.first_ns) / 1e9)
-    elif t.count > 1 and duration_ns:
-        rate = t.count / (duration_ns / 1e9)  # whole-file span: an estimate for unread topics
-    return {"topic": t.name, "type": t.msgtype, "count": int(t.count),
-            "rate_hz": None if rate is None else round(rate, 3)}
-
-
-def _decode_topic(cont: Container, topic: TopicInfo, signals: list[SignalRequest], robot: RobotModel | None,
-                  source: str, skipped: list[str], tick: Callable[[int], None]
-                  ) -> tuple[dict[str, Samples], dict | None, int]:
-    """Decode one topic for the signals mapped to it: ({signal: Samples}, meta document, count).
-
-    Sets the topic's log-time span from what was read.
-    """
-    if topic.msgtype == JOINT_STATE:
-        try:
-            cols, report = _joint_state_columns(cont, topic, tick)
-        except FastPathFailed:
-            topic.no_fast = True
-            cols, report = _joint_state_columns(cont, topic, tick)
-        report_notes(topic.name, report, skipped)
-        if cols.log_ns.size:
-            topic.first_ns, topic.last_ns = int(cols.log_ns.min()), int(cols.log_ns.max())
-        return joint_state_signals(cols, signals, topic.name, skipped), None, int(cols.stamp_ns.size)
-    decode = topic.decode
-    assert decode is not None
-    msgs, logs = [], []
-    bad, first_error = 0, ""
-    for batch in cont.batches(topic):
-        for i in range(batch.size):
-            try:
-                msgs.append(decode(batch.message(i)))
-                logs.append(int(batch.log_ns[i]))
-            except ValueError as err:  # codec.UndecodableMessage
-                bad += 1
-                first_error = first_error or one_line(err)
-        tick(batch.size)
-    if bad:
-        skipped.append(f"{topic.name}: {bad} messages could not be decoded ({first_error})")
-    log_ns = np.asarray(logs, dtype=np.int64)
-    if log_ns.size:
-        topic.first_ns, topic.last_ns = int(log_ns.min()), int(log_ns.max())
-    out, meta_doc = message_signals(signals, topic.msgtype, msgs, log_ns, robot, topic.name, source, skipped)
-    return out, meta_doc, len(msgs)
-
-
-def _joint_state_columns(cont: Container, topic: TopicInfo, tick: Callable[[int], None]
-                         ) -> tuple[codec.JointStateColumns, codec.DecodeReport]:
-    report = codec.DecodeReport()
-    asm = codec.Assembler(topic.count)
-    decode = topic.decode if topic.columnar else None
-    for batch in cont.batches(topic):
-        if topic.columnar:
-            groups = codec.decode_joint_states(batch, cont.encoding, decode, report)
-        else:
-            groups = codec.decode_per_message(batch, np.arange(batch.size), topic.decode, report)
-        asm.add(batch.log_ns, groups)
-        tick(batch.size)
-    return asm.finish(), report
-
-
-# --------------------------------------------------------------------------------------------
-# signals from decoded messages (any reader)
-# --------------------------------------------------------------------------------------------
 def choose_t0(found: dict[str, Samples], recorded: int | None) -> int:
     """The read's time origin (ns): the recorded ``t0_ns``, else the first ``q`` time, else the earliest."""
     if recorded is not None:
