@@ -17,9 +17,11 @@ from ..errors import BadInput
 from .errors import one_line
 from .rosbags_container import ROSBAGS_ERRORS, RosbagsContainer
 from .rosbags_internals import mcap_storage_paths
+from .typestore import DEFINITION_ERRORS
 
 DEFAULT_STORE = "ROS2_HUMBLE"
-OPEN_ERRORS: tuple[type[BaseException], ...] = ROSBAGS_ERRORS + (OSError, ValueError)
+# DEFINITION_ERRORS: an embedded JointState definition that names a type it does not define
+OPEN_ERRORS: tuple[type[BaseException], ...] = ROSBAGS_ERRORS + DEFINITION_ERRORS + (OSError, ValueError)
 
 
 def open_ros2(path: Path, fmt: str) -> RosbagsContainer:

@@ -23,7 +23,7 @@ from .errors import one_line
 from .signals import JOINT_STATE
 
 # what rosbags raises on a definition it cannot parse or resolve
-DEFINITION_ERRORS = (TypesysError, ValueError, KeyError)
+DEFINITION_ERRORS: tuple[type[BaseException], ...] = (TypesysError, ValueError, KeyError)
 
 
 @functools.lru_cache(maxsize=4)
@@ -101,7 +101,11 @@ def ros1_decoder(msgtype: str, md5: str, msgdef: str) -> Decoder:
 
 
 def ros2_decoder(msgtype: str, msgdef_fmt: str, msgdef: str, default_store: str = "ROS2_HUMBLE") -> Decoder:
-    """The decoder of one ROS2 connection (its embedded definition, else ``default_store``)."""
+    """The decoder of one ROS2 connection (its embedded definition, else ``default_store``).
+
+    ``DEFINITION_ERRORS`` when an embedded JointState definition parses but names a type it
+    does not define (the file is refused).
+    """
     stock = stock_store(default_store)
     store, why = None, ""
     if msgdef_fmt in ("MSG", "IDL") and msgdef:
