@@ -79,11 +79,9 @@ def _with_flag_hint(err: InvalidParameter | BadInput) -> Exception:
         prefix = f"{err.where}: " if err.where else ""
         return MissingSignal(f"{prefix}--topic {err.signal}={err.spec}: {err.problem}", signals=err.signals)
     if isinstance(err, JointOrderUnknown):
-        return BadInput(str(err).replace("a robot model (robot=) gives the joint order",
-                                         "pass --robot NAME|FILE to give the joint order"))
+        return BadInput(f"{err.detail}; pass --robot NAME|FILE to give the joint order")
     if isinstance(err, UnsortedTimestamps):
-        return BadInput(str(err).replace("sort=True sorts them and drops duplicates",
-                                         "use --sort to sort and drop duplicates"))
+        return BadInput(f"{err.detail}; use --sort to sort and drop duplicates")
     return err
 
 

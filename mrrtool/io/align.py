@@ -54,8 +54,7 @@ def prepare(stream: Stream, signal: str, source: str, sort: bool, notes: list[st
             kind = "duplicate" if steps[k - 1] == 0 else "decreasing"
             raise UnsortedTimestamps(
                 f"{source}: {signal} ({stream.topic}): {bad} {kind} timestamps "
-                f"(first at sample {k}, t={t[k]:.6f} s after t={t[k - 1]:.6f} s); "
-                "sort=True sorts them and drops duplicates"
+                f"(first at sample {k}, t={t[k]:.6f} s after t={t[k - 1]:.6f} s)"
             )
         order = np.argsort(t, kind="stable")
         t_sorted = t[order]

@@ -29,11 +29,25 @@ class TopicNotFound(MissingSignal):
 
 
 class JointOrderUnknown(BadInput):
-    """A topic without joint names (``Float64MultiArray``) was read without a robot model."""
+    """A topic without joint names (``Float64MultiArray``) was read without a robot model.
+
+    ``detail`` is the message without the remedy (which names the ``robot`` parameter).
+    """
+
+    def __init__(self, detail: str):
+        super().__init__(f"{detail}; a robot model (robot=) gives the joint order")
+        self.detail = detail
 
 
 class UnsortedTimestamps(BadInput):
-    """A stream has decreasing or duplicate timestamps and ``sort`` was not asked for."""
+    """A stream has decreasing or duplicate timestamps and ``sort`` was not asked for.
+
+    ``detail`` is the message without the remedy (which names the ``sort`` parameter).
+    """
+
+    def __init__(self, detail: str):
+        super().__init__(f"{detail}; sort=True sorts them and drops duplicates")
+        self.detail = detail
 
 
 def one_line(err: BaseException) -> str:

@@ -303,7 +303,7 @@ def _array_signal(signal: str, msgtype: str, msgs: Sequence[Any], log_ns: np.nda
         return None
     if robot is None:
         raise JointOrderUnknown(f"{source}: {signal}: {topic} is std_msgs/Float64MultiArray, which carries no "
-                                "joint names; a robot model (robot=) gives the joint order")
+                                "joint names")
     names = tuple(robot.joint_names)
     keep, _ = _rows(msgs, lambda m: [float(len(get_field(m, "data")))], 1, signal, topic, skipped)
     if not keep.any():

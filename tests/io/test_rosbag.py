@@ -603,3 +603,13 @@ def test_rosbags_private_writer_state_is_still_there(tmp_path, ext):
             f"mrrtool/io/rosbags_internals.py fills ({', '.join(missing)}): update that module and the "
             "rosbags bound in pyproject.toml")
         assert rosbags_internals.bulk_writer(writer) is not None, "the bulk writer was refused"
+
+
+def test_a_writer_without_the_known_private_state_gets_no_bulk_writer():
+    from types import SimpleNamespace
+
+    from mrrtool.io import rosbags_internals
+
+    odd = SimpleNamespace(chunks=[], chunk_threshold=1)
+    assert "writer.write_chunk" in rosbags_internals.missing_state(odd)
+    assert rosbags_internals.bulk_writer(odd) is None  # writing falls back to writer.write
