@@ -14,6 +14,7 @@ import numpy as np
 from .errors import BadInput
 from .io import READER_KEYS, build_log, read_raw
 from .io.align import Stream
+from .io.errors import UnsortedTimestamps
 from .results import envelope
 from .robot import RobotModel
 
@@ -68,8 +69,8 @@ def summarize(path, robot: RobotModel | None = None, topics: dict | None = None)
         log = build_log(raw, joint_order=robot.joint_names if robot else None)
         n_samples, duration, joint_names = log.n_samples, log.duration, log.joint_names
         notes = list(log.meta.get("alignment", []))
-    except BadInput as err:
-        problems.append(str(err))
+    except BadInput as err:  # described, not refused
+        problems.append(f"{err.detail} (sorting repairs this)" if isinstance(err, UnsortedTimestamps) else str(err))
         ref = streams.get("q") or next(iter(streams.values()), None)
         if ref is not None:
             n_samples, duration, joint_names = ref.t.size, float(np.ptp(ref.t)), ref.names

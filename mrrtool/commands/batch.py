@@ -13,10 +13,9 @@ import click
 from .. import analyses
 from ..batch import SINGLE_FILE, default_jobs, make_tasks, run_batch, worst_exit_code
 from ..errors import UsageError
-from ..io.topics import parse_topic_options
 from ..output import to_jsonable
 from ._base import Command
-from ._common import info
+from ._common import info, parse_topic_options
 
 #: options of ``--args`` that are not the runner's own: how the log is read and what exits 1
 TASK_OPTIONS = ("robot", "topic", "sort", "fail_on_fault", "json")

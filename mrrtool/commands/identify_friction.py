@@ -6,6 +6,7 @@ import click
 
 from ..errors import BadInput, MissingSignal, NotConverged, UsageError
 from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
+from ..io.errors import NoSignal
 from ..robot import BUILTIN, robot_for_log, robot_to_toml
 from ._base import Command
 from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
@@ -52,9 +53,7 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
     robot = get_robot(robot_spec) if robot_spec else None
     try:
         log = log_reader(log_path, robot)
-    except BadInput as err:
-        if "no recognised signal" not in str(err):
-            raise
+    except NoSignal as err:
         raise BadInput(f"{err}; identify-friction needs tau_cmd and dq or q (tau_s for the load term): "
                        "map columns with --topic tau_cmd=NAME --topic dq=NAME [--topic tau_s=NAME]") from None
     if robot is None:

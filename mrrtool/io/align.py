@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import BadInput
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
-from .errors import UnsortedTimestamps
+from .errors import NoSignal, UnsortedTimestamps
 
 HELD_SIGNALS = ("mode",)
 
@@ -100,7 +100,7 @@ def _build(streams, source, meta, t0_ns, joint_order, sort, truth_values) -> Joi
         ref_name = next(iter(streams), None)
     if ref_name is None:
         present = ", ".join(t["topic"] for t in meta.get("topics", [])) or "none"
-        raise BadInput(f"{source}: no recognised signal in the file (topics/columns present: {present})")
+        raise NoSignal(f"{source}: no recognised signal in the file (topics/columns present: {present})")
     ref = streams[ref_name]
     names = _joint_names(joint_streams, joint_order)
     fields: dict = {}

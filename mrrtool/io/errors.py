@@ -28,6 +28,10 @@ class TopicNotFound(MissingSignal):
         self.where, self.signal, self.spec, self.problem = where, signal, spec, problem
 
 
+class NoSignal(MissingSignal):
+    """The file holds none of the signals mrrtool reads under the topics it was asked to use."""
+
+
 class JointOrderUnknown(BadInput):
     """A topic without joint names (``Float64MultiArray``) was read without a robot model.
 
