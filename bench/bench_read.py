@@ -50,7 +50,7 @@ def generate(n: int) -> dict[str, Path]:
     OUT.mkdir(parents=True, exist_ok=True)
     paths = {fmt: OUT / f"js_{n}.{ext}" for fmt, ext in (("ros2-mcap", "mcap"), ("ros1", "bag"), ("csv", "csv"))}
     log = None
-    for fmt, path in paths.items():
+    for path in paths.values():
         if path.exists():
             continue
         if log is None:

@@ -64,7 +64,8 @@ def summarize(path, robot: RobotModel | None = None, topics: dict | None = None)
     meta = raw.meta
     streams = raw.streams
     problems: list[str] = []
-    n_samples, duration, joint_names, notes = 0, 0.0, (), []
+    n_samples, duration, notes = 0, 0.0, []
+    joint_names: tuple[str, ...] = ()
     try:
         log = build_log(raw, joint_order=robot.joint_names if robot else None)
         n_samples, duration, joint_names = log.n_samples, log.duration, log.joint_names

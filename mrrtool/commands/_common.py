@@ -95,10 +95,9 @@ def report_notes(log: JointLog) -> None:
         click.echo(f"mrrtool: warning: {log.meta.get('source', 'log')}: {note}", err=True)
 
 
-def get_robot(spec: str | None, default: str | None = None) -> RobotModel | None:
-    if spec is None and default is None:
-        return None
-    return load_robot(spec, default=default or "mrr-2link")
+def optional_robot(spec: str | None) -> RobotModel | None:
+    """The robot of ``--robot`` when it was given, else None (the log or the analysis picks one)."""
+    return load_robot(spec) if spec else None
 
 
 def emit_json(data: dict) -> None:

@@ -5,7 +5,7 @@ import click
 from ..io import write_log
 from ..output import refuse_overwrite_input
 from ._base import Command
-from ._common import get_robot, info, log_options, robot_option
+from ._common import info, log_options, optional_robot, robot_option
 
 
 @click.command("convert", cls=Command)
@@ -30,7 +30,7 @@ def command(src, dst, robot_spec, fmt, log_reader):
 
     if dst != "-":
         refuse_overwrite_input(Path(dst), (src,))
-    log = log_reader(src, get_robot(robot_spec))
+    log = log_reader(src, optional_robot(robot_spec))
     if dst == "-":
         import sys
         import tempfile

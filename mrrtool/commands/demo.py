@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import click
 
@@ -43,16 +44,17 @@ def command(out_dir, simulate, seed, samples_dir, jobs, as_json, as_markdown):
     start = time.perf_counter()
     check_out_dir(out_dir)
     jobs = jobs or default_jobs()
-    folder = None if simulate else find_samples(samples_dir)
-    if folder is None:
+    found = None if simulate else find_samples(samples_dir)
+    if found is None:
         if not simulate:
             info("bundled samples not found (looked in $MRRTOOL_SAMPLES, the source checkout and "
                  "<prefix>/share/mrrtool/samples); simulating them instead")
-        folder = f"{out_dir}/logs"
+        folder = Path(out_dir) / "logs"
         info(f"simulating the sample logs into {folder} (seed {seed})")
         manifest = make_samples(folder, seed=seed, workers=jobs)
         source = f"freshly simulated logs (seed {seed}) in {folder}"
     else:
+        folder = found
         manifest = load_manifest(folder)
         source = f"the bundled sample logs in {folder}"
     jobs_list = demo_jobs(manifest, folder)

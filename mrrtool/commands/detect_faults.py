@@ -17,14 +17,14 @@ from ..errors import BadInput, UsageError
 from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorSettings
 from ..faults.thresholds import parse_threshold
 from ..output import dumps, to_jsonable
-from ..robot import robot_for_log
+from ..robot import load_robot, robot_for_log
 from ._base import DefaultGroup
 from ._common import (
     check_plot_path,
     emit_json,
-    get_robot,
     info,
     log_options,
+    optional_robot,
     robot_option,
     warn,
     write_output,
@@ -78,7 +78,7 @@ def _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normal
 
 
 def _load(log_reader, path, robot_spec):
-    robot = get_robot(robot_spec) if robot_spec else None
+    robot = optional_robot(robot_spec)
     log = log_reader(path, robot)
     return log, robot_for_log(log, robot)
 
@@ -206,7 +206,7 @@ def _table(det) -> str:
 def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_fault) -> int:
     from ..faults.follow import StreamingDetector
 
-    robot = get_robot(robot_spec, default="mrr-2link")
+    robot = load_robot(robot_spec)
     try:
         stream = sys.stdin if path == "-" else open(path)
     except OSError as err:
@@ -255,6 +255,7 @@ def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_f
                     raise BadInput(f"{path}: line {lineno}: time {vals[tcol]:g} s does not increase "
                                    f"(previous row {t_prev:g} s)")
                 t_prev = vals[tcol]
+                assert det is not None  # made when the header was read
                 ev = det.step(vals[tcol], [vals[i] for i in cols["dq"]], [vals[i] for i in cols["tau_cmd"]],
                               [vals[i] for i in cols["tau_s"]])
             except (ValueError, IndexError):

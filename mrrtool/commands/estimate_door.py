@@ -9,8 +9,9 @@ import click
 from ..door import METHODS, estimate_door
 from ..errors import UsageError
 from ..output import dumps
+from ..robot import load_robot
 from ._base import Command
-from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
+from ._common import check_plot_path, emit_json, info, log_options, robot_option, warn, write_output, write_plot
 
 
 def parse_window(text: str | None) -> tuple[float | None, float | None] | None:
@@ -63,7 +64,7 @@ def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, 
     """
     if not math.isfinite(initial_door_angle):
         raise UsageError(f"--initial-door-angle {initial_door_angle}: expected a finite angle in degrees")
-    robot = get_robot(robot_spec, "mobile-mrr")
+    robot = load_robot(robot_spec, default="mobile-mrr")
     log = log_reader(log_path, robot)
     est = estimate_door(log, robot, method=method, window=parse_window(window),
                         max_radius_sigma=max_radius_sigma,

@@ -8,8 +8,9 @@ import click
 
 from ..faults.estimator import ADAPTATIONS, EstimatorSettings
 from ..output import dumps
+from ..robot import load_robot
 from ._base import Command
-from ._common import emit_json, get_robot, info, write_output
+from ._common import emit_json, info, write_output
 
 
 @click.command("evaluate-detector", cls=Command, flags={"method": "methods", "value": "methods"})
@@ -33,7 +34,7 @@ def command(runs, seed, methods, adaptation, drift, robot_spec, jobs, as_json, o
     """
     from ..experiments.detector_study import DEFAULT_METHODS, evaluate_detector
 
-    robot = get_robot(robot_spec, default="mrr-2link")
+    robot = load_robot(robot_spec)
     tty = sys.stderr.isatty()
 
     def progress(done, total):

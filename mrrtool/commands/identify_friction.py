@@ -9,7 +9,7 @@ from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
 from ..io.errors import NoSignal
 from ..robot import BUILTIN, robot_for_log, robot_to_toml
 from ._base import Command
-from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_output, write_plot
+from ._common import check_plot_path, emit_json, info, log_options, optional_robot, robot_option, warn, write_output, write_plot
 
 
 @click.command("identify-friction", cls=Command)
@@ -50,7 +50,7 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
     """
     if robot_out == "-" and as_json:
         raise UsageError("--write-robot - and --json both want stdout; write the robot to a file")
-    robot = get_robot(robot_spec) if robot_spec else None
+    robot = optional_robot(robot_spec)
     try:
         log = log_reader(log_path, robot)
     except NoSignal as err:

@@ -5,7 +5,7 @@ import click
 from ..log import JOINT_SIGNALS
 from ..summary import summarize
 from ._base import Command
-from ._common import emit_json, flag_hints, get_robot, parse_topic_options, robot_option
+from ._common import emit_json, flag_hints, optional_robot, parse_topic_options, robot_option
 
 
 @click.command("inspect", cls=Command)
@@ -24,7 +24,7 @@ def command(log_path, robot_spec, topic_specs, as_json):
       mrrtool inspect nightly.bag --json | jq .signals
     """
     with flag_hints():
-        summary = summarize(log_path, get_robot(robot_spec), parse_topic_options(topic_specs))
+        summary = summarize(log_path, optional_robot(robot_spec), parse_topic_options(topic_specs))
     if as_json:
         emit_json(summary.to_dict())
         return 0

@@ -11,8 +11,9 @@ import click
 from ..door import door_estimate_from_dict
 from ..errors import BadInput, UsageError
 from ..planning import plan_path
+from ..robot import load_robot
 from ._base import Command
-from ._common import check_plot_path, emit_json, get_robot, info, robot_option, warn, write_plot
+from ._common import check_plot_path, emit_json, info, robot_option, warn, write_plot
 
 
 def _read_door(path: str):
@@ -93,7 +94,7 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
 
         path_format(out, fmt)  # a bad extension is a usage error before any planning
     est = _read_door(door_json)
-    robot = get_robot(robot_spec, "mobile-mrr")
+    robot = load_robot(robot_spec, default="mobile-mrr")
     bp = plan_path(est, robot, open_angle_deg=open_angle, start_pose=_parse_pose(start_pose),
                    resolution_deg=resolution_deg, resolution_m=resolution_m, door_width=door_width,
                    wall=wall, accel_limit=accel_limit, dt=dt, mc_errors=tuple(mc_errors), mc_runs=mc_runs,

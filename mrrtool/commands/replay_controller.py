@@ -7,7 +7,7 @@ import click
 from ..errors import UsageError
 from ..robot import robot_for_log
 from ._base import DefaultGroup
-from ._common import check_plot_path, emit_json, get_robot, info, log_options, robot_option, warn, write_plot
+from ._common import check_plot_path, emit_json, info, log_options, optional_robot, robot_option, warn, write_plot
 
 
 @click.group("replay-controller", cls=DefaultGroup)
@@ -61,7 +61,7 @@ def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, see
     """Replay the controller over LOG (open loop, or closed loop with --resimulate)."""
     from ..replay import replay_closed_loop, replay_open_loop
 
-    given = get_robot(robot_spec) if robot_spec else None
+    given = optional_robot(robot_spec)
     log = log_reader(log_path, given)
     robot = robot_for_log(log, given)
     if given is None:
@@ -117,7 +117,7 @@ def passive(log_path, robot_spec, log_reader, joint, motion_threshold, as_json, 
     """Table 3.1: external torque needed to turn a passive joint, with/without compensation."""
     from ..replay import passive_analysis
 
-    robot = get_robot(robot_spec) if robot_spec else None
+    robot = optional_robot(robot_spec)
     log = log_reader(log_path, robot)
     result = passive_analysis(log, joint=joint, motion_threshold=motion_threshold, inputs=(log_path,))
     for note in result.notes:

@@ -399,7 +399,7 @@ def passive_test(
     rate = options.hand_stiffness * hand_speed
     cap = 3.0 * jt.gear_ratio * (jt.friction.Fc + jt.friction.Fs)
     plan = []
-    predicted = {"positive": {}, "negative": {}}
+    predicted: dict[str, dict] = {"positive": {}, "negative": {}}
     for use_comp in (False, True):
         for direction, dname, fm in ((1.0, "positive", comp[0]), (-1.0, "negative", comp[1])):
             tb = breakaway_torque(jt, fm if use_comp else 0.0)

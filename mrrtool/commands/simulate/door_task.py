@@ -83,7 +83,7 @@ def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hi
                             open_angle_deg=open_angle_deg, noise=noise, seed=seed, rate_hz=rate_hz, method=method)
     if compare:
         rows = door_task_comparison(robot, config=config)
-        data = {"schema": "mrrtool.door-task-comparison/1", "rows": [r.to_dict() for r in rows]}
+        data: dict[str, object] = {"schema": "mrrtool.door-task-comparison/1", "rows": [r.to_dict() for r in rows]}
         mm = next((r for r in rows if r.case == "multi-mode, base error 2 cm"), None)
         aa = next((r for r in rows if r.case.startswith("all-active")), None)
         if mm and aa:
