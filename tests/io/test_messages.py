@@ -1,10 +1,7 @@
-"""Reader errors name Python parameters; the command line adds the flag that fixes them."""
+"""Reader errors name Python parameters; the command line adds the flag that fixes them
+(that no library text names a flag is checked for the whole package in tests/test_layering.py)."""
 
 from __future__ import annotations
-
-import ast
-import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,24 +11,6 @@ from mrrtool import JointLog, MissingSignal, read_log, write_log
 from mrrtool.cli import cli
 from mrrtool.errors import InvalidParameter
 from mrrtool.io.errors import TopicNotFound, UnsortedTimestamps
-
-IO = Path(__file__).resolve().parents[2] / "mrrtool" / "io"
-
-
-def _strings(tree: ast.AST) -> list[str]:
-    """String constants of a module, docstrings left out."""
-    docs = {id(node.body[0].value) for node in ast.walk(tree)
-            if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef)
-            and node.body and isinstance(node.body[0], ast.Expr) and isinstance(node.body[0].value, ast.Constant)}
-    return [n.value for n in ast.walk(tree)
-            if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs]
-
-
-@pytest.mark.parametrize("module", sorted(p.name for p in IO.glob("*.py")))
-def test_io_messages_name_no_command_line_flags(module):
-    tree = ast.parse((IO / module).read_text())
-    flags = [s for s in _strings(tree) if re.search(r"(^|\s)--[a-z]", s)]
-    assert not flags, f"{module}: library text names command-line flags: {flags}"
 
 
 def test_unsorted_timestamps_name_the_parameter_and_the_cli_the_flag(tmp_path):
