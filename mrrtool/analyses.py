@@ -191,28 +191,34 @@ def for_schema(schema: str) -> Analysis | None:
 # runners that give a library function the registry's call (``reads == "log"``)
 
 
-def detect_faults(log: JointLog, robot: RobotModel, *, threshold: str = "sliding", calibration: Any = None,
-                  theta0_pct: float = 0.0, isolate_faults: bool = True, inputs: tuple = (), **settings: Any) -> Any:
-    """Fault detection, Eq. (5.21)-(5.23), with the residual evaluation named by ``threshold``
-    (``parse_threshold``); ``settings`` are fields of ``ThresholdSpec`` (``window``, ``margin``,
-    ``h``...) or of ``EstimatorSettings`` (``estimator``, ``adaptation``, ``alpha``...)."""
-    from dataclasses import fields
+def detect_faults(log: JointLog, robot: RobotModel, *, threshold: Any = "sliding", settings: Any = None,
+                  calibration: Any = None, theta0_pct: float = 0.0, isolate_faults: bool = True, inputs: tuple = (),
+                  **fields: Any) -> Any:
+    """Fault detection, Eq. (5.21)-(5.23).
+
+    ``threshold`` is a ``ThresholdSpec`` or a method name for ``parse_threshold`` (then ``fields``
+    may hold its other fields: ``window``, ``margin``, ``h``...); ``settings`` is the
+    ``EstimatorSettings``, or None to build them from ``fields`` (``estimator``, ``adaptation``,
+    ``alpha``...)."""
+    from dataclasses import fields as fields_of
 
     from .faults.detector import detect
     from .faults.estimator import EstimatorSettings
     from .faults.thresholds import ThresholdSpec, parse_threshold
 
-    of_estimator = {f.name for f in fields(EstimatorSettings)}
-    of_threshold = {f.name for f in fields(ThresholdSpec)} - {"method", "value"}
-    for name in settings:
+    of_estimator = {f.name for f in fields_of(EstimatorSettings)} if settings is None else set()
+    of_threshold = ({f.name for f in fields_of(ThresholdSpec)} - {"method", "value"}
+                    if not isinstance(threshold, ThresholdSpec) else set())
+    for name in fields:
         if name not in of_estimator | of_threshold:
             raise InvalidParameter(name, "not an option of detect-faults (a field of the threshold or "
                                          "estimator settings)")
-    estimator = {k: v for k, v in settings.items() if k in of_estimator}
-    spec = parse_threshold(threshold, **{k: v for k, v in settings.items() if k in of_threshold})
-    return detect(log, robot, estimator=EstimatorSettings(**estimator) if estimator else None, threshold=spec,
-                  calibration=calibration, theta0_pct=theta0_pct, isolate_faults=isolate_faults,
-                  inputs=tuple(inputs))
+    if settings is None:
+        settings = EstimatorSettings(**{k: v for k, v in fields.items() if k in of_estimator})
+    if not isinstance(threshold, ThresholdSpec):
+        threshold = parse_threshold(threshold, **{k: v for k, v in fields.items() if k in of_threshold})
+    return detect(log, robot, estimator=settings, threshold=threshold, calibration=calibration,
+                  theta0_pct=theta0_pct, isolate_faults=isolate_faults, inputs=tuple(inputs))
 
 
 def replay_controller(log: JointLog, robot: RobotModel, *, gains: Mapping[str, float] | None = None,

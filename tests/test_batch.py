@@ -80,11 +80,11 @@ def test_batch_usage_errors():
     assert runner.invoke(cli, ["batch", "inspect", "x.csv", "--args", "'unclosed"]).exit_code == 2
 
 
-def test_batch_unknown_subcommand_is_a_usage_error_per_log(logs):
-    result = CliRunner().invoke(cli, ["batch", "no-such-command", logs["good"][0], "-j", "1"])
-    (rec,) = _records(result.stdout)
-    assert rec["exit_code"] == 2 and "no-such-command" in rec["error"]
-    assert result.exit_code == 2
+def test_batch_refuses_what_is_not_an_analysis_before_running(logs):
+    for name in ("no-such-command", "convert", "simulate"):
+        result = CliRunner().invoke(cli, ["batch", name, logs["good"][0], "-j", "1"])
+        assert result.exit_code == 2 and not result.stdout
+        assert f"batch: {name!r} is not an analysis batch runs; use one of: inspect," in result.stderr
 
 
 # an analysis of our own for outcomes the real analyses cannot be made to give on demand
@@ -153,9 +153,10 @@ SAMPLE = str(Path(__file__).resolve().parents[1] / "data" / "samples" / "fault-r
 
 
 def test_batch_runs_the_library_and_gives_the_commands_json():
-    """A batch record's result is what `mrrtool COMMAND LOG --json` prints; --fail-on-fault makes
-    the alarm a finding (exit 1); an option the analysis does not take is a usage error per log."""
-    args = ["--threshold", "cusum"]
+    """A batch record's result is what `mrrtool COMMAND LOG --json` prints with the same options
+    (parsed by the command itself); --fail-on-fault makes the alarm a finding (exit 1); an option
+    the command does not have, or a per-run output, is a usage error before any log runs."""
+    args = ["--threshold", "cusum", "--cusum-h", "30", "--gamma", "3,2,2,3", "--adaptation", "normalized"]
     single = CliRunner().invoke(cli, ["detect-faults", SAMPLE, *args, "--json"])
     assert single.exit_code == 0, single.output
     batch = CliRunner().invoke(cli, ["batch", "detect-faults", SAMPLE, "-j", "1", "--args", " ".join(args)])
@@ -166,5 +167,25 @@ def test_batch_runs_the_library_and_gives_the_commands_json():
                                      "--threshold cusum --fail-on-fault"])
     assert found.exit_code == 1 and _records(found.stdout)[0]["result"]["joints"][1]["alarm"] is True
     wrong = CliRunner().invoke(cli, ["batch", "inspect", SAMPLE, "-j", "1", "--args", "--no-such 3"])
-    (rec,) = _records(wrong.stdout)
-    assert wrong.exit_code == 2 and "no_such: not an option of inspect" in rec["error"]
+    assert wrong.exit_code == 2 and not wrong.stdout and "No such option '--no-such'" in wrong.stderr
+    plot = CliRunner().invoke(cli, ["batch", "detect-faults", SAMPLE, "-j", "1", "--args", "--plot f.png"])
+    assert plot.exit_code == 2 and "--plot is not available in batch" in plot.stderr
+    bad = CliRunner().invoke(cli, ["batch", "detect-faults", SAMPLE, "-j", "1", "--args", "--gamma 1,2"])
+    assert bad.exit_code == 2 and "--gamma 1,2: expected 4 numbers" in bad.stderr
+
+
+def test_batch_list_and_text_options_mean_what_the_command_means():
+    """Repeatable, list and T0:T1 options reach the library as the command passes them."""
+    sweep = str(Path(SAMPLE).with_name("friction-sweep.csv.gz"))
+    args = ["--joint", "j1", "--fix", "Fs", "--method", "lsq"]
+    single = CliRunner().invoke(cli, ["identify-friction", sweep, *args, "--json"])
+    batch = CliRunner().invoke(cli, ["batch", "identify-friction", sweep, "-j", "1", "--args", " ".join(args)])
+    (rec,) = _records(batch.stdout)
+    assert single.exit_code == 0 and rec["exit_code"] == 0, batch.output
+    assert rec["result"]["joints"] == json.loads(single.stdout)["joints"]
+    assert [j["name"] for j in rec["result"]["joints"]] == ["j1"]
+    door = str(Path(SAMPLE).with_name("door-task.csv.gz"))
+    single = CliRunner().invoke(cli, ["estimate-door", door, "--window", "0:3", "--json"])
+    batch = CliRunner().invoke(cli, ["batch", "estimate-door", door, "-j", "1", "--args", "--window 0:3"])
+    (rec,) = _records(batch.stdout)
+    assert rec["exit_code"] == 0 and rec["result"]["radius_m"] == json.loads(single.stdout)["radius_m"]

@@ -8,6 +8,9 @@ not one of its own (``detect-faults LOG`` = ``detect-faults run LOG``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import click
 
 from ..errors import InvalidParameter
@@ -18,11 +21,16 @@ class Command(click.Command):
 
     ``flags`` maps a library parameter name to the click parameter name where the two differ
     (``{"window_s": "window"}``); otherwise the click parameter of the same name is used.
+    ``library_options`` is the command's function from its click parameters (passed by name)
+    to the keyword options of its analysis' library runner; ``mrrtool batch`` parses ``--args``
+    with the command's own options and calls it, so a batch run means what the command means.
     """
 
-    def __init__(self, *args, flags: dict[str, str] | None = None, **kwargs):
+    def __init__(self, *args, flags: dict[str, str] | None = None,
+                 library_options: Callable[..., dict[str, Any]] | None = None, **kwargs):
         super().__init__(*args, **kwargs)
         self.flags = dict(flags or {})
+        self.library_options = library_options
 
     def invoke(self, ctx: click.Context):
         try:

@@ -3,22 +3,25 @@
 from __future__ import annotations
 
 import contextlib
+import inspect
 import json
 import shlex
 import sys
 from typing import Any
 
 import click
+from click.core import ParameterSource
 
 from .. import analyses
 from ..batch import SINGLE_FILE, default_jobs, make_tasks, run_batch, worst_exit_code
 from ..errors import UsageError
 from ..output import to_jsonable
-from ._base import Command
-from ._common import info, parse_topic_options
+from ._base import Command, DefaultGroup
+from ._common import call_with_params, info, parse_topic_options
 
-#: options of ``--args`` that are not the runner's own: how the log is read and what exits 1
-TASK_OPTIONS = ("robot", "topic", "sort", "fail_on_fault", "json")
+#: click parameters of an analysis' command that batch applies itself: how each log is read,
+#: what exits 1, and --json (batch output is JSON anyway)
+RUN_SETTINGS = ("robot_spec", "topic_specs", "sort", "fail_on_fault", "as_json")
 
 
 @click.command("batch", cls=Command, flags={"analysis": "subcommand"})
@@ -27,8 +30,9 @@ TASK_OPTIONS = ("robot", "topic", "sort", "fail_on_fault", "json")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes [default: the CPU count].")
 @click.option("--args", "extra", default="", metavar="'OPTIONS'",
-              help="Options for every run, as one quoted string: the analysis' own options as --name VALUE "
-                   "(e.g. --threshold cusum, --method lsq), and --robot, --topic, --sort, --fail-on-fault.")
+              help="Options for every run, as one quoted string: the options of `mrrtool COMMAND` itself "
+                   "(e.g. --threshold cusum --cusum-h 30, --method lsq, --robot mrr-2link, --fail-on-fault); "
+                   "per-run outputs (--plot, -o, ...) are refused.")
 @click.option("--from", "from_file", type=click.File("r"), default=None, metavar="FILE",
               help="Read more log paths from FILE, one per line ('-' for stdin; # comments).")
 @click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
@@ -68,12 +72,7 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
         args = shlex.split(extra)
     except ValueError as err:
         raise UsageError(f"--args {extra!r}: {err}") from None
-    options = parse_options(args)
-    task_options = {k: options.pop(k) for k in TASK_OPTIONS if k in options}
-    topics = task_options.get("topic", ())
-    tasks = make_tasks(subcommand, paths, options=options, robot=task_options.get("robot"),
-                       topics=parse_topic_options(topics if isinstance(topics, tuple) else (topics,)),
-                       sort=bool(task_options.get("sort")), fail_on_finding=bool(task_options.get("fail_on_fault")))
+    tasks = make_tasks(subcommand, paths, **batch_options(subcommand, paths[0], args))
     jobs = jobs or default_jobs()
     where = f"the Dask cluster at {scheduler}" if executor == "dask" else f"{min(jobs, len(tasks))} workers"
     info(f"batch: {subcommand} over {len(tasks)} logs with {where}")
@@ -100,38 +99,42 @@ command.help = (command.help or "").format(
     analyses=", ".join(a.name for a in analyses.ANALYSES.values() if a.reads in SINGLE_FILE))
 
 
-def parse_options(args: list[str]) -> dict[str, Any]:
-    """``--name VALUE``, ``--name=VALUE`` and ``--flag`` → {name: value} (dashes → underscores);
-    numbers become int or float; a name given twice collects a tuple."""
-    out: dict[str, Any] = {}
-    i = 0
-    while i < len(args):
-        token = args[i]
-        if not token.startswith("--") or token == "--":
-            raise UsageError(f"--args: expected --OPTION [VALUE], found {token!r}")
-        name, eq, text = token[2:].partition("=")
-        value: Any = text if eq else True
-        if not eq and i + 1 < len(args) and not args[i + 1].startswith("--"):
-            value = args[i + 1]
-            i += 1
-        key = name.replace("-", "_")
-        value = _number(value)
-        if key in out:
-            value = (*(out[key] if isinstance(out[key], tuple) else (out[key],)), value)
-        out[key] = value
-        i += 1
-    return out
+def batch_options(name: str, first_log: str, args: list[str]) -> dict[str, Any]:
+    """``make_tasks`` keywords from ``--args``, parsed by the analysis' own command.
+
+    The options mean what they mean on ``mrrtool NAME LOG``; the command's ``library_options``
+    turns them into the runner's options. Options that shape one run's output (``--plot``,
+    ``-o``, ``--strict``...) are refused: in a batch, each log's result is its JSON line.
+    """
+    command = _command_of(name)
+    if command is None or command.library_options is None:
+        known = ", ".join(a.name for a in analyses.ANALYSES.values() if a.reads in SINGLE_FILE)
+        raise UsageError(f"batch: {name!r} is not an analysis batch runs; use one of: {known}")
+    ctx = command.make_context(f"mrrtool batch {name} --args", [first_log, *args])
+    taken = {*inspect.signature(command.library_options).parameters, *RUN_SETTINGS,
+             *(p.name for p in command.params if isinstance(p, click.Argument))}
+    for param in command.params:
+        given = param.name is not None and ctx.get_parameter_source(param.name) is ParameterSource.COMMANDLINE
+        if given and param.name not in taken:
+            raise UsageError(f"--args: {param.opts[-1]} is not available in batch (each log's result is its JSON line)")
+    return {"options": call_with_params(command.library_options, ctx.params),
+            "robot": ctx.params.get("robot_spec"),
+            "topics": parse_topic_options(ctx.params.get("topic_specs", ())),
+            "sort": bool(ctx.params.get("sort")),
+            "fail_on_finding": bool(ctx.params.get("fail_on_fault"))}
 
 
-def _number(value: Any) -> Any:
-    if not isinstance(value, str):
-        return value
-    for kind in (int, float):
-        try:
-            return kind(value)
-        except ValueError:
-            pass
-    return value
+def _command_of(name: str) -> Command | None:
+    """The click command of an analysis name (``"replay-controller passive"``; a group's
+    default sub-verb for ``"detect-faults"``)."""
+    from ..cli import cli
+
+    found: click.Command | None = cli
+    for word in name.split():
+        found = found.get_command(click.Context(found), word) if isinstance(found, click.Group) else None
+    if isinstance(found, DefaultGroup):
+        found = found.get_command(click.Context(found), found.default)
+    return found if isinstance(found, Command) else None
 
 
 def _line(record) -> str:

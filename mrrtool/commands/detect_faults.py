@@ -13,6 +13,7 @@ import sys
 
 import click
 
+from .. import analyses
 from ..errors import BadInput, UsageError
 from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorSettings
 from ..faults.thresholds import parse_threshold
@@ -20,6 +21,7 @@ from ..output import dumps, to_jsonable
 from ..robot import load_robot, robot_for_log
 from ._base import DefaultGroup
 from ._common import (
+    call_with_params,
     check_plot_path,
     emit_json,
     info,
@@ -101,11 +103,34 @@ def command():
     """
 
 
+def library_options(*, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate, theta0_pct,
+                    threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h) -> dict:
+    """The detector's options (``mrrtool.analyses.detect_faults``) from this command's click
+    parameters; ``mrrtool batch detect-faults --args`` uses it too."""
+    from ..faults.calibrate import load_calibration
+
+    settings = _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate)
+    spec = parse_threshold(threshold_text, window=window, margin=margin, eps=eps, bound_pct=bound_pct,
+                           drift=drift, h=cusum_h)
+    calibration = None
+    if calibration_path:
+        calibration, cal_est = load_calibration(calibration_path)
+        mine = settings.to_dict()
+        diff = [k for k in ("estimator", "adaptation", "alpha", "beta", "gamma", "sigma0")
+                if k in cal_est and cal_est[k] != mine[k]]
+        if diff:
+            warn(f"{calibration_path} was made with other estimator settings ({', '.join(diff)}); ρc may not fit")
+    if spec.method == "adaptive" and calibration is None:
+        raise UsageError("--threshold adaptive needs --calibration thresholds.json "
+                         "(make one with `mrrtool detect-faults calibrate FAULT_FREE_LOG -o thresholds.json`)")
+    return {"settings": settings, "threshold": spec, "calibration": calibration, "theta0_pct": theta0_pct}
+
+
 # library parameter → click parameter, where the names differ
 _FLAGS = {"gamma": "gamma_text", "method": "threshold_text", "value": "threshold_text", "calibration": "calibration_path"}
 
 
-@command.command("run", flags=_FLAGS)
+@command.command("run", flags=_FLAGS, library_options=library_options)
 @click.argument("log", metavar="LOG")
 @robot_option()
 @log_options
@@ -138,32 +163,15 @@ def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_t
     chosen residual evaluation; the first alarm is classified (free-swinging, ramp, saturated,
     unknown). With ground truth in the log (simulated runs) the delay and false alarms are shown.
     """
-    from ..faults.calibrate import load_calibration
-
-    settings = _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate)
-    spec = parse_threshold(threshold_text, window=window, margin=margin, eps=eps, bound_pct=bound_pct,
-                           drift=drift, h=cusum_h)
-    calibration = None
-    if calibration_path:
-        calibration, cal_est = load_calibration(calibration_path)
-        mine = settings.to_dict()
-        diff = [k for k in ("estimator", "adaptation", "alpha", "beta", "gamma", "sigma0")
-                if k in cal_est and cal_est[k] != mine[k]]
-        if diff:
-            warn(f"{calibration_path} was made with other estimator settings ({', '.join(diff)}); ρc may not fit")
-    if spec.method == "adaptive" and calibration is None:
-        raise UsageError("--threshold adaptive needs --calibration thresholds.json "
-                         "(make one with `mrrtool detect-faults calibrate FAULT_FREE_LOG -o thresholds.json`)")
+    opts = call_with_params(library_options, click.get_current_context().params)
     if follow:
         if residuals_out or plot_out:
             raise UsageError("--follow prints alarms as JSON lines as they happen; --residuals and --plot "
                              "need the whole log: run without --follow")
-        return _follow(log, robot_spec, settings, spec, calibration, theta0_pct, fail_on_fault)
-    from ..faults.detector import detect
-
+        return _follow(log, robot_spec, opts["settings"], opts["threshold"], opts["calibration"], theta0_pct,
+                       fail_on_fault)
     data, robot = _load(log_reader, log, robot_spec)
-    det = detect(data, robot, estimator=settings, threshold=spec, calibration=calibration, theta0_pct=theta0_pct,
-                 inputs=(log,))
+    det = analyses.get("detect-faults").run(data, robot, inputs=(log,), **opts)
     for note in det.notes:
         warn(note)
     if residuals_out:

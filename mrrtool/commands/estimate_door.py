@@ -11,7 +11,7 @@ from ..errors import UsageError
 from ..output import dumps
 from ..robot import load_robot
 from ._base import Command
-from ._common import check_plot_path, emit_json, info, log_options, robot_option, warn, write_output, write_plot
+from ._common import call_with_params, check_plot_path, emit_json, info, log_options, robot_option, warn, write_output, write_plot
 
 
 def parse_window(text: str | None) -> tuple[float | None, float | None] | None:
@@ -31,7 +31,15 @@ def parse_window(text: str | None) -> tuple[float | None, float | None] | None:
     return lo, hi
 
 
-@click.command("estimate-door", cls=Command)
+def library_options(*, method, window, max_radius_sigma, initial_door_angle) -> dict:
+    """``estimate_door``'s options from this command's click parameters (``batch`` uses it too)."""
+    if not math.isfinite(initial_door_angle):
+        raise UsageError(f"--initial-door-angle {initial_door_angle}: expected a finite angle in degrees")
+    return {"method": method, "window": parse_window(window), "max_radius_sigma": max_radius_sigma,
+            "initial_door_angle": math.radians(initial_door_angle)}
+
+
+@click.command("estimate-door", cls=Command, library_options=library_options)
 @click.argument("log_path", metavar="LOG")
 @robot_option(default="mobile-mrr")
 @log_options
@@ -62,13 +70,10 @@ def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, 
     Example:
       mrrtool estimate-door run.mcap --json | mrrtool plan-path - -o path.csv
     """
-    if not math.isfinite(initial_door_angle):
-        raise UsageError(f"--initial-door-angle {initial_door_angle}: expected a finite angle in degrees")
+    options = call_with_params(library_options, click.get_current_context().params)
     robot = load_robot(robot_spec, default="mobile-mrr")
     log = log_reader(log_path, robot)
-    est = estimate_door(log, robot, method=method, window=parse_window(window),
-                        max_radius_sigma=max_radius_sigma,
-                        initial_door_angle=math.radians(initial_door_angle), inputs=(log_path,))
+    est = estimate_door(log, robot, **options, inputs=(log_path,))
     for w in est.warnings:
         warn(f"{log_path}: {w}")
     data = est.to_dict()

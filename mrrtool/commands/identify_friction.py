@@ -9,10 +9,27 @@ from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
 from ..io.errors import NoSignal
 from ..robot import BUILTIN, robot_for_log, robot_to_toml
 from ._base import Command
-from ._common import check_plot_path, emit_json, info, log_options, optional_robot, robot_option, warn, write_output, write_plot
+from ._common import (
+    call_with_params,
+    check_plot_path,
+    emit_json,
+    info,
+    log_options,
+    optional_robot,
+    robot_option,
+    warn,
+    write_output,
+    write_plot,
+)
 
 
-@click.command("identify-friction", cls=Command)
+def library_options(*, method, joints, beta, fix, fm_fraction, fit_inertia) -> dict:
+    """``identify_friction``'s options from this command's click parameters (``batch`` uses it too)."""
+    return {"method": method, "joints": list(joints) or None, "beta": beta, "alpha": beta, "fix": fix,
+            "fm_fraction": fm_fraction, "fit_inertia": fit_inertia}
+
+
+@click.command("identify-friction", cls=Command, library_options=library_options)
 @click.argument("log_path", metavar="LOG")
 @robot_option()
 @log_options
@@ -63,8 +80,7 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
              "nominal friction")
     robot = robot.for_joints(log.joint_names)
     try:
-        fit = identify_friction(log, robot, method=method, joints=list(joints) or None, beta=beta,
-                                alpha=beta, fix=fix, fm_fraction=fm_fraction, fit_inertia=fit_inertia,
+        fit = identify_friction(log, robot, **call_with_params(library_options, click.get_current_context().params),
                                 inputs=[log_path])
     except MissingSignal as err:
         mapping = " ".join(f"--topic {signal}=NAME" for signal in err.signals)

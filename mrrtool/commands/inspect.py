@@ -8,7 +8,12 @@ from ._base import Command
 from ._common import emit_json, flag_hints, optional_robot, parse_topic_options, robot_option
 
 
-@click.command("inspect", cls=Command)
+def library_options() -> dict:
+    """``summarize`` has no options beyond the robot and topics (``batch`` applies those)."""
+    return {}
+
+
+@click.command("inspect", cls=Command, library_options=library_options)
 @click.argument("log_path", metavar="LOG")
 @robot_option()
 @click.option("--topic", "topic_specs", multiple=True, metavar="SIGNAL=TOPIC[:FIELD]",

@@ -4,10 +4,21 @@ from __future__ import annotations
 
 import click
 
+from .. import analyses
 from ..errors import UsageError
 from ..robot import robot_for_log
 from ._base import DefaultGroup
-from ._common import check_plot_path, emit_json, info, log_options, optional_robot, robot_option, warn, write_plot
+from ._common import (
+    call_with_params,
+    check_plot_path,
+    emit_json,
+    info,
+    log_options,
+    optional_robot,
+    robot_option,
+    warn,
+    write_plot,
+)
 
 
 @click.group("replay-controller", cls=DefaultGroup)
@@ -41,7 +52,14 @@ def _parse_sets(sets) -> dict:
     return out
 
 
-@command.command("run", flags={"overrides": "sets"})
+def library_options(*, sets, resimulate, friction, noise, seed) -> dict:
+    """The replay's options (``mrrtool.analyses.replay_controller``) from ``run``'s click
+    parameters (``batch`` uses it too)."""
+    return {"gains": _parse_sets(sets) or None, "resimulate": resimulate, "friction": friction, "noise": noise,
+            "seed": seed}
+
+
+@command.command("run", flags={"overrides": "sets"}, library_options=library_options)
 @click.argument("log_path", metavar="LOG")
 @robot_option()
 @log_options
@@ -59,19 +77,13 @@ def _parse_sets(sets) -> dict:
               help="Tracking, error, torque-sensor and command panels.")
 def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, seed, as_json, plot_out):
     """Replay the controller over LOG (open loop, or closed loop with --resimulate)."""
-    from ..replay import replay_closed_loop, replay_open_loop
-
+    options = call_with_params(library_options, click.get_current_context().params)
     given = optional_robot(robot_spec)
     log = log_reader(log_path, given)
     robot = robot_for_log(log, given)
     if given is None:
         info(f"no --robot given; using {robot.name}")
-    overrides = _parse_sets(sets)
-    if resimulate:
-        result = replay_closed_loop(log, robot, overrides=overrides, friction=friction, noise=noise, seed=seed,
-                                    inputs=(log_path,))
-    else:
-        result = replay_open_loop(log, robot, overrides=overrides, inputs=(log_path,))
+    result = analyses.get("replay-controller").run(log, robot, **options, inputs=(log_path,))
     for note in result.notes:
         info(note)
     write_plot(plot_out, "replay-controller", result, (log_path,))
@@ -104,7 +116,13 @@ def _table(result) -> str:
     return "\n".join(lines)
 
 
-@command.command("passive")
+def passive_options(*, joint, motion_threshold) -> dict:
+    """The passive test's options (``mrrtool.analyses.passive_test``) from ``passive``'s click
+    parameters (``batch`` uses it too)."""
+    return {"joint": joint, "motion_threshold": motion_threshold}
+
+
+@command.command("passive", library_options=passive_options)
 @click.argument("log_path", metavar="LOG")
 @robot_option()
 @log_options
@@ -115,11 +133,10 @@ def _table(result) -> str:
 @click.option("--plot", "plot_out", callback=check_plot_path, metavar="FILE", help="Torque sensor and angle per push.")
 def passive(log_path, robot_spec, log_reader, joint, motion_threshold, as_json, plot_out):
     """Table 3.1: external torque needed to turn a passive joint, with/without compensation."""
-    from ..replay import passive_analysis
-
     robot = optional_robot(robot_spec)
     log = log_reader(log_path, robot)
-    result = passive_analysis(log, joint=joint, motion_threshold=motion_threshold, inputs=(log_path,))
+    result = analyses.get("replay-controller passive").run(
+        log, robot, **call_with_params(passive_options, click.get_current_context().params), inputs=(log_path,))
     for note in result.notes:
         warn(note) if "did not turn" in note else info(note)
     write_plot(plot_out, "replay-controller passive", result, (log_path,))
