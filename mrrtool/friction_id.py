@@ -80,6 +80,7 @@ from .friction_fit import Design, SegmentFilter, dot, exp_filter_coefficients, f
 from .log import JointLog
 from .results import envelope
 from .robot import FRICTION_KEYS, Friction, Joint, RobotModel
+from .validate import BETA_MIN, GAIN_MAX, check_finite
 
 SCHEMA = "mrrtool.friction/1"
 PARAMS = FRICTION_KEYS  # ("B", "Fc", "Fs", "Ftau", "g1", "g2")
@@ -249,12 +250,11 @@ class FitOptions:
         bad = [k for k in self.fix if k not in PARAMS]
         if bad:
             raise InvalidParameter("fix", f"cannot fix {bad}: parameters are {', '.join(PARAMS)}")
-        if not (0.0 < self.fm_fraction <= 1.0):
-            raise InvalidParameter("fm_fraction", f"must be in (0, 1], got {self.fm_fraction}")
-        if self.beta <= 0:
-            raise InvalidParameter("beta", f"the filter needs beta > 0, got {self.beta}")
-        if self.alpha <= 0:
-            raise InvalidParameter("alpha", f"the filter needs alpha > 0, got {self.alpha}")
+        check_finite("fm_fraction", self.fm_fraction, min=0, max=1, min_open=True)
+        check_finite("beta", self.beta, min=BETA_MIN, max=GAIN_MAX)
+        check_finite("alpha", self.alpha, min=0, max=GAIN_MAX, min_open=True)
+        check_finite("sg_window", self.sg_window, min=0, max=GAIN_MAX, min_open=True)
+        check_finite("v_min", self.v_min, min=0, max=GAIN_MAX)
 
     def settings(self, sample_rate_hz: float) -> dict[str, Any]:
         """The ``settings`` block of the result."""

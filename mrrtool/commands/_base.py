@@ -8,9 +8,13 @@ not one of its own (``detect-faults LOG`` = ``detect-faults run LOG``).
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import click
 
 from ..errors import InvalidParameter
+from ._types import InputFile, OutputFile
 
 
 class Command(click.Command):
@@ -18,6 +22,9 @@ class Command(click.Command):
 
     ``flags`` maps a library parameter name to the click parameter name where the two differ
     (``{"window_s": "window"}``); otherwise the click parameter of the same name is used.
+    Before the command runs, every :class:`OutputFile` value is compared with every
+    :class:`InputFile` value (the same file through symlinks, hard links, relative paths): no
+    input is ever overwritten.
     """
 
     def __init__(self, *args, flags: dict[str, str] | None = None, **kwargs):
@@ -25,6 +32,7 @@ class Command(click.Command):
         self.flags = dict(flags or {})
 
     def invoke(self, ctx: click.Context):
+        refuse_output_over_input(ctx, self.params)
         try:
             return super().invoke(ctx)
         except InvalidParameter as exc:
@@ -36,6 +44,40 @@ class Command(click.Command):
             if param.name == name:
                 return click.BadParameter(exc.problem, ctx=ctx, param=param)
         return click.UsageError(str(exc), ctx=ctx)
+
+
+def _values(ctx: click.Context, param: click.Parameter) -> list[str]:
+    value = ctx.params.get(param.name or "")
+    values = value if isinstance(value, (tuple, list)) else [value]
+    return [str(v) for v in values if v is not None]
+
+
+def same_file(a: str, b: str) -> bool:
+    """Whether paths ``a`` and ``b`` name one file (samefile when both exist, else resolved paths)."""
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b)
+        return Path(a).resolve() == Path(b).resolve()
+    except OSError:
+        return False
+
+
+def refuse_output_over_input(ctx: click.Context, params: list[click.Parameter]) -> None:
+    """A usage error naming both options when an output path is one of the input files."""
+    inputs = [(p, v) for p in params if isinstance(p.type, InputFile) for v in _values(ctx, p) if p.type.is_file(v)]
+    for out in (p for p in params if isinstance(p.type, OutputFile)):
+        for target in _values(ctx, out):
+            if target == "-":
+                continue
+            for src, path in inputs:
+                if same_file(target, path):
+                    raise click.UsageError(
+                        f"{_label(out, ctx)} {target} is the same file as {_label(src, ctx)} {path}, an input; "
+                        "choose another output path", ctx=ctx)
+
+
+def _label(param: click.Parameter, ctx: click.Context) -> str:
+    return param.get_error_hint(ctx).strip("'").replace("'", "")
 
 
 class Group(click.Group):

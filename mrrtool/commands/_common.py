@@ -17,12 +17,13 @@ from ..log import JointLog
 from ..output import dumps, write_text
 from ..progress import progress_bar
 from ..robot import RobotModel, load_robot
+from ._types import RobotSpec
 
 
 def robot_option(default: str | None = None):
     help_ = "Robot: a built-in name (mrrtool robot list) or a robot TOML file"
     help_ += f" [default: {default}]." if default else " (gives the joint order)."
-    return click.option("--robot", "robot_spec", default=default, metavar="NAME|FILE", help=help_)
+    return click.option("--robot", "robot_spec", type=RobotSpec(), default=default, metavar="NAME|FILE", help=help_)
 
 
 def log_options(func):

@@ -16,6 +16,7 @@ from ..errors import UsageError
 from ..output import to_jsonable
 from ._base import Command
 from ._common import info, parse_topic_options
+from ._types import COUNT
 
 #: options of ``--args`` that are not the runner's own: how the log is read and what exits 1
 TASK_OPTIONS = ("robot", "topic", "sort", "fail_on_fault", "json")
@@ -24,7 +25,7 @@ TASK_OPTIONS = ("robot", "topic", "sort", "fail_on_fault", "json")
 @click.command("batch", cls=Command, flags={"analysis": "subcommand"})
 @click.argument("subcommand", metavar="COMMAND")
 @click.argument("logs", nargs=-1, metavar="LOGS...")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+@click.option("-j", "--jobs", type=COUNT, default=None,
               help="Worker processes [default: the CPU count].")
 @click.option("--args", "extra", default="", metavar="'OPTIONS'",
               help="Options for every run, as one quoted string: the analysis' own options as --name VALUE "

@@ -6,11 +6,12 @@ from ..io import write_log
 from ..output import refuse_overwrite_input
 from ._base import Command
 from ._common import info, log_options, optional_robot, robot_option
+from ._types import InputFile, OutputFile
 
 
 @click.command("convert", cls=Command)
-@click.argument("src", metavar="IN")
-@click.argument("dst", metavar="OUT")
+@click.argument("src", type=InputFile(), metavar="IN")
+@click.argument("dst", type=OutputFile(), metavar="OUT")
 @robot_option()
 @log_options
 @click.option("--format", "fmt", default=None,

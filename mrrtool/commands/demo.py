@@ -13,18 +13,19 @@ from ..experiments.samples import find_samples, load_manifest, make_samples
 from ..report import check_out_dir, write_report
 from ._base import Command
 from ._common import info
+from ._types import COUNT, SEED, InputFile, OutputFile
 from .report import emit_report
 
 
 @click.command("demo", cls=Command, flags={"folder": "samples_dir"})
-@click.option("-o", "--out", "out_dir", default="demo-out", show_default=True, metavar="DIR",
+@click.option("-o", "--out", "out_dir", type=OutputFile(), default="demo-out", show_default=True, metavar="DIR",
               help="Folder for report.html, report.md (+ report-figures/) and report.json.")
 @click.option("--simulate", is_flag=True,
               help="Simulate fresh logs (into DIR/logs) instead of using the bundled samples.")
-@click.option("--seed", type=int, default=1, show_default=True, help="Seed for --simulate.")
-@click.option("--samples", "samples_dir", default=None, metavar="DIR",
+@click.option("--seed", type=SEED, default=1, show_default=True, help="Seed for --simulate.")
+@click.option("--samples", "samples_dir", type=InputFile(), default=None, metavar="DIR",
               help="Use the samples in DIR (a folder with manifest.json) [default: the bundled ones].")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+@click.option("-j", "--jobs", type=COUNT, default=None,
               help="Analyses run in parallel processes [default: the CPU count].")
 @click.option("--json", "as_json", is_flag=True, help="Print the report's data (schema mrrtool.report/1) instead of the summary.")
 @click.option("--markdown", "as_markdown", is_flag=True,

@@ -30,21 +30,12 @@ from ._common import (
     write_output,
     write_plot,
 )
+from ._types import BETA_MIN, DAY_S, GAIN_MAX, Finite, FiniteList, InputFile, OutputFile, Threshold
 
 
 class _Usage(DefaultGroup):
     def format_usage(self, ctx, formatter):
         formatter.write_usage(ctx.command_path, "LOG [OPTIONS] | calibrate FAULT_FREE_LOG -o FILE")
-
-
-def _gamma(text: str) -> tuple:
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise UsageError(f"--gamma {text}: expected 4 comma-separated numbers, e.g. 3.5,2,2.25,3") from None
-    if len(vals) != 4:
-        raise UsageError(f"--gamma {text}: expected 4 numbers (diag of Γ), got {len(vals)}")
-    return vals
 
 
 def estimator_options(func):
@@ -55,16 +46,19 @@ def estimator_options(func):
         click.option("--adaptation", type=click.Choice(ADAPTATIONS), default="gradient", show_default=True,
                      help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); "
                           "normalized: converges in seconds."),
-        click.option("--alpha", type=float, default=1.0, show_default=True, help="Filter gain α of f(t) = α e^{−βt}."),
-        click.option("--beta", type=float, default=10.0, show_default=True, help="Filter pole β (1/s)."),
-        click.option("--gamma", "gamma_text", default=",".join(f"{g:g}" for g in THESIS_GAMMA), show_default=True,
+        click.option("--alpha", type=Finite(0, GAIN_MAX, min_open=True), default=1.0, show_default=True,
+                     help="Filter gain α of f(t) = α e^{−βt}."),
+        click.option("--beta", type=Finite(BETA_MIN, GAIN_MAX), default=10.0, show_default=True, help="Filter pole β (1/s)."),
+        click.option("--gamma", type=FiniteList(4, 0, GAIN_MAX, min_open=True), default=",".join(f"{g:g}" for g in THESIS_GAMMA),
+                     show_default=True,
                      help="diag(Γ) for [B, Fc, Fs, Fτ]."),
-        click.option("--sigma0", type=float, default=0.1, show_default=True,
+        click.option("--sigma0", type=Finite(0, GAIN_MAX), default=0.1, show_default=True,
                      help="σ0 of the switching σ-modification Eq. (5.23)."),
-        click.option("--m0", type=float, default=None, help="M0 of Eq. (5.23) [default: 1.5·‖θ_nominal‖]."),
-        click.option("--rate", "normalized_rate", type=float, default=2.0, show_default=True,
+        click.option("--m0", type=Finite(0, GAIN_MAX, min_open=True), default=None,
+                     help="M0 of Eq. (5.23) [default: 1.5·‖θ_nominal‖]."),
+        click.option("--rate", "normalized_rate", type=Finite(0, GAIN_MAX, min_open=True), default=2.0, show_default=True,
                      help="Rate λ_n (1/s) of --adaptation normalized."),
-        click.option("--theta0-pct", type=float, default=0.0, show_default=True,
+        click.option("--theta0-pct", type=Finite(0, 100), default=0.0, show_default=True,
                      help="Start θ̂ at nominal·(1 ± PCT/100), signs +,−,+,− for B, Fc, Fs, Fτ (the thesis used 30)."),
     ]
     for o in reversed(opts):
@@ -72,9 +66,9 @@ def estimator_options(func):
     return func
 
 
-def _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate) -> EstimatorSettings:
+def _settings(estimator, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate) -> EstimatorSettings:
     return EstimatorSettings(estimator=estimator, adaptation=adaptation, alpha=alpha, beta=beta,
-                             gamma=_gamma(gamma_text), sigma0=sigma0, m0=m0, normalized_rate=normalized_rate)
+                             gamma=gamma, sigma0=sigma0, m0=m0, normalized_rate=normalized_rate)
 
 
 def _load(log_reader, path, robot_spec):
@@ -102,34 +96,36 @@ def command():
 
 
 # library parameter → click parameter, where the names differ
-_FLAGS = {"gamma": "gamma_text", "method": "threshold_text", "value": "threshold_text", "calibration": "calibration_path"}
+_FLAGS = {"method": "threshold_text", "value": "threshold_text", "calibration": "calibration_path"}
 
 
 @command.command("run", flags=_FLAGS)
-@click.argument("log", metavar="LOG")
+@click.argument("log", type=InputFile(), metavar="LOG")
 @robot_option()
 @log_options
 @estimator_options
-@click.option("--threshold", "threshold_text", default="sliding", show_default=True, metavar="METHOD",
+@click.option("--threshold", "threshold_text", type=Threshold(), default="sliding", show_default=True, metavar="METHOD",
               help="Residual evaluation: bound (Eq. 5.19–5.20, App. 2), adaptive (Eq. 5.44, needs --calibration), "
                    "sliding (Remark 7), fixed:VALUE (N·m), cusum (two-sided CUSUM on the normalised innovation).")
-@click.option("--calibration", "calibration_path", type=click.Path(dir_okay=False), default=None,
+@click.option("--calibration", "calibration_path", type=InputFile(), default=None,
               help="thresholds.json from `detect-faults calibrate` (ρc, tc per joint).")
-@click.option("--window", type=float, default=10.0, show_default=True, help="sliding: window W (s).")
-@click.option("--margin", type=float, default=1.5, show_default=True, help="sliding: factor on the window maximum.")
-@click.option("--eps", type=float, default=5e-5, show_default=True, help="ε allowance added to dead zones (N·m, filtered).")
-@click.option("--bound-pct", type=float, default=50.0, show_default=True, help="bound: θ within nominal ± PCT %.")
-@click.option("--drift", type=float, default=2.0, show_default=True, help="cusum: drift ν (residual scales).")
-@click.option("--cusum-h", type=float, default=20.0, show_default=True, help="cusum: decision threshold h.")
+@click.option("--window", type=Finite(0, DAY_S, min_open=True), default=10.0, show_default=True, help="sliding: window W (s).")
+@click.option("--margin", type=Finite(0, GAIN_MAX), default=1.5, show_default=True, help="sliding: factor on the window maximum.")
+@click.option("--eps", type=Finite(0, GAIN_MAX), default=5e-5, show_default=True,
+              help="ε allowance added to dead zones (N·m, filtered).")
+@click.option("--bound-pct", type=Finite(0, 100), default=50.0, show_default=True, help="bound: θ within nominal ± PCT %.")
+@click.option("--drift", type=Finite(0, GAIN_MAX), default=2.0, show_default=True, help="cusum: drift ν (residual scales).")
+@click.option("--cusum-h", type=Finite(0, GAIN_MAX, min_open=True), default=20.0, show_default=True,
+              help="cusum: decision threshold h.")
 @click.option("--json", "as_json", is_flag=True, help="Machine output (schema mrrtool.detection/1) on stdout.")
 @click.option("--fail-on-fault", is_flag=True, help="Exit 1 if any joint raised an alarm.")
-@click.option("--residuals", "residuals_out", default=None, metavar="OUT",
+@click.option("--residuals", "residuals_out", type=OutputFile(), default=None, metavar="OUT",
               help="Write e, thresholds, statistic and alarms per joint as a time series (.csv or .mcap/.bag/.db3).")
-@click.option("--plot", "plot_out", callback=check_plot_path, default=None, metavar="FILE",
+@click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, default=None, metavar="FILE",
               help="Figure (png/svg/pdf): τ_f vs τ̂_f, e with threshold, zoom on the alarm.")
 @click.option("--follow", is_flag=True,
               help="Read canonical CSV rows from LOG (use - for stdin) as they arrive; print alarms as JSON lines.")
-def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate,
+def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate,
         theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h, as_json,
         fail_on_fault, residuals_out, plot_out, follow):
     """Detect actuator faults in LOG (the default; `detect-faults LOG` is the same).
@@ -140,7 +136,7 @@ def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_t
     """
     from ..faults.calibrate import load_calibration
 
-    settings = _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate)
+    settings = _settings(estimator, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate)
     spec = parse_threshold(threshold_text, window=window, margin=margin, eps=eps, bound_pct=bound_pct,
                            drift=drift, h=cusum_h)
     calibration = None
@@ -271,14 +267,15 @@ def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_f
 
 
 @command.command("calibrate", flags=_FLAGS)
-@click.argument("log", metavar="FAULT_FREE_LOG")
-@click.option("-o", "--out", "out", required=True, metavar="FILE", help="thresholds.json to write (- for stdout).")
+@click.argument("log", type=InputFile(), metavar="FAULT_FREE_LOG")
+@click.option("-o", "--out", "out", type=OutputFile(), required=True, metavar="FILE",
+              help="thresholds.json to write (- for stdout).")
 @robot_option()
 @log_options
 @estimator_options
-@click.option("--margin", type=float, default=1.5, show_default=True, help="ρc = margin · settled max|e| + ε.")
-@click.option("--eps", type=float, default=5e-5, show_default=True, help="ε (N·m, filtered).")
-def calibrate_cmd(log, out, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0,
+@click.option("--margin", type=Finite(0, GAIN_MAX), default=1.5, show_default=True, help="ρc = margin · settled max|e| + ε.")
+@click.option("--eps", type=Finite(0, GAIN_MAX), default=5e-5, show_default=True, help="ε (N·m, filtered).")
+def calibrate_cmd(log, out, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma, sigma0, m0,
                   normalized_rate, theta0_pct, margin, eps):
     """Measure ρc, tc per joint on a fault-free log and write thresholds.json.
 
@@ -287,7 +284,7 @@ def calibrate_cmd(log, out, robot_spec, log_reader, estimator, adaptation, alpha
     """
     from ..faults.calibrate import calibrate
 
-    settings = _settings(estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate)
+    settings = _settings(estimator, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate)
     data, robot = _load(log_reader, log, robot_spec)
     cal = calibrate(data, robot, estimator=settings, margin=margin, eps=eps, theta0_pct=theta0_pct, inputs=(log,))
     for note in cal.notes:

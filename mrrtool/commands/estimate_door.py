@@ -7,47 +7,30 @@ import math
 import click
 
 from ..door import METHODS, estimate_door
-from ..errors import UsageError
 from ..output import dumps
 from ..robot import load_robot
 from ._base import Command
 from ._common import check_plot_path, emit_json, info, log_options, robot_option, warn, write_output, write_plot
-
-
-def parse_window(text: str | None) -> tuple[float | None, float | None] | None:
-    """``T0:T1`` (either side may be empty) -> (t0, t1) seconds; None -> None."""
-    if text is None:
-        return None
-    parts = text.split(":")
-    if len(parts) != 2:
-        raise UsageError(f"--window {text!r}: expected T0:T1 in seconds, e.g. 2.0:5.5 or :5.5")
-    try:
-        lo = float(parts[0]) if parts[0].strip() else None
-        hi = float(parts[1]) if parts[1].strip() else None
-    except ValueError:
-        raise UsageError(f"--window {text!r}: T0 and T1 must be numbers (seconds)") from None
-    if lo is not None and hi is not None and not lo < hi:
-        raise UsageError(f"--window {text!r}: T0 must be below T1")
-    return lo, hi
+from ._types import Finite, InputFile, OutputFile, TimeWindow
 
 
 @click.command("estimate-door", cls=Command)
-@click.argument("log_path", metavar="LOG")
+@click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option(default="mobile-mrr")
 @log_options
 @click.option("--method", type=click.Choice(METHODS), default="geometric", show_default=True,
               help="Circle fit: geometric (orthogonal distance, seeded by hyper), hyper, taubin, or kasa "
                    "(the thesis's LLS, Eq. 4.8).")
-@click.option("--window", metavar="T0:T1",
+@click.option("--window", type=TimeWindow(), metavar="T0:T1",
               help="Estimation window, s [default: the log's 'estimation' phase, else the whole log].")
-@click.option("--max-radius-sigma", type=click.FloatRange(min=0, min_open=True), default=0.01, show_default=True,
+@click.option("--max-radius-sigma", type=Finite(0, 1e3, min_open=True), default=0.01, show_default=True,
               metavar="M", help="Warn (exit 4 with --strict) when the radius's 1-sigma exceeds this, m.")
-@click.option("--initial-door-angle", type=float, default=0.0, show_default=True, metavar="DEG",
+@click.option("--initial-door-angle", type=Finite(-360, 360), default=0.0, show_default=True, metavar="DEG",
               help="Door angle at the window's first sample (0 = closed), degrees.")
 @click.option("--strict", is_flag=True, help="Exit 4 when the arc is too short for --max-radius-sigma.")
 @click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.door/1 JSON on stdout.")
-@click.option("-o", "--out", metavar="FILE", help="Also write the JSON to FILE.")
-@click.option("--plot", callback=check_plot_path, metavar="FILE",
+@click.option("-o", "--out", type=OutputFile(), metavar="FILE", help="Also write the JSON to FILE.")
+@click.option("--plot", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Figure of the arc, fitted circle, hinge and base (png/svg/pdf).")
 def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, initial_door_angle,
             strict, as_json, out, plot):
@@ -62,11 +45,9 @@ def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, 
     Example:
       mrrtool estimate-door run.mcap --json | mrrtool plan-path - -o path.csv
     """
-    if not math.isfinite(initial_door_angle):
-        raise UsageError(f"--initial-door-angle {initial_door_angle}: expected a finite angle in degrees")
     robot = load_robot(robot_spec, default="mobile-mrr")
     log = log_reader(log_path, robot)
-    est = estimate_door(log, robot, method=method, window=parse_window(window),
+    est = estimate_door(log, robot, method=method, window=window,
                         max_radius_sigma=max_radius_sigma,
                         initial_door_angle=math.radians(initial_door_angle), inputs=(log_path,))
     for w in est.warnings:

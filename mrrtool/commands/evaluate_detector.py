@@ -11,20 +11,23 @@ from ..output import dumps
 from ..robot import load_robot
 from ._base import Command
 from ._common import emit_json, info, write_output
+from ._types import COUNT, SEED, Finite, Int, OutputFile, RobotSpec, Threshold
 
 
 @click.command("evaluate-detector", cls=Command, flags={"method": "methods", "value": "methods"})
-@click.option("--runs", type=click.IntRange(min=1), default=200, show_default=True, help="Number of randomised simulations.")
-@click.option("--seed", type=int, default=1, show_default=True, help="Seed of run 0 (run i uses seed + i).")
-@click.option("--method", "methods", multiple=True, metavar="METHOD",
+@click.option("--runs", type=Int(1, 100_000), default=200, show_default=True, help="Number of randomised simulations.")
+@click.option("--seed", type=SEED, default=1, show_default=True, help="Seed of run 0 (run i uses seed + i).")
+@click.option("--method", "methods", type=Threshold(), multiple=True, metavar="METHOD",
               help="Residual evaluation to compare (repeatable): bound, adaptive, sliding, cusum, fixed:VALUE "
                    "[default: bound, adaptive, sliding, cusum].")
 @click.option("--adaptation", type=click.Choice(ADAPTATIONS), default="gradient", show_default=True)
-@click.option("--drift", type=float, default=0.3, show_default=True, help="Parameter drift: plant θ × U(1 ± DRIFT).")
-@click.option("--robot", "robot_spec", default="mrr-2link", show_default=True, metavar="NAME|FILE")
-@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True, help="Worker processes.")
+@click.option("--drift", type=Finite(0, 1, max_open=True), default=0.3, show_default=True,
+              help="Parameter drift: plant θ × U(1 ± DRIFT).")
+@click.option("--robot", "robot_spec", type=RobotSpec(), default="mrr-2link", show_default=True, metavar="NAME|FILE")
+@click.option("--jobs", type=COUNT, default=1, show_default=True, help="Worker processes.")
 @click.option("--json", "as_json", is_flag=True, help="Machine output (schema mrrtool.detector-evaluation/1).")
-@click.option("-o", "--out", default=None, metavar="FILE", help="Also write the full JSON (with every run) here.")
+@click.option("-o", "--out", type=OutputFile(), default=None, metavar="FILE",
+              help="Also write the full JSON (with every run) here.")
 def command(runs, seed, methods, adaptation, drift, robot_spec, jobs, as_json, out):
     """Detection rate, delays, false alarms per hour and smallest detectable faults per method.
 

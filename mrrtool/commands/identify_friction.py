@@ -7,13 +7,14 @@ import click
 from ..errors import BadInput, MissingSignal, NotConverged, UsageError
 from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
 from ..io.errors import NoSignal
-from ..robot import BUILTIN, robot_for_log, robot_to_toml
+from ..robot import robot_for_log, robot_to_toml
 from ._base import Command
 from ._common import check_plot_path, emit_json, info, log_options, optional_robot, robot_option, warn, write_output, write_plot
+from ._types import BETA_MIN, GAIN_MAX, Finite, InputFile, OutputFile
 
 
 @click.command("identify-friction", cls=Command)
-@click.argument("log_path", metavar="LOG")
+@click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @log_options
 @click.option("--method", type=click.Choice(METHODS), default="lsq", show_default=True,
@@ -21,19 +22,20 @@ from ._common import check_plot_path, emit_json, info, log_options, optional_rob
                    "filtered: the acceleration-free form through f(t) = alpha e^(-beta t) of Eq. (5.6)-(5.13).")
 @click.option("--joint", "joints", multiple=True, metavar="J",
               help="Joint name or 1-based number (repeatable) [default: all].")
-@click.option("--beta", type=click.FloatRange(min=0, min_open=True), default=10.0, show_default=True,
+@click.option("--beta", type=Finite(BETA_MIN, GAIN_MAX), default=10.0, show_default=True,
               help="Filter pole beta, 1/s (filtered method); alpha = beta.")
 @click.option("--fix", "fix", multiple=True, type=click.Choice(PARAMS),
               help="Hold a parameter at the robot file's nominal value (repeatable).")
-@click.option("--fm-fraction", type=click.FloatRange(0, 1, min_open=True), default=0.9, show_default=True,
+@click.option("--fm-fraction", type=Finite(0, 1, min_open=True), default=0.9, show_default=True,
               help="Passive compensation F_m as a fraction of the lowest sliding friction per direction.")
 @click.option("--fit-inertia", is_flag=True,
               help="Also fit the reflected inertia M (for drives the robot file does not describe).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.friction/1).")
 @click.option("--strict", is_flag=True, help="Exit 4 when the data do not excite a parameter.")
-@click.option("--write-robot", "robot_out", metavar="FILE",
+@click.option("--write-robot", "robot_out", type=OutputFile(), metavar="FILE",
               help="Write the robot TOML with the identified friction and F_m ('-' for stdout).")
-@click.option("--plot", "plot_out", callback=check_plot_path, metavar="FILE", help="Friction vs velocity figure (png, svg, pdf).")
+@click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
+              help="Friction vs velocity figure (png, svg, pdf).")
 def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_fraction, fit_inertia,
             as_json, strict, robot_out, plot_out):
     """Identify B, Fc, Fs, Ftau, g1, g2 of Eq. (2.22) per joint from tau_cmd, tau_s and q/dq.
@@ -76,8 +78,7 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
     write_plot(plot_out, "identify-friction", fit, (log_path,))
     if robot_out:
         new = _with_compensation(robot.with_friction(fit.friction_map()), fit)
-        robot_file = (robot_spec,) if robot_spec and robot_spec not in BUILTIN else ()
-        write_output(robot_out, robot_to_toml(new), inputs=(log_path, *robot_file))  # never over an input
+        write_output(robot_out, robot_to_toml(new), inputs=(log_path,))
         if robot_out != "-":
             info(f"wrote {robot_out}")
     if as_json:

@@ -6,10 +6,11 @@ from ..log import JOINT_SIGNALS
 from ..summary import summarize
 from ._base import Command
 from ._common import emit_json, flag_hints, optional_robot, parse_topic_options, robot_option
+from ._types import InputFile
 
 
 @click.command("inspect", cls=Command)
-@click.argument("log_path", metavar="LOG")
+@click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @click.option("--topic", "topic_specs", multiple=True, metavar="SIGNAL=TOPIC[:FIELD]",
               help="Read SIGNAL from another topic/field (repeatable).")

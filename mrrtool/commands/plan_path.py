@@ -14,6 +14,7 @@ from ..planning import plan_path
 from ..robot import load_robot
 from ._base import Command
 from ._common import check_plot_path, emit_json, info, robot_option, warn, write_plot
+from ._types import SEED, Finite, FiniteList, InputFile, Int, OutputFile
 
 
 def _read_door(path: str):
@@ -33,42 +34,33 @@ def _read_door(path: str):
     return door_estimate_from_dict(doc, source=src)
 
 
-def _parse_pose(text: str | None):
-    if text is None:
-        return None
-    try:
-        x, y, yaw = (float(v) for v in text.split(","))
-    except ValueError:
-        raise UsageError(f"--start-pose {text!r}: expected X,Y,YAW_DEG (m, m, degrees) in the door frame") from None
-    return (x, y, math.radians(yaw))
-
-
 @click.command("plan-path", cls=Command, flags={"open_angle_deg": "open_angle"})
-@click.argument("door_json", metavar="DOOR_JSON")
+@click.argument("door_json", type=InputFile(), metavar="DOOR_JSON")
 @robot_option(default="mobile-mrr")
-@click.option("--open-angle", type=click.FloatRange(0, 180, min_open=True), default=90.0, show_default=True,
+@click.option("--open-angle", type=Finite(0, 180, min_open=True), default=90.0, show_default=True,
               metavar="DEG", help="Target door angle, degrees.")
-@click.option("--start-pose", metavar="X,Y,YAW_DEG", help="Base start pose in the door frame [default: the estimate's].")
-@click.option("--resolution-deg", type=click.FloatRange(min=0.05), default=1.0, show_default=True,
+@click.option("--start-pose", type=FiniteList(3, -100, 100), metavar="X,Y,YAW_DEG",
+              help="Base start pose in the door frame [default: the estimate's].")
+@click.option("--resolution-deg", type=Finite(0.05, 90), default=1.0, show_default=True,
               help="Safe-margin door-angle step, deg.")
-@click.option("--resolution-m", type=click.FloatRange(min=0.002), default=0.01, show_default=True,
+@click.option("--resolution-m", type=Finite(0.002, 1), default=0.01, show_default=True,
               help="Safe-margin base-position step, m.")
-@click.option("--door-width", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--door-width", type=Finite(0, 10, min_open=True), default=None,
               help="Leaf width, m [default: radius + 0.06].")
 @click.option("--wall", is_flag=True, help="Also keep the base off the wall plane beside the doorway.")
-@click.option("--accel-limit", type=click.FloatRange(min=0, min_open=True), default=0.3, show_default=True,
+@click.option("--accel-limit", type=Finite(0, 100, min_open=True), default=0.3, show_default=True,
               help="Base acceleration limit, m/s^2.")
-@click.option("--dt", type=click.FloatRange(min=1e-3), default=0.02, show_default=True, help="Output sample period, s.")
-@click.option("--mc-error", "mc_errors", type=float, multiple=True, default=(0.02, 0.10), show_default=True,
+@click.option("--dt", type=Finite(1e-3, 10), default=0.02, show_default=True, help="Output sample period, s.")
+@click.option("--mc-error", "mc_errors", type=Finite(0, 10), multiple=True, default=(0.02, 0.10), show_default=True,
               help="Base tracking-error amplitude for the Monte-Carlo check, m (repeatable).")
-@click.option("--mc-runs", type=click.IntRange(min=0), default=200, show_default=True, help="Monte-Carlo runs per error level.")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("-o", "--out", metavar="FILE",
+@click.option("--mc-runs", type=Int(0, 100_000), default=200, show_default=True, help="Monte-Carlo runs per error level.")
+@click.option("--seed", type=SEED, default=0, show_default=True)
+@click.option("-o", "--out", type=OutputFile(), metavar="FILE",
               help="Path samples: .csv, .json, .mcap or .bag (nav_msgs/Path), or - for CSV on stdout.")
 @click.option("--format", "fmt", type=click.Choice(["csv", "json", "mcap", "bag"]), default=None,
               help="Format of -o when the extension does not tell.")
 @click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.path/1 summary on stdout.")
-@click.option("--plot", callback=check_plot_path, metavar="FILE",
+@click.option("--plot", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Figure: door, margin band, path, footprints, joint angles.")
 def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resolution_m, door_width, wall,
             accel_limit, dt, mc_errors, mc_runs, seed, out, fmt, as_json, plot):
@@ -86,16 +78,13 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
         raise UsageError("-o - and --json both write to stdout; choose one")
     if out == "-" and fmt in ("mcap", "bag"):
         raise UsageError(f"-o - writes CSV or JSON to stdout, not --format {fmt}; give a file name")
-    bad = [e for e in mc_errors if not (math.isfinite(e) and e >= 0)]
-    if bad:
-        raise UsageError(f"--mc-error {bad[0]}: expected a tracking-error amplitude >= 0, m")
     if out and out != "-":
         from ..io.pathfile import path_format
 
         path_format(out, fmt)  # a bad extension is a usage error before any planning
     est = _read_door(door_json)
     robot = load_robot(robot_spec, default="mobile-mrr")
-    bp = plan_path(est, robot, open_angle_deg=open_angle, start_pose=_parse_pose(start_pose),
+    bp = plan_path(est, robot, open_angle_deg=open_angle, start_pose=_pose(start_pose),
                    resolution_deg=resolution_deg, resolution_m=resolution_m, door_width=door_width,
                    wall=wall, accel_limit=accel_limit, dt=dt, mc_errors=tuple(mc_errors), mc_runs=mc_runs,
                    seed=seed, inputs=(door_json,))
@@ -119,6 +108,11 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
         click.echo(_human(bp))
     write_plot(plot, "plan-path", bp, (door_json,))
     return 0
+
+
+def _pose(xy_yaw_deg: tuple | None):
+    """--start-pose X,Y,YAW_DEG -> (x, y, yaw rad)."""
+    return None if xy_yaw_deg is None else (xy_yaw_deg[0], xy_yaw_deg[1], math.radians(xy_yaw_deg[2]))
 
 
 def _human(bp) -> str:

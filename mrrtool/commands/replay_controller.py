@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import click
 
-from ..errors import UsageError
 from ..robot import robot_for_log
 from ._base import DefaultGroup
 from ._common import check_plot_path, emit_json, info, log_options, optional_robot, robot_option, warn, write_plot
+from ._types import SEED, Finite, InputFile, NameValue, OutputFile
 
 
 @click.group("replay-controller", cls=DefaultGroup)
@@ -28,24 +28,11 @@ def command():
     """
 
 
-def _parse_sets(sets) -> dict:
-    out = {}
-    for item in sets:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise UsageError(f"--set {item}: expected NAME=VALUE, e.g. --set lambda=30")
-        try:
-            out[key.strip()] = float(value)
-        except ValueError:
-            raise UsageError(f"--set {item}: {value!r} is not a number") from None
-    return out
-
-
 @command.command("run", flags={"overrides": "sets"})
-@click.argument("log_path", metavar="LOG")
+@click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @log_options
-@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
+@click.option("--set", "sets", type=NameValue(), multiple=True, metavar="NAME=VALUE",
               help="Gain override (repeatable): lambda, k1, k2, k3, rho_fq, eps_u, rho_fv, eps_p, rho_jd, eps_d, "
                    "rho_v, eps_v, sign_band, load_term.")
 @click.option("--resimulate", is_flag=True, help="Closed loop: drive the built-in plant with the logged q_des.")
@@ -53,9 +40,9 @@ def _parse_sets(sets) -> dict:
               help="--resimulate: plant friction model.")
 @click.option("--noise", type=click.Choice(["none", "realistic"]), default="realistic", show_default=True,
               help="--resimulate: sensor noise.")
-@click.option("--seed", type=int, default=None, help="--resimulate: random seed [default: the log's recorded seed, else 0].")
+@click.option("--seed", type=SEED, default=None, help="--resimulate: random seed [default: the log's recorded seed, else 0].")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
-@click.option("--plot", "plot_out", callback=check_plot_path, metavar="FILE",
+@click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Tracking, error, torque-sensor and command panels.")
 def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, seed, as_json, plot_out):
     """Replay the controller over LOG (open loop, or closed loop with --resimulate)."""
@@ -66,7 +53,7 @@ def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, see
     robot = robot_for_log(log, given)
     if given is None:
         info(f"no --robot given; using {robot.name}")
-    overrides = _parse_sets(sets)
+    overrides = dict(sets)
     if resimulate:
         result = replay_closed_loop(log, robot, overrides=overrides, friction=friction, noise=noise, seed=seed,
                                     inputs=(log_path,))
@@ -105,14 +92,15 @@ def _table(result) -> str:
 
 
 @command.command("passive")
-@click.argument("log_path", metavar="LOG")
+@click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @log_options
 @click.option("--joint", default=None, metavar="J", help="The passive joint [default: from the log].")
-@click.option("--motion-threshold", type=click.FloatRange(min=0, min_open=True), default=5e-5, show_default=True,
+@click.option("--motion-threshold", type=Finite(0, 1, min_open=True), default=5e-5, show_default=True,
               help="Encoder motion (rad) that counts as 'the joint turned'.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
-@click.option("--plot", "plot_out", callback=check_plot_path, metavar="FILE", help="Torque sensor and angle per push.")
+@click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
+              help="Torque sensor and angle per push.")
 def passive(log_path, robot_spec, log_reader, joint, motion_threshold, as_json, plot_out):
     """Table 3.1: external torque needed to turn a passive joint, with/without compensation."""
     from ..replay import passive_analysis

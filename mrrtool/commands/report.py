@@ -12,6 +12,7 @@ from ..errors import BadInput
 from ..report import check_out_dir, failed_section, make_report, render_markdown, section_from_result, write_report
 from ._base import Command
 from ._common import emit_json, info
+from ._types import COUNT, InputFile, OutputFile, RobotSpec
 
 #: the analyses ``report`` runs: (option, registry analysis, section label, help)
 KINDS = (
@@ -26,22 +27,22 @@ KINDS = (
 
 def _options(func):
     for option, _, _, help_ in reversed(KINDS):
-        func = click.option(f"--{option}", f"{option.replace('-', '_')}_logs", multiple=True, metavar="LOG",
+        func = click.option(f"--{option}", f"{option.replace('-', '_')}_logs", type=InputFile(), multiple=True, metavar="LOG",
                             help=f"{help_[0].upper()}{help_[1:]} (repeatable).")(func)
     return func
 
 
 @click.command("report", cls=Command)
 @_options
-@click.option("--result", "result_files", multiple=True, metavar="JSON",
+@click.option("--result", "result_files", type=InputFile(), multiple=True, metavar="JSON",
               help="Add sections from a saved --json result of any command, or from `mrrtool batch` "
                    "JSON lines (one section per log) (repeatable; no figures).")
-@click.option("--robot", "robot_spec", default=None, metavar="NAME|FILE",
+@click.option("--robot", "robot_spec", type=RobotSpec(), default=None, metavar="NAME|FILE",
               help="Robot for every analysis [default: mrr-2link for joint-level logs, mobile-mrr for door logs].")
-@click.option("-o", "--out", "out_dir", required=True, metavar="DIR",
+@click.option("-o", "--out", "out_dir", type=OutputFile(), required=True, metavar="DIR",
               help="Folder for report.html (self-contained), report.md (+ report-figures/) and report.json.")
 @click.option("--title", default="mrrtool report", show_default=True, help="Report title.")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+@click.option("-j", "--jobs", type=COUNT, default=1, show_default=True,
               help="Analyses run in parallel processes.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report's data (schema mrrtool.report/1) instead of the summary.")
 @click.option("--markdown", "as_markdown", is_flag=True,

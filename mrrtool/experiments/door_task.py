@@ -69,6 +69,7 @@ from ..planning import BasePath, DoorGeometry, door_state, plan_path
 from ..robot import RobotModel, load_robot
 from ..sim import door_plant as dp
 from ..sim import door_signals as ds
+from ..validate import check_finite, check_seed
 
 # success: door opened to at least target - this (a 10 cm base error at ~1 m from the hinge moves the
 # final angle by ~5 deg), every joint inside its limits, grasp deflection below 2 cm
@@ -146,12 +147,17 @@ class DoorTaskConfig:
             raise InvalidParameter("noise", f"{self.noise!r}: expected none or realistic")
         if self.hinge_side not in ("right", "left"):
             raise InvalidParameter("hinge_side", f"{self.hinge_side!r}: expected right or left")
-        for name in ("radius", "leaf_inertia", "rate_hz"):
-            if not getattr(self, name) > 0:
-                raise InvalidParameter(name, f"must be > 0, got {getattr(self, name)}")
-        for name in ("hinge_friction", "spring", "base_error"):
-            if getattr(self, name) < 0:
-                raise InvalidParameter(name, f"must be >= 0, got {getattr(self, name)}")
+        for name, lo, hi in (("radius", 0, 10), ("leaf_inertia", 0, 1e4), ("rate_hz", 0, 1e4), ("dt", 0, 0.1),
+                             ("estimation_time", 0, 3600), ("base_speed", 0, 10), ("base_yaw_rate", 0, 10),
+                             ("base_accel", 0, 100)):
+            check_finite(name, getattr(self, name), min=lo, max=hi, min_open=True)
+        for name, lo, hi in (("hinge_friction", 0, 1e4), ("spring", 0, 1e4), ("base_error", 0, 1), ("settle", 0, 3600),
+                             ("knob_height", -5, 5), ("heading_offset_deg", -180, 180)):
+            check_finite(name, getattr(self, name), min=lo, max=hi)
+        check_finite("open_angle_deg", self.open_angle_deg, min=0, max=180, min_open=True)
+        for value in self.hinge or ():
+            check_finite("hinge", value, min=-100, max=100)
+        check_seed("seed", self.seed)
         if not 0 < self.estimation_angle_deg < self.open_angle_deg:
             raise InvalidParameter(
                 "estimation_angle_deg", f"the trial opening of {self.estimation_angle_deg} deg must be > 0 and "

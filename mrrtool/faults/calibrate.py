@@ -24,6 +24,7 @@ from ..errors import BadInput
 from ..log import JointLog
 from ..results import envelope
 from ..robot import RobotModel
+from ..validate import GAIN_MAX, check_finite
 from .detector import detect
 from .estimator import EstimatorSettings
 from .thresholds import JointCalibration, ThresholdSpec, innovation
@@ -99,6 +100,9 @@ def calibrate(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings 
     >>> round(cal.joints["j1"].rho_c, 6), cal.joints["j1"].t_c
     (5.3e-05, 0.996)
     """
+    check_finite("margin", margin, min=0, max=GAIN_MAX)
+    check_finite("eps", eps, min=0, max=GAIN_MAX)
+    check_finite("theta0_pct", theta0_pct, min=0, max=100)
     estimator = estimator or EstimatorSettings()
     if log.duration < 1.0:
         raise BadInput(f"{log.meta.get('source', 'log')}: calibration needs at least 1 s of fault-free data, "

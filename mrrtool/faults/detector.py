@@ -23,6 +23,7 @@ from ..errors import BadInput
 from ..log import JointLog
 from ..results import envelope
 from ..robot import Friction, RobotModel
+from ..validate import check_finite
 from .estimator import (
     EstimatorSettings,
     JointRegression,
@@ -224,6 +225,7 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
                  theta0: dict[str, np.ndarray] | None = None, theta0_pct: float = 0.0, isolate_faults: bool = True,
                  inputs: tuple = ()) -> list[Detection]:
     """``detect`` for several residual evaluations sharing one estimation pass; one Detection each."""
+    check_finite("theta0_pct", theta0_pct, min=0, max=100)
     estimator = estimator or EstimatorSettings()
     need = ("dq", "tau_cmd", "tau_s") + (("q",) if estimator.estimator == "centralized" else ())
     log.require(*need, what="detect-faults")

@@ -33,6 +33,7 @@ from numba import njit
 
 from ..errors import InvalidParameter
 from ..robot import Friction, Joint
+from ..validate import BETA_MIN, GAIN_MAX, check_finite
 from .filters import coefficients, lowpass
 from .steps import (
     FROZEN,
@@ -84,11 +85,19 @@ class EstimatorSettings:
             raise InvalidParameter("estimator", f"must be one of {', '.join(ESTIMATORS)}, got {self.estimator!r}")
         if self.adaptation not in ADAPTATIONS:
             raise InvalidParameter("adaptation", f"must be one of {', '.join(ADAPTATIONS)}, got {self.adaptation!r}")
-        if len(self.gamma) != 4 or min(self.gamma) <= 0:
+        if len(self.gamma) != 4:
             raise InvalidParameter("gamma", f"must be 4 positive numbers (diag of Γ), got {list(self.gamma)}")
-        for name in ("alpha", "beta"):
-            if not getattr(self, name) > 0:
-                raise InvalidParameter(name, f"the filter needs alpha > 0 and beta > 0, got {getattr(self, name)}")
+        for g in self.gamma:
+            check_finite("gamma", g, min=0, max=GAIN_MAX, min_open=True)
+        check_finite("alpha", self.alpha, min=0, max=GAIN_MAX, min_open=True)
+        check_finite("beta", self.beta, min=BETA_MIN, max=GAIN_MAX)
+        check_finite("sigma0", self.sigma0, min=0, max=GAIN_MAX)
+        if self.m0 is not None:
+            check_finite("m0", self.m0, min=0, max=GAIN_MAX, min_open=True)
+        for name in ("m0_factor", "normalized_rate", "normalized_eps"):
+            check_finite(name, getattr(self, name), min=0, max=GAIN_MAX, min_open=True)
+        for name in ("stick_velocity", "stick_hold"):
+            check_finite(name, getattr(self, name), min=0, max=GAIN_MAX)
 
     def to_dict(self) -> dict:
         """The settings as JSON-ready values (tuples as lists)."""

@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import InvalidParameter
+from ..validate import DAY_S, GAIN_MAX, check_finite
 from .filters import coefficients
 from .steps import (
     BOUND,
@@ -75,8 +76,17 @@ class ThresholdSpec:
     def __post_init__(self):
         if self.method not in METHODS:
             raise InvalidParameter("method", f"must be one of bound, adaptive, sliding, fixed:VALUE, cusum; got {self.method!r}")
-        if self.method == "fixed" and (self.value is None or not self.value > 0):
+        if self.method == "fixed" and (self.value is None or not self.value > 0):  # inf: never alarms
             raise InvalidParameter("value", f"fixed:VALUE needs a positive VALUE (N·m), got {self.value!r}")
+        check_finite("window", self.window, min=0, max=DAY_S, min_open=True)
+        check_finite("bound_pct", self.bound_pct, min=0, max=100)
+        check_finite("h", self.h, min=0, max=GAIN_MAX, min_open=True)
+        for name in ("eps", "delta_bar", "margin", "drift", "stick_allow"):
+            check_finite(name, getattr(self, name), min=0, max=GAIN_MAX)
+        for name in ("guard", "warmup", "release_s", "cusum_guard"):
+            check_finite(name, getattr(self, name), min=0, max=DAY_S)
+        for name in ("baseline_s", "release_tau", "min_scale", "clip"):
+            check_finite(name, getattr(self, name), min=0, max=DAY_S, min_open=True)
 
     @property
     def label(self) -> str:
@@ -94,10 +104,10 @@ def parse_threshold(method: str, **overrides) -> ThresholdSpec:
     if method.startswith("fixed"):
         _, _, val = method.partition(":")
         try:
-            value = float(val)
-        except ValueError:
-            raise InvalidParameter("method", f"{method}: expected fixed:VALUE with VALUE a number (N·m), "
-                                   "e.g. fixed:2e-4") from None
+            value = check_finite("value", val, min=0, max=GAIN_MAX, min_open=True)
+        except InvalidParameter:
+            raise InvalidParameter("value", f"{method}: expected fixed:VALUE with VALUE a finite number > 0 "
+                                   f"and <= {GAIN_MAX:g} (N·m), e.g. fixed:2e-4") from None
         return ThresholdSpec(method="fixed", value=value, **overrides)
     return ThresholdSpec(method=method, **overrides)
 

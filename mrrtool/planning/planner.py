@@ -11,6 +11,7 @@ from ..door import DoorEstimate
 from ..errors import BadInput, InvalidParameter, NotConverged
 from ..results import envelope
 from ..robot import RobotModel
+from ..validate import check_finite, check_int, check_seed
 from .candidates import candidate_poses, choose_candidate, configuration_candidates, score_candidates
 from .check import monte_carlo, validate
 from .constraints import pose_checks
@@ -37,6 +38,20 @@ class PlannerSettings:
     mc_errors: tuple[float, ...] = (0.02, 0.10)
     mc_runs: int = 200
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_finite("open_angle_deg", self.open_angle_deg, min=0, max=180, min_open=True)
+        check_finite("resolution_deg", self.resolution_deg, min=0.05, max=90)
+        check_finite("resolution_m", self.resolution_m, min=0.002, max=1)
+        if self.door_width is not None:
+            check_finite("door_width", self.door_width, min=0, max=10, min_open=True)
+        check_finite("accel_limit", self.accel_limit, min=0, max=100, min_open=True)
+        check_finite("dt", self.dt, min=1e-3, max=10)
+        check_finite("knot_spacing", self.knot_spacing, min=0, max=100, min_open=True)
+        for e in self.mc_errors:
+            check_finite("mc_errors", e, min=0, max=10)
+        check_int("mc_runs", self.mc_runs, min=0, max=100_000)
+        check_seed("seed", self.seed)
 
     @property
     def open_angle(self) -> float:

@@ -25,6 +25,7 @@ from ..control import Gains, PassiveParams
 from ..errors import InvalidParameter, UsageError
 from ..log import MODE_ACTIVE, MODE_PASSIVE, JointLog
 from ..robot import FRICTION_KEYS, RobotModel, load_robot
+from ..validate import DAY_S, check_finite, check_seed
 from .plant import Fault, PlantOptions, SimRun, simulate
 
 RATE_HZ = 1000.0
@@ -54,8 +55,7 @@ def _joint_name(robot: RobotModel, spec) -> str:
 
 
 def _time(duration: float, rate: float = RATE_HZ) -> np.ndarray:
-    if not duration > 0:
-        raise InvalidParameter("duration", f"must be > 0 s, got {duration}")
+    check_finite("duration", duration, min=0, max=DAY_S, min_open=True)
     n = int(round(duration * rate)) + 1
     return np.arange(n) / rate
 
@@ -146,6 +146,11 @@ def fault_experiment(
     elif fault not in FAULT_KINDS:
         raise InvalidParameter("fault", f"{fault!r}: expected one of {', '.join(FAULT_KINDS)}")
     fj = _joint_name(robot, fault_joint)
+    check_seed("seed", seed)
+    check_finite("fault_time", fault_time, min=0, max=DAY_S)
+    check_finite("ramp_rate", ramp_rate, min=-1e3, max=1e3)
+    if torque_max is not None:
+        check_finite("torque_max", torque_max, min=0, max=1e4)
     t = _time(duration)
     if fault and not fault_time <= t[-1]:
         # the plant would inject nothing while the truth says "faulty"
@@ -290,6 +295,7 @@ def friction_sweep(
         scale = float(duration) / natural
         tm = {k: v * scale for k, v in tm.items()}
     total = natural if duration is None else float(duration)
+    check_seed("seed", seed)
     t = _time(total)
     N = t.size
     vel = np.zeros((N, n))
@@ -396,7 +402,8 @@ def passive_test(
     i = robot.joint_names.index(jn)
     n = robot.n_joints
     comp = jt.compensation
-    rate = options.hand_stiffness * hand_speed
+    check_seed("seed", seed)
+    rate = options.hand_stiffness * check_finite("hand_speed", hand_speed, min=0, max=10, min_open=True)
     cap = 3.0 * jt.gear_ratio * (jt.friction.Fc + jt.friction.Fs)
     plan = []
     predicted: dict[str, dict] = {"positive": {}, "negative": {}}

@@ -16,6 +16,7 @@ import click
 from ...io import write_log
 from ...log import JointLog
 from .._common import info
+from .._types import DAY_S, SEED, Finite, OutputFile, RobotSpec
 
 
 class ScenarioGroup(click.Group):
@@ -42,15 +43,16 @@ def scenario_options(default_robot: str, default_duration: float | None):
     """Options every scenario shares."""
 
     def decorate(func):
-        @click.option("--robot", "robot_spec", default=default_robot, show_default=True, metavar="NAME|FILE",
+        @click.option("--robot", "robot_spec", type=RobotSpec(), default=default_robot, show_default=True, metavar="NAME|FILE",
                       help="Built-in robot or robot TOML.")
         @click.option("--noise", type=click.Choice(["none", "realistic"]), default="realistic", show_default=True,
                       help="Sensor noise: none, or realistic (encoder quantisation, torque-sensor noise and bias "
                            "from the robot's [sensors]).")
-        @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random generator.")
-        @click.option("--duration", type=click.FloatRange(min=0, min_open=True), default=default_duration,
+        @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the random generator.")
+        @click.option("--duration", type=Finite(0, DAY_S, min_open=True), default=default_duration,
                       show_default=True, help="Simulated time, s.")
-        @click.option("-o", "--out", required=True, metavar="LOG", help="Output log (.csv, .bag, .mcap, .db3).")
+        @click.option("-o", "--out", type=OutputFile(), required=True, metavar="LOG",
+                      help="Output log (.csv, .bag, .mcap, .db3).")
         @click.option("--format", "fmt", default=None, help="Output format when the extension does not tell.")
         @functools.wraps(func)
         def wrapper(*args, **kwargs):

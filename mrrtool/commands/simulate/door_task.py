@@ -10,47 +10,36 @@ from ...output import dumps
 from ...robot import load_robot
 from .._base import Command
 from .._common import check_plot_path, emit_json, info, warn, write_output, write_plot
+from .._types import Finite, FiniteList, OutputFile
 from . import scenario_options, write_simulated
-
-
-def _hinge(ctx, param, value):
-    if value is None:
-        return None
-    try:
-        parts = [float(v) for v in value.split(",")]
-    except ValueError:
-        parts = []
-    if len(parts) != 3:
-        raise click.BadParameter(f"expected X,Y,YAW_DEG (hinge in the base frame, m, m, deg), got {value!r}")
-    return tuple(parts)
 
 
 @click.command("door-task", cls=Command, flags={"estimation_angle_deg": "open_angle_deg"})
 @scenario_options("mobile-mrr", None)
-@click.option("--radius", type=click.FloatRange(min=0, min_open=True), default=0.84, show_default=True,
+@click.option("--radius", type=Finite(0, 10, min_open=True), default=0.84, show_default=True,
               help="Door radius, hinge axis to knob, m.")
-@click.option("--knob-height", type=float, default=0.40, show_default=True,
+@click.option("--knob-height", type=Finite(-5, 5), default=0.40, show_default=True,
               help="Knob height above the arm base {O}, m (0.95 m above the floor with the 0.55 m mount).")
-@click.option("--hinge", default=None, callback=_hinge, metavar="X,Y,YAW_DEG",
+@click.option("--hinge", type=FiniteList(3, -100, 100), default=None, metavar="X,Y,YAW_DEG",
               help="Hinge position in the base frame at the start and the closed leaf's direction in it "
                    "[default: base square to the door, J1 on the knob's normal].")
 @click.option("--hinge-side", type=click.Choice(["right", "left"]), default="right", show_default=True,
               help="Hinge side as seen by the robot facing the door.")
-@click.option("--leaf-inertia", type=click.FloatRange(min=0, min_open=True), default=4.0, show_default=True,
+@click.option("--leaf-inertia", type=Finite(0, 1e4, min_open=True), default=4.0, show_default=True,
               help="Door leaf inertia about the hinge, kg m^2.")
-@click.option("--hinge-friction", type=click.FloatRange(min=0), default=10.0, show_default=True,
+@click.option("--hinge-friction", type=Finite(0, 1e4), default=10.0, show_default=True,
               help="Hinge friction (the clamp), Coulomb, N m.")
-@click.option("--spring", type=click.FloatRange(min=0), default=0.0, show_default=True,
+@click.option("--spring", type=Finite(0, 1e4), default=0.0, show_default=True,
               help="Closing spring, N m/rad.")
-@click.option("--open-angle-deg", type=click.FloatRange(0, 180, min_open=True), default=90.0, show_default=True,
+@click.option("--open-angle-deg", type=Finite(0, 180, min_open=True), default=90.0, show_default=True,
               help="Target door angle, deg.")
-@click.option("--base-error", type=click.FloatRange(min=0), default=0.0, show_default=True,
+@click.option("--base-error", type=Finite(0, 1), default=0.0, show_default=True,
               help="Base tracking error odometry does not see, m (lateral, grows along the path).")
-@click.option("--heading-offset-deg", type=float, default=0.0, show_default=True,
+@click.option("--heading-offset-deg", type=Finite(-180, 180), default=0.0, show_default=True,
               help="Error of the base heading the robot believes relative to the door, deg.")
 @click.option("--all-active", is_flag=True,
               help="Conventional comparison: J1, J4 position-controlled along the nominal plan.")
-@click.option("--rate", "rate_hz", type=click.FloatRange(min=1), default=250.0, show_default=True,
+@click.option("--rate", "rate_hz", type=Finite(1, 1e4), default=250.0, show_default=True,
               help="Log rate, Hz.")
 @click.option("--method", type=click.Choice(["geometric", "hyper", "taubin", "kasa"]), default="geometric",
               show_default=True, help="Door estimation method the robot uses (mrrtool.door).")
@@ -58,7 +47,7 @@ def _hinge(ctx, param, value):
               help="Run the thesis's comparison cases instead (multi-mode vs all-active, heading and base "
                    "errors) and print the table; -o receives it (Markdown, or JSON for a .json name).")
 @click.option("--json", "as_json", is_flag=True, help="With --compare: JSON on stdout; else the run's summary.")
-@click.option("--plot", "plot_path", callback=check_plot_path, default=None, metavar="FILE",
+@click.option("--plot", "plot_path", type=OutputFile(), callback=check_plot_path, default=None, metavar="FILE",
               help="Figure of the run (door angle, wrist torques and forces, base path).")
 def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hinge, hinge_side, leaf_inertia,
             hinge_friction, spring, open_angle_deg, base_error, heading_offset_deg, all_active, rate_hz,

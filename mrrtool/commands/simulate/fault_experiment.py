@@ -8,6 +8,7 @@ from ...errors import UsageError
 from ...robot import load_robot
 from ...sim.scenarios import FAULT_KINDS, fault_experiment
 from .._base import Command
+from .._types import DAY_S, Finite
 from . import scenario_options, write_simulated
 
 
@@ -16,10 +17,10 @@ from . import scenario_options, write_simulated
 @click.option("--fault", type=click.Choice(("none",) + FAULT_KINDS), default="none", show_default=True,
               help="Actuator fault injected at --fault-time (Eq. 5.1, 5.4).")
 @click.option("--fault-joint", default="j1", show_default=True, metavar="J", help="Faulty joint (name or 1-based number).")
-@click.option("--fault-time", type=float, default=29.0, show_default=True, help="Fault time T_f, s.")
-@click.option("--ramp-rate", type=float, default=1.0, show_default=True,
+@click.option("--fault-time", type=Finite(0, DAY_S), default=29.0, show_default=True, help="Fault time T_f, s.")
+@click.option("--ramp-rate", type=Finite(-1e3, 1e3), default=1.0, show_default=True,
               help="Ramp fault: tau_act = tau_cmd - rate*(t - T_f), N·m/s (docs/design.md, Interpretations of the thesis).")
-@click.option("--torque-max", type=float, default=None,
+@click.option("--torque-max", type=Finite(0, 1e4), default=None,
               help="Saturated fault level, N·m motor side [default: the joint's torque_limit].")
 @click.option("--friction", type=click.Choice(["static", "lugre"]), default="static", show_default=True,
               help="Plant friction: static Eq. (2.22) or LuGre Eq. (2.16).")

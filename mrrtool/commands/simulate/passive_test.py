@@ -8,6 +8,7 @@ from ...robot import load_robot
 from ...sim.scenarios import passive_test
 from .._base import Command
 from .._common import warn
+from .._types import Finite
 from . import scenario_options, write_simulated
 from .fault_experiment import _joint_index
 
@@ -17,7 +18,7 @@ from .fault_experiment import _joint_index
 @click.option("--joint", default="j1", show_default=True, metavar="J", help="The passive joint.")
 @click.option("--friction", type=click.Choice(["static", "lugre"]), default="static", show_default=True,
               help="Plant friction: static Eq. (2.22) or LuGre Eq. (2.16).")
-@click.option("--hand-speed", type=click.FloatRange(min=0, min_open=True), default=0.04, show_default=True,
+@click.option("--hand-speed", type=Finite(0, 10, min_open=True), default=0.04, show_default=True,
               help="Speed of the pushing hand's target, rad/s (torque rises at 200 N·m/rad x this).")
 def command(robot_spec, noise, seed, duration, out, fmt, joint, friction, hand_speed):
     """A compliant hand turns a passive joint (Eq. 3.7) in both directions, without and with the
