@@ -245,8 +245,13 @@ def test_report_refuses_an_output_folder_that_is_a_file(tmp_path):
 
     saved = tmp_path / "det.json"
     saved.write_text(json.dumps({"schema": "mrrtool.detection/1"}))
-    res = CliRunner().invoke(cli, ["report", "--result", str(saved), "-o", str(saved)])
+    other = tmp_path / "notes.txt"
+    other.write_text("keep")
+    res = CliRunner().invoke(cli, ["report", "--result", str(saved), "-o", str(other)])
     assert res.exit_code == 2 and "is not a folder" in res.stderr
+    assert other.read_text() == "keep"
+    same = CliRunner().invoke(cli, ["report", "--result", str(saved), "-o", str(saved)])  # the input itself
+    assert same.exit_code == 2 and "is the input file --result" in same.stderr
     assert json.loads(saved.read_text()) == {"schema": "mrrtool.detection/1"}
 
 

@@ -72,7 +72,7 @@ def refuse_output_over_input(ctx: click.Context, params: list[click.Parameter]) 
             for src, path in inputs:
                 if same_file(target, path):
                     raise click.UsageError(
-                        f"{_label(out, ctx)} {target} is the same file as {_label(src, ctx)} {path}, an input; "
+                        f"{_label(out, ctx)} {target} is the input file {_label(src, ctx)} {path}; "
                         "choose another output path", ctx=ctx)
 
 

@@ -82,9 +82,12 @@ class TimeWindow(click.ParamType):
 
 
 class NameValue(click.ParamType):
-    """``NAME=VALUE`` with a finite number -> (name, value)."""
+    """``NAME=VALUE`` with a finite number within the bounds -> (name, value)."""
 
     name = "NAME=VALUE"
+
+    def __init__(self, min: float | None = None, max: float | None = None):
+        self.min, self.max = min, max
 
     def convert(self, value, param, ctx):
         if isinstance(value, tuple):
@@ -93,7 +96,7 @@ class NameValue(click.ParamType):
         if not sep or not key.strip():
             self.fail(f"{value!r}: expected NAME=VALUE, e.g. lambda=30", param, ctx)
         try:
-            return key.strip(), check_finite(key.strip(), number)
+            return key.strip(), check_finite(key.strip(), number, min=self.min, max=self.max)
         except InvalidParameter as err:
             self.fail(f"{value!r}: {err.problem}", param, ctx)
 

@@ -32,7 +32,7 @@ def command():
 @click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @log_options
-@click.option("--set", "sets", type=NameValue(), multiple=True, metavar="NAME=VALUE",
+@click.option("--set", "sets", type=NameValue(0, 1e12), multiple=True, metavar="NAME=VALUE",
               help="Gain override (repeatable): lambda, k1, k2, k3, rho_fq, eps_u, rho_fv, eps_p, rho_jd, eps_d, "
                    "rho_v, eps_v, sign_band, load_term.")
 @click.option("--resimulate", is_flag=True, help="Closed loop: drive the built-in plant with the logged q_des.")
