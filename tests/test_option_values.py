@@ -159,6 +159,13 @@ def test_switch_offs_from_the_issue_are_usage_errors(args, option, files):
     assert f"Invalid value for '{option}'" in result.output, result.output
 
 
+@pytest.mark.parametrize("extra", ["--threshold cusum --h nan", "--threshold cusum --drift=inf"])
+def test_batch_args_refuse_non_finite_numbers_before_running(extra, files):
+    result = CliRunner().invoke(cli, ["batch", "detect-faults", files["ff"], "--args", extra])
+    assert result.exit_code == 2 and "--args --" in result.output and "expected a finite number" in result.output
+    assert '"log"' not in result.stdout  # no log was run
+
+
 @pytest.mark.parametrize("make, parameter", [
     (lambda: ThresholdSpec(method="cusum", h=math.nan), "h"),
     (lambda: ThresholdSpec(drift=math.inf), "drift"),

@@ -7,9 +7,7 @@ import click
 
 from ..errors import InvalidParameter
 from ..robot import BUILTIN
-from ..validate import BETA_MIN, DAY_S, GAIN_MAX, SEED_MAX, check_finite, check_int
-
-__all__ = ["BETA_MIN", "DAY_S", "GAIN_MAX"]  # the bounds the option declarations use
+from ..validate import SEED_MAX, check_finite, check_int
 
 
 class Finite(click.FloatRange):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import shlex
 import sys
 from typing import Any
@@ -117,6 +118,8 @@ def parse_options(args: list[str]) -> dict[str, Any]:
             i += 1
         key = name.replace("-", "_")
         value = _number(value)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise UsageError(f"--args --{name} {value}: expected a finite number")
         if key in out:
             value = (*(out[key] if isinstance(out[key], tuple) else (out[key],)), value)
         out[key] = value

@@ -18,6 +18,7 @@ from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorS
 from ..faults.thresholds import parse_threshold
 from ..output import dumps, to_jsonable
 from ..robot import load_robot, robot_for_log
+from ..validate import BETA_MIN, DAY_S, GAIN_MAX
 from ._base import DefaultGroup
 from ._common import (
     check_plot_path,
@@ -30,7 +31,7 @@ from ._common import (
     write_output,
     write_plot,
 )
-from ._types import BETA_MIN, DAY_S, GAIN_MAX, Finite, FiniteList, InputFile, OutputFile, Threshold
+from ._types import Finite, FiniteList, InputFile, OutputFile, Threshold
 
 
 class _Usage(DefaultGroup):

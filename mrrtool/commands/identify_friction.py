@@ -8,9 +8,10 @@ from ..errors import BadInput, MissingSignal, NotConverged, UsageError
 from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
 from ..io.errors import NoSignal
 from ..robot import robot_for_log, robot_to_toml
+from ..validate import BETA_MIN, GAIN_MAX
 from ._base import Command
 from ._common import check_plot_path, emit_json, info, log_options, optional_robot, robot_option, warn, write_output, write_plot
-from ._types import BETA_MIN, GAIN_MAX, Finite, InputFile, OutputFile
+from ._types import Finite, InputFile, OutputFile
 
 
 @click.command("identify-friction", cls=Command)

@@ -15,8 +15,9 @@ import click
 
 from ...io import write_log
 from ...log import JointLog
+from ...validate import DAY_S
 from .._common import info
-from .._types import DAY_S, SEED, Finite, OutputFile, RobotSpec
+from .._types import SEED, Finite, OutputFile, RobotSpec
 
 
 class ScenarioGroup(click.Group):

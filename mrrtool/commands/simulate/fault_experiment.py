@@ -7,8 +7,9 @@ import click
 from ...errors import UsageError
 from ...robot import load_robot
 from ...sim.scenarios import FAULT_KINDS, fault_experiment
+from ...validate import DAY_S
 from .._base import Command
-from .._types import DAY_S, Finite
+from .._types import Finite
 from . import scenario_options, write_simulated
 
 
