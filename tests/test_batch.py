@@ -171,7 +171,7 @@ def test_batch_runs_the_library_and_gives_the_commands_json():
     plot = CliRunner().invoke(cli, ["batch", "detect-faults", SAMPLE, "-j", "1", "--args", "--plot f.png"])
     assert plot.exit_code == 2 and "--plot is not available in batch" in plot.stderr
     bad = CliRunner().invoke(cli, ["batch", "detect-faults", SAMPLE, "-j", "1", "--args", "--gamma 1,2"])
-    assert bad.exit_code == 2 and "--gamma 1,2: expected 4 numbers" in bad.stderr
+    assert bad.exit_code == 2 and "Invalid value for '--gamma': '1,2': expected 4 comma-separated numbers" in bad.stderr
 
 
 def test_batch_list_and_text_options_mean_what_the_command_means():

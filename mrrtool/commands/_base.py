@@ -8,12 +8,15 @@ not one of its own (``detect-faults LOG`` = ``detect-faults run LOG``).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import click
 
 from ..errors import InvalidParameter
+from ._types import InputFile, OutputFile
 
 
 class Command(click.Command):
@@ -24,6 +27,9 @@ class Command(click.Command):
     ``library_options`` is the command's function from its click parameters (passed by name)
     to the keyword options of its analysis' library runner; ``mrrtool batch`` parses ``--args``
     with the command's own options and calls it, so a batch run means what the command means.
+    Before the command runs, every :class:`OutputFile` value is compared with every
+    :class:`InputFile` value (the same file through symlinks, hard links, relative paths): no
+    input is ever overwritten.
     """
 
     def __init__(self, *args, flags: dict[str, str] | None = None,
@@ -33,6 +39,7 @@ class Command(click.Command):
         self.library_options = library_options
 
     def invoke(self, ctx: click.Context):
+        refuse_output_over_input(ctx, self.params)
         try:
             return super().invoke(ctx)
         except InvalidParameter as exc:
@@ -44,6 +51,40 @@ class Command(click.Command):
             if param.name == name:
                 return click.BadParameter(exc.problem, ctx=ctx, param=param)
         return click.UsageError(str(exc), ctx=ctx)
+
+
+def _values(ctx: click.Context, param: click.Parameter) -> list[str]:
+    value = ctx.params.get(param.name or "")
+    values = value if isinstance(value, (tuple, list)) else [value]
+    return [str(v) for v in values if v is not None]
+
+
+def same_file(a: str, b: str) -> bool:
+    """Whether paths ``a`` and ``b`` name one file (samefile when both exist, else resolved paths)."""
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b)
+        return Path(a).resolve() == Path(b).resolve()
+    except OSError:
+        return False
+
+
+def refuse_output_over_input(ctx: click.Context, params: list[click.Parameter]) -> None:
+    """A usage error naming both options when an output path is one of the input files."""
+    inputs = [(p, v) for p in params if isinstance(p.type, InputFile) for v in _values(ctx, p) if p.type.is_file(v)]
+    for out in (p for p in params if isinstance(p.type, OutputFile)):
+        for target in _values(ctx, out):
+            if target == "-":
+                continue
+            for src, path in inputs:
+                if same_file(target, path):
+                    raise click.UsageError(
+                        f"{_label(out, ctx)} {target} is the input file {_label(src, ctx)} {path}; "
+                        "choose another output path", ctx=ctx)
+
+
+def _label(param: click.Parameter, ctx: click.Context) -> str:
+    return param.get_error_hint(ctx).strip("'").replace("'", "")
 
 
 class Group(click.Group):

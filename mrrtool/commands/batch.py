@@ -18,6 +18,7 @@ from ..errors import UsageError
 from ..output import to_jsonable
 from ._base import Command, DefaultGroup
 from ._common import call_with_params, info, parse_topic_options
+from ._types import COUNT
 
 #: click parameters of an analysis' command that batch applies itself: how each log is read,
 #: what exits 1, and --json (batch output is JSON anyway)
@@ -27,7 +28,7 @@ RUN_SETTINGS = ("robot_spec", "topic_specs", "sort", "fail_on_fault", "as_json")
 @click.command("batch", cls=Command, flags={"analysis": "subcommand"})
 @click.argument("subcommand", metavar="COMMAND")
 @click.argument("logs", nargs=-1, metavar="LOGS...")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+@click.option("-j", "--jobs", type=COUNT, default=None,
               help="Worker processes [default: the CPU count].")
 @click.option("--args", "extra", default="", metavar="'OPTIONS'",
               help="Options for every run, as one quoted string: the options of `mrrtool COMMAND` itself "

@@ -6,6 +6,7 @@ from ..log import JOINT_SIGNALS
 from ..summary import summarize
 from ._base import Command
 from ._common import emit_json, flag_hints, optional_robot, parse_topic_options, robot_option
+from ._types import InputFile
 
 
 def library_options() -> dict:
@@ -14,7 +15,7 @@ def library_options() -> dict:
 
 
 @click.command("inspect", cls=Command, library_options=library_options)
-@click.argument("log_path", metavar="LOG")
+@click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @click.option("--topic", "topic_specs", multiple=True, metavar="SIGNAL=TOPIC[:FIELD]",
               help="Read SIGNAL from another topic/field (repeatable).")
