@@ -46,6 +46,7 @@ from numba import njit
 from .errors import InvalidParameter
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE
 from .robot import RobotModel
+from .validate import CONTROL_GAIN_MAX, check_finite
 
 __all__ = ["Gains", "PassiveParams", "DistributedController", "controller_arrays",
            "controller_step", "run_controller", "passive_torque", "GAIN_NAMES"]
@@ -94,18 +95,21 @@ class Gains:
     def with_overrides(self, overrides: dict[str, float]) -> Gains:
         """A copy with ``overrides`` ({name: value}) changed; names as the fields, or ``lambda``
         for ``lam``. Raises InvalidParameter("overrides", ...) for an unknown name or a value out of
-        range (λ and the ε's > 0, the others >= 0)."""
+        range (finite, at most ``CONTROL_GAIN_MAX``; λ and the ε's > 0, the others >= 0)."""
         changes: dict[str, Any] = {}
         for key, value in overrides.items():
             name = "lam" if key == "lambda" else key
             if name not in GAIN_NAMES:
                 raise InvalidParameter("overrides", f"{key}: unknown gain; gains are "
                                                     f"{', '.join(('lambda',) + GAIN_NAMES[1:])}")
-            changes[name] = bool(value) if name == "load_term" else float(value)
-            if name != "load_term" and not (changes[name] > 0 if name.startswith("eps") or name == "lam"
-                                            else changes[name] >= 0):
-                need = "> 0" if name.startswith("eps") or name == "lam" else ">= 0"
-                raise InvalidParameter("overrides", f"{key}={value}: must be {need}")
+            if name == "load_term":
+                changes[name] = bool(value)
+                continue
+            positive = name.startswith("eps") or name == "lam"
+            try:
+                changes[name] = check_finite(name, value, min=0, max=CONTROL_GAIN_MAX, min_open=positive)
+            except InvalidParameter as err:
+                raise InvalidParameter("overrides", f"{key}={value}: {err.problem}") from None
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:

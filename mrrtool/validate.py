@@ -15,6 +15,7 @@ from .errors import InvalidParameter
 SEED_MAX = 2**32 - 1  # numpy's legacy seeds and most robot loggers' seeds are 32-bit
 DAY_S = 86400.0  # the longest duration or window that makes sense for one log, s
 GAIN_MAX = 1e6  # bound of gains, poles and factors: larger values only overflow the filters
+CONTROL_GAIN_MAX = 1e12  # bound of the controller gains of Eq. (3.20)-(3.35) (k2 = k3 = 1e7 by default)
 BETA_MIN = 1e-6  # smallest filter pole β, 1/s: f(t) = α e^{−βt} of Eq. (5.6) with a subnormal β is no filter
 
 

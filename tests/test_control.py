@@ -133,3 +133,13 @@ def test_trend_sign_is_what_keeps_tracking_with_quantised_velocity():
     err = lambda log: np.rad2deg(np.abs(log.q - log.q_des)).max()
     assert err(literal) > 0.5
     assert err(trend) < 0.05
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), 1e308, -1.0])
+def test_gain_overrides_refuse_non_finite_and_out_of_range_values(value):
+    from mrrtool.errors import InvalidParameter
+
+    with pytest.raises(InvalidParameter, match=r"^overrides: lambda=.*: expected a finite number > 0 and <= 1e\+12") as err:
+        Gains().with_overrides({"lambda": value})
+    assert err.value.parameter == "overrides"
+    assert Gains().with_overrides({"lambda": 12}).lam == 12.0

@@ -6,6 +6,7 @@ import click
 
 from .. import analyses
 from ..robot import robot_for_log
+from ..validate import CONTROL_GAIN_MAX
 from ._base import DefaultGroup
 from ._common import (
     call_with_params,
@@ -50,7 +51,7 @@ def library_options(*, sets, resimulate, friction, noise, seed) -> dict:
 @click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @log_options
-@click.option("--set", "sets", type=NameValue(0, 1e12), multiple=True, metavar="NAME=VALUE",
+@click.option("--set", "sets", type=NameValue(0, CONTROL_GAIN_MAX), multiple=True, metavar="NAME=VALUE",
               help="Gain override (repeatable): lambda, k1, k2, k3, rho_fq, eps_u, rho_fv, eps_p, rho_jd, eps_d, "
                    "rho_v, eps_v, sign_band, load_term.")
 @click.option("--resimulate", is_flag=True, help="Closed loop: drive the built-in plant with the logged q_des.")
