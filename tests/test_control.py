@@ -105,9 +105,9 @@ def test_gain_overrides():
     assert g.lam == 12 and g.k1 == 0.5 and g.rho_fq == Gains().rho_fq
     with pytest.raises(UsageError, match="unknown gain"):
         Gains().with_overrides({"kp": 1})
-    with pytest.raises(UsageError, match="must be > 0"):
+    with pytest.raises(UsageError, match="eps_u=0: expected a finite number > 0"):
         Gains().with_overrides({"eps_u": 0})
-    with pytest.raises(UsageError, match="must be >= 0"):
+    with pytest.raises(UsageError, match="k1=-1: expected a finite number >= 0"):
         Gains().with_overrides({"k1": -1})
 
 
