@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import datetime as _dt
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -39,6 +40,11 @@ class LogSummary:
     truth: list[str] = field(default_factory=list)
 
     @property
+    def integrity(self) -> str:
+        """What the format lets the reader check against damage (bit rot reads as values otherwise)."""
+        return integrity(self.format, self.source)
+
+    @property
     def start_time(self) -> str:
         """ISO-8601 UTC when the stamps are Unix time, else robot/sim time in seconds."""
         if self.t0_ns > 946684800 * 10**9:  # after 2000-01-01: Unix epoch
@@ -53,9 +59,22 @@ class LogSummary:
             duration_s=self.duration_s, samples=self.n_samples, topics=self.topics,
             joint_names=list(self.joint_names), signals=self.signals, gaps=self.gaps,
             nonfinite=self.nonfinite, problems=self.problems, notes=self.notes,
-            truth=self.truth, recorded_meta=self.recorded_meta,
+            truth=self.truth, recorded_meta=self.recorded_meta, integrity=self.integrity,
         )
         return out
+
+
+def integrity(fmt: str, source: str) -> str:
+    """The checksums a log format carries and the reader checks, as one phrase."""
+    if fmt == "ros2-dir":
+        fmt = "ros2-mcap" if any(Path(source).glob("*.mcap")) else "ros2-db3"
+    if fmt in ("ros2-mcap", "mcap"):
+        return "chunk CRCs checked where stored (MCAP)"
+    if fmt == "ros1":
+        return "no checksums (ROS1 bag)"
+    if fmt == "ros2-db3":
+        return "no checksums (ROS2 sqlite3)"
+    return "gzip CRC checked (CSV)" if source.endswith(".gz") else "no checksums (CSV)"
 
 
 def summarize(path, robot: RobotModel | None = None, topics: dict | None = None) -> LogSummary:

@@ -31,6 +31,7 @@ def command(log_path, robot_spec, topic_specs, as_json):
     s = summary
     click.echo(f"file       {s.source}")
     click.echo(f"format     {s.format}")
+    click.echo(f"integrity  {s.integrity}")
     click.echo(f"start      {s.start_time}")
     click.echo(f"duration   {s.duration_s:.3f} s, {s.n_samples} samples on the joint time base")
     if s.topics:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import bz2
 import struct
+import zlib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
@@ -23,6 +24,7 @@ from mcap.records import Channel, ChunkIndex, Message
 from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 
+from ..errors import BadInput
 from .codec import RawBatch, u64_at
 from .container import BATCH
 from .errors import FormatError, one_line
@@ -47,6 +49,14 @@ def _decompress(data: bytes, compression: str, size: int) -> bytes:
     if compression == "bz2":
         return bz2.decompress(data)
     raise FormatError(f"unsupported chunk compression {compression!r}")
+
+
+def check_crc(records: bytes, crc: int, where: str) -> None:
+    """``BadInput`` if a chunk's stored CRC-32 of its uncompressed records (0: none stored, as the
+    MCAP format allows) does not match ``records``: the file is damaged, its values are not read."""
+    if crc and zlib.crc32(records) != crc:
+        raise BadInput(f"{where}: CRC mismatch (stored {crc:#010x}, computed {zlib.crc32(records):#010x}): "
+                       "the file is damaged")
 
 
 def read_summary(fh: IO[bytes]) -> Summary:
@@ -100,7 +110,7 @@ def _chunk_records(fh: IO[bytes], ci: ChunkIndex) -> np.ndarray:
     chunk = fh.read(ci.chunk_length)
     if len(chunk) != ci.chunk_length or len(chunk) < 49 or chunk[0] != 0x06:
         raise FormatError(f"no complete chunk record at byte {ci.chunk_start_offset}")
-    clen = _U32.unpack_from(chunk, 37)[0]
+    crc, clen = struct.unpack_from("<II", chunk, 33)
     compression = chunk[41 : 41 + clen].decode("utf-8", errors="replace")
     records_len = struct.unpack_from("<Q", chunk, 41 + clen)[0]
     start = 49 + clen
@@ -109,6 +119,7 @@ def _chunk_records(fh: IO[bytes], ci: ChunkIndex) -> np.ndarray:
     records = _decompress(chunk[start : start + records_len], compression, ci.uncompressed_size)
     if len(records) != ci.uncompressed_size:
         raise FormatError(f"chunk at byte {ci.chunk_start_offset}: size mismatch after decompression")
+    check_crc(records, crc, f"{getattr(fh, 'name', 'MCAP file')}: chunk at byte {ci.chunk_start_offset}")
     return np.frombuffer(records, dtype=np.uint8)
 
 
@@ -139,7 +150,7 @@ def stream_batches(path: Path, topic: str) -> Iterator[RawBatch]:
     datas: list[bytes] = []
     times: list[int] = []
     with open(path, "rb") as fh:
-        for rec in StreamReader(fh).records:
+        for rec in StreamReader(fh, validate_crcs=True).records:
             if isinstance(rec, Channel) and rec.topic == topic:
                 ids.add(rec.id)
             elif isinstance(rec, Message) and rec.channel_id in ids:

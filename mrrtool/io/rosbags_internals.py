@@ -10,19 +10,25 @@ the internal layout this module knows (then every message goes through ``writer.
 ``missing_state`` names what is missing, and a test fails on it, so a rosbags release that
 changes the layout is noticed rather than silently slow.
 
+Chunk CRCs: rosbags' MCAP writer stores 0 ("no CRC") in every chunk; ``store_chunk_crcs`` makes
+it store the CRC-32 of each chunk's uncompressed records, as the MCAP format defines it, so
+readers detect a damaged chunk.
+
 Reading: ``mcap_storage_paths`` lists the MCAP files behind an opened rosbag2 reader.
 """
 
 from __future__ import annotations
 
 import io
+import struct
+import zlib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from rosbags.rosbag1.writer import Header, RecordType
 
-MCAP_STORAGE_STATE = ("chunk", "close_chunk", "channel_stats", "message_start_time", "message_end_time")
+MCAP_STORAGE_STATE = ("bio", "chunks", "chunk", "close_chunk", "channel_stats", "message_start_time", "message_end_time")
 MCAP_CHUNK_STATE = ("bio", "msgs", "message_start_time", "message_end_time")
 MCAP_WRITER_STATE = ("counts", "min_timestamp", "max_timestamp", "compression_mode")
 ROS1_WRITER_STATE = ("chunk_threshold", "chunks", "write_chunk", "compression_format")
@@ -49,6 +55,35 @@ def missing_state(writer: Any) -> list[str]:
     missing = [f"writer.{x}" for x in ROS1_WRITER_STATE if not hasattr(writer, x)]
     chunks = getattr(writer, "chunks", None) or [None]
     return missing + [f"writer.chunks[-1].{x}" for x in ROS1_CHUNK_STATE if not hasattr(chunks[-1], x)]
+
+
+#: offset of ``uncompressed_crc`` in an MCAP chunk record: opcode, length, start, end, size
+CHUNK_CRC_AT = 1 + 8 + 8 + 8 + 8
+
+
+def store_chunk_crcs(writer: Any) -> bool:
+    """Make the open ``rosbags.rosbag2.Writer`` (MCAP storage) store each chunk's CRC-32.
+
+    Wraps the storage's ``close_chunk``: the CRC of the pending chunk's records is computed
+    (``zlib.crc32``) before rosbags writes the chunk with CRC 0, then written into the chunk
+    record's ``uncompressed_crc`` field. False (nothing changed) for another storage or layout.
+    """
+    st = getattr(writer, "storage", None)
+    if st is None or missing_state(writer):
+        return False
+    close = st.close_chunk
+
+    def close_chunk() -> None:
+        crc = zlib.crc32(st.chunk.bio.getbuffer())
+        close()
+        start = struct.unpack_from("<Q", st.chunks[-1].getvalue(), 16)[0]  # chunk index: chunk_start_offset
+        end = st.bio.tell()
+        st.bio.seek(start + CHUNK_CRC_AT)
+        st.bio.write(struct.pack("<I", crc))
+        st.bio.seek(end)
+
+    st.close_chunk = close_chunk
+    return True
 
 
 def bulk_writer(writer: Any) -> BulkWriter | None:

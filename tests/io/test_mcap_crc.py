@@ -1,0 +1,100 @@
+"""MCAP chunk CRCs: mrrtool's files store them, every reader path checks them (exit 3 on bit rot)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from log_asserts import assert_same_log
+from mcap.reader import make_reader
+from mcap.records import Chunk
+from mcap.stream_reader import StreamReader
+
+from mrrtool import BadInput, read_log, write_log
+from mrrtool.cli import cli
+from mrrtool.io import mcap_chunks, writers
+from mrrtool.io.rosbags_internals import CHUNK_CRC_AT
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    """A simulated ROS2 MCAP of several chunks (rosbags closes a chunk at 1 MiB)."""
+    path = tmp_path_factory.mktemp("crc") / "x.mcap"
+    res = CliRunner().invoke(cli, ["simulate", "fault-experiment", "--duration", "4", "-o", str(path)])
+    assert res.exit_code == 0, res.output
+    return path
+
+
+def _chunks(path):
+    with open(path, "rb") as fh:
+        return [r for r in StreamReader(fh, emit_chunks=True).records if isinstance(r, Chunk)]
+
+
+def _damaged(written, tmp_path):
+    """A copy with one bit flipped inside the second chunk's records (not its header)."""
+    with open(written, "rb") as fh:
+        ci = sorted(make_reader(fh).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)[1]
+    data = bytearray(written.read_bytes())
+    data[ci.chunk_start_offset + ci.chunk_length - 500] ^= 0x10
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    return bad, ci.chunk_start_offset
+
+
+def test_written_chunks_carry_crcs_that_the_mcap_package_validates(written):
+    chunks = _chunks(written)
+    assert len(chunks) >= 2 and all(c.uncompressed_crc != 0 for c in chunks)
+    with open(written, "rb") as fh:
+        n = sum(1 for _ in make_reader(fh, validate_crcs=True).iter_messages())
+    assert n > 0
+    with open(written, "rb") as fh:  # the stream reader validates every chunk (and the data section)
+        assert sum(1 for _ in StreamReader(fh, validate_crcs=True).records) > n
+
+
+def test_a_flipped_bit_is_bad_input_naming_file_and_chunk(written, tmp_path):
+    bad, offset = _damaged(written, tmp_path)
+    with pytest.raises(BadInput, match=rf"bad\.mcap: chunk at byte {offset}: CRC mismatch"):
+        read_log(bad)
+    res = CliRunner().invoke(cli, ["inspect", str(bad)])
+    assert res.exit_code == 3 and "CRC" in res.stderr and f"chunk at byte {offset}" in res.stderr
+    assert res.stderr.count("\n") == 1  # one line, no traceback
+
+
+def test_the_fallback_readers_check_the_crc_too(written, tmp_path, monkeypatch):
+    """Without the fast path (rosbags' reader) and with the mcap stream reader, the same refusal."""
+    bad, _ = _damaged(written, tmp_path)
+
+    def no_fast_path(*args, **kwargs):
+        raise mcap_chunks.FormatError("fast path off for the test")
+
+    monkeypatch.setattr(mcap_chunks, "mcap_batches", no_fast_path)
+    with pytest.raises(BadInput, match="bad.mcap: .*Chunk checksum mismatch"):  # rosbags: no offset
+        read_log(bad)
+    with pytest.raises(Exception, match="(?i)crc"):
+        list(mcap_chunks.stream_batches(bad, "/joint_states"))
+
+
+def test_storing_crcs_changes_only_the_crc_fields(written, tmp_path, monkeypatch):
+    """The same log written without CRCs differs in 4 bytes per chunk, and reads the same values."""
+    log = read_log(written)
+    monkeypatch.setattr(writers, "store_chunk_crcs", lambda writer: False)
+    plain = write_log(log, tmp_path / "plain.mcap")
+    a, b = np.frombuffer(written.read_bytes(), np.uint8), np.frombuffer(plain.read_bytes(), np.uint8)
+    assert a.size == b.size
+    starts = [c.chunk_start_offset for c in make_reader(open(plain, "rb")).get_summary().chunk_indexes]
+    crc_bytes = sorted(s + CHUNK_CRC_AT + k for s in starts for k in range(4))
+    differ = np.flatnonzero(a != b)
+    assert set(differ) <= set(crc_bytes) and len(differ) > len(starts)
+    assert all(c.uncompressed_crc == 0 for c in _chunks(plain))
+    assert_same_log(read_log(plain), log)
+
+
+def test_inspect_says_which_integrity_checks_a_format_has(written, tmp_path):
+    res = CliRunner().invoke(cli, ["inspect", str(written), "--json"])
+    assert json.loads(res.stdout)["integrity"] == "chunk CRCs checked where stored (MCAP)"
+    csv = tmp_path / "y.csv"
+    csv.write_text("time,j1/q\n0,0\n0.001,0.1\n0.002,0.2\n")
+    human = CliRunner().invoke(cli, ["inspect", str(csv)])
+    assert "integrity  no checksums (CSV)" in human.stdout
