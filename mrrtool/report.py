@@ -458,17 +458,17 @@ def render_markdown(report: Report, figure_dir: str | None = "figures") -> tuple
     With ``figure_dir=None`` figures are listed by title only (for terminals and CI logs).
     """
     files: dict[str, bytes] = {}
-    lines = [f"# {report.title}", "", f"mrrtool {__version__} · {report.created} · overall status **{report.status}**", ""]
+    lines = [f"# {_md(report.title)}", "", f"mrrtool {__version__} · {report.created} · overall status **{report.status}**", ""]
     if report.intro:
-        lines += [report.intro, ""]
+        lines += [_md(report.intro), ""]
     lines += ["## Summary", "", "| analysis | status | what was found | key figures |", "|---|---|---|---|"]
     for s in report.sections:
-        figs = "; ".join(f"{k}: **{v}**" for k, v in s.key_figures[:SUMMARY_FIGURES])
-        lines.append(f"| [{_md(s.title)}](#{s.key}) | {s.status} | {_md(s.finding)} | {_md(figs)} |")
+        figs = "; ".join(f"{_md(k)}: **{_md(v)}**" for k, v in s.key_figures[:SUMMARY_FIGURES])
+        lines.append(f"| [{_md(s.title)}](#{s.key}) | {s.status} | {_md(s.finding)} | {figs} |")
     for s in report.sections:
-        lines += ["", f'<a id="{s.key}"></a>', f"## {s.title} — {s.status}", "", s.finding, ""]
+        lines += ["", f'<a id="{s.key}"></a>', f"## {_md(s.title)} — {s.status}", "", _md(s.finding), ""]
         if s.error:
-            lines += [f"**Error:** `{s.error}`", ""]
+            lines += [f"**Error:** {_md_code(s.error)}", ""]
         if s.key_figures:
             lines += ["| quantity | value |", "|---|---|"] + [f"| {_md(k)} | {_md(v)} |" for k, v in s.key_figures] + [""]
         if s.table:
@@ -476,32 +476,60 @@ def render_markdown(report: Report, figure_dir: str | None = "figures") -> tuple
             lines += ["| " + " | ".join(_md(c) for c in head) + " |", "|" + "---|" * len(head)]
             lines += ["| " + " | ".join(_md(c) for c in r) + " |" for r in rows] + [""]
         for n, f in enumerate(s.figures, 1):
-            title = f.title or f"{s.title} figure {n}"
+            title = _md(f.title or f"{s.title} figure {n}")
             if figure_dir is None:
                 lines.append(f"- figure: {title}")
             else:
                 rel = f"{figure_dir}/{s.key}-{n}.{f.extension}"
                 files[rel] = f.data
-                lines.append(f"![{_md(title)}]({rel})")
+                lines.append(f"![{title}]({rel})")
             lines.append("")
-        lines += [f"> {note}" for note in s.notes]
+        lines += [f"> {_md(note)}" for note in s.notes]
         if s.parameters:
-            lines += ["Parameters used:", "", "```json", json.dumps(s.parameters, indent=2, default=str), "```", ""]
-        meta = ([f"robot `{s.robot}`"] if s.robot else []) + [
-            f"input `{i.get('path')}` (sha256 `{i.get('sha256')}`)" for i in s.inputs]
+            lines += ["Parameters used:", "", _md_block(json.dumps(s.parameters, indent=2, default=str)), ""]
+        meta = ([f"robot {_md_code(s.robot)}"] if s.robot else []) + [
+            f"input {_md_code(i.get('path'))} (sha256 {_md_code(i.get('sha256'))})" for i in s.inputs]
         if meta:
             lines += ["; ".join(meta), ""]
     lines += ["", "## Inputs, robots and version", "", f"mrrtool version `{__version__}`", ""]
     if report.inputs:
         lines += ["| input file | sha256 |", "|---|---|"]
-        lines += [f"| `{i.get('path')}` | `{i.get('sha256')}` |" for i in report.inputs] + [""]
+        lines += [f"| {_md_code(i.get('path'))} | {_md_code(i.get('sha256'))} |" for i in report.inputs] + [""]
     for name, toml in report.robots.items():
-        lines += [f"Robot file `{name}`:", "", "```toml", toml.rstrip(), "```", ""]
+        lines += [f"Robot file {_md_code(name)}:", "", _md_block(toml.rstrip()), ""]
     return "\n".join(lines).rstrip() + "\n", files
 
 
+#: Markdown punctuation that would start emphasis, code, links, tables or strikethrough
+_MD_SPECIAL = re.compile(r"([\\`*_\[\]|~])")
+#: control characters (newlines, ESC...) that would break a line, a table row or a terminal
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+
 def _md(text: Any) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
+    """``text`` (from a log, a robot file or the command line) as literal Markdown text.
+
+    One line; ``& < >`` as HTML entities (no raw HTML, no autolinks), Markdown punctuation
+    backslash-escaped (no code spans, links, emphasis or table breaks), a leading block marker
+    escaped (no heading or list).
+    """
+    out = html.escape(_CONTROL.sub(" ", str(text)), quote=False)
+    return re.sub(r"^([#+=-])", r"\\\1", _MD_SPECIAL.sub(r"\\\1", out))
+
+
+def _md_code(text: Any) -> str:
+    """``text`` as literal inline code (HTML ``<code>``: a Markdown code span cannot escape a backtick)."""
+    return f"<code>{_md(text)}</code>"
+
+
+def _md_block(text: str) -> str:
+    """``text`` as a literal preformatted block (an HTML ``<pre>`` block: no fence to break out of)."""
+    return f"<pre>\n{html.escape(text, quote=False)}\n</pre>"
+
+
+def plain(text: Any) -> str:
+    """``text`` for a terminal line: control characters (newline, ESC...) shown as escapes."""
+    return _CONTROL.sub(lambda m: repr(m.group())[1:-1], str(text))
 
 
 def check_out_dir(out_dir: str | Path) -> Path:

@@ -143,7 +143,7 @@ def test_markdown_and_write(report, tmp_path):
     assert "| [Fault detection: ramp](#faults-ramp) | finding | fault detected on j1 (ramp) |" in md
     assert sorted(files) == ["figures/faults-ramp-1.svg", "figures/faults-ramp-2.png", "figures/friction-1.svg"]
     assert "![residual](figures/faults-ramp-1.svg)" in md
-    assert "```toml" in md and sha256_of(log) in md
+    assert "<pre>\n" in md and sha256_of(log) in md  # the robot file, a literal block
     md_plain, none = render_markdown(rep, figure_dir=None)
     assert none == {} and "- figure: zoom" in md_plain
     out = tmp_path / "out"

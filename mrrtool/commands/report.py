@@ -9,7 +9,7 @@ import click
 
 from ..demo import AnalysisJob, build_report
 from ..errors import BadInput
-from ..report import check_out_dir, failed_section, make_report, render_markdown, section_from_result, write_report
+from ..report import check_out_dir, failed_section, make_report, plain, render_markdown, section_from_result, write_report
 from ._base import Command
 from ._common import emit_json, info
 
@@ -132,9 +132,9 @@ def _result_sections(path: str, n: int) -> list:
 def summary_text(report, figures: int = 1) -> str:
     """The summary table as plain text: one line per analysis and its first key figure(s)."""
     width = min(60, max((len(s.title) for s in report.sections), default=10))
-    lines = [f"{report.title} — overall {report.status}"]
+    lines = [f"{plain(report.title)} — overall {report.status}"]
     for s in report.sections:
-        lines.append(f"  {s.status:<8} {s.title[:width]:<{width}}  {s.finding}")
+        lines.append(f"  {s.status:<8} {plain(s.title[:width]):<{width}}  {plain(s.finding)}")
         for k, v in s.key_figures[:figures]:
-            lines.append(f"  {'':<8} {'':<{width}}    {k}: {v}")
+            lines.append(f"  {'':<8} {'':<{width}}    {plain(k)}: {plain(v)}")
     return "\n".join(lines)
