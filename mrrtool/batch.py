@@ -13,6 +13,11 @@ over the same logs give the same output line for line.
 The executor is a ``concurrent.futures`` process pool on this machine, or any other
 ``concurrent.futures`` executor — e.g. a Dask cluster's ``client.get_executor()``, so the same
 ``run_task`` runs on the cluster's workers (optional dependency: ``pip install 'mrrtool[dask]'``).
+
+Nothing waits forever: each log gets ``timeout`` seconds in its worker (the analysis runs in a
+watchdog thread, abandoned when the time is up: its record says so), so while workers live a
+record arrives at least every ``timeout`` seconds; a longer silence (``timeout + STALL_GRACE``)
+means the workers are gone, and every log still outstanding ends with an error record.
 """
 
 from __future__ import annotations
@@ -20,10 +25,12 @@ from __future__ import annotations
 import contextlib
 import inspect
 import json
+import math
 import os
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,8 +40,15 @@ from .analyses import Analysis
 from .errors import InvalidParameter, MrrError
 from .results import sha256_of
 
-#: exit code of a task whose worker died or whose analysis raised an unexpected error (a bug)
+#: exit code of a task whose analysis raised an unexpected error (a bug)
 EXIT_BUG = 70
+#: exit code of a log that ran out of time or whose worker was lost: a failure of where it ran,
+#: not of the analysis (as for other environment errors, docs/cli.md)
+EXIT_LOST = 74
+#: seconds one log may take by default
+DEFAULT_TIMEOUT = 3600.0
+#: seconds beyond ``timeout`` without any record after which the workers are taken for lost
+STALL_GRACE = 30.0
 #: what the batch runs on one file: the analysis reads it as a log, or describes the file itself
 SINGLE_FILE = ("log", "path")
 
@@ -101,13 +115,31 @@ def worst_exit_code(codes: Iterable[int]) -> int:
     return max(codes, default=0)
 
 
-def run_task(task: BatchTask, table: Mapping[str, Analysis] | None = None) -> BatchRecord:
+def run_task(task: BatchTask, table: Mapping[str, Analysis] | None = None,
+             timeout: float | None = None) -> BatchRecord:
     """Run one task in this process.
 
     ``table`` is the registry to look the analysis up in (default :data:`mrrtool.analyses.ANALYSES`);
     it is a plain mapping of picklable :class:`~mrrtool.analyses.Analysis` entries, so it crosses
-    process boundaries.
+    process boundaries. With ``timeout`` (s) the task runs in a daemon thread; past the time its
+    record is an error (exit :data:`EXIT_LOST`) and the thread is left to finish on its own.
     """
+    if timeout is None:
+        return _run_task(task, table)
+    done: list[BatchRecord] = []
+    watched = threading.Thread(target=lambda: done.append(_run_task(task, table)), daemon=True,
+                               name=f"mrrtool-batch-{task.index}")
+    start = time.perf_counter()
+    watched.start()
+    watched.join(timeout)
+    if done:
+        return done[0]
+    return BatchRecord(task.index, task.log, sha256_of(task.log), EXIT_LOST,
+                       error=f"{task.log}: no result within the timeout of {timeout:g} s per log; abandoned",
+                       seconds=time.perf_counter() - start)
+
+
+def _run_task(task: BatchTask, table: Mapping[str, Analysis] | None) -> BatchRecord:
     start = time.perf_counter()
     messages: list[str] = []
     try:
@@ -198,6 +230,7 @@ def run_batch(
     on_done: Callable[[BatchRecord], None] | None = None,
     table: Mapping[str, Analysis] | None = None,
     executor: Executor | None = None,
+    timeout: float = DEFAULT_TIMEOUT,
 ) -> Iterator[BatchRecord]:
     """Run ``tasks`` on a process pool of ``jobs`` workers; yield the records in input order.
 
@@ -209,6 +242,9 @@ def run_batch(
     table : the registry to run from (default :data:`mrrtool.analyses.ANALYSES`).
     executor : any ``concurrent.futures`` executor to use instead of the local pool (e.g. a Dask
         cluster's ``client.get_executor()``).
+    timeout : seconds each log may take (finite, > 0); a log past it, or every log outstanding
+        when no record came for ``timeout + STALL_GRACE`` s (the workers are lost), gets an
+        error record with exit code :data:`EXIT_LOST`.
 
     Returns
     -------
@@ -218,7 +254,8 @@ def run_batch(
     Raises
     ------
     InvalidParameter
-        For ``jobs`` < 1. Errors of the analyses themselves end up in their records.
+        For ``jobs`` < 1 or a ``timeout`` that is not a finite number > 0. Errors of the analyses
+        themselves end up in their records.
 
     Examples
     --------
@@ -238,9 +275,11 @@ def run_batch(
     jobs = default_jobs() if jobs is None else int(jobs)
     if jobs < 1:
         raise InvalidParameter("jobs", f"must be >= 1, got {jobs}")
+    if not (math.isfinite(timeout) and timeout > 0):
+        raise InvalidParameter("timeout", f"must be a finite number of seconds > 0, got {timeout}")
     if executor is None and (jobs == 1 or len(tasks) == 1):
         for task in tasks:
-            record = run_task(task, table)
+            record = run_task(task, table, timeout)
             if on_done:
                 on_done(record)
             yield record
@@ -252,26 +291,40 @@ def run_batch(
         ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) if executor is None
         else contextlib.nullcontext(executor))
     with pool_context as pool:
-        futures: dict[Future[BatchRecord], BatchTask] = {pool.submit(run_task, task, table): task for task in tasks}
-        for future in as_completed(futures):
-            record = _outcome(future, futures[future])
-            if on_done:
-                on_done(record)
-            pending[record.index] = record
+        futures: dict[Future[BatchRecord], BatchTask] = {
+            pool.submit(run_task, task, table, timeout): task for task in tasks}
+        remaining = set(futures)
+        while remaining:
+            done, remaining = wait(remaining, timeout=timeout + STALL_GRACE, return_when=FIRST_COMPLETED)
+            records = [_outcome(future, futures[future]) for future in done]
+            if not done:  # every running log ends within timeout: the workers are gone
+                records = [_lost(futures[future], timeout + STALL_GRACE) for future in remaining]
+                for future in remaining:
+                    future.cancel()
+                remaining = set()
+            for record in records:
+                if on_done:
+                    on_done(record)
+                pending[record.index] = record
             while next_index < len(order) and order[next_index] in pending:
                 yield pending.pop(order[next_index])
                 next_index += 1
 
 
 def _outcome(future: Future[BatchRecord], task: BatchTask) -> BatchRecord:
-    """The future's record, or a bug record when its worker died or could not run it."""
+    """The future's record, or an error record when its worker died or could not run it."""
     try:
         return future.result()
     except BrokenProcessPool as exc:
         message = f"worker process died ({exc})"
-    except Exception as exc:  # the executor's own failure (e.g. a Dask worker lost): that task only
-        message = f"{type(exc).__name__}: {exc}"
-    return BatchRecord(task.index, task.log, sha256_of(task.log), EXIT_BUG, error=message)
+    except Exception as exc:  # the executor's own failure (a Dask KilledWorker, CommError...): that task only
+        message = f"worker lost: {type(exc).__name__}: {exc}"
+    return BatchRecord(task.index, task.log, sha256_of(task.log), EXIT_LOST, error=message)
+
+
+def _lost(task: BatchTask, silence: float) -> BatchRecord:
+    return BatchRecord(task.index, task.log, sha256_of(task.log), EXIT_LOST,
+                       error=f"no record from any worker for {silence:g} s: the workers are lost; not analysed")
 
 
 def default_jobs() -> int:

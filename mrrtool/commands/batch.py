@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import shlex
 import sys
 from typing import Any
@@ -11,9 +12,10 @@ from typing import Any
 import click
 
 from .. import analyses
-from ..batch import SINGLE_FILE, default_jobs, make_tasks, run_batch, worst_exit_code
+from ..batch import DEFAULT_TIMEOUT, SINGLE_FILE, default_jobs, make_tasks, run_batch, worst_exit_code
 from ..errors import UsageError
 from ..output import to_jsonable
+from ..report import plain
 from ._base import Command
 from ._common import info, parse_topic_options
 
@@ -35,7 +37,11 @@ TASK_OPTIONS = ("robot", "topic", "sort", "fail_on_fault", "json")
               help="local: a process pool on this machine. dask: the workers of a dask.distributed "
                    "cluster (needs --scheduler and pip install 'mrrtool[dask]').")
 @click.option("--scheduler", default=None, metavar="ADDR", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
-def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
+@click.option("--timeout", type=float, default=DEFAULT_TIMEOUT, show_default=True, metavar="S",
+              help="Seconds one log may take; past it the log gets an error record (exit 74) and the rest go on.")
+@click.option("--wait-workers", type=float, default=10.0, show_default=True, metavar="S",
+              help="With --executor dask: seconds to wait for the scheduler to have a worker; none by then is exit 2.")
+def command(subcommand, logs, jobs, extra, from_file, executor, scheduler, timeout, wait_workers):
     """Run the analysis COMMAND on each of LOGS; one JSON line per log on stdout.
 
     COMMAND is one of: {analyses}. Each log runs the analysis' library function in a worker
@@ -55,7 +61,9 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
     a path all workers see, start `dask scheduler` and `dask worker tcp://HOST:8786` on the
     machines, then `mrrtool batch detect-faults /shared/*.mcap --executor dask --scheduler
     tcp://HOST:8786`. Each log is the same task (mrrtool.batch.run_task) as with the local pool;
-    the output and exit code are the same.
+    the output and exit code are the same. A scheduler without workers is refused before any
+    log is sent (exit 2); lost workers, and logs past --timeout, end with an error record
+    (exit 74) while the records already printed stay.
     """
     if (executor == "dask") != (scheduler is not None):
         raise UsageError("--executor dask and --scheduler ADDR go together")
@@ -84,13 +92,14 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler):
         if sys.stderr.isatty():  # progress only on a terminal
             bar = stack.enter_context(click.progressbar(length=len(tasks), label="mrrtool batch", file=sys.stderr))
             on_done = lambda record: bar.update(1)
-        pool = stack.enter_context(_dask_client(scheduler)).get_executor() if executor == "dask" else None
-        for record in run_batch(tasks, jobs=jobs, on_done=on_done, executor=pool):
+        pool = stack.enter_context(_dask_client(scheduler, wait_workers)).get_executor() if executor == "dask" else None
+        for record in run_batch(tasks, jobs=jobs, on_done=on_done, executor=pool, timeout=timeout):
             records.append(record)
             click.echo(_line(record))
+            sys.stdout.flush()  # each record is kept even if the batch is then killed
     failed = [r for r in records if not r.ok]
     for r in failed:
-        info(f"batch: {r.log}: exit {r.exit_code}: {r.error}")
+        info(f"batch: {plain(r.log)}: exit {r.exit_code}: {plain(r.error)}")
     worst = worst_exit_code(r.exit_code for r in records)
     info(f"batch: {len(records) - len(failed)} ok, {len(failed)} failed; exit code {worst}")
     return worst
@@ -138,14 +147,25 @@ def _line(record) -> str:
     return json.dumps(to_jsonable(record.to_dict()), separators=(",", ":"))
 
 
-def _dask_client(scheduler: str):
-    """A dask.distributed Client for ``scheduler`` (a context manager), with one-line errors."""
+def _dask_client(scheduler: str, wait_workers: float):
+    """A dask.distributed Client for ``scheduler`` (a context manager) that has at least one
+    worker within ``wait_workers`` seconds, with one-line errors."""
+    if not (math.isfinite(wait_workers) and wait_workers > 0):
+        raise click.BadParameter(f"must be a finite number of seconds > 0, got {wait_workers}",
+                                 param_hint="'--wait-workers'")
     try:
         from dask.distributed import Client
     except ImportError:
         raise UsageError("--executor dask needs dask.distributed, which is not installed "
                          "(pip install 'mrrtool[dask]'); or use the default --executor local") from None
     try:
-        return Client(scheduler, timeout="5s")
+        client = Client(scheduler, timeout="5s")
     except (OSError, TimeoutError) as err:
         raise UsageError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({err})") from None
+    try:
+        client.wait_for_workers(1, timeout=wait_workers)
+    except (OSError, TimeoutError):
+        client.close()
+        raise UsageError(f"--scheduler {scheduler}: the Dask scheduler has no workers (waited "
+                         f"{wait_workers:g} s, --wait-workers); start some with `dask worker {scheduler}`") from None
+    return client
