@@ -10,9 +10,9 @@ the internal layout this module knows (then every message goes through ``writer.
 ``missing_state`` names what is missing, and a test fails on it, so a rosbags release that
 changes the layout is noticed rather than silently slow.
 
-Chunk CRCs: rosbags' MCAP writer stores 0 ("no CRC") in every chunk; ``store_chunk_crcs`` makes
-it store the CRC-32 of each chunk's uncompressed records, as the MCAP format defines it, so
-readers detect a damaged chunk.
+CRCs: rosbags' MCAP writer stores 0 ("no CRC") in every chunk and in the Data End record;
+``store_crcs`` makes it store the CRC-32 of each chunk's uncompressed records and of the data
+section, as the MCAP format defines them, so readers detect a damaged file.
 
 Reading: ``mcap_storage_paths`` lists the MCAP files behind an opened rosbag2 reader.
 """
@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 from rosbags.rosbag1.writer import Header, RecordType
 
-MCAP_STORAGE_STATE = ("bio", "chunks", "chunk", "close_chunk", "channel_stats", "message_start_time", "message_end_time")
+MCAP_STORAGE_STATE = ("path", "bio", "chunks", "close", "chunk", "close_chunk", "channel_stats",
+                      "message_start_time", "message_end_time")
 MCAP_CHUNK_STATE = ("bio", "msgs", "message_start_time", "message_end_time")
 MCAP_WRITER_STATE = ("counts", "min_timestamp", "max_timestamp", "compression_mode")
 ROS1_WRITER_STATE = ("chunk_threshold", "chunks", "write_chunk", "compression_format")
@@ -59,31 +60,57 @@ def missing_state(writer: Any) -> list[str]:
 
 #: offset of ``uncompressed_crc`` in an MCAP chunk record: opcode, length, start, end, size
 CHUNK_CRC_AT = 1 + 8 + 8 + 8 + 8
+#: sizes of the MCAP Footer record (opcode, length, summary start, summary offset start, CRC), the
+#: Data End record (opcode, length, CRC) and the closing magic
+FOOTER_SIZE, DATA_END_SIZE, MAGIC_SIZE = 29, 13, 8
 
 
-def store_chunk_crcs(writer: Any) -> bool:
-    """Make the open ``rosbags.rosbag2.Writer`` (MCAP storage) store each chunk's CRC-32.
+def store_crcs(writer: Any) -> bool:
+    """Make the open ``rosbags.rosbag2.Writer`` (MCAP storage) store chunk and data-section CRC-32s.
 
     Wraps the storage's ``close_chunk``: the CRC of the pending chunk's records is computed
     (``zlib.crc32``) before rosbags writes the chunk with CRC 0, then written into the chunk
-    record's ``uncompressed_crc`` field. False (nothing changed) for another storage or layout.
+    record's ``uncompressed_crc`` field; and its ``close``: the finished file's data section is
+    read back once for the Data End record's CRC. False (nothing changed) for another storage
+    or layout.
     """
     st = getattr(writer, "storage", None)
     if st is None or missing_state(writer):
         return False
-    close = st.close_chunk
+    close_chunk, close = st.close_chunk, st.close
 
-    def close_chunk() -> None:
+    def close_chunk_with_crc() -> None:
         crc = zlib.crc32(st.chunk.bio.getbuffer())
-        close()
+        close_chunk()
         start = struct.unpack_from("<Q", st.chunks[-1].getvalue(), 16)[0]  # chunk index: chunk_start_offset
         end = st.bio.tell()
         st.bio.seek(start + CHUNK_CRC_AT)
         st.bio.write(struct.pack("<I", crc))
         st.bio.seek(end)
 
-    st.close_chunk = close_chunk
+    def close_with_crc(*args: Any, **kwargs: Any) -> None:
+        close(*args, **kwargs)
+        _store_data_section_crc(Path(st.path))
+
+    st.close_chunk, st.close = close_chunk_with_crc, close_with_crc
     return True
+
+
+def _store_data_section_crc(path: Path) -> None:
+    """Write the CRC-32 of everything before the Data End record (magic included) into it."""
+    with open(path, "r+b") as fh:
+        fh.seek(-(FOOTER_SIZE + MAGIC_SIZE), io.SEEK_END)
+        footer = fh.read(FOOTER_SIZE)
+        data_end = struct.unpack_from("<Q", footer, 9)[0] - DATA_END_SIZE  # summary start - Data End
+        fh.seek(max(data_end, 0))
+        if footer[0] != 0x02 or data_end < MAGIC_SIZE or fh.read(1) != b"\x0f":
+            return  # not the layout rosbags writes: the CRC stays 0 ("not available")
+        fh.seek(0)
+        crc = 0
+        while fh.tell() < data_end:
+            crc = zlib.crc32(fh.read(min(data_end - fh.tell(), 1 << 22)), crc)
+        fh.seek(data_end + 9)
+        fh.write(struct.pack("<I", crc))
 
 
 def bulk_writer(writer: Any) -> BulkWriter | None:

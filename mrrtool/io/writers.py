@@ -31,7 +31,7 @@ from ..errors import BadInput
 from ..log import JointLog
 from ..output import json_default
 from .codec import encode_joint_states, sentinel_layout
-from .rosbags_internals import bulk_writer, store_chunk_crcs
+from .rosbags_internals import bulk_writer, store_crcs
 from .signals import JOINT_STATE, ODOMETRY, STRING, WRENCH, quat_to_yaw
 from .typestore import stock_store
 
@@ -201,7 +201,7 @@ def _write_ros2(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: d
     try:
         plugin = StoragePlugin.MCAP if kind == "ros2-mcap" else StoragePlugin.SQLITE3
         with Ros2Writer(bag, version=9, storage_plugin=plugin) as writer:
-            store_chunk_crcs(writer)
+            store_crcs(writer)
             conns = [writer.add_connection(topic, mt, typestore=store) for topic, mt, _, _ in payloads]
             _write_all(writer, conns, payloads)
         files = [p for p in bag.iterdir() if p.suffix in (".mcap", ".db3")]

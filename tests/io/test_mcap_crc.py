@@ -9,7 +9,7 @@ import pytest
 from click.testing import CliRunner
 from log_asserts import assert_same_log
 from mcap.reader import make_reader
-from mcap.records import Chunk
+from mcap.records import Chunk, DataEnd, Footer
 from mcap.stream_reader import StreamReader
 
 from mrrtool import BadInput, read_log, write_log
@@ -30,6 +30,15 @@ def written(tmp_path_factory):
 def _chunks(path):
     with open(path, "rb") as fh:
         return [r for r in StreamReader(fh, emit_chunks=True).records if isinstance(r, Chunk)]
+
+
+def _data_end(path):
+    with open(path, "rb") as fh:
+        return next(r for r in StreamReader(fh, emit_chunks=True).records if isinstance(r, DataEnd))
+
+
+def _footer(fh):
+    return next(r for r in StreamReader(fh, emit_chunks=True).records if isinstance(r, Footer))
 
 
 def _damaged(written, tmp_path):
@@ -77,17 +86,20 @@ def test_the_fallback_readers_check_the_crc_too(written, tmp_path, monkeypatch):
 
 
 def test_storing_crcs_changes_only_the_crc_fields(written, tmp_path, monkeypatch):
-    """The same log written without CRCs differs in 4 bytes per chunk, and reads the same values."""
+    """The same log written without CRCs differs only in them (4 bytes per chunk and the Data
+    End record's), and reads the same values."""
     log = read_log(written)
-    monkeypatch.setattr(writers, "store_chunk_crcs", lambda writer: False)
+    monkeypatch.setattr(writers, "store_crcs", lambda writer: False)
     plain = write_log(log, tmp_path / "plain.mcap")
     a, b = np.frombuffer(written.read_bytes(), np.uint8), np.frombuffer(plain.read_bytes(), np.uint8)
     assert a.size == b.size
-    starts = [c.chunk_start_offset for c in make_reader(open(plain, "rb")).get_summary().chunk_indexes]
-    crc_bytes = sorted(s + CHUNK_CRC_AT + k for s in starts for k in range(4))
-    differ = np.flatnonzero(a != b)
-    assert set(differ) <= set(crc_bytes) and len(differ) > len(starts)
-    assert all(c.uncompressed_crc == 0 for c in _chunks(plain))
+    with open(plain, "rb") as fh:
+        summary_start = _footer(fh).summary_start
+        starts = [c.chunk_start_offset for c in make_reader(fh).get_summary().chunk_indexes]
+    fields = [s + CHUNK_CRC_AT for s in starts] + [summary_start - 4]  # Data End: its CRC ends it
+    assert set(np.flatnonzero(a != b)) <= {f + k for f in fields for k in range(4)}
+    assert all(c.uncompressed_crc == 0 for c in _chunks(plain)) and _data_end(plain).data_section_crc == 0
+    assert _data_end(written).data_section_crc != 0
     assert_same_log(read_log(plain), log)
 
 
