@@ -107,7 +107,7 @@ def _scan(path: Path, wanted: set[str], seeking: bool, progress: Progress | None
         if seeking:
             from mcap.reader import SeekingReader
 
-            reader = SeekingReader(fh)
+            reader = SeekingReader(fh, validate_crcs=True)
             summary = reader.get_summary()
             if summary is not None:
                 if summary.statistics is not None:
@@ -123,7 +123,7 @@ def _scan(path: Path, wanted: set[str], seeking: bool, progress: Progress | None
             from mcap.records import Channel, Message, Schema
             from mcap.stream_reader import StreamReader
 
-            for rec in StreamReader(fh).records:
+            for rec in StreamReader(fh, validate_crcs=True).records:
                 if isinstance(rec, Schema):
                     schemas[rec.id] = rec.name
                 elif isinstance(rec, Channel):

@@ -122,11 +122,14 @@ def _write_mcap(bp, path: Path, t0_ns: int) -> None:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
+    from .rosbags_internals import store_crcs
+
     store = get_typestore(Stores.ROS2_HUMBLE)
     folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
     bag = folder / "bag"
     try:
         with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            store_crcs(writer)
             c1 = writer.add_connection(PATH_TOPIC, "nav_msgs/msg/Path", typestore=store)
             c2 = writer.add_connection(SUMMARY_TOPIC, "std_msgs/msg/String", typestore=store)
             writer.write(c1, int(t0_ns), bytes(store.serialize_cdr(_path_msg(bp, store, t0_ns), "nav_msgs/msg/Path")))

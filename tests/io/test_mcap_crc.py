@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +17,8 @@ from mrrtool import BadInput, read_log, write_log
 from mrrtool.cli import cli
 from mrrtool.io import mcap_chunks, writers
 from mrrtool.io.rosbags_internals import CHUNK_CRC_AT
+
+SAMPLES = Path(__file__).resolve().parents[2] / "data" / "samples"
 
 
 @pytest.fixture(scope="module")
@@ -110,3 +113,36 @@ def test_inspect_says_which_integrity_checks_a_format_has(written, tmp_path):
     csv.write_text("time,j1/q\n0,0\n0.001,0.1\n0.002,0.2\n")
     human = CliRunner().invoke(cli, ["inspect", str(csv)])
     assert "integrity  no checksums (CSV)" in human.stdout
+
+
+def test_the_json_mcap_reader_checks_crcs(tmp_path):
+    """Non-ROS MCAP (JSON messages) from another writer: its chunk CRCs are checked as well."""
+    from mcap.writer import CompressionType, Writer
+
+    path = tmp_path / "j.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh, compression=CompressionType.NONE)
+        w.start(profile="", library="mrrtool-tests")
+        ch = w.register_channel(topic="/joint_states", message_encoding="json", schema_id=0)
+        for i in range(50):
+            w.add_message(ch, log_time=i * 10**6, publish_time=i * 10**6, data=json.dumps(
+                {"name": ["a"], "position": [i / 50], "velocity": [], "effort": []}).encode())
+        w.finish()
+    assert read_log(path).n_samples == 50
+    (chunk,) = _chunks(path)
+    data = bytearray(path.read_bytes())
+    at = data.index(b'"position": [0.5]')
+    data[at + 14] = ord("9")  # 0.5 -> 0.9, still valid JSON
+    path.write_bytes(bytes(data))
+    with pytest.raises(BadInput, match="j.mcap: .*crc validation failed in Chunk"):
+        read_log(path)
+
+
+def test_planned_paths_written_as_mcap_carry_crcs(tmp_path):
+    door = tmp_path / "door.json"
+    res = CliRunner().invoke(cli, ["estimate-door", str(SAMPLES / "door-task.csv.gz"), "--json"])
+    assert res.exit_code == 0, res.output
+    door.write_text(res.stdout)
+    out = tmp_path / "path.mcap"
+    assert CliRunner().invoke(cli, ["plan-path", str(door), "--mc-runs", "0", "-o", str(out)]).exit_code == 0
+    assert all(c.uncompressed_crc != 0 for c in _chunks(out)) and _data_end(out).data_section_crc != 0
