@@ -146,3 +146,24 @@ def test_planned_paths_written_as_mcap_carry_crcs(tmp_path):
     out = tmp_path / "path.mcap"
     assert CliRunner().invoke(cli, ["plan-path", str(door), "--mc-runs", "0", "-o", str(out)]).exit_code == 0
     assert all(c.uncompressed_crc != 0 for c in _chunks(out)) and _data_end(out).data_section_crc != 0
+
+
+@pytest.mark.parametrize(("sample", "integrity"), [
+    ("fault-ramp.csv.gz", "gzip CRC checked (CSV)"),
+    ("formats/fault-free-excerpt.csv", "no checksums (CSV)"),
+    ("formats/fault-free-excerpt.bag", "no checksums (ROS1 bag)"),
+    ("formats/fault-free-excerpt.db3", "no checksums (ROS2 sqlite3)"),
+    ("formats/fault-free-excerpt.mcap", "chunk CRCs checked where stored (MCAP)"),
+])
+def test_inspect_integrity_per_format(sample, integrity):
+    res = CliRunner().invoke(cli, ["inspect", str(SAMPLES / sample), "--json"])
+    assert res.exit_code == 0 and json.loads(res.stdout)["integrity"] == integrity
+
+
+def test_integrity_of_a_ros2_folder_follows_its_storage(tmp_path):
+    from mrrtool.summary import integrity
+
+    (tmp_path / "bag_0.db3").write_bytes(b"")
+    assert integrity("ros2-dir", str(tmp_path)) == "no checksums (ROS2 sqlite3)"
+    (tmp_path / "bag_0.mcap").write_bytes(b"")
+    assert integrity("ros2-dir", str(tmp_path)) == "chunk CRCs checked where stored (MCAP)"
