@@ -94,3 +94,10 @@ def test_every_markdown_part_escapes(tmp_path):
     plain, _ = render_markdown(report, figure_dir=None)
     _check_markdown(plain)
     _check_html(render_html(report))
+
+
+def test_batch_summary_lines_show_control_characters_as_escapes(tmp_path):
+    missing = tmp_path / "nope\x1b[31m\n.csv"
+    res = CliRunner().invoke(cli, ["batch", "inspect", str(missing), "-j", "1"])
+    assert res.exit_code == 3 and "\x1b" not in res.stderr
+    assert "nope\\x1b[31m\\n.csv: exit 3" in res.stderr

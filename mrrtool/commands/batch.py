@@ -95,8 +95,7 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler, timeo
         pool = stack.enter_context(_dask_client(scheduler, wait_workers)).get_executor() if executor == "dask" else None
         for record in run_batch(tasks, jobs=jobs, on_done=on_done, executor=pool, timeout=timeout):
             records.append(record)
-            click.echo(_line(record))
-            sys.stdout.flush()  # each record is kept even if the batch is then killed
+            click.echo(_line(record))  # flushed: the records printed stay if the batch is then killed
     failed = [r for r in records if not r.ok]
     for r in failed:
         info(f"batch: {plain(r.log)}: exit {r.exit_code}: {plain(r.error)}")
