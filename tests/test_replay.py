@@ -129,7 +129,7 @@ def test_cli_names_the_option_of_a_bad_gain_or_a_missing_joint(fe_csv, tmp_path)
     bad = CliRunner().invoke(cli, ["replay-controller", str(fe_csv[0]), "--set", "kp=1"])
     assert bad.exit_code == 2 and "Invalid value for '--set': kp: unknown gain" in bad.stderr
     bad = CliRunner().invoke(cli, ["replay-controller", str(fe_csv[0]), "--set", "eps_u=0"])
-    assert bad.exit_code == 2 and "Invalid value for '--set': eps_u=0.0: must be > 0" in bad.stderr
+    assert bad.exit_code == 2 and "Invalid value for '--set': eps_u=0.0: expected a finite number > 0 and <= 1e+12" in bad.stderr
     n = 50
     path = write_log(JointLog(t=np.arange(n) / 100, joint_names=("a", "b"), q=np.zeros((n, 2)),
                               tau_s=np.zeros((n, 2))), tmp_path / "no-passive-joint.csv")
