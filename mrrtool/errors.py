@@ -1,7 +1,8 @@
 """Project errors. Each carries the process exit code the CLI maps it to.
 
 Exit codes (``docs/cli.md``): 0 ok, 1 finding asked for (e.g. ``--fail-on-fault``),
-2 usage error, 3 bad input data, 4 analysis did not converge / not enough excitation, 70 bug.
+2 usage error, 3 bad input data, 4 analysis did not converge / not enough excitation, 70 bug,
+74 the system refused a file operation (disk full, permission denied, read-only, I/O error).
 
 Library code raises these with messages that name Python parameters, never command-line flags;
 the commands translate (``mrrtool.commands._base``).
@@ -58,3 +59,12 @@ class NotConverged(MrrError):
     """An analysis could not produce a trustworthy answer (no convergence, no excitation)."""
 
     exit_code = 4
+
+
+class EnvironmentFailure(MrrError):
+    """The system refused a file operation: disk full, permission denied, read-only, I/O error.
+
+    Not the user's input and not a bug; exit 74 as in sysexits' ``EX_IOERR``.
+    """
+
+    exit_code = 74

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
 import os
+import re
 import shutil
+import sqlite3
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -14,33 +17,122 @@ from typing import Any
 
 import numpy as np
 
-from .errors import UsageError
+from .errors import EnvironmentFailure, UsageError
+
+#: errno values meaning the system refused a file operation (full, no permission, read-only,
+#: device failure): exit 74 with the path, never an internal error
+ENVIRONMENT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EACCES, errno.EPERM,
+                                errno.EROFS, errno.EIO, errno.ENXIO, errno.ENODEV, errno.EMFILE, errno.ENFILE})
+#: the same for sqlite (``.db3`` output)
+SQLITE_ENVIRONMENT_CODES = frozenset({sqlite3.SQLITE_FULL, sqlite3.SQLITE_IOERR, sqlite3.SQLITE_READONLY,
+                                      sqlite3.SQLITE_CANTOPEN, sqlite3.SQLITE_PERM})
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path, inputs: tuple = ()) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success rename it over ``path``.
 
-    On an exception the temporary file (or folder) is removed and ``path`` is untouched.
-    Refuses a ``path`` that is one of ``inputs`` or an existing folder (never deleted).
+    On an exception (also SIGTERM/SIGHUP, which the CLI turns into one) the temporary file (or
+    folder) is removed and ``path`` is untouched. Refuses a ``path`` that is one of ``inputs``,
+    an existing folder (never deleted) or a read-only file. A device or pipe (``/dev/null``) is
+    written into, not replaced. The system refusing (disk full, permission denied) is an
+    :class:`EnvironmentFailure` naming ``path``.
+
+    The temporary name is ``.NAME.PID-XXXXXX.part`` (PID of this process). Before writing,
+    part files and folders of that naming for the same ``NAME`` whose process no longer runs
+    (killed with SIGKILL, a power cut) are removed; those of a running process are never
+    touched, so concurrent runs writing the same target keep theirs, and runs writing other
+    targets are not even looked at. (Runs in other PID namespaces sharing a folder are not told
+    apart.)
     """
     target = Path(path)
     refuse_overwrite_input(target, inputs)
     if target.is_dir():
         raise UsageError(f"output {target} is an existing folder; give a file name")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    tmp.unlink()  # the writer creates it (file or folder)
+    if target.exists() and not target.is_file():
+        with _into_device(target) as tmp:
+            yield tmp
+        return
+    if target.exists() and not (target.stat().st_mode & 0o222 and os.access(target, os.W_OK)):
+        raise EnvironmentFailure(f"output {target} is read-only; make it writable or choose another path")
     try:
-        yield tmp
-        os.replace(tmp, target)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_parts(target)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}-", suffix=".part", dir=target.parent)
+    except OSError as err:
+        raise EnvironmentFailure(f"cannot create a file in {target.parent}: {err.strerror}") from None
+    tmp = Path(tmp_name)
+    try:
+        os.close(fd)
+        tmp.unlink()  # the writer creates it (file or folder)
+        with _environment_failures(target):
+            yield tmp
+            os.replace(tmp, target)
     finally:
         if tmp.is_dir():
             shutil.rmtree(tmp, ignore_errors=True)
         elif tmp.exists():
             tmp.unlink()
+
+
+@contextlib.contextmanager
+def _into_device(target: Path) -> Iterator[Path]:
+    """A temporary file elsewhere, copied into the device or pipe ``target`` on success."""
+    with tempfile.TemporaryDirectory() as folder, _environment_failures(target):
+        tmp = Path(folder) / target.name
+        yield tmp
+        with open(tmp, "rb") as src, open(target, "wb") as dst:
+            shutil.copyfileobj(src, dst)
+
+
+@contextlib.contextmanager
+def _environment_failures(target: Path) -> Iterator[None]:
+    """Turn the system refusing to write (disk full, ...) into an EnvironmentFailure naming ``target``."""
+    try:
+        yield
+    except (OSError, sqlite3.OperationalError) as err:
+        failure = environment_failure(err, f"cannot write {target}")
+        if failure is None:
+            raise
+        raise failure from None
+
+
+def environment_failure(err: BaseException, what: str) -> EnvironmentFailure | None:
+    """``EnvironmentFailure("what: reason")`` if the system caused ``err`` (disk full, permission
+    denied, read-only, I/O error); ``None`` for any other error (a bug, shown as one)."""
+    if isinstance(err, OSError) and err.errno in ENVIRONMENT_ERRNOS:
+        return EnvironmentFailure(f"{what}: {err.strerror}")
+    if isinstance(err, sqlite3.OperationalError) and err.sqlite_errorcode & 0xFF in SQLITE_ENVIRONMENT_CODES:
+        return EnvironmentFailure(f"{what}: {err}")
+    return None
+
+
+def remove_stale_parts(target: Path) -> None:
+    """Remove the part files/folders of ``target`` left by processes that no longer run.
+
+    Ours are ``.NAME.PID-XXXXXX.part`` (:func:`atomic_path`) and a rosbag2 writer's folder beside
+    one, ``..NAME.PID-XXXXXX.part.YYYYYYYY`` (``io/writers.py``); ``XXXXXX`` has no dot, so the
+    part files of another target never match.
+    """
+    own = re.compile(r"\.?\." + re.escape(target.name) + r"\.([1-9][0-9]{0,8})-[a-z0-9_]+\.part(\.[a-z0-9_]+)?")
+    with os.scandir(target.parent) as entries:
+        stale = [Path(e.path) for e in entries if (m := own.fullmatch(e.name)) and not _running(int(m[1]))]
+    for part in stale:
+        if part.is_dir() and not part.is_symlink():
+            shutil.rmtree(part, ignore_errors=True)
+        else:
+            part.unlink(missing_ok=True)
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists (this one included, another user's too)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    return True
 
 
 def refuse_overwrite_input(target: Path, inputs: tuple) -> None:
