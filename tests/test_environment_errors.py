@@ -13,6 +13,8 @@ import pytest
 from click.testing import CliRunner
 
 from mrrtool.cli import cli
+from mrrtool.errors import EnvironmentFailure
+from mrrtool.output import atomic_path
 
 SAMPLES = Path(__file__).resolve().parents[1] / "data" / "samples"
 LOG = SAMPLES / "fault-ramp.csv.gz"
@@ -117,11 +119,28 @@ def test_an_oserror_that_is_not_the_environment_stays_an_internal_error(monkeypa
     def broken(*args, **kwargs):
         raise OSError(errno.EINVAL, "Invalid argument")
 
-    monkeypatch.setattr("mrrtool.io.detect.detect_format", broken)
-    monkeypatch.setattr("mrrtool.io.detect_format", broken, raising=False)
+    monkeypatch.setattr("mrrtool.io.detect_format", broken)
     result = run("inspect", LOG)
     assert result.exit_code == 70, result.output
-    assert "internal error" in result.stderr
+    assert one_line(result.stderr).startswith("mrrtool: internal error: OSError: [Errno 22] Invalid argument")
+
+
+@pytest.mark.parametrize("code", [errno.EIO, errno.EDQUOT, errno.EFBIG, errno.ENOSPC])
+def test_a_failing_device_inside_a_write_names_the_target(tmp_path, code):
+    target = tmp_path / "out.json"
+    target.write_text("old")
+    with pytest.raises(EnvironmentFailure) as caught, atomic_path(target) as tmp:
+        tmp.write_text("partial")
+        raise OSError(code, os.strerror(code))
+    assert str(caught.value) == f"cannot write {target}: {os.strerror(code)}"
+    assert caught.value.exit_code == 74
+    assert target.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["out.json"]
+
+
+def test_a_programming_error_inside_a_write_is_not_disguised(tmp_path):
+    with pytest.raises(FileNotFoundError), atomic_path(tmp_path / "out.json"):
+        open(tmp_path / "no" / "such" / "file")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_full_stdout_is_exit_74_naming_it():
