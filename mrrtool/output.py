@@ -8,6 +8,7 @@ import json
 import math
 import os
 import re
+import secrets
 import shutil
 import sqlite3
 import tempfile
@@ -38,7 +39,7 @@ def atomic_path(path: str | Path, inputs: tuple = ()) -> Iterator[Path]:
     written into, not replaced. The system refusing (disk full, permission denied) is an
     :class:`EnvironmentFailure` naming ``path``.
 
-    The temporary name is ``.NAME.PID-XXXXXX.part`` (PID of this process). Before writing,
+    The temporary name is ``.NAME.PID-XXXXXXXX.part`` (PID of this process). Before writing,
     part files and folders of that naming for the same ``NAME`` whose process no longer runs
     (killed with SIGKILL, a power cut) are removed; those of a running process are never
     touched, so concurrent runs writing the same target keep theirs, and runs writing other
@@ -58,13 +59,12 @@ def atomic_path(path: str | Path, inputs: tuple = ()) -> Iterator[Path]:
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         remove_stale_parts(target)
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}-", suffix=".part", dir=target.parent)
     except OSError as err:
-        raise EnvironmentFailure(f"cannot create a file in {target.parent}: {err.strerror}") from None
-    tmp = Path(tmp_name)
+        raise EnvironmentFailure(f"cannot write in {target.parent}: {err.strerror}") from None
+    # named, not created: the writer creates it (file or folder), so a signal at any moment
+    # finds it either absent or in the clean-up below
+    tmp = target.parent / f".{target.name}.{os.getpid()}-{secrets.token_hex(4)}.part"
     try:
-        os.close(fd)
-        tmp.unlink()  # the writer creates it (file or folder)
         with _environment_failures(target):
             yield tmp
             os.replace(tmp, target)
@@ -110,9 +110,9 @@ def environment_failure(err: BaseException, what: str) -> EnvironmentFailure | N
 def remove_stale_parts(target: Path) -> None:
     """Remove the part files/folders of ``target`` left by processes that no longer run.
 
-    Ours are ``.NAME.PID-XXXXXX.part`` (:func:`atomic_path`) and a rosbag2 writer's folder beside
-    one, ``..NAME.PID-XXXXXX.part.YYYYYYYY`` (``io/writers.py``); ``XXXXXX`` has no dot, so the
-    part files of another target never match.
+    Ours are ``.NAME.PID-XXXXXXXX.part`` (:func:`atomic_path`) and a rosbag2 writer's folder
+    beside one, ``..NAME.PID-XXXXXXXX.part.YYYYYYYY`` (``io/writers.py``); ``XXXXXXXX`` has no
+    dot, so the part files of another target never match.
     """
     own = re.compile(r"\.?\." + re.escape(target.name) + r"\.([1-9][0-9]{0,8})-[a-z0-9_]+\.part(\.[a-z0-9_]+)?")
     with os.scandir(target.parent) as entries:

@@ -84,18 +84,26 @@ def test_read_only_target_is_refused_and_intact(tmp_path):
 def test_read_only_folder_is_exit_74_naming_it(read_only_fs):
     result = run("convert", LOG, read_only_fs / "run.csv")
     assert result.exit_code == 74, result.output
-    assert one_line(result.stderr) == f"mrrtool: error: cannot create a file in {read_only_fs}: Read-only file system"
+    assert one_line(result.stderr) == f"mrrtool: error: cannot write {read_only_fs / 'run.csv'}: Read-only file system"
 
 
 def test_permission_denied_on_the_temporary_file_is_exit_74(tmp_path, monkeypatch):
     # root ignores a folder's mode bits, so the refusal a normal user gets is simulated
-    def refuse(*args, **kwargs):
-        raise PermissionError(errno.EACCES, "Permission denied", str(tmp_path / ".run.csv.1-x.part"))
+    def refuse(log, path, *args, **kwargs):
+        raise PermissionError(errno.EACCES, "Permission denied", str(path))
 
-    monkeypatch.setattr("tempfile.mkstemp", refuse)
+    monkeypatch.setattr("mrrtool.io.csvlog.write_csv", refuse)
     result = run("convert", LOG, tmp_path / "run.csv")
     assert result.exit_code == 74, result.output
-    assert one_line(result.stderr) == f"mrrtool: error: cannot create a file in {tmp_path}: Permission denied"
+    assert one_line(result.stderr) == f"mrrtool: error: cannot write {tmp_path / 'run.csv'}: Permission denied"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_uncreatable_output_folder_is_exit_74_naming_it(tmp_path):
+    (tmp_path / "file").write_text("not a folder")
+    result = run("convert", LOG, tmp_path / "file" / "run.csv")
+    assert result.exit_code == 74, result.output
+    assert one_line(result.stderr) == f"mrrtool: error: cannot write in {tmp_path / 'file'}: File exists"
 
 
 def test_unreadable_input_folder_is_exit_74_naming_it(tmp_path, monkeypatch):
