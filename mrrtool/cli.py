@@ -143,6 +143,10 @@ class CommandGroup(click.Group):
             _say(f"mrrtool: error: {exc}")
             return exc.exit_code
         except Exception as exc:
+            stop = exc.__cause__ if isinstance(exc, SystemError) else None
+            if isinstance(stop, KeyboardInterrupt | Interrupted):  # a signal inside compiled (numba) code
+                _say("mrrtool: aborted" if isinstance(stop, KeyboardInterrupt) else f"mrrtool: terminated by {stop}")
+                return 130 if isinstance(stop, KeyboardInterrupt) else 128 + stop.signum
             if debug:
                 traceback.print_exc()
             filename = getattr(exc, "filename", None)
