@@ -7,14 +7,17 @@ both work.
 
 from __future__ import annotations
 
+import contextlib
 import json
-import math
+import signal
 import sys
+from collections.abc import Iterator
 
 import click
 
-from ..errors import BadInput, UsageError
+from ..errors import UsageError
 from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorSettings
+from ..faults.follow import BAD_ROW_ACTIONS, FollowMonitor, Notice
 from ..faults.thresholds import parse_threshold
 from ..output import dumps, to_jsonable
 from ..robot import load_robot, robot_for_log
@@ -128,10 +131,18 @@ _FLAGS = {"gamma": "gamma_text", "method": "threshold_text", "value": "threshold
 @click.option("--plot", "plot_out", callback=check_plot_path, default=None, metavar="FILE",
               help="Figure (png/svg/pdf): τ_f vs τ̂_f, e with threshold, zoom on the alarm.")
 @click.option("--follow", is_flag=True,
-              help="Read canonical CSV rows from LOG (use - for stdin) as they arrive; print alarms as JSON lines.")
+              help="Read canonical CSV rows from LOG (use - for stdin) as they arrive; print alarms as JSON lines "
+                   "and a summary on stderr. A file is followed like `tail -F` until Ctrl-C, SIGTERM or "
+                   "--idle-timeout; when it is truncated or replaced, this is reported and the new file is read "
+                   "from its start with a fresh detector. Stdin ends at its end.")
+@click.option("--idle-timeout", type=click.FloatRange(min=0, min_open=True), default=None, metavar="S",
+              help="--follow: stop after S seconds without a new row [default: never].")
+@click.option("--on-bad-row", type=click.Choice(BAD_ROW_ACTIONS), default="skip", show_default=True,
+              help="--follow: skip a malformed row (warned at most once a second, counted in the summary) "
+                   "or stop with exit 3.")
 def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_text, sigma0, m0, normalized_rate,
         theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h, as_json,
-        fail_on_fault, residuals_out, plot_out, follow):
+        fail_on_fault, residuals_out, plot_out, follow, idle_timeout, on_bad_row):
     """Detect actuator faults in LOG (the default; `detect-faults LOG` is the same).
 
     Per joint: filtered torque τ_f vs its estimate τ̂_f (Eq. 5.21), prediction error e and the
@@ -158,7 +169,12 @@ def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma_t
         if residuals_out or plot_out:
             raise UsageError("--follow prints alarms as JSON lines as they happen; --residuals and --plot "
                              "need the whole log: run without --follow")
-        return _follow(log, robot_spec, settings, spec, calibration, theta0_pct, fail_on_fault)
+        monitor = FollowMonitor(log, load_robot(robot_spec), estimator=settings, threshold=spec,
+                                calibration=calibration, theta0_pct=theta0_pct, idle_timeout=idle_timeout,
+                                on_bad_row=on_bad_row)
+        return _follow(monitor, fail_on_fault)
+    if idle_timeout is not None or on_bad_row != "skip":
+        raise UsageError("--idle-timeout and --on-bad-row apply to --follow")
     from ..faults.detector import detect
 
     data, robot = _load(log_reader, log, robot_spec)
@@ -203,71 +219,30 @@ def _table(det) -> str:
     return "\n".join(lines)
 
 
-def _follow(path, robot_spec, settings, spec, calibration, theta0_pct, fail_on_fault) -> int:
-    from ..faults.follow import StreamingDetector
-
-    robot = load_robot(robot_spec)
-    try:
-        stream = sys.stdin if path == "-" else open(path)
-    except OSError as err:
-        raise BadInput(f"{path}: cannot read the log: {err.strerror}") from None
-    header = None
-    det = None
-    any_alarm = False
-    lineno = 0
-    t_prev = None
-    try:
-        while True:
-            line = stream.readline()
-            if not line:
-                break
-            lineno += 1
-            line = line.strip()
-            if not line or line.startswith("#"):
-                continue
-            cells = line.split(",")
-            if header is None:
-                header = cells
-                try:
-                    tcol = next(i for i, c in enumerate(header) if c in ("time", "t", "__time"))
-                except StopIteration:
-                    raise BadInput(f"{path}: line {lineno}: --follow needs a header with a time column and "
-                                   "JOINT/dq, JOINT/tau_cmd, JOINT/tau_s columns") from None
-                names = [c.split("/")[0] for c in header if c.endswith("/tau_cmd")]
-                cols = {}
-                for sig in ("dq", "tau_cmd", "tau_s"):
-                    try:
-                        cols[sig] = [header.index(f"{n}/{sig}") for n in names]
-                    except ValueError:
-                        raise BadInput(f"{path}: line {lineno}: --follow needs columns "
-                                       f"{', '.join(f'{n}/{sig}' for n in names)}; header has {header}") from None
-                if not names:
-                    raise BadInput(f"{path}: line {lineno}: no JOINT/tau_cmd columns in the header {header}")
-                det = StreamingDetector(robot, names, estimator=settings, threshold=spec, calibration=calibration,
-                                        theta0_pct=theta0_pct)
-                continue
-            try:
-                vals = [float(c) for c in cells]
-                if not all(math.isfinite(v) for v in vals):
-                    raise BadInput(f"{path}: line {lineno}: non-finite value in {line[:80]!r}; "
-                                   "--follow needs finite numbers in every column")
-                if t_prev is not None and not vals[tcol] > t_prev:
-                    raise BadInput(f"{path}: line {lineno}: time {vals[tcol]:g} s does not increase "
-                                   f"(previous row {t_prev:g} s)")
-                t_prev = vals[tcol]
-                assert det is not None  # made when the header was read
-                ev = det.step(vals[tcol], [vals[i] for i in cols["dq"]], [vals[i] for i in cols["tau_cmd"]],
-                              [vals[i] for i in cols["tau_s"]])
-            except (ValueError, IndexError):
-                raise BadInput(f"{path}: line {lineno}: expected {len(header)} numbers, found {line[:80]!r}") from None
-            for e in ev:
-                any_alarm |= e.event == "alarm"
-                sys.stdout.write(json.dumps(to_jsonable(e.to_dict())) + "\n")
+def _follow(monitor, fail_on_fault: bool) -> int:
+    """Events as JSON lines on stdout, notices on stderr, until the input ends or Ctrl-C/SIGTERM."""
+    with _sigterm_interrupts(), contextlib.suppress(KeyboardInterrupt):
+        for item in monitor.events():
+            if isinstance(item, Notice):
+                warn(item.message)
+            else:
+                sys.stdout.write(json.dumps(to_jsonable(item.to_dict())) + "\n")
                 sys.stdout.flush()
+    info(monitor.summary())
+    return 1 if (fail_on_fault and monitor.first_alarm) else 0
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """SIGTERM ends the follow as Ctrl-C does."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
     finally:
-        if stream is not sys.stdin:
-            stream.close()
-    return 1 if (fail_on_fault and any_alarm) else 0
+        signal.signal(signal.SIGTERM, previous)
 
 
 @command.command("calibrate", flags=_FLAGS)

@@ -126,9 +126,9 @@ def test_missing_signal_is_bad_input(tmp_path):
 def test_follow_bad_input_is_one_line_error(tmp_path):
     assert run(["detect-faults", str(tmp_path / "missing.csv"), "--follow"]).exit_code == 3
     head = "time,j1/dq,j1/tau_cmd,j1/tau_s\n0,0,0,0\n"
-    r = run(["detect-faults", "-", "--follow"], input=head + "0.001,0,nan,0\n0.002,0,0,0\n")
+    r = run(["detect-faults", "-", "--follow", "--on-bad-row", "stop"], input=head + "0.001,0,nan,0\n0.002,0,0,0\n")
     assert r.exit_code == 3 and "line 3" in r.stderr and "non-finite" in r.stderr
-    r = run(["detect-faults", "-", "--follow"], input=head + "0.001,0,0,0\n0.001,0,0,0\n")
+    r = run(["detect-faults", "-", "--follow", "--on-bad-row", "stop"], input=head + "0.001,0,0,0\n0.001,0,0,0\n")
     assert r.exit_code == 3 and "does not increase" in r.stderr
 
 
