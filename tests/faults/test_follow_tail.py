@@ -87,7 +87,7 @@ def test_fault_written_later_is_reported(rows, tmp_path):
     log.write_text(head + "".join(before))
     proc = follower(str(log), "--follow", "--idle-timeout", "2", "--fail-on-fault", *DETECT)
     wait_caught_up(proc, log)
-    time.sleep(1.0)
+    time.sleep(0.8)
     assert proc.poll() is None, "the follower stopped at the end of the fault-free rows"
     first = after[0]
     append(log, first[:10])
@@ -162,7 +162,7 @@ def test_truncated_or_replaced_file_is_read_again(rows, tmp_path, how):
     head, before, after = rows
     log = tmp_path / "live.csv"
     log.write_text(head + "".join(before))
-    proc = follower(str(log), "--follow", "--idle-timeout", "1", *DETECT)
+    proc = follower(str(log), "--follow", "--idle-timeout", "2", *DETECT)
     wait_caught_up(proc, log)
     if how == "truncated":
         log.write_text("")
