@@ -24,7 +24,7 @@ from collections.abc import Iterator
 import click
 
 from . import __version__, commands
-from .errors import MrrError
+from .errors import Interrupted, MrrError
 from .output import environment_failure
 
 EPILOG = """\b
@@ -35,14 +35,6 @@ Exit codes: 0 ok, 1 finding asked for (e.g. --fail-on-fault), 2 usage error,
 Run `mrrtool COMMAND --help` for each command's options and an example."""
 #: signals that end a run like Ctrl-C does: unfinished outputs are removed first
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-
-
-class Interrupted(BaseException):
-    """A stop signal arrived; unwinds like ``KeyboardInterrupt`` (``atomic_path`` cleans up)."""
-
-    def __init__(self, signum: int):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
 
 
 @contextlib.contextmanager

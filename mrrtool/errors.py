@@ -10,6 +10,8 @@ the commands translate (``mrrtool.commands._base``).
 
 from __future__ import annotations
 
+import signal
+
 
 class MrrError(Exception):
     """Base of every error mrrtool raises on purpose. The message is one line for the user."""
@@ -68,3 +70,12 @@ class EnvironmentFailure(MrrError):
     """
 
     exit_code = 74
+
+
+class Interrupted(BaseException):
+    """A stop signal (SIGTERM, SIGHUP) arrived: unwinds like ``KeyboardInterrupt``, so outputs
+    being written are cleaned up; the CLI exits 128 + ``signum``."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
