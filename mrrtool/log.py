@@ -19,6 +19,12 @@ JOINT_SIGNALS = ("q", "dq", "tau_cmd", "tau_s", "q_des", "mode")
 BASE_FIELDS = ("x", "y", "yaw")
 WRENCH_FIELDS = ("fx", "fy", "fz", "tx", "ty", "tz")
 
+# Largest magnitude a sample may have, per signal (SI units; truth series: "truth"). Far beyond
+# any robot, yet small enough that the analyses' squares and products (regressors, covariances)
+# stay finite: a 1e308 cell is refused here instead of overflowing inside a least-squares fit.
+MAX_MAGNITUDE = {"q": 1e6, "q_des": 1e6, "dq": 1e6, "tau_cmd": 1e9, "tau_s": 1e9, "mode": 1e6,
+                 "base": 1e9, "wrench": 1e9, "truth": 1e9}
+
 MODE_PASSIVE = 0  # free, friction compensated, Eq. (3.7)
 MODE_ACTIVE = 1  # position control, Eq. (3.11)
 MODE_TORQUE = 2  # open-loop torque (e.g. J2 during door estimation)
@@ -55,7 +61,7 @@ class JointLog:
     ------
     BadInput
         Empty, non-finite or non-increasing time; duplicate joint names; a signal of the wrong
-        shape or with non-finite samples.
+        shape, with non-finite samples or with samples beyond ``MAX_MAGNITUDE``.
 
     Examples
     --------
@@ -215,19 +221,28 @@ def _checked(name: str, value: Any, shape: tuple[int, int], t: np.ndarray,
 
 def _validated(name: str, value: Any, shape: tuple[int, int], t: np.ndarray,
                columns: tuple[str, ...]) -> np.ndarray:
-    """A read-only float64 copy of ``value``; BadInput for a wrong shape or non-finite samples."""
+    """A read-only float64 copy of ``value``; BadInput for a wrong shape, non-finite samples or
+    samples beyond ``MAX_MAGNITUDE``."""
     arr = np.array(value, dtype=np.float64, copy=True)
     if arr.shape != shape:
         raise BadInput(f"signal {name}: expected shape {shape}, got {arr.shape}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        rows, cols = np.nonzero(bad)
-        col = columns[cols[0]] if cols[0] < len(columns) else cols[0]
-        where = f"{name}[{col}]" if col != "" else name
-        raise BadInput(
-            f"signal {name} has {int(bad.sum())} non-finite samples "
-            f"(first: {where} at t={t[rows[0]]:.6f} s, sample {int(rows[0])})"
-        )
+    finite = np.isfinite(arr)
+    if not finite.all():
+        raise BadInput(f"signal {name} has {int((~finite).sum())} non-finite samples "
+                       f"(first: {_where(~finite, name, t, columns)})")
+    bound = MAX_MAGNITUDE[name.split("/")[0]]
+    huge = (arr > bound) | (arr < -bound)  # no temporary float copy of a large signal
+    if huge.any():
+        raise BadInput(f"signal {name} has {int(huge.sum())} samples beyond |{name}| <= {bound:g} "
+                       f"(first: {_where(huge, name, t, columns)}, value {float(arr[huge][0])!r})")
     arr.setflags(write=False)
     return arr
 
+
+
+def _where(bad: np.ndarray, name: str, t: np.ndarray, columns: tuple[str, ...]) -> str:
+    """``"q[j1] at t=0.100000 s, sample 100"``: the first True of ``bad`` (N, K)."""
+    rows, cols = np.nonzero(bad)
+    col = columns[cols[0]] if cols[0] < len(columns) else cols[0]
+    where = f"{name}[{col}]" if col != "" else name
+    return f"{where} at t={t[rows[0]]:.6f} s, sample {int(rows[0])}"

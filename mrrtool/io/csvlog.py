@@ -20,12 +20,14 @@ Also read:
 from __future__ import annotations
 
 import contextlib
+import csv
 import gzip
 import io
 import json
 import os
 import re
 import sys
+import zlib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -42,6 +44,10 @@ from .topics import DEFAULT_TOPICS, Source
 HEADER_TAG = "# mrrtool "
 WRITE_BLOCK_ROWS = 100_000  # rows formatted per write (repr: shortest exact float text)
 TIME_COLUMNS = ("time", "__time", "%time", "t", "timestamp")
+MAX_LINE_BYTES = 1 << 20  # any one line: the JSON header, the column names, a row
+MAX_HEADER_DEPTH = 32  # nesting of the ``# mrrtool`` JSON header
+CHUNK_ROWS = 1 << 16  # rows parsed at a time by the general reader
+NAME_COLUMN = re.compile(r"field\.name\d+")
 GROUPS = {"base": ("base", BASE_FIELDS), "wrench": ("wrist", WRENCH_FIELDS)}
 
 
@@ -49,53 +55,90 @@ def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
     """Read a CSV log (any layout in the module docstring) into streams."""
     source = str(path)
     raw = sys.stdin.buffer.read() if source == "-" else None
-    first = _first_line(raw, source)
-    header_meta = {}
-    skip = 0
-    if first.startswith(HEADER_TAG):
-        try:
-            header_meta = json.loads(first[len(HEADER_TAG):])
-        except json.JSONDecodeError as err:
-            raise BadInput(f"{source}: line 1: bad mrrtool header JSON: {err.msg}") from None
-        _check_header(header_meta, source)
-        skip = 1
-    compression = "gzip" if raw is None and _is_gzip(source) else None
-    frame = _fast_canonical(raw, source, skip) if compression is None else None
-    try:
-        if frame is None:
-            frame = pd.read_csv(io.BytesIO(raw) if raw is not None else source, skiprows=skip,
-                                engine="c", low_memory=False, compression=compression)
-    except pd.errors.EmptyDataError:
-        raise BadInput(f"{source}: empty file; expected a CSV header line and rows") from None
-    except (pd.errors.ParserError, UnicodeDecodeError) as err:
-        raise BadInput(f"{source}: not a readable CSV: {str(err).splitlines()[0]}") from None
-    if frame.shape[0] == 0:
+    with _open_lines(raw, source) as (fh, compressed):
+        first = fh.readline()
+        header_meta: dict = {}
+        head_bytes = 0
+        if first.startswith(HEADER_TAG.encode()):
+            header_meta = _parse_header(first, source)
+            head_bytes = len(first)
+            first = fh.readline()
+        if not first.strip() and not header_meta:
+            raise BadInput(f"{source}: empty file; expected a CSV header line and rows")
+        columns = _header_columns(first, source, row=2 if header_meta else 1)
+        first_row = 3 if header_meta else 2
+        table = None
+        if not compressed and columns[0] == "time" and all(_canonical(c) for c in columns[1:]):
+            cols = parse_float_csv(source if raw is None else raw, head_bytes + len(first), columns)
+            table = _Table.of_floats(cols, source, first_row) if cols is not None else None
+        if table is None:
+            table = _Table.read(fh, columns, source, first_row)
+    if table.n_rows == 0:
         raise BadInput(f"{source}: CSV has a header but no rows")
-    columns = [str(c) for c in frame.columns]
-    time_col = next((c for c in TIME_COLUMNS if c in columns), None)
-    if time_col is None:
+    times_found = [c for c in TIME_COLUMNS if c in columns]
+    if not times_found:
         raise BadInput(
             f"{source}: no time column; expected one of {', '.join(TIME_COLUMNS)}, found {columns[:8]}"
         )
+    if len(times_found) > 1:
+        raise BadInput(f"{source}: more than one time column ({', '.join(times_found)}); expected exactly one")
+    time_col = times_found[0]
     present = [c for c in columns if c != time_col]
     meta = {"source": source, "topics_present": present,
-            "topics": [{"topic": c, "type": "csv column", "count": int(frame[c].notna().sum())} for c in present]}
+            "topics": [{"topic": c, "type": "csv column", "count": table.counts[c]} for c in present]}
     if time_col == "%time":
-        return _read_rostopic(frame, source, meta, mapping)
-    times = _numeric(frame[time_col], time_col, source)
+        return _read_rostopic(table, source, meta, mapping)
+    times = table.numeric(time_col)
     if any(c.startswith("/") for c in columns):
         layout, t0_ns = "plotjuggler-csv", int(round(np.nanmin(times) * 1e9))
         t = times - np.nanmin(times)
-        streams = _plotjuggler_streams(frame, t, mapping)
+        streams = _plotjuggler_streams(table, t, mapping)
     elif any(_canonical(c) for c in columns):
         layout, t0_ns, t = "csv", int(header_meta.get("t0_ns", 0)), times
-        streams = _canonical_streams(frame, t, source)
+        streams = _canonical_streams(table, t, source)
     else:
         layout, t0_ns, t = "plain-csv", 0, times - times[0]
-        streams = _plain_streams(frame, t, mapping, columns, source)
+        streams = _plain_streams(table, t, mapping, columns, source)
     recorded = header_meta.get("meta", {})
     meta = {**recorded, **meta, "format": layout}
     return RawLog(streams, meta, t0_ns=t0_ns, truth_values=header_meta.get("truth", {}))
+
+
+def _parse_header(line: bytes, source: str) -> dict:
+    """The ``# mrrtool {json}`` header, checked (``_check_header``)."""
+    text = line[len(HEADER_TAG):].decode("utf-8", errors="replace")
+    try:
+        header = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise BadInput(f"{source}: line 1: bad mrrtool header JSON: {err.msg}") from None
+    except RecursionError:
+        header = None  # nested deeper than Python's stack: reported as too deep below
+    if header is None or _depth(header) > MAX_HEADER_DEPTH:
+        raise BadInput(f"{source}: line 1: mrrtool header nested deeper than {MAX_HEADER_DEPTH} levels")
+    _check_header(header, source)
+    return header
+
+
+def _depth(value: object) -> int:
+    """Nesting depth of a JSON value (a scalar is 0), without recursion."""
+    depth, level = 0, [value]
+    while level:
+        level = [v for x in level if isinstance(x, (dict, list))
+                 for v in (x.values() if isinstance(x, dict) else x)]
+        depth += 1
+    return depth - 1
+
+
+def _header_columns(line: bytes, source: str, row: int) -> list[str]:
+    """The column names of the header row; BadInput for an empty or duplicate name."""
+    text = line.decode("utf-8", errors="replace").rstrip("\r\n")
+    columns = [c or f"Unnamed: {k}" for k, c in enumerate(next(csv.reader([text]), []))]
+    seen: dict[str, int] = {}
+    for k, name in enumerate(columns):
+        if name in seen:
+            raise BadInput(f"{source}: line {row}: duplicate column {name!r} (columns {seen[name] + 1} and {k + 1})")
+        seen[name] = k
+    return columns
 
 
 def _check_header(header: object, source: str) -> None:
@@ -151,57 +194,125 @@ def _is_gzip(source: str) -> bool:
         return fh.read(2) == b"\x1f\x8b"
 
 
-def _first_line(raw: bytes | None, source: str) -> str:
-    if raw is not None:
-        data = raw[:65536]
-    else:
-        try:
-            with (gzip.open(source, "rb") if _is_gzip(source) else open(source, "rb")) as fh:
-                data = fh.read(65536)
-        except FileNotFoundError:
-            raise BadInput(f"{source}: no such file") from None
-        except (OSError, EOFError) as err:
-            raise BadInput(f"{source}: cannot read: {getattr(err, 'strerror', None) or err}") from None
-    if not data.strip():
-        raise BadInput(f"{source}: empty file; expected a CSV header line and rows")
-    return data.split(b"\n", 1)[0].decode("utf-8", errors="replace").rstrip("\r")
-
-
-def _fast_canonical(raw: bytes | None, source: str, skip: int) -> pd.DataFrame | None:
-    """Read speed and memory only: a canonical CSV whose cells are all finite numbers is parsed as
-    float64 without NA detection, in parallel byte ranges, into per-column arrays
-    (``parse_float_csv``). None (use the general path, which reports problems) if the
-    header is not canonical or any cell is empty, non-numeric or nan."""
-    head = raw[: 1 << 20] if raw is not None else _head_bytes(source)
-    lines = head.split(b"\n", skip + 1)
-    if len(lines) <= skip + 1:
-        return None
-    columns = lines[skip].decode("utf-8", errors="replace").rstrip("\r").split(",")
-    if columns[0] != "time" or len(set(columns)) != len(columns) or not all(_canonical(c) for c in columns[1:]):
-        return None
-    cols = parse_float_csv(source if raw is None else raw, len(head) - len(lines[skip + 1]), columns)
-    if cols is None:
-        return None
-    return pd.DataFrame(cols, copy=False)
-
-
-def _head_bytes(source: str) -> bytes:
+@contextlib.contextmanager
+def _open_lines(raw: bytes | None, source: str):
+    """``(stream, compressed)``: the file (or ``raw`` bytes), decompressed on the fly, through
+    ``_LineLimit``; a file that cannot be opened is BadInput."""
     try:
-        with open(source, "rb") as fh:
-            return fh.read(1 << 20)
-    except OSError:
-        return b""
+        compressed = raw is None and _is_gzip(source)
+        inner = io.BytesIO(raw) if raw is not None else open(source, "rb")
+    except FileNotFoundError:
+        raise BadInput(f"{source}: no such file") from None
+    except OSError as err:
+        raise BadInput(f"{source}: cannot read: {err.strerror or err}") from None
+    stream = gzip.GzipFile(fileobj=inner, mode="rb") if compressed else inner
+    with inner, stream, io.BufferedReader(_LineLimit(stream, source), 1 << 16) as fh:
+        yield fh, compressed
 
 
-def _numeric(series: pd.Series, column: str, source: str) -> np.ndarray:
-    if series.dtype == np.float64:  # already numbers: no copy (to_numeric would make one)
-        return series.to_numpy()
-    values = pd.to_numeric(series, errors="coerce").to_numpy(dtype=np.float64)
-    bad = np.isnan(values) & series.notna().to_numpy()
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise BadInput(f"{source}: column {column}, row {k + 2}: expected a number, found {series.iloc[k]!r}")
-    return values
+class _LineLimit(io.RawIOBase):
+    """The bytes of ``stream``; BadInput for a line longer than ``MAX_LINE_BYTES`` or damaged gzip
+    data (bad deflate stream, CRC or length), so neither a decompression bomb without newlines
+    nor a damaged file gets further than one line's worth of memory."""
+
+    def __init__(self, stream, source: str) -> None:
+        super().__init__()
+        self._stream, self._source = stream, source
+        self._line_len = 0  # bytes since the last newline
+        self._lines = 0  # newlines passed
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, b) -> int:
+        view = memoryview(b)[:MAX_LINE_BYTES]
+        try:
+            n = self._stream.readinto(view)
+        except (OSError, EOFError, zlib.error) as err:
+            raise BadInput(f"{self._source}: damaged or truncated gzip data: {err}") from None
+        data = view[:n].tobytes() if n else b""
+        first_nl = data.find(b"\n")
+        head = n if first_nl < 0 else first_nl
+        if self._line_len + head > MAX_LINE_BYTES:
+            raise BadInput(
+                f"{self._source}: line {self._lines + 1} is longer than {MAX_LINE_BYTES} bytes "
+                "(the limit for one CSV line; a corrupt or decompression-bomb file?)"
+            )
+        if first_nl < 0:
+            self._line_len += n
+        else:
+            self._lines += data.count(b"\n")
+            self._line_len = n - data.rfind(b"\n") - 1
+        return n
+
+
+def _joined(parts: list[np.ndarray]) -> np.ndarray:
+    return parts[0] if len(parts) == 1 else np.concatenate(parts) if parts else np.empty(0)
+
+
+class _Table:
+    """A CSV's columns as numbers: int64 or float64 arrays, NaN where a cell is empty or text.
+
+    ``counts``: non-empty cells per column; ``text``: the first non-numeric cell per column as
+    ``(line, cell)``; ``first``: each column's first cell as text (``rostopic`` joint names).
+    """
+
+    def __init__(self, values: dict[str, np.ndarray], counts: dict[str, int],
+                 text: dict[str, tuple[int, str]], first: dict[str, str], source: str,
+                 first_row: int) -> None:
+        self.values, self.counts, self.text, self.first = values, counts, text, first
+        self.source, self.first_row = source, first_row  # first_row: file line of the first row
+        self.n_rows = len(next(iter(values.values()))) if values else 0
+
+    @classmethod
+    def of_floats(cls, cols: dict[str, np.ndarray], source: str, first_row: int) -> _Table:
+        n = cols[next(iter(cols))].size
+        return cls(cols, dict.fromkeys(cols, n), {}, {}, source, first_row)
+
+    @classmethod
+    def read(cls, fh, columns: list[str], source: str, first_row: int) -> _Table:
+        """Parse the rows of ``fh`` chunk by chunk (memory: the arrays, not the text)."""
+        parts: dict[str, list[np.ndarray]] = {c: [] for c in columns}
+        counts = dict.fromkeys(columns, 0)
+        text: dict[str, tuple[int, str]] = {}
+        first: dict[str, str] = {}
+        names = {c: str for c in columns if NAME_COLUMN.fullmatch(c)}
+        row = first_row
+        try:
+            reader = pd.read_csv(fh, header=None, names=columns, index_col=False, engine="c",
+                                 dtype=names, chunksize=CHUNK_ROWS)
+            for chunk in reader:
+                if not first and len(chunk):
+                    first = {c: str(chunk[c].iloc[0]) for c in columns}
+                for c in columns:
+                    cells = chunk[c]
+                    counts[c] += int(cells.notna().sum())
+                    if cells.dtype.kind in "iuf":
+                        parts[c].append(cells.to_numpy())
+                        continue
+                    arr = pd.to_numeric(cells.astype(str) if cells.dtype.kind == "b" else cells,
+                                        errors="coerce").to_numpy(dtype=np.float64)
+                    bad = np.isnan(arr) & cells.notna().to_numpy()
+                    if c not in text and bad.any():
+                        k = int(np.argmax(bad))
+                        text[c] = (row + k, str(cells.iloc[k]))
+                    parts[c].append(arr)
+                row += len(chunk)
+        except pd.errors.EmptyDataError:
+            pass
+        except (pd.errors.ParserError, UnicodeDecodeError) as err:
+            detail = re.sub(r"line (\d+)", lambda m: f"line {int(m.group(1)) + first_row - 1}",
+                            str(err).splitlines()[0])
+            raise BadInput(f"{source}: not a readable CSV: {detail}") from None
+        values = {c: _joined(parts.pop(c)) for c in columns}  # one column's chunks freed at a time
+        return cls(values, counts, text, first, source, first_row)
+
+    def numeric(self, column: str) -> np.ndarray:
+        """The column as float64; BadInput naming the line of its first non-numeric cell."""
+        if column in self.text:
+            line, cell = self.text[column]
+            raise BadInput(f"{self.source}: column {column}, row {line}: expected a number, found {cell!r}")
+        return self.values[column].astype(np.float64, copy=False)
 
 
 def _canonical(column: str) -> tuple[str, str] | None:
@@ -216,14 +327,14 @@ def _canonical(column: str) -> tuple[str, str] | None:
 _GROUP_COLUMNS = {(prefix, f) for prefix, fields in GROUPS.values() for f in fields}
 
 
-def _canonical_streams(frame: pd.DataFrame, t: np.ndarray, source: str) -> dict[str, Stream]:
+def _canonical_streams(table: _Table, t: np.ndarray, source: str) -> dict[str, Stream]:
     per_signal: dict[str, dict[str, np.ndarray]] = {}
-    for column in frame.columns:
-        parsed = _canonical(str(column))
+    for column in table.values:
+        parsed = _canonical(column)
         if parsed is None:
             continue
         head, tail = parsed
-        values = _numeric(frame[column], column, source)
+        values = table.numeric(column)
         if head == "truth":
             per_signal.setdefault("truth", {})[tail] = values
         elif (head, tail) in _GROUP_COLUMNS:
@@ -249,55 +360,72 @@ def _check_joint_sets(streams: dict[str, Stream], source: str) -> None:
         raise BadInput(f"{source}: joint-name mismatch between signals ({detail})")
 
 
-def _plotjuggler_streams(frame, t, mapping) -> dict[str, Stream]:
+def _plotjuggler_streams(table: _Table, t: np.ndarray, mapping: dict[str, Source]) -> dict[str, Stream]:
     """Series ``<topic>/<joint>/<field>`` for each mapped signal, each with its own samples."""
     streams = {}
     for signal, src in mapping.items():
         if signal not in JOINT_SIGNALS:
             continue
         pattern = re.compile(re.escape(src.topic) + r"/([^/]+)/" + re.escape(src.field) + r"$")
-        cols = {m.group(1): c for c in frame.columns if (m := pattern.match(str(c)))}
+        cols = {m.group(1): c for c in table.values if (m := pattern.match(c))}
         if not cols:
             continue
         names = tuple(cols)
-        block = np.column_stack([frame[cols[n]].to_numpy(dtype=np.float64) for n in names])
+        block = np.column_stack([table.numeric(cols[n]) for n in names])
         rows = ~np.isnan(block).any(axis=1)
         if rows.any():
             streams[signal] = Stream(t[rows], block[rows], names, src.topic)
     return streams
 
 
-def _plain_streams(frame, t, mapping, columns, source) -> dict[str, Stream]:
+def _plain_streams(table: _Table, t: np.ndarray, mapping: dict[str, Source], columns: list[str],
+                   source: str) -> dict[str, Stream]:
     """Columns named by ``topics={SIGNAL: COLUMN}`` overrides, as joint ``j1``."""
     streams = {}
     for signal, src in mapping.items():
         if signal in JOINT_SIGNALS and src != DEFAULT_TOPICS[signal]:
             if src.topic not in columns:
                 raise TopicNotFound(source, signal, src.topic, f"no such column; columns are {columns}")
-            streams[signal] = Stream(t, _numeric(frame[src.topic], src.topic, source)[:, None], ("j1",), src.topic)
+            streams[signal] = Stream(t, table.numeric(src.topic)[:, None], ("j1",), src.topic)
     return streams
 
 
-def _read_rostopic(frame, source, meta, mapping) -> RawLog:
-    """``rostopic echo -p`` of a JointState topic."""
-    stamp = frame.get("field.header.stamp")
-    ns = (stamp if stamp is not None and (stamp > 0).all() else frame["%time"]).to_numpy(np.int64)
+def _read_rostopic(table: _Table, source: str, meta: dict, mapping: dict[str, Source]) -> RawLog:
+    """``rostopic echo -p`` of a JointState topic: stamps from ``field.header.stamp`` (ns) where
+    all are set, else ``%time``."""
+    stamp = "field.header.stamp"
+    ns = _nanoseconds(table, stamp) if stamp in table.values else None
+    if ns is None or not (ns > 0).all():
+        ns = _nanoseconds(table, "%time")
     t0 = int(ns.min())
     t = (ns - t0) / 1e9
-    name_cols = sorted((c for c in frame.columns if re.fullmatch(r"field\.name\d+", c)),
-                       key=lambda c: int(c[10:]))
-    names = tuple(str(frame[c].iloc[0]) for c in name_cols)
+    name_cols = sorted((c for c in table.values if NAME_COLUMN.fullmatch(c)), key=lambda c: int(c[10:]))
+    names = tuple(table.first.get(c, "") for c in name_cols)
     streams = {}
     for signal, src in mapping.items():
         if signal not in JOINT_SIGNALS or src.topic != DEFAULT_TOPICS["q"].topic:
             continue
         cols = [f"field.{src.field}{k}" for k in range(len(names))]
-        if all(c in frame.columns for c in cols) and names:
-            block = np.column_stack([_numeric(frame[c], c, source) for c in cols])
+        if all(c in table.values for c in cols) and names:
+            block = np.column_stack([table.numeric(c) for c in cols])
             streams[signal] = Stream(t, block, names, "rostopic echo -p")
     if not streams:
         raise BadInput(f"{source}: rostopic CSV without field.nameK/field.positionK columns (not a JointState echo)")
     return RawLog(streams, {**meta, "format": "rostopic-csv"}, t0_ns=t0)
+
+
+def _nanoseconds(table: _Table, column: str) -> np.ndarray:
+    """An integer-ns time column as int64; BadInput naming the first empty or text cell."""
+    table.numeric(column)
+    values = table.values[column]
+    if values.dtype.kind == "f":
+        bad = ~((values >= 0) & (values < 2.0**63))
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise BadInput(f"{table.source}: column {column}, row {table.first_row + k}: expected integer "
+                           f"nanoseconds in [0, 2^63), found {'an empty cell' if np.isnan(values[k]) else values[k]}")
+        values = np.round(values)
+    return values.astype(np.int64)
 
 
 # --------------------------------------------------------------------------------------------
