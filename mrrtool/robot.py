@@ -180,6 +180,7 @@ class RobotModel:
 # loading and validation
 
 BUILTIN = ("mrr-2link", "mrr-3dof", "mobile-mrr")
+MAX_JOINTS = 64  # a modular arm of more joints is not a robot file mistake we can analyse
 
 KEY_DOCS = {
     "name": "robot name",
@@ -290,10 +291,12 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise BadInput(f"{source}: not valid TOML: {err}") from None
+    except RecursionError:  # tomllib recurses once per nested array / inline table
+        raise BadInput(f"{source}: not valid TOML: arrays or inline tables nested too deeply") from None
     reader = _Keys(doc, source)
     joints_raw = reader.take("joints", list, required=True)
-    if not joints_raw:
-        raise BadInput(f"{source}: [[joints]] is empty; expected at least one joint")
+    if not 1 <= len(joints_raw) <= MAX_JOINTS:
+        raise BadInput(f"{source}: [[joints]] must hold 1 to {MAX_JOINTS} joints, found {len(joints_raw)}")
     joints = tuple(_parse_joint(j, f"{source}: joints[{k}]") for k, j in enumerate(joints_raw))
     names = [j.name for j in joints]
     if len(set(names)) != len(names):
@@ -306,7 +309,7 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
         if not isinstance(v, str):
             raise BadInput(f"{source}: topics.{k} must be a string \"TOPIC[:FIELD]\", got {v!r}")
     model = RobotModel(
-        name=reader.take("name", str, required=True),
+        name=reader.name("name"),
         description=reader.take("description", str, default=""),
         gravity=reader.vector("gravity", 3, default=(0.0, 0.0, -9.81)),
         joints=joints,
@@ -322,8 +325,8 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
             max_wheel_speed=base_raw.number("max_wheel_speed", Base.max_wheel_speed, positive=True),
         ),
         sensors=Sensors(
-            encoder_lines=int(sens_raw.number("encoder_lines", Sensors.encoder_lines, positive=True)),
-            torque_noise=sens_raw.number("torque_noise", Sensors.torque_noise),
+            encoder_lines=sens_raw.count("encoder_lines", Sensors.encoder_lines),
+            torque_noise=sens_raw.number("torque_noise", Sensors.torque_noise, nonnegative=True),
             torque_bias=sens_raw.number("torque_bias", Sensors.torque_bias),
             velocity_filter_hz=sens_raw.number(
                 "velocity_filter_hz", Sensors.velocity_filter_hz, positive=True
@@ -341,19 +344,17 @@ def _parse_joint(raw: Any, where: str) -> Joint:
     if not isinstance(raw, dict):
         raise BadInput(f"{where}: expected a table, got {type(raw).__name__}")
     keys = _Keys(raw, where)
-    name = keys.take("name", str, required=True)
+    name = keys.name("name")
     where = f"{where} ({name})"
     keys.where = where
     fr = _Keys(keys.take("friction", dict, required=True), f"{where}: friction")
-    friction = Friction(**{k: fr.number(k, None if k not in ("g1", "g2") else 0.0) for k in FRICTION_KEYS})
-    for k in ("B", "Fc", "Fs", "Ftau"):
-        if getattr(friction, k) < 0:
-            raise BadInput(f"{where}: friction.{k} must be >= 0, got {getattr(friction, k)}")
+    friction = Friction(**{k: fr.number(k, None if k not in ("g1", "g2") else 0.0,
+                                        nonnegative=k not in ("g1", "g2")) for k in FRICTION_KEYS})
     lk = _Keys(keys.take("link", dict, default={}), f"{where}: link")
     lo, hi = keys.vector("position_limits", 2, required=True)
     if not lo < hi:
         raise BadInput(f"{where}: position_limits must be [lower, upper] with lower < upper, got [{lo}, {hi}]")
-    comp = keys.vector("passive_compensation", 2, default=None)
+    comp = keys.vector("passive_compensation", 2, default=None, nonnegative=True)
     axis = np.array(keys.vector("axis", 3, default=(0.0, 0.0, 1.0)))
     norm = float(np.linalg.norm(axis))
     if not norm > 0:
@@ -401,23 +402,39 @@ class _Keys:
             raise BadInput(f"{self.where}: key '{key}' must be a {expected}, got {type(value).__name__} {value!r}")
         return value
 
-    def number(self, key, default, positive=False) -> float:
+    def number(self, key, default, positive=False, nonnegative=False) -> float:
         value = self.take(key, (int, float), required=default is None, default=default)
         if isinstance(value, bool) or not math.isfinite(value):
             raise BadInput(f"{self.where}: key '{key}' must be a finite number, got {value!r}")
-        if positive and not value > 0:
-            raise BadInput(f"{self.where}: key '{key}' must be > 0, got {value!r}")
+        if (positive and not value > 0) or (nonnegative and not value >= 0):
+            raise BadInput(f"{self.where}: key '{key}' must be {'> 0' if positive else '>= 0'}, got {value!r}")
         return float(value)
 
-    def vector(self, key, n, default=None, required=False, positive=False):
+    def count(self, key, default) -> int:
+        """A positive integer (a float with an integral value is accepted)."""
+        value = self.number(key, default, positive=True)
+        if value != int(value):
+            raise BadInput(f"{self.where}: key '{key}' must be a positive integer, got {value!r}")
+        return int(value)
+
+    def name(self, key) -> str:
+        """A required non-empty name without commas or control characters (names become CSV
+        column names ``<joint>/<signal>``)."""
+        value = self.take(key, str, required=True)
+        if not value.strip() or any(c == "," or not c.isprintable() for c in value):
+            raise BadInput(f"{self.where}: key '{key}' must be a non-empty name without commas or "
+                           f"control characters, got {value!r}")
+        return value
+
+    def vector(self, key, n, default=None, required=False, positive=False, nonnegative=False):
         value = self.take(key, list, required=required, default=default)
         if value is None:
             return None
         ok = len(value) == n and all(
             isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value
         )
-        if not ok or (positive and any(v <= 0 for v in value)):
-            kind = "positive numbers" if positive else "numbers"
+        if not ok or (positive and any(v <= 0 for v in value)) or (nonnegative and any(v < 0 for v in value)):
+            kind = "positive numbers" if positive else "numbers >= 0" if nonnegative else "finite numbers"
             raise BadInput(f"{self.where}: key '{key}' must be a list of {n} {kind}, got {value!r}")
         return tuple(float(v) for v in value)
 
