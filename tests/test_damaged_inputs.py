@@ -6,11 +6,14 @@ import json
 import re
 import subprocess
 import sys
+import warnings
 import zlib
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from mrrtool import BadInput, JointLog, read_log, write_log
 from mrrtool.cli import cli
@@ -226,3 +229,43 @@ def test_a_1e308_cell_is_refused_before_any_analysis(tmp_path, command, sample, 
     signal, joint = column.split("/")[1], column.split("/")[0]
     assert f"signal {signal} has 1 samples beyond" in message and f"{signal}[{joint}]" in message
     assert "sample 98" in message and "Warning" not in message
+
+
+@pytest.mark.parametrize("text, message", [
+    ("time,j1/q\n0,1\n0.1,2,3\n", r"x.csv: row 3: more fields than the header's 2 columns"),
+    ("time,j1/q\n0,1\n0.1,2,3,4\n", r"x.csv: not a readable CSV: .*Expected 3 fields in line 3, saw 4"),
+    ("time,j1/q\n0,1,3,4\n0.1,2\n", r"x.csv: a row has two or more fields beyond the header's 2 columns"),
+    ("time,j1/q\n0,1\n,2\n", r"x.csv: column time, row 3: expected a time in seconds .* found an empty cell"),
+    ("__time,/joint_states/a/position\n-1e308,1\n1,2\n", r"column __time, row 2: .* found -1e\+308"),
+    ("t,other\ninf,1\ninf,2\n", r"column t, row 2: expected a time in seconds .* found inf"),
+    ('# mrrtool {"t0_ns": 5}\n\n0,1\n', r"x.csv: line 2: empty; expected the CSV header"),
+])
+def test_row_and_time_problems_name_the_row(tmp_path, text, message):
+    with pytest.raises(BadInput, match=message):
+        read_log(_csv(tmp_path, text), topics={"q": "other"})
+
+
+COLUMNS = ["time", "__time", "%time", "t", "j1/q", "j1/dq", "j2/q", "j1/mode", "base/x", "truth/a",
+           "/joint_states/a/position", "/joint_states/a/effort", "field.header.stamp", "field.name0",
+           "field.position0", "other", ""]
+CELLS = ["0", "1", "-1", "0.5", "1e308", "nan", "inf", "", "abc", "1e-320", "100.001",
+         "1700000000000000000", "True", '"x"']
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(columns=st.lists(st.sampled_from(COLUMNS), min_size=1, max_size=5),
+       rows=st.lists(st.lists(st.sampled_from(CELLS), max_size=6), max_size=5),
+       header=st.sampled_from(["", '# mrrtool {"t0_ns": 5}\n', '# mrrtool {"meta": {"a": [1]}}\n']),
+       compress=st.booleans())
+def test_generated_csv_layouts_read_or_are_bad_input(tmp_path, columns, rows, header, compress):
+    text = (header + ",".join(columns) + "\n" + "".join(",".join(r) + "\n" for r in rows)).encode()
+    path = tmp_path / ("g.csv.gz" if compress else "g.csv")
+    path.write_bytes(gzip.compress(text) if compress else text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no raw numpy / pandas warning either
+        try:
+            log = read_log(path)
+        except BadInput as err:
+            assert str(err).startswith(str(path)) and "\n" not in str(err)
+        else:
+            assert log.n_samples >= 1 and np.isfinite(log.t).all()

@@ -27,6 +27,7 @@ import json
 import os
 import re
 import sys
+import warnings
 import zlib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -47,6 +48,7 @@ TIME_COLUMNS = ("time", "__time", "%time", "t", "timestamp")
 MAX_LINE_BYTES = 1 << 20  # any one line: the JSON header, the column names, a row
 MAX_HEADER_DEPTH = 32  # nesting of the ``# mrrtool`` JSON header
 CHUNK_ROWS = 1 << 16  # rows parsed at a time by the general reader
+_EXTRA = "\x00extra"  # the sentinel column of _Table.read
 NAME_COLUMN = re.compile(r"field\.name\d+")
 GROUPS = {"base": ("base", BASE_FIELDS), "wrench": ("wrist", WRENCH_FIELDS)}
 
@@ -88,7 +90,7 @@ def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
             "topics": [{"topic": c, "type": "csv column", "count": table.counts[c]} for c in present]}
     if time_col == "%time":
         return _read_rostopic(table, source, meta, mapping)
-    times = table.numeric(time_col)
+    times = _seconds(table, time_col)
     if any(c.startswith("/") for c in columns):
         layout, t0_ns = "plotjuggler-csv", int(round(np.nanmin(times) * 1e9))
         t = times - np.nanmin(times)
@@ -132,6 +134,8 @@ def _depth(value: object) -> int:
 def _header_columns(line: bytes, source: str, row: int) -> list[str]:
     """The column names of the header row; BadInput for an empty or duplicate name."""
     text = line.decode("utf-8", errors="replace").rstrip("\r\n")
+    if not text.strip():
+        raise BadInput(f"{source}: line {row}: empty; expected the CSV header (column names)")
     columns = [c or f"Unnamed: {k}" for k, c in enumerate(next(csv.reader([text]), []))]
     seen: dict[str, int] = {}
     for k, name in enumerate(columns):
@@ -246,6 +250,13 @@ class _LineLimit(io.RawIOBase):
         return n
 
 
+def _strict(chunks):
+    """The chunks of a pandas reader, with its data-loss warning (fields beyond the names) an error."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", pd.errors.ParserWarning)
+        yield from chunks
+
+
 def _joined(parts: list[np.ndarray]) -> np.ndarray:
     return parts[0] if len(parts) == 1 else np.concatenate(parts) if parts else np.empty(0)
 
@@ -278,10 +289,14 @@ class _Table:
         first: dict[str, str] = {}
         names = {c: str for c in columns if NAME_COLUMN.fullmatch(c)}
         row = first_row
-        try:
-            reader = pd.read_csv(fh, header=None, names=columns, index_col=False, engine="c",
+        try:  # one column more than the header, so that a row with too many fields is seen
+            reader = pd.read_csv(fh, header=None, names=[*columns, _EXTRA], index_col=False, engine="c",
                                  dtype=names, chunksize=CHUNK_ROWS)
-            for chunk in reader:
+            for chunk in _strict(reader):
+                extra = chunk.pop(_EXTRA).notna().to_numpy()
+                if extra.any():
+                    raise BadInput(f"{source}: row {row + int(np.argmax(extra))}: more fields than the "
+                                   f"header's {len(columns)} columns")
                 if not first and len(chunk):
                     first = {c: str(chunk[c].iloc[0]) for c in columns}
                 for c in columns:
@@ -300,6 +315,8 @@ class _Table:
                 row += len(chunk)
         except pd.errors.EmptyDataError:
             pass
+        except pd.errors.ParserWarning:
+            raise BadInput(f"{source}: a row has two or more fields beyond the header's {len(columns)} columns") from None
         except (pd.errors.ParserError, UnicodeDecodeError) as err:
             detail = re.sub(r"line (\d+)", lambda m: f"line {int(m.group(1)) + first_row - 1}",
                             str(err).splitlines()[0])
@@ -412,6 +429,19 @@ def _read_rostopic(table: _Table, source: str, meta: dict, mapping: dict[str, So
     if not streams:
         raise BadInput(f"{source}: rostopic CSV without field.nameK/field.positionK columns (not a JointState echo)")
     return RawLog(streams, {**meta, "format": "rostopic-csv"}, t0_ns=t0)
+
+
+def _seconds(table: _Table, column: str) -> np.ndarray:
+    """A time column in seconds; BadInput naming the first empty, non-finite or out-of-range
+    cell (|t| below 2^63 ns, so that every time converts to integer nanoseconds)."""
+    times = table.numeric(column)
+    bad = ~(np.abs(times) < 2.0**63 / 1e9)
+    if bad.any():
+        k = int(np.argmax(bad))
+        found = "an empty cell" if np.isnan(times[k]) else repr(float(times[k]))
+        raise BadInput(f"{table.source}: column {column}, row {table.first_row + k}: expected a time in seconds "
+                       f"below 2^63 ns in magnitude, found {found}")
+    return times
 
 
 def _nanoseconds(table: _Table, column: str) -> np.ndarray:
