@@ -165,6 +165,7 @@ def test_rostopic_echo_keeps_nanosecond_stamps_and_joint_names(tmp_path):
     ('{"t0_ns": "abc"}', "t0_ns must be an integer"),
     ('{"meta": [1, 2]}', "meta must be a JSON object"),
     ("[1, 2]", "must be a JSON object, found list"),
+    ('{"meta": {"alignment": 5, "skipped": "x"}}', "meta sets alignment, skipped, which the reader fills in"),
 ])
 def test_bad_mrrtool_header_is_bad_input_naming_line_1(tmp_path, header, message):
     path = _csv(tmp_path, f"# mrrtool {header}\ntime,j1/q\n0,1\n0.1,2\n")

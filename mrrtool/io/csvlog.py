@@ -38,6 +38,7 @@ import pandas as pd
 from ..errors import BadInput
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from ..output import json_default
+from . import READER_KEYS
 from .align import RawLog, Stream
 from .errors import TopicNotFound
 from .topics import DEFAULT_TOPICS, Source
@@ -155,6 +156,10 @@ def _check_header(header: object, source: str) -> None:
     for key in ("truth", "meta"):
         if not isinstance(header.get(key, {}), dict):
             raise BadInput(f"{source}: line 1: mrrtool header {key} must be a JSON object")
+    taken = sorted(set(header.get("meta", {})) & set(READER_KEYS))
+    if taken:
+        raise BadInput(f"{source}: line 1: mrrtool header meta sets {', '.join(taken)}, which the reader "
+                       "fills in (never recorded)")
 
 
 def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = False) -> None:
