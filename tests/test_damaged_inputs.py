@@ -2,6 +2,7 @@
 the row, column or limit), never an internal error, a silent choice or a raw numpy warning."""
 
 import gzip
+import io
 import json
 import re
 import subprocess
@@ -63,6 +64,12 @@ def test_damaged_gzip_is_bad_input_naming_the_file(tmp_path, gz_log, damage):
         _one_line_error(run(command, path), "damaged.csv.gz")
     with pytest.raises(BadInput, match="damaged.csv.gz"):
         read_log(path)
+
+
+def test_gzip_on_stdin_is_read(gz_log, monkeypatch):
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(gz_log)))
+    log = read_log("-")
+    assert log.n_samples == 20_000 and log.q[1000, 0] == np.sin(1.0)
 
 
 # -- decompressed size: a bomb is refused within one line's memory; rows stream into arrays --

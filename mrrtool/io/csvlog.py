@@ -5,7 +5,7 @@ ground truth, recorded metadata), then a header ``time,j1/q,j1/dq,...,base/x,...
 truth/<name>`` and one row per sample; ``time`` is seconds from ``t0_ns``. Floats are written with
 Python's shortest round-trip repr, so a CSV round trip is exact.
 
-``.csv.gz`` (gzip) files are read and written transparently.
+``.csv.gz`` (gzip) files are read and written transparently (and gzip data on stdin is read).
 
 Also read:
 - PlotJuggler exports: time column ``__time`` or ``time`` (absolute seconds), series named
@@ -15,6 +15,14 @@ Also read:
   ``field.position0..``, ``field.velocity0..``, ``field.effort0..`` — read as a JointState topic;
 - any other CSV with a time column (``t``, ``time``, ``timestamp``, ``__time``): its columns are
   listed, and ``topics={SIGNAL: COLUMN}`` maps them onto one joint ``j1``.
+
+Refused as bad input, naming the file and the line, row or column: damaged gzip data (deflate
+stream, CRC, length), any line longer than ``MAX_LINE_BYTES`` (1 MiB: the JSON header, the column
+names or a row), a JSON header nested deeper than ``MAX_HEADER_DEPTH`` or of the wrong types,
+duplicate column names, more than one time column, an empty or non-finite time, a text cell in a
+column that is read as numbers, a row with more fields than the header. Rows are parsed
+``CHUNK_ROWS`` at a time (compressed files decompressed on the fly), so memory follows the
+resulting arrays, not the (decompressed) text.
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from ..output import json_default
 from . import READER_KEYS
 from .align import RawLog, Stream
+from .detect import GZIP_MAGIC
 from .errors import TopicNotFound
 from .topics import DEFAULT_TOPICS, Source
 
@@ -200,7 +209,7 @@ def _open_text_out(path: Path, compress: bool):
 
 def _is_gzip(source: str) -> bool:
     with open(source, "rb") as fh:
-        return fh.read(2) == b"\x1f\x8b"
+        return fh.read(2) == GZIP_MAGIC
 
 
 @contextlib.contextmanager
@@ -208,7 +217,7 @@ def _open_lines(raw: bytes | None, source: str):
     """``(stream, compressed)``: the file (or ``raw`` bytes), decompressed on the fly, through
     ``_LineLimit``; a file that cannot be opened is BadInput."""
     try:
-        compressed = raw is None and _is_gzip(source)
+        compressed = raw[:2] == GZIP_MAGIC if raw is not None else _is_gzip(source)
         inner = io.BytesIO(raw) if raw is not None else open(source, "rb")
     except FileNotFoundError:
         raise BadInput(f"{source}: no such file") from None
