@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -181,6 +180,8 @@ class RobotModel:
 
 BUILTIN = ("mrr-2link", "mrr-3dof", "mobile-mrr")
 MAX_JOINTS = 64  # a modular arm of more joints is not a robot file mistake we can analyse
+MAX_NUMBER = 1e9  # largest magnitude of any number in a robot file: beyond any robot, and small
+#                  enough that the models' products (M = I_m gamma, gamma tau, ...) stay finite
 
 KEY_DOCS = {
     "name": "robot name",
@@ -382,6 +383,11 @@ def _parse_joint(raw: Any, where: str) -> Joint:
     return joint
 
 
+def _sane(value: Any) -> bool:
+    """A TOML number (not a boolean), finite, of magnitude at most ``MAX_NUMBER``."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and abs(value) <= MAX_NUMBER
+
+
 class _Keys:
     """Reads typed keys from one TOML table and remembers which were used."""
 
@@ -404,8 +410,9 @@ class _Keys:
 
     def number(self, key, default, positive=False, nonnegative=False) -> float:
         value = self.take(key, (int, float), required=default is None, default=default)
-        if isinstance(value, bool) or not math.isfinite(value):
-            raise BadInput(f"{self.where}: key '{key}' must be a finite number, got {value!r}")
+        if not _sane(value):
+            raise BadInput(f"{self.where}: key '{key}' must be a finite number of magnitude <= {MAX_NUMBER:g}, "
+                           f"got {value!r}")
         if (positive and not value > 0) or (nonnegative and not value >= 0):
             raise BadInput(f"{self.where}: key '{key}' must be {'> 0' if positive else '>= 0'}, got {value!r}")
         return float(value)
@@ -430,12 +437,11 @@ class _Keys:
         value = self.take(key, list, required=required, default=default)
         if value is None:
             return None
-        ok = len(value) == n and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value
-        )
+        ok = len(value) == n and all(_sane(v) for v in value)
         if not ok or (positive and any(v <= 0 for v in value)) or (nonnegative and any(v < 0 for v in value)):
             kind = "positive numbers" if positive else "numbers >= 0" if nonnegative else "finite numbers"
-            raise BadInput(f"{self.where}: key '{key}' must be a list of {n} {kind}, got {value!r}")
+            raise BadInput(f"{self.where}: key '{key}' must be a list of {n} {kind} "
+                           f"(magnitude <= {MAX_NUMBER:g}), got {value!r}")
         return tuple(float(v) for v in value)
 
     def reject_unknown(self) -> None:

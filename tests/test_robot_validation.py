@@ -5,6 +5,8 @@ import re
 
 import pytest
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mrrtool import BadInput
 from mrrtool.cli import cli
@@ -41,6 +43,11 @@ def _with(key: str, value: str, text: str = BASE) -> str:
     ("inertia", "[0.0, 0.015, 0.015]", "key 'inertia' must be a list of 3 positive numbers"),
     ("mass", "-inf", "key 'mass' must be a finite number"),
     ("position_limits", "[-inf, 1.0]", "key 'position_limits' must be a list of 2 finite numbers"),
+    # magnitudes beyond MAX_NUMBER (a gear ratio of 1e300 overflowed in the simulator, exit 70)
+    ("gear_ratio", "1e300", "key 'gear_ratio' must be a finite number of magnitude <= 1e+09"),
+    ("Ftau", "-1e10", "friction: key 'Ftau' must be a finite number of magnitude <= 1e+09"),
+    ("com", "[1e10, 0.0, 0.0]", "key 'com' must be a list of 3 finite numbers (magnitude <= 1e+09)"),
+    ("encoder_lines", "100000000000", "key 'encoder_lines' must be a finite number of magnitude <= 1e+09"),
     ("torque_bias", "nan", "key 'torque_bias' must be a finite number"),
     ("gravity", "[0.0, 0.0, nan]", "key 'gravity' must be a list of 3 finite numbers"),
 ])
@@ -87,3 +94,21 @@ def test_the_built_in_robots_pass():
     for name in ("mrr-2link", "mrr-3dof", "mobile-mrr"):
         robot = load_robot(name)
         assert parse_robot(robot_to_toml(robot)).joint_names == robot.joint_names
+
+
+NUMERIC_KEYS = ["gear_ratio", "rotor_inertia", "torque_limit", "velocity_limit", "B", "Fc", "Fs", "Ftau",
+                "g1", "mass", "wheel_track", "max_speed", "encoder_lines", "torque_noise", "velocity_filter_hz"]
+VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr).map(
+    lambda v: {"nan": "nan", "inf": "inf", "-inf": "-inf"}.get(v, v)),
+    st.integers(-10**30, 10**30).map(str), st.sampled_from(['"x"', "true", "[1.0]", "{a = 1}"]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(key=st.sampled_from(NUMERIC_KEYS), value=VALUES)
+def test_generated_values_load_or_are_bad_input_naming_the_key(key, value):
+    try:
+        robot = parse_robot(_with(key, value), source="r.toml")
+    except BadInput as err:
+        assert f"key '{key}'" in str(err) and "\n" not in str(err)
+    else:
+        assert robot.n_joints == 2
