@@ -47,7 +47,8 @@ def evil_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("evil")
     runner = CliRunner()
     toml = runner.invoke(cli, ["robot", "show", "mrr-2link"]).stdout
-    toml = toml.replace('name = "mrr-2link"', f'name = "{ROBOT_NAME}"'.replace("\n", "\\n"), 1)
+    # robot files refuse control characters in names (the newline case is ROBOT_NAME, given directly below)
+    toml = toml.replace('name = "mrr-2link"', f'name = "{EVIL} second line"', 1)
     toml = toml.replace('name = "j1"', f'name = "{JOINT}"', 1).replace('name = "j2"', 'name = "j2 | <b>b</b> *e*"', 1)
     robot = tmp / "r<script>|[x](javascript:1)`.toml"
     robot.write_text(toml)

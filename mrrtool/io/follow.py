@@ -23,6 +23,7 @@ from typing import IO
 import numpy as np
 
 from ..errors import BadInput
+from ..log import MAX_MAGNITUDE
 
 POLL_S = 0.05  # sleep at the end of a followed file
 CHUNK = 1 << 16
@@ -203,6 +204,7 @@ class _Layout:
         self.source = source
         self.names = cells
         self.columns = [cells.index(c) for c in wanted]
+        self.bounds = [math.inf] + [MAX_MAGNITUDE[s] for s in SIGNALS for _ in self.joints]
 
     def row(self, text: str, line: int) -> Row | BadRow:
         cells = text.split(",")
@@ -217,6 +219,9 @@ class _Layout:
                 return BadRow(line, f"{where}: column {self.names[i]}: expected a number, found {cells[i][:40]!r}")
             if not math.isfinite(values[k]):
                 return BadRow(line, f"{where}: column {self.names[i]}: non-finite value {cells[i]!r}")
+            if abs(values[k]) > self.bounds[k]:
+                return BadRow(line, f"{where}: column {self.names[i]}: {cells[i]} is beyond the physical bound "
+                                    f"{self.bounds[k]:g} of a log's values")
         sig = values[1:].reshape(len(SIGNALS), len(self.joints))
         return Row(line, float(values[0]), sig[0], sig[1], sig[2])
 

@@ -122,6 +122,7 @@ def test_sigterm_ends_with_the_summary(rows, tmp_path):
 BAD_ROWS = {"text cell": lambda cells: cells[:3] + ["abc"] + cells[4:],
             "wrong column count": lambda cells: cells[:-1],
             "non-finite": lambda cells: cells[:2] + ["inf"] + cells[3:],
+            "beyond the physical bound": lambda cells: cells[:2] + ["1e308"] + cells[3:],
             "time does not increase": lambda cells: ["0.0"] + cells[1:]}
 
 
@@ -144,7 +145,7 @@ def test_bad_rows_are_skipped_and_counted(rows, tmp_path):
     warnings = [x for x in r.stderr.splitlines() if "warning" in x]
     assert len(warnings) == 1  # one warning a second: the burst's other rows are only counted
     assert f"{log}: line {line}: column j1/tau_cmd: expected a number, found 'abc'" in warnings[0]
-    assert r.stderr.strip().splitlines()[-1].endswith("; 4 bad rows skipped")
+    assert r.stderr.strip().splitlines()[-1].endswith("; 5 bad rows skipped")
 
 
 def test_bad_row_stop_is_the_old_behaviour(rows, tmp_path):
