@@ -1,0 +1,301 @@
+"""CSV readers (``mrrtool.io.csvlog`` through ``read_log``) on generated files.
+
+Canonical CSVs (random joints, signals, base/wrench/truth columns, column order, float text as
+``repr``, ``%.17g`` or ``%.17e``, optional ``# mrrtool`` header, optional gzip) must read back bit
+for bit; damaged ones (text or empty cells, extra/missing cells, duplicate columns, long lines,
+stray bytes, BOM, CRLF, bad headers) must give ``BadInput`` or exactly the rows that were written.
+"""
+
+import gzip
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from hypothesis import event, example, given
+from hypothesis import strategies as st
+from property.budget import examples
+
+from mrrtool import BadInput, read_log
+from mrrtool.cli import cli
+from mrrtool.log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS
+
+RENDER = {"repr": repr, "17g": lambda x: f"{x:.17g}", "17e": lambda x: f"{x:.17e}"}
+joint_names = st.text(st.characters(exclude_categories=("Cs", "Cc"), exclude_characters=',"/'),
+                      min_size=1, max_size=8).filter(lambda s: s.strip() == s and s != "truth" and s[0] != "#")
+finite = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@st.composite
+def canonical_logs(draw):
+    """``(columns {name: (N,) float64}, t0_ns or None)``: a canonical CSV's content, time first."""
+    n = draw(st.integers(1, 12))
+    t = np.array(draw(st.lists(finite, min_size=n, max_size=n, unique=True)), dtype=np.float64)
+    t.sort()
+    names = draw(st.lists(joint_names, min_size=1, max_size=3, unique=True))
+    signals = draw(st.lists(st.sampled_from(JOINT_SIGNALS), min_size=1, max_size=3, unique=True))
+    heads = [f"{j}/{s}" for s in signals for j in names]
+    if draw(st.booleans()):
+        heads += [f"base/{f}" for f in BASE_FIELDS]
+    if draw(st.booleans()):
+        heads += [f"wrist/{f}" for f in WRENCH_FIELDS]
+    heads += [f"truth/{k}" for k in draw(st.lists(st.sampled_from(["door_angle", "load", "x"]), unique=True))]
+    heads = draw(st.permutations(heads))
+    cols = {"time": t}
+    for h in heads:
+        cols[h] = np.array(draw(st.lists(finite, min_size=n, max_size=n)), dtype=np.float64)
+    t0 = draw(st.one_of(st.none(), st.integers(0, 2**63 - 1)))
+    return cols, t0
+
+
+def csv_lines(cols, t0, render) -> list[str]:
+    lines = [] if t0 is None else ["# mrrtool " + json.dumps({"format": "mrrtool-csv/1", "t0_ns": t0})]
+    lines.append(",".join(cols))
+    block = np.column_stack(list(cols.values()))
+    lines += [",".join(render(float(v)) for v in row) for row in block]
+    return lines
+
+
+def write(path, data: bytes, gz: bool):
+    path.write_bytes(gzip.compress(data, mtime=0) if gz else data)
+    return path
+
+
+def signal_values(log, column: str):
+    """The log's samples of one canonical column, or None if the log lacks it."""
+    head, _, tail = column.rpartition("/")
+    if head == "truth":
+        return log.truth_series.get(tail)
+    if head in ("base", "wrist"):
+        block = log.base if head == "base" else log.wrench
+        return None if block is None else block[:, (BASE_FIELDS if head == "base" else WRENCH_FIELDS).index(tail)]
+    block = getattr(log, tail)
+    return None if block is None or head not in log.joint_names else block[:, log.joint_names.index(head)]
+
+
+def same_bits(a, b) -> bool:
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
+
+
+def assert_rows_written(log, cols, t0):
+    """Every value the log holds is the one written for that row and column (bit for bit)."""
+    rows = {float(x): i for i, x in enumerate(cols["time"])}
+    assert all(float(x) in rows for x in log.t), "a time that was not written"
+    idx = np.array([rows[float(x)] for x in log.t])
+    assert same_bits(log.t, cols["time"][idx])
+    assert log.t0_ns == (t0 or 0)
+    for column, values in cols.items():
+        got = signal_values(log, column) if column != "time" else log.t
+        if got is not None:
+            assert same_bits(got, values[idx]), f"column {column}"
+
+
+@examples(60)
+@given(doc=canonical_logs(), render=st.sampled_from(sorted(RENDER)), gz=st.booleans(), crlf=st.booleans())
+@example(doc=({"time": np.array([0.0, 1.0]), "j1/q": np.array([-0.0, 0.0])}, None), render="17g", gz=False, crlf=False)
+def test_canonical_csv_reads_back_bit_for_bit(tmp_path_factory, doc, render, gz, crlf):
+    cols, t0 = doc
+    text = ("\r\n" if crlf else "\n").join(csv_lines(cols, t0, RENDER[render])) + "\n"
+    path = write(tmp_path_factory.mktemp("csv") / ("log.csv.gz" if gz else "log.csv"), text.encode(), gz)
+    log = read_log(path)
+    assert log.n_samples == cols["time"].size
+    assert_rows_written(log, cols, t0)
+    for column in cols:
+        assert column == "time" or signal_values(log, column) is not None, f"column {column} not read"
+
+
+# ------------------------------------------------------------------------------------------
+# damaged files
+# ------------------------------------------------------------------------------------------
+text_cells = st.text(st.characters(exclude_characters=',\n\r"'), max_size=6).map(lambda s: "x" + s)
+stray = st.lists(st.sampled_from([c for c in range(256) if not (chr(c).isalnum() or chr(c) in ".+-")]),
+                 min_size=1, max_size=4).map(bytes)
+
+
+@st.composite
+def damages(draw, lines: list[str]):
+    """``lines`` (optional ``# mrrtool`` line, header, rows) with 1-3 damages, as bytes."""
+    lines = list(lines)
+    top = 1 if lines[0].startswith("# mrrtool") else 0
+    kinds = draw(st.lists(st.sampled_from(DAMAGES), min_size=1, max_size=3))
+    for kind in kinds:
+        r = draw(st.integers(top + 1, len(lines) - 1))
+        cells = lines[r].split(",")
+        c = draw(st.integers(0, len(cells) - 1))
+        if kind == "text":
+            cells[c] = draw(text_cells)
+        elif kind == "empty":
+            cells[c] = ""
+        elif kind == "extra":
+            cells.append(draw(st.one_of(text_cells, finite.map(repr))))
+        elif kind == "missing":
+            cells.pop(c)
+        elif kind == "long":
+            cells[c] = draw(st.sampled_from(["1", "x", " ", "9."])) * draw(st.integers(1000, 100_000))
+        elif kind == "bytes":  # stray non-numeric bytes in a data row (kept raw by surrogateescape)
+            at = draw(st.integers(0, len(lines[r])))
+            lines[r] = lines[r][:at] + draw(stray).decode("utf-8", "surrogateescape") + lines[r][at:]
+            continue
+        elif kind == "duplicate":  # a column again, same name, other values
+            k = draw(st.integers(0, len(lines[top].split(",")) - 1))
+            for i in range(top, len(lines)):
+                row = lines[i].split(",")
+                lines[i] = ",".join(row + [row[k] if i == top else repr(draw(finite))])
+            continue
+        elif kind == "rename":
+            heads = lines[top].split(",")
+            heads[draw(st.integers(0, len(heads) - 1))] = draw(st.text(st.characters(exclude_characters=',\n\r"'),
+                                                                       max_size=10))
+            lines[top] = ",".join(heads)
+            continue
+        elif kind == "header":
+            tag = "# mrrtool " + json.dumps(draw(header_docs))
+            lines = [tag] + lines[top:]
+            top = 1
+            continue
+        else:
+            continue
+        lines[r] = ",".join(cells)
+    data = "\n".join(lines) + "\n"
+    if "crlf" in kinds:
+        data = data.replace("\n", "\r\n")
+    raw = data.encode("utf-8", "surrogateescape")
+    return b"\xef\xbb\xbf" + raw if "bom" in kinds else raw
+
+
+DAMAGES = ("text", "empty", "extra", "missing", "duplicate", "rename", "long", "bytes", "bom", "crlf", "header")
+header_docs = st.recursive(st.none() | st.booleans() | finite | st.integers() | st.text(max_size=5),
+                           lambda inner: st.lists(inner, max_size=3)
+                           | st.dictionaries(st.sampled_from(["t0_ns", "truth", "meta", "format"]), inner, max_size=3),
+                           max_leaves=8)
+
+
+def read_damaged(path):
+    """``read_log``'s outcome: the log, or None for ``BadInput`` (anything else propagates)."""
+    try:
+        log = read_log(path)
+    except BadInput:
+        event("BadInput")
+        return None
+    event("read")
+    return log
+
+
+@examples(80)
+@given(doc=canonical_logs(), render=st.sampled_from(sorted(RENDER)), gz=st.booleans(), data=st.data())
+def test_damaged_csv_is_bad_input_or_reads_the_written_rows(tmp_path_factory, doc, render, gz, data):
+    cols, t0 = doc
+    raw = data.draw(damages(csv_lines(cols, t0, RENDER[render])))
+    path = write(tmp_path_factory.mktemp("csv") / ("log.csv.gz" if gz else "log.csv"), raw, gz)
+    log = read_damaged(path)
+    if log is not None:
+        assert_rows_written(log, cols, t0 if t0 is not None and raw.startswith(b"# mrrtool ") else None)
+
+
+@examples(10)
+@given(doc=canonical_logs(), data=st.data())
+def test_inspect_on_damaged_csv_exits_0_or_3(tmp_path_factory, doc, data):
+    raw = data.draw(damages(csv_lines(*doc, repr)))
+    path = write(tmp_path_factory.mktemp("csv") / "log.csv", raw, False)
+    result = CliRunner().invoke(cli, ["inspect", str(path)])
+    event(f"exit {result.exit_code}")
+    assert result.exit_code in (0, 3), result.output
+
+
+# ------------------------------------------------------------------------------------------
+# defects of the CSV layouts the reliability work fixes on another branch (strict xfails: they
+# turn into failures when the fixes land, and the marks go)
+# ------------------------------------------------------------------------------------------
+def csv_xfail(what):
+    return pytest.mark.xfail(strict=True, reason=f"csvlog: {what}; the layout checks of the reliability work fix it")
+
+
+def assert_bad_input(path, *words):
+    with pytest.raises(BadInput) as err:
+        read_log(path)
+    assert all(w in str(err.value) for w in words), str(err.value)
+
+
+@csv_xfail("a second column of the same name is silently dropped")
+@examples(10, shrink=False)
+@given(doc=canonical_logs(), data=st.data())
+def test_duplicate_column_is_refused_naming_it(tmp_path_factory, doc, data):
+    cols, t0 = doc
+    lines = csv_lines(cols, t0, repr)
+    top = 0 if t0 is None else 1
+    heads = lines[top].split(",")
+    k = data.draw(st.integers(1, len(heads) - 1))
+    lines[top] += "," + heads[k]
+    lines[top + 1:] = [row + "," + row.split(",")[k] for row in lines[top + 1:]]
+    path = write(tmp_path_factory.mktemp("csv") / "log.csv", ("\n".join(lines) + "\n").encode(), False)
+    assert_bad_input(path, heads[k])
+
+
+@csv_xfail("a second time column is silently ignored")
+@examples(10, shrink=False)
+@given(doc=canonical_logs(), other=st.sampled_from(["t", "timestamp", "__time"]))
+def test_second_time_column_is_refused(tmp_path_factory, doc, other):
+    cols, t0 = doc
+    cols = {**cols, other: cols["time"] + 1.0}
+    path = write(tmp_path_factory.mktemp("csv") / "log.csv", ("\n".join(csv_lines(cols, t0, repr)) + "\n").encode(), False)
+    assert_bad_input(path, other)
+
+
+@st.composite
+def plotjuggler_csvs(draw):
+    """A PlotJuggler export (``__time`` + ``/joint_states/J/position`` series, empty cells where a
+    series has no sample) with one text cell in a series: ``(text, row, column)``."""
+    n = draw(st.integers(2, 10))
+    t = sorted(draw(st.lists(st.floats(0, 1e9), min_size=n, max_size=n, unique=True)))
+    names = draw(st.lists(st.sampled_from(["j1", "j2", "elbow"]), min_size=1, max_size=3, unique=True))
+    heads = ["__time"] + [f"/joint_states/{j}/position" for j in names]
+    rows = [[repr(x)] + [draw(st.sampled_from(["", repr(draw(finite))])) for _ in names] for x in t]
+    r, c = draw(st.integers(0, n - 1)), draw(st.integers(1, len(names)))
+    rows[r][c] = draw(text_cells)
+    return "\n".join([",".join(heads)] + [",".join(row) for row in rows]) + "\n", r + 2, heads[c]
+
+
+@csv_xfail("a text cell in a PlotJuggler series raises ValueError (exit 70)")
+@examples(10, shrink=False)
+@given(doc=plotjuggler_csvs())
+def test_text_cell_in_plotjuggler_export_is_bad_input(tmp_path_factory, doc):
+    text, row, column = doc
+    assert_bad_input(write(tmp_path_factory.mktemp("csv") / "pj.csv", text.encode(), False), column)
+
+
+@csv_xfail("a text cell in the stamp column of `rostopic echo -p` raises TypeError (exit 70)")
+@examples(10, shrink=False)
+@given(n=st.integers(1, 8), data=st.data())
+def test_text_stamp_in_rostopic_csv_is_bad_input(tmp_path_factory, n, data):
+    rows = [f"{1000 * (i + 1)},{1000 * (i + 1)},j1,{repr(data.draw(finite))}" for i in range(n)]
+    r = data.draw(st.integers(0, n - 1))
+    cells = rows[r].split(",")
+    cells[1] = data.draw(text_cells)
+    rows[r] = ",".join(cells)
+    text = "%time,field.header.stamp,field.name0,field.position0\n" + "\n".join(rows) + "\n"
+    assert_bad_input(write(tmp_path_factory.mktemp("csv") / "rt.csv", text.encode(), False), "field.header.stamp")
+
+
+@csv_xfail("a deeply nested # mrrtool header raises RecursionError (exit 70)")
+@examples(5, shrink=False)
+@given(depth=st.integers(5_000, 200_000), bracket=st.sampled_from(["[]", '{"a":}']))
+def test_deeply_nested_header_is_bad_input(tmp_path_factory, depth, bracket):
+    open_, close = (bracket[0], bracket[1]) if bracket == "[]" else ('{"a":', "}")
+    header = '# mrrtool {"meta": ' + open_ * depth + "0" * (bracket != "[]") + close * depth + "}"
+    path = write(tmp_path_factory.mktemp("csv") / "log.csv", f"{header}\ntime,j1/q\n0,1\n".encode(), False)
+    assert_bad_input(path, "line 1")
+
+
+@csv_xfail("a CRC or deflate error past the first 64 KiB of a .csv.gz raises BadGzipFile/zlib.error (exit 70)")
+@examples(10, shrink=False)
+@given(rows=st.integers(8_000, 20_000), data=st.data())
+@example(rows=10_000, data=None)
+def test_damaged_gzip_stream_is_bad_input(tmp_path_factory, rows, data):
+    """A byte flipped in the deflate body or the CRC/length trailer of a ``.csv.gz``."""
+    body = b"time,j1/q\n" + b"".join(b"%d,%r\n" % (i, i * 0.5) for i in range(rows))
+    packed = bytearray(gzip.compress(body, mtime=0))
+    at = len(packed) - 8 if data is None else data.draw(st.integers(len(packed) // 2, len(packed) - 1))
+    packed[at] ^= 0xFF if data is None else data.draw(st.integers(1, 255))
+    path = write(tmp_path_factory.mktemp("csv") / "log.csv.gz", bytes(packed), False)
+    assert_bad_input(path, str(path))
