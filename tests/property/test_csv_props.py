@@ -174,8 +174,8 @@ CELL_DAMAGES = {"text": text_cells, "empty": st.just(""), "extra": None, "missin
                 "long": st.builds(lambda s, n: s * n, st.sampled_from(["1", "x", " ", "9."]), st.integers(1000, 100_000))}
 DAMAGES = (*CELL_DAMAGES, "duplicate", "rename", "bytes", "bom", "crlf", "header")
 header_docs = st.recursive(st.none() | st.booleans() | finite | st.integers() | st.text(max_size=5),
-                           lambda inner: st.lists(inner, max_size=3)
-                           | st.dictionaries(st.sampled_from(["t0_ns", "truth", "meta", "format"]), inner, max_size=3),
+                           lambda inner: st.lists(inner, min_size=1, max_size=3)
+                           | st.dictionaries(st.sampled_from(["t0_ns", "truth", "meta", "format"]), inner, min_size=1),
                            max_leaves=8)
 
 

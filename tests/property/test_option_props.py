@@ -5,7 +5,6 @@ text) gives exit 0, 2 (usage error), or 3/4 (valid value, the analysis cannot ru
 never 70; a non-finite value is a usage error naming the option.
 """
 
-import math
 from pathlib import Path
 
 import pytest
@@ -19,8 +18,8 @@ from mrrtool.cli import cli
 LOG = str(Path(__file__).resolve().parents[2] / "data" / "samples" / "formats" / "fault-free-excerpt.csv")
 NON_FINITE = pytest.mark.xfail(strict=True, reason="non-finite option values are accepted before the option types "
                                                    "of the reliability work")
-OUT_OF_RANGE = pytest.mark.xfail(strict=True, reason="out-of-range option values reach the analysis (exit 70) before "
-                                                     "the option types of the reliability work")
+OUT_OF_RANGE = pytest.mark.xfail(strict=True, reason="out-of-range option values reach the analysis (exit 70 or a "
+                                                     "meaningless result) before the option types of the reliability work")
 
 # id -> (command line before the option, option, how the drawn text becomes the option's value)
 CASES = {
@@ -57,8 +56,8 @@ SPECIAL = ["nan", "NaN", "-nan", "inf", "+inf", "-inf", "Infinity", "1e308", "-1
            "-1", " 1 ", "1_0", "\u0661\u0662", "", "0x10", "1e", "--"]
 values = st.one_of(st.floats().map(repr), st.integers(-(10**30), 10**30).map(str), st.sampled_from(SPECIAL),
                    st.text(max_size=8))
-non_finite_values = st.one_of(st.sampled_from(["nan", "NaN", "-nan", "inf", "+inf", "-inf", "Infinity", "1e309", " inf"]),
-                              st.floats(allow_nan=True).filter(lambda x: not math.isfinite(x)).map(repr))
+non_finite_values = st.sampled_from(["nan", "NaN", "-nan", "+NAN", "inf", "+inf", "-inf", "INF", "Infinity", "-infinity",
+                                     "1e309", "-1e999", " inf", "nan "])
 
 
 def run(case: str, text: str):
@@ -91,6 +90,21 @@ def test_any_option_value_is_a_result_or_a_usage_error(case, text):
 @example(text="-inf")
 def test_non_finite_option_value_is_a_usage_error_naming_the_option(case, text):
     result = run(case, text)
+    assert result.exit_code == 2 and CASES[case][1] in result.output, result.output
+
+
+# options whose meaning needs a sign: a window length and a CUSUM threshold > 0, an allowance ε ≥ 0
+# (the largest value of the wrong sign)
+WRONG_SIGN = {"detect-faults --window": 0.0, "detect-faults --cusum-h": 0.0, "detect-faults --eps": -5e-324,
+              "detect-faults calibrate --eps": -5e-324}
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=OUT_OF_RANGE) for c in WRONG_SIGN])
+@examples(6, shrink=False)
+@given(data=st.data())
+def test_value_of_the_wrong_sign_is_a_usage_error(case, data):
+    value = data.draw(st.floats(max_value=WRONG_SIGN[case], allow_infinity=False))
+    result = run(case, repr(value))
     assert result.exit_code == 2 and CASES[case][1] in result.output, result.output
 
 

@@ -50,21 +50,23 @@ def toml_value(v) -> str:
 
 def toml_text(doc: dict) -> str:
     """Top-level keys, then ``[[joints]]`` with their sub-tables, then the other tables."""
-    lines = [f"{toml_value(k)} = {toml_value(v)}" for k, v in doc.items() if not isinstance(v, (dict, list))
-             or (isinstance(v, list) and not all(isinstance(j, dict) for j in v)) or (k == "joints" and not v)]
-    for joint in doc.get("joints", []) if isinstance(doc.get("joints"), list) else []:
-        if not isinstance(joint, dict):
-            continue
-        lines.append("[[joints]]")
-        lines += [f"{toml_value(k)} = {toml_value(v)}" for k, v in joint.items() if not isinstance(v, dict)]
+    def kv(k, v):
+        return f"{toml_value(k)} = {toml_value(v)}"
+
+    def table(header, t):
+        return [header] + [kv(k, v) for k, v in t.items()]
+
+    joints = doc.get("joints")
+    as_tables = isinstance(joints, list) and joints and all(isinstance(j, dict) for j in joints)
+    lines = [kv(k, v) for k, v in doc.items() if not isinstance(v, dict) and not (k == "joints" and as_tables)]
+    for joint in joints if as_tables else []:
+        lines += table("[[joints]]", {k: v for k, v in joint.items() if not isinstance(v, dict)})
         for k, v in joint.items():
             if isinstance(v, dict):
-                lines.append(f"[joints.{toml_value(k)}]")
-                lines += [f"{toml_value(kk)} = {toml_value(vv)}" for kk, vv in v.items()]
+                lines += table(f"[joints.{toml_value(k)}]", v)
     for k, v in doc.items():
         if isinstance(v, dict):
-            lines.append(f"[{toml_value(k)}]")
-            lines += [f"{toml_value(kk)} = {toml_value(vv)}" for kk, vv in v.items()]
+            lines += table(f"[{toml_value(k)}]", v)
     return "\n".join(lines) + "\n"
 
 
@@ -181,10 +183,10 @@ def tables(doc):
         out.append((doc, k))
         if isinstance(v, dict):
             out += [(v, kk) for kk in v]
-        if k == "joints":
-            for j in v:
+        if k == "joints" and isinstance(v, list):
+            for j in (j for j in v if isinstance(j, dict)):
                 out += [(j, kk) for kk in j]
-                out += [(j[kk], kkk) for kk in ("friction", "link") if kk in j for kkk in j[kk]]
+                out += [(j[kk], kkk) for kk in ("friction", "link") if isinstance(j.get(kk), dict) for kkk in j[kk]]
     return out
 
 
