@@ -328,3 +328,14 @@ def test_damaged_gzip_stream_is_bad_input(tmp_path_factory, rows, data):
     packed[at] ^= 0xFF if data is None else data.draw(st.integers(1, 255))
     path = write(tmp_path_factory.mktemp("csv") / "log.csv.gz", bytes(packed), False)
     assert_bad_input(path, str(path))
+
+
+@csv_xfail("an integer cell beyond float range raises OverflowError in pd.to_numeric (exit 70) on the general "
+           "path (.csv.gz, or any empty or text cell elsewhere)", in_the_issue=False)
+@examples(10, shrink=False)
+@given(digits=st.integers(310, 5000), gz=st.booleans())
+@example(digits=400, gz=False)
+def test_integer_cell_beyond_float_range_is_bad_input(tmp_path_factory, digits, gz):
+    text = f"time,j1/q,j2/q\n0,1,\n1,{'9' * digits},2\n"  # the empty cell: the general path
+    path = write(tmp_path_factory.mktemp("csv") / ("log.csv.gz" if gz else "log.csv"), text.encode(), gz)
+    assert_bad_input(path, str(path))
