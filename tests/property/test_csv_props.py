@@ -204,17 +204,20 @@ def test_damaged_csv_is_read_or_bad_input(tmp_path_factory, damaged, gz):
     read_damaged(tmp_path_factory, damaged[1], gz)
 
 
-# a row one cell short, the last column one the reader ignores: pandas pads the row at its end,
-# so every value after the missing cell moves one column left and the padding lands unseen
+# pandas' defaults shift values between columns: a row one cell short is padded at its end (every
+# value after the missing cell moves one column left, the padding lands in a column the reader
+# ignores), and rows one cell longer than the header make the first column the index
 SHORT_ROW = ({"time": np.array([0.0, 1.0]), "j1/q": np.array([1.0, 3.0]), "j2/q": np.array([2.0, 4.0])},
              b"time,j1/q,j2/q,notes\n0.0,2.0,0.0\n1.0,3.0,4.0,0.0\n")
+LONG_ROWS = ({"time": np.array([0.0, 1.0]), "j1/q": np.array([1.0, 3.0])}, b"time,j1/q\n0,1,2\n1,3,4\n")
 
 
-@csv_xfail("a row with fewer cells than the header is padded at its end, so its values shift columns "
-           "when the last column is one the reader ignores (duplicate or unknown name)", in_the_issue=False)
+@csv_xfail("rows with fewer cells than the header are padded at their end and rows with one more make the "
+           "first column the index (pandas' defaults), so values shift columns silently", in_the_issue=False)
 @examples(80, shrink=False)
 @given(damaged=damaged_files(), gz=st.booleans())
 @example(damaged=SHORT_ROW, gz=False)
+@example(damaged=LONG_ROWS, gz=True)
 def test_damaged_csv_read_holds_only_written_values(tmp_path_factory, damaged, gz):
     cols, raw = damaged
     log = read_damaged(tmp_path_factory, raw, gz)
