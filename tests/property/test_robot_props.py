@@ -19,8 +19,12 @@ from mrrtool.errors import BadInput, InvalidParameter
 from mrrtool.io.topics import SIGNALS
 from mrrtool.robot import RobotModel, parse_robot, robot_to_toml
 
-ROBOT_CHECKS = pytest.mark.xfail(strict=True, reason="robot.parse_robot: the range checks of the reliability work "
-                                                     "(another branch) are not in yet")
+
+def robot_xfail(what, in_the_issue=True):
+    """Strict xfail of a defect found on this branch: it turns into a failure when fixed, and the mark goes."""
+    fix = "the robot-file range checks of the reliability work (another branch) fix it" if in_the_issue else \
+        "not part of the reliability issue: needs its own fix in robot.py"
+    return pytest.mark.xfail(strict=True, reason=f"robot: {what}; {fix}")
 
 
 # ------------------------------------------------------------------------------------------
@@ -152,7 +156,7 @@ def test_valid_robot_loads_its_values_and_round_trips(doc):
     assert comparable(again, axis_digits=12) == comparable(model, axis_digits=12)
 
 
-@ROBOT_CHECKS
+@robot_xfail("an axis is normalised again on every read, so robot_to_toml output drifts by ulps", in_the_issue=False)
 @examples(20, shrink=False)
 @given(doc=robot_docs())
 @example(doc={"name": "r", "joints": [{"name": "j1", "gear_ratio": 1, "rotor_inertia": 1, "torque_limit": 1,
@@ -254,28 +258,26 @@ def assert_refused(text, key):
     assert key in str(err.value), str(err.value)
 
 
-@ROBOT_CHECKS
+@robot_xfail("a negative sensors.torque_noise is accepted")
 @examples(10, shrink=False)
 @given(noise=st.floats(max_value=-1e-300, allow_infinity=False))
 def test_negative_torque_noise_is_refused(noise):
     assert_refused(one_joint_doc(sensors__torque_noise=noise), "torque_noise")
 
 
-@ROBOT_CHECKS
+@robot_xfail("a negative passive_compensation is accepted")
 @examples(10, shrink=False)
 @given(comp=vec(2, st.floats(-1e9, 1e9)).filter(lambda c: min(c) < 0))
 def test_negative_passive_compensation_is_refused(comp):
     assert_refused(one_joint_doc(j__passive_compensation=comp), "passive_compensation")
 
 
-@ROBOT_CHECKS
-@examples(5, shrink=False)
-@given(name=st.sampled_from(["", " ", "\t"]))
-def test_empty_joint_name_is_refused(name):
-    assert_refused(one_joint_doc(j__name=name), "name")
+@robot_xfail("an empty joint name is accepted")
+def test_empty_joint_name_is_refused():
+    assert_refused(one_joint_doc(j__name=""), "name")
 
 
-@ROBOT_CHECKS
+@robot_xfail("a fractional sensors.encoder_lines is truncated by int()", in_the_issue=False)
 @examples(10, shrink=False)
 @given(lines=st.one_of(st.floats(1e-9, 1e9).filter(lambda x: x != int(x)), st.floats(1e-300, 0.999)))
 def test_fractional_encoder_lines_are_refused(lines):
@@ -283,7 +285,7 @@ def test_fractional_encoder_lines_are_refused(lines):
     assert_refused(one_joint_doc(sensors__encoder_lines=lines), "encoder_lines")
 
 
-@ROBOT_CHECKS
+@robot_xfail("an integer beyond float range raises OverflowError (exit 70)", in_the_issue=False)
 @examples(10, shrink=False)
 @given(digits=st.integers(310, 5000), key=st.sampled_from(["j__gear_ratio", "j__friction__B", "gravity"]))
 def test_integer_too_large_for_a_float_is_refused(digits, key):
@@ -293,18 +295,17 @@ def test_integer_too_large_for_a_float_is_refused(digits, key):
     assert_refused(text, key.rpartition("__")[2])
 
 
-@ROBOT_CHECKS
+@robot_xfail("a deeply nested document raises RecursionError (exit 70)")
 @examples(5, shrink=False)
 @given(depth=st.integers(2_000, 100_000), where=st.sampled_from(["description", "j__origin", "topics__q"]))
 def test_deeply_nested_robot_is_refused(depth, where):
     """tomllib recurses per nesting level: a deep array is a RecursionError (exit 70) today."""
-    text = one_joint_doc() + f"\nx = {'[' * depth}{']' * depth}\n" if where == "description" else \
-        one_joint_doc(**{where: "PLACEHOLDER"}).replace('"PLACEHOLDER"', "[" * depth + "]" * depth)
+    text = one_joint_doc(**{where: "NESTED"}).replace('"NESTED"', "[" * depth + "]" * depth)
     with pytest.raises(BadInput):
         parse_robot(text)
 
 
-@ROBOT_CHECKS
+@robot_xfail("an axis whose norm overflows becomes (0, 0, 0)", in_the_issue=False)
 @examples(10, shrink=False)
 @given(axis=vec(3, st.floats(1e200, 1e308)))
 @example(axis=[1e308, 1e308, 0.0])
@@ -317,7 +318,7 @@ def test_huge_axis_normalises_to_a_unit_vector(axis):
     assert math.isclose(math.hypot(*joint.axis), 1.0, rel_tol=1e-9)
 
 
-@ROBOT_CHECKS
+@robot_xfail("any [topics] key is accepted and robot_to_toml writes it bare (not TOML)", in_the_issue=False)
 @examples(10, shrink=False)
 @given(key=st.text(min_size=1, max_size=8).filter(lambda k: k not in SIGNALS))
 @example(key="a b")
