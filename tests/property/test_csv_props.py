@@ -124,7 +124,8 @@ def assert_bad_input(path, *words):
 # ------------------------------------------------------------------------------------------
 # damaged files
 # ------------------------------------------------------------------------------------------
-text_cells = st.text(st.characters(exclude_characters=',\n\r"'), max_size=6).map(lambda s: "x" + s)
+cell_chars = st.characters(exclude_categories=("Cs",), exclude_characters=',\n\r"')  # one cell, UTF-8 encodable
+text_cells = st.text(cell_chars, max_size=6).map(lambda s: "x" + s)
 stray = st.lists(st.sampled_from([c for c in range(256) if not (chr(c).isalnum() or chr(c) in ".+-")]),
                  min_size=1, max_size=4).map(bytes)
 
@@ -157,8 +158,7 @@ def damages(draw, lines: list[str]):
                 lines[i] = ",".join(row + [row[k] if i == top else repr(draw(finite))])
         elif kind == "rename":
             heads = lines[top].split(",")
-            heads[draw(st.integers(0, len(heads) - 1))] = draw(st.text(st.characters(exclude_characters=',\n\r"'),
-                                                                       max_size=10))
+            heads[draw(st.integers(0, len(heads) - 1))] = draw(st.text(cell_chars, max_size=10))
             lines[top] = ",".join(heads)
         elif kind == "header":
             lines = ["# mrrtool " + json.dumps(draw(header_docs))] + lines[top:]
