@@ -18,7 +18,7 @@ from property.budget import examples
 
 from mrrtool import BadInput, read_log
 from mrrtool.cli import cli
-from mrrtool.log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS
+from mrrtool.log import BASE_FIELDS, JOINT_SIGNALS, MAX_MAGNITUDE, WRENCH_FIELDS
 
 RENDER = {"repr": repr, "17g": lambda x: f"{x:.17g}", "17e": lambda x: f"{x:.17e}"}
 joint_names = st.text(st.characters(exclude_categories=("Cs", "Cc"), exclude_characters=',"/'),
@@ -26,11 +26,18 @@ joint_names = st.text(st.characters(exclude_categories=("Cs", "Cc"), exclude_cha
 finite = st.floats(allow_nan=False, allow_infinity=False)
 
 
+def _signal_of(column: str) -> str:
+    """The JointLog signal a canonical column belongs to (for its magnitude bound)."""
+    group, _, field = column.partition("/")
+    return {"base": "base", "wrist": "wrench", "truth": "truth"}.get(group, field)
+
+
 @st.composite
 def canonical_logs(draw):
     """``(columns {name: (N,) float64}, t0_ns or None)``: a canonical CSV's content, time first."""
     n = draw(st.integers(1, 12))
-    t = np.array(draw(st.lists(finite, min_size=n, max_size=n, unique=True)), dtype=np.float64)
+    # times within the reader's range (|t| < 2^63 ns), values within a log's physical bounds
+    t = np.array(draw(st.lists(st.floats(-9e9, 9e9), min_size=n, max_size=n, unique=True)), dtype=np.float64)
     t.sort()
     names = draw(st.lists(joint_names, min_size=1, max_size=3, unique=True))
     signals = draw(st.lists(st.sampled_from(JOINT_SIGNALS), min_size=1, max_size=3, unique=True))
@@ -43,7 +50,8 @@ def canonical_logs(draw):
     heads = draw(st.permutations(heads))
     cols = {"time": t}
     for h in heads:
-        cols[h] = np.array(draw(st.lists(finite, min_size=n, max_size=n)), dtype=np.float64)
+        bound = MAX_MAGNITUDE[_signal_of(h)]
+        cols[h] = np.array(draw(st.lists(st.floats(-bound, bound), min_size=n, max_size=n)), dtype=np.float64)
     t0 = draw(st.one_of(st.none(), st.integers(0, 2**63 - 1)))
     return cols, t0
 
@@ -249,8 +257,7 @@ def test_inspect_on_damaged_csv_exits_0_or_3(tmp_path_factory, doc, data):
 # ------------------------------------------------------------------------------------------
 # defects of the CSV layouts the reliability work fixes on another branch
 # ------------------------------------------------------------------------------------------
-@csv_xfail("a second column of the same name is silently dropped")
-@examples(10, shrink=False)
+@examples(10)
 @given(doc=canonical_logs(), data=st.data())
 def test_duplicate_column_is_refused_naming_it(tmp_path_factory, doc, data):
     cols, t0 = doc
@@ -264,8 +271,7 @@ def test_duplicate_column_is_refused_naming_it(tmp_path_factory, doc, data):
     assert_bad_input(path, heads[k])
 
 
-@csv_xfail("a second time column is silently ignored")
-@examples(10, shrink=False)
+@examples(10)
 @given(doc=canonical_logs(), other=st.sampled_from(["t", "timestamp", "__time"]))
 def test_second_time_column_is_refused(tmp_path_factory, doc, other):
     cols, t0 = doc
@@ -288,16 +294,14 @@ def plotjuggler_csvs(draw):
     return "\n".join([",".join(heads)] + [",".join(row) for row in rows]) + "\n", r + 2, heads[c]
 
 
-@csv_xfail("a text cell in a PlotJuggler series raises ValueError (exit 70)")
-@examples(10, shrink=False)
+@examples(10)
 @given(doc=plotjuggler_csvs())
 def test_text_cell_in_plotjuggler_export_is_bad_input(tmp_path_factory, doc):
     text, row, column = doc
     assert_bad_input(write(tmp_path_factory.mktemp("csv") / "pj.csv", text.encode(), False), column)
 
 
-@csv_xfail("a text cell in the stamp column of `rostopic echo -p` raises TypeError (exit 70)")
-@examples(10, shrink=False)
+@examples(10)
 @given(n=st.integers(1, 8), data=st.data())
 def test_text_stamp_in_rostopic_csv_is_bad_input(tmp_path_factory, n, data):
     rows = [f"{1000 * (i + 1)},{1000 * (i + 1)},j1,{repr(data.draw(finite))}" for i in range(n)]
@@ -309,8 +313,7 @@ def test_text_stamp_in_rostopic_csv_is_bad_input(tmp_path_factory, n, data):
     assert_bad_input(write(tmp_path_factory.mktemp("csv") / "rt.csv", text.encode(), False), "field.header.stamp")
 
 
-@csv_xfail("a deeply nested # mrrtool header raises RecursionError (exit 70)")
-@examples(5, shrink=False)
+@examples(5)
 @given(depth=st.integers(5_000, 200_000), bracket=st.sampled_from(["[]", '{"a":}']))
 def test_deeply_nested_header_is_bad_input(tmp_path_factory, depth, bracket):
     open_, close = (bracket[0], bracket[1]) if bracket == "[]" else ('{"a":', "}")
@@ -319,8 +322,7 @@ def test_deeply_nested_header_is_bad_input(tmp_path_factory, depth, bracket):
     assert_bad_input(path, "line 1")
 
 
-@csv_xfail("a CRC or deflate error past the first 64 KiB of a .csv.gz raises BadGzipFile/zlib.error (exit 70)")
-@examples(10, shrink=False)
+@examples(10)
 @given(rows=st.integers(8_000, 20_000), data=st.data())
 @example(rows=10_000, data=None)
 def test_damaged_gzip_stream_is_bad_input(tmp_path_factory, rows, data):

@@ -16,11 +16,6 @@ from property.budget import examples
 from mrrtool.cli import cli
 
 LOG = str(Path(__file__).resolve().parents[2] / "data" / "samples" / "formats" / "fault-free-excerpt.csv")
-NON_FINITE = pytest.mark.xfail(strict=True, reason="non-finite option values are accepted before the option types "
-                                                   "of the reliability work")
-OUT_OF_RANGE = pytest.mark.xfail(strict=True, reason="out-of-range option values reach the analysis (exit 70 or a "
-                                                     "meaningless result) before the option types of the reliability work")
-
 # id -> (command line before the option, option, how the drawn text becomes the option's value)
 CASES = {
     "detect-faults --alpha": (["detect-faults", LOG], "--alpha", "{}"),
@@ -42,14 +37,7 @@ CASES = {
     "identify-friction --beta": (["identify-friction", LOG, "--method", "filtered"], "--beta", "{}"),
     "identify-friction --fm-fraction": (["identify-friction", LOG], "--fm-fraction", "{}"),
 }
-# found failing on this branch (the marks go when the option types land)
-ANY_VALUE_FAILS = {"detect-faults --window", "detect-faults --eps", "detect-faults --drift", "detect-faults --cusum-h",
-                   "identify-friction --beta"}
-NON_FINITE_ACCEPTED = set(CASES) - {"identify-friction --fm-fraction"}
-
-
-def cases(failing: set[str], mark):
-    return pytest.mark.parametrize("case", [pytest.param(c, marks=mark) if c in failing else c for c in CASES])
+CASE_IDS = pytest.mark.parametrize("case", list(CASES))
 
 
 SPECIAL = ["nan", "NaN", "-nan", "inf", "+inf", "-inf", "Infinity", "1e308", "-1e308", "1e309", "1e-320", "0", "-0",
@@ -67,7 +55,7 @@ def run(case: str, text: str):
     return result
 
 
-@cases(ANY_VALUE_FAILS, OUT_OF_RANGE)
+@CASE_IDS
 @examples(12)
 @given(text=values)
 @example(text="nan")
@@ -82,8 +70,8 @@ def test_any_option_value_is_a_result_or_a_usage_error(case, text):
     assert result.exit_code in (0, 2, 3, 4), result.output
 
 
-@cases(NON_FINITE_ACCEPTED, NON_FINITE)
-@examples(6, shrink=False)
+@CASE_IDS
+@examples(6)
 @given(text=non_finite_values)
 @example(text="nan")
 @example(text="inf")
@@ -99,8 +87,8 @@ WRONG_SIGN = {"detect-faults --window": 0.0, "detect-faults --cusum-h": 0.0, "de
               "detect-faults calibrate --eps": -5e-324}
 
 
-@pytest.mark.parametrize("case", [pytest.param(c, marks=OUT_OF_RANGE) for c in WRONG_SIGN])
-@examples(6, shrink=False)
+@pytest.mark.parametrize("case", WRONG_SIGN)
+@examples(6)
 @given(data=st.data())
 def test_value_of_the_wrong_sign_is_a_usage_error(case, data):
     value = data.draw(st.floats(max_value=WRONG_SIGN[case], allow_infinity=False))
@@ -108,8 +96,7 @@ def test_value_of_the_wrong_sign_is_a_usage_error(case, data):
     assert result.exit_code == 2 and CASES[case][1] in result.output, result.output
 
 
-@NON_FINITE
-@examples(6, shrink=False)
+@examples(6)
 @given(text=st.one_of(st.sampled_from(["inf", "nan", "-inf", "0", "-1", "1e308"]),
                       st.floats(min_value=1e30).map(repr), st.floats(max_value=0).map(repr)))
 @example(text="inf")
@@ -121,8 +108,7 @@ def test_simulate_duration_that_cannot_run_is_a_usage_error(tmp_path_factory, te
     assert result.exit_code == 2 and "--duration" in result.output and not out.exists(), result.output
 
 
-@OUT_OF_RANGE
-@examples(4, shrink=False)
+@examples(4)
 @given(seed=st.integers(max_value=-1))
 @example(seed=-1)
 def test_negative_simulate_seed_is_a_usage_error(tmp_path_factory, seed):

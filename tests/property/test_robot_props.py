@@ -77,7 +77,9 @@ def toml_text(doc: dict) -> str:
 # ------------------------------------------------------------------------------------------
 # valid documents
 # ------------------------------------------------------------------------------------------
-names = st.text(st.characters(exclude_categories=("Cs",)), min_size=1, max_size=12)
+# names as robot files allow them: printable, no commas (they become CSV columns), not blank
+names = st.text(st.characters(exclude_categories=("Cs", "Cc", "Cf", "Co", "Cn", "Zl", "Zp"), exclude_characters=","),
+                min_size=1, max_size=12).filter(lambda s: s.strip() and s.isprintable())
 positive = st.one_of(st.floats(1e-9, 1e9), st.integers(1, 10**6))
 non_negative = st.one_of(st.floats(0, 1e9), st.integers(0, 10**6))
 anything = st.one_of(st.floats(-1e9, 1e9), st.integers(-(10**6), 10**6))
@@ -96,7 +98,9 @@ def joints(draw, name):
          "position_limits": [lo, hi], "velocity_limit": draw(positive), "origin": draw(vec(3)), "axis": axis}
     if draw(st.booleans()):
         j["passive_compensation"] = draw(vec(2, non_negative))
-    j["friction"] = {"B": draw(non_negative), "Fc": draw(non_negative), "Fs": draw(non_negative),
+    # Fc, Fs up to 5e8: the default F_m = 0.8 (Fc + Fs) that robot_to_toml writes stays within 1e9
+    coulomb = st.one_of(st.floats(0, 5e8), st.integers(0, 10**6))
+    j["friction"] = {"B": draw(non_negative), "Fc": draw(coulomb), "Fs": draw(coulomb),
                      "Ftau": draw(non_negative), "g1": draw(anything), "g2": draw(anything)}
     if draw(st.booleans()):
         j["link"] = {"mass": draw(positive), "com": draw(vec(3)), "inertia": draw(vec(3, positive))}
@@ -105,7 +109,7 @@ def joints(draw, name):
 
 @st.composite
 def robot_docs(draw):
-    doc = {"name": draw(st.text(max_size=12)), "gravity": draw(vec(3))}
+    doc = {"name": draw(names), "gravity": draw(vec(3))}
     if draw(st.booleans()):
         doc["description"] = draw(st.text(max_size=30))
     doc["joints"] = [draw(joints(n)) for n in draw(st.lists(names, min_size=1, max_size=6, unique=True))]
@@ -258,27 +262,23 @@ def assert_refused(text, key):
     assert key in str(err.value), str(err.value)
 
 
-@robot_xfail("a negative sensors.torque_noise is accepted")
-@examples(10, shrink=False)
+@examples(10)
 @given(noise=st.floats(max_value=-1e-300, allow_infinity=False))
 def test_negative_torque_noise_is_refused(noise):
     assert_refused(one_joint_doc(sensors__torque_noise=noise), "torque_noise")
 
 
-@robot_xfail("a negative passive_compensation is accepted")
-@examples(10, shrink=False)
+@examples(10)
 @given(comp=vec(2, st.floats(-1e9, 1e9)).filter(lambda c: min(c) < 0))
 def test_negative_passive_compensation_is_refused(comp):
     assert_refused(one_joint_doc(j__passive_compensation=comp), "passive_compensation")
 
 
-@robot_xfail("an empty joint name is accepted")
 def test_empty_joint_name_is_refused():
     assert_refused(one_joint_doc(j__name=""), "name")
 
 
-@robot_xfail("a fractional sensors.encoder_lines is truncated by int()", in_the_issue=False)
-@examples(10, shrink=False)
+@examples(10)
 @given(lines=st.one_of(st.floats(1e-9, 1e9).filter(lambda x: x != int(x)), st.floats(1e-300, 0.999)))
 def test_fractional_encoder_lines_are_refused(lines):
     """``encoder_lines = 0.5`` loads as 0 lines today (``int()`` truncates silently)."""
@@ -295,8 +295,7 @@ def test_integer_too_large_for_a_float_is_refused(digits, key):
     assert_refused(text, key.rpartition("__")[2])
 
 
-@robot_xfail("a deeply nested document raises RecursionError (exit 70)")
-@examples(5, shrink=False)
+@examples(5)
 @given(depth=st.integers(2_000, 100_000), where=st.sampled_from(["description", "j__origin", "topics__q"]))
 def test_deeply_nested_robot_is_refused(depth, where):
     """tomllib recurses per nesting level: a deep array is a RecursionError (exit 70) today."""
@@ -305,8 +304,7 @@ def test_deeply_nested_robot_is_refused(depth, where):
         parse_robot(text)
 
 
-@robot_xfail("an axis whose norm overflows becomes (0, 0, 0)", in_the_issue=False)
-@examples(10, shrink=False)
+@examples(10)
 @given(axis=vec(3, st.floats(1e200, 1e308)))
 @example(axis=[1e308, 1e308, 0.0])
 def test_huge_axis_normalises_to_a_unit_vector(axis):
