@@ -290,7 +290,7 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
     """Validate a robot TOML document into a RobotModel (one-line errors naming the key)."""
     try:
         doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
+    except ValueError as err:  # TOMLDecodeError, or an integer literal beyond Python's digit limit
         raise BadInput(f"{source}: not valid TOML: {err}") from None
     except RecursionError:  # tomllib recurses once per nested array / inline table
         raise BadInput(f"{source}: not valid TOML: arrays or inline tables nested too deeply") from None

@@ -448,6 +448,20 @@ def _resize(a: np.ndarray, cap: int, fill) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 # encoding (writers)
 # --------------------------------------------------------------------------------------------
+#: the seconds a message header can hold: builtin_interfaces/Time.sec is int32 (CDR, ROS2),
+#: ROS1's time.sec is uint32
+HEADER_SECONDS = {"cdr": (-(2**31), 2**31 - 1), "ros1": (0, 2**32 - 1)}
+
+
+def check_stamps(stamp_ns: np.ndarray, encoding: str) -> None:
+    """ValueError unless every stamp's seconds fit the message header of ``encoding`` (no wrapping)."""
+    lo, hi = HEADER_SECONDS[encoding]
+    sec = np.asarray(stamp_ns, dtype=np.int64) // 1_000_000_000
+    if sec.size and (sec.min() < lo or sec.max() > hi):
+        raise ValueError(f"stamps {int(sec.min())}..{int(sec.max())} s are outside what a "
+                         f"{'ROS 2' if encoding == 'cdr' else 'ROS1'} header holds ({lo}..{hi} s since the epoch)")
+
+
 def encode_joint_states(stamp_ns: np.ndarray, names: tuple[str, ...], arrays: dict[str, np.ndarray | None],
                         encoding: str, frame_id: str = "") -> tuple[np.ndarray, int]:
     """Serialize N same-layout JointStates at once.
@@ -456,6 +470,7 @@ def encode_joint_states(stamp_ns: np.ndarray, names: tuple[str, ...], arrays: di
     Returns ``((N, L) uint8, L)``; row i is message i, byte-identical to rosbags' serializer.
     """
     stamp_ns = np.asarray(stamp_ns, dtype=np.int64)
+    check_stamps(stamp_ns, encoding)
     n = stamp_ns.size
     k = len(names)
     counts = [k if arrays.get(f) is not None else 0 for f in FIELDS]

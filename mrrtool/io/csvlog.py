@@ -319,8 +319,13 @@ class _Table:
                     if cells.dtype.kind in "iuf":
                         parts[c].append(cells.to_numpy())
                         continue
-                    arr = pd.to_numeric(cells.astype(str) if cells.dtype.kind == "b" else cells,
-                                        errors="coerce").to_numpy(dtype=np.float64)
+                    try:
+                        arr = pd.to_numeric(cells.astype(str) if cells.dtype.kind == "b" else cells,
+                                            errors="coerce").to_numpy(dtype=np.float64)
+                    except OverflowError:  # an integer cell beyond the float range
+                        k = _first_overflow(cells)
+                        raise BadInput(f"{source}: column {c}, row {row + k}: {str(cells.iloc[k])[:40]}... is beyond "
+                                       "the range of a float") from None
                     bad = np.isnan(arr) & cells.notna().to_numpy()
                     if c not in text and bad.any():
                         k = int(np.argmax(bad))
@@ -344,6 +349,18 @@ class _Table:
             line, cell = self.text[column]
             raise BadInput(f"{self.source}: column {column}, row {line}: expected a number, found {cell!r}")
         return self.values[column].astype(np.float64, copy=False)
+
+
+def _first_overflow(cells: pd.Series) -> int:
+    """Position of the first cell whose integer value does not fit a float."""
+    for k, value in enumerate(cells):
+        try:
+            float(value)
+        except OverflowError:
+            return k
+        except (TypeError, ValueError):
+            pass
+    return 0
 
 
 def _canonical(column: str) -> tuple[str, str] | None:

@@ -30,7 +30,7 @@ from rosbags.typesys.store import Typestore
 from ..errors import BadInput
 from ..log import JointLog
 from ..output import json_default
-from .codec import encode_joint_states, sentinel_layout
+from .codec import check_stamps, encode_joint_states, sentinel_layout
 from .rosbags_internals import bulk_writer, store_crcs
 from .signals import JOINT_STATE, ODOMETRY, STRING, WRENCH, quat_to_yaw
 from .typestore import stock_store
@@ -59,6 +59,10 @@ def write_ros(log: JointLog, path: Path, kind: str, persisted_meta: dict) -> Non
     stamps = log.t0_ns + np.rint(log.t * 1e9).astype(np.int64)
     if np.any(np.diff(stamps) <= 0):
         raise BadInput(f"{path}: time steps below 1 ns cannot be stored in a ROS bag")
+    try:
+        check_stamps(stamps, "ros1" if kind == "ros1" else "cdr")
+    except ValueError as err:
+        raise BadInput(f"{path}: the log's {err}") from None
     if kind == "ros1":
         _write_ros1(log, path, stamps, persisted_meta)
     elif kind in ("ros2-mcap", "ros2-db3"):

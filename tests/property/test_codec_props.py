@@ -154,14 +154,8 @@ def test_encode_decode_round_trip_is_bit_exact(encoding, data):
         assert_rows_equal(rows[i], (int(t[i]), names, carried))
 
 
-WRAPS = pytest.mark.xfail(strict=True, reason="codec.encode_joint_states writes header.stamp.sec modulo 2^32 "
-                                              "(CDR int32 past 2038-01-19, ROS1 uint32 past 2106) and "
-                                              "writers.write_ros accepts times up to 2^63 ns")
-
-
-@WRAPS
 @ENCODINGS
-@examples(20, shrink=False)
+@examples(20)
 @given(data=st.data())
 def test_encoder_refuses_stamps_its_header_cannot_hold(encoding, data):
     lo, hi = HEADER_SEC[encoding]
@@ -170,9 +164,8 @@ def test_encoder_refuses_stamps_its_header_cannot_hold(encoding, data):
         codec.encode_joint_states(np.array([stamp]), ("j1",), {"position": np.zeros((1, 1))}, encoding)
 
 
-@WRAPS
 @pytest.mark.parametrize("ext", ["mcap", "bag"])
-@examples(10, shrink=False)
+@examples(10)
 @given(t0_ns=st.integers(0, 2**63 - 10**9))
 @example(t0_ns=2**32 * 10**9)  # 2106-02-07: past both the int32 and the uint32 second
 def test_written_bag_times_read_back_or_are_refused(tmp_path_factory, ext, t0_ns):

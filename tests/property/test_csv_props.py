@@ -132,7 +132,8 @@ def assert_bad_input(path, *words):
 # ------------------------------------------------------------------------------------------
 # damaged files
 # ------------------------------------------------------------------------------------------
-cell_chars = st.characters(exclude_categories=("Cs",), exclude_characters=',\n\r"')  # one cell, UTF-8 encodable
+# one cell, UTF-8 encodable; no NUL (a NUL byte makes the file binary: "unknown format", also exit 3)
+cell_chars = st.characters(exclude_categories=("Cs",), exclude_characters=',\n\r"\x00')
 text_cells = st.text(cell_chars, max_size=6).map(lambda s: "x" + s)
 stray = st.lists(st.sampled_from([c for c in range(256) if not (chr(c).isalnum() or chr(c) in ".+-")]),
                  min_size=1, max_size=4).map(bytes)
@@ -255,7 +256,7 @@ def test_inspect_on_damaged_csv_exits_0_or_3(tmp_path_factory, doc, data):
 
 
 # ------------------------------------------------------------------------------------------
-# defects of the CSV layouts the reliability work fixes on another branch
+# the CSV layouts refused with exit 3
 # ------------------------------------------------------------------------------------------
 @examples(10)
 @given(doc=canonical_logs(), data=st.data())
@@ -268,7 +269,9 @@ def test_duplicate_column_is_refused_naming_it(tmp_path_factory, doc, data):
     lines[top] += "," + heads[k]
     lines[top + 1:] = [row + "," + row.split(",")[k] for row in lines[top + 1:]]
     path = write(tmp_path_factory.mktemp("csv") / "log.csv", ("\n".join(lines) + "\n").encode(), False)
-    assert_bad_input(path, heads[k])
+    with pytest.raises(BadInput, match="duplicate column") as err:
+        read_log(path)
+    assert repr(heads[k]) in str(err.value)  # named as Python writes it (unprintable characters escaped)
 
 
 @examples(10)
@@ -335,9 +338,7 @@ def test_damaged_gzip_stream_is_bad_input(tmp_path_factory, rows, data):
     assert_bad_input(path, str(path))
 
 
-@csv_xfail("an integer cell beyond float range raises OverflowError in pd.to_numeric (exit 70) on the general "
-           "path (.csv.gz, or any empty or text cell elsewhere)", in_the_issue=False)
-@examples(10, shrink=False)
+@examples(10)
 @given(digits=st.integers(310, 5000), gz=st.booleans())
 @example(digits=400, gz=False)
 def test_integer_cell_beyond_float_range_is_bad_input(tmp_path_factory, digits, gz):

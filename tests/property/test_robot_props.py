@@ -285,14 +285,21 @@ def test_fractional_encoder_lines_are_refused(lines):
     assert_refused(one_joint_doc(sensors__encoder_lines=lines), "encoder_lines")
 
 
-@robot_xfail("an integer beyond float range raises OverflowError (exit 70)", in_the_issue=False)
-@examples(10, shrink=False)
-@given(digits=st.integers(310, 5000), key=st.sampled_from(["j__gear_ratio", "j__friction__B", "gravity"]))
+@examples(10)
+@given(digits=st.integers(310, 4000), key=st.sampled_from(["j__gear_ratio", "j__friction__B", "gravity"]))
 def test_integer_too_large_for_a_float_is_refused(digits, key):
-    """A TOML integer beyond float range raises OverflowError (exit 70) in the finiteness check today."""
+    """A TOML integer beyond float range is refused naming its key (no OverflowError)."""
     value = int("1" + "0" * digits)
     text = one_joint_doc(**{key: [0, 0, value] if key == "gravity" else value})
     assert_refused(text, key.rpartition("__")[2])
+
+
+def test_integer_beyond_pythons_digit_limit_is_bad_input():
+    """tomllib raises a plain ValueError past Python's 4300-digit limit: still one BadInput line."""
+    text = one_joint_doc(j__gear_ratio=1).replace("\"gear_ratio\" = 1\n", "\"gear_ratio\" = 1" + "0" * 5000 + "\n", 1)
+    assert "0" * 5000 in text
+    with pytest.raises(BadInput, match="not valid TOML: Exceeds the limit"):
+        parse_robot(text)
 
 
 @examples(5)
