@@ -16,6 +16,8 @@ import numpy as np
 from .errors import BadInput, MissingSignal
 
 JOINT_SIGNALS = ("q", "dq", "tau_cmd", "tau_s", "q_des", "mode")
+#: what a topic mapping (``topics=``, a robot file's ``[topics]``) can name
+TOPIC_SIGNALS = ("q", "dq", "tau_s", "tau_cmd", "q_des", "mode", "base", "wrench", "truth", "meta")
 BASE_FIELDS = ("x", "y", "yaw")
 WRENCH_FIELDS = ("fx", "fy", "fz", "tx", "ty", "tz")
 

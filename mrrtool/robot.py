@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import BadInput, InvalidParameter
+from .log import TOPIC_SIGNALS
 
 if TYPE_CHECKING:
     from .log import JointLog
@@ -307,6 +308,8 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
     sens_raw = _Keys(reader.take("sensors", dict, default={}), f"{source}: [sensors]")
     topics = reader.take("topics", dict, default={})
     for k, v in topics.items():
+        if k not in TOPIC_SIGNALS:
+            raise BadInput(f"{source}: [topics]: key {k!r} is not a signal; expected one of {', '.join(TOPIC_SIGNALS)}")
         if not isinstance(v, str):
             raise BadInput(f"{source}: topics.{k} must be a string \"TOPIC[:FIELD]\", got {v!r}")
     model = RobotModel(

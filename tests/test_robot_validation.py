@@ -112,3 +112,10 @@ def test_generated_values_load_or_are_bad_input_naming_the_key(key, value):
         assert f"key '{key}'" in str(err) and "\n" not in str(err)
     else:
         assert robot.n_joints == 2
+
+
+def test_a_topics_key_that_is_not_a_signal_is_refused_naming_it():
+    text = robot_to_toml(load_robot("mrr-2link")).replace("[topics]\n", '[topics]\n"a b" = "/x"\n', 1)
+    assert '"a b" = "/x"' in text
+    with pytest.raises(BadInput, match=r"\[topics\]: key 'a b' is not a signal; expected one of q, dq"):
+        parse_robot(text)

@@ -14,8 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import InvalidParameter
+from ..log import TOPIC_SIGNALS
 
-SIGNALS = ("q", "dq", "tau_s", "tau_cmd", "q_des", "mode", "base", "wrench", "truth", "meta")
+SIGNALS = TOPIC_SIGNALS
 
 
 @dataclass(frozen=True)

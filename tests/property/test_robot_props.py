@@ -323,12 +323,11 @@ def test_huge_axis_normalises_to_a_unit_vector(axis):
     assert math.isclose(math.hypot(*joint.axis), 1.0, rel_tol=1e-9)
 
 
-@robot_xfail("any [topics] key is accepted and robot_to_toml writes it bare (not TOML)", in_the_issue=False)
-@examples(10, shrink=False)
+@examples(10)
 @given(key=st.text(min_size=1, max_size=8).filter(lambda k: k not in SIGNALS))
 @example(key="a b")
 def test_topics_key_parse_robot_accepts_round_trips_or_is_refused(key):
-    """``[topics]`` accepts any key; ``robot_to_toml`` writes it bare, which is not TOML for most keys."""
+    """A ``[topics]`` key that is not a signal is refused (``robot_to_toml`` writes keys bare)."""
     try:
         model = parse_robot(one_joint_doc(topics__X="/x").replace('"X" = "/x"', f'{toml_value(key)} = "/x"'))
     except BadInput:
