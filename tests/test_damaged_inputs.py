@@ -240,9 +240,11 @@ def test_a_1e308_cell_is_refused_before_any_analysis(tmp_path, command, sample, 
 
 
 @pytest.mark.parametrize("text, message", [
-    ("time,j1/q\n0,1\n0.1,2,3\n", r"x.csv: row 3: more fields than the header's 2 columns"),
-    ("time,j1/q\n0,1\n0.1,2,3,4\n", r"x.csv: not a readable CSV: .*Expected 3 fields in line 3, saw 4"),
-    ("time,j1/q\n0,1,3,4\n0.1,2\n", r"x.csv: a row has two or more fields beyond the header's 2 columns"),
+    ("time,j1/q\n0,1\n0.1,2,3\n", r"x.csv: row 3: 3 fields, expected 2 as in the header"),
+    ("time,j1/q\n0,1\n0.1,2,3,4\n", r"x.csv: row 3: 4 fields, expected 2 as in the header"),
+    ("time,j1/q\n0,1,3,4\n0.1,2\n", r"x.csv: row 2: 4 fields, expected 2 as in the header"),
+    ("time,j1/q,j2/q\n0,1,2\n0.1,2\n", r"x.csv: row 3: 2 fields, expected 3 as in the header"),
+    ('time,j1/q,note\n0,1,"a, b"\n0.1,2,3,4\n', r"x.csv: row 3: more fields than the header's 3 columns"),
     ("time,j1/q\n0,1\n,2\n", r"x.csv: column time, row 3: expected a time in seconds .* found an empty cell"),
     ("__time,/joint_states/a/position\n-1e308,1\n1,2\n", r"column __time, row 2: .* found -1e\+308"),
     ("t,other\ninf,1\ninf,2\n", r"column t, row 2: expected a time in seconds .* found inf"),

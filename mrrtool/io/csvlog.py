@@ -84,7 +84,8 @@ def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
             cols = parse_float_csv(source if raw is None else raw, head_bytes + len(first), columns)
             table = _Table.of_floats(cols, source, first_row) if cols is not None else None
         if table is None:
-            table = _Table.read(fh, columns, source, first_row)
+            with io.BufferedReader(_FieldCount(fh, len(columns), source, first_row), 1 << 16) as rows:
+                table = _Table.read(rows, columns, source, first_row)
     if table.n_rows == 0:
         raise BadInput(f"{source}: CSV has a header but no rows")
     times_found = [c for c in TIME_COLUMNS if c in columns]
@@ -262,6 +263,62 @@ class _LineLimit(io.RawIOBase):
             self._lines += data.count(b"\n")
             self._line_len = n - data.rfind(b"\n") - 1
         return n
+
+
+class _FieldCount(io.RawIOBase):
+    """The rows of ``stream``; BadInput for a row with fewer or more fields than the header's
+    ``n_fields`` (pandas pads a short row with empty cells, which would shift no value but
+    silently invent empty ones). Blank lines pass (pandas skips them); a file with quotes is left
+    to pandas' own rules (a quoted field may hold commas)."""
+
+    def __init__(self, stream, n_fields: int, source: str, first_row: int) -> None:
+        super().__init__()
+        self._stream, self._commas, self._source = stream, n_fields - 1, source
+        self._row = first_row  # file line of the line being scanned
+        self._carry = 0  # commas of the unfinished line
+        self._carry_len = 0  # its bytes
+        self._quoted = False
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, b) -> int:
+        n = self._stream.readinto(b)
+        if not n:
+            if self._carry_len > 1 and not self._quoted:  # a last line without its newline
+                self._check(np.array([self._carry]), np.array([0]))
+            return 0
+        data = np.frombuffer(memoryview(b)[:n], dtype=np.uint8)
+        self._quoted = self._quoted or bool((data == ord('"')).any())
+        if self._quoted:
+            return n
+        newlines = np.flatnonzero(data == ord("\n"))
+        commas = np.flatnonzero(data == ord(","))
+        if not newlines.size:
+            self._carry += commas.size
+            self._carry_len += n
+            return n
+        at = np.searchsorted(commas, newlines)  # commas before each newline
+        per_line = np.diff(at, prepend=0)
+        per_line[0] += self._carry
+        lengths = np.diff(newlines, prepend=-1) - 1
+        lengths[0] += self._carry_len
+        filled = np.flatnonzero(lengths > 1)  # blank lines (or a bare CR) are skipped, as pandas does
+        self._check(per_line[filled], filled)
+        self._row += newlines.size
+        self._carry = int(commas.size - at[-1])
+        self._carry_len = n - int(newlines[-1]) - 1
+        return n
+
+    def _check(self, per_line: np.ndarray, offsets: np.ndarray) -> None:
+        """BadInput naming the first line whose comma count differs (``offsets``: its line
+        numbers after ``self._row``)."""
+        wrong = np.flatnonzero(per_line != self._commas)
+        if wrong.size:
+            k = int(wrong[0])
+            line = self._row + int(offsets[k])
+            raise BadInput(f"{self._source}: row {line}: {int(per_line[k]) + 1} fields, expected "
+                           f"{self._commas + 1} as in the header")
 
 
 def _strict(chunks):

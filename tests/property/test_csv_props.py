@@ -221,9 +221,7 @@ SHORT_ROW = ({"time": np.array([0.0, 1.0]), "j1/q": np.array([1.0, 3.0]), "j2/q"
 LONG_ROWS = ({"time": np.array([0.0, 1.0]), "j1/q": np.array([1.0, 3.0])}, b"time,j1/q\n0,1,2\n1,3,4\n")
 
 
-@csv_xfail("rows with fewer cells than the header are padded at their end and rows with one more make the "
-           "first column the index (pandas' defaults), so values shift columns silently", in_the_issue=False)
-@examples(80, shrink=False)
+@examples(80)
 @given(damaged=damaged_files(), gz=st.booleans())
 @example(damaged=SHORT_ROW, gz=False)
 @example(damaged=LONG_ROWS, gz=True)
