@@ -228,11 +228,14 @@ def _validated(name: str, value: Any, shape: tuple[int, int], t: np.ndarray,
     arr = np.array(value, dtype=np.float64, copy=True)
     if arr.shape != shape:
         raise BadInput(f"signal {name}: expected shape {shape}, got {arr.shape}")
+    bound = MAX_MAGNITUDE[name.split("/")[0]]
+    if arr.size and -bound <= arr.min() and arr.max() <= bound:  # two reductions; NaN fails them
+        arr.setflags(write=False)
+        return arr
     finite = np.isfinite(arr)
     if not finite.all():
         raise BadInput(f"signal {name} has {int((~finite).sum())} non-finite samples "
                        f"(first: {_where(~finite, name, t, columns)})")
-    bound = MAX_MAGNITUDE[name.split("/")[0]]
     huge = (arr > bound) | (arr < -bound)  # no temporary float copy of a large signal
     if huge.any():
         raise BadInput(f"signal {name} has {int(huge.sum())} samples beyond |{name}| <= {bound:g} "
