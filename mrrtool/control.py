@@ -41,9 +41,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from .errors import InvalidParameter
+from .jit import njit
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE
 from .robot import RobotModel
 from .validate import CONTROL_GAIN_MAX, check_finite

@@ -29,9 +29,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ..errors import InvalidParameter
+from ..jit import njit
 from ..robot import Friction, Joint
 from ..validate import BETA_MIN, GAIN_MAX, check_finite
 from .filters import coefficients, lowpass

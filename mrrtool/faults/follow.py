@@ -23,10 +23,11 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, typed
+from numba import typed
 
 from ..errors import BadInput, InvalidParameter
 from ..io.follow import BadRow, Header, Reopened, follow_rows
+from ..jit import njit
 from ..robot import RobotModel
 from .detector import perturbed_theta
 from .estimator import EstimatorSettings, adaptive_law, front_end, m0_for

@@ -26,7 +26,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from ..jit import njit
 
 # adaptation modes (AdaptiveLaw.mode)
 FROZEN, GRADIENT, NORMALIZED = 0, 1, 2

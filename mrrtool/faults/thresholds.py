@@ -30,9 +30,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ..errors import InvalidParameter
+from ..jit import njit
 from ..validate import DAY_S, GAIN_MAX, check_finite
 from .filters import coefficients
 from .steps import (

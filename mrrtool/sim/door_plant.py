@@ -57,11 +57,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 from scipy.interpolate import CubicSpline
 
 from ..control import passive_torque
 from ..errors import BadInput, NotConverged
+from ..jit import njit
 from ..kinematics import approach_axis, arm_base_position, forward_kinematics, wrap_angle
 from ..robot import Joint, RobotModel
 

@@ -19,17 +19,16 @@ Integration: semi-implicit (symplectic) Euler at ``dt/n_sub``; controller and se
 differentiation of the encoder followed by the drive's first-order low-pass, torque sensor
 + bias + pre-drawn Gaussian noise.
 
-Caching: the kernels are compiled once and cached by numba (``cache=True``, in __pycache__).
-numba does not track callees in other modules: after editing ``mrrtool/control.py`` delete
-``mrrtool/sim/__pycache__/kernel.*.nb[ic]`` so ``simulate_kernel`` is rebuilt.
+Caching: the kernels are compiled once and cached by the policy of ``mrrtool.jit`` (a user cache
+folder keyed by mrrtool's sources, so editing ``mrrtool/control.py`` rebuilds ``simulate_kernel``).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from ..control import controller_step
+from ..jit import njit
 
 # plant parameter columns (one row per joint)
 (GAMMA, IM, TLIM, B, FC, FS, FTAU, G1, G2, P0, P1, K, D, MASS, KH, DH) = range(16)

@@ -1,0 +1,108 @@
+"""One numba policy for every compiled kernel in mrrtool.
+
+``njit`` is numba's, with the caching decided here instead of per kernel:
+
+- The compiled kernels are cached in a user cache folder, ``$NUMBA_CACHE_DIR`` when set, else
+  ``$XDG_CACHE_HOME/mrrtool/numba`` (``~/.cache/mrrtool/numba``), never inside the installed package:
+  a read-only install works, and nothing is written next to the sources.
+- The folder is keyed by a fingerprint of mrrtool's sources (version and modification times), so a
+  kernel whose callee in another module changed is rebuilt (numba itself only tracks the file of
+  the kernel).
+- When no such folder can be created or written, the kernels are compiled on every run instead of
+  failing (numba would stop with "cannot cache function ...: no locator available").
+- The first compilation of a run is announced on stderr in one line, with its usual duration.
+
+Only the modules that hold kernels import this module (it imports numba).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numba
+from numba.core import event
+
+from . import __version__
+
+#: measured on a 2-core machine: compiling every kernel of one command, cold
+FIRST_COMPILE_NOTE = "compiling the numerical kernels (first run only, usually 5-15 s)"
+NO_CACHE_NOTE = "compiling the numerical kernels (no writable cache folder: on every run, usually 5-15 s)"
+
+
+def _source_fingerprint() -> str:
+    package = Path(__file__).resolve().parent
+    digest = hashlib.sha256(__version__.encode())
+    for source in sorted(package.rglob("*.py")):
+        stat = source.stat()
+        digest.update(f"{source.relative_to(package)}:{stat.st_mtime_ns}:{stat.st_size}".encode())
+    return digest.hexdigest()[:16]
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError:
+        return False
+    return True
+
+
+def cache_folder() -> Path | None:
+    """The folder numba caches mrrtool's kernels in, or None when no writable one exists."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        base = Path(os.environ["NUMBA_CACHE_DIR"])
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = (Path(xdg) if xdg else Path.home() / ".cache") / "mrrtool" / "numba"
+    folder = base / _source_fingerprint()
+    return folder if _writable(folder) else None
+
+
+CACHE_FOLDER = cache_folder()
+
+
+def njit(*args, cache: bool = True, **options):
+    """numba's ``njit``; ``cache`` means "cache in :data:`CACHE_FOLDER`", when there is one."""
+    if args and callable(args[0]):
+        return njit(cache=cache, **options)(args[0])
+
+    def decorate(function):
+        if not (cache and CACHE_FOLDER is not None):
+            return numba.njit(cache=False, **options)(function)
+        previous = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = str(CACHE_FOLDER)  # numba picks its cache locator when decorating
+        try:
+            return numba.njit(cache=True, **options)(function)
+        finally:
+            numba.config.CACHE_DIR = previous
+
+    return decorate
+
+
+class _CompileNotice(event.Listener):
+    """Says once per process, before the first of mrrtool's kernels compiles, that it does."""
+
+    announced = False
+
+    def on_start(self, event_):
+        dispatcher = event_.data.get("dispatcher")
+        module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
+        if _CompileNotice.announced or not module.startswith(__package__ + "."):
+            return
+        _CompileNotice.announced = True
+        note = FIRST_COMPILE_NOTE if CACHE_FOLDER is not None else NO_CACHE_NOTE
+        try:
+            print(f"mrrtool: {note}", file=sys.stderr, flush=True)
+        except (OSError, ValueError):  # stderr closed: the note is not worth failing for
+            pass
+
+    def on_end(self, event_):
+        pass
+
+
+event.register("numba:compile", _CompileNotice())
