@@ -430,7 +430,7 @@ class DistributedController:
         self._t_prev = float(t)
         mode_arr = np.full(n, MODE_ACTIVE, np.int64) if mode is None else np.asarray(mode, np.int64).reshape(n)
         tau, u, e = np.zeros(n), np.zeros(n), np.zeros(n)
-        controller_step(self.P, self.TH, self.THK, *self._state, mode_arr, f(q, 0), f(dq, 0),  # type: ignore[call-arg]
+        controller_step(self.P, self.TH, self.THK, *self._state, mode_arr, f(q, 0), f(dq, 0),
                         f(tau_s, 0), f(q_des, 0), f(tau_ff, 0), f(compensation, 1), dt, tau, u, e)
         return tau
 

@@ -22,11 +22,14 @@ import os
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numba
-from numba.core import event
+from numba.core import config, event
 
 from . import __version__
+
+numba_config: Any = config  # numba's settings module has no type information
 
 #: measured on a 2-core machine: compiling every kernel of one command, cold
 FIRST_COMPILE_NOTE = "compiling the numerical kernels (first run only, usually 5-15 s)"
@@ -74,12 +77,12 @@ def njit(*args, cache: bool = True, **options):
     def decorate(function):
         if not (cache and CACHE_FOLDER is not None):
             return numba.njit(cache=False, **options)(function)
-        previous = numba.config.CACHE_DIR
-        numba.config.CACHE_DIR = str(CACHE_FOLDER)  # numba picks its cache locator when decorating
+        previous = numba_config.CACHE_DIR
+        numba_config.CACHE_DIR = str(CACHE_FOLDER)  # numba picks its cache locator when decorating
         try:
             return numba.njit(cache=True, **options)(function)
         finally:
-            numba.config.CACHE_DIR = previous
+            numba_config.CACHE_DIR = previous
 
     return decorate
 
