@@ -1,7 +1,8 @@
 """The ``mrrtool`` command group.
 
 Subcommands are discovered: every module in ``mrrtool/commands/`` that defines ``command`` (a
-click command) is one, imported only when used. Errors map to exit codes (docs/cli.md):
+click command) is one, imported only when used; ``mrrtool --help`` lists them from the static
+summaries in ``mrrtool.commands`` without importing any. Errors map to exit codes (docs/cli.md):
 0 ok · 1 finding asked for · 2 usage · 3 bad input · 4 not converged / not enough excitation ·
 70 bug · 74 the system refused a file operation (disk full, permission denied, read-only) ·
 130 Ctrl-C · 128 + N signal N (SIGTERM 143, SIGHUP 129), after removing the unfinished output.
@@ -88,6 +89,11 @@ class CommandGroup(click.Group):
             for m in pkgutil.iter_modules(commands.__path__)
             if not m.name.startswith("_")
         )
+
+    def format_commands(self, ctx, formatter):
+        """The command list of ``--help``, from :data:`commands.SUMMARIES` (no command imported)."""
+        with formatter.section("Commands"):
+            formatter.write_dl([(name, commands.SUMMARIES[name]) for name in self.list_commands(ctx)])
 
     def get_command(self, ctx, name):
         if name not in self.list_commands(ctx):
