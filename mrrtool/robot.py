@@ -144,6 +144,7 @@ class RobotModel:
     sensors: Sensors = field(default_factory=Sensors)
     topics: dict[str, str] = field(default_factory=dict)
     source: str = ""
+    profile: str = ""
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -219,6 +220,7 @@ KEY_DOCS = {
     "sensors.torque_bias": "torque-sensor bias, N m",
     "sensors.velocity_filter_hz": "cut-off of the drive's velocity filter, Hz",
     "topics": "per-signal topic overrides, e.g. q = \"/arm/joint_states:position\"",
+    "profile": "robot-stack profile for its logs (mrrtool profile list), e.g. \"franka\"",
 }
 
 
@@ -338,6 +340,7 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
         ),
         topics=dict(topics),
         source=source,
+        profile=reader.take("profile", str, default=""),
     )
     for part in (reader, arm_raw, base_raw, sens_raw):
         part.reject_unknown()
@@ -494,6 +497,8 @@ def robot_to_toml(model: RobotModel) -> str:
     if model.description:
         out += _kv("description", model.description, "description")
     out += _kv("gravity", model.gravity, "gravity")
+    if model.profile:
+        out += _kv("profile", model.profile, "profile")
     for j in model.joints:
         thr = ", ".join(f"{v:.3g}" for v in j.passive_threshold)
         out += ["", "[[joints]]"]

@@ -30,9 +30,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import BadInput
+from ..errors import BadInput, InvalidParameter
 from ..log import JointLog
 from ..output import atomic_path
+from ..profiles import Profile, load_profile
 from ..robot import RobotModel
 from .align import RawLog, Stream, build_log
 from .container import Container, Progress
@@ -41,11 +42,12 @@ from .topics import topic_map
 
 # meta keys a reader fills in; everything else in meta was recorded and is written back
 READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "time_base",
-               "topics_used", "skipped", "message_counts", "reader_notes")
+               "topics_used", "skipped", "message_counts", "reader_notes", "signal_origins", "discovery",
+               "profile", "torque_conversion", "container")
 
 
 def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
-             *, progress: Progress | None = None) -> RawLog:
+             *, profile: str | Profile | None = None, progress: Progress | None = None) -> RawLog:
     """The streams of a log as found in the file, before alignment.
 
     Parameters
@@ -56,6 +58,10 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
         Its ``[topics]`` table and the joint order of ``Float64MultiArray`` topics.
     topics : dict, optional
         ``{signal: "TOPIC[:FIELD]"}`` overrides (win over the robot's table).
+    profile : str or Profile, optional
+        A robot-stack profile (``mrrtool.profiles``: a built-in name or a TOML file) placing the
+        signals the mapping does not; default: the robot's ``profile``. Its torques are brought
+        to the JointLog's side of the gear (``torque_side.py``).
     progress : callable, optional
         ``callback(messages_done, messages_total)`` for bag/MCAP reads
         (``mrrtool.progress.progress_bar`` draws one on a terminal).
@@ -75,8 +81,12 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
         ``MissingSignal``, so also a ``BadInput``).
     JointOrderUnknown
         A ``Float64MultiArray`` topic is mapped and no ``robot`` gives the joint order.
+    AmbiguousTopic
+        A default topic is absent and several topics of a type that carries the signal exist.
+    ProfileTopicMissing
+        The profile requires a signal none of its topics for it is in the file.
     InvalidParameter
-        ``topics`` names an unknown signal or is not ``TOPIC[:FIELD]``.
+        ``topics`` names an unknown signal or is not ``TOPIC[:FIELD]``; ``profile`` is unknown.
 
     Examples
     --------
@@ -93,8 +103,9 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     >>> raw.meta["format"], raw.meta["topics_used"]["q"]
     ('ros2-mcap', '/joint_states:position')
     """
+    chosen = _profile(profile, robot)
     fmt = detect_format(path)
-    mapping = topic_map({**(robot.topics if robot else {}), **(topics or {})})
+    mapping = topic_map(topics, robot.topics if robot else None)
     if fmt == "csv":
         from .csvlog import read_csv
 
@@ -102,12 +113,34 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     if fmt == "mcap":
         from .mcap_json import read_mcap_json
 
-        return read_mcap_json(Path(path), mapping, robot, progress=progress)
-    from .container import read_container
+        raw = read_mcap_json(Path(path), mapping, robot, progress=progress, profile=chosen)
+    else:
+        from .container import read_container
 
-    path = Path(path)
-    with _open_container(path, fmt) as cont:
-        return read_container(cont, str(path), fmt, mapping, robot, progress)
+        path = Path(path)
+        with _open_container(path, fmt) as cont:
+            raw = read_container(cont, str(path), fmt, mapping, robot, progress, chosen)
+    if chosen is None:
+        return raw
+    from .torque_side import to_log_side
+
+    raw = to_log_side(raw, chosen, robot)
+    raw.meta["profile"] = chosen.name
+    return raw
+
+
+def _profile(profile: str | Profile | None, robot: RobotModel | None) -> Profile | None:
+    """The profile asked for, else the robot file's (``BadInput`` naming the file if unknown)."""
+    if isinstance(profile, Profile):
+        return profile
+    if profile is not None:
+        return load_profile(profile)
+    if robot is None or not robot.profile:
+        return None
+    try:
+        return load_profile(robot.profile)
+    except InvalidParameter as err:
+        raise BadInput(f"{robot.source or robot.name}: profile {err.problem}") from None
 
 
 def _open_container(path: Path, fmt: str) -> Container:
@@ -122,7 +155,8 @@ def _open_container(path: Path, fmt: str) -> Container:
 
 
 def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
-             *, sort: bool = False, progress: Progress | None = None) -> JointLog:
+             *, profile: str | Profile | None = None, sort: bool = False, progress: Progress | None = None
+             ) -> JointLog:
     """Read any supported log into a JointLog.
 
     Parameters
@@ -136,6 +170,8 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
         ``[topics]`` table.
     topics : dict, optional
         ``{signal: "TOPIC[:FIELD]"}`` overrides (win over the robot's table).
+    profile : str or Profile, optional
+        A robot-stack profile, as for ``read_raw``.
     sort : bool
         Repair decreasing or duplicate timestamps instead of refusing them.
     progress : callable, optional
@@ -170,7 +206,7 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     >>> all(np.array_equal(b.q, log.q) and np.array_equal(b.tau_cmd, log.tau_cmd) for b in back)
     True
     """
-    raw = read_raw(path, robot, topics, progress=progress)
+    raw = read_raw(path, robot, topics, profile=profile, progress=progress)
     return build_log(raw, joint_order=robot.joint_names if robot else None, sort=sort)
 
 

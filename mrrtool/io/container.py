@@ -16,9 +16,11 @@ from typing import Any, Protocol, Self
 
 import numpy as np
 
+from ..profiles import Profile
 from ..robot import RobotModel
 from .align import RawLog
 from .codec import Assembler, DecodeReport, JointStateColumns, RawBatch, decode_joint_states, decode_per_message
+from .discover import provenance, resolve
 from .errors import TopicNotFound, one_line, present
 from .signals import (
     JOINT_STATE,
@@ -31,7 +33,7 @@ from .signals import (
     report_notes,
     streams_from_samples,
 )
-from .topics import DEFAULT_TOPICS, Source
+from .topics import DEFAULT, Source
 
 BATCH = 65536  # messages per batch where a library hands messages over one by one
 Progress = Callable[[int, int], None]  # callback(messages_done, messages_total)
@@ -105,18 +107,24 @@ class ContainerBase:
 # reading the mapped topics of a container
 # --------------------------------------------------------------------------------------------
 def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, Source],
-                   robot: RobotModel | None = None, progress: Progress | None = None) -> RawLog:
+                   robot: RobotModel | None = None, progress: Progress | None = None,
+                   profile: Profile | None = None) -> RawLog:
     """The streams of the topics ``mapping`` names, read from an open container.
 
-    ``source`` names the file in messages and ``meta``; ``fmt`` is the detected format. A
-    non-default mapping to a topic the container does not hold raises ``TopicNotFound``.
+    ``source`` names the file in messages and ``meta``; ``fmt`` is the detected format. Absent
+    default topics are looked for by type, ``profile`` places signals first (``discover.resolve``).
+    A user's or robot file's mapping to a topic the container does not hold raises ``TopicNotFound``.
     """
     skipped = [f"{t.name} ({t.msgtype}): {t.reason}" for t in cont.topics.values() if t.decode is None]
+    types = {t.name: t.msgtype for t in cont.topics.values() if t.decode is not None}
+    resolution = resolve(mapping, types, source, profile, has_robot=robot is not None)
+    mapping = resolution.mapping
+    skipped += resolution.unusable
     wanted: dict[str, list[SignalRequest]] = {}
     for signal, src in mapping.items():
         topic = find_topic(cont.topics, src.topic)
         if topic is None:
-            if src != DEFAULT_TOPICS.get(signal):
+            if src.origin != DEFAULT:
                 raise TopicNotFound(source, signal, src.topic, f"no such topic; topics present: {present(cont.topics)}")
             continue
         wanted.setdefault(topic.name, []).append((signal, src))
@@ -147,7 +155,7 @@ def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, So
     listing = [_listing(t, cont.duration_ns) for t in sorted(cont.topics.values(), key=lambda t: t.name)]
     meta = {**recorded.meta, "source": source, "format": fmt, "topics": listing,
             "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
-            "message_counts": read_counts}
+            "message_counts": read_counts, **provenance(mapping, used, resolution)}
     if cont.notes:
         meta["reader_notes"] = list(cont.notes)
     return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)

@@ -17,6 +17,7 @@ refused with one ``BadInput`` line.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,13 +26,16 @@ import numpy as np
 
 from ..errors import BadInput
 from ..log import JOINT_SIGNALS
+from ..profiles import Profile
 from ..robot import RobotModel
 from .align import RawLog
 from .codec import DecodeReport
 from .container import Progress
+from .discover import provenance, resolve
 from .errors import TopicNotFound, one_line, present
 from .mcap_chunks import MCAP_ERRORS
 from .signals import (
+    CARRIERS,
     Recorded,
     Samples,
     choose_t0,
@@ -39,10 +43,11 @@ from .signals import (
     joint_state_signals,
     message_signal,
     meta_document,
+    normalize_type,
     report_notes,
     streams_from_samples,
 )
-from .topics import DEFAULT_TOPICS, Source
+from .topics import DEFAULT, Source
 
 
 @dataclass
@@ -61,10 +66,19 @@ class _Channel:
 
 
 def read_mcap_json(path: Path, mapping: dict[str, Source], robot: RobotModel | None = None,
-                   progress: Progress | None = None) -> RawLog:
-    """Read the mapped topics of a JSON MCAP into streams (see the module docstring)."""
+                   progress: Progress | None = None, profile: Profile | None = None) -> RawLog:
+    """Read the mapped topics of a JSON MCAP into streams (see the module docstring).
+
+    Channels whose schema names a ROS type (``nav_msgs/Odometry``, ``pkg/msg/Name``) take part
+    in the search by type (``discover.py``) for absent default topics; with a ``profile`` every
+    JSON channel is kept until the profile's topics are chosen.
+    """
     path = Path(path)
-    wanted = {src.topic for src in mapping.values()}
+    topics = {src.topic for src in mapping.values()}
+
+    def wanted(topic: str, schema: str) -> bool:
+        return profile is not None or topic in topics or normalize_type(schema) in CARRIERS
+
     notes = []
     try:
         channels = _scan(path, wanted, seeking=True, progress=progress)
@@ -74,10 +88,11 @@ def read_mcap_json(path: Path, mapping: dict[str, Source], robot: RobotModel | N
             channels = _scan(path, wanted, seeking=False, progress=progress)
         except MCAP_ERRORS as err2:
             raise BadInput(f"{path}: cannot read MCAP (truncated or corrupt?): {one_line(err2)}") from None
-    return _streams(path, channels, mapping, robot, notes)
+    return _streams(path, channels, mapping, robot, notes, profile)
 
 
-def _scan(path: Path, wanted: set[str], seeking: bool, progress: Progress | None = None) -> dict[int, _Channel]:
+def _scan(path: Path, wanted: Callable[[str, str], bool], seeking: bool, progress: Progress | None = None
+          ) -> dict[int, _Channel]:
     channels: dict[int, _Channel] = {}
     schemas: dict[int, str] = {}
     seen = [0, 0]  # messages so far, expected total (from the summary's statistics, if any)
@@ -95,7 +110,7 @@ def _scan(path: Path, wanted: set[str], seeking: bool, progress: Progress | None
         c.count += 1
         c.first_ns = log_time if c.first_ns is None else min(c.first_ns, log_time)
         c.last_ns = log_time if c.last_ns is None else max(c.last_ns, log_time)
-        if c.topic in wanted and c.encoding.lower() == "json":
+        if c.encoding.lower() == "json" and wanted(c.topic, c.schema):
             try:
                 c.msgs.append(json.loads(data))
                 c.logs.append(log_time)
@@ -143,12 +158,16 @@ def _scan(path: Path, wanted: set[str], seeking: bool, progress: Progress | None
 
 
 def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Source], robot: RobotModel | None,
-             notes: list[str]) -> RawLog:
+             notes: list[str], profile: Profile | None) -> RawLog:
     source = str(path)
     by_topic: dict[str, list[_Channel]] = {}
     for c in channels.values():
         by_topic.setdefault(c.topic, []).append(c)
-    skipped = []
+    types = {t: normalize_type(chans[0].schema) for t, chans in by_topic.items()
+             if any(c.encoding.lower() == "json" for c in chans)}
+    resolution = resolve(mapping, types, source, profile, has_robot=robot is not None)
+    mapping = resolution.mapping
+    skipped = list(resolution.unusable)
     for topic, chans in by_topic.items():
         for c in chans:
             if c.encoding.lower() != "json":
@@ -162,7 +181,7 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Sourc
     for signal, src in mapping.items():
         chans = by_topic.get(src.topic, [])
         if not chans:
-            if src != DEFAULT_TOPICS.get(signal):
+            if src.origin != DEFAULT:
                 raise TopicNotFound(source, signal, src.topic, f"no such topic; topics present: {present(by_topic)}")
             continue
         pairs = sorted(((lt, m) for c in chans for lt, m in zip(c.logs, c.msgs)), key=lambda p: p[0])
@@ -184,7 +203,7 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Sourc
     listing = _listing(by_topic)
     meta = {**recorded.meta, "source": source, "format": "mcap", "topics": listing,
             "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
-            "message_counts": {t["topic"]: t["count"] for t in listing}}
+            "message_counts": {t["topic"]: t["count"] for t in listing}, **provenance(mapping, used, resolution)}
     if notes:
         meta["reader_notes"] = notes
     return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
@@ -195,14 +214,14 @@ def _signal(signal: str, src: Source, msgs: list[Any], log_ns: np.ndarray, robot
     """One signal from the JSON messages of its topic, by what the first message looks like."""
     first = msgs[0] if isinstance(msgs[0], dict) else {}
     if signal not in JOINT_SIGNALS and signal != "truth":
-        return message_signal(signal, "json", msgs, log_ns, robot, src.topic, source, skipped)
+        return message_signal(signal, "json", msgs, log_ns, robot, src.topic, source, skipped, src.field)
     if "name" in first:
         report = DecodeReport()
         cols = joint_columns_from_messages(msgs, log_ns, report)
         report_notes(src.topic, report, skipped)
         return joint_state_signals(cols, [(signal, src)], src.topic, skipped).get(signal)
     if "data" in first and isinstance(first["data"], list) and signal != "truth":
-        return message_signal(signal, "json-array", msgs, log_ns, robot, src.topic, source, skipped)
+        return message_signal(signal, "json-array", msgs, log_ns, robot, src.topic, source, skipped, src.field)
     skipped.append(f"{signal}: {src.topic} messages have neither 'name' (JointState-like) nor a 'data' array")
     return None
 

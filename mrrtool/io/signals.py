@@ -8,8 +8,12 @@ Per signal (``topics.py`` maps signals to topics):
   by name, so topics may list joints in different orders and a message whose names change
   mid-stream still lands in the right columns). ``tau_cmd``, ``q_des`` and ``mode`` may also be
   ``std_msgs/Float64MultiArray`` in the robot's joint order (needs ``robot``).
-- ``base``: ``nav_msgs/Odometry`` (also ``PoseStamped``, ``PoseWithCovarianceStamped``): x, y and
-  the yaw of the orientation quaternion (``quat_to_yaw``), in [-π, π].
+  ``q_des`` may also be a ``trajectory_msgs/JointTrajectory`` (first point) or a
+  ``control_msgs/JointTrajectoryControllerState`` (its reference point); joint signals may come
+  from a ``control_msgs/DynamicJointState`` interface or from a fixed-size array of a message
+  without joint names (``franka_msgs/FrankaState``: ``q``, ``dq``, ``q_d``, ``tau_J``, ``tau_J_d``).
+- ``base``: ``nav_msgs/Odometry`` (also ``PoseStamped``, ``PoseWithCovarianceStamped``,
+  ``TransformStamped``): x, y and the yaw of the orientation quaternion (``quat_to_yaw``), in [-π, π].
 - ``wrench``: ``geometry_msgs/WrenchStamped`` (fx fy fz tx ty tz).
 - ``meta``: ``std_msgs/String`` with JSON ``{"truth": {...}, "meta": {...}, "t0_ns": int}``.
 
@@ -45,12 +49,30 @@ MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
 ODOMETRY = "nav_msgs/msg/Odometry"
 WRENCH = "geometry_msgs/msg/WrenchStamped"
-BASE_TYPES = {  # type -> path to the geometry_msgs/Pose
+TRANSFORM = "geometry_msgs/msg/TransformStamped"
+JOINT_TRAJECTORY = "trajectory_msgs/msg/JointTrajectory"
+CONTROLLER_STATE = "control_msgs/msg/JointTrajectoryControllerState"
+DYNAMIC_JOINT_STATE = "control_msgs/msg/DynamicJointState"
+BASE_TYPES = {  # type -> path to the geometry_msgs/Pose (or Transform)
     ODOMETRY: ("pose", "pose"),
     "geometry_msgs/msg/PoseStamped": ("pose",),
     "geometry_msgs/msg/PoseWithCovarianceStamped": ("pose", "pose"),
+    TRANSFORM: ("transform",),
 }
 WRENCH_TYPES = {WRENCH: ("wrench",)}
+#: the signals a message type carries when a signal's default topic is absent (``discover.py``);
+#: a Float64MultiArray is a command or a reference by its topic name (``discover.py``)
+CARRIERS: dict[str, tuple[str, ...]] = {
+    JOINT_STATE: ("q", "dq", "tau_s"),
+    **{t: ("base",) for t in BASE_TYPES},
+    WRENCH: ("wrench",),
+    MULTI_ARRAY: ("tau_cmd", "q_des"),
+    JOINT_TRAJECTORY: ("q_des",),
+    CONTROLLER_STATE: ("q_des",),
+}
+#: joint names of message types that carry fixed-size joint arrays without names
+#: (franka_ros names its joints <arm_id>_joint1..7, arm_id "panda" by default)
+FIXED_JOINT_NAMES = {"franka_msgs/msg/FrankaState": tuple(f"panda_joint{i}" for i in range(1, 8))}
 JOINT_FIELDS = codec.FIELDS
 FIELD_ERRORS = (KeyError, AttributeError, TypeError, ValueError, IndexError)  # a message lacks a field
 
@@ -174,11 +196,11 @@ def message_signals(signals: Iterable[SignalRequest], msgtype: str, msgs: Sequen
     """The (non-JointState) signals mapped to one topic: ({signal: Samples}, meta document or None)."""
     out: dict[str, Samples] = {}
     meta_doc = None
-    for signal, _ in signals:
+    for signal, src in signals:
         if signal == "meta":
             meta_doc = meta_document(msgtype, msgs, topic, skipped)
             continue
-        block = message_signal(signal, msgtype, msgs, log_ns, robot, topic, source, skipped)
+        block = message_signal(signal, msgtype, msgs, log_ns, robot, topic, source, skipped, src.field)
         if block is not None:
             out[signal] = block
     return out, meta_doc
@@ -198,6 +220,12 @@ def meta_document(msgtype: str, msgs: Sequence[Any], topic: str, skipped: list[s
         if isinstance(doc, dict):
             return doc
     return None
+
+
+def normalize_type(name: str) -> str:
+    """A ROS message type name in rosbags' form: ``nav_msgs/Odometry`` -> ``nav_msgs/msg/Odometry``."""
+    parts = name.split("/")
+    return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 and all(parts) else name
 
 
 def get_field(obj: Any, *path: str) -> Any:
@@ -242,9 +270,12 @@ def quat_to_yaw(x, y, z, w) -> np.ndarray:
 
 
 def message_signal(signal: str, msgtype: str, msgs: Sequence[Any], log_ns: np.ndarray, robot: RobotModel | None,
-                   topic: str, source: str, skipped: list[str]) -> Samples | None:
+                   topic: str, source: str, skipped: list[str], field: str = "") -> Samples | None:
     """One non-JointState, non-meta signal from decoded messages (None, noted in ``skipped``,
-    when the topic's type does not carry it)."""
+    when the topic's type does not carry it). ``field`` is the mapped message field: the
+    interface of a DynamicJointState, the point of a controller state (``reference``,
+    ``feedback``, ``error``; ROS1 ``desired``, ``actual``), the array of a message with
+    fixed-size joint arrays (FrankaState ``q``, ``tau_J``, ...)."""
     if not msgs:
         return None
     t_ns = np.array([stamp_ns(m, int(lt)) for m, lt in zip(msgs, log_ns)], dtype=np.int64)
@@ -254,21 +285,117 @@ def message_signal(signal: str, msgtype: str, msgs: Sequence[Any], log_ns: np.nd
         return _wrench_signal(msgtype, msgs, t_ns, topic, skipped)
     if signal in JOINT_SIGNALS and msgtype in (MULTI_ARRAY, "json-array"):
         return _array_signal(signal, msgtype, msgs, log_ns, robot, topic, source, skipped)
+    if signal in JOINT_SIGNALS and msgtype in (JOINT_TRAJECTORY, CONTROLLER_STATE):
+        return _trajectory_signal(signal, msgtype, msgs, t_ns, field, topic, skipped)
+    if signal in JOINT_SIGNALS and msgtype == DYNAMIC_JOINT_STATE:
+        return _dynamic_signal(signal, msgs, t_ns, field, topic, skipped)
+    if signal in JOINT_SIGNALS and field and _has(msgs[0], field) and np.ndim(get_field(msgs[0], field)) == 1:
+        return _fixed_array_signal(signal, msgtype, msgs, t_ns, field, robot, topic, source, skipped)
     skipped.append(f"{signal}: {topic} is {msgtype}, which does not carry {signal}")
     return None
+
+
+def _named_rows(signal: str, msgs: Sequence[Any], t_ns: np.ndarray, row: Callable[[Any], tuple[tuple, list]],
+                topic: str, skipped: list[str]) -> Samples | None:
+    """Rows ``row(msg) -> (joint names, values)``; messages whose names differ from the first
+    usable message's are left out (and noted), like messages lacking a field."""
+    names: tuple | None = None
+    keep, vals = [], []
+    for i, m in enumerate(msgs):
+        try:
+            n, v = row(m)
+            v = np.asarray(v, dtype=np.float64)
+        except FIELD_ERRORS:
+            continue
+        if v.shape != (len(n),) or not n or (names is not None and n != names):
+            continue
+        names = names or n
+        keep.append(i)
+        vals.append(v)
+    if len(keep) < len(msgs):
+        skipped.append(f"{signal}: {topic}: {len(msgs) - len(keep)} of {len(msgs)} messages lack the expected "
+                       "fields or name other joints; left out")
+    if names is None:
+        return None
+    return Samples(t_ns[np.asarray(keep)], tuple(str(n) for n in names), np.vstack(vals))
+
+
+def _trajectory_signal(signal: str, msgtype: str, msgs: Sequence[Any], t_ns: np.ndarray, field: str,
+                       topic: str, skipped: list[str]) -> Samples | None:
+    """Positions of a ``JointTrajectory``'s first point (at its header stamp plus the point's
+    time_from_start) or of one point of a ``JointTrajectoryControllerState`` (the reference —
+    ROS1 ``desired`` — unless ``field`` names another)."""
+    if msgtype == JOINT_TRAJECTORY:
+        def row(m):
+            point = get_field(m, "points")[0]
+            return tuple(get_field(m, "joint_names")), get_field(point, "positions")
+
+        def offset(m):
+            d = get_field(m, "points")[0].time_from_start
+            return int(d.sec) * 1_000_000_000 + int(getattr(d, "nanosec", getattr(d, "nsec", 0)))
+
+        shift = []
+        for m in msgs:
+            try:
+                shift.append(offset(m))
+            except FIELD_ERRORS:
+                shift.append(0)
+        t_ns = t_ns + np.asarray(shift, dtype=np.int64)
+    else:
+        point_name = field if field in ("reference", "feedback", "error", "desired", "actual") else (
+            "reference" if _has(msgs[0], "reference") else "desired")
+
+        def row(m):
+            return tuple(get_field(m, "joint_names")), get_field(m, point_name, "positions")
+
+    return _named_rows(signal, msgs, t_ns, row, topic, skipped)
+
+
+def _dynamic_signal(signal: str, msgs: Sequence[Any], t_ns: np.ndarray, field: str, topic: str,
+                    skipped: list[str]) -> Samples | None:
+    """One state interface (``field``: position, velocity, effort) of a ``DynamicJointState``."""
+    def row(m):
+        names = tuple(get_field(m, "joint_names"))
+        values = []
+        for iv in get_field(m, "interface_values"):
+            interfaces = list(get_field(iv, "interface_names"))
+            values.append(get_field(iv, "values")[interfaces.index(field)])
+        return names, values
+
+    return _named_rows(signal, msgs, t_ns, row, topic, skipped)
+
+
+def _fixed_array_signal(signal: str, msgtype: str, msgs: Sequence[Any], t_ns: np.ndarray, field: str,
+                        robot: RobotModel | None, topic: str, source: str, skipped: list[str]) -> Samples | None:
+    """A joint signal from a fixed-size array field of a message without joint names (FrankaState's
+    ``q``, ``tau_J``, ...): the robot's joint names when it has that many joints, else the type's
+    own (``FIXED_JOINT_NAMES``)."""
+    width = len(get_field(msgs[0], field))
+    if robot is not None and robot.n_joints == width:
+        names = tuple(robot.joint_names)
+    elif len(FIXED_JOINT_NAMES.get(msgtype, ())) == width:
+        names = FIXED_JOINT_NAMES[msgtype]
+    else:
+        raise JointOrderUnknown(f"{source}: {signal}: {topic}:{field} ({msgtype}) carries {width} values "
+                                "without joint names")
+    return _named_rows(signal, msgs, t_ns, lambda m: (names, get_field(m, field)), topic, skipped)
 
 
 def _base_signal(msgtype: str, msgs: Sequence[Any], t_ns: np.ndarray, topic: str, skipped: list[str]) -> Samples | None:
     pose_path = BASE_TYPES.get(msgtype)
     if pose_path is None and msgtype == "json":
-        pose_path = ("pose", "pose") if _has(msgs[0], "pose", "pose") else ("pose",)
+        pose_path = ("transform",) if _has(msgs[0], "transform") else (
+            ("pose", "pose") if _has(msgs[0], "pose", "pose") else ("pose",))
     if pose_path is None:
         skipped.append(f"base: {topic} is {msgtype}, expected nav_msgs/Odometry or a Pose(Stamped) type")
         return None
 
     def pose_row(m):
         p = get_field(m, *pose_path)
-        pos, ori = get_field(p, "position"), get_field(p, "orientation")
+        if pose_path == ("transform",):
+            pos, ori = get_field(p, "translation"), get_field(p, "rotation")
+        else:
+            pos, ori = get_field(p, "position"), get_field(p, "orientation")
         return [get_field(pos, "x"), get_field(pos, "y"), get_field(ori, "x"), get_field(ori, "y"),
                 get_field(ori, "z"), get_field(ori, "w")]
 

@@ -6,25 +6,30 @@ Defaults: ``/joint_states`` JointState position→q, velocity→dq, effort→tau
 ``/wrist/wrench`` WrenchStamped→wrench; ``/truth`` JointState position→truth series (names are the
 channel names); ``/mrrtool/meta`` std_msgs/String (JSON) → scalar truth and recorded metadata.
 Override per signal with ``topics={SIGNAL: "TOPIC[:FIELD]"}`` or a robot's
-``[topics]`` table; for plain CSV files TOPIC is a column name (single-joint logs).
+``[topics]`` table; for plain CSV files TOPIC is a column name (single-joint logs). A default
+topic the file lacks is looked for by message type, and a profile places signals too
+(``discover.py``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..errors import InvalidParameter
 from ..log import TOPIC_SIGNALS
 
 SIGNALS = TOPIC_SIGNALS
+# where a mapping came from (a profile's: its ``Profile.origin``, "profile NAME")
+DEFAULT, ROBOT, USER, FOUND = "default name", "robot file", "mapped by the user", "found by type"
 
 
 @dataclass(frozen=True)
 class Source:
-    """Where a signal is read from: a topic (or CSV column) and a message field."""
+    """Where a signal is read from: a topic (or CSV column), a message field, and who said so."""
 
     topic: str
     field: str
+    origin: str = field(default=DEFAULT, compare=False)
 
 
 DEFAULT_TOPICS: dict[str, Source] = {
@@ -41,14 +46,22 @@ DEFAULT_TOPICS: dict[str, Source] = {
 }
 
 
-def topic_map(overrides: dict[str, str] | None = None) -> dict[str, Source]:
-    """The default mapping with ``{signal: "TOPIC[:FIELD]"}`` overrides applied."""
+def topic_map(overrides: dict[str, str] | None = None, robot_topics: dict[str, str] | None = None
+              ) -> dict[str, Source]:
+    """The default mapping, then a robot file's ``[topics]``, then ``{signal: "TOPIC[:FIELD]"}``
+    overrides; each ``Source`` says which of the three placed it."""
     mapping = dict(DEFAULT_TOPICS)
-    for signal, spec in (overrides or {}).items():
-        if signal not in SIGNALS:
-            raise InvalidParameter("topics", f"{signal}=...: unknown signal; expected one of {', '.join(SIGNALS)}")
-        topic, _, field = str(spec).partition(":")
-        if not topic:
-            raise InvalidParameter("topics", f"{signal}={spec}: expected TOPIC[:FIELD]")
-        mapping[signal] = Source(topic, field or DEFAULT_TOPICS[signal].field)
+    for origin, table in ((ROBOT, robot_topics), (USER, overrides)):
+        for signal, spec in (table or {}).items():
+            mapping[signal] = parse_source(signal, spec, origin)
     return mapping
+
+
+def parse_source(signal: str, spec: str, origin: str) -> Source:
+    """``"TOPIC[:FIELD]"`` for ``signal`` (the field defaults to the signal's default field)."""
+    if signal not in SIGNALS:
+        raise InvalidParameter("topics", f"{signal}=...: unknown signal; expected one of {', '.join(SIGNALS)}")
+    topic, _, fld = str(spec).partition(":")
+    if not topic:
+        raise InvalidParameter("topics", f"{signal}={spec}: expected TOPIC[:FIELD]")
+    return Source(topic, fld or DEFAULT_TOPICS[signal].field, origin)
