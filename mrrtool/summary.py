@@ -38,6 +38,13 @@ class LogSummary:
     notes: list[str] = field(default_factory=list)
     recorded_meta: dict = field(default_factory=dict)
     truth: list[str] = field(default_factory=list)
+    size_bytes: int | None = None
+    file_start_ns: int | None = None  # the file's log-time span (message topics)
+    file_end_ns: int | None = None
+    messages: int | None = None
+    compression: str = ""
+    sources: dict[str, dict] = field(default_factory=dict)  # signal -> {"topic", "origin"}
+    profile: str | None = None
 
     @property
     def integrity(self) -> str:
@@ -47,21 +54,58 @@ class LogSummary:
     @property
     def start_time(self) -> str:
         """ISO-8601 UTC when the stamps are Unix time, else robot/sim time in seconds."""
-        if self.t0_ns > 946684800 * 10**9:  # after 2000-01-01: Unix epoch
-            stamp = _dt.datetime.fromtimestamp(self.t0_ns / 1e9, tz=_dt.UTC)
-            return stamp.isoformat(timespec="milliseconds")
-        return f"{self.t0_ns / 1e9:.3f} s (robot/sim time, not Unix time)"
+        return clock_time(self.t0_ns)
+
+    @property
+    def file_span(self) -> tuple[str, str] | None:
+        """The file's first and last message time (``clock_time``), when the file tells."""
+        if self.file_start_ns is None or self.file_end_ns is None:
+            return None
+        return clock_time(self.file_start_ns), clock_time(self.file_end_ns)
 
     def to_dict(self) -> dict:
-        out = envelope("mrrtool.inspect/1", [self.source])
+        out = envelope("mrrtool.inspect/2", [self.source])
+        span = self.file_span
         out.update(
-            source=self.source, format=self.format, start_ns=self.t0_ns, start=self.start_time,
-            duration_s=self.duration_s, samples=self.n_samples, topics=self.topics,
-            joint_names=list(self.joint_names), signals=self.signals, gaps=self.gaps,
+            source=self.source, format=self.format, size_bytes=self.size_bytes, compression=self.compression,
+            messages=self.messages, file_start_ns=self.file_start_ns, file_end_ns=self.file_end_ns,
+            file_start=span[0] if span else None, file_end=span[1] if span else None,
+            unix_time=is_unix_time(self.t0_ns), start_ns=self.t0_ns, start=self.start_time,
+            duration_s=self.duration_s, samples=self.n_samples, topics=self.topics, profile=self.profile,
+            joint_names=list(self.joint_names), signals=self.signals, sources=self.sources, gaps=self.gaps,
             nonfinite=self.nonfinite, problems=self.problems, notes=self.notes,
             truth=self.truth, recorded_meta=self.recorded_meta, integrity=self.integrity,
         )
         return out
+
+
+UNIX_FROM_NS = 946684800 * 10**9  # 2000-01-01: stamps after it are taken as Unix time
+
+
+def is_unix_time(ns: int) -> bool:
+    """Whether a stamp looks like Unix time (after 2000-01-01) rather than robot/sim time."""
+    return ns > UNIX_FROM_NS
+
+
+def clock_time(ns: int) -> str:
+    """ISO-8601 UTC for a Unix-time stamp, else seconds of robot/sim time."""
+    if is_unix_time(ns):
+        return _dt.datetime.fromtimestamp(ns / 1e9, tz=_dt.UTC).isoformat(timespec="milliseconds")
+    return f"{ns / 1e9:.3f} s (sim time, not Unix time)"
+
+
+def file_size(path) -> int | None:
+    """Bytes of a file, or of the files of a folder (a rosbag2 bag); None for stdin."""
+    p = Path(path)
+    if str(path) == "-" or not p.exists():
+        return None
+    return sum(f.stat().st_size for f in p.rglob("*") if f.is_file()) if p.is_dir() else p.stat().st_size
+
+
+def signal_sources(meta: dict) -> dict[str, dict]:
+    """Per signal read: the topic (and field, or CSV column) and who placed it."""
+    origins = meta.get("signal_origins", {})
+    return {s: {"topic": t, "origin": origins.get(s, "default name")} for s, t in meta.get("topics_used", {}).items()}
 
 
 def integrity(fmt: str, source: str) -> str:
@@ -77,9 +121,11 @@ def integrity(fmt: str, source: str) -> str:
     return "gzip CRC checked (CSV)" if source.endswith(".gz") else "no checksums (CSV)"
 
 
-def summarize(path, robot: RobotModel | None = None, topics: dict | None = None) -> LogSummary:
-    """Describe a log: format, start, duration, topics, joints, signals, gaps, non-finite samples."""
-    raw = read_raw(path, robot, topics)
+def summarize(path, robot: RobotModel | None = None, topics: dict | None = None,
+              profile: str | None = None) -> LogSummary:
+    """Describe a log: size, compression, span, messages, format, start, duration, topics (type,
+    count, rate), joints, signals and where each came from, gaps, non-finite samples."""
+    raw = read_raw(path, robot, topics, profile=profile)
     meta = raw.meta
     streams = raw.streams
     problems: list[str] = []
@@ -97,9 +143,20 @@ def summarize(path, robot: RobotModel | None = None, topics: dict | None = None)
     problems += [f"skipped: {s}" for s in meta.get("skipped", [])]
     recorded = {k: v for k, v in meta.items() if k not in READER_KEYS}
     truth = sorted(set(raw.truth_values) | set(streams["truth"].names if "truth" in streams else ()))
+    container = meta.get("container", {})
+    fmt = str(meta.get("format", "?"))
+    compression = container.get("compression") or (
+        "gzip" if fmt.endswith("csv") and str(path).lower().endswith(".gz") else "none")
     return LogSummary(
+        size_bytes=file_size(path),
+        file_start_ns=container.get("start_ns"),
+        file_end_ns=container.get("end_ns"),
+        messages=container.get("messages"),
+        compression=compression,
+        sources=signal_sources(meta),
+        profile=meta.get("profile"),
         source=str(meta.get("source", path)),
-        format=str(meta.get("format", "?")),
+        format=fmt,
         t0_ns=raw.t0_ns,
         duration_s=duration,
         n_samples=n_samples,

@@ -14,7 +14,7 @@ import click
 
 from ..errors import BadInput, InvalidParameter, MissingSignal, UsageError
 from ..io import read_log
-from ..io.errors import JointOrderUnknown, TopicNotFound, UnsortedTimestamps
+from ..io.errors import AmbiguousTopic, JointOrderUnknown, TopicNotFound, UnsortedTimestamps
 from ..log import JointLog
 from ..output import dumps, write_text
 from ..progress import progress_bar
@@ -28,15 +28,23 @@ def robot_option(default: str | None = None):
     return click.option("--robot", "robot_spec", type=RobotSpec(), default=default, metavar="NAME|FILE", help=help_)
 
 
+def profile_option():
+    return click.option("--profile", "profile", default=None, metavar="NAME|FILE",
+                        help="Robot-stack profile placing the signals (mrrtool profile list) [default: the robot "
+                             "file's profile].")
+
+
 def log_options(func):
-    """--topic SIGNAL=TOPIC[:FIELD] (repeatable) and --sort."""
+    """--topic SIGNAL=TOPIC[:FIELD] (repeatable), --profile and --sort."""
 
     @click.option("--topic", "topic_specs", multiple=True, metavar="SIGNAL=TOPIC[:FIELD]",
                   help="Read SIGNAL (q, dq, tau_s, tau_cmd, q_des, mode, base, wrench) from another topic/field (repeatable).")
+    @profile_option()
     @click.option("--sort", is_flag=True, help="Sort decreasing and drop duplicate timestamps instead of refusing the log.")
     @functools.wraps(func)
-    def wrapper(*args, topic_specs=(), sort=False, **kwargs):
-        kwargs["log_reader"] = functools.partial(_read, topics=parse_topic_options(topic_specs), sort=sort)
+    def wrapper(*args, topic_specs=(), profile=None, sort=False, **kwargs):
+        kwargs["log_reader"] = functools.partial(_read, topics=parse_topic_options(topic_specs), sort=sort,
+                                                 profile=profile)
         return func(*args, **kwargs)
 
     return wrapper
@@ -53,11 +61,11 @@ def parse_topic_options(values: tuple[str, ...] | list[str]) -> dict[str, str]:
     return out
 
 
-def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool) -> JointLog:
+def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool, profile: str | None = None) -> JointLog:
     bar = progress_bar(f"reading {path}")
     try:
         with flag_hints():
-            log = read_log(path, robot=robot, topics=topics, sort=sort, progress=bar)
+            log = read_log(path, robot=robot, topics=topics, profile=profile, sort=sort, progress=bar)
     finally:
         if bar is not None:
             bar.close()
@@ -71,13 +79,18 @@ def flag_hints() -> Iterator[None]:
     them (``topics`` → ``--topic``, ``robot`` → ``--robot``, ``sort`` → ``--sort``)."""
     try:
         yield
-    except (InvalidParameter, TopicNotFound, JointOrderUnknown, UnsortedTimestamps) as err:
+    except (InvalidParameter, TopicNotFound, JointOrderUnknown, UnsortedTimestamps, AmbiguousTopic) as err:
         raise _with_flag_hint(err) from None
 
 
 def _with_flag_hint(err: InvalidParameter | BadInput) -> Exception:
     if isinstance(err, InvalidParameter) and err.parameter == "topics":
         return UsageError(f"--topic {err.problem}")
+    if isinstance(err, InvalidParameter) and err.parameter == "profile":
+        return UsageError(f"--profile {err.problem}")
+    if isinstance(err, AmbiguousTopic):
+        flags = err.remedy(lambda m: " ".join(f"--topic {s}={t}" for s, t in m.items()))
+        return MissingSignal(f"{err.detail}; {flags}", signals=err.signals)
     if isinstance(err, TopicNotFound):
         prefix = f"{err.where}: " if err.where else ""
         return MissingSignal(f"{prefix}--topic {err.signal}={err.spec}: {err.problem}", signals=err.signals)
@@ -91,6 +104,8 @@ def _with_flag_hint(err: InvalidParameter | BadInput) -> Exception:
 def report_notes(log: JointLog) -> None:
     """Alignment and repair notes of a freshly read log, to stderr."""
     for note in log.meta.get("alignment", []):
+        click.echo(f"mrrtool: {log.meta.get('source', 'log')}: {note}", err=True)
+    for note in log.meta.get("discovery", []):
         click.echo(f"mrrtool: {log.meta.get('source', 'log')}: {note}", err=True)
     for note in log.meta.get("reader_notes", []):
         click.echo(f"mrrtool: {log.meta.get('source', 'log')}: {note}", err=True)

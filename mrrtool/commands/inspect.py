@@ -5,7 +5,7 @@ import click
 from ..log import JOINT_SIGNALS
 from ..summary import summarize
 from ._base import Command
-from ._common import emit_json, flag_hints, optional_robot, parse_topic_options, robot_option
+from ._common import emit_json, flag_hints, optional_robot, parse_topic_options, profile_option, robot_option
 from ._types import InputFile
 
 
@@ -19,27 +19,39 @@ def library_options() -> dict:
 @robot_option()
 @click.option("--topic", "topic_specs", multiple=True, metavar="SIGNAL=TOPIC[:FIELD]",
               help="Read SIGNAL from another topic/field (repeatable).")
-@click.option("--json", "as_json", is_flag=True, help="Machine-readable output (schema mrrtool.inspect/1).")
-def command(log_path, robot_spec, topic_specs, as_json):
-    """Describe a log: format, start, duration, topics (type, count, rate), joints, signals per
-    joint, gaps and non-finite samples.
+@profile_option()
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable output (schema mrrtool.inspect/2).")
+def command(log_path, robot_spec, topic_specs, profile, as_json):
+    """Describe a log: size, compression, start and end (UTC when the stamps are Unix time),
+    messages, format, topics (type, count, rate), joints, signals per joint and where each came
+    from (default name, found by type, mapped by the user, robot file, profile), gaps and
+    non-finite samples.
 
     \b
     Example:
       mrrtool inspect run.mcap
-      mrrtool inspect nightly.bag --json | jq .signals
+      mrrtool inspect panda.bag --profile franka
+      mrrtool inspect nightly.bag --json | jq .sources
     """
     with flag_hints():
-        summary = summarize(log_path, optional_robot(robot_spec), parse_topic_options(topic_specs))
+        summary = summarize(log_path, optional_robot(robot_spec), parse_topic_options(topic_specs), profile)
     if as_json:
         emit_json(summary.to_dict())
         return 0
     s = summary
     click.echo(f"file       {s.source}")
-    click.echo(f"format     {s.format}")
+    if s.size_bytes is not None:
+        click.echo(f"size       {_size(s.size_bytes)}")
+    click.echo(f"format     {s.format}, compression: {s.compression}")
     click.echo(f"integrity  {s.integrity}")
+    if s.file_span is not None:
+        assert s.file_start_ns is not None and s.file_end_ns is not None
+        click.echo(f"messages   {s.messages}, from {s.file_span[0]} to {s.file_span[1]} "
+                   f"({(s.file_end_ns - s.file_start_ns) / 1e9:.3f} s)")
     click.echo(f"start      {s.start_time}")
     click.echo(f"duration   {s.duration_s:.3f} s, {s.n_samples} samples on the joint time base")
+    if s.profile:
+        click.echo(f"profile    {s.profile}")
     if s.topics:
         click.echo("topics")
         for t in s.topics:
@@ -50,6 +62,10 @@ def command(log_path, robot_spec, topic_specs, as_json):
     for signal, names in s.signals.items():
         label = signal if signal in JOINT_SIGNALS else f"{signal} (fields)"
         click.echo(f"  {label:16s} {', '.join(names)}")
+    if s.sources:
+        click.echo("sources")
+        for signal, src in s.sources.items():
+            click.echo(f"  {signal:16s} {src['topic']:48s} {src['origin']}")
     if s.truth:
         click.echo(f"truth      {', '.join(s.truth)}")
     for signal, g in s.gaps.items():
@@ -61,3 +77,11 @@ def command(log_path, robot_spec, topic_specs, as_json):
     for problem in s.problems:
         click.echo(f"problem    {problem}")
     return 0
+
+
+def _size(n: int) -> str:
+    """``1234567`` -> ``"1.2 MB (1234567 bytes)"``."""
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.1f} {unit} ({n} bytes)"
+    return f"{n} bytes"

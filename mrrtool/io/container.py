@@ -70,7 +70,8 @@ class Container(Protocol):
 
     ``topics``: name -> ``TopicInfo``; ``encoding``: ``"cdr"`` or ``"ros1"`` (the serialization of
     its messages); ``notes``: what the container did differently (fallbacks), for
-    ``meta["reader_notes"]``; ``duration_ns``: the whole file's span if known. ``batches`` yields
+    ``meta["reader_notes"]``; ``start_ns``, ``duration_ns``: the whole file's log-time span if
+    known; ``compression``: how its messages are compressed, as one phrase. ``batches`` yields
     the raw messages of one topic in batches; it raises ``BadInput`` on damaged data and
     ``FastPathFailed`` when the caller must start the topic again (the container then reads it
     another way, noted in ``notes``).
@@ -79,7 +80,9 @@ class Container(Protocol):
     topics: dict[str, TopicInfo]
     encoding: str
     notes: list[str]
+    start_ns: int | None
     duration_ns: int | None
+    compression: str
 
     def batches(self, topic: TopicInfo) -> Iterator[RawBatch]: ...
 
@@ -155,10 +158,18 @@ def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, So
     listing = [_listing(t, cont.duration_ns) for t in sorted(cont.topics.values(), key=lambda t: t.name)]
     meta = {**recorded.meta, "source": source, "format": fmt, "topics": listing,
             "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
-            "message_counts": read_counts, **provenance(mapping, used, resolution)}
+            "message_counts": read_counts, **provenance(mapping, used, resolution),
+            "container": container_info(cont.start_ns, cont.duration_ns, sum(t.count for t in cont.topics.values()),
+                                        cont.compression)}
     if cont.notes:
         meta["reader_notes"] = list(cont.notes)
     return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
+
+
+def container_info(start_ns: int | None, duration_ns: int | None, messages: int, compression: str) -> dict:
+    """``meta["container"]``: the file's log-time span, message total and compression."""
+    end = None if start_ns is None or duration_ns is None else start_ns + duration_ns
+    return {"start_ns": start_ns, "end_ns": end, "messages": int(messages), "compression": compression}
 
 
 def find_topic(topics: dict[str, TopicInfo], name: str) -> TopicInfo | None:

@@ -36,8 +36,8 @@ class AmbiguousTopic(MissingSignal):
     """A signal's default topic is absent and several topics of a type that carries it exist.
 
     ``choices``: per group of signals with the same candidates, ``(signals, [(topic, type)])``;
-    ``detail`` is the message without the remedy; ``mappings()`` the ``SIGNAL=TOPIC`` values
-    that pick each group's first candidate (the signal's default field applies).
+    ``detail`` is the message without the remedy; ``remedy(render)`` the choices, each candidate
+    as ``render({signal: topic})`` (the signal's default field applies).
     """
 
     def __init__(self, where: str, choices: list[tuple[tuple[str, ...], list[tuple[str, str]]]]):
@@ -45,13 +45,13 @@ class AmbiguousTopic(MissingSignal):
         parts = [f"{', '.join(sigs)}: {len(cands)} topics of a type that carries {'them' if len(sigs) > 1 else 'it'} "
                  f"({', '.join(f'{t} ({k})' for t, k in cands)})" for sigs, cands in choices]
         self.detail = f"{where}: {'; '.join(parts)}"
-        mapping = ", ".join(f"{s!r}: {t!r}" for s, t in (m.split("=", 1) for m in self.mappings()))
-        super().__init__(f"{self.detail}; choose with topics={{{mapping}}}",
+        super().__init__(f"{self.detail}; {self.remedy(lambda m: f'topics={m}')}",
                          signals=tuple(s for sigs, _ in choices for s in sigs))
 
-    def mappings(self) -> list[str]:
-        """``SIGNAL=TOPIC`` for every ambiguous signal, taking its group's first candidate."""
-        return [f"{sig}={cands[0][0]}" for sigs, cands in self.choices for sig in sigs]
+    def remedy(self, render) -> str:
+        """``"choose one: A or B; ..."`` with each candidate mapping rendered by ``render``."""
+        return "; ".join("choose one: " + " or ".join(render(dict.fromkeys(sigs, t)) for t, _ in cands)
+                         for sigs, cands in self.choices)
 
 
 class ProfileTopicMissing(MissingSignal):

@@ -70,6 +70,17 @@ def read_summary(fh: IO[bytes]) -> Summary:
     return summary
 
 
+def chunk_compression(path: Path) -> set[str]:
+    """The chunk compressions an MCAP file's summary lists (``"none"`` for uncompressed chunks;
+    empty when it has no usable summary)."""
+    try:
+        with open(path, "rb") as fh:
+            summary = read_summary(fh)
+    except (FormatError, OSError):
+        return set()
+    return {ci.compression or "none" for ci in summary.chunk_indexes}
+
+
 def topic_batches(path: Path, topic: str) -> Iterator[RawBatch]:
     """Raw messages of ``topic`` from the indexed MCAP at ``path``, one batch per chunk."""
     with open(path, "rb") as fh:

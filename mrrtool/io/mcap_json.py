@@ -30,10 +30,10 @@ from ..profiles import Profile
 from ..robot import RobotModel
 from .align import RawLog
 from .codec import DecodeReport
-from .container import Progress
+from .container import Progress, container_info
 from .discover import provenance, resolve
 from .errors import TopicNotFound, one_line, present
-from .mcap_chunks import MCAP_ERRORS
+from .mcap_chunks import MCAP_ERRORS, chunk_compression
 from .signals import (
     CARRIERS,
     Recorded,
@@ -203,7 +203,8 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Sourc
     listing = _listing(by_topic)
     meta = {**recorded.meta, "source": source, "format": "mcap", "topics": listing,
             "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
-            "message_counts": {t["topic"]: t["count"] for t in listing}, **provenance(mapping, used, resolution)}
+            "message_counts": {t["topic"]: t["count"] for t in listing}, **provenance(mapping, used, resolution),
+            "container": _container(path, channels)}
     if notes:
         meta["reader_notes"] = notes
     return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
@@ -224,6 +225,15 @@ def _signal(signal: str, src: Source, msgs: list[Any], log_ns: np.ndarray, robot
         return message_signal(signal, "json-array", msgs, log_ns, robot, src.topic, source, skipped, src.field)
     skipped.append(f"{signal}: {src.topic} messages have neither 'name' (JointState-like) nor a 'data' array")
     return None
+
+
+def _container(path: Path, channels: dict[int, _Channel]) -> dict:
+    firsts = [c.first_ns for c in channels.values() if c.first_ns is not None]
+    lasts = [c.last_ns for c in channels.values() if c.last_ns is not None]
+    start = min(firsts) if firsts else None
+    compression = ", ".join(sorted(chunk_compression(path))) or "none (no chunk index)"
+    span = max(lasts) - start if start is not None else None
+    return container_info(start, span, sum(c.count for c in channels.values()), compression)
 
 
 def _listing(by_topic: dict[str, list[_Channel]]) -> list[dict]:

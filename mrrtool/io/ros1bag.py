@@ -275,6 +275,11 @@ class Ros1Container(ContainerBase):
         self.duration_ns: int | None = None
         for cid, conn in sorted(self.bag.connections.items()):
             self._add(cid, conn)
+        firsts = [t.first_ns for t in self.topics.values() if t.first_ns is not None]
+        lasts = [t.last_ns for t in self.topics.values() if t.last_ns is not None]
+        self.start_ns: int | None = min(firsts) if firsts else None
+        self.duration_ns = max(lasts) - min(firsts) if firsts else None
+        self.compression = ", ".join(sorted({c.compression for c in self.bag.chunks})) or "none"
 
     def _add(self, cid: int, conn: Ros1Connection) -> None:
         msgtype = normalize_msgtype(conn.msgtype)

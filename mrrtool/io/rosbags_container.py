@@ -50,6 +50,17 @@ ROSBAGS_ERRORS: tuple[type[BaseException], ...] = (
     *mcap_chunks.DECOMPRESS_ERRORS, KeyError, IndexError, OverflowError, AssertionError, MemoryError)
 
 
+def _compression(readers: list[Any], mcap_files: list[Path], encoding: str) -> str:
+    """rosbag2's file/message compression and the MCAP chunk compressions, as one phrase."""
+    kinds = {f"{r.compression_format} per {r.compression_mode}" for r in readers
+             if getattr(r, "compression_mode", None)}
+    for f in mcap_files:
+        kinds |= mcap_chunks.chunk_compression(f)
+    if kinds:
+        return ", ".join(sorted(kinds))
+    return "unknown (read with rosbags)" if encoding == "ros1" else "none"
+
+
 class RosbagsContainer(ContainerBase):
     """One or more opened rosbags readers (``rosbags.rosbag1.Reader`` or ``rosbags.rosbag2.Reader``).
 
@@ -80,6 +91,8 @@ class RosbagsContainer(ContainerBase):
                 topic.conns.append(conn)
                 topic.count += int(conn.msgcount)
         self.duration_ns = (max(ends) - min(starts)) if starts else None
+        self.start_ns: int | None = min(starts) if starts else None
+        self.compression = _compression(readers, mcap_files, encoding)
 
     def _decoder(self, conn: Any, default_store: str) -> Decoder:
         if self.encoding == "ros1":

@@ -303,15 +303,15 @@ def _named_rows(signal: str, msgs: Sequence[Any], t_ns: np.ndarray, row: Callabl
     keep, vals = [], []
     for i, m in enumerate(msgs):
         try:
-            n, v = row(m)
-            v = np.asarray(v, dtype=np.float64)
+            n, raw = row(m)
+            arr = np.asarray(raw, dtype=np.float64)
         except FIELD_ERRORS:
             continue
-        if v.shape != (len(n),) or not n or (names is not None and n != names):
+        if arr.shape != (len(n),) or not n or (names is not None and n != names):
             continue
         names = names or n
         keep.append(i)
-        vals.append(v)
+        vals.append(arr)
     if len(keep) < len(msgs):
         skipped.append(f"{signal}: {topic}: {len(msgs) - len(keep)} of {len(msgs)} messages lack the expected "
                        "fields or name other joints; left out")

@@ -13,7 +13,8 @@ topic the file lacks is looked for by message type, and a profile places signals
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import dataclasses
+from dataclasses import dataclass
 
 from ..errors import InvalidParameter
 from ..log import TOPIC_SIGNALS
@@ -29,7 +30,7 @@ class Source:
 
     topic: str
     field: str
-    origin: str = field(default=DEFAULT, compare=False)
+    origin: str = dataclasses.field(default=DEFAULT, compare=False)
 
 
 DEFAULT_TOPICS: dict[str, Source] = {

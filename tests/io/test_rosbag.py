@@ -331,7 +331,9 @@ def test_zero_header_stamp_uses_log_time_and_override_topics(tmp_path):
     np.testing.assert_array_equal(log.t, (log_ns - log_ns[0]) / 1e9)
     np.testing.assert_array_equal(log.q[:, 0], np.arange(n))
     np.testing.assert_array_equal(log.tau_s[:, 0], np.ones(n))  # velocity field on request
-    assert log.meta["topics_used"] == {"q": "/arm/js:position", "tau_s": "/arm/js:velocity"}
+    # dq's default /joint_states is absent: the one JointState topic carries it
+    assert log.meta["topics_used"] == {"q": "/arm/js:position", "dq": "/arm/js:velocity", "tau_s": "/arm/js:velocity"}
+    assert log.meta["signal_origins"] == {"q": "mapped by the user", "dq": "found by type", "tau_s": "mapped by the user"}
     with pytest.raises(BadInput, match="no field 'speed'"):
         read_log(p, topics={"q": "/arm/js:speed"})
 
