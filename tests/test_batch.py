@@ -47,7 +47,7 @@ def test_batch_inspect_pool_reports_each_log_in_order(logs):
         assert rec["sha256"] == sha256_of(path)
         if rec["exit_code"] == 0:
             assert "error" not in rec
-            assert rec["result"]["schema"] == "mrrtool.inspect/1"
+            assert rec["result"]["schema"] == "mrrtool.inspect/2"
             assert rec["result"]["samples"] == {p: n for p, n in zip(logs["good"], (200, 300, 400))}[path]
         else:
             assert "result" not in rec

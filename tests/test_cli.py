@@ -44,7 +44,7 @@ def test_inspect_json(tmp_path, full_log):
     result = run("inspect", path, "--json")
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)
-    assert data["schema"] == "mrrtool.inspect/1" and data["format"] == "csv"
+    assert data["schema"] == "mrrtool.inspect/2" and data["format"] == "csv"
     assert data["joint_names"] == ["j1", "j2", "j3"] and data["samples"] == 400
     assert data["signals"]["tau_s"] == ["j1", "j2", "j3"] and data["signals"]["wrench"][0] == "fx"
     assert data["duration_s"] == pytest.approx(0.399)
