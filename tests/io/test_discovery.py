@@ -290,7 +290,8 @@ def test_several_candidates_are_refused_listing_them(tmp_path):
     with pytest.raises(AmbiguousTopic) as err:
         read_raw(path)
     msg = str(err.value)
-    assert "base: 2 topics of a type that carries it (/gps/odom (nav_msgs/msg/Odometry), /robot/odom (nav_msgs/msg/Odometry))" in msg
+    assert ("base: 2 topics of a type that carries it "
+            "(/gps/odom (nav_msgs/msg/Odometry), /robot/odom (nav_msgs/msg/Odometry))") in msg
     assert "choose one: topics={'base': '/gps/odom'} or topics={'base': '/robot/odom'}" in msg
     assert err.value.signals == ("base",) and "\n" not in msg
     log = read_log(path, topics={"base": "/gps/odom"})  # the remedy works
