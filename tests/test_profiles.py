@@ -102,6 +102,28 @@ def test_franka_state_reads_with_the_franka_profile(tmp_path, panda, suffix, sto
     assert not [s for s in log.meta["skipped"] if "tau_J" in s]
 
 
+def test_franka_state_in_a_ros1_mcap_from_its_ros1msg_schema(tmp_path, panda):
+    """An MCAP with the ros1 profile (what ``mcap convert`` makes of a ROS1 bag)."""
+    from mcap.writer import Writer
+
+    store = franka_store(Stores.ROS1_NOETIC)
+    path = tmp_path / "panda-ros1.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros1", library="test")
+        sid = w.register_schema(name="franka_msgs/FrankaState", encoding="ros1msg",
+                                data=store.generate_msgdef(FRANKA)[0].encode())
+        cid = w.register_channel(topic=STATES, message_encoding="ros1", schema_id=sid)
+        for ts, msg in franka_topics(store)[STATES][1]:
+            w.add_message(cid, log_time=ts, publish_time=ts, data=bytes(store.serialize_ros1(msg, FRANKA)))
+        w.finish()
+    log = read_log(path, robot=panda)
+    assert log.meta["format"] == "mcap" and log.joint_names == PANDA
+    np.testing.assert_array_equal(log.q[5], franka_values(5)["q"])
+    np.testing.assert_allclose(log.tau_cmd[5], franka_values(5)["tau_J_d"] / np.array(GEARS), rtol=1e-15)
+    assert read_raw(path).meta["topics"][0]["type"] == "franka_msgs/FrankaState"
+
+
 def test_franka_state_without_a_robot_keeps_link_torque_and_says_so(tmp_path):
     store = franka_store(Stores.ROS1_NOETIC)
     path = write_bag(tmp_path / "panda.bag", store, franka_topics(store))

@@ -1,4 +1,6 @@
-"""Non-ROS MCAP logs with JSON messages (the ``mcap`` package).
+"""MCAP logs that are not rosbag2 files (the ``mcap`` package): JSON messages, and ROS1 or CDR
+messages whose ``ros1msg`` / ``ros2msg`` / ``ros2idl`` schema embeds their definition (an MCAP
+converted from a ROS1 bag, say), decoded through ``typestore.py``.
 
 Messages use the field names of the ROS types (``topics.py`` gives the default topic per signal):
 JointState-like ``{"header": {"stamp": {"sec", "nanosec"}}, "name": [...], "position": [...],
@@ -9,7 +11,7 @@ are ``header.stamp`` when present and non-zero, else the record's ``log_time``.
 
 The seeking reader (summary, indexes) is tried first; when it raises (e.g. mcap 1.6 raises
 KeyError on files with a chunk index but no channels/schemas repeated in the summary) the file is
-read again from the start with the streaming reader. Channels whose message encoding is not JSON
+read again from the start with the streaming reader. Channels whose messages cannot be decoded
 are listed in ``meta["topics"]`` and noted in ``meta["skipped"]``. A truncated or corrupt file is
 refused with one ``BadInput`` line.
 """
@@ -36,6 +38,7 @@ from .errors import TopicNotFound, one_line, present
 from .mcap_chunks import MCAP_ERRORS, chunk_compression
 from .signals import (
     CARRIERS,
+    JOINT_STATE,
     Recorded,
     Samples,
     choose_t0,
@@ -56,6 +59,9 @@ class _Channel:
     topic: str
     encoding: str
     schema: str
+    decode: Callable[[bytes], Any] | None = None  # None: not decodable (``why``)
+    why: str = ""
+    kind: str = "json"  # "json", or the ROS type its ros1msg / ros2msg schema defines
     count: int = 0
     first_ns: int | None = None
     last_ns: int | None = None
@@ -91,16 +97,40 @@ def read_mcap_json(path: Path, mapping: dict[str, Source], robot: RobotModel | N
     return _streams(path, channels, mapping, robot, notes, profile)
 
 
+def _channel_decoder(encoding: str, schema: Any) -> tuple[Callable[[bytes], Any] | None, str, str]:
+    """(decode, why not, kind) of a channel: JSON, or ROS1 / CDR messages through the message
+    definition its schema embeds (``typestore.py``; types rosbags' stores lack, like
+    franka_msgs/FrankaState, are registered from it)."""
+    enc = encoding.lower()
+    if enc == "json":
+        return json.loads, "", "json"
+    fmt = {("ros1", "ros1msg"): "ROS1", ("cdr", "ros2msg"): "MSG", ("cdr", "ros2idl"): "IDL"}.get(
+        (enc, getattr(schema, "encoding", "")))
+    if fmt is None:
+        return None, f"message encoding {encoding!r} is not JSON", "json"
+    from .typestore import DEFINITION_ERRORS, ros1_decoder, ros2_decoder
+
+    msgtype = normalize_type(schema.name)
+    text = bytes(schema.data).decode("utf-8", errors="replace")
+    try:
+        dec = ros1_decoder(msgtype, "", text) if fmt == "ROS1" else ros2_decoder(msgtype, fmt, text)
+    except DEFINITION_ERRORS as err:
+        return None, f"embedded definition does not parse ({one_line(err)})", msgtype
+    return dec.deserialize, dec.reason, msgtype
+
+
 def _scan(path: Path, wanted: Callable[[str, str], bool], seeking: bool, progress: Progress | None = None
           ) -> dict[int, _Channel]:
     channels: dict[int, _Channel] = {}
-    schemas: dict[int, str] = {}
+    schemas: dict[int, Any] = {}
     seen = [0, 0]  # messages so far, expected total (from the summary's statistics, if any)
 
-    def channel(ch: Any, schema_name: str) -> _Channel:
+    def channel(ch: Any, schema: Any) -> _Channel:
         c = channels.get(ch.id)
         if c is None:
-            c = channels[ch.id] = _Channel(ch.id, ch.topic, ch.message_encoding, schema_name)
+            decode, why, kind = _channel_decoder(ch.message_encoding, schema)
+            c = channels[ch.id] = _Channel(ch.id, ch.topic, ch.message_encoding, getattr(schema, "name", ""),
+                                           decode, why, kind)
         return c
 
     def message(c: _Channel, log_time: int, data: bytes) -> None:
@@ -110,11 +140,11 @@ def _scan(path: Path, wanted: Callable[[str, str], bool], seeking: bool, progres
         c.count += 1
         c.first_ns = log_time if c.first_ns is None else min(c.first_ns, log_time)
         c.last_ns = log_time if c.last_ns is None else max(c.last_ns, log_time)
-        if c.encoding.lower() == "json" and wanted(c.topic, c.schema):
+        if c.decode is not None and wanted(c.topic, c.schema):
             try:
-                c.msgs.append(json.loads(data))
+                c.msgs.append(c.decode(data))
                 c.logs.append(log_time)
-            except (ValueError, UnicodeDecodeError) as err:
+            except (ValueError, UnicodeDecodeError) as err:  # incl. UndecodableMessage
                 c.bad += 1
                 c.error = c.error or one_line(err)
 
@@ -128,11 +158,11 @@ def _scan(path: Path, wanted: Callable[[str, str], bool], seeking: bool, progres
                 if summary.statistics is not None:
                     seen[1] = summary.statistics.message_count
                 for sc in summary.schemas.values():
-                    schemas[sc.id] = sc.name
+                    schemas[sc.id] = sc
                 for ch in summary.channels.values():
-                    channel(ch, schemas.get(ch.schema_id, ""))
+                    channel(ch, schemas.get(ch.schema_id))
             for schema, ch, msg in reader.iter_messages(log_time_order=True):
-                c = channel(ch, schema.name if schema is not None else "")
+                c = channel(ch, schema)
                 message(c, msg.log_time, msg.data)
         else:
             from mcap.records import Channel, Message, Schema
@@ -140,9 +170,9 @@ def _scan(path: Path, wanted: Callable[[str, str], bool], seeking: bool, progres
 
             for rec in StreamReader(fh, validate_crcs=True).records:
                 if isinstance(rec, Schema):
-                    schemas[rec.id] = rec.name
+                    schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
-                    channel(rec, schemas.get(rec.schema_id, ""))
+                    channel(rec, schemas.get(rec.schema_id))
                 elif isinstance(rec, Message):
                     found = channels.get(rec.channel_id)
                     if found is not None:  # a message before its channel record: not valid MCAP
@@ -163,17 +193,17 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Sourc
     by_topic: dict[str, list[_Channel]] = {}
     for c in channels.values():
         by_topic.setdefault(c.topic, []).append(c)
-    types = {t: normalize_type(chans[0].schema) for t, chans in by_topic.items()
-             if any(c.encoding.lower() == "json" for c in chans)}
+    types = {t: normalize_type(chans[0].schema) for t, chans in by_topic.items() if chans[0].decode is not None}
     resolution = resolve(mapping, types, source, profile, has_robot=robot is not None)
     mapping = resolution.mapping
     skipped = list(resolution.unusable)
     for topic, chans in by_topic.items():
         for c in chans:
-            if c.encoding.lower() != "json":
-                skipped.append(f"{topic} (schema {c.schema or '?'}): message encoding {c.encoding!r} is not JSON; skipped")
+            if c.decode is None:
+                skipped.append(f"{topic} (schema {c.schema or '?'}): {c.why}; skipped")
             if c.bad:
-                skipped.append(f"{topic}: {c.bad} messages are not valid JSON ({c.error})")
+                what = "valid JSON" if c.kind == "json" else f"decodable {c.kind}"
+                skipped.append(f"{topic}: {c.bad} messages are not {what} ({c.error})")
     found: dict[str, Samples] = {}
     found_topic: dict[str, str] = {}
     used: dict[str, str] = {}
@@ -189,13 +219,14 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Sourc
             continue
         log_ns = np.array([p[0] for p in pairs], dtype=np.int64)
         msgs = [p[1] for p in pairs]
+        kind = chans[0].kind
         if signal == "meta":
-            doc = meta_document("json", msgs, src.topic, skipped)
+            doc = meta_document("json" if kind == "json" else kind, msgs, src.topic, skipped)
             if doc is not None:
                 recorded = Recorded.from_doc(doc)
                 used[signal] = f"{src.topic}:{src.field}"
             continue
-        block = _signal(signal, src, msgs, log_ns, robot, source, skipped)
+        block = _signal(signal, src, kind, msgs, log_ns, robot, source, skipped)
         if block is not None:
             found[signal], found_topic[signal] = block, src.topic
             used[signal] = f"{src.topic}:{src.field}"
@@ -210,9 +241,17 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Sourc
     return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
 
 
-def _signal(signal: str, src: Source, msgs: list[Any], log_ns: np.ndarray, robot: RobotModel | None,
+def _signal(signal: str, src: Source, kind: str, msgs: list[Any], log_ns: np.ndarray, robot: RobotModel | None,
             source: str, skipped: list[str]) -> Samples | None:
-    """One signal from the JSON messages of its topic, by what the first message looks like."""
+    """One signal from the messages of its topic: ROS messages by their type (``kind``), JSON
+    ones by what the first message looks like."""
+    if kind != "json":
+        if kind != JOINT_STATE:
+            return message_signal(signal, kind, msgs, log_ns, robot, src.topic, source, skipped, src.field)
+        report = DecodeReport()
+        cols = joint_columns_from_messages(msgs, log_ns, report)
+        report_notes(src.topic, report, skipped)
+        return joint_state_signals(cols, [(signal, src)], src.topic, skipped).get(signal)
     first = msgs[0] if isinstance(msgs[0], dict) else {}
     if signal not in JOINT_SIGNALS and signal != "truth":
         return message_signal(signal, "json", msgs, log_ns, robot, src.topic, source, skipped, src.field)
