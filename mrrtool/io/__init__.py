@@ -109,7 +109,11 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     if fmt == "csv":
         from .csvlog import read_csv
 
-        return read_csv(path, mapping)
+        raw = read_csv(path, mapping)
+        if chosen is not None:  # a profile names topics; CSV columns are mapped with topics=
+            raw.meta["reader_notes"] = [*raw.meta.get("reader_notes", []),
+                                        f"profile {chosen.name} names topics and does not apply to CSV columns"]
+        return raw
     if fmt == "mcap":
         from .mcap_json import read_mcap_json
 
