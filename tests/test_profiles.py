@@ -165,6 +165,57 @@ def test_ros2_control_profile_picks_the_forward_effort_controller(tmp_path):
         read_log(two, robot=robot, profile="ros2_control")
 
 
+CONTROL_MSGS = Path(__file__).resolve().parent / "data" / "control_msgs"
+
+
+def control_store():
+    """ROS2 Humble with ros2_control's control_msgs registered from the .msg files."""
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    types = {}
+    for name in ("InterfaceValue", "DynamicJointState", "JointTrajectoryControllerState"):
+        types.update(get_types_from_msg((CONTROL_MSGS / f"{name}.msg").read_text(), f"control_msgs/msg/{name}"))
+    store.register(types)
+    return store
+
+
+def test_ros2_control_dynamic_joint_states_and_controller_state(tmp_path):
+    store = control_store()
+    T = store.types
+    names = ["j2", "j1"]
+
+    def dynamic(i, t):
+        ivs = [T["control_msgs/msg/InterfaceValue"](interface_names=["effort", "position", "velocity"],
+                                                     values=np.array([10.0 * i + k, i + k, -k], float))
+               for k in range(2)]
+        return T["control_msgs/msg/DynamicJointState"](header=header(store, t), joint_names=names, interface_values=ivs)
+
+    def point(values):
+        return build(store, "trajectory_msgs/msg/JointTrajectoryPoint", positions=np.asarray(values, float))
+
+    def state(i, t):
+        return build(store, "control_msgs/msg/JointTrajectoryControllerState", header=header(store, t), joint_names=names,
+                     reference=point([2.0 * i, 3.0]), feedback=point([i, 0.0]))
+
+    topics = {"/dynamic_joint_states": ("control_msgs/msg/DynamicJointState",
+                                        [(int(t), dynamic(i, t)) for i, t in enumerate(T_NS)]),
+              "/arm_controller/controller_state": ("control_msgs/msg/JointTrajectoryControllerState",
+                                                   [(int(t), state(i, t)) for i, t in enumerate(T_NS)])}
+    path = write_bag(tmp_path / "r2c.mcap", store, topics)
+    k = np.arange(N)
+    log = read_log(path, profile="ros2_control")  # no /joint_states: the dynamic joint states
+    assert log.joint_names == ("j2", "j1")
+    np.testing.assert_array_equal(log.q, np.column_stack([k, k + 1]))
+    np.testing.assert_array_equal(log.dq, np.tile([0.0, -1.0], (N, 1)))
+    np.testing.assert_array_equal(log.tau_s, np.column_stack([10.0 * k, 10.0 * k + 1]))
+    np.testing.assert_array_equal(log.q_des, np.column_stack([2.0 * k, np.full(N, 3.0)]))
+    assert log.meta["topics_used"]["q_des"] == "/arm_controller/controller_state:reference"
+    plain = read_log(path, topics={"q": "/dynamic_joint_states"})  # q_des found by type, its reference
+    np.testing.assert_array_equal(plain.q_des[:, 0], 2.0 * k)
+    assert plain.meta["signal_origins"]["q_des"] == "found by type"
+    feedback = read_log(path, topics={"q": "/dynamic_joint_states", "q_des": "/arm_controller/controller_state:feedback"})
+    np.testing.assert_array_equal(feedback.q_des[:, 0], k)
+
+
 # ------------------------------------------------------------------------------------------
 # bad input
 # ------------------------------------------------------------------------------------------
