@@ -182,7 +182,7 @@ def _analyse(analysis: Analysis, task: BatchTask, messages: list[str]) -> Any:
     else:
         log, robot = analysis.read(task.log, task.robot, topics=dict(task.topics), sort=task.sort)
         source = log.meta.get("source", "log")
-        messages += [f"mrrtool: {source}: {note}" for key in ("alignment", "reader_notes")
+        messages += [f"mrrtool: {source}: {note}" for key in ("discovery", "alignment", "reader_notes")
                      for note in log.meta.get(key, [])]
         messages += [f"mrrtool: warning: {source}: {note}" for note in log.meta.get("skipped", [])]
         result = analysis.run(log, robot, inputs=(task.log,), **options)

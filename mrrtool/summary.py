@@ -140,6 +140,7 @@ def summarize(path, robot: RobotModel | None = None, topics: dict | None = None,
         ref = streams.get("q") or next(iter(streams.values()), None)
         if ref is not None:
             n_samples, duration, joint_names = ref.t.size, float(np.ptp(ref.t)), ref.names
+    notes += meta.get("reader_notes", [])  # fallbacks the reader took, torque conversions
     problems += [f"skipped: {s}" for s in meta.get("skipped", [])]
     recorded = {k: v for k, v in meta.items() if k not in READER_KEYS}
     truth = sorted(set(raw.truth_values) | set(streams["truth"].names if "truth" in streams else ()))
