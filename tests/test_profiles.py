@@ -223,7 +223,7 @@ def test_unknown_profile_and_absent_profile_topic(tmp_path, external):
     with pytest.raises(InvalidParameter, match="'nope' is neither a built-in profile"):
         read_raw(external / "plotjuggler-datasamples/fake_joint_state.bag", profile="nope")
     with pytest.raises(ProfileTopicMissing, match=r"profile franka needs q from /franka_state_controller/franka_states:q "
-                                                  r"or .*; none is in the file \(topics present: /fake_joints_state\)"):
+                                                  r"or .*; none is in the file \(decodable topics: /fake_joints_state\)"):
         read_raw(external / "plotjuggler-datasamples/fake_joint_state.bag", profile="franka")
     robot = tmp_path / "r.toml"
     robot.write_text(panda_robot().replace('profile = "franka"', 'profile = "franka-x"'))

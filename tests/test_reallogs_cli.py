@@ -13,7 +13,7 @@ from mrrtool.cli import cli
 from mrrtool.profiles import BUILTIN_PROFILES, parse_profile
 
 from .io.test_discovery import ODOM, T_NS, odometry, robot_topics, write_bag
-from .test_profiles import franka_store, franka_topics
+from .test_profiles import franka_store, franka_topics, panda_robot
 
 FAKE = "plotjuggler-datasamples/fake_joint_state.bag"
 PR2 = "ros-robot_state_publisher/joint_states_indexed.bag"
@@ -110,4 +110,20 @@ def test_inspect_names_user_and_profile_origins(tmp_path, external):
     path = write_bag(tmp_path / "panda.mcap", store, franka_topics(store))
     data = json.loads(run("inspect", path, "--profile", "franka", "--json").stdout)
     assert data["profile"] == "franka" and data["sources"]["tau_cmd"]["origin"] == "profile franka"
+    assert [p for p in data["problems"] if "no robot gives the gear ratio" in p] == [
+        f"skipped: tau_cmd: /franka_state_controller/franka_states is link-side torque (profile franka) and stays so: "
+        f"no robot gives the gear ratio of {', '.join(data['joint_names'])}"]
     assert data["joint_names"] == [f"panda_joint{i}" for i in range(1, 8)]
+
+
+def test_identify_friction_states_the_torque_conversion(tmp_path):
+    store = franka_store(Stores.ROS1_NOETIC)
+    path = write_bag(tmp_path / "panda.bag", store, franka_topics(store))
+    robot = tmp_path / "panda.toml"
+    robot.write_text(panda_robot())  # profile = "franka"
+    result = run("identify-friction", path, "--robot", robot)
+    assert any(ln.startswith(f"mrrtool: {path}: tau_cmd: /franka_state_controller/franka_states (profile franka): "
+                             "link-side torque divided by the gear ratio of robot panda-test (panda_joint1 100,")
+               for ln in result.stderr.splitlines()), result.stderr
+    data = json.loads(run("inspect", path, "--robot", robot, "--json").stdout)
+    assert any("divided by the gear ratio" in n for n in data["notes"])

@@ -93,7 +93,7 @@ def resolve(mapping: dict[str, Source], types: dict[str, str], source: str, prof
             if signal in profile.required:
                 raise ProfileTopicMissing(
                     f"{source}: profile {profile.name} needs {signal} from {' or '.join(profile.topics[signal])}; "
-                    f"none is in the file (topics present: {present(types)})", signals=(signal,))
+                    f"none is in the file (decodable topics: {present(types)})", signals=(signal,))
         out[signal] = src
         if topic_in(src.topic, types) is not None:
             continue
