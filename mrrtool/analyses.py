@@ -98,14 +98,14 @@ class Analysis:
         return None if self.summary is None else load_attribute(self.summary)(data)
 
     def read(self, path: str, robot: str | None = None, *, topics: dict[str, str] | None = None,
-             sort: bool = False) -> tuple[JointLog, RobotModel]:
+             sort: bool = False, profile: str | None = None) -> tuple[JointLog, RobotModel]:
         """Read ``path`` and pick its robot: ``robot`` if given, else the one the log records
         (a built-in), else this analysis' default; restricted to the log's joints."""
         from .io import read_log
         from .robot import load_robot, robot_for_log
 
         given = load_robot(robot) if robot else None
-        log = read_log(path, robot=given, topics=topics, sort=sort)
+        log = read_log(path, robot=given, topics=topics, sort=sort, profile=profile)
         return log, robot_for_log(log, given, default=self.robot).for_joints(log.joint_names)
 
 

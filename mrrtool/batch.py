@@ -58,7 +58,7 @@ class BatchTask:
     """One analysis on one log.
 
     ``options`` are the library runner's keyword options; ``robot`` a built-in name or robot
-    file; ``topics`` and ``sort`` how the log is read; ``fail_on_finding`` makes a finding
+    file; ``topics``, ``profile`` and ``sort`` how the log is read; ``fail_on_finding`` makes a finding
     (e.g. a fault alarm) exit code 1.
     """
 
@@ -70,6 +70,7 @@ class BatchTask:
     topics: Mapping[str, str] = field(default_factory=dict)
     sort: bool = False
     fail_on_finding: bool = False
+    profile: str | None = None
 
 
 @dataclass(frozen=True)
@@ -177,10 +178,12 @@ def _analyse(analysis: Analysis, task: BatchTask, messages: list[str]) -> Any:
 
         if task.topics:
             options["topics"] = dict(task.topics)
+        if task.profile:
+            options["profile"] = task.profile
         robot = load_robot(task.robot) if task.robot else None
         result = analysis.run(task.log, robot, **options)
     else:
-        log, robot = analysis.read(task.log, task.robot, topics=dict(task.topics), sort=task.sort)
+        log, robot = analysis.read(task.log, task.robot, topics=dict(task.topics), sort=task.sort, profile=task.profile)
         source = log.meta.get("source", "log")
         messages += [f"mrrtool: {source}: {note}" for key in ("discovery", "alignment", "reader_notes")
                      for note in log.meta.get(key, [])]
@@ -210,7 +213,7 @@ def _dumps(value: Any) -> str:
 
 def make_tasks(analysis: str, logs: Sequence[str], *, options: Mapping[str, Any] | None = None,
                robot: str | None = None, topics: Mapping[str, str] | None = None, sort: bool = False,
-               fail_on_finding: bool = False) -> list[BatchTask]:
+               fail_on_finding: bool = False, profile: str | None = None) -> list[BatchTask]:
     """One task per log, all running ``analysis`` with the same options (see :class:`BatchTask`).
 
     The analysis is looked up when each task runs, so an unknown name is reported per log.
@@ -219,8 +222,8 @@ def make_tasks(analysis: str, logs: Sequence[str], *, options: Mapping[str, Any]
         raise InvalidParameter("analysis", "is empty; give an analysis such as inspect")
     if not logs:
         raise InvalidParameter("logs", "no log given")
-    return [BatchTask(i, analysis, str(log), dict(options or {}), robot, dict(topics or {}), sort, fail_on_finding)
-            for i, log in enumerate(logs)]
+    return [BatchTask(i, analysis, str(log), dict(options or {}), robot, dict(topics or {}), sort, fail_on_finding,
+                      profile) for i, log in enumerate(logs)]
 
 
 def run_batch(

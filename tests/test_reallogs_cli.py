@@ -127,3 +127,13 @@ def test_identify_friction_states_the_torque_conversion(tmp_path):
                for ln in result.stderr.splitlines()), result.stderr
     data = json.loads(run("inspect", path, "--robot", robot, "--json").stdout)
     assert any("divided by the gear ratio" in n for n in data["notes"])
+
+
+def test_batch_reads_with_the_profile(tmp_path):
+    store = franka_store(Stores.ROS2_HUMBLE)
+    path = write_bag(tmp_path / "panda.mcap", store, franka_topics(store))
+    result = run("batch", "inspect", path, "--args", "--profile franka")
+    assert result.exit_code == 0, result.output
+    record = json.loads(result.stdout.splitlines()[0])
+    assert record["result"]["sources"]["q_des"] == {"topic": "/franka_state_controller/franka_states:q_d",
+                                                    "origin": "profile franka"}

@@ -24,7 +24,7 @@ from ._types import COUNT, Finite
 
 #: click parameters of an analysis' command that batch applies itself: how each log is read,
 #: what exits 1, and --json (batch output is JSON anyway)
-RUN_SETTINGS = ("robot_spec", "topic_specs", "sort", "fail_on_fault", "as_json")
+RUN_SETTINGS = ("robot_spec", "topic_specs", "profile", "sort", "fail_on_fault", "as_json")
 
 
 @click.command("batch", cls=Command, flags={"analysis": "subcommand"})
@@ -129,6 +129,7 @@ def batch_options(name: str, first_log: str, args: list[str]) -> dict[str, Any]:
     return {"options": call_with_params(command.library_options, ctx.params),
             "robot": ctx.params.get("robot_spec"),
             "topics": parse_topic_options(ctx.params.get("topic_specs", ())),
+            "profile": ctx.params.get("profile"),
             "sort": bool(ctx.params.get("sort")),
             "fail_on_finding": bool(ctx.params.get("fail_on_fault"))}
 
