@@ -99,8 +99,8 @@ def resolve(mapping: dict[str, Source], types: dict[str, str], source: str, prof
             continue
         found = candidates(signal, types)
         if not has_robot and any(types[t] == MULTI_ARRAY for t in found):
-            res.unusable += [f"{signal}: {t} ({MULTI_ARRAY}) carries it but has no joint names; a robot model "
-                             "(robot=) gives the joint order" for t in found if types[t] == MULTI_ARRAY]
+            res.unusable += [f"{signal}: {t} ({MULTI_ARRAY}) carries it but has no joint names; "
+                             "read with a robot model for their order" for t in found if types[t] == MULTI_ARRAY]
             found = [t for t in found if types[t] != MULTI_ARRAY]
         q_topic = out["q"].topic if "q" in out else None
         if len(found) > 1 and signal in JOINT_STATE_SIBLINGS and q_topic in found:
