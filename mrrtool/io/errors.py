@@ -32,6 +32,32 @@ class NoSignal(MissingSignal):
     """The file holds none of the signals mrrtool reads under the topics it was asked to use."""
 
 
+class AmbiguousTopic(MissingSignal):
+    """A signal's default topic is absent and several topics of a type that carries it exist.
+
+    ``choices``: per group of signals with the same candidates, ``(signals, [(topic, type)])``;
+    ``detail`` is the message without the remedy; ``remedy(render)`` the choices, each candidate
+    as ``render({signal: topic})`` (the signal's default field applies).
+    """
+
+    def __init__(self, where: str, choices: list[tuple[tuple[str, ...], list[tuple[str, str]]]]):
+        self.where, self.choices = where, choices
+        parts = [f"{', '.join(sigs)}: {len(cands)} topics of a type that carries {'them' if len(sigs) > 1 else 'it'} "
+                 f"({', '.join(f'{t} ({k})' for t, k in cands)})" for sigs, cands in choices]
+        self.detail = f"{where}: {'; '.join(parts)}"
+        super().__init__(f"{self.detail}; {self.remedy(lambda m: f'topics={m}')}",
+                         signals=tuple(s for sigs, _ in choices for s in sigs))
+
+    def remedy(self, render) -> str:
+        """``"choose one: A or B; ..."`` with each candidate mapping rendered by ``render``."""
+        return "; ".join("choose one: " + " or ".join(render(dict.fromkeys(sigs, t)) for t, _ in cands)
+                         for sigs, cands in self.choices)
+
+
+class ProfileTopicMissing(MissingSignal):
+    """A profile requires a signal and none of its topics for it is in the file."""
+
+
 class JointOrderUnknown(BadInput):
     """A topic without joint names (``Float64MultiArray``) was read without a robot model.
 
