@@ -8,6 +8,8 @@ JointLog with ground truth.
   viscous regions, at several loads (Fig. 2.4 data, for identification).
 - ``passive_test`` — Table 3.1: a slowly increasing external torque turns a passive joint, with
   and without the feed-forward compensation of Eq. (3.7), in both directions.
+- ``active_experiment`` — thesis sec. 3.4.2, Figs. 3.4–3.7: the 3-DOF MRR of Table 3.2, every
+  joint active under the distributed controller, tracking a reference per joint.
 
 Every log carries truth scalars ``friction`` {joint: {B, Fc, Fs, Ftau, g1, g2}} (the plant's
 values), truth series ``tau_act_<joint>`` (torque the actuator delivered, motor side),
@@ -186,6 +188,61 @@ def fault_experiment(
         "trajectory": {"amp_deg": AMP_DEG, "t_ex": T_EX, "n": N_CYCLES},
         "pulses": [list(p) for p in PULSES] if pulses else [],
         "controller": _controller_meta(robot, gains, passive, nominal, None),
+    }
+    return _to_log(run, robot, truth, meta)
+
+
+# --------------------------------------------------------------------------------------
+# active-mode experiment (sec. 3.4.2)
+
+#: (amplitude deg, cycles n) per joint of the active-mode references, over ``ACTIVE_T_EX`` s
+ACTIVE_REFERENCES = ((30.0, 4), (20.0, 6), (15.0, 8))
+ACTIVE_T_EX = 20.0
+
+
+def active_experiment(
+    robot=None,
+    noise: str = "realistic",
+    seed: int = 0,
+    duration: float = ACTIVE_T_EX,
+    friction: str = "static",
+    gains: Gains = Gains(),
+    options: PlantOptions = PlantOptions(),
+) -> JointLog:
+    """The active working-mode experiment, thesis sec. 3.4.2 (Figs. 3.4–3.7), on ``mrr-3dof``.
+
+    Every joint is active under the distributed torque-sensing controller, Eq. (3.11)–(3.35), at
+    1 kHz, and joint i tracks q_id(t) = 0.5·Amp_i(1 − cos(π n_i t / t_ex)) (``desired_trajectory``)
+    with (Amp_i, n_i) from ``ACTIVE_REFERENCES`` (30°, 4), (20°, 6), (15°, 8) and t_ex = 20 s.
+    The thesis prints the figures but not the references behind them; these are ours, of the form
+    of its sec. 5.4 experiment, a different speed per joint so that the coupling terms of
+    (3.24)–(3.33) are exercised (docs/design.md, Departures). No external torque acts; gravity
+    loads the two pitch joints. The log's q, q_des, tau_s and tau_cmd are the signals of Figs. 3.4
+    (position), 3.5 (q − q_des), 3.6 (torque sensor) and 3.7 (command).
+
+    Truth: ``friction`` (plant values), ``torque_bias`` and the series of the module docstring;
+    meta ``trajectory`` {t_ex, joints: {name: {amp_deg, n}}} and ``controller``.
+    """
+    robot = _robot(robot, "mrr-3dof")
+    if robot.n_joints > len(ACTIVE_REFERENCES):
+        raise InvalidParameter("robot", f"{robot.name} has {robot.n_joints} joints; the active-mode "
+                                        f"experiment has references for at most {len(ACTIVE_REFERENCES)}")
+    check_seed("seed", seed)
+    t = _time(duration)
+    refs = ACTIVE_REFERENCES[:robot.n_joints]
+    qd = np.column_stack([desired_trajectory(t, amp, ACTIVE_T_EX, n)[0] for amp, n in refs])
+    mode = np.full(qd.shape, MODE_ACTIVE, float)
+    passive = PassiveParams()
+    run = simulate(robot, t, qd, mode, friction=friction, noise=noise, seed=seed, gains=gains,
+                   passive=passive, options=options)
+    truth = {"friction": _friction_truth(robot),
+             "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)}}
+    meta = {
+        "scenario": "active-experiment", "robot": robot.name, "noise": noise, "seed": int(seed),
+        "friction_model": friction,
+        "trajectory": {"t_ex": ACTIVE_T_EX,
+                       "joints": {name: {"amp_deg": amp, "n": n} for name, (amp, n) in zip(robot.joint_names, refs)}},
+        "controller": _controller_meta(robot, gains, passive, None, None),
     }
     return _to_log(run, robot, truth, meta)
 
