@@ -18,6 +18,8 @@ from ._types import COUNT, InputFile, OutputFile, RobotSpec
 KINDS = (
     ("friction", "identify-friction", "Friction identification", "identify friction, Eq. (2.22), on LOG (a friction sweep)"),
     ("replay", "replay-controller", "Controller replay", "replay the distributed controller, Eq. (3.11)-(3.35), on LOG"),
+    ("active", "active-experiment", "Active-mode experiment",
+     "draw the active-mode experiment's four figures, Figs. 3.4-3.7, per joint and replay its controller, on LOG"),
     ("passive", "replay-controller passive", "Passive-mode test", "passive-mode compensation test (Table 3.1 layout) on LOG"),
     ("door", "estimate-door", "Door estimation", "estimate the door from LOG's trial opening and plan the base path"),
     ("door-task", "door-task", "Door-opening run", "door-opening wrench and joint traces of LOG (a door-task run)"),
@@ -38,7 +40,8 @@ def _options(func):
               help="Add sections from a saved --json result of any command, or from `mrrtool batch` "
                    "JSON lines (one section per log) (repeatable; no figures).")
 @click.option("--robot", "robot_spec", type=RobotSpec(), default=None, metavar="NAME|FILE",
-              help="Robot for every analysis [default: mrr-2link for joint-level logs, mobile-mrr for door logs].")
+              help="Robot for every analysis [default: the robot the log names, else mrr-2link for joint-level logs, "
+                   "mrr-3dof for --active, mobile-mrr for door logs].")
 @click.option("-o", "--out", "out_dir", type=OutputFile(), required=True, metavar="DIR",
               help="Folder for report.html (self-contained), report.md (+ report-figures/) and report.json.")
 @click.option("--title", default="mrrtool report", show_default=True, help="Report title.")
@@ -47,7 +50,7 @@ def _options(func):
 @click.option("--json", "as_json", is_flag=True, help="Print the report's data (schema mrrtool.report/1) instead of the summary.")
 @click.option("--markdown", "as_markdown", is_flag=True,
               help="Print the report as Markdown (figures listed by title) instead of the summary, e.g. for a CI log.")
-def command(friction_logs, replay_logs, passive_logs, door_logs, door_task_logs, faults_logs,
+def command(friction_logs, replay_logs, active_logs, passive_logs, door_logs, door_task_logs, faults_logs,
             result_files, robot_spec, out_dir, title, jobs, as_json, as_markdown):
     """Run the analyses asked for and write one report: a summary table first, then a section
     per analysis with its plots, the parameters used, the robot file, the input files with
@@ -62,7 +65,7 @@ def command(friction_logs, replay_logs, passive_logs, door_logs, door_task_logs,
       mrrtool batch detect-faults nightly/*.mcap > n.jsonl; mrrtool report --result n.jsonl -o out/
     """
     check_out_dir(out_dir)
-    given = {"friction": friction_logs, "replay": replay_logs, "passive": passive_logs,
+    given = {"friction": friction_logs, "replay": replay_logs, "active": active_logs, "passive": passive_logs,
              "door": door_logs, "door-task": door_task_logs, "faults": faults_logs}
     jobs_list = []
     for option, analysis, label, _ in KINDS:
@@ -71,7 +74,7 @@ def command(friction_logs, replay_logs, passive_logs, door_logs, door_task_logs,
             key = option if len(logs) == 1 else f"{option}-{n}"
             jobs_list.append(AnalysisJob(analysis, key, f"{label}: {Path(log).name}", (log,), robot_spec))
     if not jobs_list and not result_files:
-        raise click.UsageError("nothing to report: give at least one of --friction/--replay/--passive/"
+        raise click.UsageError("nothing to report: give at least one of --friction/--replay/--active/--passive/"
                                "--door/--door-task/--faults LOG or --result JSON")
     report = build_report(jobs_list, title, workers=jobs) if jobs_list else make_report(title, [])
     extra = [sec for n, path in enumerate(result_files, 1) for sec in _result_sections(path, n)]

@@ -1,4 +1,5 @@
-"""Controller figures: replay panels (thesis Figs. 3.4–3.7 layout) and the passive test (Table 3.1)."""
+"""Controller figures: replay panels (thesis Figs. 3.4–3.7 layout), the active-mode experiment's
+four figures per joint, and the passive test (Table 3.1)."""
 
 from __future__ import annotations
 
@@ -33,6 +34,38 @@ def plot_replay(result, size=(9.0, 10.0)) -> Figure:
     for ax in axes[:, 0]:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize="small", ncol=2)
+    return fig
+
+
+def plot_active_experiment(result, size=(11.0, 10.0)) -> Figure:
+    """The thesis's four figures of the active-mode experiment (sec. 3.4.2) as four rows, one
+    column per joint (each joint on its own scale, as the joints' torques differ tenfold): Fig. 3.4
+    reference and measured angle, Fig. 3.5 tracking error q − q_des, Fig. 3.6 torque sensor τ_s
+    (link side), Fig. 3.7 torque command τ (motor side; the logged command solid, the replayed
+    one dashed)."""
+    n = len(result.joint_names)
+    fig, axes = new_figure(4, n, size=size, sharex=True)
+    rows = (("Fig. 3.4 position tracking", "angle (deg)"), ("Fig. 3.5 tracking error", "error (deg)"),
+            ("Fig. 3.6 torque sensor", "τ_s (N·m)"), ("Fig. 3.7 torque command", "τ (N·m)"))
+    t = result.t
+    for i, name in enumerate(result.joint_names):
+        ax_q, ax_e, ax_s, ax_c = axes[:, i]
+        ax_q.plot(t, np.rad2deg(result.q[:, i]), color="C0", label="measured")
+        ax_q.plot(t, np.rad2deg(result.q_des[:, i]), "--", color="C1", label="reference")
+        ax_e.plot(t, np.rad2deg(result.error[:, i]), color="C0")
+        ax_s.plot(t, result.tau_s[:, i], color="C0")
+        if result.tau_logged is not None:
+            ax_c.plot(t, result.tau_logged[:, i], color="C0", label="logged")
+        ax_c.plot(t, result.tau_replayed[:, i], "--", color="C3",
+                  label="replayed" if result.kind == "open-loop" else "resimulated")
+        for ax, (title, unit) in zip(axes[:, i], rows):
+            ax.set_title(f"{title}: {name}", fontsize="medium")
+            ax.grid(True, alpha=0.3)
+            if i == 0:
+                ax.set_ylabel(unit)
+        ax_c.set_xlabel("time (s)")
+    axes[0, 0].legend(loc="upper right", fontsize="small")
+    axes[3, 0].legend(loc="upper right", fontsize="small")
     return fig
 
 

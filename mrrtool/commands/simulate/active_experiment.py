@@ -10,7 +10,7 @@ from .._base import Command
 from . import scenario_options, write_simulated
 
 
-@click.command("active-experiment", cls=Command)
+@click.command("active-experiment", cls=Command, flags={"robot": "robot_spec"})
 @scenario_options("mrr-3dof", ACTIVE_T_EX)
 @click.option("--friction", type=click.Choice(["static", "lugre"]), default="static", show_default=True,
               help="Plant friction: static Eq. (2.22) or LuGre Eq. (2.16).")
