@@ -21,7 +21,7 @@ def test_every_entry_resolves(name):
 
 
 def test_unknown_names_and_schemas():
-    with pytest.raises(InvalidParameter, match="unknown analysis 'nope'; known: detect-faults"):
+    with pytest.raises(InvalidParameter, match="unknown analysis 'nope'; known: active-experiment, detect-faults"):
         analyses.get("nope")
     assert analyses.for_schema("mrrtool.door/1").name == "estimate-door"
     assert analyses.for_schema("somebody.else/1") is None
