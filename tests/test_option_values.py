@@ -50,6 +50,7 @@ BASELINES: dict[tuple[str, ...], tuple[list[str], dict[str, str]]] = {
     ("simulate", "fault-experiment"): ([], {"--duration": "0.2", "-o": "{out}.csv"}),
     ("simulate", "friction-sweep"): ([], {"--duration": "2", "-o": "{out}.csv"}),
     ("simulate", "passive-test"): ([], {"--duration": "2", "-o": "{out}.csv"}),
+    ("simulate", "active-experiment"): ([], {"--duration": "0.2", "-o": "{out}.csv"}),
 }
 PARSE_ONLY = {("demo",), ("evaluate-detector",), ("simulate", "door-task")}
 
