@@ -9,15 +9,14 @@ the part of the peak J4's own sliding friction explains, γ(B|q̇| + Fc + Fs e^(
 rotor's inertia and the grasp's damping. A last block drives the base faster (the passive
 joints' viscous friction grows with speed). Findings: docs/design.md, "Chapter 4 numbers".
 
-Run: .venv/bin/python bench/bench_wrist_threshold.py [--quick]   (noise off: the mechanism, not
-the sensor; --quick opens the door to 40° only, the peak comes at the first breakaway)
+Run: .venv/bin/python bench/bench_wrist_threshold.py   (noise off: the mechanism, not the sensor;
+16 full openings, about 40 s)
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 
 import numpy as np
 
@@ -31,10 +30,8 @@ J4 = 3  # index of the DAUJ's yaw joint
 
 def with_j4_threshold(robot: RobotModel, threshold: float) -> RobotModel:
     """``robot`` with J4's F_m set so that its passive threshold is ``threshold`` N·m (link side)."""
-    j4 = robot.joints[J4]
-    fm = j4.friction.Fc + j4.friction.Fs - threshold / j4.gear_ratio
     joints = list(robot.joints)
-    joints[J4] = dataclasses.replace(j4, passive_compensation=(fm, fm))
+    joints[J4] = joints[J4].with_passive_threshold(threshold)
     return dataclasses.replace(robot, joints=tuple(joints))
 
 
@@ -56,24 +53,23 @@ def peak_breakdown(robot: RobotModel, **options) -> dict:
             "door": run.summary["final_door_angle_deg"], "max_dq4": float(np.abs(log.dq[opening, J4]).max())}
 
 
-def main(quick: bool = False) -> None:
+def main() -> None:
     base = load_robot("mobile-mrr")
-    extra = {"open_angle_deg": 40.0} if quick else {}
     print("threshold  heading  peak wrist  margin  t_peak  J4 speed  J4 sliding friction  rest    max J4 speed")
     print("  (N m)     (deg)    (N m)      (N m)    (s)    (rad/s)      at the peak (N m)  (N m)   (rad/s)")
     for thr in THRESHOLDS_NM:
         robot = with_j4_threshold(base, thr)
         for hd in HEADINGS_DEG:
-            r = peak_breakdown(robot, heading_offset_deg=hd, **extra)
+            r = peak_breakdown(robot, heading_offset_deg=hd)
             print(f"  {r['threshold']:5.2f}    {hd:5.1f}    {r['peak']:6.3f}    {r['peak'] - r['threshold']:6.3f}  "
                   f"{r['t_peak']:6.2f}  {r['dq4']:8.4f}  {r['sliding']:12.3f}       {r['peak'] - r['sliding']:6.3f}  "
                   f"{r['max_dq4']:8.3f}")
     print("\nfaster base (threshold 2.02 N m, no heading offset): speed m/s, yaw rate rad/s, accel m/s^2")
     for speed, yaw, accel in ((0.1, 0.15, 0.02), (0.2, 0.3, 0.04), (0.3, 0.45, 0.08)):
-        r = peak_breakdown(base, base_speed=speed, base_yaw_rate=yaw, base_accel=accel, **extra)
+        r = peak_breakdown(base, base_speed=speed, base_yaw_rate=yaw, base_accel=accel)
         print(f"  {speed:.1f} {yaw:.2f} {accel:.2f}: peak wrist {r['peak']:.3f} N m, margin {r['peak'] - r['threshold']:.3f}, "
               f"J4 speed at the peak {r['dq4']:.4f} rad/s, max {r['max_dq4']:.3f} rad/s, door {r['door']:.1f} deg")
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    main()

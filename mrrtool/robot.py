@@ -101,6 +101,12 @@ class Joint:
         positive, negative = (max(0.0, self.gear_ratio * (breakaway - c)) for c in self.compensation)
         return (positive, negative)
 
+    def with_passive_threshold(self, threshold: float) -> Joint:
+        """This joint with F_m of Eq. (3.7) (both directions) chosen so that ``passive_threshold`` is
+        ``threshold`` N·m link side: F_m = Fc + Fs − threshold/γ; its friction unchanged."""
+        fm = self.friction.Fc + self.friction.Fs - float(threshold) / self.gear_ratio
+        return dataclasses.replace(self, passive_compensation=(fm, fm))
+
 
 @dataclass(frozen=True)
 class Base:
