@@ -18,12 +18,14 @@ def command(robot_spec, noise, seed, duration, out, fmt, friction):
     """3-DOF MRR of Table 3.2, every joint active under the distributed controller
     (Eq. 3.11-3.35) at 1 kHz, tracking 0.5·Amp·(1 − cos(πnt/20)) with (Amp, n) = (30°, 4),
     (20°, 6), (15°, 8) for j1, j2, j3. The log holds the signals of Figs. 3.4-3.7 (reference and
-    measured angle, tracking error, torque sensor, command) and the controller settings; replay
-    it with `mrrtool replay-controller`, draw it with `mrrtool report --active`.
+    measured angle, tracking error, torque sensor, command) and the controller settings, so the
+    controller replay reproduces the logged command and the report draws the four figures.
 
     \b
-    Example:
-      mrrtool simulate active-experiment -o active.mcap && mrrtool replay-controller active.mcap
+    Examples:
+      mrrtool simulate active-experiment -o active.mcap
+      mrrtool replay-controller active.mcap
+      mrrtool report --active active.mcap -o report/
     """
     log = active_experiment(robot=load_robot(robot_spec), noise=noise, seed=seed, duration=duration,
                             friction=friction)
