@@ -10,7 +10,7 @@ rotor's inertia and the grasp's damping. A last block drives the base faster (th
 joints' viscous friction grows with speed). Findings: docs/design.md, "Chapter 4 numbers".
 
 Run: .venv/bin/python bench/bench_wrist_threshold.py   (noise off: the mechanism, not the sensor;
-16 full openings, about 40 s)
+13 full openings, about 40 s)
 """
 
 from __future__ import annotations
