@@ -15,6 +15,7 @@ SUMMARIES = {
     "identify-friction": "Each joint's friction, Eq. (2.22), from a recorded log.",
     "inspect": "Describe a log: format, time span, topics, signals, gaps.",
     "plan-path": "The base path that pulls the door open (Hermite spline).",
+    "profile": "Robot-stack profiles: where a stack publishes each signal.",
     "replay-controller": "Run the distributed controller (Eq. 3.11-3.35) on a log.",
     "report": "Run the analyses asked for; one report with plots.",
     "robot": "Built-in robots and robot files.",
