@@ -25,12 +25,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import BadInput, InvalidParameter
-from .log import TOPIC_SIGNALS
+from .log import JOINT_SIGNALS, TOPIC_SIGNALS
 
 if TYPE_CHECKING:
     from .log import JointLog
 
 FRICTION_KEYS = ("B", "Fc", "Fs", "Ftau", "g1", "g2")
+# A value the user must fill in (a robot file made from a URDF, which carries none of these):
+# the file loads, the key reads as nan, and ``RobotModel.require_values`` refuses to use it.
+PLACEHOLDER = "FILL IN"
+PLACEHOLDER_KEYS = ("gear_ratio", "rotor_inertia", "torque_limit", "friction.B", "friction.Fc",
+                    "friction.Fs", "friction.Ftau")
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,8 @@ class Joint:
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
     link: Link = field(default_factory=Link)
+    effort_limit: float | None = None
+    placeholders: tuple[str, ...] = ()
 
     @property
     def M(self) -> float:
@@ -143,6 +150,7 @@ class RobotModel:
     base: Base = field(default_factory=Base)
     sensors: Sensors = field(default_factory=Sensors)
     topics: dict[str, str] = field(default_factory=dict)
+    columns: dict[str, dict[str, str]] = field(default_factory=dict)
     source: str = ""
 
     @property
@@ -169,6 +177,15 @@ class RobotModel:
             )
         return dataclasses.replace(self, joints=tuple(self.joint(n) for n in names))
 
+    def require_values(self, what: str) -> None:
+        """BadInput naming the placeholder keys (``PLACEHOLDER``) of the first joint that has any:
+        ``what`` (e.g. "friction identification") needs the drive values a URDF does not carry."""
+        for j in self.joints:
+            if j.placeholders:
+                raise BadInput(f"{self.source or self.name}: joint {j.name!r}: {', '.join(j.placeholders)} "
+                               f"{'is' if len(j.placeholders) == 1 else 'are'} still \"{PLACEHOLDER}\"; {what} "
+                               "needs the value: fill it in the robot file")
+
     def with_friction(self, friction: dict[str, Friction]) -> RobotModel:
         joints = tuple(
             dataclasses.replace(j, friction=friction.get(j.name, j.friction)) for j in self.joints
@@ -191,7 +208,8 @@ KEY_DOCS = {
     "joints.name": "joint name, as in the logs' JointState.name",
     "joints.gear_ratio": "speed-reducer ratio gamma (harmonic drive)",
     "joints.rotor_inertia": "rotor inertia I_m, kg m^2",
-    "joints.torque_limit": "motor torque limit tau_max, N m, motor side",
+    "joints.torque_limit": "motor torque limit tau_max, N m, motor side (effort_limit / gear_ratio if the joint's limit is the motor's)",
+    "joints.effort_limit": "joint torque limit, N m, link side (the URDF's effort; optional)",
     "joints.position_limits": "[lower, upper] link angle, rad",
     "joints.velocity_limit": "link speed limit, rad/s (default 3.0)",
     "joints.passive_compensation": "passive-mode F_m [positive, negative], N m motor side, Eq. (3.7) (default 0.8*(Fc+Fs))",
@@ -219,6 +237,7 @@ KEY_DOCS = {
     "sensors.torque_bias": "torque-sensor bias, N m",
     "sensors.velocity_filter_hz": "cut-off of the drive's velocity filter, Hz",
     "topics": "per-signal topic overrides, e.g. q = \"/arm/joint_states:position\"",
+    "columns": "plain-CSV columns per joint, e.g. [columns.j2] dq = \"vel2\" (docs/design.md, Named CSV joints)",
 }
 
 
@@ -312,6 +331,7 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
             raise BadInput(f"{source}: [topics]: key {k!r} is not a signal; expected one of {', '.join(TOPIC_SIGNALS)}")
         if not isinstance(v, str):
             raise BadInput(f"{source}: topics.{k} must be a string \"TOPIC[:FIELD]\", got {v!r}")
+    columns = _parse_columns(reader.take("columns", dict, default={}), names, source)
     model = RobotModel(
         name=reader.name("name"),
         description=reader.take("description", str, default=""),
@@ -337,11 +357,30 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
             ),
         ),
         topics=dict(topics),
+        columns=columns,
         source=source,
     )
     for part in (reader, arm_raw, base_raw, sens_raw):
         part.reject_unknown()
     return model
+
+
+def _parse_columns(table: dict, joints: list[str], source: str) -> dict[str, dict[str, str]]:
+    """The ``[columns.JOINT]`` tables: ``SIGNAL = "COLUMN"`` of a plain CSV, per robot joint."""
+    out = {}
+    for joint, cols in table.items():
+        if joint not in joints:
+            raise BadInput(f"{source}: [columns]: no joint {joint!r} in this robot; its joints are {joints}")
+        if not isinstance(cols, dict):
+            raise BadInput(f"{source}: columns.{joint} must be a table of SIGNAL = \"COLUMN\", got {cols!r}")
+        for signal, column in cols.items():
+            if signal not in JOINT_SIGNALS:
+                raise BadInput(f"{source}: [columns.{joint}]: key {signal!r} is not a joint signal; expected one "
+                               f"of {', '.join(JOINT_SIGNALS)}")
+            if not isinstance(column, str) or not column.strip():
+                raise BadInput(f"{source}: columns.{joint}.{signal} must be a column name, got {column!r}")
+        out[joint] = dict(cols)
+    return out
 
 
 def _parse_joint(raw: Any, where: str) -> Joint:
@@ -352,8 +391,18 @@ def _parse_joint(raw: Any, where: str) -> Joint:
     where = f"{where} ({name})"
     keys.where = where
     fr = _Keys(keys.take("friction", dict, required=True), f"{where}: friction")
-    friction = Friction(**{k: fr.number(k, None if k not in ("g1", "g2") else 0.0,
-                                        nonnegative=k not in ("g1", "g2")) for k in FRICTION_KEYS})
+    placeholders: list[str] = []
+
+    def drive_value(table: _Keys, key: str, prefix: str = "", **sign) -> float:
+        """A required number, or nan for the ``PLACEHOLDER`` string (remembered in ``placeholders``)."""
+        if table.table.get(key) == PLACEHOLDER:
+            table.used.add(key)
+            placeholders.append(prefix + key)
+            return float("nan")
+        return table.number(key, None, **sign)
+
+    friction = Friction(**{k: drive_value(fr, k, "friction.", nonnegative=True) if k not in ("g1", "g2")
+                           else fr.number(k, 0.0) for k in FRICTION_KEYS})
     lk = _Keys(keys.take("link", dict, default={}), f"{where}: link")
     lo, hi = keys.vector("position_limits", 2, required=True)
     if not lo < hi:
@@ -364,11 +413,15 @@ def _parse_joint(raw: Any, where: str) -> Joint:
     if not norm > 0:
         raise BadInput(f"{where}: axis must be a non-zero 3-vector, got {axis.tolist()}")
     ax, ay, az = (float(a) for a in axis / norm)
+    gear_ratio = drive_value(keys, "gear_ratio", positive=True)
+    rotor_inertia = drive_value(keys, "rotor_inertia", positive=True)
+    torque_limit = drive_value(keys, "torque_limit", positive=True)
     joint = Joint(
         name=name,
-        gear_ratio=keys.number("gear_ratio", None, positive=True),
-        rotor_inertia=keys.number("rotor_inertia", None, positive=True),
-        torque_limit=keys.number("torque_limit", None, positive=True),
+        gear_ratio=gear_ratio,
+        rotor_inertia=rotor_inertia,
+        torque_limit=torque_limit,
+        effort_limit=keys.number("effort_limit", None, positive=True) if "effort_limit" in raw else None,
         position_limits=(lo, hi),
         friction=friction,
         velocity_limit=keys.number("velocity_limit", 3.0, positive=True),
@@ -380,6 +433,7 @@ def _parse_joint(raw: Any, where: str) -> Joint:
             com=lk.vector("com", 3, default=Link.com),
             inertia=lk.vector("inertia", 3, default=Link.inertia, positive=True),
         ),
+        placeholders=tuple(k for k in PLACEHOLDER_KEYS if k in placeholders),
     )
     for part in (keys, fr, lk):
         part.reject_unknown()
@@ -495,18 +549,27 @@ def robot_to_toml(model: RobotModel) -> str:
         out += _kv("description", model.description, "description")
     out += _kv("gravity", model.gravity, "gravity")
     for j in model.joints:
-        thr = ", ".join(f"{v:.3g}" for v in j.passive_threshold)
         out += ["", "[[joints]]"]
-        for key in ("name", "gear_ratio", "rotor_inertia", "torque_limit", "position_limits",
+        for key in ("name", "gear_ratio", "rotor_inertia", "torque_limit", "effort_limit", "position_limits",
                     "velocity_limit"):
-            out += _kv(key, getattr(j, key), f"joints.{key}")
-        out += _kv("passive_compensation", j.compensation, "joints.passive_compensation")
-        out.append(f"# -> passive joint needs about [{thr}] N m (link side) before it moves")
+            if key in j.placeholders:
+                out += _placeholder(key, f"joints.{key}")
+            elif getattr(j, key) is not None:
+                out += _kv(key, getattr(j, key), f"joints.{key}")
+        if any(k.startswith("friction.") for k in j.placeholders):
+            out.append(f"# passive_compensation: {KEY_DOCS['joints.passive_compensation']}")
+        else:
+            thr = ", ".join(f"{v:.3g}" for v in j.passive_threshold)
+            out += _kv("passive_compensation", j.compensation, "joints.passive_compensation")
+            out.append(f"# -> passive joint needs about [{thr}] N m (link side) before it moves")
         out += _kv("origin", j.origin, "joints.origin")
         out += _kv("axis", j.axis, "joints.axis")
         out.append("[joints.friction]")
         for key in FRICTION_KEYS:
-            out += _kv(key, getattr(j.friction, key), f"joints.friction.{key}")
+            if f"friction.{key}" in j.placeholders:
+                out += _placeholder(key, f"joints.friction.{key}")
+            else:
+                out += _kv(key, getattr(j.friction, key), f"joints.friction.{key}")
         out.append("[joints.link]")
         for key in ("mass", "com", "inertia"):
             out += _kv(key, getattr(j.link, key), f"joints.link.{key}")
@@ -517,11 +580,19 @@ def robot_to_toml(model: RobotModel) -> str:
             out += _kv(f.name, getattr(obj, f.name), f"{section}.{f.name}")
     out += ["", f"# {KEY_DOCS['topics']}", "[topics]"]
     out += [f"{k} = {_toml_value(v)}" for k, v in model.topics.items()]
+    out += ["", f"# {KEY_DOCS['columns']}"]
+    for joint, cols in model.columns.items():
+        out.append(f"[columns.{_toml_value(joint)}]")
+        out += [f"{k} = {_toml_value(v)}" for k, v in cols.items()]
     return "\n".join(out) + "\n"
 
 
 def _kv(key: str, value: Any, doc_key: str) -> list[str]:
     return [f"{key} = {_toml_value(value)}  # {KEY_DOCS[doc_key]}"]
+
+
+def _placeholder(key: str, doc_key: str) -> list[str]:
+    return [f"{key} = {_toml_value(PLACEHOLDER)}  # PLACEHOLDER, fill in: {KEY_DOCS[doc_key]}"]
 
 
 def _toml_value(value: Any) -> str:

@@ -29,10 +29,11 @@ def robot_option(default: str | None = None):
 
 
 def log_options(func):
-    """--topic SIGNAL=TOPIC[:FIELD] (repeatable) and --sort."""
+    """--topic [JOINT:]SIGNAL=TOPIC[:FIELD] (repeatable) and --sort."""
 
-    @click.option("--topic", "topic_specs", multiple=True, metavar="SIGNAL=TOPIC[:FIELD]",
-                  help="Read SIGNAL (q, dq, tau_s, tau_cmd, q_des, mode, base, wrench) from another topic/field (repeatable).")
+    @click.option("--topic", "topic_specs", multiple=True, metavar="[JOINT:]SIGNAL=TOPIC[:FIELD]",
+                  help="Read SIGNAL (q, dq, tau_s, tau_cmd, q_des, mode, base, wrench) from another topic/field; "
+                       "for a plain CSV, JOINT:SIGNAL=COLUMN reads joint JOINT's SIGNAL from a column (repeatable).")
     @click.option("--sort", is_flag=True, help="Sort decreasing and drop duplicate timestamps instead of refusing the log.")
     @functools.wraps(func)
     def wrapper(*args, topic_specs=(), sort=False, **kwargs):
@@ -43,13 +44,18 @@ def log_options(func):
 
 
 def parse_topic_options(values: tuple[str, ...] | list[str]) -> dict[str, str]:
-    """``--topic`` values ``["q=/arm/js:position", ...]`` → ``{"q": "/arm/js:position"}``."""
-    out = {}
+    """``--topic`` values ``["q=/arm/js:position", "joint2:dq=vel2"]`` → ``{"q": "/arm/js:position",
+    "joint2:dq": "vel2"}``; a signal (of a joint) given twice is a usage error."""
+    out: dict[str, str] = {}
     for item in values:
         signal, sep, spec = item.partition("=")
-        if not sep or not spec:
-            raise UsageError(f"--topic {item}: expected SIGNAL=TOPIC[:FIELD], e.g. q=/joint_states:position")
-        out[signal.strip()] = spec.strip()
+        key, spec = signal.strip(), spec.strip()
+        if not sep or not spec or not key:
+            raise UsageError(f"--topic {item}: expected SIGNAL=TOPIC[:FIELD] (e.g. q=/joint_states:position) "
+                             "or, for a plain CSV, JOINT:SIGNAL=COLUMN (e.g. joint2:dq=vel2)")
+        if key in out:
+            raise UsageError(f"--topic {item}: {key} is already mapped (--topic {key}={out[key]}); give it once")
+        out[key] = spec
     return out
 
 

@@ -30,18 +30,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import BadInput
+from ..errors import BadInput, InvalidParameter
 from ..log import JointLog
 from ..output import atomic_path
 from ..robot import RobotModel
 from .align import RawLog, Stream, build_log
+from .columns import merge_columns, split_topics
 from .container import Container, Progress
 from .detect import detect_format, write_format
 from .topics import topic_map
 
 # meta keys a reader fills in; everything else in meta was recorded and is written back
 READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "time_base",
-               "topics_used", "skipped", "message_counts", "reader_notes")
+               "topics_used", "skipped", "message_counts", "reader_notes", "joint_columns")
 
 
 def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
@@ -53,9 +54,11 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     path : str or Path
         A log ``read_log`` accepts.
     robot : RobotModel, optional
-        Its ``[topics]`` table and the joint order of ``Float64MultiArray`` topics.
+        Its ``[topics]`` and ``[columns]`` tables and the joint order of ``Float64MultiArray``
+        topics and of a plain CSV's named joints.
     topics : dict, optional
-        ``{signal: "TOPIC[:FIELD]"}`` overrides (win over the robot's table).
+        ``{signal: "TOPIC[:FIELD]"}`` overrides (win over the robot's table); for a plain CSV also
+        ``{"JOINT:SIGNAL": COLUMN}`` (``columns.py``).
     progress : callable, optional
         ``callback(messages_done, messages_total)`` for bag/MCAP reads
         (``mrrtool.progress.progress_bar`` draws one on a terminal).
@@ -76,7 +79,8 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     JointOrderUnknown
         A ``Float64MultiArray`` topic is mapped and no ``robot`` gives the joint order.
     InvalidParameter
-        ``topics`` names an unknown signal or is not ``TOPIC[:FIELD]``.
+        ``topics`` names an unknown signal or is not ``TOPIC[:FIELD]``, or has ``JOINT:SIGNAL``
+        keys for a file that is not a plain CSV.
 
     Examples
     --------
@@ -94,11 +98,16 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     ('ros2-mcap', '/joint_states:position')
     """
     fmt = detect_format(path)
-    mapping = topic_map({**(robot.topics if robot else {}), **(topics or {})})
+    signal_topics, named = split_topics(topics or {})
+    mapping = topic_map({**(robot.topics if robot else {}), **signal_topics})
     if fmt == "csv":
         from .csvlog import read_csv
 
-        return read_csv(path, mapping)
+        columns = merge_columns(robot.columns if robot else {}, named)
+        raw = read_csv(path, mapping, columns, robot.joint_names if robot else None)
+        _check_named_columns(named, raw.meta["format"], path)
+        return raw
+    _check_named_columns(named, fmt, path)
     if fmt == "mcap":
         from .mcap_json import read_mcap_json
 
@@ -108,6 +117,15 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     path = Path(path)
     with _open_container(path, fmt) as cont:
         return read_container(cont, str(path), fmt, mapping, robot, progress)
+
+
+def _check_named_columns(named: dict, fmt: str, path: str | Path) -> None:
+    """``JOINT:SIGNAL`` keys map columns of a plain CSV; for any other file they are a mistake."""
+    if named and fmt != "plain-csv":
+        joint, cols = next(iter(named.items()))
+        signal, column = next(iter(cols.items()))
+        raise InvalidParameter("topics", f"{joint}:{signal}={column}: JOINT:SIGNAL=COLUMN maps a column of a plain "
+                                         f"CSV file; {path} is a {fmt} log (map its signals with SIGNAL=TOPIC[:FIELD])")
 
 
 def _open_container(path: Path, fmt: str) -> Container:
@@ -171,7 +189,9 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     True
     """
     raw = read_raw(path, robot, topics, progress=progress)
-    return build_log(raw, joint_order=robot.joint_names if robot else None, sort=sort)
+    # a plain CSV's mapped joints are already in the robot's order, and may be a subset of it
+    order = robot.joint_names if robot and "joint_columns" not in raw.meta else None
+    return build_log(raw, joint_order=order, sort=sort)
 
 
 def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = ()) -> Path:

@@ -13,8 +13,9 @@ Also read:
   sample — each series keeps its own sample times and is aligned afterwards;
 - ``rostopic echo -p``: ``%time`` (ns), ``field.header.stamp``, ``field.name0..``,
   ``field.position0..``, ``field.velocity0..``, ``field.effort0..`` — read as a JointState topic;
-- any other CSV with a time column (``t``, ``time``, ``timestamp``, ``__time``): its columns are
-  listed, and ``topics={SIGNAL: COLUMN}`` maps them onto one joint ``j1``.
+- any other CSV with a time column (``t``, ``time``, ``timestamp``, ``__time``) ("plain"): its
+  columns are listed, and ``topics={"JOINT:SIGNAL": COLUMN}`` or a robot's ``[columns]`` table maps
+  them onto named joints (``topics={SIGNAL: COLUMN}``: joint ``j1``; see ``columns.py``).
 
 Refused as bad input, naming the file and the line, row or column: damaged gzip data (deflate
 stream, CRC, length), any line longer than ``MAX_LINE_BYTES`` (1 MiB: the JSON header, the column
@@ -48,6 +49,7 @@ from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from ..output import json_default
 from . import READER_KEYS
 from .align import RawLog, Stream
+from .columns import JointColumns, plain_columns
 from .detect import GZIP_MAGIC
 from .errors import TopicNotFound
 from .topics import DEFAULT_TOPICS, Source
@@ -63,8 +65,10 @@ NAME_COLUMN = re.compile(r"field\.name\d+")
 GROUPS = {"base": ("base", BASE_FIELDS), "wrench": ("wrist", WRENCH_FIELDS)}
 
 
-def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
-    """Read a CSV log (any layout in the module docstring) into streams."""
+def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns | None = None,
+             robot_joints: tuple[str, ...] | None = None) -> RawLog:
+    """Read a CSV log (any layout in the module docstring) into streams; a plain CSV's columns
+    are mapped by ``mapping`` and the ``named`` joints' columns, onto ``robot_joints`` if given."""
     source = str(path)
     raw = sys.stdin.buffer.read() if source == "-" else None
     with _open_lines(raw, source) as (fh, compressed):
@@ -111,7 +115,10 @@ def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
         streams = _canonical_streams(table, t, source)
     else:
         layout, t0_ns, t = "plain-csv", 0, times - times[0]
-        streams = _plain_streams(table, t, mapping, columns, source)
+        joint_columns = plain_columns(named or {}, mapping, robot_joints, source)
+        streams = _plain_streams(table, t, joint_columns, present, source)
+        if joint_columns:
+            meta["joint_columns"] = joint_columns
     recorded = header_meta.get("meta", {})
     meta = {**recorded, **meta, "format": layout}
     return RawLog(streams, meta, t0_ns=t0_ns, truth_values=header_meta.get("truth", {}))
@@ -483,15 +490,20 @@ def _plotjuggler_streams(table: _Table, t: np.ndarray, mapping: dict[str, Source
     return streams
 
 
-def _plain_streams(table: _Table, t: np.ndarray, mapping: dict[str, Source], columns: list[str],
+def _plain_streams(table: _Table, t: np.ndarray, joint_columns: JointColumns, present: list[str],
                    source: str) -> dict[str, Stream]:
-    """Columns named by ``topics={SIGNAL: COLUMN}`` overrides, as joint ``j1``."""
+    """One stream per mapped signal, a column per joint (``columns.plain_columns``)."""
     streams = {}
-    for signal, src in mapping.items():
-        if signal in JOINT_SIGNALS and src != DEFAULT_TOPICS[signal]:
-            if src.topic not in columns:
-                raise TopicNotFound(source, signal, src.topic, f"no such column; columns are {columns}")
-            streams[signal] = Stream(t, table.numeric(src.topic)[:, None], ("j1",), src.topic)
+    names = tuple(joint_columns)
+    for signal in JOINT_SIGNALS:
+        if names and signal in joint_columns[names[0]]:
+            picked = [joint_columns[joint][signal] for joint in names]
+            for joint, column in zip(names, picked):
+                if column not in table.values:
+                    raise TopicNotFound(source, f"{joint}:{signal}", column,
+                                        f"no such column; columns are {present}")
+            block = np.column_stack([table.numeric(c) for c in picked])
+            streams[signal] = Stream(t, block, names, ", ".join(dict.fromkeys(picked)))
     return streams
 
 
