@@ -94,7 +94,7 @@ def plain_columns(columns: Mapping[str, Mapping[str, str]], mapping: Mapping[str
         merged = {joint: merged[joint] for joint in robot_joints if joint in merged}
     signal_sets = {joint: tuple(s for s in JOINT_SIGNALS if s in cols) for joint, cols in merged.items()}
     if len(set(signal_sets.values())) > 1:
-        detail = "; ".join(f"{joint}: {', '.join(sigs)}" for joint, sigs in signal_sets.items())
-        raise InvalidParameter("topics", f"the joints map different signals ({detail}); every joint must map "
-                                         "the same signals")
+        detail = "; ".join(f"{joint} maps {', '.join(sigs)}" for joint, sigs in signal_sets.items())
+        raise InvalidParameter("topics", f"{detail}: every joint must map the same signals (a log holds a "
+                                         "signal for all of its joints)")
     return merged
