@@ -363,6 +363,7 @@ def identify_friction(
         if n not in robot.joint_names:
             raise BadInput(f"{src}: joint {n!r} is not in robot {robot.name} (joints "
                            f"{list(robot.joint_names)}); give a robot whose joints match the log")
+    robot.for_joints(tuple(names)).require_values("friction identification")
     prep, notes = prepare_log(log, opts.sg_window, src)
     fits, skipped = [], []
     for name in names:

@@ -182,9 +182,10 @@ class RobotModel:
         ``what`` (e.g. "friction identification") needs the drive values a URDF does not carry."""
         for j in self.joints:
             if j.placeholders:
+                one = len(j.placeholders) == 1
                 raise BadInput(f"{self.source or self.name}: joint {j.name!r}: {', '.join(j.placeholders)} "
-                               f"{'is' if len(j.placeholders) == 1 else 'are'} still \"{PLACEHOLDER}\"; {what} "
-                               "needs the value: fill it in the robot file")
+                               f"{'is' if one else 'are'} still \"{PLACEHOLDER}\"; {what} needs "
+                               f"{'it' if one else 'them'}: fill {'it' if one else 'them'} in the robot file")
 
     def with_friction(self, friction: dict[str, Friction]) -> RobotModel:
         joints = tuple(

@@ -1,9 +1,11 @@
-"""``mrrtool robot list|show NAME|FILE``."""
+"""``mrrtool robot list|show NAME|FILE|from-urdf URDF``."""
 
 import click
 
 from ..robot import BUILTIN, load_robot, robot_to_toml
 from ._base import Group
+from ._common import info, write_output
+from ._types import InputFile, OutputFile
 
 
 @click.group("robot", cls=Group)
@@ -29,3 +31,27 @@ def list_robots():
 def show(spec):
     """Print a complete, commented robot TOML (a built-in or a file, validated)."""
     click.echo(robot_to_toml(load_robot(spec)), nl=False)
+
+
+@command.command("from-urdf")
+@click.argument("urdf", type=InputFile(), metavar="URDF")
+@click.option("--arm-chain", nargs=2, metavar="BASE TIP", default=None,
+              help="Links of the door arm (J1..J5 of the thesis's ch. 4): its joints come first and give "
+                   "[arm] link_lengths and mount.")
+@click.option("-o", "--output", type=OutputFile(), default="-", show_default=True, metavar="FILE",
+              help="Robot TOML to write (- for stdout).")
+def from_urdf(urdf, arm_chain, output):
+    """Write a commented robot TOML from a URDF: joint names and limits from the URDF, "FILL IN"
+    placeholders for what a URDF does not carry (gear ratio, rotor inertia, motor torque limit,
+    nominal friction).
+
+    \b
+    Example:
+      mrrtool robot from-urdf arm.urdf --arm-chain base_link gripper_tip -o arm.toml
+    """
+    from ..urdf import urdf_to_robot_toml
+
+    text = urdf_to_robot_toml(urdf, tuple(arm_chain) if arm_chain else None)
+    write_output(output, text, inputs=(urdf,))
+    if output != "-":
+        info(f"wrote {output}; fill in the keys marked \"FILL IN\" before analyses that need them")

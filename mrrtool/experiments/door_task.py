@@ -201,6 +201,7 @@ def _robot(robot: str | RobotModel) -> RobotModel:
     model = robot if isinstance(robot, RobotModel) else load_robot(robot, default="mobile-mrr")
     if model.n_joints < 5:
         raise BadInput(f"door task: robot {model.name} has {model.n_joints} joints; the door robot needs J1..J5")
+    model.require_values("the door-task simulation")
     return model
 
 

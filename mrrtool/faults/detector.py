@@ -232,6 +232,7 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
     if log.n_samples < 10:
         raise BadInput(f"{log.meta.get('source', 'log')}: detect-faults needs at least 10 samples, found {log.n_samples}")
     robot = robot.for_joints(log.joint_names)
+    robot.require_values("fault detection")
     # present after ``require``
     dq, tau_cmd, tau_s = (cast(np.ndarray, x) for x in (log.dq, log.tau_cmd, log.tau_s))
     dt = float(np.median(np.diff(log.t)))

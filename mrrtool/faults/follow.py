@@ -114,6 +114,7 @@ class StreamingDetector:
                  threshold: ThresholdSpec | None = None, calibration: dict[str, JointCalibration] | None = None,
                  theta0_pct: float = 0.0, isolate_faults: bool = True):
         self.robot = robot.for_joints(tuple(joint_names))
+        self.robot.require_values("fault detection")
         self.names = self.robot.joint_names
         self.est = estimator or EstimatorSettings()
         if self.est.estimator == "centralized":

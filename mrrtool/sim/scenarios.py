@@ -40,9 +40,10 @@ FAULT_KINDS = ("free-swinging", "ramp", "saturated")
 
 
 def _robot(robot, default: str) -> RobotModel:
-    if robot is None or isinstance(robot, str):
-        return load_robot(robot, default=default)
-    return robot
+    """The robot to simulate; its drive values must be filled in (not placeholders)."""
+    model = load_robot(robot, default=default) if robot is None or isinstance(robot, str) else robot
+    model.require_values("simulation")
+    return model
 
 
 def _joint_name(robot: RobotModel, spec) -> str:
