@@ -209,7 +209,7 @@ KEY_DOCS = {
     "joints.name": "joint name, as in the logs' JointState.name",
     "joints.gear_ratio": "speed-reducer ratio gamma (harmonic drive)",
     "joints.rotor_inertia": "rotor inertia I_m, kg m^2",
-    "joints.torque_limit": "motor torque limit tau_max, N m, motor side (effort_limit / gear_ratio if the joint's limit is the motor's)",
+    "joints.torque_limit": "motor torque limit tau_max, N m, motor side (effort_limit / gear_ratio when the motor limits)",
     "joints.effort_limit": "joint torque limit, N m, link side (the URDF's effort; optional)",
     "joints.position_limits": "[lower, upper] link angle, rad",
     "joints.velocity_limit": "link speed limit, rad/s (default 3.0)",

@@ -167,7 +167,8 @@ def _chain(joints: list, links: list[str], arm_chain: tuple[str, str], path: str
         raise BadInput(f"{path}: arm chain link{'s' if len(missing) > 1 else ''} {', '.join(map(repr, missing))} "
                        f"not in the URDF; links are {links}")
     by_child = {j.child: j for j in joints}
-    chain, link = [], tip
+    chain: list[Any] = []
+    link = tip
     while link != base:
         if link not in by_child:
             raise BadInput(f"{path}: arm chain: link {tip!r} is not below link {base!r} (from {tip!r} up to the "

@@ -40,6 +40,7 @@ import warnings
 import zlib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -101,7 +102,7 @@ def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns |
         raise BadInput(f"{source}: more than one time column ({', '.join(times_found)}); expected exactly one")
     time_col = times_found[0]
     present = [c for c in columns if c != time_col]
-    meta = {"source": source, "topics_present": present,
+    meta: dict[str, Any] = {"source": source, "topics_present": present,
             "topics": [{"topic": c, "type": "csv column", "count": table.counts[c]} for c in present]}
     if time_col == "%time":
         return _read_rostopic(table, source, meta, mapping)

@@ -79,7 +79,8 @@ def test_robot_gives_the_joint_order_and_a_subset_of_its_joints_reads(plain):
 
 def test_robot_file_columns_table_maps_and_topics_override_it(plain):
     path, _, cols = plain
-    text = ROBOT + '[columns.elbow]\ndq = "vel_elbow"\ntau_s = "tq_elbow"\n[columns."shoulder_lift"]\ndq = "temp"\ntau_s = "tq_lift"\n'
+    text = (ROBOT + '[columns.elbow]\ndq = "vel_elbow"\ntau_s = "tq_elbow"\n'
+            '[columns."shoulder_lift"]\ndq = "temp"\ntau_s = "tq_lift"\n')
     robot = parse_robot(text)
     assert robot.columns == {"elbow": {"dq": "vel_elbow", "tau_s": "tq_elbow"},
                              "shoulder_lift": {"dq": "temp", "tau_s": "tq_lift"}}
