@@ -102,9 +102,11 @@ def test_analyses_refuse_placeholders_naming_the_key(robot_file, tmp_path):
 
 def test_filled_in_values_are_used_and_a_single_placeholder_is_named(robot_file):
     text = robot_file.read_text()
-    filled = (text.replace('gear_ratio = "FILL IN"', "gear_ratio = 101").replace('rotor_inertia = "FILL IN"', "rotor_inertia = 1.7e-5")
-              .replace('torque_limit = "FILL IN"', "torque_limit = 2.0").replace('B = "FILL IN"', "B = 0.4")
-              .replace('Fc = "FILL IN"', "Fc = 0.08").replace('Fs = "FILL IN"', "Fs = 0.1"))
+    values = {"gear_ratio": "101", "rotor_inertia": "1.7e-5", "torque_limit": "2.0", "B": "0.4", "Fc": "0.08",
+              "Fs": "0.1"}
+    filled = text
+    for key, value in values.items():
+        filled = filled.replace(f'{key} = "FILL IN"', f"{key} = {value}")
     one_left = parse_robot(filled, source="arm.toml")
     with pytest.raises(BadInput, match="arm.toml: joint 'turret': friction.Ftau is still \"FILL IN\"; simulation needs it"):
         one_left.require_values("simulation")
