@@ -557,12 +557,13 @@ def robot_to_toml(model: RobotModel) -> str:
                 out += _placeholder(key, f"joints.{key}")
             elif getattr(j, key) is not None:
                 out += _kv(key, getattr(j, key), f"joints.{key}")
-        if any(k.startswith("friction.") for k in j.placeholders):
-            out.append(f"# passive_compensation: {KEY_DOCS['joints.passive_compensation']}")
+        if j.passive_compensation is None and any(k.startswith("friction.") for k in j.placeholders):
+            out.append(f"# passive_compensation: {KEY_DOCS['joints.passive_compensation']}")  # from the friction
         else:
-            thr = ", ".join(f"{v:.3g}" for v in j.passive_threshold)
             out += _kv("passive_compensation", j.compensation, "joints.passive_compensation")
-            out.append(f"# -> passive joint needs about [{thr}] N m (link side) before it moves")
+            if not j.placeholders:
+                thr = ", ".join(f"{v:.3g}" for v in j.passive_threshold)
+                out.append(f"# -> passive joint needs about [{thr}] N m (link side) before it moves")
         out += _kv("origin", j.origin, "joints.origin")
         out += _kv("axis", j.axis, "joints.axis")
         out.append("[joints.friction]")
