@@ -5,6 +5,10 @@ inertia, torque limit, position limits and nominal friction, and ``[arm] link_le
 door analysis uses them); every other key has a documented default, listed with its meaning in
 ``KEY_DOCS`` and printed as a comment by ``mrrtool robot show``. One mechanism serves built-ins
 and user files: built-ins are TOML files in ``mrrtool/robots/`` read by the same validator.
+The drive values a URDF does not carry (``PLACEHOLDER_KEYS``) may be the string ``PLACEHOLDER``
+in a file made from one (``mrrtool.urdf``): the file loads, and ``RobotModel.require_values``
+refuses them where an analysis would use them. ``[columns.JOINT]`` tables name a plain CSV's
+columns per joint (``io/columns.py``).
 
 Kinematic convention for simulation: joint i sits at ``origin`` (m) in the frame of link i-1
 (zero rotation at q = 0) and turns about ``axis`` (unit vector in that frame). Link i's centre of
