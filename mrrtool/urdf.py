@@ -96,7 +96,7 @@ def urdf_to_robot_toml(path: str | Path, arm_chain: tuple[str, str] | None = Non
     left_out = [f"{j.name} ({j.type}{', mimic' if j.mimic is not None else ''})"
                 for j in joints if j.type not in ("fixed", *ROTARY) or (j.type in ROTARY and j.mimic is not None)]
     if left_out:
-        notes.append(f"left out (not rotary drives): {', '.join(left_out)}.")
+        notes.append(f"left out (a robot-file joint is an actuated rotary drive): {', '.join(left_out)}.")
     notes.append(f"keys set to \"{PLACEHOLDER}\" are not in a URDF ({', '.join(PLACEHOLDER_KEYS)}): fill them in "
                  "before friction identification, fault detection, controller replay or simulation.")
     notes.append("origin, axis, [joints.link], [base] and [sensors] are mrrtool's defaults, not the URDF's.")

@@ -64,7 +64,8 @@ def test_round_trip_names_and_limits_equal_the_urdf(robot_file):
 def test_header_says_where_each_value_came_from(robot_file):
     text = robot_file.read_text()
     assert "joint 'turret' (continuous): continuous, position_limits are one turn [-pi, pi]" in text
-    assert "left out (not rotary drives): finger_left_joint (prismatic), finger_right_joint (prismatic, mimic)" in text
+    assert ("left out (a robot-file joint is an actuated rotary drive): finger_left_joint (prismatic), "
+            "finger_right_joint (prismatic, mimic)") in text
     assert "[arm] link_lengths and mount from the chain base_link -> gripper_tip at q = 0" in text
     assert 'gear_ratio = "FILL IN"  # PLACEHOLDER, fill in:' in text
 
