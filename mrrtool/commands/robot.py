@@ -38,9 +38,9 @@ def show(spec):
 @click.option("--arm-chain", nargs=2, metavar="BASE TIP", default=None,
               help="Links of the door arm (J1..J5 of the thesis's ch. 4): its joints come first and give "
                    "[arm] link_lengths and mount.")
-@click.option("-o", "--output", type=OutputFile(), default="-", show_default=True, metavar="FILE",
+@click.option("-o", "--out", type=OutputFile(), default="-", show_default=True, metavar="FILE",
               help="Robot TOML to write (- for stdout).")
-def from_urdf(urdf, arm_chain, output):
+def from_urdf(urdf, arm_chain, out):
     """Write a commented robot TOML from a URDF: joint names and limits from the URDF, "FILL IN"
     placeholders for what a URDF does not carry (gear ratio, rotor inertia, motor torque limit,
     nominal friction).
@@ -52,6 +52,6 @@ def from_urdf(urdf, arm_chain, output):
     from ..urdf import urdf_to_robot_toml
 
     text = urdf_to_robot_toml(urdf, tuple(arm_chain) if arm_chain else None)
-    write_output(output, text, inputs=(urdf,))
-    if output != "-":
-        info(f"wrote {output}; fill in the keys marked \"FILL IN\" before analyses that need them")
+    write_output(out, text, inputs=(urdf,))
+    if out != "-":
+        info(f"wrote {out}; fill in the keys marked \"FILL IN\" before analyses that need them")
