@@ -5,6 +5,10 @@ inertia, torque limit, position limits and nominal friction, and ``[arm] link_le
 door analysis uses them); every other key has a documented default, listed with its meaning in
 ``KEY_DOCS`` and printed as a comment by ``mrrtool robot show``. One mechanism serves built-ins
 and user files: built-ins are TOML files in ``mrrtool/robots/`` read by the same validator.
+The drive values a URDF does not carry (``PLACEHOLDER_KEYS``) may be the string "FILL IN"
+in a file made from one (``mrrtool.urdf``): the file loads, and ``RobotModel.require_values``
+refuses them where an analysis would use them. ``[columns.JOINT]`` tables name a plain CSV's
+columns per joint (``io/columns.py``).
 
 Kinematic convention for simulation: joint i sits at ``origin`` (m) in the frame of link i-1
 (zero rotation at q = 0) and turns about ``axis`` (unit vector in that frame). Link i's centre of
@@ -25,12 +29,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import BadInput, InvalidParameter
-from .log import TOPIC_SIGNALS
+from .log import JOINT_SIGNALS, TOPIC_SIGNALS
 
 if TYPE_CHECKING:
     from .log import JointLog
 
 FRICTION_KEYS = ("B", "Fc", "Fs", "Ftau", "g1", "g2")
+# A value the user must fill in (a robot file made from a URDF, which carries none of these):
+# the file loads, the key reads as nan, and ``RobotModel.require_values`` refuses to use it.
+PLACEHOLDER = "FILL IN"
+PLACEHOLDER_KEYS = ("gear_ratio", "rotor_inertia", "torque_limit", "friction.B", "friction.Fc",
+                    "friction.Fs", "friction.Ftau")
 
 
 @dataclass(frozen=True)
@@ -74,6 +83,8 @@ class Joint:
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
     link: Link = field(default_factory=Link)
+    effort_limit: float | None = None
+    placeholders: tuple[str, ...] = ()
 
     @property
     def M(self) -> float:
@@ -149,6 +160,7 @@ class RobotModel:
     base: Base = field(default_factory=Base)
     sensors: Sensors = field(default_factory=Sensors)
     topics: dict[str, str] = field(default_factory=dict)
+    columns: dict[str, dict[str, str]] = field(default_factory=dict)
     source: str = ""
     profile: str = ""
 
@@ -176,6 +188,16 @@ class RobotModel:
             )
         return dataclasses.replace(self, joints=tuple(self.joint(n) for n in names))
 
+    def require_values(self, what: str) -> None:
+        """BadInput naming the placeholder keys (``PLACEHOLDER``) of the first joint that has any:
+        ``what`` (e.g. "friction identification") needs the drive values a URDF does not carry."""
+        for j in self.joints:
+            if j.placeholders:
+                one = len(j.placeholders) == 1
+                raise BadInput(f"{self.source or self.name}: joint {j.name!r}: {', '.join(j.placeholders)} "
+                               f"{'is' if one else 'are'} still \"{PLACEHOLDER}\"; {what} needs "
+                               f"{'it' if one else 'them'}: fill {'it' if one else 'them'} in the robot file")
+
     def with_friction(self, friction: dict[str, Friction]) -> RobotModel:
         joints = tuple(
             dataclasses.replace(j, friction=friction.get(j.name, j.friction)) for j in self.joints
@@ -198,7 +220,8 @@ KEY_DOCS = {
     "joints.name": "joint name, as in the logs' JointState.name",
     "joints.gear_ratio": "speed-reducer ratio gamma (harmonic drive)",
     "joints.rotor_inertia": "rotor inertia I_m, kg m^2",
-    "joints.torque_limit": "motor torque limit tau_max, N m, motor side",
+    "joints.torque_limit": "motor torque limit tau_max, N m, motor side (effort_limit / gear_ratio when the motor limits)",
+    "joints.effort_limit": "joint torque limit, N m, link side (the URDF's effort; optional)",
     "joints.position_limits": "[lower, upper] link angle, rad",
     "joints.velocity_limit": "link speed limit, rad/s (default 3.0)",
     "joints.passive_compensation": "passive-mode F_m [positive, negative], N m motor side, Eq. (3.7) (default 0.8*(Fc+Fs))",
@@ -227,6 +250,7 @@ KEY_DOCS = {
     "sensors.velocity_filter_hz": "cut-off of the drive's velocity filter, Hz",
     "topics": "per-signal topic overrides, e.g. q = \"/arm/joint_states:position\"",
     "profile": "robot-stack profile for its logs (mrrtool profile list), e.g. \"franka\"",
+    "columns": "plain-CSV columns per joint, e.g. [columns.j2] dq = \"vel2\" (docs/design.md, Named CSV joints)",
 }
 
 
@@ -320,6 +344,7 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
             raise BadInput(f"{source}: [topics]: key {k!r} is not a signal; expected one of {', '.join(TOPIC_SIGNALS)}")
         if not isinstance(v, str):
             raise BadInput(f"{source}: topics.{k} must be a string \"TOPIC[:FIELD]\", got {v!r}")
+    columns = _parse_columns(reader.take("columns", dict, default={}), names, source)
     model = RobotModel(
         name=reader.name("name"),
         description=reader.take("description", str, default=""),
@@ -345,12 +370,31 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
             ),
         ),
         topics=dict(topics),
+        columns=columns,
         source=source,
         profile=reader.take("profile", str, default=""),
     )
     for part in (reader, arm_raw, base_raw, sens_raw):
         part.reject_unknown()
     return model
+
+
+def _parse_columns(table: dict, joints: list[str], source: str) -> dict[str, dict[str, str]]:
+    """The ``[columns.JOINT]`` tables: ``SIGNAL = "COLUMN"`` of a plain CSV, per robot joint."""
+    out = {}
+    for joint, cols in table.items():
+        if joint not in joints:
+            raise BadInput(f"{source}: [columns]: no joint {joint!r} in this robot; its joints are {joints}")
+        if not isinstance(cols, dict):
+            raise BadInput(f"{source}: columns.{joint} must be a table of SIGNAL = \"COLUMN\", got {cols!r}")
+        for signal, column in cols.items():
+            if signal not in JOINT_SIGNALS:
+                raise BadInput(f"{source}: [columns.{joint}]: key {signal!r} is not a joint signal; expected one "
+                               f"of {', '.join(JOINT_SIGNALS)}")
+            if not isinstance(column, str) or not column.strip():
+                raise BadInput(f"{source}: columns.{joint}.{signal} must be a column name, got {column!r}")
+        out[joint] = dict(cols)
+    return out
 
 
 def _parse_joint(raw: Any, where: str) -> Joint:
@@ -361,8 +405,18 @@ def _parse_joint(raw: Any, where: str) -> Joint:
     where = f"{where} ({name})"
     keys.where = where
     fr = _Keys(keys.take("friction", dict, required=True), f"{where}: friction")
-    friction = Friction(**{k: fr.number(k, None if k not in ("g1", "g2") else 0.0,
-                                        nonnegative=k not in ("g1", "g2")) for k in FRICTION_KEYS})
+    placeholders: list[str] = []
+
+    def drive_value(table: _Keys, key: str, prefix: str = "", **sign) -> float:
+        """A required number, or nan for the ``PLACEHOLDER`` string (remembered in ``placeholders``)."""
+        if table.table.get(key) == PLACEHOLDER:
+            table.used.add(key)
+            placeholders.append(prefix + key)
+            return float("nan")
+        return table.number(key, None, **sign)
+
+    friction = Friction(**{k: drive_value(fr, k, "friction.", nonnegative=True) if k not in ("g1", "g2")
+                           else fr.number(k, 0.0) for k in FRICTION_KEYS})
     lk = _Keys(keys.take("link", dict, default={}), f"{where}: link")
     lo, hi = keys.vector("position_limits", 2, required=True)
     if not lo < hi:
@@ -373,11 +427,15 @@ def _parse_joint(raw: Any, where: str) -> Joint:
     if not norm > 0:
         raise BadInput(f"{where}: axis must be a non-zero 3-vector, got {axis.tolist()}")
     ax, ay, az = (float(a) for a in axis / norm)
+    gear_ratio = drive_value(keys, "gear_ratio", positive=True)
+    rotor_inertia = drive_value(keys, "rotor_inertia", positive=True)
+    torque_limit = drive_value(keys, "torque_limit", positive=True)
     joint = Joint(
         name=name,
-        gear_ratio=keys.number("gear_ratio", None, positive=True),
-        rotor_inertia=keys.number("rotor_inertia", None, positive=True),
-        torque_limit=keys.number("torque_limit", None, positive=True),
+        gear_ratio=gear_ratio,
+        rotor_inertia=rotor_inertia,
+        torque_limit=torque_limit,
+        effort_limit=keys.number("effort_limit", None, positive=True) if "effort_limit" in raw else None,
         position_limits=(lo, hi),
         friction=friction,
         velocity_limit=keys.number("velocity_limit", 3.0, positive=True),
@@ -389,6 +447,7 @@ def _parse_joint(raw: Any, where: str) -> Joint:
             com=lk.vector("com", 3, default=Link.com),
             inertia=lk.vector("inertia", 3, default=Link.inertia, positive=True),
         ),
+        placeholders=tuple(k for k in PLACEHOLDER_KEYS if k in placeholders),
     )
     for part in (keys, fr, lk):
         part.reject_unknown()
@@ -506,18 +565,28 @@ def robot_to_toml(model: RobotModel) -> str:
     if model.profile:
         out += _kv("profile", model.profile, "profile")
     for j in model.joints:
-        thr = ", ".join(f"{v:.3g}" for v in j.passive_threshold)
         out += ["", "[[joints]]"]
-        for key in ("name", "gear_ratio", "rotor_inertia", "torque_limit", "position_limits",
+        for key in ("name", "gear_ratio", "rotor_inertia", "torque_limit", "effort_limit", "position_limits",
                     "velocity_limit"):
-            out += _kv(key, getattr(j, key), f"joints.{key}")
-        out += _kv("passive_compensation", j.compensation, "joints.passive_compensation")
-        out.append(f"# -> passive joint needs about [{thr}] N m (link side) before it moves")
+            if key in j.placeholders:
+                out += _placeholder(key, f"joints.{key}")
+            elif getattr(j, key) is not None:
+                out += _kv(key, getattr(j, key), f"joints.{key}")
+        if j.passive_compensation is None and any(k.startswith("friction.") for k in j.placeholders):
+            out.append(f"# passive_compensation: {KEY_DOCS['joints.passive_compensation']}")  # from the friction
+        else:
+            out += _kv("passive_compensation", j.compensation, "joints.passive_compensation")
+            if not j.placeholders:
+                thr = ", ".join(f"{v:.3g}" for v in j.passive_threshold)
+                out.append(f"# -> passive joint needs about [{thr}] N m (link side) before it moves")
         out += _kv("origin", j.origin, "joints.origin")
         out += _kv("axis", j.axis, "joints.axis")
         out.append("[joints.friction]")
         for key in FRICTION_KEYS:
-            out += _kv(key, getattr(j.friction, key), f"joints.friction.{key}")
+            if f"friction.{key}" in j.placeholders:
+                out += _placeholder(key, f"joints.friction.{key}")
+            else:
+                out += _kv(key, getattr(j.friction, key), f"joints.friction.{key}")
         out.append("[joints.link]")
         for key in ("mass", "com", "inertia"):
             out += _kv(key, getattr(j.link, key), f"joints.link.{key}")
@@ -528,11 +597,19 @@ def robot_to_toml(model: RobotModel) -> str:
             out += _kv(f.name, getattr(obj, f.name), f"{section}.{f.name}")
     out += ["", f"# {KEY_DOCS['topics']}", "[topics]"]
     out += [f"{k} = {_toml_value(v)}" for k, v in model.topics.items()]
+    out += ["", f"# {KEY_DOCS['columns']}"]
+    for joint, cols in model.columns.items():
+        out.append(f"[columns.{_toml_value(joint)}]")
+        out += [f"{k} = {_toml_value(v)}" for k, v in cols.items()]
     return "\n".join(out) + "\n"
 
 
 def _kv(key: str, value: Any, doc_key: str) -> list[str]:
     return [f"{key} = {_toml_value(value)}  # {KEY_DOCS[doc_key]}"]
+
+
+def _placeholder(key: str, doc_key: str) -> list[str]:
+    return [f"{key} = {_toml_value(PLACEHOLDER)}  # PLACEHOLDER, fill in: {KEY_DOCS[doc_key]}"]
 
 
 def _toml_value(value: Any) -> str:

@@ -36,6 +36,7 @@ from ..output import atomic_path
 from ..profiles import Profile, load_profile
 from ..robot import RobotModel
 from .align import RawLog, Stream, build_log
+from .columns import merge_columns, split_topics
 from .container import Container, Progress
 from .detect import detect_format, write_format
 from .topics import topic_map
@@ -43,7 +44,7 @@ from .topics import topic_map
 # meta keys a reader fills in; everything else in meta was recorded and is written back
 READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "time_base",
                "topics_used", "skipped", "message_counts", "reader_notes", "signal_origins", "discovery",
-               "profile", "torque_conversion", "container")
+               "profile", "torque_conversion", "container", "joint_columns")
 
 
 def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
@@ -55,9 +56,11 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     path : str or Path
         A log ``read_log`` accepts.
     robot : RobotModel, optional
-        Its ``[topics]`` table and the joint order of ``Float64MultiArray`` topics.
+        Its ``[topics]`` and ``[columns]`` tables and the joint order of ``Float64MultiArray``
+        topics and of a plain CSV's named joints.
     topics : dict, optional
-        ``{signal: "TOPIC[:FIELD]"}`` overrides (win over the robot's table).
+        ``{signal: "TOPIC[:FIELD]"}`` overrides (win over the robot's table); for a plain CSV also
+        ``{"JOINT:SIGNAL": COLUMN}`` (``columns.py``).
     profile : str or Profile, optional
         A robot-stack profile (``mrrtool.profiles``: a built-in name or a TOML file) placing the
         signals the mapping does not; default: the robot's ``profile``. Its torques are brought
@@ -86,7 +89,8 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     ProfileTopicMissing
         The profile requires a signal none of its topics for it is in the file.
     InvalidParameter
-        ``topics`` names an unknown signal or is not ``TOPIC[:FIELD]``; ``profile`` is unknown.
+        ``topics`` names an unknown signal or is not ``TOPIC[:FIELD]``, or has ``JOINT:SIGNAL``
+        keys for a file that is not a plain CSV; ``profile`` is unknown.
 
     Examples
     --------
@@ -105,15 +109,19 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     """
     chosen = _profile(profile, robot)
     fmt = detect_format(path)
-    mapping = topic_map(topics, robot.topics if robot else None)
+    signal_topics, named = split_topics(topics or {})
+    mapping = topic_map(signal_topics, robot.topics if robot else None)
     if fmt == "csv":
         from .csvlog import read_csv
 
-        raw = read_csv(path, mapping)
+        columns = merge_columns(robot.columns if robot else {}, named)
+        raw = read_csv(path, mapping, columns, robot.joint_names if robot else None)
+        _check_named_columns(named, raw.meta["format"], path)
         if chosen is not None:  # a profile names topics; CSV columns are mapped with topics=
             raw.meta["reader_notes"] = [*raw.meta.get("reader_notes", []),
                                         f"profile {chosen.name} names topics and does not apply to CSV columns"]
         return raw
+    _check_named_columns(named, fmt, path)
     if fmt == "mcap":
         from .mcap_json import read_mcap_json
 
@@ -145,6 +153,15 @@ def _profile(profile: str | Profile | None, robot: RobotModel | None) -> Profile
         return load_profile(robot.profile)
     except InvalidParameter as err:
         raise BadInput(f"{robot.source or robot.name}: profile {err.problem}") from None
+
+
+def _check_named_columns(named: dict, fmt: str, path: str | Path) -> None:
+    """``JOINT:SIGNAL`` keys map columns of a plain CSV; for any other file they are a mistake."""
+    if named and fmt != "plain-csv":
+        joint, cols = next(iter(named.items()))
+        signal, column = next(iter(cols.items()))
+        raise InvalidParameter("topics", f"{joint}:{signal}={column}: JOINT:SIGNAL=COLUMN maps a column of a plain "
+                                         f"CSV file; {path} is a {fmt} log (map its signals with SIGNAL=TOPIC[:FIELD])")
 
 
 def _open_container(path: Path, fmt: str) -> Container:
@@ -211,7 +228,9 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     True
     """
     raw = read_raw(path, robot, topics, profile=profile, progress=progress)
-    return build_log(raw, joint_order=robot.joint_names if robot else None, sort=sort)
+    # a plain CSV's mapped joints are already in the robot's order, and may be a subset of it
+    order = robot.joint_names if robot and "joint_columns" not in raw.meta else None
+    return build_log(raw, joint_order=order, sort=sort)
 
 
 def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = ()) -> Path:
