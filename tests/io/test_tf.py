@@ -1,0 +1,142 @@
+"""The transform graph of a log: chains composed from /tf and /tf_static, pose streams, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from mrrtool.errors import BadInput
+from mrrtool.io import read_log
+from mrrtool.io.tf import base_track, open_log_container, pose_stream, read_transforms
+from tests.tf_logs import Motion, write_tf_log
+
+T0 = 1_700_000_000_000_000_000
+
+
+def _matrix(pos, rot):
+    """4x4 homogeneous matrices (N, 4, 4) of a position/rotation pair."""
+    m = np.tile(np.eye(4), (len(pos), 1, 1))
+    m[:, :3, :3] = rot.as_matrix()
+    m[:, :3, 3] = pos
+    return m
+
+
+def _arm(n=200, rate=100.0):
+    """world -> base (static), base -> link (turning about z, /tf), link -> tool (static offset,
+    tilted), and an odom -> base_link pair that is not connected to the arm."""
+    t = T0 + np.rint(np.arange(n) / rate * 1e9).astype(np.int64)
+    ang = np.linspace(0.0, 0.6, n)
+    link = Motion("base", "link", t, np.column_stack([0.1 * ang, np.zeros(n), np.full(n, 0.3)]),
+                  Rotation.from_euler("z", ang[:, None]))
+    world = Motion("world", "base", t[:1], [[1.0, 2.0, 0.0]], Rotation.from_euler("z", [0.5]))
+    tool = Motion("link", "tool", t[:1], [[0.5, 0.0, 0.1]], Rotation.from_euler("xz", [[0.2, -0.3]]))
+    odom = Motion("odom", "base_link", t, np.column_stack([0.01 * np.arange(n), np.zeros(n), np.zeros(n)]),
+                  Rotation.from_euler("z", 0.002 * np.arange(n)[:, None]))
+    return t, link, world, tool, odom
+
+
+@pytest.mark.parametrize("kind", ["ros1", "mcap"])
+def test_chain_composes_static_and_moving_edges_as_homogeneous_matrices(tmp_path, kind):
+    t, link, world, tool, odom = _arm()
+    path = write_tf_log(tmp_path / f"arm.{'bag' if kind == 'ros1' else 'mcap'}", kind,
+                        tf=[link, odom], static=[world, tool])
+    with open_log_container(path) as cont:
+        graph = read_transforms(cont, str(path))
+    assert graph.frames == ["base", "base_link", "link", "odom", "tool", "world"]
+    track = graph.chain("world", "tool")
+    want = _matrix(world.pos, world.rot) @ _matrix(link.pos, link.rot) @ _matrix(tool.pos, tool.rot)
+    got = _matrix(track.position, track.rotation)
+    assert np.array_equal(track.t_ns, t)
+    assert np.max(np.abs(got - want)) < 1e-12
+    back = graph.chain("/tool", "world")  # a leading slash is ignored; the inverse chain
+    assert np.max(np.abs(_matrix(back.position, back.rotation) - np.linalg.inv(want))) < 1e-12
+
+
+def test_slow_edges_are_interpolated_onto_the_stamps_of_the_moving_edge(tmp_path):
+    n = 201
+    fast = T0 + np.arange(n) * 10_000_000  # 100 Hz
+    slow = fast[::4]  # 25 Hz, same span
+    a = Motion("map", "odom", slow, np.column_stack([0.002 * np.arange(len(slow)), np.zeros(len(slow)),
+                                                     np.zeros(len(slow))]), Rotation.from_euler("z", 0.004 * np.arange(len(slow))[:, None]))
+    b = Motion("odom", "base", fast, np.zeros((n, 3)), Rotation.identity(n))
+    path = write_tf_log(tmp_path / "slow.bag", tf=[a, b])
+    with open_log_container(path) as cont:
+        track = read_transforms(cont, str(path)).chain("map", "base")
+    assert np.array_equal(track.t_ns, fast)
+    k = np.arange(n) / 4  # the slow edge moves linearly per sample: interpolation is exact
+    assert np.allclose(track.position[:, 0], 0.002 * k, atol=1e-12)
+    assert np.allclose(track.yaw(), 0.004 * k, atol=1e-9)  # slerp about a fixed axis is linear in angle
+
+
+def test_absent_frame_lists_the_frames_present(tmp_path):
+    _, link, world, tool, odom = _arm(20)
+    path = write_tf_log(tmp_path / "arm.bag", tf=[link], static=[world, tool])
+    with open_log_container(path) as cont, pytest.raises(BadInput) as err:
+        read_transforms(cont, str(path)).chain("world", "gripper")
+    assert str(err.value) == (f"{path}: frame 'gripper' is not in the recorded transforms; "
+                              "frames present: base, link, tool, world")
+
+
+def test_broken_chain_says_which_frames_each_side_reaches(tmp_path):
+    _, link, world, tool, odom = _arm(20)
+    path = write_tf_log(tmp_path / "arm.bag", tf=[link, odom], static=[tool])
+    with open_log_container(path) as cont, pytest.raises(BadInput) as err:
+        read_transforms(cont, str(path)).chain("odom", "tool")
+    assert ("no transform chain from 'odom' to 'tool': the chain breaks between {base_link, odom} "
+            "(connected to 'odom') and {base, link, tool} (connected to 'tool')") in str(err.value)
+
+
+def test_gaps_in_a_moving_edge_are_reported_with_their_times(tmp_path):
+    t, link, world, tool, odom = _arm(300)
+    keep = np.r_[0:100, 150:300]  # 0.5 s missing after 0.99 s
+    gappy = Motion("base", "link", t[keep], link.pos[keep], link.rot[keep])
+    path = write_tf_log(tmp_path / "gap.mcap", "mcap", tf=[gappy], static=[tool])
+    with open_log_container(path) as cont, pytest.raises(BadInput) as err:
+        read_transforms(cont, str(path)).chain("base", "tool")
+    msg = str(err.value)
+    assert "transform base -> link (/tf): 1 gap(s)" in msg and "0.990-1.500 s" in msg
+
+
+def test_base_track_gives_planar_pose_from_odom_chain(tmp_path):
+    _, link, world, tool, odom = _arm(50)
+    path = write_tf_log(tmp_path / "odom.bag", tf=[odom])
+    with open_log_container(path) as cont:
+        t_ns, base = base_track(cont, str(path), "odom", "base_link")
+    assert np.array_equal(t_ns, odom.t_ns)
+    assert np.allclose(base[:, 0], 0.01 * np.arange(50)) and np.allclose(base[:, 2], 0.002 * np.arange(50))
+
+
+@pytest.mark.parametrize("kind", ["ros1", "mcap"])
+def test_pose_stream_reads_posestamped_on_the_time_origin_of_read_log(tmp_path, kind):
+    n = 40
+    t = T0 + 500_000_000 + np.arange(n) * 20_000_000
+    rot = Rotation.from_euler("zy", np.column_stack([np.linspace(0, 0.3, n), np.full(n, 0.1)]))
+    pose = Motion("panda_link0", "ee", t, np.column_stack([np.arange(n) * 1e-3, np.ones(n), np.zeros(n)]), rot)
+    joint_t = T0 + np.arange(100) * 10_000_000
+    path = write_tf_log(tmp_path / f"p.{'bag' if kind == 'ros1' else 'mcap'}", kind, poses={"/ee_pose": pose},
+                        joint_t_ns=joint_t)
+    with open_log_container(path) as cont:
+        track = pose_stream(cont, str(path), "ee_pose")
+    assert (track.parent, track.child) == ("panda_link0", "/ee_pose")
+    assert np.allclose(track.position, pose.pos) and np.allclose(track.rotation.as_quat(), rot.as_quat())
+    log = read_log(path)
+    assert np.allclose(track.times(log.t0_ns), 0.5 + np.arange(n) * 0.02)
+
+
+def test_pose_stream_refuses_a_topic_of_another_type(tmp_path):
+    _, link, *_ = _arm(10)
+    path = write_tf_log(tmp_path / "p.bag", tf=[link], transforms={"/tool_tf": link})
+    with open_log_container(path) as cont:
+        with pytest.raises(BadInput, match=r"pose topic '/tf': expected .* it is tf2_msgs/msg/TFMessage; "
+                                           r"pose topics present: /tool_tf"):
+            pose_stream(cont, str(path), "/tf")
+        track = pose_stream(cont, str(path), "/tool_tf")
+    assert (track.parent, track.child) == ("base", "link") and np.allclose(track.position, link.pos)
+
+
+def test_csv_holds_no_transforms(tmp_path):
+    p = tmp_path / "a.csv"
+    p.write_text("t,q_j1\n0,0\n1,1\n")
+    with pytest.raises(BadInput, match="transforms are read from ROS logs"):
+        open_log_container(p)
