@@ -57,8 +57,9 @@ def test_slow_edges_are_interpolated_onto_the_stamps_of_the_moving_edge(tmp_path
     n = 201
     fast = T0 + np.arange(n) * 10_000_000  # 100 Hz
     slow = fast[::4]  # 25 Hz, same span
-    a = Motion("map", "odom", slow, np.column_stack([0.002 * np.arange(len(slow)), np.zeros(len(slow)),
-                                                     np.zeros(len(slow))]), Rotation.from_euler("z", 0.004 * np.arange(len(slow))[:, None]))
+    m = len(slow)
+    a = Motion("map", "odom", slow, np.column_stack([0.002 * np.arange(m), np.zeros(m), np.zeros(m)]),
+               Rotation.from_euler("z", 0.004 * np.arange(m)[:, None]))
     b = Motion("odom", "base", fast, np.zeros((n, 3)), Rotation.identity(n))
     path = write_tf_log(tmp_path / "slow.bag", tf=[a, b])
     with open_log_container(path) as cont:
