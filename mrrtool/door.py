@@ -14,16 +14,18 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import optimize, stats
 
+from .door_pose import GraspCheck, check_rigid_grasp, fit_arc_with_yaw
 from .errors import BadInput, InvalidParameter, NotConverged
-from .kinematics import forward_kinematics, o_to_base, theta2d_for_height, wrap_angle, wrist_direction
+from .kinematics import base_to_o, forward_kinematics, o_to_base, theta2d_for_height, wrap_angle, wrist_direction
 from .log import JointLog
 from .results import envelope
 from .robot import RobotModel
 
 SCHEMA = "mrrtool.door/1"
 METHODS = ("geometric", "taubin", "hyper", "kasa")
+FIT_CHOICES = ("auto", "pose", "position")
+TILT_TOLERANCE_DEG = 2.0  # projecting a circle tilted this much onto the horizontal shrinks it by 0.06 %
 
 
 # --------------------------------------------------------------------------------------
@@ -99,6 +101,8 @@ def fit_circle_geometric(p: np.ndarray, seed: tuple[float, float, float] | None 
     Seeded by the hyper fit. Unlike Eq. (4.8) this is the maximum-likelihood estimate for
     isotropic Gaussian noise on the knob positions, hence accurate on short arcs.
     """
+    from scipy import optimize
+
     p = np.asarray(p, dtype=float)
     x0 = np.array(seed if seed is not None else fit_circle_hyper(p), dtype=float)
     shift = p.mean(axis=0)
@@ -173,7 +177,12 @@ class DoorEstimate:
     theta2d, theta3d : Eq. (4.9), rad.
     arc_deg : angle the knob swept about the fitted hinge, degrees.
     sigma : 1-sigma of each quantity; ci95 : {name: [lo, hi]} 95 % intervals.
-    rms : rms orthogonal residual of the knob points about the circle, m.
+    rms : rms residual of the knob points about the fit, m.
+    fit : "pose-aided" (position and yaw, ``door_pose``) or "position-only" (``method``).
+    pose_source : where the knob poses came from (the arm's kinematics, a /tf chain, a topic).
+    yaw_noise : orientation noise the pose-aided fit's residuals show, rad (None: not used).
+    grasp_check : the rigid-grasp check (``door_pose.GraspCheck``; None without orientation).
+    arc_tilt, arc_tilt_sigma : tilt of the arc's plane from the horizontal and its 1-sigma, rad.
     points_base : (N, 2) knob points in {B} (for plots; not in ``to_dict``).
     """
 
@@ -203,6 +212,12 @@ class DoorEstimate:
     max_radius_sigma: float | None = None
     extra_degrees_needed: float = 0.0
     inputs: tuple = ()
+    fit: str = "position-only"
+    pose_source: str = ""
+    yaw_noise: float | None = None
+    grasp_check: GraspCheck | None = None
+    arc_tilt: float = float("nan")
+    arc_tilt_sigma: float = float("nan")
     points_base: np.ndarray | None = field(default=None, repr=False)
 
     @property
@@ -221,6 +236,12 @@ class DoorEstimate:
         d = envelope(SCHEMA, list(self.inputs))
         d.update(
             method=self.method,
+            fit=self.fit,
+            pose_source=self.pose_source,
+            orientation_noise_rad=self.yaw_noise,
+            grasp_check=None if self.grasp_check is None else self.grasp_check.to_dict(),
+            arc_tilt_deg=math.degrees(self.arc_tilt),
+            arc_tilt_sigma_deg=math.degrees(self.arc_tilt_sigma),
             robot=self.robot,
             radius_m=self.radius,
             knob_height_m=self.knob_height,
@@ -259,12 +280,18 @@ def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
     if not isinstance(d, dict) or d.get("schema") != SCHEMA:
         found = d.get("schema") if isinstance(d, dict) else type(d).__name__
         raise BadInput(f"{source}: expected a {SCHEMA} document (the JSON of a door estimate), found {found!r}")
+    if "theta2d_rad" in d and d["theta2d_rad"] is None:
+        raise BadInput(f"{source}: theta2d_rad is null: the knob was out of reach of robot {d.get('robot')!r} "
+                       "when it was estimated; estimate again with the robot file used for planning")
     try:
         if d["hinge_side"] not in ("right", "left"):
             raise ValueError(f"hinge_side must be 'right' or 'left', got {d['hinge_side']!r}")
         side = 1 if d["hinge_side"] == "right" else -1
         est = DoorEstimate(
             method=str(d["method"]),
+            fit=str(d.get("fit", "position-only")),
+            pose_source=str(d.get("pose_source", "")),
+            yaw_noise=None if d.get("orientation_noise_rad") is None else float(d["orientation_noise_rad"]),
             radius=float(d["radius_m"]),
             knob_height=float(d["knob_height_m"]),
             hinge_in_base=np.array(d["hinge_in_base_m"], dtype=float),
@@ -302,19 +329,23 @@ def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
 
 def estimation_window(log: JointLog, window: tuple[float | None, float | None] | None) -> tuple[float, float]:
     """The window to use: ``window`` if given, else meta ``phases["estimation"]``, else the whole log."""
+    return _window(log.t, log.meta, window)
+
+
+def _window(t: np.ndarray, meta: dict, window: tuple[float | None, float | None] | None) -> tuple[float, float]:
     if window is not None:
-        lo = log.t[0] if window[0] is None else float(window[0])
-        hi = log.t[-1] if window[1] is None else float(window[1])
+        lo = t[0] if window[0] is None else float(window[0])
+        hi = t[-1] if window[1] is None else float(window[1])
         return float(lo), float(hi)
-    phases = log.meta.get("phases") or {}
+    phases = meta.get("phases") or {}
     est = phases.get("estimation") if isinstance(phases, dict) else None
     if est is not None:
         try:
             lo, hi = float(est[0]), float(est[1])
         except (TypeError, ValueError, IndexError):
-            raise BadInput(f"{log.meta.get('source', 'log')}: meta phases.estimation must be [t0, t1], got {est!r}") from None
+            raise BadInput(f"{meta.get('source', 'log')}: meta phases.estimation must be [t0, t1], got {est!r}") from None
         return lo, hi
-    return float(log.t[0]), float(log.t[-1])
+    return float(t[0]), float(t[-1])
 
 
 def _edge_angle(t: np.ndarray, ang: np.ndarray, first: bool) -> float:
@@ -329,11 +360,36 @@ def _edge_angle(t: np.ndarray, ang: np.ndarray, first: bool) -> float:
     return float(np.polyval(c, tt[0] if first else tt[-1]))
 
 
+def arc_tilt(points: np.ndarray) -> tuple[float, float]:
+    """Tilt of the arc's plane from the horizontal and its 1-sigma, rad.
+
+    The plane z = a + b x + c y by least squares on the knob points (N, 3) (vertical residuals:
+    the plane is near horizontal when the hinge is vertical); tilt = atan(|(b, c)|), its sigma
+    from the regression covariance propagated through |(b, c)|. On a short arc the direction
+    across the chord is poorly determined (a few millimetres of sagitta), so the sigma matters.
+    """
+    p = np.asarray(points, dtype=float)
+    xy = p[:, :2] - p[:, :2].mean(axis=0)
+    A = np.column_stack([np.ones(len(p)), xy])
+    coef, *_ = np.linalg.lstsq(A, p[:, 2], rcond=None)
+    res = p[:, 2] - A @ coef
+    s2 = float(res @ res) / max(len(p) - 3, 1)
+    try:
+        cov = s2 * np.linalg.inv(A.T @ A)[1:, 1:]
+    except np.linalg.LinAlgError:
+        return float("nan"), float("inf")
+    g = np.hypot(coef[1], coef[2])
+    grad = coef[1:] / g if g > 0 else np.zeros(2)
+    sd = math.sqrt(max(float(grad @ cov @ grad), 0.0)) if g > 0 else math.sqrt(max(float(np.trace(cov)) / 2, 0.0))
+    return float(math.atan(g)), float(sd / (1 + g * g))
+
+
 def estimate_door(
     log: JointLog,
     robot: RobotModel,
     *,
     method: str = "geometric",
+    fit: str = "auto",
     window: tuple[float | None, float | None] | None = None,
     max_radius_sigma: float | None = 0.01,
     initial_door_angle: float = 0.0,
@@ -349,14 +405,20 @@ def estimate_door(
         The door robot (``robot.arm.link_lengths``, ``robot.arm.mount``).
     method : str
         "geometric" (default: orthogonal-distance fit seeded by the hyper fit), "hyper",
-        "taubin", or "kasa" (the thesis's linear least squares, Eq. 4.8).
+        "taubin", or "kasa" (the thesis's linear least squares, Eq. 4.8): the position-only fit.
+    fit : str
+        "auto" (default): the pose-aided fit (knob position and the wrist's yaw,
+        ``door_pose.fit_arc_with_yaw``) unless the rigid-grasp check fails, then the
+        position-only ``method`` with a warning; "pose": the pose-aided fit even then;
+        "position": the position-only fit.
     window : (t0, t1) or None
         Estimation window, s (either side None: the log's edge); None: meta
         ``phases["estimation"]``, else the whole log.
     max_radius_sigma : float or None
         m; when the 1-sigma of r exceeds it, a warning names how many more degrees of opening
         would be needed, assuming the same sampling per degree (sigma_r ~ arc^-2.5 at fixed
-        samples per degree, arc^-2 at fixed N). None: no check.
+        samples per degree, arc^-2 at fixed N, for the position-only fit; arc^-1.5 and arc^-1
+        for the pose-aided fit, whose radius comes from the chord). None: no check.
     initial_door_angle : float
         Door angle at the window's first sample, rad (0: closed).
     inputs : tuple
@@ -366,12 +428,12 @@ def estimate_door(
     -------
     DoorEstimate
         r, h, the hinge in {B} and {O}, the base pose in {G}, theta2d/theta3d, 1-sigma and
-        95 % intervals, warnings.
+        95 % intervals (of the fit used), warnings.
 
     Raises
     ------
     InvalidParameter
-        Unknown ``method``.
+        Unknown ``method`` or ``fit``.
     MissingSignal, BadInput
         No ``q`` in the log, fewer than five joints, or a malformed estimation phase in meta.
     NotConverged
@@ -381,8 +443,10 @@ def estimate_door(
     -----
     The fit runs in {O} (no base heading needed); the hinge in {B} follows by the fixed
     mount transform. h is the mean of z_e, Eq. (4.2); theta2d, theta3d by Eq. (4.9).
-    95 % intervals: Gauss-Newton covariance of the geometric fit, t quantile; h: t interval
-    of the mean. Both assume independent noise on the knob samples. The geometric fit and the
+    The knob is at the end of the wrist link, whose horizontal direction (q1 + q4 in {O})
+    turns with the leaf when the grasp is rigid: that is the yaw of the pose-aided fit.
+    95 % intervals: Gauss-Newton covariance of the fit, t quantile; h: t interval of the mean.
+    Both assume independent noise on the samples. The geometric and pose-aided fits and the
     intervals go beyond the thesis's Eq. (4.8): see docs/design.md (Departures from the thesis).
 
     References
@@ -403,11 +467,10 @@ def estimate_door(
     >>> q = np.column_stack([q1, np.full(50, 0.3), np.full(50, -0.3), np.zeros(50), np.zeros(50)])
     >>> log = JointLog(t=np.linspace(0.0, 1.0, 50), joint_names=robot.joint_names[:5], q=q)
     >>> est = estimate_door(log, robot)
-    >>> round(est.radius, 4), round(est.theta2d, 4), est.hinge_in_base.round(4).tolist()
-    (0.8344, 0.3, [0.3, 0.0])
+    >>> round(est.radius, 4), round(est.theta2d, 4), est.hinge_in_base.round(4).tolist(), est.fit
+    (0.8344, 0.3, [0.3, 0.0], 'pose-aided')
     """
-    if method not in FITS:
-        raise InvalidParameter("method", f"{method!r}: choose one of {', '.join(METHODS)}")
+    _check_choices(method, fit)
     log.require("q", what="door estimation")
     if log.n_joints < 5:
         raise BadInput(f"{log.meta.get('source', 'log')}: door estimation needs q1..q5 (5 joints), "
@@ -418,11 +481,102 @@ def estimate_door(
     n = part.n_samples
     if n < 10:
         raise NotConverged(f"{src}: estimation window {t0:.3f}:{t1:.3f} s holds {n} samples; need at least 10")
-    l1, l2, l3, l4 = (float(v) for v in robot.arm.link_lengths)
-    ll = (l1, l2, l3, l4)
     q = part.q
     assert q is not None  # log.require above
-    tip = forward_kinematics(q[:, :5], ll)
+    tip = forward_kinematics(q[:, :5], robot.arm.link_lengths)
+    wrist = wrist_direction(q[:, :5])
+    return _estimate(part.t, tip, wrist, wrist, robot, src=src, method=method, fit=fit, span=(t0, t1),
+                     max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle, inputs=inputs,
+                     pose_source="kinematics, Eq. (4.3)-(4.5)")
+
+
+def estimate_door_from_poses(
+    t: np.ndarray,
+    position: np.ndarray,
+    rotation,
+    robot: RobotModel,
+    *,
+    meta: dict | None = None,
+    pose_source: str = "recorded poses",
+    method: str = "geometric",
+    fit: str = "auto",
+    window: tuple[float | None, float | None] | None = None,
+    max_radius_sigma: float | None = 0.01,
+    initial_door_angle: float = 0.0,
+    inputs: tuple = (),
+) -> DoorEstimate:
+    """Estimate the door from a recorded grasp pose track instead of the arm's kinematics.
+
+    Parameters
+    ----------
+    t : (N,) s
+        Sample times (the log's time base, ``io.tf.PoseTrack.times``).
+    position : (N, 3) m
+        The grasp point in the base frame {B} (x forward, y left, z up), e.g. the /tf chain
+        base -> tool.
+    rotation : scipy ``Rotation`` of N, or None
+        The grasp's orientation in {B}; its yaw increments (rotation about {B}'s z relative to
+        the first sample) feed the pose-aided fit. None: position only.
+    robot : RobotModel
+        Only for the arm frame {O} (``robot.arm.mount``) and theta2d (Eq. 4.9, link lengths);
+        the hinge in {B}, r and the knob height above {B} do not depend on it.
+    meta : dict
+        The log's metadata (``source``, ``phases["estimation"]``).
+    pose_source : str
+        Where the poses came from, recorded in the result.
+    method, fit, window, max_radius_sigma, initial_door_angle, inputs
+        As ``estimate_door``.
+
+    Returns
+    -------
+    DoorEstimate
+        As ``estimate_door``; ``grasp_yaw`` is 0 (the tool's axis towards the leaf is not known
+        from a pose) and theta2d is NaN, with a warning, when the knob is out of the robot's reach.
+
+    Notes
+    -----
+    The thesis computes the knob from the joint angles, Eq. (4.3)-(4.5); here the pose comes
+    from the log, so any arm works. The hinge axis is assumed vertical (``arc_tilt`` warns).
+    """
+    _check_choices(method, fit)
+    meta = meta or {}
+    src = meta.get("source", "poses")
+    t = np.asarray(t, dtype=float)
+    position = np.asarray(position, dtype=float)
+    if position.shape != (len(t), 3) or len(t) == 0:
+        raise InvalidParameter("position", f"must be (N, 3) for N = {len(t)} times, got {position.shape}")
+    t0, t1 = _window(t, meta, window)
+    keep = (t >= t0) & (t <= t1)
+    n = int(keep.sum())
+    if n < 10:
+        raise NotConverged(f"{src}: estimation window {t0:.3f}:{t1:.3f} s holds {n} poses; need at least 10")
+    p = position[keep]
+    mz = robot.arm.mount[2]
+    tip = np.column_stack([base_to_o(p[:, :2], robot), p[:, 2] - mz])
+    yaw = None
+    if rotation is not None:
+        rot = rotation[np.flatnonzero(keep)]
+        yaw = np.unwrap((rot * rot[0].inv()).as_euler("ZYX")[:, 0])
+    return _estimate(t[keep], tip, yaw, None, robot, src=src, method=method, fit=fit, span=(t0, t1),
+                     max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle, inputs=inputs,
+                     pose_source=pose_source)
+
+
+def _check_choices(method: str, fit: str) -> None:
+    if method not in FITS:
+        raise InvalidParameter("method", f"{method!r}: choose one of {', '.join(METHODS)}")
+    if fit not in FIT_CHOICES:
+        raise InvalidParameter("fit", f"{fit!r}: choose one of {', '.join(FIT_CHOICES)}")
+
+
+def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.ndarray | None,
+              robot: RobotModel, *, src: str, method: str, fit: str, span: tuple[float, float],
+              max_radius_sigma: float | None, initial_door_angle: float, inputs: tuple,
+              pose_source: str) -> DoorEstimate:
+    """The estimate from knob points ``tip`` (N, 3) in {O}, the grasp's yaw (N,) in {O} (or None)
+    and the wrist direction (N,) in {O} for the grasp yaw (None: 0)."""
+    t0, t1 = span
+    n = len(t)
     pts = tip[:, :2]
     spread = float(np.hypot(*np.ptp(pts, axis=0)))
     if spread < 1e-4:
@@ -435,13 +589,35 @@ def estimate_door(
     if not (np.isfinite(r) and r > 0):
         raise NotConverged(f"{src}: circle fit ({method}) gave no finite radius; is the door moving in the window?")
     cov, rms = circle_covariance(pts, cx, cy, r)
+    warnings: list[str] = []
+    used, grasp, yaw_noise, n_par = "position-only", None, None, 3
+    if yaw is not None and fit != "position":
+        grasp = check_rigid_grasp(pts, yaw, (cx, cy), cov[:2, :2])
+        if grasp.rigid or fit == "pose":
+            try:
+                pf = fit_arc_with_yaw(pts, yaw, (cx, cy, r))
+            except NotConverged as err:
+                warnings.append(f"{err}; using the position-only fit")
+            else:
+                used, n_par, yaw_noise = "pose-aided", 4, pf.sigma_yaw
+                cx, cy, r, rms = pf.cx, pf.cy, pf.r, pf.rms
+                cov = pf.cov[:3, :3]
+        if not grasp.rigid:
+            what = "using it anyway (fit='pose')" if fit == "pose" else "using the position-only fit"
+            warnings.append(
+                f"the grasp does not turn with the door: the knob's angle changes {grasp.ratio:.3f} x the "
+                f"gripper's yaw ({grasp.z:+.1f} sigma from 1; a slipping or compliant grasp); {what}")
     ang = np.unwrap(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx))
-    a_start, a_end = _edge_angle(part.t, ang, True), _edge_angle(part.t, ang, False)
+    a_start, a_end = _edge_angle(t, ang, True), _edge_angle(t, ang, False)
     sweep = a_end - a_start
     arc_deg = float(np.degrees(ang.max() - ang.min()))
     if abs(sweep) < 1e-6 or arc_deg < 0.05:
         raise NotConverged(f"{src}: the knob did not move in the window {t0:.3f}:{t1:.3f} s (arc {arc_deg:.3g} deg); "
                            "the door must open a few degrees")
+    tilt, sd_tilt = arc_tilt(tip)
+    if tilt - 2 * sd_tilt > math.radians(TILT_TOLERANCE_DEG):
+        warnings.append(f"the arc is tilted {math.degrees(tilt):.1f} deg (+- {math.degrees(sd_tilt):.1f}) from the "
+                        f"horizontal, more than {TILT_TOLERANCE_DEG:g} deg: the hinge axis is assumed vertical")
     side = 1 if sweep > 0 else -1
     door_start = float(initial_door_angle)
     door_end = door_start + abs(sweep)
@@ -449,7 +625,13 @@ def estimate_door(
     z = tip[:, 2]
     h = float(z.mean())
     sd_h = float(z.std(ddof=1) / math.sqrt(n)) if n > 1 else float("inf")
-    theta2d = theta2d_for_height(h, robot)
+    try:
+        theta2d = theta2d_for_height(h, robot)
+    except BadInput as err:
+        if wrist is not None:  # the robot's own kinematics: an unreachable knob is inconsistent
+            raise
+        theta2d = float("nan")
+        warnings.append(f"{err} of robot {robot.name}: theta2d, theta3d are undefined (planning needs them)")
     theta3d = -theta2d
 
     # frames: hinge in {B}; {G} from the closed-leaf direction (closed at window start)
@@ -465,18 +647,20 @@ def estimate_door(
     mount_xy = np.array([mx, my])
     base_xy = x1y1 - _rot(yaw_b) @ mount_xy
     base_pose = np.array([base_xy[0], base_xy[1], yaw_b])
-    # grasp: wrist direction (in {G}) against the reversed leaf normal, per sample (rigid grasp)
-    phi_k = door_start + side * (ang - a_start)
-    wd_g = wrist_direction(q[:, :5]) + yaw_o
-    gy = wrap_angle(wd_g - np.arctan2(-np.cos(phi_k), side * np.sin(phi_k)))
-    grasp_yaw = float(math.atan2(np.mean(np.sin(gy)), np.mean(np.cos(gy))))
+    grasp_yaw = 0.0
+    if wrist is not None:  # wrist direction (in {G}) against the reversed leaf normal, per sample
+        phi_k = door_start + side * (ang - a_start)
+        gy = wrap_angle(wrist + yaw_o - np.arctan2(-np.cos(phi_k), side * np.sin(phi_k)))
+        grasp_yaw = float(math.atan2(np.mean(np.sin(gy)), np.mean(np.cos(gy))))
 
     # uncertainty: (cx, cy, r) in {O} -> hinge in {B} by the rotation (x_B = -y_O, y_B = x_O)
-    tq = float(stats.t.ppf(0.975, max(n - 3, 1)))
+    dof = max(n - n_par, 1) if used == "position-only" else max(2 * n - n_par, 1)
+    tq = float(stats_t_975(dof))
     A = np.array([[0.0, -1.0], [1.0, 0.0]])
     cov_hb = A @ cov[:2, :2] @ A.T
     sd_r = float(math.sqrt(max(cov[2, 2], 0.0)))
     sd_hx, sd_hy = (float(math.sqrt(max(v, 0.0))) for v in np.diag(cov_hb))
+    l2 = robot.arm.link_lengths[1]
     sd_t2 = sd_h / (l2 * math.cos(theta2d)) if abs(math.cos(theta2d)) > 0 else float("inf")
     sigma = {
         "radius_m": sd_r,
@@ -485,7 +669,7 @@ def estimate_door(
         "hinge_in_base_y_m": sd_hy,
         "theta2d_rad": sd_t2,
     }
-    th = float(stats.t.ppf(0.975, max(n - 1, 1)))
+    th = float(stats_t_975(max(n - 1, 1)))
     ci95 = {
         "radius_m": (r - tq * sd_r, r + tq * sd_r),
         "knob_height_m": (h - th * sd_h, h + th * sd_h),
@@ -493,29 +677,38 @@ def estimate_door(
         "hinge_in_base_y_m": (hinge_b[1] - tq * sd_hy, hinge_b[1] + tq * sd_hy),
         "theta2d_rad": (theta2d - th * sd_t2, theta2d + th * sd_t2),
     }
-    warnings: list[str] = []
     extra = 0.0
     if max_radius_sigma is not None and sd_r > max_radius_sigma:
-        need = arc_deg * (sd_r / max_radius_sigma) ** (1 / 2.5)
+        power = 2.5 if used == "position-only" else 1.5  # sigma_r ~ arc^-power at fixed samples per degree
+        need = arc_deg * (sd_r / max_radius_sigma) ** (1 / power)
         extra = float(max(need - arc_deg, 0.1))
         warnings.append(
             f"arc of {arc_deg:.1f} deg too short: radius sigma {sd_r * 1000:.1f} mm exceeds "
             f"the requested maximum of {max_radius_sigma * 1000:.1f} mm; open the door about "
             f"{extra:.1f} deg more (~{need:.1f} deg in all) during estimation"
         )
-    if method == "kasa":
+    if method == "kasa" and used == "position-only":
         warnings.append("kasa (Eq. 4.8) is biased towards small radii on short noisy arcs; its intervals ignore that bias")
     return DoorEstimate(
         method=method, radius=float(r), knob_height=h, hinge_in_base=hinge_b, hinge_in_arm=hinge_o,
         base_in_door_frame=x1y1, base_pose=base_pose, side=side,
         door_angle_start=door_start, door_angle_end=float(door_end), grasp_yaw=grasp_yaw,
         theta2d=theta2d, theta3d=theta3d, arc_deg=arc_deg, rms=rms, n_samples=n,
-        window=(float(part.t[0]), float(part.t[-1])), sigma=sigma,
+        window=(float(t[0]), float(t[-1])), sigma=sigma,
         ci95={k: (float(a), float(b)) for k, (a, b) in ci95.items()}, warnings=tuple(warnings),
-        robot=robot.name, link_lengths=ll, mount=(float(mx), float(my), float(mz)),
+        robot=robot.name, link_lengths=tuple(float(v) for v in robot.arm.link_lengths),  # type: ignore[arg-type]
+        mount=(float(mx), float(my), float(mz)),
         max_radius_sigma=max_radius_sigma, extra_degrees_needed=extra, inputs=tuple(inputs),
-        points_base=o_to_base(pts, robot),
+        fit=used, pose_source=pose_source, yaw_noise=yaw_noise, grasp_check=grasp,
+        arc_tilt=tilt, arc_tilt_sigma=sd_tilt, points_base=o_to_base(pts, robot),
     )
+
+
+def stats_t_975(dof: int) -> float:
+    """The 97.5 % quantile of Student's t with ``dof`` degrees of freedom (two-sided 95 %)."""
+    from scipy import stats
+
+    return float(stats.t.ppf(0.975, dof))
 
 
 def _rot(a: float) -> np.ndarray:

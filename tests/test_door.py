@@ -160,12 +160,14 @@ def test_window_defaults_to_the_estimation_phase():
     assert explicit.n_samples == 800
 
 
-def test_short_arc_warns_with_degrees_needed():
-    log = synth_log(arc_deg=3.0, q_noise=3e-4, seed=2)
-    est = estimate_door(log, ROBOT, max_radius_sigma=0.002)
+@pytest.mark.parametrize(("fit", "arc", "limit"), [("position", 3.0, 0.002), ("auto", 1.0, 0.0005)])
+def test_short_arc_warns_with_degrees_needed(fit, arc, limit):
+    log = synth_log(arc_deg=arc, q_noise=3e-4, seed=2)
+    est = estimate_door(log, ROBOT, fit=fit, max_radius_sigma=limit)
+    assert est.fit == ("position-only" if fit == "position" else "pose-aided")
     assert est.arc_too_short and est.extra_degrees_needed > 0
-    assert "more" in est.warnings[0] and f"{est.extra_degrees_needed:.1f}" in est.warnings[0]
-    relaxed = estimate_door(log, ROBOT, max_radius_sigma=10.0)
+    assert "more" in est.warnings[-1] and f"{est.extra_degrees_needed:.1f}" in est.warnings[-1]
+    relaxed = estimate_door(log, ROBOT, fit=fit, max_radius_sigma=10.0)
     assert not relaxed.arc_too_short
 
 

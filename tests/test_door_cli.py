@@ -47,7 +47,7 @@ def test_estimate_door_json_matches_truth(door_log, tmp_path):
 
 
 def test_kasa_method_and_window_option(door_log):
-    res = _run(["estimate-door", str(door_log), "--method", "kasa", "--window", "2.0:", "--json"])
+    res = _run(["estimate-door", str(door_log), "--method", "kasa", "--fit", "position", "--window", "2.0:", "--json"])
     assert res.exit_code == 0, res.output
     d = json.loads(res.stdout)
     assert d["method"] == "kasa" and d["window_s"][0] >= 2.0
@@ -58,10 +58,10 @@ def test_strict_short_arc_exits_4_naming_degrees(tmp_path):
     log = synth_log(arc_deg=3.0, q_noise=3e-4, seed=2)
     path = tmp_path / "short.csv"
     write_log(log, path)
-    res = _run(["estimate-door", str(path), "--max-radius-sigma", "0.002", "--strict"])
+    res = _run(["estimate-door", str(path), "--fit", "position", "--max-radius-sigma", "0.002", "--strict"])
     assert res.exit_code == 4
     assert "too short" in res.stderr and "deg more" in res.stderr
-    relaxed = _run(["estimate-door", str(path), "--max-radius-sigma", "0.002"])
+    relaxed = _run(["estimate-door", str(path), "--fit", "position", "--max-radius-sigma", "0.002"])
     assert relaxed.exit_code == 0 and "warning" in relaxed.stderr
 
 

@@ -6,17 +6,29 @@ import math
 
 import click
 
-from ..door import METHODS, estimate_door
+from ..door import FIT_CHOICES, METHODS, estimate_door, estimate_door_from_poses
+from ..errors import UsageError
 from ..output import dumps
 from ..robot import load_robot
 from ._base import Command
-from ._common import call_with_params, check_plot_path, emit_json, info, log_options, robot_option, warn, write_output, write_plot
+from ._common import (
+    call_with_params,
+    check_plot_path,
+    emit_json,
+    flag_hints,
+    info,
+    log_options,
+    robot_option,
+    warn,
+    write_output,
+    write_plot,
+)
 from ._types import Finite, InputFile, OutputFile, TimeWindow
 
 
-def library_options(*, method, window, max_radius_sigma, initial_door_angle) -> dict:
+def library_options(*, method, fit, window, max_radius_sigma, initial_door_angle) -> dict:
     """``estimate_door``'s options from this command's click parameters (``batch`` uses it too)."""
-    return {"method": method, "window": window, "max_radius_sigma": max_radius_sigma,
+    return {"method": method, "fit": fit, "window": window, "max_radius_sigma": max_radius_sigma,
             "initial_door_angle": math.radians(initial_door_angle)}
 
 
@@ -26,7 +38,18 @@ def library_options(*, method, window, max_radius_sigma, initial_door_angle) -> 
 @log_options
 @click.option("--method", type=click.Choice(METHODS), default="geometric", show_default=True,
               help="Circle fit: geometric (orthogonal distance, seeded by hyper), hyper, taubin, or kasa "
-                   "(the thesis's LLS, Eq. 4.8).")
+                   "(the thesis's LLS, Eq. 4.8); the position-only fit, which also seeds the pose-aided one.")
+@click.option("--fit", type=click.Choice(FIT_CHOICES), default="auto", show_default=True,
+              help="auto: position and the grasp's yaw together (pose-aided) unless the yaw does not turn "
+                   "with the door (then --method, with a warning); pose: pose-aided even then; "
+                   "position: --method only.")
+@click.option("--ee-frame", metavar="TOOL",
+              help="Take the grasp point from the /tf chain BASE -> TOOL instead of the arm's kinematics.")
+@click.option("--base-frame", metavar="BASE",
+              help="Base frame of --ee-frame / --ee-topic [default: base_link if recorded, else the root of "
+                   "TOOL's tree; for --ee-topic its header frame].")
+@click.option("--ee-topic", metavar="TOPIC",
+              help="Take the grasp pose from a geometry_msgs/PoseStamped or TransformStamped topic.")
 @click.option("--window", type=TimeWindow(), metavar="T0:T1",
               help="Estimation window, s [default: the log's 'estimation' phase, else the whole log].")
 @click.option("--max-radius-sigma", type=Finite(0, 1e3, min_open=True), default=0.01, show_default=True,
@@ -38,23 +61,33 @@ def library_options(*, method, window, max_radius_sigma, initial_door_angle) -> 
 @click.option("-o", "--out", type=OutputFile(), metavar="FILE", help="Also write the JSON to FILE.")
 @click.option("--plot", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Figure of the arc, fitted circle, hinge and base (png/svg/pdf).")
-def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, initial_door_angle,
-            strict, as_json, out, plot):
+def command(log_path, robot_spec, log_reader, method, fit, ee_frame, base_frame, ee_topic, window,
+            max_radius_sigma, initial_door_angle, strict, as_json, out, plot):
     """Estimate the door (radius r, knob height h, hinge) and the base pose from a trial opening.
 
     The base stands still while J2 pulls the door open a few degrees; the knob's arc (forward
     kinematics Eq. 4.3-4.5 of the logged q1..q5) is fitted with a circle, Eq. (4.6)-(4.8).
     The hinge comes out in the base frame without knowing the base heading; theta2d, theta3d
-    follow from Eq. (4.9).
+    follow from Eq. (4.9). With --ee-frame or --ee-topic the grasp pose comes from the log
+    (any arm); the robot file then only gives {O} and theta2d for planning. The grasp's yaw
+    turns with the door when the grasp is rigid: the default fit uses it (docs/design.md,
+    "Door estimation from recorded poses").
 
     \b
-    Example:
+    Examples:
       mrrtool estimate-door run.mcap --json | mrrtool plan-path - -o path.csv
+      mrrtool estimate-door panda.bag --ee-frame panda_hand --base-frame panda_link0
     """
     options = call_with_params(library_options, click.get_current_context().params)
+    if ee_frame and ee_topic:
+        raise UsageError("--ee-frame and --ee-topic: give one of them (a /tf frame or a pose topic)")
+    if base_frame and not (ee_frame or ee_topic):
+        raise UsageError("--base-frame needs --ee-frame TOOL or --ee-topic TOPIC")
     robot = load_robot(robot_spec, default="mobile-mrr")
-    log = log_reader(log_path, robot)
-    est = estimate_door(log, robot, **options, inputs=(log_path,))
+    if ee_frame or ee_topic:
+        est = _from_poses(log_path, robot, log_reader, ee_frame, base_frame, ee_topic, options)
+    else:
+        est = estimate_door(log_reader(log_path, robot), robot, **options, inputs=(log_path,))
     for w in est.warnings:
         warn(f"{log_path}: {w}")
     data = est.to_dict()
@@ -71,6 +104,17 @@ def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, 
     return 0
 
 
+def _from_poses(log_path, robot, log_reader, ee_frame, base_frame, ee_topic, options):
+    from ..io.tf import read_grasp_track
+
+    with flag_hints():
+        track, t0_ns, meta = read_grasp_track(log_path, frame=ee_frame, base_frame=base_frame, topic=ee_topic,
+                                              robot=robot, topics=log_reader.keywords.get("topics"))
+    where = f"/tf {track.parent} -> {track.child}" if ee_frame else f"{ee_topic} in {track.parent}"
+    return estimate_door_from_poses(track.times(t0_ns), track.position, track.rotation, robot, meta=meta,
+                                    pose_source=where, **options, inputs=(log_path,))
+
+
 def _human(est) -> str:
     ci = est.ci95
 
@@ -83,9 +127,11 @@ def _human(est) -> str:
 
     x1, y1 = est.base_in_door_frame
     bx, by, byaw = est.base_pose
+    fit = "pose-aided (position + yaw)" if est.fit == "pose-aided" else f"position-only ({est.method})"
     lines = [
-        f"door estimate ({est.method}, {est.n_samples} samples, window {est.window[0]:.3f}:{est.window[1]:.3f} s, "
+        f"door estimate ({fit}, {est.n_samples} samples, window {est.window[0]:.3f}:{est.window[1]:.3f} s, "
         f"arc {est.arc_deg:.2f} deg)",
+        f"  {'grasp pose from':<26}{est.pose_source}",
         row("radius r", est.radius, "radius_m"),
         row("knob height h (above {O})", est.knob_height, "knob_height_m"),
         row("hinge in base x", est.hinge_in_base[0], "hinge_in_base_x_m"),
@@ -98,4 +144,10 @@ def _human(est) -> str:
         f"  {'theta3d':<26}{math.degrees(est.theta3d):>10.4f} deg",
         f"  {'rms residual':<26}{est.rms * 1000:>10.3f} mm",
     ]
+    if est.yaw_noise is not None:
+        lines.append(f"  {'orientation noise':<26}{est.yaw_noise * 1000:>10.3f} mrad")
+    if est.grasp_check is not None:
+        g = est.grasp_check
+        lines.append(f"  {'rigid-grasp check':<26}{g.ratio:>10.4f} (arc / yaw increments, {g.z:+.1f} sigma from 1: "
+                     f"{'rigid' if g.rigid else 'not rigid'})")
     return "\n".join(lines)

@@ -129,6 +129,17 @@ class TransformGraph:
             rot = rot * r
         return PoseTrack(parent, child, np.asarray(t_ns, dtype=np.int64), pos, rot, self.source)
 
+    def default_base(self, child: str) -> str:
+        """``base_link`` when recorded, else the root of the tree above ``child``."""
+        if "base_link" in self.frames:
+            return "base_link"
+        parents = {c: p for p, c in self.edges}
+        frame, seen = _frame(child), set()
+        while frame in parents and frame not in seen:
+            seen.add(frame)
+            frame = parents[frame]
+        return frame
+
     def _path(self, parent: str, child: str) -> list[tuple[Edge, bool]]:
         """The edges from ``parent`` to ``child`` (breadth first), each with its direction."""
         links: dict[str, list[tuple[str, Edge, bool]]] = {}
@@ -252,6 +263,35 @@ def base_track(cont: Container, source: str, parent: str = "odom", child: str = 
     track = read_transforms(cont, source).chain(parent, child)
     yaw = track.rotation.as_euler("ZYX")[:, 0]
     return track.t_ns, np.column_stack([track.position[:, 0], track.position[:, 1], yaw])
+
+
+def read_grasp_track(path: str | Path, *, frame: str | None = None, base_frame: str | None = None,
+                     topic: str | None = None, robot=None, topics: dict | None = None
+                     ) -> tuple[PoseTrack, int, dict]:
+    """The pose of a tool in a base frame from a ROS log, with the log's time origin and meta.
+
+    Either ``frame`` (the /tf chain ``base_frame`` -> ``frame``; ``base_frame`` defaults to
+    ``TransformGraph.default_base``) or ``topic`` (a PoseStamped / TransformStamped stream, in
+    ``base_frame`` through /tf when given and different from its header frame). The time origin
+    is ``read_log``'s (``robot`` and ``topics`` as there), or the track's first stamp when the
+    log has no signal ``read_log`` reads. Returns (track, t0_ns, meta).
+    """
+    from . import read_raw
+
+    if (frame is None) == (topic is None):
+        raise InvalidParameter("frame", "give either frame (a /tf frame) or topic (a pose topic), not both or neither")
+    source = str(path)
+    with open_log_container(path) as cont:
+        if topic is not None:
+            track = pose_stream(cont, source, topic)
+            if base_frame is not None and _frame(base_frame) != track.parent:
+                track = compose(read_transforms(cont, source).chain(base_frame, track.parent), track)
+        else:
+            graph = read_transforms(cont, source)
+            track = graph.chain(base_frame or graph.default_base(str(frame)), str(frame))
+    raw = read_raw(path, robot, topics)
+    t0 = raw.t0_ns if (raw.streams or raw.t0_ns) else int(track.t_ns[0])
+    return track, int(t0), raw.meta
 
 
 def open_log_container(path: str | Path) -> Container:

@@ -1,0 +1,154 @@
+"""Pose-aided arc fit: the grasp's position and its yaw together, and the rigid-grasp check.
+
+With a rigid grasp the gripper turns with the leaf, so its yaw psi_k (about the vertical hinge)
+is the door angle plus a constant: the knob sits at c + r u(psi_k + beta), u(a) = (cos a, sin a).
+Known angle increments make the radius observable from the chord, where a position-only circle
+fit on a short arc is limited by the curvature of a few millimetres of sagitta. This is the
+revolute-joint model of Sturm, Stachniss and Burgard, "A probabilistic framework for learning
+kinematic models of articulated objects", JAIR 41 (2011): a rotation axis, radius and angle
+offset fitted to a 6-D pose track, here restricted to a vertical axis (the thesis's door,
+sec. 4.5.2) and to the yaw of the orientation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import NotConverged
+
+GRASP_Z = 4.0  # |z| above which the yaw increments disagree with the arc (a slipping grasp)
+
+
+@dataclass(frozen=True)
+class PoseAidedFit:
+    """Centre (cx, cy), radius r and yaw offset beta (knob angle = yaw + beta), their covariance
+    ``cov`` (4 x 4, that order), and the noise levels the residuals show: ``sigma_position``
+    (radial residual, m) and ``sigma_yaw`` (rad; 0 when below what the residuals resolve)."""
+
+    cx: float
+    cy: float
+    r: float
+    beta: float
+    cov: np.ndarray
+    sigma_position: float
+    sigma_yaw: float
+    rms: float
+
+
+@dataclass(frozen=True)
+class GraspCheck:
+    """Do the yaw increments agree with the position-only arc? ``ratio`` = d(knob angle about the
+    position-only centre) / d(yaw), 1 for a rigid grasp; ``sigma`` its 1-sigma (regression and
+    centre uncertainty); ``z`` = (ratio - 1) / sigma; ``rigid`` = |z| <= ``GRASP_Z``."""
+
+    ratio: float
+    sigma: float
+    z: float
+    rigid: bool
+
+    def to_dict(self) -> dict:
+        return {"yaw_ratio": self.ratio, "sigma": self.sigma, "z": self.z, "rigid": self.rigid}
+
+
+def _radial_tangential(q: np.ndarray, yaw: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Residual of q (centred points) against c + r u(yaw + beta), split along u and its normal."""
+    a = yaw + x[3]
+    ca, sa = np.cos(a), np.sin(a)
+    dx, dy = q[:, 0] - x[0], q[:, 1] - x[1]
+    return dx * ca + dy * sa - x[2], -dx * sa + dy * ca, ca, sa
+
+
+def fit_arc_with_yaw(p: np.ndarray, yaw: np.ndarray, seed: tuple[float, float, float]) -> PoseAidedFit:
+    """Fit (cx, cy, r, beta) to knob points ``p`` (N, 2) and grasp yaws ``yaw`` (N,), rad.
+
+    Least squares (``scipy.optimize.least_squares``, Levenberg-Marquardt) on the residual split
+    into a radial part (position noise only) and a tangential part (position noise plus r times
+    the yaw noise). A first pass with equal weights gives the 2 x 2 covariance S of the two parts
+    (sigma_t^2 = sigma_p^2 + r^2 sigma_yaw^2 when the noises are independent; correlated when
+    both come from the same joint angles), and the second pass whitens the residuals by S (the
+    maximum-likelihood fit for Gaussian noise, to first order in the yaw noise). ``seed`` is a
+    position-only circle (cx, cy, r). Raises ``NotConverged``.
+    """
+    from scipy import optimize
+
+    p = np.asarray(p, dtype=float)
+    yaw = np.unwrap(np.asarray(yaw, dtype=float))
+    yaw = yaw - yaw[0]
+    shift = p.mean(axis=0)
+    q = p - shift
+    cx, cy, r = seed
+    c = np.array([cx, cy]) - shift
+    a0 = np.arctan2(q[:, 1] - c[1], q[:, 0] - c[0]) - yaw
+    beta = math.atan2(float(np.mean(np.sin(a0))), float(np.mean(np.cos(a0))))
+    x = np.array([c[0], c[1], r, beta])
+
+    def residuals(x: np.ndarray, white: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Whitened residuals (2N,) and their Jacobian (2N, 4)."""
+        rad, tan, ca, sa = _radial_tangential(q, yaw, x)
+        j_rad = np.column_stack([-ca, -sa, -np.ones_like(ca), tan])
+        j_tan = np.column_stack([sa, -ca, np.zeros_like(ca), -(rad + x[2])])
+        (w00, w01), (w10, w11) = white
+        res = np.concatenate([w00 * rad + w01 * tan, w10 * rad + w11 * tan])
+        jac = np.vstack([w00 * j_rad + w01 * j_tan, w10 * j_rad + w11 * j_tan])
+        return res, jac
+
+    def solve(x0: np.ndarray, white: np.ndarray) -> np.ndarray:
+        sol = optimize.least_squares(lambda x: residuals(x, white)[0], x0, jac=lambda x: residuals(x, white)[1],
+                                     method="lm", xtol=1e-12, ftol=1e-12)
+        if not sol.success or not np.all(np.isfinite(sol.x)):
+            raise NotConverged(f"pose-aided arc fit did not converge: {sol.message}")
+        return sol.x
+
+    n = len(q)
+    x = solve(x, np.eye(2))
+    rad, tan, _, _ = _radial_tangential(q, yaw, x)
+    S = np.cov(np.vstack([rad, tan]), bias=False) * (n - 1) / max(n - 2, 1)
+    try:
+        white = np.linalg.inv(np.linalg.cholesky(S))
+    except np.linalg.LinAlgError:  # noise-free (or degenerate) residuals: any positive weights
+        white = np.eye(2)
+    x = solve(x, white)
+    res, J = residuals(x, white)
+    s2 = float(res @ res) / max(2 * n - 4, 1)
+    try:
+        cov = s2 * np.linalg.inv(J.T @ J)
+    except np.linalg.LinAlgError:
+        cov = np.full((4, 4), np.inf)
+    rad, tan, _, _ = _radial_tangential(q, yaw, x)
+    r_fit = abs(float(x[2]))
+    s_rad = math.sqrt(S[0, 0])
+    sigma_yaw = math.sqrt(max(S[1, 1] - S[0, 0], 0.0)) / r_fit if r_fit > 0 else float("nan")
+    rms = float(math.sqrt((rad @ rad + tan @ tan) / n))
+    return PoseAidedFit(float(x[0] + shift[0]), float(x[1] + shift[1]), r_fit, float(x[3]), cov,
+                        s_rad, sigma_yaw, rms)
+
+
+def check_rigid_grasp(p: np.ndarray, yaw: np.ndarray, centre: tuple[float, float], cov_centre: np.ndarray
+                      ) -> GraspCheck:
+    """Compare the yaw increments with the knob's angle about the position-only centre.
+
+    The slope of knob angle against yaw is 1 for a rigid grasp. Its variance adds the regression
+    scatter and the centre's covariance ``cov_centre`` (2 x 2) propagated through the slope
+    (numerical gradient); |slope - 1| > ``GRASP_Z`` sigma means a slipping or compliant grasp.
+    """
+    p = np.asarray(p, dtype=float)
+    yaw = np.unwrap(np.asarray(yaw, dtype=float))
+    yc = yaw - yaw.mean()
+    syy = float(yc @ yc)
+
+    def slope(c: np.ndarray) -> tuple[float, np.ndarray]:
+        a = np.unwrap(np.arctan2(p[:, 1] - c[1], p[:, 0] - c[0]))
+        b = float(yc @ (a - a.mean())) / syy
+        return b, a - a.mean() - b * yc
+
+    c = np.array(centre, dtype=float)
+    b, res = slope(c)
+    var_reg = float(res @ res) / max(len(p) - 2, 1) / syy
+    step = 1e-6 * max(1.0, float(np.hypot(*np.ptp(p, axis=0))))
+    grad = np.array([(slope(c + step * e)[0] - slope(c - step * e)[0]) / (2 * step) for e in np.eye(2)])
+    sigma = math.sqrt(max(var_reg + float(grad @ np.asarray(cov_centre) @ grad), 0.0))
+    z = (b - 1.0) / sigma if sigma > 0 else (0.0 if b == 1.0 else math.copysign(math.inf, b - 1.0))
+    return GraspCheck(b, sigma, float(z), bool(abs(z) <= GRASP_Z))
