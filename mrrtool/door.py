@@ -660,7 +660,7 @@ def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.
     cov_hb = A @ cov[:2, :2] @ A.T
     sd_r = float(math.sqrt(max(cov[2, 2], 0.0)))
     sd_hx, sd_hy = (float(math.sqrt(max(v, 0.0))) for v in np.diag(cov_hb))
-    l2 = robot.arm.link_lengths[1]
+    l1, l2, l3, l4 = robot.arm.link_lengths
     sd_t2 = sd_h / (l2 * math.cos(theta2d)) if abs(math.cos(theta2d)) > 0 else float("inf")
     sigma = {
         "radius_m": sd_r,
@@ -696,7 +696,7 @@ def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.
         theta2d=theta2d, theta3d=theta3d, arc_deg=arc_deg, rms=rms, n_samples=n,
         window=(float(t[0]), float(t[-1])), sigma=sigma,
         ci95={k: (float(a), float(b)) for k, (a, b) in ci95.items()}, warnings=tuple(warnings),
-        robot=robot.name, link_lengths=tuple(float(v) for v in robot.arm.link_lengths),  # type: ignore[arg-type]
+        robot=robot.name, link_lengths=(float(l1), float(l2), float(l3), float(l4)),
         mount=(float(mx), float(my), float(mz)),
         max_radius_sigma=max_radius_sigma, extra_degrees_needed=extra, inputs=tuple(inputs),
         fit=used, pose_source=pose_source, yaw_noise=yaw_noise, grasp_check=grasp,

@@ -65,12 +65,14 @@ def fit_arc_with_yaw(p: np.ndarray, yaw: np.ndarray, seed: tuple[float, float, f
     """Fit (cx, cy, r, beta) to knob points ``p`` (N, 2) and grasp yaws ``yaw`` (N,), rad.
 
     Least squares (``scipy.optimize.least_squares``, Levenberg-Marquardt) on the residual split
-    into a radial part (position noise only) and a tangential part (position noise plus r times
-    the yaw noise). A first pass with equal weights gives the 2 x 2 covariance S of the two parts
-    (sigma_t^2 = sigma_p^2 + r^2 sigma_yaw^2 when the noises are independent; correlated when
-    both come from the same joint angles), and the second pass whitens the residuals by S (the
-    maximum-likelihood fit for Gaussian noise, to first order in the yaw noise). ``seed`` is a
-    position-only circle (cx, cy, r). Raises ``NotConverged``.
+    into a radial part (position noise sigma_p only) and a tangential part (position noise plus
+    r times the yaw noise: sigma_t^2 = sigma_p^2 + r^2 sigma_yaw^2, the noises independent). A
+    first pass with equal weights gives both levels from the residuals; the second weights each
+    part by its level, with sigma_t a function of the fitted r. That r-dependence matters: the
+    yaw is a noisy regressor, and with sigma_t held fixed the fit would shrink the arc by the
+    errors-in-variables attenuation 1 - sigma_yaw^2 / var(yaw) (0.2 mm, half a sigma, on a 10 deg
+    arc with 1 mrad); minimising with sigma_t(r) is Deming's regression, which does not. ``seed``
+    is a position-only circle (cx, cy, r). Raises ``NotConverged``.
     """
     from scipy import optimize
 
@@ -85,45 +87,50 @@ def fit_arc_with_yaw(p: np.ndarray, yaw: np.ndarray, seed: tuple[float, float, f
     beta = math.atan2(float(np.mean(np.sin(a0))), float(np.mean(np.cos(a0))))
     x = np.array([c[0], c[1], r, beta])
 
-    def residuals(x: np.ndarray, white: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Whitened residuals (2N,) and their Jacobian (2N, 4)."""
+    def residuals(x: np.ndarray, sp: float, sy: float) -> tuple[np.ndarray, np.ndarray]:
+        """Weighted residuals (2N,) and their Jacobian (2N, 4)."""
         rad, tan, ca, sa = _radial_tangential(q, yaw, x)
-        j_rad = np.column_stack([-ca, -sa, -np.ones_like(ca), tan])
-        j_tan = np.column_stack([sa, -ca, np.zeros_like(ca), -(rad + x[2])])
-        (w00, w01), (w10, w11) = white
-        res = np.concatenate([w00 * rad + w01 * tan, w10 * rad + w11 * tan])
-        jac = np.vstack([w00 * j_rad + w01 * j_tan, w10 * j_rad + w11 * j_tan])
-        return res, jac
+        st = math.sqrt(sp * sp + (x[2] * sy) ** 2)
+        j_rad = np.column_stack([-ca, -sa, -np.ones_like(ca), tan]) / sp
+        j_tan = np.column_stack([sa, -ca, -tan * x[2] * sy * sy / (st * st), -(rad + x[2])]) / st
+        return np.concatenate([rad / sp, tan / st]), np.vstack([j_rad, j_tan])
 
-    def solve(x0: np.ndarray, white: np.ndarray) -> np.ndarray:
-        sol = optimize.least_squares(lambda x: residuals(x, white)[0], x0, jac=lambda x: residuals(x, white)[1],
+    def solve(x0: np.ndarray, sp: float, sy: float) -> np.ndarray:
+        sol = optimize.least_squares(lambda x: residuals(x, sp, sy)[0], x0, jac=lambda x: residuals(x, sp, sy)[1],
                                      method="lm", xtol=1e-12, ftol=1e-12)
         if not sol.success or not np.all(np.isfinite(sol.x)):
             raise NotConverged(f"pose-aided arc fit did not converge: {sol.message}")
         return sol.x
 
     n = len(q)
-    x = solve(x, np.eye(2))
+    x = solve(x, 1.0, 0.0)
     rad, tan, _, _ = _radial_tangential(q, yaw, x)
-    S = np.cov(np.vstack([rad, tan]), bias=False) * (n - 1) / max(n - 2, 1)
-    try:
-        white = np.linalg.inv(np.linalg.cholesky(S))
-    except np.linalg.LinAlgError:  # noise-free (or degenerate) residuals: any positive weights
-        white = np.eye(2)
-    x = solve(x, white)
-    res, J = residuals(x, white)
-    s2 = float(res @ res) / max(2 * n - 4, 1)
-    try:
-        cov = s2 * np.linalg.inv(J.T @ J)
-    except np.linalg.LinAlgError:
-        cov = np.full((4, 4), np.inf)
+    s_rad = math.sqrt(float(rad @ rad) / max(n - 2, 1))
+    s_tan = math.sqrt(float(tan @ tan) / max(n - 2, 1))
+    sigma_yaw = math.sqrt(max(s_tan**2 - s_rad**2, 0.0)) / abs(x[2])
+    if s_rad > 0:  # else noise-free: the first pass is exact
+        x = solve(x, s_rad, sigma_yaw)
+    res, J = residuals(x, max(s_rad, 1e-12), sigma_yaw)
+    cov = _sandwich(res.reshape(2, n), J[:n], J[n:])
     rad, tan, _, _ = _radial_tangential(q, yaw, x)
-    r_fit = abs(float(x[2]))
-    s_rad = math.sqrt(S[0, 0])
-    sigma_yaw = math.sqrt(max(S[1, 1] - S[0, 0], 0.0)) / r_fit if r_fit > 0 else float("nan")
     rms = float(math.sqrt((rad @ rad + tan @ tan) / n))
-    return PoseAidedFit(float(x[0] + shift[0]), float(x[1] + shift[1]), r_fit, float(x[3]), cov,
+    return PoseAidedFit(float(x[0] + shift[0]), float(x[1] + shift[1]), abs(float(x[2])), float(x[3]), cov,
                         s_rad, sigma_yaw, rms)
+
+
+def _sandwich(w: np.ndarray, j_rad: np.ndarray, j_tan: np.ndarray) -> np.ndarray:
+    """Covariance A^-1 B A^-1 of the fit from its weighted residuals ``w`` (2, N: radial,
+    tangential) and their Jacobians: B uses the residuals' own 2 x 2 covariance, so a correlation
+    between position and yaw noise (both from the same joint angles) or a misjudged level widens
+    the interval instead of being ignored; for independent noise at the fitted levels B = A."""
+    S = w @ w.T / max(w.shape[1] - 2, 1)
+    A = j_rad.T @ j_rad + j_tan.T @ j_tan
+    B = S[0, 0] * j_rad.T @ j_rad + S[1, 1] * j_tan.T @ j_tan + S[0, 1] * (j_rad.T @ j_tan + j_tan.T @ j_rad)
+    try:
+        Ai = np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        return np.full((4, 4), np.inf)
+    return Ai @ B @ Ai
 
 
 def check_rigid_grasp(p: np.ndarray, yaw: np.ndarray, centre: tuple[float, float], cov_centre: np.ndarray

@@ -55,10 +55,6 @@ class PoseTrack:
         """Stamps in seconds from ``t0_ns`` (the log's time origin)."""
         return (self.t_ns - int(t0_ns)) / 1e9
 
-    def yaw(self) -> np.ndarray:
-        """Heading (rad, unwrapped) of the child's x axis about the parent's z axis (Z-Y-X yaw)."""
-        return np.unwrap(self.rotation.as_euler("ZYX")[:, 0])
-
 
 @dataclass
 class Edge:

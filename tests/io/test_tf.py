@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from mrrtool.errors import BadInput
 from mrrtool.io import read_log
 from mrrtool.io.tf import base_track, open_log_container, pose_stream, read_transforms
-from tests.tf_logs import Motion, write_tf_log
+from tf_logs import Motion, write_tf_log
 
 T0 = 1_700_000_000_000_000_000
 
@@ -67,7 +67,7 @@ def test_slow_edges_are_interpolated_onto_the_stamps_of_the_moving_edge(tmp_path
     assert np.array_equal(track.t_ns, fast)
     k = np.arange(n) / 4  # the slow edge moves linearly per sample: interpolation is exact
     assert np.allclose(track.position[:, 0], 0.002 * k, atol=1e-12)
-    assert np.allclose(track.yaw(), 0.004 * k, atol=1e-9)  # slerp about a fixed axis is linear in angle
+    assert np.allclose(track.rotation.as_euler("ZYX")[:, 0], 0.004 * k, atol=1e-9)  # slerp about a fixed axis is linear in angle
 
 
 def test_absent_frame_lists_the_frames_present(tmp_path):
