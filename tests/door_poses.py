@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 from scipy.spatial.transform import Rotation
-
 from tf_logs import Motion, write_tf_log
 
 HINGE_B = np.array([1.11, -0.84])  # the door of tests/door_logs.py seen from the base: knob ahead

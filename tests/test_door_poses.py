@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from door_poses import HINGE_B, KNOB_Z, RADIUS, grasp_track, write_grasp_log
 
 from mrrtool.cli import cli
 from mrrtool.door import circle_covariance, door_estimate_from_dict, estimate_door_from_poses, fit_circle_geometric
 from mrrtool.door_pose import GRASP_Z, check_rigid_grasp, fit_arc_with_yaw
 from mrrtool.robot import load_robot
-from door_poses import HINGE_B, KNOB_Z, RADIUS, grasp_track, write_grasp_log
 
 ROBOT = load_robot("mobile-mrr")
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from tf_logs import Motion, write_tf_log
 
 from mrrtool.errors import BadInput
 from mrrtool.io import read_log
 from mrrtool.io.tf import base_track, open_log_container, pose_stream, read_transforms
-from tf_logs import Motion, write_tf_log
 
 T0 = 1_700_000_000_000_000_000
 
