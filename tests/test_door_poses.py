@@ -192,3 +192,27 @@ def test_csv_with_ee_frame_is_bad_input(tmp_path):
     p.write_text("t,q_j1\n0,0\n1,1\n")
     res = _run(["estimate-door", str(p), "--ee-frame", "tool"])
     assert res.exit_code == 3 and "transforms are read from ROS logs" in res.stderr
+
+
+def test_door_plot_has_an_inset_zoomed_onto_the_short_arc():
+    from mrrtool.plots.door import plot_door_estimate
+
+    t, pos, rot = grasp_track(arc_deg=10.0, seed=3)
+    est = estimate_door_from_poses(t, pos, rot, ROBOT)
+    fig = plot_door_estimate(est)
+    (main_ax,) = fig.axes
+    (inset,) = main_ax.child_axes
+    p = est.points_base
+    (x0, x1), (y0, y1) = inset.get_xlim(), inset.get_ylim()
+    assert x0 < p[:, 0].min() and p[:, 0].max() < x1 and y0 < p[:, 1].min() and p[:, 1].max() < y1
+    extent = float(np.max(np.ptp(p, axis=0)))
+    assert x1 - x0 == pytest.approx(1.1 * extent) and y1 - y0 == pytest.approx(1.1 * extent)  # same scale in x, y
+    assert (x1 - x0) < 0.15 * np.ptp(main_ax.get_xlim())  # a zoom, not the overview again
+    # drawn, the inset hides neither the base footprint nor the hinge
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    box = inset.get_window_extent()
+    hidden = main_ax.transData.transform([[-0.45, -0.325], [0.45, 0.325], [0.45, -0.325], [-0.45, 0.325],
+                                          est.hinge_in_base])
+    assert not any(box.contains(x, y) for x, y in hidden)
