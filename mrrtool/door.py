@@ -548,6 +548,9 @@ def estimate_door_from_poses(
     t0, t1 = _window(t, meta, window)
     keep = (t >= t0) & (t <= t1)
     n = int(keep.sum())
+    if n == 0:
+        raise BadInput(f"{src}: estimation window {t0:.3f}:{t1:.3f} s holds no pose; the poses span "
+                       f"{t[0]:.3f}:{t[-1]:.3f} s")
     if n < 10:
         raise NotConverged(f"{src}: estimation window {t0:.3f}:{t1:.3f} s holds {n} poses; need at least 10")
     p = position[keep]

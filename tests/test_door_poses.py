@@ -216,3 +216,11 @@ def test_door_plot_has_an_inset_zoomed_onto_the_short_arc():
     hidden = main_ax.transData.transform([[-0.45, -0.325], [0.45, 0.325], [0.45, -0.325], [-0.45, 0.325],
                                           est.hinge_in_base])
     assert not any(box.contains(x, y) for x, y in hidden)
+
+
+def test_window_outside_the_poses_is_bad_input(tmp_path):
+    path, *_ = write_grasp_log(tmp_path / "grasp.bag", n=200)
+    res = _run(["estimate-door", str(path), "--ee-frame", "tool", "--window", "100:200"])
+    assert res.exit_code == 3 and "holds no pose; the poses span 1.000:21.000 s" in res.stderr
+    inside = _run(["estimate-door", str(path), "--ee-frame", "tool", "--window", "6:21", "--json"])
+    assert inside.exit_code == 0 and json.loads(inside.stdout)["window_s"][0] >= 6.0
