@@ -467,8 +467,8 @@ def estimate_door(
     >>> q = np.column_stack([q1, np.full(50, 0.3), np.full(50, -0.3), np.zeros(50), np.zeros(50)])
     >>> log = JointLog(t=np.linspace(0.0, 1.0, 50), joint_names=robot.joint_names[:5], q=q)
     >>> est = estimate_door(log, robot)
-    >>> round(est.radius, 4), round(est.theta2d, 4), est.hinge_in_base.round(4).tolist(), est.fit
-    (0.8344, 0.3, [0.3, 0.0], 'pose-aided')
+    >>> round(est.radius, 4), round(est.theta2d, 4), est.hinge_in_base.round(4).tolist() == [0.3, 0.0], est.fit
+    (0.8344, 0.3, True, 'pose-aided')
     """
     _check_choices(method, fit)
     log.require("q", what="door estimation")

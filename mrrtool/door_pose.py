@@ -73,6 +73,17 @@ def fit_arc_with_yaw(p: np.ndarray, yaw: np.ndarray, seed: tuple[float, float, f
     errors-in-variables attenuation 1 - sigma_yaw^2 / var(yaw) (0.2 mm, half a sigma, on a 10 deg
     arc with 1 mrad); minimising with sigma_t(r) is Deming's regression, which does not. ``seed``
     is a position-only circle (cx, cy, r). Raises ``NotConverged``.
+
+    Examples
+    --------
+    A 10 deg arc of r = 0.84 m about (1, 2), the gripper's yaw 0.5 rad off the knob's angle:
+
+    >>> import numpy as np
+    >>> a = np.linspace(0.0, np.radians(10.0), 200)
+    >>> p = np.column_stack([1 + 0.84 * np.cos(a), 2 + 0.84 * np.sin(a)])
+    >>> fit = fit_arc_with_yaw(p, a - 0.5, seed=(0.9, 2.1, 0.8))
+    >>> round(fit.cx, 9), round(fit.cy, 9), round(fit.r, 9)
+    (1.0, 2.0, 0.84)
     """
     from scipy import optimize
 
