@@ -314,7 +314,8 @@ def door_summary(data: dict) -> Summary:
             ("fit RMS", fmt(None if data.get("rms_m") is None else data["rms_m"] * 1e3, "mm", 3))]
     status = "warning" if data.get("warnings") else "ok"
     finding = f"door r = {fmt(data.get('radius_m'), 'm')} from a {fmt(data.get('arc_deg'), '°', 3)} arc"
-    return status, f"{finding} ({data.get('method', '?')})", figs
+    fit = "pose-aided" if data.get("fit") == "pose-aided" else data.get("method", "?")
+    return status, f"{finding} ({fit})", figs
 
 
 def path_summary(data: dict) -> Summary:

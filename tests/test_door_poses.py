@@ -224,3 +224,13 @@ def test_window_outside_the_poses_is_bad_input(tmp_path):
     assert res.exit_code == 3 and "holds no pose; the poses span 1.000:21.000 s" in res.stderr
     inside = _run(["estimate-door", str(path), "--ee-frame", "tool", "--window", "6:21", "--json"])
     assert inside.exit_code == 0 and json.loads(inside.stdout)["window_s"][0] >= 6.0
+
+
+def test_report_summary_names_the_fit_used():
+    from mrrtool.report import door_summary
+
+    t, pos, rot = grasp_track(arc_deg=12.0, seed=5)
+    for fit, label in (("auto", "(pose-aided)"), ("position", "(geometric)")):
+        _, finding, _ = door_summary(json.loads(json.dumps(estimate_door_from_poses(t, pos, rot, ROBOT, fit=fit).to_dict(),
+                                                           default=float)))
+        assert finding.endswith(label), finding
