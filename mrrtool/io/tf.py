@@ -252,11 +252,18 @@ def compose(outer: PoseTrack, inner: PoseTrack) -> PoseTrack:
                      o.rotation * inner.rotation, inner.source)
 
 
-def base_track(cont: Container, source: str, parent: str = "odom", child: str = "base_link"
+def base_track(cont: Container, source: str, parent: str | None = None, child: str | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
     """Planar base samples from the chain ``parent`` -> ``child``: stamps (N,) ns and (N, 3)
-    x, y, yaw (yaw in [-pi, pi], the ``base`` signal of a ``JointLog``)."""
-    track = read_transforms(cont, source).chain(parent, child)
+    x, y, yaw (yaw in [-pi, pi], the ``base`` signal of a ``JointLog``).
+
+    ``parent`` defaults to the first of ``odom``, ``map`` recorded, ``child`` to the first of
+    ``base_link``, ``base_footprint``; absent frames raise ``BadInput`` as in ``chain``."""
+    graph = read_transforms(cont, source)
+    frames = set(graph.frames)
+    parent = parent or next((f for f in ("odom", "map") if f in frames), "odom")
+    child = child or next((f for f in ("base_link", "base_footprint") if f in frames), "base_link")
+    track = graph.chain(parent, child)
     yaw = track.rotation.as_euler("ZYX")[:, 0]
     return track.t_ns, np.column_stack([track.position[:, 0], track.position[:, 1], yaw])
 

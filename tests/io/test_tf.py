@@ -108,6 +108,17 @@ def test_base_track_gives_planar_pose_from_odom_chain(tmp_path):
     assert np.allclose(base[:, 0], 0.01 * np.arange(50)) and np.allclose(base[:, 2], 0.002 * np.arange(50))
 
 
+def test_base_track_defaults_to_map_and_base_footprint_when_those_are_recorded(tmp_path):
+    _, _, _, _, odom = _arm(30)
+    pose = Motion("map", "base_footprint", odom.t_ns, odom.pos, odom.rot)
+    path = write_tf_log(tmp_path / "map.mcap", "mcap", tf=[pose])
+    with open_log_container(path) as cont:
+        t_ns, base = base_track(cont, str(path))
+        with pytest.raises(BadInput, match="frame 'odom' is not in the recorded transforms"):
+            base_track(cont, str(path), parent="odom")
+    assert np.allclose(base[:, 0], 0.01 * np.arange(30)) and np.allclose(base[:, 2], 0.002 * np.arange(30))
+
+
 @pytest.mark.parametrize("kind", ["ros1", "mcap"])
 def test_pose_stream_reads_posestamped_on_the_time_origin_of_read_log(tmp_path, kind):
     n = 40
