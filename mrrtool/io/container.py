@@ -20,10 +20,11 @@ from ..profiles import Profile
 from ..robot import RobotModel
 from .align import RawLog
 from .codec import Assembler, DecodeReport, JointStateColumns, RawBatch, decode_joint_states, decode_per_message
-from .discover import provenance, resolve
+from .discover import Resolution, provenance, resolve
 from .errors import TopicNotFound, one_line, present
 from .signals import (
     JOINT_STATE,
+    TF_TYPES,
     Recorded,
     Samples,
     SignalRequest,
@@ -33,7 +34,7 @@ from .signals import (
     report_notes,
     streams_from_samples,
 )
-from .topics import DEFAULT, Source
+from .topics import DEFAULT, DEFAULT_TOPICS, FOUND, Source
 
 BATCH = 65536  # messages per batch where a library hands messages over one by one
 Progress = Callable[[int, int], None]  # callback(messages_done, messages_total)
@@ -126,6 +127,8 @@ def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, So
     wanted: dict[str, list[SignalRequest]] = {}
     for signal, src in mapping.items():
         topic = find_topic(cont.topics, src.topic)
+        if signal == "base" and topic is not None and topic.msgtype in TF_TYPES:
+            continue  # a /tf chain, read after the topics
         if topic is None:
             if src.origin != DEFAULT:
                 raise TopicNotFound(source, signal, src.topic, f"no such topic; topics present: {present(cont.topics)}")
@@ -154,6 +157,8 @@ def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, So
             elif signal in out:
                 found[signal], found_topic[signal] = out[signal], name
                 used[signal] = f"{name}:{src.field}"
+    if "base" in mapping and "base" not in found:
+        _base_from_tf(cont, source, mapping, resolution, found, found_topic, used)
     t0 = choose_t0(found, recorded.t0_ns)
     listing = [_listing(t, cont.duration_ns) for t in sorted(cont.topics.values(), key=lambda t: t.name)]
     meta = {**recorded.meta, "source": source, "format": fmt, "topics": listing,
@@ -164,6 +169,23 @@ def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, So
     if cont.notes:
         meta["reader_notes"] = list(cont.notes)
     return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
+
+
+def _base_from_tf(cont: Container, source: str, mapping: dict[str, Source], resolution: Resolution,
+                  found: dict[str, Samples], found_topic: dict[str, str], used: dict[str, str]) -> None:
+    """The base from a ``/tf`` chain (``tf.base_from_tf``) when no topic gave it; noted as found
+    by type when the mapping was the default."""
+    from .tf import base_from_tf
+
+    chained = base_from_tf(cont, source, mapping["base"])
+    if chained is None:
+        return
+    found["base"], found_topic["base"], frames = chained
+    if mapping["base"].origin == DEFAULT:
+        mapping["base"] = Source(found_topic["base"], frames, FOUND)
+        resolution.notes.append(f"base: read from the {found_topic['base']} chain {frames.replace('>', ' -> ')}, "
+                                f"found by type; {DEFAULT_TOPICS['base'].topic} is not in the file")
+    used["base"] = f"{found_topic['base']}:{frames}"
 
 
 def container_info(start_ns: int | None, duration_ns: int | None, messages: int, compression: str) -> dict:

@@ -60,6 +60,7 @@ BASE_TYPES = {  # type -> path to the geometry_msgs/Pose (or Transform)
     TRANSFORM: ("transform",),
 }
 WRENCH_TYPES = {WRENCH: ("wrench",)}
+TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")  # a base from a chain of them: tf.base_from_tf
 #: the signals a message type carries when a signal's default topic is absent (``discover.py``);
 #: a Float64MultiArray is a command or a reference by its topic name (``discover.py``)
 CARRIERS: dict[str, tuple[str, ...]] = {

@@ -6,7 +6,7 @@ bags, rosbag2 folders, bare ``.db3`` / ``.mcap``): ``tf2_msgs/TFMessage`` topics
 one edge per (parent, child) pair. ``TransformGraph.chain(parent, child)`` composes the edges
 between two frames into a ``PoseTrack``; ``pose_stream`` reads one ``PoseStamped`` or
 ``TransformStamped`` topic as a track; ``base_track`` gives planar base samples (x, y, yaw) from
-a chain such as odom -> base_link.
+a chain such as odom -> base_link, and ``base_from_tf`` the ``base`` signal of a log from it.
 
 Rotations are ``scipy.spatial.transform.Rotation`` throughout (composition, inversion, slerp);
 no quaternion algebra is written here. A chain runs on the stamps of its moving edge (the
@@ -26,11 +26,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import BadInput, InvalidParameter
+from ..log import BASE_FIELDS
 from .container import Container, find_topic
 from .errors import one_line
-from .signals import FIELD_ERRORS, get_field, stamp_ns
+from .signals import FIELD_ERRORS, TF_TYPES, Samples, get_field, stamp_ns
+from .topics import DEFAULT, Source
 
-TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
 TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 GAP_FACTOR = 10.0  # a step longer than this many median steps is a gap
@@ -252,18 +253,56 @@ def compose(outer: PoseTrack, inner: PoseTrack) -> PoseTrack:
                      o.rotation * inner.rotation, inner.source)
 
 
+BASE_PARENTS = ("odom", "map")
+BASE_CHILDREN = ("base_link", "base_footprint")
+
+
 def base_track(cont: Container, source: str, parent: str | None = None, child: str | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
     """Planar base samples from the chain ``parent`` -> ``child``: stamps (N,) ns and (N, 3)
     x, y, yaw (yaw in [-pi, pi], the ``base`` signal of a ``JointLog``).
 
-    ``parent`` defaults to the first of ``odom``, ``map`` recorded, ``child`` to the first of
-    ``base_link``, ``base_footprint``; absent frames raise ``BadInput`` as in ``chain``."""
+    ``parent`` defaults to the first of ``BASE_PARENTS`` recorded, ``child`` to the first of
+    ``BASE_CHILDREN``; absent frames raise ``BadInput`` as in ``chain``."""
     graph = read_transforms(cont, source)
+    parent, child = _base_frames(graph, parent, child)
+    return _planar(graph.chain(parent, child))
+
+
+def base_from_tf(cont: Container, source: str, src: Source) -> tuple[Samples, str, str] | None:
+    """The ``base`` signal from a ``/tf`` chain: (samples, tf topic, ``"PARENT>CHILD"``), or None.
+
+    A mapping to a tf topic (``base=/tf`` or ``base=/tf:PARENT>CHILD``) reads that chain, frames
+    defaulting as in ``base_track``, and raises ``BadInput`` when it cannot. For the default
+    mapping (no base topic in the file) the chain is read only when the file records a frame of
+    ``BASE_PARENTS`` and one of ``BASE_CHILDREN``; otherwise None.
+    """
+    tf_topics = sorted(t.name for t in cont.topics.values() if t.msgtype in TF_TYPES and t.decode is not None)
+    if src.origin == DEFAULT:
+        if not tf_topics:
+            return None
+        graph = read_transforms(cont, source)
+        frames = set(graph.frames)
+        if not (frames & set(BASE_PARENTS) and frames & set(BASE_CHILDREN)):
+            return None
+        topic, (parent, child) = ("/tf" if "/tf" in tf_topics else tf_topics[0]), _base_frames(graph, None, None)
+    else:
+        topic = src.topic
+        given, sep, child = src.field.partition(">")
+        graph = read_transforms(cont, source)
+        parent, child = _base_frames(graph, given if sep else None, child if sep else None)
+    t_ns, values = _planar(graph.chain(parent, child))
+    return Samples(t_ns, BASE_FIELDS, values), topic, f"{parent}>{child}"
+
+
+def _base_frames(graph: TransformGraph, parent: str | None, child: str | None) -> tuple[str, str]:
     frames = set(graph.frames)
-    parent = parent or next((f for f in ("odom", "map") if f in frames), "odom")
-    child = child or next((f for f in ("base_link", "base_footprint") if f in frames), "base_link")
-    track = graph.chain(parent, child)
+    parent = parent or next((f for f in BASE_PARENTS if f in frames), BASE_PARENTS[0])
+    child = child or next((f for f in BASE_CHILDREN if f in frames), BASE_CHILDREN[0])
+    return parent, child
+
+
+def _planar(track: PoseTrack) -> tuple[np.ndarray, np.ndarray]:
     yaw = track.rotation.as_euler("ZYX")[:, 0]
     return track.t_ns, np.column_stack([track.position[:, 0], track.position[:, 1], yaw])
 
