@@ -71,6 +71,25 @@ def stribeck(dq, tau_s, fr: Friction, gear_ratio: float):
     return fr.B * dq + (gl * fr.Fc + fr.Fs * np.exp(-fr.Ftau * dq * dq)) * np.sign(dq)
 
 
+def stribeck_directional(dq, tau_s, positive: Friction, negative: Friction, gear_ratio: float):
+    """Eq. (2.22) with its own B, Fc, Fs, Fτ per direction of motion (g_l of Eq. (2.23) from each).
+
+    ``positive`` applies for q̇ > 0, ``negative`` for q̇ < 0 (its levels are magnitudes: the
+    torque there is B⁻ q̇ − (g_l Fc⁻ + Fs⁻ e^{−Fτ⁻ q̇²})). A departure from the symmetric thesis
+    model for drives whose friction depends on the direction (docs/design.md,
+    Direction-dependent friction).
+
+    Examples
+    --------
+    >>> from mrrtool.robot import Friction
+    >>> pos, neg = Friction(0.0, 0.17, 0.0, 1.0), Friction(0.0, 0.5, 0.0, 1.0)
+    >>> [round(float(v), 3) for v in stribeck_directional([0.5, 0.0, -0.5], 0.0, pos, neg, 1.0)]
+    [0.17, 0.0, -0.5]
+    """
+    dq = np.asarray(dq)
+    return np.where(dq >= 0, stribeck(dq, tau_s, positive, gear_ratio), stribeck(dq, tau_s, negative, gear_ratio))
+
+
 def regressor(dq, tau_s, nominal: Friction, gear_ratio: float):
     """Y(q̇, τ_s) and Φ(q̇) with Fr = Y θ + Φ sign q̇, θ = [B, Fc, Fs, Fτ], Eq. (2.24)–(2.28).
 

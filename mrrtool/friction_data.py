@@ -165,11 +165,14 @@ def select_samples(prep: PreparedLog, j: int, joint: Joint, *, method: str, v_mi
     return data, notes, late_warnings
 
 
-def check_excitation(data: JointData, nominal: Friction, fix_user: tuple[str, ...]) -> Excitation:
+def check_excitation(data: JointData, nominal: Friction, fix_user: tuple[str, ...],
+                     asymmetric: bool = False) -> Excitation:
     """A priori excitation check: parameters the data cannot determine are held at nominal.
 
     No ``tau_s`` or no load variation → g1, g2 of Eq. (2.23); no samples below the nominal
-    Stribeck velocity → Fs, Fτ of Eq. (2.22). Each with a warning naming the data needed.
+    Stribeck velocity → Fs, Fτ of Eq. (2.22); for the ``asymmetric`` model (per-direction
+    parameters ``B_neg`` ...), no motion in one direction → that direction's B, Fc, Fs, Fτ.
+    Each with a warning naming the data needed.
     """
     where, gamma, keep, dq_s = data.where, data.gamma, data.keep, data.dq_s
     n_fit = data.n_fit
@@ -191,7 +194,15 @@ def check_excitation(data: JointData, nominal: Friction, fix_user: tuple[str, ..
         "load_range_link_side": [float(lo_l * gamma), float(hi_l * gamma)] if data.has_load else None,
         "saturated_samples": data.n_sat,
     }
-    if min(n_pos, n_neg) < n_need:
+    if min(n_pos, n_neg) < n_need and asymmetric:
+        which = "negative" if n_neg < n_need else "positive"
+        held = [f"{k}_{which[:3]}" for k in ("B", "Fc", "Fs", "Ftau")]
+        warnings.append(
+            f"{where}: no {which}-direction motion above the dead band ({min(n_pos, n_neg)} samples): "
+            f"{', '.join(held)} are not identifiable and held at nominal; "
+            f"need runs with dq {'<' if which == 'negative' else '>'} 0")
+        fixed |= set(held)
+    elif min(n_pos, n_neg) < n_need:
         which = "negative" if n_neg < n_need else "positive"
         warnings.append(
             f"{where}: no {which}-direction motion above the dead band ({min(n_pos, n_neg)} samples): "

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import lfilter
 
-from .friction import LuGre, stribeck
+from .friction import LuGre, stribeck, stribeck_directional
 from .log import JointLog
-from .robot import RobotModel
+from .robot import Friction, RobotModel
 
 
 @dataclass(frozen=True)
@@ -103,6 +103,7 @@ def synthetic_sweep(
     velocity_noise: float = 2e-3,
     torque_cmd_noise: float = 2e-4,
     friction: str = "static",
+    negative: dict[str, Friction] | None = None,
 ) -> JointLog:
     """An ideal identification log for every joint of ``robot`` (static model, Eq. (2.22)).
 
@@ -111,8 +112,10 @@ def synthetic_sweep(
     robot's torque-sensor σ and bias, ``tau_cmd`` white noise σ ``torque_cmd_noise`` (current
     ripple). ``friction="lugre"`` uses the LuGre model Eq. (2.16) instead (default bristle
     parameters of :class:`mrrtool.friction.LuGre`, no load term), its bristle state advanced
-    exactly for the velocity held over each sample. Truth ``friction`` = {joint: {B, Fc, Fs,
-    Ftau, g1, g2}} as the simulator stores it.
+    exactly for the velocity held over each sample. ``negative`` gives a joint its own static
+    friction for q̇ < 0 (direction-dependent friction, :func:`mrrtool.friction.stribeck_directional`).
+    Truth ``friction`` = {joint: {B, Fc, Fs, Ftau, g1, g2}} as the simulator stores it, and
+    ``friction_negative`` likewise for the joints in ``negative``.
     """
     rng = np.random.default_rng(seed)
     cols: dict[str, list[np.ndarray]] = {"q": [], "dq": [], "tau_cmd": [], "tau_s": []}
@@ -126,6 +129,8 @@ def synthetic_sweep(
         tau_s = np.pad(tau_s, (0, pad), mode="edge")
         if friction == "lugre":
             fr = _lugre_torque(LuGre(joint.friction), dq, 1.0 / rate_hz)
+        elif negative and joint.name in negative:
+            fr = stribeck_directional(dq, tau_s, joint.friction, negative[joint.name], joint.gear_ratio)
         else:
             fr = stribeck(dq, tau_s, joint.friction, joint.gear_ratio)
         tau = joint.M * ddq + fr + tau_s / joint.gear_ratio
@@ -140,8 +145,10 @@ def synthetic_sweep(
         for k, v in zip(cols, (q, dq_m, tau_m, tau_s_m)):
             cols[k].append(v)
     arrays = {k: np.column_stack(v) for k, v in cols.items()}
-    truth = {"friction": {j.name: {k: getattr(j.friction, k) for k in ("B", "Fc", "Fs", "Ftau", "g1", "g2")}
-                          for j in robot.joints}}
+    keys = ("B", "Fc", "Fs", "Ftau", "g1", "g2")
+    truth: dict = {"friction": {j.name: {k: getattr(j.friction, k) for k in keys} for j in robot.joints}}
+    if negative:
+        truth["friction_negative"] = {n: {k: getattr(f, k) for k in keys} for n, f in negative.items()}
     return JointLog(t=t, joint_names=robot.joint_names, truth=truth,
                     meta={"scenario": "synthetic-friction-sweep", "robot": robot.name},
                     q=arrays["q"], dq=arrays["dq"], tau_cmd=arrays["tau_cmd"], tau_s=arrays["tau_s"])

@@ -9,7 +9,10 @@ tools live here:
 - the regression of Eq. (2.22)–(2.23) on those columns: a grid start over Fτ with linear least
   squares (with Fτ fixed the model is linear in [B, Fc, Fc·g1, Fc·g2, Fs], the form of
   Eq. (2.24)–(2.28)), a bounded Levenberg–Marquardt refinement, and 95 % intervals from a
-  sandwich covariance that allows for coloured residuals.
+  sandwich covariance that allows for coloured residuals;
+- the same regression with its own B, Fc, Fs, Fτ per direction of motion and g1, g2 shared
+  (:class:`DirectionalDesign`, docs/design.md, Direction-dependent friction), and the
+  information criterion that chooses between the two.
 """
 
 from __future__ import annotations
@@ -24,6 +27,18 @@ from .errors import NotConverged
 
 FTAU_GRID = np.logspace(0.0, 4.0, 13)
 _LOWER = {"B": 0.0, "Fc": 0.0, "Fs": 0.0, "Ftau": 1e-3, "g1": -np.inf, "g2": -np.inf, "M": 0.0}
+DIRECTIONS = (("_pos", 1.0), ("_neg", -1.0))  # parameter-name suffix, sign of q̇
+DIRECTIONAL = ("B", "Fc", "Fs", "Ftau")  # the parameters an asymmetric fit has per direction
+
+
+def base_name(k: str) -> str:
+    """The Eq. (2.22) parameter a (possibly per-direction) name stands for: ``Fc_neg`` → ``Fc``."""
+    return k.split("_")[0]
+
+
+def for_direction(p: dict, suffix: str) -> dict:
+    """The Eq. (2.22) parameters of one direction from a per-direction set (``B_pos`` → ``B``)."""
+    return {**p, **{k: p[k + suffix] for k in DIRECTIONAL}}
 
 # --------------------------------------------------------------------------------------
 # the filter f(t) = α e^{−βt}
@@ -80,6 +95,10 @@ def _mv(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def friction_terms(p: dict, dq, s, tl, atl, tl2):
     """Eq. (2.22) with g_l of Eq. (2.23) on tl = τ_s/γ; returns Fr, e^{−Fτ q̇²}, g_l."""
+    if "B_pos" in p:  # per direction: each sample from its own direction's parameters
+        pos, neg = (friction_terms(for_direction(p, sfx), dq, s, tl, atl, tl2) for sfx, _ in DIRECTIONS)
+        up = np.asarray(s) > 0
+        return tuple(np.where(up, a, b) for a, b in zip(pos, neg))
     e = np.exp(-p["Ftau"] * dq * dq)
     gl = 1.0 + p["g1"] * atl + p["g2"] * tl2
     fr = p["B"] * dq + (p["Fc"] * gl + p["Fs"] * e) * s
@@ -108,6 +127,10 @@ class Design:
     def rows(self, x):
         """Filter (if filtered) and keep the fitted rows of a full-length (N,) column."""
         return (self.filt(x) if self.filt is not None else x)[self.idx]
+
+    def initial(self, p0: dict, fixed: set, yk: np.ndarray) -> dict:
+        """Starting values (:func:`_initial`)."""
+        return _initial(p0, fixed, self, yk)
 
     def _es_full(self, ftau):
         if self._es[0] != ftau:
@@ -146,13 +169,60 @@ class Design:
         return Jt
 
 
+class DirectionalDesign:
+    """Eq. (2.22) with B, Fc, Fs, Fτ per direction of motion (``B_pos``, ``B_neg``, ...) and
+    g1, g2 (and M) shared: one :class:`Design` per direction on the columns masked to that
+    direction's samples, summed. Runs never change direction and the filter restarts with every
+    run, so the masked columns of one direction are zero on the other's rows."""
+
+    def __init__(self, dq, s, atl, tl2, idx, filt=None, K=None):
+        self.idx, self.filt, self.K = idx, filt, K
+        self.parts = []
+        for sfx, d in DIRECTIONS:
+            m = (s == d).astype(float)
+            rows_d = m[idx] if K is not None else None
+            self.parts.append((sfx, Design(dq * m, s * m, atl, tl2, idx, filt,
+                                           None if rows_d is None else K * rows_d)))
+        self.D = sum(part.D for _, part in self.parts)
+
+    def rows(self, x):
+        return self.parts[0][1].rows(x)
+
+    def initial(self, p0: dict, fixed: set, yk: np.ndarray) -> dict:
+        """Each direction's own grid start; the shared g1, g2, M are the mean of the two."""
+        p = dict(p0)
+        shared: dict[str, list[float]] = {k: [] for k in ("g1", "g2", "M")}
+        for sfx, part in self.parts:
+            fixed_d = {base_name(k) for k in fixed if "_" not in k or k.endswith(sfx)}
+            start = part.initial(for_direction(p0, sfx), fixed_d, yk)
+            p.update({k + sfx: start[k] for k in DIRECTIONAL})
+            for k in shared:
+                shared[k].append(start[k])
+        p.update({k: float(np.mean(v)) for k, v in shared.items() if k not in fixed})
+        return p
+
+    def model(self, p):
+        return sum(part.model(for_direction(p, sfx)) for sfx, part in self.parts)
+
+    def jacobian(self, p, names):
+        Jt = np.zeros((len(names), self.D.size))
+        for sfx, part in self.parts:
+            pd = for_direction(p, sfx)
+            for i, k in enumerate(names):
+                if "_" not in k:  # shared: g1, g2, M
+                    Jt[i] += part.jacobian(pd, [k])[0]
+                elif k.endswith(sfx):
+                    Jt[i] = part.jacobian(pd, [base_name(k)])[0]
+        return Jt
+
+
 # --------------------------------------------------------------------------------------
 # the solver: grid start and bounded Levenberg–Marquardt
 
 
 def solve(design: Design, yk: np.ndarray, p0: dict, fixed: set, free: list, where: str):
     """Grid start (:func:`_initial`) and Levenberg–Marquardt for the ``free`` parameters."""
-    p_start = _initial(p0, fixed, design, yk)
+    p_start = design.initial(p0, fixed, yk)
 
     def unpack(x):
         p = dict(p0)
@@ -166,7 +236,7 @@ def solve(design: Design, yk: np.ndarray, p0: dict, fixed: set, free: list, wher
         return design.jacobian(unpack(x), free)
 
     x0 = np.array([p_start[k] for k in free])
-    lb = np.array([_LOWER[k] for k in free])
+    lb = np.array([_LOWER[base_name(k)] for k in free])
     x0 = np.maximum(x0, np.where(np.isfinite(lb), lb + 1e-9, x0))
     sol = _levenberg_marquardt(fun, jac, x0, lb)
     if not sol.success or not np.all(np.isfinite(sol.x)):
@@ -329,17 +399,24 @@ def _bounded_normal_solve(G: np.ndarray, b: np.ndarray, nonneg: np.ndarray) -> n
 # 95 % intervals
 
 
-def half_widths(J: np.ndarray, r: np.ndarray, names) -> dict[str, float]:
-    """Half-widths of 95 % intervals: the larger of the classical s²(JᵀJ)⁻¹ and the sandwich
-    covariance with a batch-means long-run covariance of the score (coloured residuals)."""
+def half_widths(cov: np.ndarray, names) -> dict[str, float]:
+    """Half-widths of 95 % intervals from a parameter covariance (:func:`covariance`)."""
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return {nm: float(1.96 * sd[i]) for i, nm in enumerate(names)}
+
+
+def covariance(J: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Parameter covariance: per parameter the larger variance of the classical s²(JᵀJ)⁻¹ and the
+    sandwich covariance with a batch-means long-run covariance of the score (coloured
+    residuals); the correlations are the sandwich's. Infinite when JᵀJ is singular."""
     n, k = J.shape
     if k == 0:
-        return {}
+        return np.zeros((0, 0))
     A = J.T @ J
     try:
         Ainv = np.linalg.inv(A)
     except np.linalg.LinAlgError:
-        return {nm: np.inf for nm in names}
+        return np.full((k, k), np.inf)
     dof = max(n - k, 1)
     s2 = dot(r, r) / dof
     cov_iid = s2 * Ainv
@@ -349,11 +426,33 @@ def half_widths(J: np.ndarray, r: np.ndarray, names) -> dict[str, float]:
         G = (J[: nb * L] * r[: nb * L, None]).reshape(nb, L, k).sum(axis=1)
         omega = G.T @ G * (n / (nb * L)) * (n / dof)
         cov_hac = Ainv @ omega @ Ainv
-        var = np.maximum(np.diag(cov_iid), np.diag(cov_hac))
-    else:
-        var = np.diag(cov_iid) * L
-    sd = np.sqrt(np.maximum(var, 0.0))
-    return {nm: float(1.96 * sd[i]) for i, nm in enumerate(names)}
+        d_hac = np.sqrt(np.maximum(np.diag(cov_hac), 1e-300))
+        scale = np.sqrt(np.maximum(np.diag(cov_iid), np.diag(cov_hac))) / d_hac
+        return cov_hac * np.outer(scale, scale)
+    return cov_iid * L
+
+
+def information_criterion(r: np.ndarray, n_params: int) -> tuple[float, float]:
+    """BIC = n_eff ln(RSS/n) + k ln(n_eff) of a least-squares fit, and n_eff.
+
+    The residuals are coloured (velocity filter, differentiator, f(t)), so the samples are not
+    independent: n_eff = n / (1 + 2 Σ ρ_k), the sum over the residual autocorrelation up to its
+    first non-positive lag. With the raw n, a few extra parameters always "win" on coloured
+    residuals.
+    """
+    n = r.size
+    x = r[: 1 << 17] - r[: 1 << 17].mean()
+    m = 1 << int(np.ceil(np.log2(2 * x.size)))
+    spec = np.fft.rfft(x, m)
+    acf = np.fft.irfft(spec * np.conj(spec), m)[: min(x.size, 5000)]
+    tail = 0.0
+    if acf[0] > 0:
+        rho = acf[1:] / acf[0]
+        stop = np.flatnonzero(rho <= 0)
+        tail = float(np.sum(rho[: stop[0] if stop.size else rho.size]))
+    n_eff = max(float(n_params + 1), n / (1.0 + 2.0 * tail))
+    rss = max(dot(r, r), 1e-300)
+    return float(n_eff * math.log(rss / n) + n_params * math.log(n_eff)), n_eff
 
 
 def _block_length(r: np.ndarray) -> int:

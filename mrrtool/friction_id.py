@@ -63,28 +63,51 @@ docs/design.md, Departures from the thesis):
   can cancel without ever driving the joint by itself (the Stribeck dip makes Fr non-monotone;
   a margin of 10 % covers parameter error). Predicted link-side external torque to move the joint
   in passive mode: γ·(Fc + Fs + offset) without, γ·(Fc + Fs + offset − F_m) with compensation.
+- Models (``model``): ``thesis`` is Eq. (2.22); ``asymmetric`` gives each direction of motion its
+  own B, Fc, Fs, Fτ (``B_pos``, ``B_neg``, ...; g1, g2 shared, no offset: a constant offset is
+  not separable from the two Coulomb levels); ``auto`` fits both and keeps the one with the lower
+  BIC on the effective sample size (docs/design.md, Direction-dependent friction). F_m and the
+  breakaway then come from each direction's own parameters.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from .errors import BadInput, InvalidParameter, MissingSignal, NotConverged
 from .friction_data import Excitation, JointData, PreparedLog, check_excitation, prepare_log, select_samples, torque_resolution
-from .friction_fit import Design, SegmentFilter, dot, exp_filter_coefficients, friction_terms, half_widths, solve
+from .friction_fit import (
+    DIRECTIONAL,
+    DIRECTIONS,
+    Design,
+    DirectionalDesign,
+    SegmentFilter,
+    base_name,
+    covariance,
+    dot,
+    exp_filter_coefficients,
+    for_direction,
+    friction_terms,
+    half_widths,
+    information_criterion,
+    solve,
+)
 from .log import JointLog
 from .results import envelope
 from .robot import FRICTION_KEYS, Friction, Joint, RobotModel
 from .validate import BETA_MIN, GAIN_MAX, check_finite
 
-SCHEMA = "mrrtool.friction/1"
+SCHEMA = "mrrtool.friction/2"
 PARAMS = FRICTION_KEYS  # ("B", "Fc", "Fs", "Ftau", "g1", "g2")
+# the asymmetric model: B, Fc, Fs, Ftau per direction, g1, g2 shared
+ASYMMETRIC_PARAMS = (*(k + sfx for k in DIRECTIONAL for sfx, _ in DIRECTIONS), "g1", "g2")
 METHODS = ("lsq", "filtered")
+MODELS = ("thesis", "asymmetric", "auto")
 UNITS = {"B": "N m s/rad", "Fc": "N m", "Fs": "N m", "Ftau": "s^2/rad^2", "g1": "1/(N m)", "g2": "1/(N m)^2"}
 UNITS_M = "kg m^2 (I_m gamma, motor-side torque per link acceleration)"
 
@@ -99,7 +122,9 @@ class BinnedFriction:
 
     ``velocity`` is the mean q̇ in each bin (rad/s), ``mean``/``std`` the friction torque
     (N·m, motor side) there, ``count`` the samples; ``model_velocity``/``model`` the fitted
-    Eq. (2.22) curve at zero load.
+    curve at zero load and ``band95`` the half-width of its 95 % confidence band (delta method
+    on the parameter covariance). ``sample_velocity``/``sample_torque``: up to 4000 of the
+    fitted samples themselves, for the plot (not serialised).
     """
 
     velocity: np.ndarray
@@ -108,15 +133,24 @@ class BinnedFriction:
     count: np.ndarray
     model_velocity: np.ndarray
     model: np.ndarray
+    band95: np.ndarray
+    sample_velocity: np.ndarray
+    sample_torque: np.ndarray
 
     def to_dict(self) -> dict:
         return {k: getattr(self, k).tolist() for k in
-                ("velocity", "mean", "std", "count", "model_velocity", "model")}
+                ("velocity", "mean", "std", "count", "model_velocity", "model", "band95")}
 
 
 @dataclass(frozen=True)
 class JointFrictionFit:
-    """Identified friction of one joint (all torques motor side unless named link side)."""
+    """Identified friction of one joint (all torques motor side unless named link side).
+
+    ``model`` is ``thesis`` (Eq. (2.22): ``friction``) or ``asymmetric`` (``directions`` =
+    (positive, negative) Eq. (2.22) parameter sets; ``friction`` is then their mean, the
+    symmetric model a robot file holds). ``criterion``: BIC, effective samples and number of
+    fitted parameters; ``selection``: both models' figures when ``auto`` chose.
+    """
 
     name: str
     gear_ratio: float
@@ -140,6 +174,23 @@ class JointFrictionFit:
     M: float = 0.0
     M_fitted: bool = False
     notes: tuple[str, ...] = ()
+    model: str = "thesis"
+    directions: tuple[Friction, Friction] | None = None
+    criterion: dict[str, float] = field(default_factory=dict)
+    selection: dict[str, Any] | None = None
+
+    @property
+    def params(self) -> tuple[str, ...]:
+        """The names of this fit's parameters (``PARAMS`` or ``ASYMMETRIC_PARAMS``)."""
+        return ASYMMETRIC_PARAMS if self.directions is not None else PARAMS
+
+    def value(self, k: str) -> float:
+        """Estimate of parameter ``k`` (``Fc`` or, for an asymmetric fit, ``Fc_neg``)."""
+        if self.directions is None:
+            return float(getattr(self.friction, k))
+        if "_" not in k:
+            return float(getattr(self.directions[0], k))  # shared g1, g2
+        return float(getattr(self.directions[0 if k.endswith("_pos") else 1], base_name(k)))
 
     @property
     def reduction(self) -> tuple[float, float]:
@@ -150,16 +201,18 @@ class JointFrictionFit:
         )
 
     def to_dict(self) -> dict:
-        fr = self.friction
         return {
             "name": self.name,
-            **{k: getattr(fr, k) for k in PARAMS},
+            "model": self.model,
+            **{k: self.value(k) for k in self.params},
             "ci95": {k: (list(v) if v is not None else None) for k, v in self.ci95.items()},
             "fixed": list(self.fixed),
             "M": self.M,
             "M_fitted": self.M_fitted,
             "nominal": {k: getattr(self.nominal, k) for k in PARAMS},
-            "units": {**UNITS, "M": UNITS_M},
+            "units": {**{k: UNITS[base_name(k)] for k in self.params}, "M": UNITS_M},
+            "information_criterion": self.criterion,
+            "selection": self.selection,
             "rms": self.rms,
             "rms_equation": self.rms_equation,
             "n_samples": self.n_samples,
@@ -195,6 +248,7 @@ class FrictionFit:
     inputs: tuple[str, ...] = ()
     robot: str = ""
     skipped: tuple[str, ...] = ()
+    model: str = "thesis"
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -217,6 +271,7 @@ class FrictionFit:
         out = envelope(SCHEMA, list(self.inputs))
         out.update({
             "method": self.method,
+            "model": self.model,
             "robot": self.robot,
             "settings": self.settings,
             "joints": [j.to_dict() for j in self.joints],
@@ -236,6 +291,7 @@ class FitOptions:
     """The settings of one identification run (the keyword options of :func:`identify_friction`)."""
 
     method: str = "lsq"
+    model: str = "thesis"
     alpha: float = 10.0
     beta: float = 10.0
     sg_window: float = 0.021
@@ -247,6 +303,8 @@ class FitOptions:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise InvalidParameter("method", f"expected one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.model not in MODELS:
+            raise InvalidParameter("model", f"expected one of {', '.join(MODELS)}, got {self.model!r}")
         bad = [k for k in self.fix if k not in PARAMS]
         if bad:
             raise InvalidParameter("fix", f"cannot fix {bad}: parameters are {', '.join(PARAMS)}")
@@ -260,9 +318,12 @@ class FitOptions:
         """The ``settings`` block of the result."""
         return {"alpha": self.alpha, "beta": self.beta, "sg_window": self.sg_window, "sg_polyorder": 3,
                 "v_min": self.v_min, "fm_fraction": self.fm_fraction, "fixed_by_user": list(self.fix),
-                "sample_rate_hz": sample_rate_hz,
+                "sample_rate_hz": sample_rate_hz, "model_choice": self.model,
                 "model": "Eq. (2.22), g_l on tau_s/gamma (docs/design.md, Interpretations of the thesis); "
-                         "Eq. (3.1) without delta"}
+                         "Eq. (3.1) without delta"
+                         + ("" if self.model == "thesis" else
+                            "; asymmetric: B, Fc, Fs, Ftau per direction (docs/design.md, "
+                            "Direction-dependent friction)")}
 
 
 def identify_friction(
@@ -270,6 +331,7 @@ def identify_friction(
     robot: RobotModel,
     *,
     method: str = "lsq",
+    model: str = "thesis",
     joints: Sequence[str | int] | None = None,
     alpha: float | None = None,
     beta: float = 10.0,
@@ -292,6 +354,9 @@ def identify_friction(
     method : {"lsq", "filtered"}
         ``"lsq"``: Eq. (3.1) without δ, q̈ by Savitzky–Golay; ``"filtered"``: the
         acceleration-free form through f(t) = α e^{−βt} (the filter of Eq. (5.6)–(5.13)).
+    model : {"thesis", "asymmetric", "auto"}
+        ``"thesis"``: Eq. (2.22); ``"asymmetric"``: B, Fc, Fs, Fτ per direction of motion, g1, g2
+        shared; ``"auto"``: both, keeping the one with the lower BIC per joint.
     joints : sequence of str or int, optional
         Names or 1-based numbers; default all joints of the log.
     alpha, beta : float
@@ -321,7 +386,7 @@ def identify_friction(
     Raises
     ------
     InvalidParameter
-        For an unknown ``method`` or ``fix`` name, ``fm_fraction`` outside (0, 1], α or β ≤ 0.
+        For an unknown ``method``, ``model`` or ``fix`` name, ``fm_fraction`` outside (0, 1], α or β ≤ 0.
     MissingSignal
         When ``tau_cmd`` or both ``q`` and ``dq`` are absent (``signals`` names them).
     BadInput
@@ -350,7 +415,7 @@ def identify_friction(
     >>> round(found.B, 3), round(found.Fc, 4)
     (0.12, 0.015)
     """
-    opts = FitOptions(method=method, alpha=beta if alpha is None else alpha, beta=beta,
+    opts = FitOptions(method=method, model=model, alpha=beta if alpha is None else alpha, beta=beta,
                       sg_window=sg_window, v_min=v_min, fm_fraction=fm_fraction,
                       fit_inertia=fit_inertia, fix=tuple(fix))
     src = log.meta.get("source", "log")
@@ -375,7 +440,7 @@ def identify_friction(
     if not fits:
         raise NotConverged(skipped[0] if len(skipped) == 1 else
                            f"{src}: no joint could be fitted; first: {skipped[0]}")
-    return FrictionFit(method=opts.method, joints=tuple(fits), settings=opts.settings(1.0 / prep.h),
+    return FrictionFit(method=opts.method, model=opts.model, joints=tuple(fits), settings=opts.settings(1.0 / prep.h),
                        notes=tuple(notes), inputs=tuple(str(p) for p in inputs), robot=robot.name,
                        skipped=tuple(skipped))
 
@@ -408,10 +473,11 @@ def _require_signals(log: JointLog, src: str) -> None:
 
 @dataclass(frozen=True)
 class _Estimate:
-    """The fitted parameters, residual and intervals."""
+    """The fitted parameters, residual, covariance and intervals."""
 
     p: dict[str, float]
     r: np.ndarray  # residual of the fitted rows
+    cov: np.ndarray  # covariance of the free parameters
     half95: dict[str, float]
     free: list[str]
     converged: bool
@@ -420,30 +486,77 @@ class _Estimate:
 
 def _fit_joint(prep: PreparedLog, j: int, name: str, joint: Joint, opts: FitOptions,
                src: str) -> JointFrictionFit:
-    """The fit of one joint, phase by phase (samples, excitation, regression, solve, checks, F_m)."""
+    """The fit of one joint in the model asked for; ``auto`` fits both and keeps the lower BIC."""
     data, notes, late_warnings = select_samples(prep, j, joint, method=opts.method, v_min=opts.v_min,
                                                 sg_window=opts.sg_window, where=f"{src}: joint {name}")
-    exc = check_excitation(data, joint.friction, opts.fix)
-    design, yk = _regression(data, prep.h, opts, joint.M)
-    p0 = {**{k: getattr(joint.friction, k) for k in PARAMS}, "M": joint.M}
-    est = _estimate(design, yk, p0, exc, data, opts.fit_inertia)
-    fr_hat = Friction(**{k: float(est.p[k]) for k in PARAMS})
-    ci95, qs = _check_estimate(est, fr_hat, yk, data, exc, opts.fit_inertia)
+    if opts.model != "auto":
+        return _fit_model(data, prep.h, name, joint, opts, opts.model, notes, late_warnings)
+    fits, failed = [], []
+    for model in ("thesis", "asymmetric"):
+        try:
+            fits.append(_fit_model(data, prep.h, name, joint, opts, model, notes, late_warnings))
+        except NotConverged as err:
+            failed.append(f"{model} model not fitted: {err}")
+    if not fits:
+        raise NotConverged(f"{data.where}: neither model could be fitted; {'; '.join(failed)}")
+    best = min(fits, key=lambda f: f.criterion["bic"])
+    selection: dict[str, Any] = {"chosen": best.model, "criterion": "BIC on the effective sample size"}
+    for f in fits:
+        selection[f.model] = {**f.criterion, "rms": f.rms}
+    note = (f"{data.where}: model selection: "
+            + "; ".join(f"{f.model} BIC {f.criterion['bic']:.1f}, rms {f.rms:.3g} N m" for f in fits)
+            + f" -> {best.model}" + "".join(f"; {m}" for m in failed))
+    return replace(best, selection=selection, notes=(*best.notes, note))
+
+
+def _fit_model(data: JointData, h: float, name: str, joint: Joint, opts: FitOptions, model: str,
+               notes: list[str], late_warnings: list[str]) -> JointFrictionFit:
+    """The fit of one joint in one model, phase by phase (excitation, regression, solve, checks, F_m)."""
+    asymmetric = model == "asymmetric"
+    params = ASYMMETRIC_PARAMS if asymmetric else PARAMS
+    exc = check_excitation(data, joint.friction, opts.fix, asymmetric=asymmetric)
+    design, yk = _regression(data, h, opts, joint.M, asymmetric)
+    nominal = {k: getattr(joint.friction, base_name(k)) for k in params}
+    p0 = {**nominal, "M": joint.M}
+    est = _estimate(design, yk, p0, exc, data, opts.fit_inertia, params)
+    directions = _directions(est.p, asymmetric)
+    ci95, qs = _check_estimate(est, directions, yk, data, exc, opts.fit_inertia, params)
     M = float(est.p["M"])
-    rms_eq, binned = _equation_residual(est.p, fr_hat, data, M, exc.v_abs)
-    asym = _asymmetry(est.r, design, data, exc.n_need)
-    brk, fm, without, with_ = _compensation(est.p, fr_hat, asym, qs, exc.v_abs, data.gamma, opts.fm_fraction)
+    rms_eq, binned = _equation_residual(est, data, M, exc.v_abs, asymmetric)
+    asym = (0.0, 0.0) if asymmetric else _asymmetry(est.r, design, data, exc.n_need)
+    brk, fm, without, with_ = _compensation(est.p, directions, asym, qs, exc.v_abs, data.gamma, opts.fm_fraction)
+    bic, n_eff = information_criterion(est.r, len(est.free))
     return JointFrictionFit(
-        name=name, gear_ratio=data.gamma, friction=fr_hat, nominal=joint.friction, ci95=ci95,
-        fixed=tuple(k for k in PARAMS if k in exc.fixed), rms=float(np.sqrt(np.mean(est.r * est.r))),
+        name=name, gear_ratio=data.gamma, friction=_mean(directions), nominal=joint.friction, ci95=ci95,
+        fixed=tuple(k for k in params if k in exc.fixed or base_name(k) in exc.fixed),
+        rms=float(np.sqrt(np.mean(est.r * est.r))),
         rms_equation=rms_eq, n_samples=data.n_fit, asymmetry=asym, breakaway=brk, F_m=fm,
         passive_torque_without=without, passive_torque_with=with_,
         warnings=tuple(exc.warnings + late_warnings), excitation=exc.report, binned=binned,
         converged=est.converged, nfev=est.nfev, M=M, M_fitted=bool(opts.fit_inertia), notes=tuple(notes),
+        model=model, directions=directions if asymmetric else None,
+        criterion={"bic": bic, "n_eff": n_eff, "n_params": len(est.free), "n": int(est.r.size)},
     )
 
 
-def _regression(data: JointData, h: float, opts: FitOptions, M: float) -> tuple[Design, np.ndarray]:
+def _directions(p: dict[str, float], asymmetric: bool) -> tuple[Friction, Friction]:
+    """The (positive, negative) Eq. (2.22) parameter sets of a fit (the same set twice for the thesis model)."""
+    if not asymmetric:
+        fr = Friction(**{k: float(p[k]) for k in PARAMS})
+        return fr, fr
+    pos, neg = (Friction(**{k: float(v) for k, v in for_direction(p, sfx).items() if k in PARAMS})
+                for sfx, _ in DIRECTIONS)
+    return pos, neg
+
+
+def _mean(directions: tuple[Friction, Friction]) -> Friction:
+    """The symmetric Eq. (2.22) closest in spirit to a per-direction pair: each parameter's mean."""
+    pos, neg = directions
+    return Friction(**{k: 0.5 * (getattr(pos, k) + getattr(neg, k)) for k in PARAMS})
+
+
+def _regression(data: JointData, h: float, opts: FitOptions, M: float,
+                asymmetric: bool = False) -> tuple[Design | DirectionalDesign, np.ndarray]:
     """Design and target of the regression of Eq. (3.1) without δ on Eq. (2.22).
 
     ``lsq``: y = τ − τ_s/γ − M q̈. ``filtered``: both sides through f(t); by parts
@@ -470,19 +583,21 @@ def _regression(data: JointData, h: float, opts: FitOptions, M: float) -> tuple[
     # K is q̈ (lsq) or f*q̈ by parts (filtered): the inertia term is M K
     if not opts.fit_inertia:
         y = y - M * K
-    design = Design(data.dq_model, s, atl, tl2, idx, filt, K[idx] if opts.fit_inertia else None)
+    kind = DirectionalDesign if asymmetric else Design
+    design = kind(data.dq_model, s, atl, tl2, idx, filt, K[idx] if opts.fit_inertia else None)
     return design, y[idx]
 
 
-def _estimate(design: Design, yk: np.ndarray, p0: dict[str, float], exc: Excitation,
-              data: JointData, fit_inertia: bool) -> _Estimate:
+def _estimate(design: Design | DirectionalDesign, yk: np.ndarray, p0: dict[str, float], exc: Excitation,
+              data: JointData, fit_inertia: bool, params: tuple[str, ...]) -> _Estimate:
     """Solve for the free parameters; a load factor the data cannot even sign (its 95 % interval
     contains 0) is held at nominal and the fit redone. Adds to ``exc.fixed`` and ``exc.warnings``."""
     fixed = exc.fixed
     while True:
-        free = [k for k in PARAMS if k not in fixed] + (["M"] if fit_inertia else [])
+        free = [k for k in params if k not in fixed and base_name(k) not in fixed] + (["M"] if fit_inertia else [])
         sol, unpack = solve(design, yk, p0, fixed, free, data.where)
-        half95 = half_widths(sol.jac.T, sol.fun, free)
+        cov = covariance(sol.jac.T, sol.fun)
+        half95 = half_widths(cov, free)
         p = unpack(sol.x)
         weak = [k for k in ("g2", "g1") if k in free
                 and not half95[k] < abs(p[k])]  # 95 % interval contains zero: sign unknown
@@ -494,19 +609,22 @@ def _estimate(design: Design, yk: np.ndarray, p0: dict[str, float], exc: Excitat
             f"interval contains 0): held at nominal {p0[k]:g} and refitted; "
             f"{_hint(k, data.gamma, exc.qs_nom, exc.load_max * data.gamma, half95[k] / max(abs(p[k]), 1e-12))}")
         fixed.add(k)
-    return _Estimate(p=p, r=sol.fun, half95=half95, free=free, converged=bool(sol.success), nfev=int(sol.nfev))
+    return _Estimate(p=p, r=sol.fun, cov=cov, half95=half95, free=free, converged=bool(sol.success),
+                     nfev=int(sol.nfev))
 
 
-def _check_estimate(est: _Estimate, fr_hat: Friction, yk: np.ndarray, data: JointData,
-                    exc: Excitation, fit_inertia: bool) -> tuple[dict[str, tuple[float, float] | None], float]:
+def _check_estimate(est: _Estimate, directions: tuple[Friction, Friction], yk: np.ndarray, data: JointData,
+                    exc: Excitation, fit_inertia: bool, params: tuple[str, ...],
+                    ) -> tuple[dict[str, tuple[float, float] | None], tuple[float, float]]:
     """95 % intervals and the a posteriori checks (wide intervals, variance explained, torque
-    resolution, identified Stribeck velocity). Returns the intervals and the Stribeck velocity."""
+    resolution, identified Stribeck velocity). Returns the intervals and the Stribeck velocity
+    per direction."""
     p, r, half95, where, gamma = est.p, est.r, est.half95, data.where, data.gamma
     warnings, report = exc.warnings, exc.report
     rms = float(np.sqrt(np.mean(r * r)))
     ci95: dict[str, tuple[float, float] | None] = {
         k: ((float(p[k] - half95[k]), float(p[k] + half95[k])) if k in half95 else None)
-        for k in (*PARAMS, "M")}
+        for k in (*params, "M")}
     if not fit_inertia:
         del ci95["M"]
     for k in est.free:
@@ -516,7 +634,7 @@ def _check_estimate(est: _Estimate, fr_hat: Friction, yk: np.ndarray, data: Join
             warnings.append(
                 f"{where}: {k} = {p[k]:.4g} is poorly determined by these data (95 % interval "
                 f"[{lo:.4g}, {hi:.4g}]); "
-                f"{_hint(k, gamma, exc.qs_nom, exc.load_max * gamma, half / max(abs(p[k]), 1e-12))}")
+                f"{_hint(base_name(k), gamma, exc.qs_nom, exc.load_max * gamma, half / max(abs(p[k]), 1e-12))}")
     yc = yk - yk.mean()
     explained = 1.0 - dot(r, r) / max(dot(yc, yc), 1e-300)
     report["variance_explained"] = explained
@@ -527,28 +645,35 @@ def _check_estimate(est: _Estimate, fr_hat: Friction, yk: np.ndarray, data: Join
             "file (or fit the inertia), and that tau_cmd is motor-side N m and dq link-side rad/s")
     res = torque_resolution(data.tau)
     report["tau_cmd_resolution"] = res
-    if res > 0.25 * (fr_hat.Fc + fr_hat.Fs):
+    level = min(fr.Fc + fr.Fs for fr in directions)
+    if res > 0.25 * level:
         warnings.append(
             f"{where}: tau_cmd is quantised to {res:.3g} N m, comparable to the friction level "
-            f"Fc + Fs = {fr_hat.Fc + fr_hat.Fs:.3g} N m: need a torque (or current) signal with "
-            f"resolution below {0.05 * max(fr_hat.Fc + fr_hat.Fs, 1e-12):.2g} N m")
-    qs = 1.0 / math.sqrt(fr_hat.Ftau) if fr_hat.Ftau > 0 else exc.qs_nom
-    report["stribeck_velocity_identified"] = qs
-    if "Ftau" not in exc.fixed and int(np.sum(exc.v_abs < qs)) < exc.n_need:
-        warnings.append(f"{where}: identified Stribeck velocity {qs:.3g} rad/s lies below almost all "
-                        f"samples (slowest run {exc.v_abs.min():.3g} rad/s): Fs, Ftau rest on extrapolation")
+            f"Fc + Fs = {level:.3g} N m: need a torque (or current) signal with "
+            f"resolution below {0.05 * max(level, 1e-12):.2g} N m")
+    qs = _pair(1.0 / math.sqrt(fr.Ftau) if fr.Ftau > 0 else exc.qs_nom for fr in directions)
+    per_direction = "Ftau_pos" in params
+    report["stribeck_velocity_identified"] = list(qs) if per_direction else qs[0]
+    checks = zip(("Ftau_pos", "Ftau_neg"), qs, (1.0, -1.0)) if per_direction else [("Ftau", qs[0], 0.0)]
+    for ftau, q_d, d in checks:
+        v_d = exc.v_abs if d == 0 else np.abs(data.dq_s[data.keep & (np.sign(data.dq_s) == d)])
+        if ftau in est.free and v_d.size and int(np.sum(v_d < q_d)) < exc.n_need:
+            warnings.append(f"{where}: identified Stribeck velocity {q_d:.3g} rad/s ({ftau}) lies below almost "
+                            f"all samples (slowest run {v_d.min():.3g} rad/s): Fs, Ftau rest on extrapolation")
     return ci95, qs
 
 
-def _equation_residual(p: dict[str, float], fr_hat: Friction, data: JointData, M: float,
-                       v_abs: np.ndarray) -> tuple[float, BinnedFriction]:
+def _equation_residual(est: _Estimate, data: JointData, M: float, v_abs: np.ndarray,
+                       asymmetric: bool) -> tuple[float, BinnedFriction]:
     """RMS of the unfiltered Eq. (3.1) residual and the binned load-normalised friction (Fig. 2.4)."""
-    keep, dq_s, tl = data.keep, data.dq_s, data.tl
+    p, keep, dq_s, tl = est.p, data.keep, data.dq_s, data.tl
+    s = np.sign(dq_s)
     y_eq = data.tau - data.tau_s / data.gamma - M * data.ddq
-    fr_eq, _, gl_eq = friction_terms(p, dq_s, np.sign(dq_s), tl, np.abs(tl), tl * tl)
+    fr_eq = friction_terms(p, dq_s, s, tl, np.abs(tl), tl * tl)[0]
+    fr_zero_load = friction_terms(p, dq_s, s, 0.0, 0.0, 0.0)[0]
     r_eq = (y_eq - fr_eq)[keep]
     rms_eq = float(np.sqrt(np.mean(r_eq * r_eq)))
-    binned = _binned(dq_s[keep], (y_eq - fr_hat.Fc * (gl_eq - 1.0) * np.sign(dq_s))[keep], p, v_abs.max())
+    binned = _binned(dq_s[keep], (y_eq - (fr_eq - fr_zero_load))[keep], est, v_abs.max(), asymmetric)
     return rms_eq, binned
 
 
@@ -565,18 +690,20 @@ def _asymmetry(r: np.ndarray, design: Design, data: JointData, n_need: int) -> t
     return asym[0], asym[1]
 
 
-def _compensation(p: dict[str, float], fr_hat: Friction, asym: tuple[float, float], qs: float,
-                  v_abs: np.ndarray, gamma: float, fm_fraction: float) -> tuple[tuple[float, float], ...]:
+def _compensation(p: dict[str, float], directions: tuple[Friction, Friction], asym: tuple[float, float],
+                  qs: tuple[float, float], v_abs: np.ndarray, gamma: float,
+                  fm_fraction: float) -> tuple[tuple[float, float], ...]:
     """Breakaway, passive compensation F_m (Eq. (3.7)) and the predicted link-side external torque
     to move the joint without and with it, per direction [pos, neg].
 
-    F_m = ``fm_fraction`` × (min over q̇ of Fr(q̇, 0) + offset): the constant part below the
-    breakaway the compensation can cancel without driving the joint by itself.
+    F_m = ``fm_fraction`` × (min over q̇ of that direction's Fr(q̇, 0) + offset): the constant part
+    below the breakaway the compensation can cancel without driving the joint by itself.
     """
-    vgrid = np.geomspace(1e-9, max(5.0 * qs, 2.0 * float(v_abs.max()), 1e-3), 6001)
-    fr_min = float(np.min(friction_terms(p, vgrid, 1.0, 0.0, 0.0, 0.0)[0]))
-    brk = _pair(max(0.0, fr_hat.Fc + fr_hat.Fs + c) for c in asym)
-    fm = _pair(max(0.0, fm_fraction * (fr_min + c)) for c in asym)
+    vgrid = np.geomspace(1e-9, max(5.0 * max(qs), 2.0 * float(v_abs.max()), 1e-3), 6001)
+    fr_min = [float(np.min(friction_terms(p if "B_pos" not in p else for_direction(p, sfx),
+                                          vgrid, 1.0, 0.0, 0.0, 0.0)[0])) for sfx, _ in DIRECTIONS]
+    brk = _pair(max(0.0, fr.Fc + fr.Fs + c) for fr, c in zip(directions, asym))
+    fm = _pair(max(0.0, fm_fraction * (f + c)) for f, c in zip(fr_min, asym))
     without = _pair(gamma * b for b in brk)
     with_ = _pair(gamma * max(0.0, b - f) for b, f in zip(brk, fm))
     return brk, fm, without, with_
@@ -606,7 +733,10 @@ def _hint(k: str, gamma: float, qs: float, load_max: float = 0.0, rel_half: floa
 
 
 
-def _binned(v: np.ndarray, f: np.ndarray, p: dict, vmax: float, nbins: int = 60) -> BinnedFriction:
+def _binned(v: np.ndarray, f: np.ndarray, est: _Estimate, vmax: float, asymmetric: bool,
+            nbins: int = 60) -> BinnedFriction:
+    """Mean and spread of the friction f per velocity bin (no bin straddles 0), the zero-load model
+    curve and its 95 % band: 1.96 sqrt(jᵀ Σ j), j the model's gradient in the free parameters."""
     edges = np.linspace(-vmax * 1.0001, vmax * 1.0001, nbins + 1)
     k = np.clip(np.digitize(v, edges) - 1, 0, nbins - 1)
     cnt = np.bincount(k, minlength=nbins)
@@ -618,6 +748,13 @@ def _binned(v: np.ndarray, f: np.ndarray, p: dict, vmax: float, nbins: int = 60)
     mean = sf[ok] / c
     std = np.sqrt(np.maximum(sff[ok] / c - mean * mean, 0.0))
     mv = np.linspace(-vmax, vmax, 401)
-    model = friction_terms(p, mv, np.sign(mv), 0.0, 0.0, 0.0)[0]
+    model = friction_terms(est.p, mv, np.sign(mv), 0.0, 0.0, 0.0)[0]
+    zeros = np.zeros_like(mv)
+    grid = (DirectionalDesign if asymmetric else Design)(
+        mv, np.sign(mv), zeros, zeros, np.arange(mv.size), None, zeros if "M" in est.free else None)
+    jac = grid.jacobian(est.p, est.free)
+    band = 1.96 * np.sqrt(np.maximum(np.einsum("in,ij,jn->n", jac, est.cov, jac), 0.0))
+    pick = np.linspace(0, v.size - 1, min(v.size, 4000)).astype(int)
     return BinnedFriction(velocity=sv[ok] / c, mean=mean, std=std, count=cnt[ok],
-                          model_velocity=mv, model=model)
+                          model_velocity=mv, model=model, band95=band,
+                          sample_velocity=v[pick], sample_torque=f[pick])

@@ -276,7 +276,7 @@ def test_standing_still_is_not_converged(robot):
 def test_to_dict_schema(robot, sweep):
     fit = identify_friction(sweep.window(0, 40.0), robot, joints=["j1"])
     d = fit.to_dict()
-    assert d["schema"] == "mrrtool.friction/1" and d["method"] == "lsq"
+    assert d["schema"] == "mrrtool.friction/2" and d["method"] == "lsq"
     (j,) = d["joints"]
     for key in ("name", *PARAMS, "ci95", "rms", "F_m", "warnings", "passive", "fixed"):
         assert key in j
