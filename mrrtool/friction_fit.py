@@ -38,7 +38,8 @@ def base_name(k: str) -> str:
 
 def for_direction(p: dict, suffix: str) -> dict:
     """The Eq. (2.22) parameters of one direction from a per-direction set (``B_pos`` → ``B``)."""
-    return {**p, **{k: p[k + suffix] for k in DIRECTIONAL}}
+    shared = {k: v for k, v in p.items() if "_" not in k}
+    return {**shared, **{k: p[k + suffix] for k in DIRECTIONAL}}
 
 # --------------------------------------------------------------------------------------
 # the filter f(t) = α e^{−βt}
@@ -432,15 +433,10 @@ def covariance(J: np.ndarray, r: np.ndarray) -> np.ndarray:
     return cov_iid * L
 
 
-def information_criterion(r: np.ndarray, n_params: int) -> tuple[float, float]:
-    """BIC = n_eff ln(RSS/n) + k ln(n_eff) of a least-squares fit, and n_eff.
-
-    The residuals are coloured (velocity filter, differentiator, f(t)), so the samples are not
-    independent: n_eff = n / (1 + 2 Σ ρ_k), the sum over the residual autocorrelation up to its
-    first non-positive lag. With the raw n, a few extra parameters always "win" on coloured
-    residuals.
-    """
-    n = r.size
+def effective_samples(r: np.ndarray, n_params: int = 0) -> float:
+    """n_eff = n / (1 + 2 Σ ρ_k) of coloured residuals, the sum over the autocorrelation up to its
+    first non-positive lag (the residuals are coloured by the velocity filter, the differentiator
+    and f(t), so their samples are not independent); at least n_params + 1."""
     x = r[: 1 << 17] - r[: 1 << 17].mean()
     m = 1 << int(np.ceil(np.log2(2 * x.size)))
     spec = np.fft.rfft(x, m)
@@ -450,9 +446,14 @@ def information_criterion(r: np.ndarray, n_params: int) -> tuple[float, float]:
         rho = acf[1:] / acf[0]
         stop = np.flatnonzero(rho <= 0)
         tail = float(np.sum(rho[: stop[0] if stop.size else rho.size]))
-    n_eff = max(float(n_params + 1), n / (1.0 + 2.0 * tail))
-    rss = max(dot(r, r), 1e-300)
-    return float(n_eff * math.log(rss / n) + n_params * math.log(n_eff)), n_eff
+    return max(float(n_params + 1), r.size / (1.0 + 2.0 * tail))
+
+
+def information_criterion(rms: float, n_params: int, n_eff: float) -> float:
+    """BIC = n_eff ln(rms²) + k ln(n_eff) of a least-squares fit on n_eff effective samples
+    (:func:`effective_samples`; with the raw n, a few extra parameters always "win" on coloured
+    residuals). Two models are compared on the same n_eff."""
+    return float(n_eff * math.log(max(rms * rms, 1e-300)) + n_params * math.log(n_eff))
 
 
 def _block_length(r: np.ndarray) -> int:

@@ -90,6 +90,7 @@ from .friction_fit import (
     base_name,
     covariance,
     dot,
+    effective_samples,
     exp_filter_coefficients,
     for_direction,
     friction_terms,
@@ -499,6 +500,11 @@ def _fit_joint(prep: PreparedLog, j: int, name: str, joint: Joint, opts: FitOpti
             failed.append(f"{model} model not fitted: {err}")
     if not fits:
         raise NotConverged(f"{data.where}: neither model could be fitted; {'; '.join(failed)}")
+    # both on the effective sample size of the richer model's residual (the closer to white)
+    n_eff = fits[-1].criterion["n_eff"]
+    fits = [replace(f, criterion={**f.criterion, "n_eff": n_eff,
+                                  "bic": information_criterion(f.rms, f.criterion["n_params"], n_eff)})
+            for f in fits]
     best = min(fits, key=lambda f: f.criterion["bic"])
     selection: dict[str, Any] = {"chosen": best.model, "criterion": "BIC on the effective sample size"}
     for f in fits:
@@ -525,17 +531,18 @@ def _fit_model(data: JointData, h: float, name: str, joint: Joint, opts: FitOpti
     rms_eq, binned = _equation_residual(est, data, M, exc.v_abs, asymmetric)
     asym = (0.0, 0.0) if asymmetric else _asymmetry(est.r, design, data, exc.n_need)
     brk, fm, without, with_ = _compensation(est.p, directions, asym, qs, exc.v_abs, data.gamma, opts.fm_fraction)
-    bic, n_eff = information_criterion(est.r, len(est.free))
+    rms = float(np.sqrt(np.mean(est.r * est.r)))
+    n_eff = effective_samples(est.r, len(est.free))
     return JointFrictionFit(
         name=name, gear_ratio=data.gamma, friction=_mean(directions), nominal=joint.friction, ci95=ci95,
         fixed=tuple(k for k in params if k in exc.fixed or base_name(k) in exc.fixed),
-        rms=float(np.sqrt(np.mean(est.r * est.r))),
-        rms_equation=rms_eq, n_samples=data.n_fit, asymmetry=asym, breakaway=brk, F_m=fm,
+        rms=rms, rms_equation=rms_eq, n_samples=data.n_fit, asymmetry=asym, breakaway=brk, F_m=fm,
         passive_torque_without=without, passive_torque_with=with_,
         warnings=tuple(exc.warnings + late_warnings), excitation=exc.report, binned=binned,
         converged=est.converged, nfev=est.nfev, M=M, M_fitted=bool(opts.fit_inertia), notes=tuple(notes),
         model=model, directions=directions if asymmetric else None,
-        criterion={"bic": bic, "n_eff": n_eff, "n_params": len(est.free), "n": int(est.r.size)},
+        criterion={"bic": information_criterion(rms, len(est.free), n_eff), "n_eff": n_eff,
+                   "n_params": len(est.free), "n": int(est.r.size)},
     )
 
 
