@@ -184,7 +184,7 @@ class DirectionalDesign:
             rows_d = m[idx] if K is not None else None
             self.parts.append((sfx, Design(dq * m, s * m, atl, tl2, idx, filt,
                                            None if rows_d is None else K * rows_d)))
-        self.D = sum(part.D for _, part in self.parts)
+        self.D = self.parts[0][1].D + self.parts[1][1].D
 
     def rows(self, x):
         return self.parts[0][1].rows(x)
@@ -221,7 +221,7 @@ class DirectionalDesign:
 # the solver: grid start and bounded Levenberg–Marquardt
 
 
-def solve(design: Design, yk: np.ndarray, p0: dict, fixed: set, free: list, where: str):
+def solve(design: Design | DirectionalDesign, yk: np.ndarray, p0: dict, fixed: set, free: list, where: str):
     """Grid start (:func:`_initial`) and Levenberg–Marquardt for the ``free`` parameters."""
     p_start = design.initial(p0, fixed, yk)
 

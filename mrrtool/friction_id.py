@@ -503,7 +503,7 @@ def _fit_joint(prep: PreparedLog, j: int, name: str, joint: Joint, opts: FitOpti
     # both on the effective sample size of the richer model's residual (the closer to white)
     n_eff = fits[-1].criterion["n_eff"]
     fits = [replace(f, criterion={**f.criterion, "n_eff": n_eff,
-                                  "bic": information_criterion(f.rms, f.criterion["n_params"], n_eff)})
+                                  "bic": information_criterion(f.rms, int(f.criterion["n_params"]), n_eff)})
             for f in fits]
     best = min(fits, key=lambda f: f.criterion["bic"])
     selection: dict[str, Any] = {"chosen": best.model, "criterion": "BIC on the effective sample size"}
@@ -684,7 +684,7 @@ def _equation_residual(est: _Estimate, data: JointData, M: float, v_abs: np.ndar
     return rms_eq, binned
 
 
-def _asymmetry(r: np.ndarray, design: Design, data: JointData, n_need: int) -> tuple[float, float]:
+def _asymmetry(r: np.ndarray, design: Design | DirectionalDesign, data: JointData, n_need: int) -> tuple[float, float]:
     """Extra friction magnitude per direction [pos, neg], N·m, from the residual (Eq. (2.22) is
     symmetric): y − Fr ≈ c sign q̇ in direction d, filtered like the design."""
     s, keep = np.sign(data.dq_s), data.keep

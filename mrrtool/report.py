@@ -257,7 +257,11 @@ def friction_summary(data: dict) -> Summary:
     joints = _joints(data)
     figs = []
     for j in joints:
-        figs.append((f"{j['name']} B, Fc, Fs", f"{fmt(j.get('B'))}, {fmt(j.get('Fc'))}, {fmt(j.get('Fs'))}"))
+        if j.get("model") == "asymmetric":  # schema version 2: per-direction parameters
+            keys = ("Fc_pos", "Fc_neg", "B_pos", "B_neg")
+            figs.append((f"{j['name']} {', '.join(keys)}", ", ".join(fmt(j.get(k)) for k in keys)))
+        else:
+            figs.append((f"{j['name']} B, Fc, Fs", f"{fmt(j.get('B'))}, {fmt(j.get('Fc'))}, {fmt(j.get('Fs'))}"))
         figs.append((f"{j['name']} RMS", fmt(j.get("rms"), "N·m")))
     status = "warning" if any(j.get("warnings") for j in joints) else "ok"
     method = data.get("method")

@@ -5,7 +5,8 @@ from __future__ import annotations
 import click
 
 from ..errors import BadInput, MissingSignal, NotConverged, UsageError
-from ..friction_id import METHODS, PARAMS, UNITS, identify_friction
+from ..friction_fit import base_name
+from ..friction_id import METHODS, MODELS, PARAMS, SCHEMA, UNITS, identify_friction
 from ..io.errors import NoSignal
 from ..robot import robot_for_log, robot_to_toml
 from ..validate import BETA_MIN, GAIN_MAX
@@ -25,10 +26,10 @@ from ._common import (
 from ._types import Finite, InputFile, OutputFile
 
 
-def library_options(*, method, joints, beta, fix, fm_fraction, fit_inertia) -> dict:
+def library_options(*, method, model, joints, beta, fix, fm_fraction, fit_inertia) -> dict:
     """``identify_friction``'s options from this command's click parameters (``batch`` uses it too)."""
-    return {"method": method, "joints": list(joints) or None, "beta": beta, "alpha": beta, "fix": fix,
-            "fm_fraction": fm_fraction, "fit_inertia": fit_inertia}
+    return {"method": method, "model": model, "joints": list(joints) or None, "beta": beta, "alpha": beta,
+            "fix": fix, "fm_fraction": fm_fraction, "fit_inertia": fit_inertia}
 
 
 @click.command("identify-friction", cls=Command, library_options=library_options)
@@ -38,6 +39,9 @@ def library_options(*, method, joints, beta, fix, fm_fraction, fit_inertia) -> d
 @click.option("--method", type=click.Choice(METHODS), default="lsq", show_default=True,
               help="lsq: least squares on Eq. (3.1) with q'' from a Savitzky-Golay differentiator; "
                    "filtered: the acceleration-free form through f(t) = alpha e^(-beta t) of Eq. (5.6)-(5.13).")
+@click.option("--model", type=click.Choice(MODELS), default="thesis", show_default=True,
+              help="thesis: Eq. (2.22), symmetric; asymmetric: B, Fc, Fs, Ftau per direction of motion "
+                   "(g1, g2 shared); auto: fit both, keep the one the data support (BIC; both printed).")
 @click.option("--joint", "joints", multiple=True, metavar="J",
               help="Joint name or 1-based number (repeatable) [default: all].")
 @click.option("--beta", type=Finite(BETA_MIN, GAIN_MAX), default=10.0, show_default=True,
@@ -48,13 +52,14 @@ def library_options(*, method, joints, beta, fix, fm_fraction, fit_inertia) -> d
               help="Passive compensation F_m as a fraction of the lowest sliding friction per direction.")
 @click.option("--fit-inertia", is_flag=True,
               help="Also fit the reflected inertia M (for drives the robot file does not describe).")
-@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.friction/1).")
+@click.option("--json", "as_json", is_flag=True, help=f"Print the result as JSON (schema {SCHEMA}).")
 @click.option("--strict", is_flag=True, help="Exit 4 when the data do not excite a parameter.")
 @click.option("--write-robot", "robot_out", type=OutputFile(), metavar="FILE",
-              help="Write the robot TOML with the identified friction and F_m ('-' for stdout).")
+              help="Write the robot TOML with the identified friction and F_m per direction ('-' for stdout); "
+                   "an asymmetric fit writes the mean of the two directions as the friction.")
 @click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Friction vs velocity figure (png, svg, pdf).")
-def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_fraction, fit_inertia,
+def command(log_path, robot_spec, log_reader, method, model, joints, beta, fix, fm_fraction, fit_inertia,
             as_json, strict, robot_out, plot_out):
     """Identify B, Fc, Fs, Ftau, g1, g2 of Eq. (2.22) per joint from tau_cmd, tau_s and q/dq.
 
@@ -66,6 +71,7 @@ def command(log_path, robot_spec, log_reader, method, joints, beta, fix, fm_frac
       mrrtool simulate friction-sweep -o sweep.csv
       mrrtool identify-friction sweep.csv --json          # robot from the log (mrr-2link)
       mrrtool identify-friction sweep.csv --method filtered --write-robot mine.toml --plot fr.png
+      mrrtool identify-friction joint.csv --topic dq=velocity --topic tau_cmd=friction --model auto
       mrrtool identify-friction motor.csv --topic dq=velocity --topic tau_cmd=torque --fit-inertia
     """
     if robot_out == "-" and as_json:
@@ -119,19 +125,25 @@ def _with_compensation(robot, fit):
 
 
 def _table(fit) -> str:
-    lines = [f"friction fit ({fit.method}, robot {fit.robot})"]
+    lines = [f"friction fit ({fit.method}, model {fit.model}, robot {fit.robot})"]
     for j in fit.joints:
         lines.append("")
-        lines.append(f"joint {j.name}: {j.n_samples} samples, rms {j.rms:.3g} N m "
+        lines.append(f"joint {j.name}: {j.model} model, {j.n_samples} samples, rms {j.rms:.3g} N m "
                      f"(equation residual {j.rms_equation:.3g} N m)")
-        lines.append(f"  {'param':6s} {'estimate':>11s} {'95 % interval':>25s} {'nominal':>10s}  unit")
-        for k in PARAMS:
-            v = getattr(j.friction, k)
+        if j.selection:
+            for m in ("thesis", "asymmetric"):
+                if m in j.selection:
+                    c = j.selection[m]
+                    lines.append(f"  {m:10s} BIC {c['bic']:12.1f}  rms {c['rms']:.4g} N m  "
+                                 f"({c['n_params']} parameters)" + ("  <- chosen" if m == j.model else ""))
+        lines.append(f"  {'param':8s} {'estimate':>11s} {'95 % interval':>25s} {'nominal':>10s}  unit")
+        for k in j.params:
             ci = j.ci95[k]
             ci_txt = "fixed (nominal)" if ci is None else _interval(ci)
-            lines.append(f"  {k:6s} {v:11.4g} {ci_txt:>25s} {getattr(j.nominal, k):10.4g}  {UNITS[k]}")
+            lines.append(f"  {k:8s} {j.value(k):11.4g} {ci_txt:>25s} {getattr(j.nominal, base_name(k)):10.4g}  "
+                         f"{UNITS[base_name(k)]}")
         if j.M_fitted:
-            lines.append(f"  {'M':6s} {j.M:11.4g} {_interval(j.ci95['M']):>25s}  (fitted inertia, kg m^2)")
+            lines.append(f"  {'M':8s} {j.M:11.4g} {_interval(j.ci95['M']):>25s}  (fitted inertia, kg m^2)")
         red = j.reduction
         lines.append(f"  passive F_m [pos, neg] = [{j.F_m[0]:.4g}, {j.F_m[1]:.4g}] N m (motor side)")
         lines.append(f"  external torque to move (link side): without {j.passive_torque_without[0]:.3g} / "
