@@ -45,5 +45,5 @@ def plot_friction(fit, joints=None) -> Figure:
         ax.set_xlabel("joint velocity dq (rad/s)")
         ax.set_ylabel("friction torque (N·m, motor side)")
         ax.set_title(f"joint {j.name} — {fit.method} fit, {j.model} model, rms {j.rms:.2g} N·m")
-        ax.legend(loc="upper left", fontsize="x-small", ncol=2)
+        ax.legend(loc="best", fontsize="x-small", ncol=2)
     return fig
