@@ -32,7 +32,7 @@ def test_json_output_recovers_truth(sweep_csv):
     result = run("identify-friction", path, "--robot", "mrr-2link", "--json")
     assert result.exit_code == 0, result.stderr
     doc = json.loads(result.stdout)
-    assert doc["schema"] == "mrrtool.friction/1"
+    assert doc["schema"] == "mrrtool.friction/2"
     assert doc["inputs"][0]["path"] == str(path) and len(doc["inputs"][0]["sha256"]) == 64
     assert [j["name"] for j in doc["joints"]] == ["j1", "j2"]
     for j in doc["joints"]:

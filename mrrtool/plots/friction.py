@@ -29,14 +29,14 @@ def plot_friction(fit, joints=None) -> Figure:
             colour = _COLOURS[name]
             s = b.sample_velocity * sign > 0
             ax.plot(b.sample_velocity[s], b.sample_torque[s], ".", ms=1, alpha=0.25, color=colour,
-                    label=f"{name}: samples (zero-load)")
+                    label=f"{name}: data (samples, zero-load)")
             k = b.velocity * sign > 0
             ax.errorbar(b.velocity[k], b.mean[k], yerr=b.std[k], fmt="o", ms=3, capsize=2, color=colour,
-                        mec="k", mew=0.4, label=f"{name}: binned mean ± std")
+                        mec="k", mew=0.4, label=f"{name}: data binned, mean ± std")
             m = b.model_velocity * sign > 0
             v, f, band = b.model_velocity[m], b.model[m], b.band95[m]
             ax.plot(v, f, color=colour, lw=1.5,
-                    label=f"{name} fit: B={fr.B:.3g}, Fc={fr.Fc:.3g}, Fs={fr.Fs:.3g}, Fτ={fr.Ftau:.3g}")
+                    label=f"Eq. (2.22) {name}: B={fr.B:.3g}, Fc={fr.Fc:.3g}, Fs={fr.Fs:.3g}, Fτ={fr.Ftau:.3g}")
             ax.fill_between(v, f - band, f + band, color=colour, alpha=0.25, lw=0, label=f"{name}: 95 % band")
         ax.axhline(j.F_m[0], color="tab:green", ls=":", label="passive F_m")
         ax.axhline(-j.F_m[1], color="tab:green", ls=":")
