@@ -148,9 +148,10 @@ class JointFrictionFit:
     """Identified friction of one joint (all torques motor side unless named link side).
 
     ``model`` is ``thesis`` (Eq. (2.22): ``friction``) or ``asymmetric`` (``directions`` =
-    (positive, negative) Eq. (2.22) parameter sets; ``friction`` is then their mean, the
-    symmetric model a robot file holds). ``criterion``: BIC, effective samples and number of
-    fitted parameters; ``selection``: both models' figures when ``auto`` chose.
+    (positive, negative) Eq. (2.22) parameter sets, g1, g2 shared; ``friction`` is then the
+    positive one, as a robot file's ``[joints.friction]`` next to ``[joints.friction_negative]``).
+    ``criterion``: BIC, effective samples and number of fitted parameters; ``selection``: both
+    models' figures when ``auto`` chose.
     """
 
     name: str
@@ -264,6 +265,10 @@ class FrictionFit:
 
     def friction_map(self) -> dict[str, Friction]:
         return {j.name: j.friction for j in self.joints}
+
+    def negative_map(self) -> dict[str, Friction]:
+        """The negative-direction friction of the joints fitted with the asymmetric model."""
+        return {j.name: j.directions[1] for j in self.joints if j.directions is not None}
 
     def compensation_map(self) -> dict[str, tuple[float, float]]:
         return {j.name: j.F_m for j in self.joints}
@@ -534,7 +539,7 @@ def _fit_model(data: JointData, h: float, name: str, joint: Joint, opts: FitOpti
     rms = float(np.sqrt(np.mean(est.r * est.r)))
     n_eff = effective_samples(est.r, len(est.free))
     return JointFrictionFit(
-        name=name, gear_ratio=data.gamma, friction=_mean(directions), nominal=joint.friction, ci95=ci95,
+        name=name, gear_ratio=data.gamma, friction=directions[0], nominal=joint.friction, ci95=ci95,
         fixed=tuple(k for k in params if k in exc.fixed or base_name(k) in exc.fixed),
         rms=rms, rms_equation=rms_eq, n_samples=data.n_fit, asymmetry=asym, breakaway=brk, F_m=fm,
         passive_torque_without=without, passive_torque_with=with_,
@@ -554,12 +559,6 @@ def _directions(p: dict[str, float], asymmetric: bool) -> tuple[Friction, Fricti
     pos, neg = (Friction(**{k: float(v) for k, v in for_direction(p, sfx).items() if k in PARAMS})
                 for sfx, _ in DIRECTIONS)
     return pos, neg
-
-
-def _mean(directions: tuple[Friction, Friction]) -> Friction:
-    """The symmetric Eq. (2.22) closest in spirit to a per-direction pair: each parameter's mean."""
-    pos, neg = directions
-    return Friction(**{k: 0.5 * (getattr(pos, k) + getattr(neg, k)) for k in PARAMS})
 
 
 def _regression(data: JointData, h: float, opts: FitOptions, M: float,

@@ -31,6 +31,7 @@ if TYPE_CHECKING:
     from .log import JointLog
 
 FRICTION_KEYS = ("B", "Fc", "Fs", "Ftau", "g1", "g2")
+DIRECTIONAL_KEYS = ("B", "Fc", "Fs", "Ftau")  # what [joints.friction_negative] may set
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,13 @@ class Joint:
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
     link: Link = field(default_factory=Link)
+    friction_negative: Friction | None = None
+
+    @property
+    def directions(self) -> tuple[Friction, Friction]:
+        """Friction for q̇ > 0 and q̇ < 0: ``friction`` twice, unless ``friction_negative`` gives
+        the negative direction its own B, Fc, Fs, Fτ (docs/design.md, Direction-dependent friction)."""
+        return self.friction, self.friction_negative or self.friction
 
     @property
     def M(self) -> float:
@@ -91,14 +99,14 @@ class Joint:
         """
         if self.passive_compensation is not None:
             return self.passive_compensation
-        level = 0.8 * (self.friction.Fc + self.friction.Fs)
-        return (level, level)
+        positive, negative = (0.8 * (fr.Fc + fr.Fs) for fr in self.directions)
+        return (positive, negative)
 
     @property
     def passive_threshold(self) -> tuple[float, float]:
         """Link-side torque a passive joint needs before it moves, per direction (N·m)."""
-        breakaway = self.friction.Fc + self.friction.Fs
-        positive, negative = (max(0.0, self.gear_ratio * (breakaway - c)) for c in self.compensation)
+        positive, negative = (max(0.0, self.gear_ratio * (fr.Fc + fr.Fs - c))
+                              for fr, c in zip(self.directions, self.compensation))
         return (positive, negative)
 
 
@@ -169,10 +177,13 @@ class RobotModel:
             )
         return dataclasses.replace(self, joints=tuple(self.joint(n) for n in names))
 
-    def with_friction(self, friction: dict[str, Friction]) -> RobotModel:
-        joints = tuple(
-            dataclasses.replace(j, friction=friction.get(j.name, j.friction)) for j in self.joints
-        )
+    def with_friction(self, friction: dict[str, Friction],
+                      negative: dict[str, Friction] | None = None) -> RobotModel:
+        """This robot with other friction for the joints in ``friction`` (symmetric unless
+        ``negative`` gives a joint its own friction for q̇ < 0); the other joints unchanged."""
+        negative = negative or {}
+        joints = tuple(dataclasses.replace(j, friction=friction[j.name], friction_negative=negative.get(j.name))
+                       if j.name in friction else j for j in self.joints)
         return dataclasses.replace(self, joints=joints)
 
 
@@ -204,6 +215,8 @@ KEY_DOCS = {
     "joints.friction.g1": "load dependence g_l = 1 + g1|tau| + g2 tau^2, Eq. (2.23), on tau = tau_s/gamma "
                            "(docs/design.md, Interpretations of the thesis)",
     "joints.friction.g2": "see g1",
+    "joints.friction_negative": "optional: B, Fc, Fs, Ftau for negative velocity (levels as magnitudes; "
+                                "g1, g2 from [joints.friction]); absent = symmetric friction",
     "joints.link.mass": "link mass, kg (simulation; default 1.0)",
     "joints.link.com": "link centre of mass in its own frame, m",
     "joints.link.inertia": "principal inertia about the centre of mass, kg m^2",
@@ -354,6 +367,10 @@ def _parse_joint(raw: Any, where: str) -> Joint:
     fr = _Keys(keys.take("friction", dict, required=True), f"{where}: friction")
     friction = Friction(**{k: fr.number(k, None if k not in ("g1", "g2") else 0.0,
                                         nonnegative=k not in ("g1", "g2")) for k in FRICTION_KEYS})
+    neg_raw = keys.take("friction_negative", dict, default=None)
+    neg = None if neg_raw is None else _Keys(neg_raw, f"{where}: friction_negative")
+    friction_negative = None if neg is None else dataclasses.replace(
+        friction, **{k: neg.number(k, None, nonnegative=True) for k in DIRECTIONAL_KEYS})
     lk = _Keys(keys.take("link", dict, default={}), f"{where}: link")
     lo, hi = keys.vector("position_limits", 2, required=True)
     if not lo < hi:
@@ -380,8 +397,9 @@ def _parse_joint(raw: Any, where: str) -> Joint:
             com=lk.vector("com", 3, default=Link.com),
             inertia=lk.vector("inertia", 3, default=Link.inertia, positive=True),
         ),
+        friction_negative=friction_negative,
     )
-    for part in (keys, fr, lk):
+    for part in (keys, fr, lk, *((neg,) if neg is not None else ())):
         part.reject_unknown()
     return joint
 
@@ -507,6 +525,9 @@ def robot_to_toml(model: RobotModel) -> str:
         out.append("[joints.friction]")
         for key in FRICTION_KEYS:
             out += _kv(key, getattr(j.friction, key), f"joints.friction.{key}")
+        if j.friction_negative is not None:
+            out += [f"# {KEY_DOCS['joints.friction_negative']}", "[joints.friction_negative]"]
+            out += [f"{key} = {_toml_value(getattr(j.friction_negative, key))}" for key in DIRECTIONAL_KEYS]
         out.append("[joints.link]")
         for key in ("mass", "com", "inertia"):
             out += _kv(key, getattr(j.link, key), f"joints.link.{key}")

@@ -55,8 +55,8 @@ def library_options(*, method, model, joints, beta, fix, fm_fraction, fit_inerti
 @click.option("--json", "as_json", is_flag=True, help=f"Print the result as JSON (schema {SCHEMA}).")
 @click.option("--strict", is_flag=True, help="Exit 4 when the data do not excite a parameter.")
 @click.option("--write-robot", "robot_out", type=OutputFile(), metavar="FILE",
-              help="Write the robot TOML with the identified friction and F_m per direction ('-' for stdout); "
-                   "an asymmetric fit writes the mean of the two directions as the friction.")
+              help="Write the robot TOML with the identified friction (asymmetric: [joints.friction_negative] "
+                   "too) and F_m per direction ('-' for stdout).")
 @click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Friction vs velocity figure (png, svg, pdf).")
 def command(log_path, robot_spec, log_reader, method, model, joints, beta, fix, fm_fraction, fit_inertia,
@@ -100,7 +100,7 @@ def command(log_path, robot_spec, log_reader, method, model, joints, beta, fix, 
         warn(message)
     write_plot(plot_out, "identify-friction", fit, (log_path,))
     if robot_out:
-        new = _with_compensation(robot.with_friction(fit.friction_map()), fit)
+        new = _with_compensation(robot.with_friction(fit.friction_map(), fit.negative_map()), fit)
         write_output(robot_out, robot_to_toml(new), inputs=(log_path,))
         if robot_out != "-":
             info(f"wrote {robot_out}")

@@ -13,7 +13,9 @@ Model (thesis Eq. 3.1-3.5 with the friction of Eq. 2.16-2.23), per joint i, in l
 
 Friction: static Eq. (2.22) is integrated implicitly in its set-valued part (exact stick–slip:
 the motor sticks when the torque impulse over a step cannot overcome g_l Fc + Fs); LuGre
-Eq. (2.16) with the bristle state integrated exactly over a step for frozen q̇.
+Eq. (2.16) with the bristle state integrated exactly over a step for frozen q̇. Either takes
+B, Fc, Fs, Fτ of the direction of motion (at rest: of the push), the robot file's
+``friction_negative`` for q̇ < 0 (docs/design.md, Direction-dependent friction).
 Integration: semi-implicit (symplectic) Euler at ``dt/n_sub``; controller and sensors at ``dt``
 (zero-order hold). Sensors: motor encoder quantised at the link-side resolution, velocity by
 differentiation of the encoder followed by the drive's first-order low-pass, torque sensor
@@ -31,9 +33,9 @@ from numba import njit
 
 from ..control import controller_step
 
-# plant parameter columns (one row per joint)
-(GAMMA, IM, TLIM, B, FC, FS, FTAU, G1, G2, P0, P1, K, D, MASS, KH, DH) = range(16)
-NPP = 16
+# plant parameter columns (one row per joint); B..FTAU for q' > 0, BN..FTAUN for q' < 0
+(GAMMA, IM, TLIM, B, FC, FS, FTAU, G1, G2, P0, P1, K, D, MASS, KH, DH, BN, FCN, FSN, FTAUN) = range(20)
+NPP = 20
 # fault codes
 F_NONE, F_FREE, F_RAMP, F_SAT = 0, 1, 2, 3
 
@@ -396,8 +398,13 @@ def simulate_kernel(PP, origin, axis, com, inertia, grav, lugre, n_sub, t,
                 v = dqm[i]
                 gl = _g_load(tau_s[i], gam, PP[i, G1], PP[i, G2])
                 drive = tau_act[i] - tau_s[i] / gam - dl
+                # the friction of the direction of motion (at rest: of the push)
+                if v < 0.0 or (v == 0.0 and drive < 0.0):
+                    fb, fc, fs, ft = PP[i, BN], PP[i, FCN], PP[i, FSN], PP[i, FTAUN]
+                else:
+                    fb, fc, fs, ft = PP[i, B], PP[i, FC], PP[i, FS], PP[i, FTAU]
                 if lugre[0] > 0.5:
-                    gv = gl * PP[i, FC] + PP[i, FS] * np.exp(-PP[i, FTAU] * v * v)
+                    gv = gl * fc + fs * np.exp(-ft * v * v)
                     a = PP[i, P0] * abs(v) / gv
                     if a * h < 1e-9:
                         znew = zl[i] + h * v
@@ -405,14 +412,14 @@ def simulate_kernel(PP, origin, axis, com, inertia, grav, lugre, n_sub, t,
                         zss = v / a
                         znew = zss + (zl[i] - zss) * np.exp(-a * h)
                     zdot = (znew - zl[i]) / h
-                    fr = PP[i, P0] * znew + PP[i, P1] * zdot + PP[i, B] * v
+                    fr = PP[i, P0] * znew + PP[i, P1] * zdot + fb * v
                     zl[i] = znew
                     vn = v + h * (drive - fr) / M
                     if sub == 0:
                         fr_rec[i] = fr
                 else:
-                    fmax = gl * PP[i, FC] + PP[i, FS] * np.exp(-PP[i, FTAU] * v * v)
-                    vs = v + h * (drive - PP[i, B] * v) / M
+                    fmax = gl * fc + fs * np.exp(-ft * v * v)
+                    vs = v + h * (drive - fb * v) / M
                     imp = h * fmax / M
                     if abs(vs) <= imp:
                         vn = 0.0

@@ -81,6 +81,14 @@ def _friction_truth(robot: RobotModel) -> dict:
     return {j.name: {k: float(getattr(j.friction, k)) for k in FRICTION_KEYS} for j in robot.joints}
 
 
+def _friction_truths(robot: RobotModel) -> dict:
+    """Truth ``friction`` and, for joints with their own friction for q̇ < 0 (``friction_negative``),
+    ``friction_negative`` in the same form."""
+    negative = {j.name: {k: float(getattr(j.friction_negative, k)) for k in FRICTION_KEYS}
+                for j in robot.joints if j.friction_negative is not None}
+    return {"friction": _friction_truth(robot), **({"friction_negative": negative} if negative else {})}
+
+
 def _controller_meta(robot, gains, passive, nominal, compensation) -> dict:
     nom = robot if nominal is None else nominal.for_joints(robot.joint_names)
     return {
@@ -174,7 +182,7 @@ def fault_experiment(
         "fault_time": float(fault_time) if fault else None,
         "ramp_rate": float(ramp_rate) if fault == "ramp" else None,
         "torque_max": tmax if fault == "saturated" else None,
-        "friction": _friction_truth(robot),
+        **_friction_truths(robot),
         "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)},
     }
     meta = {
@@ -333,7 +341,7 @@ def friction_sweep(
     passive = PassiveParams()
     run = simulate(robot, t, qd, mode, tau_ext=tau_ext, friction=friction, noise=noise, seed=seed,
                    gains=gains, passive=passive, options=options)
-    truth = {"friction": _friction_truth(robot),
+    truth = {**_friction_truths(robot),
              "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)}}
     meta = {
         "scenario": "friction-sweep", "robot": robot.name, "noise": noise, "seed": int(seed),
@@ -445,7 +453,7 @@ def passive_test(
     run = simulate(robot, t, qd, mode, compensation_on=comp_on, hand_on=hand_on, q_hand=q_hand,
                    friction=friction, noise=noise, seed=seed, passive=passive, q0=q0, options=options)
     truth = {
-        "friction": _friction_truth(robot),
+        **_friction_truths(robot),
         "compensation": {jn: [float(comp[0]), float(comp[1])]},
         "breakaway_predicted": predicted,
         "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)},
