@@ -11,6 +11,7 @@ from click.testing import CliRunner
 from mrrtool.analyses import for_schema
 from mrrtool.cli import cli
 from mrrtool.control import passive_torque
+from mrrtool.errors import BadInput
 from mrrtool.friction import stribeck, stribeck_directional
 from mrrtool.friction_excitation import synthetic_sweep
 from mrrtool.friction_id import ASYMMETRIC_PARAMS, identify_friction
@@ -205,8 +206,11 @@ def test_write_robot_carries_the_per_direction_compensation(tmp_path, robot, tru
     written = parse_robot(out.read_text()).joint("j1")
     assert written.compensation == pytest.approx(tuple(j["F_m"]), rel=1e-9)
     assert written.compensation[1] > 1.2 * written.compensation[0]
-    # the robot file's symmetric friction is the mean of the directions
-    assert written.friction.Fc == pytest.approx(0.5 * (j["Fc_pos"] + j["Fc_neg"]), rel=1e-9)
+    # each direction's friction goes to the robot file: [joints.friction] and [joints.friction_negative]
+    for k in ("B", "Fc", "Fs", "Ftau"):
+        assert getattr(written.friction, k) == pytest.approx(j[f"{k}_pos"], rel=1e-12)
+        assert getattr(written.friction_negative, k) == pytest.approx(j[f"{k}_neg"], rel=1e-12)
+    assert written.friction_negative.g1 == written.friction.g1 == pytest.approx(j["g1"], rel=1e-12)
     # the passive-mode law of the controller and simulator feeds each direction its own F_m
     fm_pos, fm_neg = written.compensation
     assert passive_torque(0.05, 0.0, fm_pos, fm_neg, 0.01, 0.1) == pytest.approx(fm_pos)
@@ -219,3 +223,37 @@ def test_bad_model_is_a_usage_error(tmp_path):
     result = _run("identify-friction", path, "--topic", "dq=velocity", "--topic", "tau_cmd=friction",
                   "--model", "symmetric")
     assert result.exit_code == 2 and "--model" in result.stderr
+
+
+def test_robot_file_friction_negative_round_trip_and_thresholds(robot, truth):
+    pos, neg = truth
+    joint = dataclasses.replace(robot.joint("j1"), friction_negative=neg)
+    model = dataclasses.replace(robot, joints=(joint,))
+    text = robot_to_toml(model)
+    assert "[joints.friction_negative]" in text
+    again = parse_robot(text)
+    assert again.joint("j1").friction_negative == neg and robot_to_toml(again) == text
+    # default F_m and the passive threshold per direction, each from its own breakaway
+    fm = again.joint("j1").compensation
+    assert fm == pytest.approx((0.8 * (pos.Fc + pos.Fs), 0.8 * (neg.Fc + neg.Fs)))
+    thr = again.joint("j1").passive_threshold
+    assert thr == pytest.approx(tuple(joint.gear_ratio * 0.2 * (f.Fc + f.Fs) for f in (pos, neg)))
+    # a symmetric robot file is written as before, without the table
+    assert "friction_negative]" not in robot_to_toml(robot)
+    # the load factors are shared: the negative table takes only B, Fc, Fs, Ftau
+    bad = text.replace("[joints.friction_negative]\n", "[joints.friction_negative]\ng1 = 1.0\n")
+    with pytest.raises(BadInput, match="friction_negative.*g1"):
+        parse_robot(bad)
+
+
+def test_simulated_asymmetric_joint_is_identified(robot, truth):
+    """The joint-module simulator with a [joints.friction_negative] joint, end to end."""
+    from mrrtool.sim.scenarios import friction_sweep
+
+    model = dataclasses.replace(robot, joints=(dataclasses.replace(robot.joint("j1"), friction_negative=truth[1]),))
+    log = friction_sweep(robot=model, duration=30.0, seed=3)
+    assert log.truth["friction_negative"]["j1"]["Fc"] == truth[1].Fc
+    j = identify_friction(log, model, model="auto").joint("j1")
+    assert j.model == "asymmetric"
+    for (k, d), err in _rel_errors(j, truth).items():
+        assert abs(err) < TARGET[k], (k, d, err)
