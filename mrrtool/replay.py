@@ -272,7 +272,10 @@ def replay_closed_loop(log: JointLog, robot: RobotModel, *, overrides: dict | No
     notes = []
     truth_fr = log.truth.get("friction")
     if isinstance(truth_fr, dict) and all(isinstance(truth_fr.get(n), dict) for n in log.joint_names):
-        robot = robot.with_friction({n: Friction(**truth_fr[n]) for n in log.joint_names})
+        truth_neg = log.truth.get("friction_negative")
+        negative = ({n: Friction(**v) for n, v in truth_neg.items() if n in log.joint_names}
+                    if isinstance(truth_neg, dict) and all(isinstance(v, dict) for v in truth_neg.values()) else {})
+        robot = robot.with_friction({n: Friction(**truth_fr[n]) for n in log.joint_names}, negative)
         notes.append("plant friction: the log's truth values")
     if seed is None:
         seed = int(log.meta.get("seed", 0)) if str(log.meta.get("seed", "0")).lstrip("-").isdigit() else 0
