@@ -14,7 +14,9 @@ Readings (docs/design.md, Interpretations of the thesis): exp(−F̂τ q̇²) as
 norm: −ρ x/‖x‖ if ‖x‖ > ε, else −ρ x/ε.
 The nominal friction term of (3.20) is (F̂c + F̂s e^{−F̂τ q̇²}) sign q̇ as printed (no g_l); the
 load-dependent remainder is left to Y_i(u_pc + u_pv), whose second column carries g_l
-(``Gains.load_term=True`` puts g_l(τ_s/γ) F̂c in the nominal term instead).
+(``Gains.load_term=True`` puts g_l(τ_s/γ) F̂c in the nominal term instead). For a joint whose
+robot file has ``[joints.friction_negative]`` the nominal B̂, F̂c, F̂s, F̂τ are those of the
+direction sign q̇ (docs/design.md, Direction-dependent friction).
 
 Departure (docs/design.md, Departures from the thesis): sign(q̇_i) in the nominal friction term and in Y_i is taken from the motion
 trend sign(q̇_id) when |q̇_i| < ``Gains.sign_band`` (0.005 rad/s), the rule sec. 3.3 gives for
@@ -136,9 +138,11 @@ class PassiveParams:
 
 
 # parameter-table columns of the kernel (one row per joint)
+# (_B.._FTAU: the nominal friction for q̇ > 0; _BN.._FTAUN: for q̇ < 0, the same unless the
+# robot file gives [joints.friction_negative])
 (_GAMMA, _IM, _M, _B, _FC, _FS, _FTAU, _G1, _G2, _LAM, _K1, _K2, _K3, _RFQ, _EU, _RFV, _EP,
- _RJD, _ED, _RV, _EV, _FMP, _FMN, _VDB, _TDB, _LOAD, _SB) = range(27)
-_NP = 27
+ _RJD, _ED, _RV, _EV, _FMP, _FMN, _VDB, _TDB, _LOAD, _SB, _BN, _FCN, _FSN, _FTAUN) = range(31)
+_NP = 31
 
 
 def _home_axes(robot: RobotModel) -> np.ndarray:
@@ -158,7 +162,7 @@ def controller_arrays(robot: RobotModel, gains: Gains = Gains(), passive: Passiv
 
     Returns
     -------
-    P : (n, 27) per-joint parameters; TH : (n, n) θ̂_j^i; THK : (n, n, n) Θ̂_kj^i.
+    P : (n, 31) per-joint parameters; TH : (n, n) θ̂_j^i; THK : (n, n, n) Θ̂_kj^i.
     """
     nom = robot if nominal is None else nominal.for_joints(robot.joint_names)
     n = robot.n_joints
@@ -168,6 +172,8 @@ def controller_arrays(robot: RobotModel, gains: Gains = Gains(), passive: Passiv
         fm = (compensation or {}).get(joint.name, believed.compensation)
         P[i, [_GAMMA, _IM, _M]] = joint.gear_ratio, joint.rotor_inertia, joint.M
         P[i, [_B, _FC, _FS, _FTAU, _G1, _G2]] = fr.B, fr.Fc, fr.Fs, fr.Ftau, fr.g1, fr.g2
+        neg = believed.directions[1]
+        P[i, [_BN, _FCN, _FSN, _FTAUN]] = neg.B, neg.Fc, neg.Fs, neg.Ftau
         P[i, [_LAM, _K1, _K2, _K3]] = gains.lam, gains.k1, gains.k2, gains.k3
         P[i, [_RFQ, _EU, _RFV, _EP]] = gains.rho_fq, gains.eps_u, gains.rho_fv, gains.eps_p
         P[i, [_RJD, _ED, _RV, _EV]] = gains.rho_jd, gains.eps_d, gains.rho_v, gains.eps_v
@@ -336,17 +342,21 @@ def controller_step(P, TH, THK, iY, iI, iJ, hist, mode, q, dq, tau_s, qd, tau_ff
             s = 1.0
         elif dqd < 0.0:
             s = -1.0
-        ex = np.exp(-P[i, _FTAU] * v * v)          # minus sign as in (2.21); (3.20) prints +
+        if s < 0.0:  # the nominal friction of the direction of motion
+            fb, fc, fs, ft = P[i, _BN], P[i, _FCN], P[i, _FSN], P[i, _FTAUN]
+        else:
+            fb, fc, fs, ft = P[i, _B], P[i, _FC], P[i, _FS], P[i, _FTAU]
+        ex = np.exp(-ft * v * v)          # minus sign as in (2.21); (3.20) prints +
         tl = tau_s[i] / gam
         gl = 1.0 + P[i, _G1] * abs(tl) + P[i, _G2] * tl * tl  # g_l (2.23) on τ_s/γ (docs/design.md)
         y0 = v
         y1 = gl * s
         y2 = ex * s
-        y3 = -P[i, _FS] * v * v * ex * s
-        coul = P[i, _FC]
+        y3 = -fs * v * v * ex * s
+        coul = fc
         if P[i, _LOAD] > 0.5:
-            coul = gl * P[i, _FC]
-        u = M * a + P[i, _B] * v + (coul + P[i, _FS] * ex) * s
+            coul = gl * fc
+        u = M * a + fb * v + (coul + fs * ex) * s
         u += _sat(r, P[i, _RFQ], P[i, _EU])       # u_u, (3.21)
         # parametric compensators (3.22), (3.23): ς = Yᵀ r
         z0 = y0 * r

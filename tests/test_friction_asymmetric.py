@@ -257,3 +257,31 @@ def test_simulated_asymmetric_joint_is_identified(robot, truth):
     assert j.model == "asymmetric"
     for (k, d), err in _rel_errors(j, truth).items():
         assert abs(err) < TARGET[k], (k, d, err)
+
+
+@pytest.mark.parametrize("dq", [0.2, -0.2])
+def test_active_law_nominal_term_uses_the_direction_of_motion(dq):
+    """First sample of Eq. (3.20) (no history) by hand, with each direction's nominal friction."""
+    from mrrtool.control import Gains, controller_arrays, run_controller
+
+    base = load_robot("mrr-2link")
+    pos = base.joint("j1").friction
+    neg = dataclasses.replace(pos, B=0.2, Fc=0.04, Fs=0.005, Ftau=300.0)
+    robot = dataclasses.replace(base, joints=(dataclasses.replace(base.joints[0], friction_negative=neg),
+                                              base.joints[1]))
+    g = Gains()
+    P, TH, THK = controller_arrays(robot, g)
+    one = lambda x: np.ascontiguousarray([x], float)  # noqa: E731
+    q, ts = 0.01, 1.5
+    tau, u, e = run_controller(P, TH, THK, np.zeros(1), one([1.0, 1.0]), one([q, 0.0]), one([dq, 0.0]),
+                               one([ts, 0.0]), one([0.0, 0.0]), one([0.0, 0.0]), one([1.0, 1.0]))
+    fr, s = (pos, 1.0) if dq > 0 else (neg, -1.0)
+    r, a = dq + g.lam * q, -2 * g.lam * dq - g.lam**2 * q
+    ex = np.exp(-fr.Ftau * dq**2)
+    gl = 1 + pos.g1 * ts / 101 + pos.g2 * (ts / 101) ** 2
+    Y = np.array([dq, gl * s, ex * s, -fr.Fs * dq**2 * ex * s])
+    vs = Y * r
+    upv = -g.rho_fv * vs / max(np.linalg.norm(vs), g.eps_p)
+    uu = -g.rho_fq * np.sign(r) if abs(r) > g.eps_u else -g.rho_fq * r / g.eps_u
+    expected = base.joint("j1").M * a + fr.B * dq + (fr.Fc + fr.Fs * ex) * s + uu + Y @ upv
+    assert u[0, 0] == pytest.approx(expected, rel=1e-12)
