@@ -271,7 +271,7 @@ def test_active_law_nominal_term_uses_the_direction_of_motion(dq):
                                               base.joints[1]))
     g = Gains()
     P, TH, THK = controller_arrays(robot, g)
-    one = lambda x: np.ascontiguousarray([x], float)  # noqa: E731
+    one = lambda x: np.ascontiguousarray([x], float)
     q, ts = 0.01, 1.5
     tau, u, e = run_controller(P, TH, THK, np.zeros(1), one([1.0, 1.0]), one([q, 0.0]), one([dq, 0.0]),
                                one([ts, 0.0]), one([0.0, 0.0]), one([0.0, 0.0]), one([1.0, 1.0]))
