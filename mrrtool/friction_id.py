@@ -455,7 +455,7 @@ def _require_signals(log: JointLog, src: str) -> None:
     """MissingSignal naming ``tau_cmd`` and/or ``dq`` when the log lacks them."""
     missing, signals = [], []
     if log.tau_cmd is None:
-        missing.append("tau_cmd (motor torque command)")
+        missing.append("tau_cmd (motor torque command, or a measured friction or joint torque)")
         signals.append("tau_cmd")
     if log.dq is None and log.q is None:
         missing.append("dq or q (joint velocity or angle)")
