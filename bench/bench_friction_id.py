@@ -6,7 +6,7 @@ and, with ``--cli``, for the whole command on a CSV of the same log (reading inc
 The machine may be shared: figures are then pessimistic. OpenBLAS threads under contention can
 cost a lot: compare with OPENBLAS_NUM_THREADS=1.
 
-    .venv/bin/python bench/bench_friction_id.py [--cli]
+    .venv/bin/python bench/bench_friction_id.py [--cli] [--model thesis|asymmetric|auto]
 """
 
 from __future__ import annotations
@@ -37,16 +37,17 @@ def main() -> None:
           f"{log.duration:.0f} s at {log.rate_hz:.0f} Hz; "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}, {os.cpu_count()} CPUs")
     truth = log.truth["friction"]
+    model = sys.argv[sys.argv.index("--model") + 1] if "--model" in sys.argv else "thesis"
     for method in ("lsq", "filtered"):
         times, cpu = [], []
         for _ in range(3):
             t0, c0 = time.perf_counter(), time.process_time()
-            fit = identify_friction(log, robot, method=method)
+            fit = identify_friction(log, robot, method=method, model=model)
             times.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
-        worst = max(abs(getattr(j.friction, k) / truth[j.name][k] - 1) for j in fit.joints
-                    for k in ("B", "Fc", "Fs", "Ftau", "g1", "g2"))
-        print(f"identify_friction method={method:8s}: wall best {min(times):.2f} s, median "
+        worst = max(abs(getattr(fr, k) / truth[j.name][k] - 1) for j in fit.joints
+                    for fr in (j.directions or (j.friction,)) for k in ("B", "Fc", "Fs", "Ftau", "g1", "g2"))
+        print(f"identify_friction method={method:8s} model={model}: wall best {min(times):.2f} s, median "
               f"{np.median(times):.2f} s; CPU best {min(cpu):.2f} s (3 joints x 10 min); "
               f"worst parameter error {100 * worst:.2f} %")
     if "--cli" in sys.argv:
