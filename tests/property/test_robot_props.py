@@ -102,6 +102,9 @@ def joints(draw, name):
     coulomb = st.one_of(st.floats(0, 5e8), st.integers(0, 10**6))
     j["friction"] = {"B": draw(non_negative), "Fc": draw(coulomb), "Fs": draw(coulomb),
                      "Ftau": draw(non_negative), "g1": draw(anything), "g2": draw(anything)}
+    if draw(st.booleans()):  # its own friction for negative velocity
+        j["friction_negative"] = {"B": draw(non_negative), "Fc": draw(coulomb), "Fs": draw(coulomb),
+                                  "Ftau": draw(non_negative)}
     if draw(st.booleans()):
         j["link"] = {"mass": draw(positive), "com": draw(vec(3)), "inertia": draw(vec(3, positive))}
     return j
@@ -142,6 +145,9 @@ def assert_holds_document(model: RobotModel, doc: dict):
             assert getattr(joint, key) == float(raw[key]), key
         assert joint.position_limits == tuple(map(float, raw["position_limits"]))
         assert all(getattr(joint.friction, k) == float(v) for k, v in raw["friction"].items())
+        negative = raw.get("friction_negative")
+        assert (joint.friction_negative is None) == (negative is None)
+        assert all(getattr(joint.friction_negative, k) == float(v) for k, v in (negative or {}).items())
         norm = math.sqrt(sum(float(a) ** 2 for a in raw["axis"]))
         assert all(math.isclose(a, float(b) / norm, rel_tol=1e-12, abs_tol=1e-15) for a, b in zip(joint.axis, raw["axis"]))
     sensors = doc.get("sensors")
@@ -194,7 +200,8 @@ def tables(doc):
         if k == "joints" and isinstance(v, list):
             for j in (j for j in v if isinstance(j, dict)):
                 out += [(j, kk) for kk in j]
-                out += [(j[kk], kkk) for kk in ("friction", "link") if isinstance(j.get(kk), dict) for kkk in j[kk]]
+                out += [(j[kk], kkk) for kk in ("friction", "friction_negative", "link") if isinstance(j.get(kk), dict)
+                        for kkk in j[kk]]
     return out
 
 
