@@ -180,6 +180,7 @@ class JointFrictionFit:
     directions: tuple[Friction, Friction] | None = None
     criterion: dict[str, float] = field(default_factory=dict)
     selection: dict[str, Any] | None = None
+    nominal_negative: Friction | None = None  # the robot file's friction for q̇ < 0 (asymmetric fits)
 
     @property
     def params(self) -> tuple[str, ...]:
@@ -190,9 +191,12 @@ class JointFrictionFit:
         """Estimate of parameter ``k`` (``Fc`` or, for an asymmetric fit, ``Fc_neg``)."""
         if self.directions is None:
             return float(getattr(self.friction, k))
-        if "_" not in k:
-            return float(getattr(self.directions[0], k))  # shared g1, g2
-        return float(getattr(self.directions[0 if k.endswith("_pos") else 1], base_name(k)))
+        return float(getattr(self.directions[1 if k.endswith("_neg") else 0], base_name(k)))
+
+    def nominal_value(self, k: str) -> float:
+        """The robot file's value of parameter ``k`` (the start and the value a held parameter keeps)."""
+        negative = k.endswith("_neg") and self.nominal_negative is not None
+        return float(getattr(self.nominal_negative if negative else self.nominal, base_name(k)))
 
     @property
     def reduction(self) -> tuple[float, float]:
@@ -211,7 +215,7 @@ class JointFrictionFit:
             "fixed": list(self.fixed),
             "M": self.M,
             "M_fitted": self.M_fitted,
-            "nominal": {k: getattr(self.nominal, k) for k in PARAMS},
+            "nominal": {k: self.nominal_value(k) for k in self.params},
             "units": {**{k: UNITS[base_name(k)] for k in self.params}, "M": UNITS_M},
             "information_criterion": self.criterion,
             "selection": self.selection,
@@ -527,7 +531,7 @@ def _fit_model(data: JointData, h: float, name: str, joint: Joint, opts: FitOpti
     params = ASYMMETRIC_PARAMS if asymmetric else PARAMS
     exc = check_excitation(data, joint.friction, opts.fix, asymmetric=asymmetric)
     design, yk = _regression(data, h, opts, joint.M, asymmetric)
-    nominal = {k: getattr(joint.friction, base_name(k)) for k in params}
+    nominal = {k: getattr(joint.directions[1 if k.endswith("_neg") else 0], base_name(k)) for k in params}
     p0 = {**nominal, "M": joint.M}
     est = _estimate(design, yk, p0, exc, data, opts.fit_inertia, params)
     directions = _directions(est.p, asymmetric)
@@ -546,6 +550,7 @@ def _fit_model(data: JointData, h: float, name: str, joint: Joint, opts: FitOpti
         warnings=tuple(exc.warnings + late_warnings), excitation=exc.report, binned=binned,
         converged=est.converged, nfev=est.nfev, M=M, M_fitted=bool(opts.fit_inertia), notes=tuple(notes),
         model=model, directions=directions if asymmetric else None,
+        nominal_negative=joint.directions[1] if asymmetric else None,
         criterion={"bic": information_criterion(rms, len(est.free), n_eff), "n_eff": n_eff,
                    "n_params": len(est.free), "n": int(est.r.size)},
     )

@@ -111,6 +111,11 @@ def test_missing_direction_is_held_and_said(robot, truth):
     assert j.ci95["Fc_neg"] is None and j.value("Fc_neg") == robot.joint("j1").friction.Fc
     assert j.value("Fc_pos") == pytest.approx(truth[0].Fc, rel=0.05)
     assert any("no negative-direction motion" in w and "held at nominal" in w for w in j.warnings)
+    # held at the robot file's own negative-direction friction when it has one
+    own = dataclasses.replace(robot, joints=(dataclasses.replace(robot.joint("j1"), friction_negative=truth[1]),))
+    j = identify_friction(forward, own, model="asymmetric").joint("j1")
+    assert j.value("Fc_neg") == j.nominal_value("Fc_neg") == truth[1].Fc
+    assert j.to_dict()["nominal"]["Ftau_neg"] == truth[1].Ftau
 
 
 def test_plot_band_and_binned_curve(robot, truth, noisy_log):

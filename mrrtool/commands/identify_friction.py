@@ -140,7 +140,7 @@ def _table(fit) -> str:
         for k in j.params:
             ci = j.ci95[k]
             ci_txt = "fixed (nominal)" if ci is None else _interval(ci)
-            lines.append(f"  {k:8s} {j.value(k):11.4g} {ci_txt:>25s} {getattr(j.nominal, base_name(k)):10.4g}  "
+            lines.append(f"  {k:8s} {j.value(k):11.4g} {ci_txt:>25s} {j.nominal_value(k):10.4g}  "
                          f"{UNITS[base_name(k)]}")
         if j.M_fitted:
             lines.append(f"  {'M':8s} {j.M:11.4g} {_interval(j.ci95['M']):>25s}  (fitted inertia, kg m^2)")
