@@ -437,15 +437,9 @@ def effective_samples(r: np.ndarray, n_params: int = 0) -> float:
     """n_eff = n / (1 + 2 Σ ρ_k) of coloured residuals, the sum over the autocorrelation up to its
     first non-positive lag (the residuals are coloured by the velocity filter, the differentiator
     and f(t), so their samples are not independent); at least n_params + 1."""
-    x = r[: 1 << 17] - r[: 1 << 17].mean()
-    m = 1 << int(np.ceil(np.log2(2 * x.size)))
-    spec = np.fft.rfft(x, m)
-    acf = np.fft.irfft(spec * np.conj(spec), m)[: min(x.size, 5000)]
-    tail = 0.0
-    if acf[0] > 0:
-        rho = acf[1:] / acf[0]
-        stop = np.flatnonzero(rho <= 0)
-        tail = float(np.sum(rho[: stop[0] if stop.size else rho.size]))
+    rho = _autocorrelation(r)[1:]
+    stop = np.flatnonzero(rho <= 0)
+    tail = float(np.sum(rho[: stop[0] if stop.size else rho.size]))
     return max(float(n_params + 1), r.size / (1.0 + 2.0 * tail))
 
 
@@ -458,15 +452,20 @@ def information_criterion(rms: float, n_params: int, n_eff: float) -> float:
 
 def _block_length(r: np.ndarray) -> int:
     """Block length for batch means: 10 × the lag where the residual ACF first drops below 1/e."""
-    x = r[: 1 << 17] - r[: 1 << 17].mean()
-    n_all, n = r.size, x.size
-    m = 1 << int(np.ceil(np.log2(2 * n)))
-    spec = np.fft.rfft(x, m)
-    acf = np.fft.irfft(spec * np.conj(spec), m)[: min(n, 5000)]
+    acf = _autocorrelation(r)
     if acf[0] <= 0:
         return 1
-    acf = acf / acf[0]
     below = np.flatnonzero(acf < math.exp(-1.0))
     lag = int(below[0]) if below.size else acf.size
-    return int(min(max(20, 10 * lag), max(n_all // 20, 1)))
+    return int(min(max(20, 10 * lag), max(r.size // 20, 1)))
+
+
+def _autocorrelation(r: np.ndarray) -> np.ndarray:
+    """Normalised autocorrelation of r (its first 2^17 samples) at lags 0 … 4999, by FFT; all
+    zero for a constant r."""
+    x = r[: 1 << 17] - r[: 1 << 17].mean()
+    m = 1 << int(np.ceil(np.log2(2 * x.size)))
+    spec = np.fft.rfft(x, m)
+    acf = np.fft.irfft(spec * np.conj(spec), m)[: min(x.size, 5000)]
+    return acf / acf[0] if acf[0] > 0 else np.zeros_like(acf)
 
