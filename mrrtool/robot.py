@@ -80,8 +80,12 @@ class Joint:
     @property
     def directions(self) -> tuple[Friction, Friction]:
         """Friction for q̇ > 0 and q̇ < 0: ``friction`` twice, unless ``friction_negative`` gives
-        the negative direction its own B, Fc, Fs, Fτ (docs/design.md, Direction-dependent friction)."""
-        return self.friction, self.friction_negative or self.friction
+        the negative direction its own B, Fc, Fs, Fτ (g1, g2 are always ``friction``'s: the load
+        factor is shared; docs/design.md, Direction-dependent friction)."""
+        if self.friction_negative is None:
+            return self.friction, self.friction
+        shared = {"g1": self.friction.g1, "g2": self.friction.g2}
+        return self.friction, dataclasses.replace(self.friction_negative, **shared)
 
     @property
     def M(self) -> float:

@@ -290,3 +290,21 @@ def test_active_law_nominal_term_uses_the_direction_of_motion(dq):
     uu = -g.rho_fq * np.sign(r) if abs(r) > g.eps_u else -g.rho_fq * r / g.eps_u
     expected = base.joint("j1").M * a + fr.B * dq + (fr.Fc + fr.Fs * ex) * s + uu + Y @ upv
     assert u[0, 0] == pytest.approx(expected, rel=1e-12)
+
+
+def test_door_plant_joint_friction_per_direction(truth):
+    """The door plant's joints (link side, γ Fr) take each direction's own friction too."""
+    from mrrtool.sim import door_plant
+
+    joint = dataclasses.replace(load_robot("mobile-mrr").joints[0], friction_negative=truth[1])
+    joint = dataclasses.replace(joint, friction=dataclasses.replace(truth[0], g1=joint.friction.g1,
+                                                                     g2=joint.friction.g2))
+    row, gam = door_plant.joint_row(joint), joint.gear_ratio
+    v = np.array([0.3, 0.05, -0.05, -0.3])
+    expected = gam * stribeck_directional(v, 2.0, joint.friction, joint.directions[1], gam)
+    np.testing.assert_allclose(door_plant.link_friction(v, 2.0, row, smooth=1e-9), expected, rtol=1e-12)
+    fr, brk_pos, brk_neg = door_plant._fric(-0.05, 2.0, row)
+    assert fr == pytest.approx(expected[2], rel=1e-12)
+    gl = 1 + joint.friction.g1 * 2.0 / gam + joint.friction.g2 * (2.0 / gam) ** 2
+    assert brk_pos == pytest.approx(gam * (gl * truth[0].Fc + truth[0].Fs), rel=1e-12)
+    assert brk_neg == pytest.approx(gam * (gl * truth[1].Fc + truth[1].Fs), rel=1e-12)

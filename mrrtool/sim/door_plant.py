@@ -166,12 +166,13 @@ class PlanarArm:
 
 
 def joint_row(j: Joint) -> np.ndarray:
-    """Kernel parameter row of one joint: gamma, I_r, B, Fc, Fs, Ftau, g1, g2, Fm+, Fm-, tau_max, lo, hi."""
+    """Kernel parameter row of one joint: gamma, I_r, B, Fc, Fs, Ftau, g1, g2, Fm+, Fm-, tau_max, lo, hi,
+    then B, Fc, Fs, Ftau for q' < 0 (columns 13-16: the same unless the joint has ``friction_negative``)."""
     fm = j.compensation
-    f = j.friction
+    f, n = j.directions
     return np.array([j.gear_ratio, j.rotor_inertia * j.gear_ratio ** 2, f.B, f.Fc, f.Fs, f.Ftau,
                      f.g1, f.g2, fm[0], fm[1], j.torque_limit, j.position_limits[0],
-                     j.position_limits[1]], dtype=float)
+                     j.position_limits[1], n.B, n.Fc, n.Fs, n.Ftau], dtype=float)
 
 
 # --------------------------------------------------------------------------------------
@@ -349,8 +350,11 @@ def gravity_loads(q: np.ndarray, robot: RobotModel) -> np.ndarray:
 
 
 def link_friction(dq, tau_s, row: np.ndarray, smooth: float = 1e-3):
-    """Link-side friction gamma Fr(q', tau_s) of Eq. (2.22) (smooth sign for prescribed motion)."""
-    gam, B, Fc, Fs, Ft, g1, g2 = row[0], row[2], row[3], row[4], row[5], row[6], row[7]
+    """Link-side friction gamma Fr(q', tau_s) of Eq. (2.22), each direction with its own B, Fc, Fs,
+    Ftau (smooth sign for prescribed motion)."""
+    dq = np.asarray(dq)
+    gam, g1, g2 = row[0], row[6], row[7]
+    B, Fc, Fs, Ft = (np.where(dq < 0, row[13 + k], row[2 + k]) for k in range(4))
     tau = np.asarray(tau_s) / gam
     gl = 1.0 + g1 * np.abs(tau) + g2 * tau * tau
     sg = np.tanh(np.asarray(dq) / smooth)
@@ -392,11 +396,14 @@ def base_inputs(t_fine, t_path, poses, mount) -> np.ndarray:
 
 @njit(cache=True)
 def _fric(dq, taus, r):
+    """Link-side friction at q' and the breakaway for a push in the positive and negative sense."""
     gam = r[0]
     tau = taus / gam
     gl = 1.0 + r[6] * abs(tau) + r[7] * tau * tau
     sg = 1.0 if dq > 0 else (-1.0 if dq < 0 else 0.0)
-    return gam * (r[2] * dq + (gl * r[3] + r[4] * math.exp(-r[5] * dq * dq)) * sg), gam * (gl * r[3] + r[4])
+    c = 13 if dq < 0 else 2  # the columns of this direction's B, Fc, Fs, Ftau
+    fr = gam * (r[c] * dq + (gl * r[c + 1] + r[c + 2] * math.exp(-r[c + 3] * dq * dq)) * sg)
+    return fr, gam * (gl * r[3] + r[4]), gam * (gl * r[14] + r[15])
 
 
 @njit(cache=True)
@@ -474,8 +481,8 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
                 R2 += -k_stop * (q4 - j4r[12]) - c_stop * dq4
             # joint torques
             # g_l(tau_s/gamma) only for driven joints: see the module docstring
-            f1, brk1 = _fric(dq1, ts1 if active[0] > 0.5 else 0.0, j1r)
-            f4, brk4 = _fric(dq4, ts4 if active[1] > 0.5 else 0.0, j4r)
+            f1, brk1_pos, brk1_neg = _fric(dq1, ts1 if active[0] > 0.5 else 0.0, j1r)
+            f4, brk4_pos, brk4_neg = _fric(dq4, ts4 if active[1] > 0.5 else 0.0, j4r)
             # motor torques on the links: PD + friction feed-forward (active) or Eq. (3.7)
             if active[0] > 0.5:
                 qd = qdes[step]
@@ -519,6 +526,8 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
                     a4 = (M11 * (R2 + u4) - M12 * (R1 + u1)) / det
                     h1, h4 = u1, u4
                 changed = False
+                brk1 = brk1_pos if h1 - m1 > 0 else brk1_neg
+                brk4 = brk4_pos if h4 - m4 > 0 else brk4_neg
                 if stuck1 and abs(h1 - m1) > brk1:
                     stuck1 = False
                     u1 = m1 + (brk1 if h1 - m1 > 0 else -brk1)
