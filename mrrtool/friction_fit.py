@@ -177,7 +177,6 @@ class DirectionalDesign:
     run, so the masked columns of one direction are zero on the other's rows."""
 
     def __init__(self, dq, s, atl, tl2, idx, filt=None, K=None):
-        self.idx, self.filt, self.K = idx, filt, K
         self.parts = []
         for sfx, d in DIRECTIONS:
             m = (s == d).astype(float)
@@ -185,9 +184,6 @@ class DirectionalDesign:
             self.parts.append((sfx, Design(dq * m, s * m, atl, tl2, idx, filt,
                                            None if rows_d is None else K * rows_d)))
         self.D = self.parts[0][1].D + self.parts[1][1].D
-
-    def rows(self, x):
-        return self.parts[0][1].rows(x)
 
     def initial(self, p0: dict, fixed: set, yk: np.ndarray) -> dict:
         """Each direction's own grid start; the shared g1, g2, M are the mean of the two."""

@@ -538,7 +538,7 @@ def _fit_model(data: JointData, h: float, name: str, joint: Joint, opts: FitOpti
     ci95, qs = _check_estimate(est, directions, yk, data, exc, opts.fit_inertia, params)
     M = float(est.p["M"])
     rms_eq, binned = _equation_residual(est, data, M, exc.v_abs, asymmetric)
-    asym = (0.0, 0.0) if asymmetric else _asymmetry(est.r, design, data, exc.n_need)
+    asym = _asymmetry(est.r, design, data, exc.n_need) if isinstance(design, Design) else (0.0, 0.0)
     brk, fm, without, with_ = _compensation(est.p, directions, asym, qs, exc.v_abs, data.gamma, opts.fm_fraction)
     rms = float(np.sqrt(np.mean(est.r * est.r)))
     n_eff = effective_samples(est.r, len(est.free))
@@ -688,7 +688,7 @@ def _equation_residual(est: _Estimate, data: JointData, M: float, v_abs: np.ndar
     return rms_eq, binned
 
 
-def _asymmetry(r: np.ndarray, design: Design | DirectionalDesign, data: JointData, n_need: int) -> tuple[float, float]:
+def _asymmetry(r: np.ndarray, design: Design, data: JointData, n_need: int) -> tuple[float, float]:
     """Extra friction magnitude per direction [pos, neg], N·m, from the residual (Eq. (2.22) is
     symmetric): y − Fr ≈ c sign q̇ in direction d, filtered like the design."""
     s, keep = np.sign(data.dq_s), data.keep
