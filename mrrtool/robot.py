@@ -40,6 +40,7 @@ FRICTION_KEYS = ("B", "Fc", "Fs", "Ftau", "g1", "g2")
 PLACEHOLDER = "FILL IN"
 PLACEHOLDER_KEYS = ("gear_ratio", "rotor_inertia", "torque_limit", "friction.B", "friction.Fc",
                     "friction.Fs", "friction.Ftau")
+DIRECTIONAL_KEYS = ("B", "Fc", "Fs", "Ftau")  # what [joints.friction_negative] may set
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,17 @@ class Joint:
     link: Link = field(default_factory=Link)
     effort_limit: float | None = None
     placeholders: tuple[str, ...] = ()
+    friction_negative: Friction | None = None
+
+    @property
+    def directions(self) -> tuple[Friction, Friction]:
+        """Friction for q̇ > 0 and q̇ < 0: ``friction`` twice, unless ``friction_negative`` gives
+        the negative direction its own B, Fc, Fs, Fτ (g1, g2 are always ``friction``'s: the load
+        factor is shared; docs/design.md, Direction-dependent friction)."""
+        if self.friction_negative is None:
+            return self.friction, self.friction
+        shared = {"g1": self.friction.g1, "g2": self.friction.g2}
+        return self.friction, dataclasses.replace(self.friction_negative, **shared)
 
     @property
     def M(self) -> float:
@@ -102,14 +114,14 @@ class Joint:
         """
         if self.passive_compensation is not None:
             return self.passive_compensation
-        level = 0.8 * (self.friction.Fc + self.friction.Fs)
-        return (level, level)
+        positive, negative = (0.8 * (fr.Fc + fr.Fs) for fr in self.directions)
+        return (positive, negative)
 
     @property
     def passive_threshold(self) -> tuple[float, float]:
         """Link-side torque a passive joint needs before it moves, per direction (N·m)."""
-        breakaway = self.friction.Fc + self.friction.Fs
-        positive, negative = (max(0.0, self.gear_ratio * (breakaway - c)) for c in self.compensation)
+        positive, negative = (max(0.0, self.gear_ratio * (fr.Fc + fr.Fs - c))
+                              for fr, c in zip(self.directions, self.compensation))
         return (positive, negative)
 
     def with_passive_threshold(self, threshold: float) -> Joint:
@@ -198,10 +210,13 @@ class RobotModel:
                                f"{'is' if one else 'are'} still \"{PLACEHOLDER}\"; {what} needs "
                                f"{'it' if one else 'them'}: fill {'it' if one else 'them'} in the robot file")
 
-    def with_friction(self, friction: dict[str, Friction]) -> RobotModel:
-        joints = tuple(
-            dataclasses.replace(j, friction=friction.get(j.name, j.friction)) for j in self.joints
-        )
+    def with_friction(self, friction: dict[str, Friction],
+                      negative: dict[str, Friction] | None = None) -> RobotModel:
+        """This robot with other friction for the joints in ``friction`` (symmetric unless
+        ``negative`` gives a joint its own friction for q̇ < 0); the other joints unchanged."""
+        negative = negative or {}
+        joints = tuple(dataclasses.replace(j, friction=friction[j.name], friction_negative=negative.get(j.name))
+                       if j.name in friction else j for j in self.joints)
         return dataclasses.replace(self, joints=joints)
 
 
@@ -234,6 +249,8 @@ KEY_DOCS = {
     "joints.friction.g1": "load dependence g_l = 1 + g1|tau| + g2 tau^2, Eq. (2.23), on tau = tau_s/gamma "
                            "(docs/design.md, Interpretations of the thesis)",
     "joints.friction.g2": "see g1",
+    "joints.friction_negative": "optional: B, Fc, Fs, Ftau for negative velocity (levels as magnitudes; "
+                                "g1, g2 from [joints.friction]); absent = symmetric friction",
     "joints.link.mass": "link mass, kg (simulation; default 1.0)",
     "joints.link.com": "link centre of mass in its own frame, m",
     "joints.link.inertia": "principal inertia about the centre of mass, kg m^2",
@@ -417,6 +434,10 @@ def _parse_joint(raw: Any, where: str) -> Joint:
 
     friction = Friction(**{k: drive_value(fr, k, "friction.", nonnegative=True) if k not in ("g1", "g2")
                            else fr.number(k, 0.0) for k in FRICTION_KEYS})
+    neg_raw = keys.take("friction_negative", dict, default=None)
+    neg = None if neg_raw is None else _Keys(neg_raw, f"{where}: friction_negative")
+    friction_negative = None if neg is None else dataclasses.replace(
+        friction, **{k: neg.number(k, None, nonnegative=True) for k in DIRECTIONAL_KEYS})
     lk = _Keys(keys.take("link", dict, default={}), f"{where}: link")
     lo, hi = keys.vector("position_limits", 2, required=True)
     if not lo < hi:
@@ -448,8 +469,9 @@ def _parse_joint(raw: Any, where: str) -> Joint:
             inertia=lk.vector("inertia", 3, default=Link.inertia, positive=True),
         ),
         placeholders=tuple(k for k in PLACEHOLDER_KEYS if k in placeholders),
+        friction_negative=friction_negative,
     )
-    for part in (keys, fr, lk):
+    for part in (keys, fr, lk, *((neg,) if neg is not None else ())):
         part.reject_unknown()
     return joint
 
@@ -587,6 +609,9 @@ def robot_to_toml(model: RobotModel) -> str:
                 out += _placeholder(key, f"joints.friction.{key}")
             else:
                 out += _kv(key, getattr(j.friction, key), f"joints.friction.{key}")
+        if j.friction_negative is not None:
+            out += [f"# {KEY_DOCS['joints.friction_negative']}", "[joints.friction_negative]"]
+            out += [f"{key} = {_toml_value(getattr(j.friction_negative, key))}" for key in DIRECTIONAL_KEYS]
         out.append("[joints.link]")
         for key in ("mass", "com", "inertia"):
             out += _kv(key, getattr(j.link, key), f"joints.link.{key}")
