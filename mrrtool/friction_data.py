@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from .errors import NotConverged
 from .log import JointLog
@@ -35,6 +34,7 @@ class PreparedLog:
 
 def prepare_log(log: JointLog, sg_window: float, src: str) -> tuple[PreparedLog, list[str]]:
     """Uniform time grid (resampled if needed) and Savitzky–Golay q̇, q̈ of every joint."""
+    from scipy.signal import savgol_filter
     notes = []
     t = log.t
     steps = np.diff(t)

@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from .friction import LuGre, stribeck, stribeck_directional
 from .log import JointLog
@@ -117,6 +116,7 @@ def synthetic_sweep(
     Truth ``friction`` = {joint: {B, Fc, Fs, Ftau, g1, g2}} as the simulator stores it, and
     ``friction_negative`` likewise for the joints in ``negative``.
     """
+    from scipy.signal import lfilter
     rng = np.random.default_rng(seed)
     cols: dict[str, list[np.ndarray]] = {"q": [], "dq": [], "tau_cmd": [], "tau_s": []}
     profiles = [velocity_profile(plan or sweep_plan(joint), rate_hz)[1:] for joint in robot.joints]

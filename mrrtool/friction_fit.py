@@ -21,7 +21,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from .errors import NotConverged
 
@@ -72,6 +71,7 @@ class SegmentFilter:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x (N,) or (N, K)."""
+        from scipy.signal import lfilter
         if x.ndim == 2:
             return np.column_stack([self(c) for c in np.ascontiguousarray(x.T)])
         y = lfilter([self.b0, self.b1], [1.0, -self.a], x)

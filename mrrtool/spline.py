@@ -18,13 +18,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_banded
 
 from .errors import BadInput
 
 
 def knot_slopes(p: np.ndarray, v_init, v_final) -> np.ndarray:
     """eta (n, d) of Eq. (4.13) for knots p (n, d) and end slopes v_init, v_final (d,)."""
+    from scipy.linalg import solve_banded
     p = np.asarray(p, dtype=float)
     if p.ndim == 1:
         p = p[:, None]
