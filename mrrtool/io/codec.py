@@ -354,7 +354,12 @@ class JointStateColumns:
 
 class Assembler:
     """Collects decoded groups into preallocated (growable) columns, batch by batch, so that a
-    long recording is held once (no per-message objects, no list of pieces)."""
+    long recording is held once (no per-message objects, no list of pieces).
+
+    The columns are allocated unwritten (no NaN prefill of memory the values overwrite anyway):
+    every message of a batch belongs to one group, and each group writes every field's row, with
+    NaN for the joints and fields its messages do not carry. Rows of undecodable messages stay
+    unwritten and are dropped by ``finish`` (``valid``)."""
 
     def __init__(self, capacity: int = 0) -> None:
         self.n = 0
@@ -371,11 +376,11 @@ class Assembler:
         if need <= self.cap:
             return
         cap = max(need, int(self.cap * 1.5) + 1024)
-        self.stamp = _resize(self.stamp, cap, 0)
-        self.log = _resize(self.log, cap, 0)
-        self.valid = _resize(self.valid, cap, False)
-        self.values = {f: _resize(v, cap, np.nan) for f, v in self.values.items()}
-        self.carried = {f: _resize(v, cap, False) for f, v in self.carried.items()}
+        self.stamp = _resize(self.stamp, cap, self.n)
+        self.log = _resize(self.log, cap, self.n)
+        self.valid = _resize(self.valid, cap, self.n)
+        self.values = {f: _resize(v, cap, self.n) for f, v in self.values.items()}
+        self.carried = {f: _resize(v, cap, self.n) for f, v in self.carried.items()}
         self.cap = cap
 
     def _columns(self, names: tuple[str, ...]) -> np.ndarray:
@@ -386,8 +391,9 @@ class Assembler:
                 self.names.append(n)
             k = len(self.names)
             for f, v in self.values.items():
-                wider = np.full((self.cap, k), np.nan)
-                wider[:, : v.shape[1]] = v
+                wider = np.empty((self.cap, k))
+                wider[: self.n, : v.shape[1]] = v[: self.n]
+                wider[: self.n, v.shape[1] :] = np.nan  # the earlier messages did not carry the new joints
                 self.values[f] = wider
         return np.array([self.col[n] for n in names], dtype=np.int64)
 
@@ -395,6 +401,9 @@ class Assembler:
         start, n = self.n, batch_log_ns.size
         self._grow(start + n)
         self.log[start : start + n] = batch_log_ns
+        self.valid[start : start + n] = False
+        for carried in self.carried.values():
+            carried[start : start + n] = False
         for g in groups:
             cols = self._columns(g.names)
             rows = g.index + start
@@ -402,17 +411,25 @@ class Assembler:
             where = slice(start, start + n) if contiguous else rows
             self.stamp[where] = g.stamp_ns
             self.valid[where] = True
-            for f, vals in g.values.items():
-                if f not in self.values:
-                    self.values[f] = np.full((self.cap, len(self.names)), np.nan)
+            for f in g.values:
+                if f not in self.values:  # rows up to this batch's end are NaN until written
+                    self.values[f] = np.empty((self.cap, len(self.names)))
+                    self.values[f][: start + n] = np.nan
                     self.carried[f] = np.zeros(self.cap, dtype=bool)
-                target = self.values[f]
-                if contiguous and cols.size == target.shape[1] and np.array_equal(cols, np.arange(cols.size)):
+            every_joint = cols.size == len(self.names) and np.array_equal(cols, np.arange(cols.size))
+            for f, target in self.values.items():
+                vals = g.values.get(f)
+                if vals is None:  # this group's messages do not carry f
+                    target[where] = np.nan
+                    continue
+                if every_joint:
                     target[where] = vals
-                elif contiguous:
-                    target[where, cols] = vals
                 else:
-                    target[rows[:, None], cols[None, :]] = vals
+                    target[where] = np.nan
+                    if contiguous:
+                        target[where, cols] = vals
+                    else:
+                        target[rows[:, None], cols[None, :]] = vals
                 self.carried[f][where] = True
         self.n = start + n
 
@@ -439,9 +456,10 @@ class Assembler:
                                  {f: take(v) for f, v in self.carried.items()})
 
 
-def _resize(a: np.ndarray, cap: int, fill) -> np.ndarray:
-    out = np.full((cap,) + a.shape[1:], fill, dtype=a.dtype)
-    out[: a.shape[0]] = a
+def _resize(a: np.ndarray, cap: int, n: int) -> np.ndarray:
+    """``a`` with room for ``cap`` rows; its first ``n`` rows kept, the others not yet written."""
+    out = np.empty((cap,) + a.shape[1:], dtype=a.dtype)
+    out[:n] = a[:n]
     return out
 
 

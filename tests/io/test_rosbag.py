@@ -615,3 +615,22 @@ def test_a_writer_without_the_known_private_state_gets_no_bulk_writer():
     odd = SimpleNamespace(chunks=[], chunk_threshold=1)
     assert "writer.write_chunk" in rosbags_internals.missing_state(odd)
     assert rosbags_internals.bulk_writer(odd) is None  # writing falls back to writer.write
+
+
+def test_assembler_fills_what_messages_do_not_carry_with_nan():
+    """Columns are allocated unwritten: every row must still read NaN where its message carried
+    no such joint or field — a field first seen in a later group, joints first seen later, rows
+    of undecodable messages dropped."""
+    g = col.Group
+    asm = col.Assembler(2)  # grows twice
+    asm.add(np.array([1, 2, 3]), [g(np.array([0, 2]), np.array([10, 30]), ("a",), {"position": np.array([[1.0], [3.0]])})])
+    asm.add(np.array([4, 5]), [
+        g(np.array([0]), np.array([40]), ("a", "b"), {"position": np.array([[4.0, 44.0]])}),
+        g(np.array([1]), np.array([50]), ("b",), {"position": np.array([[55.0]]), "velocity": np.array([[5.5]])}),
+    ])
+    cols = asm.finish()
+    assert cols.names == ("a", "b") and cols.stamp_ns.tolist() == [10, 30, 40, 50]
+    np.testing.assert_array_equal(cols.values["position"], [[1, np.nan], [3, np.nan], [4, 44], [np.nan, 55]])
+    np.testing.assert_array_equal(cols.values["velocity"], [[np.nan, np.nan]] * 3 + [[np.nan, 5.5]])
+    assert cols.carried["velocity"].tolist() == [False, False, False, True]
+    assert cols.carried["position"].all()
