@@ -201,7 +201,8 @@ def test_header_written_by_us_still_reads(tmp_path):
                    meta={"segments": [{"speed": {"j1": [0.1, 0.2]}}]}, t0_ns=5)
     back = read_log(write_log(log, tmp_path / "a.csv.gz"))
     assert back.meta["segments"] == [{"speed": {"j1": [0.1, 0.2]}}] and back.t0_ns == 5
-    assert json.loads(gzip.open(tmp_path / "a.csv.gz").readline()[10:])["t0_ns"] == 5
+    assert gzip.open(tmp_path / "a.csv.gz").readline() == b"time,j1/q\n"
+    assert json.loads((tmp_path / "a.csv.gz.json").read_text())["t0_ns"] == 5
 
 
 # -- values that would overflow inside an analysis ----------------------------------------------

@@ -18,7 +18,8 @@ chunks). ``read_container`` decodes JointState topics column-wise (``codec.py``)
 through rosbags' type stores (``typestore.py``); ``signals.py`` turns the decoded messages into
 signals, for the JSON MCAP reader too.
 
-``write_log`` picks the writer from the extension (``.csv``/``.csv.gz``: ``csvlog.write_csv``;
+``write_log`` picks the writer from the extension (``.csv``/``.csv.gz``: ``csvlog.write_csv``,
+header first, metadata in the ``NAME.csv.json`` sidecar;
 ``.bag``, ``.mcap``, ``.db3``: ``writers.write_ros``) and writes atomically. Recorded metadata
 (scenario, phases, scalar truth) survives every format. The one place that touches rosbags'
 private writer state is ``rosbags_internals.py``. Errors: ``BadInput`` naming the file;
@@ -28,6 +29,7 @@ private writer state is ``rosbags_internals.py``. Errors: ``BadInput`` naming th
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from ..errors import BadInput
@@ -182,7 +184,8 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
     log : JointLog
         The log; its recorded ``meta`` (not what a reader filled in) is written too.
     path : str or Path
-        The output; ``.csv``, ``.csv.gz``, ``.bag`` (ROS1), ``.mcap`` or ``.db3`` (ROS2).
+        The output; ``.csv``, ``.csv.gz`` (plus the metadata sidecar ``PATH.json``), ``.bag``
+        (ROS1), ``.mcap`` or ``.db3`` (ROS2).
     fmt : str, optional
         ``csv``, ``ros1``, ``ros2-mcap`` or ``ros2-db3`` when the extension does not tell.
     inputs : tuple of paths
@@ -216,12 +219,18 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
     """
     kind = write_format(path, fmt)
     meta = persisted_meta(log)
-    with atomic_path(path, inputs) as tmp:
+    with contextlib.ExitStack() as stack:
+        side_tmp = None
+        if kind == "csv" and _regular_target(Path(path)):
+            from .csvlog import sidecar_path
+
+            side_tmp = stack.enter_context(atomic_path(sidecar_path(path), inputs))
+        tmp = stack.enter_context(atomic_path(path, inputs))  # renamed first, then the sidecar
         try:
             if kind == "csv":
                 from .csvlog import write_csv
 
-                write_csv(log, tmp, meta, compress=str(path).lower().endswith(".gz"))
+                write_csv(log, tmp, meta, compress=str(path).lower().endswith(".gz"), sidecar=side_tmp)
             else:
                 from .writers import write_ros
 
@@ -229,6 +238,11 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
         except BadInput as err:  # name the output, not its temporary file
             raise type(err)(str(err).replace(str(tmp), str(path))) from None
     return Path(path)
+
+
+def _regular_target(path: Path) -> bool:
+    """Whether ``path`` is (or will be) a regular file — a device or pipe gets no CSV sidecar."""
+    return not path.exists() or path.is_file()
 
 
 def persisted_meta(log: JointLog) -> dict:

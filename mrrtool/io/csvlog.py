@@ -1,9 +1,12 @@
 """CSV logs: our canonical wide form (read and write) and the layouts users already have.
 
-Canonical form: an optional first line ``# mrrtool {json}`` (absolute start ``t0_ns``, scalar
-ground truth, recorded metadata), then a header ``time,j1/q,j1/dq,...,base/x,...,wrist/fx,...,
-truth/<name>`` and one row per sample; ``time`` is seconds from ``t0_ns``. Floats are written with
-Python's shortest round-trip repr, so a CSV round trip is exact.
+Canonical form: the header ``time,j1/q,j1/dq,...,base/x,...,wrist/fx,...,truth/<name>`` on the
+first line (so pandas, PlotJuggler and spreadsheets open it with default settings) and one row per
+sample; ``time`` is seconds from ``t0_ns``. The rest — absolute start ``t0_ns``, scalar ground
+truth, recorded metadata — is in a JSON sidecar beside it, ``NAME.csv.json`` (``NAME.csv.gz.json``
+for a gzip file; ``sidecar_path``), which also lists the columns it describes. Files of the older
+layout, with that JSON on a first line ``# mrrtool {json}``, still read. Floats are written with
+Python's shortest round-trip repr, so a CSV round trip (with its sidecar) is exact.
 
 ``.csv.gz`` (gzip) files are read and written transparently (and gzip data on stdin is read).
 
@@ -18,9 +21,10 @@ Also read:
 
 Refused as bad input, naming the file and the line, row or column: damaged gzip data (deflate
 stream, CRC, length), any line longer than ``MAX_LINE_BYTES`` (1 MiB: the JSON header, the column
-names or a row), a JSON header nested deeper than ``MAX_HEADER_DEPTH`` or of the wrong types,
-duplicate column names, more than one time column, an empty or non-finite time, a text cell in a
-column that is read as numbers, a row with more fields than the header. Rows are parsed
+names or a row; also the sidecar), JSON metadata (line or sidecar) nested deeper than
+``MAX_HEADER_DEPTH`` or of the wrong types, a sidecar describing other columns, duplicate column
+names, more than one time column, an empty or non-finite time, a text cell in a column that is
+read as numbers, a row with more fields than the header. Rows are parsed
 ``CHUNK_ROWS`` at a time (compressed files decompressed on the fly), so memory follows the
 resulting arrays, not the (decompressed) text.
 """
@@ -71,14 +75,17 @@ def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
         first = fh.readline()
         header_meta: dict = {}
         head_bytes = 0
-        if first.startswith(HEADER_TAG.encode()):
-            header_meta = _parse_header(first, source)
+        commented = first.startswith(HEADER_TAG.encode())
+        if commented:
+            header_meta = _parse_header(first[len(HEADER_TAG):], f"{source}: line 1")
             head_bytes = len(first)
             first = fh.readline()
         if not first.strip() and not header_meta:
             raise BadInput(f"{source}: empty file; expected a CSV header line and rows")
-        columns = _header_columns(first, source, row=2 if header_meta else 1)
-        first_row = 3 if header_meta else 2
+        columns = _header_columns(first, source, row=2 if commented else 1)
+        if not commented and raw is None:
+            header_meta = read_sidecar(source, columns)
+        first_row = 3 if commented else 2
         table = None
         if not compressed and columns[0] == "time" and all(_canonical(c) for c in columns[1:]):
             cols = parse_float_csv(source if raw is None else raw, head_bytes + len(first), columns)
@@ -117,18 +124,43 @@ def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
     return RawLog(streams, meta, t0_ns=t0_ns, truth_values=header_meta.get("truth", {}))
 
 
-def _parse_header(line: bytes, source: str) -> dict:
-    """The ``# mrrtool {json}`` header, checked (``_check_header``)."""
-    text = line[len(HEADER_TAG):].decode("utf-8", errors="replace")
+def sidecar_path(path: str | Path) -> Path:
+    """The metadata sidecar of a CSV log: ``run.csv`` → ``run.csv.json``, ``run.csv.gz`` → ``run.csv.gz.json``."""
+    p = Path(path)
+    return p.with_name(p.name + ".json")
+
+
+def read_sidecar(source: str, columns: list[str]) -> dict:
+    """The sidecar of the CSV ``source`` (``{}`` if there is none), checked against its ``columns``."""
+    side = sidecar_path(source)
     try:
-        header = json.loads(text)
+        with open(side, "rb") as fh:
+            text = fh.read(MAX_LINE_BYTES + 1)
+    except FileNotFoundError:
+        return {}
+    except OSError as err:
+        raise BadInput(f"{side}: cannot read the metadata of {source}: {err.strerror or err}") from None
+    if len(text) > MAX_LINE_BYTES:
+        raise BadInput(f"{side}: metadata sidecar larger than {MAX_LINE_BYTES} bytes")
+    header = _parse_header(text, str(side))
+    described = header.get("columns")
+    if described is not None and described != columns:
+        raise BadInput(f"{side}: describes columns {described[:6]}... but {source} has {columns[:6]}...; "
+                       "the CSV was changed after it was written — remove or regenerate the sidecar")
+    return header
+
+
+def _parse_header(text: bytes, where: str) -> dict:
+    """The JSON metadata (a ``# mrrtool`` line after the tag, or a sidecar), checked (``_check_header``)."""
+    try:
+        header = json.loads(text.decode("utf-8", errors="replace"))
     except json.JSONDecodeError as err:
-        raise BadInput(f"{source}: line 1: bad mrrtool header JSON: {err.msg}") from None
+        raise BadInput(f"{where}: bad mrrtool header JSON: {err.msg}") from None
     except RecursionError:
         header = None  # nested deeper than Python's stack: reported as too deep below
     if header is None or _depth(header) > MAX_HEADER_DEPTH:
-        raise BadInput(f"{source}: line 1: mrrtool header nested deeper than {MAX_HEADER_DEPTH} levels")
-    _check_header(header, source)
+        raise BadInput(f"{where}: mrrtool header nested deeper than {MAX_HEADER_DEPTH} levels")
+    _check_header(header, where)
     return header
 
 
@@ -156,24 +188,32 @@ def _header_columns(line: bytes, source: str, row: int) -> list[str]:
     return columns
 
 
-def _check_header(header: object, source: str) -> None:
-    """BadInput unless the ``# mrrtool {json}`` header has the types ``read_csv`` relies on."""
+def _check_header(header: object, where: str) -> None:
+    """BadInput unless the metadata has the types ``read_csv`` relies on (``where``: the file and line)."""
     if not isinstance(header, dict):
-        raise BadInput(f"{source}: line 1: mrrtool header must be a JSON object, found {type(header).__name__}")
+        raise BadInput(f"{where}: mrrtool header must be a JSON object, found {type(header).__name__}")
     t0 = header.get("t0_ns", 0)
     if isinstance(t0, bool) or not isinstance(t0, (int, float)) or not 0 <= t0 < 2**63:
-        raise BadInput(f"{source}: line 1: mrrtool header t0_ns must be an integer (ns) in [0, 2^63), found {t0!r}")
+        raise BadInput(f"{where}: mrrtool header t0_ns must be an integer (ns) in [0, 2^63), found {t0!r}")
     for key in ("truth", "meta"):
         if not isinstance(header.get(key, {}), dict):
-            raise BadInput(f"{source}: line 1: mrrtool header {key} must be a JSON object")
+            raise BadInput(f"{where}: mrrtool header {key} must be a JSON object")
+    columns = header.get("columns")
+    if columns is not None and not (isinstance(columns, list) and all(isinstance(c, str) for c in columns)):
+        raise BadInput(f"{where}: mrrtool header columns must be a list of column names")
     taken = sorted(set(header.get("meta", {})) & set(READER_KEYS))
     if taken:
-        raise BadInput(f"{source}: line 1: mrrtool header meta sets {', '.join(taken)}, which the reader "
+        raise BadInput(f"{where}: mrrtool header meta sets {', '.join(taken)}, which the reader "
                        "fills in (never recorded)")
 
 
-def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = False) -> None:
-    """Write ``log`` in the canonical wide form (exact round trip); gzip it with ``compress``."""
+def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = False,
+              sidecar: Path | None = None) -> None:
+    """Write ``log`` in the canonical wide form, header first; gzip it with ``compress``.
+
+    The metadata goes to ``sidecar`` (``sidecar_path`` of the final name; the caller writes both
+    atomically); without one (stdout) ``t0_ns``, scalar truth and recorded metadata are not kept.
+    """
     cols: dict[str, np.ndarray] = {"time": log.t}
     for j, name in enumerate(log.joint_names):
         for signal in JOINT_SIGNALS:
@@ -185,11 +225,12 @@ def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = 
         if value is not None:
             cols.update({f"{prefix}/{f}": value[:, k] for k, f in enumerate(fields)})
     cols.update({f"truth/{k}": v for k, v in log.truth_series.items()})
-    header = {"format": "mrrtool-csv/1", "t0_ns": log.t0_ns, "truth": log.truth_values,
-              "meta": persisted_meta}
+    header = {"format": "mrrtool-csv/2", "columns": list(cols), "t0_ns": log.t0_ns,
+              "truth": log.truth_values, "meta": persisted_meta}
+    if sidecar is not None:
+        sidecar.write_text(json.dumps(header, default=json_default, indent=1) + "\n")
     block = np.column_stack(list(cols.values()))
     with _open_text_out(path, compress) as fh:
-        fh.write(HEADER_TAG + json.dumps(header, default=json_default) + "\n")
         fh.write(",".join(cols) + "\n")
         for start in range(0, block.shape[0], WRITE_BLOCK_ROWS):
             rows = block[start:start + WRITE_BLOCK_ROWS].tolist()

@@ -27,17 +27,17 @@ DETECT = ["--window", "0.5"]  # the sliding window must fill before the fault
 
 @pytest.fixture(scope="module")
 def rows(tmp_path_factory):
-    """(head, before, after): the simulated CSV's comment + header lines, the fault-free rows
+    """(head, before, after): the simulated CSV's header line, the fault-free rows
     before 1.4 s, the rest (with the fault)."""
     out = tmp_path_factory.mktemp("follow") / "sim.csv"
     r = CliRunner().invoke(cli, ["simulate", "fault-experiment", "--fault", "free-swinging", "--fault-joint", "j2",
                                  "--fault-time", str(FAULT_T), "--duration", "2", "-o", str(out)])
     assert r.exit_code == 0, r.output
     lines = out.read_text().splitlines(keepends=True)
-    assert lines[0].startswith("# mrrtool") and lines[1].startswith("time,")
-    body = lines[2:]
+    assert lines[0].startswith("time,")
+    body = lines[1:]
     k = next(i for i, line in enumerate(body) if float(line.split(",")[0]) >= FAULT_T - 0.1)
-    return "".join(lines[:2]), body[:k], body[k:]
+    return lines[0], body[:k], body[k:]
 
 
 def follower(*args, stdin=subprocess.DEVNULL):

@@ -16,13 +16,15 @@ def test_canonical_round_trip_is_exact(tmp_path, full_log, name):
     assert_same_log(full_log, back)
     assert back.meta["scenario"] == "unit-test" and back.meta["phases"] == {"estimation": [0.0, 0.1]}
     if name.endswith(".gz"):
-        assert gzip.open(path).read(10).startswith(b"# mrrtool")
+        assert gzip.open(path).read(10).startswith(b"time,j1/q,")
 
 
 def test_reads_from_stdin(tmp_path, full_log, monkeypatch):
+    """stdin has no sidecar: the samples read back exactly, start time and scalar truth do not."""
     data = write_log(full_log, tmp_path / "a.csv").read_bytes()
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(data)))
-    assert_same_log(full_log, read_log("-"))
+    back = read_log("-")
+    assert_same_log(full_log.replace(t0_ns=0, truth=full_log.truth_series, meta={}), back)
 
 
 def test_plotjuggler_layout_aligns_series_with_their_own_samples(tmp_path):
