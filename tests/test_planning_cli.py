@@ -13,6 +13,7 @@ from door_logs import synth_log
 from mrrtool.cli import cli
 from mrrtool.io import write_log
 from mrrtool.io.pathfile import read_path_bag, read_path_csv
+from mrrtool.io.tum import read_tum
 
 
 @pytest.fixture(scope="module")
@@ -38,19 +39,21 @@ def test_pipe_from_estimate_door_to_csv(door_json, tmp_path):
     assert set(cols) >= {"t", "x", "y", "yaw", "v", "omega", "door_angle"}
     assert cols["t"].size == summary["n_samples"]
     assert math.degrees(cols["door_angle"][-1]) == pytest.approx(90, abs=0.5)
-    assert out.read_text().startswith("# mrrtool.path/1 frame=door")
+    assert out.read_text().startswith("t,x,y,yaw,v,omega,door_angle,q1,q4\n")
+    side = json.loads((tmp_path / "path.csv.json").read_text())
+    assert side["frame"] == "door" and side["theta3d_rad"] == pytest.approx(-side["theta2d_rad"])
 
 
 def test_open_angle_and_csv_on_stdout(door_json):
     res = CliRunner().invoke(cli, ["plan-path", "-", "--open-angle", "60", "--mc-runs", "0", "-o", "-"], input=door_json)
     assert res.exit_code == 0, res.output
     lines = res.stdout.splitlines()
-    assert lines[1].startswith("t,x,y,yaw,v,omega")
+    assert lines[0].startswith("t,x,y,yaw,v,omega")
     last = np.array(lines[-1].split(","), dtype=float)
     assert math.degrees(last[6]) == pytest.approx(60, abs=0.5)
 
 
-@pytest.mark.parametrize("ext", ["mcap", "bag", "json"])
+@pytest.mark.parametrize("ext", ["mcap", "bag", "json", "tum"])
 def test_path_formats_round_trip(door_json, tmp_path, ext):
     door = tmp_path / "door.json"
     door.write_text(door_json)
@@ -64,6 +67,10 @@ def test_path_formats_round_trip(door_json, tmp_path, ext):
         got = json.loads(out.read_text())["samples"]
         got = {k: np.array(v) for k, v in got.items()}
         assert json.loads(out.read_text())["inputs"][0]["sha256"]
+    elif ext == "tum":
+        traj = read_tum(out)
+        got = {"t": traj.t, "x": traj.xyz[:, 0], "y": traj.xyz[:, 1], "yaw": traj.yaw}
+        assert all(len(line.split(" ")) == 8 for line in out.read_text().splitlines())
     else:
         got = read_path_bag(out)
     np.testing.assert_allclose(got["x"], ref["x"], atol=1e-12)

@@ -56,8 +56,9 @@ def _read_door(path: str):
 @click.option("--mc-runs", type=Int(0, 100_000), default=200, show_default=True, help="Monte-Carlo runs per error level.")
 @click.option("--seed", type=SEED, default=0, show_default=True)
 @click.option("-o", "--out", type=OutputFile(), metavar="FILE",
-              help="Path samples: .csv, .json, .mcap or .bag (nav_msgs/Path), or - for CSV on stdout.")
-@click.option("--format", "fmt", type=click.Choice(["csv", "json", "mcap", "bag"]), default=None,
+              help="Path samples: .csv (+ FILE.json sidecar), .json, .tum (evo), .mcap or .bag (nav_msgs/Path), "
+                   "or - for CSV on stdout.")
+@click.option("--format", "fmt", type=click.Choice(["csv", "json", "tum", "mcap", "bag"]), default=None,
               help="Format of -o when the extension does not tell.")
 @click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.path/1 summary on stdout.")
 @click.option("--plot", type=OutputFile(), callback=check_plot_path, metavar="FILE",
@@ -73,11 +74,12 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
     \b
     Example:
       mrrtool estimate-door run.mcap --json | mrrtool plan-path - -o path.csv --plot path.png
+      mrrtool plan-path door.json -o path.tum && evo_traj tum path.tum --plot
     """
     if out == "-" and as_json:
         raise UsageError("-o - and --json both write to stdout; choose one")
     if out == "-" and fmt in ("mcap", "bag"):
-        raise UsageError(f"-o - writes CSV or JSON to stdout, not --format {fmt}; give a file name")
+        raise UsageError(f"-o - writes CSV, JSON or TUM to stdout, not --format {fmt}; give a file name")
     if out and out != "-":
         from ..io.pathfile import path_format
 
@@ -95,10 +97,11 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
             warn(f"Monte-Carlo with {mc['tracking_error_m'] * 100:.0f} cm tracking error: "
                  f"{mc['success_rate'] * 100:.1f} % of {mc['runs']} runs stay within every constraint")
     if out:
-        from ..io.pathfile import path_csv_text, path_json_text, write_path
+        from ..io.pathfile import path_csv_text, path_json_text, path_tum_text, write_path
 
         if out == "-":
-            sys.stdout.write(path_json_text(bp) if fmt == "json" else path_csv_text(bp))
+            texts = {"json": path_json_text, "tum": path_tum_text}
+            sys.stdout.write(texts.get(fmt or "csv", path_csv_text)(bp))
         else:
             write_path(bp, out, fmt, inputs=(door_json,))
             info(f"wrote {out}: {bp.t.size} samples, {bp.duration:.2f} s")

@@ -1,8 +1,10 @@
-"""Base paths (``planning.BasePath``) to files: CSV, JSON, and nav_msgs/Path in MCAP or a ROS1 bag.
+"""Base paths (``planning.BasePath``) to files: CSV, JSON, TUM, and nav_msgs/Path in MCAP or a ROS1 bag.
 
-- CSV: one row per sample, columns ``t, x, y, yaw, v, omega, door_angle, q1, q4`` (SI, rad,
-  door frame {G}); a ``# mrrtool.path/1 ...`` comment line first names the frame and theta2d/3d.
+- CSV: the header ``t,x,y,yaw,v,omega,door_angle,q1,q4`` first, then one row per sample (SI,
+  rad, door frame {G}); the sidecar ``NAME.csv.json`` names the frame, the hinge side and
+  theta2d/3d (``path_sidecar``). Older files with a ``# mrrtool.path/1 ...`` first line still read.
 - JSON: the summary (``BasePath.to_dict()``) plus ``samples`` {column: [values]}.
+- TUM (``.tum``, ``io/tum.py``): ``timestamp x y z qx qy qz qw`` per sample, for evo.
 - ``.mcap`` (ROS2, CDR) / ``.bag`` (ROS1): one ``nav_msgs/Path`` on ``/mrrtool/base_path``
   (frame_id ``door``; each pose stamped ``t0_ns + t``, yaw as a z-axis quaternion), and the
   JSON summary as ``std_msgs/String`` on ``/mrrtool/path_summary``. Written with rosbags'
@@ -27,7 +29,7 @@ from ..output import atomic_path, dumps
 COLUMNS = ("t", "x", "y", "yaw", "v", "omega", "door_angle", "q1", "q4")
 PATH_TOPIC = "/mrrtool/base_path"
 SUMMARY_TOPIC = "/mrrtool/path_summary"
-PATH_FORMATS = {".csv": "csv", ".json": "json", ".mcap": "mcap", ".bag": "bag"}
+PATH_FORMATS = {".csv": "csv", ".json": "json", ".tum": "tum", ".mcap": "mcap", ".bag": "bag"}
 
 
 def path_format(path: str | Path, fmt: str | None = None) -> str:
@@ -39,20 +41,32 @@ def path_format(path: str | Path, fmt: str | None = None) -> str:
         return "csv"
     suffix = Path(path).suffix.lower()
     if suffix not in PATH_FORMATS:
-        raise UsageError(f"{path}: cannot tell the path format from '{suffix or 'no extension'}'; use .csv, .json, .mcap or .bag")
+        raise UsageError(f"{path}: cannot tell the path format from '{suffix or 'no extension'}'; "
+                         "use .csv, .json, .tum, .mcap or .bag")
     return PATH_FORMATS[suffix]
 
 
 def path_csv_text(bp) -> str:
-    """The CSV text of a BasePath's samples (17 significant digits)."""
+    """The CSV text of a BasePath's samples, header first (17 significant digits)."""
     cols = bp.samples()
     arr = np.column_stack([cols[c] for c in COLUMNS])
     buf = io.StringIO()
-    buf.write(f"# mrrtool.path/1 frame=door side={'right' if bp.side > 0 else 'left'} "
-              f"theta2d_rad={bp.theta2d!r} theta3d_rad={bp.theta3d!r}\n")
     buf.write(",".join(COLUMNS) + "\n")
     np.savetxt(buf, arr, delimiter=",", fmt="%.17g")
     return buf.getvalue()
+
+
+def path_sidecar(bp) -> dict:
+    """What a path CSV's columns do not say: frame, hinge side, the held theta2d/3d."""
+    return {"format": "mrrtool.path/1", "columns": list(COLUMNS), "frame": "door",
+            "side": "right" if bp.side > 0 else "left", "theta2d_rad": bp.theta2d, "theta3d_rad": bp.theta3d}
+
+
+def path_tum_text(bp, t0_ns: int = 0) -> str:
+    """The TUM lines of a BasePath (z = 0, yaw about z)."""
+    from .tum import tum_text
+
+    return tum_text(t0_ns, bp.t, bp.x, bp.y, bp.yaw)
 
 
 def path_json_text(bp) -> str:
@@ -64,9 +78,16 @@ def path_json_text(bp) -> str:
 def write_path(bp, path: str | Path, fmt: str | None = None, inputs: tuple = (), t0_ns: int = 0) -> Path:
     """Write the path samples in the format of ``path``'s extension (or ``fmt``), atomically."""
     kind = path_format(path, fmt)
-    with atomic_path(path, inputs) as tmp:
-        if kind == "csv":
+    if kind == "csv":
+        from .csvlog import sidecar_path
+
+        with atomic_path(sidecar_path(path), inputs) as side, atomic_path(path, inputs) as tmp:
+            side.write_text(dumps(path_sidecar(bp)) + "\n")
             tmp.write_text(path_csv_text(bp))
+        return Path(path)
+    with atomic_path(path, inputs) as tmp:
+        if kind == "tum":
+            tmp.write_text(path_tum_text(bp, t0_ns))
         elif kind == "json":
             tmp.write_text(path_json_text(bp))
         elif kind == "mcap":
@@ -79,7 +100,9 @@ def write_path(bp, path: str | Path, fmt: str | None = None, inputs: tuple = (),
 def read_path_csv(path: str | Path) -> dict[str, np.ndarray]:
     """Columns of a path CSV written by ``write_path`` (for round trips and downstream tools)."""
     try:
-        arr = np.loadtxt(path, delimiter=",", comments="#", skiprows=2, ndmin=2)
+        with open(path, encoding="utf-8") as fh:
+            skip = 2 if fh.readline().startswith("#") else 1  # the older layout had a comment line first
+        arr = np.loadtxt(path, delimiter=",", skiprows=skip, ndmin=2)
     except (OSError, ValueError) as err:
         raise BadInput(f"{path}: not a mrrtool path CSV: {err}") from None
     if arr.shape[1] != len(COLUMNS):

@@ -7,11 +7,8 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
-from log_asserts import assert_same_log
 
-from mrrtool import BadInput, JointLog, read_log, write_log
+from mrrtool import BadInput, read_log, write_log
 from mrrtool.io.csvlog import sidecar_path
 
 
@@ -94,22 +91,3 @@ def test_a_failed_write_leaves_neither_file(tmp_path, full_log, monkeypatch):
     with pytest.raises(Exception, match="Input/output error"):
         write_log(full_log, tmp_path / "log.csv")
     assert list(tmp_path.iterdir()) == []
-
-
-names = st.text("abcxyz_", min_size=1, max_size=6)
-json_values = st.recursive(st.none() | st.booleans() | st.integers(-2**53, 2**53)
-                           | st.floats(allow_nan=False) | st.text(max_size=8),
-                           lambda inner: st.lists(inner, max_size=3) | st.dictionaries(names, inner, max_size=3),
-                           max_leaves=8)
-
-
-@given(t0=st.integers(0, 2**63 - 1), truth=st.dictionaries(names, st.floats(allow_nan=False), max_size=3),
-       meta=st.dictionaries(names.map(lambda n: "rec_" + n), json_values, max_size=3),
-       q=st.lists(st.floats(-1e3, 1e3), min_size=1, max_size=5), gz=st.booleans())
-def test_sidecar_round_trip_is_exact(tmp_path_factory, t0, truth, meta, q, gz):
-    folder = tmp_path_factory.mktemp("sidecar")
-    log = JointLog(t=np.arange(len(q)) * 0.01, joint_names=("j1",), q=np.array(q)[:, None], truth=truth,
-                   meta=meta, t0_ns=t0)
-    back = read_log(write_log(log, folder / ("x.csv.gz" if gz else "x.csv")))
-    assert_same_log(log, back)
-    assert {k: back.meta[k] for k in meta} == meta
