@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import BadInput
 from ..log import JointLog
@@ -40,6 +41,9 @@ from .align import RawLog, Stream, build_log
 from .container import Container, Progress
 from .detect import detect_format, write_format
 from .topics import topic_map
+
+if TYPE_CHECKING:
+    from .passthrough import PassThrough
 
 # meta keys a reader fills in; everything else in meta was recorded and is written back
 READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "time_base",
@@ -176,7 +180,8 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     return build_log(raw, joint_order=robot.joint_names if robot else None, sort=sort)
 
 
-def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = ()) -> Path:
+def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = (), *,
+              compression: str = "none", passthrough: PassThrough | None = None) -> Path:
     """Write ``log`` to ``path``, atomically.
 
     Parameters
@@ -190,6 +195,11 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
         ``csv``, ``ros1``, ``ros2-mcap`` or ``ros2-db3`` when the extension does not tell.
     inputs : tuple of paths
         Paths the output must not overwrite.
+    compression : str
+        Chunk compression of a ROS log: ``lz4`` or ``bz2`` (``.bag``), ``zstd`` (``.mcap``),
+        ``none`` (``writers.COMPRESSIONS``). A CSV is gzipped by its ``.gz`` extension instead.
+    passthrough : PassThrough, optional
+        Other topics of a ROS input to copy into a ROS output unchanged (``passthrough.py``).
 
     Returns
     -------
@@ -199,7 +209,8 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
     Raises
     ------
     InvalidParameter
-        ``fmt`` is unknown, or not given and the extension does not tell.
+        ``fmt`` is unknown, or not given and the extension does not tell; ``compression`` is
+        not one the format's writer has.
     BadInput
         The log's absolute times do not fit a ROS bag (before 1970, or below 1 ns steps).
 
@@ -234,7 +245,7 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
             else:
                 from .writers import write_ros
 
-                write_ros(log, tmp, kind, meta)
+                write_ros(log, tmp, kind, meta, compression, passthrough)
         except BadInput as err:  # name the output, not its temporary file
             raise type(err)(str(err).replace(str(tmp), str(path))) from None
     return Path(path)

@@ -9,17 +9,23 @@ chunk (``rosbags_internals.py``). Float64 values are stored bit-exact and stamps
 goes through a quaternion chosen (among the nearest representable ones) so that the reader's
 formula gives back the same float64 (exact for yaw in [-π, π]; other angles come back wrapped).
 Recorded metadata, ``t0_ns`` and scalar truth go to ``/mrrtool/meta``.
+
+Compression (``COMPRESSIONS``): ROS1 bags in lz4 or bz2 chunks, MCAP in zstd chunks (the one
+chunk compression rosbags' MCAP writer has); a ``.db3`` is never compressed (rosbag2's
+file/message compression would make a bare ``.db3`` unreadable without its metadata). A
+``passthrough.PassThrough`` adds the input's other topics, merged in time order.
 """
 
 from __future__ import annotations
 
+import heapq
 import json
 import os
 import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from rosbags.rosbag1 import Writer as Ros1Writer
@@ -27,7 +33,7 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.typesys.store import Typestore
 
-from ..errors import BadInput
+from ..errors import BadInput, InvalidParameter
 from ..log import JointLog
 from ..output import json_default
 from .codec import check_stamps, encode_joint_states, sentinel_layout
@@ -35,22 +41,32 @@ from .rosbags_internals import bulk_writer, store_crcs
 from .signals import JOINT_STATE, ODOMETRY, STRING, WRENCH, quat_to_yaw
 from .typestore import stock_store
 
+if TYPE_CHECKING:
+    from .passthrough import PassThrough
+
 WRITE_TOPICS = {  # topic -> {JointState field: signal}
     "/joint_states": {"position": "q", "velocity": "dq", "effort": "tau_s"},
     "/joint_commands": {"effort": "tau_cmd"},
     "/joint_references": {"position": "q_des"},
     "/joint_modes": {"position": "mode"},
 }
+#: chunk compressions each writer supports ("none" everywhere but in a .db3 only)
+COMPRESSIONS = {"ros1": ("none", "lz4", "bz2"), "ros2-mcap": ("none", "zstd"), "ros2-db3": ("none",)}
 BULK_WRITE = True  # tests switch it off to compare with rosbags' per-message writes
 Payload = tuple[str, str, np.ndarray, np.ndarray]  # (topic, msgtype, stamps (n,), (n, L) uint8 messages)
 
 
-def write_ros(log: JointLog, path: Path, kind: str, persisted_meta: dict) -> None:
+def write_ros(log: JointLog, path: Path, kind: str, persisted_meta: dict, compression: str = "none",
+              passthrough: PassThrough | None = None) -> None:
     """Write ``log`` as a ROS1 bag (``ros1``), ROS2 MCAP (``ros2-mcap``) or sqlite3 (``ros2-db3``).
 
     ``path`` must not exist; exactly one file is created there (rosbag2's folder is written next
-    to it and its single storage file moved into place).
+    to it and its single storage file moved into place). ``compression`` is one of
+    ``COMPRESSIONS[kind]``; ``passthrough`` copies other topics of the input.
     """
+    if compression not in COMPRESSIONS.get(kind, ("none",)):
+        raise InvalidParameter("compression", f"{compression!r} is not available for {kind}; "
+                               f"choose one of {', '.join(COMPRESSIONS.get(kind, ('none',)))}")
     path = Path(path)
     first, last = log.t0_ns + log.t[0] * 1e9, log.t0_ns + log.t[-1] * 1e9
     if first < 0 or last >= 2.0**63:
@@ -64,9 +80,9 @@ def write_ros(log: JointLog, path: Path, kind: str, persisted_meta: dict) -> Non
     except ValueError as err:
         raise BadInput(f"{path}: the log's {err}") from None
     if kind == "ros1":
-        _write_ros1(log, path, stamps, persisted_meta)
+        _write_ros1(log, path, stamps, persisted_meta, compression, passthrough)
     elif kind in ("ros2-mcap", "ros2-db3"):
-        _write_ros2(log, path, stamps, persisted_meta, kind)
+        _write_ros2(log, path, stamps, persisted_meta, kind, compression, passthrough)
     else:
         raise BadInput(f"{path}: cannot write format {kind!r}; expected ros1, ros2-mcap or ros2-db3")
 
@@ -175,39 +191,53 @@ def _interleaved(payloads: list[Payload]) -> tuple[np.ndarray, np.ndarray, np.nd
     return ts[order], which[order], row[order]
 
 
-def _write_all(writer: Any, conns: list[Any], payloads: list[Payload]) -> None:
+def _write_all(writer: Any, conns: list[Any], payloads: list[Payload],
+               passthrough: PassThrough | None = None) -> None:
     """All messages in time order: in bulk (whole chunks at a time) where the writer's chunk
-    bookkeeping is the one we know, else one ``writer.write`` call per message."""
+    bookkeeping is the one we know and nothing is copied, else one ``writer.write`` call per
+    message, the copied topics merged in."""
     ts, which, row = _interleaved(payloads)
     blocks = [p[3] for p in payloads]
-    bulk = bulk_writer(writer) if BULK_WRITE else None
+    bulk = bulk_writer(writer) if BULK_WRITE and passthrough is None else None
     if bulk is not None:
         bulk.write(conns, ts, which, row, blocks)
         return
+    ours = ((t, conns[k], blocks[k][r].tobytes()) for t, k, r in zip(ts.tolist(), which.tolist(), row.tolist()))
+    copied = passthrough.messages(writer, {p[0] for p in payloads}) if passthrough else iter(())
     write = writer.write
-    for t, k, r in zip(ts.tolist(), which.tolist(), row.tolist()):
-        write(conns[k], t, blocks[k][r].tobytes())
+    for t, conn, data in heapq.merge(ours, copied, key=lambda m: m[0]):
+        write(conn, t, data)
 
 
-def _write_ros1(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: dict) -> None:
+def _write_ros1(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: dict, compression: str,
+                passthrough: PassThrough | None) -> None:
     store = stock_store("ROS1_NOETIC")
     payloads = _payloads(log, stamps, persisted_meta, store, "ros1")
-    with Ros1Writer(path) as writer:
+    writer = Ros1Writer(path)
+    if compression != "none":
+        writer.set_compression(Ros1Writer.CompressionFormat[compression.upper()])
+    with writer:
         conns = [writer.add_connection(topic, mt, typestore=store) for topic, mt, _, _ in payloads]
-        _write_all(writer, conns, payloads)
+        _write_all(writer, conns, payloads, passthrough)
 
 
-def _write_ros2(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: dict, kind: str) -> None:
+def _write_ros2(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: dict, kind: str,
+                compression: str, passthrough: PassThrough | None) -> None:
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode
+
     store = stock_store("ROS2_HUMBLE")
     payloads = _payloads(log, stamps, persisted_meta, store, "cdr")
     folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
     bag = folder / "bag"
     try:
         plugin = StoragePlugin.MCAP if kind == "ros2-mcap" else StoragePlugin.SQLITE3
-        with Ros2Writer(bag, version=9, storage_plugin=plugin) as writer:
+        writer = Ros2Writer(bag, version=9, storage_plugin=plugin)
+        if compression == "zstd":  # chunk compression inside the MCAP file ("storage" mode)
+            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        with writer:
             store_crcs(writer)
             conns = [writer.add_connection(topic, mt, typestore=store) for topic, mt, _, _ in payloads]
-            _write_all(writer, conns, payloads)
+            _write_all(writer, conns, payloads, passthrough)
         files = [p for p in bag.iterdir() if p.suffix in (".mcap", ".db3")]
         if len(files) != 1:
             raise RuntimeError(f"rosbag2 writer produced {len(files)} storage files, expected 1")
