@@ -34,7 +34,8 @@ def command(src, dst, robot_spec, fmt, only_signals, compression, log_reader):
     The signals mrrtool reads go to its own topics (docs/cli.md, "Logs and signals") and survive
     any chain of conversions exactly; between ROS formats every other topic is copied unchanged
     (--only-signals: not). Renamed, resampled and dropped topics are listed on stderr. OUT may be
-    '-' (CSV to stdout, without the metadata sidecar). A .tum OUT holds the base pose only
+    '-' (CSV to stdout, without the metadata sidecar: start time, scalar truth and
+    recorded metadata stay behind). A .tum OUT holds the base pose only
     (timestamp x y z qx qy qz qw, for evo).
 
     \b
@@ -62,8 +63,6 @@ def command(src, dst, robot_spec, fmt, only_signals, compression, log_reader):
         with tempfile.TemporaryDirectory() as tmp:
             path = write_log(log, Path(tmp) / "out.csv")
             sys.stdout.write(path.read_text())
-        info("wrote CSV to stdout; t0, scalar truth and recorded metadata are not in it (write to a file "
-             "to keep them in its .json sidecar)")
         return 0
     src_fmt = "csv" if src == "-" else detect_format(src)
     passthrough, renamed = None, list[str]()
