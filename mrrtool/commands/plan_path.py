@@ -13,7 +13,7 @@ from ..errors import BadInput, UsageError
 from ..planning import plan_path
 from ..robot import load_robot
 from ._base import Command
-from ._common import check_plot_path, emit_json, info, robot_option, warn, write_plot
+from ._common import call_with_params, check_plot_path, emit_json, info, robot_option, warn, write_plot
 from ._types import SEED, Finite, FiniteList, InputFile, Int, OutputFile
 
 
@@ -34,7 +34,16 @@ def _read_door(path: str):
     return door_estimate_from_dict(doc, source=src)
 
 
-@click.command("plan-path", cls=Command, flags={"open_angle_deg": "open_angle"})
+def library_options(*, open_angle, start_pose, resolution_deg, resolution_m, door_width, wall, accel_limit, dt,
+                    mc_errors, mc_runs, seed) -> dict:
+    """``plan_path``'s options from this command's click parameters (the Python API uses it too)."""
+    return {"open_angle_deg": open_angle, "start_pose": _pose(start_pose), "resolution_deg": resolution_deg,
+            "resolution_m": resolution_m, "door_width": door_width, "wall": wall, "accel_limit": accel_limit,
+            "dt": dt, "mc_errors": tuple(mc_errors), "mc_runs": mc_runs, "seed": seed}
+
+
+@click.command("plan-path", cls=Command, flags={"open_angle_deg": "open_angle"},
+               library_options=library_options)
 @click.argument("door_json", type=InputFile(), metavar="DOOR_JSON")
 @robot_option(default="mobile-mrr")
 @click.option("--open-angle", type=Finite(0, 180, min_open=True), default=90.0, show_default=True,
@@ -86,10 +95,8 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
         path_format(out, fmt)  # a bad extension is a usage error before any planning
     est = _read_door(door_json)
     robot = load_robot(robot_spec, default="mobile-mrr")
-    bp = plan_path(est, robot, open_angle_deg=open_angle, start_pose=_pose(start_pose),
-                   resolution_deg=resolution_deg, resolution_m=resolution_m, door_width=door_width,
-                   wall=wall, accel_limit=accel_limit, dt=dt, mc_errors=tuple(mc_errors), mc_runs=mc_runs,
-                   seed=seed, inputs=(door_json,))
+    bp = plan_path(est, robot, **call_with_params(library_options, click.get_current_context().params),
+                   inputs=(door_json,))
     for w in bp.warnings:
         warn(w)
     for mc in bp.monte_carlo:
