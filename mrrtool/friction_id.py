@@ -78,7 +78,7 @@ from .errors import BadInput, InvalidParameter, MissingSignal, NotConverged
 from .friction_data import Excitation, JointData, PreparedLog, check_excitation, prepare_log, select_samples, torque_resolution
 from .friction_fit import Design, SegmentFilter, dot, exp_filter_coefficients, friction_terms, half_widths, solve
 from .log import JointLog
-from .results import envelope
+from .results import envelope, table
 from .robot import FRICTION_KEYS, Friction, Joint, RobotModel
 from .validate import BETA_MIN, GAIN_MAX, check_finite
 
@@ -212,6 +212,10 @@ class FrictionFit:
 
     def compensation_map(self) -> dict[str, tuple[float, float]]:
         return {j.name: j.F_m for j in self.joints}
+
+    def to_dataframe(self):
+        """One row per joint (index: name) of the fitted parameters, intervals (``ci95.B``...), fit figures."""
+        return table(self.to_dict()["joints"])
 
     def to_dict(self) -> dict:
         out = envelope(SCHEMA, list(self.inputs))

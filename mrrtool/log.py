@@ -160,6 +160,32 @@ class JointLog:
     def truth_values(self) -> dict[str, Any]:
         return {k: v for k, v in self.truth.items() if not isinstance(v, np.ndarray)}
 
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every sample series under its canonical CSV name: ``time``, ``J/SIGNAL`` per joint,
+        ``base/x``..., ``wrist/fx``..., ``truth/NAME`` (the layout ``write_log`` gives a CSV)."""
+        cols: dict[str, np.ndarray] = {"time": self.t}
+        for j, name in enumerate(self.joint_names):
+            for signal in JOINT_SIGNALS:
+                value = getattr(self, signal)
+                if value is not None:
+                    cols[f"{name}/{signal}"] = value[:, j]
+        for attr, prefix, fields in (("base", "base", BASE_FIELDS), ("wrench", "wrist", WRENCH_FIELDS)):
+            value = getattr(self, attr)
+            if value is not None:
+                cols.update({f"{prefix}/{f}": value[:, k] for k, f in enumerate(fields)})
+        cols.update({f"truth/{k}": v for k, v in self.truth_series.items()})
+        return cols
+
+    def to_dataframe(self):
+        """A pandas DataFrame of ``columns()``, indexed by ``time`` (s from ``t0_ns``); ``attrs``
+        holds ``t0_ns``, the scalar truth and ``meta``."""
+        import pandas as pd
+
+        cols = self.columns()
+        frame = pd.DataFrame(cols).set_index("time")
+        frame.attrs.update(t0_ns=self.t0_ns, truth=self.truth_values, meta=self.meta)
+        return frame
+
     # -- access ----------------------------------------------------------------------
     def require(self, *signals: str, what: str = "this analysis") -> None:
         """Raise MissingSignal naming every absent signal and the ones that are present."""

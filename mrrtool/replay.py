@@ -26,7 +26,7 @@ import numpy as np
 from .control import Gains, PassiveParams, controller_arrays, run_controller
 from .errors import BadInput, InvalidParameter, MissingSignal
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
-from .results import envelope
+from .results import envelope, table
 from .robot import Friction, RobotModel
 
 SCHEMA = "mrrtool.replay/1"
@@ -69,6 +69,10 @@ class ReplayResult:
     @property
     def error(self) -> np.ndarray:
         return self.q - self.q_des
+
+    def to_dataframe(self):
+        """One row per joint (index: name): compared samples, torque differences, tracking errors."""
+        return table(self.to_dict()["joints"])
 
     def to_dict(self) -> dict:
         d = envelope(SCHEMA, self.inputs)

@@ -17,6 +17,25 @@ def envelope(schema: str, inputs: list[str | Path] | tuple = ()) -> dict:
     }
 
 
+def table(rows: list[dict], index: str | None = "name"):
+    """A pandas DataFrame of a result's rows (one dict per joint, ...): nested dicts flattened to
+    ``key.sub`` columns (``ci95.B``), lists kept as cells; indexed by ``index``."""
+    import pandas as pd
+
+    frame = pd.DataFrame([_flat(r) for r in rows])
+    return frame.set_index(index) if index and index in frame else frame
+
+
+def _flat(row: dict, prefix: str = "") -> dict:
+    out: dict = {}
+    for key, value in row.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
 def sha256_of(path: str | Path) -> str | None:
     """sha256 of a file, or of a folder's files in name order (ROS2 bags); None if absent."""
     p = Path(path)

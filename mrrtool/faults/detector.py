@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import BadInput
 from ..log import JointLog
-from ..results import envelope
+from ..results import envelope, table
 from ..robot import Friction, RobotModel
 from ..validate import check_finite
 from .estimator import (
@@ -117,6 +117,10 @@ class Detection:
             if j.name == name:
                 return j
         raise BadInput(f"no joint {name!r} in the detection; joints are {[j.name for j in self.joints]}")
+
+    def to_dataframe(self):
+        """One row per joint (index: name): alarm, first alarm time, fault type, delay, ..."""
+        return table(self.to_dict()["joints"])
 
     def to_dict(self) -> dict:
         d = envelope(SCHEMA, list(self.inputs))

@@ -214,17 +214,7 @@ def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = 
     The metadata goes to ``sidecar`` (``sidecar_path`` of the final name; the caller writes both
     atomically); without one (stdout) ``t0_ns``, scalar truth and recorded metadata are not kept.
     """
-    cols: dict[str, np.ndarray] = {"time": log.t}
-    for j, name in enumerate(log.joint_names):
-        for signal in JOINT_SIGNALS:
-            value = getattr(log, signal)
-            if value is not None:
-                cols[f"{name}/{signal}"] = value[:, j]
-    for attr, (prefix, fields) in GROUPS.items():
-        value = getattr(log, attr)
-        if value is not None:
-            cols.update({f"{prefix}/{f}": value[:, k] for k, f in enumerate(fields)})
-    cols.update({f"truth/{k}": v for k, v in log.truth_series.items()})
+    cols = log.columns()
     header = {"format": "mrrtool-csv/2", "columns": list(cols), "t0_ns": log.t0_ns,
               "truth": log.truth_values, "meta": persisted_meta}
     if sidecar is not None:

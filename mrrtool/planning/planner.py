@@ -110,6 +110,12 @@ class BasePath:
         return {"t": self.t, "x": self.x, "y": self.y, "yaw": self.yaw, "v": self.v,
                 "omega": self.omega, "door_angle": self.door_angle, "q1": self.q1, "q4": self.q4}
 
+    def to_dataframe(self):
+        """The path samples (``samples()``), one row per sample, indexed by ``t`` (s)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.samples()).set_index("t")
+
     def to_dict(self) -> dict:
         d = envelope(SCHEMA, list(self.inputs))
         pieces = [] if self.spline is None else [
