@@ -1,0 +1,109 @@
+"""JSON Schemas of the ``--json`` outputs: inferred from real result documents, and checked.
+
+``infer(docs)`` gives the schema (a subset of JSON Schema 2020-12: ``type``, ``properties``,
+``required``, ``items``, ``additionalProperties``, ``description``, plus ``x-unit``) that every
+document in ``docs`` satisfies: a key present in every document is required, a value seen as
+``null`` in one is nullable, an integer seen as a float is a number. Objects keyed by data — joint
+names, signal names, recorded metadata (``MAP_KEYS``, or keys that are joint names of the
+document) — become maps (``additionalProperties``: the schema of their values). ``check(doc,
+schema)`` lists where ``doc`` breaks that subset (no third-party validator is needed).
+``scripts/make_schemas.py`` runs the commands on the bundled samples and writes
+``docs/schemas/``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: object keys whose members are data, not fields (their values share one schema)
+MAP_KEYS = frozenset({"signals", "gaps", "nonfinite", "recorded_meta", "truth", "meta", "nominal", "units",
+                      "ci95", "overrides", "theta_hat_initial", "theta_hat_final", "per_column", "params",
+                      "hypotheses", "decimals", "by_fault", "by_joint", "by_method", "options"})
+TYPES = ("null", "boolean", "integer", "number", "string", "array", "object")
+
+
+def json_type(value: Any) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "boolean"
+    if isinstance(value, int):
+        return "integer"
+    if isinstance(value, float):
+        return "number"
+    if isinstance(value, str):
+        return "string"
+    if isinstance(value, list):
+        return "array"
+    if isinstance(value, dict):
+        return "object"
+    raise TypeError(f"not a JSON value: {type(value).__name__}")
+
+
+def infer(docs: list[Any], key: str = "", names: frozenset[str] = frozenset()) -> dict:
+    """The schema every value of ``docs`` satisfies (``key``: the member they are the value of;
+    ``names``: joint names, keys of maps)."""
+    types = {json_type(d) for d in docs}
+    if "number" in types:
+        types.discard("integer")
+    schema: dict[str, Any] = {"type": sorted(types, key=TYPES.index)}
+    objects = [d for d in docs if isinstance(d, dict)]
+    if objects:
+        keys = [k for d in objects for k in d]
+        if key in MAP_KEYS or (keys and all(k in names for k in keys)):
+            values = [v for d in objects for v in d.values()]
+            schema["additionalProperties"] = infer(values, "", names) if values else {}
+        else:
+            ordered = list(dict.fromkeys(keys))
+            schema["properties"] = {k: infer([d[k] for d in objects if k in d], k, names) for k in ordered}
+            schema["required"] = [k for k in ordered if all(k in d for d in objects)]
+    arrays = [d for d in docs if isinstance(d, list)]
+    items = [v for a in arrays for v in a]
+    if items:
+        schema["items"] = infer(items, key, names)
+    if len(schema["type"]) == 1:
+        schema["type"] = schema["type"][0]
+    return schema
+
+
+def check(doc: Any, schema: dict, where: str = "$") -> list[str]:
+    """Where ``doc`` breaks ``schema`` (the subset ``infer`` writes), one line each."""
+    allowed = schema.get("type")
+    kinds = [allowed] if isinstance(allowed, str) else list(allowed or TYPES)
+    kind = json_type(doc)
+    if not (kind in kinds or (kind == "integer" and "number" in kinds)):
+        return [f"{where}: expected {' or '.join(kinds)}, found {kind}"]
+    problems: list[str] = []
+    if isinstance(doc, dict):
+        for k in schema.get("required", []):
+            if k not in doc:
+                problems.append(f"{where}: missing required field {k!r}")
+        props = schema.get("properties", {})
+        extra = schema.get("additionalProperties", True)
+        for k, v in doc.items():
+            if k in props:
+                problems += check(v, props[k], f"{where}.{k}")
+            elif isinstance(extra, dict):
+                problems += check(v, extra, f"{where}.{k}")
+            elif extra is False:
+                problems.append(f"{where}: unexpected field {k!r}")
+    if isinstance(doc, list) and "items" in schema:
+        for i, v in enumerate(doc):
+            problems += check(v, schema["items"], f"{where}[{i}]")
+    return problems
+
+
+def joint_names(doc: Any) -> frozenset[str]:
+    """Every ``name`` of the objects of the ``joints`` lists in ``doc`` (keys of per-joint maps)."""
+    found: set[str] = set()
+    stack = [doc]
+    while stack:
+        d = stack.pop()
+        if isinstance(d, dict):
+            for k, v in d.items():
+                if k == "joints" and isinstance(v, list):
+                    found |= {j["name"] for j in v if isinstance(j, dict) and isinstance(j.get("name"), str)}
+                stack.append(v)
+        elif isinstance(d, list):
+            stack.extend(d)
+    return frozenset(found) | {"j1", "j2", "j3", "j4", "j5"}
