@@ -3,9 +3,10 @@
 ``infer(docs)`` gives the schema (a subset of JSON Schema 2020-12: ``type``, ``properties``,
 ``required``, ``items``, ``additionalProperties``, ``description``, plus ``x-unit``) that every
 document in ``docs`` satisfies: a key present in every document is required, a value seen as
-``null`` in one is nullable, an integer seen as a float is a number. Objects keyed by data — joint
-names, signal names, recorded metadata (``MAP_KEYS``, or keys that are joint names of the
-document) — become maps (``additionalProperties``: the schema of their values). ``check(doc,
+``null`` in one is nullable, an integer seen as a float is a number, a value only ever seen as
+``null`` may be anything. Objects keyed by data — signal names, parameter names (``MAP_KEYS``,
+or keys that are joint names of the document) — become maps (``additionalProperties``: the
+schema of their values); recorded metadata and truth (``FREE_KEYS``) may hold any members. ``check(doc,
 schema)`` lists where ``doc`` breaks that subset (no third-party validator is needed).
 ``scripts/make_schemas.py`` runs the commands on the bundled samples and writes
 ``docs/schemas/``.
@@ -16,9 +17,11 @@ from __future__ import annotations
 from typing import Any
 
 #: object keys whose members are data, not fields (their values share one schema)
-MAP_KEYS = frozenset({"signals", "gaps", "nonfinite", "recorded_meta", "truth", "meta", "nominal", "units",
-                      "ci95", "overrides", "theta_hat_initial", "theta_hat_final", "per_column", "params",
-                      "hypotheses", "decimals", "by_fault", "by_joint", "by_method", "options"})
+MAP_KEYS = frozenset({"signals", "gaps", "nonfinite", "nominal", "units", "ci95", "overrides",
+                      "theta_hat_initial", "theta_hat_final", "per_column", "hypotheses", "decimals",
+                      "by_fault", "by_joint", "by_method"})
+#: object keys holding recorded or free-form JSON (any members)
+FREE_KEYS = frozenset({"recorded_meta", "truth", "meta", "params", "options"})
 TYPES = ("null", "boolean", "integer", "number", "string", "array", "object")
 
 
@@ -46,9 +49,13 @@ def infer(docs: list[Any], key: str = "", names: frozenset[str] = frozenset()) -
     types = {json_type(d) for d in docs}
     if "number" in types:
         types.discard("integer")
+    if types <= {"null"}:
+        return {}  # only ever seen empty: any value
     schema: dict[str, Any] = {"type": sorted(types, key=TYPES.index)}
     objects = [d for d in docs if isinstance(d, dict)]
-    if objects:
+    if key in FREE_KEYS:
+        pass
+    elif objects:
         keys = [k for d in objects for k in d]
         if key in MAP_KEYS or (keys and all(k in names for k in keys)):
             values = [v for d in objects for v in d.values()]

@@ -42,6 +42,7 @@ RUNS = [
     ("mrrtool.detection/1", ["detect-faults", S + "fault-ramp.csv.gz", "--json"]),
     ("mrrtool.detection/1", ["detect-faults", S + "fault-free.csv.gz", "--threshold", "cusum", "--json"]),
     ("mrrtool.detection/1", ["detect-faults", S + "fault-saturated.csv.gz", "--threshold", "cusum", "--json"]),
+    ("mrrtool.detection/1", ["detect-faults", S + "fault-free-swinging.csv.gz", "--threshold", "cusum", "--json"]),
     ("mrrtool.fault-calibration/1", ["detect-faults", "calibrate", S + "fault-free.csv.gz", "-o", "OUT"]),
     ("mrrtool.detector-evaluation/1", ["evaluate-detector", "--runs", "4", "--json"]),
     ("mrrtool.door-task/1", ["simulate", "door-task", "-o", "OUT.csv", "--json"]),
