@@ -138,3 +138,15 @@ def test_stdout_follows_format_and_bad_extension_is_usage_error(door_json, tmp_p
 def test_bad_mc_error_is_usage_error(door_json):
     for e in ("nan", "-0.05"):
         assert CliRunner().invoke(cli, ["plan-path", "-", "--mc-error", e], input=door_json).exit_code == 2
+
+
+def test_the_monte_carlo_check_does_not_change_the_plan(door_json, tmp_path):
+    """The choice among candidate motions has its own fixed robustness check."""
+    paths = []
+    for extra in (["--mc-runs", "0"], ["--mc-runs", "10", "--seed", "7", "--mc-error", "0.05"]):
+        out = tmp_path / f"p{len(paths)}.csv"
+        res = CliRunner().invoke(cli, ["plan-path", "-", "-o", str(out), *extra], input=door_json)
+        assert res.exit_code == 0, res.output
+        paths.append(read_path_csv(out))
+    for column in ("t", "x", "y", "yaw"):
+        np.testing.assert_array_equal(paths[0][column], paths[1][column])

@@ -62,7 +62,9 @@ def library_options(*, open_angle, start_pose, resolution_deg, resolution_m, doo
 @click.option("--dt", type=Finite(1e-3, 10), default=0.02, show_default=True, help="Output sample period, s.")
 @click.option("--mc-error", "mc_errors", type=Finite(0, 10), multiple=True, default=(0.02, 0.10), show_default=True,
               help="Base tracking-error amplitude for the Monte-Carlo check, m (repeatable).")
-@click.option("--mc-runs", type=Int(0, 100_000), default=200, show_default=True, help="Monte-Carlo runs per error level.")
+@click.option("--mc-runs", type=Int(0, 100_000), default=200, show_default=True,
+              help="Monte-Carlo runs per error level (a check only: the plan is the same with any "
+                   "--mc-runs, --mc-error, --seed; 0 skips it).")
 @click.option("--seed", type=SEED, default=0, show_default=True)
 @click.option("-o", "--out", type=OutputFile(), metavar="FILE",
               help="Path samples: .csv (+ FILE.json sidecar), .json, .tum (evo), .mcap or .bag (nav_msgs/Path), "
