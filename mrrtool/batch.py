@@ -12,7 +12,7 @@ over the same logs give the same output line for line.
 
 The executor is a ``concurrent.futures`` process pool on this machine, or any other
 ``concurrent.futures`` executor — e.g. a Dask cluster's ``client.get_executor()``, so the same
-``run_task`` runs on the cluster's workers (optional dependency: ``pip install 'mrrtool[dask]'``).
+``run_task`` runs on the cluster's workers (optional dependency: ``pip install '.[dask]'`` in the checkout).
 
 Nothing waits forever: each log gets ``timeout`` seconds in its worker (the analysis runs in a
 watchdog thread, abandoned when the time is up: its record says so), so while workers live a

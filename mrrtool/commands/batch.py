@@ -40,7 +40,7 @@ RUN_SETTINGS = ("robot_spec", "topic_specs", "sort", "fail_on_fault", "as_json")
               help="Read more log paths from FILE, one per line ('-' for stdin; # comments).")
 @click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
               help="local: a process pool on this machine. dask: the workers of a dask.distributed "
-                   "cluster (needs --scheduler and pip install 'mrrtool[dask]').")
+                   "cluster (needs --scheduler and, in the checkout, pip install '.[dask]').")
 @click.option("--scheduler", default=None, metavar="ADDR", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
 @click.option("--timeout", type=Finite(0, DAY_S, min_open=True), default=DEFAULT_TIMEOUT, show_default=True, metavar="S",
               help="Seconds one log may take; past it the log gets an error record (exit 74) and the rest go on.")
@@ -62,7 +62,8 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler, timeo
       find /data -name '*.bag' | mrrtool batch detect-faults --from -
 
     \b
-    On a Dask cluster: `pip install 'mrrtool[dask]'` here and on every worker, put the logs on
+    On a Dask cluster: in the mrrtool checkout, `.venv/bin/pip install '.[dask]'` here and on
+    every worker (mrrtool is installed from its source, not an index), put the logs on
     a path all workers see, start `dask scheduler` and `dask worker tcp://HOST:8786` on the
     machines, then `mrrtool batch detect-faults /shared/*.mcap --executor dask --scheduler
     tcp://HOST:8786`. Each log is the same task (mrrtool.batch.run_task) as with the local pool;
@@ -156,8 +157,8 @@ def _dask_client(scheduler: str, wait_workers: float):
     try:
         from dask.distributed import Client
     except ImportError:
-        raise UsageError("--executor dask needs dask.distributed, which is not installed "
-                         "(pip install 'mrrtool[dask]'); or use the default --executor local") from None
+        raise UsageError("--executor dask needs dask.distributed, which is not installed (in the mrrtool "
+                         "checkout: .venv/bin/pip install '.[dask]'); or use the default --executor local") from None
     try:
         client = Client(scheduler, timeout="5s")
     except (OSError, TimeoutError) as err:

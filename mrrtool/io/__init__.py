@@ -39,7 +39,7 @@ from ..output import atomic_path
 from ..robot import RobotModel
 from .align import RawLog, Stream, build_log
 from .container import Container, Progress
-from .detect import detect_format, write_format
+from .detect import MCAP_MAGIC, ROS1_MAGIC, SQLITE_MAGIC, detect_format, write_format
 from .topics import topic_map
 
 if TYPE_CHECKING:
@@ -99,6 +99,8 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     >>> raw.meta["format"], raw.meta["topics_used"]["q"]
     ('ros2-mcap', '/joint_states:position')
     """
+    if str(path) == "-":
+        return _read_stdin(robot, topics, progress)
     fmt = detect_format(path)
     mapping = topic_map({**(robot.topics if robot else {}), **(topics or {})})
     if fmt == "csv":
@@ -114,6 +116,33 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     path = Path(path)
     with _open_container(path, fmt) as cont:
         return read_container(cont, str(path), fmt, mapping, robot, progress)
+
+
+#: first bytes of the binary logs that can come on stdin -> the suffix their readers expect
+STDIN_BINARY = {ROS1_MAGIC: ".bag", MCAP_MAGIC: ".mcap", SQLITE_MAGIC: ".db3"}
+
+
+def _read_stdin(robot: RobotModel | None, topics: dict[str, str] | None, progress: Progress | None) -> RawLog:
+    """A log on stdin: CSV (or gzip CSV) parsed from memory; a ROS1 bag, MCAP or sqlite3 file
+    (told by its magic bytes) spooled to a temporary file first, since their readers seek."""
+    import sys
+    import tempfile
+
+    data = sys.stdin.buffer.read()
+    suffix = next((sfx for magic, sfx in STDIN_BINARY.items() if data.startswith(magic)), None)
+    if suffix is None:
+        from .csvlog import read_csv
+
+        return read_csv("-", topic_map({**(robot.topics if robot else {}), **(topics or {})}), data=data)
+    with tempfile.TemporaryDirectory() as folder:
+        spooled = Path(folder) / f"stdin{suffix}"
+        spooled.write_bytes(data)
+        try:
+            raw = read_raw(spooled, robot, topics, progress=progress)
+        except BadInput as err:
+            raise type(err)(str(err).replace(str(spooled), "stdin")) from None
+    raw.meta["source"] = "-"
+    return raw
 
 
 def _open_container(path: Path, fmt: str) -> Container:
@@ -134,9 +163,9 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     Parameters
     ----------
     path : str or Path
-        CSV file (``.csv``, ``.csv.gz``, or ``-`` for stdin), ROS1 ``.bag``, ROS2 bag folder,
-        bare ``.db3`` or ``.mcap`` (ROS2), or a non-ROS MCAP with JSON messages. The format is
-        told from the content, not the name.
+        CSV file (``.csv``, ``.csv.gz``), ROS1 ``.bag``, ROS2 bag folder, bare ``.db3`` or
+        ``.mcap`` (ROS2), or a non-ROS MCAP with JSON messages; ``-`` reads any of the files
+        from stdin. The format is told from the content, not the name.
     robot : RobotModel, optional
         Gives the joint order (and the order of ``Float64MultiArray`` commands) and its
         ``[topics]`` table.

@@ -67,10 +67,11 @@ NAME_COLUMN = re.compile(r"field\.name\d+")
 GROUPS = {"base": ("base", BASE_FIELDS), "wrench": ("wrist", WRENCH_FIELDS)}
 
 
-def read_csv(path: str | Path, mapping: dict[str, Source]) -> RawLog:
-    """Read a CSV log (any layout in the module docstring) into streams."""
+def read_csv(path: str | Path, mapping: dict[str, Source], data: bytes | None = None) -> RawLog:
+    """Read a CSV log (any layout in the module docstring) into streams; ``data``: the bytes
+    of ``-`` (stdin) when the caller has read them already."""
     source = str(path)
-    raw = sys.stdin.buffer.read() if source == "-" else None
+    raw = (sys.stdin.buffer.read() if data is None else data) if source == "-" else None
     with _open_lines(raw, source) as (fh, compressed):
         first = fh.readline()
         header_meta: dict = {}
