@@ -265,7 +265,11 @@ def friction_summary(data: dict) -> Summary:
 
 
 def detection_summary(data: dict) -> Summary:
-    """Summary of a detect-faults result: alarms per joint, checked against the truth if any."""
+    """Summary of a detect-faults result: alarms per joint, checked against the truth if any.
+
+    Without truth an alarm is a ``finding``. With truth (a simulated log) the status is the
+    comparison: ``ok`` when the faulty joint alarmed and no other (a pass — an injected fault
+    found is what should happen), ``warning`` for a missed fault or a false alarm."""
     joints = _joints(data)
     alarms = [j for j in joints if j.get("alarm")]
     figs = []
@@ -285,16 +289,25 @@ def detection_summary(data: dict) -> Summary:
     else:
         finding = "no fault detected"
     truth = data.get("truth") or {}
-    if isinstance(truth, dict) and truth.get("fault_type"):
-        finding += f"; truth: {truth['fault_type']} on {truth.get('fault_joint', '?')}"
-        hit = [j for j in alarms if j.get("name") == truth.get("fault_joint")]
+    if not (isinstance(truth, dict) and "fault_type" in truth):
+        return ("finding" if alarms else "ok"), finding, figs
+    # a log with ground truth (simulated): the verdict is the comparison with it
+    expected = truth.get("fault_joint") if truth.get("fault_type") not in (None, "", "none") else None
+    hit = [j for j in alarms if j.get("name") == expected]
+    wrong = [j["name"] for j in alarms if j.get("name") != expected]
+    if expected is None:
+        finding += "; truth: no fault" + (f" (FALSE ALARM on {', '.join(wrong)})" if wrong else " (pass)")
+    else:
+        finding += f"; truth: {truth['fault_type']} on {expected} at {fmt(truth.get('fault_time'), 's', 6)}"
         if not hit:
             finding += " (MISSED)"
-        elif hit[0].get("fault_type") != truth["fault_type"]:
-            finding += " (isolated as " + str(hit[0].get("fault_type")) + ")"
-    elif isinstance(truth, dict) and "fault_type" in truth and alarms:
-        finding += "; truth: no fault (FALSE ALARM)"
-    return ("finding" if alarms else "ok"), finding, figs
+        else:
+            isolated = hit[0].get("fault_type")
+            finding += " (pass" + ("" if isolated == truth["fault_type"] else f", isolated as {isolated}") + ")"
+        if wrong:
+            finding += f" (FALSE ALARM on {', '.join(wrong)})"
+    passed = (bool(hit) or expected is None) and not wrong
+    return ("ok" if passed else "warning"), finding, figs
 
 
 def door_summary(data: dict) -> Summary:
@@ -329,7 +342,10 @@ def path_summary(data: dict) -> Summary:
     ok = v.get("all_valid", True)
     finding = (f"base path to {fmt(data.get('open_angle_deg'), '°', 3)}: every sample valid" if ok else
                f"base path to {fmt(data.get('open_angle_deg'), '°', 3)}: {v.get('n_invalid')} samples INVALID")
-    status = "ok" if ok and not data.get("warnings") else "warning"
+    warnings = list(data.get("warnings") or [])
+    if warnings:  # the status says warning: the headline says which
+        finding += f"; warning: {warnings[0]}" + (f" (+{len(warnings) - 1} more)" if len(warnings) > 1 else "")
+    status = "ok" if ok and not warnings else "warning"
     return status, finding, figs
 
 

@@ -97,12 +97,34 @@ def test_plot_axes(door_json):
     fig = plot_base_path(bp)
     ax, ax2 = fig.axes[:2]
     labels = [line.get_label() for line in ax.get_lines()]
-    for want in ("base path", "door leaf", "hinge", "Hermite knots", "base footprint"):
+    for want in ("base path", "door leaf", "hinge", "Hermite knots", "base footprint and heading"):
         assert want in labels
     assert any("safe margin" in s for s in labels)
     assert len(ax.patches) >= 6  # footprints
     assert {line.get_label() for line in ax2.get_lines()} >= {"door angle", "q1 (passive)", "q4 (passive)"}
     np.testing.assert_allclose(ax.get_lines()[labels.index("base path")].get_xdata(), bp.x)
+
+
+def test_every_reference_line_of_the_path_plot_is_in_its_legend(door_json):
+    """A drawn line is either in the legend itself or drawn in the style of a legend entry."""
+    from matplotlib.colors import to_rgba
+
+    from mrrtool.door import door_estimate_from_dict
+    from mrrtool.planning import plan_path
+    from mrrtool.plots.path import plot_base_path
+    from mrrtool.robot import load_robot
+
+    bp = plan_path(door_estimate_from_dict(json.loads(door_json)), load_robot("mobile-mrr"), mc_runs=0)
+    for ax in plot_base_path(bp).axes[:2]:
+        legend = ax.get_legend()
+        shown = {t.get_text() for t in legend.get_texts()}
+        styles = {(to_rgba(h.get_color()), h.get_linestyle()) for h in legend.legend_handles if hasattr(h, "get_color")}
+        for line in ax.get_lines():
+            if len(line.get_xdata()) == 0:
+                continue  # a legend proxy
+            assert line.get_label() in shown or (to_rgba(line.get_color()), line.get_linestyle()) in styles, \
+                f"{line.get_label()} ({line.get_color()}, {line.get_linestyle()}) is not in the legend {sorted(shown)}"
+    assert "q4 limits" in {t.get_text() for t in plot_base_path(bp).axes[1].get_legend().get_texts()}
 
 
 def test_bad_door_json_exit_codes(tmp_path):

@@ -220,8 +220,8 @@ def test_report_command_runs_analyses_and_adds_saved_results(tmp_path):
     secs = {s["key"]: s for s in data["sections"]}
     assert list(secs) == ["faults-1", "faults-2", "result-1"]
     det = secs["faults-1"]
-    assert det["status"] == "finding" and det["figures"]
-    assert det["finding"].startswith("fault detected on j2")
+    assert det["status"] == "ok" and det["figures"]  # the injected ramp found: a pass
+    assert det["finding"].startswith("fault detected on j2") and "truth: ramp on j2 at 9.5 s (pass" in det["finding"]
     assert det["inputs"] == [{"path": ramp, "sha256": sha256_of(ramp)}]
     assert secs["faults-2"]["status"] == "failed" and "missing.csv" in secs["faults-2"]["error"]
     assert secs["result-1"]["finding"] == "door r = 0.83 m from a 14 ° arc (kasa)"

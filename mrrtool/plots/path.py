@@ -64,7 +64,7 @@ def plot_base_path(bp, n_footprints: int = 6, size=(12.0, 5.5)):
                              ec="0.3", lw=0.8))
         ax.annotate("", xy=(bp.x[k] + 0.25 * math.cos(bp.yaw[k]), bp.y[k] + 0.25 * math.sin(bp.yaw[k])),
                     xytext=(bp.x[k], bp.y[k]), arrowprops={"arrowstyle": "->", "color": "0.3", "lw": 0.8})
-    ax.plot([], [], "-", color="0.3", lw=0.8, label="base footprint")
+    ax.plot([], [], "-", color="0.3", lw=0.8, label="base footprint and heading")
     ax.set_xlabel("x_G [m]")
     ax.set_ylabel("y_G [m]")
     ax.set_aspect("equal", adjustable="datalim")
@@ -75,8 +75,8 @@ def plot_base_path(bp, n_footprints: int = 6, size=(12.0, 5.5)):
     ax2.plot(bp.t, np.degrees(bp.q1), label="q1 (passive)")
     ax2.plot(bp.t, np.degrees(bp.q4), label="q4 (passive)")
     if geom is not None:
-        for lim in geom.q4_limits:
-            ax2.axhline(math.degrees(lim), color="C2", ls="--", lw=0.8)
+        for k, lim in enumerate(geom.q4_limits):
+            ax2.axhline(math.degrees(lim), color="C2", ls="--", lw=0.8, label="q4 limits" if k == 0 else None)
     ax2.set_xlabel("t [s]")
     ax2.set_ylabel("angle [deg]")
     ax2.grid(True, lw=0.3)
