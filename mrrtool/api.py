@@ -113,6 +113,7 @@ def simulate(scenario: str, **options: Any) -> JointLog:
 def _analyse(name: str, log: JointLog | str | Path, robot: RobotModel | str | None, options: dict) -> Any:
     """Run analysis ``name`` on ``log`` with the command's options (as ``mrrtool batch`` does)."""
     from . import analyses
+    from .io import read_log
     from .log import JointLog
 
     analysis = analyses.get(name)
@@ -120,9 +121,10 @@ def _analyse(name: str, log: JointLog | str | Path, robot: RobotModel | str | No
     spec = robot if robot is not None else parsed["robot"]
     if isinstance(log, JointLog):
         return analysis.run(log, _robot(spec, log, analysis.robot), **parsed["options"])
-    given = spec if isinstance(spec, str) or spec is None else None
-    data, chosen = analysis.read(str(log), given, topics=parsed["topics"], sort=parsed["sort"])
-    if spec is not None and not isinstance(spec, str):
+    if isinstance(spec, str) or spec is None:
+        data, chosen = analysis.read(str(log), spec, topics=parsed["topics"], sort=parsed["sort"])
+    else:  # a RobotModel: it orders the joints of the read too
+        data = read_log(str(log), robot=spec, topics=parsed["topics"], sort=parsed["sort"])
         chosen = spec.for_joints(data.joint_names)
     return analysis.run(data, chosen, inputs=(str(log),), **parsed["options"])
 
