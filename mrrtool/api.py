@@ -150,8 +150,8 @@ def _parse(name: str, options: dict) -> dict:
     try:
         return batch_options(name, "-", words)
     except click.BadParameter as err:
-        flag = next((o for o in (err.param.opts if err.param else ()) if o.startswith("--")), "--options")
-        raise InvalidParameter(flag[2:].replace("-", "_"), err.message) from None
+        long = [o[2:] for o in (err.param.opts if err.param else ()) if o.startswith("--")]
+        raise InvalidParameter(long[0].replace("-", "_") if long else "options", err.message) from None
     except (click.UsageError, UsageError) as err:
         message = err.format_message() if isinstance(err, click.UsageError) else str(err)
         message = message.replace("--args: ", "").replace("in batch (each log's result is its JSON line)",

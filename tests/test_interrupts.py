@@ -82,13 +82,13 @@ def dead_pid() -> int:
 
 def test_the_part_file_of_a_killed_run_is_removed_by_the_next_write(tmp_path):
     proc = start([*SIMULATE, "-o", "run.csv"], tmp_path)
-    (part,) = wait_for_part(proc, tmp_path, "run.csv")
+    parts = wait_for_part(proc, tmp_path, "run.csv")  # the CSV's and its sidecar's (run.csv.json)
     proc.kill()  # SIGKILL: no clean-up possible
     proc.communicate()
-    assert part.exists()
+    assert parts and all(p.exists() and p.name.endswith(".part") for p in parts)
     result = CliRunner().invoke(cli, [*SIMULATE, "-o", str(tmp_path / "run.csv")])
     assert result.exit_code == 0, result.output
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv", "run.csv.json"]
 
 
 def test_only_stale_parts_of_the_same_target_are_removed(tmp_path):

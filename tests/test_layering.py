@@ -17,7 +17,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "mrrtool"
-LIBRARY = sorted(p for p in PACKAGE.rglob("*.py") if "commands" not in p.parts and p.name != "cli.py")
+# the command line's layer: commands/, cli.py and api.py (the Python API parses the commands' options)
+LIBRARY = sorted(p for p in PACKAGE.rglob("*.py") if "commands" not in p.parts and p.name not in ("cli.py", "api.py"))
 
 MODELS = ("sim", "control", "friction", "kinematics", "spline")
 ANALYSES = ("friction_id", "friction_fit", "friction_data", "friction_excitation", "door", "planning",
