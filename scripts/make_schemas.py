@@ -46,6 +46,7 @@ RUNS = [
     ("mrrtool.fault-calibration/1", ["detect-faults", "calibrate", S + "fault-free.csv.gz", "-o", "OUT"]),
     ("mrrtool.detector-evaluation/1", ["evaluate-detector", "--runs", "4", "--json"]),
     ("mrrtool.door-task/1", ["simulate", "door-task", "-o", "OUT.csv", "--json"]),
+    ("mrrtool.door-task-comparison/1", ["simulate", "door-task", "--compare", "-o", "OUT.md", "--json"]),
     ("mrrtool.report/1", ["report", "--faults", S + "fault-ramp.csv.gz", "--door", S + "door-task.csv.gz",
                           "-o", "OUT", "--json"]),
 ]

@@ -74,7 +74,8 @@ def command(src, dst, robot_spec, fmt, only_signals, compression, log_reader):
             passthrough = None
     write_log(log, dst, kind, inputs=(src,), compression=chosen, passthrough=passthrough)
     info(_summary(log, dst, chosen))
-    _report(log, kind, renamed, passthrough, only_signals)
+    _report(log, kind, renamed, passthrough, "--only-signals" if only_signals else
+            "a log on stdin cannot be read again to copy them" if src == "-" else None)
     return 0
 
 
@@ -105,7 +106,7 @@ def _summary(log, dst, compression: str) -> str:
             f"signals {', '.join(signals) or 'none'}{packed}")
 
 
-def _report(log, kind: str, renamed: list[str], passthrough, only_signals: bool) -> None:
+def _report(log, kind: str, renamed: list[str], passthrough, reason: str | None) -> None:
     """What the output holds beyond (or instead of) the input's topics, on stderr."""
     for line in renamed:
         info(f"renamed {line}")
@@ -117,7 +118,7 @@ def _report(log, kind: str, renamed: list[str], passthrough, only_signals: bool)
         for reason in passthrough.dropped:
             info(f"dropped {reason}")
     elif others and log.meta.get("format") in ROS_FORMATS:
-        why = "--only-signals" if only_signals else f"a {kind} output holds only the signals"
+        why = reason or f"a {kind} output holds only the signals"
         info(f"dropped {len(others)} topic(s) ({why}): {', '.join(others)}")
 
 
