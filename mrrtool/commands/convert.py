@@ -31,7 +31,7 @@ AUTO_COMPRESSION = {"ros1": "lz4", "ros2-mcap": "zstd", "ros2-db3": "none"}
 def command(src, dst, robot_spec, fmt, only_signals, compression, log_reader):
     """Convert a log between formats (CSV, .csv.gz, ROS1 .bag, ROS2 .mcap / .db3, TUM .tum).
 
-    The signals mrrtool reads go to its own topics (docs/cli.md, "Logs and signals") and survive
+    The signals mrrtool reads go to its own topics (docs/cli.md, "Logs in brief") and survive
     any chain of conversions exactly; between ROS formats every other topic is copied unchanged
     (--only-signals: not). Renamed, resampled and dropped topics are listed on stderr. OUT may be
     '-' (CSV to stdout, without the metadata sidecar: start time, scalar truth and
