@@ -13,6 +13,7 @@ from door_logs import synth_log
 from mrrtool.cli import cli
 from mrrtool.io import write_log
 from mrrtool.io.pathfile import read_path_bag, read_path_csv
+from mrrtool.io.tum import read_tum
 
 
 @pytest.fixture(scope="module")
@@ -38,19 +39,21 @@ def test_pipe_from_estimate_door_to_csv(door_json, tmp_path):
     assert set(cols) >= {"t", "x", "y", "yaw", "v", "omega", "door_angle"}
     assert cols["t"].size == summary["n_samples"]
     assert math.degrees(cols["door_angle"][-1]) == pytest.approx(90, abs=0.5)
-    assert out.read_text().startswith("# mrrtool.path/1 frame=door")
+    assert out.read_text().startswith("t,x,y,yaw,v,omega,door_angle,q1,q4\n")
+    side = json.loads((tmp_path / "path.csv.json").read_text())
+    assert side["frame"] == "door" and side["theta3d_rad"] == pytest.approx(-side["theta2d_rad"])
 
 
 def test_open_angle_and_csv_on_stdout(door_json):
     res = CliRunner().invoke(cli, ["plan-path", "-", "--open-angle", "60", "--mc-runs", "0", "-o", "-"], input=door_json)
     assert res.exit_code == 0, res.output
     lines = res.stdout.splitlines()
-    assert lines[1].startswith("t,x,y,yaw,v,omega")
+    assert lines[0].startswith("t,x,y,yaw,v,omega")
     last = np.array(lines[-1].split(","), dtype=float)
     assert math.degrees(last[6]) == pytest.approx(60, abs=0.5)
 
 
-@pytest.mark.parametrize("ext", ["mcap", "bag", "json"])
+@pytest.mark.parametrize("ext", ["mcap", "bag", "json", "tum"])
 def test_path_formats_round_trip(door_json, tmp_path, ext):
     door = tmp_path / "door.json"
     door.write_text(door_json)
@@ -64,6 +67,10 @@ def test_path_formats_round_trip(door_json, tmp_path, ext):
         got = json.loads(out.read_text())["samples"]
         got = {k: np.array(v) for k, v in got.items()}
         assert json.loads(out.read_text())["inputs"][0]["sha256"]
+    elif ext == "tum":
+        traj = read_tum(out)
+        got = {"t": traj.t, "x": traj.xyz[:, 0], "y": traj.xyz[:, 1], "yaw": traj.yaw}
+        assert all(len(line.split(" ")) == 8 for line in out.read_text().splitlines())
     else:
         got = read_path_bag(out)
     np.testing.assert_allclose(got["x"], ref["x"], atol=1e-12)
@@ -90,12 +97,34 @@ def test_plot_axes(door_json):
     fig = plot_base_path(bp)
     ax, ax2 = fig.axes[:2]
     labels = [line.get_label() for line in ax.get_lines()]
-    for want in ("base path", "door leaf", "hinge", "Hermite knots", "base footprint"):
+    for want in ("base path", "door leaf", "hinge", "Hermite knots", "base footprint and heading"):
         assert want in labels
     assert any("safe margin" in s for s in labels)
     assert len(ax.patches) >= 6  # footprints
     assert {line.get_label() for line in ax2.get_lines()} >= {"door angle", "q1 (passive)", "q4 (passive)"}
     np.testing.assert_allclose(ax.get_lines()[labels.index("base path")].get_xdata(), bp.x)
+
+
+def test_every_reference_line_of_the_path_plot_is_in_its_legend(door_json):
+    """A drawn line is either in the legend itself or drawn in the style of a legend entry."""
+    from matplotlib.colors import to_rgba
+
+    from mrrtool.door import door_estimate_from_dict
+    from mrrtool.planning import plan_path
+    from mrrtool.plots.path import plot_base_path
+    from mrrtool.robot import load_robot
+
+    bp = plan_path(door_estimate_from_dict(json.loads(door_json)), load_robot("mobile-mrr"), mc_runs=0)
+    for ax in plot_base_path(bp).axes[:2]:
+        legend = ax.get_legend()
+        shown = {t.get_text() for t in legend.get_texts()}
+        styles = {(to_rgba(h.get_color()), h.get_linestyle()) for h in legend.legend_handles if hasattr(h, "get_color")}
+        for line in ax.get_lines():
+            if len(line.get_xdata()) == 0:
+                continue  # a legend proxy
+            assert line.get_label() in shown or (to_rgba(line.get_color()), line.get_linestyle()) in styles, \
+                f"{line.get_label()} ({line.get_color()}, {line.get_linestyle()}) is not in the legend {sorted(shown)}"
+    assert "q4 limits" in {t.get_text() for t in plot_base_path(bp).axes[1].get_legend().get_texts()}
 
 
 def test_bad_door_json_exit_codes(tmp_path):
@@ -131,3 +160,15 @@ def test_stdout_follows_format_and_bad_extension_is_usage_error(door_json, tmp_p
 def test_bad_mc_error_is_usage_error(door_json):
     for e in ("nan", "-0.05"):
         assert CliRunner().invoke(cli, ["plan-path", "-", "--mc-error", e], input=door_json).exit_code == 2
+
+
+def test_the_monte_carlo_check_does_not_change_the_plan(door_json, tmp_path):
+    """The choice among candidate motions has its own fixed robustness check."""
+    paths = []
+    for extra in (["--mc-runs", "0"], ["--mc-runs", "10", "--seed", "7", "--mc-error", "0.05"]):
+        out = tmp_path / f"p{len(paths)}.csv"
+        res = CliRunner().invoke(cli, ["plan-path", "-", "-o", str(out), *extra], input=door_json)
+        assert res.exit_code == 0, res.output
+        paths.append(read_path_csv(out))
+    for column in ("t", "x", "y", "yaw"):
+        np.testing.assert_array_equal(paths[0][column], paths[1][column])

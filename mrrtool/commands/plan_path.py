@@ -13,7 +13,7 @@ from ..errors import BadInput, UsageError
 from ..planning import plan_path
 from ..robot import load_robot
 from ._base import Command
-from ._common import check_plot_path, emit_json, info, robot_option, warn, write_plot
+from ._common import call_with_params, check_plot_path, emit_json, info, robot_option, warn, write_plot
 from ._types import SEED, Finite, FiniteList, InputFile, Int, OutputFile
 
 
@@ -34,7 +34,16 @@ def _read_door(path: str):
     return door_estimate_from_dict(doc, source=src)
 
 
-@click.command("plan-path", cls=Command, flags={"open_angle_deg": "open_angle"})
+def library_options(*, open_angle, start_pose, resolution_deg, resolution_m, door_width, wall, accel_limit, dt,
+                    mc_errors, mc_runs, seed) -> dict:
+    """``plan_path``'s options from this command's click parameters (the Python API uses it too)."""
+    return {"open_angle_deg": open_angle, "start_pose": _pose(start_pose), "resolution_deg": resolution_deg,
+            "resolution_m": resolution_m, "door_width": door_width, "wall": wall, "accel_limit": accel_limit,
+            "dt": dt, "mc_errors": tuple(mc_errors), "mc_runs": mc_runs, "seed": seed}
+
+
+@click.command("plan-path", cls=Command, flags={"open_angle_deg": "open_angle"},
+               library_options=library_options)
 @click.argument("door_json", type=InputFile(), metavar="DOOR_JSON")
 @robot_option(default="mobile-mrr")
 @click.option("--open-angle", type=Finite(0, 180, min_open=True), default=90.0, show_default=True,
@@ -53,11 +62,14 @@ def _read_door(path: str):
 @click.option("--dt", type=Finite(1e-3, 10), default=0.02, show_default=True, help="Output sample period, s.")
 @click.option("--mc-error", "mc_errors", type=Finite(0, 10), multiple=True, default=(0.02, 0.10), show_default=True,
               help="Base tracking-error amplitude for the Monte-Carlo check, m (repeatable).")
-@click.option("--mc-runs", type=Int(0, 100_000), default=200, show_default=True, help="Monte-Carlo runs per error level.")
+@click.option("--mc-runs", type=Int(0, 100_000), default=200, show_default=True,
+              help="Monte-Carlo runs per error level (a check only: the plan is the same with any "
+                   "--mc-runs, --mc-error, --seed; 0 skips it).")
 @click.option("--seed", type=SEED, default=0, show_default=True)
 @click.option("-o", "--out", type=OutputFile(), metavar="FILE",
-              help="Path samples: .csv, .json, .mcap or .bag (nav_msgs/Path), or - for CSV on stdout.")
-@click.option("--format", "fmt", type=click.Choice(["csv", "json", "mcap", "bag"]), default=None,
+              help="Path samples: .csv (+ FILE.json sidecar), .json, .tum (evo), .mcap or .bag (nav_msgs/Path), "
+                   "or - for CSV on stdout.")
+@click.option("--format", "fmt", type=click.Choice(["csv", "json", "tum", "mcap", "bag"]), default=None,
               help="Format of -o when the extension does not tell.")
 @click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.path/1 summary on stdout.")
 @click.option("--plot", type=OutputFile(), callback=check_plot_path, metavar="FILE",
@@ -73,21 +85,20 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
     \b
     Example:
       mrrtool estimate-door run.mcap --json | mrrtool plan-path - -o path.csv --plot path.png
+      mrrtool plan-path door.json -o path.tum && evo_traj tum path.tum --plot
     """
     if out == "-" and as_json:
         raise UsageError("-o - and --json both write to stdout; choose one")
     if out == "-" and fmt in ("mcap", "bag"):
-        raise UsageError(f"-o - writes CSV or JSON to stdout, not --format {fmt}; give a file name")
+        raise UsageError(f"-o - writes CSV, JSON or TUM to stdout, not --format {fmt}; give a file name")
     if out and out != "-":
         from ..io.pathfile import path_format
 
         path_format(out, fmt)  # a bad extension is a usage error before any planning
     est = _read_door(door_json)
     robot = load_robot(robot_spec, default="mobile-mrr")
-    bp = plan_path(est, robot, open_angle_deg=open_angle, start_pose=_pose(start_pose),
-                   resolution_deg=resolution_deg, resolution_m=resolution_m, door_width=door_width,
-                   wall=wall, accel_limit=accel_limit, dt=dt, mc_errors=tuple(mc_errors), mc_runs=mc_runs,
-                   seed=seed, inputs=(door_json,))
+    bp = plan_path(est, robot, **call_with_params(library_options, click.get_current_context().params),
+                   inputs=(door_json,))
     for w in bp.warnings:
         warn(w)
     for mc in bp.monte_carlo:
@@ -95,10 +106,11 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
             warn(f"Monte-Carlo with {mc['tracking_error_m'] * 100:.0f} cm tracking error: "
                  f"{mc['success_rate'] * 100:.1f} % of {mc['runs']} runs stay within every constraint")
     if out:
-        from ..io.pathfile import path_csv_text, path_json_text, write_path
+        from ..io.pathfile import path_csv_text, path_json_text, path_tum_text, write_path
 
         if out == "-":
-            sys.stdout.write(path_json_text(bp) if fmt == "json" else path_csv_text(bp))
+            texts = {"json": path_json_text, "tum": path_tum_text}
+            sys.stdout.write(texts.get(fmt or "csv", path_csv_text)(bp))
         else:
             write_path(bp, out, fmt, inputs=(door_json,))
             info(f"wrote {out}: {bp.t.size} samples, {bp.duration:.2f} s")

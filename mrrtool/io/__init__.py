@@ -18,7 +18,8 @@ chunks). ``read_container`` decodes JointState topics column-wise (``codec.py``)
 through rosbags' type stores (``typestore.py``); ``signals.py`` turns the decoded messages into
 signals, for the JSON MCAP reader too.
 
-``write_log`` picks the writer from the extension (``.csv``/``.csv.gz``: ``csvlog.write_csv``;
+``write_log`` picks the writer from the extension (``.csv``/``.csv.gz``: ``csvlog.write_csv``,
+header first, metadata in the ``NAME.csv.json`` sidecar;
 ``.bag``, ``.mcap``, ``.db3``: ``writers.write_ros``) and writes atomically. Recorded metadata
 (scenario, phases, scalar truth) survives every format. The one place that touches rosbags'
 private writer state is ``rosbags_internals.py``. Errors: ``BadInput`` naming the file;
@@ -28,7 +29,9 @@ private writer state is ``rosbags_internals.py``. Errors: ``BadInput`` naming th
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import BadInput, InvalidParameter
 from ..log import JointLog
@@ -38,8 +41,11 @@ from ..robot import RobotModel
 from .align import RawLog, Stream, build_log
 from .columns import merge_columns, split_topics
 from .container import Container, Progress
-from .detect import detect_format, write_format
+from .detect import MCAP_MAGIC, ROS1_MAGIC, SQLITE_MAGIC, detect_format, write_format
 from .topics import topic_map
+
+if TYPE_CHECKING:
+    from .passthrough import PassThrough
 
 # meta keys a reader fills in; everything else in meta was recorded and is written back
 READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "time_base",
@@ -108,19 +114,13 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     ('ros2-mcap', '/joint_states:position')
     """
     chosen = _profile(profile, robot)
+    if str(path) == "-":
+        return _read_stdin(robot, topics, chosen, progress)
     fmt = detect_format(path)
+    if fmt == "csv":
+        return _read_csv(path, robot, topics, chosen)
     signal_topics, named = split_topics(topics or {})
     mapping = topic_map(signal_topics, robot.topics if robot else None)
-    if fmt == "csv":
-        from .csvlog import read_csv
-
-        columns = merge_columns(robot.columns if robot else {}, named)
-        raw = read_csv(path, mapping, columns, robot.joint_names if robot else None)
-        _check_named_columns(named, raw.meta["format"], path)
-        if chosen is not None:  # a profile names topics; CSV columns are mapped with topics=
-            raw.meta["reader_notes"] = [*raw.meta.get("reader_notes", []),
-                                        f"profile {chosen.name} names topics and does not apply to CSV columns"]
-        return raw
     _check_named_columns(named, fmt, path)
     if fmt == "mcap":
         from .mcap_json import read_mcap_json
@@ -164,6 +164,48 @@ def _check_named_columns(named: dict, fmt: str, path: str | Path) -> None:
                                          f"CSV file; {path} is a {fmt} log (map its signals with SIGNAL=TOPIC[:FIELD])")
 
 
+#: first bytes of the binary logs that can come on stdin -> the suffix their readers expect
+STDIN_BINARY = {ROS1_MAGIC: ".bag", MCAP_MAGIC: ".mcap", SQLITE_MAGIC: ".db3"}
+
+
+def _read_csv(path: str | Path, robot: RobotModel | None, topics: dict[str, str] | None,
+              profile: Profile | None, data: bytes | None = None) -> RawLog:
+    """A CSV log (``data``: the bytes of ``-`` when already read from stdin)."""
+    from .csvlog import read_csv
+
+    signal_topics, named = split_topics(topics or {})
+    mapping = topic_map(signal_topics, robot.topics if robot else None)
+    columns = merge_columns(robot.columns if robot else {}, named)
+    raw = read_csv(path, mapping, columns, robot.joint_names if robot else None, data=data)
+    _check_named_columns(named, raw.meta["format"], path)
+    if profile is not None:  # a profile names topics; CSV columns are mapped with topics=
+        raw.meta["reader_notes"] = [*raw.meta.get("reader_notes", []),
+                                    f"profile {profile.name} names topics and does not apply to CSV columns"]
+    return raw
+
+
+def _read_stdin(robot: RobotModel | None, topics: dict[str, str] | None, profile: Profile | None,
+                progress: Progress | None) -> RawLog:
+    """A log on stdin: CSV (or gzip CSV) parsed from memory; a ROS1 bag, MCAP or sqlite3 file
+    (told by its magic bytes) spooled to a temporary file first, since their readers seek."""
+    import sys
+    import tempfile
+
+    data = sys.stdin.buffer.read()
+    suffix = next((sfx for magic, sfx in STDIN_BINARY.items() if data.startswith(magic)), None)
+    if suffix is None:
+        return _read_csv("-", robot, topics, profile, data=data)
+    with tempfile.TemporaryDirectory() as folder:
+        spooled = Path(folder) / f"stdin{suffix}"
+        spooled.write_bytes(data)
+        try:
+            raw = read_raw(spooled, robot, topics, profile=profile, progress=progress)
+        except BadInput as err:
+            raise type(err)(str(err).replace(str(spooled), "stdin")) from None
+    raw.meta["source"] = "-"
+    return raw
+
+
 def _open_container(path: Path, fmt: str) -> Container:
     """The open container of a ROS1 or ROS2 log (``BadInput`` if it cannot be opened)."""
     if fmt == "ros1":
@@ -183,9 +225,9 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     Parameters
     ----------
     path : str or Path
-        CSV file (``.csv``, ``.csv.gz``, or ``-`` for stdin), ROS1 ``.bag``, ROS2 bag folder,
-        bare ``.db3`` or ``.mcap`` (ROS2), or a non-ROS MCAP with JSON messages. The format is
-        told from the content, not the name.
+        CSV file (``.csv``, ``.csv.gz``), ROS1 ``.bag``, ROS2 bag folder, bare ``.db3`` or
+        ``.mcap`` (ROS2), or a non-ROS MCAP with JSON messages; ``-`` reads any of the files
+        from stdin. The format is told from the content, not the name.
     robot : RobotModel, optional
         Gives the joint order (and the order of ``Float64MultiArray`` commands) and its
         ``[topics]`` table.
@@ -233,7 +275,8 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     return build_log(raw, joint_order=order, sort=sort)
 
 
-def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = ()) -> Path:
+def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = (), *,
+              compression: str = "none", passthrough: PassThrough | None = None) -> Path:
     """Write ``log`` to ``path``, atomically.
 
     Parameters
@@ -241,11 +284,17 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
     log : JointLog
         The log; its recorded ``meta`` (not what a reader filled in) is written too.
     path : str or Path
-        The output; ``.csv``, ``.csv.gz``, ``.bag`` (ROS1), ``.mcap`` or ``.db3`` (ROS2).
+        The output; ``.csv``, ``.csv.gz`` (plus the metadata sidecar ``PATH.json``), ``.bag``
+        (ROS1), ``.mcap`` or ``.db3`` (ROS2).
     fmt : str, optional
         ``csv``, ``ros1``, ``ros2-mcap`` or ``ros2-db3`` when the extension does not tell.
     inputs : tuple of paths
         Paths the output must not overwrite.
+    compression : str
+        Chunk compression of a ROS log: ``lz4`` or ``bz2`` (``.bag``), ``zstd`` (``.mcap``),
+        ``none`` (``writers.COMPRESSIONS``). A CSV is gzipped by its ``.gz`` extension instead.
+    passthrough : PassThrough, optional
+        Other topics of a ROS input to copy into a ROS output unchanged (``passthrough.py``).
 
     Returns
     -------
@@ -255,7 +304,8 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
     Raises
     ------
     InvalidParameter
-        ``fmt`` is unknown, or not given and the extension does not tell.
+        ``fmt`` is unknown, or not given and the extension does not tell; ``compression`` is
+        not one the format's writer has.
     BadInput
         The log's absolute times do not fit a ROS bag (before 1970, or below 1 ns steps).
 
@@ -275,19 +325,30 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
     """
     kind = write_format(path, fmt)
     meta = persisted_meta(log)
-    with atomic_path(path, inputs) as tmp:
+    with contextlib.ExitStack() as stack:
+        side_tmp = None
+        if kind == "csv" and _regular_target(Path(path)):
+            from .csvlog import sidecar_path
+
+            side_tmp = stack.enter_context(atomic_path(sidecar_path(path), inputs))
+        tmp = stack.enter_context(atomic_path(path, inputs))  # renamed first, then the sidecar
         try:
             if kind == "csv":
                 from .csvlog import write_csv
 
-                write_csv(log, tmp, meta, compress=str(path).lower().endswith(".gz"))
+                write_csv(log, tmp, meta, compress=str(path).lower().endswith(".gz"), sidecar=side_tmp)
             else:
                 from .writers import write_ros
 
-                write_ros(log, tmp, kind, meta)
+                write_ros(log, tmp, kind, meta, compression, passthrough)
         except BadInput as err:  # name the output, not its temporary file
             raise type(err)(str(err).replace(str(tmp), str(path))) from None
     return Path(path)
+
+
+def _regular_target(path: Path) -> bool:
+    """Whether ``path`` is (or will be) a regular file — a device or pipe gets no CSV sidecar."""
+    return not path.exists() or path.is_file()
 
 
 def persisted_meta(log: JointLog) -> dict:

@@ -1,0 +1,165 @@
+"""Regenerate docs/schemas/: one JSON Schema per ``--json`` output, and their field reference.
+
+    .venv/bin/python scripts/make_schemas.py [--out docs/schemas]
+
+Runs the commands (``RUNS``) on the bundled samples, as a user would, and infers each schema
+from the real documents (``mrrtool.schema.infer``): every key, its JSON type, whether it is
+always there or can be null. Units and meanings come from the field tables of docs/cli.md
+("JSON schema reference"). Writes ``NAME.schema.json`` per schema and ``README.md``, the field
+reference (field, type, unit, meaning). ``tests/test_schemas.py`` checks fresh outputs against
+the files. Rerun after changing what a result's ``to_dict()`` writes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import tempfile
+from pathlib import Path
+
+from click.testing import CliRunner
+
+from mrrtool.cli import cli
+from mrrtool.schema import infer, joint_names
+
+REPO = Path(__file__).resolve().parents[1]
+S = "data/samples/"
+#: (schema, command line) of each real output the schemas are inferred from; DOOR is the
+#: estimate-door JSON, OUT a file in a temporary folder whose content is the document
+RUNS = [
+    ("mrrtool.inspect/1", ["inspect", S + "fault-free.csv.gz", "--json"]),
+    ("mrrtool.inspect/1", ["inspect", S + "formats/fault-free-excerpt.mcap", "--json"]),
+    ("mrrtool.inspect/1", ["inspect", S + "door-task.csv.gz", "--json"]),
+    ("mrrtool.friction/1", ["identify-friction", S + "friction-sweep.csv.gz", "--json"]),
+    ("mrrtool.friction/1", ["identify-friction", S + "friction-sweep.csv.gz", "--method", "filtered", "--json"]),
+    ("mrrtool.replay/1", ["replay-controller", S + "fault-free.csv.gz", "--json"]),
+    ("mrrtool.replay/1", ["replay-controller", "passive", S + "passive-test.csv.gz", "--json"]),
+    ("mrrtool.door/1", ["estimate-door", S + "door-task.csv.gz", "--json"]),
+    ("mrrtool.path/1", ["plan-path", "DOOR", "--mc-runs", "5", "--json"]),
+    ("mrrtool.path/1", ["plan-path", "DOOR", "--mc-runs", "0", "--json"]),
+    ("mrrtool.detection/1", ["detect-faults", S + "fault-ramp.csv.gz", "--json"]),
+    ("mrrtool.detection/1", ["detect-faults", S + "fault-free.csv.gz", "--threshold", "cusum", "--json"]),
+    ("mrrtool.detection/1", ["detect-faults", S + "fault-saturated.csv.gz", "--threshold", "cusum", "--json"]),
+    ("mrrtool.detection/1", ["detect-faults", S + "fault-free-swinging.csv.gz", "--threshold", "cusum", "--json"]),
+    ("mrrtool.fault-calibration/1", ["detect-faults", "calibrate", S + "fault-free.csv.gz", "-o", "OUT"]),
+    ("mrrtool.detector-evaluation/1", ["evaluate-detector", "--runs", "4", "--json"]),
+    ("mrrtool.door-task/1", ["simulate", "door-task", "-o", "OUT.csv", "--json"]),
+    ("mrrtool.door-task-comparison/1", ["simulate", "door-task", "--compare", "-o", "OUT.md", "--json"]),
+    ("mrrtool.report/1", ["report", "--faults", S + "fault-ramp.csv.gz", "--door", S + "door-task.csv.gz",
+                          "-o", "OUT", "--json"]),
+]
+
+
+def run(argv: list[str], door: str | None, folder: Path) -> dict:
+    """The document one command line writes (stdout, or the file at OUT)."""
+    out = folder / f"out{len(list(folder.iterdir()))}"
+    args = [str(out) + a[3:] if a.startswith("OUT") else door if a == "DOOR" else a for a in argv]
+    res = CliRunner().invoke(cli, args, catch_exceptions=False)
+    if res.exit_code not in (0, 1):
+        raise SystemExit(f"mrrtool {' '.join(args)}: exit {res.exit_code}: {res.output}")
+    if "--json" in args:
+        return json.loads(res.stdout)
+    return json.loads(out.read_text())
+
+
+def field_tables(cli_md: str) -> dict[str, dict[str, tuple[str, str]]]:
+    """``{schema: {field: (unit, meaning)}}`` from the tables of docs/cli.md's schema reference."""
+    tables: dict[str, dict[str, tuple[str, str]]] = {}
+    current = "envelope"
+    for line in cli_md.splitlines():
+        heading = re.match(r"### `(mrrtool\.[a-z-]+/\d+)`", line)
+        if heading:
+            current = heading.group(1)
+            continue
+        row = re.match(r"\| `([A-Za-z0-9_]+)`[^|]*\|([^|]*)\|(.*)\|\s*$", line)
+        if row:
+            cells = [c.strip() for c in row.group(0).strip("|").split("|")]
+            unit, meaning = (cells[2], cells[3]) if len(cells) >= 4 else ("—", cells[-1])
+            tables.setdefault(current, {}).setdefault(row.group(1), (unit, meaning))
+    return tables
+
+
+def annotate(schema: dict, described: dict[str, tuple[str, str]]) -> None:
+    """Add ``x-unit`` and ``description`` from docs/cli.md to the top-level properties."""
+    for name, prop in schema.get("properties", {}).items():
+        if name in described:
+            unit, meaning = described[name]
+            prop["x-unit"] = unit
+            prop["description"] = meaning
+
+
+def reference(schemas: dict[str, dict]) -> str:
+    """The Markdown field reference of every schema: field path, JSON type, unit, meaning."""
+    lines = ["# Field reference of the JSON outputs", "",
+             "Generated by `scripts/make_schemas.py` from the schemas in this folder (regenerate: "
+             "`.venv/bin/python scripts/make_schemas.py`). Units and meanings: the tables of "
+             "[../cli.md](../cli.md), \"JSON schema reference\"; `[]` marks the items of a list, `*` "
+             "the members of a map keyed by data (joint or signal names).", ""]
+    for name, schema in schemas.items():
+        lines += [f"## `{name}`", "", "| field | type | unit | meaning |", "|---|---|---|---|"]
+        for path, prop in _walk(schema, ""):
+            kind = prop.get("type", "any")
+            kind = " or ".join(kind) if isinstance(kind, list) else kind
+            meaning = prop.get("description", "").replace("|", "\\|")
+            lines.append(f"| `{path}` | {kind} | {prop.get('x-unit', '')} | {meaning} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _walk(schema: dict, prefix: str):
+    for name, prop in schema.get("properties", {}).items():
+        path = f"{prefix}{name}"
+        yield path, prop
+        yield from _nested(prop, path)
+
+
+def _nested(prop: dict, path: str):
+    if "items" in prop:
+        yield from _walk(prop["items"], f"{path}[].")
+        yield from _nested_map(prop["items"], f"{path}[]")
+    yield from _nested_map(prop, path)
+
+
+def _nested_map(prop: dict, path: str):
+    extra = prop.get("additionalProperties")
+    if isinstance(extra, dict) and extra:
+        yield f"{path}.*", extra
+        yield from _walk(extra, f"{path}.*.")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(REPO / "docs" / "schemas"), help="output folder")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    docs: dict[str, list[dict]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        door_doc = run(["estimate-door", S + "door-task.csv.gz", "--json"], None, folder)
+        door = folder / "door.json"
+        door.write_text(json.dumps(door_doc))
+        for name, argv in RUNS:
+            print(f"mrrtool {' '.join(argv)}", file=sys.stderr)
+            doc = run(argv, str(door), folder)
+            if doc.get("schema") != name:
+                raise SystemExit(f"mrrtool {' '.join(argv)} wrote schema {doc.get('schema')!r}, expected {name}")
+            docs.setdefault(name, []).append(doc)
+    tables = field_tables((REPO / "docs" / "cli.md").read_text())
+    schemas = {}
+    for name, found in docs.items():
+        names = frozenset().union(*(joint_names(d) for d in found))
+        schema = {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": f"{name}",
+                  "title": f"{name} (mrrtool --json output)", **infer(found, "", names)}
+        annotate(schema, {**tables.get("envelope", {}), **tables.get(name, {})})
+        schemas[name] = schema
+        (out / f"{name.replace('/', '-')}.schema.json").write_text(json.dumps(schema, indent=1) + "\n")
+    (out / "README.md").write_text(reference(schemas))
+    print(f"wrote {len(schemas)} schemas and README.md to {out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
