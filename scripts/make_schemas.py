@@ -29,11 +29,11 @@ S = "data/samples/"
 #: (schema, command line) of each real output the schemas are inferred from; DOOR is the
 #: estimate-door JSON, OUT a file in a temporary folder whose content is the document
 RUNS = [
-    ("mrrtool.inspect/1", ["inspect", S + "fault-free.csv.gz", "--json"]),
-    ("mrrtool.inspect/1", ["inspect", S + "formats/fault-free-excerpt.mcap", "--json"]),
-    ("mrrtool.inspect/1", ["inspect", S + "door-task.csv.gz", "--json"]),
-    ("mrrtool.friction/1", ["identify-friction", S + "friction-sweep.csv.gz", "--json"]),
-    ("mrrtool.friction/1", ["identify-friction", S + "friction-sweep.csv.gz", "--method", "filtered", "--json"]),
+    ("mrrtool.inspect/2", ["inspect", S + "fault-free.csv.gz", "--json"]),
+    ("mrrtool.inspect/2", ["inspect", S + "formats/fault-free-excerpt.mcap", "--json"]),
+    ("mrrtool.inspect/2", ["inspect", S + "door-task.csv.gz", "--json"]),
+    ("mrrtool.friction/2", ["identify-friction", S + "friction-sweep.csv.gz", "--json"]),
+    ("mrrtool.friction/2", ["identify-friction", S + "friction-sweep.csv.gz", "--method", "filtered", "--json"]),
     ("mrrtool.replay/1", ["replay-controller", S + "fault-free.csv.gz", "--json"]),
     ("mrrtool.replay/1", ["replay-controller", "passive", S + "passive-test.csv.gz", "--json"]),
     ("mrrtool.door/1", ["estimate-door", S + "door-task.csv.gz", "--json"]),

@@ -30,8 +30,8 @@ def make_schemas():
 
 def test_every_json_output_has_a_schema_file():
     names = {n for n, _ in make_schemas().RUNS}
-    registry = {f"{a.schema}/1" for a in analyses.ANALYSES.values() if a.schema and a.reads != "logs"}
-    assert registry <= names
+    registry = {a.schema for a in analyses.ANALYSES.values() if a.schema and a.reads != "logs"}
+    assert registry <= {n.rsplit("/", 1)[0] for n in names}  # every analysis, in its current version
     for name in names:
         schema = schema_of(name)
         assert schema["$id"] == name and schema["properties"]["schema"]["type"] == "string"

@@ -155,9 +155,9 @@ def test_identify_friction_runs_on_named_columns_with_a_robot_of_real_names(tmp_
     log = friction_sweep(robot, ("j2",), seed=1, duration=20.0)
     canonical = write_log(log, tmp_path / "sweep.csv")
     lines = canonical.read_text().splitlines()
-    header = lines[1].split(",")
+    header = lines[0].split(",")  # header first (the metadata is in the sidecar)
     keep = [header.index(c) for c in ("time", "j2/dq", "j2/tau_cmd", "j2/tau_s", "j2/q")]
-    body = [",".join(row.split(",")[k] for k in keep) for row in lines[2:]]
+    body = [",".join(row.split(",")[k] for k in keep) for row in lines[1:]]
     plain = tmp_path / "plain.csv"
     plain.write_text("stamp_s,speed,cmd,sensor,angle\n".replace("stamp_s", "time") + "\n".join(body) + "\n")
     out = run("identify-friction", plain, "--robot", "mrr-2link", "--json", "--topic", "j2:dq=speed",
