@@ -7,6 +7,7 @@ explicit mapping; synthetic files written with rosbags cover every container and
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,7 @@ from rosbags.typesys import Stores, get_typestore
 from mrrtool import BadInput, read_log
 from mrrtool.io import read_raw
 from mrrtool.io.discover import base_candidates, candidates
-from mrrtool.io.errors import AmbiguousTopic
+from mrrtool.io.errors import AmbiguousTopic, NoSignal
 from mrrtool.io.signals import quat_to_yaw
 from mrrtool.robot import load_robot
 
@@ -202,10 +203,15 @@ def _carrying(path: Path) -> list[str]:
 @pytest.mark.parametrize("path", [p for p in sorted(EXTERNAL.rglob("*.bag")) + sorted(EXTERNAL.rglob("*.db3"))
                                   + sorted(EXTERNAL.rglob("*.mcap"))], ids=lambda p: str(p.relative_to(EXTERNAL)))
 def test_every_external_file_with_one_carrier_reads_it_without_a_mapping(path):
-    """A file in which exactly one topic carries a signal gives that signal without --topic."""
+    """A file in which exactly one topic carries a signal gives that signal without --topic; a
+    file in which none does is refused saying so and listing its topics."""
     signals = _carrying(path)
     if not signals:
-        pytest.skip("no topic of a type that carries a signal")
+        raw = read_raw(path)
+        with pytest.raises(NoSignal, match=r"no recognised signal in the file \(topics/columns present: "
+                                           + re.escape(raw.meta["topics_present"][0])):
+            read_log(path)
+        return
     log = read_log(path)
     assert set(signals) <= set(log.signals) | ({"base"} if log.base is not None else set())
 
