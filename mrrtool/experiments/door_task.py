@@ -61,6 +61,7 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from ..control import Gains, PassiveParams, controller_arrays, new_state
 from ..door import DoorEstimate, estimate_door
 from ..errors import BadInput, InvalidParameter
 from ..kinematics import arm_base_position, theta2d_for_height, wrap_angle
@@ -69,6 +70,7 @@ from ..planning import BasePath, DoorGeometry, door_state, plan_path
 from ..robot import RobotModel, load_robot
 from ..sim import door_plant as dp
 from ..sim import door_signals as ds
+from ..sim.scenarios import _controller_meta
 from ..validate import check_finite, check_seed
 
 # success: door opened to at least target - this (a 10 cm base error at ~1 m from the hinge moves the
@@ -77,7 +79,8 @@ DOOR_TOLERANCE_DEG = 5.0
 # pre-opening timing, s (ours): at rest before the trial opening (short: a still encoder repeats
 # its quantisation error), held after it, and the switch of J2/J3 to theta2d/theta3d
 T_REST, T_HOLD, T_SWITCH = 0.1, 0.05, 2.0
-ESTIMATION_SEED_OFFSET = 7919  # the estimation phase's encoders read with their own generator
+PUSH_RATE = 40.0  # J2's push during the trial opening (ours): ramp rate of its link torque, N m/s
+SENSOR_SEED_OFFSET = 7919  # the joints' sensors read with their own generator
 
 
 @dataclass(frozen=True)
@@ -109,7 +112,9 @@ class DoorTaskConfig:
         reaches J1's passive threshold and kicks the wrist.
     noise : "none" | "realistic" (``mrrtool.sim.door_signals``). seed : random generator seed.
     rate_hz : log rate; the physics runs at ``dt`` (s).
-    grasp, gains : the grasp's spring-damper and the position-controlled joints' PD.
+    grasp : the grasp's spring-damper.
+    gains : the distributed controller's gains (``control.Gains``; ``load_term`` on: J2/J3 carry
+        the arm's weight, see ``Gains``).
 
     Raises
     ------
@@ -140,7 +145,7 @@ class DoorTaskConfig:
     rate_hz: float = 250.0
     dt: float = 1e-3
     grasp: dp.GraspModel = dp.GraspModel()
-    gains: dp.ActiveGains = dp.ActiveGains()
+    gains: Gains = Gains(load_term=True)
 
     def __post_init__(self) -> None:
         if self.noise not in ("none", "realistic"):
@@ -310,6 +315,7 @@ class _Phase:
     t: np.ndarray
     door_angle: np.ndarray
     signals: ds.PhaseSignals
+    door_rate: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -328,7 +334,7 @@ class _GraspChain:
         phi_e = cfg.estimation_angle
         f_ref = max(20.0, 1.5 * (cfg.hinge_friction + cfg.spring * phi_e
                                  + cfg.leaf_inertia * 6 * phi_e / cfg.estimation_time ** 2) / cfg.radius)
-        curves = [dp.closed_chain(task.start, task.model, task.door, phi_e * 1.15, pull=(lambda p, f=f: f),
+        curves = [dp.closed_chain(task.start, task.model, task.door, phi_e * 1.5, pull=(lambda p, f=f: f),
                                   k_trans=cfg.grasp.k_trans, n_grid=61, limits_upto=phi_e)
                   for f in (0.0, f_ref, -f_ref)]
         return cls(task, cfg.grasp.k_trans, f_ref, *curves)
@@ -366,52 +372,144 @@ class _PreOpeningTimes:
         return cls(t=t, in_estimation=t <= t_est_end, t_est_end=t_est_end)
 
 
-def _trial_opening(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes) -> _Phase:
+@dataclass(eq=False)
+class _Loop:
+    """The joints' controllers and sensors, carried through every phase on one time base.
+
+    ``controller_arrays`` of J1..J5 with the run's gains, their state (``control.new_state``),
+    the sensors' state (``door_plant.sensor_state``) and the noise generator of the readings.
+    """
+
+    model: RobotModel
+    gains: Gains
+    passive: PassiveParams
+    arrays: tuple
+    state: tuple
+    sensors: np.ndarray
+    rng: np.random.Generator
+    noisy: bool
+
+    @classmethod
+    def new(cls, task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator) -> _Loop:
+        model = task.model.for_joints(task.model.joint_names[:5])
+        passive = PassiveParams()
+        res = np.array([2 * np.pi / (4 * model.sensors.encoder_lines * j.gear_ratio) for j in model.joints])
+        offsets = rng.uniform(0, 1, size=5) * res
+        return cls(model=model, gains=cfg.gains, passive=passive,
+                   arrays=controller_arrays(model, cfg.gains, passive), state=new_state(5),
+                   sensors=dp.sensor_state(model, offsets, task.dt_log), rng=rng, noisy=cfg.noisy)
+
+    def noise(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Angle and torque-sensor noise (n, 5) of the next n samples (zeros without noise)."""
+        if not self.noisy:
+            return np.zeros((n, 5)), np.zeros((n, 5))
+        return (self.rng.normal(0.0, ds.ANGLE_NOISE, size=(n, 5)),
+                self.rng.normal(0.0, self.model.sensors.torque_noise, size=(n, 5)))
+
+    def args(self) -> tuple:
+        """The kernels' sensor and controller arguments: S, P, TH, THK, iY, iI, iJ, hist."""
+        return (self.sensors, *self.arrays, *self.state)
+
+    def meta(self) -> dict:
+        return _controller_meta(self.model, self.gains, self.passive, None, None)
+
+
+def _push_settings(chain: _GraspChain, cfg: DoorTaskConfig, grid_d0: np.ndarray) -> np.ndarray:
+    """J2's torque-mode push during the trial opening (``door_plant.chain_kernel``'s ``push``).
+
+    The robot ramps J2's link torque at PUSH_RATE from T_REST in the direction that opens the door
+    (known: the hinge side is given) while J2 turns slower than twice the trial's mean speed
+    and releases it when J2 has turned as far as the trial opening needs on the nominal chain.
+    """
+    q2 = chain.unloaded.q[:, 1]
+    travel = abs(float(chain.unloaded(cfg.estimation_angle)[1] - q2[0]))
+    sign = 1.0 if grid_d0[0, 1] >= 0 else -1.0
+    return np.array([1.0, PUSH_RATE, T_REST, travel, sign, 2 * travel / cfg.estimation_time])
+
+
+def _trial_opening(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, loop: _Loop) -> _Phase:
     """Sec. 4.5.1 step 2, sec. 4.5.2: J2 pulls the door a few degrees open, every other joint passive.
 
-    A minimum-jerk opening of ``estimation_angle_deg`` over ``estimation_time``; J2's torque is
-    what that motion needs (the chain's virtual work).
+    Closed loop (``door_plant.chain_kernel``): J2 in torque mode holds its gravity load plus a
+    small push (``_push_settings``), the passive joints run Eq. (3.7); the door's motion follows
+    from the chain's dynamics.
     """
-    phi_e, T = cfg.estimation_angle, cfg.estimation_time
-    s1, ds1, dds1 = _minjerk((times.t - T_REST) / T)
-    keep = times.in_estimation
-    phi = np.where(keep, phi_e * s1, phi_e)
-    dphi = np.where(keep, phi_e * ds1 / T, 0.0)
-    ddphi = np.where(keep, phi_e * dds1 / T ** 2, 0.0)
-    return chain.phase(times.t[keep], phi[keep], dphi[keep], ddphi[keep],
-                       mode=[MODE_PASSIVE, MODE_TORQUE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE],
-                       driven=(1,), commanded=False)
+    mode = [MODE_PASSIVE, MODE_TORQUE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE]
+    t = times.t[times.in_estimation]
+    tff = np.zeros(5)
+    tff[1] = dp.gravity_loads(chain.unloaded.q[:1], chain.task.model)[0, 1] / chain.task.gam[1]
+    push = _push_settings(chain, cfg, chain.unloaded(np.zeros(1), 1))
+    return _chain_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), np.zeros(7))
 
 
-def _robot_estimate(task: _Task, cfg: DoorTaskConfig, trial: _Phase,
-                    times: _PreOpeningTimes) -> tuple[DoorEstimate, np.ndarray]:
+def _chain_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.ndarray, mode: list[int],
+                 tff: np.ndarray, push: np.ndarray, qd: np.ndarray, x0: np.ndarray) -> _Phase:
+    """A pre-opening phase on the closed chain, closed loop (``door_plant.chain_kernel``)."""
+    task = chain.task
+    phis = np.linspace(0.0, chain.unloaded.phi[-1], 1201)
+    q0 = chain.unloaded(phis)
+    grid = np.array([0.0, phis[1] - phis[0]])
+    n = len(t)
+    J = np.zeros((n, dp.N_J, 5))
+    X = np.zeros((n, dp.N_X))
+    qn, tn = loop.noise(n)
+    no_trail = np.zeros_like(q0)  # the grasp's trailing is left out here (docs/design.md)
+    modes = np.array(mode, dtype=np.int64)
+    dp.chain_kernel(grid, q0, no_trail, no_trail, chain.unloaded(phis, 1), chain.unloaded(phis, 2),
+                    dp.gravity_loads(q0, task.model), chain.f_ref, np.array(task.rows), _door_row(task.door),
+                    modes, tff, push, qd, t, task.dt_log, _n_sub(cfg, task), loop.sensors, qn, tn, loop.noisy,
+                    *loop.arrays, *loop.state, x0, J, X)
+    phi = X[:, dp.X_PHI]
+    if phi.max() > chain.unloaded.phi[-1]:
+        raise BadInput(f"door task: the trial opening overshot to {math.degrees(phi.max()):.1f} deg; "
+                       "lower the estimation angle")
+    wrench = np.zeros((n, 6))
+    wrench[:, 2] = X[:, dp.X_PULL]
+    wrench[:, 3] = -J[:, dp.J_TS, 3]
+    wrench[:, 4] = -J[:, dp.J_TS, 4]
+    return _Phase(t=t, door_angle=phi, signals=ds.recorded_signals(J, np.tile(modes, (n, 1)), wrench),
+                  door_rate=X[:, dp.X_DPHI])
+
+
+def _door_row(door: dp.DoorModel) -> np.ndarray:
+    return np.array([float(door.side), door.radius, door.leaf_inertia, door.hinge_friction, door.hinge_viscous,
+                     door.spring])
+
+
+def _n_sub(cfg: DoorTaskConfig, task: _Task) -> int:
+    return max(1, int(round(task.dt_log / cfg.dt)))
+
+
+def _robot_estimate(task: _Task, cfg: DoorTaskConfig, trial: _Phase, times: _PreOpeningTimes) -> DoorEstimate:
     """Sec. 4.5.2, Eq. (4.1)-(4.9): the robot estimates the door from its encoders' reading of the
-    trial opening (``estimate_door``); returns the estimate and those readings."""
-    rng = np.random.default_rng(cfg.seed + ESTIMATION_SEED_OFFSET)
-    q_read = ds.joint_sensor_readings(rng, task.model, trial.signals.q, trial.signals.tau_s, task.dt_log, cfg.noisy)[0]
-    log = JointLog(t=trial.t, joint_names=task.model.joint_names[:5], q=q_read)
-    return estimate_door(log, task.model, method=cfg.method, window=(0.0, times.t_est_end)), q_read
+    trial opening (``estimate_door``)."""
+    log = JointLog(t=trial.t, joint_names=task.model.joint_names[:5], q=trial.signals.qm)
+    return estimate_door(log, task.model, method=cfg.method, window=(0.0, times.t_est_end))
 
 
-def _switch(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, est: DoorEstimate) -> _Phase:
+def _switch(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, est: DoorEstimate, trial: _Phase,
+            loop: _Loop) -> _Phase:
     """Sec. 4.5.1 steps 4-5: J1, J4, J5 passive, J2/J3 commanded to the estimate's theta2d, theta3d (Eq. 4.9).
 
-    With the base still the chain runs back to the door angle where J2 reaches theta2d.
+    Closed loop on the chain: J2 runs the distributed law along a minimum-jerk q_d from where its
+    encoder reads it to theta2d; with the base still the chain runs back to the door angle where
+    J2 reaches theta2d, which brings J3 to about theta3d (the knob's height fixes it). Departure:
+    J3 follows passively here and turns active at theta3d when the opening starts; the chain has
+    one degree of freedom, and two position-controlled joints on it fight (docs/design.md).
     """
-    phi_e = cfg.estimation_angle
-    phi_t = chain.unloaded.phi_where_q2(est.theta2d)
-    if phi_t is None:
+    if chain.unloaded.phi_where_q2(est.theta2d) is None:
         raise BadInput(
             f"door task: from base pose {np.round(chain.task.start, 3).tolist()} J2 cannot reach theta2d = "
             f"{math.degrees(est.theta2d):.1f} deg on the grasp chain (base too close to the door)"
         )
     t = times.t[~times.in_estimation]
-    s2, ds2, dds2 = _minjerk((t - times.t_est_end) / T_SWITCH)
-    phi = phi_e + (phi_t - phi_e) * s2
-    dphi = (phi_t - phi_e) * ds2 / T_SWITCH
-    ddphi = (phi_t - phi_e) * dds2 / T_SWITCH ** 2
-    return chain.phase(t, phi, dphi, ddphi, mode=[MODE_PASSIVE, MODE_ACTIVE, MODE_ACTIVE, MODE_PASSIVE, MODE_PASSIVE],
-                       driven=(1, 2), commanded=True)
+    s2 = _minjerk((t - times.t_est_end) / T_SWITCH)[0]
+    start = trial.signals.qm[-1, 1:2]
+    qd = np.full((len(t), 5), np.nan)
+    qd[:, 1] = start[0] + (est.theta2d - start[0]) * s2
+    x0 = np.concatenate([[trial.door_angle[-1], trial.door_rate[-1]], trial.signals.tau_s[-1]])
+    mode = [MODE_PASSIVE, MODE_ACTIVE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE]
+    return _chain_phase(chain, cfg, loop, t, mode, np.zeros(5), np.array([-1.0, 0, 0, 0, 0, 0]), qd, x0)
 
 
 def _check_motor_torques(task: _Task, phases: dict[str, _Phase]) -> None:
@@ -527,16 +625,6 @@ def _grasp_rest(arm: dp.PlanarArm, door: dp.DoorModel, base0: np.ndarray, q_end:
     return np.array([d @ [lx, ly], d @ [nx, ny], wrap_angle(w0 - (-math.pi / 2 + side * phi0))])
 
 
-def _joint_control(arm: dp.PlanarArm, rows: list[np.ndarray], cfg: DoorTaskConfig) -> np.ndarray:
-    """The kernel's ``active`` vector: which of J1, J4 are position-controlled and their PD gains."""
-    omega_b = 2 * math.pi * cfg.gains.bandwidth_hz
-    M11 = arm.m_a * arm.c_a ** 2 + arm.i_a + arm.m_b * arm.forearm ** 2 + arm.m_b * arm.c_b ** 2 + arm.i_b + rows[0][1]
-    M22 = arm.m_b * arm.c_b ** 2 + arm.i_b + rows[3][1]
-    on = 1.0 if cfg.all_active else 0.0
-    return np.array([on, on, M11 * omega_b ** 2, 2 * cfg.gains.damping * M11 * omega_b,
-                     M22 * omega_b ** 2, 2 * cfg.gains.damping * M22 * omega_b])
-
-
 def _nominal_joint_targets(path: BasePath, q_end: np.ndarray, t_fine: np.ndarray, all_active: bool) -> np.ndarray:
     """q1, q4 (and rates, accelerations) the plan expects (IK of the nominal knob path), offset so that
     the controllers start where the arm is (the plan's own start differs by the estimate error).
@@ -558,36 +646,47 @@ def _nominal_joint_targets(path: BasePath, q_end: np.ndarray, t_fine: np.ndarray
 
 
 def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase,
-             drive: _Drive) -> tuple[_Phase, np.ndarray]:
+             drive: _Drive, loop: _Loop) -> tuple[_Phase, np.ndarray]:
     """Sec. 4.5.1 step 6, sec. 4.6: the base drives the path (true poses) and pulls the door open.
 
-    Multi-mode: J1, J4, J5 passive (Eq. 3.7), J2/J3 held at theta2d/theta3d; ``all_active``: J1,
-    J4 position-controlled along the plan's nominal angles. Returns the phase and the kernel's
-    output rows (``door_plant.O_*`` columns).
+    Multi-mode: J1, J4, J5 passive (Eq. 3.7), J2/J3 active (the distributed law, Eq. 3.11-3.35)
+    holding theta2d/theta3d; ``all_active``: J1, J4 active too, along the plan's nominal angles.
+    Returns the phase and the kernel's output rows (``door_plant.O_*`` columns).
     """
     model, door, dt_log, path = task.model, task.door, task.dt_log, drive.path
     q_end = switch.signals.q[-1]
     phi0 = float(switch.door_angle[-1])
-    t_open0 = switch.t[-1] + dt_log
     n_log = int(round((float(path.t[-1]) + cfg.settle) / dt_log))
-    n_sub = max(1, int(round(dt_log / cfg.dt)))
+    n_sub = _n_sub(cfg, task)
     h = dt_log / n_sub
     t_fine = np.arange(n_log * n_sub + 1) * h
     base = dp.base_inputs(t_fine, path.t - path.t[0], drive.true_poses, model.arm.mount[:2])
     arm = dp.PlanarArm.from_robot(model, float(q_end[1]), float(q_end[2]))
+    pitch = dp.PitchJoints.from_robot(model, float(q_end[1]), float(q_end[2]), cfg.grasp)
     rest = _grasp_rest(arm, door, base[0], q_end, phi0)
-    qdes = _nominal_joint_targets(path, q_end, t_fine, cfg.all_active)
+    t = (round(float(switch.t[-1]) / dt_log) + 1 + np.arange(n_log)) * dt_log
+    targets = _nominal_joint_targets(path, q_end, np.arange(n_log) * dt_log, cfg.all_active)
+    qd = np.full((n_log, 5), np.nan)
+    qd[:, 1], qd[:, 2] = est.theta2d, est.theta3d
+    active = MODE_ACTIVE if cfg.all_active else MODE_PASSIVE
+    if cfg.all_active:
+        qd[:, 0], qd[:, 3] = targets[:, 0], targets[:, 3]
+    mode = np.array([active, MODE_ACTIVE, MODE_ACTIVE, active, MODE_PASSIVE], dtype=np.int64)
     out = np.zeros((n_log, dp.N_OUT))
-    x0 = np.array([phi0, 0.0, q_end[0], 0.0, q_end[3], 0.0])
-    grasp, rows = cfg.grasp, task.rows
+    J = np.zeros((n_log, dp.N_J, 5))
+    x0 = np.zeros(12)
+    x0[0], x0[2], x0[4], x0[6], x0[8], x0[10] = phi0, q_end[0], q_end[3], q_end[1], q_end[2], q_end[4]
+    grasp = cfg.grasp
+    qn, tn = loop.noise(n_log)
     dp.opening_kernel(
         np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),
-        np.array([float(door.side), door.radius, door.leaf_inertia, door.hinge_friction, door.hinge_viscous, door.spring]),
-        np.array([grasp.k_trans, grasp.c_trans, grasp.k_rot, grasp.c_rot]),
-        rows[0], rows[3], base, qdes, _joint_control(arm, rows, cfg), x0, rest, h, n_sub, n_log, out)
-    signals = ds.opening_signals(out, q_end, base[n_sub::n_sub][:n_log], model, task.gam, cfg.all_active,
-                                 qdes[n_sub::n_sub][:n_log], (est.theta2d, est.theta3d))
-    return _Phase(t=t_open0 + np.arange(n_log) * dt_log, door_angle=out[:, dp.O_PHI], signals=signals), out
+        _door_row(door), np.array([grasp.k_trans, grasp.c_trans, grasp.k_rot, grasp.c_rot]), np.array(task.rows),
+        base, qd, mode, pitch.array(), x0, switch.signals.tau_s[-1].copy(), rest, t, h, n_sub, n_log,
+        loop.sensors, qn, tn, loop.noisy, *loop.arrays, *loop.state, out, J)
+    q = J[:, dp.J_Q]
+    wrench = ds.opening_wrench(out, q, base[:-1:n_sub][:n_log])
+    signals = ds.recorded_signals(J, np.tile(mode, (n_log, 1)), wrench)
+    return _Phase(t=t, door_angle=out[:, dp.O_PHI], signals=signals), out
 
 
 # ------------------------------------------------------------------------------------------
@@ -639,15 +738,16 @@ def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskCon
     cfg = dataclasses.replace(config or DoorTaskConfig(), **options)
     task = _set_up(robot, cfg)
     rng = np.random.default_rng(cfg.seed)
+    loop = _Loop.new(task, cfg, np.random.default_rng(cfg.seed + SENSOR_SEED_OFFSET))
     chain = _GraspChain.solve(task, cfg)
     times = _PreOpeningTimes.of(cfg, task.dt_log)
-    trial = _trial_opening(chain, cfg, times)
-    est, q_read = _robot_estimate(task, cfg, trial, times)
-    switch = _switch(chain, cfg, times, est)
-    _check_motor_torques(task, {"estimation": trial, "switch": switch})
+    trial = _trial_opening(chain, cfg, times, loop)
+    est = _robot_estimate(task, cfg, trial, times)
+    switch = _switch(chain, cfg, times, est, trial, loop)
+    _check_motor_torques(task, {"estimation": trial})
     drive = _drive(task, cfg, est, rng)
-    opening, out = _opening(task, cfg, est, switch, drive)
-    return _record(task, cfg, rng, est, drive, times, (trial, switch, opening), q_read, out)
+    opening, out = _opening(task, cfg, est, switch, drive, loop)
+    return _record(task, cfg, rng, est, drive, times, (trial, switch, opening), out, loop)
 
 
 def simulate_door_task(robot: str | RobotModel = "mobile-mrr", **options: Any) -> JointLog:
@@ -660,8 +760,8 @@ def simulate_door_task(robot: str | RobotModel = "mobile-mrr", **options: Any) -
 
 
 def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: DoorEstimate, drive: _Drive,
-            times: _PreOpeningTimes, phases: tuple[_Phase, _Phase, _Phase], q_read: np.ndarray,
-            out: np.ndarray) -> DoorTaskRun:
+            times: _PreOpeningTimes, phases: tuple[_Phase, _Phase, _Phase], out: np.ndarray,
+            loop: _Loop) -> DoorTaskRun:
     """The phases through the robot's sensors as one log, with the truth and the run's figures."""
     model, path = task.model, drive.path
     trial, switch, opening = phases
@@ -671,14 +771,12 @@ def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: Doo
     t = np.concatenate([p.t for p in phases])
     q = np.vstack([s.q for s in sig])
     tau_s = np.vstack([s.tau_s for s in sig])
-    q_des = np.vstack([s.q_des for s in sig])
     wrench = np.vstack([s.wrench for s in sig])
     door_angle = np.concatenate([p.door_angle for p in phases])
     t_o = opening.t - t_open0
     belief = np.vstack([np.tile(drive.belief_start, (n_pre, 1)), _interp_poses(path, t_o)])
     truth_pose = np.vstack([np.tile(task.start, (n_pre, 1)), _interp_poses_arr(path.t - path.t[0], drive.true_poses, t_o)])
-    qm, dqm, tsm = ds.joint_sensor_readings(rng, model, q, tau_s, task.dt_log, cfg.noisy)
-    qm[:len(q_read)] = q_read  # the estimation phase as the robot read it
+    qm, dqm, tsm, q_des = (np.vstack([getattr(s, k) for s in sig]) for k in ("qm", "dqm", "tsm", "q_des"))
     wm, bm = ds.wrench_and_odometry_readings(rng, wrench, belief, cfg.noisy)
     summary = _summary(model, t, q, wrench, door_angle, out, t_open0, cfg)
     truth = {
@@ -700,9 +798,10 @@ def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: Doo
         "wrench_frame": "DAUJ centre; z approach (pull +), x up, y right of approach; tx yaw (J4), ty pitch (J5)",
         "base_frame": "odometry: believed pose in the believed door frame {G}",
         "mode": "all-active" if cfg.all_active else "multi-mode",
+        "controller": loop.meta(),
     }
     log = JointLog(t=t, joint_names=model.joint_names[:5], q=qm, dq=dqm, tau_cmd=np.vstack([s.tau_cmd for s in sig]),
-                   tau_s=tsm, q_des=np.where(np.isnan(q_des), q, q_des),
+                   tau_s=tsm, q_des=q_des,
                    mode=np.vstack([s.mode for s in sig]).astype(float), base=bm, wrench=wm, truth=truth, meta=meta)
     return DoorTaskRun(log=log, estimate=est, path=path, summary=summary)
 

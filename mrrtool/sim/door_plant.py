@@ -59,7 +59,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..control import passive_torque
+from ..control import controller_step
 from ..errors import BadInput, NotConverged
 from ..jit import njit
 from ..kinematics import approach_axis, arm_base_position, forward_kinematics, wrap_angle
@@ -358,12 +358,268 @@ def link_friction(dq, tau_s, row: np.ndarray, smooth: float = 1e-3):
 
 
 # --------------------------------------------------------------------------------------
+# the joints' sensors and controllers inside the loop
+
+# per-joint record of both kernels (J[k, column, joint]): true angle, encoder angle, velocity
+# estimate, true and sensed reducer torque, the controller's command, the desired angle
+(J_Q, J_QM, J_DQM, J_TS, J_TSM, J_CMD, J_QD) = range(7)
+N_J = 7
+# sensor state rows (``sensor_state``): resolution, encoder offset, torque bias, velocity filter
+# gain, previous encoder angle, filtered velocity; row 6: [samples read, time of the last one]
+(S_RES, S_OFF, S_BIAS, S_ALPHA, S_PREV, S_DQ, S_CLOCK) = range(7)
+
+
+def sensor_state(robot: RobotModel, offsets: np.ndarray, dt_log: float) -> np.ndarray:
+    """Initial state of the joints' sensors (``read_sensors``) for J1..J5 at the log rate.
+
+    Encoder resolution 2 pi/(4 lines gamma) at the link, the drive's first-order velocity filter,
+    the torque sensors' bias (``robot.sensors``); ``offsets`` (5,) the encoders' phase, rad.
+    """
+    joints = robot.joints[:5]
+    S = np.zeros((7, 5))
+    S[S_RES] = [2 * np.pi / (4 * robot.sensors.encoder_lines * j.gear_ratio) for j in joints]
+    S[S_OFF] = offsets
+    S[S_BIAS] = robot.sensors.torque_bias
+    S[S_ALPHA] = 1.0 - math.exp(-2 * math.pi * robot.sensors.velocity_filter_hz * dt_log)
+    return S
+
+
+@njit(cache=True)
+def read_sensors(S, q, dq, ts, qn, tn, dt, noisy, qm, dqm, tsm):
+    """One sample of every joint's encoder, velocity estimate and torque sensor (in place).
+
+    Noisy: angle noise ``qn`` then quantisation, velocity = low-passed encoder difference, torque
+    = ``ts`` + bias + ``tn``. Otherwise the true values.
+    """
+    first = S[S_CLOCK, 0] < 0.5
+    for i in range(q.shape[0]):
+        if noisy:
+            res, off = S[S_RES, i], S[S_OFF, i]
+            enc = math.floor((q[i] + qn[i] + off) / res + 0.5) * res - off
+            if first or dt <= 0.0:
+                S[S_DQ, i] = 0.0
+            else:
+                S[S_DQ, i] += S[S_ALPHA, i] * ((enc - S[S_PREV, i]) / dt - S[S_DQ, i])
+            S[S_PREV, i] = enc
+            qm[i] = enc
+            dqm[i] = S[S_DQ, i]
+            tsm[i] = ts[i] + S[S_BIAS, i] + tn[i]
+        else:
+            qm[i] = q[i]
+            dqm[i] = dq[i]
+            tsm[i] = ts[i]
+    S[S_CLOCK, 0] += 1.0
+
+
+@njit(cache=True)
+def _control_sample(S, t, q, dq, ts, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, mode, qd_in, tff,
+                    comp, rec):
+    """Sensors, then the joints' controllers (``control.controller_step``) for one sample.
+
+    ``qd_in`` NaN entries take the sensed angle (passive and torque-mode joints). Fills ``rec``
+    (N_J, 5) and returns nothing; the command is rec[J_CMD].
+    """
+    n = q.shape[0]
+    dt = t - S[S_CLOCK, 1] if S[S_CLOCK, 0] > 0.5 else 0.0
+    S[S_CLOCK, 1] = t
+    qm, dqm, tsm = np.empty(n), np.empty(n), np.empty(n)
+    read_sensors(S, q, dq, ts, qn, tn, dt, noisy, qm, dqm, tsm)
+    qd = np.empty(n)
+    for i in range(n):
+        qd[i] = qm[i] if math.isnan(qd_in[i]) else qd_in[i]
+    tau, u, e = np.empty(n), np.empty(n), np.empty(n)
+    controller_step(P, TH, THK, iY, iI, iJ, hist, mode, qm, dqm, tsm, qd, tff, comp, dt, tau, u, e)
+    for i in range(n):
+        rec[J_Q, i], rec[J_QM, i], rec[J_DQM, i] = q[i], qm[i], dqm[i]
+        rec[J_TS, i], rec[J_TSM, i], rec[J_CMD, i], rec[J_QD, i] = ts[i], tsm[i], tau[i], qd[i]
+
+
+@njit(cache=True)
+def _fric(dq, taus, r):
+    """Link-side friction gamma Fr(q', tau_s) of Eq. (2.22) (sign 0 at rest) and the breakaway."""
+    gam = r[0]
+    tau = taus / gam
+    gl = 1.0 + r[6] * abs(tau) + r[7] * tau * tau
+    sg = 1.0 if dq > 0 else (-1.0 if dq < 0 else 0.0)
+    return gam * (r[2] * dq + (gl * r[3] + r[4] * math.exp(-r[5] * dq * dq)) * sg), gam * (gl * r[3] + r[4])
+
+
+@njit(cache=True)
+def joint_step(q, dq, tm, ext, inertia, r, load, dt, v_eps):
+    """One semi-implicit Euler step of a single joint whose link has ``inertia`` (kg m^2) and an
+    external link torque ``ext``: (inertia + I_m gamma^2) q'' = gamma tm - gamma Fr + ext.
+
+    Friction Eq. (2.22) with g_l on ``load`` (the reducer torque; 0 for a back-driven joint),
+    Karnopp stick-slip. Returns (q, dq, reducer torque on the link, q'').
+    """
+    m = r[0] * tm
+    net = m + ext
+    total = inertia + r[1]
+    f, brk = _fric(dq, load, r)
+    if abs(dq) < v_eps and abs(net + total * dq / dt) <= brk:
+        ddq = -dq / dt
+        fr = net - total * ddq
+    else:
+        if abs(dq) < v_eps:
+            fr = brk if net > 0 else -brk
+        else:
+            fr = f
+        ddq = (net - fr) / total
+    ts = m - fr - r[1] * ddq
+    new = dq + ddq * dt
+    if abs(dq) < v_eps and abs(net + total * dq / dt) <= brk:
+        new = 0.0
+    elif dq * new < 0.0:
+        new = 0.0
+    return q + new * dt, new, ts, ddq
+
+
+# --------------------------------------------------------------------------------------
+# estimation phase: the closed chain under J2's torque (base still)
+
+# columns of the chain kernel's door record X (one row per log sample)
+(X_PHI, X_DPHI, X_PULL, X_PUSH) = range(4)
+N_X = 4
+
+
+@njit(cache=True)
+def _interp_row(G, phi, grid, out):
+    """Linear interpolation of the uniform grid G (M, 5) (phi_0 = grid[0], step grid[1]) at phi."""
+    x = (phi - grid[0]) / grid[1]
+    m = G.shape[0]
+    k = int(math.floor(x))
+    if k < 0:
+        k = 0
+    if k > m - 2:
+        k = m - 2
+    w = x - k
+    for i in range(G.shape[1]):
+        out[i] = (1.0 - w) * G[k, i] + w * G[k + 1, i]
+
+
+@njit(cache=True)
+def chain_kernel(grid, Q0, QA, QB, D0, DD0, GRV, f_ref, rows, door, mode, tff, push, qd_log, t, dt_log, n_sub,
+                 S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, x0, J, X):
+    """The estimation phase as one degree of freedom phi (the closed chain q(phi)), closed loop.
+
+    Chain tables on the phi grid (``grid`` = [phi_0, step]): q(phi) = Q0 + f QA + f^2 QB with f =
+    pull / f_ref (the grasp's trailing), D0 = dq/dphi, DD0 = d2q/dphi2 and GRV the joints' gravity
+    loads. ``rows`` (5, 13) ``joint_row``; door = [side, r, I, F_h, b_h, k_s]; mode (5,) the
+    joints' working modes; tff (5,) the torque-mode command (motor side) before the push;
+    qd_log (N, 5) the active joints' q_d (NaN: not active).
+    push = [joint, rate, t_start, travel, sign, speed]: the torque-mode joint's link torque
+    rises at ``rate`` (N m/s) from ``t_start`` while its velocity estimate is below ``speed``
+    rad/s, is held while above, and is released (0) once the joint has travelled ``travel`` rad.
+
+    Dynamics (Lagrange on phi): (I + sum I_r q_i'^2) phi'' + sum I_r q_i' q_i'' phi'^2 = sum gamma
+    (tau_i - Fr_i) q_i' - sum G_i q_i' - b_h phi' - k_s phi - F_h sign phi'; the links are
+    quasi-static (their inertia is small next to the leaf's). Karnopp for the chain: it sticks
+    while the net drive stays within the sum of the breakaways F_h + sum |q_i'| brk_i; a stuck
+    chain's friction is shared in proportion to those breakaways. The reducer torque of joint i
+    is gamma tau_i - Fr_i - I_r q_i''. x0 = [phi, phi', reducer torques (5)]. Fills J (N, N_J, 5)
+    and X (N, N_X); returns x0's final values.
+    """
+    n = 5
+    N = t.shape[0]
+    side, rad, Id, Fh, bh, ks = door[0], door[1], door[2], door[3], door[4], door[5]
+    pj = int(push[0])
+    phi, dphi = x0[0], x0[1]
+    ts = x0[2:7].copy()
+    v_eps = 1e-5
+    h = dt_log / n_sub
+    q0, qa, qb, d0, dd0, grv = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    q, dq = np.empty(n), np.empty(n)
+    comp = np.ones(n)
+    tq = np.empty(n)
+    fr = np.empty(n)
+    brk = np.empty(n)
+    pull = 0.0
+    tau_push = 0.0
+    state = 0  # 0 pushing, 2 released
+    q_start = 0.0
+    for k in range(N):
+        _interp_row(Q0, phi, grid, q0)
+        _interp_row(QA, phi, grid, qa)
+        _interp_row(QB, phi, grid, qb)
+        _interp_row(D0, phi, grid, d0)
+        f = pull / f_ref
+        for i in range(n):
+            q[i] = q0[i] + f * qa[i] + f * f * qb[i]
+            dq[i] = d0[i] * dphi
+        # the torque-mode joint's push, from its own encoder
+        rec = J[k]
+        for i in range(n):
+            tq[i] = tff[i]
+        if k > 0 and state == 0 and pj >= 0:
+            if abs(J[k - 1, J_QM, pj] - q_start) > push[3]:
+                state = 2
+                tau_push = 0.0
+            elif t[k] > push[2] and abs(J[k - 1, J_DQM, pj]) < push[5]:
+                tau_push += push[1] * (t[k] - t[k - 1]) * push[4]
+        if pj >= 0:
+            tq[pj] += tau_push / rows[pj, 0]
+        _control_sample(S, t[k], q, dq, ts, qn[k], tn[k], noisy, P, TH, THK, iY, iI, iJ, hist, mode,
+                        qd_log[k], tq, comp, rec)
+        if k == 0 and pj >= 0:
+            q_start = rec[J_QM, pj]
+        X[k, X_PHI], X[k, X_DPHI], X[k, X_PULL], X[k, X_PUSH] = phi, dphi, pull, tau_push
+        for i in range(n):
+            lim = rows[i, 10]
+            tq[i] = min(max(rec[J_CMD, i], -lim), lim)
+        for _sub in range(n_sub):
+            _interp_row(D0, phi, grid, d0)
+            _interp_row(DD0, phi, grid, dd0)
+            _interp_row(GRV, phi, grid, grv)
+            ieff = Id
+            drive = -bh * dphi - ks * phi
+            if phi < 0.0:
+                drive += -2.0e4 * phi - 100.0 * dphi  # the door stop
+            cap = Fh
+            for i in range(n):
+                ri = rows[i]
+                ieff += ri[1] * d0[i] * d0[i]
+                drive += ri[0] * tq[i] * d0[i] - grv[i] * d0[i] - ri[1] * d0[i] * dd0[i] * dphi * dphi
+                load = ts[i] if mode[i] != 0 else 0.0  # g_l only on driven joints (module docstring)
+                fr[i], brk[i] = _fric(d0[i] * dphi, load, ri)
+                cap += brk[i] * abs(d0[i])
+            if abs(dphi) < v_eps and abs(drive + ieff * dphi / h) <= cap:
+                ddphi = -dphi / h
+                share = (drive - ieff * ddphi) / cap
+                fh_used = share * Fh
+                for i in range(n):
+                    fr[i] = share * brk[i] * (1.0 if d0[i] >= 0 else -1.0)
+                stuck = True
+            else:
+                sgn = (1.0 if dphi > 0 else -1.0) if abs(dphi) >= v_eps else (1.0 if drive > 0 else -1.0)
+                fh_used = sgn * Fh
+                resist = fh_used
+                for i in range(n):
+                    if abs(dphi) < v_eps:
+                        fr[i] = sgn * brk[i] * (1.0 if d0[i] >= 0 else -1.0)
+                    resist += fr[i] * d0[i]
+                ddphi = (drive - resist) / ieff
+                stuck = False
+            for i in range(n):
+                ts[i] = rows[i, 0] * tq[i] - fr[i] - rows[i, 1] * (d0[i] * ddphi + dd0[i] * dphi * dphi)
+            pull = (Id * ddphi + fh_used + bh * dphi + ks * phi) / rad
+            new = dphi + ddphi * h
+            if stuck or dphi * new < 0.0:
+                new = 0.0
+            dphi = new
+            phi += dphi * h
+    out = np.empty(7)
+    out[0], out[1] = phi, dphi
+    out[2:] = ts
+    return out
+
+
+# --------------------------------------------------------------------------------------
 # opening phase: the planar kernel
 
 # output columns of the kernel (one row per log sample)
 (O_PHI, O_DPHI, O_Q1, O_DQ1, O_Q4, O_DQ4, O_TS1, O_TS4, O_TM1, O_TM4, O_FX, O_FY, O_TG,
- O_TZJ4, O_DDQ1, O_DDQ4, O_STUCK1, O_STUCK4) = range(18)
-N_OUT = 18
+ O_TZJ4, O_DDQ1, O_DDQ4, O_STUCK1, O_STUCK4, O_TP5) = range(19)
+N_OUT = 19
 
 
 def base_inputs(t_fine, t_path, poses, mount) -> np.ndarray:
@@ -390,35 +646,93 @@ def base_inputs(t_fine, t_path, poses, mount) -> np.ndarray:
     return np.column_stack([px, py, pvx, pvy, pax, pay, yaw, w, dw])
 
 
-@njit(cache=True)
-def _fric(dq, taus, r):
-    gam = r[0]
-    tau = taus / gam
-    gl = 1.0 + r[6] * abs(tau) + r[7] * tau * tau
-    sg = 1.0 if dq > 0 else (-1.0 if dq < 0 else 0.0)
-    return gam * (r[2] * dq + (gl * r[3] + r[4] * math.exp(-r[5] * dq * dq)) * sg), gam * (gl * r[3] + r[4])
+@dataclass(frozen=True)
+class PitchJoints:
+    """The opening phase's out-of-plane joints, each one degree of freedom about a horizontal axis.
+
+    J2, J3 (active): the links beyond them (inertia ``i2``, ``i3`` kg m^2 about their axes) under
+    gravity G2 = a2 cos q2 + b cos(q2 + q3) + w, G3 = b cos(q2 + q3) + w (``gravity_loads``).
+    J5 (passive): the gripper (``i5``) held by the grasp's pitch stiffness ``k5`` / damping ``c5``
+    about the pose at the phase's start, which carries its weight. The grasp's vertical force on
+    J2/J3 is not modelled (they hold theta2d/theta3d to a few millidegrees).
+    """
+
+    a2: float
+    b: float
+    w: float
+    i2: float
+    i3: float
+    i5: float
+    k5: float
+    c5: float
+
+    @classmethod
+    def from_robot(cls, robot: RobotModel, q2: float, q3: float, grasp: GraspModel) -> PitchJoints:
+        j = robot.joints
+        _, l2, l3, _ = robot.arm.link_lengths
+        m2, m3, m4, m5 = (j[k].link.mass for k in (1, 2, 3, 4))
+        d2, d3, d4, d5 = (abs(j[k].link.com[1]) for k in (1, 2, 3, 4))
+        c2, c23 = math.cos(q2), math.cos(q2 + q3)
+        # horizontal distances of the link masses from J2 and from J3
+        r3 = [d3 * c23, l3 * c23 + d4, l3 * c23 + d5]
+        r2 = [d2 * c2] + [l2 * c2 + x for x in r3]
+        masses = [m2, m3, m4, m5]
+        inertia = [j[k].link.inertia[0] for k in (1, 2, 3, 4)]
+        return cls(a2=G_ACC * (m2 * d2 + (m3 + m4 + m5) * l2), b=G_ACC * (m3 * d3 + (m4 + m5) * l3),
+                   w=G_ACC * (m4 * d4 + m5 * d5),
+                   i2=sum(i + m * r * r for i, m, r in zip(inertia, masses, r2)),
+                   i3=sum(i + m * r * r for i, m, r in zip(inertia[1:], masses[1:], r3)),
+                   i5=inertia[3] + m5 * d5 * d5, k5=grasp.k_rot, c5=grasp.c_rot)
+
+    def array(self) -> np.ndarray:
+        return np.array([self.a2, self.b, self.w, self.i2, self.i3, self.i5, self.k5, self.c5])
 
 
 @njit(cache=True)
-def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt, n_sub, n_log, out):
-    """Integrate the planar opening phase; fills ``out`` (n_log, N_OUT), returns the final state.
+def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, rest, t, dt, n_sub, n_log,
+                   S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, out, J):
+    """Integrate the opening phase closed loop; fills ``out`` (n_log, N_OUT) and J (n_log, N_J, 5).
 
     arm = [L, l4, m_a, c_a, i_a, m_b, c_b, i_b]; door = [side, r, I, F_h, b_h, k_s];
-    grasp = [k_t, c_t, k_r, c_r]; j1r/j4r = ``joint_row``; base (n_log*n_sub+1, 9) per step:
-    J1 x, y, vx, vy, ax, ay, yaw, yaw rate, yaw accel; qdes (same rows, 6): q1d, dq1d, ddq1d,
-    q4d, dq4d, ddq4d (used when active[i]); x0 = [phi, dphi, q1, dq1, q4, dq4];
-    rest = [d_t, d_n, w0] grasp rest offset in the leaf frame and yaw offset;
-    active = [a1, a4, kp1, kd1, kp4, kd4].
+    grasp = [k_t, c_t, k_r, c_r]; rows (5, 13) ``joint_row``; base (n_log*n_sub+1, 9) per step:
+    J1 x, y, vx, vy, ax, ay, yaw, yaw rate, yaw accel; qd_log (n_log, 5) the active joints' q_d
+    (NaN: not active); mode (5,); pitch ``PitchJoints.array``; x0 = [phi, dphi, q1, dq1, q4, dq4,
+    q2, dq2, q3, dq3, q5, dq5]; ts0 (5,) reducer torques at the start; rest = [d_t, d_n, w0] grasp
+    rest offset in the leaf frame and yaw offset; t (n_log,) the control samples' times.
+    At every sample the sensors are read and every joint's controller (``control.controller_step``:
+    Eq. (3.11)-(3.35) active, (3.7) passive) sets the motor torques held until the next one.
+    Returns the final state (as x0).
     """
     L, l4, m_a, c_a, i_a, m_b, c_b, i_b = arm[0], arm[1], arm[2], arm[3], arm[4], arm[5], arm[6], arm[7]
     side, rad, Id, Fh, bh, ks = door[0], door[1], door[2], door[3], door[4], door[5]
     kt, ct, kr, cr = grasp[0], grasp[1], grasp[2], grasp[3]
+    a2, bb, ww, i2, i3, i5, k5, c5 = pitch[0], pitch[1], pitch[2], pitch[3], pitch[4], pitch[5], pitch[6], pitch[7]
+    j1r, j2r, j3r, j4r, j5r = rows[0], rows[1], rows[2], rows[3], rows[4]
     phi, dphi, q1, dq1, q4, dq4 = x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]
+    q2, dq2, q3, dq3, q5, dq5 = x0[6], x0[7], x0[8], x0[9], x0[10], x0[11]
+    q5_rest = q5
     v_eps = 1e-4
     k_stop, c_stop = 2000.0, 20.0
-    ts1, ts4 = 0.0, 0.0
+    ts = ts0.copy()
+    qv, dqv = np.empty(5), np.empty(5)
+    comp = np.ones(5)
+    tff = np.zeros(5)
+    act = np.zeros(5)
+    active1 = mode[0] == 1.0
+    active4 = mode[3] == 1.0
+    Fx, Fy, Tg, tp5, a1, a4 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    stuck1, stuck4 = True, True
     step = 0
     for k in range(n_log):
+        qv[0], qv[1], qv[2], qv[3], qv[4] = q1, q2, q3, q4, q5
+        dqv[0], dqv[1], dqv[2], dqv[3], dqv[4] = dq1, dq2, dq3, dq4, dq5
+        rec = J[k]
+        _control_sample(S, t[k], qv, dqv, ts, qn[k], tn[k], noisy, P, TH, THK, iY, iI, iJ, hist, mode,
+                        qd_log[k], tff, comp, rec)
+        for i in range(5):
+            lim = rows[i, 10]
+            act[i] = min(max(rec[J_CMD, i], -lim), lim)
+        tm1, tm4 = act[0], act[3]
         for _sub in range(n_sub):
             b = base[step]
             px, py, vx, vy, ax_, ay_, psi, dpsi, ddpsi = b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8]
@@ -438,7 +752,6 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
             nx, ny = -side * sp, cp  # inward normal
             kx = side * rad * cp + rest[0] * ex + rest[1] * nx
             ky = rad * sp + rest[0] * ey + rest[1] * ny
-            # attachment velocity: rotation about the hinge at side*dphi... (d/dphi of position)
             dkx = (-side * rad * sp + rest[0] * (-side * sp) + rest[1] * (-side * cp)) * dphi
             dky = (rad * cp + rest[0] * cp + rest[1] * (-sp)) * dphi
             Fx = -kt * (tx_ - kx) - ct * (vtx - dkx)
@@ -472,23 +785,9 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
                 R2 += -k_stop * (q4 - j4r[11]) - c_stop * dq4
             elif q4 > j4r[12]:
                 R2 += -k_stop * (q4 - j4r[12]) - c_stop * dq4
-            # joint torques
-            # g_l(tau_s/gamma) only for driven joints: see the module docstring
-            f1, brk1 = _fric(dq1, ts1 if active[0] > 0.5 else 0.0, j1r)
-            f4, brk4 = _fric(dq4, ts4 if active[1] > 0.5 else 0.0, j4r)
-            # motor torques on the links: PD + friction feed-forward (active) or Eq. (3.7)
-            if active[0] > 0.5:
-                qd = qdes[step]
-                u = active[2] * (qd[0] - q1) + active[3] * (qd[1] - dq1) + M11 * qd[2]
-                tm1 = min(max((u + f1) / j1r[0], -j1r[10]), j1r[10])
-            else:
-                tm1 = passive_torque(dq1, ts1, j1r[8], j1r[9], 0.01, 0.1)
-            if active[1] > 0.5:
-                qd = qdes[step]
-                u = active[4] * (qd[3] - q4) + active[5] * (qd[4] - dq4) + M22 * qd[5]
-                tm4 = min(max((u + f4) / j4r[0], -j4r[10]), j4r[10])
-            else:
-                tm4 = passive_torque(dq4, ts4, j4r[8], j4r[9], 0.01, 0.1)
+            # joint friction; g_l(tau_s/gamma) only for driven joints: see the module docstring
+            f1, brk1 = _fric(dq1, ts[0] if active1 else 0.0, j1r)
+            f4, brk4 = _fric(dq4, ts[3] if active4 else 0.0, j4r)
             m1 = j1r[0] * tm1
             m4 = j4r[0] * tm4
             u1 = m1 - f1
@@ -545,8 +844,17 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
                 sd = dphi if abs(dphi) >= v_eps else tau_d
                 ddphi = (tau_d - (Fh if sd > 0 else -Fh)) / Id
             # reducer torques on the links (sensor), the rotor inertia is on the motor side
-            ts1 = u1 - j1r[1] * a1
-            ts4 = u4 - j4r[1] * a4
+            ts[0] = u1 - j1r[1] * a1
+            ts[3] = u4 - j4r[1] * a4
+            # the pitch joints: J2/J3 under gravity, J5 held by the grasp's pitch stiffness
+            c23 = math.cos(q2 + q3)
+            g3 = bb * c23 + ww
+            g2 = a2 * math.cos(q2) + g3
+            q2n, dq2n, ts[1], _ = joint_step(q2, dq2, act[1], -g2, i2, j2r, ts[1], dt, v_eps)
+            q3n, dq3n, ts[2], _ = joint_step(q3, dq3, act[2], -g3, i3, j3r, ts[2], dt, v_eps)
+            tp5 = -k5 * (q5 - q5_rest) - c5 * dq5
+            q5, dq5, ts[4], _ = joint_step(q5, dq5, act[4], tp5, i5, j5r, 0.0, dt, v_eps)
+            q2, dq2, q3, dq3 = q2n, dq2n, q3n, dq3n
             # semi-implicit Euler; a sliding joint (or the door) whose velocity reverses within
             # a step stops there (Karnopp: it is checked for sticking next step)
             o1, o4, od = dq1, dq4, dphi
@@ -565,12 +873,23 @@ def opening_kernel(arm, door, grasp, j1r, j4r, base, qdes, active, x0, rest, dt,
             step += 1
         o = out[k]
         o[0], o[1], o[2], o[3], o[4], o[5] = phi, dphi, q1, dq1, q4, dq4
-        o[6], o[7], o[8], o[9] = ts1, ts4, tm1, tm4
+        o[6], o[7], o[8], o[9] = ts[0], ts[3], tm1, tm4
         o[10], o[11], o[12] = Fx, Fy, Tg
         # torque of the grasp wrench about J4 (vertical): Tg + (tip - J4) x F
-        o[13] = Tg + l4 * (cw * Fy - sw * Fx)
+        o[13] = Tg + l4 * (math.cos(w) * Fy - math.sin(w) * Fx)
         o[14], o[15] = a1, a4
         o[16] = 1.0 if stuck1 else 0.0
         o[17] = 1.0 if stuck4 else 0.0
-    return np.array([phi, dphi, q1, dq1, q4, dq4])
+        o[18] = tp5
+    return np.array([phi, dphi, q1, dq1, q4, dq4, q2, dq2, q3, dq3, q5, dq5])
 
+
+@njit(cache=True)
+def command_samples(t, Q, DQ, TS, mode, QD, qn, tn, noisy, S, P, TH, THK, iY, iI, iJ, hist, J):
+    """Sensors and controllers over a phase whose motion is given (true Q, DQ, TS (N, 5)); fills J."""
+    n = Q.shape[1]
+    tff = np.zeros(n)
+    comp = np.ones(n)
+    for k in range(t.shape[0]):
+        _control_sample(S, t[k], Q[k], DQ[k], TS[k], qn[k], tn[k], noisy, P, TH, THK, iY, iI, iJ, hist,
+                        mode, QD[k], tff, comp, J[k])

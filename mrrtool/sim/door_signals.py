@@ -43,6 +43,16 @@ class PhaseSignals:
     wrench: np.ndarray
     mode: np.ndarray
     q_des: np.ndarray
+    qm: np.ndarray | None = None
+    dqm: np.ndarray | None = None
+    tsm: np.ndarray | None = None
+
+
+def recorded_signals(J: np.ndarray, mode: np.ndarray, wrench: np.ndarray) -> PhaseSignals:
+    """A phase's signals from a kernel's per-joint record J (N, ``door_plant.N_J``, 5): true and
+    sensed angles and torques, the controllers' commands and desired angles."""
+    return PhaseSignals(q=J[:, dp.J_Q], tau_s=J[:, dp.J_TS], tau_cmd=J[:, dp.J_CMD], wrench=wrench, mode=mode,
+                        q_des=J[:, dp.J_QD], qm=J[:, dp.J_QM], dqm=J[:, dp.J_DQM], tsm=J[:, dp.J_TSM])
 
 
 def chain_phase_signals(q, dq, ddq, dq0, tau_door, pull, grav, mode, q_des, driven, rows, gam, i_r) -> PhaseSignals:
@@ -83,59 +93,21 @@ def chain_phase_signals(q, dq, ddq, dq0, tau_door, pull, grav, mode, q_des, driv
     return PhaseSignals(q=q, tau_s=tau_s, tau_cmd=tau_cmd, wrench=wrench, mode=mode, q_des=q_des)
 
 
-def opening_signals(out, q_end, base, model: RobotModel, gam, all_active: bool, qdes, theta_d) -> PhaseSignals:
-    """Joint signals and wrist wrench of the opening phase from the kernel's output rows.
+def opening_wrench(out: np.ndarray, q: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """The wrist wrench (sensor frame) of the opening phase from ``door_plant.opening_kernel``'s rows.
 
-    J2/J3 are held at ``theta_d`` (Eq. 4.9 from the estimate); J5 (passive, at rest, unloaded
-    in the plane) gets 0 from Eq. (3.7), only the gravity feed-forward.
+    fz pull and fy lateral force from the planar grasp force, tx the torque about J4, ty the grasp's
+    pitch torque on the gripper (J5) beyond the weight it carried at the start (the sensor is tared).
     """
-    n = len(out)
-    q = np.tile(q_end, (n, 1))
-    q[:, 0] = out[:, dp.O_Q1]
-    q[:, 3] = out[:, dp.O_Q4]
-    grav = dp.gravity_loads(q, model)
-    tau_s = grav.copy()
-    tau_s[:, 0] = out[:, dp.O_TS1]
-    tau_s[:, 3] = out[:, dp.O_TS4]
-    tau_cmd = grav / gam[None, :]
-    tau_cmd[:, 0] = out[:, dp.O_TM1]
-    tau_cmd[:, 3] = out[:, dp.O_TM4]
-    m = MODE_ACTIVE if all_active else MODE_PASSIVE
-    mode = np.tile([m, MODE_ACTIVE, MODE_ACTIVE, m, MODE_PASSIVE], (n, 1))
-    q_des = q.copy()
-    q_des[:, 1:3] = theta_d
-    if all_active:
-        q_des[:, 0] = qdes[:, 0]
-        q_des[:, 3] = qdes[:, 3]
-    # wrist wrench in the sensor frame
     w = base[:, 6] + q[:, 0] + q[:, 3]
     cw, sw = np.cos(w), np.sin(w)
     Fx, Fy = out[:, dp.O_FX], out[:, dp.O_FY]
-    wrench = np.zeros((n, 6))
+    wrench = np.zeros((len(out), 6))
     wrench[:, 2] = Fx * cw + Fy * sw
     wrench[:, 1] = Fx * sw - Fy * cw
     wrench[:, 3] = out[:, dp.O_TZJ4]
-    return PhaseSignals(q=q, tau_s=tau_s, tau_cmd=tau_cmd, wrench=wrench, mode=mode, q_des=q_des)
-
-
-def joint_sensor_readings(rng, robot: RobotModel, q, tau_s, dt: float, noisy: bool):
-    """Encoder quantisation + differenced, low-passed velocity; torque-sensor noise + bias."""
-    if not noisy:
-        dq = np.gradient(q, dt, axis=0)
-        return q.copy(), dq, tau_s.copy()
-    res = np.array([2 * np.pi / (4 * robot.sensors.encoder_lines * j.gear_ratio) for j in robot.joints[:5]])
-    offs = rng.uniform(0, 1, size=5) * res
-    # white link-angle noise of a few counts (ours), then the encoder's quantisation
-    qm = np.round((q + rng.normal(0.0, ANGLE_NOISE, size=q.shape) + offs) / res) * res - offs
-    raw = np.vstack([np.zeros((1, 5)), np.diff(qm, axis=0) / dt])
-    alpha = 1.0 - math.exp(-2 * math.pi * robot.sensors.velocity_filter_hz * dt)
-    dqm = np.empty_like(raw)
-    acc = raw[0].copy()
-    for k in range(len(raw)):
-        acc = acc + alpha * (raw[k] - acc)
-        dqm[k] = acc
-    tsm = tau_s + robot.sensors.torque_bias + rng.normal(0.0, robot.sensors.torque_noise, size=tau_s.shape)
-    return qm, dqm, tsm
+    wrench[:, 4] = out[:, dp.O_TP5]
+    return wrench
 
 
 def wrench_and_odometry_readings(rng, wrench, base, noisy: bool) -> tuple[np.ndarray, np.ndarray]:
