@@ -89,13 +89,17 @@ def test_log_layout(default_run):
     # estimation: J2 in torque mode, the others passive; opening: J1, J4, J5 passive, J2/J3 active
     np.testing.assert_array_equal(log.mode[est][0], [MODE_PASSIVE, MODE_TORQUE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE])
     np.testing.assert_array_equal(log.mode[opening][0], [MODE_PASSIVE, MODE_ACTIVE, MODE_ACTIVE, MODE_PASSIVE, MODE_PASSIVE])
-    # the door was closed at the start and opened 12 deg during estimation, base still
+    # the door was closed at the start; J2's push (released when J2 has turned as far as 12 deg
+    # need) opened it 12 deg plus the coast of the chain after the release, base still
     d = np.degrees(log.truth["door_angle"])
-    assert d[0] == 0.0 and d[est].max() == pytest.approx(12.0, abs=0.01)
+    assert d[0] == 0.0 and 12.0 <= d[est].max() <= 13.0
     assert np.ptp(log.truth["base_true_x"][est]) == 0.0
-    # J2/J3 held at the estimate's theta2d/theta3d while opening
+    # J2/J3 held at the estimate's theta2d/theta3d while opening by the distributed law: they
+    # settle within 1 deg after the switch (J2 within its stiction once q_d stops) and stay there
     np.testing.assert_allclose(log.q_des[opening][:, 1], default_run.estimate.theta2d, atol=1e-12)
-    assert np.abs(log.q[opening][:, 1] + log.q[opening][:, 2]).max() < 1e-3
+    err = np.degrees(np.abs(log.q[opening][:, 1:3] - log.q_des[opening][:, 1:3]))
+    assert err.max() < 1.0
+    assert np.ptp(log.q[opening][200:, 1:3], axis=0).max() < 1e-3
     # truth values
     for key in ("radius", "knob_height", "hinge", "estimate", "success", "base_start"):
         assert key in log.truth
@@ -106,7 +110,9 @@ def test_heading_offset_2deg():
     run = run_door_task(heading_offset_deg=2.0, noise="none")
     s = run.summary
     assert s["success"]
-    assert s["peak_wrist_torque_nm"] <= 3.5  # thesis: 3 N m
+    # thesis: 3 N m. Ours stays at the DAUJ's passive threshold (2.02 N m) plus the viscous and
+    # stick-slip margin of the slow base: 2.23 N m measured; 2.5 leaves 0.27 N m for seeds/noise
+    assert s["peak_wrist_torque_nm"] <= 2.5
     # the true path is the plan turned by 2 deg about the hinge: the base ends ~2 deg off
     tr = run.log.truth
     end_true = math.atan2(tr["base_true_y"][-1], tr["base_true_x"][-1])
@@ -245,3 +251,45 @@ def test_bad_settings_name_their_parameter_and_the_command_its_option(tmp_path):
     assert err.value.parameter == "noise"
     res = CliRunner().invoke(cli, ["simulate", "door-task", "-o", str(tmp_path / "x.csv"), "--open-angle-deg", "10"])
     assert res.exit_code == 2 and "--open-angle-deg" in res.stderr
+
+
+def test_replay_reproduces_every_joints_command(default_run, tmp_path):
+    """The simulator runs control.controller_step on the logged (sensed) signals at the logged
+    samples with the logged settings, so replay-controller recomputes every joint's command; the
+    only difference left is the CSV's float text (shortest round trip: exact)."""
+    from mrrtool.io import write_log
+    from mrrtool.replay import replay_open_loop
+    from mrrtool.robot import load_robot
+
+    log = default_run.log
+    assert log.meta["controller"]["gains"]["load_term"] is True
+    path = tmp_path / "door.csv"
+    write_log(log, path)
+    back = read_log(path)
+    result = replay_open_loop(back, load_robot("mobile-mrr"))
+    rms = np.sqrt(np.mean(log.tau_cmd ** 2, axis=0))
+    for j, r in zip(result.joints, rms):
+        assert j.n_compared > 9000, j.name
+        assert j.tau_max_diff <= 1e-9 * r, (j.name, j.tau_max_diff, r)
+
+
+def test_estimation_is_closed_loop(default_run):
+    """J2 in torque mode: its gravity hold plus a push that ramps while J2 is slow and is released
+    after J2's travel; the door's motion follows (it starts late, accelerates, coasts to a stop)."""
+    log = default_run.log
+    est = log.t <= log.meta["phases"]["estimation"][1]
+    cmd = log.tau_cmd[est, 1]
+    hold = cmd[0]
+    assert cmd.max() > hold + 0.2 and cmd[-1] == pytest.approx(hold)
+    d = np.degrees(log.truth["door_angle"][est])
+    t = log.t[est]
+    assert t[np.argmax(d > 0.01)] > 0.3  # the chain's breakaway takes J2's ramp some time
+    assert np.all(np.diff(d) >= -1e-9) and np.ptp(d[-20:]) == 0.0  # opened, then stopped by friction
+    # the passive joints ran Eq. (3.7): their commands are +-F_m or 0
+    from mrrtool.robot import load_robot
+
+    robot = load_robot("mobile-mrr")
+    for i in (0, 2, 3, 4):
+        fm = robot.joints[i].compensation
+        vals = np.unique(np.round(log.tau_cmd[est, i], 12))
+        assert set(vals) <= {0.0, round(fm[0], 12), round(-fm[1], 12)}, (i, vals)

@@ -101,18 +101,33 @@ def _arm(robot):
     return dp.PlanarArm.from_robot(robot, t2, -t2)
 
 
-def _kernel_run(robot, base_rows, n_log, n_sub=4, dt=1e-3, hinge_friction=1e6, active=None, qdes=None):
+def _kernel_run(robot, base_rows, n_log, n_sub=4, dt=1e-3, hinge_friction=1e6, active=False):
+    """The opening kernel with J2/J3 active at theta2d/theta3d and J1/J4 passive (or ``active``:
+    holding q = 0 under the distributed law), noise-free sensors, the default gains."""
+    from mrrtool.control import Gains, controller_arrays, new_state
+
     arm = _arm(robot)
-    rows = [dp.joint_row(j) for j in robot.joints]
+    t2 = theta2d_for_height(0.40, robot)
+    rows = np.array([dp.joint_row(j) for j in robot.joints])
     out = np.zeros((n_log, dp.N_OUT))
-    act = np.zeros(6) if active is None else active
-    qd = np.zeros((len(base_rows), 6)) if qdes is None else qdes
+    J = np.zeros((n_log, dp.N_J, 5))
+    mode = np.array([1 if active else 0, 1, 1, 1 if active else 0, 0], dtype=np.int64)
+    qd = np.full((n_log, 5), np.nan)
+    qd[:, 1], qd[:, 2] = t2, -t2
+    if active:
+        qd[:, 0], qd[:, 3] = 0.0, 0.0
+    x0 = np.zeros(12)
+    x0[6], x0[8] = t2, -t2
+    ts0 = dp.gravity_loads(np.array([[0.0, t2, -t2, 0.0, 0.0]]), robot)[0]
+    S = dp.sensor_state(robot, np.zeros(5), n_sub * dt)
+    pitch = dp.PitchJoints.from_robot(robot, t2, -t2, dp.GraspModel())
     dp.opening_kernel(
         np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),
-        np.array([1.0, 0.84, 4.0, hinge_friction, 0.2, 0.0]),
-        np.array([2e4, 250.0, 50.0, 3.0]), rows[0], rows[3], base_rows, qd, act,
-        np.zeros(6), np.zeros(3), dt / n_sub, n_sub, n_log, out)
-    return arm, out
+        np.array([1.0, 0.84, 4.0, hinge_friction, 0.2, 0.0]), np.array([2e4, 250.0, 50.0, 3.0]), rows,
+        base_rows, qd, mode, pitch.array(), x0, ts0, np.zeros(3), np.arange(n_log) * n_sub * dt, dt, n_sub,
+        n_log, S, np.zeros((n_log, 5)), np.zeros((n_log, 5)), False,
+        *controller_arrays(robot, Gains(load_term=True)), *new_state(5), out, J)
+    return arm, out, J
 
 
 def _base_about_j1(robot, arm, t, yaw_rate):
@@ -129,9 +144,12 @@ def _base_about_j1(robot, arm, t, yaw_rate):
 def test_kernel_at_rest_stays_at_rest(robot):
     t = np.arange(2001) * 2.5e-4
     arm = _arm(robot)
-    _, out = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.0), 500)
+    _, out, J = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.0), 500)
     assert np.all(out[:, [dp.O_DQ1, dp.O_DQ4, dp.O_DPHI]] == 0.0)
     assert np.abs(out[:, [dp.O_FX, dp.O_FY]]).max() < 1e-9
+    # J2/J3 hold theta2d/theta3d against gravity under the distributed law, J5 stays where the grasp holds it
+    assert np.abs(J[:, dp.J_Q, 1:3] - J[0, dp.J_Q, 1:3]).max() < 1e-6
+    assert np.all(J[:, dp.J_Q, 4] == 0.0)
 
 
 def test_kernel_passive_breakaway_at_threshold(robot):
@@ -139,7 +157,7 @@ def test_kernel_passive_breakaway_at_threshold(robot):
     torque passes Joint.passive_threshold (Eq. 3.7 with Eq. 2.22, Karnopp)."""
     t = np.arange(4 * 3000 + 1) * 2.5e-4
     arm = _arm(robot)
-    _, out = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000)
+    _, out, _ = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000)
     thr1 = robot.joints[0].passive_threshold
     thr4 = robot.joints[3].passive_threshold
     # J1 turned with the base at first, then slipped (the base turns, the arm must stay)
@@ -157,21 +175,16 @@ def test_kernel_passive_breakaway_at_threshold(robot):
 
 
 def test_kernel_active_joint_is_stiff(robot):
-    """Active (PD) J1, J4 holding q = 0 against the same motion: far larger internal forces."""
+    """Active J1, J4 (the distributed law) holding q = 0 against the same motion: far larger internal
+    forces, the motor torques within their limits."""
     t = np.arange(4 * 3000 + 1) * 2.5e-4
     arm = _arm(robot)
-    rows = [dp.joint_row(j) for j in robot.joints]
-    M22 = arm.m_b * arm.c_b ** 2 + arm.i_b + rows[3][1]
-    M11 = arm.m_a * arm.c_a ** 2 + arm.i_a + arm.m_b * (arm.forearm + arm.c_b) ** 2 + rows[0][1]
-    w = 2 * math.pi * 20
-    act = np.array([1.0, 1.0, M11 * w * w, 2 * 0.8 * M11 * w, M22 * w * w, 2 * 0.8 * M22 * w])
-    _, out_a = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000, active=act)
-    _, out_p = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000)
+    _, out_a, J = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000, active=True)
+    _, out_p, _ = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.05), 3000)
     force = lambda o: np.hypot(o[:, dp.O_FX], o[:, dp.O_FY]).max()
     assert np.isfinite(out_a).all()
-    # the active J1 resists the base with all it has: it runs into its motor torque limit
-    assert np.abs(out_a[:, dp.O_TM1]).max() == pytest.approx(robot.joints[0].torque_limit)
     assert np.abs(out_a[:, dp.O_TZJ4]).max() > 5 * np.abs(out_p[:, dp.O_TZJ4]).max()
     assert force(out_a) > 10 * force(out_p)
-    # the motor torque limit binds: J4 cannot exceed gamma * torque_limit on the link
+    # the applied motor torques never exceed the limits (the commands may)
+    assert np.abs(out_a[:, dp.O_TM1]).max() <= robot.joints[0].torque_limit + 1e-12
     assert np.abs(out_a[:, dp.O_TM4]).max() <= robot.joints[3].torque_limit + 1e-12
