@@ -315,46 +315,21 @@ class _Phase:
     t: np.ndarray
     door_angle: np.ndarray
     signals: ds.PhaseSignals
-    door_rate: np.ndarray | None = None
+    door_rate: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
 class _GraspChain:
-    """q(phi) of the grasp chain at no load and at +-f_ref, quadratic in the pull, Newton-refined."""
+    """q(phi) of the grasp chain (``door_plant.closed_chain``), solved to 1.5 x the trial opening."""
 
     task: _Task
-    k_trans: float
-    f_ref: float
     unloaded: dp.ChainCurve
-    pulled: dp.ChainCurve
-    pushed: dp.ChainCurve
 
     @classmethod
     def solve(cls, task: _Task, cfg: DoorTaskConfig) -> _GraspChain:
         phi_e = cfg.estimation_angle
-        f_ref = max(20.0, 1.5 * (cfg.hinge_friction + cfg.spring * phi_e
-                                 + cfg.leaf_inertia * 6 * phi_e / cfg.estimation_time ** 2) / cfg.radius)
-        curves = [dp.closed_chain(task.start, task.model, task.door, phi_e * 1.5, pull=(lambda p, f=f: f),
-                                  k_trans=cfg.grasp.k_trans, n_grid=61, limits_upto=phi_e)
-                  for f in (0.0, f_ref, -f_ref)]
-        return cls(task, cfg.grasp.k_trans, f_ref, *curves)
-
-    def phase(self, t, phi, dphi, ddphi, mode: list[int], driven: tuple[int, ...], commanded: bool) -> _Phase:
-        """Signals of a prescribed door motion; ``driven`` joints carry the load (``commanded``: q_des = q)."""
-        task = self.task
-        tau_door = task.door.resisting_torque(phi, dphi, ddphi)
-        pull = tau_door / task.door.radius
-        q0, dq0, ddq0 = self.unloaded(phi), self.unloaded(phi, 1), self.unloaded(phi, 2)
-        qp, qm_ = self.pulled(phi), self.pushed(phi)
-        f = pull[:, None] / self.f_ref
-        q = q0 + f * (qp - qm_) / 2 + f * f * (qp - 2 * q0 + qm_) / 2
-        q = dp.refine_chain(q, phi, pull, task.start, task.model, task.door, self.k_trans)
-        dq = dq0 * dphi[:, None]
-        ddq = ddq0 * dphi[:, None] ** 2 + dq0 * ddphi[:, None]
-        grav = dp.gravity_loads(q, task.model)
-        signals = ds.chain_phase_signals(q, dq, ddq, dq0, tau_door, pull, grav, np.tile(mode, (len(q), 1)),
-                                         q if commanded else q * np.nan, driven, task.rows, task.gam, task.i_r)
-        return _Phase(t=t, door_angle=phi, signals=signals)
+        return cls(task, dp.closed_chain(task.start, task.model, task.door, phi_e * 1.5, k_trans=cfg.grasp.k_trans,
+                                         n_grid=61, limits_upto=phi_e))
 
 
 @dataclass(frozen=True)
@@ -453,10 +428,9 @@ def _chain_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.nda
     J = np.zeros((n, dp.N_J, 5))
     X = np.zeros((n, dp.N_X))
     qn, tn = loop.noise(n)
-    no_trail = np.zeros_like(q0)  # the grasp's trailing is left out here (docs/design.md)
     modes = np.array(mode, dtype=np.int64)
-    dp.chain_kernel(grid, q0, no_trail, no_trail, chain.unloaded(phis, 1), chain.unloaded(phis, 2),
-                    dp.gravity_loads(q0, task.model), chain.f_ref, np.array(task.rows), _door_row(task.door),
+    dp.chain_kernel(grid, q0, chain.unloaded(phis, 1), chain.unloaded(phis, 2),
+                    dp.gravity_loads(q0, task.model), np.array(task.rows), _door_row(task.door),
                     modes, tff, push, qd, t, task.dt_log, _n_sub(cfg, task), loop.sensors, qn, tn, loop.noisy,
                     *loop.arrays, *loop.state, x0, J, X)
     phi = X[:, dp.X_PHI]
@@ -686,7 +660,7 @@ def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase
     q = J[:, dp.J_Q]
     wrench = ds.opening_wrench(out, q, base[:-1:n_sub][:n_log])
     signals = ds.recorded_signals(J, np.tile(mode, (n_log, 1)), wrench)
-    return _Phase(t=t, door_angle=out[:, dp.O_PHI], signals=signals), out
+    return _Phase(t=t, door_angle=out[:, dp.O_PHI], signals=signals, door_rate=out[:, dp.O_DPHI]), out
 
 
 # ------------------------------------------------------------------------------------------
@@ -770,7 +744,6 @@ def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: Doo
     t_open0 = float(opening.t[0])
     t = np.concatenate([p.t for p in phases])
     q = np.vstack([s.q for s in sig])
-    tau_s = np.vstack([s.tau_s for s in sig])
     wrench = np.vstack([s.wrench for s in sig])
     door_angle = np.concatenate([p.door_angle for p in phases])
     t_o = opening.t - t_open0

@@ -1,54 +1,55 @@
-"""Door + grasp + arm + base physics of the door task (thesis ch. 4, sec. 4.5-4.6).
+"""Door + grasp + arm + base physics of the door task (thesis ch. 4, sec. 4.5-4.6), closed loop.
 
 Frames, angles and ``side`` are those of ``mrrtool.kinematics`` (door frame {G}: hinge on the origin,
 closed leaf on x_G, the door opening towards +y_G; door angle phi; base pose (x, y, yaw) of the
 base centre in {G}; arm frame {O} = {B} turned +90 deg at ``robot.arm.mount``).
 
-Two models, one per kind of motion:
+Every joint module reads its own sensors (``read_sensors``: encoder, velocity estimate, torque
+sensor) once per control sample (the log's samples) and its controller sets the motor torque
+held until the next sample: ``mrrtool.control.controller_step``, the code ``replay-controller``
+runs -- the distributed law Eq. (3.11)-(3.35) for active joints, Eq. (3.7) for passive ones, an
+open-loop torque in torque mode. The physics runs at ``dt`` below that. Models, one per kind of
+motion:
 
-1. **Pre-opening (estimation + switch), base still** -- ``closed_chain``. The arm and the door
-   form a closed chain: the grasp holds the knob's position (3 constraints) and keeps the
-   approach axis along the leaf's inward normal -n(phi) (2 constraints); rotation about the
-   knob's own axis is free (a knob turns). Five joints + the door angle - five constraints = one
-   degree of freedom, so ``q(phi)`` follows from phi alone (solved by Newton on Eq. 4.3-4.5 and
-   the chain's orientation ``Rz(q1) Rx(-q23) Rz(q4) Rx(-q5)``, which reproduces Eq. 4.3-4.5).
-   During estimation J2 drives that one DOF; J2's torque is obtained from the virtual work of
-   the chain (``door_signals.chain_phase_signals``): J2 q2' = tau_door - sum_passive tau_i q_i' (q' = dq/dphi),
-   with tau_door = I phi'' + hinge friction + spring (quasi-static arm, dynamic door). The
-   grasp compliance is kept: the tip trails the knob by |F|/k along the pull direction.
-   Consequence (noted, not a choice): with the base still, bringing J2/J3 back to theta2d /
-   theta3d runs the same chain backwards, so the door returns to the angle at which
-   ``|J4(phi) - J1| = L`` -- the angle ``planning.door_state`` predicts for the start pose.
+1. **Pre-opening (estimation + switch), base still** -- ``closed_chain`` and ``chain_kernel``.
+   The arm and the door form a closed chain: the grasp holds the knob's position (3
+   constraints) and keeps the approach axis along the leaf's inward normal -n(phi) (2
+   constraints); rotation about the knob's own axis is free (a knob turns). Five joints + the
+   door angle - five constraints = one degree of freedom, so ``q(phi)`` follows from phi alone
+   (Newton on Eq. 4.3-4.5 and the chain's orientation ``Rz(q1) Rx(-q23) Rz(q4) Rx(-q5)``, which
+   reproduces Eq. 4.3-4.5). ``chain_kernel`` integrates phi under the joints' motor torques,
+   their friction (Eq. 2.22), gravity, the rotor inertias and the door (leaf inertia, hinge
+   clamp, viscous, spring, stop), Karnopp stick-slip for the whole chain. Consequence (noted,
+   not a choice): with the base still, bringing J2 back to theta2d runs the chain backwards, so
+   the door returns to the angle at which ``|J4(phi) - J1| = L`` -- the angle
+   ``planning.door_state`` predicts for the start pose.
 
 2. **Opening phase** -- ``opening_kernel`` (numba). With J2/J3 at theta2d/theta3d the problem is
-   planar (J4's axis is vertical when theta2 + theta3 = 0): body A (links 1-3) turns about J1 on the moving base, body B (links
-   4-5, J5 locked by its own friction since nothing loads it) turns about J4; the door leaf
-   turns about the hinge. Coupled by the grasp, a spring-damper in the plane (``GraspModel``:
-   2e4 N/m, 50 N m/rad about the vertical; ours) whose rest pose is the pose at the start of
-   the phase, so the grasp force is the internal force. Rigid-body dynamics of A + B with the
-   base's J1 acceleration and yaw as inputs (the base is a velocity-controlled differential
-   drive, much heavier than the arm: kinematic), rotor inertias I_m gamma^2 on each joint.
-   Joint friction is Eq. (2.22) on the link side (gamma Fr(q', tau_s)); passive joints get the
-   feed-forward of Eq. (3.7) (``mrrtool.control.passive_torque``), so they stick until the
-   external torque passes gamma (g_l Fc + Fs - F_m) ~ ``Joint.passive_threshold`` (Karnopp
-   stick-slip: a stuck joint holds any torque below that, exactly). Passive joints use g_l = 1:
-   a back-driven joint transmits only its own friction, and evaluating g_l on it makes the
-   breakaway a fixed point 1/(1 - g1 Fc) times larger (x4.3 for the mobile MRR's J1), which
-   contradicts the measured Table 3.1 thresholds the robot's compensation reproduces (the
-   thesis's ~2 N m for the DAUJ). Active joints: link-side
-   PD on the planned angles with friction feed-forward and the motor torque limit (the tracking
-   behaviour of a position-controlled joint, not the distributed law's adaptive terms); their
-   friction keeps g_l(tau_s/gamma) and the same stick-slip logic. Joint
-   limits are hard stops (stiff spring-dampers). Door: leaf inertia, hinge friction ("clamp",
-   Coulomb with stiction + small viscous), optional closing spring, door stop at phi = 0.
-   Semi-implicit Euler at the door task's ``dt`` (default 1 ms).
+   planar (J4's axis is vertical when theta2 + theta3 = 0): body A (links 1-3) turns about J1 on
+   the moving base, body B (links 4-5) turns about J4; the door leaf turns about the hinge.
+   Coupled by the grasp, a spring-damper in the plane (``GraspModel``: 2e4 N/m, 50 N m/rad about
+   the vertical; ours) whose rest pose is the pose at the start of the phase, so the grasp force
+   is the internal force. Rigid-body dynamics of A + B with the base's J1 acceleration and yaw as
+   inputs (the base is a velocity-controlled differential drive, much heavier than the arm:
+   kinematic), rotor inertias I_m gamma^2 on each joint. Out of the plane (``PitchJoints``): J2,
+   J3 each turn their links against gravity; J5, passive with J4 (the DAUJ is one unit, sec.
+   4.5.1 step 4), turns the gripper against the grasp's pitch stiffness. Joint friction is Eq.
+   (2.22) on the link side (gamma Fr(q', tau_s)); passive joints get the feed-forward of Eq.
+   (3.7), so they stick until the external torque passes gamma (g_l Fc + Fs - F_m) ~
+   ``Joint.passive_threshold`` (Karnopp stick-slip: a stuck joint holds any torque below that,
+   exactly). Passive joints use g_l = 1: a back-driven joint transmits only its own friction,
+   and evaluating g_l on it makes the breakaway a fixed point 1/(1 - g1 Fc) times larger (x4.3
+   for the mobile MRR's J1), which contradicts the measured Table 3.1 thresholds the robot's
+   compensation reproduces (the thesis's ~2 N m for the DAUJ). Driven joints keep
+   g_l(tau_s/gamma). Joint limits are hard stops (stiff spring-dampers). Semi-implicit Euler at
+   the door task's ``dt`` (default 1 ms).
 
 Wrist force sensor (``door_signals``): at the DAUJ centre (J4/J5 intersection), tared with the
 gripper hanging free, so it reads the grasp wrench the knob exerts on the gripper, moved to the
 DAUJ centre. Sensor frame: z along the approach axis (towards the knob), x vertical up, y = z x x
 (to the right of the approach). So ``fz`` is the pull (positive = tension), ``fy`` the lateral
 force, ``tx`` the torque about the vertical (the yaw axis of the DAUJ, J4), ``ty`` about the
-pitch axis (J5). In the planar phase fx, ty, tz carry no load.
+pitch axis (J5). In the opening phase fx and tz carry no load.
 """
 
 from __future__ import annotations
@@ -114,14 +115,6 @@ class GraspModel:
     c_trans: float = 250.0
     k_rot: float = 50.0
     c_rot: float = 3.0
-
-
-@dataclass(frozen=True)
-class ActiveGains:
-    """Link-side PD of a position-controlled joint in the planar model (ours): ~20 Hz bandwidth."""
-
-    bandwidth_hz: float = 20.0
-    damping: float = 0.8
 
 
 @dataclass(frozen=True)
@@ -498,13 +491,15 @@ def _interp_row(G, phi, grid, out):
 
 
 @njit(cache=True)
-def chain_kernel(grid, Q0, QA, QB, D0, DD0, GRV, f_ref, rows, door, mode, tff, push, qd_log, t, dt_log, n_sub,
+def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t, dt_log, n_sub,
                  S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, x0, J, X):
     """The estimation phase as one degree of freedom phi (the closed chain q(phi)), closed loop.
 
-    Chain tables on the phi grid (``grid`` = [phi_0, step]): q(phi) = Q0 + f QA + f^2 QB with f =
-    pull / f_ref (the grasp's trailing), D0 = dq/dphi, DD0 = d2q/dphi2 and GRV the joints' gravity
-    loads. ``rows`` (5, 13) ``joint_row``; door = [side, r, I, F_h, b_h, k_s]; mode (5,) the
+    Chain tables on the phi grid (``grid`` = [phi_0, step]): q(phi) = Q0, D0 = dq/dphi, DD0 =
+    d2q/dphi2 and GRV the joints' gravity loads. The grasp is rigid here: its trailing (|F|/k,
+    ``closed_chain``'s ``pull``) is left out, because near the closed door the chain is nearly
+    singular (|dq/dphi| up to 15) and quasi-static trailing would make the angles jump with the
+    force. ``rows`` (5, 13) ``joint_row``; door = [side, r, I, F_h, b_h, k_s]; mode (5,) the
     joints' working modes; tff (5,) the torque-mode command (motor side) before the push;
     qd_log (N, 5) the active joints' q_d (NaN: not active).
     push = [joint, rate, t_start, travel, sign, speed]: the torque-mode joint's link torque
@@ -521,13 +516,13 @@ def chain_kernel(grid, Q0, QA, QB, D0, DD0, GRV, f_ref, rows, door, mode, tff, p
     """
     n = 5
     N = t.shape[0]
-    side, rad, Id, Fh, bh, ks = door[0], door[1], door[2], door[3], door[4], door[5]
+    rad, Id, Fh, bh, ks = door[1], door[2], door[3], door[4], door[5]
     pj = int(push[0])
     phi, dphi = x0[0], x0[1]
     ts = x0[2:7].copy()
     v_eps = 1e-5
     h = dt_log / n_sub
-    q0, qa, qb, d0, dd0, grv = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    d0, dd0, grv = np.empty(n), np.empty(n), np.empty(n)
     q, dq = np.empty(n), np.empty(n)
     comp = np.ones(n)
     tq = np.empty(n)
@@ -538,13 +533,9 @@ def chain_kernel(grid, Q0, QA, QB, D0, DD0, GRV, f_ref, rows, door, mode, tff, p
     state = 0  # 0 pushing, 2 released
     q_start = 0.0
     for k in range(N):
-        _interp_row(Q0, phi, grid, q0)
-        _interp_row(QA, phi, grid, qa)
-        _interp_row(QB, phi, grid, qb)
+        _interp_row(Q0, phi, grid, q)
         _interp_row(D0, phi, grid, d0)
-        f = pull / f_ref
         for i in range(n):
-            q[i] = q0[i] + f * qa[i] + f * f * qb[i]
             dq[i] = d0[i] * dphi
         # the torque-mode joint's push, from its own encoder
         rec = J[k]
@@ -571,9 +562,8 @@ def chain_kernel(grid, Q0, QA, QB, D0, DD0, GRV, f_ref, rows, door, mode, tff, p
             _interp_row(DD0, phi, grid, dd0)
             _interp_row(GRV, phi, grid, grv)
             ieff = Id
-            drive = -bh * dphi - ks * phi
-            if phi < 0.0:
-                drive += -2.0e4 * phi - 100.0 * dphi  # the door stop
+            stop = -2.0e4 * phi - 100.0 * dphi if phi < 0.0 else 0.0  # the door stop (frame)
+            drive = -bh * dphi - ks * phi + stop
             cap = Fh
             for i in range(n):
                 ri = rows[i]
@@ -601,7 +591,7 @@ def chain_kernel(grid, Q0, QA, QB, D0, DD0, GRV, f_ref, rows, door, mode, tff, p
                 stuck = False
             for i in range(n):
                 ts[i] = rows[i, 0] * tq[i] - fr[i] - rows[i, 1] * (d0[i] * ddphi + dd0[i] * dphi * dphi)
-            pull = (Id * ddphi + fh_used + bh * dphi + ks * phi) / rad
+            pull = (Id * ddphi + fh_used + bh * dphi + ks * phi - stop) / rad
             new = dphi + ddphi * h
             if stuck or dphi * new < 0.0:
                 new = 0.0

@@ -1,11 +1,9 @@
 """What the door robot's sensors log during the door task, from the plant's motion (thesis sec. 4.6).
 
-- ``chain_phase_signals``: joint torques, motor commands and the wrist wrench of a closed-chain
-  phase (base still; ``door_plant.closed_chain``), by the chain's virtual work.
-- ``opening_signals``: the same for the planar opening phase, from ``door_plant.opening_kernel``'s
-  output.
-- ``joint_sensor_readings`` / ``wrench_and_odometry_readings``: the sensors (encoders, torque
-  sensors, wrist force sensor, odometry) that read them.
+- ``recorded_signals``: a phase's joint signals from a kernel's record (the joints' sensors and
+  controllers run inside ``door_plant``'s kernels: ``door_plant.read_sensors``).
+- ``opening_wrench``: the wrist wrench of the opening phase from ``door_plant.opening_kernel``.
+- ``wrench_and_odometry_readings``: the wrist force sensor and the odometry that read them.
 
 Sensor models (``noise="realistic"``): encoder quantisation 2 pi/(4 lines gamma) at the link plus
 white angle noise of 2e-5 rad (~5 counts; ours: torsional micro-motion of reducer and grasp,
@@ -19,13 +17,10 @@ is described in ``door_plant``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..log import MODE_ACTIVE, MODE_PASSIVE
-from ..robot import RobotModel
 from . import door_plant as dp
 
 WRENCH_NOISE = (0.2, 0.02)  # N, N m (ours)
@@ -35,7 +30,9 @@ ANGLE_NOISE = 2e-5  # rad rms per joint and sample, ~5 counts (ours, see the mod
 
 @dataclass(frozen=True, eq=False)
 class PhaseSignals:
-    """The true (noise-free) signals of one phase, one row per log sample, J1..J5 columns."""
+    """One phase's signals, one row per log sample, J1..J5 columns: true angles and reducer
+    torques, commands, wrist wrench (true), modes, desired angles, and what the sensors read
+    (encoder angle ``qm``, velocity estimate ``dqm``, torque sensor ``tsm``)."""
 
     q: np.ndarray
     tau_s: np.ndarray
@@ -43,9 +40,9 @@ class PhaseSignals:
     wrench: np.ndarray
     mode: np.ndarray
     q_des: np.ndarray
-    qm: np.ndarray | None = None
-    dqm: np.ndarray | None = None
-    tsm: np.ndarray | None = None
+    qm: np.ndarray
+    dqm: np.ndarray
+    tsm: np.ndarray
 
 
 def recorded_signals(J: np.ndarray, mode: np.ndarray, wrench: np.ndarray) -> PhaseSignals:
@@ -53,44 +50,6 @@ def recorded_signals(J: np.ndarray, mode: np.ndarray, wrench: np.ndarray) -> Pha
     sensed angles and torques, the controllers' commands and desired angles."""
     return PhaseSignals(q=J[:, dp.J_Q], tau_s=J[:, dp.J_TS], tau_cmd=J[:, dp.J_CMD], wrench=wrench, mode=mode,
                         q_des=J[:, dp.J_QD], qm=J[:, dp.J_QM], dqm=J[:, dp.J_DQM], tsm=J[:, dp.J_TSM])
-
-
-def chain_phase_signals(q, dq, ddq, dq0, tau_door, pull, grav, mode, q_des, driven, rows, gam, i_r) -> PhaseSignals:
-    """Joint torques and wrist wrench of a closed-chain phase (quasi-static arm, dynamic door).
-
-    Passive joints: tau_link = gamma (F_m sign q' - Fr(q')) (Eq. 3.7 with Eq. 2.22, smooth
-    sign); pitch joints also carry a gravity feed-forward. ``driven`` joints share the chain's
-    load by virtual work, all on the first of them: J q' = tau_door - sum_passive tau_i q_i'.
-    """
-    n = len(q)
-    tau_link = np.zeros((n, 5))
-    tau_m = np.zeros((n, 5))
-    for i in range(5):
-        if i in driven:
-            continue
-        r = rows[i]
-        fm = np.where(dq[:, i] >= 0, r[8], r[9])
-        sg = np.tanh(dq[:, i] / 1e-3)
-        tau_m[:, i] = fm * sg
-        fr = dp.link_friction(dq[:, i], 0.0, r)  # g_l = 1 when back-driven (door_plant)
-        tau_link[:, i] = gam[i] * tau_m[:, i] - fr
-    lead = driven[0]
-    passive = [i for i in range(5) if i not in driven]
-    work = tau_door - np.sum(tau_link[:, passive] * dq0[:, passive], axis=1)
-    d2 = dq0[:, lead]
-    d2 = np.where(np.abs(d2) > 1e-6, d2, np.sign(d2) * 1e-6 + (d2 == 0) * 1e-6)
-    tau_link[:, lead] = work / d2
-    tau_s = tau_link - i_r[None, :] * ddq + grav
-    for i in driven:
-        r = rows[i]
-        fr = dp.link_friction(dq[:, i], tau_s[:, i], r)
-        tau_m[:, i] = (tau_s[:, i] + i_r[i] * ddq[:, i] - grav[:, i] + fr) / gam[i]
-    tau_cmd = tau_m + grav / gam[None, :]
-    wrench = np.zeros((n, 6))
-    wrench[:, 2] = pull
-    wrench[:, 3] = -tau_link[:, 3]
-    wrench[:, 4] = -tau_link[:, 4]
-    return PhaseSignals(q=q, tau_s=tau_s, tau_cmd=tau_cmd, wrench=wrench, mode=mode, q_des=q_des)
 
 
 def opening_wrench(out: np.ndarray, q: np.ndarray, base: np.ndarray) -> np.ndarray:
