@@ -587,7 +587,7 @@ def true_base_path(path: BasePath, belief_start, true_start, base_error: float, 
 
 
 def _grasp_rest(arm: dp.PlanarArm, door: dp.DoorModel, base0: np.ndarray, q_end: np.ndarray, phi0: float) -> np.ndarray:
-    """The grasp's rest offset [along the leaf, along its normal, yaw] = the pose at the opening's start."""
+    """The grasp's rest offset [along the leaf, along its normal, yaw, pitch] = the pose at the opening's start."""
     side = door.side
     a0 = base0[6] + q_end[0]
     w0 = a0 + q_end[3]
@@ -596,7 +596,7 @@ def _grasp_rest(arm: dp.PlanarArm, door: dp.DoorModel, base0: np.ndarray, q_end:
     d = tip0 - door.knob(phi0)
     lx, ly = side * math.cos(phi0), math.sin(phi0)
     nx, ny = -side * math.sin(phi0), math.cos(phi0)
-    return np.array([d @ [lx, ly], d @ [nx, ny], wrap_angle(w0 - (-math.pi / 2 + side * phi0))])
+    return np.array([d @ [lx, ly], d @ [nx, ny], wrap_angle(w0 - (-math.pi / 2 + side * phi0)), 0.0])
 
 
 def _nominal_joint_targets(path: BasePath, q_end: np.ndarray, t_fine: np.ndarray, all_active: bool) -> np.ndarray:

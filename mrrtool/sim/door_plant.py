@@ -687,8 +687,9 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
     grasp = [k_t, c_t, k_r, c_r]; rows (5, 13) ``joint_row``; base (n_log*n_sub+1, 9) per step:
     J1 x, y, vx, vy, ax, ay, yaw, yaw rate, yaw accel; qd_log (n_log, 5) the active joints' q_d
     (NaN: not active); mode (5,); pitch ``PitchJoints.array``; x0 = [phi, dphi, q1, dq1, q4, dq4,
-    q2, dq2, q3, dq3, q5, dq5]; ts0 (5,) reducer torques at the start; rest = [d_t, d_n, w0] grasp
-    rest offset in the leaf frame and yaw offset; t (n_log,) the control samples' times.
+    q2, dq2, q3, dq3, q5, dq5]; ts0 (5,) reducer torques at the start; rest = [d_t, d_n, w0, p0]
+    grasp rest offset in the leaf frame, yaw offset and pitch offset (J5's rest angle - q5 at the
+    start); t (n_log,) the control samples' times.
     At every sample the sensors are read and every joint's controller (``control.controller_step``:
     Eq. (3.11)-(3.35) active, (3.7) passive) sets the motor torques held until the next one.
     Returns the final state (as x0).
@@ -700,7 +701,7 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
     j1r, j2r, j3r, j4r, j5r = rows[0], rows[1], rows[2], rows[3], rows[4]
     phi, dphi, q1, dq1, q4, dq4 = x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]
     q2, dq2, q3, dq3, q5, dq5 = x0[6], x0[7], x0[8], x0[9], x0[10], x0[11]
-    q5_rest = q5
+    q5_rest = q5 + rest[3]
     v_eps = 1e-4
     k_stop, c_stop = 2000.0, 20.0
     ts = ts0.copy()

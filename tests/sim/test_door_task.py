@@ -89,6 +89,8 @@ def test_log_layout(default_run):
     # estimation: J2 in torque mode, the others passive; opening: J1, J4, J5 passive, J2/J3 active
     np.testing.assert_array_equal(log.mode[est][0], [MODE_PASSIVE, MODE_TORQUE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE])
     np.testing.assert_array_equal(log.mode[opening][0], [MODE_PASSIVE, MODE_ACTIVE, MODE_ACTIVE, MODE_PASSIVE, MODE_PASSIVE])
+    # the DAUJ (J4, J5) is one unit: the same working mode in every sample
+    np.testing.assert_array_equal(log.mode[:, 3], log.mode[:, 4])
     # the door was closed at the start; J2's push (released when J2 has turned as far as 12 deg
     # need) opened it 12 deg plus the coast of the chain after the release, base still
     d = np.degrees(log.truth["door_angle"])

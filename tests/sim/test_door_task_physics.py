@@ -101,7 +101,7 @@ def _arm(robot):
     return dp.PlanarArm.from_robot(robot, t2, -t2)
 
 
-def _kernel_run(robot, base_rows, n_log, n_sub=4, dt=1e-3, hinge_friction=1e6, active=False):
+def _kernel_run(robot, base_rows, n_log, n_sub=4, dt=1e-3, hinge_friction=1e6, active=False, pitch0=0.0):
     """The opening kernel with J2/J3 active at theta2d/theta3d and J1/J4 passive (or ``active``:
     holding q = 0 under the distributed law), noise-free sensors, the default gains."""
     from mrrtool.control import Gains, controller_arrays, new_state
@@ -124,7 +124,7 @@ def _kernel_run(robot, base_rows, n_log, n_sub=4, dt=1e-3, hinge_friction=1e6, a
     dp.opening_kernel(
         np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),
         np.array([1.0, 0.84, 4.0, hinge_friction, 0.2, 0.0]), np.array([2e4, 250.0, 50.0, 3.0]), rows,
-        base_rows, qd, mode, pitch.array(), x0, ts0, np.zeros(3), np.arange(n_log) * n_sub * dt, dt, n_sub,
+        base_rows, qd, mode, pitch.array(), x0, ts0, np.array([0, 0, 0, pitch0]), np.arange(n_log) * n_sub * dt, dt, n_sub,
         n_log, S, np.zeros((n_log, 5)), np.zeros((n_log, 5)), False,
         *controller_arrays(robot, Gains(load_term=True)), *new_state(5), out, J)
     return arm, out, J
@@ -188,3 +188,19 @@ def test_kernel_active_joint_is_stiff(robot):
     # the applied motor torques never exceed the limits (the commands may)
     assert np.abs(out_a[:, dp.O_TM1]).max() <= robot.joints[0].torque_limit + 1e-12
     assert np.abs(out_a[:, dp.O_TM4]).max() <= robot.joints[3].torque_limit + 1e-12
+
+
+def test_kernel_dauj_pitch_is_passive_not_locked(robot):
+    """J5 runs Eq. (3.7) with J4 (the DAUJ as one unit): a grasp pitched 0.1 rad from the gripper
+    (5 N m through the grasp's 50 N m/rad, beyond J5's 2.02 N m threshold) turns it until the
+    grasp's torque falls below that threshold (sliding, only the kinetic remainder of its friction
+    resists: it stops at ~0.9 N m), where the passive joint sticks again."""
+    t = np.arange(4 * 1000 + 1) * 2.5e-4
+    arm = _arm(robot)
+    _, out, J = _kernel_run(robot, _base_about_j1(robot, arm, t, 0.0), 1000, pitch0=0.1)
+    q5 = J[:, dp.J_Q, 4]
+    assert q5[-1] > 0.05  # it moved more than half-way
+    held = abs(out[-1, dp.O_TP5])
+    thr = max(robot.joints[4].passive_threshold)
+    assert 0.3 < held < thr
+    assert np.all(J[-50:, dp.J_Q, 4] == q5[-1])  # and stuck there
