@@ -80,6 +80,12 @@ DOOR_TOLERANCE_DEG = 5.0
 # its quantisation error), held after it, and the switch of J2/J3 to theta2d/theta3d
 T_REST, T_HOLD, T_SWITCH = 0.1, 0.05, 2.0
 PUSH_RATE = 40.0  # J2's push during the trial opening (ours): ramp rate of its link torque, N m/s
+# trial pushes for the opening direction (sec. 6.1.1; ours): the candidates in order, each trial's
+# length (s), J2's travel that counts as "the door yields" (rad, ~0.3 deg of door), the speed
+# below which J2 keeps ramping (rad/s, above its velocity estimate's noise) and its torque limit
+# (N m on the link, about twice what the default door's chain needs to break away)
+DIRECTION_TRIALS = ("push", "pull")
+TRIAL_TIME, TRIAL_TRAVEL, TRIAL_SPEED, TRIAL_TORQUE = 1.5, 0.01, 0.02, 40.0
 SENSOR_SEED_OFFSET = 7919  # the joints' sensors read with their own generator
 
 
@@ -110,6 +116,8 @@ class DoorTaskConfig:
         curvature x this; near a cusp (the base stops and reverses while turning) 0.3 m/s^2 gives
         ~4 rad/s^2 (0.02: ~0.25), whose inertial torque on the arm (~2 kg m^2 about J1) alone
         reaches J1's passive threshold and kicks the wrist.
+    unknown_direction : trial pushes find the opening direction first (sec. 6.1.1,
+        ``mrrtool.door_direction``; the log's meta ``direction_trials``).
     noise : "none" | "realistic" (``mrrtool.sim.door_signals``). seed : random generator seed.
     rate_hz : log rate; the physics runs at ``dt`` (s).
     grasp : the grasp's spring-damper.
@@ -140,6 +148,7 @@ class DoorTaskConfig:
     base_speed: float = 0.1
     base_yaw_rate: float = 0.15
     base_accel: float = 0.02
+    unknown_direction: bool = False
     noise: str = "realistic"
     seed: int = 0
     rate_hz: float = 250.0
@@ -334,17 +343,30 @@ class _GraspChain:
 
 @dataclass(frozen=True)
 class _PreOpeningTimes:
-    """The estimation and switch phases' samples (one time base from 0)."""
+    """The direction trials', estimation and switch phases' samples (one time base from 0)."""
 
     t: np.ndarray
-    in_estimation: np.ndarray
+    t_est_start: float
     t_est_end: float
 
     @classmethod
     def of(cls, cfg: DoorTaskConfig, dt_log: float) -> _PreOpeningTimes:
-        t_est_end = T_REST + cfg.estimation_time + T_HOLD
+        t_est_start = len(DIRECTION_TRIALS) * TRIAL_TIME if cfg.unknown_direction else 0.0
+        t_est_end = t_est_start + T_REST + cfg.estimation_time + T_HOLD
         t = np.arange(int(round((t_est_end + T_SWITCH) / dt_log))) * dt_log
-        return cls(t=t, in_estimation=t <= t_est_end, t_est_end=t_est_end)
+        return cls(t=t, t_est_start=t_est_start, t_est_end=t_est_end)
+
+    @property
+    def in_trials(self) -> np.ndarray:
+        return self.t < self.t_est_start - 1e-9
+
+    @property
+    def in_estimation(self) -> np.ndarray:
+        return ~self.in_trials & (self.t <= self.t_est_end)
+
+    @property
+    def in_switch(self) -> np.ndarray:
+        return self.t > self.t_est_end
 
 
 @dataclass(eq=False)
@@ -389,20 +411,57 @@ class _Loop:
         return _controller_meta(self.model, self.gains, self.passive, None, None)
 
 
-def _push_settings(chain: _GraspChain, cfg: DoorTaskConfig, grid_d0: np.ndarray) -> np.ndarray:
+def _push_settings(chain: _GraspChain, cfg: DoorTaskConfig, t_start: float) -> np.ndarray:
     """J2's torque-mode push during the trial opening (``door_plant.chain_kernel``'s ``push``).
 
-    The robot ramps J2's link torque at PUSH_RATE from T_REST in the direction that opens the door
-    (known: the hinge side is given) while J2 turns slower than twice the trial's mean speed
+    The robot ramps J2's link torque at PUSH_RATE from T_REST into the estimation in the pull direction
+    (``_pull_sign``) while J2 turns slower than twice the trial's mean speed
     and releases it when J2 has turned as far as the trial opening needs on the nominal chain.
     """
     q2 = chain.unloaded.q[:, 1]
     travel = abs(float(chain.unloaded(cfg.estimation_angle)[1] - q2[0]))
-    sign = 1.0 if grid_d0[0, 1] >= 0 else -1.0
-    return np.array([1.0, PUSH_RATE, T_REST, travel, sign, 2 * travel / cfg.estimation_time])
+    return np.array([1.0, PUSH_RATE, t_start, travel, _pull_sign(chain), 2 * travel / cfg.estimation_time, np.inf])
 
 
-def _trial_opening(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, loop: _Loop) -> _Phase:
+def _pull_sign(chain: _GraspChain) -> float:
+    """The sense of J2's torque that pulls the knob towards the robot (the arm's kinematics at the
+    grasp; the simulated door opens that way)."""
+    return 1.0 if chain.unloaded(np.zeros(1), 1)[0, 1] >= 0 else -1.0
+
+
+def _direction_trials(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes,
+                      loop: _Loop) -> tuple[_Phase, list[dict]]:
+    """Sec. 6.1.1: after unlatching, J2 pushes the knob in each candidate direction (push, then
+    pull): its torque ramps at PUSH_RATE while J2 is still and is released once J2 has turned
+    TRIAL_TRAVEL (the door yields) or the torque reaches TRIAL_TORQUE (it does not). Returns the
+    phase and the trials for the log's meta ``direction_trials``."""
+    mode = [MODE_PASSIVE, MODE_TORQUE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE]
+    tff = np.zeros(5)
+    tff[1] = dp.gravity_loads(chain.unloaded.q[:1], chain.task.model)[0, 1] / chain.task.gam[1]
+    x0, parts, specs = np.zeros(7), [], []
+    t_all = times.t[times.in_trials]
+    for k, name in enumerate(DIRECTION_TRIALS):
+        t0 = k * TRIAL_TIME
+        t = t_all[(t_all >= t0 - 1e-9) & (t_all < t0 + TRIAL_TIME - 1e-9)]
+        sign = _pull_sign(chain) * (1.0 if name == "pull" else -1.0)
+        push = np.array([1.0, PUSH_RATE, t0 + T_REST, TRIAL_TRAVEL, sign, TRIAL_SPEED, TRIAL_TORQUE])
+        part = _chain_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), x0)
+        x0 = np.concatenate([[part.door_angle[-1], part.door_rate[-1]], part.signals.tau_s[-1]])
+        parts.append(part)
+        specs.append({"name": f"trial-{k + 1}", "direction": name, "t_start": float(t[0]), "t_end": float(t[-1])})
+    return _join(parts), specs
+
+
+def _join(parts: list[_Phase]) -> _Phase:
+    """Consecutive phases as one."""
+    sig = [p.signals for p in parts]
+    fields = {f.name: np.concatenate([getattr(s, f.name) for s in sig]) for f in dataclasses.fields(ds.PhaseSignals)}
+    return _Phase(t=np.concatenate([p.t for p in parts]), door_angle=np.concatenate([p.door_angle for p in parts]),
+                  signals=ds.PhaseSignals(**fields), door_rate=np.concatenate([p.door_rate for p in parts]))
+
+
+def _trial_opening(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, loop: _Loop,
+                   x0: np.ndarray) -> _Phase:
     """Sec. 4.5.1 step 2, sec. 4.5.2: J2 pulls the door a few degrees open, every other joint passive.
 
     Closed loop (``door_plant.chain_kernel``): J2 in torque mode holds its gravity load plus a
@@ -413,8 +472,8 @@ def _trial_opening(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTi
     t = times.t[times.in_estimation]
     tff = np.zeros(5)
     tff[1] = dp.gravity_loads(chain.unloaded.q[:1], chain.task.model)[0, 1] / chain.task.gam[1]
-    push = _push_settings(chain, cfg, chain.unloaded(np.zeros(1), 1))
-    return _chain_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), np.zeros(7))
+    push = _push_settings(chain, cfg, times.t_est_start + T_REST)
+    return _chain_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), x0)
 
 
 def _chain_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.ndarray, mode: list[int],
@@ -458,7 +517,7 @@ def _robot_estimate(task: _Task, cfg: DoorTaskConfig, trial: _Phase, times: _Pre
     """Sec. 4.5.2, Eq. (4.1)-(4.9): the robot estimates the door from its encoders' reading of the
     trial opening (``estimate_door``)."""
     log = JointLog(t=trial.t, joint_names=task.model.joint_names[:5], q=trial.signals.qm)
-    return estimate_door(log, task.model, method=cfg.method, window=(0.0, times.t_est_end))
+    return estimate_door(log, task.model, method=cfg.method, window=(times.t_est_start, times.t_est_end))
 
 
 def _switch(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, est: DoorEstimate, trial: _Phase,
@@ -476,7 +535,7 @@ def _switch(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, es
             f"door task: from base pose {np.round(chain.task.start, 3).tolist()} J2 cannot reach theta2d = "
             f"{math.degrees(est.theta2d):.1f} deg on the grasp chain (base too close to the door)"
         )
-    t = times.t[~times.in_estimation]
+    t = times.t[times.in_switch]
     s2 = _minjerk((t - times.t_est_end) / T_SWITCH)[0]
     start = trial.signals.qm[-1, 1:2]
     qd = np.full((len(t), 5), np.nan)
@@ -715,13 +774,18 @@ def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskCon
     loop = _Loop.new(task, cfg, np.random.default_rng(cfg.seed + SENSOR_SEED_OFFSET))
     chain = _GraspChain.solve(task, cfg)
     times = _PreOpeningTimes.of(cfg, task.dt_log)
-    trial = _trial_opening(chain, cfg, times, loop)
+    x0, trials, specs = np.zeros(7), None, []
+    if cfg.unknown_direction:
+        trials, specs = _direction_trials(chain, cfg, times, loop)
+        x0 = np.concatenate([[trials.door_angle[-1], trials.door_rate[-1]], trials.signals.tau_s[-1]])
+    trial = _trial_opening(chain, cfg, times, loop, x0)
     est = _robot_estimate(task, cfg, trial, times)
     switch = _switch(chain, cfg, times, est, trial, loop)
     _check_motor_torques(task, {"estimation": trial})
     drive = _drive(task, cfg, est, rng)
     opening, out = _opening(task, cfg, est, switch, drive, loop)
-    return _record(task, cfg, rng, est, drive, times, (trial, switch, opening), out, loop)
+    pre = trial if trials is None else _join([trials, trial])
+    return _record(task, cfg, rng, est, drive, times, (pre, switch, opening), out, loop, specs)
 
 
 def simulate_door_task(robot: str | RobotModel = "mobile-mrr", **options: Any) -> JointLog:
@@ -735,7 +799,7 @@ def simulate_door_task(robot: str | RobotModel = "mobile-mrr", **options: Any) -
 
 def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: DoorEstimate, drive: _Drive,
             times: _PreOpeningTimes, phases: tuple[_Phase, _Phase, _Phase], out: np.ndarray,
-            loop: _Loop) -> DoorTaskRun:
+            loop: _Loop, trials: list[dict]) -> DoorTaskRun:
     """The phases through the robot's sensors as one log, with the truth and the run's figures."""
     model, path = task.model, drive.path
     trial, switch, opening = phases
@@ -766,13 +830,16 @@ def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: Doo
     }
     meta = {
         "scenario": "door-task", "robot": model.name, "noise": cfg.noise, "seed": cfg.seed, "rate_hz": cfg.rate_hz,
-        "phases": {"estimation": [0.0, float(times.t_est_end)], "switch": [float(times.t_est_end), float(switch.t[-1])],
+        "phases": {"estimation": [float(times.t_est_start), float(times.t_est_end)], "switch": [float(times.t_est_end), float(switch.t[-1])],
                    "opening": [t_open0, float(t[-1])]},
         "wrench_frame": "DAUJ centre; z approach (pull +), x up, y right of approach; tx yaw (J4), ty pitch (J5)",
         "base_frame": "odometry: believed pose in the believed door frame {G}",
         "mode": "all-active" if cfg.all_active else "multi-mode",
         "controller": loop.meta(),
     }
+    if trials:
+        meta["phases"]["direction_trials"] = [0.0, float(times.t_est_start)]
+        meta["direction_trials"] = trials
     log = JointLog(t=t, joint_names=model.joint_names[:5], q=qm, dq=dqm, tau_cmd=np.vstack([s.tau_cmd for s in sig]),
                    tau_s=tsm, q_des=q_des,
                    mode=np.vstack([s.mode for s in sig]).astype(float), base=bm, wrench=wm, truth=truth, meta=meta)

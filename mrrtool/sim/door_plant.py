@@ -502,9 +502,10 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
     force. ``rows`` (5, 13) ``joint_row``; door = [side, r, I, F_h, b_h, k_s]; mode (5,) the
     joints' working modes; tff (5,) the torque-mode command (motor side) before the push;
     qd_log (N, 5) the active joints' q_d (NaN: not active).
-    push = [joint, rate, t_start, travel, sign, speed]: the torque-mode joint's link torque
-    rises at ``rate`` (N m/s) from ``t_start`` while its velocity estimate is below ``speed``
-    rad/s, is held while above, and is released (0) once the joint has travelled ``travel`` rad.
+    push = [joint (-1: none), rate, t_start, travel, sign, speed, limit]: the torque-mode joint's
+    link torque rises at ``rate`` (N m/s) from ``t_start`` while its velocity estimate is below
+    ``speed`` rad/s, is held while above, and is released (0) once the joint has travelled
+    ``travel`` rad or the torque has reached ``limit`` N m.
 
     Dynamics (Lagrange on phi): (I + sum I_r q_i'^2) phi'' + sum I_r q_i' q_i'' phi'^2 = sum gamma
     (tau_i - Fr_i) q_i' - sum G_i q_i' - b_h phi' - k_s phi - F_h sign phi'; the links are
@@ -545,6 +546,9 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
             if abs(J[k - 1, J_QM, pj] - q_start) > push[3]:
                 state = 2
                 tau_push = 0.0
+            elif abs(tau_push) >= push[6]:
+                state = 2
+                tau_push = 0.0
             elif t[k] > push[2] and abs(J[k - 1, J_DQM, pj]) < push[5]:
                 tau_push += push[1] * (t[k] - t[k - 1]) * push[4]
         if pj >= 0:
@@ -574,10 +578,14 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
                 cap += brk[i] * abs(d0[i])
             if abs(dphi) < v_eps and abs(drive + ieff * dphi / h) <= cap:
                 ddphi = -dphi / h
-                share = (drive - ieff * ddphi) / cap
-                fh_used = share * Fh
+                fh_used = (drive - ieff * ddphi) / cap * Fh
                 for i in range(n):
-                    fr[i] = share * brk[i] * (1.0 if d0[i] >= 0 else -1.0)
+                    # joint i's own friction takes its own motor torque first (up to its
+                    # breakaway); its link carries its share of the rest of the chain's load
+                    ri = rows[i]
+                    own = min(max(ri[0] * tq[i], -brk[i]), brk[i])
+                    rest_load = drive - ieff * ddphi - own * d0[i]
+                    fr[i] = ri[0] * tq[i] + brk[i] * (1.0 if d0[i] >= 0 else -1.0) * rest_load / cap
                 stuck = True
             else:
                 sgn = (1.0 if dphi > 0 else -1.0) if abs(dphi) >= v_eps else (1.0 if drive > 0 else -1.0)
