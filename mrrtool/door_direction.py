@@ -11,8 +11,8 @@ the wrist force sensor's fz times +1 (pull) or -1 (push); its build-up is the la
 the trial above its level in the trial's first ``baseline`` seconds (the sensor is tared with
 the gripper hanging free, so a standing offset does not count).
 
-Trials come from the log's meta ``direction_trials`` (``simulate door-task --unknown-direction``
-writes them): a list of {name, direction, t_start, t_end}.
+Trials come from the log's meta ``direction_trials`` (the door task's simulation writes them
+with ``unknown_direction``): a list of {name, direction, t_start, t_end}.
 """
 
 from __future__ import annotations
@@ -92,7 +92,8 @@ def opening_direction(log: JointLog, trials: list[dict[str, Any]] | None = None,
 
     Examples
     --------
-    A pull that yields at 12 N against a push that builds up to 80 N:
+    A pull that yields at 12 N against a push that builds up to 79 N (each above its level in its
+    first 50 ms, 1 N and 2 N):
 
     >>> import numpy as np
     >>> from mrrtool.log import JointLog
@@ -103,7 +104,7 @@ def opening_direction(log: JointLog, trials: list[dict[str, Any]] | None = None,
     >>> found = opening_direction(log, [dict(name="a", direction="pull", t_start=0, t_end=0.99),
     ...                                 dict(name="b", direction="push", t_start=1, t_end=1.99)])
     >>> found.direction, [round(tr.force_buildup_n, 1) for tr in found.trials]
-    ('pull', [12.0, 79.2])
+    ('pull', [11.0, 77.2])
     """
     log.require("wrench", what="the opening-direction trials")
     assert log.wrench is not None

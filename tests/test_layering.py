@@ -20,8 +20,8 @@ PACKAGE = ROOT / "mrrtool"
 LIBRARY = sorted(p for p in PACKAGE.rglob("*.py") if "commands" not in p.parts and p.name != "cli.py")
 
 MODELS = ("sim", "control", "friction", "kinematics", "spline")
-ANALYSES = ("friction_id", "friction_fit", "friction_data", "friction_excitation", "door", "planning",
-            "replay", "faults")
+ANALYSES = ("friction_id", "friction_fit", "friction_data", "friction_excitation", "door", "door_direction",
+            "planning", "replay", "faults")
 CLI = ("commands", "cli")
 # command-line arguments of a program mrrtool starts (the report's headless browser), not ours
 FOREIGN_FLAGS = {ROOT / "mrrtool" / "report.py"}

@@ -7,6 +7,7 @@ import math
 import click
 
 from ..door import METHODS, estimate_door
+from ..door_direction import has_direction_trials, opening_direction
 from ..output import dumps
 from ..robot import load_robot
 from ._base import Command
@@ -58,6 +59,8 @@ def command(log_path, robot_spec, log_reader, method, window, max_radius_sigma, 
     for w in est.warnings:
         warn(f"{log_path}: {w}")
     data = est.to_dict()
+    if has_direction_trials(log):  # trial pushes before the estimation (sec. 6.1.1)
+        data["opening_direction"] = opening_direction(log).to_dict()
     if out:
         write_output(out, dumps(data) + "\n", inputs=(log_path,))
         info(f"wrote {out}")

@@ -830,7 +830,8 @@ def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: Doo
     }
     meta = {
         "scenario": "door-task", "robot": model.name, "noise": cfg.noise, "seed": cfg.seed, "rate_hz": cfg.rate_hz,
-        "phases": {"estimation": [float(times.t_est_start), float(times.t_est_end)], "switch": [float(times.t_est_end), float(switch.t[-1])],
+        "phases": {"estimation": [float(times.t_est_start), float(times.t_est_end)],
+                   "switch": [float(times.t_est_end), float(switch.t[-1])],
                    "opening": [t_open0, float(t[-1])]},
         "wrench_frame": "DAUJ centre; z approach (pull +), x up, y right of approach; tx yaw (J4), ty pitch (J5)",
         "base_frame": "odometry: believed pose in the believed door frame {G}",

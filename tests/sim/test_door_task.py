@@ -296,3 +296,25 @@ def test_estimation_is_closed_loop(default_run):
         fm = robot.joints[i].compensation
         vals = np.unique(np.round(log.tau_cmd[est, i], 12))
         assert set(vals) <= {0.0, round(fm[0], 12), round(-fm[1], 12)}, (i, vals)
+
+
+def test_unknown_direction_trials_and_estimate_door(tmp_path):
+    """Sec. 6.1.1: J2 pushes (the door is pressed into its frame: the force builds up to what J2's
+    torque limit gives) and pulls (the door yields at the chain's breakaway) before the trial
+    opening; estimate-door finds the pull direction and still recovers the door."""
+    out = tmp_path / "door.csv"
+    runner = CliRunner()
+    res = runner.invoke(cli, ["simulate", "door-task", "-o", str(out), "--open-angle-deg", "30", "--unknown-direction"])
+    assert res.exit_code == 0, res.output
+    log = read_log(out)
+    assert [t["direction"] for t in log.meta["direction_trials"]] == ["push", "pull"]
+    assert log.meta["phases"]["estimation"][0] == log.meta["phases"]["direction_trials"][1] > 0
+    res = runner.invoke(cli, ["estimate-door", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    est = json.loads(res.stdout)
+    found = est["opening_direction"]
+    assert found["direction"] == "pull"
+    push, pull = (t["force_buildup_n"] for t in found["trials"])
+    assert push > 1.5 * pull  # 18.8 N against 8.6 N measured (seed 0)
+    assert est["radius_m"] == pytest.approx(0.84, abs=2e-3)
+    assert est["hinge_in_base_m"] == pytest.approx(log.truth["hinge"], abs=2e-3)

@@ -39,6 +39,9 @@ from . import scenario_options, write_simulated
               help="Error of the base heading the robot believes relative to the door, deg.")
 @click.option("--all-active", is_flag=True,
               help="Conventional comparison: J1, J4 position-controlled along the nominal plan.")
+@click.option("--unknown-direction", is_flag=True,
+              help="Find the opening direction first: J2 pushes, then pulls the knob and the direction with "
+                   "the least force build-up wins (meta direction_trials; estimate-door reports it).")
 @click.option("--rate", "rate_hz", type=Finite(1, 1e4), default=250.0, show_default=True,
               help="Log rate, Hz.")
 @click.option("--method", type=click.Choice(["geometric", "hyper", "taubin", "kasa"]), default="geometric",
@@ -50,10 +53,14 @@ from . import scenario_options, write_simulated
 @click.option("--plot", "plot_path", type=OutputFile(), callback=check_plot_path, default=None, metavar="FILE",
               help="Figure of the run (door angle, wrist torques and forces, base path).")
 def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hinge, hinge_side, leaf_inertia,
-            hinge_friction, spring, open_angle_deg, base_error, heading_offset_deg, all_active, rate_hz,
+            hinge_friction, spring, open_angle_deg, base_error, heading_offset_deg, all_active, unknown_direction, rate_hz,
             method, compare, as_json, plot_path):
     """Grasped knob -> trial opening by J2 (estimation) -> estimate-door -> plan-path -> J1, J4, J5
     passive, J2/J3 to theta2d/theta3d -> the base drives the path and pulls the door open.
+
+    Every joint runs the thesis's controllers on its own sensors, closed loop: the distributed
+    law Eq. (3.11)-(3.35) when active, Eq. (3.7) when passive; the log records their settings,
+    so `mrrtool replay-controller LOG` recomputes every command.
 
     The log's meta "phases" marks the estimation phase, so `mrrtool estimate-door LOG` uses it.
     --duration does not apply (the plan sets the length).
@@ -69,7 +76,8 @@ def command(robot_spec, noise, seed, duration, out, fmt, radius, knob_height, hi
     robot = load_robot(robot_spec)
     config = DoorTaskConfig(radius=radius, knob_height=knob_height, hinge=hinge, hinge_side=hinge_side,
                             leaf_inertia=leaf_inertia, hinge_friction=hinge_friction, spring=spring,
-                            open_angle_deg=open_angle_deg, noise=noise, seed=seed, rate_hz=rate_hz, method=method)
+                            open_angle_deg=open_angle_deg, noise=noise, seed=seed, rate_hz=rate_hz, method=method,
+                            unknown_direction=unknown_direction)
     if compare:
         rows = door_task_comparison(robot, config=config)
         data: dict[str, object] = {"schema": "mrrtool.door-task-comparison/1", "rows": [r.to_dict() for r in rows]}
