@@ -774,7 +774,7 @@ def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskCon
     loop = _Loop.new(task, cfg, np.random.default_rng(cfg.seed + SENSOR_SEED_OFFSET))
     chain = _GraspChain.solve(task, cfg)
     times = _PreOpeningTimes.of(cfg, task.dt_log)
-    x0, trials, specs = np.zeros(7), None, []
+    x0, trials, specs = np.zeros(7), None, list[dict]()
     if cfg.unknown_direction:
         trials, specs = _direction_trials(chain, cfg, times, loop)
         x0 = np.concatenate([[trials.door_angle[-1], trials.door_rate[-1]], trials.signals.tau_s[-1]])
@@ -828,9 +828,10 @@ def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: Doo
         "passive_threshold_j4": float(min(model.joints[3].passive_threshold)),
         "estimate": _estimate_summary(est), "success": bool(summary["success"]), "summary": summary,
     }
+    phase_spans: dict[str, list[float]] = {"direction_trials": [0.0, float(times.t_est_start)]} if trials else {}
     meta = {
         "scenario": "door-task", "robot": model.name, "noise": cfg.noise, "seed": cfg.seed, "rate_hz": cfg.rate_hz,
-        "phases": {"estimation": [float(times.t_est_start), float(times.t_est_end)],
+        "phases": {**phase_spans, "estimation": [float(times.t_est_start), float(times.t_est_end)],
                    "switch": [float(times.t_est_end), float(switch.t[-1])],
                    "opening": [t_open0, float(t[-1])]},
         "wrench_frame": "DAUJ centre; z approach (pull +), x up, y right of approach; tx yaw (J4), ty pitch (J5)",
@@ -839,7 +840,6 @@ def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: Doo
         "controller": loop.meta(),
     }
     if trials:
-        meta["phases"]["direction_trials"] = [0.0, float(times.t_est_start)]
         meta["direction_trials"] = trials
     log = JointLog(t=t, joint_names=model.joint_names[:5], q=qm, dq=dqm, tau_cmd=np.vstack([s.tau_cmd for s in sig]),
                    tau_s=tsm, q_des=q_des,
