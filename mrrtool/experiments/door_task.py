@@ -86,6 +86,9 @@ PUSH_RATE = 40.0  # J2's push during the trial opening (ours): ramp rate of its 
 # (N m on the link, about twice what the default door's chain needs to break away)
 DIRECTION_TRIALS = ("push", "pull")
 TRIAL_TIME, TRIAL_TRAVEL, TRIAL_SPEED, TRIAL_TORQUE = 1.5, 0.01, 0.02, 40.0
+# below this control rate (Hz) the distributed law's J2 lags the switch by tens of degrees (100 Hz:
+# the chain stops 3.4 deg short of theta2d, J3 6.6 deg off theta3d; 200 Hz: within 0.4 deg)
+MIN_RATE_HZ = 200.0
 SENSOR_SEED_OFFSET = 7919  # the joints' sensors read with their own generator
 
 
@@ -119,7 +122,8 @@ class DoorTaskConfig:
     unknown_direction : trial pushes find the opening direction first (sec. 6.1.1,
         ``mrrtool.door_direction``; the log's meta ``direction_trials``).
     noise : "none" | "realistic" (``mrrtool.sim.door_signals``). seed : random generator seed.
-    rate_hz : log rate; the physics runs at ``dt`` (s).
+    rate_hz : log rate = the joints' control rate (the controllers run once per logged sample, so
+        a replay reproduces them), at least MIN_RATE_HZ; the physics runs at ``dt`` (s).
     grasp : the grasp's spring-damper.
     gains : the distributed controller's gains (``control.Gains``; ``load_term`` on: J2/J3 carry
         the arm's weight, see ``Gains``).
@@ -161,7 +165,8 @@ class DoorTaskConfig:
             raise InvalidParameter("noise", f"{self.noise!r}: expected none or realistic")
         if self.hinge_side not in ("right", "left"):
             raise InvalidParameter("hinge_side", f"{self.hinge_side!r}: expected right or left")
-        for name, lo, hi in (("radius", 0, 10), ("leaf_inertia", 0, 1e4), ("rate_hz", 0, 1e4), ("dt", 0, 0.1),
+        check_finite("rate_hz", self.rate_hz, min=MIN_RATE_HZ, max=1e4)
+        for name, lo, hi in (("radius", 0, 10), ("leaf_inertia", 0, 1e4), ("dt", 0, 0.1),
                              ("estimation_time", 0, 3600), ("base_speed", 0, 10), ("base_yaw_rate", 0, 10),
                              ("base_accel", 0, 100)):
             check_finite(name, getattr(self, name), min=lo, max=hi, min_open=True)
@@ -678,6 +683,16 @@ def _nominal_joint_targets(path: BasePath, q_end: np.ndarray, t_fine: np.ndarray
     return qdes
 
 
+def _opening_loads(task: _Task, switch: _Phase) -> np.ndarray:
+    """Reducer torques at the opening's start: J1/J4 as the switch left them, J2/J3 their links'
+    weight (``PitchJoints``: out of the plane the links carry only gravity), J5 none (the grasp
+    carries the gripper)."""
+    ts = switch.signals.tau_s[-1].copy()
+    ts[1:3] = dp.gravity_loads(switch.signals.q[-1:], task.model)[0, 1:3]
+    ts[4] = 0.0
+    return ts
+
+
 def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase,
              drive: _Drive, loop: _Loop) -> tuple[_Phase, np.ndarray]:
     """Sec. 4.5.1 step 6, sec. 4.6: the base drives the path (true poses) and pulls the door open.
@@ -714,7 +729,7 @@ def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase
     dp.opening_kernel(
         np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),
         _door_row(door), np.array([grasp.k_trans, grasp.c_trans, grasp.k_rot, grasp.c_rot]), np.array(task.rows),
-        base, qd, mode, pitch.array(), x0, switch.signals.tau_s[-1].copy(), rest, t, h, n_sub, n_log,
+        base, qd, mode, pitch.array(), x0, _opening_loads(task, switch), rest, t, h, n_sub, n_log,
         loop.sensors, qn, tn, loop.noisy, *loop.arrays, *loop.state, out, J)
     q = J[:, dp.J_Q]
     wrench = ds.opening_wrench(out, q, base[:-1:n_sub][:n_log])

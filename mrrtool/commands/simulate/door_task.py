@@ -42,8 +42,8 @@ from . import scenario_options, write_simulated
 @click.option("--unknown-direction", is_flag=True,
               help="Find the opening direction first: J2 pushes, then pulls the knob and the direction with "
                    "the least force build-up wins (meta direction_trials; estimate-door reports it).")
-@click.option("--rate", "rate_hz", type=Finite(1, 1e4), default=250.0, show_default=True,
-              help="Log rate, Hz.")
+@click.option("--rate", "rate_hz", type=Finite(200, 1e4), default=250.0, show_default=True,
+              help="Log rate = the joints' control rate, Hz (at least 200: below, J2 lags the switch).")
 @click.option("--method", type=click.Choice(["geometric", "hyper", "taubin", "kasa"]), default="geometric",
               show_default=True, help="Door estimation method the robot uses (mrrtool.door).")
 @click.option("--compare", is_flag=True,
