@@ -5,24 +5,31 @@ door; the robot uses the tool's own ``mrrtool.door.estimate_door`` and
 ``mrrtool.planning.plan_path``. Phases (thesis sec. 4.5.1 steps 1-6; all on one ``rate_hz``
 time base, ``meta["phases"]`` gives each span):
 
-1. ``estimation`` (steps 1-2, sec. 4.5.2) -- base still, grasp closed, J2 in torque mode, J1, J3,
-   J4, J5 passive; the door opens ``estimation_angle_deg`` (default 12) over
-   ``estimation_time`` (3 s) after 0.1 s at rest. Closed chain of ``door_plant``: J2's torque
-   follows from the chain's virtual work. The robot then estimates the door from its sensed
-   joint angles.
-2. ``switch`` (steps 4-5) -- J2/J3 active, driven back to the *estimated* theta2d, theta3d
-   (Eq. 4.9) while J1, J4, J5 stay passive (2 s). With the base still the chain runs backwards:
-   the door returns to the angle the start pose holds with J2/J3 locked
-   (``planning.door_state``).
+Every joint runs the thesis's working-mode controllers on its own sensors, closed loop, at the
+log's samples (``door_plant``: ``control.controller_step``, Eq. (3.7), (3.11)-(3.35)); the log's
+meta ``controller`` records their settings, so ``replay.replay_open_loop`` reproduces every
+command.
+
+0. ``direction_trials`` (with ``unknown_direction``; sec. 6.1.1) -- after unlatching, J2 pushes,
+   then pulls the knob; ``door_direction.opening_direction`` reads the force build-up.
+1. ``estimation`` (steps 1-2, sec. 4.5.2) -- base still, grasp closed, J2 in torque mode (its
+   gravity load plus a small push, ``_push_settings``), J1, J3, J4, J5 passive; the door's
+   motion follows from the closed chain's dynamics (``door_plant.chain_kernel``): it opens about
+   ``estimation_angle_deg`` (default 12) within ``estimation_time`` (3 s) after 0.1 s at rest.
+   The robot then estimates the door from its sensed joint angles.
+2. ``switch`` (steps 4-5) -- J2 active, driven back to the *estimated* theta2d (Eq. 4.9) while
+   J1, J3, J4, J5 are passive (2 s; J3 turns active at theta3d with the opening, see
+   ``_switch``). With the base still the chain runs backwards: the door returns to the angle
+   the start pose holds with J2/J3 locked (``planning.door_state``).
 3. ``opening`` (steps 3 and 6, sec. 4.5.3, 4.6) -- ``plan_path`` on the estimate; the base drives
    the path (velocity-controlled differential drive, kinematic) and the door is pulled open
-   through the passive J1, J4 (multi-mode) or, with ``all_active``, through J1, J4
-   position-controlled along the plan's nominal q1, q4 (the conventional comparison, thesis
-   Fig. 4.3). ``settle`` s at rest close it.
+   through the passive J1, J4, J5 (multi-mode) while J2/J3 hold theta2d/theta3d (the
+   distributed law) or, with ``all_active``, through J1, J4 active along the plan's nominal
+   q1, q4 (the conventional comparison, thesis Fig. 4.3). ``settle`` s at rest close it.
 
-The hinge side is given (the thesis finds the opening direction by trial pushes after
-unlatching, sec. 6.1.1; not simulated), and the grasp is firm but compliant (a stiff
-spring-damper: the thesis assumes a firm grasp and observed minor relative motion, sec. 6.1.2).
+The hinge side is given to the planner (the direction trials report what they find), and the
+grasp is firm but compliant in the opening (a stiff spring-damper: the thesis assumes a firm
+grasp and observed minor relative motion, sec. 6.1.2).
 
 Base errors (where the thesis is silent; ours):
 
@@ -39,15 +46,14 @@ Base errors (where the thesis is silent; ours):
 Other choices (ours): the plan gets the estimate with ``door_angle_end`` replaced by the angle
 the robot reads off its arm after the switch (``planning.door_state`` of the start pose), not
 the estimation's last angle (the door swung back, see phase 2). The base opens the door slowly
-(0.1 m/s, 0.15 rad/s, 0.02 m/s^2; ``DoorTaskConfig`` says why). J2's torque in phase 1 is what
-the prescribed opening needs (inverse dynamics), so "J2 torque" is logged, not chosen.
+(0.1 m/s, 0.15 rad/s, 0.02 m/s^2; ``DoorTaskConfig`` says why).
 
 Truth: series ``door_angle``, ``base_true_x/y/yaw`` (in the true door frame {G});
 scalars ``radius``, ``knob_height`` (above {O}), ``hinge`` = hinge position in {B} at the start
 (comparable with the estimate's ``hinge_in_base_m``), ``hinge_side``, ``base_start`` (true pose
 in {G}), ``estimate`` (what the robot used), ``success`` and the run's figures (``summary``).
-Sensors: ``mrrtool.sim.door_signals``. The summary's peak forces and torques are taken from
-the sensor model before noise.
+Sensors: ``mrrtool.sim.door_plant.read_sensors`` (joints), ``mrrtool.sim.door_signals`` (wrist,
+odometry). The summary's peak forces and torques are taken from the sensor model before noise.
 """
 
 from __future__ import annotations
