@@ -1,8 +1,9 @@
 """Speed of ``simulate door-task`` (target: a full opening at >= 5x real time).
 
 Prints the simulated duration, the wall time, the real-time factor of the whole task and of its
-parts (closed-chain estimation phase, the tool's own estimate-door and plan-path, the planar
-opening kernel). Run: .venv/bin/python bench/bench_door_task.py [repeats]
+parts (the closed chain q(phi) and its closed-loop kernel for the trial opening and the switch, the
+tool's own estimate-door and plan-path, the planar opening
+kernel). Run: .venv/bin/python bench/bench_door_task.py [repeats]
 The machine is shared: figures measured while others run are pessimistic.
 """
 
@@ -16,7 +17,7 @@ import mrrtool.sim.door_plant as dp
 
 
 def main(repeats: int = 3) -> None:
-    timers = {"plan_path": 0.0, "estimate_door": 0.0, "opening_kernel": 0.0, "closed_chain": 0.0}
+    timers = {"plan_path": 0.0, "estimate_door": 0.0, "opening_kernel": 0.0, "closed_chain": 0.0, "chain_kernel": 0.0}
 
     def timed(name, fn):
         def wrapper(*a, **k):
@@ -30,6 +31,7 @@ def main(repeats: int = 3) -> None:
     dt.plan_path = timed("plan_path", dt.plan_path)
     dt.estimate_door = timed("estimate_door", dt.estimate_door)
     dp.closed_chain = timed("closed_chain", dp.closed_chain)
+    dp.chain_kernel = timed("chain_kernel", dp.chain_kernel)
     kernel = dp.opening_kernel
     dp.opening_kernel = timed("opening_kernel", kernel)
     t0 = time.perf_counter()
