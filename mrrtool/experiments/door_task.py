@@ -299,10 +299,6 @@ class _Task:
     def gam(self) -> np.ndarray:
         return np.array([r[0] for r in self.rows])
 
-    @property
-    def i_r(self) -> np.ndarray:
-        return np.array([r[1] for r in self.rows])
-
 
 def _set_up(robot: str | RobotModel, cfg: DoorTaskConfig) -> _Task:
     """Sec. 4.5.1 step 1: the robot grasps the knob of the closed door from its start pose."""
@@ -413,10 +409,6 @@ class _Loop:
             return np.zeros((n, 5)), np.zeros((n, 5))
         return (self.rng.normal(0.0, ds.ANGLE_NOISE, size=(n, 5)),
                 self.rng.normal(0.0, self.model.sensors.torque_noise, size=(n, 5)))
-
-    def args(self) -> tuple:
-        """The kernels' sensor and controller arguments: S, P, TH, THK, iY, iI, iJ, hist."""
-        return (self.sensors, *self.arrays, *self.state)
 
     def meta(self) -> dict:
         return _controller_meta(self.model, self.gains, self.passive, None, None)

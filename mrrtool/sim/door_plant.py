@@ -100,11 +100,6 @@ class DoorModel:
         phi = np.asarray(phi, dtype=float)
         return np.stack([-self.side * np.sin(phi), np.cos(phi)], axis=-1)
 
-    def resisting_torque(self, phi, dphi, ddphi, v_eps: float = 2e-3):
-        """Torque the knob force must supply about the hinge (smooth Coulomb for prescribed motion)."""
-        return (self.leaf_inertia * ddphi + self.hinge_friction * np.tanh(dphi / v_eps)
-                + self.hinge_viscous * dphi + self.spring * phi)
-
 
 @dataclass(frozen=True)
 class GraspModel:
@@ -882,13 +877,3 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
         o[18] = tp5
     return np.array([phi, dphi, q1, dq1, q4, dq4, q2, dq2, q3, dq3, q5, dq5])
 
-
-@njit(cache=True)
-def command_samples(t, Q, DQ, TS, mode, QD, qn, tn, noisy, S, P, TH, THK, iY, iI, iJ, hist, J):
-    """Sensors and controllers over a phase whose motion is given (true Q, DQ, TS (N, 5)); fills J."""
-    n = Q.shape[1]
-    tff = np.zeros(n)
-    comp = np.ones(n)
-    for k in range(t.shape[0]):
-        _control_sample(S, t[k], Q[k], DQ[k], TS[k], qn[k], tn[k], noisy, P, TH, THK, iY, iI, iJ, hist,
-                        mode, QD[k], tff, comp, J[k])
