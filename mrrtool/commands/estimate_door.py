@@ -7,6 +7,7 @@ import math
 import click
 
 from ..door import FIT_CHOICES, METHODS, estimate_door, estimate_door_from_poses
+from ..door_direction import has_direction_trials, opening_direction
 from ..errors import UsageError
 from ..output import dumps
 from ..robot import load_robot
@@ -84,13 +85,17 @@ def command(log_path, robot_spec, log_reader, method, fit, ee_frame, base_frame,
     if base_frame and not (ee_frame or ee_topic):
         raise UsageError("--base-frame needs --ee-frame TOOL or --ee-topic TOPIC")
     robot = load_robot(robot_spec, default="mobile-mrr")
+    log = None  # the joint log, when the knob's arc comes from the arm's kinematics
     if ee_frame or ee_topic:
         est = _from_poses(log_path, robot, log_reader, ee_frame, base_frame, ee_topic, options)
     else:
-        est = estimate_door(log_reader(log_path, robot), robot, **options, inputs=(log_path,))
+        log = log_reader(log_path, robot)
+        est = estimate_door(log, robot, **options, inputs=(log_path,))
     for w in est.warnings:
         warn(f"{log_path}: {w}")
     data = est.to_dict()
+    if log is not None and has_direction_trials(log):  # trial pushes before the estimation (sec. 6.1.1)
+        data["opening_direction"] = opening_direction(log).to_dict()
     if out:
         write_output(out, dumps(data) + "\n", inputs=(log_path,))
         info(f"wrote {out}")
