@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..kinematics import wrap_angle
-from .check import monte_carlo
+from .check import monte_carlo, offset_validity
 from .constraints import pose_checks
 from .geometry import DoorGeometry, canonical_geometry, j1_position, pose_for_door
 
@@ -49,40 +49,54 @@ def lateral_coefficients(phi, q1, q4, g: DoorGeometry):
     return D, M, K + 0 * D
 
 
+LATE_START = 0.85  # fraction of a candidate after which a q4 schedule may take its late target
+DESIGN_ERROR = 0.10  # base tracking error the choice plans for, m: the thesis's larger one (sec. 4.6.1)
+
+
 def _smoothstep(x):
     x = np.clip(x, 0.0, 1.0)
     return x * x * (3 - 2 * x)
 
 
 def configuration_candidates(g: DoorGeometry, phi_s: float, q1_s: float, q4_s: float, phi_t: float,
-                             n: int = 161) -> dict[str, np.ndarray]:
+                             n: int = 321) -> dict[str, np.ndarray]:
     """Nonholonomic opening motions as schedules in (door angle, q1, q4), canonical side.
 
     A differential drive cannot move sideways: n . dp = 0, i.e.
     ``D dphi + M dq1 + K dq4 = 0`` with the lateral coefficients of ``_lateral_coeffs``
     (M = mount_x > 0 for the default mount). Family "q4": q4 follows a smooth schedule from
     its start value to q4_f and q1 integrates (q4_f = 0 keeps the wrist straight: the force-free
-    middle of the margin); family "q1": q1 goes smoothly to a target near the rigid value
-    (``rigid_q1``) and q4 integrates. The door angle may wait (sigma_A) while the base first
-    re-orients. Returns (C, n) arrays phi, q1, q4 and the family parameters.
+    middle of the margin); some q4 schedules change once more, to ``late``, over the last
+    15 % (``LATE_START``), where the base comes closest to the leaf: the wrist angle that
+    best keeps the footprint off the leaf late is not the one that best centres q4 earlier
+    (docs/design.md, Planner robustness). Family "q1": q1 goes smoothly to a target near the
+    rigid value (``rigid_q1``) and q4 integrates. The door angle may wait (sigma_A) while the
+    base first re-orients. Returns (C, n) arrays phi, q1, q4 and the family parameters.
     """
     sig = np.linspace(0.0, 1.0, n)
     rows = []
-    for sa in (0.0, 0.2, 0.4):
+    for sa in (0.0, 0.2, 0.4, 0.6):
         for sb in (0.3, 0.6, 1.0):
             for q4f in np.radians(np.arange(-20.0, 20.1, 2.5)):
-                rows.append((0, sa, sb, q4f))
+                rows.append((0, sa, sb, q4f, q4f))
+    for sa in (0.4, 0.6):
+        for sb in (0.3, 0.6):
+            for q4f in np.radians(np.arange(0.0, 15.1, 2.5)):
+                for dl in np.radians((-5.0, -2.5, 2.5, 5.0)):
+                    rows.append((0, sa, sb, q4f, q4f + dl))
     q1r = {rigid_q1(g, q1_s), rigid_q1(g, q1_s + math.pi)}
     for sa in (0.0, 0.3):
         for sb in (0.3, 0.7, 1.0):
             for base in q1r:
                 for dq in np.radians(np.arange(-20.0, 20.1, 5.0)):
-                    rows.append((1, sa, sb, q1_s + float(wrap_angle(base + dq - q1_s))))
-    fam, wait, span, tgt = (np.array(c, dtype=float)[:, None] for c in zip(*rows))
+                    q1f = q1_s + float(wrap_angle(base + dq - q1_s))
+                    rows.append((1, sa, sb, q1f, q1f))
+    fam, wait, span, tgt, late = (np.array(c, dtype=float)[:, None] for c in zip(*rows))
     phi = phi_s + (phi_t - phi_s) * _smoothstep((sig[None] - wait) / (1 - wait))
     sched = _smoothstep(sig[None] / span)
     q1 = np.where(fam == 1, q1_s + (tgt - q1_s) * sched, q1_s)
-    q4 = np.where(fam == 0, q4_s + (tgt - q4_s) * sched, q4_s)
+    q4_sched = q4_s + (tgt - q4_s) * sched + (late - tgt) * _smoothstep((sig[None] - LATE_START) / (1 - LATE_START))
+    q4 = np.where(fam == 0, q4_sched, q4_s)
     is_q4 = fam[:, 0] == 0
     for k in range(n - 1):  # midpoint rule on the constraint
         dphi = phi[:, k + 1] - phi[:, k]
@@ -95,7 +109,7 @@ def configuration_candidates(g: DoorGeometry, phi_s: float, q1_s: float, q4_s: f
             q1[:, k + 1] = np.where(is_q4, q1[:, k] - (D * dphi + K * (q4[:, k + 1] - q4[:, k])) / M, q1[:, k + 1])
             q4[:, k + 1] = np.where(is_q4, q4[:, k + 1], q4[:, k] - (D * dphi + M * (q1[:, k + 1] - q1[:, k])) / K)
     return {"phi": phi, "q1": q1, "q4": q4, "family": fam[:, 0], "sigma_a": wait[:, 0], "sigma_b": span[:, 0],
-            "target": tgt[:, 0]}
+            "target": tgt[:, 0], "late_target": late[:, 0]}
 
 
 def candidate_poses(cand: dict[str, np.ndarray], g: DoorGeometry) -> np.ndarray:
@@ -110,10 +124,12 @@ def score_candidates(pose: np.ndarray, g: DoorGeometry) -> dict[str, np.ndarray]
     """Robustness score of every candidate (-inf where a sample violates a constraint), and
     its smallest q4 margin.
 
-    The score is the base position error the smallest margin tolerates (m), less a little per
-    cusp and per metre: a sideways J1 error d turns the forearm by about d / L, and a heading
-    error moves J1 by mount_x * dyaw, so a q4 margin of x rad tolerates roughly x * L / 2 of base
-    error (an empirical factor; the Monte-Carlo of ``choose_candidate`` decides among the best).
+    The score is the fraction of checks the candidate passes with its base displaced by the
+    design error (``offset_validity`` at ``DESIGN_ERROR``), plus 0.01 per metre of the base
+    error its smallest margin tolerates (``tolerance``, less a little per cusp and per metre
+    of path) to break ties. Measured rather than modelled, because the two margins that fail
+    first trade against each other: a larger q4 keeps the footprint off the leaf late in the
+    opening and costs wrist range (docs/design.md, Planner robustness).
     """
     chk = pose_checks(pose, g)
     ok = chk["valid"].all(axis=1)
@@ -122,10 +138,23 @@ def score_candidates(pose: np.ndarray, g: DoorGeometry) -> dict[str, np.ndarray]
     cusps = np.sum(np.abs(np.diff(np.sign(np.where(np.abs(w) < 1e-5, 0, w)), axis=1)) > 1, axis=1)
     length = np.sum(np.hypot(d[..., 0], d[..., 1]), axis=1)
     q4m = np.nanmin(chk["q4_margin"], axis=1)
-    q1m = np.nanmin(chk["q1_margin"], axis=1)
-    clr = np.min(chk["clearance"], axis=1)
-    tol = np.minimum.reduce([clr, q4m * g.forearm / 2, 0.3 * q1m])
-    return {"score": np.where(ok, tol - 0.02 * cusps - 0.01 * length, -np.inf), "q4_margin": q4m}
+    tol = tolerance(q4m, np.nanmin(chk["q1_margin"], axis=1), np.min(chk["clearance"], axis=1), g)
+    robust = np.zeros(len(ok))
+    robust[ok] = offset_validity(pose[ok], g, DESIGN_ERROR)
+    return {"score": np.where(ok, robust + 0.01 * (tol - 0.02 * cusps - 0.01 * length), -np.inf),
+            "q4_margin": q4m}
+
+
+def tolerance(q4_margin, q1_margin, clearance, g: DoorGeometry):
+    """Base position error (m) the smallest margins tolerate, modelled.
+
+    A sideways J1 error d turns the forearm by about d / L, and a heading error moves J1 by
+    mount_x * dyaw, so a q4 margin of x rad tolerates roughly x * L / 2 of base error (an
+    empirical factor); a heading error of atan(e / 1 m) moves a footprint corner by about
+    e * (half diagonal), so a clearance c tolerates c / (1 + half diagonal).
+    """
+    corner = math.hypot(*g.footprint) / 2
+    return np.minimum.reduce([clearance / (1 + corner), q4_margin * g.forearm / 2, 0.3 * q1_margin])
 
 
 def choose_candidate(pose: np.ndarray, score: np.ndarray, g: DoorGeometry, mc_error: float | None,

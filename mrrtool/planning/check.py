@@ -44,6 +44,27 @@ def validate(pose: np.ndarray, v: np.ndarray, omega: np.ndarray, g: DoorGeometry
     return validation, chk
 
 
+def offset_validity(pose: np.ndarray, geom: DoorGeometry, error: float, directions: int = 8,
+                    every: int = 8) -> np.ndarray:
+    """Fraction of checks a path passes with its base displaced, per path: deterministic.
+
+    ``pose`` (..., N, 3), canonical side. Every ``every``-th sample is checked (reach, joint
+    limits, collision) with the base moved by ``error`` in each of ``directions`` directions
+    and turned by -h, 0, +h, h = atan(error / 1 m) -- the amplitudes of :func:`monte_carlo`'s
+    error model, all at once: a wider footprint check and a narrower joint range in one.
+    Returns (...) fractions in [0, 1] (ours; docs/design.md, Planner robustness).
+    """
+    sub = np.asarray(pose, dtype=float)[..., ::every, :]
+    h = math.atan(error / 1.0)
+    g = canonical_geometry(geom)
+    passed = np.zeros(sub.shape[:-2])
+    for a in np.linspace(0.0, 2 * np.pi, directions, endpoint=False):
+        for dyaw in (-h, 0.0, h):
+            moved = sub + np.array([error * math.cos(a), error * math.sin(a), dyaw])
+            passed += pose_checks(moved, g)["valid"].mean(axis=-1)
+    return passed / (3 * directions)
+
+
 def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: float, runs: int = 200,
                 seed: int = 0) -> dict:
     """Validate a path (canonical side) under random base tracking errors of amplitude ``error``.

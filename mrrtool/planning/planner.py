@@ -336,6 +336,7 @@ def _choice(cand: dict[str, np.ndarray], best: int, cusps: int) -> dict:
             "door_wait_fraction": float(cand["sigma_a"][best]),
             "schedule_fraction": float(cand["sigma_b"][best]),
             "target_deg": math.degrees(float(cand["target"][best])),
+            "late_target_deg": math.degrees(float(cand["late_target"][best])),
             "candidates": int(len(cand["phi"])), "valid_candidates": int(np.isfinite(cand["score"]).sum()),
             "cusps": cusps}
 
