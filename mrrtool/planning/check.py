@@ -44,6 +44,27 @@ def validate(pose: np.ndarray, v: np.ndarray, omega: np.ndarray, g: DoorGeometry
     return validation, chk
 
 
+CONSTRAINTS = ("reach", "q4", "q1", "clearance")
+
+
+def first_violation(chk: dict[str, np.ndarray]) -> tuple[np.ndarray, list[str | None]]:
+    """For checks (``pose_checks``) of paths (..., N): the first invalid sample of each path
+    (-1 if none) and the constraint it violates (``CONSTRAINTS`` order where several do;
+    None if none)."""
+    failed = {
+        "reach": ~chk["reach"],
+        "q4": np.nan_to_num(chk["q4_margin"], nan=-1) < 0,
+        "q1": np.nan_to_num(chk["q1_margin"], nan=-1) < 0,
+        "clearance": chk["clearance"] <= 0,
+    }
+    bad = ~chk["valid"]
+    first = np.where(bad.any(axis=-1), np.argmax(bad, axis=-1), -1)
+    names: list[str | None] = []
+    for idx, k in np.ndenumerate(first):
+        names.append(None if k < 0 else next(c for c in CONSTRAINTS if failed[c][idx + (k,)]))
+    return first, names
+
+
 def offset_validity(pose: np.ndarray, geom: DoorGeometry, error: float, directions: int = 8,
                     every: int = 8) -> np.ndarray:
     """Fraction of checks a path passes with its base displaced, per path: deterministic.
@@ -73,7 +94,8 @@ def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: floa
     position offset, the sum of three sinusoids per axis with 0.5-3 cycles over the run,
     scaled so its largest norm is ``error``, faded in over the first 10 % of the run (the
     base starts where it was estimated); plus a heading error of amplitude atan(error / 1 m)
-    of the same kind. Every sample of every run is checked (reach, joint limits, collision).
+    of the same kind. Every sample of every run is checked (reach, joint limits, collision);
+    ``failed_first`` counts the failed runs by the constraint each violates first.
     """
     rng = np.random.default_rng(seed)
     T = max(float(t[-1] - t[0]), 1e-9)
@@ -96,10 +118,12 @@ def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: floa
     pert[..., 2] += dy
     chk = pose_checks(pert, canonical_geometry(geom))
     ok = chk["valid"].all(axis=1)
+    _, names = first_violation(chk)
     return {
         "tracking_error_m": float(error),
         "runs": int(runs),
         "success_rate": float(ok.mean()),
+        "failed_first": {c: names.count(c) for c in CONSTRAINTS},
         "min_q4_margin_deg": math.degrees(float(np.nanmin(chk["q4_margin"]))) if np.isfinite(chk["q4_margin"]).any() else None,
         "min_clearance_m": float(np.min(chk["clearance"])),
         "all_reachable": bool(chk["reach"].all()),
