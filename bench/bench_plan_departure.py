@@ -13,7 +13,8 @@ and final headings (heading-continuous). Every candidate is sampled and checked 
 (reach, joint limits, footprint against the leaf, and the door not pushed through its frame:
 door angle >= 0); the best by fraction of valid samples is
 timed, reported with the constraint it violates first, and put through the same Monte-Carlo as
-ours at 2 cm and 10 cm base error. Our plan (``plan_path``) follows, with its Monte-Carlo failures
+ours at 2 cm and 10 cm base error (with our heading error of atan(error / 1 m), and at 10 cm
+without it: the thesis names only the Cartesian error, sec. 4.6.1). Our plan (``plan_path``) follows, with its Monte-Carlo failures
 by the constraint violated first. Prints a table; takes about a minute.
 """
 
@@ -115,7 +116,8 @@ def describe(pose: np.ndarray, t: np.ndarray, g: DoorGeometry, runs: int) -> dic
         first, name = int(np.argmax(chk["frame"])), "door through the frame"
     return {"fraction": float(chk["valid"].mean()), "first": name,
             "first_door_deg": None if first < 0 else math.degrees(float(chk["phi"][first])),
-            "mc": [monte_carlo(pose, t, g, e, runs, 0) for e in (0.02, 0.10)]}
+            "mc": [monte_carlo(pose, t, g, e, runs, 0) for e in (0.02, 0.10)],
+            "mc_position_only": monte_carlo(pose, t, g, 0.10, runs, 0, heading=False)}
 
 
 def _row(label: str, length: float, duration: float, d: dict) -> str:
@@ -123,8 +125,10 @@ def _row(label: str, length: float, duration: float, d: dict) -> str:
     mcs = "  ".join(f"MC {m['tracking_error_m'] * 100:.0f} cm {m['success_rate'] * 100:5.1f} % "
                     f"(failed first: {', '.join(f'{k} {v}' for k, v in m['failed_first'].items() if v) or '-'})"
                     for m in d["mc"])
+    pos = d["mc_position_only"]
     return (f"  {label:<22} {length:5.2f} m {duration:5.1f} s  valid samples {d['fraction'] * 100:5.1f} %, "
-            f"first violation {first}\n  {'':<22} {mcs}")
+            f"first violation {first}\n  {'':<22} {mcs}\n  {'':<22} MC 10 cm without the heading error "
+            f"(the thesis's Cartesian error alone) {pos['success_rate'] * 100:5.1f} %")
 
 
 def main() -> None:

@@ -80,10 +80,9 @@ def configuration_candidates(g: DoorGeometry, phi_s: float, q1_s: float, q4_s: f
             for q4f in np.radians(np.arange(-20.0, 20.1, 2.5)):
                 rows.append((0, sa, sb, q4f, q4f))
     for sa in (0.4, 0.6):
-        for sb in (0.3, 0.6):
-            for q4f in np.radians(np.arange(0.0, 15.1, 2.5)):
-                for dl in np.radians((-5.0, -2.5, 2.5, 5.0)):
-                    rows.append((0, sa, sb, q4f, q4f + dl))
+        for q4f in np.radians(np.arange(0.0, 15.1, 2.5)):
+            for dl in np.radians((-7.5, -5.0, -2.5, 2.5)):
+                rows.append((0, sa, 0.3, q4f, q4f + dl))
     q1r = {rigid_q1(g, q1_s), rigid_q1(g, q1_s + math.pi)}
     for sa in (0.0, 0.3):
         for sb in (0.3, 0.7, 1.0):

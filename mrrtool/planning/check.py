@@ -87,14 +87,14 @@ def offset_validity(pose: np.ndarray, geom: DoorGeometry, error: float, directio
 
 
 def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: float, runs: int = 200,
-                seed: int = 0) -> dict:
+                seed: int = 0, heading: bool = True) -> dict:
     """Validate a path (canonical side) under random base tracking errors of amplitude ``error``.
 
     Error model (ours; the thesis only names the amplitude, sec. 4.6.1): a smooth random 2-D
     position offset, the sum of three sinusoids per axis with 0.5-3 cycles over the run,
     scaled so its largest norm is ``error``, faded in over the first 10 % of the run (the
-    base starts where it was estimated); plus a heading error of amplitude atan(error / 1 m)
-    of the same kind. Every sample of every run is checked (reach, joint limits, collision);
+    base starts where it was estimated); plus (``heading``; the thesis names only the
+    Cartesian error) a heading error of amplitude atan(error / 1 m) of the same kind. Every sample of every run is checked (reach, joint limits, collision);
     ``failed_first`` counts the failed runs by the constraint each violates first.
     """
     rng = np.random.default_rng(seed)
@@ -112,7 +112,7 @@ def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: floa
     dp = smooth(runs, 2) * fade[None, :, None]
     dp *= error / np.maximum(np.max(np.hypot(dp[..., 0], dp[..., 1]), axis=1), 1e-12)[:, None, None]
     dy = smooth(runs, 1)[..., 0] * fade[None]
-    dy *= math.atan(error / 1.0) / np.maximum(np.max(np.abs(dy), axis=1), 1e-12)[:, None]
+    dy *= (math.atan(error / 1.0) if heading else 0.0) / np.maximum(np.max(np.abs(dy), axis=1), 1e-12)[:, None]
     pert = pose[None].repeat(runs, axis=0)
     pert[..., :2] += dp
     pert[..., 2] += dy
