@@ -14,8 +14,8 @@ and final headings (heading-continuous). Every candidate is sampled and checked 
 door angle >= 0); the best by fraction of valid samples is
 timed, reported with the constraint it violates first, and put through the same Monte-Carlo as
 ours at 2 cm and 10 cm base error (with our heading error of atan(error / 1 m), and at 10 cm
-without it: the thesis names only the Cartesian error, sec. 4.6.1). Our plan (``plan_path``) follows, with its Monte-Carlo failures
-by the constraint violated first. Prints a table; takes about a minute.
+without it: the thesis names only the Cartesian error, sec. 4.6.1). Our plan (``plan_path``)
+follows, with its Monte-Carlo failures by the constraint violated first. Prints a table; takes about a minute.
 """
 
 from __future__ import annotations

@@ -11,7 +11,8 @@ from door_logs import synth_log
 
 from mrrtool.door import estimate_door
 from mrrtool.planning import DoorGeometry, door_state, plan_path
-from mrrtool.planning.candidates import lateral_coefficients, rigid_q1
+from mrrtool.planning.candidates import LATE_START, configuration_candidates, lateral_coefficients, rigid_q1
+from mrrtool.planning.check import first_violation, monte_carlo, offset_validity
 from mrrtool.planning.constraints import footprint_clearance, pose_checks
 from mrrtool.planning.geometry import canonical_geometry, mirror_pose, pose_for_door
 from mrrtool.planning.margin import safe_margin
@@ -162,8 +163,60 @@ def test_monte_carlo_reports_both_error_levels(plan):
     mc = {m["tracking_error_m"]: m for m in plan.monte_carlo}
     assert set(mc) == {0.02, 0.10}
     assert mc[0.02]["success_rate"] == 1.0 and mc[0.02]["min_q4_margin_deg"] > 0
-    assert mc[0.10]["success_rate"] >= 0.75  # geometry-limited: see the report
+    assert mc[0.02]["failed_first"] == {"reach": 0, "q4": 0, "q1": 0, "clearance": 0}
+    assert sum(mc[0.10]["failed_first"].values()) == round((1 - mc[0.10]["success_rate"]) * mc[0.10]["runs"])
     assert mc[0.10]["max_abs_q4_deg"] > mc[0.02]["max_abs_q4_deg"]  # bigger errors, bigger excursions
+
+
+def test_plan_survives_the_thesis_base_errors(plan):
+    """Thesis sec. 4.6.1: no constraint violated with up to 10 cm of Cartesian base error."""
+    g = canonical_geometry(plan.geometry)
+    pose = mirror_pose(plan.pose, plan.side)
+    cartesian = monte_carlo(pose, plan.t, g, 0.10, 400, 0, heading=False)
+    assert cartesian["success_rate"] == 1.0
+    # Our error model adds a heading error of atan(e / 1 m): 5.7 deg at 10 cm moves the footprint's
+    # corners a further 5.5 cm and J1 3 cm. Up to 8 cm the plan still survives (399 of 400 runs
+    # here); at 10 cm 93.5 % do (374 of 400; 95.9 % of 1000 for the sample log's door): the
+    # leaf clearance late in the opening and the q4 range trade against each other, and no
+    # candidate buys one without losing the other (docs/design.md, Planner robustness).
+    assert monte_carlo(pose, plan.t, g, 0.08, 400, 0)["success_rate"] >= 0.99
+    full = monte_carlo(pose, plan.t, g, 0.10, 400, 0)
+    assert full["success_rate"] >= 0.92
+    assert full["failed_first"]["reach"] == full["failed_first"]["q1"] == 0
+
+
+def test_first_violation_names_the_constraint_of_the_first_bad_sample():
+    ok = np.ones((3, 4), dtype=bool)
+    chk = {"reach": ok.copy(), "q4_margin": np.full((3, 4), 0.1), "q1_margin": np.full((3, 4), 0.1),
+           "clearance": np.full((3, 4), 0.05)}
+    chk["clearance"][0, 2] = -0.01
+    chk["q4_margin"][0, 3] = -0.01
+    chk["q1_margin"][1, 1] = -0.2
+    chk["q4_margin"][1, 1] = -0.1  # two at once: q4 is named before q1
+    chk["valid"] = (chk["clearance"] > 0) & (chk["q4_margin"] >= 0) & (chk["q1_margin"] >= 0)
+    first, names = first_violation(chk)
+    assert first.tolist() == [2, 1, -1] and names == ["clearance", "q4", None]
+
+
+def test_offset_validity_is_the_share_of_displaced_checks_passed():
+    g = _geom()
+    pose = pose_for_door(np.linspace(0.1, 1.4, 9), -1.0, np.linspace(-0.3, 0.45, 9), g)
+    h = math.atan(0.15)
+    want = np.mean([pose_checks(pose + [0.15 * math.cos(a), 0.15 * math.sin(a), dy], g)["valid"].mean()
+                    for a in np.linspace(0, 2 * math.pi, 8, endpoint=False) for dy in (-h, 0.0, h)])
+    assert 0 < want < 1
+    assert offset_validity(pose, g, 0.15, every=1) == pytest.approx(want, abs=1e-12)
+    assert offset_validity(pose[None], g, 0.0, every=1)[0] == pytest.approx(pose_checks(pose, g)["valid"].mean())
+
+
+def test_late_q4_target_is_reached_at_the_end_of_its_schedule():
+    g = _geom()
+    cand = configuration_candidates(g, 0.0, 0.0, 0.0, math.radians(90))
+    late = np.flatnonzero(cand["late_target"] != cand["target"])
+    assert late.size > 0
+    np.testing.assert_allclose(cand["q4"][late, -1], cand["late_target"][late], atol=1e-12)
+    k = int(round(LATE_START * (cand["q4"].shape[1] - 1))) - 1  # before the late change it holds the target
+    np.testing.assert_allclose(cand["q4"][late, k], cand["target"][late], atol=1e-12)
 
 
 def test_left_hinged_plan_is_the_mirror_image(estimate, plan):

@@ -94,8 +94,9 @@ def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: floa
     position offset, the sum of three sinusoids per axis with 0.5-3 cycles over the run,
     scaled so its largest norm is ``error``, faded in over the first 10 % of the run (the
     base starts where it was estimated); plus (``heading``; the thesis names only the
-    Cartesian error) a heading error of amplitude atan(error / 1 m) of the same kind. Every sample of every run is checked (reach, joint limits, collision);
-    ``failed_first`` counts the failed runs by the constraint each violates first.
+    Cartesian error) a heading error of amplitude atan(error / 1 m) of the same kind. Every
+    sample of every run is checked (reach, joint limits, collision); ``failed_first`` counts
+    the failed runs by the constraint each violates first.
     """
     rng = np.random.default_rng(seed)
     T = max(float(t[-1] - t[0]), 1e-9)
