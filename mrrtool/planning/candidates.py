@@ -138,7 +138,7 @@ def score_candidates(pose: np.ndarray, g: DoorGeometry) -> dict[str, np.ndarray]
     length = np.sum(np.hypot(d[..., 0], d[..., 1]), axis=1)
     q4m = np.nanmin(chk["q4_margin"], axis=1)
     tol = tolerance(q4m, np.nanmin(chk["q1_margin"], axis=1), np.min(chk["clearance"], axis=1), g)
-    robust = np.zeros(len(ok))
+    robust = np.zeros(pose.shape[0])
     robust[ok] = offset_validity(pose[ok], g, DESIGN_ERROR)
     return {"score": np.where(ok, robust + 0.01 * (tol - 0.02 * cusps - 0.01 * length), -np.inf),
             "q4_margin": q4m}
