@@ -225,8 +225,9 @@ def plan_path(
     the base pose is a function of (door angle, q1, q4) (``pose_for_door``), and a
     differential drive adds one constraint (no sideways motion). Candidate opening motions are
     smooth schedules in that space (``configuration_candidates``); each is checked at every
-    sample (reach, joint limits, footprint vs leaf) and scored by its smallest q4 margin, leaf
-    clearance and length. The best is the "middle of the margin" path. The thesis's Hermite
+    sample (reach, joint limits, footprint vs leaf) and scored by the share of checks it passes
+    with the base displaced by 10 cm and turned (``score_candidates``). The best is the "middle
+    of the margin" path. The thesis's Hermite
     spline then runs through knots taken from it (start, intermediate points every
     ``knot_spacing``, final) with end slopes along the headings; at a cusp (the base stops and
     reverses) the path is split into Hermite pieces. The spline samples, with heading along
