@@ -44,15 +44,59 @@ def validate(pose: np.ndarray, v: np.ndarray, omega: np.ndarray, g: DoorGeometry
     return validation, chk
 
 
+CONSTRAINTS = ("reach", "q4", "q1", "clearance")
+
+
+def first_violation(chk: dict[str, np.ndarray]) -> tuple[np.ndarray, list[str | None]]:
+    """For checks (``pose_checks``) of paths (..., N): the first invalid sample of each path
+    (-1 if none) and the constraint it violates (``CONSTRAINTS`` order where several do;
+    None if none)."""
+    failed = {
+        "reach": ~chk["reach"],
+        "q4": np.nan_to_num(chk["q4_margin"], nan=-1) < 0,
+        "q1": np.nan_to_num(chk["q1_margin"], nan=-1) < 0,
+        "clearance": chk["clearance"] <= 0,
+    }
+    bad = ~chk["valid"]
+    first = np.where(bad.any(axis=-1), np.argmax(bad, axis=-1), -1)
+    names: list[str | None] = []
+    for idx, k in np.ndenumerate(first):
+        names.append(None if k < 0 else next(c for c in CONSTRAINTS if failed[c][idx + (k,)]))
+    return first, names
+
+
+def offset_validity(pose: np.ndarray, geom: DoorGeometry, error: float, directions: int = 8,
+                    every: int = 8) -> np.ndarray:
+    """Fraction of checks a path passes with its base displaced, per path: deterministic.
+
+    ``pose`` (..., N, 3), canonical side. Every ``every``-th sample is checked (reach, joint
+    limits, collision) with the base moved by ``error`` in each of ``directions`` directions
+    and turned by -h, 0, +h, h = atan(error / 1 m) -- the amplitudes of :func:`monte_carlo`'s
+    error model, all at once: a wider footprint check and a narrower joint range in one.
+    Returns (...) fractions in [0, 1] (ours; docs/design.md, Planner robustness).
+    """
+    sub = np.asarray(pose, dtype=float)[..., ::every, :]
+    h = math.atan(error / 1.0)
+    g = canonical_geometry(geom)
+    passed = np.zeros(sub.shape[:-2])
+    for a in np.linspace(0.0, 2 * np.pi, directions, endpoint=False):
+        for dyaw in (-h, 0.0, h):
+            moved = sub + np.array([error * math.cos(a), error * math.sin(a), dyaw])
+            passed += pose_checks(moved, g)["valid"].mean(axis=-1)
+    return passed / (3 * directions)
+
+
 def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: float, runs: int = 200,
-                seed: int = 0) -> dict:
+                seed: int = 0, heading: bool = True) -> dict:
     """Validate a path (canonical side) under random base tracking errors of amplitude ``error``.
 
     Error model (ours; the thesis only names the amplitude, sec. 4.6.1): a smooth random 2-D
     position offset, the sum of three sinusoids per axis with 0.5-3 cycles over the run,
     scaled so its largest norm is ``error``, faded in over the first 10 % of the run (the
-    base starts where it was estimated); plus a heading error of amplitude atan(error / 1 m)
-    of the same kind. Every sample of every run is checked (reach, joint limits, collision).
+    base starts where it was estimated); plus (``heading``; the thesis names only the
+    Cartesian error) a heading error of amplitude atan(error / 1 m) of the same kind. Every
+    sample of every run is checked (reach, joint limits, collision); ``failed_first`` counts
+    the failed runs by the constraint each violates first.
     """
     rng = np.random.default_rng(seed)
     T = max(float(t[-1] - t[0]), 1e-9)
@@ -69,16 +113,18 @@ def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: floa
     dp = smooth(runs, 2) * fade[None, :, None]
     dp *= error / np.maximum(np.max(np.hypot(dp[..., 0], dp[..., 1]), axis=1), 1e-12)[:, None, None]
     dy = smooth(runs, 1)[..., 0] * fade[None]
-    dy *= math.atan(error / 1.0) / np.maximum(np.max(np.abs(dy), axis=1), 1e-12)[:, None]
+    dy *= (math.atan(error / 1.0) if heading else 0.0) / np.maximum(np.max(np.abs(dy), axis=1), 1e-12)[:, None]
     pert = pose[None].repeat(runs, axis=0)
     pert[..., :2] += dp
     pert[..., 2] += dy
     chk = pose_checks(pert, canonical_geometry(geom))
     ok = chk["valid"].all(axis=1)
+    _, names = first_violation(chk)
     return {
         "tracking_error_m": float(error),
         "runs": int(runs),
         "success_rate": float(ok.mean()),
+        "failed_first": {c: names.count(c) for c in CONSTRAINTS},
         "min_q4_margin_deg": math.degrees(float(np.nanmin(chk["q4_margin"]))) if np.isfinite(chk["q4_margin"]).any() else None,
         "min_clearance_m": float(np.min(chk["clearance"])),
         "all_reachable": bool(chk["reach"].all()),
