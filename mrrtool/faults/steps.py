@@ -10,7 +10,7 @@ the same numbers bit for bit. One sample k of joint j goes through
 - ``predict_and_adapt``: e = r − Y_f θ̂ (Eq. 5.14, 5.21), then the adaptive law Eq. (5.22) with
   the switching σ-modification Eq. (5.23) (or the normalised law);
 - ``residual_step``: the residual evaluation of ``thresholds`` (fixed, bound, adaptive dead
-  zone, sliding window maximum, CUSUM).
+  zone, sliding window maximum, CUSUM, CUSUM with the slope GLR).
 
 Each step works on one joint. Its constants are a named tuple of scalars (``FrontEnd``,
 ``AdaptiveLaw``, ``ResidualTest``); its scalar memory a named tuple passed in and returned
@@ -31,8 +31,8 @@ from numba import njit
 # adaptation modes (AdaptiveLaw.mode)
 FROZEN, GRADIENT, NORMALIZED = 0, 1, 2
 # residual-evaluation methods (ResidualTest.method)
-FIXED, BOUND, ADAPTIVE, SLIDING, CUSUM = 0, 1, 2, 3, 4
-METHOD_CODES = {"fixed": FIXED, "bound": BOUND, "adaptive": ADAPTIVE, "sliding": SLIDING, "cusum": CUSUM}
+FIXED, BOUND, ADAPTIVE, SLIDING, CUSUM, GLR = 0, 1, 2, 3, 4, 5
+METHOD_CODES = {"fixed": FIXED, "bound": BOUND, "adaptive": ADAPTIVE, "sliding": SLIDING, "cusum": CUSUM, "glr": GLR}
 # the filtered channels of the front end (FilterMemory.y[channel])
 R_INPUT = 0  # τ_cmd − τ_s/γ − Φσ + βM q̇ (r before the acceleration-free correction)
 YF = 1  # Y_f occupies channels YF … YF + 3
@@ -74,7 +74,7 @@ class AdaptiveLaw(NamedTuple):
 class ResidualTest(NamedTuple):
     """Constants of one residual-evaluation method for one joint (``thresholds.ThresholdSpec`` in samples)."""
 
-    method: int  # FIXED, BOUND, ADAPTIVE, SLIDING or CUSUM
+    method: int  # FIXED, BOUND, ADAPTIVE, SLIDING, CUSUM or GLR
     value: float  # fixed level
     eps: float  # ε of the dead zones
     theta_lo: tuple[float, float, float, float]  # bound: nominal · (1 − bound_pct/100)
@@ -98,6 +98,12 @@ class ResidualTest(NamedTuple):
     clip: float
     stick_allow: float
     floor: float  # floor of the scale of w
+    glr_h: float  # glr: decision threshold of the slope statistic
+    glr_stride: int  # glr: a candidate change time every this many samples
+    glr_slots: int  # glr: candidates kept (window / stride)
+    glr_delay: int  # glr: the baseline model is read this many samples late (the window)
+    glr_lam: float  # glr: forgetting factor of the baseline model, 1 − dt / baseline_s
+    glr_warmup: int  # glr: no slope decision before this sample (the baseline model is learning)
 
 
 class FilterMemory(NamedTuple):
@@ -129,6 +135,12 @@ class ResidualBuffers(NamedTuple):
     val: np.ndarray  # (W + 1,) sliding: their |e|
     ring_mu: np.ndarray  # (cusum_guard + 1,) cusum: delayed baseline
     ring_s: np.ndarray  # (cusum_guard + 1,) cusum: delayed scale
+    glr_sum: np.ndarray  # (slots,) glr: Σ (i − j + 1) z_i since candidate change time j
+    glr_n: np.ndarray  # (slots,) int64 glr: samples since j (−1: no candidate in this slot)
+    glr_R: np.ndarray  # (5, 5) glr: Σ λ^{k−i} φ φᵀ of the baseline model
+    glr_s: np.ndarray  # (5,) glr: Σ λ^{k−i} φ w
+    glr_coef: np.ndarray  # (delay + 1, 6) glr: baseline coefficients and the residual's MAD, per sample
+    glr_yprev: np.ndarray  # (4,) glr: Y_f at the previous sample
 
 
 ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # six channels at rest
@@ -148,8 +160,12 @@ def residual_buffers(test: ResidualTest) -> ResidualBuffers:
     """Empty windows sized for ``test``."""
     cap = test.window + 1
     ring = test.cusum_guard + 1
+    glr = test.method == GLR
+    slots = test.glr_slots if glr else 1
+    delay = test.glr_delay if glr else 0
     return ResidualBuffers(np.zeros(test.guard + 1), np.zeros(cap, dtype=np.int64), np.zeros(cap), np.zeros(ring),
-                           np.zeros(ring))
+                           np.zeros(ring), np.zeros(slots), np.full(slots, -1, dtype=np.int64), np.zeros((5, 5)),
+                           np.zeros(5), np.zeros((delay + 1, 6)), np.zeros(4))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -281,8 +297,8 @@ def innovation_sample(e, e_prev, w_a, w_b):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def cusum_stat(test, buf, mem, k, e, stuck, brk):
-    """(max(g⁺, g⁻), memory) of the two-sided CUSUM on the normalised innovation (``thresholds``).
+def cusum_update(test, buf, mem, k, e, stuck, brk):
+    """(max(g⁺, g⁻), z, memory) of the two-sided CUSUM, z the normalised innovation it accumulated on the normalised innovation (``thresholds``).
 
     Baseline μ and scale s are exponentially weighted (λ), read ``cusum_guard`` samples late so a
     fault does not pull them before it is detected. While the joint sticks, and for ``hold``
@@ -330,7 +346,107 @@ def cusum_stat(test, buf, mem, k, e, stuck, brk):
         gm = 0.0
     gp = max(0.0, gp + z - test.drift)
     gm = max(0.0, gm - z - test.drift)
-    return max(gm, gp), ResidualMemory(mem.head, mem.tail, e, mu, mad, since, gp, gm)
+    return max(gm, gp), z, ResidualMemory(mem.head, mem.tail, e, mu, mad, since, gp, gm)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def cusum_stat(test, buf, mem, k, e, stuck, brk):
+    """(max(g⁺, g⁻), memory) of the two-sided CUSUM (``cusum_update``)."""
+    g, _, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
+    return g, mem
+
+
+@njit(cache=True, nogil=True, inline="always")
+def slope_glr(test, buf, k, z, restart):
+    """The GLR statistic for a change in slope of z (Basseville & Nikiforov 1993, sec. 2.4.3):
+
+    under H₁ z_i = b (i − j + 1) for i ≥ j (unit-variance noise), so with n = k − j + 1,
+    S_j = Σ_{i=j}^{k} (i − j + 1) z_i and D_n = Σ_{m=1}^{n} m² = n(n + 1)(2n + 1)/6, the
+    log-likelihood ratio maximised over b is S_j² / (2 D_n); the statistic is its maximum over
+    the candidate change times j in the last ``glr_slots`` · ``glr_stride`` samples (one every ``glr_stride``).
+    ``restart`` drops every candidate (the joint sticks or has just broken away).
+    """
+    s, n = buf.glr_sum, buf.glr_n
+    slots = s.shape[0]
+    if restart:
+        for c in range(slots):
+            n[c] = -1
+        return 0.0
+    if k % test.glr_stride == 0:  # a new candidate change time replaces the oldest
+        c = (k // test.glr_stride) % slots
+        s[c] = 0.0
+        n[c] = 0
+    best = 0.0
+    for c in range(slots):
+        m = n[c]
+        if m < 0:
+            continue
+        m += 1
+        n[c] = m
+        s[c] += m * z
+        d = m * (m + 1.0) * (2.0 * m + 1.0) / 6.0
+        g = s[c] * s[c] / (2.0 * d)
+        if g > best:
+            best = g
+    return best
+
+
+@njit(cache=True, nogil=True, inline="always")
+def drift_innovation(test, buf, k, x, yf, learn):
+    """(ε, scale): the innovation x less a baseline model fitted on data at least ``glr_delay``
+    samples old, and that model's residual scale.
+
+    The baseline is w ≈ c₀ + Y c (Y the unfiltered regressor, recovered from Y_f as w is from e),
+    fitted by exponentially weighted least squares (forgetting ``glr_lam``): it takes up what the
+    nominal friction model misses as the motion changes (a drifted B or Fc), which would
+    otherwise look like slopes. Read ``glr_delay`` samples late, it cannot learn a drift that
+    started inside the GLR window — the same separation that keeps the adaptive law (5.22),
+    whose time constant is tens of seconds, from absorbing it in time.
+    """
+    phi = np.empty(5)
+    phi[0] = 1.0
+    yp = buf.glr_yprev
+    for c in range(4):
+        phi[c + 1] = innovation_sample(yf[c], yp[c], test.w_a, test.w_b) if k > 0 else 0.0
+        yp[c] = yf[c]
+    ring = buf.glr_coef
+    size = ring.shape[0]
+    old = ring[(k - test.glr_delay) % size] if k >= test.glr_delay else ring[k % size] * 0.0
+    eps = x
+    for c in range(5):
+        eps -= phi[c] * old[c]
+    new = ring[k % size]
+    prev = ring[(k - 1) % size]
+    if not learn:
+        for c in range(6):
+            new[c] = prev[c] if k > 0 else 0.0
+        return eps, old[5] * MAD_TO_SIGMA
+    R, sv, lam = buf.glr_R, buf.glr_s, test.glr_lam
+    for r in range(5):
+        sv[r] = lam * sv[r] + phi[r] * x
+        for c in range(5):
+            R[r, c] = lam * R[r, c] + phi[r] * phi[c]
+    ridge = 1e-9 * (R[0, 0] + R[1, 1] + R[2, 2] + R[3, 3] + R[4, 4]) + 1e-300
+    coef = np.linalg.solve(R + ridge * np.eye(5), sv)
+    for c in range(5):
+        new[c] = coef[c]
+    new[5] = prev[5] + (1.0 - lam) * (abs(eps) - prev[5]) if k > 0 else abs(eps)
+    return eps, old[5] * MAD_TO_SIGMA
+
+
+@njit(cache=True, nogil=True, inline="always")
+def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
+    """(max(g/h, G/h_G), memory): the CUSUM for steps, and the slope GLR for drifts on the
+    innovation less its delayed baseline model (``drift_innovation``), each against its own
+    threshold (alarm when the result exceeds 1)."""
+    x = innovation_sample(e, mem.e_prev, test.w_a, test.w_b) if k > 0 else 0.0
+    g, _, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
+    quiet = stuck or mem.since <= test.hold
+    eps, scale = drift_innovation(test, buf, k, x, yf, not quiet)
+    z = eps / max(scale, test.floor)
+    z = min(max(z, -test.clip), test.clip)
+    slope = slope_glr(test, buf, k, z, quiet or k < test.glr_warmup)
+    return max(g / test.h, slope / test.glr_h), mem
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -356,4 +472,7 @@ def residual_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
     if test.method == CUSUM:
         stat, mem = cusum_stat(test, buf, mem, k, e, stuck, brk)
         return stat, test.h, mem
+    if test.method == GLR:
+        stat, mem = glr_stat(test, buf, mem, k, e, yf, stuck, brk)
+        return stat, 1.0, mem
     return ae, dead_zone_level(test, tt, ae, yf, theta, stick_f), mem

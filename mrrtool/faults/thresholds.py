@@ -20,6 +20,11 @@ Every method returns ``stat`` (the quantity tested) and ``threshold`` series; al
   While the joint sticks, and for ``release_s`` after it breaks away, only deviations beyond a
   multiple of the nominal breakaway count and the baseline re-learns fast: at each reversal w steps
   by twice the friction error (see ``steps.cusum_stat``).
+- ``glr``: the CUSUM above for steps and, on the same normalised innovation n, the GLR test for a
+  change in slope (Basseville & Nikiforov 1993, sec. 2.4.3; ``steps.slope_glr``) for drifts: the
+  log-likelihood ratio of n_i = b (i − j + 1) after a change time j against n_i = 0, maximised
+  over b and over j within the last ``glr_window`` seconds. stat = max(g/h, G/glr_h), threshold 1
+  (both unitless). Beyond the thesis: docs/design.md, Fault isolation and drift detection.
 
 The per-sample arithmetic of every method is in ``steps`` (compiled, shared with the streaming
 detector); ``residual_test`` turns a ``ThresholdSpec`` into its constants for a given step.
@@ -41,13 +46,15 @@ from .steps import (
     ResidualTest,
     cusum_stat,
     dead_zone_level,
+    glr_stat,
     innovation_sample,
     residual_buffers,
     residual_memory,
     sliding_level,
 )
 
-METHODS = ("bound", "adaptive", "sliding", "fixed", "cusum")
+METHODS = ("bound", "adaptive", "sliding", "fixed", "cusum", "glr")
+STATISTICS = ("cusum", "glr")  # methods whose statistic and threshold are unitless
 
 
 @dataclass(frozen=True)
@@ -72,18 +79,26 @@ class ThresholdSpec:
     release_tau: float = 0.02  # cusum: baseline time constant during that time, s
     cusum_guard: float = 0.05  # cusum: delay of the baseline, s (must be < release_s)
     stick_allow: float = 0.5  # cusum: while stuck, torque beyond (1 + this) × nominal breakaway is a fault
+    glr_h: float = 20.0  # glr: decision threshold of the slope statistic
+    glr_window: float = 1.0  # glr: candidate change times within this many seconds, s
+    glr_stride: float = 0.005  # glr: spacing of the candidate change times, s
+    glr_warmup: float = 5.0  # glr: no slope decision before this time, s (the baseline model is learning)
 
     def __post_init__(self):
         if self.method not in METHODS:
-            raise InvalidParameter("method", f"must be one of bound, adaptive, sliding, fixed:VALUE, cusum; got {self.method!r}")
+            raise InvalidParameter("method", "must be one of bound, adaptive, sliding, fixed:VALUE, cusum, glr; "
+                                   f"got {self.method!r}")
         if self.method == "fixed" and (self.value is None or not self.value > 0):  # inf: never alarms
             raise InvalidParameter("value", f"fixed:VALUE needs a positive VALUE (N·m), got {self.value!r}")
         check_finite("window", self.window, min=0, max=DAY_S, min_open=True)
         check_finite("bound_pct", self.bound_pct, min=0, max=100)
         check_finite("h", self.h, min=0, max=GAIN_MAX, min_open=True)
+        check_finite("glr_h", self.glr_h, min=0, max=GAIN_MAX, min_open=True)
+        check_finite("glr_window", self.glr_window, min=0, max=60.0, min_open=True)
+        check_finite("glr_stride", self.glr_stride, min=0, max=self.glr_window, min_open=True)
         for name in ("eps", "delta_bar", "margin", "drift", "stick_allow"):
             check_finite(name, getattr(self, name), min=0, max=GAIN_MAX)
-        for name in ("guard", "warmup", "release_s", "cusum_guard"):
+        for name in ("guard", "warmup", "release_s", "cusum_guard", "glr_warmup"):
             check_finite(name, getattr(self, name), min=0, max=DAY_S)
         for name in ("baseline_s", "release_tau", "min_scale", "clip"):
             check_finite(name, getattr(self, name), min=0, max=DAY_S, min_open=True)
@@ -92,6 +107,12 @@ class ThresholdSpec:
     def label(self) -> str:
         """The method as the user writes it (``fixed:2e-4``)."""
         return f"fixed:{self.value:g}" if self.method == "fixed" else self.method
+
+    @property
+    def unit(self) -> str:
+        """Unit of the statistic and its threshold: N·m (filtered torque), or "" for the
+        unitless statistics of ``cusum`` and ``glr``."""
+        return "" if self.method in STATISTICS else "N·m"
 
     def to_dict(self) -> dict:
         """The settings as JSON-ready values."""
@@ -139,6 +160,7 @@ def residual_test(spec: ThresholdSpec, dt: float, alpha: float, beta: float, nom
     lo0, lo1, lo2, lo3 = (float(x) for x in np.asarray(nominal, dtype=np.float64) * (1 - frac))
     hi0, hi1, hi2, hi3 = (float(x) for x in np.asarray(nominal, dtype=np.float64) * (1 + frac))
     cal = calibration
+    stride = max(1, int(round(spec.glr_stride / dt)))
     return ResidualTest(
         method=METHOD_CODES[spec.method], value=float(spec.value or 0.0), eps=float(spec.eps),
         theta_lo=(lo0, lo1, lo2, lo3), theta_hi=(hi0, hi1, hi2, hi3), bound_frac=frac, delta_bar=float(spec.delta_bar),
@@ -148,7 +170,10 @@ def residual_test(spec: ThresholdSpec, dt: float, alpha: float, beta: float, nom
         cusum_guard=max(1, int(round(spec.cusum_guard / dt))), hold=int(round(spec.release_s / dt)),
         warmup=int(round(spec.warmup / dt)), drift=float(spec.drift), h=float(spec.h), clip=float(spec.clip),
         stick_allow=float(spec.stick_allow),
-        floor=float(max(spec.min_scale, cal.scale) if cal and cal.scale else spec.min_scale))
+        floor=float(max(spec.min_scale, cal.scale) if cal and cal.scale else spec.min_scale),
+        glr_h=float(spec.glr_h), glr_stride=stride, glr_slots=max(1, int(round(spec.glr_window / dt)) // stride),
+        glr_delay=int(round(spec.glr_window / dt)), glr_lam=max(0.0, 1.0 - dt / spec.baseline_s),
+        glr_warmup=int(round(spec.glr_warmup / dt)))
 
 
 def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=None, theta=None, nominal=None,
@@ -170,10 +195,14 @@ def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=No
     level = np.empty(n)
     if spec.method == "sliding":
         _sliding_loop(test, residual_buffers(test), residual_memory(test), e, stat, level)
-    elif spec.method == "cusum":
-        _cusum_loop(test, residual_buffers(test), residual_memory(test), e,
-                    np.zeros(n, dtype=np.bool_) if stuck is None else np.asarray(stuck, dtype=np.bool_),
-                    np.zeros(n) if brk is None else np.asarray(brk, dtype=np.float64), stat, level)
+    elif spec.method in STATISTICS:
+        stuck = np.zeros(n, dtype=np.bool_) if stuck is None else np.asarray(stuck, dtype=np.bool_)
+        brk = np.zeros(n) if brk is None else np.asarray(brk, dtype=np.float64)
+        if spec.method == "cusum":
+            _cusum_loop(test, residual_buffers(test), residual_memory(test), e, stuck, brk, stat, level)
+        else:
+            Yf = np.zeros((n, 4)) if Yf is None else np.asarray(Yf, dtype=np.float64)
+            _glr_loop(test, residual_buffers(test), residual_memory(test), e, Yf, stuck, brk, stat, level)
     else:
         if spec.method != "bound":  # unused: one row stands in
             Yf = theta = np.zeros((1, 4))
@@ -199,6 +228,14 @@ def _cusum_loop(test, buf, mem, e, stuck, brk, stat, level):
     for k in range(e.shape[0]):
         stat[k], mem = cusum_stat(test, buf, mem, k, e[k], stuck[k], brk[k])
         level[k] = test.h
+
+
+@njit(cache=True, nogil=True)
+def _glr_loop(test, buf, mem, e, Yf, stuck, brk, stat, level):
+    """``steps.glr_stat`` over a whole joint."""
+    for k in range(e.shape[0]):
+        stat[k], mem = glr_stat(test, buf, mem, k, e[k], (Yf[k, 0], Yf[k, 1], Yf[k, 2], Yf[k, 3]), stuck[k], brk[k])
+        level[k] = 1.0
 
 
 @njit(cache=True, nogil=True)
