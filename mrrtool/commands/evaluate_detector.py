@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from ..faults.estimator import ADAPTATIONS, EstimatorSettings
+from ..faults.estimator import ADAPTATIONS, ESTIMATORS, EstimatorSettings
 from ..output import dumps
 from ..robot import load_robot
 from ._base import Command
@@ -20,6 +20,12 @@ from ._types import COUNT, SEED, Finite, Int, OutputFile, RobotSpec, Threshold
 @click.option("--method", "methods", type=Threshold(), multiple=True, metavar="METHOD",
               help="Residual evaluation to compare (repeatable): bound, adaptive, sliding, cusum, fixed:VALUE "
                    "[default: bound, adaptive, sliding, cusum].")
+@click.option("--estimator", "estimators", type=click.Choice(ESTIMATORS), multiple=True,
+              help="Estimator to compare (repeatable), on the same runs with every method: distributed (the "
+                   "thesis's Eq. 5.21), momentum (generalized-momentum observer), centralized, nominal "
+                   "[default: distributed]. Results of another than distributed read ESTIMATOR/METHOD.")
+@click.option("--observer-gain", type=Finite(0, 1e6, min_open=True), default=25.0, show_default=True,
+              help="momentum: observer gain K_O (1/s).")
 @click.option("--adaptation", type=click.Choice(ADAPTATIONS), default="gradient", show_default=True)
 @click.option("--drift", type=Finite(0, 1, max_open=True), default=0.3, show_default=True,
               help="Parameter drift: plant θ × U(1 ± DRIFT).")
@@ -28,12 +34,17 @@ from ._types import COUNT, SEED, Finite, Int, OutputFile, RobotSpec, Threshold
 @click.option("--json", "as_json", is_flag=True, help="Machine output (schema mrrtool.detector-evaluation/1).")
 @click.option("-o", "--out", type=OutputFile(), default=None, metavar="FILE",
               help="Also write the full JSON (with every run) here.")
-def command(runs, seed, methods, adaptation, drift, robot_spec, jobs, as_json, out):
+def command(runs, seed, methods, estimators, observer_gain, adaptation, drift, robot_spec, jobs, as_json, out):
     """Detection rate, delays, false alarms per hour and smallest detectable faults per method.
 
     \b
     Example:
       mrrtool evaluate-detector --runs 300 --jobs 2 -o study.json
+      mrrtool evaluate-detector --runs 80 --method glr --method sliding --estimator distributed --estimator momentum
+
+    A second table gives, per fault type, the delay against the size of the fault's effect at T_f
+    (|τ_cmd| for free-swinging, ϑ for ramps, |τ_act − τ_cmd| for saturation): the runs in three
+    groups of equal count, smallest effects first.
     """
     from ..experiments.detector_study import DEFAULT_METHODS, evaluate_detector
 
@@ -44,8 +55,10 @@ def command(runs, seed, methods, adaptation, drift, robot_spec, jobs, as_json, o
         if tty:
             click.echo(f"\rmrrtool: run {done}/{total}", err=True, nl=done == total)
 
+    settings = [EstimatorSettings(estimator=name, adaptation=adaptation, observer_gain=observer_gain)
+                for name in dict.fromkeys(estimators or ("distributed",))]
     ev = evaluate_detector(runs, seed=seed, methods=tuple(methods) or DEFAULT_METHODS, robot=robot,
-                           estimator=EstimatorSettings(adaptation=adaptation), drift=drift, jobs=jobs, progress=progress)
+                           estimator=settings[0], estimators=settings[1:], drift=drift, jobs=jobs, progress=progress)
     doc = ev.to_dict()
     if out:
         write_output(out, dumps(doc) + "\n")
@@ -57,20 +70,51 @@ def command(runs, seed, methods, adaptation, drift, robot_spec, jobs, as_json, o
         return 0
     hours = next(iter(ev.summary.values()))["fault_free_hours"]
     click.echo(f"evaluate-detector: {runs} runs, {hours:.2f} h fault-free, adaptation {adaptation}, drift ±{drift:.0%}")
-    click.echo(f"{'method':12s} {'FA/h':>7s} {'det%':>5s} " + " ".join(
-        f"{f[:5] + ' med/p95 ms':>20s}" for f in ("free-swinging", "ramp", "saturated")) + f" {'min ramp':>9s} {'min step':>9s}")
-    for lab, m in ev.summary.items():
+    click.echo(_summary_table(ev.summary))
+    click.echo("")
+    click.echo(_effect_table(ev.summary))
+    return 0
+
+
+FAULT_NAMES = ("free-swinging", "ramp", "saturated")
+
+
+def _pct(x) -> str:
+    return "-" if x is None else f"{100 * x:.0f}%"
+
+
+def _summary_table(summary: dict) -> str:
+    """Per method: false alarms, detection, delays (median/p95, detected %) and isolation per fault type."""
+    width = max(12, *(len(lab) for lab in summary))
+    lines = [f"{'method':{width}s} {'FA/h':>7s} {'det%':>5s} " + " ".join(
+        f"{f[:5] + ' med/p95 ms (det)':>26s}" for f in FAULT_NAMES) + " " + " ".join(
+        f"{'iso ' + f[:5]:>10s}" for f in FAULT_NAMES) + f" {'min ramp':>9s} {'min step':>9s}"]
+    for lab, m in summary.items():
         cells = []
-        for f in ("free-swinging", "ramp", "saturated"):
+        for f in FAULT_NAMES:
             p = m["per_fault"][f]
             med = "-" if p["delay_median_ms"] is None else f"{p['delay_median_ms']:.0f}"
             p95 = "-" if p["delay_p95_ms"] is None else f"{p['delay_p95_ms']:.0f}"
-            rate = "-" if p["detection_rate"] is None else f"{100 * p['detection_rate']:.0f}%"
-            cells.append(f"{med + '/' + p95 + ' (' + rate + ')':>20s}")
+            cells.append(f"{med + '/' + p95 + ' (' + _pct(p['detection_rate']) + ')':>26s}")
+        iso = " ".join(f"{_pct(m['per_fault'][f]['isolation_accuracy']):>10s}" for f in FAULT_NAMES)
         fa = m["false_alarms_per_hour"]
         dr = m["detection_rate"]
         mr = m["smallest_detectable_ramp_rate"]
         ms = m["smallest_detectable_step"]
-        click.echo(f"{lab:12s} {fa if fa is None else round(fa, 1):>7} {('-' if dr is None else f'{100 * dr:.0f}'):>5s} "
-                   + " ".join(cells) + f" {('-' if mr is None else f'{mr:.3g}'):>9s} {('-' if ms is None else f'{ms:.3g}'):>9s}")
-    return 0
+        lines.append(f"{lab:{width}s} {fa if fa is None else round(fa, 1):>7} {('-' if dr is None else f'{100 * dr:.0f}'):>5s} "
+                     + " ".join(cells) + " " + iso
+                     + f" {('-' if mr is None else f'{mr:.3g}'):>9s} {('-' if ms is None else f'{ms:.3g}'):>9s}")
+    return "\n".join(lines)
+
+
+def _effect_table(summary: dict) -> str:
+    """Delay median (detected %) per group of effect size at T_f, per method and fault type."""
+    lines = ["delay median ms (detected) by the size of the fault's effect at T_f "
+             "(free-swinging |τ_cmd| N·m, ramp ϑ N·m/s, saturated |τ_act − τ_cmd| N·m):"]
+    for lab, m in summary.items():
+        for f in FAULT_NAMES:
+            cells = [f"{r['effect_min']:.3g}–{r['effect_max']:.3g}: "
+                     f"{'-' if r['delay_median_ms'] is None else format(r['delay_median_ms'], '.0f')} "
+                     f"({_pct(r['detection_rate'])})" for r in m["delay_by_effect"][f]]
+            lines.append(f"  {lab:16s} {f:14s} " + "   ".join(cells))
+    return "\n".join(lines)

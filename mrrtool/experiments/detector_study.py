@@ -97,30 +97,53 @@ def simulate_run(robot: RobotModel, run: RunSpec) -> JointLog:
                             noise="realistic", seed=run.seed, duration=run.duration, nominal=robot)
 
 
+def method_label(estimator: EstimatorSettings, spec: ThresholdSpec) -> str:
+    """``cusum`` for the thesis's distributed estimator, ``momentum/cusum`` for another."""
+    return spec.label if estimator.estimator == "distributed" else f"{estimator.estimator}/{spec.label}"
+
+
+def _effect(log: JointLog, robot: RobotModel, run: RunSpec) -> float | None:
+    """The size of the fault's effect at T_f: |τ_cmd(T_f)| (free-swinging), ϑ (ramp), |τ_act − τ_cmd| (saturated)."""
+    if run.fault is None:
+        return None
+    if run.fault == "ramp":
+        return run.ramp_rate
+    k = int(np.searchsorted(log.t, run.fault_time))
+    tau_cmd = cast(np.ndarray, log.tau_cmd)[k, robot.joint_names.index(run.joint)]  # the simulator records every signal
+    if run.fault == "free-swinging":
+        return float(abs(tau_cmd))
+    return float(abs(log.truth_series[f"tau_act_{run.joint}"][k] - tau_cmd))
+
+
 def _one(args) -> dict:
-    """Simulate, (calibrate,) detect and score one run for every method."""
-    robot, run, specs, estimator, calibrate_adaptive = args
+    """Simulate, (calibrate,) detect and score one run for every estimator and method."""
+    robot, run, specs, estimators, calibrate_adaptive = args
     log = simulate_run(robot, run)
-    calibration = None
-    if calibrate_adaptive:  # ρc, tc measured on a separate fault-free run of the same (drifted) robot
-        cal_log = fault_experiment(robot=_plant(robot, run), fault=None, noise="realistic",
-                                   seed=run.seed + 1_000_003, duration=30.0, nominal=robot)
-        calibration = calibrate(cal_log, robot, estimator=estimator).joints
-    dets = detect_multi(log, robot, specs, estimator=estimator, calibration=calibration, isolate_faults=True)
     t = log.t
     tf = run.fault_time if run.fault else None
     free_time = (tf if tf is not None else float(t[-1])) - float(t[0])
-    step = None
-    if run.fault == "saturated":
-        k = int(np.searchsorted(t, run.fault_time))
-        jn = run.joint
-        tau_cmd = cast(np.ndarray, log.tau_cmd)  # the simulator records every signal
-        step = float(abs(log.truth_series[f"tau_act_{jn}"][k] - tau_cmd[k, robot.joint_names.index(jn)]))
+    effect = _effect(log, robot, run)
     methods: dict[str, dict] = {}
-    for spec, det in zip(specs, dets):
+    for estimator in estimators:
+        calibration = None
+        if calibrate_adaptive:  # ρc, tc measured on a separate fault-free run of the same (drifted) robot
+            cal_log = fault_experiment(robot=_plant(robot, run), fault=None, noise="realistic",
+                                       seed=run.seed + 1_000_003, duration=30.0, nominal=robot)
+            calibration = calibrate(cal_log, robot, estimator=estimator).joints
+        dets = detect_multi(log, robot, specs, estimator=estimator, calibration=calibration, isolate_faults=True)
+        methods.update(_score(dets, run, t, tf))
+    return {"run": dataclasses.asdict(run), "fault_free_s": free_time, "effect": effect,
+            "step": effect if run.fault == "saturated" else None, "methods": methods}
+
+
+def _score(dets, run: RunSpec, t: np.ndarray, tf: float | None) -> dict[str, dict]:
+    """False alarms, delay and isolation of each detection of one run."""
+    methods: dict[str, dict] = {}
+    for det in dets:
+        spec = det.threshold
         fa = 0
         delay = None
-        iso = None
+        iso = conf = None
         for j in det.joints:
             starts = alarm_episodes(j.alarm)
             if tf is None:
@@ -132,8 +155,10 @@ def _one(args) -> dict:
                 if after.size:
                     delay = round(float((t[after[0]] - tf) * 1e3), 6)
                     iso = j.isolation.fault_type if j.isolation else None
-        methods[spec.label] = {"false_alarms": fa, "delay_ms": delay, "isolated_as": iso}
-    return {"run": dataclasses.asdict(run), "fault_free_s": free_time, "step": step, "methods": methods}
+                    conf = j.isolation.confidence if j.isolation else None
+        methods[method_label(det.estimator, spec)] = {"false_alarms": fa, "delay_ms": delay, "isolated_as": iso,
+                                                      "confidence": conf}
+    return methods
 
 
 @dataclass(frozen=True)
@@ -163,6 +188,24 @@ def _smallest_detectable(sizes_detected: list[tuple[float, bool]]) -> float | No
             break
         ok = size
     return ok
+
+
+EFFECT_BINS = 3
+
+
+def _delay_by_effect(results: list[dict], label: str, fault: str) -> list[dict]:
+    """The runs of one fault type in ``EFFECT_BINS`` groups of equal count by the size of the
+    fault's effect at T_f (``_effect``), smallest first: size range, detection rate, delay median."""
+    rs = sorted((r for r in results if r["run"]["fault"] == fault and r.get("effect") is not None),
+                key=lambda r: r["effect"])
+    rows = []
+    for group in np.array_split(np.arange(len(rs)), min(EFFECT_BINS, len(rs))) if rs else []:
+        sel = [rs[i] for i in group]
+        got = [r["methods"][label]["delay_ms"] for r in sel if r["methods"][label]["delay_ms"] is not None]
+        rows.append({"effect_min": sel[0]["effect"], "effect_max": sel[-1]["effect"], "runs": len(sel),
+                     "detection_rate": len(got) / len(sel),
+                     "delay_median_ms": float(np.median(got)) if got else None})
+    return rows
 
 
 def summarise(results: list[dict], labels: tuple[str, ...]) -> dict:
@@ -195,6 +238,7 @@ def summarise(results: list[dict], labels: tuple[str, ...]) -> dict:
                  if r["run"]["fault"] == "ramp"]
         steps = [(r["step"], r["methods"][lab]["delay_ms"] is not None) for r in results
                  if r["run"]["fault"] == "saturated"]
+        m["delay_by_effect"] = {f: _delay_by_effect(results, lab, f) for f in FAULTS[1:]}
         m["smallest_detectable_ramp_rate"] = _smallest_detectable(ramps)
         m["smallest_detectable_step"] = _smallest_detectable(steps)
         summary[lab] = m
@@ -202,7 +246,8 @@ def summarise(results: list[dict], labels: tuple[str, ...]) -> dict:
 
 
 def evaluate_detector(n_runs: int, *, seed: int = 1, methods: Sequence[str | ThresholdSpec] = DEFAULT_METHODS,
-                      robot: RobotModel | None = None, estimator: EstimatorSettings | None = None, drift: float = 0.3,
+                      robot: RobotModel | None = None, estimator: EstimatorSettings | None = None,
+                      estimators: Sequence[EstimatorSettings] = (), drift: float = 0.3,
                       duration: float = 30.0, jobs: int = 1,
                       progress: Callable[[int, int], None] | None = None) -> Evaluation:
     """Run the randomised detector study (module docstring) and summarise it per method.
@@ -220,6 +265,9 @@ def evaluate_detector(n_runs: int, *, seed: int = 1, methods: Sequence[str | Thr
         The nominal robot (default ``mrr-2link``); each run's plant drifts from it.
     estimator : EstimatorSettings, optional
         Detector settings (default the thesis's).
+    estimators : sequence of EstimatorSettings
+        Further estimators (e.g. ``momentum``) run on the same runs with every method; their
+        results are labelled ``ESTIMATOR/METHOD`` (``method_label``).
     drift : float
         Plant parameters × U(1 − drift, 1 + drift), 0 ≤ drift < 1.
     duration : float
@@ -262,7 +310,8 @@ def evaluate_detector(n_runs: int, *, seed: int = 1, methods: Sequence[str | Thr
     specs = tuple(parse_threshold(m) if isinstance(m, str) else m for m in methods)
     adaptive = any(s.method == "adaptive" for s in specs)
     runs = draw_runs(n_runs, seed, robot, drift, duration)
-    tasks = [(robot, r, specs, estimator, adaptive) for r in runs]
+    all_estimators = (estimator, *estimators)
+    tasks = [(robot, r, specs, all_estimators, adaptive) for r in runs]
     results = []
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")) as ex:
@@ -275,7 +324,8 @@ def evaluate_detector(n_runs: int, *, seed: int = 1, methods: Sequence[str | Thr
             results.append(_one(task))
             if progress:
                 progress(len(results), n_runs)
-    labels = tuple(s.label for s in specs)
+    labels = tuple(method_label(est, s) for est in all_estimators for s in specs)
     return Evaluation(runs=tuple(results), methods=labels, estimator=estimator, summary=summarise(results, labels),
                       settings={"runs": n_runs, "seed": seed, "drift": drift, "duration": duration,
+                                "estimators": [e.to_dict() for e in estimators],
                                 "adaptive_calibration": "per run, on a separate 30 s fault-free run of the same robot"})

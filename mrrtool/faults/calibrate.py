@@ -123,7 +123,7 @@ def calibrate(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings 
         level = float(ae[half].max())
         above = np.flatnonzero(ae > level)
         tc = float(t[above[-1]]) if above.size else 0.0
-        w = innovation(j.e, dt, estimator.alpha, estimator.beta)[t > tc]
+        w = innovation(j.e, dt, *estimator.filter_gains)[t > tc]
         scale = float(1.4826 * np.median(np.abs(w - np.median(w)))) if w.size > 10 else None
         out[j.name] = JointCalibration(rho_c=margin * level + eps, t_c=tc, scale=scale)
     return Calibration(joints=out, estimator=estimator, margin=margin, inputs=tuple(inputs), notes=tuple(notes))

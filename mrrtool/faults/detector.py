@@ -255,7 +255,7 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
         cal = (calibration or {}).get(jt.name)
         for out, spec in zip(per_spec, thresholds):
             stat, thr = evaluate(spec, log.t, est.e, dt, reg.Yf, est.theta, nominal.theta, cal,
-                                 estimator.alpha, estimator.beta, jt.name, reg.stuck,
+                                 *estimator.filter_gains, jt.name, reg.stuck,
                                  reg.stick_f if spec.method == "bound" else None, reg.brk)
             alarm = stat > thr
             k = int(np.argmax(alarm)) if alarm.any() else None
@@ -263,8 +263,8 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
             if k is not None and isolate_faults:
                 kf = max(0, k - int(round(0.1 / dt)))
                 e_frozen = reg.r - reg.Yf @ est.theta[kf]
-                iso = isolate(log.t, e_frozen, tau_cmd[:, i], k, jt.torque_limit, estimator.alpha,
-                              estimator.beta, dt, stuck=reg.stuck, Yf=reg.Yf, brk=reg.brk)
+                iso = isolate(log.t, e_frozen, tau_cmd[:, i], k, jt.torque_limit,
+                              *estimator.filter_gains, dt, stuck=reg.stuck, Yf=reg.Yf, brk=reg.brk)
             jd = JointDetection(name=jt.name, e=est.e, stat=stat, threshold=thr, alarm=alarm, regression=reg,
                                 theta0=th0, theta_final=est.theta_final,
                                 first_alarm_s=None if k is None else float(log.t[k]), isolation=iso)

@@ -10,6 +10,12 @@ For joint i (motor-side torques, N·m) the detector forms, from that joint's own
 (Eq. 3.3–3.5, axes from the robot's kinematics); ``distributed`` (Eq. 5.21, default) leaves δ_f in
 e as modelling error; ``nominal`` keeps θ̂ = θ̂(0) (no adaptation).
 
+``momentum`` is the generalized-momentum observer of De Luca & Mattone (2003), per joint from the
+same signals: with p = M q̇, r_O(t) = K_O [p(t) − p(0) − ∫₀ᵗ (τ_cmd − τ_s/γ − Y θ̂ + r_O) ds], so
+ṙ_O = K_O (ζ − r_O): the fault torque through K_O/(s + K_O), unit gain at DC. That is Eq. (5.14)
+with f(t) = K_O e^{−K_O t} (α = β = K_O), so it runs through the same exact filter recursion;
+it uses the nominal model (θ̂ = θ̂(0), no adaptation), as the observer does.
+
 Adaptive law, Eq. (5.22)–(5.23), discretised by forward Euler at the log step h (it is the
 detector's own design, not a model of physics, so the discretisation is part of the method;
 docs/design.md, Interpretations of the thesis):
@@ -49,7 +55,7 @@ from .steps import (
     stick_aware_sign,
 )
 
-ESTIMATORS = ("distributed", "centralized", "nominal")
+ESTIMATORS = ("distributed", "centralized", "nominal", "momentum")
 ADAPTATIONS = ("gradient", "normalized")
 THESIS_GAMMA = (3.5, 2.0, 2.25, 3.0)
 
@@ -64,6 +70,7 @@ class EstimatorSettings:
     hold : input hold of the filter discretisation ('foh' or 'zoh').
     stick_velocity : |q̇| (rad/s) at or below which the joint is taken as stuck (``friction_sign``);
         0 gives the thesis's plain sign(q̇).
+    observer_gain : K_O (1/s) of the ``momentum`` estimator.
     """
 
     estimator: str = "distributed"
@@ -79,6 +86,7 @@ class EstimatorSettings:
     hold: str = "foh"
     stick_velocity: float = 5e-3
     stick_hold: float = 1.0
+    observer_gain: float = 25.0
 
     def __post_init__(self):
         if self.estimator not in ESTIMATORS:
@@ -94,10 +102,17 @@ class EstimatorSettings:
         check_finite("sigma0", self.sigma0, min=0, max=GAIN_MAX)
         if self.m0 is not None:
             check_finite("m0", self.m0, min=0, max=GAIN_MAX, min_open=True)
-        for name in ("m0_factor", "normalized_rate", "normalized_eps"):
+        for name in ("m0_factor", "normalized_rate", "normalized_eps", "observer_gain"):
             check_finite(name, getattr(self, name), min=0, max=GAIN_MAX, min_open=True)
         for name in ("stick_velocity", "stick_hold"):
             check_finite(name, getattr(self, name), min=0, max=GAIN_MAX)
+
+    @property
+    def filter_gains(self) -> tuple[float, float]:
+        """(α, β) of the filter f(t) = α e^{−βt}: (K_O, K_O) for the momentum observer."""
+        if self.estimator == "momentum":
+            return self.observer_gain, self.observer_gain
+        return self.alpha, self.beta
 
     def to_dict(self) -> dict:
         """The settings as JSON-ready values (tuples as lists)."""
@@ -138,8 +153,9 @@ class Estimate:
 
 def front_end(settings: EstimatorSettings, joint: Joint, nominal: Friction, dt: float) -> FrontEnd:
     """The constants of ``steps.front_end_step`` for one joint with nominal friction ``nominal``."""
-    b0, b1, a = coefficients(settings.alpha, settings.beta, dt, settings.hold)
-    return FrontEnd(a=a, b0=b0, b1=b1, alpha=float(settings.alpha), beta=float(settings.beta),
+    alpha, beta = settings.filter_gains
+    b0, b1, a = coefficients(alpha, beta, dt, settings.hold)
+    return FrontEnd(a=a, b0=b0, b1=b1, alpha=float(alpha), beta=float(beta),
                     stick_velocity=float(settings.stick_velocity), stick_hold=float(settings.stick_hold),
                     gear_ratio=float(joint.gear_ratio), M=float(joint.M), Fc=float(nominal.Fc), Fs=float(nominal.Fs),
                     Ftau=float(nominal.Ftau), g1=float(nominal.g1), g2=float(nominal.g2))
@@ -168,8 +184,9 @@ def joint_regression(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, settin
                      brk, stick_f)
     if delta is not None:
         r = r - delta
-    return JointRegression(r=r, Yf=Yf, tau_cmd=tau_cmd, stuck=stuck, brk=brk, stick_f=stick_f, alpha=settings.alpha,
-                           beta=settings.beta, dt=dt, hold=settings.hold)
+    alpha, beta = settings.filter_gains
+    return JointRegression(r=r, Yf=Yf, tau_cmd=tau_cmd, stuck=stuck, brk=brk, stick_f=stick_f, alpha=alpha,
+                           beta=beta, dt=dt, hold=settings.hold)
 
 
 @njit(cache=True, nogil=True)
@@ -228,7 +245,7 @@ def adaptive_law(settings: EstimatorSettings, scale: np.ndarray, m0: float, dt: 
     if settings.adaptation == "normalized":
         size = np.abs(np.asarray(scale, dtype=np.float64))
         gamma = gamma * np.where(size > 0, size, 1.0) ** 2
-    mode = FROZEN if settings.estimator == "nominal" else (NORMALIZED if settings.adaptation == "normalized" else GRADIENT)
+    mode = FROZEN if settings.estimator in ("nominal", "momentum") else (NORMALIZED if settings.adaptation == "normalized" else GRADIENT)
     g0, g1, g2, g3 = (float(g) for g in gamma)
     return AdaptiveLaw(mode=mode, dt=float(dt), sigma0=float(settings.sigma0), rate=float(settings.normalized_rate),
                        eps=float(settings.normalized_eps), gamma=(g0, g1, g2, g3), m0=float(m0))

@@ -117,7 +117,7 @@ class StreamingDetector:
         self.names = self.robot.joint_names
         self.est = estimator or EstimatorSettings()
         if self.est.estimator == "centralized":
-            raise InvalidParameter("estimator", "streaming detection supports the distributed and nominal "
+            raise InvalidParameter("estimator", "streaming detection supports the distributed, nominal and momentum "
                                    "estimators (centralized needs the whole log for δ_f)")
         self.thr = threshold or ThresholdSpec()
         self.cal = calibration or {}
@@ -146,7 +146,7 @@ class StreamingDetector:
         J = len(self.names)
         self.dt = dt
         js = self.robot.joints
-        tests = [residual_test(self.thr, dt, self.est.alpha, self.est.beta, self.nom[j], self.cal.get(n))
+        tests = [residual_test(self.thr, dt, *self.est.filter_gains, self.nom[j], self.cal.get(n))
                  for j, n in enumerate(self.names)]
         self.fronts = typed.List([front_end(self.est, jt, jt.friction, dt) for jt in js])
         self.laws = typed.List([adaptive_law(self.est, self.nom[j], self.m0[j], dt) for j in range(J)])
@@ -227,7 +227,7 @@ class StreamingDetector:
             Yf = H["Yf"][idx, j]
             e_frozen = H["r"][idx, j] - Yf @ th
             iso = isolate(H["t"][idx, j], e_frozen, H["tau_cmd"][idx, j], n - 1 - (k - ka), float(self.tmax[j]),
-                          self.est.alpha, self.est.beta, self.dt,
+                          *self.est.filter_gains, self.dt,
                           stuck=H["stuck"][idx, j], Yf=Yf, brk=H["brk"][idx, j])
             out.append(Event(float(H["t"][idx[-1], j]), self.names[j], "isolation", iso.to_dict()))
         self.pending_iso = keep
