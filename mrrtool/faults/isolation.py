@@ -1,9 +1,10 @@
-"""Fault isolation: which fault of Eq. (5.1), (5.4) explains the residual after an alarm?
-(Beyond the thesis, which detects but does not isolate; docs/design.md, Departures from the thesis.)
+"""Fault isolation by hypothesis test: which fault of Eq. (5.1), (5.4) explains the residual after
+an alarm? (Beyond the thesis, which detects but does not isolate; docs/design.md, Fault isolation
+and drift detection.)
 
-Under hypothesis H the fault signal ζ_H = τ_cmd − τ_act,H is known up to the onset T_f (and ϑ):
+Under hypothesis H the fault signal ζ_H = τ_cmd − τ_act,H is known up to the change time T_f:
 
-    free-swinging  ζ = τ_cmd                                  (τ_act = 0)
+    free-swinging  ζ = τ_cmd                                  (τ_act = 0; no free parameter)
     saturated      ζ = τ_cmd − L sign(τ_cmd(T_f)), 0 < L ≤ τ_max fitted   (τ_act stuck at a level)
     ramp           ζ = ϑ (t − T_f), ϑ fitted (either sign)     (τ_act = τ_cmd − ϑ(t − T_f))
 
@@ -12,27 +13,37 @@ the thesis)
 
 With θ̂ frozen just before the alarm, e(t) ≈ c0 + c1 (t − T_f) − Y_f(t) θ̃ + f * ζ_H (Eq. 5.16:
 e = −Y_f θ̃ + ζ_f; the frozen estimate's error θ̃ is fitted on the ``history`` seconds before the
-search window and its −Y_f θ̃ removed, since it changes with the motion after a fault). For each
-H and each T_f on a 1 ms grid before the alarm the least-squares fit is computed over
-[alarm − pre, alarm + window]; hypotheses are compared by BIC (ramp and saturated have one more
-parameter than free-swinging, which is saturated with L = 0). ``confidence`` is the BIC weight of
-the winner; if even the winner explains less than ``min_explained`` of the residual's deviation from the linear baseline,
-the answer is ``unknown``. The fit stops where the joint sticks (|q̇| ≤ the estimator's stick
-velocity): a free-swinging joint soon comes to rest, and at rest its friction is indeterminate.
-Coming to rest while the command exceeds 1.2 × the nominal breakaway is itself evidence of lost
-torque: a ``ramp`` verdict is then changed to ``free-swinging`` if that fit also explains the
-residual (``min_explained``).
+search window and its −Y_f θ̃ removed, since it changes with the motion after a fault). The
+change time is estimated with the fault: for each H and each T_f in the ``search`` seconds before
+the alarm (a 5 ms grid, refined to the sample around the best) the least-squares fit is computed
+over [alarm − search − pre, alarm + window], on the samples where the joint slides (at rest its
+friction is indeterminate, so a stuck sample carries no evidence). The hypotheses are compared
+by BIC (c0, c1, T_f, and L or ϑ: free-swinging has one free parameter fewer); ``confidence`` is
+the BIC weight of the winner, and every hypothesis's evidence (BIC, weight, explained fraction,
+change time, parameter) is reported with the runner-up. If even the winner explains less than
+``min_explained`` of the residual's deviation from the linear baseline, the answer is
+``unknown``. Two readings decide between hypotheses that the samples cannot tell apart:
+
+- a level stuck at ≈ 0 (L < 0.25 |τ_cmd(T_f)|) is a free-swinging joint;
+- when the joint came to rest within the fit, a ramp that has removed (nearly) the whole command
+  by then, or a command beyond 1.2 × the nominal breakaway at rest, is a free-swinging joint seen
+  through too few sliding samples — if free-swinging explains the residual too;
+- a joint at rest at the alarm since (almost) the change time, with a command beyond 1.2 × its
+  nominal breakaway, receives no torque: free-swinging, whatever the residual's shape (it has
+  next to no sliding samples to show one).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .filters import lowpass
 
 HYPOTHESES = ("free-swinging", "saturated", "ramp")
+N_PARAMETERS = {"free-swinging": 3, "saturated": 4, "ramp": 4}  # c0, c1, T_f (+ L or ϑ)
+COARSE_S = 0.005  # grid of the change-time search before refinement
 
 
 @dataclass(frozen=True)
@@ -43,111 +54,167 @@ class Isolation:
     explained: float
     ramp_rate: float | None = None
     saturation_level: float | None = None
+    runner_up: str | None = None
+    evidence: dict = field(default_factory=dict)  # hypothesis → bic, weight, explained, onset_s, parameter
 
     def to_dict(self):
         return {"fault_type": self.fault_type, "confidence": self.confidence, "onset_s": self.onset_s,
-                "explained": self.explained, "ramp_rate": self.ramp_rate, "saturation_level": self.saturation_level}
+                "explained": self.explained, "ramp_rate": self.ramp_rate, "saturation_level": self.saturation_level,
+                "runner_up": self.runner_up, "evidence": self.evidence}
+
+
+def _fit(h: str, j: int, seg_e, seg_u, tau, w, torque_max: float, alpha: float, beta: float, dt: float):
+    """(rss, parameter) of hypothesis ``h`` with the fault starting at sample ``j`` of the segment,
+    least squares over the sliding samples ``w`` (bool). While the joint sticks, the estimator's
+    stick model takes the applied torque as held by friction, so the fault signal enters the
+    residual only where the joint slides: ζ · 1[sliding] is filtered."""
+    m = seg_e.size
+    seg_u = seg_u * w
+    tau_live = tau * w
+    A0 = np.column_stack([np.ones(m), tau])
+    sign = np.sign(seg_u[j] if w[j] else seg_u[w][np.searchsorted(np.flatnonzero(w), j) - 1]
+                   if w[:j].any() else 1.0) or 1.0
+    if h == "free-swinging":
+        cols, target, extra = A0, seg_e - _filtered(seg_u, j, alpha, beta, dt), None
+    elif h == "ramp":
+        cols, target = np.column_stack([A0, _filtered(tau_live, j, alpha, beta, dt)]), seg_e
+        extra = 0.0
+    else:  # τ_act = L sign(τ_cmd(T_f)), the level L fitted (0 < L ≤ τ_max)
+        zc = _filtered(seg_u, j, alpha, beta, dt)
+        zs = _filtered(np.where(w, sign, 0.0), j, alpha, beta, dt)
+        coef, *_ = np.linalg.lstsq(np.column_stack([A0, -zs])[w], (seg_e - zc)[w], rcond=None)
+        extra = float(np.clip(coef[-1], 0.0, torque_max))
+        cols, target = A0, seg_e - zc + extra * zs
+    coef, *_ = np.linalg.lstsq(cols[w], target[w], rcond=None)
+    rss = float(np.sum((target[w] - cols[w] @ coef) ** 2))
+    if h == "ramp":
+        extra = float(coef[-1])
+    return rss, extra
+
+
+def _filtered(x, j: int, alpha: float, beta: float, dt: float):
+    """f * (x · 1[k ≥ j]): the fault starts AT sample j (a jump, not a ramp-in from j − 1)."""
+    out = np.zeros(x.size)
+    out[j:] = lowpass(x[j:], alpha, beta, dt, "foh")
+    return out
 
 
 def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float, beta: float, dt: float,
-            window: float = 0.05, search: float = 0.08, pre: float = 0.05, min_explained: float = 0.7,
-            stuck=None, Yf=None, history: float = 2.0, brk=None) -> Isolation:
-    """Classify the fault behind an alarm at sample ``k_alarm`` (see module docstring).
+            window: float = 0.05, search: float = 0.5, local: float = 0.02, pre: float = 0.05,
+            min_explained: float = 0.7, stuck=None, Yf=None, history: float = 2.0, brk=None) -> Isolation:
+    """Classify the fault behind an alarm at sample ``k_alarm`` and estimate its change time
+    (see module docstring).
 
-    e_frozen : (N,) residual recomputed with θ̂ frozen before the alarm; tau_cmd : (N,) N·m.
+    e_frozen : (N,) residual recomputed with θ̂ frozen before the alarm; tau_cmd : (N,) N·m;
+    stuck : (N,) bool, the joint at rest; Yf : (N, 4) the filtered regressor; brk : (N,) the
+    nominal breakaway, N·m. ``search``: how far before the alarm the change time may lie;
+    ``local``: the half-width of the change-time search of the final test, s.
     """
     n = t.size
-    kw = max(3, int(round(window / dt)))
-    ks = max(1, int(round(search / dt)))
-    kp = max(2, int(round(pre / dt)))
+    kw, kp = max(3, int(round(window / dt))), max(2, int(round(pre / dt)))
+    ks, kl = max(1, int(round(search / dt))), max(1, int(round(local / dt)))
     k_end = min(n, k_alarm + kw + 1)
     k_lo = max(0, k_alarm - ks - kp)
-    if stuck is not None:  # a stuck joint's friction is indeterminate: fit only until it sticks
-        st = stuck[k_lo:k_end]
-        into = np.flatnonzero(st[1:] & ~st[:-1]) + 1  # transitions into sticking
-        into = into[into > kp + 2]
-        if into.size:
-            k_end = k_lo + int(into[0])
-    # kinematic evidence: the joint came to rest right after the fault although the command exceeds
-    # what friction can hold (1.2 × nominal breakaway): the actuator delivers no torque
-    stopped_loaded = (stuck is not None and brk is not None and k_end < min(n, k_alarm + kw + 1)
-                      and abs(tau_cmd[k_end]) > 1.2 * brk[k_end])
-    seg_t = t[k_lo:k_end]
-    seg_e = e_frozen[k_lo:k_end]
-    seg_u = tau_cmd[k_lo:k_end]
-    m = seg_t.size
-    if Yf is not None:  # −Y_f θ̃: the frozen estimate's own error changes with the motion after a fault;
-        # θ̃ (all four) is fitted on the fault-free history before the search window and removed
-        kh = max(0, k_lo - int(round(history / dt)))
-        if k_lo - kh > 20:
-            H = np.column_stack([np.ones(k_lo - kh), Yf[kh:k_lo]])
-            coef, *_ = np.linalg.lstsq(H, e_frozen[kh:k_lo], rcond=None)
-            seg_e = seg_e - Yf[k_lo:k_end] @ coef[1:]
-    if m < 6:
+    if k_end - k_lo < 6:
         return Isolation("unknown", 0.0, None, 0.0)
-    best: dict[str, tuple] = {}
-    base_rss = None
-    onsets = range(max(k_lo + 1, k_alarm - ks), min(k_alarm, k_end - 3) + 1)
-    for kf in onsets:
-        j = kf - k_lo
-        tau = seg_t - seg_t[j]
-        A0 = np.column_stack([np.ones(m), tau])
-        if base_rss is None:
-            coef, *_ = np.linalg.lstsq(A0, seg_e, rcond=None)
-            base_rss = float(np.sum((seg_e - A0 @ coef) ** 2))
-        step = (np.arange(m) >= j).astype(float)
-        sign = np.sign(seg_u[j]) or 1.0
-        for h in HYPOTHESES:
-            if h == "free-swinging":
-                zeta = seg_u * step
-            elif h == "saturated":
-                zeta = (seg_u - torque_max * sign) * step
-            else:
-                zeta = tau * step
-            zf = np.zeros(m)  # the fault starts AT t_j (a jump, not a ramp-in from t_{j-1})
-            zf[j:] = lowpass(zeta[j:], alpha, beta, dt, "foh")
-            if h == "saturated":  # τ_act = L sign(τ_cmd(T_f)), the level L fitted (0 < L ≤ τ_max)
-                zc = np.zeros(m)
-                zc[j:] = lowpass(seg_u[j:], alpha, beta, dt, "foh")
-                zs = np.zeros(m)
-                zs[j:] = lowpass(np.full(m - j, sign), alpha, beta, dt, "foh")
-                A = np.column_stack([A0, -zs])
-                coef, *_ = np.linalg.lstsq(A, seg_e - zc, rcond=None)
-                level = float(np.clip(coef[-1], 0.0, torque_max))
-                coef0, *_ = np.linalg.lstsq(A0, seg_e - zc + level * zs, rcond=None)
-                rss = float(np.sum((seg_e - zc + level * zs - A0 @ coef0) ** 2))
-                extra = level
-            elif h == "ramp":
-                A = np.column_stack([A0, zf])
-                coef, *_ = np.linalg.lstsq(A, seg_e, rcond=None)
-                rss = float(np.sum((seg_e - A @ coef) ** 2))
-                extra = float(coef[-1])
-            else:
-                coef, *_ = np.linalg.lstsq(A0, seg_e - zf, rcond=None)
-                rss = float(np.sum((seg_e - zf - A0 @ coef) ** 2))
-                extra = None
-            if h not in best or rss < best[h][0]:
-                best[h] = (rss, kf, extra)
-    n_par = {"free-swinging": 3, "saturated": 4, "ramp": 4}  # c0, c1, T_f (+ L or ϑ)
-    tiny = 1e-30 + 1e-12 * (base_rss or 0.0)
-    bic = {h: m * np.log(best[h][0] / m + tiny) + n_par[h] * np.log(m) for h in HYPOTHESES}
-    bmin = min(bic.values())
-    weights = {h: np.exp(-0.5 * (bic[h] - bmin)) for h in HYPOTHESES}
-    total = sum(weights.values())
-    winner = min(bic, key=lambda h: bic[h])
-    if winner == "saturated" and best["saturated"][2] < 0.25 * abs(tau_cmd[best["saturated"][1]]):
+    e = np.array(e_frozen[k_lo:k_end], dtype=float)
+    if Yf is not None:  # −Y_f θ̃: θ̃ (all four) fitted on the fault-free history before the segment and removed
+        kh = max(0, k_lo - int(round(history / dt)))
+        hist = np.arange(kh, k_lo)
+        if stuck is not None:
+            hist = hist[~np.asarray(stuck[kh:k_lo], dtype=bool)]
+        if hist.size > 20:
+            H = np.column_stack([np.ones(hist.size), Yf[hist]])
+            coef, *_ = np.linalg.lstsq(H, e_frozen[hist], rcond=None)
+            e -= Yf[k_lo:k_end] @ coef[1:]
+    u, seg_t = tau_cmd[k_lo:k_end], t[k_lo:k_end]
+    # 1. the change time: the best fit of any hypothesis within ``search`` before the alarm, on
+    # the samples where the joint slides (the fault signal enters the residual only there)
+    sliding = np.ones(e.size, dtype=bool) if stuck is None else ~np.asarray(stuck[k_lo:k_end], dtype=bool)
+    if sliding.sum() < 6:
+        sliding[:] = True
+    fits = _search(e, u, seg_t, sliding, range(max(1, k_alarm - ks - k_lo), max(1, min(k_alarm, k_end - 3) - k_lo) + 1),
+                   torque_max, alpha, beta, dt)
+    bic, *_ = _compare(fits, e, seg_t, sliding)
+    k_hat = k_lo + fits[min(bic, key=lambda h: bic[h])][1]
+    # 2. the test: around the change time, up to where the joint comes to rest
+    k_lo2 = max(k_lo, k_hat - kl - kp)
+    k_end2 = k_end
+    if stuck is not None:
+        st = np.asarray(stuck[k_hat + 3:k_end], dtype=bool)
+        into = np.flatnonzero(st[1:] & ~st[:-1]) + 1  # transitions into sticking
+        if st.size and st[0]:
+            into = np.concatenate([[0], into])
+        if into.size:
+            k_end2 = k_hat + 3 + int(into[0])
+    # kinematic evidence: the joint came to rest although the command exceeds what friction can
+    # hold (1.2 × nominal breakaway): the actuator delivers no torque
+    stopped_loaded = (brk is not None and k_end2 < k_end and abs(tau_cmd[k_end2]) > 1.2 * brk[k_end2])
+    a, b = k_lo2 - k_lo, k_end2 - k_lo
+    e2, u2, t2 = e[a:b], u[a:b], seg_t[a:b]
+    every = np.ones(e2.size, dtype=bool)
+    fits = _search(e2, u2, t2, every, range(max(1, k_hat - kl - k_lo2), max(1, min(k_hat + kl, k_alarm, k_end2 - 3) - k_lo2) + 1),
+                   torque_max, alpha, beta, dt)
+    bic, weights, explained = _compare(fits, e2, t2, every)
+    evidence = {h: {"bic": bic[h], "weight": weights[h], "explained": max(explained[h], 0.0),
+                    "onset_s": float(t2[fits[h][1]]), "parameter": fits[h][2]} for h in HYPOTHESES}
+    best = min(bic, key=lambda h: bic[h])
+    winner = best
+    free_ok = explained["free-swinging"] >= min_explained
+    if best == "saturated" and fits["saturated"][2] < 0.25 * abs(u2[fits["saturated"][1]]):
         winner = "free-swinging"  # stuck at ≈ 0: that is a free-swinging joint
-        weights[winner] += weights["saturated"]
-        weights["saturated"] = 0.0
-    free_ok = base_rss and base_rss > 0 and 1.0 - best["free-swinging"][0] / base_rss >= min_explained
-    if stopped_loaded and winner == "ramp" and free_ok:
+    elif best == "ramp" and free_ok:
+        rate, jr = fits["ramp"][2], fits["ramp"][1]
+        if k_end2 < k_end and (stopped_loaded or abs(rate) * (t2[-1] - t2[jr]) >= 0.75 * abs(u2[jr])):
+            winner = "free-swinging"  # the drift removed the whole command within the fit
+    rested = (stuck is not None and brk is not None and bool(stuck[k_alarm]) and k_end2 - k_hat < kw
+              and abs(tau_cmd[k_alarm]) > 1.2 * brk[k_alarm])
+    if rested:  # at rest since the change, with a command friction cannot hold: no torque arrives
         winner = "free-swinging"
-        weights[winner] += weights["ramp"]
-        weights["ramp"] = 0.0
-    rss, kf, extra = best[winner]
-    explained = 1.0 - rss / base_rss if base_rss and base_rss > 0 else 0.0
-    conf = float(weights[winner] / total)
-    if explained < min_explained:
-        return Isolation("unknown", float(1.0 - explained), float(t[kf]), float(max(explained, 0.0)))
-    return Isolation(winner, conf, float(t[kf]), float(explained), extra if winner == "ramp" else None,
-                     extra if winner == "saturated" else None)
+        for h in ("ramp", "saturated") if best == "ramp" else ():
+            weights[winner] += weights[h]
+            weights[h] = 0.0
+    if winner != best:  # the reading moves the loser's weight to the winner
+        weights[winner] += weights[best]
+        weights[best] = 0.0
+    others = sorted((h for h in HYPOTHESES if h != winner), key=lambda h: -weights[h])
+    _, jw, extra = fits[winner]
+    if explained[winner] < min_explained and not rested:
+        return Isolation("unknown", float(1.0 - max(explained[winner], 0.0)), float(t2[jw]),
+                         float(max(explained[winner], 0.0)), runner_up=winner, evidence=evidence)
+    return Isolation(winner, float(weights[winner]), float(t2[jw]), float(explained[winner]),
+                     extra if winner == "ramp" else None, extra if winner == "saturated" else None,
+                     runner_up=others[0], evidence=evidence)
+
+
+def _search(e, u, t, w, onsets: range, torque_max: float, alpha: float, beta: float, dt: float) -> dict[str, tuple]:
+    """Per hypothesis (rss, onset sample, parameter) of the best change time in ``onsets``: a
+    ``COARSE_S`` grid, then every sample around its best."""
+    coarse = max(1, int(round(COARSE_S / dt)))
+    lo, hi = onsets.start, max(onsets.start, onsets.stop - 1)
+    best = {}
+    for h in HYPOTHESES:
+        def fit(j, h=h):
+            return _fit(h, j, e, u, t - t[j], w, torque_max, alpha, beta, dt)
+        scores = {j: fit(j) for j in range(lo, hi + 1, coarse)}
+        j0 = min(scores, key=lambda j: scores[j][0])
+        scores.update({j: fit(j) for j in range(max(lo, j0 - coarse + 1), min(hi, j0 + coarse - 1) + 1) if j not in scores})
+        jb = min(scores, key=lambda j: scores[j][0])
+        best[h] = (scores[jb][0], jb, scores[jb][1])
+    return best
+
+
+def _compare(fits: dict[str, tuple], e, t, w) -> tuple[dict, dict, dict]:
+    """(BIC, BIC weight, explained fraction) per hypothesis; explained is relative to the
+    residual's deviation from a straight line (no fault)."""
+    A0 = np.column_stack([np.ones(e.size), t - t[0]])[w]
+    coef, *_ = np.linalg.lstsq(A0, e[w], rcond=None)
+    base_rss = float(np.sum((e[w] - A0 @ coef) ** 2))
+    m = int(w.sum())
+    tiny = 1e-30 + 1e-12 * base_rss
+    bic = {h: float(m * np.log(fits[h][0] / m + tiny) + N_PARAMETERS[h] * np.log(m)) for h in HYPOTHESES}
+    bmin = min(bic.values())
+    raw = {h: float(np.exp(-0.5 * (bic[h] - bmin))) for h in HYPOTHESES}
+    total = sum(raw.values())
+    explained = {h: (1.0 - fits[h][0] / base_rss) if base_rss > 0 else 0.0 for h in HYPOTHESES}
+    return bic, {h: v / total for h, v in raw.items()}, explained

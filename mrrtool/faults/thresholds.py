@@ -79,7 +79,7 @@ class ThresholdSpec:
     release_tau: float = 0.02  # cusum: baseline time constant during that time, s
     cusum_guard: float = 0.05  # cusum: delay of the baseline, s (must be < release_s)
     stick_allow: float = 0.5  # cusum: while stuck, torque beyond (1 + this) × nominal breakaway is a fault
-    glr_h: float = 20.0  # glr: decision threshold of the slope statistic
+    glr_h: float = 30.0  # glr: decision threshold of the slope statistic
     glr_window: float = 1.0  # glr: candidate change times within this many seconds, s
     glr_stride: float = 0.005  # glr: spacing of the candidate change times, s
     glr_warmup: float = 5.0  # glr: no slope decision before this time, s (the baseline model is learning)
