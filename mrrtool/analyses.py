@@ -135,7 +135,7 @@ ANALYSES: dict[str, Analysis] = _analyses(
     Analysis("detect-faults", "Fault detection", "mrrtool.analyses:detect_faults",
              "mrrtool.faults.detector:Detection", schema="mrrtool.detection",
              plot="mrrtool.plots.faults:plot_detection", summary="mrrtool.report:detection_summary",
-             section="mrrtool.demo:faults_section", finding="any_alarm", report_options={"threshold": "cusum"}),
+             section="mrrtool.demo:faults_section", finding="any_alarm", report_options={"threshold": "glr"}),
     Analysis("door-task", "Door task: multi-mode vs all-active", "mrrtool.demo:compare_door_tasks",
              "mrrtool.demo:DoorTaskComparison", reads="logs", schema="mrrtool.door-task-comparison",
              plot="mrrtool.plots.door_task:plot_door_task", section="mrrtool.demo:door_task_section",
@@ -191,7 +191,7 @@ def for_schema(schema: str) -> Analysis | None:
 # runners that give a library function the registry's call (``reads == "log"``)
 
 
-def detect_faults(log: JointLog, robot: RobotModel, *, threshold: Any = "sliding", settings: Any = None,
+def detect_faults(log: JointLog, robot: RobotModel, *, threshold: Any = "glr", settings: Any = None,
                   calibration: Any = None, theta0_pct: float = 0.0, isolate_faults: bool = True, inputs: tuple = (),
                   **fields: Any) -> Any:
     """Fault detection, Eq. (5.21)-(5.23).

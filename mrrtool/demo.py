@@ -272,7 +272,7 @@ def faults_section(analysis: Analysis, job: AnalysisJob) -> Sections:
         table.append((j["name"], fmt(j["alarm"]), fmt(j["first_alarm_s"], "s", 6),
                       "–" if not j.get("fault_type") else j["fault_type"] + ("" if conf is None else f" ({conf:.0%})"),
                       fmt(j.get("delay_ms"), "ms", 3), fmt(j.get("false_alarms")),
-                      fmt(j["peak_residual"], "N·m", 3), fmt(j["threshold"], "N·m", 3)))
+                      fmt(j["peak_residual"], "N·m", 3), fmt(j["threshold"], det.threshold.unit, 3)))
     used = {"estimator": det.estimator.to_dict(), "threshold": det.threshold.to_dict(), **kwargs}
     return [section_from_result(job.key, job.title, det, figures=figs, parameters=used, robot=robot.name,
                                 notes=notes + list(det.notes),

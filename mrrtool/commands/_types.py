@@ -100,7 +100,7 @@ class NameValue(click.ParamType):
 
 
 class Threshold(click.ParamType):
-    """A residual evaluation ``bound|adaptive|sliding|cusum|fixed:VALUE`` (checked, kept as text)."""
+    """A residual evaluation ``bound|adaptive|sliding|cusum|glr|fixed:VALUE`` (checked, kept as text)."""
 
     name = "METHOD"
 

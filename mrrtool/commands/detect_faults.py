@@ -17,7 +17,7 @@ from .. import analyses
 from ..errors import Interrupted, UsageError
 from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorSettings
 from ..faults.follow import BAD_ROW_ACTIONS, FollowMonitor, Notice
-from ..faults.thresholds import parse_threshold
+from ..faults.thresholds import DEFAULT_METHOD, ThresholdSpec, parse_threshold
 from ..output import dumps, to_jsonable
 from ..robot import load_robot, robot_for_log
 from ..validate import BETA_MIN, DAY_S, GAIN_MAX
@@ -41,12 +41,24 @@ class _Usage(DefaultGroup):
     def format_usage(self, ctx, formatter):
         formatter.write_usage(ctx.command_path, "LOG [OPTIONS] | calibrate FAULT_FREE_LOG -o FILE")
 
+    def format_options(self, ctx, formatter):
+        """The options of the default verb ``run`` (what ``detect-faults LOG`` takes), then the sub-verbs."""
+        run_cmd = self.commands[self.default]
+        rows = [r for r in (p.get_help_record(ctx) for p in run_cmd.get_params(ctx) if isinstance(p, click.Option))
+                if r is not None]
+        with formatter.section("Options (of `detect-faults LOG`, the default verb `run`)"):
+            formatter.write_dl(rows)
+        self.format_commands(ctx, formatter)
+
 
 def estimator_options(func):
     opts = [
         click.option("--estimator", type=click.Choice(ESTIMATORS), default="distributed", show_default=True,
                      help="distributed Eq. (5.21) (own joint only), centralized Eq. (5.15) (δ_f from the lower joints), "
-                          "nominal (no adaptation)."),
+                          "nominal (no adaptation), momentum (generalized-momentum observer, De Luca & Mattone 2003: "
+                          "nominal model, filter K_O/(s + K_O))."),
+        click.option("--observer-gain", type=Finite(0, GAIN_MAX, min_open=True), default=25.0, show_default=True,
+                     help="momentum: observer gain K_O (1/s)."),
         click.option("--adaptation", type=click.Choice(ADAPTATIONS), default="gradient", show_default=True,
                      help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); "
                           "normalized: converges in seconds."),
@@ -70,9 +82,9 @@ def estimator_options(func):
     return func
 
 
-def _settings(estimator, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate) -> EstimatorSettings:
-    return EstimatorSettings(estimator=estimator, adaptation=adaptation, alpha=alpha, beta=beta,
-                             gamma=gamma, sigma0=sigma0, m0=m0, normalized_rate=normalized_rate)
+def _settings(estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate) -> EstimatorSettings:
+    return EstimatorSettings(estimator=estimator, observer_gain=observer_gain, adaptation=adaptation, alpha=alpha,
+                             beta=beta, gamma=gamma, sigma0=sigma0, m0=m0, normalized_rate=normalized_rate)
 
 
 def _load(log_reader, path, robot_spec):
@@ -94,20 +106,23 @@ def command():
       robot_logger | mrrtool detect-faults - --follow
 
     \b
-    `detect-faults LOG ...` runs the default sub-verb `run`; its options (estimator, threshold,
-    adaptation, outputs): `mrrtool detect-faults run --help`.
+    `detect-faults LOG ...` runs the default sub-verb `run`, whose options follow. The default
+    residual evaluation is glr: the CUSUM for steps and a GLR slope-change test for drifts, the
+    best of the methods in `mrrtool evaluate-detector` (docs/design.md, Fault isolation and drift
+    detection); the thesis's sliding window is `--threshold sliding`.
     """
 
 
-def library_options(*, estimator, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate, theta0_pct,
-                    threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h) -> dict:
+def library_options(*, estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate,
+                    theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h,
+                    glr_h) -> dict:
     """The detector's options (``mrrtool.analyses.detect_faults``) from this command's click
     parameters; ``mrrtool batch detect-faults --args`` uses it too."""
     from ..faults.calibrate import load_calibration
 
-    settings = _settings(estimator, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate)
+    settings = _settings(estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate)
     spec = parse_threshold(threshold_text, window=window, margin=margin, eps=eps, bound_pct=bound_pct,
-                           drift=drift, h=cusum_h)
+                           drift=drift, h=cusum_h, glr_h=glr_h)
     calibration = None
     if calibration_path:
         calibration, cal_est = load_calibration(calibration_path)
@@ -131,9 +146,12 @@ _FLAGS = {"method": "threshold_text", "value": "threshold_text", "calibration": 
 @robot_option()
 @log_options
 @estimator_options
-@click.option("--threshold", "threshold_text", type=Threshold(), default="sliding", show_default=True, metavar="METHOD",
-              help="Residual evaluation: bound (Eq. 5.19–5.20, App. 2), adaptive (Eq. 5.44, needs --calibration), "
-                   "sliding (Remark 7), fixed:VALUE (N·m), cusum (two-sided CUSUM on the normalised innovation).")
+@click.option("--threshold", "threshold_text", type=Threshold(), default=DEFAULT_METHOD, show_default=True,
+              metavar="METHOD",
+              help="Residual evaluation: glr (the default, best in the detector study: the CUSUM for steps and a GLR "
+                   "slope-change test for drifts), bound (Eq. 5.19–5.20, App. 2), adaptive (Eq. 5.44, needs "
+                   "--calibration), sliding (Remark 7), fixed:VALUE (N·m), cusum (two-sided CUSUM on the "
+                   "normalised innovation). cusum and glr test unitless statistics.")
 @click.option("--calibration", "calibration_path", type=InputFile(), default=None,
               help="thresholds.json from `detect-faults calibrate` (ρc, tc per joint).")
 @click.option("--window", type=Finite(0, DAY_S, min_open=True), default=10.0, show_default=True, help="sliding: window W (s).")
@@ -142,8 +160,10 @@ _FLAGS = {"method": "threshold_text", "value": "threshold_text", "calibration": 
               help="ε allowance added to dead zones (N·m, filtered).")
 @click.option("--bound-pct", type=Finite(0, 100), default=50.0, show_default=True, help="bound: θ within nominal ± PCT %.")
 @click.option("--drift", type=Finite(0, GAIN_MAX), default=2.0, show_default=True, help="cusum: drift ν (residual scales).")
-@click.option("--cusum-h", type=Finite(0, GAIN_MAX, min_open=True), default=20.0, show_default=True,
-              help="cusum: decision threshold h.")
+@click.option("--cusum-h", type=Finite(0, GAIN_MAX, min_open=True), default=ThresholdSpec.h, show_default=True,
+              help="cusum, glr: decision threshold h of the CUSUM (unitless).")
+@click.option("--glr-h", type=Finite(0, GAIN_MAX, min_open=True), default=ThresholdSpec.glr_h, show_default=True,
+              help="glr: decision threshold of the slope GLR (a log-likelihood ratio, unitless).")
 @click.option("--json", "as_json", is_flag=True, help="Machine output (schema mrrtool.detection/1) on stdout.")
 @click.option("--fail-on-fault", is_flag=True, help="Exit 1 if any joint raised an alarm.")
 @click.option("--residuals", "residuals_out", type=OutputFile(), default=None, metavar="OUT",
@@ -160,8 +180,9 @@ _FLAGS = {"method": "threshold_text", "value": "threshold_text", "calibration": 
 @click.option("--on-bad-row", type=click.Choice(BAD_ROW_ACTIONS), default="skip", show_default=True,
               help="--follow: skip a malformed row (warned at most once a second, counted in the summary) "
                    "or stop with exit 3.")
-def run(log, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate,
-        theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h, as_json,
+def run(log, robot_spec, log_reader, estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, m0,
+        normalized_rate, theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h,
+        glr_h, as_json,
         fail_on_fault, residuals_out, plot_out, follow, idle_timeout, on_bad_row):
     """Detect actuator faults in LOG (the default; `detect-faults LOG` is the same).
 
@@ -204,16 +225,22 @@ def _fmt(v, spec="{:.4g}"):
 
 def _table(det) -> str:
     truth = bool(det.truth)
-    head = f"{'joint':8s} {'alarm':5s} {'first_s':>9s} {'type':14s} {'conf':>5s} {'peak|e|':>9s} {'threshold':>9s}"
+    unit = det.threshold.unit or "unitless"
+    head = (f"{'joint':8s} {'alarm':5s} {'first_s':>9s} {'change_s':>9s} {'type':14s} {'conf':>5s} {'runner-up':14s} "
+            f"{'peak|e|':>9s} {'threshold':>9s}")
     if truth:
         head += f" {'T_f':>7s} {'delay_ms':>8s} {'false':>5s}"
     title = (f"detect-faults: estimator {det.estimator.estimator}/{det.estimator.adaptation}, "
-             f"threshold {det.threshold.label}, {det.t.size} samples, {det.t[-1] - det.t[0]:.2f} s")
+             f"threshold {det.threshold.label} ({unit}), {det.t.size} samples, {det.t[-1] - det.t[0]:.2f} s; "
+             "peak|e| in N·m")
     lines = [title, head]
     for j in det.joints:
         d = j.to_dict(det.t)
+        iso = d["isolation"] or {}
         row = (f"{j.name:8s} {('yes' if d['alarm'] else 'no'):5s} {_fmt(d['first_alarm_s'], '{:.3f}'):>9s} "
+               f"{_fmt(d['change_time_s'], '{:.3f}'):>9s} "
                f"{(d['fault_type'] or '-'):14s} {_fmt(d['fault_confidence'], '{:.2f}'):>5s} "
+               f"{(iso.get('runner_up') or '-'):14s} "
                f"{d['peak_residual']:9.3g} {d['threshold']:9.3g}")
         if truth:
             row += f" {_fmt(j.truth_fault_s, '{:.3f}'):>7s} {_fmt(j.delay_ms, '{:.1f}'):>8s} {_fmt(j.false_alarms, '{:d}'):>5s}"
@@ -243,8 +270,8 @@ def _follow(monitor, fail_on_fault: bool) -> int:
 @estimator_options
 @click.option("--margin", type=Finite(0, GAIN_MAX), default=1.5, show_default=True, help="ρc = margin · settled max|e| + ε.")
 @click.option("--eps", type=Finite(0, GAIN_MAX), default=5e-5, show_default=True, help="ε (N·m, filtered).")
-def calibrate_cmd(log, out, robot_spec, log_reader, estimator, adaptation, alpha, beta, gamma, sigma0, m0,
-                  normalized_rate, theta0_pct, margin, eps):
+def calibrate_cmd(log, out, robot_spec, log_reader, estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0,
+                  m0, normalized_rate, theta0_pct, margin, eps):
     """Measure ρc, tc per joint on a fault-free log and write thresholds.json.
 
     ρc, tc are the adaptive dead zone's parameters, Eq. (5.44): use the same estimator options
@@ -252,7 +279,7 @@ def calibrate_cmd(log, out, robot_spec, log_reader, estimator, adaptation, alpha
     """
     from ..faults.calibrate import calibrate
 
-    settings = _settings(estimator, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate)
+    settings = _settings(estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate)
     data, robot = _load(log_reader, log, robot_spec)
     cal = calibrate(data, robot, estimator=settings, margin=margin, eps=eps, theta0_pct=theta0_pct, inputs=(log,))
     for note in cal.notes:

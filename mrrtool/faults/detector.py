@@ -83,6 +83,7 @@ class JointDetection:
             "first_alarm_s": self.first_alarm_s,
             "fault_type": self.isolation.fault_type if self.isolation else None,
             "fault_confidence": self.isolation.confidence if self.isolation else None,
+            "change_time_s": self.isolation.onset_s if self.isolation else None,
             "isolation": self.isolation.to_dict() if self.isolation else None,
             "peak_residual": float(np.max(np.abs(self.e))),
             "peak_stat": float(np.max(self.stat)),
@@ -122,7 +123,7 @@ class Detection:
         d = envelope(SCHEMA, list(self.inputs))
         d.update(
             estimator=self.estimator.to_dict(),
-            threshold=self.threshold.to_dict() | {"label": self.threshold.label},
+            threshold=self.threshold.to_dict() | {"label": self.threshold.label, "unit": self.threshold.unit},
             duration_s=float(self.t[-1] - self.t[0]),
             n_samples=int(self.t.size),
             any_alarm=self.any_alarm,
@@ -160,7 +161,8 @@ def detect(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | N
     estimator : EstimatorSettings, optional
         Filter, estimator and adaptive-law settings; default the thesis's (sec. 5.5).
     threshold : ThresholdSpec, optional
-        Residual evaluation; default the sliding window of Remark 7.
+        Residual evaluation; default ``glr`` (the CUSUM for steps and the slope GLR for drifts,
+        the best in the detector study; the thesis's sliding window of Remark 7 is ``sliding``).
     calibration : dict of str to JointCalibration, optional
         ρc, tc per joint for the ``adaptive`` threshold (and the CUSUM scale), from ``calibrate``.
     theta0 : dict of str to array, optional

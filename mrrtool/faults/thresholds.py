@@ -55,13 +55,14 @@ from .steps import (
 
 METHODS = ("bound", "adaptive", "sliding", "fixed", "cusum", "glr")
 STATISTICS = ("cusum", "glr")  # methods whose statistic and threshold are unitless
+DEFAULT_METHOD = "glr"  # the best in the detector study (docs/design.md, Fault isolation and drift detection)
 
 
 @dataclass(frozen=True)
 class ThresholdSpec:
     """Residual-evaluation settings (defaults documented in the module docstring)."""
 
-    method: str = "sliding"
+    method: str = DEFAULT_METHOD
     value: float | None = None  # fixed
     eps: float = 5e-5  # ε of Eq. (5.44): allowance for one-sample discretisation mismatch, N·m filtered
     bound_pct: float = 50.0  # bound: θ within nominal ± this %
