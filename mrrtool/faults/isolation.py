@@ -25,9 +25,10 @@ change time, parameter) is reported with the runner-up. If even the winner expla
 ``unknown``. Two readings decide between hypotheses that the samples cannot tell apart:
 
 - a level stuck at ≈ 0 (L < 0.25 |τ_cmd(T_f)|) is a free-swinging joint;
-- when the joint came to rest within the fit, a ramp that has removed (nearly) the whole command
-  by then, or a command beyond 1.2 × the nominal breakaway at rest, is a free-swinging joint seen
-  through too few sliding samples — if free-swinging explains the residual too;
+- when the joint came to rest within the fit, a ramp steep enough to remove the whole command
+  within ``INSTANT_S`` (10 ms), or a ramp that would still leave the joint more than 1.2 × its
+  nominal breakaway when it came to rest, is a free-swinging joint seen through too few sliding
+  samples — if free-swinging explains the residual too;
 - a joint at rest at the alarm since (almost) the change time, with a command beyond 1.2 × its
   nominal breakaway, receives no torque: free-swinging, whatever the residual's shape (it has
   next to no sliding samples to show one).
@@ -44,6 +45,7 @@ from .filters import lowpass
 HYPOTHESES = ("free-swinging", "saturated", "ramp")
 N_PARAMETERS = {"free-swinging": 3, "saturated": 4, "ramp": 4}  # c0, c1, T_f (+ L or ϑ)
 COARSE_S = 0.005  # grid of the change-time search before refinement
+INSTANT_S = 0.01  # a ramp that removes the whole command within this time is a step
 
 
 @dataclass(frozen=True)
@@ -165,8 +167,9 @@ def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float,
         winner = "free-swinging"  # stuck at ≈ 0: that is a free-swinging joint
     elif best == "ramp" and free_ok:
         rate, jr = fits["ramp"][2], fits["ramp"][1]
-        if k_end2 < k_end and (stopped_loaded or abs(rate) * (t2[-1] - t2[jr]) >= 0.75 * abs(u2[jr])):
-            winner = "free-swinging"  # the drift removed the whole command within the fit
+        left = abs(tau_cmd[k_end2] - rate * (t[k_end2] - t2[jr])) if k_end2 < k_end else 0.0
+        if k_end2 < k_end and ((stopped_loaded and left > 1.2 * brk[k_end2]) or abs(rate) * INSTANT_S >= abs(u2[jr])):
+            winner = "free-swinging"  # a drift that removes the whole command at once is a loss of torque
     rested = (stuck is not None and brk is not None and bool(stuck[k_alarm]) and k_end2 - k_hat < kw
               and abs(tau_cmd[k_alarm]) > 1.2 * brk[k_alarm])
     if rested:  # at rest since the change, with a command friction cannot hold: no torque arrives
