@@ -38,6 +38,7 @@ R_INPUT = 0  # τ_cmd − τ_s/γ − Φσ + βM q̇ (r before the acceleration-
 YF = 1  # Y_f occupies channels YF … YF + 3
 STICK = 5  # 1[stuck] · nominal breakaway (the ``bound`` allowance)
 MAD_TO_SIGMA = 1.2533  # σ / mean absolute deviation of a normal distribution, √(π/2)
+GLR_FLOOR = 0.01  # glr: floor of the residual scale as a fraction of the nominal breakaway
 
 
 class FrontEnd(NamedTuple):
@@ -443,7 +444,7 @@ def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
     g, _, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
     quiet = stuck or mem.since <= test.hold
     eps, scale = drift_innovation(test, buf, k, x, yf, not quiet)
-    z = eps / max(scale, test.floor)
+    z = eps / max(scale, test.floor, GLR_FLOOR * brk)  # a noise-free log: the model's own precision
     z = min(max(z, -test.clip), test.clip)
     slope = slope_glr(test, buf, k, z, quiet or k < test.glr_warmup)
     return max(g / test.h, slope / test.glr_h), mem

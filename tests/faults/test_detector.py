@@ -16,7 +16,7 @@ JOINTS = ("j1", "j2")
 def test_thesis_conditions_fault_free_with_pulses_has_no_alarm(robot, simlog):
     log = simlog(None, noise="none")
     assert log.meta["pulses"]  # the hand torques of sec. 5.4 are in the run
-    for det in detect_multi(log, robot, (ThresholdSpec(), parse_threshold("cusum"), parse_threshold("bound"))):
+    for det in detect_multi(log, robot, (parse_threshold("sliding"), parse_threshold("cusum"), parse_threshold("bound"))):
         for j in det.joints:
             assert not j.alarm_any, (det.threshold.label, j.name, j.first_alarm_s)
             assert j.false_alarms == 0
@@ -44,7 +44,7 @@ REFERENCE_MS = {"free-swinging": 30.0, "saturated": 3.0, "ramp": 35.0}  # "do at
 
 def test_realistic_fault_free_no_false_alarm(robot, simlog):
     log = simlog(None, noise="realistic")
-    specs = (ThresholdSpec(), parse_threshold("cusum"), parse_threshold("bound"))
+    specs = (parse_threshold("sliding"), parse_threshold("cusum"), parse_threshold("bound"))
     for adaptation in ("gradient", "normalized"):
         for det in detect_multi(log, robot, specs, estimator=EstimatorSettings(adaptation=adaptation), theta0_pct=30):
             for j in det.joints:
@@ -55,7 +55,7 @@ def test_realistic_fault_free_no_false_alarm(robot, simlog):
 @pytest.mark.parametrize("joint", JOINTS)
 def test_realistic_delays_within_reference(robot, simlog, fault, joint):
     log = simlog(fault, joint, noise="realistic")
-    sliding, cusum = detect_multi(log, robot, (ThresholdSpec(), parse_threshold("cusum")), theta0_pct=30)
+    sliding, cusum = detect_multi(log, robot, (parse_threshold("sliding"), parse_threshold("cusum")), theta0_pct=30)
     for det in (sliding, cusum):
         j = det.joint(joint)
         assert j.false_alarms == 0

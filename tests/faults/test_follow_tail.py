@@ -22,7 +22,7 @@ from mrrtool.faults.follow import FollowMonitor
 from mrrtool.robot import load_robot
 
 FAULT_T = 1.5
-DETECT = ["--window", "0.5"]  # the sliding window must fill before the fault
+DETECT = ["--threshold", "sliding", "--window", "0.5"]  # the sliding window must fill before the fault
 
 
 @pytest.fixture(scope="module")
