@@ -32,6 +32,11 @@ def test_each_hypothesis_is_recognised_with_its_onset(kind):
     assert iso.onset_s == pytest.approx(t[kf], abs=1.5e-3)
     if kind == "ramp":
         assert iso.ramp_rate == pytest.approx(1.0, rel=0.05)
+    assert iso.runner_up in {"free-swinging", "saturated", "ramp"} - {kind}
+    ev = iso.evidence
+    assert sum(v["weight"] for v in ev.values()) == pytest.approx(1.0)
+    assert min(ev, key=lambda h: ev[h]["bic"]) == kind
+    assert ev[kind]["onset_s"] == pytest.approx(t[kf], abs=1.5e-3)
 
 
 def test_no_fault_shape_is_unknown():

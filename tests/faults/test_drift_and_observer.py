@@ -1,0 +1,127 @@
+"""The slope GLR (glr), the generalized-momentum observer (--estimator momentum) and the defaults
+on the bundled samples."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from mrrtool import JointLog
+from mrrtool.cli import cli
+from mrrtool.faults.detector import detect, detect_multi
+from mrrtool.faults.estimator import EstimatorSettings
+from mrrtool.faults.filters import lowpass
+from mrrtool.faults.steps import residual_buffers, slope_glr
+from mrrtool.faults.thresholds import ThresholdSpec, parse_threshold, residual_test
+from mrrtool.friction import stribeck
+
+SAMPLES = Path(__file__).resolve().parents[2] / "data" / "samples"
+
+
+def test_slope_glr_is_the_likelihood_ratio_of_a_slope():
+    """z = b (i − j + 1) from j: the best candidate is j itself, G = b² D_n / 2 with D_n = Σ m²."""
+    test = residual_test(ThresholdSpec(method="glr"), 1e-3, 1.0, 10.0, np.zeros(4), None)
+    buf = residual_buffers(test)
+    b, j = 0.01, 400  # j on the candidate grid (every 5 samples)
+    stats = [slope_glr(test, buf, k, b * (k - j + 1) if k >= j else 0.0, False) for k in range(800)]
+    n = 800 - j
+    assert stats[-1] == pytest.approx(b * b * n * (n + 1) * (2 * n + 1) / 6 / 2, rel=1e-12)
+    assert max(stats[:j]) == 0.0
+    assert slope_glr(test, buf, 800, 1.0, True) == 0.0  # a restart drops every candidate
+
+
+def test_glr_finds_a_slow_ramp_that_the_cusum_and_the_sliding_window_miss(robot):
+    from mrrtool.experiments.detector_study import draw_runs, simulate_run
+
+    run = draw_runs(27, 1, robot)[26]  # ramp 0.0128 N·m/s on j1 at 22.3 s, the study's seed 1
+    assert run.fault == "ramp" and run.ramp_rate == pytest.approx(0.0128, abs=1e-4)
+    log = simulate_run(robot, run)
+    glr, cusum, sliding = detect_multi(log, robot, tuple(parse_threshold(m) for m in ("glr", "cusum", "sliding")))
+    j = glr.joint(run.joint)
+    assert j.delay_ms is not None and j.delay_ms < 400  # measured 290 ms
+    assert cusum.joint(run.joint).delay_ms is None
+    assert all(jd.false_alarms == 0 for det in (glr, cusum, sliding) for jd in det.joints)
+
+
+def _observer_log(robot, zeta_step=0.01, t_fault=2.0):
+    """A joint always sliding (q̇ > 0), no load, whose actuator delivers τ_cmd − ζ, ζ a step at t_fault."""
+    jt = robot.joints[0]
+    t = np.arange(3001) * 1e-3
+    dq = 0.1 + 0.05 * np.sin(3 * t)
+    ddq = 0.15 * np.cos(3 * t)
+    tau_act = jt.M * ddq + stribeck(dq, 0.0, jt.friction, jt.gear_ratio)
+    zeta = np.where(t >= t_fault, zeta_step, 0.0)
+    one = JointLog(t=t, joint_names=("j1",), dq=dq[:, None], tau_cmd=(tau_act + zeta)[:, None],
+                   tau_s=np.zeros((t.size, 1)))
+    return one, t, dq, zeta, jt
+
+
+def test_momentum_observer_is_the_filtered_fault_torque_and_matches_the_observer_integral(robot):
+    log, t, dq, zeta, jt = _observer_log(robot)
+    K = 25.0
+    det = detect(log, robot.for_joints(("j1",)), estimator=EstimatorSettings(estimator="momentum", observer_gain=K),
+                 threshold=parse_threshold("fixed:1e-3"))
+    e = det.joint("j1").e
+    # e = K/(s + K) ζ (Eq. 5.14 with f = K e^{−Kt}), unit gain at DC
+    np.testing.assert_allclose(e[100:], lowpass(zeta, K, K, 1e-3)[100:], atol=2e-4 * 0.01)
+    assert e[-1] == pytest.approx(0.01, rel=1e-3)
+    # De Luca & Mattone: r = K [p − p(0) − ∫(τ_cmd − τ_s/γ − F + r) ds], p = M q̇, by forward Euler
+    p = jt.M * dq
+    u = log.tau_cmd[:, 0] - stribeck(dq, 0.0, jt.friction, jt.gear_ratio)
+    r = np.zeros(t.size)
+    integral = 0.0
+    for k in range(1, t.size):
+        integral += 1e-3 * (u[k - 1] + r[k - 1])
+        r[k] = K * (p[k] - p[0] - integral)
+    np.testing.assert_allclose(-r[100:], e[100:], atol=0.03 * 0.01)  # Euler vs the exact recursion
+    assert det.joint("j1").first_alarm_s == pytest.approx(2.0, abs=0.01)
+
+
+@pytest.mark.parametrize("name,joint,kind", [("fault-free-swinging", "j1", "free-swinging"),
+                                             ("fault-ramp", "j2", "ramp"), ("fault-saturated", "j1", "saturated")])
+def test_defaults_find_the_fault_in_every_bundled_sample(name, joint, kind):
+    r = CliRunner().invoke(cli, ["detect-faults", str(SAMPLES / f"{name}.csv.gz"), "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["threshold"]["method"] == "glr" and doc["threshold"]["unit"] == ""
+    j = next(x for x in doc["joints"] if x["name"] == joint)
+    assert j["alarm"] and j["delay_ms"] <= 20 and j["fault_type"] == kind
+    assert j["change_time_s"] == pytest.approx(9.5, abs=0.01)
+    assert set(j["isolation"]["evidence"]) == {"free-swinging", "saturated", "ramp"}
+    assert j["isolation"]["runner_up"] in {"free-swinging", "saturated", "ramp"} - {kind}
+    assert sum(x["false_alarms"] for x in doc["joints"]) == 0
+
+
+def test_defaults_raise_no_alarm_on_the_fault_free_sample():
+    r = CliRunner().invoke(cli, ["detect-faults", str(SAMPLES / "fault-free.csv.gz"), "--fail-on-fault"])
+    assert r.exit_code == 0, r.output
+    assert "threshold glr (unitless)" in r.stdout
+
+
+def test_help_lists_the_default_verbs_options():
+    r = CliRunner().invoke(cli, ["detect-faults", "--help"])
+    assert r.exit_code == 0
+    for opt in ("--threshold", "--glr-h", "--estimator", "--observer-gain", "--window", "--json", "--follow"):
+        assert opt in r.stdout, opt
+    assert "[default: glr]" in r.stdout
+
+
+def test_study_compares_estimators_and_reports_delay_by_effect(robot):
+    from mrrtool.experiments.detector_study import evaluate_detector
+
+    ev = evaluate_detector(3, seed=3, methods=("glr",), duration=12.0,
+                           estimators=(EstimatorSettings(estimator="momentum"),))
+    assert set(ev.summary) == {"glr", "momentum/glr"}
+    for r in ev.runs:
+        if r["run"]["fault"] == "ramp":
+            assert r["effect"] == pytest.approx(r["run"]["ramp_rate"])
+        for lab in ("glr", "momentum/glr"):
+            assert r["methods"][lab]["false_alarms"] == 0
+    groups = ev.summary["glr"]["delay_by_effect"]
+    counted = sum(g["runs"] for rows in groups.values() for g in rows)
+    assert counted == sum(1 for r in ev.runs if r["run"]["fault"])
+    for rows in groups.values():
+        assert all(a["effect_max"] <= b["effect_min"] for a, b in zip(rows, rows[1:]))
+
