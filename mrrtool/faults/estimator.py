@@ -245,7 +245,8 @@ def adaptive_law(settings: EstimatorSettings, scale: np.ndarray, m0: float, dt: 
     if settings.adaptation == "normalized":
         size = np.abs(np.asarray(scale, dtype=np.float64))
         gamma = gamma * np.where(size > 0, size, 1.0) ** 2
-    mode = FROZEN if settings.estimator in ("nominal", "momentum") else (NORMALIZED if settings.adaptation == "normalized" else GRADIENT)
+    adaptive = NORMALIZED if settings.adaptation == "normalized" else GRADIENT
+    mode = FROZEN if settings.estimator in ("nominal", "momentum") else adaptive
     g0, g1, g2, g3 = (float(g) for g in gamma)
     return AdaptiveLaw(mode=mode, dt=float(dt), sigma0=float(settings.sigma0), rate=float(settings.normalized_rate),
                        eps=float(settings.normalized_eps), gamma=(g0, g1, g2, g3), m0=float(m0))

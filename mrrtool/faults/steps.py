@@ -299,7 +299,8 @@ def innovation_sample(e, e_prev, w_a, w_b):
 
 @njit(cache=True, nogil=True, inline="always")
 def cusum_update(test, buf, mem, k, e, stuck, brk):
-    """(max(g⁺, g⁻), z, memory) of the two-sided CUSUM, z the normalised innovation it accumulated on the normalised innovation (``thresholds``).
+    """(max(g⁺, g⁻), z, memory) of the two-sided CUSUM on the normalised innovation (``thresholds``),
+    z the normalised innovation it accumulated.
 
     Baseline μ and scale s are exponentially weighted (λ), read ``cusum_guard`` samples late so a
     fault does not pull them before it is detected. While the joint sticks, and for ``hold``

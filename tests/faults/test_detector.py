@@ -5,7 +5,7 @@ import pytest
 
 from mrrtool.faults.detector import detect, detect_multi
 from mrrtool.faults.estimator import EstimatorSettings
-from mrrtool.faults.thresholds import ThresholdSpec, parse_threshold
+from mrrtool.faults.thresholds import parse_threshold
 
 FAULTS = ("free-swinging", "saturated", "ramp")
 JOINTS = ("j1", "j2")
