@@ -9,13 +9,17 @@ T_f ~ U(10, 25) s; the fault size (ramp ϑ log-uniform in [0.005, 1] N·m/s, sat
 τ_max ~ U(0.03, 0.3) N·m, so the step ζ at T_f ranges from a few mN·m up). Runs end 1 s after
 T_f (30 s without fault).
 
-Every residual-evaluation method sees the same runs and the same estimator pass. Per method:
+Every residual-evaluation method sees the same runs and the same estimator pass; further
+estimators (e.g. the generalized-momentum observer) run on the same runs, their results keyed
+``ESTIMATOR/METHOD``. Per method:
 detection rate (alarm on the faulty joint within 1 s of T_f), delay median and 95th percentile per
 fault type, false alarms per hour of fault-free data (alarm episodes on any joint before T_f, or in
 the whole fault-free run, divided by that time — robot hours, all joints watched at once), the
 smallest ramp rate above which every ramp was detected, and the same for the step size
-|τ_act − τ_cmd| at T_f of saturation faults. ``adaptive`` uses ρc, tc calibrated per run on a
-separate 30 s fault-free run of the same drifted robot (another sensor seed) — as a user would
+|τ_act − τ_cmd| at T_f of saturation faults; the isolation accuracy per fault type (the share of
+detected runs named correctly); and the delay against the size of the fault's effect at T_f
+(|τ_cmd| free-swinging, ϑ ramp, |τ_act − τ_cmd| saturated), in three groups of equal count.
+``adaptive`` uses ρc, tc calibrated per run on a separate 30 s fault-free run of the same drifted robot (another sensor seed) — as a user would
 calibrate their own robot once.
 """
 
