@@ -19,7 +19,8 @@ smallest ramp rate above which every ramp was detected, and the same for the ste
 |τ_act − τ_cmd| at T_f of saturation faults; the isolation accuracy per fault type (the share of
 detected runs named correctly); and the delay against the size of the fault's effect at T_f
 (|τ_cmd| free-swinging, ϑ ramp, |τ_act − τ_cmd| saturated), in three groups of equal count.
-``adaptive`` uses ρc, tc calibrated per run on a separate 30 s fault-free run of the same drifted robot (another sensor seed) — as a user would
+``adaptive`` uses ρc, tc calibrated per run on a separate 30 s fault-free run of the same drifted
+robot (another sensor seed) — as a user would
 calibrate their own robot once.
 """
 

@@ -43,7 +43,7 @@ from .steps import (
 )
 from .thresholds import JointCalibration, ThresholdSpec, residual_test
 
-HISTORY_S = 2.5  # ring buffer for isolation (history fit 2 s + search + window)
+HISTORY_S = 3.0  # ring buffer for isolation (history fit 2 s + change-time search 0.5 s + pre + window)
 BAD_ROW_ACTIONS = ("skip", "stop")
 WARN_EVERY_S = 1.0  # at most one bad-row notice per second
 
