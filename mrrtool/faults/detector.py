@@ -266,7 +266,8 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
                 kf = max(0, k - int(round(0.1 / dt)))
                 e_frozen = reg.r - reg.Yf @ est.theta[kf]
                 iso = isolate(log.t, e_frozen, tau_cmd[:, i], k, jt.torque_limit,
-                              *estimator.filter_gains, dt, stuck=reg.stuck, Yf=reg.Yf, brk=reg.brk)
+                              *estimator.filter_gains, dt, search=change_search(log.t, stat, thr, k),
+                              stuck=reg.stuck, Yf=reg.Yf, brk=reg.brk)
             jd = JointDetection(name=jt.name, e=est.e, stat=stat, threshold=thr, alarm=alarm, regression=reg,
                                 theta0=th0, theta_final=est.theta_final,
                                 first_alarm_s=None if k is None else float(log.t[k]), isolation=iso)
@@ -274,6 +275,16 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
     return [Detection(t=log.t, joints=tuple(out), estimator=estimator, threshold=spec, inputs=tuple(inputs),
                       truth=truth, notes=tuple(notes + _blind_start(spec, log.t)))
             for out, spec in zip(per_spec, thresholds)]
+
+
+def change_search(t: np.ndarray, stat: np.ndarray, threshold: np.ndarray, k: int, longest: float = 0.5) -> float:
+    """How far before the alarm at ``k`` the isolation looks for the change time, s: three times
+    as long as the statistic has been above a fifth of its threshold (at least 60 ms, at most
+    ``longest``). A statistic that leaps to its threshold puts the change just before the alarm; one
+    that creeps up (a slow drift) began long before."""
+    below = np.flatnonzero(stat[:k] <= 0.2 * threshold[:k])
+    rising = float(t[k] - t[below[-1]]) if below.size else longest
+    return min(longest, max(0.06, 3.0 * rising))
 
 
 def _blind_start(spec: ThresholdSpec, t: np.ndarray) -> list[str]:
