@@ -46,3 +46,18 @@ def test_no_fault_shape_is_unknown():
     e = 1e-4 * rng.normal(size=n)  # an alarm on pure noise
     iso = isolate(t, e, 0.03 * np.ones(n), 3500, 0.3, 1.0, 10.0, DT)
     assert iso.fault_type == "unknown"
+
+
+def test_change_search_follows_how_the_statistic_rose():
+    from mrrtool.faults.detector import change_search
+
+    t = np.arange(2000) * DT
+    thr = np.ones(t.size)
+    leap = np.where(t >= 1.0, 5.0, 0.0)  # a step: above a fifth of the threshold only at the alarm
+    assert change_search(t, leap, thr, 1000) == pytest.approx(0.06)
+    creep = np.clip((t - 1.0) / 0.2, 0.0, None) ** 3  # a slope GLR ~ n³: alarm at 1.2 s
+    k = int(np.argmax(creep > 1.0))
+    rising = t[k] - t[np.flatnonzero(creep[:k] <= 0.2)[-1]]
+    assert change_search(t, creep, thr, k) == pytest.approx(3 * rising)
+    assert 3 * rising > t[k] - 1.0  # reaches back past the true change
+    assert change_search(t, np.full(t.size, 0.5), thr, 1500) == 0.5  # never quiet: the longest span
