@@ -18,8 +18,8 @@ from ._types import COUNT, SEED, Finite, Int, OutputFile, RobotSpec, Threshold
 @click.option("--runs", type=Int(1, 100_000), default=200, show_default=True, help="Number of randomised simulations.")
 @click.option("--seed", type=SEED, default=1, show_default=True, help="Seed of run 0 (run i uses seed + i).")
 @click.option("--method", "methods", type=Threshold(), multiple=True, metavar="METHOD",
-              help="Residual evaluation to compare (repeatable): bound, adaptive, sliding, cusum, fixed:VALUE "
-                   "[default: bound, adaptive, sliding, cusum].")
+              help="Residual evaluation to compare (repeatable): bound, adaptive, sliding, cusum, glr, fixed:VALUE "
+                   "[default: bound, adaptive, sliding, cusum, glr].")
 @click.option("--estimator", "estimators", type=click.Choice(ESTIMATORS), multiple=True,
               help="Estimator to compare (repeatable), on the same runs with every method: distributed (the "
                    "thesis's Eq. 5.21), momentum (generalized-momentum observer), centralized, nominal "

@@ -47,7 +47,7 @@ from ..robot import Friction, RobotModel, load_robot
 from ..sim.scenarios import fault_experiment
 
 SCHEMA = "mrrtool.detector-evaluation/1"
-DEFAULT_METHODS = ("bound", "adaptive", "sliding", "cusum")
+DEFAULT_METHODS = ("bound", "adaptive", "sliding", "cusum", "glr")
 FAULTS = (None, "free-swinging", "ramp", "saturated")
 
 
