@@ -264,7 +264,7 @@ def evaluate_detector(n_runs: int, *, seed: int = 1, methods: Sequence[str | Thr
     seed : int
         Seed of the draws and of run 0.
     methods : sequence of str or ThresholdSpec
-        Residual evaluations to compare (``bound``, ``adaptive``, ``sliding``, ``cusum``,
+        Residual evaluations to compare (``bound``, ``adaptive``, ``sliding``, ``cusum``, ``glr``,
         ``fixed:VALUE``); all see the same runs and the same estimation pass.
     robot : RobotModel, optional
         The nominal robot (default ``mrr-2link``); each run's plant drifts from it.
