@@ -9,7 +9,7 @@ from mrrtool.faults.follow import StreamingDetector
 from mrrtool.faults.thresholds import JointCalibration, parse_threshold
 
 
-@pytest.mark.parametrize("method", ["sliding", "cusum", "bound", "fixed:3e-4", "adaptive"])
+@pytest.mark.parametrize("method", ["sliding", "cusum", "glr", "bound", "fixed:3e-4", "adaptive"])
 @pytest.mark.parametrize("adaptation", ["gradient", "normalized"])
 def test_stream_equals_batch(robot, simlog, method, adaptation):
     log = simlog("saturated", "j2", noise="realistic", seed=2, duration=12.0, fault_time=11.5)
@@ -32,9 +32,9 @@ def test_stream_equals_batch(robot, simlog, method, adaptation):
     assert det.joint("j2").first_alarm_s is not None
 
 
-@pytest.mark.parametrize("method", ["sliding", "cusum", "bound"])
+@pytest.mark.parametrize("method", ["sliding", "cusum", "glr", "bound"])
 @pytest.mark.parametrize("estimator,adaptation", [("distributed", "gradient"), ("distributed", "normalized"),
-                                                  ("nominal", "gradient")])
+                                                  ("momentum", "gradient"), ("nominal", "gradient")])
 def test_stream_and_batch_are_bit_identical(robot, simlog, method, estimator, adaptation):
     """Both paths run the same compiled steps (faults.steps): with the same step dt (here exact,
     2⁻¹⁰ s, so the batch's median step equals the stream's first step) every sample agrees."""
