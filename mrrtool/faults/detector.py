@@ -83,6 +83,7 @@ class JointDetection:
             "first_alarm_s": self.first_alarm_s,
             "fault_type": self.isolation.fault_type if self.isolation else None,
             "fault_confidence": self.isolation.confidence if self.isolation else None,
+            "change_time_s": self.isolation.onset_s if self.isolation else None,
             "isolation": self.isolation.to_dict() if self.isolation else None,
             "peak_residual": float(np.max(np.abs(self.e))),
             "peak_stat": float(np.max(self.stat)),
@@ -126,7 +127,7 @@ class Detection:
         d = envelope(SCHEMA, list(self.inputs))
         d.update(
             estimator=self.estimator.to_dict(),
-            threshold=self.threshold.to_dict() | {"label": self.threshold.label},
+            threshold=self.threshold.to_dict() | {"label": self.threshold.label, "unit": self.threshold.unit},
             duration_s=float(self.t[-1] - self.t[0]),
             n_samples=int(self.t.size),
             any_alarm=self.any_alarm,
@@ -164,7 +165,8 @@ def detect(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | N
     estimator : EstimatorSettings, optional
         Filter, estimator and adaptive-law settings; default the thesis's (sec. 5.5).
     threshold : ThresholdSpec, optional
-        Residual evaluation; default the sliding window of Remark 7.
+        Residual evaluation; default ``glr`` (the CUSUM for steps and the slope GLR for drifts,
+        the best in the detector study; the thesis's sliding window of Remark 7 is ``sliding``).
     calibration : dict of str to JointCalibration, optional
         ρc, tc per joint for the ``adaptive`` threshold (and the CUSUM scale), from ``calibrate``.
     theta0 : dict of str to array, optional
@@ -260,7 +262,7 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
         cal = (calibration or {}).get(jt.name)
         for out, spec in zip(per_spec, thresholds):
             stat, thr = evaluate(spec, log.t, est.e, dt, reg.Yf, est.theta, nominal.theta, cal,
-                                 estimator.alpha, estimator.beta, jt.name, reg.stuck,
+                                 *estimator.filter_gains, jt.name, reg.stuck,
                                  reg.stick_f if spec.method == "bound" else None, reg.brk)
             alarm = stat > thr
             k = int(np.argmax(alarm)) if alarm.any() else None
@@ -268,8 +270,9 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
             if k is not None and isolate_faults:
                 kf = max(0, k - int(round(0.1 / dt)))
                 e_frozen = reg.r - reg.Yf @ est.theta[kf]
-                iso = isolate(log.t, e_frozen, tau_cmd[:, i], k, jt.torque_limit, estimator.alpha,
-                              estimator.beta, dt, stuck=reg.stuck, Yf=reg.Yf, brk=reg.brk)
+                iso = isolate(log.t, e_frozen, tau_cmd[:, i], k, jt.torque_limit,
+                              *estimator.filter_gains, dt, search=change_search(log.t, stat, thr, k),
+                              stuck=reg.stuck, Yf=reg.Yf, brk=reg.brk)
             jd = JointDetection(name=jt.name, e=est.e, stat=stat, threshold=thr, alarm=alarm, regression=reg,
                                 theta0=th0, theta_final=est.theta_final,
                                 first_alarm_s=None if k is None else float(log.t[k]), isolation=iso)
@@ -277,6 +280,16 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
     return [Detection(t=log.t, joints=tuple(out), estimator=estimator, threshold=spec, inputs=tuple(inputs),
                       truth=truth, notes=tuple(notes + _blind_start(spec, log.t)))
             for out, spec in zip(per_spec, thresholds)]
+
+
+def change_search(t: np.ndarray, stat: np.ndarray, threshold: np.ndarray, k: int, longest: float = 0.5) -> float:
+    """How far before the alarm at ``k`` the isolation looks for the change time, s: three times
+    as long as the statistic has been above a fifth of its threshold (at least 60 ms, at most
+    ``longest``). A statistic that leaps to its threshold puts the change just before the alarm; one
+    that creeps up (a slow drift) began long before."""
+    below = np.flatnonzero(stat[:k] <= 0.2 * threshold[:k])
+    rising = float(t[k] - t[below[-1]]) if below.size else longest
+    return min(longest, max(0.06, 3.0 * rising))
 
 
 def _blind_start(spec: ThresholdSpec, t: np.ndarray) -> list[str]:
