@@ -30,7 +30,7 @@ def test_peak_is_the_threshold_plus_a_small_margin(peaks):
     γB = 10 N·m·s/rad, less the Stribeck drop) plus the wrist's and rotor's inertia and the
     grasp's damping. The planned path turns J4 back late in the opening (its q4 schedule's late
     target, docs/design.md, Planner robustness), near 86° where the door slows down, and that
-    second breakaway sets the peak: 0.42 N·m above 2.02 N·m, 0.27 N·m above 2.5 N·m."""
+    second breakaway sets the peak: 0.43 N·m above 2.02 N·m, 0.24 N·m above 2.5 N·m."""
     for thr in (2.02, 2.5):
         s = peaks[(thr, 0.0)]
         assert s["passive_threshold_nm"] == pytest.approx(thr)
@@ -38,15 +38,15 @@ def test_peak_is_the_threshold_plus_a_small_margin(peaks):
 
 
 def test_peak_moves_with_the_threshold(peaks):
-    """+0.48 N·m of threshold, +0.32 N·m of peak: the inertial part of the late breakaway
-    shrinks (0.36 -> 0.17 N·m) as J4 turns back more slowly against the higher threshold."""
+    """+0.48 N·m of threshold, +0.29 N·m of peak: the inertial part of the late breakaway
+    shrinks (0.35 -> 0.16 N·m) as J4 turns back more slowly against the higher threshold."""
     moved = peaks[(2.5, 0.0)]["peak_wrist_torque_nm"] - peaks[(2.02, 0.0)]["peak_wrist_torque_nm"]
-    assert moved == pytest.approx(0.32, abs=0.06)
+    assert moved == pytest.approx(0.29, abs=0.06)
 
 
 def test_heading_offset_changes_the_door_angle_not_the_wrist_torque(peaks):
     """The planar chain (J1, J4, the door) absorbs a base pose error without internal force; the
-    2° offset moves when J4 turns back and so the late breakaway's inertial part (2.44 vs
+    2° offset moves when J4 turns (its first breakaway then sets the peak: 2.45 vs
     2.38 N·m), nothing like the thesis's rise to about 3 N·m."""
     straight, turned = peaks[(2.02, 0.0)], peaks[(2.02, 2.0)]
     assert turned["peak_wrist_torque_nm"] == pytest.approx(straight["peak_wrist_torque_nm"], abs=0.1)
