@@ -663,10 +663,11 @@ def _check_estimate(est: _Estimate, directions: tuple[Friction, Friction], yk: n
     report["tau_cmd_resolution"] = res
     level = min(fr.Fc + fr.Fs for fr in directions)
     if res > 0.25 * level:
+        need = (f"resolution below {0.05 * level:.2g} N m" if level > res else
+                f"finer steps: friction below about {res:.2g} N m does not show in this signal")
         warnings.append(
             f"{where}: tau_cmd is quantised to {res:.3g} N m, comparable to the friction level "
-            f"Fc + Fs = {level:.3g} N m: need a torque (or current) signal with "
-            f"resolution below {0.05 * max(level, 1e-12):.2g} N m")
+            f"Fc + Fs = {level:.3g} N m: need a torque (or current) signal with {need}")
     qs = _pair(1.0 / math.sqrt(fr.Ftau) if fr.Ftau > 0 else exc.qs_nom for fr in directions)
     per_direction = "Ftau_pos" in params
     report["stribeck_velocity_identified"] = list(qs) if per_direction else qs[0]
