@@ -57,6 +57,8 @@ def test_the_page_points_only_inside_the_repository():
         for arg in shlex.split(command):
             if arg.startswith(("tests/", "docs/")):
                 assert (ROOT / arg).is_file(), f"{arg} is not a file of the repository"
+    for target in re.findall(r"\]\(([^)]+)\)", text):
+        assert (DOC.parent / target).is_file(), f"link {target} is not a file of the repository"
 
 
 @pytest.mark.parametrize("command,shown", EXAMPLES, ids=[shlex.split(c)[1] for c, _ in EXAMPLES])
@@ -86,3 +88,19 @@ def test_the_inertia_on_the_page_is_the_saturated_torque_over_the_acceleration()
     m = float(re.search(r"^  M +(\S+)", fit, flags=re.M).group(1))
     assert m == pytest.approx(0.7 / slope, rel=0.01)
     assert round(0.7 / slope, 4) == 0.0130
+
+
+def test_columns_in_the_robot_file_map_like_the_command_line(tmp_path, monkeypatch):
+    """The page's alternative to --topic: a [columns.motor] table gives the same fit, printed alike."""
+    (command, shown), = [(c, out) for c, out in EXAMPLES if "--fit-inertia" in c]
+    robot = tmp_path / "motor.toml"
+    robot.write_text((ROOT / "docs/examples/motor.toml").read_text(encoding="utf-8")
+                     + '\n[columns.motor]\ndq = "velocity"\ntau_cmd = "torque"\n', encoding="utf-8")
+    monkeypatch.chdir(ROOT)
+    args = shlex.split(command)[1:]
+    for flag in ("--topic", "--topic", "--plot"):
+        del args[args.index(flag):args.index(flag) + 2]
+    args[args.index("--robot") + 1] = str(robot)
+    result = CliRunner().invoke(cli, args)
+    assert result.exit_code == 0, result.output
+    assert result.output.rstrip("\n") == shown.replace("mrrtool: wrote friction.png\n", "")
