@@ -20,7 +20,6 @@ accepted and ``timing_jitter`` reports how far they are from uniform.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ..errors import BadInput
 
@@ -54,6 +53,8 @@ def lowpass(x: np.ndarray, alpha: float, beta: float, dt: float, hold: str = "fo
     ----------
     x : (N,) or (N, K) samples at a uniform step ``dt`` (s).
     """
+    from scipy.signal import lfilter
+
     x = np.asarray(x, dtype=np.float64)
     b0, b1, a = coefficients(alpha, beta, dt, hold)
     # initial state makes y[0] = 0 (the convolution integral over an empty interval)

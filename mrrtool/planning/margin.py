@@ -6,7 +6,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from ..kinematics import wrap_angle
 from .constraints import obstacle_clearance
@@ -78,6 +77,8 @@ def safe_margin(geom: DoorGeometry, phi_from: float, phi_to: float, nominal_q1=0
     nearest the nominal heading, q1 = ``nominal_q1``, q4 = 0), then arm IK within the joint
     limits and footprint-vs-leaf collision are checked. Canonical side (s = +1).
     """
+    from scipy import ndimage
+
     g = canonical_geometry(geom)
     phi = margin_angles(phi_from, phi_to, resolution_deg)
     L, (mx, my) = g.forearm, g.mount_xy
