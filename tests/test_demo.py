@@ -113,10 +113,13 @@ def test_demo_findings_match_the_truth(demo):
     assert secs["door-path"]["result"]["validation"]["all_valid"] is True
     assert secs["fault-free"]["status"] == "ok"
     assert not any(j["alarm"] for j in secs["fault-free"]["result"]["joints"])
-    for key, joint in (("fault-free-swinging", "j1"), ("fault-ramp", "j2"), ("fault-saturated", "j1")):
+    # the default residual evaluation (glr) finds the bundled faults after 4 / 18 / 2 ms (realistic
+    # noise; the ramp grows at 1 N·m/s and needs a few ms more); the thesis reports 2-3 ms noise-free
+    for key, joint, fault, within_ms in (("fault-free-swinging", "j1", "free-swinging", 20),
+                                         ("fault-ramp", "j2", "ramp", 50), ("fault-saturated", "j1", "saturated", 20)):
         joints = {j["name"]: j for j in secs[key]["result"]["joints"]}
-        assert joints[joint]["alarm"], key
-        assert 0 <= joints[joint]["delay_ms"] < 500, key
+        assert joints[joint]["alarm"] and joints[joint]["fault_type"] == fault, key
+        assert 0 <= joints[joint]["delay_ms"] <= within_ms, key
         assert not any(j["alarm"] for n, j in joints.items() if n != joint), key
     replay = secs["replay"]["result"]["joints"]
     assert all(j["tau_max_diff"] < 1e-3 for j in replay)  # rounding of the stored sample only
