@@ -229,10 +229,10 @@ def test_a_1e308_cell_is_refused_before_any_analysis(tmp_path, command, sample, 
     from pathlib import Path
 
     lines = gzip.open(Path(__file__).resolve().parents[1] / "data" / "samples" / sample, "rt").read().split("\n")
-    k = lines[1].split(",").index(column)
-    row = lines[100].split(",")
+    k = lines[0].split(",").index(column)  # header first; the metadata is in the sidecar
+    row = lines[99].split(",")
     row[k] = "1e308"
-    lines[100] = ",".join(row)
+    lines[99] = ",".join(row)
     path = _csv(tmp_path, "\n".join(lines), "huge.csv")
     message = _one_line_error(run(command, path), "huge.csv")
     signal, joint = column.split("/")[1], column.split("/")[0]

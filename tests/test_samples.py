@@ -27,7 +27,10 @@ def test_manifest_matches_the_files(manifest):
         assert path.is_file(), f"{e['file']} listed in the manifest is missing"
         assert path.stat().st_size == e["bytes"]
         assert sha256_of(path) == e["sha256"], f"{e['file']} changed since scripts/make_samples.py wrote it"
-    listed = {e["file"] for e in entries} | {"manifest.json"}
+        if e["file"].endswith((".csv", ".csv.gz")):  # a CSV's metadata is in its sidecar
+            side = SAMPLES / e["sidecar"]["file"]
+            assert sha256_of(side) == e["sidecar"]["sha256"], f"{side.name} changed since scripts/make_samples.py wrote it"
+    listed = {e["file"] for e in entries} | {e["sidecar"]["file"] for e in entries if "sidecar" in e} | {"manifest.json"}
     on_disk = {str(p.relative_to(SAMPLES)) for p in SAMPLES.rglob("*") if p.is_file()}
     assert on_disk == listed, f"files not in the manifest: {sorted(on_disk - listed)}"
 

@@ -119,14 +119,20 @@ def prepare_sample(log: JointLog, spec: SampleSpec) -> JointLog:
 def make_sample(spec: SampleSpec, folder: str | Path) -> dict:
     """Simulate, prepare and write one sample; return its manifest entry."""
     from ..io import write_log
+    from ..io.csvlog import sidecar_path
     from ..results import sha256_of
 
     path = Path(folder) / spec.file
     path.parent.mkdir(parents=True, exist_ok=True)
     write_log(prepare_sample(simulate_sample(spec, folder), spec), path)
-    return {"file": spec.file, "roles": list(spec.roles), "title": spec.title, "scenario": spec.scenario,
-            "params": spec.params, "rate_hz": spec.rate_hz, "bytes": path.stat().st_size,
-            "sha256": sha256_of(path)}
+    entry = {"file": spec.file, "roles": list(spec.roles), "title": spec.title, "scenario": spec.scenario,
+             "params": spec.params, "rate_hz": spec.rate_hz, "bytes": path.stat().st_size,
+             "sha256": sha256_of(path)}
+    sidecar = sidecar_path(path)
+    if sidecar.is_file():  # a CSV's start time, truth and metadata
+        entry["sidecar"] = {"file": str(sidecar.relative_to(folder)), "bytes": sidecar.stat().st_size,
+                            "sha256": sha256_of(sidecar)}
+    return entry
 
 
 def make_samples(folder: str | Path, *, seed: int = 1, specs: Sequence[SampleSpec] | None = None,
