@@ -38,6 +38,12 @@ def start(args: list[str], cwd: Path, slow: bool = True) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True)
 
 
+def stderr_of(err: str) -> str:
+    """stderr without the one-line note of a first-run kernel compile (mrrtool.jit), which a
+    child prints when the kernel cache is cold."""
+    return "".join(line for line in err.splitlines(keepends=True) if "compiling the numerical kernels" not in line)
+
+
 def wait_for_part(proc: subprocess.Popen, folder: Path, name: str) -> list[Path]:
     """The part files/folders of ``name`` once the writer has made one (fails if the run ends first)."""
     deadline = time.monotonic() + 120
@@ -59,7 +65,7 @@ def test_a_signal_during_a_write_removes_the_part_file_and_keeps_the_target(tmp_
     proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signum
-    assert err == f"mrrtool: terminated by {signal.Signals(signum).name}\n"
+    assert stderr_of(err) == f"mrrtool: terminated by {signal.Signals(signum).name}\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]
     assert target.read_bytes() == b"previous result\n"
 
@@ -70,7 +76,7 @@ def test_sigterm_inside_the_rosbag2_writer_leaves_nothing(tmp_path):
     wait_for_part(proc, tmp_path, "big.mcap")
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    assert (proc.returncode, err) == (143, "mrrtool: terminated by SIGTERM\n")
+    assert (proc.returncode, stderr_of(err)) == (143, "mrrtool: terminated by SIGTERM\n")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -126,4 +132,4 @@ with _stop_signals_unwind():
     print(os.WIFSIGNALED(status) and os.WTERMSIG(status))
 """
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
-    assert (done.returncode, done.stdout, done.stderr) == (0, f"{int(signal.SIGTERM)}\n", "")
+    assert (done.returncode, done.stdout, stderr_of(done.stderr)) == (0, f"{int(signal.SIGTERM)}\n", "")
