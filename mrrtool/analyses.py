@@ -241,7 +241,9 @@ def replay_controller(log: JointLog, robot: RobotModel, *, gains: Mapping[str, f
 
 def passive_test(log: JointLog, robot: RobotModel, *, joint: str | None = None, motion_threshold: float = 5e-5,
                  inputs: tuple = ()) -> Any:
-    """The passive-mode compensation test, Table 3.1 (the robot is not needed)."""
+    """The passive-mode compensation test, Table 3.1 (the robot gives only the gear ratio and,
+    for a load-dependent joint, Fc, g1, g2 for identifying F_m)."""
     from .replay import passive_analysis
 
-    return passive_analysis(log, joint=joint, motion_threshold=motion_threshold, inputs=tuple(inputs))
+    return passive_analysis(log, joint=joint, motion_threshold=motion_threshold, robot=robot,
+                            inputs=tuple(inputs))

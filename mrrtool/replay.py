@@ -13,7 +13,9 @@
   (``tau_ext_<joint>``) are applied when present. Reports tracking error per joint.
 - ``passive_analysis``: Table 3.1 from a passive-test log: per push, the external torque when
   the joint starts to turn, read from the torque sensor (quasi-static: |τ_s| = |τ_ext| while the
-  motor sticks), with and without compensation, the ratio b/a and the reduction per direction.
+  motor sticks), with and without compensation, the ratio b/a and the reduction per direction;
+  F_m per direction identified from those breakaways, F_m = (a − b)/γ, with its 95 % interval,
+  and the reduction computed from it next to the thesis's Table 3.1.
 """
 
 from __future__ import annotations
@@ -27,9 +29,13 @@ from .control import Gains, PassiveParams, controller_arrays, run_controller
 from .errors import BadInput, InvalidParameter, MissingSignal
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
 from .results import envelope, table
-from .robot import Friction, RobotModel
+from .robot import Friction, Joint, RobotModel, robot_for_log
 
 SCHEMA = "mrrtool.replay/1"
+# Thesis Table 3.1 (base joint of the MRR): external torque (N·m) without (a) and with (b)
+# compensation, and the reduction 1 − b/a it reports.
+THESIS_TABLE_3_1 = {"positive": {"without": 36.3, "with": 7.6, "reduction": 0.79},
+                    "negative": {"without": 36.2, "with": 5.7, "reduction": 0.84}}
 
 
 @dataclass(frozen=True)
@@ -329,6 +335,7 @@ class Push:
     t_move: float | None
     torque: float  # N·m, link side: torque at motion onset (or the largest reached if it never moved)
     truth_torque: float | None = None
+    torque_u: float | None = None  # N·m, standard uncertainty of ``torque`` (sensor noise, sampling)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -345,16 +352,18 @@ class PassiveResult:
     q: np.ndarray
     inputs: tuple = ()
     notes: tuple[str, ...] = ()
+    identified: dict = field(default_factory=dict)  # see identify_compensation
 
     def to_dict(self) -> dict:
         d = envelope(SCHEMA, self.inputs)
         d.update({"kind": "passive", "joint": self.joint, "table": self.table,
-                  "pushes": [p.to_dict() for p in self.pushes], "truth": self.truth, "notes": list(self.notes)})
+                  "pushes": [p.to_dict() for p in self.pushes], "truth": self.truth, "notes": list(self.notes),
+                  "identified": self.identified})
         return d
 
 
 def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshold: float = 5e-5,
-                     inputs: tuple = ()) -> PassiveResult:
+                     robot: RobotModel | None = None, inputs: tuple = ()) -> PassiveResult:
     """External torque needed to turn a passive joint, per direction, without/with compensation.
 
     Pushes come from the log's meta ``phases`` (our passive-test scenario) or, without them, are
@@ -363,6 +372,7 @@ def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshol
     compensation is then "on" when τ_cmd is non-zero during the push. The joint has started to turn
     when the encoder angle has moved ``motion_threshold`` rad (5e-5 rad ≈ 13 counts at γ = 101)
     in the push direction; the torque needed is the largest |τ_s − rest level| before that.
+    F_m per direction is then identified from those torques (:func:`identify_compensation`).
 
     Parameters
     ----------
@@ -373,6 +383,9 @@ def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshol
         one joint in passive mode throughout.
     motion_threshold : float
         Encoder motion (rad) that counts as "the joint turned".
+    robot : RobotModel, optional
+        Gives the joint's gear ratio γ (for F_m on the motor side); default the robot the log
+        records, else ``mrr-2link`` (:func:`mrrtool.robot.robot_for_log`). Its F_m is not used.
     inputs : tuple
         Input paths recorded in the result's envelope.
 
@@ -380,7 +393,8 @@ def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshol
     -------
     PassiveResult
         The pushes and, per direction, the torque without (a) and with (b) compensation (N·m,
-        link side), the ratio b/a and the reduction 1 − b/a.
+        link side), the ratio b/a and the reduction 1 − b/a; ``identified``: F_m per direction
+        from a and b, with 95 % intervals (:func:`identify_compensation`).
 
     Raises
     ------
@@ -404,6 +418,8 @@ def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshol
     >>> result = passive_analysis(passive_test(noise="none"))
     >>> result.joint, {d: (round(row["without"], 1), round(row["reduction"], 2)) for d, row in result.table.items()}
     ('j1', {'positive': (36.5, 0.79), 'negative': (36.5, 0.84)})
+    >>> {d: round(result.identified[d]["F_m"], 3) for d in ("positive", "negative")}
+    {'positive': 0.285, 'negative': 0.303}
     """
     log.require("q", "tau_s", what="the passive analysis")
     assert log.q is not None and log.tau_s is not None
@@ -439,13 +455,14 @@ def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshol
         moved = bool(moved_mask.any())
         k = int(np.argmax(moved_mask)) if moved else int(m.sum())
         torque = float(np.max(load[: max(k, 1)]))
+        torque_u = _onset_uncertainty(ts[before], log.t[m][:k], load[:k]) if moved else None
         t_move = float(log.t[m][k]) if moved else None
         truth_t = None
         key = f"tau_ext_{name}"
         if key in log.truth and moved:
             truth_t = float(np.max(np.abs(log.truth[key][m][: max(k, 1)])))
         pushes.append(Push(p.get("name", f"push-{len(pushes) + 1}"), d, bool(p.get("compensation", False)),
-                           float(p["t_start"]), float(p["t_end"]), moved, t_move, torque, truth_t))
+                           float(p["t_start"]), float(p["t_end"]), moved, t_move, torque, truth_t, torque_u))
     table = {}
     for dname, d in (("positive", 1), ("negative", -1)):
         row = {}
@@ -464,32 +481,92 @@ def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshol
                 notes.append(f"{dname} push {key} compensation: the joint did not turn up to "
                              f"{row[f'{key}_max_reached']:.3g} N·m")
     truth = {k: log.truth[k] for k in ("breakaway_predicted", "compensation", "friction") if k in log.truth}
-    return PassiveResult(name, tuple(pushes), table, truth, log.t, ts, q, tuple(inputs), tuple(notes))
+    robot = robot_for_log(log, robot)
+    jt = robot.joint(name) if name in robot.joint_names else None
+    if jt is None:
+        notes.append(f"robot {robot.name} has no joint {name}: compensation identified link side only "
+                     "(no gear ratio); give --robot")
+    identified = identify_compensation(pushes, jt, _set_compensation(log, name))
+    return PassiveResult(name, tuple(pushes), table, truth, log.t, ts, q, tuple(inputs), tuple(notes), identified)
 
 
-def _detect_pushes(log: JointLog, i: int, ts: np.ndarray) -> list[dict]:
-    """Runs of external torque on joint ``i`` (torque sensor ``ts``) as phases {t_start, t_end,
-    direction, compensation}."""
-    rest = float(np.median(ts))
-    dev = ts - rest
-    thr = max(0.2, 0.1 * float(np.max(np.abs(dev))))
-    on = np.abs(dev) > thr
-    edges = np.flatnonzero(np.diff(on.astype(int)))
-    starts = list(edges[~on[edges]] + 1) if edges.size else []
-    if on[0]:
-        starts = [0] + starts
-    phases: list[dict] = []
-    for s in starts:
-        off = np.flatnonzero(~on[s:])
-        e = s + (int(off[0]) if off.size else int(on.size - s))
-        if log.t[e - 1] - log.t[s] < 0.2:  # release transients, not pushes
-            continue
-        # extend back to where the torque began to rise (5 % of the threshold)
-        b = s
-        while b > 0 and abs(dev[b - 1]) > 0.05 * thr:
-            b -= 1
-        d = -int(np.sign(np.median(dev[s:e])))
-        comp = bool(log.tau_cmd is not None and np.any(np.abs(log.tau_cmd[s:e, i]) > 0))
-        phases.append({"name": f"push-{len(phases) + 1}", "t_start": float(log.t[b]), "t_end": float(log.t[e - 1]),
-                       "direction": d, "compensation": comp})
-    return phases
+def _onset_uncertainty(rest: np.ndarray, t: np.ndarray, load: np.ndarray) -> float:
+    """Standard uncertainty (N·m) of a breakaway torque read at motion onset: the torque
+    sensor's noise (std over the rest before the push) and the sampling, the torque rising by
+    rate·Δt between samples (uniform, variance (rate·Δt)²/12; rate over the last 50 ms)."""
+    noise = float(np.std(rest)) if rest.size > 1 else 0.0
+    if t.size < 2:
+        return noise
+    w = t >= t[-1] - 0.05
+    rate = float(np.polyfit(t[w], load[w], 1)[0]) if w.sum() > 1 else 0.0
+    step = abs(rate) * float(np.median(np.diff(t)))
+    return float(np.hypot(noise, step / np.sqrt(12.0)))
+
+
+def _set_compensation(log: JointLog, name: str) -> tuple[list[float] | None, str | None]:
+    """The F_m [positive, negative] the log's controller ran with, as the log records it."""
+    rec = log.meta.get("controller")
+    comp = rec.get("compensation") if isinstance(rec, dict) else None
+    if isinstance(comp, dict) and name in comp:
+        return [float(v) for v in comp[name]], "the log's controller settings"
+    return None, None
+
+
+def identify_compensation(pushes: list[Push] | tuple[Push, ...], joint: Joint | None,
+                          set_value: tuple[list[float] | None, str | None] = (None, None)) -> dict:
+    """F_m per direction from the breakaway torques without (a) and with (b) compensation.
+
+    A push turns the joint once its torque T (link side, x = T/γ) meets the static friction,
+    x + F_m = g_l(x) Fc + Fs (Eq. (2.22), (3.7)): without compensation at a, with the
+    feed-forward F_m at b, so F_m = (a − b)/γ − Fc (g_l(a) − g_l(b)). With the thesis's
+    passive-mode assumption (payload dependency neglected, Eq. (3.6)) g_l = 1 and
+    F_m = (a − b)/γ; the load term is kept when the joint's g1, g2 are not zero and then uses the
+    robot's Fc, g1, g2 (identify them with ``identify-friction``) — never its F_m. a's and b's
+    common reading bias (the torque still rising until the encoder shows motion) cancels in the
+    difference. The reduction 1 − b/a = (a − b)/a is computed from the identified values.
+    95 % intervals: ±1.96 standard uncertainties propagated from the pushes' ``torque_u``
+    (sensor noise and sampling). The F_m the log's controller ran with is reported next to it
+    (``F_m_set``), and the thesis's Table 3.1.
+
+    Returns
+    -------
+    dict
+        ``gear_ratio``, ``method``, ``set_source`` and per direction ``positive``/``negative``:
+        ``F_m`` and ``F_m_ci95`` (N·m motor side; absent without the joint),
+        ``breakaway_friction`` (a/γ, the identified g_l Fc + Fs), ``compensation_link`` and
+        ``compensation_link_ci95`` (a − b, N·m link side), ``reduction`` and
+        ``reduction_ci95``, ``F_m_set``, ``thesis_without``, ``thesis_with``, ``thesis_reduction``.
+        A direction lacks the identified keys when either push is missing or did not turn.
+    """
+    from .friction import g_load
+
+    values, source = set_value
+    loaded = joint is not None and (joint.friction.g1 != 0 or joint.friction.g2 != 0)
+    out: dict = {"gear_ratio": None if joint is None else joint.gear_ratio,
+                 "method": "F_m = (a - b)/gamma - Fc (g_l(a) - g_l(b)), Eq. (2.22), (3.7), robot's Fc, g1, g2"
+                 if loaded else "F_m = (a - b)/gamma, Eq. (3.6)-(3.7)", "set_source": source}
+    frictions = (None, None) if joint is None else joint.directions
+    for k, (dname, d) in enumerate((("positive", 1), ("negative", -1))):
+        thesis = THESIS_TABLE_3_1[dname]
+        row: dict = {"F_m_set": values[k] if values else None, "thesis_without": thesis["without"],
+                     "thesis_with": thesis["with"], "thesis_reduction": thesis["reduction"]}
+        pa = next((p for p in pushes if p.direction == d and not p.compensation), None)
+        pb = next((p for p in pushes if p.direction == d and p.compensation), None)
+        if pa is not None and pb is not None and pa.moved and pb.moved and pa.torque > 0:
+            a, b = pa.torque, pb.torque
+            ua, ub = pa.torque_u or 0.0, pb.torque_u or 0.0
+            c, uc = a - b, float(np.hypot(ua, ub))
+            r, ur = c / a, float(np.hypot(ub / a, b * ua / a ** 2))
+            row.update({"compensation_link": c, "compensation_link_ci95": [c - 1.96 * uc, c + 1.96 * uc],
+                        "reduction": r, "reduction_ci95": [r - 1.96 * ur, r + 1.96 * ur]})
+            fr = frictions[k]
+            if joint is not None and fr is not None:
+                gam = joint.gear_ratio
+                fm = c / gam - fr.Fc * float(g_load(a, gam, fr.g1, fr.g2) - g_load(b, gam, fr.g1, fr.g2))
+                # dF_m/da, dF_m/db: (1 − Fc g_l'(a)) / γ and −(1 − Fc g_l'(b)) / γ
+                sa, sb = ((1 - fr.Fc * (fr.g1 + 2 * fr.g2 * x / gam)) / gam for x in (a, b))
+                um = float(np.hypot(sa * ua, sb * ub))
+                row.update({"F_m": fm, "F_m_ci95": [fm - 1.96 * um, fm + 1.96 * um],
+                            "breakaway_friction": a / gam})
+        out[dname] = row
+    return out
