@@ -570,3 +570,31 @@ def identify_compensation(pushes: list[Push] | tuple[Push, ...], joint: Joint | 
                             "breakaway_friction": a / gam})
         out[dname] = row
     return out
+
+
+def _detect_pushes(log: JointLog, i: int, ts: np.ndarray) -> list[dict]:
+    """Runs of external torque on joint ``i`` (torque sensor ``ts``) as phases {t_start, t_end,
+    direction, compensation}."""
+    rest = float(np.median(ts))
+    dev = ts - rest
+    thr = max(0.2, 0.1 * float(np.max(np.abs(dev))))
+    on = np.abs(dev) > thr
+    edges = np.flatnonzero(np.diff(on.astype(int)))
+    starts = list(edges[~on[edges]] + 1) if edges.size else []
+    if on[0]:
+        starts = [0] + starts
+    phases: list[dict] = []
+    for s in starts:
+        off = np.flatnonzero(~on[s:])
+        e = s + (int(off[0]) if off.size else int(on.size - s))
+        if log.t[e - 1] - log.t[s] < 0.2:  # release transients, not pushes
+            continue
+        # extend back to where the torque began to rise (5 % of the threshold)
+        b = s
+        while b > 0 and abs(dev[b - 1]) > 0.05 * thr:
+            b -= 1
+        d = -int(np.sign(np.median(dev[s:e])))
+        comp = bool(log.tau_cmd is not None and np.any(np.abs(log.tau_cmd[s:e, i]) > 0))
+        phases.append({"name": f"push-{len(phases) + 1}", "t_start": float(log.t[b]), "t_end": float(log.t[e - 1]),
+                       "direction": d, "compensation": comp})
+    return phases

@@ -146,5 +146,26 @@ def passive(log_path, robot_spec, log_reader, joint, motion_threshold, as_json, 
     if pred:
         lines.append("model prediction (truth): " + ", ".join(
             f"{d} {_fmt(v.get('without'))} / {_fmt(v.get('with'))}" for d, v in pred.items()))
+    lines += _identified_lines(result.identified)
     click.echo("\n".join(lines))
     return 0
+
+
+def _identified_lines(ident: dict) -> list[str]:
+    """The identified F_m and the reduction computed from it, next to the thesis's Table 3.1."""
+    lines = [f"F_m identified from the log ({ident['method']}), N m motor side; reduction = 1 - b/a:",
+             f"{'direction':10s} {'F_m':>8s} {'95 % interval':>18s} {'set':>7s} {'reduction':>10s} "
+             f"{'95 % interval':>16s} {'thesis':>7s}"]
+    for d in ("positive", "negative"):
+        row = ident[d]
+        fm = row.get("F_m")
+        ci = "-" if fm is None else f"[{row['F_m_ci95'][0]:.4f}, {row['F_m_ci95'][1]:.4f}]"
+        red = row.get("reduction")
+        rci = "-" if red is None else f"[{100 * row['reduction_ci95'][0]:.1f}, {100 * row['reduction_ci95'][1]:.1f}] %"
+        lines.append(f"{d:10s} {_fmt(fm, '.4f'):>8s} {ci:>18s} {_fmt(row.get('F_m_set'), '.4f'):>7s} "
+                     f"{'-' if red is None else format(100 * red, '.1f') + ' %':>10s} {rci:>16s} "
+                     f"{100 * row['thesis_reduction']:.0f} %".rstrip())
+    set_from = ident.get("set_source") or "not recorded"
+    lines.append(f"measured: a, b, F_m, reduction; set: the F_m the controller ran with ({set_from}); "
+                 "thesis: Table 3.1")
+    return lines
