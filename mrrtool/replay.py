@@ -532,11 +532,11 @@ def identify_compensation(pushes: list[Push] | tuple[Push, ...], joint: Joint | 
     -------
     dict
         ``gear_ratio``, ``method``, ``set_source`` and per direction ``positive``/``negative``:
-        ``F_m`` and ``F_m_ci95`` (N·m motor side; absent without the joint),
+        ``F_m`` and ``F_m_ci95`` (N·m motor side; None without the joint),
         ``breakaway_friction`` (a/γ, the identified g_l Fc + Fs), ``compensation_link`` and
         ``compensation_link_ci95`` (a − b, N·m link side), ``reduction`` and
         ``reduction_ci95``, ``F_m_set``, ``thesis_without``, ``thesis_with``, ``thesis_reduction``.
-        A direction lacks the identified keys when either push is missing or did not turn.
+        The identified values are None when either push is missing or did not turn.
     """
     from .friction import g_load
 
@@ -548,8 +548,10 @@ def identify_compensation(pushes: list[Push] | tuple[Push, ...], joint: Joint | 
     frictions = (None, None) if joint is None else joint.directions
     for k, (dname, d) in enumerate((("positive", 1), ("negative", -1))):
         thesis = THESIS_TABLE_3_1[dname]
-        row: dict = {"F_m_set": values[k] if values else None, "thesis_without": thesis["without"],
-                     "thesis_with": thesis["with"], "thesis_reduction": thesis["reduction"]}
+        row: dict = dict.fromkeys(("F_m", "F_m_ci95", "breakaway_friction", "compensation_link",
+                                   "compensation_link_ci95", "reduction", "reduction_ci95"))
+        row.update({"F_m_set": values[k] if values else None, "thesis_without": thesis["without"],
+                    "thesis_with": thesis["with"], "thesis_reduction": thesis["reduction"]})
         pa = next((p for p in pushes if p.direction == d and not p.compensation), None)
         pb = next((p for p in pushes if p.direction == d and p.compensation), None)
         if pa is not None and pb is not None and pa.moved and pb.moved and pa.torque > 0:

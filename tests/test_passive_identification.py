@@ -80,12 +80,12 @@ def test_load_dependent_joint_uses_the_friction_load_term():
 def test_missing_or_unmoved_push_leaves_a_direction_unidentified(mobile):
     pushes = [p for p in mobile.pushes if not (p.direction == -1 and p.compensation)]
     ident = identify_compensation(pushes, load_robot("mobile-mrr").joint("j1"))
-    assert "F_m" in ident["positive"] and "F_m" not in ident["negative"]
+    assert ident["positive"]["F_m"] is not None and ident["negative"]["F_m"] is None
     assert ident["negative"]["thesis_reduction"] == 0.84
     unmoved = [dataclasses.replace(p, moved=False) if p.compensation else p for p in mobile.pushes]
-    assert all("reduction" not in identify_compensation(unmoved, None)[d] for d in DIRECTIONS)
+    assert all(identify_compensation(unmoved, None)[d]["reduction"] is None for d in DIRECTIONS)
     link_only = identify_compensation(mobile.pushes, None)
-    assert "F_m" not in link_only["positive"]
+    assert link_only["positive"]["F_m"] is None and link_only["gear_ratio"] is None
     assert link_only["positive"]["compensation_link"] == pytest.approx(0.285 * 101, rel=3e-3)
 
 
