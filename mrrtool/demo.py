@@ -307,16 +307,22 @@ def replay_section(analysis: Analysis, job: AnalysisJob) -> Sections:
 
 
 def passive_section(analysis: Analysis, job: AnalysisJob) -> Sections:
-    """The passive-mode test: torque needed per direction, without and with compensation."""
+    """The passive-mode test: torque needed per direction, without and with compensation, and
+    the F_m identified from it (set value and the thesis's Table 3.1 beside)."""
     log, robot = analysis.read(job.logs[0], job.robot)
     params = options(analysis, job.params)
     res = analysis.run(log, robot, inputs=job.logs, **params)
     figs, notes = figures(analysis, [((res,), {}, "passive joint: torque needed with and without compensation")])
-    table = [("direction", "without compensation", "with compensation", "ratio", "reduction")]
+    table = [("direction", "without compensation", "with compensation", "ratio", "reduction",
+              "F_m identified (95 %)", "F_m set", "thesis reduction")]
     key = []
     for direction, row in res.table.items():
+        ident = res.identified[direction]
+        fm = "–" if ident["F_m"] is None else (f"{ident['F_m']:.4f} N·m [{ident['F_m_ci95'][0]:.4f}, "
+                                              f"{ident['F_m_ci95'][1]:.4f}]")
         table.append((direction, fmt(row.get("without"), "N·m", 3), fmt(row.get("with"), "N·m", 3),
-                      fmt(row.get("ratio"), "", 3), "–" if row.get("reduction") is None else f"{100 * row['reduction']:.0f} %"))
+                      fmt(row.get("ratio"), "", 3), "–" if row.get("reduction") is None else f"{100 * row['reduction']:.0f} %",
+                      fm, fmt(ident["F_m_set"], "N·m", 4), f"{100 * ident['thesis_reduction']:.0f} %"))
         key.append((f"{direction}", f"{fmt(row.get('without'), 'N·m', 3)} → {fmt(row.get('with'), 'N·m', 3)}"
                                     + ("" if row.get("reduction") is None else f" ({100 * row['reduction']:.0f} % less)")))
     finding = f"passive {res.joint}: external torque needed without → with compensation (Table 3.1 layout)"
