@@ -481,8 +481,12 @@ def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshol
                 notes.append(f"{dname} push {key} compensation: the joint did not turn up to "
                              f"{row[f'{key}_max_reached']:.3g} N·m")
     truth = {k: log.truth[k] for k in ("breakaway_predicted", "compensation", "friction") if k in log.truth}
+    assumed = robot is None and log.meta.get("robot") is None
     robot = robot_for_log(log, robot)
     jt = robot.joint(name) if name in robot.joint_names else None
+    if jt is not None and assumed:
+        notes.append(f"F_m with the gear ratio {jt.gear_ratio:g} of robot {robot.name} (the log names none; "
+                     "give --robot)")
     if jt is None:
         notes.append(f"robot {robot.name} has no joint {name}: compensation identified link side only "
                      "(no gear ratio); give --robot")

@@ -111,3 +111,6 @@ def test_log_without_recorded_settings_or_phases():
     assert res.identified["set_source"] is None and res.identified["positive"]["F_m_set"] is None
     for d, fm in zip(DIRECTIONS, (0.285, 0.303)):
         assert res.identified[d]["F_m"] == pytest.approx(fm, rel=5e-3)
+    assert not any("gear ratio" in n for n in res.notes)
+    assumed = passive_analysis(bare, joint="j1")
+    assert any("gear ratio 101 of robot mrr-2link" in n for n in assumed.notes)
