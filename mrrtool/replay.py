@@ -486,10 +486,10 @@ def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshol
     jt = robot.joint(name) if name in robot.joint_names else None
     if jt is not None and assumed:
         notes.append(f"F_m with the gear ratio {jt.gear_ratio:g} of robot {robot.name} (the log names none; "
-                     "give --robot)")
+                     "name the robot)")
     if jt is None:
         notes.append(f"robot {robot.name} has no joint {name}: compensation identified link side only "
-                     "(no gear ratio); give --robot")
+                     "(no gear ratio); name the robot")
     identified = identify_compensation(pushes, jt, _set_compensation(log, name))
     return PassiveResult(name, tuple(pushes), table, truth, log.t, ts, q, tuple(inputs), tuple(notes), identified)
 
