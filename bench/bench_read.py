@@ -1,16 +1,21 @@
-"""Read speed of mrrtool's log readers (issue #2, "Speed").
+"""Read speed of mrrtool's log readers (docs/design.md, "Speed").
 
 A 1-hour, 1 kHz, 6-joint recording (3.6 M sensor_msgs/JointState with position, velocity and
 effort) is generated into /tmp (reused on later runs), written as ROS2 MCAP, ROS1 bag and
 canonical CSV (all with ``mrrtool.write_log``), and each is read back with ``mrrtool.read_log`` in a
 fresh subprocess. Printed per
-format: wall time, messages (rows) per second, peak RSS of the reading process, the size of the
-resulting JointLog arrays and the ratio of the two. Also: rosbags' own per-message deserialisation
+format (medians of interleaved rounds): wall time, messages (rows) per second, peak RSS of the
+reading process above its RSS after the imports, the size of the resulting JointLog arrays and the
+ratio of the two; with ``--before DIR`` (a folder holding an older ``mrrtool`` package, e.g. from
+``git archive``) the same figures for that code, read in the same rounds, and its time as a ratio
+to this checkout's. Also: rosbags' own per-message deserialisation
 rate on the same MCAP, for comparison. Figures only, no assertions. The machine is shared: figures
 measured while other jobs run are pessimistic.
 
     .venv/bin/python bench/bench_read.py            # full size (3.6 M messages)
-    .venv/bin/python bench/bench_read.py --n 200000 # quicker
+    .venv/bin/python bench/bench_read.py --n 600000 # 10 minutes: quicker
+    mkdir -p /tmp/before && git archive HEAD~5 mrrtool | tar -x -C /tmp/before
+    .venv/bin/python bench/bench_read.py --n 600000 --before /tmp/before
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -78,16 +84,23 @@ def _vm_hwm() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
+def _rss() -> int:
+    """Current resident set of this process (bytes)."""
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
 def measure(path: str) -> None:
     """Run in a subprocess: read_log once, print JSON figures."""
     from mrrtool.io import read_log
 
+    baseline = _rss()
     t = time.perf_counter()
     log = read_log(path)
     dt = time.perf_counter() - t
     arrays = log.t.nbytes + sum(getattr(log, s).nbytes for s in log.signals)
     peak = _vm_hwm()
-    print(json.dumps({"n": log.n_samples, "seconds": dt, "arrays_bytes": arrays, "peak_rss": peak,
+    print(json.dumps({"n": log.n_samples, "seconds": dt, "arrays_bytes": arrays, "peak_rss": peak, "baseline_rss": baseline,
                       "signals": list(log.signals), "joints": log.n_joints}))
 
 
@@ -109,14 +122,19 @@ def measure_baseline(path: str, limit: int) -> None:
     print(json.dumps({"n": n, "seconds": time.perf_counter() - t}))
 
 
-def run(cmd: list[str]) -> dict:
-    out = subprocess.run([sys.executable, __file__, *cmd], check=True, capture_output=True, text=True)
+def run(cmd: list[str], tree: str | None = None) -> dict:
+    """One measurement in a fresh interpreter; ``tree``: a folder holding another ``mrrtool``
+    package to measure instead of this checkout's (e.g. ``git archive`` of an older commit)."""
+    env = dict(os.environ, PYTHONPATH=tree) if tree else None
+    out = subprocess.run([sys.executable, __file__, *cmd], check=True, capture_output=True, text=True, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=3_600_000, help="messages (default 3.6 M = 1 h at 1 kHz)")
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; medians printed")
+    ap.add_argument("--before", help="folder with an older mrrtool package, measured in the same rounds")
     ap.add_argument("--measure", help=argparse.SUPPRESS)
     ap.add_argument("--baseline", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -125,16 +143,30 @@ def main() -> None:
     if args.baseline:
         return measure_baseline(args.baseline, 200_000)
     paths = generate(args.n)
+    trees = {"now": None, **({"before": args.before} if args.before else {})}
+    results: dict[tuple[str, str], list[dict]] = {(f, k): [] for f in paths for k in trees}
+    for _ in range(args.rounds):  # interleaved: each round reads every file with every tree
+        for fmt, path in paths.items():
+            for key, tree in trees.items():
+                results[fmt, key].append(run(["--measure", str(path)], tree))
     print(f"read_log of a {args.n}-message, {JOINTS}-joint JointState recording "
-          f"(position, velocity, effort); nproc={os.cpu_count()}, load={os.getloadavg()[0]:.1f}")
-    print(f"{'format':10} {'seconds':>8} {'k msg/s':>9} {'peak MB':>8} {'arrays MB':>10} {'peak/arrays':>12}")
-    for fmt, path in paths.items():
-        r = run(["--measure", str(path)])
-        if r["n"] != args.n:
-            print(f"{fmt}: read {r['n']} messages, expected {args.n}: figure below is not meaningful")
-        rate = r["n"] / r["seconds"]
-        print(f"{fmt:10} {r['seconds']:8.2f} {rate / 1e3:9.0f} {r['peak_rss'] / 1e6:8.0f} "
-              f"{r['arrays_bytes'] / 1e6:10.0f} {r['peak_rss'] / r['arrays_bytes']:12.2f}")
+          f"(position, velocity, effort); nproc={os.cpu_count()}, medians of {args.rounds} interleaved rounds")
+    print(f"{'format':10} {'code':7} {'seconds':>8} {'k msg/s':>9} {'peak MB':>8} {'arrays MB':>10} "
+          f"{'peak/arrays':>12} {'before/now':>11}")
+    for fmt in paths:
+        for key in trees:
+            rs = results[fmt, key]
+            if any(r["n"] != args.n for r in rs):
+                print(f"{fmt}: read a wrong number of messages (expected {args.n}): figure not meaningful")
+            sec = statistics.median(r["seconds"] for r in rs)
+            peak = statistics.median(r["peak_rss"] - r["baseline_rss"] for r in rs)
+            arrays = rs[0]["arrays_bytes"]
+            speedup = ""
+            if key == "before":
+                speedup = f"{sec / statistics.median(r['seconds'] for r in results[fmt, 'now']):10.2f}x"
+            print(f"{fmt:10} {key:7} {sec:8.2f} {args.n / sec / 1e3:9.0f} {peak / 1e6:8.0f} "
+                  f"{arrays / 1e6:10.0f} {peak / arrays:12.2f} {speedup:>11}")
+    print("peak MB: peak RSS of the reading process minus its RSS after the imports, before the read")
     b = run(["--baseline", str(paths["ros2-mcap"])])
     print(f"baseline: rosbags AnyReader + deserialize_cdr on the MCAP: {b['n'] / b['seconds'] / 1e3:.0f} k msg/s "
           f"(first {b['n']} messages)")

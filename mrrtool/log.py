@@ -37,8 +37,9 @@ MODE_NAMES = {MODE_PASSIVE: "passive", MODE_ACTIVE: "active", MODE_TORQUE: "torq
 class JointLog:
     """A recorded (or simulated) run of one robot, on one time base.
 
-    The arrays are copied, checked and made read-only on construction; use :meth:`replace`,
-    :meth:`window` or :meth:`select` for a changed log.
+    The arrays are copied, checked and made read-only on construction (a caller's arrays are
+    never aliased or frozen); use :meth:`replace`, :meth:`window` or :meth:`select` for a changed
+    log. Readers whose arrays are freshly allocated hand them over with :meth:`adopt` instead.
 
     Parameters
     ----------
@@ -96,8 +97,35 @@ class JointLog:
     t0_ns: int = 0
 
     def __post_init__(self) -> None:
+        self._check_and_freeze(copy=True)
+
+    @classmethod
+    def adopt(cls, **fields: Any) -> JointLog:
+        """A log that keeps the given arrays instead of copying them (same arguments and checks
+        as the constructor). For readers handing over freshly allocated arrays nobody else
+        writes to: float64 C-contiguous arrays are kept and made read-only; any other array
+        (another dtype, a strided view) is copied as by the constructor."""
+        unknown = sorted(set(fields) - {f.name for f in dataclasses.fields(cls)})
+        if unknown:
+            raise TypeError(f"JointLog.adopt() got unexpected fields {unknown}")
+        log = cls.__new__(cls)
+        for f in dataclasses.fields(cls):
+            if f.name in fields:
+                value = fields[f.name]
+            elif f.default_factory is not dataclasses.MISSING:
+                value = f.default_factory()
+            elif f.default is not dataclasses.MISSING:
+                value = f.default
+            else:
+                raise TypeError(f"JointLog.adopt() missing required field {f.name!r}")
+            object.__setattr__(log, f.name, value)
+        log._check_and_freeze(copy=False)
+        return log
+
+    def _check_and_freeze(self, copy: bool) -> None:
+        """Validate every field and make the arrays read-only float64 (copies with ``copy``)."""
         set_ = object.__setattr__
-        t = np.ascontiguousarray(self.t, dtype=np.float64)
+        t = _float64(self.t, copy)
         if t.ndim != 1 or t.size == 0:
             raise BadInput(f"log time must be a non-empty 1-D array, got shape {t.shape}")
         if not np.all(np.isfinite(t)):
@@ -110,6 +138,7 @@ class JointLog:
                 f"follows t={t[k]:.6f} s ({int(np.sum(steps <= 0))} such samples); "
                 "read_log(..., sort=True) repairs this"
             )
+        t.setflags(write=False)
         set_(self, "t", t)
         names = tuple(str(n) for n in self.joint_names)
         if len(set(names)) != len(names):
@@ -117,13 +146,13 @@ class JointLog:
         set_(self, "joint_names", names)
         n, j = t.size, len(names)
         for name in JOINT_SIGNALS:
-            set_(self, name, _checked(name, getattr(self, name), (n, j), t, names))
-        set_(self, "base", _checked("base", self.base, (n, 3), t, BASE_FIELDS))
-        set_(self, "wrench", _checked("wrench", self.wrench, (n, 6), t, WRENCH_FIELDS))
+            set_(self, name, _checked(name, getattr(self, name), (n, j), t, names, copy))
+        set_(self, "base", _checked("base", self.base, (n, 3), t, BASE_FIELDS, copy))
+        set_(self, "wrench", _checked("wrench", self.wrench, (n, 6), t, WRENCH_FIELDS, copy))
         truth = {}
         for key, value in self.truth.items():
             if isinstance(value, np.ndarray) and value.ndim == 1 and value.size == n:
-                value = _validated(f"truth/{key}", value[:, None], (n, 1), t, ("",))[:, 0]
+                value = _validated(f"truth/{key}", value[:, None], (n, 1), t, ("",), copy)[:, 0]
             truth[str(key)] = value
         set_(self, "truth", truth)
         set_(self, "meta", dict(self.meta))
@@ -241,17 +270,23 @@ class JointLog:
         return self.replace(**changes)
 
 
+def _float64(value: Any, copy: bool) -> np.ndarray:
+    """``value`` as a C-contiguous float64 array: a copy, or with ``copy=False`` the array itself
+    when it already is one."""
+    return np.array(value, dtype=np.float64, copy=True) if copy else np.ascontiguousarray(value, dtype=np.float64)
+
+
 def _checked(name: str, value: Any, shape: tuple[int, int], t: np.ndarray,
-             columns: tuple[str, ...]) -> np.ndarray | None:
+             columns: tuple[str, ...], copy: bool) -> np.ndarray | None:
     """``value`` validated by :func:`_validated`, or None when absent."""
-    return None if value is None else _validated(name, value, shape, t, columns)
+    return None if value is None else _validated(name, value, shape, t, columns, copy)
 
 
 def _validated(name: str, value: Any, shape: tuple[int, int], t: np.ndarray,
-               columns: tuple[str, ...]) -> np.ndarray:
-    """A read-only float64 copy of ``value``; BadInput for a wrong shape, non-finite samples or
-    samples beyond ``MAX_MAGNITUDE``."""
-    arr = np.array(value, dtype=np.float64, copy=True)
+               columns: tuple[str, ...], copy: bool) -> np.ndarray:
+    """``value`` as read-only float64 (a copy with ``copy``, see ``_float64``); BadInput for a
+    wrong shape, non-finite samples or samples beyond ``MAX_MAGNITUDE``."""
+    arr = _float64(value, copy)
     if arr.shape != shape:
         raise BadInput(f"signal {name}: expected shape {shape}, got {arr.shape}")
     bound = MAX_MAGNITUDE[name.split("/")[0]]
@@ -268,7 +303,6 @@ def _validated(name: str, value: Any, shape: tuple[int, int], t: np.ndarray,
                        f"(first: {_where(huge, name, t, columns)}, value {float(arr[huge][0])!r})")
     arr.setflags(write=False)
     return arr
-
 
 
 def _where(bad: np.ndarray, name: str, t: np.ndarray, columns: tuple[str, ...]) -> str:

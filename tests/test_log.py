@@ -32,6 +32,33 @@ def test_arrays_are_copied_and_read_only():
         log.q[0, 0] = 1.0
 
 
+def test_callers_arrays_are_never_aliased_nor_frozen():
+    t, dq, base = np.arange(3.0), np.ones((3, 2)), np.zeros((3, 3))
+    truth = np.array([1.0, 2.0, 3.0])
+    log = JointLog(t=t, joint_names=("a", "b"), dq=dq, base=base, truth={"angle": truth})
+    t[0], dq[1, 1], base[2, 0], truth[0] = -5.0, 7.0, 9.0, 4.0  # the caller's arrays stay writable
+    assert log.t[0] == 0.0 and log.dq[1, 1] == 1.0 and log.base[2, 0] == 0.0 and log.truth["angle"][0] == 1.0
+    for arr in (log.t, log.dq, log.base, log.truth["angle"]):
+        assert not arr.flags.writeable and not np.shares_memory(arr, t) and not np.shares_memory(arr, dq)
+        with pytest.raises(ValueError):
+            arr[0] = 1.0
+
+
+def test_adopt_keeps_fresh_float64_arrays_read_only_and_copies_the_rest():
+    t, q = np.arange(4.0), np.arange(8.0).reshape(4, 2)
+    strided = np.zeros((4, 4))[:, ::2]  # not C-contiguous: copied
+    log = JointLog.adopt(t=t, joint_names=("a", "b"), q=q, dq=strided, mode=np.zeros((4, 2), dtype=np.int32))
+    assert log.t is t and log.q is q and not q.flags.writeable and not t.flags.writeable
+    assert not np.shares_memory(log.dq, strided) and log.dq.flags.c_contiguous and log.mode.dtype == np.float64
+    with pytest.raises(BadInput, match=r"signal q has 1 non-finite samples \(first: q\[b\] at t=1.000000 s"):
+        bad = np.zeros((4, 2))
+        bad[1, 1] = np.nan
+        JointLog.adopt(t=np.arange(4.0), joint_names=("a", "b"), q=bad)
+    with pytest.raises(TypeError, match="unexpected fields"):
+        JointLog.adopt(t=t, joint_names=("a", "b"), velocity=q)
+    assert JointLog.adopt(t=np.arange(2.0), joint_names=("a",)).meta == {}
+
+
 def test_require_names_missing_and_present_signals():
     log = JointLog(t=np.arange(2.0), joint_names=("a",), q=np.zeros((2, 1)), meta={"source": "x.bag"})
     with pytest.raises(MissingSignal, match=r"x.bag: friction needs tau_cmd, tau_s but the log has only \[q\]"):

@@ -272,7 +272,7 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     raw = read_raw(path, robot, topics, profile=profile, progress=progress)
     # a plain CSV's mapped joints are already in the robot's order, and may be a subset of it
     order = robot.joint_names if robot and "joint_columns" not in raw.meta else None
-    return build_log(raw, joint_order=order, sort=sort)
+    return build_log(raw, joint_order=order, sort=sort, fresh=True)
 
 
 def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = (), *,

@@ -80,18 +80,24 @@ def resample(stream: Stream, t_ref: np.ndarray, hold: bool) -> np.ndarray:
     return out
 
 
-def build_log(raw: RawLog, joint_order: tuple[str, ...] | None = None, sort: bool = False) -> JointLog:
-    """Align the streams found in one file into a JointLog (see module docstring)."""
+def build_log(raw: RawLog, joint_order: tuple[str, ...] | None = None, sort: bool = False, *,
+              fresh: bool = False) -> JointLog:
+    """Align the streams found in one file into a JointLog (see module docstring).
+
+    ``fresh``: the streams' arrays were allocated by the reader for this log alone (``read_log``),
+    so the log keeps them (``JointLog.adopt``: made read-only, not copied); otherwise they are
+    copied, as a caller's arrays always are.
+    """
     source = raw.meta.get("source", "log")
     try:
-        return _build(raw.streams, source, raw.meta, raw.t0_ns, joint_order, sort, raw.truth_values)
+        return _build(raw.streams, source, raw.meta, raw.t0_ns, joint_order, sort, raw.truth_values, fresh)
     except BadInput as err:
         if str(err).startswith(source):
             raise
         raise BadInput(f"{source}: {err}") from None
 
 
-def _build(streams, source, meta, t0_ns, joint_order, sort, truth_values) -> JointLog:
+def _build(streams, source, meta, t0_ns, joint_order, sort, truth_values, fresh) -> JointLog:
     notes: list[str] = list(meta.get("alignment", []))
     streams = {s: prepare(st, s, source, sort, notes) for s, st in streams.items()}
     joint_streams = {s: st for s, st in streams.items() if s in JOINT_SIGNALS}
@@ -125,7 +131,8 @@ def _build(streams, source, meta, t0_ns, joint_order, sort, truth_values) -> Joi
     truth = dict(fields.pop("truth", {}))
     truth.update(truth_values)
     meta = dict(meta, alignment=notes, time_base=f"{ref_name} ({ref.topic})")
-    return JointLog(t=ref.t, joint_names=names, truth=truth, meta=meta, t0_ns=t0_ns, **fields)
+    make = JointLog.adopt if fresh else JointLog
+    return make(t=ref.t, joint_names=names, truth=truth, meta=meta, t0_ns=t0_ns, **fields)
 
 
 def _joint_names(joint_streams, joint_order) -> tuple[str, ...]:
