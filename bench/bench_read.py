@@ -5,7 +5,7 @@ effort) is generated into /tmp (reused on later runs), written as ROS2 MCAP, ROS
 canonical CSV (all with ``mrrtool.write_log``), and each is read back with ``mrrtool.read_log`` in a
 fresh subprocess. Printed per
 format (medians of interleaved rounds): wall time, messages (rows) per second, peak RSS of the
-reading process above its RSS after the imports, the size of the resulting JointLog arrays and the
+reading process above its RSS after the imports and a small read of the same format, the size of the resulting JointLog arrays and the
 ratio of the two; with ``--before DIR`` (a folder holding an older ``mrrtool`` package, e.g. from
 ``git archive``) the same figures for that code, read in the same rounds, and its time as a ratio
 to this checkout's. Also: rosbags' own per-message deserialisation
@@ -90,10 +90,12 @@ def _rss() -> int:
         return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def measure(path: str) -> None:
-    """Run in a subprocess: read_log once, print JSON figures."""
+def measure(path: str, warm: str) -> None:
+    """Run in a subprocess: read_log once, print JSON figures. ``warm``: a small file of the same
+    format read first, so that the modules the reader imports on first use are in the baseline."""
     from mrrtool.io import read_log
 
+    read_log(warm)
     baseline = _rss()
     t = time.perf_counter()
     log = read_log(path)
@@ -135,20 +137,21 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=3_600_000, help="messages (default 3.6 M = 1 h at 1 kHz)")
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; medians printed")
     ap.add_argument("--before", help="folder with an older mrrtool package, measured in the same rounds")
-    ap.add_argument("--measure", help=argparse.SUPPRESS)
+    ap.add_argument("--measure", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--baseline", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.measure:
-        return measure(args.measure)
+        return measure(*args.measure)
     if args.baseline:
         return measure_baseline(args.baseline, 200_000)
     paths = generate(args.n)
+    warm = generate(1000)
     trees = {"now": None, **({"before": args.before} if args.before else {})}
     results: dict[tuple[str, str], list[dict]] = {(f, k): [] for f in paths for k in trees}
     for _ in range(args.rounds):  # interleaved: each round reads every file with every tree
         for fmt, path in paths.items():
             for key, tree in trees.items():
-                results[fmt, key].append(run(["--measure", str(path)], tree))
+                results[fmt, key].append(run(["--measure", str(path), str(warm[fmt])], tree))
     print(f"read_log of a {args.n}-message, {JOINTS}-joint JointState recording "
           f"(position, velocity, effort); nproc={os.cpu_count()}, medians of {args.rounds} interleaved rounds")
     print(f"{'format':10} {'code':7} {'seconds':>8} {'k msg/s':>9} {'peak MB':>8} {'arrays MB':>10} "
@@ -166,7 +169,8 @@ def main() -> None:
                 speedup = f"{sec / statistics.median(r['seconds'] for r in results[fmt, 'now']):10.2f}x"
             print(f"{fmt:10} {key:7} {sec:8.2f} {args.n / sec / 1e3:9.0f} {peak / 1e6:8.0f} "
                   f"{arrays / 1e6:10.0f} {peak / arrays:12.2f} {speedup:>11}")
-    print("peak MB: peak RSS of the reading process minus its RSS after the imports, before the read")
+    print("peak MB: peak RSS of the reading process minus its RSS before the read (after the imports and "
+          "a 1000-message read of the same format)")
     b = run(["--baseline", str(paths["ros2-mcap"])])
     print(f"baseline: rosbags AnyReader + deserialize_cdr on the MCAP: {b['n'] / b['seconds'] / 1e3:.0f} k msg/s "
           f"(first {b['n']} messages)")

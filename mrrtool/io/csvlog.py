@@ -94,8 +94,8 @@ def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns |
         first_row = 3 if commented else 2
         table = None
         if not compressed and columns[0] == "time" and all(_canonical(c) for c in columns[1:]):
-            cols = parse_float_csv(source if raw is None else raw, head_bytes + len(first), columns)
-            table = _Table.of_floats(cols, source, first_row) if cols is not None else None
+            table = _Table.of_float_csv(source if raw is None else raw, head_bytes + len(first), columns,
+                                        source, first_row)
         if table is None:
             with io.BufferedReader(_FieldCount(fh, len(columns), source, first_row), 1 << 16) as rows:
                 table = _Table.read(rows, columns, source, first_row)
@@ -381,15 +381,26 @@ class _Table:
 
     def __init__(self, values: dict[str, np.ndarray], counts: dict[str, int],
                  text: dict[str, tuple[int, str]], first: dict[str, str], source: str,
-                 first_row: int) -> None:
+                 first_row: int, blocks: dict[tuple[str, ...], np.ndarray] | None = None) -> None:
         self.values, self.counts, self.text, self.first = values, counts, text, first
         self.source, self.first_row = source, first_row  # first_row: file line of the first row
         self.n_rows = len(next(iter(values.values()))) if values else 0
+        self.blocks = blocks or {}  # columns parsed together into one (N, K) block: its K names
 
     @classmethod
-    def of_floats(cls, cols: dict[str, np.ndarray], source: str, first_row: int) -> _Table:
-        n = cols[next(iter(cols))].size
-        return cls(cols, dict.fromkeys(cols, n), {}, {}, source, first_row)
+    def of_float_csv(cls, src: str | bytes, body_start: int, columns: list[str], source: str,
+                     first_row: int) -> _Table | None:
+        """A canonical all-float CSV parsed into one block per signal (``parse_float_csv``);
+        each column is a view of its block. None where the fast parse does not apply."""
+        groups: dict[str, list[int]] = {}
+        for k, column in enumerate(columns):
+            groups.setdefault(_signal_of(column)[0] if k else column, []).append(k)
+        parsed = parse_float_csv(src, body_start, columns, list(groups.values()))
+        if parsed is None:
+            return None
+        blocks = {tuple(columns[k] for k in ks): block for ks, block in zip(groups.values(), parsed)}
+        values = {c: block[:, j] for names, block in blocks.items() for j, c in enumerate(names)}
+        return cls(values, dict.fromkeys(values, len(parsed[0])), {}, {}, source, first_row, blocks)
 
     @classmethod
     def read(cls, fh, columns: list[str], source: str, first_row: int) -> _Table:
@@ -447,6 +458,12 @@ class _Table:
             raise BadInput(f"{self.source}: column {column}, row {line}: expected a number, found {cell!r}")
         return self.values[column].astype(np.float64, copy=False)
 
+    def stacked(self, columns: list[str]) -> np.ndarray:
+        """The columns as one ``(N, K)`` float64 block: the block they were parsed into when they
+        are exactly its columns (no copy), else a new one; BadInput as ``numeric``."""
+        block = self.blocks.get(tuple(columns))
+        return block if block is not None else np.column_stack([self.numeric(c) for c in columns])
+
 
 def _first_overflow(cells: pd.Series) -> int:
     """Position of the first cell whose integer value does not fit a float."""
@@ -472,28 +489,34 @@ def _canonical(column: str) -> tuple[str, str] | None:
 _GROUP_COLUMNS = {(prefix, f) for prefix, fields in GROUPS.values() for f in fields}
 
 
+def _signal_of(column: str) -> tuple[str, str]:
+    """``(signal, name)`` of a canonical column: ``j1/q`` → ``("q", "j1")``, ``base/x`` →
+    ``("base", "x")``, ``wrist/fx`` → ``("wrench", "fx")``, ``truth/door`` → ``("truth", "door")``;
+    ``("", "")`` for another column."""
+    parsed = _canonical(column)
+    if parsed is None:
+        return "", ""
+    head, tail = parsed
+    if head == "truth":
+        return "truth", tail
+    if (head, tail) in _GROUP_COLUMNS:
+        return ("base" if head == "base" else "wrench"), tail
+    return tail, head
+
+
 def _canonical_streams(table: _Table, t: np.ndarray, source: str) -> dict[str, Stream]:
-    per_signal: dict[str, dict[str, np.ndarray]] = {}
+    per_signal: dict[str, dict[str, str]] = {}  # signal: {name: column}
     for column in table.values:
-        parsed = _canonical(column)
-        if parsed is None:
-            continue
-        head, tail = parsed
-        values = table.numeric(column)
-        if head == "truth":
-            per_signal.setdefault("truth", {})[tail] = values
-        elif (head, tail) in _GROUP_COLUMNS:
-            signal = "base" if head == "base" else "wrench"
-            per_signal.setdefault(signal, {})[tail] = values
-        else:
-            per_signal.setdefault(tail, {})[head] = values
+        signal, name = _signal_of(column)
+        if signal:
+            per_signal.setdefault(signal, {})[name] = column
     streams = {}
     for signal, cols in per_signal.items():
         expected = {"base": BASE_FIELDS, "wrench": WRENCH_FIELDS}.get(signal)
         if expected and set(cols) != set(expected):
             raise BadInput(f"{source}: {signal} columns {sorted(cols)} incomplete; expected {list(expected)}")
         names = tuple(cols)
-        streams[signal] = Stream(t, np.column_stack([cols[n] for n in names]), names, f"{signal} columns")
+        streams[signal] = Stream(t, table.stacked(list(cols.values())), names, f"{signal} columns")
     _check_joint_sets(streams, source)
     return streams
 
@@ -516,7 +539,7 @@ def _plotjuggler_streams(table: _Table, t: np.ndarray, mapping: dict[str, Source
         if not cols:
             continue
         names = tuple(cols)
-        block = np.column_stack([table.numeric(cols[n]) for n in names])
+        block = table.stacked([cols[n] for n in names])
         rows = ~np.isnan(block).any(axis=1)
         if rows.any():
             streams[signal] = Stream(t[rows], block[rows], names, src.topic)
@@ -535,8 +558,7 @@ def _plain_streams(table: _Table, t: np.ndarray, joint_columns: JointColumns, pr
                 if column not in table.values:
                     raise TopicNotFound(source, f"{joint}:{signal}", column,
                                         f"no such column; columns are {present}")
-            block = np.column_stack([table.numeric(c) for c in picked])
-            streams[signal] = Stream(t, block, names, ", ".join(dict.fromkeys(picked)))
+            streams[signal] = Stream(t, table.stacked(picked), names, ", ".join(dict.fromkeys(picked)))
     return streams
 
 
@@ -557,8 +579,7 @@ def _read_rostopic(table: _Table, source: str, meta: dict, mapping: dict[str, So
             continue
         cols = [f"field.{src.field}{k}" for k in range(len(names))]
         if all(c in table.values for c in cols) and names:
-            block = np.column_stack([table.numeric(c) for c in cols])
-            streams[signal] = Stream(t, block, names, "rostopic echo -p")
+            streams[signal] = Stream(t, table.stacked(cols), names, "rostopic echo -p")
     if not streams:
         raise BadInput(f"{source}: rostopic CSV without field.nameK/field.positionK columns (not a JointState echo)")
     return RawLog(streams, {**meta, "format": "rostopic-csv"}, t0_ns=t0)
@@ -646,17 +667,19 @@ def _rows_guess(src, start: int, end: int) -> int:
     return int((end - start) * lines / max(len(head), 1) * 1.02) + 1024
 
 
-def parse_float_csv(src: str | bytes, body_start: int, columns: list[str],
-                    threads: int | None = None, min_split: int = 8 << 20) -> dict[str, np.ndarray] | None:
-    """Parse the rows of a CSV whose every cell is a finite float into ``{column: (N,) float64}``.
+def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], groups: list[list[int]],
+                    threads: int | None = None, min_split: int = 8 << 20) -> list[np.ndarray] | None:
+    """Parse the rows of a CSV whose every cell is a finite float straight into one
+    ``(N, len(g))`` float64 block per group ``g`` of column indices (a signal's joints).
 
     ``src`` is a path (or the file's bytes), ``body_start`` the byte offset of the first data
-    row. Files above ``min_split`` bytes are cut at line boundaries into one byte range per core
-    (at most 4, or ``threads``) and the
-    ranges parsed concurrently (pandas' C tokenizer and float converter release the GIL); each
-    range fills preallocated per-column arrays chunk by chunk, so the peak is about one copy of
-    the result. The float conversion is pandas' (the same as the general CSV path; "inf" reads as
-    inf there too). Returns None if any cell is empty, text or nan, or a row has the wrong width.
+    row. Each chunk of rows parsed by pandas' C tokenizer and float converter is copied once,
+    into the rows of the blocks (preallocated from the line length of the first MB, grown if
+    short), so the peak is about one copy of the result. Files above ``min_split`` bytes are cut
+    at line boundaries into one byte range per idle core (at most 4, or ``threads``), parsed
+    concurrently (the parser releases the GIL); their blocks are then joined, the one extra copy
+    of that case. The conversion is the same as the general CSV path ("inf" reads as inf there
+    too). Returns None if any cell is empty, text or nan, or a row has the wrong width.
     """
     size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
     if size <= body_start:
@@ -673,32 +696,34 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str],
                 bounds.append(max(fh.tell(), bounds[-1]))
     bounds.append(size)
     ranges = list(zip(bounds[:-1], bounds[1:]))
+    picks = [np.asarray(g, dtype=np.intp) for g in groups]
 
-    def one(rng):
+    def one(rng) -> list[np.ndarray]:
         start, end = rng
         handle = io.BytesIO(src[start:end]) if isinstance(src, bytes) else io.BufferedReader(
             _ByteRange(src, start, end), 1 << 20)
-        cols: list[np.ndarray] = []
+        blocks: list[np.ndarray] = []
         n = 0
         try:
             reader = pd.read_csv(handle, header=None, names=columns, engine="c", dtype=np.float64,
-                                 na_filter=False, chunksize=1 << 17)
+                                 na_filter=False, chunksize=1 << 16)
             for chunk in reader:
                 arr = chunk.to_numpy(dtype=np.float64, copy=False)
                 m = arr.shape[0]
-                if not cols:
-                    cols = [np.empty(max(_rows_guess(src, start, end), m)) for _ in columns]
-                if n + m > cols[0].size:
+                if not blocks:
+                    rows = max(_rows_guess(src, start, end), m)
+                    blocks = [np.empty((rows, g.size)) for g in picks]
+                if n + m > blocks[0].shape[0]:
                     cap = int((n + m) * 1.25) + 1024
-                    cols = [np.concatenate([c[:n], np.empty(cap - n)]) for c in cols]
-                for j, c in enumerate(cols):
-                    c[n : n + m] = arr[:, j]
+                    blocks = [np.concatenate([b[:n], np.empty((cap - n, b.shape[1]))]) for b in blocks]
+                for g, b in zip(picks, blocks):
+                    np.take(arr, g, axis=1, out=b[n : n + m], mode="clip")
                 n += m
         except pd.errors.EmptyDataError:
-            return [np.empty(0) for _ in columns]
+            pass
         finally:
             handle.close()
-        return [c[:n] for c in cols] if cols else [np.empty(0) for _ in columns]
+        return [b[:n] for b in blocks] if blocks else [np.empty((0, g.size)) for g in picks]
 
     try:
         if len(ranges) == 1:
@@ -708,10 +733,7 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str],
                 parts = list(pool.map(one, ranges))
     except (ValueError, pd.errors.ParserError):
         return None
-    out = {}
-    for j, name in enumerate(columns):
-        pieces = [p[j] for p in parts if p[j].size]
-        out[name] = pieces[0] if len(pieces) == 1 else np.concatenate(pieces) if pieces else np.empty(0)
-    if out[columns[0]].size == 0:
+    out = [parts[0][j] if len(parts) == 1 else np.concatenate([p[j] for p in parts]) for j in range(len(picks))]
+    if not out or out[0].shape[0] == 0:
         return None
     return out

@@ -464,6 +464,7 @@ def test_compressed_mcap_chunks_zstd_rosbags_and_lz4_mcap_writer(tmp_path):
 def test_parallel_float_csv_parse_is_exact(tmp_path, threads):
     rng = np.random.default_rng(13)
     n, cols = 5000, ["time", "j1/q", "j1/dq", "j2/q"]
+    groups = [[0], [1, 3], [2]]  # time; q of j1, j2 (not adjacent in the file); dq
     data = rng.normal(size=(n, 4)) * 10.0 ** rng.integers(-300, 300, size=(n, 4))
     data[:5] = [[5e-324, -0.0, 1.7976931348623157e308, 1.0], [0.1, 0.2, 0.30000000000000004, 7.0],
                 [1e22, -1e-22, 123456789012345678.0, 2.0], [3.0, 4.0, 5.0, 6.0], [2.5, 2.5, 2.5, 2.5]]
@@ -471,22 +472,44 @@ def test_parallel_float_csv_parse_is_exact(tmp_path, threads):
     path = tmp_path / "f.csv"
     path.write_text("# header line\n" + ",".join(cols) + "\n" + body)
     start = len("# header line\n" + ",".join(cols) + "\n")
-    out = parse_float_csv(str(path), start, cols, threads=threads, min_split=0)
-    assert list(out) == cols
-    np.testing.assert_array_equal(np.column_stack([out[c] for c in cols]), data)  # bit-exact
-    from_bytes = parse_float_csv(path.read_bytes(), start, cols)
-    np.testing.assert_array_equal(from_bytes["j2/q"], data[:, 3])
+    out = parse_float_csv(str(path), start, cols, groups, threads=threads, min_split=0)
+    assert [b.shape for b in out] == [(n, 1), (n, 2), (n, 1)]
+    for block, g in zip(out, groups):
+        np.testing.assert_array_equal(block, data[:, g])  # bit-exact, each signal's joints together
+        assert block.flags.c_contiguous
+    from_bytes = parse_float_csv(path.read_bytes(), start, cols, groups)
+    np.testing.assert_array_equal(from_bytes[1], data[:, [1, 3]])
     for bad in ("nan", "", "x"):
         broken = tmp_path / "b.csv"
         lines = body.splitlines()
         lines[4000] = ",".join([bad, "1", "2", "3"])
         broken.write_text(",".join(cols) + "\n" + "\n".join(lines) + "\n")
-        assert parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, threads=threads, min_split=0) is None
+        assert parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, groups, threads=threads,
+                               min_split=0) is None
     lines = body.splitlines()
     lines[10] = "inf,-inf,1e999,1"  # what the general path does too: infinities (JointLog reports them)
     broken.write_text(",".join(cols) + "\n" + "\n".join(lines) + "\n")
-    out = parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, threads=threads, min_split=0)
-    assert out["time"][10] == np.inf and out["j1/q"][10] == -np.inf and out["j1/dq"][10] == np.inf
+    out = parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, groups, threads=threads, min_split=0)
+    assert out[0][10, 0] == np.inf and out[1][10, 0] == -np.inf and out[2][10, 0] == np.inf
+
+
+def test_canonical_csv_signals_are_read_into_their_blocks_without_a_second_copy(tmp_path):
+    """Each signal's joints are parsed into one block that the JointLog keeps (no column stack, no
+    copy in the log); the values are the file's exactly."""
+    rng = np.random.default_rng(5)
+    n = 3000
+    t = np.arange(n) * 1e-3
+    q, dq = rng.normal(size=(n, 3)), rng.normal(size=(n, 3)) * 1e-7
+    base = rng.normal(size=(n, 3))
+    log = JointLog(t=t, joint_names=("a", "b", "c"), q=q, dq=dq, base=base)
+    back = read_log(write_log(log, tmp_path / "run.csv"))
+    for name in ("q", "dq", "base"):
+        arr = getattr(back, name)
+        np.testing.assert_array_equal(arr, getattr(log, name))
+        assert arr.flags.c_contiguous and not arr.flags.writeable
+    np.testing.assert_array_equal(back.t, t)
+    assert not np.shares_memory(back.q, back.dq)
+    assert back.q.base is not None and back.q.base.shape[1] == 3  # the parse block itself, rows trimmed
 
 
 def test_mcap_without_message_indexes_is_still_read(tmp_path):
