@@ -3,8 +3,8 @@
 The 6-joint JointState recording of ``bench_read.py`` (``--n`` rows at 1 kHz, position, velocity
 and torque: 19 float columns written with Python's shortest round-trip repr) is read in fresh
 interpreters, timed after the imports, in interleaved rounds (each round runs every case once, in
-turn); medians printed, each as a ratio to the faster peer of the same run (target: at most
-1.2x). Peers: ``pandas.read_csv`` with the C engine (``float_precision="round_trip"``, the exact
+turn); medians of the wall time printed, each as a ratio to the faster peer of the same run
+(target: at most 1.2x), and of the CPU time (less disturbed by other jobs on a shared machine). Peers: ``pandas.read_csv`` with the C engine (``float_precision="round_trip"``, the exact
 one, and pandas' default converter), and with the pyarrow engine when pyarrow is installed (it is
 not a dependency). ``--before DIR`` (a folder with an older ``mrrtool`` package) adds that code as
 a case of the same rounds. Every case's values are checked to be bit-identical to the file's
@@ -44,19 +44,19 @@ def measure(kind: str, path: str) -> None:
     if kind == "mrrtool":
         from mrrtool.io import read_log
 
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         log = read_log(path)
-        seconds = time.perf_counter() - t0
+        seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
         block = np.column_stack([c for name, c in log.columns().items() if name != "time"])
     else:
         options = {"pandas-rt": {"engine": "c", "float_precision": "round_trip"},
                    "pandas": {"engine": "c"}, "pyarrow": {"engine": "pyarrow"}}[kind]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         frame = pd.read_csv(path, **options)
-        seconds = time.perf_counter() - t0
+        seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
         block = frame.drop(columns="time").to_numpy()
     bits = np.ascontiguousarray(block).view(np.uint64)
-    print(json.dumps({"seconds": seconds, "rows": int(block.shape[0]),
+    print(json.dumps({"seconds": seconds, "cpu": cpu, "rows": int(block.shape[0]),
                       "checksum": int(np.bitwise_xor.reduce(bits * np.uint64(2654435761), axis=None))}))
 
 
@@ -95,13 +95,16 @@ def main() -> None:
     if args.before:
         cases["mrrtool before"] = ("mrrtool", args.before)
     times: dict[str, list[float]] = {name: [] for name in cases}
+    cpu: dict[str, list[float]] = {name: [] for name in cases}
     sums: dict[str, set[int]] = {name: set() for name in cases}
     for _ in range(args.rounds):
         for name, (kind, tree) in cases.items():
             r = run(kind, path, tree)
             times[name].append(r["seconds"])
+            cpu[name].append(r["cpu"])
             sums[name].add(r["checksum"])
     median = {name: statistics.median(v) for name, v in times.items()}
+    cpu_median = {name: statistics.median(v) for name, v in cpu.items()}
     peers = [n for n in cases if n.startswith("pandas")]
     fastest = min(peers, key=median.__getitem__)
     size = path.stat().st_size
@@ -109,7 +112,8 @@ def main() -> None:
           f"medians of {args.rounds} interleaved rounds; peer: {fastest}")
     for name in cases:
         print(f"  {name:<22} {median[name]:7.3f} s  {args.n / median[name] / 1e6:5.2f} M rows/s  "
-              f"{median[name] / median[fastest]:5.2f}x the peer")
+              f"{median[name] / median[fastest]:5.2f}x the peer   CPU {cpu_median[name]:6.3f} s "
+              f"{cpu_median[name] / cpu_median[fastest]:5.2f}x")
     mrrtool_sum = sums["mrrtool read_log"]
     small = exact_checksum(path, args.n)
     print(f"exact (bits equal to Python's float of the repr text): "

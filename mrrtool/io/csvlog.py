@@ -667,9 +667,17 @@ def _rows_guess(src, start: int, end: int) -> int:
     return int((end - start) * lines / max(len(head), 1) * 1.02) + 1024
 
 
+def _number_cells(values: np.ndarray) -> np.ndarray:
+    """A parsed column as numbers; ValueError for text cells (an object column) or NaN (an empty
+    or ``nan`` cell, a short row), which the general path reads and reports by line."""
+    if values.dtype.kind not in "iuf" or (values.dtype.kind == "f" and np.isnan(values).any()):
+        raise ValueError("not a number in every cell")
+    return values
+
+
 def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], groups: list[list[int]],
                     threads: int | None = None, min_split: int = 8 << 20) -> list[np.ndarray] | None:
-    """Parse the rows of a CSV whose every cell is a finite float straight into one
+    """Parse the rows of a CSV whose every cell is a number straight into one
     ``(N, len(g))`` float64 block per group ``g`` of column indices (a signal's joints).
 
     ``src`` is a path (or the file's bytes), ``body_start`` the byte offset of the first data
@@ -696,7 +704,6 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
                 bounds.append(max(fh.tell(), bounds[-1]))
     bounds.append(size)
     ranges = list(zip(bounds[:-1], bounds[1:]))
-    picks = [np.asarray(g, dtype=np.intp) for g in groups]
 
     def one(rng) -> list[np.ndarray]:
         start, end = rng
@@ -705,35 +712,41 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
         blocks: list[np.ndarray] = []
         n = 0
         try:
-            reader = pd.read_csv(handle, header=None, names=columns, engine="c", dtype=np.float64,
-                                 na_filter=False, chunksize=1 << 16)
+            # dtypes inferred (25-40 % faster than dtype=float64); one column more than the
+            # header, so that a row with more fields is seen (as in _Table.read)
+            reader = pd.read_csv(handle, header=None, names=[*columns, _EXTRA], index_col=False,
+                                 engine="c", chunksize=1 << 16)
             for chunk in reader:
-                arr = chunk.to_numpy(dtype=np.float64, copy=False)
-                m = arr.shape[0]
+                if chunk[_EXTRA].notna().any():
+                    raise ValueError("a row with more fields than the header")
+                m = len(chunk)
                 if not blocks:
                     rows = max(_rows_guess(src, start, end), m)
-                    blocks = [np.empty((rows, g.size)) for g in picks]
+                    blocks = [np.empty((rows, len(g))) for g in groups]
                 if n + m > blocks[0].shape[0]:
                     cap = int((n + m) * 1.25) + 1024
                     blocks = [np.concatenate([b[:n], np.empty((cap - n, b.shape[1]))]) for b in blocks]
-                for g, b in zip(picks, blocks):
-                    np.take(arr, g, axis=1, out=b[n : n + m], mode="clip")
+                for g, b in zip(groups, blocks):
+                    for j, k in enumerate(g):  # the parser's own column arrays, no frame-wide copy
+                        b[n : n + m, j] = _number_cells(chunk[columns[k]].to_numpy(copy=False))
                 n += m
         except pd.errors.EmptyDataError:
             pass
         finally:
             handle.close()
-        return [b[:n] for b in blocks] if blocks else [np.empty((0, g.size)) for g in picks]
+        return [b[:n] for b in blocks] if blocks else [np.empty((0, len(g))) for g in groups]
 
     try:
-        if len(ranges) == 1:
-            parts = [one(ranges[0])]
-        else:
-            with ThreadPoolExecutor(len(ranges)) as pool:
-                parts = list(pool.map(one, ranges))
-    except (ValueError, pd.errors.ParserError):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", pd.errors.ParserWarning)  # fields beyond the extra column
+            if len(ranges) == 1:
+                parts = [one(ranges[0])]
+            else:
+                with ThreadPoolExecutor(len(ranges)) as pool:
+                    parts = list(pool.map(one, ranges))
+    except (ValueError, pd.errors.ParserError, pd.errors.ParserWarning):
         return None
-    out = [parts[0][j] if len(parts) == 1 else np.concatenate([p[j] for p in parts]) for j in range(len(picks))]
+    out = [parts[0][j] if len(parts) == 1 else np.concatenate([p[j] for p in parts]) for j in range(len(groups))]
     if not out or out[0].shape[0] == 0:
         return None
     return out

@@ -479,10 +479,11 @@ def test_parallel_float_csv_parse_is_exact(tmp_path, threads):
         assert block.flags.c_contiguous
     from_bytes = parse_float_csv(path.read_bytes(), start, cols, groups)
     np.testing.assert_array_equal(from_bytes[1], data[:, [1, 3]])
-    for bad in ("nan", "", "x"):
+    for bad in ("nan", "", "x", "1,2", "1,2,3,4,5", "1,2,3,4"):  # the last two: 5, 3 fields
         broken = tmp_path / "b.csv"
         lines = body.splitlines()
-        lines[4000] = ",".join([bad, "1", "2", "3"])
+        lines[4000] = bad if "," in bad else ",".join([bad, "1", "2", "3"])
+        lines[4001] = "1,2,3" if bad == "1,2,3,4" else lines[4001]
         broken.write_text(",".join(cols) + "\n" + "\n".join(lines) + "\n")
         assert parse_float_csv(str(broken), len(",".join(cols)) + 1, cols, groups, threads=threads,
                                min_split=0) is None
