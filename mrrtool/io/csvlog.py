@@ -654,6 +654,22 @@ def _threads() -> int:
     return max(1, min(int(idle), cores, 4))
 
 
+def _line_count(path: str, start: int, end: int) -> int:
+    """Lines in bytes [start, end) of the file ``path`` (a last line without its newline too)."""
+    count, last = 0, b"\n"
+    with open(path, "rb") as fh:
+        fh.seek(start)
+        left = end - start
+        while left > 0:
+            data = fh.read(min(left, 1 << 22))
+            if not data:
+                break
+            count += data.count(b"\n")
+            left -= len(data)
+            last = data[-1:]
+    return count + (last != b"\n")
+
+
 def _rows_guess(src, start: int, end: int) -> int:
     """Rows in bytes [start, end), estimated from the line length in its first MB (+2%)."""
     n = min(end - start, 1 << 20)
@@ -684,9 +700,9 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
     row. Each chunk of rows parsed by pandas' C tokenizer and float converter is copied once,
     into the rows of the blocks (preallocated from the line length of the first MB, grown if
     short), so the peak is about one copy of the result. Files above ``min_split`` bytes are cut
-    at line boundaries into one byte range per idle core (at most 4, or ``threads``), parsed
-    concurrently (the parser releases the GIL); their blocks are then joined, the one extra copy
-    of that case. The conversion is the same as the general CSV path ("inf" reads as inf there
+    at line boundaries into one byte range per idle core (at most 4, or ``threads``), whose lines
+    are counted and then parsed concurrently (the parser releases the GIL), each range into its
+    own rows of the same blocks (rows of skipped blank lines closed up afterwards). The conversion is the same as the general CSV path ("inf" reads as inf there
     too). Returns None if any cell is empty, text or nan, or a row has the wrong width.
     """
     size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
@@ -705,12 +721,12 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
     bounds.append(size)
     ranges = list(zip(bounds[:-1], bounds[1:]))
 
-    def one(rng) -> list[np.ndarray]:
-        start, end = rng
+    def one(start: int, end: int, blocks: list[np.ndarray], row0: int, limit: int | None) -> int:
+        """Parse bytes [start, end) into the rows of ``blocks`` from ``row0`` on; rows parsed.
+        Past ``limit`` (the next range's first row) ValueError; without one the blocks grow."""
         handle = io.BytesIO(src[start:end]) if isinstance(src, bytes) else io.BufferedReader(
             _ByteRange(src, start, end), 1 << 20)
-        blocks: list[np.ndarray] = []
-        n = 0
+        n = row0
         try:
             # dtypes inferred (25-40 % faster than dtype=float64); one column more than the
             # header, so that a row with more fields is seen (as in _Table.read)
@@ -720,12 +736,11 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
                 if chunk[_EXTRA].notna().any():
                     raise ValueError("a row with more fields than the header")
                 m = len(chunk)
-                if not blocks:
-                    rows = max(_rows_guess(src, start, end), m)
-                    blocks = [np.empty((rows, len(g))) for g in groups]
-                if n + m > blocks[0].shape[0]:
+                if n + m > (limit if limit is not None else blocks[0].shape[0]):
+                    if limit is not None:
+                        raise ValueError("more rows than lines")
                     cap = int((n + m) * 1.25) + 1024
-                    blocks = [np.concatenate([b[:n], np.empty((cap - n, b.shape[1]))]) for b in blocks]
+                    blocks[:] = [np.concatenate([b[:n], np.empty((cap - n, b.shape[1]))]) for b in blocks]
                 for g, b in zip(groups, blocks):
                     for j, k in enumerate(g):  # the parser's own column arrays, no frame-wide copy
                         b[n : n + m, j] = _number_cells(chunk[columns[k]].to_numpy(copy=False))
@@ -734,19 +749,30 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
             pass
         finally:
             handle.close()
-        return [b[:n] for b in blocks] if blocks else [np.empty((0, len(g))) for g in groups]
+        return n - row0
 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", pd.errors.ParserWarning)  # fields beyond the extra column
             if len(ranges) == 1:
-                parts = [one(ranges[0])]
+                out = [np.empty((_rows_guess(src, body_start, size), len(g))) for g in groups]
+                rows = one(body_start, size, out, 0, None)
             else:
                 with ThreadPoolExecutor(len(ranges)) as pool:
-                    parts = list(pool.map(one, ranges))
+                    lines = list(pool.map(lambda r: _line_count(src, *r), ranges))
+                    firsts = np.concatenate([[0], np.cumsum(lines)]).tolist()
+                    out = [np.empty((firsts[-1], len(g))) for g in groups]
+                    got = list(pool.map(lambda i: one(*ranges[i], out, firsts[i], firsts[i + 1]),
+                                        range(len(ranges))))
+                rows = got[0]
+                for i in range(1, len(ranges)):  # blank lines were skipped: close the gaps
+                    if firsts[i] != rows:
+                        for b in out:
+                            b[rows : rows + got[i]] = b[firsts[i] : firsts[i] + got[i]]
+                    rows += got[i]
     except (ValueError, pd.errors.ParserError, pd.errors.ParserWarning):
         return None
-    out = [parts[0][j] if len(parts) == 1 else np.concatenate([p[j] for p in parts]) for j in range(len(groups))]
+    out = [b[:rows] for b in out]
     if not out or out[0].shape[0] == 0:
         return None
     return out

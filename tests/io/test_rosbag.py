@@ -477,7 +477,14 @@ def test_parallel_float_csv_parse_is_exact(tmp_path, threads):
     for block, g in zip(out, groups):
         np.testing.assert_array_equal(block, data[:, g])  # bit-exact, each signal's joints together
         assert block.flags.c_contiguous
-    from_bytes = parse_float_csv(path.read_bytes(), start, cols, groups)
+    lines = body.splitlines()
+    for k in (4000, 2500, 2500, 10):  # blank lines (skipped, as the general reader does) in every range
+        lines.insert(k, "")
+    path.write_text(",".join(cols) + "\n" + "\n".join(lines))  # the last line without its newline
+    gaps = parse_float_csv(str(path), len(",".join(cols)) + 1, cols, groups, threads=threads, min_split=0)
+    for block, g in zip(gaps, groups):
+        np.testing.assert_array_equal(block, data[:, g])
+    from_bytes = parse_float_csv(path.read_bytes(), len(",".join(cols)) + 1, cols, groups)
     np.testing.assert_array_equal(from_bytes[1], data[:, [1, 3]])
     for bad in ("nan", "", "x", "1,2", "1,2,3,4,5", "1,2,3,4"):  # the last two: 5, 3 fields
         broken = tmp_path / "b.csv"
