@@ -4,8 +4,9 @@ The 6-joint JointState recording of ``bench_read.py`` (``--n`` rows at 1 kHz, po
 and torque: 19 float columns written with Python's shortest round-trip repr) is read in fresh
 interpreters, timed after the imports, in interleaved rounds (each round runs every case once, in
 turn); medians of the wall time printed, each as a ratio to the faster peer of the same run
-(target: at most 1.2x), and of the CPU time (less disturbed by other jobs on a shared machine). Peers: ``pandas.read_csv`` with the C engine (``float_precision="round_trip"``, the exact
-one, and pandas' default converter), and with the pyarrow engine when pyarrow is installed (it is
+(target: at most 1.2x), and of the CPU time (less disturbed by other jobs on a shared machine).
+Peers: ``pandas.read_csv`` with the C engine (its default float converter, and
+``float_precision="round_trip"``), and with the pyarrow engine when pyarrow is installed (it is
 not a dependency). ``--before DIR`` (a folder with an older ``mrrtool`` package) adds that code as
 a case of the same rounds. Every case's values are checked to be bit-identical to the file's
 repr text (the 17-digit round trip). Figures only; the machine is shared, so absolute figures
@@ -116,7 +117,7 @@ def main() -> None:
               f"{cpu_median[name] / cpu_median[fastest]:5.2f}x")
     mrrtool_sum = sums["mrrtool read_log"]
     small = exact_checksum(path, args.n)
-    print(f"exact (bits equal to Python's float of the repr text): "
+    print("exact (bits equal to Python's float of the repr text): "
           + ", ".join(f"{n}: {'yes' if sums[n] == {small} else 'NO'}" for n in cases)
           + ("" if len(mrrtool_sum) == 1 else " (mrrtool differed between rounds!)"))
     print(f"load average after the run: {os.getloadavg()[0]:.1f}")

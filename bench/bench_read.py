@@ -5,11 +5,11 @@ effort) is generated into /tmp (reused on later runs), written as ROS2 MCAP, ROS
 canonical CSV (all with ``mrrtool.write_log``), and each is read back with ``mrrtool.read_log`` in a
 fresh subprocess. Printed per
 format (medians of interleaved rounds): wall time, messages (rows) per second, peak RSS of the
-reading process above its RSS after the imports and a small read of the same format, the size of the resulting JointLog arrays and the
-ratio of the two; with ``--before DIR`` (a folder holding an older ``mrrtool`` package, e.g. from
-``git archive``) the same figures for that code, read in the same rounds, and its time as a ratio
-to this checkout's. Also: rosbags' own per-message deserialisation
-rate on the same MCAP, for comparison. Figures only, no assertions. The machine is shared: figures
+reading process above its RSS after the imports and a small read of the same format, the size of
+the resulting JointLog arrays and the ratio of the two; with ``--before DIR`` (a folder holding an
+older ``mrrtool`` package, e.g. from ``git archive``) the same figures for that code, read in the
+same rounds, and its time as a ratio to this checkout's. Also: rosbags' own per-message
+deserialisation rate on the same MCAP, for comparison. Figures only, no assertions. The machine is shared: figures
 measured while other jobs run are pessimistic.
 
     .venv/bin/python bench/bench_read.py            # full size (3.6 M messages)

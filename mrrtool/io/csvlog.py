@@ -702,8 +702,9 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
     short), so the peak is about one copy of the result. Files above ``min_split`` bytes are cut
     at line boundaries into one byte range per idle core (at most 4, or ``threads``), whose lines
     are counted and then parsed concurrently (the parser releases the GIL), each range into its
-    own rows of the same blocks (rows of skipped blank lines closed up afterwards). The conversion is the same as the general CSV path ("inf" reads as inf there
-    too). Returns None if any cell is empty, text or nan, or a row has the wrong width.
+    own rows of the same blocks (rows of skipped blank lines closed up afterwards). The
+    conversion is the same as the general CSV path ("inf" reads as inf there too). Returns None
+    if any cell is empty, text or nan, or a row has the wrong width.
     """
     size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
     if size <= body_start:
@@ -759,7 +760,7 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
                 rows = one(body_start, size, out, 0, None)
             else:
                 with ThreadPoolExecutor(len(ranges)) as pool:
-                    lines = list(pool.map(lambda r: _line_count(src, *r), ranges))
+                    lines = list(pool.map(lambda r: _line_count(str(src), *r), ranges))
                     firsts = np.concatenate([[0], np.cumsum(lines)]).tolist()
                     out = [np.empty((firsts[-1], len(g))) for g in groups]
                     got = list(pool.map(lambda i: one(*ranges[i], out, firsts[i], firsts[i + 1]),
