@@ -267,7 +267,11 @@ class JointLog:
         changes["truth"] = {
             k: (v[index] if isinstance(v, np.ndarray) else v) for k, v in self.truth.items()
         }
-        return self.replace(**changes)
+        if not isinstance(index, np.ndarray):  # a slice: views of this log's arrays, copied
+            return self.replace(**changes)
+        # a mask or index array: numpy made fresh copies, which the new log keeps
+        kept = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in changes}
+        return JointLog.adopt(**kept, **changes)
 
 
 def _float64(value: Any, copy: bool) -> np.ndarray:

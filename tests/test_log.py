@@ -59,6 +59,17 @@ def test_adopt_keeps_fresh_float64_arrays_read_only_and_copies_the_rest():
     assert JointLog.adopt(t=np.arange(2.0), joint_names=("a",)).meta == {}
 
 
+def test_select_keeps_its_fresh_arrays_and_copies_slices(full_log):
+    mask = full_log.t < 0.05
+    part = full_log.select(mask)
+    np.testing.assert_array_equal(part.q, full_log.q[mask])
+    np.testing.assert_array_equal(part.truth["door_angle"], full_log.truth["door_angle"][mask])
+    assert not part.q.flags.writeable and not part.t.flags.writeable
+    assert part.meta == full_log.meta and part.meta is not full_log.meta
+    sliced = full_log.select(slice(0, 10))
+    assert not np.shares_memory(sliced.q, full_log.q) and sliced.n_samples == 10
+
+
 def test_require_names_missing_and_present_signals():
     log = JointLog(t=np.arange(2.0), joint_names=("a",), q=np.zeros((2, 1)), meta={"source": "x.bag"})
     with pytest.raises(MissingSignal, match=r"x.bag: friction needs tau_cmd, tau_s but the log has only \[q\]"):
