@@ -129,3 +129,27 @@ def test_gzip_output_is_byte_identical_for_equal_logs(tmp_path, full_log):
     a = write_log(full_log, tmp_path / "a.csv.gz").read_bytes()
     b = write_log(full_log, tmp_path / "b.csv.gz").read_bytes()
     assert a == b  # no file name or time stamp in the gzip header: samples are reproducible
+
+
+def test_canonical_columns_in_any_order_assemble_each_signal_exactly(tmp_path):
+    """Signals interleaved and in a foreign order: each signal's joints are gathered by name, the
+    dq joints follow q's order, base fields come out as x, y, yaw; values bit-exact."""
+    rng = np.random.default_rng(11)
+    n = 400
+    cols = ["time", "j2/q", "j1/q", "base/yaw", "j1/dq", "base/x", "truth/a", "j2/dq", "base/y"]
+    data = rng.normal(size=(n, len(cols))) * 10.0 ** rng.integers(-20, 4, size=(n, len(cols)))
+    data[:, 0] = np.arange(n) * 0.01
+    text = ",".join(cols) + "\n" + "".join(",".join(map(repr, row)) + "\n" for row in data.tolist())
+    path = tmp_path / "mixed.csv"
+    path.write_text(text)
+    log = read_log(path)
+    at = {c: data[:, k] for k, c in enumerate(cols)}
+    assert log.joint_names == ("j2", "j1")
+    np.testing.assert_array_equal(log.q, np.column_stack([at["j2/q"], at["j1/q"]]))
+    np.testing.assert_array_equal(log.dq, np.column_stack([at["j2/dq"], at["j1/dq"]]))
+    np.testing.assert_array_equal(log.base, np.column_stack([at["base/x"], at["base/y"], at["base/yaw"]]))
+    np.testing.assert_array_equal(log.truth["a"], at["truth/a"])
+    np.testing.assert_array_equal(log.t, at["time"])
+    path.write_text(text.replace("," + repr(float(data[7, 4])) + ",", ",,"))  # an empty cell: the general reader names it
+    with pytest.raises(BadInput, match=r"dq has 1 non-finite samples \(first: dq\[j1\] at t=0.070000 s, sample 7\)"):
+        read_log(path)
