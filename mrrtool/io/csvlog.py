@@ -732,7 +732,7 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
             # dtypes inferred (25-40 % faster than dtype=float64); one column more than the
             # header, so that a row with more fields is seen (as in _Table.read)
             reader = pd.read_csv(handle, header=None, names=[*columns, _EXTRA], index_col=False,
-                                 engine="c", chunksize=1 << 16)
+                                 engine="c", chunksize=1 << 14)
             for chunk in reader:
                 if chunk[_EXTRA].notna().any():
                     raise ValueError("a row with more fields than the header")

@@ -501,6 +501,19 @@ def test_parallel_float_csv_parse_is_exact(tmp_path, threads):
     assert out[0][10, 0] == np.inf and out[1][10, 0] == -np.inf and out[2][10, 0] == np.inf
 
 
+def test_float_csv_blocks_grow_when_the_first_lines_were_long(tmp_path):
+    """Row capacity guessed from the first MB (long lines) falls short for the short lines after
+    it: the blocks grow, across many parser chunks, and every value stays exact."""
+    rng = np.random.default_rng(2)
+    cols, groups = ["time", "j1/q", "j2/q", "j1/dq"], [[0], [1, 2], [3]]
+    data = np.vstack([rng.normal(size=(20000, 4)) * 1e-300, rng.integers(0, 9, size=(40000, 4)) + 0.5])
+    path = tmp_path / "g.csv"
+    path.write_text(",".join(cols) + "\n" + "".join(",".join(map(repr, r)) + "\n" for r in data.tolist()))
+    out = parse_float_csv(str(path), len(",".join(cols)) + 1, cols, groups, threads=1)
+    for block, g in zip(out, groups):
+        np.testing.assert_array_equal(block, data[:, g])
+
+
 def test_canonical_csv_signals_are_read_into_their_blocks_without_a_second_copy(tmp_path):
     """Each signal's joints are parsed into one block that the JointLog keeps (no column stack, no
     copy in the log); the values are the file's exactly."""
