@@ -640,20 +640,6 @@ class _ByteRange(io.RawIOBase):
         super().close()
 
 
-def _threads() -> int:
-    """Parse threads: one per idle core (at most 4). On a busy machine extra threads only add
-    contention (measured: 2 threads 25-30 % slower than 1 at load 7 on 2 cores), so 1."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
-    try:
-        idle = cores - os.getloadavg()[0]
-    except OSError:
-        idle = 1.0
-    return max(1, min(int(idle), cores, 4))
-
-
 def _line_count(path: str, start: int, end: int) -> int:
     """Lines in bytes [start, end) of the file ``path`` (a last line without its newline too)."""
     count, last = 0, b"\n"
@@ -699,17 +685,18 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
     ``src`` is a path (or the file's bytes), ``body_start`` the byte offset of the first data
     row. Each chunk of rows parsed by pandas' C tokenizer and float converter is copied once,
     into the rows of the blocks (preallocated from the line length of the first MB, grown if
-    short), so the peak is about one copy of the result. Files above ``min_split`` bytes are cut
-    at line boundaries into one byte range per idle core (at most 4, or ``threads``), whose lines
-    are counted and then parsed concurrently (the parser releases the GIL), each range into its
-    own rows of the same blocks (rows of skipped blank lines closed up afterwards). The
+    short), so the peak is about one copy of the result. With ``threads`` > 1, files above
+    ``min_split`` bytes are cut at line boundaries into that many byte ranges, whose lines are
+    counted and then parsed concurrently, each range into its own rows of the same blocks (rows
+    of skipped blank lines closed up afterwards). One thread is the default: on 2 cores, idle or
+    busy, 2 threads measured 10-30 % slower (the chunks' frames and copies hold the GIL). The
     conversion is the same as the general CSV path ("inf" reads as inf there too). Returns None
     if any cell is empty, text or nan, or a row has the wrong width.
     """
     size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
     if size <= body_start:
         return None
-    k = threads or _threads()
+    k = threads or 1
     if isinstance(src, bytes) or size - body_start < min_split:
         k = 1
     bounds = [body_start]
