@@ -716,13 +716,11 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
             _ByteRange(src, start, end), 1 << 20)
         n = row0
         try:
-            # dtypes inferred (25-40 % faster than dtype=float64); one column more than the
-            # header, so that a row with more fields is seen (as in _Table.read)
-            reader = pd.read_csv(handle, header=None, names=[*columns, _EXTRA], index_col=False,
-                                 engine="c", chunksize=1 << 14)
+            # dtypes inferred (25-40 % faster than dtype=float64); a row with more fields than
+            # the header is a ParserError, or on the first row a ParserWarning (made an error)
+            reader = pd.read_csv(handle, header=None, names=columns, index_col=False, engine="c",
+                                 chunksize=1 << 16)
             for chunk in reader:
-                if chunk[_EXTRA].notna().any():
-                    raise ValueError("a row with more fields than the header")
                 m = len(chunk)
                 if n + m > (limit if limit is not None else blocks[0].shape[0]):
                     if limit is not None:
@@ -741,7 +739,7 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
 
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("error", pd.errors.ParserWarning)  # fields beyond the extra column
+            warnings.simplefilter("error", pd.errors.ParserWarning)  # fields beyond the header's
             if len(ranges) == 1:
                 out = [np.empty((_rows_guess(src, body_start, size), len(g))) for g in groups]
                 rows = one(body_start, size, out, 0, None)

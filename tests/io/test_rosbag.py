@@ -486,6 +486,10 @@ def test_parallel_float_csv_parse_is_exact(tmp_path, threads):
         np.testing.assert_array_equal(block, data[:, g])
     from_bytes = parse_float_csv(path.read_bytes(), len(",".join(cols)) + 1, cols, groups)
     np.testing.assert_array_equal(from_bytes[1], data[:, [1, 3]])
+    first_longer = tmp_path / "first.csv"
+    first_longer.write_text(",".join(cols) + "\n1,2,3,4,5\n" + body)
+    assert parse_float_csv(str(first_longer), len(",".join(cols)) + 1, cols, groups, threads=threads,
+                           min_split=0) is None
     for bad in ("nan", "", "x", "1,2", "1,2,3,4,5", "1,2,3,4"):  # the last two: 5, 3 fields
         broken = tmp_path / "b.csv"
         lines = body.splitlines()
