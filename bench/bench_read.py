@@ -1,4 +1,4 @@
-"""Read speed of mrrtool's log readers (docs/design.md, "Speed").
+"""Read speed of mrrtool's log readers (docs/design.md, "Reading fast and lean").
 
 A 1-hour, 1 kHz, 6-joint recording (3.6 M sensor_msgs/JointState with position, velocity and
 effort) is generated into /tmp (reused on later runs), written as ROS2 MCAP, ROS1 bag and
