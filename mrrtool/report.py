@@ -263,9 +263,10 @@ def friction_summary(data: dict) -> Summary:
         else:
             figs.append((f"{j['name']} B, Fc, Fs", f"{fmt(j.get('B'))}, {fmt(j.get('Fc'))}, {fmt(j.get('Fs'))}"))
         figs.append((f"{j['name']} RMS", fmt(j.get("rms"), "N·m")))
-    status = "warning" if any(j.get("warnings") for j in joints) else "ok"
+    warnings = [w for j in joints for w in j.get("warnings") or []]
     method = data.get("method")
-    return status, f"Eq. (2.22) friction identified for {len(joints)} joint(s)" + (f" ({method})" if method else ""), figs
+    finding = f"Eq. (2.22) friction identified for {len(joints)} joint(s)" + (f" ({method})" if method else "")
+    return ("warning" if warnings else "ok"), with_first_warning(finding, warnings), figs
 
 
 def detection_summary(data: dict) -> Summary:
@@ -329,10 +330,10 @@ def door_summary(data: dict) -> Summary:
     figs = [("radius", with_ci("radius_m", "m")), ("knob height h", with_ci("knob_height_m", "m")),
             ("hinge in base", fmt(data.get("hinge_in_base_m"), "m")), ("arc", fmt(data.get("arc_deg"), "°", 3)),
             ("fit RMS", fmt(None if data.get("rms_m") is None else data["rms_m"] * 1e3, "mm", 3))]
-    status = "warning" if data.get("warnings") else "ok"
+    warnings = list(data.get("warnings") or [])
     finding = f"door r = {fmt(data.get('radius_m'), 'm')} from a {fmt(data.get('arc_deg'), '°', 3)} arc"
     fit = "pose-aided" if data.get("fit") == "pose-aided" else data.get("method", "?")
-    return status, f"{finding} ({fit})", figs
+    return ("warning" if warnings else "ok"), with_first_warning(f"{finding} ({fit})", warnings), figs
 
 
 def path_summary(data: dict) -> Summary:
@@ -348,10 +349,15 @@ def path_summary(data: dict) -> Summary:
     finding = (f"base path to {fmt(data.get('open_angle_deg'), '°', 3)}: every sample valid" if ok else
                f"base path to {fmt(data.get('open_angle_deg'), '°', 3)}: {v.get('n_invalid')} samples INVALID")
     warnings = list(data.get("warnings") or [])
-    if warnings:  # the status says warning: the headline says which
-        finding += f"; warning: {warnings[0]}" + (f" (+{len(warnings) - 1} more)" if len(warnings) > 1 else "")
     status = "ok" if ok and not warnings else "warning"
-    return status, finding, figs
+    return status, with_first_warning(finding, warnings), figs
+
+
+def with_first_warning(finding: str, warnings: list[str]) -> str:
+    """A headline that names the first of a section's warnings (its status then says warning)."""
+    if not warnings:
+        return finding
+    return finding + f"; warning: {warnings[0]}" + (f" (+{len(warnings) - 1} more)" if len(warnings) > 1 else "")
 
 
 # --------------------------------------------------------------------------------------

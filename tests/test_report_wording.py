@@ -41,3 +41,14 @@ def test_a_path_warning_is_named_in_the_headline():
     assert finding == ("base path to 90 °: every sample valid; warning: with J2/J3 locked at "
                        "theta2d/theta3d the arm holds the door at 9.0 deg")
     assert summarise({**path, "warnings": []})[:2] == ("ok", "base path to 90 °: every sample valid")
+
+
+def test_friction_and_door_warnings_are_named_in_the_headline():
+    friction = {"schema": "mrrtool.friction/2", "method": "lsq",
+                "joints": [{"name": "j1", "B": 0.1, "warnings": []},
+                           {"name": "j2", "B": 0.1, "warnings": ["joint j2: g2 is poorly determined", "second"]}]}
+    assert summarise(friction)[:2] == ("warning", "Eq. (2.22) friction identified for 2 joint(s) (lsq); "
+                                                  "warning: joint j2: g2 is poorly determined (+1 more)")
+    door = {"schema": "mrrtool.door/1", "radius_m": 0.84, "arc_deg": 12.0, "fit": "pose-aided",
+            "warnings": ["the arc is tilted 3.0 deg"]}
+    assert summarise(door)[:2] == ("warning", "door r = 0.84 m from a 12 ° arc (pose-aided); warning: the arc is tilted 3.0 deg")
