@@ -233,4 +233,4 @@ def test_report_summary_names_the_fit_used():
     for fit, label in (("auto", "(pose-aided)"), ("position", "(geometric)")):
         _, finding, _ = door_summary(json.loads(json.dumps(estimate_door_from_poses(t, pos, rot, ROBOT, fit=fit).to_dict(),
                                                            default=float)))
-        assert finding.endswith(label), finding
+        assert finding.split("; warning:")[0].endswith(label), finding  # a warning, if any, follows
