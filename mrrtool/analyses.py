@@ -138,7 +138,7 @@ ANALYSES: dict[str, Analysis] = _analyses(
     Analysis("detect-faults", "Fault detection", "mrrtool.analyses:detect_faults",
              "mrrtool.faults.detector:Detection", schema="mrrtool.detection",
              plot="mrrtool.plots.faults:plot_detection", summary="mrrtool.report:detection_summary",
-             section="mrrtool.demo:faults_section", finding="any_alarm", report_options={"threshold": "glr"}),
+             section="mrrtool.demo:faults_section", finding="any_alarm", report_options={"threshold": "glr", "history": True}),
     Analysis("door-task", "Door task: multi-mode vs all-active", "mrrtool.demo:compare_door_tasks",
              "mrrtool.demo:DoorTaskComparison", reads="logs", schema="mrrtool.door-task-comparison",
              plot="mrrtool.plots.door_task:plot_door_task", section="mrrtool.demo:door_task_section",
@@ -195,9 +195,9 @@ def for_schema(schema: str) -> Analysis | None:
 
 
 def detect_faults(log: JointLog, robot: RobotModel, *, threshold: Any = "glr", settings: Any = None,
-                  calibration: Any = None, theta0_pct: float = 0.0, isolate_faults: bool = True, inputs: tuple = (),
-                  **fields: Any) -> Any:
-    """Fault detection, Eq. (5.21)-(5.23).
+                  calibration: Any = None, theta0_pct: float = 0.0, isolate_faults: bool = True, history: bool = False,
+                  inputs: tuple = (), **fields: Any) -> Any:
+    """Fault detection, Eq. (5.21)-(5.23); ``history`` keeps the per-sample residuals (for figures).
 
     ``threshold`` is a ``ThresholdSpec`` or a method name for ``parse_threshold`` (then ``fields``
     may hold its other fields: ``window``, ``margin``, ``h``...); ``settings`` is the
@@ -221,7 +221,7 @@ def detect_faults(log: JointLog, robot: RobotModel, *, threshold: Any = "glr", s
     if not isinstance(threshold, ThresholdSpec):
         threshold = parse_threshold(threshold, **{k: v for k, v in fields.items() if k in of_threshold})
     return detect(log, robot, estimator=settings, threshold=threshold, calibration=calibration,
-                  theta0_pct=theta0_pct, isolate_faults=isolate_faults, inputs=tuple(inputs))
+                  theta0_pct=theta0_pct, isolate_faults=isolate_faults, history=history, inputs=tuple(inputs))
 
 
 def replay_controller(log: JointLog, robot: RobotModel, *, gains: Mapping[str, float] | None = None,

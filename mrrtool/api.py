@@ -45,10 +45,14 @@ def estimate_door(log: JointLog | str | Path, robot: RobotModel | str | None = N
     return result
 
 
-def detect_faults(log: JointLog | str | Path, robot: RobotModel | str | None = None,
+def detect_faults(log: JointLog | str | Path, robot: RobotModel | str | None = None, *, history: bool = False,
                   **options: Any) -> Detection:
-    """Per-joint actuator-fault detection (``mrrtool detect-faults``), Eq. (5.21)-(5.23)."""
-    result: Detection = _analyse("detect-faults", log, robot, options)
+    """Per-joint actuator-fault detection (``mrrtool detect-faults``), Eq. (5.21)-(5.23);
+    ``history=True`` keeps each joint's per-sample residual, statistic and threshold (what the
+    command's ``--residuals`` and ``--plot`` draw on)."""
+    if not isinstance(history, bool):
+        raise InvalidParameter("history", f"must be True or False, got {history!r}")
+    result: Detection = _analyse("detect-faults", log, robot, options, history=history)
     return result
 
 
@@ -110,8 +114,10 @@ def simulate(scenario: str, **options: Any) -> JointLog:
 
 
 # ----------------------------------------------------------------------------------------------
-def _analyse(name: str, log: JointLog | str | Path, robot: RobotModel | str | None, options: dict) -> Any:
-    """Run analysis ``name`` on ``log`` with the command's options (as ``mrrtool batch`` does)."""
+def _analyse(name: str, log: JointLog | str | Path, robot: RobotModel | str | None, options: dict,
+             **extra: Any) -> Any:
+    """Run analysis ``name`` on ``log`` with the command's options (as ``mrrtool batch`` does) and
+    the runner's ``extra`` keywords."""
     from . import analyses
     from .io import read_log
     from .log import JointLog
@@ -120,13 +126,13 @@ def _analyse(name: str, log: JointLog | str | Path, robot: RobotModel | str | No
     parsed = _parse(name, options)
     spec = robot if robot is not None else parsed["robot"]
     if isinstance(log, JointLog):
-        return analysis.run(log, _robot(spec, log, analysis.robot), **parsed["options"])
+        return analysis.run(log, _robot(spec, log, analysis.robot), **parsed["options"], **extra)
     if isinstance(spec, str) or spec is None:
         data, chosen = analysis.read(str(log), spec, topics=parsed["topics"], sort=parsed["sort"])
     else:  # a RobotModel: it orders the joints of the read too
         data = read_log(str(log), robot=spec, topics=parsed["topics"], sort=parsed["sort"])
         chosen = spec.for_joints(data.joint_names)
-    return analysis.run(data, chosen, inputs=(str(log),), **parsed["options"])
+    return analysis.run(data, chosen, inputs=(str(log),), **parsed["options"], **extra)
 
 
 def _robot(spec: RobotModel | str | None, log: JointLog | None, default: str) -> RobotModel:

@@ -202,7 +202,7 @@ def run(log, robot_spec, log_reader, estimator, observer_gain, adaptation, alpha
     if idle_timeout is not None or on_bad_row != "skip":
         raise UsageError("--idle-timeout and --on-bad-row apply to --follow")
     data, robot = _load(log_reader, log, robot_spec)
-    det = analyses.get("detect-faults").run(data, robot, inputs=(log,), **opts)
+    det = analyses.get("detect-faults").run(data, robot, inputs=(log,), history=bool(residuals_out or plot_out), **opts)
     for note in det.notes:
         warn(note)
     if residuals_out:

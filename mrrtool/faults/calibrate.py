@@ -113,7 +113,7 @@ def calibrate(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings 
         notes.append(f"the log's truth says it has a {tv['fault_type']} fault at {tv.get('fault_time')} s; "
                      "calibrating on it anyway")
     det = detect(log, robot, estimator=estimator, threshold=ThresholdSpec(method="fixed", value=np.inf),
-                 theta0_pct=theta0_pct, isolate_faults=False)
+                 theta0_pct=theta0_pct, isolate_faults=False, history=True)
     t = det.t - det.t[0]
     half = t >= t[-1] / 2
     dt = float(np.median(np.diff(det.t)))

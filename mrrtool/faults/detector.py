@@ -13,48 +13,78 @@ episodes (rising edges) before T_f on the faulty joint and anywhere on the other
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import cast
 
 import numpy as np
 
-from ..errors import BadInput
+from ..errors import BadInput, InvalidParameter
 from ..log import JointLog
 from ..results import envelope, table
 from ..robot import Friction, RobotModel
 from ..validate import check_finite
-from .estimator import (
-    EstimatorSettings,
-    JointRegression,
-    estimate,
-    filtered_coupling,
-    joint_regression,
-    m0_for,
-)
+from .estimator import EstimatorSettings, JointRegression, adaptive_law, filtered_coupling, front_end, m0_for
 from .filters import timing_jitter
-from .isolation import Isolation, isolate
-from .thresholds import JointCalibration, ThresholdSpec, alarm_episodes, evaluate
+from .isolation import Isolation, isolate, span
+from .joint_pass import run_pass
+from .thresholds import JointCalibration, ThresholdSpec, alarm_episodes, residual_test
 
 SCHEMA = "mrrtool.detection/1"
 
 
 @dataclass(frozen=True, eq=False)
+class JointHistory:
+    """Per-sample values of one joint (kept when asked: ``detect(history=True)``)."""
+
+    e: np.ndarray  # (N,) prediction error, N·m (filtered)
+    stat: np.ndarray  # (N,) tested statistic (|e|, or the CUSUM/GLR statistic)
+    threshold: np.ndarray  # (N,)
+    regression: JointRegression  # r, Y_f, ...; τ_f is filtered from it on demand
+    theta: np.ndarray  # (N, 4) θ̂ used at each sample
+
+
+@dataclass(frozen=True, eq=False)
 class JointDetection:
     name: str
-    e: np.ndarray  # (N,) prediction error, N·m (filtered)
-    stat: np.ndarray  # (N,) tested statistic (|e|, or the CUSUM statistic)
-    threshold: np.ndarray  # (N,)
     alarm: np.ndarray  # (N,) bool
-    regression: JointRegression  # τ_f is filtered from it on demand
     theta0: np.ndarray
     theta_final: np.ndarray
     first_alarm_s: float | None
     isolation: Isolation | None
+    peak_residual: float  # max |e|, N·m
+    peak_stat: float
+    level: float  # the threshold at the first alarm, or where the statistic came closest to it
+    closest_s: float  # where statistic / threshold was largest, s
+    history: JointHistory | None = None
     truth_fault_s: float | None = None
     delay_ms: float | None = None
     false_alarms: int | None = None
     is_fault_joint: bool | None = None
+
+    def _history(self) -> JointHistory:
+        if self.history is None:
+            raise InvalidParameter("history", f"joint {self.name}: the per-sample history was not kept; "
+                                   "detect with history=True")
+        return self.history
+
+    @property
+    def e(self) -> np.ndarray:
+        """Prediction error e(t), Eq. (5.14), N·m."""
+        return self._history().e
+
+    @property
+    def stat(self) -> np.ndarray:
+        return self._history().stat
+
+    @property
+    def threshold(self) -> np.ndarray:
+        return self._history().threshold
+
+    @property
+    def regression(self) -> JointRegression:
+        return self._history().regression
 
     @functools.cached_property
     def tau_f(self) -> np.ndarray:
@@ -70,12 +100,6 @@ class JointDetection:
     def alarm_any(self) -> bool:
         return self.first_alarm_s is not None
 
-    def threshold_at_alarm(self) -> float:
-        if self.first_alarm_s is None:
-            return float(np.median(self.threshold))
-        k = int(np.argmax(self.alarm))
-        return float(self.threshold[k])
-
     def to_dict(self, t: np.ndarray) -> dict:
         d = {
             "name": self.name,
@@ -85,9 +109,10 @@ class JointDetection:
             "fault_confidence": self.isolation.confidence if self.isolation else None,
             "change_time_s": self.isolation.onset_s if self.isolation else None,
             "isolation": self.isolation.to_dict() if self.isolation else None,
-            "peak_residual": float(np.max(np.abs(self.e))),
-            "peak_stat": float(np.max(self.stat)),
-            "threshold": self.threshold_at_alarm(),
+            "peak_residual": self.peak_residual,
+            "peak_stat": self.peak_stat,
+            "threshold": self.level,
+            "closest_s": self.closest_s,
             "alarm_episodes": int(alarm_episodes(self.alarm).size),
             "alarm_fraction": float(np.mean(self.alarm)),
             "theta_hat_initial": dict(zip(("B", "Fc", "Fs", "Ftau"), map(float, self.theta0))),
@@ -147,13 +172,13 @@ def perturbed_theta(nominal: Friction, pct: float, pattern=(1, -1, 1, -1)) -> np
 def detect(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | None = None,
            threshold: ThresholdSpec | None = None, calibration: dict[str, JointCalibration] | None = None,
            theta0: dict[str, np.ndarray] | None = None, theta0_pct: float = 0.0, isolate_faults: bool = True,
-           inputs: tuple = ()) -> Detection:
+           history: bool = False, workers: int | None = None, inputs: tuple = ()) -> Detection:
     """Detect actuator faults in every joint of ``log``, each from its own signals only.
 
-    Per joint: filters and regressor (``estimator.joint_regression``), prediction error and
-    adaptive law (``estimator.estimate``), residual evaluation (``thresholds.evaluate``),
-    isolation of the first alarm (``isolation.isolate``) and, for simulated logs with ground
-    truth, the detection delay and false alarms (module docstring).
+    Per joint, one compiled pass (``joint_pass``): filters and regressor, prediction error and
+    adaptive law, residual evaluation; then isolation of the first alarm (``isolation.isolate``)
+    and, for simulated logs with ground truth, the detection delay and false alarms (module
+    docstring).
 
     Parameters
     ----------
@@ -175,6 +200,13 @@ def detect(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | N
         θ̂(0) = nominal · (1 ± theta0_pct/100), signs +, −, +, − (the thesis used 30).
     isolate_faults : bool
         Classify the first alarm of each joint (free-swinging, saturated, ramp or unknown).
+    history : bool
+        Keep the per-sample e, statistic, threshold, θ̂ and regressor of every joint (for plots,
+        ``residual_log`` and analysis); without it a joint keeps its alarm flags and summary only,
+        so detection needs little memory beyond the log.
+    workers : int, optional
+        Threads running the joints in parallel (the compiled pass releases the GIL); default one
+        per core for logs of more than a million joint-samples, else one.
     inputs : tuple of str
         Input paths recorded in the result.
 
@@ -223,14 +255,15 @@ def detect(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | N
     """
     threshold = threshold or ThresholdSpec()
     return detect_multi(log, robot, (threshold,), estimator=estimator, calibration=calibration, theta0=theta0,
-                        theta0_pct=theta0_pct, isolate_faults=isolate_faults, inputs=inputs)[0]
+                        theta0_pct=theta0_pct, isolate_faults=isolate_faults, history=history, workers=workers,
+                        inputs=inputs)[0]
 
 
 def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[ThresholdSpec], *,
                  estimator: EstimatorSettings | None = None, calibration: dict[str, JointCalibration] | None = None,
                  theta0: dict[str, np.ndarray] | None = None, theta0_pct: float = 0.0, isolate_faults: bool = True,
-                 inputs: tuple = ()) -> list[Detection]:
-    """``detect`` for several residual evaluations sharing one estimation pass; one Detection each."""
+                 history: bool = False, workers: int | None = None, inputs: tuple = ()) -> list[Detection]:
+    """``detect`` for several residual evaluations of the same log; one Detection each."""
     check_finite("theta0_pct", theta0_pct, min=0, max=100)
     estimator = estimator or EstimatorSettings()
     need = ("dq", "tau_cmd", "tau_s") + (("q",) if estimator.estimator == "centralized" else ())
@@ -239,9 +272,15 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
         raise BadInput(f"{log.meta.get('source', 'log')}: detect-faults needs at least 10 samples, found {log.n_samples}")
     robot = robot.for_joints(log.joint_names)
     robot.require_values("fault detection")
-    # present after ``require``
-    dq, tau_cmd, tau_s = (cast(np.ndarray, x) for x in (log.dq, log.tau_cmd, log.tau_s))
+    if workers is not None:
+        check_finite("workers", workers, min=1, max=1024)
     dt = float(np.median(np.diff(log.t)))
+    for spec in thresholds:
+        if spec.method == "adaptive":
+            for jt in robot.joints:
+                if (calibration or {}).get(jt.name) is None:
+                    raise InvalidParameter("calibration", f"the adaptive threshold needs ρc and tc for joint "
+                                           f"{jt.name}: calibrate on a fault-free log of this robot first")
     notes = []
     jit = timing_jitter(log.t)
     if jit > 0.01:
@@ -249,46 +288,78 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
                      "filters use the median step")
     delta = None
     if estimator.estimator == "centralized":
-        delta = filtered_coupling(robot.joints, cast(np.ndarray, log.q), dq, estimator, dt)
+        delta = filtered_coupling(robot.joints, cast(np.ndarray, log.q), cast(np.ndarray, log.dq), estimator, dt)
     truth = _truth(log)
-    per_spec: list[list[JointDetection]] = [[] for _ in thresholds]
-    for i, jt in enumerate(robot.joints):
-        nominal = jt.friction
-        reg = joint_regression(dq[:, i], tau_cmd[:, i], tau_s[:, i], jt, nominal, estimator, dt,
-                               log.t, None if delta is None else delta[:, i])
+    tt = log.t - log.t[0]
+
+    def one_joint(i: int) -> list[JointDetection]:
+        jt = robot.joints[i]
         th0 = (np.asarray(theta0[jt.name], dtype=float) if theta0 and jt.name in theta0
-               else perturbed_theta(nominal, theta0_pct))
-        est = estimate(reg, th0, estimator, dt, m0_for(nominal, estimator), nominal.theta)
-        cal = (calibration or {}).get(jt.name)
-        for out, spec in zip(per_spec, thresholds):
-            stat, thr = evaluate(spec, log.t, est.e, dt, reg.Yf, est.theta, nominal.theta, cal,
-                                 *estimator.filter_gains, jt.name, reg.stuck,
-                                 reg.stick_f if spec.method == "bound" else None, reg.brk)
-            alarm = stat > thr
-            k = int(np.argmax(alarm)) if alarm.any() else None
-            iso = None
-            if k is not None and isolate_faults:
-                kf = max(0, k - int(round(0.1 / dt)))
-                e_frozen = reg.r - reg.Yf @ est.theta[kf]
-                iso = isolate(log.t, e_frozen, tau_cmd[:, i], k, jt.torque_limit,
-                              *estimator.filter_gains, dt, search=change_search(log.t, stat, thr, k),
-                              stuck=reg.stuck, Yf=reg.Yf, brk=reg.brk)
-            jd = JointDetection(name=jt.name, e=est.e, stat=stat, threshold=thr, alarm=alarm, regression=reg,
-                                theta0=th0, theta_final=est.theta_final,
-                                first_alarm_s=None if k is None else float(log.t[k]), isolation=iso)
-            out.append(_with_truth(jd, log.t, truth))
-    return [Detection(t=log.t, joints=tuple(out), estimator=estimator, threshold=spec, inputs=tuple(inputs),
-                      truth=truth, notes=tuple(notes + _blind_start(spec, log.t)))
-            for out, spec in zip(per_spec, thresholds)]
+               else perturbed_theta(jt.friction, theta0_pct))
+        return [_detect_joint(log, tt, dt, i, jt, th0, estimator, spec, (calibration or {}).get(jt.name),
+                              np.empty(0) if delta is None else delta[:, i], isolate_faults, history, truth)
+                for spec in thresholds]
+
+    n_workers = workers or (min(log.n_joints, os.cpu_count() or 1) if log.n_samples * log.n_joints > 1_000_000 else 1)
+    if n_workers > 1 and log.n_joints > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(min(n_workers, log.n_joints)) as pool:
+            per_joint = list(pool.map(one_joint, range(log.n_joints)))
+    else:
+        per_joint = [one_joint(i) for i in range(log.n_joints)]
+    return [Detection(t=log.t, joints=tuple(dets[s] for dets in per_joint), estimator=estimator, threshold=spec,
+                      inputs=tuple(inputs), truth=truth, notes=tuple(notes + _blind_start(spec, log.t)))
+            for s, spec in enumerate(thresholds)]
 
 
-def change_search(t: np.ndarray, stat: np.ndarray, threshold: np.ndarray, k: int, longest: float = 0.5) -> float:
+def _detect_joint(log: JointLog, tt: np.ndarray, dt: float, i: int, jt, th0: np.ndarray, estimator: EstimatorSettings,
+                  spec: ThresholdSpec, cal: JointCalibration | None, delta: np.ndarray, isolate_faults: bool,
+                  history: bool, truth: dict) -> JointDetection:
+    """One joint, one residual evaluation: the compiled pass, then isolation of its first alarm."""
+    dq, tau_cmd, tau_s = (cast(np.ndarray, x)[:, i] for x in (log.dq, log.tau_cmd, log.tau_s))
+    nominal = jt.friction
+    fe = front_end(estimator, jt, nominal, dt)
+    law = adaptive_law(estimator, nominal.theta, m0_for(nominal, estimator), dt)
+    test = residual_test(spec, dt, *estimator.filter_gains, nominal.theta, cal)
+    n = log.n_samples
+    alarm = np.empty(n, dtype=np.bool_)
+    summary, hist = run_pass(fe, law, test, th0, dq, tau_cmd, tau_s, delta, tt, alarm,
+                             keep=(0, n) if history else None)
+    k = summary.first_alarm if summary.first_alarm >= 0 else None
+    iso = None
+    if k is not None and isolate_faults:
+        lo, hi = span(k, n, dt)
+        window = hist if history else run_pass(fe, law, test, th0, dq, tau_cmd, tau_s, delta, tt, alarm, n=hi,
+                                               keep=(lo, hi))[1]
+        a, b = lo - window.lo, hi - window.lo
+        kf = max(0, k - int(round(0.1 / dt))) - window.lo
+        Yf = window.Yf[a:b]
+        e_frozen = window.r[a:b] - Yf @ window.theta[kf]
+        iso = isolate(log.t[lo:hi], e_frozen, tau_cmd[lo:hi], k - lo, jt.torque_limit, *estimator.filter_gains, dt,
+                      search=change_search(log.t, k, summary.last_quiet), stuck=window.stuck[a:b], Yf=Yf,
+                      brk=window.brk[a:b])
+    kept = None
+    if history:
+        alpha, beta = estimator.filter_gains
+        reg = JointRegression(r=hist.r, Yf=hist.Yf, tau_cmd=tau_cmd, stuck=hist.stuck, brk=hist.brk,
+                              stick_f=hist.stick_f, alpha=alpha, beta=beta, dt=dt, hold=estimator.hold)
+        kept = JointHistory(e=hist.e, stat=hist.stat, threshold=hist.level, regression=reg, theta=hist.theta)
+    level = summary.level_at_alarm if k is not None else summary.level_at_closest
+    jd = JointDetection(name=jt.name, alarm=alarm, theta0=th0, theta_final=np.array(summary.theta_final),
+                        first_alarm_s=None if k is None else float(log.t[k]), isolation=iso,
+                        peak_residual=float(summary.peak_residual), peak_stat=float(summary.peak_stat),
+                        level=float(level), closest_s=float(log.t[summary.closest]), history=kept)
+    return _with_truth(jd, log.t, truth)
+
+
+def change_search(t: np.ndarray, k: int, last_quiet: int, longest: float = 0.5) -> float:
     """How far before the alarm at ``k`` the isolation looks for the change time, s: three times
-    as long as the statistic has been above a fifth of its threshold (at least 60 ms, at most
-    ``longest``). A statistic that leaps to its threshold puts the change just before the alarm; one
-    that creeps up (a slow drift) began long before."""
-    below = np.flatnonzero(stat[:k] <= 0.2 * threshold[:k])
-    rising = float(t[k] - t[below[-1]]) if below.size else longest
+    as long as the statistic has been above a fifth of its threshold (``last_quiet``: the last
+    sample before the alarm where it was not, −1 if none; at least 60 ms, at most ``longest``).
+    A statistic that leaps to its threshold puts the change just before the alarm; one that
+    creeps up (a slow drift) began long before."""
+    rising = float(t[k] - t[last_quiet]) if last_quiet >= 0 else longest
     return min(longest, max(0.06, 3.0 * rising))
 
 

@@ -101,6 +101,16 @@ def _filtered(x, j: int, alpha: float, beta: float, dt: float):
     return out
 
 
+def span(k_alarm: int, n: int, dt: float, window: float = 0.05, search: float = 0.5, pre: float = 0.05,
+         history: float = 2.0) -> tuple[int, int]:
+    """(first, end): the samples of an N-sample log that ``isolate`` reads for an alarm at
+    ``k_alarm`` with the same settings — the history before the search window, up to the end of
+    the isolation window. Isolating on these samples alone gives the same result."""
+    kw, kp = max(3, int(round(window / dt))), max(2, int(round(pre / dt)))
+    ks = max(1, int(round(search / dt)))
+    return max(0, k_alarm - ks - kp - int(round(history / dt))), min(n, k_alarm + kw + 1)
+
+
 def isolate(t, e_frozen, tau_cmd, k_alarm: int, torque_max: float, alpha: float, beta: float, dt: float,
             window: float = 0.05, search: float = 0.5, local: float = 0.02, pre: float = 0.05,
             min_explained: float = 0.7, stuck=None, Yf=None, history: float = 2.0, brk=None) -> Isolation:

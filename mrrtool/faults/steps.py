@@ -139,10 +139,11 @@ class ResidualBuffers(NamedTuple):
     ring_s: np.ndarray  # (cusum_guard + 1,) cusum: delayed scale
     glr_sum: np.ndarray  # (slots,) glr: Σ (i − j + 1) z_i since candidate change time j
     glr_n: np.ndarray  # (slots,) int64 glr: samples since j (−1: no candidate in this slot)
-    glr_R: np.ndarray  # (5, 5) glr: Σ λ^{k−i} φ φᵀ of the baseline model
+    glr_R: np.ndarray  # (5, 5) glr: Σ λ^{k−i} φ φᵀ of the baseline model (lower triangle)
     glr_s: np.ndarray  # (5,) glr: Σ λ^{k−i} φ w
     glr_coef: np.ndarray  # (delay + 1, 6) glr: baseline coefficients and the residual's MAD, per sample
     glr_yprev: np.ndarray  # (4,) glr: Y_f at the previous sample
+    glr_work: np.ndarray  # (7, 5) glr: scratch of the baseline fit (φ, the Cholesky factor, the solution)
 
 
 ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # six channels at rest
@@ -167,7 +168,7 @@ def residual_buffers(test: ResidualTest) -> ResidualBuffers:
     delay = test.glr_delay if glr else 0
     return ResidualBuffers(np.zeros(test.guard + 1), np.zeros(cap, dtype=np.int64), np.zeros(cap), np.zeros(ring),
                            np.zeros(ring), np.zeros(slots), np.full(slots, -1, dtype=np.int64), np.zeros((5, 5)),
-                           np.zeros(5), np.zeros((delay + 1, 6)), np.zeros(4))
+                           np.zeros(5), np.zeros((delay + 1, 6)), np.zeros(4), np.zeros((7, 5)))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -395,6 +396,29 @@ def slope_glr(test, buf, k, z, restart):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def solve_ridge(A, ridge, b, w):
+    """w[6] = (A + ridge·I)⁻¹ b for a symmetric positive semi-definite (5, 5) A and ridge > 0, by
+    Cholesky into rows 1–5 of the scratch ``w`` (indexed element by element: no allocation and no
+    array views, since this runs at every sample)."""
+    for i in range(5):
+        for j in range(i + 1):
+            acc = A[i, j] + (ridge if i == j else 0.0)
+            for m in range(j):
+                acc -= w[1 + i, m] * w[1 + j, m]
+            w[1 + i, j] = acc ** 0.5 if i == j else acc / w[1 + j, j]
+    for i in range(5):  # L y = b
+        acc = b[i]
+        for m in range(i):
+            acc -= w[1 + i, m] * w[6, m]
+        w[6, i] = acc / w[1 + i, i]
+    for i in range(4, -1, -1):  # Lᵀ x = y
+        acc = w[6, i]
+        for m in range(i + 1, 5):
+            acc -= w[1 + m, i] * w[6, m]
+        w[6, i] = acc / w[1 + i, i]
+
+
+@njit(cache=True, nogil=True, inline="always")
 def drift_innovation(test, buf, k, x, yf, learn):
     """(ε, scale): the innovation x less a baseline model fitted on data at least ``glr_delay``
     samples old, and that model's residual scale.
@@ -406,35 +430,38 @@ def drift_innovation(test, buf, k, x, yf, learn):
     started inside the GLR window — the same separation that keeps the adaptive law (5.22),
     whose time constant is tens of seconds, from absorbing it in time.
     """
-    phi = np.empty(5)
-    phi[0] = 1.0
+    w = buf.glr_work
     yp = buf.glr_yprev
+    w[0, 0] = 1.0
     for c in range(4):
-        phi[c + 1] = innovation_sample(yf[c], yp[c], test.w_a, test.w_b) if k > 0 else 0.0
+        w[0, c + 1] = innovation_sample(yf[c], yp[c], test.w_a, test.w_b) if k > 0 else 0.0
         yp[c] = yf[c]
     ring = buf.glr_coef
     size = ring.shape[0]
-    old = ring[(k - test.glr_delay) % size] if k >= test.glr_delay else ring[k % size] * 0.0
     eps = x
-    for c in range(5):
-        eps -= phi[c] * old[c]
-    new = ring[k % size]
-    prev = ring[(k - 1) % size]
+    scale = 0.0
+    if k >= test.glr_delay:
+        i = (k - test.glr_delay) % size
+        for c in range(5):
+            eps -= w[0, c] * ring[i, c]
+        scale = ring[i, 5] * MAD_TO_SIGMA
+    new = k % size
+    prev = (k - 1) % size
     if not learn:
         for c in range(6):
-            new[c] = prev[c] if k > 0 else 0.0
-        return eps, old[5] * MAD_TO_SIGMA
+            ring[new, c] = ring[prev, c] if k > 0 else 0.0
+        return eps, scale
     R, sv, lam = buf.glr_R, buf.glr_s, test.glr_lam
     for r in range(5):
-        sv[r] = lam * sv[r] + phi[r] * x
-        for c in range(5):
-            R[r, c] = lam * R[r, c] + phi[r] * phi[c]
+        sv[r] = lam * sv[r] + w[0, r] * x
+        for c in range(r + 1):
+            R[r, c] = lam * R[r, c] + w[0, r] * w[0, c]
     ridge = 1e-9 * (R[0, 0] + R[1, 1] + R[2, 2] + R[3, 3] + R[4, 4]) + 1e-300
-    coef = np.linalg.solve(R + ridge * np.eye(5), sv)
+    solve_ridge(R, ridge, sv, w)
     for c in range(5):
-        new[c] = coef[c]
-    new[5] = prev[5] + (1.0 - lam) * (abs(eps) - prev[5]) if k > 0 else abs(eps)
-    return eps, old[5] * MAD_TO_SIGMA
+        ring[new, c] = w[6, c]
+    ring[new, 5] = ring[prev, 5] + (1.0 - lam) * (abs(eps) - ring[prev, 5]) if k > 0 else abs(eps)
+    return eps, scale
 
 
 @njit(cache=True, nogil=True, inline="always")

@@ -41,16 +41,12 @@ from ..jit import njit
 from ..validate import DAY_S, GAIN_MAX, check_finite
 from .filters import coefficients
 from .steps import (
-    BOUND,
     METHOD_CODES,
     ResidualTest,
-    cusum_stat,
-    dead_zone_level,
-    glr_stat,
     innovation_sample,
     residual_buffers,
     residual_memory,
-    sliding_level,
+    residual_step,
 )
 
 METHODS = ("bound", "adaptive", "sliding", "fixed", "cusum", "glr")
@@ -180,74 +176,41 @@ def residual_test(spec: ThresholdSpec, dt: float, alpha: float, beta: float, nom
 def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=None, theta=None, nominal=None,
              calibration: JointCalibration | None = None, alpha: float = 1.0, beta: float = 10.0,
              joint: str = "", stuck=None, stick_f=None, brk=None) -> tuple[np.ndarray, np.ndarray]:
-    """(stat, threshold) series for one joint's residual e (see module docstring).
+    """(stat, threshold) series of the residual evaluation ``spec`` on a given residual e of one
+    joint (see module docstring); the detector itself evaluates inside its compiled pass
+    (``joint_pass``), with the same step.
 
-    ``stuck`` (bool), ``stick_f`` (filtered breakaway while stuck) and ``brk`` (nominal breakaway)
-    come from ``estimator.joint_regression``: ``bound`` adds bound_pct % of ``stick_f`` (the hold
-    friction is as uncertain as the parameters), ``cusum`` does not accumulate while the joint sticks.
+    ``Yf`` (N, 4) and ``theta`` (N, 4) are the filtered regressor and θ̂ (``bound``, ``glr``);
+    ``stuck`` (bool), ``stick_f`` (filtered breakaway while stuck) and ``brk`` (nominal
+    breakaway) as ``estimator.joint_regression`` gives them: ``bound`` adds bound_pct % of
+    ``stick_f`` (the hold friction is as uncertain as the parameters), ``cusum`` and ``glr`` do not
+    accumulate while the joint sticks. Missing series count as zero (never stuck).
     """
     if spec.method == "adaptive" and calibration is None:
         raise InvalidParameter("calibration", f"the adaptive threshold needs ρc and tc for joint {joint}: "
                                "calibrate on a fault-free log of this robot first")
-    n = e.size
-    test = residual_test(spec, dt, alpha, beta, np.zeros(4) if nominal is None else nominal, calibration)
     e = np.asarray(e, dtype=np.float64)
+    n = e.size
+
+    def series(x, shape, dtype=np.float64):
+        return np.zeros(shape, dtype=dtype) if x is None else np.asarray(x, dtype=dtype)
+
+    test = residual_test(spec, dt, alpha, beta, np.zeros(4) if nominal is None else nominal, calibration)
     stat = np.empty(n)
     level = np.empty(n)
-    if spec.method == "sliding":
-        _sliding_loop(test, residual_buffers(test), residual_memory(test), e, stat, level)
-    elif spec.method in STATISTICS:
-        stuck = np.zeros(n, dtype=np.bool_) if stuck is None else np.asarray(stuck, dtype=np.bool_)
-        brk = np.zeros(n) if brk is None else np.asarray(brk, dtype=np.float64)
-        if spec.method == "cusum":
-            _cusum_loop(test, residual_buffers(test), residual_memory(test), e, stuck, brk, stat, level)
-        else:
-            Yf = np.zeros((n, 4)) if Yf is None else np.asarray(Yf, dtype=np.float64)
-            _glr_loop(test, residual_buffers(test), residual_memory(test), e, Yf, stuck, brk, stat, level)
-    else:
-        if spec.method != "bound":  # unused: one row stands in
-            Yf = theta = np.zeros((1, 4))
-        _dead_zone_loop(test, np.asarray(t, dtype=np.float64) - t[0], e, np.asarray(Yf, dtype=np.float64),
-                        np.asarray(theta, dtype=np.float64),
-                        np.zeros(n) if stick_f is None else np.asarray(stick_f, dtype=np.float64), stat, level)
+    _evaluate_loop(test, residual_buffers(test), residual_memory(test), np.asarray(t, dtype=np.float64) - t[0], e,
+                   series(Yf, (n, 4)), series(theta, (n, 4)), series(stick_f, n), series(stuck, n, np.bool_),
+                   series(brk, n), stat, level)
     return stat, level
 
 
-# One loop per kind of method: a loop that also compiled the others' branches would run slower.
-
 @njit(cache=True, nogil=True)
-def _sliding_loop(test, buf, mem, e, stat, level):
-    """``steps.sliding_level`` over a whole joint."""
+def _evaluate_loop(test, buf, mem, tt, e, Yf, theta, stick_f, stuck, brk, stat, level):
+    """``steps.residual_step`` over a whole joint."""
     for k in range(e.shape[0]):
-        stat[k] = abs(e[k])
-        level[k], mem = sliding_level(test, buf, mem, k, stat[k])
-
-
-@njit(cache=True, nogil=True)
-def _cusum_loop(test, buf, mem, e, stuck, brk, stat, level):
-    """``steps.cusum_stat`` over a whole joint."""
-    for k in range(e.shape[0]):
-        stat[k], mem = cusum_stat(test, buf, mem, k, e[k], stuck[k], brk[k])
-        level[k] = test.h
-
-
-@njit(cache=True, nogil=True)
-def _glr_loop(test, buf, mem, e, Yf, stuck, brk, stat, level):
-    """``steps.glr_stat`` over a whole joint."""
-    for k in range(e.shape[0]):
-        stat[k], mem = glr_stat(test, buf, mem, k, e[k], (Yf[k, 0], Yf[k, 1], Yf[k, 2], Yf[k, 3]), stuck[k], brk[k])
-        level[k] = 1.0
-
-
-@njit(cache=True, nogil=True)
-def _dead_zone_loop(test, tt, e, Yf, theta, stick_f, stat, level):
-    """``steps.dead_zone_level`` over a whole joint (``Yf``, ``theta`` one row per sample for bound)."""
-    bound = test.method == BOUND
-    for k in range(e.shape[0]):
-        i = k if bound else 0
-        stat[k] = abs(e[k])
-        level[k] = dead_zone_level(test, tt[k], stat[k], (Yf[i, 0], Yf[i, 1], Yf[i, 2], Yf[i, 3]),
-                                   (theta[i, 0], theta[i, 1], theta[i, 2], theta[i, 3]), stick_f[k])
+        stat[k], level[k], mem = residual_step(test, buf, mem, k, tt[k], e[k], (Yf[k, 0], Yf[k, 1], Yf[k, 2], Yf[k, 3]),
+                                               (theta[k, 0], theta[k, 1], theta[k, 2], theta[k, 3]), stick_f[k],
+                                               stuck[k], brk[k])
 
 
 def innovation(e: np.ndarray, dt: float, alpha: float, beta: float) -> np.ndarray:

@@ -87,12 +87,12 @@ def test_distributed_uses_only_the_joints_own_signals(robot, simlog):
         x[:, 0] = rng.normal(size=log.n_samples)  # scramble joint 1 entirely
         changed[name] = x
     other = log.replace(**changed)
-    a = detect(log, robot, theta0_pct=30).joint("j2")
-    b = detect(other, robot, theta0_pct=30).joint("j2")
+    a = detect(log, robot, theta0_pct=30, history=True).joint("j2")
+    b = detect(other, robot, theta0_pct=30, history=True).joint("j2")
     np.testing.assert_array_equal(a.e, b.e)
     np.testing.assert_array_equal(a.alarm, b.alarm)
     # the centralized estimator does read joint 1 (δ_f of Eq. 5.15)
-    c = detect(other, robot, estimator=EstimatorSettings(estimator="centralized"), theta0_pct=30).joint("j2")
+    c = detect(other, robot, estimator=EstimatorSettings(estimator="centralized"), theta0_pct=30, history=True).joint("j2")
     assert not np.array_equal(a.e, c.e)
 
 

@@ -62,7 +62,7 @@ def test_momentum_observer_is_the_filtered_fault_torque_and_matches_the_observer
     log, t, dq, zeta, jt = _observer_log(robot)
     K = 25.0
     det = detect(log, robot.for_joints(("j1",)), estimator=EstimatorSettings(estimator="momentum", observer_gain=K),
-                 threshold=parse_threshold("fixed:1e-3"))
+                 threshold=parse_threshold("fixed:1e-3"), history=True)
     e = det.joint("j1").e
     # e = K/(s + K) ζ (Eq. 5.14 with f = K e^{−Kt}), unit gain at DC
     np.testing.assert_allclose(e[100:], lowpass(zeta, K, K, 1e-3)[100:], atol=2e-4 * 0.01)

@@ -13,7 +13,7 @@ from .synth import plant_log
 def test_exact_plant_residual_and_detection(robot):
     log = plant_log(duration=1.8, fault="free-swinging", fault_joint="j1", fault_time=1.5)
     det = detect(log, robot, estimator=EstimatorSettings(estimator="nominal"),
-                 threshold=ThresholdSpec(method="sliding", window=0.5, guard=0.1))
+                 threshold=ThresholdSpec(method="sliding", window=0.5, guard=0.1), history=True)
     t = det.t
     for j in det.joints:
         quiet = (t > 0.05) & (t < 1.5)

@@ -16,7 +16,7 @@ def test_stream_equals_batch(robot, simlog, method, adaptation):
     est = EstimatorSettings(adaptation=adaptation)
     spec = parse_threshold(method, window=2.0)
     cal = {n: JointCalibration(rho_c=4e-4, t_c=1.0, scale=None) for n in log.joint_names}
-    det = detect(log, robot, estimator=est, threshold=spec, calibration=cal, theta0_pct=30)
+    det = detect(log, robot, estimator=est, threshold=spec, calibration=cal, theta0_pct=30, history=True)
     sd = StreamingDetector(robot, log.joint_names, estimator=est, threshold=spec, calibration=cal, theta0_pct=30)
     events = []
     for k in range(log.n_samples):
@@ -44,7 +44,7 @@ def test_stream_and_batch_are_bit_identical(robot, simlog, method, estimator, ad
     log = log.replace(t=np.arange(log.n_samples) * 2.0**-10)
     est = EstimatorSettings(estimator=estimator, adaptation=adaptation)
     spec = parse_threshold(method, window=0.5, warmup=0.5)
-    det = detect(log, robot, estimator=est, threshold=spec, theta0_pct=30)
+    det = detect(log, robot, estimator=est, threshold=spec, theta0_pct=30, history=True)
     sd = StreamingDetector(robot, log.joint_names, estimator=est, threshold=spec, theta0_pct=30)
     events = []
     for k in range(log.n_samples):

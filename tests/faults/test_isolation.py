@@ -52,12 +52,31 @@ def test_change_search_follows_how_the_statistic_rose():
     from mrrtool.faults.detector import change_search
 
     t = np.arange(2000) * DT
-    thr = np.ones(t.size)
-    leap = np.where(t >= 1.0, 5.0, 0.0)  # a step: above a fifth of the threshold only at the alarm
-    assert change_search(t, leap, thr, 1000) == pytest.approx(0.06)
+    assert change_search(t, 1000, 999) == pytest.approx(0.06)  # a leap: quiet until just before
     creep = np.clip((t - 1.0) / 0.2, 0.0, None) ** 3  # a slope GLR ~ n³: alarm at 1.2 s
     k = int(np.argmax(creep > 1.0))
-    rising = t[k] - t[np.flatnonzero(creep[:k] <= 0.2)[-1]]
-    assert change_search(t, creep, thr, k) == pytest.approx(3 * rising)
-    assert 3 * rising > t[k] - 1.0  # reaches back past the true change
-    assert change_search(t, np.full(t.size, 0.5), thr, 1500) == 0.5  # never quiet: the longest span
+    quiet = int(np.flatnonzero(creep[:k] <= 0.2)[-1])
+    assert change_search(t, k, quiet) == pytest.approx(3 * (t[k] - t[quiet]))
+    assert 3 * (t[k] - t[quiet]) > t[k] - 1.0  # reaches back past the true change
+    assert change_search(t, 1500, -1) == 0.5  # never quiet: the longest span
+
+
+def test_isolating_on_its_span_alone_gives_the_same_result():
+    from mrrtool.faults.isolation import span
+
+    n, k = 8000, 5000
+    t = np.arange(n) * DT
+    rng = np.random.default_rng(7)
+    tau = 0.05 + 0.01 * np.sin(2 * np.pi * 0.7 * t)
+    zeta = np.where(t >= t[4990], tau, 0.0)  # free-swinging at 4.99 s
+    e = lowpass(zeta, 1.0, 10.0, DT) + 2e-5 * rng.normal(size=n)
+    Yf = rng.normal(size=(n, 4)) * 1e-3
+    stuck = np.zeros(n, dtype=bool)
+    brk = np.full(n, 0.03)
+    full = isolate(t, e, tau, k, 0.3, 1.0, 10.0, DT, stuck=stuck, Yf=Yf, brk=brk)
+    lo, hi = span(k, n, DT)
+    assert (lo, hi) == (k - 2550, k + 51)  # 2 s history, 0.5 s search, 50 ms before, 50 ms after
+    part = isolate(t[lo:hi], e[lo:hi], tau[lo:hi], k - lo, 0.3, 1.0, 10.0, DT, stuck=stuck[lo:hi], Yf=Yf[lo:hi],
+                   brk=brk[lo:hi])
+    assert full.fault_type == "free-swinging"
+    assert part.to_dict() == full.to_dict()

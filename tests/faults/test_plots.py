@@ -4,7 +4,7 @@ from mrrtool.plots.faults import plot_detection
 
 def test_plot_layout(robot, simlog):
     log = simlog("free-swinging", "j1", noise="none")
-    fig = plot_detection(detect(log, robot))
+    fig = plot_detection(detect(log, robot, history=True))
     axes = fig.axes
     assert len(axes) == 6  # 2 joints × (τ_f vs τ̂_f, e with threshold, zoom)
     assert "j1: filtered torque" == axes[0].get_title()
