@@ -38,6 +38,7 @@ from . import kernel as kn
 
 FAULT_CODES = {None: kn.F_NONE, "none": kn.F_NONE, "free-swinging": kn.F_FREE, "ramp": kn.F_RAMP,
                "saturated": kn.F_SAT}
+RAMP_ORIGINS = ("fault", "start")  # the ramp's t from T_f (our reading) or from t = 0 (Eq. 5.4 as printed)
 SIGNALS = ("q", "dq", "tau_s", "tau_cmd", "u", "tau_act", "tau_ext", "q_link", "dq_link",
            "q_motor", "dq_motor", "tau_s_true", "e", "friction")
 
@@ -56,13 +57,29 @@ class PlantOptions:
 
 @dataclass(frozen=True)
 class Fault:
-    """An actuator fault on one joint, Eq. (5.1), (5.4) (the ramp: docs/design.md, Interpretations)."""
+    """An actuator fault on one joint, Eq. (5.1), (5.4) (the ramp: docs/design.md, Interpretations).
+
+    ``ramp_origin`` is where the ramp's t counts from: ``"fault"`` (default) gives
+    τ_act = τ_cmd − ϑ (t − T_f); ``"start"`` the literal Eq. (5.4), τ_act = τ_cmd − ϑ t, t from the
+    start of the run (a step of ϑ T_f at T_f, clipped at the torque limit, then rising).
+    """
 
     kind: str
     joint: str
     time: float
     ramp_rate: float = 1.0
     torque_max: float | None = None
+    ramp_origin: str = "fault"
+
+    def __post_init__(self):
+        check_ramp_origin(self.ramp_origin)
+
+
+def check_ramp_origin(value: str) -> str:
+    """``value`` if it is one of ``RAMP_ORIGINS``, else InvalidParameter naming ``ramp_origin``."""
+    if value not in RAMP_ORIGINS:
+        raise InvalidParameter("ramp_origin", f"{value!r}: expected one of {', '.join(RAMP_ORIGINS)}")
+    return value
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,7 +194,7 @@ def simulate(
 
     ftype = np.zeros(n, np.int64)
     fk = np.zeros(n, np.int64)
-    ftime = np.zeros(n)
+    ramp_t0 = np.zeros(n)  # the time the ramp's ϑ·(t − t0) counts from
     framp = np.zeros(n)
     ftmax = np.zeros(n)
     for f in faults:
@@ -188,7 +205,7 @@ def simulate(
         fk[i] = int(np.searchsorted(t, f.time - 1e-9))
         if fk[i] >= N:
             ftype[i] = kn.F_NONE
-        ftime[i] = f.time
+        ramp_t0[i] = f.time if f.ramp_origin == "fault" else float(t[0])
         framp[i] = f.ramp_rate
         ftmax[i] = robot.joints[i].torque_limit if f.torque_max is None else f.torque_max
 
@@ -208,6 +225,6 @@ def simulate(
     out = np.zeros((len(SIGNALS), N, n))
     kn.simulate_kernel(PP, origin, axis, com, inertia, grav, np.array([1.0 if friction == "lugre" else 0.0]),
                        int(options.substeps), t, CP, TH, THK, mode, q_des, tau_ff, comp, tau_ext, hand_on,
-                       q_hand, ftype, fk, ftime, framp, ftmax, res, alpha, noisy, tau_noise, bias, x0, out)
+                       q_hand, ftype, fk, ramp_t0, framp, ftmax, res, alpha, noisy, tau_noise, bias, x0, out)
     signals = {name: out[k] for k, name in enumerate(SIGNALS)}
     return SimRun(t=t, signals=signals, mode=mode, q_des=q_des, bias=bias, options=options)

@@ -28,7 +28,7 @@ from ..errors import InvalidParameter, UsageError
 from ..log import MODE_ACTIVE, MODE_PASSIVE, JointLog
 from ..robot import FRICTION_KEYS, RobotModel, load_robot
 from ..validate import DAY_S, check_finite, check_seed
-from .plant import Fault, PlantOptions, SimRun, simulate
+from .plant import Fault, PlantOptions, SimRun, check_ramp_origin, simulate
 
 RATE_HZ = 1000.0
 
@@ -125,6 +125,7 @@ def fault_experiment(
     ramp_rate: float = 1.0,
     torque_max: float | None = None,
     noise: str = "realistic",
+    ramp_origin: str = "fault",
     seed: int = 0,
     duration: float = 30.0,
     friction: str = "static",
@@ -142,6 +143,8 @@ def fault_experiment(
 
     - ``free-swinging``: τ_act = 0;
     - ``ramp``: τ_act = τ_cmd − ϑ(t − T_f), ϑ = ``ramp_rate`` N·m/s (clipped at the motor's limit);
+      ``ramp_origin="start"`` gives the literal Eq. (5.4), τ_act = τ_cmd − ϑ t (t from the start of
+      the run: a step of ϑ T_f at T_f), recorded as truth ``ramp_origin``;
     - ``saturated``: τ_act = τ_max·sign(τ_cmd(T_f)), τ_max = ``torque_max`` or the joint's limit.
 
     ``robot`` is a RobotModel or a built-in name; its friction is the plant's truth (pass
@@ -160,6 +163,7 @@ def fault_experiment(
     check_seed("seed", seed)
     check_finite("fault_time", fault_time, min=0, max=DAY_S)
     check_finite("ramp_rate", ramp_rate, min=-1e3, max=1e3)
+    check_ramp_origin(ramp_origin)
     if torque_max is not None:
         check_finite("torque_max", torque_max, min=0, max=1e4)
     t = _time(duration)
@@ -175,7 +179,7 @@ def fault_experiment(
         for start, length, level in PULSES:
             tau_ext[:, 0] += smooth_pulse(t, start, length, level)
     tmax = robot.joint(fj).torque_limit if torque_max is None else float(torque_max)
-    faults = (Fault(fault, fj, fault_time, ramp_rate, tmax),) if fault else ()
+    faults = (Fault(fault, fj, fault_time, ramp_rate, tmax, ramp_origin),) if fault else ()
     passive = PassiveParams()
     run = simulate(robot, t, qd, mode, tau_ext=tau_ext, faults=faults, friction=friction, noise=noise,
                    seed=seed, gains=gains, passive=passive, nominal=nominal, options=options)
@@ -184,6 +188,8 @@ def fault_experiment(
         "fault_joint": fj if fault else None,
         "fault_time": float(fault_time) if fault else None,
         "ramp_rate": float(ramp_rate) if fault == "ramp" else None,
+        # only for the literal reading, so that logs of the default reading stay as they were
+        **({"ramp_origin": ramp_origin} if fault == "ramp" and ramp_origin != "fault" else {}),
         "torque_max": tmax if fault == "saturated" else None,
         **_friction_truths(robot),
         "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)},

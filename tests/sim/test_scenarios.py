@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from mrrtool.errors import InvalidParameter
 from mrrtool.friction import stribeck
 from mrrtool.io import read_log, write_log
 from mrrtool.robot import load_robot
@@ -75,6 +76,21 @@ def test_fault_semantics(kind, joint):
     # the fault shows in the motion of the faulty joint only
     err = np.abs(log.q - log.q_des)
     assert err[after, i].max() > 5 * err[after, o].max()
+
+
+def test_literal_ramp_counts_from_the_start_of_the_run():
+    """Eq. (5.4) as printed, τ_act = τ_cmd − ϑ t: at T_f = 2 s a 0.2 N·m step (ϑ = 0.1), then the ramp."""
+    log = fault_experiment(fault="ramp", fault_time=2.0, duration=2.3, noise="none", ramp_rate=0.1,
+                           ramp_origin="start")
+    act, cmd, after = log.truth["tau_act_j1"], log.tau_cmd[:, 0], log.t >= 2.0
+    np.testing.assert_array_equal(act[~after], cmd[~after])
+    np.testing.assert_allclose(act[after], np.clip(cmd[after] - 0.1 * log.t[after], -0.3, 0.3))
+    k = int(np.argmax(after))
+    assert cmd[k] - act[k] == pytest.approx(0.2, abs=1e-12)  # |τ_cmd| < 0.1: no clipping yet
+    assert log.truth["ramp_origin"] == "start"
+    assert "ramp_origin" not in fault_experiment(fault="ramp", fault_time=0.5, duration=0.6).truth
+    with pytest.raises(InvalidParameter, match="ramp_origin.*'zero'.*fault, start"):
+        fault_experiment(fault=None, duration=0.1, ramp_origin="zero")
 
 
 def test_csv_round_trip_keeps_truth(tmp_path):
