@@ -8,13 +8,13 @@ from mrrtool import load_robot
 
 
 @functools.cache
-def sim(fault=None, joint="j1", noise="none", seed=0, duration=None, pulses=True, fault_time=29.0):
+def sim(fault=None, joint="j1", noise="none", seed=0, duration=None, pulses=True, fault_time=29.0, ramp_origin="fault"):
     from mrrtool.sim.scenarios import fault_experiment
 
     if duration is None:
         duration = 30.0 if fault is None else fault_time + 0.25
     return fault_experiment(fault=fault, fault_joint=joint, noise=noise, seed=seed, duration=duration,
-                            pulses=pulses, fault_time=fault_time)
+                            pulses=pulses, fault_time=fault_time, ramp_origin=ramp_origin)
 
 
 @pytest.fixture(scope="session")

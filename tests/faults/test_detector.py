@@ -1,19 +1,22 @@
-"""Reproduction of the thesis's experiment (sec. 5.5, Table 5.2) on the project simulator."""
+"""The thesis's fault experiment (sec. 5.4, Table 5.2) on the project simulator, under three conditions
+named for what they are: θ̂(0) = θ without noise (the thesis's first experiment, Fig. 5.3, used the
+nominal values), θ̂(0) = θ ± 30 % without noise, and θ̂(0) = θ ± 30 % with realistic noise (the
+thesis's Table 5.2 runs started from θ ± 30 % on real sensors). docs/design.md, "Table 5.2 conditions"."""
 
 import numpy as np
 import pytest
 
 from mrrtool.faults.detector import detect, detect_multi
-from mrrtool.faults.estimator import EstimatorSettings
+from mrrtool.faults.estimator import THESIS_GAMMA, EstimatorSettings
 from mrrtool.faults.thresholds import parse_threshold
 
 FAULTS = ("free-swinging", "saturated", "ramp")
 JOINTS = ("j1", "j2")
 
 
-# -- thesis conditions: no noise, nominal parameters exact ---------------------------------
+# -- θ̂(0) = θ, no noise (not the thesis's Table 5.2 condition: it started from θ ± 30 %) ---------
 
-def test_thesis_conditions_fault_free_with_pulses_has_no_alarm(robot, simlog):
+def test_exact_start_no_noise_fault_free_with_pulses_has_no_alarm(robot, simlog):
     log = simlog(None, noise="none")
     assert log.meta["pulses"]  # the hand torques of sec. 5.4 are in the run
     for det in detect_multi(log, robot, (parse_threshold("sliding"), parse_threshold("cusum"), parse_threshold("bound"))):
@@ -24,7 +27,7 @@ def test_thesis_conditions_fault_free_with_pulses_has_no_alarm(robot, simlog):
 
 @pytest.mark.parametrize("fault", FAULTS)
 @pytest.mark.parametrize("joint", JOINTS)
-def test_thesis_conditions_delays(robot, simlog, fault, joint):
+def test_exact_start_no_noise_delays(robot, simlog, fault, joint):
     log = simlog(fault, joint, noise="none")
     det = detect(log, robot)
     j = det.joint(joint)
@@ -62,6 +65,63 @@ def test_realistic_delays_within_reference(robot, simlog, fault, joint):
         assert j.delay_ms is not None and j.delay_ms <= REFERENCE_MS[fault], (det.threshold.label, j.delay_ms)
     # the statistical stage is at least as fast as the dead zone
     assert cusum.joint(joint).delay_ms <= sliding.joint(joint).delay_ms + 1.0
+
+
+# Delays (ms, j1 / j2) from θ̂(0) = θ ± 30 % with the thesis's gains, as the README and docs/design.md
+# ("Table 5.2 conditions", bench/bench_table52.py) report them: {noise: {fault: {evaluation: (j1, j2)}}}
+REPORTED_MS = {
+    "realistic": {"free-swinging": {"sliding": (24, 21), "glr": (2, 2)},
+                  "saturated": {"sliding": (2, 2), "glr": (1, 1)},
+                  "ramp": {"sliding": (21, 21), "glr": (14, 14)}},
+    "none": {"free-swinging": {"sliding": (23, 20)}, "saturated": {"sliding": (1, 1)}, "ramp": {"sliding": (20, 20)}},
+}
+
+
+@pytest.mark.parametrize("noise", ("realistic", "none"))
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("joint", JOINTS)
+def test_start_30_pct_gives_the_reported_delays(robot, simlog, noise, fault, joint):
+    """Within 1 ms or 10 %: a detector that adapted faster or slower, or a plant that faulted
+    differently, moves these by more."""
+    log = simlog(fault, joint, noise=noise)
+    reported = REPORTED_MS[noise][fault]
+    dets = detect_multi(log, robot, tuple(parse_threshold(e) for e in reported), theta0_pct=30)
+    for (evaluation, delays), det in zip(reported.items(), dets):
+        j = det.joint(joint)
+        expected = delays[JOINTS.index(joint)]
+        assert j.false_alarms == 0, (evaluation, j.first_alarm_s)
+        assert j.delay_ms is not None and abs(j.delay_ms - expected) <= max(1.0, 0.1 * expected), (evaluation, j.delay_ms)
+        assert j.isolation.fault_type == fault
+
+
+def test_start_30_pct_sliding_needs_a_larger_gain_for_the_thesis_delay(robot, simlog):
+    """From θ ± 30 %, the sliding window finds a free-swinging j1 after 24 ms with the thesis's Γ; with
+    Γ × 1000 (or the normalized law) the estimate settles before T_f and the delay drops to the
+    thesis's few ms, with no false alarm."""
+    log = simlog("free-swinging", "j1", noise="realistic")
+    sliding = parse_threshold("sliding")
+    faster = (EstimatorSettings(gamma=tuple(1000 * g for g in THESIS_GAMMA)),
+              EstimatorSettings(adaptation="normalized", normalized_rate=10.0))
+    thesis = detect(log, robot, threshold=sliding, theta0_pct=30).joint("j1")
+    assert thesis.delay_ms >= 20
+    for settings in faster:
+        j = detect(log, robot, threshold=sliding, estimator=settings, theta0_pct=30).joint("j1")
+        assert j.false_alarms == 0 and j.delay_ms is not None and j.delay_ms <= 5, (settings.adaptation, j.delay_ms)
+
+
+@pytest.mark.parametrize("joint", JOINTS)
+def test_literal_ramp_reading_gives_the_thesis_delay(robot, simlog, joint):
+    """Eq. (5.4) as printed, τ_cmd − ϑ t: a ϑ T_f = 29 N·m step at T_f, clipped at the motor's 0.3 N·m.
+    From θ ± 30 % with realistic noise it is found within the thesis's 3 ms and named saturated
+    (which it is); the ramp ϑ (t − T_f) grows from zero and takes 14 ms or more."""
+    specs = (parse_threshold("sliding"), parse_threshold("glr"))
+    literal = detect_multi(simlog("ramp", joint, noise="realistic", ramp_origin="start"), robot, specs, theta0_pct=30)
+    ramp = detect_multi(simlog("ramp", joint, noise="realistic"), robot, specs, theta0_pct=30)
+    for step, drift in zip(literal, ramp):
+        j = step.joint(joint)
+        assert j.false_alarms == 0 and j.delay_ms is not None and j.delay_ms <= 3, (step.threshold.label, j.delay_ms)
+        assert j.isolation.fault_type == "saturated"
+        assert drift.joint(joint).delay_ms >= 13
 
 
 def test_centralized_and_json_fields(robot, simlog):

@@ -1,0 +1,196 @@
+"""Table 5.2 conditions: what it takes to reach the thesis's 2–3 ms delays from θ̂(0) = θ ± 30 %.
+
+The thesis (sec. 5.4, Table 5.2) injects free-swinging, ramp (ϑ = 1) and saturated faults at
+T_f = 29 s on each joint of the 2-link MRR (Table 5.1) and starts the estimator from θ ± 30 %, with
+the gains of sec. 5.5 and real sensors. This study runs the simulator's fault experiment
+(``fault_experiment``) and the detector (``detect_multi``) for the thesis's residual evaluation
+(``sliding``, Remark 7) and the default (``glr``) and prints, per fault type and joint, the delay
+in ms and the false alarms:
+
+A. the three conditions side by side: θ̂(0) = θ without noise, θ̂(0) = θ ± 30 % without noise,
+   θ̂(0) = θ ± 30 % with realistic noise;
+B. from θ ± 30 %: the adaptation gain Γ (× 1 … × 10⁴ of the thesis's diag(3.5, 2, 2.25, 3)) and the
+   normalized law (λ_n = 2, 10, 50 1/s), with and without noise;
+C. from θ ± 30 %, realistic noise: the excitation time before the fault, T_f = 19, 29, 59, 119 s
+   (the same phase of the 5 s sigmoid period, so the joint moves alike at T_f).
+
+Both readings of the ramp, Eq. (5.4), are run: ``ramp`` is ϑ (t − T_f) (docs/design.md,
+Interpretations of the thesis), ``ramp (5.4)`` the literal ϑ t, a ϑ·T_f = 29 N·m step at T_f,
+clipped at the motor's 0.3 N·m, then rising. A cell is "j1 / j2" delay in ms ("—": no alarm in the
+0.25 s after T_f); "FA" sums the false alarms of the cell's runs (alarm episodes before T_f on the
+faulty joint or anywhere on the healthy one); "*" marks a delay measured while a false alarm
+that started before T_f was still on. Findings: docs/design.md, "Table 5.2 conditions".
+
+Run: .venv/bin/python bench/bench_table52.py   (about 2–3 min on one core; asserts nothing)
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mrrtool import load_robot
+from mrrtool.faults.detector import detect_multi
+from mrrtool.faults.estimator import THESIS_GAMMA, EstimatorSettings
+from mrrtool.faults.thresholds import parse_threshold
+from mrrtool.sim.scenarios import fault_experiment
+
+ROBOT = load_robot("mrr-2link")
+JOINTS = ("j1", "j2")
+FAULTS = (("free-swinging", "fault"), ("saturated", "fault"), ("ramp", "fault"), ("ramp", "start"))
+EVALUATIONS = ("sliding", "glr")
+AFTER_S = 0.25  # run length after the fault, s
+FAULT_FREE_S = 30.0  # the fault-free runs: the thesis's 30 s experiment
+FAULT_FREE_SEEDS = (1, 2, 3, 4)
+SETTINGS = (
+    ("gradient, Γ × 1 (thesis)", EstimatorSettings()),
+    ("gradient, Γ × 10", EstimatorSettings(gamma=tuple(10 * g for g in THESIS_GAMMA))),
+    ("gradient, Γ × 100", EstimatorSettings(gamma=tuple(100 * g for g in THESIS_GAMMA))),
+    ("gradient, Γ × 1000", EstimatorSettings(gamma=tuple(1000 * g for g in THESIS_GAMMA))),
+    ("gradient, Γ × 10000", EstimatorSettings(gamma=tuple(10000 * g for g in THESIS_GAMMA))),
+    ("normalized, λ_n = 2/s", EstimatorSettings(adaptation="normalized", normalized_rate=2.0)),
+    ("normalized, λ_n = 10/s", EstimatorSettings(adaptation="normalized", normalized_rate=10.0)),
+    ("normalized, λ_n = 50/s", EstimatorSettings(adaptation="normalized", normalized_rate=50.0)),
+)
+EXCITATION_S = (19.0, 29.0, 59.0, 119.0)
+EXCITATION_SETTINGS = (0, 3, 6)  # indices into SETTINGS
+
+
+def fault_name(fault: str, origin: str) -> str:
+    return "ramp (5.4)" if origin == "start" else fault
+
+
+@functools.cache
+def simulated(fault: str | None, origin: str, joint: str, noise: str, fault_time: float = 29.0, seed: int = 0):
+    duration = fault_time + AFTER_S if fault else FAULT_FREE_S
+    return fault_experiment(fault=fault, fault_joint=joint, noise=noise, fault_time=fault_time, seed=seed,
+                            duration=duration, ramp_origin=origin)
+
+
+def episodes_before(alarm: np.ndarray, t: np.ndarray, time_s: float) -> tuple[int, int]:
+    """Alarm episodes (rising edges) starting before ``time_s`` and at or after it."""
+    starts = np.flatnonzero(alarm & ~np.concatenate(([False], alarm[:-1])))
+    before = int(np.sum(t[starts] < time_s))
+    return before, starts.size - before
+
+
+@dataclass
+class Cell:
+    """One fault type over both joints, for one residual evaluation."""
+
+    delays: list[str] = field(default_factory=list)
+    false_alarms: int = 0  # episodes before T_f, both joints
+    healthy_after: int = 0  # episodes on the healthy joint after T_f (the fault felt through the links)
+    names: list[str] = field(default_factory=list)
+
+    @property
+    def text(self) -> str:
+        return " / ".join(self.delays)
+
+
+def measure(fault: str, origin: str, noise: str, settings: EstimatorSettings, theta0_pct: float,
+            fault_time: float = 29.0) -> dict[str, Cell]:
+    """{evaluation: Cell} for ``fault`` at ``fault_time`` on j1 and on j2."""
+    specs = tuple(parse_threshold(e) for e in EVALUATIONS)
+    cells = {e: Cell() for e in EVALUATIONS}
+    for joint in JOINTS:
+        log = simulated(fault, origin, joint, noise, fault_time)
+        dets = detect_multi(log, ROBOT, specs, estimator=settings, theta0_pct=theta0_pct)
+        for e, det in zip(EVALUATIONS, dets):
+            faulty = det.joint(joint)
+            healthy = det.joint("j2" if joint == "j1" else "j1")
+            c = cells[e]
+            ongoing = bool(faulty.false_alarms) and faulty.delay_ms == 0
+            c.delays.append("—" if faulty.delay_ms is None else f"{faulty.delay_ms:g}{'*' if ongoing else ''}")
+            c.names.append(faulty.isolation.fault_type if faulty.isolation else "none")
+            before, after = episodes_before(healthy.alarm, log.t, fault_time)
+            c.false_alarms += faulty.false_alarms + before
+            c.healthy_after += after
+    return cells
+
+
+def fault_free_alarms(noise: str, settings: EstimatorSettings) -> dict[str, int]:
+    """{evaluation: alarm episodes} over the fault-free runs (with the hand pulses) of ``FAULT_FREE_SEEDS``."""
+    specs = tuple(parse_threshold(e) for e in EVALUATIONS)
+    seeds = FAULT_FREE_SEEDS if noise == "realistic" else FAULT_FREE_SEEDS[:1]  # no noise: seeds alike
+    count = dict.fromkeys(EVALUATIONS, 0)
+    for seed in seeds:
+        log = simulated(None, "fault", "j1", noise, seed=seed)
+        for e, det in zip(EVALUATIONS, detect_multi(log, ROBOT, specs, estimator=settings, theta0_pct=30.0)):
+            count[e] += sum(j.false_alarms for j in det.joints)
+    return count
+
+
+def table(title: str, head: list[str], rows: list[list[str]]) -> None:
+    print(f"\n{title}\n")
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for r in rows:
+        print("| " + " | ".join(r) + " |")
+
+
+def columns(faults: list[str]) -> list[str]:
+    """Column heads: per residual evaluation, one per fault, then its false alarms."""
+    return [h for e in EVALUATIONS for h in [f"{e}: {f}" for f in faults] + [f"{e} FA"]]
+
+
+def conditions() -> None:
+    cases = (("θ̂(0) = θ, no noise", "none", 0.0), ("θ̂(0) = θ ± 30 %, no noise", "none", 30.0),
+             ("θ̂(0) = θ ± 30 %, realistic noise", "realistic", 30.0))
+    rows = []
+    for fault, origin in FAULTS:
+        for label, noise, pct in cases:
+            m = measure(fault, origin, noise, EstimatorSettings(), pct)
+            names = sorted(set(m["sliding"].names + m["glr"].names))
+            row = [fault_name(fault, origin), label]
+            for e in EVALUATIONS:
+                row += [m[e].text, str(m[e].false_alarms), str(m[e].healthy_after)]
+            rows.append(row + [", ".join(names)])
+    head = ["fault", "condition"] + [h for e in EVALUATIONS for h in (e, "FA", "healthy after T_f")] + ["named"]
+    table("A. Table 5.2 under its three conditions (thesis gains; delays j1 / j2 in ms; thesis: free-swinging 2 / 2, "
+          "ramp 3 / 3, saturated 3 / 2)", head, rows)
+
+
+def gains() -> None:
+    for noise in ("none", "realistic"):
+        rows = []
+        for label, settings in SETTINGS:
+            free = fault_free_alarms(noise, settings)
+            row = [label]
+            for e in EVALUATIONS:
+                cells = [measure(fault, origin, noise, settings, 30.0)[e] for fault, origin in FAULTS]
+                row += [c.text for c in cells] + [f"{sum(c.false_alarms for c in cells)} + {free[e]}"]
+            rows.append(row)
+        runs = len(FAULT_FREE_SEEDS) if noise == "realistic" else 1
+        table(f"B. θ̂(0) = θ ± 30 %, {'realistic' if noise == 'realistic' else 'no'} noise: adaptation gain and law "
+              f"(delays j1 / j2 in ms; FA: before T_f in the 8 fault runs + in {runs} fault-free {FAULT_FREE_S:g} s run(s))",
+              ["adaptation"] + columns([fault_name(f, o) for f, o in FAULTS]), rows)
+
+
+def excitation() -> None:
+    rows = []
+    for tf in EXCITATION_S:
+        for k in EXCITATION_SETTINGS:
+            label, settings = SETTINGS[k]
+            row = [f"{tf:g} s", label]
+            for e in EVALUATIONS:
+                cells = [measure(fault, origin, "realistic", settings, 30.0, tf)[e] for fault, origin in FAULTS[:3]]
+                row += [c.text for c in cells] + [str(sum(c.false_alarms for c in cells))]
+            rows.append(row)
+    table("C. θ̂(0) = θ ± 30 %, realistic noise: excitation time before the fault (delays j1 / j2 in ms; "
+          "FA before T_f in the 6 runs)", ["T_f", "adaptation"] + columns([fault_name(f, o) for f, o in FAULTS[:3]]), rows)
+
+
+def main() -> None:
+    start = time.perf_counter()
+    conditions()
+    gains()
+    excitation()
+    print(f"\n({time.perf_counter() - start:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
