@@ -17,11 +17,13 @@ C. from θ ± 30 %, realistic noise: the excitation time before the fault, T_f =
 Both readings of the ramp, Eq. (5.4), are run: ``ramp`` is ϑ (t − T_f) (docs/design.md,
 Interpretations of the thesis), ``ramp (5.4)`` the literal ϑ t, a ϑ·T_f = 29 N·m step at T_f,
 clipped at the motor's 0.3 N·m, then rising. A cell is "j1 / j2" delay in ms ("—": no alarm in the
-0.25 s after T_f); "FA" sums the false alarms of the cell's runs (alarm episodes before T_f on the
-faulty joint or anywhere on the healthy one); "*" marks a delay measured while a false alarm
-that started before T_f was still on. Findings: docs/design.md, "Table 5.2 conditions".
+0.25 s after T_f; "*": measured while a false alarm that started before T_f was still on). "FA"
+counts false alarms, alarm episodes starting before T_f on either joint (in B also those of
+fault-free 30 s runs with the hand pulses, seeds 1–4); "healthy after T_f" the episodes on the
+healthy joint after the fault, which reaches it through the links. Findings: docs/design.md,
+"Table 5.2 conditions".
 
-Run: .venv/bin/python bench/bench_table52.py   (about 2–3 min on one core; asserts nothing)
+Run: .venv/bin/python bench/bench_table52.py   (about 1.5 min of CPU, 3 min on the shared machine; asserts nothing)
 """
 
 from __future__ import annotations
