@@ -12,7 +12,9 @@ A. the three conditions side by side: θ̂(0) = θ without noise, θ̂(0) = θ �
 B. from θ ± 30 %: the adaptation gain Γ (× 1 … × 10⁴ of the thesis's diag(3.5, 2, 2.25, 3)) and the
    normalized law (λ_n = 2, 10, 50 1/s), with and without noise;
 C. from θ ± 30 %, realistic noise: the excitation time before the fault, T_f = 19, 29, 59, 119 s
-   (the same phase of the 5 s sigmoid period, so the joint moves alike at T_f).
+   (the same phase of the 5 s sigmoid period, so the joint moves alike at T_f);
+D. from θ ± 30 %, no noise: the glr's scale floor, which sets whether the adaptation transient
+   on a noise-free residual is an alarm.
 
 Both readings of the ramp, Eq. (5.4), are run: ``ramp`` is ϑ (t − T_f) (docs/design.md,
 Interpretations of the thesis), ``ramp (5.4)`` the literal ϑ t, a ϑ·T_f = 29 N·m step at T_f,
@@ -44,6 +46,8 @@ ROBOT = load_robot("mrr-2link")
 JOINTS = ("j1", "j2")
 FAULTS = (("free-swinging", "fault"), ("saturated", "fault"), ("ramp", "fault"), ("ramp", "start"))
 EVALUATIONS = ("sliding", "glr")
+SPECS = tuple(parse_threshold(e) for e in EVALUATIONS)
+GLR_FLOORS = (1e-4, 1e-3, 1e-2)  # the glr's scale floor ``min_scale``, N·m (default first)
 AFTER_S = 0.25  # run length after the fault, s
 FAULT_FREE_S = 30.0  # the fault-free runs: the thesis's 30 s experiment
 FAULT_FREE_SEEDS = (1, 2, 3, 4)
@@ -94,17 +98,15 @@ class Cell:
 
 
 def measure(fault: str, origin: str, noise: str, settings: EstimatorSettings, theta0_pct: float,
-            fault_time: float = 29.0) -> dict[str, Cell]:
-    """{evaluation: Cell} for ``fault`` at ``fault_time`` on j1 and on j2."""
-    specs = tuple(parse_threshold(e) for e in EVALUATIONS)
-    cells = {e: Cell() for e in EVALUATIONS}
+            fault_time: float = 29.0, specs: tuple = SPECS) -> list[Cell]:
+    """One Cell per residual evaluation of ``specs`` for ``fault`` at ``fault_time`` on j1 and on j2."""
+    cells = [Cell() for _ in specs]
     for joint in JOINTS:
         log = simulated(fault, origin, joint, noise, fault_time)
         dets = detect_multi(log, ROBOT, specs, estimator=settings, theta0_pct=theta0_pct)
-        for e, det in zip(EVALUATIONS, dets):
+        for c, det in zip(cells, dets):
             faulty = det.joint(joint)
             healthy = det.joint("j2" if joint == "j1" else "j1")
-            c = cells[e]
             ongoing = bool(faulty.false_alarms) and faulty.delay_ms == 0
             c.delays.append("—" if faulty.delay_ms is None else f"{faulty.delay_ms:g}{'*' if ongoing else ''}")
             c.names.append(faulty.isolation.fault_type if faulty.isolation else "none")
@@ -116,12 +118,11 @@ def measure(fault: str, origin: str, noise: str, settings: EstimatorSettings, th
 
 def fault_free_alarms(noise: str, settings: EstimatorSettings) -> dict[str, int]:
     """{evaluation: alarm episodes} over the fault-free runs (with the hand pulses) of ``FAULT_FREE_SEEDS``."""
-    specs = tuple(parse_threshold(e) for e in EVALUATIONS)
     seeds = FAULT_FREE_SEEDS if noise == "realistic" else FAULT_FREE_SEEDS[:1]  # no noise: seeds alike
     count = dict.fromkeys(EVALUATIONS, 0)
     for seed in seeds:
         log = simulated(None, "fault", "j1", noise, seed=seed)
-        for e, det in zip(EVALUATIONS, detect_multi(log, ROBOT, specs, estimator=settings, theta0_pct=30.0)):
+        for e, det in zip(EVALUATIONS, detect_multi(log, ROBOT, SPECS, estimator=settings, theta0_pct=30.0)):
             count[e] += sum(j.false_alarms for j in det.joints)
     return count
 
@@ -145,7 +146,7 @@ def conditions() -> None:
     rows = []
     for fault, origin in FAULTS:
         for label, noise, pct in cases:
-            m = measure(fault, origin, noise, EstimatorSettings(), pct)
+            m = dict(zip(EVALUATIONS, measure(fault, origin, noise, EstimatorSettings(), pct)))
             names = sorted(set(m["sliding"].names + m["glr"].names))
             row = [fault_name(fault, origin), label]
             for e in EVALUATIONS:
@@ -162,13 +163,14 @@ def gains() -> None:
         for label, settings in SETTINGS:
             free = fault_free_alarms(noise, settings)
             row = [label]
-            for e in EVALUATIONS:
-                cells = [measure(fault, origin, noise, settings, 30.0)[e] for fault, origin in FAULTS]
+            runs = [measure(fault, origin, noise, settings, 30.0) for fault, origin in FAULTS]
+            for k, e in enumerate(EVALUATIONS):
+                cells = [r[k] for r in runs]
                 row += [c.text for c in cells] + [f"{sum(c.false_alarms for c in cells)} + {free[e]}"]
             rows.append(row)
-        runs = len(FAULT_FREE_SEEDS) if noise == "realistic" else 1
+        n_free = len(FAULT_FREE_SEEDS) if noise == "realistic" else 1
         table(f"B. θ̂(0) = θ ± 30 %, {'realistic' if noise == 'realistic' else 'no'} noise: adaptation gain and law "
-              f"(delays j1 / j2 in ms; FA: before T_f in the 8 fault runs + in {runs} fault-free {FAULT_FREE_S:g} s run(s))",
+              f"(delays j1 / j2 in ms; FA: before T_f in the 8 fault runs + in {n_free} fault-free {FAULT_FREE_S:g} s run(s))",
               ["adaptation"] + columns([fault_name(f, o) for f, o in FAULTS]), rows)
 
 
@@ -178,12 +180,26 @@ def excitation() -> None:
         for k in EXCITATION_SETTINGS:
             label, settings = SETTINGS[k]
             row = [f"{tf:g} s", label]
-            for e in EVALUATIONS:
-                cells = [measure(fault, origin, "realistic", settings, 30.0, tf)[e] for fault, origin in FAULTS[:3]]
+            runs = [measure(fault, origin, "realistic", settings, 30.0, tf) for fault, origin in FAULTS[:3]]
+            for i in range(len(EVALUATIONS)):
+                cells = [r[i] for r in runs]
                 row += [c.text for c in cells] + [str(sum(c.false_alarms for c in cells))]
             rows.append(row)
     table("C. θ̂(0) = θ ± 30 %, realistic noise: excitation time before the fault (delays j1 / j2 in ms; "
           "FA before T_f in the 6 runs)", ["T_f", "adaptation"] + columns([fault_name(f, o) for f, o in FAULTS[:3]]), rows)
+
+
+def scale_floor() -> None:
+    specs = tuple(parse_threshold("glr", min_scale=f) for f in GLR_FLOORS)
+    runs = [measure(fault, origin, "none", EstimatorSettings(), 30.0, specs=specs) for fault, origin in FAULTS]
+    rows = []
+    for k, floor in enumerate(GLR_FLOORS):
+        cells = [r[k] for r in runs]
+        rows.append([f"{floor:g}{' (default)' if k == 0 else ''}"] + [c.text for c in cells]
+                    + [str(sum(c.false_alarms for c in cells))])
+    table("D. θ̂(0) = θ ± 30 %, no noise, glr: its scale floor min_scale (N·m) against the adaptation transient "
+          "(delays j1 / j2 in ms; FA before T_f in the 8 runs)",
+          ["min_scale"] + [fault_name(f, o) for f, o in FAULTS] + ["FA"], rows)
 
 
 def main() -> None:
@@ -191,6 +207,7 @@ def main() -> None:
     conditions()
     gains()
     excitation()
+    scale_floor()
     print(f"\n({time.perf_counter() - start:.0f} s)")
 
 
