@@ -4,13 +4,14 @@ The thesis (sec. 5.4, Table 5.2) injects free-swinging, ramp (ϑ = 1) and satura
 T_f = 29 s on each joint of the 2-link MRR (Table 5.1) and starts the estimator from θ ± 30 %, with
 the gains of sec. 5.5 and real sensors. This study runs the simulator's fault experiment
 (``fault_experiment``) and the detector (``detect_multi``) for the thesis's residual evaluation
-(``sliding``, Remark 7) and the default (``glr``) and prints, per fault type and joint, the delay
+(``sliding``, Remark 7) and the default (``glr``; in A also ``cusum``) and prints, per fault type and joint, the delay
 in ms and the false alarms:
 
 A. the three conditions side by side: θ̂(0) = θ without noise, θ̂(0) = θ ± 30 % without noise,
    θ̂(0) = θ ± 30 % with realistic noise;
 B. from θ ± 30 %: the adaptation gain Γ (× 1 … × 10⁴ of the thesis's diag(3.5, 2, 2.25, 3)) and the
-   normalized law (λ_n = 2, 10, 50 1/s), with and without noise;
+   normalized law (λ_n = 2, 10, 50 1/s), with and without noise, and where each leaves j1's
+   estimate after a fault-free run (θ̂ / θ for B, Fc, Fs, Fτ: is it still the joint's friction?);
 C. from θ ± 30 %, realistic noise: the excitation time before the fault, T_f = 19, 29, 59, 119 s
    (the same phase of the 5 s sigmoid period, so the joint moves alike at T_f);
 D. from θ ± 30 %, no noise: the glr's scale floor, which sets whether the adaptation transient
@@ -116,15 +117,24 @@ def measure(fault: str, origin: str, noise: str, settings: EstimatorSettings, th
     return cells
 
 
-def fault_free_alarms(noise: str, settings: EstimatorSettings) -> dict[str, int]:
-    """{evaluation: alarm episodes} over the fault-free runs (with the hand pulses) of ``FAULT_FREE_SEEDS``."""
+def fault_free(noise: str, settings: EstimatorSettings) -> tuple[dict[str, int], str, str]:
+    """{evaluation: alarm episodes} over the fault-free runs (with the hand pulses) of ``FAULT_FREE_SEEDS``,
+    and, on the first of them, j1's final estimate θ̂(30 s) / θ (B, Fc, Fs, Fτ) and the 99th
+    percentile of |e| over its last 5 s (the size of the residual a fault must exceed)."""
     seeds = FAULT_FREE_SEEDS if noise == "realistic" else FAULT_FREE_SEEDS[:1]  # no noise: seeds alike
     count = dict.fromkeys(EVALUATIONS, 0)
+    ratios = spread = ""
     for seed in seeds:
         log = simulated(None, "fault", "j1", noise, seed=seed)
-        for e, det in zip(EVALUATIONS, detect_multi(log, ROBOT, SPECS, estimator=settings, theta0_pct=30.0)):
+        dets = detect_multi(log, ROBOT, SPECS, estimator=settings, theta0_pct=30.0)
+        for e, det in zip(EVALUATIONS, dets):
             count[e] += sum(j.false_alarms for j in det.joints)
-    return count
+        if not ratios:
+            truth = log.truth["friction"]["j1"]
+            j1 = dets[0].joint("j1")
+            ratios = ", ".join(f"{v / truth[k]:.2f}" for k, v in zip(("B", "Fc", "Fs", "Ftau"), j1.theta_final))
+            spread = f"{np.percentile(np.abs(j1.e[log.t >= FAULT_FREE_S - 5.0]), 99):.2g}"
+    return count, ratios, spread
 
 
 def table(title: str, head: list[str], rows: list[list[str]]) -> None:
@@ -143,16 +153,18 @@ def columns(faults: list[str]) -> list[str]:
 def conditions() -> None:
     cases = (("θ̂(0) = θ, no noise", "none", 0.0), ("θ̂(0) = θ ± 30 %, no noise", "none", 30.0),
              ("θ̂(0) = θ ± 30 %, realistic noise", "realistic", 30.0))
+    evaluations = ("sliding", "cusum", "glr")
+    specs = tuple(parse_threshold(e) for e in evaluations)
     rows = []
     for fault, origin in FAULTS:
         for label, noise, pct in cases:
-            m = dict(zip(EVALUATIONS, measure(fault, origin, noise, EstimatorSettings(), pct)))
-            names = sorted(set(m["sliding"].names + m["glr"].names))
+            cells = measure(fault, origin, noise, EstimatorSettings(), pct, specs=specs)
             row = [fault_name(fault, origin), label]
-            for e in EVALUATIONS:
-                row += [m[e].text, str(m[e].false_alarms), str(m[e].healthy_after)]
-            rows.append(row + [", ".join(names)])
-    head = ["fault", "condition"] + [h for e in EVALUATIONS for h in (e, "FA", "healthy after T_f")] + ["named"]
+            for c in cells:
+                row += [c.text, str(c.false_alarms), str(c.healthy_after)]
+            rows.append(row + [" · ".join(", ".join(sorted(set(c.names))) for c in cells)])
+    head = (["fault", "condition"] + [h for e in evaluations for h in (e, "FA", "healthy after T_f")]
+            + ["named (" + " · ".join(evaluations) + ")"])
     table("A. Table 5.2 under its three conditions (thesis gains; delays j1 / j2 in ms; thesis: free-swinging 2 / 2, "
           "ramp 3 / 3, saturated 3 / 2)", head, rows)
 
@@ -161,17 +173,18 @@ def gains() -> None:
     for noise in ("none", "realistic"):
         rows = []
         for label, settings in SETTINGS:
-            free = fault_free_alarms(noise, settings)
+            free, ratios, spread = fault_free(noise, settings)
             row = [label]
             runs = [measure(fault, origin, noise, settings, 30.0) for fault, origin in FAULTS]
             for k, e in enumerate(EVALUATIONS):
                 cells = [r[k] for r in runs]
                 row += [c.text for c in cells] + [f"{sum(c.false_alarms for c in cells)} + {free[e]}"]
-            rows.append(row)
+            rows.append(row + [ratios, spread])
         n_free = len(FAULT_FREE_SEEDS) if noise == "realistic" else 1
         table(f"B. θ̂(0) = θ ± 30 %, {'realistic' if noise == 'realistic' else 'no'} noise: adaptation gain and law "
               f"(delays j1 / j2 in ms; FA: before T_f in the 8 fault runs + in {n_free} fault-free {FAULT_FREE_S:g} s run(s))",
-              ["adaptation"] + columns([fault_name(f, o) for f, o in FAULTS]), rows)
+              ["adaptation"] + columns([fault_name(f, o) for f, o in FAULTS])
+              + ["j1 θ̂(30 s) / θ, fault-free", "j1 p99 of abs(e), 25–30 s, N·m"], rows)
 
 
 def excitation() -> None:

@@ -4,7 +4,9 @@ import dataclasses
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
+from mrrtool.cli import cli
 from mrrtool.errors import InvalidParameter
 from mrrtool.friction import stribeck
 from mrrtool.io import read_log, write_log
@@ -91,6 +93,19 @@ def test_literal_ramp_counts_from_the_start_of_the_run():
     assert "ramp_origin" not in fault_experiment(fault="ramp", fault_time=0.5, duration=0.6).truth
     with pytest.raises(InvalidParameter, match="ramp_origin.*'zero'.*fault, start"):
         fault_experiment(fault=None, duration=0.1, ramp_origin="zero")
+
+
+def test_cli_ramp_origin(tmp_path):
+    out = tmp_path / "lit.csv"
+    args = ["simulate", "fault-experiment", "--fault", "ramp", "--fault-time", "0.1", "--duration", "0.2", "-o", str(out)]
+    assert CliRunner().invoke(cli, args + ["--ramp-origin", "start"]).exit_code == 0
+    log = read_log(out)
+    assert log.truth["ramp_origin"] == "start"
+    after = log.t >= 0.1
+    np.testing.assert_allclose(log.truth["tau_act_j1"][after],
+                               np.clip(log.tau_cmd[after, 0] - log.t[after], -0.3, 0.3), atol=1e-9)
+    bad = CliRunner().invoke(cli, args + ["--ramp-origin", "zero"])
+    assert bad.exit_code == 2 and "--ramp-origin" in bad.output
 
 
 def test_csv_round_trip_keeps_truth(tmp_path):
