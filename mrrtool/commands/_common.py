@@ -67,11 +67,13 @@ def parse_topic_options(values: tuple[str, ...] | list[str]) -> dict[str, str]:
     return out
 
 
-def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool, profile: str | None = None) -> JointLog:
+def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool, profile: str | None = None,
+          drop_incomplete_joints: bool = False) -> JointLog:
     bar = progress_bar(f"reading {path}")
     try:
         with flag_hints():
-            log = read_log(path, robot=robot, topics=topics, profile=profile, sort=sort, progress=bar)
+            log = read_log(path, robot=robot, topics=topics, profile=profile, sort=sort, progress=bar,
+                           drop_incomplete_joints=drop_incomplete_joints)
     finally:
         if bar is not None:
             bar.close()

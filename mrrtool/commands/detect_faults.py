@@ -87,9 +87,9 @@ def _settings(estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, 
                              beta=beta, gamma=gamma, sigma0=sigma0, m0=m0, normalized_rate=normalized_rate)
 
 
-def _load(log_reader, path, robot_spec):
+def _load(log_reader, path, robot_spec, drop_incomplete_joints=False):
     robot = optional_robot(robot_spec)
-    log = log_reader(path, robot)
+    log = log_reader(path, robot, drop_incomplete_joints=drop_incomplete_joints)
     return log, robot_for_log(log, robot)
 
 
@@ -201,7 +201,9 @@ def run(log, robot_spec, log_reader, estimator, observer_gain, adaptation, alpha
         return _follow(monitor, fail_on_fault)
     if idle_timeout is not None or on_bad_row != "skip":
         raise UsageError("--idle-timeout and --on-bad-row apply to --follow")
-    data, robot = _load(log_reader, log, robot_spec)
+    # each joint is detected from its own signals: another joint's missing or NaN column leaves
+    # that joint out (noted) instead of refusing the log
+    data, robot = _load(log_reader, log, robot_spec, drop_incomplete_joints=True)
     det = analyses.get("detect-faults").run(data, robot, inputs=(log,), **opts)
     for note in det.notes:
         warn(note)

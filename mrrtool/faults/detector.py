@@ -19,7 +19,7 @@ from typing import cast
 
 import numpy as np
 
-from ..errors import BadInput
+from ..errors import BadInput, MissingSignal
 from ..log import JointLog
 from ..results import envelope, table
 from ..robot import Friction, RobotModel
@@ -235,6 +235,8 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
     estimator = estimator or EstimatorSettings()
     need = ("dq", "tau_cmd", "tau_s") + (("q",) if estimator.estimator == "centralized" else ())
     log.require(*need, what="detect-faults")
+    if estimator.estimator == "centralized":
+        _require_lower_joints(log, robot)
     if log.n_samples < 10:
         raise BadInput(f"{log.meta.get('source', 'log')}: detect-faults needs at least 10 samples, found {log.n_samples}")
     robot = robot.for_joints(log.joint_names)
@@ -280,6 +282,19 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
     return [Detection(t=log.t, joints=tuple(out), estimator=estimator, threshold=spec, inputs=tuple(inputs),
                       truth=truth, notes=tuple(notes + _blind_start(spec, log.t)))
             for out, spec in zip(per_spec, thresholds)]
+
+
+def _require_lower_joints(log: JointLog, robot: RobotModel) -> None:
+    """The centralized δ_f of a joint (Eq. 5.15) needs q, q̇ of every joint below it in the robot."""
+    order = robot.joint_names
+    for name in log.joint_names:
+        below = order[:order.index(name)] if name in order else ()
+        missing = [b for b in below if b not in log.joint_names]
+        if missing:
+            raise MissingSignal(f"{log.meta.get('source', 'log')}: the centralized estimator needs q and dq of "
+                                f"{', '.join(missing)} (below {name} in robot {robot.name}) for δ_f of Eq. (5.15); "
+                                f"the log has joints {list(log.joint_names)}; the distributed estimator needs "
+                                "only each joint's own signals", signals=("q", "dq"))
 
 
 def change_search(t: np.ndarray, stat: np.ndarray, threshold: np.ndarray, k: int, longest: float = 0.5) -> float:

@@ -218,8 +218,8 @@ def _open_container(path: Path, fmt: str) -> Container:
 
 
 def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
-             *, profile: str | Profile | None = None, sort: bool = False, progress: Progress | None = None
-             ) -> JointLog:
+             *, profile: str | Profile | None = None, sort: bool = False, progress: Progress | None = None,
+             drop_incomplete_joints: bool = False) -> JointLog:
     """Read any supported log into a JointLog.
 
     Parameters
@@ -239,6 +239,9 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
         Repair decreasing or duplicate timestamps instead of refusing them.
     progress : callable, optional
         ``callback(done, total)`` called while a bag/MCAP is read.
+    drop_incomplete_joints : bool
+        Leave out, with a note in ``meta["alignment"]``, a joint that a joint signal lacks or
+        whose samples are not all finite, instead of refusing the log (``align.build_log``).
 
     Returns
     -------
@@ -272,7 +275,7 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     raw = read_raw(path, robot, topics, profile=profile, progress=progress)
     # a plain CSV's mapped joints are already in the robot's order, and may be a subset of it
     order = robot.joint_names if robot and "joint_columns" not in raw.meta else None
-    return build_log(raw, joint_order=order, sort=sort, fresh=True)
+    return build_log(raw, joint_order=order, sort=sort, fresh=True, drop_incomplete_joints=drop_incomplete_joints)
 
 
 def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = (), *,

@@ -81,25 +81,35 @@ def resample(stream: Stream, t_ref: np.ndarray, hold: bool) -> np.ndarray:
 
 
 def build_log(raw: RawLog, joint_order: tuple[str, ...] | None = None, sort: bool = False, *,
-              fresh: bool = False) -> JointLog:
+              fresh: bool = False, drop_incomplete_joints: bool = False) -> JointLog:
     """Align the streams found in one file into a JointLog (see module docstring).
 
     ``fresh``: the streams' arrays were allocated by the reader for this log alone (``read_log``),
     so the log keeps them (``JointLog.adopt``: made read-only, not copied); otherwise they are
     copied, as a caller's arrays always are.
+
+    ``drop_incomplete_joints``: a joint that some joint signal lacks, or whose samples are not all
+    finite (empty CSV cells, NaN gaps), is left out of the log with a note in ``meta["alignment"]``
+    naming the joint, the signal and what was found, instead of refusing the log — for analyses
+    that treat each joint from its own signals (distributed fault detection, sec. 5.3).
     """
     source = raw.meta.get("source", "log")
     try:
-        return _build(raw.streams, source, raw.meta, raw.t0_ns, joint_order, sort, raw.truth_values, fresh)
+        return _build(raw.streams, source, raw.meta, raw.t0_ns, joint_order, sort, raw.truth_values, fresh,
+                      drop_incomplete_joints)
     except BadInput as err:
         if str(err).startswith(source):
             raise
         raise BadInput(f"{source}: {err}") from None
 
 
-def _build(streams, source, meta, t0_ns, joint_order, sort, truth_values, fresh) -> JointLog:
+def _build(streams, source, meta, t0_ns, joint_order, sort, truth_values, fresh, drop_incomplete) -> JointLog:
     notes: list[str] = list(meta.get("alignment", []))
     streams = {s: prepare(st, s, source, sort, notes) for s, st in streams.items()}
+    if drop_incomplete:
+        streams, joint_order = _complete_joints(streams, joint_order, notes)
+    elif meta.get("format") == "csv":
+        _check_joint_sets(streams, source)
     joint_streams = {s: st for s, st in streams.items() if s in JOINT_SIGNALS}
     ref_name = "q" if "q" in joint_streams else next(iter(joint_streams), None)
     if ref_name is None:
@@ -133,6 +143,48 @@ def _build(streams, source, meta, t0_ns, joint_order, sort, truth_values, fresh)
     meta = dict(meta, alignment=notes, time_base=f"{ref_name} ({ref.topic})")
     make = JointLog.adopt if fresh else JointLog
     return make(t=ref.t, joint_names=names, truth=truth, meta=meta, t0_ns=t0_ns, **fields)
+
+
+def _check_joint_sets(streams: dict[str, Stream], source: str) -> None:
+    """A canonical CSV names each signal's joints column by column, so the sets can disagree."""
+    sets = {s: set(st.names) for s, st in streams.items() if s in JOINT_SIGNALS}
+    if len({frozenset(v) for v in sets.values()}) > 1:
+        detail = "; ".join(f"{s}: {sorted(v)}" for s, v in sets.items())
+        raise BadInput(f"{source}: joint-name mismatch between signals ({detail})")
+
+
+def _complete_joints(streams: dict[str, Stream], joint_order, notes: list[str]):
+    """The streams restricted to the joints every joint signal carries with finite samples only,
+    and ``joint_order`` restricted likewise; one note per joint left out. When no joint is
+    complete nothing is left out (the usual errors then name the problem)."""
+    joint_streams = {s: st for s, st in streams.items() if s in JOINT_SIGNALS}
+    names = list(dict.fromkeys(n for st in joint_streams.values() for n in st.names))
+    why = {n: _incomplete(n, joint_streams) for n in names}
+    keep = tuple(n for n in names if why[n] is None)
+    if not keep or len(keep) == len(names):
+        return streams, joint_order
+    for n in names:
+        if why[n] is not None:
+            notes.append(f"joint {n} left out: {why[n]}")
+    out = dict(streams)
+    for s, st in joint_streams.items():
+        idx = [st.names.index(n) for n in keep]
+        out[s] = Stream(st.t, st.values[:, idx], keep, st.topic)
+    order = None if joint_order is None else tuple(n for n in joint_order if n in keep)
+    return out, order
+
+
+def _incomplete(name: str, joint_streams: dict[str, Stream]) -> str | None:
+    """Why joint ``name``'s signals cannot make a log (None when they can)."""
+    for signal, st in joint_streams.items():
+        if name not in st.names:
+            return f"no {signal} for it (the {signal} signal has joints {list(st.names)})"
+        bad = ~np.isfinite(st.values[:, st.names.index(name)])
+        if bad.any():
+            k = int(np.argmax(bad))
+            return (f"its {signal} has {int(bad.sum())} empty or non-finite samples of {bad.size} "
+                    f"(first at t={st.t[k]:.6f} s, sample {k})")
+    return None
 
 
 def _joint_names(joint_streams, joint_order) -> tuple[str, ...]:

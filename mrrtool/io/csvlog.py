@@ -517,15 +517,7 @@ def _canonical_streams(table: _Table, t: np.ndarray, source: str) -> dict[str, S
             raise BadInput(f"{source}: {signal} columns {sorted(cols)} incomplete; expected {list(expected)}")
         names = tuple(cols)
         streams[signal] = Stream(t, table.stacked(list(cols.values())), names, f"{signal} columns")
-    _check_joint_sets(streams, source)
-    return streams
-
-
-def _check_joint_sets(streams: dict[str, Stream], source: str) -> None:
-    sets = {s: set(st.names) for s, st in streams.items() if s in JOINT_SIGNALS}
-    if len({frozenset(v) for v in sets.values()}) > 1:
-        detail = "; ".join(f"{s}: {sorted(v)}" for s, v in sets.items())
-        raise BadInput(f"{source}: joint-name mismatch between signals ({detail})")
+    return streams  # joints that differ between signals: ``align.build_log`` refuses or leaves them out
 
 
 def _plotjuggler_streams(table: _Table, t: np.ndarray, mapping: dict[str, Source]) -> dict[str, Stream]:
