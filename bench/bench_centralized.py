@@ -86,56 +86,64 @@ def sensor_variant(log, robot, sensor: str, t_fail: float, folder: Path, name: s
     return through_csv(log, folder, name, None if sensor == "columns absent" else t_fail)
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--seeds", type=int, default=6)
-    args = ap.parse_args()
-    robot = load_robot("mrr-2link")
+def study(robot, seeds: int, folder: Path) -> tuple[dict, list[float], list[float]]:
+    """Per (case, estimator) and method: j2's delays, false alarms, runs analysed, refusal, runs
+    bit-identical to healthy sensors; and, with healthy sensors, max |e_centralized − e_distributed|
+    of j2 (the filtered coupling δ_f) and the RMS of j2's distributed residual before T_f."""
     specs = [parse_threshold(m) for m in METHODS]
     rng = np.random.default_rng(2013)
-    # rows[(label, estimator)] -> per method: delays, false alarms, runs ok, refusals, identical
     rows: dict = {}
-    start = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp:
-        for _seed, fjoint, log in runs(args.seeds):
-            t_fail = float(rng.uniform(11.0, 28.0))
-            sensors = ("healthy",) if fjoint == "j1" else SENSORS
-            for est in ESTIMATORS:
-                settings = EstimatorSettings(estimator=est)
-                healthy = None
-                for sensor in sensors:
-                    label = "healthy, fault on j1" if fjoint == "j1" else sensor
-                    row = rows.setdefault((label, est), {m: {"delay": [], "false": 0, "ok": 0, "runs": 0,
-                                                             "same": 0, "refused": None, "missed": 0}
-                                                         for m in METHODS})
-                    try:
-                        data = sensor_variant(log, robot, sensor, t_fail, Path(tmp), sensor.replace(" ", "-"))
-                        dets = detect_multi(data, robot, specs, estimator=settings)
-                    except MrrError as err:
-                        for m in METHODS:
-                            row[m]["runs"] += 1
-                            row[m]["refused"] = row[m]["refused"] or (err.exit_code, str(err).replace(tmp + "/", ""))
-                        continue
-                    if sensor == "healthy":
-                        healthy = dets
-                    for m, det, ref in zip(METHODS, dets, healthy or dets):
-                        cell = row[m]
-                        j2 = det.joint("j2")
-                        cell["runs"] += 1
-                        cell["ok"] += 1
-                        cell["false"] += j2.false_alarms or 0
-                        watched = det.joint(fjoint) if fjoint else None
-                        if watched is not None:
-                            if watched.delay_ms is None:
-                                cell["missed"] += 1
-                            else:
-                                cell["delay"].append(watched.delay_ms)
-                        r2 = ref.joint("j2")
-                        cell["same"] += bool(np.array_equal(j2.e, r2.e) and np.array_equal(j2.alarm, r2.alarm))
-    elapsed = time.perf_counter() - start
-    print(f"{args.seeds} seeds x (no fault, fault on j1, fault on j2; kinds {', '.join(FAULT_KINDS)} in turn), "
-          f"30 s each, realistic noise; {elapsed:.0f} s")
-    print()
+    coupling, noise = [], []
+    for _seed, fjoint, log in runs(seeds):
+        t_fail = float(rng.uniform(11.0, 28.0))
+        sensors = ("healthy",) if fjoint == "j1" else SENSORS
+        healthy: dict = {}
+        for est in ESTIMATORS:
+            for sensor in sensors:
+                label = "healthy, fault on j1" if fjoint == "j1" else sensor
+                row = rows.setdefault((label, est), {m: {"delay": [], "false": 0, "ok": 0, "runs": 0, "same": 0,
+                                                         "refused": None, "missed": 0} for m in METHODS})
+                try:
+                    data = sensor_variant(log, robot, sensor, t_fail, folder, sensor.replace(" ", "-"))
+                    dets = detect_multi(data, robot, specs, estimator=EstimatorSettings(estimator=est))
+                except MrrError as err:
+                    for m in METHODS:
+                        row[m]["runs"] += 1
+                        row[m]["refused"] = row[m]["refused"] or (err.exit_code, str(err).replace(f"{folder}/", ""))
+                    continue
+                healthy.setdefault(est, dets)
+                for m, det, ref in zip(METHODS, dets, healthy[est]):
+                    cell, j2, r2 = row[m], det.joint("j2"), ref.joint("j2")
+                    cell["runs"] += 1
+                    cell["ok"] += 1
+                    cell["false"] += j2.false_alarms or 0
+                    if fjoint is not None:
+                        delay = det.joint(fjoint).delay_ms
+                        cell["missed"] += delay is None
+                        cell["delay"] += [] if delay is None else [delay]
+                    cell["same"] += bool(np.array_equal(j2.e, r2.e) and np.array_equal(j2.alarm, r2.alarm))
+        before = log.t < 29.0
+        e_d, e_c = (healthy[est][0].joint("j2").e[before] for est in ESTIMATORS)
+        coupling.append(float(np.max(np.abs(e_c - e_d))))
+        noise.append(float(np.sqrt(np.mean(e_d ** 2))))
+    return rows, coupling, noise
+
+
+def slip_scan(robot, counts=(16, 256, 1024, 4096, 8192, 16384)) -> list[tuple[int, float, int]]:
+    """Per slip size (counts): the jump of j2's centralized residual and its glr false alarms, on
+    the no-fault run of seed 0 with the slip at 20 s."""
+    log = fault_experiment(noise="realistic", seed=0)
+    settings = EstimatorSettings(estimator="centralized")
+    base = detect_multi(log, robot, [parse_threshold("glr")], estimator=settings)[0].joint("j2")
+    out = []
+    for c in counts:
+        det = detect_multi(encoder_failure(log, robot, "j1", "slip", 20.0, counts=c), robot,
+                           [parse_threshold("glr")], estimator=settings)[0].joint("j2")
+        out.append((c, float(np.max(np.abs(det.e - base.e))), det.false_alarms or 0))
+    return out
+
+
+def print_table(rows: dict, seeds: int) -> None:
     print("| j1's sensor | estimator | runs analysed | j2 delay glr, median / max ms | j2 false alarms glr "
           "| j2 delay sliding, median / max ms | j2 false alarms sliding | j2 bit-identical to healthy |")
     print("|---|---|---|---|---|---|---|---|")
@@ -162,9 +170,32 @@ def main():
     print()
     for k, (_, text) in enumerate(messages, 1):
         print(f"[{k}] {text}")
-    print(f"false alarms: alarm episodes on j2 in {2 * args.seeds} runs per row (no fault: the whole "
-          f"30 s; fault on j2: before T_f = 29 s); the fault-on-j1 row: its {args.seeds} runs. Delays over the "
-          "runs with a j2 fault (j1's delay in the fault-on-j1 row).")
+    print(f"false alarms: alarm episodes on j2 in {2 * seeds} runs per row (no fault: the whole 30 s; fault on j2: "
+          f"before T_f = 29 s); the fault-on-j1 row: its {seeds} runs. Delays over the runs with a j2 fault (j1's "
+          "delay in the fault-on-j1 row).")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=6)
+    args = ap.parse_args()
+    robot = load_robot("mrr-2link")
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        rows, coupling, noise = study(robot, args.seeds, Path(tmp))
+    scan = slip_scan(robot)
+    print(f"{args.seeds} seeds x (no fault, fault on j1, fault on j2; kinds {', '.join(FAULT_KINDS)} in turn), "
+          f"30 s each, realistic noise; {time.perf_counter() - start:.0f} s")
+    print()
+    print_table(rows, args.seeds)
+    print()
+    print(f"healthy sensors: the filtered coupling δ_f of j2 (max |e_centralized − e_distributed| before T_f) is "
+          f"{np.median(coupling):.2g} N·m (median over runs, max {max(coupling):.2g}); j2's distributed residual "
+          f"has RMS {np.median(noise):.2g} N·m")
+    print("slip of j1's encoder at 20 s (seed 0, no fault), centralized j2: counts -> residual jump N·m, glr false alarms")
+    for c, jump, fa in scan:
+        print(f"  {c:6d} counts ({c * 360 / (4 * robot.sensors.encoder_lines * robot.joint('j1').gear_ratio):.4f}°"
+              f" link): {jump:.2g} N·m, {fa} false alarm{'s' if fa != 1 else ''}")
 
 if __name__ == "__main__":
     main()
