@@ -86,14 +86,15 @@ def sensor_variant(log, robot, sensor: str, t_fail: float, folder: Path, name: s
     return through_csv(log, folder, name, None if sensor == "columns absent" else t_fail)
 
 
-def study(robot, seeds: int, folder: Path) -> tuple[dict, list[float], list[float]]:
+def study(robot, seeds: int, folder: Path) -> tuple[dict, dict]:
     """Per (case, estimator) and method: j2's delays, false alarms, runs analysed, refusal, runs
-    bit-identical to healthy sensors; and, with healthy sensors, max |e_centralized − e_distributed|
-    of j2 (the filtered coupling δ_f) and the RMS of j2's distributed residual before T_f."""
+    bit-identical to healthy sensors; and per run (``sizes``): with healthy sensors max
+    |e_centralized − e_distributed| of j2 before T_f (the filtered coupling δ_f) and the RMS of j2's
+    distributed residual; per encoder failure max |Δe| of j2's centralized residual."""
     specs = [parse_threshold(m) for m in METHODS]
     rng = np.random.default_rng(2013)
     rows: dict = {}
-    coupling, noise = [], []
+    sizes: dict = {"coupling": [], "noise": [], "frozen": [], "slip": []}
     for _seed, fjoint, log in runs(seeds):
         t_fail = float(rng.uniform(11.0, 28.0))
         sensors = ("healthy",) if fjoint == "j1" else SENSORS
@@ -112,6 +113,8 @@ def study(robot, seeds: int, folder: Path) -> tuple[dict, list[float], list[floa
                         row[m]["refused"] = row[m]["refused"] or (err.exit_code, str(err).replace(f"{folder}/", ""))
                     continue
                 healthy.setdefault(est, dets)
+                if est == "centralized" and sensor in ("frozen", "slip"):
+                    sizes[sensor].append(float(np.max(np.abs(dets[0].joint("j2").e - healthy[est][0].joint("j2").e))))
                 for m, det, ref in zip(METHODS, dets, healthy[est]):
                     cell, j2, r2 = row[m], det.joint("j2"), ref.joint("j2")
                     cell["runs"] += 1
@@ -124,9 +127,9 @@ def study(robot, seeds: int, folder: Path) -> tuple[dict, list[float], list[floa
                     cell["same"] += bool(np.array_equal(j2.e, r2.e) and np.array_equal(j2.alarm, r2.alarm))
         before = log.t < 29.0
         e_d, e_c = (healthy[est][0].joint("j2").e[before] for est in ESTIMATORS)
-        coupling.append(float(np.max(np.abs(e_c - e_d))))
-        noise.append(float(np.sqrt(np.mean(e_d ** 2))))
-    return rows, coupling, noise
+        sizes["coupling"].append(float(np.max(np.abs(e_c - e_d))))
+        sizes["noise"].append(float(np.sqrt(np.mean(e_d ** 2))))
+    return rows, sizes
 
 
 def slip_scan(robot, counts=(16, 256, 1024, 4096, 8192, 16384)) -> list[tuple[int, float, int]]:
@@ -182,16 +185,20 @@ def main():
     robot = load_robot("mrr-2link")
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        rows, coupling, noise = study(robot, args.seeds, Path(tmp))
+        rows, sizes = study(robot, args.seeds, Path(tmp))
     scan = slip_scan(robot)
     print(f"{args.seeds} seeds x (no fault, fault on j1, fault on j2; kinds {', '.join(FAULT_KINDS)} in turn), "
           f"30 s each, realistic noise; {time.perf_counter() - start:.0f} s")
     print()
     print_table(rows, args.seeds)
     print()
+    med = {k: (float(np.median(v)), max(v)) for k, v in sizes.items()}
     print(f"healthy sensors: the filtered coupling δ_f of j2 (max |e_centralized − e_distributed| before T_f) is "
-          f"{np.median(coupling):.2g} N·m (median over runs, max {max(coupling):.2g}); j2's distributed residual "
-          f"has RMS {np.median(noise):.2g} N·m")
+          f"{med['coupling'][0]:.2g} N·m (median over runs, max {med['coupling'][1]:.2g}); j2's distributed "
+          f"residual has RMS {med['noise'][0]:.2g} N·m")
+    for kind in ("frozen", "slip"):
+        print(f"j1 encoder {kind}: j2's centralized residual moves by max {med[kind][0]:.2g} N·m (median over runs, "
+              f"max {med[kind][1]:.2g})")
     print("slip of j1's encoder at 20 s (seed 0, no fault), centralized j2: counts -> residual jump N·m, glr false alarms")
     for c, jump, fa in scan:
         print(f"  {c:6d} counts ({c * 360 / (4 * robot.sensors.encoder_lines * robot.joint('j1').gear_ratio):.4f}°"
