@@ -62,6 +62,9 @@ class Analysis:
     robot : the built-in robot used when neither the caller nor the log names one.
     finding : the result's attribute that is true for a finding (exit code 1 when asked for).
     report_options : options the demo and the report pass unless a job sets them.
+    per_joint : each joint is analysed from its own signals alone, so ``read`` leaves out (with a
+        note in ``meta["alignment"]``) a joint whose columns are absent or not finite instead of
+        refusing the log (``io.read_log(..., drop_incomplete_joints=True)``).
     """
 
     name: str
@@ -76,6 +79,7 @@ class Analysis:
     robot: str = "mrr-2link"
     finding: str | None = None
     report_options: Mapping[str, Any] = field(default_factory=dict)
+    per_joint: bool = False
 
     def run_function(self) -> Callable[..., Any]:
         """The library runner itself (imports its module)."""
@@ -105,7 +109,8 @@ class Analysis:
         from .robot import load_robot, robot_for_log
 
         given = load_robot(robot) if robot else None
-        log = read_log(path, robot=given, topics=topics, sort=sort, profile=profile)
+        log = read_log(path, robot=given, topics=topics, sort=sort, profile=profile,
+                       drop_incomplete_joints=self.per_joint)
         return log, robot_for_log(log, given, default=self.robot).for_joints(log.joint_names)
 
 
@@ -138,7 +143,8 @@ ANALYSES: dict[str, Analysis] = _analyses(
     Analysis("detect-faults", "Fault detection", "mrrtool.analyses:detect_faults",
              "mrrtool.faults.detector:Detection", schema="mrrtool.detection",
              plot="mrrtool.plots.faults:plot_detection", summary="mrrtool.report:detection_summary",
-             section="mrrtool.demo:faults_section", finding="any_alarm", report_options={"threshold": "glr"}),
+             section="mrrtool.demo:faults_section", finding="any_alarm", report_options={"threshold": "glr"},
+             per_joint=True),
     Analysis("door-task", "Door task: multi-mode vs all-active", "mrrtool.demo:compare_door_tasks",
              "mrrtool.demo:DoorTaskComparison", reads="logs", schema="mrrtool.door-task-comparison",
              plot="mrrtool.plots.door_task:plot_door_task", section="mrrtool.demo:door_task_section",

@@ -124,7 +124,8 @@ def _analyse(name: str, log: JointLog | str | Path, robot: RobotModel | str | No
     if isinstance(spec, str) or spec is None:
         data, chosen = analysis.read(str(log), spec, topics=parsed["topics"], sort=parsed["sort"])
     else:  # a RobotModel: it orders the joints of the read too
-        data = read_log(str(log), robot=spec, topics=parsed["topics"], sort=parsed["sort"])
+        data = read_log(str(log), robot=spec, topics=parsed["topics"], sort=parsed["sort"],
+                        drop_incomplete_joints=analysis.per_joint)
         chosen = spec.for_joints(data.joint_names)
     return analysis.run(data, chosen, inputs=(str(log),), **parsed["options"])
 
