@@ -10,7 +10,10 @@ right-hand side read as 3 (p_{i+1} - p_{i-1}) (docs/design.md, Interpretations o
 
     eta_0 = v_init;  eta_{i-1} + 4 eta_i + eta_{i+1} = 3 (p_{i+1} - p_{i-1});  eta_{n-1} = v_final
 
-solved here as a banded system (``scipy.linalg.solve_banded``), all coordinates at once.
+solved here by forward elimination and back substitution (the Thomas algorithm), all
+coordinates at once: the matrix is diagonally dominant, so no pivoting is needed, and this is the
+elimination LAPACK's banded solver performs on it (the same numbers as ``scipy.linalg.solve_banded``,
+without importing ``scipy.linalg`` on the path of ``plan-path``; docs/design.md, Performance).
 """
 
 from __future__ import annotations
@@ -24,25 +27,29 @@ from .errors import BadInput
 
 def knot_slopes(p: np.ndarray, v_init, v_final) -> np.ndarray:
     """eta (n, d) of Eq. (4.13) for knots p (n, d) and end slopes v_init, v_final (d,)."""
-    from scipy.linalg import solve_banded
     p = np.asarray(p, dtype=float)
     if p.ndim == 1:
         p = p[:, None]
     n = p.shape[0]
     if n < 2:
         raise BadInput(f"a Hermite path needs at least 2 knots, got {n}")
-    v0 = np.broadcast_to(np.asarray(v_init, dtype=float), p.shape[1:])
-    v1 = np.broadcast_to(np.asarray(v_final, dtype=float), p.shape[1:])
-    ab = np.zeros((3, n))
-    ab[1, :] = 4.0
-    ab[1, 0] = ab[1, -1] = 1.0
-    ab[0, 2:] = 1.0  # upper diagonal: row i has 1 at column i+1 (rows 1..n-2)
-    ab[2, :-2] = 1.0  # lower diagonal: row i has 1 at column i-1 (rows 1..n-2)
-    rhs = np.empty_like(p)
-    rhs[0], rhs[-1] = v0, v1
+    eta = np.empty_like(p)
+    eta[0] = np.broadcast_to(np.asarray(v_init, dtype=float), p.shape[1:])
+    eta[-1] = np.broadcast_to(np.asarray(v_final, dtype=float), p.shape[1:])
     if n > 2:
-        rhs[1:-1] = 3.0 * (p[2:] - p[:-2])
-    return solve_banded((1, 1), ab, rhs)
+        eta[1:-1] = 3.0 * (p[2:] - p[:-2])
+    # rows: eta_0 alone; 1, 4, 1 on rows 1..n-2; eta_{n-1} alone
+    diag = [1.0] + [4.0] * (n - 2) + [1.0]
+    upper = [0.0] + [1.0] * (n - 2)  # row i's entry in column i+1
+    lower = [1.0] * (n - 2) + [0.0]  # row i+1's entry in column i
+    for i in range(n - 1):  # forward elimination: diag becomes U's diagonal
+        factor = lower[i] / diag[i]
+        diag[i + 1] = diag[i + 1] - factor * upper[i]
+        eta[i + 1] = eta[i + 1] - factor * eta[i]
+    eta[-1] = eta[-1] / diag[-1]
+    for i in range(n - 2, -1, -1):  # back substitution
+        eta[i] = (eta[i] - eta[i + 1] * upper[i]) / diag[i]
+    return eta
 
 
 @dataclass(frozen=True, eq=False)

@@ -44,10 +44,9 @@ import warnings
 import zlib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from ..errors import BadInput
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
@@ -58,6 +57,9 @@ from .columns import JointColumns, plain_columns
 from .detect import GZIP_MAGIC
 from .errors import TopicNotFound
 from .topics import DEFAULT_TOPICS, Source
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 HEADER_TAG = "# mrrtool "
 WRITE_BLOCK_ROWS = 100_000  # rows formatted per write (repr: shortest exact float text)
@@ -363,6 +365,8 @@ class _FieldCount(io.RawIOBase):
 
 def _strict(chunks):
     """The chunks of a pandas reader, with its data-loss warning (fields beyond the names) an error."""
+    import pandas as pd
+
     with warnings.catch_warnings():
         warnings.simplefilter("error", pd.errors.ParserWarning)
         yield from chunks
@@ -405,6 +409,8 @@ class _Table:
     @classmethod
     def read(cls, fh, columns: list[str], source: str, first_row: int) -> _Table:
         """Parse the rows of ``fh`` chunk by chunk (memory: the arrays, not the text)."""
+        import pandas as pd
+
         parts: dict[str, list[np.ndarray]] = {c: [] for c in columns}
         counts = dict.fromkeys(columns, 0)
         text: dict[str, tuple[int, str]] = {}
@@ -693,6 +699,8 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
     conversion is the same as the general CSV path ("inf" reads as inf there too). Returns None
     if any cell is empty, text or nan, or a row has the wrong width.
     """
+    import pandas as pd
+
     size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
     if size <= body_start:
         return None

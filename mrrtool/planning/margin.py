@@ -10,6 +10,7 @@ import numpy as np
 from ..kinematics import wrap_angle
 from .constraints import obstacle_clearance
 from .geometry import DoorGeometry, canonical_geometry, door_state, j4_position, pose_for_door
+from .grid import distance_to_false, region_of
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,8 +78,6 @@ def safe_margin(geom: DoorGeometry, phi_from: float, phi_to: float, nominal_q1=0
     nearest the nominal heading, q1 = ``nominal_q1``, q4 = 0), then arm IK within the joint
     limits and footprint-vs-leaf collision are checked. Canonical side (s = +1).
     """
-    from scipy import ndimage
-
     g = canonical_geometry(geom)
     phi = margin_angles(phi_from, phi_to, resolution_deg)
     L, (mx, my) = g.forearm, g.mount_xy
@@ -130,18 +129,16 @@ def safe_margin(geom: DoorGeometry, phi_from: float, phi_to: float, nominal_q1=0
     valid[kk, ii, jj] = obstacle_clearance(pose, phi[kk], g) > 0
     # the thesis steps outward from the nominal position until a check fails: keep the
     # connected region containing the nominal point of each slice
-    kept = np.zeros_like(valid)
-    depth = np.zeros(valid.shape)
+    seed = np.zeros_like(valid)
     for k in range(len(phi)):
-        lab, _ = ndimage.label(valid[k])
         d = nom[k, :2] - j4[k]
         i = int(round((d @ et[k] - t[0]) / resolution_m))
         j = int(round((d @ en[k] - n[0]) / resolution_m))
-        if 0 <= i < len(t) and 0 <= j < len(n) and lab[i, j] > 0:
-            kept[k] = lab == lab[i, j]
-        else:
-            kept[k] = valid[k]
-        depth[k] = ndimage.distance_transform_edt(kept[k]) * resolution_m
+        if 0 <= i < len(t) and 0 <= j < len(n):
+            seed[k, i, j] = True
+    seeded = (seed & valid).any(axis=(1, 2))
+    kept = np.where(seeded[:, None, None], region_of(valid, seed), valid)
+    depth = distance_to_false(kept) * resolution_m
     return SafeMargin(phi=phi, t=t, n=n, valid=kept, depth=depth, resolution=resolution_m)
 
 
