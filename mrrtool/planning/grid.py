@@ -17,7 +17,7 @@ def _run_ids(mask: np.ndarray) -> np.ndarray:
     """Id of the run of True cells along the last axis that holds each cell (any value on False)."""
     starts = mask.copy()
     starts[..., 1:] &= ~mask[..., :-1]
-    return np.cumsum(starts.ravel()).reshape(mask.shape)
+    return np.cumsum(starts.ravel(), dtype=np.int32).reshape(mask.shape)
 
 
 def region_of(mask: np.ndarray, seed: np.ndarray) -> np.ndarray:
@@ -27,20 +27,21 @@ def region_of(mask: np.ndarray, seed: np.ndarray) -> np.ndarray:
     region joins it entirely; alternating the two axes until nothing changes, so a convex
     region takes two or three passes.
     """
-    mask_t = np.ascontiguousarray(mask.swapaxes(1, 2))
-    ids, ids_t = _run_ids(mask), _run_ids(mask_t)
-    runs = int(ids.flat[-1]) + 1 if ids.size else 1  # the same number along either axis
-    region, count = seed & mask, -1
+    cells = np.flatnonzero(mask)
+    along_n = _run_ids(mask).ravel()[cells]  # each True cell's run along axis 2, and along axis 1
+    along_t = _run_ids(np.ascontiguousarray(mask.swapaxes(1, 2))).swapaxes(1, 2).ravel()[cells]
+    hit = np.zeros(max(int(along_n.max(initial=0)), int(along_t.max(initial=0))) + 1, dtype=bool)
+    region, count = seed.ravel()[cells], -1
     while True:
-        hit = np.zeros(runs, dtype=bool)
-        hit[ids[region]] = True
-        region_t = mask_t & np.ascontiguousarray((mask & hit[ids]).swapaxes(1, 2))
-        hit[:] = False
-        hit[ids_t[region_t]] = True
-        region = np.ascontiguousarray((mask_t & hit[ids_t]).swapaxes(1, 2))
+        for runs in (along_n, along_t):
+            hit[:] = False
+            hit[runs[region]] = True
+            region = hit[runs]
         now = int(region.sum())
         if now == count:
-            return region
+            out = np.zeros(mask.shape, dtype=bool)
+            out.ravel()[cells[region]] = True
+            return out
         count = now
 
 

@@ -117,15 +117,17 @@ def safe_margin(geom: DoorGeometry, phi_from: float, phi_to: float, nominal_q1=0
     else:
         nom = pose_for_door(phi, np.broadcast_to(nominal, phi.shape), 0.0, g)
     nom_yaw0 = nom[:, 2] - phi  # nominal heading in the J4 frame
-    pick = np.argmin(np.abs(wrap_angle(cand[:, None] - nom_yaw0[None, :, None, None])), axis=0)  # (K, T, N)
-    yaw0 = np.where(pick == 0, cand[0][None], cand[1][None])
-    joint_ok = np.where(pick == 0, branch_ok[0][None], branch_ok[1][None])
-    kk, ii, jj = np.nonzero(joint_ok)
+    # per slice, the branch nearest the nominal heading, on the cells where either branch holds
+    ci, cj = np.nonzero(branch_ok[0] | branch_ok[1])
+    cc = cand[:, ci, cj]
+    pick = np.argmin(np.abs(wrap_angle(cc[:, None] - nom_yaw0[None, :, None])), axis=0)  # (K, cells)
+    km, mm = np.nonzero(np.where(pick == 0, branch_ok[0][ci, cj][None], branch_ok[1][ci, cj][None]))
+    kk, ii, jj = km, ci[mm], cj[mm]
     valid = np.zeros((len(phi),) + tt.shape, dtype=bool)
     c, s_ = np.cos(phi[kk]), np.sin(phi[kk])
     px = j4[kk, 0] + c * tt[ii, jj] - s_ * nn[ii, jj]
     py = j4[kk, 1] + s_ * tt[ii, jj] + c * nn[ii, jj]
-    pose = np.stack([px, py, yaw0[kk, ii, jj] + phi[kk]], axis=-1)
+    pose = np.stack([px, py, cc[pick[km, mm], mm] + phi[kk]], axis=-1)
     valid[kk, ii, jj] = obstacle_clearance(pose, phi[kk], g) > 0
     # the thesis steps outward from the nominal position until a check fails: keep the
     # connected region containing the nominal point of each slice
