@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mrrtool.errors import BadInput
 from mrrtool.spline import hermite_path, knot_slopes
@@ -65,3 +67,19 @@ def test_formula_is_eq_4_10():
 def test_needs_two_knots():
     with pytest.raises(BadInput):
         hermite_path(np.array([[0.0, 0.0]]), [0, 0], [0, 0])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(2, 40), st.integers(1, 3), st.floats(-3, 3), st.integers(0, 2**32 - 1))
+def test_elimination_gives_lapacks_banded_solution_bit_for_bit(n, d, scale, seed):
+    from scipy.linalg import solve_banded
+
+    rng = np.random.default_rng(seed)
+    p = rng.normal(size=(n, d)) * 10.0**scale
+    v0, v1 = rng.normal(size=d), rng.normal(size=d)
+    ab = np.zeros((3, n))
+    ab[1, :] = 4.0
+    ab[1, 0] = ab[1, -1] = 1.0
+    ab[0, 2:] = ab[2, :-2] = 1.0
+    rhs = np.concatenate([v0[None], 3.0 * (p[2:] - p[:-2]), v1[None]])
+    np.testing.assert_array_equal(knot_slopes(p, v0, v1), solve_banded((1, 1), ab, rhs))

@@ -55,3 +55,23 @@ def test_help_shows_the_summaries():
     assert result.exit_code == 0
     for name, text in commands.SUMMARIES.items():
         assert f"{name}  " in result.output and text in result.output
+
+
+def test_plan_path_imports_no_scipy_pandas_or_plotting(tmp_path):
+    from click.testing import CliRunner
+    from door_logs import synth_log
+
+    from mrrtool.cli import cli
+    from mrrtool.io import write_log
+
+    write_log(synth_log(q_noise=5e-5, seed=3), tmp_path / "door.csv")
+    res = CliRunner().invoke(cli, ["estimate-door", str(tmp_path / "door.csv"), "--json"])
+    assert res.exit_code == 0, res.output
+    (tmp_path / "door.json").write_text(res.stdout)
+    body = f"""\
+import contextlib, io
+from mrrtool.cli import cli
+with contextlib.redirect_stdout(io.StringIO()):
+    cli.main(["plan-path", {str(tmp_path / "door.json")!r}, "-o", {str(tmp_path / "path.csv")!r}], standalone_mode=False)"""
+    assert [m for m in _loaded(body) if not m.startswith("mrrtool.commands.")] == []
+    assert (tmp_path / "path.csv").stat().st_size > 0
