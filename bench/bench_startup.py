@@ -7,17 +7,24 @@ Interleaved runs (each round runs every case once, in turn), medians printed:
 - the warm start of the compiled kernels: in one process, the first short simulation (kernels
   loaded from numba's cache) minus the second (target: at most 0.3 s), next to numba's own floor:
   the first call of one trivial cached kernel (numba initialises its typing and target registries
-  on first use, whatever the number of kernels).
+  on first use, whatever the number of kernels);
+- numba's first run: the same short simulation in a fresh process with an empty numba cache
+  folder, minus the warm run of the same script (the one-off compile; target: at most 2 s, or the
+  one-line note on stderr, whose presence is printed) -- ``--cold-rounds`` of the rounds run it;
+- a home folder nobody can write to and no cache folder set: the same run must exit 0 (compiling
+  without a cache, with its note); the read-only install itself is checked by tests/test_jit.py
+  (a copy of the package with every write permission removed).
 
 Figures only, no assertions. The machine is shared: figures measured while other jobs run are
 pessimistic, the ratios less so.
 
-    .venv/bin/python bench/bench_startup.py [--rounds 7]
+    .venv/bin/python bench/bench_startup.py [--rounds 7] [--cold-rounds 1]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -55,10 +62,22 @@ def _seconds_printed(script: Path) -> float:
     return float(out.stdout)
 
 
+def _first_run(script: Path, **env: str) -> tuple[float, int, str]:
+    """Wall time, exit code and stderr of ``script`` in a fresh process with the given
+    environment (numba's and the user cache folder variables removed first)."""
+    environment = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    environment.update(env)
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=environment)
+    return time.perf_counter() - t0, out.returncode, out.stderr
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=7)
-    rounds = parser.parse_args().rounds
+    parser.add_argument("--cold-rounds", type=int, default=1, help="rounds that also compile from an empty cache")
+    args = parser.parse_args()
+    rounds = args.rounds
     with tempfile.TemporaryDirectory() as tmp:
         warm_start, numba_floor = Path(tmp) / "warm_start.py", Path(tmp) / "numba_floor.py"
         warm_start.write_text(WARM_START)
@@ -77,9 +96,21 @@ def main() -> None:
         for script in (warm_start, numba_floor):  # compile once if the cache is cold
             _seconds_printed(script)
         times: dict[str, list[float]] = {name: [] for name in cases}
-        for _ in range(rounds):
+        cold: list[tuple[float, float]] = []  # (cold process, warm process) wall times
+        notes: list[str] = []
+        for r in range(rounds):
             for name, run in cases.items():
                 times[name].append(run())
+            if r < args.cold_rounds:
+                empty = tempfile.mkdtemp(dir=tmp, prefix="numba-cold-")
+                wall, code, err = _first_run(warm_start, NUMBA_CACHE_DIR=empty)
+                if code:
+                    raise SystemExit(f"cold run failed (exit {code}): {err.strip()[-300:]}")
+                cold.append((wall, _first_run(warm_start, NUMBA_CACHE_DIR=empty)[0]))
+                notes.append(next((line for line in err.splitlines() if "compiling" in line), ""))
+        blocker = Path(tmp) / "not-a-folder"
+        blocker.write_text("")  # a home below a regular file: nobody can create it
+        _, unwritable_code, unwritable_err = _first_run(warm_start, HOME=str(blocker / "home"))
     median = {name: statistics.median(values) for name, values in times.items()}
     peer = median["import numpy, pandas"]
     print(f"median of {rounds} interleaved rounds")
@@ -90,6 +121,15 @@ def main() -> None:
     print(f"  kernel warm start (cache load) {median['kernel warm start'] * 1e3:6.0f} ms  (target <= 300 ms)")
     print(f"  numba floor (one trivial kernel) {median['numba floor'] * 1e3:4.0f} ms  "
           f"-> warm start {median['kernel warm start'] / median['numba floor']:.2f}x numba's floor")
+    if cold:
+        compile_s = statistics.median(c - w for c, w in cold)
+        print(f"  numba first run (empty cache)  {statistics.median(c for c, _ in cold):7.2f} s, of which compiling "
+              f"{compile_s:.2f} s ({compile_s / statistics.median(w for _, w in cold):.1f}x the warm run of the "
+              f"same script; target <= 2 s or a note); note on stderr: "
+              + (f"yes ({notes[0].strip()!r})" if all(notes) else "NO"))
+    note = next((line.strip() for line in unwritable_err.splitlines() if "compiling" in line), "none")
+    print(f"  unwritable home, no cache folder set: exit {unwritable_code} (target 0), note: {note!r}; "
+          "read-only install: tests/test_jit.py")
 
 
 if __name__ == "__main__":
