@@ -6,9 +6,10 @@ interpreters, timed after the imports, in interleaved rounds (each round runs ev
 turn); medians of the wall time printed, each as a ratio to the faster peer of the same run
 (target: at most 1.2x), and of the CPU time (less disturbed by other jobs on a shared machine).
 Peers: ``pandas.read_csv`` with the C engine (its default float converter, and
-``float_precision="round_trip"``), and with the pyarrow engine when pyarrow is installed (it is
-not a dependency). ``--before DIR`` (a folder with an older ``mrrtool`` package) adds that code as
-a case of the same rounds. Every case's values are checked to be bit-identical to the file's
+``float_precision="round_trip"``), with the pyarrow engine when pyarrow is installed, and
+``polars.read_csv`` when polars is installed (neither is a dependency; the fastest peer is the
+reference). ``--before DIR`` (a folder with an older ``mrrtool`` package) adds that code as a
+case of the same rounds. Every case's values are checked to be bit-identical to the file's
 repr text (the 17-digit round trip). Figures only; the machine is shared, so absolute figures
 measured while other jobs run are pessimistic, the ratios less so.
 
@@ -33,6 +34,7 @@ CASES = {
     "pandas c round_trip": "pandas-rt",
     "pandas c default": "pandas",
     "pandas pyarrow": "pyarrow",
+    "polars read_csv": "polars",
     "mrrtool read_log": "mrrtool",
 }
 
@@ -49,6 +51,13 @@ def measure(kind: str, path: str) -> None:
         log = read_log(path)
         seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
         block = np.column_stack([c for name, c in log.columns().items() if name != "time"])
+    elif kind == "polars":
+        import polars as pl
+
+        t0, c0 = time.perf_counter(), time.process_time()
+        frame = pl.read_csv(path)
+        seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+        block = frame.drop("time").to_numpy()
     else:
         options = {"pandas-rt": {"engine": "c", "float_precision": "round_trip"},
                    "pandas": {"engine": "c"}, "pyarrow": {"engine": "pyarrow"}}[kind]
@@ -91,8 +100,9 @@ def main() -> None:
     from bench_read import generate
 
     path = generate(args.n)["csv"]
+    optional = {"pyarrow": "pyarrow", "polars": "polars"}  # peers run only where installed
     cases = {name: (kind, None) for name, kind in CASES.items()
-             if kind != "pyarrow" or importlib.util.find_spec("pyarrow") is not None}
+             if kind not in optional or importlib.util.find_spec(optional[kind]) is not None}
     if args.before:
         cases["mrrtool before"] = ("mrrtool", args.before)
     times: dict[str, list[float]] = {name: [] for name in cases}
@@ -106,7 +116,7 @@ def main() -> None:
             sums[name].add(r["checksum"])
     median = {name: statistics.median(v) for name, v in times.items()}
     cpu_median = {name: statistics.median(v) for name, v in cpu.items()}
-    peers = [n for n in cases if n.startswith("pandas")]
+    peers = [n for n in cases if not n.startswith("mrrtool")]
     fastest = min(peers, key=median.__getitem__)
     size = path.stat().st_size
     print(f"CSV read of {path.name} ({size / 1e6:.0f} MB, {args.n} rows x 19 floats); nproc={os.cpu_count()}, "
