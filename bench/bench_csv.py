@@ -45,6 +45,7 @@ def measure(kind: str, path: str) -> None:
     import pandas as pd
 
     if kind == "mrrtool":
+        import mrrtool.io.csvlog  # noqa: F401 -- the reader's own module, imported like pandas above
         from mrrtool.io import read_log
 
         t0, c0 = time.perf_counter(), time.process_time()
