@@ -90,10 +90,10 @@ def j4_position(phi, geom: DoorGeometry) -> np.ndarray:
     """J4 (..., 2) in {G}: knob - l4 u(wrist direction); the wrist direction is the leaf's
     outward-facing normal reversed, -n = (s sin phi, -cos phi), turned by ``grasp_yaw``."""
     phi = np.asarray(phi, dtype=float)
-    k = knob_position(phi, geom)
+    c, s = np.cos(phi), np.sin(phi)  # the knob's, computed once (knob_position)
     w = geom.wrist
-    wd = np.arctan2(-np.cos(phi), geom.side * np.sin(phi)) + geom.grasp_yaw
-    return k - w * np.stack([np.cos(wd), np.sin(wd)], axis=-1)
+    wd = np.arctan2(-c, geom.side * s) + geom.grasp_yaw
+    return np.stack([geom.side * geom.radius * c - w * np.cos(wd), geom.radius * s - w * np.sin(wd)], axis=-1)
 
 
 def j1_position(pose: np.ndarray, geom: DoorGeometry) -> np.ndarray:
