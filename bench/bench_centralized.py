@@ -106,7 +106,7 @@ def study(robot, seeds: int, folder: Path) -> tuple[dict, dict]:
                                                          "refused": None, "missed": 0} for m in METHODS})
                 try:
                     data = sensor_variant(log, robot, sensor, t_fail, folder, sensor.replace(" ", "-"))
-                    dets = detect_multi(data, robot, specs, estimator=EstimatorSettings(estimator=est))
+                    dets = detect_multi(data, robot, specs, estimator=EstimatorSettings(estimator=est), history=True)
                 except MrrError as err:
                     for m in METHODS:
                         row[m]["runs"] += 1
@@ -137,11 +137,11 @@ def slip_scan(robot, counts=(16, 256, 1024, 4096, 8192, 16384)) -> list[tuple[in
     the no-fault run of seed 0 with the slip at 20 s."""
     log = fault_experiment(noise="realistic", seed=0)
     settings = EstimatorSettings(estimator="centralized")
-    base = detect_multi(log, robot, [parse_threshold("glr")], estimator=settings)[0].joint("j2")
+    base = detect_multi(log, robot, [parse_threshold("glr")], estimator=settings, history=True)[0].joint("j2")
     out = []
     for c in counts:
         det = detect_multi(encoder_failure(log, robot, "j1", "slip", 20.0, counts=c), robot,
-                           [parse_threshold("glr")], estimator=settings)[0].joint("j2")
+                           [parse_threshold("glr")], estimator=settings, history=True)[0].joint("j2")
         out.append((c, float(np.max(np.abs(det.e - base.e))), det.false_alarms or 0))
     return out
 

@@ -1,32 +1,39 @@
 """Benchmark of the fault detector: prints figures, asserts nothing.
 
-1. detector core: joint-samples/s of ``faults.detect`` (filters + adaptive law + residual
-   evaluation + isolation) on 1 h of a 6-joint, 1 kHz log (target ≥ 5 M/s, i.e. ≤ 5 s);
-2. end to end from a ROS2 MCAP: time to read the file into a JointLog vs time to detect (target:
-   detection ≤ 50 % of the read time);
-3. streaming (--follow core): µs per sample for the 6-joint robot.
+1. detector core: joint-samples/s of ``faults.detect`` (one compiled pass per joint: filters,
+   adaptive law, residual evaluation; isolation of the first alarm) per residual method, with one
+   and two worker threads, as a ratio to a memory-bound floor measured in the same run (a compiled
+   loop that reads each joint's three input columns once and writes one flag per sample);
+2. scaling: detection time of 4× the log (64 vs 16 min at the default --minutes) — linear is 4;
+3. memory: peak allocation of ``detect`` (tracemalloc) against the bytes of the log's arrays;
+4. end to end: ``mrrtool detect-faults run.csv`` against a process that only reads the same CSV
+   with ``read_log``, on a 5-minute 2-joint CSV, both as fresh processes (interleaved, medians);
+5. streaming (--follow core): µs per sample for the 6-joint robot.
 
-The log is the simulator's fault experiment (2-link MRR, realistic noise), three seeds side by side
-as joints j1..j6, tiled to the requested length. The machine is shared: wall-clock figures
-measured while other work runs are pessimistic; CPU time (process_time) is printed beside them.
+The log is the simulator's fault experiment (2-link MRR, realistic noise), three seeds side by
+side as joints j1..j6, tiled to the requested length. Wall-clock figures are medians of
+interleaved repeats; this machine is shared, so read the ratios, not the absolute values.
 
-    .venv/bin/python bench/bench_faults.py [--minutes 60] [--no-mcap]
+    .venv/bin/python bench/bench_faults.py [--minutes 60] [--repeat 3] [--methods glr,sliding,cusum,bound]
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
-from mrrtool import JointLog, load_robot, read_log, write_log
+from mrrtool import JointLog, load_robot
 from mrrtool.faults.detector import detect
-from mrrtool.faults.estimator import EstimatorSettings
 from mrrtool.faults.follow import StreamingDetector
 from mrrtool.faults.thresholds import parse_threshold
 from mrrtool.sim.scenarios import fault_experiment
@@ -53,29 +60,96 @@ def big_log(minutes: float) -> JointLog:
     return JointLog(t=t, joint_names=tuple(f"j{i + 1}" for i in range(6)), **sig, meta={"robot": "mrr-6x"})
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--minutes", type=float, default=60.0)
-    ap.add_argument("--no-mcap", action="store_true")
-    args = ap.parse_args()
-    robot = six_joint_robot()
-    log = big_log(args.minutes)
-    js = log.n_samples * log.n_joints
-    print(f"log: {log.n_samples} samples x {log.n_joints} joints = {js / 1e6:.1f} M joint-samples "
-          f"({log.duration / 60:.1f} min at 1 kHz)")
-    detect(log.replace(t=log.t[:2000], q=log.q[:2000], dq=log.dq[:2000], tau_cmd=log.tau_cmd[:2000],
-                       tau_s=log.tau_s[:2000]), robot)  # compile / warm caches
-    for label, est, thr in [("distributed/gradient + sliding (defaults)", EstimatorSettings(), "sliding"),
-                            ("distributed/normalized + cusum", EstimatorSettings(adaptation="normalized"), "cusum"),
-                            ("distributed/gradient + bound", EstimatorSettings(), "bound")]:
-        t0, c0 = time.perf_counter(), time.process_time()
-        det = detect(log, robot, estimator=est, threshold=parse_threshold(thr))
-        el, cpu = time.perf_counter() - t0, time.process_time() - c0
-        print(f"detector core [{label}]: wall {el:.2f} s -> {js / el / 1e6:.1f} M joint-samples/s; "
-              f"CPU {cpu:.2f} s -> {js / cpu / 1e6:.1f} M/s (target >= 5 M/s); "
-              f"alarms: {sum(j.alarm_any for j in det.joints)}")
-        del det
+@njit(nogil=True)
+def _floor_pass(dq, tau_cmd, tau_s, flag):
+    """The floor: every joint's three input columns read once, one flag written per sample."""
+    for j in range(dq.shape[1]):
+        for k in range(dq.shape[0]):
+            flag[k, j] = dq[k, j] + tau_cmd[k, j] > tau_s[k, j]
 
+
+def floor_rate(log: JointLog) -> float:
+    flag = np.empty(log.dq.shape, dtype=np.bool_)
+    _floor_pass(log.dq[:10], log.tau_cmd[:10], log.tau_s[:10], flag[:10])
+    t0 = time.perf_counter()
+    _floor_pass(log.dq, log.tau_cmd, log.tau_s, flag)
+    return log.dq.size / (time.perf_counter() - t0)
+
+
+def timed_detect(log, robot, method: str, workers: int) -> float:
+    t0 = time.perf_counter()
+    detect(log, robot, threshold=parse_threshold(method), workers=workers)
+    return time.perf_counter() - t0
+
+
+def head(log: JointLog, n: int) -> JointLog:
+    return log.replace(t=log.t[:n], q=log.q[:n], dq=log.dq[:n], tau_cmd=log.tau_cmd[:n], tau_s=log.tau_s[:n])
+
+
+def core(log, robot, methods, repeat):
+    js = log.n_samples * log.n_joints
+    for m in methods:
+        detect(head(log, 2000), robot, threshold=parse_threshold(m))  # compile / load the kernel
+    floors, times = [], {(m, w): [] for m in methods for w in (1, 2)}
+    for _ in range(repeat):  # interleaved
+        floors.append(floor_rate(log))
+        for m in methods:
+            for w in (1, 2):
+                times[m, w].append(timed_detect(log, robot, m, w))
+    floor = statistics.median(floors)
+    print(f"memory-bound floor (one read of the inputs, one flag out): {floor / 1e6:.0f} M joint-samples/s")
+    print("| residual method | 1 thread, M joint-samples/s | 2 threads | 2 threads / floor |")
+    print("|---|---|---|---|")
+    for m in methods:
+        r1, r2 = (js / statistics.median(times[m, w]) for w in (1, 2))
+        print(f"| {m} | {r1 / 1e6:.1f} | {r2 / 1e6:.1f} | {r2 / floor:.2f} |")
+
+
+def scaling(robot, minutes: float, method: str, repeat: int) -> None:
+    small, large = big_log(minutes / 4), big_log(minutes)
+    detect(head(small, 2000), robot, threshold=parse_threshold(method))
+    t_small, t_large = [], []
+    for _ in range(repeat):
+        t_small.append(timed_detect(small, robot, method, 0))
+        t_large.append(timed_detect(large, robot, method, 0))
+    ratio = statistics.median(t_large) / statistics.median(t_small)
+    print(f"scaling [{method}]: {minutes:g} min / {minutes / 4:g} min of log = {ratio:.2f}x the time "
+          "(linear: 4; target <= 4.4)")
+
+
+def memory(log, robot, method: str) -> None:
+    inputs = sum(getattr(log, s).nbytes for s in ("t", "q", "dq", "tau_cmd", "tau_s"))
+    tracemalloc.start()
+    detect(log, robot, threshold=parse_threshold(method))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    print(f"memory [{method}]: detect allocates at most {peak / 1e6:.0f} MB beside the log's arrays "
+          f"({inputs / 1e6:.0f} MB): peak {(inputs + peak) / inputs:.2f}x the input arrays (target <= 1.5)")
+
+
+def end_to_end(repeat: int) -> None:
+    exe = Path(sys.executable).with_name("mrrtool")
+    with tempfile.TemporaryDirectory(prefix="bench_faults_") as tmp:
+        csv = Path(tmp) / "run.csv"
+        subprocess.run([str(exe), "simulate", "fault-experiment", "--duration", "300", "--fault", "ramp",
+                        "--fault-time", "200", "-o", str(csv)], check=True, capture_output=True)
+        runs = {"read_log": [sys.executable, "-c", f"from mrrtool import read_log; read_log({str(csv)!r})"],
+                "detect-faults": [str(exe), "detect-faults", str(csv), "--json"]}
+        times: dict[str, list[float]] = {k: [] for k in runs}
+        for _ in range(repeat + 1):  # the first round warms the file cache and the kernel cache
+            for k, cmd in runs.items():
+                t0 = time.perf_counter()
+                done = subprocess.run(cmd, capture_output=True)
+                times[k].append(time.perf_counter() - t0)
+                if done.returncode not in (0, 1):
+                    raise SystemExit(f"{' '.join(cmd)}: exit {done.returncode}: {done.stderr.decode()[-300:]}")
+        med = {k: statistics.median(v[1:]) for k, v in times.items()}
+        print(f"end to end, 5 min 2-joint CSV ({csv.stat().st_size / 1e6:.0f} MB): read_log process "
+              f"{med['read_log']:.2f} s, detect-faults {med['detect-faults']:.2f} s = "
+              f"{med['detect-faults'] / med['read_log']:.2f}x (target <= 1.6)")
+
+
+def streaming(log, robot) -> None:
     sd = StreamingDetector(robot, log.joint_names, threshold=parse_threshold("sliding"))
     m = 20000
     t0 = time.perf_counter()
@@ -84,23 +158,26 @@ def main():
     el = time.perf_counter() - t0
     print(f"streaming (--follow core, 6 joints): {el / m * 1e6:.1f} us/sample (1 kHz budget: 1000 us)")
 
-    if not args.no_mcap:
-        tmp = Path(tempfile.mkdtemp(prefix="bench_faults_", dir="/tmp"))
-        path = tmp / "big.mcap"
-        t0 = time.perf_counter()
-        write_log(log, path)
-        print(f"wrote {path} ({path.stat().st_size / 1e6:.0f} MB) in {time.perf_counter() - t0:.1f} s")
-        t0, c0 = time.perf_counter(), time.process_time()
-        back = read_log(path, robot=robot)
-        t_read, c_read = time.perf_counter() - t0, time.process_time() - c0
-        t0, c0 = time.perf_counter(), time.process_time()
-        detect(back, robot)
-        t_det, c_det = time.perf_counter() - t0, time.process_time() - c0
-        print(f"end to end from ROS2 MCAP: read wall {t_read:.2f} s (CPU {c_read:.2f} s), detect wall {t_det:.2f} s "
-              f"(CPU {c_det:.2f} s) -> detection adds {100 * t_det / t_read:.0f} % of the read time "
-              f"(CPU: {100 * c_det / c_read:.0f} %; target <= 50 %)")
-        os.remove(path)
-        tmp.rmdir()
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--minutes", type=float, default=60.0)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--methods", default="glr,sliding,cusum,bound")
+    args = ap.parse_args()
+    methods = args.methods.split(",")
+    robot = six_joint_robot()
+    log = big_log(args.minutes)
+    print(f"log: {log.n_samples} samples x {log.n_joints} joints = {log.n_samples * log.n_joints / 1e6:.1f} M "
+          f"joint-samples ({log.duration / 60:.1f} min at 1 kHz)")
+    core(log, robot, methods, args.repeat)
+    for m in methods:
+        memory(log, robot, m)
+    del log
+    for m in methods:
+        scaling(robot, args.minutes * 64 / 60, m, args.repeat)
+    end_to_end(args.repeat + 2)
+    streaming(big_log(1), robot)
 
 
 if __name__ == "__main__":

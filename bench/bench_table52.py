@@ -126,7 +126,7 @@ def fault_free(noise: str, settings: EstimatorSettings) -> tuple[dict[str, int],
     ratios = spread = ""
     for seed in seeds:
         log = simulated(None, "fault", "j1", noise, seed=seed)
-        dets = detect_multi(log, ROBOT, SPECS, estimator=settings, theta0_pct=30.0)
+        dets = detect_multi(log, ROBOT, SPECS, estimator=settings, theta0_pct=30.0, history=not ratios)
         for e, det in zip(EVALUATIONS, dets):
             count[e] += sum(j.false_alarms for j in det.joints)
         if not ratios:

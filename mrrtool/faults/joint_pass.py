@@ -12,10 +12,14 @@ history (r, Y_f, stuck, breakaway, stick allowance, e, θ̂, statistic, threshol
 for the samples of an asked-for window: the whole log for ``--residuals``, ``--plot`` or
 ``detect(history=True)``; the seconds around an alarm that ``isolation`` needs (the pass is then
 run again up to the end of that window).
+
+The pass is compiled once per residual method, on first use, with the method a constant: the
+compiler then keeps only that method's code in the loop (``_pass``).
 """
 
 from __future__ import annotations
 
+from functools import cache
 from typing import NamedTuple
 
 import numpy as np
@@ -84,14 +88,31 @@ def run_pass(fe: FrontEnd, law: AdaptiveLaw, test: ResidualTest, theta0, dq, tau
     lo, hi = keep if keep is not None else (n, n)
     hist = history_arrays(lo, hi)
     th0, th1, th2, th3 = (float(x) for x in theta0)
-    out = _pass(fe, filter_memory(), law, (th0, th1, th2, th3), test, residual_buffers(test), residual_memory(test),
-                dq, tau_cmd, tau_s, delta, tt, n, alarm, *hist)
+    out = _pass(test.method)(fe, filter_memory(), law, (th0, th1, th2, th3), test, residual_buffers(test),
+                             residual_memory(test), dq, tau_cmd, tau_s, delta, tt, n, alarm, hist)
     return Summary(*out), hist
 
 
-@njit(cache=True, nogil=True)
-def _pass(fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, tt, n, alarm,
-          lo, r_out, yf_out, stuck_out, brk_out, stick_out, e_out, theta_out, stat_out, level_out):
+@cache
+def _pass(method: int):
+    """The pass compiled for one residual method, on its first use.
+
+    ``method`` is a constant of the kernel (a closure variable, part of numba's cache key), so the
+    compiler drops the other methods' code from the loop: one loop holding all six runs several
+    times slower than any one of them, and compiles only what a run uses.
+    """
+
+    @njit(cache=True, nogil=True)
+    def kernel(fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, tt, n, alarm, hist):
+        return _pass_of(method, fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, tt, n, alarm, hist)
+
+    return kernel
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _pass_of(method, fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, tt, n, alarm, hist):
+    """The loop of ``run_pass`` for residual method ``method``; returns the fields of ``Summary``."""
+    lo, r_out, yf_out, stuck_out, brk_out, stick_out, e_out, theta_out, stat_out, level_out = hist
     first, last_quiet, closest = -1, -1, 0
     peak_e, peak_stat, best = 0.0, -np.inf, -np.inf
     level_first, level_closest = np.nan, np.nan
@@ -104,7 +125,7 @@ def _pass(fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, tt, 
         y = fmem.y
         yf = (y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
         e, theta_next = predict_and_adapt(law, theta, r, yf[0], yf[1], yf[2], yf[3])
-        stat, level, rmem = residual_step(test, buf, rmem, k, t, e, yf, theta, y[STICK], stuck, brk)
+        stat, level, rmem = residual_step(method, test, buf, rmem, k, t, e, yf, theta, y[STICK], stuck, brk)
         on = stat > level
         alarm[k] = on
         if abs(e) > peak_e:

@@ -19,6 +19,10 @@ only the windows of past samples are arrays (``ResidualBuffers``). (Arrays insid
 tuples would cost numba a reference count per access, several times the arithmetic.) The
 builders that fill the constants from the user's settings live in ``estimator`` and
 ``thresholds``.
+
+The steps are inlined into the loops that call them (numba's ``inline="always"``), except the
+GLR's baseline fit and slope search: inlining them would add seconds to every first compile for
+little gain beside their own cost (a 5 × 5 solve per sample).
 """
 
 from __future__ import annotations
@@ -160,15 +164,21 @@ def residual_memory(test: ResidualTest) -> ResidualMemory:
 
 
 def residual_buffers(test: ResidualTest) -> ResidualBuffers:
-    """Empty windows sized for ``test``."""
-    cap = test.window + 1
-    ring = test.cusum_guard + 1
+    """Empty windows sized for ``test``; the sliding and CUSUM rings hold a power of two samples
+    (at least what they must keep), so positions wrap by masking rather than division."""
+    cap = _power_of_two(test.window + 1)
+    ring = _power_of_two(test.cusum_guard + 1)
     glr = test.method == GLR
     slots = test.glr_slots if glr else 1
     delay = test.glr_delay if glr else 0
-    return ResidualBuffers(np.zeros(test.guard + 1), np.zeros(cap, dtype=np.int64), np.zeros(cap), np.zeros(ring),
+    return ResidualBuffers(np.zeros(_power_of_two(test.guard + 1)), np.zeros(cap, dtype=np.int64), np.zeros(cap), np.zeros(ring),
                            np.zeros(ring), np.zeros(slots), np.full(slots, -1, dtype=np.int64), np.zeros((5, 5)),
                            np.zeros(5), np.zeros((delay + 1, 6)), np.zeros(4), np.zeros((7, 5)))
+
+
+def _power_of_two(n: int) -> int:
+    """The least power of two ≥ n (n ≥ 1)."""
+    return 1 << (n - 1).bit_length()
 
 
 # ------------------------------------------------------------------------------------------------
@@ -275,21 +285,22 @@ def sliding_level(test, buf, mem, k, ae):
     ring, idx, val = buf.ring, buf.idx, buf.val
     g = test.guard
     window = test.window
-    cap = window + 1
-    ring[k % (g + 1)] = ae
+    ring_mask = ring.shape[0] - 1  # buffer sizes are powers of two: positions by masking
+    mask = idx.shape[0] - 1
+    ring[k & ring_mask] = ae
     if k < g:
         return ae + test.eps, mem
     kin = k - g  # push |e|[k − G] into the monotone deque, drop what left the window
-    vin = ring[kin % (g + 1)]
+    vin = ring[kin & ring_mask]
     head, tail = mem.head, mem.tail
-    while tail > head and val[(tail - 1) % cap] <= vin:
+    while tail > head and val[(tail - 1) & mask] <= vin:
         tail -= 1
-    idx[tail % cap] = kin
-    val[tail % cap] = vin
+    idx[tail & mask] = kin
+    val[tail & mask] = vin
     tail += 1
-    while idx[head % cap] <= kin - window:
+    while idx[head & mask] <= kin - window:
         head += 1
-    level = test.margin * val[head % cap] + test.eps if k >= window + g else ae + test.eps
+    level = test.margin * val[head & mask] + test.eps if k >= window + g else ae + test.eps
     return level, ResidualMemory(head, tail, mem.e_prev, mem.mu, mem.mad, mem.since, mem.gp, mem.gm)
 
 
@@ -324,9 +335,10 @@ def cusum_update(test, buf, mem, k, e, stuck, brk):
         mu = mu + test.lam * (x - mu)
         mad = mad + test.lam * (abs(x - mu) - mad)
     g = test.cusum_guard
-    buf.ring_mu[k % (g + 1)] = mu
-    buf.ring_s[k % (g + 1)] = mad * MAD_TO_SIGMA
-    i = (k - g) % (g + 1) if k >= g else 0
+    mask = buf.ring_mu.shape[0] - 1
+    buf.ring_mu[k & mask] = mu
+    buf.ring_s[k & mask] = mad * MAD_TO_SIGMA
+    i = (k - g) & mask if k >= g else 0
     mud = mu if quiet else buf.ring_mu[i]  # during a reversal the delayed baseline must not lag
     sd = max(buf.ring_s[i], test.floor)
     if stuck:  # stuck: only torque beyond (1 + allow) × the nominal breakaway counts
@@ -360,7 +372,7 @@ def cusum_stat(test, buf, mem, k, e, stuck, brk):
     return g, mem
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def slope_glr(test, buf, k, z, restart):
     """The GLR statistic for a change in slope of z (Basseville & Nikiforov 1993, sec. 2.4.3):
 
@@ -395,7 +407,7 @@ def slope_glr(test, buf, k, z, restart):
     return best
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def solve_ridge(A, ridge, b, w):
     """w[6] = (A + ridge·I)⁻¹ b for a symmetric positive semi-definite (5, 5) A and ridge > 0, by
     Cholesky into rows 1–5 of the scratch ``w`` (indexed element by element: no allocation and no
@@ -418,7 +430,7 @@ def solve_ridge(A, ridge, b, w):
         w[6, i] = acc / w[1 + i, i]
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def drift_innovation(test, buf, k, x, yf, learn):
     """(ε, scale): the innovation x less a baseline model fitted on data at least ``glr_delay``
     samples old, and that model's residual scale.
@@ -464,7 +476,7 @@ def drift_innovation(test, buf, k, x, yf, learn):
     return eps, scale
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
     """(max(g/h, G/h_G), memory): the CUSUM for steps, and the slope GLR for drifts on the
     innovation less its delayed baseline model (``drift_innovation``), each against its own
@@ -480,29 +492,32 @@ def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def dead_zone_level(test, tt, ae, yf, theta, stick_f):
+def dead_zone_level(method, test, tt, ae, yf, theta, stick_f):
     """The threshold of the memoryless methods: fixed, bound (App. 2 Eq. 2.9), adaptive (Eq. 5.44)."""
-    if test.method == FIXED:
+    if method == FIXED:
         return test.value
-    if test.method == BOUND:
+    if method == BOUND:
         return bound_level(test, yf, theta, stick_f)
     return ae + test.eps if tt <= test.t_c else test.rho_c
 
 
 @njit(cache=True, nogil=True, inline="always")
-def residual_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
+def residual_step(method, test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
     """(stat, level, memory) of sample k; alarm = stat > level.
 
+    ``method`` is ``test.method``, passed apart so that a kernel taking it as a compile-time
+    constant (``numba.literally``) is specialised to that one method: left to a run-time branch,
+    the code of all six in one loop runs about seven times slower than any one of them.
     ``yf`` and ``theta`` are Y_f and θ̂[k] (4-tuples), ``stick_f`` the filtered stick allowance.
     """
     ae = abs(e)
-    if test.method == SLIDING:
+    if method == SLIDING:
         level, mem = sliding_level(test, buf, mem, k, ae)
         return ae, level, mem
-    if test.method == CUSUM:
+    if method == CUSUM:
         stat, mem = cusum_stat(test, buf, mem, k, e, stuck, brk)
         return stat, test.h, mem
-    if test.method == GLR:
+    if method == GLR:
         stat, mem = glr_stat(test, buf, mem, k, e, yf, stuck, brk)
         return stat, 1.0, mem
-    return ae, dead_zone_level(test, tt, ae, yf, theta, stick_f), mem
+    return ae, dead_zone_level(method, test, tt, ae, yf, theta, stick_f), mem

@@ -208,7 +208,8 @@ def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=No
 def _evaluate_loop(test, buf, mem, tt, e, Yf, theta, stick_f, stuck, brk, stat, level):
     """``steps.residual_step`` over a whole joint."""
     for k in range(e.shape[0]):
-        stat[k], level[k], mem = residual_step(test, buf, mem, k, tt[k], e[k], (Yf[k, 0], Yf[k, 1], Yf[k, 2], Yf[k, 3]),
+        stat[k], level[k], mem = residual_step(test.method, test, buf, mem, k, tt[k], e[k],
+                                               (Yf[k, 0], Yf[k, 1], Yf[k, 2], Yf[k, 3]),
                                                (theta[k, 0], theta[k, 1], theta[k, 2], theta[k, 3]), stick_f[k],
                                                stuck[k], brk[k])
 

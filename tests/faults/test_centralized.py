@@ -32,8 +32,8 @@ def run():
 @pytest.mark.parametrize("kind", ["frozen", "slip"])
 def test_distributed_j2_is_bit_for_bit_unchanged_when_j1_encoder_fails(run, robot, kind):
     failed = encoder_failure(run, robot, "j1", kind, T_FAIL)
-    for healthy, broken in zip(detect_multi(run, robot, SPECS, estimator=DISTRIBUTED),
-                               detect_multi(failed, robot, SPECS, estimator=DISTRIBUTED)):
+    for healthy, broken in zip(detect_multi(run, robot, SPECS, estimator=DISTRIBUTED, history=True),
+                               detect_multi(failed, robot, SPECS, estimator=DISTRIBUTED, history=True)):
         a, b = healthy.joint("j2"), broken.joint("j2")
         for field in ("e", "stat", "threshold", "alarm", "theta_final"):
             assert np.array_equal(getattr(a, field), getattr(b, field)), field
@@ -44,8 +44,8 @@ def test_distributed_j2_is_bit_for_bit_unchanged_when_j1_encoder_fails(run, robo
 
 def test_centralized_j2_residual_moves_by_the_coupling_of_a_slip_and_false_alarms(run, robot):
     failed = encoder_failure(run, robot, "j1", "slip", T_FAIL)
-    healthy = detect_multi(run, robot, SPECS, estimator=CENTRALIZED)
-    broken = detect_multi(failed, robot, SPECS, estimator=CENTRALIZED)
+    healthy = detect_multi(run, robot, SPECS, estimator=CENTRALIZED, history=True)
+    broken = detect_multi(failed, robot, SPECS, estimator=CENTRALIZED, history=True)
     diff = np.abs(broken[0].joint("j2").e - healthy[0].joint("j2").e)
     # δ_f of Eq. (5.15) for parallel axes: I_m2 f * q̈_1 = I_m2 (α q̇_1 − β f * q̇_1 − ...); the slip
     # of one motor revolution (2π/γ link side) puts a·Δq/h on q̇_1 in the first sample, a the drive's
@@ -63,8 +63,8 @@ def test_centralized_j2_residual_moves_by_the_coupling_of_a_slip_and_false_alarm
 
 def test_centralized_j2_residual_follows_a_frozen_j1_encoder(run, robot):
     failed = encoder_failure(run, robot, "j1", "frozen", T_FAIL)
-    healthy = detect(run, robot, estimator=CENTRALIZED).joint("j2").e
-    broken = detect(failed, robot, estimator=CENTRALIZED).joint("j2").e
+    healthy = detect(run, robot, estimator=CENTRALIZED, history=True).joint("j2").e
+    broken = detect(failed, robot, estimator=CENTRALIZED, history=True).joint("j2").e
     # q̇_1 falls from its value to 0 (through the drive's filter): f * (I_m2 Δq̈_1) peaks near α I_m2 |q̇_1|
     k = int(np.searchsorted(run.t, T_FAIL))
     expected = 1.0 * robot.joint("j2").rotor_inertia * abs(run.dq[k - 1, 0])
@@ -77,9 +77,9 @@ def test_centralized_refuses_a_log_without_the_lower_joint(run, robot):
                        tau_s=run.tau_s[:, 1:], meta={"source": "run.csv"})
     with pytest.raises(MissingSignal, match=r"^run.csv: the centralized estimator needs q and dq of j1 "
                                             r"\(below j2 in robot mrr-2link\)"):
-        detect(only_j2, robot, estimator=CENTRALIZED)
-    alone = detect(only_j2, robot).joint("j2").e  # the distributed one needs nothing from j1
-    assert np.array_equal(alone, detect(run, robot).joint("j2").e)
+        detect(only_j2, robot, estimator=CENTRALIZED, history=True)
+    alone = detect(only_j2, robot, history=True).joint("j2").e  # the distributed one needs nothing from j1
+    assert np.array_equal(alone, detect(run, robot, history=True).joint("j2").e)
 
 
 @pytest.fixture(scope="module")
