@@ -96,7 +96,7 @@ def stream_step(fronts, laws, tests, filters, memories, buffers, theta: np.ndarr
         yf = (y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
         th = (theta[j, 0], theta[j, 1], theta[j, 2], theta[j, 3])
         e, th_next = predict_and_adapt(laws[j], th, r, yf[0], yf[1], yf[2], yf[3])
-        out.stat[j], out.level[j], memories[j] = residual_step(tests[j].method, tests[j], buffers[j], memories[j],
+        out.stat[j], out.level[j], memories[j] = residual_step(tests[j], buffers[j], memories[j],
                                                                k, tt, e, yf, th, y[STICK], stuck, brk)
         out.r[j] = r
         out.e[j] = e

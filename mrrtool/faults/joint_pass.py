@@ -26,17 +26,27 @@ import numpy as np
 
 from ..jit import njit
 from .steps import (
+    BOUND,
+    CUSUM,
+    FIXED,
+    GLR,
+    SLIDING,
     STICK,
     YF,
     AdaptiveLaw,
     FrontEnd,
     ResidualTest,
+    adaptive_step,
+    bound_step,
+    cusum_step,
     filter_memory,
+    fixed_step,
     front_end_step,
+    glr_step,
     predict_and_adapt,
     residual_buffers,
     residual_memory,
-    residual_step,
+    sliding_step,
 )
 
 QUIET = 0.2  # the statistic counts as quiet at or below this fraction of its threshold
@@ -97,60 +107,66 @@ def run_pass(fe: FrontEnd, law: AdaptiveLaw, test: ResidualTest, theta0, dq, tau
 def _pass(method: int):
     """The pass compiled for one residual method, on its first use.
 
-    ``method`` is a constant of the kernel (a closure variable, part of numba's cache key), so the
-    compiler drops the other methods' code from the loop: one loop holding all six runs several
-    times slower than any one of them, and compiles only what a run uses.
+    ``method`` is a constant of the kernel (a closure variable, part of numba's cache key): the
+    compiler drops the other methods' branches before it inlines the steps, so the loop holds
+    only that method's code and compiles only what a run uses (one loop holding all six, as
+    ``steps.residual_step`` does, runs several times slower and compiles several times longer).
     """
 
     @njit(cache=True, nogil=True)
     def kernel(fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, tt, n, alarm, hist):
-        return _pass_of(method, fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, tt, n, alarm, hist)
+        lo, r_out, yf_out, stuck_out, brk_out, stick_out, e_out, theta_out, stat_out, level_out = hist
+        first, last_quiet, closest = -1, -1, 0
+        peak_e, peak_stat, best = 0.0, -np.inf, -np.inf
+        level_first, level_closest = np.nan, np.nan
+        coupled = delta.shape[0] > 0
+        for k in range(n):
+            t = tt[k]
+            r, stuck, brk, fmem = front_end_step(fe, fmem, k, t, dq[k], tau_cmd[k], tau_s[k])
+            if coupled:
+                r -= delta[k]
+            y = fmem.y
+            yf = (y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
+            e, theta_next = predict_and_adapt(law, theta, r, yf[0], yf[1], yf[2], yf[3])
+            if method == SLIDING:
+                stat, level, rmem = sliding_step(test, buf, rmem, k, t, e, yf, theta, y[STICK], stuck, brk)
+            elif method == CUSUM:
+                stat, level, rmem = cusum_step(test, buf, rmem, k, t, e, yf, theta, y[STICK], stuck, brk)
+            elif method == GLR:
+                stat, level, rmem = glr_step(test, buf, rmem, k, t, e, yf, theta, y[STICK], stuck, brk)
+            elif method == BOUND:
+                stat, level, rmem = bound_step(test, buf, rmem, k, t, e, yf, theta, y[STICK], stuck, brk)
+            elif method == FIXED:
+                stat, level, rmem = fixed_step(test, buf, rmem, k, t, e, yf, theta, y[STICK], stuck, brk)
+            else:
+                stat, level, rmem = adaptive_step(test, buf, rmem, k, t, e, yf, theta, y[STICK], stuck, brk)
+            on = stat > level
+            alarm[k] = on
+            if abs(e) > peak_e:
+                peak_e = abs(e)
+            if stat > peak_stat:
+                peak_stat = stat
+            ratio = stat / level if 0.0 < level < np.inf else 0.0
+            if ratio > best:
+                best, closest, level_closest = ratio, k, level
+            if first < 0:
+                if on:
+                    first, level_first = k, level
+                elif stat <= QUIET * level:
+                    last_quiet = k
+            if k >= lo:
+                i = k - lo
+                r_out[i] = r
+                stuck_out[i] = stuck
+                brk_out[i] = brk
+                stick_out[i] = y[STICK]
+                e_out[i] = e
+                stat_out[i] = stat
+                level_out[i] = level
+                for c in range(4):
+                    yf_out[i, c] = yf[c]
+                    theta_out[i, c] = theta[c]
+            theta = theta_next
+        return first, peak_e, peak_stat, level_first, closest, level_closest, last_quiet, theta
 
     return kernel
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _pass_of(method, fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, tt, n, alarm, hist):
-    """The loop of ``run_pass`` for residual method ``method``; returns the fields of ``Summary``."""
-    lo, r_out, yf_out, stuck_out, brk_out, stick_out, e_out, theta_out, stat_out, level_out = hist
-    first, last_quiet, closest = -1, -1, 0
-    peak_e, peak_stat, best = 0.0, -np.inf, -np.inf
-    level_first, level_closest = np.nan, np.nan
-    coupled = delta.shape[0] > 0
-    for k in range(n):
-        t = tt[k]
-        r, stuck, brk, fmem = front_end_step(fe, fmem, k, t, dq[k], tau_cmd[k], tau_s[k])
-        if coupled:
-            r -= delta[k]
-        y = fmem.y
-        yf = (y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
-        e, theta_next = predict_and_adapt(law, theta, r, yf[0], yf[1], yf[2], yf[3])
-        stat, level, rmem = residual_step(method, test, buf, rmem, k, t, e, yf, theta, y[STICK], stuck, brk)
-        on = stat > level
-        alarm[k] = on
-        if abs(e) > peak_e:
-            peak_e = abs(e)
-        if stat > peak_stat:
-            peak_stat = stat
-        ratio = stat / level if 0.0 < level < np.inf else 0.0
-        if ratio > best:
-            best, closest, level_closest = ratio, k, level
-        if first < 0:
-            if on:
-                first, level_first = k, level
-            elif stat <= QUIET * level:
-                last_quiet = k
-        if k >= lo:
-            i = k - lo
-            r_out[i] = r
-            stuck_out[i] = stuck
-            brk_out[i] = brk
-            stick_out[i] = y[STICK]
-            e_out[i] = e
-            stat_out[i] = stat
-            level_out[i] = level
-            for c in range(4):
-                yf_out[i, c] = yf[c]
-                theta_out[i, c] = theta[c]
-        theta = theta_next
-    return first, peak_e, peak_stat, level_first, closest, level_closest, last_quiet, theta

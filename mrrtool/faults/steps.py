@@ -20,9 +20,9 @@ tuples would cost numba a reference count per access, several times the arithmet
 builders that fill the constants from the user's settings live in ``estimator`` and
 ``thresholds``.
 
-The steps are inlined into the loops that call them (numba's ``inline="always"``), except the
-GLR's baseline fit and slope search: inlining them would add seconds to every first compile for
-little gain beside their own cost (a 5 × 5 solve per sample).
+The steps are inlined into the loops that call them (numba's ``inline="always"``): a call to a
+compiled function that takes the buffers' arrays costs a reference count per array, more than
+the arithmetic of most steps.
 """
 
 from __future__ import annotations
@@ -366,13 +366,6 @@ def cusum_update(test, buf, mem, k, e, stuck, brk):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def cusum_stat(test, buf, mem, k, e, stuck, brk):
-    """(max(g⁺, g⁻), memory) of the two-sided CUSUM (``cusum_update``)."""
-    g, _, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
-    return g, mem
-
-
-@njit(cache=True, nogil=True)
 def slope_glr(test, buf, k, z, restart):
     """The GLR statistic for a change in slope of z (Basseville & Nikiforov 1993, sec. 2.4.3):
 
@@ -407,7 +400,7 @@ def slope_glr(test, buf, k, z, restart):
     return best
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def solve_ridge(A, ridge, b, w):
     """w[6] = (A + ridge·I)⁻¹ b for a symmetric positive semi-definite (5, 5) A and ridge > 0, by
     Cholesky into rows 1–5 of the scratch ``w`` (indexed element by element: no allocation and no
@@ -430,7 +423,7 @@ def solve_ridge(A, ridge, b, w):
         w[6, i] = acc / w[1 + i, i]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def drift_innovation(test, buf, k, x, yf, learn):
     """(ε, scale): the innovation x less a baseline model fitted on data at least ``glr_delay``
     samples old, and that model's residual scale.
@@ -476,7 +469,7 @@ def drift_innovation(test, buf, k, x, yf, learn):
     return eps, scale
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
     """(max(g/h, G/h_G), memory): the CUSUM for steps, and the slope GLR for drifts on the
     innovation less its delayed baseline model (``drift_innovation``), each against its own
@@ -492,32 +485,62 @@ def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def dead_zone_level(method, test, tt, ae, yf, theta, stick_f):
-    """The threshold of the memoryless methods: fixed, bound (App. 2 Eq. 2.9), adaptive (Eq. 5.44)."""
-    if method == FIXED:
-        return test.value
-    if method == BOUND:
-        return bound_level(test, yf, theta, stick_f)
-    return ae + test.eps if tt <= test.t_c else test.rho_c
+def fixed_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
+    """fixed: |e| against the constant level."""
+    return abs(e), test.value, mem
 
 
 @njit(cache=True, nogil=True, inline="always")
-def residual_step(method, test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
-    """(stat, level, memory) of sample k; alarm = stat > level.
+def bound_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
+    """bound: |e| against the parameter-error bound (App. 2 Eq. 2.9)."""
+    return abs(e), bound_level(test, yf, theta, stick_f), mem
 
-    ``method`` is ``test.method``, passed apart so that a kernel taking it as a compile-time
-    constant (``numba.literally``) is specialised to that one method: left to a run-time branch,
-    the code of all six in one loop runs about seven times slower than any one of them.
-    ``yf`` and ``theta`` are Y_f and θ̂[k] (4-tuples), ``stick_f`` the filtered stick allowance.
-    """
+
+@njit(cache=True, nogil=True, inline="always")
+def adaptive_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
+    """adaptive: |e| against |e| + ε until t_c, then the calibrated dead zone ρ_c (Eq. 5.44)."""
     ae = abs(e)
-    if method == SLIDING:
-        level, mem = sliding_level(test, buf, mem, k, ae)
-        return ae, level, mem
-    if method == CUSUM:
-        stat, mem = cusum_stat(test, buf, mem, k, e, stuck, brk)
-        return stat, test.h, mem
-    if method == GLR:
-        stat, mem = glr_stat(test, buf, mem, k, e, yf, stuck, brk)
-        return stat, 1.0, mem
-    return ae, dead_zone_level(method, test, tt, ae, yf, theta, stick_f), mem
+    return ae, (ae + test.eps if tt <= test.t_c else test.rho_c), mem
+
+
+@njit(cache=True, nogil=True, inline="always")
+def sliding_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
+    """sliding: |e| against the window maximum (Remark 7, ``sliding_level``)."""
+    ae = abs(e)
+    level, mem = sliding_level(test, buf, mem, k, ae)
+    return ae, level, mem
+
+
+@njit(cache=True, nogil=True, inline="always")
+def cusum_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
+    """cusum: max(g⁺, g⁻) against h (``cusum_update``)."""
+    g, _, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
+    return g, test.h, mem
+
+
+@njit(cache=True, nogil=True, inline="always")
+def glr_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
+    """glr: max(g/h, G/h_G) against 1 (``glr_stat``)."""
+    stat, mem = glr_stat(test, buf, mem, k, e, yf, stuck, brk)
+    return stat, 1.0, mem
+
+
+@njit(cache=True, nogil=True)
+def residual_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk):
+    """(stat, level, memory) of sample k by ``test.method``; alarm = stat > level.
+
+    ``yf`` and ``theta`` are Y_f and θ̂[k] (4-tuples), ``stick_f`` the filtered stick allowance.
+    A loop over many samples of one method calls that method's step instead (``joint_pass``):
+    this run-time choice keeps all six in the loop, which then runs several times slower.
+    """
+    if test.method == SLIDING:
+        return sliding_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk)
+    if test.method == CUSUM:
+        return cusum_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk)
+    if test.method == GLR:
+        return glr_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk)
+    if test.method == BOUND:
+        return bound_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk)
+    if test.method == FIXED:
+        return fixed_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk)
+    return adaptive_step(test, buf, mem, k, tt, e, yf, theta, stick_f, stuck, brk)

@@ -19,7 +19,7 @@ Every method returns ``stat`` (the quantity tested) and ``threshold`` series; al
   g⁺ = max(0, g⁺ + n − ν), g⁻ = max(0, g⁻ − n − ν); stat = max(g⁺, g⁻), threshold = h.
   While the joint sticks, and for ``release_s`` after it breaks away, only deviations beyond a
   multiple of the nominal breakaway count and the baseline re-learns fast: at each reversal w steps
-  by twice the friction error (see ``steps.cusum_stat``).
+  by twice the friction error (see ``steps.cusum_update``).
 - ``glr``: the CUSUM above for steps and, on the same normalised innovation n, the GLR test for a
   change in slope (Basseville & Nikiforov 1993, sec. 2.4.3; ``steps.slope_glr``) for drifts: the
   log-likelihood ratio of n_i = b (i − j + 1) after a change time j against n_i = 0, maximised
@@ -208,7 +208,7 @@ def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=No
 def _evaluate_loop(test, buf, mem, tt, e, Yf, theta, stick_f, stuck, brk, stat, level):
     """``steps.residual_step`` over a whole joint."""
     for k in range(e.shape[0]):
-        stat[k], level[k], mem = residual_step(test.method, test, buf, mem, k, tt[k], e[k],
+        stat[k], level[k], mem = residual_step(test, buf, mem, k, tt[k], e[k],
                                                (Yf[k, 0], Yf[k, 1], Yf[k, 2], Yf[k, 3]),
                                                (theta[k, 0], theta[k, 1], theta[k, 2], theta[k, 3]), stick_f[k],
                                                stuck[k], brk[k])
