@@ -11,6 +11,8 @@ Pipeline per joint (only that joint's τ_cmd, τ_s, q̇ — the distributed prop
                  slope-change test for drifts, Basseville & Nikiforov; the default)
 - ``steps``      the per-sample arithmetic of the three stages above, compiled once (numba) and
                  shared by the batch loops and the streaming detector
+- ``joint_pass``  the batch path: the three stages in one compiled pass per joint, per-sample
+                 history only when asked
 - ``isolation``  free-swinging / ramp / saturated / unknown by a BIC hypothesis test on the residual
                  since the estimated change time (fault model Eq. 5.1, 5.4)
 - ``detector``   ``detect`` → ``Detection`` (schema ``mrrtool.detection/1``)

@@ -60,7 +60,10 @@ def test_default_peak_wrist_torque_near_the_passive_threshold(default_run):
     s = default_run.summary
     thr = s["passive_threshold_nm"]
     assert thr == pytest.approx(2.02)
-    assert abs(s["peak_wrist_torque_nm"] - thr) <= 0.5
+    # the peak is J4's breakaway at the threshold plus its sliding friction, the wrist's inertia and
+    # the grasp's damping (docs/design.md, Chapter 4 numbers): 2.44 N m measured, so above the
+    # threshold by 0.3-0.5 N m (0.06 N m either side for seeds and noise)
+    assert 0.3 <= s["peak_wrist_torque_nm"] - thr <= 0.5
     # the pull along the approach axis is the large force component (Fig. 4.10)
     assert s["peak_pull_force_n"] > s["peak_lateral_force_n"]
     # the hinge clamp's 10 N m at r = 0.84 m needs ~12 N of pull
@@ -113,9 +116,9 @@ def test_heading_offset_2deg():
     run = run_door_task(heading_offset_deg=2.0, noise="none")
     s = run.summary
     assert s["success"]
-    # thesis: 3 N m. Ours stays at the DAUJ's passive threshold (2.02 N m) plus the viscous and
-    # stick-slip margin of the slow base: 2.23 N m measured; 2.5 leaves 0.27 N m for seeds/noise
-    assert s["peak_wrist_torque_nm"] <= 2.5
+    # thesis: 3 N m. Ours stays at the DAUJ's passive threshold (2.02 N m) plus the margin of J4's
+    # first breakaway (docs/design.md, Chapter 4 numbers): 2.38 N m measured (noise off, so exact)
+    assert 2.3 <= s["peak_wrist_torque_nm"] <= 2.45
     # the true path is the plan turned by 2 deg about the hinge: the base ends ~2 deg off
     tr = run.log.truth
     end_true = math.atan2(tr["base_true_y"][-1], tr["base_true_x"][-1])
