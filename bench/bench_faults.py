@@ -14,7 +14,7 @@ The log is the simulator's fault experiment (2-link MRR, realistic noise), three
 side as joints j1..j6, tiled to the requested length. Wall-clock figures are medians of
 interleaved repeats; this machine is shared, so read the ratios, not the absolute values.
 
-    .venv/bin/python bench/bench_faults.py [--minutes 60] [--repeat 3] [--methods glr,sliding,cusum,bound]
+    .venv/bin/python bench/bench_faults.py [--minutes 60] [--repeat 3] [--methods glr,sliding,cusum,bound] [--only PART]
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ def floor_rate(log: JointLog) -> float:
     return log.dq.size / (time.perf_counter() - t0)
 
 
-def timed_detect(log, robot, method: str, workers: int) -> float:
+def timed_detect(log, robot, method: str, workers: int | None) -> float:
     t0 = time.perf_counter()
     detect(log, robot, threshold=parse_threshold(method), workers=workers)
     return time.perf_counter() - t0
@@ -90,7 +90,8 @@ def core(log, robot, methods, repeat):
     js = log.n_samples * log.n_joints
     for m in methods:
         detect(head(log, 2000), robot, threshold=parse_threshold(m))  # compile / load the kernel
-    floors, times = [], {(m, w): [] for m in methods for w in (1, 2)}
+    floors: list[float] = []
+    times: dict[tuple[str, int], list[float]] = {(m, w): [] for m in methods for w in (1, 2)}
     for _ in range(repeat):  # interleaved
         floors.append(floor_rate(log))
         for m in methods:
@@ -110,8 +111,8 @@ def scaling(robot, minutes: float, method: str, repeat: int) -> None:
     detect(head(small, 2000), robot, threshold=parse_threshold(method))
     t_small, t_large = [], []
     for _ in range(repeat):
-        t_small.append(timed_detect(small, robot, method, 0))
-        t_large.append(timed_detect(large, robot, method, 0))
+        t_small.append(timed_detect(small, robot, method, None))
+        t_large.append(timed_detect(large, robot, method, None))
     ratio = statistics.median(t_large) / statistics.median(t_small)
     print(f"scaling [{method}]: {minutes:g} min / {minutes / 4:g} min of log = {ratio:.2f}x the time "
           "(linear: 4; target <= 4.4)")
@@ -164,20 +165,25 @@ def main():
     ap.add_argument("--minutes", type=float, default=60.0)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--methods", default="glr,sliding,cusum,bound")
+    ap.add_argument("--only", choices=("core", "scaling", "end-to-end", "streaming"), help="run one part")
     args = ap.parse_args()
     methods = args.methods.split(",")
     robot = six_joint_robot()
-    log = big_log(args.minutes)
-    print(f"log: {log.n_samples} samples x {log.n_joints} joints = {log.n_samples * log.n_joints / 1e6:.1f} M "
-          f"joint-samples ({log.duration / 60:.1f} min at 1 kHz)")
-    core(log, robot, methods, args.repeat)
-    for m in methods:
-        memory(log, robot, m)
-    del log
-    for m in methods:
-        scaling(robot, args.minutes * 64 / 60, m, args.repeat)
-    end_to_end(args.repeat + 2)
-    streaming(big_log(1), robot)
+    if args.only in (None, "core"):
+        log = big_log(args.minutes)
+        print(f"log: {log.n_samples} samples x {log.n_joints} joints = {log.n_samples * log.n_joints / 1e6:.1f} M "
+              f"joint-samples ({log.duration / 60:.1f} min at 1 kHz)")
+        core(log, robot, methods, args.repeat)
+        for m in methods:
+            memory(log, robot, m)
+        del log
+    if args.only in (None, "scaling"):
+        for m in methods:
+            scaling(robot, args.minutes * 64 / 60, m, args.repeat)
+    if args.only in (None, "end-to-end"):
+        end_to_end(args.repeat + 2)
+    if args.only in (None, "streaming"):
+        streaming(big_log(1), robot)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,9 @@ from .joint_pass import run_pass
 from .thresholds import JointCalibration, ThresholdSpec, alarm_episodes, residual_test
 
 SCHEMA = "mrrtool.detection/1"
+#: joint-samples above which ``detect`` runs the joints in threads by default (the kernels release
+#: the GIL; below, ~0.1 s of work at the slowest method, a pool is not worth starting)
+THREADED_SIZE = 100_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,7 +209,7 @@ def detect(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | N
         so detection needs little memory beyond the log.
     workers : int, optional
         Threads running the joints in parallel (the compiled pass releases the GIL); default one
-        per core for logs of more than a million joint-samples, else one.
+        per core for logs of more than ``THREADED_SIZE`` joint-samples, else one.
     inputs : tuple of str
         Input paths recorded in the result.
 
@@ -302,7 +305,8 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
                               np.empty(0) if delta is None else delta[:, i], isolate_faults, history, truth)
                 for spec in thresholds]
 
-    n_workers = workers or (min(log.n_joints, os.cpu_count() or 1) if log.n_samples * log.n_joints > 1_000_000 else 1)
+    big = log.n_samples * log.n_joints > THREADED_SIZE
+    n_workers = workers or (min(log.n_joints, os.cpu_count() or 1) if big else 1)
     if n_workers > 1 and log.n_joints > 1:
         from concurrent.futures import ThreadPoolExecutor
 

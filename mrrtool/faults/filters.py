@@ -3,10 +3,11 @@
 Every filtered signal is the convolution x_f = f * x (transfer α/(s+β), zero initial state at
 the first sample). The convolution is discretised *exactly* for an input that is linear between
 samples (first-order hold, "foh") or constant between samples (zero-order hold, "zoh") and run
-with ``scipy.signal.lfilter`` — no Euler loops. FOH is the default for measured signals (q̇, τ_s
-vary continuously); a command held by the drive over each sample period is exactly ZOH. The
-detector's front end runs the same recursion sample by sample (``steps.front_end_step``, in
-lfilter's order of operations, so the two agree bit for bit).
+as the exact recursion y[k] = b0 x[k] + b1 x[k−1] + a y[k−1] (compiled, ``steps.filter_columns``;
+the order of operations of ``scipy.signal.lfilter``) — no Euler loops. FOH is the default for
+measured signals (q̇, τ_s vary continuously); a command held by the drive over each sample
+period is exactly ZOH. The detector's front end runs the same recursion sample by sample
+(``steps.front_end_step``, in the same order of operations, so the two agree bit for bit).
 
 The acceleration-free term of Eq. (5.10)–(5.12), by integration by parts (the thesis prints f(t) * M q̇
 where (5.11) has ḟ(t) * M q̇; docs/design.md, Interpretations of the thesis):
@@ -53,13 +54,13 @@ def lowpass(x: np.ndarray, alpha: float, beta: float, dt: float, hold: str = "fo
     ----------
     x : (N,) or (N, K) samples at a uniform step ``dt`` (s).
     """
-    from scipy.signal import lfilter
+    from .steps import filter_columns
 
     x = np.asarray(x, dtype=np.float64)
     b0, b1, a = coefficients(alpha, beta, dt, hold)
-    # initial state makes y[0] = 0 (the convolution integral over an empty interval)
-    zi = -b0 * x[:1]
-    y, _ = lfilter([b0, b1], [1.0, -a], x, axis=0, zi=zi)
+    y = np.empty(x.shape)
+    if x.shape[0]:  # y[0] = 0: the convolution integral over an empty interval
+        filter_columns(x.reshape(x.shape[0], -1), b0, b1, a, y.reshape(x.shape[0], -1))
     return y
 
 

@@ -200,6 +200,16 @@ def _lowpass(fe, u, u_prev, y):
     return fe.b0 * u + (fe.b1 * u_prev + fe.a * y)
 
 
+@njit(cache=True, nogil=True)
+def filter_columns(x, b0, b1, a, y):
+    """y[k] = b0 x[k] + (b1 x[k−1] + a y[k−1]) down each column of the (N, K) ``x``, y[0] = 0
+    (``filters.lowpass``; the order of operations of ``_lowpass``)."""
+    for c in range(x.shape[1]):
+        y[0, c] = 0.0
+        for k in range(1, x.shape[0]):
+            y[k, c] = b0 * x[k, c] + (b1 * x[k - 1, c] + a * y[k - 1, c])
+
+
 @njit(cache=True, nogil=True, inline="always")
 def front_end_step(fe, mem, k, tt, v, tau_cmd, tau_s):
     """One sample of a joint: (r, stuck, breakaway, memory after the sample).

@@ -64,3 +64,17 @@ def test_bad_filter_arguments_and_jitter():
     t2 = t.copy()
     t2[5] += 0.5 * H
     assert timing_jitter(t2) == pytest.approx(0.5, rel=1e-6)
+
+
+@pytest.mark.parametrize("shape", [(700,), (300, 3), (1,), (0, 2)])
+def test_lowpass_is_scipy_lfilter_bit_for_bit(shape):
+    """The compiled recursion is lfilter's (direct form II transposed, initial state −b0·x[0] so
+    y[0] = 0), operation for operation; also on a strided column view."""
+    from scipy.signal import lfilter
+
+    x = np.random.default_rng(3).normal(size=shape)
+    b0, b1, a = coefficients(AL, BE, H)
+    want = lfilter([b0, b1], [1.0, -a], x, axis=0, zi=-b0 * x[:1])[0] if x.shape[0] else x
+    assert np.array_equal(lowpass(x, AL, BE, H), want)
+    if x.ndim == 2 and x.shape[0]:
+        assert np.array_equal(lowpass(x[:, 1], AL, BE, H), want[:, 1])
