@@ -143,9 +143,10 @@ class ResidualBuffers(NamedTuple):
     ring_s: np.ndarray  # (cusum_guard + 1,) cusum: delayed scale
     glr_sum: np.ndarray  # (slots,) glr: Σ (i − j + 1) z_i since candidate change time j
     glr_n: np.ndarray  # (slots,) int64 glr: samples since j (−1: no candidate in this slot)
+    glr_scale: np.ndarray  # (slots · stride + 1,) glr: 1 / (2 D_n), D_n = n(n + 1)(2n + 1)/6, by n
     glr_R: np.ndarray  # (5, 5) glr: Σ λ^{k−i} φ φᵀ of the baseline model (lower triangle)
     glr_s: np.ndarray  # (5,) glr: Σ λ^{k−i} φ w
-    glr_coef: np.ndarray  # (delay + 1, 6) glr: baseline coefficients and the residual's MAD, per sample
+    glr_coef: np.ndarray  # (≥ delay + 1, 6) glr: baseline coefficients and the residual's MAD, per sample
     glr_yprev: np.ndarray  # (4,) glr: Y_f at the previous sample
     glr_work: np.ndarray  # (7, 5) glr: scratch of the baseline fit (φ, the Cholesky factor, the solution)
 
@@ -164,16 +165,20 @@ def residual_memory(test: ResidualTest) -> ResidualMemory:
 
 
 def residual_buffers(test: ResidualTest) -> ResidualBuffers:
-    """Empty windows sized for ``test``; the sliding and CUSUM rings hold a power of two samples
-    (at least what they must keep), so positions wrap by masking rather than division."""
+    """Empty windows sized for ``test``; the rings of past samples (sliding, CUSUM, the glr's
+    baseline) hold a power of two samples, at least what they must keep, so positions wrap by
+    masking rather than division."""
     cap = _power_of_two(test.window + 1)
     ring = _power_of_two(test.cusum_guard + 1)
     glr = test.method == GLR
     slots = test.glr_slots if glr else 1
     delay = test.glr_delay if glr else 0
-    return ResidualBuffers(np.zeros(_power_of_two(test.guard + 1)), np.zeros(cap, dtype=np.int64), np.zeros(cap), np.zeros(ring),
-                           np.zeros(ring), np.zeros(slots), np.full(slots, -1, dtype=np.int64), np.zeros((5, 5)),
-                           np.zeros(5), np.zeros((delay + 1, 6)), np.zeros(4), np.zeros((7, 5)))
+    n = np.arange(slots * test.glr_stride + 1 if glr else 1, dtype=np.float64)
+    with np.errstate(divide="ignore"):
+        scale = 3.0 / (n * (n + 1.0) * (2.0 * n + 1.0))  # n = 0 is never read
+    return ResidualBuffers(np.zeros(_power_of_two(test.guard + 1)), np.zeros(cap, dtype=np.int64), np.zeros(cap),
+                           np.zeros(ring), np.zeros(ring), np.zeros(slots), np.full(slots, -1, dtype=np.int64), scale,
+                           np.zeros((5, 5)), np.zeros(5), np.zeros((_power_of_two(delay + 1), 6)), np.zeros(4), np.zeros((7, 5)))
 
 
 def _power_of_two(n: int) -> int:
@@ -385,7 +390,7 @@ def slope_glr(test, buf, k, z, restart):
     the candidate change times j in the last ``glr_slots`` · ``glr_stride`` samples (one every ``glr_stride``).
     ``restart`` drops every candidate (the joint sticks or has just broken away).
     """
-    s, n = buf.glr_sum, buf.glr_n
+    s, n, scale = buf.glr_sum, buf.glr_n, buf.glr_scale
     slots = s.shape[0]
     if restart:
         for c in range(slots):
@@ -396,15 +401,14 @@ def slope_glr(test, buf, k, z, restart):
         s[c] = 0.0
         n[c] = 0
     best = 0.0
-    for c in range(slots):
+    for c in range(slots):  # S_j² / (2 D_n) by a table of 1 / (2 D_n): no division per candidate
         m = n[c]
         if m < 0:
             continue
         m += 1
         n[c] = m
         s[c] += m * z
-        d = m * (m + 1.0) * (2.0 * m + 1.0) / 6.0
-        g = s[c] * s[c] / (2.0 * d)
+        g = s[c] * s[c] * scale[m]
         if g > best:
             best = g
     return best
@@ -452,16 +456,16 @@ def drift_innovation(test, buf, k, x, yf, learn):
         w[0, c + 1] = innovation_sample(yf[c], yp[c], test.w_a, test.w_b) if k > 0 else 0.0
         yp[c] = yf[c]
     ring = buf.glr_coef
-    size = ring.shape[0]
+    mask = ring.shape[0] - 1  # a power of two
     eps = x
     scale = 0.0
     if k >= test.glr_delay:
-        i = (k - test.glr_delay) % size
+        i = (k - test.glr_delay) & mask
         for c in range(5):
             eps -= w[0, c] * ring[i, c]
         scale = ring[i, 5] * MAD_TO_SIGMA
-    new = k % size
-    prev = (k - 1) % size
+    new = k & mask
+    prev = (k - 1) & mask
     if not learn:
         for c in range(6):
             ring[new, c] = ring[prev, c] if k > 0 else 0.0
