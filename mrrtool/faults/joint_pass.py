@@ -113,7 +113,6 @@ def _pass(method: int):
     ``steps.residual_step`` does, runs several times slower and compiles several times longer).
     """
 
-    @njit(cache=True, nogil=True)
     def kernel(fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, tt, n, alarm, hist):
         lo, r_out, yf_out, stuck_out, brk_out, stick_out, e_out, theta_out, stat_out, level_out = hist
         first, last_quiet, closest = -1, -1, 0
@@ -169,4 +168,7 @@ def _pass(method: int):
             theta = theta_next
         return first, peak_e, peak_stat, level_first, closest, level_closest, last_quiet, theta
 
-    return kernel
+    # a name per method gives each kernel its own cache index file: numba's index is not locked
+    # across processes, and two runs compiling different methods at once must not share one
+    kernel.__qualname__ += f"_{method}"
+    return njit(cache=True, nogil=True)(kernel)

@@ -22,7 +22,9 @@ builders that fill the constants from the user's settings live in ``estimator`` 
 
 The steps are inlined into the loops that call them (numba's ``inline="always"``): a call to a
 compiled function that takes the buffers' arrays costs a reference count per array, more than
-the arithmetic of most steps.
+the arithmetic of most steps. ``residual_step``, the run-time choice of method used by the
+streaming detector and ``thresholds.evaluate``, is a plain call: inlined, it would bring all six
+methods' code into every loop that uses it.
 """
 
 from __future__ import annotations
@@ -123,7 +125,7 @@ class FilterMemory(NamedTuple):
 class ResidualMemory(NamedTuple):
     """The scalar memory of the sliding window and the CUSUM of one joint."""
 
-    head: int  # sliding: deque head and tail (positions modulo W + 1)
+    head: int  # sliding: deque head and tail (positions masked by the deque's power-of-two size)
     tail: int
     e_prev: float  # cusum: e[k−1] for the innovation
     mu: float  # cusum: baseline of w
@@ -136,11 +138,11 @@ class ResidualMemory(NamedTuple):
 class ResidualBuffers(NamedTuple):
     """Past samples of one joint."""
 
-    ring: np.ndarray  # (G + 1,) sliding: the last |e| (the guard delay)
-    idx: np.ndarray  # (W + 1,) int64 sliding: sample indices in the monotone deque
-    val: np.ndarray  # (W + 1,) sliding: their |e|
-    ring_mu: np.ndarray  # (cusum_guard + 1,) cusum: delayed baseline
-    ring_s: np.ndarray  # (cusum_guard + 1,) cusum: delayed scale
+    ring: np.ndarray  # (≥ G + 1,) sliding: the last |e| (the guard delay)
+    idx: np.ndarray  # (≥ W + 1,) int64 sliding: sample indices in the monotone deque
+    val: np.ndarray  # (≥ W + 1,) sliding: their |e|
+    ring_mu: np.ndarray  # (≥ cusum_guard + 1,) cusum: delayed baseline
+    ring_s: np.ndarray  # (≥ cusum_guard + 1,) cusum: delayed scale
     glr_sum: np.ndarray  # (slots,) glr: Σ (i − j + 1) z_i since candidate change time j
     glr_n: np.ndarray  # (slots,) int64 glr: samples since j (−1: no candidate in this slot)
     glr_scale: np.ndarray  # (slots · stride + 1,) glr: 1 / (2 D_n), D_n = n(n + 1)(2n + 1)/6, by n
