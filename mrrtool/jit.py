@@ -21,6 +21,7 @@ import hashlib
 import os
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +68,7 @@ def cache_folder() -> Path | None:
 
 
 CACHE_FOLDER = cache_folder()
+_DECORATING = threading.Lock()
 
 
 def njit(*args, cache: bool = True, **options):
@@ -77,12 +79,15 @@ def njit(*args, cache: bool = True, **options):
     def decorate(function):
         if not (cache and CACHE_FOLDER is not None):
             return numba.njit(cache=False, **options)(function)
-        previous = numba_config.CACHE_DIR
-        numba_config.CACHE_DIR = str(CACHE_FOLDER)  # numba picks its cache locator when decorating
-        try:
-            return numba.njit(cache=True, **options)(function)
-        finally:
-            numba_config.CACHE_DIR = previous
+        # numba picks its cache locator from its global setting while decorating; kernels built at
+        # run time (``faults.joint_pass``) may be decorated in several threads at once
+        with _DECORATING:
+            previous = numba_config.CACHE_DIR
+            numba_config.CACHE_DIR = str(CACHE_FOLDER)
+            try:
+                return numba.njit(cache=True, **options)(function)
+            finally:
+                numba_config.CACHE_DIR = previous
 
     return decorate
 

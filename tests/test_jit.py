@@ -75,3 +75,32 @@ def test_cache_goes_to_the_user_cache_folder(tmp_path):
     assert first.stdout == second.stdout
     assert list((cache / "mrrtool" / "numba").rglob("*.nbi"))
     assert _files(root) == before
+
+
+
+def test_the_cache_setting_holds_while_threads_decorate(monkeypatch):
+    """Decorating swaps numba's global cache setting; threads doing it at once (the detector
+    builds a kernel per method on first use, with joints in threads) must each see the cache
+    folder for the whole decoration, not one another's restored value (which once put a numba
+    cache folder into the working directory)."""
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    from mrrtool import jit
+
+    if jit.CACHE_FOLDER is None:
+        return  # nothing is swapped without a writable cache folder
+    seen = []
+
+    def slow_njit(**options):  # numba reads the setting more than once while it decorates
+        def decorate(function):
+            first = jit.numba_config.CACHE_DIR
+            time.sleep(0.005)
+            seen.append((first, jit.numba_config.CACHE_DIR))
+            return function
+        return decorate
+
+    monkeypatch.setattr(jit.numba, "njit", slow_njit)
+    with ThreadPoolExecutor(4) as pool:
+        list(pool.map(lambda i: jit.njit(cache=True)(lambda x: x + i), range(16)))
+    assert seen == [(str(jit.CACHE_FOLDER), str(jit.CACHE_FOLDER))] * 16

@@ -14,11 +14,12 @@ for the samples of an asked-for window: the whole log for ``--residuals``, ``--p
 run again up to the end of that window).
 
 The pass is compiled once per residual method, on first use, with the method a constant: the
-compiler then keeps only that method's code in the loop (``_pass``).
+compiler then keeps only that method's code in the loop (``_build``).
 """
 
 from __future__ import annotations
 
+import threading
 from functools import cache
 from typing import NamedTuple
 
@@ -103,8 +104,17 @@ def run_pass(fe: FrontEnd, law: AdaptiveLaw, test: ResidualTest, theta0, dq, tau
     return Summary(*out), hist
 
 
-@cache
+_BUILDING = threading.Lock()  # joints run in threads: each method's kernel is built once
+
+
 def _pass(method: int):
+    """The kernel of ``method`` (``_build``), built on the first call from any thread."""
+    with _BUILDING:
+        return _build(method)
+
+
+@cache
+def _build(method: int):
     """The pass compiled for one residual method, on its first use.
 
     ``method`` is a constant of the kernel (a closure variable, part of numba's cache key): the
