@@ -27,6 +27,7 @@ import sys
 import tempfile
 import time
 import tracemalloc
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -48,8 +49,14 @@ def six_joint_robot():
     return dataclasses.replace(base, name="mrr-6x", joints=tuple(joints))
 
 
+@cache
+def _minute() -> tuple[JointLog, ...]:
+    """The three simulated minutes every log of this benchmark tiles."""
+    return tuple(fault_experiment(noise="realistic", seed=s, duration=60.0) for s in range(3))
+
+
 def big_log(minutes: float) -> JointLog:
-    runs = [fault_experiment(noise="realistic", seed=s, duration=60.0) for s in range(3)]
+    runs = _minute()
     reps = max(1, int(round(minutes)))
     sig = {}
     for name in ("q", "dq", "tau_cmd", "tau_s"):
@@ -82,14 +89,10 @@ def timed_detect(log, robot, method: str, workers: int | None) -> float:
     return time.perf_counter() - t0
 
 
-def head(log: JointLog, n: int) -> JointLog:
-    return log.replace(t=log.t[:n], q=log.q[:n], dq=log.dq[:n], tau_cmd=log.tau_cmd[:n], tau_s=log.tau_s[:n])
-
-
 def core(log, robot, methods, repeat):
     js = log.n_samples * log.n_joints
     for m in methods:
-        detect(head(log, 2000), robot, threshold=parse_threshold(m))  # compile / load the kernel
+        detect(log.select(slice(0, 2000)), robot, threshold=parse_threshold(m))  # compile / load the kernel
     floors: list[float] = []
     times: dict[tuple[str, int], list[float]] = {(m, w): [] for m in methods for w in (1, 2)}
     for _ in range(repeat):  # interleaved
@@ -106,15 +109,14 @@ def core(log, robot, methods, repeat):
         print(f"| {m} | {r1 / 1e6:.1f} | {r2 / 1e6:.1f} | {r2 / floor:.2f} |")
 
 
-def scaling(robot, minutes: float, method: str, repeat: int) -> None:
-    small, large = big_log(minutes / 4), big_log(minutes)
-    detect(head(small, 2000), robot, threshold=parse_threshold(method))
+def scaling(small: JointLog, large: JointLog, robot, method: str, repeat: int) -> None:
+    detect(small.select(slice(0, 2000)), robot, threshold=parse_threshold(method))
     t_small, t_large = [], []
     for _ in range(repeat):
         t_small.append(timed_detect(small, robot, method, None))
         t_large.append(timed_detect(large, robot, method, None))
     ratio = statistics.median(t_large) / statistics.median(t_small)
-    print(f"scaling [{method}]: {minutes:g} min / {minutes / 4:g} min of log = {ratio:.2f}x the time "
+    print(f"scaling [{method}]: {large.duration / 60:.0f} min / {small.duration / 60:.0f} min of log = {ratio:.2f}x the time "
           "(linear: 4; target <= 4.4)")
 
 
@@ -178,8 +180,11 @@ def main():
             memory(log, robot, m)
         del log
     if args.only in (None, "scaling"):
+        minutes = args.minutes * 64 / 60
+        small, large = big_log(minutes / 4), big_log(minutes)
         for m in methods:
-            scaling(robot, args.minutes * 64 / 60, m, args.repeat)
+            scaling(small, large, robot, m, args.repeat)
+        del small, large
     if args.only in (None, "end-to-end"):
         end_to_end(args.repeat + 2)
     if args.only in (None, "streaming"):

@@ -40,7 +40,7 @@ import numpy as np
 from mrrtool import load_robot
 from mrrtool.faults.detector import detect_multi
 from mrrtool.faults.estimator import THESIS_GAMMA, EstimatorSettings
-from mrrtool.faults.thresholds import parse_threshold
+from mrrtool.faults.thresholds import alarm_episodes, parse_threshold
 from mrrtool.sim.scenarios import fault_experiment
 
 ROBOT = load_robot("mrr-2link")
@@ -79,7 +79,7 @@ def simulated(fault: str | None, origin: str, joint: str, noise: str, fault_time
 
 def episodes_before(alarm: np.ndarray, t: np.ndarray, time_s: float) -> tuple[int, int]:
     """Alarm episodes (rising edges) starting before ``time_s`` and at or after it."""
-    starts = np.flatnonzero(alarm & ~np.concatenate(([False], alarm[:-1])))
+    starts = alarm_episodes(alarm)
     before = int(np.sum(t[starts] < time_s))
     return before, starts.size - before
 

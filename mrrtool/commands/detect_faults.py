@@ -57,7 +57,8 @@ def estimator_options(func):
                      help="distributed Eq. (5.21) (own joint only), centralized Eq. (5.15) (δ_f from the lower joints), "
                           "nominal (no adaptation), momentum (generalized-momentum observer, De Luca & Mattone 2003: "
                           "nominal model, filter K_O/(s + K_O))."),
-        click.option("--observer-gain", type=Finite(0, GAIN_MAX, min_open=True), default=25.0, show_default=True,
+        click.option("--observer-gain", type=Finite(0, GAIN_MAX, min_open=True),
+                     default=EstimatorSettings.observer_gain, show_default=True,
                      help="momentum: observer gain K_O (1/s)."),
         click.option("--adaptation", type=click.Choice(ADAPTATIONS), default="gradient", show_default=True,
                      help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); "
@@ -201,10 +202,11 @@ def run(log, robot_spec, log_reader, estimator, observer_gain, adaptation, alpha
         return _follow(monitor, fail_on_fault)
     if idle_timeout is not None or on_bad_row != "skip":
         raise UsageError("--idle-timeout and --on-bad-row apply to --follow")
-    # each joint is detected from its own signals: another joint's missing or NaN column leaves
-    # that joint out (noted) instead of refusing the log
-    data, robot = _load(log_reader, log, robot_spec, drop_incomplete_joints=True)
-    det = analyses.get("detect-faults").run(data, robot, inputs=(log,), history=bool(residuals_out or plot_out), **opts)
+    # each joint is detected from its own signals (the registry's per_joint): another joint's missing
+    # or NaN column leaves that joint out (noted) instead of refusing the log
+    analysis = analyses.get("detect-faults")
+    data, robot = _load(log_reader, log, robot_spec, drop_incomplete_joints=analysis.per_joint)
+    det = analysis.run(data, robot, inputs=(log,), history=bool(residuals_out or plot_out), **opts)
     for note in det.notes:
         warn(note)
     if residuals_out:

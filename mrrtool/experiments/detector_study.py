@@ -129,12 +129,11 @@ def _one(args) -> dict:
     free_time = (tf if tf is not None else float(t[-1])) - float(t[0])
     effect = _effect(log, robot, run)
     methods: dict[str, dict] = {}
+    # ρc, tc measured on a separate fault-free run of the same (drifted) robot
+    cal_log = fault_experiment(robot=_plant(robot, run), fault=None, noise="realistic", seed=run.seed + 1_000_003,
+                               duration=30.0, nominal=robot) if calibrate_adaptive else None
     for estimator in estimators:
-        calibration = None
-        if calibrate_adaptive:  # ρc, tc measured on a separate fault-free run of the same (drifted) robot
-            cal_log = fault_experiment(robot=_plant(robot, run), fault=None, noise="realistic",
-                                       seed=run.seed + 1_000_003, duration=30.0, nominal=robot)
-            calibration = calibrate(cal_log, robot, estimator=estimator).joints
+        calibration = None if cal_log is None else calibrate(cal_log, robot, estimator=estimator).joints
         dets = detect_multi(log, robot, specs, estimator=estimator, calibration=calibration, isolate_faults=True)
         methods.update(_score(dets, run, t, tf))
     return {"run": dataclasses.asdict(run), "fault_free_s": free_time, "effect": effect,

@@ -69,6 +69,7 @@ from scipy.interpolate import CubicSpline
 
 from ..control import Gains, PassiveParams, controller_arrays, new_state
 from ..door import DoorEstimate, estimate_door
+from ..door_direction import DIRECTIONS
 from ..errors import BadInput, InvalidParameter
 from ..kinematics import arm_base_position, theta2d_for_height, wrap_angle
 from ..log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
@@ -447,7 +448,7 @@ def _direction_trials(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpenin
     for k, name in enumerate(DIRECTION_TRIALS):
         t0 = k * TRIAL_TIME
         t = t_all[(t_all >= t0 - 1e-9) & (t_all < t0 + TRIAL_TIME - 1e-9)]
-        sign = _pull_sign(chain) * (1.0 if name == "pull" else -1.0)
+        sign = _pull_sign(chain) * DIRECTIONS[name]
         push = np.array([1.0, PUSH_RATE, t0 + T_REST, TRIAL_TRAVEL, sign, TRIAL_SPEED, TRIAL_TORQUE])
         part = _chain_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), x0)
         x0 = np.concatenate([[part.door_angle[-1], part.door_rate[-1]], part.signals.tau_s[-1]])

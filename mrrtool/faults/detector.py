@@ -29,7 +29,7 @@ from .estimator import EstimatorSettings, JointRegression, adaptive_law, filtere
 from .filters import timing_jitter
 from .isolation import Isolation, isolate, span
 from .joint_pass import run_pass
-from .thresholds import JointCalibration, ThresholdSpec, alarm_episodes, residual_test
+from .thresholds import JointCalibration, ThresholdSpec, alarm_episodes, require_calibration, residual_test
 
 SCHEMA = "mrrtool.detection/1"
 #: joint-samples above which ``detect`` runs the joints in threads by default (the kernels release
@@ -281,11 +281,7 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
         check_finite("workers", workers, min=1, max=1024)
     dt = float(np.median(np.diff(log.t)))
     for spec in thresholds:
-        if spec.method == "adaptive":
-            for jt in robot.joints:
-                if (calibration or {}).get(jt.name) is None:
-                    raise InvalidParameter("calibration", f"the adaptive threshold needs ρc and tc for joint "
-                                           f"{jt.name}: calibrate on a fault-free log of this robot first")
+        require_calibration(spec, calibration or {}, robot.joint_names)
     notes = []
     jit = timing_jitter(log.t)
     if jit > 0.01:

@@ -42,7 +42,7 @@ from .steps import (
     residual_memory,
     residual_step,
 )
-from .thresholds import JointCalibration, ThresholdSpec, residual_test
+from .thresholds import JointCalibration, ThresholdSpec, require_calibration, residual_test
 
 HISTORY_S = 3.0  # ring buffer for isolation (history fit 2 s + change-time search 0.5 s + pre + window)
 BAD_ROW_ACTIONS = ("skip", "stop")
@@ -123,10 +123,7 @@ class StreamingDetector:
                                    "estimators (centralized needs the whole log for δ_f)")
         self.thr = threshold or ThresholdSpec()
         self.cal = calibration or {}
-        if self.thr.method == "adaptive":
-            missing = [n for n in self.names if n not in self.cal]
-            if missing:
-                raise InvalidParameter("calibration", f"the adaptive threshold needs a calibration for joints {missing}")
+        require_calibration(self.thr, self.cal, self.names)
         js = self.robot.joints
         self.nom = np.array([j.friction.theta for j in js])  # (J, 4)
         self.tmax = np.array([j.torque_limit for j in js])

@@ -329,8 +329,8 @@ def innovation_sample(e, e_prev, w_a, w_b):
 
 @njit(cache=True, nogil=True, inline="always")
 def cusum_update(test, buf, mem, k, e, stuck, brk):
-    """(max(g⁺, g⁻), z, memory) of the two-sided CUSUM on the normalised innovation (``thresholds``),
-    z the normalised innovation it accumulated.
+    """(max(g⁺, g⁻), x, memory) of the two-sided CUSUM on the normalised innovation (``thresholds``),
+    x the innovation of this sample (``innovation_sample``).
 
     Baseline μ and scale s are exponentially weighted (λ), read ``cusum_guard`` samples late so a
     fault does not pull them before it is detected. While the joint sticks, and for ``hold``
@@ -379,7 +379,7 @@ def cusum_update(test, buf, mem, k, e, stuck, brk):
         gm = 0.0
     gp = max(0.0, gp + z - test.drift)
     gm = max(0.0, gm - z - test.drift)
-    return max(gm, gp), z, ResidualMemory(mem.head, mem.tail, e, mu, mad, since, gp, gm)
+    return max(gm, gp), x, ResidualMemory(mem.head, mem.tail, e, mu, mad, since, gp, gm)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -490,8 +490,7 @@ def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
     """(max(g/h, G/h_G), memory): the CUSUM for steps, and the slope GLR for drifts on the
     innovation less its delayed baseline model (``drift_innovation``), each against its own
     threshold (alarm when the result exceeds 1)."""
-    x = innovation_sample(e, mem.e_prev, test.w_a, test.w_b) if k > 0 else 0.0
-    g, _, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
+    g, x, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
     quiet = stuck or mem.since <= test.hold
     eps, scale = drift_innovation(test, buf, k, x, yf, not quiet)
     z = eps / max(scale, test.floor, GLR_FLOOR * brk)  # a noise-free log: the model's own precision

@@ -186,9 +186,7 @@ def evaluate(spec: ThresholdSpec, t: np.ndarray, e: np.ndarray, dt: float, Yf=No
     ``stick_f`` (the hold friction is as uncertain as the parameters), ``cusum`` and ``glr`` do not
     accumulate while the joint sticks. Missing series count as zero (never stuck).
     """
-    if spec.method == "adaptive" and calibration is None:
-        raise InvalidParameter("calibration", f"the adaptive threshold needs ρc and tc for joint {joint}: "
-                               "calibrate on a fault-free log of this robot first")
+    require_calibration(spec, {joint: calibration} if calibration is not None else {}, (joint,))
     e = np.asarray(e, dtype=np.float64)
     n = e.size
 
@@ -212,6 +210,14 @@ def _evaluate_loop(test, buf, mem, tt, e, Yf, theta, stick_f, stuck, brk, stat, 
                                                (Yf[k, 0], Yf[k, 1], Yf[k, 2], Yf[k, 3]),
                                                (theta[k, 0], theta[k, 1], theta[k, 2], theta[k, 3]), stick_f[k],
                                                stuck[k], brk[k])
+
+
+def require_calibration(spec: ThresholdSpec, calibration: dict, joints) -> None:
+    """The adaptive threshold (Eq. 5.44) needs ρc and tc of every joint it evaluates."""
+    missing = [j for j in joints if calibration.get(j) is None]
+    if spec.method == "adaptive" and missing:
+        raise InvalidParameter("calibration", f"the adaptive threshold needs ρc and tc for joints {missing}: "
+                               "calibrate on a fault-free log of this robot first")
 
 
 def innovation(e: np.ndarray, dt: float, alpha: float, beta: float) -> np.ndarray:

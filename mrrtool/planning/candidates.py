@@ -156,14 +156,14 @@ def tolerance(q4_margin, q1_margin, clearance, g: DoorGeometry):
     return np.minimum.reduce([clearance / (1 + corner), q4_margin * g.forearm / 2, 0.3 * q1_margin])
 
 
-def choose_candidate(pose: np.ndarray, score: np.ndarray, g: DoorGeometry, mc_error: float | None,
-                     seed: int) -> int:
+CHOICE_SEED = 0  # seed of the re-ranking: fixed, so the plan never depends on the validation's settings
+
+
+def choose_candidate(pose: np.ndarray, score: np.ndarray, g: DoorGeometry) -> int:
     """Index of the chosen candidate: the best 16 by score, re-ranked by their Monte-Carlo success
-    rate at tracking error ``mc_error`` (40 runs; None: by score alone)."""
+    rate at the design error ``DESIGN_ERROR`` (40 runs, seed ``CHOICE_SEED``)."""
     top = np.argsort(-score)[: min(16, int(np.isfinite(score).sum()))]
-    if mc_error is None:
-        return int(top[0])
     tt = np.linspace(0.0, 1.0, pose.shape[1])
-    rate = [monte_carlo(pose[i], tt, g, mc_error, 40, seed)["success_rate"] for i in top]
+    rate = [monte_carlo(pose[i], tt, g, DESIGN_ERROR, 40, CHOICE_SEED)["success_rate"] for i in top]
     order = sorted(range(len(top)), key=lambda k: (-rate[k], -score[top[k]]))
     return int(top[order[0]])

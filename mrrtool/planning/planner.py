@@ -20,11 +20,6 @@ from .margin import SafeMargin, margin_angles, nominal_poses, safe_margin
 from .trajectory import PathPiece, TimedPath, path_pieces, timed_samples
 
 SCHEMA = "mrrtool.path/1"
-#: the robustness check that ranks the best-scored candidate motions (``choose_candidate``): the
-#: thesis's larger tracking error (sec. 4.6.1) and a fixed seed, so the plan never depends on the
-#: settings of the Monte-Carlo validation (``mc_runs``, ``mc_errors``, ``seed``) that reports on it
-CHOICE_ERROR_M = 0.10
-CHOICE_SEED = 0
 
 
 @dataclass(frozen=True)
@@ -205,7 +200,8 @@ def plan_path(
         Base tracking-error amplitudes for the Monte-Carlo check, m (thesis: 2, 10 cm).
     mc_runs : int
         Monte-Carlo runs per amplitude (0: no Monte-Carlo check). The check only reports: the
-        choice among candidate motions uses its own fixed robustness check (``CHOICE_ERROR_M``),
+        choice among candidate motions uses its own fixed robustness check
+        (``candidates.choose_candidate``: the thesis's larger error, a fixed seed),
         so the plan is the same with any ``mc_runs``, ``mc_errors`` and ``seed``.
     seed : int
         Seed of the Monte-Carlo errors.
@@ -339,7 +335,7 @@ def _choose_motion(g: DoorGeometry, start: _Start,
             f"every candidate violates reach, a joint limit or collision (best q4 margin "
             f"{math.degrees(np.nanmax(scored['q4_margin'])):.1f} deg)"
         )
-    best = choose_candidate(pose, score, g, CHOICE_ERROR_M, CHOICE_SEED)
+    best = choose_candidate(pose, score, g)
     return {**cand, "score": score}, best, pose[best]
 
 

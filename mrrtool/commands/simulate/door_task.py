@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from ...errors import UsageError
-from ...experiments.door_task import DoorTaskConfig, comparison_table, door_task_comparison, run_door_task
+from ...experiments.door_task import MIN_RATE_HZ, DoorTaskConfig, comparison_table, door_task_comparison, run_door_task
 from ...output import dumps
 from ...robot import load_robot
 from .._base import Command
@@ -42,7 +42,7 @@ from . import scenario_options, write_simulated
 @click.option("--unknown-direction", is_flag=True,
               help="Find the opening direction first: J2 pushes, then pulls the knob and the direction with "
                    "the least force build-up wins (meta direction_trials; estimate-door reports it).")
-@click.option("--rate", "rate_hz", type=Finite(200, 1e4), default=250.0, show_default=True,
+@click.option("--rate", "rate_hz", type=Finite(MIN_RATE_HZ, 1e4), default=250.0, show_default=True,
               help="Log rate = the joints' control rate, Hz (at least 200: below, J2 lags the switch).")
 @click.option("--method", type=click.Choice(["geometric", "hyper", "taubin", "kasa"]), default="geometric",
               show_default=True, help="Door estimation method the robot uses (mrrtool.door).")
