@@ -5,7 +5,7 @@ How a log travels (``read_log``)::
     detect_format (detect.py)      what the file is, from its content
     topic_map (topics.py)          which topic/field (or CSV column) feeds which signal
     to a RawLog, one Stream per signal:
-      ROS1 .bag    open_ros1 (ros1bag.py) -> Container -> read_container (container.py)
+      ROS1 .bag    open_ros1 (ros1bag.py) -> Container -> read_container (ros_read.py)
       ROS2         open_ros2 (rosbag2.py) -> Container -> read_container
       JSON MCAP    read_mcap_json (mcap_json.py)
       CSV          read_csv (csvlog.py)
@@ -14,9 +14,11 @@ How a log travels (``read_log``)::
 A ``Container`` (``container.py``) lists a file's topics and yields raw message batches per
 topic: ``ros1bag.py`` (our ROS1 index reader), ``rosbags_container.py`` (rosbags' readers, for
 rosbag2 and as the ROS1 fallback) with ``mcap_chunks.py`` (message bytes straight from MCAP
-chunks). ``read_container`` decodes JointState topics column-wise (``codec.py``) and other topics
+chunks); ``thirdparty.py`` has the batch size and the errors of the libraries under them.
+``read_container`` decodes JointState topics column-wise (``codec.py``) and other topics
 through rosbags' type stores (``typestore.py``); ``signals.py`` turns the decoded messages into
-signals, for the JSON MCAP reader too.
+signals, for the JSON MCAP reader too. Transforms: ``tf.py`` (the graph and its maths),
+``tf_read.py`` (read from an open container), ``poses.py`` (a tool's track from a log file).
 
 ``write_log`` picks the writer from the extension (``.csv``/``.csv.gz``: ``csvlog.write_csv``,
 header first, metadata in the ``NAME.csv.json`` sidecar;
@@ -38,19 +40,14 @@ from ..log import JointLog
 from ..output import atomic_path
 from ..profiles import Profile, load_profile
 from ..robot import RobotModel
-from .align import RawLog, Stream, build_log
+from .align import READER_KEYS, RawLog, Stream, build_log
 from .columns import merge_columns, split_topics
-from .container import Container, Progress
+from .container import Progress
 from .detect import MCAP_MAGIC, ROS1_MAGIC, SQLITE_MAGIC, detect_format, write_format
 from .topics import topic_map
 
 if TYPE_CHECKING:
     from .passthrough import PassThrough
-
-# meta keys a reader fills in; everything else in meta was recorded and is written back
-READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "time_base",
-               "topics_used", "skipped", "message_counts", "reader_notes", "signal_origins", "discovery",
-               "profile", "torque_conversion", "container", "joint_columns")
 
 
 def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
@@ -127,10 +124,10 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
 
         raw = read_mcap_json(Path(path), mapping, robot, progress=progress, profile=chosen)
     else:
-        from .container import read_container
+        from .ros_read import open_container, read_container
 
         path = Path(path)
-        with _open_container(path, fmt) as cont:
+        with open_container(path, fmt) as cont:
             raw = read_container(cont, str(path), fmt, mapping, robot, progress, chosen)
     if chosen is None:
         return raw
@@ -186,8 +183,11 @@ def _read_csv(path: str | Path, robot: RobotModel | None, topics: dict[str, str]
 
 def _read_stdin(robot: RobotModel | None, topics: dict[str, str] | None, profile: Profile | None,
                 progress: Progress | None) -> RawLog:
-    """A log on stdin: CSV (or gzip CSV) parsed from memory; a ROS1 bag, MCAP or sqlite3 file
-    (told by its magic bytes) spooled to a temporary file first, since their readers seek."""
+    """A log on stdin.
+
+    CSV (or gzip CSV) is parsed from memory; a ROS1 bag, MCAP or sqlite3 file (told by its magic
+    bytes) is spooled to a temporary file first, since their readers seek.
+    """
     import sys
     import tempfile
 
@@ -204,17 +204,6 @@ def _read_stdin(robot: RobotModel | None, topics: dict[str, str] | None, profile
             raise type(err)(str(err).replace(str(spooled), "stdin")) from None
     raw.meta["source"] = "-"
     return raw
-
-
-def _open_container(path: Path, fmt: str) -> Container:
-    """The open container of a ROS1 or ROS2 log (``BadInput`` if it cannot be opened)."""
-    if fmt == "ros1":
-        from .ros1bag import open_ros1
-
-        return open_ros1(path)
-    from .rosbag2 import open_ros2
-
-    return open_ros2(path, fmt)
 
 
 def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,

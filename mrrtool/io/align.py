@@ -19,12 +19,32 @@ from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from .errors import NoSignal, UnsortedTimestamps
 
 HELD_SIGNALS = ("mode",)
+# meta keys a reader fills in; everything else in meta was recorded and is written back
+READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "time_base",
+               "topics_used", "skipped", "message_counts", "reader_notes", "signal_origins", "discovery",
+               "profile", "torque_conversion", "container", "joint_columns")
 
 
 @dataclass(frozen=True)
 class Stream:
-    t: np.ndarray  # (M,) float64 s
-    values: np.ndarray  # (M, K) float64
+    """One signal as a reader found it, on its own sample times.
+
+    Attributes
+    ----------
+    t : (M,) float64
+        Sample times, s from the read's time origin (``RawLog.t0_ns``).
+    values : (M, K) float64
+        The samples, one column per name, as the file records them: the ``JointLog`` units (rad,
+        rad/s, N·m; base m, m, rad; wrench N, N·m) unless a profile says otherwise
+        (``torque_side.py`` converts its torques).
+    names : tuple of str
+        The K column names: joint names, ``BASE_FIELDS``, ``WRENCH_FIELDS`` or truth channels.
+    topic : str
+        Where the samples came from (topic, CSV columns), for messages and ``meta``.
+    """
+
+    t: np.ndarray
+    values: np.ndarray
     names: tuple[str, ...]
     topic: str = ""
 
@@ -33,8 +53,18 @@ class Stream:
 class RawLog:
     """What a reader found, before alignment.
 
-    ``meta`` holds ``source``, ``format``, recorded metadata and ``topics``: a list of
-    ``{"topic", "type", "count", "rate_hz"}`` for everything in the file (used or not).
+    Attributes
+    ----------
+    streams : dict of str to Stream
+        One stream per signal found (``q``, ``tau_cmd``, ``base``, ``truth``...).
+    meta : dict
+        ``source``, ``format``, recorded metadata and ``topics``: a list of
+        ``{"topic", "type", "count", "rate_hz"}`` for everything in the file (used or not); the
+        keys a reader fills in are ``READER_KEYS``.
+    t0_ns : int
+        The time origin of the streams, ns since the Unix epoch (or robot time when not known).
+    truth_values : dict
+        Recorded scalar ground truth (JSON values), merged into the ``JointLog``'s ``truth``.
     """
 
     streams: dict[str, Stream]

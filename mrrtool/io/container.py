@@ -1,11 +1,8 @@
 """Log containers (ROS1 bag, rosbag2 folder, bare ``.db3`` / ``.mcap``): the ``Container``
-protocol (the topics a file holds, batches of raw messages per topic) and ``read_container``,
-which reads the mapped topics of any container into a ``RawLog``.
+protocol, the topics a file holds and batches of raw messages per topic.
 
-``ros1bag.open_ros1`` and ``rosbag2.open_ros2`` return a ``Container``. ``read_container``
-decodes JointState topics column-wise (``codec.py``) and other topics message by message, and
-turns the messages into signals with ``signals.py``. The JSON MCAP reader (``mcap_json.py``)
-scans its file in one pass instead and feeds the same signal functions.
+``ros1bag.open_ros1`` and ``rosbag2.open_ros2`` return a ``Container``; ``ros_read.read_container``
+reads the mapped topics of one into a ``RawLog``.
 """
 
 from __future__ import annotations
@@ -14,29 +11,8 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol, Self
 
-import numpy as np
+from .codec import RawBatch
 
-from ..profiles import Profile
-from ..robot import RobotModel
-from .align import RawLog
-from .codec import Assembler, DecodeReport, JointStateColumns, RawBatch, decode_joint_states, decode_per_message
-from .discover import Resolution, provenance, resolve
-from .errors import TopicNotFound, one_line, present
-from .signals import (
-    JOINT_STATE,
-    TF_TYPES,
-    Recorded,
-    Samples,
-    SignalRequest,
-    choose_t0,
-    joint_state_signals,
-    message_signals,
-    report_notes,
-    streams_from_samples,
-)
-from .topics import DEFAULT, DEFAULT_TOPICS, FOUND, Source
-
-BATCH = 65536  # messages per batch where a library hands messages over one by one
 Progress = Callable[[int, int], None]  # callback(messages_done, messages_total)
 
 
@@ -107,87 +83,6 @@ class ContainerBase:
         self.close()
 
 
-# --------------------------------------------------------------------------------------------
-# reading the mapped topics of a container
-# --------------------------------------------------------------------------------------------
-def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, Source],
-                   robot: RobotModel | None = None, progress: Progress | None = None,
-                   profile: Profile | None = None) -> RawLog:
-    """The streams of the topics ``mapping`` names, read from an open container.
-
-    ``source`` names the file in messages and ``meta``; ``fmt`` is the detected format. Absent
-    default topics are looked for by type, ``profile`` places signals first (``discover.resolve``).
-    A user's or robot file's mapping to a topic the container does not hold raises ``TopicNotFound``.
-    """
-    skipped = [f"{t.name} ({t.msgtype}): {t.reason}" for t in cont.topics.values() if t.decode is None]
-    types = {t.name: t.msgtype for t in cont.topics.values() if t.decode is not None}
-    resolution = resolve(mapping, types, source, profile, has_robot=robot is not None)
-    mapping = resolution.mapping
-    skipped += resolution.unusable
-    wanted: dict[str, list[SignalRequest]] = {}
-    for signal, src in mapping.items():
-        topic = find_topic(cont.topics, src.topic)
-        if signal == "base" and topic is not None and topic.msgtype in TF_TYPES:
-            continue  # a /tf chain, read after the topics
-        if topic is None:
-            if src.origin != DEFAULT:
-                raise TopicNotFound(source, signal, src.topic, f"no such topic; topics present: {present(cont.topics)}")
-            continue
-        wanted.setdefault(topic.name, []).append((signal, src))
-    tick = _ticker(sum(cont.topics[t].count for t in wanted), progress)
-    found: dict[str, Samples] = {}
-    found_topic: dict[str, str] = {}
-    used: dict[str, str] = {}
-    read_counts: dict[str, int] = {}
-    recorded = Recorded({}, {}, None)
-    for name, signals in wanted.items():
-        topic = cont.topics[name]
-        if topic.decode is None:
-            continue  # already in skipped
-        out, meta_doc, count = _decode_topic(cont, topic, signals, robot, source, skipped, tick)
-        read_counts[name] = count
-        if topic.count and count < topic.count:
-            skipped.append(f"{name}: read {count} of the {topic.count} messages the file lists")
-        topic.count = max(count, topic.count) if count else topic.count
-        for signal, src in signals:
-            if signal == "meta":
-                if meta_doc is not None:
-                    recorded = Recorded.from_doc(meta_doc)
-                    used["meta"] = f"{name}:{src.field}"
-            elif signal in out:
-                found[signal], found_topic[signal] = out[signal], name
-                used[signal] = f"{name}:{src.field}"
-    if "base" in mapping and "base" not in found:
-        _base_from_tf(cont, source, mapping, resolution, found, found_topic, used)
-    t0 = choose_t0(found, recorded.t0_ns)
-    listing = [_listing(t, cont.duration_ns) for t in sorted(cont.topics.values(), key=lambda t: t.name)]
-    meta = {**recorded.meta, "source": source, "format": fmt, "topics": listing,
-            "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
-            "message_counts": read_counts, **provenance(mapping, used, resolution),
-            "container": container_info(cont.start_ns, cont.duration_ns, sum(t.count for t in cont.topics.values()),
-                                        cont.compression)}
-    if cont.notes:
-        meta["reader_notes"] = list(cont.notes)
-    return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
-
-
-def _base_from_tf(cont: Container, source: str, mapping: dict[str, Source], resolution: Resolution,
-                  found: dict[str, Samples], found_topic: dict[str, str], used: dict[str, str]) -> None:
-    """The base from a ``/tf`` chain (``tf.base_from_tf``) when no topic gave it; noted as found
-    by type when the mapping was the default."""
-    from .tf import base_from_tf
-
-    chained = base_from_tf(cont, source, mapping["base"])
-    if chained is None:
-        return
-    found["base"], found_topic["base"], frames = chained
-    if mapping["base"].origin == DEFAULT:
-        mapping["base"] = Source(found_topic["base"], frames, FOUND)
-        resolution.notes.append(f"base: read from the {found_topic['base']} chain {frames.replace('>', ' -> ')}, "
-                                f"found by type; {DEFAULT_TOPICS['base'].topic} is not in the file")
-    used["base"] = f"{found_topic['base']}:{frames}"
-
-
 def container_info(start_ns: int | None, duration_ns: int | None, messages: int, compression: str) -> dict:
     """``meta["container"]``: the file's log-time span, message total and compression."""
     end = None if start_ns is None or duration_ns is None else start_ns + duration_ns
@@ -200,78 +95,3 @@ def find_topic(topics: dict[str, TopicInfo], name: str) -> TopicInfo | None:
         return topics[name]
     alt = name[1:] if name.startswith("/") else "/" + name
     return topics.get(alt)
-
-
-def _ticker(total: int, progress: Progress | None) -> Callable[[int], None]:
-    done = [0]
-
-    def tick(n: int) -> None:
-        done[0] += n
-        if progress is not None:
-            progress(done[0], total)
-
-    return tick
-
-
-def _listing(t: TopicInfo, duration_ns: int | None) -> dict:
-    rate = None
-    if t.count > 1 and t.first_ns is not None and t.last_ns is not None and t.last_ns > t.first_ns:
-        rate = (t.count - 1) / ((t.last_ns - t.first_ns) / 1e9)
-    elif t.count > 1 and duration_ns:
-        rate = t.count / (duration_ns / 1e9)  # whole-file span: an estimate for unread topics
-    return {"topic": t.name, "type": t.msgtype, "count": int(t.count),
-            "rate_hz": None if rate is None else round(rate, 3)}
-
-
-def _decode_topic(cont: Container, topic: TopicInfo, signals: list[SignalRequest], robot: RobotModel | None,
-                  source: str, skipped: list[str], tick: Callable[[int], None]
-                  ) -> tuple[dict[str, Samples], dict | None, int]:
-    """Decode one topic for the signals mapped to it: ({signal: Samples}, meta document, count).
-
-    Sets the topic's log-time span from what was read.
-    """
-    if topic.msgtype == JOINT_STATE:
-        try:
-            cols, report = _joint_state_columns(cont, topic, tick)
-        except FastPathFailed:
-            topic.no_fast = True
-            cols, report = _joint_state_columns(cont, topic, tick)
-        report_notes(topic.name, report, skipped)
-        if cols.log_ns.size:
-            topic.first_ns, topic.last_ns = int(cols.log_ns.min()), int(cols.log_ns.max())
-        return joint_state_signals(cols, signals, topic.name, skipped), None, int(cols.stamp_ns.size)
-    decode = topic.decode
-    assert decode is not None
-    msgs, logs = [], []
-    bad, first_error = 0, ""
-    for batch in cont.batches(topic):
-        for i in range(batch.size):
-            try:
-                msgs.append(decode(batch.message(i)))
-                logs.append(int(batch.log_ns[i]))
-            except ValueError as err:  # UndecodableMessage
-                bad += 1
-                first_error = first_error or one_line(err)
-        tick(batch.size)
-    if bad:
-        skipped.append(f"{topic.name}: {bad} messages could not be decoded ({first_error})")
-    log_ns = np.asarray(logs, dtype=np.int64)
-    if log_ns.size:
-        topic.first_ns, topic.last_ns = int(log_ns.min()), int(log_ns.max())
-    out, meta_doc = message_signals(signals, topic.msgtype, msgs, log_ns, robot, topic.name, source, skipped)
-    return out, meta_doc, len(msgs)
-
-
-def _joint_state_columns(cont: Container, topic: TopicInfo, tick: Callable[[int], None]
-                         ) -> tuple[JointStateColumns, DecodeReport]:
-    report = DecodeReport()
-    asm = Assembler(topic.count)
-    decode = topic.decode if topic.columnar else None
-    for batch in cont.batches(topic):
-        if topic.columnar:
-            groups = decode_joint_states(batch, cont.encoding, decode, report)
-        else:
-            groups = decode_per_message(batch, np.arange(batch.size), topic.decode, report)
-        asm.add(batch.log_ns, groups)
-        tick(batch.size)
-    return asm.finish(), report

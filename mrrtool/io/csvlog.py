@@ -51,8 +51,7 @@ import numpy as np
 from ..errors import BadInput
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from ..output import json_default
-from . import READER_KEYS
-from .align import RawLog, Stream
+from .align import READER_KEYS, RawLog, Stream
 from .columns import JointColumns, plain_columns
 from .detect import GZIP_MAGIC
 from .errors import TopicNotFound

@@ -71,7 +71,7 @@ def write_format(path: str | Path, fmt: str | None = None) -> str:
 def _mcap_profile(path: Path) -> str:
     from mcap.reader import make_reader
 
-    from .mcap_chunks import MCAP_ERRORS
+    from .thirdparty import MCAP_ERRORS
 
     try:
         with open(path, "rb") as fh:

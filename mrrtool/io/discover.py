@@ -41,7 +41,7 @@ def topic_in(name: str, types: dict[str, str]) -> str | None:
 
 def base_candidates(types: dict[str, str]) -> list[str]:
     """Topics whose type carries the base pose (Odometry, Pose(WithCovariance)Stamped,
-    TransformStamped). When there is none, the reader tries a ``/tf`` chain (``tf.base_from_tf``)."""
+    TransformStamped). When there is none, the reader tries a ``/tf`` chain (``tf_read.base_from_tf``)."""
     return sorted(t for t, k in types.items() if "base" in CARRIERS.get(k, ()))
 
 

@@ -18,7 +18,6 @@ from typing import IO
 import lz4.frame
 import numpy as np
 import zstandard
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, ChunkIndex, Message
 from mcap.stream_reader import StreamReader
@@ -26,17 +25,10 @@ from mcap.summary import Summary
 
 from ..errors import BadInput
 from .codec import RawBatch, u64_at
-from .container import BATCH
 from .errors import FormatError, one_line
+from .thirdparty import BATCH, MCAP_ERRORS
 
 _U32 = struct.Struct("<I")
-# what decompressing a damaged chunk raises: zstandard, lz4 (RuntimeError), bz2 (OSError, ValueError)
-DECOMPRESS_ERRORS: tuple[type[BaseException], ...] = (zstandard.ZstdError, RuntimeError, OSError, ValueError, EOFError)
-# what the mcap package raises on a damaged file (KeyError: mcap 1.6 on a summary that indexes
-# channels it does not repeat; OverflowError, MemoryError: a corrupt record length it allocates;
-# it decompresses chunks with zstandard and lz4)
-MCAP_ERRORS: tuple[type[BaseException], ...] = (
-    McapError, struct.error, KeyError, IndexError, OverflowError, MemoryError, *DECOMPRESS_ERRORS)
 
 
 def _decompress(data: bytes, compression: str, size: int) -> bytes:

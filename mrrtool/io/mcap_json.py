@@ -35,7 +35,7 @@ from .codec import DecodeReport
 from .container import Progress, container_info
 from .discover import provenance, resolve
 from .errors import TopicNotFound, one_line, present
-from .mcap_chunks import MCAP_ERRORS, chunk_compression
+from .mcap_chunks import chunk_compression
 from .signals import (
     CARRIERS,
     JOINT_STATE,
@@ -50,6 +50,7 @@ from .signals import (
     report_notes,
     streams_from_samples,
 )
+from .thirdparty import MCAP_ERRORS
 from .topics import DEFAULT, Source
 
 

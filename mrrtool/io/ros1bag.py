@@ -26,8 +26,8 @@ from ..errors import BadInput
 from .codec import RawBatch, u32_at
 from .container import ContainerBase, TopicInfo
 from .errors import FormatError, one_line
-from .mcap_chunks import DECOMPRESS_ERRORS
 from .rosbags_container import ROSBAGS_ERRORS, RosbagsContainer
+from .thirdparty import DECOMPRESS_ERRORS
 from .typestore import ros1_decoder
 
 _U32 = struct.Struct("<I")

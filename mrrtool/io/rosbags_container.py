@@ -24,8 +24,9 @@ from rosbags.rosbag2 import ReaderError as Ros2ReaderError
 from ..errors import BadInput
 from . import mcap_chunks
 from .codec import RawBatch
-from .container import BATCH, ContainerBase, FastPathFailed, TopicInfo
+from .container import ContainerBase, FastPathFailed, TopicInfo
 from .errors import FormatError, one_line
+from .thirdparty import BATCH, DECOMPRESS_ERRORS
 from .typestore import Decoder, ros1_decoder, ros2_decoder
 
 
@@ -47,7 +48,7 @@ def _storage_errors() -> tuple[type[BaseException], ...]:
 # frame header that claims a huge size
 ROSBAGS_ERRORS: tuple[type[BaseException], ...] = (
     Ros1ReaderError, Ros2ReaderError, McapError, struct.error, FormatError, *_storage_errors(),
-    *mcap_chunks.DECOMPRESS_ERRORS, KeyError, IndexError, OverflowError, AssertionError, MemoryError)
+    *DECOMPRESS_ERRORS, KeyError, IndexError, OverflowError, AssertionError, MemoryError)
 
 
 def _compression(readers: list[Any], mcap_files: list[Path], encoding: str) -> str:

@@ -23,7 +23,7 @@ else the container's log time. ``t0_ns`` is the recorded ``t0_ns`` of the meta m
 present (so a written log reads back on its own time base), else the first time of the ``q``
 stream, else the earliest stream's (``choose_t0``).
 
-The readers call these per topic: ``container.read_container`` (ROS1, rosbag2) and
+The readers call these per topic: ``ros_read.read_container`` (ROS1, rosbag2) and
 ``mcap_json.read_mcap_json``.
 """
 
@@ -60,7 +60,7 @@ BASE_TYPES = {  # type -> path to the geometry_msgs/Pose (or Transform)
     TRANSFORM: ("transform",),
 }
 WRENCH_TYPES = {WRENCH: ("wrench",)}
-TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")  # a base from a chain of them: tf.base_from_tf
+TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")  # a base from a chain of them: tf_read.base_from_tf
 #: the signals a message type carries when a signal's default topic is absent (``discover.py``);
 #: a Float64MultiArray is a command or a reference by its topic name (``discover.py``)
 CARRIERS: dict[str, tuple[str, ...]] = {

@@ -1,12 +1,11 @@
-"""Transforms recorded in a log: the ``/tf`` graph, pose streams, and the pose of one frame in another.
+"""Transform maths: the graph of a log's transforms, the pose of one frame in another, the planar base.
 
-``read_transforms`` collects every transform of a container (``container.Container``: ROS1
-bags, rosbag2 folders, bare ``.db3`` / ``.mcap``): ``tf2_msgs/TFMessage`` topics (``/tf``,
-``/tf_static``, and the ROS1 ``tf/tfMessage``) and ``geometry_msgs/TransformStamped`` topics,
-one edge per (parent, child) pair. ``TransformGraph.chain(parent, child)`` composes the edges
-between two frames into a ``PoseTrack``; ``pose_stream`` reads one ``PoseStamped`` or
-``TransformStamped`` topic as a track; ``base_track`` gives planar base samples (x, y, yaw) from
-a chain such as odom -> base_link, and ``base_from_tf`` the ``base`` signal of a log from it.
+A ``TransformGraph`` holds one ``Edge`` per recorded (parent, child) pair;
+``TransformGraph.chain(parent, child)`` composes the edges between two frames into a
+``PoseTrack``; ``resample`` and ``compose`` move tracks onto other stamps and frames;
+``base_frames`` and ``planar`` give the ``base`` signal (x, y, yaw) of a chain such as odom ->
+base_link. Nothing here opens a file: ``tf_read.py`` reads the transforms of an open container,
+``poses.py`` a tool's track from a log file.
 
 Rotations are ``scipy.spatial.transform.Rotation`` throughout (composition, inversion, slerp);
 no quaternion algebra is written here. A chain runs on the stamps of its moving edge (the
@@ -20,20 +19,12 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import BadInput, InvalidParameter
-from ..log import BASE_FIELDS
-from .container import Container, find_topic
-from .errors import one_line
-from .signals import FIELD_ERRORS, TF_TYPES, Samples, get_field, stamp_ns
-from .topics import DEFAULT, Source
 
-TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
-POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 GAP_FACTOR = 10.0  # a step longer than this many median steps is a gap
 
 
@@ -73,6 +64,24 @@ class Edge:
     def moving(self) -> bool:
         return not self.static and len(self.t_ns) > 1
 
+    @classmethod
+    def from_samples(cls, key: tuple[str, str], samples: list, static: bool, source: str) -> Edge:
+        """The edge ``key`` (parent, child) from ``(stamp ns, topic, [x, y, z, qx, qy, qz, qw])``
+        samples: sorted by stamp, a repeated stamp keeping its last sample; static when ``static``
+        or with one sample. A non-finite value or a zero quaternion is bad input."""
+        samples.sort(key=lambda s: s[0])
+        t_ns = np.array([s[0] for s in samples], dtype=np.int64)
+        vals = np.array([s[2] for s in samples], dtype=float)
+        keep = np.append(t_ns[1:] != t_ns[:-1], True)  # last sample of a repeated stamp
+        t_ns, vals = t_ns[keep], vals[keep]
+        norm = np.linalg.norm(vals[:, 3:], axis=1)
+        bad = ~np.isfinite(vals).all(axis=1) | ~(norm > 1e-6)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise BadInput(f"{source}: transform {key[0]} -> {key[1]} ({samples[0][1]}): {int(bad.sum())} sample(s) "
+                           f"with a non-finite value or a zero quaternion, first {vals[k].tolist()}")
+        return cls(key[0], key[1], samples[0][1], t_ns, vals[:, :3], vals[:, 3:], static or len(t_ns) == 1)
+
 
 class TransformGraph:
     """The transforms of one log, as a graph of frames (see the module docstring)."""
@@ -94,7 +103,7 @@ class TransformGraph:
         """
         from scipy.spatial.transform import Rotation
 
-        parent, child = _frame(parent), _frame(child)
+        parent, child = frame_name(parent), frame_name(child)
         for name in (parent, child):
             if name not in self.frames:
                 raise BadInput(f"{self.source}: frame {name!r} is not in the recorded transforms; "
@@ -131,7 +140,7 @@ class TransformGraph:
         if "base_link" in self.frames:
             return "base_link"
         parents = {c: p for p, c in self.edges}
-        frame, seen = _frame(child), set()
+        frame, seen = frame_name(child), set()
         while frame in parents and frame not in seen:
             seen.add(frame)
             frame = parents[frame]
@@ -174,58 +183,6 @@ class TransformGraph:
         return seen
 
 
-def read_transforms(cont: Container, source: str) -> TransformGraph:
-    """Every transform in an open container: its TFMessage and TransformStamped topics.
-
-    A (parent, child) pair seen on ``/tf_static`` (or with a single sample) is static. Samples are
-    sorted by stamp; a repeated stamp keeps its last sample.
-    """
-    rows: dict[tuple[str, str], list] = {}
-    statics: set[tuple[str, str]] = set()
-    topics = [t for t in cont.topics.values() if t.msgtype in TF_TYPES or t.msgtype == TRANSFORM_STAMPED]
-    for topic in topics:
-        for msg, log_ns in _messages(cont, topic, source):
-            items = get_field(msg, "transforms") if topic.msgtype in TF_TYPES else [msg]
-            for tr in items:
-                try:
-                    key = (_frame(get_field(tr, "header", "frame_id")), _frame(get_field(tr, "child_frame_id")))
-                    row = _transform_row(get_field(tr, "transform"), "translation", "rotation")
-                except FIELD_ERRORS as err:
-                    raise BadInput(f"{source}: {topic.name}: a transform lacks a field: {one_line(err)}") from None
-                rows.setdefault(key, []).append((stamp_ns(tr, log_ns), topic.name, row))
-                if "static" in topic.name:
-                    statics.add(key)
-    return TransformGraph((_edge(key, samples, key in statics, source) for key, samples in rows.items()), source)
-
-
-def pose_stream(cont: Container, source: str, topic_name: str) -> PoseTrack:
-    """A ``PoseStamped`` or ``TransformStamped`` topic as a ``PoseTrack`` (parent: the header's
-    frame, child: the topic or ``child_frame_id``); gaps are refused as in ``chain``."""
-    from scipy.spatial.transform import Rotation
-
-    topic = find_topic(cont.topics, topic_name)
-    poses = sorted(t.name for t in cont.topics.values() if t.msgtype in (POSE_STAMPED, TRANSFORM_STAMPED))
-    if topic is None or topic.msgtype not in (POSE_STAMPED, TRANSFORM_STAMPED):
-        found = "no such topic" if topic is None else f"it is {topic.msgtype}"
-        raise BadInput(f"{source}: pose topic {topic_name!r}: expected geometry_msgs/PoseStamped or "
-                       f"TransformStamped, {found}; pose topics present: {', '.join(poses) or 'none'}")
-    stamped, frame, child = [], "", topic.name
-    for msg, log_ns in _messages(cont, topic, source):
-        try:
-            if topic.msgtype == POSE_STAMPED:
-                row = _transform_row(get_field(msg, "pose"), "position", "orientation")
-            else:
-                row = _transform_row(get_field(msg, "transform"), "translation", "rotation")
-                child = _frame(get_field(msg, "child_frame_id")) or child
-            frame = frame or _frame(get_field(msg, "header", "frame_id"))
-        except FIELD_ERRORS as err:
-            raise BadInput(f"{source}: {topic.name}: a message lacks a field: {one_line(err)}") from None
-        stamped.append((stamp_ns(msg, log_ns), topic.name, row))
-    edge = _edge((frame, child), stamped, False, source)
-    check_gaps(edge.t_ns, f"{source}: pose topic {topic.name}")
-    return PoseTrack(frame, child, edge.t_ns, edge.position, Rotation.from_quat(edge.quat), source)
-
-
 def resample(track: PoseTrack, t_ns: np.ndarray) -> PoseTrack:
     """``track`` at the stamps ``t_ns`` (linear positions, slerp rotations; constant if it has
     one sample); stamps outside its span are refused (``BadInput``)."""
@@ -257,96 +214,20 @@ BASE_PARENTS = ("odom", "map")
 BASE_CHILDREN = ("base_link", "base_footprint")
 
 
-def base_track(cont: Container, source: str, parent: str | None = None, child: str | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """Planar base samples from the chain ``parent`` -> ``child``: stamps (N,) ns and (N, 3)
-    x, y, yaw (yaw in [-pi, pi], the ``base`` signal of a ``JointLog``).
-
-    ``parent`` defaults to the first of ``BASE_PARENTS`` recorded, ``child`` to the first of
-    ``BASE_CHILDREN``; absent frames raise ``BadInput`` as in ``chain``."""
-    graph = read_transforms(cont, source)
-    parent, child = _base_frames(graph, parent, child)
-    return _planar(graph.chain(parent, child))
-
-
-def base_from_tf(cont: Container, source: str, src: Source) -> tuple[Samples, str, str] | None:
-    """The ``base`` signal from a ``/tf`` chain: (samples, tf topic, ``"PARENT>CHILD"``), or None.
-
-    A mapping to a tf topic (``base=/tf`` or ``base=/tf:PARENT>CHILD``) reads that chain, frames
-    defaulting as in ``base_track``, and raises ``BadInput`` when it cannot. For the default
-    mapping (no base topic in the file) the chain is read only when the file records a frame of
-    ``BASE_PARENTS`` and one of ``BASE_CHILDREN``; otherwise None.
-    """
-    tf_topics = sorted(t.name for t in cont.topics.values() if t.msgtype in TF_TYPES and t.decode is not None)
-    if src.origin == DEFAULT:
-        if not tf_topics:
-            return None
-        graph = read_transforms(cont, source)
-        frames = set(graph.frames)
-        if not (frames & set(BASE_PARENTS) and frames & set(BASE_CHILDREN)):
-            return None
-        topic, (parent, child) = ("/tf" if "/tf" in tf_topics else tf_topics[0]), _base_frames(graph, None, None)
-    else:
-        topic = src.topic
-        given, sep, child = src.field.partition(">")
-        graph = read_transforms(cont, source)
-        parent, child = _base_frames(graph, given if sep else None, child if sep else None)
-    t_ns, values = _planar(graph.chain(parent, child))
-    return Samples(t_ns, BASE_FIELDS, values), topic, f"{parent}>{child}"
-
-
-def _base_frames(graph: TransformGraph, parent: str | None, child: str | None) -> tuple[str, str]:
+def base_frames(graph: TransformGraph, parent: str | None = None, child: str | None = None) -> tuple[str, str]:
+    """The frames of the base chain: ``parent``, else the first of ``BASE_PARENTS`` recorded
+    (``odom`` if none is), and ``child``, else the first of ``BASE_CHILDREN`` (``base_link``)."""
     frames = set(graph.frames)
     parent = parent or next((f for f in BASE_PARENTS if f in frames), BASE_PARENTS[0])
     child = child or next((f for f in BASE_CHILDREN if f in frames), BASE_CHILDREN[0])
     return parent, child
 
 
-def _planar(track: PoseTrack) -> tuple[np.ndarray, np.ndarray]:
+def planar(track: PoseTrack) -> tuple[np.ndarray, np.ndarray]:
+    """Planar base samples of a track: stamps (N,) ns and (N, 3) x, y (m), yaw (rad, in
+    [-pi, pi]), the ``base`` signal of a ``JointLog``."""
     yaw = track.rotation.as_euler("ZYX")[:, 0]
     return track.t_ns, np.column_stack([track.position[:, 0], track.position[:, 1], yaw])
-
-
-def read_grasp_track(path: str | Path, *, frame: str | None = None, base_frame: str | None = None,
-                     topic: str | None = None, robot=None, topics: dict | None = None
-                     ) -> tuple[PoseTrack, int, dict]:
-    """The pose of a tool in a base frame from a ROS log, with the log's time origin and meta.
-
-    Either ``frame`` (the /tf chain ``base_frame`` -> ``frame``; ``base_frame`` defaults to
-    ``TransformGraph.default_base``) or ``topic`` (a PoseStamped / TransformStamped stream, in
-    ``base_frame`` through /tf when given and different from its header frame). The time origin
-    is ``read_log``'s (``robot`` and ``topics`` as there), or the track's first stamp when the
-    log has no signal ``read_log`` reads. Returns (track, t0_ns, meta).
-    """
-    from . import read_raw
-
-    if (frame is None) == (topic is None):
-        raise InvalidParameter("frame", "give either frame (a /tf frame) or topic (a pose topic), not both or neither")
-    source = str(path)
-    with open_log_container(path) as cont:
-        if topic is not None:
-            track = pose_stream(cont, source, topic)
-            if base_frame is not None and _frame(base_frame) != track.parent:
-                track = compose(read_transforms(cont, source).chain(base_frame, track.parent), track)
-        else:
-            graph = read_transforms(cont, source)
-            track = graph.chain(base_frame or graph.default_base(str(frame)), str(frame))
-    raw = read_raw(path, robot, topics)
-    t0 = raw.t0_ns if (raw.streams or raw.t0_ns) else int(track.t_ns[0])
-    return track, int(t0), raw.meta
-
-
-def open_log_container(path: str | Path) -> Container:
-    """The open ``Container`` of a ROS log (a ``BadInput`` for CSV and JSON MCAP, which hold no
-    transforms)."""
-    from . import _open_container
-    from .detect import detect_format
-
-    fmt = detect_format(path)
-    if fmt in ("csv", "mcap"):
-        kind = "a CSV file" if fmt == "csv" else "a JSON MCAP file"
-        raise BadInput(f"{path}: transforms are read from ROS logs (.bag, rosbag2, .db3, .mcap); this is {kind}")
-    return _open_container(Path(path), fmt)
 
 
 def check_gaps(t_ns: np.ndarray, what: str, factor: float = GAP_FACTOR) -> None:
@@ -367,38 +248,6 @@ def check_gaps(t_ns: np.ndarray, what: str, factor: float = GAP_FACTOR) -> None:
                        f"{med / 1e6:.3g} ms: {listed}{more} (from its first stamp)")
 
 
-def _messages(cont: Container, topic, source: str):
-    """(decoded message, log time ns) of one topic; undecodable topics and messages are bad input."""
-    if topic.decode is None:
-        raise BadInput(f"{source}: topic {topic.name} ({topic.msgtype}) cannot be decoded: {topic.reason}")
-    for batch in cont.batches(topic):
-        for i in range(batch.size):
-            try:
-                yield topic.decode(batch.message(i)), int(batch.log_ns[i])
-            except ValueError as err:
-                raise BadInput(f"{source}: {topic.name}: message {i} cannot be decoded: {one_line(err)}") from None
-
-
-def _transform_row(obj: Any, trans: str, rot: str) -> list[float]:
-    p, q = get_field(obj, trans), get_field(obj, rot)
-    return [float(get_field(p, k)) for k in "xyz"] + [float(get_field(q, k)) for k in "xyzw"]
-
-
-def _edge(key: tuple[str, str], samples: list, static: bool, source: str) -> Edge:
-    samples.sort(key=lambda s: s[0])
-    t_ns = np.array([s[0] for s in samples], dtype=np.int64)
-    vals = np.array([s[2] for s in samples], dtype=float)
-    keep = np.append(t_ns[1:] != t_ns[:-1], True)  # last sample of a repeated stamp
-    t_ns, vals = t_ns[keep], vals[keep]
-    norm = np.linalg.norm(vals[:, 3:], axis=1)
-    bad = ~np.isfinite(vals).all(axis=1) | ~(norm > 1e-6)
-    if bad.any():
-        k = int(np.flatnonzero(bad)[0])
-        raise BadInput(f"{source}: transform {key[0]} -> {key[1]} ({samples[0][1]}): {int(bad.sum())} sample(s) "
-                       f"with a non-finite value or a zero quaternion, first {vals[k].tolist()}")
-    return Edge(key[0], key[1], samples[0][1], t_ns, vals[:, :3], vals[:, 3:], static or len(t_ns) == 1)
-
-
 def _edge_at(edge: Edge, t_ns: np.ndarray):
     """Position (N, 3) and Rotation of an edge at ``t_ns``: constant if static, else interpolated."""
     from scipy.spatial.transform import Rotation
@@ -410,7 +259,8 @@ def _edge_at(edge: Edge, t_ns: np.ndarray):
     return at.position, at.rotation
 
 
-def _frame(name: Any) -> str:
+def frame_name(name: Any) -> str:
+    """A frame name as the graph keeps it: without a leading ``/``."""
     return str(name).lstrip("/")
 
 

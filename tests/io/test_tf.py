@@ -9,7 +9,8 @@ from tf_logs import Motion, write_tf_log
 
 from mrrtool.errors import BadInput
 from mrrtool.io import read_log
-from mrrtool.io.tf import base_track, open_log_container, pose_stream, read_transforms
+from mrrtool.io.poses import open_log_container
+from mrrtool.io.tf_read import base_track, pose_stream, read_transforms
 
 T0 = 1_700_000_000_000_000_000
 

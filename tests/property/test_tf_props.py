@@ -16,7 +16,8 @@ from property.budget import examples
 from scipy.spatial.transform import Rotation
 from tf_logs import Motion, write_tf_log
 
-from mrrtool.io.tf import open_log_container, read_transforms
+from mrrtool.io.poses import open_log_container
+from mrrtool.io.tf_read import read_transforms
 
 T0 = 1_600_000_000_000_000_000
 N = 6  # stamps of the moving edges
