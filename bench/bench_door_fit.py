@@ -20,7 +20,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 
-from mrrtool.door import estimate_door_from_poses
+from mrrtool.door.estimation import estimate_door_from_poses
 from mrrtool.robot import load_robot
 
 

@@ -1,6 +1,6 @@
 """Benchmark: ``identify_friction`` on 10 minutes of 1 kHz, 3-joint data (target: <= 5 s).
 
-Data: an ideal sweep of mrr-3dof (``mrrtool.friction_excitation.synthetic_sweep``, static
+Data: an ideal sweep of mrr-3dof (``mrrtool.friction.excitation.synthetic_sweep``, static
 model, realistic noise) stretched to 600 s. Prints wall time per method for the library call
 and, with ``--cli``, for the whole command on a CSV of the same log (reading included).
 The machine may be shared: figures are then pessimistic. OpenBLAS threads under contention can
@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mrrtool.friction_excitation import sweep_plan, synthetic_sweep
-from mrrtool.friction_id import identify_friction
+from mrrtool.friction.excitation import sweep_plan, synthetic_sweep
+from mrrtool.friction.identification import identify_friction
 from mrrtool.robot import load_robot
 
 DURATION = 600.0

@@ -15,7 +15,7 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 
-from mrrtool.door import estimate_door
+from mrrtool.door.estimation import estimate_door
 from mrrtool.planning import DoorGeometry, plan_path
 from mrrtool.planning.geometry import canonical_geometry
 from mrrtool.planning.margin import safe_margin

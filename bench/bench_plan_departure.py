@@ -27,15 +27,15 @@ import time
 
 import numpy as np
 
-from mrrtool.door import door_estimate_from_dict, estimate_door
+from mrrtool.door.estimation import door_estimate_from_dict, estimate_door
 from mrrtool.io import read_log
 from mrrtool.planning import DoorGeometry, plan_path
 from mrrtool.planning.check import first_violation, monte_carlo
 from mrrtool.planning.constraints import pose_checks
 from mrrtool.planning.geometry import canonical_geometry, mirror_pose, pose_for_door
+from mrrtool.planning.spline import HermitePath, hermite_path, knot_slopes
 from mrrtool.planning.trajectory import PathPiece, timed_samples
 from mrrtool.robot import load_robot
-from mrrtool.spline import HermitePath, hermite_path, knot_slopes
 
 SAMPLE_LOG = "data/samples/door-task.csv.gz"
 

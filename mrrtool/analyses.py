@@ -13,8 +13,16 @@ How a runner is called depends on what the analysis ``reads``:
 - ``"path"``: ``runner(path, robot, **options)`` on the file itself (``inspect`` describes files
   that do not read as a log);
 - ``"estimate"``: ``runner(door_estimate, robot, *, inputs, **options)`` (``plan-path``);
+- ``"source"``: ``runner(source, robot, *, read, inputs=(path,), **options)`` on a path or a
+  :class:`~mrrtool.log.JointLog`: the runner reads what its options ask for (``estimate-door``:
+  the joint log, or the grasp poses of /tf) through ``read(path, robot)``, a ``read_log``;
 - ``"logs"``: ``runner(logs, *, inputs=paths, **options)`` over several logs at once (the demo's
   comparisons across files).
+
+An analysis' ``options`` name its table of :class:`~mrrtool.options.Option` (each keyword's
+default, range, unit and help, declared once in the library): :meth:`Analysis.run` checks the
+options against it, the commands build their click options from it, and ``mrrtool batch`` and the
+Python API accept exactly those keywords.
 """
 
 from __future__ import annotations
@@ -25,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
 from .errors import InvalidParameter
+from .options import Option, check_options
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -32,7 +41,7 @@ if TYPE_CHECKING:
     from .log import JointLog
     from .robot import RobotModel
 
-Reads = Literal["log", "path", "estimate", "logs"]
+Reads = Literal["log", "path", "source", "estimate", "logs"]
 #: (status, finding, key figures) of a saved result, for the report's summary table
 Summary = tuple[str, str, list[tuple[str, str]]]
 
@@ -65,6 +74,9 @@ class Analysis:
     per_joint : each joint is analysed from its own signals alone, so ``read`` leaves out (with a
         note in ``meta["alignment"]``) a joint whose columns are absent or not finite instead of
         refusing the log (``io.read_log(..., drop_incomplete_joints=True)``).
+    options : ``"module:TABLE"`` of the runner's options, a tuple of :class:`~mrrtool.options.Option`.
+    keywords : runner keywords outside the table, passed through (``history``: per-sample arrays
+        for figures; ``topics``, ``profile`` of a ``"path"`` runner).
     """
 
     name: str
@@ -80,15 +92,32 @@ class Analysis:
     finding: str | None = None
     report_options: Mapping[str, Any] = field(default_factory=dict)
     per_joint: bool = False
+    options: str | None = None
+    keywords: tuple[str, ...] = ()
+
+    def option_table(self) -> tuple[Option, ...]:
+        """The runner's options (imports the module that declares them)."""
+        table: tuple[Option, ...] = () if self.options is None else load_attribute(self.options)
+        return table
 
     def run_function(self) -> Callable[..., Any]:
         """The library runner itself (imports its module)."""
         runner: Callable[..., Any] = load_attribute(self.runner)
         return runner
 
-    def run(self, *args: Any, **options: Any) -> Any:
-        """Call the library runner (see ``reads`` for its arguments)."""
-        return self.run_function()(*args, **options)
+    def run(self, *args: Any, inputs: tuple = (), **options: Any) -> Any:
+        """Call the library runner (see ``reads`` for its arguments) with ``options`` checked
+        against the table (the defaults filled in) and the pass-through ``keywords``.
+
+        Raises
+        ------
+        InvalidParameter
+            Naming the keyword, for an option the analysis does not have or a value it refuses.
+        """
+        passed = {k: options.pop(k) for k in self.keywords if k in options}
+        values = check_options(self.option_table(), options)
+        extra = {"inputs": tuple(inputs)} if self.reads != "path" else {}
+        return self.run_function()(*args, **extra, **values, **passed)
 
     def draw(self, *args: Any, **kwargs: Any) -> Figure:
         """The analysis' figure of a result; InvalidParameter if it has none."""
@@ -101,17 +130,83 @@ class Analysis:
         """(status, finding, key figures) of a result dict; None without a summary function."""
         return None if self.summary is None else load_attribute(self.summary)(data)
 
-    def read(self, path: str, robot: str | None = None, *, topics: dict[str, str] | None = None,
-             sort: bool = False, profile: str | None = None) -> tuple[JointLog, RobotModel]:
-        """Read ``path`` and pick its robot: ``robot`` if given, else the one the log records
-        (a built-in), else this analysis' default; restricted to the log's joints."""
-        from .io import read_log
+    def robot_for(self, log: JointLog | None, given: RobotModel | str | None) -> RobotModel:
+        """The robot of a run: ``given`` (a model, built-in name or robot file), else the one
+        ``log`` records (a built-in), else this analysis' default; restricted to the log's joints."""
         from .robot import load_robot, robot_for_log
 
-        given = load_robot(robot) if robot else None
-        log = read_log(path, robot=given, topics=topics, sort=sort, profile=profile,
-                       drop_incomplete_joints=self.per_joint)
-        return log, robot_for_log(log, given, default=self.robot).for_joints(log.joint_names)
+        model = _model(given)
+        if log is None:
+            return model or load_robot(self.robot)
+        return robot_for_log(log, model, default=self.robot).for_joints(log.joint_names)
+
+    def reader(self, *, topics: Mapping[str, str] | None = None, sort: bool = False,
+               profile: str | None = None) -> Callable[..., JointLog]:
+        """``read(path, robot)`` → JointLog with these read settings (``io.read_log``; a
+        ``per_joint`` analysis leaves out a joint whose signals are incomplete, with a note)."""
+        from .io import read_log
+
+        def read(path: str, robot: RobotModel | None) -> JointLog:
+            return read_log(path, robot=robot, topics=dict(topics or {}), sort=sort, profile=profile,
+                            drop_incomplete_joints=self.per_joint)
+
+        return read
+
+    def read(self, path: str, robot: RobotModel | str | None = None, **settings: Any) -> tuple[JointLog, RobotModel]:
+        """Read ``path`` (``settings``: ``topics``, ``sort``, ``profile``) and pick its robot (:meth:`robot_for`)."""
+        log = self.reader(**settings)(path, _model(robot))
+        return log, self.robot_for(log, robot)
+
+    def run_on(self, source: Any, robot: RobotModel | str | None = None, *,
+               read: Callable[..., JointLog] | None = None, topics: Mapping[str, str] | None = None,
+               sort: bool = False, profile: str | None = None, **options: Any) -> Any:
+        """Run the analysis on ``source`` as its ``reads`` says: read it, pick the robot, call the
+        runner with ``options`` checked (what a command, ``mrrtool batch`` and the Python API do).
+
+        Parameters
+        ----------
+        source : str or JointLog or DoorEstimate
+            A path (``"log"``, ``"path"``, ``"source"``), a log already read (``"log"``, ``"source"``)
+            or, for ``"estimate"``, the door estimate.
+        robot : RobotModel or str, optional
+            A model, a built-in name or a robot file; default the log's, else the analysis'.
+        read : callable, optional
+            ``read(path, robot)`` → JointLog; default :meth:`reader` with ``topics``, ``sort``, ``profile``.
+        topics, sort, profile
+            How a path is read (``io.read_log``).
+        **options
+            The analysis' options (its table) and pass-through ``keywords``.
+
+        Returns
+        -------
+        The runner's result (``result_type``).
+
+        Raises
+        ------
+        InvalidParameter
+            An option the analysis does not have, or a value its table refuses.
+        """
+        from .log import JointLog
+
+        read = read or self.reader(topics=topics, sort=sort, profile=profile)
+        inputs = () if not isinstance(source, str) else (source,)
+        if self.reads == "path":
+            extra: dict[str, Any] = {k: v for k, v in (("topics", dict(topics or {})), ("profile", profile)) if v}
+            return self.run(source, self.robot_for(None, robot) if robot else None, **extra, **options)
+        if self.reads == "source":
+            return self.run(source, self.robot_for(None, robot), read=read, topics=dict(topics or {}),
+                            inputs=inputs, **options)
+        if self.reads == "estimate":
+            return self.run(source, self.robot_for(None, robot), inputs=options.pop("inputs", ()), **options)
+        log = source if isinstance(source, JointLog) else read(str(source), _model(robot))
+        return self.run(log, self.robot_for(log, robot), inputs=inputs, **options)
+
+
+def _model(robot: RobotModel | str | None) -> RobotModel | None:
+    """The robot model of a model, a built-in name or a robot file; None for None."""
+    from .robot import load_robot
+
+    return load_robot(robot) if isinstance(robot, str) else robot
 
 
 def _analyses(*entries: Analysis) -> dict[str, Analysis]:
@@ -120,31 +215,34 @@ def _analyses(*entries: Analysis) -> dict[str, Analysis]:
 
 ANALYSES: dict[str, Analysis] = _analyses(
     Analysis("inspect", "Log summary", "mrrtool.summary:summarize", "mrrtool.summary:LogSummary",
-             reads="path", schema="mrrtool.inspect"),
-    Analysis("identify-friction", "Friction identification", "mrrtool.friction_id:identify_friction",
-             "mrrtool.friction_id:FrictionFit", schema="mrrtool.friction",
+             reads="path", schema="mrrtool.inspect", keywords=("topics", "profile")),
+    Analysis("identify-friction", "Friction identification", "mrrtool.friction.identification:identify_friction",
+             "mrrtool.friction.identification:FrictionFit", schema="mrrtool.friction",
+             options="mrrtool.friction.identification:OPTIONS",
              plot="mrrtool.plots.friction:plot_friction", summary="mrrtool.report:friction_summary",
              section="mrrtool.demo:friction_section", report_options={"method": "lsq"}),
-    Analysis("replay-controller", "Controller replay", "mrrtool.analyses:replay_controller",
+    Analysis("replay-controller", "Controller replay", "mrrtool.replay:replay_controller",
              "mrrtool.replay:ReplayResult", schema="mrrtool.replay", plot="mrrtool.plots.control:plot_replay",
-             section="mrrtool.demo:replay_section"),
-    Analysis("active-experiment", "Active-mode experiment (Figs. 3.4-3.7)", "mrrtool.analyses:replay_controller",
+             section="mrrtool.demo:replay_section", options="mrrtool.replay:REPLAY_OPTIONS"),
+    Analysis("active-experiment", "Active-mode experiment (Figs. 3.4-3.7)", "mrrtool.replay:replay_controller",
              "mrrtool.replay:ReplayResult", plot="mrrtool.plots.control:plot_active_experiment",
-             section="mrrtool.demo:replay_section", robot="mrr-3dof"),
-    Analysis("replay-controller passive", "Passive-mode test", "mrrtool.analyses:passive_test",
+             section="mrrtool.demo:replay_section", robot="mrr-3dof", options="mrrtool.replay:REPLAY_OPTIONS"),
+    Analysis("replay-controller passive", "Passive-mode test", "mrrtool.replay:passive_test",
              "mrrtool.replay:PassiveResult", schema="mrrtool.replay", plot="mrrtool.plots.control:plot_passive",
-             section="mrrtool.demo:passive_section"),
-    Analysis("estimate-door", "Door estimation", "mrrtool.door:estimate_door", "mrrtool.door:DoorEstimate",
-             schema="mrrtool.door", plot="mrrtool.plots.door:plot_door_estimate",
-             summary="mrrtool.report:door_summary", section="mrrtool.demo:door_section", robot="mobile-mrr"),
-    Analysis("plan-path", "Base path planning", "mrrtool.planning:plan_path", "mrrtool.planning:BasePath",
+             section="mrrtool.demo:passive_section", options="mrrtool.replay:PASSIVE_OPTIONS"),
+    Analysis("estimate-door", "Door estimation", "mrrtool.door_source:estimate_door_from_source",
+             "mrrtool.door:DoorEstimate", reads="source", schema="mrrtool.door",
+             plot="mrrtool.plots.door:plot_door_estimate", summary="mrrtool.report:door_summary",
+             section="mrrtool.demo:door_section", robot="mobile-mrr", options="mrrtool.door_source:OPTIONS",
+             keywords=("read", "topics")),
+    Analysis("plan-path", "Base path planning", "mrrtool.planning:plan_from_options", "mrrtool.planning:BasePath",
              reads="estimate", schema="mrrtool.path", plot="mrrtool.plots.path:plot_base_path",
-             summary="mrrtool.report:path_summary", robot="mobile-mrr"),
-    Analysis("detect-faults", "Fault detection", "mrrtool.analyses:detect_faults",
+             summary="mrrtool.report:path_summary", robot="mobile-mrr", options="mrrtool.planning:OPTIONS"),
+    Analysis("detect-faults", "Fault detection", "mrrtool.faults.options:run_detection",
              "mrrtool.faults.detector:Detection", schema="mrrtool.detection",
              plot="mrrtool.plots.faults:plot_detection", summary="mrrtool.report:detection_summary",
              section="mrrtool.demo:faults_section", finding="any_alarm", report_options={"threshold": "glr", "history": True},
-             per_joint=True),
+             per_joint=True, options="mrrtool.faults.options:DETECT_OPTIONS", keywords=("history",)),
     Analysis("door-task", "Door task: multi-mode vs all-active", "mrrtool.demo:compare_door_tasks",
              "mrrtool.demo:DoorTaskComparison", reads="logs", schema="mrrtool.door-task-comparison",
              plot="mrrtool.plots.door_task:plot_door_task", section="mrrtool.demo:door_task_section",
@@ -194,62 +292,3 @@ def for_schema(schema: str) -> Analysis | None:
     """The analysis whose results carry ``schema`` (the name before ``/``, or a full schema)."""
     name = schema.split("/")[0]
     return next((a for a in ANALYSES.values() if a.schema == name), None)
-
-
-# --------------------------------------------------------------------------------------
-# runners that give a library function the registry's call (``reads == "log"``)
-
-
-def detect_faults(log: JointLog, robot: RobotModel, *, threshold: Any = "glr", settings: Any = None,
-                  calibration: Any = None, theta0_pct: float = 0.0, isolate_faults: bool = True, history: bool = False,
-                  inputs: tuple = (), **fields: Any) -> Any:
-    """Fault detection, Eq. (5.21)-(5.23); ``history`` keeps the per-sample residuals (for figures).
-
-    ``threshold`` is a ``ThresholdSpec`` or a method name for ``parse_threshold`` (then ``fields``
-    may hold its other fields: ``window``, ``margin``, ``h``...); ``settings`` is the
-    ``EstimatorSettings``, or None to build them from ``fields`` (``estimator``, ``adaptation``,
-    ``alpha``...)."""
-    from dataclasses import fields as fields_of
-
-    from .faults.detector import detect
-    from .faults.estimator import EstimatorSettings
-    from .faults.thresholds import ThresholdSpec, parse_threshold
-
-    of_estimator = {f.name for f in fields_of(EstimatorSettings)} if settings is None else set()
-    of_threshold = ({f.name for f in fields_of(ThresholdSpec)} - {"method", "value"}
-                    if not isinstance(threshold, ThresholdSpec) else set())
-    for name in fields:
-        if name not in of_estimator | of_threshold:
-            raise InvalidParameter(name, "not an option of detect-faults (a field of the threshold or "
-                                         "estimator settings)")
-    if settings is None:
-        settings = EstimatorSettings(**{k: v for k, v in fields.items() if k in of_estimator})
-    if not isinstance(threshold, ThresholdSpec):
-        threshold = parse_threshold(threshold, **{k: v for k, v in fields.items() if k in of_threshold})
-    return detect(log, robot, estimator=settings, threshold=threshold, calibration=calibration,
-                  theta0_pct=theta0_pct, isolate_faults=isolate_faults, history=history, inputs=tuple(inputs))
-
-
-def replay_controller(log: JointLog, robot: RobotModel, *, gains: Mapping[str, float] | None = None,
-                      resimulate: bool = False, friction: str = "static", noise: str = "realistic",
-                      seed: int | None = None, inputs: tuple = ()) -> Any:
-    """The controller, Eq. (3.11)-(3.35), over a log: open loop (recompute the command from the
-    logged signals), or with ``resimulate`` closed loop on the built-in plant; ``gains`` override
-    the robot file's controller gains."""
-    from .replay import replay_closed_loop, replay_open_loop
-
-    overrides = dict(gains) if gains else None
-    if resimulate:
-        return replay_closed_loop(log, robot, overrides=overrides, friction=friction, noise=noise, seed=seed,
-                                  inputs=tuple(inputs))
-    return replay_open_loop(log, robot, overrides=overrides, inputs=tuple(inputs))
-
-
-def passive_test(log: JointLog, robot: RobotModel, *, joint: str | None = None, motion_threshold: float = 5e-5,
-                 inputs: tuple = ()) -> Any:
-    """The passive-mode compensation test, Table 3.1 (the robot gives only the gear ratio and,
-    for a load-dependent joint, Fc, g1, g2 for identifying F_m)."""
-    from .replay import passive_analysis
-
-    return passive_analysis(log, joint=joint, motion_threshold=motion_threshold, robot=robot,
-                            inputs=tuple(inputs))

@@ -1,65 +1,170 @@
-"""The Python API: each analysis as one function, with the command line's defaults.
+"""The Python API: each analysis as one function, with the options and defaults of its command.
 
-``mrrtool.identify_friction(log)`` means ``mrrtool identify-friction LOG``: options are the
-command's options as keywords (``--max-radius-sigma 0.02`` → ``max_radius_sigma=0.02``; a flag
-is ``True``; a repeatable option or a list a sequence), parsed and validated by the command
-itself, so a default, a unit or a range is the same in both (docs/cli.md lists them). ``log`` is
-a :class:`~mrrtool.log.JointLog` or a path; ``robot`` a :class:`~mrrtool.robot.RobotModel`, a
-built-in name or a robot file, else the one the log names, else the command's default.
-Options that only shape the command's output (``--json``, ``--plot``, ``-o``) are refused.
-A bad option is an :class:`~mrrtool.errors.InvalidParameter` naming it.
-
-This module is the command line's layer (it parses options with ``commands/``); the analyses
-it calls are the library's (``analyses.py``).
+``mrrtool.identify_friction(log, method="filtered")`` is ``mrrtool identify-friction LOG --method
+filtered``: the keywords are the analysis' options as its library table declares them
+(``mrrtool.options``; docs/cli.md lists them), checked by the library, so a default, a unit or a
+range is the same in both. ``log`` is a :class:`~mrrtool.log.JointLog` or a path; ``robot`` a
+:class:`~mrrtool.robot.RobotModel`, a built-in name or a robot file, else the one the log names,
+else the analysis' default. ``topics``, ``sort`` and ``profile`` say how a path is read
+(:func:`mrrtool.io.read_log`). Every function runs its analysis through the registry
+(:mod:`mrrtool.analyses`), as the commands and ``mrrtool batch`` do; none imports click.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
-
-from .errors import InvalidParameter
 
 if TYPE_CHECKING:
     from .door import DoorEstimate
     from .faults.detector import Detection
-    from .friction_id import FrictionFit
+    from .friction import FrictionFit
     from .log import JointLog
     from .planning import BasePath
     from .replay import ReplayResult
     from .robot import RobotModel
 
 
-def identify_friction(log: JointLog | str | Path, robot: RobotModel | str | None = None,
+def identify_friction(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
+                      topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
                       **options: Any) -> FrictionFit:
-    """Friction identification (``mrrtool identify-friction``), Eq. (2.22) fitted per joint."""
-    result: FrictionFit = _analyse("identify-friction", log, robot, options)
+    """Friction identification (``mrrtool identify-friction``): Eq. (2.22) fitted per joint.
+
+    Parameters
+    ----------
+    log : JointLog or path
+        Needs ``tau_cmd`` and ``dq`` or ``q``; ``tau_s`` for the load term.
+    robot : RobotModel or str, optional
+        Gear ratios, rotor inertias and the nominal friction; default the log's, else ``mrr-2link``.
+    topics, sort, profile
+        How a path is read (:func:`mrrtool.io.read_log`).
+    **options
+        ``method``, ``model``, ``joints``, ``beta``, ``fix``, ``fm_fraction``, ``fit_inertia``
+        (``mrrtool.friction.identification.OPTIONS``).
+
+    Returns
+    -------
+    FrictionFit
+
+    Raises
+    ------
+    InvalidParameter
+        An unknown option or a value out of its range, named by its keyword.
+    BadInput, MissingSignal
+        The log cannot be read or lacks a signal the fit needs.
+    NotConverged
+        A fit that does not converge.
+    """
+    result: FrictionFit = _run("identify-friction", log, robot, topics, sort, profile, options)
     return result
 
 
-def estimate_door(log: JointLog | str | Path, robot: RobotModel | str | None = None,
+def estimate_door(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
+                  topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
                   **options: Any) -> DoorEstimate:
-    """Door radius, knob height and hinge from a trial opening (``mrrtool estimate-door``), Eq. (4.6)-(4.9)."""
-    result: DoorEstimate = _analyse("estimate-door", log, robot, options)
+    """Door radius, knob height and hinge from a trial opening (``mrrtool estimate-door``), Eq. (4.6)-(4.9).
+
+    Parameters
+    ----------
+    log : JointLog or path
+        The trial opening: the arm's joints, or (with ``ee_frame`` / ``ee_topic``, a path only)
+        the grasp poses of its /tf or a pose topic.
+    robot : RobotModel or str, optional
+        The door robot; default ``mobile-mrr``.
+    topics, sort, profile
+        How a path is read (:func:`mrrtool.io.read_log`).
+    **options
+        ``method``, ``fit``, ``ee_frame``, ``base_frame``, ``ee_topic``, ``window``,
+        ``max_radius_sigma``, ``initial_door_angle`` (degrees) (``mrrtool.door_source.OPTIONS``).
+
+    Returns
+    -------
+    DoorEstimate
+
+    Raises
+    ------
+    InvalidParameter
+        An unknown option, a value out of its range, or poses asked of a JointLog.
+    BadInput, MissingSignal
+        The log cannot be read or lacks the joint angles or poses.
+    NotConverged
+        The arc does not determine a circle.
+    """
+    result: DoorEstimate = _run("estimate-door", log, robot, topics, sort, profile, options)
     return result
 
 
-def detect_faults(log: JointLog | str | Path, robot: RobotModel | str | None = None, *, history: bool = False,
-                  **options: Any) -> Detection:
-    """Per-joint actuator-fault detection (``mrrtool detect-faults``), Eq. (5.21)-(5.23);
-    ``history=True`` keeps each joint's per-sample residual, statistic and threshold (what the
-    command's ``--residuals`` and ``--plot`` draw on)."""
+def detect_faults(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
+                  topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
+                  history: bool = False, **options: Any) -> Detection:
+    """Per-joint actuator-fault detection (``mrrtool detect-faults``), Eq. (5.21)-(5.23).
+
+    Parameters
+    ----------
+    log : JointLog or path
+        Needs ``dq``, ``tau_cmd`` and ``tau_s`` per joint; a joint whose signals are incomplete
+        is left out with a note.
+    robot : RobotModel or str, optional
+        M, γ, the nominal friction and τ_max per joint; default the log's, else ``mrr-2link``.
+    topics, sort, profile
+        How a path is read (:func:`mrrtool.io.read_log`).
+    history : bool
+        Keep each joint's per-sample residual, statistic and threshold (what the command's
+        ``--residuals`` and ``--plot`` draw on).
+    **options
+        The estimator's, the residual evaluation's and the run's options
+        (``mrrtool.faults.options.DETECT_OPTIONS``): e.g. ``threshold="cusum"``, ``h=30``,
+        ``adaptation="normalized"``, ``calibration="thresholds.json"``.
+
+    Returns
+    -------
+    Detection
+
+    Raises
+    ------
+    InvalidParameter
+        An unknown option or a value out of its range; the adaptive threshold without a calibration.
+    BadInput, MissingSignal
+        The log or the calibration file cannot be read, or a signal is missing.
+    """
+    from .errors import InvalidParameter
+
     if not isinstance(history, bool):
         raise InvalidParameter("history", f"must be True or False, got {history!r}")
-    result: Detection = _analyse("detect-faults", log, robot, options, history=history)
+    result: Detection = _run("detect-faults", log, robot, topics, sort, profile, {**options, "history": history})
     return result
 
 
-def replay_controller(log: JointLog | str | Path, robot: RobotModel | str | None = None,
+def replay_controller(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
+                      topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
                       **options: Any) -> ReplayResult:
-    """The distributed controller over a log (``mrrtool replay-controller``), Eq. (3.11)-(3.35)."""
-    result: ReplayResult = _analyse("replay-controller", log, robot, options)
+    """The distributed controller over a log (``mrrtool replay-controller``), Eq. (3.11)-(3.35).
+
+    Parameters
+    ----------
+    log : JointLog or path
+        Needs ``q``, ``dq``, ``tau_s``, ``q_des`` (and ``tau_cmd`` to compare with).
+    robot : RobotModel or str, optional
+        The controller gains and joint modules; default the log's, else ``mrr-2link``.
+    topics, sort, profile
+        How a path is read (:func:`mrrtool.io.read_log`).
+    **options
+        ``gains`` ((name, value) pairs or a mapping), ``resimulate``, ``friction``, ``noise``,
+        ``seed`` (``mrrtool.replay.REPLAY_OPTIONS``).
+
+    Returns
+    -------
+    ReplayResult
+
+    Raises
+    ------
+    InvalidParameter
+        An unknown option or gain, or a value out of its range.
+    BadInput, MissingSignal
+        The log cannot be read or lacks a signal the controller needs.
+    """
+    result: ReplayResult = _run("replay-controller", log, robot, topics, sort, profile, options)
     return result
 
 
@@ -67,12 +172,34 @@ def plan_path(estimate: DoorEstimate | Mapping | str | Path, robot: RobotModel |
               **options: Any) -> BasePath:
     """The base path that opens the door (``mrrtool plan-path``), Eq. (4.10)-(4.14).
 
-    ``estimate`` is a :class:`~mrrtool.door.DoorEstimate`, its ``to_dict()`` or the path of
-    its JSON (``estimate-door --json``)."""
+    Parameters
+    ----------
+    estimate : DoorEstimate, dict or path
+        The door estimate, its ``to_dict()`` or the path of its JSON (``estimate-door --json``).
+    robot : RobotModel or str, optional
+        The door robot; default ``mobile-mrr``.
+    **options
+        ``open_angle_deg``, ``start_pose`` (x, y, yaw in degrees), ``resolution_deg``,
+        ``resolution_m``, ``door_width``, ``wall``, ``accel_limit``, ``dt``, ``mc_errors``,
+        ``mc_runs``, ``seed`` (``mrrtool.planning.OPTIONS``).
+
+    Returns
+    -------
+    BasePath
+
+    Raises
+    ------
+    InvalidParameter
+        An unknown option or a value out of its range.
+    BadInput
+        An estimate that is not a door estimate.
+    NotConverged
+        No valid path to the target angle.
+    """
     import json
 
+    from . import analyses
     from .door import DoorEstimate, door_estimate_from_dict
-    from .planning import plan_path as plan
 
     inputs: tuple = ()
     if isinstance(estimate, (str, Path)):
@@ -81,132 +208,42 @@ def plan_path(estimate: DoorEstimate | Mapping | str | Path, robot: RobotModel |
                                            source=str(estimate))
     elif not isinstance(estimate, DoorEstimate):
         estimate = door_estimate_from_dict(dict(estimate), source="estimate")
-    parsed = _parse("plan-path", options)
-    return plan(estimate, _robot(robot or parsed["robot"], None, "mobile-mrr"), **parsed["options"], inputs=inputs)
+    result: BasePath = analyses.get("plan-path").run_on(estimate, robot, inputs=inputs, **options)
+    return result
 
 
 def simulate(scenario: str, **options: Any) -> JointLog:
-    """A simulated log with ground truth (``mrrtool simulate SCENARIO``): ``friction-sweep``,
-    ``passive-test``, ``fault-experiment`` or ``door-task``.
+    """A simulated log with ground truth (``mrrtool simulate SCENARIO``).
 
-    The scenario command runs as on the command line into a temporary CSV, which is read back
-    (a CSV with its sidecar round-trips exactly)."""
-    import contextlib
-    import io
-    import tempfile
+    Parameters
+    ----------
+    scenario : str
+        ``friction-sweep``, ``passive-test``, ``fault-experiment``, ``door-task`` or
+        ``active-experiment``.
+    **options
+        The scenario's options (those of its command, by keyword; ``robot``, ``noise``, ``seed``,
+        ``duration`` for every scenario).
 
-    import click
+    Returns
+    -------
+    JointLog
+        The log the command writes, with its truth.
 
-    from .cli import cli
-    from .io import read_log
+    Raises
+    ------
+    InvalidParameter
+        An unknown scenario or option, or a value out of its range.
+    """
+    from .experiments.scenarios import simulate_scenario
 
-    command = _command(f"simulate {scenario}")
-    with tempfile.TemporaryDirectory() as folder:
-        out = Path(folder) / "simulated.csv"
-        args = ["simulate", scenario, *_arguments(command, options, refused=("out", "fmt")), "-o", str(out)]
-        with contextlib.redirect_stderr(io.StringIO()):
-            try:  # click's own main: errors are raised, not turned into exit codes
-                click.Group.main(cli, args, prog_name="mrrtool", standalone_mode=False)
-            except click.UsageError as err:
-                raise InvalidParameter("options", err.format_message()) from None
-        log = read_log(out)
-    return log.replace(meta={k: v for k, v in log.meta.items() if k != "source"})
+    return simulate_scenario(scenario, **options)
 
 
-# ----------------------------------------------------------------------------------------------
-def _analyse(name: str, log: JointLog | str | Path, robot: RobotModel | str | None, options: dict,
-             **extra: Any) -> Any:
-    """Run analysis ``name`` on ``log`` with the command's options (as ``mrrtool batch`` does) and
-    the runner's ``extra`` keywords."""
+def _run(name: str, log: JointLog | str | Path, robot: RobotModel | str | None, topics: Mapping[str, str] | None,
+         sort: bool, profile: str | None, options: dict) -> Any:
+    """Run analysis ``name`` on ``log`` through the registry, as ``mrrtool batch`` does."""
     from . import analyses
-    from .io import read_log
     from .log import JointLog
 
-    analysis = analyses.get(name)
-    parsed = _parse(name, options)
-    spec = robot if robot is not None else parsed["robot"]
-    if isinstance(log, JointLog):
-        return analysis.run(log, _robot(spec, log, analysis.robot), **parsed["options"], **extra)
-    if isinstance(spec, str) or spec is None:
-        data, chosen = analysis.read(str(log), spec, topics=parsed["topics"], sort=parsed["sort"])
-    else:  # a RobotModel: it orders the joints of the read too
-        data = read_log(str(log), robot=spec, topics=parsed["topics"], sort=parsed["sort"],
-                        drop_incomplete_joints=analysis.per_joint)
-        chosen = spec.for_joints(data.joint_names)
-    return analysis.run(data, chosen, inputs=(str(log),), **parsed["options"], **extra)
-
-
-def _robot(spec: RobotModel | str | None, log: JointLog | None, default: str) -> RobotModel:
-    """The robot of ``spec``, else the one ``log`` names, else ``default``; restricted to the log's joints."""
-    from .robot import RobotModel, load_robot, robot_for_log
-
-    given = load_robot(spec) if isinstance(spec, str) else spec if isinstance(spec, RobotModel) else None
-    if log is None:
-        return given or load_robot(default)
-    return robot_for_log(log, given, default=default).for_joints(log.joint_names)
-
-
-def _parse(name: str, options: dict) -> dict:
-    """The runner's options (and robot, topics, sort) from ``options`` through the command's parser."""
-    import click
-
-    from .commands.batch import batch_options
-    from .errors import UsageError
-
-    words = _arguments(_command(name), options)
-    try:
-        return batch_options(name, "-", words)
-    except click.BadParameter as err:
-        long = [o[2:] for o in (err.param.opts if err.param else ()) if o.startswith("--")]
-        raise InvalidParameter(long[0].replace("-", "_") if long else "options", err.message) from None
-    except (click.UsageError, UsageError) as err:
-        message = err.format_message() if isinstance(err, click.UsageError) else str(err)
-        message = message.replace("--args: ", "").replace("in batch (each log's result is its JSON line)",
-                                                          "in the Python API (it shapes the command's output)")
-        raise InvalidParameter("options", message) from None
-
-
-def _command(name: str) -> Any:
-    from .commands.batch import _command_of
-
-    command = _command_of(name)
-    if command is None:
-        raise InvalidParameter("name", f"{name!r} is not a command with library options")
-    return command
-
-
-def _arguments(command: Any, options: dict, refused: Sequence[str] = ()) -> list[str]:
-    """Command-line words for keyword ``options`` (``max_radius_sigma=0.02`` → ``--max-radius-sigma 0.02``)."""
-    import click
-
-    by_flag = {}
-    for param in command.params:
-        if isinstance(param, click.Option) and param.name not in refused:
-            for opt in param.opts:
-                if opt.startswith("--"):
-                    by_flag[opt[2:].replace("-", "_")] = (opt, param)
-    words: list[str] = []
-    for key, value in options.items():
-        if key not in by_flag:
-            raise InvalidParameter(key, f"not an option of this analysis; options: {', '.join(sorted(by_flag))}")
-        opt, param = by_flag[key]
-        if param.is_flag:
-            words += [opt] if value else []
-        elif param.multiple:
-            words += [w for v in _sequence(value) for w in (opt, _word(v))]
-        elif value is not None:
-            words += [opt, _word(value)]
-    return words
-
-
-def _sequence(value: Any) -> list:
-    if isinstance(value, Mapping):
-        return [f"{k}={_word(v)}" for k, v in value.items()]
-    return list(value) if isinstance(value, (list, tuple)) else [value]
-
-
-def _word(value: Any) -> str:
-    """One option value as the command line spells it (floats exactly, lists comma-separated)."""
-    if isinstance(value, (list, tuple)):
-        return ",".join(_word(v) for v in value)
-    return repr(value) if isinstance(value, float) else str(value)
+    source = log if isinstance(log, JointLog) else str(log)
+    return analyses.get(name).run_on(source, robot, topics=topics, sort=sort, profile=profile, **options)

@@ -23,7 +23,6 @@ means the workers are gone, and every log still outstanding ends with an error r
 from __future__ import annotations
 
 import contextlib
-import inspect
 import json
 import math
 import os
@@ -50,7 +49,7 @@ DEFAULT_TIMEOUT = 3600.0
 #: seconds beyond ``timeout`` without any record after which the workers are taken for lost
 STALL_GRACE = 30.0
 #: what the batch runs on one file: the analysis reads it as a log, or describes the file itself
-SINGLE_FILE = ("log", "path")
+SINGLE_FILE = ("log", "path", "source")
 
 
 @dataclass(frozen=True)
@@ -170,39 +169,22 @@ def _lookup(name: str, table: Mapping[str, Analysis] | None) -> Analysis:
 
 
 def _analyse(analysis: Analysis, task: BatchTask, messages: list[str]) -> Any:
-    """Read the task's log as the analysis needs it and call the runner; notes go to ``messages``."""
-    options = dict(task.options)
-    _check_options(analysis, options)
-    if analysis.reads == "path":
-        from .robot import load_robot
+    """Read the task's log as the analysis needs it and run it (``Analysis.run_on``); the notes
+    of reading and analysing go to ``messages``."""
+    base = analysis.reader(topics=task.topics, sort=task.sort, profile=task.profile)
 
-        if task.topics:
-            options["topics"] = dict(task.topics)
-        if task.profile:
-            options["profile"] = task.profile
-        robot = load_robot(task.robot) if task.robot else None
-        result = analysis.run(task.log, robot, **options)
-    else:
-        log, robot = analysis.read(task.log, task.robot, topics=dict(task.topics), sort=task.sort, profile=task.profile)
+    def read(path: str, robot: Any) -> Any:
+        log = base(path, robot)
         source = log.meta.get("source", "log")
-        messages += [f"mrrtool: {source}: {note}" for key in ("discovery", "alignment", "reader_notes")
-                     for note in log.meta.get(key, [])]
-        messages += [f"mrrtool: warning: {source}: {note}" for note in log.meta.get("skipped", [])]
-        result = analysis.run(log, robot, inputs=(task.log,), **options)
+        messages.extend(f"mrrtool: {source}: {note}" for key in ("discovery", "alignment", "reader_notes")
+                        for note in log.meta.get(key, []))
+        messages.extend(f"mrrtool: warning: {source}: {note}" for note in log.meta.get("skipped", []))
+        return log
+
+    result = analysis.run_on(task.log, task.robot, read=read, topics=task.topics, sort=task.sort,
+                             profile=task.profile, **task.options)
     messages += [f"mrrtool: warning: {w}" for w in getattr(result, "warnings", ())]
     return result
-
-
-def _check_options(analysis: Analysis, options: Mapping[str, Any]) -> None:
-    """InvalidParameter for an option the analysis' runner does not take (its first two
-    parameters are the log and the robot; ``inputs`` is the task's log)."""
-    parameters = list(inspect.signature(analysis.run_function()).parameters.values())
-    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters):
-        return  # the runner checks its own options
-    accepted = [p.name for p in parameters[2:] if p.name != "inputs"]
-    for name in options:
-        if name not in accepted:
-            raise InvalidParameter(name, f"not an option of {analysis.name} (it takes {', '.join(accepted)})")
 
 
 def _dumps(value: Any) -> str:

@@ -176,7 +176,7 @@ def demo_jobs(manifest: dict, folder: str | Path) -> list[AnalysisJob]:
 
 def friction_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Friction identification with a per-parameter table against the log's truth."""
-    from .friction_id import PARAMS
+    from .friction.identification import PARAMS
 
     log, robot = analysis.read(job.logs[0], job.robot)
     params = options(analysis, job.params)

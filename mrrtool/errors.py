@@ -73,8 +73,10 @@ class EnvironmentFailure(MrrError):
 
 
 class Interrupted(BaseException):
-    """A stop signal (SIGTERM, SIGHUP) arrived: unwinds like ``KeyboardInterrupt``, so outputs
-    being written are cleaned up; the CLI exits 128 + ``signum``."""
+    """A stop signal (SIGTERM, SIGHUP) arrived: unwinds like ``KeyboardInterrupt``.
+
+    Outputs being written are cleaned up on the way out; the CLI exits 128 + ``signum``.
+    """
 
     def __init__(self, signum: int):
         super().__init__(signal.Signals(signum).name)

@@ -60,6 +60,49 @@ class JointLog:
     t0_ns : int
         Absolute start time, ns since the Unix epoch (or robot time when not known).
 
+    Attributes
+    ----------
+    t : (N,) float64
+        Sample times, s from ``t0_ns``, strictly increasing (read-only).
+    joint_names : tuple of str
+        The J joint names, in column order of the per-joint signals.
+    q : (N, J) float64 or None
+        Joint angles, rad, link side.
+    dq : (N, J) float64 or None
+        Joint velocities, rad/s, link side.
+    tau_cmd : (N, J) float64 or None
+        Motor torque command, N·m, motor side.
+    tau_s : (N, J) float64 or None
+        Joint torque-sensor reading, N·m, link side.
+    q_des : (N, J) float64 or None
+        Desired joint angles of the position controller, rad.
+    mode : (N, J) float64 or None
+        Working mode per sample: ``MODE_PASSIVE`` (0), ``MODE_ACTIVE`` (1) or ``MODE_TORQUE`` (2).
+    base : (N, 3) float64 or None
+        Mobile-base pose [x, y, yaw], m, m, rad.
+    wrench : (N, 6) float64 or None
+        Wrist force/torque [fx, fy, fz, tx, ty, tz], N and N·m.
+    truth : dict
+        Ground truth (simulated logs): (N,) read-only float64 time series and JSON values.
+    meta : dict
+        Provenance: ``source``, format, topics used, alignment notes, ``phases``...
+    t0_ns : int
+        Absolute start time, ns since the Unix epoch (or robot time when not known).
+    n_samples : int
+        N, the number of samples (property).
+    n_joints : int
+        J, the number of joints (property).
+    duration : float
+        ``t[-1] - t[0]``, s (property).
+    rate_hz : float
+        Median sample rate, Hz; 0 for a single sample (property).
+    signals : tuple of str
+        Names of the per-joint signals present, in ``JOINT_SIGNALS`` order (property).
+    truth_series : dict of str to ndarray
+        The time series of ``truth`` (property).
+    truth_values : dict
+        The non-series entries of ``truth`` (property).
+
     Raises
     ------
     BadInput
@@ -101,10 +144,27 @@ class JointLog:
 
     @classmethod
     def adopt(cls, **fields: Any) -> JointLog:
-        """A log that keeps the given arrays instead of copying them (same arguments and checks
-        as the constructor). For readers handing over freshly allocated arrays nobody else
-        writes to: float64 C-contiguous arrays are kept and made read-only; any other array
-        (another dtype, a strided view) is copied as by the constructor."""
+        """A log that keeps the given arrays instead of copying them.
+
+        Same arguments and checks as the constructor. For readers handing over freshly allocated
+        arrays nobody else writes to: float64 C-contiguous arrays are kept and made read-only; any
+        other array (another dtype, a strided view) is copied as by the constructor.
+
+        Parameters
+        ----------
+        **fields
+            The constructor's fields by name (``t`` and ``joint_names`` required).
+
+        Returns
+        -------
+        JointLog
+            The validated log, holding the given arrays where it could.
+
+        Raises
+        ------
+        BadInput
+            As the constructor.
+        """
         unknown = sorted(set(fields) - {f.name for f in dataclasses.fields(cls)})
         if unknown:
             raise TypeError(f"JointLog.adopt() got unexpected fields {unknown}")
@@ -161,14 +221,17 @@ class JointLog:
     # -- shape -----------------------------------------------------------------------
     @property
     def n_samples(self) -> int:
+        """Number of samples N."""
         return int(self.t.size)
 
     @property
     def n_joints(self) -> int:
+        """Number of joints J."""
         return len(self.joint_names)
 
     @property
     def duration(self) -> float:
+        """Time from the first to the last sample, s."""
         return float(self.t[-1] - self.t[0])
 
     @property
@@ -183,15 +246,20 @@ class JointLog:
 
     @property
     def truth_series(self) -> dict[str, np.ndarray]:
+        """The ground-truth time series (the (N,) arrays of ``truth``)."""
         return {k: v for k, v in self.truth.items() if isinstance(v, np.ndarray)}
 
     @property
     def truth_values(self) -> dict[str, Any]:
+        """The ground-truth values that are not time series (fault type, fault time, ...)."""
         return {k: v for k, v in self.truth.items() if not isinstance(v, np.ndarray)}
 
     def columns(self) -> dict[str, np.ndarray]:
-        """Every sample series under its canonical CSV name: ``time``, ``J/SIGNAL`` per joint,
-        ``base/x``..., ``wrist/fx``..., ``truth/NAME`` (the layout ``write_log`` gives a CSV)."""
+        """Every sample series under its canonical CSV name.
+
+        The names are ``time``, ``J/SIGNAL`` per joint, ``base/x``..., ``wrist/fx``...,
+        ``truth/NAME``: the layout ``write_log`` gives a CSV.
+        """
         cols: dict[str, np.ndarray] = {"time": self.t}
         for j, name in enumerate(self.joint_names):
             for signal in JOINT_SIGNALS:
@@ -206,8 +274,10 @@ class JointLog:
         return cols
 
     def to_dataframe(self):
-        """A pandas DataFrame of ``columns()``, indexed by ``time`` (s from ``t0_ns``); ``attrs``
-        holds ``t0_ns``, the scalar truth and ``meta``."""
+        """A pandas DataFrame of ``columns()``, indexed by ``time`` (s from ``t0_ns``).
+
+        Its ``attrs`` hold ``t0_ns``, the scalar truth (``truth_values``) and ``meta``.
+        """
         import pandas as pd
 
         cols = self.columns()
@@ -217,7 +287,20 @@ class JointLog:
 
     # -- access ----------------------------------------------------------------------
     def require(self, *signals: str, what: str = "this analysis") -> None:
-        """Raise MissingSignal naming every absent signal and the ones that are present."""
+        """Raise MissingSignal naming every absent signal and the ones that are present.
+
+        Parameters
+        ----------
+        *signals : str
+            Field names the caller needs (``"q"``, ``"tau_s"``, ``"wrench"``...).
+        what : str
+            The analysis that needs them, for the message.
+
+        Raises
+        ------
+        MissingSignal
+            Some of ``signals`` are None; its ``signals`` names them.
+        """
         missing = [s for s in signals if getattr(self, s) is None]
         if missing:
             src = self.meta.get("source", "log")
@@ -230,7 +313,23 @@ class JointLog:
             )
 
     def joint_index(self, joint: str | int) -> int:
-        """Index of a joint given by name or 1-based number."""
+        """Index of a joint given by name or 1-based number.
+
+        Parameters
+        ----------
+        joint : str or int
+            A joint name of ``joint_names``, or its number 1..J (also as a string, ``"2"``).
+
+        Returns
+        -------
+        int
+            The 0-based column of the joint.
+
+        Raises
+        ------
+        BadInput
+            No such joint in the log.
+        """
         if isinstance(joint, str) and joint in self.joint_names:
             return self.joint_names.index(joint)
         try:
@@ -242,11 +341,43 @@ class JointLog:
         raise BadInput(f"no joint {joint!r} in the log; joints are {list(self.joint_names)}")
 
     def replace(self, **changes: Any) -> JointLog:
-        """A new log with some fields changed (validated again)."""
+        """A new log with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            Fields and their new values, as the constructor takes them.
+
+        Returns
+        -------
+        JointLog
+            The changed copy; this log is unchanged.
+
+        Raises
+        ------
+        BadInput
+            The changed log fails the constructor's checks.
+        """
         return dataclasses.replace(self, **changes)
 
     def window(self, t_start: float | None = None, t_end: float | None = None) -> JointLog:
-        """The samples with t_start <= t <= t_end (time base kept, not shifted)."""
+        """The samples with t_start <= t <= t_end (time base kept, not shifted).
+
+        Parameters
+        ----------
+        t_start, t_end : float, optional
+            Bounds of the window, s on the log's time base (inclusive); None: no bound.
+
+        Returns
+        -------
+        JointLog
+            The samples in the window, with every signal and truth series cut alike.
+
+        Raises
+        ------
+        BadInput
+            The window holds no sample.
+        """
         lo = -np.inf if t_start is None else t_start
         hi = np.inf if t_end is None else t_end
         keep = (self.t >= lo) & (self.t <= hi)
@@ -258,7 +389,23 @@ class JointLog:
         return self.select(keep)
 
     def select(self, index: np.ndarray) -> JointLog:
-        """A new log with the samples picked by a boolean mask or index array."""
+        """A new log with the samples picked by a boolean mask or index array.
+
+        Parameters
+        ----------
+        index : ndarray or slice
+            A boolean (N,) mask, an increasing integer index array or a slice.
+
+        Returns
+        -------
+        JointLog
+            The picked samples of every signal and truth series; ``meta`` and ``t0_ns`` kept.
+
+        Raises
+        ------
+        BadInput
+            The picked times are empty or not strictly increasing.
+        """
         changes: dict[str, Any] = {"t": self.t[index]}
         for name in (*JOINT_SIGNALS, "base", "wrench"):
             value = getattr(self, name)
@@ -275,8 +422,10 @@ class JointLog:
 
 
 def _float64(value: Any, copy: bool) -> np.ndarray:
-    """``value`` as a C-contiguous float64 array: a copy, or with ``copy=False`` the array itself
-    when it already is one."""
+    """``value`` as a C-contiguous float64 array.
+
+    A copy, or with ``copy=False`` the array itself when it already is one.
+    """
     return np.array(value, dtype=np.float64, copy=True) if copy else np.ascontiguousarray(value, dtype=np.float64)
 
 
@@ -288,8 +437,10 @@ def _checked(name: str, value: Any, shape: tuple[int, int], t: np.ndarray,
 
 def _validated(name: str, value: Any, shape: tuple[int, int], t: np.ndarray,
                columns: tuple[str, ...], copy: bool) -> np.ndarray:
-    """``value`` as read-only float64 (a copy with ``copy``, see ``_float64``); BadInput for a
-    wrong shape, non-finite samples or samples beyond ``MAX_MAGNITUDE``."""
+    """``value`` as read-only float64 (a copy with ``copy``, see ``_float64``).
+
+    BadInput for a wrong shape, non-finite samples or samples beyond ``MAX_MAGNITUDE``.
+    """
     arr = _float64(value, copy)
     if arr.shape != shape:
         raise BadInput(f"signal {name}: expected shape {shape}, got {arr.shape}")

@@ -28,8 +28,10 @@ import numpy as np
 from .control import Gains, PassiveParams, controller_arrays, run_controller
 from .errors import BadInput, InvalidParameter, MissingSignal
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
+from .options import Option
 from .results import envelope, table
 from .robot import Friction, Joint, RobotModel, robot_for_log
+from .validate import CONTROL_GAIN_MAX, SEED_MAX
 
 SCHEMA = "mrrtool.replay/1"
 # Thesis Table 3.1 (base joint of the MRR): external torque (N·m) without (a) and with (b)
@@ -40,6 +42,26 @@ THESIS_TABLE_3_1 = {"positive": {"without": 36.3, "with": 7.6, "reduction": 0.79
 
 @dataclass(frozen=True)
 class JointReplay:
+    """The replay figures of one joint.
+
+    Attributes
+    ----------
+    name : str
+        Joint name.
+    n_compared : int
+        Open loop: samples whose command was compared (not in torque mode; 0 without a logged
+        τ_cmd). Resimulation: samples in active mode.
+    tau_rms_diff, tau_max_diff : float or None
+        RMS and max |recomputed − logged τ_cmd|, N·m, motor side (open loop); None when
+        resimulating or without a logged τ_cmd.
+    tracking_rms_deg, tracking_max_deg : float or None
+        RMS and max tracking error q − q_des over the active samples, degrees: the logged run's
+        (open loop) or the resimulated run's; None without active samples.
+    logged_tracking_rms_deg, logged_tracking_max_deg : float or None
+        Resimulation: the logged run's tracking error over the same samples, degrees; None for
+        the open-loop replay.
+    """
+
     name: str
     n_compared: int
     tau_rms_diff: float | None
@@ -50,12 +72,47 @@ class JointReplay:
     logged_tracking_max_deg: float | None = None
 
     def to_dict(self) -> dict:
+        """The joint's figures as a JSON-ready dict of its fields."""
         return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True, eq=False)
 class ReplayResult:
-    """Open-loop or closed-loop replay. Arrays (N, n) are kept for plots, not serialised."""
+    """Open-loop or closed-loop replay. Arrays (N, n) are kept for plots, not serialised.
+
+    Attributes
+    ----------
+    kind : str
+        ``open-loop`` (:func:`replay_open_loop`) or ``resimulate`` (:func:`replay_closed_loop`).
+    robot : str
+        Name of the robot replayed.
+    joints : tuple of JointReplay
+        Per joint figures, in the log's order.
+    gains : Gains
+        The controller gains used (recorded or default, with the overrides).
+    t : (N,) ndarray
+        Sample times, s.
+    q : (N, n) ndarray
+        Joint angles, rad: the logged ones (open loop) or the resimulated ones.
+    q_des : (N, n) ndarray
+        The logged desired joint angles, rad.
+    tau_s : (N, n) ndarray
+        Joint torque-sensor readings, N·m, link side: logged (open loop) or resimulated.
+    tau_logged : (N, n) ndarray or None
+        The logged motor torque command, N·m, motor side; None when the log has none.
+    tau_replayed : (N, n) ndarray
+        The recomputed (open loop) or resimulated motor torque command, N·m, motor side.
+    joint_names : tuple of str
+        The joints, in column order.
+    notes : tuple of str
+        Remarks on the replay (defaults used, truth applied, non-uniform steps).
+    inputs : tuple of str
+        Input paths recorded in the result.
+    settings : dict
+        ``overrides`` and, when resimulating, ``friction``, ``noise`` and ``seed``.
+    error : (N, n) ndarray
+        Tracking error q − q_des, rad (property).
+    """
 
     kind: str  # "open-loop" | "resimulate"
     robot: str
@@ -74,6 +131,7 @@ class ReplayResult:
 
     @property
     def error(self) -> np.ndarray:
+        """Tracking error q − q_des, rad."""
         return self.q - self.q_des
 
     def to_dataframe(self):
@@ -81,6 +139,7 @@ class ReplayResult:
         return table(self.to_dict()["joints"])
 
     def to_dict(self) -> dict:
+        """The replay as a JSON-ready document (schema ``mrrtool.replay/1``; arrays left out)."""
         d = envelope(SCHEMA, self.inputs)
         d.update({"kind": self.kind, "robot": self.robot, "gains": self.gains.to_dict(),
                   "settings": self.settings, "joints": [j.to_dict() for j in self.joints],
@@ -97,8 +156,36 @@ def _stats(x: np.ndarray) -> tuple[float | None, float | None]:
 
 def controller_settings(log: JointLog, robot: RobotModel, overrides: dict | None = None
                         ) -> tuple[Gains, PassiveParams, RobotModel, dict | None]:
-    """Gains, passive dead bands, nominal robot and F_m for replaying ``log``: recorded in the log's
-    meta ``controller`` when present, else defaults; ``overrides`` ({name: value}) on top."""
+    """Gains, passive dead bands, nominal robot and F_m for replaying ``log``.
+
+    Recorded in the log's meta ``controller`` when present, else defaults; ``overrides``
+    ({name: value}) on top.
+
+    Parameters
+    ----------
+    log : JointLog
+        The log; only its ``meta["controller"]`` is read.
+    robot : RobotModel
+        The robot (restricted to the log's joints); its friction is the default nominal one.
+    overrides : dict, optional
+        Gain overrides (:meth:`Gains.with_overrides`).
+
+    Returns
+    -------
+    gains : Gains
+        The controller gains.
+    passive : PassiveParams
+        The passive-mode dead bands.
+    nominal : RobotModel
+        ``robot`` with the recorded nominal friction, if any.
+    compensation : dict or None
+        Recorded F_m (positive, negative) per joint, N·m, motor side; None: the robot's.
+
+    Raises
+    ------
+    InvalidParameter
+        ``overrides`` names an unknown gain or a value out of range.
+    """
     recorded = log.meta.get("controller")
     rec: dict = recorded if isinstance(recorded, dict) else {}
     gains = Gains()
@@ -146,7 +233,7 @@ def replay_open_loop(log: JointLog, robot: RobotModel, *, overrides: dict | None
     InvalidParameter
         ``overrides`` names an unknown gain or a value out of range.
     BadInput
-        The log's joints are not in ``robot``.
+        The log's joints are not in ``robot``, or its drive values are placeholders.
 
     References
     ----------
@@ -203,8 +290,11 @@ def replay_open_loop(log: JointLog, robot: RobotModel, *, overrides: dict | None
 
 
 def _compensation_on(log: JointLog, mode: np.ndarray) -> np.ndarray:
-    """Passive compensation on/off per sample: from the passive-test phases when recorded
-    (``compensation`` false → off during the phase and the rest after it), else on."""
+    """Passive compensation on/off per sample.
+
+    From the passive-test phases when recorded (``compensation`` false → off during the phase
+    and the rest after it), else on.
+    """
     comp = np.ones(mode.shape)
     phases = log.meta.get("phases")
     joint = log.meta.get("passive_joint")
@@ -259,6 +349,8 @@ def replay_closed_loop(log: JointLog, robot: RobotModel, *, overrides: dict | No
         q_des is not in the log, or torque-mode samples without tau_cmd.
     InvalidParameter
         ``overrides`` names an unknown gain or a value out of range.
+    BadInput
+        The log's joints are not in ``robot``, or its drive values are placeholders.
 
     References
     ----------
@@ -326,6 +418,32 @@ def replay_closed_loop(log: JointLog, robot: RobotModel, *, overrides: dict | No
 
 @dataclass(frozen=True)
 class Push:
+    """One push on the passive joint and the torque it took to turn the joint.
+
+    Attributes
+    ----------
+    name : str
+        The push's name (the recorded phase's, else ``push-K``).
+    direction : int
+        +1 or -1: the direction the push turns the joint.
+    compensation : bool
+        Whether the passive compensation F_m was on during the push.
+    t_start, t_end : float
+        The push's span, s.
+    moved : bool
+        Whether the encoder moved ``motion_threshold`` in the push direction.
+    t_move : float or None
+        When it did, s; None if it never moved.
+    torque : float
+        External torque at motion onset (the largest |τ_s − rest level| before it), or the
+        largest reached if the joint never moved, N·m, link side.
+    truth_torque : float or None
+        The largest |τ_ext| of the log's truth before onset, N·m, link side (simulated logs).
+    torque_u : float or None
+        Standard uncertainty of ``torque`` (sensor noise and sampling), N·m; None if it never
+        moved.
+    """
+
     name: str
     direction: int
     compensation: bool
@@ -338,11 +456,43 @@ class Push:
     torque_u: float | None = None  # N·m, standard uncertainty of ``torque`` (sensor noise, sampling)
 
     def to_dict(self) -> dict:
+        """The push as a JSON-ready dict of its fields."""
         return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True, eq=False)
 class PassiveResult:
+    """Result of :func:`passive_analysis`: Table 3.1 of a passive-test log.
+
+    Attributes
+    ----------
+    joint : str
+        The passive joint.
+    pushes : tuple of Push
+        Every push with samples, in the order of the phases (recorded or detected).
+    table : dict
+        Per direction (``positive``, ``negative``): ``without`` (a) and ``with`` (b) the torque
+        to turn the joint, N·m, link side (None if it did not turn, then ``*_max_reached`` holds
+        the largest torque reached), ``ratio`` b/a and ``reduction`` 1 − b/a.
+    truth : dict
+        The log's truth ``breakaway_predicted``, ``compensation`` and ``friction``, where
+        present.
+    t : (N,) ndarray
+        Sample times, s.
+    tau_s : (N,) ndarray
+        The joint's torque-sensor reading, N·m, link side.
+    q : (N,) ndarray
+        The joint's angle, rad.
+    inputs : tuple of str
+        Input paths recorded in the result.
+    notes : tuple of str
+        Remarks (pushes detected rather than recorded, an assumed gear ratio, a joint that did
+        not turn).
+    identified : dict
+        F_m per direction identified from a and b, with 95 % intervals
+        (:func:`identify_compensation`).
+    """
+
     joint: str
     pushes: tuple[Push, ...]
     table: dict  # {direction: {without, with, ratio, reduction}}
@@ -355,6 +505,7 @@ class PassiveResult:
     identified: dict = field(default_factory=dict)  # see identify_compensation
 
     def to_dict(self) -> dict:
+        """The analysis as a JSON-ready document (schema ``mrrtool.replay/1``, ``kind`` "passive")."""
         d = envelope(SCHEMA, self.inputs)
         d.update({"kind": "passive", "joint": self.joint, "table": self.table,
                   "pushes": [p.to_dict() for p in self.pushes], "truth": self.truth, "notes": list(self.notes),
@@ -495,9 +646,12 @@ def passive_analysis(log: JointLog, *, joint: str | None = None, motion_threshol
 
 
 def _onset_uncertainty(rest: np.ndarray, t: np.ndarray, load: np.ndarray) -> float:
-    """Standard uncertainty (N·m) of a breakaway torque read at motion onset: the torque
-    sensor's noise (std over the rest before the push) and the sampling, the torque rising by
-    rate·Δt between samples (uniform, variance (rate·Δt)²/12; rate over the last 50 ms)."""
+    """Standard uncertainty (N·m) of a breakaway torque read at motion onset.
+
+    The torque sensor's noise (std over the rest before the push) and the sampling, the torque
+    rising by rate·Δt between samples (uniform, variance (rate·Δt)²/12; rate over the last
+    50 ms).
+    """
     noise = float(np.std(rest)) if rest.size > 1 else 0.0
     if t.size < 2:
         return noise
@@ -532,6 +686,16 @@ def identify_compensation(pushes: list[Push] | tuple[Push, ...], joint: Joint | 
     (sensor noise and sampling). The F_m the log's controller ran with is reported next to it
     (``F_m_set``), and the thesis's Table 3.1.
 
+    Parameters
+    ----------
+    pushes : sequence of Push
+        The pushes; the first of each direction without and with compensation are used.
+    joint : Joint or None
+        Gives γ and, per direction, Fc, g1, g2 (``Joint.directions``); None: link side only.
+    set_value : (list of 2 float or None, str or None)
+        The F_m [positive, negative] the log's controller ran with (N·m, motor side) and where
+        that came from; (None, None) when not recorded.
+
     Returns
     -------
     dict
@@ -542,7 +706,7 @@ def identify_compensation(pushes: list[Push] | tuple[Push, ...], joint: Joint | 
         ``reduction_ci95``, ``F_m_set``, ``thesis_without``, ``thesis_with``, ``thesis_reduction``.
         The identified values are None when either push is missing or did not turn.
     """
-    from .friction import g_load
+    from .friction.model import g_load
 
     values, source = set_value
     loaded = joint is not None and (joint.friction.g1 != 0 or joint.friction.g2 != 0)
@@ -579,8 +743,10 @@ def identify_compensation(pushes: list[Push] | tuple[Push, ...], joint: Joint | 
 
 
 def _detect_pushes(log: JointLog, i: int, ts: np.ndarray) -> list[dict]:
-    """Runs of external torque on joint ``i`` (torque sensor ``ts``) as phases {t_start, t_end,
-    direction, compensation}."""
+    """Runs of external torque on joint ``i`` (torque sensor ``ts``) as phases.
+
+    Each phase is {name, t_start, t_end, direction, compensation}.
+    """
     rest = float(np.median(ts))
     dev = ts - rest
     thr = max(0.2, 0.1 * float(np.max(np.abs(dev))))
@@ -604,3 +770,97 @@ def _detect_pushes(log: JointLog, i: int, ts: np.ndarray) -> list[dict]:
         phases.append({"name": f"push-{len(phases) + 1}", "t_start": float(log.t[b]), "t_end": float(log.t[e - 1]),
                        "direction": d, "compensation": comp})
     return phases
+
+
+REPLAY_OPTIONS = (
+    Option("gains", (), kind="assignment", multiple=True, min=0, max=CONTROL_GAIN_MAX, flag="set", metavar="NAME=VALUE",
+           help="Gain override (repeatable): lambda, k1, k2, k3, rho_fq, eps_u, rho_fv, eps_p, rho_jd, eps_d, "
+                "rho_v, eps_v, sign_band, load_term."),
+    Option("resimulate", False, kind="flag", help="Closed loop: drive the built-in plant with the logged q_des."),
+    Option("friction", "static", kind="choice", choices=("static", "lugre"), help="resimulate: plant friction model."),
+    Option("noise", "realistic", kind="choice", choices=("none", "realistic"), help="resimulate: sensor noise."),
+    Option("seed", None, kind="int", min=0, max=SEED_MAX, help="resimulate: random seed.",
+           default_text="the log's recorded seed, else 0"),
+)
+PASSIVE_OPTIONS = (
+    Option("joint", None, kind="text", metavar="J", help="The passive joint.", default_text="from the log"),
+    Option("motion_threshold", 5e-5, min=0, max=1, min_open=True, unit="rad",
+           help="Encoder motion (rad) that counts as 'the joint turned'."),
+)
+
+
+def replay_controller(log: JointLog, robot: RobotModel, *, gains: tuple[tuple[str, float], ...] = (),
+                      resimulate: bool = False, friction: str = "static", noise: str = "realistic",
+                      seed: int | None = None, inputs: tuple = ()) -> ReplayResult:
+    """The controller, Eq. (3.11)-(3.35), over a log with ``REPLAY_OPTIONS`` values.
+
+    Open loop (recompute the command from the logged signals), or with ``resimulate`` closed loop
+    on the built-in plant; ``gains`` (name, value) pairs override the robot file's controller gains.
+
+    Parameters
+    ----------
+    log : JointLog
+        As :func:`replay_open_loop` (or :func:`replay_closed_loop` with ``resimulate``).
+    robot : RobotModel
+        The robot (restricted to the log's joints).
+    gains : tuple of (str, float)
+        Gain overrides, e.g. ``(("lambda", 30.0),)``.
+    resimulate : bool
+        Resimulate on the built-in plant instead of recomputing the commands open loop.
+    friction : {"static", "lugre"}
+        ``resimulate``: the plant's friction model.
+    noise : {"none", "realistic"}
+        ``resimulate``: the plant's sensor noise.
+    seed : int, optional
+        ``resimulate``: noise seed; default the log's recorded seed, else 0.
+    inputs : tuple of str
+        Input paths recorded in the result's envelope.
+
+    Returns
+    -------
+    ReplayResult
+        ``kind`` "open-loop" or "resimulate".
+
+    Raises
+    ------
+    MissingSignal, InvalidParameter, BadInput
+        As :func:`replay_open_loop` / :func:`replay_closed_loop`.
+    """
+    overrides = dict(gains) or None
+    if resimulate:
+        return replay_closed_loop(log, robot, overrides=overrides, friction=friction, noise=noise, seed=seed,
+                                  inputs=tuple(inputs))
+    return replay_open_loop(log, robot, overrides=overrides, inputs=tuple(inputs))
+
+
+def passive_test(log: JointLog, robot: RobotModel, *, joint: str | None = None, motion_threshold: float = 5e-5,
+                 inputs: tuple = ()) -> PassiveResult:
+    """The passive-mode compensation test, Table 3.1, with ``PASSIVE_OPTIONS`` values.
+
+    The robot gives only the gear ratio and, for a load-dependent joint, Fc, g1, g2 for
+    identifying F_m (:func:`passive_analysis`).
+
+    Parameters
+    ----------
+    log : JointLog
+        Needs q and tau_s (a passive-test log).
+    robot : RobotModel
+        Gives the joint's gear ratio γ (and Fc, g1, g2 when g1, g2 are not zero).
+    joint : str, optional
+        The passive joint (name or 1-based number); default the one the log names.
+    motion_threshold : float
+        Encoder motion (rad) that counts as "the joint turned".
+    inputs : tuple of str
+        Input paths recorded in the result's envelope.
+
+    Returns
+    -------
+    PassiveResult
+        As :func:`passive_analysis`.
+
+    Raises
+    ------
+    MissingSignal, InvalidParameter, BadInput
+        As :func:`passive_analysis`.
+    """
+    return passive_analysis(log, joint=joint, motion_threshold=motion_threshold, robot=robot, inputs=tuple(inputs))

@@ -45,7 +45,29 @@ DIRECTIONAL_KEYS = ("B", "Fc", "Fs", "Ftau")  # what [joints.friction_negative] 
 
 @dataclass(frozen=True)
 class Friction:
-    """Load-dependent Stribeck friction, Eq. (2.22), motor side (N·m, N·m·s/rad, s²/rad²)."""
+    """Load-dependent Stribeck friction, Eq. (2.22), motor side (N·m, N·m·s/rad, s²/rad²).
+
+    Fr(q̇, τ_s) = B q̇ + (g_l Fc + Fs e^{−Fτ q̇²}) sign q̇ with g_l = 1 + g1 |τ| + g2 τ², τ = τ_s/γ
+    (Eq. (2.23)); q̇ is the link velocity. As a joint's ``friction_negative`` the levels B, Fc, Fs
+    are magnitudes for q̇ < 0.
+
+    Attributes
+    ----------
+    B : float
+        Viscous friction, N·m·s/rad (motor-side torque per link rad/s).
+    Fc : float
+        Coulomb friction, N·m, motor side.
+    Fs : float
+        Static (Stribeck) friction above the Coulomb level, N·m, motor side.
+    Ftau : float
+        Stribeck shape Fτ = 1/q̇_s², s²/rad² (q̇_s the link-side Stribeck velocity).
+    g1 : float
+        Linear load factor of g_l, 1/(N·m), on the motor-side load τ_s/γ.
+    g2 : float
+        Quadratic load factor of g_l, 1/(N·m)², on τ_s/γ.
+    theta : ndarray
+        θ = [B, Fc, Fs, Fτ] of Eq. (2.27), shape (4,) (property).
+    """
 
     B: float
     Fc: float
@@ -62,7 +84,17 @@ class Friction:
 
 @dataclass(frozen=True)
 class Link:
-    """Rigid link carried by a joint (simulation only)."""
+    """Rigid link carried by a joint (simulation only).
+
+    Attributes
+    ----------
+    mass : float
+        Link mass, kg.
+    com : tuple of 3 float
+        Centre of mass in the link's own frame, m.
+    inertia : tuple of 3 float
+        Principal moments of inertia about the centre of mass, kg·m².
+    """
 
     mass: float = 1.0
     com: tuple[float, float, float] = (0.1, 0.0, 0.0)
@@ -71,7 +103,51 @@ class Link:
 
 @dataclass(frozen=True)
 class Joint:
-    """One joint module: motor, harmonic drive (ratio γ), joint torque sensor."""
+    """One joint module: motor, harmonic drive (ratio γ), joint torque sensor.
+
+    Attributes
+    ----------
+    name : str
+        Joint name, as in the logs.
+    gear_ratio : float
+        Speed-reducer ratio γ (motor angle per link angle); nan while a ``PLACEHOLDER``.
+    rotor_inertia : float
+        Rotor inertia I_m, kg·m²; nan while a ``PLACEHOLDER``.
+    torque_limit : float
+        Motor torque limit τ_max, N·m, motor side; nan while a ``PLACEHOLDER``.
+    position_limits : tuple of 2 float
+        (lower, upper) link angle, rad.
+    friction : Friction
+        Nominal friction, Eq. (2.22), motor side: both directions, or q̇ > 0 when
+        ``friction_negative`` is given.
+    velocity_limit : float
+        Link speed limit, rad/s.
+    passive_compensation : tuple of 2 float or None
+        Passive-mode feed-forward F_m (positive, negative direction), N·m, motor side, Eq. (3.7),
+        as the robot file sets it; None for the default (see ``compensation``).
+    origin : tuple of 3 float
+        Joint position in the previous link's frame at q = 0, m (simulation).
+    axis : tuple of 3 float
+        Unit joint axis in the previous link's frame (simulation).
+    link : Link
+        The link this joint carries (simulation).
+    effort_limit : float or None
+        Joint torque limit, N·m, link side (a URDF's effort); None when not given.
+    placeholders : tuple of str
+        Keys still ``"FILL IN"`` in the robot file (``PLACEHOLDER_KEYS``), e.g. ``friction.Fc``.
+    friction_negative : Friction or None
+        B, Fc, Fs, Fτ for q̇ < 0 (magnitudes; g1, g2 are ``friction``'s); None: symmetric.
+    directions : tuple of 2 Friction
+        Friction for q̇ > 0 and q̇ < 0 (property).
+    M : float
+        Reflected rotor inertia M = I_m γ, Eq. (3.1), kg·m² (property).
+    compensation : tuple of 2 float
+        F_m (positive, negative), N·m, motor side, in effect: ``passive_compensation`` or
+        0.8 (Fc + Fs) per direction (property).
+    passive_threshold : tuple of 2 float
+        External torque a passive joint needs before it moves, per direction, N·m, link side
+        (property).
+    """
 
     name: str
     gear_ratio: float
@@ -90,9 +166,12 @@ class Joint:
 
     @property
     def directions(self) -> tuple[Friction, Friction]:
-        """Friction for q̇ > 0 and q̇ < 0: ``friction`` twice, unless ``friction_negative`` gives
-        the negative direction its own B, Fc, Fs, Fτ (g1, g2 are always ``friction``'s: the load
-        factor is shared; docs/design.md, Direction-dependent friction)."""
+        """Friction for q̇ > 0 and q̇ < 0.
+
+        ``friction`` twice, unless ``friction_negative`` gives the negative direction its own
+        B, Fc, Fs, Fτ (g1, g2 are always ``friction``'s: the load factor is shared; docs/design.md,
+        Direction-dependent friction).
+        """
         if self.friction_negative is None:
             return self.friction, self.friction
         shared = {"g1": self.friction.g1, "g2": self.friction.g2}
@@ -125,15 +204,42 @@ class Joint:
         return (positive, negative)
 
     def with_passive_threshold(self, threshold: float) -> Joint:
-        """This joint with F_m of Eq. (3.7) (both directions) chosen so that ``passive_threshold`` is
-        ``threshold`` N·m link side: F_m = Fc + Fs − threshold/γ; its friction unchanged."""
+        """This joint with F_m of Eq. (3.7) chosen for a given ``passive_threshold``.
+
+        F_m = Fc + Fs − threshold/γ in both directions (from ``friction``, the positive
+        direction's); the friction itself is unchanged.
+
+        Parameters
+        ----------
+        threshold : float
+            The external torque the passive joint should need before it moves, N·m, link side.
+
+        Returns
+        -------
+        Joint
+            A copy with ``passive_compensation`` = (F_m, F_m).
+        """
         fm = self.friction.Fc + self.friction.Fs - float(threshold) / self.gear_ratio
         return dataclasses.replace(self, passive_compensation=(fm, fm))
 
 
 @dataclass(frozen=True)
 class Base:
-    """Differential-drive mobile base (door task)."""
+    """Differential-drive mobile base (door task).
+
+    Attributes
+    ----------
+    footprint : tuple of 2 float
+        Base rectangle (length, width), m, centred on the base centre.
+    wheel_track : float
+        Distance between the drive wheels, m.
+    max_speed : float
+        Base speed limit, m/s.
+    max_yaw_rate : float
+        Base yaw-rate limit, rad/s.
+    max_wheel_speed : float
+        Wheel rim speed limit, m/s.
+    """
 
     footprint: tuple[float, float] = (0.90, 0.65)
     wheel_track: float = 0.50
@@ -144,7 +250,15 @@ class Base:
 
 @dataclass(frozen=True)
 class Arm:
-    """Door-robot arm geometry, Eq. (4.3)-(4.5)."""
+    """Door-robot arm geometry, Eq. (4.3)-(4.5).
+
+    Attributes
+    ----------
+    link_lengths : tuple of 4 float
+        l1..l4 of the door robot's arm, m, Eq. (4.3)-(4.5).
+    mount : tuple of 3 float
+        Origin of the arm frame {O} relative to the base centre, [ahead, left, up], m.
+    """
 
     link_lengths: tuple[float, float, float, float] = (0.25, 0.35, 0.35, 0.15)
     mount: tuple[float, float, float] = (0.30, 0.0, 0.55)
@@ -152,7 +266,19 @@ class Arm:
 
 @dataclass(frozen=True)
 class Sensors:
-    """Sensor models used by the simulator (the ``realistic`` noise level)."""
+    """Sensor models used by the simulator (the ``realistic`` noise level).
+
+    Attributes
+    ----------
+    encoder_lines : int
+        Motor encoder lines per rotor revolution (× 4 quadrature: 2π/(4·lines·γ) rad at the link).
+    torque_noise : float
+        σ of the joint torque sensor's white noise, N·m, link side.
+    torque_bias : float
+        Bias of the joint torque sensor, N·m, link side.
+    velocity_filter_hz : float
+        Cut-off of the drive's first-order velocity filter, Hz.
+    """
 
     encoder_lines: int = 4096
     torque_noise: float = 0.02
@@ -162,7 +288,38 @@ class Sensors:
 
 @dataclass(frozen=True)
 class RobotModel:
-    """A robot as a robot file describes it: joints in order, arm geometry, base, sensors."""
+    """A robot as a robot file describes it: joints in order, arm geometry, base, sensors.
+
+    Attributes
+    ----------
+    name : str
+        Robot name.
+    joints : tuple of Joint
+        The joints from the base outwards.
+    description : str
+        Free text.
+    gravity : tuple of 3 float
+        Gravity vector in the base frame, m/s² (simulation).
+    arm : Arm
+        Door-robot arm geometry.
+    base : Base
+        Mobile base geometry and limits.
+    sensors : Sensors
+        Sensor models of the simulator.
+    topics : dict of str to str
+        Per-signal topic overrides, signal → ``"TOPIC[:FIELD]"``.
+    columns : dict of str to dict
+        Plain-CSV column names per joint, joint → {signal: column}.
+    source : str
+        Where the robot came from: ``built-in:NAME``, the file's path, or ``parse_robot``'s
+        ``source``.
+    profile : str
+        Robot-stack profile for its logs (``mrrtool profile list``); "" for none.
+    joint_names : tuple of str
+        The joints' names, in order (property).
+    n_joints : int
+        Number of joints (property).
+    """
 
     name: str
     joints: tuple[Joint, ...]
@@ -178,20 +335,55 @@ class RobotModel:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
+        """The joints' names, in order."""
         return tuple(j.name for j in self.joints)
 
     @property
     def n_joints(self) -> int:
+        """Number of joints."""
         return len(self.joints)
 
     def joint(self, name: str) -> Joint:
+        """The joint called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A joint name of ``joint_names``.
+
+        Returns
+        -------
+        Joint
+            That joint.
+
+        Raises
+        ------
+        BadInput
+            The robot has no such joint.
+        """
         for j in self.joints:
             if j.name == name:
                 return j
         raise BadInput(f"robot {self.name}: no joint {name!r}; joints are {list(self.joint_names)}")
 
     def for_joints(self, names: tuple[str, ...]) -> RobotModel:
-        """This robot restricted/reordered to a log's joint names (must all exist)."""
+        """This robot restricted/reordered to a log's joint names (must all exist).
+
+        Parameters
+        ----------
+        names : tuple of str
+            Joint names, e.g. ``log.joint_names``, in the order wanted.
+
+        Returns
+        -------
+        RobotModel
+            A copy whose ``joints`` are those joints in that order.
+
+        Raises
+        ------
+        BadInput
+            Some of ``names`` are not joints of this robot.
+        """
         missing = [n for n in names if n not in self.joint_names]
         if missing:
             raise BadInput(
@@ -201,8 +393,20 @@ class RobotModel:
         return dataclasses.replace(self, joints=tuple(self.joint(n) for n in names))
 
     def require_values(self, what: str) -> None:
-        """BadInput naming the placeholder keys (``PLACEHOLDER``) of the first joint that has any:
-        ``what`` (e.g. "friction identification") needs the drive values a URDF does not carry."""
+        """Refuse a robot whose drive values are still placeholders.
+
+        An analysis needs the drive values a URDF does not carry (``PLACEHOLDER_KEYS``).
+
+        Parameters
+        ----------
+        what : str
+            The analysis that needs them (e.g. "friction identification"), for the message.
+
+        Raises
+        ------
+        BadInput
+            Naming the placeholder keys (``PLACEHOLDER``) of the first joint that has any.
+        """
         for j in self.joints:
             if j.placeholders:
                 one = len(j.placeholders) == 1
@@ -212,8 +416,21 @@ class RobotModel:
 
     def with_friction(self, friction: dict[str, Friction],
                       negative: dict[str, Friction] | None = None) -> RobotModel:
-        """This robot with other friction for the joints in ``friction`` (symmetric unless
-        ``negative`` gives a joint its own friction for q̇ < 0); the other joints unchanged."""
+        """This robot with other friction for the joints in ``friction``; the others unchanged.
+
+        Parameters
+        ----------
+        friction : dict of str to Friction
+            New ``Joint.friction`` per joint name.
+        negative : dict of str to Friction, optional
+            ``Joint.friction_negative`` (q̇ < 0) per joint name; a joint of ``friction`` not in it
+            becomes symmetric.
+
+        Returns
+        -------
+        RobotModel
+            The changed copy.
+        """
         negative = negative or {}
         joints = tuple(dataclasses.replace(j, friction=friction[j.name], friction_negative=negative.get(j.name))
                        if j.name in friction else j for j in self.joints)
@@ -321,12 +538,33 @@ def load_robot(robot_spec: str | Path | None, default: str = "mrr-2link") -> Rob
 
 def robot_for_log(log: JointLog, robot_spec: str | Path | RobotModel | None = None, *,
                   default: str = "mrr-2link") -> RobotModel:
-    """The robot to analyse ``log`` with: the one given, else the built-in robot the log was
-    recorded with (``log.meta["robot"]``, written by the simulator), else ``default``.
+    """The robot to analyse ``log`` with.
 
-    ``robot_spec`` is a :class:`RobotModel` (returned as is), a built-in name or a robot file
-    (:func:`load_robot`), or None. The robot is not restricted to the log's joints
+    The one given, else the built-in robot the log was recorded with (``log.meta["robot"]``,
+    written by the simulator), else ``default``. The robot is not restricted to the log's joints
     (:meth:`RobotModel.for_joints` does that).
+
+    Parameters
+    ----------
+    log : JointLog
+        The log; only its ``meta["robot"]`` is read.
+    robot_spec : RobotModel, str, Path or None
+        A :class:`RobotModel` (returned as is), a built-in name or a robot file
+        (:func:`load_robot`), or None.
+    default : str
+        The built-in used when neither ``robot_spec`` nor the log names a built-in robot.
+
+    Returns
+    -------
+    RobotModel
+        The robot.
+
+    Raises
+    ------
+    InvalidParameter
+        ``robot_spec`` is neither a built-in name nor an existing file.
+    BadInput
+        The robot file cannot be read or is not a valid robot file.
     """
     if isinstance(robot_spec, RobotModel):
         return robot_spec
@@ -337,7 +575,26 @@ def robot_for_log(log: JointLog, robot_spec: str | Path | RobotModel | None = No
 
 
 def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
-    """Validate a robot TOML document into a RobotModel (one-line errors naming the key)."""
+    """Validate a robot TOML document into a RobotModel (one-line errors naming the key).
+
+    Parameters
+    ----------
+    text : str
+        The TOML document.
+    source : str
+        Where it came from, for the messages and ``RobotModel.source``.
+
+    Returns
+    -------
+    RobotModel
+        The robot; keys not given take the defaults of ``KEY_DOCS``.
+
+    Raises
+    ------
+    BadInput
+        Not valid TOML, a missing required key, a value of the wrong type or out of range, an
+        unknown key, or duplicate joint names.
+    """
     try:
         doc = tomllib.loads(text)
     except ValueError as err:  # TOMLDecodeError, or an integer literal beyond Python's digit limit
@@ -518,8 +775,10 @@ class _Keys:
         return int(value)
 
     def name(self, key) -> str:
-        """A required non-empty name without commas or control characters (names become CSV
-        column names ``<joint>/<signal>``)."""
+        """A required non-empty name without commas or control characters.
+
+        Names become CSV column names ``<joint>/<signal>``.
+        """
         value = self.take(key, str, required=True)
         if not value.strip() or any(c == "," or not c.isprintable() for c in value):
             raise BadInput(f"{self.where}: key '{key}' must be a non-empty name without commas or "

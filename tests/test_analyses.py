@@ -3,11 +3,15 @@
 import subprocess
 import sys
 
+import inspect
+import typing
+
 import pytest
 
 from mrrtool import analyses
 from mrrtool.analyses import load_attribute
 from mrrtool.errors import InvalidParameter
+from mrrtool.options import Option
 
 
 @pytest.mark.parametrize("name", analyses.names())
@@ -17,7 +21,20 @@ def test_every_entry_resolves(name):
     assert callable(a.run_function()) and isinstance(load_attribute(a.result_type), type)
     for spec in (a.plot, a.summary, a.section):
         assert spec is None or callable(load_attribute(spec)), spec
-    assert a.reads in ("log", "path", "estimate", "logs")
+    assert a.reads in typing.get_args(analyses.Reads)
+    table = a.option_table()
+    assert all(isinstance(o, Option) and o.help for o in table), name
+    assert len({o.name for o in table}) == len(table) and len({o.cli_flag for o in table}) == len(table)
+
+
+@pytest.mark.parametrize("name", analyses.names())
+def test_runner_defaults_are_the_tables(name):
+    """A runner's own keyword defaults (for direct library calls) agree with its option table."""
+    a = analyses.get(name)
+    parameters = inspect.signature(a.run_function()).parameters
+    for opt in a.option_table():
+        if opt.name in parameters and parameters[opt.name].default is not inspect.Parameter.empty:
+            assert opt.check(parameters[opt.name].default) == opt.check(opt.default), (name, opt.name)
 
 
 def test_unknown_names_and_schemas():

@@ -98,7 +98,9 @@ def test_joint_log_to_dataframe_is_the_csv_layout(full_log, tmp_path):
 @pytest.mark.parametrize("options, parameter, problem", [
     ({"window": -1.0}, "window", "expected a finite number > 0"),
     ({"no_such": 1}, "no_such", "not an option of this analysis"),
-    ({"plot": "x.png"}, "options", "--plot is not available in the Python API"),
+    ({"plot": "x.png"}, "plot", "not an option of this analysis"),
+    ({"gamma": (1, 2)}, "gamma", "expected 4 comma-separated numbers"),
+    ({"threshold": "nope"}, "threshold", "must be one of bound, adaptive"),
 ])
 def test_bad_options_name_the_keyword(options, parameter, problem):
     with pytest.raises(mrrtool.InvalidParameter, match=problem) as err:

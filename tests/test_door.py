@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from door_logs import LL, ROBOT, knob_in_o, noisy_arc, synth_log  # noqa: F401
 
-from mrrtool.door import (
+from mrrtool.door.estimation import (
     door_estimate_from_dict,
     estimate_door,
     fit_circle_geometric,
@@ -197,7 +197,7 @@ def test_dict_round_trip():
 def test_interval_coverage_on_noisy_arcs(arc):
     from scipy import stats
 
-    from mrrtool.door import circle_covariance
+    from mrrtool.door.estimation import circle_covariance
 
     rng = np.random.default_rng(11)
     n, hits = 400, np.zeros(3)

@@ -74,7 +74,7 @@ def test_human_output_and_plot(door_log, tmp_path):
 
 
 def test_plot_has_arc_circle_and_hinge(door_log):
-    from mrrtool.door import estimate_door
+    from mrrtool.door.estimation import estimate_door
     from mrrtool.io import read_log
     from mrrtool.plots.door import plot_door_estimate
     from mrrtool.robot import load_robot

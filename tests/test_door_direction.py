@@ -1,11 +1,11 @@
-"""Opening direction by trial pushes (thesis sec. 6.1.1): mrrtool.door_direction."""
+"""Opening direction by trial pushes (thesis sec. 6.1.1): mrrtool.door.direction."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mrrtool.door_direction import opening_direction
+from mrrtool.door.direction import opening_direction
 from mrrtool.errors import BadInput, MissingSignal
 from mrrtool.log import JointLog
 

@@ -11,8 +11,8 @@ from click.testing import CliRunner
 from door_poses import HINGE_B, KNOB_Z, RADIUS, grasp_track, write_grasp_log
 
 from mrrtool.cli import cli
-from mrrtool.door import circle_covariance, door_estimate_from_dict, estimate_door_from_poses, fit_circle_geometric
-from mrrtool.door_pose import GRASP_Z, check_rigid_grasp, fit_arc_with_yaw
+from mrrtool.door.estimation import circle_covariance, door_estimate_from_dict, estimate_door_from_poses, fit_circle_geometric
+from mrrtool.door.pose_fit import GRASP_Z, check_rigid_grasp, fit_arc_with_yaw
 from mrrtool.robot import load_robot
 
 ROBOT = load_robot("mobile-mrr")
@@ -155,8 +155,8 @@ def test_human_output_names_the_fit_and_the_pose_source(tmp_path):
                                    "tool, torso"),
     (["--ee-frame", "tool", "--base-frame", "odom"], 3, "frame 'odom' is not in the recorded transforms"),
     (["--ee-topic", "/joint_states"], 3, "pose topic '/joint_states': expected geometry_msgs/PoseStamped"),
-    (["--ee-frame", "tool", "--ee-topic", "/tool_pose"], 2, "--ee-frame and --ee-topic: give one of them"),
-    (["--base-frame", "torso"], 2, "--base-frame needs --ee-frame TOOL or --ee-topic TOPIC"),
+    (["--ee-frame", "tool", "--ee-topic", "/tool_pose"], 2, "'--ee-topic': give ee_frame (a /tf frame) or ee_topic"),
+    (["--base-frame", "torso"], 2, "'--base-frame': needs ee_frame (a /tf frame) or ee_topic (a pose topic)"),
     (["--fit", "circle"], 2, "'circle' is not one of"),
 ])
 def test_bad_pose_options_are_one_line_errors(tmp_path, args, code, message):

@@ -12,9 +12,9 @@ from mrrtool.analyses import for_schema
 from mrrtool.cli import cli
 from mrrtool.control import passive_torque
 from mrrtool.errors import BadInput
-from mrrtool.friction import stribeck, stribeck_directional
-from mrrtool.friction_excitation import synthetic_sweep
-from mrrtool.friction_id import ASYMMETRIC_PARAMS, identify_friction
+from mrrtool.friction.excitation import synthetic_sweep
+from mrrtool.friction.identification import ASYMMETRIC_PARAMS, identify_friction
+from mrrtool.friction.model import stribeck, stribeck_directional
 from mrrtool.io import write_log
 from mrrtool.report import friction_summary
 from mrrtool.robot import Friction, load_robot, parse_robot, robot_to_toml

@@ -1,4 +1,4 @@
-"""Friction identification (mrrtool.friction_id): recovered parameters against known truth."""
+"""Friction identification (mrrtool.friction.identification): recovered parameters against known truth."""
 
 
 import numpy as np
@@ -6,10 +6,10 @@ import pytest
 from scipy.signal import lfilter
 
 from mrrtool.errors import MissingSignal, NotConverged, UsageError
-from mrrtool.friction import stribeck
-from mrrtool.friction_excitation import SweepPlan, sweep_plan, synthetic_sweep, velocity_profile
-from mrrtool.friction_fit import SegmentFilter, exp_filter_coefficients
-from mrrtool.friction_id import FrictionFit, identify_friction
+from mrrtool.friction.excitation import SweepPlan, sweep_plan, synthetic_sweep, velocity_profile
+from mrrtool.friction.fit import SegmentFilter, exp_filter_coefficients
+from mrrtool.friction.identification import FrictionFit, identify_friction
+from mrrtool.friction.model import stribeck
 from mrrtool.log import JointLog
 from mrrtool.robot import Friction, load_robot
 

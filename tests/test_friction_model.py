@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from mrrtool.friction import LuGre, g_load, regressor, stribeck
+from mrrtool.friction.model import LuGre, g_load, regressor, stribeck
 from mrrtool.robot import Friction
 
 J2 = Friction(B=0.12, Fc=0.015, Fs=0.0152, Ftau=100.0, g1=4.9, g2=0.6)  # Table 3.2, joint 2

@@ -6,7 +6,7 @@ import pytest
 from click.testing import CliRunner
 
 from mrrtool.cli import cli
-from mrrtool.friction_excitation import sweep_plan, synthetic_sweep
+from mrrtool.friction.excitation import sweep_plan, synthetic_sweep
 from mrrtool.io import write_log
 from mrrtool.robot import load_robot
 

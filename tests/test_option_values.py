@@ -22,7 +22,7 @@ from mrrtool.experiments.door_task import DoorTaskConfig
 from mrrtool.faults.calibrate import calibrate
 from mrrtool.faults.estimator import EstimatorSettings
 from mrrtool.faults.thresholds import ThresholdSpec, parse_threshold
-from mrrtool.friction_id import FitOptions
+from mrrtool.friction.identification import FitOptions
 from mrrtool.io import write_log
 from mrrtool.planning.planner import PlannerSettings
 from mrrtool.sim.scenarios import fault_experiment

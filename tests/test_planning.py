@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from door_logs import synth_log
 
-from mrrtool.door import estimate_door
+from mrrtool.door.estimation import estimate_door
 from mrrtool.planning import DoorGeometry, door_state, plan_path
 from mrrtool.planning.candidates import LATE_START, configuration_candidates, lateral_coefficients, rigid_q1
 from mrrtool.planning.check import first_violation, monte_carlo, offset_validity

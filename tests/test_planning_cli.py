@@ -88,7 +88,7 @@ def test_plot_and_human_output(door_json, tmp_path):
 
 
 def test_plot_axes(door_json):
-    from mrrtool.door import door_estimate_from_dict
+    from mrrtool.door.estimation import door_estimate_from_dict
     from mrrtool.planning import plan_path
     from mrrtool.plots.path import plot_base_path
     from mrrtool.robot import load_robot
@@ -109,7 +109,7 @@ def test_every_reference_line_of_the_path_plot_is_in_its_legend(door_json):
     """A drawn line is either in the legend itself or drawn in the style of a legend entry."""
     from matplotlib.colors import to_rgba
 
-    from mrrtool.door import door_estimate_from_dict
+    from mrrtool.door.estimation import door_estimate_from_dict
     from mrrtool.planning import plan_path
     from mrrtool.plots.path import plot_base_path
     from mrrtool.robot import load_robot

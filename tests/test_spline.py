@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mrrtool.errors import BadInput
-from mrrtool.spline import hermite_path, knot_slopes
+from mrrtool.planning.spline import hermite_path, knot_slopes
 
 
 def test_appendix_1_worked_example_exactly():

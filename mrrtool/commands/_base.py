@@ -9,9 +9,7 @@ not one of its own (``detect-faults LOG`` = ``detect-faults run LOG``).
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import click
 
@@ -23,20 +21,16 @@ class Command(click.Command):
     """A click command that reports library parameter errors against its own options.
 
     ``flags`` maps a library parameter name to the click parameter name where the two differ
-    (``{"window_s": "window"}``); otherwise the click parameter of the same name is used.
-    ``library_options`` is the command's function from its click parameters (passed by name)
-    to the keyword options of its analysis' library runner; ``mrrtool batch`` parses ``--args``
-    with the command's own options and calls it, so a batch run means what the command means.
+    (``{"window_s": "window"}``); otherwise the click parameter of the same name is used (the
+    options made from a library table, ``_options.library_options``, carry the library's names).
     Before the command runs, every :class:`OutputFile` value is compared with every
     :class:`InputFile` value (the same file through symlinks, hard links, relative paths): no
     input is ever overwritten.
     """
 
-    def __init__(self, *args, flags: dict[str, str] | None = None,
-                 library_options: Callable[..., dict[str, Any]] | None = None, **kwargs):
+    def __init__(self, *args, flags: dict[str, str] | None = None, **kwargs):
         super().__init__(*args, **kwargs)
         self.flags = dict(flags or {})
-        self.library_options = library_options
 
     def invoke(self, ctx: click.Context):
         refuse_output_over_input(ctx, self.params)

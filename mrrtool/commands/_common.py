@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import inspect
 import sys
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import click
 
@@ -119,12 +117,6 @@ def report_notes(log: JointLog) -> None:
         click.echo(f"mrrtool: {log.meta.get('source', 'log')}: {note}", err=True)
     for note in log.meta.get("skipped", []):
         click.echo(f"mrrtool: warning: {log.meta.get('source', 'log')}: {note}", err=True)
-
-
-def call_with_params(func: Callable[..., Any], params: Mapping[str, Any]) -> Any:
-    """``func(**params)`` with only the keyword parameters ``func`` names: a command's
-    ``library_options`` from its click parameters (the command and ``batch`` call it alike)."""
-    return func(**{name: params[name] for name in inspect.signature(func).parameters})
 
 
 def optional_robot(spec: str | None) -> RobotModel | None:

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import contextlib
-import inspect
+import importlib
 import json
 import shlex
 import sys
 from typing import Any
 
 import click
-from click.core import ParameterSource
 
 from .. import analyses
 from ..batch import DEFAULT_TIMEOUT, SINGLE_FILE, default_jobs, make_tasks, run_batch, worst_exit_code
@@ -18,13 +17,10 @@ from ..errors import UsageError
 from ..output import to_jsonable
 from ..report import plain
 from ..validate import DAY_S
-from ._base import Command, DefaultGroup
-from ._common import call_with_params, info, parse_topic_options
+from ._base import Command
+from ._common import info, parse_topic_options, profile_option, robot_option
+from ._options import library_options, values_of
 from ._types import COUNT, Finite
-
-#: click parameters of an analysis' command that batch applies itself: how each log is read,
-#: what exits 1, and --json (batch output is JSON anyway)
-RUN_SETTINGS = ("robot_spec", "topic_specs", "profile", "sort", "fail_on_fault", "as_json")
 
 
 @click.command("batch", cls=Command, flags={"analysis": "subcommand"})
@@ -82,7 +78,7 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler, timeo
         args = shlex.split(extra)
     except ValueError as err:
         raise UsageError(f"--args {extra!r}: {err}") from None
-    tasks = make_tasks(subcommand, paths, **batch_options(subcommand, paths[0], args))
+    tasks = make_tasks(subcommand, paths, **batch_options(subcommand, args))
     jobs = jobs or default_jobs()
     where = f"the Dask cluster at {scheduler}" if executor == "dask" else f"{min(jobs, len(tasks))} workers"
     info(f"batch: {subcommand} over {len(tasks)} logs with {where}")
@@ -109,43 +105,53 @@ command.help = (command.help or "").format(
     analyses=", ".join(a.name for a in analyses.ANALYSES.values() if a.reads in SINGLE_FILE))
 
 
-def batch_options(name: str, first_log: str, args: list[str]) -> dict[str, Any]:
-    """``make_tasks`` keywords from ``--args``, parsed by the analysis' own command.
-
-    The options mean what they mean on ``mrrtool NAME LOG``; the command's ``library_options``
-    turns them into the runner's options. Options that shape one run's output (``--plot``,
-    ``-o``, ``--strict``...) are refused: in a batch, each log's result is its JSON line.
+def batch_options(name: str, args: list[str]) -> dict[str, Any]:
+    """``make_tasks`` keywords from ``--args``: the analysis' options (its library table, spelled
+    as on ``mrrtool NAME LOG``) and how each log is read (``--robot``, ``--topic``, ``--profile``,
+    ``--sort``), plus ``--fail-on-fault``. Any other option of the command shapes one run's output
+    (``--plot``, ``-o``, ``--strict``...) and is refused: in a batch, each log's result is its JSON line.
     """
-    command = _command_of(name)
-    if command is None or command.library_options is None:
+    if name not in analyses.ANALYSES or analyses.get(name).reads not in SINGLE_FILE:
         known = ", ".join(a.name for a in analyses.ANALYSES.values() if a.reads in SINGLE_FILE)
         raise UsageError(f"batch: {name!r} is not an analysis batch runs; use one of: {known}")
-    ctx = command.make_context(f"mrrtool batch {name} --args", [first_log, *args])
-    taken = {*inspect.signature(command.library_options).parameters, *RUN_SETTINGS,
-             *(p.name for p in command.params if isinstance(p, click.Argument))}
-    for param in command.params:
-        given = param.name is not None and ctx.get_parameter_source(param.name) is ParameterSource.COMMANDLINE
-        if given and param.name not in taken:
-            raise UsageError(f"--args: {param.opts[-1]} is not available in batch (each log's result is its JSON line)")
-    return {"options": call_with_params(command.library_options, ctx.params),
-            "robot": ctx.params.get("robot_spec"),
-            "topics": parse_topic_options(ctx.params.get("topic_specs", ())),
-            "profile": ctx.params.get("profile"),
-            "sort": bool(ctx.params.get("sort")),
-            "fail_on_finding": bool(ctx.params.get("fail_on_fault"))}
+    table = analyses.get(name).option_table()
+
+    @click.command(name, cls=Command, add_help_option=False)
+    @robot_option()
+    @click.option("--topic", "topic_specs", multiple=True)
+    @profile_option()
+    @click.option("--sort", is_flag=True)
+    @click.option("--fail-on-fault", is_flag=True)
+    @click.option("--json", "as_json", is_flag=True)  # batch output is JSON anyway
+    @library_options(table)
+    def parser(**params):
+        return params
+
+    try:
+        params = parser.main(args, prog_name=f"mrrtool batch {name} --args", standalone_mode=False)
+    except click.NoSuchOption as err:
+        if err.option_name not in _command_options(name):
+            raise
+        raise UsageError(f"--args: {err.option_name} is not available in batch (each log's result is its JSON line; "
+                         f"the options of {name} in batch: {_spelled(table)})") from None
+    return {"options": values_of(table, params), "robot": params["robot_spec"],
+            "topics": parse_topic_options(params["topic_specs"]), "profile": params["profile"],
+            "sort": params["sort"], "fail_on_finding": params["fail_on_fault"]}
 
 
-def _command_of(name: str) -> Command | None:
-    """The click command of an analysis name (``"replay-controller passive"``; a group's
-    default sub-verb for ``"detect-faults"``)."""
-    from ..cli import cli
+def _command_options(name: str) -> set[str]:
+    """Every option spelling of the command of analysis ``name`` (``"replay-controller passive"``:
+    the sub-verb's; a group's default sub-verb for ``"detect-faults"``)."""
+    words = name.split()
+    found: click.Command | None = importlib.import_module(f"{__package__}.{words[0].replace('-', '_')}").command
+    for word in [*words[1:], None]:
+        if isinstance(found, click.Group):
+            found = found.get_command(click.Context(found), word or getattr(found, "default", ""))
+    return {o for p in (found.params if found else ()) for o in p.opts}
 
-    found: click.Command | None = cli
-    for word in name.split():
-        found = found.get_command(click.Context(found), word) if isinstance(found, click.Group) else None
-    if isinstance(found, DefaultGroup):
-        found = found.get_command(click.Context(found), found.default)
-    return found if isinstance(found, Command) else None
+
+def _spelled(table) -> str:
+    return ", ".join(["--robot", "--topic", "--profile", "--sort", "--fail-on-fault", "--json", *(o.cli_flag for o in table)])
 
 
 def _line(record) -> str:

@@ -15,15 +15,14 @@ import click
 
 from .. import analyses
 from ..errors import Interrupted, UsageError
-from ..faults.estimator import ADAPTATIONS, ESTIMATORS, THESIS_GAMMA, EstimatorSettings
 from ..faults.follow import BAD_ROW_ACTIONS, FollowMonitor, Notice
-from ..faults.thresholds import DEFAULT_METHOD, ThresholdSpec, parse_threshold
+from ..faults.options import CALIBRATE_OPTIONS, DETECT_OPTIONS, detector_setup, run_calibration
+from ..options import check_options
 from ..output import dumps, to_jsonable
 from ..robot import load_robot, robot_for_log
-from ..validate import BETA_MIN, DAY_S, GAIN_MAX
+from ..validate import DAY_S
 from ._base import DefaultGroup
 from ._common import (
-    call_with_params,
     check_plot_path,
     emit_json,
     info,
@@ -34,7 +33,8 @@ from ._common import (
     write_output,
     write_plot,
 )
-from ._types import Finite, FiniteList, InputFile, OutputFile, Threshold
+from ._options import library_options
+from ._types import Finite, InputFile, OutputFile
 
 
 class _Usage(DefaultGroup):
@@ -49,43 +49,6 @@ class _Usage(DefaultGroup):
         with formatter.section("Options (of `detect-faults LOG`, the default verb `run`)"):
             formatter.write_dl(rows)
         self.format_commands(ctx, formatter)
-
-
-def estimator_options(func):
-    opts = [
-        click.option("--estimator", type=click.Choice(ESTIMATORS), default="distributed", show_default=True,
-                     help="distributed Eq. (5.21) (own joint only), centralized Eq. (5.15) (δ_f from the lower joints), "
-                          "nominal (no adaptation), momentum (generalized-momentum observer, De Luca & Mattone 2003: "
-                          "nominal model, filter K_O/(s + K_O))."),
-        click.option("--observer-gain", type=Finite(0, GAIN_MAX, min_open=True),
-                     default=EstimatorSettings.observer_gain, show_default=True,
-                     help="momentum: observer gain K_O (1/s)."),
-        click.option("--adaptation", type=click.Choice(ADAPTATIONS), default="gradient", show_default=True,
-                     help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); "
-                          "normalized: converges in seconds."),
-        click.option("--alpha", type=Finite(0, GAIN_MAX, min_open=True), default=1.0, show_default=True,
-                     help="Filter gain α of f(t) = α e^{−βt}."),
-        click.option("--beta", type=Finite(BETA_MIN, GAIN_MAX), default=10.0, show_default=True, help="Filter pole β (1/s)."),
-        click.option("--gamma", type=FiniteList(4, 0, GAIN_MAX, min_open=True), default=",".join(f"{g:g}" for g in THESIS_GAMMA),
-                     show_default=True,
-                     help="diag(Γ) for [B, Fc, Fs, Fτ]."),
-        click.option("--sigma0", type=Finite(0, GAIN_MAX), default=0.1, show_default=True,
-                     help="σ0 of the switching σ-modification Eq. (5.23)."),
-        click.option("--m0", type=Finite(0, GAIN_MAX, min_open=True), default=None,
-                     help="M0 of Eq. (5.23) [default: 1.5·‖θ_nominal‖]."),
-        click.option("--rate", "normalized_rate", type=Finite(0, GAIN_MAX, min_open=True), default=2.0, show_default=True,
-                     help="Rate λ_n (1/s) of --adaptation normalized."),
-        click.option("--theta0-pct", type=Finite(0, 100), default=0.0, show_default=True,
-                     help="Start θ̂ at nominal·(1 ± PCT/100), signs +,−,+,− for B, Fc, Fs, Fτ (the thesis used 30)."),
-    ]
-    for o in reversed(opts):
-        func = o(func)
-    return func
-
-
-def _settings(estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate) -> EstimatorSettings:
-    return EstimatorSettings(estimator=estimator, observer_gain=observer_gain, adaptation=adaptation, alpha=alpha,
-                             beta=beta, gamma=gamma, sigma0=sigma0, m0=m0, normalized_rate=normalized_rate)
 
 
 def _load(log_reader, path, robot_spec, drop_incomplete_joints=False):
@@ -114,57 +77,15 @@ def command():
     """
 
 
-def library_options(*, estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate,
-                    theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h,
-                    glr_h) -> dict:
-    """The detector's options (``mrrtool.analyses.detect_faults``) from this command's click
-    parameters; ``mrrtool batch detect-faults --args`` uses it too."""
-    from ..faults.calibrate import load_calibration
-
-    settings = _settings(estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate)
-    spec = parse_threshold(threshold_text, window=window, margin=margin, eps=eps, bound_pct=bound_pct,
-                           drift=drift, h=cusum_h, glr_h=glr_h)
-    calibration = None
-    if calibration_path:
-        calibration, cal_est = load_calibration(calibration_path)
-        mine = settings.to_dict()
-        diff = [k for k in ("estimator", "adaptation", "alpha", "beta", "gamma", "sigma0")
-                if k in cal_est and cal_est[k] != mine[k]]
-        if diff:
-            warn(f"{calibration_path} was made with other estimator settings ({', '.join(diff)}); ρc may not fit")
-    if spec.method == "adaptive" and calibration is None:
-        raise UsageError("--threshold adaptive needs --calibration thresholds.json "
-                         "(make one with `mrrtool detect-faults calibrate FAULT_FREE_LOG -o thresholds.json`)")
-    return {"settings": settings, "threshold": spec, "calibration": calibration, "theta0_pct": theta0_pct}
+# library parameters of the settings objects → the click parameter that sets them
+_FLAGS = {"method": "threshold", "value": "threshold"}
 
 
-# library parameter → click parameter, where the names differ
-_FLAGS = {"method": "threshold_text", "value": "threshold_text", "calibration": "calibration_path"}
-
-
-@command.command("run", flags=_FLAGS, library_options=library_options)
+@command.command("run", flags=_FLAGS)
 @click.argument("log", type=InputFile(), metavar="LOG")
 @robot_option()
 @log_options
-@estimator_options
-@click.option("--threshold", "threshold_text", type=Threshold(), default=DEFAULT_METHOD, show_default=True,
-              metavar="METHOD",
-              help="Residual evaluation: glr (the default, best in the detector study: the CUSUM for steps and a GLR "
-                   "slope-change test for drifts), bound (Eq. 5.19–5.20, App. 2), adaptive (Eq. 5.44, needs "
-                   "--calibration), sliding (Remark 7), fixed:VALUE (N·m), cusum (two-sided CUSUM on the "
-                   "normalised innovation). cusum and glr test unitless statistics.")
-@click.option("--calibration", "calibration_path", type=InputFile(), default=None,
-              help="thresholds.json from `detect-faults calibrate` (ρc, tc per joint).")
-@click.option("--window", type=Finite(0, DAY_S, min_open=True), default=10.0, show_default=True, help="sliding: window W (s).")
-@click.option("--margin", type=Finite(0, GAIN_MAX), default=1.5, show_default=True, help="sliding: factor on the window maximum.")
-@click.option("--eps", type=Finite(0, GAIN_MAX), default=5e-5, show_default=True,
-              help="ε allowance added to dead zones (N·m, filtered).")
-@click.option("--bound-pct", type=Finite(0, 100), default=50.0, show_default=True, help="bound: θ within nominal ± PCT %.")
-@click.option("--drift", type=Finite(0, GAIN_MAX), default=2.0, show_default=True, help="cusum: drift ν (residual scales).")
-@click.option("--cusum-h", type=Finite(0, GAIN_MAX, min_open=True), default=ThresholdSpec.h, show_default=True,
-              help="cusum, glr: decision threshold h of the CUSUM (unitless).")
-@click.option("--glr-h", type=Finite(0, GAIN_MAX, min_open=True), default=ThresholdSpec.glr_h, show_default=True,
-              help="glr: decision threshold of the slope GLR (a log-likelihood ratio, unitless).")
+@library_options(DETECT_OPTIONS)
 @click.option("--json", "as_json", is_flag=True, help="Machine output (schema mrrtool.detection/1) on stdout.")
 @click.option("--fail-on-fault", is_flag=True, help="Exit 1 if any joint raised an alarm.")
 @click.option("--residuals", "residuals_out", type=OutputFile(), default=None, metavar="OUT",
@@ -181,23 +102,23 @@ _FLAGS = {"method": "threshold_text", "value": "threshold_text", "calibration": 
 @click.option("--on-bad-row", type=click.Choice(BAD_ROW_ACTIONS), default="skip", show_default=True,
               help="--follow: skip a malformed row (warned at most once a second, counted in the summary) "
                    "or stop with exit 3.")
-def run(log, robot_spec, log_reader, estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, m0,
-        normalized_rate, theta0_pct, threshold_text, calibration_path, window, margin, eps, bound_pct, drift, cusum_h,
-        glr_h, as_json,
-        fail_on_fault, residuals_out, plot_out, follow, idle_timeout, on_bad_row):
+def run(log, robot_spec, log_reader, as_json, fail_on_fault, residuals_out, plot_out, follow, idle_timeout, on_bad_row,
+        **options):
     """Detect actuator faults in LOG (the default; `detect-faults LOG` is the same).
 
     Per joint: filtered torque τ_f vs its estimate τ̂_f (Eq. 5.21), prediction error e and the
     chosen residual evaluation; the first alarm is classified (free-swinging, ramp, saturated,
     unknown). With ground truth in the log (simulated runs) the delay and false alarms are shown.
     """
-    opts = call_with_params(library_options, click.get_current_context().params)
     if follow:
         if residuals_out or plot_out:
             raise UsageError("--follow prints alarms as JSON lines as they happen; --residuals and --plot "
                              "need the whole log: run without --follow")
-        monitor = FollowMonitor(log, load_robot(robot_spec), estimator=opts["settings"], threshold=opts["threshold"],
-                                calibration=opts["calibration"], theta0_pct=theta0_pct, idle_timeout=idle_timeout,
+        setup = detector_setup(check_options(DETECT_OPTIONS, options))
+        for note in setup.notes:
+            warn(note)
+        monitor = FollowMonitor(log, load_robot(robot_spec), estimator=setup.estimator, threshold=setup.threshold,
+                                calibration=setup.calibration, theta0_pct=setup.theta0_pct, idle_timeout=idle_timeout,
                                 on_bad_row=on_bad_row)
         return _follow(monitor, fail_on_fault)
     if idle_timeout is not None or on_bad_row != "skip":
@@ -206,7 +127,7 @@ def run(log, robot_spec, log_reader, estimator, observer_gain, adaptation, alpha
     # or NaN column leaves that joint out (noted) instead of refusing the log
     analysis = analyses.get("detect-faults")
     data, robot = _load(log_reader, log, robot_spec, drop_incomplete_joints=analysis.per_joint)
-    det = analysis.run(data, robot, inputs=(log,), history=bool(residuals_out or plot_out), **opts)
+    det = analysis.run(data, robot, inputs=(log,), history=bool(residuals_out or plot_out), **options)
     for note in det.notes:
         warn(note)
     if residuals_out:
@@ -271,21 +192,15 @@ def _follow(monitor, fail_on_fault: bool) -> int:
               help="thresholds.json to write (- for stdout).")
 @robot_option()
 @log_options
-@estimator_options
-@click.option("--margin", type=Finite(0, GAIN_MAX), default=1.5, show_default=True, help="ρc = margin · settled max|e| + ε.")
-@click.option("--eps", type=Finite(0, GAIN_MAX), default=5e-5, show_default=True, help="ε (N·m, filtered).")
-def calibrate_cmd(log, out, robot_spec, log_reader, estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0,
-                  m0, normalized_rate, theta0_pct, margin, eps):
+@library_options(CALIBRATE_OPTIONS)
+def calibrate_cmd(log, out, robot_spec, log_reader, **options):
     """Measure ρc, tc per joint on a fault-free log and write thresholds.json.
 
     ρc, tc are the adaptive dead zone's parameters, Eq. (5.44): use the same estimator options
     here as in the detection that reads the file.
     """
-    from ..faults.calibrate import calibrate
-
-    settings = _settings(estimator, observer_gain, adaptation, alpha, beta, gamma, sigma0, m0, normalized_rate)
     data, robot = _load(log_reader, log, robot_spec)
-    cal = calibrate(data, robot, estimator=settings, margin=margin, eps=eps, theta0_pct=theta0_pct, inputs=(log,))
+    cal = run_calibration(data, robot, inputs=(log,), **check_options(CALIBRATE_OPTIONS, options))
     for note in cal.notes:
         warn(note)
     write_output(out, dumps(cal.to_dict()) + "\n", inputs=(log,))

@@ -6,64 +6,26 @@ import math
 
 import click
 
-from ..door import FIT_CHOICES, METHODS, estimate_door, estimate_door_from_poses
-from ..door_direction import has_direction_trials, opening_direction
-from ..errors import UsageError
+from .. import analyses
+from ..door_source import OPTIONS
 from ..output import dumps
-from ..robot import load_robot
 from ._base import Command
-from ._common import (
-    call_with_params,
-    check_plot_path,
-    emit_json,
-    flag_hints,
-    info,
-    log_options,
-    robot_option,
-    warn,
-    write_output,
-    write_plot,
-)
-from ._types import Finite, InputFile, OutputFile, TimeWindow
+from ._common import check_plot_path, emit_json, flag_hints, info, log_options, robot_option, warn, write_output, write_plot
+from ._options import library_options
+from ._types import InputFile, OutputFile
 
 
-def library_options(*, method, fit, window, max_radius_sigma, initial_door_angle) -> dict:
-    """``estimate_door``'s options from this command's click parameters (``batch`` uses it too)."""
-    return {"method": method, "fit": fit, "window": window, "max_radius_sigma": max_radius_sigma,
-            "initial_door_angle": math.radians(initial_door_angle)}
-
-
-@click.command("estimate-door", cls=Command, library_options=library_options)
+@click.command("estimate-door", cls=Command)
 @click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option(default="mobile-mrr")
 @log_options
-@click.option("--method", type=click.Choice(METHODS), default="geometric", show_default=True,
-              help="Circle fit: geometric (orthogonal distance, seeded by hyper), hyper, taubin, or kasa "
-                   "(the thesis's LLS, Eq. 4.8); the position-only fit, which also seeds the pose-aided one.")
-@click.option("--fit", type=click.Choice(FIT_CHOICES), default="auto", show_default=True,
-              help="auto: position and the grasp's yaw together (pose-aided) unless the yaw does not turn "
-                   "with the door (then --method, with a warning); pose: pose-aided even then; "
-                   "position: --method only.")
-@click.option("--ee-frame", metavar="TOOL",
-              help="Take the grasp point from the /tf chain BASE -> TOOL instead of the arm's kinematics.")
-@click.option("--base-frame", metavar="BASE",
-              help="Base frame of --ee-frame / --ee-topic [default: base_link if recorded, else the root of "
-                   "TOOL's tree; for --ee-topic its header frame].")
-@click.option("--ee-topic", metavar="TOPIC",
-              help="Take the grasp pose from a geometry_msgs/PoseStamped or TransformStamped topic.")
-@click.option("--window", type=TimeWindow(), metavar="T0:T1",
-              help="Estimation window, s [default: the log's 'estimation' phase, else the whole log].")
-@click.option("--max-radius-sigma", type=Finite(0, 1e3, min_open=True), default=0.01, show_default=True,
-              metavar="M", help="Warn (exit 4 with --strict) when the radius's 1-sigma exceeds this, m.")
-@click.option("--initial-door-angle", type=Finite(-360, 360), default=0.0, show_default=True, metavar="DEG",
-              help="Door angle at the window's first sample (0 = closed), degrees.")
+@library_options(OPTIONS)
 @click.option("--strict", is_flag=True, help="Exit 4 when the arc is too short for --max-radius-sigma.")
 @click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.door/1 JSON on stdout.")
 @click.option("-o", "--out", type=OutputFile(), metavar="FILE", help="Also write the JSON to FILE.")
 @click.option("--plot", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Figure of the arc, fitted circle, hinge and base (png/svg/pdf).")
-def command(log_path, robot_spec, log_reader, method, fit, ee_frame, base_frame, ee_topic, window,
-            max_radius_sigma, initial_door_angle, strict, as_json, out, plot):
+def command(log_path, robot_spec, log_reader, strict, as_json, out, plot, **options):
     """Estimate the door (radius r, knob height h, hinge) and the base pose from a trial opening.
 
     The base stands still while J2 pulls the door open a few degrees; the knob's arc (forward
@@ -79,23 +41,12 @@ def command(log_path, robot_spec, log_reader, method, fit, ee_frame, base_frame,
       mrrtool estimate-door run.mcap --json | mrrtool plan-path - -o path.csv
       mrrtool estimate-door panda.bag --ee-frame panda_hand --base-frame panda_link0
     """
-    options = call_with_params(library_options, click.get_current_context().params)
-    if ee_frame and ee_topic:
-        raise UsageError("--ee-frame and --ee-topic: give one of them (a /tf frame or a pose topic)")
-    if base_frame and not (ee_frame or ee_topic):
-        raise UsageError("--base-frame needs --ee-frame TOOL or --ee-topic TOPIC")
-    robot = load_robot(robot_spec, default="mobile-mrr")
-    log = None  # the joint log, when the knob's arc comes from the arm's kinematics
-    if ee_frame or ee_topic:
-        est = _from_poses(log_path, robot, log_reader, ee_frame, base_frame, ee_topic, options)
-    else:
-        log = log_reader(log_path, robot)
-        est = estimate_door(log, robot, **options, inputs=(log_path,))
+    with flag_hints():
+        est = analyses.get("estimate-door").run_on(log_path, robot_spec, read=log_reader,
+                                                   topics=log_reader.keywords.get("topics"), **options)
     for w in est.warnings:
         warn(f"{log_path}: {w}")
     data = est.to_dict()
-    if log is not None and has_direction_trials(log):  # trial pushes before the estimation (sec. 6.1.1)
-        data["opening_direction"] = opening_direction(log).to_dict()
     if out:
         write_output(out, dumps(data) + "\n", inputs=(log_path,))
         info(f"wrote {out}")
@@ -107,17 +58,6 @@ def command(log_path, robot_spec, log_reader, method, fit, ee_frame, base_frame,
     if strict and est.arc_too_short:
         return 4
     return 0
-
-
-def _from_poses(log_path, robot, log_reader, ee_frame, base_frame, ee_topic, options):
-    from ..io.tf import read_grasp_track
-
-    with flag_hints():
-        track, t0_ns, meta = read_grasp_track(log_path, frame=ee_frame, base_frame=base_frame, topic=ee_topic,
-                                              robot=robot, topics=log_reader.keywords.get("topics"))
-    where = f"/tf {track.parent} -> {track.child}" if ee_frame else f"{ee_topic} in {track.parent}"
-    return estimate_door_from_poses(track.times(t0_ns), track.position, track.rotation, robot, meta=meta,
-                                    pose_source=where, **options, inputs=(log_path,))
 
 
 def _human(est) -> str:

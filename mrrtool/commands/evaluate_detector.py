@@ -6,35 +6,22 @@ import sys
 
 import click
 
-from ..faults.estimator import ADAPTATIONS, ESTIMATORS, EstimatorSettings
+from ..experiments.detector_study import OPTIONS, run_detector_study
 from ..output import dumps
 from ..robot import load_robot
 from ._base import Command
 from ._common import emit_json, info, write_output
-from ._types import COUNT, SEED, Finite, Int, OutputFile, RobotSpec, Threshold
+from ._options import library_options
+from ._types import OutputFile, RobotSpec
 
 
-@click.command("evaluate-detector", cls=Command, flags={"method": "methods", "value": "methods"})
-@click.option("--runs", type=Int(1, 100_000), default=200, show_default=True, help="Number of randomised simulations.")
-@click.option("--seed", type=SEED, default=1, show_default=True, help="Seed of run 0 (run i uses seed + i).")
-@click.option("--method", "methods", type=Threshold(), multiple=True, metavar="METHOD",
-              help="Residual evaluation to compare (repeatable): bound, adaptive, sliding, cusum, glr, fixed:VALUE "
-                   "[default: bound, adaptive, sliding, cusum, glr].")
-@click.option("--estimator", "estimators", type=click.Choice(ESTIMATORS), multiple=True,
-              help="Estimator to compare (repeatable), on the same runs with every method: distributed (the "
-                   "thesis's Eq. 5.21), momentum (generalized-momentum observer), centralized, nominal "
-                   "[default: distributed]. Results of another than distributed read ESTIMATOR/METHOD.")
-@click.option("--observer-gain", type=Finite(0, 1e6, min_open=True), default=25.0, show_default=True,
-              help="momentum: observer gain K_O (1/s).")
-@click.option("--adaptation", type=click.Choice(ADAPTATIONS), default="gradient", show_default=True)
-@click.option("--drift", type=Finite(0, 1, max_open=True), default=0.3, show_default=True,
-              help="Parameter drift: plant θ × U(1 ± DRIFT).")
+@click.command("evaluate-detector", cls=Command)
+@library_options(OPTIONS)
 @click.option("--robot", "robot_spec", type=RobotSpec(), default="mrr-2link", show_default=True, metavar="NAME|FILE")
-@click.option("--jobs", type=COUNT, default=1, show_default=True, help="Worker processes.")
 @click.option("--json", "as_json", is_flag=True, help="Machine output (schema mrrtool.detector-evaluation/1).")
 @click.option("-o", "--out", type=OutputFile(), default=None, metavar="FILE",
               help="Also write the full JSON (with every run) here.")
-def command(runs, seed, methods, estimators, observer_gain, adaptation, drift, robot_spec, jobs, as_json, out):
+def command(robot_spec, as_json, out, **options):
     """Detection rate, delays, false alarms per hour and smallest detectable faults per method.
 
     \b
@@ -46,8 +33,6 @@ def command(runs, seed, methods, estimators, observer_gain, adaptation, drift, r
     (|τ_cmd| for free-swinging, ϑ for ramps, |τ_act − τ_cmd| for saturation): the runs in three
     groups of equal count, smallest effects first.
     """
-    from ..experiments.detector_study import DEFAULT_METHODS, evaluate_detector
-
     robot = load_robot(robot_spec)
     tty = sys.stderr.isatty()
 
@@ -55,10 +40,7 @@ def command(runs, seed, methods, estimators, observer_gain, adaptation, drift, r
         if tty:
             click.echo(f"\rmrrtool: run {done}/{total}", err=True, nl=done == total)
 
-    settings = [EstimatorSettings(estimator=name, adaptation=adaptation, observer_gain=observer_gain)
-                for name in dict.fromkeys(estimators or ("distributed",))]
-    ev = evaluate_detector(runs, seed=seed, methods=tuple(methods) or DEFAULT_METHODS, robot=robot,
-                           estimator=settings[0], estimators=settings[1:], drift=drift, jobs=jobs, progress=progress)
+    ev = run_detector_study(robot, progress=progress, **options)
     doc = ev.to_dict()
     if out:
         write_output(out, dumps(doc) + "\n")
@@ -69,7 +51,8 @@ def command(runs, seed, methods, estimators, observer_gain, adaptation, drift, r
         emit_json(doc)
         return 0
     hours = next(iter(ev.summary.values()))["fault_free_hours"]
-    click.echo(f"evaluate-detector: {runs} runs, {hours:.2f} h fault-free, adaptation {adaptation}, drift ±{drift:.0%}")
+    click.echo(f"evaluate-detector: {options['runs']} runs, {hours:.2f} h fault-free, adaptation "
+               f"{options['adaptation']}, drift ±{options['drift']:.0%}")
     click.echo(_summary_table(ev.summary))
     click.echo("")
     click.echo(_effect_table(ev.summary))

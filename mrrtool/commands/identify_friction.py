@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import click
 
+from .. import analyses
 from ..errors import BadInput, MissingSignal, NotConverged, UsageError
-from ..friction_fit import base_name
-from ..friction_id import METHODS, MODELS, PARAMS, SCHEMA, UNITS, identify_friction
+from ..friction.fit import base_name
+from ..friction.identification import OPTIONS, SCHEMA, UNITS
 from ..io.errors import NoSignal
 from ..robot import robot_for_log, robot_to_toml
-from ..validate import BETA_MIN, GAIN_MAX
 from ._base import Command
 from ._common import (
-    call_with_params,
     check_plot_path,
     emit_json,
     info,
@@ -23,35 +22,15 @@ from ._common import (
     write_output,
     write_plot,
 )
-from ._types import Finite, InputFile, OutputFile
+from ._options import library_options
+from ._types import InputFile, OutputFile
 
 
-def library_options(*, method, model, joints, beta, fix, fm_fraction, fit_inertia) -> dict:
-    """``identify_friction``'s options from this command's click parameters (``batch`` uses it too)."""
-    return {"method": method, "model": model, "joints": list(joints) or None, "beta": beta, "alpha": beta,
-            "fix": fix, "fm_fraction": fm_fraction, "fit_inertia": fit_inertia}
-
-
-@click.command("identify-friction", cls=Command, library_options=library_options)
+@click.command("identify-friction", cls=Command)
 @click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @log_options
-@click.option("--method", type=click.Choice(METHODS), default="lsq", show_default=True,
-              help="lsq: least squares on Eq. (3.1) with q'' from a Savitzky-Golay differentiator; "
-                   "filtered: the acceleration-free form through f(t) = alpha e^(-beta t) of Eq. (5.6)-(5.13).")
-@click.option("--model", type=click.Choice(MODELS), default="thesis", show_default=True,
-              help="thesis: Eq. (2.22), symmetric; asymmetric: B, Fc, Fs, Ftau per direction of motion "
-                   "(g1, g2 shared); auto: fit both, keep the one the data support (BIC; both printed).")
-@click.option("--joint", "joints", multiple=True, metavar="J",
-              help="Joint name or 1-based number (repeatable) [default: all].")
-@click.option("--beta", type=Finite(BETA_MIN, GAIN_MAX), default=10.0, show_default=True,
-              help="Filter pole beta, 1/s (filtered method); alpha = beta.")
-@click.option("--fix", "fix", multiple=True, type=click.Choice(PARAMS),
-              help="Hold a parameter at the robot file's nominal value (repeatable).")
-@click.option("--fm-fraction", type=Finite(0, 1, min_open=True), default=0.9, show_default=True,
-              help="Passive compensation F_m as a fraction of the lowest sliding friction per direction.")
-@click.option("--fit-inertia", is_flag=True,
-              help="Also fit the reflected inertia M (for drives the robot file does not describe).")
+@library_options(OPTIONS)
 @click.option("--json", "as_json", is_flag=True, help=f"Print the result as JSON (schema {SCHEMA}).")
 @click.option("--strict", is_flag=True, help="Exit 4 when the data do not excite a parameter.")
 @click.option("--write-robot", "robot_out", type=OutputFile(), metavar="FILE",
@@ -59,8 +38,7 @@ def library_options(*, method, model, joints, beta, fix, fm_fraction, fit_inerti
                    "too) and F_m per direction ('-' for stdout).")
 @click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Friction vs velocity figure (png, svg, pdf).")
-def command(log_path, robot_spec, log_reader, method, model, joints, beta, fix, fm_fraction, fit_inertia,
-            as_json, strict, robot_out, plot_out):
+def command(log_path, robot_spec, log_reader, as_json, strict, robot_out, plot_out, **options):
     """Identify B, Fc, Fs, Ftau, g1, g2 of Eq. (2.22) per joint from tau_cmd, tau_s and q/dq.
 
     Parameters the data cannot determine (no tau_s, no load variation, no slow runs) are held at
@@ -89,8 +67,7 @@ def command(log_path, robot_spec, log_reader, method, model, joints, beta, fix, 
              "nominal friction")
     robot = robot.for_joints(log.joint_names)
     try:
-        fit = identify_friction(log, robot, **call_with_params(library_options, click.get_current_context().params),
-                                inputs=[log_path])
+        fit = analyses.get("identify-friction").run(log, robot, inputs=(log_path,), **options)
     except MissingSignal as err:
         mapping = " ".join(f"--topic {signal}=NAME" for signal in err.signals)
         raise MissingSignal(f"{err}; map them with {mapping}", signals=err.signals) from None

@@ -9,12 +9,7 @@ from ._common import emit_json, flag_hints, optional_robot, parse_topic_options,
 from ._types import InputFile
 
 
-def library_options() -> dict:
-    """``summarize`` has no options beyond the robot and topics (``batch`` applies those)."""
-    return {}
-
-
-@click.command("inspect", cls=Command, library_options=library_options)
+@click.command("inspect", cls=Command)
 @click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @click.option("--topic", "topic_specs", multiple=True, metavar="SIGNAL=TOPIC[:FIELD]",

@@ -8,13 +8,14 @@ import sys
 
 import click
 
-from ..door import door_estimate_from_dict
+from .. import analyses
+from ..door.estimation import door_estimate_from_dict
 from ..errors import BadInput, UsageError
-from ..planning import plan_path
-from ..robot import load_robot
+from ..planning import OPTIONS
 from ._base import Command
-from ._common import call_with_params, check_plot_path, emit_json, info, robot_option, warn, write_plot
-from ._types import SEED, Finite, FiniteList, InputFile, Int, OutputFile
+from ._common import check_plot_path, emit_json, info, robot_option, warn, write_plot
+from ._options import library_options
+from ._types import InputFile, OutputFile
 
 
 def _read_door(path: str):
@@ -34,38 +35,10 @@ def _read_door(path: str):
     return door_estimate_from_dict(doc, source=src)
 
 
-def library_options(*, open_angle, start_pose, resolution_deg, resolution_m, door_width, wall, accel_limit, dt,
-                    mc_errors, mc_runs, seed) -> dict:
-    """``plan_path``'s options from this command's click parameters (the Python API uses it too)."""
-    return {"open_angle_deg": open_angle, "start_pose": _pose(start_pose), "resolution_deg": resolution_deg,
-            "resolution_m": resolution_m, "door_width": door_width, "wall": wall, "accel_limit": accel_limit,
-            "dt": dt, "mc_errors": tuple(mc_errors), "mc_runs": mc_runs, "seed": seed}
-
-
-@click.command("plan-path", cls=Command, flags={"open_angle_deg": "open_angle"},
-               library_options=library_options)
+@click.command("plan-path", cls=Command)
 @click.argument("door_json", type=InputFile(), metavar="DOOR_JSON")
 @robot_option(default="mobile-mrr")
-@click.option("--open-angle", type=Finite(0, 180, min_open=True), default=90.0, show_default=True,
-              metavar="DEG", help="Target door angle, degrees.")
-@click.option("--start-pose", type=FiniteList(3, -100, 100), metavar="X,Y,YAW_DEG",
-              help="Base start pose in the door frame [default: the estimate's].")
-@click.option("--resolution-deg", type=Finite(0.05, 90), default=1.0, show_default=True,
-              help="Safe-margin door-angle step, deg.")
-@click.option("--resolution-m", type=Finite(0.002, 1), default=0.01, show_default=True,
-              help="Safe-margin base-position step, m.")
-@click.option("--door-width", type=Finite(0, 10, min_open=True), default=None,
-              help="Leaf width, m [default: radius + 0.06].")
-@click.option("--wall", is_flag=True, help="Also keep the base off the wall plane beside the doorway.")
-@click.option("--accel-limit", type=Finite(0, 100, min_open=True), default=0.3, show_default=True,
-              help="Base acceleration limit, m/s^2.")
-@click.option("--dt", type=Finite(1e-3, 10), default=0.02, show_default=True, help="Output sample period, s.")
-@click.option("--mc-error", "mc_errors", type=Finite(0, 10), multiple=True, default=(0.02, 0.10), show_default=True,
-              help="Base tracking-error amplitude for the Monte-Carlo check, m (repeatable).")
-@click.option("--mc-runs", type=Int(0, 100_000), default=200, show_default=True,
-              help="Monte-Carlo runs per error level (a check only: the plan is the same with any "
-                   "--mc-runs, --mc-error, --seed; 0 skips it).")
-@click.option("--seed", type=SEED, default=0, show_default=True)
+@library_options(OPTIONS)
 @click.option("-o", "--out", type=OutputFile(), metavar="FILE",
               help="Path samples: .csv (+ FILE.json sidecar), .json, .tum (evo), .mcap or .bag (nav_msgs/Path), "
                    "or - for CSV on stdout.")
@@ -74,8 +47,7 @@ def library_options(*, open_angle, start_pose, resolution_deg, resolution_m, doo
 @click.option("--json", "as_json", is_flag=True, help="Print the mrrtool.path/1 summary on stdout.")
 @click.option("--plot", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Figure: door, margin band, path, footprints, joint angles.")
-def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resolution_m, door_width, wall,
-            accel_limit, dt, mc_errors, mc_runs, seed, out, fmt, as_json, plot):
+def command(door_json, robot_spec, out, fmt, as_json, plot, **options):
     """Plan the base path that pulls the door open (safe margin, Hermite spline Eq. 4.10-4.14).
 
     DOOR_JSON is the output of `estimate-door --json` (a file, or - for stdin). The path is in
@@ -96,9 +68,7 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
 
         path_format(out, fmt)  # a bad extension is a usage error before any planning
     est = _read_door(door_json)
-    robot = load_robot(robot_spec, default="mobile-mrr")
-    bp = plan_path(est, robot, **call_with_params(library_options, click.get_current_context().params),
-                   inputs=(door_json,))
+    bp = analyses.get("plan-path").run_on(est, robot_spec, inputs=(door_json,), **options)
     for w in bp.warnings:
         warn(w)
     for mc in bp.monte_carlo:
@@ -120,11 +90,6 @@ def command(door_json, robot_spec, open_angle, start_pose, resolution_deg, resol
         click.echo(_human(bp))
     write_plot(plot, "plan-path", bp, (door_json,))
     return 0
-
-
-def _pose(xy_yaw_deg: tuple | None):
-    """--start-pose X,Y,YAW_DEG -> (x, y, yaw rad)."""
-    return None if xy_yaw_deg is None else (xy_yaw_deg[0], xy_yaw_deg[1], math.radians(xy_yaw_deg[2]))
 
 
 def _human(bp) -> str:

@@ -5,11 +5,10 @@ from __future__ import annotations
 import click
 
 from .. import analyses
+from ..replay import PASSIVE_OPTIONS, REPLAY_OPTIONS
 from ..robot import robot_for_log
-from ..validate import CONTROL_GAIN_MAX
 from ._base import DefaultGroup
 from ._common import (
-    call_with_params,
     check_plot_path,
     emit_json,
     info,
@@ -19,7 +18,8 @@ from ._common import (
     warn,
     write_plot,
 )
-from ._types import SEED, Finite, InputFile, NameValue, OutputFile
+from ._options import library_options
+from ._types import InputFile, OutputFile
 
 
 @click.group("replay-controller", cls=DefaultGroup)
@@ -40,32 +40,16 @@ def command():
     """
 
 
-def library_options(*, sets, resimulate, friction, noise, seed) -> dict:
-    """The replay's options (``mrrtool.analyses.replay_controller``) from ``run``'s click
-    parameters (``batch`` uses it too)."""
-    return {"gains": dict(sets) or None, "resimulate": resimulate, "friction": friction, "noise": noise,
-            "seed": seed}
-
-
-@command.command("run", flags={"overrides": "sets"}, library_options=library_options)
+@command.command("run", flags={"overrides": "gains"})
 @click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @log_options
-@click.option("--set", "sets", type=NameValue(0, CONTROL_GAIN_MAX), multiple=True, metavar="NAME=VALUE",
-              help="Gain override (repeatable): lambda, k1, k2, k3, rho_fq, eps_u, rho_fv, eps_p, rho_jd, eps_d, "
-                   "rho_v, eps_v, sign_band, load_term.")
-@click.option("--resimulate", is_flag=True, help="Closed loop: drive the built-in plant with the logged q_des.")
-@click.option("--friction", type=click.Choice(["static", "lugre"]), default="static", show_default=True,
-              help="--resimulate: plant friction model.")
-@click.option("--noise", type=click.Choice(["none", "realistic"]), default="realistic", show_default=True,
-              help="--resimulate: sensor noise.")
-@click.option("--seed", type=SEED, default=None, help="--resimulate: random seed [default: the log's recorded seed, else 0].")
+@library_options(REPLAY_OPTIONS)
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
 @click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Tracking, error, torque-sensor and command panels.")
-def run(log_path, robot_spec, log_reader, sets, resimulate, friction, noise, seed, as_json, plot_out):
+def run(log_path, robot_spec, log_reader, as_json, plot_out, **options):
     """Replay the controller over LOG (open loop, or closed loop with --resimulate)."""
-    options = call_with_params(library_options, click.get_current_context().params)
     given = optional_robot(robot_spec)
     log = log_reader(log_path, given)
     robot = robot_for_log(log, given)
@@ -104,28 +88,19 @@ def _table(result) -> str:
     return "\n".join(lines)
 
 
-def passive_options(*, joint, motion_threshold) -> dict:
-    """The passive test's options (``mrrtool.analyses.passive_test``) from ``passive``'s click
-    parameters (``batch`` uses it too)."""
-    return {"joint": joint, "motion_threshold": motion_threshold}
-
-
-@command.command("passive", library_options=passive_options)
+@command.command("passive")
 @click.argument("log_path", type=InputFile(), metavar="LOG")
 @robot_option()
 @log_options
-@click.option("--joint", default=None, metavar="J", help="The passive joint [default: from the log].")
-@click.option("--motion-threshold", type=Finite(0, 1, min_open=True), default=5e-5, show_default=True,
-              help="Encoder motion (rad) that counts as 'the joint turned'.")
+@library_options(PASSIVE_OPTIONS)
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
 @click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
               help="Torque sensor and angle per push.")
-def passive(log_path, robot_spec, log_reader, joint, motion_threshold, as_json, plot_out):
+def passive(log_path, robot_spec, log_reader, as_json, plot_out, **options):
     """Table 3.1: external torque needed to turn a passive joint, with/without compensation."""
     robot = optional_robot(robot_spec)
     log = log_reader(log_path, robot)
-    result = analyses.get("replay-controller passive").run(
-        log, robot, **call_with_params(passive_options, click.get_current_context().params), inputs=(log_path,))
+    result = analyses.get("replay-controller passive").run(log, robot, inputs=(log_path,), **options)
     for note in result.notes:
         warn(note) if "did not turn" in note else info(note)
     write_plot(plot_out, "replay-controller passive", result, (log_path,))

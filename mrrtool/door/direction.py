@@ -23,15 +23,28 @@ from typing import Any
 
 import numpy as np
 
-from .errors import BadInput
-from .log import JointLog
+from ..errors import BadInput
+from ..log import JointLog
 
 DIRECTIONS = {"pull": 1.0, "push": -1.0}
 
 
 @dataclass(frozen=True)
 class DirectionTrial:
-    """One trial push: its candidate direction, span (s) and force build-up along it (N)."""
+    """One trial push: its candidate direction, span (s) and force build-up along it (N).
+
+    Attributes
+    ----------
+    name : str
+        The trial's name (its direction when the trial has none).
+    direction : str
+        Candidate direction: ``pull`` (towards the robot, wrist fz > 0) or ``push`` (fz < 0).
+    t_start, t_end : float
+        The trial's segment of the log, s.
+    force_buildup_n : float
+        Largest rise of the wrist force along ``direction`` above its level in the trial's first
+        ``baseline`` seconds, N (≥ 0).
+    """
 
     name: str
     direction: str
@@ -40,22 +53,44 @@ class DirectionTrial:
     force_buildup_n: float
 
     def to_dict(self) -> dict:
+        """The trial as a JSON-ready dict of its fields."""
         return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True)
 class OpeningDirection:
-    """The direction found (least force build-up) and every trial."""
+    """The direction found (least force build-up) and every trial.
+
+    Attributes
+    ----------
+    direction : str
+        The opening direction, ``pull`` or ``push``: the trial direction with the least force
+        build-up.
+    trials : tuple of DirectionTrial
+        Every trial, in the order given.
+    """
 
     direction: str
     trials: tuple[DirectionTrial, ...]
 
     def to_dict(self) -> dict:
+        """The result as a JSON-ready dict (``direction`` and each trial's fields)."""
         return {"direction": self.direction, "trials": [t.to_dict() for t in self.trials]}
 
 
 def has_direction_trials(log: JointLog) -> bool:
-    """True when the log's meta lists trial pushes (``direction_trials``)."""
+    """True when the log's meta lists trial pushes (``direction_trials``).
+
+    Parameters
+    ----------
+    log : JointLog
+        The log; only its ``meta`` is read.
+
+    Returns
+    -------
+    bool
+        Whether ``meta["direction_trials"]`` is present and not empty.
+    """
     return bool(log.meta.get("direction_trials"))
 
 

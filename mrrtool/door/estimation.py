@@ -15,12 +15,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .door_pose import GraspCheck, check_rigid_grasp, fit_arc_with_yaw
-from .errors import BadInput, InvalidParameter, NotConverged
-from .kinematics import base_to_o, forward_kinematics, o_to_base, theta2d_for_height, wrap_angle, wrist_direction
-from .log import JointLog
-from .results import envelope
-from .robot import RobotModel
+from ..errors import BadInput, InvalidParameter, NotConverged
+from ..kinematics import base_to_o, forward_kinematics, o_to_base, theta2d_for_height, wrap_angle, wrist_direction
+from ..log import JointLog
+from ..results import envelope
+from ..robot import RobotModel
+from .direction import OpeningDirection
+from .pose_fit import GraspCheck, check_rigid_grasp, fit_arc_with_yaw
 
 SCHEMA = "mrrtool.door/1"
 METHODS = ("geometric", "taubin", "hyper", "kasa")
@@ -38,6 +39,16 @@ def fit_circle_kasa(p: np.ndarray) -> tuple[float, float, float]:
     Rows of P are [1, 2 L_x, 2 L_y], W = L_x^2 + L_y^2, lambda = [r^2 - x1^2 - y1^2, -x1, -y1];
     with {O} parallel to {G} the centre (hinge) in {O} is (-x1, -y1) = (lambda_2, lambda_3).
     Biased towards small radii on short noisy arcs (the thesis's own caveat, sec. 4.5.2).
+
+    Parameters
+    ----------
+    p : (N, 2) array_like
+        Planar knob points, m.
+
+    Returns
+    -------
+    cx, cy, r : float
+        Centre and radius, m.
     """
     p = np.asarray(p, dtype=float)
     P = np.column_stack([np.ones(len(p)), 2 * p[:, 0], 2 * p[:, 1]])
@@ -49,7 +60,18 @@ def fit_circle_kasa(p: np.ndarray) -> tuple[float, float, float]:
 
 
 def fit_circle_taubin(p: np.ndarray) -> tuple[float, float, float]:
-    """Taubin's algebraic fit (SVD form, after Chernov): nearly unbiased, never fails."""
+    """Taubin's algebraic fit (SVD form, after Chernov): nearly unbiased, never fails.
+
+    Parameters
+    ----------
+    p : (N, 2) array_like
+        Planar knob points, m.
+
+    Returns
+    -------
+    cx, cy, r : float
+        Centre and radius, m.
+    """
     p = np.asarray(p, dtype=float)
     c = p.mean(axis=0)
     X, Y = p[:, 0] - c[0], p[:, 1] - c[1]
@@ -66,7 +88,18 @@ def fit_circle_taubin(p: np.ndarray) -> tuple[float, float, float]:
 
 
 def fit_circle_hyper(p: np.ndarray) -> tuple[float, float, float]:
-    """Al-Sharadqah & Chernov's 'hyper' fit (HyperSVD): algebraic, essential bias removed."""
+    """Al-Sharadqah & Chernov's 'hyper' fit (HyperSVD): algebraic, essential bias removed.
+
+    Parameters
+    ----------
+    p : (N, 2) array_like
+        Planar knob points, m.
+
+    Returns
+    -------
+    cx, cy, r : float
+        Centre and radius, m.
+    """
     p = np.asarray(p, dtype=float)
     c = p.mean(axis=0)
     X, Y = p[:, 0] - c[0], p[:, 1] - c[1]
@@ -100,6 +133,23 @@ def fit_circle_geometric(p: np.ndarray, seed: tuple[float, float, float] | None 
 
     Seeded by the hyper fit. Unlike Eq. (4.8) this is the maximum-likelihood estimate for
     isotropic Gaussian noise on the knob positions, hence accurate on short arcs.
+
+    Parameters
+    ----------
+    p : (N, 2) array_like
+        Planar knob points, m.
+    seed : (cx, cy, r), optional
+        Start of the iteration, m; default the hyper fit.
+
+    Returns
+    -------
+    cx, cy, r : float
+        Centre and radius, m.
+
+    Raises
+    ------
+    NotConverged
+        The Levenberg-Marquardt iteration did not converge.
     """
     from scipy import optimize
 
@@ -138,6 +188,20 @@ def circle_covariance(p: np.ndarray, cx: float, cy: float, r: float) -> tuple[np
     cov = s^2 (J^T J)^-1 with s^2 = RSS / (N - 3): the Gauss-Newton covariance of the
     orthogonal-distance fit (valid for the geometric fit; for the algebraic fits it describes
     the spread, not their bias).
+
+    Parameters
+    ----------
+    p : (N, 2) array_like
+        Planar knob points, m.
+    cx, cy, r : float
+        The fitted circle, m.
+
+    Returns
+    -------
+    cov : (3, 3) ndarray
+        Covariance of (cx, cy, r), m² (all inf when J^T J is singular).
+    rms : float
+        RMS radial residual, m.
     """
     p = np.asarray(p, dtype=float)
     dx, dy = p[:, 0] - cx, p[:, 1] - cy
@@ -161,29 +225,83 @@ def circle_covariance(p: np.ndarray, cx: float, cy: float, r: float) -> tuple[np
 class DoorEstimate:
     """Door parameters and the base's pose from a trial opening, Eq. (4.1)-(4.9).
 
-    Attributes (SI, radians; frames in the module docstring)
+    SI units and radians; frames {B} (base), {O} (arm) and {G} (door) as in the module docstring.
+
+    Attributes
     ----------
-    radius : r, hinge axis to knob, m.
-    knob_height : h, knob above {O}'s origin, m (Eq. 4.2).
-    hinge_in_base : (2,) hinge axis position in {B} -- needs no base heading (the fit runs in {O}).
-    hinge_in_arm : (2,) hinge axis position in {O}.
-    base_in_door_frame : (2,) the thesis's (x1, y1): {O}'s origin in {G}.
-    base_pose : (3,) base pose (x, y, yaw) in {G} (needs the closed-at-start assumption).
-    side : +1 hinge on the robot's right (opens ccw), -1 on its left (opens cw).
-    door_angle_start, door_angle_end : door angle at the window's first / last sample, rad.
-    grasp_yaw : horizontal angle of the wrist link (J4 -> knob) from the leaf's inward normal
-        reversed (-n), ccw in {G}; 0 = gripper square to the leaf. The grasp is rigid, so this
-        is constant; the planner uses it.
-    theta2d, theta3d : Eq. (4.9), rad.
-    arc_deg : angle the knob swept about the fitted hinge, degrees.
-    sigma : 1-sigma of each quantity; ci95 : {name: [lo, hi]} 95 % intervals.
-    rms : rms residual of the knob points about the fit, m.
-    fit : "pose-aided" (position and yaw, ``door_pose``) or "position-only" (``method``).
-    pose_source : where the knob poses came from (the arm's kinematics, a /tf chain, a topic).
-    yaw_noise : orientation noise the pose-aided fit's residuals show, rad (None: not used).
-    grasp_check : the rigid-grasp check (``door_pose.GraspCheck``; None without orientation).
-    arc_tilt, arc_tilt_sigma : tilt of the arc's plane from the horizontal and its 1-sigma, rad.
-    points_base : (N, 2) knob points in {B} (for plots; not in ``to_dict``).
+    method : str
+        The position-only circle fit asked for: ``geometric``, ``hyper``, ``taubin`` or ``kasa``.
+    radius : float
+        r, hinge axis to knob, m.
+    knob_height : float
+        h, knob above {O}'s origin, m (Eq. 4.2).
+    hinge_in_base : (2,) ndarray
+        Hinge axis position in {B}, m -- needs no base heading (the fit runs in {O}).
+    hinge_in_arm : (2,) ndarray
+        Hinge axis position in {O}, m.
+    base_in_door_frame : (2,) ndarray
+        The thesis's (x1, y1): {O}'s origin in {G}, m.
+    base_pose : (3,) ndarray
+        Base pose (x, y, yaw) in {G}, m, m, rad (needs the closed-at-start assumption).
+    side : int
+        +1 hinge on the robot's right (opens ccw), -1 on its left (opens cw).
+    door_angle_start, door_angle_end : float
+        Door angle at the window's first / last sample, rad.
+    grasp_yaw : float
+        Horizontal angle of the wrist link (J4 -> knob) from the leaf's inward normal reversed
+        (-n), ccw in {G}, rad; 0 = gripper square to the leaf. The grasp is rigid, so this is
+        constant; the planner uses it. 0 when the knob poses came from a recording.
+    theta2d, theta3d : float
+        J2, J3 angles that hold the knob height, Eq. (4.9), rad (nan, with a warning, when
+        recorded knob poses are out of the robot's reach).
+    arc_deg : float
+        Angle the knob swept about the fitted hinge, degrees.
+    rms : float
+        RMS residual of the knob points about the fit, m.
+    n_samples : int
+        Samples in the estimation window.
+    window : tuple of 2 float
+        Times of the window's first and last sample, s.
+    sigma : dict of str to float
+        1-sigma of ``radius_m``, ``knob_height_m``, ``hinge_in_base_x_m``, ``hinge_in_base_y_m``
+        (m) and ``theta2d_rad`` (rad).
+    ci95 : dict of str to (float, float)
+        95 % intervals of the same quantities.
+    warnings : tuple of str
+        Short arc, tilted arc, slipping grasp, unreachable knob, kasa's bias...
+    robot : str
+        Name of the robot used.
+    link_lengths : tuple of 4 float
+        The robot's l1..l4, m (``Arm.link_lengths``).
+    mount : tuple of 3 float
+        The robot's arm mount [ahead, left, up], m (``Arm.mount``).
+    max_radius_sigma : float or None
+        The requested largest 1-sigma of r, m; None: not checked.
+    extra_degrees_needed : float
+        About how many more degrees of opening would bring the 1-sigma of r down to
+        ``max_radius_sigma``; 0 when it is met.
+    inputs : tuple of str
+        Input paths recorded in the result.
+    fit : str
+        "pose-aided" (position and yaw, ``pose_fit``) or "position-only" (``method``).
+    pose_source : str
+        Where the knob poses came from (the arm's kinematics, a /tf chain, a topic).
+    yaw_noise : float or None
+        Orientation noise the pose-aided fit's residuals show, rad (None: not used).
+    grasp_check : GraspCheck or None
+        The rigid-grasp check (``pose_fit.GraspCheck``; None without orientation).
+    arc_tilt, arc_tilt_sigma : float
+        Tilt of the arc's plane from the horizontal and its 1-sigma, rad.
+    points_base : (N, 2) ndarray or None
+        Knob points in {B}, m (for plots; not in ``to_dict``).
+    opening_direction : OpeningDirection or None
+        The opening direction from trial pushes before the estimation, when the log has them.
+    hinge_side : str
+        ``right`` or ``left`` (property).
+    opening_sense : str
+        ``ccw`` or ``cw`` (property).
+    arc_too_short : bool
+        Whether ``extra_degrees_needed`` > 0 (property).
     """
 
     method: str
@@ -219,20 +337,25 @@ class DoorEstimate:
     arc_tilt: float = float("nan")
     arc_tilt_sigma: float = float("nan")
     points_base: np.ndarray | None = field(default=None, repr=False)
+    opening_direction: OpeningDirection | None = None
 
     @property
     def hinge_side(self) -> str:
+        """``right`` (hinge on the robot's right, ``side`` +1) or ``left``."""
         return "right" if self.side > 0 else "left"
 
     @property
     def opening_sense(self) -> str:
+        """``ccw`` (``side`` +1) or ``cw``: how the door turns as it opens, seen from above."""
         return "ccw" if self.side > 0 else "cw"
 
     @property
     def arc_too_short(self) -> bool:
+        """Whether the 1-sigma of r exceeds ``max_radius_sigma`` (more opening needed)."""
         return self.extra_degrees_needed > 0
 
     def to_dict(self) -> dict:
+        """The estimate as a JSON-ready document (schema ``mrrtool.door/1``, units in the keys)."""
         d = envelope(SCHEMA, list(self.inputs))
         d.update(
             method=self.method,
@@ -272,11 +395,33 @@ class DoorEstimate:
             frames=("{B} base: x fwd, y left; {O} arm: {B} turned +90 deg about z at mount; "
                     "{G} door: origin on hinge at {O} height, closed leaf on x, y to the opening side"),
         )
+        if self.opening_direction is not None:
+            d["opening_direction"] = self.opening_direction.to_dict()
         return d
 
 
 def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
-    """Rebuild a DoorEstimate from its ``to_dict()`` (what ``plan-path`` reads)."""
+    """Rebuild a DoorEstimate from its ``to_dict()`` (what ``plan-path`` reads).
+
+    Parameters
+    ----------
+    d : dict
+        A ``mrrtool.door/1`` document.
+    source : str
+        Where it came from, for the messages.
+
+    Returns
+    -------
+    DoorEstimate
+        The estimate; fields the document does not carry back (``grasp_check``,
+        ``points_base``, the arc tilt, ``opening_direction``...) keep their defaults.
+
+    Raises
+    ------
+    BadInput
+        Another schema, a missing or malformed key, a null ``theta2d_rad`` (knob out of reach
+        when estimated), or a radius that is not positive.
+    """
     if not isinstance(d, dict) or d.get("schema") != SCHEMA:
         found = d.get("schema") if isinstance(d, dict) else type(d).__name__
         raise BadInput(f"{source}: expected a {SCHEMA} document (the JSON of a door estimate), found {found!r}")
@@ -328,7 +473,25 @@ def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
 
 
 def estimation_window(log: JointLog, window: tuple[float | None, float | None] | None) -> tuple[float, float]:
-    """The window to use: ``window`` if given, else meta ``phases["estimation"]``, else the whole log."""
+    """The window to use: ``window`` if given, else meta ``phases["estimation"]``, else the whole log.
+
+    Parameters
+    ----------
+    log : JointLog
+        The log (its ``t`` and ``meta``).
+    window : (t0, t1) or None
+        The window asked for, s; either side None for the log's edge.
+
+    Returns
+    -------
+    t0, t1 : float
+        The window, s.
+
+    Raises
+    ------
+    BadInput
+        ``meta["phases"]["estimation"]`` is not [t0, t1].
+    """
     return _window(log.t, log.meta, window)
 
 
@@ -349,8 +512,11 @@ def _window(t: np.ndarray, meta: dict, window: tuple[float | None, float | None]
 
 
 def _edge_angle(t: np.ndarray, ang: np.ndarray, first: bool) -> float:
-    """Knob angle at the window's first (last) sample: a quadratic fitted to the first (last) 2 %
-    of samples, evaluated there (averages the noise without the drift bias of a mean)."""
+    """Knob angle at the window's first (last) sample.
+
+    A quadratic fitted to the first (last) 2 % of samples, evaluated there (averages the noise
+    without the drift bias of a mean).
+    """
     k = min(len(ang), max(5, len(ang) // 50))
     sl = slice(0, k) if first else slice(len(ang) - k, len(ang))
     tt, aa = t[sl] - t[sl][0], ang[sl]
@@ -367,6 +533,16 @@ def arc_tilt(points: np.ndarray) -> tuple[float, float]:
     the plane is near horizontal when the hinge is vertical); tilt = atan(|(b, c)|), its sigma
     from the regression covariance propagated through |(b, c)|. On a short arc the direction
     across the chord is poorly determined (a few millimetres of sagitta), so the sigma matters.
+
+    Parameters
+    ----------
+    points : (N, 3) array_like
+        Knob points, m.
+
+    Returns
+    -------
+    tilt, sigma : float
+        The tilt and its 1-sigma, rad (nan, inf when the plane is undetermined).
     """
     p = np.asarray(points, dtype=float)
     xy = p[:, :2] - p[:, :2].mean(axis=0)
@@ -408,7 +584,7 @@ def estimate_door(
         "taubin", or "kasa" (the thesis's linear least squares, Eq. 4.8): the position-only fit.
     fit : str
         "auto" (default): the pose-aided fit (knob position and the wrist's yaw,
-        ``door_pose.fit_arc_with_yaw``) unless the rigid-grasp check fails, then the
+        ``pose_fit.fit_arc_with_yaw``) unless the rigid-grasp check fails, then the
         position-only ``method`` with a warning; "pose": the pose-aided fit even then;
         "position": the position-only fit.
     window : (t0, t1) or None
@@ -434,8 +610,11 @@ def estimate_door(
     ------
     InvalidParameter
         Unknown ``method`` or ``fit``.
-    MissingSignal, BadInput
-        No ``q`` in the log, fewer than five joints, or a malformed estimation phase in meta.
+    MissingSignal
+        No ``q`` in the log.
+    BadInput
+        Fewer than five joints, a window without samples, a malformed estimation phase in meta,
+        or a knob height out of the arm's reach.
     NotConverged
         Fewer than 10 samples in the window, a knob that did not move, or a failed fit.
 
@@ -533,6 +712,15 @@ def estimate_door_from_poses(
         As ``estimate_door``; ``grasp_yaw`` is 0 (the tool's axis towards the leaf is not known
         from a pose) and theta2d is NaN, with a warning, when the knob is out of the robot's reach.
 
+    Raises
+    ------
+    InvalidParameter
+        Unknown ``method`` or ``fit``, or ``position`` not (N, 3) for the N times.
+    BadInput
+        No pose in the window, or a malformed estimation phase in ``meta``.
+    NotConverged
+        Fewer than 10 poses in the window, a knob that did not move, or a failed fit.
+
     Notes
     -----
     The thesis computes the knob from the joint angles, Eq. (4.3)-(4.5); here the pose comes
@@ -576,8 +764,11 @@ def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.
               robot: RobotModel, *, src: str, method: str, fit: str, span: tuple[float, float],
               max_radius_sigma: float | None, initial_door_angle: float, inputs: tuple,
               pose_source: str) -> DoorEstimate:
-    """The estimate from knob points ``tip`` (N, 3) in {O}, the grasp's yaw (N,) in {O} (or None)
-    and the wrist direction (N,) in {O} for the grasp yaw (None: 0)."""
+    """The estimate from knob points ``tip`` (N, 3) in {O}, the grasp's yaw and the wrist direction.
+
+    ``yaw`` (N,) is the grasp's yaw in {O} (or None), ``wrist`` (N,) the wrist direction in {O}
+    for the grasp yaw (None: 0).
+    """
     t0, t1 = span
     n = len(t)
     pts = tip[:, :2]
@@ -708,7 +899,18 @@ def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.
 
 
 def stats_t_975(dof: int) -> float:
-    """The 97.5 % quantile of Student's t with ``dof`` degrees of freedom (two-sided 95 %)."""
+    """The 97.5 % quantile of Student's t with ``dof`` degrees of freedom (two-sided 95 %).
+
+    Parameters
+    ----------
+    dof : int
+        Degrees of freedom.
+
+    Returns
+    -------
+    float
+        The quantile.
+    """
     from scipy import stats
 
     return float(stats.t.ppf(0.975, dof))

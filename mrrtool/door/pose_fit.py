@@ -17,16 +17,36 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import NotConverged
+from ..errors import NotConverged
 
 GRASP_Z = 4.0  # |z| above which the yaw increments disagree with the arc (a slipping grasp)
 
 
 @dataclass(frozen=True)
 class PoseAidedFit:
-    """Centre (cx, cy), radius r and yaw offset beta (knob angle = yaw + beta), their covariance
+    """The pose-aided arc fit: centre, radius and yaw offset, their covariance and noise levels.
+
+    Centre (cx, cy), radius r and yaw offset beta (knob angle = yaw + beta), their covariance
     ``cov`` (4 x 4, that order), and the noise levels the residuals show: ``sigma_position``
-    (radial residual, m) and ``sigma_yaw`` (rad; 0 when below what the residuals resolve)."""
+    (radial residual, m) and ``sigma_yaw`` (rad; 0 when below what the residuals resolve).
+
+    Attributes
+    ----------
+    cx, cy : float
+        Centre (the hinge axis) in the frame of the points given, m ({O} in ``estimate_door``).
+    r : float
+        Radius, m.
+    beta : float
+        Yaw offset, rad: knob angle about the centre = yaw increment + beta.
+    cov : (4, 4) ndarray
+        Sandwich covariance of (cx, cy, r, beta), m and rad (all inf when singular).
+    sigma_position : float
+        Position noise the radial residuals show, m.
+    sigma_yaw : float
+        Yaw noise the tangential residuals show beyond the position noise, rad.
+    rms : float
+        RMS of the radial and tangential residuals, m.
+    """
 
     cx: float
     cy: float
@@ -40,9 +60,24 @@ class PoseAidedFit:
 
 @dataclass(frozen=True)
 class GraspCheck:
-    """Do the yaw increments agree with the position-only arc? ``ratio`` = d(knob angle about the
-    position-only centre) / d(yaw), 1 for a rigid grasp; ``sigma`` its 1-sigma (regression and
-    centre uncertainty); ``z`` = (ratio - 1) / sigma; ``rigid`` = |z| <= ``GRASP_Z``."""
+    """The rigid-grasp check: whether the yaw increments agree with the position-only arc.
+
+    ``ratio`` = d(knob angle about the position-only centre) / d(yaw), 1 for a rigid grasp;
+    ``sigma`` its 1-sigma (regression and centre uncertainty); ``z`` = (ratio - 1) / sigma;
+    ``rigid`` = |z| <= ``GRASP_Z``.
+
+    Attributes
+    ----------
+    ratio : float
+        Slope of the knob's angle about the position-only centre against the grasp's yaw
+        (unitless, rad/rad); 1 for a rigid grasp.
+    sigma : float
+        1-sigma of ``ratio`` (regression scatter and centre uncertainty).
+    z : float
+        (ratio - 1) / sigma.
+    rigid : bool
+        |z| <= ``GRASP_Z``: the grasp turns with the door.
+    """
 
     ratio: float
     sigma: float
@@ -50,6 +85,7 @@ class GraspCheck:
     rigid: bool
 
     def to_dict(self) -> dict:
+        """The check as a JSON-ready dict (``ratio`` under the key ``yaw_ratio``)."""
         return {"yaw_ratio": self.ratio, "sigma": self.sigma, "z": self.z, "rigid": self.rigid}
 
 
@@ -73,6 +109,25 @@ def fit_arc_with_yaw(p: np.ndarray, yaw: np.ndarray, seed: tuple[float, float, f
     errors-in-variables attenuation 1 - sigma_yaw^2 / var(yaw) (0.2 mm, half a sigma, on a 10 deg
     arc with 1 mrad); minimising with sigma_t(r) is Deming's regression, which does not. ``seed``
     is a position-only circle (cx, cy, r). Raises ``NotConverged``.
+
+    Parameters
+    ----------
+    p : (N, 2) array_like
+        Planar knob points, m.
+    yaw : (N,) array_like
+        The grasp's yaw per point, rad (only its increments matter; unwrapped here).
+    seed : (cx, cy, r)
+        A position-only circle to start from, m.
+
+    Returns
+    -------
+    PoseAidedFit
+        Centre, radius, yaw offset, covariance and noise levels.
+
+    Raises
+    ------
+    NotConverged
+        A least-squares pass did not converge.
 
     Examples
     --------
@@ -130,10 +185,13 @@ def fit_arc_with_yaw(p: np.ndarray, yaw: np.ndarray, seed: tuple[float, float, f
 
 
 def _sandwich(w: np.ndarray, j_rad: np.ndarray, j_tan: np.ndarray) -> np.ndarray:
-    """Covariance A^-1 B A^-1 of the fit from its weighted residuals ``w`` (2, N: radial,
-    tangential) and their Jacobians: B uses the residuals' own 2 x 2 covariance, so a correlation
-    between position and yaw noise (both from the same joint angles) or a misjudged level widens
-    the interval instead of being ignored; for independent noise at the fitted levels B = A."""
+    """Covariance A^-1 B A^-1 of the fit from its weighted residuals and their Jacobians.
+
+    ``w`` is (2, N): radial, tangential. B uses the residuals' own 2 x 2 covariance, so a
+    correlation between position and yaw noise (both from the same joint angles) or a misjudged
+    level widens the interval instead of being ignored; for independent noise at the fitted
+    levels B = A.
+    """
     S = w @ w.T / max(w.shape[1] - 2, 1)
     A = j_rad.T @ j_rad + j_tan.T @ j_tan
     B = S[0, 0] * j_rad.T @ j_rad + S[1, 1] * j_tan.T @ j_tan + S[0, 1] * (j_rad.T @ j_tan + j_tan.T @ j_rad)
@@ -151,6 +209,22 @@ def check_rigid_grasp(p: np.ndarray, yaw: np.ndarray, centre: tuple[float, float
     The slope of knob angle against yaw is 1 for a rigid grasp. Its variance adds the regression
     scatter and the centre's covariance ``cov_centre`` (2 x 2) propagated through the slope
     (numerical gradient); |slope - 1| > ``GRASP_Z`` sigma means a slipping or compliant grasp.
+
+    Parameters
+    ----------
+    p : (N, 2) array_like
+        Planar knob points, m.
+    yaw : (N,) array_like
+        The grasp's yaw per point, rad.
+    centre : (cx, cy)
+        The position-only circle's centre, m.
+    cov_centre : (2, 2) array_like
+        Covariance of that centre, m².
+
+    Returns
+    -------
+    GraspCheck
+        The slope, its 1-sigma, z and the verdict.
     """
     p = np.asarray(p, dtype=float)
     yaw = np.unwrap(np.asarray(yaw, dtype=float))

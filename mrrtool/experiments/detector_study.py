@@ -32,19 +32,21 @@ import multiprocessing as mp
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
 from ..errors import InvalidParameter
 from ..faults.calibrate import calibrate
 from ..faults.detector import detect_multi
-from ..faults.estimator import EstimatorSettings
+from ..faults.estimator import ESTIMATORS, EstimatorSettings
 from ..faults.thresholds import ThresholdSpec, alarm_episodes, parse_threshold
 from ..log import JointLog
+from ..options import Option, check_options, field_options
 from ..results import envelope
 from ..robot import Friction, RobotModel, load_robot
 from ..sim.scenarios import fault_experiment
+from ..validate import SEED_MAX
 
 SCHEMA = "mrrtool.detector-evaluation/1"
 DEFAULT_METHODS = ("bound", "adaptive", "sliding", "cusum", "glr")
@@ -167,6 +169,32 @@ def _score(dets, run: RunSpec, t: np.ndarray, tf: float | None) -> dict[str, dic
 
 @dataclass(frozen=True)
 class Evaluation:
+    """Result of :func:`evaluate_detector`: every run's outcome and the per-method summary.
+
+    Attributes
+    ----------
+    runs : tuple of dict
+        Per run: ``run`` (its draws: seed, fault type, joint, ``fault_time`` s, ``ramp_rate``
+        N·m/s, ``torque_max`` N·m, noise scale, drift multipliers, ``duration`` s),
+        ``fault_free_s`` (s of fault-free data), ``effect`` (the fault's size at T_f: N·m, or
+        N·m/s for a ramp; None without fault), ``step`` (the saturation step, N·m) and
+        ``methods``: per method label ``false_alarms``, ``delay_ms``, ``isolated_as``,
+        ``confidence``.
+    methods : tuple of str
+        The method labels, ``METHOD`` for the distributed estimator and ``ESTIMATOR/METHOD`` for
+        the others (``method_label``).
+    estimator : EstimatorSettings
+        The main estimator's settings.
+    summary : dict
+        Per method label: ``fault_free_hours``, ``false_alarms`` and ``false_alarms_per_hour``,
+        ``detection_rate``, ``per_fault`` (runs, detection rate, delay median and 95th
+        percentile in ms, isolation accuracy), ``delay_by_effect``,
+        ``smallest_detectable_ramp_rate`` (N·m/s) and ``smallest_detectable_step`` (N·m).
+    settings : dict
+        ``runs``, ``seed``, ``drift``, ``duration`` (s), the further ``estimators`` and how
+        ``adaptive`` was calibrated.
+    """
+
     runs: tuple[dict, ...]
     methods: tuple[str, ...]
     estimator: EstimatorSettings
@@ -333,3 +361,39 @@ def evaluate_detector(n_runs: int, *, seed: int = 1, methods: Sequence[str | Thr
                       settings={"runs": n_runs, "seed": seed, "drift": drift, "duration": duration,
                                 "estimators": [e.to_dict() for e in estimators],
                                 "adaptive_calibration": "per run, on a separate 30 s fault-free run of the same robot"})
+
+
+#: the options of ``mrrtool evaluate-detector`` (``run_detector_study``; the robot is the caller's)
+OPTIONS = (
+    Option("runs", 200, kind="int", min=1, max=100_000, help="Number of randomised simulations."),
+    Option("seed", 1, kind="int", min=0, max=SEED_MAX, help="Seed of run 0 (run i uses seed + i)."),
+    Option("methods", (), kind="text", multiple=True, parse=parse_threshold, flag="method", metavar="METHOD",
+           help="Residual evaluation to compare (repeatable): bound, adaptive, sliding, cusum, glr, fixed:VALUE.",
+           default_text=", ".join(DEFAULT_METHODS)),
+    Option("estimators", (), kind="choice", choices=ESTIMATORS, multiple=True, flag="estimator",
+           help="Estimator to compare (repeatable), on the same runs with every method: distributed (the "
+                "thesis's Eq. 5.21), momentum (generalized-momentum observer), centralized, nominal. Results of "
+                "another than distributed read ESTIMATOR/METHOD.", default_text="distributed"),
+    *field_options(EstimatorSettings, ("observer_gain", "adaptation")),
+    Option("drift", 0.3, min=0, max=1, max_open=True, help="Parameter drift: plant θ × U(1 ± DRIFT)."),
+    Option("jobs", 1, kind="int", min=1, help="Worker processes."),
+)
+
+
+def run_detector_study(robot: RobotModel | None = None, *, progress: Callable[[int, int], None] | None = None,
+                       **options: Any) -> Evaluation:
+    """``evaluate_detector`` with ``OPTIONS`` values (checked; unset ones their defaults): every
+    estimator with the ``adaptation`` and ``observer_gain`` given, ``methods`` (default
+    ``DEFAULT_METHODS``) on ``runs`` runs of ``robot`` (default ``mrr-2link``).
+
+    Raises
+    ------
+    InvalidParameter
+        Naming the keyword: an unknown option or a value out of its range.
+    """
+    values = check_options(OPTIONS, options)
+    settings = [EstimatorSettings(estimator=name, adaptation=values["adaptation"], observer_gain=values["observer_gain"])
+                for name in dict.fromkeys(values["estimators"] or ("distributed",))]
+    return evaluate_detector(values["runs"], seed=values["seed"], methods=values["methods"] or DEFAULT_METHODS,
+                             robot=robot, estimator=settings[0], estimators=settings[1:], drift=values["drift"],
+                             jobs=values["jobs"], progress=progress)

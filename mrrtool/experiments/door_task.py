@@ -60,7 +60,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -68,16 +68,17 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ..control import Gains, PassiveParams, controller_arrays, new_state
-from ..door import DoorEstimate, estimate_door
-from ..door_direction import DIRECTIONS
+from ..door.direction import DIRECTIONS
+from ..door.estimation import METHODS, DoorEstimate, estimate_door
 from ..errors import BadInput, InvalidParameter
 from ..kinematics import arm_base_position, theta2d_for_height, wrap_angle
 from ..log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
+from ..options import check_fields, field_options, option
 from ..planning import BasePath, DoorGeometry, door_state, plan_path
 from ..robot import RobotModel, load_robot
 from ..sim import door_plant as dp
 from ..sim import door_signals as ds
-from ..sim.scenarios import _controller_meta
+from ..sim.scenarios import _controller_meta, shared_options
 from ..validate import check_finite, check_seed
 
 # success: door opened to at least target - this (a 10 cm base error at ~1 m from the hinge moves the
@@ -127,7 +128,7 @@ class DoorTaskConfig:
         ~4 rad/s^2 (0.02: ~0.25), whose inertial torque on the arm (~2 kg m^2 about J1) alone
         reaches J1's passive threshold and kicks the wrist.
     unknown_direction : trial pushes find the opening direction first (sec. 6.1.1,
-        ``mrrtool.door_direction``; the log's meta ``direction_trials``).
+        ``mrrtool.door.direction``; the log's meta ``direction_trials``).
     noise : "none" | "realistic" (``mrrtool.sim.door_signals``). seed : random generator seed.
     rate_hz : log rate = the joints' control rate (the controllers run once per logged sample, so
         a replay reproduces them), at least MIN_RATE_HZ; the physics runs at ``dt`` (s).
@@ -141,28 +142,45 @@ class DoorTaskConfig:
         A value out of its range (checked on construction).
     """
 
-    radius: float = 0.84
-    knob_height: float = 0.40
-    hinge: tuple[float, float, float] | None = None
-    hinge_side: str = "right"
-    leaf_inertia: float = 4.0
-    hinge_friction: float = 10.0
-    spring: float = 0.0
-    open_angle_deg: float = 90.0
+    radius: float = field(default=0.84, metadata=option(min=0, max=10, min_open=True, unit="m",
+                                                        help="Door radius, hinge axis to knob, m."))
+    knob_height: float = field(default=0.40, metadata=option(
+        min=-5, max=5, unit="m", help="Knob height above the arm base {O}, m (0.95 m above the floor with the 0.55 m mount)."))
+    hinge: tuple[float, float, float] | None = field(default=None, metadata=option(
+        kind="floats", count=3, min=-100, max=100, metavar="X,Y,YAW_DEG",
+        help="Hinge position in the base frame at the start and the closed leaf's direction in it.",
+        default_text="base square to the door, J1 on the knob's normal"))
+    hinge_side: str = field(default="right", metadata=option(kind="choice", choices=("right", "left"),
+                                                             help="Hinge side as seen by the robot facing the door."))
+    leaf_inertia: float = field(default=4.0, metadata=option(min=0, max=1e4, min_open=True, unit="kg m^2",
+                                                             help="Door leaf inertia about the hinge, kg m^2."))
+    hinge_friction: float = field(default=10.0, metadata=option(min=0, max=1e4, unit="N m",
+                                                                help="Hinge friction (the clamp), Coulomb, N m."))
+    spring: float = field(default=0.0, metadata=option(min=0, max=1e4, unit="N m/rad", help="Closing spring, N m/rad."))
+    open_angle_deg: float = field(default=90.0, metadata=option(min=0, max=180, min_open=True, unit="deg",
+                                                                help="Target door angle, deg."))
     estimation_angle_deg: float = 12.0
     estimation_time: float = 3.0
-    method: str = "geometric"
+    method: str = field(default="geometric", metadata=option(kind="choice", choices=METHODS,
+                                                             help="Door estimation method the robot uses (mrrtool.door)."))
     settle: float = 1.0
-    all_active: bool = False
-    base_error: float = 0.0
-    heading_offset_deg: float = 0.0
+    all_active: bool = field(default=False, metadata=option(
+        kind="flag", help="Conventional comparison: J1, J4 position-controlled along the nominal plan."))
+    base_error: float = field(default=0.0, metadata=option(
+        min=0, max=1, unit="m", help="Base tracking error odometry does not see, m (lateral, grows along the path)."))
+    heading_offset_deg: float = field(default=0.0, metadata=option(
+        min=-180, max=180, unit="deg", help="Error of the base heading the robot believes relative to the door, deg."))
     base_speed: float = 0.1
     base_yaw_rate: float = 0.15
     base_accel: float = 0.02
-    unknown_direction: bool = False
+    unknown_direction: bool = field(default=False, metadata=option(
+        kind="flag", help="Find the opening direction first: J2 pushes, then pulls the knob and the direction with "
+                          "the least force build-up wins (meta direction_trials; estimate-door reports it)."))
     noise: str = "realistic"
     seed: int = 0
-    rate_hz: float = 250.0
+    rate_hz: float = field(default=250.0, metadata=option(
+        min=MIN_RATE_HZ, max=1e4, unit="Hz", flag="rate",
+        help="Log rate = the joints' control rate, Hz (at least 200: below, J2 lags the switch)."))
     dt: float = 1e-3
     grasp: dp.GraspModel = dp.GraspModel()
     gains: Gains = Gains(load_term=True)
@@ -170,19 +188,11 @@ class DoorTaskConfig:
     def __post_init__(self) -> None:
         if self.noise not in ("none", "realistic"):
             raise InvalidParameter("noise", f"{self.noise!r}: expected none or realistic")
-        if self.hinge_side not in ("right", "left"):
-            raise InvalidParameter("hinge_side", f"{self.hinge_side!r}: expected right or left")
-        check_finite("rate_hz", self.rate_hz, min=MIN_RATE_HZ, max=1e4)
-        for name, lo, hi in (("radius", 0, 10), ("leaf_inertia", 0, 1e4), ("dt", 0, 0.1),
-                             ("estimation_time", 0, 3600), ("base_speed", 0, 10), ("base_yaw_rate", 0, 10),
-                             ("base_accel", 0, 100)):
+        check_fields(self)
+        for name, lo, hi in (("dt", 0, 0.1), ("estimation_time", 0, 3600), ("base_speed", 0, 10),
+                             ("base_yaw_rate", 0, 10), ("base_accel", 0, 100)):
             check_finite(name, getattr(self, name), min=lo, max=hi, min_open=True)
-        for name, lo, hi in (("hinge_friction", 0, 1e4), ("spring", 0, 1e4), ("base_error", 0, 1), ("settle", 0, 3600),
-                             ("knob_height", -5, 5), ("heading_offset_deg", -180, 180)):
-            check_finite(name, getattr(self, name), min=lo, max=hi)
-        check_finite("open_angle_deg", self.open_angle_deg, min=0, max=180, min_open=True)
-        for value in self.hinge or ():
-            check_finite("hinge", value, min=-100, max=100)
+        check_finite("settle", self.settle, min=0, max=3600)
         check_seed("seed", self.seed)
         if not 0 < self.estimation_angle_deg < self.open_angle_deg:
             raise InvalidParameter(
@@ -207,6 +217,19 @@ class DoorTaskConfig:
         """The simulated door (thesis Fig. 4.8's door simulator)."""
         return dp.DoorModel(radius=self.radius, knob_height=self.knob_height, side=self.side,
                             leaf_inertia=self.leaf_inertia, hinge_friction=self.hinge_friction, spring=self.spring)
+
+
+#: what the comparison's cases set (``COMPARISON_CASES``): options of a run, not of its ``DoorTaskConfig``
+CASE_OPTIONS = field_options(DoorTaskConfig, ("base_error", "heading_offset_deg", "all_active"))
+#: the options of ``mrrtool simulate door-task``: the scenarios' shared ones (its length is the plan's:
+#: ``duration`` is refused) and ``DoorTaskConfig``'s (``door_task_settings``)
+OPTIONS = (
+    *shared_options("mobile-mrr", None),
+    *field_options(DoorTaskConfig, ("radius", "knob_height", "hinge", "hinge_side", "leaf_inertia", "hinge_friction",
+                                    "spring", "open_angle_deg")),
+    *CASE_OPTIONS,
+    *field_options(DoorTaskConfig, ("unknown_direction", "rate_hz", "method")),
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -806,6 +829,24 @@ def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskCon
 def simulate_door_task(robot: str | RobotModel = "mobile-mrr", **options: Any) -> JointLog:
     """The door task as a JointLog (``run_door_task(...).log``); same parameters."""
     return run_door_task(robot, **options).log
+
+
+def door_task_settings(values: Mapping[str, Any]) -> tuple[DoorTaskConfig, dict[str, Any]]:
+    """The ``DoorTaskConfig`` and the case options (``CASE_OPTIONS``) of checked ``OPTIONS`` values.
+
+    A run is ``run_door_task(robot, config=config, **case)``, the comparison
+    ``door_task_comparison(robot, config=config)`` (its cases set their own); ``robot`` is the caller's.
+
+    Raises
+    ------
+    InvalidParameter
+        A ``duration``: the planned path sets the length of the run.
+    """
+    if values["duration"] is not None:
+        raise InvalidParameter("duration", "does not apply to door-task: the planned path sets the length")
+    case = {o.name: values[o.name] for o in CASE_OPTIONS}
+    config = DoorTaskConfig(**{k: v for k, v in values.items() if k not in ("robot", "duration", *case)})
+    return config, case
 
 
 # ------------------------------------------------------------------------------------------

@@ -34,6 +34,23 @@ SCHEMA = "mrrtool.fault-calibration/1"
 
 @dataclass(frozen=True)
 class Calibration:
+    """Result of :func:`calibrate`: ρc, tc and the CUSUM scale of every joint (Eq. (5.44)).
+
+    Attributes
+    ----------
+    joints : dict of str to JointCalibration
+        Per joint name: ρc (N·m, filtered residual, motor side), tc (s) and the CUSUM scale
+        (N·m, unfiltered) measured on the fault-free log.
+    estimator : EstimatorSettings
+        The estimator settings the residual was computed with (the detection should use them).
+    margin : float
+        The factor of ρc = margin · L + ε, L the settled max |e|.
+    inputs : tuple of str
+        Input paths recorded in the result.
+    notes : tuple of str
+        Remarks on the run, e.g. that the log's truth names a fault.
+    """
+
     joints: dict[str, JointCalibration]
     estimator: EstimatorSettings
     margin: float
@@ -41,6 +58,7 @@ class Calibration:
     notes: tuple = ()
 
     def to_dict(self) -> dict:
+        """The calibration as a JSON-ready document (schema ``mrrtool.fault-calibration/1``)."""
         d = envelope(SCHEMA, list(self.inputs))
         d.update(estimator=self.estimator.to_dict(), margin=self.margin,
                  joints={k: v.to_dict() for k, v in self.joints.items()}, notes=list(self.notes))
@@ -77,6 +95,10 @@ def calibrate(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings 
     ------
     BadInput
         The log is shorter than 1 s (or ``detect`` rejects it).
+    MissingSignal
+        The log lacks ``dq``, ``tau_cmd`` or ``tau_s`` (or ``q`` for the centralized estimator).
+    InvalidParameter
+        ``margin``, ``eps`` or ``theta0_pct`` not finite or out of range.
 
     References
     ----------
@@ -89,7 +111,7 @@ def calibrate(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings 
     >>> import numpy as np
     >>> from mrrtool import JointLog, load_robot
     >>> from mrrtool.faults.calibrate import calibrate
-    >>> from mrrtool.friction import stribeck
+    >>> from mrrtool.friction.model import stribeck
     >>> robot = load_robot("mrr-2link").for_joints(("j1",))
     >>> t = np.arange(2001) * 1e-3
     >>> dq = np.full((t.size, 1), 0.1)
@@ -130,7 +152,26 @@ def calibrate(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings 
 
 
 def load_calibration(path: str | Path) -> tuple[dict[str, JointCalibration], dict]:
-    """Read a calibration file → ({joint: JointCalibration}, estimator settings it was made with)."""
+    """Read a calibration file → ({joint: JointCalibration}, estimator settings it was made with).
+
+    Parameters
+    ----------
+    path : str or Path
+        A JSON file written from :meth:`Calibration.to_dict` (``mrrtool detect-faults calibrate``).
+
+    Returns
+    -------
+    joints : dict of str to JointCalibration
+        ρc, tc and scale per joint name.
+    estimator : dict
+        The estimator settings recorded in the file (``EstimatorSettings.to_dict``), {} if none.
+
+    Raises
+    ------
+    BadInput
+        The file cannot be read, is not JSON, has another schema, or a joint lacks numbers
+        ``rho_c`` and ``t_c``.
+    """
     p = Path(path)
     try:
         doc = json.loads(p.read_text())

@@ -39,7 +39,22 @@ THREADED_SIZE = 100_000
 
 @dataclass(frozen=True, eq=False)
 class JointHistory:
-    """Per-sample values of one joint (kept when asked: ``detect(history=True)``)."""
+    """Per-sample values of one joint (kept when asked: ``detect(history=True)``).
+
+    Attributes
+    ----------
+    e : (N,) ndarray
+        Prediction error e(t), Eq. (5.14), N·m (filtered, motor side).
+    stat : (N,) ndarray
+        The tested statistic: |e| (N·m), or the unitless CUSUM/GLR statistic
+        (``ThresholdSpec.unit``).
+    threshold : (N,) ndarray
+        The threshold per sample, in the statistic's unit; alarm where stat > threshold.
+    regression : JointRegression
+        r, Y_f, the raw τ_cmd and the stick flags (τ_f is filtered from it on demand).
+    theta : (N, 4) ndarray
+        θ̂ = [B, Fc, Fs, Fτ] used at each sample (motor side).
+    """
 
     e: np.ndarray  # (N,) prediction error, N·m (filtered)
     stat: np.ndarray  # (N,) tested statistic (|e|, or the CUSUM/GLR statistic)
@@ -50,6 +65,56 @@ class JointHistory:
 
 @dataclass(frozen=True, eq=False)
 class JointDetection:
+    """The detection of one joint: alarms, the first alarm's isolation, summary figures.
+
+    Torques are motor side; the residual and its statistic are filtered by f(t) of Eq. (5.6).
+
+    Attributes
+    ----------
+    name : str
+        Joint name.
+    alarm : (N,) bool ndarray
+        Alarm per sample (statistic > threshold).
+    theta0 : (4,) ndarray
+        θ̂(0) = [B, Fc, Fs, Fτ] the estimator started from (N·m·s/rad, N·m, N·m, s²/rad²).
+    theta_final : (4,) ndarray
+        θ̂ after the last sample, same units.
+    first_alarm_s : float or None
+        Time of the first alarm, s on the log's time base; None without alarm.
+    isolation : Isolation or None
+        Which fault explains the residual after the first alarm (``fault_type``,
+        ``confidence``, ``onset_s``...); None without alarm or with ``isolate_faults=False``.
+    peak_residual : float
+        max |e| over the log, N·m.
+    peak_stat : float
+        Largest value of the statistic, in the unit of ``ThresholdSpec.unit``.
+    level : float
+        The threshold at the first alarm, or where the statistic came closest to it.
+    closest_s : float
+        Time where statistic / threshold was largest, s.
+    history : JointHistory or None
+        Per-sample values, kept with ``detect(history=True)``; else None.
+    truth_fault_s : float or None
+        T_f of the log's ground truth on the faulty joint, s; None elsewhere or without truth.
+    delay_ms : float or None
+        First alarm at or after T_f minus T_f, ms (faulty joint only; None if none).
+    false_alarms : int or None
+        Alarm episodes before T_f on the faulty joint, anywhere on the others; None without
+        ground truth.
+    is_fault_joint : bool or None
+        Whether the ground truth puts the fault on this joint; None without ground truth.
+    alarm_any : bool
+        Whether the joint alarmed at all (property).
+    e, stat, threshold : (N,) ndarray
+        ``history``'s e (N·m), statistic and threshold (properties; need the history).
+    regression : JointRegression
+        ``history``'s regression (property; needs the history).
+    tau_f : (N,) ndarray
+        τ_f = f * τ_cmd, Eq. (5.6), N·m (property; needs the history).
+    tau_hat_f : (N,) ndarray
+        τ̂_f = τ_f − e, Eq. (5.14), N·m (property; needs the history).
+    """
+
     name: str
     alarm: np.ndarray  # (N,) bool
     theta0: np.ndarray
@@ -79,19 +144,22 @@ class JointDetection:
 
     @property
     def stat(self) -> np.ndarray:
+        """The tested statistic per sample (``history`` needed)."""
         return self._history().stat
 
     @property
     def threshold(self) -> np.ndarray:
+        """The threshold per sample (``history`` needed)."""
         return self._history().threshold
 
     @property
     def regression(self) -> JointRegression:
+        """r, Y_f and the raw command of the joint (``history`` needed)."""
         return self._history().regression
 
     @functools.cached_property
     def tau_f(self) -> np.ndarray:
-        """f * τ_cmd, Eq. (5.6)."""
+        """The filtered command τ_f = f * τ_cmd, Eq. (5.6), N·m."""
         return self.regression.tau_f
 
     @property
@@ -101,9 +169,23 @@ class JointDetection:
 
     @property
     def alarm_any(self) -> bool:
+        """Whether the joint alarmed at all."""
         return self.first_alarm_s is not None
 
     def to_dict(self, t: np.ndarray) -> dict:
+        """The joint's entry of ``Detection.to_dict()["joints"]``.
+
+        Parameters
+        ----------
+        t : ndarray
+            The detection's time base (not read: every figure is already in seconds).
+
+        Returns
+        -------
+        dict
+            Alarm, first alarm, isolation, peaks, threshold, alarm episodes and fraction, θ̂ at
+            start and end, and the truth comparison when there is one.
+        """
         d = {
             "name": self.name,
             "alarm": self.alarm_any,
@@ -129,6 +211,29 @@ class JointDetection:
 
 @dataclass(frozen=True, eq=False)
 class Detection:
+    """Result of :func:`detect`: the residual evaluation of every joint (schema ``mrrtool.detection/1``).
+
+    Attributes
+    ----------
+    t : (N,) ndarray
+        The log's sample times, s.
+    joints : tuple of JointDetection
+        One per joint, in the log's order.
+    estimator : EstimatorSettings
+        The estimator settings used.
+    threshold : ThresholdSpec
+        The residual evaluation used.
+    inputs : tuple of str
+        Input paths recorded in the result.
+    truth : dict
+        The log's ground truth the joints were compared with: ``fault_type``, ``fault_joint``
+        and ``fault_time`` (s); empty without truth.
+    notes : tuple of str
+        Remarks on the run (timing jitter, a sliding window that fills late).
+    any_alarm : bool
+        Whether any joint alarmed (property).
+    """
+
     t: np.ndarray
     joints: tuple[JointDetection, ...]
     estimator: EstimatorSettings
@@ -139,9 +244,27 @@ class Detection:
 
     @property
     def any_alarm(self) -> bool:
+        """Whether any joint alarmed."""
         return any(j.alarm_any for j in self.joints)
 
     def joint(self, name: str) -> JointDetection:
+        """The detection of the joint called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A joint name.
+
+        Returns
+        -------
+        JointDetection
+            That joint's detection.
+
+        Raises
+        ------
+        BadInput
+            No such joint in the detection.
+        """
         for j in self.joints:
             if j.name == name:
                 return j
@@ -152,6 +275,7 @@ class Detection:
         return table(self.to_dict()["joints"])
 
     def to_dict(self) -> dict:
+        """The detection as a JSON-ready document (schema ``mrrtool.detection/1``)."""
         d = envelope(SCHEMA, list(self.inputs))
         d.update(
             estimator=self.estimator.to_dict(),
@@ -168,7 +292,22 @@ class Detection:
 
 
 def perturbed_theta(nominal: Friction, pct: float, pattern=(1, -1, 1, -1)) -> np.ndarray:
-    """θ̂(0) = nominal · (1 + s_j pct/100) with alternating signs s_j (the thesis's "±30 %")."""
+    """θ̂(0) = nominal · (1 + s_j pct/100) with alternating signs s_j (the thesis's "±30 %").
+
+    Parameters
+    ----------
+    nominal : Friction
+        The joint's nominal friction (θ = [B, Fc, Fs, Fτ]).
+    pct : float
+        Size of the perturbation, %.
+    pattern : sequence of 4 float
+        The signs s_j.
+
+    Returns
+    -------
+    (4,) ndarray
+        θ̂(0).
+    """
     return nominal.theta * (1 + np.asarray(pattern, dtype=float) * pct / 100.0)
 
 
@@ -224,9 +363,11 @@ def detect(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | N
     MissingSignal
         The log lacks a signal the detector needs.
     BadInput
-        Fewer than 10 samples, or ground truth with a fault time that is not a number.
+        Fewer than 10 samples, ground truth with a fault time that is not a number, a log joint
+        the robot does not have, or drive values the robot file leaves as placeholders.
     InvalidParameter
-        ``adaptive`` threshold without a calibration for a joint (parameter ``calibration``).
+        ``adaptive`` threshold without a calibration for a joint (parameter ``calibration``), or
+        ``theta0_pct`` outside [0, 100], ``workers`` outside [1, 1024].
 
     References
     ----------
@@ -242,7 +383,7 @@ def detect(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | N
     >>> import numpy as np
     >>> from mrrtool import JointLog, load_robot
     >>> from mrrtool.faults import ThresholdSpec, detect
-    >>> from mrrtool.friction import stribeck
+    >>> from mrrtool.friction.model import stribeck
     >>> robot = load_robot("mrr-2link")
     >>> t = np.arange(2001) * 1e-3
     >>> dq = np.tile([0.1, -0.2], (t.size, 1))
@@ -266,7 +407,29 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
                  estimator: EstimatorSettings | None = None, calibration: dict[str, JointCalibration] | None = None,
                  theta0: dict[str, np.ndarray] | None = None, theta0_pct: float = 0.0, isolate_faults: bool = True,
                  history: bool = False, workers: int | None = None, inputs: tuple = ()) -> list[Detection]:
-    """``detect`` for several residual evaluations of the same log; one Detection each."""
+    """``detect`` for several residual evaluations of the same log; one Detection each.
+
+    Parameters
+    ----------
+    log : JointLog
+        As in :func:`detect`.
+    robot : RobotModel
+        As in :func:`detect`.
+    thresholds : sequence of ThresholdSpec
+        The residual evaluations, all on the same estimator settings.
+    estimator, calibration, theta0, theta0_pct, isolate_faults, history, workers, inputs
+        As in :func:`detect`.
+
+    Returns
+    -------
+    list of Detection
+        One per entry of ``thresholds``, in that order.
+
+    Raises
+    ------
+    MissingSignal, BadInput, InvalidParameter
+        As :func:`detect`.
+    """
     check_finite("theta0_pct", theta0_pct, min=0, max=100)
     estimator = estimator or EstimatorSettings()
     need = ("dq", "tau_cmd", "tau_s") + (("q",) if estimator.estimator == "centralized" else ())
@@ -369,18 +532,39 @@ def _detect_joint(log: JointLog, tt: np.ndarray, dt: float, i: int, jt, th0: np.
 
 
 def change_search(t: np.ndarray, k: int, last_quiet: int, longest: float = 0.5) -> float:
-    """How far before the alarm at ``k`` the isolation looks for the change time, s: three times
-    as long as the statistic has been above a fifth of its threshold (``last_quiet``: the last
-    sample before the alarm where it was not, −1 if none; at least 60 ms, at most ``longest``).
-    A statistic that leaps to its threshold puts the change just before the alarm; one that
-    creeps up (a slow drift) began long before."""
+    """How far before the alarm at ``k`` the isolation looks for the change time, s.
+
+    Three times as long as the statistic has been above a fifth of its threshold
+    (``last_quiet``: the last sample before the alarm where it was not, −1 if none; at least
+    60 ms, at most ``longest``). A statistic that leaps to its threshold puts the change just
+    before the alarm; one that creeps up (a slow drift) began long before.
+
+    Parameters
+    ----------
+    t : (N,) ndarray
+        Sample times, s.
+    k : int
+        Sample of the alarm.
+    last_quiet : int
+        Last sample before the alarm with the statistic at most a fifth of its threshold, −1 if
+        none.
+    longest : float
+        Upper bound of the search, s.
+
+    Returns
+    -------
+    float
+        The search length, s.
+    """
     rising = float(t[k] - t[last_quiet]) if last_quiet >= 0 else longest
     return min(longest, max(0.06, 3.0 * rising))
 
 
 def _blind_start(spec: ThresholdSpec, t: np.ndarray) -> list[str]:
-    """A note when the sliding window (Remark 7) fills only late in the log: before it has, the
-    threshold is |e| + ε (Eq. 5.44) and no alarm can be raised."""
+    """A note when the sliding window (Remark 7) fills only late in the log.
+
+    Before it has, the threshold is |e| + ε (Eq. 5.44) and no alarm can be raised.
+    """
     if spec.method != "sliding":
         return []
     blind, span = spec.window + spec.guard, float(t[-1] - t[0])
@@ -425,9 +609,29 @@ def _with_truth(jd: JointDetection, t: np.ndarray, truth: dict) -> JointDetectio
 
 
 def residual_log(det: Detection, source: JointLog | None = None) -> JointLog:
-    """The detection as a JointLog whose truth series carry, per joint, ``e_<j>``, ``threshold_<j>``,
-    ``stat_<j>``, ``alarm_<j>`` (0/1), ``tau_f_<j>`` and ``tau_hat_f_<j>`` — to write next to the
-    original data (CSV columns ``truth/...``, or a ``/truth`` JointState topic in a bag)."""
+    """The detection as a JointLog of its per-sample series, to write next to the original data.
+
+    Its truth series carry, per joint, ``e_<j>``, ``threshold_<j>``, ``stat_<j>``, ``alarm_<j>``
+    (0/1), ``tau_f_<j>`` and ``tau_hat_f_<j>`` (CSV columns ``truth/...``, or a ``/truth``
+    JointState topic in a bag). Non-finite thresholds are written as the largest finite one.
+
+    Parameters
+    ----------
+    det : Detection
+        A detection made with ``history=True``.
+    source : JointLog, optional
+        The detected log, whose ``t0_ns`` the result keeps (default 0).
+
+    Returns
+    -------
+    JointLog
+        The series on the detection's time base, no joint signals.
+
+    Raises
+    ------
+    InvalidParameter
+        The detection kept no per-sample history (parameter ``history``).
+    """
     series = {}
     for j in det.joints:
         thr = np.where(np.isfinite(j.threshold), j.threshold, np.nan)

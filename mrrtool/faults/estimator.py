@@ -32,12 +32,12 @@ shared with the streaming detector); this module loops it over a joint's log.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InvalidParameter
 from ..jit import njit
+from ..options import check_fields, option
 from ..robot import Friction, Joint
 from ..validate import BETA_MIN, GAIN_MAX, check_finite
 from .filters import coefficients, lowpass
@@ -64,45 +64,81 @@ THESIS_GAMMA = (3.5, 2.0, 2.25, 3.0)
 class EstimatorSettings:
     """Detector front end. Defaults are the thesis's (sec. 5.5): α 1, β 10, σ0 0.1, Γ diag(3.5, 2, 2.25, 3).
 
-    m0 : M0 of Eq. (5.23); None → ``m0_factor`` · ‖θ_nominal‖ (the thesis: "from the nominal
+    Attributes
+    ----------
+    estimator : str
+        One of ``ESTIMATORS``: ``distributed`` (Eq. 5.21), ``centralized`` (Eq. 5.15, also reads
+        the lower joints' q, q̇), ``nominal`` (θ̂ = θ̂(0), no adaptation) or ``momentum`` (the
+        generalized-momentum observer, module docstring).
+    alpha : float
+        α of the filter f(t) = α e^{−βt}, Eq. (5.6), 1/s.
+    beta : float
+        β, the filter's pole, 1/s.
+    adaptation : str
+        ``gradient`` (the plain law, Eq. 5.22) or ``normalized`` (module docstring).
+    gamma : tuple of 4 float
+        diag(Γ): the adaptation gains of B, Fc, Fs, Fτ, Eq. (5.22).
+    sigma0 : float
+        σ0 of the σ-modification σ_s(‖θ̂‖), Eq. (5.23): 0 inside M0, rising to σ0 at 2 M0.
+    m0 : float or None
+        M0 of Eq. (5.23); None → ``m0_factor`` · ‖θ_nominal‖ (the thesis: "from the nominal
         parameters"; it must exceed ‖θ‖).
-    normalized_rate : λ_n (1/s) of the normalized law; normalized_eps : ε_n.
-    hold : input hold of the filter discretisation ('foh' or 'zoh').
-    stick_velocity : |q̇| (rad/s) at or below which the joint is taken as stuck (``friction_sign``);
+    m0_factor : float
+        The factor on ‖θ_nominal‖ when ``m0`` is None.
+    normalized_rate : float
+        λ_n of the normalized law, 1/s.
+    normalized_eps : float
+        ε_n of the normalized law (added to Y_f Γ Y_fᵀ).
+    hold : str
+        Input hold of the filter discretisation, ``foh`` or ``zoh``.
+    stick_velocity : float
+        |q̇| (rad/s, link side) at or below which the joint is taken as stuck (``friction_sign``);
         0 gives the thesis's plain sign(q̇).
-    observer_gain : K_O (1/s) of the ``momentum`` estimator.
+    stick_hold : float
+        Bound of the stuck joint's friction "sign": clip((τ_cmd − τ_s/γ) / breakaway, ±stick_hold).
+    observer_gain : float
+        K_O of the ``momentum`` estimator, 1/s.
+    filter_gains : tuple of 2 float
+        (α, β) of the filter in use: (K_O, K_O) for ``momentum`` (property).
+
+    Raises
+    ------
+    InvalidParameter
+        An unknown ``estimator`` or ``adaptation``, ``gamma`` not four positive numbers, or a
+        setting that is not finite or out of its range.
     """
 
-    estimator: str = "distributed"
-    alpha: float = 1.0
-    beta: float = 10.0
-    adaptation: str = "gradient"
-    gamma: tuple[float, float, float, float] = THESIS_GAMMA
-    sigma0: float = 0.1
-    m0: float | None = None
+    estimator: str = field(default="distributed", metadata=option(
+        kind="choice", choices=ESTIMATORS,
+        help="distributed Eq. (5.21) (own joint only), centralized Eq. (5.15) (δ_f from the lower joints), "
+             "nominal (no adaptation), momentum (generalized-momentum observer, De Luca & Mattone 2003: "
+             "nominal model, filter K_O/(s + K_O))."))
+    alpha: float = field(default=1.0, metadata=option(min=0, max=GAIN_MAX, min_open=True,
+                                                       help="Filter gain α of f(t) = α e^{−βt}."))
+    beta: float = field(default=10.0, metadata=option(min=BETA_MIN, max=GAIN_MAX, unit="1/s",
+                                                       help="Filter pole β (1/s)."))
+    adaptation: str = field(default="gradient", metadata=option(
+        kind="choice", choices=ADAPTATIONS,
+        help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); normalized: converges in seconds."))
+    gamma: tuple[float, float, float, float] = field(default=THESIS_GAMMA, metadata=option(
+        kind="floats", count=4, min=0, max=GAIN_MAX, min_open=True, help="diag(Γ) for [B, Fc, Fs, Fτ]."))
+    sigma0: float = field(default=0.1, metadata=option(min=0, max=GAIN_MAX,
+                                                        help="σ0 of the switching σ-modification Eq. (5.23)."))
+    m0: float | None = field(default=None, metadata=option(min=0, max=GAIN_MAX, min_open=True,
+                                                            help="M0 of Eq. (5.23).", default_text="1.5·‖θ_nominal‖"))
     m0_factor: float = 1.5
-    normalized_rate: float = 2.0
+    normalized_rate: float = field(default=2.0, metadata=option(
+        min=0, max=GAIN_MAX, min_open=True, unit="1/s", flag="rate", help="Rate λ_n (1/s) of the normalized adaptation."))
     normalized_eps: float = 1e-10
     hold: str = "foh"
     stick_velocity: float = 5e-3
     stick_hold: float = 1.0
-    observer_gain: float = 25.0
+    observer_gain: float = field(default=25.0, metadata=option(min=0, max=GAIN_MAX, min_open=True, unit="1/s",
+                                                                help="momentum: observer gain K_O (1/s)."))
 
     def __post_init__(self):
-        if self.estimator not in ESTIMATORS:
-            raise InvalidParameter("estimator", f"must be one of {', '.join(ESTIMATORS)}, got {self.estimator!r}")
-        if self.adaptation not in ADAPTATIONS:
-            raise InvalidParameter("adaptation", f"must be one of {', '.join(ADAPTATIONS)}, got {self.adaptation!r}")
-        if len(self.gamma) != 4:
-            raise InvalidParameter("gamma", f"must be 4 positive numbers (diag of Γ), got {list(self.gamma)}")
-        for g in self.gamma:
-            check_finite("gamma", g, min=0, max=GAIN_MAX, min_open=True)
-        check_finite("alpha", self.alpha, min=0, max=GAIN_MAX, min_open=True)
-        check_finite("beta", self.beta, min=BETA_MIN, max=GAIN_MAX)
-        check_finite("sigma0", self.sigma0, min=0, max=GAIN_MAX)
-        if self.m0 is not None:
-            check_finite("m0", self.m0, min=0, max=GAIN_MAX, min_open=True)
-        for name in ("m0_factor", "normalized_rate", "normalized_eps", "observer_gain"):
+        check_fields(self)
+        for name in ("m0_factor", "normalized_eps"):
             check_finite(name, getattr(self, name), min=0, max=GAIN_MAX, min_open=True)
         for name in ("stick_velocity", "stick_hold"):
             check_finite(name, getattr(self, name), min=0, max=GAIN_MAX)
@@ -121,7 +157,31 @@ class EstimatorSettings:
 
 @dataclass(frozen=True, eq=False)
 class JointRegression:
-    """The measurable pieces of Eq. (5.21) for one joint: e = r − Y_f θ̂."""
+    """The measurable pieces of Eq. (5.21) for one joint: e = r − Y_f θ̂.
+
+    Attributes
+    ----------
+    r : (N,) ndarray
+        The filtered torque balance r(t), N·m, motor side (module docstring).
+    Yf : (N, 4) ndarray
+        Filtered regressor Y_f, columns for B, Fc, Fs, Fτ.
+    tau_cmd : (N,) ndarray
+        The raw motor torque command, N·m, motor side (``tau_f`` filters it on demand).
+    stuck : (N,) bool ndarray
+        Samples with |q̇| ≤ the stick velocity.
+    brk : (N,) ndarray
+        Nominal breakaway ĝ_l F̂c + F̂s, N·m, motor side, unfiltered.
+    stick_f : (N,) ndarray or None
+        f * (1[stuck] · breakaway): the filtered hold friction, N·m (``bound``).
+    alpha, beta : float
+        Gains of the filter f(t) = α e^{−βt}, 1/s.
+    dt : float
+        Sample step, s.
+    hold : str
+        Input hold of the filter discretisation, ``foh`` or ``zoh``.
+    tau_f : (N,) ndarray
+        τ_f = f * τ_cmd, Eq. (5.6), N·m (property).
+    """
 
     r: np.ndarray  # (N,)
     Yf: np.ndarray  # (N, 4)
@@ -135,16 +195,42 @@ class JointRegression:
     hold: str = "foh"
 
     def filtered(self, x) -> np.ndarray:
+        """``x`` through this joint's filter f(t) = α e^{−βt}.
+
+        Parameters
+        ----------
+        x : (N,) array_like
+            A series on this regression's time base.
+
+        Returns
+        -------
+        (N,) ndarray
+            f * x.
+        """
         return lowpass(x, self.alpha, self.beta, self.dt, self.hold)
 
     @property
     def tau_f(self) -> np.ndarray:
-        """f * τ_cmd, Eq. (5.6)."""
+        """The filtered command τ_f = f * τ_cmd, Eq. (5.6), N·m."""
         return self.filtered(self.tau_cmd)
 
 
 @dataclass(frozen=True)
 class Estimate:
+    """The estimator run over one joint (:func:`estimate`).
+
+    Attributes
+    ----------
+    e : (N,) ndarray
+        Prediction error e(t), Eq. (5.14), N·m (filtered, motor side).
+    theta : (N, 4) ndarray
+        θ̂ = [B, Fc, Fs, Fτ] used at each sample.
+    theta_final : (4,) ndarray
+        θ̂ after the last sample.
+    m0 : float
+        M0 of Eq. (5.23) used.
+    """
+
     e: np.ndarray  # (N,) prediction error, Eq. (5.14)
     theta: np.ndarray  # (N, 4) θ̂ used at each sample
     theta_final: np.ndarray  # (4,)
@@ -152,7 +238,24 @@ class Estimate:
 
 
 def front_end(settings: EstimatorSettings, joint: Joint, nominal: Friction, dt: float) -> FrontEnd:
-    """The constants of ``steps.front_end_step`` for one joint with nominal friction ``nominal``."""
+    """The constants of ``steps.front_end_step`` for one joint with nominal friction ``nominal``.
+
+    Parameters
+    ----------
+    settings : EstimatorSettings
+        Filter gains, hold and stick settings.
+    joint : Joint
+        Gives γ and M = I_m γ.
+    nominal : Friction
+        The joint's nominal friction (Fc, Fs, Fτ, g1, g2 of the stick model and of Φ).
+    dt : float
+        Sample step, s.
+
+    Returns
+    -------
+    FrontEnd
+        The per-step constants.
+    """
     alpha, beta = settings.filter_gains
     b0, b1, a = coefficients(alpha, beta, dt, settings.hold)
     return FrontEnd(a=a, b0=b0, b1=b1, alpha=float(alpha), beta=float(beta),
@@ -163,12 +266,38 @@ def front_end(settings: EstimatorSettings, joint: Joint, nominal: Friction, dt: 
 
 def joint_regression(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, settings: EstimatorSettings,
                      dt: float, t=None, delta=None) -> JointRegression:
-    """r and Y_f of one joint from its own q̇, τ_cmd, τ_s (Eq. 5.6–5.13, 5.21).
+    """The regression r and Y_f of one joint from its own q̇, τ_cmd, τ_s (Eq. 5.6–5.13, 5.21).
 
     One compiled pass of ``steps.front_end_step``: r = f * (τ_cmd − τ_s/γ − Φσ + βM q̇) − αM q̇
     + αM e^{−βt} q̇(0) (the acceleration-free term of Eq. 5.10–5.12 folded in, see ``filters``)
     and the four columns of Y_f. σ is the stick-aware sign (``friction_sign``).
     ``delta`` (N,) is f * δ_i of Eq. (3.3)–(3.5) (centralized only).
+
+    Parameters
+    ----------
+    dq : (N,) array_like
+        Joint velocity q̇, rad/s, link side.
+    tau_cmd : (N,) array_like
+        Motor torque command, N·m, motor side.
+    tau_s : (N,) array_like
+        Joint torque-sensor reading, N·m, link side.
+    joint : Joint
+        Gives γ and M = I_m γ.
+    nominal : Friction
+        The joint's nominal friction.
+    settings : EstimatorSettings
+        Filter gains, hold and stick settings.
+    dt : float
+        Sample step, s.
+    t : (N,) array_like, optional
+        Sample times, s; default ``arange(N) * dt``.
+    delta : (N,) array_like, optional
+        f * δ_i, N·m, subtracted from r (centralized estimator).
+
+    Returns
+    -------
+    JointRegression
+        r, Y_f, the stuck flags and the breakaway per sample.
     """
     dq = np.asarray(dq, dtype=np.float64)  # columns of (N, J) arrays: strided views, no copies
     tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
@@ -201,18 +330,42 @@ def _regression_loop(fe, mem, dq, tau_cmd, tau_s, tt, r, Yf, stuck, brk, stick_f
 
 def friction_sign(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, stick_velocity: float,
                   stick_hold: float = 1.0) -> np.ndarray:
-    """sign(q̇), except while the joint sticks (|q̇| ≤ ``stick_velocity``): there the friction
-    balances the applied torque up to breakaway (Karnopp), so the "sign" is
-    clip((τ_cmd − τ_s/γ) / (ĝ_l F̂c + F̂s), ±stick_hold). A larger ``stick_hold`` tolerates a real
-    breakaway above the nominal one, but hides a free-swinging joint that has come to rest longer.
+    """The stick-aware friction sign: sign(q̇), except while the joint sticks (|q̇| ≤ ``stick_velocity``).
+
+    While stuck the friction balances the applied torque up to breakaway (Karnopp), so the "sign"
+    is clip((τ_cmd − τ_s/γ) / (ĝ_l F̂c + F̂s), ±stick_hold). A larger ``stick_hold`` tolerates a
+    real breakaway above the nominal one, but hides a free-swinging joint that has come to rest
+    longer.
 
     Departure from the thesis (docs/design.md, Departures from the thesis): Eq. (2.22) with
     sign(0) = 0 says a resting joint has no friction, yet a joint at rest holds up to F̂c + F̂s
     (the simulator and real drives stick at start-up and at every reversal). Uses only this
     joint's own τ_cmd and τ_s, so detection stays distributed. A fault while the joint is stuck
     is only seen once the joint moves (it is harmless before).
+
+    Parameters
+    ----------
+    dq : (N,) array_like
+        Joint velocity q̇, rad/s, link side.
+    tau_cmd : (N,) array_like
+        Motor torque command, N·m, motor side.
+    tau_s : (N,) array_like
+        Joint torque-sensor reading, N·m, link side.
+    joint : Joint
+        Gives γ.
+    nominal : Friction
+        Nominal Fc, Fs, g1, g2 of the breakaway.
+    stick_velocity : float
+        |q̇| at or below which the joint sticks, rad/s.
+    stick_hold : float
+        Bound of the "sign" while stuck.
+
+    Returns
+    -------
+    (N,) ndarray
+        The sign, in [−stick_hold, stick_hold] while stuck, else ±1.
     """
-    from ..friction import g_load
+    from ..friction.model import g_load
 
     dq = np.asarray(dq, dtype=np.float64)
     tau_s = np.asarray(tau_s, dtype=np.float64)
@@ -230,7 +383,20 @@ def _sign_loop(dq, tau_cmd, x, brk, stick_velocity, stick_hold, out):
 
 
 def m0_for(nominal: Friction, settings: EstimatorSettings) -> float:
-    """M0 of Eq. (5.23): ``settings.m0``, or ``m0_factor`` · ‖θ_nominal‖."""
+    """M0 of Eq. (5.23): ``settings.m0``, or ``m0_factor`` · ‖θ_nominal‖.
+
+    Parameters
+    ----------
+    nominal : Friction
+        The joint's nominal friction (θ_nominal = ``nominal.theta``).
+    settings : EstimatorSettings
+        Gives ``m0`` and ``m0_factor``.
+
+    Returns
+    -------
+    float
+        M0.
+    """
     return float(settings.m0 if settings.m0 is not None else settings.m0_factor * np.linalg.norm(nominal.theta))
 
 
@@ -240,6 +406,22 @@ def adaptive_law(settings: EstimatorSettings, scale: np.ndarray, m0: float, dt: 
     The normalized law works in relative parameters θ_j/θ̂_nom,j (Γ_eff = Γ diag(θ_nom²)), so
     B, Fc, Fs and Fτ — whose regressor columns differ by four orders of magnitude — adapt at
     comparable relative rates.
+
+    Parameters
+    ----------
+    settings : EstimatorSettings
+        Adaptation, gains, σ0 and the estimator (``nominal`` and ``momentum`` freeze θ̂).
+    scale : (4,) array_like
+        Parameter scales of the normalized law, usually the nominal θ.
+    m0 : float
+        M0 of Eq. (5.23) (:func:`m0_for`).
+    dt : float
+        Sample step h, s.
+
+    Returns
+    -------
+    AdaptiveLaw
+        The per-step constants.
     """
     gamma = np.asarray(settings.gamma, dtype=np.float64)
     if settings.adaptation == "normalized":
@@ -257,6 +439,26 @@ def estimate(reg: JointRegression, theta0, settings: EstimatorSettings, dt: floa
     """Run the estimator over a whole joint: θ̂(t) by Eq. (5.22)–(5.23) and e(t) by Eq. (5.14).
 
     ``nominal_theta`` sets the parameter scales of the normalized law (default ``theta0``).
+
+    Parameters
+    ----------
+    reg : JointRegression
+        r and Y_f of the joint (:func:`joint_regression`).
+    theta0 : (4,) array_like
+        θ̂(0) = [B, Fc, Fs, Fτ].
+    settings : EstimatorSettings
+        The adaptive law's settings.
+    dt : float
+        Sample step h, s.
+    m0 : float
+        M0 of Eq. (5.23).
+    nominal_theta : (4,) array_like, optional
+        Parameter scales of the normalized law.
+
+    Returns
+    -------
+    Estimate
+        e(t), θ̂(t) and θ̂ after the last sample.
     """
     theta0 = np.asarray(theta0, dtype=np.float64)
     law = adaptive_law(settings, theta0 if nominal_theta is None else nominal_theta, m0, dt)
@@ -278,8 +480,23 @@ def _adapt_loop(law, r, Yf, theta, e_out, theta_out):
 
 
 def adaptation_time_constant(Yf: np.ndarray, gamma=THESIS_GAMMA) -> np.ndarray:
-    """Time constants (s) of the plain law Eq. (5.22) along the principal directions of
-    Γ^{1/2} E[Y_fᵀ Y_f] Γ^{1/2}, slowest last: how long θ̂ takes to converge per direction."""
+    """Time constants (s) of the plain law Eq. (5.22), slowest last.
+
+    Along the principal directions of Γ^{1/2} E[Y_fᵀ Y_f] Γ^{1/2}: how long θ̂ takes to converge
+    per direction.
+
+    Parameters
+    ----------
+    Yf : (N, 4) ndarray
+        Filtered regressor Y_f of a joint.
+    gamma : sequence of 4 float
+        diag(Γ); default the thesis's.
+
+    Returns
+    -------
+    (4,) ndarray
+        The time constants, s, ascending (inf along a direction Y_f does not excite).
+    """
     g = np.sqrt(np.asarray(gamma, dtype=float))
     R = (Yf.T @ Yf) / max(len(Yf), 1)
     lam = np.linalg.eigvalsh(g[:, None] * R * g[None, :])
@@ -299,7 +516,20 @@ def _rodrigues(axis: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def joint_axes(joints, q: np.ndarray) -> np.ndarray:
-    """(N, J, 3) joint axes z_j in the base frame (rotor axes z_mj = z_j, see robot.py)."""
+    """(N, J, 3) joint axes z_j in the base frame (rotor axes z_mj = z_j, see robot.py).
+
+    Parameters
+    ----------
+    joints : sequence of Joint
+        The joints from the base outwards (their ``axis``).
+    q : (N, J) ndarray
+        Joint angles, rad.
+
+    Returns
+    -------
+    (N, J, 3) ndarray
+        Unit axis of each joint at each sample.
+    """
     n, nj = q.shape
     R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
     z = np.empty((n, nj, 3))
@@ -311,9 +541,27 @@ def joint_axes(joints, q: np.ndarray) -> np.ndarray:
 
 
 def filtered_coupling(joints, q: np.ndarray, dq: np.ndarray, settings: EstimatorSettings, dt: float) -> np.ndarray:
-    """f * δ_i for every joint, (N, J), Eq. (3.3)–(3.5), without measured accelerations:
+    """The filtered coupling f * δ_i of every joint, (N, J), Eq. (3.3)–(3.5), without measured accelerations.
+
+    By parts:
 
     f * (c q̈_j) = α c q̇_j − β f*(c q̇_j) − α e^{−βt} c(0) q̇_j(0) − f*(ċ q̇_j), c = I_mi z_iᵀ z_j.
+
+    Parameters
+    ----------
+    joints : sequence of Joint
+        The joints from the base outwards (axes, rotor inertias).
+    q, dq : (N, J) ndarray
+        Joint angles (rad) and velocities (rad/s) of every joint.
+    settings : EstimatorSettings
+        Filter gains α, β and hold.
+    dt : float
+        Sample step, s.
+
+    Returns
+    -------
+    (N, J) ndarray
+        f * δ_i, N·m, motor side; column 0 (the base joint) is zero.
     """
     n, nj = q.shape
     z = joint_axes(joints, q)

@@ -50,6 +50,29 @@ INSTANT_S = 0.01  # a ramp that removes the whole command within this time is a 
 
 @dataclass(frozen=True)
 class Isolation:
+    """Which fault explains a joint's residual after its first alarm (module docstring).
+
+    Attributes
+    ----------
+    fault_type : str
+        ``free-swinging``, ``saturated``, ``ramp`` or ``unknown``.
+    confidence : float
+        BIC weight of the winning hypothesis, in [0, 1]; for ``unknown``, 1 − the share the
+        best hypothesis explains (0 when the segment was too short to test).
+    onset_s : float or None
+        Estimated change time T_f, s on the log's time base; None when not tested.
+    explained : float
+        Share of the residual's deviation from the linear baseline the winner explains.
+    ramp_rate : float or None
+        ``ramp``: the fitted ϑ, N·m/s (motor side); else None.
+    saturation_level : float or None
+        ``saturated``: the level L the actuator is stuck at, N·m (motor side); else None.
+    runner_up : str or None
+        The next hypothesis (for ``unknown``: the best one that explained too little).
+    evidence : dict
+        Per hypothesis: ``bic``, ``weight``, ``explained``, ``onset_s``, ``parameter``.
+    """
+
     fault_type: str
     confidence: float
     onset_s: float | None

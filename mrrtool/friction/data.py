@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import NotConverged
-from .log import JointLog
-from .robot import Friction, Joint
+from ..errors import NotConverged
+from ..log import JointLog
+from ..robot import Friction, Joint
 
 
 @dataclass(frozen=True)

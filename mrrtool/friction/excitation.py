@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .friction import LuGre, stribeck, stribeck_directional
-from .log import JointLog
-from .robot import Friction, RobotModel
+from ..log import JointLog
+from ..robot import Friction, RobotModel
+from .model import LuGre, stribeck, stribeck_directional
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Numerics of the friction fit: the f(t) filter, the Eq. (2.22) design, the bounded solver, intervals.
 
-Used by :mod:`mrrtool.friction_id`, which runs the fit and interprets the results. Two fitting
+Used by :mod:`mrrtool.friction.identification`, which runs the fit and interprets the results. Two fitting
 tools live here:
 
 - the filter f(t) = α e^{−βt} of the acceleration-free estimator (the thesis's filtered
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import NotConverged
+from ..errors import NotConverged
 
 FTAU_GRID = np.logspace(0.0, 4.0, 13)
 _LOWER = {"B": 0.0, "Fc": 0.0, "Fs": 0.0, "Ftau": 1e-3, "g1": -np.inf, "g2": -np.inf, "M": 0.0}

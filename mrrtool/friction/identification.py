@@ -27,8 +27,8 @@ Both fit M = I_m γ from the robot file unless ``fit_inertia`` (then M is one mo
 parameter: for drives the robot file does not describe, e.g. a plain motor log).
 
 This module holds the entry point, its settings and results, and the per-joint phases;
-:mod:`mrrtool.friction_data` selects the samples and checks the excitation,
-:mod:`mrrtool.friction_fit` holds the numerics (filter, design, solver, intervals).
+:mod:`mrrtool.friction.data` selects the samples and checks the excitation,
+:mod:`mrrtool.friction.fit` holds the numerics (filter, design, solver, intervals).
 
 Choices where the thesis is silent (documented here, visible in the result; listed in
 docs/design.md, Departures from the thesis):
@@ -79,9 +79,14 @@ from typing import Any
 
 import numpy as np
 
-from .errors import BadInput, InvalidParameter, MissingSignal, NotConverged
-from .friction_data import Excitation, JointData, PreparedLog, check_excitation, prepare_log, select_samples, torque_resolution
-from .friction_fit import (
+from ..errors import BadInput, InvalidParameter, MissingSignal, NotConverged
+from ..log import JointLog
+from ..options import Option
+from ..results import envelope, table
+from ..robot import FRICTION_KEYS, Friction, Joint, RobotModel
+from ..validate import BETA_MIN, GAIN_MAX, check_finite
+from .data import Excitation, JointData, PreparedLog, check_excitation, prepare_log, select_samples, torque_resolution
+from .fit import (
     DIRECTIONAL,
     DIRECTIONS,
     Design,
@@ -98,10 +103,6 @@ from .friction_fit import (
     information_criterion,
     solve,
 )
-from .log import JointLog
-from .results import envelope, table
-from .robot import FRICTION_KEYS, Friction, Joint, RobotModel
-from .validate import BETA_MIN, GAIN_MAX, check_finite
 
 SCHEMA = "mrrtool.friction/2"
 PARAMS = FRICTION_KEYS  # ("B", "Fc", "Fs", "Ftau", "g1", "g2")
@@ -111,6 +112,25 @@ METHODS = ("lsq", "filtered")
 MODELS = ("thesis", "asymmetric", "auto")
 UNITS = {"B": "N m s/rad", "Fc": "N m", "Fs": "N m", "Ftau": "s^2/rad^2", "g1": "1/(N m)", "g2": "1/(N m)^2"}
 UNITS_M = "kg m^2 (I_m gamma, motor-side torque per link acceleration)"
+#: the options of ``identify_friction`` (``mrrtool identify-friction``, the Python API, ``batch``)
+OPTIONS = (
+    Option("method", "lsq", kind="choice", choices=METHODS,
+           help="lsq: least squares on Eq. (3.1) with q'' from a Savitzky-Golay differentiator; "
+                "filtered: the acceleration-free form through f(t) = alpha e^(-beta t) of Eq. (5.6)-(5.13)."),
+    Option("model", "thesis", kind="choice", choices=MODELS,
+           help="thesis: Eq. (2.22), symmetric; asymmetric: B, Fc, Fs, Ftau per direction of motion "
+                "(g1, g2 shared); auto: fit both, keep the one the data support (BIC; both printed)."),
+    Option("joints", (), kind="text", multiple=True, flag="joint", metavar="J",
+           help="Joint name or 1-based number (repeatable) [default: all]."),
+    Option("beta", 10.0, min=BETA_MIN, max=GAIN_MAX, unit="1/s",
+           help="Filter pole beta, 1/s (filtered method); alpha = beta."),
+    Option("fix", (), kind="choice", choices=PARAMS, multiple=True,
+           help="Hold a parameter at the robot file's nominal value (repeatable)."),
+    Option("fm_fraction", 0.9, min=0, max=1, min_open=True,
+           help="Passive compensation F_m as a fraction of the lowest sliding friction per direction."),
+    Option("fit_inertia", False, kind="flag",
+           help="Also fit the reflected inertia M (for drives the robot file does not describe)."),
+)
 
 
 # --------------------------------------------------------------------------------------
@@ -126,6 +146,27 @@ class BinnedFriction:
     curve at zero load and ``band95`` the half-width of its 95 % confidence band (delta method
     on the parameter covariance). ``sample_velocity``/``sample_torque``: up to 4000 of the
     fitted samples themselves, for the plot (not serialised).
+
+    Attributes
+    ----------
+    velocity : (K,) ndarray
+        Mean link velocity q̇ of each bin, rad/s (bins of at least 5 samples; none straddles 0).
+    mean : (K,) ndarray
+        Mean friction torque in each bin, N·m, motor side, load-normalised to τ_s = 0.
+    std : (K,) ndarray
+        Standard deviation of the friction torque in each bin, N·m.
+    count : (K,) ndarray
+        Samples per bin.
+    model_velocity : ndarray
+        Velocities of the model curve, rad/s (401 points over the fitted speed range).
+    model : ndarray
+        The fitted friction at zero load there, N·m, motor side.
+    band95 : ndarray
+        Half-width of the model curve's 95 % confidence band, N·m.
+    sample_velocity : ndarray
+        Up to 4000 fitted samples' velocities, rad/s (for the plot; not serialised).
+    sample_torque : ndarray
+        Their load-normalised friction torques, N·m, motor side (not serialised).
     """
 
     velocity: np.ndarray
@@ -139,6 +180,7 @@ class BinnedFriction:
     sample_torque: np.ndarray
 
     def to_dict(self) -> dict:
+        """The binned friction as JSON-ready lists (without the samples)."""
         return {k: getattr(self, k).tolist() for k in
                 ("velocity", "mean", "std", "count", "model_velocity", "model", "band95")}
 
@@ -152,6 +194,73 @@ class JointFrictionFit:
     positive one, as a robot file's ``[joints.friction]`` next to ``[joints.friction_negative]``).
     ``criterion``: BIC, effective samples and number of fitted parameters; ``selection``: both
     models' figures when ``auto`` chose.
+
+    Attributes
+    ----------
+    name : str
+        Joint name.
+    gear_ratio : float
+        γ of the joint (robot file).
+    friction : Friction
+        The identified Eq. (2.22) parameters (the positive direction's for ``asymmetric``):
+        B N·m·s/rad, Fc and Fs N·m, Fτ s²/rad², g1 1/(N·m), g2 1/(N·m)², motor side.
+    nominal : Friction
+        The robot file's friction: the start of the fit and the value of held parameters.
+    ci95 : dict of str to (float, float) or None
+        95 % interval per parameter name (``params``, and ``M`` when fitted); None for a held
+        parameter.
+    fixed : tuple of str
+        Parameters held at nominal: asked for (``fix``) or not determined by the data.
+    rms : float
+        RMS residual of the fitted rows, N·m, motor side (filtered by f(t) for ``filtered``).
+    rms_equation : float
+        RMS residual of the unfiltered joint equation Eq. (3.1) over the fitted samples, N·m.
+    n_samples : int
+        Samples fitted (moving faster than the dead band).
+    asymmetry : tuple of 2 float
+        Extra friction magnitude (positive, negative direction) estimated from the residual,
+        N·m, motor side; (0, 0) for the asymmetric model.
+    breakaway : tuple of 2 float
+        Breakaway friction Fc + Fs + asymmetry at zero load per direction, N·m, motor side.
+    F_m : tuple of 2 float
+        Passive compensation F_m (Eq. (3.7)) per direction, N·m, motor side.
+    passive_torque_without : tuple of 2 float
+        Predicted external torque to move the passive joint without compensation,
+        γ · breakaway, per direction, N·m, link side.
+    passive_torque_with : tuple of 2 float
+        The same with F_m, γ · (breakaway − F_m), N·m, link side.
+    warnings : tuple of str
+        Excitation and fit-quality warnings (held parameters, wide intervals, what data would help).
+    excitation : dict
+        What the data excite: dead band, velocity noise, runs, speed range, samples per
+        direction and below the Stribeck velocity, link-side load range, variance explained...
+    binned : BinnedFriction
+        The observed friction binned by velocity with the fitted curve (Fig. 2.4 style).
+    converged : bool
+        Whether the solver converged.
+    nfev : int
+        Residual evaluations of the solver.
+    M : float
+        Reflected inertia M = I_m γ of Eq. (3.1) used (fitted with ``fit_inertia``), kg·m².
+    M_fitted : bool
+        Whether M was fitted.
+    notes : tuple of str
+        Remarks on the data and the model choice.
+    model : str
+        The model fitted: ``thesis`` or ``asymmetric``.
+    directions : tuple of 2 Friction or None
+        (positive, negative) parameter sets of the asymmetric model; None for ``thesis``.
+    criterion : dict
+        ``bic``, ``n_eff`` (effective samples), ``n_params`` (fitted parameters), ``n`` (rows).
+    selection : dict or None
+        With ``model="auto"``: the chosen model and both models' criteria and RMS; else None.
+    nominal_negative : Friction or None
+        The robot file's friction for q̇ < 0 (asymmetric fits); else None.
+    params : tuple of str
+        The parameter names of this fit: ``PARAMS`` or ``ASYMMETRIC_PARAMS`` (property).
+    reduction : tuple of 2 float
+        Predicted fraction of the external torque the compensation removes, per direction
+        (property).
     """
 
     name: str
@@ -188,13 +297,36 @@ class JointFrictionFit:
         return ASYMMETRIC_PARAMS if self.directions is not None else PARAMS
 
     def value(self, k: str) -> float:
-        """Estimate of parameter ``k`` (``Fc`` or, for an asymmetric fit, ``Fc_neg``)."""
+        """Estimate of parameter ``k`` (``Fc`` or, for an asymmetric fit, ``Fc_neg``).
+
+        Parameters
+        ----------
+        k : str
+            A name of ``params``.
+
+        Returns
+        -------
+        float
+            The estimate, in the unit of ``UNITS`` (motor side).
+        """
         if self.directions is None:
             return float(getattr(self.friction, k))
         return float(getattr(self.directions[1 if k.endswith("_neg") else 0], base_name(k)))
 
     def nominal_value(self, k: str) -> float:
-        """The robot file's value of parameter ``k`` (the start and the value a held parameter keeps)."""
+        """The robot file's value of parameter ``k`` (the start and the value a held parameter keeps).
+
+        Parameters
+        ----------
+        k : str
+            A name of ``params``.
+
+        Returns
+        -------
+        float
+            The nominal value (``nominal_negative``'s for a ``_neg`` name when the robot file
+            gives one, else ``nominal``'s).
+        """
         negative = k.endswith("_neg") and self.nominal_negative is not None
         return float(getattr(self.nominal_negative if negative else self.nominal, base_name(k)))
 
@@ -207,6 +339,7 @@ class JointFrictionFit:
         )
 
     def to_dict(self) -> dict:
+        """The joint's entry of ``FrictionFit.to_dict()["joints"]`` (units named in it)."""
         return {
             "name": self.name,
             "model": self.model,
@@ -245,7 +378,31 @@ class JointFrictionFit:
 
 @dataclass(frozen=True)
 class FrictionFit:
-    """Result of :func:`identify_friction`: one :class:`JointFrictionFit` per joint."""
+    """Result of :func:`identify_friction`: one :class:`JointFrictionFit` per joint.
+
+    Attributes
+    ----------
+    method : str
+        The estimator: ``lsq`` or ``filtered``.
+    joints : tuple of JointFrictionFit
+        The fitted joints, in the order asked for.
+    settings : dict
+        The settings of the run (``FitOptions.settings``: filter, Savitzky–Golay window, dead
+        band, F_m fraction, sample rate, model).
+    notes : tuple of str
+        Remarks on the log (e.g. a velocity derived from q).
+    inputs : tuple of str
+        Input paths recorded in the result.
+    robot : str
+        Name of the robot the nominal values came from.
+    skipped : tuple of str
+        Why each joint that could not be fitted was skipped.
+    model : str
+        The model asked for: ``thesis``, ``asymmetric`` or ``auto`` (each joint's
+        ``JointFrictionFit.model`` says which it got).
+    warnings : tuple of str
+        Every joint's warnings, then ``skipped`` (property).
+    """
 
     method: str
     joints: tuple[JointFrictionFit, ...]
@@ -262,12 +419,30 @@ class FrictionFit:
         return tuple(w for j in self.joints for w in j.warnings) + self.skipped
 
     def joint(self, name: str) -> JointFrictionFit:
+        """The fit of the joint called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A fitted joint's name.
+
+        Returns
+        -------
+        JointFrictionFit
+            That joint's fit.
+
+        Raises
+        ------
+        BadInput
+            No such joint in the fit.
+        """
         for j in self.joints:
             if j.name == name:
                 return j
         raise BadInput(f"friction fit has no joint {name!r}; joints are {[j.name for j in self.joints]}")
 
     def friction_map(self) -> dict[str, Friction]:
+        """The identified friction per joint name (``RobotModel.with_friction``'s argument)."""
         return {j.name: j.friction for j in self.joints}
 
     def negative_map(self) -> dict[str, Friction]:
@@ -275,6 +450,7 @@ class FrictionFit:
         return {j.name: j.directions[1] for j in self.joints if j.directions is not None}
 
     def compensation_map(self) -> dict[str, tuple[float, float]]:
+        """F_m (positive, negative) per joint name, N·m, motor side."""
         return {j.name: j.F_m for j in self.joints}
 
     def to_dataframe(self):
@@ -282,6 +458,7 @@ class FrictionFit:
         return table(self.to_dict()["joints"])
 
     def to_dict(self) -> dict:
+        """The fit as a JSON-ready document (schema ``mrrtool.friction/2``)."""
         out = envelope(SCHEMA, list(self.inputs))
         out.update({
             "method": self.method,
@@ -302,7 +479,37 @@ class FrictionFit:
 
 @dataclass(frozen=True)
 class FitOptions:
-    """The settings of one identification run (the keyword options of :func:`identify_friction`)."""
+    """The settings of one identification run (the keyword options of :func:`identify_friction`).
+
+    Attributes
+    ----------
+    method : str
+        ``lsq`` (Eq. (3.1) without δ, q̈ by Savitzky–Golay) or ``filtered`` (through f(t)).
+    model : str
+        ``thesis`` (Eq. (2.22)), ``asymmetric`` (B, Fc, Fs, Fτ per direction) or ``auto``.
+    alpha : float
+        α of the filter f(t) = α e^{−βt}, 1/s (``filtered``; :func:`identify_friction` sets it
+        to β for unit DC gain).
+    beta : float
+        β of the filter, 1/s (``filtered``).
+    sg_window : float
+        Savitzky–Golay window, s (polynomial order 3).
+    v_min : float
+        Lower limit of the stiction dead band, rad/s (link side).
+    fm_fraction : float
+        Passive compensation F_m as a fraction of the lowest sliding friction per direction,
+        in (0, 1].
+    fit_inertia : bool
+        Fit the reflected inertia M of Eq. (3.1) instead of taking I_m γ from the robot file.
+    fix : tuple of str
+        Parameters (of ``PARAMS``) held at the robot file's nominal values.
+
+    Raises
+    ------
+    InvalidParameter
+        An unknown ``method``, ``model`` or ``fix`` name, or a number not finite or out of its
+        range.
+    """
 
     method: str = "lsq"
     model: str = "thesis"
@@ -329,7 +536,18 @@ class FitOptions:
         check_finite("v_min", self.v_min, min=0, max=GAIN_MAX)
 
     def settings(self, sample_rate_hz: float) -> dict[str, Any]:
-        """The ``settings`` block of the result."""
+        """The ``settings`` block of the result.
+
+        Parameters
+        ----------
+        sample_rate_hz : float
+            The log's sample rate, Hz, recorded with the settings.
+
+        Returns
+        -------
+        dict
+            JSON-ready settings, with a description of the model.
+        """
         return {"alpha": self.alpha, "beta": self.beta, "sg_window": self.sg_window, "sg_polyorder": 3,
                 "v_min": self.v_min, "fm_fraction": self.fm_fraction, "fixed_by_user": list(self.fix),
                 "sample_rate_hz": sample_rate_hz, "model_choice": self.model,
@@ -404,7 +622,8 @@ def identify_friction(
     MissingSignal
         When ``tau_cmd`` or both ``q`` and ``dq`` are absent (``signals`` names them).
     BadInput
-        For fewer than 50 samples or a joint the robot does not have.
+        For fewer than 50 samples, a joint the log or the robot does not have, or drive values
+        the robot file leaves as placeholders.
     NotConverged
         When no joint has enough moving samples or the fit fails.
 
@@ -418,7 +637,7 @@ def identify_friction(
     A short constant-speed sweep of one joint, written from the friction model with known
     parameters (plus sensor noise), gives them back:
 
-    >>> from mrrtool.friction_excitation import sweep_plan, synthetic_sweep
+    >>> from mrrtool.friction.excitation import sweep_plan, synthetic_sweep
     >>> from mrrtool.robot import load_robot
     >>> robot = load_robot("mrr-2link").for_joints(("j1",))
     >>> plan = sweep_plan(robot.joint("j1"), n_speeds=5, run_time=0.5)
@@ -606,8 +825,11 @@ def _regression(data: JointData, h: float, opts: FitOptions, M: float,
 
 def _estimate(design: Design | DirectionalDesign, yk: np.ndarray, p0: dict[str, float], exc: Excitation,
               data: JointData, fit_inertia: bool, params: tuple[str, ...]) -> _Estimate:
-    """Solve for the free parameters; a load factor the data cannot even sign (its 95 % interval
-    contains 0) is held at nominal and the fit redone. Adds to ``exc.fixed`` and ``exc.warnings``."""
+    """Solve for the free parameters.
+
+    A load factor the data cannot even sign (its 95 % interval contains 0) is held at nominal
+    and the fit redone. Adds to ``exc.fixed`` and ``exc.warnings``.
+    """
     fixed = exc.fixed
     while True:
         free = [k for k in params if k not in fixed and base_name(k) not in fixed] + (["M"] if fit_inertia else [])
@@ -632,9 +854,11 @@ def _estimate(design: Design | DirectionalDesign, yk: np.ndarray, p0: dict[str, 
 def _check_estimate(est: _Estimate, directions: tuple[Friction, Friction], yk: np.ndarray, data: JointData,
                     exc: Excitation, fit_inertia: bool, params: tuple[str, ...],
                     ) -> tuple[dict[str, tuple[float, float] | None], tuple[float, float]]:
-    """95 % intervals and the a posteriori checks (wide intervals, variance explained, torque
-    resolution, identified Stribeck velocity). Returns the intervals and the Stribeck velocity
-    per direction."""
+    """95 % intervals and the a posteriori checks.
+
+    The checks: wide intervals, variance explained, torque resolution, identified Stribeck
+    velocity. Returns the intervals and the Stribeck velocity per direction.
+    """
     p, r, half95, where, gamma = est.p, est.r, est.half95, data.where, data.gamma
     warnings, report = exc.warnings, exc.report
     rms = float(np.sqrt(np.mean(r * r)))
@@ -695,8 +919,10 @@ def _equation_residual(est: _Estimate, data: JointData, M: float, v_abs: np.ndar
 
 
 def _asymmetry(r: np.ndarray, design: Design, data: JointData, n_need: int) -> tuple[float, float]:
-    """Extra friction magnitude per direction [pos, neg], N·m, from the residual (Eq. (2.22) is
-    symmetric): y − Fr ≈ c sign q̇ in direction d, filtered like the design."""
+    """Extra friction magnitude per direction [pos, neg], N·m, from the residual.
+
+    Eq. (2.22) is symmetric: y − Fr ≈ c sign q̇ in direction d, filtered like the design.
+    """
     s, keep = np.sign(data.dq_s), data.keep
     asym = []
     for d in (1.0, -1.0):
@@ -710,8 +936,10 @@ def _asymmetry(r: np.ndarray, design: Design, data: JointData, n_need: int) -> t
 def _compensation(p: dict[str, float], directions: tuple[Friction, Friction], asym: tuple[float, float],
                   qs: tuple[float, float], v_abs: np.ndarray, gamma: float,
                   fm_fraction: float) -> tuple[tuple[float, float], ...]:
-    """Breakaway, passive compensation F_m (Eq. (3.7)) and the predicted link-side external torque
-    to move the joint without and with it, per direction [pos, neg].
+    """Breakaway, passive compensation F_m (Eq. (3.7)) and the predicted passive torques.
+
+    The predicted torques are the link-side external torque to move the joint without and with
+    F_m, per direction [pos, neg].
 
     F_m = ``fm_fraction`` × (min over q̇ of that direction's Fr(q̇, 0) + offset): the constant part
     below the breakaway the compensation can cancel without driving the joint by itself.
@@ -752,8 +980,11 @@ def _hint(k: str, gamma: float, qs: float, load_max: float = 0.0, rel_half: floa
 
 def _binned(v: np.ndarray, f: np.ndarray, est: _Estimate, vmax: float, asymmetric: bool,
             nbins: int = 60) -> BinnedFriction:
-    """Mean and spread of the friction f per velocity bin (no bin straddles 0), the zero-load model
-    curve and its 95 % band: 1.96 sqrt(jᵀ Σ j), j the model's gradient in the free parameters."""
+    """Mean and spread of the friction f per velocity bin, the zero-load model curve and its band.
+
+    No bin straddles 0; the 95 % band is 1.96 sqrt(jᵀ Σ j), j the model's gradient in the free
+    parameters.
+    """
     edges = np.linspace(-vmax * 1.0001, vmax * 1.0001, nbins + 1)
     k = np.clip(np.digitize(v, edges) - 1, 0, nbins - 1)
     cnt = np.bincount(k, minlength=nbins)

@@ -1,5 +1,7 @@
-"""Friction models of the joint module: static load-dependent Stribeck Eq. (2.20)–(2.23), its
-linear-in-parameters form Eq. (2.24)–(2.28), and LuGre Eq. (2.16).
+"""Friction models of the joint module: Stribeck, its linear-in-parameters form, and LuGre.
+
+The static load-dependent Stribeck model Eq. (2.20)–(2.23), its linear-in-parameters form
+Eq. (2.24)–(2.28), and LuGre Eq. (2.16).
 
 All torques are motor side (N·m); ``dq`` is the link velocity (rad/s) as in the thesis; the load
 ``tau_s`` is the link-side torque-sensor reading, reflected to the motor side inside ``g_load``.
@@ -12,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .robot import Friction
+from ..robot import Friction
 
 
 def g_load(tau_s, gear_ratio: float, g1: float, g2: float):
@@ -21,6 +23,22 @@ def g_load(tau_s, gear_ratio: float, g1: float, g2: float):
     Departs from a literal reading of the thesis (which would use link-side τ_s and give
     absurd Coulomb levels with Table 3.2's g1, g2): see docs/design.md (Interpretations of the
     thesis).
+
+    Parameters
+    ----------
+    tau_s : array_like
+        Link-side torque-sensor reading τ_s, N·m.
+    gear_ratio : float
+        γ.
+    g1 : float
+        Linear load factor, 1/(N·m).
+    g2 : float
+        Quadratic load factor, 1/(N·m)².
+
+    Returns
+    -------
+    numpy.ndarray
+        g_l = 1 + g1 |τ_s/γ| + g2 (τ_s/γ)², unitless, shaped like ``tau_s``.
 
     Examples
     --------
@@ -79,6 +97,24 @@ def stribeck_directional(dq, tau_s, positive: Friction, negative: Friction, gear
     model for drives whose friction depends on the direction (docs/design.md,
     Direction-dependent friction).
 
+    Parameters
+    ----------
+    dq : array_like
+        Link velocity q̇, rad/s.
+    tau_s : array_like
+        Link-side torque-sensor reading τ_s, N·m.
+    positive : Friction
+        Parameters for q̇ > 0 (also used at q̇ = 0, where the torque is 0).
+    negative : Friction
+        Parameters for q̇ < 0 (levels as magnitudes).
+    gear_ratio : float
+        γ.
+
+    Returns
+    -------
+    numpy.ndarray
+        Fr, N·m, motor side, broadcast over ``dq`` and ``tau_s``.
+
     Examples
     --------
     >>> from mrrtool.robot import Friction
@@ -97,10 +133,23 @@ def regressor(dq, tau_s, nominal: Friction, gear_ratio: float):
     Eq. (2.22) exactly (the thesis's printed Eq. (2.26) is garbled; this is the form that
     satisfies that check, docs/design.md, Interpretations of the thesis).
 
+    Parameters
+    ----------
+    dq : array_like
+        Link velocity q̇, rad/s.
+    tau_s : array_like
+        Link-side torque-sensor reading τ_s, N·m.
+    nominal : Friction
+        The nominal F̂s, F̂τ (linearisation point) and g1, g2 (g_l).
+    gear_ratio : float
+        γ.
+
     Returns
     -------
-    Y : (..., 4) columns [q̇, g_l sign q̇, e^{−F̂τ q̇²} sign q̇, −F̂s q̇² e^{−F̂τ q̇²} sign q̇]
-    phi : (...,) F̂s F̂τ q̇² e^{−F̂τ q̇²}
+    Y : (..., 4) ndarray
+        Columns [q̇, g_l sign q̇, e^{−F̂τ q̇²} sign q̇, −F̂s q̇² e^{−F̂τ q̇²} sign q̇].
+    phi : (...,) ndarray
+        F̂s F̂τ q̇² e^{−F̂τ q̇²}, N·m.
 
     Examples
     --------
@@ -123,12 +172,25 @@ def regressor(dq, tau_s, nominal: Friction, gear_ratio: float):
 
 @dataclass(frozen=True)
 class LuGre:
-    """Dynamic LuGre friction, Eq. (2.16): Fr = P0 z + P1 ż + B q̇,
-    ż = q̇ − P0 |q̇| z / g(q̇), g = Fc + Fs exp(−|q̇/q̇_s|^α_s).
+    """Dynamic LuGre friction, Eq. (2.16): Fr = P0 z + P1 ż + B q̇.
+
+    The bristle state obeys ż = q̇ − P0 |q̇| z / g(q̇), g = Fc + Fs exp(−|q̇/q̇_s|^α_s).
 
     Built from a static model (same B, Fc, Fs, q̇_s = 1/sqrt(Fτ), α_s = 2) plus bristle
     stiffness P0 (N·m/rad) and damping P1 (N·m·s/rad); the thesis's illustration uses
     [P0, P1] = [2600, 170] for torques in the N·m range.
+
+    Attributes
+    ----------
+    static : Friction
+        The static model: B, Fc, Fs (N·m·s/rad, N·m, N·m, motor side) and Fτ = 1/q̇_s²
+        (s²/rad²); g1, g2 are not used.
+    P0 : float
+        Bristle stiffness, N·m/rad (torque per rad of bristle deflection z).
+    P1 : float
+        Bristle damping, N·m·s/rad.
+    alpha_s : float
+        Stribeck exponent α_s of g(q̇).
 
     Examples
     --------
@@ -147,13 +209,51 @@ class LuGre:
     alpha_s: float = 2.0
 
     def g(self, dq):
+        """Stribeck curve g(q̇) = Fc + Fs exp(−|q̇/q̇_s|^α_s), N·m.
+
+        Parameters
+        ----------
+        dq : array_like
+            Velocity q̇, rad/s.
+
+        Returns
+        -------
+        numpy.ndarray
+            g, shaped like ``dq``.
+        """
         qs = 1.0 / np.sqrt(self.static.Ftau)
         return self.static.Fc + self.static.Fs * np.exp(-np.abs(dq / qs) ** self.alpha_s)
 
     def zdot(self, z, dq):
-        """Bristle state derivative ż, Eq. (2.16)."""
+        """Bristle state derivative ż, Eq. (2.16).
+
+        Parameters
+        ----------
+        z : array_like
+            Bristle deflection z, rad.
+        dq : array_like
+            Velocity q̇, rad/s.
+
+        Returns
+        -------
+        numpy.ndarray
+            ż, rad/s.
+        """
         return dq - self.P0 * np.abs(dq) * z / self.g(dq)
 
     def force(self, z, dq):
-        """Friction torque for bristle state z at velocity q̇."""
+        """Friction torque for bristle state z at velocity q̇.
+
+        Parameters
+        ----------
+        z : array_like
+            Bristle deflection z, rad.
+        dq : array_like
+            Velocity q̇, rad/s.
+
+        Returns
+        -------
+        numpy.ndarray
+            Fr = P0 z + P1 ż + B q̇, N·m, motor side.
+        """
         return self.P0 * z + self.P1 * self.zdot(z, dq) + self.static.B * dq

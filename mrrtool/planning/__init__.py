@@ -29,6 +29,6 @@ Where the thesis is silent (choices made here; docs/design.md, Departures from t
 """
 
 from .geometry import DoorGeometry, door_state
-from .planner import BasePath, PlannerSettings, plan_path
+from .planner import OPTIONS, BasePath, PlannerSettings, plan_from_options, plan_path
 
-__all__ = ["BasePath", "DoorGeometry", "PlannerSettings", "door_state", "plan_path"]
+__all__ = ["OPTIONS", "BasePath", "DoorGeometry", "PlannerSettings", "door_state", "plan_from_options", "plan_path"]

@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..door import DoorEstimate
+from ..door.estimation import DoorEstimate
 from ..errors import BadInput
 from ..kinematics import locked_forearm_length, wrap_angle
 from ..robot import RobotModel

@@ -7,11 +7,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..door import DoorEstimate
+from ..door.estimation import DoorEstimate
 from ..errors import BadInput, InvalidParameter, NotConverged
+from ..options import Option, check_fields, field_options, option
 from ..results import envelope
 from ..robot import RobotModel
-from ..validate import check_finite, check_int, check_seed
+from ..validate import SEED_MAX, check_finite
 from .candidates import candidate_poses, choose_candidate, configuration_candidates, score_candidates
 from .check import monte_carlo, validate
 from .constraints import pose_checks
@@ -24,34 +25,73 @@ SCHEMA = "mrrtool.path/1"
 
 @dataclass(frozen=True)
 class PlannerSettings:
-    """The options of :func:`plan_path` (SI units but angles in degrees where named ``_deg``)."""
+    """The options of :func:`plan_path` (SI units but angles in degrees where named ``_deg``).
 
-    open_angle_deg: float = 90.0
+    Attributes
+    ----------
+    open_angle_deg : float
+        Target door angle, degrees.
+    start_pose : tuple of 3 float or None
+        Base pose (x, y, yaw) in the door frame {G} to start from, m, m, rad; None: the
+        estimate's ``base_pose``.
+    resolution_deg : float
+        Safe-margin grid: door-angle step, degrees.
+    resolution_m : float
+        Safe-margin grid: base-position step, m.
+    door_width : float or None
+        Leaf width, m; None: the door radius + 0.06 m.
+    wall : bool
+        Also keep the base off the wall plane (y = 0) beside the doorway.
+    accel_limit : float
+        Base acceleration limit of the time law, m/s² (ours; not in the thesis).
+    dt : float
+        Sample period of the planned path, s.
+    knot_spacing : float
+        Distance between Hermite knots along the path, m.
+    mc_errors : tuple of float
+        Base tracking-error amplitudes of the Monte-Carlo check, m.
+    mc_runs : int
+        Monte-Carlo runs per amplitude (0: no check; the plan does not depend on it).
+    seed : int
+        Seed of the Monte-Carlo errors.
+    open_angle : float
+        ``open_angle_deg`` in rad (property).
+
+    Raises
+    ------
+    InvalidParameter
+        A setting that is not finite or out of its range.
+    """
+
+    open_angle_deg: float = field(default=90.0, metadata=option(min=0, max=180, min_open=True, unit="deg",
+                                                                 flag="open-angle", metavar="DEG",
+                                                                 help="Target door angle, degrees."))
     start_pose: tuple[float, float, float] | None = None
-    resolution_deg: float = 1.0
-    resolution_m: float = 0.01
-    door_width: float | None = None
-    wall: bool = False
-    accel_limit: float = 0.3
-    dt: float = 0.02
+    resolution_deg: float = field(default=1.0, metadata=option(min=0.05, max=90, unit="deg",
+                                                                help="Safe-margin door-angle step, deg."))
+    resolution_m: float = field(default=0.01, metadata=option(min=0.002, max=1, unit="m",
+                                                               help="Safe-margin base-position step, m."))
+    door_width: float | None = field(default=None, metadata=option(min=0, max=10, min_open=True, unit="m",
+                                                                    help="Leaf width, m.", default_text="radius + 0.06"))
+    wall: bool = field(default=False, metadata=option(kind="flag",
+                                                      help="Also keep the base off the wall plane beside the doorway."))
+    accel_limit: float = field(default=0.3, metadata=option(min=0, max=100, min_open=True, unit="m/s^2",
+                                                             help="Base acceleration limit, m/s^2."))
+    dt: float = field(default=0.02, metadata=option(min=1e-3, max=10, unit="s", help="Output sample period, s."))
     knot_spacing: float = 0.15
-    mc_errors: tuple[float, ...] = (0.02, 0.10)
-    mc_runs: int = 200
-    seed: int = 0
+    mc_errors: tuple[float, ...] = field(default=(0.02, 0.10), metadata=option(
+        min=0, max=10, multiple=True, unit="m", flag="mc-error",
+        help="Base tracking-error amplitude for the Monte-Carlo check, m (repeatable)."))
+    mc_runs: int = field(default=200, metadata=option(
+        kind="int", min=0, max=100_000,
+        help="Monte-Carlo runs per error level (a check only: the plan is the same with any number of runs, "
+             "error levels and seed; 0 skips it)."))
+    seed: int = field(default=0, metadata=option(kind="int", min=0, max=SEED_MAX,
+                                                  help="Seed of the Monte-Carlo check."))
 
     def __post_init__(self) -> None:
-        check_finite("open_angle_deg", self.open_angle_deg, min=0, max=180, min_open=True)
-        check_finite("resolution_deg", self.resolution_deg, min=0.05, max=90)
-        check_finite("resolution_m", self.resolution_m, min=0.002, max=1)
-        if self.door_width is not None:
-            check_finite("door_width", self.door_width, min=0, max=10, min_open=True)
-        check_finite("accel_limit", self.accel_limit, min=0, max=100, min_open=True)
-        check_finite("dt", self.dt, min=1e-3, max=10)
+        check_fields(self)
         check_finite("knot_spacing", self.knot_spacing, min=0, max=100, min_open=True)
-        for e in self.mc_errors:
-            check_finite("mc_errors", e, min=0, max=10)
-        check_int("mc_runs", self.mc_runs, min=0, max=100_000)
-        check_seed("seed", self.seed)
 
     @property
     def open_angle(self) -> float:
@@ -68,6 +108,61 @@ class BasePath:
     rad/s, ``door_angle`` rad (what the plan expects the door to be at), ``q1, q4`` rad
     (expected passive-joint angles). J2/J3 are held at ``theta2d``/``theta3d`` (Eq. 4.9)
     throughout.
+
+    Attributes
+    ----------
+    t : (N,) ndarray
+        Sample times from the start, s.
+    x, y : (N,) ndarray
+        Base centre in {G}, m.
+    yaw : (N,) ndarray
+        Base heading in {G} (unwrapped), rad.
+    v : (N,) ndarray
+        Base speed along the heading, m/s (< 0 when reversing).
+    omega : (N,) ndarray
+        Base yaw rate, rad/s.
+    door_angle : (N,) ndarray
+        The door angle the plan expects at each sample, rad.
+    q1, q4 : (N,) ndarray
+        Expected angles of the passive joints J1 and J4, rad.
+    theta2d, theta3d : float
+        J2, J3 angles held throughout, Eq. (4.9), rad (from the estimate).
+    side : int
+        +1 hinge on the robot's right, -1 on its left (the estimate's ``side``).
+    open_angle : float
+        Target door angle, rad.
+    knots : (K, 3) ndarray
+        x, y (m), yaw (rad) of the Hermite knots in {G}, start first, final last.
+    spline : list of HermitePath or None
+        The Hermite pieces, one per cusp-free stretch (Eq. (4.10)-(4.14)), on the canonical side
+        (a left-hinged door's x and yaw mirrored).
+    validation : dict
+        Checks of every sample: ``all_valid``, ``n_invalid``, the smallest joint-limit and
+        clearance margins, the largest speeds, ``final_door_angle_deg``, ``cusps``,
+        ``within_base_limits`` and the candidate ``choice``.
+    monte_carlo : list of dict
+        One per tracking-error amplitude: ``tracking_error_m``, ``runs``, ``success_rate``,
+        ``failed_first`` per constraint and the margins reached; empty with ``mc_runs=0``.
+    limits : dict
+        The limits planned under (base speeds, acceleration, joint limits, footprint, door width,
+        margin resolution), SI units named in the keys.
+    margin : SafeMargin or None
+        The safe margin of allowed base positions per door angle (Fig. 4.5), canonical side.
+    geometry : DoorGeometry or None
+        The planar opening-phase model planned with.
+    estimate : dict
+        The door estimate planned for: ``radius_m``, ``knob_height_m``, ``method``, ``hinge_side``.
+    warnings : tuple of str
+        Invalid samples, a final door angle off the target, a start that differs from the
+        estimation phase.
+    inputs : tuple of str
+        Input paths recorded in the result.
+    duration : float
+        ``t[-1] - t[0]``, s (property).
+    length : float
+        Path length of the base centre, m (property).
+    pose : (N, 3) ndarray
+        Columns x, y, yaw (property).
     """
 
     t: np.ndarray
@@ -96,17 +191,21 @@ class BasePath:
 
     @property
     def duration(self) -> float:
+        """Duration of the path, s."""
         return float(self.t[-1] - self.t[0])
 
     @property
     def length(self) -> float:
+        """Path length of the base centre, m."""
         return float(np.sum(np.hypot(np.diff(self.x), np.diff(self.y))))
 
     @property
     def pose(self) -> np.ndarray:
+        """Base poses (N, 3): x, y (m), yaw (rad) in {G}."""
         return np.column_stack([self.x, self.y, self.yaw])
 
     def samples(self) -> dict[str, np.ndarray]:
+        """The per-sample series by name: ``t``, ``x``, ``y``, ``yaw``, ``v``, ``omega``, ``door_angle``, ``q1``, ``q4``."""
         return {"t": self.t, "x": self.x, "y": self.y, "yaw": self.yaw, "v": self.v,
                 "omega": self.omega, "door_angle": self.door_angle, "q1": self.q1, "q4": self.q4}
 
@@ -117,6 +216,7 @@ class BasePath:
         return pd.DataFrame(self.samples()).set_index("t")
 
     def to_dict(self) -> dict:
+        """The path as a JSON-ready document (schema ``mrrtool.path/1``; samples not included)."""
         d = envelope(SCHEMA, list(self.inputs))
         pieces = [] if self.spline is None else [
             {"knots": sp.knots, "eta": sp.eta, **sp.coefficients()} for sp in self.spline]
@@ -216,8 +316,8 @@ def plan_path(
     Raises
     ------
     InvalidParameter
-        ``start_pose`` not three finite numbers, or ``open_angle_deg`` not beyond the door
-        angle the start pose holds.
+        ``start_pose`` not three finite numbers, ``open_angle_deg`` not beyond the door
+        angle the start pose holds, or another option not finite or out of its range.
     BadInput
         The start pose cannot hold the knob, or the robot lacks the door task's 5 joints.
     NotConverged
@@ -247,7 +347,7 @@ def plan_path(
     A door of radius 0.84 m hinged on the robot's right, the base 1.125 m in front of it facing
     the door, opened to 60 degrees (no Monte-Carlo check):
 
-    >>> from mrrtool.door import DoorEstimate
+    >>> from mrrtool.door.estimation import DoorEstimate
     >>> from mrrtool.robot import load_robot
     >>> est = DoorEstimate(
     ...     method="geometric", radius=0.84, knob_height=0.4, hinge_in_base=np.array([1.125, -0.84]),
@@ -287,8 +387,11 @@ def _plan(estimate: DoorEstimate, robot: RobotModel, cfg: PlannerSettings, input
 
 def _start_state(estimate: DoorEstimate, geom: DoorGeometry,
                  settings: PlannerSettings) -> tuple[_Start, list[str]]:
-    """The start pose (canonical side) and what it holds; warnings when it differs from the
-    estimation phase's door angle or violates a constraint."""
+    """The start pose (canonical side) and what it holds.
+
+    With warnings when it differs from the estimation phase's door angle or violates a
+    constraint.
+    """
     start = np.array(settings.start_pose if settings.start_pose is not None else estimate.base_pose, dtype=float)
     if start.shape != (3,) or not np.all(np.isfinite(start)):
         raise InvalidParameter("start_pose", f"must be x, y, yaw (finite), got {settings.start_pose!r}")
@@ -387,3 +490,44 @@ def _assemble(timed: TimedPath, chk: dict[str, np.ndarray], pieces: list[PathPie
                   "method": estimate.method, "hinge_side": estimate.hinge_side},
         warnings=tuple(warnings), inputs=tuple(inputs),
     )
+
+
+#: the options of ``mrrtool plan-path`` and ``mrrtool.plan_path`` (``start_pose``'s yaw in degrees)
+OPTIONS = (
+    *field_options(PlannerSettings, ("open_angle_deg",)),
+    Option("start_pose", None, kind="floats", count=3, min=-100, max=100, metavar="X,Y,YAW_DEG",
+           help="Base start pose in the door frame (m, m, deg).", default_text="the estimate's"),
+    *field_options(PlannerSettings, ("resolution_deg", "resolution_m", "door_width", "wall", "accel_limit", "dt",
+                                     "mc_errors", "mc_runs", "seed")),
+)
+
+
+def plan_from_options(estimate: DoorEstimate, robot: RobotModel, *, start_pose: tuple[float, float, float] | None = None,
+                      inputs: tuple = (), **settings) -> BasePath:
+    """:func:`plan_path` with ``OPTIONS`` values: the start pose's yaw given in degrees.
+
+    Parameters
+    ----------
+    estimate : DoorEstimate
+        The door estimate.
+    robot : RobotModel
+        The door robot.
+    start_pose : (x, y, yaw_deg), optional
+        Base pose in {G}: m, m and degrees; default the estimate's ``base_pose``.
+    inputs : tuple of str
+        File paths recorded in the result's envelope.
+    **settings
+        The other keyword options of :func:`plan_path`.
+
+    Returns
+    -------
+    BasePath
+        As :func:`plan_path`.
+
+    Raises
+    ------
+    InvalidParameter, BadInput, NotConverged
+        As :func:`plan_path`.
+    """
+    pose = None if start_pose is None else (start_pose[0], start_pose[1], math.radians(start_pose[2]))
+    return plan_path(estimate, robot, start_pose=pose, inputs=inputs, **settings)

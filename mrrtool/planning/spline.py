@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import BadInput
+from ..errors import BadInput
 
 
 def knot_slopes(p: np.ndarray, v_init, v_final) -> np.ndarray:

@@ -8,7 +8,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..robot import RobotModel
-from ..spline import HermitePath, hermite_path
+from .spline import HermitePath, hermite_path
 
 
 def _sample_spline(path: HermitePath, n: int):

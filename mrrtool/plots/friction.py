@@ -12,7 +12,7 @@ _COLOURS = {"positive": "tab:blue", "negative": "tab:orange"}
 
 
 def plot_friction(fit, joints=None) -> Figure:
-    """One panel per joint of a :class:`mrrtool.friction_id.FrictionFit`.
+    """One panel per joint of a :class:`mrrtool.friction.identification.FrictionFit`.
 
     Data: the observed friction τ − τ_s/γ − M q̈ (q̈ by Savitzky–Golay, also for the filtered
     method, for display only), normalised to zero load with the identified g1, g2: a subsample of

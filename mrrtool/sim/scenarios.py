@@ -17,6 +17,10 @@ values), truth series ``tau_act_<joint>`` (torque the actuator delivered, motor 
 the logged ``q`` is the motor encoder reflected through γ), and meta ``scenario``, ``robot``,
 ``noise``, ``seed``, ``friction_model``, ``controller`` (gains, passive dead bands and the
 nominal friction the controller used, so ``replay-controller`` can reproduce τ_cmd).
+
+Each scenario declares its keyword options once, next to it (``*_OPTIONS``: ``shared_options``
+and its own; ``mrrtool.options``): ``mrrtool simulate SCENARIO`` makes its click options from
+them and ``mrrtool.experiments.scenarios.simulate_scenario`` checks keywords against them.
 """
 
 from __future__ import annotations
@@ -26,9 +30,10 @@ import numpy as np
 from ..control import Gains, PassiveParams
 from ..errors import InvalidParameter, UsageError
 from ..log import MODE_ACTIVE, MODE_PASSIVE, JointLog
+from ..options import Option
 from ..robot import FRICTION_KEYS, RobotModel, load_robot
-from ..validate import DAY_S, check_finite, check_seed
-from .plant import Fault, PlantOptions, SimRun, check_ramp_origin, simulate
+from ..validate import DAY_S, SEED_MAX, check_finite, check_seed
+from .plant import RAMP_ORIGINS, Fault, PlantOptions, SimRun, check_ramp_origin, simulate
 
 RATE_HZ = 1000.0
 
@@ -41,6 +46,23 @@ PULSE_EDGE = 0.1  # s, raised-cosine edges centred on the nominal pulse edges
 FAULT_KINDS = ("free-swinging", "ramp", "saturated")
 
 
+def shared_options(robot: str, duration: float | None) -> tuple[Option, ...]:
+    """The options every scenario has, with its default ``robot`` and ``duration`` (s; None:
+    the scenario's natural length)."""
+    return (
+        Option("robot", robot, kind="text", metavar="NAME|FILE", help="Built-in robot or robot TOML."),
+        Option("noise", "realistic", kind="choice", choices=("none", "realistic"),
+               help="Sensor noise: none, or realistic (encoder quantisation, torque-sensor noise and bias "
+                    "from the robot's [sensors])."),
+        Option("seed", 0, kind="int", min=0, max=SEED_MAX, help="Seed of the random generator."),
+        Option("duration", duration, min=0, max=DAY_S, min_open=True, unit="s", help="Simulated time, s."),
+    )
+
+
+FRICTION_OPTION = Option("friction", "static", kind="choice", choices=("static", "lugre"),
+                         help="Plant friction: static Eq. (2.22) or LuGre Eq. (2.16).")
+
+
 def _robot(robot, default: str) -> RobotModel:
     """The robot to simulate; its drive values must be filled in (not placeholders)."""
     model = load_robot(robot, default=default) if robot is None or isinstance(robot, str) else robot
@@ -48,13 +70,14 @@ def _robot(robot, default: str) -> RobotModel:
     return model
 
 
-def _joint_name(robot: RobotModel, spec) -> str:
-    """A joint given by name or 1-based number."""
+def _joint_name(robot: RobotModel, spec, parameter: str) -> str:
+    """A joint given by name or 1-based number; else an InvalidParameter naming ``parameter``
+    and the robot's joints."""
     if str(spec) in robot.joint_names:
         return str(spec)
     if str(spec).isdigit() and 1 <= int(spec) <= robot.n_joints:
         return robot.joint_names[int(spec) - 1]
-    return robot.joint(str(spec)).name  # raises BadInput naming the joints
+    raise InvalidParameter(parameter, f"{spec}: robot {robot.name} has joints {', '.join(robot.joint_names)}")
 
 
 def _time(duration: float, rate: float = RATE_HZ) -> np.ndarray:
@@ -117,6 +140,25 @@ def _to_log(run: SimRun, robot: RobotModel, truth: dict, meta: dict) -> JointLog
     )
 
 
+FAULT_EXPERIMENT_OPTIONS = (
+    *shared_options("mrr-2link", T_EX),
+    Option("fault", "none", kind="choice", choices=("none", *FAULT_KINDS),
+           help="Actuator fault injected at the fault time (Eq. 5.1, 5.4)."),
+    Option("fault_joint", "j1", kind="text", metavar="J", help="Faulty joint (name or 1-based number)."),
+    Option("fault_time", 29.0, min=0, max=DAY_S, unit="s", help="Fault time T_f, s."),
+    Option("ramp_rate", 1.0, min=-1e3, max=1e3, unit="N·m/s",
+           help="Ramp fault: tau_act = tau_cmd - rate*(t - T_f), N·m/s (docs/design.md, Interpretations of the "
+                "thesis)."),
+    Option("ramp_origin", "fault", kind="choice", choices=RAMP_ORIGINS,
+           help="Ramp fault: 'fault' counts t from T_f; 'start' reads Eq. (5.4) literally, "
+                "tau_act = tau_cmd - rate*t from the start of the run (a rate*T_f step at T_f)."),
+    Option("torque_max", None, min=0, max=1e4, unit="N·m", help="Saturated fault level, N·m motor side.",
+           default_text="the joint's torque_limit"),
+    FRICTION_OPTION,
+    Option("no_pulses", False, kind="flag", help="Leave out the hand torque pulses on link 1."),
+)
+
+
 def fault_experiment(
     robot=None,
     fault: str | None = None,
@@ -159,7 +201,7 @@ def fault_experiment(
         fault = None
     elif fault not in FAULT_KINDS:
         raise InvalidParameter("fault", f"{fault!r}: expected one of {', '.join(FAULT_KINDS)}")
-    fj = _joint_name(robot, fault_joint)
+    fj = _joint_name(robot, fault_joint, "fault_joint")
     check_seed("seed", seed)
     check_finite("fault_time", fault_time, min=0, max=DAY_S)
     check_finite("ramp_rate", ramp_rate, min=-1e3, max=1e3)
@@ -213,6 +255,9 @@ def fault_experiment(
 #: (amplitude deg, cycles n) per joint of the active-mode references, over ``ACTIVE_T_EX`` s
 ACTIVE_REFERENCES = ((30.0, 4), (20.0, 6), (15.0, 8))
 ACTIVE_T_EX = 20.0
+
+
+ACTIVE_EXPERIMENT_OPTIONS = (*shared_options("mrr-3dof", ACTIVE_T_EX), FRICTION_OPTION)
 
 
 def active_experiment(
@@ -309,6 +354,18 @@ def _velocity_segment(tt, v, accel, hold):
     return v * ((0.5 - 0.5 * np.cos(np.pi * up)) - (0.5 - 0.5 * np.cos(np.pi * down)))
 
 
+FRICTION_SWEEP_OPTIONS = (
+    *shared_options("mrr-2link", None),
+    Option("joints", (), kind="text", multiple=True, flag="joint", metavar="J", help="Joint to sweep (repeatable).",
+           default_text="all"),
+    Option("speeds", None, kind="floats", min=0, max=1e3, min_open=True, unit="rad/s", metavar="V1,V2,...",
+           help="Speeds, rad/s.", default_text="12 from 0.1/sqrt(Ftau) to the torque-limited maximum"),
+    Option("loads", None, kind="floats", min=-1e4, max=1e4, unit="N·m", metavar="L1,L2,...",
+           help="External link torques, N·m.", default_text="0, 0.2, 0.4, 0.53 x gear_ratio x torque_limit"),
+    FRICTION_OPTION,
+)
+
+
 def friction_sweep(
     robot=None,
     joints=None,
@@ -344,7 +401,7 @@ def friction_sweep(
     if isinstance(joints, str):
         joints = [joints]
     # each joint once: a repeated joint would add its velocity profile twice
-    sweep = tuple(dict.fromkeys(_joint_name(robot, j) for j in (joints or robot.joint_names)))
+    sweep = tuple(dict.fromkeys(_joint_name(robot, j, "joints") for j in (joints or robot.joint_names)))
     n = robot.n_joints
     idx = [robot.joint_names.index(j) for j in sweep]
     load_tab = {}
@@ -441,6 +498,15 @@ def breakaway_torque(joint, compensation: float = 0.0) -> float | None:
     return float(gam * x) if x >= 0 else None
 
 
+PASSIVE_TEST_OPTIONS = (
+    *shared_options("mobile-mrr", None),
+    Option("joint", "j1", kind="text", metavar="J", help="The passive joint."),
+    FRICTION_OPTION,
+    Option("hand_speed", PASSIVE_HAND_SPEED, min=0, max=10, min_open=True, unit="rad/s",
+           help="Speed of the pushing hand's target, rad/s (torque rises at 200 N·m/rad x this)."),
+)
+
+
 def passive_test(
     robot="mobile-mrr",
     joint: str = "j1",
@@ -469,7 +535,7 @@ def passive_test(
     Meta ``phases``: [{name, t_start, t_end, direction, compensation}], ``passive_joint``.
     """
     robot = _robot(robot, "mobile-mrr")
-    jn = _joint_name(robot, joint)
+    jn = _joint_name(robot, joint, "joint")
     jt = robot.joint(jn)
     i = robot.joint_names.index(jn)
     n = robot.n_joints

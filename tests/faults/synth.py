@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from mrrtool import JointLog, load_robot
-from mrrtool.friction import stribeck
+from mrrtool.friction.model import stribeck
 
 
 def qdes(t, amp=np.deg2rad(10.0), tex=30.0, n=12):

@@ -15,7 +15,7 @@ from mrrtool.faults.estimator import EstimatorSettings
 from mrrtool.faults.filters import lowpass
 from mrrtool.faults.steps import residual_buffers, slope_glr
 from mrrtool.faults.thresholds import ThresholdSpec, parse_threshold, residual_test
-from mrrtool.friction import stribeck
+from mrrtool.friction.model import stribeck
 
 SAMPLES = Path(__file__).resolve().parents[2] / "data" / "samples"
 

@@ -108,7 +108,7 @@ def test_stick_aware_sign(robot):
 def test_fused_front_end_equals_the_friction_module(robot, simlog):
     """joint_regression's compiled front end reproduces friction.regressor + filters.lowpass."""
     from mrrtool.faults.filters import accel_free_term, lowpass
-    from mrrtool.friction import regressor
+    from mrrtool.friction.model import regressor
 
     log = simlog(None, noise="realistic")
     jt = robot.joints[1]

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mrrtool.friction import stribeck
+from mrrtool.friction.model import stribeck
 from mrrtool.log import MODE_PASSIVE, MODE_TORQUE
 from mrrtool.robot import load_robot
 from mrrtool.sim import kernel as kn

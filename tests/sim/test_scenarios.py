@@ -8,7 +8,7 @@ from click.testing import CliRunner
 
 from mrrtool.cli import cli
 from mrrtool.errors import InvalidParameter
-from mrrtool.friction import stribeck
+from mrrtool.friction.model import stribeck
 from mrrtool.io import read_log, write_log
 from mrrtool.robot import load_robot
 from mrrtool.sim.plant import simulate

@@ -1,23 +1,30 @@
 """``mrrtool simulate SCENARIO -o LOG``: the built-in integrator's scenarios (docs/cli.md).
 
 Each module in this package that defines ``command`` is one scenario (``fault_experiment.py`` →
-``simulate fault-experiment``). Scenario commands take ``@scenario_options`` (--robot, --noise,
---seed, --duration, -o, --format) and finish with ``write_simulated(log, out, fmt)``.
+``simulate fault-experiment``), made by ``@scenario_command(NAME)`` from the scenario's library
+options (``mrrtool.experiments.scenarios``) plus -o and --format, and finishing with
+``write_simulated(log, out, fmt)``.
 """
 
 from __future__ import annotations
 
-import functools
 import importlib
 import pkgutil
+from collections.abc import Callable
 
 import click
 
+from ...experiments.scenarios import scenario_options
 from ...io import write_log
 from ...log import JointLog
-from ...validate import DAY_S
-from .._common import info
-from .._types import SEED, Finite, OutputFile, RobotSpec
+from ...options import Option
+from ...sim.scenarios import shared_options
+from .._base import Command
+from .._common import info, warn
+from .._options import click_option, library_options
+from .._types import OutputFile, RobotSpec
+
+_SHARED = {o.name for o in shared_options("", None)}
 
 
 class ScenarioGroup(click.Group):
@@ -40,32 +47,41 @@ def command():
     """
 
 
-def scenario_options(default_robot: str, default_duration: float | None):
-    """Options every scenario shares."""
+def _shared_option(opt: Option) -> Callable:
+    """The click option of an option every scenario has; ``--robot`` names a built-in robot or an
+    input file, which the output guard keeps -o off."""
+    if opt.name != "robot":
+        return click_option(opt)
+    return click.option(opt.cli_flag, opt.name, type=RobotSpec(), default=opt.default, show_default=True,
+                        metavar=opt.metavar, help=opt.help)
+
+
+def scenario_command(scenario: str, *extra: Callable, flags: dict[str, str] | None = None) -> Callable:
+    """Decorator making ``func`` the click command of library scenario ``scenario``: the options
+    every scenario has, -o/--format (``out``, ``fmt``), the scenario's own, then the click-only
+    ``extra``; the library options reach ``func`` under their keywords."""
+    table = scenario_options(scenario)
+    decorators = [
+        *(_shared_option(o) for o in table if o.name in _SHARED),
+        click.option("-o", "--out", type=OutputFile(), required=True, metavar="LOG",
+                     help="Output log (.csv, .bag, .mcap, .db3)."),
+        click.option("--format", "fmt", default=None, help="Output format when the extension does not tell."),
+        library_options([o for o in table if o.name not in _SHARED]),
+        *extra,
+    ]
 
     def decorate(func):
-        @click.option("--robot", "robot_spec", type=RobotSpec(), default=default_robot, show_default=True, metavar="NAME|FILE",
-                      help="Built-in robot or robot TOML.")
-        @click.option("--noise", type=click.Choice(["none", "realistic"]), default="realistic", show_default=True,
-                      help="Sensor noise: none, or realistic (encoder quantisation, torque-sensor noise and bias "
-                           "from the robot's [sensors]).")
-        @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the random generator.")
-        @click.option("--duration", type=Finite(0, DAY_S, min_open=True), default=default_duration,
-                      show_default=True, help="Simulated time, s.")
-        @click.option("-o", "--out", type=OutputFile(), required=True, metavar="LOG",
-                      help="Output log (.csv, .bag, .mcap, .db3).")
-        @click.option("--format", "fmt", default=None, help="Output format when the extension does not tell.")
-        @functools.wraps(func)
-        def wrapper(*args, **kwargs):
-            return func(*args, **kwargs)
-
-        return wrapper
+        for decorator in reversed(decorators):
+            func = decorator(func)
+        return click.command(scenario, cls=Command, flags=flags)(func)
 
     return decorate
 
 
 def write_simulated(log: JointLog, out: str, fmt: str | None = None) -> int:
-    """Write the simulated log and say what was written."""
+    """Warn the scenario's notes, write the simulated log and say what was written."""
+    for note in log.meta.get("notes", []):
+        warn(note)
     path = write_log(log, out, fmt)
     info(f"wrote {path}: {log.n_samples} samples, {log.duration:.2f} s, joints {', '.join(log.joint_names)}")
     return 0

@@ -1,0 +1,112 @@
+"""Door estimation from a recording: the grasp point's arc from the arm's joints or from its poses.
+
+The registry's ``estimate-door`` runner (``reads="source"``): it reads what its options ask for,
+the joint log (the arc by the arm's forward kinematics, Eq. (4.3)-(4.5), and the opening
+direction from trial pushes, sec. 6.1.1) or the grasp poses of a /tf chain or a pose topic (any
+arm), and fits the door, Eq. (4.6)-(4.9) (docs/design.md, "Door estimation from recorded poses").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import Any
+
+from .door import DoorEstimate, estimate_door, estimate_door_from_poses, has_direction_trials, opening_direction
+from .door.estimation import FIT_CHOICES, METHODS
+from .errors import InvalidParameter
+from .log import JointLog
+from .options import Option
+from .robot import RobotModel
+
+#: the options of ``mrrtool estimate-door`` and ``mrrtool.estimate_door``
+OPTIONS = (
+    Option("method", "geometric", kind="choice", choices=METHODS,
+           help="Circle fit: geometric (orthogonal distance, seeded by hyper), hyper, taubin, or kasa "
+                "(the thesis's LLS, Eq. 4.8); the position-only fit, which also seeds the pose-aided one."),
+    Option("fit", "auto", kind="choice", choices=FIT_CHOICES,
+           help="auto: position and the grasp's yaw together (pose-aided) unless the yaw does not turn "
+                "with the door (then the position-only fit, with a warning); pose: pose-aided even then; "
+                "position: the position-only fit only."),
+    Option("ee_frame", None, kind="text", metavar="TOOL",
+           help="Take the grasp point from the /tf chain BASE -> TOOL instead of the arm's kinematics."),
+    Option("base_frame", None, kind="text", metavar="BASE",
+           help="Base frame of the grasp's tool frame or pose topic.",
+           default_text="base_link if recorded, else the root of TOOL's tree; for a pose topic its header frame"),
+    Option("ee_topic", None, kind="text", metavar="TOPIC",
+           help="Take the grasp pose from a geometry_msgs/PoseStamped or TransformStamped topic."),
+    Option("window", None, kind="window", metavar="T0:T1", help="Estimation window, s.",
+           default_text="the log's 'estimation' phase, else the whole log"),
+    Option("max_radius_sigma", 0.01, min=0, max=1e3, min_open=True, unit="m", metavar="M",
+           help="Warn (exit 4 in strict mode) when the radius's 1-sigma exceeds this, m."),
+    Option("initial_door_angle", 0.0, min=-360, max=360, unit="deg", metavar="DEG",
+           help="Door angle at the window's first sample (0 = closed), degrees."),
+)
+
+
+def estimate_door_from_source(source: str | JointLog, robot: RobotModel, *, read: Callable[..., JointLog] | None = None,
+                              topics: dict | None = None, inputs: tuple = (), ee_frame: str | None = None,
+                              base_frame: str | None = None, ee_topic: str | None = None,
+                              initial_door_angle: float = 0.0, **fit: Any) -> DoorEstimate:
+    """The door from ``source`` with ``OPTIONS`` values.
+
+    Parameters
+    ----------
+    source : str or JointLog
+        A recording's path, or a log already read (then only the arm's kinematics can give the arc).
+    robot : RobotModel
+        The door robot: link lengths and mount for the kinematics, {O} and theta2d for planning.
+    read : callable, optional
+        ``read(path, robot)`` → JointLog: how the joint log is read (a command adds its notes and
+        progress bar); default :func:`mrrtool.io.read_log`.
+    topics : dict, optional
+        Signal → topic mapping, for the time origin of a pose track.
+    inputs : tuple of str
+        Paths recorded in the result's envelope.
+    ee_frame, base_frame, ee_topic : str, optional
+        Where the grasp pose comes from: the /tf chain ``base_frame`` → ``ee_frame``, or the pose
+        topic ``ee_topic`` (in ``base_frame`` when given).
+    initial_door_angle : float
+        Door angle at the window's first sample, degrees.
+    **fit
+        ``method``, ``fit``, ``window``, ``max_radius_sigma`` of :func:`~mrrtool.door.estimate_door`.
+
+    Returns
+    -------
+    DoorEstimate
+        With ``opening_direction`` when the log holds trial pushes before the estimation.
+
+    Raises
+    ------
+    InvalidParameter
+        Both ``ee_frame`` and ``ee_topic``; ``base_frame`` without either; poses asked of a JointLog.
+    """
+    if ee_frame and ee_topic:
+        raise InvalidParameter("ee_topic", "give ee_frame (a /tf frame) or ee_topic (a pose topic), not both")
+    if base_frame and not (ee_frame or ee_topic):
+        raise InvalidParameter("base_frame", "needs ee_frame (a /tf frame) or ee_topic (a pose topic)")
+    angle = math.radians(initial_door_angle)
+    if ee_frame or ee_topic:
+        if isinstance(source, JointLog):
+            raise InvalidParameter("ee_frame" if ee_frame else "ee_topic",
+                                   "needs the recording's file (its /tf or pose topic), not a JointLog")
+        from .io.poses import read_grasp_track
+
+        track, t0_ns, meta = read_grasp_track(source, frame=ee_frame, base_frame=base_frame, topic=ee_topic,
+                                              robot=robot, topics=topics)
+        where = f"/tf {track.parent} -> {track.child}" if ee_frame else f"{ee_topic} in {track.parent}"
+        return estimate_door_from_poses(track.times(t0_ns), track.position, track.rotation, robot, meta=meta,
+                                        pose_source=where, initial_door_angle=angle, **fit, inputs=tuple(inputs))
+    if isinstance(source, JointLog):
+        log = source
+    elif read is None:
+        from .io import read_log
+
+        log = read_log(source, robot=robot, topics=topics)
+    else:
+        log = read(source, robot)
+    est = estimate_door(log, robot, initial_door_angle=angle, **fit, inputs=tuple(inputs))
+    if has_direction_trials(log):  # trial pushes before the estimation (sec. 6.1.1)
+        est = dataclasses.replace(est, opening_direction=opening_direction(log))
+    return est

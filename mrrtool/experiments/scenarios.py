@@ -1,0 +1,116 @@
+"""The simulated scenarios by name: what ``mrrtool simulate SCENARIO`` and ``mrrtool.simulate`` run.
+
+Each scenario's keyword options are its library table (``mrrtool.sim.scenarios.*_OPTIONS``,
+``mrrtool.experiments.door_task.OPTIONS``); :func:`simulate_scenario` checks keywords against it,
+resolves the robot and returns the log the command writes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from ..errors import InvalidParameter
+from ..log import JointLog
+from ..options import Option, check_options
+from ..robot import RobotModel, load_robot
+from ..sim.scenarios import (
+    ACTIVE_EXPERIMENT_OPTIONS,
+    FAULT_EXPERIMENT_OPTIONS,
+    FRICTION_SWEEP_OPTIONS,
+    PASSIVE_TEST_OPTIONS,
+    active_experiment,
+    fault_experiment,
+    friction_sweep,
+    passive_test,
+)
+from . import door_task
+
+
+def _fault_experiment(*, no_pulses: bool, **values: Any) -> JointLog:
+    return fault_experiment(pulses=not no_pulses, **values)
+
+
+def _door_task(*, robot: RobotModel, **values: Any) -> JointLog:
+    config, case = door_task.door_task_settings(values)
+    return door_task.run_door_task(robot, config=config, **case).log
+
+
+#: scenario name → (its options, its runner: the checked values, ``robot`` a RobotModel → the log)
+SCENARIOS: dict[str, tuple[tuple[Option, ...], Callable[..., JointLog]]] = {
+    "active-experiment": (ACTIVE_EXPERIMENT_OPTIONS, active_experiment),
+    "door-task": (door_task.OPTIONS, _door_task),
+    "fault-experiment": (FAULT_EXPERIMENT_OPTIONS, _fault_experiment),
+    "friction-sweep": (FRICTION_SWEEP_OPTIONS, friction_sweep),
+    "passive-test": (PASSIVE_TEST_OPTIONS, passive_test),
+}
+
+
+def scenario_options(scenario: str) -> tuple[Option, ...]:
+    """The options of ``scenario`` (a key of ``SCENARIOS``).
+
+    Raises
+    ------
+    InvalidParameter
+        Naming ``scenario``, for an unknown one (the message lists them).
+    """
+    if scenario not in SCENARIOS:
+        raise InvalidParameter("scenario", f"{scenario!r}: expected one of {', '.join(SCENARIOS)}")
+    return SCENARIOS[scenario][0]
+
+
+def scenario_robot(robot: str | RobotModel) -> RobotModel:
+    """The robot of a scenario's ``robot`` option: a built-in name or a robot file, or a model as it is.
+
+    Raises
+    ------
+    InvalidParameter
+        Naming ``robot``: neither a built-in name nor a file.
+    BadInput
+        A robot file that cannot be read or is not valid.
+    """
+    if isinstance(robot, RobotModel):
+        return robot
+    try:
+        return load_robot(robot)
+    except InvalidParameter as err:
+        raise InvalidParameter("robot", err.problem) from None
+
+
+def simulate_scenario(scenario: str, **options: Any) -> JointLog:
+    """Simulate ``scenario`` (``mrrtool simulate SCENARIO``) with keyword ``options``.
+
+    Parameters
+    ----------
+    scenario : str
+        ``active-experiment``, ``door-task``, ``fault-experiment``, ``friction-sweep`` or
+        ``passive-test``.
+    **options
+        The scenario's options (``scenario_options``; unset ones take their defaults): ``robot``
+        (a built-in name, a robot file or a RobotModel), ``noise``, ``seed``, ``duration`` and the
+        scenario's own; a joint by name or 1-based number (``"j2"`` or ``"2"``).
+
+    Returns
+    -------
+    JointLog
+        The simulated log with its ground truth: what the command writes.
+
+    Raises
+    ------
+    InvalidParameter
+        Naming the keyword: an unknown scenario (``scenario``) or option, or a value out of its
+        range.
+    BadInput
+        A robot file that cannot be read, or a scenario the robot cannot run.
+
+    Examples
+    --------
+    >>> log = simulate_scenario("fault-experiment", fault="ramp", fault_time=0.5, duration=1.0)
+    >>> log.truth["fault_type"], log.joint_names
+    ('ramp', ('j1', 'j2'))
+    """
+    table, run = scenario_options(scenario), SCENARIOS[scenario][1]
+    given = dict(options)
+    model = given.pop("robot") if isinstance(given.get("robot"), RobotModel) else None
+    values = check_options(table, given)
+    return run(**{**values, "robot": model or scenario_robot(values["robot"])})
