@@ -106,8 +106,10 @@ class Analysis:
         return runner
 
     def run(self, *args: Any, inputs: tuple = (), **options: Any) -> Any:
-        """Call the library runner (see ``reads`` for its arguments) with ``options`` checked
-        against the table (the defaults filled in) and the pass-through ``keywords``.
+        """Call the library runner (see ``reads`` for its arguments).
+
+        ``options`` are checked against the table (the defaults filled in); the pass-through
+        ``keywords`` go to the runner as given.
 
         Raises
         ------
@@ -131,8 +133,11 @@ class Analysis:
         return None if self.summary is None else load_attribute(self.summary)(data)
 
     def robot_for(self, log: JointLog | None, given: RobotModel | str | None) -> RobotModel:
-        """The robot of a run: ``given`` (a model, built-in name or robot file), else the one
-        ``log`` records (a built-in), else this analysis' default; restricted to the log's joints."""
+        """The robot of a run, restricted to the log's joints.
+
+        ``given`` (a model, built-in name or robot file), else the one ``log`` records (a
+        built-in), else this analysis' default.
+        """
         from .robot import load_robot, robot_for_log
 
         model = _model(given)
@@ -142,8 +147,10 @@ class Analysis:
 
     def reader(self, *, topics: Mapping[str, str] | None = None, sort: bool = False,
                profile: str | None = None) -> Callable[..., JointLog]:
-        """``read(path, robot)`` → JointLog with these read settings (``io.read_log``; a
-        ``per_joint`` analysis leaves out a joint whose signals are incomplete, with a note)."""
+        """A ``read(path, robot)`` → JointLog with these read settings (``io.read_log``).
+
+        A ``per_joint`` analysis leaves out a joint whose signals are incomplete, with a note.
+        """
         from .io import read_log
 
         def read(path: str, robot: RobotModel | None) -> JointLog:
@@ -160,8 +167,10 @@ class Analysis:
     def run_on(self, source: Any, robot: RobotModel | str | None = None, *,
                read: Callable[..., JointLog] | None = None, topics: Mapping[str, str] | None = None,
                sort: bool = False, profile: str | None = None, **options: Any) -> Any:
-        """Run the analysis on ``source`` as its ``reads`` says: read it, pick the robot, call the
-        runner with ``options`` checked (what a command, ``mrrtool batch`` and the Python API do).
+        """Run the analysis on ``source`` as its ``reads`` says.
+
+        Read it, pick the robot, call the runner with ``options`` checked: what a command,
+        ``mrrtool batch`` and the Python API do.
 
         Parameters
         ----------

@@ -228,8 +228,10 @@ def option(**spec: Any) -> dict[str, Option]:
 
 
 def field_options(settings: type, names: Sequence[str] | None = None) -> tuple[Option, ...]:
-    """The options a settings dataclass declares on its fields (``metadata=option(...)``),
-    named and defaulted by the fields; ``names`` picks and orders them (default: all)."""
+    """The options a settings dataclass declares on its fields (``metadata=option(...)``).
+
+    Each is named and defaulted by its field; ``names`` picks and orders them (default: all).
+    """
     declared = {f.name: f for f in dataclasses.fields(settings) if "option" in f.metadata}
     chosen = list(declared) if names is None else list(names)
     out = []

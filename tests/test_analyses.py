@@ -1,9 +1,8 @@
 """The analysis registry: every entry's dotted paths resolve, and looking up is cheap and strict."""
 
+import inspect
 import subprocess
 import sys
-
-import inspect
 import typing
 
 import pytest

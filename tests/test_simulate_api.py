@@ -1,0 +1,128 @@
+"""``simulate_scenario(SCENARIO, **options)`` is ``mrrtool simulate SCENARIO``: the log the command
+writes, read back, is the one the library returns; keywords are checked against the scenario's
+library table."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from mrrtool.cli import cli
+from mrrtool.errors import InvalidParameter
+from mrrtool.experiments.scenarios import SCENARIOS, scenario_options, simulate_scenario
+from mrrtool.io import persisted_meta, read_log
+from mrrtool.log import JointLog
+from mrrtool.robot import load_robot
+
+# per scenario: short runs through the options that need conversion (a joint by number, lists,
+# a repeatable option, a flag)
+CASES = {
+    "active-experiment": {"duration": 0.3, "friction": "lugre", "seed": 4},
+    "door-task": {"open_angle_deg": 40.0, "noise": "none", "rate_hz": 200.0},
+    "fault-experiment": {"duration": 0.5, "fault": "ramp", "fault_time": 0.2, "fault_joint": "2", "ramp_rate": 0.5,
+                         "no_pulses": True},
+    "friction-sweep": {"duration": 2.0, "joints": ("2",), "speeds": (0.1, 0.5), "loads": (0.0, 1.0)},
+    "passive-test": {"duration": 2.0, "robot": "mrr-2link", "hand_speed": 0.05},
+}
+
+
+def command_line(scenario: str, options: dict) -> list[str]:
+    """``mrrtool simulate SCENARIO`` words for the library keywords ``options``."""
+    by_name = {o.name: o for o in scenario_options(scenario)}
+    words = ["simulate", scenario]
+    for key, value in options.items():
+        opt = by_name[key]
+        if opt.kind == "flag":
+            words += [opt.cli_flag] if value else []
+        elif opt.kind == "floats":
+            words += [opt.cli_flag, ",".join(f"{v!r}" for v in value)]
+        else:
+            words += [w for v in (value if opt.multiple else (value,)) for w in (opt.cli_flag, str(v))]
+    return words
+
+
+def assert_same_log(read: JointLog, log: JointLog) -> None:
+    for f in dataclasses.fields(JointLog):
+        a, b = getattr(read, f.name), getattr(log, f.name)
+        if f.name == "meta":
+            assert persisted_meta(read) == b  # the reader adds its source, format, topics, ...
+        elif f.name == "truth":
+            assert a.keys() == b.keys()
+            for key in a:
+                if isinstance(a[key], np.ndarray):
+                    np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+                    assert a[key].dtype == b[key].dtype, key
+                else:
+                    assert a[key] == b[key], key
+        elif isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+            assert a is not None and b is not None, f.name
+            np.testing.assert_array_equal(a, b, err_msg=f.name)
+            assert a.dtype == b.dtype, f.name
+        else:
+            assert a == b, f.name
+
+
+def test_every_scenario_has_a_case():
+    assert set(CASES) == set(SCENARIOS)
+
+
+@pytest.mark.parametrize("scenario", sorted(CASES))
+def test_simulate_scenario_is_the_command_s_log(scenario, tmp_path):
+    out = tmp_path / "x.csv"
+    result = CliRunner().invoke(cli, [*command_line(scenario, CASES[scenario]), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert_same_log(read_log(out), simulate_scenario(scenario, **CASES[scenario]))
+
+
+def test_a_robot_model_is_the_robot_it_names():
+    robot = load_robot("mrr-2link")
+    assert_same_log(simulate_scenario("fault-experiment", robot=robot, duration=0.2),
+                    simulate_scenario("fault-experiment", robot="mrr-2link", duration=0.2))
+
+
+@pytest.mark.parametrize("scenario, options, keyword", [
+    ("fault-experiment", {"durations": 1.0}, "durations"),
+    ("door-task", {"fault": "ramp"}, "fault"),
+    ("fault-experiment", {"duration": 0.0}, "duration"),
+    ("passive-test", {"hand_speed": 11.0}, "hand_speed"),
+    ("friction-sweep", {"speeds": (0.1, -1.0)}, "speeds"),
+    ("door-task", {"radius": float("nan")}, "radius"),
+    ("door-task", {"duration": 3.0}, "duration"),
+    ("fault-experiment", {"seed": -1}, "seed"),
+    ("fault-experiment", {"fault_joint": "j9", "duration": 0.2}, "fault_joint"),
+    ("friction-sweep", {"joints": ("j1", "4"), "duration": 1.0}, "joints"),
+    ("active-experiment", {"robot": "no-such-robot"}, "robot"),
+])
+def test_a_bad_option_is_an_invalid_parameter_naming_it(scenario, options, keyword):
+    with pytest.raises(InvalidParameter) as err:
+        simulate_scenario(scenario, **options)
+    assert err.value.parameter == keyword
+
+
+def test_an_unknown_scenario_lists_them():
+    with pytest.raises(InvalidParameter) as err:
+        simulate_scenario("door-opening")
+    assert err.value.parameter == "scenario" and all(name in err.value.problem for name in SCENARIOS)
+
+
+@pytest.mark.parametrize("args, option", [
+    (["door-task", "--duration", "3"], "--duration"),
+    (["fault-experiment", "--fault-joint", "j9"], "--fault-joint"),
+    (["passive-test", "--robot", "no-such-robot"], "--robot"),
+])
+def test_the_command_reports_the_library_s_refusal_against_its_option(args, option, tmp_path):
+    result = CliRunner().invoke(cli, ["simulate", *args, "-o", str(tmp_path / "x.csv")])
+    assert result.exit_code == 2 and f"Invalid value for '{option}'" in result.output, result.output
+
+
+def test_simulate_scenario_imports_no_click():
+    code = ("import sys; from mrrtool.experiments.scenarios import simulate_scenario; "
+            "simulate_scenario('fault-experiment', duration=1.0); print('click' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "False"
