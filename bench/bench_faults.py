@@ -35,7 +35,7 @@ from numba import njit
 
 from mrrtool import JointLog, load_robot
 from mrrtool.faults.detector import detect
-from mrrtool.faults.follow import StreamingDetector
+from mrrtool.faults.stream import StreamingDetector
 from mrrtool.faults.thresholds import parse_threshold
 from mrrtool.sim.scenarios import fault_experiment
 

@@ -1,10 +1,13 @@
 """The layering of docs/design.md ("Layers"), checked on the source so it stays that way.
 
-- models (``sim/``, ``control``, ``friction``, ``kinematics``, ``spline``) never import analyses,
-  experiments or the command line;
-- analyses never import ``experiments`` or the command line, and ``faults/`` runs no simulation;
-- library text never names a command-line flag (errors name Python parameters; the commands
-  translate), and nothing cites documents outside the repository or issue numbers.
+A module's layer is its folder's: ``io/`` is io, ``sim/`` models, ``experiments/`` experiments,
+``plots/`` the application, ``commands/`` the command line, and every other package of
+``mrrtool/`` is an analysis domain (``faults/``, ``friction/``, ``door/``, ``planning/``; a new
+folder is one too). Only the flat modules of the top level are named here, by layer. A module
+imports only the layers ``MAY_IMPORT`` gives it, at any depth of its file (lazy imports too);
+``faults/`` runs no simulation; library text never names a command-line flag (errors name Python
+parameters; the commands translate), and nothing cites documents outside the repository or issue
+numbers.
 """
 
 from __future__ import annotations
@@ -17,13 +20,30 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "mrrtool"
-# the command line's layer: commands/, cli.py and api.py (the Python API parses the commands' options)
-LIBRARY = sorted(p for p in PACKAGE.rglob("*.py") if "commands" not in p.parts and p.name not in ("cli.py", "api.py"))
-
-MODELS = ("sim", "control", "friction", "kinematics", "spline")
-ANALYSES = ("friction_id", "friction_fit", "friction_data", "friction_excitation", "door", "door_pose",
-            "door_direction", "planning", "replay", "faults")
-CLI = ("commands", "cli")
+LAYERS = ("core", "io", "models", "analyses", "experiments", "application", "cli")
+# io and models are side by side: an analysis never reads a file, a reader never models the robot
+MAY_IMPORT = {
+    "core": {"core"},
+    "io": {"core", "io"},
+    "models": {"core", "models"},
+    "analyses": {"core", "models", "analyses"},
+    "experiments": {"core", "io", "models", "analyses", "experiments"},
+    "application": set(LAYERS) - {"cli"},
+    "cli": set(LAYERS),
+}
+FOLDERS = {"io": "io", "sim": "models", "experiments": "experiments", "plots": "application", "commands": "cli",
+           "robots": "core", "profiles": "core"}
+FLAT = {
+    "core": ("__init__", "errors", "log", "robot", "results", "output", "options", "validate", "progress",
+             "schema", "profiles", "urdf", "jit"),
+    "models": ("control", "kinematics"),
+    "analyses": ("replay",),
+    "application": ("analyses", "api", "batch", "demo", "door_source", "follow", "report", "summary"),
+    "cli": ("cli", "__main__"),
+}
+MODULES = sorted(PACKAGE.rglob("*.py"))
+# the command line's layer: commands/ and cli.py (the Python API, api.py, is the library's)
+LIBRARY = [p for p in MODULES if "commands" not in p.parts and p.name != "cli.py"]
 # command-line arguments of a program mrrtool starts (the report's headless browser), not ours
 FOREIGN_FLAGS = {ROOT / "mrrtool" / "report.py"}
 
@@ -51,30 +71,38 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
-def _top(name: str) -> str:
+def layer(name: str) -> str:
+    """The layer of module ``name`` (``mrrtool.faults.detector`` → ``analyses``)."""
     parts = name.split(".")
-    return parts[1] if len(parts) > 1 else ""
+    top = parts[1] if len(parts) > 1 else "__init__"
+    if (PACKAGE / top).is_dir():
+        return FOLDERS.get(top, "analyses")
+    found = [lay for lay, names in FLAT.items() if top in names]
+    assert found, f"mrrtool.{top} is a flat module of no layer: give it one in FLAT (or a folder)"
+    return found[0]
 
 
-def _layer_of(path: Path) -> str:
-    return _top(_module(path))
+def _is_module(name: str) -> bool:
+    parts = name.split(".")[1:]
+    return not parts or (PACKAGE.joinpath(*parts).with_suffix(".py").is_file() or PACKAGE.joinpath(*parts).is_dir())
 
 
-@pytest.mark.parametrize("path", [p for p in LIBRARY if _layer_of(p) in MODELS], ids=_module)
-def test_models_import_only_models_and_core(path):
-    bad = sorted(n for n in _imports(path) if _top(n) in (*ANALYSES, "experiments", *CLI, "analyses"))
-    assert not bad, f"{_module(path)} is a model but imports {bad}"
+@pytest.mark.parametrize("path", MODULES, ids=_module)
+def test_a_module_imports_only_the_layers_it_may(path):
+    mine = layer(_module(path))
+    bad = sorted(n for n in _imports(path) if _is_module(n) and layer(n) not in MAY_IMPORT[mine])
+    assert not bad, f"{_module(path)} ({mine}) may import {sorted(MAY_IMPORT[mine])}, but imports {bad}"
 
 
-@pytest.mark.parametrize("path", [p for p in LIBRARY if _layer_of(p) in ANALYSES], ids=_module)
-def test_analyses_never_import_experiments_or_the_cli(path):
-    bad = sorted(n for n in _imports(path) if _top(n) in ("experiments", *CLI))
-    assert not bad, f"{_module(path)} is an analysis but imports {bad}"
+def test_every_flat_module_has_a_layer():
+    flat = {p.stem for p in PACKAGE.glob("*.py")}
+    named = {n for names in FLAT.values() for n in names}
+    assert flat == named, f"flat modules without a layer: {sorted(flat - named)}; named but gone: {sorted(named - flat)}"
 
 
-@pytest.mark.parametrize("path", [p for p in LIBRARY if _layer_of(p) == "faults"], ids=_module)
+@pytest.mark.parametrize("path", [p for p in MODULES if "faults" in p.parts], ids=_module)
 def test_fault_detection_runs_no_simulation(path):
-    bad = sorted(n for n in _imports(path) if _top(n) == "sim")
+    bad = sorted(n for n in _imports(path) if n.split(".")[1:2] == ["sim"])
     assert not bad, f"{_module(path)} imports {bad}"
 
 

@@ -15,8 +15,8 @@ import click
 
 from .. import analyses
 from ..errors import Interrupted, UsageError
-from ..faults.follow import BAD_ROW_ACTIONS, FollowMonitor, Notice
 from ..faults.options import CALIBRATE_OPTIONS, DETECT_OPTIONS, detector_setup, run_calibration
+from ..follow import BAD_ROW_ACTIONS, FollowMonitor, Notice
 from ..options import check_options
 from ..output import dumps, to_jsonable
 from ..robot import load_robot, robot_for_log

@@ -17,7 +17,7 @@ Pipeline per joint (only that joint's τ_cmd, τ_s, q̇ — the distributed prop
                  since the estimated change time (fault model Eq. 5.1, 5.4)
 - ``detector``   ``detect`` → ``Detection`` (schema ``mrrtool.detection/1``)
 - ``calibrate``  ρc, tc of Eq. (5.44) from a fault-free log
-- ``follow``     streaming detection, sample by sample
+- ``stream``     streaming detection, sample by sample (``mrrtool.follow`` runs it on a growing log)
 
 The randomised study of ``mrrtool evaluate-detector`` simulates robots, so it lives above this
 package, in ``mrrtool.experiments.detector_study``.

@@ -1,7 +1,7 @@
 """The detector's per-sample arithmetic, written once and compiled with numba.
 
 The batch path (``estimator``, ``thresholds``) loops these steps over one joint's whole log; the
-streaming path (``follow``) calls them for every joint at each new sample. Both therefore give
+streaming path (``stream``) calls them for every joint at each new sample. Both therefore give
 the same numbers bit for bit. One sample k of joint j goes through
 
 - ``front_end_step``: the stick-aware regressor (Eq. 2.24–2.28 with ``friction_sign``), the

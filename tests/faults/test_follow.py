@@ -5,7 +5,7 @@ import pytest
 
 from mrrtool.faults.detector import detect
 from mrrtool.faults.estimator import EstimatorSettings
-from mrrtool.faults.follow import StreamingDetector
+from mrrtool.faults.stream import StreamingDetector
 from mrrtool.faults.thresholds import JointCalibration, parse_threshold
 
 

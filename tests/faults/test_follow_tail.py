@@ -18,7 +18,7 @@ from click.testing import CliRunner
 
 from mrrtool.cli import cli
 from mrrtool.errors import InvalidParameter
-from mrrtool.faults.follow import FollowMonitor
+from mrrtool.follow import FollowMonitor
 from mrrtool.robot import load_robot
 
 FAULT_T = 1.5
