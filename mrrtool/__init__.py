@@ -33,6 +33,7 @@ _LAZY = {
     "detect_faults": "mrrtool.api",
     "replay_controller": "mrrtool.api",
     "simulate": "mrrtool.api",
+    "analyse": "mrrtool.api",
 }
 
 __all__ = [

@@ -239,11 +239,40 @@ def simulate(scenario: str, **options: Any) -> JointLog:
     return simulate_scenario(scenario, **options)
 
 
+def analyse(name: str, source: Any, robot: RobotModel | str | None = None, *,
+            topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
+            **options: Any) -> Any:
+    """Any analysis of the registry by name, as ``mrrtool batch NAME`` runs it.
+
+    Parameters
+    ----------
+    name : str
+        The analysis' name (``mrrtool.analyses.names()``), e.g. ``"replay-controller passive"``.
+    source : JointLog, path or DoorEstimate
+        What the analysis reads (``Analysis.reads``).
+    robot : RobotModel or str, optional
+        A model, a built-in name or a robot file; default the log's, else the analysis'.
+    topics, sort, profile
+        How a path is read (:func:`mrrtool.io.read_log`).
+    **options
+        The analysis' options (``mrrtool.analyses.get(name).option_table()``).
+
+    Returns
+    -------
+    The analysis' result (``Analysis.result_type``).
+
+    Raises
+    ------
+    InvalidParameter
+        An unknown analysis or option, or a value out of its range.
+    """
+    return _run(name, source, robot, topics, sort, profile, options)
+
+
 def _run(name: str, log: JointLog | str | Path, robot: RobotModel | str | None, topics: Mapping[str, str] | None,
          sort: bool, profile: str | None, options: dict) -> Any:
     """Run analysis ``name`` on ``log`` through the registry, as ``mrrtool batch`` does."""
     from . import analyses
-    from .log import JointLog
 
-    source = log if isinstance(log, JointLog) else str(log)
+    source = str(log) if isinstance(log, Path) else log
     return analyses.get(name).run_on(source, robot, topics=topics, sort=sort, profile=profile, **options)

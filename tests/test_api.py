@@ -25,6 +25,23 @@ def test_import_mrrtool_stays_light():
     assert done.stdout.strip() == "[] []"
 
 
+def test_the_api_runs_without_click():
+    """The library is the source of the options: the API checks them itself, through the registry."""
+    code = ("import sys, mrrtool; d = mrrtool.detect_faults('data/samples/fault-ramp.csv.gz', threshold='cusum'); "
+            "print(d.threshold.method, d.any_alarm, 'click' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert done.stdout.split() == ["cusum", "True", "False"]
+
+
+def test_analyse_runs_any_registry_analysis_by_name():
+    passive = mrrtool.analyse("replay-controller passive", str(SAMPLES / "passive-test.csv.gz"))
+    assert type(passive).__name__ == "PassiveResult"
+    assert passive.to_dict() == mrrtool.analyses.get("replay-controller passive").run_on(
+        str(SAMPLES / "passive-test.csv.gz")).to_dict()
+    with pytest.raises(mrrtool.InvalidParameter, match="unknown analysis 'nope'"):
+        mrrtool.analyse("nope", str(SAMPLES / "passive-test.csv.gz"))
+
+
 def test_python_dash_m_is_the_command_line():
     done = subprocess.run([sys.executable, "-m", "mrrtool", "--version"], capture_output=True, text=True)
     assert done.returncode == 0 and done.stdout.strip() == f"mrrtool, version {mrrtool.__version__}"
@@ -125,3 +142,12 @@ def test_the_readme_api_blocks_run(tmp_path, monkeypatch):
     for block in blocks:
         exec(compile(block, "README.md", "exec"), namespace)
     assert (tmp_path / "slice.csv").is_file() and (tmp_path / "slice.csv.json").is_file()
+
+
+def test_the_api_keywords_that_are_not_their_flags_are_documented():
+    """docs/cli.md names every option whose Python keyword is not its long option."""
+    text = (ROOT / "docs" / "cli.md").read_text()
+    for name in mrrtool.analyses.names():
+        for opt in mrrtool.analyses.get(name).option_table():
+            if opt.cli_flag[2:].replace("-", "_") != opt.name:
+                assert f" {opt.cli_flag}` | `{opt.name}`" in text, (name, opt.cli_flag)

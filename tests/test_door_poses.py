@@ -142,6 +142,26 @@ def test_pose_topic_gives_the_tf_result_and_composes_with_the_base_frame(tmp_pat
     assert in_torso["radius_m"] == pytest.approx(via_tf["radius_m"], abs=1e-9)  # r does not depend on the frame
 
 
+def test_batch_and_the_api_estimate_from_tf_as_the_command_does(tmp_path):
+    """The pose path is the library's: batch --args and mrrtool.estimate_door give the command's JSON."""
+    import mrrtool
+
+    path, *_ = write_grasp_log(tmp_path / "grasp.bag", seed=2)
+    single = json.loads(_run(["estimate-door", str(path), "--ee-frame", "tool", "--base-frame", "base_link",
+                              "--json"]).stdout)
+    batch = _run(["batch", "estimate-door", str(path), "-j", "1", "--args", "--ee-frame tool --base-frame base_link"])
+    (record,) = [json.loads(line) for line in batch.stdout.splitlines()]
+    assert record["exit_code"] == 0, batch.output
+    api = mrrtool.estimate_door(path, ee_frame="tool", base_frame="base_link").to_dict()
+    for got in (record["result"], json.loads(json.dumps(mrrtool.output.to_jsonable(api)))):
+        assert got["pose_source"] == "/tf base_link -> tool"
+        assert {k: v for k, v in got.items() if k != "inputs"} == {k: v for k, v in single.items() if k != "inputs"}
+    log = mrrtool.read_log(path)
+    with pytest.raises(mrrtool.InvalidParameter, match="needs the recording's file") as err:
+        mrrtool.estimate_door(log, ee_frame="tool")
+    assert err.value.parameter == "ee_frame"
+
+
 def test_human_output_names_the_fit_and_the_pose_source(tmp_path):
     path, *_ = write_grasp_log(tmp_path / "grasp.bag", slip_deg=5.0)
     res = CliRunner().invoke(cli, ["estimate-door", str(path), "--ee-frame", "tool"], catch_exceptions=False)
