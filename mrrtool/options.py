@@ -18,7 +18,7 @@ from typing import Any, Literal
 from .errors import InvalidParameter
 from .validate import check_finite, check_int, range_text
 
-Kind = Literal["float", "int", "choice", "flag", "text", "file", "floats", "window", "assignment"]
+Kind = Literal["float", "int", "choice", "flag", "text", "file", "robot", "floats", "window", "assignment"]
 
 
 @dataclass(frozen=True)
@@ -127,7 +127,7 @@ class Option:
             if value not in self.choices:
                 raise InvalidParameter(self.name, f"expected one of {', '.join(self.choices)}, got {value!r}")
             return value
-        if self.kind in ("text", "file"):
+        if self.kind in ("text", "file", "robot"):
             if not isinstance(value, str):
                 raise InvalidParameter(self.name, f"expected text, got {value!r}")
             if self.parse is not None:

@@ -86,7 +86,7 @@ def test_estimate_door_and_plan_path_match_the_commands(tmp_path):
 def test_identify_friction_on_a_simulated_sweep_recovers_the_truth():
     log = mrrtool.simulate("friction-sweep", seed=3)
     assert log.meta["scenario"] == "friction-sweep"
-    fit = mrrtool.identify_friction(log, joint=["j1"])
+    fit = mrrtool.identify_friction(log, joints=["j1"])
     table = fit.to_dataframe()
     truth = log.truth["friction"]["j1"]
     assert list(table.index) == ["j1"]

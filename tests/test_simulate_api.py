@@ -8,12 +8,15 @@ import dataclasses
 import subprocess
 import sys
 
+import click
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from mrrtool.cli import cli
+from mrrtool.commands._types import RobotSpec
 from mrrtool.errors import InvalidParameter
+from mrrtool.experiments import detector_study
 from mrrtool.experiments.scenarios import SCENARIOS, scenario_options, simulate_scenario
 from mrrtool.io import persisted_meta, read_log
 from mrrtool.log import JointLog
@@ -69,6 +72,29 @@ def assert_same_log(read: JointLog, log: JointLog) -> None:
 
 def test_every_scenario_has_a_case():
     assert set(CASES) == set(SCENARIOS)
+
+
+def _library_params(path: list[str], table) -> list:
+    ctx = click.Context(cli)
+    command = cli.get_command(ctx, path[0])
+    for name in path[1:]:
+        command = command.get_command(ctx, name)
+    names = {o.name for o in table}
+    return [p for p in command.params if p.name in names]
+
+
+@pytest.mark.parametrize("path, table", [
+    *((["simulate", name], scenario_options(name)) for name in SCENARIOS),
+    (["evaluate-detector"], detector_study.OPTIONS),
+])
+def test_the_commands_options_are_the_library_tables(path, table):
+    params = _library_params(path, table)
+    assert [p.name for p in params] == [o.name for o in table]
+    for param, opt in zip(params, table):
+        assert param.opts == [opt.cli_flag] and param.multiple == opt.multiple, opt.name
+        assert param.is_flag if opt.kind == "flag" else param.default == opt.default, opt.name
+    robot = [p for p in params if p.name == "robot"]
+    assert all(isinstance(p.type, RobotSpec) for p in robot)  # the output guard compares a robot file with -o
 
 
 @pytest.mark.parametrize("scenario", sorted(CASES))

@@ -14,7 +14,7 @@ import click
 
 from ..errors import InvalidParameter
 from ..options import Option
-from ._types import Finite, FiniteList, InputFile, Int, NameValue, TimeWindow
+from ._types import Finite, FiniteList, InputFile, Int, NameValue, RobotSpec, TimeWindow
 
 
 class _Text(click.ParamType):
@@ -46,6 +46,8 @@ def _type(opt: Option) -> Any:
         return NameValue(opt.min, opt.max)
     if opt.kind == "file":
         return InputFile()
+    if opt.kind == "robot":
+        return RobotSpec()
     return _Text(opt)
 
 

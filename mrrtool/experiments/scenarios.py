@@ -7,43 +7,43 @@ resolves the robot and returns the log the command writes.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import importlib
 from typing import Any
 
 from ..errors import InvalidParameter
 from ..log import JointLog
 from ..options import Option, check_options
 from ..robot import RobotModel, load_robot
-from ..sim.scenarios import (
-    ACTIVE_EXPERIMENT_OPTIONS,
-    FAULT_EXPERIMENT_OPTIONS,
-    FRICTION_SWEEP_OPTIONS,
-    PASSIVE_TEST_OPTIONS,
-    active_experiment,
-    fault_experiment,
-    friction_sweep,
-    passive_test,
-)
-from . import door_task
 
 
 def _fault_experiment(*, no_pulses: bool, **values: Any) -> JointLog:
+    from ..sim.scenarios import fault_experiment
+
     return fault_experiment(pulses=not no_pulses, **values)
 
 
 def _door_task(*, robot: RobotModel, **values: Any) -> JointLog:
+    from . import door_task
+
     config, case = door_task.door_task_settings(values)
     return door_task.run_door_task(robot, config=config, **case).log
 
 
-#: scenario name → (its options, its runner: the checked values, ``robot`` a RobotModel → the log)
-SCENARIOS: dict[str, tuple[tuple[Option, ...], Callable[..., JointLog]]] = {
-    "active-experiment": (ACTIVE_EXPERIMENT_OPTIONS, active_experiment),
-    "door-task": (door_task.OPTIONS, _door_task),
-    "fault-experiment": (FAULT_EXPERIMENT_OPTIONS, _fault_experiment),
-    "friction-sweep": (FRICTION_SWEEP_OPTIONS, friction_sweep),
-    "passive-test": (PASSIVE_TEST_OPTIONS, passive_test),
+#: scenario name → ("module:OPTIONS", "module:runner"), imported when used (the door task loads
+#: scipy.interpolate, which the bench scenarios do not need); a runner takes the checked values
+#: with ``robot`` a RobotModel and returns the log
+SCENARIOS: dict[str, tuple[str, str]] = {
+    "active-experiment": ("mrrtool.sim.scenarios:ACTIVE_EXPERIMENT_OPTIONS", "mrrtool.sim.scenarios:active_experiment"),
+    "door-task": ("mrrtool.experiments.door_task:OPTIONS", f"{__name__}:_door_task"),
+    "fault-experiment": ("mrrtool.sim.scenarios:FAULT_EXPERIMENT_OPTIONS", f"{__name__}:_fault_experiment"),
+    "friction-sweep": ("mrrtool.sim.scenarios:FRICTION_SWEEP_OPTIONS", "mrrtool.sim.scenarios:friction_sweep"),
+    "passive-test": ("mrrtool.sim.scenarios:PASSIVE_TEST_OPTIONS", "mrrtool.sim.scenarios:passive_test"),
 }
+
+
+def _load(spec: str) -> Any:
+    module, _, attribute = spec.partition(":")
+    return getattr(importlib.import_module(module), attribute)
 
 
 def scenario_options(scenario: str) -> tuple[Option, ...]:
@@ -56,7 +56,8 @@ def scenario_options(scenario: str) -> tuple[Option, ...]:
     """
     if scenario not in SCENARIOS:
         raise InvalidParameter("scenario", f"{scenario!r}: expected one of {', '.join(SCENARIOS)}")
-    return SCENARIOS[scenario][0]
+    table: tuple[Option, ...] = _load(SCENARIOS[scenario][0])
+    return table
 
 
 def scenario_robot(robot: str | RobotModel) -> RobotModel:
@@ -109,7 +110,7 @@ def simulate_scenario(scenario: str, **options: Any) -> JointLog:
     >>> log.truth["fault_type"], log.joint_names
     ('ramp', ('j1', 'j2'))
     """
-    table, run = scenario_options(scenario), SCENARIOS[scenario][1]
+    table, run = scenario_options(scenario), _load(SCENARIOS[scenario][1])
     given = dict(options)
     model = given.pop("robot") if isinstance(given.get("robot"), RobotModel) else None
     values = check_options(table, given)

@@ -50,7 +50,7 @@ def shared_options(robot: str, duration: float | None) -> tuple[Option, ...]:
     """The options every scenario has, with its default ``robot`` and ``duration`` (s; None:
     the scenario's natural length)."""
     return (
-        Option("robot", robot, kind="text", metavar="NAME|FILE", help="Built-in robot or robot TOML."),
+        Option("robot", robot, kind="robot", metavar="NAME|FILE", help="Built-in robot or robot TOML."),
         Option("noise", "realistic", kind="choice", choices=("none", "realistic"),
                help="Sensor noise: none, or realistic (encoder quantisation, torque-sensor noise and bias "
                     "from the robot's [sensors])."),

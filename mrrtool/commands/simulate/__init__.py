@@ -17,12 +17,11 @@ import click
 from ...experiments.scenarios import scenario_options
 from ...io import write_log
 from ...log import JointLog
-from ...options import Option
 from ...sim.scenarios import shared_options
 from .._base import Command
 from .._common import info, warn
-from .._options import click_option, library_options
-from .._types import OutputFile, RobotSpec
+from .._options import library_options
+from .._types import OutputFile
 
 _SHARED = {o.name for o in shared_options("", None)}
 
@@ -47,22 +46,13 @@ def command():
     """
 
 
-def _shared_option(opt: Option) -> Callable:
-    """The click option of an option every scenario has; ``--robot`` names a built-in robot or an
-    input file, which the output guard keeps -o off."""
-    if opt.name != "robot":
-        return click_option(opt)
-    return click.option(opt.cli_flag, opt.name, type=RobotSpec(), default=opt.default, show_default=True,
-                        metavar=opt.metavar, help=opt.help)
-
-
 def scenario_command(scenario: str, *extra: Callable, flags: dict[str, str] | None = None) -> Callable:
     """Decorator making ``func`` the click command of library scenario ``scenario``: the options
     every scenario has, -o/--format (``out``, ``fmt``), the scenario's own, then the click-only
     ``extra``; the library options reach ``func`` under their keywords."""
     table = scenario_options(scenario)
     decorators = [
-        *(_shared_option(o) for o in table if o.name in _SHARED),
+        library_options([o for o in table if o.name in _SHARED]),
         click.option("-o", "--out", type=OutputFile(), required=True, metavar="LOG",
                      help="Output log (.csv, .bag, .mcap, .db3)."),
         click.option("--format", "fmt", default=None, help="Output format when the extension does not tell."),
