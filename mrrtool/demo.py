@@ -30,7 +30,23 @@ from .robot import RobotModel, robot_to_toml
 
 @dataclass(frozen=True)
 class AnalysisJob:
-    """One analysis to run and present: ``kind`` is the name of a registry analysis."""
+    """One analysis to run and present: ``kind`` is the name of a registry analysis.
+
+    Attributes
+    ----------
+    kind : str
+        The registry analysis (``"estimate-door"``).
+    key, title : str
+        The section's anchor and heading.
+    logs : tuple of str
+        The files it reads.
+    robot : str or None
+        A built-in robot or a robot file; None: the log's, else the analysis' default.
+    params : dict
+        The analysis' options (for ``estimate-door``: ``{"door": {...}, "path": {...}}``).
+    read : dict
+        How the logs are read: ``topics``, ``profile``, ``sort`` of ``io.read_log``.
+    """
 
     kind: str
     key: str
@@ -38,6 +54,7 @@ class AnalysisJob:
     logs: tuple[str, ...]
     robot: str | None = None
     params: dict[str, Any] = field(default_factory=dict)
+    read: dict[str, Any] = field(default_factory=dict)
 
 
 #: what an analysis' ``section`` function returns: its sections and the robots it used
@@ -178,12 +195,12 @@ def friction_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Friction identification with a per-parameter table against the log's truth."""
     from .friction.identification import PARAMS
 
-    log, robot = analysis.read(job.logs[0], job.robot)
+    log, robot = analysis.read(job.logs[0], job.robot, **job.read)
     params = options(analysis, job.params)
     fit = analysis.run(log, robot, inputs=job.logs, **params)
     figs, notes = figures(analysis, [((fit,), {}, "friction vs velocity (Fig. 2.4 style)")])
     truth = log.truth.get("friction") if isinstance(log.truth.get("friction"), dict) else {}
-    key, table = [], [("joint", "parameter", "estimate", "95 % interval", "truth", "error")]
+    key, table = [], [("joint", "parameter", "estimate", "95 % interval", *(("truth", "error") if truth else ()))]
     for j in fit.joints:
         t = truth.get(j.name, {}) if isinstance(truth, dict) else {}
         errs = []
@@ -194,9 +211,9 @@ def friction_section(analysis: Analysis, job: AnalysisJob) -> Sections:
                 errs.append(f"{k} fixed")
             elif err is not None:
                 errs.append(f"{k} {err:+.1f} %")
+            versus = (fmt(tv), "–" if err is None else f"{err:+.1f} %")
             table.append((j.name, k + (" (fixed)" if k in j.fixed else ""), fmt(v),
-                          "–" if ci is None else f"[{fmt(ci[0])}, {fmt(ci[1])}]", fmt(tv),
-                          "–" if err is None else f"{err:+.1f} %"))
+                          "–" if ci is None else f"[{fmt(ci[0])}, {fmt(ci[1])}]", *(versus if truth else ())))
         if errs:
             key.append((f"{j.name} vs truth", ", ".join(errs)))
         else:
@@ -211,11 +228,18 @@ def friction_section(analysis: Analysis, job: AnalysisJob) -> Sections:
 def door_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Door estimation against the log's truth, then the base path planned from it."""
     start = time.perf_counter()
-    log, robot = analysis.read(job.logs[0], job.robot)
     dparams = dict(job.params.get("door", {}))
-    est = analysis.run(log, robot, inputs=job.logs, **dparams)
+    robot = analysis.robot_for(None, job.robot)
+    logs: list[JointLog] = []  # the joint log when the arc comes from the arm (not from recorded poses)
+    reader = analysis.reader(**job.read)
+
+    def read(path: str, model: RobotModel) -> JointLog:
+        logs.append(reader(path, model))
+        return logs[-1]
+
+    est = analysis.run_on(job.logs[0], robot, read=read, topics=job.read.get("topics"), **dparams)
     figs, notes = figures(analysis, [((est,), {}, "knob arc, fitted circle, hinge and base")])
-    d, tv = est.to_dict(), log.truth_values
+    d, tv = est.to_dict(), (logs[0].truth_values if logs else {})
     hinge = tv.get("hinge")
     hinge_t = list(hinge) if isinstance(hinge, (list, tuple)) else [None, None]
     rows = [("radius r", "radius_m", d["radius_m"], tv.get("radius"), "m"),
@@ -223,11 +247,13 @@ def door_section(analysis: Analysis, job: AnalysisJob) -> Sections:
             ("hinge x in {B}", "hinge_x", d["hinge_in_base_m"][0], hinge_t[0], "m"),
             ("hinge y in {B}", "hinge_y", d["hinge_in_base_m"][1], hinge_t[1], "m"),
             ("θ2d", "theta2d_rad", d["theta2d_rad"], None, "rad"), ("θ3d", "theta3d_rad", d["theta3d_rad"], None, "rad")]
-    table = [("quantity", "estimate", "95 % interval", "truth", "error")]
+    has_truth = tv.get("radius") is not None
+    table = [("quantity", "estimate", "95 % interval", *(("truth", "error") if has_truth else ()))]
     for label, k, v, t, unit in rows:
         ci = d["ci95"].get(k)
-        table.append((label, fmt(v, unit), "–" if not ci else f"[{fmt(ci[0])}, {fmt(ci[1])}]", fmt(t),
-                      "–" if t is None else f"{1e3 * (v - t):+.1f} mm" if unit == "m" else "–"))
+        versus = (fmt(t), "–" if t is None else f"{1e3 * (v - t):+.1f} mm" if unit == "m" else "–")
+        table.append((label, fmt(v, unit), "–" if not ci else f"[{fmt(ci[0])}, {fmt(ci[1])}]",
+                      *(versus if has_truth else ())))
     vs_truth = ("" if tv.get("radius") is None else
                 f" (truth {fmt(tv['radius'])}, {1e3 * (d['radius_m'] - tv['radius']):+.1f} mm)")
     key = [("radius", fmt(d["radius_m"], "m") + vs_truth),
@@ -261,18 +287,20 @@ def _path_sections(job: AnalysisJob, est: Any, robot: RobotModel) -> list[Sectio
 
 def faults_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Fault detection with a per-joint table (alarm, isolation, delay, false alarms)."""
-    log, robot = analysis.read(job.logs[0], job.robot)
+    log, robot = analysis.read(job.logs[0], job.robot, **job.read)
     params = options(analysis, job.params)
     kwargs = {k: v for k, v in params.items() if k not in ("threshold",)}
     det = analysis.run(log, robot, inputs=job.logs, **params)
     figs, notes = figures(analysis, [((det,), {}, "τ_f vs τ̂_f, residual with threshold, zoom at the alarm")])
-    table = [("joint", "alarm", "first alarm", "isolated as", "delay", "false alarms", "peak |e|", "threshold")]
+    truth = bool(det.truth)  # delays and false alarms need the fault's true time
+    table = [("joint", "alarm", "first alarm", "isolated as", *(("delay", "false alarms") if truth else ()),
+              "peak |e|", "threshold")]
     for j in det.to_dict()["joints"]:
         conf = j.get("fault_confidence")
+        versus = (fmt(j.get("delay_ms"), "ms", 3), fmt(j.get("false_alarms")))
         table.append((j["name"], fmt(j["alarm"]), fmt(j["first_alarm_s"], "s", 6),
                       "–" if not j.get("fault_type") else j["fault_type"] + ("" if conf is None else f" ({conf:.0%})"),
-                      fmt(j.get("delay_ms"), "ms", 3), fmt(j.get("false_alarms")),
-                      fmt(j["peak_residual"], "N·m", 3), fmt(j["threshold"], det.threshold.unit, 3)))
+                      *(versus if truth else ()), fmt(j["peak_residual"], "N·m", 3), fmt(j["threshold"], det.threshold.unit, 3)))
     used = {"estimator": det.estimator.to_dict(), "threshold": det.threshold.to_dict(), **kwargs}
     return [section_from_result(job.key, job.title, det, figures=figs, parameters=used, robot=robot.name,
                                 notes=notes + list(det.notes),
@@ -281,7 +309,7 @@ def faults_section(analysis: Analysis, job: AnalysisJob) -> Sections:
 
 def replay_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Open-loop controller replay: the recomputed command against the logged one."""
-    log, robot = analysis.read(job.logs[0], job.robot)
+    log, robot = analysis.read(job.logs[0], job.robot, **job.read)
     params = options(analysis, job.params)
     res = analysis.run(log, robot, inputs=job.logs, **params)
     figs, notes = figures(analysis, [((res,), {}, "tracking, error, torque sensor and command (Figs. 3.4–3.7)")])
@@ -309,7 +337,7 @@ def replay_section(analysis: Analysis, job: AnalysisJob) -> Sections:
 def passive_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """The passive-mode test: torque needed per direction, without and with compensation, and
     the F_m identified from it (set value and the thesis's Table 3.1 beside)."""
-    log, robot = analysis.read(job.logs[0], job.robot)
+    log, robot = analysis.read(job.logs[0], job.robot, **job.read)
     params = options(analysis, job.params)
     res = analysis.run(log, robot, inputs=job.logs, **params)
     figs, notes = figures(analysis, [((res,), {}, "passive joint: torque needed with and without compensation")])
@@ -377,7 +405,7 @@ def compare_door_tasks(logs: Sequence[JointLog], *, inputs: Sequence[str]) -> Do
 
 def door_task_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Door-task runs (multi-mode vs all-active): success, peak forces, their ratios."""
-    read = [analysis.read(path, job.robot) for path in job.logs]
+    read = [analysis.read(path, job.robot, **job.read) for path in job.logs]
     logs, robots = [log for log, _ in read], [robot for _, robot in read]
     result = analysis.run(logs, inputs=job.logs)
     calls: list[FigureCall] = [

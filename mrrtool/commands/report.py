@@ -8,10 +8,13 @@ from pathlib import Path
 import click
 
 from ..demo import AnalysisJob, build_report
+from ..door_source import OPTIONS as DOOR_OPTIONS
 from ..errors import BadInput
+from ..friction.identification import OPTIONS as FRICTION_OPTIONS
 from ..report import check_out_dir, failed_section, make_report, plain, render_markdown, section_from_result, write_report
 from ._base import Command
-from ._common import emit_json, info
+from ._common import emit_json, info, log_options
+from ._options import library_options
 from ._types import COUNT, InputFile, OutputFile, RobotSpec
 
 #: the analyses ``report`` runs: (option, registry analysis, section label, help)
@@ -42,6 +45,9 @@ def _options(func):
 @click.option("--robot", "robot_spec", type=RobotSpec(), default=None, metavar="NAME|FILE",
               help="Robot for every analysis [default: the robot the log names, else mrr-2link for joint-level logs, "
                    "mrr-3dof for --active, mobile-mrr for door logs].")
+@log_options
+@library_options([o for o in DOOR_OPTIONS if o.name in ("ee_frame", "base_frame", "ee_topic")])
+@library_options([o for o in FRICTION_OPTIONS if o.name == "model"])
 @click.option("-o", "--out", "out_dir", type=OutputFile(), required=True, metavar="DIR",
               help="Folder for report.html (self-contained), report.md (+ report-figures/) and report.json.")
 @click.option("--title", default="mrrtool report", show_default=True, help="Report title.")
@@ -51,7 +57,8 @@ def _options(func):
 @click.option("--markdown", "as_markdown", is_flag=True,
               help="Print the report as Markdown (figures listed by title) instead of the summary, e.g. for a CI log.")
 def command(friction_logs, replay_logs, active_logs, passive_logs, door_logs, door_task_logs, faults_logs,
-            result_files, robot_spec, out_dir, title, jobs, as_json, as_markdown):
+            result_files, robot_spec, log_reader, ee_frame, base_frame, ee_topic, model, out_dir, title, jobs, as_json,
+            as_markdown):
     """Run the analyses asked for and write one report: a summary table first, then a section
     per analysis with its plots, the parameters used, the robot file, the input files with
     sha256 and the mrrtool version. The HTML embeds every figure; it opens without a server.
@@ -67,12 +74,16 @@ def command(friction_logs, replay_logs, active_logs, passive_logs, door_logs, do
     check_out_dir(out_dir)
     given = {"friction": friction_logs, "replay": replay_logs, "active": active_logs, "passive": passive_logs,
              "door": door_logs, "door-task": door_task_logs, "faults": faults_logs}
+    read = dict(log_reader.keywords)  # how every log is read: --topic, --profile, --sort
+    poses = {k: v for k, v in (("ee_frame", ee_frame), ("base_frame", base_frame), ("ee_topic", ee_topic)) if v}
+    params = {"friction": {"model": model}, "door": {"door": poses}}
     jobs_list = []
     for option, analysis, label, _ in KINDS:
         logs = given[option]
         for n, log in enumerate(logs, 1):
             key = option if len(logs) == 1 else f"{option}-{n}"
-            jobs_list.append(AnalysisJob(analysis, key, f"{label}: {Path(log).name}", (log,), robot_spec))
+            jobs_list.append(AnalysisJob(analysis, key, f"{label}: {Path(log).name}", (log,), robot_spec,
+                                         params.get(option, {}), read))
     if not jobs_list and not result_files:
         raise click.UsageError("nothing to report: give at least one of --friction/--replay/--active/--passive/"
                                "--door/--door-task/--faults LOG or --result JSON")
