@@ -56,8 +56,7 @@ def identify_friction(log: JointLog | str | Path, robot: RobotModel | str | None
     NotConverged
         A fit that does not converge.
     """
-    result: FrictionFit = _run("identify-friction", log, robot, topics, sort, profile, options)
-    return result
+    return _run("identify-friction", log, robot, topics, sort, profile, options)
 
 
 def estimate_door(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
@@ -91,8 +90,7 @@ def estimate_door(log: JointLog | str | Path, robot: RobotModel | str | None = N
     NotConverged
         The arc does not determine a circle.
     """
-    result: DoorEstimate = _run("estimate-door", log, robot, topics, sort, profile, options)
-    return result
+    return _run("estimate-door", log, robot, topics, sort, profile, options)
 
 
 def detect_faults(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
@@ -132,8 +130,7 @@ def detect_faults(log: JointLog | str | Path, robot: RobotModel | str | None = N
 
     if not isinstance(history, bool):
         raise InvalidParameter("history", f"must be True or False, got {history!r}")
-    result: Detection = _run("detect-faults", log, robot, topics, sort, profile, {**options, "history": history})
-    return result
+    return _run("detect-faults", log, robot, topics, sort, profile, {**options, "history": history})
 
 
 def replay_controller(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
@@ -164,8 +161,7 @@ def replay_controller(log: JointLog | str | Path, robot: RobotModel | str | None
     BadInput, MissingSignal
         The log cannot be read or lacks a signal the controller needs.
     """
-    result: ReplayResult = _run("replay-controller", log, robot, topics, sort, profile, options)
-    return result
+    return _run("replay-controller", log, robot, topics, sort, profile, options)
 
 
 def plan_path(estimate: DoorEstimate | Mapping | str | Path, robot: RobotModel | str | None = None,
@@ -208,31 +204,14 @@ def plan_path(estimate: DoorEstimate | Mapping | str | Path, robot: RobotModel |
                                            source=str(estimate))
     elif not isinstance(estimate, DoorEstimate):
         estimate = door_estimate_from_dict(dict(estimate), source="estimate")
-    result: BasePath = analyses.get("plan-path").run_on(estimate, robot, inputs=inputs, **options)
-    return result
+    return analyses.get("plan-path").run_on(estimate, robot, inputs=inputs, **options)
 
 
 def simulate(scenario: str, **options: Any) -> JointLog:
     """A simulated log with ground truth (``mrrtool simulate SCENARIO``).
 
-    Parameters
-    ----------
-    scenario : str
-        ``friction-sweep``, ``passive-test``, ``fault-experiment``, ``door-task`` or
-        ``active-experiment``.
-    **options
-        The scenario's options (those of its command, by keyword; ``robot``, ``noise``, ``seed``,
-        ``duration`` for every scenario).
-
-    Returns
-    -------
-    JointLog
-        The log the command writes, with its truth.
-
-    Raises
-    ------
-    InvalidParameter
-        An unknown scenario or option, or a value out of its range.
+    Parameters, Returns and Raises as :func:`mrrtool.experiments.scenarios.simulate_scenario`, which
+    this runs (a scenario's options are those of its command, by keyword).
     """
     from .experiments.scenarios import simulate_scenario
 

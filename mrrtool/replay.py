@@ -78,7 +78,9 @@ class JointReplay:
 
 @dataclass(frozen=True, eq=False)
 class ReplayResult:
-    """Open-loop or closed-loop replay. Arrays (N, n) are kept for plots, not serialised.
+    """Open-loop or closed-loop replay.
+
+    Arrays (N, n) are kept for plots, not serialised.
 
     Attributes
     ----------
@@ -347,10 +349,8 @@ def replay_closed_loop(log: JointLog, robot: RobotModel, *, overrides: dict | No
     ------
     MissingSignal
         q_des is not in the log, or torque-mode samples without tau_cmd.
-    InvalidParameter
-        ``overrides`` names an unknown gain or a value out of range.
-    BadInput
-        The log's joints are not in ``robot``, or its drive values are placeholders.
+    InvalidParameter, BadInput
+        As :func:`replay_open_loop`.
 
     References
     ----------
@@ -856,7 +856,7 @@ def passive_test(log: JointLog, robot: RobotModel, *, joint: str | None = None, 
     Returns
     -------
     PassiveResult
-        As :func:`passive_analysis`.
+        Table 3.1 of the log, as :func:`passive_analysis` gives it.
 
     Raises
     ------

@@ -21,10 +21,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 import numpy as np
 
@@ -224,6 +225,22 @@ class Joint:
 
 
 @dataclass(frozen=True)
+class Arm:
+    """Door-robot arm geometry, Eq. (4.3)-(4.5).
+
+    Attributes
+    ----------
+    link_lengths : tuple of 4 float
+        l1..l4 of the door robot's arm, m, Eq. (4.3)-(4.5).
+    mount : tuple of 3 float
+        Origin of the arm frame {O} relative to the base centre, [ahead, left, up], m.
+    """
+
+    link_lengths: tuple[float, float, float, float] = (0.25, 0.35, 0.35, 0.15)
+    mount: tuple[float, float, float] = (0.30, 0.0, 0.55)
+
+
+@dataclass(frozen=True)
 class Base:
     """Differential-drive mobile base (door task).
 
@@ -249,22 +266,6 @@ class Base:
 
 
 @dataclass(frozen=True)
-class Arm:
-    """Door-robot arm geometry, Eq. (4.3)-(4.5).
-
-    Attributes
-    ----------
-    link_lengths : tuple of 4 float
-        l1..l4 of the door robot's arm, m, Eq. (4.3)-(4.5).
-    mount : tuple of 3 float
-        Origin of the arm frame {O} relative to the base centre, [ahead, left, up], m.
-    """
-
-    link_lengths: tuple[float, float, float, float] = (0.25, 0.35, 0.35, 0.15)
-    mount: tuple[float, float, float] = (0.30, 0.0, 0.55)
-
-
-@dataclass(frozen=True)
 class Sensors:
     """Sensor models used by the simulator (the ``realistic`` noise level).
 
@@ -286,6 +287,42 @@ class Sensors:
     velocity_filter_hz: float = 200.0
 
 
+class _Named(Protocol):
+    @property
+    def name(self) -> str: ...
+
+
+_J = TypeVar("_J", bound=_Named)
+
+
+def named_joint(joints: Sequence[_J], name: str, missing: str) -> _J:
+    """The joint called ``name`` of a robot's or a result's ``joints``.
+
+    Parameters
+    ----------
+    joints : sequence
+        Joints or per-joint results, each with a ``name``.
+    name : str
+        The name wanted.
+    missing : str
+        Start of the error message should there be none.
+
+    Returns
+    -------
+    object
+        The first of ``joints`` called ``name``.
+
+    Raises
+    ------
+    BadInput
+        None is called ``name``: ``missing``, then the joints' names.
+    """
+    for j in joints:
+        if j.name == name:
+            return j
+    raise BadInput(f"{missing}; joints are {[j.name for j in joints]}")
+
+
 @dataclass(frozen=True)
 class RobotModel:
     """A robot as a robot file describes it: joints in order, arm geometry, base, sensors.
@@ -293,7 +330,7 @@ class RobotModel:
     Attributes
     ----------
     name : str
-        Robot name.
+        Robot name, as its robot file gives it.
     joints : tuple of Joint
         The joints from the base outwards.
     description : str
@@ -361,10 +398,7 @@ class RobotModel:
         BadInput
             The robot has no such joint.
         """
-        for j in self.joints:
-            if j.name == name:
-                return j
-        raise BadInput(f"robot {self.name}: no joint {name!r}; joints are {list(self.joint_names)}")
+        return named_joint(self.joints, name, f"robot {self.name}: no joint {name!r}")
 
     def for_joints(self, names: tuple[str, ...]) -> RobotModel:
         """This robot restricted/reordered to a log's joint names (must all exist).

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import click
 
 from .. import analyses
@@ -40,14 +42,26 @@ def command():
     """
 
 
+def _log_command_options(table, plot_help: str):
+    """LOG, --robot, the log reader's options, ``table``'s, --json and --plot (``plot_help``): both subcommands'."""
+    decorators = [
+        click.argument("log_path", type=InputFile(), metavar="LOG"),
+        robot_option(),
+        log_options,
+        library_options(table),
+        click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1)."),
+        click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
+                     help=plot_help),
+    ]
+
+    def decorate(func):
+        return functools.reduce(lambda f, decorator: decorator(f), reversed(decorators), func)
+
+    return decorate
+
+
 @command.command("run", flags={"overrides": "gains"})
-@click.argument("log_path", type=InputFile(), metavar="LOG")
-@robot_option()
-@log_options
-@library_options(REPLAY_OPTIONS)
-@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
-@click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
-              help="Tracking, error, torque-sensor and command panels.")
+@_log_command_options(REPLAY_OPTIONS, "Tracking, error, torque-sensor and command panels.")
 def run(log_path, robot_spec, log_reader, as_json, plot_out, **options):
     """Replay the controller over LOG (open loop, or closed loop with --resimulate)."""
     given = optional_robot(robot_spec)
@@ -89,13 +103,7 @@ def _table(result) -> str:
 
 
 @command.command("passive")
-@click.argument("log_path", type=InputFile(), metavar="LOG")
-@robot_option()
-@log_options
-@library_options(PASSIVE_OPTIONS)
-@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (schema mrrtool.replay/1).")
-@click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, metavar="FILE",
-              help="Torque sensor and angle per push.")
+@_log_command_options(PASSIVE_OPTIONS, "Torque sensor and angle per push.")
 def passive(log_path, robot_spec, log_reader, as_json, plot_out, **options):
     """Table 3.1: external torque needed to turn a passive joint, with/without compensation."""
     robot = optional_robot(robot_spec)

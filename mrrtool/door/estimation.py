@@ -59,23 +59,20 @@ def fit_circle_kasa(p: np.ndarray) -> tuple[float, float, float]:
     return float(-x1), float(-y1), float(math.sqrt(max(r2, 0.0)))
 
 
-def fit_circle_taubin(p: np.ndarray) -> tuple[float, float, float]:
-    """Taubin's algebraic fit (SVD form, after Chernov): nearly unbiased, never fails.
-
-    Parameters
-    ----------
-    p : (N, 2) array_like
-        Planar knob points, m.
-
-    Returns
-    -------
-    cx, cy, r : float
-        Centre and radius, m.
-    """
+def _centred(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The points' mean c and the centred X, Y with Z = X^2 + Y^2 (the algebraic fits' prelude)."""
     p = np.asarray(p, dtype=float)
     c = p.mean(axis=0)
     X, Y = p[:, 0] - c[0], p[:, 1] - c[1]
-    Z = X * X + Y * Y
+    return c, X, Y, X * X + Y * Y
+
+
+def fit_circle_taubin(p: np.ndarray) -> tuple[float, float, float]:
+    """Taubin's algebraic fit (SVD form, after Chernov): nearly unbiased, never fails.
+
+    Parameters and Returns as :func:`fit_circle_kasa`.
+    """
+    c, X, Y, Z = _centred(p)
     zm = Z.mean()
     z0 = (Z - zm) / (2 * math.sqrt(zm))
     _, _, vt = np.linalg.svd(np.column_stack([z0, X, Y]), full_matrices=False)
@@ -90,20 +87,9 @@ def fit_circle_taubin(p: np.ndarray) -> tuple[float, float, float]:
 def fit_circle_hyper(p: np.ndarray) -> tuple[float, float, float]:
     """Al-Sharadqah & Chernov's 'hyper' fit (HyperSVD): algebraic, essential bias removed.
 
-    Parameters
-    ----------
-    p : (N, 2) array_like
-        Planar knob points, m.
-
-    Returns
-    -------
-    cx, cy, r : float
-        Centre and radius, m.
+    Parameters and Returns as :func:`fit_circle_kasa`.
     """
-    p = np.asarray(p, dtype=float)
-    c = p.mean(axis=0)
-    X, Y = p[:, 0] - c[0], p[:, 1] - c[1]
-    Z = X * X + Y * Y
+    c, X, Y, Z = _centred(p)
     M = np.column_stack([Z, X, Y, np.ones_like(Z)])
     _, s, vt = np.linalg.svd(M, full_matrices=False)
     v = vt.T

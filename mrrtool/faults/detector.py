@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import BadInput, InvalidParameter, MissingSignal
 from ..log import JointLog
 from ..results import envelope, table
-from ..robot import Friction, RobotModel
+from ..robot import Friction, RobotModel, named_joint
 from ..validate import check_finite
 from .estimator import EstimatorSettings, JointRegression, adaptive_law, filtered_coupling, front_end, m0_for
 from .filters import timing_jitter
@@ -265,10 +265,7 @@ class Detection:
         BadInput
             No such joint in the detection.
         """
-        for j in self.joints:
-            if j.name == name:
-                return j
-        raise BadInput(f"no joint {name!r} in the detection; joints are {[j.name for j in self.joints]}")
+        return named_joint(self.joints, name, f"no joint {name!r} in the detection")
 
     def to_dataframe(self):
         """One row per joint (index: name): alarm, first alarm time, fault type, delay, ..."""

@@ -345,12 +345,8 @@ def friction_sign(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, stick_vel
 
     Parameters
     ----------
-    dq : (N,) array_like
-        Joint velocity q̇, rad/s, link side.
-    tau_cmd : (N,) array_like
-        Motor torque command, N·m, motor side.
-    tau_s : (N,) array_like
-        Joint torque-sensor reading, N·m, link side.
+    dq, tau_cmd, tau_s : (N,) array_like
+        As in :func:`joint_regression`.
     joint : Joint
         Gives γ.
     nominal : Friction

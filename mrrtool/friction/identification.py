@@ -83,7 +83,7 @@ from ..errors import BadInput, InvalidParameter, MissingSignal, NotConverged
 from ..log import JointLog
 from ..options import Option
 from ..results import envelope, table
-from ..robot import FRICTION_KEYS, Friction, Joint, RobotModel
+from ..robot import FRICTION_KEYS, Friction, Joint, RobotModel, named_joint
 from ..validate import BETA_MIN, GAIN_MAX, check_finite
 from .data import Excitation, JointData, PreparedLog, check_excitation, prepare_log, select_samples, torque_resolution
 from .fit import (
@@ -316,10 +316,7 @@ class JointFrictionFit:
     def nominal_value(self, k: str) -> float:
         """The robot file's value of parameter ``k`` (the start and the value a held parameter keeps).
 
-        Parameters
-        ----------
-        k : str
-            A name of ``params``.
+        ``k`` as in :meth:`value`.
 
         Returns
         -------
@@ -436,10 +433,7 @@ class FrictionFit:
         BadInput
             No such joint in the fit.
         """
-        for j in self.joints:
-            if j.name == name:
-                return j
-        raise BadInput(f"friction fit has no joint {name!r}; joints are {[j.name for j in self.joints]}")
+        return named_joint(self.joints, name, f"friction fit has no joint {name!r}")
 
     def friction_map(self) -> dict[str, Friction]:
         """The identified friction per joint name (``RobotModel.with_friction``'s argument)."""

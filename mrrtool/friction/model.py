@@ -135,10 +135,8 @@ def regressor(dq, tau_s, nominal: Friction, gear_ratio: float):
 
     Parameters
     ----------
-    dq : array_like
-        Link velocity q̇, rad/s.
-    tau_s : array_like
-        Link-side torque-sensor reading τ_s, N·m.
+    dq, tau_s : array_like
+        Link velocity q̇, rad/s, and link-side torque-sensor reading τ_s, N·m.
     nominal : Friction
         The nominal F̂s, F̂τ (linearisation point) and g1, g2 (g_l).
     gear_ratio : float
@@ -242,14 +240,7 @@ class LuGre:
         return dq - self.P0 * np.abs(dq) * z / self.g(dq)
 
     def force(self, z, dq):
-        """Friction torque for bristle state z at velocity q̇.
-
-        Parameters
-        ----------
-        z : array_like
-            Bristle deflection z, rad.
-        dq : array_like
-            Velocity q̇, rad/s.
+        """Friction torque for bristle state z at velocity q̇ (parameters as :meth:`zdot`).
 
         Returns
         -------
