@@ -63,6 +63,19 @@ class NotConverged(MrrError):
     exit_code = 4
 
 
+class ModelMismatch(NotConverged):
+    """The data do not fit the analysis' model; the option ``override`` gives the numbers anyway.
+
+    ``detail`` says why (one sentence, naming the file and what was found); the message adds how to
+    proceed, naming the Python keyword (the commands name their flag instead).
+    """
+
+    def __init__(self, detail: str, override: str = "force"):
+        super().__init__(f"{detail}; {override}=True gives the numbers anyway (marked as forced)")
+        self.detail = detail
+        self.override = override
+
+
 class EnvironmentFailure(MrrError):
     """The system refused a file operation: disk full, permission denied, read-only, I/O error.
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-from ..errors import InvalidParameter
+from ..errors import InvalidParameter, ModelMismatch, NotConverged
 from ._types import InputFile, OutputFile
 
 
@@ -38,6 +38,15 @@ class Command(click.Command):
             return super().invoke(ctx)
         except InvalidParameter as exc:
             raise self.usage_error(ctx, exc) from exc
+        except ModelMismatch as exc:
+            raise NotConverged(f"{exc.detail}; {self.flag_of(exc.override)} gives the numbers anyway "
+                               "(marked as forced)") from None
+
+    def flag_of(self, parameter: str) -> str:
+        """The command-line spelling of library parameter ``parameter``."""
+        name = self.flags.get(parameter, parameter)
+        found = [p for p in self.params if p.name == name and isinstance(p, click.Option)]
+        return found[0].opts[-1] if found else name
 
     def usage_error(self, ctx: click.Context, exc: InvalidParameter) -> click.UsageError:
         name = self.flags.get(exc.parameter, exc.parameter)

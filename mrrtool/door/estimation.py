@@ -15,11 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import BadInput, InvalidParameter, NotConverged
+from ..errors import BadInput, InvalidParameter, ModelMismatch, NotConverged
 from ..kinematics import base_to_o, forward_kinematics, o_to_base, theta2d_for_height, wrap_angle, wrist_direction
 from ..log import JointLog
 from ..results import envelope
 from ..robot import RobotModel
+from .arc_check import ArcCheck, check_arc
 from .direction import OpeningDirection
 from .pose_fit import GraspCheck, check_rigid_grasp, fit_arc_with_yaw
 
@@ -282,6 +283,11 @@ class DoorEstimate:
         Knob points in {B}, m (for plots; not in ``to_dict``).
     opening_direction : OpeningDirection or None
         The opening direction from trial pushes before the estimation, when the log has them.
+    arc_check : ArcCheck or None
+        Whether the knob's path is a circular arc: fit residual against the path's noise, the
+        curvature's significance (``arc_check``).
+    forced : bool
+        The path failed the arc test and the estimate was asked for anyway (``force``).
     hinge_side : str
         ``right`` or ``left`` (property).
     opening_sense : str
@@ -324,6 +330,8 @@ class DoorEstimate:
     arc_tilt_sigma: float = float("nan")
     points_base: np.ndarray | None = field(default=None, repr=False)
     opening_direction: OpeningDirection | None = None
+    arc_check: ArcCheck | None = None
+    forced: bool = False
 
     @property
     def hinge_side(self) -> str:
@@ -381,6 +389,9 @@ class DoorEstimate:
             frames=("{B} base: x fwd, y left; {O} arm: {B} turned +90 deg about z at mount; "
                     "{G} door: origin on hinge at {O} height, closed leaf on x, y to the opening side"),
         )
+        if self.arc_check is not None:
+            d["arc_check"] = self.arc_check.to_dict()
+        d["forced"] = self.forced
         if self.opening_direction is not None:
             d["opening_direction"] = self.opening_direction.to_dict()
         return d
@@ -555,6 +566,7 @@ def estimate_door(
     window: tuple[float | None, float | None] | None = None,
     max_radius_sigma: float | None = 0.01,
     initial_door_angle: float = 0.0,
+    force: bool = False,
     inputs: tuple = (),
 ) -> DoorEstimate:
     """Estimate r, h, the hinge and the base pose from the knob's arc, Eq. (4.1)-(4.9).
@@ -583,6 +595,9 @@ def estimate_door(
         for the pose-aided fit, whose radius comes from the chord). None: no check.
     initial_door_angle : float
         Door angle at the window's first sample, rad (0: closed).
+    force : bool
+        Give the estimate even when the knob's path is not a circular arc (``arc_check``),
+        marked ``forced``; else such a path is refused.
     inputs : tuple
         Input file names recorded in the result's JSON envelope.
 
@@ -652,7 +667,7 @@ def estimate_door(
     wrist = wrist_direction(q[:, :5])
     return _estimate(part.t, tip, wrist, wrist, robot, src=src, method=method, fit=fit, span=(t0, t1),
                      max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle, inputs=inputs,
-                     pose_source="kinematics, Eq. (4.3)-(4.5)")
+                     pose_source="kinematics, Eq. (4.3)-(4.5)", force=force)
 
 
 def estimate_door_from_poses(
@@ -668,6 +683,7 @@ def estimate_door_from_poses(
     window: tuple[float | None, float | None] | None = None,
     max_radius_sigma: float | None = 0.01,
     initial_door_angle: float = 0.0,
+    force: bool = False,
     inputs: tuple = (),
 ) -> DoorEstimate:
     """Estimate the door from a recorded grasp pose track instead of the arm's kinematics.
@@ -689,7 +705,7 @@ def estimate_door_from_poses(
         The log's metadata (``source``, ``phases["estimation"]``).
     pose_source : str
         Where the poses came from, recorded in the result.
-    method, fit, window, max_radius_sigma, initial_door_angle, inputs
+    method, fit, window, max_radius_sigma, initial_door_angle, force, inputs
         As ``estimate_door``.
 
     Returns
@@ -736,7 +752,7 @@ def estimate_door_from_poses(
         yaw = np.unwrap((rot * rot[0].inv()).as_euler("ZYX")[:, 0])
     return _estimate(t[keep], tip, yaw, None, robot, src=src, method=method, fit=fit, span=(t0, t1),
                      max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle, inputs=inputs,
-                     pose_source=pose_source)
+                     pose_source=pose_source, force=force)
 
 
 def _check_choices(method: str, fit: str) -> None:
@@ -749,7 +765,7 @@ def _check_choices(method: str, fit: str) -> None:
 def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.ndarray | None,
               robot: RobotModel, *, src: str, method: str, fit: str, span: tuple[float, float],
               max_radius_sigma: float | None, initial_door_angle: float, inputs: tuple,
-              pose_source: str) -> DoorEstimate:
+              pose_source: str, force: bool) -> DoorEstimate:
     """The estimate from knob points ``tip`` (N, 3) in {O}, the grasp's yaw and the wrist direction.
 
     ``yaw`` (N,) is the grasp's yaw in {O} (or None), ``wrist`` (N,) the wrist direction in {O}
@@ -784,9 +800,14 @@ def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.
                 cov = pf.cov[:3, :3]
         if not grasp.rigid:
             what = "using it anyway (fit='pose')" if fit == "pose" else "using the position-only fit"
-            warnings.append(
-                f"the grasp does not turn with the door: the knob's angle changes {grasp.ratio:.3f} x the "
-                f"gripper's yaw ({grasp.z:+.1f} sigma from 1; a slipping or compliant grasp); {what}")
+            how = (f"the knob's angle changes {grasp.ratio:.3f} x the gripper's yaw ({grasp.z:+.1f} sigma from 1; "
+                   "a slipping or compliant grasp)" if math.isfinite(grasp.ratio) else "the gripper's yaw never changes")
+            warnings.append(f"the grasp does not turn with the door: {how}; {what}")
+    arc = check_arc(pts, cx, cy, r, curvature=used == "position-only")
+    if not arc.ok:
+        if not force:
+            raise ModelMismatch(f"{src}: window {t0:.3f}:{t1:.3f} s: {arc.problem}")
+        warnings.append(f"forced: {arc.problem}")
     ang = np.unwrap(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx))
     a_start, a_end = _edge_angle(t, ang, True), _edge_angle(t, ang, False)
     sweep = a_end - a_start
@@ -880,7 +901,8 @@ def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.
         mount=(float(mx), float(my), float(mz)),
         max_radius_sigma=max_radius_sigma, extra_degrees_needed=extra, inputs=tuple(inputs),
         fit=used, pose_source=pose_source, yaw_noise=yaw_noise, grasp_check=grasp,
-        arc_tilt=tilt, arc_tilt_sigma=sd_tilt, points_base=o_to_base(pts, robot),
+        arc_tilt=tilt, arc_tilt_sigma=sd_tilt, points_base=o_to_base(pts, robot), arc_check=arc,
+        forced=not arc.ok,
     )
 
 

@@ -230,6 +230,8 @@ def check_rigid_grasp(p: np.ndarray, yaw: np.ndarray, centre: tuple[float, float
     yaw = np.unwrap(np.asarray(yaw, dtype=float))
     yc = yaw - yaw.mean()
     syy = float(yc @ yc)
+    if not syy > 0:  # the grasp never turns: it cannot be rigid on a door that opens
+        return GraspCheck(math.inf, math.inf, math.inf, False)
 
     def slope(c: np.ndarray) -> tuple[float, np.ndarray]:
         a = np.unwrap(np.arctan2(p[:, 1] - c[1], p[:, 0] - c[0]))
