@@ -75,12 +75,15 @@ def test_strict_with_missing_load_signal(tmp_path):
     log = synthetic_sweep(robot, plan=sweep_plan(robot.joints[0], run_time=0.4), seed=3).replace(tau_s=None)
     path = tmp_path / "no_tau_s.csv"
     write_log(log, path)
-    loose = run("identify-friction", path, "--robot", "mrr-2link", "--json")
+    refused = run("identify-friction", path, "--robot", "mrr-2link", "--json")  # the loads are not modelled
+    assert refused.exit_code == 4 and not refused.stdout
+    assert "explains only" in refused.stderr and "has no tau_s" in refused.stderr and "--force gives" in refused.stderr
+    loose = run("identify-friction", path, "--robot", "mrr-2link", "--json", "--force")
     assert loose.exit_code == 0
     doc = json.loads(loose.stdout)
-    assert doc["joints"][0]["fixed"] == ["g1", "g2"]
+    assert doc["joints"][0]["fixed"] == ["g1", "g2"] and doc["forced"] is True
     assert "no tau_s" in loose.stderr
-    strict = run("identify-friction", path, "--robot", "mrr-2link", "--strict")
+    strict = run("identify-friction", path, "--robot", "mrr-2link", "--strict", "--force")
     assert strict.exit_code == 4
     assert "--strict" in strict.stderr and "g1, g2" in strict.stderr
 

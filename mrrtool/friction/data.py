@@ -30,6 +30,7 @@ class PreparedLog:
     ddq: np.ndarray  # SG q̈ (lsq, plots)
     tau: np.ndarray
     tau_s: np.ndarray | None
+    q: np.ndarray | None = None
 
 
 def prepare_log(log: JointLog, sg_window: float, src: str) -> tuple[PreparedLog, list[str]]:
@@ -63,7 +64,7 @@ def prepare_log(log: JointLog, sg_window: float, src: str) -> tuple[PreparedLog,
         notes.append(f"{src}: no dq in the log; velocity derived from q by a Savitzky-Golay "
                      f"differentiator ({win} samples)")
     return PreparedLog(t=t, h=h, dq=dq, dq_raw=dq_raw, ddq=ddq, tau=signals["tau_cmd"],
-                       tau_s=signals["tau_s"]), notes
+                       tau_s=signals["tau_s"], q=signals["q"]), notes
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,7 @@ class JointData:
     v_db: float
     sigma_v: float
     n_sat: int
+    q: np.ndarray | None = None  # the joint angle, when logged (for naming what the model misses)
 
     @property
     def tl(self) -> np.ndarray:
@@ -161,7 +163,8 @@ def select_samples(prep: PreparedLog, j: int, joint: Joint, *, method: str, v_mi
     data = JointData(
         where=where, gamma=gamma, dq_model=(prep.dq_raw if method == "filtered" else prep.dq)[:, j],
         dq_s=dq_s, dq_raw=prep.dq_raw[:, j], ddq=prep.ddq[:, j], tau=tau, tau_s=tau_s,
-        has_load=has_load, keep=keep, start=start, n_runs=n_runs, v_db=v_db, sigma_v=sigma_v, n_sat=n_sat)
+        has_load=has_load, keep=keep, start=start, n_runs=n_runs, v_db=v_db, sigma_v=sigma_v, n_sat=n_sat,
+        q=None if prep.q is None else prep.q[:, j])
     return data, notes, late_warnings
 
 

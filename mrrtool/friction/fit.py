@@ -185,6 +185,10 @@ class DirectionalDesign:
                                            None if rows_d is None else K * rows_d)))
         self.D = self.parts[0][1].D + self.parts[1][1].D
 
+    def rows(self, x):
+        """Filter (if filtered) and keep the fitted rows of a full-length (N,) column (as :meth:`Design.rows`)."""
+        return self.parts[0][1].rows(x)
+
     def initial(self, p0: dict, fixed: set, yk: np.ndarray) -> dict:
         """Each direction's own grid start; the shared g1, g2, M are the mean of the two."""
         p = dict(p0)

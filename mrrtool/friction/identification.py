@@ -79,7 +79,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import BadInput, InvalidParameter, MissingSignal, NotConverged
+from ..errors import BadInput, InvalidParameter, MissingSignal, ModelMismatch, NotConverged
 from ..log import JointLog
 from ..options import Option
 from ..results import envelope, table
@@ -130,6 +130,9 @@ OPTIONS = (
            help="Passive compensation F_m as a fraction of the lowest sliding friction per direction."),
     Option("fit_inertia", False, kind="flag",
            help="Also fit the reflected inertia M (for drives the robot file does not describe)."),
+    Option("force", False, kind="flag",
+           help="Answer even when the joint model explains less than half of a joint's torque variance (gravity, "
+                "load or inertia the model does not hold); the result is marked forced."),
 )
 
 
@@ -397,6 +400,8 @@ class FrictionFit:
     model : str
         The model asked for: ``thesis``, ``asymmetric`` or ``auto`` (each joint's
         ``JointFrictionFit.model`` says which it got).
+    forced : bool
+        A joint's model explains too little of its torque and the fit was asked for anyway.
     warnings : tuple of str
         Every joint's warnings, then ``skipped`` (property).
     """
@@ -409,6 +414,7 @@ class FrictionFit:
     robot: str = ""
     skipped: tuple[str, ...] = ()
     model: str = "thesis"
+    forced: bool = False
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -463,6 +469,7 @@ class FrictionFit:
             "warnings": list(self.warnings),
             "skipped": list(self.skipped),
             "notes": list(self.notes),
+            "forced": self.forced,
         })
         return out
 
@@ -566,6 +573,7 @@ def identify_friction(
     fm_fraction: float = 0.9,
     fit_inertia: bool = False,
     fix: Sequence[str] = (),
+    force: bool = False,
     inputs: Sequence[str] = (),
 ) -> FrictionFit:
     """Identify the load-dependent friction of Eq. (2.22)–(2.23) per joint from a log.
@@ -600,6 +608,9 @@ def identify_friction(
         file (for drives the robot file does not describe).
     fix : sequence of str
         Parameters to hold at the robot's nominal values.
+    force : bool
+        Give the fit even when the model explains less than ``MIN_EXPLAINED`` of a joint's torque
+        variance (its warning names what the rest follows), marked ``forced``; else such a fit is refused.
     inputs : sequence of str
         File paths recorded in the result's envelope.
 
@@ -668,9 +679,14 @@ def identify_friction(
     if not fits:
         raise NotConverged(skipped[0] if len(skipped) == 1 else
                            f"{src}: no joint could be fitted; first: {skipped[0]}")
+    poor = [f for f in fits if f.excitation["variance_explained"] < MIN_EXPLAINED]
+    if poor and not force:
+        first = next(w for w in poor[0].warnings if "explains only" in w)
+        others = f"; joints {', '.join(f.name for f in poor[1:])} likewise" if len(poor) > 1 else ""
+        raise ModelMismatch(first + others)
     return FrictionFit(method=opts.method, model=opts.model, joints=tuple(fits), settings=opts.settings(1.0 / prep.h),
                        notes=tuple(notes), inputs=tuple(str(p) for p in inputs), robot=robot.name,
-                       skipped=tuple(skipped))
+                       skipped=tuple(skipped), forced=bool(poor))
 
 
 def _require_signals(log: JointLog, src: str) -> None:
@@ -753,7 +769,7 @@ def _fit_model(data: JointData, h: float, name: str, joint: Joint, opts: FitOpti
     p0 = {**nominal, "M": joint.M}
     est = _estimate(design, yk, p0, exc, data, opts.fit_inertia, params)
     directions = _directions(est.p, asymmetric)
-    ci95, qs = _check_estimate(est, directions, yk, data, exc, opts.fit_inertia, params)
+    ci95, qs = _check_estimate(est, design, directions, yk, data, exc, opts.fit_inertia, params)
     M = float(est.p["M"])
     rms_eq, binned = _equation_residual(est, data, M, exc.v_abs, asymmetric)
     asym = _asymmetry(est.r, design, data, exc.n_need) if isinstance(design, Design) else (0.0, 0.0)
@@ -845,7 +861,53 @@ def _estimate(design: Design | DirectionalDesign, yk: np.ndarray, p0: dict[str, 
                      nfev=int(sol.nfev))
 
 
-def _check_estimate(est: _Estimate, directions: tuple[Friction, Friction], yk: np.ndarray, data: JointData,
+#: a joint model that explains less of the torque variance than this is refused (unless forced)
+MIN_EXPLAINED = 0.5
+#: a cause is named when it explains at least this share of the residual's variance
+CAUSE_R2 = 0.5
+#: what the residual of a poor fit may follow: (what it follows, how to proceed)
+CAUSES = {
+    "gravity": ("sin q and cos q of the joint angle, as the weight of the links does",
+                "the link-side torque tau_s holds gravity, which the joint model of Eq. (3.1) does not; subtract "
+                "a dynamics model of the arm (gravity and inertia from its URDF) first, or identify a joint whose "
+                "axis is vertical"),
+    "load": ("the link-side torque tau_s",
+             "the torque is dominated by the load on the link (gravity or the arm's dynamics), not by the joint "
+             "module; subtract a dynamics model of the arm first, or identify an unloaded joint"),
+    "inertia": ("the joint's acceleration",
+                "inertia beyond M = I_m gamma moves this joint: fit the inertia (fit_inertia) or subtract the arm's "
+                "dynamics"),
+}
+
+
+def unexplained_cause(design: Design | DirectionalDesign, data: JointData, r: np.ndarray) -> tuple[str, float] | None:
+    """What a poor fit's residual ``r`` follows, as (key of ``CAUSES``, R²), or None.
+
+    Each candidate is regressed on the fitted rows (``design.rows``: filtered like the target):
+    gravity (1, sin q, cos q) when the angle moves, the link-side load (1, τ_s) when there is a torque
+    sensor, inertia (1, q̈). The one that explains most of the residual, if at least ``CAUSE_R2``.
+    """
+    candidates = {"inertia": [design.rows(data.ddq)]}
+    if data.has_load:
+        candidates["load"] = [design.rows(data.tau_s)]
+    if data.q is not None and np.ptp(data.q[data.keep]) > 1e-3:
+        candidates["gravity"] = [design.rows(np.sin(data.q)), design.rows(np.cos(data.q))]
+    rc = r - r.mean()
+    total = float(rc @ rc)
+    if not total > 0:
+        return None
+    scores = {}
+    for cause, columns in candidates.items():
+        x = np.column_stack([np.ones(len(r)), *columns])
+        coef, *_ = np.linalg.lstsq(x, r, rcond=None)
+        left = r - x @ coef
+        scores[cause] = 1.0 - float(left @ left) / total
+    best = max(scores, key=lambda k: scores[k])
+    return (best, scores[best]) if scores[best] >= CAUSE_R2 else None
+
+
+def _check_estimate(est: _Estimate, design: Design | DirectionalDesign, directions: tuple[Friction, Friction],
+                    yk: np.ndarray, data: JointData,
                     exc: Excitation, fit_inertia: bool, params: tuple[str, ...],
                     ) -> tuple[dict[str, tuple[float, float] | None], tuple[float, float]]:
     """95 % intervals and the a posteriori checks.
@@ -872,11 +934,20 @@ def _check_estimate(est: _Estimate, directions: tuple[Friction, Friction], yk: n
     yc = yk - yk.mean()
     explained = 1.0 - dot(r, r) / max(dot(yc, yc), 1e-300)
     report["variance_explained"] = explained
-    if explained < 0.5:
-        warnings.append(
-            f"{where}: the model explains only {100 * max(explained, 0):.0f} % of the torque variance "
-            f"(rms {rms:.3g} N m): check gamma = {gamma:g} and M = I_m gamma = {p['M']:.4g} of the robot "
-            "file (or fit the inertia), and that tau_cmd is motor-side N m and dq link-side rad/s")
+    if explained < MIN_EXPLAINED:
+        found = unexplained_cause(design, data, r)
+        report["unexplained"] = None if found is None else {"cause": found[0], "r2": found[1]}
+        head = (f"{where}: the joint model explains only {100 * max(explained, 0):.0f} % of the torque variance "
+                f"(rms {rms:.3g} N m)")
+        if found is None and not data.has_load:
+            warnings.append(f"{head}: the log has no tau_s, so a load on the link is not modelled; map the joint "
+                            "torque sensor (tau_s), or identify on runs without external load")
+        elif found is None:
+            warnings.append(f"{head}: check gamma = {gamma:g} and M = I_m gamma = {p['M']:.4g} of the robot "
+                            "file (or fit the inertia), and that tau_cmd is motor-side N m and dq link-side rad/s")
+        else:
+            cause, r2 = found
+            warnings.append(f"{head}; the rest follows {CAUSES[cause][0]} (R^2 {r2:.2f}): {CAUSES[cause][1]}")
     res = torque_resolution(data.tau)
     report["tau_cmd_resolution"] = res
     level = min(fr.Fc + fr.Fs for fr in directions)
