@@ -173,7 +173,9 @@ def locked_forearm_length(robot: RobotModel, theta2d: float) -> float:
 
 
 def theta2d_for_height(h: float, robot: RobotModel) -> float:
-    """Eq. (4.9): theta2d = asin((h - l1) / l2); raises BadInput when the knob is out of reach."""
+    """Eq. (4.9): theta2d = asin((h - l1) / l2); raises BadInput when the knob is out of reach (or the
+    robot file does not state the arm)."""
+    robot.require_arm("theta2d of Eq. (4.9)")
     l1, l2, _, _ = robot.arm.link_lengths
     ratio = (h - l1) / l2
     if abs(ratio) > 1:

@@ -352,6 +352,10 @@ class RobotModel:
         ``source``.
     profile : str
         Robot-stack profile for its logs (``mrrtool profile list``); "" for none.
+    unstated : tuple of str
+        Keys of ``[arm]`` the robot file does not state (``"arm.link_lengths"``, ``"arm.mount"``):
+        they hold the defaults, which no analysis may take for this robot's geometry
+        (:meth:`require_arm`).
     joint_names : tuple of str
         The joints' names, in order (property).
     n_joints : int
@@ -369,6 +373,7 @@ class RobotModel:
     columns: dict[str, dict[str, str]] = field(default_factory=dict)
     source: str = ""
     profile: str = ""
+    unstated: tuple[str, ...] = ()
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -422,9 +427,28 @@ class RobotModel:
         if missing:
             raise BadInput(
                 f"joint-name mismatch: log joints {missing} are not in robot {self.name} "
-                f"(robot joints {list(self.joint_names)}); use a robot file whose joint names match the log"
+                f"(robot joints {list(self.joint_names)}); use a robot file whose joint names match the log "
+                "(`mrrtool robot from-urdf URDF -o robot.toml` makes one from the arm's URDF)"
             )
         return dataclasses.replace(self, joints=tuple(self.joint(n) for n in names))
+
+    def require_arm(self, what: str) -> None:
+        """Refuse a robot whose file does not state the door arm's geometry.
+
+        Parameters
+        ----------
+        what : str
+            What needs it (e.g. "the door estimate from the arm's joint angles"), for the message.
+
+        Raises
+        ------
+        BadInput
+            Naming the ``[arm]`` keys the robot file leaves out.
+        """
+        if self.unstated:
+            keys = ", ".join(self.unstated)
+            raise BadInput(f"{self.source or self.name}: robot {self.name} does not state {keys} ([arm]); {what} "
+                           "needs the door arm's geometry (Eq. (4.3)-(4.5)): give it in the robot file")
 
     def require_values(self, what: str) -> None:
         """Refuse a robot whose drive values are still placeholders.
@@ -605,7 +629,10 @@ def robot_for_log(log: JointLog, robot_spec: str | Path | RobotModel | None = No
     if robot_spec is not None:
         return load_robot(robot_spec)
     recorded = log.meta.get("robot")
-    return load_robot(recorded if recorded in BUILTIN else default)
+    if recorded is not None and recorded not in BUILTIN:
+        raise BadInput(f"{log.meta.get('source', 'log')}: its metadata names robot {recorded!r}, which is not a "
+                       f"built-in ({', '.join(BUILTIN)}): give that robot's file")
+    return load_robot(recorded or default)
 
 
 def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
@@ -662,6 +689,7 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
             link_lengths=arm_raw.vector("link_lengths", 4, default=Arm.link_lengths, positive=True),
             mount=arm_raw.vector("mount", 3, default=Arm.mount),
         ),
+        unstated=tuple(f"arm.{k}" for k in ("link_lengths", "mount") if k not in arm_raw.table),
         base=Base(
             footprint=base_raw.vector("footprint", 2, default=Base.footprint, positive=True),
             wheel_track=base_raw.number("wheel_track", Base.wheel_track, positive=True),
@@ -912,7 +940,8 @@ def robot_to_toml(model: RobotModel) -> str:
         obj = getattr(model, section)
         out += ["", f"[{section}]"]
         for f in dataclasses.fields(obj):
-            out += _kv(f.name, getattr(obj, f.name), f"{section}.{f.name}")
+            line = _kv(f.name, getattr(obj, f.name), f"{section}.{f.name}")
+            out += [f"# {line[0]} (not stated: the default)"] if f"{section}.{f.name}" in model.unstated else line
     out += ["", f"# {KEY_DOCS['topics']}", "[topics]"]
     out += [f"{k} = {_toml_value(v)}" for k, v in model.topics.items()]
     out += ["", f"# {KEY_DOCS['columns']}"]

@@ -111,8 +111,22 @@ def test_robot_for_log_given_else_recorded_else_default(tmp_path):
     given = load_robot("mrr-3dof")
     assert robot_for_log(log(robot="mobile-mrr"), given) is given
     assert robot_for_log(log(robot="mobile-mrr")).name == "mobile-mrr"
-    assert robot_for_log(log(robot="someone-elses-arm")).name == "mrr-2link"
+    with pytest.raises(BadInput, match="names robot 'someone-elses-arm', which is not a built-in"):
+        robot_for_log(log(robot="someone-elses-arm"))  # never a built-in in its place
+    assert robot_for_log(log(robot="someone-elses-arm"), mine).source == str(mine)
     assert robot_for_log(log(), default="mrr-3dof").name == "mrr-3dof"
+
+
+def test_a_robot_file_without_arm_geometry_says_so_and_round_trips(tmp_path):
+    two = load_robot("mrr-2link")  # states no [arm]: not a door robot
+    assert two.unstated == ("arm.link_lengths", "arm.mount")
+    with pytest.raises(BadInput, match=r"does not state arm.link_lengths, arm.mount \(\[arm\]\)"):
+        two.require_arm("door estimation")
+    back = parse_robot(robot_to_toml(two))
+    assert back.unstated == two.unstated and back.arm == two.arm
+    door = load_robot("mobile-mrr")
+    assert door.unstated == () and parse_robot(robot_to_toml(door)).unstated == ()
+    door.require_arm("door estimation")
 
 
 def test_for_joints_reorders_and_reports_mismatch():

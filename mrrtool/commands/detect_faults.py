@@ -54,7 +54,11 @@ class _Usage(DefaultGroup):
 def _load(log_reader, path, robot_spec, drop_incomplete_joints=False):
     robot = optional_robot(robot_spec)
     log = log_reader(path, robot, drop_incomplete_joints=drop_incomplete_joints)
-    return log, robot_for_log(log, robot)
+    chosen = robot_for_log(log, robot)
+    if robot is None:
+        where = "the log's robot" if log.meta.get("robot") == chosen.name else "the default robot"
+        info(f"no --robot given; using {where} {chosen.name} for each joint's drive and nominal friction")
+    return log, chosen
 
 
 @click.group("detect-faults", cls=_Usage, invoke_without_command=False)

@@ -652,19 +652,24 @@ def estimate_door(
     """
     _check_choices(method, fit)
     log.require("q", what="door estimation")
-    if log.n_joints < 5:
-        raise BadInput(f"{log.meta.get('source', 'log')}: door estimation needs q1..q5 (5 joints), "
-                       f"log has {log.n_joints}: {list(log.joint_names)}")
+    src = log.meta.get("source", "log")
+    robot.require_arm("the door estimate from the arm's joint angles")
+    arm = robot.joint_names[:5]
+    missing = [n for n in arm if n not in log.joint_names]
+    if len(arm) < 5 or missing:
+        raise BadInput(f"{src}: door estimation from the arm's joint angles needs the five arm joints of robot "
+                       f"{robot.name} ({', '.join(arm)}); the log has {', '.join(log.joint_names)}: give the robot "
+                       "file of this arm (`mrrtool robot from-urdf URDF -o robot.toml` makes one) or take the grasp "
+                       "pose from the recording (ee_frame, ee_topic)")
     t0, t1 = estimation_window(log, window)
     part = log.window(t0, t1)
-    src = log.meta.get("source", "log")
     n = part.n_samples
     if n < 10:
         raise NotConverged(f"{src}: estimation window {t0:.3f}:{t1:.3f} s holds {n} samples; need at least 10")
-    q = part.q
-    assert q is not None  # log.require above
-    tip = forward_kinematics(q[:, :5], robot.arm.link_lengths)
-    wrist = wrist_direction(q[:, :5])
+    assert part.q is not None  # log.require above
+    q = part.q[:, [log.joint_index(name) for name in arm]]
+    tip = forward_kinematics(q, robot.arm.link_lengths)
+    wrist = wrist_direction(q)
     return _estimate(part.t, tip, wrist, wrist, robot, src=src, method=method, fit=fit, span=(t0, t1),
                      max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle, inputs=inputs,
                      pose_source="kinematics, Eq. (4.3)-(4.5)", force=force)

@@ -363,6 +363,7 @@ def plan_path(
         open_angle_deg=open_angle_deg, start_pose=start_pose, resolution_deg=resolution_deg,
         resolution_m=resolution_m, door_width=door_width, wall=wall, accel_limit=accel_limit, dt=dt,
         knot_spacing=knot_spacing, mc_errors=tuple(mc_errors), mc_runs=mc_runs, seed=seed)
+    robot.require_arm("base path planning")
     return _plan(estimate, robot, settings, inputs)
 
 
