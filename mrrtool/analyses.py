@@ -28,7 +28,7 @@ Python API accept exactly those keywords.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -146,7 +146,7 @@ class Analysis:
         return robot_for_log(log, model, default=self.robot).for_joints(log.joint_names)
 
     def reader(self, *, topics: Mapping[str, str] | None = None, sort: bool = False,
-               profile: str | None = None) -> Callable[..., JointLog]:
+               profile: str | None = None, columns: Sequence[str] | None = None) -> Callable[..., JointLog]:
         """A ``read(path, robot)`` → JointLog with these read settings (``io.read_log``).
 
         A ``per_joint`` analysis leaves out a joint whose signals are incomplete, with a note.
@@ -155,18 +155,19 @@ class Analysis:
 
         def read(path: str, robot: RobotModel | None) -> JointLog:
             return read_log(path, robot=robot, topics=dict(topics or {}), sort=sort, profile=profile,
-                            drop_incomplete_joints=self.per_joint)
+                            drop_incomplete_joints=self.per_joint, columns=columns)
 
         return read
 
     def read(self, path: str, robot: RobotModel | str | None = None, **settings: Any) -> tuple[JointLog, RobotModel]:
-        """Read ``path`` (``settings``: ``topics``, ``sort``, ``profile``) and pick its robot (:meth:`robot_for`)."""
+        """Read ``path`` (``settings``: ``topics``, ``sort``, ``profile``, ``columns``) and pick its robot (:meth:`robot_for`)."""
         log = self.reader(**settings)(path, _model(robot))
         return log, self.robot_for(log, robot)
 
     def run_on(self, source: Any, robot: RobotModel | str | None = None, *,
                read: Callable[..., JointLog] | None = None, topics: Mapping[str, str] | None = None,
-               sort: bool = False, profile: str | None = None, **options: Any) -> Any:
+               sort: bool = False, profile: str | None = None, columns: Sequence[str] | None = None,
+               **options: Any) -> Any:
         """Run the analysis on ``source`` as its ``reads`` says.
 
         Read it, pick the robot, call the runner with ``options`` checked: what a command,
@@ -180,9 +181,10 @@ class Analysis:
         robot : RobotModel or str, optional
             A model, a built-in name or a robot file; default the log's, else the analysis'.
         read : callable, optional
-            ``read(path, robot)`` → JointLog; default :meth:`reader` with ``topics``, ``sort``, ``profile``.
-        topics, sort, profile
-            How a path is read (``io.read_log``).
+            ``read(path, robot)`` → JointLog; default :meth:`reader` with ``topics``, ``sort``,
+            ``profile``, ``columns``.
+        topics, sort, profile, columns
+            How a path is read (``io.read_log``; ``columns``: a plain CSV's column patterns).
         **options
             The analysis' options (its table) and pass-through ``keywords``.
 
@@ -197,7 +199,7 @@ class Analysis:
         """
         from .log import JointLog
 
-        read = read or self.reader(topics=topics, sort=sort, profile=profile)
+        read = read or self.reader(topics=topics, sort=sort, profile=profile, columns=columns)
         inputs = () if not isinstance(source, str) else (source,)
         if self.reads == "path":
             extra: dict[str, Any] = {k: v for k, v in (("topics", dict(topics or {})), ("profile", profile)) if v}

@@ -12,7 +12,7 @@ else the analysis' default. ``topics``, ``sort`` and ``profile`` say how a path 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -28,6 +28,7 @@ if TYPE_CHECKING:
 
 def identify_friction(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
                       topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
+                  columns: Sequence[str] | None = None,
                       **options: Any) -> FrictionFit:
     """Friction identification (``mrrtool identify-friction``): Eq. (2.22) fitted per joint.
 
@@ -37,8 +38,8 @@ def identify_friction(log: JointLog | str | Path, robot: RobotModel | str | None
         Needs ``tau_cmd`` and ``dq`` or ``q``; ``tau_s`` for the load term.
     robot : RobotModel or str, optional
         Gear ratios, rotor inertias and the nominal friction; default the log's, else ``mrr-2link``.
-    topics, sort, profile
-        How a path is read (:func:`mrrtool.io.read_log`).
+    topics, sort, profile, columns
+        How a path is read (:func:`mrrtool.io.read_log`; ``columns``: a plain CSV's column patterns).
     **options
         ``method``, ``model``, ``joints``, ``beta``, ``fix``, ``fm_fraction``, ``fit_inertia``
         (``mrrtool.friction.identification.OPTIONS``).
@@ -56,11 +57,12 @@ def identify_friction(log: JointLog | str | Path, robot: RobotModel | str | None
     NotConverged
         A fit that does not converge.
     """
-    return _run("identify-friction", log, robot, topics, sort, profile, options)
+    return _run("identify-friction", log, robot, topics, sort, profile, columns, options)
 
 
 def estimate_door(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
                   topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
+                  columns: Sequence[str] | None = None,
                   **options: Any) -> DoorEstimate:
     """Door radius, knob height and hinge from a trial opening (``mrrtool estimate-door``), Eq. (4.6)-(4.9).
 
@@ -71,8 +73,8 @@ def estimate_door(log: JointLog | str | Path, robot: RobotModel | str | None = N
         the grasp poses of its /tf or a pose topic.
     robot : RobotModel or str, optional
         The door robot; default ``mobile-mrr``.
-    topics, sort, profile
-        How a path is read (:func:`mrrtool.io.read_log`).
+    topics, sort, profile, columns
+        How a path is read (:func:`mrrtool.io.read_log`; ``columns``: a plain CSV's column patterns).
     **options
         ``method``, ``fit``, ``ee_frame``, ``base_frame``, ``ee_topic``, ``window``,
         ``max_radius_sigma``, ``initial_door_angle`` (degrees) (``mrrtool.door_source.OPTIONS``).
@@ -90,11 +92,12 @@ def estimate_door(log: JointLog | str | Path, robot: RobotModel | str | None = N
     NotConverged
         The arc does not determine a circle.
     """
-    return _run("estimate-door", log, robot, topics, sort, profile, options)
+    return _run("estimate-door", log, robot, topics, sort, profile, columns, options)
 
 
 def detect_faults(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
                   topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
+                  columns: Sequence[str] | None = None,
                   history: bool = False, **options: Any) -> Detection:
     """Per-joint actuator-fault detection (``mrrtool detect-faults``), Eq. (5.21)-(5.23).
 
@@ -105,8 +108,8 @@ def detect_faults(log: JointLog | str | Path, robot: RobotModel | str | None = N
         is left out with a note.
     robot : RobotModel or str, optional
         M, γ, the nominal friction and τ_max per joint; default the log's, else ``mrr-2link``.
-    topics, sort, profile
-        How a path is read (:func:`mrrtool.io.read_log`).
+    topics, sort, profile, columns
+        How a path is read (:func:`mrrtool.io.read_log`; ``columns``: a plain CSV's column patterns).
     history : bool
         Keep each joint's per-sample residual, statistic and threshold (what the command's
         ``--residuals`` and ``--plot`` draw on).
@@ -130,11 +133,12 @@ def detect_faults(log: JointLog | str | Path, robot: RobotModel | str | None = N
 
     if not isinstance(history, bool):
         raise InvalidParameter("history", f"must be True or False, got {history!r}")
-    return _run("detect-faults", log, robot, topics, sort, profile, {**options, "history": history})
+    return _run("detect-faults", log, robot, topics, sort, profile, columns, {**options, "history": history})
 
 
 def replay_controller(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
                       topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
+                  columns: Sequence[str] | None = None,
                       **options: Any) -> ReplayResult:
     """The distributed controller over a log (``mrrtool replay-controller``), Eq. (3.11)-(3.35).
 
@@ -144,8 +148,8 @@ def replay_controller(log: JointLog | str | Path, robot: RobotModel | str | None
         Needs ``q``, ``dq``, ``tau_s``, ``q_des`` (and ``tau_cmd`` to compare with).
     robot : RobotModel or str, optional
         The controller gains and joint modules; default the log's, else ``mrr-2link``.
-    topics, sort, profile
-        How a path is read (:func:`mrrtool.io.read_log`).
+    topics, sort, profile, columns
+        How a path is read (:func:`mrrtool.io.read_log`; ``columns``: a plain CSV's column patterns).
     **options
         ``gains`` ((name, value) pairs or a mapping), ``resimulate``, ``friction``, ``noise``,
         ``seed`` (``mrrtool.replay.REPLAY_OPTIONS``).
@@ -161,7 +165,7 @@ def replay_controller(log: JointLog | str | Path, robot: RobotModel | str | None
     BadInput, MissingSignal
         The log cannot be read or lacks a signal the controller needs.
     """
-    return _run("replay-controller", log, robot, topics, sort, profile, options)
+    return _run("replay-controller", log, robot, topics, sort, profile, columns, options)
 
 
 def plan_path(estimate: DoorEstimate | Mapping | str | Path, robot: RobotModel | str | None = None,
@@ -220,6 +224,7 @@ def simulate(scenario: str, **options: Any) -> JointLog:
 
 def analyse(name: str, source: Any, robot: RobotModel | str | None = None, *,
             topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
+                  columns: Sequence[str] | None = None,
             **options: Any) -> Any:
     """Any analysis of the registry by name, as ``mrrtool batch NAME`` runs it.
 
@@ -231,8 +236,8 @@ def analyse(name: str, source: Any, robot: RobotModel | str | None = None, *,
         What the analysis reads (``Analysis.reads``).
     robot : RobotModel or str, optional
         A model, a built-in name or a robot file; default the log's, else the analysis'.
-    topics, sort, profile
-        How a path is read (:func:`mrrtool.io.read_log`).
+    topics, sort, profile, columns
+        How a path is read (:func:`mrrtool.io.read_log`; ``columns``: a plain CSV's column patterns).
     **options
         The analysis' options (``mrrtool.analyses.get(name).option_table()``).
 
@@ -245,13 +250,14 @@ def analyse(name: str, source: Any, robot: RobotModel | str | None = None, *,
     InvalidParameter
         An unknown analysis or option, or a value out of its range.
     """
-    return _run(name, source, robot, topics, sort, profile, options)
+    return _run(name, source, robot, topics, sort, profile, columns, options)
 
 
 def _run(name: str, log: JointLog | str | Path, robot: RobotModel | str | None, topics: Mapping[str, str] | None,
-         sort: bool, profile: str | None, options: dict) -> Any:
+         sort: bool, profile: str | None, columns: Sequence[str] | None, options: dict) -> Any:
     """Run analysis ``name`` on ``log`` through the registry, as ``mrrtool batch`` does."""
     from . import analyses
 
     source = str(log) if isinstance(log, Path) else log
-    return analyses.get(name).run_on(source, robot, topics=topics, sort=sort, profile=profile, **options)
+    return analyses.get(name).run_on(source, robot, topics=topics, sort=sort, profile=profile, columns=columns,
+                                     **options)

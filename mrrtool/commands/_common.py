@@ -33,17 +33,21 @@ def profile_option():
 
 
 def log_options(func):
-    """--topic [JOINT:]SIGNAL=TOPIC[:FIELD] (repeatable), --profile and --sort."""
+    """--topic [JOINT:]SIGNAL=TOPIC[:FIELD] (repeatable), --columns PATTERN:SIGNAL (repeatable),
+    --profile and --sort."""
 
     @click.option("--topic", "topic_specs", multiple=True, metavar="[JOINT:]SIGNAL=TOPIC[:FIELD]",
                   help="Read SIGNAL (q, dq, tau_s, tau_cmd, q_des, mode, base, wrench) from another topic/field; "
                        "for a plain CSV, JOINT:SIGNAL=COLUMN reads joint JOINT's SIGNAL from a column (repeatable).")
+    @click.option("--columns", "column_specs", multiple=True, metavar="PATTERN:SIGNAL",
+                  help="For a plain CSV, read SIGNAL of every joint from the columns PATTERN matches: {i} the "
+                       "joint's index (0- or 1-based), {joint} its name, e.g. 'actual_q_{i}:q' (repeatable).")
     @profile_option()
     @click.option("--sort", is_flag=True, help="Sort decreasing and drop duplicate timestamps instead of refusing the log.")
     @functools.wraps(func)
-    def wrapper(*args, topic_specs=(), profile=None, sort=False, **kwargs):
+    def wrapper(*args, topic_specs=(), column_specs=(), profile=None, sort=False, **kwargs):
         kwargs["log_reader"] = functools.partial(_read, topics=parse_topic_options(topic_specs), sort=sort,
-                                                 profile=profile)
+                                                 profile=profile, columns=tuple(column_specs))
         return func(*args, **kwargs)
 
     return wrapper
@@ -66,12 +70,12 @@ def parse_topic_options(values: tuple[str, ...] | list[str]) -> dict[str, str]:
 
 
 def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool, profile: str | None = None,
-          drop_incomplete_joints: bool = False) -> JointLog:
+          drop_incomplete_joints: bool = False, columns: tuple[str, ...] = ()) -> JointLog:
     bar = progress_bar(f"reading {path}")
     try:
         with flag_hints():
             log = read_log(path, robot=robot, topics=topics, profile=profile, sort=sort, progress=bar,
-                           drop_incomplete_joints=drop_incomplete_joints)
+                           drop_incomplete_joints=drop_incomplete_joints, columns=columns)
     finally:
         if bar is not None:
             bar.close()
@@ -82,7 +86,7 @@ def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool, profile
 @contextlib.contextmanager
 def flag_hints() -> Iterator[None]:
     """Around a log read: the readers' parameter-naming errors reworded with the flag that fixes
-    them (``topics`` → ``--topic``, ``robot`` → ``--robot``, ``sort`` → ``--sort``)."""
+    them (``topics`` → ``--topic``, ``columns`` → ``--columns``, ``robot`` → ``--robot``, ``sort`` → ``--sort``)."""
     try:
         yield
     except (InvalidParameter, TopicNotFound, JointOrderUnknown, UnsortedTimestamps, AmbiguousTopic) as err:
@@ -92,6 +96,8 @@ def flag_hints() -> Iterator[None]:
 def _with_flag_hint(err: InvalidParameter | BadInput) -> Exception:
     if isinstance(err, InvalidParameter) and err.parameter == "topics":
         return UsageError(f"--topic {err.problem}")
+    if isinstance(err, InvalidParameter) and err.parameter == "columns":
+        return UsageError(f"--columns {err.problem}")
     if isinstance(err, InvalidParameter) and err.parameter == "profile":
         return UsageError(f"--profile {err.problem}")
     if isinstance(err, AmbiguousTopic):

@@ -16,9 +16,15 @@ Also read:
   sample — each series keeps its own sample times and is aligned afterwards;
 - ``rostopic echo -p``: ``%time`` (ns), ``field.header.stamp``, ``field.name0..``,
   ``field.position0..``, ``field.velocity0..``, ``field.effort0..`` — read as a JointState topic;
-- any other CSV with a time column (``t``, ``time``, ``timestamp``, ``__time``) ("plain"): its
-  columns are listed, and ``topics={"JOINT:SIGNAL": COLUMN}`` or a robot's ``[columns]`` table maps
-  them onto named joints (``topics={SIGNAL: COLUMN}``: joint ``j1``; see ``columns.py``).
+- any other CSV with a time column (``t``, ``time``, ``timestamp``, ``__time``; seconds) ("plain"):
+  its columns are listed, and ``topics={"JOINT:SIGNAL": COLUMN}``, a robot's ``[columns]`` table or
+  column patterns (``actual_q_{i}:q``) map them onto named joints (``topics={SIGNAL: COLUMN}``:
+  joint ``j1``; see ``columns.py``). UR's RTDE ``record.py`` output is such a file.
+
+Delimiters: comma, tab, semicolon or space, told by the header line (``sniff_delimiter``: the
+one found outside quotes; of several, the first of comma, tab, semicolon, space that splits the
+first row into as many fields), so sniffing costs a look at the header and the buffered start of
+the first row; the rows must use the same one. A UTF-8 byte-order mark before the first line is skipped.
 
 Refused as bad input, naming the file and the line, row or column: damaged gzip data (deflate
 stream, CRC, length), any line longer than ``MAX_LINE_BYTES`` (1 MiB: the JSON header, the column
@@ -52,7 +58,7 @@ from ..errors import BadInput
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from ..output import json_default
 from .align import READER_KEYS, RawLog, Stream
-from .columns import JointColumns, plain_columns
+from .columns import ColumnPattern, JointColumns, expand_patterns, merge_columns, plain_columns
 from .detect import GZIP_MAGIC
 from .errors import TopicNotFound
 from .topics import DEFAULT_TOPICS, Source
@@ -62,7 +68,10 @@ if TYPE_CHECKING:
 
 HEADER_TAG = "# mrrtool "
 WRITE_BLOCK_ROWS = 100_000  # rows formatted per write (repr: shortest exact float text)
-TIME_COLUMNS = ("time", "__time", "%time", "t", "timestamp")
+TIME_COLUMNS = ("time", "__time", "%time", "t", "timestamp")  # seconds; ``%time`` (rostopic) nanoseconds
+DELIMITERS = {",": "commas", "\t": "tabs", ";": "semicolons", " ": "spaces"}  # in the order sniffed
+BOM = b"\xef\xbb\xbf"  # a UTF-8 byte-order mark, skipped before the first line
+_QUOTED = re.compile(r'"[^"]*"')
 MAX_LINE_BYTES = 1 << 20  # any one line: the JSON header, the column names, a row
 MAX_HEADER_DEPTH = 32  # nesting of the ``# mrrtool`` JSON header
 CHUNK_ROWS = 1 << 16  # rows parsed at a time by the general reader
@@ -72,40 +81,45 @@ GROUPS = {"base": ("base", BASE_FIELDS), "wrench": ("wrist", WRENCH_FIELDS)}
 
 
 def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns | None = None,
-             robot_joints: tuple[str, ...] | None = None, data: bytes | None = None) -> RawLog:
+             robot_joints: tuple[str, ...] | None = None, data: bytes | None = None,
+             patterns: tuple[ColumnPattern, ...] = ()) -> RawLog:
     """Read a CSV log (any layout in the module docstring) into streams; a plain CSV's columns
-    are mapped by ``mapping`` and the ``named`` joints' columns, onto ``robot_joints`` if given;
-    ``data``: the bytes of ``-`` (stdin) when the caller has read them already."""
+    are mapped by ``mapping``, the ``named`` joints' columns and the column ``patterns``
+    (``columns.expand_patterns``; ``named`` wins per joint and signal), onto ``robot_joints`` if
+    given; ``data``: the bytes of ``-`` (stdin) when the caller has read them already."""
     source = str(path)
     raw = (sys.stdin.buffer.read() if data is None else data) if source == "-" else None
     with _open_lines(raw, source) as (fh, compressed):
         first = fh.readline()
         header_meta: dict = {}
-        head_bytes = 0
+        head_bytes = len(BOM) if first.startswith(BOM) else 0
+        first = first[head_bytes:]
         commented = first.startswith(HEADER_TAG.encode())
         if commented:
             header_meta = _parse_header(first[len(HEADER_TAG):], f"{source}: line 1")
-            head_bytes = len(first)
+            head_bytes += len(first)
             first = fh.readline()
         if not first.strip() and not header_meta:
             raise BadInput(f"{source}: empty file; expected a CSV header line and rows")
-        columns = _header_columns(first, source, row=2 if commented else 1)
+        sep = sniff_delimiter(first, _first_row(fh))
+        columns = _header_columns(first, source, row=2 if commented else 1, sep=sep)
         if not commented and raw is None:
             header_meta = read_sidecar(source, columns)
         first_row = 3 if commented else 2
         table = None
         if not compressed and columns[0] == "time" and all(_canonical(c) for c in columns[1:]):
             table = _Table.of_float_csv(source if raw is None else raw, head_bytes + len(first), columns,
-                                        source, first_row)
+                                        source, first_row, sep)
         if table is None:
-            with io.BufferedReader(_FieldCount(fh, len(columns), source, first_row), 1 << 16) as rows:
-                table = _Table.read(rows, columns, source, first_row)
+            with io.BufferedReader(_FieldCount(fh, len(columns), source, first_row, sep), 1 << 16) as rows:
+                table = _Table.read(rows, columns, source, first_row, sep)
     if table.n_rows == 0:
         raise BadInput(f"{source}: CSV has a header but no rows")
     times_found = [c for c in TIME_COLUMNS if c in columns]
     if not times_found:
         raise BadInput(
-            f"{source}: no time column; expected one of {', '.join(TIME_COLUMNS)}, found {columns[:8]}"
+            f"{source}: no time column; expected one of {', '.join(TIME_COLUMNS)}, found {columns[:8]} "
+            f"(columns separated by {DELIMITERS[sep]}, as the header line is)"
         )
     if len(times_found) > 1:
         raise BadInput(f"{source}: more than one time column ({', '.join(times_found)}); expected exactly one")
@@ -113,6 +127,8 @@ def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns |
     present = [c for c in columns if c != time_col]
     meta: dict[str, Any] = {"source": source, "topics_present": present,
             "topics": [{"topic": c, "type": "csv column", "count": table.counts[c]} for c in present]}
+    if sep != ",":
+        meta["reader_notes"] = [f"columns separated by {DELIMITERS[sep]} (told by the header line)"]
     if time_col == "%time":
         return _read_rostopic(table, source, meta, mapping)
     times = _seconds(table, time_col)
@@ -125,7 +141,8 @@ def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns |
         streams = _canonical_streams(table, t, source)
     else:
         layout, t0_ns, t = "plain-csv", 0, times - times[0]
-        joint_columns = plain_columns(named or {}, mapping, robot_joints, source)
+        matched = expand_patterns(patterns, present, robot_joints, source)
+        joint_columns = plain_columns(merge_columns(matched, named or {}), mapping, robot_joints, source)
         streams = _plain_streams(table, t, joint_columns, present, source)
         if joint_columns:
             meta["joint_columns"] = joint_columns
@@ -184,12 +201,47 @@ def _depth(value: object) -> int:
     return depth - 1
 
 
-def _header_columns(line: bytes, source: str, row: int) -> list[str]:
-    """The column names of the header row; BadInput for an empty or duplicate name."""
+def sniff_delimiter(header: bytes | str, row: bytes | str = "") -> str:
+    r"""The delimiter of a CSV, told by its header line: the one of comma, tab, semicolon and space
+    found outside double quotes; when several are, the first in that order that splits ``row``
+    (the first data row, or its start) into as many fields as the header, else the first in
+    that order; a comma when none is (a file of one column).
+
+    Examples
+    --------
+    >>> [sniff_delimiter(h) for h in (b"time,q", b"timestamp actual_q_0", "t;q", 't\t"a b"', b"time")]
+    [',', ' ', ';', '\t', ',']
+    >>> sniff_delimiter("time\tforce, N\tq", "0.0\t1.5\t2.5"), sniff_delimiter("time\tforce, N\tq")
+    ('\t', ',')
+    """
+    found = [d for d in DELIMITERS if d in _unquoted(header)]
+    if len(found) > 1 and row:
+        cells = _unquoted(row)
+        agree = [d for d in found if cells.count(d) == _unquoted(header).count(d)]
+        found = agree or found
+    return found[0] if found else ","
+
+
+def _unquoted(line: bytes | str) -> str:
+    """A line without its end and its double-quoted parts."""
+    text = line.decode("utf-8", errors="replace") if isinstance(line, bytes) else line
+    return _QUOTED.sub("", text.rstrip("\r\n"))
+
+
+def _first_row(fh: io.BufferedReader) -> bytes:
+    """The next line of ``fh`` as far as its buffer holds it, without reading it."""
+    ahead = fh.peek(1 << 12)
+    end = ahead.find(b"\n")
+    return ahead if end < 0 else ahead[:end]
+
+
+def _header_columns(line: bytes, source: str, row: int, sep: str = ",") -> list[str]:
+    """The column names of the header row (fields separated by ``sep``); BadInput for an empty
+    or duplicate name."""
     text = line.decode("utf-8", errors="replace").rstrip("\r\n")
     if not text.strip():
         raise BadInput(f"{source}: line {row}: empty; expected the CSV header (column names)")
-    columns = [c or f"Unnamed: {k}" for k, c in enumerate(next(csv.reader([text]), []))]
+    columns = [c or f"Unnamed: {k}" for k, c in enumerate(next(csv.reader([text], delimiter=sep), []))]
     seen: dict[str, int] = {}
     for k, name in enumerate(columns):
         if name in seen:
@@ -307,14 +359,15 @@ class _LineLimit(io.RawIOBase):
 
 
 class _FieldCount(io.RawIOBase):
-    """The rows of ``stream``; BadInput for a row with fewer or more fields than the header's
-    ``n_fields`` (pandas pads a short row with empty cells, which would shift no value but
+    """The rows of ``stream``; BadInput for a row with fewer or more fields (``sep``-separated)
+    than the header's ``n_fields`` (pandas pads a short row with empty cells, which would shift no value but
     silently invent empty ones). Blank lines pass (pandas skips them); a file with quotes is left
     to pandas' own rules (a quoted field may hold commas)."""
 
-    def __init__(self, stream, n_fields: int, source: str, first_row: int) -> None:
+    def __init__(self, stream, n_fields: int, source: str, first_row: int, sep: str = ",") -> None:
         super().__init__()
         self._stream, self._commas, self._source = stream, n_fields - 1, source
+        self._sep = ord(sep)  # the delimiter's byte (all of DELIMITERS are ASCII)
         self._row = first_row  # file line of the line being scanned
         self._carry = 0  # commas of the unfinished line
         self._carry_len = 0  # its bytes
@@ -334,7 +387,7 @@ class _FieldCount(io.RawIOBase):
         if self._quoted:
             return n
         newlines = np.flatnonzero(data == ord("\n"))
-        commas = np.flatnonzero(data == ord(","))
+        commas = np.flatnonzero(data == self._sep)
         if not newlines.size:
             self._carry += commas.size
             self._carry_len += n
@@ -392,13 +445,13 @@ class _Table:
 
     @classmethod
     def of_float_csv(cls, src: str | bytes, body_start: int, columns: list[str], source: str,
-                     first_row: int) -> _Table | None:
+                     first_row: int, sep: str = ",") -> _Table | None:
         """A canonical all-float CSV parsed into one block per signal (``parse_float_csv``);
         each column is a view of its block. None where the fast parse does not apply."""
         groups: dict[str, list[int]] = {}
         for k, column in enumerate(columns):
             groups.setdefault(_signal_of(column)[0] if k else column, []).append(k)
-        parsed = parse_float_csv(src, body_start, columns, list(groups.values()))
+        parsed = parse_float_csv(src, body_start, columns, list(groups.values()), sep=sep)
         if parsed is None:
             return None
         blocks = {tuple(columns[k] for k in ks): block for ks, block in zip(groups.values(), parsed)}
@@ -406,8 +459,9 @@ class _Table:
         return cls(values, dict.fromkeys(values, len(parsed[0])), {}, {}, source, first_row, blocks)
 
     @classmethod
-    def read(cls, fh, columns: list[str], source: str, first_row: int) -> _Table:
-        """Parse the rows of ``fh`` chunk by chunk (memory: the arrays, not the text)."""
+    def read(cls, fh, columns: list[str], source: str, first_row: int, sep: str = ",") -> _Table:
+        """Parse the rows of ``fh`` (fields separated by ``sep``) chunk by chunk (memory: the
+        arrays, not the text)."""
         import pandas as pd
 
         parts: dict[str, list[np.ndarray]] = {c: [] for c in columns}
@@ -417,7 +471,7 @@ class _Table:
         names = {c: str for c in columns if NAME_COLUMN.fullmatch(c)}
         row = first_row
         try:  # one column more than the header, so that a row with too many fields is seen
-            reader = pd.read_csv(fh, header=None, names=[*columns, _EXTRA], index_col=False, engine="c",
+            reader = pd.read_csv(fh, sep=sep, header=None, names=[*columns, _EXTRA], index_col=False, engine="c",
                                  dtype=names, chunksize=CHUNK_ROWS)
             for chunk in _strict(reader):
                 extra = chunk.pop(_EXTRA).notna().to_numpy()
@@ -675,7 +729,7 @@ def _number_cells(values: np.ndarray) -> np.ndarray:
 
 
 def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], groups: list[list[int]],
-                    threads: int | None = None, min_split: int = 8 << 20) -> list[np.ndarray] | None:
+                    threads: int | None = None, min_split: int = 8 << 20, sep: str = ",") -> list[np.ndarray] | None:
     """Parse the rows of a CSV whose every cell is a number straight into one
     ``(N, len(g))`` float64 block per group ``g`` of column indices (a signal's joints).
 
@@ -688,7 +742,7 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
     of skipped blank lines closed up afterwards). One thread is the default: on 2 cores, idle or
     busy, 2 threads measured 10-30 % slower (the chunks' frames and copies hold the GIL). The
     conversion is the same as the general CSV path ("inf" reads as inf there too). Returns None
-    if any cell is empty, text or nan, or a row has the wrong width.
+    if any cell is empty, text or nan, or a row has the wrong width. ``sep``: the delimiter.
     """
     import pandas as pd
 
@@ -717,7 +771,7 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
         try:
             # dtypes inferred (25-40 % faster than dtype=float64); a row with more fields than
             # the header is a ParserError, or on the first row a ParserWarning (made an error)
-            reader = pd.read_csv(handle, header=None, names=columns, index_col=False, engine="c",
+            reader = pd.read_csv(handle, sep=sep, header=None, names=columns, index_col=False, engine="c",
                                  chunksize=1 << 16)
             for chunk in reader:
                 m = len(chunk)

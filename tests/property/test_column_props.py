@@ -11,7 +11,7 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from property.budget import examples
 from property.test_robot_props import robot_docs, toml_text
@@ -112,3 +112,89 @@ def test_robot_files_keep_columns_and_placeholders_through_robot_show(doc):
         with pytest.raises(BadInput, match=f"gen.toml: joint {re.escape(repr(first.name))}: "
                                            f"{re.escape(', '.join(first.placeholders))} (is|are) still"):
             model.require_values("simulation")
+
+
+# ------------------------------------------------------------------------------------------
+# column patterns: PATTERN:SIGNAL with {i} or {joint}, expanded against a header
+# ------------------------------------------------------------------------------------------
+# a name part without digits (the index), underscores (the separator here), braces or colons
+PART = st.text(st.characters(codec="utf-8", exclude_categories=("Cc", "Cs", "Nd", "No", "Nl"),
+                             exclude_characters="_{}:"), min_size=1, max_size=6)
+JOINT_NAME = st.text(st.characters(codec="utf-8", exclude_categories=("Cc", "Cs"), exclude_characters="_{}"),
+                     min_size=1, max_size=8)
+
+
+@st.composite
+def pattern_headers(draw):
+    """``(patterns, header, robot joints or None, expected {joint: {signal: column}})``."""
+    n_joints = draw(st.integers(1, 12))
+    signals = draw(st.lists(st.sampled_from(JOINT_SIGNALS), min_size=1, max_size=4, unique=True))
+    prefixes = draw(st.lists(PART, min_size=len(signals), max_size=len(signals), unique=True))
+    suffixes = [draw(st.sampled_from(["", "_" + draw(PART)])) for _ in signals]
+    by_name = draw(st.booleans())  # {joint} (a robot's names) rather than {i}
+    robot = None
+    if by_name or draw(st.booleans()):
+        robot = tuple(draw(st.lists(JOINT_NAME, min_size=n_joints, max_size=n_joints + 3, unique=True)))
+    base = draw(st.sampled_from((0, 1)))
+    picked = sorted(draw(st.lists(st.integers(0, n_joints - 1), min_size=n_joints, max_size=n_joints, unique=True)))
+    if robot is not None:  # a subset of the robot's joints, by position
+        picked = sorted(draw(st.lists(st.integers(0, len(robot) - 1), min_size=1, max_size=n_joints, unique=True)))
+        if base == 0 and not by_name:  # a 0-based file is told by its index 0 (else it reads as 1-based)
+            picked = sorted({0, *picked[1:]})
+    joints = [robot[k] if robot is not None else f"joint{k + 1}" for k in picked]
+    expected: dict[str, dict[str, str]] = {j: {} for j in joints}
+    patterns, header = [], []
+    for signal, prefix, suffix in zip(signals, prefixes, suffixes):
+        patterns.append(f"{prefix}_{{joint}}{suffix}:{signal}" if by_name else f"{prefix}_{{i}}{suffix}:{signal}")
+        for k, joint in zip(picked, joints):
+            column = f"{prefix}_{joint if by_name else k + base}{suffix}"
+            expected[joint][signal] = column
+            header.append(column)
+    header += draw(st.lists(PART, max_size=4, unique=True).map(lambda xs: [x for x in xs if x not in header]))
+    return patterns, draw(st.permutations(header)), robot, expected
+
+
+@given(pattern_headers())
+@examples(150)
+def test_patterns_expand_to_exactly_one_column_per_joint_and_signal(doc):
+    from mrrtool.io.columns import expand_patterns, parse_patterns
+
+    patterns, header, robot, expected = doc
+    got = expand_patterns(parse_patterns(patterns), header, robot, "x.csv")
+    assert got == expected
+    order = list(got)
+    if robot is not None:
+        assert order == [j for j in robot if j in expected]
+    elif "{i}" in patterns[0]:
+        assert order == sorted(order, key=lambda j: int(j[5:]))
+
+
+@given(pattern_headers(), st.data())
+@examples(80)
+def test_a_missing_column_is_one_line_naming_every_pattern(doc, data):
+    from mrrtool.io.columns import expand_patterns, parse_patterns
+
+    patterns, header, robot, expected = doc
+    assume(len(patterns) > 1 or len(expected) == 1)  # one pattern a column short: one joint fewer, no error
+    joint = data.draw(st.sampled_from(sorted(expected)))
+    signal = data.draw(st.sampled_from(sorted(expected[joint])))
+    column = expected[joint][signal]
+    cut = [c for c in header if c != column]
+    with pytest.raises(BadInput) as err:
+        expand_patterns(parse_patterns(patterns), cut, robot, "x.csv")
+    message = str(err.value)
+    assert "\n" not in message and message.startswith("x.csv: column pattern")
+    assert next(p for p in patterns if p.endswith(f":{signal}")) in message
+    if len(expected) == 1:
+        assert "matches no column" in message and "; columns are [" in message
+    else:  # each pattern named with the columns it matched
+        assert "column patterns match different joints: " in message
+        for spec in patterns:
+            named = [c for j, cols in got_columns(expected, spec) for c in [cols] if c != column]
+            assert f"{spec} matches {len(named)} columns ({', '.join(named)})" in message
+
+
+def got_columns(expected, spec):
+    """``(joint, column)`` of ``spec``'s signal, in the order the message lists them."""
+    signal = spec.rpartition(":")[2]
+    return [(j, cols[signal]) for j, cols in expected.items()]

@@ -343,3 +343,94 @@ def test_integer_cell_beyond_float_range_is_bad_input(tmp_path_factory, digits, 
     text = f"time,j1/q,j2/q\n0,1,\n1,{'9' * digits},2\n"  # the empty cell: the general path
     path = write(tmp_path_factory.mktemp("csv") / ("log.csv.gz" if gz else "log.csv"), text.encode(), gz)
     assert_bad_input(path, str(path))
+
+
+# ------------------------------------------------------------------------------------------
+# robots' exports: any of the four delimiters, told by the header; column patterns; a BOM
+# ------------------------------------------------------------------------------------------
+SEPARATORS = (",", "\t", ";", " ")
+# a name part: no delimiter, quote, brace (placeholders), slash (canonical/PlotJuggler names), digit
+# (an index), underscore (the patterns' separator) or anything a header line cannot hold
+name_part = st.text(st.characters(codec="utf-8", exclude_categories=("Cc", "Cs", "Cf", "Z", "Nd", "No", "Nl"),
+                                  exclude_characters=',;"\'/{}#_\\'), min_size=1, max_size=6)
+PATTERN_SIGNALS = ("q", "dq", "tau_cmd", "tau_s", "q_des")
+
+
+@st.composite
+def exported_csvs(draw):
+    """``(bytes, sep, patterns, {signal: (N, J) values}, times)``: a robot's export of J joints,
+    one column per joint and signal named ``<prefix>_<index><suffix>``, extra columns, any order."""
+    sep = draw(st.sampled_from(SEPARATORS))
+    n_joints, n = draw(st.integers(1, 12)), draw(st.integers(1, 8))
+    base = draw(st.sampled_from((0, 1)))
+    signals = draw(st.lists(st.sampled_from(PATTERN_SIGNALS), min_size=1, max_size=4, unique=True))
+    prefixes = draw(st.lists(name_part, min_size=len(signals), max_size=len(signals), unique=True))
+    suffixes = [draw(st.sampled_from(["", "_" + draw(name_part)])) for _ in signals]
+    time_name = draw(st.sampled_from(("time", "t", "timestamp", "__time")))
+    extras = draw(st.lists(name_part.filter(lambda s: s not in TIME_NAMES), max_size=3, unique=True))
+    start = draw(st.floats(-1e5, 1e5))
+    steps = draw(st.lists(st.floats(1e-3, 10.0), min_size=n, max_size=n))
+    times = start + np.cumsum([0.0, *steps[1:]])
+    columns: dict[str, np.ndarray] = {time_name: times}
+    values: dict[str, np.ndarray] = {}
+    patterns = []
+    for signal, prefix, suffix in zip(signals, prefixes, suffixes):
+        block = np.array(draw(st.lists(st.lists(st.floats(-1e6, 1e6), min_size=n_joints, max_size=n_joints),
+                                       min_size=n, max_size=n)), dtype=np.float64).reshape(n, n_joints)
+        values[signal] = block
+        patterns.append(f"{prefix}_{{i}}{suffix}:{signal}")
+        for k in range(n_joints):
+            columns[f"{prefix}_{k + base}{suffix}"] = block[:, k]
+    for name in extras:
+        columns[name] = np.array(draw(st.lists(st.floats(-1e6, 1e6), min_size=n, max_size=n)))
+    order = draw(st.permutations(list(columns)))
+    eol = draw(st.sampled_from(["\n", "\r\n"]))
+    lines = [sep.join(order)] + [sep.join(repr(float(columns[c][r])) for c in order) for r in range(n)]
+    raw = (eol.join(lines) + eol).encode()
+    if draw(st.booleans()):
+        raw = b"\xef\xbb\xbf" + raw
+    return raw, sep, patterns, values, times
+
+
+TIME_NAMES = ("time", "__time", "%time", "t", "timestamp")
+
+
+@examples(60)
+@given(doc=exported_csvs(), gz=st.booleans())
+def test_export_with_any_delimiter_reads_back_exactly_by_patterns(tmp_path_factory, doc, gz):
+    from mrrtool.io.csvlog import sniff_delimiter
+
+    raw, sep, patterns, values, times = doc
+    assert sniff_delimiter(raw.removeprefix(b"\xef\xbb\xbf").split(b"\n", 1)[0]) == sep
+    path = write(tmp_path_factory.mktemp("export") / ("log.csv.gz" if gz else "log.csv"), raw, gz)
+    log = read_log(path, columns=patterns)
+    n_joints = next(iter(values.values())).shape[1]
+    assert log.joint_names == tuple(f"joint{k}" for k in range(1, n_joints + 1))
+    for signal, block in values.items():
+        assert same_bits(getattr(log, signal), block), signal
+    assert same_bits(log.t, times - times[0])
+    assert log.meta.get("reader_notes", []) == ([] if sep == "," else [
+        f"columns separated by {dict(zip(SEPARATORS, ('commas', 'tabs', 'semicolons', 'spaces')))[sep]} "
+        "(told by the header line)"])
+    event(f"sep {sep!r}")
+
+
+@examples(40)
+@given(sep=st.sampled_from(SEPARATORS), names=st.lists(name_part, min_size=1, max_size=12, unique=True),
+       quoted=st.lists(st.text(st.sampled_from(',;\t ab'), min_size=1, max_size=4), max_size=3))
+def test_sniffer_tells_the_delimiter_from_the_header_and_the_first_row(sep, names, quoted):
+    """Names (quoted as Python's csv module quotes them) may hold the other delimiters: the
+    first row of numbers tells which one splits the header."""
+    import csv
+    import io as io_
+
+    from mrrtool.io.csvlog import sniff_delimiter
+
+    buffer = io_.StringIO()
+    csv.writer(buffer, delimiter=sep).writerow(["time", *names, *quoted])
+    header = buffer.getvalue()
+    row = sep.join(repr(k * 0.5) for k in range(len(names) + len(quoted) + 1))
+    assert sniff_delimiter(header.encode(), row.encode()) == sep
+    if not any(d in name for d in SEPARATORS if d != sep for name in names + quoted):
+        assert sniff_delimiter(header) == sep  # one candidate: the header alone tells
+    assert next(csv.reader([header.rstrip("\r\n")], delimiter=sep)) == ["time", *names, *quoted]
