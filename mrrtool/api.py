@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 
 def identify_friction(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
                       topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
-                  columns: Sequence[str] | None = None,
+                      columns: Sequence[str] | None = None,
                       **options: Any) -> FrictionFit:
     """Friction identification (``mrrtool identify-friction``): Eq. (2.22) fitted per joint.
 
@@ -138,7 +138,7 @@ def detect_faults(log: JointLog | str | Path, robot: RobotModel | str | None = N
 
 def replay_controller(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
                       topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
-                  columns: Sequence[str] | None = None,
+                      columns: Sequence[str] | None = None,
                       **options: Any) -> ReplayResult:
     """The distributed controller over a log (``mrrtool replay-controller``), Eq. (3.11)-(3.35).
 
@@ -224,7 +224,7 @@ def simulate(scenario: str, **options: Any) -> JointLog:
 
 def analyse(name: str, source: Any, robot: RobotModel | str | None = None, *,
             topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
-                  columns: Sequence[str] | None = None,
+            columns: Sequence[str] | None = None,
             **options: Any) -> Any:
     """Any analysis of the registry by name, as ``mrrtool batch NAME`` runs it.
 
