@@ -35,20 +35,52 @@ OPTIONS = (
            help="Base frame of the grasp's tool frame or pose topic.",
            default_text="base_link if recorded, else the root of TOOL's tree; for a pose topic its header frame"),
     Option("ee_topic", None, kind="text", metavar="TOPIC",
-           help="Take the grasp pose from a geometry_msgs/PoseStamped or TransformStamped topic."),
+           help="Take the grasp pose from a geometry_msgs/PoseStamped, PoseWithCovarianceStamped or "
+                "TransformStamped topic, or a nav_msgs/Odometry topic."),
+    Option("max_gap", None, min=0, min_open=True, unit="s", metavar="S",
+           help="Accept gaps up to this long in the recorded poses or transforms inside the window, s "
+                "(listed in the warnings).",
+           default_text="none: a gap in the window is refused"),
     Option("window", None, kind="window", metavar="T0:T1", help="Estimation window, s.",
            default_text="the log's 'estimation' phase, else the whole log"),
     Option("max_radius_sigma", 0.01, min=0, max=1e3, min_open=True, unit="m", metavar="M",
            help="Warn (exit 4 in strict mode) when the radius's 1-sigma exceeds this, m."),
     Option("initial_door_angle", 0.0, min=-360, max=360, unit="deg", metavar="DEG",
            help="Door angle at the window's first sample (0 = closed), degrees."),
+    Option("force", False, kind="flag",
+           help="Answer even when the grasp point's path is not a circular arc (a line, an L-shape, a wandering "
+                "path); the result is marked forced."),
 )
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class PoseDoorEstimate(DoorEstimate):
+    """A door estimate from recorded poses, reported in their base frame: ``knob_height`` is the
+    knob's height in it (not above the robot file's arm mount) and ``knob_height_above_floor_m``
+    is null (where the floor lies is not recorded); the hinge is in it already
+    (docs/design.md, "Door estimation from recorded poses")."""
+
+    @classmethod
+    def in_base_frame(cls, est: DoorEstimate, robot: RobotModel, notes: tuple[str, ...] = ()) -> PoseDoorEstimate:
+        """``estimate_door_from_poses``'s result (heights above the mount of ``robot``) in the base frame."""
+        mz = float(robot.arm.mount[2])
+        lo, hi = est.ci95["knob_height_m"]
+        fields = {f.name: getattr(est, f.name) for f in dataclasses.fields(est)}
+        fields.update(knob_height=est.knob_height + mz, ci95={**est.ci95, "knob_height_m": (lo + mz, hi + mz)},
+                      warnings=est.warnings + tuple(notes))
+        return cls(**fields)
+
+    def to_dict(self) -> dict:
+        d = super().to_dict()
+        d["knob_height_above_floor_m"] = None
+        return d
 
 
 def estimate_door_from_source(source: str | JointLog, robot: RobotModel, *, read: Callable[..., JointLog] | None = None,
                               topics: dict | None = None, inputs: tuple = (), ee_frame: str | None = None,
                               base_frame: str | None = None, ee_topic: str | None = None,
-                              initial_door_angle: float = 0.0, **fit: Any) -> DoorEstimate:
+                              max_gap: float | None = None, initial_door_angle: float = 0.0,
+                              **fit: Any) -> DoorEstimate:
     """The door from ``source`` with ``OPTIONS`` values.
 
     Parameters
@@ -66,7 +98,11 @@ def estimate_door_from_source(source: str | JointLog, robot: RobotModel, *, read
         Paths recorded in the result's envelope.
     ee_frame, base_frame, ee_topic : str, optional
         Where the grasp pose comes from: the /tf chain ``base_frame`` → ``ee_frame``, or the pose
-        topic ``ee_topic`` (in ``base_frame`` when given).
+        topic ``ee_topic`` (in ``base_frame`` when given). Heights and the hinge are then in that
+        frame (``PoseDoorEstimate``).
+    max_gap : float, optional
+        Longest gap (s) in the recorded poses inside the window that is accepted (noted in the
+        warnings); None: a gap there is refused.
     initial_door_angle : float
         Door angle at the window's first sample, degrees.
     **fit
@@ -75,17 +111,22 @@ def estimate_door_from_source(source: str | JointLog, robot: RobotModel, *, read
     Returns
     -------
     DoorEstimate
-        With ``opening_direction`` when the log holds trial pushes before the estimation.
+        With ``opening_direction`` when the log holds trial pushes before the estimation; a
+        ``PoseDoorEstimate`` from recorded poses.
 
     Raises
     ------
     InvalidParameter
-        Both ``ee_frame`` and ``ee_topic``; ``base_frame`` without either; poses asked of a JointLog.
+        Both ``ee_frame`` and ``ee_topic``; ``base_frame`` or ``max_gap`` without either; poses
+        asked of a JointLog.
     """
     if ee_frame and ee_topic:
         raise InvalidParameter("ee_topic", "give ee_frame (a /tf frame) or ee_topic (a pose topic), not both")
     if base_frame and not (ee_frame or ee_topic):
         raise InvalidParameter("base_frame", "needs ee_frame (a /tf frame) or ee_topic (a pose topic)")
+    if max_gap is not None and not (ee_frame or ee_topic):
+        raise InvalidParameter("max_gap", "applies to recorded poses: needs ee_frame (a /tf frame) or ee_topic "
+                                          "(a pose topic)")
     angle = math.radians(initial_door_angle)
     if ee_frame or ee_topic:
         if isinstance(source, JointLog):
@@ -93,11 +134,13 @@ def estimate_door_from_source(source: str | JointLog, robot: RobotModel, *, read
                                    "needs the recording's file (its /tf or pose topic), not a JointLog")
         from .io.poses import read_grasp_track
 
-        track, t0_ns, meta = read_grasp_track(source, frame=ee_frame, base_frame=base_frame, topic=ee_topic,
-                                              robot=robot, topics=topics)
+        track, t0_ns, meta, notes = read_grasp_track(source, frame=ee_frame, base_frame=base_frame, topic=ee_topic,
+                                                     robot=robot, topics=topics, window=fit.get("window"),
+                                                     max_gap=max_gap)
         where = f"/tf {track.parent} -> {track.child}" if ee_frame else f"{ee_topic} in {track.parent}"
-        return estimate_door_from_poses(track.times(t0_ns), track.position, track.rotation, robot, meta=meta,
-                                        pose_source=where, initial_door_angle=angle, **fit, inputs=tuple(inputs))
+        est = estimate_door_from_poses(track.times(t0_ns), track.position, track.rotation, robot, meta=meta,
+                                       pose_source=where, initial_door_angle=angle, **fit, inputs=tuple(inputs))
+        return PoseDoorEstimate.in_base_frame(est, robot, notes)
     if isinstance(source, JointLog):
         log = source
     elif read is None:

@@ -34,19 +34,27 @@ def grasp_track(arc_deg=15.0, n=2000, noise=1e-3, yaw_noise=1e-3, slip_deg=0.0, 
     return t, pos, rot
 
 
-def write_grasp_log(path, kind="ros1", lead_s=1.0, gap=None, **track):
+def write_grasp_log(path, kind="ros1", lead_s=1.0, gap=None, gaps=(), topics=False, meta=None, **track):
     """The track of ``grasp_track(**track)`` as /tf (base_link -> torso static, torso -> tool moving)
     and as a PoseStamped ``/tool_pose`` in torso, after ``lead_s`` s of ``/joint_states`` alone
     (so the log's time origin is ``lead_s`` before the first pose). ``gap`` = (i, j) drops the
-    poses i..j-1. Returns (path, t, position, rotation)."""
+    poses i..j-1, ``gaps`` several such pairs. ``topics``: the same poses also as TransformStamped
+    ``/tool_tf``, PoseWithCovarianceStamped ``/tool_pose_cov`` and nav_msgs/Odometry
+    ``/tool_odom`` (child frame ``tool``), all in torso; ``meta``: a recorded ``/mrrtool/meta``.
+    Returns (path, t, position, rotation)."""
     t, pos, rot = grasp_track(**track)
     off, r_off = TOOL_IN_TORSO
     inv = r_off.inv()
     pos_t, rot_t = inv.apply(pos - off), inv * rot  # tool in torso
     t_ns = T0 + np.rint((t + lead_s) * 1e9).astype(np.int64)
-    keep = np.ones(len(t), bool) if gap is None else ~((np.arange(len(t)) >= gap[0]) & (np.arange(len(t)) < gap[1]))
+    keep = np.ones(len(t), bool)
+    for i, j in ([gap] if gap is not None else []) + list(gaps):
+        keep[i:j] = False
     tool = Motion("torso", "tool", t_ns[keep], pos_t[keep], rot_t[keep])
     torso = Motion("base_link", "torso", t_ns[:1], [off], Rotation.from_quat([r_off.as_quat()]))
     joints = T0 + np.arange(0, int((t[-1] + lead_s) * 100) + 1) * 10_000_000
-    write_tf_log(path, kind, tf=[tool], static=[torso], poses={"/tool_pose": tool}, joint_t_ns=joints)
+    extra = ({"transforms": {"/tool_tf": tool}, "pose_covs": {"/tool_pose_cov": tool}, "odometry": {"/tool_odom": tool}}
+             if topics else {})
+    write_tf_log(path, kind, tf=[tool], static=[torso], poses={"/tool_pose": tool}, joint_t_ns=joints, meta=meta,
+                 **extra)
     return path, t, pos, rot

@@ -118,7 +118,8 @@ def test_estimate_door_from_tf_meets_the_accuracy_target_and_feeds_plan_path(tmp
     assert d["fit"] == "pose-aided" and d["pose_source"] == "/tf base_link -> tool"
     assert abs(d["radius_m"] - RADIUS) <= 8e-3
     assert np.hypot(*(np.array(d["hinge_in_base_m"]) - HINGE_B)) <= 10e-3
-    assert d["knob_height_m"] == pytest.approx(KNOB_Z - ROBOT.arm.mount[2], abs=1e-3)
+    assert d["knob_height_m"] == pytest.approx(KNOB_Z, abs=1e-3)  # in the base frame, not above the robot's mount
+    assert d["knob_height_above_floor_m"] is None  # the floor is not in the recorded frames
     assert d["window_s"][0] == pytest.approx(1.0, abs=1e-6)  # the log's time origin: the first joint state
     assert d["grasp_check"]["rigid"] and d["door_angle_end_deg"] == pytest.approx(15.0, abs=0.3)
     assert d["ci95"]["radius_m"][0] < RADIUS < d["ci95"]["radius_m"][1]
@@ -191,7 +192,7 @@ def test_gaps_in_the_pose_stream_are_reported(tmp_path):
     for args in (["--ee-frame", "tool"], ["--ee-topic", "/tool_pose"]):
         res = _run(["estimate-door", str(path), *args])
         assert res.exit_code == 3, res.output
-        assert "1 gap(s)" in res.stderr and "4.962-7.519 s (from its first stamp)" in res.stderr
+        assert "1 gap(s)" in res.stderr and "5.962-8.519 s (2.556 s long)" in res.stderr  # on the log's time base
 
 
 def test_broken_chain_says_where_it_breaks(tmp_path):

@@ -3,6 +3,7 @@ message with rosbags' writers: ROS1 bags and ROS2 MCAP files."""
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -16,6 +17,8 @@ from scipy.spatial.transform import Rotation
 TF = "tf2_msgs/msg/TFMessage"
 TS = "geometry_msgs/msg/TransformStamped"
 PS = "geometry_msgs/msg/PoseStamped"
+PWCS = "geometry_msgs/msg/PoseWithCovarianceStamped"
+ODOM = "nav_msgs/msg/Odometry"
 JS = "sensor_msgs/msg/JointState"
 
 
@@ -50,11 +53,31 @@ def _pose(T, ns, m, k, ros1):
     return T[PS](header=_header(T, ns, m.parent, ros1), pose=pose)
 
 
-def write_tf_log(path, kind="ros1", tf=(), static=(), poses=None, transforms=None, joint_t_ns=None):
+def _with_covariance(T, ns, m, k, ros1):
+    cov = np.diag([1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6]).ravel()
+    return T["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(T, ns, m, k, ros1).pose, covariance=cov)
+
+
+def _pose_cov(T, ns, m, k, ros1):
+    return T[PWCS](header=_header(T, ns, m.parent, ros1), pose=_with_covariance(T, ns, m, k, ros1))
+
+
+def _odometry(T, ns, m, k, ros1):
+    zero = T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+    twist = T["geometry_msgs/msg/TwistWithCovariance"](twist=T["geometry_msgs/msg/Twist"](linear=zero, angular=zero),
+                                                       covariance=np.zeros(36))
+    return T[ODOM](header=_header(T, ns, m.parent, ros1), child_frame_id=m.child,
+                   pose=_with_covariance(T, ns, m, k, ros1), twist=twist)
+
+
+def write_tf_log(path, kind="ros1", tf=(), static=(), poses=None, transforms=None, joint_t_ns=None,
+                 pose_covs=None, odometry=None, meta=None):
     """Write a log at ``path`` (``kind`` "ros1" or "mcap") holding ``/tf`` (the ``tf`` motions,
     one message per stamp of each), ``/tf_static`` (``static`` motions, one sample each),
-    ``poses`` {topic: Motion} as PoseStamped, ``transforms`` {topic: Motion} as TransformStamped
-    and, with ``joint_t_ns``, a one-joint ``/joint_states``. Returns ``path``."""
+    ``poses`` {topic: Motion} as PoseStamped, ``transforms`` {topic: Motion} as TransformStamped,
+    ``pose_covs`` as PoseWithCovarianceStamped, ``odometry`` as nav_msgs/Odometry (child frame:
+    the motion's child), with ``joint_t_ns`` a one-joint ``/joint_states`` and with ``meta`` (a
+    dict) the ``/mrrtool/meta`` document ``{"meta": meta}`` at the first stamp. Returns ``path``."""
     ros1 = kind == "ros1"
     store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)  # a fresh store
     if ros1:  # Noetic's stock store has no tf2_msgs
@@ -71,9 +94,16 @@ def write_tf_log(path, kind="ros1", tf=(), static=(), poses=None, transforms=Non
         msgs += [(int(ns), topic, PS, _pose(T, ns, m, k, ros1)) for k, ns in enumerate(m.t_ns)]
     for topic, m in (transforms or {}).items():
         msgs += [(int(ns), topic, TS, _transform(T, ns, m, k, ros1)) for k, ns in enumerate(m.t_ns)]
+    for topic, m in (pose_covs or {}).items():
+        msgs += [(int(ns), topic, PWCS, _pose_cov(T, ns, m, k, ros1)) for k, ns in enumerate(m.t_ns)]
+    for topic, m in (odometry or {}).items():
+        msgs += [(int(ns), topic, ODOM, _odometry(T, ns, m, k, ros1)) for k, ns in enumerate(m.t_ns)]
     for k, ns in enumerate(joint_t_ns if joint_t_ns is not None else []):
         msgs.append((int(ns), "/joint_states", JS, T[JS](header=_header(T, ns, "", ros1), name=["j1"],
                     position=np.array([0.01 * k]), velocity=np.zeros(1), effort=np.zeros(1))))
+    if meta is not None:
+        first = min(m[0] for m in msgs)
+        msgs.append((first, "/mrrtool/meta", "std_msgs/msg/String", T["std_msgs/msg/String"](data=json.dumps({"meta": meta}))))
     msgs.sort(key=lambda x: x[0])
     ser = store.serialize_ros1 if ros1 else store.serialize_cdr
     path = Path(path)

@@ -7,7 +7,7 @@ import math
 import click
 
 from .. import analyses
-from ..door_source import OPTIONS
+from ..door_source import OPTIONS, PoseDoorEstimate
 from ..output import dumps
 from ._base import Command
 from ._common import check_plot_path, emit_json, flag_hints, info, log_options, robot_option, warn, write_output, write_plot
@@ -78,7 +78,8 @@ def _human(est) -> str:
         f"arc {est.arc_deg:.2f} deg)",
         f"  {'grasp pose from':<26}{est.pose_source}",
         row("radius r", est.radius, "radius_m"),
-        row("knob height h (above {O})", est.knob_height, "knob_height_m"),
+        row("knob height h (in base frame)" if isinstance(est, PoseDoorEstimate) else "knob height h (above {O})",
+            est.knob_height, "knob_height_m"),
         row("hinge in base x", est.hinge_in_base[0], "hinge_in_base_x_m"),
         row("hinge in base y", est.hinge_in_base[1], "hinge_in_base_y_m"),
         f"  {'(x1, y1) in {G}':<26}{x1:>10.4f} {y1:.4f} m",

@@ -3,10 +3,12 @@ rosbag2 folders, bare ``.db3`` / ``.mcap``); the maths on them is ``tf.py``.
 
 ``read_transforms`` collects every transform: ``tf2_msgs/TFMessage`` topics (``/tf``,
 ``/tf_static``, and the ROS1 ``tf/tfMessage``) and ``geometry_msgs/TransformStamped`` topics,
-one edge per (parent, child) pair, into a ``TransformGraph``; ``pose_stream`` reads one
-``PoseStamped`` or ``TransformStamped`` topic as a ``PoseTrack``; ``base_track`` gives planar base
-samples (x, y, yaw) from a chain such as odom -> base_link, and ``base_from_tf`` the ``base``
-signal of a log from it. Stamps are the header stamps (the log time when a header has none).
+one edge per (parent, child) pair, into a ``TransformGraph``; ``pose_edge`` reads one pose topic
+(``POSE_TYPES``: ``PoseStamped``, ``PoseWithCovarianceStamped``, ``TransformStamped``,
+``nav_msgs/Odometry``) into an ``Edge`` and ``pose_stream`` as a ``PoseTrack``; ``base_track``
+gives planar base samples (x, y, yaw) from a chain such as odom -> base_link, and
+``base_from_tf`` the ``base`` signal of a log from it. Stamps are the header stamps (the log
+time when a header has none).
 """
 
 from __future__ import annotations
@@ -19,12 +21,18 @@ from ..errors import BadInput
 from ..log import BASE_FIELDS
 from .container import Container, find_topic
 from .errors import one_line
-from .signals import FIELD_ERRORS, TF_TYPES, Samples, get_field, stamp_ns
-from .tf import BASE_CHILDREN, BASE_PARENTS, Edge, PoseTrack, TransformGraph, base_frames, check_gaps, frame_name, planar
+from .signals import BASE_TYPES, FIELD_ERRORS, ODOMETRY, TF_TYPES, Samples, get_field, stamp_ns
+from .tf import BASE_CHILDREN, BASE_PARENTS, Edge, PoseTrack, TransformGraph, base_frames, frame_name, planar, stream_track
 from .topics import DEFAULT, Source
 
 TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+#: pose topic types -> the path to their geometry_msgs/Pose (or Transform), as for the base signal
+#: (Odometry and PoseWithCovarianceStamped hold a PoseWithCovariance, whose ``pose`` it is)
+POSE_TYPES = {t: BASE_TYPES[t] for t in (POSE_STAMPED, "geometry_msgs/msg/PoseWithCovarianceStamped",
+                                        TRANSFORM_STAMPED, ODOMETRY)}
+#: the types whose ``child_frame_id`` names the posed frame (else the topic does)
+CHILD_FRAME_TYPES = (TRANSFORM_STAMPED, ODOMETRY)
 
 
 def read_transforms(cont: Container, source: str) -> TransformGraph:
@@ -48,35 +56,41 @@ def read_transforms(cont: Container, source: str) -> TransformGraph:
                 rows.setdefault(key, []).append((stamp_ns(tr, log_ns), topic.name, row))
                 if "static" in topic.name:
                     statics.add(key)
-    return TransformGraph((Edge.from_samples(key, samples, key in statics, source) for key, samples in rows.items()), source)
+    return TransformGraph((Edge.from_samples(key, samples, key in statics) for key, samples in rows.items()), source)
 
 
-def pose_stream(cont: Container, source: str, topic_name: str) -> PoseTrack:
-    """A ``PoseStamped`` or ``TransformStamped`` topic as a ``PoseTrack`` (parent: the header's
-    frame, child: the topic or ``child_frame_id``); gaps are refused as in ``chain``."""
-    from scipy.spatial.transform import Rotation
-
+def pose_edge(cont: Container, source: str, topic_name: str) -> Edge:
+    """A pose topic (``POSE_TYPES``) as an ``Edge``: parent the header's frame, child the
+    ``child_frame_id`` (TransformStamped, Odometry) or the topic; nothing checked but the type and
+    the fields (``tf.stream_track`` checks what a window uses)."""
     topic = find_topic(cont.topics, topic_name)
-    poses = sorted(t.name for t in cont.topics.values() if t.msgtype in (POSE_STAMPED, TRANSFORM_STAMPED))
-    if topic is None or topic.msgtype not in (POSE_STAMPED, TRANSFORM_STAMPED):
+    poses = sorted(t.name for t in cont.topics.values() if t.msgtype in POSE_TYPES)
+    if topic is None or topic.msgtype not in POSE_TYPES:
         found = "no such topic" if topic is None else f"it is {topic.msgtype}"
-        raise BadInput(f"{source}: pose topic {topic_name!r}: expected geometry_msgs/PoseStamped or "
-                       f"TransformStamped, {found}; pose topics present: {', '.join(poses) or 'none'}")
+        raise BadInput(f"{source}: pose topic {topic_name!r}: expected geometry_msgs/PoseStamped, "
+                       f"PoseWithCovarianceStamped, TransformStamped or nav_msgs/Odometry, {found}; "
+                       f"pose topics present: {', '.join(poses) or 'none'}")
+    path = POSE_TYPES[topic.msgtype]
+    trans, rot = ("translation", "rotation") if path == ("transform",) else ("position", "orientation")
     stamped, frame, child = [], "", topic.name
     for msg, log_ns in _messages(cont, topic, source):
         try:
-            if topic.msgtype == POSE_STAMPED:
-                row = _transform_row(get_field(msg, "pose"), "position", "orientation")
-            else:
-                row = _transform_row(get_field(msg, "transform"), "translation", "rotation")
+            row = _transform_row(get_field(msg, *path), trans, rot)
+            if topic.msgtype in CHILD_FRAME_TYPES:
                 child = frame_name(get_field(msg, "child_frame_id")) or child
             frame = frame or frame_name(get_field(msg, "header", "frame_id"))
         except FIELD_ERRORS as err:
             raise BadInput(f"{source}: {topic.name}: a message lacks a field: {one_line(err)}") from None
         stamped.append((stamp_ns(msg, log_ns), topic.name, row))
-    edge = Edge.from_samples((frame, child), stamped, False, source)
-    check_gaps(edge.t_ns, f"{source}: pose topic {topic.name}")
-    return PoseTrack(frame, child, edge.t_ns, edge.position, Rotation.from_quat(edge.quat), source)
+    if not stamped:
+        raise BadInput(f"{source}: pose topic {topic.name} holds no message")
+    return Edge.from_samples((frame, child), stamped, False, f"pose topic {topic.name}")
+
+
+def pose_stream(cont: Container, source: str, topic_name: str, **over: Any) -> PoseTrack:
+    """A pose topic (``POSE_TYPES``) as a ``PoseTrack`` (``pose_edge``), checked as a chain's
+    moving edge; ``over``: ``window``, ``t0_ns``, ``max_gap`` of ``tf.stream_track``."""
+    return stream_track(pose_edge(cont, source, topic_name), source, **over)
 
 
 def base_track(cont: Container, source: str, parent: str | None = None, child: str | None = None
