@@ -6,6 +6,8 @@ A profile is a TOML file (docs/cli.md, "Profiles")::
     name = "franka"
     description = "..."
     required = ["q"]                       # signals the log must carry under this profile
+    joints = ["panda_joint1", "panda_joint2"]   # names of JointState values that come without names
+    types = ["franka_msgs/msg/FrankaState"]    # message types only this stack publishes (inspect suggests it)
     [topics]                               # signal = "TOPIC[:FIELD]" or a list of alternatives
     q = ["/franka_state_controller/franka_states:q", "/joint_states:position"]
     [torques.tau_cmd]
@@ -59,6 +61,8 @@ class Profile:
     required: tuple[str, ...] = ()
     torques: dict[str, TorqueSide] = field(default_factory=dict)
     source: str = ""
+    joints: tuple[str, ...] = ()  # the joint names of JointState messages that carry none, in order
+    types: tuple[str, ...] = ()  # message types (pkg/msg/Name) that only this stack publishes
 
     @property
     def origin(self) -> str:
@@ -101,9 +105,10 @@ def parse_profile(text: str, source: str = "<profile>") -> Profile:
         doc = tomllib.loads(text)
     except (ValueError, RecursionError) as err:
         raise BadInput(f"{source}: not valid TOML: {err}") from None
-    unknown = sorted(set(doc) - {"name", "description", "required", "topics", "torques"})
+    unknown = sorted(set(doc) - {"name", "description", "required", "topics", "torques", "joints", "types"})
     if unknown:
-        raise BadInput(f"{source}: unknown key(s) {unknown}; expected name, description, required, topics, torques")
+        raise BadInput(f"{source}: unknown key(s) {unknown}; expected name, description, required, topics, torques, "
+                       "joints, types")
     name = doc.get("name")
     if not isinstance(name, str) or not name:
         raise BadInput(f"{source}: name must be a non-empty string, got {name!r}")
@@ -115,7 +120,21 @@ def parse_profile(text: str, source: str = "<profile>") -> Profile:
     if not isinstance(required, list) or any(r not in topics for r in required):
         raise BadInput(f"{source}: required must list signals of [topics] ({', '.join(topics) or 'none'}), "
                        f"got {required!r}")
-    return Profile(name, description, topics, tuple(required), _torques(doc.get("torques", {}), source), source)
+    return Profile(name, description, topics, tuple(required), _torques(doc.get("torques", {}), source), source,
+                   _names(doc, "joints", source), _names(doc, "types", source))
+
+
+def _names(doc: dict, key: str, source: str) -> tuple[str, ...]:
+    """``joints`` (unique joint names) or ``types`` (message types): a list of non-empty strings."""
+    value = doc.get(key, [])
+    if (not isinstance(value, list) or any(not isinstance(v, str) or not v.strip() for v in value)
+            or len(set(value)) != len(value)):
+        raise BadInput(f"{source}: {key} must be a list of distinct non-empty strings, got {value!r}")
+    if key == "types":
+        bad = [v for v in value if len(v.split("/")) not in (2, 3)]
+        if bad:
+            raise BadInput(f"{source}: types: {bad[0]!r} is not a message type (pkg/msg/Name or pkg/Name)")
+    return tuple(value)
 
 
 def _topics(table: object, source: str) -> dict[str, tuple[str, ...]]:

@@ -1,7 +1,10 @@
 """What is in a log file: ``mrrtool inspect`` (docs/cli.md).
 
-Reads the raw streams (``read_raw``) so that a file with problems — non-finite samples, gaps,
-out-of-order stamps, joint-name mismatches — is still described: problems are reported, not raised.
+Reads the raw streams (``read_raw(..., describe=True)``) so that a file with problems — non-finite
+samples, gaps, out-of-order stamps, joint-name mismatches, several topics that could carry one
+signal, a profile's missing topic, a joint count the robot does not have — is still described:
+problems are reported, not raised. A message type that a built-in profile reads (its ``types``)
+is named as a suggestion when that profile is not in use.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ from .errors import BadInput
 from .io import READER_KEYS, build_log, read_raw
 from .io.align import Stream
 from .io.errors import UnsortedTimestamps
+from .io.signals import normalize_type
+from .profiles import BUILTIN_PROFILES, load_profile
 from .results import envelope
 from .robot import RobotModel
 
@@ -45,6 +50,11 @@ class LogSummary:
     compression: str = ""
     sources: dict[str, dict] = field(default_factory=dict)  # signal -> {"topic", "origin"}
     profile: str | None = None
+    #: signals left unread because several topics could carry them: one entry per candidate,
+    #: {"signal", "topic", "type", "field", "why", "mapping"} (``mapping``: the ``topics=`` entry)
+    ambiguous: list[dict] = field(default_factory=list)
+    #: built-in profiles that read a message type of the file: {"profile", "topic", "type", "description"}
+    suggested_profiles: list[dict] = field(default_factory=list)
 
     @property
     def integrity(self) -> str:
@@ -72,8 +82,9 @@ class LogSummary:
             file_start=span[0] if span else None, file_end=span[1] if span else None,
             unix_time=is_unix_time(self.t0_ns), start_ns=self.t0_ns, start=self.start_time,
             duration_s=self.duration_s, samples=self.n_samples, topics=self.topics, profile=self.profile,
-            joint_names=list(self.joint_names), signals=self.signals, sources=self.sources, gaps=self.gaps,
-            nonfinite=self.nonfinite, problems=self.problems, notes=self.notes,
+            joint_names=list(self.joint_names), signals=self.signals, sources=self.sources,
+            ambiguous=[dict(c) for c in self.ambiguous], suggested_profiles=[dict(p) for p in self.suggested_profiles],
+            gaps=self.gaps, nonfinite=self.nonfinite, problems=self.problems, notes=self.notes,
             truth=self.truth, recorded_meta=self.recorded_meta, integrity=self.integrity,
         )
         return out
@@ -121,14 +132,48 @@ def integrity(fmt: str, source: str) -> str:
     return "gzip CRC checked (CSV)" if source.endswith(".gz") else "no checksums (CSV)"
 
 
+def ambiguity(meta: dict) -> tuple[list[dict], list[str]]:
+    """The candidates of the signals left unread (``meta["ambiguous"]``), each with the
+    ``topics=`` entry that picks it, and one problem line per signal."""
+    choices = [dict(c, mapping=f"{c['signal']}={c['topic']}:{c['field']}") for c in meta.get("ambiguous", [])]
+    by_signal: dict[str, list[dict]] = {}
+    for c in choices:
+        by_signal.setdefault(c["signal"], []).append(c)
+    groups: dict[tuple, list[str]] = {}  # signals with the same candidates share one line
+    for signal, cands in by_signal.items():
+        groups.setdefault(tuple((c["topic"], c["type"], c["why"]) for c in cands), []).append(signal)
+    problems = []
+    for topics, signals in groups.items():
+        listed = ", ".join(f"{topic} ({kind})" for topic, kind, _ in topics)
+        why = "" if topics[0][2] == "found by type" else f", {topics[0][2]}"
+        problems.append(f"{', '.join(signals)}: {len(topics)} topics could carry {'them' if len(signals) > 1 else 'it'} "
+                        f"({listed}{why}); not read until one is chosen")
+    return choices, problems
+
+
+def profile_suggestions(topics: list[dict], used: str | None) -> list[dict]:
+    """The built-in profiles (other than ``used``) that read a message type among ``topics``."""
+    found = []
+    for name in BUILTIN_PROFILES:
+        if name == used:
+            continue
+        profile = load_profile(name)
+        types = {normalize_type(t) for t in profile.types}
+        found += [{"profile": name, "topic": t["topic"], "type": t["type"], "description": profile.description}
+                  for t in topics if normalize_type(str(t.get("type", ""))) in types]
+    return found
+
+
 def summarize(path, robot: RobotModel | None = None, topics: dict | None = None,
               profile: str | None = None) -> LogSummary:
     """Describe a log: size, compression, span, messages, format, start, duration, topics (type,
-    count, rate), joints, signals and where each came from, gaps, non-finite samples."""
-    raw = read_raw(path, robot, topics, profile=profile)
+    count, rate), joints, signals and where each came from, gaps, non-finite samples; signals
+    several topics could carry (``ambiguous``, not read) and built-in profiles that read one of
+    the file's message types (``suggested_profiles``)."""
+    raw = read_raw(path, robot, topics, profile=profile, describe=True)
     meta = raw.meta
     streams = raw.streams
-    problems: list[str] = []
+    choices, problems = ambiguity(meta)
     n_samples, duration, notes = 0, 0.0, []
     joint_names: tuple[str, ...] = ()
     try:
@@ -156,6 +201,8 @@ def summarize(path, robot: RobotModel | None = None, topics: dict | None = None,
         compression=compression,
         sources=signal_sources(meta),
         profile=meta.get("profile"),
+        ambiguous=choices,
+        suggested_profiles=profile_suggestions(list(meta.get("topics", [])), meta.get("profile")),
         source=str(meta.get("source", path)),
         format=fmt,
         t0_ns=raw.t0_ns,

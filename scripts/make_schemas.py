@@ -2,7 +2,9 @@
 
     .venv/bin/python scripts/make_schemas.py [--out docs/schemas]
 
-Runs the commands (``RUNS``) on the bundled samples, as a user would, and infers each schema
+Runs the commands (``RUNS``) on the bundled samples, as a user would (and ``inspect`` on one
+file written here, ``ambiguous_bag``: three JointState topics without joint names and a franka_ros
+FrankaState, so that ``ambiguous`` and ``suggested_profiles`` have items), and infers each schema
 from the real documents (``mrrtool.schema.infer``): every key, its JSON type, whether it is
 always there or can be null. Units and meanings come from the field tables of docs/cli.md
 ("JSON schema reference"). Writes ``NAME.schema.json`` per schema and ``README.md``, the field
@@ -32,6 +34,7 @@ RUNS = [
     ("mrrtool.inspect/2", ["inspect", S + "fault-free.csv.gz", "--json"]),
     ("mrrtool.inspect/2", ["inspect", S + "formats/fault-free-excerpt.mcap", "--json"]),
     ("mrrtool.inspect/2", ["inspect", S + "door-task.csv.gz", "--json"]),
+    ("mrrtool.inspect/2", ["inspect", "AMBIGUOUS", "--json"]),
     ("mrrtool.friction/2", ["identify-friction", S + "friction-sweep.csv.gz", "--json"]),
     ("mrrtool.friction/2", ["identify-friction", S + "friction-sweep.csv.gz", "--method", "filtered", "--json"]),
     ("mrrtool.replay/1", ["replay-controller", S + "fault-free.csv.gz", "--json"]),
@@ -52,10 +55,56 @@ RUNS = [
 ]
 
 
+def ambiguous_bag(folder: Path) -> Path:
+    """A ROS2 MCAP whose three JointState topics (no joint names) could each carry q, dq, tau_s,
+    with a franka_ros FrankaState topic (its definition from tests/data/franka_msgs)."""
+    import numpy as np
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    from rosbags.typesys.base import Nodetype
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    msgs = REPO / "tests" / "data" / "franka_msgs"
+    store.register({**get_types_from_msg((msgs / "Errors.msg").read_text(), "franka_msgs/msg/Errors"),
+                    **get_types_from_msg((msgs / "FrankaState.msg").read_text(), "franka_msgs/msg/FrankaState")})
+    T = store.types
+
+    def zeros(msgtype: str):  # a message of zeros (its header at stamp 0)
+        fields = {}
+        for name, (kind, detail) in store.fielddefs[msgtype][1]:
+            if kind == Nodetype.NAME:
+                fields[name] = zeros(detail)
+            elif kind == Nodetype.ARRAY:
+                fields[name] = np.zeros(detail[1], dtype=np.float64 if detail[0][1][0] == "float64" else np.uint8)
+            elif kind == Nodetype.SEQUENCE:
+                fields[name] = []
+            else:
+                fields[name] = {"bool": False, "string": ""}.get(detail[0], 0.0 if "float" in detail[0] else 0)
+        return T[msgtype](**fields)
+
+    path = folder / "ambiguous"
+    js, fs = "sensor_msgs/msg/JointState", "franka_msgs/msg/FrankaState"
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {t: w.add_connection(t, js, typestore=store) for t in ("/left/joint_states", "/right/joint_states",
+                                                                       "/mobile_base/joint_states")}
+        franka = w.add_connection("/franka_state_controller/franka_states", fs, typestore=store)
+        for i in range(10):
+            ns = 1_700_000_000 * 10**9 + i * 10**7
+            header = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9,
+                                                                                     nanosec=ns % 10**9), frame_id="")
+            for conn in conns.values():
+                msg = T[js](header=header, name=[], position=np.full(2, 0.1 * i), velocity=np.zeros(2),
+                            effort=np.zeros(0))
+                w.write(conn, ns, store.serialize_cdr(msg, js))
+            w.write(franka, ns, store.serialize_cdr(zeros(fs), fs))
+    return path
+
+
 def run(argv: list[str], door: str | None, folder: Path) -> dict:
     """The document one command line writes (stdout, or the file at OUT)."""
     out = folder / f"out{len(list(folder.iterdir()))}"
     args = [str(out) + a[3:] if a.startswith("OUT") else door if a == "DOOR" else a for a in argv]
+    args = [str(ambiguous_bag(folder)) if a == "AMBIGUOUS" else a for a in args]
     res = CliRunner().invoke(cli, args, catch_exceptions=False)
     if res.exit_code not in (0, 1):
         raise SystemExit(f"mrrtool {' '.join(args)}: exit {res.exit_code}: {res.output}")

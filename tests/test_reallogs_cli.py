@@ -1,5 +1,6 @@
 """Real logs on the command line: signals found by type (said on stderr), ambiguous topics and bad
-profiles refused in one line with the exit code, ``profile list|show``, and what ``inspect`` says."""
+profiles refused in one line with the exit code (``inspect`` describes them instead), ``profile
+list|show``, and what ``inspect`` says."""
 
 from __future__ import annotations
 
@@ -39,13 +40,17 @@ def test_found_by_type_is_said_on_stderr_in_one_line(external, tmp_path):
 
 
 def test_ambiguous_topics_exit_3_with_the_exact_flags(tmp_path):
+    """An analysis refuses the ambiguity naming the flags; inspect describes it (exit 0)."""
     store = franka_store(Stores.ROS1_NOETIC)
     topics = robot_topics(store)
     topics["/gps/odom"] = (ODOM, [(int(t), odometry(store, t, 5.0, 5.0, 0.0)) for t in T_NS])
     path = write_bag(tmp_path / "two.bag", store, topics)
-    line = one_line_error(run("inspect", path), 3)
+    line = one_line_error(run("convert", path, tmp_path / "two.csv"), 3)
     assert line.endswith("choose one: --topic base=/gps/odom or --topic base=/robot/odom")
     assert str(path) in line
+    described = run("inspect", path)
+    assert described.exit_code == 0, described.output
+    assert "  base             /gps/odom" in described.stdout and "--topic base=/gps/odom:pose" in described.stdout
     assert run("inspect", path, "--topic", "base=/gps/odom").exit_code == 0
 
 
@@ -54,8 +59,10 @@ def test_unknown_profile_exits_2_and_absent_profile_topic_exits_3(external):
     assert "--profile" in line and "'nope' is neither a built-in profile (mrrtool, ros2_control, franka)" in line
     line = one_line_error(run("detect-faults", external / FAKE, "--profile", "nope"), 2)
     assert "--profile" in line
-    line = one_line_error(run("inspect", external / FAKE, "--profile", "franka"), 3)
+    line = one_line_error(run("convert", external / FAKE, "-", "--profile", "franka"), 3)
     assert "profile franka needs q from /franka_state_controller/franka_states:q" in line
+    described = run("inspect", external / FAKE, "--profile", "franka")  # described, not refused
+    assert described.exit_code == 0 and "problem    skipped: q: profile franka needs q from" in described.stdout
 
 
 def test_profile_list_and_show():

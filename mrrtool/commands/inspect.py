@@ -20,7 +20,9 @@ def command(log_path, robot_spec, topic_specs, profile, as_json):
     """Describe a log: size, compression, start and end (UTC when the stamps are Unix time),
     messages, format, topics (type, count, rate), joints, signals per joint and where each came
     from (default name, found by type, mapped by the user, robot file, profile), gaps and
-    non-finite samples.
+    non-finite samples. A signal several topics could carry is listed with the --topic flag
+    that picks each (exit 0: the file is described, not refused); a message type a built-in
+    profile reads suggests its --profile.
 
     \b
     Example:
@@ -31,7 +33,12 @@ def command(log_path, robot_spec, topic_specs, profile, as_json):
     with flag_hints():
         summary = summarize(log_path, optional_robot(robot_spec), parse_topic_options(topic_specs), profile)
     if as_json:
-        emit_json(summary.to_dict())
+        doc = summary.to_dict()
+        for choice in doc["ambiguous"]:
+            choice["flag"] = _topic_flag(choice)
+        for suggestion in doc["suggested_profiles"]:
+            suggestion["flag"] = f"--profile {suggestion['profile']}"
+        emit_json(doc)
         return 0
     s = summary
     click.echo(f"file       {s.source}")
@@ -61,6 +68,12 @@ def command(log_path, robot_spec, topic_specs, profile, as_json):
         click.echo("sources")
         for signal, src in s.sources.items():
             click.echo(f"  {signal:16s} {src['topic']:48s} {src['origin']}")
+    if s.ambiguous:
+        click.echo("ambiguous  (not read: several topics could carry the signal; pick one with its flag)")
+        for c in s.ambiguous:
+            click.echo(f"  {c['signal']:16s} {c['topic']:48s} {_topic_flag(c)}  ({c['type']})")
+    for p in s.suggested_profiles:
+        click.echo(f"suggest    --profile {p['profile']}: {p['topic']} is {p['type']} ({p['description']})")
     if s.truth:
         click.echo(f"truth      {', '.join(s.truth)}")
     for signal, g in s.gaps.items():
@@ -72,6 +85,11 @@ def command(log_path, robot_spec, topic_specs, profile, as_json):
     for problem in s.problems:
         click.echo(f"problem    {problem}")
     return 0
+
+
+def _topic_flag(choice: dict) -> str:
+    """``--topic SIGNAL=TOPIC:FIELD``: the flag that reads ``choice``'s signal from its topic."""
+    return f"--topic {choice['mapping']}"
 
 
 def _size(n: int) -> str:

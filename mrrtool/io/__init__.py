@@ -32,6 +32,7 @@ private writer state is ``rosbags_internals.py``. Errors: ``BadInput`` naming th
 from __future__ import annotations
 
 import contextlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -41,7 +42,7 @@ from ..output import atomic_path
 from ..profiles import Profile, load_profile
 from ..robot import RobotModel
 from .align import READER_KEYS, RawLog, Stream, build_log
-from .columns import merge_columns, split_topics
+from .columns import ColumnPattern, merge_columns, parse_patterns, split_topics
 from .container import Progress
 from .detect import MCAP_MAGIC, ROS1_MAGIC, SQLITE_MAGIC, detect_format, write_format
 from .topics import topic_map
@@ -51,7 +52,8 @@ if TYPE_CHECKING:
 
 
 def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
-             *, profile: str | Profile | None = None, progress: Progress | None = None) -> RawLog:
+             *, profile: str | Profile | None = None, progress: Progress | None = None,
+             columns: Sequence[str] | None = None, describe: bool = False) -> RawLog:
     """The streams of a log as found in the file, before alignment.
 
     Parameters
@@ -71,6 +73,13 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     progress : callable, optional
         ``callback(messages_done, messages_total)`` for bag/MCAP reads
         (``mrrtool.progress.progress_bar`` draws one on a terminal).
+    columns : sequence of str, optional
+        Column patterns of a plain CSV, ``PATTERN:SIGNAL`` with ``{i}`` (the joint's index) or
+        ``{joint}`` (its name): ``["actual_q_{i}:q", "actual_qd_{i}:dq"]`` (``columns.py``).
+    describe : bool
+        Describe rather than refuse (``inspect``): a signal several topics could carry is not
+        read and its candidates are listed in ``meta["ambiguous"]``; a profile's missing topic
+        and a joint-count mismatch of JointStates without names go to ``meta["skipped"]``.
 
     Returns
     -------
@@ -88,12 +97,18 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     JointOrderUnknown
         A ``Float64MultiArray`` topic is mapped and no ``robot`` gives the joint order.
     AmbiguousTopic
-        A default topic is absent and several topics of a type that carries the signal exist.
+        A default topic is absent and several topics of a type that carries the signal exist
+        (not with ``describe``).
     ProfileTopicMissing
-        The profile requires a signal none of its topics for it is in the file.
+        The profile requires a signal none of its topics for it is in the file (not with
+        ``describe``).
+    JointCountMismatch
+        JointState messages without joint names carry another number of values than ``robot``
+        has joints (not with ``describe``).
     InvalidParameter
         ``topics`` names an unknown signal or is not ``TOPIC[:FIELD]``, or has ``JOINT:SIGNAL``
-        keys for a file that is not a plain CSV; ``profile`` is unknown.
+        keys for a file that is not a plain CSV; ``profile`` is unknown; ``columns`` is not a
+        list of ``PATTERN:SIGNAL`` or is given for a file that is not a plain CSV.
 
     Examples
     --------
@@ -111,24 +126,25 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     ('ros2-mcap', '/joint_states:position')
     """
     chosen = _profile(profile, robot)
+    patterns = parse_patterns(columns)
     if str(path) == "-":
-        return _read_stdin(robot, topics, chosen, progress)
+        return _read_stdin(robot, topics, chosen, progress, patterns, describe)
     fmt = detect_format(path)
     if fmt == "csv":
-        return _read_csv(path, robot, topics, chosen)
+        return _read_csv(path, robot, topics, chosen, patterns=patterns)
     signal_topics, named = split_topics(topics or {})
     mapping = topic_map(signal_topics, robot.topics if robot else None)
-    _check_named_columns(named, fmt, path)
+    _check_named_columns(named, fmt, path, patterns)
     if fmt == "mcap":
         from .mcap_json import read_mcap_json
 
-        raw = read_mcap_json(Path(path), mapping, robot, progress=progress, profile=chosen)
+        raw = read_mcap_json(Path(path), mapping, robot, progress=progress, profile=chosen, describe=describe)
     else:
         from .ros_read import open_container, read_container
 
         path = Path(path)
         with open_container(path, fmt) as cont:
-            raw = read_container(cont, str(path), fmt, mapping, robot, progress, chosen)
+            raw = read_container(cont, str(path), fmt, mapping, robot, progress, chosen, describe)
     if chosen is None:
         return raw
     from .torque_side import to_log_side
@@ -152,8 +168,11 @@ def _profile(profile: str | Profile | None, robot: RobotModel | None) -> Profile
         raise BadInput(f"{robot.source or robot.name}: profile {err.problem}") from None
 
 
-def _check_named_columns(named: dict, fmt: str, path: str | Path) -> None:
-    """``JOINT:SIGNAL`` keys map columns of a plain CSV; for any other file they are a mistake."""
+def _check_named_columns(named: dict, fmt: str, path: str | Path, patterns: tuple[ColumnPattern, ...] = ()) -> None:
+    """``JOINT:SIGNAL`` keys and column patterns map a plain CSV's columns; elsewhere a mistake."""
+    if patterns and fmt != "plain-csv":
+        raise InvalidParameter("columns", f"{patterns[0].spec}: a column pattern maps the columns of a plain CSV "
+                                          f"file; {path} is a {fmt} log")
     if named and fmt != "plain-csv":
         joint, cols = next(iter(named.items()))
         signal, column = next(iter(cols.items()))
@@ -166,15 +185,15 @@ STDIN_BINARY = {ROS1_MAGIC: ".bag", MCAP_MAGIC: ".mcap", SQLITE_MAGIC: ".db3"}
 
 
 def _read_csv(path: str | Path, robot: RobotModel | None, topics: dict[str, str] | None,
-              profile: Profile | None, data: bytes | None = None) -> RawLog:
+              profile: Profile | None, data: bytes | None = None, patterns: tuple[ColumnPattern, ...] = ()) -> RawLog:
     """A CSV log (``data``: the bytes of ``-`` when already read from stdin)."""
     from .csvlog import read_csv
 
     signal_topics, named = split_topics(topics or {})
     mapping = topic_map(signal_topics, robot.topics if robot else None)
     columns = merge_columns(robot.columns if robot else {}, named)
-    raw = read_csv(path, mapping, columns, robot.joint_names if robot else None, data=data)
-    _check_named_columns(named, raw.meta["format"], path)
+    raw = read_csv(path, mapping, columns, robot.joint_names if robot else None, data=data, patterns=patterns)
+    _check_named_columns(named, raw.meta["format"], path, patterns)
     if profile is not None:  # a profile names topics; CSV columns are mapped with topics=
         raw.meta["reader_notes"] = [*raw.meta.get("reader_notes", []),
                                     f"profile {profile.name} names topics and does not apply to CSV columns"]
@@ -182,7 +201,7 @@ def _read_csv(path: str | Path, robot: RobotModel | None, topics: dict[str, str]
 
 
 def _read_stdin(robot: RobotModel | None, topics: dict[str, str] | None, profile: Profile | None,
-                progress: Progress | None) -> RawLog:
+                progress: Progress | None, patterns: tuple[ColumnPattern, ...] = (), describe: bool = False) -> RawLog:
     """A log on stdin.
 
     CSV (or gzip CSV) is parsed from memory; a ROS1 bag, MCAP or sqlite3 file (told by its magic
@@ -194,12 +213,13 @@ def _read_stdin(robot: RobotModel | None, topics: dict[str, str] | None, profile
     data = sys.stdin.buffer.read()
     suffix = next((sfx for magic, sfx in STDIN_BINARY.items() if data.startswith(magic)), None)
     if suffix is None:
-        return _read_csv("-", robot, topics, profile, data=data)
+        return _read_csv("-", robot, topics, profile, data=data, patterns=patterns)
     with tempfile.TemporaryDirectory() as folder:
         spooled = Path(folder) / f"stdin{suffix}"
         spooled.write_bytes(data)
         try:
-            raw = read_raw(spooled, robot, topics, profile=profile, progress=progress)
+            raw = read_raw(spooled, robot, topics, profile=profile, progress=progress,
+                           columns=[p.spec for p in patterns], describe=describe)
         except BadInput as err:
             raise type(err)(str(err).replace(str(spooled), "stdin")) from None
     raw.meta["source"] = "-"
@@ -208,7 +228,7 @@ def _read_stdin(robot: RobotModel | None, topics: dict[str, str] | None, profile
 
 def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
              *, profile: str | Profile | None = None, sort: bool = False, progress: Progress | None = None,
-             drop_incomplete_joints: bool = False) -> JointLog:
+             drop_incomplete_joints: bool = False, columns: Sequence[str] | None = None) -> JointLog:
     """Read any supported log into a JointLog.
 
     Parameters
@@ -231,6 +251,9 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     drop_incomplete_joints : bool
         Leave out, with a note in ``meta["alignment"]``, a joint that a joint signal lacks or
         whose samples are not all finite, instead of refusing the log (``align.build_log``).
+    columns : sequence of str, optional
+        Column patterns of a plain CSV (``["actual_q_{i}:q", "actual_qd_{i}:dq"]``), as for
+        ``read_raw``.
 
     Returns
     -------
@@ -244,7 +267,7 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
         As ``read_raw``; also ``UnsortedTimestamps`` (without ``sort``) and a joint-name
         mismatch between signals.
     InvalidParameter
-        A bad ``topics`` value.
+        A bad ``topics`` or ``columns`` value.
 
     Examples
     --------
@@ -261,7 +284,7 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     >>> all(np.array_equal(b.q, log.q) and np.array_equal(b.tau_cmd, log.tau_cmd) for b in back)
     True
     """
-    raw = read_raw(path, robot, topics, profile=profile, progress=progress)
+    raw = read_raw(path, robot, topics, profile=profile, progress=progress, columns=columns)
     # a plain CSV's mapped joints are already in the robot's order, and may be a subset of it
     order = robot.joint_names if robot and "joint_columns" not in raw.meta else None
     return build_log(raw, joint_order=order, sort=sort, fresh=True, drop_incomplete_joints=drop_incomplete_joints)

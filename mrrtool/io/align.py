@@ -22,7 +22,7 @@ HELD_SIGNALS = ("mode",)
 # meta keys a reader fills in; everything else in meta was recorded and is written back
 READER_KEYS = ("source", "format", "topics", "topics_present", "alignment", "time_base",
                "topics_used", "skipped", "message_counts", "reader_notes", "signal_origins", "discovery",
-               "profile", "torque_conversion", "container", "joint_columns")
+               "profile", "torque_conversion", "container", "joint_columns", "ambiguous")
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,12 @@ offsets. The decoder therefore
 4. hands anything irregular (big-endian CDR, malformed arrays, more than ``MAX_LAYOUTS`` layouts
    in one length group) to a per-message deserialiser (rosbags) supplied by the caller.
 
+A message with an empty ``name`` array (franka_ros, many drivers) carries its values by position:
+its group is named with ``slot_names(width)`` — placeholders no real joint name equals (``Slot``) —
+and ``signals.py`` later gives the slots the joint names of the robot, the profile, ... . The width
+is the length of its position array (else velocity, else effort); an array of another length is
+counted in ``DecodeReport.bad_arrays`` and left out, as it is for a named message.
+
 ``tests/io/test_rosbag.py`` checks it against rosbags' deserialiser on every field it fills, for
 thousands of varied messages. The encoders are the inverse (same-layout messages only) and are
 used by the bag writers (``writers.py``).
@@ -40,6 +46,58 @@ FIELDS = ("position", "velocity", "effort")
 MAX_LAYOUTS = 64  # distinct layouts tried per length group before falling back per message
 CDR_LE = b"\x00\x01\x00\x00"
 _U32 = struct.Struct("<I")
+
+
+class Slot(str):
+    """The joint at 1-based ``position`` of a message that names no joints.
+
+    A ``str`` (so it fits where joint names go) that equals only another ``Slot`` of the same
+    position: no joint name read from a file can take its place in a dict or a comparison.
+    """
+
+    __slots__ = ()
+
+    @property
+    def position(self) -> int:
+        """The 1-based position of the value in its message."""
+        return int(self[1:])
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Slot) and str.__eq__(self, other)
+
+    def __ne__(self, other: object) -> bool:
+        return not self.__eq__(other)
+
+    def __hash__(self) -> int:
+        return hash((Slot, str(self)))
+
+
+_SLOTS: dict[int, tuple[Slot, ...]] = {}
+
+
+def slot_names(width: int) -> tuple[Slot, ...]:
+    """``(Slot("#1"), ..., Slot("#width"))``: the column names of ``width`` unnamed joint values."""
+    names = _SLOTS.get(width)
+    if names is None:
+        names = _SLOTS[width] = tuple(Slot(f"#{i}") for i in range(1, width + 1))
+    return names
+
+
+def is_slot(name: str) -> bool:
+    return isinstance(name, Slot)
+
+
+def slot_position(name: str) -> int:
+    """The 1-based position of a ``Slot`` name (``ValueError`` for a joint name)."""
+    if not isinstance(name, Slot):
+        raise ValueError(f"{name!r} is a joint name, not a position")
+    return name.position
+
+
+def positional_width(counts: Sequence[int]) -> int:
+    """How many joints a message without names carries: its position array's length, else its
+    velocity's, else its effort's (``counts`` in ``FIELDS`` order)."""
+    return next((int(c) for c in counts if c), 0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -218,6 +276,7 @@ class Group:
     stamp_ns: np.ndarray  # (n,) int64 header stamps
     names: tuple[str, ...]
     values: dict[str, np.ndarray]  # field -> (n, len(names)) float64, only fields carried
+    positional: bool = False  # the messages name no joints: ``names`` are ``slot_names``
 
 
 @dataclass
@@ -275,7 +334,7 @@ def decode_joint_states(batch: RawBatch, encoding: str, deserialize: Deserialize
             picked = remaining[match]
             report.layouts += 1
             report.columnar += int(picked.size)
-            groups.append(_group_from_layout(block, picked, rows[picked], layout, stamp_dtype))
+            groups.append(_group_from_layout(block, picked, rows[picked], layout, stamp_dtype, report))
             remaining = remaining[~match]
         if remaining.size:
             leftovers.append(rows[remaining])
@@ -284,17 +343,25 @@ def decode_joint_states(batch: RawBatch, encoding: str, deserialize: Deserialize
     return groups
 
 
-def _group_from_layout(block, picked, index, layout: Layout, stamp_dtype) -> Group:
+def _group_from_layout(block, picked, index, layout: Layout, stamp_dtype, report: DecodeReport) -> Group:
     sub = block[picked] if picked.size != block.shape[0] else block
     st = layout.stamp
     sec = np.ascontiguousarray(sub[:, st : st + 4]).view(stamp_dtype)[:, 0].astype(np.int64)
     nsec = np.ascontiguousarray(sub[:, st + 4 : st + 8]).view("<u4")[:, 0].astype(np.int64)
-    k = len(layout.names)
+    names: tuple[str, ...] = layout.names
+    k = len(names)
+    positional = not k
+    if positional:  # no joint names: the values by position
+        k = positional_width([count for _, count in layout.arrays])
+        names = slot_names(k)
     values = {}
     for name, (off, count) in zip(FIELDS, layout.arrays):
         if count and count == k:
             values[name] = np.ascontiguousarray(sub[:, off : off + 8 * count]).view("<f8")
-    return Group(np.asarray(index, dtype=np.int64), sec * 1_000_000_000 + nsec, layout.names, values)
+        elif count:
+            report.bad_arrays[name] = report.bad_arrays.get(name, 0) + int(sub.shape[0])
+    return Group(np.asarray(index, dtype=np.int64), sec * 1_000_000_000 + nsec, names, values,
+                 positional and bool(values))
 
 
 def decode_per_message(batch: RawBatch, rows: np.ndarray, deserialize: Deserializer | None,
@@ -308,15 +375,9 @@ def decode_per_message(batch: RawBatch, rows: np.ndarray, deserialize: Deseriali
             if deserialize is None:
                 raise ValueError("no per-message deserialiser")
             msg = deserialize(raw)
-            names = tuple(str(n) for n in msg.name)
             stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-            vals = {}
-            for f in FIELDS:
-                arr = np.asarray(getattr(msg, f), dtype=np.float64)
-                if arr.size == len(names) and arr.size:
-                    vals[f] = arr
-                elif arr.size:
-                    report.bad_arrays[f] = report.bad_arrays.get(f, 0) + 1
+            names, vals = message_row(tuple(str(n) for n in msg.name),
+                                      [np.asarray(getattr(msg, f), dtype=np.float64) for f in FIELDS], report)
         except (ValueError, AttributeError, TypeError) as err:  # malformed bytes: leave the message out, say so
             report.undecodable += 1
             if not report.first_error:
@@ -325,12 +386,33 @@ def decode_per_message(batch: RawBatch, rows: np.ndarray, deserialize: Deseriali
         report.per_message += 1
         key = (names, tuple(sorted(vals)))
         by_key.setdefault(key, []).append((int(i), stamp, vals))
+    return groups_from_rows(by_key)
+
+
+def message_row(names: tuple[str, ...], arrays: Sequence[np.ndarray], report: DecodeReport
+                ) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
+    """The joint names and carried fields of one decoded message (``arrays`` in ``FIELDS``
+    order): a field whose length differs from the names (without names: from the width,
+    ``positional_width``) is counted in ``report.bad_arrays`` and left out."""
+    if not names:
+        names = slot_names(positional_width([a.size for a in arrays]))
+    vals = {}
+    for f, arr in zip(FIELDS, arrays):
+        if arr.size == len(names) and arr.size:
+            vals[f] = arr
+        elif arr.size:
+            report.bad_arrays[f] = report.bad_arrays.get(f, 0) + 1
+    return names, vals
+
+
+def groups_from_rows(by_key: dict[tuple, list]) -> list[Group]:
+    """Groups from messages decoded one by one: ``{(names, fields): [(index, stamp, {field: (K,)})]}``."""
     groups = []
     for (names, fields), items in by_key.items():
         index = np.array([it[0] for it in items], dtype=np.int64)
         stamps = np.array([it[1] for it in items], dtype=np.int64)
         values = {f: np.vstack([it[2][f] for it in items]) for f in fields}
-        groups.append(Group(index, stamps, names, values))
+        groups.append(Group(index, stamps, names, values, bool(fields) and bool(names) and is_slot(names[0])))
     return groups
 
 
@@ -343,6 +425,8 @@ class JointStateColumns:
 
     ``values[field]`` is ``(M, K)`` over the union of joint names (first-seen order); NaN where a
     message did not carry that joint; ``carried[field]`` says which messages carried the field.
+    Messages that name no joints fill the ``Slot`` columns (``slot_names``): ``unnamed`` marks
+    them (None when there are none) and ``widths`` lists how many values they carry.
     """
 
     stamp_ns: np.ndarray
@@ -350,6 +434,8 @@ class JointStateColumns:
     names: tuple[str, ...]
     values: dict[str, np.ndarray]
     carried: dict[str, np.ndarray]
+    unnamed: np.ndarray | None = None
+    widths: tuple[int, ...] = ()
 
 
 class Assembler:
@@ -371,6 +457,8 @@ class Assembler:
         self.valid = np.zeros(self.cap, dtype=bool)
         self.values: dict[str, np.ndarray] = {}
         self.carried: dict[str, np.ndarray] = {}
+        self.unnamed: np.ndarray | None = None  # allocated with the first message that names no joints
+        self.widths: set[int] = set()
 
     def _grow(self, need: int) -> None:
         if need <= self.cap:
@@ -381,9 +469,13 @@ class Assembler:
         self.valid = _resize(self.valid, cap, self.n)
         self.values = {f: _resize(v, cap, self.n) for f, v in self.values.items()}
         self.carried = {f: _resize(v, cap, self.n) for f, v in self.carried.items()}
+        if self.unnamed is not None:
+            self.unnamed = _resize(self.unnamed, cap, self.n)
         self.cap = cap
 
-    def _columns(self, names: tuple[str, ...]) -> np.ndarray:
+    def _columns(self, names: tuple[str, ...], upto: int) -> np.ndarray:
+        """The column of each name, new names appended; ``upto``: the rows written so far (the
+        current batch's included: its earlier groups may have written some)."""
         new = [n for n in names if n not in self.col]
         if new:
             for n in new:
@@ -392,8 +484,8 @@ class Assembler:
             k = len(self.names)
             for f, v in self.values.items():
                 wider = np.empty((self.cap, k))
-                wider[: self.n, : v.shape[1]] = v[: self.n]
-                wider[: self.n, v.shape[1] :] = np.nan  # the earlier messages did not carry the new joints
+                wider[:upto, : v.shape[1]] = v[:upto]
+                wider[:upto, v.shape[1] :] = np.nan  # the earlier messages did not carry the new joints
                 self.values[f] = wider
         return np.array([self.col[n] for n in names], dtype=np.int64)
 
@@ -404,13 +496,20 @@ class Assembler:
         self.valid[start : start + n] = False
         for carried in self.carried.values():
             carried[start : start + n] = False
+        if self.unnamed is not None:
+            self.unnamed[start : start + n] = False
         for g in groups:
-            cols = self._columns(g.names)
+            cols = self._columns(g.names, start + n)
             rows = g.index + start
             contiguous = g.index.size == n
             where = slice(start, start + n) if contiguous else rows
             self.stamp[where] = g.stamp_ns
             self.valid[where] = True
+            if g.positional:
+                if self.unnamed is None:
+                    self.unnamed = np.zeros(self.cap, dtype=bool)
+                self.unnamed[where] = True
+                self.widths.add(len(g.names))
             for f in g.values:
                 if f not in self.values:  # rows up to this batch's end are NaN until written
                     self.values[f] = np.empty((self.cap, len(self.names)))
@@ -453,7 +552,8 @@ class Assembler:
 
         return JointStateColumns(take(self.stamp), take(self.log), tuple(self.names),
                                  {f: take(v) for f, v in self.values.items()},
-                                 {f: take(v) for f, v in self.carried.items()})
+                                 {f: take(v) for f, v in self.carried.items()},
+                                 None if self.unnamed is None else take(self.unnamed), tuple(sorted(self.widths)))
 
 
 def _resize(a: np.ndarray, cap: int, n: int) -> np.ndarray:

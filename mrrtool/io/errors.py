@@ -69,6 +69,11 @@ class JointOrderUnknown(BadInput):
         self.detail = detail
 
 
+class JointCountMismatch(BadInput):
+    """JointState messages without joint names carry another number of values than the robot
+    model given has joints (their names come from its joints, in order)."""
+
+
 class UnsortedTimestamps(BadInput):
     """A stream has decreasing or duplicate timestamps and ``sort`` was not asked for.
 

@@ -39,6 +39,7 @@ from .mcap_chunks import chunk_compression
 from .signals import (
     CARRIERS,
     JOINT_STATE,
+    JointNaming,
     Recorded,
     Samples,
     choose_t0,
@@ -73,12 +74,14 @@ class _Channel:
 
 
 def read_mcap_json(path: Path, mapping: dict[str, Source], robot: RobotModel | None = None,
-                   progress: Progress | None = None, profile: Profile | None = None) -> RawLog:
+                   progress: Progress | None = None, profile: Profile | None = None,
+                   describe: bool = False) -> RawLog:
     """Read the mapped topics of a JSON MCAP into streams (see the module docstring).
 
     Channels whose schema names a ROS type (``nav_msgs/Odometry``, ``pkg/msg/Name``) take part
     in the search by type (``discover.py``) for absent default topics; with a ``profile`` every
-    JSON channel is kept until the profile's topics are chosen.
+    JSON channel is kept until the profile's topics are chosen. ``describe``: as for
+    ``ros_read.read_container``.
     """
     path = Path(path)
     topics = {src.topic for src in mapping.values()}
@@ -95,7 +98,7 @@ def read_mcap_json(path: Path, mapping: dict[str, Source], robot: RobotModel | N
             channels = _scan(path, wanted, seeking=False, progress=progress)
         except MCAP_ERRORS as err2:
             raise BadInput(f"{path}: cannot read MCAP (truncated or corrupt?): {one_line(err2)}") from None
-    return _streams(path, channels, mapping, robot, notes, profile)
+    return _streams(path, channels, mapping, robot, notes, profile, describe)
 
 
 def _channel_decoder(encoding: str, schema: Any) -> tuple[Callable[[bytes], Any] | None, str, str]:
@@ -189,14 +192,22 @@ def _scan(path: Path, wanted: Callable[[str, str], bool], seeking: bool, progres
 
 
 def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Source], robot: RobotModel | None,
-             notes: list[str], profile: Profile | None) -> RawLog:
+             notes: list[str], profile: Profile | None, describe: bool = False) -> RawLog:
     source = str(path)
     by_topic: dict[str, list[_Channel]] = {}
     for c in channels.values():
         by_topic.setdefault(c.topic, []).append(c)
     types = {t: normalize_type(chans[0].schema) for t, chans in by_topic.items() if chans[0].decode is not None}
-    resolution = resolve(mapping, types, source, profile, has_robot=robot is not None)
+
+    def carried(topic: str) -> frozenset[str] | None:  # the JointState fields of a topic's first messages
+        msgs = [m for c in by_topic.get(topic, []) for m in c.msgs[:16]]
+        cols = joint_columns_from_messages(msgs, np.zeros(len(msgs), dtype=np.int64), DecodeReport())
+        return frozenset(cols.values) if cols.stamp_ns.size else None
+
+    resolution = resolve(mapping, types, source, profile, has_robot=robot is not None, describe=describe,
+                         carried=carried)
     mapping = resolution.mapping
+    naming = JointNaming(source, robot, profile, describe=describe)
     skipped = list(resolution.unusable)
     for topic, chans in by_topic.items():
         for c in chans:
@@ -209,7 +220,9 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Sourc
     found_topic: dict[str, str] = {}
     used: dict[str, str] = {}
     recorded = Recorded({}, {}, None)
-    for signal, src in mapping.items():
+    # the recorded metadata first: the robot it names may name the joints of unnamed JointStates
+    for signal, src in sorted(mapping.items(), key=lambda item: item[0] != "meta"):
+        naming.recorded_robot = recorded.meta.get("robot") if isinstance(recorded.meta.get("robot"), str) else None
         chans = by_topic.get(src.topic, [])
         if not chans:
             if src.origin != DEFAULT:
@@ -227,7 +240,7 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Sourc
                 recorded = Recorded.from_doc(doc)
                 used[signal] = f"{src.topic}:{src.field}"
             continue
-        block = _signal(signal, src, kind, msgs, log_ns, robot, source, skipped)
+        block = _signal(signal, src, kind, msgs, log_ns, robot, source, skipped, naming)
         if block is not None:
             found[signal], found_topic[signal] = block, src.topic
             used[signal] = f"{src.topic}:{src.field}"
@@ -237,13 +250,13 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Sourc
             "topics_present": [t["topic"] for t in listing], "topics_used": used, "skipped": skipped,
             "message_counts": {t["topic"]: t["count"] for t in listing}, **provenance(mapping, used, resolution),
             "container": _container(path, channels)}
-    if notes:
-        meta["reader_notes"] = notes
+    if notes or naming.notes:
+        meta["reader_notes"] = [*notes, *naming.notes]
     return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
 
 
 def _signal(signal: str, src: Source, kind: str, msgs: list[Any], log_ns: np.ndarray, robot: RobotModel | None,
-            source: str, skipped: list[str]) -> Samples | None:
+            source: str, skipped: list[str], naming: JointNaming | None = None) -> Samples | None:
     """One signal from the messages of its topic: ROS messages by their type (``kind``), JSON
     ones by what the first message looks like."""
     if kind != "json":
@@ -252,7 +265,7 @@ def _signal(signal: str, src: Source, kind: str, msgs: list[Any], log_ns: np.nda
         report = DecodeReport()
         cols = joint_columns_from_messages(msgs, log_ns, report)
         report_notes(src.topic, report, skipped)
-        return joint_state_signals(cols, [(signal, src)], src.topic, skipped).get(signal)
+        return joint_state_signals(cols, [(signal, src)], src.topic, skipped, naming).get(signal)
     first = msgs[0] if isinstance(msgs[0], dict) else {}
     if signal not in JOINT_SIGNALS and signal != "truth":
         return message_signal(signal, "json", msgs, log_ns, robot, src.topic, source, skipped, src.field)
@@ -260,7 +273,7 @@ def _signal(signal: str, src: Source, kind: str, msgs: list[Any], log_ns: np.nda
         report = DecodeReport()
         cols = joint_columns_from_messages(msgs, log_ns, report)
         report_notes(src.topic, report, skipped)
-        return joint_state_signals(cols, [(signal, src)], src.topic, skipped).get(signal)
+        return joint_state_signals(cols, [(signal, src)], src.topic, skipped, naming).get(signal)
     if "data" in first and isinstance(first["data"], list) and signal != "truth":
         return message_signal(signal, "json-array", msgs, log_ns, robot, src.topic, source, skipped, src.field)
     skipped.append(f"{signal}: {src.topic} messages have neither 'name' (JointState-like) nor a 'data' array")

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import BadInput
 from ..profiles import Profile
 from ..robot import RobotModel
 from .align import RawLog
@@ -25,6 +26,7 @@ from .errors import TopicNotFound, one_line, present
 from .signals import (
     JOINT_STATE,
     TF_TYPES,
+    JointNaming,
     Recorded,
     Samples,
     SignalRequest,
@@ -51,17 +53,21 @@ def open_container(path: Path, fmt: str) -> Container:
 
 def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, Source],
                    robot: RobotModel | None = None, progress: Progress | None = None,
-                   profile: Profile | None = None) -> RawLog:
+                   profile: Profile | None = None, describe: bool = False) -> RawLog:
     """The streams of the topics ``mapping`` names, read from an open container.
 
     ``source`` names the file in messages and ``meta``; ``fmt`` is the detected format. Absent
     default topics are looked for by type, ``profile`` places signals first (``discover.resolve``).
     A user's or robot file's mapping to a topic the container does not hold raises ``TopicNotFound``.
+    ``describe`` (``inspect``): ambiguous topics and a profile's missing topics are listed in
+    ``meta`` instead of raised, and so is a joint-count mismatch (``signals.JointNaming``).
     """
     skipped = [f"{t.name} ({t.msgtype}): {t.reason}" for t in cont.topics.values() if t.decode is None]
     types = {t.name: t.msgtype for t in cont.topics.values() if t.decode is not None}
-    resolution = resolve(mapping, types, source, profile, has_robot=robot is not None)
+    resolution = resolve(mapping, types, source, profile, has_robot=robot is not None, describe=describe,
+                         carried=_carried_fields(cont))
     mapping = resolution.mapping
+    naming = JointNaming(source, robot, profile, describe=describe)
     skipped += resolution.unusable
     wanted: dict[str, list[SignalRequest]] = {}
     for signal, src in mapping.items():
@@ -79,11 +85,13 @@ def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, So
     used: dict[str, str] = {}
     read_counts: dict[str, int] = {}
     recorded = Recorded({}, {}, None)
-    for name, signals in wanted.items():
+    # the recorded metadata first: the robot it names may name the joints of unnamed JointStates
+    for name, signals in sorted(wanted.items(), key=lambda item: all(s != "meta" for s, _ in item[1])):
         topic = cont.topics[name]
         if topic.decode is None:
             continue  # already in skipped
-        out, meta_doc, count = _decode_topic(cont, topic, signals, robot, source, skipped, tick)
+        naming.recorded_robot = recorded.meta.get("robot") if isinstance(recorded.meta.get("robot"), str) else None
+        out, meta_doc, count = _decode_topic(cont, topic, signals, robot, source, skipped, tick, naming)
         read_counts[name] = count
         if topic.count and count < topic.count:
             skipped.append(f"{name}: read {count} of the {topic.count} messages the file lists")
@@ -105,8 +113,8 @@ def read_container(cont: Container, source: str, fmt: str, mapping: dict[str, So
             "message_counts": read_counts, **provenance(mapping, used, resolution),
             "container": container_info(cont.start_ns, cont.duration_ns, sum(t.count for t in cont.topics.values()),
                                         cont.compression)}
-    if cont.notes:
-        meta["reader_notes"] = list(cont.notes)
+    if cont.notes or naming.notes:
+        meta["reader_notes"] = list(dict.fromkeys([*cont.notes, *naming.notes]))
     return RawLog(streams_from_samples(found, found_topic, t0), meta, t0_ns=t0, truth_values=recorded.truth)
 
 
@@ -147,7 +155,7 @@ def _listing(t: TopicInfo, duration_ns: int | None) -> dict:
 
 
 def _decode_topic(cont: Container, topic: TopicInfo, signals: list[SignalRequest], robot: RobotModel | None,
-                  source: str, skipped: list[str], tick: Callable[[int], None]
+                  source: str, skipped: list[str], tick: Callable[[int], None], naming: JointNaming | None = None
                   ) -> tuple[dict[str, Samples], dict | None, int]:
     """Decode one topic for the signals mapped to it: ({signal: Samples}, meta document, count).
 
@@ -162,7 +170,7 @@ def _decode_topic(cont: Container, topic: TopicInfo, signals: list[SignalRequest
         report_notes(topic.name, report, skipped)
         if cols.log_ns.size:
             topic.first_ns, topic.last_ns = int(cols.log_ns.min()), int(cols.log_ns.max())
-        return joint_state_signals(cols, signals, topic.name, skipped), None, int(cols.stamp_ns.size)
+        return joint_state_signals(cols, signals, topic.name, skipped, naming), None, int(cols.stamp_ns.size)
     decode = topic.decode
     assert decode is not None
     msgs, logs = [], []
@@ -183,6 +191,42 @@ def _decode_topic(cont: Container, topic: TopicInfo, signals: list[SignalRequest
         topic.first_ns, topic.last_ns = int(log_ns.min()), int(log_ns.max())
     out, meta_doc = message_signals(signals, topic.msgtype, msgs, log_ns, robot, topic.name, source, skipped)
     return out, meta_doc, len(msgs)
+
+
+PEEK = 16  # messages of a JointState topic's first batch that tell which fields it carries
+
+
+def _carried_fields(cont: Container) -> Callable[[str], frozenset[str] | None]:
+    """``carried(topic)``: the JointState fields (position, velocity, effort) the first messages of
+    ``topic`` hold, read once and kept; None when the topic cannot be peeked (the full read then
+    reports what is wrong)."""
+    seen: dict[str, frozenset[str] | None] = {}
+
+    def carried(name: str) -> frozenset[str] | None:
+        if name not in seen:
+            seen[name] = _peek(cont, cont.topics[name]) if name in cont.topics else None
+        return seen[name]
+
+    return carried
+
+
+def _peek(cont: Container, topic: TopicInfo) -> frozenset[str] | None:
+    if topic.msgtype != JOINT_STATE or topic.decode is None:
+        return None
+    batches = cont.batches(topic)
+    try:
+        batch = next(iter(batches), None)
+        if batch is None:
+            return None
+        rows = np.arange(min(batch.size, PEEK))
+        groups = decode_per_message(batch, rows, topic.decode, DecodeReport())
+    except (BadInput, FastPathFailed):
+        return None
+    finally:
+        close = getattr(batches, "close", None)
+        if close is not None:
+            close()
+    return frozenset(f for g in groups for f in g.values) if groups else None
 
 
 def _joint_state_columns(cont: Container, topic: TopicInfo, tick: Callable[[int], None]

@@ -6,7 +6,10 @@ Per signal (``topics.py`` maps signals to topics):
 - ``q``/``dq``/``tau_s``/``tau_cmd``/``q_des``/``mode``/``truth``: ``sensor_msgs/JointState``, the
   mapped field (position / velocity / effort), columns named by the message's joint names (matched
   by name, so topics may list joints in different orders and a message whose names change
-  mid-stream still lands in the right columns). ``tau_cmd``, ``q_des`` and ``mode`` may also be
+  mid-stream still lands in the right columns). Messages whose ``name`` array is empty carry their
+  values by position: ``JointNaming`` names them (the robot's joints, the profile's ``joints``, the
+  built-in robot the log records, else ``joint1..N``, noted) — ``name_positional``. ``tau_cmd``,
+  ``q_des`` and ``mode`` may also be
   ``std_msgs/Float64MultiArray`` in the robot's joint order (needs ``robot``).
   ``q_des`` may also be a ``trajectory_msgs/JointTrajectory`` (first point) or a
   ``control_msgs/JointTrajectoryControllerState`` (its reference point); joint signals may come
@@ -31,17 +34,18 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..errors import BadInput
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS
-from ..robot import RobotModel
+from ..profiles import Profile
+from ..robot import BUILTIN, RobotModel, load_robot
 from . import codec
 from .align import Stream
-from .errors import JointOrderUnknown, TopicNotFound, one_line
+from .errors import JointCountMismatch, JointOrderUnknown, TopicNotFound, one_line
 from .topics import Source
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -127,30 +131,22 @@ def streams_from_samples(found: dict[str, Samples], found_topic: dict[str, str],
 def joint_columns_from_messages(msgs: Sequence[Any], log_ns: np.ndarray, report: codec.DecodeReport
                                 ) -> codec.JointStateColumns:
     """JointState-like messages (ROS objects or JSON dicts with ``name``, ``position``, ...,
-    ``header.stamp``) into columns, matched by joint name."""
+    ``header.stamp``) into columns, matched by joint name (by position when ``name`` is empty)."""
     by_key: dict[tuple, list] = {}
     for i, m in enumerate(msgs):
         try:
             names = tuple(str(n) for n in get_field(m, "name"))
-            vals = {}
-            for f in JOINT_FIELDS:
-                arr = np.asarray(m.get(f, []) if isinstance(m, dict) else getattr(m, f), dtype=np.float64)
-                if arr.size and arr.size == len(names):
-                    vals[f] = arr
-                elif arr.size:
-                    report.bad_arrays[f] = report.bad_arrays.get(f, 0) + 1
+            arrays = [np.asarray(m.get(f, []) if isinstance(m, dict) else getattr(m, f), dtype=np.float64).reshape(-1)
+                      for f in JOINT_FIELDS]
+            names, vals = codec.message_row(names, arrays, report)
         except (KeyError, AttributeError, TypeError, ValueError) as err:
             report.undecodable += 1
             report.first_error = report.first_error or one_line(err)
             continue
         by_key.setdefault((names, tuple(sorted(vals))), []).append((i, stamp_ns(m, 0), vals))
         report.per_message += 1
-    groups = [codec.Group(np.array([it[0] for it in items], dtype=np.int64),
-                          np.array([it[1] for it in items], dtype=np.int64), names,
-                          {f: np.vstack([it[2][f] for it in items]) for f in fields})
-              for (names, fields), items in by_key.items()]
     asm = codec.Assembler(len(msgs))
-    asm.add(np.asarray(log_ns, dtype=np.int64), groups)
+    asm.add(np.asarray(log_ns, dtype=np.int64), codec.groups_from_rows(by_key))
     return asm.finish()
 
 
@@ -159,16 +155,151 @@ def report_notes(topic: str, report: codec.DecodeReport, skipped: list[str]) -> 
     if report.undecodable:
         skipped.append(f"{topic}: {report.undecodable} messages could not be decoded ({report.first_error})")
     for f, n in report.bad_arrays.items():
-        skipped.append(f"{topic}: {n} messages have a {f} array whose length differs from their name list; ignored")
+        skipped.append(f"{topic}: {n} messages have a {f} array whose length differs from their name list "
+                       "(without names: from their position array); ignored")
+
+
+@dataclass
+class JointNaming:
+    """Where the joints of JointState messages that carry no names (an empty ``name`` array) get
+    their names, in this order:
+
+    1. the robot model given (``robot``): its joints, in order; a message count of values other
+       than its joint count raises ``JointCountMismatch`` (with ``describe``: noted in ``skipped``
+       and the generic names used, so that ``inspect`` still describes the file);
+    2. the profile's ``joints``, when as many;
+    3. the built-in robot the log's recorded metadata names (``recorded_robot``), when as many;
+    4. ``joint1..N``, said in ``notes`` (the reader's ``meta["reader_notes"]``).
+
+    A topic whose other messages do name their joints (mixed) takes sources 1-3 only: generic
+    names would never match the named joints, so without one of them the unnamed messages are
+    left out (noted in ``skipped``).
+    """
+
+    source: str = ""
+    robot: RobotModel | None = None
+    profile: Profile | None = None
+    recorded_robot: str | None = None
+    describe: bool = False
+    notes: list[str] = field(default_factory=list)
+
+    def names_for(self, topic: str, widths: tuple[int, ...], mixed: bool, skipped: list[str]
+                  ) -> tuple[tuple[str, ...] | None, str]:
+        """The names of the values of ``topic``'s unnamed messages (``widths``: how many values
+        they carry), and where the names came from; ``(None, why)`` when they cannot be named."""
+        width = max(widths)
+        carried = _counts(widths)
+        if self.robot is not None:
+            n = self.robot.n_joints
+            if set(widths) == {n}:
+                return tuple(self.robot.joint_names), f"robot {self.robot.name}"
+            detail = (f"{topic}: JointState messages without joint names carry {carried} values, but robot "
+                      f"{self.robot.name} has {n} joints ({', '.join(self.robot.joint_names)}); expected {n} "
+                      "values per message")
+            if not self.describe:
+                raise JointCountMismatch(f"{self.source}: {detail}" if self.source else detail)
+            _once(skipped, detail)
+        elif len(widths) == 1:
+            if self.profile is not None and len(self.profile.joints) == width:
+                return self.profile.joints, f"profile {self.profile.name}"
+            recorded = self._recorded()
+            if recorded is not None and recorded.n_joints == width:
+                return tuple(recorded.joint_names), f"robot {recorded.name}, which the log records"
+        if mixed:
+            return None, "no robot model, profile or recorded robot with that many joints names them"
+        return tuple(f"joint{i}" for i in range(1, width + 1)), ""
+
+    def _recorded(self) -> RobotModel | None:
+        if self.recorded_robot not in BUILTIN:
+            return None
+        return load_robot(self.recorded_robot)
+
+    def note(self, text: str) -> None:
+        _once(self.notes, text)
+
+
+def _once(lines: list[str], text: str) -> None:
+    """Append ``text`` unless it is there (a topic's columns are named once per signal read)."""
+    if text not in lines:
+        lines.append(text)
+
+
+def _counts(widths: tuple[int, ...]) -> str:
+    """``(7,)`` -> ``"7"``, ``(7, 9)`` -> ``"7 or 9"``."""
+    return " or ".join(str(w) for w in widths) if len(widths) < 3 else f"{widths[0]} to {widths[-1]}"
+
+
+def name_positional(cols: codec.JointStateColumns, topic: str, naming: JointNaming | None,
+                    skipped: list[str]) -> codec.JointStateColumns:
+    """``cols`` with the ``Slot`` columns of messages that name no joints given joint names
+    (``JointNaming``), merged by name with the columns of the topic's named messages, if any."""
+    slots = [k for k, n in enumerate(cols.names) if codec.is_slot(n)]
+    if not slots or cols.unnamed is None:
+        return cols
+    naming = naming if naming is not None else JointNaming()
+    unnamed = cols.unnamed
+    mixed = not bool(unnamed.all())
+    names, how = naming.names_for(topic, cols.widths, mixed, skipped)
+    slot_set = set(slots)
+    named = [k for k in range(len(cols.names)) if k not in slot_set]
+    m, u = unnamed.size, int(unnamed.sum())
+    if names is None:  # mixed, and nothing names the unnamed messages' values
+        keep = ~unnamed
+        _once(skipped, f"{topic}: {u} of {m} JointState messages name no joints while the others name theirs; "
+                       f"left out ({how})")
+        return codec.JointStateColumns(cols.stamp_ns[keep], cols.log_ns[keep], tuple(cols.names[k] for k in named),
+                                       {f: v[keep][:, named] for f, v in cols.values.items()},
+                                       {f: c[keep] for f, c in cols.carried.items()})
+    width = max(cols.widths)
+    shown = ", ".join(names) if len(names) <= 12 else f"{', '.join(names[:12])}, ..."
+    if how:
+        naming.note(f"{topic}: {'' if not mixed else f'{u} of {m} '}JointState messages name no joints; their {width} "
+                    f"values are read by position as the joints of {how} ({shown})")
+    else:
+        naming.note(f"{topic}: JointState messages name no joints; their {width} values are named joint1..joint{width} "
+                    "by position (no robot model, profile or recorded robot names them: a robot model with "
+                    f"{width} joints gives the real names)")
+    out_names = [cols.names[k] for k in named]
+    source_cols: list[tuple[int | None, int | None]] = [(k, None) for k in named]
+    for k in slots:
+        name = names[codec.slot_position(cols.names[k]) - 1]
+        if name in out_names:
+            j = out_names.index(name)
+            source_cols[j] = (source_cols[j][0], k)
+        else:
+            out_names.append(name)
+            source_cols.append((None, k))
+    if not named and [s for _, s in source_cols] == list(range(len(cols.names))):
+        values = cols.values  # slots in column order: a rename, no copy
+    else:
+        values = {f: _merged(v, source_cols, unnamed) for f, v in cols.values.items()}
+    return codec.JointStateColumns(cols.stamp_ns, cols.log_ns, tuple(out_names), values, cols.carried)
+
+
+def _merged(v: np.ndarray, source_cols: list[tuple[int | None, int | None]], unnamed: np.ndarray) -> np.ndarray:
+    """One field's columns: a named column, a slot column, or the slot's value on the unnamed
+    messages and the named column's on the others."""
+    out = np.empty((v.shape[0], len(source_cols)))
+    for j, (named, slot) in enumerate(source_cols):
+        if slot is None:
+            out[:, j] = v[:, named]
+        elif named is None:
+            out[:, j] = v[:, slot]
+        else:
+            out[:, j] = np.where(unnamed, v[:, slot], v[:, named])
+    return out
 
 
 def joint_state_signals(cols: codec.JointStateColumns, signals: Iterable[SignalRequest], topic: str,
-                        skipped: list[str]) -> dict[str, Samples]:
+                        skipped: list[str], naming: JointNaming | None = None) -> dict[str, Samples]:
     """The signals mapped to one JointState topic, from its columns (``TopicNotFound`` for a field
-    a JointState does not have)."""
+    a JointState does not have); messages without joint names are named by ``naming``."""
     out: dict[str, Samples] = {}
     if cols.stamp_ns.size == 0:
         return out
+    signals = list(signals)
+    if any(signal != "meta" for signal, _ in signals):
+        cols = name_positional(cols, topic, naming, skipped)
     t_ns = np.where(cols.stamp_ns != 0, cols.stamp_ns, cols.log_ns)
     for signal, src in signals:
         if signal == "meta":
@@ -178,7 +309,7 @@ def joint_state_signals(cols: codec.JointStateColumns, signals: Iterable[SignalR
         if fld not in JOINT_FIELDS:
             raise TopicNotFound("", signal, f"{topic}:{fld}",
                                 f"JointState has no field {fld!r}; use one of {', '.join(JOINT_FIELDS)}")
-        if fld not in cols.values:
+        if fld not in cols.values or not cols.carried[fld].any():
             skipped.append(f"{signal}: {topic} carries no {fld} values")
             continue
         carried = cols.carried[fld]

@@ -338,3 +338,43 @@ def test_yaw_of_found_odometry_matches_the_quaternion(tmp_path):
     k = np.arange(N)
     expected = quat_to_yaw(0.0, 0.0, np.sin(0.003 * k / 2), np.cos(0.003 * k / 2))
     np.testing.assert_array_equal(log.base[:, 2], expected)
+
+
+def test_joint_state_fields_are_consulted_only_among_several_joint_state_topics():
+    """A file with one JointState topic is never peeked at (the common read pays nothing); with
+    several, a default topic lacking a field passes it to the one that has it."""
+    from mrrtool.io.discover import resolve
+    from mrrtool.io.topics import topic_map
+
+    calls = []
+
+    def once(topic):
+        calls.append(topic)
+        return frozenset({"position"})
+
+    res = resolve(topic_map(), {"/joint_states": JS, "/odom": ODOM}, "f.bag", carried=once)
+    assert calls == [] and res.mapping["dq"].topic == "/joint_states" and res.notes == []
+    fields = {"/joint_states": {"position"}, "/joint_velocities": {"velocity"}, "/joint_efforts": {"effort"}}
+    res = resolve(topic_map(), dict.fromkeys(fields, JS), "f.bag", carried=lambda t: frozenset(fields[t]))
+    assert {s: (res.mapping[s].topic, res.mapping[s].origin) for s in ("q", "dq", "tau_s")} == {
+        "q": ("/joint_states", "default name"), "dq": ("/joint_velocities", "found by type"),
+        "tau_s": ("/joint_efforts", "found by type")}
+    assert res.notes == ["dq: read from /joint_velocities (sensor_msgs/msg/JointState), found by type; /joint_states "
+                         "carries no velocity values",
+                         "tau_s: read from /joint_efforts (sensor_msgs/msg/JointState), found by type; /joint_states "
+                         "carries no effort values"]
+    both = {"/a": {"position"}, "/b": {"position", "velocity"}}
+    assert candidates("q", dict.fromkeys(both, JS), lambda t: frozenset(both[t])) == ["/a", "/b"]
+    assert candidates("dq", dict.fromkeys(both, JS), lambda t: frozenset(both[t])) == ["/b"]
+    assert candidates("dq", {"/a": JS}, lambda t: frozenset()) == ["/a"]  # a single topic is not filtered
+
+
+def test_describe_lists_the_ambiguity_instead_of_raising(tmp_path):
+    topics = robot_topics(TS1)
+    topics["/gps/odom"] = (ODOM, [(int(t), odometry(TS1, t, 5.0, 5.0, 0.0)) for t in T_NS])
+    path = write_bag(tmp_path / "two.bag", TS1, topics)
+    raw = read_raw(path, describe=True)
+    assert "base" not in raw.streams and "q" in raw.streams
+    assert raw.meta["ambiguous"] == [
+        {"signal": "base", "topic": t, "type": ODOM, "field": "pose", "why": "found by type"}
+        for t in ("/gps/odom", "/robot/odom")]
