@@ -143,7 +143,7 @@ class Analysis:
         model = _model(given)
         if log is None:
             return model or load_robot(self.robot)
-        return robot_for_log(log, model, default=self.robot).for_joints(log.joint_names)
+        return robot_for_log(log, model, default=self.robot).for_joints(log.joint_names, log.meta.get("source", "log"))
 
     def reader(self, *, topics: Mapping[str, str] | None = None, sort: bool = False,
                profile: str | None = None, columns: Sequence[str] | None = None) -> Callable[..., JointLog]:

@@ -94,3 +94,18 @@ class Interrupted(BaseException):
     def __init__(self, signum: int):
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
+
+
+def listed(names, limit: int = 8) -> str:
+    """Names for a one-line message: all of a short list, else the first ``limit`` and the count.
+
+    >>> listed(["a", "b"])
+    "['a', 'b']"
+    >>> listed([f"j{k}" for k in range(1, 43)], limit=2)
+    "['j1', 'j2', ... 42 in all]"
+    """
+    names = list(names)
+    if len(names) <= limit:
+        return str(names)
+    return str(names[:limit])[:-1] + f", ... {len(names)} in all]"
+

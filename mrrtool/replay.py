@@ -257,7 +257,7 @@ def replay_open_loop(log: JointLog, robot: RobotModel, *, overrides: dict | None
     """
     log.require("q", "dq", "tau_s", "q_des", what="the open-loop controller replay")
     assert log.q is not None and log.dq is not None and log.tau_s is not None and log.q_des is not None
-    robot = robot.for_joints(log.joint_names)
+    robot = robot.for_joints(log.joint_names, log.meta.get("source", "log"))
     robot.require_values("controller replay")
     gains, passive, nominal, comp = controller_settings(log, robot, overrides)
     P, TH, THK = controller_arrays(robot, gains, passive, nominal, comp)
@@ -370,7 +370,7 @@ def replay_closed_loop(log: JointLog, robot: RobotModel, *, overrides: dict | No
 
     log.require("q_des", what="the closed-loop controller replay")
     assert log.q_des is not None
-    robot = robot.for_joints(log.joint_names)
+    robot = robot.for_joints(log.joint_names, log.meta.get("source", "log"))
     robot.require_values("controller replay")
     gains, passive, nominal, comp = controller_settings(log, robot, overrides)
     notes = []

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 import numpy as np
 
-from .errors import BadInput, InvalidParameter
+from .errors import BadInput, InvalidParameter, listed
 from .log import JOINT_SIGNALS, TOPIC_SIGNALS
 
 if TYPE_CHECKING:
@@ -405,13 +405,15 @@ class RobotModel:
         """
         return named_joint(self.joints, name, f"robot {self.name}: no joint {name!r}")
 
-    def for_joints(self, names: tuple[str, ...]) -> RobotModel:
+    def for_joints(self, names: tuple[str, ...], where: str = "") -> RobotModel:
         """This robot restricted/reordered to a log's joint names (must all exist).
 
         Parameters
         ----------
         names : tuple of str
             Joint names, e.g. ``log.joint_names``, in the order wanted.
+        where : str
+            Where the names come from (a log's source), for the message.
 
         Returns
         -------
@@ -426,8 +428,8 @@ class RobotModel:
         missing = [n for n in names if n not in self.joint_names]
         if missing:
             raise BadInput(
-                f"joint-name mismatch: log joints {missing} are not in robot {self.name} "
-                f"(robot joints {list(self.joint_names)}); use a robot file whose joint names match the log "
+                f"{where + ': ' if where else ''}joint-name mismatch: log joints {listed(missing)} are not in robot {self.name} "
+                f"(robot joints {listed(self.joint_names)}); use a robot file whose joint names match the log "
                 "(`mrrtool robot from-urdf URDF -o robot.toml` makes one from the arm's URDF)"
             )
         return dataclasses.replace(self, joints=tuple(self.joint(n) for n in names))

@@ -36,12 +36,28 @@ def console_examples(text: str) -> list[tuple[str, str]]:
     return examples
 
 
+def expected_exit(shown: str) -> tuple[str, int]:
+    """The output a console example shows and its exit code: 0, or N after a last line ``(exit N)``."""
+    *lines, last = shown.split("\n")
+    found = re.fullmatch(r"\(exit (\d+)\)", last)
+    return ("\n".join(lines), int(found.group(1))) if found else (shown, 0)
+
+
 def test_console_examples_are_parsed_with_their_output():
     text = "```console\n$ mrrtool a \\\n    --b c\nout 1\nout 2\n$ mrrtool d\n```\n"
     assert console_examples(text) == [("mrrtool a --b c", "out 1\nout 2"), ("mrrtool d", "")]
 
 
 EXAMPLES = console_examples(DOC.read_text(encoding="utf-8"))
+
+
+def test_the_page_walks_a_recording_of_another_robot_through_its_refusals():
+    """The non-MRR section: the PR2 read stops (exit 3, naming robot from-urdf), the Jackal's driving
+    path is no door (exit 4, --force named)."""
+    codes = {c: expected_exit(out) for c, out in EXAMPLES if "ros-robot_state_publisher" in c or "localization" in c}
+    assert sorted(code for _, code in codes.values()) == [3, 3, 4]
+    assert all("robot from-urdf" in out for c, (out, code) in codes.items() if code == 3)
+    assert all("not a circular arc" in out and "--force" in out for c, (out, code) in codes.items() if code == 4)
 
 
 def test_the_page_shows_inspect_and_a_plotted_analysis():
@@ -70,7 +86,8 @@ def test_command_prints_what_the_page_shows(command, shown, tmp_path, monkeypatc
     args = shlex.split(command)
     assert args[0] == "mrrtool"
     result = CliRunner().invoke(cli, args[1:])
-    assert result.exit_code == 0, result.output
+    shown, code = expected_exit(shown)
+    assert result.exit_code == code, result.output
     assert result.output.rstrip("\n") == shown
     if "--plot" in args:
         plot = tmp_path / args[args.index("--plot") + 1]

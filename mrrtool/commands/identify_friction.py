@@ -65,7 +65,7 @@ def command(log_path, robot_spec, log_reader, as_json, strict, robot_out, plot_o
         where = "the log's robot" if log.meta.get("robot") == robot.name else "the default robot"
         info(f"no --robot given; using {where} {robot.name} for gear ratios, rotor inertias and "
              "nominal friction")
-    robot = robot.for_joints(log.joint_names)
+    robot = robot.for_joints(log.joint_names, log.meta.get("source", "log"))
     try:
         fit = analyses.get("identify-friction").run(log, robot, inputs=(log_path,), **options)
     except MissingSignal as err:

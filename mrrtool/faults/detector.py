@@ -435,7 +435,7 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
         _require_lower_joints(log, robot)
     if log.n_samples < 10:
         raise BadInput(f"{log.meta.get('source', 'log')}: detect-faults needs at least 10 samples, found {log.n_samples}")
-    robot = robot.for_joints(log.joint_names)
+    robot = robot.for_joints(log.joint_names, log.meta.get("source", "log"))
     robot.require_values("fault detection")
     if workers is not None:
         check_finite("workers", workers, min=1, max=1024)

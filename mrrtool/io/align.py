@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import BadInput
+from ..errors import BadInput, listed
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from .errors import NoSignal, UnsortedTimestamps
 
@@ -230,8 +230,9 @@ def _reorder(st: Stream, names: tuple[str, ...]) -> Stream:
     missing = [n for n in names if n not in st.names]
     if missing:
         raise BadInput(
-            f"joint-name mismatch: {st.topic} carries {list(st.names)} but {list(missing)} "
-            f"are expected (joints {list(names)})"
+            f"joint-name mismatch: {st.topic} carries {listed(st.names)} but {listed(missing)} "
+            f"are expected (joints {listed(names)}); use a robot file whose joints are the log's "
+            "(`mrrtool robot from-urdf URDF -o robot.toml` makes one from the arm's URDF)"
         )
     idx = [st.names.index(n) for n in names]
     return Stream(st.t, st.values[:, idx], tuple(names), st.topic)
