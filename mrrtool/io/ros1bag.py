@@ -44,6 +44,8 @@ class Ros1Connection:
     msgtype: str  # as stored, e.g. "sensor_msgs/JointState"
     md5sum: str
     msgdef: str
+    callerid: str | None = None  # the connection header's callerid and latching, when recorded
+    latching: str | None = None
 
 
 @dataclass
@@ -107,7 +109,9 @@ class Ros1Bag:
             self.connections[cid] = Ros1Connection(
                 cid, h["topic"].decode("utf-8"), d.get("type", b"").decode("utf-8"),
                 d.get("md5sum", b"").decode("ascii", "replace"),
-                d.get("message_definition", b"").decode("utf-8", "replace"))
+                d.get("message_definition", b"").decode("utf-8", "replace"),
+                d["callerid"].decode("utf-8", "replace") if "callerid" in d else None,
+                d["latching"].decode("ascii", "replace") if "latching" in d else None)
         infos = []
         for _ in range(chunk_count):
             h, pos = self._record(pos)

@@ -114,14 +114,16 @@ def _store_data_section_crc(path: Path) -> None:
 
 
 def bulk_writer(writer: Any) -> BulkWriter | None:
-    """A bulk writer into the open rosbags ``writer`` (MCAP storage or ROS1 bag, uncompressed),
-    or None where the per-message ``writer.write`` must be used."""
+    """A bulk writer into the open rosbags ``writer`` (MCAP storage, uncompressed or with chunk
+    compression; ROS1 bag, any chunk compression), or None where the per-message ``writer.write``
+    must be used (MCAP per-message compression). Chunks are compressed where rosbags compresses
+    them, when it closes one, so the bytes are the same either way."""
     if missing_state(writer):
         return None
     if getattr(writer, "storage", None) is not None:
         mode = writer.compression_mode
-        return McapBulkWriter(writer) if mode is not None and mode.name == "NONE" else None
-    return Ros1BulkWriter(writer) if writer.compression_format == "none" else None
+        return McapBulkWriter(writer) if mode is not None and mode.name in ("NONE", "STORAGE") else None
+    return Ros1BulkWriter(writer)
 
 
 class BulkWriter:
@@ -135,18 +137,36 @@ class BulkWriter:
 
     def header(self, conn: Any, ts: np.ndarray, length: int) -> np.ndarray:
         """``(n, overhead)`` uint8 record headers of n messages of ``length`` bytes on ``conn``."""
+        n = ts.size
+        return self.headers(np.full(n, conn.id, dtype=np.int64), ts, np.full(n, length, dtype=np.int64))
+
+    def headers(self, cids: np.ndarray, ts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """``(n, overhead)`` uint8 record headers: message i on connection id ``cids[i]``, ``lengths[i]`` bytes."""
         raise NotImplementedError
 
-    def put(self, conns: list[Any], ts: np.ndarray, which: np.ndarray, row: np.ndarray,
-            blocks: list[np.ndarray], sizes: np.ndarray, start: int) -> None:
-        """Append the records of one chunk's worth of messages and update the bookkeeping."""
+    def put(self, conns: list[Any], ts: np.ndarray, which: np.ndarray, data: bytes, offs: np.ndarray) -> None:
+        """Append one chunk's worth of records (``data``; record i at ``offs[i]`` in the chunk)
+        and update the bookkeeping."""
         raise NotImplementedError
 
     def write(self, conns: list[Any], ts: np.ndarray, which: np.ndarray, row: np.ndarray,
               blocks: list[np.ndarray]) -> None:
         """Message i is row ``row[i]`` of ``blocks[which[i]]`` on ``conns[which[i]]`` at ``ts[i]``."""
         lengths = np.array([b.shape[1] for b in blocks], dtype=np.int64)
-        sizes = lengths[which] + self.overhead
+        self._chunked(conns, ts, which, lengths[which], lambda a, b, sizes, start: self.records(
+            conns, ts[a:b], which[a:b], row[a:b], blocks, sizes, start))
+
+    def write_messages(self, conns: list[Any], ts: np.ndarray, which: np.ndarray, buf: np.ndarray,
+                       offsets: np.ndarray, lengths: np.ndarray) -> None:
+        """Message i is ``buf[offsets[i]:offsets[i] + lengths[i]]`` on ``conns[which[i]]`` at ``ts[i]``."""
+        cids = np.array([c.id for c in conns], dtype=np.int64)
+        self._chunked(conns, ts, which, lengths, lambda a, b, sizes, start: self.message_records(
+            cids[which[a:b]], ts[a:b], buf, offsets[a:b], lengths[a:b], sizes, start))
+
+    def _chunked(self, conns: list[Any], ts: np.ndarray, which: np.ndarray, lengths: np.ndarray,
+                 build: Any) -> None:
+        """Cut the messages where rosbags would close a chunk and ``put`` each part's records."""
+        sizes = lengths + self.overhead
         cum = np.cumsum(sizes)
         a, n = 0, ts.size
         while a < n:
@@ -155,8 +175,21 @@ class BulkWriter:
             # rosbags closes a chunk right after the message that takes it past the threshold
             e = int(np.searchsorted(cum, base + (self.threshold - start), side="right"))
             b = min(n, e + 1)
-            self.put(conns, ts[a:b], which[a:b], row[a:b], blocks, sizes[a:b], start)
+            data, offs = build(a, b, sizes[a:b], start)
+            self.put(conns, ts[a:b], which[a:b], data, offs)
             a = b
+
+    def message_records(self, cids: np.ndarray, ts: np.ndarray, buf: np.ndarray, offsets: np.ndarray,
+                        lengths: np.ndarray, sizes: np.ndarray, start: int) -> tuple[bytes, np.ndarray]:
+        """(record bytes, offset of each record in the chunk) of variable-length messages."""
+        from .transcode import copy_runs, place_rows
+
+        offs = np.zeros(sizes.size, dtype=np.int64)
+        np.cumsum(sizes[:-1], out=offs[1:])
+        out = np.empty(int(sizes.sum()), dtype=np.uint8)
+        place_rows(out, self.headers(cids, ts, lengths), offs)
+        copy_runs(out, buf, np.asarray(offsets, dtype=np.int64), offs + self.overhead, lengths)
+        return out.tobytes(), offs + start
 
     def records(self, conns: list[Any], ts: np.ndarray, which: np.ndarray, row: np.ndarray,
                 blocks: list[np.ndarray], sizes: np.ndarray, start: int) -> tuple[bytes, np.ndarray]:
@@ -195,20 +228,19 @@ class McapBulkWriter(BulkWriter):
     def chunk_size(self) -> int:
         return self.st.chunk.bio.tell()
 
-    def header(self, conn: Any, ts: np.ndarray, length: int) -> np.ndarray:
+    def headers(self, cids: np.ndarray, ts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
         n = ts.size
         rec = np.zeros((n, 31), dtype=np.uint8)
         rec[:, 0] = 0x05
-        rec[:, 1:9] = np.frombuffer(np.uint64(22 + length).tobytes(), dtype=np.uint8)
-        rec[:, 9:11] = np.frombuffer(np.uint16(conn.id).tobytes(), dtype=np.uint8)
-        t = ts.astype("<u8").view(np.uint8).reshape(n, 8)
+        rec[:, 1:9] = (np.asarray(lengths) + 22).astype("<u8").view(np.uint8).reshape(n, 8)
+        rec[:, 9:11] = np.asarray(cids).astype("<u2").view(np.uint8).reshape(n, 2)
+        t = np.ascontiguousarray(ts).astype("<u8").view(np.uint8).reshape(n, 8)
         rec[:, 15:23] = t
         rec[:, 23:31] = t
         return rec
 
-    def put(self, conns, ts, which, row, blocks, sizes, start) -> None:
+    def put(self, conns, ts, which, data, offs) -> None:
         st, w = self.st, self.writer
-        data, offs = self.records(conns, ts, which, row, blocks, sizes, start)
         ch = st.chunk
         for k in _first_seen(which):
             m = which == k
@@ -250,21 +282,20 @@ class Ros1BulkWriter(BulkWriter):
     def chunk_size(self) -> int:
         return self.writer.chunks[-1].data.tell()
 
-    def header(self, conn: Any, ts: np.ndarray, length: int) -> np.ndarray:
+    def headers(self, cids: np.ndarray, ts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
         n = ts.size
         rec = np.empty((n, self.overhead), dtype=np.uint8)
         rec[:] = self.template
-        rec[:, self.conn_at : self.conn_at + 4] = np.frombuffer(np.uint32(conn.id).tobytes(), dtype=np.uint8)
+        rec[:, self.conn_at : self.conn_at + 4] = np.asarray(cids).astype("<u4").view(np.uint8).reshape(n, 4)
         sec, nsec = np.divmod(ts, 10**9)
         rec[:, self.time_at : self.time_at + 4] = sec.astype("<u4").view(np.uint8).reshape(n, 4)
         rec[:, self.time_at + 4 : self.time_at + 8] = nsec.astype("<u4").view(np.uint8).reshape(n, 4)
-        rec[:, self.overhead - 4 :] = np.frombuffer(np.uint32(length).tobytes(), dtype=np.uint8)
+        rec[:, self.overhead - 4 :] = np.asarray(lengths).astype("<u4").view(np.uint8).reshape(n, 4)
         return rec
 
-    def put(self, conns, ts, which, row, blocks, sizes, start) -> None:
+    def put(self, conns, ts, which, data, offs) -> None:
         w = self.writer
         chunk = w.chunks[-1]
-        data, offs = self.records(conns, ts, which, row, blocks, sizes, start)
         for k in _first_seen(which):
             m = which == k
             chunk.connections[conns[k].id].extend(zip(ts[m].tolist(), offs[m].tolist()))

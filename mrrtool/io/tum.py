@@ -2,8 +2,10 @@
 
 One pose per line, ``timestamp x y z qx qy qz qw``, separated by single spaces: the timestamp
 in seconds, the position in metres, the orientation as a unit quaternion (Hamilton, scalar last);
-lines starting with ``#`` are comments. mrrtool writes a planar base pose (x, y, yaw) with z = 0
-and the yaw as a rotation about z. Timestamps are written as exact decimals of the integer
+lines starting with ``#`` are comments. ``tum_pose_text`` writes full poses as recorded (x, y, z
+and the quaternion, each float64 as its shortest exact decimal: ``convert`` from a pose topic or
+a ``/tf`` chain, ``pose_source.py``); ``tum_text`` a planar pose (x, y, yaw) with z = 0 and the
+yaw as a rotation about z (``plan-path``, and ``convert`` from a CSV log). Timestamps are written as exact decimals of the integer
 nanoseconds (``t0_ns + t``), so a file read back gives the same ns as were written, and must
 strictly increase (evo's ``read_tum_trajectory_file`` sorts nothing; a repeated stamp breaks its
 association).
@@ -50,6 +52,20 @@ def tum_text(t0_ns: int, t: np.ndarray, x: np.ndarray, y: np.ndarray, yaw: np.nd
                                   np.asarray(yaw).tolist()):
         sec, nsec = divmod(stamp, 1_000_000_000)
         lines.append(f"{sec}.{nsec:09d} {xi!r} {yi!r} 0.0 0.0 0.0 {math.sin(psi / 2)!r} {math.cos(psi / 2)!r}")
+    return "".join(line + "\n" for line in lines)
+
+
+def tum_pose_text(t_ns: np.ndarray, xyz: np.ndarray, quat: np.ndarray) -> str:
+    """The TUM lines of full poses: stamps ``t_ns`` (N,) absolute ns, ``xyz`` (N, 3), ``quat``
+    (N, 4) ``qx qy qz qw``, each value written exactly (``repr`` of the float64)."""
+    ns = np.asarray(t_ns, dtype=np.int64)
+    if ns.size and (ns[0] < 0 or np.any(np.diff(ns) <= 0)):
+        raise InvalidParameter("t_ns", "TUM stamps must be >= 0 and strictly increasing (at 1 ns resolution)")
+    rows = np.column_stack([np.asarray(xyz, dtype=np.float64), np.asarray(quat, dtype=np.float64)]).tolist()
+    lines = []
+    for stamp, row in zip(ns.tolist(), rows):
+        sec, nsec = divmod(stamp, 1_000_000_000)
+        lines.append(f"{sec}.{nsec:09d} " + " ".join(repr(v) for v in row))
     return "".join(line + "\n" for line in lines)
 
 

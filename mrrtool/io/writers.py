@@ -12,18 +12,24 @@ Recorded metadata, ``t0_ns`` and scalar truth go to ``/mrrtool/meta``.
 
 Compression (``COMPRESSIONS``): ROS1 bags in lz4 or bz2 chunks, MCAP in zstd chunks (the one
 chunk compression rosbags' MCAP writer has); a ``.db3`` is never compressed (rosbag2's
-file/message compression would make a bare ``.db3`` unreadable without its metadata). A
-``passthrough.PassThrough`` adds the input's other topics, merged in time order.
+file/message compression would make a bare ``.db3`` unreadable without its metadata).
+
+``write_copy`` writes a ROS log's recorded topics (``passthrough.CopySource``) into another ROS
+format: every connection as it was recorded, every message with its log time, bytes unchanged
+within ROS1 or within CDR and re-serialized between them (``transcode.py``), a chunk at a time;
+optionally with a ``JointLog``'s signal topics beside them, merged in time order. Bags and MCAP
+files are filled in bulk (``rosbags_internals.py``) with or without chunk compression; a
+``.db3`` takes its messages one by one (rosbags' sqlite writer).
 """
 
 from __future__ import annotations
 
-import heapq
 import json
 import os
 import shutil
 import tempfile
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -39,10 +45,11 @@ from ..output import json_default
 from .codec import check_stamps, encode_joint_states, sentinel_layout
 from .rosbags_internals import bulk_writer, store_crcs
 from .signals import JOINT_STATE, ODOMETRY, STRING, WRENCH, quat_to_yaw
+from .transcode import copy_runs
 from .typestore import stock_store
 
 if TYPE_CHECKING:
-    from .passthrough import PassThrough
+    from .passthrough import CopySource, MessageBatch, OutputPlan
 
 WRITE_TOPICS = {  # topic -> {JointState field: signal}
     "/joint_states": {"position": "q", "velocity": "dq", "effort": "tau_s"},
@@ -57,17 +64,36 @@ Payload = tuple[str, str, np.ndarray, np.ndarray]  # (topic, msgtype, stamps (n,
 
 
 def write_ros(log: JointLog, path: Path, kind: str, persisted_meta: dict, compression: str = "none",
-              passthrough: PassThrough | None = None) -> None:
+              passthrough: CopySource | None = None) -> None:
     """Write ``log`` as a ROS1 bag (``ros1``), ROS2 MCAP (``ros2-mcap``) or sqlite3 (``ros2-db3``).
 
     ``path`` must not exist; exactly one file is created there (rosbag2's folder is written next
     to it and its single storage file moved into place). ``compression`` is one of
-    ``COMPRESSIONS[kind]``; ``passthrough`` copies other topics of the input.
+    ``COMPRESSIONS[kind]``; ``passthrough``: the recorded topics of a ROS input, written beside
+    the signals (``write_copy``; the signals' topics must not be among them).
     """
+    if passthrough is not None:
+        write_copy(passthrough, path, kind, compression, log=log, persisted_meta=persisted_meta)
+        return
+    _check_compression(kind, compression)
+    path = Path(path)
+    stamps = _log_stamps(log, path, kind)
+    if kind == "ros1":
+        _write_ros1(log, path, stamps, persisted_meta, compression)
+    elif kind in ("ros2-mcap", "ros2-db3"):
+        _write_ros2(log, path, stamps, persisted_meta, kind, compression)
+    else:
+        raise BadInput(f"{path}: cannot write format {kind!r}; expected ros1, ros2-mcap or ros2-db3")
+
+
+def _check_compression(kind: str, compression: str) -> None:
     if compression not in COMPRESSIONS.get(kind, ("none",)):
         raise InvalidParameter("compression", f"{compression!r} is not available for {kind}; "
                                f"choose one of {', '.join(COMPRESSIONS.get(kind, ('none',)))}")
-    path = Path(path)
+
+
+def _log_stamps(log: JointLog, path: Path, kind: str) -> np.ndarray:
+    """The log's sample times as ROS stamps (ns); ``BadInput`` when a bag cannot hold them."""
     first, last = log.t0_ns + log.t[0] * 1e9, log.t0_ns + log.t[-1] * 1e9
     if first < 0 or last >= 2.0**63:
         raise BadInput(f"{path}: absolute times {first:.0f}..{last:.0f} ns are outside what a ROS bag "
@@ -79,12 +105,25 @@ def write_ros(log: JointLog, path: Path, kind: str, persisted_meta: dict, compre
         check_stamps(stamps, "ros1" if kind == "ros1" else "cdr")
     except ValueError as err:
         raise BadInput(f"{path}: the log's {err}") from None
-    if kind == "ros1":
-        _write_ros1(log, path, stamps, persisted_meta, compression, passthrough)
-    elif kind in ("ros2-mcap", "ros2-db3"):
-        _write_ros2(log, path, stamps, persisted_meta, kind, compression, passthrough)
-    else:
-        raise BadInput(f"{path}: cannot write format {kind!r}; expected ros1, ros2-mcap or ros2-db3")
+    return stamps
+
+
+def signal_topics(log: JointLog) -> dict[str, list[str]]:
+    """The topics ``write_ros`` writes for ``log``, each with the signals it carries."""
+    out: dict[str, list[str]] = {}
+    if log.joint_names:
+        for topic, fields in WRITE_TOPICS.items():
+            carried = [s for s in fields.values() if getattr(log, s) is not None]
+            if carried:
+                out[topic] = carried
+    if log.truth_series:
+        out["/truth"] = ["truth"]
+    if log.base is not None:
+        out["/odom"] = ["base"]
+    if log.wrench is not None:
+        out["/wrist/wrench"] = ["wrench"]
+    out["/mrrtool/meta"] = ["meta"]
+    return out
 
 
 def yaw_to_quat(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -184,6 +223,9 @@ def _build_wrench(store: Typestore, sec: int, nsec: int, v: list[float]) -> obje
 
 def _interleaved(payloads: list[Payload]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(time, topic index, row) of all messages in time order (ties: topic order)."""
+    if not payloads:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, empty
     ts = np.concatenate([p[2] for p in payloads])
     which = np.concatenate([np.full(p[2].size, k) for k, p in enumerate(payloads)])
     row = np.concatenate([np.arange(p[2].size) for p in payloads])
@@ -191,56 +233,263 @@ def _interleaved(payloads: list[Payload]) -> tuple[np.ndarray, np.ndarray, np.nd
     return ts[order], which[order], row[order]
 
 
-def _write_all(writer: Any, conns: list[Any], payloads: list[Payload],
-               passthrough: PassThrough | None = None) -> None:
+def _write_all(writer: Any, conns: list[Any], payloads: list[Payload]) -> None:
     """All messages in time order: in bulk (whole chunks at a time) where the writer's chunk
-    bookkeeping is the one we know and nothing is copied, else one ``writer.write`` call per
-    message, the copied topics merged in."""
+    bookkeeping is the one we know, else one ``writer.write`` call per message."""
     ts, which, row = _interleaved(payloads)
     blocks = [p[3] for p in payloads]
-    bulk = bulk_writer(writer) if BULK_WRITE and passthrough is None else None
+    bulk = bulk_writer(writer) if BULK_WRITE else None
     if bulk is not None:
         bulk.write(conns, ts, which, row, blocks)
         return
-    ours = ((t, conns[k], blocks[k][r].tobytes()) for t, k, r in zip(ts.tolist(), which.tolist(), row.tolist()))
-    copied = passthrough.messages(writer, {p[0] for p in payloads}) if passthrough else iter(())
     write = writer.write
-    for t, conn, data in heapq.merge(ours, copied, key=lambda m: m[0]):
-        write(conn, t, data)
+    for t, k, r in zip(ts.tolist(), which.tolist(), row.tolist()):
+        write(conns[k], t, blocks[k][r].tobytes())
 
 
-def _write_ros1(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: dict, compression: str,
-                passthrough: PassThrough | None) -> None:
-    store = stock_store("ROS1_NOETIC")
-    payloads = _payloads(log, stamps, persisted_meta, store, "ros1")
+def _ros1_writer(path: Path, compression: str) -> Any:
     writer = Ros1Writer(path)
     if compression != "none":
         writer.set_compression(Ros1Writer.CompressionFormat[compression.upper()])
-    with writer:
+    return writer
+
+
+def _write_ros1(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: dict, compression: str) -> None:
+    store = stock_store("ROS1_NOETIC")
+    payloads = _payloads(log, stamps, persisted_meta, store, "ros1")
+    with _ros1_writer(path, compression) as writer:
         conns = [writer.add_connection(topic, mt, typestore=store) for topic, mt, _, _ in payloads]
-        _write_all(writer, conns, payloads, passthrough)
+        _write_all(writer, conns, payloads)
 
 
-def _write_ros2(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: dict, kind: str,
-                compression: str, passthrough: PassThrough | None) -> None:
+def _ros2_writer(bag: Path, kind: str, compression: str) -> Any:
     from rosbags.rosbag2 import CompressionFormat, CompressionMode
 
-    store = stock_store("ROS2_HUMBLE")
-    payloads = _payloads(log, stamps, persisted_meta, store, "cdr")
+    plugin = StoragePlugin.MCAP if kind == "ros2-mcap" else StoragePlugin.SQLITE3
+    writer = Ros2Writer(bag, version=9, storage_plugin=plugin)
+    if compression == "zstd":  # chunk compression inside the MCAP file ("storage" mode)
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    return writer
+
+
+def _ros2_storage(path: Path, write: Callable[[Path], None]) -> None:
+    """Run ``write(folder)`` (a rosbag2 writer into ``folder``) and move its one storage file to ``path``."""
     folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
     bag = folder / "bag"
     try:
-        plugin = StoragePlugin.MCAP if kind == "ros2-mcap" else StoragePlugin.SQLITE3
-        writer = Ros2Writer(bag, version=9, storage_plugin=plugin)
-        if compression == "zstd":  # chunk compression inside the MCAP file ("storage" mode)
-            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        with writer:
-            store_crcs(writer)
-            conns = [writer.add_connection(topic, mt, typestore=store) for topic, mt, _, _ in payloads]
-            _write_all(writer, conns, payloads, passthrough)
+        write(bag)
         files = [p for p in bag.iterdir() if p.suffix in (".mcap", ".db3")]
         if len(files) != 1:
             raise RuntimeError(f"rosbag2 writer produced {len(files)} storage files, expected 1")
         os.replace(files[0], path)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
+
+
+def _write_ros2(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: dict, kind: str,
+                compression: str) -> None:
+    store = stock_store("ROS2_HUMBLE")
+    payloads = _payloads(log, stamps, persisted_meta, store, "cdr")
+
+    def write(bag: Path) -> None:
+        with _ros2_writer(bag, kind, compression) as writer:
+            store_crcs(writer)
+            conns = [writer.add_connection(topic, mt, typestore=store) for topic, mt, _, _ in payloads]
+            _write_all(writer, conns, payloads)
+
+    _ros2_storage(path, write)
+
+
+# -- copying a ROS log's recorded topics --------------------------------------------------------
+
+
+@dataclass
+class CopyResult:
+    """What ``write_copy`` wrote: per output topic (messages, bytes), the topics re-serialized,
+    the added signal topics, and notes on what the output format does not hold."""
+
+    topics: dict[str, list[int]] = field(default_factory=dict)
+    converted: list[str] = field(default_factory=list)
+    added: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    bulk: bool = False
+
+    @property
+    def messages(self) -> int:
+        return sum(n for n, _ in self.topics.values())
+
+
+def write_copy(source: CopySource, path: Path, kind: str, compression: str = "none", *,
+               log: JointLog | None = None, persisted_meta: dict | None = None,
+               add: dict[str, list[str]] | None = None) -> CopyResult:
+    """Write every recorded topic of ``source`` into a new ROS log at ``path`` (``kind``
+    ``ros1``, ``ros2-mcap``, ``ros2-db3``), and with ``log`` its signal topics beside them
+    (``add``: the topics of ``signal_topics(log)`` to write, default all; none may be a recorded
+    topic's name).
+
+    ``path`` must not exist; one file is created there. Raises ``BadInput`` for a message or
+    topic that cannot be read or re-serialized, ``InvalidParameter`` for a signal topic whose
+    name a recorded topic holds.
+    """
+    from .passthrough import FastPathFailed, output_connections
+
+    _check_compression(kind, compression)
+    path = Path(path)
+    plan = output_connections(source, kind)
+    payloads: list[Payload] = []
+    encoding = "ros1" if kind == "ros1" else "cdr"
+    store = stock_store("ROS1_NOETIC" if kind == "ros1" else "ROS2_HUMBLE")
+    if log is not None:
+        wanted = set(signal_topics(log) if add is None else add)
+        recorded = {t.lstrip("/") for t in source.topics()}
+        clash = sorted(t for t in wanted if t.lstrip("/") in recorded)
+        if clash:
+            raise InvalidParameter("add", f"{', '.join(clash)}: a recorded topic of {source.path} has that name")
+        stamps = _log_stamps(log, path, kind)
+        payloads = [p for p in _payloads(log, stamps, persisted_meta or {}, store, encoding) if p[0] in wanted]
+    for fast in (True, False):
+        result = CopyResult(converted=list(plan.converted), added=[p[0] for p in payloads], notes=list(plan.notes))
+        try:
+            if kind == "ros1":
+                with _ros1_writer(path, compression) as writer:
+                    _copy_into(writer, source, plan, payloads, store, fast, result)
+            else:
+                def write(bag: Path, fast: bool = fast, result: CopyResult = result) -> None:
+                    with _ros2_writer(bag, kind, compression) as writer:
+                        store_crcs(writer)
+                        _copy_into(writer, source, plan, payloads, store, fast, result)
+
+                _ros2_storage(path, write)
+            return result
+        except FastPathFailed:
+            if path.exists():
+                path.unlink()
+            if not fast:
+                raise
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _copy_into(writer: Any, source: CopySource, plan: OutputPlan, payloads: list[Payload], store: Typestore,
+               fast: bool, result: CopyResult) -> None:
+    """The connections and messages of ``source`` (and the ``payloads``) into the open ``writer``."""
+    is_ros1 = isinstance(writer, Ros1Writer)
+    conns = [_add_connection(writer, oc, is_ros1) for oc in plan.connections]
+    conns += [writer.add_connection(topic, mt, typestore=store) for topic, mt, _, _ in payloads]
+    names = [oc.topic for oc in plan.connections] + [p[0] for p in payloads]
+    for name in names:
+        result.topics.setdefault(name, [0, 0])
+    out_of = np.array([plan.index[c.key] for c in source.connections], dtype=np.int64)
+    bulk = bulk_writer(writer) if BULK_WRITE else None
+    result.bulk = bulk is not None
+    extra = _Added(payloads, len(plan.connections))
+    counts = np.zeros(len(conns), dtype=np.int64)
+    sizes = np.zeros(len(conns), dtype=np.int64)
+    differs = 0
+    for batch in source.batches(fast):
+        differs += batch.publish_differs
+        which = out_of[batch.conn]
+        buf, off, length = _converted(batch, which, plan, source)
+        ts = batch.log_ns
+        if extra.pending:
+            ts, which, buf, off, length = extra.merge(ts, which, buf, off, length, int(ts.max()) if ts.size else None)
+        _write_messages(writer, bulk, conns, ts, which, buf, off, length, counts, sizes)
+    if extra.pending:
+        e = np.zeros(0, dtype=np.int64)
+        ts, which, buf, off, length = extra.merge(e, e, np.zeros(0, dtype=np.uint8), e, e, None)
+        _write_messages(writer, bulk, conns, ts, which, buf, off, length, counts, sizes)
+    for k, name in enumerate(names):
+        result.topics[name][0] += int(counts[k])
+        result.topics[name][1] += int(sizes[k])
+    if differs:
+        result.notes.append(f"rosbag2 writers keep one time per message: {differs} MCAP message(s) whose publish "
+                            "time differs from their log time keep the log time only")
+
+
+def _add_connection(writer: Any, oc: Any, is_ros1: bool) -> Any:
+    if is_ros1:
+        return writer.add_connection(oc.topic, oc.msgtype, msgdef=oc.msgdef, md5sum=oc.md5sum, callerid=oc.callerid,
+                                     latching=oc.latching)
+    return writer.add_connection(oc.topic, oc.msgtype, msgdef=oc.msgdef, rihs01=oc.digest,
+                                 serialization_format=oc.serialization_format, offered_qos_profiles=oc.qos)
+
+
+def _converted(batch: MessageBatch, which: np.ndarray, plan: OutputPlan, source: CopySource
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The batch's messages in the output's serialization: (buffer, offsets, lengths)."""
+    from .codec import UndecodableMessage
+
+    targets = [int(w) for w in np.unique(which) if plan.connections[int(w)].transcoder is not None]
+    if not targets:
+        return batch.buf, batch.offsets, batch.lengths
+    off, length = batch.offsets.copy(), batch.lengths.copy()
+    parts, size = [], 0
+    if len(targets) < np.unique(which).size:  # some messages stay as they are
+        parts, size = [batch.buf], batch.buf.size
+    for w in targets:
+        m = which == w
+        oc = plan.connections[w]
+        try:
+            out, o, n = oc.transcoder.convert(batch.buf, batch.offsets[m], batch.lengths[m])
+        except UndecodableMessage as err:
+            first = np.flatnonzero(m)[0]
+            raise BadInput(f"{source.path}: {oc.topic} ({oc.msgtype}): a message (log time "
+                           f"{int(batch.log_ns[first])} ns) cannot be re-serialized: {err}") from None
+        off[m], length[m] = o + size, n
+        parts.append(out)
+        size += out.size
+    return (np.concatenate(parts) if len(parts) > 1 else parts[0]), off, length
+
+
+class _Added:
+    """The signal payloads, handed out in time order beside the copied messages."""
+
+    def __init__(self, payloads: list[Payload], first_conn: int) -> None:
+        self.ts, which, row = _interleaved(payloads)
+        self.which = which + first_conn
+        blocks = [p[3] for p in payloads]
+        self.lengths = np.array([b.shape[1] for b in blocks], dtype=np.int64)[which] if payloads else which
+        starts = np.zeros(len(blocks), dtype=np.int64)
+        if blocks:
+            np.cumsum([b.size for b in blocks[:-1]], out=starts[1:])
+            self.flat = np.concatenate([b.ravel() for b in blocks])
+            widths = np.array([b.shape[1] for b in blocks], dtype=np.int64)
+            self.offsets = starts[which] + row * widths[which]
+        else:
+            self.flat, self.offsets = np.zeros(0, dtype=np.uint8), which
+        self.done = 0
+
+    @property
+    def pending(self) -> bool:
+        return self.done < self.ts.size
+
+    def merge(self, ts: np.ndarray, which: np.ndarray, buf: np.ndarray, off: np.ndarray, length: np.ndarray,
+              until: int | None) -> tuple[np.ndarray, ...]:
+        """The copied messages with the signal messages stamped up to ``until`` (None: all left)."""
+        end = self.ts.size if until is None else int(np.searchsorted(self.ts, until, side="right"))
+        if end <= self.done:
+            return ts, which, buf, off, length
+        sl = slice(self.done, end)
+        self.done = end
+        a_ts, a_which, a_len = self.ts[sl], self.which[sl], self.lengths[sl]
+        a_off = np.zeros(a_len.size, dtype=np.int64)
+        np.cumsum(a_len[:-1], out=a_off[1:])
+        a_buf = np.empty(int(a_len.sum()), dtype=np.uint8)  # just these messages' bytes
+        copy_runs(a_buf, self.flat, self.offsets[sl], a_off, a_len)
+        all_ts = np.concatenate([ts, a_ts])
+        order = np.argsort(all_ts, kind="stable")
+        return (all_ts[order], np.concatenate([which, a_which])[order], np.concatenate([buf, a_buf]),
+                np.concatenate([off, a_off + buf.size])[order], np.concatenate([length, a_len])[order])
+
+
+def _write_messages(writer: Any, bulk: Any, conns: list[Any], ts: np.ndarray, which: np.ndarray, buf: np.ndarray,
+                    off: np.ndarray, length: np.ndarray, counts: np.ndarray, sizes: np.ndarray) -> None:
+    if ts.size == 0:
+        return
+    np.add.at(counts, which, 1)
+    np.add.at(sizes, which, length)
+    if bulk is not None:
+        bulk.write_messages(conns, ts, which, buf, off, length)
+        return
+    write = writer.write
+    for t, k, a, n in zip(ts.tolist(), which.tolist(), off.tolist(), length.tolist()):
+        write(conns[k], t, buf[a:a + n].tobytes())

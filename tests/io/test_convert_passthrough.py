@@ -1,5 +1,5 @@
-"""convert between ROS formats keeps the topics it does not interpret, compresses, and says what
-it renamed, copied and dropped (a real multi-topic bag: Jackal odometry + IMU)."""
+"""convert between ROS formats copies every recorded topic, compresses, and says what it left out
+(a real multi-topic bag: Jackal odometry + IMU). More in test_convert_lossless.py."""
 
 import numpy as np
 import pytest
@@ -39,53 +39,56 @@ def jackal(external):
 
 def test_bag_to_mcap_and_back_keeps_every_topic(jackal, tmp_path):
     mcap, back = tmp_path / "run.mcap", tmp_path / "back.bag"
-    said = convert(jackal, mcap, "--topic", f"base={ODOM}")
-    assert f"renamed {ODOM} -> /odom (base)" in said
-    assert "copied /imu/data: 3061 messages" in said and "zstd chunks" in said
+    said = convert(jackal, mcap)
+    assert "renamed" not in said and "every recorded topic (2)" in said and "zstd chunks" in said
     convert(mcap, back)
     original = messages(jackal, "/imu/data")
-    assert topic_counts(mcap) == {"/imu/data": 3061, "/odom": 3060, "/mrrtool/meta": 1}
+    assert topic_counts(mcap) == {"/imu/data": 3061, ODOM: 3060}
     assert topic_counts(back) == topic_counts(mcap)
     returned = messages(back, "/imu/data")
     assert [t for t, _ in returned] == [t for t, _ in original]
     assert sum(len(b) for _, b in returned) == sum(len(b) for _, b in original)
     # ROS2 headers have no seq: it comes back as 0, every other byte is the original's
     assert all(b[4:] == a[4:] and b[:4] == bytes(4) for (_, a), (_, b) in zip(original, returned))
-    # the signal read from the renamed topic is the same through both files
+    # the signal read from the odometry is the same through both files
     first = read_log(jackal, topics={"base": ODOM})
-    np.testing.assert_array_equal(read_log(back).base, first.base)
+    np.testing.assert_array_equal(read_log(back, topics={"base": ODOM}).base, first.base)
 
 
 @pytest.mark.parametrize("ext, compression", [("bag", "lz4"), ("bag", "bz2"), ("bag", "none")])
 def test_same_format_copy_is_byte_exact(jackal, tmp_path, ext, compression):
     out = tmp_path / f"copy.{ext}"
-    convert(jackal, out, "--topic", f"base={ODOM}", "--compression", compression)
+    convert(jackal, out, "--compression", compression)
     assert messages(out, "/imu/data") == messages(jackal, "/imu/data")
+    assert messages(out, ODOM) == messages(jackal, ODOM)
 
 
 def test_compressed_output_is_not_larger_than_the_input(jackal, tmp_path):
-    """The old uncompressed output was 4.4x the input; zstd/lz4 chunks stay below it."""
-    for name in ("a.mcap", "a.bag"):
-        convert(jackal, tmp_path / name, "--topic", f"base={ODOM}")
-        assert (tmp_path / name).stat().st_size < jackal.stat().st_size * 1.1
-    convert(jackal, tmp_path / "raw.mcap", "--topic", f"base={ODOM}", "--compression", "none")
-    assert (tmp_path / "a.mcap").stat().st_size < (tmp_path / "raw.mcap").stat().st_size / 3
+    """The input has bz2 chunks: a bz2 copy is its size, zstd MCAP about it, lz4 within 25 %;
+    uncompressed chunks are 6.6x."""
+    sizes = {}
+    for name, compression in (("a.mcap", "auto"), ("a.bag", "auto"), ("b.bag", "bz2"), ("raw.mcap", "none")):
+        convert(jackal, tmp_path / name, "--compression", compression)
+        sizes[name] = (tmp_path / name).stat().st_size / jackal.stat().st_size
+    assert sizes["a.mcap"] < 1.1 and sizes["a.bag"] < 1.25 and sizes["b.bag"] < 1.01
+    assert sizes["a.mcap"] < sizes["raw.mcap"] / 5
 
 
 def test_only_signals_drops_and_says_so(jackal, tmp_path):
     out = tmp_path / "odom.mcap"
     said = convert(jackal, out, "--topic", f"base={ODOM}", "--only-signals")
-    assert "dropped 1 topic(s) (--only-signals): /imu/data" in said
+    assert "not in the output: /imu/data (sensor_msgs/msg/Imu, 3061 messages)" in said
     assert "joints , signals" not in said and "no joints, signals base" in said
     assert topic_counts(out) == {"/odom": 3060, "/mrrtool/meta": 1}
 
 
 def test_ros2_copy_between_mcap_and_db3_is_byte_exact(jackal, tmp_path):
     mcap, db3, again = tmp_path / "a.mcap", tmp_path / "a.db3", tmp_path / "b.mcap"
-    convert(jackal, mcap, "--topic", f"base={ODOM}")
+    convert(jackal, mcap)
     convert(mcap, db3)
     convert(db3, again)
-    assert messages(db3, "/imu/data") == messages(mcap, "/imu/data") == messages(again, "/imu/data")
+    for topic in ("/imu/data", ODOM):
+        assert messages(db3, topic) == messages(mcap, topic) == messages(again, topic)
     assert topic_counts(db3) == topic_counts(again) == topic_counts(mcap)
 
 
