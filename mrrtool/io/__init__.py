@@ -48,7 +48,7 @@ from .detect import MCAP_MAGIC, ROS1_MAGIC, SQLITE_MAGIC, detect_format, write_f
 from .topics import topic_map
 
 if TYPE_CHECKING:
-    from .passthrough import PassThrough
+    from .passthrough import CopySource
 
 
 def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
@@ -291,7 +291,7 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
 
 
 def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = (), *,
-              compression: str = "none", passthrough: PassThrough | None = None) -> Path:
+              compression: str = "none", passthrough: CopySource | None = None) -> Path:
     """Write ``log`` to ``path``, atomically.
 
     Parameters
@@ -308,7 +308,7 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
     compression : str
         Chunk compression of a ROS log: ``lz4`` or ``bz2`` (``.bag``), ``zstd`` (``.mcap``),
         ``none`` (``writers.COMPRESSIONS``). A CSV is gzipped by its ``.gz`` extension instead.
-    passthrough : PassThrough, optional
+    passthrough : CopySource, optional
         Other topics of a ROS input to copy into a ROS output unchanged (``passthrough.py``).
 
     Returns

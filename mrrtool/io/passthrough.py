@@ -315,7 +315,6 @@ def _from_rosbags(key: int, c: Any, encoding: str) -> SourceConnection:
     return out
 
 
-PassThrough = CopySource  # the name ``write_log(passthrough=...)`` knows it by
 
 
 def open_copy(path: str | Path, fmt: str) -> CopySource:
