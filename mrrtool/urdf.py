@@ -85,13 +85,14 @@ def urdf_to_robot_toml(path: str | Path, arm_chain: tuple[str, str] | None = Non
     model_joints = tuple(_joint(j, path) for j in ordered)
     notes = [f"made from the URDF {Path(path).name} (robot {robot.name!r}): joint names, position_limits, "
              "velocity_limit and effort_limit are the URDF's."]
-    arm = Arm()
+    arm, unstated = Arm(), ("arm.link_lengths", "arm.mount")
     if arm_chain:
         arm, arm_note = _door_arm(chain, arm_chain)
+        unstated = ()
         notes.append(arm_note)
     else:
-        notes.append("[arm] is mrrtool's default: give the arm chain (BASE and TIP links) for the door arm's "
-                     "link lengths.")
+        notes.append("[arm] is not stated (the door analyses refuse this robot until it is): give the arm chain "
+                     "(BASE and TIP links) for the door arm's link lengths, or write them in.")
     notes += [f"joint {j.name!r} ({j.type}): {note}" for j in ordered if (note := _limit_note(j))]
     left_out = [f"{j.name} ({j.type}{', mimic' if j.mimic is not None else ''})"
                 for j in joints if j.type not in ("fixed", *ROTARY) or (j.type in ROTARY and j.mimic is not None)]
@@ -101,7 +102,7 @@ def urdf_to_robot_toml(path: str | Path, arm_chain: tuple[str, str] | None = Non
                  "before friction identification, fault detection, controller replay or simulation.")
     notes.append("origin, axis, [joints.link], [base] and [sensors] are mrrtool's defaults, not the URDF's.")
     model = RobotModel(name=_name(robot.name, Path(path)), joints=model_joints,
-                       description=f"made from the URDF {Path(path).name}", arm=arm)
+                       description=f"made from the URDF {Path(path).name}", arm=arm, unstated=unstated)
     text = "\n".join(f"# {note}" for note in notes) + "\n" + robot_to_toml(model)
     parse_robot(text, source=f"{path} (as a robot file)")  # what is written loads
     return text

@@ -3,6 +3,8 @@ the robot file states."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from door_logs import synth_log
@@ -38,3 +40,15 @@ def test_a_robot_file_that_states_no_arm_is_refused():
     assert "arm.link_lengths" in without.unstated
     with pytest.raises(BadInput, match="panda.toml: robot mobile-mrr does not state arm.link_lengths"):
         estimate_door(synth_log(q_noise=1e-5), without)
+
+
+def test_a_robot_file_from_a_urdf_without_its_arm_chain_states_no_arm(tmp_path):
+    """`robot from-urdf` without --arm-chain leaves [arm] unstated, so the door analyses refuse it
+    instead of applying the thesis arm's link lengths to another arm."""
+    from mrrtool.urdf import urdf_to_robot_toml
+
+    urdf = Path(__file__).parent / "data" / "urdf" / "door_arm.urdf"
+    robot = parse_robot(urdf_to_robot_toml(urdf), "arm.toml")
+    assert robot.unstated == ("arm.link_lengths", "arm.mount")
+    with pytest.raises(BadInput, match="does not state arm.link_lengths"):
+        robot.require_arm("door estimation")
