@@ -85,7 +85,8 @@ def urdf_to_robot_toml(path: str | Path, arm_chain: tuple[str, str] | None = Non
     model_joints = tuple(_joint(j, path) for j in ordered)
     notes = [f"made from the URDF {Path(path).name} (robot {robot.name!r}): joint names, position_limits, "
              "velocity_limit and effort_limit are the URDF's."]
-    arm, unstated = Arm(), ("arm.link_lengths", "arm.mount")
+    arm = Arm()
+    unstated: tuple[str, ...] = ("arm.link_lengths", "arm.mount")
     if arm_chain:
         arm, arm_note = _door_arm(chain, arm_chain)
         unstated = ()
