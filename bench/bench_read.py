@@ -1,15 +1,17 @@
 """Read speed of mrrtool's log readers (docs/design.md, "Reading fast and lean").
 
 A 1-hour, 1 kHz, 6-joint recording (3.6 M sensor_msgs/JointState with position, velocity and
-effort) is generated into /tmp (reused on later runs), written as ROS2 MCAP, ROS1 bag and
-canonical CSV (all with ``mrrtool.write_log``), and each is read back with ``mrrtool.read_log`` in a
+effort) is generated into /tmp (reused on later runs), written as ROS2 MCAP, ``.db3``, ROS1 bag and
+canonical CSV (all with ``mrrtool.write_log``) and as a rosbag2 folder (metadata.yaml and the
+MCAP's messages, as ``ros2 bag record`` leaves it, with rosbags' writer), and each is read back with ``mrrtool.read_log`` in a
 fresh subprocess. Printed per
 format (medians of interleaved rounds): wall time, messages (rows) per second, peak RSS of the
 reading process above its RSS after the imports and a small read of the same format, the size of
 the resulting JointLog arrays and the ratio of the two; with ``--before DIR`` (a folder holding an
 older ``mrrtool`` package, e.g. from ``git archive``) the same figures for that code, read in the
 same rounds, and its time as a ratio to this checkout's. Also: rosbags' own per-message
-deserialisation rate on the same MCAP, for comparison. Figures only, no assertions. The machine is shared: figures
+deserialisation rate on the same MCAP, for comparison, and the read times of the folder and the
+``.db3`` as ratios to the bare MCAP's, each from one round. Figures only, no assertions. The machine is shared: figures
 measured while other jobs run are pessimistic.
 
     .venv/bin/python bench/bench_read.py            # full size (3.6 M messages)
@@ -54,11 +56,14 @@ def generate(n: int) -> dict[str, Path]:
     from mrrtool.io import write_log
 
     OUT.mkdir(parents=True, exist_ok=True)
-    paths = {fmt: OUT / f"js_{n}.{ext}" for fmt, ext in (("ros2-mcap", "mcap"), ("ros1", "bag"), ("csv", "csv"))}
+    paths = {fmt: OUT / f"js_{n}.{ext}" for fmt, ext in (("ros2-mcap", "mcap"), ("ros2-dir", "dir"), ("ros2-db3", "db3"),
+                                                         ("ros1", "bag"), ("csv", "csv"))}
     log = None
-    for path in paths.values():
+    for fmt, path in paths.items():
         if path.exists():
             continue
+        if fmt == "ros2-dir":
+            continue  # made from the bare MCAP below
         if log is None:
             t = time.perf_counter()
             log = make_log(n)
@@ -68,7 +73,25 @@ def generate(n: int) -> dict[str, Path]:
         dt = time.perf_counter() - t
         print(f"wrote {path} ({path.stat().st_size / 1e6:.0f} MB) in {dt:.1f} s "
               f"({n / dt / 1e3:.0f} k messages/s)", file=sys.stderr)
+    if not paths["ros2-dir"].exists():
+        rosbag2_folder(paths["ros2-mcap"], paths["ros2-dir"])
+    paths["ros2-mcap-raw"] = next(paths["ros2-dir"].glob("*.mcap"))  # the folder's file, read bare
     return paths
+
+
+def rosbag2_folder(mcap: Path, folder: Path) -> None:
+    """What ``ros2 bag record`` leaves: a folder with metadata.yaml and one .mcap, holding the
+    messages of ``mcap`` (copied one by one with rosbags' reader and writer)."""
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    t = time.perf_counter()
+    with Reader(mcap) as reader, Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=store) for c in reader.connections}
+        for conn, ts, raw in reader.messages():
+            writer.write(conns[conn.id], ts, raw)
+    print(f"wrote {folder} (rosbag2 folder) in {time.perf_counter() - t:.1f} s", file=sys.stderr)
 
 
 def _vm_hwm() -> int:
@@ -154,7 +177,7 @@ def main() -> None:
                 results[fmt, key].append(run(["--measure", str(path), str(warm[fmt])], tree))
     print(f"read_log of a {args.n}-message, {JOINTS}-joint JointState recording "
           f"(position, velocity, effort); nproc={os.cpu_count()}, medians of {args.rounds} interleaved rounds")
-    print(f"{'format':10} {'code':7} {'seconds':>8} {'k msg/s':>9} {'peak MB':>8} {'arrays MB':>10} "
+    print(f"{'format':14} {'code':7} {'seconds':>8} {'k msg/s':>9} {'peak MB':>8} {'arrays MB':>10} "
           f"{'peak/arrays':>12} {'before/now':>11}")
     for fmt in paths:
         for key in trees:
@@ -167,10 +190,17 @@ def main() -> None:
             speedup = ""
             if key == "before":
                 speedup = f"{sec / statistics.median(r['seconds'] for r in results[fmt, 'now']):10.2f}x"
-            print(f"{fmt:10} {key:7} {sec:8.2f} {args.n / sec / 1e3:9.0f} {peak / 1e6:8.0f} "
+            print(f"{fmt:14} {key:7} {sec:8.2f} {args.n / sec / 1e3:9.0f} {peak / 1e6:8.0f} "
                   f"{arrays / 1e6:10.0f} {peak / arrays:12.2f} {speedup:>11}")
     print("peak MB: peak RSS of the reading process minus its RSS before the read (after the imports and "
           "a 1000-message read of the same format)")
+    # each ratio from one round's pair of reads, then the median; ros2-mcap-raw is the folder's own
+    # (uncompressed) .mcap read as a bare file, ros2-mcap the zstd-chunked one write_log makes
+    for fmt in ("ros2-dir", "ros2-db3"):
+        for bare in ("ros2-mcap-raw", "ros2-mcap"):
+            ratios = [a["seconds"] / b["seconds"] for a, b in zip(results[fmt, "now"], results[bare, "now"])]
+            print(f"{fmt} / {bare} read time: median {statistics.median(ratios):.2f}x "
+                  f"(rounds: {', '.join(f'{r:.2f}' for r in ratios)})")
     b = run(["--baseline", str(paths["ros2-mcap"])])
     print(f"baseline: rosbags AnyReader + deserialize_cdr on the MCAP: {b['n'] / b['seconds'] / 1e3:.0f} k msg/s "
           f"(first {b['n']} messages)")

@@ -121,7 +121,7 @@ class RawBatch:
         return self.buf[a : a + int(self.lengths[i])].tobytes()
 
     @classmethod
-    def from_messages(cls, datas: Sequence[bytes | memoryview], log_ns: Sequence[int]) -> RawBatch:
+    def from_messages(cls, datas: Sequence[bytes | memoryview], log_ns: Sequence[int] | np.ndarray) -> RawBatch:
         lengths = np.fromiter((len(d) for d in datas), dtype=np.int64, count=len(datas))
         offsets = np.zeros(len(datas), dtype=np.int64)
         if len(datas) > 1:
@@ -421,7 +421,7 @@ def groups_from_rows(by_key: dict[tuple, list]) -> list[Group]:
 # --------------------------------------------------------------------------------------------
 @dataclass
 class JointStateColumns:
-    """All messages of one JointState topic, in log-time order.
+    """All messages of one JointState topic, in the order the file records them.
 
     ``values[field]`` is ``(M, K)`` over the union of joint names (first-seen order); NaN where a
     message did not carry that joint; ``carried[field]`` says which messages carried the field.
@@ -533,16 +533,11 @@ class Assembler:
         self.n = start + n
 
     def finish(self) -> JointStateColumns:
-        """The columns, ordered by log time (stable), undecodable messages removed."""
+        """The columns in the order the messages were added (the file's: never re-sorted, so a
+        clock that stepped back stays visible to the time checks), undecodable messages removed."""
         n = self.n
         keep = self.valid[:n]
-        log = self.log[:n]
-        order = None
-        if n > 1 and np.any(np.diff(log) < 0):
-            order = np.argsort(log, kind="stable")
-            order = order[keep[order]]
-        elif not keep.all():
-            order = np.flatnonzero(keep)
+        order = None if keep.all() else np.flatnonzero(keep)
 
         def take(a):
             if order is not None:

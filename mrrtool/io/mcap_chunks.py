@@ -2,45 +2,33 @@
 
 ``mcap_batches`` reads whole chunks and locates the messages of the wanted channels through the
 chunk's message indexes (the fast path for JointState topics of ROS2 MCAP files);
-``stream_batches`` walks the records with the ``mcap`` stream reader (for files whose chunks lack
-message indexes, where rosbags yields nothing). Both yield ``codec.RawBatch`` es.
+``stream_batches`` walks the records in file order (``records``: the ``mcap`` stream reader with
+chunks inflated within their declared size), for files whose chunks lack message indexes. Both
+yield ``codec.RawBatch`` es, in file order.
 """
 
 from __future__ import annotations
 
-import bz2
 import struct
 import zlib
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 from typing import IO
 
-import lz4.frame
 import numpy as np
-import zstandard
 from mcap.reader import make_reader
-from mcap.records import Channel, ChunkIndex, Message
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, ChunkIndex, Message
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.summary import Summary
 
 from ..errors import BadInput
 from .codec import RawBatch, u64_at
+from .container import inflate
 from .errors import FormatError, one_line
 from .thirdparty import BATCH, MCAP_ERRORS
 
 _U32 = struct.Struct("<I")
-
-
-def _decompress(data: bytes, compression: str, size: int) -> bytes:
-    if compression == "":
-        return data
-    if compression == "zstd":
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == "lz4":
-        return lz4.frame.decompress(data)
-    if compression == "bz2":
-        return bz2.decompress(data)
-    raise FormatError(f"unsupported chunk compression {compression!r}")
 
 
 def check_crc(records: bytes, crc: int, where: str) -> None:
@@ -83,7 +71,7 @@ def topic_batches(path: Path, topic: str) -> Iterator[RawBatch]:
 
 
 def mcap_batches(fh: IO[bytes], summary: Summary, channel_ids: set[int]) -> Iterator[RawBatch]:
-    """Raw messages of ``channel_ids`` from an indexed MCAP, one batch per chunk.
+    """Raw messages of ``channel_ids`` from an indexed MCAP, one batch per chunk, in file order.
 
     ``summary`` is ``mcap``'s ``Summary`` (chunk indexes with message-index offsets). Raises
     ``FormatError`` if the indexes are missing or do not point at message records of those
@@ -119,15 +107,19 @@ def _chunk_records(fh: IO[bytes], ci: ChunkIndex) -> np.ndarray:
     start = 49 + clen
     if start + records_len > len(chunk):
         raise FormatError(f"chunk at byte {ci.chunk_start_offset} is truncated")
-    records = _decompress(chunk[start : start + records_len], compression, ci.uncompressed_size)
-    if len(records) != ci.uncompressed_size:
-        raise FormatError(f"chunk at byte {ci.chunk_start_offset}: size mismatch after decompression")
-    check_crc(records, crc, f"{getattr(fh, 'name', 'MCAP file')}: chunk at byte {ci.chunk_start_offset}")
+    where = f"{getattr(fh, 'name', 'MCAP file')}: chunk at byte {ci.chunk_start_offset}"
+    size = struct.unpack_from("<Q", chunk, 25)[0]  # the chunk's own uncompressed_size
+    if size != ci.uncompressed_size:
+        raise FormatError(f"chunk at byte {ci.chunk_start_offset}: its size ({size}) differs from its index's "
+                          f"({ci.uncompressed_size})")
+    records = inflate(memoryview(chunk)[start : start + records_len], compression, size, where)
+    check_crc(records, crc, where)
     return np.frombuffer(records, dtype=np.uint8)
 
 
 def _index_entries(fh: IO[bytes], ci: ChunkIndex, ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """(log times, record offsets) of channels ``ids`` in one chunk, in record order."""
+    """(log times, record offsets) of channels ``ids`` in one chunk, in record order: the order the
+    messages were written, which is what tells a clock that stepped back (never re-sorted by time)."""
     times, offs = [], []
     for cid in ids:
         fh.seek(ci.message_index_offsets[cid])
@@ -141,7 +133,7 @@ def _index_entries(fh: IO[bytes], ci: ChunkIndex, ids: list[int]) -> tuple[np.nd
         times.append(entries["t"].astype(np.int64))
         offs.append(entries["o"].astype(np.int64))
     log_ns, rec = np.concatenate(times), np.concatenate(offs)
-    if len(offs) > 1:
+    if rec.size > 1 and np.any(rec[1:] < rec[:-1]):  # in record order, as written (an index may list by time)
         order = np.argsort(rec, kind="stable")
         log_ns, rec = log_ns[order], rec[order]
     return log_ns, rec
@@ -153,14 +145,34 @@ def stream_batches(path: Path, topic: str) -> Iterator[RawBatch]:
     datas: list[bytes] = []
     times: list[int] = []
     with open(path, "rb") as fh:
-        for rec in StreamReader(fh, validate_crcs=True).records:
-            if isinstance(rec, Channel) and rec.topic == topic:
-                ids.add(rec.id)
-            elif isinstance(rec, Message) and rec.channel_id in ids:
-                datas.append(rec.data)
-                times.append(rec.log_time)
+        for r in records(fh):
+            if isinstance(r, Channel) and r.topic == topic:
+                ids.add(r.id)
+            elif isinstance(r, Message) and r.channel_id in ids:
+                datas.append(r.data)
+                times.append(r.log_time)
                 if len(datas) >= BATCH:
                     yield RawBatch.from_messages(datas, times)
                     datas, times = [], []
     if datas:
         yield RawBatch.from_messages(datas, times)
+
+
+def records(fh: IO[bytes]) -> Iterator[object]:
+    """Every record of an MCAP file in file order, with the records of each chunk in its place:
+    the ``mcap`` stream reader (CRCs validated), but each chunk inflated by ``container.inflate``
+    (never past its declared size; the stream reader's own decompression is unbounded)."""
+    for rec in StreamReader(fh, validate_crcs=True, emit_chunks=True).records:
+        if isinstance(rec, Chunk):
+            yield from _chunk_contents(rec, fh)
+        else:
+            yield rec
+
+
+def _chunk_contents(chunk: Chunk, fh: IO[bytes]) -> list:
+    """The records of a chunk the stream reader has just read (``fh`` is at its end)."""
+    start = fh.tell() - (9 + 40 + len(chunk.compression.encode()) + len(chunk.data))
+    where = f"{getattr(fh, 'name', 'MCAP file')}: chunk at byte {start}"
+    data = inflate(chunk.data, chunk.compression, chunk.uncompressed_size, where)
+    check_crc(data, chunk.uncompressed_crc, where)
+    return breakup_chunk(replace(chunk, compression="", data=data, uncompressed_crc=0))

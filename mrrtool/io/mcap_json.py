@@ -9,9 +9,9 @@ robot's joint order) for ``tau_cmd``/``q_des``/``mode``; Odometry/PoseStamped-li
 ``base``; WrenchStamped-like ``wrench`` for ``wrench``; ``{"data": "<json>"}`` for ``meta``. Times
 are ``header.stamp`` when present and non-zero, else the record's ``log_time``.
 
-The seeking reader (summary, indexes) is tried first; when it raises (e.g. mcap 1.6 raises
-KeyError on files with a chunk index but no channels/schemas repeated in the summary) the file is
-read again from the start with the streaming reader. Channels whose messages cannot be decoded
+The file is read once in file order (``mcap_chunks.records``: CRCs checked, every chunk inflated
+no further than its declared size), so each topic's messages keep the order they were recorded in
+and time that goes backwards is refused later, not silently sorted. Channels whose messages cannot be decoded
 are listed in ``meta["topics"]`` and noted in ``meta["skipped"]``. A truncated or corrupt file is
 refused with one ``BadInput`` line.
 """
@@ -69,6 +69,7 @@ class _Channel:
     last_ns: int | None = None
     msgs: list = field(default_factory=list)
     logs: list = field(default_factory=list)
+    places: list = field(default_factory=list)  # each kept message's place in the file (0, 1, ...)
     bad: int = 0
     error: str = ""
 
@@ -89,15 +90,11 @@ def read_mcap_json(path: Path, mapping: dict[str, Source], robot: RobotModel | N
     def wanted(topic: str, schema: str) -> bool:
         return profile is not None or topic in topics or normalize_type(schema) in CARRIERS
 
-    notes = []
+    notes: list[str] = []
     try:
-        channels = _scan(path, wanted, seeking=True, progress=progress)
-    except MCAP_ERRORS as err:  # the seeking reader rejects some valid files: stream instead
-        notes.append(f"seeking reader failed ({one_line(err)}); read with the streaming reader")
-        try:
-            channels = _scan(path, wanted, seeking=False, progress=progress)
-        except MCAP_ERRORS as err2:
-            raise BadInput(f"{path}: cannot read MCAP (truncated or corrupt?): {one_line(err2)}") from None
+        channels = _scan(path, wanted, progress=progress)
+    except MCAP_ERRORS as err:
+        raise BadInput(f"{path}: cannot read MCAP (truncated or corrupt?): {one_line(err)}") from None
     return _streams(path, channels, mapping, robot, notes, profile, describe)
 
 
@@ -123,11 +120,10 @@ def _channel_decoder(encoding: str, schema: Any) -> tuple[Callable[[bytes], Any]
     return dec.deserialize, dec.reason, msgtype
 
 
-def _scan(path: Path, wanted: Callable[[str, str], bool], seeking: bool, progress: Progress | None = None
-          ) -> dict[int, _Channel]:
+def _scan(path: Path, wanted: Callable[[str, str], bool], progress: Progress | None = None) -> dict[int, _Channel]:
     channels: dict[int, _Channel] = {}
     schemas: dict[int, Any] = {}
-    seen = [0, 0]  # messages so far, expected total (from the summary's statistics, if any)
+    seen = [0]  # messages so far (the total is known only at the end of the file)
 
     def channel(ch: Any, schema: Any) -> _Channel:
         c = channels.get(ch.id)
@@ -140,7 +136,7 @@ def _scan(path: Path, wanted: Callable[[str, str], bool], seeking: bool, progres
     def message(c: _Channel, log_time: int, data: bytes) -> None:
         seen[0] += 1
         if progress is not None and seen[0] % 4096 == 0:
-            progress(seen[0], max(seen))
+            progress(seen[0], seen[0])
         c.count += 1
         c.first_ns = log_time if c.first_ns is None else min(c.first_ns, log_time)
         c.last_ns = log_time if c.last_ns is None else max(c.last_ns, log_time)
@@ -148,44 +144,25 @@ def _scan(path: Path, wanted: Callable[[str, str], bool], seeking: bool, progres
             try:
                 c.msgs.append(c.decode(data))
                 c.logs.append(log_time)
+                c.places.append(seen[0])
             except (ValueError, UnicodeDecodeError) as err:  # incl. UndecodableMessage
                 c.bad += 1
                 c.error = c.error or one_line(err)
 
+    from mcap.records import Channel, Message, Schema
+
+    from .mcap_chunks import records
+
     with open(path, "rb") as fh:
-        if seeking:
-            from mcap.reader import SeekingReader
-
-            reader = SeekingReader(fh, validate_crcs=True)
-            summary = reader.get_summary()
-            if summary is not None:
-                if summary.statistics is not None:
-                    seen[1] = summary.statistics.message_count
-                for sc in summary.schemas.values():
-                    schemas[sc.id] = sc
-                for ch in summary.channels.values():
-                    channel(ch, schemas.get(ch.schema_id))
-            for schema, ch, msg in reader.iter_messages(log_time_order=True):
-                c = channel(ch, schema)
-                message(c, msg.log_time, msg.data)
-        else:
-            from mcap.records import Channel, Message, Schema
-            from mcap.stream_reader import StreamReader
-
-            for rec in StreamReader(fh, validate_crcs=True).records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Channel):
-                    channel(rec, schemas.get(rec.schema_id))
-                elif isinstance(rec, Message):
-                    found = channels.get(rec.channel_id)
-                    if found is not None:  # a message before its channel record: not valid MCAP
-                        message(found, rec.log_time, rec.data)
-            for c in channels.values():  # streaming order is file order; sort like the seeking reader
-                if c.logs and any(b < a for a, b in zip(c.logs, c.logs[1:])):
-                    order = sorted(range(len(c.logs)), key=c.logs.__getitem__)
-                    c.msgs = [c.msgs[i] for i in order]
-                    c.logs = [c.logs[i] for i in order]
+        for rec in records(fh):
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                channel(rec, schemas.get(rec.schema_id))
+            elif isinstance(rec, Message):
+                found = channels.get(rec.channel_id)
+                if found is not None:  # a message before its channel record: not valid MCAP
+                    message(found, rec.log_time, rec.data)
     if progress is not None and seen[0]:
         progress(seen[0], seen[0])
     return channels
@@ -228,7 +205,9 @@ def _streams(path: Path, channels: dict[int, _Channel], mapping: dict[str, Sourc
             if src.origin != DEFAULT:
                 raise TopicNotFound(source, signal, src.topic, f"no such topic; topics present: {present(by_topic)}")
             continue
-        pairs = sorted(((lt, m) for c in chans for lt, m in zip(c.logs, c.msgs)), key=lambda p: p[0])
+        # in file order, as recorded (channels of one topic merged by their place in the file)
+        pairs = [(lt, m) for _, lt, m in sorted(((at, lt, m) for c in chans for at, lt, m in zip(c.places, c.logs, c.msgs)),
+                                                 key=lambda p: p[0])]
         if not pairs:
             continue
         log_ns = np.array([p[0] for p in pairs], dtype=np.int64)

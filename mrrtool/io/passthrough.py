@@ -232,7 +232,8 @@ class CopySource(contextlib.AbstractContextManager):
 
     def _mcap_stream(self, fh: Any, by_name: dict[tuple[str, str], list[int]]) -> Iterator[MessageBatch]:
         from mcap.records import Channel, Message, Schema
-        from mcap.stream_reader import StreamReader
+
+        from . import mcap_chunks
 
         fh.seek(0)
         schemas: dict[int, str] = {}
@@ -241,7 +242,7 @@ class CopySource(contextlib.AbstractContextManager):
         times: list[int] = []
         conns: list[int] = []
         differs = size = 0
-        for rec in StreamReader(fh, validate_crcs=True).records:
+        for rec in mcap_chunks.records(fh):  # chunks inflated no further than their declared size
             if isinstance(rec, Schema):
                 schemas[rec.id] = rec.name
             elif isinstance(rec, Channel):

@@ -9,7 +9,6 @@ instead (``rosbags_container.py``), which ``meta["reader_notes"]`` says.
 
 from __future__ import annotations
 
-import bz2
 import os
 import struct
 from collections.abc import Iterator
@@ -17,16 +16,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
-import lz4.frame
 import numpy as np
 from rosbags.rosbag1 import Reader
 from rosbags.typesys.msg import normalize_msgtype
 
 from ..errors import BadInput
 from .codec import RawBatch, u32_at
-from .container import ContainerBase, TopicInfo
+from .container import ContainerBase, TopicInfo, inflate
 from .errors import FormatError, one_line
 from .rosbags_container import ROSBAGS_ERRORS, RosbagsContainer
+from .rosbags_internals import bound_ros1_chunks
 from .thirdparty import DECOMPRESS_ERRORS
 from .typestore import ros1_decoder
 
@@ -55,6 +54,7 @@ class Ros1Chunk:
     data_pos: int
     data_len: int
     index: dict[int, np.ndarray]  # conn id -> structured (sec, nsec, off)
+    size: int | None = None  # the uncompressed size its header declares
 
 
 def _parse_header(b: bytes) -> dict[str, bytes]:
@@ -118,7 +118,7 @@ class Ros1Bag:
             if h.get("op") != b"\x06":
                 raise FormatError("expected a chunk info record in the index")
             infos.append(struct.unpack("<Q", h["chunk_pos"])[0])
-        self.chunks: list[Ros1Chunk] = [self._chunk(p) for p in infos]
+        self.chunks: list[Ros1Chunk] = [self._chunk(p) for p in sorted(infos)]  # file order
 
     _last_data = b""
 
@@ -145,8 +145,9 @@ class Ros1Bag:
         h, nxt = self._record(pos, want_data=False)
         if h.get("op") != b"\x05":
             raise FormatError(f"expected a chunk record at byte {pos}")
+        size = _U32.unpack(h["size"])[0] if "size" in h else None
         chunk = Ros1Chunk(pos, h.get("compression", b"none").decode(), self._last_data_pos,
-                          self._last_data_len, {})
+                          self._last_data_len, {}, size)
         # index data records follow the chunk, one per connection in it
         while nxt < self.size:
             hl = _U32.unpack(self._read(nxt, 4))[0]
@@ -171,20 +172,16 @@ class Ros1Bag:
         return arr["sec"].astype(np.int64) * 1_000_000_000 + arr["nsec"].astype(np.int64)
 
     def chunk_data(self, chunk: Ros1Chunk) -> np.ndarray:
+        """The records of ``chunk``, inflated (``container.inflate``: never past its declared size)."""
         raw = self._read(chunk.data_pos, chunk.data_len)
-        comp = chunk.compression
-        if comp == "none":
-            data = raw
-        elif comp == "bz2":
-            data = bz2.decompress(raw)
-        elif comp == "lz4":
-            data = lz4.frame.decompress(raw)
-        else:
-            raise FormatError(f"unsupported chunk compression {comp!r}")
-        return np.frombuffer(data, dtype=np.uint8)
+        if chunk.compression == "none":
+            return np.frombuffer(raw, dtype=np.uint8)
+        where = f"{getattr(self.fh, 'name', 'bag')}: chunk at byte {chunk.pos}"
+        return np.frombuffer(inflate(raw, chunk.compression, chunk.size, where), dtype=np.uint8)
 
     def batches(self, cids: set[int]) -> Iterator[RawBatch]:
-        """Raw messages of connections ``cids``, one batch per chunk."""
+        """Raw messages of connections ``cids``, one batch per chunk, in file order (chunks by
+        position, messages by offset: the order they were recorded, never re-sorted by time)."""
         for chunk in self.chunks:
             present = [c for c in sorted(cids) if c in chunk.index]
             if not present:
@@ -193,7 +190,7 @@ class Ros1Bag:
             idx = np.concatenate([chunk.index[c] for c in present]) if len(present) > 1 else chunk.index[present[0]]
             off = idx["off"].astype(np.int64)
             log_ns = idx["sec"].astype(np.int64) * 1_000_000_000 + idx["nsec"].astype(np.int64)
-            if len(present) > 1:
+            if off.size > 1 and np.any(off[1:] < off[:-1]):  # record order, as written (rosbag's index is by time)
                 order = np.argsort(off, kind="stable")
                 off, log_ns = off[order], log_ns[order]
             data_off, data_len = self._locate(buf, off)
@@ -325,6 +322,11 @@ def open_ros1(path: Path) -> Ros1Container | RosbagsContainer:
     try:
         reader.open()
     except ROSBAGS_ERRORS as err:
+        raise BadInput(f"{path}: cannot read ROS1 bag: {ours} ({one_line(err)})") from None
+    try:
+        bound_ros1_chunks(reader, path)
+    except ROSBAGS_ERRORS + (OSError,) as err:
+        reader.close()
         raise BadInput(f"{path}: cannot read ROS1 bag: {ours} ({one_line(err)})") from None
     cont = RosbagsContainer(path, [reader], "ros1", [])
     cont.notes.append(f"index reader: {ours}; read with rosbags")

@@ -2,21 +2,26 @@
 
 A folder whose metadata makes rosbags yield nothing (QoS mismatch in v4 metadata), that has no
 ``metadata.yaml`` (a split bag) or whose metadata cannot be used is read from its bare storage
-files; ``meta["reader_notes"]`` says so. A truncated sqlite3 file is refused from its header
-before sqlite reads it. Types come from the embedded definitions, else the stock ROS2 Humble
-store (``typestore.py``).
+files; ``meta["reader_notes"]`` says so. Split storage files are read in recording order (the
+metadata's, else by the number in their names). A truncated sqlite3 file is refused from its
+header before sqlite reads it, and rows whose ``topic_id`` names no topic are refused too.
+Types come from the embedded definitions, else the stock ROS2 Humble store (``typestore.py``).
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
+from typing import Any
 
+import zstandard
 from rosbags.rosbag2 import Reader
 
 from ..errors import BadInput
+from .container import MAX_RATIO, MIN_LIMIT
 from .errors import one_line
-from .rosbags_container import ROSBAGS_ERRORS, RosbagsContainer
-from .rosbags_internals import mcap_storage_paths
+from .rosbags_container import ROSBAGS_ERRORS, RosbagsContainer, orphan_rows, total_rows
+from .rosbags_internals import storages, yields_nothing
 from .typestore import DEFINITION_ERRORS
 
 DEFAULT_STORE = "ROS2_HUMBLE"
@@ -36,11 +41,12 @@ def open_ros2(path: Path, fmt: str) -> RosbagsContainer:
 def _open(path: Path, fmt: str) -> RosbagsContainer:
     if fmt != "ros2-dir":
         return _open_bare([path], path)
-    files = sorted([*path.glob("*.mcap"), *path.glob("*.db3")])
+    files = sorted([*path.glob("*.mcap"), *path.glob("*.db3")], key=_recording_order)
     if not (path / "metadata.yaml").exists():
         cont = _open_bare(files, path)
         cont.notes.append(f"no metadata.yaml: read {len(files)} storage file(s) directly")
         return cont
+    _check_compressed_files(path)
     reader = Reader(path)
     try:
         reader.open()
@@ -51,24 +57,40 @@ def _open(path: Path, fmt: str) -> RosbagsContainer:
         cont.notes.append(f"metadata.yaml unusable ({one_line(err)}): read {len(files)} storage file(s) directly")
         return cont
     expected = reader.message_count
-    if expected:
-        gen = reader.messages()
-        try:
-            got = next(gen, None)
-        except OPEN_ERRORS as err:
-            reader.close()
-            raise BadInput(f"{path}: cannot read rosbag2 folder: {one_line(err)}") from None
-        finally:
-            gen.close()
-        if got is None and files:
-            reader.close()
-            cont = _open_bare(files, path)
-            cont.notes.append(
-                f"metadata.yaml lists {expected} messages but rosbags yields none through it (its "
-                f"connections/QoS do not match the storage file): read {len(files)} storage file(s) directly")
-            return cont
-    mcap = [] if reader.compression_mode is not None else mcap_storage_paths(reader)
-    return RosbagsContainer(path, [reader], "cdr", mcap, DEFAULT_STORE)
+    if expected and files and yields_nothing(reader):
+        reader.close()
+        cont = _open_bare(files, path)
+        cont.notes.append(
+            f"metadata.yaml lists {expected} messages but rosbags yields none through it (its "
+            f"connections/QoS do not match the storage file): read {len(files)} storage file(s) directly")
+        return cont
+    try:
+        _check_orphans(reader, path)
+    except BaseException:
+        reader.close()
+        raise
+    return RosbagsContainer(path, [reader], "cdr", [p for p, _ in storages(reader)], DEFAULT_STORE,
+                            zstd_messages=reader.compression_mode == "message")
+
+
+def _check_compressed_files(path: Path) -> None:
+    """``BadInput`` if a zstd-compressed storage file of the folder (rosbag2 file compression, which
+    rosbags inflates to a temporary copy when it opens the folder) inflates past ``MAX_RATIO``
+    times its size: counted here first, 1 MB at a time, so a small hostile file cannot fill the disk."""
+    for f in sorted(path.glob("*.zstd")):
+        limit = max(MAX_RATIO * f.stat().st_size, MIN_LIMIT)
+        got = 0
+        with open(f, "rb") as fh, zstandard.ZstdDecompressor().stream_reader(fh, read_across_frames=True) as zin:
+            while part := zin.read(1 << 20):
+                got += len(part)
+                if got > limit:
+                    raise BadInput(f"{path}: {f.name}: zstd data inflates past {limit} bytes ({MAX_RATIO}x its "
+                                   "size): damaged, or a decompression bomb")
+
+
+def _recording_order(f: Path) -> tuple:
+    """Sort key of split storage files: ``bag_2`` before ``bag_10`` (the number, not its text)."""
+    return tuple(int(part) if part.isdigit() else part for part in re.split(r"(\d+)", f.name))
 
 
 def _open_bare(files: list[Path], source: Path) -> RosbagsContainer:
@@ -83,11 +105,29 @@ def _open_bare(files: list[Path], source: Path) -> RosbagsContainer:
             except OPEN_ERRORS as err:
                 raise BadInput(f"{source}: cannot read {f.name} (truncated or corrupt?): {one_line(err)}") from None
             readers.append(reader)
+            _check_orphans(reader, source)
     except BaseException:
         for r in readers:
             r.close()
         raise
-    return RosbagsContainer(source, readers, "cdr", [f for f in files if f.suffix == ".mcap"])
+    return RosbagsContainer(source, readers, "cdr", files)
+
+
+def _check_orphans(reader: Any, source: Path) -> None:
+    """``BadInput`` when rows of a ``.db3`` behind ``reader`` name a ``topic_id`` its ``topics`` table
+    does not hold: their messages have no topic or type, and leaving them out would change the
+    answer without a word. Cheap when there are none: rosbags has counted each topic's rows."""
+    for f, st in storages(reader):
+        if f.suffix != ".db3":
+            continue
+        counted = sum(int(c.msgcount) for c in getattr(st, "connections", []))
+        if total_rows(f) == counted:
+            continue
+        orphans = orphan_rows(f)
+        if orphans:
+            listed = ", ".join(f"topic_id {i} ({n} rows)" for i, n in orphans)
+            raise BadInput(f"{source}: {f.name}: {sum(n for _, n in orphans)} messages name a topic_id its topics "
+                           f"table does not hold: {listed}; the file is damaged")
 
 
 def _check_sqlite_size(f: Path, source: Path) -> None:

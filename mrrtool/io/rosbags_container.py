@@ -1,10 +1,13 @@
-"""A container read through rosbags' readers: a rosbag2 folder, bare ``.db3`` / ``.mcap`` storage
+"""A container opened with rosbags' readers: a rosbag2 folder, bare ``.db3`` / ``.mcap`` storage
 files, or a ROS1 bag our own index reader refuses.
 
-JointState topics of MCAP storage files are read straight from the chunks (``mcap_chunks.py``)
-when the message indexes allow it; everything else goes through rosbags' raw message iterator in
-batches. An MCAP whose chunks lack message indexes (rosbags then yields nothing) is read with the
-mcap stream reader.
+rosbags gives the topics, types and counts. The messages of rosbag2 storage files are read
+straight from the files (of whole-file compressed ones, from rosbags' inflated copies; messages
+rosbag2 compressed one by one are inflated by ``container.inflate``), in the order they were
+written, never re-sorted by time: MCAP chunks through their message indexes (``mcap_chunks.py``;
+without usable indexes with the mcap stream reader), sqlite3 rows in bulk per topic in row order
+(``db3_batches``). Only a ROS1 bag goes through rosbags' raw message iterator (in log-time order:
+a clock that stepped back cannot be seen there, which ``notes`` says).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import zstandard
 from mcap.exceptions import McapError
 from rosbags.rosbag1 import ReaderError as Ros1ReaderError
@@ -24,7 +28,7 @@ from rosbags.rosbag2 import ReaderError as Ros2ReaderError
 from ..errors import BadInput
 from . import mcap_chunks
 from .codec import RawBatch
-from .container import ContainerBase, FastPathFailed, TopicInfo
+from .container import ContainerBase, FastPathFailed, TopicInfo, inflate
 from .errors import FormatError, one_line
 from .thirdparty import BATCH, DECOMPRESS_ERRORS
 from .typestore import Decoder, ros1_decoder, ros2_decoder
@@ -51,6 +55,78 @@ ROSBAGS_ERRORS: tuple[type[BaseException], ...] = (
     *DECOMPRESS_ERRORS, KeyError, IndexError, OverflowError, AssertionError, MemoryError)
 
 
+DB3_ROWS = 16384  # row ids per query: each query's concatenated data is held twice while it is built
+
+
+def read_only(path: Path) -> sqlite3.Connection:
+    """A read-only connection to a rosbag2 sqlite3 file that leaves its folder as it was.
+
+    rosbag2 writes in WAL mode, where even a read-only reader makes ``-wal``/``-shm`` files beside
+    the database; ``immutable`` reads without them. A ``-wal`` file already there with pages in it
+    (a recorder that did not close the bag) holds messages of its own, so then the WAL is read.
+    """
+    wal = path.with_name(path.name + "-wal")
+    flags = "mode=ro" if wal.exists() and wal.stat().st_size else "mode=ro&immutable=1"
+    return sqlite3.connect(f"{path.resolve().as_uri()}?{flags}", uri=True)
+
+
+def db3_batches(path: Path, topic: str, msgtype: str) -> Iterator[RawBatch]:
+    """Raw messages of ``topic`` (of type ``msgtype``) from a rosbag2 sqlite3 file, in row order
+    (the order they were written), one batch per ``DB3_ROWS`` row ids.
+
+    Each batch is one query over a range of row ids (scanned in id order) whose aggregate
+    concatenates the rows' data, stamps and lengths in SQLite itself (``group_concat``: bytes as
+    they are in a UTF-8 database, rosbag2's), so no Python object is made per message; a row
+    whose data is not a blob, or whose timestamp is not an integer, is ``BadInput``.
+    """
+    con = read_only(path)
+    try:
+        ids = [int(i) for (i,) in con.execute("SELECT id FROM topics WHERE name = ? AND type = ?", (topic, msgtype))]
+        lo, hi = con.execute("SELECT min(id), max(id) FROM messages").fetchone()
+        if not ids or lo is None:
+            return
+        if con.execute("PRAGMA encoding").fetchone()[0] != "UTF-8":
+            raise BadInput(f"{path}: text encoding {con.execute('PRAGMA encoding').fetchone()[0]}, not rosbag2's UTF-8")
+        query = ("SELECT CAST(group_concat(data, x'') AS BLOB), group_concat(timestamp), group_concat(length(data)), "
+                 "count(*), sum(typeof(data) != 'blob') FROM (SELECT timestamp, data FROM messages "
+                 f"WHERE id BETWEEN ? AND ? AND topic_id IN ({','.join('?' * len(ids))}) ORDER BY id)")
+        for start in range(int(lo), int(hi) + 1, DB3_ROWS):
+            data, stamps, sizes, count, odd = con.execute(query, (start, start + DB3_ROWS - 1, *ids)).fetchone()
+            if not count:
+                continue
+            lengths = np.fromstring(sizes or "", dtype=np.int64, sep=",")
+            log_ns = np.fromstring(stamps or "", dtype=np.int64, sep=",")
+            if odd or lengths.size != count or log_ns.size != count or int(lengths.sum()) != len(data or b""):
+                raise BadInput(f"{path}: {topic}: rows {start}..{start + DB3_ROWS - 1} hold messages that are not blobs "
+                               "or timestamps that are not integers (corrupt storage)")
+            offsets = np.zeros(count, dtype=np.int64)
+            np.cumsum(lengths[:-1], out=offsets[1:])
+            yield RawBatch(np.frombuffer(data, dtype=np.uint8), offsets, lengths, log_ns)
+    finally:
+        con.close()
+
+
+def total_rows(path: Path) -> int:
+    """The rows of a rosbag2 sqlite3 file's ``messages`` table."""
+    con = read_only(path)
+    try:
+        return int(con.execute("SELECT COUNT(*) FROM messages").fetchone()[0])
+    finally:
+        con.close()
+
+
+def orphan_rows(path: Path) -> list[tuple[int, int]]:
+    """``[(topic_id, rows)]`` of the rows of a rosbag2 sqlite3 file's ``messages`` table whose
+    ``topic_id`` names no row of its ``topics`` table (rosbag2 writes a topic before its messages)."""
+    con = read_only(path)
+    try:
+        return [(int(i), int(n)) for i, n in con.execute(
+            "SELECT topic_id, COUNT(*) FROM messages WHERE topic_id NOT IN (SELECT id FROM topics) "
+            "GROUP BY topic_id ORDER BY topic_id")]
+    finally:
+        con.close()
+
+
 def _compression(readers: list[Any], mcap_files: list[Path], encoding: str) -> str:
     """rosbag2's file/message compression and the MCAP chunk compressions, as one phrase."""
     kinds = {f"{r.compression_format} per {r.compression_mode}" for r in readers
@@ -65,14 +141,18 @@ def _compression(readers: list[Any], mcap_files: list[Path], encoding: str) -> s
 class RosbagsContainer(ContainerBase):
     """One or more opened rosbags readers (``rosbags.rosbag1.Reader`` or ``rosbags.rosbag2.Reader``).
 
-    ``encoding`` is ``"ros1"`` or ``"cdr"``; ``mcap_files`` the uncompressed MCAP storage files
-    behind the readers (for the chunk fast path).
+    ``encoding`` is ``"ros1"`` or ``"cdr"``; ``storage`` the storage files behind the readers, in
+    recording order, that are read directly (``.mcap`` and ``.db3``; [] to read everything
+    through rosbags); ``zstd_messages``: rosbag2 compressed each message of them with zstd.
+    ``mcap_files`` are the ``.mcap`` ones.
     """
 
-    def __init__(self, source: Path, readers: list[Any], encoding: str, mcap_files: list[Path],
-                 default_store: str = "ROS2_HUMBLE") -> None:
+    def __init__(self, source: Path, readers: list[Any], encoding: str, storage: list[Path],
+                 default_store: str = "ROS2_HUMBLE", zstd_messages: bool = False) -> None:
         self.source = source
-        self.readers, self.encoding, self.mcap_files = readers, encoding, mcap_files
+        self.readers, self.encoding, self.storage = readers, encoding, storage
+        self.mcap_files = [f for f in storage if f.suffix == ".mcap"]
+        self.zstd_messages = zstd_messages
         self.notes: list[str] = []
         self.topics: dict[str, TopicInfo] = {}
         starts, ends = [], []
@@ -93,7 +173,10 @@ class RosbagsContainer(ContainerBase):
                 topic.count += int(conn.msgcount)
         self.duration_ns = (max(ends) - min(starts)) if starts else None
         self.start_ns: int | None = min(starts) if starts else None
-        self.compression = _compression(readers, mcap_files, encoding)
+        self.compression = _compression(readers, self.mcap_files, encoding)
+        if not storage:
+            self.notes.append("read through rosbags, in log-time order: stamps that step back in the order "
+                              "the messages were recorded cannot be seen")
 
     def _decoder(self, conn: Any, default_store: str) -> Decoder:
         if self.encoding == "ros1":
@@ -102,37 +185,53 @@ class RosbagsContainer(ContainerBase):
 
     def batches(self, topic: TopicInfo) -> Iterator[RawBatch]:
         try:
-            yield from self._batches(topic)
+            for batch in self._batches(topic):
+                yield self._inflated(batch, topic) if self.zstd_messages else batch
         except ROSBAGS_ERRORS as err:  # damaged data inside an otherwise readable file
             raise BadInput(f"{self.source}: {topic.name}: cannot read messages: {one_line(err)}") from None
 
     def _batches(self, topic: TopicInfo) -> Iterator[RawBatch]:
-        if topic.columnar and self.mcap_files and not topic.no_fast:
-            got = 0
-            try:
-                for batch in self._mcap_fast(topic):
-                    got += batch.size
+        if not self.storage:
+            yield from self._generic(topic)
+            return
+        if topic.no_fast or not self.mcap_files:
+            yield from self._direct(topic, indexed=False)
+            return
+        got, held = 0, []
+        try:
+            for batch in self._direct(topic, indexed=True):
+                got += batch.size
+                if topic.columnar:
                     yield batch
-                if got < topic.count:  # e.g. chunks without message indexes for this channel
-                    raise FormatError(f"the message indexes locate {got} of {topic.count} messages")
-                return
-            except FormatError as err:
-                self.notes.append(f"{topic.name}: fast MCAP decode not possible ({err}); read message by message")
+                else:  # decoded one by one anyway: hold the bytes, so a failure needs no restart
+                    held.append(batch)
+            if got < topic.count:  # e.g. chunks without message indexes for this channel
+                raise FormatError(f"the message indexes locate {got} of {topic.count} messages")
+        except FormatError as err:
+            self.notes.append(f"{topic.name}: fast MCAP decode not possible ({err}); read with the mcap stream reader")
+            if topic.columnar and got:
                 raise FastPathFailed from None
-        got = 0
-        for batch in self._generic(topic):
-            got += batch.size
-            yield batch
-        if got == 0 and topic.count and self.mcap_files:
-            # rosbags locates MCAP messages through the message indexes; without them it yields none
-            self.notes.append(f"{topic.name}: rosbags yields none of the {topic.count} messages; "
-                              "read with the mcap stream reader")
-            for path in self.mcap_files:
+            yield from self._direct(topic, indexed=False)
+            return
+        yield from held
+
+    def _direct(self, topic: TopicInfo, indexed: bool) -> Iterator[RawBatch]:
+        """The topic's messages from the storage files themselves, file by file; MCAP through its
+        message indexes (``indexed``) or with the stream reader."""
+        for path in self.storage:
+            if path.suffix == ".db3":
+                yield from db3_batches(path, topic.name, topic.msgtype)
+            elif indexed:
+                yield from mcap_chunks.topic_batches(path, topic.name)
+            else:
                 yield from mcap_chunks.stream_batches(path, topic.name)
 
-    def _mcap_fast(self, topic: TopicInfo) -> Iterator[RawBatch]:
-        for path in self.mcap_files:
-            yield from mcap_chunks.topic_batches(path, topic.name)
+    def _inflated(self, batch: RawBatch, topic: TopicInfo) -> RawBatch:
+        """The batch with each message's zstd frame (rosbag2 per-message compression) inflated."""
+        where = f"{self.source}: {topic.name}"
+        datas = [inflate(batch.message(i), "zstd", None, f"{where}: a message logged at {int(batch.log_ns[i])} ns")
+                 for i in range(batch.size)]
+        return RawBatch.from_messages(datas, batch.log_ns)
 
     def _generic(self, topic: TopicInfo) -> Iterator[RawBatch]:
         for reader in self.readers:

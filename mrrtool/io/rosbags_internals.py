@@ -14,7 +14,10 @@ CRCs: rosbags' MCAP writer stores 0 ("no CRC") in every chunk and in the Data En
 ``store_crcs`` makes it store the CRC-32 of each chunk's uncompressed records and of the data
 section, as the MCAP format defines them, so readers detect a damaged file.
 
-Reading: ``mcap_storage_paths`` lists the MCAP files behind an opened rosbag2 reader.
+Reading: ``bound_ros1_chunks`` bounds the chunk decompression of rosbags' ROS1 reader;
+``storages`` lists the storage files behind an opened rosbag2 reader (and their
+readers), ``yields_nothing`` tells whether rosbags' message iterator would yield nothing through
+a folder's metadata.
 """
 
 from __future__ import annotations
@@ -39,8 +42,50 @@ ROS1_CHUNK_STATE = ("data", "connections", "start", "end")
 def mcap_storage_paths(reader: Any) -> list[Path]:
     """The ``.mcap`` storage files of an opened ``rosbags.rosbag2.Reader`` ([] if it has none or
     its storage does not expose them)."""
-    return [Path(s.path) for s in getattr(reader.storage, "storages", [])
-            if str(getattr(s, "path", "")).endswith(".mcap")]
+    return [path for path, _ in storages(reader) if path.suffix == ".mcap"]
+
+
+def storages(reader: Any) -> list[tuple[Path, Any]]:
+    """``[(path, storage reader)]`` of the ``.mcap`` / ``.db3`` files behind an opened
+    ``rosbags.rosbag2.Reader`` (of a folder: in its metadata's order; of a bare file: that file),
+    [] where the storage does not expose them. For a folder whose files rosbag2 compressed whole,
+    the paths are rosbags' inflated temporary copies."""
+    st = getattr(reader, "storage", None)
+    inner = getattr(st, "storages", None)
+    found = [(Path(getattr(s, "path", "")), s) for s in inner] if inner is not None else [(Path(reader.path), st)]
+    return [(p, s) for p, s in found if p.suffix in (".mcap", ".db3")]
+
+
+def yields_nothing(reader: Any) -> bool:
+    """Whether ``reader.messages()`` of an opened rosbag2 folder reader would yield nothing: as it
+    does, no storage connection matches a metadata connection by topic, type and ``ext`` (the
+    serialization format and QoS profiles; a v4 metadata.yaml may list other QoS than its files)."""
+    conns = reader.connections
+    return not any(y.topic == x.topic and y.msgtype == x.msgtype and y.ext == x.ext
+                   for _, st in storages(reader) for x in getattr(st, "connections", []) for y in conns)
+
+
+def bound_ros1_chunks(reader: Any, path: Path) -> None:
+    """Make an opened ``rosbags.rosbag1.Reader`` inflate each chunk with ``container.inflate``,
+    bounded by the uncompressed size the chunk's header declares (rosbags' own decompressors
+    are unbounded: a small bag could claim all memory). Chunks are ``reader.chunks``: position ->
+    ``Chunk(datasize, datapos, decompressor)``."""
+    from rosbags.rosbag1.reader import Header as RecordHeader
+    from rosbags.rosbag1.reader import RecordType as ReadRecordType
+
+    from .container import inflate
+
+    def bounded(compression: str, size: int, where: str):
+        return lambda data: inflate(data, compression, size, where)
+
+    with open(path, "rb") as fh:
+        for pos, chunk in list(reader.chunks.items()):
+            fh.seek(pos)
+            header = RecordHeader.read(fh, ReadRecordType.CHUNK)
+            compression = header.get_string("compression")
+            if compression != "none":
+                reader.chunks[pos] = chunk._replace(decompressor=bounded(
+                    compression, header.get_uint32("size"), f"{path}: chunk at byte {pos}"))
 
 
 def missing_state(writer: Any) -> list[str]:

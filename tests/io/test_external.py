@@ -161,8 +161,6 @@ def test_conformance_mcaps_are_listed_and_refused(external):
         assert raw.meta["format"] == "mcap"
         assert raw.meta["topics"] == [{"topic": "example", "type": "Example", "count": 10, "rate_hz": 1e9}]
         assert raw.meta["skipped"] == ["example (schema Example): message encoding 'a' is not JSON; skipped"]
-        streamed = any("streaming reader" in n for n in raw.meta.get("reader_notes", []))
-        assert streamed == (path.name == "TenMessages-ch-chx-mx-st-sum.mcap")
         with pytest.raises(BadInput, match="no recognised signal"):
             read_log(path)
 

@@ -18,14 +18,16 @@ from mrrtool.cli import cli
 from mrrtool.io import mcap_chunks, writers
 from mrrtool.io.rosbags_internals import CHUNK_CRC_AT
 
-SAMPLES = Path(__file__).resolve().parents[2] / "data" / "samples"
+SAMPLES = Path(__file__).resolve().parents[2] / "mrrtool" / "samples"
 
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
-    """A simulated ROS2 MCAP of several chunks (rosbags closes a chunk at 1 MiB)."""
+    """A simulated ROS2 MCAP of several uncompressed chunks (rosbags closes a chunk at 1 MiB; in
+    a compressed one a flipped bit is a decompression error before the CRC is reached)."""
     path = tmp_path_factory.mktemp("crc") / "x.mcap"
-    res = CliRunner().invoke(cli, ["simulate", "fault-experiment", "--duration", "4", "-o", str(path)])
+    res = CliRunner().invoke(cli, ["simulate", "fault-experiment", "--duration", "4", "--compression", "none",
+                                   "-o", str(path)])
     assert res.exit_code == 0, res.output
     return path
 
@@ -75,14 +77,14 @@ def test_a_flipped_bit_is_bad_input_naming_file_and_chunk(written, tmp_path):
 
 
 def test_the_fallback_readers_check_the_crc_too(written, tmp_path, monkeypatch):
-    """Without the fast path (rosbags' reader) and with the mcap stream reader, the same refusal."""
+    """Without the fast path (the bounded stream reader) and with the mcap stream reader, the same refusal."""
     bad, _ = _damaged(written, tmp_path)
 
     def no_fast_path(*args, **kwargs):
         raise mcap_chunks.FormatError("fast path off for the test")
 
     monkeypatch.setattr(mcap_chunks, "mcap_batches", no_fast_path)
-    with pytest.raises(BadInput, match="bad.mcap: .*Chunk checksum mismatch"):  # rosbags: no offset
+    with pytest.raises(BadInput, match=r"bad\.mcap: chunk at byte \d+: CRC mismatch"):
         read_log(bad)
     with pytest.raises(Exception, match="(?i)crc"):
         list(mcap_chunks.stream_batches(bad, "/joint_states"))
@@ -93,7 +95,7 @@ def test_storing_crcs_changes_only_the_crc_fields(written, tmp_path, monkeypatch
     End record's), and reads the same values."""
     log = read_log(written)
     monkeypatch.setattr(writers, "store_crcs", lambda writer: False)
-    plain = write_log(log, tmp_path / "plain.mcap")
+    plain = write_log(log, tmp_path / "plain.mcap", compression="none")
     a, b = np.frombuffer(written.read_bytes(), np.uint8), np.frombuffer(plain.read_bytes(), np.uint8)
     assert a.size == b.size
     with open(plain, "rb") as fh:
@@ -134,7 +136,7 @@ def test_the_json_mcap_reader_checks_crcs(tmp_path):
     at = data.index(b'"position": [0.5]')
     data[at + 14] = ord("9")  # 0.5 -> 0.9, still valid JSON
     path.write_bytes(bytes(data))
-    with pytest.raises(BadInput, match="j.mcap: .*crc validation failed in Chunk"):
+    with pytest.raises(BadInput, match=r"j\.mcap: chunk at byte \d+: CRC mismatch"):
         read_log(path)
 
 

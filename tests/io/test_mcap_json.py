@@ -98,21 +98,30 @@ def test_log_time_when_there_is_no_header(tmp_path):
     np.testing.assert_array_equal(log.t, (t_ns - t_ns[0]) / 1e9)
 
 
-def test_streaming_fallback_when_the_seeking_reader_raises(tmp_path, monkeypatch):
-    p = tmp_path / "log.mcap"
-    write_json_mcap(p)
-    good = read_log(p)
-    import mcap.reader
+def _json_joint_states(path, log_times):
+    """A JSON MCAP of one joint whose messages carry ``log_times`` (ns) in file order."""
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        w.start(profile="", library="mrrtool-tests")
+        js = w.register_channel(topic="/joint_states", message_encoding="json", schema_id=0)
+        for i, t in enumerate(log_times):
+            w.add_message(js, log_time=int(t), publish_time=int(t), data=json.dumps(
+                {"name": ["a"], "position": [float(i)], "velocity": [0.0], "effort": []}).encode())
+        w.finish()
 
-    def refuse(self, *a, **k):
-        raise KeyError(1)
 
-    monkeypatch.setattr(mcap.reader.SeekingReader, "iter_messages", refuse)
-    again = read_log(p)
-    np.testing.assert_array_equal(again.q, good.q)
-    np.testing.assert_array_equal(again.base, good.base)
-    assert again.meta["topics"] == good.meta["topics"]
-    assert any("streaming reader" in n for n in again.meta["reader_notes"])
+def test_a_clock_that_steps_back_is_refused_not_sorted(tmp_path):
+    """Messages keep their recorded order: a 1 h step back mid-log is bad input without ``sort``
+    (it used to be re-sorted silently, moving the second half before the first)."""
+    p = tmp_path / "step.mcap"
+    t = T0 + np.arange(200) * 10_000_000
+    t[100:] -= 3600 * 10**9
+    _json_joint_states(p, t)
+    with pytest.raises(BadInput, match=r"step\.mcap: q .*decreasing timestamps .*sample 100"):
+        read_log(p)
+    log = read_log(p, sort=True)
+    assert log.n_samples == 200
+    np.testing.assert_array_equal(log.q[:100, 0], np.arange(100, 200))  # sorted only when asked
 
 
 def test_float_arrays_need_a_robot_and_bad_json_is_skipped(tmp_path):

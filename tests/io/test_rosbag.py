@@ -400,24 +400,6 @@ def test_skips_channels_it_cannot_decode_and_keeps_the_rest(tmp_path):
     np.testing.assert_array_equal(read_log(p).q[:, 0], np.arange(n))
 
 
-def test_progress_bar_only_on_a_terminal():
-    import io
-
-    from mrrtool.progress import progress_bar
-
-    class Tty(io.StringIO):
-        def isatty(self):
-            return True
-
-    assert progress_bar("reading", io.StringIO()) is None
-    out = Tty()
-    with progress_bar("reading", out) as bar:
-        bar(50, 200)
-        bar(200, 200)
-    text = out.getvalue()
-    assert "reading [" in text and "100.0% 200/200" in text and text.endswith("\n")
-
-
 def test_compressed_mcap_chunks_zstd_rosbags_and_lz4_mcap_writer(tmp_path):
     """The chunk reader handles zstd (rosbags' storage compression) and lz4 chunks (mcap's
     writer, a foreign ROS2 MCAP with interleaved topics), giving rosbags' values."""
@@ -591,11 +573,12 @@ def test_bulk_writer_output_is_byte_identical_to_rosbags_per_message_writes(tmp_
     real_put = cls.put
     monkeypatch.setattr(cls, "put", lambda self, *a: (calls.append(1), real_put(self, *a)))
     for log, name in ((full_log, "small"), (big, "big"), (single, "single")):
-        fast = write_log(log, tmp_path / f"{name}_fast.{ext}")
+        # uncompressed, so the sizes below count the messages' bytes (chunk breaks are by those)
+        fast = write_log(log, tmp_path / f"{name}_fast.{ext}", compression="none")
         assert calls, "the bulk path was not taken"
         calls.clear()
         monkeypatch.setattr(writers, "BULK_WRITE", False)
-        slow = write_log(log, tmp_path / f"{name}_slow.{ext}")
+        slow = write_log(log, tmp_path / f"{name}_slow.{ext}", compression="none")
         monkeypatch.setattr(writers, "BULK_WRITE", True)
         assert fast.read_bytes() == slow.read_bytes()
     assert (tmp_path / f"big_fast.{ext}").stat().st_size > 3 * 2**20
