@@ -17,12 +17,17 @@ The executor is a ``concurrent.futures`` process pool on this machine, or any ot
 Nothing waits forever: each log gets ``timeout`` seconds in its worker (the analysis runs in a
 watchdog thread, abandoned when the time is up: its record says so), so while workers live a
 record arrives at least every ``timeout`` seconds; a longer silence (``timeout + STALL_GRACE``)
-means the workers are gone, and every log still outstanding ends with an error record.
+means the workers are gone, and every log still outstanding ends with an error record. A stop
+(SIGTERM, Ctrl-C) ends the local workers at once instead of waiting for their logs.
+
+A log that is a named pipe is read once into a temporary file (``io.detect.read_once``) inside
+its worker's time limit: a pipe nobody writes to ends as a timed-out record, not a hang.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import os
@@ -37,6 +42,7 @@ from typing import Any
 from . import analyses
 from .analyses import Analysis
 from .errors import InvalidParameter, MrrError
+from .io.detect import is_pipe, read_once
 from .results import sha256_of
 
 #: exit code of a task whose analysis raised an unexpected error (a bug)
@@ -134,26 +140,41 @@ def run_task(task: BatchTask, table: Mapping[str, Analysis] | None = None,
     watched.join(timeout)
     if done:
         return done[0]
-    return BatchRecord(task.index, task.log, sha256_of(task.log), EXIT_LOST,
+    return BatchRecord(task.index, task.log, _digest(task.log), EXIT_LOST,
                        error=f"{task.log}: no result within the timeout of {timeout:g} s per log; abandoned",
                        seconds=time.perf_counter() - start)
 
 
 def _run_task(task: BatchTask, table: Mapping[str, Analysis] | None) -> BatchRecord:
+    """The task's record; a named pipe is read once (``read_once``) and the record names the pipe."""
     start = time.perf_counter()
     messages: list[str] = []
+    digest = None
     try:
-        analysis = _lookup(task.analysis, table)
-        result = _analyse(analysis, task, messages)
-        data = json.loads(_dumps(result.to_dict() if hasattr(result, "to_dict") else result))
+        with read_once(task.log) as path:
+            digest = sha256_of(path)
+            analysis = _lookup(task.analysis, table)
+            result = _analyse(analysis, dataclasses.replace(task, log=path), messages)
+            text = _dumps(result.to_dict() if hasattr(result, "to_dict") else result)
+            if path != task.log:
+                text = text.replace(json.dumps(path)[1:-1], json.dumps(task.log)[1:-1])
+                messages = [m.replace(path, task.log) for m in messages]
+        data = json.loads(text)
         found = analysis.finding is not None and bool(getattr(result, analysis.finding))
         code, error = (1 if task.fail_on_finding and found else 0), None
     except MrrError as exc:
         data, code, error = None, exc.exit_code, str(exc)
+    except MemoryError:
+        data, code, error = None, EXIT_LOST, f"{task.log}: out of memory; not analysed"
     except Exception as exc:  # a bug in an analysis: reported in its record, the others still run
         data, code, error = None, EXIT_BUG, f"internal error: {type(exc).__name__}: {exc}"
-    return BatchRecord(task.index, task.log, sha256_of(task.log), code, data, error, tuple(messages),
-                       time.perf_counter() - start)
+    return BatchRecord(task.index, task.log, digest if is_pipe(task.log) else _digest(task.log), code, data, error,
+                       tuple(messages), time.perf_counter() - start)
+
+
+def _digest(path: str) -> str | None:
+    """sha256 of the log; None for a named pipe (reading it again would wait for a new writer)."""
+    return None if is_pipe(path) else sha256_of(path)
 
 
 def _lookup(name: str, table: Mapping[str, Analysis] | None) -> Analysis:
@@ -279,21 +300,40 @@ def run_batch(
         futures: dict[Future[BatchRecord], BatchTask] = {
             pool.submit(run_task, task, table, timeout): task for task in tasks}
         remaining = set(futures)
-        while remaining:
-            done, remaining = wait(remaining, timeout=timeout + STALL_GRACE, return_when=FIRST_COMPLETED)
-            records = [_outcome(future, futures[future]) for future in done]
-            if not done:  # every running log ends within timeout: the workers are gone
-                records = [_lost(futures[future], timeout + STALL_GRACE) for future in remaining]
-                for future in remaining:
-                    future.cancel()
-                remaining = set()
-            for record in records:
-                if on_done:
-                    on_done(record)
-                pending[record.index] = record
-            while next_index < len(order) and order[next_index] in pending:
-                yield pending.pop(order[next_index])
-                next_index += 1
+        try:
+            while remaining:
+                done, remaining = wait(remaining, timeout=timeout + STALL_GRACE, return_when=FIRST_COMPLETED)
+                records = [_outcome(future, futures[future]) for future in done]
+                if not done:  # every running log ends within timeout: the workers are gone
+                    records = [_lost(futures[future], timeout + STALL_GRACE) for future in remaining]
+                    for future in remaining:
+                        future.cancel()
+                    remaining = set()
+                for record in records:
+                    if on_done:
+                        on_done(record)
+                    pending[record.index] = record
+                while next_index < len(order) and order[next_index] in pending:
+                    yield pending.pop(order[next_index])
+                    next_index += 1
+        except BaseException:  # a signal, Ctrl-C, the caller stopped reading: stop now, not after the running logs
+            for future in remaining:
+                future.cancel()
+            if executor is None:
+                _stop_workers(pool)
+            raise
+
+
+def _stop_workers(pool: Executor) -> None:
+    """End the worker processes of our own pool at once (SIGTERM, then SIGKILL after 1 s)."""
+    workers = list((getattr(pool, "_processes", None) or {}).values())  # ProcessPoolExecutor's, by pid
+    pool.shutdown(wait=False, cancel_futures=True)
+    for worker in workers:
+        worker.terminate()
+    for worker in workers:
+        worker.join(1.0)
+        if worker.is_alive():
+            worker.kill()
 
 
 def _outcome(future: Future[BatchRecord], task: BatchTask) -> BatchRecord:

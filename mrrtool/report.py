@@ -25,6 +25,7 @@ import html
 import io
 import json
 import re
+import shutil
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -569,9 +570,24 @@ def check_out_dir(out_dir: str | Path) -> Path:
 
 def write_report(report: Report, out_dir: str | Path, *, name: str = "report", inputs: tuple = ()) -> dict[str, Path]:
     """Write ``DIR/NAME.html`` (self-contained), ``DIR/NAME.md`` + ``DIR/NAME-figures/`` and
-    ``DIR/NAME.json`` (the report's data without figure bytes), each atomically."""
+    ``DIR/NAME.json`` (the report's data without figure bytes), each atomically. When writing
+    fails (a full disk), a ``DIR`` this call created is removed with what it wrote, and in an
+    existing ``DIR`` an empty figure folder; the files of an earlier report stay."""
     out = check_out_dir(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    fig_dir = out / f"{name}-figures"
+    made = [f for f in (out, *out.parents) if not f.exists()]  # the folders this call creates
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        return _write_report_files(report, out, name, inputs)
+    except BaseException:
+        if made:  # holds only what this call wrote: no half report is left
+            shutil.rmtree(made[-1], ignore_errors=True)
+        elif fig_dir.is_dir() and not any(fig_dir.iterdir()):
+            fig_dir.rmdir()
+        raise
+
+
+def _write_report_files(report: Report, out: Path, name: str, inputs: tuple) -> dict[str, Path]:
     paths = {"html": out / f"{name}.html", "markdown": out / f"{name}.md", "json": out / f"{name}.json"}
     write_text(paths["html"], render_html(report), inputs)
     md, files = render_markdown(report, figure_dir=f"{name}-figures")

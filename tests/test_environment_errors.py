@@ -3,6 +3,7 @@ one line naming the path, never an internal error; the destination stays intact.
 
 import errno
 import os
+import re
 import shlex
 import stat
 import subprocess
@@ -16,7 +17,7 @@ from mrrtool.cli import cli
 from mrrtool.errors import EnvironmentFailure
 from mrrtool.output import atomic_path
 
-SAMPLES = Path(__file__).resolve().parents[1] / "data" / "samples"
+SAMPLES = Path(__file__).resolve().parents[1] / "mrrtool" / "samples"
 LOG = SAMPLES / "fault-ramp.csv.gz"
 MRRTOOL = [sys.executable, "-c", "from mrrtool.cli import main; main()"]
 
@@ -198,3 +199,106 @@ def test_output_to_a_device_writes_into_it_instead_of_replacing_it(tmp_path):
     assert result.exit_code == 0, result.output
     assert stat.S_ISCHR(null.stat().st_mode)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["null.csv"]
+
+
+def test_stdout_on_a_disk_that_fills_up_is_exit_74_not_a_truncated_success(tiny_fs):
+    """The kernel takes part of a large write, then refuses the rest: Python's own stdout kept
+    the rest and dropped it at exit (exit 0, output cut at the disk's size)."""
+    with open(tiny_fs / "out.csv", "wb") as out:
+        done = subprocess.run([*MRRTOOL, "convert", str(LOG), "-"], stdout=out, stderr=subprocess.PIPE, text=True)
+    assert done.returncode == 74, done.stderr
+    assert one_line(done.stderr) == "mrrtool: error: standard output: No space left on device"
+
+
+def test_stdout_written_in_many_small_pieces_is_complete(tmp_path):
+    """The checked stdout changes nothing when the disk has room: byte for byte the CSV of a file."""
+    with open(tmp_path / "stdout.csv", "wb") as out:
+        subprocess.run([*MRRTOOL, "convert", str(LOG), "-"], stdout=out, check=True, stderr=subprocess.PIPE)
+    subprocess.run([*MRRTOOL, "convert", str(LOG), str(tmp_path / "file.csv")], check=True, capture_output=True)
+    assert (tmp_path / "stdout.csv").read_bytes() == (tmp_path / "file.csv").read_bytes()
+
+
+@pytest.fixture
+def loop(tmp_path):
+    os.symlink("b.csv", tmp_path / "a.csv")
+    os.symlink("a.csv", tmp_path / "b.csv")
+    return tmp_path / "a.csv"
+
+
+def test_a_symlink_loop_as_input_is_exit_74_naming_it(loop):
+    result = run("inspect", loop)
+    assert result.exit_code == 74, result.output
+    assert one_line(result.stderr) == f"mrrtool: error: cannot read {loop}: a symlink loop (Too many levels of " \
+                                      "symbolic links)"
+
+
+def test_a_symlink_loop_as_output_is_exit_74_and_nothing_is_written(loop):
+    result = run("convert", LOG, loop)
+    assert result.exit_code == 74, result.output
+    assert one_line(result.stderr) == f"mrrtool: error: cannot write {loop}: a symlink loop (Too many levels of " \
+                                      "symbolic links)"
+    assert sorted(p.name for p in loop.parent.iterdir()) == ["a.csv", "b.csv"] and loop.is_symlink()
+
+
+def test_a_254_byte_output_name_is_written(tmp_path):
+    """Valid on the file system; only the part file's affixes made it too long (exit 70)."""
+    name = "x" * 249 + ".mcap"
+    result = run("convert", LOG, tmp_path / name)
+    assert result.exit_code == 0, result.output
+    assert [p.name for p in tmp_path.iterdir()] == [name]
+    assert run("inspect", tmp_path / name).exit_code == 0
+
+
+def test_the_part_file_of_a_long_name_is_shortened_and_its_stale_parts_removed(tmp_path):
+    from mrrtool.output import part_stem
+
+    target = tmp_path / ("y" * 250 + ".csv")
+    stem = part_stem(target)
+    assert stem != target.name and len(stem.encode()) <= 255 - 35
+    assert part_stem(tmp_path / ("y" * 249 + "z.csv")) != stem  # one stem per name
+    stale = tmp_path / f".{stem}.999999999-0123abcd.part"  # a PID that does not run
+    stale.write_text("left by a killed run")
+    with atomic_path(target) as tmp:
+        assert len(tmp.name.encode()) <= 255
+        tmp.write_text("new\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [target.name]
+
+
+def test_an_output_name_too_long_for_the_file_system_is_a_usage_error(tmp_path):
+    result = run("convert", LOG, tmp_path / ("y" * 251 + ".mcap"))
+    assert result.exit_code == 2, result.output
+    assert "the file name is 256 bytes long; the file system allows 255" in one_line(result.stderr)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_csv_whose_sidecar_name_would_be_too_long_is_refused_before_writing(tmp_path):
+    result = run("convert", LOG, tmp_path / ("z" * 247 + ".csv"))  # the CSV (251 bytes) fits, NAME.json does not
+    assert result.exit_code == 2, result.output
+    assert ".csv.json: the file name is 256 bytes long; the file system allows 255" in one_line(result.stderr)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_running_out_of_memory_is_exit_74_in_one_line(tmp_path):
+    import resource
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
+
+    done = subprocess.run([*MRRTOOL, "simulate", "fault-experiment", "--duration", "80000", "-o", "big.csv"],
+                          cwd=tmp_path, capture_output=True, text=True, preexec_fn=cap, timeout=120)
+    assert done.returncode == 74, done.stderr
+    line = one_line(done.stderr)
+    assert line.startswith("mrrtool: error: mrrtool simulate fault-experiment: out of memory (Unable to allocate")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_report_on_a_full_disk_leaves_no_empty_folder(tiny_fs, tmp_path):
+    saved = tmp_path / "inspect.json"
+    saved.write_text(run("inspect", SAMPLES / "formats" / "fault-free-excerpt.mcap", "--json").stdout)
+    (tiny_fs / "filler").write_bytes(bytes(52000))  # the HTML fits in what is left, not the rest
+    out = tiny_fs / "nightly" / "report"
+    result = run("report", "--result", saved, "-o", out)
+    assert result.exit_code == 74, result.output
+    assert re.fullmatch(f"mrrtool: error: cannot write {out}/report\\.(md|json): No space left on device",
+                        one_line(result.stderr)), result.stderr
+    assert sorted(p.name for p in tiny_fs.iterdir()) == ["filler"]  # nor a half report

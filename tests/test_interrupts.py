@@ -133,3 +133,27 @@ with _stop_signals_unwind():
 """
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     assert (done.returncode, done.stdout, stderr_of(done.stderr)) == (0, f"{int(signal.SIGTERM)}\n", "")
+
+
+@pytest.mark.parametrize("stuck", [False, True])
+def test_sigterm_ends_a_batch_at_once_and_its_workers_with_it(tmp_path, stuck):
+    """The pool used to wait for the logs its workers were running (a FIFO with no writer: forever)."""
+    samples = Path(__file__).resolve().parents[1] / "mrrtool" / "samples"
+    analysis, logs = "detect-faults", [str(samples / "fault-ramp.csv.gz")] * 40  # still running at 4 s, warm kernels or not
+    if stuck:
+        os.mkfifo(tmp_path / "stuck.mcap")
+        analysis, logs = "inspect", [str(tmp_path / "stuck.mcap")] * 2
+    proc = subprocess.Popen([sys.executable, "-c", "from mrrtool.cli import main; main()", "batch", analysis,
+                             *logs, "-j", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    time.sleep(4.0)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    try:
+        _, err = proc.communicate(timeout=10)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL) if proc.poll() is None else None
+    assert time.monotonic() - sent < 3.0, err
+    assert proc.returncode == 143 and err.strip().endswith("mrrtool: terminated by SIGTERM"), err
+    survivors = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    assert survivors == [], f"workers left running: {survivors}"

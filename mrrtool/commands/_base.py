@@ -8,12 +8,16 @@ not one of its own (``detect-faults LOG`` = ``detect-faults run LOG``).
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
 import click
 
-from ..errors import InvalidParameter, ModelMismatch, NotConverged
+from ..errors import EnvironmentFailure, InvalidParameter, ModelMismatch, NotConverged
+from ..io.detect import read_once
+from ..output import checked_stdout
+from ._quiet import quiet_option
 from ._types import InputFile, OutputFile
 
 
@@ -25,17 +29,28 @@ class Command(click.Command):
     options made from a library table, ``_options.library_options``, carry the library's names).
     Before the command runs, every :class:`OutputFile` value is compared with every
     :class:`InputFile` value (the same file through symlinks, hard links, relative paths): no
-    input is ever overwritten.
+    input is ever overwritten. An input that is a named pipe is read once into a temporary file
+    (:func:`~mrrtool.io.detect.read_once`) which the command reads instead (not with
+    ``--follow``, which reads the pipe as it comes). While it runs, standard output is
+    :func:`~mrrtool.output.checked_stdout` (every byte written or an error, exit 74); running
+    out of memory is exit 74 too, in one line.
     """
 
     def __init__(self, *args, flags: dict[str, str] | None = None, **kwargs):
         super().__init__(*args, **kwargs)
         self.flags = dict(flags or {})
+        if not any(p.name == "quiet" for p in self.params):
+            self.params.append(quiet_option())
 
     def invoke(self, ctx: click.Context):
         refuse_output_over_input(ctx, self.params)
         try:
-            return super().invoke(ctx)
+            with checked_stdout(), contextlib.ExitStack() as stack:
+                read_pipes_once(ctx, self.params, stack)
+                return super().invoke(ctx)
+        except MemoryError as exc:
+            raise EnvironmentFailure(f"{ctx.command_path}: out of memory ({exc or 'the system refused more'}); "
+                                     "free memory, raise the limit (ulimit -v) or give a smaller input") from None
         except InvalidParameter as exc:
             raise self.usage_error(ctx, exc) from exc
         except ModelMismatch as exc:
@@ -68,7 +83,7 @@ def same_file(a: str, b: str) -> bool:
         if os.path.exists(a) and os.path.exists(b):
             return os.path.samefile(a, b)
         return Path(a).resolve() == Path(b).resolve()
-    except OSError:
+    except (OSError, RuntimeError):  # RuntimeError: a symlink loop (refused when read or written)
         return False
 
 
@@ -84,6 +99,19 @@ def refuse_output_over_input(ctx: click.Context, params: list[click.Parameter]) 
                     raise click.UsageError(
                         f"{_label(out, ctx)} {target} is the input file {_label(src, ctx)} {path}; "
                         "choose another output path", ctx=ctx)
+
+
+def read_pipes_once(ctx: click.Context, params: list[click.Parameter], stack: contextlib.ExitStack) -> None:
+    """Replace each :class:`InputFile` value that is a named pipe by a copy of what it delivers."""
+    if ctx.params.get("follow"):
+        return
+    for param in (p for p in params if isinstance(p.type, InputFile) and p.name in ctx.params):
+        value = ctx.params[param.name]
+        if isinstance(value, (tuple, list)):
+            ctx.params[param.name] = type(value)(stack.enter_context(read_once(v)) if isinstance(v, str) else v
+                                                 for v in value)
+        elif isinstance(value, str):
+            ctx.params[param.name] = stack.enter_context(read_once(value))
 
 
 def _label(param: click.Parameter, ctx: click.Context) -> str:

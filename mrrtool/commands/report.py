@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from ..errors import BadInput
 from ..friction.identification import OPTIONS as FRICTION_OPTIONS
 from ..report import check_out_dir, failed_section, make_report, plain, render_markdown, section_from_result, write_report
 from ._base import Command
-from ._common import emit_json, info, log_options
+from ._common import emit_json, info, log_options, warn
 from ._options import library_options
 from ._types import COUNT, InputFile, OutputFile, RobotSpec
 
@@ -117,15 +118,12 @@ def _result_sections(path: str, n: int) -> list:
         raise BadInput(f"{path}: cannot read: {err.strerror}") from None
     try:
         docs = [json.loads(text)]
-    except json.JSONDecodeError:
-        try:
-            docs = [json.loads(line) for line in text.splitlines() if line.strip()]
-        except json.JSONDecodeError as err:
-            raise BadInput(f"{path}: neither a JSON result (a command's --json) nor JSON lines "
-                           f"(mrrtool batch): {err}") from None
+    except json.JSONDecodeError as whole:
+        docs = _json_lines(path, text, whole)
     sections = []
     for k, data in enumerate(docs, 1):
         key = f"result-{n}" if len(docs) == 1 else f"result-{n}-{k}"
+        code = 0  # a batch record's exit code stays the section's (1: a finding with --fail-on-fault)
         if isinstance(data, dict) and "exit_code" in data and "log" in data:  # a batch record
             name = Path(str(data["log"])).name
             if not isinstance(data["exit_code"], int):
@@ -134,14 +132,35 @@ def _result_sections(path: str, n: int) -> list:
                 sections.append(failed_section(key, f"batch: {name}", str(data["error"]), inputs=[str(data["log"])],
                                                exit_code=data["exit_code"]))
                 continue
+            code = data["exit_code"]
             data = data.get("result")
         if not isinstance(data, dict) or "schema" not in data:
             raise BadInput(f"{path}: expected a mrrtool --json result with a 'schema' key (record {k})")
         label = str(data["schema"]).split("/")[0].removeprefix("mrrtool.")
-        sections.append(section_from_result(key, f"{label}: {Path(path).name}" if len(docs) == 1 else
-                                            f"{label}: {Path(str(docs[k - 1].get('log', path))).name}",
-                                            data, notes=[f"from saved result {path}"]))
+        section = section_from_result(key, f"{label}: {Path(path).name}" if len(docs) == 1 else
+                                      f"{label}: {Path(str(docs[k - 1].get('log', path))).name}",
+                                      data, notes=[f"from saved result {path}"])
+        sections.append(dataclasses.replace(section, exit_code=code))
     return sections
+
+
+def _json_lines(path: str, text: str, whole: json.JSONDecodeError) -> list:
+    """The records of ``mrrtool batch`` JSON lines; a line that is not JSON (a record cut short
+    by a full disk or a killed batch) is skipped with a warning naming its line number. Not
+    JSON lines at all (no line an object) is BadInput."""
+    docs, bad = [], []
+    for number, line in enumerate(text.splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            docs.append(json.loads(line))
+        except json.JSONDecodeError as cut:
+            bad.append((number, cut))
+    if not docs or not all(isinstance(d, dict) for d in docs):
+        raise BadInput(f"{path}: neither a JSON result (a command's --json) nor JSON lines (mrrtool batch): {whole}")
+    for number, err in bad:
+        warn(f"{path}: line {number}, column {err.colno}: not a JSON record ({err.msg}; cut short?); skipped")
+    return docs
 
 
 def summary_text(report, figures: int = 1) -> str:
