@@ -1,17 +1,19 @@
-"""CSV read speed: ``mrrtool.read_log`` against ``pandas.read_csv`` on the same canonical file.
+"""CSV read speed and memory: ``mrrtool.read_log`` against pandas and polars on the same files.
 
 The 6-joint JointState recording of ``bench_read.py`` (``--n`` rows at 1 kHz, position, velocity
-and torque: 19 float columns written with Python's shortest round-trip repr) is read in fresh
-interpreters, timed after the imports, in interleaved rounds (each round runs every case once, in
-turn); medians of the wall time printed, each as a ratio to the faster peer of the same run
-(target: at most 1.2x), and of the CPU time (less disturbed by other jobs on a shared machine).
-Peers: ``pandas.read_csv`` with the C engine (its default float converter, and
-``float_precision="round_trip"``), with the pyarrow engine when pyarrow is installed, and
-``polars.read_csv`` when polars is installed (neither is a dependency; the fastest peer is the
-reference). ``--before DIR`` (a folder with an older ``mrrtool`` package) adds that code as a
-case of the same rounds. Every case's values are checked to be bit-identical to the file's
-repr text (the 17-digit round trip). Figures only; the machine is shared, so absolute figures
-measured while other jobs run are pessimistic, the ratios less so.
+and torque: 19 float columns written with Python's shortest round-trip repr) as ``.csv`` and as
+``.csv.gz`` (gzip level 6 of the same text) is read in fresh interpreters, each timed after its
+imports and a small warm-up read of the same format, in interleaved rounds (each round runs every
+case once, in turn). Printed per file: medians of the wall time, each as a ratio to
+``pandas.read_csv`` (C engine) and ``polars.read_csv`` measured in the same rounds (polars only
+where installed: ``pip install polars``, not a dependency), of the CPU time, and of the peak
+resident memory above the reader's baseline, also as a ratio to the bytes of the arrays read
+(19 columns of float64). ``--before DIR`` (a folder with an older ``mrrtool`` package, e.g. from
+``git archive``) adds that code as a case of the same rounds. Every case's values are checked to
+be bit-identical to Python's ``float`` of the file's text (the 17-digit round trip). mrrtool's
+read includes the input's sha256, taken in the same pass (the ``--json`` inputs). Figures only;
+on a shared machine, absolute figures measured while other jobs run are pessimistic, the ratios
+less so.
 
     .venv/bin/python bench/bench_csv.py [--n 600000] [--rounds 5] [--before DIR]
 """
@@ -19,9 +21,11 @@ measured while other jobs run are pessimistic, the ratios less so.
 from __future__ import annotations
 
 import argparse
+import gzip
 import importlib.util
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -30,44 +34,49 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-CASES = {
-    "pandas c round_trip": "pandas-rt",
-    "pandas c default": "pandas",
-    "pandas pyarrow": "pyarrow",
-    "polars read_csv": "polars",
-    "mrrtool read_log": "mrrtool",
-}
+CASES = {"pandas read_csv": "pandas", "polars read_csv": "polars", "mrrtool read_log": "mrrtool"}
 
 
-def measure(kind: str, path: str) -> None:
-    """Run in a subprocess: one read, print seconds and a checksum of the float bits."""
-    import numpy as np
-    import pandas as pd
-
+def _read(kind: str, path: str):
+    """One read of ``path`` by ``kind``: what the reader returns."""
     if kind == "mrrtool":
-        import mrrtool.io.csvlog  # noqa: F401 -- the reader's own module, imported like pandas above
         from mrrtool.io import read_log
 
-        t0, c0 = time.perf_counter(), time.process_time()
-        log = read_log(path)
-        seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
-        block = np.column_stack([c for name, c in log.columns().items() if name != "time"])
-    elif kind == "polars":
+        return read_log(path)
+    if kind == "polars":
         import polars as pl
 
-        t0, c0 = time.perf_counter(), time.process_time()
-        frame = pl.read_csv(path)
-        seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
-        block = frame.drop("time").to_numpy()
-    else:
-        options = {"pandas-rt": {"engine": "c", "float_precision": "round_trip"},
-                   "pandas": {"engine": "c"}, "pyarrow": {"engine": "pyarrow"}}[kind]
-        t0, c0 = time.perf_counter(), time.process_time()
-        frame = pd.read_csv(path, **options)
-        seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
-        block = frame.drop(columns="time").to_numpy()
+        return pl.read_csv(path)
+    import pandas as pd
+
+    return pd.read_csv(path)
+
+
+def _block(kind: str, result):
+    """The float values (N, 18) of a read, time left out."""
+    import numpy as np
+
+    if kind == "mrrtool":
+        return np.column_stack([c for name, c in result.columns().items() if name != "time"])
+    return result.drop("time").to_numpy() if kind == "polars" else result.drop(columns="time").to_numpy()
+
+
+def measure(kind: str, path: str, warm: str) -> None:
+    """Run in a subprocess: a warm-up read of ``warm``, then one timed read of ``path``; print
+    seconds, CPU seconds, peak RSS above the baseline and a checksum of the float bits."""
+    import numpy as np
+    from bench_read import _rss, _vm_hwm
+
+    _read(kind, warm)
+    baseline = _rss()
+    t0, c0 = time.perf_counter(), time.process_time()
+    result = _read(kind, path)
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+    peak = _vm_hwm() - baseline
+    block = _block(kind, result)
     bits = np.ascontiguousarray(block).view(np.uint64)
-    print(json.dumps({"seconds": seconds, "cpu": cpu, "rows": int(block.shape[0]),
+    print(json.dumps({"seconds": seconds, "cpu": cpu, "rows": int(block.shape[0]), "peak": peak,
+                      "arrays": int(block.shape[0]) * (block.shape[1] + 1) * 8,
                       "checksum": int(np.bitwise_xor.reduce(bits * np.uint64(2654435761), axis=None))}))
 
 
@@ -82,9 +91,22 @@ def exact_checksum(path: Path, rows: int) -> int:
     return int(np.bitwise_xor.reduce(bits * np.uint64(2654435761), axis=None))
 
 
-def run(kind: str, path: Path, tree: str | None = None) -> dict:
+def gzipped(path: Path) -> Path:
+    """``path`` gzip-compressed (level 6) beside it, made once; no sidecar (the values are the CSV's)."""
+    out = path.with_name(path.name + ".gz")
+    if not out.exists():
+        t = time.perf_counter()
+        part = out.with_name(out.name + ".part")
+        with open(path, "rb") as src, gzip.GzipFile(part, "wb", compresslevel=6, mtime=0) as dst:
+            shutil.copyfileobj(src, dst, 1 << 22)
+        part.rename(out)
+        print(f"wrote {out} ({out.stat().st_size / 1e6:.0f} MB) in {time.perf_counter() - t:.1f} s", file=sys.stderr)
+    return out
+
+
+def run(kind: str, path: Path, warm: Path, tree: str | None = None) -> dict:
     env = dict(os.environ, PYTHONPATH=tree) if tree else None
-    out = subprocess.run([sys.executable, __file__, "--measure", kind, str(path)], check=True,
+    out = subprocess.run([sys.executable, __file__, "--measure", kind, str(path), str(warm)], check=True,
                          capture_output=True, text=True, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -94,43 +116,39 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=600_000, help="rows (default 600 000 = 10 min at 1 kHz)")
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--before", help="folder with an older mrrtool package, measured in the same rounds")
-    parser.add_argument("--measure", nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument("--measure", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.measure:
         return measure(*args.measure)
     from bench_read import generate
 
-    path = generate(args.n)["csv"]
-    optional = {"pyarrow": "pyarrow", "polars": "polars"}  # peers run only where installed
+    plain, warm = generate(args.n)["csv"], generate(1000)["csv"]
+    files = {".csv": (plain, warm), ".csv.gz": (gzipped(plain), gzipped(warm))}
     cases = {name: (kind, None) for name, kind in CASES.items()
-             if kind not in optional or importlib.util.find_spec(optional[kind]) is not None}
+             if kind != "polars" or importlib.util.find_spec("polars") is not None}
     if args.before:
         cases["mrrtool before"] = ("mrrtool", args.before)
-    times: dict[str, list[float]] = {name: [] for name in cases}
-    cpu: dict[str, list[float]] = {name: [] for name in cases}
-    sums: dict[str, set[int]] = {name: set() for name in cases}
+    keys = [(ext, name) for ext in files for name in cases]
+    figures: dict[tuple[str, str], list[dict]] = {key: [] for key in keys}
     for _ in range(args.rounds):
-        for name, (kind, tree) in cases.items():
-            r = run(kind, path, tree)
-            times[name].append(r["seconds"])
-            cpu[name].append(r["cpu"])
-            sums[name].add(r["checksum"])
-    median = {name: statistics.median(v) for name, v in times.items()}
-    cpu_median = {name: statistics.median(v) for name, v in cpu.items()}
-    peers = [n for n in cases if not n.startswith("mrrtool")]
-    fastest = min(peers, key=median.__getitem__)
-    size = path.stat().st_size
-    print(f"CSV read of {path.name} ({size / 1e6:.0f} MB, {args.n} rows x 19 floats); nproc={os.cpu_count()}, "
-          f"medians of {args.rounds} interleaved rounds; peer: {fastest}")
-    for name in cases:
-        print(f"  {name:<22} {median[name]:7.3f} s  {args.n / median[name] / 1e6:5.2f} M rows/s  "
-              f"{median[name] / median[fastest]:5.2f}x the peer   CPU {cpu_median[name]:6.3f} s "
-              f"{cpu_median[name] / cpu_median[fastest]:5.2f}x")
-    mrrtool_sum = sums["mrrtool read_log"]
-    small = exact_checksum(path, args.n)
-    print("exact (bits equal to Python's float of the repr text): "
-          + ", ".join(f"{n}: {'yes' if sums[n] == {small} else 'NO'}" for n in cases)
-          + ("" if len(mrrtool_sum) == 1 else " (mrrtool differed between rounds!)"))
+        for ext, name in keys:
+            kind, tree = cases[name]
+            figures[ext, name].append(run(kind, *files[ext], tree))
+    small = exact_checksum(plain, args.n)
+    print(f"CSV read, {args.n} rows x 19 floats; nproc={os.cpu_count()}, medians of {args.rounds} interleaved "
+          "rounds; peak: resident memory above the reader's baseline, and as a ratio to the arrays' bytes")
+    for ext, (path, _) in files.items():
+        med = {name: {k: statistics.median(r[k] for r in figures[ext, name]) for k in ("seconds", "cpu", "peak")}
+               for name in cases}
+        arrays = figures[ext, "mrrtool read_log"][0]["arrays"]
+        print(f"{path.name} ({path.stat().st_size / 1e6:.0f} MB; arrays {arrays / 1e6:.0f} MB)")
+        for name in cases:
+            m = med[name]
+            ratios = "  ".join(f"{m['seconds'] / med[peer]['seconds']:5.2f}x {CASES[peer]}"
+                               for peer in cases if peer in CASES and CASES[peer] != "mrrtool")
+            exact = {r["checksum"] for r in figures[ext, name]} == {small}
+            print(f"  {name:<18} {m['seconds']:6.3f} s  {ratios}   CPU {m['cpu']:6.3f} s   peak {m['peak'] / 1e6:5.0f} MB "
+                  f"{m['peak'] / arrays:4.2f}x arrays   exact: {'yes' if exact else 'NO'}")
     print(f"load average after the run: {os.getloadavg()[0]:.1f}")
 
 

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 from . import __version__
+from .digests import sha256_of  # the reader's digest where it hashed the file as it read it
+
+__all__ = ["envelope", "sha256_of", "table"]
 
 
 def envelope(schema: str, inputs: list[str | Path] | tuple = ()) -> dict:
@@ -34,18 +36,3 @@ def _flat(row: dict, prefix: str = "") -> dict:
         else:
             out[f"{prefix}{key}"] = value
     return out
-
-
-def sha256_of(path: str | Path) -> str | None:
-    """sha256 of a file, or of a folder's files in name order (ROS2 bags); None if absent."""
-    p = Path(path)
-    files = sorted(f for f in p.rglob("*") if f.is_file()) if p.is_dir() else [p]
-    digest = hashlib.sha256()
-    try:
-        for f in files:
-            with open(f, "rb") as fh:
-                for block in iter(lambda: fh.read(1 << 20), b""):
-                    digest.update(block)
-    except OSError:
-        return None
-    return digest.hexdigest()

@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import BadInput, InvalidParameter
 from ..log import JointLog
-from ..output import atomic_path
+from ..output import atomic_path, environment_failures
 from ..profiles import Profile, load_profile
 from ..robot import RobotModel
 from .align import READER_KEYS, RawLog, Stream, build_log
@@ -291,7 +291,7 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
 
 
 def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: tuple = (), *,
-              compression: str = "none", passthrough: CopySource | None = None) -> Path:
+              compression: str | None = None, passthrough: CopySource | None = None) -> Path:
     """Write ``log`` to ``path``, atomically.
 
     Parameters
@@ -305,9 +305,10 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
         ``csv``, ``ros1``, ``ros2-mcap`` or ``ros2-db3`` when the extension does not tell.
     inputs : tuple of paths
         Paths the output must not overwrite.
-    compression : str
-        Chunk compression of a ROS log: ``lz4`` or ``bz2`` (``.bag``), ``zstd`` (``.mcap``),
-        ``none`` (``writers.COMPRESSIONS``). A CSV is gzipped by its ``.gz`` extension instead.
+    compression : str, optional
+        Chunk compression of a ROS log: ``lz4`` or ``bz2`` (``.bag``), ``zstd`` or ``lz4``
+        (``.mcap``), ``none`` (``writers.COMPRESSIONS``); default ``writers.DEFAULT_COMPRESSION``:
+        zstd chunks in an MCAP file, none in a bag. A CSV is gzipped by its ``.gz`` extension instead.
     passthrough : CopySource, optional
         Other topics of a ROS input to copy into a ROS output unchanged (``passthrough.py``).
 
@@ -338,20 +339,24 @@ def write_log(log: JointLog, path: str | Path, fmt: str | None = None, inputs: t
     >>> out.name, back.t0_ns == log.t0_ns, back.truth["mass"], np.array_equal(back.q, log.q)
     ('x.db3', True, 2.5, True)
     """
+    from .writers import check_compression
+
     kind = write_format(path, fmt)
+    compression = check_compression(kind, compression)
     meta = persisted_meta(log)
     with contextlib.ExitStack() as stack:
         side_tmp = None
+        tmp = stack.enter_context(atomic_path(path, inputs))  # renamed last: after the sidecar (csvlog.write_csv)
         if kind == "csv" and _regular_target(Path(path)):
             from .csvlog import sidecar_path
 
             side_tmp = stack.enter_context(atomic_path(sidecar_path(path), inputs))
-        tmp = stack.enter_context(atomic_path(path, inputs))  # renamed first, then the sidecar
         try:
             if kind == "csv":
                 from .csvlog import write_csv
 
-                write_csv(log, tmp, meta, compress=str(path).lower().endswith(".gz"), sidecar=side_tmp)
+                with environment_failures(Path(path)):  # a failed write names the CSV, not its sidecar
+                    write_csv(log, tmp, meta, compress=str(path).lower().endswith(".gz"), sidecar=side_tmp)
             else:
                 from .writers import write_ros
 

@@ -4,9 +4,13 @@ Canonical form: the header ``time,j1/q,j1/dq,...,base/x,...,wrist/fx,...,truth/<
 first line (so pandas, PlotJuggler and spreadsheets open it with default settings) and one row per
 sample; ``time`` is seconds from ``t0_ns``. The rest — absolute start ``t0_ns``, scalar ground
 truth, recorded metadata — is in a JSON sidecar beside it, ``NAME.csv.json`` (``NAME.csv.gz.json``
-for a gzip file; ``sidecar_path``), which also lists the columns it describes. Files of the older
-layout, with that JSON on a first line ``# mrrtool {json}``, still read. Floats are written with
-Python's shortest round-trip repr, so a CSV round trip (with its sidecar) is exact.
+for a gzip file; ``sidecar_path``), which also lists the columns it describes and records the
+size and sha256 of the CSV's bytes (``csv_bytes``, ``csv_sha256``, taken while writing). A sidecar
+that does not describe the CSV beside it (other columns, or another size or hash: another run
+wrote one of the two, or the CSV was edited) is not used, with one warning (``meta["skipped"]``);
+older sidecars without the hash are checked by their columns only. Files of the older layout,
+with that JSON on a first line ``# mrrtool {json}``, still read. Floats are written with Python's
+shortest round-trip repr, so a CSV round trip (with its sidecar) is exact.
 
 ``.csv.gz`` (gzip) files are read and written transparently (and gzip data on stdin is read).
 
@@ -29,31 +33,42 @@ the first row; the rows must use the same one. A UTF-8 byte-order mark before th
 Refused as bad input, naming the file and the line, row or column: damaged gzip data (deflate
 stream, CRC, length), any line longer than ``MAX_LINE_BYTES`` (1 MiB: the JSON header, the column
 names or a row; also the sidecar), JSON metadata (line or sidecar) nested deeper than
-``MAX_HEADER_DEPTH`` or of the wrong types, a sidecar describing other columns, duplicate column
-names, more than one time column, an empty or non-finite time, a text cell in a column that is
-read as numbers, a row with more fields than the header. Rows are parsed
-``CHUNK_ROWS`` at a time (compressed files decompressed on the fly), so memory follows the
-resulting arrays, not the (decompressed) text.
+``MAX_HEADER_DEPTH`` or of the wrong types, a sidecar naming a robot at its top level (a recorded
+robot is ``meta.robot``), a byte that is not UTF-8 (line and byte named), a carriage return that
+ends no line, duplicate column names, more than one time column, an empty or non-finite time, a
+text cell in a column that is read as numbers, a row with more fields than the header.
+
+Reading: one sequential pass over the file's bytes (hashed on the way: ``digests.HashingFile``,
+so a result's input sha256 costs no second read), decompressed on the fly. A canonical file
+whose every cell is a number, plain or gzip, is parsed by one chunked pandas C reader (exact
+floats: ``_float_options``) straight into one array per signal (``_float_rows``), while a second
+thread reads, decompresses and hashes the text ahead (``_Text``); any other file, or one with a
+cell that path does not take, goes the general path, rows parsed ``CHUNK_ROWS`` at a time.
+Either way memory follows the resulting arrays, not the (decompressed) text.
 """
 
 from __future__ import annotations
 
+import codecs
 import contextlib
 import csv
 import gzip
 import io
 import json
 import os
+import queue
 import re
 import sys
+import threading
 import warnings
 import zlib
-from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..digests import HashingFile, HashingWriter
 from ..errors import BadInput
 from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
 from ..output import json_default
@@ -89,30 +104,18 @@ def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns |
     given; ``data``: the bytes of ``-`` (stdin) when the caller has read them already."""
     source = str(path)
     raw = (sys.stdin.buffer.read() if data is None else data) if source == "-" else None
-    with _open_lines(raw, source) as (fh, compressed):
-        first = fh.readline()
-        header_meta: dict = {}
-        head_bytes = len(BOM) if first.startswith(BOM) else 0
-        first = first[head_bytes:]
-        commented = first.startswith(HEADER_TAG.encode())
-        if commented:
-            header_meta = _parse_header(first[len(HEADER_TAG):], f"{source}: line 1")
-            head_bytes += len(first)
-            first = fh.readline()
-        if not first.strip() and not header_meta:
-            raise BadInput(f"{source}: empty file; expected a CSV header line and rows")
-        sep = sniff_delimiter(first, _first_row(fh))
-        columns = _header_columns(first, source, row=2 if commented else 1, sep=sep)
-        if not commented and raw is None:
-            header_meta = read_sidecar(source, columns)
-        first_row = 3 if commented else 2
-        table = None
-        if not compressed and columns[0] == "time" and all(_canonical(c) for c in columns[1:]):
-            table = _Table.of_float_csv(source if raw is None else raw, head_bytes + len(first), columns,
-                                        source, first_row, sep)
-        if table is None:
-            with io.BufferedReader(_FieldCount(fh, len(columns), source, first_row, sep), 1 << 16) as rows:
-                table = _Table.read(rows, columns, source, first_row, sep)
+    with _open_lines(raw, source) as opened:
+        head = _read_head(opened.lines, source, sidecar=raw is None)
+        columns, sep = head.columns, head.sep
+        fast = columns[0] == "time" and all(_canonical(c) for c in columns[1:])
+        table = _Table.of_float_csv(opened, head) if fast else _Table.of_rows(opened.lines, head)
+        digest = opened.digest()
+    if table is None:  # a cell the block parse does not take (text, empty, a short row): the general path
+        with _open_lines(raw, source) as opened:
+            for _ in range(head.lines):
+                opened.lines.readline()
+            table = _Table.of_rows(opened.lines, head)
+            digest = opened.digest()
     if table.n_rows == 0:
         raise BadInput(f"{source}: CSV has a header but no rows")
     times_found = [c for c in TIME_COLUMNS if c in columns]
@@ -127,6 +130,9 @@ def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns |
     present = [c for c in columns if c != time_col]
     meta: dict[str, Any] = {"source": source, "topics_present": present,
             "topics": [{"topic": c, "type": "csv column", "count": table.counts[c]} for c in present]}
+    header_meta, stale = head.meta, _stale_sidecar(head, source, digest)
+    if stale:
+        header_meta, meta["skipped"] = {}, [stale]
     if sep != ",":
         meta["reader_notes"] = [f"columns separated by {DELIMITERS[sep]} (told by the header line)"]
     if time_col == "%time":
@@ -151,14 +157,49 @@ def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns |
     return RawLog(streams, meta, t0_ns=t0_ns, truth_values=header_meta.get("truth", {}))
 
 
+@dataclass(frozen=True)
+class _Head:
+    """What the lines before the rows say: the columns, their delimiter, the metadata (of the
+    ``# mrrtool`` line or the sidecar, ``{}`` without), the file line of the first row and the
+    number of lines before it."""
+
+    columns: list[str]
+    sep: str
+    meta: dict
+    first_row: int
+    lines: int
+    from_sidecar: bool
+    source: str
+
+
+def _read_head(fh: io.BufferedReader, source: str, sidecar: bool) -> _Head:
+    """Read the header lines of ``fh`` (a byte-order mark skipped), and the sidecar if ``sidecar``."""
+    first = fh.readline()
+    header_meta: dict = {}
+    first = first[len(BOM):] if first.startswith(BOM) else first
+    commented = first.startswith(HEADER_TAG.encode())
+    if commented:
+        header_meta = _parse_header(first[len(HEADER_TAG):], f"{source}: line 1")
+        first = fh.readline()
+    if not first.strip() and not header_meta:
+        raise BadInput(f"{source}: empty file; expected a CSV header line and rows")
+    sep = sniff_delimiter(first, _first_row(fh))
+    row = 2 if commented else 1
+    columns = _header_columns(first, source, row=row, sep=sep)
+    if not commented and sidecar:
+        header_meta = read_sidecar(source)
+    return _Head(columns, sep, header_meta, row + 1, row, bool(header_meta) and not commented, source)
+
+
 def sidecar_path(path: str | Path) -> Path:
     """The metadata sidecar of a CSV log: ``run.csv`` → ``run.csv.json``, ``run.csv.gz`` → ``run.csv.gz.json``."""
     p = Path(path)
     return p.with_name(p.name + ".json")
 
 
-def read_sidecar(source: str, columns: list[str]) -> dict:
-    """The sidecar of the CSV ``source`` (``{}`` if there is none), checked against its ``columns``."""
+def read_sidecar(source: str) -> dict:
+    """The sidecar of the CSV ``source`` (``{}`` if there is none), its types checked (whether it
+    describes the CSV is ``_stale_sidecar``'s to tell, once the CSV is read)."""
     side = sidecar_path(source)
     try:
         with open(side, "rb") as fh:
@@ -169,12 +210,29 @@ def read_sidecar(source: str, columns: list[str]) -> dict:
         raise BadInput(f"{side}: cannot read the metadata of {source}: {err.strerror or err}") from None
     if len(text) > MAX_LINE_BYTES:
         raise BadInput(f"{side}: metadata sidecar larger than {MAX_LINE_BYTES} bytes")
-    header = _parse_header(text, str(side))
-    described = header.get("columns")
-    if described is not None and described != columns:
-        raise BadInput(f"{side}: describes columns {described[:6]}... but {source} has {columns[:6]}...; "
-                       "the CSV was changed after it was written — remove or regenerate the sidecar")
-    return header
+    return _parse_header(text, str(side))
+
+
+def _stale_sidecar(head: _Head, source: str, digest: tuple[int, str] | None) -> str | None:
+    """The warning for a sidecar that does not describe the CSV as read (written by another run,
+    or the CSV changed since), else None: its columns differ, or the size and sha256 of the CSV
+    it records are not those of the bytes read (``digest``). A sidecar without them (written
+    before they were recorded) is checked by its columns only."""
+    side, why = head.meta, None
+    if not head.from_sidecar:
+        return None
+    described = side.get("columns")
+    if described is not None and described != head.columns:
+        why = f"it lists the columns {described[:6]}..., the CSV has {head.columns[:6]}..."
+    elif "csv_sha256" in side and digest is not None:
+        size, sha = digest
+        if (side.get("csv_bytes"), side["csv_sha256"]) != (size, sha):
+            why = f"it records {side.get('csv_bytes')} bytes, sha256 {str(side['csv_sha256'])[:12]}..., " \
+                  f"the CSV has {size} bytes, sha256 {sha[:12]}..."
+    if why is None:
+        return None
+    return f"the metadata in {sidecar_path(source)} does not describe {source} (written by another run?); " \
+           f"not used ({why})"
 
 
 def _parse_header(text: bytes, where: str) -> dict:
@@ -238,7 +296,10 @@ def _first_row(fh: io.BufferedReader) -> bytes:
 def _header_columns(line: bytes, source: str, row: int, sep: str = ",") -> list[str]:
     """The column names of the header row (fields separated by ``sep``); BadInput for an empty
     or duplicate name."""
-    text = line.decode("utf-8", errors="replace").rstrip("\r\n")
+    text = _utf8(line, source, row).rstrip("\r\n")
+    if "\r" in text:
+        raise BadInput(f"{source}: line {row}: a carriage return (\\r) inside the header line, at character "
+                       f"{text.index(chr(13)) + 1}; expected lines ended by \\n or \\r\\n")
     if not text.strip():
         raise BadInput(f"{source}: line {row}: empty; expected the CSV header (column names)")
     columns = [c or f"Unnamed: {k}" for k, c in enumerate(next(csv.reader([text], delimiter=sep), []))]
@@ -248,6 +309,17 @@ def _header_columns(line: bytes, source: str, row: int, sep: str = ",") -> list[
             raise BadInput(f"{source}: line {row}: duplicate column {name!r} (columns {seen[name] + 1} and {k + 1})")
         seen[name] = k
     return columns
+
+
+def _utf8(line: bytes, source: str, row: int) -> str:
+    """``line`` (line ``row`` of the file) decoded; BadInput naming the line, the byte and its
+    position if it is not UTF-8."""
+    try:
+        return line.decode("utf-8")
+    except UnicodeDecodeError as err:
+        byte = line[err.start:err.start + 1]
+        raise BadInput(f"{source}: line {row}, byte {err.start + 1}: byte 0x{byte.hex()} is not UTF-8 text "
+                       "(a Latin-1 file? convert it: iconv -f latin1 -t utf-8)") from None
 
 
 def _check_header(header: object, where: str) -> None:
@@ -263,6 +335,18 @@ def _check_header(header: object, where: str) -> None:
     columns = header.get("columns")
     if columns is not None and not (isinstance(columns, list) and all(isinstance(c, str) for c in columns)):
         raise BadInput(f"{where}: mrrtool header columns must be a list of column names")
+    size, sha = header.get("csv_bytes", 0), header.get("csv_sha256", "0" * 64)
+    if isinstance(size, bool) or not isinstance(size, int) or size < 0 or not (
+            isinstance(sha, str) and re.fullmatch("[0-9a-f]{64}", sha)):
+        raise BadInput(f"{where}: mrrtool header csv_bytes must be a byte count and csv_sha256 a sha256 "
+                       f"(64 hex digits), found {size!r} and {sha!r}")
+    robot = header.get("robot")
+    if robot is not None:
+        from ..robot import BUILTIN
+
+        raise BadInput(f"{where}: names robot {robot!r} at the top level, where mrrtool does not read it; a "
+                       f"log's robot is recorded as meta.robot, one of the built-ins ({', '.join(BUILTIN)}), "
+                       "else the analysis is given that robot's file")
     taken = sorted(set(header.get("meta", {})) & set(READER_KEYS))
     if taken:
         raise BadInput(f"{where}: mrrtool header meta sets {', '.join(taken)}, which the reader "
@@ -273,31 +357,46 @@ def write_csv(log: JointLog, path: Path, persisted_meta: dict, compress: bool = 
               sidecar: Path | None = None) -> None:
     """Write ``log`` in the canonical wide form, header first; gzip it with ``compress``.
 
-    The metadata goes to ``sidecar`` (``sidecar_path`` of the final name; the caller writes both
-    atomically); without one (stdout) ``t0_ns``, scalar truth and recorded metadata are not kept.
+    The metadata goes to ``sidecar`` (``sidecar_path`` of the final name), written after the
+    CSV with the size and sha256 of the CSV's bytes, hashed as they were written (``csv_stamp``),
+    so a reader tells a sidecar that does not describe the CSV beside it. Without a sidecar
+    (stdout) ``t0_ns``, scalar truth and recorded metadata are not kept.
+
+    The caller writes both to part files and renames the sidecar's first, then the CSV's
+    (``io.write_log``): a reader sees the new CSV only once its sidecar is in place, so it never
+    reads a new CSV as one without metadata; between the two renames, or when two runs write the
+    same name, it may see a CSV with another run's sidecar, which the recorded hash tells apart
+    (the sidecar is not used, with a warning) — a wrong pairing is never read as a right one.
     """
     cols = log.columns()
-    header = {"format": "mrrtool-csv/2", "columns": list(cols), "t0_ns": log.t0_ns,
-              "truth": log.truth_values, "meta": persisted_meta}
-    if sidecar is not None:
-        sidecar.write_text(json.dumps(header, default=json_default, indent=1) + "\n")
     block = np.column_stack(list(cols.values()))
-    with _open_text_out(path, compress) as fh:
-        fh.write(",".join(cols) + "\n")
-        for start in range(0, block.shape[0], WRITE_BLOCK_ROWS):
-            rows = block[start:start + WRITE_BLOCK_ROWS].tolist()
-            fh.write("\n".join(",".join(map(repr, row)) for row in rows) + "\n")
+    with open(path, "wb") as raw:
+        out = HashingWriter(raw)
+        with _open_text_out(out, compress) as fh:
+            fh.write(",".join(cols) + "\n")
+            for start in range(0, block.shape[0], WRITE_BLOCK_ROWS):
+                rows = block[start:start + WRITE_BLOCK_ROWS].tolist()
+                fh.write("\n".join(",".join(map(repr, row)) for row in rows) + "\n")
+    if sidecar is not None:
+        header = {"format": "mrrtool-csv/2", "columns": list(cols), "t0_ns": log.t0_ns,
+                  "truth": log.truth_values, "meta": persisted_meta, **csv_stamp(out.size, out.hexdigest())}
+        sidecar.write_text(json.dumps(header, default=json_default, indent=1) + "\n")
+
+
+def csv_stamp(size: int, sha256: str) -> dict:
+    """What a sidecar records of its CSV: ``{"csv_bytes": size, "csv_sha256": sha256}``."""
+    return {"csv_bytes": size, "csv_sha256": sha256}
 
 
 @contextlib.contextmanager
-def _open_text_out(path: Path, compress: bool):
-    """A text stream; gzip without name or time stamp, so equal data give identical files."""
+def _open_text_out(raw: HashingWriter, compress: bool):
+    """A text stream into ``raw``; gzip without name or time stamp, so equal data give identical files."""
     if not compress:
-        with open(path, "w", newline="") as fh:
+        with io.TextIOWrapper(io.BufferedWriter(raw, 1 << 20), encoding="utf-8", newline="") as fh:
             yield fh
         return
-    with open(path, "wb") as raw, gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as gz:
-        with io.TextIOWrapper(gz, newline="") as fh:
+    with gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as gz:
+        with io.TextIOWrapper(gz, encoding="utf-8", newline="") as fh:
             yield fh
 
 
@@ -306,20 +405,55 @@ def _is_gzip(source: str) -> bool:
         return fh.read(2) == GZIP_MAGIC
 
 
+@dataclass
+class _Opened:
+    """A CSV opened for reading: ``lines`` (the text, through ``_LineLimit``, for the header and
+    the general path), ``stream`` (the same text, decompressed, for the block parse that reads
+    on from where ``lines`` stopped), and the sha256 of the file's bytes as read."""
+
+    lines: io.BufferedReader[Any]
+    stream: Any
+    compressed: bool
+    text_size: int | None  # bytes of text (decompressed), where the file tells
+    hashing: HashingFile | None  # None for bytes from stdin
+
+    def digest(self) -> tuple[int, str] | None:
+        """``(bytes, sha256)`` of the file once read to its end, else None."""
+        return self.hashing.digest() if self.hashing is not None else None
+
+
 @contextlib.contextmanager
 def _open_lines(raw: bytes | None, source: str):
-    """``(stream, compressed)``: the file (or ``raw`` bytes), decompressed on the fly, through
-    ``_LineLimit``; a file that cannot be opened is BadInput."""
+    """The file (or ``raw`` bytes), decompressed on the fly, as an ``_Opened``; a file that cannot
+    be opened is BadInput. The file's bytes are hashed as they are read (``digests.HashingFile``:
+    the input's sha256 of a result costs no second read)."""
     try:
         compressed = raw[:2] == GZIP_MAGIC if raw is not None else _is_gzip(source)
-        inner = io.BytesIO(raw) if raw is not None else open(source, "rb")
+        inner = io.BytesIO(raw) if raw is not None else HashingFile(source)
+        size = _text_size(raw, source, compressed)
     except FileNotFoundError:
         raise BadInput(f"{source}: no such file") from None
     except OSError as err:
         raise BadInput(f"{source}: cannot read: {err.strerror or err}") from None
     stream = gzip.GzipFile(fileobj=inner, mode="rb") if compressed else inner
     with inner, stream, io.BufferedReader(_LineLimit(stream, source), 1 << 16) as fh:
-        yield fh, compressed
+        yield _Opened(fh, stream, compressed, size, inner if isinstance(inner, HashingFile) else None)
+
+
+def _text_size(raw: bytes | None, source: str, compressed: bool) -> int | None:
+    """Bytes of text of the file: its size, or a gzip file's recorded size (modulo 2^32, as gzip
+    keeps it: a guess for files of 4 GiB and more); None for a file of no size (a pipe)."""
+    if raw is None and not os.path.isfile(source):
+        return None
+    if not compressed:
+        return len(raw) if raw is not None else os.path.getsize(source)
+    if raw is not None:
+        tail = raw[-4:]
+    else:
+        with open(source, "rb") as fh:
+            fh.seek(-min(4, fh.seek(0, os.SEEK_END)), os.SEEK_END)
+            tail = fh.read(4)
+    return int.from_bytes(tail, "little") if len(tail) == 4 else None
 
 
 class _LineLimit(io.RawIOBase):
@@ -361,8 +495,9 @@ class _LineLimit(io.RawIOBase):
 class _FieldCount(io.RawIOBase):
     """The rows of ``stream``; BadInput for a row with fewer or more fields (``sep``-separated)
     than the header's ``n_fields`` (pandas pads a short row with empty cells, which would shift no value but
-    silently invent empty ones). Blank lines pass (pandas skips them); a file with quotes is left
-    to pandas' own rules (a quoted field may hold commas)."""
+    silently invent empty ones), for a byte that is not UTF-8 and for a carriage return that ends
+    no line (pandas would split the row there), each naming the line. Blank lines pass (pandas
+    skips them); a file with quotes is left to pandas' own rules (a quoted field may hold commas)."""
 
     def __init__(self, stream, n_fields: int, source: str, first_row: int, sep: str = ",") -> None:
         super().__init__()
@@ -372,6 +507,10 @@ class _FieldCount(io.RawIOBase):
         self._carry = 0  # commas of the unfinished line
         self._carry_len = 0  # its bytes
         self._quoted = False
+        self._line = first_row  # file line at the start of the next read, quoted files too
+        self._decoder = codecs.getincrementaldecoder("utf-8")()
+        self._cr_last = False  # the last read ended with a carriage return
+        self._carry_len_all = 0  # bytes of the unfinished line, quoted files too
 
     def readable(self) -> bool:
         return True
@@ -381,8 +520,13 @@ class _FieldCount(io.RawIOBase):
         if not n:
             if self._carry_len > 1 and not self._quoted:  # a last line without its newline
                 self._check(np.array([self._carry]), np.array([0]))
+            try:
+                self._decoder.decode(b"", final=True)
+            except UnicodeDecodeError:
+                raise BadInput(f"{self._source}: line {self._line}: the file ends inside a UTF-8 character") from None
             return 0
         data = np.frombuffer(memoryview(b)[:n], dtype=np.uint8)
+        self._check_text(memoryview(b)[:n], data)
         self._quoted = self._quoted or bool((data == ord('"')).any())
         if self._quoted:
             return n
@@ -403,6 +547,37 @@ class _FieldCount(io.RawIOBase):
         self._carry = int(commas.size - at[-1])
         self._carry_len = n - int(newlines[-1]) - 1
         return n
+
+    def _check_text(self, chunk: memoryview, data: np.ndarray) -> None:
+        """BadInput for a byte of ``chunk`` that is not UTF-8 or a bare carriage return, naming
+        its line and its byte in the line; then counts the chunk's lines."""
+        newlines = np.flatnonzero(data == ord("\n"))
+
+        def where(k: int) -> str:
+            before = int(np.searchsorted(newlines, k))
+            start = int(newlines[before - 1]) + 1 if before else -self._carry_len_all
+            return f"line {self._line + before}, byte {k - start + 1}"
+
+        if (data >= 0x80).any():
+            pending = len(self._decoder.getstate()[0])  # bytes of a character begun in the last read
+            try:
+                self._decoder.decode(chunk)
+            except UnicodeDecodeError as err:
+                k = max(err.start - pending, 0)
+                raise BadInput(f"{self._source}: {where(k)}: byte 0x{int(data[k]):02x} is not UTF-8 text (a "
+                               "Latin-1 file? convert it: iconv -f latin1 -t utf-8)") from None
+        if not self._quoted:
+            cr = np.flatnonzero(data == ord("\r"))
+            bare = cr[cr + 1 < data.size]
+            bare = bare[data[bare + 1] != ord("\n")]
+            if self._cr_last and data[0] != ord("\n"):
+                bare = np.concatenate([[-1], bare])
+            if bare.size:
+                raise BadInput(f"{self._source}: {where(int(bare[0]))}: a carriage return (\\r) that ends no line; "
+                               "expected lines ended by \\n or \\r\\n")
+            self._cr_last = bool(data[-1] == ord("\r"))
+        self._carry_len_all = (self._carry_len_all + data.size) if not newlines.size else data.size - int(newlines[-1]) - 1
+        self._line += newlines.size
 
     def _check(self, per_line: np.ndarray, offsets: np.ndarray) -> None:
         """BadInput naming the first line whose comma count differs (``offsets``: its line
@@ -444,19 +619,31 @@ class _Table:
         self.blocks = blocks or {}  # columns parsed together into one (N, K) block: its K names
 
     @classmethod
-    def of_float_csv(cls, src: str | bytes, body_start: int, columns: list[str], source: str,
-                     first_row: int, sep: str = ",") -> _Table | None:
-        """A canonical all-float CSV parsed into one block per signal (``parse_float_csv``);
-        each column is a view of its block. None where the fast parse does not apply."""
+    def of_float_csv(cls, opened: _Opened, head: _Head) -> _Table | None:
+        """A canonical all-number CSV parsed into one block per signal (``_float_rows``) from
+        where the header lines end; each column is a view of its block. None where the block
+        parse does not apply (the general path reads the file again)."""
+        columns = head.columns
         groups: dict[str, list[int]] = {}
         for k, column in enumerate(columns):
             groups.setdefault(_signal_of(column)[0] if k else column, []).append(k)
-        parsed = parse_float_csv(src, body_start, columns, list(groups.values()), sep=sep)
+        rest = opened.lines.read1()  # what the line reader holds beyond the header lines
+        ahead = PARSE_THREADS > 1 and (opened.text_size or 0) >= 8 << 20
+        text = _Text(rest, opened.stream, head.source, ahead)
+        parsed = _float_rows(text, columns, list(groups.values()), head.sep, opened.text_size)
         if parsed is None:
             return None
-        blocks = {tuple(columns[k] for k in ks): block for ks, block in zip(groups.values(), parsed)}
-        values = {c: block[:, j] for names, block in blocks.items() for j, c in enumerate(names)}
-        return cls(values, dict.fromkeys(values, len(parsed[0])), {}, {}, source, first_row, blocks)
+        named = {tuple(columns[k] for k in ks): block for ks, block in zip(groups.values(), parsed)}
+        values = {c: block[:, j] for names, block in named.items() for j, c in enumerate(names)}
+        return cls(values, dict.fromkeys(values, len(parsed[0])), {}, {}, head.source, head.first_row, named)
+
+    @classmethod
+    def of_rows(cls, fh: io.BufferedReader, head: _Head) -> _Table:
+        """The general path: the rows of ``fh`` checked line by line (``_FieldCount``) and parsed
+        in chunks (``read``)."""
+        n = len(head.columns)
+        with io.BufferedReader(_FieldCount(fh, n, head.source, head.first_row, head.sep), 1 << 16) as rows:
+            return cls.read(rows, head.columns, head.source, head.first_row, head.sep)
 
     @classmethod
     def read(cls, fh, columns: list[str], source: str, first_row: int, sep: str = ",") -> _Table:
@@ -472,7 +659,7 @@ class _Table:
         row = first_row
         try:  # one column more than the header, so that a row with too many fields is seen
             reader = pd.read_csv(fh, sep=sep, header=None, names=[*columns, _EXTRA], index_col=False, engine="c",
-                                 dtype=names, chunksize=CHUNK_ROWS)
+                                 dtype=names, chunksize=CHUNK_ROWS, **_float_options())
             for chunk in _strict(reader):
                 extra = chunk.pop(_EXTRA).notna().to_numpy()
                 if extra.any():
@@ -664,60 +851,110 @@ def _nanoseconds(table: _Table, column: str) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------
-# CSV: all-float files parsed in parallel byte ranges (speed of the canonical CSV reader)
+# CSV: all-number files parsed by one chunked reader as the text is read (or decompressed) ahead
 # --------------------------------------------------------------------------------------------
-class _ByteRange(io.RawIOBase):
-    """A read-only view of bytes [start, end) of a file, for pandas' C parser."""
+READ_BYTES = 1 << 20  # text read (decompressed, hashed) per step of the read-ahead
+READ_AHEAD = 4  # steps the read-ahead thread may be ahead of the parser
+PARSE_THREADS = max(1, min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1))
 
-    def __init__(self, path: str, start: int, end: int) -> None:
+
+def _float_options() -> dict:
+    """pandas' float conversion, exact: from pandas 3.1 its C parser has one converter, correctly
+    rounded; before, its default ("high") is not always, so the round-trip converter is asked for."""
+    import pandas as pd
+
+    version = tuple(int(p) for p in re.findall(r"\d+", pd.__version__)[:2])
+    return {} if version >= (3, 1) else {"float_precision": "round_trip"}
+
+
+class _LeftToGeneral(Exception):
+    """A line longer than ``MAX_LINE_BYTES`` or a carriage return that ends no line, on the block
+    path: the general path reads the file and names the line."""
+
+
+class _Text(io.RawIOBase):
+    """The text of ``stream`` after ``head`` (bytes already read), with no line longer than
+    ``MAX_LINE_BYTES`` (_LeftToGeneral: a decompression bomb gets no further). With ``ahead``, a thread
+    reads, decompresses and hashes it up to ``READ_AHEAD`` steps ahead (zlib and sha256 run
+    without the GIL), so that work overlaps the parse on another core."""
+
+    def __init__(self, head: bytes, stream, source: str, ahead: bool, step: int = READ_BYTES) -> None:
         super().__init__()
-        self._fh = open(path, "rb")
-        self._fh.seek(start)
-        self._left = end - start
+        self._step = step
+        self._stream, self._source, self._line = stream, source, 0  # _line: bytes of the unfinished line
+        self._view = memoryview(b"")
+        self._head: bytes | None = head  # checked when the parser first reads
+        self._ended = False
+        self._cr = False  # the text so far ends with a carriage return
+        self.lines_per_byte = 0.0  # of the first text read, for the size of the result
+        self._queue: queue.Queue | None = None
+        self._stop = threading.Event()
+        if ahead:
+            self._queue = queue.Queue(READ_AHEAD)
+            self._thread = threading.Thread(target=self._ahead, daemon=True)
+            self._thread.start()
 
     def readable(self) -> bool:
         return True
 
+    def _next(self) -> bytes:
+        """The next step of text (b"" at the end), checked."""
+        try:
+            data = self._stream.read(self._step)
+        except (OSError, EOFError, zlib.error) as err:
+            raise BadInput(f"{self._source}: damaged or truncated gzip data: {err}") from None
+        return self._checked(data)
+
+    def _checked(self, data: bytes) -> bytes:
+        """``data``, the next text; _LeftToGeneral for a line too long or a bare carriage return."""
+        if not self.lines_per_byte and data:
+            self.lines_per_byte = data.count(b"\n") / len(data)
+        first, last = data.find(b"\n"), data.rfind(b"\n")
+        if self._line + (len(data) if first < 0 else first) > MAX_LINE_BYTES:
+            raise _LeftToGeneral
+        self._line = self._line + len(data) if last < 0 else len(data) - last - 1
+        if self._cr or b"\r" in data:  # a CR must end a line: pandas would split the row there
+            bare = data.count(b"\r") - data.count(b"\r\n") - data.endswith(b"\r")
+            if bare or (self._cr and not data.startswith(b"\n")):
+                raise _LeftToGeneral
+            self._cr = data.endswith(b"\r")
+        return data
+
+    def _ahead(self) -> None:
+        while not self._stop.is_set():
+            try:
+                item: bytes | BaseException = self._next()
+            except BaseException as err:  # handed to the parser's thread, raised there
+                item = err
+            while not self._stop.is_set():
+                try:
+                    self._queue.put(item, timeout=0.1)  # type: ignore[union-attr]
+                    break
+                except queue.Full:
+                    pass
+            if not isinstance(item, bytes) or not item:
+                return
+
     def readinto(self, b) -> int:
-        n = min(len(b), self._left)
-        if n <= 0:
-            return 0
-        got = self._fh.readinto(memoryview(b)[:n])
-        self._left -= got
-        return got
+        if self._head is not None:
+            self._view, self._head = memoryview(self._checked(self._head)), None
+        if not len(self._view) and not self._ended:
+            item = self._next() if self._queue is None else self._queue.get()
+            if isinstance(item, BaseException):
+                self._ended = True
+                raise item
+            self._ended = not item
+            self._view = memoryview(item)
+        n = min(len(b), len(self._view))
+        b[:n] = self._view[:n]
+        self._view = self._view[n:]
+        return n
 
     def close(self) -> None:
-        self._fh.close()
+        self._stop.set()
+        if self._queue is not None:
+            self._thread.join()
         super().close()
-
-
-def _line_count(path: str, start: int, end: int) -> int:
-    """Lines in bytes [start, end) of the file ``path`` (a last line without its newline too)."""
-    count, last = 0, b"\n"
-    with open(path, "rb") as fh:
-        fh.seek(start)
-        left = end - start
-        while left > 0:
-            data = fh.read(min(left, 1 << 22))
-            if not data:
-                break
-            count += data.count(b"\n")
-            left -= len(data)
-            last = data[-1:]
-    return count + (last != b"\n")
-
-
-def _rows_guess(src, start: int, end: int) -> int:
-    """Rows in bytes [start, end), estimated from the line length in its first MB (+2%)."""
-    n = min(end - start, 1 << 20)
-    if isinstance(src, bytes):
-        head = src[start : start + n]
-    else:
-        with open(src, "rb") as fh:
-            fh.seek(start)
-            head = fh.read(n)
-    lines = head.count(b"\n")
-    return int((end - start) * lines / max(len(head), 1) * 1.02) + 1024
 
 
 def _number_cells(values: np.ndarray) -> np.ndarray:
@@ -728,90 +965,70 @@ def _number_cells(values: np.ndarray) -> np.ndarray:
     return values
 
 
-def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], groups: list[list[int]],
-                    threads: int | None = None, min_split: int = 8 << 20, sep: str = ",") -> list[np.ndarray] | None:
-    """Parse the rows of a CSV whose every cell is a number straight into one
-    ``(N, len(g))`` float64 block per group ``g`` of column indices (a signal's joints).
+def _float_rows(text: _Text, columns: list[str], groups: list[list[int]], sep: str = ",",
+                text_size: int | None = None) -> list[np.ndarray] | None:
+    """The rows of an all-number CSV's ``text`` as one ``(N, len(g))`` float64 array per group
+    ``g`` of column indices (a signal's joints), or None if a cell is empty, text or nan, a row
+    has another width than the header, or a line is too long (the general path reads the file).
 
-    ``src`` is a path (or the file's bytes), ``body_start`` the byte offset of the first data
-    row. Each chunk of rows parsed by pandas' C tokenizer and float converter is copied once,
-    into the rows of the blocks (preallocated from the line length of the first MB, grown if
-    short), so the peak is about one copy of the result. With ``threads`` > 1, files above
-    ``min_split`` bytes are cut at line boundaries into that many byte ranges, whose lines are
-    counted and then parsed concurrently, each range into its own rows of the same blocks (rows
-    of skipped blank lines closed up afterwards). One thread is the default: on 2 cores, idle or
-    busy, 2 threads measured 10-30 % slower (the chunks' frames and copies hold the GIL). The
-    conversion is the same as the general CSV path ("inf" reads as inf there too). Returns None
-    if any cell is empty, text or nan, or a row has the wrong width. ``sep``: the delimiter.
+    One pandas C reader parses the text chunk by chunk (its buffers reused, no new memory per
+    chunk), each chunk's columns copied once into the rows of arrays preallocated from the first
+    chunk's rows per byte and ``text_size`` (+2 %; grown when short), so the peak is about one
+    copy of the result.
     """
     import pandas as pd
 
-    size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
-    if size <= body_start:
-        return None
-    k = threads or 1
-    if isinstance(src, bytes) or size - body_start < min_split:
-        k = 1
-    bounds = [body_start]
-    if k > 1:
-        with open(src, "rb") as fh:
-            for i in range(1, k):
-                fh.seek(body_start + (size - body_start) * i // k)
-                fh.readline()
-                bounds.append(max(fh.tell(), bounds[-1]))
-    bounds.append(size)
-    ranges = list(zip(bounds[:-1], bounds[1:]))
-
-    def one(start: int, end: int, blocks: list[np.ndarray], row0: int, limit: int | None) -> int:
-        """Parse bytes [start, end) into the rows of ``blocks`` from ``row0`` on; rows parsed.
-        Past ``limit`` (the next range's first row) ValueError; without one the blocks grow."""
-        handle = io.BytesIO(src[start:end]) if isinstance(src, bytes) else io.BufferedReader(
-            _ByteRange(src, start, end), 1 << 20)
-        n = row0
-        try:
-            # dtypes inferred (25-40 % faster than dtype=float64); a row with more fields than
-            # the header is a ParserError, or on the first row a ParserWarning (made an error)
-            reader = pd.read_csv(handle, sep=sep, header=None, names=columns, index_col=False, engine="c",
-                                 chunksize=1 << 16)
-            for chunk in reader:
-                m = len(chunk)
-                if n + m > (limit if limit is not None else blocks[0].shape[0]):
-                    if limit is not None:
-                        raise ValueError("more rows than lines")
-                    cap = int((n + m) * 1.25) + 1024
-                    blocks[:] = [np.concatenate([b[:n], np.empty((cap - n, b.shape[1]))]) for b in blocks]
-                for g, b in zip(groups, blocks):
-                    for j, k in enumerate(g):  # the parser's own column arrays, no frame-wide copy
-                        b[n : n + m, j] = _number_cells(chunk[columns[k]].to_numpy(copy=False))
-                n += m
-        except pd.errors.EmptyDataError:
-            pass
-        finally:
-            handle.close()
-        return n - row0
-
+    out: list[np.ndarray] = []
+    rows = 0
+    handle = io.BufferedReader(text, 1 << 20)
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("error", pd.errors.ParserWarning)  # fields beyond the header's
-            if len(ranges) == 1:
-                out = [np.empty((_rows_guess(src, body_start, size), len(g))) for g in groups]
-                rows = one(body_start, size, out, 0, None)
-            else:
-                with ThreadPoolExecutor(len(ranges)) as pool:
-                    lines = list(pool.map(lambda r: _line_count(str(src), *r), ranges))
-                    firsts = np.concatenate([[0], np.cumsum(lines)]).tolist()
-                    out = [np.empty((firsts[-1], len(g))) for g in groups]
-                    got = list(pool.map(lambda i: one(*ranges[i], out, firsts[i], firsts[i + 1]),
-                                        range(len(ranges))))
-                rows = got[0]
-                for i in range(1, len(ranges)):  # blank lines were skipped: close the gaps
-                    if firsts[i] != rows:
-                        for b in out:
-                            b[rows : rows + got[i]] = b[firsts[i] : firsts[i] + got[i]]
-                    rows += got[i]
-    except (ValueError, pd.errors.ParserError, pd.errors.ParserWarning):
+            warnings.simplefilter("error", pd.errors.ParserWarning)  # fields beyond the header's (first row)
+            # dtypes inferred (25-40 % faster than dtype=float64); a later row with more fields than
+            # the header is a ParserError, one with fewer has NaN cells
+            reader = pd.read_csv(handle, sep=sep, header=None, names=columns, index_col=False, engine="c",
+                                 chunksize=CHUNK_ROWS // 2, **_float_options())
+            for chunk in reader:
+                m = len(chunk)
+                if not m:
+                    continue
+                if not out:
+                    guess = int((text_size or 0) * text.lines_per_byte * 1.02) + 1024 if text_size else 16 * m + 1024
+                    out = [np.empty((max(guess, m), len(g))) for g in groups]
+                if rows + m > out[0].shape[0]:
+                    cap = int((rows + m) * 1.25) + 1024
+                    out = [np.concatenate([b[:rows], np.empty((cap - rows, b.shape[1]))]) for b in out]
+                for g, b in zip(groups, out):
+                    for j, k in enumerate(g):  # the parser's own column arrays, no frame-wide copy
+                        b[rows : rows + m, j] = _number_cells(chunk[columns[k]].to_numpy(copy=False))
+                rows += m
+    except pd.errors.EmptyDataError:
+        pass
+    except (ValueError, _LeftToGeneral, pd.errors.ParserError, pd.errors.ParserWarning):
         return None
-    out = [b[:rows] for b in out]
-    if not out or out[0].shape[0] == 0:
+    finally:
+        handle.close()
+    if rows == 0:
         return None
-    return out
+    return [b[:rows] for b in out]
+
+
+def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], groups: list[list[int]],
+                    threads: int | None = None, min_split: int = 8 << 20, sep: str = ",",
+                    step: int = READ_BYTES) -> list[np.ndarray] | None:
+    """Parse the rows of a CSV whose every cell is a number straight into one ``(N, len(g))``
+    float64 block per group ``g`` of column indices (a signal's joints): the block path of
+    ``read_csv`` (``_float_rows``) on a file (``src`` a path) or its bytes.
+
+    ``body_start`` is the byte offset of the first data row. With ``threads`` > 1 (default
+    ``PARSE_THREADS``) the text of ``min_split`` bytes or more is read ahead in a second thread.
+    Blank lines are skipped; "inf" reads as inf (as on the general path). Returns None if any
+    cell is empty, text or nan, or a row has the wrong width. ``sep``: the delimiter; ``step``:
+    the bytes read at a time.
+    """
+    size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
+    ahead = (threads or PARSE_THREADS) > 1 and size - body_start >= min_split
+    with io.BytesIO(src) if isinstance(src, bytes) else open(src, "rb") as fh:
+        fh.seek(body_start)
+        text = _Text(b"", fh, src if isinstance(src, str) else "<bytes>", ahead, step)
+        return _float_rows(text, columns, groups, sep, size - body_start)

@@ -1,6 +1,6 @@
 """Base paths (``planning.BasePath``) to files: CSV, JSON, TUM, and nav_msgs/Path in MCAP or a ROS1 bag.
 
-- CSV: the header ``t,x,y,yaw,v,omega,door_angle,q1,q4`` first, then one row per sample (SI,
+- CSV: the header ``time,x,y,yaw,v,omega,door_angle,q1,q4`` first, then one row per sample (SI,
   rad, door frame {G}); the sidecar ``NAME.csv.json`` names the frame, the hinge side and
   theta2d/3d (``path_sidecar``). Older files with a ``# mrrtool.path/1 ...`` first line still read.
 - JSON: the summary (``BasePath.to_dict()``) plus ``samples`` {column: [values]}.
@@ -15,9 +15,6 @@ from __future__ import annotations
 
 import io
 import math
-import os
-import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +23,9 @@ import numpy as np
 from ..errors import BadInput, InvalidParameter, UsageError
 from ..output import atomic_path, dumps
 
-COLUMNS = ("t", "x", "y", "yaw", "v", "omega", "door_angle", "q1", "q4")
+#: the path CSV's columns: ``time`` as in the logs' CSV (older files named it ``t``), then the
+#: other series of ``BasePath.samples()``
+COLUMNS = ("time", "x", "y", "yaw", "v", "omega", "door_angle", "q1", "q4")
 PATH_TOPIC = "/mrrtool/base_path"
 SUMMARY_TOPIC = "/mrrtool/path_summary"
 PATH_FORMATS = {".csv": "csv", ".json": "json", ".tum": "tum", ".mcap": "mcap", ".bag": "bag"}
@@ -48,7 +47,7 @@ def path_format(path: str | Path, fmt: str | None = None) -> str:
 
 def path_csv_text(bp) -> str:
     """The CSV text of a BasePath's samples, header first (17 significant digits)."""
-    cols = bp.samples()
+    cols = {"time": bp.t, **bp.samples()}
     arr = np.column_stack([cols[c] for c in COLUMNS])
     buf = io.StringIO()
     buf.write(",".join(COLUMNS) + "\n")
@@ -75,15 +74,22 @@ def path_json_text(bp) -> str:
     return dumps(d) + "\n"
 
 
-def write_path(bp, path: str | Path, fmt: str | None = None, inputs: tuple = (), t0_ns: int = 0) -> Path:
-    """Write the path samples in the format of ``path``'s extension (or ``fmt``), atomically."""
+def write_path(bp, path: str | Path, fmt: str | None = None, inputs: tuple = (), t0_ns: int = 0,
+               compression: str | None = None) -> Path:
+    """Write the path samples in the format of ``path``'s extension (or ``fmt``), atomically;
+    ``compression``: the chunk compression of an MCAP file (None: zstd, ``io.writers``)."""
     kind = path_format(path, fmt)
     if kind == "csv":
-        from .csvlog import sidecar_path
+        import hashlib
 
-        with atomic_path(sidecar_path(path), inputs) as side, atomic_path(path, inputs) as tmp:
-            side.write_text(dumps(path_sidecar(bp)) + "\n")
-            tmp.write_text(path_csv_text(bp))
+        from .csvlog import csv_stamp, sidecar_path
+
+        data = path_csv_text(bp).encode()
+        # the sidecar is renamed first, then the CSV, and records the CSV's size and sha256: a
+        # reader never pairs one run's CSV with another's sidecar unnoticed (csvlog.write_csv)
+        with atomic_path(path, inputs) as tmp, atomic_path(sidecar_path(path), inputs) as side:
+            tmp.write_bytes(data)
+            side.write_text(dumps({**path_sidecar(bp), **csv_stamp(len(data), hashlib.sha256(data).hexdigest())}) + "\n")
         return Path(path)
     with atomic_path(path, inputs) as tmp:
         if kind == "tum":
@@ -91,22 +97,27 @@ def write_path(bp, path: str | Path, fmt: str | None = None, inputs: tuple = (),
         elif kind == "json":
             tmp.write_text(path_json_text(bp))
         elif kind == "mcap":
-            _write_mcap(bp, tmp, t0_ns)
+            _write_mcap(bp, tmp, t0_ns, compression)
         else:
             _write_bag(bp, tmp, t0_ns)
     return Path(path)
 
 
 def read_path_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Columns of a path CSV written by ``write_path`` (for round trips and downstream tools)."""
+    """Columns of a path CSV written by ``write_path`` (for round trips and downstream tools),
+    by name; an older file's ``t`` column is returned as ``time``."""
     try:
         with open(path, encoding="utf-8") as fh:
-            skip = 2 if fh.readline().startswith("#") else 1  # the older layout had a comment line first
+            header = fh.readline()
+            skip = 1
+            if header.startswith("#"):  # the older layout had a comment line first
+                header, skip = fh.readline(), 2
         arr = np.loadtxt(path, delimiter=",", skiprows=skip, ndmin=2)
     except (OSError, ValueError) as err:
         raise BadInput(f"{path}: not a mrrtool path CSV: {err}") from None
-    if arr.shape[1] != len(COLUMNS):
-        raise BadInput(f"{path}: expected {len(COLUMNS)} columns {COLUMNS}, found {arr.shape[1]}")
+    names = ["time" if c == "t" else c for c in header.strip().split(",")]
+    if tuple(names) != COLUMNS or arr.shape[1] != len(COLUMNS):
+        raise BadInput(f"{path}: expected the columns {','.join(COLUMNS)}, found {header.strip()!r}")
     return {c: arr[:, k] for k, c in enumerate(COLUMNS)}
 
 
@@ -141,28 +152,20 @@ def _summary_msg(bp, store):
     return store.types["std_msgs/msg/String"](data=dumps(bp.to_dict()))
 
 
-def _write_mcap(bp, path: Path, t0_ns: int) -> None:
-    from rosbags.rosbag2 import StoragePlugin, Writer
+def _write_mcap(bp, path: Path, t0_ns: int, compression: str | None = None) -> None:
     from rosbags.typesys import Stores, get_typestore
 
-    from .rosbags_internals import store_crcs
+    from .writers import ros2_file
 
     store = get_typestore(Stores.ROS2_HUMBLE)
-    folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
-    bag = folder / "bag"
-    try:
-        with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-            store_crcs(writer)
-            c1 = writer.add_connection(PATH_TOPIC, "nav_msgs/msg/Path", typestore=store)
-            c2 = writer.add_connection(SUMMARY_TOPIC, "std_msgs/msg/String", typestore=store)
-            writer.write(c1, int(t0_ns), bytes(store.serialize_cdr(_path_msg(bp, store, t0_ns), "nav_msgs/msg/Path")))
-            writer.write(c2, int(t0_ns), bytes(store.serialize_cdr(_summary_msg(bp, store), "std_msgs/msg/String")))
-        files = [p for p in bag.iterdir() if p.suffix == ".mcap"]
-        if len(files) != 1:
-            raise RuntimeError(f"rosbag2 writer produced {len(files)} mcap files, expected 1")
-        os.replace(files[0], path)
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
+
+    def fill(writer: Any) -> None:
+        c1 = writer.add_connection(PATH_TOPIC, "nav_msgs/msg/Path", typestore=store)
+        c2 = writer.add_connection(SUMMARY_TOPIC, "std_msgs/msg/String", typestore=store)
+        writer.write(c1, int(t0_ns), bytes(store.serialize_cdr(_path_msg(bp, store, t0_ns), "nav_msgs/msg/Path")))
+        writer.write(c2, int(t0_ns), bytes(store.serialize_cdr(_summary_msg(bp, store), "std_msgs/msg/String")))
+
+    ros2_file(path, "ros2-mcap", compression, fill)
 
 
 def _write_bag(bp, path: Path, t0_ns: int) -> None:

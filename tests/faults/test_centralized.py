@@ -2,6 +2,7 @@
 missing (thesis sec. 5.3): the distributed detector of j2 must not change by a bit, the centralized
 one reads j1's q, q̇ for δ_f and so changes, or cannot run."""
 
+import hashlib
 import json
 
 import numpy as np
@@ -87,7 +88,7 @@ def csv_logs(tmp_path_factory):
     """The run as CSV, and copies whose j1 q, q̇ columns are removed or empty for 0.5 s."""
     import pandas as pd
 
-    from mrrtool.io.csvlog import sidecar_path
+    from mrrtool.io.csvlog import csv_stamp, sidecar_path
 
     d = tmp_path_factory.mktemp("central")
     log = sim("saturated", "j2", noise="realistic", seed=3, duration=12.0, fault_time=11.0)
@@ -101,13 +102,14 @@ def csv_logs(tmp_path_factory):
         table = pd.read_csv(path)
         if name == "absent":
             table = table.drop(columns=["j1/q", "j1/dq"])
-            side = sidecar_path(str(path))
-            header = json.loads(open(side).read())
-            header["columns"] = list(table.columns)
-            open(side, "w").write(json.dumps(header))
         else:
             table.loc[(table["time"] >= T_FAIL) & (table["time"] < T_FAIL + 0.5), ["j1/q", "j1/dq"]] = np.nan
         table.to_csv(path, index=False)
+        side = sidecar_path(str(path))  # the sidecar made to describe the edited CSV
+        header = json.loads(side.read_text())
+        data = path.read_bytes()
+        header.update(columns=list(table.columns), **csv_stamp(len(data), hashlib.sha256(data).hexdigest()))
+        side.write_text(json.dumps(header))
         paths[name] = path
     return paths
 

@@ -60,17 +60,12 @@ def test_a_csv_without_sidecar_reads_with_start_zero(tmp_path, full_log):
     np.testing.assert_array_equal(back.q, full_log.q)
 
 
-def test_a_sidecar_of_other_columns_is_bad_input(tmp_path, full_log):
-    path = write_log(full_log, tmp_path / "log.csv")
-    pd.read_csv(path).drop(columns=["j1/dq"]).to_csv(path, index=False)
-    with pytest.raises(BadInput, match=r"log\.csv\.json: describes columns .* remove or regenerate the sidecar"):
-        read_log(path)
-
-
 @pytest.mark.parametrize("text, message", [
     ("[1]", "must be a JSON object"),
     ('{"t0_ns": -1}', "t0_ns must be an integer"),
     ('{"columns": "time"}', "columns must be a list of column names"),
+    ('{"csv_sha256": "abc"}', "csv_sha256 a sha256"),
+    ('{"csv_bytes": -1, "csv_sha256": "' + "0" * 64 + '"}', "csv_bytes must be a byte count"),
     ("{", "bad mrrtool header JSON"),
 ])
 def test_a_damaged_sidecar_is_bad_input_naming_it(tmp_path, text, message):

@@ -9,7 +9,7 @@ from click.testing import CliRunner
 from mrrtool import read_log
 from mrrtool.cli import cli
 
-FORMATS = Path(__file__).resolve().parents[2] / "data" / "samples" / "formats"
+FORMATS = Path(__file__).resolve().parents[2] / "mrrtool" / "samples" / "formats"
 
 
 @pytest.mark.parametrize("ext, fmt", [("mcap", "ros2-mcap"), ("bag", "ros1"), ("db3", "ros2-db3"), ("csv", "csv")])
