@@ -1,9 +1,11 @@
 """Door estimation from a recording: the grasp point's arc from the arm's joints or from its poses.
 
 The registry's ``estimate-door`` runner (``reads="source"``): it reads what its options ask for,
-the joint log (the arc by the arm's forward kinematics, Eq. (4.3)-(4.5), and the opening
-direction from trial pushes, sec. 6.1.1) or the grasp poses of a /tf chain or a pose topic (any
-arm), and fits the door, Eq. (4.6)-(4.9) (docs/design.md, "Door estimation from recorded poses").
+the joint log (the arc by the arm's forward kinematics -- the thesis arm's Eq. (4.3)-(4.5), or a
+robot file's ``[chain]`` -- and the opening direction from trial pushes, sec. 6.1.1) or the grasp
+poses of a /tf chain or a pose topic (any arm), and fits the door, Eq. (4.6)-(4.9)
+(docs/design.md, "Door estimation from recorded poses", "Door estimation through a kinematic
+chain").
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .door import DoorEstimate, estimate_door, estimate_door_from_poses, has_direction_trials, opening_direction
-from .door.estimation import FIT_CHOICES, METHODS
+from .door.estimation import FIT_CHOICES, METHODS, PoseDoorEstimate
 from .errors import InvalidParameter
 from .log import JointLog
 from .options import Option
@@ -51,29 +53,6 @@ OPTIONS = (
            help="Answer even when the grasp point's path is not a circular arc (a line, an L-shape, a wandering "
                 "path); the result is marked forced."),
 )
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class PoseDoorEstimate(DoorEstimate):
-    """A door estimate from recorded poses, reported in their base frame: ``knob_height`` is the
-    knob's height in it (not above the robot file's arm mount) and ``knob_height_above_floor_m``
-    is null (where the floor lies is not recorded); the hinge is in it already
-    (docs/design.md, "Door estimation from recorded poses")."""
-
-    @classmethod
-    def in_base_frame(cls, est: DoorEstimate, robot: RobotModel, notes: tuple[str, ...] = ()) -> PoseDoorEstimate:
-        """``estimate_door_from_poses``'s result (heights above the mount of ``robot``) in the base frame."""
-        mz = float(robot.arm.mount[2])
-        lo, hi = est.ci95["knob_height_m"]
-        fields = {f.name: getattr(est, f.name) for f in dataclasses.fields(est)}
-        fields.update(knob_height=est.knob_height + mz, ci95={**est.ci95, "knob_height_m": (lo + mz, hi + mz)},
-                      warnings=est.warnings + tuple(notes))
-        return cls(**fields)
-
-    def to_dict(self) -> dict:
-        d = super().to_dict()
-        d["knob_height_above_floor_m"] = None
-        return d
 
 
 def estimate_door_from_source(source: str | JointLog, robot: RobotModel, *, read: Callable[..., JointLog] | None = None,

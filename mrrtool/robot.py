@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any, Protocol, TypeVar
 
 import numpy as np
 
+from .chain import MOVABLE, ChainJoint, Inertial, KinematicChain, pose, rpy_of
 from .errors import BadInput, InvalidParameter, listed
 from .log import JOINT_SIGNALS, TOPIC_SIGNALS
 
@@ -356,6 +357,9 @@ class RobotModel:
         Keys of ``[arm]`` the robot file does not state (``"arm.link_lengths"``, ``"arm.mount"``):
         they hold the defaults, which no analysis may take for this robot's geometry
         (:meth:`require_arm`).
+    chain : KinematicChain or None
+        The arm's serial chain (``[chain]``, written by ``mrrtool.urdf`` from a URDF): its
+        forward kinematics; None for a robot file without one (the thesis's robots).
     joint_names : tuple of str
         The joints' names, in order (property).
     n_joints : int
@@ -374,6 +378,7 @@ class RobotModel:
     source: str = ""
     profile: str = ""
     unstated: tuple[str, ...] = ()
+    chain: KinematicChain | None = None
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -445,12 +450,16 @@ class RobotModel:
         Raises
         ------
         BadInput
-            Naming the ``[arm]`` keys the robot file leaves out.
+            Naming the ``[arm]`` keys the robot file leaves out (and, for a robot with a
+            ``chain``, that the chain serves the door estimate only).
         """
         if self.unstated:
             keys = ", ".join(self.unstated)
+            chain = "" if self.chain is None else (
+                f" (its [chain] {self.chain.base} -> {self.chain.tip} gives the door estimate by forward kinematics; "
+                "the thesis's door-arm set points and base planning need the 5-link arm)")
             raise BadInput(f"{self.source or self.name}: robot {self.name} does not state {keys} ([arm]); {what} "
-                           "needs the door arm's geometry (Eq. (4.3)-(4.5)): give it in the robot file")
+                           f"needs the door arm's geometry (Eq. (4.3)-(4.5)): give it in the robot file{chain}")
 
     def require_values(self, what: str) -> None:
         """Refuse a robot whose drive values are still placeholders.
@@ -545,6 +554,25 @@ KEY_DOCS = {
     "topics": "per-signal topic overrides, e.g. q = \"/arm/joint_states:position\"",
     "profile": "robot-stack profile for its logs (mrrtool profile list), e.g. \"franka\"",
     "columns": "plain-CSV columns per joint, e.g. [columns.j2] dq = \"vel2\" (docs/design.md, Named CSV joints)",
+    "chain": "the arm's serial kinematic chain, the URDF's convention (docs/design.md, Kinematic chains)",
+    "chain.base": "base link: poses are in its frame",
+    "chain.tip": "tip link (the grasp or tool frame)",
+    "chain.urdf_sha256": "SHA-256 of the URDF the chain came from",
+    "chain.tip_xyz": "last joint's child link -> tip link: translation, m",
+    "chain.tip_rpy": "last joint's child link -> tip link: roll, pitch, yaw, rad",
+    "chain.joints.name": "joint name, as in the logs",
+    "chain.joints.type": "revolute, continuous or prismatic",
+    "chain.joints.child": "the link the joint moves",
+    "chain.joints.xyz": "joint frame in the parent link's frame at q = 0: translation, m",
+    "chain.joints.rpy": "joint frame in the parent link's frame at q = 0: roll, pitch, yaw, rad",
+    "chain.joints.axis": "unit axis in the joint frame",
+    "chain.joints.lower": "lower position limit, rad or m (optional)",
+    "chain.joints.upper": "upper position limit, rad or m (optional)",
+    "chain.joints.velocity": "velocity limit, rad/s or m/s (optional)",
+    "chain.joints.effort": "effort limit, N m or N (optional)",
+    "chain.joints.mass": "child link's mass with the links fixed to it, kg",
+    "chain.joints.com": "its centre of mass in the child link's frame, m",
+    "chain.joints.inertia": "its inertia about the centre of mass [ixx, ixy, ixz, iyy, iyz, izz], kg m^2",
 }
 
 
@@ -590,9 +618,12 @@ def load_robot(robot_spec: str | Path | None, default: str = "mrr-2link") -> Rob
             "robot_spec", f"{text_spec}: neither a built-in robot ({', '.join(BUILTIN)}) nor a file"
         )
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as err:
         raise BadInput(f"{path}: cannot read robot file: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise BadInput(f"{path}: a robot file is UTF-8 TOML; byte 0x{err.object[err.start]:02x} at offset {err.start} "
+                       "is not UTF-8") from None
     return parse_robot(text, source=str(path))
 
 
@@ -711,10 +742,54 @@ def parse_robot(text: str, source: str = "<robot>") -> RobotModel:
         columns=columns,
         source=source,
         profile=reader.take("profile", str, default=""),
+        chain=_parse_chain(reader.take("chain", dict, default=None), source),
     )
     for part in (reader, arm_raw, base_raw, sens_raw):
         part.reject_unknown()
     return model
+
+
+def _parse_chain(raw: dict | None, source: str) -> KinematicChain | None:
+    """The ``[chain]`` table and its ``[[chain.joints]]``."""
+    if raw is None:
+        return None
+    keys = _Keys(raw, f"{source}: [chain]")
+    joints_raw = keys.take("joints", list, required=True)
+    if not 1 <= len(joints_raw) <= MAX_JOINTS:
+        raise BadInput(f"{source}: [[chain.joints]] must hold 1 to {MAX_JOINTS} joints, found {len(joints_raw)}")
+    joints = []
+    for k, one in enumerate(joints_raw):
+        if not isinstance(one, dict):
+            raise BadInput(f"{source}: chain.joints[{k}]: expected a table, got {type(one).__name__}")
+        jk = _Keys(one, f"{source}: chain.joints[{k}]")
+        name = jk.name("name")
+        jk.where = f"{source}: chain.joints[{k}] ({name})"
+        kind = jk.take("type", str, required=True)
+        if kind not in MOVABLE:
+            raise BadInput(f"{jk.where}: key 'type' must be one of {', '.join(MOVABLE)}, got {kind!r}")
+        axis = np.array(jk.vector("axis", 3, required=True))
+        if abs(float(np.linalg.norm(axis)) - 1) > 1e-6:
+            raise BadInput(f"{jk.where}: key 'axis' must be a unit vector, got {axis.tolist()}")
+        limits = {key: jk.number(key, None) if key in one else None for key in ("lower", "upper")}
+        limits |= {key: jk.number(key, None, positive=True) if key in one else None for key in ("velocity", "effort")}
+        if limits["lower"] is not None and limits["upper"] is not None and not limits["lower"] <= limits["upper"]:
+            raise BadInput(f"{jk.where}: lower must be <= upper, got {limits['lower']} and {limits['upper']}")
+        inertia = jk.vector("inertia", 6, required=True)
+        joints.append(ChainJoint(
+            name=name, kind=kind, origin=pose(jk.vector("xyz", 3, required=True), jk.vector("rpy", 3, required=True)),
+            axis=tuple(axis), child=jk.take("child", str, required=True),
+            inertial=Inertial(jk.number("mass", None, nonnegative=True), jk.vector("com", 3, required=True), inertia),
+            **limits))
+        jk.reject_unknown()
+    names = [j.name for j in joints]
+    if len(set(names)) != len(names):
+        raise BadInput(f"{source}: [chain]: duplicate joint names {names}")
+    chain = KinematicChain(base=keys.name("base"), tip=keys.name("tip"), joints=tuple(joints),
+                           tip_offset=pose(keys.vector("tip_xyz", 3, default=(0.0, 0.0, 0.0)),
+                                           keys.vector("tip_rpy", 3, default=(0.0, 0.0, 0.0))),
+                           urdf_sha256=keys.take("urdf_sha256", str, default=None))
+    keys.reject_unknown()
+    return chain
 
 
 def _parse_columns(table: dict, joints: list[str], source: str) -> dict[str, dict[str, str]]:
@@ -950,7 +1025,34 @@ def robot_to_toml(model: RobotModel) -> str:
     for joint, cols in model.columns.items():
         out.append(f"[columns.{_toml_value(joint)}]")
         out += [f"{k} = {_toml_value(v)}" for k, v in cols.items()]
+    if model.chain is not None:
+        out += _chain_toml(model.chain)
     return "\n".join(out) + "\n"
+
+
+def _chain_toml(chain: KinematicChain) -> list[str]:
+    """The ``[chain]`` table (origins as the URDF's xyz and rpy)."""
+    out = ["", f"# {KEY_DOCS['chain']}", "[chain]"]
+    out += _kv("base", chain.base, "chain.base") + _kv("tip", chain.tip, "chain.tip")
+    if chain.urdf_sha256 is not None:
+        out += _kv("urdf_sha256", chain.urdf_sha256, "chain.urdf_sha256")
+    out += _kv("tip_xyz", chain.tip_offset[:3, 3], "chain.tip_xyz")
+    out += _kv("tip_rpy", _rpy(chain.tip_offset), "chain.tip_rpy")
+    for j in chain.joints:
+        out += ["", "[[chain.joints]]"]
+        values = {"name": j.name, "type": j.kind, "child": j.child, "xyz": j.origin[:3, 3],
+                  "rpy": _rpy(j.origin), "axis": j.axis, "lower": j.lower, "upper": j.upper,
+                  "velocity": j.velocity, "effort": j.effort, "mass": j.inertial.mass, "com": j.inertial.com,
+                  "inertia": j.inertial.inertia}
+        for key, value in values.items():
+            if value is not None:
+                out += _kv(key, value, f"chain.joints.{key}")
+    return out
+
+
+def _rpy(transform: np.ndarray) -> tuple[float, ...]:
+    """Roll, pitch, yaw of a transform, with -0.0 written as 0.0."""
+    return tuple(a + 0.0 for a in rpy_of(transform[:3, :3]))
 
 
 def _kv(key: str, value: Any, doc_key: str) -> list[str]:
@@ -965,7 +1067,7 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, str):
         # a TOML basic string: JSON's escapes (\\ \" \n \t \uXXXX ...) are all valid TOML ones
         return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
-    if isinstance(value, (tuple, list)):
+    if isinstance(value, (tuple, list, np.ndarray)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, bool):
         return "true" if value else "false"

@@ -31,10 +31,17 @@ def robot_file(tmp_path):
 
 
 def _urdf_joints():
-    """The URDF's joints as its parser reads them (independently of mrrtool.urdf)."""
-    import yourdfpy
+    """The URDF's joints' type and <limit> attributes, read with ElementTree (independently of mrrtool.urdf)."""
+    import xml.etree.ElementTree as ET
+    from types import SimpleNamespace
 
-    return {j.name: j for j in yourdfpy.URDF.load(str(URDF), build_scene_graph=False, load_meshes=False).robot.joints}
+    out = {}
+    for j in ET.parse(URDF).getroot().findall("joint"):
+        limit = j.find("limit")
+        values = {k: float(limit.get(k)) if limit is not None and limit.get(k) else None
+                  for k in ("lower", "upper", "effort", "velocity")}
+        out[j.get("name")] = SimpleNamespace(type=j.get("type"), limit=SimpleNamespace(**values))
+    return out
 
 
 def test_round_trip_names_and_limits_equal_the_urdf(robot_file):
@@ -73,6 +80,8 @@ def test_header_says_where_each_value_came_from(robot_file):
 def test_chains_the_door_kinematics_cannot_use_keep_the_default_arm_and_say_why():
     five_short = parse_robot(text := urdf_to_robot_toml(URDF, ("arm_mount", "hand")))
     assert five_short.arm.link_lengths == (0.25, 0.35, 0.35, 0.15) and "has zero length" in text  # default
+    # ... and unstated: the door analyses of the thesis's arm refuse the defaults for this arm
+    assert five_short.unstated == ("arm.link_lengths", "arm.mount")
     text = urdf_to_robot_toml(URDF, ("base_link", "forearm"))
     assert "the chain base_link -> forearm has 3 rotary joints; the door arm of Eq. (4.3)-(4.5) has 5" in text
     assert parse_robot(text).joint_names[:3] == ("turret", "shoulder", "elbow")
@@ -124,8 +133,8 @@ def test_placeholder_only_where_a_urdf_cannot_say():
 
 
 @pytest.mark.parametrize("body, message", [
-    ("not xml at all", "not a URDF robot description (Start tag expected"),
-    ("<robot><link name='a'/></robot>", "not a URDF robot description (an element lacks its required attribute 'name')"),
+    ("not xml at all", "not a URDF robot description (not well-formed XML: syntax error: line 1, column 0)"),
+    ("<robot><link name='a'/></robot>", "not a URDF robot description (a <robot> lacks its required attribute 'name')"),
     ("<robot name='r'/>", "not a URDF robot description (no <link> in a <robot> element)"),
     ("<robot name='r'><link name='a'/><joint name='j' type='revolute'><parent link='a'/><child link='b'/>"
      "<limit lower='0' upper='1' effort='1' velocity='1'/></joint></robot>",
@@ -180,3 +189,64 @@ def test_stdout_by_default_and_the_urdf_is_left_alone():
     out = run("robot", "from-urdf", URDF)
     assert out.exit_code == 0 and parse_robot(out.output).name == "door_bot"
     assert URDF.read_bytes() == before
+
+
+TREE = "<robot name='r'><link name='a'/><link name='b'/><link name='c'/>{}</robot>"
+
+
+def _joint(name, parent, child):
+    return (f"<joint name='{name}' type='revolute'><parent link='{parent}'/><child link='{child}'/>"
+            "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint>")
+
+
+@pytest.mark.parametrize("joints, message", [
+    (_joint("j1", "a", "b") + _joint("j2", "b", "b"), "joint 'j2' joins link 'b' to itself; a URDF's joints form a tree"),
+    (_joint("j1", "a", "c") + _joint("j2", "b", "c"),
+     "link 'c' has two parents (joints 'j1' and 'j2'); a URDF's joints form a tree"),
+    (_joint("j1", "a", "b") + _joint("j2", "b", "c") + _joint("j3", "c", "a"),
+     "the joints 'j3', 'j2', 'j1' form a cycle through link 'a'; a URDF's joints form a tree"),
+    (_joint("j1", "a", "b"), "links 'a', 'c' have no parent joint; a URDF has one root link"),
+])
+def test_joints_that_do_not_form_a_tree_are_refused_naming_them(tmp_path, joints, message):
+    """These URDFs were accepted (a cycle, a self-loop and a link with two parents)."""
+    path = tmp_path / "bad.urdf"
+    path.write_text(TREE.format(joints))
+    result = run("robot", "from-urdf", path, "-o", tmp_path / "out.toml")
+    assert result.exit_code == 3, result.output
+    assert message in result.output and len(result.output.strip().splitlines()) == 1
+    assert not (tmp_path / "out.toml").exists()
+
+
+@pytest.mark.parametrize("prolog", [
+    '<!DOCTYPE robot [<!ENTITY arm SYSTEM "file:///etc/passwd">]>',
+    '<!DOCTYPE robot [<!ENTITY lol "lol">]>',
+    '<!DOCTYPE robot SYSTEM "robot.dtd">',
+])
+def test_entities_are_refused_before_any_expansion(tmp_path, prolog):
+    """An external entity got a misleading error; now every DTD is refused, saying so."""
+    path = tmp_path / "entity.urdf"
+    path.write_text(f"<?xml version='1.0'?>\n{prolog}\n<robot name='r'><link name='&lol;'/></robot>")
+    result = run("robot", "from-urdf", path)
+    assert result.exit_code == 3, result.output
+    assert (f"{path}: the URDF declares a DOCTYPE or ENTITY (line 2); entities are not allowed in a URDF read by "
+            "mrrtool") in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def test_nested_joint_tags_of_transmissions_are_not_joints():
+    """The UR5's <transmission> elements hold <joint name=...>: only <robot>'s own children are joints."""
+    robot = parse_robot(urdf_to_robot_toml(URDF.parent / "ur5_robot.urdf"))
+    assert robot.joint_names == ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+                                 "wrist_2_joint", "wrist_3_joint")
+
+
+@pytest.mark.parametrize("command", [["robot", "show", "{}"], ["identify-friction", "{log}", "--robot", "{}"]])
+def test_a_robot_file_that_is_not_utf8_is_exit_3(tmp_path, command):
+    """A Latin-1 robot TOML was exit 70."""
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(robot_to_toml(load_robot("mrr-2link")).replace("mrr-2link", "caf\u00e9").encode("latin-1"))
+    t = np.arange(200) * 0.01
+    log = write_log(JointLog(t=t, joint_names=("j1", "j2"), q=np.zeros((200, 2))), tmp_path / "log.csv")
+    result = run(*(a.format(path, log=log) for a in command))
+    assert result.exit_code == 3, result.output
+    assert f"{path}: a robot file is UTF-8 TOML; byte 0xe9 at offset" in result.output
+    assert len(result.output.strip().splitlines()) == 1

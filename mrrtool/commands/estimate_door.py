@@ -30,6 +30,8 @@ def command(log_path, robot_spec, log_reader, strict, as_json, out, plot, **opti
 
     The base stands still while J2 pulls the door open a few degrees; the knob's arc (forward
     kinematics Eq. 4.3-4.5 of the logged q1..q5) is fitted with a circle, Eq. (4.6)-(4.8).
+    With a robot file from `robot from-urdf` (its [chain]: Panda, UR5, any serial arm) the arc
+    is the chain's forward kinematics of its joints, reported in the chain's base frame.
     The hinge comes out in the base frame without knowing the base heading; theta2d, theta3d
     follow from Eq. (4.9). With --ee-frame or --ee-topic the grasp pose comes from the log
     (any arm); the robot file then only gives {O} and theta2d for planning. The grasp's yaw
@@ -86,8 +88,9 @@ def _human(est) -> str:
         f"  {'base pose in {G}':<26}{bx:>10.4f} {by:.4f} m, yaw {math.degrees(byaw):.2f} deg",
         f"  {'hinge side / opening':<26}{est.hinge_side:>10} / {est.opening_sense}",
         f"  {'door angle at end':<26}{math.degrees(est.door_angle_end):>10.2f} deg",
-        row("theta2d", est.theta2d, "theta2d_rad", scale=180 / math.pi, unit="deg"),
-        f"  {'theta3d':<26}{math.degrees(est.theta3d):>10.4f} deg",
+        *([row("theta2d", est.theta2d, "theta2d_rad", scale=180 / math.pi, unit="deg"),
+           f"  {'theta3d':<26}{math.degrees(est.theta3d):>10.4f} deg"] if math.isfinite(est.theta2d)
+          else [f"  {'theta2d, theta3d':<26}{'undefined':>10} (see the warning)"]),
         f"  {'rms residual':<26}{est.rms * 1000:>10.3f} mm",
     ]
     if est.yaw_noise is not None:

@@ -36,14 +36,15 @@ def show(spec):
 @command.command("from-urdf")
 @click.argument("urdf", type=InputFile(), metavar="URDF")
 @click.option("--arm-chain", nargs=2, metavar="BASE TIP", default=None,
-              help="Links of the door arm (J1..J5 of the thesis's ch. 4): its joints come first and give "
-                   "[arm] link_lengths and mount.")
+              help="Links the arm's [chain] runs between (default: chosen from the tree when unambiguous); its "
+                   "joints come first, and for the thesis's 5-joint door arm (ch. 4) they give [arm] link_lengths "
+                   "and mount.")
 @click.option("-o", "--out", type=OutputFile(), default="-", show_default=True, metavar="FILE",
               help="Robot TOML to write (- for stdout).")
 def from_urdf(urdf, arm_chain, out):
-    """Write a commented robot TOML from a URDF: joint names and limits from the URDF, "FILL IN"
-    placeholders for what a URDF does not carry (gear ratio, rotor inertia, motor torque limit,
-    nominal friction).
+    """Write a commented robot TOML from a URDF: joint names and limits from the URDF, the arm's
+    whole serial chain ([chain]: origins, axes, limits, inertials), "FILL IN" placeholders for
+    what a URDF does not carry (gear ratio, rotor inertia, motor torque limit, nominal friction).
 
     \b
     Example:

@@ -2,6 +2,10 @@
 
 Frames ({B} base, {O} arm, {G} door), the door angle and ``side`` are those of
 ``mrrtool.kinematics``, which also holds the arm's forward kinematics, Eq. (4.3)-(4.5).
+The knob's path comes from one of three sources: the thesis arm's kinematics (a robot file that
+states ``[arm]``), the forward kinematics of the robot file's ``[chain]`` (any serial arm, a robot
+file made from a URDF) or recorded grasp poses; the last two are reported in their base frame
+(``PoseDoorEstimate``).
 
 Estimation assumption (where the thesis is silent): the door is closed (phi = 0) at the
 first sample of the estimation window (it was latched when grasped); this fixes the
@@ -10,11 +14,14 @@ direction of x_G and hence the base heading in {G}. ``initial_door_angle`` overr
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..chain import KinematicChain
+from ..display import Displayed
 from ..errors import BadInput, InvalidParameter, ModelMismatch, NotConverged
 from ..kinematics import base_to_o, forward_kinematics, o_to_base, theta2d_for_height, wrap_angle, wrist_direction
 from ..log import JointLog
@@ -208,8 +215,8 @@ def circle_covariance(p: np.ndarray, cx: float, cy: float, r: float) -> tuple[np
 # the estimate
 
 
-@dataclass(frozen=True, eq=False)
-class DoorEstimate:
+@dataclass(frozen=True, eq=False, repr=False)
+class DoorEstimate(Displayed):
     """Door parameters and the base's pose from a trial opening, Eq. (4.1)-(4.9).
 
     SI units and radians; frames {B} (base), {O} (arm) and {G} (door) as in the module docstring.
@@ -397,6 +404,32 @@ class DoorEstimate:
         return d
 
 
+@dataclass(frozen=True, eq=False)
+class PoseDoorEstimate(DoorEstimate):
+    """A door estimate from grasp poses (recorded, or the chain's forward kinematics), in their base frame.
+
+    ``knob_height`` is the knob's height in it (not above the robot file's arm mount) and
+    ``knob_height_above_floor_m`` is null (where the floor lies is not known); the hinge is in it
+    already (docs/design.md, "Door estimation from recorded poses").
+    """
+
+    @classmethod
+    def in_base_frame(cls, est: DoorEstimate, robot: RobotModel, notes: tuple[str, ...] = ()) -> PoseDoorEstimate:
+        """``estimate_door_from_poses``'s result (heights above the mount of ``robot``) in the base frame."""
+        mz = float(robot.arm.mount[2])
+        lo, hi = est.ci95["knob_height_m"]
+        fields = {f.name: getattr(est, f.name) for f in dataclasses.fields(est)}
+        fields.update(knob_height=est.knob_height + mz, ci95={**est.ci95, "knob_height_m": (lo + mz, hi + mz)},
+                      warnings=est.warnings + tuple(notes))
+        return cls(**fields)
+
+    def to_dict(self) -> dict:
+        """As :meth:`DoorEstimate.to_dict`, with ``knob_height_above_floor_m`` null."""
+        d = super().to_dict()
+        d["knob_height_above_floor_m"] = None
+        return d
+
+
 def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
     """Rebuild a DoorEstimate from its ``to_dict()`` (what ``plan-path`` reads).
 
@@ -423,8 +456,10 @@ def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
         found = d.get("schema") if isinstance(d, dict) else type(d).__name__
         raise BadInput(f"{source}: expected a {SCHEMA} document (the JSON of a door estimate), found {found!r}")
     if "theta2d_rad" in d and d["theta2d_rad"] is None:
-        raise BadInput(f"{source}: theta2d_rad is null: the knob was out of reach of robot {d.get('robot')!r} "
-                       "when it was estimated; estimate again with the robot file used for planning")
+        why = next((w for w in d.get("warnings", ()) if isinstance(w, str) and "theta2d" in w), None)
+        raise BadInput(f"{source}: theta2d_rad is null: " + (
+            why or f"the knob was out of reach of robot {d.get('robot')!r} when it was estimated")
+            + "; planning needs the thesis door arm's theta2d: estimate again with the robot file used for planning")
     try:
         if d["hinge_side"] not in ("right", "left"):
             raise ValueError(f"hinge_side must be 'right' or 'left', got {d['hinge_side']!r}")
@@ -571,12 +606,17 @@ def estimate_door(
 ) -> DoorEstimate:
     """Estimate r, h, the hinge and the base pose from the knob's arc, Eq. (4.1)-(4.9).
 
+    A robot that states no ``[arm]`` but has a ``chain`` (a robot file from a URDF) is estimated
+    through the chain's forward kinematics instead (:func:`estimate_door_from_chain`).
+
     Parameters
     ----------
     log : JointLog
-        ``q`` for (at least) the first five joints of ``robot`` (J1..J5), rad.
+        ``q`` for (at least) the first five joints of ``robot`` (J1..J5), rad; for a chain
+        robot, of every joint of its chain.
     robot : RobotModel
-        The door robot (``robot.arm.link_lengths``, ``robot.arm.mount``).
+        The door robot (``robot.arm.link_lengths``, ``robot.arm.mount``), or a robot with a
+        ``chain``.
     method : str
         "geometric" (default: orthogonal-distance fit seeded by the hyper fit), "hyper",
         "taubin", or "kasa" (the thesis's linear least squares, Eq. 4.8): the position-only fit.
@@ -605,7 +645,8 @@ def estimate_door(
     -------
     DoorEstimate
         r, h, the hinge in {B} and {O}, the base pose in {G}, theta2d/theta3d, 1-sigma and
-        95 % intervals (of the fit used), warnings.
+        95 % intervals (of the fit used), warnings; a ``PoseDoorEstimate`` (in the chain's base
+        frame) for a chain robot.
 
     Raises
     ------
@@ -653,6 +694,10 @@ def estimate_door(
     _check_choices(method, fit)
     log.require("q", what="door estimation")
     src = log.meta.get("source", "log")
+    if robot.unstated and robot.chain is not None:
+        return estimate_door_from_chain(log, robot, method=method, fit=fit, window=window,
+                                        max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle,
+                                        force=force, inputs=inputs)
     robot.require_arm("the door estimate from the arm's joint angles")
     arm = robot.joint_names[:5]
     missing = [n for n in arm if n not in log.joint_names]
@@ -673,6 +718,86 @@ def estimate_door(
     return _estimate(part.t, tip, wrist, wrist, robot, src=src, method=method, fit=fit, span=(t0, t1),
                      max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle, inputs=inputs,
                      pose_source="kinematics, Eq. (4.3)-(4.5)", force=force)
+
+
+def grasp_path(log: JointLog, chain: KinematicChain) -> tuple[np.ndarray, np.ndarray]:
+    """The tip's positions (N, 3) and rotations (N, 3, 3) in the chain's base frame, by its forward kinematics.
+
+    Parameters
+    ----------
+    log : JointLog
+        The log; the chain's joints are taken by name.
+    chain : KinematicChain
+        The arm.
+
+    Returns
+    -------
+    position, rotation : ndarray
+
+    Raises
+    ------
+    BadInput, MissingSignal
+        The log lacks one of the chain's joints (named), or its angles, or an angle is not finite.
+    """
+    src = log.meta.get("source", "log")
+    missing = [name for name in chain.joint_names if name not in log.joint_names]
+    if missing:
+        raise BadInput(f"{src}: door estimation by the forward kinematics of the chain {chain.base} -> {chain.tip} "
+                       f"needs its joints {', '.join(chain.joint_names)}; the log lacks {', '.join(missing)} (it has "
+                       f"{', '.join(log.joint_names)})")
+    log.require("q", what="door estimation")  # finite angles at every sample
+    assert log.q is not None
+    tip = chain.forward(log.q[:, [log.joint_index(name) for name in chain.joint_names]])
+    return tip[:, :3, 3], tip[:, :3, :3]
+
+
+def estimate_door_from_chain(log: JointLog, robot: RobotModel, *, method: str = "geometric", fit: str = "auto",
+                             window: tuple[float | None, float | None] | None = None,
+                             max_radius_sigma: float | None = 0.01, initial_door_angle: float = 0.0,
+                             force: bool = False, inputs: tuple = ()) -> PoseDoorEstimate:
+    """Estimate the door from the joint log through the robot file's kinematic chain (any serial arm).
+
+    The grasp point's path and orientation are the chain's forward kinematics
+    (``KinematicChain.forward``) of the logged joint angles, taken by the chain's joint names; the
+    fit is :func:`estimate_door_from_poses` (pose-aided: the tip's yaw turns with the door when
+    the grasp is rigid), reported in the chain's base frame. This replaces the thesis's
+    Eq. (4.3)-(4.5), which hold for its 5-link arm only.
+
+    Parameters
+    ----------
+    log : JointLog
+        The trial opening, with the angles of every joint of ``robot.chain``.
+    robot : RobotModel
+        A robot with a ``chain``.
+    method, fit, window, max_radius_sigma, initial_door_angle, force, inputs
+        As :func:`estimate_door`.
+
+    Returns
+    -------
+    PoseDoorEstimate
+        Radius, hinge (``hinge_in_base``) and knob height in the chain's base frame.
+
+    Raises
+    ------
+    InvalidParameter
+        The robot has no chain, or an unknown ``method`` or ``fit``.
+    BadInput
+        The log lacks a chain joint or its angles.
+    NotConverged
+        As :func:`estimate_door_from_poses`.
+    """
+    from scipy.spatial.transform import Rotation
+
+    if robot.chain is None:
+        raise InvalidParameter("robot", f"robot {robot.name} has no kinematic chain ([chain] of a robot file made "
+                                        "from a URDF)")
+    chain = robot.chain
+    position, rotation = grasp_path(log, chain)
+    est = estimate_door_from_poses(log.t, position, Rotation.from_matrix(rotation), robot, meta=log.meta,
+                                   pose_source=f"chain {chain.base} -> {chain.tip}, forward kinematics",
+                                   method=method, fit=fit, window=window, max_radius_sigma=max_radius_sigma,
+                                   initial_door_angle=initial_door_angle, force=force, inputs=inputs)
+    return PoseDoorEstimate.in_base_frame(est, robot)
 
 
 def estimate_door_from_poses(
@@ -831,13 +956,18 @@ def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.
     z = tip[:, 2]
     h = float(z.mean())
     sd_h = float(z.std(ddof=1) / math.sqrt(n)) if n > 1 else float("inf")
-    try:
-        theta2d = theta2d_for_height(h, robot)
-    except BadInput as err:
-        if wrist is not None:  # the robot's own kinematics: an unreachable knob is inconsistent
-            raise
+    if robot.unstated:  # a robot file without the thesis arm (e.g. a URDF chain): Eq. (4.9) does not apply
         theta2d = float("nan")
-        warnings.append(f"{err} of robot {robot.name}: theta2d, theta3d are undefined (planning needs them)")
+        warnings.append(f"theta2d, theta3d (Eq. (4.9)) are the thesis door arm's set points: robot {robot.name} does "
+                        f"not state {', '.join(robot.unstated)}, so they are undefined (planning needs them)")
+    else:
+        try:
+            theta2d = theta2d_for_height(h, robot)
+        except BadInput as err:
+            if wrist is not None:  # the robot's own kinematics: an unreachable knob is inconsistent
+                raise
+            theta2d = float("nan")
+            warnings.append(f"{err} of robot {robot.name}: theta2d, theta3d are undefined (planning needs them)")
     theta3d = -theta2d
 
     # frames: hinge in {B}; {G} from the closed-leaf direction (closed at window start)
