@@ -1,15 +1,19 @@
-"""Regenerate docs/schemas/: one JSON Schema per ``--json`` output, and their field reference.
+"""Regenerate mrrtool/schemas/ (one JSON Schema per ``--json`` output, shipped in the package)
+and docs/schemas/README.md, their field reference.
 
-    .venv/bin/python scripts/make_schemas.py [--out docs/schemas]
+    .venv/bin/python scripts/make_schemas.py [--out mrrtool/schemas] [--reference docs/schemas/README.md]
 
 Runs the commands (``RUNS``) on the bundled samples, as a user would (and ``inspect`` on one
 file written here, ``ambiguous_bag``: three JointState topics without joint names and a franka_ros
 FrankaState, so that ``ambiguous`` and ``suggested_profiles`` have items), and infers each schema
 from the real documents (``mrrtool.schema.infer``): every key, its JSON type, whether it is
 always there or can be null. Units and meanings come from the field tables of docs/cli.md
-("JSON schema reference"). Writes ``NAME.schema.json`` per schema and ``README.md``, the field
-reference (field, type, unit, meaning). ``tests/test_schemas.py`` checks fresh outputs against
-the files. Rerun after changing what a result's ``to_dict()`` writes.
+("JSON schema reference"). The results inside a report's sections count as documents of their
+own schemas (the demo's give ``mrrtool.formats/1``), and a section's ``result`` in
+``mrrtool.report/1`` is checked against the schema its ``schema`` field names (``dispatch``).
+Writes ``NAME-VERSION.schema.json`` per schema and the field reference (field, type, unit,
+meaning). ``tests/test_schemas.py`` validates fresh outputs against the files with
+``jsonschema``. Rerun after changing what a result's ``to_dict()`` writes.
 """
 
 from __future__ import annotations
@@ -23,13 +27,15 @@ from pathlib import Path
 
 from click.testing import CliRunner
 
+from mrrtool import samples_dir
 from mrrtool.cli import cli
-from mrrtool.schema import infer, joint_names
+from mrrtool.schema import file_name, infer, joint_names
 
 REPO = Path(__file__).resolve().parents[1]
-S = "data/samples/"
+S = f"{samples_dir()}/"
 #: (schema, command line) of each real output the schemas are inferred from; DOOR is the
-#: estimate-door JSON, OUT a file in a temporary folder whose content is the document
+#: estimate-door JSON, PANDA a robot file from the real Panda URDF (tests/data/urdf), EXCITATION a
+#: ``simulate excitation`` log of it, OUT a file in a temporary folder whose content is the document
 RUNS = [
     ("mrrtool.inspect/2", ["inspect", S + "fault-free.csv.gz", "--json"]),
     ("mrrtool.inspect/2", ["inspect", S + "formats/fault-free-excerpt.mcap", "--json"]),
@@ -37,6 +43,10 @@ RUNS = [
     ("mrrtool.inspect/2", ["inspect", "AMBIGUOUS", "--json"]),
     ("mrrtool.friction/2", ["identify-friction", S + "friction-sweep.csv.gz", "--json"]),
     ("mrrtool.friction/2", ["identify-friction", S + "friction-sweep.csv.gz", "--method", "filtered", "--json"]),
+    ("mrrtool.dynamics/1", ["identify-dynamics", "EXCITATION", "--robot", "PANDA", "--json"]),
+    ("mrrtool.dynamics/1", ["identify-dynamics", "EXCITATION", "--robot", "PANDA", "--friction", "thesis", "--json"]),
+    ("mrrtool.dynamics/1", ["identify-dynamics", "EXCITATION", "--robot", "PANDA", "--friction", "sigmoid",
+                            "--inertia", "urdf", "--json"]),
     ("mrrtool.replay/1", ["replay-controller", S + "fault-free.csv.gz", "--json"]),
     ("mrrtool.replay/1", ["replay-controller", "passive", S + "passive-test.csv.gz", "--json"]),
     ("mrrtool.door/1", ["estimate-door", S + "door-task.csv.gz", "--json"]),
@@ -52,6 +62,7 @@ RUNS = [
     ("mrrtool.door-task-comparison/1", ["simulate", "door-task", "--compare", "-o", "OUT.md", "--json"]),
     ("mrrtool.report/1", ["report", "--faults", S + "fault-ramp.csv.gz", "--door", S + "door-task.csv.gz",
                           "-o", "OUT", "--json"]),
+    ("mrrtool.report/1", ["demo", "-o", "OUT", "--json"]),
 ]
 
 
@@ -100,10 +111,11 @@ def ambiguous_bag(folder: Path) -> Path:
     return path
 
 
-def run(argv: list[str], door: str | None, folder: Path) -> dict:
-    """The document one command line writes (stdout, or the file at OUT)."""
+def run(argv: list[str], inputs: dict[str, str], folder: Path) -> dict:
+    """The document one command line writes (stdout, or the file at OUT); ``inputs`` replaces the
+    placeholders of ``RUNS`` (DOOR, PANDA, EXCITATION) by files."""
     out = folder / f"out{len(list(folder.iterdir()))}"
-    args = [str(out) + a[3:] if a.startswith("OUT") else door if a == "DOOR" else a for a in argv]
+    args = [str(out) + a[3:] if a.startswith("OUT") else inputs.get(a, a) for a in argv]
     args = [str(ambiguous_bag(folder)) if a == "AMBIGUOUS" else a for a in args]
     res = CliRunner().invoke(cli, args, catch_exceptions=False)
     if res.exit_code not in (0, 1):
@@ -142,7 +154,7 @@ def annotate(schema: dict, described: dict[str, tuple[str, str]]) -> None:
 def reference(schemas: dict[str, dict]) -> str:
     """The Markdown field reference of every schema: field path, JSON type, unit, meaning."""
     lines = ["# Field reference of the JSON outputs", "",
-             "Generated by `scripts/make_schemas.py` from the schemas in this folder (regenerate: "
+             "Generated by `scripts/make_schemas.py` from the schemas in `mrrtool/schemas/` (regenerate: "
              "`.venv/bin/python scripts/make_schemas.py`). Units and meanings: the tables of "
              "[../cli.md](../cli.md), \"JSON schema reference\"; `[]` marks the items of a list, `*` "
              "the members of a map keyed by data (joint or signal names).", ""]
@@ -178,24 +190,47 @@ def _nested_map(prop: dict, path: str):
         yield from _walk(extra, f"{path}.*.")
 
 
+def dispatch(report: dict, schemas: dict[str, dict]) -> None:
+    """Make a report section's ``result`` valid when it is valid under the schema its own
+    ``schema`` field names (those schemas as ``$defs`` of the report schema)."""
+    section = report["properties"]["sections"]["items"]
+    names = sorted(n for n in schemas if n != report["$id"])
+    key = {n: n.replace("/", "-") for n in names}  # a "/" would split the $ref's JSON pointer
+    report["$defs"] = {key[n]: {k: v for k, v in schemas[n].items() if k not in ("$schema", "$id")} for n in names}
+    section["properties"]["result"] = {
+        "type": "object", "required": ["schema"], "properties": {"schema": {"enum": names}},
+        "allOf": [{"if": {"properties": {"schema": {"const": n}}}, "then": {"$ref": f"#/$defs/{key[n]}"}} for n in names]}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(REPO / "docs" / "schemas"), help="output folder")
+    ap.add_argument("--out", default=str(REPO / "mrrtool" / "schemas"), help="output folder of the schemas")
+    ap.add_argument("--reference", default=str(REPO / "docs" / "schemas" / "README.md"), help="the field reference")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     docs: dict[str, list[dict]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        door_doc = run(["estimate-door", S + "door-task.csv.gz", "--json"], None, folder)
-        door = folder / "door.json"
-        door.write_text(json.dumps(door_doc))
+        door_doc = run(["estimate-door", S + "door-task.csv.gz", "--json"], {}, folder)
+        inputs = {"DOOR": str(folder / "door.json"), "PANDA": str(folder / "panda.toml"),
+                  "EXCITATION": str(folder / "excitation.csv")}
+        Path(inputs["DOOR"]).write_text(json.dumps(door_doc))
+        for argv in (["robot", "from-urdf", str(REPO / "tests" / "data" / "urdf" / "panda.urdf"), "-o", inputs["PANDA"]],
+                     ["simulate", "excitation", "--robot", inputs["PANDA"], "--duration", "20", "-o",
+                      inputs["EXCITATION"]]):
+            res = CliRunner().invoke(cli, argv, catch_exceptions=False)
+            if res.exit_code:
+                raise SystemExit(f"mrrtool {' '.join(argv)}: exit {res.exit_code}: {res.output}")
         for name, argv in RUNS:
             print(f"mrrtool {' '.join(argv)}", file=sys.stderr)
-            doc = run(argv, str(door), folder)
+            doc = run(argv, inputs, folder)
             if doc.get("schema") != name:
                 raise SystemExit(f"mrrtool {' '.join(argv)} wrote schema {doc.get('schema')!r}, expected {name}")
             docs.setdefault(name, []).append(doc)
+            for section in doc.get("sections", []) if name.startswith("mrrtool.report/") else ():
+                if isinstance(section.get("result"), dict):
+                    docs.setdefault(section["result"]["schema"], []).append(section["result"])
     tables = field_tables((REPO / "docs" / "cli.md").read_text())
     schemas = {}
     for name, found in docs.items():
@@ -204,9 +239,13 @@ def main() -> int:
                   "title": f"{name} (mrrtool --json output)", **infer(found, "", names)}
         annotate(schema, {**tables.get("envelope", {}), **tables.get(name, {})})
         schemas[name] = schema
-        (out / f"{name.replace('/', '-')}.schema.json").write_text(json.dumps(schema, indent=1) + "\n")
-    (out / "README.md").write_text(reference(schemas))
-    print(f"wrote {len(schemas)} schemas and README.md to {out}", file=sys.stderr)
+    for name, schema in schemas.items():
+        if name.startswith("mrrtool.report/"):
+            dispatch(schema, schemas)
+        (out / file_name(name)).write_text(json.dumps(schema, indent=1, ensure_ascii=False) + "\n")
+    shipped = {json.loads(f.read_text())["$id"]: json.loads(f.read_text()) for f in out.glob("*.schema.json")}
+    Path(args.reference).write_text(reference(dict(sorted(shipped.items()))))  # with schemas written elsewhere
+    print(f"wrote {len(schemas)} schemas to {out} and the field reference {args.reference}", file=sys.stderr)
     return 0
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
+from pathlib import Path
 
 import click
 import pytest
@@ -27,6 +28,8 @@ from mrrtool.io import write_log
 from mrrtool.planning.planner import PlannerSettings
 from mrrtool.sim.scenarios import fault_experiment
 
+PANDA_URDF = Path(__file__).parent / "data" / "urdf" / "panda.urdf"
+
 VALUES = ("nan", "inf", "-inf", "0", "-1", "1e308")
 CHECKED = (T.Finite, T.Int, T.FiniteList, T.TimeWindow, T.NameValue, T.Threshold)
 NUMERIC = (click.types.FloatParamType, click.types.IntParamType, *CHECKED)
@@ -41,6 +44,7 @@ BASELINES: dict[tuple[str, ...], tuple[list[str], dict[str, str]]] = {
     ("detect-faults", "run"): (["{ff}"], {}),
     ("estimate-door",): (["{door}"], {}),
     ("evaluate-detector",): ([], {"--runs": "1"}),
+    ("identify-dynamics",): (["{excitation}"], {"--robot": "{panda}"}),
     ("identify-friction",): (["{sweep}"], {}),
     ("plan-path",): (["{door_json}"], {"--mc-runs": "0"}),
     ("replay-controller", "passive"): (["{passive}"], {}),
@@ -51,6 +55,7 @@ BASELINES: dict[tuple[str, ...], tuple[list[str], dict[str, str]]] = {
     ("simulate", "friction-sweep"): ([], {"--duration": "2", "-o": "{out}.csv"}),
     ("simulate", "passive-test"): ([], {"--duration": "2", "-o": "{out}.csv"}),
     ("simulate", "active-experiment"): ([], {"--duration": "0.2", "-o": "{out}.csv"}),
+    ("simulate", "excitation"): ([], {"--robot": "{panda}", "--duration": "0.5", "-o": "{out}.csv"}),
 }
 PARSE_ONLY = {("demo",), ("evaluate-detector",), ("simulate", "door-task")}
 
@@ -78,12 +83,16 @@ def spelled(param: click.Parameter, value: str) -> str:
 
 @pytest.fixture(scope="session")
 def files(tmp_path_factory):
-    """Tiny valid inputs, made once: fault-free, sweep and passive runs, a door log and its estimate."""
+    """Tiny valid inputs, made once: fault-free, sweep and passive runs, a door log and its estimate, a
+    Panda robot file (from the real URDF) and an excitation run of it."""
     d = tmp_path_factory.mktemp("option-values")
     f = {k: str(d / n) for k, n in (("ff", "ff.csv"), ("sweep", "sweep.csv"), ("passive", "passive.csv"),
-                                     ("door", "door.csv"), ("door_json", "door.json"))}
+                                     ("door", "door.csv"), ("door_json", "door.json"), ("panda", "panda.toml"),
+                                     ("excitation", "excitation.csv"))}
     runner = CliRunner()
-    for args in (["simulate", "fault-experiment", "--duration", "1.5", "-o", f["ff"]],
+    for args in (["robot", "from-urdf", str(PANDA_URDF), "-o", f["panda"]],
+                 ["simulate", "excitation", "--robot", f["panda"], "--duration", "6", "--seed", "1", "-o", f["excitation"]],
+                 ["simulate", "fault-experiment", "--duration", "1.5", "-o", f["ff"]],
                  ["simulate", "friction-sweep", "--duration", "5", "-o", f["sweep"]],
                  ["simulate", "passive-test", "--duration", "2", "-o", f["passive"]]):
         assert runner.invoke(cli, args).exit_code == 0

@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import subprocess
 import sys
+from pathlib import Path
 
 import click
 import numpy as np
@@ -21,6 +22,7 @@ from mrrtool.experiments.scenarios import SCENARIOS, scenario_options, simulate_
 from mrrtool.io import persisted_meta, read_log
 from mrrtool.log import JointLog
 from mrrtool.robot import load_robot
+from mrrtool.urdf import urdf_to_robot_toml
 
 # per scenario: short runs through the options that need conversion (a joint by number, lists,
 # a repeatable option, a flag)
@@ -31,7 +33,22 @@ CASES = {
                          "no_pulses": True},
     "friction-sweep": {"duration": 2.0, "joints": ("2",), "speeds": (0.1, 0.5), "loads": (0.0, 1.0)},
     "passive-test": {"duration": 2.0, "robot": "mrr-2link", "hand_speed": 0.05},
+    "excitation": {"duration": 0.5, "robot": "{panda}", "rate": 200.0, "seed": 2, "harmonics": 3},
 }
+PANDA_URDF = Path(__file__).parent / "data" / "urdf" / "panda.urdf"
+
+
+@pytest.fixture(scope="module")
+def panda(tmp_path_factory) -> str:
+    """A robot file made from the real Panda URDF (the excitation scenario needs a kinematic chain)."""
+    path = tmp_path_factory.mktemp("robots") / "panda.toml"
+    path.write_text(urdf_to_robot_toml(PANDA_URDF))
+    return str(path)
+
+
+def case(scenario: str, panda: str) -> dict:
+    """``CASES[scenario]`` with ``{panda}`` replaced by the Panda robot file."""
+    return {k: panda if v == "{panda}" else v for k, v in CASES[scenario].items()}
 
 
 def command_line(scenario: str, options: dict) -> list[str]:
@@ -98,11 +115,12 @@ def test_the_commands_options_are_the_library_tables(path, table):
 
 
 @pytest.mark.parametrize("scenario", sorted(CASES))
-def test_simulate_scenario_is_the_command_s_log(scenario, tmp_path):
+def test_simulate_scenario_is_the_command_s_log(scenario, tmp_path, panda):
     out = tmp_path / "x.csv"
-    result = CliRunner().invoke(cli, [*command_line(scenario, CASES[scenario]), "-o", str(out)])
+    options = case(scenario, panda)
+    result = CliRunner().invoke(cli, [*command_line(scenario, options), "-o", str(out)])
     assert result.exit_code == 0, result.output
-    assert_same_log(read_log(out), simulate_scenario(scenario, **CASES[scenario]))
+    assert_same_log(read_log(out), simulate_scenario(scenario, **options))
 
 
 def test_a_robot_model_is_the_robot_it_names():

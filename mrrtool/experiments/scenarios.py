@@ -35,6 +35,7 @@ def _door_task(*, robot: RobotModel, **values: Any) -> JointLog:
 SCENARIOS: dict[str, tuple[str, str]] = {
     "active-experiment": ("mrrtool.sim.scenarios:ACTIVE_EXPERIMENT_OPTIONS", "mrrtool.sim.scenarios:active_experiment"),
     "door-task": ("mrrtool.experiments.door_task:OPTIONS", f"{__name__}:_door_task"),
+    "excitation": ("mrrtool.dynamics.excitation:EXCITATION_OPTIONS", "mrrtool.dynamics.excitation:excitation"),
     "fault-experiment": ("mrrtool.sim.scenarios:FAULT_EXPERIMENT_OPTIONS", f"{__name__}:_fault_experiment"),
     "friction-sweep": ("mrrtool.sim.scenarios:FRICTION_SWEEP_OPTIONS", "mrrtool.sim.scenarios:friction_sweep"),
     "passive-test": ("mrrtool.sim.scenarios:PASSIVE_TEST_OPTIONS", "mrrtool.sim.scenarios:passive_test"),
@@ -84,8 +85,8 @@ def simulate_scenario(scenario: str, **options: Any) -> JointLog:
     Parameters
     ----------
     scenario : str
-        ``active-experiment``, ``door-task``, ``fault-experiment``, ``friction-sweep`` or
-        ``passive-test``.
+        ``active-experiment``, ``door-task``, ``excitation``, ``fault-experiment``,
+        ``friction-sweep`` or ``passive-test``.
     **options
         The scenario's options (``scenario_options``; unset ones take their defaults): ``robot``
         (a built-in name, a robot file or a RobotModel), ``noise``, ``seed``, ``duration`` and the
