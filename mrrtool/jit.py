@@ -10,7 +10,9 @@
   the kernel).
 - When no such folder can be created or written, the kernels are compiled on every run instead of
   failing (numba would stop with "cannot cache function ...: no locator available").
-- The first compilation of a run is announced on stderr in one line, with its usual duration.
+- The first compilation of a run is announced on stderr in one line, with its usual duration; a
+  caller that compiles ahead (``detect-faults --follow``) announces it itself (``announce``) with
+  the duration measured the last time on this machine (``record_compile``, kept beside the cache).
 
 Only the modules that hold kernels import this module (it imports numba).
 """
@@ -18,6 +20,7 @@ Only the modules that hold kernels import this module (it imports numba).
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import sys
 import tempfile
@@ -69,6 +72,45 @@ def cache_folder() -> Path | None:
 
 CACHE_FOLDER = cache_folder()
 _DECORATING = threading.Lock()
+COMPILE_TIMES = "compile-seconds.json"  # {what: seconds}, beside the fingerprinted folders
+
+
+def is_cached(kernel) -> bool:
+    """Whether ``kernel`` (an ``njit`` function) has a compiled version in :data:`CACHE_FOLDER`."""
+    if CACHE_FOLDER is None:
+        return False
+    name = f"{kernel.py_func.__module__.rsplit('.', 1)[-1]}.{kernel.py_func.__qualname__}-"
+    return any(CACHE_FOLDER.rglob(f"{name}*.nbi"))
+
+
+def _times_file() -> Path | None:
+    return CACHE_FOLDER.parent / COMPILE_TIMES if CACHE_FOLDER is not None else None
+
+
+def record_compile(what: str, seconds: float) -> None:
+    """Keep how long compiling ``what`` took, for the next announcement (best effort)."""
+    path = _times_file()
+    if path is None:
+        return
+    try:
+        times = json.loads(path.read_text()) if path.exists() else {}
+        times[what] = round(seconds, 1)
+        path.write_text(json.dumps(times))
+    except (OSError, ValueError, TypeError, AttributeError):
+        pass
+
+
+def announce(what: str, usual_s: float) -> None:
+    """Say on stderr, once per process, that the kernels of ``what`` compile now, and for about how
+    long: the last measured time on this machine, else ``usual_s``."""
+    path = _times_file()
+    try:
+        last = json.loads(path.read_text()).get(what) if path is not None and path.exists() else None
+    except (OSError, ValueError, AttributeError):
+        last = None
+    how_long = f"took {last:g} s last time on this machine" if isinstance(last, int | float) else f"about {usual_s:g} s"
+    where = "first run only" if CACHE_FOLDER is not None else "no writable cache folder: on every run"
+    _CompileNotice.say(f"compiling the numerical kernels of {what} ({where}; {how_long})")
 
 
 def njit(*args, cache: bool = True, **options):
@@ -100,10 +142,15 @@ class _CompileNotice(event.Listener):
     def on_start(self, event_):
         dispatcher = event_.data.get("dispatcher")
         module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
-        if _CompileNotice.announced or not module.startswith(__package__ + "."):
+        if not module.startswith(__package__ + "."):
             return
-        _CompileNotice.announced = True
-        note = FIRST_COMPILE_NOTE if CACHE_FOLDER is not None else NO_CACHE_NOTE
+        self.say(FIRST_COMPILE_NOTE if CACHE_FOLDER is not None else NO_CACHE_NOTE)
+
+    @classmethod
+    def say(cls, note: str) -> None:
+        if cls.announced:
+            return
+        cls.announced = True
         try:
             print(f"mrrtool: {note}", file=sys.stderr, flush=True)
         except (OSError, ValueError):  # stderr closed: the note is not worth failing for

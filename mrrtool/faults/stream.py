@@ -53,51 +53,73 @@ class Event:
         return {"t": self.t, "joint": self.joint, "event": self.event, **self.data}
 
 
+def detection_events(det) -> list[Event]:
+    """The events a whole-log ``Detection`` holds, as the stream reports them: per joint, each
+    alarm and clear (with the statistic, threshold and residual at that sample when the detection
+    kept its history) and the isolation of the first alarm, in time order."""
+    out = []
+    for j in det.joints:
+        change = np.flatnonzero(np.diff(j.alarm.astype(np.int8), prepend=0))
+        for k in change:
+            data = {}
+            if j.history is not None:
+                data = {"stat": float(j.history.stat[k]), "threshold": float(j.history.threshold[k]),
+                        "residual": float(j.history.e[k])}
+            out.append(Event(float(det.t[k]), j.name, "alarm" if j.alarm[k] else "clear", data))
+        if j.isolation is not None and j.first_alarm_s is not None:
+            out.append(Event(float(j.first_alarm_s), j.name, "isolation", j.isolation.to_dict()))
+    return sorted(out, key=lambda e: e.t)
+
+
 class StreamOutputs(NamedTuple):
-    """What one sample produced, per joint."""
+    """What a block of n samples produced, per sample and joint."""
 
-    r: np.ndarray  # (J,)
-    yf: np.ndarray  # (J, 4)
-    theta: np.ndarray  # (J, 4) θ̂ used at this sample
-    e: np.ndarray  # (J,)
-    stat: np.ndarray  # (J,)
-    level: np.ndarray  # (J,)
-    stuck: np.ndarray  # (J,) bool
-    brk: np.ndarray  # (J,)
+    r: np.ndarray  # (n, J)
+    yf: np.ndarray  # (n, J, 4)
+    theta: np.ndarray  # (n, J, 4) θ̂ used at this sample
+    e: np.ndarray  # (n, J)
+    stat: np.ndarray  # (n, J)
+    level: np.ndarray  # (n, J)
+    stuck: np.ndarray  # (n, J) bool
+    brk: np.ndarray  # (n, J)
 
 
-def stream_outputs(n_joints: int) -> StreamOutputs:
-    """Zeroed outputs for ``n_joints`` joints."""
-    return StreamOutputs(np.zeros(n_joints), np.zeros((n_joints, 4)), np.zeros((n_joints, 4)), np.zeros(n_joints),
-                         np.zeros(n_joints), np.zeros(n_joints), np.zeros(n_joints, dtype=np.bool_), np.zeros(n_joints))
+def stream_outputs(n_samples: int, n_joints: int) -> StreamOutputs:
+    """Zeroed outputs for ``n_samples`` samples of ``n_joints`` joints."""
+    n, J = n_samples, n_joints
+    return StreamOutputs(np.zeros((n, J)), np.zeros((n, J, 4)), np.zeros((n, J, 4)), np.zeros((n, J)),
+                         np.zeros((n, J)), np.zeros((n, J)), np.zeros((n, J), dtype=np.bool_), np.zeros((n, J)))
 
 
 @njit(cache=True, nogil=True)
-def stream_step(fronts, laws, tests, filters, memories, buffers, theta: np.ndarray, k: int, tt: float, dq, tau_cmd, tau_s,
+def stream_step(fronts, laws, tests, filters, memories, buffers, theta: np.ndarray, k0: int, tt, dq, tau_cmd, tau_s,
                 out: StreamOutputs) -> None:
-    """Sample k (time ``tt`` since the first) of every joint j: front end → adaptive law → residual test.
+    """Samples k0, k0 + 1, ... (times ``tt`` (n,) since the first) of every joint j: front end →
+    adaptive law → residual test, in one call for the samples that arrived together.
 
-    ``fronts``, ``laws``, ``tests`` and ``buffers`` are typed lists of each joint's constants and
-    windows (``steps``); ``filters`` and ``memories`` of its memory, replaced by the next one;
-    ``theta`` (J, 4) holds θ̂, advanced in place.
+    ``dq``, ``tau_cmd``, ``tau_s`` are (n, J). ``fronts``, ``laws``, ``tests`` and ``buffers`` are
+    typed lists of each joint's constants and windows (``steps``); ``filters`` and ``memories`` of
+    its memory, replaced by the next one; ``theta`` (J, 4) holds θ̂, advanced in place.
     """
-    for j in range(dq.shape[0]):
-        r, stuck, brk, fm = front_end_step(fronts[j], filters[j], k, tt, dq[j], tau_cmd[j], tau_s[j])
-        filters[j] = fm
-        y = fm.y
-        yf = (y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
-        th = (theta[j, 0], theta[j, 1], theta[j, 2], theta[j, 3])
-        e, th_next = predict_and_adapt(laws[j], th, r, yf[0], yf[1], yf[2], yf[3])
-        out.stat[j], out.level[j], memories[j] = residual_step(tests[j], buffers[j], memories[j],
-                                                               k, tt, e, yf, th, y[STICK], stuck, brk)
-        out.r[j] = r
-        out.e[j] = e
-        out.stuck[j] = stuck
-        out.brk[j] = brk
-        for c in range(4):
-            out.yf[j, c] = yf[c]
-            out.theta[j, c] = th[c]
-            theta[j, c] = th_next[c]
+    for i in range(tt.shape[0]):
+        k = k0 + i
+        for j in range(dq.shape[1]):
+            r, stuck, brk, fm = front_end_step(fronts[j], filters[j], k, tt[i], dq[i, j], tau_cmd[i, j], tau_s[i, j])
+            filters[j] = fm
+            y = fm.y
+            yf = (y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
+            th = (theta[j, 0], theta[j, 1], theta[j, 2], theta[j, 3])
+            e, th_next = predict_and_adapt(laws[j], th, r, yf[0], yf[1], yf[2], yf[3])
+            out.stat[i, j], out.level[i, j], memories[j] = residual_step(tests[j], buffers[j], memories[j],
+                                                                         k, tt[i], e, yf, th, y[STICK], stuck, brk)
+            out.r[i, j] = r
+            out.e[i, j] = e
+            out.stuck[i, j] = stuck
+            out.brk[i, j] = brk
+            for c in range(4):
+                out.yf[i, j, c] = yf[c]
+                out.theta[i, j, c] = th[c]
+                theta[j, c] = th_next[c]
 
 
 class StreamingDetector:
@@ -145,7 +167,6 @@ class StreamingDetector:
         self.buffers = typed.List([residual_buffers(t) for t in tests])
         self.filters = typed.List([filter_memory() for _ in range(J)])
         self.memories = typed.List([residual_memory(t) for t in tests])
-        self.out = stream_outputs(J)
         nh = int(round(HISTORY_S / dt))
         self.hist = {k: np.zeros((nh, J)) for k in ("t", "r", "tau_cmd", "brk", "e")}
         self.hist["stuck"] = np.zeros((nh, J), dtype=np.bool_)
@@ -155,52 +176,85 @@ class StreamingDetector:
 
     def step(self, t: float, dq, tau_cmd, tau_s) -> list[Event]:
         """Process one sample (sequences over joints, in ``joint_names`` order); returns its events."""
-        dq = np.asarray(dq, dtype=np.float64)
-        tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
-        tau_s = np.asarray(tau_s, dtype=np.float64)
-        if self.k == 0:
-            self.t0 = t
-            self._first = (t, dq, tau_cmd, tau_s)
-            self.k = 1
+        return self.steps([t], np.asarray(dq, dtype=np.float64)[None], np.asarray(tau_cmd, dtype=np.float64)[None],
+                          np.asarray(tau_s, dtype=np.float64)[None])
+
+    def steps(self, t, dq, tau_cmd, tau_s) -> list[Event]:
+        """Process the samples that arrived together: ``t`` (n,), the signals (n, J) in
+        ``joint_names`` order; one compiled call for all of them. Returns their events, in order
+        (the same as ``step`` sample by sample)."""
+        # C-contiguous and writable, so that every block runs the one compiled version of the kernel
+        # (a read-only or strided array, a log's or a decoded message's, would compile another)
+        t = np.require(t, np.float64, ("C", "W"))
+        dq, tau_cmd, tau_s = (np.require(a, np.float64, ("C", "W")).reshape(t.size, -1) for a in (dq, tau_cmd, tau_s))
+        if not t.size:
             return []
+        if self.k == 0:
+            self.t0 = float(t[0])
+            self._first = (t[:1], dq[:1], tau_cmd[:1], tau_s[:1])
+            self.k = 1
+            if t.size == 1:
+                return []
+            t, dq, tau_cmd, tau_s = t[1:], dq[1:], tau_cmd[1:], tau_s[1:]
+        k0 = self.k
+        if self.k == 1:  # the second sample: dt known, the first one goes through too
+            self._init(float(t[0]) - self.t0)
+            t, dq, tau_cmd, tau_s = (np.concatenate([a, b]) for a, b in zip(self._first, (t, dq, tau_cmd, tau_s)))
+            k0 = 0
+        o = stream_outputs(t.size, len(self.names))
+        stream_step(self.fronts, self.laws, self.tests, self.filters, self.memories, self.buffers, self.theta, k0,
+                    t - self.t0, dq, tau_cmd, tau_s, o)
+        self.k = k0 + t.size
+        return self._events(k0, t, tau_cmd, o)
+
+    def _events(self, k0: int, t: np.ndarray, tau_cmd: np.ndarray, o: StreamOutputs) -> list[Event]:
+        """Keep the block's samples in the ring buffer and report its alarms, clears and isolations,
+        each isolation once the history after its alarm is in the buffer (and nothing later)."""
+        n = t.size
+        alarm = o.stat > o.level
+        changed = alarm != np.vstack([self.alarm[None], alarm[:-1]])
+        change_rows = np.flatnonzero(changed.any(axis=1))
+        kw = int(round(0.05 / self.dt))
         out: list[Event] = []
-        if self.k == 1:
-            self._init(t - self.t0)
-            out += self._sample(0, *self._first)
-        out += self._sample(self.k, t, dq, tau_cmd, tau_s)
-        self.k += 1
+        written = 0
+        c = 0
+        while True:
+            due = min((ka + kw - k0 for _, ka in self.pending_iso), default=n)
+            row = min(int(change_rows[c]) if c < change_rows.size else n, max(due, written))
+            if row >= n:
+                break
+            self._keep(k0, written, row + 1, t, tau_cmd, o)
+            written = row + 1
+            if c < change_rows.size and change_rows[c] == row:
+                c += 1
+                for j in np.flatnonzero(changed[row]):
+                    if alarm[row, j] and self.first_alarm[j] is None:
+                        self.first_alarm[j] = float(t[row])
+                        if self.isolate_faults:
+                            self.pending_iso.append((int(j), k0 + row))
+                    out.append(Event(float(t[row]), self.names[j], "alarm" if alarm[row, j] else "clear",
+                                     {"stat": float(o.stat[row, j]), "threshold": float(o.level[row, j]),
+                                      "residual": float(o.e[row, j])}))
+            if self.pending_iso:
+                out += self._isolations(k0 + row)
+        self._keep(k0, written, n, t, tau_cmd, o)
+        self.alarm = alarm[-1].copy()
         return out
 
-    def _sample(self, k, t, dq, tau_cmd, tau_s) -> list[Event]:
-        o = self.out
-        stream_step(self.fronts, self.laws, self.tests, self.filters, self.memories, self.buffers, self.theta, k,
-                    t - self.t0, dq, tau_cmd, tau_s, o)
-        i = k % self.nh
+    def _keep(self, k0: int, a: int, b: int, t, tau_cmd, o: StreamOutputs) -> None:
+        """Rows a..b-1 of the block (samples k0 + a ...) into the ring buffer."""
+        if b <= a:
+            return
+        i = (k0 + np.arange(a, b)) % self.nh
         H = self.hist
-        H["t"][i] = t
-        H["r"][i] = o.r
-        H["tau_cmd"][i] = tau_cmd
-        H["stuck"][i] = o.stuck
-        H["brk"][i] = o.brk
-        H["e"][i] = o.e
-        H["Yf"][i] = o.yf
-        H["theta"][i] = o.theta
-        alarm = o.stat > o.level
-        out = []
-        if (alarm != self.alarm).any():
-            for j in np.flatnonzero(alarm != self.alarm):
-                kind = "alarm" if alarm[j] else "clear"
-                if alarm[j] and self.first_alarm[j] is None:
-                    self.first_alarm[j] = t
-                    if self.isolate_faults:
-                        self.pending_iso.append((int(j), k))
-                out.append(Event(float(t), self.names[j], kind, {"stat": float(o.stat[j]),
-                                                                 "threshold": float(o.level[j]),
-                                                                 "residual": float(o.e[j])}))
-            self.alarm = alarm
-        if self.pending_iso:
-            out += self._isolations(k)
-        return out
+        H["t"][i] = t[a:b, None]
+        H["r"][i] = o.r[a:b]
+        H["tau_cmd"][i] = tau_cmd[a:b]
+        H["stuck"][i] = o.stuck[a:b]
+        H["brk"][i] = o.brk[a:b]
+        H["e"][i] = o.e[a:b]
+        H["Yf"][i] = o.yf[a:b]
+        H["theta"][i] = o.theta[a:b]
 
     def _isolations(self, k: int) -> list[Event]:
         out = []
@@ -210,7 +264,7 @@ class StreamingDetector:
             if k - ka < kw:
                 keep.append((j, ka))
                 continue
-            n = min(self.k + 1, self.nh)
+            n = min(k + 1, self.nh)
             idx = (np.arange(k - n + 1, k + 1)) % self.nh
             H = self.hist
             kf = max(0, n - 1 - (k - ka) - int(round(0.1 / self.dt)))

@@ -94,7 +94,7 @@ def test_fault_written_later_is_reported(rows, tmp_path):
     time.sleep(0.3)
     append(log, first[10:] + "".join(after[1:]))
     written = time.monotonic()
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=300)
     assert proc.returncode == 1, err
     assert time.monotonic() - written >= 2.0
     assert_fault_found(events(out))
@@ -110,12 +110,17 @@ def test_sigterm_ends_with_the_summary(rows, tmp_path):
     log.write_text(head + "".join(before + after))
     proc = follower(str(log), "--follow", "--fail-on-fault", *DETECT)
     wait_caught_up(proc, log)
+    first = ""
+    while '"isolation"' not in first:  # the alarm and its isolation: analysed (the kernels compiled meanwhile)
+        line = proc.stdout.readline()
+        assert line, proc.communicate()
+        first += line
     time.sleep(0.3)
     assert proc.poll() is None
     proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=300)
     assert proc.returncode == 1, err
-    assert_fault_found(events(out))
+    assert_fault_found(events(first + out))
     assert "alarms: j2 at 1.5" in err.strip().splitlines()[-1]
 
 
@@ -178,7 +183,7 @@ def test_truncated_or_replaced_file_is_read_again(rows, tmp_path, how):
     assert notice == f"mrrtool: warning: {log} was {how}; reading it again from its start with a fresh detector\n"
     if how == "truncated":
         log.write_text(head + "".join(before + after))
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     assert_fault_found(events(out))
     assert "bad row" not in err
@@ -188,7 +193,7 @@ def test_truncated_or_replaced_file_is_read_again(rows, tmp_path, how):
 def test_pipe_ends_at_eof(rows):
     head, before, after = rows
     proc = follower("-", "--follow", *DETECT, stdin=subprocess.PIPE)
-    out, err = proc.communicate(head + "".join(before + after), timeout=30)
+    out, err = proc.communicate(head + "".join(before + after), timeout=300)
     assert proc.returncode == 0, err
     assert_fault_found(events(out))
 
@@ -200,7 +205,7 @@ def test_idle_timeout_ends_a_silent_pipe(rows):
     proc.stdin.write(head + "".join(before[:10]))
     proc.stdin.flush()  # and keep the pipe open
     try:
-        out, err = proc.communicate(timeout=30)
+        out, err = proc.communicate(timeout=300)
     finally:
         proc.stdin.close()
     assert proc.returncode == 0 and out == ""
