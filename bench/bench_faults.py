@@ -104,9 +104,14 @@ def core(log, robot, methods, repeat):
     print(f"memory-bound floor (one read of the inputs, one flag out): {floor / 1e6:.0f} M joint-samples/s")
     print("| residual method | 1 thread, M joint-samples/s | 2 threads | 2 threads / floor |")
     print("|---|---|---|---|")
+    rates = {}
     for m in methods:
         r1, r2 = (js / statistics.median(times[m, w]) for w in (1, 2))
+        rates[m] = r1
         print(f"| {m} | {r1 / 1e6:.1f} | {r2 / 1e6:.1f} | {r2 / floor:.2f} |")
+    if "glr" in rates and "cusum" in rates:
+        print(f"glr (the default) per thread: {rates['glr'] / 1e6:.1f} M joint-samples/s = "
+              f"{rates['cusum'] / rates['glr']:.1f}x slower than cusum in the same run (target: >= 10 M/s, within 3x)")
 
 
 def scaling(small: JointLog, large: JointLog, robot, method: str, repeat: int) -> None:

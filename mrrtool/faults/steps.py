@@ -22,13 +22,19 @@ builders that fill the constants from the user's settings live in ``estimator`` 
 
 The steps are inlined into the loops that call them (numba's ``inline="always"``): a call to a
 compiled function that takes the buffers' arrays costs a reference count per array, more than
-the arithmetic of most steps. ``residual_step``, the run-time choice of method used by the
+the arithmetic of most steps. The glr's baseline model and slope scan are the exception: inlined,
+their branches and loops keep numba from pairing up the reference counts of *every* array of
+the buffers at every sample, so they are one compiled call (``glr_drift_stat``) on their state
+(one float64 array, ``GlrLayout``, with an int64 view, and the counters). Their fits are queued
+and solved side by side (``fit_pending``), in the order of operations of one solve, so the
+result is the same to the bit. ``residual_step``, the run-time choice of method used by the
 streaming detector and ``thresholds.evaluate``, is a plain call: inlined, it would bring all six
 methods' code into every loop that uses it.
 """
 
 from __future__ import annotations
 
+from math import sqrt
 from typing import NamedTuple
 
 import numpy as np
@@ -36,7 +42,7 @@ import numpy as np
 from ..jit import njit
 
 # adaptation modes (AdaptiveLaw.mode)
-FROZEN, GRADIENT, NORMALIZED = 0, 1, 2
+FROZEN, GRADIENT, NORMALIZED, RLS = 0, 1, 2, 3
 # residual-evaluation methods (ResidualTest.method)
 FIXED, BOUND, ADAPTIVE, SLIDING, CUSUM, GLR = 0, 1, 2, 3, 4, 5
 METHOD_CODES = {"fixed": FIXED, "bound": BOUND, "adaptive": ADAPTIVE, "sliding": SLIDING, "cusum": CUSUM, "glr": GLR}
@@ -46,6 +52,7 @@ YF = 1  # Y_f occupies channels YF … YF + 3
 STICK = 5  # 1[stuck] · nominal breakaway (the ``bound`` allowance)
 MAD_TO_SIGMA = 1.2533  # σ / mean absolute deviation of a normal distribution, √(π/2)
 GLR_FLOOR = 0.01  # glr: floor of the residual scale as a fraction of the nominal breakaway
+FIT_LANES = 64  # glr: baseline fits solved together (``fit_pending``)
 
 
 class FrontEnd(NamedTuple):
@@ -70,13 +77,17 @@ class FrontEnd(NamedTuple):
 class AdaptiveLaw(NamedTuple):
     """Eq. (5.22)–(5.23) of one joint, discretised at the log step."""
 
-    mode: int  # FROZEN, GRADIENT or NORMALIZED
+    mode: int  # FROZEN, GRADIENT, NORMALIZED or RLS
     dt: float
     sigma0: float
     rate: float  # λ_n of the normalised law
     eps: float  # ε_n of the normalised law
     gamma: tuple[float, float, float, float]  # diag Γ (scaled by θ_nom² for the normalised law)
     m0: float  # M0 of Eq. (5.23)
+    scale: tuple[float, float, float, float]  # rls: parameter scales (θ_nom), P is in θ_j / scale_j
+    forget: float  # rls: forgetting factor λ per sample
+    p_max: float  # rls: bound on trace P (forgetting stops there)
+    P: np.ndarray  # (4, 4) rls: the covariance, updated in place (a fresh law per pass; unused otherwise)
 
 
 class ResidualTest(NamedTuple):
@@ -143,15 +154,9 @@ class ResidualBuffers(NamedTuple):
     val: np.ndarray  # (≥ W + 1,) sliding: their |e|
     ring_mu: np.ndarray  # (≥ cusum_guard + 1,) cusum: delayed baseline
     ring_s: np.ndarray  # (≥ cusum_guard + 1,) cusum: delayed scale
-    glr_sum: np.ndarray  # (slots,) glr: Σ (i − j + 1) z_i since candidate change time j
-    glr_n: np.ndarray  # (slots,) int64 glr: samples since j (−1: no candidate in this slot)
-    glr_scale: np.ndarray  # (slots · stride + 1,) glr: 1 / (2 D_n), D_n = n(n + 1)(2n + 1)/6, by n
-    glr_R: np.ndarray  # (5, 5) glr: Σ λ^{k−i} φ φᵀ of the baseline model (lower triangle)
-    glr_s: np.ndarray  # (5,) glr: Σ λ^{k−i} φ w
-    glr_coef: np.ndarray  # (≥ delay + 1, 6) glr: baseline coefficients and the residual's MAD, per sample
-    glr_yprev: np.ndarray  # (4,) glr: Y_f at the previous sample
-    glr_work: np.ndarray  # (7, 5) glr: scratch of the baseline fit (φ, the Cholesky factor, the solution)
-
+    glr: np.ndarray  # glr: its state (``GlrLayout``; ``glr_buffers``)
+    glr_i: np.ndarray  # int64 glr: its counters and the samples of the fits pending (``I_START`` …)
+    glr_bits: np.ndarray  # glr: ``glr`` seen as int64 (the same memory; ``slope_glr``)
 
 ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # six channels at rest
 
@@ -172,15 +177,8 @@ def residual_buffers(test: ResidualTest) -> ResidualBuffers:
     masking rather than division."""
     cap = _power_of_two(test.window + 1)
     ring = _power_of_two(test.cusum_guard + 1)
-    glr = test.method == GLR
-    slots = test.glr_slots if glr else 1
-    delay = test.glr_delay if glr else 0
-    n = np.arange(slots * test.glr_stride + 1 if glr else 1, dtype=np.float64)
-    with np.errstate(divide="ignore"):
-        scale = 3.0 / (n * (n + 1.0) * (2.0 * n + 1.0))  # n = 0 is never read
     return ResidualBuffers(np.zeros(_power_of_two(test.guard + 1)), np.zeros(cap, dtype=np.int64), np.zeros(cap),
-                           np.zeros(ring), np.zeros(ring), np.zeros(slots), np.full(slots, -1, dtype=np.int64), scale,
-                           np.zeros((5, 5)), np.zeros(5), np.zeros((_power_of_two(delay + 1), 6)), np.zeros(4), np.zeros((7, 5)))
+                           np.zeros(ring), np.zeros(ring), *glr_buffers(test))
 
 
 def _power_of_two(n: int) -> int:
@@ -270,6 +268,8 @@ def predict_and_adapt(law, theta, r, y0, y1, y2, y3):
     e = r - (y0 * th0 + y1 * th1 + y2 * th2 + y3 * th3)
     if law.mode == FROZEN:
         return e, theta
+    if law.mode == RLS:
+        return e, rls_update(law, theta, e, y0, y1, y2, y3)
     sig = sigma_modification((th0 * th0 + th1 * th1 + th2 * th2 + th3 * th3) ** 0.5, law.sigma0, law.m0)
     g0, g1, g2, g3 = law.gamma
     dt = law.dt
@@ -281,6 +281,32 @@ def predict_and_adapt(law, theta, r, y0, y1, y2, y3):
     # Eq. (5.22): θ̇ = Γ Yᵀ e − Γ σ_s θ̂, forward Euler
     return e, (th0 + g0 * dt * (y0 * e - sig * th0), th1 + g1 * dt * (y1 * e - sig * th1),
                th2 + g2 * dt * (y2 * e - sig * th2), th3 + g3 * dt * (y3 * e - sig * th3))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def rls_update(law, theta, e, y0, y1, y2, y3):
+    """θ̂[k+1] by recursive least squares with forgetting and a bounded covariance (beyond the thesis).
+
+    In relative parameters p_j = θ_j / scale_j, φ_j = Y_f,j scale_j: K = Pφ / (λ + φᵀPφ),
+    p += K e, P ← (P − K φᵀP) / λ, the division by λ skipped once trace P ≥ p_max (so P cannot
+    blow up while the joint rests). ``law.P`` is updated in place.
+    """
+    s0, s1, s2, s3 = law.scale
+    phi = (y0 * s0, y1 * s1, y2 * s2, y3 * s3)
+    P = law.P
+    pp = (P[0, 0] * phi[0] + P[0, 1] * phi[1] + P[0, 2] * phi[2] + P[0, 3] * phi[3],
+          P[1, 0] * phi[0] + P[1, 1] * phi[1] + P[1, 2] * phi[2] + P[1, 3] * phi[3],
+          P[2, 0] * phi[0] + P[2, 1] * phi[1] + P[2, 2] * phi[2] + P[2, 3] * phi[3],
+          P[3, 0] * phi[0] + P[3, 1] * phi[1] + P[3, 2] * phi[2] + P[3, 3] * phi[3])
+    den = law.forget + phi[0] * pp[0] + phi[1] * pp[1] + phi[2] * pp[2] + phi[3] * pp[3]
+    trace = P[0, 0] + P[1, 1] + P[2, 2] + P[3, 3]
+    inv = 1.0 / law.forget if trace < law.p_max else 1.0
+    for i in range(4):
+        for j in range(4):
+            P[i, j] = (P[i, j] - pp[i] * pp[j] / den) * inv
+    g = e / den
+    th0, th1, th2, th3 = theta
+    return th0 + s0 * pp[0] * g, th1 + s1 * pp[1] * g, th2 + s2 * pp[2] * g, th3 + s3 * pp[3] * g
 
 
 # ------------------------------------------------------------------------------------------------
@@ -382,8 +408,116 @@ def cusum_update(test, buf, mem, k, e, stuck, brk):
     return max(gm, gp), x, ResidualMemory(mem.head, mem.tail, e, mu, mad, since, gp, gm)
 
 
+class GlrLayout(NamedTuple):
+    """Where the glr's state lies in ``ResidualBuffers.glr`` (float64) and ``glr_i`` (int64)."""
+
+    sums: int  # 2 · slots: S_j = Σ (i − j + 1) z_i of the live candidate change times j, oldest first
+    n: int  # stride · slots: n = k − j + 1 of a candidate by phase k mod stride, then age, oldest first
+    scale: int  # stride · slots: 1 / (2 D_n), D_n = n(n + 1)(2n + 1)/6, laid out as ``n``
+    g: int  # slots: S_j² / (2 D_n) of the live candidates at this sample
+    R: int  # 25: Σ λ^{k−i} φ φᵀ of the baseline model (row-major, lower triangle used)
+    s: int  # 5: Σ λ^{k−i} φ w
+    phi: int  # 5: φ = (1, Y) of this sample
+    yprev: int  # 4: Y_f at the previous sample
+    pend: int  # 21 · FIT_LANES: pending baseline fits by lane: R's packed lower triangle, s, the ridge
+    fit: int  # 5 · FIT_LANES: their solutions
+    coef: int  # ring · 6: baseline coefficients and the residual's MAD, per sample (ring ≥ delay + 1)
+    ring: int  # rows of ``coef``, a power of two
+    size: int  # length of ``glr``
+
+
+# glr_i: the first live candidate in ``sums``, their count, the fits pending, then their samples
+I_START, I_COUNT, I_PENDING, I_SAMPLES = 0, 1, 2, 3
+INF_BITS = 0x7FF0000000000000  # +inf as int64: every larger non-negative pattern is a nan
+
+
 @njit(cache=True, nogil=True, inline="always")
-def slope_glr(test, buf, k, z, restart):
+def glr_layout(slots, stride, delay):
+    """The ``GlrLayout`` of a glr with these sizes (``ResidualTest.glr_slots`` …)."""
+    ring = 1
+    while ring < delay + 1:
+        ring *= 2
+    sums = 0
+    n = sums + 2 * slots
+    scale = n + stride * slots
+    g = scale + stride * slots
+    R = g + slots
+    s = R + 25
+    phi = s + 5
+    yprev = phi + 5
+    pend = yprev + 4
+    fit = pend + 21 * FIT_LANES
+    coef = fit + 5 * FIT_LANES
+    return GlrLayout(sums, n, scale, g, R, s, phi, yprev, pend, fit, coef, ring, coef + 6 * ring)
+
+
+def glr_buffers(test: ResidualTest) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``ResidualBuffers.glr``, ``glr_i`` and ``glr_bits`` for ``test`` (small placeholders for another method)."""
+    glr = test.method == GLR
+    slots, stride, delay = (test.glr_slots, test.glr_stride, test.glr_delay) if glr else (1, 1, 0)
+    lay = glr_layout(slots, stride, delay)
+    w = np.zeros(lay.size)
+    # n = p + 1 + stride · age for phase p; per phase the ages run from the oldest (slots − 1) to the
+    # newest (0), so that the live candidates, oldest first, read one run of each table
+    n = (np.arange(stride)[:, None] + 1 + stride * np.arange(slots - 1, -1, -1)[None, :]).astype(np.float64).ravel()
+    w[lay.n:lay.n + n.size] = n
+    w[lay.scale:lay.scale + n.size] = 3.0 / (n * (n + 1.0) * (2.0 * n + 1.0))
+    return w, np.zeros(I_SAMPLES + FIT_LANES, dtype=np.int64), w.view(np.int64)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")  # IEEE division: no test for zero in the lanes
+def fit_pending(w, wi, lay, lanes):
+    """Solve the pending baseline fits c = (R + ridge·I)⁻¹ s of ``drift_innovation`` and store
+    each in the coefficient ring at its sample.
+
+    A Cholesky factorisation and two triangular solves written out in the order of operations
+    of an element-by-element solve (so each fit is the same to the bit as one solved alone), over
+    all ``lanes`` (= FIT_LANES, a run-time count, so the loop is vectorised rather than unrolled)
+    at once: the compiler vectorises across the fits, where one fit alone is a chain of square
+    roots and divisions.
+    """
+    p, x = lay.pend, lay.fit
+    for ln in range(lanes):  # every lane; only the pending ones are stored
+        rd = w[p + 20 * lanes + ln]
+        l00 = sqrt(w[p + ln] + rd)
+        l10 = (w[p + lanes + ln] + 0.0) / l00
+        l11 = sqrt((w[p + 2 * lanes + ln] + rd) - l10 * l10)
+        l20 = (w[p + 3 * lanes + ln] + 0.0) / l00
+        l21 = ((w[p + 4 * lanes + ln] + 0.0) - l20 * l10) / l11
+        l22 = sqrt(((w[p + 5 * lanes + ln] + rd) - l20 * l20) - l21 * l21)
+        l30 = (w[p + 6 * lanes + ln] + 0.0) / l00
+        l31 = ((w[p + 7 * lanes + ln] + 0.0) - l30 * l10) / l11
+        l32 = (((w[p + 8 * lanes + ln] + 0.0) - l30 * l20) - l31 * l21) / l22
+        l33 = sqrt((((w[p + 9 * lanes + ln] + rd) - l30 * l30) - l31 * l31) - l32 * l32)
+        l40 = (w[p + 10 * lanes + ln] + 0.0) / l00
+        l41 = ((w[p + 11 * lanes + ln] + 0.0) - l40 * l10) / l11
+        l42 = (((w[p + 12 * lanes + ln] + 0.0) - l40 * l20) - l41 * l21) / l22
+        l43 = ((((w[p + 13 * lanes + ln] + 0.0) - l40 * l30) - l41 * l31) - l42 * l32) / l33
+        l44 = sqrt(((((w[p + 14 * lanes + ln] + rd) - l40 * l40) - l41 * l41) - l42 * l42) - l43 * l43)
+        y0 = w[p + 15 * lanes + ln] / l00  # L y = s
+        y1 = (w[p + 16 * lanes + ln] - l10 * y0) / l11
+        y2 = ((w[p + 17 * lanes + ln] - l20 * y0) - l21 * y1) / l22
+        y3 = (((w[p + 18 * lanes + ln] - l30 * y0) - l31 * y1) - l32 * y2) / l33
+        y4 = ((((w[p + 19 * lanes + ln] - l40 * y0) - l41 * y1) - l42 * y2) - l43 * y3) / l44
+        x4 = y4 / l44  # Lᵀ c = y
+        x3 = (y3 - l43 * x4) / l33
+        x2 = ((y2 - l32 * x3) - l42 * x4) / l22
+        x1 = (((y1 - l21 * x2) - l31 * x3) - l41 * x4) / l11
+        w[x + ln] = ((((y0 - l10 * x1) - l20 * x2) - l30 * x3) - l40 * x4) / l00
+        w[x + lanes + ln] = x1
+        w[x + 2 * lanes + ln] = x2
+        w[x + 3 * lanes + ln] = x3
+        w[x + 4 * lanes + ln] = x4
+    mask = lay.ring - 1
+    for ln in range(wi[I_PENDING]):
+        r = lay.coef + 6 * (wi[I_SAMPLES + ln] & mask)
+        for c in range(5):
+            w[r + c] = w[x + c * lanes + ln]
+    wi[I_PENDING] = 0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def slope_glr(test, w, wi, bits, lay, k, z, restart):
     """The GLR statistic for a change in slope of z (Basseville & Nikiforov 1993, sec. 2.4.3):
 
     under H₁ z_i = b (i − j + 1) for i ≥ j (unit-variance noise), so with n = k − j + 1,
@@ -391,56 +525,55 @@ def slope_glr(test, buf, k, z, restart):
     log-likelihood ratio maximised over b is S_j² / (2 D_n); the statistic is its maximum over
     the candidate change times j in the last ``glr_slots`` · ``glr_stride`` samples (one every ``glr_stride``).
     ``restart`` drops every candidate (the joint sticks or has just broken away).
+
+    The live candidates lie oldest first in one run of ``sums``, their n and 1 / (2 D_n) in one
+    run of the tables (``glr_buffers``): the scan is a loop without division, branch or gather,
+    which the compiler vectorises.
     """
-    s, n, scale = buf.glr_sum, buf.glr_n, buf.glr_scale
-    slots = s.shape[0]
     if restart:
-        for c in range(slots):
-            n[c] = -1
+        wi[I_START] = 0
+        wi[I_COUNT] = 0
         return 0.0
-    if k % test.glr_stride == 0:  # a new candidate change time replaces the oldest
-        c = (k // test.glr_stride) % slots
-        s[c] = 0.0
-        n[c] = 0
-    best = 0.0
-    for c in range(slots):  # S_j² / (2 D_n) by a table of 1 / (2 D_n): no division per candidate
-        m = n[c]
-        if m < 0:
-            continue
-        m += 1
-        n[c] = m
-        s[c] += m * z
-        g = s[c] * s[c] * scale[m]
-        if g > best:
-            best = g
-    return best
+    slots = test.glr_slots
+    start, count = wi[I_START], wi[I_COUNT]
+    if k % test.glr_stride == 0:  # a new candidate change time; the oldest leaves a full window
+        if count == slots:
+            start += 1
+            count -= 1
+        if start + count == 2 * slots:  # the run reached the end of ``sums``: back to the front
+            for i in range(count):
+                w[lay.sums + i] = w[lay.sums + start + i]
+            start = 0
+        w[lay.sums + start + count] = 0.0
+        count += 1
+        wi[I_START] = start
+        wi[I_COUNT] = count
+    s = lay.sums + start
+    o = (k % test.glr_stride) * slots + slots - count
+    n, sc, g = lay.n + o, lay.scale + o, lay.g
+    for i in range(count):  # S_j += n z; S_j² / (2 D_n) (unsigned indices: no wrap-around test, vectorised)
+        v = w[np.uint64(s + i)] + w[np.uint64(n + i)] * z
+        w[np.uint64(s + i)] = v
+        w[np.uint64(g + i)] = v * v * w[np.uint64(sc + i)]
+    # their maximum: each is ≥ 0 or nan, and non-negative floats order as their bit patterns; the
+    # integer maximum is vectorised, a floating-point one (which must skip nan) is not
+    best = 0
+    for i in range(count):
+        b = bits[np.uint64(g + i)]
+        if b > best:
+            best = b
+    if best <= INF_BITS:
+        bits[g] = best  # read back as the float it is (``bits`` is ``w``'s memory)
+        return w[g]
+    top = 0.0  # a nan among them: the maximum of the others, as comparisons find it
+    for i in range(count):
+        if w[g + i] > top:
+            top = w[g + i]
+    return top
 
 
 @njit(cache=True, nogil=True, inline="always")
-def solve_ridge(A, ridge, b, w):
-    """w[6] = (A + ridge·I)⁻¹ b for a symmetric positive semi-definite (5, 5) A and ridge > 0, by
-    Cholesky into rows 1–5 of the scratch ``w`` (indexed element by element: no allocation and no
-    array views, since this runs at every sample)."""
-    for i in range(5):
-        for j in range(i + 1):
-            acc = A[i, j] + (ridge if i == j else 0.0)
-            for m in range(j):
-                acc -= w[1 + i, m] * w[1 + j, m]
-            w[1 + i, j] = acc ** 0.5 if i == j else acc / w[1 + j, j]
-    for i in range(5):  # L y = b
-        acc = b[i]
-        for m in range(i):
-            acc -= w[1 + i, m] * w[6, m]
-        w[6, i] = acc / w[1 + i, i]
-    for i in range(4, -1, -1):  # Lᵀ x = y
-        acc = w[6, i]
-        for m in range(i + 1, 5):
-            acc -= w[1 + m, i] * w[6, m]
-        w[6, i] = acc / w[1 + i, i]
-
-
-@njit(cache=True, nogil=True, inline="always")
-def drift_innovation(test, buf, k, x, yf, learn):
+def drift_innovation(test, w, wi, lay, k, x, yf, learn):
     """(ε, scale): the innovation x less a baseline model fitted on data at least ``glr_delay``
     samples old, and that model's residual scale.
 
@@ -450,39 +583,69 @@ def drift_innovation(test, buf, k, x, yf, learn):
     otherwise look like slopes. Read ``glr_delay`` samples late, it cannot learn a drift that
     started inside the GLR window — the same separation that keeps the adaptive law (5.22),
     whose time constant is tens of seconds, from absorbing it in time.
+
+    The fit of a sample is read only ``glr_delay`` samples later: its normal equations are
+    accumulated at the sample and queued, and ``FIT_LANES`` fits solved together
+    (``fit_pending``) when the queue is full, when a coefficient still queued is to be read, or
+    when the model stops learning; each fit is the one a solve at its sample would give.
     """
-    w = buf.glr_work
-    yp = buf.glr_yprev
-    w[0, 0] = 1.0
+    phi, yp = lay.phi, lay.yprev
+    w[phi] = 1.0
     for c in range(4):
-        w[0, c + 1] = innovation_sample(yf[c], yp[c], test.w_a, test.w_b) if k > 0 else 0.0
-        yp[c] = yf[c]
-    ring = buf.glr_coef
-    mask = ring.shape[0] - 1  # a power of two
+        w[phi + c + 1] = innovation_sample(yf[c], w[yp + c], test.w_a, test.w_b) if k > 0 else 0.0
+        w[yp + c] = yf[c]
+    mask = lay.ring - 1
     eps = x
     scale = 0.0
     if k >= test.glr_delay:
-        i = (k - test.glr_delay) & mask
+        if wi[I_PENDING] > 0 and wi[I_SAMPLES] <= k - test.glr_delay:
+            fit_pending(w, wi, lay, FIT_LANES)
+        i = lay.coef + 6 * ((k - test.glr_delay) & mask)
         for c in range(5):
-            eps -= w[0, c] * ring[i, c]
-        scale = ring[i, 5] * MAD_TO_SIGMA
-    new = k & mask
-    prev = (k - 1) & mask
+            eps -= w[phi + c] * w[i + c]
+        scale = w[i + 5] * MAD_TO_SIGMA
+    new = lay.coef + 6 * (k & mask)
+    prev = lay.coef + 6 * ((k - 1) & mask)
     if not learn:
+        if wi[I_PENDING] > 0:
+            fit_pending(w, wi, lay, FIT_LANES)
         for c in range(6):
-            ring[new, c] = ring[prev, c] if k > 0 else 0.0
-        return eps, scale
-    R, sv, lam = buf.glr_R, buf.glr_s, test.glr_lam
-    for r in range(5):
-        sv[r] = lam * sv[r] + w[0, r] * x
-        for c in range(r + 1):
-            R[r, c] = lam * R[r, c] + w[0, r] * w[0, c]
-    ridge = 1e-9 * (R[0, 0] + R[1, 1] + R[2, 2] + R[3, 3] + R[4, 4]) + 1e-300
-    solve_ridge(R, ridge, sv, w)
-    for c in range(5):
-        ring[new, c] = w[6, c]
-    ring[new, 5] = ring[prev, 5] + (1.0 - lam) * (abs(eps) - ring[prev, 5]) if k > 0 else abs(eps)
+            w[new + c] = w[prev + c] if k > 0 else 0.0
+    else:
+        lam = test.glr_lam
+        lane = wi[I_PENDING]
+        p = lay.pend + lane
+        for r in range(5):
+            w[lay.s + r] = lam * w[lay.s + r] + w[phi + r] * x
+            w[p + (15 + r) * FIT_LANES] = w[lay.s + r]
+            tr = r * (r + 1) // 2
+            for c in range(r + 1):
+                a = lay.R + 5 * r + c
+                w[a] = lam * w[a] + w[phi + r] * w[phi + c]
+                w[p + (tr + c) * FIT_LANES] = w[a]
+        R = lay.R
+        w[p + 20 * FIT_LANES] = 1e-9 * (w[R] + w[R + 6] + w[R + 12] + w[R + 18] + w[R + 24]) + 1e-300  # the ridge
+        wi[I_SAMPLES + lane] = k
+        wi[I_PENDING] = lane + 1
+        w[new + 5] = w[prev + 5] + (1.0 - lam) * (abs(eps) - w[prev + 5]) if k > 0 else abs(eps)
+        if lane + 1 == FIT_LANES:
+            fit_pending(w, wi, lay, FIT_LANES)
     return eps, scale
+
+
+@njit(cache=True, nogil=True)
+def glr_drift_stat(test, w, wi, bits, k, x, yf, quiet, brk):
+    """The slope GLR of ``glr_stat`` on the innovation x less its delayed baseline model.
+
+    A function of its own (not inlined): the glr's state is in three arrays (two views of one), so
+    a call costs three reference counts, where the same code inlined into the caller's loop costs
+    one per array of the buffers at every sample.
+    """
+    lay = glr_layout(test.glr_slots, test.glr_stride, test.glr_delay)
+    eps, scale = drift_innovation(test, w, wi, lay, k, x, yf, not quiet)
+    z = eps / max(scale, test.floor, GLR_FLOOR * brk)  # a noise-free log: the model's own precision
+    z = min(max(z, -test.clip), test.clip)
+    return slope_glr(test, w, wi, bits, lay, k, z, quiet or k < test.glr_warmup)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -492,10 +655,7 @@ def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
     threshold (alarm when the result exceeds 1)."""
     g, x, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
     quiet = stuck or mem.since <= test.hold
-    eps, scale = drift_innovation(test, buf, k, x, yf, not quiet)
-    z = eps / max(scale, test.floor, GLR_FLOOR * brk)  # a noise-free log: the model's own precision
-    z = min(max(z, -test.clip), test.clip)
-    slope = slope_glr(test, buf, k, z, quiet or k < test.glr_warmup)
+    slope = glr_drift_stat(test, buf.glr, buf.glr_i, buf.glr_bits, k, x, yf, quiet, brk)
     return max(g / test.h, slope / test.glr_h), mem
 
 

@@ -13,23 +13,24 @@ from mrrtool.cli import cli
 from mrrtool.faults.detector import detect, detect_multi
 from mrrtool.faults.estimator import EstimatorSettings
 from mrrtool.faults.filters import lowpass
-from mrrtool.faults.steps import residual_buffers, slope_glr
+from mrrtool.faults.steps import glr_layout, residual_buffers, slope_glr
 from mrrtool.faults.thresholds import ThresholdSpec, parse_threshold, residual_test
 from mrrtool.friction.model import stribeck
 
-SAMPLES = Path(__file__).resolve().parents[2] / "data" / "samples"
+SAMPLES = Path(__file__).resolve().parents[2] / "mrrtool" / "samples"
 
 
 def test_slope_glr_is_the_likelihood_ratio_of_a_slope():
     """z = b (i − j + 1) from j: the best candidate is j itself, G = b² D_n / 2 with D_n = Σ m²."""
     test = residual_test(ThresholdSpec(method="glr"), 1e-3, 1.0, 10.0, np.zeros(4), None)
     buf = residual_buffers(test)
+    state = (buf.glr, buf.glr_i, buf.glr_bits, glr_layout(test.glr_slots, test.glr_stride, test.glr_delay))
     b, j = 0.01, 400  # j on the candidate grid (every 5 samples)
-    stats = [slope_glr(test, buf, k, b * (k - j + 1) if k >= j else 0.0, False) for k in range(800)]
+    stats = [slope_glr(test, *state, k, b * (k - j + 1) if k >= j else 0.0, False) for k in range(800)]
     n = 800 - j
     assert stats[-1] == pytest.approx(b * b * n * (n + 1) * (2 * n + 1) / 6 / 2, rel=1e-12)
     assert max(stats[:j]) == 0.0
-    assert slope_glr(test, buf, 800, 1.0, True) == 0.0  # a restart drops every candidate
+    assert slope_glr(test, *state, 800, 1.0, True) == 0.0  # a restart drops every candidate
 
 
 def test_glr_finds_a_slow_ramp_that_the_cusum_and_the_sliding_window_miss(robot):
