@@ -9,13 +9,19 @@ in ms and the false alarms:
 
 A. the three conditions side by side: θ̂(0) = θ without noise, θ̂(0) = θ ± 30 % without noise,
    θ̂(0) = θ ± 30 % with realistic noise;
-B. from θ ± 30 %: the adaptation gain Γ (× 1 … × 10⁴ of the thesis's diag(3.5, 2, 2.25, 3)) and the
-   normalized law (λ_n = 2, 10, 50 1/s), with and without noise, and where each leaves j1's
+B. from θ ± 30 %: the adaptation gain Γ (× 1 … × 10⁴ of the thesis's diag(3.5, 2, 2.25, 3)), the
+   normalized law (λ_n = 2, 10, 50 1/s) and the rls law, with and without noise, and where each leaves j1's
    estimate after a fault-free run (θ̂ / θ for B, Fc, Fs, Fτ: is it still the joint's friction?);
-C. from θ ± 30 %, realistic noise: the excitation time before the fault, T_f = 19, 29, 59, 119 s
-   (the same phase of the 5 s sigmoid period, so the joint moves alike at T_f);
+C. from θ ± 30 %, realistic noise: the excitation time before the fault, T_f = 4, 9, 19, 29, 59,
+   119 s (the same phase of the 5 s sigmoid period, so the joint moves alike at T_f): what the
+   detector does while θ̂ is still wrong;
 D. from θ ± 30 %, no noise: the glr's scale floor, which sets whether the adaptation transient
-   on a noise-free residual is an alarm.
+   on a noise-free residual is an alarm;
+E. Table 5.2 with the thesis's own evaluation (``sliding``) from every one of the 16 sign patterns
+   of θ̂(0) = θ (1 ± 30 %), realistic noise, T_f = 29 s: the thesis's gradient law at its gains
+   against the ``rls`` law (beyond the thesis, which makes θ̂ converge; bench_adaptation.py), one
+   row per pattern and a summary (median and range of the delays, false alarms, fault types
+   named right; ``glr`` alongside in the summary).
 
 Both readings of the ramp, Eq. (5.4), are run: ``ramp`` is ϑ (t − T_f) (docs/design.md,
 Interpretations of the thesis), ``ramp (5.4)`` the literal ϑ t, a ϑ·T_f = 29 N·m step at T_f,
@@ -26,19 +32,21 @@ fault-free 30 s runs with the hand pulses, seeds 1–4); "healthy after T_f" the
 healthy joint after the fault, which reaches it through the links. Findings: docs/design.md,
 "Table 5.2 conditions".
 
-Run: .venv/bin/python bench/bench_table52.py   (about 1.5 min of CPU, 3 min on the shared machine; asserts nothing)
+Run: .venv/bin/python bench/bench_table52.py   (about 3 min of CPU, 6 min on the shared machine; asserts nothing;
+``bench_table52.py E`` runs only E, about 1.5 min of CPU)
 """
 
 from __future__ import annotations
 
 import functools
+import itertools
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from mrrtool import load_robot
-from mrrtool.faults.detector import detect_multi
+from mrrtool.faults.detector import detect_multi, perturbed_theta
 from mrrtool.faults.estimator import THESIS_GAMMA, EstimatorSettings
 from mrrtool.faults.thresholds import alarm_episodes, parse_threshold
 from mrrtool.sim.scenarios import fault_experiment
@@ -61,9 +69,13 @@ SETTINGS = (
     ("normalized, λ_n = 2/s", EstimatorSettings(adaptation="normalized", normalized_rate=2.0)),
     ("normalized, λ_n = 10/s", EstimatorSettings(adaptation="normalized", normalized_rate=10.0)),
     ("normalized, λ_n = 50/s", EstimatorSettings(adaptation="normalized", normalized_rate=50.0)),
+    ("rls, memory 30 s", EstimatorSettings(adaptation="rls")),
 )
-EXCITATION_S = (19.0, 29.0, 59.0, 119.0)
-EXCITATION_SETTINGS = (0, 3, 6)  # indices into SETTINGS
+EXCITATION_S = (4.0, 9.0, 19.0, 29.0, 59.0, 119.0)
+EXCITATION_SETTINGS = (0, 3, 6, 8)  # indices into SETTINGS
+PATTERNS = tuple(itertools.product((1, -1), repeat=4))  # signs of θ̂(0) − θ for B, Fc, Fs, Fτ
+PATTERN_LAWS = (("gradient, Γ thesis", EstimatorSettings()), ("rls, memory 30 s", EstimatorSettings(adaptation="rls")))
+TRUE_TYPE = {"free-swinging": "free-swinging", "saturated": "saturated", "ramp": "ramp"}  # ramp (5.4): not judged
 
 
 def fault_name(fault: str, origin: str) -> str:
@@ -99,12 +111,14 @@ class Cell:
 
 
 def measure(fault: str, origin: str, noise: str, settings: EstimatorSettings, theta0_pct: float,
-            fault_time: float = 29.0, specs: tuple = SPECS) -> list[Cell]:
-    """One Cell per residual evaluation of ``specs`` for ``fault`` at ``fault_time`` on j1 and on j2."""
+            fault_time: float = 29.0, specs: tuple = SPECS, pattern=(1, -1, 1, -1)) -> list[Cell]:
+    """One Cell per residual evaluation of ``specs`` for ``fault`` at ``fault_time`` on j1 and on j2,
+    from θ̂(0) = θ (1 + s_j theta0_pct / 100), s = ``pattern``."""
     cells = [Cell() for _ in specs]
+    theta0 = {jt.name: perturbed_theta(jt.friction, theta0_pct, pattern) for jt in ROBOT.joints}
     for joint in JOINTS:
         log = simulated(fault, origin, joint, noise, fault_time)
-        dets = detect_multi(log, ROBOT, specs, estimator=settings, theta0_pct=theta0_pct)
+        dets = detect_multi(log, ROBOT, specs, estimator=settings, theta0=theta0)
         for c, det in zip(cells, dets):
             faulty = det.joint(joint)
             healthy = det.joint("j2" if joint == "j1" else "j1")
@@ -215,12 +229,52 @@ def scale_floor() -> None:
           ["min_scale"] + [fault_name(f, o) for f, o in FAULTS] + ["FA"], rows)
 
 
+def delay_summary(cells: list[Cell], k: int) -> str:
+    """Median (min–max) of joint k's delays over ``cells``, and how many had no alarm."""
+    vals = [float(c.delays[k].rstrip("*")) for c in cells if c.delays[k] != "—"]
+    miss = len(cells) - len(vals)
+    text = f"{np.median(vals):g} ({min(vals):g}–{max(vals):g})" if vals else "—"
+    return text + (f", {miss} missed" if miss else "")
+
+
+def sign_patterns() -> None:
+    faults = [fault_name(f, o) for f, o in FAULTS]
+    rows, summary = [], []
+    for label, settings in PATTERN_LAWS:
+        runs = {p: [measure(f, o, "realistic", settings, 30.0, pattern=p) for f, o in FAULTS] for p in PATTERNS}
+        for p, cells in runs.items():
+            sliding = [c[0] for c in cells]
+            named = sum(n == TRUE_TYPE[f] for f, c in zip(faults, sliding) if f in TRUE_TYPE for n in c.names)
+            rows.append([label, "(" + ", ".join("+" if x > 0 else "−" for x in p) + ")"] + [c.text for c in sliding]
+                        + [str(sum(c.false_alarms for c in sliding)), f"{named}/{2 * len(TRUE_TYPE)}"])
+        for k, e in enumerate(EVALUATIONS):
+            for f, name in enumerate(faults):
+                cells = [runs[p][f][k] for p in PATTERNS]
+                named = sum(n == TRUE_TYPE[name] for c in cells for n in c.names) if name in TRUE_TYPE else None
+                summary.append([label, e, name, delay_summary(cells, 0), delay_summary(cells, 1),
+                                str(sum(c.false_alarms for c in cells)), str(sum(c.healthy_after for c in cells)),
+                                "—" if named is None else f"{named}/{2 * len(cells)}"])
+    table("E. Table 5.2 with the thesis's sliding window from every sign pattern of θ̂(0) = θ (1 ± 30 %), realistic "
+          "noise, T_f = 29 s (delays j1 / j2 in ms; thesis: free-swinging 2 / 2, ramp 3 / 3, saturated 3 / 2)",
+          ["adaptation", "signs (B, Fc, Fs, Fτ)"] + faults + ["FA", "named right (free-swinging, saturated, ramp)"],
+          rows)
+    table("E. summary over the 16 sign patterns (delays median (min–max) in ms; FA before T_f, healthy joint after "
+          "T_f, fault types named right, all over the 16 patterns × 2 joints)",
+          ["adaptation", "evaluation", "fault", "j1", "j2", "FA", "healthy after T_f", "named right"], summary)
+
+
 def main() -> None:
+    import sys
+
     start = time.perf_counter()
-    conditions()
-    gains()
-    excitation()
-    scale_floor()
+    if sys.argv[1:] == ["E"]:  # only the sign-pattern table
+        sign_patterns()
+    else:
+        conditions()
+        gains()
+        excitation()
+        scale_floor()
+        sign_patterns()
     print(f"\n({time.perf_counter() - start:.0f} s)")
 
 

@@ -20,6 +20,7 @@ from typing import cast
 
 import numpy as np
 
+from ..display import Displayed
 from ..errors import BadInput, InvalidParameter, MissingSignal
 from ..log import JointLog
 from ..results import envelope, table
@@ -209,8 +210,8 @@ class JointDetection:
         return d
 
 
-@dataclass(frozen=True, eq=False)
-class Detection:
+@dataclass(frozen=True, eq=False, repr=False)
+class Detection(Displayed):
     """Result of :func:`detect`: the residual evaluation of every joint (schema ``mrrtool.detection/1``).
 
     Attributes
@@ -495,17 +496,20 @@ def _detect_joint(log: JointLog, tt: np.ndarray, dt: float, i: int, jt, th0: np.
     dq, tau_cmd, tau_s = (cast(np.ndarray, x)[:, i] for x in (log.dq, log.tau_cmd, log.tau_s))
     nominal = jt.friction
     fe = front_end(estimator, jt, nominal, dt)
-    law = adaptive_law(estimator, nominal.theta, m0_for(nominal, estimator), dt)
+
+    def law():  # the rls law's covariance is updated in place: a fresh law for every pass
+        return adaptive_law(estimator, nominal.theta, m0_for(nominal, estimator), dt)
+
     test = residual_test(spec, dt, *estimator.filter_gains, nominal.theta, cal)
     n = log.n_samples
     alarm = np.empty(n, dtype=np.bool_)
-    summary, hist = run_pass(fe, law, test, th0, dq, tau_cmd, tau_s, delta, tt, alarm,
+    summary, hist = run_pass(fe, law(), test, th0, dq, tau_cmd, tau_s, delta, tt, alarm,
                              keep=(0, n) if history else None)
     k = summary.first_alarm if summary.first_alarm >= 0 else None
     iso = None
     if k is not None and isolate_faults:
         lo, hi = span(k, n, dt)
-        window = hist if history else run_pass(fe, law, test, th0, dq, tau_cmd, tau_s, delta, tt, alarm, n=hi,
+        window = hist if history else run_pass(fe, law(), test, th0, dq, tau_cmd, tau_s, delta, tt, alarm, n=hi,
                                                keep=(lo, hi))[1]
         a, b = lo - window.lo, hi - window.lo
         kf = max(0, k - int(round(0.1 / dt))) - window.lo

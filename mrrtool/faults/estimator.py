@@ -26,25 +26,33 @@ docs/design.md, Interpretations of the thesis):
 divides the gradient by ε_n + Y_f Γ Y_fᵀ and multiplies it by a rate λ_n (1/s): the error then
 decays at about λ_n whatever the signal size. With the thesis gains the plain law's time constant
 is 1/(Γ‖Y_f‖²) — for Table 5.1's joints ‖Y_f‖ ≈ 0.1, i.e. tens of seconds to hours per parameter
-direction (``adaptation_time_constant``). The per-sample arithmetic is in ``steps`` (compiled,
-shared with the streaming detector); this module loops it over a joint's log.
+direction (``adaptation_time_constant``). Both are gradients: along the poorly excited
+directions of E[Y_fᵀ Y_f] (Fc against Fs, and Fτ, condition number 10²–10⁴ even in relative
+parameters) they do not move in a log's length, although least squares on the same r and Y_f
+recovers θ to 0.5 %. ``adaptation="rls"`` (beyond the thesis, same section) is recursive least
+squares with forgetting λ = 1 − h/T_mem and trace P bounded: θ̂ within 10 % of the plant after
+16 s of a friction sweep, 1 s of the thesis's experiment (bench/bench_adaptation.py). The
+per-sample arithmetic is in ``steps`` (compiled, shared with the streaming detector); this module
+loops it over a joint's log.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..jit import njit
-from ..options import check_fields, option
 from ..robot import Friction, Joint
-from ..validate import BETA_MIN, GAIN_MAX, check_finite
 from .filters import coefficients, lowpass
+from .settings import ADAPTATIONS as ADAPTATIONS  # the settings live apart from the kernels (``settings``)
+from .settings import ESTIMATORS as ESTIMATORS
+from .settings import THESIS_GAMMA, EstimatorSettings
 from .steps import (
     FROZEN,
     GRADIENT,
     NORMALIZED,
+    RLS,
     STICK,
     YF,
     AdaptiveLaw,
@@ -54,105 +62,6 @@ from .steps import (
     predict_and_adapt,
     stick_aware_sign,
 )
-
-ESTIMATORS = ("distributed", "centralized", "nominal", "momentum")
-ADAPTATIONS = ("gradient", "normalized")
-THESIS_GAMMA = (3.5, 2.0, 2.25, 3.0)
-
-
-@dataclass(frozen=True)
-class EstimatorSettings:
-    """Detector front end. Defaults are the thesis's (sec. 5.5): α 1, β 10, σ0 0.1, Γ diag(3.5, 2, 2.25, 3).
-
-    Attributes
-    ----------
-    estimator : str
-        One of ``ESTIMATORS``: ``distributed`` (Eq. 5.21), ``centralized`` (Eq. 5.15, also reads
-        the lower joints' q, q̇), ``nominal`` (θ̂ = θ̂(0), no adaptation) or ``momentum`` (the
-        generalized-momentum observer, module docstring).
-    alpha : float
-        α of the filter f(t) = α e^{−βt}, Eq. (5.6), 1/s.
-    beta : float
-        β, the filter's pole, 1/s.
-    adaptation : str
-        ``gradient`` (the plain law, Eq. 5.22) or ``normalized`` (module docstring).
-    gamma : tuple of 4 float
-        diag(Γ): the adaptation gains of B, Fc, Fs, Fτ, Eq. (5.22).
-    sigma0 : float
-        σ0 of the σ-modification σ_s(‖θ̂‖), Eq. (5.23): 0 inside M0, rising to σ0 at 2 M0.
-    m0 : float or None
-        M0 of Eq. (5.23); None → ``m0_factor`` · ‖θ_nominal‖ (the thesis: "from the nominal
-        parameters"; it must exceed ‖θ‖).
-    m0_factor : float
-        The factor on ‖θ_nominal‖ when ``m0`` is None.
-    normalized_rate : float
-        λ_n of the normalized law, 1/s.
-    normalized_eps : float
-        ε_n of the normalized law (added to Y_f Γ Y_fᵀ).
-    hold : str
-        Input hold of the filter discretisation, ``foh`` or ``zoh``.
-    stick_velocity : float
-        |q̇| (rad/s, link side) at or below which the joint is taken as stuck (``friction_sign``);
-        0 gives the thesis's plain sign(q̇).
-    stick_hold : float
-        Bound of the stuck joint's friction "sign": clip((τ_cmd − τ_s/γ) / breakaway, ±stick_hold).
-    observer_gain : float
-        K_O of the ``momentum`` estimator, 1/s.
-    filter_gains : tuple of 2 float
-        (α, β) of the filter in use: (K_O, K_O) for ``momentum`` (property).
-
-    Raises
-    ------
-    InvalidParameter
-        An unknown ``estimator`` or ``adaptation``, ``gamma`` not four positive numbers, or a
-        setting that is not finite or out of its range.
-    """
-
-    estimator: str = field(default="distributed", metadata=option(
-        kind="choice", choices=ESTIMATORS,
-        help="distributed Eq. (5.21) (own joint only), centralized Eq. (5.15) (δ_f from the lower joints), "
-             "nominal (no adaptation), momentum (generalized-momentum observer, De Luca & Mattone 2003: "
-             "nominal model, filter K_O/(s + K_O))."))
-    alpha: float = field(default=1.0, metadata=option(min=0, max=GAIN_MAX, min_open=True,
-                                                       help="Filter gain α of f(t) = α e^{−βt}."))
-    beta: float = field(default=10.0, metadata=option(min=BETA_MIN, max=GAIN_MAX, unit="1/s",
-                                                       help="Filter pole β (1/s)."))
-    adaptation: str = field(default="gradient", metadata=option(
-        kind="choice", choices=ADAPTATIONS,
-        help="gradient: the thesis's law Eq. (5.22) (slow with these signal sizes); normalized: converges in seconds."))
-    gamma: tuple[float, float, float, float] = field(default=THESIS_GAMMA, metadata=option(
-        kind="floats", count=4, min=0, max=GAIN_MAX, min_open=True, help="diag(Γ) for [B, Fc, Fs, Fτ]."))
-    sigma0: float = field(default=0.1, metadata=option(min=0, max=GAIN_MAX,
-                                                        help="σ0 of the switching σ-modification Eq. (5.23)."))
-    m0: float | None = field(default=None, metadata=option(min=0, max=GAIN_MAX, min_open=True,
-                                                            help="M0 of Eq. (5.23).", default_text="1.5·‖θ_nominal‖"))
-    m0_factor: float = 1.5
-    normalized_rate: float = field(default=2.0, metadata=option(
-        min=0, max=GAIN_MAX, min_open=True, unit="1/s", flag="rate", help="Rate λ_n (1/s) of the normalized adaptation."))
-    normalized_eps: float = 1e-10
-    hold: str = "foh"
-    stick_velocity: float = 5e-3
-    stick_hold: float = 1.0
-    observer_gain: float = field(default=25.0, metadata=option(min=0, max=GAIN_MAX, min_open=True, unit="1/s",
-                                                                help="momentum: observer gain K_O (1/s)."))
-
-    def __post_init__(self):
-        check_fields(self)
-        for name in ("m0_factor", "normalized_eps"):
-            check_finite(name, getattr(self, name), min=0, max=GAIN_MAX, min_open=True)
-        for name in ("stick_velocity", "stick_hold"):
-            check_finite(name, getattr(self, name), min=0, max=GAIN_MAX)
-
-    @property
-    def filter_gains(self) -> tuple[float, float]:
-        """(α, β) of the filter f(t) = α e^{−βt}: (K_O, K_O) for the momentum observer."""
-        if self.estimator == "momentum":
-            return self.observer_gain, self.observer_gain
-        return self.alpha, self.beta
-
-    def to_dict(self) -> dict:
-        """The settings as JSON-ready values (tuples as lists)."""
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
 
 
 @dataclass(frozen=True, eq=False)
@@ -401,7 +310,8 @@ def adaptive_law(settings: EstimatorSettings, scale: np.ndarray, m0: float, dt: 
 
     The normalized law works in relative parameters θ_j/θ̂_nom,j (Γ_eff = Γ diag(θ_nom²)), so
     B, Fc, Fs and Fτ — whose regressor columns differ by four orders of magnitude — adapt at
-    comparable relative rates.
+    comparable relative rates; so does the rls law (P(0) = rls_p0 · I in those units). The rls
+    law's covariance is an array updated in place by each step: build one law per pass.
 
     Parameters
     ----------
@@ -420,14 +330,18 @@ def adaptive_law(settings: EstimatorSettings, scale: np.ndarray, m0: float, dt: 
         The per-step constants.
     """
     gamma = np.asarray(settings.gamma, dtype=np.float64)
+    size = np.abs(np.asarray(scale, dtype=np.float64))
+    size = np.where(size > 0, size, 1.0)
     if settings.adaptation == "normalized":
-        size = np.abs(np.asarray(scale, dtype=np.float64))
-        gamma = gamma * np.where(size > 0, size, 1.0) ** 2
-    adaptive = NORMALIZED if settings.adaptation == "normalized" else GRADIENT
+        gamma = gamma * size ** 2
+    adaptive = {"normalized": NORMALIZED, "rls": RLS}.get(settings.adaptation, GRADIENT)
     mode = FROZEN if settings.estimator in ("nominal", "momentum") else adaptive
     g0, g1, g2, g3 = (float(g) for g in gamma)
+    s0, s1, s2, s3 = (float(x) for x in size)
     return AdaptiveLaw(mode=mode, dt=float(dt), sigma0=float(settings.sigma0), rate=float(settings.normalized_rate),
-                       eps=float(settings.normalized_eps), gamma=(g0, g1, g2, g3), m0=float(m0))
+                       eps=float(settings.normalized_eps), gamma=(g0, g1, g2, g3), m0=float(m0),
+                       scale=(s0, s1, s2, s3), forget=1.0 - float(dt) / settings.rls_memory,
+                       p_max=float(settings.rls_p_max), P=np.eye(4) * settings.rls_p0)
 
 
 def estimate(reg: JointRegression, theta0, settings: EstimatorSettings, dt: float, m0: float,
