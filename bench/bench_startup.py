@@ -3,6 +3,8 @@
 Interleaved runs (each round runs every case once, in turn), medians printed:
 
 - ``mrrtool --help`` against ``python -c "import numpy, pandas"`` (target: at most 1.0x);
+- ``mrrtool detect-faults --help`` against the same import (target: at most 0.4x: building the
+  options imports no numba);
 - ``mrrtool plan-path door.json`` against the same import (target: at most 1.5x);
 - the warm start of the compiled kernels: in one process, the first short simulation (kernels
   loaded from numba's cache) minus the second (target: at most 0.3 s), next to numba's own floor:
@@ -83,11 +85,12 @@ def main() -> None:
         warm_start.write_text(WARM_START)
         numba_floor.write_text(NUMBA_FLOOR)  # a file: numba caches only functions with a source file
         door = Path(tmp) / "door.json"
-        door.write_text(subprocess.run([EXE, "estimate-door", "data/samples/door-task.csv.gz", "--json"],
+        door.write_text(subprocess.run([EXE, "estimate-door", "mrrtool/samples/door-task.csv.gz", "--json"],
                                        check=True, capture_output=True, text=True, cwd=ROOT).stdout)
         cases = {
             "import numpy, pandas": lambda: _wall([sys.executable, "-c", "import numpy, pandas"]),
             "mrrtool --help": lambda: _wall([EXE, "--help"]),
+            "mrrtool detect-faults --help": lambda: _wall([EXE, "detect-faults", "--help"]),
             "mrrtool plan-path door.json": lambda: _wall([EXE, "plan-path", str(door), "-o",
                                                           str(Path(tmp) / "path.csv")]),
             "kernel warm start": lambda: _seconds_printed(warm_start),
@@ -115,7 +118,8 @@ def main() -> None:
     peer = median["import numpy, pandas"]
     print(f"median of {rounds} interleaved rounds")
     print(f"  import numpy, pandas          {peer * 1e3:7.0f} ms  (peer)")
-    for name, target in (("mrrtool --help", 1.0), ("mrrtool plan-path door.json", 1.5)):
+    for name, target in (("mrrtool --help", 1.0), ("mrrtool detect-faults --help", 0.4),
+                         ("mrrtool plan-path door.json", 1.5)):
         print(f"  {name:<29} {median[name] * 1e3:7.0f} ms  {median[name] / peer:4.2f}x the peer "
               f"(target <= {target}x)")
     print(f"  kernel warm start (cache load) {median['kernel warm start'] * 1e3:6.0f} ms  (target <= 300 ms)")

@@ -6,6 +6,8 @@ import pkgutil
 import subprocess
 import sys
 
+import pytest
+
 from mrrtool import commands
 
 HEAVY = ("scipy", "numba", "matplotlib", "pandas", "rosbags", "mcap")
@@ -37,6 +39,50 @@ with contextlib.redirect_stdout(out):
     cli.main(["--help"], standalone_mode=False)
 print(out.getvalue(), file=sys.stderr)"""
     assert _loaded(body) == []
+
+
+HELP_BODY = """\
+import contextlib, io
+from mrrtool.cli import cli
+with contextlib.redirect_stdout(io.StringIO()):
+    cli.main({args!r}, standalone_mode=False)"""
+
+
+@pytest.mark.parametrize("args", [["detect-faults", "--help"], ["detect-faults", "calibrate", "--help"],
+                                  ["identify-friction", "--help"], ["estimate-door", "--help"]], ids=" ".join)
+def test_command_help_imports_no_heavy_library(args):
+    # the option tables are built from settings alone: numba (and the scipy it brings) loads only
+    # where a kernel runs
+    loaded = _loaded(HELP_BODY.format(args=args))
+    assert [m for m in loaded if not m.startswith("mrrtool.commands.")] == []
+    assert f"mrrtool.commands.{args[0].replace('-', '_')}" in loaded
+
+
+def test_fault_settings_and_options_import_no_kernel():
+    body = """\
+import mrrtool.faults.options
+from mrrtool.faults import EstimatorSettings, ThresholdSpec, parse_threshold
+assert parse_threshold("fixed:0.5").value == 0.5 and EstimatorSettings().beta == 10.0
+print(" ".join(m for m in sys.modules if m.startswith("mrrtool.faults.")), file=sys.stderr)"""
+    script = LOADED_AFTER.format(body=body, heavy=HEAVY)
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == []
+    assert sorted(result.stderr.split()) == ["mrrtool.faults.options", "mrrtool.faults.settings"]
+
+
+def test_the_faults_exports_are_the_same_objects_when_imported_late():
+    body = """\
+import mrrtool.faults.calibrate, mrrtool.faults.detector, mrrtool.faults.estimator, mrrtool.faults.thresholds
+from mrrtool import faults
+from mrrtool.faults import calibrate, detect, EstimatorSettings, JointCalibration, ThresholdSpec
+assert callable(calibrate) and calibrate is faults.calibrate is sys.modules["mrrtool.faults.calibrate"].calibrate
+assert detect is mrrtool.faults.detector.detect
+assert EstimatorSettings is mrrtool.faults.estimator.EstimatorSettings
+assert ThresholdSpec is mrrtool.faults.thresholds.ThresholdSpec
+assert JointCalibration is mrrtool.faults.thresholds.JointCalibration
+assert set(faults.__all__) <= set(dir(faults))"""
+    assert "numba" in _loaded(body)
 
 
 def test_every_command_module_has_a_summary():

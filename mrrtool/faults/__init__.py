@@ -9,6 +9,9 @@ Pipeline per joint (only that joint's τ_cmd, τ_s, q̇ — the distributed prop
 - ``thresholds`` bound (Eq. 5.19–5.20, App. 2 Eq. 2.9), adaptive (Eq. 5.44), sliding (Remark 7),
                  fixed, CUSUM on the normalised innovation, and glr (the CUSUM beside a GLR
                  slope-change test for drifts, Basseville & Nikiforov; the default)
+- ``settings``   the estimator's and the residual evaluation's settings (``EstimatorSettings``,
+                 ``ThresholdSpec``) apart from the compiled kernels: the options and ``--help``
+                 import no numba (the package's exports are imported on first use)
 - ``steps``      the per-sample arithmetic of the three stages above, compiled once (numba) and
                  shared by the batch loops and the streaming detector
 - ``joint_pass``  the batch path: the three stages in one compiled pass per joint, per-sample
@@ -29,10 +32,51 @@ zones; docs/design.md, Fault isolation and drift detection: the isolation test, 
 the momentum observer.
 """
 
-from .calibrate import Calibration, calibrate, load_calibration
-from .detector import Detection, JointDetection, detect, detect_multi, residual_log
-from .estimator import EstimatorSettings
-from .thresholds import JointCalibration, ThresholdSpec, parse_threshold
+from __future__ import annotations
+
+import importlib
+import sys
+import types
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .calibrate import Calibration, calibrate, load_calibration
+    from .detector import Detection, JointDetection, detect, detect_multi, residual_log
+    from .settings import EstimatorSettings, ThresholdSpec, parse_threshold
+    from .thresholds import JointCalibration
+
+#: each export → its module, imported on first use: the options and settings (``settings``,
+#: ``options``) import no compiled kernel (and no numba)
+_EXPORTS = {
+    "Calibration": "calibrate", "calibrate": "calibrate", "load_calibration": "calibrate",
+    "Detection": "detector", "JointDetection": "detector", "detect": "detector", "detect_multi": "detector",
+    "residual_log": "detector", "EstimatorSettings": "settings", "ThresholdSpec": "settings",
+    "parse_threshold": "settings", "JointCalibration": "thresholds",
+}
 
 __all__ = ["Calibration", "Detection", "EstimatorSettings", "JointCalibration", "JointDetection", "ThresholdSpec",
            "calibrate", "detect", "detect_multi", "load_calibration", "parse_threshold", "residual_log"]
+
+
+def __getattr__(name: str) -> Any:
+    """The export ``name`` from its module (PEP 562), imported now."""
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])
+
+
+class _Package(types.ModuleType):
+    """This package: importing the submodule ``calibrate`` leaves the name to the function ``calibrate``."""
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if not (name in _EXPORTS and isinstance(value, types.ModuleType)):
+            super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

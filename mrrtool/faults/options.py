@@ -4,7 +4,9 @@
 ``CALIBRATE_OPTIONS`` (``detect-faults calibrate``) are the estimator's fields
 (:class:`~mrrtool.faults.estimator.EstimatorSettings`), the residual evaluation's
 (:class:`~mrrtool.faults.thresholds.ThresholdSpec`) and the few keywords of the runs themselves;
-each field declares its default, range and help once (``mrrtool.options``).
+each field declares its default, range and help once (``mrrtool.options``). The tables come from
+``settings`` alone: building them (``--help``) imports no compiled kernel; the runners import the
+detector when they run.
 """
 
 from __future__ import annotations
@@ -12,19 +14,22 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InvalidParameter
 from ..log import JointLog
 from ..options import Option, field_options
 from ..robot import RobotModel
-from .calibrate import Calibration, calibrate, load_calibration
-from .detector import Detection, detect
-from .estimator import EstimatorSettings
-from .thresholds import DEFAULT_METHOD, JointCalibration, ThresholdSpec, parse_threshold
+from .settings import DEFAULT_METHOD, EstimatorSettings, ThresholdSpec, parse_threshold
+
+if TYPE_CHECKING:
+    from .calibrate import Calibration
+    from .detector import Detection
+    from .thresholds import JointCalibration
 
 ESTIMATOR_OPTIONS = field_options(EstimatorSettings, ("estimator", "observer_gain", "adaptation", "alpha", "beta",
-                                                      "gamma", "sigma0", "m0", "normalized_rate"))
+                                                      "gamma", "sigma0", "m0", "normalized_rate",
+                                                      "rls_memory"))
 THETA0_PCT = Option("theta0_pct", 0.0, min=0, max=100, unit="%",
                     help="Start θ̂ at nominal·(1 ± PCT/100), signs +,−,+,− for B, Fc, Fs, Fτ (the thesis used 30).")
 DETECT_OPTIONS = (
@@ -47,7 +52,7 @@ CALIBRATE_OPTIONS = (
     dataclasses.replace(field_options(ThresholdSpec, ("eps",))[0], help="ε (N·m, filtered)."),
 )
 #: estimator settings a calibration must share with the detection that reads it
-CALIBRATION_SETTINGS = ("estimator", "adaptation", "alpha", "beta", "gamma", "sigma0")
+CALIBRATION_SETTINGS = ("estimator", "adaptation", "alpha", "beta", "gamma", "sigma0", "rls_memory")
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,8 @@ def detector_setup(values: Mapping[str, Any]) -> DetectorSetup:
     BadInput
         An unreadable calibration file.
     """
+    from .calibrate import load_calibration
+
     settings = estimator_settings(values)
     spec = parse_threshold(values["threshold"], **{o.name: values[o.name] for o in THRESHOLD_OPTIONS})
     calibration = None
@@ -113,6 +120,8 @@ def run_detection(log: JointLog, robot: RobotModel, *, inputs: tuple = (), histo
 
     ``history`` keeps each joint's per-sample residual, statistic and threshold (for figures).
     """
+    from .detector import detect
+
     setup = detector_setup(values)
     det = detect(log, robot, estimator=setup.estimator, threshold=setup.threshold, calibration=setup.calibration,
                  theta0_pct=setup.theta0_pct, history=history, inputs=tuple(inputs))
@@ -121,5 +130,7 @@ def run_detection(log: JointLog, robot: RobotModel, *, inputs: tuple = (), histo
 
 def run_calibration(log: JointLog, robot: RobotModel, *, inputs: tuple = (), **values: Any) -> Calibration:
     """ρc, tc of Eq. (5.44) per joint with ``CALIBRATE_OPTIONS`` values."""
+    from .calibrate import calibrate
+
     return calibrate(log, robot, estimator=estimator_settings(values), margin=values["margin"], eps=values["eps"],
                      theta0_pct=values["theta0_pct"], inputs=tuple(inputs))

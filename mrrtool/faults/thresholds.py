@@ -33,15 +33,14 @@ detector); ``residual_test`` turns a ``ThresholdSpec`` into its constants for a 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import InvalidParameter
 from ..jit import njit
-from ..options import check_fields, option
-from ..validate import DAY_S, GAIN_MAX, check_finite
 from .filters import coefficients
+from .settings import DEFAULT_METHOD, METHODS, STATISTICS, ThresholdSpec, parse_threshold  # apart from the kernels
 from .steps import (
     METHOD_CODES,
     ResidualTest,
@@ -50,178 +49,6 @@ from .steps import (
     residual_memory,
     residual_step,
 )
-
-METHODS = ("bound", "adaptive", "sliding", "fixed", "cusum", "glr")
-STATISTICS = ("cusum", "glr")  # methods whose statistic and threshold are unitless
-DEFAULT_METHOD = "glr"  # the best in the detector study (docs/design.md, Fault isolation and drift detection)
-
-
-@dataclass(frozen=True)
-class ThresholdSpec:
-    """Residual-evaluation settings (defaults documented in the module docstring).
-
-    Torques are those of the residual e: motor side, N·m, filtered by f(t) of Eq. (5.6) unless
-    named unfiltered. The ``cusum`` settings apply to ``glr`` too, whose step half is the CUSUM.
-
-    Attributes
-    ----------
-    method : str
-        One of ``METHODS``: ``bound``, ``adaptive``, ``sliding``, ``fixed``, ``cusum``, ``glr``.
-    value : float or None
-        ``fixed``: the constant threshold ρ, N·m (filtered); None for the other methods.
-    eps : float
-        ε of Eq. (5.44), N·m (filtered): allowance for one-sample discretisation mismatch, added
-        to the ``bound``, ``adaptive`` and ``sliding`` levels.
-    bound_pct : float
-        ``bound``: θ within nominal ± this % (also the share of the filtered stick friction
-        added to the level).
-    delta_bar : float
-        ``bound``: δ̄, allowance for |δ_f| in the distributed case, N·m (filtered).
-    window : float
-        ``sliding``: W, length of the trailing window, s.
-    guard : float
-        ``sliding``: G, gap between the window and the present sample, s.
-    margin : float
-        ``sliding``: factor on the window's maximum of |e|.
-    drift : float
-        ``cusum``: ν, subtracted per sample, in units of the residual scale.
-    h : float
-        ``cusum``: decision threshold of max(g⁺, g⁻) (unitless).
-    baseline_s : float
-        ``cusum``: time constant of the mean/scale tracker of the innovation, s (``glr``: also the
-        forgetting of its baseline model).
-    min_scale : float
-        ``cusum``: floor of the scale of the innovation w, N·m (unfiltered).
-    clip : float
-        ``cusum``: the normalised innovation is clipped to ±clip (one-sample spikes cannot alarm
-        alone).
-    warmup : float
-        ``cusum``: no decision before this time, s (baseline learning).
-    release_s : float
-        ``cusum``: while stuck and for this long after breakaway only large deviations count, s.
-    release_tau : float
-        ``cusum``: baseline time constant during that time, s.
-    cusum_guard : float
-        ``cusum``: delay of the baseline, s (below ``release_s``).
-    stick_allow : float
-        ``cusum``: while stuck, torque beyond (1 + this) × the nominal breakaway is a fault.
-    glr_h : float
-        ``glr``: decision threshold of the slope statistic (unitless).
-    glr_window : float
-        ``glr``: candidate change times lie within this many seconds before the sample, s.
-    glr_stride : float
-        ``glr``: spacing of the candidate change times, s.
-    glr_warmup : float
-        ``glr``: no slope decision before this time, s (the baseline model is learning).
-    label : str
-        The method as the user writes it, e.g. ``fixed:0.0002`` (property).
-    unit : str
-        Unit of the statistic and its threshold: ``"N·m"``, or ``""`` for ``cusum`` and ``glr``
-        (property).
-
-    Raises
-    ------
-    InvalidParameter
-        An unknown ``method``, ``fixed`` without a positive ``value``, or a setting that is not
-        finite or out of its range.
-    """
-
-    method: str = DEFAULT_METHOD
-    value: float | None = None  # fixed
-    eps: float = field(default=5e-5, metadata=option(  # ε of Eq. (5.44): one-sample discretisation mismatch
-        min=0, max=GAIN_MAX, unit="N·m", help="ε allowance added to dead zones (N·m, filtered)."))
-    bound_pct: float = field(default=50.0, metadata=option(min=0, max=100, unit="%",
-                                                            help="bound: θ within nominal ± PCT %."))
-    delta_bar: float = 0.0  # bound: |δ_f| allowance in the distributed case
-    window: float = field(default=10.0, metadata=option(min=0, max=DAY_S, min_open=True, unit="s",
-                                                         help="sliding: window W (s)."))
-    guard: float = 0.2  # sliding: G, s (cusum has its own cusum_guard)
-    margin: float = field(default=1.5, metadata=option(min=0, max=GAIN_MAX,
-                                                        help="sliding: factor on the window maximum."))
-    drift: float = field(default=2.0, metadata=option(min=0, max=GAIN_MAX,
-                                                       help="cusum: drift ν (residual scales)."))
-    h: float = field(default=20.0, metadata=option(min=0, max=GAIN_MAX, min_open=True, flag="cusum-h",
-                                                    help="cusum, glr: decision threshold h of the CUSUM (unitless)."))
-    baseline_s: float = 2.0  # cusum: time constant of the mean/scale tracker, s
-    min_scale: float = 1e-4  # cusum: floor of the scale of w (N·m, unfiltered)
-    clip: float = 10.0  # cusum: |n| clipped here (one-sample spikes cannot alarm alone)
-    warmup: float = 2.0  # cusum: no decision before this time, s (baseline learning)
-    release_s: float = 0.15  # cusum: no decision while stuck and this long after breakaway, s
-    release_tau: float = 0.02  # cusum: baseline time constant during that time, s
-    cusum_guard: float = 0.05  # cusum: delay of the baseline, s (must be < release_s)
-    stick_allow: float = 0.5  # cusum: while stuck, torque beyond (1 + this) × nominal breakaway is a fault
-    glr_h: float = field(default=30.0, metadata=option(
-        min=0, max=GAIN_MAX, min_open=True,
-        help="glr: decision threshold of the slope GLR (a log-likelihood ratio, unitless)."))
-    glr_window: float = 1.0  # glr: candidate change times within this many seconds, s
-    glr_stride: float = 0.005  # glr: spacing of the candidate change times, s
-    glr_warmup: float = 5.0  # glr: no slope decision before this time, s (the baseline model is learning)
-
-    def __post_init__(self):
-        if self.method not in METHODS:
-            raise InvalidParameter("method", "must be one of bound, adaptive, sliding, fixed:VALUE, cusum, glr; "
-                                   f"got {self.method!r}")
-        if self.method == "fixed" and (self.value is None or not self.value > 0):  # inf: never alarms
-            raise InvalidParameter("value", f"fixed:VALUE needs a positive VALUE (N·m), got {self.value!r}")
-        check_fields(self)
-        check_finite("glr_window", self.glr_window, min=0, max=60.0, min_open=True)
-        check_finite("glr_stride", self.glr_stride, min=0, max=self.glr_window, min_open=True)
-        for name in ("delta_bar", "stick_allow"):
-            check_finite(name, getattr(self, name), min=0, max=GAIN_MAX)
-        for name in ("guard", "warmup", "release_s", "cusum_guard", "glr_warmup"):
-            check_finite(name, getattr(self, name), min=0, max=DAY_S)
-        for name in ("baseline_s", "release_tau", "min_scale", "clip"):
-            check_finite(name, getattr(self, name), min=0, max=DAY_S, min_open=True)
-
-    @property
-    def label(self) -> str:
-        """The method as the user writes it (``fixed:2e-4``)."""
-        return f"fixed:{self.value:g}" if self.method == "fixed" else self.method
-
-    @property
-    def unit(self) -> str:
-        """Unit of the statistic and its threshold.
-
-        N·m (filtered torque), or "" for the unitless statistics of ``cusum`` and ``glr``.
-        """
-        return "" if self.method in STATISTICS else "N·m"
-
-    def to_dict(self) -> dict:
-        """The settings as JSON-ready values."""
-        return dict(self.__dict__)
-
-
-def parse_threshold(method: str, **overrides) -> ThresholdSpec:
-    """``bound|adaptive|sliding|cusum|glr|fixed:VALUE`` → ThresholdSpec (``overrides``: other fields).
-
-    Parameters
-    ----------
-    method : str
-        A method name, or ``fixed:VALUE`` with VALUE the threshold in N·m (filtered).
-    **overrides
-        Other :class:`ThresholdSpec` fields (``window=5.0``...).
-
-    Returns
-    -------
-    ThresholdSpec
-        The validated settings.
-
-    Raises
-    ------
-    InvalidParameter
-        An unknown method (parameter ``method``), a ``fixed`` VALUE that is not a finite number
-        > 0 (parameter ``value``), or an override out of range.
-    """
-    method = method.strip()
-    if method.startswith("fixed"):
-        _, _, val = method.partition(":")
-        try:
-            value = check_finite("value", val, min=0, max=GAIN_MAX, min_open=True)
-        except InvalidParameter:
-            raise InvalidParameter("value", f"{method}: expected fixed:VALUE with VALUE a finite number > 0 "
-                                   f"and <= {GAIN_MAX:g} (N·m), e.g. fixed:2e-4") from None
-        return ThresholdSpec(method="fixed", value=value, **overrides)
-    return ThresholdSpec(method=method, **overrides)
 
 
 @dataclass(frozen=True)
@@ -442,4 +269,5 @@ def alarm_episodes(alarm: np.ndarray) -> np.ndarray:
     return starts
 
 
-__all__ = ["METHODS", "JointCalibration", "ThresholdSpec", "alarm_episodes", "evaluate", "parse_threshold"]
+__all__ = ["DEFAULT_METHOD", "METHODS", "STATISTICS", "JointCalibration", "ThresholdSpec", "alarm_episodes",
+           "evaluate", "parse_threshold"]
