@@ -1,7 +1,7 @@
 """Benchmark: the thesis's single-intermediate-knot path against ours, for the default door.
 
 Run: .venv/bin/python bench/bench_plan_departure.py [DOOR_JSON] [--runs N]
-(DOOR_JSON: ``mrrtool estimate-door data/samples/door-task.csv.gz --json``; default: that
+(DOOR_JSON: ``mrrtool estimate-door mrrtool/samples/door-task.csv.gz --json``; default: that
 estimate, computed here.)
 
 The thesis (sec. 4.5.3) joins the estimated start pose, one intermediate point and the final
@@ -37,7 +37,7 @@ from mrrtool.planning.spline import HermitePath, hermite_path, knot_slopes
 from mrrtool.planning.trajectory import PathPiece, timed_samples
 from mrrtool.robot import load_robot
 
-SAMPLE_LOG = "data/samples/door-task.csv.gz"
+SAMPLE_LOG = "mrrtool/samples/door-task.csv.gz"
 
 
 def door_checks(pose: np.ndarray, g: DoorGeometry) -> dict[str, np.ndarray]:

@@ -27,6 +27,7 @@ _LAZY = {
     "load_robot": "mrrtool.robot",
     "read_log": "mrrtool.io",
     "write_log": "mrrtool.io",
+    "identify_dynamics": "mrrtool.api",
     "identify_friction": "mrrtool.api",
     "estimate_door": "mrrtool.api",
     "plan_path": "mrrtool.api",
@@ -34,6 +35,8 @@ _LAZY = {
     "replay_controller": "mrrtool.api",
     "simulate": "mrrtool.api",
     "analyse": "mrrtool.api",
+    "plot": "mrrtool.api",
+    "samples_dir": "mrrtool.experiments.samples",
 }
 
 __all__ = [

@@ -17,7 +17,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from .door import DoorEstimate
+    from .dynamics.identification import DynamicsFit
     from .faults.detector import Detection
     from .friction import FrictionFit
     from .log import JointLog
@@ -58,6 +61,45 @@ def identify_friction(log: JointLog | str | Path, robot: RobotModel | str | None
         A fit that does not converge.
     """
     return _run("identify-friction", log, robot, topics, sort, profile, columns, options)
+
+
+def identify_dynamics(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
+                      topics: Mapping[str, str] | None = None, sort: bool = False, profile: str | None = None,
+                      columns: Sequence[str] | None = None,
+                      **options: Any) -> DynamicsFit:
+    """Friction under rigid-body dynamics (``mrrtool identify-dynamics``), jointly with the inertia.
+
+    The base inertial parameters and each joint's friction of a robot file's kinematic chain, by
+    weighted least squares on the joint-torque regressor.
+
+    Parameters
+    ----------
+    log : JointLog or path
+        Needs q (dq optional) and ``tau_s`` (or ``tau_cmd`` with gear ratios) of the chain's joints.
+    robot : RobotModel or str
+        A robot file with a kinematic chain (made from the arm's URDF).
+    topics, sort, profile, columns
+        How a path is read (:func:`mrrtool.io.read_log`; ``columns``: a plain CSV's column patterns).
+    **options
+        ``friction``, ``inertia``, ``holdout``, ``torque``, ``cutoff``, ``v_min``, ``sigmoid_velocity``,
+        ``max_samples`` (``mrrtool.dynamics.identification.OPTIONS``).
+
+    Returns
+    -------
+    DynamicsFit
+
+    Raises
+    ------
+    InvalidParameter
+        An unknown option or a value out of its range, named by its keyword.
+    BadInput, MissingSignal
+        A robot without a chain, a log without one of its joints or a torque.
+    NotConverged
+        Too little excitation (the joints named).
+    UsageError
+        Pinocchio (``pip install 'mrrtool[dynamics]'``) is not installed.
+    """
+    return _run("identify-dynamics", log, robot, topics, sort, profile, columns, options)
 
 
 def estimate_door(log: JointLog | str | Path, robot: RobotModel | str | None = None, *,
@@ -251,6 +293,56 @@ def analyse(name: str, source: Any, robot: RobotModel | str | None = None, *,
         An unknown analysis or option, or a value out of its range.
     """
     return _run(name, source, robot, topics, sort, profile, columns, options)
+
+
+def plot(result: Any, **options: Any) -> Figure:
+    """The figure of an analysis result (its command's ``--plot``), as a matplotlib Figure.
+
+    In a Jupyter kernel the Figure shows as a PNG when it is the cell's value, without
+    ``%matplotlib``; elsewhere save it with ``fig.savefig("x.png")``.
+
+    Parameters
+    ----------
+    result
+        A result of an analysis of the registry (``Detection``, ``FrictionFit``, ``BasePath``...).
+    **options
+        The plot function's keywords (``zoom_s`` of the fault detection figure...).
+
+    Raises
+    ------
+    InvalidParameter
+        ``result`` is not a result with a figure, or lacks what its figure needs (a detection
+        without ``history=True``).
+    """
+    from . import analyses
+    from .errors import InvalidParameter
+
+    kind = f"{type(result).__module__}:{type(result).__qualname__}"
+    found = [a for a in analyses.ANALYSES.values() if a.result_type == kind and a.plot]
+    if not found:
+        raise InvalidParameter("result", f"a {type(result).__name__} has no figure")
+    figure = found[0].draw(result, **options)
+    _show_figures_in_ipython(type(figure))
+    return figure
+
+
+def _show_figures_in_ipython(figure_type: type) -> None:
+    """Register a PNG display of ``figure_type`` in a running IPython (a notebook shows it as a value)."""
+    import sys
+
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None
+    if shell is None:
+        return
+
+    def png(fig: Any) -> bytes:
+        import io
+
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", bbox_inches="tight")
+        return buffer.getvalue()
+
+    shell.display_formatter.formatters["image/png"].for_type(figure_type, png)
 
 
 def _run(name: str, log: JointLog | str | Path, robot: RobotModel | str | None, topics: Mapping[str, str] | None,

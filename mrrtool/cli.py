@@ -34,7 +34,7 @@ Exit codes: 0 ok, 1 finding asked for (e.g. --fail-on-fault), 2 usage error,
 74 the system refused a file operation (disk full, permission denied, read-only),
 130 Ctrl-C, 143 SIGTERM, 129 SIGHUP (128 + the signal number).
 Run `mrrtool COMMAND --help` for each command's options and an example.
-JSON outputs: schemas in docs/schemas/, field reference docs/schemas/README.md."""
+JSON outputs: `mrrtool schema NAME` prints each one's schema; fields in docs/schemas/README.md."""
 #: signals that end a run like Ctrl-C does: unfinished outputs are removed first
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 

@@ -376,7 +376,7 @@ class DoorTaskComparison:
     def to_dict(self) -> dict:
         from .results import envelope
 
-        out = envelope("mrrtool.door-task-comparison/1", list(self.inputs))
+        out = envelope("mrrtool.door-task-logs/1", list(self.inputs))  # not simulate's comparison rows
         out.update(runs=list(self.runs), ratios=dict(self.ratios))
         return out
 

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .display import Displayed
 from .errors import BadInput, MissingSignal
 
 JOINT_SIGNALS = ("q", "dq", "tau_cmd", "tau_s", "q_des", "mode")
@@ -33,8 +34,8 @@ MODE_TORQUE = 2  # open-loop torque (e.g. J2 during door estimation)
 MODE_NAMES = {MODE_PASSIVE: "passive", MODE_ACTIVE: "active", MODE_TORQUE: "torque"}
 
 
-@dataclass(frozen=True, eq=False)
-class JointLog:
+@dataclass(frozen=True, eq=False, repr=False)
+class JointLog(Displayed):
     """A recorded (or simulated) run of one robot, on one time base.
 
     The arrays are copied, checked and made read-only on construction (a caller's arrays are

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .control import Gains, PassiveParams, controller_arrays, run_controller
+from .display import Displayed
 from .errors import BadInput, InvalidParameter, MissingSignal
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
 from .options import Option
@@ -76,8 +77,8 @@ class JointReplay:
         return dataclasses.asdict(self)
 
 
-@dataclass(frozen=True, eq=False)
-class ReplayResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class ReplayResult(Displayed):
     """Open-loop or closed-loop replay.
 
     Arrays (N, n) are kept for plots, not serialised.
@@ -460,8 +461,8 @@ class Push:
         return dataclasses.asdict(self)
 
 
-@dataclass(frozen=True, eq=False)
-class PassiveResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class PassiveResult(Displayed):
     """Result of :func:`passive_analysis`: Table 3.1 of a passive-test log.
 
     Attributes

@@ -1,27 +1,35 @@
-"""JSON Schemas of the ``--json`` outputs: inferred from real result documents, and checked.
+"""JSON Schemas of the ``--json`` outputs: inferred from real result documents, shipped, checked.
 
 ``infer(docs)`` gives the schema (a subset of JSON Schema 2020-12: ``type``, ``properties``,
 ``required``, ``items``, ``additionalProperties``, ``description``, plus ``x-unit``) that every
 document in ``docs`` satisfies: a key present in every document is required, a value seen as
 ``null`` in one is nullable, an integer seen as a float is a number, a value only ever seen as
-``null`` may be anything. Objects keyed by data — signal names, parameter names (``MAP_KEYS``,
-or keys that are joint names of the document) — become maps (``additionalProperties``: the
-schema of their values); recorded metadata and truth (``FREE_KEYS``) may hold any members. ``check(doc,
-schema)`` lists where ``doc`` breaks that subset (no third-party validator is needed).
-``scripts/make_schemas.py`` runs the commands on the bundled samples and writes
-``docs/schemas/``.
+``null`` may be anything; an object of fields admits no other field (``additionalProperties``
+false, so a field a result starts writing fails validation until the schemas are regenerated).
+Objects keyed by data — signal names, parameter names (``MAP_KEYS``, or keys that are joint
+names of the document) — become maps (``additionalProperties``: the schema of their values);
+recorded metadata and truth (``FREE_KEYS``) may hold any members. ``check(doc, schema)`` lists
+where ``doc`` breaks that subset (no third-party validator is needed).
+
+The schemas are package data, ``mrrtool/schemas/NAME-VERSION.schema.json`` (``schema_names``,
+``load_schema``; ``mrrtool schema NAME`` prints one). ``scripts/make_schemas.py`` runs the
+commands on the bundled samples and writes them, and the field reference ``docs/schemas/README.md``.
 """
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
+
+from .errors import UsageError
 
 #: object keys whose members are data, not fields (their values share one schema)
 MAP_KEYS = frozenset({"signals", "gaps", "nonfinite", "nominal", "units", "ci95", "overrides",
                       "theta_hat_initial", "theta_hat_final", "per_column", "hypotheses", "decimals",
-                      "by_fault", "by_joint", "by_method"})
+                      "by_fault", "by_joint", "by_method", "key_figures"})
 #: object keys holding recorded or free-form JSON (any members)
-FREE_KEYS = frozenset({"recorded_meta", "truth", "meta", "params", "options"})
+FREE_KEYS = frozenset({"recorded_meta", "truth", "meta", "params", "options", "parameters"})
 TYPES = ("null", "boolean", "integer", "number", "string", "array", "object")
 
 
@@ -64,6 +72,7 @@ def infer(docs: list[Any], key: str = "", names: frozenset[str] = frozenset()) -
             ordered = list(dict.fromkeys(keys))
             schema["properties"] = {k: infer([d[k] for d in objects if k in d], k, names) for k in ordered}
             schema["required"] = [k for k in ordered if all(k in d for d in objects)]
+            schema["additionalProperties"] = False
     arrays = [d for d in docs if isinstance(d, list)]
     items = [v for a in arrays for v in a]
     if items:
@@ -114,3 +123,37 @@ def joint_names(doc: Any) -> frozenset[str]:
         elif isinstance(d, list):
             stack.extend(d)
     return frozenset(found) | {"j1", "j2", "j3", "j4", "j5"}
+
+
+SUFFIX = ".schema.json"
+
+
+def schema_folder() -> Path:
+    """The folder of the shipped schemas (``mrrtool/schemas/``, found with importlib.resources)."""
+    from importlib.resources import files
+
+    return Path(str(files("mrrtool") / "schemas"))
+
+
+def file_name(name: str) -> str:
+    """``mrrtool.detection/1`` → ``mrrtool.detection-1.schema.json``."""
+    return name.replace("/", "-") + SUFFIX
+
+
+def schema_names() -> list[str]:
+    """The names of the shipped schemas (``mrrtool.detection/1``, ...), sorted."""
+    found = (p.name[: -len(SUFFIX)] for p in schema_folder().glob(f"*{SUFFIX}"))
+    return sorted("/".join(f.rsplit("-", 1)) for f in found)
+
+
+def load_schema(name: str) -> dict:
+    """The shipped schema ``name``: ``mrrtool.detection/1``, or without the version (the
+    newest), or without ``mrrtool.`` (``detection``). UsageError naming the known ones otherwise."""
+    names = schema_names()
+    full = name if name.startswith("mrrtool.") else f"mrrtool.{name}"
+    matches = [n for n in names if n == full or n.rsplit("/", 1)[0] == full]
+    if not matches:
+        raise UsageError(f"no schema {name!r}; the schemas: {', '.join(names)}")
+    chosen = max(matches, key=lambda n: int(n.rsplit("/", 1)[1]))
+    schema: dict = json.loads((schema_folder() / file_name(chosen)).read_text(encoding="utf-8"))
+    return schema

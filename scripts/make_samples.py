@@ -1,6 +1,6 @@
-"""Regenerate the bundled sample logs in data/samples/ (reproducible: fixed seeds).
+"""Regenerate the bundled sample logs in mrrtool/samples/ (reproducible: fixed seeds).
 
-    .venv/bin/python scripts/make_samples.py [--out data/samples] [--seed 1]
+    .venv/bin/python scripts/make_samples.py [--out mrrtool/samples] [--seed 1]
 
 Every sample comes from mrrtool's own simulator (``mrrtool.experiments.samples.sample_specs`` lists them:
 scenario, parameters, what the demo uses each for); ``manifest.json`` records each file's
@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(REPO / "data" / "samples"), help="output folder")
+    ap.add_argument("--out", default=str(REPO / "mrrtool" / "samples"), help="output folder")
     ap.add_argument("--seed", type=int, default=1, help="base seed of the simulations")
     ap.add_argument("--jobs", type=int, default=2, help="simulations run in parallel")
     args = ap.parse_args()

@@ -14,7 +14,7 @@ import mrrtool
 from mrrtool.cli import cli
 
 ROOT = Path(__file__).resolve().parents[1]
-SAMPLES = ROOT / "data" / "samples"
+SAMPLES = ROOT / "mrrtool" / "samples"
 API = ("identify_friction", "estimate_door", "plan_path", "detect_faults", "replay_controller", "simulate")
 
 
@@ -27,7 +27,7 @@ def test_import_mrrtool_stays_light():
 
 def test_the_api_runs_without_click():
     """The library is the source of the options: the API checks them itself, through the registry."""
-    code = ("import sys, mrrtool; d = mrrtool.detect_faults('data/samples/fault-ramp.csv.gz', threshold='cusum'); "
+    code = ("import sys, mrrtool; d = mrrtool.detect_faults('mrrtool/samples/fault-ramp.csv.gz', threshold='cusum'); "
             "print(d.threshold.method, d.any_alarm, 'click' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert done.stdout.split() == ["cusum", "True", "False"]
@@ -136,7 +136,6 @@ def test_the_readme_api_blocks_run(tmp_path, monkeypatch):
     blocks = _readme_blocks()
     used = " ".join(blocks)
     assert len(blocks) >= 3 and all(f"mrrtool.{name}(" in used for name in API)
-    (tmp_path / "data").symlink_to(ROOT / "data")
     monkeypatch.chdir(tmp_path)
     namespace: dict = {}
     for block in blocks:

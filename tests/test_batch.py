@@ -149,7 +149,7 @@ def test_batch_on_a_local_dask_cluster_matches_the_local_pool(logs):
     assert "Dask cluster at tcp://127.0.0.1" in on_dask.stderr
 
 
-SAMPLE = str(Path(__file__).resolve().parents[1] / "data" / "samples" / "fault-ramp.csv.gz")
+SAMPLE = str(Path(__file__).resolve().parents[1] / "mrrtool" / "samples" / "fault-ramp.csv.gz")
 
 
 def test_batch_runs_the_library_and_gives_the_commands_json():

@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from mrrtool import __version__, read_log, write_log
 from mrrtool.cli import cli
 
-SAMPLES = Path(__file__).resolve().parents[1] / "data" / "samples"
+SAMPLES = Path(__file__).resolve().parents[1] / "mrrtool" / "samples"
 
 
 def run(*args, input=None):

@@ -228,7 +228,7 @@ def test_joint_log_refuses_magnitudes_beyond_the_physical_bound(signal):
 def test_a_1e308_cell_is_refused_before_any_analysis(tmp_path, command, sample, column):
     from pathlib import Path
 
-    lines = gzip.open(Path(__file__).resolve().parents[1] / "data" / "samples" / sample, "rt").read().split("\n")
+    lines = gzip.open(Path(__file__).resolve().parents[1] / "mrrtool" / "samples" / sample, "rt").read().split("\n")
     k = lines[0].split(",").index(column)  # header first; the metadata is in the sidecar
     row = lines[99].split(",")
     row[k] = "1e308"

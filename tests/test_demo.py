@@ -1,13 +1,19 @@
 """The demo's machinery (jobs → sections, failures kept, sample discovery) and the demo itself."""
 
 import json
+import os
 import re
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from json_schemas import schema_errors
 
+import mrrtool
 from mrrtool import analyses
 from mrrtool.analyses import Analysis
 from mrrtool.cli import cli
@@ -16,7 +22,7 @@ from mrrtool.errors import BadInput, UsageError
 from mrrtool.experiments.samples import find_samples, load_manifest
 
 REPO = Path(__file__).resolve().parents[1]
-SAMPLES = REPO / "data" / "samples"
+SAMPLES = REPO / "mrrtool" / "samples"
 
 
 def test_failed_jobs_become_failed_sections(tmp_path):
@@ -64,6 +70,39 @@ def test_find_samples(tmp_path, monkeypatch):
     (tmp_path / "manifest.json").write_text("{}")
     with pytest.raises(BadInput):
         load_manifest(tmp_path)
+    monkeypatch.setenv("MRRTOOL_SAMPLES", str(tmp_path / "nowhere"))
+    with pytest.raises(UsageError, match=r"\$MRRTOOL_SAMPLES=.*nowhere: no manifest.json there"):
+        find_samples()  # a wrong folder is named, not silently replaced by the bundled samples
+    monkeypatch.delenv("MRRTOOL_SAMPLES")
+    assert find_samples() == mrrtool.samples_dir() == Path(mrrtool.__file__).parent / "samples"
+
+
+def test_demo_where_prints_the_package_samples_from_any_folder(tmp_path, monkeypatch):
+    monkeypatch.delenv("MRRTOOL_SAMPLES", raising=False)
+    done = subprocess.run([sys.executable, "-m", "mrrtool", "demo", "--where"], capture_output=True, text=True,
+                          cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert done.returncode == 0, done.stderr
+    assert Path(done.stdout.strip()) == REPO / "mrrtool" / "samples" and (SAMPLES / "manifest.json").is_file()
+
+
+@pytest.fixture(scope="module")
+def bare_package(tmp_path_factory):
+    """A copy of the package without its samples (a build that left out the package data)."""
+    root = tmp_path_factory.mktemp("bare")
+    shutil.copytree(REPO / "mrrtool", root / "mrrtool", ignore=shutil.ignore_patterns("samples", "__pycache__"))
+    return root
+
+
+def test_demo_without_samples_says_so_and_never_simulates(bare_package, tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "MRRTOOL_SAMPLES"}
+    for args in (["demo", "-o", str(tmp_path / "out")], ["demo", "--where"]):
+        done = subprocess.run([sys.executable, "-m", "mrrtool", *args], capture_output=True, text=True,
+                              cwd=tmp_path, env={**env, "PYTHONPATH": str(bare_package)})
+        assert done.returncode == 3, done.stderr
+        assert done.stderr.strip().splitlines() == [
+            f"mrrtool: error: {bare_package / 'mrrtool' / 'samples'}: the bundled sample logs are not installed (no "
+            "manifest.json there); run `mrrtool demo --simulate` to simulate them"]
+    assert not (tmp_path / "out").exists()  # nothing simulated, nothing written
 
 
 # ------------------------------------------------------------------------------------------
@@ -124,6 +163,16 @@ def test_demo_findings_match_the_truth(demo):
     replay = secs["replay"]["result"]["joints"]
     assert all(j["tau_max_diff"] < 1e-3 for j in replay)  # rounding of the stored sample only
     assert secs["formats"]["result"]["max_abs_difference"] == 0.0
+
+
+def test_demo_report_json_is_valid_under_its_schema(demo):
+    """Every section's result against the schema its "schema" field names, with jsonschema."""
+    out, data = demo
+    doc = json.loads((out / "report.json").read_text())
+    assert doc["schema"] == "mrrtool.report/1" and schema_errors(doc) == []
+    assert {s["result"]["schema"] for s in doc["sections"]} == {
+        "mrrtool.friction/2", "mrrtool.replay/1", "mrrtool.door/1", "mrrtool.path/1",
+        "mrrtool.door-task-logs/1", "mrrtool.detection/1", "mrrtool.formats/1"}
 
 
 def test_demo_report_files(demo):

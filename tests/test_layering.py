@@ -34,11 +34,11 @@ MAY_IMPORT = {
 FOLDERS = {"io": "io", "sim": "models", "experiments": "experiments", "plots": "application", "commands": "cli",
            "robots": "core", "profiles": "core"}
 FLAT = {
-    "core": ("__init__", "errors", "log", "robot", "results", "output", "options", "validate", "progress",
-             "schema", "profiles", "urdf", "jit"),
+    "core": ("__init__", "errors", "log", "robot", "results", "digests", "output", "options", "validate", "progress",
+             "schema", "profiles", "urdf", "jit", "chain", "display"),
     "models": ("control", "kinematics"),
     "analyses": ("replay",),
-    "application": ("analyses", "api", "batch", "demo", "door_source", "follow", "report", "summary"),
+    "application": ("analyses", "api", "batch", "ci", "demo", "door_source", "follow", "report", "summary"),
     "cli": ("cli", "__main__"),
 }
 MODULES = sorted(PACKAGE.rglob("*.py"))

@@ -36,10 +36,10 @@ def test_pipe_from_estimate_door_to_csv(door_json, tmp_path):
     assert summary["final_door_angle_deg"] == pytest.approx(90, abs=0.5)
     assert [m["tracking_error_m"] for m in summary["monte_carlo"]] == [0.02, 0.10]
     cols = read_path_csv(out)
-    assert set(cols) >= {"t", "x", "y", "yaw", "v", "omega", "door_angle"}
-    assert cols["t"].size == summary["n_samples"]
+    assert set(cols) >= {"time", "x", "y", "yaw", "v", "omega", "door_angle"}
+    assert cols["time"].size == summary["n_samples"]
     assert math.degrees(cols["door_angle"][-1]) == pytest.approx(90, abs=0.5)
-    assert out.read_text().startswith("t,x,y,yaw,v,omega,door_angle,q1,q4\n")
+    assert out.read_text().startswith("time,x,y,yaw,v,omega,door_angle,q1,q4\n")  # "time" as in the logs
     side = json.loads((tmp_path / "path.csv.json").read_text())
     assert side["frame"] == "door" and side["theta3d_rad"] == pytest.approx(-side["theta2d_rad"])
 
@@ -48,7 +48,7 @@ def test_open_angle_and_csv_on_stdout(door_json):
     res = CliRunner().invoke(cli, ["plan-path", "-", "--open-angle", "60", "--mc-runs", "0", "-o", "-"], input=door_json)
     assert res.exit_code == 0, res.output
     lines = res.stdout.splitlines()
-    assert lines[0].startswith("t,x,y,yaw,v,omega")
+    assert lines[0].startswith("time,x,y,yaw,v,omega")
     last = np.array(lines[-1].split(","), dtype=float)
     assert math.degrees(last[6]) == pytest.approx(60, abs=0.5)
 
@@ -76,7 +76,7 @@ def test_path_formats_round_trip(door_json, tmp_path, ext):
     np.testing.assert_allclose(got["x"], ref["x"], atol=1e-12)
     np.testing.assert_allclose(got["y"], ref["y"], atol=1e-12)
     np.testing.assert_allclose(np.angle(np.exp(1j * (got["yaw"] - ref["yaw"]))), 0, atol=1e-9)
-    np.testing.assert_allclose(got["t"], ref["t"], atol=1e-9)
+    np.testing.assert_allclose(got["t"], ref["time"], atol=1e-9)
 
 
 def test_plot_and_human_output(door_json, tmp_path):
@@ -170,5 +170,5 @@ def test_the_monte_carlo_check_does_not_change_the_plan(door_json, tmp_path):
         res = CliRunner().invoke(cli, ["plan-path", "-", "-o", str(out), *extra], input=door_json)
         assert res.exit_code == 0, res.output
         paths.append(read_path_csv(out))
-    for column in ("t", "x", "y", "yaw"):
+    for column in ("time", "x", "y", "yaw"):
         np.testing.assert_array_equal(paths[0][column], paths[1][column])

@@ -198,7 +198,7 @@ def test_browser_check_catches_a_broken_image_and_console_errors(tmp_path):
 # ------------------------------------------------------------------------------------------
 # the command
 
-SAMPLES = Path(__file__).resolve().parents[1] / "data" / "samples"
+SAMPLES = Path(__file__).resolve().parents[1] / "mrrtool" / "samples"
 
 
 def test_report_command_runs_analyses_and_adds_saved_results(tmp_path):

@@ -12,7 +12,7 @@ from door_poses import RADIUS, write_grasp_log
 import mrrtool
 from mrrtool.cli import cli
 
-SAMPLES = Path(__file__).resolve().parents[1] / "data" / "samples"
+SAMPLES = Path(__file__).resolve().parents[1] / "mrrtool" / "samples"
 
 
 def _report(tmp_path, *args):

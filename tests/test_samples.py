@@ -1,4 +1,4 @@
-"""The bundled samples in data/samples/: present, as the manifest says, small, every format,
+"""The bundled samples in mrrtool/samples/: present, as the manifest says, small, every format,
 readable, carrying the truth their scenario promises, and reproducible from the script."""
 
 from pathlib import Path
@@ -10,7 +10,7 @@ from mrrtool import read_log
 from mrrtool.experiments.samples import compare_logs, load_manifest, make_samples, sample_specs
 from mrrtool.results import sha256_of
 
-SAMPLES = Path(__file__).resolve().parents[1] / "data" / "samples"
+SAMPLES = Path(__file__).resolve().parents[1] / "mrrtool" / "samples"
 MAX_TOTAL_BYTES = 4_000_000
 
 

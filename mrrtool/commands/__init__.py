@@ -12,6 +12,7 @@ SUMMARIES = {
     "detect-faults": "Actuator-fault detection per joint (thesis ch. 5).",
     "estimate-door": "Door radius, knob height and hinge from a trial opening.",
     "evaluate-detector": "Detection rate, delays and false alarms of the detectors.",
+    "identify-dynamics": "Base inertial parameters and joint friction of a URDF arm.",
     "identify-friction": "Each joint's friction, Eq. (2.22), from a recorded log.",
     "inspect": "Describe a log: format, time span, topics, signals, gaps.",
     "plan-path": "The base path that pulls the door open (Hermite spline).",
@@ -19,5 +20,6 @@ SUMMARIES = {
     "replay-controller": "Run the distributed controller (Eq. 3.11-3.35) on a log.",
     "report": "Run the analyses asked for; one report with plots.",
     "robot": "Built-in robots and robot files.",
+    "schema": "The JSON Schema of each --json output.",
     "simulate": "Synthesize ground-truth logs of the thesis's experiments.",
 }

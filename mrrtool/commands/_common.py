@@ -17,6 +17,7 @@ from ..log import JointLog
 from ..output import dumps, write_text
 from ..progress import progress_bar
 from ..robot import RobotModel, load_robot
+from ._quiet import quiet
 from ._types import RobotSpec
 
 
@@ -71,7 +72,7 @@ def parse_topic_options(values: tuple[str, ...] | list[str]) -> dict[str, str]:
 
 def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool, profile: str | None = None,
           drop_incomplete_joints: bool = False, columns: tuple[str, ...] = ()) -> JointLog:
-    bar = progress_bar(f"reading {path}")
+    bar = progress_bar(f"reading {path}", quiet=quiet())
     try:
         with flag_hints():
             log = read_log(path, robot=robot, topics=topics, profile=profile, sort=sort, progress=bar,
@@ -139,7 +140,8 @@ def warn(message: str) -> None:
 
 
 def info(message: str) -> None:
-    click.echo(f"mrrtool: {message}", err=True)
+    if not quiet():  # --quiet: no informational lines
+        click.echo(f"mrrtool: {message}", err=True)
 
 
 PLOT_FORMATS = (".png", ".svg", ".pdf")

@@ -33,6 +33,8 @@ class Int(click.IntRange):
 
 
 SEED = Int(0, SEED_MAX)
+#: ``--compression`` of a command writing ROS logs (default: the format's, zstd chunks in MCAP)
+COMPRESSION = click.Choice(["none", "lz4", "bz2", "zstd"])
 COUNT = Int(min=1)
 
 

@@ -6,20 +6,23 @@ import contextlib
 import importlib
 import json
 import shlex
-import sys
 from typing import Any
 
 import click
 
 from .. import analyses
 from ..batch import DEFAULT_TIMEOUT, SINGLE_FILE, default_jobs, make_tasks, run_batch, worst_exit_code
+from ..ci import LogOutcome
 from ..errors import UsageError
 from ..output import to_jsonable
+from ..progress import progress_bar
 from ..report import plain
 from ..validate import DAY_S
 from ._base import Command
+from ._ci import ci_options, ci_results
 from ._common import info, parse_topic_options, profile_option, robot_option
 from ._options import library_options, values_of
+from ._quiet import quiet
 from ._types import COUNT, Finite
 
 
@@ -42,14 +45,18 @@ from ._types import COUNT, Finite
               help="Seconds one log may take; past it the log gets an error record (exit 74) and the rest go on.")
 @click.option("--wait-workers", type=Finite(0, DAY_S, min_open=True), default=10.0, show_default=True, metavar="S",
               help="With --executor dask: seconds to wait for the scheduler to have a worker; none by then is exit 2.")
-def command(subcommand, logs, jobs, extra, from_file, executor, scheduler, timeout, wait_workers):
+@click.option("--fail-on-fault", is_flag=True,
+              help="A log with a finding (detect-faults: an alarm) has exit code 1, and so has the batch.")
+@ci_options
+def command(subcommand, logs, jobs, extra, from_file, executor, scheduler, timeout, wait_workers, fail_on_fault,
+            junit_out, annotate):
     """Run the analysis COMMAND on each of LOGS; one JSON line per log on stdout.
 
     COMMAND is one of: {analyses}. Each log runs the analysis' library function in a worker
     process; each line is {{"log", "sha256", "exit_code", "result" | "error", "messages", "seconds"}},
     with "result" the document `mrrtool COMMAND LOG --json` prints, in the order the logs were
     given. A failing log is reported and the rest still run. The exit code is the worst (largest)
-    of the logs' exit codes. A progress bar is shown on stderr when it is a terminal.
+    of the logs' exit codes. Progress on stderr: a bar on a terminal, else a line every 30 s.
 
     \b
     Examples:
@@ -78,7 +85,9 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler, timeo
         args = shlex.split(extra)
     except ValueError as err:
         raise UsageError(f"--args {extra!r}: {err}") from None
-    tasks = make_tasks(subcommand, paths, **batch_options(subcommand, args))
+    options = batch_options(subcommand, args)
+    options["fail_on_finding"] = options["fail_on_finding"] or fail_on_fault
+    tasks = make_tasks(subcommand, paths, **options)
     jobs = jobs or default_jobs()
     where = f"the Dask cluster at {scheduler}" if executor == "dask" else f"{min(jobs, len(tasks))} workers"
     info(f"batch: {subcommand} over {len(tasks)} logs with {where}")
@@ -86,9 +95,14 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler, timeo
     records = []
     with contextlib.ExitStack() as stack:
         on_done = None
-        if sys.stderr.isatty():  # progress only on a terminal
-            bar = stack.enter_context(click.progressbar(length=len(tasks), label="mrrtool batch", file=sys.stderr))
-            on_done = lambda record: bar.update(1)
+        bar = progress_bar("batch", quiet=quiet())
+        if bar is not None:
+            stack.enter_context(bar)
+            finished = [0]
+
+            def on_done(record):
+                finished[0] += 1
+                bar(finished[0], len(tasks))
         pool = stack.enter_context(_dask_client(scheduler, wait_workers)).get_executor() if executor == "dask" else None
         for record in run_batch(tasks, jobs=jobs, on_done=on_done, executor=pool, timeout=timeout):
             records.append(record)
@@ -96,8 +110,14 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler, timeo
     failed = [r for r in records if not r.ok]
     for r in failed:
         info(f"batch: {plain(r.log)}: exit {r.exit_code}: {plain(r.error)}")
+    finding = analyses.get(subcommand).finding
+    found = [r for r in records if r.ok and finding and isinstance(r.result, dict) and r.result.get(finding)]
     worst = worst_exit_code(r.exit_code for r in records)
-    info(f"batch: {len(records) - len(failed)} ok, {len(failed)} failed; exit code {worst}")
+    if junit_out or annotate:
+        outcomes = [LogOutcome(r.log, r.exit_code, r.result if r.ok else None, r.error, r.seconds) for r in records]
+        ci_results(outcomes, subcommand, junit_out, annotate, tuple(paths))
+    info(f"batch: {len(records) - len(failed) - len(found)} ok, {len(found)} with findings, {len(failed)} failed; "
+         f"exit code {worst}")
     return worst
 
 

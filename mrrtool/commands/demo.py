@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import time
+from importlib.resources import files
 from pathlib import Path
 
 import click
 
 from ..batch import default_jobs
 from ..demo import build_report, demo_jobs
+from ..errors import BadInput
 from ..experiments.samples import find_samples, load_manifest, make_samples
 from ..report import check_out_dir, write_report
 from ._base import Command
@@ -25,31 +27,39 @@ from .report import emit_report
 @click.option("--seed", type=SEED, default=1, show_default=True, help="Seed for --simulate.")
 @click.option("--samples", "samples_dir", type=InputFile(), default=None, metavar="DIR",
               help="Use the samples in DIR (a folder with manifest.json) [default: the bundled ones].")
+@click.option("--where", is_flag=True,
+              help="Print the folder of the samples the demo would use (the bundled ones: mrrtool.samples_dir()) and exit.")
 @click.option("-j", "--jobs", type=COUNT, default=None,
               help="Analyses run in parallel processes [default: the CPU count].")
 @click.option("--json", "as_json", is_flag=True, help="Print the report's data (schema mrrtool.report/1) instead of the summary.")
 @click.option("--markdown", "as_markdown", is_flag=True,
               help="Print the report as Markdown (figures listed by title) instead of the summary, e.g. for a CI log.")
-def command(out_dir, simulate, seed, samples_dir, jobs, as_json, as_markdown):
+def command(out_dir, simulate, seed, samples_dir, where, jobs, as_json, as_markdown):
     """Run every analysis — friction identification, controller replay, door estimation, path
     planning, the door-task comparison (multi-mode vs all-active), fault detection on each
     fault type — on the bundled sample logs and write one report (DIR/report.html, self-contained,
     and DIR/report.md). Offline, headless, under a minute. Exit code 0 when every analysis
-    produced a result, else the worst failure's, after the report is written.
+    produced a result, else the worst failure's, after the report is written. Without the
+    bundled samples (a build without package data) the demo says so and exits 3; --simulate
+    makes fresh ones instead.
 
     \b
     Example:
       mrrtool demo -o demo-out && xdg-open demo-out/report.html
       mrrtool demo --simulate -o fresh    # simulate the logs first (seeded)
+      mrrtool demo --where                # where the bundled samples are
     """
     start = time.perf_counter()
+    found = None if simulate else find_samples(samples_dir)
+    if found is None and not simulate:
+        raise BadInput(f"{Path(str(files('mrrtool'))) / 'samples'}: the bundled sample logs are not installed "
+                       "(no manifest.json there); run `mrrtool demo --simulate` to simulate them")
+    if where:
+        click.echo(str(found or Path(out_dir) / "logs"))
+        return 0
     check_out_dir(out_dir)
     jobs = jobs or default_jobs()
-    found = None if simulate else find_samples(samples_dir)
     if found is None:
-        if not simulate:
-            info("bundled samples not found (looked in $MRRTOOL_SAMPLES, the source checkout and "
-                 "<prefix>/share/mrrtool/samples); simulating them instead")
         folder = Path(out_dir) / "logs"
         info(f"simulating the sample logs into {folder} (seed {seed})")
         manifest = make_samples(folder, seed=seed, workers=jobs)

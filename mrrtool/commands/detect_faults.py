@@ -9,19 +9,22 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import sys
 
 import click
 
 from .. import analyses
-from ..errors import Interrupted, UsageError
+from ..ci import LogOutcome
+from ..errors import Interrupted, MrrError, UsageError
 from ..faults.options import CALIBRATE_OPTIONS, DETECT_OPTIONS, detector_setup, run_calibration
-from ..follow import BAD_ROW_ACTIONS, FollowMonitor, Notice
+from ..faults.settings import BAD_ROW_ACTIONS
 from ..options import check_options
 from ..output import dumps, to_jsonable
 from ..robot import load_robot, robot_for_log
 from ..validate import DAY_S
 from ._base import DefaultGroup
+from ._ci import ci_options, ci_results
 from ._common import (
     check_plot_path,
     emit_json,
@@ -34,7 +37,7 @@ from ._common import (
     write_plot,
 )
 from ._options import library_options
-from ._types import Finite, InputFile, OutputFile
+from ._types import COMPRESSION, Finite, InputFile, OutputFile
 
 
 class _Usage(DefaultGroup):
@@ -97,55 +100,83 @@ _FLAGS = {"method": "threshold", "value": "threshold"}
 @click.option("--plot", "plot_out", type=OutputFile(), callback=check_plot_path, default=None, metavar="FILE",
               help="Figure (png/svg/pdf): τ_f vs τ̂_f, e with threshold, zoom on the alarm.")
 @click.option("--follow", is_flag=True,
-              help="Read canonical CSV rows from LOG (use - for stdin) as they arrive; print alarms as JSON lines "
-                   "and a summary on stderr. A file is followed like `tail -F` until Ctrl-C, SIGTERM or "
-                   "--idle-timeout; when it is truncated or replaced, this is reported and the new file is read "
-                   "from its start with a fresh detector. Stdin ends at its end.")
+              help="Read LOG as it is written and print alarms as JSON lines, a summary on stderr: a CSV (- for "
+                   "stdin, .csv.gz too), an MCAP or ROS1 bag being recorded (signals found by type as for files), "
+                   "or a Foxglove WebSocket server ws://HOST:PORT (needs mrrtool[live]; reconnects when it goes "
+                   "away). A file is followed like `tail -F` until Ctrl-C, SIGTERM, --idle-timeout or the "
+                   "recorder closing it; a new file at the path is read from its start with a fresh detector.")
 @click.option("--idle-timeout", type=Finite(0, DAY_S, min_open=True), default=None, metavar="S",
-              help="--follow: stop after S seconds without a new row [default: never].")
+              help="--follow: stop after S seconds without a new sample (compiling does not count) [default: never].")
+@click.option("--events", "events_out", type=OutputFile(), default=None, metavar="OUT.mcap",
+              help="Also write the events (alarm, clear, isolation) as an MCAP channel /mrrtool/events "
+                   "(foxglove.Log JSON) on the recording's time, for Foxglove's timeline; with or without --follow.")
+@ci_options
+@click.option("--compression", type=COMPRESSION, default=None,
+              help="Chunk compression of a --residuals .mcap/.bag [default: zstd in .mcap, none in .bag].")
 @click.option("--on-bad-row", type=click.Choice(BAD_ROW_ACTIONS), default="skip", show_default=True,
               help="--follow: skip a malformed row (warned at most once a second, counted in the summary) "
                    "or stop with exit 3.")
 def run(log, robot_spec, log_reader, as_json, fail_on_fault, residuals_out, plot_out, follow, idle_timeout, on_bad_row,
-        **options):
+        events_out, junit_out, annotate, compression, **options):
     """Detect actuator faults in LOG (the default; `detect-faults LOG` is the same).
 
     Per joint: filtered torque τ_f vs its estimate τ̂_f (Eq. 5.21), prediction error e and the
     chosen residual evaluation; the first alarm is classified (free-swinging, ramp, saturated,
     unknown). With ground truth in the log (simulated runs) the delay and false alarms are shown.
     """
+    if residuals_out == "-":
+        raise UsageError("--residuals -: the residuals are a file of their own (a CSV with its sidecar, or "
+                         ".mcap/.bag/.db3) while stdout carries the detection; give a file name")
+    if events_out == "-":
+        raise UsageError("--events -: the events are an MCAP file of their own; give a file name (OUT.mcap)")
     if follow:
+        if junit_out or annotate:
+            raise UsageError("--junit and --annotate report a whole log: run without --follow")
         if residuals_out or plot_out:
             raise UsageError("--follow prints alarms as JSON lines as they happen; --residuals and --plot "
                              "need the whole log: run without --follow")
+        from ..follow import FollowMonitor  # the compiled kernels: only when following
+
         setup = detector_setup(check_options(DETECT_OPTIONS, options))
         for note in setup.notes:
             warn(note)
         monitor = FollowMonitor(log, load_robot(robot_spec), estimator=setup.estimator, threshold=setup.threshold,
                                 calibration=setup.calibration, theta0_pct=setup.theta0_pct, idle_timeout=idle_timeout,
-                                on_bad_row=on_bad_row)
-        return _follow(monitor, fail_on_fault)
+                                on_bad_row=on_bad_row, topics=log_reader.keywords.get("topics"))
+        return _follow(monitor, fail_on_fault, events_out, log)
     if idle_timeout is not None or on_bad_row != "skip":
         raise UsageError("--idle-timeout and --on-bad-row apply to --follow")
     # each joint is detected from its own signals (the registry's per_joint): another joint's missing
     # or NaN column leaves that joint out (noted) instead of refusing the log
     analysis = analyses.get("detect-faults")
     data, robot = _load(log_reader, log, robot_spec, drop_incomplete_joints=analysis.per_joint)
-    det = analysis.run(data, robot, inputs=(log,), history=bool(residuals_out or plot_out), **options)
+    det = analysis.run(data, robot, inputs=(log,), history=bool(residuals_out or plot_out or events_out), **options)
     for note in det.notes:
         warn(note)
+    if events_out:
+        from ..faults.stream import detection_events
+        from ..io.events import event_file
+
+        with event_file(events_out, inputs=(log,), source=log) as sink:
+            for e in detection_events(det):
+                sink.add(e.to_dict(), data.t0_ns)
+        info(f"wrote {sink.count} events to {events_out}")
     if residuals_out:
         from ..faults.detector import residual_log
         from ..io import write_log
 
-        write_log(residual_log(det, data), residuals_out, inputs=(log,))
+        write_log(residual_log(det, data), residuals_out, inputs=(log,), compression=compression)
         info(f"wrote residuals to {residuals_out}")
     write_plot(plot_out, "detect-faults", det, (log,))
+    code = 1 if (fail_on_fault and det.any_alarm) else 0
+    doc = to_jsonable(det.to_dict())
+    if junit_out or annotate:
+        ci_results([LogOutcome(log, code, doc)], "detect-faults", junit_out, annotate, (log,))
     if as_json:
-        emit_json(det.to_dict())
+        emit_json(doc)
     else:
         click.echo(_table(det))
-    return 1 if (fail_on_fault and det.any_alarm) else 0
+    return code
 
 
 def _fmt(v, spec="{:.4g}"):
@@ -177,17 +208,44 @@ def _table(det) -> str:
     return "\n".join(lines)
 
 
-def _follow(monitor, fail_on_fault: bool) -> int:
-    """Events as JSON lines on stdout, notices on stderr, until the input ends or Ctrl-C/SIGTERM."""
-    with contextlib.suppress(KeyboardInterrupt, Interrupted):  # SIGTERM (Interrupted) ends it as Ctrl-C does
-        for item in monitor.events():
-            if isinstance(item, Notice):
-                warn(item.message)
-            else:
-                sys.stdout.write(json.dumps(to_jsonable(item.to_dict())) + "\n")
-                sys.stdout.flush()
+def _follow(monitor, fail_on_fault: bool, events_out=None, log="") -> int:
+    """Events as JSON lines on stdout (and into ``events_out``), notices on stderr, until the input
+    ends or Ctrl-C/SIGTERM."""
+    from ..follow import Notice
+    from ..io.events import event_file
+
+    try:
+        with event_file(events_out, (log,), log) if events_out else contextlib.nullcontext() as sink:
+            with contextlib.suppress(KeyboardInterrupt, Interrupted):  # SIGTERM (Interrupted) ends it as Ctrl-C does
+                for item in monitor.events():
+                    if isinstance(item, Notice):
+                        warn(item.message)
+                        continue
+                    event = to_jsonable(item.to_dict())
+                    sys.stdout.write(json.dumps(event) + "\n")
+                    sys.stdout.flush()
+                    if sink is not None:
+                        sink.add(event, monitor.t0_ns)
+    except MrrError as err:
+        if not monitor.compiling:
+            raise
+        _leave_compiling(f"mrrtool: error: {err}", err.exit_code)
     info(monitor.summary())
-    return 1 if (fail_on_fault and monitor.first_alarm) else 0
+    code = 1 if (fail_on_fault and monitor.first_alarm) else 0
+    if monitor.compiling:
+        _leave_compiling("", code)
+    return code
+
+
+def _leave_compiling(message: str, code: int) -> None:
+    """Exit at once while the kernels still compile in their thread: tearing the interpreter (and
+    LLVM) down under it can abort the process (an LLVM assertion) instead of ending cleanly."""
+    with contextlib.suppress(OSError, ValueError):
+        if message:
+            print(message, file=sys.stderr)
+        sys.stdout.flush()
+        sys.stderr.flush()
+    os._exit(code)
 
 
 @command.command("calibrate", flags=_FLAGS)

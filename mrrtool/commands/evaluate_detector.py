@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-import sys
+import contextlib
 
 import click
 
 from ..experiments.detector_study import OPTIONS, run_detector_study
 from ..output import dumps
+from ..progress import progress_bar
 from ..robot import load_robot
 from ._base import Command
 from ._common import emit_json, info, write_output
 from ._options import library_options
+from ._quiet import quiet
 from ._types import OutputFile, RobotSpec
 
 
@@ -34,13 +36,8 @@ def command(robot_spec, as_json, out, **options):
     groups of equal count, smallest effects first.
     """
     robot = load_robot(robot_spec)
-    tty = sys.stderr.isatty()
-
-    def progress(done, total):
-        if tty:
-            click.echo(f"\rmrrtool: run {done}/{total}", err=True, nl=done == total)
-
-    ev = run_detector_study(robot, progress=progress, **options)
+    with progress_bar("evaluate-detector runs", quiet=quiet()) or contextlib.nullcontext() as bar:
+        ev = run_detector_study(robot, progress=bar, **options)
     doc = ev.to_dict()
     if out:
         write_output(out, dumps(doc) + "\n")

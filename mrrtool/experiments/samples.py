@@ -2,15 +2,15 @@
 
 ``sample_specs`` lists the samples (scenario, parameters, what the demo uses each for);
 ``make_samples`` simulates them into a folder with its ``manifest.json`` (``scripts/make_samples.py``,
-``mrrtool demo --simulate``); ``find_samples`` looks for that folder in ``$MRRTOOL_SAMPLES``, the
-source checkout and ``<prefix>/share/mrrtool/samples`` (where ``pip install .`` puts them).
+``mrrtool demo --simulate``). The samples are package data, ``mrrtool/samples/``: ``samples_dir``
+finds them with ``importlib.resources`` in every install (wheel, ``--user``, pipx, ``-e``, the
+source tree); ``find_samples`` also honours ``$MRRTOOL_SAMPLES``.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -173,24 +173,43 @@ def make_samples(folder: str | Path, *, seed: int = 1, specs: Sequence[SampleSpe
     return manifest
 
 
+def samples_dir() -> Path:
+    """The folder of the bundled sample logs (``mrrtool/samples/``, with its ``manifest.json``).
+
+    Found with :mod:`importlib.resources`, so it is the installed package's folder whichever way
+    mrrtool was installed. Raises BadInput when the install has no samples there.
+
+    Examples
+    --------
+    >>> import mrrtool
+    >>> (mrrtool.samples_dir() / "manifest.json").is_file()
+    True
+    """
+    from importlib.resources import files
+
+    folder = Path(str(files("mrrtool") / "samples"))
+    if not (folder / MANIFEST).is_file():
+        raise BadInput(f"{folder}: the bundled samples are not installed (no {MANIFEST} there)")
+    return folder
+
+
 def find_samples(folder: str | Path | None = None) -> Path | None:
     """The folder holding the samples' manifest: ``folder`` (must have one), else
-    $MRRTOOL_SAMPLES, the source checkout's data/samples, the install's share/mrrtool/samples
-    (pyproject ``data-files``); None when there is none."""
-    import sysconfig
-
+    $MRRTOOL_SAMPLES (must have one), else the package's (``samples_dir``); None when there is none."""
+    hint = f"no {MANIFEST} there (make one with scripts/make_samples.py)"
     if folder:
         if not (Path(folder) / MANIFEST).is_file():
-            raise InvalidParameter("folder", f"{folder}: no {MANIFEST} there (make one with scripts/make_samples.py)")
+            raise InvalidParameter("folder", f"{folder}: {hint}")
         return Path(folder)
-    candidates = [Path(os.environ["MRRTOOL_SAMPLES"])] if os.environ.get("MRRTOOL_SAMPLES") else []
-    candidates.append(Path(__file__).resolve().parents[2] / "data" / "samples")
-    for prefix in dict.fromkeys((sysconfig.get_path("data"), sys.prefix)):
-        candidates.append(Path(prefix) / "share" / "mrrtool" / "samples")
-    for c in candidates:
-        if (c / MANIFEST).is_file():
-            return c
-    return None
+    env = os.environ.get("MRRTOOL_SAMPLES")
+    if env:
+        if not (Path(env) / MANIFEST).is_file():
+            raise UsageError(f"$MRRTOOL_SAMPLES={env}: {hint}")
+        return Path(env)
+    try:
+        return samples_dir()
+    except BadInput:
+        return None
 
 
 def load_manifest(folder: Path) -> dict:

@@ -79,6 +79,7 @@ from typing import Any
 
 import numpy as np
 
+from ..display import Displayed
 from ..errors import BadInput, InvalidParameter, MissingSignal, ModelMismatch, NotConverged
 from ..log import JointLog
 from ..options import Option
@@ -376,8 +377,8 @@ class JointFrictionFit:
         }
 
 
-@dataclass(frozen=True)
-class FrictionFit:
+@dataclass(frozen=True, repr=False)
+class FrictionFit(Displayed):
     """Result of :func:`identify_friction`: one :class:`JointFrictionFit` per joint.
 
     Attributes

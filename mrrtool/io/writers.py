@@ -10,9 +10,12 @@ goes through a quaternion chosen (among the nearest representable ones) so that 
 formula gives back the same float64 (exact for yaw in [-π, π]; other angles come back wrapped).
 Recorded metadata, ``t0_ns`` and scalar truth go to ``/mrrtool/meta``.
 
-Compression (``COMPRESSIONS``): ROS1 bags in lz4 or bz2 chunks, MCAP in zstd chunks (the one
-chunk compression rosbags' MCAP writer has); a ``.db3`` is never compressed (rosbag2's
-file/message compression would make a bare ``.db3`` unreadable without its metadata).
+Compression (``COMPRESSIONS``; ``DEFAULT_COMPRESSION`` when not told): ROS1 bags in lz4 or bz2
+chunks, MCAP in zstd (the default) or lz4 chunks — rosbags' MCAP writer has zstd only, so for lz4
+its chunk compressor is swapped for lz4 frames (``_chunk_codec``); a ``.db3`` is never compressed
+(rosbag2's file/message compression would make a bare ``.db3`` unreadable without its metadata).
+Every MCAP file has its CRC-32s: of each chunk and of the data section (``store_crcs``) and of the
+summary section, written into the footer once the file is complete (``store_summary_crc``).
 
 ``write_copy`` writes a ROS log's recorded topics (``passthrough.CopySource``) into another ROS
 format: every connection as it was recorded, every message with its log time, bytes unchanged
@@ -28,6 +31,7 @@ import json
 import os
 import shutil
 import tempfile
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -58,24 +62,27 @@ WRITE_TOPICS = {  # topic -> {JointState field: signal}
     "/joint_modes": {"position": "mode"},
 }
 #: chunk compressions each writer supports ("none" everywhere but in a .db3 only)
-COMPRESSIONS = {"ros1": ("none", "lz4", "bz2"), "ros2-mcap": ("none", "zstd"), "ros2-db3": ("none",)}
+COMPRESSIONS = {"ros1": ("none", "lz4", "bz2"), "ros2-mcap": ("none", "lz4", "zstd"), "ros2-db3": ("none",)}
+#: the compression of a writer not told one: MCAP chunked and zstd-compressed, bags as rosbag1 writes them
+DEFAULT_COMPRESSION = {"ros1": "none", "ros2-mcap": "zstd", "ros2-db3": "none"}
 BULK_WRITE = True  # tests switch it off to compare with rosbags' per-message writes
 Payload = tuple[str, str, np.ndarray, np.ndarray]  # (topic, msgtype, stamps (n,), (n, L) uint8 messages)
 
 
-def write_ros(log: JointLog, path: Path, kind: str, persisted_meta: dict, compression: str = "none",
+def write_ros(log: JointLog, path: Path, kind: str, persisted_meta: dict, compression: str | None = None,
               passthrough: CopySource | None = None) -> None:
     """Write ``log`` as a ROS1 bag (``ros1``), ROS2 MCAP (``ros2-mcap``) or sqlite3 (``ros2-db3``).
 
     ``path`` must not exist; exactly one file is created there (rosbag2's folder is written next
     to it and its single storage file moved into place). ``compression`` is one of
-    ``COMPRESSIONS[kind]``; ``passthrough``: the recorded topics of a ROS input, written beside
-    the signals (``write_copy``; the signals' topics must not be among them).
+    ``COMPRESSIONS[kind]`` (None: ``DEFAULT_COMPRESSION[kind]``); ``passthrough``: the recorded
+    topics of a ROS input, written beside the signals (``write_copy``; the signals' topics must
+    not be among them).
     """
     if passthrough is not None:
         write_copy(passthrough, path, kind, compression, log=log, persisted_meta=persisted_meta)
         return
-    _check_compression(kind, compression)
+    compression = check_compression(kind, compression)
     path = Path(path)
     stamps = _log_stamps(log, path, kind)
     if kind == "ros1":
@@ -86,10 +93,15 @@ def write_ros(log: JointLog, path: Path, kind: str, persisted_meta: dict, compre
         raise BadInput(f"{path}: cannot write format {kind!r}; expected ros1, ros2-mcap or ros2-db3")
 
 
-def _check_compression(kind: str, compression: str) -> None:
+def check_compression(kind: str, compression: str | None) -> str:
+    """The chunk compression to write format ``kind`` with (None: its default; a CSV has only
+    ``none``, it is gzipped by its ``.gz`` extension); InvalidParameter if the writer lacks it."""
+    if compression is None:
+        return DEFAULT_COMPRESSION.get(kind, "none")
     if compression not in COMPRESSIONS.get(kind, ("none",)):
         raise InvalidParameter("compression", f"{compression!r} is not available for {kind}; "
                                f"choose one of {', '.join(COMPRESSIONS.get(kind, ('none',)))}")
+    return compression
 
 
 def _log_stamps(log: JointLog, path: Path, kind: str) -> np.ndarray:
@@ -267,13 +279,53 @@ def _ros2_writer(bag: Path, kind: str, compression: str) -> Any:
 
     plugin = StoragePlugin.MCAP if kind == "ros2-mcap" else StoragePlugin.SQLITE3
     writer = Ros2Writer(bag, version=9, storage_plugin=plugin)
-    if compression == "zstd":  # chunk compression inside the MCAP file ("storage" mode)
+    if compression in ("zstd", "lz4"):  # chunk compression inside the MCAP file ("storage" mode)
         writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     return writer
 
 
+def _chunk_codec(writer: Any, compression: str) -> None:
+    """Make the open MCAP ``writer`` compress its chunks with lz4 frames instead of zstd (rosbags
+    has zstd only; its storage keeps the chunk compression's name and function in two fields)."""
+    st = getattr(writer, "storage", None)
+    if compression == "lz4" and st is not None:
+        import lz4.frame
+
+        st.compression, st.compressor = "lz4", lz4.frame.compress
+
+
+#: offsets in the MCAP footer record (opcode, length, summary start, summary offset start, CRC)
+#: and the sizes of the footer and the closing magic
+_SUMMARY_START_AT, _SUMMARY_CRC_AT, _FOOTER_SIZE, _MAGIC_SIZE = 9, 25, 29, 8
+
+
+def store_summary_crc(path: Path) -> int | None:
+    """Write the CRC-32 of an MCAP file's summary section into its footer; return it.
+
+    The CRC covers the summary from its start up to and including the footer's summary offset
+    start field (the MCAP specification). None, file unchanged, when the file has no summary
+    section or does not end in a footer.
+    """
+    with open(path, "r+b") as fh:
+        size = fh.seek(0, os.SEEK_END)
+        footer_at = size - _MAGIC_SIZE - _FOOTER_SIZE
+        if footer_at < _MAGIC_SIZE:
+            return None
+        fh.seek(footer_at)
+        footer = fh.read(_FOOTER_SIZE)
+        start = int.from_bytes(footer[_SUMMARY_START_AT:_SUMMARY_START_AT + 8], "little")
+        if footer[0] != 0x02 or not _MAGIC_SIZE <= start < footer_at:
+            return None
+        fh.seek(start)
+        crc = zlib.crc32(fh.read(footer_at + _SUMMARY_CRC_AT - start))
+        fh.seek(footer_at + _SUMMARY_CRC_AT)
+        fh.write(crc.to_bytes(4, "little"))
+    return crc
+
+
 def _ros2_storage(path: Path, write: Callable[[Path], None]) -> None:
-    """Run ``write(folder)`` (a rosbag2 writer into ``folder``) and move its one storage file to ``path``."""
+    """Run ``write(folder)`` (a rosbag2 writer into ``folder``), move its one storage file to
+    ``path`` and, for an MCAP file, store its summary CRC."""
     folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
     bag = folder / "bag"
     try:
@@ -284,6 +336,23 @@ def _ros2_storage(path: Path, write: Callable[[Path], None]) -> None:
         os.replace(files[0], path)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
+    if files[0].suffix == ".mcap":
+        store_summary_crc(path)
+
+
+def ros2_file(path: Path, kind: str, compression: str | None, fill: Callable[[Any], None]) -> None:
+    """Write one ROS2 storage file at ``path`` (``kind`` ``ros2-mcap`` or ``ros2-db3``, must not
+    exist): ``fill(writer)`` adds connections and messages to an open rosbags writer with the
+    chunk ``compression`` (None: the default) and the CRCs stored (module docstring)."""
+    compression = check_compression(kind, compression)
+
+    def write(bag: Path) -> None:
+        with _ros2_writer(bag, kind, compression) as writer:
+            store_crcs(writer)
+            _chunk_codec(writer, compression)
+            fill(writer)
+
+    _ros2_storage(Path(path), write)
 
 
 def _write_ros2(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: dict, kind: str,
@@ -291,13 +360,11 @@ def _write_ros2(log: JointLog, path: Path, stamps: np.ndarray, persisted_meta: d
     store = stock_store("ROS2_HUMBLE")
     payloads = _payloads(log, stamps, persisted_meta, store, "cdr")
 
-    def write(bag: Path) -> None:
-        with _ros2_writer(bag, kind, compression) as writer:
-            store_crcs(writer)
-            conns = [writer.add_connection(topic, mt, typestore=store) for topic, mt, _, _ in payloads]
-            _write_all(writer, conns, payloads)
+    def fill(writer: Any) -> None:
+        conns = [writer.add_connection(topic, mt, typestore=store) for topic, mt, _, _ in payloads]
+        _write_all(writer, conns, payloads)
 
-    _ros2_storage(path, write)
+    ros2_file(path, kind, compression, fill)
 
 
 # -- copying a ROS log's recorded topics --------------------------------------------------------
@@ -319,7 +386,7 @@ class CopyResult:
         return sum(n for n, _ in self.topics.values())
 
 
-def write_copy(source: CopySource, path: Path, kind: str, compression: str = "none", *,
+def write_copy(source: CopySource, path: Path, kind: str, compression: str | None = None, *,
                log: JointLog | None = None, persisted_meta: dict | None = None,
                add: dict[str, list[str]] | None = None) -> CopyResult:
     """Write every recorded topic of ``source`` into a new ROS log at ``path`` (``kind``
@@ -333,7 +400,7 @@ def write_copy(source: CopySource, path: Path, kind: str, compression: str = "no
     """
     from .passthrough import FastPathFailed, output_connections
 
-    _check_compression(kind, compression)
+    compression = check_compression(kind, compression)
     path = Path(path)
     plan = output_connections(source, kind)
     payloads: list[Payload] = []
@@ -354,12 +421,10 @@ def write_copy(source: CopySource, path: Path, kind: str, compression: str = "no
                 with _ros1_writer(path, compression) as writer:
                     _copy_into(writer, source, plan, payloads, store, fast, result)
             else:
-                def write(bag: Path, fast: bool = fast, result: CopyResult = result) -> None:
-                    with _ros2_writer(bag, kind, compression) as writer:
-                        store_crcs(writer)
-                        _copy_into(writer, source, plan, payloads, store, fast, result)
+                def fill(writer: Any, fast: bool = fast, result: CopyResult = result) -> None:
+                    _copy_into(writer, source, plan, payloads, store, fast, result)
 
-                _ros2_storage(path, write)
+                ros2_file(path, kind, compression, fill)
             return result
         except FastPathFailed:
             if path.exists():

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..display import Displayed
 from ..door.estimation import DoorEstimate
 from ..errors import BadInput, InvalidParameter, NotConverged
 from ..options import Option, check_fields, field_options, option
@@ -99,8 +100,8 @@ class PlannerSettings:
         return math.radians(self.open_angle_deg)
 
 
-@dataclass(frozen=True, eq=False)
-class BasePath:
+@dataclass(frozen=True, eq=False, repr=False)
+class BasePath(Displayed):
     """A planned base path in the door frame {G} (``mrrtool.door`` conventions).
 
     Samples (uniform ``dt``, the last step shorter so the path ends at the goal): ``t`` s,

@@ -8,11 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InvalidParameter
 from . import new_figure
 
 
 def plot_detection(det, zoom_s: float = 0.15):
     """Figure with one row per joint and three panels (a, b, c); returns the Figure."""
+    if any(j.history is None for j in det.joints):  # before any figure is made
+        raise InvalidParameter("det", "this detection kept no per-sample series to plot; detect with "
+                               "mrrtool.detect_faults(log, history=True)")
     nj = len(det.joints)
     fig, axes = new_figure(nj, 3, size=(14.0, 3.2 * nj))
     t = det.t

@@ -93,7 +93,7 @@ def test_ros2_copy_between_mcap_and_db3_is_byte_exact(jackal, tmp_path):
 
 
 def test_mcap_with_zstd_chunks_reads_back_exactly(tmp_path):
-    src = "data/samples/formats/fault-free-excerpt.mcap"
+    src = "mrrtool/samples/formats/fault-free-excerpt.mcap"
     out = tmp_path / "z.mcap"
     convert(src, out)
     assert b"zstd" in out.read_bytes()

@@ -15,7 +15,7 @@ from property.budget import examples
 
 from mrrtool.cli import cli
 
-LOG = str(Path(__file__).resolve().parents[2] / "data" / "samples" / "formats" / "fault-free-excerpt.csv")
+LOG = str(Path(__file__).resolve().parents[2] / "mrrtool" / "samples" / "formats" / "fault-free-excerpt.csv")
 # id -> (command line before the option, option, how the drawn text becomes the option's value)
 CASES = {
     "detect-faults --alpha": (["detect-faults", LOG], "--alpha", "{}"),

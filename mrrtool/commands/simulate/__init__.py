@@ -2,12 +2,13 @@
 
 Each module in this package that defines ``command`` is one scenario (``fault_experiment.py`` →
 ``simulate fault-experiment``), made by ``@scenario_command(NAME)`` from the scenario's library
-options (``mrrtool.experiments.scenarios``) plus -o and --format, and finishing with
-``write_simulated(log, out, fmt)``.
+options (``mrrtool.experiments.scenarios``) plus -o, --format and --compression (kept in the
+click context for ``write_simulated``), and finishing with ``write_simulated(log, out, fmt)``.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 import pkgutil
 from collections.abc import Callable
@@ -15,15 +16,16 @@ from collections.abc import Callable
 import click
 
 from ...experiments.scenarios import scenario_options
-from ...io import write_log
+from ...io import write_format, write_log
 from ...log import JointLog
 from ...sim.scenarios import shared_options
 from .._base import Command
 from .._common import info, warn
 from .._options import library_options
-from .._types import OutputFile
+from .._types import COMPRESSION, OutputFile
 
 _SHARED = {o.name for o in shared_options("", None)}
+_COMPRESSION = "mrrtool.simulate.compression"  # where the command's --compression waits for write_simulated
 
 
 class ScenarioGroup(click.Group):
@@ -56,22 +58,34 @@ def scenario_command(scenario: str, *extra: Callable, flags: dict[str, str] | No
         click.option("-o", "--out", type=OutputFile(), required=True, metavar="LOG",
                      help="Output log (.csv, .bag, .mcap, .db3)."),
         click.option("--format", "fmt", default=None, help="Output format when the extension does not tell."),
+        click.option("--compression", type=COMPRESSION, default=None,
+                     help="Chunk compression of a ROS output [default: zstd in .mcap, none in .bag]."),
         library_options([o for o in table if o.name not in _SHARED]),
         *extra,
     ]
 
     def decorate(func):
+        @functools.wraps(func)
+        def run(*args, compression=None, **kwargs):  # --compression is write_simulated's
+            if compression is not None:  # refused before simulating when the format has no such chunks
+                from ...io.writers import check_compression
+
+                check_compression(write_format(kwargs["out"], kwargs["fmt"]), compression)
+            click.get_current_context().meta[_COMPRESSION] = compression
+            return func(*args, **kwargs)
+
         for decorator in reversed(decorators):
-            func = decorator(func)
-        return click.command(scenario, cls=Command, flags=flags)(func)
+            run = decorator(run)
+        return click.command(scenario, cls=Command, flags=flags)(run)
 
     return decorate
 
 
 def write_simulated(log: JointLog, out: str, fmt: str | None = None) -> int:
-    """Warn the scenario's notes, write the simulated log and say what was written."""
+    """Warn the scenario's notes, write the simulated log (with the command's --compression) and
+    say what was written."""
     for note in log.meta.get("notes", []):
         warn(note)
-    path = write_log(log, out, fmt)
+    path = write_log(log, out, fmt, compression=click.get_current_context().meta.get(_COMPRESSION))
     info(f"wrote {path}: {log.n_samples} samples, {log.duration:.2f} s, joints {', '.join(log.joint_names)}")
     return 0
