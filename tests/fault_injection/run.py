@@ -728,7 +728,7 @@ def cases() -> list[Case]:
                   run=signalled(["simulate", "fault-experiment", "--duration", "600", "-o", "big.mcap"], signal.SIGTERM,
                                 3.0, limit_s=30.0), check=check_no_output("big.mcap")))
     c.append(Case("SIGTERM to a batch acts within 5 s", "signals", [], (143,),
-                  run=signalled(["batch", "detect-faults", *["log.mcap"] * 8, "-j", "2"], signal.SIGTERM, 4.0,
+                  run=signalled(["batch", "detect-faults", *["log.mcap"] * 200, "-j", "2"], signal.SIGTERM, 4.0,
                                 prepare=lambda f: copy_excerpt(f, "mcap") and None, limit_s=5.0)))
     c.append(Case("two writers of one CSV", "races", [], (0,), run=concurrent_writers(12), check=check_concurrent))
     c.append(Case("--follow: truncated and regrown between polls", "follow", [], (0,), run=follow_truncation,
