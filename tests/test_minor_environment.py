@@ -52,8 +52,10 @@ def test_a_truncated_line_of_batch_results_is_skipped_with_a_warning(tmp_path):
                                  "--json"])
     assert result.exit_code == 0, result.output
     warning = [line for line in result.stderr.splitlines() if "warning" in line]
-    assert warning == [f"mrrtool: warning: {tmp_path / 'n.jsonl'}: line 2, column 198: not a JSON record "
-                       "(Unterminated string starting at; cut short?); skipped"], result.stderr
+    with pytest.raises(json.JSONDecodeError) as cut:  # where the cut line stops being JSON (its paths' lengths vary)
+        json.loads(lines[1][:200])
+    assert warning == [f"mrrtool: warning: {tmp_path / 'n.jsonl'}: line 2, column {cut.value.colno}: not a JSON record "
+                       f"({cut.value.msg}; cut short?); skipped"], result.stderr
     report = json.loads(result.stdout)
     assert len(report["sections"]) == 2
 

@@ -29,8 +29,8 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import shutil
-import tempfile
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -326,9 +326,11 @@ def store_summary_crc(path: Path) -> int | None:
 def _ros2_storage(path: Path, write: Callable[[Path], None]) -> None:
     """Run ``write(folder)`` (a rosbag2 writer into ``folder``), move its one storage file to
     ``path`` and, for an MCAP file, store its summary CRC."""
-    folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    # named before it is made, so a signal at any moment (even inside mkdir) finds it in the clean-up
+    folder = path.parent / f".{path.name}.{secrets.token_hex(4)}"
     bag = folder / "bag"
     try:
+        folder.mkdir()
         write(bag)
         files = [p for p in bag.iterdir() if p.suffix in (".mcap", ".db3")]
         if len(files) != 1:
