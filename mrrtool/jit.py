@@ -10,21 +10,24 @@
   the kernel).
 - When no such folder can be created or written, the kernels are compiled on every run instead of
   failing (numba would stop with "cannot cache function ...: no locator available").
-- The first compilation of a run is announced on stderr in one line, with its usual duration; a
-  caller that compiles ahead (``detect-faults --follow``) announces it itself (``announce``) with
-  the duration measured the last time on this machine (``record_compile``, kept beside the cache).
+- The first compilation of a run is announced on stderr in one line, with the time the same
+  kernels (told by the module of the first one) took to compile the last time on this machine, which
+  every run that compiles records at exit (``record_compile``, kept beside the cache); a caller
+  that compiles ahead (``detect-faults --follow``) announces it itself (``announce``).
 
 Only the modules that hold kernels import this module (it imports numba).
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import os
 import sys
 import tempfile
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -35,9 +38,6 @@ from . import __version__
 
 numba_config: Any = config  # numba's settings module has no type information
 
-#: measured on a 2-core machine: compiling every kernel of one command, cold
-FIRST_COMPILE_NOTE = "compiling the numerical kernels (first run only, usually 5-15 s)"
-NO_CACHE_NOTE = "compiling the numerical kernels (no writable cache folder: on every run, usually 5-15 s)"
 
 
 def _source_fingerprint() -> str:
@@ -95,7 +95,9 @@ def record_compile(what: str, seconds: float) -> None:
     try:
         times = json.loads(path.read_text()) if path.exists() else {}
         times[what] = round(seconds, 1)
-        path.write_text(json.dumps(times))
+        fresh = path.with_name(f".{path.name}.{os.getpid()}")  # replaced whole: readers never see half
+        fresh.write_text(json.dumps(times))
+        os.replace(fresh, path)
     except (OSError, ValueError, TypeError, AttributeError):
         pass
 
@@ -103,12 +105,8 @@ def record_compile(what: str, seconds: float) -> None:
 def announce(what: str, usual_s: float) -> None:
     """Say on stderr, once per process, that the kernels of ``what`` compile now, and for about how
     long: the last measured time on this machine, else ``usual_s``."""
-    path = _times_file()
-    try:
-        last = json.loads(path.read_text()).get(what) if path is not None and path.exists() else None
-    except (OSError, ValueError, AttributeError):
-        last = None
-    how_long = f"took {last:g} s last time on this machine" if isinstance(last, int | float) else f"about {usual_s:g} s"
+    last = last_compile(what)
+    how_long = f"took {last:g} s last time on this machine" if last is not None else f"about {usual_s:g} s"
     where = "first run only" if CACHE_FOLDER is not None else "no writable cache folder: on every run"
     _CompileNotice.say(f"compiling the numerical kernels of {what} ({where}; {how_long})")
 
@@ -134,17 +132,57 @@ def njit(*args, cache: bool = True, **options):
     return decorate
 
 
+def last_compile(what: str) -> float | None:
+    """Seconds compiling ``what`` took the last time on this machine (``record_compile``), if known."""
+    path = _times_file()
+    try:
+        last = json.loads(path.read_text()).get(what) if path is not None and path.exists() else None
+    except (OSError, ValueError, AttributeError):
+        return None
+    return float(last) if isinstance(last, int | float) else None
+
+
 class _CompileNotice(event.Listener):
-    """Says once per process, before the first of mrrtool's kernels compiles, that it does."""
+    """Says once per process, before the first of mrrtool's kernels compiles, that it does (with the
+    time those kernels took last time), and adds up the time spent compiling them, recorded at exit
+    under the module of that first kernel."""
 
     announced = False
+    what: str | None = None  # the module of the first mrrtool kernel compiled in this process
+    depth = 0  # compilations in progress (a kernel compiles its callees inside its own)
+    started = 0.0
+    seconds = 0.0
 
     def on_start(self, event_):
         dispatcher = event_.data.get("dispatcher")
         module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
         if not module.startswith(__package__ + "."):
             return
-        self.say(FIRST_COMPILE_NOTE if CACHE_FOLDER is not None else NO_CACHE_NOTE)
+        cls = type(self)
+        if cls.depth == 0:
+            cls.started = time.perf_counter()
+        cls.depth += 1
+        if cls.what is None:
+            cls.what = module
+            atexit.register(cls.record)
+            last = last_compile(module)
+            how_long = f"took {last:g} s last time on this machine" if last is not None else "a few seconds"
+            where = "first run only" if CACHE_FOLDER is not None else "no writable cache folder: on every run"
+            self.say(f"compiling the numerical kernels ({where}; {how_long})")
+
+    def on_end(self, event_):
+        dispatcher = event_.data.get("dispatcher")
+        module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
+        cls = type(self)
+        if module.startswith(__package__ + ".") and cls.depth:
+            cls.depth -= 1
+            if cls.depth == 0:
+                cls.seconds += time.perf_counter() - cls.started
+
+    @classmethod
+    def record(cls) -> None:
+        if cls.what is not None and cls.seconds > 0:
+            record_compile(cls.what, cls.seconds)
 
     @classmethod
     def say(cls, note: str) -> None:
@@ -155,9 +193,6 @@ class _CompileNotice(event.Listener):
             print(f"mrrtool: {note}", file=sys.stderr, flush=True)
         except (OSError, ValueError):  # stderr closed: the note is not worth failing for
             pass
-
-    def on_end(self, event_):
-        pass
 
 
 event.register("numba:compile", _CompileNotice())

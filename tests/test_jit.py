@@ -3,6 +3,7 @@ compiles on every run, never fails and never writes next to the sources."""
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import stat
@@ -70,11 +71,20 @@ def test_cache_goes_to_the_user_cache_folder(tmp_path):
     first = _run(root, XDG_CACHE_HOME=str(cache), HOME=str(tmp_path))
     second = _run(root, XDG_CACHE_HOME=str(cache), HOME=str(tmp_path))
     assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
-    assert "compiling the numerical kernels (first run only" in first.stderr
+    assert "compiling the numerical kernels (first run only; a few seconds)" in first.stderr
     assert "compiling" not in second.stderr  # loaded from the cache
     assert first.stdout == second.stdout
     assert list((cache / "mrrtool" / "numba").rglob("*.nbi"))
     assert _files(root) == before
+    # the time that compile took is kept, and said when the kernels compile again
+    recorded = json.loads((cache / "mrrtool" / "numba" / "compile-seconds.json").read_text())
+    assert recorded.keys() == {"mrrtool.faults.thresholds"} and recorded["mrrtool.faults.thresholds"] > 0
+    for compiled in (cache / "mrrtool" / "numba").rglob("*.nb[ic]"):
+        compiled.unlink()
+    third = _run(root, XDG_CACHE_HOME=str(cache), HOME=str(tmp_path))
+    assert third.returncode == 0, third.stderr
+    assert (f"compiling the numerical kernels (first run only; took {recorded['mrrtool.faults.thresholds']:g} s "
+            "last time on this machine)") in third.stderr
 
 
 
