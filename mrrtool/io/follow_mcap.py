@@ -79,26 +79,46 @@ class _Cursor:
         return self.bytes_(self.take("I")).decode("utf-8", errors="replace")
 
 
-class McapRecords:
-    """The channels and messages of a growing MCAP file (module docstring)."""
+class _GrowingRecords:
+    """What the two followers share: the file, the read position past its magic, closed or not."""
+
+    MAGIC = b""
+    NOT_IT = ""  # what the refusal says when the file does not start with ``MAGIC``
 
     def __init__(self, file: GrowingFile):
         self.file = file
         self.pos = 0
         self.closed = False
+        self.batches: dict[Any, Messages] = {}
+
+    def _past_magic(self, size: int) -> bool:
+        """Whether the read position is past the file's magic (checked once it has landed)."""
+        if self.pos == 0:
+            if size < len(self.MAGIC):
+                return False
+            if self.file.read_at(0, len(self.MAGIC)) != self.MAGIC:
+                raise BadInput(f"{self.file.path}: {self.NOT_IT}")
+            self.pos = len(self.MAGIC)
+        return True
+
+
+class McapRecords(_GrowingRecords):
+    """The channels and messages of a growing MCAP file (module docstring)."""
+
+    MAGIC = MCAP_MAGIC
+    NOT_IT = "not an MCAP file (no MCAP magic)"
+
+    def __init__(self, file: GrowingFile):
+        super().__init__(file)
         self.schemas: dict[int, tuple[str, str, str]] = {}  # id -> (name, encoding, definition)
 
     def poll(self) -> list[Channel | Messages]:
         """What the file gained since the last call (complete records only)."""
         out: list[Channel | Messages] = []
-        self.batches: dict[Any, Messages] = {}
+        self.batches = {}
         size = self.file.size()
-        if self.pos == 0:
-            if size < len(MCAP_MAGIC):
-                return out
-            if self.file.read_at(0, len(MCAP_MAGIC)) != MCAP_MAGIC:
-                raise BadInput(f"{self.file.path}: not an MCAP file (no MCAP magic)")
-            self.pos = len(MCAP_MAGIC)
+        if not self._past_magic(size):
+            return out
         while not self.closed and self.pos + 9 <= size:
             op, length = struct.unpack("<BQ", self.file.read_at(self.pos, 9))
             if length > MAX_RECORD:
@@ -159,26 +179,23 @@ def _fields(header: bytes) -> dict[str, bytes]:
     return out
 
 
-class BagRecords:
+class BagRecords(_GrowingRecords):
     """The connections and messages of a ROS1 bag (v2.0) being recorded (module docstring)."""
 
+    MAGIC = BAG_MAGIC
+    NOT_IT = "not a ROS1 bag v2.0 (no #ROSBAG V2.0 line)"
+
     def __init__(self, file: GrowingFile):
-        self.file = file
-        self.pos = 0
-        self.closed = False
+        super().__init__(file)
         self.decoders: dict[int, Callable[[bytes], Any] | None] = {}
 
     def poll(self) -> list[Channel | Messages]:
         """What the file gained since the last call (complete records and chunks only)."""
         out: list[Channel | Messages] = []
-        self.batches: dict[Any, Messages] = {}
+        self.batches = {}
         size = self.file.size()
-        if self.pos == 0:
-            if size < len(BAG_MAGIC):
-                return out
-            if self.file.read_at(0, len(BAG_MAGIC)) != BAG_MAGIC:
-                raise BadInput(f"{self.file.path}: not a ROS1 bag v2.0 (no #ROSBAG V2.0 line)")
-            self.pos = len(BAG_MAGIC)
+        if not self._past_magic(size):
+            return out
         while not self.closed and self.pos + 4 <= size:
             record = self._complete(self.pos, size)
             if record is None:

@@ -25,3 +25,15 @@ def robot():
 @pytest.fixture(scope="session")
 def simlog():
     return sim
+
+
+def until_idle(items) -> list:
+    """What a follower yields until it first reports ``Idle`` (everything there is so far)."""
+    from mrrtool.io.follow import Idle
+
+    out = []
+    for item in items:
+        if isinstance(item, Idle):
+            return out
+        out.append(item)
+    return out

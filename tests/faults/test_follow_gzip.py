@@ -6,16 +6,9 @@ import gzip
 
 import numpy as np
 
-from mrrtool.io.follow import Header, Idle, Rows, follow_rows
+from mrrtool.io.follow import Header, Rows, follow_rows
 
-
-def samples(it) -> list:
-    out = []
-    for item in it:
-        if isinstance(item, Idle):
-            return out
-        out.append(item)
-    return out
+from .conftest import until_idle
 
 
 def test_growing_gzip_csv(tmp_path):
@@ -27,12 +20,12 @@ def test_growing_gzip_csv(tmp_path):
     gz.flush()  # a sync flush: what is written so far decompresses
     raw.flush()
     it = follow_rows(str(path), poll_s=0.01)
-    first = samples(it)
+    first = until_idle(it)
     assert first[0] == Header(("j1",))
     gz.write(("\n".join(rows[1000:]) + "\n").encode())
     gz.close()
     raw.close()
-    got = first[1:] + samples(it)
+    got = first[1:] + until_idle(it)
     blocks = [b for b in got if isinstance(b, Rows)]
     assert len(blocks) == len(got)
     t = np.concatenate([b.t for b in blocks])

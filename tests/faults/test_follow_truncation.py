@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import os
 
-from mrrtool.io.follow import Idle, Reopened, follow_lines
+from mrrtool.io.follow import Reopened, follow_lines
+
+from .conftest import until_idle
 
 
 def recording(tag: str, rows: int) -> list[str]:
@@ -19,15 +21,6 @@ def recording(tag: str, rows: int) -> list[str]:
 def write(path, lines):
     with open(path, "w") as f:  # truncates in place: same inode
         f.write("\n".join(lines) + "\n")
-
-
-def until_idle(it) -> list:
-    out = []
-    for item in it:
-        if isinstance(item, Idle):
-            return out
-        out.append(item)
-    return out
 
 
 def test_rewritten_past_the_read_offset_between_polls(tmp_path):
