@@ -7,7 +7,9 @@ MCAP's messages, as ``ros2 bag record`` leaves it, with rosbags' writer), and ea
 fresh subprocess. Printed per
 format (medians of interleaved rounds): wall time, messages (rows) per second, peak RSS of the
 reading process above its RSS after the imports and a small read of the same format, the size of
-the resulting JointLog arrays and the ratio of the two; with ``--before DIR`` (a folder holding an
+the resulting JointLog arrays and the ratio of the two, and the time of the read followed by
+``sha256_of`` of the input (what ``--json`` adds; taken beside the read by the readers that seek,
+``digests.hash_beside``); with ``--before DIR`` (a folder holding an
 older ``mrrtool`` package, e.g. from ``git archive``) the same figures for that code, read in the
 same rounds, and its time as a ratio to this checkout's. Also: rosbags' own per-message
 deserialisation rate on the same MCAP, for comparison, and the read times of the folder and the
@@ -117,6 +119,7 @@ def measure(path: str, warm: str) -> None:
     """Run in a subprocess: read_log once, print JSON figures. ``warm``: a small file of the same
     format read first, so that the modules the reader imports on first use are in the baseline."""
     from mrrtool.io import read_log
+    from mrrtool.results import sha256_of
 
     read_log(warm)
     baseline = _rss()
@@ -125,8 +128,10 @@ def measure(path: str, warm: str) -> None:
     dt = time.perf_counter() - t
     arrays = log.t.nbytes + sum(getattr(log, s).nbytes for s in log.signals)
     peak = _vm_hwm()
-    print(json.dumps({"n": log.n_samples, "seconds": dt, "arrays_bytes": arrays, "peak_rss": peak, "baseline_rss": baseline,
-                      "signals": list(log.signals), "joints": log.n_joints}))
+    sha256_of(path)  # what --json adds: the input's digest (taken during the read where the reader can)
+    hashed = time.perf_counter() - t
+    print(json.dumps({"n": log.n_samples, "seconds": dt, "hashed_seconds": hashed, "arrays_bytes": arrays,
+                      "peak_rss": peak, "baseline_rss": baseline, "signals": list(log.signals), "joints": log.n_joints}))
 
 
 def measure_baseline(path: str, limit: int) -> None:
@@ -178,7 +183,7 @@ def main() -> None:
     print(f"read_log of a {args.n}-message, {JOINTS}-joint JointState recording "
           f"(position, velocity, effort); nproc={os.cpu_count()}, medians of {args.rounds} interleaved rounds")
     print(f"{'format':14} {'code':7} {'seconds':>8} {'k msg/s':>9} {'peak MB':>8} {'arrays MB':>10} "
-          f"{'peak/arrays':>12} {'before/now':>11}")
+          f"{'peak/arrays':>12} {'before/now':>11} {'+sha256 s':>10}")
     for fmt in paths:
         for key in trees:
             rs = results[fmt, key]
@@ -190,10 +195,11 @@ def main() -> None:
             speedup = ""
             if key == "before":
                 speedup = f"{sec / statistics.median(r['seconds'] for r in results[fmt, 'now']):10.2f}x"
+            hashed = statistics.median(r.get("hashed_seconds", r["seconds"]) for r in rs)
             print(f"{fmt:14} {key:7} {sec:8.2f} {args.n / sec / 1e3:9.0f} {peak / 1e6:8.0f} "
-                  f"{arrays / 1e6:10.0f} {peak / arrays:12.2f} {speedup:>11}")
+                  f"{arrays / 1e6:10.0f} {peak / arrays:12.2f} {speedup:>11} {hashed:10.2f}")
     print("peak MB: peak RSS of the reading process minus its RSS before the read (after the imports and "
-          "a 1000-message read of the same format)")
+          "a 1000-message read of the same format); +sha256 s: the read and then sha256_of the input, as --json does")
     # each ratio from one round's pair of reads, then the median; ros2-mcap-raw is the folder's own
     # (uncompressed) .mcap read as a bare file, ros2-mcap the zstd-chunked one write_log makes
     for fmt in ("ros2-dir", "ros2-db3"):

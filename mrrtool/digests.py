@@ -3,8 +3,12 @@
 A result names each input with its sha256 (``results.envelope``). A reader that reads a file from
 its first byte to its last in order reads it through a ``HashingFile``: the bytes are hashed as
 they go by, and at the end of the file the digest is remembered for that file (its device, inode,
-size and modification time). ``sha256_of`` returns a remembered digest while the file is unchanged
-(same identity) and otherwise reads the file, so the value is always the sha256 of the bytes.
+size and modification time). A reader that seeks (MCAP, ROS1 bag, ``.db3``, a rosbag2 folder) has
+the file hashed beside the read instead, in a thread (``hash_beside``; hashlib and file reads
+release the GIL, so the hash takes the other core while the read goes on). ``sha256_of`` returns a
+remembered digest while the file is unchanged (same identity; a folder: the same files with the
+same identities), waits for one being taken, and otherwise reads the file, so the value is always
+the sha256 of the bytes.
 """
 
 from __future__ import annotations
@@ -12,11 +16,26 @@ from __future__ import annotations
 import hashlib
 import io
 import os
+import threading
 from collections import OrderedDict
+from collections.abc import Hashable
 from pathlib import Path
 
 KEPT = 64  # digests remembered (the most recent files read)
-_KNOWN: OrderedDict[tuple[int, int, int, int], str] = OrderedDict()
+BLOCK = 1 << 20  # bytes hashed per read
+_KNOWN: OrderedDict[Hashable, str] = OrderedDict()
+_PENDING: dict[Hashable, threading.Thread] = {}
+_LOCK = threading.Lock()
+
+
+def _after_fork() -> None:
+    """In a forked child: no hashing thread runs there, and the lock may have been held at the fork."""
+    global _LOCK
+    _LOCK = threading.Lock()
+    _PENDING.clear()
+
+
+os.register_at_fork(after_in_child=_after_fork)
 
 
 def _identity(st: os.stat_result) -> tuple[int, int, int, int]:
@@ -103,32 +122,93 @@ class HashingWriter(io.RawIOBase):
         return self._hash.hexdigest()
 
 
-def remember(identity: tuple[int, int, int, int], digest: str) -> None:
-    """Keep ``digest`` as the sha256 of the file of ``identity`` (device, inode, size, mtime ns)."""
-    _KNOWN[identity] = digest
-    _KNOWN.move_to_end(identity)
-    while len(_KNOWN) > KEPT:
-        _KNOWN.popitem(last=False)
+def remember(identity: Hashable, digest: str) -> None:
+    """Keep ``digest`` as the sha256 of the file of ``identity`` (device, inode, size, mtime ns;
+    of a folder, its files' names and identities: ``_key``)."""
+    with _LOCK:
+        _KNOWN[identity] = digest
+        _KNOWN.move_to_end(identity)
+        while len(_KNOWN) > KEPT:
+            _KNOWN.popitem(last=False)
+
+
+def _files(p: Path) -> list[Path]:
+    """The files whose bytes make a path's digest: the file, or a folder's files in name order."""
+    return sorted(f for f in p.rglob("*") if f.is_file()) if p.is_dir() else [p]
+
+
+def _key(p: Path) -> Hashable | None:
+    """What a digest of ``p`` is remembered by: a file's identity, a folder's files' names and
+    identities; None when ``p`` is neither or cannot be read."""
+    try:
+        if p.is_file():
+            return _identity(p.stat())
+        if p.is_dir():
+            return tuple((str(f.relative_to(p)), *_identity(f.stat())) for f in _files(p))
+    except OSError:
+        pass
+    return None
+
+
+def _hash(p: Path) -> str | None:
+    """The sha256 of the bytes of ``p`` (a folder: its files' bytes in name order); None if unreadable."""
+    digest = hashlib.sha256()
+    block = bytearray(BLOCK)
+    view = memoryview(block)
+    try:
+        for f in _files(p):
+            with open(f, "rb", buffering=0) as fh:
+                while n := fh.readinto(block):
+                    digest.update(view[:n])
+    except OSError:
+        return None
+    return digest.hexdigest()
+
+
+def hash_beside(path: str | Path) -> None:
+    """Start taking the sha256 of ``path`` (a file, or a folder's files) in a thread, for
+    ``sha256_of``; nothing when it is remembered or being taken already."""
+    p = Path(path)
+    key = _key(p)
+    if key is None:
+        return
+    with _LOCK:
+        if key in _KNOWN or key in _PENDING:
+            return
+        thread = _PENDING[key] = threading.Thread(target=_take, args=(p, key), name="mrrtool-sha256", daemon=True)
+    thread.start()
+
+
+def _take(p: Path, key: Hashable) -> None:
+    """Hash ``p`` and remember the digest if ``p`` still has the identity ``key`` it had before
+    (on any failure nothing is remembered, and ``sha256_of`` hashes the file itself)."""
+    try:
+        digest = _hash(p)
+        if digest is not None and _key(p) == key:
+            remember(key, digest)
+    except Exception:  # a thread's error would print a traceback; sha256_of hashes the file itself
+        pass
+    finally:
+        with _LOCK:
+            _PENDING.pop(key, None)
 
 
 def sha256_of(path: str | Path) -> str | None:
     """sha256 of a file (remembered from its read when unchanged since), or of a folder's files
     in name order (ROS2 bags); None if absent or unreadable."""
     p = Path(path)
-    if p.is_file():
-        try:
-            known = _KNOWN.get(_identity(p.stat()))
-        except OSError:
-            return None
-        if known is not None:
-            return known
-    files = sorted(f for f in p.rglob("*") if f.is_file()) if p.is_dir() else [p]
-    digest = hashlib.sha256()
-    try:
-        for f in files:
-            with open(f, "rb") as fh:
-                for block in iter(lambda: fh.read(1 << 20), b""):
-                    digest.update(block)
-    except OSError:
-        return None
-    return digest.hexdigest()
+    key = _key(p)
+    if key is None:  # absent, or neither a file nor a folder
+        return _hash(p)
+    with _LOCK:
+        known, pending = _KNOWN.get(key), _PENDING.get(key)
+    if known is None and pending is not None:
+        pending.join()
+        with _LOCK:
+            known = _KNOWN.get(key)
+    if known is not None:
+        return known
+    digest = _hash(p)
+    if digest is not None and _key(p) == key:
+        remember(key, digest)
+    return digest

@@ -14,7 +14,8 @@ How a log travels (``read_log``)::
 A ``Container`` (``container.py``) lists a file's topics and yields raw message batches per
 topic: ``ros1bag.py`` (our ROS1 index reader), ``rosbags_container.py`` (rosbags' readers, for
 rosbag2 and as the ROS1 fallback) with ``mcap_chunks.py`` (message bytes straight from MCAP
-chunks); ``thirdparty.py`` has the batch size and the errors of the libraries under them.
+chunks) and ``db3_pages.py`` (from sqlite3 pages); ``thirdparty.py`` has the batch size and the
+errors of the libraries under them.
 ``read_container`` decodes JointState topics column-wise (``codec.py``) and other topics
 through rosbags' type stores (``typestore.py``); ``signals.py`` turns the decoded messages into
 signals, for the JSON MCAP reader too. Transforms: ``tf.py`` (the graph and its maths),
@@ -136,8 +137,10 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     mapping = topic_map(signal_topics, robot.topics if robot else None)
     _check_named_columns(named, fmt, path, patterns)
     if fmt == "mcap":
+        from ..digests import hash_beside
         from .mcap_json import read_mcap_json
 
+        hash_beside(path)  # the stream reader tells positions: it cannot read through a HashingFile
         raw = read_mcap_json(Path(path), mapping, robot, progress=progress, profile=chosen, describe=describe)
     else:
         from .ros_read import open_container, read_container

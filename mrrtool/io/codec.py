@@ -132,7 +132,8 @@ class RawBatch:
 
 def _gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
     """``(n, width)`` uint8 rows starting at ``offsets``: a zero-copy strided view when the
-    offsets are evenly spaced (the usual case in a single-topic chunk), else a gathered copy."""
+    offsets are evenly spaced (the usual case in a single-topic chunk), else a copy of the rows
+    (taken from a sliding-window view: a row copied whole, not byte by byte through an index)."""
     n = offsets.size
     if n == 0:
         return np.empty((0, width), dtype=np.uint8)
@@ -144,7 +145,7 @@ def _gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
     if stride >= width and np.all(steps == stride) and first + stride * (n - 1) + width <= buf.size:
         return np.lib.stride_tricks.as_strided(buf[first:], shape=(n, width), strides=(stride, 1),
                                                writeable=False)
-    return buf[offsets[:, None] + np.arange(width)]
+    return np.lib.stride_tricks.sliding_window_view(buf, width)[offsets]
 
 
 def u32_at(buf: np.ndarray, positions: np.ndarray) -> np.ndarray:

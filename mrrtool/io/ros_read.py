@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..digests import hash_beside
 from ..errors import BadInput
 from ..profiles import Profile
 from ..robot import RobotModel
@@ -41,7 +42,9 @@ from .topics import DEFAULT, DEFAULT_TOPICS, FOUND, Source
 
 
 def open_container(path: Path, fmt: str) -> Container:
-    """The open container of a ROS1 or ROS2 log (``BadInput`` if it cannot be opened)."""
+    """The open container of a ROS1 or ROS2 log (``BadInput`` if it cannot be opened); its
+    sha256 is taken beside the read (``digests.hash_beside``: these readers seek)."""
+    hash_beside(path)
     if fmt == "ros1":
         from .ros1bag import open_ros1
 

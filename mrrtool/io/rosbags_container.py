@@ -6,8 +6,9 @@ straight from the files (of whole-file compressed ones, from rosbags' inflated c
 rosbag2 compressed one by one are inflated by ``container.inflate``), in the order they were
 written, never re-sorted by time: MCAP chunks through their message indexes (``mcap_chunks.py``;
 without usable indexes with the mcap stream reader), sqlite3 rows in bulk per topic in row order
-(``db3_batches``). Only a ROS1 bag goes through rosbags' raw message iterator (in log-time order:
-a clock that stepped back cannot be seen there, which ``notes`` says).
+(``db3_batches``: from the file's pages, ``db3_pages.py``, else in SQL queries). Only a ROS1 bag
+goes through rosbags' raw message iterator (in log-time order: a clock that stepped back cannot
+be seen there, which ``notes`` says).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from rosbags.rosbag1 import ReaderError as Ros1ReaderError
 from rosbags.rosbag2 import ReaderError as Ros2ReaderError
 
 from ..errors import BadInput
-from . import mcap_chunks
+from . import db3_pages, mcap_chunks
 from .codec import RawBatch
 from .container import ContainerBase, FastPathFailed, TopicInfo, inflate
 from .errors import FormatError, one_line
@@ -72,38 +73,74 @@ def read_only(path: Path) -> sqlite3.Connection:
 
 def db3_batches(path: Path, topic: str, msgtype: str) -> Iterator[RawBatch]:
     """Raw messages of ``topic`` (of type ``msgtype``) from a rosbag2 sqlite3 file, in row order
-    (the order they were written), one batch per ``DB3_ROWS`` row ids.
+    (the order they were written).
+
+    Read from the file's pages (``db3_pages``) where they hold the plain rosbag2 table, else, and
+    from the first row they do not, with sqlite (``sql_batches``).
+    """
+    con = read_only(path)
+    try:
+        ids = [int(i) for (i,) in con.execute("SELECT id FROM topics WHERE name = ? AND type = ?", (topic, msgtype))]
+        # two queries: one min() or max() is a b-tree lookup, both in one query a scan
+        lo, hi = (con.execute(f"SELECT {f}(id) FROM messages").fetchone()[0] for f in ("min", "max"))
+        if not ids or lo is None:
+            return
+        if con.execute("PRAGMA encoding").fetchone()[0] != "UTF-8":
+            raise BadInput(f"{path}: text encoding {con.execute('PRAGMA encoding').fetchone()[0]}, not rosbag2's UTF-8")
+        start, root = int(lo), _plain_table(con, path)
+        if root is not None:
+            try:
+                for last, batch in db3_pages.page_batches(path, root, ids):
+                    start = last + 1
+                    if batch.size:
+                        yield batch
+                return
+            except db3_pages.Unusual:
+                pass  # the rest through sqlite, which reads it or says what is wrong
+        yield from sql_batches(con, path, topic, ids, start, int(hi))
+    finally:
+        con.close()
+
+
+def _plain_table(con: sqlite3.Connection, path: Path) -> int | None:
+    """The root page of the ``messages`` table when it is rosbag2's plain rowid table and the file
+    alone holds it (no WAL with pages in it), else None."""
+    wal = path.with_name(path.name + "-wal")
+    if wal.exists() and wal.stat().st_size:
+        return None
+    columns = [(name, kind.upper(), pk) for _, name, kind, _, _, pk in con.execute("PRAGMA table_info(messages)")]
+    if columns != [("id", "INTEGER", 1), ("topic_id", "INTEGER", 0), ("timestamp", "INTEGER", 0), ("data", "BLOB", 0)]:
+        return None
+    row = con.execute("SELECT rootpage, sql FROM sqlite_master WHERE type = 'table' AND name = 'messages'").fetchone()
+    return None if row is None or "WITHOUT ROWID" in str(row[1]).upper() else int(row[0])
+
+
+def sql_batches(con: sqlite3.Connection, path: Path, topic: str, ids: list[int], start: int, end: int
+                ) -> Iterator[RawBatch]:
+    """Raw messages of the topic ``ids`` in rows ``start..end``, one batch per ``DB3_ROWS`` row ids.
 
     Each batch is one query over a range of row ids (scanned in id order) whose aggregate
     concatenates the rows' data, stamps and lengths in SQLite itself (``group_concat``: bytes as
     they are in a UTF-8 database, rosbag2's), so no Python object is made per message; a row
     whose data is not a blob, or whose timestamp is not an integer, is ``BadInput``.
     """
-    con = read_only(path)
-    try:
-        ids = [int(i) for (i,) in con.execute("SELECT id FROM topics WHERE name = ? AND type = ?", (topic, msgtype))]
-        lo, hi = con.execute("SELECT min(id), max(id) FROM messages").fetchone()
-        if not ids or lo is None:
-            return
-        if con.execute("PRAGMA encoding").fetchone()[0] != "UTF-8":
-            raise BadInput(f"{path}: text encoding {con.execute('PRAGMA encoding').fetchone()[0]}, not rosbag2's UTF-8")
-        query = ("SELECT CAST(group_concat(data, x'') AS BLOB), group_concat(timestamp), group_concat(length(data)), "
-                 "count(*), sum(typeof(data) != 'blob') FROM (SELECT timestamp, data FROM messages "
-                 f"WHERE id BETWEEN ? AND ? AND topic_id IN ({','.join('?' * len(ids))}) ORDER BY id)")
-        for start in range(int(lo), int(hi) + 1, DB3_ROWS):
-            data, stamps, sizes, count, odd = con.execute(query, (start, start + DB3_ROWS - 1, *ids)).fetchone()
-            if not count:
-                continue
+    query = ("SELECT CAST(group_concat(data, x'') AS BLOB), group_concat(timestamp), group_concat(length(data)), "
+             "count(*), sum(typeof(data) != 'blob' OR typeof(timestamp) != 'integer') FROM (SELECT timestamp, data FROM messages "
+             f"WHERE id BETWEEN ? AND ? AND topic_id IN ({','.join('?' * len(ids))}) ORDER BY id)")
+    for first in range(start, end + 1, DB3_ROWS):
+        data, stamps, sizes, count, odd = con.execute(query, (first, first + DB3_ROWS - 1, *ids)).fetchone()
+        if not count:
+            continue
+        lengths = log_ns = np.zeros(0, dtype=np.int64)
+        if not odd:  # np.fromstring reads the lists only when every value is an integer
             lengths = np.fromstring(sizes or "", dtype=np.int64, sep=",")
             log_ns = np.fromstring(stamps or "", dtype=np.int64, sep=",")
-            if odd or lengths.size != count or log_ns.size != count or int(lengths.sum()) != len(data or b""):
-                raise BadInput(f"{path}: {topic}: rows {start}..{start + DB3_ROWS - 1} hold messages that are not blobs "
-                               "or timestamps that are not integers (corrupt storage)")
-            offsets = np.zeros(count, dtype=np.int64)
-            np.cumsum(lengths[:-1], out=offsets[1:])
-            yield RawBatch(np.frombuffer(data, dtype=np.uint8), offsets, lengths, log_ns)
-    finally:
-        con.close()
+        if odd or lengths.size != count or log_ns.size != count or int(lengths.sum()) != len(data or b""):
+            raise BadInput(f"{path}: {topic}: rows {first}..{first + DB3_ROWS - 1} hold messages that are not blobs "
+                           "or timestamps that are not integers (corrupt storage)")
+        offsets = np.zeros(count, dtype=np.int64)
+        np.cumsum(lengths[:-1], out=offsets[1:])
+        yield RawBatch(np.frombuffer(data, dtype=np.uint8), offsets, lengths, log_ns)
 
 
 def total_rows(path: Path) -> int:

@@ -134,3 +134,55 @@ def test_ros1_bag_reads_back_exactly_what_was_written(msgs, chunk_size):
 def test_db3_reads_back_exactly_what_was_written(msgs):
     with tempfile.TemporaryDirectory() as d:
         check(write_db3(Path(d) / "p.db3", msgs), msgs)
+
+
+
+ROSBAG2_TABLES = ("CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL, "
+                  "serialization_format TEXT NOT NULL, offered_qos_profiles TEXT NOT NULL);"
+                  "CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, "
+                  "timestamp INTEGER NOT NULL, data BLOB NOT NULL);"
+                  "CREATE INDEX timestamp_idx ON messages (timestamp ASC);")
+rows = st.lists(st.tuples(st.integers(1, 3), st.integers(-(2**63), 2**63 - 1), st.binary(max_size=300)), max_size=400)
+spilled = st.none() | st.tuples(st.integers(0, 399), st.integers(1000, 70000))  # (row, bytes) of a large message
+
+
+@given(rows, spilled, st.sampled_from([512, 1024, 4096, 65536]), st.sets(st.integers(1, 400)))
+@examples(25)
+def test_db3_rows_read_from_the_pages_are_the_rows_sqlite_reads(messages, big, page_size, deleted):
+    """Rows of three topics (any int64 stamp, some rows deleted, sqlite's page sizes from 512 B to
+    64 kB, perhaps one message large enough to spill to overflow pages) read by ``db3_batches``
+    exactly as written, and as sqlite's own queries read them; without a spilled message the
+    pages alone are read (``page_batches`` never gives up)."""
+    import sqlite3
+
+    from mrrtool.io.db3_pages import page_batches
+    from mrrtool.io.rosbags_container import _plain_table, db3_batches, read_only, sql_batches
+
+    if big is not None and big[0] < len(messages):
+        t, ts, _ = messages[big[0]]
+        messages[big[0]] = (t, ts, bytes(range(256)) * (big[1] // 256))
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "p.db3"
+        con = sqlite3.connect(path)
+        con.execute(f"PRAGMA page_size = {page_size}")
+        con.executescript(ROSBAG2_TABLES)
+        con.executemany("INSERT INTO topics VALUES (?, ?, 'std_msgs/msg/String', 'cdr', '')",
+                        [(i, f"/t{i}") for i in (1, 2, 3)])
+        con.executemany("INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)", messages)
+        con.executemany("DELETE FROM messages WHERE id = ?", [(i,) for i in deleted])
+        con.commit()
+        con.close()
+        kept = [m for i, m in enumerate(messages, 1) if i not in deleted]
+        con = read_only(path)
+        try:
+            for tid in (1, 2, 3):
+                def read(batches):
+                    return [(int(b.log_ns[i]), b.message(i)) for b in batches for i in range(b.size)]
+
+                got = read(db3_batches(path, f"/t{tid}", "std_msgs/msg/String"))
+                assert got == [(ts, data) for t, ts, data in kept if t == tid]
+                assert got == read(sql_batches(con, path, f"/t{tid}", [tid], 1, len(messages)))
+                if all(len(data) <= 300 for _, _, data in kept):
+                    assert got == read(b for _, b in page_batches(path, _plain_table(con, path), [tid]))
+        finally:
+            con.close()

@@ -1,0 +1,183 @@
+"""The rows of a rosbag2 ``messages`` table straight from the sqlite3 file's pages.
+
+Through sqlite3 every value of every row becomes a Python object, which is most of a ``.db3``
+read. rosbag2's ``messages`` table is a plain rowid table (``id INTEGER PRIMARY KEY, topic_id,
+timestamp, data``), so ``page_batches`` reads it the way sqlite stores it (the file format:
+https://www.sqlite.org/fileformat2.html): the table b-tree's interior pages give its leaf pages
+in key order; the cells of many leaf pages are parsed at once with numpy, each a payload size,
+the rowid and a record (header size, serial types, then the values); a message's bytes are
+handed over where they lie in the pages read, as ``RawBatch`` offsets.
+
+It reads only what it can read exactly as sqlite would: anything else (a page that is not a
+table b-tree page, a payload spilled to overflow pages, a value that is neither an integer nor
+a blob, rowids out of order, a short file) raises ``Unusual`` before the batch holding it is
+yielded, and the caller reads the rest with sqlite (``rosbags_container.db3_batches``).
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from .codec import RawBatch
+
+BATCH_BYTES = 4 << 20  # leaf pages parsed at once: 4 MB of them (1024 of rosbag2's 4 kB pages)
+LEAF, INTERIOR = 0x0D, 0x05  # table b-tree page types
+_WIDTH = np.array([0, 1, 2, 3, 4, 6, 8, -1, 0, 0], dtype=np.int64)  # bytes of an integer's serial type 0..9
+
+
+class Unusual(Exception):
+    """The file holds something this reader does not read exactly; sqlite can."""
+
+
+def page_batches(path: Path, root: int, topic_ids: list[int]) -> Iterator[tuple[int, RawBatch]]:
+    """``(last rowid read, messages of topic_ids)`` of the rosbag2 ``messages`` table whose
+    b-tree starts at page ``root``, ``BATCH_BYTES`` of leaf pages at a time, in rowid order."""
+    with open(path, "rb") as fh:
+        head = fh.read(100)
+        if len(head) < 100 or head[18] > 2 or head[19] > 2:
+            raise Unusual("not a file format this reader knows")
+        size = int.from_bytes(head[16:18], "big")
+        size = 65536 if size == 1 else size
+        usable = size - head[20]
+        leaves = _leaves(fh, size, usable, root)
+        wanted = np.asarray(topic_ids, dtype=np.int64)
+        last = 0
+        step = max(1, BATCH_BYTES // size)
+        for a in range(0, leaves.size, step):
+            buf = _pages(fh, size, leaves[a : a + step])
+            rowids, batch = _cells(buf, size, usable, wanted)
+            if rowids is not None:
+                if rowids[0] <= last:
+                    raise Unusual("rowids out of order")
+                last = rowids[1]
+            yield last, batch
+
+
+def _leaves(fh: io.BufferedReader, size: int, usable: int, root: int) -> np.ndarray:
+    """Page numbers of the leaves of the table b-tree at ``root``, in key order (level by level:
+    all leaves of a b-tree are at the same depth)."""
+    level = np.array([root], dtype=np.int64)
+    pages = fh.seek(0, 2) // size
+    for _ in range(16):  # deeper than any file of 2^32 pages
+        if level.size > pages or level.min() < 2 or level.max() > pages:
+            raise Unusual("a b-tree pointer outside the file")
+        kind = _pages(fh, size, level[:1])[0]
+        if kind == LEAF:
+            return level
+        if kind != INTERIOR:
+            raise Unusual(f"page {int(level[0])} is not a table b-tree page")
+        children = []
+        for page in level.tolist():
+            p = _pages(fh, size, np.array([page]))
+            if p[0] != INTERIOR:
+                raise Unusual(f"page {page} is not an interior table page")
+            n = int(p[3]) << 8 | int(p[4])
+            if 12 + 2 * n > usable:
+                raise Unusual(f"page {page}: more cells than the page holds")
+            ptr = _u16(p, 12 + 2 * np.arange(n))
+            if n and (ptr.min() < 12 + 2 * n or ptr.max() > usable - 4):
+                raise Unusual(f"page {page}: a cell pointer outside the page")
+            children += [_u32(p, ptr), np.array([_u32(p, np.array([8]))[0]])]
+        level = np.concatenate(children)
+    raise Unusual("b-tree deeper than any file")
+
+
+def _pages(fh: io.BufferedReader, size: int, numbers: np.ndarray) -> np.ndarray:
+    """Pages ``numbers`` (1-based) as one uint8 array, read in runs of consecutive pages."""
+    out = np.empty(numbers.size * size, dtype=np.uint8)
+    breaks = np.flatnonzero(np.diff(numbers) != 1) + 1
+    for a, b in zip([0, *breaks.tolist()], [*breaks.tolist(), numbers.size]):
+        fh.seek((int(numbers[a]) - 1) * size)
+        if fh.readinto(out[a * size : b * size].data) != (b - a) * size:
+            raise Unusual(f"page {int(numbers[a])} lies past the end of the file")
+    return out
+
+
+def _cells(buf: np.ndarray, size: int, usable: int, wanted: np.ndarray) -> tuple[tuple[int, int] | None, RawBatch]:
+    """``((first, last rowid) or None, messages of the topic ids wanted)`` of the cells of the leaf pages in
+    ``buf``, in key order; the records of other topics are checked only as far as their topic id."""
+    base = np.arange(0, buf.size, size, dtype=np.int64)
+    if np.any(buf[base] != LEAF):
+        raise Unusual("a leaf of the messages table is not a table leaf page")
+    count = _u16(buf, base + 3)
+    if np.any(8 + 2 * count > usable):
+        raise Unusual("a leaf page with more cells than it holds")
+    page = np.repeat(base, count)
+    slot = np.arange(page.size) - np.repeat(np.cumsum(count) - count, count)
+    ptr = _u16(buf, page + 8 + 2 * slot)
+    if ptr.size and (np.any(ptr < 8 + 2 * np.repeat(count, count)) or np.any(ptr >= usable)):
+        raise Unusual("a cell pointer outside its page")
+    cell = page + ptr
+    payload, n1 = _varints(buf, cell)
+    rowid, n2 = _varints(buf, cell + n1)
+    if rowid.size > 1 and np.any(np.diff(rowid) <= 0):
+        raise Unusual("rowids out of order")
+    rec = cell + n1 + n2
+    if np.any(payload > usable - 35) or np.any(rec + payload > page + usable):
+        raise Unusual("a payload that does not fit its page (overflow pages)")
+    header, n3 = _varints(buf, rec)
+    serial = buf[np.minimum(rec[:, None] + n3[:, None] + np.arange(2), buf.size - 1)].astype(np.int64)
+    topic_w = _WIDTH[np.minimum(serial[:, 1], 9)]
+    if np.any((serial[:, 0] != 0) | (serial[:, 1] > 9) | (topic_w < 0) | (header + topic_w > payload)):
+        raise Unusual("a record that does not start (rowid, integer)")
+    topic = _ints(buf, rec + header, topic_w, serial[:, 1])
+    rowids = (int(rowid[0]), int(rowid[-1])) if rowid.size else None
+    keep = np.flatnonzero(np.isin(topic, wanted))
+    rec, payload, header, n3, topic_w = rec[keep], payload[keep], header[keep], n3[keep], topic_w[keep]
+    serial = buf[rec + n3 + 2].astype(np.int64)
+    blob, n4 = _varints(buf, rec + n3 + 3)
+    stamp_w = _WIDTH[np.minimum(serial, 9)]
+    length = (blob - 12) // 2
+    if np.any((serial > 9) | (stamp_w < 0) | (blob < 12) | (blob % 2 == 1) | (header != n3 + 3 + n4)
+              | (payload != header + topic_w + stamp_w + length)):
+        raise Unusual("a record that is not (rowid, integer, integer, blob)")
+    values = rec + header + topic_w
+    return rowids, RawBatch(buf, values + stamp_w, length, _ints(buf, values, stamp_w, serial))
+
+
+def _u16(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
+    return buf[at].astype(np.int64) << 8 | buf[at + 1]
+
+
+def _u32(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
+    return _u16(buf, at) << 16 | _u16(buf, at + 2)
+
+
+def _varints(buf: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """sqlite varints at ``at`` (big-endian, 7 bits a byte, the ninth byte all 8): (value, bytes)."""
+    value = np.zeros(at.size, dtype=np.uint64)
+    used = np.zeros(at.size, dtype=np.int64)
+    going = np.ones(at.size, dtype=bool)
+    for k in range(9):
+        if not going.any():
+            break
+        byte = buf[np.minimum(at + k, buf.size - 1)].astype(np.uint64)
+        bits, more = (byte, False) if k == 8 else (byte & np.uint64(0x7F), byte >= 0x80)
+        shift = np.uint64(8 if k == 8 else 7)
+        value = np.where(going, (value << shift) | bits, value)
+        used += going
+        going &= more
+    return value.view(np.int64), used
+
+
+def _ints(buf: np.ndarray, at: np.ndarray, width: np.ndarray, serial: np.ndarray) -> np.ndarray:
+    """The big-endian two's-complement integers of ``width`` bytes at ``at`` (serial types 8 and 9:
+    the constants 0 and 1)."""
+    if at.size and int(width[0]) in (1, 2, 4, 8) and np.all(width == width[0]):  # one width: a big-endian view
+        rows = np.lib.stride_tricks.sliding_window_view(buf, int(width[0]))[at]
+        return rows.view(f">i{int(width[0])}")[:, 0].astype(np.int64)
+    value = np.zeros(at.size, dtype=np.uint64)
+    for k in range(8):
+        take = width > k
+        if not take.any():
+            break
+        byte = buf[np.where(take, at + k, 0)].astype(np.uint64)
+        value = np.where(take, (value << np.uint64(8)) | byte, value)
+    out = value.view(np.int64)
+    bits = np.clip(8 * width, 1, 48)  # 8 bytes are already signed as int64
+    negative = (width > 0) & (width < 8) & ((out >> (bits - 1)) & 1 == 1)
+    return np.where(serial == 9, 1, np.where(negative, out - (np.int64(1) << bits), out))

@@ -1,0 +1,173 @@
+"""A ``.db3`` read from its pages (``db3_pages``) gives exactly what sqlite gives, row for row.
+
+Every file is compared with the sqlite path (``rosbags_container.sql_batches``): the message
+bytes, their log times and their order. The files are real sqlite3 databases: the bundled
+third-party bags, and bags written by mrrtool and then changed with sqlite3 itself (rows of
+another topic between, integers of every stored width, payloads spilled to overflow pages,
+deleted rows, enough rows for interior pages). Where the page reader cannot read exactly it
+must say so (``Unusual``) and sqlite reads on from that row.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mrrtool import BadInput, JointLog, read_log
+from mrrtool.io import write_log
+from mrrtool.io.db3_pages import BATCH_BYTES, Unusual, page_batches
+from mrrtool.io.rosbags_container import _plain_table, db3_batches, read_only, sql_batches
+
+EXTERNAL = Path(__file__).resolve().parents[1] / "data" / "external"
+T0 = 1_700_000_000 * 10**9
+PAGES = BATCH_BYTES // 4096  # leaf pages of a batch in rosbag2's (and these files') 4 kB pages
+
+
+def messages(batches) -> tuple[list[bytes], list[int]]:
+    batches = list(batches)
+    return ([b.message(i) for b in batches for i in range(b.size)],
+            [int(t) for b in batches for t in b.log_ns])
+
+
+def by_sql(path: Path, name: str, msgtype: str) -> tuple[list[bytes], list[int]]:
+    con = read_only(path)
+    try:
+        ids = [i for (i,) in con.execute("SELECT id FROM topics WHERE name = ? AND type = ?", (name, msgtype))]
+        lo, hi = con.execute("SELECT min(id), max(id) FROM messages").fetchone()
+        return messages(sql_batches(con, path, name, ids, lo, hi)) if ids and lo is not None else ([], [])
+    finally:
+        con.close()
+
+
+def by_pages(path: Path, name: str) -> tuple[list[bytes], list[int]]:
+    """The topic through the page reader alone (``Unusual`` if it cannot read it all)."""
+    con = read_only(path)
+    try:
+        root = _plain_table(con, path)
+        ids = [i for (i,) in con.execute("SELECT id FROM topics WHERE name = ?", (name,))]
+    finally:
+        con.close()
+    assert root is not None
+    return messages(b for _, b in page_batches(path, root, ids))
+
+
+def topics(path: Path) -> list[tuple[str, str]]:
+    con = read_only(path)
+    try:
+        return con.execute("SELECT name, type FROM topics").fetchall()
+    finally:
+        con.close()
+
+
+def bag(tmp_path: Path, n: int = 50) -> Path:
+    t = np.arange(n) * 1e-3
+    q = np.column_stack([np.sin(t), np.cos(t)])
+    return write_log(JointLog(t=t, joint_names=("a", "b"), q=q, t0_ns=T0), tmp_path / "log.db3")
+
+
+def add_rows(path: Path, rows: list[tuple[int, int, object]], topic: str = "/other") -> None:
+    """Append ``(topic_id or None for a new topic, timestamp, data)`` rows with sqlite3."""
+    with sqlite3.connect(path) as con:
+        tid = con.execute("SELECT id FROM topics WHERE name = ?", (topic,)).fetchone()
+        if tid is None:
+            con.execute("INSERT INTO topics (name, type, serialization_format, offered_qos_profiles, "
+                        "type_description_hash) VALUES (?, 'std_msgs/msg/String', 'cdr', '', '')", (topic,))
+            tid = con.execute("SELECT id FROM topics WHERE name = ?", (topic,)).fetchone()
+        con.executemany("INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)",
+                        [(tid[0] if t is None else t, ts, d) for t, ts, d in rows])
+    con.close()
+
+
+def db3_files() -> list[Path]:
+    return sorted(EXTERNAL.rglob("*.db3"))
+
+
+@pytest.mark.parametrize("path", db3_files(), ids=lambda p: p.parent.name)
+def test_every_bundled_db3_reads_the_same_from_its_pages_as_through_sqlite(path):
+    assert db3_files(), "no bundled .db3"
+    for name, msgtype in topics(path):
+        expected = by_sql(path, name, msgtype)
+        assert by_pages(path, name) == expected, name
+        assert messages(db3_batches(path, name, msgtype)) == expected, name
+
+
+def test_integers_of_every_stored_width_and_sign_read_as_sqlite_reads_them(tmp_path):
+    """sqlite stores an integer in 0 (the constants 0, 1), 1, 2, 3, 4, 6 or 8 bytes, signed."""
+    stamps = [0, 1, -1, 127, -128, 128, 2**15, -(2**23), 2**23, 2**31, -(2**31) - 1, 2**40, -(2**47), 2**47,
+              2**62, -(2**63), 2**63 - 1]
+    path = bag(tmp_path)
+    add_rows(path, [(None, ts, bytes([i]) * i) for i, ts in enumerate(stamps)])
+    data, log = by_pages(path, "/other")
+    assert log == stamps and data == [bytes([i]) * i for i in range(len(stamps))]  # b"" included
+    assert (data, log) == by_sql(path, "/other", "std_msgs/msg/String")
+
+
+def test_interleaved_topics_deleted_rows_and_interior_pages_read_in_row_order(tmp_path):
+    """Enough rows for a b-tree of interior pages over more than one batch of leaves; rows
+    of two topics alternate, some deleted; each topic comes back in the order it was written."""
+    path = bag(tmp_path, n=10)
+    n = 24 * PAGES  # ~22 rows of ~175 bytes a 4 kB page: more than one batch of leaves
+    add_rows(path, [(None, T0 + (n - i) * 7, i.to_bytes(4, "little") * 40) for i in range(n)], "/a")
+    add_rows(path, [(None, T0 + i, bytes(i % 300)) for i in range(n // 3)], "/b")
+    with sqlite3.connect(path) as con:
+        con.execute("DELETE FROM messages WHERE id % 11 = 0")
+    con.close()
+    for name in ("/a", "/b", "/joint_states"):
+        msgtype = dict(topics(path))[name]
+        pages = by_pages(path, name)
+        assert pages == by_sql(path, name, msgtype) and len(pages[0]) > 0
+    assert by_pages(path, "/a")[1] == sorted(by_pages(path, "/a")[1], reverse=True)  # written order, not time
+    con = read_only(path)
+    root = _plain_table(con, path)
+    con.close()
+    assert sum(1 for _ in page_batches(path, root, [1])) > 1
+
+
+def test_a_payload_on_overflow_pages_is_read_by_sqlite_from_its_batch_on(tmp_path):
+    """A message larger than a page spills to overflow pages: the page reader stops before the
+    batch that holds it (``Unusual``) and sqlite reads from there; the topic is read whole."""
+    path = bag(tmp_path, n=10)
+    small = [(None, T0 + i, i.to_bytes(4, "little") * 50) for i in range(30 * PAGES)]
+    add_rows(path, [*small, (None, T0, bytes(range(256)) * 40), *small[:100]], "/a")
+    with pytest.raises(Unusual, match="overflow"):
+        by_pages(path, "/a")
+    con = read_only(path)
+    root, ids = _plain_table(con, path), [con.execute("SELECT id FROM topics WHERE name = '/a'").fetchone()[0]]
+    con.close()
+    read = []
+    with pytest.raises(Unusual):
+        for last, _ in page_batches(path, root, ids):
+            read.append(last)
+    assert read, "the batches before the overflow page are read from the pages"
+    expected = by_sql(path, "/a", "std_msgs/msg/String")
+    assert messages(db3_batches(path, "/a", "std_msgs/msg/String")) == expected
+    assert len(expected[0]) == len(small) + 101 and expected[0][len(small)] == bytes(range(256)) * 40
+
+
+def test_a_timestamp_that_is_not_an_integer_is_refused_by_sqlite_naming_the_rows(tmp_path):
+    """The page reader leaves it to sqlite, whose query counts it (it once reached ``np.fromstring``)."""
+    path = bag(tmp_path, n=30)
+    with sqlite3.connect(path) as con:
+        con.execute("UPDATE messages SET timestamp = 1.5 WHERE id = 3")
+    con.close()
+    with pytest.raises(Unusual):
+        by_pages(path, "/joint_states")
+    with pytest.raises(BadInput, match=r"log\.db3: /joint_states: rows 1\.\.16384 hold messages that are not blobs or "
+                                       r"timestamps that are not integers"):
+        read_log(path)
+
+
+def test_a_joint_state_db3_reads_the_same_log_from_its_pages(tmp_path):
+    """End to end: the JointLog of a .db3 equals that of the same log as MCAP."""
+    n = 3000
+    t = np.arange(n) * 1e-3
+    rng = np.random.default_rng(3)
+    log = JointLog(t=t, joint_names=("a", "b", "c"), q=rng.normal(size=(n, 3)), dq=rng.normal(size=(n, 3)),
+                   tau_s=rng.normal(size=(n, 3)), t0_ns=T0)
+    db3, mcap = (read_log(write_log(log, tmp_path / f"log.{ext}")) for ext in ("db3", "mcap"))
+    for s in ("t", "q", "dq", "tau_s"):
+        assert np.array_equal(getattr(db3, s), getattr(mcap, s)), s
+    assert np.array_equal(db3.q, log.q)
