@@ -18,15 +18,19 @@ from .errors import BadInput, MissingSignal
 
 JOINT_SIGNALS = ("q", "dq", "tau_cmd", "tau_s", "q_des", "mode")
 #: what a topic mapping (``topics=``, a robot file's ``[topics]``) can name
-TOPIC_SIGNALS = ("q", "dq", "tau_s", "tau_cmd", "q_des", "mode", "base", "wrench", "truth", "meta")
+TOPIC_SIGNALS = ("q", "dq", "tau_s", "tau_cmd", "q_des", "mode", "base", "wrench", "truth", "derived", "meta")
+#: the groups of named time series besides the joint signals, with what their series are (CSV
+#: columns ``GROUP/NAME``, one JointState topic per group in a bag)
+SERIES_GROUPS = {"truth": "ground truth of a simulated log",
+                 "derived": "series an analysis computed from the log (a detector's residuals...)"}
 BASE_FIELDS = ("x", "y", "yaw")
 WRENCH_FIELDS = ("fx", "fy", "fz", "tx", "ty", "tz")
 
-# Largest magnitude a sample may have, per signal (SI units; truth series: "truth"). Far beyond
+# Largest magnitude a sample may have, per signal (SI units; series groups by group). Far beyond
 # any robot, yet small enough that the analyses' squares and products (regressors, covariances)
 # stay finite: a 1e308 cell is refused here instead of overflowing inside a least-squares fit.
 MAX_MAGNITUDE = {"q": 1e6, "q_des": 1e6, "dq": 1e6, "tau_cmd": 1e9, "tau_s": 1e9, "mode": 1e6,
-                 "base": 1e9, "wrench": 1e9, "truth": 1e9}
+                 "base": 1e9, "wrench": 1e9, "truth": 1e9, "derived": 1e9}
 
 MODE_PASSIVE = 0  # free, friction compensated, Eq. (3.7)
 MODE_ACTIVE = 1  # position control, Eq. (3.11)
@@ -56,6 +60,8 @@ class JointLog(Displayed):
         [fx fy fz tx ty tz] at the wrist (N, N·m).
     truth : dict
         Ground truth; (N,) float arrays are time series, anything else a JSON value.
+    derived : dict of str to (N,) float64
+        Series an analysis computed from a log (not measured, not ground truth).
     meta : dict
         Provenance (source file, format, topics used, alignment notes, phases...).
     t0_ns : int
@@ -85,6 +91,8 @@ class JointLog(Displayed):
         Wrist force/torque [fx, fy, fz, tx, ty, tz], N and N·m.
     truth : dict
         Ground truth (simulated logs): (N,) read-only float64 time series and JSON values.
+    derived : dict of str to ndarray
+        Computed series, (N,) read-only float64 (``detect-faults --residuals`` writes a log of them).
     meta : dict
         Provenance: ``source``, format, topics used, alignment notes, ``phases``...
     t0_ns : int
@@ -137,6 +145,7 @@ class JointLog(Displayed):
     base: np.ndarray | None = None
     wrench: np.ndarray | None = None
     truth: dict[str, Any] = field(default_factory=dict)
+    derived: dict[str, np.ndarray] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
     t0_ns: int = 0
 
@@ -216,6 +225,8 @@ class JointLog(Displayed):
                 value = _validated(f"truth/{key}", value[:, None], (n, 1), t, ("",), copy)[:, 0]
             truth[str(key)] = value
         set_(self, "truth", truth)
+        set_(self, "derived", {str(key): _validated(f"derived/{key}", _series(key, value, n), (n, 1), t, ("",), copy)[:, 0]
+                               for key, value in self.derived.items()})
         set_(self, "meta", dict(self.meta))
         set_(self, "t0_ns", int(self.t0_ns))
 
@@ -259,7 +270,7 @@ class JointLog(Displayed):
         """Every sample series under its canonical CSV name.
 
         The names are ``time``, ``J/SIGNAL`` per joint, ``base/x``..., ``wrist/fx``...,
-        ``truth/NAME``: the layout ``write_log`` gives a CSV.
+        ``truth/NAME``, ``derived/NAME``: the layout ``write_log`` gives a CSV.
         """
         cols: dict[str, np.ndarray] = {"time": self.t}
         for j, name in enumerate(self.joint_names):
@@ -271,8 +282,13 @@ class JointLog(Displayed):
             value = getattr(self, attr)
             if value is not None:
                 cols.update({f"{prefix}/{f}": value[:, k] for k, f in enumerate(fields)})
-        cols.update({f"truth/{k}": v for k, v in self.truth_series.items()})
+        for group, series in self.series_groups().items():
+            cols.update({f"{group}/{k}": v for k, v in series.items()})
         return cols
+
+    def series_groups(self) -> dict[str, dict[str, np.ndarray]]:
+        """The named time series of each of ``SERIES_GROUPS``: ``truth_series`` and ``derived``."""
+        return {"truth": self.truth_series, "derived": self.derived}
 
     def to_dataframe(self):
         """A pandas DataFrame of ``columns()``, indexed by ``time`` (s from ``t0_ns``).
@@ -415,11 +431,21 @@ class JointLog(Displayed):
         changes["truth"] = {
             k: (v[index] if isinstance(v, np.ndarray) else v) for k, v in self.truth.items()
         }
+        changes["derived"] = {k: v[index] for k, v in self.derived.items()}
         if not isinstance(index, np.ndarray):  # a slice: views of this log's arrays, copied
             return self.replace(**changes)
         # a mask or index array: numpy made fresh copies, which the new log keeps
         kept = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in changes}
         return JointLog.adopt(**kept, **changes)
+
+
+def _series(key: str, value: Any, n: int) -> np.ndarray:
+    """A ``derived`` series as an (N, 1) column; BadInput naming it when it is not N numbers."""
+    array = np.asarray(value)
+    if array.shape != (n,) or not np.issubdtype(array.dtype, np.number):
+        raise BadInput(f"derived/{key}: expected {n} numbers (one per sample), got an array of shape "
+                       f"{array.shape} and type {array.dtype}")
+    return array[:, None]
 
 
 def _float64(value: Any, copy: bool) -> np.ndarray:

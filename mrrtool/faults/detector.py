@@ -517,7 +517,7 @@ def _detect_joint(log: JointLog, tt: np.ndarray, dt: float, i: int, jt, th0: np.
         e_frozen = window.r[a:b] - Yf @ window.theta[kf]
         iso = isolate(log.t[lo:hi], e_frozen, tau_cmd[lo:hi], k - lo, jt.torque_limit, *estimator.filter_gains, dt,
                       search=change_search(log.t, k, summary.last_quiet), stuck=window.stuck[a:b], Yf=Yf,
-                      brk=window.brk[a:b])
+                      brk=window.brk[a:b], load=tau_s[lo:hi] / jt.gear_ratio)
     kept = None
     if history:
         alpha, beta = estimator.filter_gains
@@ -612,9 +612,10 @@ def _with_truth(jd: JointDetection, t: np.ndarray, truth: dict) -> JointDetectio
 def residual_log(det: Detection, source: JointLog | None = None) -> JointLog:
     """The detection as a JointLog of its per-sample series, to write next to the original data.
 
-    Its truth series carry, per joint, ``e_<j>``, ``threshold_<j>``, ``stat_<j>``, ``alarm_<j>``
-    (0/1), ``tau_f_<j>`` and ``tau_hat_f_<j>`` (CSV columns ``truth/...``, or a ``/truth``
-    JointState topic in a bag). Non-finite thresholds are written as the largest finite one.
+    Its ``derived`` series carry, per joint, ``e_<j>``, ``threshold_<j>``, ``stat_<j>``,
+    ``alarm_<j>`` (0/1), ``tau_f_<j>`` and ``tau_hat_f_<j>`` (CSV columns ``derived/...``, or a
+    ``/mrrtool/derived`` JointState topic in a bag). Non-finite thresholds are written as the
+    largest finite one.
 
     Parameters
     ----------
@@ -642,5 +643,5 @@ def residual_log(det: Detection, source: JointLog | None = None) -> JointLog:
                        f"tau_hat_f_{j.name}": j.tau_hat_f})
     meta = {"scenario": "detect-faults residuals", "detection": {"threshold": det.threshold.label,
                                                                "estimator": det.estimator.estimator}}
-    return JointLog(t=det.t, joint_names=tuple(j.name for j in det.joints), truth=series, meta=meta,
+    return JointLog(t=det.t, joint_names=tuple(j.name for j in det.joints), derived=series, meta=meta,
                     t0_ns=source.t0_ns if source is not None else 0)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import BadInput, listed
-from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
+from ..log import BASE_FIELDS, JOINT_SIGNALS, SERIES_GROUPS, WRENCH_FIELDS, JointLog
 from .errors import NoSignal, UnsortedTimestamps
 
 HELD_SIGNALS = ("mode",)
@@ -164,8 +164,8 @@ def _build(streams, source, meta, t0_ns, joint_order, sort, truth_values, fresh,
             outside = int(np.sum((ref.t < st.t[0]) | (ref.t > st.t[-1])))
             if outside:
                 notes.append(f"{signal}: {outside} samples outside its recorded span, edge value held")
-        if signal == "truth":
-            fields["truth"] = {n: values[:, k].copy() for k, n in enumerate(st.names)}
+        if signal in SERIES_GROUPS:
+            fields[signal] = {n: values[:, k].copy() for k, n in enumerate(st.names)}
         else:
             fields[signal] = values
     truth = dict(fields.pop("truth", {}))

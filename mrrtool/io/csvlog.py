@@ -70,7 +70,7 @@ import numpy as np
 
 from ..digests import HashingFile, HashingWriter
 from ..errors import BadInput
-from ..log import BASE_FIELDS, JOINT_SIGNALS, WRENCH_FIELDS, JointLog
+from ..log import BASE_FIELDS, JOINT_SIGNALS, SERIES_GROUPS, WRENCH_FIELDS, JointLog
 from ..output import json_default
 from .align import READER_KEYS, RawLog, Stream
 from .columns import ColumnPattern, JointColumns, expand_patterns, merge_columns, plain_columns
@@ -727,7 +727,7 @@ def _canonical(column: str) -> tuple[str, str] | None:
     head, sep, tail = column.rpartition("/")
     if not sep or not head:
         return None
-    if tail in JOINT_SIGNALS or head == "truth" or (head, tail) in _GROUP_COLUMNS:
+    if tail in JOINT_SIGNALS or head in SERIES_GROUPS or (head, tail) in _GROUP_COLUMNS:
         return head, tail
     return None
 
@@ -737,14 +737,15 @@ _GROUP_COLUMNS = {(prefix, f) for prefix, fields in GROUPS.values() for f in fie
 
 def _signal_of(column: str) -> tuple[str, str]:
     """``(signal, name)`` of a canonical column: ``j1/q`` → ``("q", "j1")``, ``base/x`` →
-    ``("base", "x")``, ``wrist/fx`` → ``("wrench", "fx")``, ``truth/door`` → ``("truth", "door")``;
+    ``("base", "x")``, ``wrist/fx`` → ``("wrench", "fx")``, ``truth/door`` → ``("truth", "door")``
+    (``derived/e_j1`` alike);
     ``("", "")`` for another column."""
     parsed = _canonical(column)
     if parsed is None:
         return "", ""
     head, tail = parsed
-    if head == "truth":
-        return "truth", tail
+    if head in SERIES_GROUPS:
+        return head, tail
     if (head, tail) in _GROUP_COLUMNS:
         return ("base" if head == "base" else "wrench"), tail
     return tail, head

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import BadInput
-from ..log import JOINT_SIGNALS
+from ..log import JOINT_SIGNALS, SERIES_GROUPS
 from ..profiles import Profile
 from ..robot import RobotModel
 from .align import RawLog
@@ -246,14 +246,14 @@ def _signal(signal: str, src: Source, kind: str, msgs: list[Any], log_ns: np.nda
         report_notes(src.topic, report, skipped)
         return joint_state_signals(cols, [(signal, src)], src.topic, skipped, naming).get(signal)
     first = msgs[0] if isinstance(msgs[0], dict) else {}
-    if signal not in JOINT_SIGNALS and signal != "truth":
+    if signal not in JOINT_SIGNALS and signal not in SERIES_GROUPS:
         return message_signal(signal, "json", msgs, log_ns, robot, src.topic, source, skipped, src.field)
     if "name" in first:
         report = DecodeReport()
         cols = joint_columns_from_messages(msgs, log_ns, report)
         report_notes(src.topic, report, skipped)
         return joint_state_signals(cols, [(signal, src)], src.topic, skipped, naming).get(signal)
-    if "data" in first and isinstance(first["data"], list) and signal != "truth":
+    if "data" in first and isinstance(first["data"], list) and signal not in SERIES_GROUPS:
         return message_signal(signal, "json-array", msgs, log_ns, robot, src.topic, source, skipped, src.field)
     skipped.append(f"{signal}: {src.topic} messages have neither 'name' (JointState-like) nor a 'data' array")
     return None

@@ -553,7 +553,8 @@ def _has_header(store: Any, msgtype: str, seen: set[str] | None = None) -> bool:
 ADDED_FIELDS = {"/joint_states": {"q": "position", "dq": "velocity", "tau_s": "effort"},
                 "/joint_commands": {"tau_cmd": "effort"}, "/joint_references": {"q_des": "position"},
                 "/joint_modes": {"mode": "position"}, "/odom": {"base": "pose"}, "/wrist/wrench": {"wrench": "wrench"},
-                "/truth": {"truth": "position"}, "/mrrtool/meta": {"meta": "data"}}
+                "/truth": {"truth": "position"}, "/mrrtool/derived": {"derived": "position"},
+                "/mrrtool/meta": {"meta": "data"}}
 
 
 @dataclass

@@ -4,7 +4,8 @@ Defaults: ``/joint_states`` JointState position→q, velocity→dq, effort→tau
 ``/joint_commands`` effort→tau_cmd (JointState, or Float64MultiArray in the robot's joint order);
 ``/joint_references`` position→q_des; ``/joint_modes`` position→mode; ``/odom`` Odometry→base;
 ``/wrist/wrench`` WrenchStamped→wrench; ``/truth`` JointState position→truth series (names are the
-channel names); ``/mrrtool/meta`` std_msgs/String (JSON) → scalar truth and recorded metadata.
+channel names), ``/mrrtool/derived`` the same for computed series;
+``/mrrtool/meta`` std_msgs/String (JSON) → scalar truth and recorded metadata.
 Override per signal with ``topics={SIGNAL: "TOPIC[:FIELD]"}`` or a robot's
 ``[topics]`` table; for plain CSV files TOPIC is a column name (single-joint logs). A default
 topic the file lacks is looked for by message type, and a profile places signals too
@@ -43,6 +44,7 @@ DEFAULT_TOPICS: dict[str, Source] = {
     "base": Source("/odom", "pose"),
     "wrench": Source("/wrist/wrench", "wrench"),
     "truth": Source("/truth", "position"),
+    "derived": Source("/mrrtool/derived", "position"),
     "meta": Source("/mrrtool/meta", "data"),
 }
 

@@ -1,6 +1,6 @@
 """Writing a JointLog as a ROS1 bag, a ROS2 MCAP or a ROS2 sqlite3 (``.db3``) file.
 
-The default topics (``WRITE_TOPICS``, ``/odom``, ``/wrist/wrench``, ``/truth``, ``/mrrtool/meta``)
+The default topics (``WRITE_TOPICS``, ``/odom``, ``/wrist/wrench``, ``/truth``, ``/mrrtool/derived``, ``/mrrtool/meta``)
 for whatever signals the log has, through rosbags' writers. Payloads are serialized column-wise
 (``codec.py``): JointState through ``encode_joint_states``, Odometry and WrenchStamped through a
 byte template located with sentinel values; uncompressed bags and MCAP files are filled chunk by
@@ -49,6 +49,7 @@ from ..output import json_default
 from .codec import check_stamps, encode_joint_states, sentinel_layout
 from .rosbags_internals import bulk_writer, store_crcs
 from .signals import JOINT_STATE, ODOMETRY, STRING, WRENCH, quat_to_yaw
+from .topics import DEFAULT_TOPICS
 from .transcode import copy_runs
 from .typestore import stock_store
 
@@ -128,8 +129,9 @@ def signal_topics(log: JointLog) -> dict[str, list[str]]:
             carried = [s for s in fields.values() if getattr(log, s) is not None]
             if carried:
                 out[topic] = carried
-    if log.truth_series:
-        out["/truth"] = ["truth"]
+    for group, series in log.series_groups().items():
+        if series:
+            out[DEFAULT_TOPICS[group].topic] = [group]
     if log.base is not None:
         out["/odom"] = ["base"]
     if log.wrench is not None:
@@ -178,11 +180,11 @@ def _payloads(log: JointLog, stamps: np.ndarray, persisted_meta: dict, store: Ty
             continue
         block, _ = encode_joint_states(stamps, names, arrays, encoding)
         out.append((topic, JOINT_STATE, stamps, block))
-    if log.truth_series:
-        tnames = tuple(log.truth_series)
-        tvals = np.column_stack([log.truth_series[k] for k in tnames])
-        block, _ = encode_joint_states(stamps, tnames, {"position": tvals}, encoding)
-        out.append(("/truth", JOINT_STATE, stamps, block))
+    for group, series in log.series_groups().items():
+        if series:
+            block, _ = encode_joint_states(stamps, tuple(series), {"position": np.column_stack(list(series.values()))},
+                                           encoding)
+            out.append((DEFAULT_TOPICS[group].topic, JOINT_STATE, stamps, block))
     if log.base is not None:
         z, w = yaw_to_quat(log.base[:, 2])
         layout = sentinel_layout(_serializer(store, ODOMETRY, encoding, _build_odometry), 4, encoding)

@@ -64,12 +64,14 @@ def test_residuals_and_plot(logs, tmp_path):
     png = tmp_path / "det.png"
     r = run(["detect-faults", str(ramp), "--residuals", str(out), "--plot", str(png), "--window", "3"])
     assert r.exit_code == 0, r.output
+    assert "derived/e_j1" in out.read_text().splitlines()[0].split(",")  # named for what it is
     res = read_log(out)
+    assert not res.truth_series  # a residual is not ground truth
     for name in ("e_j1", "threshold_j2", "alarm_j2", "tau_f_j2", "tau_hat_f_j2"):
-        assert name in res.truth_series
-    assert res.truth_series["alarm_j2"][-1] in (0.0, 1.0) and res.truth_series["alarm_j2"].max() == 1.0
-    np.testing.assert_allclose(res.truth_series["tau_f_j2"] - res.truth_series["tau_hat_f_j2"],
-                               res.truth_series["e_j2"], atol=1e-12)
+        assert name in res.derived
+    assert res.derived["alarm_j2"][-1] in (0.0, 1.0) and res.derived["alarm_j2"].max() == 1.0
+    np.testing.assert_allclose(res.derived["tau_f_j2"] - res.derived["tau_hat_f_j2"], res.derived["e_j2"],
+                               atol=1e-12)
     assert png.stat().st_size > 10_000
 
 
