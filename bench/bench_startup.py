@@ -2,9 +2,9 @@
 
 Interleaved runs (each round runs every case once, in turn), medians printed:
 
-- ``mrrtool --help`` against ``python -c "import numpy, pandas"`` (target: at most 1.0x);
-- ``mrrtool detect-faults --help`` against the same import (target: at most 0.4x: building the
-  options imports no numba);
+- ``mrrtool --help`` and the ``--help`` of every command and sub-verb (found from the click group)
+  against ``python -c "import numpy, pandas"`` run in the same rounds: the median of the rounds'
+  ratios, wall and CPU time (target: at most 0.4x each: no numpy, numba or scipy at --help);
 - ``mrrtool plan-path door.json`` against the same import (target: at most 1.5x);
 - the warm start of the compiled kernels: in one process, the first short simulation (kernels
   loaded from numba's cache) minus the second (target: at most 0.3 s), next to numba's own floor:
@@ -20,13 +20,14 @@ Interleaved runs (each round runs every case once, in turn), medians printed:
 Figures only, no assertions. The machine is shared: figures measured while other jobs run are
 pessimistic, the ratios less so.
 
-    .venv/bin/python bench/bench_startup.py [--rounds 7] [--cold-rounds 1]
+    .venv/bin/python bench/bench_startup.py [--rounds 7] [--cold-rounds 1] [--help-rounds 5]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -54,9 +55,55 @@ print(time.perf_counter() - t0)
 
 
 def _wall(command: list[str]) -> float:
+    return _run(command)[0]
+
+
+def _run(command: list[str]) -> tuple[float, float]:
+    """Wall and CPU seconds (user + system) of ``command`` as a process of its own."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(command, check=True, capture_output=True, cwd=ROOT)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+
+
+def help_commands() -> list[list[str]]:
+    """``[]`` (``mrrtool --help``) and every command and sub-verb path, from the click group."""
+    import click
+
+    from mrrtool.cli import cli
+
+    ctx = click.Context(cli)
+    found: list[list[str]] = [[]]
+    pending: list[tuple[list[str], click.Command]] = [([], cli)]
+    while pending:
+        path, group = pending.pop(0)
+        for name in group.list_commands(ctx):
+            sub = group.get_command(ctx, name)
+            found.append([*path, name])
+            if isinstance(sub, click.Group):
+                pending.append(([*path, name], sub))
+    return found
+
+
+def _help_table(rounds: int) -> None:
+    """Every ``--help`` beside the peer import, interleaved; the median ratio per command."""
+    peer = [sys.executable, "-c", "import numpy, pandas"]
+    cases = {" ".join(["mrrtool", *args, "--help"]): [EXE, *args, "--help"] for args in help_commands()}
+    ratios: dict[str, list[tuple[float, float]]] = {name: [] for name in cases}
+    peers: list[tuple[float, float]] = []
+    for _ in range(rounds):
+        for name, command in cases.items():
+            (pw, pc), (w, c) = _run(peer), _run(command)
+            peers.append((pw, pc))
+            ratios[name].append((w / pw, c / pc))
+    print(f"--help as a ratio to `import numpy, pandas` in the same rounds (median of {rounds}; "
+          f"peer {statistics.median(w for w, _ in peers) * 1e3:.0f} ms wall, "
+          f"{statistics.median(c for _, c in peers) * 1e3:.0f} ms CPU; target <= 0.4x)")
+    for name, values in ratios.items():
+        wall, cpu = statistics.median(w for w, _ in values), statistics.median(c for _, c in values)
+        print(f"  {name:<45} wall {wall:4.2f}x  cpu {cpu:4.2f}x{'' if max(wall, cpu) <= 0.4 else '  over'}")
 
 
 def _seconds_printed(script: Path) -> float:
@@ -78,8 +125,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--cold-rounds", type=int, default=1, help="rounds that also compile from an empty cache")
+    parser.add_argument("--help-rounds", type=int, default=5, help="rounds of the --help table (0: skip it)")
     args = parser.parse_args()
     rounds = args.rounds
+    if args.help_rounds:
+        _help_table(args.help_rounds)
     with tempfile.TemporaryDirectory() as tmp:
         warm_start, numba_floor = Path(tmp) / "warm_start.py", Path(tmp) / "numba_floor.py"
         warm_start.write_text(WARM_START)
@@ -89,8 +139,6 @@ def main() -> None:
                                        check=True, capture_output=True, text=True, cwd=ROOT).stdout)
         cases = {
             "import numpy, pandas": lambda: _wall([sys.executable, "-c", "import numpy, pandas"]),
-            "mrrtool --help": lambda: _wall([EXE, "--help"]),
-            "mrrtool detect-faults --help": lambda: _wall([EXE, "detect-faults", "--help"]),
             "mrrtool plan-path door.json": lambda: _wall([EXE, "plan-path", str(door), "-o",
                                                           str(Path(tmp) / "path.csv")]),
             "kernel warm start": lambda: _seconds_printed(warm_start),
@@ -118,10 +166,8 @@ def main() -> None:
     peer = median["import numpy, pandas"]
     print(f"median of {rounds} interleaved rounds")
     print(f"  import numpy, pandas          {peer * 1e3:7.0f} ms  (peer)")
-    for name, target in (("mrrtool --help", 1.0), ("mrrtool detect-faults --help", 0.4),
-                         ("mrrtool plan-path door.json", 1.5)):
-        print(f"  {name:<29} {median[name] * 1e3:7.0f} ms  {median[name] / peer:4.2f}x the peer "
-              f"(target <= {target}x)")
+    name = "mrrtool plan-path door.json"
+    print(f"  {name:<29} {median[name] * 1e3:7.0f} ms  {median[name] / peer:4.2f}x the peer (target <= 1.5x)")
     print(f"  kernel warm start (cache load) {median['kernel warm start'] * 1e3:6.0f} ms  (target <= 300 ms)")
     print(f"  numba floor (one trivial kernel) {median['numba floor'] * 1e3:4.0f} ms  "
           f"-> warm start {median['kernel warm start'] / median['numba floor']:.2f}x numba's floor")

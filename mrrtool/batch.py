@@ -42,7 +42,6 @@ from typing import Any
 from . import analyses
 from .analyses import Analysis
 from .errors import InvalidParameter, MrrError
-from .io.detect import is_pipe, read_once
 from .results import sha256_of
 
 #: exit code of a task whose analysis raised an unexpected error (a bug)
@@ -147,6 +146,8 @@ def run_task(task: BatchTask, table: Mapping[str, Analysis] | None = None,
 
 def _run_task(task: BatchTask, table: Mapping[str, Analysis] | None) -> BatchRecord:
     """The task's record; a named pipe is read once (``read_once``) and the record names the pipe."""
+    from .io.detect import is_pipe, read_once  # the readers (numpy): in the worker, not at --help
+
     start = time.perf_counter()
     messages: list[str] = []
     digest = None
@@ -174,6 +175,8 @@ def _run_task(task: BatchTask, table: Mapping[str, Analysis] | None) -> BatchRec
 
 def _digest(path: str) -> str | None:
     """sha256 of the log; None for a named pipe (reading it again would wait for a new writer)."""
+    from .io.detect import is_pipe
+
     return None if is_pipe(path) else sha256_of(path)
 
 

@@ -26,7 +26,6 @@ import click
 
 from . import __version__, commands
 from .errors import Interrupted, MrrError
-from .output import environment_failure
 
 EPILOG = """\b
 Exit codes: 0 ok, 1 finding asked for (e.g. --fail-on-fault), 2 usage error,
@@ -148,6 +147,8 @@ class CommandGroup(click.Group):
                 return 130 if isinstance(stop, KeyboardInterrupt) else 128 + stop.signum
             if debug:
                 traceback.print_exc()
+            from .output import environment_failure  # here: numpy-free start-up (docs/design.md "Start-up")
+
             filename = getattr(exc, "filename", None)
             failure = environment_failure(exc, str(filename or "standard output"))
             if failure is None:  # a bug: say so in one line, traceback with --debug

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .control import Gains, PassiveParams, controller_arrays, run_controller
+from .control import Gains, PassiveParams, controller_arrays
 from .display import Displayed
 from .errors import BadInput, InvalidParameter, MissingSignal
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
@@ -266,6 +266,8 @@ def replay_open_loop(log: JointLog, robot: RobotModel, *, overrides: dict | None
     mode = log.mode if log.mode is not None else np.full((N, n), float(MODE_ACTIVE))
     tau_ff = log.tau_cmd if log.tau_cmd is not None else np.zeros((N, n))
     comp_on = _compensation_on(log, mode)
+    from .control_kernels import run_controller  # numba: imported where the kernel runs
+
     tau, u, e = run_controller(P, TH, THK, log.t, np.ascontiguousarray(mode), log.q, log.dq, log.tau_s,
                                log.q_des, np.ascontiguousarray(tau_ff), comp_on)
     notes = []

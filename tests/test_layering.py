@@ -36,7 +36,7 @@ FOLDERS = {"io": "io", "sim": "models", "experiments": "experiments", "plots": "
 FLAT = {
     "core": ("__init__", "errors", "log", "robot", "results", "digests", "output", "options", "validate", "progress",
              "schema", "profiles", "urdf", "jit", "chain", "display"),
-    "models": ("control", "kinematics"),
+    "models": ("control", "control_kernels", "kinematics"),
     "analyses": ("replay",),
     "application": ("analyses", "api", "batch", "ci", "demo", "door_source", "follow", "report", "summary"),
     "cli": ("cli", "__main__"),

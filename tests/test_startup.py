@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import pkgutil
 import subprocess
 import sys
@@ -9,6 +10,7 @@ import sys
 import pytest
 
 from mrrtool import commands
+from mrrtool.cli import CommandGroup
 
 HEAVY = ("scipy", "numba", "matplotlib", "pandas", "rosbags", "mcap")
 
@@ -41,21 +43,62 @@ print(out.getvalue(), file=sys.stderr)"""
     assert _loaded(body) == []
 
 
-HELP_BODY = """\
-import contextlib, io
+HELP = """\
+import contextlib, io, json, sys
+import click
 from mrrtool.cli import cli
-with contextlib.redirect_stdout(io.StringIO()):
-    cli.main({args!r}, standalone_mode=False)"""
+args = {args!r}
+out = io.StringIO()
+with contextlib.redirect_stdout(out):
+    code = cli.main([*args, "--help"], standalone_mode=False)
+loaded = sorted({{m.split(".")[0] for m in sys.modules}} & set({heavy!r}))
+ctx = click.Context(cli)
+command = cli
+for name in args:
+    command = command.get_command(ctx, name)
+subcommands = command.list_commands(ctx) if isinstance(command, click.Group) else []
+print(json.dumps({{"code": code, "help": out.getvalue(), "heavy": loaded, "subcommands": subcommands,
+                  "module": command.callback.__module__}}))
+"""
+#: every library whose import --help must not pay for: the CLI builds each command's options from
+#: settings and option tables alone, and imports the kernels (numba, scipy) and readers where they run
+HELP_HEAVY = ("numpy", *HEAVY)
+#: what the --help of these commands still loads (their option tables live in modules that import
+#: numpy; the scenarios' tables sit beside the plant, whose module imports the compiled kernels)
+STILL_LOADS = {
+    "estimate-door": {"numpy"},
+    "evaluate-detector": {"numpy"},
+    "identify-dynamics": {"numpy"},
+    "identify-friction": {"numpy"},
+    "plan-path": {"numpy"},
+    "replay-controller": {"numpy"},
+    "report": {"numpy"},
+    "simulate": {"numpy", "numba", "scipy"},
+}
 
 
-@pytest.mark.parametrize("args", [["detect-faults", "--help"], ["detect-faults", "calibrate", "--help"],
-                                  ["identify-friction", "--help"], ["estimate-door", "--help"]], ids=" ".join)
-def test_command_help_imports_no_heavy_library(args):
-    # the option tables are built from settings alone: numba (and the scipy it brings) loads only
-    # where a kernel runs
-    loaded = _loaded(HELP_BODY.format(args=args))
-    assert [m for m in loaded if not m.startswith("mrrtool.commands.")] == []
-    assert f"mrrtool.commands.{args[0].replace('-', '_')}" in loaded
+def _help(args: list[str]) -> dict:
+    script = HELP.format(args=args, heavy=HELP_HEAVY)
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout)
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if "numba" in STILL_LOADS.get(n, ()) else n
+                                  for n in CommandGroup().list_commands(None)])
+def test_every_command_help_imports_no_heavy_library(name):
+    """``mrrtool NAME --help`` and the --help of each of its sub-verbs (found from the click group,
+    so a new command or sub-verb is covered) load none of numpy, numba, scipy, pandas, matplotlib
+    and the ROS readers, but for the listed exceptions."""
+    allowed = STILL_LOADS.get(name, set())
+    pending = [[name]]
+    while pending:
+        args = pending.pop()
+        shown = _help(args)
+        assert shown["code"] == 0 and "Usage:" in shown["help"], shown
+        assert shown["module"].startswith(f"mrrtool.commands.{name.replace('-', '_')}")
+        assert set(shown["heavy"]) <= allowed, f"mrrtool {' '.join(args)} --help imports {shown['heavy']}"
+        pending += [[*args, sub] for sub in shown["subcommands"]]
 
 
 def test_fault_settings_and_options_import_no_kernel():

@@ -15,8 +15,6 @@ from pathlib import Path
 import click
 
 from ..errors import EnvironmentFailure, InvalidParameter, ModelMismatch, NotConverged
-from ..io.detect import read_once
-from ..output import checked_stdout
 from ._quiet import quiet_option
 from ._types import InputFile, OutputFile
 
@@ -43,6 +41,8 @@ class Command(click.Command):
             self.params.append(quiet_option())
 
     def invoke(self, ctx: click.Context):
+        from ..output import checked_stdout  # here, not at the top: --help loads no numpy
+
         refuse_output_over_input(ctx, self.params)
         try:
             with checked_stdout(), contextlib.ExitStack() as stack:
@@ -105,6 +105,8 @@ def read_pipes_once(ctx: click.Context, params: list[click.Parameter], stack: co
     """Replace each :class:`InputFile` value that is a named pipe by a copy of what it delivers."""
     if ctx.params.get("follow"):
         return
+    from ..io.detect import read_once
+
     for param in (p for p in params if isinstance(p.type, InputFile) and p.name in ctx.params):
         value = ctx.params[param.name]
         if isinstance(value, (tuple, list)):

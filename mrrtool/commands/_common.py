@@ -1,4 +1,8 @@
-"""Options and presentation shared by the subcommands."""
+"""Options and presentation shared by the subcommands.
+
+The readers, the robot model and the JSON writer are imported inside the functions that use
+them, so that building a command's options (its ``--help``) loads no numpy.
+"""
 
 from __future__ import annotations
 
@@ -7,18 +11,18 @@ import functools
 import sys
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
 from ..errors import BadInput, InvalidParameter, MissingSignal, UsageError
-from ..io import read_log
-from ..io.errors import AmbiguousTopic, JointOrderUnknown, TopicNotFound, UnsortedTimestamps
-from ..log import JointLog
-from ..output import dumps, write_text
 from ..progress import progress_bar
-from ..robot import RobotModel, load_robot
 from ._quiet import quiet
 from ._types import RobotSpec
+
+if TYPE_CHECKING:
+    from ..log import JointLog
+    from ..robot import RobotModel
 
 
 def robot_option(default: str | None = None):
@@ -72,6 +76,8 @@ def parse_topic_options(values: tuple[str, ...] | list[str]) -> dict[str, str]:
 
 def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool, profile: str | None = None,
           drop_incomplete_joints: bool = False, columns: tuple[str, ...] = ()) -> JointLog:
+    from ..io import read_log
+
     bar = progress_bar(f"reading {path}", quiet=quiet())
     try:
         with flag_hints():
@@ -88,6 +94,8 @@ def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool, profile
 def flag_hints() -> Iterator[None]:
     """Around a log read: the readers' parameter-naming errors reworded with the flag that fixes
     them (``topics`` → ``--topic``, ``columns`` → ``--columns``, ``robot`` → ``--robot``, ``sort`` → ``--sort``)."""
+    from ..io.errors import AmbiguousTopic, JointOrderUnknown, TopicNotFound, UnsortedTimestamps
+
     try:
         yield
     except (InvalidParameter, TopicNotFound, JointOrderUnknown, UnsortedTimestamps, AmbiguousTopic) as err:
@@ -95,6 +103,8 @@ def flag_hints() -> Iterator[None]:
 
 
 def _with_flag_hint(err: InvalidParameter | BadInput) -> Exception:
+    from ..io.errors import AmbiguousTopic, JointOrderUnknown, TopicNotFound, UnsortedTimestamps
+
     if isinstance(err, InvalidParameter) and err.parameter == "topics":
         return UsageError(f"--topic {err.problem}")
     if isinstance(err, InvalidParameter) and err.parameter == "columns":
@@ -128,10 +138,14 @@ def report_notes(log: JointLog) -> None:
 
 def optional_robot(spec: str | None) -> RobotModel | None:
     """The robot of ``--robot`` when it was given, else None (the log or the analysis picks one)."""
+    from ..robot import load_robot
+
     return load_robot(spec) if spec else None
 
 
 def emit_json(data: dict) -> None:
+    from ..output import dumps
+
     click.echo(dumps(data))
 
 
@@ -170,6 +184,8 @@ def write_plot(path: str | None, analysis: str, result, inputs: tuple = ()) -> N
 
 def write_output(path: str, text: str, inputs: tuple = ()) -> None:
     """Text to a file (atomically) or to stdout for ``-``."""
+    from ..output import write_text
+
     if path == "-":
         sys.stdout.write(text)
     else:

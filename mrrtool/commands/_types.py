@@ -6,7 +6,6 @@ from __future__ import annotations
 import click
 
 from ..errors import InvalidParameter
-from ..robot import BUILTIN
 from ..validate import SEED_MAX, check_finite, check_int
 
 
@@ -131,6 +130,8 @@ class RobotSpec(InputFile):
     name = "NAME|FILE"
 
     def is_file(self, value: str) -> bool:
+        from ..robot import BUILTIN  # here: the robot model loads numpy, --help must not
+
         return value not in BUILTIN
 
 

@@ -14,9 +14,7 @@ from .. import analyses
 from ..batch import DEFAULT_TIMEOUT, SINGLE_FILE, default_jobs, make_tasks, run_batch, worst_exit_code
 from ..ci import LogOutcome
 from ..errors import UsageError
-from ..output import to_jsonable
 from ..progress import progress_bar
-from ..report import plain
 from ..validate import DAY_S
 from ._base import Command
 from ._ci import ci_options, ci_results
@@ -74,6 +72,8 @@ def command(subcommand, logs, jobs, extra, from_file, executor, scheduler, timeo
     log is sent (exit 2); lost workers, and logs past --timeout, end with an error record
     (exit 74) while the records already printed stay.
     """
+    from ..report import plain  # numpy: not at --help
+
     if (executor == "dask") != (scheduler is not None):
         raise UsageError("--executor dask and --scheduler ADDR go together")
     paths = list(logs)
@@ -175,6 +175,8 @@ def _spelled(table) -> str:
 
 
 def _line(record) -> str:
+    from ..output import to_jsonable
+
     return json.dumps(to_jsonable(record.to_dict()), separators=(",", ":"))
 
 

@@ -8,15 +8,11 @@ from pathlib import Path
 
 import click
 
-from ..batch import default_jobs
-from ..demo import build_report, demo_jobs
 from ..errors import BadInput
 from ..experiments.samples import find_samples, load_manifest, make_samples
-from ..report import check_out_dir, write_report
 from ._base import Command
 from ._common import info
 from ._types import COUNT, SEED, InputFile, OutputFile
-from .report import emit_report
 
 
 @click.command("demo", cls=Command, flags={"folder": "samples_dir"})
@@ -49,6 +45,11 @@ def command(out_dir, simulate, seed, samples_dir, where, jobs, as_json, as_markd
       mrrtool demo --simulate -o fresh    # simulate the logs first (seeded)
       mrrtool demo --where                # where the bundled samples are
     """
+    from ..batch import default_jobs  # the analyses (numpy): not at --help
+    from ..demo import build_report, demo_jobs
+    from ..report import check_out_dir, write_report
+    from .report import emit_report
+
     start = time.perf_counter()
     found = None if simulate else find_samples(samples_dir)
     if found is None and not simulate:

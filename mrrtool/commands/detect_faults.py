@@ -20,8 +20,6 @@ from ..errors import Interrupted, MrrError, UsageError
 from ..faults.options import CALIBRATE_OPTIONS, DETECT_OPTIONS, detector_setup, run_calibration
 from ..faults.settings import BAD_ROW_ACTIONS
 from ..options import check_options
-from ..output import dumps, to_jsonable
-from ..robot import load_robot, robot_for_log
 from ..validate import DAY_S
 from ._base import DefaultGroup
 from ._ci import ci_options, ci_results
@@ -55,6 +53,8 @@ class _Usage(DefaultGroup):
 
 
 def _load(log_reader, path, robot_spec, drop_incomplete_joints=False):
+    from ..robot import robot_for_log  # numpy: not at --help
+
     robot = optional_robot(robot_spec)
     log = log_reader(path, robot, drop_incomplete_joints=drop_incomplete_joints)
     chosen = robot_for_log(log, robot)
@@ -124,6 +124,9 @@ def run(log, robot_spec, log_reader, as_json, fail_on_fault, residuals_out, plot
     chosen residual evaluation; the first alarm is classified (free-swinging, ramp, saturated,
     unknown). With ground truth in the log (simulated runs) the delay and false alarms are shown.
     """
+    from ..output import to_jsonable
+    from ..robot import load_robot
+
     if residuals_out == "-":
         raise UsageError("--residuals -: the residuals are a file of their own (a CSV with its sidecar, or "
                          ".mcap/.bag/.db3) while stdout carries the detection; give a file name")
@@ -213,6 +216,7 @@ def _follow(monitor, fail_on_fault: bool, events_out=None, log="") -> int:
     ends or Ctrl-C/SIGTERM."""
     from ..follow import Notice
     from ..io.events import event_file
+    from ..output import to_jsonable
 
     try:
         with event_file(events_out, (log,), log) if events_out else contextlib.nullcontext() as sink:
@@ -261,6 +265,8 @@ def calibrate_cmd(log, out, robot_spec, log_reader, **options):
     ρc, tc are the adaptive dead zone's parameters, Eq. (5.44): use the same estimator options
     here as in the detection that reads the file.
     """
+    from ..output import dumps
+
     data, robot = _load(log_reader, log, robot_spec)
     cal = run_calibration(data, robot, inputs=(log,), **check_options(CALIBRATE_OPTIONS, options))
     for note in cal.notes:

@@ -8,7 +8,6 @@ from .. import analyses
 from ..dynamics.friction import UNITS
 from ..dynamics.identification import OPTIONS, SCHEMA
 from ..errors import BadInput, MissingSignal, UsageError
-from ..io.errors import NoSignal
 from ._base import Command
 from ._common import emit_json, info, log_options, optional_robot, robot_option, warn
 from ._options import library_options
@@ -34,6 +33,8 @@ def command(log_path, robot_spec, log_reader, as_json, **options):
       mrrtool identify-dynamics excitation.csv --robot panda.toml --json
       mrrtool identify-dynamics run.bag --robot panda.toml --inertia urdf --friction sigmoid
     """
+    from ..io.errors import NoSignal  # the readers: not at --help
+
     robot = optional_robot(robot_spec)
     if robot is None:
         raise UsageError("identify-dynamics needs --robot FILE, a robot file with the arm's kinematic chain "

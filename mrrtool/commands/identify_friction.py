@@ -8,7 +8,6 @@ from .. import analyses
 from ..errors import BadInput, MissingSignal, NotConverged, UsageError
 from ..friction.fit import base_name
 from ..friction.identification import OPTIONS, SCHEMA, UNITS
-from ..io.errors import NoSignal
 from ..robot import robot_for_log, robot_to_toml
 from ._base import Command
 from ._common import (
@@ -52,6 +51,8 @@ def command(log_path, robot_spec, log_reader, as_json, strict, robot_out, plot_o
       mrrtool identify-friction joint.csv --topic dq=velocity --topic tau_cmd=friction --model auto
       mrrtool identify-friction motor.csv --topic dq=velocity --topic tau_cmd=torque --fit-inertia
     """
+    from ..io.errors import NoSignal  # the readers: not at --help
+
     if robot_out == "-" and as_json:
         raise UsageError("--write-robot - and --json both want stdout; write the robot to a file")
     robot = optional_robot(robot_spec)

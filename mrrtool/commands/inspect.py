@@ -2,8 +2,6 @@
 
 import click
 
-from ..log import JOINT_SIGNALS
-from ..summary import summarize
 from ._base import Command
 from ._common import emit_json, flag_hints, optional_robot, parse_topic_options, profile_option, robot_option
 from ._types import InputFile
@@ -30,6 +28,9 @@ def command(log_path, robot_spec, topic_specs, profile, as_json):
       mrrtool inspect panda.bag --profile franka
       mrrtool inspect nightly.bag --json | jq .sources
     """
+    from ..log import JOINT_SIGNALS  # numpy: not at --help
+    from ..summary import summarize
+
     with flag_hints():
         summary = summarize(log_path, optional_robot(robot_spec), parse_topic_options(topic_specs), profile)
     if as_json:

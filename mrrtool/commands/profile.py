@@ -4,7 +4,6 @@ from pathlib import Path
 
 import click
 
-from ..profiles import BUILTIN_PROFILES, builtin_text, load_profile
 from ._base import Group
 
 
@@ -22,6 +21,8 @@ def command():
 @command.command("list")
 def list_profiles():
     """List the built-in profiles."""
+    from ..profiles import BUILTIN_PROFILES, load_profile  # numpy: not at --help
+
     for name in BUILTIN_PROFILES:
         click.echo(f"{name:13s} {load_profile(name).description}")
 
@@ -30,5 +31,7 @@ def list_profiles():
 @click.argument("spec", metavar="NAME|FILE")
 def show(spec):
     """Print a profile's TOML (a built-in, or a file once it is validated)."""
+    from ..profiles import BUILTIN_PROFILES, builtin_text, load_profile
+
     load_profile(spec)
     click.echo(builtin_text(spec) if spec in BUILTIN_PROFILES else Path(spec).read_text(encoding="utf-8"), nl=False)

@@ -2,7 +2,6 @@
 
 import click
 
-from ..robot import BUILTIN, load_robot, robot_to_toml
 from ._base import Group
 from ._common import info, write_output
 from ._types import InputFile, OutputFile
@@ -21,6 +20,8 @@ def command():
 @command.command("list")
 def list_robots():
     """List the built-in robots."""
+    from ..robot import BUILTIN, load_robot  # numpy: not at --help
+
     for name in BUILTIN:
         robot = load_robot(name)
         click.echo(f"{name:12s} {robot.n_joints} joints  {robot.description}")
@@ -30,6 +31,8 @@ def list_robots():
 @click.argument("spec", metavar="NAME|FILE")
 def show(spec):
     """Print a complete, commented robot TOML (a built-in or a file, validated)."""
+    from ..robot import load_robot, robot_to_toml
+
     click.echo(robot_to_toml(load_robot(spec)), nl=False)
 
 

@@ -37,15 +37,11 @@ from typing import Any, cast
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..faults.calibrate import calibrate
-from ..faults.detector import detect_multi
-from ..faults.estimator import ESTIMATORS, EstimatorSettings
-from ..faults.thresholds import ThresholdSpec, alarm_episodes, parse_threshold
+from ..faults.settings import ESTIMATORS, EstimatorSettings, ThresholdSpec, parse_threshold
 from ..log import JointLog
 from ..options import Option, check_options, field_options
 from ..results import envelope
 from ..robot import Friction, RobotModel, load_robot
-from ..sim.scenarios import fault_experiment
 from ..validate import SEED_MAX
 
 SCHEMA = "mrrtool.detector-evaluation/1"
@@ -99,6 +95,8 @@ def _plant(robot: RobotModel, run: RunSpec) -> RobotModel:
 
 def simulate_run(robot: RobotModel, run: RunSpec) -> JointLog:
     """The fault experiment of one run: the drifted, noisier plant, the detector's nominal ``robot``."""
+    from ..sim.scenarios import fault_experiment  # the compiled kernels: only where a run is simulated
+
     return fault_experiment(robot=_plant(robot, run), fault=run.fault, fault_joint=run.joint,
                             fault_time=run.fault_time, ramp_rate=run.ramp_rate, torque_max=run.torque_max,
                             noise="realistic", seed=run.seed, duration=run.duration, nominal=robot)
@@ -124,6 +122,10 @@ def _effect(log: JointLog, robot: RobotModel, run: RunSpec) -> float | None:
 
 def _one(args) -> dict:
     """Simulate, (calibrate,) detect and score one run for every estimator and method."""
+    from ..faults.calibrate import calibrate
+    from ..faults.detector import detect_multi
+    from ..sim.scenarios import fault_experiment
+
     robot, run, specs, estimators, calibrate_adaptive = args
     log = simulate_run(robot, run)
     t = log.t
@@ -144,6 +146,8 @@ def _one(args) -> dict:
 
 def _score(dets, run: RunSpec, t: np.ndarray, tf: float | None) -> dict[str, dict]:
     """False alarms, delay and isolation of each detection of one run."""
+    from ..faults.thresholds import alarm_episodes
+
     methods: dict[str, dict] = {}
     for det in dets:
         spec = det.threshold

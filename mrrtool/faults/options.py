@@ -17,12 +17,12 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InvalidParameter
-from ..log import JointLog
 from ..options import Option, field_options
-from ..robot import RobotModel
 from .settings import DEFAULT_METHOD, EstimatorSettings, ThresholdSpec, parse_threshold
 
 if TYPE_CHECKING:
+    from ..log import JointLog
+    from ..robot import RobotModel
     from .calibrate import Calibration
     from .detector import Detection
     from .thresholds import JointCalibration
