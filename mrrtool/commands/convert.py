@@ -10,16 +10,15 @@ from pathlib import Path
 import click
 
 from ..errors import BadInput, InvalidParameter, UsageError
-from ..io import write_log
-from ..output import refuse_overwrite_input
 from ._base import Command
 from ._common import flag_hints, info, log_options, optional_robot, robot_option
 from ._types import InputFile, OutputFile
 
 ROS_FORMATS = ("ros1", "ros2-mcap", "ros2-db3", "ros2-dir")
 ROS_OUTPUTS = ("ros1", "ros2-mcap", "ros2-db3")
-#: ``--compression auto``: the chunk compression each output format gets
-AUTO_COMPRESSION = {"ros1": "lz4", "ros2-mcap": "zstd", "ros2-db3": "none"}
+#: ``--compression auto`` where it is not the writers' default: a converted bag is a recording kept
+#: (lz4 chunks), where the bags mrrtool makes are written uncompressed (their fast path)
+AUTO_COMPRESSION = {"ros1": "lz4"}
 ENCODING = {"ros1": "ROS1", "ros2-mcap": "CDR", "ros2-db3": "CDR", "ros2-dir": "CDR"}
 
 
@@ -59,7 +58,9 @@ def command(src, dst, robot_spec, fmt, add_signals, only_signals, compression, l
       mrrtool convert --topic base=/odometry/filtered run.bag base.tum && evo_traj tum base.tum --plot
       mrrtool convert --topic q=/arm/joint_states:position old.bag - > run.csv
     """
+    from ..io import write_log  # numpy: not at --help
     from ..io.detect import write_format
+    from ..output import refuse_overwrite_input
 
     tum = fmt == "tum" or (fmt is None and str(dst).lower().endswith(".tum"))
     kind = "tum" if tum else write_format(dst, fmt)
@@ -131,7 +132,7 @@ def _source_format(path: str) -> str:
 
 def _compression(choice: str, kind: str) -> str:
     """The chunk compression to write ``kind`` with; a choice the writer lacks is a usage error."""
-    from ..io.writers import COMPRESSIONS
+    from ..io.writers import COMPRESSIONS, DEFAULT_COMPRESSION
 
     if kind not in COMPRESSIONS:
         if choice not in ("auto", "none"):
@@ -139,7 +140,7 @@ def _compression(choice: str, kind: str) -> str:
                              "(a CSV is gzipped by its .gz extension)")
         return "none"
     if choice == "auto":
-        return AUTO_COMPRESSION[kind]
+        return AUTO_COMPRESSION.get(kind, DEFAULT_COMPRESSION[kind])
     if choice not in COMPRESSIONS[kind]:
         raise UsageError(f"--compression {choice} is not available for {kind}; choose one of "
                          f"auto, {', '.join(COMPRESSIONS[kind])}")
