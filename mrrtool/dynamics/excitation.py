@@ -23,6 +23,8 @@ Meta: ``scenario``, ``robot``, ``noise``, ``seed``, ``excitation`` (f_f, L, q0, 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from ..chain import ChainJoint, KinematicChain
@@ -100,7 +102,7 @@ def fourier_trajectory(chain: KinematicChain, t: np.ndarray, harmonics: int, bas
 
 def excitation(robot: RobotModel, noise: str = "realistic", seed: int = 0, duration: float = 30.0,
                rate: float = 500.0, torque_noise: float = 0.03, harmonics: int = 5,
-               base_frequency: float = 0.1) -> JointLog:
+               base_frequency: float = 0.1, progress: Callable[[int, int], None] | None = None) -> JointLog:
     """A Fourier-series excitation log of ``robot``'s chain with known friction (module docstring).
 
     Parameters
@@ -110,6 +112,8 @@ def excitation(robot: RobotModel, noise: str = "realistic", seed: int = 0, durat
     noise : ``"realistic"`` (torque noise of ``torque_noise``) or ``"none"``.
     seed, duration, rate, torque_noise, harmonics, base_frequency
         ``EXCITATION_OPTIONS``.
+    progress : callable, optional
+        ``progress(done, total)`` in samples, once the inverse dynamics of all of them is done.
 
     Returns
     -------
@@ -134,6 +138,8 @@ def excitation(robot: RobotModel, noise: str = "realistic", seed: int = 0, durat
     truth_friction = {j.name: friction_truth(j) for j in chain.joints}
     params = {k: np.array([truth_friction[j.name][k] for j in chain.joints]) for k in ("Fc_pos", "Fc_neg", "B_pos", "B_neg")}
     rigid = body.inverse_dynamics(q, dq, ddq)
+    if progress is not None:
+        progress(t.size, t.size)
     tau_f = asymmetric_torque(dq, **params)
     sigma = torque_noise if noise == "realistic" else 0.0
     rng = np.random.default_rng([seed, 1])

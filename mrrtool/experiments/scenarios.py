@@ -8,12 +8,15 @@ resolves the robot and returns the log the command writes.
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from typing import Any
 
 from ..errors import InvalidParameter
 from ..log import JointLog
 from ..options import Option, check_options
 from ..robot import RobotModel, load_robot
+
+Progress = Callable[[int, int], None]
 
 
 def _fault_experiment(*, no_pulses: bool, **values: Any) -> JointLog:
@@ -22,16 +25,16 @@ def _fault_experiment(*, no_pulses: bool, **values: Any) -> JointLog:
     return fault_experiment(pulses=not no_pulses, **values)
 
 
-def _door_task(*, robot: RobotModel, **values: Any) -> JointLog:
+def _door_task(*, robot: RobotModel, progress: Progress | None, **values: Any) -> JointLog:
     from . import door_task
 
     config, case = door_task.door_task_settings(values)
-    return door_task.run_door_task(robot, config=config, **case).log
+    return door_task.run_door_task(robot, config=config, progress=progress, **case).log
 
 
 #: scenario name → ("module:OPTIONS", "module:runner"), imported when used (the door task loads
 #: scipy.interpolate, which the bench scenarios do not need); a runner takes the checked values
-#: with ``robot`` a RobotModel and returns the log
+#: with ``robot`` a RobotModel and ``progress`` (a callback or None) and returns the log
 SCENARIOS: dict[str, tuple[str, str]] = {
     "active-experiment": ("mrrtool.sim.scenarios:ACTIVE_EXPERIMENT_OPTIONS", "mrrtool.sim.scenarios:active_experiment"),
     "door-task": ("mrrtool.experiments.door_task:OPTIONS", f"{__name__}:_door_task"),
@@ -79,7 +82,7 @@ def scenario_robot(robot: str | RobotModel) -> RobotModel:
         raise InvalidParameter("robot", err.problem) from None
 
 
-def simulate_scenario(scenario: str, **options: Any) -> JointLog:
+def simulate_scenario(scenario: str, *, progress: Progress | None = None, **options: Any) -> JointLog:
     """Simulate ``scenario`` (``mrrtool simulate SCENARIO``) with keyword ``options``.
 
     Parameters
@@ -91,6 +94,9 @@ def simulate_scenario(scenario: str, **options: Any) -> JointLog:
         The scenario's options (``scenario_options``; unset ones take their defaults): ``robot``
         (a built-in name, a robot file or a RobotModel), ``noise``, ``seed``, ``duration`` and the
         scenario's own; a joint by name or 1-based number (``"j2"`` or ``"2"``).
+    progress : callable, optional
+        ``progress(done, total)`` as the simulation advances (control samples; the door task:
+        its phases); ``mrrtool.progress.progress_bar`` draws one.
 
     Returns
     -------
@@ -115,4 +121,4 @@ def simulate_scenario(scenario: str, **options: Any) -> JointLog:
     given = dict(options)
     model = given.pop("robot") if isinstance(given.get("robot"), RobotModel) else None
     values = check_options(table, given)
-    return run(**{**values, "robot": model or scenario_robot(values["robot"])})
+    return run(**{**values, "robot": model or scenario_robot(values["robot"]), "progress": progress})

@@ -31,12 +31,32 @@ import numpy as np
 
 from ..control import controller_step
 from ..jit import njit
-
-# plant parameter columns (one row per joint); B..FTAU for q' > 0, BN..FTAUN for q' < 0
-(GAMMA, IM, TLIM, B, FC, FS, FTAU, G1, G2, P0, P1, K, D, MASS, KH, DH, BN, FCN, FSN, FTAUN) = range(20)
-NPP = 20
-# fault codes
-F_NONE, F_FREE, F_RAMP, F_SAT = 0, 1, 2, 3
+from .layout import (
+    BN,
+    DH,
+    F_FREE,
+    F_NONE,
+    F_RAMP,
+    F_SAT,
+    FC,
+    FCN,
+    FS,
+    FSN,
+    FTAU,
+    FTAUN,
+    G1,
+    G2,
+    GAMMA,
+    IM,
+    KH,
+    MASS,
+    P0,
+    P1,
+    TLIM,
+    B,
+    D,
+    K,
+)
 
 
 @njit(cache=True)
@@ -263,43 +283,44 @@ def _g_load(tau_s, gam, g1, g2):
 def simulate_kernel(PP, origin, axis, com, inertia, grav, lugre, n_sub, t,
                     CP, TH, THK, mode, qd, tau_ff, comp, tau_ext_in, hand_on, q_hand,
                     ftype, fk, ftime, framp, ftmax, res, vel_alpha, noisy, tau_noise, bias,
-                    x0, out):
-    """Closed-loop simulation over the control samples ``t`` (N,).
+                    x, mem, iY, iI, iJ, hist, k0, k1, out):
+    """Closed-loop simulation over the control samples ``t[k0:k1]`` of ``t`` (N,).
 
-    x0 : (5, n) initial [q, q̇, q_m, q̇_m, z_lugre].
-    out : (14, N, n) filled with: 0 q_meas, 1 dq_meas, 2 tau_s_meas, 3 tau_cmd, 4 u, 5 tau_act,
-        6 tau_ext, 7 q_link, 8 dq_link, 9 q_motor, 10 dq_motor, 11 tau_s_true, 12 e, 13 friction
-        (motor-side friction torque at the sample).
+    The run's state is in the arrays passed in and carried over from one call to the next, so a
+    run in pieces (``k0, k1`` consecutive ranges) is bit for bit the run in one call:
+
+    x : (5, n) [q, q̇, q_m, q̇_m, z_lugre], the initial state on the first call.
+    mem : (``layout.MEMORY_ROWS``, n) zeros on the first call: the sensors' and actuators' memory.
+    iY, iI, iJ, hist : the controllers' state (``control.new_state``).
+    out : (14, N, n) filled at ``k0:k1`` with: 0 q_meas, 1 dq_meas, 2 tau_s_meas, 3 tau_cmd, 4 u,
+        5 tau_act, 6 tau_ext, 7 q_link, 8 dq_link, 9 q_motor, 10 dq_motor, 11 tau_s_true, 12 e,
+        13 friction (motor-side friction torque at the sample).
     """
     N = t.shape[0]
     n = PP.shape[0]
-    q = x0[0].copy()
-    dq = x0[1].copy()
-    qm = x0[2].copy()
-    dqm = x0[3].copy()
-    zl = x0[4].copy()
-    iY = np.zeros((n, 4))
-    iI = np.zeros((n, n, 2))
-    iJ = np.zeros((n, n, n, 2))
-    hist = np.zeros((n, 3))
+    q = x[0]
+    dq = x[1]
+    qm = x[2]
+    dqm = x[3]
+    zl = x[4]
+    dqmeas = mem[0]
+    prev_enc = mem[1]
+    tau_cmd = mem[2]
+    u = mem[3]
+    e = mem[4]
+    sat_sign = mem[5]
+    fr_rec = mem[6]
+    hand_ref = mem[7]
     z = np.zeros((n, 3))
     ddq = np.zeros(n)
     tau_s = np.zeros(n)
     tl = np.zeros(n)
     qmeas = np.zeros(n)
-    dqmeas = np.zeros(n)
     tsmeas = np.zeros(n)
-    prev_enc = np.zeros(n)
-    tau_cmd = np.zeros(n)
-    u = np.zeros(n)
-    e = np.zeros(n)
     tau_act = np.zeros(n)
     text = np.zeros(n)
-    sat_sign = np.zeros(n)
-    fr_rec = np.zeros(n)
-    hand_ref = np.zeros(n)
     wk = new_work(n)
-    for k in range(N):
+    for k in range(k0, k1):
         dt = t[k + 1] - t[k] if k + 1 < N else (t[k] - t[k - 1] if k > 0 else 1e-3)
         dt_prev = t[k] - t[k - 1] if k > 0 else 0.0
         # ---- sensors at t_k

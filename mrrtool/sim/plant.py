@@ -27,18 +27,21 @@ Documented choices (ours, where the thesis is silent):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..control import Gains, PassiveParams, controller_arrays
+from ..control import Gains, PassiveParams, controller_arrays, new_state
 from ..errors import InvalidParameter
 from ..robot import RobotModel
-from . import kernel as kn
+from . import layout
 
-FAULT_CODES = {None: kn.F_NONE, "none": kn.F_NONE, "free-swinging": kn.F_FREE, "ramp": kn.F_RAMP,
-               "saturated": kn.F_SAT}
+FAULT_CODES = {None: layout.F_NONE, "none": layout.F_NONE, "free-swinging": layout.F_FREE, "ramp": layout.F_RAMP,
+               "saturated": layout.F_SAT}
 RAMP_ORIGINS = ("fault", "start")  # the ramp's t from T_f (our reading) or from t = 0 (Eq. 5.4 as printed)
+#: control samples between two ``progress`` calls (5 s at 1 kHz)
+PROGRESS_SAMPLES = 5000
 SIGNALS = ("q", "dq", "tau_s", "tau_cmd", "u", "tau_act", "tau_ext", "q_link", "dq_link",
            "q_motor", "dq_motor", "tau_s_true", "e", "friction")
 
@@ -103,22 +106,22 @@ class SimRun:
 def plant_arrays(robot: RobotModel, options: PlantOptions = PlantOptions()):
     """Per-joint plant table and geometry arrays for the kernel."""
     n = robot.n_joints
-    PP = np.zeros((n, kn.NPP))
+    PP = np.zeros((n, layout.NPP))
     for i, j in enumerate(robot.joints):
         fr = j.friction
         M = j.M
         P0 = (fr.Fc + fr.Fs) / options.lugre_deflection
-        PP[i, [kn.GAMMA, kn.IM, kn.TLIM]] = j.gear_ratio, j.rotor_inertia, j.torque_limit
-        PP[i, [kn.B, kn.FC, kn.FS, kn.FTAU, kn.G1, kn.G2]] = fr.B, fr.Fc, fr.Fs, fr.Ftau, fr.g1, fr.g2
+        PP[i, [layout.GAMMA, layout.IM, layout.TLIM]] = j.gear_ratio, j.rotor_inertia, j.torque_limit
+        PP[i, [layout.B, layout.FC, layout.FS, layout.FTAU, layout.G1, layout.G2]] = fr.B, fr.Fc, fr.Fs, fr.Ftau, fr.g1, fr.g2
         neg = j.directions[1]  # the joint's friction for q' < 0 (the same unless friction_negative)
-        PP[i, [kn.BN, kn.FCN, kn.FSN, kn.FTAUN]] = neg.B, neg.Fc, neg.Fs, neg.Ftau
-        PP[i, kn.P0] = P0
-        PP[i, kn.P1] = 2.0 * np.sqrt(P0 * M)
-        PP[i, kn.K] = options.stiffness
-        PP[i, kn.D] = 2.0 * options.damping_ratio * np.sqrt(options.stiffness * j.rotor_inertia * j.gear_ratio ** 2)
-        PP[i, kn.MASS] = j.link.mass
-        PP[i, kn.KH] = options.hand_stiffness
-        PP[i, kn.DH] = options.hand_damping
+        PP[i, [layout.BN, layout.FCN, layout.FSN, layout.FTAUN]] = neg.B, neg.Fc, neg.Fs, neg.Ftau
+        PP[i, layout.P0] = P0
+        PP[i, layout.P1] = 2.0 * np.sqrt(P0 * M)
+        PP[i, layout.K] = options.stiffness
+        PP[i, layout.D] = 2.0 * options.damping_ratio * np.sqrt(options.stiffness * j.rotor_inertia * j.gear_ratio ** 2)
+        PP[i, layout.MASS] = j.link.mass
+        PP[i, layout.KH] = options.hand_stiffness
+        PP[i, layout.DH] = options.hand_damping
     origin = np.array([j.origin for j in robot.joints], float)
     axis = np.array([j.axis for j in robot.joints], float)
     com = np.array([j.link.com for j in robot.joints], float)
@@ -129,7 +132,9 @@ def plant_arrays(robot: RobotModel, options: PlantOptions = PlantOptions()):
 def static_torques(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     """Link torques G(q) that hold the robot still at ``q`` (gravity), N·m link side."""
     PP, origin, axis, com, inertia, grav = plant_arrays(robot)
-    return kn.gravity_torques(PP, origin, axis, com, inertia, grav, np.asarray(q, float))
+    from .kernel import gravity_torques  # numba: imported where a kernel runs
+
+    return gravity_torques(PP, origin, axis, com, inertia, grav, np.asarray(q, float))
 
 
 def simulate(
@@ -153,6 +158,7 @@ def simulate(
     compensation: dict | None = None,
     q0: np.ndarray | None = None,
     options: PlantOptions = PlantOptions(),
+    progress: Callable[[int, int], None] | None = None,
 ) -> SimRun:
     """Closed-loop run of ``robot`` (plant truth = the robot's friction) over samples ``t``.
 
@@ -170,6 +176,8 @@ def simulate(
     nominal, compensation, gains, passive : what the controller believes / uses.
     q0 : (n,) initial link angles (default q_des[0]); the plant starts at rest in static
         equilibrium (reducers preloaded with G(q0)).
+    progress : ``progress(done, total)`` in control samples, every ``PROGRESS_SAMPLES`` (the run
+        goes in pieces then, bit for bit the same).
     """
     if friction not in ("static", "lugre"):
         raise InvalidParameter("friction", f"{friction!r}: expected static or lugre")
@@ -189,6 +197,8 @@ def simulate(
                       ("tau_ext", tau_ext), ("hand_on", hand_on), ("q_hand", q_hand)):
         if arr.shape != (N, n):
             raise InvalidParameter(name, f"must have shape {(N, n)}, got {arr.shape}")
+    from . import kernel  # numba: imported where a kernel runs
+
     PP, origin, axis, com, inertia, grav = plant_arrays(robot, options)
     CP, TH, THK = controller_arrays(robot, gains, passive, nominal, compensation)
 
@@ -204,7 +214,7 @@ def simulate(
         ftype[i] = FAULT_CODES[f.kind]
         fk[i] = int(np.searchsorted(t, f.time - 1e-9))
         if fk[i] >= N:
-            ftype[i] = kn.F_NONE
+            ftype[i] = layout.F_NONE
         ramp_t0[i] = f.time if f.ramp_origin == "fault" else float(t[0])
         framp[i] = f.ramp_rate
         ftmax[i] = robot.joints[i].torque_limit if f.torque_max is None else f.torque_max
@@ -218,13 +228,20 @@ def simulate(
     bias = np.full(n, robot.sensors.torque_bias if noisy else 0.0)
 
     q0 = q_des[0].copy() if q0 is None else np.asarray(q0, float)
-    g0 = kn.gravity_torques(PP, origin, axis, com, inertia, grav, q0) - tau_ext[0]
+    g0 = kernel.gravity_torques(PP, origin, axis, com, inertia, grav, q0) - tau_ext[0]
     x0 = np.zeros((5, n))
     x0[0] = q0
-    x0[2] = q0 + g0 / PP[:, kn.K]
+    x0[2] = q0 + g0 / PP[:, layout.K]
     out = np.zeros((len(SIGNALS), N, n))
-    kn.simulate_kernel(PP, origin, axis, com, inertia, grav, np.array([1.0 if friction == "lugre" else 0.0]),
-                       int(options.substeps), t, CP, TH, THK, mode, q_des, tau_ff, comp, tau_ext, hand_on,
-                       q_hand, ftype, fk, ramp_t0, framp, ftmax, res, alpha, noisy, tau_noise, bias, x0, out)
+    memory, controllers = np.zeros((layout.MEMORY_ROWS, n)), new_state(n)
+    step = max(N, 1) if progress is None else PROGRESS_SAMPLES
+    for k0 in range(0, N, step):
+        k1 = min(k0 + step, N)
+        kernel.simulate_kernel(PP, origin, axis, com, inertia, grav, np.array([1.0 if friction == "lugre" else 0.0]),
+                           int(options.substeps), t, CP, TH, THK, mode, q_des, tau_ff, comp, tau_ext, hand_on,
+                           q_hand, ftype, fk, ramp_t0, framp, ftmax, res, alpha, noisy, tau_noise, bias, x0,
+                           memory, *controllers, k0, k1, out)
+        if progress is not None:
+            progress(k1, N)
     signals = {name: out[k] for k, name in enumerate(SIGNALS)}
     return SimRun(t=t, signals=signals, mode=mode, q_des=q_des, bias=bias, options=options)

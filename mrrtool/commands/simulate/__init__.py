@@ -3,11 +3,13 @@
 Each module in this package that defines ``command`` is one scenario (``fault_experiment.py`` →
 ``simulate fault-experiment``), made by ``@scenario_command(NAME)`` from the scenario's library
 options (``mrrtool.experiments.scenarios``) plus -o, --format and --compression (kept in the
-click context for ``write_simulated``), and finishing with ``write_simulated(log, out, fmt)``.
+click context for ``write_simulated``), simulating with ``simulated(NAME, **options)`` (the
+progress display) and finishing with ``write_simulated(log, out, fmt)``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib
 import pkgutil
@@ -15,13 +17,15 @@ from collections.abc import Callable
 
 import click
 
-from ...experiments.scenarios import scenario_options
+from ...experiments.scenarios import scenario_options, simulate_scenario
 from ...io import write_format, write_log
 from ...log import JointLog
+from ...progress import progress_bar
 from ...sim.scenarios import shared_options
 from .._base import Command
 from .._common import info, warn
 from .._options import library_options
+from .._quiet import quiet
 from .._types import COMPRESSION, OutputFile
 
 _SHARED = {o.name for o in shared_options("", None)}
@@ -79,6 +83,17 @@ def scenario_command(scenario: str, *extra: Callable, flags: dict[str, str] | No
         return click.command(scenario, cls=Command, flags=flags)(run)
 
     return decorate
+
+
+def simulation_progress(scenario: str) -> contextlib.AbstractContextManager:
+    """The command line's progress display of a simulation (``None`` inside with ``--quiet``)."""
+    return progress_bar(f"simulate {scenario}", quiet=quiet()) or contextlib.nullcontext()
+
+
+def simulated(scenario: str, **options) -> JointLog:
+    """``simulate_scenario(scenario, **options)`` with the progress display."""
+    with simulation_progress(scenario) as bar:
+        return simulate_scenario(scenario, progress=bar, **options)
 
 
 def write_simulated(log: JointLog, out: str, fmt: str | None = None) -> int:

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from ...experiments.scenarios import simulate_scenario
-from . import scenario_command, write_simulated
+from . import scenario_command, simulated, write_simulated
 
 
 @scenario_command("active-experiment")
@@ -20,4 +19,4 @@ def command(out, fmt, **options):
       mrrtool replay-controller active.mcap
       mrrtool report --active active.mcap -o report/
     """
-    return write_simulated(simulate_scenario("active-experiment", **options), out, fmt)
+    return write_simulated(simulated("active-experiment", **options), out, fmt)

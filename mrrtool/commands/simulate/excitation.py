@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from ...experiments.scenarios import simulate_scenario
-from . import scenario_command, write_simulated
+from . import scenario_command, simulated, write_simulated
 
 
 @scenario_command("excitation")
@@ -18,4 +17,4 @@ def command(out, fmt, **options):
       mrrtool simulate excitation --robot panda.toml -o excitation.csv
       mrrtool identify-dynamics excitation.csv --robot panda.toml --json
     """
-    return write_simulated(simulate_scenario("excitation", **options), out, fmt)
+    return write_simulated(simulated("excitation", **options), out, fmt)

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from ...experiments.scenarios import simulate_scenario
-from . import scenario_command, write_simulated
+from . import scenario_command, simulated, write_simulated
 
 
 @scenario_command("fault-experiment")
@@ -17,4 +16,4 @@ def command(out, fmt, **options):
       mrrtool simulate fault-experiment -o nominal.csv
       mrrtool simulate fault-experiment --fault ramp --fault-joint j2 --ramp-rate 0.05 -o ramp.mcap
     """
-    return write_simulated(simulate_scenario("fault-experiment", **options), out, fmt)
+    return write_simulated(simulated("fault-experiment", **options), out, fmt)

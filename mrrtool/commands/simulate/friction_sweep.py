@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from ...experiments.scenarios import simulate_scenario
-from . import scenario_command, write_simulated
+from . import scenario_command, simulated, write_simulated
 
 
 @scenario_command("friction-sweep")
@@ -16,4 +15,4 @@ def command(out, fmt, **options):
     Example:
       mrrtool simulate friction-sweep -o sweep.csv && mrrtool identify-friction sweep.csv
     """
-    return write_simulated(simulate_scenario("friction-sweep", **options), out, fmt)
+    return write_simulated(simulated("friction-sweep", **options), out, fmt)

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from ...experiments.scenarios import simulate_scenario
-from . import scenario_command, write_simulated
+from . import scenario_command, simulated, write_simulated
 
 
 @scenario_command("passive-test")
@@ -16,4 +15,4 @@ def command(out, fmt, **options):
     Example:
       mrrtool simulate passive-test -o passive.csv && mrrtool replay-controller passive passive.csv
     """
-    return write_simulated(simulate_scenario("passive-test", **options), out, fmt)
+    return write_simulated(simulated("passive-test", **options), out, fmt)
