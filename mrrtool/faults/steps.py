@@ -25,7 +25,8 @@ compiled function that takes the buffers' arrays costs a reference count per arr
 the arithmetic of most steps. The glr's baseline model and slope scan are the exception: inlined,
 their branches and loops keep numba from pairing up the reference counts of *every* array of
 the buffers at every sample, so they are one compiled call (``glr_drift_stat``) on their state
-(one float64 array, ``GlrLayout``, with an int64 view, and the counters). Their fits are queued
+(one float64 array, ``GlrLayout``, with an int64 view, the counters and the fits' solutions),
+which it reads through views without reference counts (``borrowed``). Their fits are queued
 and solved side by side (``fit_pending``), in the order of operations of one solve, so the
 result is the same to the bit. ``residual_step``, the run-time choice of method used by the
 streaming detector and ``thresholds.evaluate``, is a plain call: inlined, it would bring all six
@@ -38,6 +39,8 @@ from math import sqrt
 from typing import NamedTuple
 
 import numpy as np
+from numba import carray, types
+from numba.extending import intrinsic
 
 from ..jit import njit
 
@@ -157,6 +160,7 @@ class ResidualBuffers(NamedTuple):
     glr: np.ndarray  # glr: its state (``GlrLayout``; ``glr_buffers``)
     glr_i: np.ndarray  # int64 glr: its counters and the samples of the fits pending (``I_START`` …)
     glr_bits: np.ndarray  # glr: ``glr`` seen as int64 (the same memory; ``slope_glr``)
+    glr_fit: np.ndarray  # glr: the solutions of the fits pending, 5 · FIT_LANES (``fit_pending``)
 
 ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # six channels at rest
 
@@ -420,7 +424,6 @@ class GlrLayout(NamedTuple):
     phi: int  # 5: φ = (1, Y) of this sample
     yprev: int  # 4: Y_f at the previous sample
     pend: int  # 21 · FIT_LANES: pending baseline fits by lane: R's packed lower triangle, s, the ridge
-    fit: int  # 5 · FIT_LANES: their solutions
     coef: int  # ring · 6: baseline coefficients and the residual's MAD, per sample (ring ≥ delay + 1)
     ring: int  # rows of ``coef``, a power of two
     size: int  # length of ``glr``
@@ -446,13 +449,13 @@ def glr_layout(slots, stride, delay):
     phi = s + 5
     yprev = phi + 5
     pend = yprev + 4
-    fit = pend + 21 * FIT_LANES
-    coef = fit + 5 * FIT_LANES
-    return GlrLayout(sums, n, scale, g, R, s, phi, yprev, pend, fit, coef, ring, coef + 6 * ring)
+    coef = pend + 21 * FIT_LANES
+    return GlrLayout(sums, n, scale, g, R, s, phi, yprev, pend, coef, ring, coef + 6 * ring)
 
 
-def glr_buffers(test: ResidualTest) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``ResidualBuffers.glr``, ``glr_i`` and ``glr_bits`` for ``test`` (small placeholders for another method)."""
+def glr_buffers(test: ResidualTest) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``ResidualBuffers.glr``, ``glr_i``, ``glr_bits`` and ``glr_fit`` for ``test`` (small placeholders for
+    another method)."""
     glr = test.method == GLR
     slots, stride, delay = (test.glr_slots, test.glr_stride, test.glr_delay) if glr else (1, 1, 0)
     lay = glr_layout(slots, stride, delay)
@@ -462,21 +465,23 @@ def glr_buffers(test: ResidualTest) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     n = (np.arange(stride)[:, None] + 1 + stride * np.arange(slots - 1, -1, -1)[None, :]).astype(np.float64).ravel()
     w[lay.n:lay.n + n.size] = n
     w[lay.scale:lay.scale + n.size] = 3.0 / (n * (n + 1.0) * (2.0 * n + 1.0))
-    return w, np.zeros(I_SAMPLES + FIT_LANES, dtype=np.int64), w.view(np.int64)
+    return w, np.zeros(I_SAMPLES + FIT_LANES, dtype=np.int64), w.view(np.int64), np.zeros(5 * FIT_LANES)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")  # IEEE division: no test for zero in the lanes
-def fit_pending(w, wi, lay, lanes):
+def fit_pending(w, wi, fit, lay):
     """Solve the pending baseline fits c = (R + ridge·I)⁻¹ s of ``drift_innovation`` and store
     each in the coefficient ring at its sample.
 
     A Cholesky factorisation and two triangular solves written out in the order of operations
     of an element-by-element solve (so each fit is the same to the bit as one solved alone), over
-    all ``lanes`` (= FIT_LANES, a run-time count, so the loop is vectorised rather than unrolled)
-    at once: the compiler vectorises across the fits, where one fit alone is a chain of square
-    roots and divisions.
+    all FIT_LANES lanes at once: the compiler vectorises across the fits, where one fit alone is a
+    chain of square roots and divisions. It does so only because the solutions go to an array of
+    their own (``fit``) and the lanes' count is a constant: written into ``w`` beside the normal
+    equations, or with a run-time count, the 26 streams of one array need more overlap checks than
+    the compiler makes, and the loop stayed scalar (40 ns per fit instead of 10).
     """
-    p, x = lay.pend, lay.fit
+    p, lanes = lay.pend, FIT_LANES
     for ln in range(lanes):  # every lane; only the pending ones are stored
         rd = w[p + 20 * lanes + ln]
         l00 = sqrt(w[p + ln] + rd)
@@ -503,16 +508,16 @@ def fit_pending(w, wi, lay, lanes):
         x3 = (y3 - l43 * x4) / l33
         x2 = ((y2 - l32 * x3) - l42 * x4) / l22
         x1 = (((y1 - l21 * x2) - l31 * x3) - l41 * x4) / l11
-        w[x + ln] = ((((y0 - l10 * x1) - l20 * x2) - l30 * x3) - l40 * x4) / l00
-        w[x + lanes + ln] = x1
-        w[x + 2 * lanes + ln] = x2
-        w[x + 3 * lanes + ln] = x3
-        w[x + 4 * lanes + ln] = x4
+        fit[ln] = ((((y0 - l10 * x1) - l20 * x2) - l30 * x3) - l40 * x4) / l00
+        fit[lanes + ln] = x1
+        fit[2 * lanes + ln] = x2
+        fit[3 * lanes + ln] = x3
+        fit[4 * lanes + ln] = x4
     mask = lay.ring - 1
     for ln in range(wi[I_PENDING]):
         r = lay.coef + 6 * (wi[I_SAMPLES + ln] & mask)
         for c in range(5):
-            w[r + c] = w[x + c * lanes + ln]
+            w[r + c] = fit[c * lanes + ln]
     wi[I_PENDING] = 0
 
 
@@ -573,7 +578,7 @@ def slope_glr(test, w, wi, bits, lay, k, z, restart):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def drift_innovation(test, w, wi, lay, k, x, yf, learn):
+def drift_innovation(test, w, wi, fit, lay, k, x, yf, learn):
     """(ε, scale): the innovation x less a baseline model fitted on data at least ``glr_delay``
     samples old, and that model's residual scale.
 
@@ -599,7 +604,7 @@ def drift_innovation(test, w, wi, lay, k, x, yf, learn):
     scale = 0.0
     if k >= test.glr_delay:
         if wi[I_PENDING] > 0 and wi[I_SAMPLES] <= k - test.glr_delay:
-            fit_pending(w, wi, lay, FIT_LANES)
+            fit_pending(w, wi, fit, lay)
         i = lay.coef + 6 * ((k - test.glr_delay) & mask)
         for c in range(5):
             eps -= w[phi + c] * w[i + c]
@@ -608,7 +613,7 @@ def drift_innovation(test, w, wi, lay, k, x, yf, learn):
     prev = lay.coef + 6 * ((k - 1) & mask)
     if not learn:
         if wi[I_PENDING] > 0:
-            fit_pending(w, wi, lay, FIT_LANES)
+            fit_pending(w, wi, fit, lay)
         for c in range(6):
             w[new + c] = w[prev + c] if k > 0 else 0.0
     else:
@@ -629,20 +634,41 @@ def drift_innovation(test, w, wi, lay, k, x, yf, learn):
         wi[I_PENDING] = lane + 1
         w[new + 5] = w[prev + 5] + (1.0 - lam) * (abs(eps) - w[prev + 5]) if k > 0 else abs(eps)
         if lane + 1 == FIT_LANES:
-            fit_pending(w, wi, lay, FIT_LANES)
+            fit_pending(w, wi, fit, lay)
     return eps, scale
 
 
+@intrinsic
+def _data_pointer(typingctx, arr):
+    """The pointer to the first element of a contiguous array (for ``borrowed``)."""
+    def codegen(context, builder, signature, args):
+        return context.make_array(arr)(context, builder, args[0]).data
+    return types.CPointer(arr.dtype)(arr), codegen
+
+
+@njit(cache=True, nogil=True, inline="always")
+def borrowed(a):
+    """``a`` (contiguous) as an array on the same memory that holds no reference count.
+
+    Within a function whose loops and branches keep numba from pairing the reference counts of
+    its array arguments, every call pays an atomic increment and decrement per array and exit
+    path (about 7 ns each, measured). A view without a reference count costs none; it is valid
+    while the caller holds ``a``, so it must not outlive the call.
+    """
+    return carray(_data_pointer(a), a.shape)  # type: ignore[call-arg]  # numba supplies the typing context
+
+
 @njit(cache=True, nogil=True)
-def glr_drift_stat(test, w, wi, bits, k, x, yf, quiet, brk):
+def glr_drift_stat(test, w, wi, bits, fit, k, x, yf, quiet, brk):
     """The slope GLR of ``glr_stat`` on the innovation x less its delayed baseline model.
 
-    A function of its own (not inlined): the glr's state is in three arrays (two views of one), so
-    a call costs three reference counts, where the same code inlined into the caller's loop costs
-    one per array of the buffers at every sample.
+    A function of its own (not inlined): inlined, its loops and branches would keep numba from
+    pairing the reference counts of every array of the buffers at every sample. Its own four
+    arrays are ``borrowed`` views, so a call costs none either.
     """
+    w, wi, bits, fit = borrowed(w), borrowed(wi), borrowed(bits), borrowed(fit)
     lay = glr_layout(test.glr_slots, test.glr_stride, test.glr_delay)
-    eps, scale = drift_innovation(test, w, wi, lay, k, x, yf, not quiet)
+    eps, scale = drift_innovation(test, w, wi, fit, lay, k, x, yf, not quiet)
     z = eps / max(scale, test.floor, GLR_FLOOR * brk)  # a noise-free log: the model's own precision
     z = min(max(z, -test.clip), test.clip)
     return slope_glr(test, w, wi, bits, lay, k, z, quiet or k < test.glr_warmup)
@@ -655,7 +681,7 @@ def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
     threshold (alarm when the result exceeds 1)."""
     g, x, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
     quiet = stuck or mem.since <= test.hold
-    slope = glr_drift_stat(test, buf.glr, buf.glr_i, buf.glr_bits, k, x, yf, quiet, brk)
+    slope = glr_drift_stat(test, buf.glr, buf.glr_i, buf.glr_bits, buf.glr_fit, k, x, yf, quiet, brk)
     return max(g / test.h, slope / test.glr_h), mem
 
 

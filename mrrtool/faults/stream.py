@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 from numba import typed
@@ -71,55 +70,74 @@ def detection_events(det) -> list[Event]:
     return sorted(out, key=lambda e: e.t)
 
 
-class StreamOutputs(NamedTuple):
-    """What a block of n samples produced, per sample and joint."""
-
-    r: np.ndarray  # (n, J)
-    yf: np.ndarray  # (n, J, 4)
-    theta: np.ndarray  # (n, J, 4) θ̂ used at this sample
-    e: np.ndarray  # (n, J)
-    stat: np.ndarray  # (n, J)
-    level: np.ndarray  # (n, J)
-    stuck: np.ndarray  # (n, J) bool
-    brk: np.ndarray  # (n, J)
+# channels of a block's outputs (n, J, CHANNELS) and of the history ring, per sample and joint: one
+# array rather than one per quantity, so that a sample alone costs one allocation, one argument of
+# the compiled step and one copy into the ring
+T, R, E, STAT, LEVEL, STUCK_CH, BRK, TAU_CMD, YF_CH, THETA = 0, 1, 2, 3, 4, 5, 6, 7, 8, 12  # Y_f, θ̂: 4 each
+CHANNELS = 16
+HIST_NAMES = {"t": T, "r": R, "e": E, "stuck": STUCK_CH, "brk": BRK, "tau_cmd": TAU_CMD}  # the ring's views
 
 
-def stream_outputs(n_samples: int, n_joints: int) -> StreamOutputs:
-    """Zeroed outputs for ``n_samples`` samples of ``n_joints`` joints."""
-    n, J = n_samples, n_joints
-    return StreamOutputs(np.zeros((n, J)), np.zeros((n, J, 4)), np.zeros((n, J, 4)), np.zeros((n, J)),
-                         np.zeros((n, J)), np.zeros((n, J)), np.zeros((n, J), dtype=np.bool_), np.zeros((n, J)))
+def stream_outputs(n_samples: int, n_joints: int) -> np.ndarray:
+    """Zeroed outputs for ``n_samples`` samples of ``n_joints`` joints, (n, J, CHANNELS)."""
+    return np.zeros((n_samples, n_joints, CHANNELS))
 
 
 @njit(cache=True, nogil=True)
-def stream_step(fronts, laws, tests, filters, memories, buffers, theta: np.ndarray, k0: int, tt, dq, tau_cmd, tau_s,
-                out: StreamOutputs) -> None:
-    """Samples k0, k0 + 1, ... (times ``tt`` (n,) since the first) of every joint j: front end →
-    adaptive law → residual test, in one call for the samples that arrived together.
+def stream_step(joints, states, theta: np.ndarray, alarm: np.ndarray, k0: int, t, t0: float, dq, tau_cmd, tau_s,
+                out: np.ndarray) -> int:
+    """Samples k0, k0 + 1, ... (times ``t`` (n,), the first sample's ``t0``) of every joint j:
+    front end → adaptive law → residual test, in one call for the samples that arrived together.
 
-    ``dq``, ``tau_cmd``, ``tau_s`` are (n, J). ``fronts``, ``laws``, ``tests`` and ``buffers`` are
-    typed lists of each joint's constants and windows (``steps``); ``filters`` and ``memories`` of
-    its memory, replaced by the next one; ``theta`` (J, 4) holds θ̂, advanced in place.
+    ``dq``, ``tau_cmd``, ``tau_s`` are (n, J); ``out`` (n, J, CHANNELS) receives the outputs.
+    ``joints`` is a typed list of each joint's constants and windows (``steps``: front end,
+    adaptive law, residual test, buffers), ``states`` of its memory (filters, residual
+    evaluation), replaced by the next one; ``theta`` (J, 4) holds θ̂, advanced in place. (Two
+    lists, not one per kind: unboxing a typed list costs about 1 µs a call.) ``alarm`` (J,) bool
+    holds each joint's alarm state, updated in place; returns how many times one changed.
     """
-    for i in range(tt.shape[0]):
+    changes = 0
+    for i in range(t.shape[0]):
         k = k0 + i
+        tt = t[i] - t0
         for j in range(dq.shape[1]):
-            r, stuck, brk, fm = front_end_step(fronts[j], filters[j], k, tt[i], dq[i, j], tau_cmd[i, j], tau_s[i, j])
-            filters[j] = fm
+            fe, law, test, buf = joints[j]
+            fm, rm = states[j]
+            r, stuck, brk, fm = front_end_step(fe, fm, k, tt, dq[i, j], tau_cmd[i, j], tau_s[i, j])
             y = fm.y
             yf = (y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
             th = (theta[j, 0], theta[j, 1], theta[j, 2], theta[j, 3])
-            e, th_next = predict_and_adapt(laws[j], th, r, yf[0], yf[1], yf[2], yf[3])
-            out.stat[i, j], out.level[i, j], memories[j] = residual_step(tests[j], buffers[j], memories[j],
-                                                                         k, tt[i], e, yf, th, y[STICK], stuck, brk)
-            out.r[i, j] = r
-            out.e[i, j] = e
-            out.stuck[i, j] = stuck
-            out.brk[i, j] = brk
+            e, th_next = predict_and_adapt(law, th, r, yf[0], yf[1], yf[2], yf[3])
+            o = out[i, j]
+            o[STAT], o[LEVEL], rm = residual_step(test, buf, rm, k, tt, e, yf, th, y[STICK], stuck, brk)
+            states[j] = (fm, rm)
+            o[T] = t[i]
+            o[R] = r
+            o[E] = e
+            o[STUCK_CH] = 1.0 if stuck else 0.0
+            o[BRK] = brk
+            o[TAU_CMD] = tau_cmd[i, j]
             for c in range(4):
-                out.yf[i, j, c] = yf[c]
-                out.theta[i, j, c] = th[c]
+                o[YF_CH + c] = yf[c]
+                o[THETA + c] = th[c]
                 theta[j, c] = th_next[c]
+            on = o[STAT] > o[LEVEL]
+            if on != alarm[j]:
+                alarm[j] = on
+                changes += 1
+    return changes
+
+
+def compiled_for(dispatcher, args):
+    """The compiled version of a numba ``dispatcher`` for the types of ``args`` (once called with
+    them), to call directly.
+
+    A call through the dispatcher works out the types of its arguments; for typed lists it does so
+    in Python, about 5 µs for the stream's two, more than the detection of a sample for six
+    joints. The arguments of every call of one detector have the same types (``_run`` makes the
+    arrays C-contiguous and writable float64), so their compiled version is looked up once.
+    """
+    return dispatcher.overloads[tuple(dispatcher.typeof_pyval(a) for a in args)].entry_point
 
 
 class StreamingDetector:
@@ -149,6 +167,7 @@ class StreamingDetector:
         self.dt: float = 0.0
         self.t0 = 0.0
         self._first: tuple = ()
+        self._kernel = None  # ``stream_step`` compiled for this detector's argument types (``_run``)
         self.events: list[Event] = []
         self.alarm = np.zeros(len(js), bool)
         self.first_alarm: list[float | None] = [None] * len(js)
@@ -161,23 +180,20 @@ class StreamingDetector:
         js = self.robot.joints
         tests = [residual_test(self.thr, dt, *self.est.filter_gains, self.nom[j], self.cal.get(n))
                  for j, n in enumerate(self.names)]
-        self.fronts = typed.List([front_end(self.est, jt, jt.friction, dt) for jt in js])
-        self.laws = typed.List([adaptive_law(self.est, self.nom[j], self.m0[j], dt) for j in range(J)])
-        self.tests = typed.List(tests)
-        self.buffers = typed.List([residual_buffers(t) for t in tests])
-        self.filters = typed.List([filter_memory() for _ in range(J)])
-        self.memories = typed.List([residual_memory(t) for t in tests])
+        self.joints = typed.List([(front_end(self.est, jt, jt.friction, dt), adaptive_law(self.est, self.nom[j], self.m0[j], dt),
+                                   tests[j], residual_buffers(tests[j])) for j, jt in enumerate(js)])
+        self.states = typed.List([(filter_memory(), residual_memory(t)) for t in tests])
         nh = int(round(HISTORY_S / dt))
-        self.hist = {k: np.zeros((nh, J)) for k in ("t", "r", "tau_cmd", "brk", "e")}
-        self.hist["stuck"] = np.zeros((nh, J), dtype=np.bool_)
-        self.hist["Yf"] = np.zeros((nh, J, 4))
-        self.hist["theta"] = np.zeros((nh, J, 4))
+        self.ring = np.zeros((nh, J, CHANNELS))  # the last nh samples' outputs, sample k at row k mod nh
+        self.hist = {name: self.ring[:, :, c] for name, c in HIST_NAMES.items()}  # (nh, J) views by name
+        self.hist["Yf"] = self.ring[:, :, YF_CH:YF_CH + 4]
+        self.hist["theta"] = self.ring[:, :, THETA:THETA + 4]
         self.nh = nh
 
     def step(self, t: float, dq, tau_cmd, tau_s) -> list[Event]:
         """Process one sample (sequences over joints, in ``joint_names`` order); returns its events."""
-        return self.steps([t], np.asarray(dq, dtype=np.float64)[None], np.asarray(tau_cmd, dtype=np.float64)[None],
-                          np.asarray(tau_s, dtype=np.float64)[None])
+        dq, tau_cmd, tau_s = (np.array(a, dtype=np.float64, ndmin=1).reshape(1, -1) for a in (dq, tau_cmd, tau_s))
+        return self._run(np.array([t], dtype=np.float64), dq, tau_cmd, tau_s)  # fresh, C-contiguous, writable
 
     def steps(self, t, dq, tau_cmd, tau_s) -> list[Event]:
         """Process the samples that arrived together: ``t`` (n,), the signals (n, J) in
@@ -187,6 +203,10 @@ class StreamingDetector:
         # (a read-only or strided array, a log's or a decoded message's, would compile another)
         t = np.require(t, np.float64, ("C", "W"))
         dq, tau_cmd, tau_s = (np.require(a, np.float64, ("C", "W")).reshape(t.size, -1) for a in (dq, tau_cmd, tau_s))
+        return self._run(t, dq, tau_cmd, tau_s)
+
+    def _run(self, t, dq, tau_cmd, tau_s) -> list[Event]:
+        """``steps`` on C-contiguous writable float64 arrays, ``t`` (n,) and the signals (n, J)."""
         if not t.size:
             return []
         if self.k == 0:
@@ -202,17 +222,28 @@ class StreamingDetector:
             t, dq, tau_cmd, tau_s = (np.concatenate([a, b]) for a, b in zip(self._first, (t, dq, tau_cmd, tau_s)))
             k0 = 0
         o = stream_outputs(t.size, len(self.names))
-        stream_step(self.fronts, self.laws, self.tests, self.filters, self.memories, self.buffers, self.theta, k0,
-                    t - self.t0, dq, tau_cmd, tau_s, o)
+        before = self.alarm.copy()
+        args = (self.joints, self.states, self.theta, self.alarm, k0, t, self.t0, dq, tau_cmd, tau_s, o)
+        if self._kernel is None:  # the first block goes through numba's dispatcher, which compiles or loads it
+            changes = stream_step(*args)
+            self._kernel = compiled_for(stream_step, args)
+        else:
+            changes = self._kernel(*args)
         self.k = k0 + t.size
-        return self._events(k0, t, tau_cmd, o)
+        if not changes and not self.pending_iso:  # the usual sample: nothing to report
+            self._keep(k0, 0, t.size, o)
+            return []
+        return self._events(k0, o, before)
 
-    def _events(self, k0: int, t: np.ndarray, tau_cmd: np.ndarray, o: StreamOutputs) -> list[Event]:
+    def _events(self, k0: int, o: np.ndarray, before: np.ndarray) -> list[Event]:
         """Keep the block's samples in the ring buffer and report its alarms, clears and isolations,
-        each isolation once the history after its alarm is in the buffer (and nothing later)."""
-        n = t.size
-        alarm = o.stat > o.level
-        changed = alarm != np.vstack([self.alarm[None], alarm[:-1]])
+        each isolation once the history after its alarm is in the buffer (and nothing later);
+        ``before`` is the joints' alarm state before the block."""
+        n = o.shape[0]
+        alarm = o[:, :, STAT] > o[:, :, LEVEL]
+        changed = alarm.copy()
+        changed[0] ^= before
+        changed[1:] ^= alarm[:-1]
         change_rows = np.flatnonzero(changed.any(axis=1))
         kw = int(round(0.05 / self.dt))
         out: list[Event] = []
@@ -223,38 +254,30 @@ class StreamingDetector:
             row = min(int(change_rows[c]) if c < change_rows.size else n, max(due, written))
             if row >= n:
                 break
-            self._keep(k0, written, row + 1, t, tau_cmd, o)
+            self._keep(k0, written, row + 1, o)
             written = row + 1
             if c < change_rows.size and change_rows[c] == row:
                 c += 1
                 for j in np.flatnonzero(changed[row]):
+                    t = float(o[row, j, T])
                     if alarm[row, j] and self.first_alarm[j] is None:
-                        self.first_alarm[j] = float(t[row])
+                        self.first_alarm[j] = t
                         if self.isolate_faults:
                             self.pending_iso.append((int(j), k0 + row))
-                    out.append(Event(float(t[row]), self.names[j], "alarm" if alarm[row, j] else "clear",
-                                     {"stat": float(o.stat[row, j]), "threshold": float(o.level[row, j]),
-                                      "residual": float(o.e[row, j])}))
+                    out.append(Event(t, self.names[j], "alarm" if alarm[row, j] else "clear",
+                                     {"stat": float(o[row, j, STAT]), "threshold": float(o[row, j, LEVEL]),
+                                      "residual": float(o[row, j, E])}))
             if self.pending_iso:
                 out += self._isolations(k0 + row)
-        self._keep(k0, written, n, t, tau_cmd, o)
-        self.alarm = alarm[-1].copy()
+        self._keep(k0, written, n, o)
         return out
 
-    def _keep(self, k0: int, a: int, b: int, t, tau_cmd, o: StreamOutputs) -> None:
+    def _keep(self, k0: int, a: int, b: int, o: np.ndarray) -> None:
         """Rows a..b-1 of the block (samples k0 + a ...) into the ring buffer."""
-        if b <= a:
-            return
-        i = (k0 + np.arange(a, b)) % self.nh
-        H = self.hist
-        H["t"][i] = t[a:b, None]
-        H["r"][i] = o.r[a:b]
-        H["tau_cmd"][i] = tau_cmd[a:b]
-        H["stuck"][i] = o.stuck[a:b]
-        H["brk"][i] = o.brk[a:b]
-        H["e"][i] = o.e[a:b]
-        H["Yf"][i] = o.yf[a:b]
-        H["theta"][i] = o.theta[a:b]
+        if b - a == 1:
+            self.ring[(k0 + a) % self.nh] = o[a]
+        elif b > a:
+            self.ring[(k0 + np.arange(a, b)) % self.nh] = o[a:b]
 
     def _isolations(self, k: int) -> list[Event]:
         out = []
@@ -273,7 +296,7 @@ class StreamingDetector:
             e_frozen = H["r"][idx, j] - Yf @ th
             iso = isolate(H["t"][idx, j], e_frozen, H["tau_cmd"][idx, j], n - 1 - (k - ka), float(self.tmax[j]),
                           *self.est.filter_gains, self.dt,
-                          stuck=H["stuck"][idx, j], Yf=Yf, brk=H["brk"][idx, j])
+                          stuck=H["stuck"][idx, j] > 0.5, Yf=Yf, brk=H["brk"][idx, j])
             out.append(Event(float(H["t"][idx[-1], j]), self.names[j], "isolation", iso.to_dict()))
         self.pending_iso = keep
         return out
