@@ -11,11 +11,20 @@ from door_logs import synth_log
 
 from mrrtool.door.estimation import estimate_door
 from mrrtool.planning import DoorGeometry, door_state, plan_path
-from mrrtool.planning.candidates import LATE_START, configuration_candidates, lateral_coefficients, rigid_q1
-from mrrtool.planning.check import first_violation, monte_carlo, offset_validity
+from mrrtool.planning.candidates import (
+    CHOICE_ERROR,
+    CHOICE_RUNS,
+    CHOICE_SEED,
+    LATE_STARTS,
+    configuration_candidates,
+    lateral_coefficients,
+    rigid_q1,
+)
+from mrrtool.planning.check import CHOOSE, REPORT, first_violation, monte_carlo, offset_validity, perturbed
 from mrrtool.planning.constraints import footprint_clearance, pose_checks
 from mrrtool.planning.geometry import canonical_geometry, mirror_pose, pose_for_door
 from mrrtool.planning.margin import safe_margin
+from mrrtool.planning.trajectory import _accel_pass
 from mrrtool.robot import load_robot
 
 ROBOT = load_robot("mobile-mrr")
@@ -120,6 +129,13 @@ def test_safe_margin_cells_pass_every_check():
     assert m.depth.max() > 0.05
     nominal = pose_for_door(m.phi, 0.0, 0.0, g)
     assert (m.depth_at(m.phi, nominal[:, :2], g) >= 0).all()
+    # depth_at (nearest invalid cell by brute force) is the distance transform at those cells
+    rng = np.random.default_rng(1)
+    for k in range(len(m.phi)):
+        cells = rng.integers(0, [len(m.t), len(m.n)], size=(40, 2))
+        xy = m.cell_centres(k, g)[cells[:, 0], cells[:, 1]]
+        want = np.where(m.valid[k][cells[:, 0], cells[:, 1]], m.depth[k][cells[:, 0], cells[:, 1]], -1.0)
+        np.testing.assert_array_equal(m.depth_at(np.full(40, m.phi[k]), xy, g), want)
 
 
 def test_plan_opens_the_door_within_every_limit(plan, estimate):
@@ -174,15 +190,73 @@ def test_plan_survives_the_thesis_base_errors(plan):
     pose = mirror_pose(plan.pose, plan.side)
     cartesian = monte_carlo(pose, plan.t, g, 0.10, 400, 0, heading=False)
     assert cartesian["success_rate"] == 1.0
-    # Our error model adds a heading error of atan(e / 1 m): 5.7 deg at 10 cm moves the footprint's
-    # corners a further 5.5 cm and J1 3 cm. Up to 8 cm the plan still survives (399 of 400 runs
-    # here); at 10 cm 93.5 % do (374 of 400; 95.9 % of 1000 for the sample log's door): the
-    # leaf clearance late in the opening and the q4 range trade against each other, and no
-    # candidate buys one without losing the other (docs/design.md, Planner robustness).
-    assert monte_carlo(pose, plan.t, g, 0.08, 400, 0)["success_rate"] >= 0.99
-    full = monte_carlo(pose, plan.t, g, 0.10, 400, 0)
-    assert full["success_rate"] >= 0.92
-    assert full["failed_first"]["reach"] == full["failed_first"]["q1"] == 0
+    assert monte_carlo(pose, plan.t, g, 0.08, 400, 0)["success_rate"] == 1.0
+
+
+def test_plan_is_99_percent_valid_at_10_cm_on_runs_it_was_not_chosen_on(plan):
+    """With our heading error of atan(e / 1 m) on top, >= 99 % of runs at 10 cm stay valid on
+    held-out runs (stream REPORT; the choice drew its own from CHOOSE): 5 sets of 200, 995 of
+    1000 here, every set >= 99 % (docs/design.md, Planner robustness). The earlier plan kept 962
+    of these 1000; 990 leaves 5 failures of margin."""
+    g = canonical_geometry(plan.geometry)
+    pose = mirror_pose(plan.pose, plan.side)
+    sets = [monte_carlo(pose, plan.t, g, 0.10, 200, seed) for seed in range(5)]
+    assert sum(m["success_rate"] * 200 for m in sets) >= 990
+    assert all(m["failed_first"]["reach"] == m["failed_first"]["q1"] == 0 for m in sets)
+
+
+def test_choosing_and_reporting_runs_never_coincide(plan):
+    """The choice's errors (stream CHOOSE, its fixed seed) are none of the reported ones (stream
+    REPORT) for any seed; before, the report at seed 0 re-drew the choice's own runs."""
+    pose, t = plan.pose, plan.t
+    chosen = perturbed(pose, t, 0.10, 40, CHOICE_SEED, stream=CHOOSE)
+    for seed in range(20):
+        reported = perturbed(pose, t, 0.10, 40, seed, stream=REPORT)
+        closest = np.abs(chosen[:, None] - reported[None]).max(axis=(2, 3)).min()  # over all pairs of runs
+        assert closest > 1e-3
+    np.testing.assert_array_equal(perturbed(pose, t, 0.10, 5, 3), perturbed(pose, t, 0.10, 5, 3, stream=REPORT))
+
+
+def test_the_choice_is_measured_on_the_driven_path(plan):
+    """``choice_success_rate`` is the CHOOSE-stream Monte-Carlo of the returned path itself."""
+    g = canonical_geometry(plan.geometry)
+    pose = mirror_pose(plan.pose, plan.side)
+    again = monte_carlo(pose[::2], plan.t[::2], g, CHOICE_ERROR, CHOICE_RUNS, CHOICE_SEED, stream=CHOOSE)
+    assert plan.validation["choice"]["choice_success_rate"] == again["success_rate"] > 0.8
+
+
+def test_acceleration_pass_is_the_sequential_limit():
+    """The vectorised pass equals v[i + 1] = min(v_lim[i + 1], sqrt(v[i]^2 + 2 a ds[i]))."""
+    rng = np.random.default_rng(4)
+    vlim = rng.uniform(0.0, 0.5, 300)
+    vlim[0] = 0.0
+    ds = rng.uniform(0.0, 0.01, 299)
+    want = vlim.copy()
+    for i in range(299):
+        want[i + 1] = min(want[i + 1], math.sqrt(want[i] ** 2 + 2 * 0.3 * ds[i]))
+    np.testing.assert_allclose(np.sqrt(_accel_pass(vlim**2, ds, 0.3)), want, rtol=1e-12, atol=1e-12)
+
+
+def test_footprint_clearance_matches_dense_sampling():
+    """Random rectangles and segments: the distance is that of densely sampled points (to 1 mm),
+    and 0 exactly where a sampled point of the segment lies inside the rectangle."""
+    rng = np.random.default_rng(5)
+    n = 400
+    pose = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(-4, 4, n)])
+    a = rng.uniform(-1.2, 1.2, (n, 2))
+    b = a + rng.normal(scale=0.7, size=(n, 2))
+    got = footprint_clearance(pose, a, b, (0.9, 0.65))
+    u = np.linspace(0, 1, 4001)
+    seg = a[:, None] + u[None, :, None] * (b - a)[:, None]  # (n, 4001, 2)
+    c, s = np.cos(pose[:, 2:3]), np.sin(pose[:, 2:3])
+    dx, dy = seg[..., 0] - pose[:, :1], seg[..., 1] - pose[:, 1:2]
+    bx, by = c * dx + s * dy, -s * dx + c * dy
+    ex, ey = np.maximum(np.abs(bx) - 0.45, 0), np.maximum(np.abs(by) - 0.325, 0)
+    sampled = np.hypot(ex, ey).min(axis=1)  # segment points to the rectangle
+    inside = sampled == 0
+    assert 20 < inside.sum() < n - 20
+    assert np.all(got[inside] == 0)
+    np.testing.assert_allclose(got[~inside], sampled[~inside], atol=1e-3)
 
 
 def test_first_violation_names_the_constraint_of_the_first_bad_sample():
@@ -213,10 +287,11 @@ def test_late_q4_target_is_reached_at_the_end_of_its_schedule():
     g = _geom()
     cand = configuration_candidates(g, 0.0, 0.0, 0.0, math.radians(90))
     late = np.flatnonzero(cand["late_target"] != cand["target"])
-    assert late.size > 0
+    assert late.size > 0 and set(cand["late_start"][late]) == set(LATE_STARTS)
     np.testing.assert_allclose(cand["q4"][late, -1], cand["late_target"][late], atol=1e-12)
-    k = int(round(LATE_START * (cand["q4"].shape[1] - 1))) - 1  # before the late change it holds the target
-    np.testing.assert_allclose(cand["q4"][late, k], cand["target"][late], atol=1e-12)
+    for i in late:  # before the late change it holds the target
+        k = int(round(cand["late_start"][i] * (cand["q4"].shape[1] - 1))) - 1
+        np.testing.assert_allclose(cand["q4"][i, k], cand["target"][i], atol=1e-12)
 
 
 def test_left_hinged_plan_is_the_mirror_image(estimate, plan):

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 from ..kinematics import wrap_angle
-from .check import monte_carlo, offset_validity
+from .check import CHOOSE, monte_carlo, offset_validity
 from .constraints import pose_checks
-from .geometry import DoorGeometry, canonical_geometry, j1_position, pose_for_door
+from .geometry import DoorGeometry, canonical_geometry, j1_position, j4_closed, pose_for_door
+from .trajectory import TimedPath
 
 
 def rigid_q1(geom: DoorGeometry, near: float = 0.0) -> float:
@@ -39,17 +41,21 @@ def lateral_coefficients(phi, q1, q4, g: DoorGeometry):
 
     With p the base centre relative to the hinge and u, n the heading and its left normal:
     the whole configuration turns rigidly with phi, so n . dp/dphi = u . p; turning the base
-    about J1 (q1) gives mount_x; bending the wrist (q4) gives L cos(q1) + mount_x.
+    about J1 (q1) gives mount_x; bending the wrist (q4) gives L cos(q1) + mount_x. In closed form
+    (J4 turns with the leaf, J4(phi) = R(phi) J4(0) = a u(phi + alpha); heading = phi - pi/2 +
+    grasp_yaw - q4 - q1): u . p = -a sin(alpha - grasp_yaw + q1 + q4) - L cos(q1) - mount_x,
+    the same at every door angle.
     """
-    P = pose_for_door(phi, q1, q4, g)
-    D = np.cos(P[..., 2]) * P[..., 0] + np.sin(P[..., 2]) * P[..., 1]
+    g = canonical_geometry(g)
+    q1, q4 = np.asarray(q1, dtype=float), np.asarray(q4, dtype=float)
+    x, y = j4_closed(g)
     mx = g.mount_xy[0]
-    M = np.full_like(D, mx)
-    K = g.forearm * np.cos(np.asarray(q1, dtype=float)) + mx
-    return D, M, K + 0 * D
+    lc = g.forearm * np.cos(q1)
+    D = -math.hypot(x, y) * np.sin(math.atan2(y, x) - g.grasp_yaw + q1 + q4) - lc - mx + 0 * np.asarray(phi, dtype=float)
+    return D, np.full_like(D, mx), lc + mx + 0 * D
 
 
-LATE_START = 0.85  # fraction of a candidate after which a q4 schedule may take its late target
+LATE_STARTS = (0.7, 0.8)  # fractions of a candidate after which a q4 schedule may take its late target
 DESIGN_ERROR = 0.10  # base tracking error the choice plans for, m: the thesis's larger one (sec. 4.6.1)
 
 
@@ -66,49 +72,53 @@ def configuration_candidates(g: DoorGeometry, phi_s: float, q1_s: float, q4_s: f
     ``D dphi + M dq1 + K dq4 = 0`` with the lateral coefficients of ``_lateral_coeffs``
     (M = mount_x > 0 for the default mount). Family "q4": q4 follows a smooth schedule from
     its start value to q4_f and q1 integrates (q4_f = 0 keeps the wrist straight: the force-free
-    middle of the margin); some q4 schedules change once more, to ``late``, over the last
-    15 % (``LATE_START``), where the base comes closest to the leaf: the wrist angle that
-    best keeps the footprint off the leaf late is not the one that best centres q4 earlier
-    (docs/design.md, Planner robustness). Family "q1": q1 goes smoothly to a target near the
-    rigid value (``rigid_q1``) and q4 integrates. The door angle may wait (sigma_A) while the
-    base first re-orients. Returns (C, n) arrays phi, q1, q4 and the family parameters.
+    middle of the margin); some q4 schedules change once more, to ``late`` (up to 25 deg
+    lower), over the last 30 % or 20 % (``LATE_STARTS``), where the base comes closest to the
+    leaf: the wrist angle that best keeps the footprint off the leaf late is not the one that
+    best centres q4 earlier (docs/design.md, Planner robustness). Family "q1": q1 goes smoothly
+    to a target near the rigid value (``rigid_q1``) and q4 integrates. The door angle may wait
+    (sigma_A) while the base first re-orients. Returns (C, n) arrays phi, q1, q4 and the family
+    parameters (``late_start`` 1 where there is no late change).
     """
     sig = np.linspace(0.0, 1.0, n)
     rows = []
-    for sa in (0.0, 0.2, 0.4, 0.6):
-        for sb in (0.3, 0.6, 1.0):
-            for q4f in np.radians(np.arange(-20.0, 20.1, 2.5)):
-                rows.append((0, sa, sb, q4f, q4f))
-    for sa in (0.4, 0.6):
+    for sa in (0.0, 0.2, 0.4, 0.6):  # q4 at its target after 30 % (slower schedules never scored among the best)
+        for q4f in np.radians(np.arange(-20.0, 20.1, 2.5)):
+            rows.append((0, sa, 0.3, q4f, q4f, 1.0))
+    for sa in (0.3, 0.4, 0.6):
         for q4f in np.radians(np.arange(0.0, 15.1, 2.5)):
-            for dl in np.radians((-7.5, -5.0, -2.5, 2.5)):
-                rows.append((0, sa, 0.3, q4f, q4f + dl))
+            for dl in np.radians((-25.0, -20.0, -15.0, -10.0, -5.0, 2.5)):
+                for late_from in LATE_STARTS:
+                    rows.append((0, sa, 0.3, q4f, q4f + dl, late_from))
     q1r = {rigid_q1(g, q1_s), rigid_q1(g, q1_s + math.pi)}
     for sa in (0.0, 0.3):
         for sb in (0.3, 0.7, 1.0):
             for base in q1r:
                 for dq in np.radians(np.arange(-20.0, 20.1, 5.0)):
                     q1f = q1_s + float(wrap_angle(base + dq - q1_s))
-                    rows.append((1, sa, sb, q1f, q1f))
-    fam, wait, span, tgt, late = (np.array(c, dtype=float)[:, None] for c in zip(*rows))
+                    rows.append((1, sa, sb, q1f, q1f, 1.0))
+    fam, wait, span, tgt, late, ls = (np.array(c, dtype=float)[:, None] for c in zip(*rows))
     phi = phi_s + (phi_t - phi_s) * _smoothstep((sig[None] - wait) / (1 - wait))
     sched = _smoothstep(sig[None] / span)
     q1 = np.where(fam == 1, q1_s + (tgt - q1_s) * sched, q1_s)
-    q4_sched = q4_s + (tgt - q4_s) * sched + (late - tgt) * _smoothstep((sig[None] - LATE_START) / (1 - LATE_START))
+    q4_sched = q4_s + (tgt - q4_s) * sched + (late - tgt) * _smoothstep((sig[None] - ls) / np.maximum(1 - ls, 1e-9))
     q4 = np.where(fam == 0, q4_sched, q4_s)
-    is_q4 = fam[:, 0] == 0
-    for k in range(n - 1):  # midpoint rule on the constraint
+    _integrate(phi, q1, q4, fam[:, 0] == 0, g)
+    return {"phi": phi, "q1": q1, "q4": q4, "family": fam[:, 0], "sigma_a": wait[:, 0], "sigma_b": span[:, 0],
+            "target": tgt[:, 0], "late_target": late[:, 0], "late_start": ls[:, 0]}
+
+
+def _integrate(phi: np.ndarray, q1: np.ndarray, q4: np.ndarray, is_q4: np.ndarray, g: DoorGeometry) -> None:
+    """Integrate the no-sideways constraint in place along (C, n) schedules, midpoint rule: q1 where
+    ``is_q4`` (q4 scheduled), else q4."""
+    for k in range(phi.shape[1] - 1):
         dphi = phi[:, k + 1] - phi[:, k]
         for _ in range(2):
-            pm = 0.5 * (phi[:, k] + phi[:, k + 1])
-            q1m, q4m = 0.5 * (q1[:, k] + q1[:, k + 1]), 0.5 * (q4[:, k] + q4[:, k + 1])
-            D, M, K = lateral_coefficients(pm, q1m, q4m, g)
-            K = np.where(np.abs(K) < 1e-6, 1e-6, K)
-            M = np.where(np.abs(M) < 1e-6, 1e-6, M)
-            q1[:, k + 1] = np.where(is_q4, q1[:, k] - (D * dphi + K * (q4[:, k + 1] - q4[:, k])) / M, q1[:, k + 1])
-            q4[:, k + 1] = np.where(is_q4, q4[:, k + 1], q4[:, k] - (D * dphi + M * (q1[:, k + 1] - q1[:, k])) / K)
-    return {"phi": phi, "q1": q1, "q4": q4, "family": fam[:, 0], "sigma_a": wait[:, 0], "sigma_b": span[:, 0],
-            "target": tgt[:, 0], "late_target": late[:, 0]}
+            D, M, K = lateral_coefficients(0.0, 0.5 * (q1[:, k] + q1[:, k + 1]), 0.5 * (q4[:, k] + q4[:, k + 1]), g)
+            K[np.abs(K) < 1e-6] = 1e-6
+            M[np.abs(M) < 1e-6] = 1e-6
+            np.copyto(q1[:, k + 1], q1[:, k] - (D * dphi + K * (q4[:, k + 1] - q4[:, k])) / M, where=is_q4)
+            np.copyto(q4[:, k + 1], q4[:, k] - (D * dphi + M * (q1[:, k + 1] - q1[:, k])) / K, where=~is_q4)
 
 
 def candidate_poses(cand: dict[str, np.ndarray], g: DoorGeometry) -> np.ndarray:
@@ -128,9 +138,11 @@ def score_candidates(pose: np.ndarray, g: DoorGeometry) -> dict[str, np.ndarray]
     error its smallest margin tolerates (``tolerance``, less a little per cusp and per metre
     of path) to break ties. Measured rather than modelled, because the two margins that fail
     first trade against each other: a larger q4 keeps the footprint off the leaf late in the
-    opening and costs wrist range (docs/design.md, Planner robustness).
+    opening and costs wrist range (docs/design.md, Planner robustness). A screen: every other
+    sample is checked, every 24th displaced (the driven paths ``choose_candidate`` puts through
+    its Monte-Carlo are checked at every one).
     """
-    chk = pose_checks(pose, g)
+    chk = pose_checks(pose[:, ::2], g)
     ok = chk["valid"].all(axis=1)
     d = np.diff(pose[..., :2], axis=1)
     w = d[..., 0] * np.cos(pose[:, :-1, 2]) + d[..., 1] * np.sin(pose[:, :-1, 2])
@@ -139,7 +151,7 @@ def score_candidates(pose: np.ndarray, g: DoorGeometry) -> dict[str, np.ndarray]
     q4m = np.nanmin(chk["q4_margin"], axis=1)
     tol = tolerance(q4m, np.nanmin(chk["q1_margin"], axis=1), np.min(chk["clearance"], axis=1), g)
     robust = np.zeros(pose.shape[0])
-    robust[ok] = offset_validity(pose[ok], g, DESIGN_ERROR)
+    robust[ok] = offset_validity(pose[ok], g, DESIGN_ERROR, every=24)
     return {"score": np.where(ok, robust + 0.01 * (tol - 0.02 * cusps - 0.01 * length), -np.inf),
             "q4_margin": q4m}
 
@@ -156,14 +168,32 @@ def tolerance(q4_margin, q1_margin, clearance, g: DoorGeometry):
     return np.minimum.reduce([clearance / (1 + corner), q4_margin * g.forearm / 2, 0.3 * q1_margin])
 
 
-CHOICE_SEED = 0  # seed of the re-ranking: fixed, so the plan never depends on the validation's settings
+CHOICE_SEED = 0  # seed of the choice's Monte-Carlo (stream CHOOSE): fixed, so the plan never depends on the report
+CHOICE_TOP = 6  # candidates, best by score, whose driven paths the choice puts through the Monte-Carlo
+CHOICE_RUNS = 100  # Monte-Carlo runs per such candidate
+CHOICE_ERROR = 0.12  # their tracking error, m: the thesis's 10 cm with a margin
 
 
-def choose_candidate(pose: np.ndarray, score: np.ndarray, g: DoorGeometry) -> int:
-    """Index of the chosen candidate: the best 16 by score, re-ranked by their Monte-Carlo success
-    rate at the design error ``DESIGN_ERROR`` (40 runs, seed ``CHOICE_SEED``)."""
-    top = np.argsort(-score)[: min(16, int(np.isfinite(score).sum()))]
-    tt = np.linspace(0.0, 1.0, pose.shape[1])
-    rate = [monte_carlo(pose[i], tt, g, DESIGN_ERROR, 40, CHOICE_SEED)["success_rate"] for i in top]
-    order = sorted(range(len(top)), key=lambda k: (-rate[k], -score[top[k]]))
-    return int(top[order[0]])
+def choose_candidate(pose: np.ndarray, score: np.ndarray, g: DoorGeometry,
+                     drive: Callable[[np.ndarray], TimedPath]) -> tuple[int, TimedPath, float]:
+    """The chosen candidate: its index, its driven path and that path's success rate.
+
+    The best ``CHOICE_TOP`` candidates by score are turned into the path the base drives
+    (``drive``: candidate poses -> the timed Hermite path), and each such path valid at every
+    sample is put through ``CHOICE_RUNS`` Monte-Carlo runs at ``CHOICE_ERROR`` (every other
+    sample checked) drawn from the ``CHOOSE`` stream (never the reported runs, ``check.REPORT``):
+    12 cm, a margin over the thesis's 10 cm, where the best paths all pass about 99.5 % and 100
+    runs cannot tell them apart. The highest success rate wins, the score breaks ties. Measured
+    on the driven path rather than on the candidate: the
+    spline, which drives along its own tangent, keeps 1-3 cm less leaf clearance than the
+    candidate it was fitted to (docs/design.md, Planner robustness).
+    """
+    tried = []
+    for i in np.argsort(-score)[: min(CHOICE_TOP, int(np.isfinite(score).sum()))]:
+        path = drive(pose[i])
+        rate = (monte_carlo(path.pose[::2], path.t[::2], g, CHOICE_ERROR, CHOICE_RUNS, CHOICE_SEED,
+                            stream=CHOOSE)["success_rate"]
+                if pose_checks(path.pose, g)["valid"].all() else -1.0)
+        tried.append((rate, float(score[i]), int(i), path))
+    rate, _, best, path = max(tried, key=lambda r: r[:2])
+    return best, path, rate

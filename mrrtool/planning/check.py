@@ -53,8 +53,8 @@ def first_violation(chk: dict[str, np.ndarray]) -> tuple[np.ndarray, list[str | 
     None if none)."""
     failed = {
         "reach": ~chk["reach"],
-        "q4": np.nan_to_num(chk["q4_margin"], nan=-1) < 0,
-        "q1": np.nan_to_num(chk["q1_margin"], nan=-1) < 0,
+        "q4": ~(chk["q4_margin"] >= 0),  # NaN (out of reach) counts as violated
+        "q1": ~(chk["q1_margin"] >= 0),
         "clearance": chk["clearance"] <= 0,
     }
     bad = ~chk["valid"]
@@ -86,27 +86,37 @@ def offset_validity(pose: np.ndarray, geom: DoorGeometry, error: float, directio
     return passed / (3 * directions)
 
 
-def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: float, runs: int = 200,
-                seed: int = 0, heading: bool = True) -> dict:
-    """Validate a path (canonical side) under random base tracking errors of amplitude ``error``.
+#: Monte-Carlo random streams: the planner's choice among candidates draws its errors from CHOOSE,
+#: the reported validation (and the benches) from REPORT. A run is drawn from
+#: ``SeedSequence(seed, spawn_key=(stream,))``, so the two streams are independent whatever the
+#: seeds: the runs that choose a plan are never the runs that report it (docs/design.md).
+CHOOSE, REPORT = 0, 1
+
+
+def perturbed(pose: np.ndarray, t: np.ndarray, error: float, runs: int = 200, seed: int = 0,
+              heading: bool = True, stream: int = REPORT) -> np.ndarray:
+    """The poses (runs, N, 3) of a path (N, 3) under random base tracking errors of amplitude ``error``.
 
     Error model (ours; the thesis only names the amplitude, sec. 4.6.1): a smooth random 2-D
     position offset, the sum of three sinusoids per axis with 0.5-3 cycles over the run,
     scaled so its largest norm is ``error``, faded in over the first 10 % of the run (the
     base starts where it was estimated); plus (``heading``; the thesis names only the
-    Cartesian error) a heading error of amplitude atan(error / 1 m) of the same kind. Every
-    sample of every run is checked (reach, joint limits, collision); ``failed_first`` counts
-    the failed runs by the constraint each violates first.
+    Cartesian error) a heading error of amplitude atan(error / 1 m) of the same kind. The
+    errors are drawn from random stream ``stream`` (``CHOOSE`` or ``REPORT``) with ``seed``.
     """
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(stream,)))
     T = max(float(t[-1] - t[0]), 1e-9)
     tau = (t - t[0]) / T
+
+    tau32 = tau.astype(np.float32)
 
     def smooth(shape_runs, dims):
         f = rng.uniform(0.5, 3.0, size=(shape_runs, dims, 3))
         ph = rng.uniform(0, 2 * np.pi, size=(shape_runs, dims, 3))
         a = rng.normal(size=(shape_runs, dims, 3))
-        sig = np.sum(a[..., None] * np.sin(2 * np.pi * f[..., None] * tau + ph[..., None]), axis=2)
+        # single precision: a shape needs no more, and numpy's float32 sine is vectorised (~20x faster)
+        arg = (2 * np.pi * f[..., None]).astype(np.float32) * tau32 + ph[..., None].astype(np.float32)
+        sig = np.asarray(np.sum(a[..., None] * np.sin(arg), axis=2, dtype=np.float64))
         return np.moveaxis(sig, 1, 2)  # (runs, N, dims)
 
     fade = 1 - np.exp(-tau / 0.1)
@@ -117,6 +127,18 @@ def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: floa
     pert = pose[None].repeat(runs, axis=0)
     pert[..., :2] += dp
     pert[..., 2] += dy
+    return pert
+
+
+def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: float, runs: int = 200,
+                seed: int = 0, heading: bool = True, stream: int = REPORT) -> dict:
+    """Validate a path (canonical side) under random base tracking errors of amplitude ``error``.
+
+    The runs are those of :func:`perturbed` (its error model, ``seed`` and ``stream``). Every
+    sample of every run is checked (reach, joint limits, collision); ``failed_first`` counts
+    the failed runs by the constraint each violates first.
+    """
+    pert = perturbed(pose, t, error, runs, seed, heading, stream)
     chk = pose_checks(pert, canonical_geometry(geom))
     ok = chk["valid"].all(axis=1)
     _, names = first_violation(chk)

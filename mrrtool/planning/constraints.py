@@ -30,8 +30,9 @@ def footprint_clearance(pose: np.ndarray, seg_a: np.ndarray, seg_b: np.ndarray,
     """Distance (m) between the base rectangle at poses (..., 3) and segments a->b (..., 2).
 
     0 where they intersect. Exact for a rectangle and a segment: the minimum over the
-    segment's end points to the rectangle and the rectangle's corners to the segment, with a
-    Liang-Barsky test for crossing. Centre of the footprint = the base centre.
+    segment's end points to the rectangle and the rectangle's corners to the segment, and a
+    separating-axis test for crossing (the rectangle's two axes and the segment's normal).
+    Centre of the footprint = the base centre.
     """
     pose = np.asarray(pose, dtype=float)
     hx, hy = footprint[0] / 2, footprint[1] / 2
@@ -44,29 +45,21 @@ def footprint_clearance(pose: np.ndarray, seg_a: np.ndarray, seg_b: np.ndarray,
     ax, ay = to_base(seg_a)
     bx, by = to_base(seg_b)
 
-    def point_rect(px, py):
+    def point_rect2(px, py):  # squared distance of points to the rectangle
         ex = np.maximum(np.abs(px) - hx, 0.0)
         ey = np.maximum(np.abs(py) - hy, 0.0)
-        return np.hypot(ex, ey)
+        return ex * ex + ey * ey
 
-    dist = np.minimum(point_rect(ax, ay), point_rect(bx, by))
+    d2 = np.minimum(point_rect2(ax, ay), point_rect2(bx, by))
     ux, uy = bx - ax, by - ay
     ll = np.maximum(ux * ux + uy * uy, 1e-18)
     for cx, cy in ((hx, hy), (hx, -hy), (-hx, hy), (-hx, -hy)):
         t = np.clip(((cx - ax) * ux + (cy - ay) * uy) / ll, 0.0, 1.0)
-        dist = np.minimum(dist, np.hypot(ax + t * ux - cx, ay + t * uy - cy))
-    # Liang-Barsky: does the segment cross the rectangle?
-    t0 = np.zeros_like(ax)
-    t1 = np.ones_like(ax)
-    inside = np.ones(ax.shape, dtype=bool)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for p_, q_ in ((-ux, ax + hx), (ux, hx - ax), (-uy, ay + hy), (uy, hy - ay)):
-            inside &= ~((np.abs(p_) < 1e-15) & (q_ < 0))  # parallel to this edge and outside it
-            r = q_ / p_  # used only where |p_| >= 1e-15
-            np.copyto(t0, np.maximum(t0, r), where=p_ <= -1e-15)
-            np.copyto(t1, np.minimum(t1, r), where=p_ >= 1e-15)
-    hit = inside & (t0 <= t1)
-    return np.where(hit, 0.0, dist)
+        ex, ey = ax + t * ux - cx, ay + t * uy - cy
+        d2 = np.minimum(d2, ex * ex + ey * ey)
+    hit = ((np.minimum(ax, bx) <= hx) & (np.maximum(ax, bx) >= -hx) & (np.minimum(ay, by) <= hy)
+           & (np.maximum(ay, by) >= -hy) & (np.abs(ux * ay - uy * ax) <= np.abs(uy) * hx + np.abs(ux) * hy))
+    return np.where(hit, 0.0, np.sqrt(d2))
 
 
 def obstacle_clearance(pose: np.ndarray, phi: np.ndarray, geom: DoorGeometry) -> np.ndarray:
@@ -110,6 +103,6 @@ def _pose_checks(pose: np.ndarray, geom: DoorGeometry, q_margin: float) -> dict[
     q4m = np.minimum(q4 - lo4, hi4 - q4)
     q1m = np.minimum(q1 - lo1, hi1 - q1)
     clr = obstacle_clearance(pose, np.nan_to_num(phi), geom)
-    valid = reach & (np.nan_to_num(q4m, nan=-1) >= q_margin) & (np.nan_to_num(q1m, nan=-1) >= q_margin) & (clr > 0)
+    valid = reach & (q4m >= q_margin) & (q1m >= q_margin) & (clr > 0)  # NaN (out of reach) compares False
     return {"phi": phi, "q1": q1, "q4": q4, "reach": reach, "clearance": clr,
             "q4_margin": q4m, "q1_margin": q1m, "valid": valid}

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -91,9 +92,18 @@ def j4_position(phi, geom: DoorGeometry) -> np.ndarray:
     outward-facing normal reversed, -n = (s sin phi, -cos phi), turned by ``grasp_yaw``."""
     phi = np.asarray(phi, dtype=float)
     c, s = np.cos(phi), np.sin(phi)  # the knob's, computed once (knob_position)
-    w = geom.wrist
-    wd = np.arctan2(-c, geom.side * s) + geom.grasp_yaw
-    return np.stack([geom.side * geom.radius * c - w * np.cos(wd), geom.radius * s - w * np.sin(wd)], axis=-1)
+    # wrist direction wd = side * phi - pi/2 + grasp_yaw: cos wd = sin(side phi + grasp_yaw), sin wd = -cos(...)
+    cg, sg, ss = math.cos(geom.grasp_yaw), math.sin(geom.grasp_yaw), geom.side * s
+    w, r = geom.wrist, geom.radius
+    return np.stack([geom.side * r * c - w * (ss * cg + c * sg), r * s + w * (c * cg - ss * sg)], axis=-1)
+
+
+@lru_cache(maxsize=32)
+def j4_closed(geom: DoorGeometry) -> tuple[float, float]:
+    """J4 (x, y) in {G} with the door closed (``j4_position`` at 0; J4(phi) is it turned by phi
+    about the hinge on the canonical side), cached per geometry."""
+    x, y = j4_position(0.0, geom)
+    return float(x), float(y)
 
 
 def j1_position(pose: np.ndarray, geom: DoorGeometry) -> np.ndarray:
@@ -116,8 +126,8 @@ def door_state(pose: np.ndarray, geom: DoorGeometry) -> dict[str, np.ndarray]:
     g = canonical_geometry(geom)
     j1 = j1_position(p, g)
     L = g.forearm
-    j40 = j4_position(0.0, g)
-    a = float(np.hypot(*j40))
+    j40 = j4_closed(g)
+    a = math.hypot(*j40)
     d = np.hypot(j1[..., 0], j1[..., 1])
     cosg = (a * a + d * d - L * L) / (2 * a * np.maximum(d, 1e-12))
     reach = np.abs(cosg) <= 1.0

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
-from ..kinematics import wrap_angle
 from .constraints import obstacle_clearance
 from .geometry import DoorGeometry, canonical_geometry, door_state, j4_position, pose_for_door
 from .grid import distance_to_false, region_of
@@ -22,15 +22,21 @@ class SafeMargin:
     cell (i, j) is the base centre at J4 + t[i] e_t + n[j] e_n, with the base heading on the
     branch nearest the nominal heading. ``valid[k, i, j]``: reachable within the joint limits
     and no collision, kept only if connected to the nominal point (the thesis's stepping "until
-    a check fails"). ``depth`` is each valid cell's distance to the nearest invalid one, m.
+    a check fails"). ``depth`` is each valid cell's distance to the nearest invalid one, m
+    (computed on first use; ``depth_at`` finds it for the cells it is asked about alone).
     """
 
     phi: np.ndarray
     t: np.ndarray
     n: np.ndarray
     valid: np.ndarray
-    depth: np.ndarray
     resolution: float
+
+    @cached_property
+    def depth(self) -> np.ndarray:
+        """(K, T, N) each valid cell's distance to the nearest invalid cell of its slice, m (0 on
+        invalid cells; inf in a slice without one)."""
+        return distance_to_false(self.valid) * self.resolution
 
     def cell_centres(self, k: int, geom: DoorGeometry) -> np.ndarray:
         """(len(t), len(n), 2) base positions of slice k in {G} (canonical side)."""
@@ -50,8 +56,16 @@ class SafeMargin:
         j = np.rint((nn - self.n[0]) / self.resolution).astype(int)
         inside = (i >= 0) & (i < len(self.t)) & (j >= 0) & (j < len(self.n)) & np.isfinite(phi)
         out = np.full(len(phi), -1.0)
-        out[inside] = self.depth[k[inside], i[inside], j[inside]]
-        out[inside & (out <= 0)] = -1.0
+        hit = np.flatnonzero(inside)
+        hit = hit[self.valid[k[hit], i[hit], j[hit]]]
+        for kk in set(k[hit].tolist()):  # per slice: the nearest invalid cell, by brute force
+            sel = hit[k[hit] == kk]
+            fi, fj = np.nonzero(~self.valid[kk])
+            if fi.size == 0:
+                out[sel] = np.inf
+                continue
+            d2 = (i[sel, None] - fi[None]) ** 2 + (j[sel, None] - fj[None]) ** 2
+            out[sel] = np.sqrt(d2.min(axis=1)) * self.resolution
         return out
 
 
@@ -92,8 +106,9 @@ def safe_margin(geom: DoorGeometry, phi_from: float, phi_to: float, nominal_q1=0
     n = np.arange(arc_n.min() - pad, arc_n.max() + pad + resolution_m / 2, resolution_m)
     j4, et, en = _j4_frame(phi, g)
     # Reach and joint angles are invariant in the J4-attached frame (the whole triangle turns
-    # with the leaf), so they are solved once on the grid of slice 0 and turned by phi_k;
-    # only the collision check is per slice.
+    # with the leaf), so they are solved once on the grid of slice 0 and turned by phi_k; so is
+    # the footprint's clearance to the leaf (J4 is fixed to the leaf), so only the branch picked
+    # (and the wall, with ``wall``) is per slice.
     tt, nn = np.meshgrid(t, n, indexing="ij")
     D = -np.stack([tt, nn], axis=-1)  # J4 - base in the J4 frame
     dn = np.hypot(D[..., 0], D[..., 1])
@@ -120,15 +135,22 @@ def safe_margin(geom: DoorGeometry, phi_from: float, phi_to: float, nominal_q1=0
     # per slice, the branch nearest the nominal heading, on the cells where either branch holds
     ci, cj = np.nonzero(branch_ok[0] | branch_ok[1])
     cc = cand[:, ci, cj]
-    pick = np.argmin(np.abs(wrap_angle(cc[:, None] - nom_yaw0[None, :, None])), axis=0)  # (K, cells)
+    # nearer = larger cos(branch - nominal), expanded so that no (K, cells) angle is wrapped
+    near = [np.cos(nom_yaw0)[:, None] * np.cos(b)[None] + np.sin(nom_yaw0)[:, None] * np.sin(b)[None] for b in cc]
+    pick = (near[1] > near[0]).astype(np.intp)  # (K, cells)
     km, mm = np.nonzero(np.where(pick == 0, branch_ok[0][ci, cj][None], branch_ok[1][ci, cj][None]))
     kk, ii, jj = km, ci[mm], cj[mm]
     valid = np.zeros((len(phi),) + tt.shape, dtype=bool)
-    c, s_ = np.cos(phi[kk]), np.sin(phi[kk])
-    px = j4[kk, 0] + c * tt[ii, jj] - s_ * nn[ii, jj]
-    py = j4[kk, 1] + s_ * tt[ii, jj] + c * nn[ii, jj]
-    pose = np.stack([px, py, cc[pick[km, mm], mm] + phi[kk]], axis=-1)
-    valid[kk, ii, jj] = obstacle_clearance(pose, phi[kk], g) > 0
+    if g.wall:  # the wall does not turn with the leaf: every slice is checked on its own
+        c, s_ = np.cos(phi[kk]), np.sin(phi[kk])
+        px = j4[kk, 0] + c * tt[ii, jj] - s_ * nn[ii, jj]
+        py = j4[kk, 1] + s_ * tt[ii, jj] + c * nn[ii, jj]
+        pose = np.stack([px, py, cc[pick[km, mm], mm] + phi[kk]], axis=-1)
+        valid[kk, ii, jj] = obstacle_clearance(pose, phi[kk], g) > 0
+    else:  # the leaf is fixed in the J4 frame: each cell's two branches are checked once, at slice 0
+        pose0 = np.stack([np.broadcast_to(j40[0] + tt[ci, cj], cc.shape),
+                          np.broadcast_to(j40[1] + nn[ci, cj], cc.shape), cc], axis=-1)
+        valid[kk, ii, jj] = (obstacle_clearance(pose0, np.zeros(cc.shape), g) > 0)[pick[km, mm], mm]
     # the thesis steps outward from the nominal position until a check fails: keep the
     # connected region containing the nominal point of each slice
     seed = np.zeros_like(valid)
@@ -140,8 +162,7 @@ def safe_margin(geom: DoorGeometry, phi_from: float, phi_to: float, nominal_q1=0
             seed[k, i, j] = True
     seeded = (seed & valid).any(axis=(1, 2))
     kept = np.where(seeded[:, None, None], region_of(valid, seed), valid)
-    depth = distance_to_false(kept) * resolution_m
-    return SafeMargin(phi=phi, t=t, n=n, valid=kept, depth=depth, resolution=resolution_m)
+    return SafeMargin(phi=phi, t=t, n=n, valid=kept, resolution=resolution_m)
 
 
 def nominal_poses(phi_grid, phi_path, pose_path):

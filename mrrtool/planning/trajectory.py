@@ -48,7 +48,8 @@ def piece_spline(pose: np.ndarray, direction: float, knot_spacing: float) -> tup
     xy = pose[:, :2]
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     nk = max(3, int(math.ceil(s[-1] / knot_spacing)) + 1)
-    idx = np.unique(np.rint(np.interp(np.linspace(0, s[-1], nk), s, np.arange(len(s)))).astype(int))
+    idx = np.rint(np.interp(np.linspace(0, s[-1], nk), s, np.arange(len(s)))).astype(int)
+    idx = idx[np.concatenate([[True], np.diff(idx) > 0])]  # non-decreasing: np.unique without importing numpy.ma
     if len(idx) < 2:
         idx = np.array([0, len(s) - 1])
     knots = xy[idx]
@@ -59,12 +60,21 @@ def piece_spline(pose: np.ndarray, direction: float, knot_spacing: float) -> tup
     return hermite_path(knots, u0 * seg0, u1 * seg1), pose[idx]
 
 
+def _accel_pass(w: np.ndarray, ds: np.ndarray, accel_limit: float) -> np.ndarray:
+    """Squared speeds w limited by acceleration from the first point on: the smallest of w[j] plus
+    2 a (S[i] - S[j]) over j <= i (S the cumulative ``ds``)."""
+    s = 2 * accel_limit * np.concatenate([[0.0], np.cumsum(ds)])
+    return np.maximum(s + np.minimum.accumulate(w - s), 0.0)
+
+
 def time_law(path: HermitePath, robot: RobotModel, accel_limit: float, n: int = 2001):
     """Speed profile along a path under the base limits; returns (u, t, speed, curvature).
 
     Speed limit per point: min(max_speed, max_yaw_rate / |kappa|,
     max_wheel_speed / (1 + |kappa| track / 2)) (wheel rim speeds |v| +- |omega| track / 2),
-    then forward/backward passes with ``accel_limit``, at rest at both ends.
+    then forward/backward passes with ``accel_limit``, at rest at both ends. Each pass is a
+    running minimum on the squared speed, w[i + 1] = min(w_lim[i + 1], w[i] + 2 a ds[i]), i.e.
+    w = 2 a S + cummin(w_lim - 2 a S) with S the arc length (``_accel_pass``), vectorised.
     """
     u, p, d1, d2 = _sample_spline(path, n)
     sp = np.hypot(d1[:, 0], d1[:, 1])
@@ -77,13 +87,10 @@ def time_law(path: HermitePath, robot: RobotModel, accel_limit: float, n: int = 
         b.max_yaw_rate / np.maximum(ak, 1e-12),
         b.max_wheel_speed / (1 + ak * b.wheel_track / 2),
     ])
-    v = vlim.copy()
-    v[0] = 0.0
-    for i in range(n - 1):
-        v[i + 1] = min(v[i + 1], math.sqrt(v[i] ** 2 + 2 * accel_limit * ds[i]))
-    v[-1] = 0.0
-    for i in range(n - 2, -1, -1):
-        v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + 2 * accel_limit * ds[i]))
+    w = vlim * vlim
+    w[0] = w[-1] = 0.0
+    w = _accel_pass(w, ds, accel_limit)
+    v = np.sqrt(_accel_pass(w[::-1], ds[::-1], accel_limit)[::-1])
     vm = np.maximum(v[1:] + v[:-1], 1e-9)
     t = np.concatenate([[0.0], np.cumsum(2 * ds / vm)])
     return u, t, v, kappa
@@ -112,12 +119,14 @@ def path_pieces(ideal: np.ndarray, knot_spacing: float) -> list[PathPiece]:
 
 
 class TimedPath(NamedTuple):
-    """Uniform samples of the timed path (canonical side): t, poses (N, 3), signed speed v, omega."""
+    """Uniform samples of the timed path (canonical side): t, poses (N, 3), signed speed v, omega,
+    and the pieces it was timed from."""
 
     t: np.ndarray
     pose: np.ndarray
     v: np.ndarray
     omega: np.ndarray
+    pieces: list[PathPiece]
 
 
 def timed_samples(pieces: list[PathPiece], yaw0: float, robot: RobotModel, accel_limit: float,
@@ -158,4 +167,4 @@ def timed_samples(pieces: list[PathPiece], yaw0: float, robot: RobotModel, accel
         yaw[sel] = yw
         v[sel] = dirn * speed
         omega[sel] = np.interp(u, u_d, k_d) * speed
-    return TimedPath(t=t, pose=np.column_stack([p, yaw]), v=v, omega=omega)
+    return TimedPath(t=t, pose=np.column_stack([p, yaw]), v=v, omega=omega, pieces=pieces)
