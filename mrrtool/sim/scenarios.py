@@ -20,10 +20,13 @@ nominal friction the controller used, so ``replay-controller`` can reproduce τ_
 
 Each scenario declares its keyword options once, next to it (``*_OPTIONS``: ``shared_options``
 and its own; ``mrrtool.options``): ``mrrtool simulate SCENARIO`` makes its click options from
-them and ``mrrtool.experiments.scenarios.simulate_scenario`` checks keywords against them.
+them and ``mrrtool.experiments.scenarios.simulate_scenario`` checks keywords against them. Each
+takes ``progress(done, total)`` (control samples, ``plant.simulate``) for a long run's display.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -156,7 +159,30 @@ FAULT_EXPERIMENT_OPTIONS = (
            default_text="the joint's torque_limit"),
     FRICTION_OPTION,
     Option("no_pulses", False, kind="flag", help="Leave out the hand torque pulses on link 1."),
+    Option("amp_deg", None, kind="floats", min=0, max=180, unit="deg", metavar="AMP[,AMP...]",
+           help="Reference amplitude Amp, deg: one value for every joint, or one per joint.",
+           default_text=f"{AMP_DEG:g}, the thesis's"),
+    Option("cycles", None, kind="floats", min=0, max=1e4, metavar="N[,N...]",
+           help="Reference constant n (n/2 periods in t_ex = 30 s): one value for every joint, or one per joint.",
+           default_text=f"{N_CYCLES}, the thesis's"),
 )
+
+
+def _per_joint(robot: RobotModel, name: str, values, default: float, lo: float, hi: float) -> np.ndarray:
+    """``values`` (None for ``default``, a number, or one or ``robot.n_joints`` numbers in [lo, hi])
+    as one per joint."""
+    vals = np.atleast_1d(np.asarray(default if values is None else values, dtype=float))
+    if vals.ndim != 1 or vals.size not in (1, robot.n_joints):
+        raise InvalidParameter(name, f"{vals.size} values for the {robot.n_joints} joints of robot {robot.name}: "
+                                     f"expected 1 or {robot.n_joints}")
+    for v in vals:
+        check_finite(name, float(v), min=lo, max=hi)
+    return np.broadcast_to(vals, (robot.n_joints,))
+
+
+def _number(x: float) -> int | float:
+    """``x`` as an int when it is whole (the meta of the default run records n = 12)."""
+    return int(x) if float(x).is_integer() else float(x)
 
 
 def fault_experiment(
@@ -175,10 +201,14 @@ def fault_experiment(
     gains: Gains = Gains(),
     nominal: RobotModel | None = None,
     options: PlantOptions = PlantOptions(),
+    progress: Callable[[int, int], None] | None = None,
+    amp_deg: float | tuple[float, ...] | None = None,
+    cycles: float | tuple[float, ...] | None = None,
 ) -> JointLog:
     """The thesis's fault-detection experiment, thesis sec. 5.4, on ``mrr-2link`` by default.
 
-    Every joint tracks q_d(t) = 0.5·Amp(1 − cos(πnt/t_ex)) (Amp 10°, t_ex 30 s, n 12) with the
+    Every joint tracks q_d(t) = 0.5·Amp(1 − cos(πnt/t_ex)) (Amp 10°, t_ex 30 s, n 12; ``amp_deg``
+    and ``cycles``, None for those, change Amp and n, for every joint or per joint) with the
     distributed controller at 1 kHz; hand torques +3 N·m (8–9 s) and −3 N·m (14–15 s) act on
     link 1 (smooth edges, ``pulses=False`` removes them). Fault (Eq. 5.1, 5.4; docs/design.md, Interpretations), from the first
     sample at or after ``fault_time`` on ``fault_joint``:
@@ -213,8 +243,10 @@ def fault_experiment(
         # the plant would inject nothing while the truth says "faulty"
         raise InvalidParameter("fault_time", f"{fault_time:g} s is after the end of the run ({t[-1]:g} s): "
                                "the log would carry no fault; use a longer duration or an earlier fault time")
+    amps = _per_joint(robot, "amp_deg", amp_deg, AMP_DEG, 0, 180)
+    ns = _per_joint(robot, "cycles", cycles, N_CYCLES, 0, 1e4)
     N, n = t.size, robot.n_joints
-    qd = np.repeat(desired_trajectory(t)[0][:, None], n, axis=1)
+    qd = np.column_stack([desired_trajectory(t, a, T_EX, c)[0] for a, c in zip(amps, ns)])
     mode = np.full((N, n), MODE_ACTIVE, float)
     tau_ext = np.zeros((N, n))
     if pulses:
@@ -224,7 +256,7 @@ def fault_experiment(
     faults = (Fault(fault, fj, fault_time, ramp_rate, tmax, ramp_origin),) if fault else ()
     passive = PassiveParams()
     run = simulate(robot, t, qd, mode, tau_ext=tau_ext, faults=faults, friction=friction, noise=noise,
-                   seed=seed, gains=gains, passive=passive, nominal=nominal, options=options)
+                   seed=seed, gains=gains, passive=passive, nominal=nominal, options=options, progress=progress)
     truth = {
         "fault_type": fault or "none",
         "fault_joint": fj if fault else None,
@@ -242,7 +274,10 @@ def fault_experiment(
         "noise": noise,
         "seed": int(seed),
         "friction_model": friction,
-        "trajectory": {"amp_deg": AMP_DEG, "t_ex": T_EX, "n": N_CYCLES},
+        "trajectory": ({"amp_deg": float(amps[0]), "t_ex": T_EX, "n": _number(ns[0])}
+                       if len({*amps}) == len({*ns}) == 1 else
+                       {"t_ex": T_EX, "joints": {name: {"amp_deg": float(a), "n": _number(c)}
+                                                 for name, a, c in zip(robot.joint_names, amps, ns)}}),
         "pulses": [list(p) for p in PULSES] if pulses else [],
         "controller": _controller_meta(robot, gains, passive, nominal, None),
     }
@@ -268,6 +303,7 @@ def active_experiment(
     friction: str = "static",
     gains: Gains = Gains(),
     options: PlantOptions = PlantOptions(),
+    progress: Callable[[int, int], None] | None = None,
 ) -> JointLog:
     """The active working-mode experiment, thesis sec. 3.4.2 (Figs. 3.4–3.7), on ``mrr-3dof``.
 
@@ -294,7 +330,7 @@ def active_experiment(
     mode = np.full(qd.shape, MODE_ACTIVE, float)
     passive = PassiveParams()
     run = simulate(robot, t, qd, mode, friction=friction, noise=noise, seed=seed, gains=gains,
-                   passive=passive, options=options)
+                   passive=passive, options=options, progress=progress)
     truth = {"friction": _friction_truth(robot),
              "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)}}
     meta = {
@@ -377,6 +413,7 @@ def friction_sweep(
     duration: float | None = None,
     gains: Gains = Gains(),
     options: PlantOptions = PlantOptions(),
+    progress: Callable[[int, int], None] | None = None,
 ) -> JointLog:
     """Constant-velocity runs in both directions over a speed range, at several loads.
 
@@ -461,7 +498,7 @@ def friction_sweep(
     mode = np.full((N, n), MODE_ACTIVE, float)
     passive = PassiveParams()
     run = simulate(robot, t, qd, mode, tau_ext=tau_ext, friction=friction, noise=noise, seed=seed,
-                   gains=gains, passive=passive, options=options)
+                   gains=gains, passive=passive, options=options, progress=progress)
     truth = {**_friction_truths(robot),
              "torque_bias": {name: float(b) for name, b in zip(robot.joint_names, run.bias)}}
     meta = {
@@ -516,6 +553,7 @@ def passive_test(
     friction: str = "static",
     hand_speed: float = PASSIVE_HAND_SPEED,
     options: PlantOptions = PlantOptions(),
+    progress: Callable[[int, int], None] | None = None,
 ) -> JointLog:
     """Table 3.1: external torque needed to turn a passive joint, with and without compensation.
 
@@ -581,7 +619,8 @@ def passive_test(
     comp_on[t >= t_cur, i] = 1.0 if phases[-1]["compensation"] else 0.0
     passive = PassiveParams()
     run = simulate(robot, t, qd, mode, compensation_on=comp_on, hand_on=hand_on, q_hand=q_hand,
-                   friction=friction, noise=noise, seed=seed, passive=passive, q0=q0, options=options)
+                   friction=friction, noise=noise, seed=seed, passive=passive, q0=q0, options=options,
+                   progress=progress)
     truth = {
         **_friction_truths(robot),
         "compensation": {jn: [float(comp[0]), float(comp[1])]},

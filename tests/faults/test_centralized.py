@@ -1,20 +1,27 @@
-"""Distributed (Eq. 5.21) vs centralized (Eq. 5.15) detection of j2 when j1's sensor fails or is
-missing (thesis sec. 5.3): the distributed detector of j2 must not change by a bit, the centralized
-one reads j1's q, q̇ for δ_f and so changes, or cannot run."""
+"""Distributed (Eq. 5.21) vs centralized (Eq. 5.15) detection of j2 (thesis sec. 5.3).
+
+When j1's sensor fails or is missing the distributed detector of j2 must not change by a bit (by
+construction: it reads nothing of j1; the tests guard that property), the centralized one reads
+j1's q, q̇ for δ_f and so changes, or cannot run. On a rig where δ_f is measurable
+(``tests/data/robots/mrr-2link-coupled.toml``, j1 moving fast) the centralized residual must be
+the distributed one less the coupling the plant applied."""
 
 import hashlib
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from mrrtool import JointLog, write_log
+from mrrtool import JointLog, load_robot, read_log, write_log
 from mrrtool.cli import cli
 from mrrtool.errors import MissingSignal
 from mrrtool.faults.detector import detect, detect_multi
 from mrrtool.faults.estimator import EstimatorSettings
+from mrrtool.faults.filters import lowpass
 from mrrtool.faults.thresholds import parse_threshold
+from mrrtool.sim.scenarios import fault_experiment
 from mrrtool.sim.sensor_faults import encoder_failure
 
 from .conftest import sim
@@ -135,3 +142,60 @@ def test_cli_missing_lower_joint_signal(csv_logs, name, note):
     assert c.exit_code == 3
     err = c.stderr.strip().splitlines()[-1]
     assert err.startswith(f"mrrtool: error: {csv_logs[name]}: the centralized estimator needs q and dq of j1 "), err
+
+
+# ------------------------------------------------------------------------------------------------
+# a rig where δ_f is measurable: Table 5.1's arm with a 10x rotor on j2, j1 tracking 45° with n = 30
+
+COUPLED = Path(__file__).resolve().parents[1] / "data" / "robots" / "mrr-2link-coupled.toml"
+FAST_J1 = {"amp_deg": (45.0, 10.0), "cycles": (30.0, 12.0)}
+
+
+def _residuals(robot, log):
+    return tuple(detect(log, robot, estimator=est, history=True).joint("j2").e for est in (DISTRIBUTED, CENTRALIZED))
+
+
+def test_centralized_subtracts_the_plants_coupling_on_the_coupled_rig():
+    robot = load_robot(COUPLED)
+    log = fault_experiment(robot, duration=4.0, pulses=False, seed=0, **FAST_J1)
+    e_d, e_c = _residuals(robot, log)
+    # the coupling the plant applied, δ_2 = I_m2 q̈_1 (Eq. 3.5, parallel axes) from the true link
+    # angle, through the detector's filter f = α e^{−βt}
+    h = log.t[1] - log.t[0]
+    qdd1 = np.gradient(np.gradient(log.truth_series["q_link_j1"], h), h)
+    delta_f = lowpass(robot.joint("j2").rotor_inertia * qdd1, CENTRALIZED.alpha, CENTRALIZED.beta, h)
+    settled = log.t >= 1.0
+    peak = np.max(np.abs(delta_f[settled]))
+    assert peak == pytest.approx(6.2e-5, rel=0.05)  # 10 I_m2 * 3.9 rad/s² peak q̈_1 * DC gain α/β
+    # the centralized residual is the distributed one less δ_f (measured: within 3 % of its peak)
+    assert np.max(np.abs((e_d - e_c) - delta_f)[settled]) < 0.05 * peak
+    rms_d, rms_c = (float(np.sqrt(np.mean(e[settled] ** 2))) for e in (e_d, e_c))
+    assert rms_d / rms_c > 2.0  # measured 2.5: δ_f dominates the distributed residual here
+
+
+def test_on_the_table_51_rig_the_coupling_is_too_small_to_matter():
+    robot = load_robot("mrr-2link")
+    log = fault_experiment(robot, duration=4.0, pulses=False, seed=0)
+    e_d, e_c = _residuals(robot, log)
+    settled = log.t >= 1.0
+    rms_d, rms_c = (float(np.sqrt(np.mean(e[settled] ** 2))) for e in (e_d, e_c))
+    assert rms_d / rms_c == pytest.approx(1.0, abs=0.05)
+    assert np.max(np.abs(e_d - e_c)[settled]) < 0.1 * rms_d
+
+
+def test_simulate_per_joint_reference(tmp_path):
+    out = tmp_path / "fast.csv"
+    r = CliRunner().invoke(cli, ["simulate", "fault-experiment", "--robot", str(COUPLED), "--amp-deg", "45,10",
+                                 "--cycles", "30,12", "--duration", "1", "--noise", "none", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    log = read_log(out)
+    for j, (amp, n) in enumerate(zip(FAST_J1["amp_deg"], FAST_J1["cycles"])):
+        expected = 0.5 * np.deg2rad(amp) * (1 - np.cos(np.pi * n * log.t / 30.0))
+        np.testing.assert_allclose(log.q_des[:, j], expected, rtol=0, atol=1e-12)
+    assert log.meta["trajectory"] == {"t_ex": 30.0, "joints": {"j1": {"amp_deg": 45.0, "n": 30},
+                                                               "j2": {"amp_deg": 10.0, "n": 12}}}
+    bad = CliRunner().invoke(cli, ["simulate", "fault-experiment", "--amp-deg", "1,2,3", "--duration", "1",
+                                   "-o", str(tmp_path / "bad.csv")])
+    assert bad.exit_code == 2
+    assert "'--amp-deg': 3 values for the 2 joints of robot mrr-2link: expected 1 or 2" in bad.output
+    assert not (tmp_path / "bad.csv").exists()
