@@ -128,7 +128,8 @@ def estimate_door_from_source(source: str | JointLog, robot: RobotModel, *, read
         log = read_log(source, robot=robot, topics=topics)
     else:
         log = read(source, robot)
-    est = estimate_door(log, robot, initial_door_angle=angle, **fit, inputs=tuple(inputs))
-    if has_direction_trials(log):  # trial pushes before the estimation (sec. 6.1.1)
-        est = dataclasses.replace(est, opening_direction=opening_direction(log))
-    return est
+    if not has_direction_trials(log):
+        return estimate_door(log, robot, initial_door_angle=angle, **fit, inputs=tuple(inputs))
+    direction = opening_direction(log)  # from the trial pushes before the estimation (sec. 6.1.1)
+    est = estimate_door(log, robot, initial_door_angle=angle, opens=direction.direction, **fit, inputs=tuple(inputs))
+    return dataclasses.replace(est, opening_direction=direction)

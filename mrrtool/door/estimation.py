@@ -34,6 +34,8 @@ from .pose_fit import GraspCheck, check_rigid_grasp, fit_arc_with_yaw
 SCHEMA = "mrrtool.door/1"
 METHODS = ("geometric", "taubin", "hyper", "kasa")
 FIT_CHOICES = ("auto", "pose", "position")
+#: which way a door opens: towards the robot (the thesis's doors) or away from it
+DOOR_OPENS = ("pull", "push")
 TILT_TOLERANCE_DEG = 2.0  # projecting a circle tilted this much onto the horizontal shrinks it by 0.06 %
 
 
@@ -238,7 +240,10 @@ class DoorEstimate(Displayed):
     base_pose : (3,) ndarray
         Base pose (x, y, yaw) in {G}, m, m, rad (needs the closed-at-start assumption).
     side : int
-        +1 hinge on the robot's right (opens ccw), -1 on its left (opens cw).
+        +1 hinge on the robot's right, -1 on its left.
+    opens : str
+        "pull" (the door opens towards the robot) or "push" (away from it; its door angle
+        decreases as it opens, ``door_angle_end`` < ``door_angle_start``).
     door_angle_start, door_angle_end : float
         Door angle at the window's first / last sample, rad.
     grasp_yaw : float
@@ -298,7 +303,7 @@ class DoorEstimate(Displayed):
     hinge_side : str
         ``right`` or ``left`` (property).
     opening_sense : str
-        ``ccw`` or ``cw`` (property).
+        ``ccw`` or ``cw``: how the door turns as it opens, seen from above (property).
     arc_too_short : bool
         Whether ``extra_degrees_needed`` > 0 (property).
     """
@@ -339,6 +344,7 @@ class DoorEstimate(Displayed):
     opening_direction: OpeningDirection | None = None
     arc_check: ArcCheck | None = None
     forced: bool = False
+    opens: str = "pull"
 
     @property
     def hinge_side(self) -> str:
@@ -347,8 +353,11 @@ class DoorEstimate(Displayed):
 
     @property
     def opening_sense(self) -> str:
-        """``ccw`` (``side`` +1) or ``cw``: how the door turns as it opens, seen from above."""
-        return "ccw" if self.side > 0 else "cw"
+        """``ccw`` or ``cw``: how the door turns as it opens, seen from above.
+
+        A door hinged on the robot's right turns ccw pulled, cw pushed.
+        """
+        return "ccw" if (self.side > 0) == (self.opens == "pull") else "cw"
 
     @property
     def arc_too_short(self) -> bool:
@@ -375,6 +384,7 @@ class DoorEstimate(Displayed):
             base_in_door_frame_m=list(self.base_in_door_frame),
             base_pose_in_door_frame=list(self.base_pose),
             hinge_side=self.hinge_side,
+            opens=self.opens,
             opening_sense=self.opening_sense,
             door_angle_start_deg=math.degrees(self.door_angle_start),
             door_angle_end_deg=math.degrees(self.door_angle_end),
@@ -464,6 +474,8 @@ def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
         if d["hinge_side"] not in ("right", "left"):
             raise ValueError(f"hinge_side must be 'right' or 'left', got {d['hinge_side']!r}")
         side = 1 if d["hinge_side"] == "right" else -1
+        if d.get("opens", "pull") not in DOOR_OPENS:
+            raise ValueError(f"opens must be 'pull' or 'push', got {d['opens']!r}")
         est = DoorEstimate(
             method=str(d["method"]),
             fit=str(d.get("fit", "position-only")),
@@ -476,6 +488,7 @@ def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
             base_in_door_frame=np.array(d["base_in_door_frame_m"], dtype=float),
             base_pose=np.array(d["base_pose_in_door_frame"], dtype=float),
             side=side,
+            opens=str(d.get("opens", "pull")),
             door_angle_start=math.radians(float(d.get("door_angle_start_deg", 0.0))),
             door_angle_end=math.radians(float(d.get("door_angle_end_deg", 0.0))),
             grasp_yaw=float(d.get("grasp_yaw_rad", 0.0)),
@@ -601,6 +614,7 @@ def estimate_door(
     window: tuple[float | None, float | None] | None = None,
     max_radius_sigma: float | None = 0.01,
     initial_door_angle: float = 0.0,
+    opens: str = "pull",
     force: bool = False,
     inputs: tuple = (),
 ) -> DoorEstimate:
@@ -635,6 +649,10 @@ def estimate_door(
         for the pose-aided fit, whose radius comes from the chord). None: no check.
     initial_door_angle : float
         Door angle at the window's first sample, rad (0: closed).
+    opens : str
+        "pull" (towards the robot, the thesis's doors) or "push" (away from it; the direction
+        trials' answer, ``door.direction``): the knob of a door hinged on the same side sweeps
+        the other way, so the hinge side follows from the sweep and this.
     force : bool
         Give the estimate even when the knob's path is not a circular arc (``arc_check``),
         marked ``forced``; else such a path is refused.
@@ -691,13 +709,13 @@ def estimate_door(
     >>> round(est.radius, 4), round(est.theta2d, 4), est.hinge_in_base.round(4).tolist() == [0.3, 0.0], est.fit
     (0.8344, 0.3, True, 'pose-aided')
     """
-    _check_choices(method, fit)
+    _check_choices(method, fit, opens)
     log.require("q", what="door estimation")
     src = log.meta.get("source", "log")
     if robot.unstated and robot.chain is not None:
         return estimate_door_from_chain(log, robot, method=method, fit=fit, window=window,
                                         max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle,
-                                        force=force, inputs=inputs)
+                                        opens=opens, force=force, inputs=inputs)
     robot.require_arm("the door estimate from the arm's joint angles")
     arm = robot.joint_names[:5]
     missing = [n for n in arm if n not in log.joint_names]
@@ -716,8 +734,8 @@ def estimate_door(
     tip = forward_kinematics(q, robot.arm.link_lengths)
     wrist = wrist_direction(q)
     return _estimate(part.t, tip, wrist, wrist, robot, src=src, method=method, fit=fit, span=(t0, t1),
-                     max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle, inputs=inputs,
-                     pose_source="kinematics, Eq. (4.3)-(4.5)", force=force)
+                     max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle, opens=opens,
+                     inputs=inputs, pose_source="kinematics, Eq. (4.3)-(4.5)", force=force)
 
 
 def grasp_path(log: JointLog, chain: KinematicChain) -> tuple[np.ndarray, np.ndarray]:
@@ -754,7 +772,7 @@ def grasp_path(log: JointLog, chain: KinematicChain) -> tuple[np.ndarray, np.nda
 def estimate_door_from_chain(log: JointLog, robot: RobotModel, *, method: str = "geometric", fit: str = "auto",
                              window: tuple[float | None, float | None] | None = None,
                              max_radius_sigma: float | None = 0.01, initial_door_angle: float = 0.0,
-                             force: bool = False, inputs: tuple = ()) -> PoseDoorEstimate:
+                             opens: str = "pull", force: bool = False, inputs: tuple = ()) -> PoseDoorEstimate:
     """Estimate the door from the joint log through the robot file's kinematic chain (any serial arm).
 
     The grasp point's path and orientation are the chain's forward kinematics
@@ -769,7 +787,7 @@ def estimate_door_from_chain(log: JointLog, robot: RobotModel, *, method: str = 
         The trial opening, with the angles of every joint of ``robot.chain``.
     robot : RobotModel
         A robot with a ``chain``.
-    method, fit, window, max_radius_sigma, initial_door_angle, force, inputs
+    method, fit, window, max_radius_sigma, initial_door_angle, opens, force, inputs
         As :func:`estimate_door`.
 
     Returns
@@ -796,7 +814,7 @@ def estimate_door_from_chain(log: JointLog, robot: RobotModel, *, method: str = 
     est = estimate_door_from_poses(log.t, position, Rotation.from_matrix(rotation), robot, meta=log.meta,
                                    pose_source=f"chain {chain.base} -> {chain.tip}, forward kinematics",
                                    method=method, fit=fit, window=window, max_radius_sigma=max_radius_sigma,
-                                   initial_door_angle=initial_door_angle, force=force, inputs=inputs)
+                                   initial_door_angle=initial_door_angle, opens=opens, force=force, inputs=inputs)
     return PoseDoorEstimate.in_base_frame(est, robot)
 
 
@@ -813,6 +831,7 @@ def estimate_door_from_poses(
     window: tuple[float | None, float | None] | None = None,
     max_radius_sigma: float | None = 0.01,
     initial_door_angle: float = 0.0,
+    opens: str = "pull",
     force: bool = False,
     inputs: tuple = (),
 ) -> DoorEstimate:
@@ -858,7 +877,7 @@ def estimate_door_from_poses(
     The thesis computes the knob from the joint angles, Eq. (4.3)-(4.5); here the pose comes
     from the log, so any arm works. The hinge axis is assumed vertical (``arc_tilt`` warns).
     """
-    _check_choices(method, fit)
+    _check_choices(method, fit, opens)
     meta = meta or {}
     src = meta.get("source", "poses")
     t = np.asarray(t, dtype=float)
@@ -881,11 +900,13 @@ def estimate_door_from_poses(
         rot = rotation[np.flatnonzero(keep)]
         yaw = np.unwrap((rot * rot[0].inv()).as_euler("ZYX")[:, 0])
     return _estimate(t[keep], tip, yaw, None, robot, src=src, method=method, fit=fit, span=(t0, t1),
-                     max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle, inputs=inputs,
-                     pose_source=pose_source, force=force)
+                     max_radius_sigma=max_radius_sigma, initial_door_angle=initial_door_angle, opens=opens,
+                     inputs=inputs, pose_source=pose_source, force=force)
 
 
-def _check_choices(method: str, fit: str) -> None:
+def _check_choices(method: str, fit: str, opens: str) -> None:
+    if opens not in DOOR_OPENS:
+        raise InvalidParameter("opens", f"{opens!r}: choose pull or push")
     if method not in FITS:
         raise InvalidParameter("method", f"{method!r}: choose one of {', '.join(METHODS)}")
     if fit not in FIT_CHOICES:
@@ -894,7 +915,7 @@ def _check_choices(method: str, fit: str) -> None:
 
 def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.ndarray | None,
               robot: RobotModel, *, src: str, method: str, fit: str, span: tuple[float, float],
-              max_radius_sigma: float | None, initial_door_angle: float, inputs: tuple,
+              max_radius_sigma: float | None, initial_door_angle: float, opens: str, inputs: tuple,
               pose_source: str, force: bool) -> DoorEstimate:
     """The estimate from knob points ``tip`` (N, 3) in {O}, the grasp's yaw and the wrist direction.
 
@@ -949,9 +970,12 @@ def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.
     if tilt - 2 * sd_tilt > math.radians(TILT_TOLERANCE_DEG):
         warnings.append(f"the arc is tilted {math.degrees(tilt):.1f} deg (+- {math.degrees(sd_tilt):.1f}) from the "
                         f"horizontal, more than {TILT_TOLERANCE_DEG:g} deg: the hinge axis is assumed vertical")
-    side = 1 if sweep > 0 else -1
+    # the door angle grows along the leaf's opening; a pulled knob turns ccw (seen from above) when
+    # the hinge is on the robot's right, a pushed one cw
+    opening = 1 if opens == "pull" else -1
+    side = opening * (1 if sweep > 0 else -1)
     door_start = float(initial_door_angle)
-    door_end = door_start + abs(sweep)
+    door_end = door_start + opening * abs(sweep)
 
     z = tip[:, 2]
     h = float(z.mean())
@@ -1027,7 +1051,7 @@ def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.
         warnings.append("kasa (Eq. 4.8) is biased towards small radii on short noisy arcs; its intervals ignore that bias")
     return DoorEstimate(
         method=method, radius=float(r), knob_height=h, hinge_in_base=hinge_b, hinge_in_arm=hinge_o,
-        base_in_door_frame=x1y1, base_pose=base_pose, side=side,
+        base_in_door_frame=x1y1, base_pose=base_pose, side=side, opens=opens,
         door_angle_start=door_start, door_angle_end=float(door_end), grasp_yaw=grasp_yaw,
         theta2d=theta2d, theta3d=theta3d, arc_deg=arc_deg, rms=rms, n_samples=n,
         window=(float(t[0]), float(t[-1])), sigma=sigma,

@@ -11,20 +11,25 @@ meta ``controller`` records their settings, so ``replay.replay_open_loop`` repro
 command.
 
 0. ``direction_trials`` (with ``unknown_direction``; sec. 6.1.1) -- after unlatching, J2 pushes,
-   then pulls the knob; ``door_direction.opening_direction`` reads the force build-up.
+   then pulls the knob; ``door.opening_direction`` reads the force build-up off the wrist
+   sensor, and the robot opens the door the way it found (without the trials it is told).
 1. ``estimation`` (steps 1-2, sec. 4.5.2) -- base still, grasp closed, J2 in torque mode (its
-   gravity load plus a small push, ``_push_settings``), J1, J3, J4, J5 passive; the door's
-   motion follows from the closed chain's dynamics (``door_plant.chain_kernel``): it opens about
+   gravity load plus a small push in the opening direction, ``_push_settings``: released by the
+   door angle the arm's encoders show), J1, J3, J4, J5 passive; the door's motion follows from
+   the closed chain's dynamics (``door_plant.chain_kernel``): it opens about
    ``estimation_angle_deg`` (default 12) within ``estimation_time`` (3 s) after 0.1 s at rest.
-   The robot then estimates the door from its sensed joint angles.
+   The robot then estimates the door from its sensed joint angles. A push door
+   (``door_opens``) ends here (``PushDoorRefused``): the thesis's method pulls doors open
+   (sec. 6.1.2).
 2. ``switch`` (steps 4-5) -- J2 active, driven back to the *estimated* theta2d (Eq. 4.9) while
-   J1, J3, J4, J5 are passive (2 s; J3 turns active at theta3d with the opening, see
-   ``_switch``). With the base still the chain runs backwards: the door returns to the angle
+   J1, J3, J4, J5 are passive (2 s; J3 turns active with the opening, see ``_switch``).
+   With the base still the chain runs backwards: the door returns to the angle
    the start pose holds with J2/J3 locked (``planning.door_state``).
 3. ``opening`` (steps 3 and 6, sec. 4.5.3, 4.6) -- ``plan_path`` on the estimate; the base drives
    the path (velocity-controlled differential drive, kinematic) and the door is pulled open
-   through the passive J1, J4, J5 (multi-mode) while J2/J3 hold theta2d/theta3d (the
-   distributed law) or, with ``all_active``, through J1, J4 active along the plan's nominal
+   through the passive J1, J4, J5 (multi-mode) while J2/J3 hold the posture the switch reached,
+   within its error of theta2d/theta3d (the distributed law; ``_opening``)
+   or, with ``all_active``, through J1, J4 active along the plan's nominal
    q1, q4 (the conventional comparison, thesis Fig. 4.3). ``settle`` s at rest close it.
 
 The hinge side is given to the planner (the direction trials report what they find), and the
@@ -60,7 +65,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -68,10 +73,10 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ..control import Gains, PassiveParams, controller_arrays, new_state
-from ..door.direction import DIRECTIONS
+from ..door.direction import DIRECTIONS, OpeningDirection, opening_direction
 from ..door.estimation import METHODS, DoorEstimate, estimate_door
 from ..errors import BadInput, InvalidParameter
-from ..kinematics import arm_base_position, theta2d_for_height, wrap_angle
+from ..kinematics import arm_base_position, theta2d_for_height
 from ..log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
 from ..options import check_fields, field_options, option
 from ..planning import BasePath, DoorGeometry, door_state, plan_path
@@ -87,7 +92,13 @@ DOOR_TOLERANCE_DEG = 5.0
 # pre-opening timing, s (ours): at rest before the trial opening (short: a still encoder repeats
 # its quantisation error), held after it, and the switch of J2/J3 to theta2d/theta3d
 T_REST, T_HOLD, T_SWITCH = 0.1, 0.05, 2.0
+# J2's q_d moves (min-jerk) from theta2d to where the switch left J2 in this time at the opening's
+# start, s (ours; ``_opening``)
+T_HOLD_POSTURE = 0.5
 PUSH_RATE = 40.0  # J2's push during the trial opening (ours): ramp rate of its link torque, N m/s
+# what the pushes are released by (door_plant.chain_kernel's push "measure"): the trials by J2's
+# own encoder, the trial opening by the door angle the arm's encoders show (the wrist's yaw)
+BY_JOINT, BY_WRIST_YAW = 0.0, 1.0
 # trial pushes for the opening direction (sec. 6.1.1; ours): the candidates in order, each trial's
 # length (s), J2's travel that counts as "the door yields" (rad, ~0.3 deg of door), the speed
 # below which J2 keeps ramping (rad/s, above its velocity estimate's noise) and its torque limit
@@ -97,7 +108,12 @@ TRIAL_TIME, TRIAL_TRAVEL, TRIAL_SPEED, TRIAL_TORQUE = 1.5, 0.01, 0.02, 40.0
 # below this control rate (Hz) the distributed law's J2 lags the switch by tens of degrees (100 Hz:
 # the chain stops 3.4 deg short of theta2d, J3 6.6 deg off theta3d; 200 Hz: within 0.4 deg)
 MIN_RATE_HZ = 200.0
+# the grasp chain is solved to this x the trial opening, per opening direction (ours): room for the
+# door coasting on after the push (0.4 deg measured); a push door's is shorter, the folded arm must
+# reach it from a start where J5 can still level the wrist (nominal_start)
+CHAIN_SPAN = {"pull": 1.5, "push": 1.25}
 SENSOR_SEED_OFFSET = 7919  # the joints' sensors read with their own generator
+WRIST_SEED_OFFSET = 104729  # and the wrist force sensor in the direction trials (``_found_direction``)
 
 
 @dataclass(frozen=True)
@@ -112,6 +128,10 @@ class DoorTaskConfig:
         leaf (x_G) in {B}; None: base square to the door with J1 on the knob's normal
         (``nominal_start``).
     hinge_side : "right" or "left" as seen by the robot facing the door.
+    door_opens : "pull" (towards the robot) or "push" (away from it): where the frame stop is
+        (``door_plant.DoorModel.opens``). The robot is told it unless ``unknown_direction``; a
+        push door is opened only for the estimation (the thesis's method pulls doors open, sec.
+        6.1.2): the run ends there, refused (``DoorTaskRun.refused``).
     leaf_inertia (kg m^2), hinge_friction (the clamp, N m), spring (N m/rad) : the door.
     open_angle_deg : target angle of the plan.
     estimation_angle_deg, estimation_time : the trial opening, deg over s.
@@ -128,7 +148,8 @@ class DoorTaskConfig:
         ~4 rad/s^2 (0.02: ~0.25), whose inertial torque on the arm (~2 kg m^2 about J1) alone
         reaches J1's passive threshold and kicks the wrist.
     unknown_direction : trial pushes find the opening direction first (sec. 6.1.1,
-        ``mrrtool.door.direction``; the log's meta ``direction_trials``).
+        ``mrrtool.door.direction``; the log's meta ``direction_trials``) and the robot opens the
+        door the way it found; without them it is told ``door_opens``.
     noise : "none" | "realistic" (``mrrtool.sim.door_signals``). seed : random generator seed.
     rate_hz : log rate = the joints' control rate (the controllers run once per logged sample, so
         a replay reproduces them), at least MIN_RATE_HZ; the physics runs at ``dt`` (s).
@@ -152,6 +173,9 @@ class DoorTaskConfig:
         default_text="base square to the door, J1 on the knob's normal"))
     hinge_side: str = field(default="right", metadata=option(kind="choice", choices=("right", "left"),
                                                              help="Hinge side as seen by the robot facing the door."))
+    door_opens: str = field(default="pull", metadata=option(
+        kind="choice", choices=tuple(DIRECTIONS), help="Which way the door opens: pull (towards the robot) or push "
+                                                       "(away from it; the task then ends after the estimation)."))
     leaf_inertia: float = field(default=4.0, metadata=option(min=0, max=1e4, min_open=True, unit="kg m^2",
                                                              help="Door leaf inertia about the hinge, kg m^2."))
     hinge_friction: float = field(default=10.0, metadata=option(min=0, max=1e4, unit="N m",
@@ -215,7 +239,7 @@ class DoorTaskConfig:
 
     def door(self) -> dp.DoorModel:
         """The simulated door (thesis Fig. 4.8's door simulator)."""
-        return dp.DoorModel(radius=self.radius, knob_height=self.knob_height, side=self.side,
+        return dp.DoorModel(radius=self.radius, knob_height=self.knob_height, side=self.side, opens=self.door_opens,
                             leaf_inertia=self.leaf_inertia, hinge_friction=self.hinge_friction, spring=self.spring)
 
 
@@ -225,8 +249,8 @@ CASE_OPTIONS = field_options(DoorTaskConfig, ("base_error", "heading_offset_deg"
 #: ``duration`` is refused) and ``DoorTaskConfig``'s (``door_task_settings``)
 OPTIONS = (
     *shared_options("mobile-mrr", None),
-    *field_options(DoorTaskConfig, ("radius", "knob_height", "hinge", "hinge_side", "leaf_inertia", "hinge_friction",
-                                    "spring", "open_angle_deg")),
+    *field_options(DoorTaskConfig, ("radius", "knob_height", "hinge", "hinge_side", "door_opens", "leaf_inertia",
+                                    "hinge_friction", "spring", "open_angle_deg")),
     *CASE_OPTIONS,
     *field_options(DoorTaskConfig, ("unknown_direction", "rate_hz", "method")),
 )
@@ -242,6 +266,25 @@ class DoorTaskRun:
     summary: dict = field(default_factory=dict)
 
 
+class PushDoorRefused(BadInput):
+    """The door opens by pushing and the thesis's method pulls doors open (sec. 6.1.2): the task
+    ends after the estimation opening, which the robot pushed.
+
+    Attributes
+    ----------
+    log : JointLog
+        The phases run: the direction trials (when run) and the estimation opening, with the
+        truth and the meta of a full run's log (no switch or opening phase).
+    estimate : DoorEstimate
+        The robot's estimate from the estimation opening.
+    """
+
+    def __init__(self, message: str, log: JointLog, estimate: DoorEstimate):
+        super().__init__(message)
+        self.log = log
+        self.estimate = estimate
+
+
 # ------------------------------------------------------------------------------------------
 # geometry of the set-up
 
@@ -254,19 +297,27 @@ def _robot(robot: str | RobotModel) -> RobotModel:
     return model
 
 
-def nominal_start(robot: RobotModel, door: dp.DoorModel, standoff: float = 0.01) -> np.ndarray:
-    """Base pose in {G} facing the door squarely, J1 on the knob's normal at L + l4 + standoff.
+def nominal_start(robot: RobotModel, door: dp.DoorModel, standoff: float = 0.01, push_reach: float = 0.0) -> np.ndarray:
+    """Base pose in {G} facing the door squarely, J1 on the knob's normal.
 
-    L from the true knob height (Eq. 4.9). The standoff (1 cm, at most half the arm's stretch
-    beyond L) leaves the door slightly ajar after the switch (a closer base would have to push
-    the door into its frame).
+    A pull door: J1 at L + l4 + standoff from the knob, L from the true knob height (Eq. 4.9).
+    The standoff (1 cm, at most half the arm's stretch beyond L) leaves the door slightly ajar
+    after the switch (a closer base would have to push the door into its frame).
+    A push door (``door.opens``; ours): the knob moves away as the door opens, so J1 stands
+    where the arm, folded at the start, reaches the wrist (J4) ``standoff`` short of its
+    stretch when the door has been pushed ``push_reach`` rad open.
     """
     l1, l2, l3, l4 = robot.arm.link_lengths
     t2 = theta2d_for_height(door.knob_height, robot)
     L = l2 * math.cos(t2) + l3
-    stretch = math.sqrt(max((l2 + l3) ** 2 - (door.knob_height - l1) ** 2, 0.0)) - L
-    standoff = min(standoff, 0.5 * stretch)
-    j1 = np.array([door.side * door.radius, l4 + L + standoff])
+    reach = math.sqrt(max((l2 + l3) ** 2 - (door.knob_height - l1) ** 2, 0.0))
+    standoff = min(standoff, 0.5 * (reach - L))
+    if door.opens == "push":
+        phi = -abs(push_reach)
+        wrist = door.knob(phi) + l4 * door.normal(phi) - np.array([door.side * door.radius, l4])
+        j1 = np.array([door.side * door.radius, l4 + wrist[1] + math.sqrt((reach - standoff) ** 2 - wrist[0] ** 2)])
+    else:
+        j1 = np.array([door.side * door.radius, l4 + L + standoff])
     yaw = -math.pi / 2
     mx, my = robot.arm.mount[:2]
     c, s = math.cos(yaw), math.sin(yaw)
@@ -292,20 +343,21 @@ def pose_from_hinge(hinge: Sequence[float]) -> np.ndarray:
 def _check_start(start: np.ndarray, model: RobotModel, door: dp.DoorModel) -> None:
     """The grasp chain needs |J4 - J1| (J4 = knob + l4 n, door closed) between the locked-arm
     length L (Eq. 4.9; else J2/J3 could not reach theta2d without pushing the door into its
-    frame) and the stretched arm's horizontal reach at the knob's height."""
+    frame; a push door is not driven back to theta2d: 0) and the stretched arm's horizontal reach
+    at the knob's height."""
     l1, l2, l3, l4 = model.arm.link_lengths
     if abs(door.knob_height - l1) > l2 + l3:
         raise BadInput(f"door task: knob {door.knob_height} m above the arm base is out of reach (l1={l1}, l2+l3={l2 + l3})")
     t2 = math.asin(max(-1.0, min(1.0, (door.knob_height - l1) / l2)))
-    lo = l2 * math.cos(t2) + l3
+    lo = l2 * math.cos(t2) + l3 if door.opens == "pull" else 0.0
     hi = math.sqrt((l2 + l3) ** 2 - (door.knob_height - l1) ** 2)
     j4 = door.knob(0.0) + l4 * door.normal(0.0)
     d = float(np.hypot(*(j4 - arm_base_position(start, model.arm.mount))))
     if not lo <= d <= hi:
         raise BadInput(
             f"door task: base start pose {np.round(start, 3).tolist()} puts J1 {d:.3f} m from the grasped "
-            f"wrist (J4); the task needs {lo:.3f}..{hi:.3f} m (J2/J3 at theta2d reach {lo:.3f} m, the "
-            f"stretched arm {hi:.3f} m): move the hinge by {(lo - d if d < lo else hi - d) * 100:+.1f} cm "
+            f"wrist (J4); the task needs {lo:.3f}..{hi:.3f} m ({f'J2/J3 at theta2d reach {lo:.3f} m, ' if lo else ''}"
+            f"the stretched arm {hi:.3f} m): move the hinge by {(lo - d if d < lo else hi - d) * 100:+.1f} cm "
             "along the door's normal"
         )
 
@@ -334,7 +386,8 @@ def _set_up(robot: str | RobotModel, cfg: DoorTaskConfig) -> _Task:
         raise BadInput(f"door task: knob {cfg.knob_height} m above the arm base is out of reach: Eq. (4.9) "
                        f"needs |knob height - l1| <= l2 (l1={l1}, l2={l2}); try a knob height between "
                        f"{l1 - l2:.2f} and {l1 + l2:.2f} m")
-    start = nominal_start(model, door) if cfg.hinge is None else pose_from_hinge(cfg.hinge)
+    start = nominal_start(model, door, push_reach=CHAIN_SPAN["push"] * cfg.estimation_angle) if cfg.hinge is None \
+        else pose_from_hinge(cfg.hinge)
     _check_start(start, model, door)
     return _Task(model=model, door=door, start=start, rows=[dp.joint_row(j) for j in model.joints[:5]],
                  dt_log=1.0 / cfg.rate_hz)
@@ -361,15 +414,16 @@ class _Phase:
 
 @dataclass(frozen=True, eq=False)
 class _GraspChain:
-    """q(phi) of the grasp chain (``door_plant.closed_chain``), solved to 1.5 x the trial opening."""
+    """q(phi) of the grasp chain (``door_plant.closed_chain``), solved to CHAIN_SPAN x the trial opening."""
 
     task: _Task
     unloaded: dp.ChainCurve
 
     @classmethod
     def solve(cls, task: _Task, cfg: DoorTaskConfig) -> _GraspChain:
-        phi_e = cfg.estimation_angle
-        return cls(task, dp.closed_chain(task.start, task.model, task.door, phi_e * 1.5, k_trans=cfg.grasp.k_trans,
+        phi_e = cfg.estimation_angle * task.door.opening_sign  # the way the true door opens
+        span = CHAIN_SPAN[task.door.opens]
+        return cls(task, dp.closed_chain(task.start, task.model, task.door, phi_e * span, k_trans=cfg.grasp.k_trans,
                                          n_grid=61, limits_upto=phi_e))
 
 
@@ -439,21 +493,25 @@ class _Loop:
         return _controller_meta(self.model, self.gains, self.passive, None, None)
 
 
-def _push_settings(chain: _GraspChain, cfg: DoorTaskConfig, t_start: float) -> np.ndarray:
+def _push_settings(chain: _GraspChain, cfg: DoorTaskConfig, t_start: float, direction: str) -> np.ndarray:
     """J2's torque-mode push during the trial opening (``door_plant.chain_kernel``'s ``push``).
 
-    The robot ramps J2's link torque at PUSH_RATE from T_REST into the estimation in the pull direction
-    (``_pull_sign``) while J2 turns slower than twice the trial's mean speed
-    and releases it when J2 has turned as far as the trial opening needs on the nominal chain.
+    The robot ramps J2's link torque at PUSH_RATE from T_REST into the estimation in ``direction``
+    (``pull`` or ``push``, what it knows or found: ``_pull_sign``) while the door, as its encoders
+    see it, turns slower than twice the trial's mean rate, and releases it once the door has
+    turned ``estimation_angle_deg``. The door's angle it sees is the wrist's yaw from the five
+    encoders (``kinematics.wrist_direction``): the firm grasp keeps the approach axis on the
+    leaf's normal, so the yaw turns with the door whatever its radius or hinge (sec. 4.5.2: "a
+    small torque ... to slightly open the door").
     """
-    q2 = chain.unloaded.q[:, 1]
-    travel = abs(float(chain.unloaded(cfg.estimation_angle)[1] - q2[0]))
-    return np.array([1.0, PUSH_RATE, t_start, travel, _pull_sign(chain), 2 * travel / cfg.estimation_time, np.inf])
+    rate = 2 * cfg.estimation_angle / cfg.estimation_time
+    sign = _pull_sign(chain) * DIRECTIONS[direction]
+    return np.array([1.0, PUSH_RATE, t_start, cfg.estimation_angle, sign, rate, np.inf, BY_WRIST_YAW])
 
 
 def _pull_sign(chain: _GraspChain) -> float:
     """The sense of J2's torque that pulls the knob towards the robot (the arm's kinematics at the
-    grasp; the simulated door opens that way)."""
+    grasp, dq2/dphi at the closed door)."""
     return 1.0 if chain.unloaded(np.zeros(1), 1)[0, 1] >= 0 else -1.0
 
 
@@ -472,12 +530,24 @@ def _direction_trials(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpenin
         t0 = k * TRIAL_TIME
         t = t_all[(t_all >= t0 - 1e-9) & (t_all < t0 + TRIAL_TIME - 1e-9)]
         sign = _pull_sign(chain) * DIRECTIONS[name]
-        push = np.array([1.0, PUSH_RATE, t0 + T_REST, TRIAL_TRAVEL, sign, TRIAL_SPEED, TRIAL_TORQUE])
+        push = np.array([1.0, PUSH_RATE, t0 + T_REST, TRIAL_TRAVEL, sign, TRIAL_SPEED, TRIAL_TORQUE, BY_JOINT])
         part = _chain_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), x0)
         x0 = np.concatenate([[part.door_angle[-1], part.door_rate[-1]], part.signals.tau_s[-1]])
         parts.append(part)
         specs.append({"name": f"trial-{k + 1}", "direction": name, "t_start": float(t[0]), "t_end": float(t[-1])})
     return _join(parts), specs
+
+
+def _found_direction(task: _Task, cfg: DoorTaskConfig, trials: _Phase,
+                     specs: list[dict]) -> tuple[OpeningDirection, np.ndarray]:
+    """Sec. 6.1.1: the direction the robot finds, from its wrist force sensor's readings of the
+    trials (``door.opening_direction``), and those readings (the log records them)."""
+    n = len(trials.t)
+    rng = np.random.default_rng(cfg.seed + WRIST_SEED_OFFSET)
+    read = ds.wrench_and_odometry_readings(rng, trials.signals.wrench, np.zeros((n, 3)), cfg.noisy)[0]
+    log = JointLog(t=trials.t, joint_names=task.model.joint_names[:5], q=trials.signals.qm, wrench=read,
+                   meta={"source": "door task"})
+    return opening_direction(log, specs), read
 
 
 def _join(parts: list[_Phase]) -> _Phase:
@@ -489,8 +559,9 @@ def _join(parts: list[_Phase]) -> _Phase:
 
 
 def _trial_opening(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, loop: _Loop,
-                   x0: np.ndarray) -> _Phase:
-    """Sec. 4.5.1 step 2, sec. 4.5.2: J2 pulls the door a few degrees open, every other joint passive.
+                   x0: np.ndarray, direction: str) -> _Phase:
+    """Sec. 4.5.1 step 2, sec. 4.5.2: J2 pulls (``direction`` ``push``: pushes) the door a few
+    degrees open, every other joint passive.
 
     Closed loop (``door_plant.chain_kernel``): J2 in torque mode holds its gravity load plus a
     small push (``_push_settings``), the passive joints run Eq. (3.7); the door's motion follows
@@ -500,7 +571,7 @@ def _trial_opening(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTi
     t = times.t[times.in_estimation]
     tff = np.zeros(5)
     tff[1] = dp.gravity_loads(chain.unloaded.q[:1], chain.task.model)[0, 1] / chain.task.gam[1]
-    push = _push_settings(chain, cfg, times.t_est_start + T_REST)
+    push = _push_settings(chain, cfg, times.t_est_start + T_REST, direction)
     return _chain_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), x0)
 
 
@@ -508,9 +579,9 @@ def _chain_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.nda
                  tff: np.ndarray, push: np.ndarray, qd: np.ndarray, x0: np.ndarray) -> _Phase:
     """A pre-opening phase on the closed chain, closed loop (``door_plant.chain_kernel``)."""
     task = chain.task
-    phis = np.linspace(0.0, chain.unloaded.phi[-1], 1201)
+    phis = np.linspace(chain.unloaded.phi[0], chain.unloaded.phi[-1], 1201)
     q0 = chain.unloaded(phis)
-    grid = np.array([0.0, phis[1] - phis[0]])
+    grid = np.array([phis[0], phis[1] - phis[0]])
     n = len(t)
     J = np.zeros((n, dp.N_J, 5))
     X = np.zeros((n, dp.N_X))
@@ -521,8 +592,8 @@ def _chain_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.nda
                     modes, tff, push, qd, t, task.dt_log, _n_sub(cfg, task), loop.sensors, qn, tn, loop.noisy,
                     *loop.arrays, *loop.state, x0, J, X)
     phi = X[:, dp.X_PHI]
-    if phi.max() > chain.unloaded.phi[-1]:
-        raise BadInput(f"door task: the trial opening overshot to {math.degrees(phi.max()):.1f} deg; "
+    if np.abs(phi).max() > np.abs(chain.unloaded.phi).max():
+        raise BadInput(f"door task: the trial opening overshot to {math.degrees(np.abs(phi).max()):.1f} deg; "
                        "lower the estimation angle")
     wrench = np.zeros((n, 6))
     wrench[:, 2] = X[:, dp.X_PULL]
@@ -534,7 +605,7 @@ def _chain_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.nda
 
 def _door_row(door: dp.DoorModel) -> np.ndarray:
     return np.array([float(door.side), door.radius, door.leaf_inertia, door.hinge_friction, door.hinge_viscous,
-                     door.spring])
+                     door.spring, door.opening_sign])
 
 
 def _n_sub(cfg: DoorTaskConfig, task: _Task) -> int:
@@ -555,7 +626,7 @@ def _switch(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, es
     Closed loop on the chain: J2 runs the distributed law along a minimum-jerk q_d from where its
     encoder reads it to theta2d; with the base still the chain runs back to the door angle where
     J2 reaches theta2d, which brings J3 to about theta3d (the knob's height fixes it). Departure:
-    J3 follows passively here and turns active at theta3d when the opening starts; the chain has
+    J3 follows passively here and turns active where it is when the opening starts; the chain has
     one degree of freedom, and two position-controlled joints on it fight (docs/design.md).
     """
     if chain.unloaded.phi_where_q2(est.theta2d) is None:
@@ -570,7 +641,7 @@ def _switch(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, es
     qd[:, 1] = start[0] + (est.theta2d - start[0]) * s2
     x0 = np.concatenate([[trial.door_angle[-1], trial.door_rate[-1]], trial.signals.tau_s[-1]])
     mode = [MODE_PASSIVE, MODE_ACTIVE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE]
-    return _chain_phase(chain, cfg, loop, t, mode, np.zeros(5), np.array([-1.0, 0, 0, 0, 0, 0]), qd, x0)
+    return _chain_phase(chain, cfg, loop, t, mode, np.zeros(5), np.array([-1.0, 0, 0, 0, 0, 0, 0, 0]), qd, x0)
 
 
 def _check_motor_torques(task: _Task, phases: dict[str, _Phase]) -> None:
@@ -670,20 +741,7 @@ def true_base_path(path: BasePath, belief_start, true_start, base_error: float, 
 
 
 # ------------------------------------------------------------------------------------------
-# opening: the planar kernel
-
-
-def _grasp_rest(arm: dp.PlanarArm, door: dp.DoorModel, base0: np.ndarray, q_end: np.ndarray, phi0: float) -> np.ndarray:
-    """The grasp's rest offset [along the leaf, along its normal, yaw, pitch] = the pose at the opening's start."""
-    side = door.side
-    a0 = base0[6] + q_end[0]
-    w0 = a0 + q_end[3]
-    tip0 = base0[:2] + arm.forearm * np.array([math.cos(a0), math.sin(a0)]) + arm.wrist * np.array(
-        [math.cos(w0), math.sin(w0)])
-    d = tip0 - door.knob(phi0)
-    lx, ly = side * math.cos(phi0), math.sin(phi0)
-    nx, ny = -side * math.sin(phi0), math.cos(phi0)
-    return np.array([d @ [lx, ly], d @ [nx, ny], wrap_angle(w0 - (-math.pi / 2 + side * phi0)), 0.0])
+# opening: the spatial kernel
 
 
 def _nominal_joint_targets(path: BasePath, q_end: np.ndarray, t_fine: np.ndarray, all_active: bool) -> np.ndarray:
@@ -707,12 +765,10 @@ def _nominal_joint_targets(path: BasePath, q_end: np.ndarray, t_fine: np.ndarray
 
 
 def _opening_loads(task: _Task, switch: _Phase) -> np.ndarray:
-    """Reducer torques at the opening's start: J1/J4 as the switch left them, J2/J3 their links'
-    weight (``PitchJoints``: out of the plane the links carry only gravity), J5 none (the grasp
-    carries the gripper)."""
+    """Reducer torques at the opening's start: J1/J4 as the switch left them, J2/J3/J5 their links'
+    weight (``PitchJoints``: the grasp's rest pose is the start pose, so it starts unloaded)."""
     ts = switch.signals.tau_s[-1].copy()
-    ts[1:3] = dp.gravity_loads(switch.signals.q[-1:], task.model)[0, 1:3]
-    ts[4] = 0.0
+    ts[[1, 2, 4]] = dp.gravity_loads(switch.signals.q[-1:], task.model)[0, [1, 2, 4]]
     return ts
 
 
@@ -721,7 +777,11 @@ def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase
     """Sec. 4.5.1 step 6, sec. 4.6: the base drives the path (true poses) and pulls the door open.
 
     Multi-mode: J1, J4, J5 passive (Eq. 3.7), J2/J3 active (the distributed law, Eq. 3.11-3.35)
-    holding theta2d/theta3d; ``all_active``: J1, J4 active too, along the plan's nominal angles.
+    holding the posture the switch reached: J3 where it is, J2's q_d moved from theta2d to where
+    it is in T_HOLD_POSTURE (a jump of q_d kicks the law's q_d' term). Departure from step 5
+    (J2/J3 at theta2d/theta3d): with the knob grasped, correcting the switch's residual error
+    one joint at a time lifts or lowers the wrist against the grasp (docs/design.md).
+    ``all_active``: J1, J4 active too, along the plan's nominal angles.
     Returns the phase and the kernel's output rows (``door_plant.O_*`` columns).
     """
     model, door, dt_log, path = task.model, task.door, task.dt_log, drive.path
@@ -734,11 +794,12 @@ def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase
     base = dp.base_inputs(t_fine, path.t - path.t[0], drive.true_poses, model.arm.mount[:2])
     arm = dp.PlanarArm.from_robot(model, float(q_end[1]), float(q_end[2]))
     pitch = dp.PitchJoints.from_robot(model, float(q_end[1]), float(q_end[2]), cfg.grasp)
-    rest = _grasp_rest(arm, door, base[0], q_end, phi0)
     t = (round(float(switch.t[-1]) / dt_log) + 1 + np.arange(n_log)) * dt_log
     targets = _nominal_joint_targets(path, q_end, np.arange(n_log) * dt_log, cfg.all_active)
     qd = np.full((n_log, 5), np.nan)
-    qd[:, 1], qd[:, 2] = est.theta2d, est.theta3d
+    q_held = switch.signals.qm[-1]
+    to_held = _minjerk(np.arange(1, n_log + 1) * dt_log / T_HOLD_POSTURE)[0]
+    qd[:, 1], qd[:, 2] = est.theta2d + (q_held[1] - est.theta2d) * to_held, q_held[2]
     active = MODE_ACTIVE if cfg.all_active else MODE_PASSIVE
     if cfg.all_active:
         qd[:, 0], qd[:, 3] = targets[:, 0], targets[:, 3]
@@ -752,10 +813,9 @@ def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase
     dp.opening_kernel(
         np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),
         _door_row(door), np.array([grasp.k_trans, grasp.c_trans, grasp.k_rot, grasp.c_rot]), np.array(task.rows),
-        base, qd, mode, pitch.array(), x0, _opening_loads(task, switch), rest, t, h, n_sub, n_log,
+        base, qd, mode, pitch.array(), x0, _opening_loads(task, switch), np.zeros(4), t, h, n_sub, n_log,
         loop.sensors, qn, tn, loop.noisy, *loop.arrays, *loop.state, out, J)
-    q = J[:, dp.J_Q]
-    wrench = ds.opening_wrench(out, q, base[:-1:n_sub][:n_log])
+    wrench = ds.opening_wrench(out)
     signals = ds.recorded_signals(J, np.tile(mode, (n_log, 1)), wrench)
     return _Phase(t=t, door_angle=out[:, dp.O_PHI], signals=signals, door_rate=out[:, dp.O_DPHI]), out
 
@@ -765,7 +825,7 @@ def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase
 
 
 def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskConfig | None = None,
-                  **options: Any) -> DoorTaskRun:
+                  progress: Callable[[int, int], None] | None = None, **options: Any) -> DoorTaskRun:
     """Simulate the door task end to end (thesis sec. 4.5-4.6); see the module docstring.
 
     Parameters
@@ -774,6 +834,9 @@ def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskCon
         Built-in name, robot TOML path, or model (J1..J5 of the door robot).
     config : DoorTaskConfig, optional
         The run's settings (default ``DoorTaskConfig()``).
+    progress : callable, optional
+        ``progress(done, total)`` after each phase (direction trials, estimation opening, switch,
+        opening).
     **options
         ``DoorTaskConfig`` fields overriding ``config`` (``base_error=0.02``, ``noise="none"``).
 
@@ -787,6 +850,10 @@ def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskCon
     ------
     InvalidParameter
         A setting out of its range.
+    PushDoorRefused
+        The robot pushed the door open for the estimation (``door_opens`` "push", told or found
+        by the trials): the thesis's method pulls doors open, so the task ends there; the
+        exception carries the log of the phases run and the estimate.
     BadInput
         A door or start pose the arm cannot reach, or a phase beyond a motor's torque limit.
     NotConverged
@@ -807,23 +874,60 @@ def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskCon
     (True, 40)
     """
     cfg = dataclasses.replace(config or DoorTaskConfig(), **options)
+    phase_done = _phase_counter(progress, 3 + int(cfg.unknown_direction))
     task = _set_up(robot, cfg)
     rng = np.random.default_rng(cfg.seed)
     loop = _Loop.new(task, cfg, np.random.default_rng(cfg.seed + SENSOR_SEED_OFFSET))
     chain = _GraspChain.solve(task, cfg)
     times = _PreOpeningTimes.of(cfg, task.dt_log)
-    x0, trials, specs = np.zeros(7), None, list[dict]()
+    x0, trials, specs, found, read = np.zeros(7), None, list[dict](), None, None
     if cfg.unknown_direction:
         trials, specs = _direction_trials(chain, cfg, times, loop)
+        found, read = _found_direction(task, cfg, trials, specs)
         x0 = np.concatenate([[trials.door_angle[-1], trials.door_rate[-1]], trials.signals.tau_s[-1]])
-    trial = _trial_opening(chain, cfg, times, loop, x0)
+        phase_done()
+    direction = cfg.door_opens if found is None else found.direction
+    trial = _trial_opening(chain, cfg, times, loop, x0, direction)
+    phase_done()
     est = _robot_estimate(task, cfg, trial, times)
+    pre = trial if trials is None else _join([trials, trial])
+    if direction == "push":
+        _check_motor_torques(task, {"estimation": trial})
+        raise _push_refused(task, cfg, rng, est, times, pre, loop, specs, found, read)
     switch = _switch(chain, cfg, times, est, trial, loop)
     _check_motor_torques(task, {"estimation": trial})
+    phase_done()
     drive = _drive(task, cfg, est, rng)
     opening, out = _opening(task, cfg, est, switch, drive, loop)
-    pre = trial if trials is None else _join([trials, trial])
-    return _record(task, cfg, rng, est, drive, times, (pre, switch, opening), out, loop, specs)
+    phase_done()
+    return _record(task, cfg, rng, est, drive, times, (pre, switch, opening), out, loop, specs, read)
+
+
+def _push_refused(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: DoorEstimate,
+                  times: _PreOpeningTimes, pre: _Phase, loop: _Loop, specs: list[dict], found: OpeningDirection | None,
+                  read: np.ndarray | None) -> PushDoorRefused:
+    """Sec. 6.1.2: the refusal of a push door, with the log of the phases run (``pre``; the base
+    stood still at the start, its odometry the believed start pose)."""
+    n = len(pre.t)
+    log = _log(task, cfg, rng, est, times, (pre,), np.tile(est.base_pose, (n, 1)), np.tile(task.start, (n, 1)), {},
+               loop, specs, read, success=False)
+    why = "given, no trials" if found is None else "trials: " + ", ".join(
+        f"{t.direction} {t.force_buildup_n:.1f} N" for t in found.trials)
+    return PushDoorRefused(f"door task: the door opens by pushing ({why}); the thesis's method pulls doors open "
+                           "(sec. 6.1.2), so no base path is planned and the run ends after the estimation opening",
+                           log, est)
+
+
+def _phase_counter(progress: Callable[[int, int], None] | None, total: int) -> Callable[[], None]:
+    """A call per phase done, reported as ``progress(done, total)`` (nothing without ``progress``)."""
+    done = [0]
+
+    def phase_done() -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total)
+
+    return phase_done
 
 
 def simulate_door_task(robot: str | RobotModel = "mobile-mrr", **options: Any) -> JointLog:
@@ -855,41 +959,53 @@ def door_task_settings(values: Mapping[str, Any]) -> tuple[DoorTaskConfig, dict[
 
 def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: DoorEstimate, drive: _Drive,
             times: _PreOpeningTimes, phases: tuple[_Phase, _Phase, _Phase], out: np.ndarray,
-            loop: _Loop, trials: list[dict]) -> DoorTaskRun:
-    """The phases through the robot's sensors as one log, with the truth and the run's figures."""
+            loop: _Loop, trials: list[dict], read: np.ndarray | None) -> DoorTaskRun:
+    """The phases through the robot's sensors as one log (``_log``) and the run's figures."""
     model, path = task.model, drive.path
     trial, switch, opening = phases
-    sig = [p.signals for p in phases]
     n_pre = len(trial.t) + len(switch.t)
     t_open0 = float(opening.t[0])
     t = np.concatenate([p.t for p in phases])
-    q = np.vstack([s.q for s in sig])
-    wrench = np.vstack([s.wrench for s in sig])
-    door_angle = np.concatenate([p.door_angle for p in phases])
     t_o = opening.t - t_open0
     belief = np.vstack([np.tile(drive.belief_start, (n_pre, 1)), _interp_poses(path, t_o)])
     truth_pose = np.vstack([np.tile(task.start, (n_pre, 1)), _interp_poses_arr(path.t - path.t[0], drive.true_poses, t_o)])
+    summary = _summary(model, t, np.vstack([p.signals.q for p in phases]), np.vstack([p.signals.wrench for p in phases]),
+                       np.concatenate([p.door_angle for p in phases]), out, t_open0, cfg)
+    spans = {"switch": [float(times.t_est_end), float(switch.t[-1])], "opening": [t_open0, float(t[-1])]}
+    log = _log(task, cfg, rng, est, times, phases, belief, truth_pose, spans, loop, trials, read,
+               base_error=cfg.base_error, base_error_sign=drive.error_sign, heading_offset_deg=cfg.heading_offset_deg,
+               all_active=bool(cfg.all_active), open_angle_deg=cfg.open_angle_deg,
+               passive_threshold_j4=float(min(model.joints[3].passive_threshold)),
+               success=bool(summary["success"]), summary=summary)
+    return DoorTaskRun(log=log, estimate=est, path=path, summary=summary)
+
+
+def _log(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: DoorEstimate, times: _PreOpeningTimes,
+         phases: tuple[_Phase, ...], belief: np.ndarray, truth_pose: np.ndarray, spans: dict[str, list[float]],
+         loop: _Loop, trials: list[dict], read: np.ndarray | None, **truth: Any) -> JointLog:
+    """The phases through the robot's sensors as one log: the readings, the base odometry from the
+    believed poses ``belief``, the truth (the door, the true poses, ``truth``) and the meta (the
+    pre-opening phases' spans and ``spans``). ``read``: the wrist readings the robot took in the
+    direction trials (``_found_direction``), recorded as they were."""
+    model = task.model
+    sig = [p.signals for p in phases]
     qm, dqm, tsm, q_des = (np.vstack([getattr(s, k) for s in sig]) for k in ("qm", "dqm", "tsm", "q_des"))
-    wm, bm = ds.wrench_and_odometry_readings(rng, wrench, belief, cfg.noisy)
-    summary = _summary(model, t, q, wrench, door_angle, out, t_open0, cfg)
+    wm, bm = ds.wrench_and_odometry_readings(rng, np.vstack([s.wrench for s in sig]), belief, cfg.noisy)
+    if read is not None:
+        wm[:len(read)] = read
     truth = {
-        "door_angle": door_angle, "base_true_x": truth_pose[:, 0], "base_true_y": truth_pose[:, 1],
-        "base_true_yaw": truth_pose[:, 2],
+        "door_angle": np.concatenate([p.door_angle for p in phases]), "base_true_x": truth_pose[:, 0],
+        "base_true_y": truth_pose[:, 1], "base_true_yaw": truth_pose[:, 2],
         "radius": cfg.radius, "knob_height": cfg.knob_height, "hinge": [float(v) for v in hinge_in_base(task.start)],
-        "hinge_side": cfg.hinge_side, "base_start": [float(v) for v in task.start],
+        "hinge_side": cfg.hinge_side, "door_opens": cfg.door_opens, "base_start": [float(v) for v in task.start],
         "theta2d": theta2d_for_height(cfg.knob_height, model),
         "leaf_inertia": cfg.leaf_inertia, "hinge_friction": cfg.hinge_friction, "spring": cfg.spring,
-        "base_error": cfg.base_error, "base_error_sign": drive.error_sign, "heading_offset_deg": cfg.heading_offset_deg,
-        "all_active": bool(cfg.all_active), "open_angle_deg": cfg.open_angle_deg,
-        "passive_threshold_j4": float(min(model.joints[3].passive_threshold)),
-        "estimate": _estimate_summary(est), "success": bool(summary["success"]), "summary": summary,
+        "estimate": _estimate_summary(est), **truth,
     }
     phase_spans: dict[str, list[float]] = {"direction_trials": [0.0, float(times.t_est_start)]} if trials else {}
     meta = {
         "scenario": "door-task", "robot": model.name, "noise": cfg.noise, "seed": cfg.seed, "rate_hz": cfg.rate_hz,
-        "phases": {**phase_spans, "estimation": [float(times.t_est_start), float(times.t_est_end)],
-                   "switch": [float(times.t_est_end), float(switch.t[-1])],
-                   "opening": [t_open0, float(t[-1])]},
+        "phases": {**phase_spans, "estimation": [float(times.t_est_start), float(times.t_est_end)], **spans},
         "wrench_frame": "DAUJ centre; z approach (pull +), x up, y right of approach; tx yaw (J4), ty pitch (J5)",
         "base_frame": "odometry: believed pose in the believed door frame {G}",
         "mode": "all-active" if cfg.all_active else "multi-mode",
@@ -897,10 +1013,9 @@ def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: Doo
     }
     if trials:
         meta["direction_trials"] = trials
-    log = JointLog(t=t, joint_names=model.joint_names[:5], q=qm, dq=dqm, tau_cmd=np.vstack([s.tau_cmd for s in sig]),
-                   tau_s=tsm, q_des=q_des,
-                   mode=np.vstack([s.mode for s in sig]).astype(float), base=bm, wrench=wm, truth=truth, meta=meta)
-    return DoorTaskRun(log=log, estimate=est, path=path, summary=summary)
+    return JointLog(t=np.concatenate([p.t for p in phases]), joint_names=model.joint_names[:5], q=qm, dq=dqm,
+                    tau_cmd=np.vstack([s.tau_cmd for s in sig]), tau_s=tsm, q_des=q_des,
+                    mode=np.vstack([s.mode for s in sig]).astype(float), base=bm, wrench=wm, truth=truth, meta=meta)
 
 
 def _interp_poses(path: BasePath, t):
@@ -932,7 +1047,7 @@ def _summary(model: RobotModel, t, q, wrench, door_angle, out, t_open0: float, c
     torque = np.hypot(np.hypot(w[:, 3], w[:, 4]), w[:, 5])
     lateral = np.hypot(w[:, 0], w[:, 1])
     force = np.linalg.norm(w[:, :3], axis=1)
-    defl = np.hypot(out[:, dp.O_FX], out[:, dp.O_FY]) / cfg.grasp.k_trans
+    defl = np.linalg.norm(out[:, [dp.O_FX, dp.O_FY, dp.O_FZ]], axis=1) / cfg.grasp.k_trans
     final = math.degrees(float(door_angle[-1]))
     limits_ok = bool(margin.min() >= 0)
     door_ok = final >= cfg.open_angle_deg - DOOR_TOLERANCE_DEG

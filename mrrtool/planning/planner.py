@@ -54,7 +54,7 @@ class PlannerSettings:
     mc_runs : int
         Monte-Carlo runs per amplitude (0: no check; the plan does not depend on it).
     seed : int
-        Seed of the Monte-Carlo errors.
+        Seed of the Monte-Carlo errors (the ``REPORT`` stream, never the choice's runs).
     open_angle : float
         ``open_angle_deg`` in rad (property).
 
@@ -88,7 +88,8 @@ class PlannerSettings:
         help="Monte-Carlo runs per error level (a check only: the plan is the same with any number of runs, "
              "error levels and seed; 0 skips it)."))
     seed: int = field(default=0, metadata=option(kind="int", min=0, max=SEED_MAX,
-                                                  help="Seed of the Monte-Carlo check."))
+                                                  help="Seed of the Monte-Carlo check (its runs are never those "
+                                                       "the plan was chosen on, whatever the seed)."))
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -301,11 +302,12 @@ def plan_path(
         Base tracking-error amplitudes for the Monte-Carlo check, m (thesis: 2, 10 cm).
     mc_runs : int
         Monte-Carlo runs per amplitude (0: no Monte-Carlo check). The check only reports: the
-        choice among candidate motions uses its own fixed robustness check
-        (``candidates.choose_candidate``: the thesis's larger error, a fixed seed),
+        choice among candidate motions uses its own fixed Monte-Carlo
+        (``candidates.choose_candidate``: 12 cm, a fixed seed, the ``CHOOSE`` stream),
         so the plan is the same with any ``mc_runs``, ``mc_errors`` and ``seed``.
     seed : int
-        Seed of the Monte-Carlo errors.
+        Seed of the Monte-Carlo errors, on the ``REPORT`` stream (``check.REPORT``): whatever
+        the seed, the reported runs are never those the plan was chosen on.
     inputs : tuple of str
         File paths recorded in the result's envelope.
 
@@ -320,7 +322,8 @@ def plan_path(
         ``start_pose`` not three finite numbers, ``open_angle_deg`` not beyond the door
         angle the start pose holds, or another option not finite or out of its range.
     BadInput
-        The start pose cannot hold the knob, or the robot lacks the door task's 5 joints.
+        The start pose cannot hold the knob, the robot lacks the door task's 5 joints, or the
+        door opens by pushing (``estimate.opens``: the method pulls doors open, sec. 6.1.2).
     NotConverged
         Every candidate path violates reach, a joint limit or collision.
 
@@ -334,14 +337,14 @@ def plan_path(
     Method (departs from the thesis where it is silent or where its 3-knot recipe fails):
     the base pose is a function of (door angle, q1, q4) (``pose_for_door``), and a
     differential drive adds one constraint (no sideways motion). Candidate opening motions are
-    smooth schedules in that space (``configuration_candidates``); each is checked at every
-    sample (reach, joint limits, footprint vs leaf) and scored by the share of checks it passes
-    with the base displaced by 10 cm and turned (``score_candidates``). The best is the "middle
-    of the margin" path. The thesis's Hermite
-    spline then runs through knots taken from it (start, intermediate points every
-    ``knot_spacing``, final) with end slopes along the headings; at a cusp (the base stops and
-    reverses) the path is split into Hermite pieces. The spline samples, with heading along
-    the tangent, are what is validated, timed and returned.
+    smooth schedules in that space (``configuration_candidates``); each is checked (reach,
+    joint limits, footprint vs leaf) and scored by the share of checks it passes with the base
+    displaced by 10 cm and turned (``score_candidates``). The thesis's Hermite spline then runs
+    through knots taken from the best few (start, intermediate points every ``knot_spacing``,
+    final) with end slopes along the headings; at a cusp (the base stops and reverses) the
+    path is split into Hermite pieces. Each such spline path, heading along the tangent and
+    timed, is put through the choice's own Monte-Carlo (12 cm, stream ``CHOOSE``), and the one
+    that survives most runs -- the "middle of the margin" path -- is validated and returned.
 
     Examples
     --------
@@ -365,6 +368,9 @@ def plan_path(
         resolution_m=resolution_m, door_width=door_width, wall=wall, accel_limit=accel_limit, dt=dt,
         knot_spacing=knot_spacing, mc_errors=tuple(mc_errors), mc_runs=mc_runs, seed=seed)
     robot.require_arm("base path planning")
+    if estimate.opens != "pull":
+        raise BadInput(f"door estimate: the door opens by pushing (opens: {estimate.opens}, from the direction "
+                       "trials); the thesis's base path pulls doors open (sec. 6.1.2), so no path is planned")
     return _plan(estimate, robot, settings, inputs)
 
 
@@ -373,18 +379,16 @@ def _plan(estimate: DoorEstimate, robot: RobotModel, cfg: PlannerSettings, input
     geom = DoorGeometry.from_estimate(estimate, robot, door_width=cfg.door_width, wall=cfg.wall)
     g = canonical_geometry(geom)
     start, warnings = _start_state(estimate, geom, cfg)
-    cand, best, ideal = _choose_motion(g, start, cfg)
+    cand, best, ideal, timed, rate = _choose_motion(g, start, robot, cfg)
     nominal = nominal_poses(margin_angles(start.phi, cfg.open_angle, cfg.resolution_deg), cand["phi"][best], ideal)
     margin = safe_margin(g, start.phi, cfg.open_angle, nominal, cfg.resolution_deg, cfg.resolution_m)
-    pieces = path_pieces(ideal, cfg.knot_spacing)
-    timed = timed_samples(pieces, float(start.pose[2]), robot, cfg.accel_limit, cfg.dt)
-    cusps = len(pieces) - 1
+    cusps = len(timed.pieces) - 1
     validation, chk = validate(timed.pose, timed.v, timed.omega, g, margin, robot, cusps,
-                               _choice(cand, best, cusps))
+                               _choice(cand, best, cusps, rate))
     warnings += _validation_warnings(validation, cfg.open_angle)
     mc = ([monte_carlo(timed.pose, timed.t, g, e, cfg.mc_runs, cfg.seed + k) for k, e in enumerate(cfg.mc_errors)]
           if cfg.mc_runs > 0 else [])
-    return _assemble(timed, chk, pieces, margin, geom, estimate, robot, cfg, validation, mc, warnings, inputs)
+    return _assemble(timed, chk, timed.pieces, margin, geom, estimate, robot, cfg, validation, mc, warnings, inputs)
 
 
 def _start_state(estimate: DoorEstimate, geom: DoorGeometry,
@@ -426,9 +430,12 @@ def _start_state(estimate: DoorEstimate, geom: DoorGeometry,
     return _Start(pose=start_c, phi=phi_s, q1=q1_s, q4=q4_s), warnings
 
 
-def _choose_motion(g: DoorGeometry, start: _Start,
-                   settings: PlannerSettings) -> tuple[dict[str, np.ndarray], int, np.ndarray]:
-    """The candidate opening motions (with their ``score``), the chosen one's index and poses."""
+def _choose_motion(g: DoorGeometry, start: _Start, robot: RobotModel,
+                   settings: PlannerSettings) -> tuple[dict[str, np.ndarray], int, np.ndarray, TimedPath, float]:
+    """The candidate motions (with their ``score``), the chosen one's index, poses, timed path and rate.
+
+    The rate is the chosen path's success in the choice's own Monte-Carlo (``choose_candidate``).
+    """
     cand = configuration_candidates(g, start.phi, start.q1, start.q4, settings.open_angle)
     pose = candidate_poses(cand, g)
     scored = score_candidates(pose, g)
@@ -440,17 +447,24 @@ def _choose_motion(g: DoorGeometry, start: _Start,
             f"every candidate violates reach, a joint limit or collision (best q4 margin "
             f"{math.degrees(np.nanmax(scored['q4_margin'])):.1f} deg)"
         )
-    best = choose_candidate(pose, score, g)
-    return {**cand, "score": score}, best, pose[best]
+
+    def drive(ideal: np.ndarray) -> TimedPath:
+        pieces = path_pieces(ideal, settings.knot_spacing)
+        return timed_samples(pieces, float(start.pose[2]), robot, settings.accel_limit, settings.dt)
+
+    best, timed, rate = choose_candidate(pose, score, g, drive)
+    return {**cand, "score": score}, best, pose[best], timed, rate
 
 
-def _choice(cand: dict[str, np.ndarray], best: int, cusps: int) -> dict:
+def _choice(cand: dict[str, np.ndarray], best: int, cusps: int, rate: float) -> dict:
     """What was chosen among the candidates (reported in ``validation["choice"]``)."""
     return {"family": "q4 schedule" if cand["family"][best] == 0 else "q1 schedule",
             "door_wait_fraction": float(cand["sigma_a"][best]),
             "schedule_fraction": float(cand["sigma_b"][best]),
             "target_deg": math.degrees(float(cand["target"][best])),
             "late_target_deg": math.degrees(float(cand["late_target"][best])),
+            "late_start_fraction": float(cand["late_start"][best]),
+            "choice_success_rate": rate,
             "candidates": int(len(cand["phi"])), "valid_candidates": int(np.isfinite(cand["score"]).sum()),
             "cusps": cusps}
 

@@ -24,16 +24,29 @@ motion:
    the door returns to the angle at which ``|J4(phi) - J1| = L`` -- the angle
    ``planning.door_state`` predicts for the start pose.
 
-2. **Opening phase** -- ``opening_kernel`` (numba). With J2/J3 at theta2d/theta3d the problem is
-   planar (J4's axis is vertical when theta2 + theta3 = 0): body A (links 1-3) turns about J1 on
-   the moving base, body B (links 4-5) turns about J4; the door leaf turns about the hinge.
-   Coupled by the grasp, a spring-damper in the plane (``GraspModel``: 2e4 N/m, 50 N m/rad about
-   the vertical; ours) whose rest pose is the pose at the start of the phase, so the grasp force
-   is the internal force. Rigid-body dynamics of A + B with the base's J1 acceleration and yaw as
-   inputs (the base is a velocity-controlled differential drive, much heavier than the arm:
-   kinematic), rotor inertias I_m gamma^2 on each joint. Out of the plane (``PitchJoints``): J2,
-   J3 each turn their links against gravity; J5, passive with J4 (the DAUJ is one unit, sec.
-   4.5.1 step 4), turns the gripper against the grasp's pitch stiffness. Joint friction is Eq.
+2. **Opening phase** -- ``opening_kernel`` (numba), spatial where the grasp is. Frames in {G}
+   (z up from {O}'s origin): a = base yaw + q1 the forearm's heading, e_a = (cos a, sin a, 0);
+   J2/J3's axis n2 = e_a x z (horizontal; + raises the links), J2 at l1 above J1, link 3 along
+   x3 = cos(eps) e_a + sin(eps) z with eps = q2 + q3, J4's axis z4 = -sin(eps) e_a + cos(eps) z
+   (vertical only when eps = 0, i.e. J2/J3 exactly at theta2d/theta3d), the wrist x4 = cos q4 x3
+   + sin q4 (z x e_a), J5's axis p5 = sin q4 x3 - cos q4 (z x e_a), the approach d = cos q5 x4 +
+   sin q5 z4 and the tip = J4 + l4 d -- Eq. (4.3)-(4.5) of ``kinematics.approach_axis`` in space
+   (``arm_frames``). The grasp is a 6-D spring-damper (``GraspModel``, ours: k_t = 2e4 N/m on
+   all three translations, k_r = 50 N m/rad on all three rotations, about half of critical
+   damping) between the tip and a rest pose carried by the leaf (the pose at the phase's start,
+   so the grasp starts unloaded): F = -k_t (tip - k) - c_t (v_tip - v_k) and T = -k_r theta -
+   c_r (w_grip - w_leaf) component-wise in the gripper frame (x_s, p5, d), theta = 1/2 sum_i r_i
+   x g_i the small rotation from the rest axes r_i to the gripper's g_i. Each joint feels the
+   moment of (F, T) about its own axis (z at J1, n2 at J2 and J3, z4 and p5 at the DAUJ
+   centre), so a vertical grasp force or a pitch/roll torque loads J2, J3, J5 and the wrist's
+   tx/ty -- e.g. when J4 turns about an axis tilted by eps. Dynamics: the yaw of body A (links
+   1-3, about J1 on the moving base) and body B (links 4-5, about J4) as rigid bodies in the
+   plane (their inertia about the tilted axis differs by O(eps^2): neglected), with the base's J1
+   acceleration and yaw as inputs (the base is a velocity-controlled differential drive, much
+   heavier than the arm: kinematic), rotor inertias I_m gamma^2 on each joint; J2, J3 each turn
+   their links (``PitchJoints``) under gravity and the grasp; J5, passive with J4 (the DAUJ is
+   one unit, sec. 4.5.1 step 4), turns the gripper under its weight and the grasp; the leaf turns
+   about the hinge under the grasp's reaction. Joint friction is Eq.
    (2.22) on the link side (gamma Fr(q', tau_s)); passive joints get the feed-forward of Eq.
    (3.7), so they stick until the external torque passes gamma (g_l Fc + Fs - F_m) ~
    ``Joint.passive_threshold`` (Karnopp stick-slip: a stuck joint holds any torque below that,
@@ -41,15 +54,21 @@ motion:
    and evaluating g_l on it makes the breakaway a fixed point 1/(1 - g1 Fc) times larger (x4.3
    for the mobile MRR's J1), which contradicts the measured Table 3.1 thresholds the robot's
    compensation reproduces (the thesis's ~2 N m for the DAUJ). Driven joints keep
-   g_l(tau_s/gamma). Joint limits are hard stops (stiff spring-dampers). Semi-implicit Euler at
-   the door task's ``dt`` (default 1 ms).
+   g_l(tau_s/gamma). Joint limits of J1, J4 are hard stops (stiff spring-dampers). Semi-implicit
+   Euler at the door task's ``dt`` (default 1 ms).
+
+   A base yaw about the vertical (the heading error of sec. 4.6) moves none of these axes: with
+   J1 vertical (the thesis's assumption iii) it is a symmetry of the model, and a base path
+   turned about the hinge is the door at another angle. Only eps tilts J4 (an error of the
+   estimated knob height puts the knob above or below the DAUJ centre instead).
 
 Wrist force sensor (``door_signals``): at the DAUJ centre (J4/J5 intersection), tared with the
 gripper hanging free, so it reads the grasp wrench the knob exerts on the gripper, moved to the
-DAUJ centre. Sensor frame: z along the approach axis (towards the knob), x vertical up, y = z x x
-(to the right of the approach). So ``fz`` is the pull (positive = tension), ``fy`` the lateral
-force, ``tx`` the torque about the vertical (the yaw axis of the DAUJ, J4), ``ty`` about the
-pitch axis (J5). In the opening phase fx and tz carry no load.
+DAUJ centre: (F, T + l4 d x F). Sensor frame, fixed to the gripper: z along the approach axis d
+(towards the knob), x = -sin q5 x4 + cos q5 z4 (up when the wrist is level), y = z x x = p5 (to
+the right of the approach). So ``fz`` is the pull (positive = tension), ``fy`` the lateral
+force, ``fx`` the vertical one, ``tx`` the torque about J4's axis (the DAUJ's yaw) when level,
+``ty`` about J5's (pitch), ``tz`` about the approach axis (roll).
 """
 
 from __future__ import annotations
@@ -78,7 +97,10 @@ class DoorModel:
     """The door simulator (thesis Fig. 4.8). SI units, radians.
 
     radius : hinge axis to knob, m. knob_height : knob above {O}, m (h of Eq. 4.2).
-    side : +1 hinge on the robot's right (door opens ccw), -1 on its left.
+    side : +1 hinge on the robot's right (a pull door opens ccw), -1 on its left.
+    opens : ``pull`` (towards the robot, phi > 0; the frame stop holds phi < 0) or ``push`` (away
+    from it, phi < 0; the stop at phi > 0). The stop is in ``chain_kernel`` only: the opening
+    phase pulls doors open (thesis sec. 6.1.2), so a push door never reaches ``opening_kernel``.
     leaf_inertia : kg m^2 about the hinge. hinge_friction : the clamp, Coulomb N m (static = same).
     hinge_viscous : N m s/rad (ours, small). spring : closing spring N m/rad (0: none).
     """
@@ -86,10 +108,16 @@ class DoorModel:
     radius: float = 0.84
     knob_height: float = 0.40
     side: int = 1
+    opens: str = "pull"
     leaf_inertia: float = 4.0
     hinge_friction: float = 10.0
     hinge_viscous: float = 0.2
     spring: float = 0.0
+
+    @property
+    def opening_sign(self) -> float:
+        """The sign of phi when the door is open: +1 a pull door, -1 a push door."""
+        return 1.0 if self.opens == "pull" else -1.0
 
     def knob(self, phi):
         phi = np.asarray(phi, dtype=float)
@@ -103,8 +131,10 @@ class DoorModel:
 
 @dataclass(frozen=True)
 class GraspModel:
-    """Firm grasp as a spring-damper (ours): translational k (N/m) in the plane, rotational
-    about the vertical (N m/rad), each with damping (ours: about 0.5 of critical)."""
+    """Firm grasp as a 6-D spring-damper (ours): translational k (N/m) along all three axes,
+    rotational (N m/rad) about all three, each with damping (ours: about 0.5 of critical). The
+    opening phase's grasp (``opening_kernel``); the pre-opening chain is rigid (``chain_kernel``)
+    but for ``closed_chain``'s trailing |F|/k_trans."""
 
     k_trans: float = 2.0e4
     c_trans: float = 250.0
@@ -241,15 +271,19 @@ def refine_chain(q, phi, pull, pose, robot, door: DoorModel, k_trans: float, ite
 
 
 def planar_guess(phi: float, pose, robot: RobotModel, door: DoorModel) -> np.ndarray:
-    """A seed for ``closed_chain``: J2/J3 at the Eq. (4.9) angles, q1/q4 from the plane triangle."""
-    l1, l2, _, l4 = robot.arm.link_lengths
-    t2 = math.asin(max(-1.0, min(1.0, (door.knob_height - l1) / l2)))
+    """A seed for ``closed_chain``: q1/q4 from the plane triangle, J2/J3 (elbow up) reaching J4 at
+    the knob's height (with J1 at the locked-arm length L, the Eq. (4.9) angles theta2d, -theta2d)."""
+    l1, l2, l3, l4 = robot.arm.link_lengths
     n = door.normal(phi)
     j4 = door.knob(phi) + l4 * n
     p1 = arm_base_position(pose, robot.arm.mount)
     fore = math.atan2(j4[1] - p1[1], j4[0] - p1[0])
     wrist = math.atan2(-n[1], -n[0])
-    return np.array([wrap_angle(fore - pose[2]), t2, -t2, wrap_angle(wrist - fore), 0.0])
+    d, dz = math.hypot(j4[1] - p1[1], j4[0] - p1[0]), door.knob_height - l1
+    D = math.hypot(d, dz)
+    a2 = math.atan2(dz, d) + math.acos(max(-1.0, min(1.0, (l2 * l2 + D * D - l3 * l3) / (2 * l2 * D))))
+    a3 = math.atan2(dz - l2 * math.sin(a2), d - l2 * math.cos(a2))
+    return np.array([wrap_angle(fore - pose[2]), a2, a3 - a2, wrap_angle(wrist - fore), 0.0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -287,12 +321,13 @@ class ChainCurve:
 
 def closed_chain(pose, robot: RobotModel, door: DoorModel, phi_max: float, pull=None,
                  k_trans: float = 2.0e4, n_grid: int = 241, limits_upto: float | None = None) -> ChainCurve:
-    """Solve the pre-opening closed chain q(phi), 0 <= phi <= phi_max, by continuation.
+    """Solve the pre-opening closed chain q(phi) from phi = 0 to phi_max by continuation.
 
-    ``pull(phi)`` (N, optional) is the knob force along the opening direction; the tip trails
-    the knob by pull/k_trans.
+    ``phi_max`` < 0 for a push door (``DoorModel.opens``); the curve is returned on increasing
+    phi either way. ``pull(phi)`` (N, optional) is the knob force along the opening direction;
+    the tip trails the knob by pull/k_trans.
     Raises NotConverged if the knob leaves the arm's reach and BadInput if a joint leaves its
-    limits (checked up to ``limits_upto``, default phi_max).
+    limits (checked up to ``limits_upto``, default phi_max, of the same sign).
     """
     phis = np.linspace(0.0, phi_max, n_grid)
     qs = np.empty((n_grid, 5))
@@ -305,7 +340,7 @@ def closed_chain(pose, robot: RobotModel, door: DoorModel, phi_max: float, pull=
     lo = np.array([j.position_limits[0] for j in robot.joints[:5]])
     hi = np.array([j.position_limits[1] for j in robot.joints[:5]])
     upto = phi_max if limits_upto is None else limits_upto
-    bad = ((qs < lo) | (qs > hi)) & (phis[:, None] <= upto + 1e-12)
+    bad = ((qs < lo) | (qs > hi)) & (np.abs(phis[:, None]) <= abs(upto) + 1e-12)
     if bad.any():
         k, i = np.argwhere(bad)[0]
         raise BadInput(
@@ -314,7 +349,8 @@ def closed_chain(pose, robot: RobotModel, door: DoorModel, phi_max: float, pull=
             f"{math.degrees(phis[k]):.1f} deg, outside its limits; open less during estimation "
             "or move the base start"
         )
-    return ChainCurve(phi=phis, q=qs)
+    order = np.argsort(phis)
+    return ChainCurve(phi=phis[order], q=qs[order])
 
 
 def gravity_loads(q: np.ndarray, robot: RobotModel) -> np.ndarray:
@@ -494,6 +530,33 @@ def _interp_row(G, phi, grid, out):
 
 
 @njit(cache=True)
+def _wrist_yaw(q):
+    """Horizontal direction in {O} of the approach axis for joint angles q (5,), rad
+    (``kinematics.wrist_direction``: the l4 column of Eq. 4.3-4.4)."""
+    c1, s1, c4, s4 = math.cos(q[0]), math.sin(q[0]), math.cos(q[3]), math.sin(q[3])
+    c5, s5, c23, s23 = math.cos(q[4]), math.sin(q[4]), math.cos(q[1] + q[2]), math.sin(q[1] + q[2])
+    return math.atan2(c5 * (s1 * s4 - c1 * c4 * c23) + c1 * s5 * s23, c5 * (c1 * s4 + s1 * c4 * c23) - s1 * s5 * s23)
+
+
+@njit(cache=True)
+def _push_reading(rec, pj, measure, dt):
+    """What a push is released by: the pushing joint's encoder angle (``measure`` 0) or the
+    wrist's yaw from every encoder (1; with a firm grasp it turns with the door), and its rate
+    from the joints' velocity estimates over ``dt``."""
+    if measure == 0:
+        return rec[J_QM, pj], rec[J_DQM, pj]
+    ahead = rec[J_QM] + dt * rec[J_DQM]
+    yaw = _wrist_yaw(rec[J_QM])
+    return yaw, _wrap(_wrist_yaw(ahead) - yaw) / dt
+
+
+@njit(cache=True)
+def _wrap(a):
+    """An angle wrapped to [-pi, pi), rad (``kinematics.wrap_angle`` for the kernels)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
 def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t, dt_log, n_sub,
                  S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, x0, J, X):
     """The estimation phase as one degree of freedom phi (the closed chain q(phi)), closed loop.
@@ -502,13 +565,16 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
     d2q/dphi2 and GRV the joints' gravity loads. The grasp is rigid here: its trailing (|F|/k,
     ``closed_chain``'s ``pull``) is left out, because near the closed door the chain is nearly
     singular (|dq/dphi| up to 15) and quasi-static trailing would make the angles jump with the
-    force. ``rows`` (5, 13) ``joint_row``; door = [side, r, I, F_h, b_h, k_s]; mode (5,) the
+    force. ``rows`` (5, 13) ``joint_row``; door = [side, r, I, F_h, b_h, k_s, opening sign] (the
+    frame stop holds phi against the opening sign, ``DoorModel.opens``); mode (5,) the
     joints' working modes; tff (5,) the torque-mode command (motor side) before the push;
     qd_log (N, 5) the active joints' q_d (NaN: not active).
-    push = [joint (-1: none), rate, t_start, travel, sign, speed, limit]: the torque-mode joint's
-    link torque rises at ``rate`` (N m/s) from ``t_start`` while its velocity estimate is below
-    ``speed`` rad/s, is held while above, and is released (0) once the joint has travelled
-    ``travel`` rad or the torque has reached ``limit`` N m.
+    push = [joint (-1: none), rate, t_start, travel, sign, speed, limit, measure]: the torque-mode
+    joint's link torque rises at ``rate`` (N m/s) from ``t_start`` while the measured rate is
+    below ``speed`` rad/s, is held while above, and is released (0) once the measured angle has
+    travelled ``travel`` rad or the torque has reached ``limit`` N m. Measured (``_push_reading``,
+    from the sensors' readings): ``measure`` 0 the pushing joint's own encoder, 1 the wrist's yaw
+    (the door's angle as the arm's encoders see it).
 
     Dynamics (Lagrange on phi): (I + sum I_r q_i'^2) phi'' + sum I_r q_i' q_i'' phi'^2 = sum gamma
     (tau_i - Fr_i) q_i' - sum G_i q_i' - b_h phi' - k_s phi - F_h sign phi'; the links are
@@ -522,6 +588,8 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
     N = t.shape[0]
     rad, Id, Fh, bh, ks = door[1], door[2], door[3], door[4], door[5]
     pj = int(push[0])
+    measure = int(push[7])
+    osign = door[6]
     phi, dphi = x0[0], x0[1]
     ts = x0[2:7].copy()
     v_eps = 1e-5
@@ -537,6 +605,7 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
     tau_push = 0.0
     state = 0  # 0 pushing, 2 released
     q_start = 0.0
+    seen, rate = 0.0, 0.0
     for k in range(N):
         _interp_row(Q0, phi, grid, q)
         _interp_row(D0, phi, grid, d0)
@@ -547,20 +616,21 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
         for i in range(n):
             tq[i] = tff[i]
         if k > 0 and state == 0 and pj >= 0:
-            if abs(J[k - 1, J_QM, pj] - q_start) > push[3]:
+            seen, rate = _push_reading(J[k - 1], pj, measure, dt_log)
+            if abs(_wrap(seen - q_start)) > push[3]:
                 state = 2
                 tau_push = 0.0
             elif abs(tau_push) >= push[6]:
                 state = 2
                 tau_push = 0.0
-            elif t[k] > push[2] and abs(J[k - 1, J_DQM, pj]) < push[5]:
+            elif t[k] > push[2] and abs(rate) < push[5]:
                 tau_push += push[1] * (t[k] - t[k - 1]) * push[4]
         if pj >= 0:
             tq[pj] += tau_push / rows[pj, 0]
         _control_sample(S, t[k], q, dq, ts, qn[k], tn[k], noisy, P, TH, THK, iY, iI, iJ, hist, mode,
                         qd_log[k], tq, comp, rec)
         if k == 0 and pj >= 0:
-            q_start = rec[J_QM, pj]
+            q_start = _push_reading(rec, pj, measure, dt_log)[0]
         X[k, X_PHI], X[k, X_DPHI], X[k, X_PULL], X[k, X_PUSH] = phi, dphi, pull, tau_push
         for i in range(n):
             lim = rows[i, 10]
@@ -570,7 +640,7 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
             _interp_row(DD0, phi, grid, dd0)
             _interp_row(GRV, phi, grid, grv)
             ieff = Id
-            stop = -2.0e4 * phi - 100.0 * dphi if phi < 0.0 else 0.0  # the door stop (frame)
+            stop = -2.0e4 * phi - 100.0 * dphi if phi * osign < 0.0 else 0.0  # the door stop (frame)
             drive = -bh * dphi - ks * phi + stop
             cap = Fh
             for i in range(n):
@@ -620,12 +690,13 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
 
 
 # --------------------------------------------------------------------------------------
-# opening phase: the planar kernel
+# opening phase: the spatial kernel
 
 # output columns of the kernel (one row per log sample)
 (O_PHI, O_DPHI, O_Q1, O_DQ1, O_Q4, O_DQ4, O_TS1, O_TS4, O_TM1, O_TM4, O_FX, O_FY, O_TG,
- O_TZJ4, O_DDQ1, O_DDQ4, O_STUCK1, O_STUCK4, O_TP5) = range(19)
-N_OUT = 19
+ O_TZJ4, O_DDQ1, O_DDQ4, O_STUCK1, O_STUCK4, O_TP5, O_FZ) = range(20)
+O_WRENCH = 20  # first of the wrist sensor's fx, fy, fz, tx, ty, tz (module docstring)
+N_OUT = 26
 
 
 def base_inputs(t_fine, t_path, poses, mount) -> np.ndarray:
@@ -654,13 +725,14 @@ def base_inputs(t_fine, t_path, poses, mount) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PitchJoints:
-    """The opening phase's out-of-plane joints, each one degree of freedom about a horizontal axis.
+    """The opening phase's joints about horizontal axes (J2, J3, J5) and the arm's spatial geometry.
 
     J2, J3 (active): the links beyond them (inertia ``i2``, ``i3`` kg m^2 about their axes) under
-    gravity G2 = a2 cos q2 + b cos(q2 + q3) + w, G3 = b cos(q2 + q3) + w (``gravity_loads``).
-    J5 (passive): the gripper (``i5``) held by the grasp's pitch stiffness ``k5`` / damping ``c5``
-    about the pose at the phase's start, which carries its weight. The grasp's vertical force on
-    J2/J3 is not modelled (they hold theta2d/theta3d to a few millidegrees).
+    gravity G2 = a2 cos q2 + b cos(q2 + q3) + w, G3 = b cos(q2 + q3) + w (``gravity_loads``) and
+    the grasp's wrench. J5 (passive, with J4): the gripper (``i5`` about J5) under its weight
+    (moment ``g5`` = m5 g d5 when level) and the grasp's wrench; ``k5``, ``c5`` are the grasp's
+    stiffness and damping about J5's axis (``GraspModel.k_rot``, ``c_rot``). ``l1`` .. ``l3``
+    place J2, J3 and J4 (the DAUJ centre; Eq. 4.3-4.5, the tip is l4 = ``PlanarArm.wrist`` on).
     """
 
     a2: float
@@ -671,11 +743,15 @@ class PitchJoints:
     i5: float
     k5: float
     c5: float
+    g5: float
+    l1: float
+    l2: float
+    l3: float
 
     @classmethod
     def from_robot(cls, robot: RobotModel, q2: float, q3: float, grasp: GraspModel) -> PitchJoints:
         j = robot.joints
-        _, l2, l3, _ = robot.arm.link_lengths
+        l1, l2, l3, _ = robot.arm.link_lengths
         m2, m3, m4, m5 = (j[k].link.mass for k in (1, 2, 3, 4))
         d2, d3, d4, d5 = (abs(j[k].link.com[1]) for k in (1, 2, 3, 4))
         c2, c23 = math.cos(q2), math.cos(q2 + q3)
@@ -688,10 +764,74 @@ class PitchJoints:
                    w=G_ACC * (m4 * d4 + m5 * d5),
                    i2=sum(i + m * r * r for i, m, r in zip(inertia, masses, r2)),
                    i3=sum(i + m * r * r for i, m, r in zip(inertia[1:], masses[1:], r3)),
-                   i5=inertia[3] + m5 * d5 * d5, k5=grasp.k_rot, c5=grasp.c_rot)
+                   i5=inertia[3] + m5 * d5 * d5, k5=grasp.k_rot, c5=grasp.c_rot, g5=G_ACC * m5 * d5,
+                   l1=l1, l2=l2, l3=l3)
 
     def array(self) -> np.ndarray:
-        return np.array([self.a2, self.b, self.w, self.i2, self.i3, self.i5, self.k5, self.c5])
+        return np.array([self.a2, self.b, self.w, self.i2, self.i3, self.i5, self.k5, self.c5, self.g5,
+                         self.l1, self.l2, self.l3])
+
+
+# small 3-vector algebra on tuples for the opening kernel (no allocation inside the loop)
+
+
+@njit(cache=True)
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True)
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True)
+def _lin(s, a, r, b):
+    """s a + r b."""
+    return (s * a[0] + r * b[0], s * a[1] + r * b[1], s * a[2] + r * b[2])
+
+
+@njit(cache=True)
+def _rot_z(a, c, s):
+    """a turned about the vertical by the angle whose cosine and sine are c, s."""
+    return (c * a[0] - s * a[1], s * a[0] + c * a[1], a[2])
+
+
+@njit(cache=True)
+def _rot(v, k, ang):
+    """v turned by ``ang`` about the unit axis k (Rodrigues)."""
+    c, s = math.cos(ang), math.sin(ang)
+    kv = _cross(k, v)
+    f = _dot(k, v) * (1.0 - c)
+    return (v[0] * c + kv[0] * s + k[0] * f, v[1] * c + kv[1] * s + k[1] * f, v[2] * c + kv[2] * s + k[2] * f)
+
+
+@njit(cache=True)
+def arm_frames(px, py, a, q2, q3, q4, q5, l1, l2, l3, l4):
+    """The arm's joint points and axes in {G} (z up from {O}), thesis Eq. (4.3)-(4.5) in space.
+
+    ``a`` = base yaw + q1 (the forearm's heading). Returns P2, P3, P4 (J2, J3 and the DAUJ
+    centre), the tip, the J2/J3 axis n2, J4's axis z4, J5's axis p5, the approach axis d and the
+    gripper's "up" axis xs (sensor x) -- see the module docstring.
+    """
+    ca, sa = math.cos(a), math.sin(a)
+    c2, s2 = math.cos(q2), math.sin(q2)
+    ce, se = math.cos(q2 + q3), math.sin(q2 + q3)
+    c4, s4 = math.cos(q4), math.sin(q4)
+    c5, s5 = math.cos(q5), math.sin(q5)
+    n2 = (sa, -ca, 0.0)
+    u = (-sa, ca, 0.0)
+    x3 = (ce * ca, ce * sa, se)
+    z4 = (-se * ca, -se * sa, ce)
+    x4 = _lin(c4, x3, s4, u)
+    p5 = _lin(s4, x3, -c4, u)
+    d = _lin(c5, x4, s5, z4)
+    xs = _lin(-s5, x4, c5, z4)
+    p2 = (px, py, l1)
+    p3 = (px + l2 * c2 * ca, py + l2 * c2 * sa, l1 + l2 * s2)
+    p4 = _lin(1.0, p3, l3, x3)
+    tip = _lin(1.0, p4, l4, d)
+    return p2, p3, p4, tip, n2, z4, p5, d, xs
 
 
 @njit(cache=True)
@@ -699,27 +839,43 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
                    S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, out, J):
     """Integrate the opening phase closed loop; fills ``out`` (n_log, N_OUT) and J (n_log, N_J, 5).
 
-    arm = [L, l4, m_a, c_a, i_a, m_b, c_b, i_b]; door = [side, r, I, F_h, b_h, k_s];
-    grasp = [k_t, c_t, k_r, c_r]; rows (5, 13) ``joint_row``; base (n_log*n_sub+1, 9) per step:
-    J1 x, y, vx, vy, ax, ay, yaw, yaw rate, yaw accel; qd_log (n_log, 5) the active joints' q_d
-    (NaN: not active); mode (5,); pitch ``PitchJoints.array``; x0 = [phi, dphi, q1, dq1, q4, dq4,
-    q2, dq2, q3, dq3, q5, dq5]; ts0 (5,) reducer torques at the start; rest = [d_t, d_n, w0, p0]
-    grasp rest offset in the leaf frame, yaw offset and pitch offset (J5's rest angle - q5 at the
-    start); t (n_log,) the control samples' times.
+    arm = [L, l4, m_a, c_a, i_a, m_b, c_b, i_b] (``PlanarArm``: the yaw dynamics); door = [side, r,
+    I, F_h, b_h, k_s]; grasp = [k_t, c_t, k_r, c_r] (k_r, c_r about the gripper's x_s and d axes,
+    ``PitchJoints``' k5, c5 about J5's); rows (5, 13) ``joint_row``; base
+    (n_log*n_sub+1, 9) per step: J1 x, y, vx, vy, ax, ay, yaw, yaw rate, yaw accel; qd_log (n_log,
+    5) the active joints' q_d (NaN: not active); mode (5,); pitch ``PitchJoints.array``; x0 =
+    [phi, dphi, q1, dq1, q4, dq4, q2, dq2, q3, dq3, q5, dq5]; ts0 (5,) reducer torques at the
+    start; rest = [d_t, d_n, yaw, pitch]: the grasp's rest pose relative to the gripper's pose at
+    the start (turned by ``pitch`` about J5's axis and ``yaw`` about the vertical, both through the
+    DAUJ centre, then moved d_t along the leaf and d_n along its normal; zeros: the start pose);
+    t (n_log,) the control samples' times.
     At every sample the sensors are read and every joint's controller (``control.controller_step``:
     Eq. (3.11)-(3.35) active, (3.7) passive) sets the motor torques held until the next one.
     Returns the final state (as x0).
     """
     L, l4, m_a, c_a, i_a, m_b, c_b, i_b = arm[0], arm[1], arm[2], arm[3], arm[4], arm[5], arm[6], arm[7]
-    side, rad, Id, Fh, bh, ks = door[0], door[1], door[2], door[3], door[4], door[5]
+    side, Id, Fh, bh, ks = door[0], door[2], door[3], door[4], door[5]
     kt, ct, kr, cr = grasp[0], grasp[1], grasp[2], grasp[3]
-    a2, bb, ww, i2, i3, i5, k5, c5 = pitch[0], pitch[1], pitch[2], pitch[3], pitch[4], pitch[5], pitch[6], pitch[7]
+    a2, bb, ww, i2, i3, i5, k5, c5, g5 = (pitch[0], pitch[1], pitch[2], pitch[3], pitch[4], pitch[5], pitch[6],
+                                          pitch[7], pitch[8])
+    l1, l2, l3 = pitch[9], pitch[10], pitch[11]
     j1r, j2r, j3r, j4r, j5r = rows[0], rows[1], rows[2], rows[3], rows[4]
     phi, dphi, q1, dq1, q4, dq4 = x0[0], x0[1], x0[2], x0[3], x0[4], x0[5]
     q2, dq2, q3, dq3, q5, dq5 = x0[6], x0[7], x0[8], x0[9], x0[10], x0[11]
-    q5_rest = q5 + rest[3]
     v_eps = 1e-4
     k_stop, c_stop = 2000.0, 20.0
+    zz = (0.0, 0.0, 1.0)
+    # the grasp's rest pose, carried by the leaf: stored in the leaf's frame at phi = 0
+    b0 = base[0]
+    p2, p3, p4, tip, n2, z4, p5, d, xs = arm_frames(b0[0], b0[1], b0[6] + q1, q2, q3, q4, q5, l1, l2, l3, l4)
+    rd, rx = _rot(d, p5, rest[3]), _rot(xs, p5, rest[3])
+    cy, sy = math.cos(rest[2]), math.sin(rest[2])
+    rd, rx, ry = _rot_z(rd, cy, sy), _rot_z(rx, cy, sy), _rot_z(p5, cy, sy)
+    cp, sp = math.cos(phi), math.sin(phi)
+    rk = _lin(1.0, p4, l4, rd)
+    rk = (rk[0] + rest[0] * side * cp - rest[1] * side * sp, rk[1] + rest[0] * sp + rest[1] * cp, rk[2])
+    c0, s0 = math.cos(side * phi), math.sin(side * phi)
+    rk, rx, ry, rd = _rot_z(rk, c0, -s0), _rot_z(rx, c0, -s0), _rot_z(ry, c0, -s0), _rot_z(rd, c0, -s0)
     ts = ts0.copy()
     qv, dqv = np.empty(5), np.empty(5)
     comp = np.ones(5)
@@ -727,7 +883,10 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
     act = np.zeros(5)
     active1 = mode[0] == 1.0
     active4 = mode[3] == 1.0
-    Fx, Fy, Tg, tp5, a1, a4 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    F = (0.0, 0.0, 0.0)
+    T = (0.0, 0.0, 0.0)
+    M4 = (0.0, 0.0, 0.0)
+    Q4, Q5, a1, a4 = 0.0, 0.0, 0.0, 0.0
     stuck1, stuck4 = True, True
     step = 0
     for k in range(n_log):
@@ -748,41 +907,46 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
             da = dpsi + dq1
             dw = da + dq4
             ca, sa, cw, sw = math.cos(a), math.sin(a), math.cos(w), math.sin(w)
-            # tip and its velocity
-            j4x, j4y = px + L * ca, py + L * sa
-            tx_, ty_ = j4x + l4 * cw, j4y + l4 * sw
-            vtx = vx - L * sa * da - l4 * sw * dw
-            vty = vy + L * ca * da + l4 * cw * dw
-            # grasp attachment point on the leaf (rest offset in the leaf frame)
-            cp, sp = math.cos(phi), math.sin(phi)
-            ex, ey = side * cp, sp  # leaf direction
-            nx, ny = -side * sp, cp  # inward normal
-            kx = side * rad * cp + rest[0] * ex + rest[1] * nx
-            ky = rad * sp + rest[0] * ey + rest[1] * ny
-            dkx = (-side * rad * sp + rest[0] * (-side * sp) + rest[1] * (-side * cp)) * dphi
-            dky = (rad * cp + rest[0] * cp + rest[1] * (-sp)) * dphi
-            Fx = -kt * (tx_ - kx) - ct * (vtx - dkx)
-            Fy = -kt * (ty_ - ky) - ct * (vty - dky)
-            psin = -0.5 * math.pi + side * phi
-            Tg = -kr * (w - psin - rest[2]) - cr * (dw - side * dphi)
-            # generalised forces of the grasp (absolute angles a, w)
-            Qa = L * (-sa * Fx + ca * Fy)
-            Qw = l4 * (-sw * Fx + cw * Fy) + Tg
-            # mass matrix (absolute), coriolis, base acceleration
+            p2, p3, p4, tip, n2, z4, p5, d, xs = arm_frames(px, py, a, q2, q3, q4, q5, l1, l2, l3, l4)
+            # the tip's velocity and the gripper's angular velocity: sum of the joints' twists
+            r1 = (tip[0] - px, tip[1] - py, tip[2])
+            vt = _lin(1.0, (vx, vy, 0.0), da, _cross(zz, r1))
+            vt = _lin(1.0, vt, dq2, _cross(n2, _lin(1.0, tip, -1.0, p2)))
+            vt = _lin(1.0, vt, dq3, _cross(n2, _lin(1.0, tip, -1.0, p3)))
+            r4 = _lin(1.0, tip, -1.0, p4)
+            vt = _lin(1.0, vt, 1.0, _lin(dq4, _cross(z4, r4), dq5, _cross(p5, r4)))
+            om = _lin(1.0, _lin(da, zz, dq2 + dq3, n2), 1.0, _lin(dq4, z4, dq5, p5))
+            # the grasp's rest pose now (carried by the leaf) and its velocity
+            cl, sl = math.cos(side * phi), math.sin(side * phi)
+            kp = _rot_z(rk, cl, sl)
+            gx, gy, gd = _rot_z(rx, cl, sl), _rot_z(ry, cl, sl), _rot_z(rd, cl, sl)
+            vk = _lin(side * dphi, _cross(zz, kp), 0.0, zz)
+            # the 6-D spring-damper: force and torque of the knob on the gripper
+            F = _lin(-kt, _lin(1.0, tip, -1.0, kp), -ct, _lin(1.0, vt, -1.0, vk))
+            th = _lin(0.5, _cross(gx, xs), 0.5, _lin(1.0, _cross(gy, p5), 1.0, _cross(gd, d)))
+            orel = (om[0], om[1], om[2] - side * dphi)
+            T = _lin(-(kr * _dot(th, xs) + cr * _dot(orel, xs)), xs, -(k5 * _dot(th, p5) + c5 * _dot(orel, p5)), p5)
+            T = _lin(1.0, T, -(kr * _dot(th, d) + cr * _dot(orel, d)), d)
+            # the wrench's moment about each joint's axis (generalised forces; J1's vertical axis
+            # passes through J2, so M2's vertical component is J1's)
+            M4 = _lin(1.0, T, 1.0, _cross(r4, F))
+            M3 = _lin(1.0, M4, 1.0, _cross(_lin(1.0, p4, -1.0, p3), F))
+            M2 = _lin(1.0, M3, 1.0, _cross(_lin(1.0, p3, -1.0, p2), F))
+            Q4, Q5 = _dot(z4, M4), _dot(p5, M4)
+            Q3, Q2 = _dot(n2, M3), _dot(n2, M2)
+            # yaw dynamics of bodies A (links 1-3, about J1) and B (links 4-5, about J4): mass
+            # matrix in the relative coordinates q1, q4, coriolis and the base's acceleration
             Maa = m_a * c_a * c_a + i_a + m_b * L * L
             Mww = m_b * c_b * c_b + i_b
             Maw = m_b * L * c_b * math.cos(q4)
             hh = m_b * L * c_b * math.sin(q4)
             ba = (m_a * c_a + m_b * L) * (-sa * ax_ + ca * ay_)
             bw = m_b * c_b * (-sw * ax_ + cw * ay_)
-            Ra = Qa + hh * dw * dw - ba - (Maa + Maw) * ddpsi
-            Rw = Qw - hh * da * da - bw - (Maw + Mww) * ddpsi
-            # relative coordinates q1, q4: theta = T q + psi, T = [[1, 0], [1, 1]]
             M11 = Maa + 2 * Maw + Mww + j1r[1]
             M12 = Maw + Mww
             M22 = Mww + j4r[1]
-            R1 = Ra + Rw
-            R2 = Rw
+            R1 = M2[2] + hh * (dw * dw - da * da) - ba - bw - (Maa + 2 * Maw + Mww) * ddpsi
+            R2 = Q4 - hh * da * da - bw - (Maw + Mww) * ddpsi
             # hard stops
             if q1 < j1r[11]:
                 R1 += -k_stop * (q1 - j1r[11]) - c_stop * dq1
@@ -841,9 +1005,8 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
                 u1 = h1
             if stuck4:
                 u4 = h4
-            # door (its own Karnopp)
-            # reaction of the grasp on the leaf about the hinge, in the sense of phi
-            tau_k = side * (-(kx * Fy - ky * Fx) - Tg)
+            # door (its own Karnopp): the grasp's reaction on the leaf about the hinge, sense of phi
+            tau_k = -side * (kp[0] * F[1] - kp[1] * F[0] + T[2])
             tau_d = tau_k - bh * dphi - ks * phi
             if phi < 0.0:
                 tau_d += -k_stop * 10.0 * phi - c_stop * 5.0 * dphi
@@ -855,14 +1018,14 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
             # reducer torques on the links (sensor), the rotor inertia is on the motor side
             ts[0] = u1 - j1r[1] * a1
             ts[3] = u4 - j4r[1] * a4
-            # the pitch joints: J2/J3 under gravity, J5 held by the grasp's pitch stiffness
+            # J2/J3 under gravity and the grasp, J5 under the gripper's weight and the grasp
             c23 = math.cos(q2 + q3)
             g3 = bb * c23 + ww
             g2 = a2 * math.cos(q2) + g3
-            q2n, dq2n, ts[1], _ = joint_step(q2, dq2, act[1], -g2, i2, j2r, ts[1], dt, v_eps)
-            q3n, dq3n, ts[2], _ = joint_step(q3, dq3, act[2], -g3, i3, j3r, ts[2], dt, v_eps)
-            tp5 = -k5 * (q5 - q5_rest) - c5 * dq5
-            q5, dq5, ts[4], _ = joint_step(q5, dq5, act[4], tp5, i5, j5r, 0.0, dt, v_eps)
+            grip = -g5 * _dot(p5, _cross(d, zz))
+            q2n, dq2n, ts[1], _ = joint_step(q2, dq2, act[1], Q2 - g2, i2, j2r, ts[1], dt, v_eps)
+            q3n, dq3n, ts[2], _ = joint_step(q3, dq3, act[2], Q3 - g3, i3, j3r, ts[2], dt, v_eps)
+            q5, dq5, ts[4], _ = joint_step(q5, dq5, act[4], Q5 + grip, i5, j5r, 0.0, dt, v_eps)
             q2, dq2, q3, dq3 = q2n, dq2n, q3n, dq3n
             # semi-implicit Euler; a sliding joint (or the door) whose velocity reverses within
             # a step stops there (Karnopp: it is checked for sticking next step)
@@ -883,12 +1046,12 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
         o = out[k]
         o[0], o[1], o[2], o[3], o[4], o[5] = phi, dphi, q1, dq1, q4, dq4
         o[6], o[7], o[8], o[9] = ts[0], ts[3], tm1, tm4
-        o[10], o[11], o[12] = Fx, Fy, Tg
-        # torque of the grasp wrench about J4 (vertical): Tg + (tip - J4) x F
-        o[13] = Tg + l4 * (math.cos(w) * Fy - math.sin(w) * Fx)
+        o[10], o[11], o[12], o[13] = F[0], F[1], T[2], Q4
         o[14], o[15] = a1, a4
         o[16] = 1.0 if stuck1 else 0.0
         o[17] = 1.0 if stuck4 else 0.0
-        o[18] = tp5
+        o[18], o[19] = Q5, F[2]
+        # the wrist sensor (module docstring): the wrench at the DAUJ centre in the gripper's frame
+        o[20], o[21], o[22] = _dot(F, xs), _dot(F, p5), _dot(F, d)
+        o[23], o[24], o[25] = _dot(M4, xs), _dot(M4, p5), _dot(M4, d)
     return np.array([phi, dphi, q1, dq1, q4, dq4, q2, dq2, q3, dq3, q5, dq5])
-

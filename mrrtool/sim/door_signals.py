@@ -52,21 +52,11 @@ def recorded_signals(J: np.ndarray, mode: np.ndarray, wrench: np.ndarray) -> Pha
                         q_des=J[:, dp.J_QD], qm=J[:, dp.J_QM], dqm=J[:, dp.J_DQM], tsm=J[:, dp.J_TSM])
 
 
-def opening_wrench(out: np.ndarray, q: np.ndarray, base: np.ndarray) -> np.ndarray:
-    """The wrist wrench (sensor frame) of the opening phase from ``door_plant.opening_kernel``'s rows.
-
-    fz pull and fy lateral force from the planar grasp force, tx the torque about J4, ty the grasp's
-    pitch torque on the gripper (J5) beyond the weight it carried at the start (the sensor is tared).
-    """
-    w = base[:, 6] + q[:, 0] + q[:, 3]
-    cw, sw = np.cos(w), np.sin(w)
-    Fx, Fy = out[:, dp.O_FX], out[:, dp.O_FY]
-    wrench = np.zeros((len(out), 6))
-    wrench[:, 2] = Fx * cw + Fy * sw
-    wrench[:, 1] = Fx * sw - Fy * cw
-    wrench[:, 3] = out[:, dp.O_TZJ4]
-    wrench[:, 4] = out[:, dp.O_TP5]
-    return wrench
+def opening_wrench(out: np.ndarray) -> np.ndarray:
+    """The wrist wrench (N, 6; sensor frame, ``door_plant``) of the opening phase from
+    ``door_plant.opening_kernel``'s rows: the grasp's wrench on the gripper at the DAUJ centre
+    (tared, so the gripper's weight is not in it)."""
+    return out[:, dp.O_WRENCH:dp.O_WRENCH + 6].copy()
 
 
 def wrench_and_odometry_readings(rng, wrench, base, noisy: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -56,16 +56,26 @@ def default_run_robot(log):
 
 
 def test_default_peak_wrist_torque_near_the_passive_threshold(default_run):
-    """Thesis sec. 4.6: wrist torque < 2.3 N m with a ~2 N m DAUJ threshold."""
+    """Thesis sec. 4.6: wrist torque < 2.3 N m with a ~2 N m DAUJ threshold. Not reproduced
+    (docs/design.md, Chapter 4 numbers): 3.11 N m measured, and most of it is pitch."""
     s = default_run.summary
     thr = s["passive_threshold_nm"]
     assert thr == pytest.approx(2.02)
-    # the peak is J4's breakaway at the threshold plus its sliding friction, the wrist's inertia and
-    # the grasp's damping (docs/design.md, Chapter 4 numbers): 2.44 N m measured, so above the
-    # threshold by 0.3-0.5 N m (0.06 N m either side for seeds and noise)
-    assert 0.3 <= s["peak_wrist_torque_nm"] - thr <= 0.5
-    # the pull along the approach axis is the large force component (Fig. 4.10)
-    assert s["peak_pull_force_n"] > s["peak_lateral_force_n"]
+    # the yaw part (about J4) is J4's breakaway plus its sliding friction, the wrist's inertia and the
+    # grasp's damping: 2.38 N m measured; the peak is the pitch part (about J5) at the door's breakaway,
+    # where J2 gives way by 0.06 deg under the distributed law (its torque-sensor feed-forward) and the
+    # grasp takes ~18 N of J2's load: 2.86 N m, which J5 barely yields to (the log's wrench is what the
+    # sensor reads, 0.02 N m of noise)
+    log = default_run.log
+    w = log.wrench[log.t >= log.meta["phases"]["opening"][0]]
+    assert 2.2 <= np.abs(w[:, 3]).max() <= 2.6
+    assert 2.6 <= np.abs(w[:, 4]).max() <= 3.1
+    assert 2.9 <= s["peak_wrist_torque_nm"] <= 3.3
+    # the pull along the approach axis is the large force component over the opening (Fig. 4.10; rms
+    # 11.7 N against 8.1 N in the yaw direction, fy, and 2.7 N vertical, fx, measured); the peaks are
+    # brief: fx 18 N where J2 gives way (above), fy 17 N at J4's late breakaway (0.15 m lever: tx)
+    rms = np.sqrt(np.mean(w[:, :3] ** 2, axis=0))
+    assert rms[2] > rms[1] > rms[0]
     # the hinge clamp's 10 N m at r = 0.84 m needs ~12 N of pull
     assert 10.0 < s["peak_pull_force_n"] < 25.0
 
@@ -99,11 +109,20 @@ def test_log_layout(default_run):
     d = np.degrees(log.truth["door_angle"])
     assert d[0] == 0.0 and 12.0 <= d[est].max() <= 13.0
     assert np.ptp(log.truth["base_true_x"][est]) == 0.0
-    # J2/J3 held at the estimate's theta2d/theta3d while opening by the distributed law: they
-    # settle within 1 deg after the switch (J2 within its stiction once q_d stops), then creep
-    # by less than 0.2 deg while the adaptive terms work the rest of the error off (0.07 measured)
-    np.testing.assert_allclose(log.q_des[opening][:, 1], default_run.estimate.theta2d, atol=1e-12)
-    err = np.degrees(np.abs(log.q[opening][:, 1:3] - log.q_des[opening][:, 1:3]))
+    # J2/J3 hold the posture the switch reached while opening (the distributed law): J3's q_d is its
+    # sensed angle at the switch's end, J2's goes there from theta2d in T_HOLD_POSTURE (min-jerk);
+    # that posture is within 1 deg of theta2d/theta3d (0.21 / 0.40 deg measured), and J2/J3 creep
+    # by less than 0.2 deg against the grasp (J2 0.06 where it gives way, then 0.01, measured)
+    from mrrtool.experiments.door_task import T_HOLD_POSTURE
+
+    held = log.q[~opening & (log.t <= log.meta["phases"]["switch"][1])][-1]
+    qd = log.q_des[opening]
+    t_open = log.t[opening] - log.t[opening][0]
+    assert qd[0, 1] == pytest.approx(default_run.estimate.theta2d, abs=1e-5)
+    np.testing.assert_allclose(qd[t_open >= T_HOLD_POSTURE - 1e-9, 1], held[1], atol=1e-12)
+    np.testing.assert_allclose(qd[:, 2], held[2], atol=1e-12)
+    assert np.degrees(np.abs(held[1:3] - [default_run.estimate.theta2d, default_run.estimate.theta3d])).max() < 1.0
+    err = np.degrees(np.abs(log.q[opening][:, 1:3] - qd[:, 1:3]))
     assert err.max() < 1.0
     assert np.degrees(np.ptp(log.q[opening][200:, 1:3], axis=0)).max() < 0.2
     # truth values
@@ -116,14 +135,33 @@ def test_heading_offset_2deg():
     run = run_door_task(heading_offset_deg=2.0, noise="none")
     s = run.summary
     assert s["success"]
-    # thesis: 3 N m. Ours stays at the DAUJ's passive threshold (2.02 N m) plus the margin of J4's
-    # first breakaway (docs/design.md, Chapter 4 numbers): 2.38 N m measured (noise off, so exact)
-    assert 2.3 <= s["peak_wrist_torque_nm"] <= 2.45
+    # thesis: 3 N m. Ours: a base turned about the vertical moves no joint axis (J1 is vertical, the
+    # thesis's assumption iii), so the heading error loads the wrist no more than the aligned run
+    # (docs/design.md, Chapter 4 numbers): 2.41 N m measured against 2.42 aligned (noise off, so exact)
+    assert 2.3 <= s["peak_wrist_torque_nm"] <= 2.5
     # the true path is the plan turned by 2 deg about the hinge: the base ends ~2 deg off
     tr = run.log.truth
     end_true = math.atan2(tr["base_true_y"][-1], tr["base_true_x"][-1])
     end_plan = math.atan2(run.path.y[-1], run.path.x[-1])
     assert math.degrees(end_true - end_plan) == pytest.approx(2.0, abs=0.1)
+
+
+def test_tilted_dauj_axis_loads_the_wrist_out_of_the_plane(mm_2cm):
+    """The spatial opening (door_plant module docstring): noise off, the switch leaves J2 3 deg short
+    of theta2d, so J2/J3 hold a posture with J4's axis tilted by q2 + q3 = 2.75 deg; when J4 turns
+    about it the grasp is lifted and rolled. A planar opening has no vertical force and no roll torque."""
+    log = mm_2cm.log
+    opening = log.t >= log.meta["phases"]["opening"][0]
+    q, w = log.q[opening], log.wrench[opening]
+    assert np.degrees(q[:, 1] + q[:, 2]).min() > 2.0
+    turned = int(np.argmax(np.abs(q[:, 3] - q[0, 3]) > 1e-9))
+    assert turned > 0
+    # before J4 turns nothing loads the wrist out of the plane (the grasp's rest pose is the start pose)
+    assert np.abs(w[:turned, [0, 5]]).max() < 1e-2
+    # after: vertical force (fx) and roll (tz) and pitch (ty) torques: 3.5 N, 0.54 N m, 0.61 N m measured
+    assert np.abs(w[turned:, 0]).max() > 2.0
+    assert np.abs(w[turned:, 5]).max() > 0.3
+    assert np.abs(w[turned:, 4]).max() > 0.3
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -320,6 +358,6 @@ def test_unknown_direction_trials_and_estimate_door(tmp_path):
     found = est["opening_direction"]
     assert found["direction"] == "pull"
     push, pull = (t["force_buildup_n"] for t in found["trials"])
-    assert push > 1.5 * pull  # 18.8 N against 8.6 N measured (seed 0)
+    assert push > 1.5 * pull  # 19.0 N against 8.5 N measured (seed 0)
     assert est["radius_m"] == pytest.approx(0.84, abs=2e-3)
     assert est["hinge_in_base_m"] == pytest.approx(log.truth["hinge"], abs=2e-3)

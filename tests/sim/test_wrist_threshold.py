@@ -1,6 +1,7 @@
-"""Chapter 4 numbers: the multi-mode wrist torque is the DAUJ's passive threshold plus a small
-margin, moves with that threshold, and a 2° heading offset does not change it in our planar
-opening (docs/design.md, "Chapter 4 numbers"; the full study: bench/bench_wrist_threshold.py)."""
+"""Chapter 4 numbers, noise off: the multi-mode wrist torque is the DAUJ's passive threshold plus
+a small margin, moves with that threshold, and a 2° heading offset does not change it: a yaw of
+the base about the vertical moves no joint axis (docs/design.md, "Chapter 4 numbers"; the full
+study: bench/bench_wrist_threshold.py)."""
 
 import dataclasses
 
@@ -26,11 +27,10 @@ def peaks():
 
 
 def test_peak_is_the_threshold_plus_a_small_margin(peaks):
-    """The margin is J4's viscous friction at the speed it breaks away at (~0.03 rad/s ×
-    γB = 10 N·m·s/rad, less the Stribeck drop) plus the wrist's and rotor's inertia and the
-    grasp's damping. The planned path turns J4 back late in the opening (its q4 schedule's late
-    target, docs/design.md, Planner robustness), near 86° where the door slows down, and that
-    second breakaway sets the peak: 0.43 N·m above 2.02 N·m, 0.24 N·m above 2.5 N·m."""
+    """The margin is J4's sliding friction at the speed it breaks away at (0.020 rad/s) plus the
+    wrist's and rotor's inertia and the grasp's damping, 3.3 s into the opening; the pitch and
+    roll parts of J4 turning about its axis tilted by q2 + q3 add little (0.22 / 0.31 N·m):
+    measured 0.40 N·m above 2.02 N·m, 0.32 N·m above 2.5 N·m."""
     for thr in (2.02, 2.5):
         s = peaks[(thr, 0.0)]
         assert s["passive_threshold_nm"] == pytest.approx(thr)
@@ -38,16 +38,16 @@ def test_peak_is_the_threshold_plus_a_small_margin(peaks):
 
 
 def test_peak_moves_with_the_threshold(peaks):
-    """+0.48 N·m of threshold, +0.29 N·m of peak: the inertial part of the late breakaway
-    shrinks (0.35 -> 0.16 N·m) as J4 turns back more slowly against the higher threshold."""
+    """+0.48 N·m of threshold, +0.40 N·m of peak (2.42 -> 2.82 N·m measured): the inertial part
+    shrinks a little as J4 breaks away more slowly against the higher threshold."""
     moved = peaks[(2.5, 0.0)]["peak_wrist_torque_nm"] - peaks[(2.02, 0.0)]["peak_wrist_torque_nm"]
-    assert moved == pytest.approx(0.29, abs=0.06)
+    assert moved == pytest.approx(0.40, abs=0.06)
 
 
 def test_heading_offset_changes_the_door_angle_not_the_wrist_torque(peaks):
-    """The planar chain (J1, J4, the door) absorbs a base pose error without internal force; the
-    2° offset moves when J4 turns (its first breakaway then sets the peak: 2.45 vs
-    2.38 N·m), nothing like the thesis's rise to about 3 N·m."""
+    """The passive chain (J1, J4, J5, the door) absorbs a base turned about the vertical without
+    internal force: 2.41 N·m at 2° against 2.42 N·m aligned (measured), the door 2° further,
+    nothing like the thesis's rise to about 3 N·m."""
     straight, turned = peaks[(2.02, 0.0)], peaks[(2.02, 2.0)]
     assert turned["peak_wrist_torque_nm"] == pytest.approx(straight["peak_wrist_torque_nm"], abs=0.1)
     assert turned["final_door_angle_deg"] - straight["final_door_angle_deg"] == pytest.approx(2.0, abs=0.3)

@@ -4,12 +4,19 @@ from __future__ import annotations
 
 import click
 
-from ...experiments.door_task import comparison_table, door_task_comparison, door_task_settings, run_door_task
+from ...errors import BadInput
+from ...experiments.door_task import (
+    PushDoorRefused,
+    comparison_table,
+    door_task_comparison,
+    door_task_settings,
+    run_door_task,
+)
 from ...experiments.scenarios import scenario_robot
 from ...output import dumps
 from .._common import check_plot_path, emit_json, info, warn, write_output, write_plot
 from .._types import OutputFile
-from . import scenario_command, write_simulated
+from . import scenario_command, simulation_progress, write_simulated
 
 
 @scenario_command(
@@ -32,6 +39,9 @@ def command(out, fmt, compare, as_json, plot_path, **options):
 
     The log's meta "phases" marks the estimation phase, so `mrrtool estimate-door LOG` uses it.
     --duration does not apply (the plan sets the length).
+
+    A push door (--door-opens push) is pushed open for the estimation only: the thesis's method
+    pulls doors open, so the command writes the log of the phases run and exits with 3.
 
     \b
     Examples:
@@ -60,7 +70,12 @@ def command(out, fmt, compare, as_json, plot_path, **options):
         write_output(out, dumps(data) + "\n" if out.endswith(".json") else table + "\n")
         info(f"wrote {out}")
         return 0
-    run = run_door_task(robot, config=config, **case)
+    try:
+        with simulation_progress("door-task") as bar:
+            run = run_door_task(robot, config=config, progress=bar, **case)
+    except PushDoorRefused as refused:  # the log of the phases run, then the refusal (exit 3)
+        write_simulated(refused.log, out, fmt)
+        raise BadInput(f"{refused}; {out} holds the phases run") from None
     s = run.summary
     for w in run.estimate.warnings:
         warn(f"estimate-door: {w}")
