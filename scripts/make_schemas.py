@@ -35,7 +35,8 @@ REPO = Path(__file__).resolve().parents[1]
 S = f"{samples_dir()}/"
 #: (schema, command line) of each real output the schemas are inferred from; DOOR is the
 #: estimate-door JSON, PANDA a robot file from the real Panda URDF (tests/data/urdf), EXCITATION a
-#: ``simulate excitation`` log of it, OUT a file in a temporary folder whose content is the document
+#: ``simulate excitation`` log of it, TRIALS a door task with direction trials (so the estimate has its
+#: ``opening_direction``), OUT a file in a temporary folder whose content is the document
 RUNS = [
     ("mrrtool.inspect/2", ["inspect", S + "fault-free.csv.gz", "--json"]),
     ("mrrtool.inspect/2", ["inspect", S + "formats/fault-free-excerpt.mcap", "--json"]),
@@ -50,6 +51,7 @@ RUNS = [
     ("mrrtool.replay/1", ["replay-controller", S + "fault-free.csv.gz", "--json"]),
     ("mrrtool.replay/1", ["replay-controller", "passive", S + "passive-test.csv.gz", "--json"]),
     ("mrrtool.door/1", ["estimate-door", S + "door-task.csv.gz", "--json"]),
+    ("mrrtool.door/1", ["estimate-door", "TRIALS", "--json"]),
     ("mrrtool.path/1", ["plan-path", "DOOR", "--mc-runs", "5", "--json"]),
     ("mrrtool.path/1", ["plan-path", "DOOR", "--mc-runs", "0", "--json"]),
     ("mrrtool.detection/1", ["detect-faults", S + "fault-ramp.csv.gz", "--json"]),
@@ -113,7 +115,7 @@ def ambiguous_bag(folder: Path) -> Path:
 
 def run(argv: list[str], inputs: dict[str, str], folder: Path) -> dict:
     """The document one command line writes (stdout, or the file at OUT); ``inputs`` replaces the
-    placeholders of ``RUNS`` (DOOR, PANDA, EXCITATION) by files."""
+    placeholders of ``RUNS`` (DOOR, PANDA, EXCITATION, TRIALS) by files."""
     out = folder / f"out{len(list(folder.iterdir()))}"
     args = [str(out) + a[3:] if a.startswith("OUT") else inputs.get(a, a) for a in argv]
     args = [str(ambiguous_bag(folder)) if a == "AMBIGUOUS" else a for a in args]
@@ -214,11 +216,13 @@ def main() -> int:
         folder = Path(tmp)
         door_doc = run(["estimate-door", S + "door-task.csv.gz", "--json"], {}, folder)
         inputs = {"DOOR": str(folder / "door.json"), "PANDA": str(folder / "panda.toml"),
-                  "EXCITATION": str(folder / "excitation.csv")}
+                  "EXCITATION": str(folder / "excitation.csv"), "TRIALS": str(folder / "trials.csv")}
         Path(inputs["DOOR"]).write_text(json.dumps(door_doc))
         for argv in (["robot", "from-urdf", str(REPO / "tests" / "data" / "urdf" / "panda.urdf"), "-o", inputs["PANDA"]],
                      ["simulate", "excitation", "--robot", inputs["PANDA"], "--duration", "20", "-o",
-                      inputs["EXCITATION"]]):
+                      inputs["EXCITATION"]],
+                     ["simulate", "door-task", "--unknown-direction", "--open-angle-deg", "15", "-o",
+                      inputs["TRIALS"]]):
             res = CliRunner().invoke(cli, argv, catch_exceptions=False)
             if res.exit_code:
                 raise SystemExit(f"mrrtool {' '.join(argv)}: exit {res.exit_code}: {res.output}")

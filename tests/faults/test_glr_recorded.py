@@ -2,8 +2,10 @@
 
 The values below were recorded with the per-sample weighted least-squares refit and the
 candidate-by-candidate slope scan; the rewritten kernel (queued fits solved side by side, the
-candidates in one run) performs each fit's and each candidate's operations in the same order, so
-the statistic is the same to the bit. Asserted here: every alarm episode's start (to 1 µs, i.e.
+candidates in one run, no reference counts) performs each fit's and each candidate's operations
+in the same order, so the statistic is the same to the bit (the door-task sample's entries were
+recorded again with the rewritten kernel when that sample was remade from the spatial door plant,
+after the kernel had matched the old recordings on the old sample). Asserted here: every alarm episode's start (to 1 µs, i.e.
 the same sample), the fault type named, the peak statistic (to 1e-12 relative), and, on the
 first runs of the README's detector study, delay, false alarms and isolation.
 """
@@ -18,19 +20,19 @@ from mrrtool.faults.thresholds import alarm_episodes
 
 # (sample, --theta0-pct): joint -> (alarm episode starts s, isolated fault type, peak statistic)
 EXPECTED = {
-    ('door-task.csv.gz', 0): {
-        'j1': ((17.28, 17.34, 26.8, 26.96, 28.28, 28.38, 28.76, 33.22), 'unknown', 3.039205179946527),
-        'j2': ((3.96,), 'ramp', 3.717290352851772),
-        'j3': ((4.54,), 'saturated', 2.6477807611459925),
-        'j4': ((2.24, 4.04), 'ramp', 1.6973824685818262),
-        'j5': ((4.06, 4.66), 'ramp', 2.0769717601101343),
+    ('door-task.csv.gz', 0): {  # re-recorded with the kernel above when the door plant became spatial
+        'j1': ((5.56, 5.9, 17.28, 27.18, 28.14), 'ramp', 3.030521987794357),
+        'j2': ((4.06,), 'ramp', 5.437808427515125),
+        'j3': ((), None, 0.9129570019101994),
+        'j4': ((2.24, 2.46, 35.6, 36.8), 'ramp', 2.0608582108189446),
+        'j5': ((4.28,), 'ramp', 2.615453274268808),
     },
     ('door-task.csv.gz', 30): {
-        'j1': ((2.08, 17.12, 27.66, 28.06, 33.22), 'ramp', 4.0236138081300785),
-        'j2': ((2.16, 3.96), 'ramp', 3.5862865126010015),
-        'j3': ((4.54,), 'saturated', 2.760636792421077),
-        'j4': ((2.24, 4.02), 'ramp', 2.022350194781071),
-        'j5': ((4.06, 4.52), 'ramp', 3.0750647022495166),
+        'j1': ((2.12, 17.1, 27.7), 'ramp', 6.817904347201827),
+        'j2': ((2.18, 4.08), 'ramp', 5.210929244444009),
+        'j3': ((), None, 0.8477221680143814),
+        'j4': ((2.26, 2.46, 4.2, 36.8), 'ramp', 1.9604039352112732),
+        'j5': ((4.26,), 'ramp', 2.735506036581161),
     },
     ('fault-free-swinging.csv.gz', 0): {
         'j1': ((9.504, 9.644), 'free-swinging', 67.97194309883949),
@@ -161,3 +163,37 @@ def test_slope_scan_is_the_candidate_by_candidate_one_to_the_bit_nan_and_restart
     want = _scan_reference(test, zs, restarts)
     assert got == want  # exact: the same operations in the same order
     assert max(want) > 10 and want[33] > 0  # the slope is found; a nan does not hide the candidates after it (33: one)
+
+
+def _own_body(ir: str, name: str) -> str:
+    """The LLVM definition of the function whose mangled name contains ``name`` (not its wrappers)."""
+    import re
+
+    for m in re.finditer(r"define [^@]*@\"?([^\"(]+)\"?\((.*?)\n}\n", ir, re.S):
+        if m.group(1).startswith("_ZN") and name in m.group(1):
+            return m.group(0)
+    raise AssertionError(f"no definition of {name}")
+
+
+@pytest.mark.slow  # compiles the glr step afresh (about 5 s)
+def test_the_glr_step_takes_no_reference_counts_and_solves_its_fits_vectorised():
+    """What made the glr 6x the cusum: an atomic reference count per array at each call of its step
+    (its loops and branches keep numba from pairing them), and fits solved one lane at a time.
+    Compiled afresh here (a kernel loaded from the cache cannot be inspected)."""
+    import platform
+
+    from numba import njit
+
+    from mrrtool.faults import steps
+    from mrrtool.faults.thresholds import ThresholdSpec, residual_test
+
+    test = residual_test(ThresholdSpec(method="glr"), 1e-3, 1.0, 10.0, np.array([0.5, 0.1, 0.3, 0.1]), None)
+    buf = steps.residual_buffers(test)
+    stat = njit(nogil=True)(steps.glr_drift_stat.py_func)
+    stat(test, buf.glr, buf.glr_i, buf.glr_bits, buf.glr_fit, 0, 0.1, (0.1, 0.2, 0.3, 0.4), False, 1.0)
+    body = _own_body(stat.inspect_llvm(stat.signatures[0]), "glr_drift_stat")
+    assert "NRT_incref" not in body and "NRT_decref" not in body
+    if platform.machine() in ("x86_64", "AMD64"):
+        fit = njit(nogil=True, error_model="numpy")(steps.fit_pending.py_func)
+        fit(buf.glr, buf.glr_i, buf.glr_fit, steps.glr_layout(test.glr_slots, test.glr_stride, test.glr_delay))
+        assert "vsqrtpd" in fit.inspect_asm(fit.signatures[0])  # packed square roots: the lanes side by side
