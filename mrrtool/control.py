@@ -41,13 +41,13 @@ gains and the option tables built from them load no numba.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import InvalidParameter
+from .lazy import lazy_exports
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE
 from .robot import RobotModel
 from .validate import CONTROL_GAIN_MAX, check_finite
@@ -57,16 +57,9 @@ if TYPE_CHECKING:
 
 __all__ = ["Gains", "PassiveParams", "DistributedController", "controller_arrays",
            "controller_step", "run_controller", "passive_torque", "GAIN_NAMES"]
-_KERNELS = ("controller_step", "run_controller", "passive_torque")  # in control_kernels (numba)
-
-
-def __getattr__(name: str) -> Any:
-    """The kernel ``name`` from ``control_kernels`` (PEP 562), compiled code imported now."""
-    if name not in _KERNELS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(".control_kernels", __package__), name)
-    globals()[name] = value
-    return value
+#: the kernels, in control_kernels (numba), imported on first use
+__getattr__ = lazy_exports(__name__, dict.fromkeys(("controller_step", "run_controller", "passive_torque"),
+                                                   ".control_kernels"))
 
 
 @dataclass(frozen=True)

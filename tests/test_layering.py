@@ -35,7 +35,7 @@ FOLDERS = {"io": "io", "sim": "models", "experiments": "experiments", "plots": "
            "robots": "core", "profiles": "core"}
 FLAT = {
     "core": ("__init__", "errors", "log", "robot", "results", "digests", "output", "options", "validate", "progress",
-             "schema", "profiles", "urdf", "jit", "chain", "display"),
+             "schema", "profiles", "urdf", "jit", "chain", "display", "lazy"),
     "models": ("control", "control_kernels", "kinematics"),
     "analyses": ("replay",),
     "application": ("analyses", "api", "batch", "ci", "demo", "door_source", "follow", "report", "summary"),

@@ -34,10 +34,11 @@ the momentum observer.
 
 from __future__ import annotations
 
-import importlib
 import sys
 import types
 from typing import TYPE_CHECKING, Any
+
+from ..lazy import lazy_exports
 
 if TYPE_CHECKING:
     from .calibrate import Calibration, calibrate, load_calibration
@@ -58,13 +59,7 @@ __all__ = ["Calibration", "Detection", "EstimatorSettings", "JointCalibration", 
            "calibrate", "detect", "detect_multi", "load_calibration", "parse_threshold", "residual_log"]
 
 
-def __getattr__(name: str) -> Any:
-    """The export ``name`` from its module (PEP 562), imported now."""
-    if name not in _EXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, {name: f".{module}" for name, module in _EXPORTS.items()})
 
 
 def __dir__() -> list[str]:

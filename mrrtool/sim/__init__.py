@@ -7,19 +7,12 @@ package (the scenarios' option tables) does not load the compiled kernels with t
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from ..lazy import lazy_exports
 
 if TYPE_CHECKING:
     from .plant import Fault, PlantOptions, SimRun, simulate
 
 __all__ = ["Fault", "PlantOptions", "SimRun", "simulate"]
-
-
-def __getattr__(name: str) -> Any:
-    """The plant's export ``name``, imported now."""
-    if name not in __all__:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(".plant", __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, dict.fromkeys(__all__, ".plant"))
