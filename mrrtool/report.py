@@ -646,25 +646,39 @@ class BrowserCheck:
         return not self.console and self.figure_error is None and self.figures_decoded is not None
 
 
+#: loads of a page ``browser_check`` tries before it reports an inconclusive one
+LOADS = 3
+
+
 def browser_check(page: str | Path, browser: str | None = None, profile: str | Path | None = None,
                   timeout: float = 120.0) -> BrowserCheck:
     """Load ``page`` in headless chromium, let its scripts run, and report what happened.
 
     The page's script (``render_html``) sets ``data-figures="N"`` on <body> once all N images
     decoded, or ``data-figures-error``; console messages (errors, failed loads) come from
-    chromium's log on stderr (``:CONSOLE`` lines).
+    chromium's log on stderr (``:CONSOLE`` lines). The images decode on other threads while the
+    page's virtual time runs out, so on a busy machine the DOM can be dumped before the script
+    settled (neither attribute): such an inconclusive load is repeated, ``LOADS`` times at most.
     """
-    import subprocess
-    import tempfile
-
     browser = browser or find_browser()
     if browser is None:
         raise FileNotFoundError("no chromium/chrome found (apt-get install -y chromium, or set MRRTOOL_BROWSER)")
+    for _ in range(LOADS):
+        check = _load_once(browser, Path(page), profile, timeout)
+        if check.figures_decoded is not None or check.figure_error is not None or check.console:
+            break
+    return check
+
+
+def _load_once(browser: str, page: Path, profile: str | Path | None, timeout: float) -> BrowserCheck:
+    import subprocess
+    import tempfile
+
     with tempfile.TemporaryDirectory(prefix="mrrtool-browser-") as tmp:
         cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-extensions",
                f"--user-data-dir={profile or tmp}", "--enable-logging=stderr", "--v=0",
-               "--virtual-time-budget=10000", "--dump-dom", Path(page).resolve().as_uri()]
+               "--virtual-time-budget=10000", "--dump-dom", page.resolve().as_uri()]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     if proc.returncode != 0:
         raise RuntimeError(f"{browser} exited with {proc.returncode}: {proc.stderr.strip()[-500:]}")
