@@ -28,14 +28,12 @@ from ..log import JointLog
 from ..results import envelope
 from ..robot import RobotModel
 from .arc_check import ArcCheck, check_arc
-from .direction import OpeningDirection
+from .direction import DIRECTIONS, OpeningDirection
 from .pose_fit import GraspCheck, check_rigid_grasp, fit_arc_with_yaw
 
 SCHEMA = "mrrtool.door/1"
 METHODS = ("geometric", "taubin", "hyper", "kasa")
 FIT_CHOICES = ("auto", "pose", "position")
-#: which way a door opens: towards the robot (the thesis's doors) or away from it
-DOOR_OPENS = ("pull", "push")
 TILT_TOLERANCE_DEG = 2.0  # projecting a circle tilted this much onto the horizontal shrinks it by 0.06 %
 
 
@@ -474,7 +472,7 @@ def door_estimate_from_dict(d: dict, source: str = "door JSON") -> DoorEstimate:
         if d["hinge_side"] not in ("right", "left"):
             raise ValueError(f"hinge_side must be 'right' or 'left', got {d['hinge_side']!r}")
         side = 1 if d["hinge_side"] == "right" else -1
-        if d.get("opens", "pull") not in DOOR_OPENS:
+        if d.get("opens", "pull") not in DIRECTIONS:
             raise ValueError(f"opens must be 'pull' or 'push', got {d['opens']!r}")
         est = DoorEstimate(
             method=str(d["method"]),
@@ -905,7 +903,7 @@ def estimate_door_from_poses(
 
 
 def _check_choices(method: str, fit: str, opens: str) -> None:
-    if opens not in DOOR_OPENS:
+    if opens not in DIRECTIONS:
         raise InvalidParameter("opens", f"{opens!r}: choose pull or push")
     if method not in FITS:
         raise InvalidParameter("method", f"{method!r}: choose one of {', '.join(METHODS)}")
@@ -972,7 +970,7 @@ def _estimate(t: np.ndarray, tip: np.ndarray, yaw: np.ndarray | None, wrist: np.
                         f"horizontal, more than {TILT_TOLERANCE_DEG:g} deg: the hinge axis is assumed vertical")
     # the door angle grows along the leaf's opening; a pulled knob turns ccw (seen from above) when
     # the hinge is on the robot's right, a pushed one cw
-    opening = 1 if opens == "pull" else -1
+    opening = int(DIRECTIONS[opens])
     side = opening * (1 if sweep > 0 else -1)
     door_start = float(initial_door_angle)
     door_end = door_start + opening * abs(sweep)
