@@ -16,43 +16,11 @@ from collections.abc import Callable
 from typing import Any
 
 from .door import DoorEstimate, estimate_door, estimate_door_from_poses, has_direction_trials, opening_direction
-from .door.estimation import FIT_CHOICES, METHODS, PoseDoorEstimate
+from .door.estimation import PoseDoorEstimate
+from .door.options import OPTIONS as OPTIONS  # declared apart from the fits: no numpy at --help
 from .errors import InvalidParameter
 from .log import JointLog
-from .options import Option
 from .robot import RobotModel
-
-#: the options of ``mrrtool estimate-door`` and ``mrrtool.estimate_door``
-OPTIONS = (
-    Option("method", "geometric", kind="choice", choices=METHODS,
-           help="Circle fit: geometric (orthogonal distance, seeded by hyper), hyper, taubin, or kasa "
-                "(the thesis's LLS, Eq. 4.8); the position-only fit, which also seeds the pose-aided one."),
-    Option("fit", "auto", kind="choice", choices=FIT_CHOICES,
-           help="auto: position and the grasp's yaw together (pose-aided) unless the yaw does not turn "
-                "with the door (then the position-only fit, with a warning); pose: pose-aided even then; "
-                "position: the position-only fit only."),
-    Option("ee_frame", None, kind="text", metavar="TOOL",
-           help="Take the grasp point from the /tf chain BASE -> TOOL instead of the arm's kinematics."),
-    Option("base_frame", None, kind="text", metavar="BASE",
-           help="Base frame of the grasp's tool frame or pose topic.",
-           default_text="base_link if recorded, else the root of TOOL's tree; for a pose topic its header frame"),
-    Option("ee_topic", None, kind="text", metavar="TOPIC",
-           help="Take the grasp pose from a geometry_msgs/PoseStamped, PoseWithCovarianceStamped or "
-                "TransformStamped topic, or a nav_msgs/Odometry topic."),
-    Option("max_gap", None, min=0, min_open=True, unit="s", metavar="S",
-           help="Accept gaps up to this long in the recorded poses or transforms inside the window, s "
-                "(listed in the warnings).",
-           default_text="none: a gap in the window is refused"),
-    Option("window", None, kind="window", metavar="T0:T1", help="Estimation window, s.",
-           default_text="the log's 'estimation' phase, else the whole log"),
-    Option("max_radius_sigma", 0.01, min=0, max=1e3, min_open=True, unit="m", metavar="M",
-           help="Warn (exit 4 in strict mode) when the radius's 1-sigma exceeds this, m."),
-    Option("initial_door_angle", 0.0, min=-360, max=360, unit="deg", metavar="DEG",
-           help="Door angle at the window's first sample (0 = closed), degrees."),
-    Option("force", False, kind="flag",
-           help="Answer even when the grasp point's path is not a circular arc (a line, an L-shape, a wandering "
-                "path); the result is marked forced."),
-)
 
 
 def estimate_door_from_source(source: str | JointLog, robot: RobotModel, *, read: Callable[..., JointLog] | None = None,

@@ -29,10 +29,10 @@ from .control import Gains, PassiveParams, controller_arrays
 from .display import Displayed
 from .errors import BadInput, InvalidParameter, MissingSignal
 from .log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
-from .options import Option
+from .replay_options import PASSIVE_OPTIONS as PASSIVE_OPTIONS  # declared apart: no numpy at --help
+from .replay_options import REPLAY_OPTIONS as REPLAY_OPTIONS
 from .results import envelope, table
 from .robot import Friction, Joint, RobotModel, robot_for_log
-from .validate import CONTROL_GAIN_MAX, SEED_MAX
 
 SCHEMA = "mrrtool.replay/1"
 # Thesis Table 3.1 (base joint of the MRR): external torque (N·m) without (a) and with (b)
@@ -773,23 +773,6 @@ def _detect_pushes(log: JointLog, i: int, ts: np.ndarray) -> list[dict]:
         phases.append({"name": f"push-{len(phases) + 1}", "t_start": float(log.t[b]), "t_end": float(log.t[e - 1]),
                        "direction": d, "compensation": comp})
     return phases
-
-
-REPLAY_OPTIONS = (
-    Option("gains", (), kind="assignment", multiple=True, min=0, max=CONTROL_GAIN_MAX, flag="set", metavar="NAME=VALUE",
-           help="Gain override (repeatable): lambda, k1, k2, k3, rho_fq, eps_u, rho_fv, eps_p, rho_jd, eps_d, "
-                "rho_v, eps_v, sign_band, load_term."),
-    Option("resimulate", False, kind="flag", help="Closed loop: drive the built-in plant with the logged q_des."),
-    Option("friction", "static", kind="choice", choices=("static", "lugre"), help="resimulate: plant friction model."),
-    Option("noise", "realistic", kind="choice", choices=("none", "realistic"), help="resimulate: sensor noise."),
-    Option("seed", None, kind="int", min=0, max=SEED_MAX, help="resimulate: random seed.",
-           default_text="the log's recorded seed, else 0"),
-)
-PASSIVE_OPTIONS = (
-    Option("joint", None, kind="text", metavar="J", help="The passive joint.", default_text="from the log"),
-    Option("motion_threshold", 5e-5, min=0, max=1, min_open=True, unit="rad",
-           help="Encoder motion (rad) that counts as 'the joint turned'."),
-)
 
 
 def replay_controller(log: JointLog, robot: RobotModel, *, gains: tuple[tuple[str, float], ...] = (),

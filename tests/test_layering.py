@@ -35,9 +35,9 @@ FOLDERS = {"io": "io", "sim": "models", "experiments": "experiments", "plots": "
            "robots": "core", "profiles": "core"}
 FLAT = {
     "core": ("__init__", "errors", "log", "robot", "results", "digests", "output", "options", "validate", "progress",
-             "schema", "profiles", "urdf", "jit", "chain", "display", "lazy"),
+             "schema", "profiles", "urdf", "jit", "chain", "display", "lazy", "robot_keys"),
     "models": ("control", "control_kernels", "kinematics"),
-    "analyses": ("replay",),
+    "analyses": ("replay", "replay_options"),
     "application": ("analyses", "api", "batch", "ci", "demo", "door_source", "follow", "report", "summary"),
     "cli": ("cli", "__main__"),
 }

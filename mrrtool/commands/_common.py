@@ -75,14 +75,15 @@ def parse_topic_options(values: tuple[str, ...] | list[str]) -> dict[str, str]:
 
 
 def _read(path: str, robot: RobotModel | None, topics: dict, sort: bool, profile: str | None = None,
-          drop_incomplete_joints: bool = False, columns: tuple[str, ...] = ()) -> JointLog:
+          drop_incomplete_joints: bool = False, columns: tuple[str, ...] = (), digest: bool = False) -> JointLog:
+    """The log at ``path``; ``digest``: the command will name it by its sha256 (``read_log``)."""
     from ..io import read_log
 
     bar = progress_bar(f"reading {path}", quiet=quiet())
     try:
         with flag_hints():
             log = read_log(path, robot=robot, topics=topics, profile=profile, sort=sort, progress=bar,
-                           drop_incomplete_joints=drop_incomplete_joints, columns=columns)
+                           drop_incomplete_joints=drop_incomplete_joints, columns=columns, digest=digest)
     finally:
         if bar is not None:
             bar.close()

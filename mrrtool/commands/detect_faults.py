@@ -52,11 +52,11 @@ class _Usage(DefaultGroup):
         self.format_commands(ctx, formatter)
 
 
-def _load(log_reader, path, robot_spec, drop_incomplete_joints=False):
+def _load(log_reader, path, robot_spec, drop_incomplete_joints=False, digest=False):
     from ..robot import robot_for_log  # numpy: not at --help
 
     robot = optional_robot(robot_spec)
-    log = log_reader(path, robot, drop_incomplete_joints=drop_incomplete_joints)
+    log = log_reader(path, robot, drop_incomplete_joints=drop_incomplete_joints, digest=digest)
     chosen = robot_for_log(log, robot)
     if robot is None:
         where = "the log's robot" if log.meta.get("robot") == chosen.name else "the default robot"
@@ -152,7 +152,9 @@ def run(log, robot_spec, log_reader, as_json, fail_on_fault, residuals_out, plot
     # each joint is detected from its own signals (the registry's per_joint): another joint's missing
     # or NaN column leaves that joint out (noted) instead of refusing the log
     analysis = analyses.get("detect-faults")
-    data, robot = _load(log_reader, log, robot_spec, drop_incomplete_joints=analysis.per_joint)
+    # the result's JSON names the log by its sha256: taken beside the read when it will be written
+    data, robot = _load(log_reader, log, robot_spec, drop_incomplete_joints=analysis.per_joint,
+                        digest=bool(as_json or junit_out or annotate))
     det = analysis.run(data, robot, inputs=(log,), history=bool(residuals_out or plot_out or events_out), **options)
     for note in det.notes:
         warn(note)
@@ -172,7 +174,7 @@ def run(log, robot_spec, log_reader, as_json, fail_on_fault, residuals_out, plot
         info(f"wrote residuals to {residuals_out}")
     write_plot(plot_out, "detect-faults", det, (log,))
     code = 1 if (fail_on_fault and det.any_alarm) else 0
-    doc = to_jsonable(det.to_dict())
+    doc = to_jsonable(det.to_dict()) if (as_json or junit_out or annotate) else {}  # its sha256: only when written
     if junit_out or annotate:
         ci_results([LogOutcome(log, code, doc)], "detect-faults", junit_out, annotate, (log,))
     if as_json:
@@ -267,7 +269,7 @@ def calibrate_cmd(log, out, robot_spec, log_reader, **options):
     """
     from ..output import dumps
 
-    data, robot = _load(log_reader, log, robot_spec)
+    data, robot = _load(log_reader, log, robot_spec, digest=True)
     cal = run_calibration(data, robot, inputs=(log,), **check_options(CALIBRATE_OPTIONS, options))
     for note in cal.notes:
         warn(note)

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import click
 
 from .. import analyses
-from ..door_source import OPTIONS, PoseDoorEstimate
-from ..output import dumps
+from ..door.options import OPTIONS
 from ._base import Command
 from ._common import check_plot_path, emit_json, flag_hints, info, log_options, robot_option, warn, write_output, write_plot
 from ._options import library_options
@@ -44,12 +44,16 @@ def command(log_path, robot_spec, log_reader, strict, as_json, out, plot, **opti
       mrrtool estimate-door panda.bag --ee-frame panda_hand --base-frame panda_link0
     """
     with flag_hints():
-        est = analyses.get("estimate-door").run_on(log_path, robot_spec, read=log_reader,
+        # the JSON names the log by its sha256: taken beside the read when the JSON is written
+        read = functools.partial(log_reader, digest=bool(as_json or out))
+        est = analyses.get("estimate-door").run_on(log_path, robot_spec, read=read,
                                                    topics=log_reader.keywords.get("topics"), **options)
     for w in est.warnings:
         warn(f"{log_path}: {w}")
-    data = est.to_dict()
+    data = est.to_dict() if (as_json or out) else {}  # names the log by its sha256: only when written
     if out:
+        from ..output import dumps  # numpy: not at --help
+
         write_output(out, dumps(data) + "\n", inputs=(log_path,))
         info(f"wrote {out}")
     if as_json:
@@ -63,6 +67,8 @@ def command(log_path, robot_spec, log_reader, strict, as_json, out, plot, **opti
 
 
 def _human(est) -> str:
+    from ..door.estimation import PoseDoorEstimate
+
     ci = est.ci95
 
     def row(name, value, key=None, scale=1.0, unit="m"):

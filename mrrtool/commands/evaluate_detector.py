@@ -6,10 +6,8 @@ import contextlib
 
 import click
 
-from ..experiments.detector_study import OPTIONS, run_detector_study
-from ..output import dumps
+from ..experiments.detector_study_options import OPTIONS
 from ..progress import progress_bar
-from ..robot import load_robot
 from ._base import Command
 from ._common import emit_json, info, write_output
 from ._options import library_options
@@ -35,6 +33,10 @@ def command(robot_spec, as_json, out, **options):
     (|τ_cmd| for free-swinging, ϑ for ramps, |τ_act − τ_cmd| for saturation): the runs in three
     groups of equal count, smallest effects first.
     """
+    from ..experiments.detector_study import run_detector_study  # numpy, the kernels: not at --help
+    from ..output import dumps
+    from ..robot import load_robot
+
     robot = load_robot(robot_spec)
     with progress_bar("evaluate-detector runs", quiet=quiet()) or contextlib.nullcontext() as bar:
         ev = run_detector_study(robot, progress=bar, **options)

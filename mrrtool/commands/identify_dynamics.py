@@ -5,8 +5,7 @@ from __future__ import annotations
 import click
 
 from .. import analyses
-from ..dynamics.friction import UNITS
-from ..dynamics.identification import OPTIONS, SCHEMA
+from ..dynamics.options import OPTIONS, SCHEMA
 from ..errors import BadInput, MissingSignal, UsageError
 from ._base import Command
 from ._common import emit_json, info, log_options, optional_robot, robot_option, warn
@@ -43,7 +42,7 @@ def command(log_path, robot_spec, log_reader, as_json, **options):
         raise BadInput(f"{robot_spec}: robot {robot.name} has no kinematic chain; identify-dynamics needs a robot "
                        "file made by mrrtool robot from-urdf (joint origins, axes and link inertias)")
     try:
-        log = log_reader(log_path, robot)
+        log = log_reader(log_path, robot, digest=as_json)  # --json names the log by its sha256
     except NoSignal as err:
         raise BadInput(f"{err}; identify-dynamics needs q and a measured torque: map columns with "
                        "--topic q=NAME --topic tau_s=NAME") from None
@@ -64,6 +63,8 @@ def command(log_path, robot_spec, log_reader, as_json, **options):
 
 
 def _table(fit) -> str:
+    from ..dynamics.friction import UNITS
+
     lines = [f"dynamics fit (robot {fit.robot}, chain {fit.chain['base']} -> {fit.chain['tip']}, friction "
              f"{fit.friction_model}, inertia {fit.inertia}, torque {fit.torque_signal}, {fit.samples['fit']} samples, "
              f"condition number {fit.condition_number:.3g})"]

@@ -6,9 +6,7 @@ import click
 
 from .. import analyses
 from ..errors import BadInput, MissingSignal, NotConverged, UsageError
-from ..friction.fit import base_name
-from ..friction.identification import OPTIONS, SCHEMA, UNITS
-from ..robot import robot_for_log, robot_to_toml
+from ..friction.options import OPTIONS, SCHEMA
 from ._base import Command
 from ._common import (
     check_plot_path,
@@ -52,12 +50,13 @@ def command(log_path, robot_spec, log_reader, as_json, strict, robot_out, plot_o
       mrrtool identify-friction motor.csv --topic dq=velocity --topic tau_cmd=torque --fit-inertia
     """
     from ..io.errors import NoSignal  # the readers: not at --help
+    from ..robot import robot_for_log, robot_to_toml  # numpy: not at --help
 
     if robot_out == "-" and as_json:
         raise UsageError("--write-robot - and --json both want stdout; write the robot to a file")
     robot = optional_robot(robot_spec)
     try:
-        log = log_reader(log_path, robot)
+        log = log_reader(log_path, robot, digest=as_json)  # --json names the log by its sha256
     except NoSignal as err:
         raise BadInput(f"{err}; identify-friction needs tau_cmd and dq or q (tau_s for the load term): "
                        "map columns with --topic tau_cmd=NAME --topic dq=NAME [--topic tau_s=NAME]") from None
@@ -103,6 +102,9 @@ def _with_compensation(robot, fit):
 
 
 def _table(fit) -> str:
+    from ..friction.fit import base_name
+    from ..friction.identification import UNITS
+
     lines = [f"friction fit ({fit.method}, model {fit.model}, robot {fit.robot})"]
     for j in fit.joints:
         lines.append("")

@@ -9,9 +9,8 @@ import sys
 import click
 
 from .. import analyses
-from ..door.estimation import door_estimate_from_dict
 from ..errors import BadInput, UsageError
-from ..planning import OPTIONS
+from ..planning.settings import OPTIONS
 from ._base import Command
 from ._common import check_plot_path, emit_json, info, robot_option, warn, write_plot
 from ._options import library_options
@@ -32,6 +31,8 @@ def _read_door(path: str):
         doc = json.loads(text)
     except json.JSONDecodeError as err:
         raise BadInput(f"{src}: not JSON ({err.msg} at line {err.lineno}); expected `estimate-door --json` output") from None
+    from ..door.estimation import door_estimate_from_dict  # numpy: not at --help
+
     return door_estimate_from_dict(doc, source=src), doc
 
 

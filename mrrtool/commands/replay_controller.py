@@ -7,8 +7,7 @@ import functools
 import click
 
 from .. import analyses
-from ..replay import PASSIVE_OPTIONS, REPLAY_OPTIONS
-from ..robot import robot_for_log
+from ..replay_options import PASSIVE_OPTIONS, REPLAY_OPTIONS
 from ._base import DefaultGroup
 from ._common import (
     check_plot_path,
@@ -64,8 +63,10 @@ def _log_command_options(table, plot_help: str):
 @_log_command_options(REPLAY_OPTIONS, "Tracking, error, torque-sensor and command panels.")
 def run(log_path, robot_spec, log_reader, as_json, plot_out, **options):
     """Replay the controller over LOG (open loop, or closed loop with --resimulate)."""
+    from ..robot import robot_for_log  # numpy: not at --help
+
     given = optional_robot(robot_spec)
-    log = log_reader(log_path, given)
+    log = log_reader(log_path, given, digest=as_json)  # --json names the log by its sha256
     robot = robot_for_log(log, given)
     if given is None:
         info(f"no --robot given; using {robot.name}")
@@ -107,7 +108,7 @@ def _table(result) -> str:
 def passive(log_path, robot_spec, log_reader, as_json, plot_out, **options):
     """Table 3.1: external torque needed to turn a passive joint, with/without compensation."""
     robot = optional_robot(robot_spec)
-    log = log_reader(log_path, robot)
+    log = log_reader(log_path, robot, digest=as_json)
     result = analyses.get("replay-controller passive").run(log, robot, inputs=(log_path,), **options)
     for note in result.notes:
         warn(note) if "did not turn" in note else info(note)

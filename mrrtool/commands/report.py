@@ -8,11 +8,9 @@ from pathlib import Path
 
 import click
 
-from ..demo import AnalysisJob, build_report
-from ..door_source import OPTIONS as DOOR_OPTIONS
+from ..door.options import OPTIONS as DOOR_OPTIONS
 from ..errors import BadInput
-from ..friction.identification import OPTIONS as FRICTION_OPTIONS
-from ..report import check_out_dir, failed_section, make_report, plain, render_markdown, section_from_result, write_report
+from ..friction.options import OPTIONS as FRICTION_OPTIONS
 from ._base import Command
 from ._common import emit_json, info, log_options, warn
 from ._options import library_options
@@ -72,6 +70,9 @@ def command(friction_logs, replay_logs, active_logs, passive_logs, door_logs, do
       mrrtool detect-faults run.bag --json > det.json; mrrtool report --result det.json -o out/
       mrrtool batch detect-faults nightly/*.mcap > n.jsonl; mrrtool report --result n.jsonl -o out/
     """
+    from ..demo import AnalysisJob, build_report  # the report and the analyses (numpy): not at --help
+    from ..report import check_out_dir, make_report, write_report
+
     check_out_dir(out_dir)
     given = {"friction": friction_logs, "replay": replay_logs, "active": active_logs, "passive": passive_logs,
              "door": door_logs, "door-task": door_task_logs, "faults": faults_logs}
@@ -100,6 +101,8 @@ def command(friction_logs, replay_logs, active_logs, passive_logs, door_logs, do
 
 def emit_report(report, as_json: bool, as_markdown: bool, footer: str = "") -> None:
     """The report on stdout: its data (--json), its Markdown (--markdown) or the summary."""
+    from ..report import render_markdown
+
     if as_json:
         emit_json(report.to_dict())
     elif as_markdown:
@@ -112,6 +115,8 @@ def emit_report(report, as_json: bool, as_markdown: bool, footer: str = "") -> N
 
 def _result_sections(path: str, n: int) -> list:
     """Sections from a saved ``--json`` result, or from ``mrrtool batch`` JSON lines (one each)."""
+    from ..report import failed_section, section_from_result
+
     try:
         text = Path(path).read_text()
     except OSError as err:
@@ -165,6 +170,8 @@ def _json_lines(path: str, text: str, whole: json.JSONDecodeError) -> list:
 
 def summary_text(report, figures: int = 1) -> str:
     """The summary table as plain text: one line per analysis and its first key figure(s)."""
+    from ..report import plain
+
     width = min(60, max((len(s.title) for s in report.sections), default=10))
     lines = [f"{plain(report.title)} — overall {report.status}"]
     for s in report.sections:

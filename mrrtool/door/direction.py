@@ -25,8 +25,7 @@ import numpy as np
 
 from ..errors import BadInput
 from ..log import JointLog
-
-DIRECTIONS = {"pull": 1.0, "push": -1.0}
+from .options import DIRECTIONS
 
 
 @dataclass(frozen=True)

@@ -28,12 +28,11 @@ from ..log import JointLog
 from ..results import envelope
 from ..robot import RobotModel
 from .arc_check import ArcCheck, check_arc
-from .direction import DIRECTIONS, OpeningDirection
+from .direction import OpeningDirection
+from .options import DIRECTIONS, FIT_CHOICES, METHODS
 from .pose_fit import GraspCheck, check_rigid_grasp, fit_arc_with_yaw
 
 SCHEMA = "mrrtool.door/1"
-METHODS = ("geometric", "taubin", "hyper", "kasa")
-FIT_CHOICES = ("auto", "pose", "position")
 TILT_TOLERANCE_DEG = 2.0  # projecting a circle tilted this much onto the horizontal shrinks it by 0.06 %
 
 

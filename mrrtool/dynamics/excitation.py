@@ -30,11 +30,10 @@ import numpy as np
 from ..chain import ChainJoint, KinematicChain
 from ..errors import BadInput
 from ..log import JointLog
-from ..options import Option
 from ..robot import RobotModel
-from ..sim.scenarios import shared_options
 from ..validate import check_seed
 from .friction import asymmetric_torque
+from .options import EXCITATION_OPTIONS as EXCITATION_OPTIONS  # declared apart: no numpy at --help
 from .rigid_body import RigidBody
 
 RANGE_FRACTION = 0.6  # of the half range about its middle
@@ -42,21 +41,6 @@ VELOCITY_FRACTION = 0.8  # of the URDF's velocity limit
 VELOCITY_DEFAULT = 2.0  # rad/s or m/s where the URDF gives none
 ACCELERATION_MAX = {"revolute": 10.0, "continuous": 10.0, "prismatic": 2.0}  # rad/s², m/s²
 EFFORT_DEFAULT = 50.0  # N·m, for the friction truth where the URDF gives no effort limit
-
-EXCITATION_OPTIONS = (
-    Option("robot", None, kind="robot", metavar="FILE",
-           help="Robot file with a kinematic chain (made from the arm's URDF); its joints' inertials drive the torque."),
-    Option("noise", "realistic", kind="choice", choices=("none", "realistic"),
-           help="Sensor noise: none, or realistic (Gaussian noise of the torque noise's standard deviation on "
-                "the measured torque)."),
-    *(o for o in shared_options("", 30.0) if o.name in ("seed", "duration")),
-    Option("rate", 500.0, min=1, max=1e5, unit="Hz", help="Sample rate, Hz."),
-    Option("torque_noise", 0.03, min=0, max=1e3, unit="N·m",
-           help="Standard deviation of the measured torque's noise, N·m (with noise realistic)."),
-    Option("harmonics", 5, kind="int", min=1, max=50, help="Harmonics of the Fourier series."),
-    Option("base_frequency", 0.1, min=1e-3, max=100, unit="Hz", help="The series' base frequency f_f, Hz."),
-)
-
 
 def friction_truth(joint: ChainJoint) -> dict[str, float]:
     """The simulated friction of a joint, link side, scaled by its effort limit τ_max (N·m).

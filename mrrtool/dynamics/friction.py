@@ -24,8 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-MODELS = ("asymmetric", "thesis", "sigmoid")
-#: each model's parameters per joint, in column order
+#: each model's parameters per joint, in column order (the models: ``options.FRICTION_MODELS``)
 PARAMETERS = {
     "asymmetric": ("Fc_pos", "Fc_neg", "B_pos", "B_neg"),
     "thesis": ("B", "Fc", "Fs", "offset"),

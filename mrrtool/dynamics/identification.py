@@ -45,48 +45,21 @@ import numpy as np
 
 from ..errors import BadInput, InvalidParameter, MissingSignal, NotConverged
 from ..log import JointLog
-from ..options import Option
 from ..results import envelope, table
 from ..robot import RobotModel
 from . import friction as fr
 from .base_parameters import BaseParameters, base_parameters
 from .consistency import Consistency, consistent_body
 from .derivatives import filtered_derivatives
+from .options import OPTIONS as OPTIONS  # declared apart from the fit: no numpy at --help
+from .options import SCHEMA
 from .rigid_body import RigidBody, pinocchio
 
-SCHEMA = "mrrtool.dynamics/1"
-INERTIA = ("identify", "urdf")
-TORQUES = ("auto", "tau_s", "tau_cmd")
 COND_MAX = 1e6  # condition number of the column-scaled weighted design above which the fit refuses
 MIN_DIRECTION_SAMPLES = 50  # samples a joint needs moving each way (faster than v_min)
 WIDE_INTERVAL = 0.5  # warn when a friction parameter's 95 % half-width exceeds this fraction of it
 Z95 = 1.959963984540054
 WHAT = "identify-dynamics"
-
-#: the options of ``identify_dynamics`` (``mrrtool identify-dynamics``, the Python API, ``batch``)
-OPTIONS = (
-    Option("friction", "asymmetric", kind="choice", choices=fr.MODELS,
-           help="asymmetric: Fc, B per direction of motion; thesis: Eq. (2.22) without its load terms (B, Fc, Fs, "
-                "Ftau, offset); sigmoid: Fc tanh(dq/v_s) + B dq + offset."),
-    Option("inertia", "identify", kind="choice", choices=INERTIA,
-           help="identify: fit the base inertial parameters with the friction; urdf: keep the URDF's inertias "
-                "(subtract their inverse dynamics) and fit the friction only."),
-    Option("holdout", 0.3, min=0, max=0.9,
-           help="Fraction of the log, at its end, kept out of the fit to validate it (0: no validation)."),
-    Option("torque", "auto", kind="choice", choices=TORQUES,
-           help="Measured joint torque: tau_s (link-side sensor), tau_cmd x gear ratio, or auto (tau_s if the "
-                "log has it)."),
-    Option("cutoff", None, min=0, max=1e4, min_open=True, unit="Hz",
-           help="Cut-off of the zero-phase low-pass filter giving dq and ddq, Hz.",
-           default_text="10 x the band holding 99 % of the positions' power"),
-    Option("v_min", 0.02, min=0, max=100, unit="rad/s",
-           help="A joint's samples slower than this are left out of the fit (rad/s or m/s)."),
-    Option("sigmoid_velocity", 0.05, min=0, max=100, min_open=True, unit="rad/s",
-           help="v_s of the sigmoid model's tanh(dq/v_s)."),
-    Option("max_samples", 20000, kind="int", min=100, max=10**7,
-           help="Fit on every k-th sample so that at most this many are used."),
-)
-
 
 # --------------------------------------------------------------------------------------
 # results

@@ -37,15 +37,14 @@ from typing import Any, cast
 import numpy as np
 
 from ..errors import InvalidParameter
-from ..faults.settings import ESTIMATORS, EstimatorSettings, ThresholdSpec, parse_threshold
+from ..faults.settings import EstimatorSettings, ThresholdSpec, parse_threshold
 from ..log import JointLog
-from ..options import Option, check_options, field_options
+from ..options import check_options
 from ..results import envelope
 from ..robot import Friction, RobotModel, load_robot
-from ..validate import SEED_MAX
+from .detector_study_options import DEFAULT_METHODS, OPTIONS
 
 SCHEMA = "mrrtool.detector-evaluation/1"
-DEFAULT_METHODS = ("bound", "adaptive", "sliding", "cusum", "glr")
 FAULTS = (None, "free-swinging", "ramp", "saturated")
 
 
@@ -365,23 +364,6 @@ def evaluate_detector(n_runs: int, *, seed: int = 1, methods: Sequence[str | Thr
                       settings={"runs": n_runs, "seed": seed, "drift": drift, "duration": duration,
                                 "estimators": [e.to_dict() for e in estimators],
                                 "adaptive_calibration": "per run, on a separate 30 s fault-free run of the same robot"})
-
-
-#: the options of ``mrrtool evaluate-detector`` (``run_detector_study``; the robot is the caller's)
-OPTIONS = (
-    Option("runs", 200, kind="int", min=1, max=100_000, help="Number of randomised simulations."),
-    Option("seed", 1, kind="int", min=0, max=SEED_MAX, help="Seed of run 0 (run i uses seed + i)."),
-    Option("methods", (), kind="text", multiple=True, parse=parse_threshold, flag="method", metavar="METHOD",
-           help="Residual evaluation to compare (repeatable): bound, adaptive, sliding, cusum, glr, fixed:VALUE.",
-           default_text=", ".join(DEFAULT_METHODS)),
-    Option("estimators", (), kind="choice", choices=ESTIMATORS, multiple=True, flag="estimator",
-           help="Estimator to compare (repeatable), on the same runs with every method: distributed (the "
-                "thesis's Eq. 5.21), momentum (generalized-momentum observer), centralized, nominal. Results of "
-                "another than distributed read ESTIMATOR/METHOD.", default_text="distributed"),
-    *field_options(EstimatorSettings, ("observer_gain", "adaptation")),
-    Option("drift", 0.3, min=0, max=1, max_open=True, help="Parameter drift: plant θ × U(1 ± DRIFT)."),
-    Option("jobs", 1, kind="int", min=1, help="Worker processes."),
-)
 
 
 def run_detector_study(robot: RobotModel | None = None, *, progress: Callable[[int, int], None] | None = None,

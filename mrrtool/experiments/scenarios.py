@@ -1,20 +1,23 @@
 """The simulated scenarios by name: what ``mrrtool simulate SCENARIO`` and ``mrrtool.simulate`` run.
 
-Each scenario's keyword options are its library table (``mrrtool.sim.scenarios.*_OPTIONS``,
-``mrrtool.experiments.door_task.OPTIONS``); :func:`simulate_scenario` checks keywords against it,
-resolves the robot and returns the log the command writes.
+Each scenario's keyword options are its library table (``mrrtool.sim.options.*_OPTIONS``,
+``mrrtool.dynamics.options.EXCITATION_OPTIONS``, ``mrrtool.experiments.door_task_options.OPTIONS``:
+modules without numpy, so the tables, and ``--help``, load no simulator); :func:`simulate_scenario`
+checks keywords against it, resolves the robot and returns the log the command writes.
 """
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InvalidParameter
-from ..log import JointLog
 from ..options import Option, check_options
-from ..robot import RobotModel, load_robot
+
+if TYPE_CHECKING:
+    from ..log import JointLog
+    from ..robot import RobotModel
 
 Progress = Callable[[int, int], None]
 
@@ -36,12 +39,12 @@ def _door_task(*, robot: RobotModel, progress: Progress | None, **values: Any) -
 #: scipy.interpolate, which the bench scenarios do not need); a runner takes the checked values
 #: with ``robot`` a RobotModel and ``progress`` (a callback or None) and returns the log
 SCENARIOS: dict[str, tuple[str, str]] = {
-    "active-experiment": ("mrrtool.sim.scenarios:ACTIVE_EXPERIMENT_OPTIONS", "mrrtool.sim.scenarios:active_experiment"),
-    "door-task": ("mrrtool.experiments.door_task:OPTIONS", f"{__name__}:_door_task"),
-    "excitation": ("mrrtool.dynamics.excitation:EXCITATION_OPTIONS", "mrrtool.dynamics.excitation:excitation"),
-    "fault-experiment": ("mrrtool.sim.scenarios:FAULT_EXPERIMENT_OPTIONS", f"{__name__}:_fault_experiment"),
-    "friction-sweep": ("mrrtool.sim.scenarios:FRICTION_SWEEP_OPTIONS", "mrrtool.sim.scenarios:friction_sweep"),
-    "passive-test": ("mrrtool.sim.scenarios:PASSIVE_TEST_OPTIONS", "mrrtool.sim.scenarios:passive_test"),
+    "active-experiment": ("mrrtool.sim.options:ACTIVE_EXPERIMENT_OPTIONS", "mrrtool.sim.scenarios:active_experiment"),
+    "door-task": ("mrrtool.experiments.door_task_options:OPTIONS", f"{__name__}:_door_task"),
+    "excitation": ("mrrtool.dynamics.options:EXCITATION_OPTIONS", "mrrtool.dynamics.excitation:excitation"),
+    "fault-experiment": ("mrrtool.sim.options:FAULT_EXPERIMENT_OPTIONS", f"{__name__}:_fault_experiment"),
+    "friction-sweep": ("mrrtool.sim.options:FRICTION_SWEEP_OPTIONS", "mrrtool.sim.scenarios:friction_sweep"),
+    "passive-test": ("mrrtool.sim.options:PASSIVE_TEST_OPTIONS", "mrrtool.sim.scenarios:passive_test"),
 }
 
 
@@ -74,6 +77,8 @@ def scenario_robot(robot: str | RobotModel) -> RobotModel:
     BadInput
         A robot file that cannot be read or is not valid.
     """
+    from ..robot import RobotModel, load_robot  # numpy: not at --help
+
     if isinstance(robot, RobotModel):
         return robot
     try:
@@ -117,6 +122,8 @@ def simulate_scenario(scenario: str, *, progress: Progress | None = None, **opti
     >>> log.truth["fault_type"], log.joint_names
     ('ramp', ('j1', 'j2'))
     """
+    from ..robot import RobotModel
+
     table, run = scenario_options(scenario), _load(SCENARIOS[scenario][1])
     given = dict(options)
     model = given.pop("robot") if isinstance(given.get("robot"), RobotModel) else None

@@ -82,7 +82,6 @@ import numpy as np
 from ..display import Displayed
 from ..errors import BadInput, InvalidParameter, MissingSignal, ModelMismatch, NotConverged
 from ..log import JointLog
-from ..options import Option
 from ..results import envelope, table
 from ..robot import FRICTION_KEYS, Friction, Joint, RobotModel, named_joint
 from ..validate import BETA_MIN, GAIN_MAX, check_finite
@@ -104,39 +103,14 @@ from .fit import (
     information_criterion,
     solve,
 )
+from .options import METHODS, MODELS, SCHEMA
+from .options import OPTIONS as OPTIONS  # declared apart from the fits: no numpy at --help
 
-SCHEMA = "mrrtool.friction/2"
 PARAMS = FRICTION_KEYS  # ("B", "Fc", "Fs", "Ftau", "g1", "g2")
 # the asymmetric model: B, Fc, Fs, Ftau per direction, g1, g2 shared
 ASYMMETRIC_PARAMS = (*(k + sfx for k in DIRECTIONAL for sfx, _ in DIRECTIONS), "g1", "g2")
-METHODS = ("lsq", "filtered")
-MODELS = ("thesis", "asymmetric", "auto")
 UNITS = {"B": "N m s/rad", "Fc": "N m", "Fs": "N m", "Ftau": "s^2/rad^2", "g1": "1/(N m)", "g2": "1/(N m)^2"}
 UNITS_M = "kg m^2 (I_m gamma, motor-side torque per link acceleration)"
-#: the options of ``identify_friction`` (``mrrtool identify-friction``, the Python API, ``batch``)
-OPTIONS = (
-    Option("method", "lsq", kind="choice", choices=METHODS,
-           help="lsq: least squares on Eq. (3.1) with q'' from a Savitzky-Golay differentiator; "
-                "filtered: the acceleration-free form through f(t) = alpha e^(-beta t) of Eq. (5.6)-(5.13)."),
-    Option("model", "thesis", kind="choice", choices=MODELS,
-           help="thesis: Eq. (2.22), symmetric; asymmetric: B, Fc, Fs, Ftau per direction of motion "
-                "(g1, g2 shared); auto: fit both, keep the one the data support (BIC; both printed)."),
-    Option("joints", (), kind="text", multiple=True, flag="joint", metavar="J",
-           help="Joint name or 1-based number (repeatable) [default: all]."),
-    Option("beta", 10.0, min=BETA_MIN, max=GAIN_MAX, unit="1/s",
-           help="Filter pole beta, 1/s (filtered method); alpha = beta."),
-    Option("fix", (), kind="choice", choices=PARAMS, multiple=True,
-           help="Hold a parameter at the robot file's nominal value (repeatable)."),
-    Option("fm_fraction", 0.9, min=0, max=1, min_open=True,
-           help="Passive compensation F_m as a fraction of the lowest sliding friction per direction."),
-    Option("fit_inertia", False, kind="flag",
-           help="Also fit the reflected inertia M (for drives the robot file does not describe)."),
-    Option("force", False, kind="flag",
-           help="Answer even when the joint model explains less than half of a joint's torque variance (gravity, "
-                "load or inertia the model does not hold); the result is marked forced."),
-)
-
-
 # --------------------------------------------------------------------------------------
 # results
 

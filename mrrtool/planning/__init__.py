@@ -8,7 +8,9 @@ Modules, in the order the planner uses them: ``geometry`` (the planar opening-ph
 the grasp triangle hinge-J4-J1), ``constraints`` (reach, joint limits, footprint clearance),
 ``candidates`` (nonholonomic opening motions and their choice), ``margin`` (the safe margin,
 Fig. 4.5), ``trajectory`` (Hermite pieces, time law, samples), ``check`` (validation and
-Monte-Carlo), ``planner`` (``plan_path`` and its result ``BasePath``).
+Monte-Carlo), ``planner`` (``plan_path`` and its result ``BasePath``); ``settings`` holds
+``PlannerSettings`` and the options, without numpy. The names below are imported on first use
+(PEP 562): importing ``settings`` (``--help``) does not load the planner.
 
 Where the thesis is silent (choices made here; docs/design.md, Departures from the thesis):
 
@@ -28,7 +30,19 @@ Where the thesis is silent (choices made here; docs/design.md, Departures from t
   limit (default 0.3 m/s^2, ours), at rest at the start, the end and every cusp.
 """
 
-from .geometry import DoorGeometry, door_state
-from .planner import OPTIONS, BasePath, PlannerSettings, plan_from_options, plan_path
+from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+from ..lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .geometry import DoorGeometry, door_state
+    from .planner import BasePath, plan_from_options, plan_path
+    from .settings import OPTIONS, PlannerSettings
+
+_EXPORTS = {"OPTIONS": ".settings", "PlannerSettings": ".settings", "BasePath": ".planner",
+            "plan_from_options": ".planner", "plan_path": ".planner", "DoorGeometry": ".geometry",
+            "door_state": ".geometry"}
 __all__ = ["OPTIONS", "BasePath", "DoorGeometry", "PlannerSettings", "door_state", "plan_from_options", "plan_path"]
+__getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -36,10 +36,10 @@ from ..control import Gains, PassiveParams, controller_arrays, new_state
 from ..errors import InvalidParameter
 from ..robot import RobotModel
 from . import layout
+from .options import RAMP_ORIGINS
 
 FAULT_CODES = {None: layout.F_NONE, "none": layout.F_NONE, "free-swinging": layout.F_FREE, "ramp": layout.F_RAMP,
                "saturated": layout.F_SAT}
-RAMP_ORIGINS = ("fault", "start")  # the ramp's t from T_f (our reading) or from t = 0 (Eq. 5.4 as printed)
 #: control samples between two ``progress`` calls (5 s at 1 kHz)
 PROGRESS_SAMPLES = 5000
 SIGNALS = ("q", "dq", "tau_s", "tau_cmd", "u", "tau_act", "tau_ext", "q_link", "dq_link",

@@ -18,10 +18,11 @@ the logged ``q`` is the motor encoder reflected through γ), and meta ``scenario
 ``noise``, ``seed``, ``friction_model``, ``controller`` (gains, passive dead bands and the
 nominal friction the controller used, so ``replay-controller`` can reproduce τ_cmd).
 
-Each scenario declares its keyword options once, next to it (``*_OPTIONS``: ``shared_options``
-and its own; ``mrrtool.options``): ``mrrtool simulate SCENARIO`` makes its click options from
-them and ``mrrtool.experiments.scenarios.simulate_scenario`` checks keywords against them. Each
-takes ``progress(done, total)`` (control samples, ``plant.simulate``) for a long run's display.
+Each scenario declares its keyword options once, in ``mrrtool.sim.options`` (``*_OPTIONS``:
+``shared_options`` and its own; no numpy, so ``--help`` does not load the plant):
+``mrrtool simulate SCENARIO`` makes its click options from them and
+``mrrtool.experiments.scenarios.simulate_scenario`` checks keywords against them. Each takes
+``progress(done, total)`` (control samples, ``plant.simulate``) for a long run's display.
 """
 
 from __future__ import annotations
@@ -33,37 +34,16 @@ import numpy as np
 from ..control import Gains, PassiveParams
 from ..errors import InvalidParameter, UsageError
 from ..log import MODE_ACTIVE, MODE_PASSIVE, JointLog
-from ..options import Option
 from ..robot import FRICTION_KEYS, RobotModel, load_robot
-from ..validate import DAY_S, SEED_MAX, check_finite, check_seed
-from .plant import RAMP_ORIGINS, Fault, PlantOptions, SimRun, check_ramp_origin, simulate
+from ..validate import DAY_S, check_finite, check_seed
+from .options import ACTIVE_T_EX, AMP_DEG, FAULT_KINDS, N_CYCLES, PASSIVE_HAND_SPEED, T_EX
+from .plant import Fault, PlantOptions, SimRun, check_ramp_origin, simulate
 
 RATE_HZ = 1000.0
 
-# thesis sec. 5.4
-AMP_DEG = 10.0
-T_EX = 30.0
-N_CYCLES = 12
+# thesis sec. 5.4 (AMP_DEG, T_EX, N_CYCLES: ``options``)
 PULSES = ((8.0, 1.0, 3.0), (14.0, 1.0, -3.0))  # (start s, length s, torque N·m) on link 1
 PULSE_EDGE = 0.1  # s, raised-cosine edges centred on the nominal pulse edges
-FAULT_KINDS = ("free-swinging", "ramp", "saturated")
-
-
-def shared_options(robot: str, duration: float | None) -> tuple[Option, ...]:
-    """The options every scenario has, with its default ``robot`` and ``duration`` (s; None:
-    the scenario's natural length)."""
-    return (
-        Option("robot", robot, kind="robot", metavar="NAME|FILE", help="Built-in robot or robot TOML."),
-        Option("noise", "realistic", kind="choice", choices=("none", "realistic"),
-               help="Sensor noise: none, or realistic (encoder quantisation, torque-sensor noise and bias "
-                    "from the robot's [sensors])."),
-        Option("seed", 0, kind="int", min=0, max=SEED_MAX, help="Seed of the random generator."),
-        Option("duration", duration, min=0, max=DAY_S, min_open=True, unit="s", help="Simulated time, s."),
-    )
-
-
-FRICTION_OPTION = Option("friction", "static", kind="choice", choices=("static", "lugre"),
-                         help="Plant friction: static Eq. (2.22) or LuGre Eq. (2.16).")
 
 
 def _robot(robot, default: str) -> RobotModel:
@@ -141,31 +121,6 @@ def _to_log(run: SimRun, robot: RobotModel, truth: dict, meta: dict) -> JointLog
         t=run.t, joint_names=names, q=run.q, dq=run.dq, tau_cmd=run.tau_cmd, tau_s=run.tau_s,
         q_des=run.q_des, mode=run.mode, truth={**truth, **series}, meta=meta,
     )
-
-
-FAULT_EXPERIMENT_OPTIONS = (
-    *shared_options("mrr-2link", T_EX),
-    Option("fault", "none", kind="choice", choices=("none", *FAULT_KINDS),
-           help="Actuator fault injected at the fault time (Eq. 5.1, 5.4)."),
-    Option("fault_joint", "j1", kind="text", metavar="J", help="Faulty joint (name or 1-based number)."),
-    Option("fault_time", 29.0, min=0, max=DAY_S, unit="s", help="Fault time T_f, s."),
-    Option("ramp_rate", 1.0, min=-1e3, max=1e3, unit="N·m/s",
-           help="Ramp fault: tau_act = tau_cmd - rate*(t - T_f), N·m/s (docs/design.md, Interpretations of the "
-                "thesis)."),
-    Option("ramp_origin", "fault", kind="choice", choices=RAMP_ORIGINS,
-           help="Ramp fault: 'fault' counts t from T_f; 'start' reads Eq. (5.4) literally, "
-                "tau_act = tau_cmd - rate*t from the start of the run (a rate*T_f step at T_f)."),
-    Option("torque_max", None, min=0, max=1e4, unit="N·m", help="Saturated fault level, N·m motor side.",
-           default_text="the joint's torque_limit"),
-    FRICTION_OPTION,
-    Option("no_pulses", False, kind="flag", help="Leave out the hand torque pulses on link 1."),
-    Option("amp_deg", None, kind="floats", min=0, max=180, unit="deg", metavar="AMP[,AMP...]",
-           help="Reference amplitude Amp, deg: one value for every joint, or one per joint.",
-           default_text=f"{AMP_DEG:g}, the thesis's"),
-    Option("cycles", None, kind="floats", min=0, max=1e4, metavar="N[,N...]",
-           help="Reference constant n (n/2 periods in t_ex = 30 s): one value for every joint, or one per joint.",
-           default_text=f"{N_CYCLES}, the thesis's"),
-)
 
 
 def _per_joint(robot: RobotModel, name: str, values, default: float, lo: float, hi: float) -> np.ndarray:
@@ -289,10 +244,6 @@ def fault_experiment(
 
 #: (amplitude deg, cycles n) per joint of the active-mode references, over ``ACTIVE_T_EX`` s
 ACTIVE_REFERENCES = ((30.0, 4), (20.0, 6), (15.0, 8))
-ACTIVE_T_EX = 20.0
-
-
-ACTIVE_EXPERIMENT_OPTIONS = (*shared_options("mrr-3dof", ACTIVE_T_EX), FRICTION_OPTION)
 
 
 def active_experiment(
@@ -388,18 +339,6 @@ def _velocity_segment(tt, v, accel, hold):
     up = np.clip(tt / accel, 0, 1)
     down = np.clip((tt - accel - hold) / accel, 0, 1)
     return v * ((0.5 - 0.5 * np.cos(np.pi * up)) - (0.5 - 0.5 * np.cos(np.pi * down)))
-
-
-FRICTION_SWEEP_OPTIONS = (
-    *shared_options("mrr-2link", None),
-    Option("joints", (), kind="text", multiple=True, flag="joint", metavar="J", help="Joint to sweep (repeatable).",
-           default_text="all"),
-    Option("speeds", None, kind="floats", min=0, max=1e3, min_open=True, unit="rad/s", metavar="V1,V2,...",
-           help="Speeds, rad/s.", default_text="12 from 0.1/sqrt(Ftau) to the torque-limited maximum"),
-    Option("loads", None, kind="floats", min=-1e4, max=1e4, unit="N·m", metavar="L1,L2,...",
-           help="External link torques, N·m.", default_text="0, 0.2, 0.4, 0.53 x gear_ratio x torque_limit"),
-    FRICTION_OPTION,
-)
 
 
 def friction_sweep(
@@ -512,7 +451,6 @@ def friction_sweep(
 # --------------------------------------------------------------------------------------
 # passive test (Table 3.1)
 
-PASSIVE_HAND_SPEED = 0.04  # rad/s: the hand's target moves at this speed (torque rate K_h·v_h)
 PASSIVE_REST = 1.0  # s between pushes
 PASSIVE_FOLLOW = 1.5  # s of pushing after the predicted breakaway
 
@@ -533,15 +471,6 @@ def breakaway_torque(joint, compensation: float = 0.0) -> float | None:
         return None
     x = (-b - np.sqrt(disc)) / (2 * a)
     return float(gam * x) if x >= 0 else None
-
-
-PASSIVE_TEST_OPTIONS = (
-    *shared_options("mobile-mrr", None),
-    Option("joint", "j1", kind="text", metavar="J", help="The passive joint."),
-    FRICTION_OPTION,
-    Option("hand_speed", PASSIVE_HAND_SPEED, min=0, max=10, min_open=True, unit="rad/s",
-           help="Speed of the pushing hand's target, rad/s (torque rises at 200 N·m/rad x this)."),
-)
 
 
 def passive_test(

@@ -14,19 +14,21 @@ import functools
 import importlib
 import pkgutil
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import click
 
 from ...experiments.scenarios import scenario_options, simulate_scenario
-from ...io import write_format, write_log
-from ...log import JointLog
 from ...progress import progress_bar
-from ...sim.scenarios import shared_options
+from ...sim.options import shared_options
 from .._base import Command
 from .._common import info, warn
 from .._options import library_options
 from .._quiet import quiet
 from .._types import COMPRESSION, OutputFile
+
+if TYPE_CHECKING:
+    from ...log import JointLog
 
 _SHARED = {o.name for o in shared_options("", None)}
 _COMPRESSION = "mrrtool.simulate.compression"  # where the command's --compression waits for write_simulated
@@ -72,6 +74,7 @@ def scenario_command(scenario: str, *extra: Callable, flags: dict[str, str] | No
         @functools.wraps(func)
         def run(*args, compression=None, **kwargs):  # --compression is write_simulated's
             if compression is not None:  # refused before simulating when the format has no such chunks
+                from ...io import write_format
                 from ...io.writers import check_compression
 
                 check_compression(write_format(kwargs["out"], kwargs["fmt"]), compression)
@@ -99,6 +102,8 @@ def simulated(scenario: str, **options) -> JointLog:
 def write_simulated(log: JointLog, out: str, fmt: str | None = None) -> int:
     """Warn the scenario's notes, write the simulated log (with the command's --compression) and
     say what was written."""
+    from ...io import write_log  # numpy: not at --help
+
     for note in log.meta.get("notes", []):
         warn(note)
     path = write_log(log, out, fmt, compression=click.get_current_context().meta.get(_COMPRESSION))

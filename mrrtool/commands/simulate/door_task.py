@@ -5,15 +5,7 @@ from __future__ import annotations
 import click
 
 from ...errors import BadInput
-from ...experiments.door_task import (
-    PushDoorRefused,
-    comparison_table,
-    door_task_comparison,
-    door_task_settings,
-    run_door_task,
-)
 from ...experiments.scenarios import scenario_robot
-from ...output import dumps
 from .._common import check_plot_path, emit_json, info, warn, write_output, write_plot
 from .._types import OutputFile
 from . import scenario_command, simulation_progress, write_simulated
@@ -49,6 +41,15 @@ def command(out, fmt, compare, as_json, plot_path, **options):
       mrrtool simulate door-task --heading-offset-deg 2 -o door2.mcap
       mrrtool simulate door-task --compare
     """
+    from ...experiments.door_task import (  # the plant (numba, scipy): not at --help
+        PushDoorRefused,
+        comparison_table,
+        door_task_comparison,
+        door_task_settings,
+        run_door_task,
+    )
+    from ...output import dumps
+
     config, case = door_task_settings(options)
     robot = scenario_robot(options["robot"])
     if compare:
