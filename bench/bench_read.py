@@ -2,22 +2,25 @@
 
 A 1-hour, 1 kHz, 6-joint recording (3.6 M sensor_msgs/JointState with position, velocity and
 effort) is generated into /tmp (reused on later runs), written as ROS2 MCAP, ``.db3``, ROS1 bag and
-canonical CSV (all with ``mrrtool.write_log``) and as a rosbag2 folder (metadata.yaml and the
-MCAP's messages, as ``ros2 bag record`` leaves it, with rosbags' writer), and each is read back with ``mrrtool.read_log`` in a
-fresh subprocess. Printed per
+canonical CSV (all with ``mrrtool.write_log``) and as two rosbag2 folders (metadata.yaml and the
+MCAP's messages in one ``.mcap``, as ``ros2 bag record`` leaves it; the same with the ``.db3``'s
+messages in one ``.db3``, as Humble's default storage leaves it; both with rosbags' writer), and
+each is read back with ``mrrtool.read_log`` in a fresh subprocess (``--only``: some formats). Printed per
 format (medians of interleaved rounds): wall time, messages (rows) per second, peak RSS of the
 reading process above its RSS after the imports and a small read of the same format, the size of
-the resulting JointLog arrays and the ratio of the two, and the time of the read followed by
-``sha256_of`` of the input (what ``--json`` adds; taken beside the read by the readers that seek,
-``digests.hash_beside``); with ``--before DIR`` (a folder holding an
+the resulting JointLog arrays and the ratio of the two, and the time of a second read with
+``digest=True`` followed by ``sha256_of`` of the input (what ``--json`` adds; taken beside the
+read by the readers that seek, ``digests.hash_beside``); with ``--before DIR`` (a folder holding an
 older ``mrrtool`` package, e.g. from ``git archive``) the same figures for that code, read in the
 same rounds, and its time as a ratio to this checkout's. Also: rosbags' own per-message
 deserialisation rate on the same MCAP, for comparison, and the read times of the folder and the
-``.db3`` as ratios to the bare MCAP's, each from one round. Figures only, no assertions. The machine is shared: figures
+``.db3`` as ratios to the bare MCAP's and of each folder to its own storage file read bare, each
+from one round. Figures only, no assertions. The machine is shared: figures
 measured while other jobs run are pessimistic.
 
     .venv/bin/python bench/bench_read.py            # full size (3.6 M messages)
     .venv/bin/python bench/bench_read.py --n 600000 # 10 minutes: quicker
+    .venv/bin/python bench/bench_read.py --n 300000 --only ros2-dir,ros2-mcap-raw,ros2-db3,ros2-dir-db3
     mkdir -p /tmp/before && git archive HEAD~5 mrrtool | tar -x -C /tmp/before
     .venv/bin/python bench/bench_read.py --n 600000 --before /tmp/before
 """
@@ -54,18 +57,23 @@ def make_log(n: int):
                     meta={"bench": "read"}, t0_ns=1_700_000_000_000_000_000)
 
 
-def generate(n: int) -> dict[str, Path]:
+def generate(n: int, only: set[str] | None = None) -> dict[str, Path]:
+    """The files of an ``n``-message log, written where missing (``only``: those formats and what
+    they are made from)."""
     from mrrtool.io import write_log
 
     OUT.mkdir(parents=True, exist_ok=True)
     paths = {fmt: OUT / f"js_{n}.{ext}" for fmt, ext in (("ros2-mcap", "mcap"), ("ros2-dir", "dir"), ("ros2-db3", "db3"),
-                                                         ("ros1", "bag"), ("csv", "csv"))}
+                                                         ("ros2-dir-db3", "db3.dir"), ("ros1", "bag"), ("csv", "csv"))}
     log = None
+    made_from = {"ros2-dir": "ros2-mcap", "ros2-mcap-raw": "ros2-mcap", "ros2-dir-db3": "ros2-db3",
+                 "ros2-db3-raw": "ros2-db3"}
+    wanted = None if only is None else only | {made_from[f] for f in only if f in made_from}
     for fmt, path in paths.items():
-        if path.exists():
+        if path.exists() or (wanted is not None and fmt not in wanted):
             continue
-        if fmt == "ros2-dir":
-            continue  # made from the bare MCAP below
+        if fmt.startswith("ros2-dir"):
+            continue  # made from the bare MCAP and .db3 below
         if log is None:
             t = time.perf_counter()
             log = make_log(n)
@@ -75,21 +83,26 @@ def generate(n: int) -> dict[str, Path]:
         dt = time.perf_counter() - t
         print(f"wrote {path} ({path.stat().st_size / 1e6:.0f} MB) in {dt:.1f} s "
               f"({n / dt / 1e3:.0f} k messages/s)", file=sys.stderr)
-    if not paths["ros2-dir"].exists():
-        rosbag2_folder(paths["ros2-mcap"], paths["ros2-dir"])
-    paths["ros2-mcap-raw"] = next(paths["ros2-dir"].glob("*.mcap"))  # the folder's file, read bare
-    return paths
+    for folder, bare in (("ros2-dir", "ros2-mcap"), ("ros2-dir-db3", "ros2-db3")):
+        if (wanted is None or folder in wanted or f"{bare}-raw" in wanted) and not paths[folder].exists():
+            rosbag2_folder(paths[bare], paths[folder])
+    for raw, folder, ext in (("ros2-mcap-raw", "ros2-dir", "*.mcap"), ("ros2-db3-raw", "ros2-dir-db3", "*.db3")):
+        if paths[folder].exists():  # the folders' files, read bare
+            paths[raw] = next(paths[folder].glob(ext))
+    return {f: p for f, p in paths.items() if p.exists() and (only is None or f in only)}
 
 
-def rosbag2_folder(mcap: Path, folder: Path) -> None:
-    """What ``ros2 bag record`` leaves: a folder with metadata.yaml and one .mcap, holding the
-    messages of ``mcap`` (copied one by one with rosbags' reader and writer)."""
+def rosbag2_folder(bare: Path, folder: Path) -> None:
+    """What ``ros2 bag record`` leaves: a folder with metadata.yaml and one storage file of the
+    kind of ``bare`` (.mcap or .db3) holding its messages (copied one by one with rosbags'
+    reader and writer)."""
     from rosbags.rosbag2 import Reader, StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     t = time.perf_counter()
-    with Reader(mcap) as reader, Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+    plugin = StoragePlugin.MCAP if bare.suffix == ".mcap" else StoragePlugin.SQLITE3
+    with Reader(bare) as reader, Writer(folder, version=9, storage_plugin=plugin) as writer:
         conns = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=store) for c in reader.connections}
         for conn, ts, raw in reader.messages():
             writer.write(conns[conn.id], ts, raw)
@@ -128,10 +141,17 @@ def measure(path: str, warm: str) -> None:
     dt = time.perf_counter() - t
     arrays = log.t.nbytes + sum(getattr(log, s).nbytes for s in log.signals)
     peak = _vm_hwm()
-    sha256_of(path)  # what --json adds: the input's digest (taken during the read where the reader can)
+    figures = {"n": log.n_samples, "signals": list(log.signals), "joints": log.n_joints}
+    del log
+    t = time.perf_counter()  # again, as --json reads: the input's digest taken beside the read, then asked for
+    try:
+        read_log(path, digest=True)
+    except TypeError:  # --before code without the keyword: it hashed beside every read
+        read_log(path)
+    sha256_of(path)
     hashed = time.perf_counter() - t
-    print(json.dumps({"n": log.n_samples, "seconds": dt, "hashed_seconds": hashed, "arrays_bytes": arrays,
-                      "peak_rss": peak, "baseline_rss": baseline, "signals": list(log.signals), "joints": log.n_joints}))
+    print(json.dumps({**figures, "seconds": dt, "hashed_seconds": hashed, "arrays_bytes": arrays,
+                      "peak_rss": peak, "baseline_rss": baseline}))
 
 
 def measure_baseline(path: str, limit: int) -> None:
@@ -165,6 +185,8 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=3_600_000, help="messages (default 3.6 M = 1 h at 1 kHz)")
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; medians printed")
     ap.add_argument("--before", help="folder with an older mrrtool package, measured in the same rounds")
+    ap.add_argument("--only", help="comma-separated formats to read (default all): ros2-mcap, ros2-mcap-raw, ros2-dir, "
+                                   "ros2-db3, ros2-db3-raw, ros2-dir-db3, ros1, csv")
     ap.add_argument("--measure", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--baseline", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -172,8 +194,9 @@ def main() -> None:
         return measure(*args.measure)
     if args.baseline:
         return measure_baseline(args.baseline, 200_000)
-    paths = generate(args.n)
-    warm = generate(1000)
+    only = set(args.only.split(",")) if args.only else None
+    paths = generate(args.n, only)
+    warm = generate(1000, only)
     trees = {"now": None, **({"before": args.before} if args.before else {})}
     results: dict[tuple[str, str], list[dict]] = {(f, k): [] for f in paths for k in trees}
     for _ in range(args.rounds):  # interleaved: each round reads every file with every tree
@@ -199,18 +222,22 @@ def main() -> None:
             print(f"{fmt:14} {key:7} {sec:8.2f} {args.n / sec / 1e3:9.0f} {peak / 1e6:8.0f} "
                   f"{arrays / 1e6:10.0f} {peak / arrays:12.2f} {speedup:>11} {hashed:10.2f}")
     print("peak MB: peak RSS of the reading process minus its RSS before the read (after the imports and "
-          "a 1000-message read of the same format); +sha256 s: the read and then sha256_of the input, as --json does")
+          "a 1000-message read of the same format); +sha256 s: a second read with digest=True and then sha256_of "
+          "the input, as --json does")
     # each ratio from one round's pair of reads, then the median; ros2-mcap-raw is the folder's own
     # (uncompressed) .mcap read as a bare file, ros2-mcap the zstd-chunked one write_log makes
-    for fmt in ("ros2-dir", "ros2-db3"):
-        for bare in ("ros2-mcap-raw", "ros2-mcap"):
+    pairs = [("ros2-dir", "ros2-mcap-raw"), ("ros2-dir", "ros2-mcap"), ("ros2-db3", "ros2-mcap-raw"),
+             ("ros2-db3", "ros2-mcap"), ("ros2-dir-db3", "ros2-db3-raw"), ("ros2-dir-db3", "ros2-mcap-raw")]
+    for fmt, bare in pairs:
+        if fmt in paths and bare in paths:
             ratios = [a["seconds"] / b["seconds"] for a, b in zip(results[fmt, "now"], results[bare, "now"])]
             print(f"{fmt} / {bare} read time: median {statistics.median(ratios):.2f}x "
                   f"(rounds: {', '.join(f'{r:.2f}' for r in ratios)})")
-    b = run(["--baseline", str(paths["ros2-mcap"])])
-    print(f"baseline: rosbags AnyReader + deserialize_cdr on the MCAP: {b['n'] / b['seconds'] / 1e3:.0f} k msg/s "
-          f"(first {b['n']} messages)")
     print(f"load average after the run: {os.getloadavg()[0]:.1f} (figures are pessimistic on a shared machine)")
+    if "ros2-mcap" in paths:
+        b = run(["--baseline", str(paths["ros2-mcap"])])
+        print(f"baseline: rosbags AnyReader + deserialize_cdr on the MCAP: {b['n'] / b['seconds'] / 1e3:.0f} k msg/s "
+              f"(first {b['n']} messages)")
 
 
 if __name__ == "__main__":

@@ -146,21 +146,23 @@ class Analysis:
         return robot_for_log(log, model, default=self.robot).for_joints(log.joint_names, log.meta.get("source", "log"))
 
     def reader(self, *, topics: Mapping[str, str] | None = None, sort: bool = False,
-               profile: str | None = None, columns: Sequence[str] | None = None) -> Callable[..., JointLog]:
+               profile: str | None = None, columns: Sequence[str] | None = None,
+               digest: bool = False) -> Callable[..., JointLog]:
         """A ``read(path, robot)`` → JointLog with these read settings (``io.read_log``).
 
+        ``digest``: the caller will name the input by its sha256, so it is taken beside the read.
         A ``per_joint`` analysis leaves out a joint whose signals are incomplete, with a note.
         """
         from .io import read_log
 
         def read(path: str, robot: RobotModel | None) -> JointLog:
             return read_log(path, robot=robot, topics=dict(topics or {}), sort=sort, profile=profile,
-                            drop_incomplete_joints=self.per_joint, columns=columns)
+                            drop_incomplete_joints=self.per_joint, columns=columns, digest=digest)
 
         return read
 
     def read(self, path: str, robot: RobotModel | str | None = None, **settings: Any) -> tuple[JointLog, RobotModel]:
-        """Read ``path`` (``settings``: ``topics``, ``sort``, ``profile``, ``columns``) and pick its robot (:meth:`robot_for`)."""
+        """Read ``path`` (``settings``: those of :meth:`reader`) and pick its robot (:meth:`robot_for`)."""
         log = self.reader(**settings)(path, _model(robot))
         return log, self.robot_for(log, robot)
 

@@ -195,7 +195,7 @@ def friction_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Friction identification with a per-parameter table against the log's truth."""
     from .friction.identification import PARAMS
 
-    log, robot = analysis.read(job.logs[0], job.robot, **job.read)
+    log, robot = analysis.read(job.logs[0], job.robot, **job.read, digest=True)
     params = options(analysis, job.params)
     fit = analysis.run(log, robot, inputs=job.logs, **params)
     figs, notes = figures(analysis, [((fit,), {}, "friction vs velocity (Fig. 2.4 style)")])
@@ -231,7 +231,7 @@ def door_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     dparams = dict(job.params.get("door", {}))
     robot = analysis.robot_for(None, job.robot)
     logs: list[JointLog] = []  # the joint log when the arc comes from the arm (not from recorded poses)
-    reader = analysis.reader(**job.read)
+    reader = analysis.reader(**job.read, digest=True)  # the report names its inputs by digest
 
     def read(path: str, model: RobotModel) -> JointLog:
         logs.append(reader(path, model))
@@ -287,7 +287,7 @@ def _path_sections(job: AnalysisJob, est: Any, robot: RobotModel) -> list[Sectio
 
 def faults_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Fault detection with a per-joint table (alarm, isolation, delay, false alarms)."""
-    log, robot = analysis.read(job.logs[0], job.robot, **job.read)
+    log, robot = analysis.read(job.logs[0], job.robot, **job.read, digest=True)
     params = options(analysis, job.params)
     kwargs = {k: v for k, v in params.items() if k not in ("threshold",)}
     det = analysis.run(log, robot, inputs=job.logs, **params)
@@ -309,7 +309,7 @@ def faults_section(analysis: Analysis, job: AnalysisJob) -> Sections:
 
 def replay_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Open-loop controller replay: the recomputed command against the logged one."""
-    log, robot = analysis.read(job.logs[0], job.robot, **job.read)
+    log, robot = analysis.read(job.logs[0], job.robot, **job.read, digest=True)
     params = options(analysis, job.params)
     res = analysis.run(log, robot, inputs=job.logs, **params)
     figs, notes = figures(analysis, [((res,), {}, "tracking, error, torque sensor and command (Figs. 3.4–3.7)")])
@@ -337,7 +337,7 @@ def replay_section(analysis: Analysis, job: AnalysisJob) -> Sections:
 def passive_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """The passive-mode test: torque needed per direction, without and with compensation, and
     the F_m identified from it (set value and the thesis's Table 3.1 beside)."""
-    log, robot = analysis.read(job.logs[0], job.robot, **job.read)
+    log, robot = analysis.read(job.logs[0], job.robot, **job.read, digest=True)
     params = options(analysis, job.params)
     res = analysis.run(log, robot, inputs=job.logs, **params)
     figs, notes = figures(analysis, [((res,), {}, "passive joint: torque needed with and without compensation")])
@@ -405,7 +405,7 @@ def compare_door_tasks(logs: Sequence[JointLog], *, inputs: Sequence[str]) -> Do
 
 def door_task_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Door-task runs (multi-mode vs all-active): success, peak forces, their ratios."""
-    read = [analysis.read(path, job.robot, **job.read) for path in job.logs]
+    read = [analysis.read(path, job.robot, **job.read, digest=True) for path in job.logs]
     logs, robots = [log for log, _ in read], [robot for _, robot in read]
     result = analysis.run(logs, inputs=job.logs)
     calls: list[FigureCall] = [
@@ -473,7 +473,7 @@ def formats_section(analysis: Analysis, job: AnalysisJob) -> Sections:
     """Every reader on the same excerpt: one line per file and its difference to the CSV."""
     from .io import read_log
 
-    result = analysis.run([read_log(p) for p in job.logs], inputs=job.logs)
+    result = analysis.run([read_log(p, digest=True) for p in job.logs], inputs=job.logs)
     key = []
     for f in result.files:
         diff = f["max_abs_difference"]

@@ -54,7 +54,7 @@ if TYPE_CHECKING:
 
 def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
              *, profile: str | Profile | None = None, progress: Progress | None = None,
-             columns: Sequence[str] | None = None, describe: bool = False) -> RawLog:
+             columns: Sequence[str] | None = None, describe: bool = False, digest: bool = False) -> RawLog:
     """The streams of a log as found in the file, before alignment.
 
     Parameters
@@ -81,6 +81,11 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
         Describe rather than refuse (``inspect``): a signal several topics could carry is not
         read and its candidates are listed in ``meta["ambiguous"]``; a profile's missing topic
         and a joint-count mismatch of JointStates without names go to ``meta["skipped"]``.
+    digest : bool
+        Take the file's sha256 beside the read, in a thread, for a later ``digests.sha256_of``
+        (the ``inputs`` of a result's JSON), where the reader seeks (bag, MCAP, ``.db3``, rosbag2
+        folder); a CSV is hashed as it is read either way. Without it ``sha256_of`` reads the
+        file again when asked, to the same value.
 
     Returns
     -------
@@ -140,13 +145,14 @@ def read_raw(path: str | Path, robot: RobotModel | None = None, topics: dict[str
         from ..digests import hash_beside
         from .mcap_json import read_mcap_json
 
-        hash_beside(path)  # the stream reader tells positions: it cannot read through a HashingFile
+        if digest:
+            hash_beside(path)  # the stream reader tells positions: it cannot read through a HashingFile
         raw = read_mcap_json(Path(path), mapping, robot, progress=progress, profile=chosen, describe=describe)
     else:
         from .ros_read import open_container, read_container
 
         path = Path(path)
-        with open_container(path, fmt) as cont:
+        with open_container(path, fmt, digest) as cont:
             raw = read_container(cont, str(path), fmt, mapping, robot, progress, chosen, describe)
     if chosen is None:
         return raw
@@ -231,7 +237,8 @@ def _read_stdin(robot: RobotModel | None, topics: dict[str, str] | None, profile
 
 def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str, str] | None = None,
              *, profile: str | Profile | None = None, sort: bool = False, progress: Progress | None = None,
-             drop_incomplete_joints: bool = False, columns: Sequence[str] | None = None) -> JointLog:
+             drop_incomplete_joints: bool = False, columns: Sequence[str] | None = None,
+             digest: bool = False) -> JointLog:
     """Read any supported log into a JointLog.
 
     Parameters
@@ -257,6 +264,9 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     columns : sequence of str, optional
         Column patterns of a plain CSV (``["actual_q_{i}:q", "actual_qd_{i}:dq"]``), as for
         ``read_raw``.
+    digest : bool
+        Take the input's sha256 beside the read, as for ``read_raw``: for a caller that will
+        name the input by its digest (a result's JSON).
 
     Returns
     -------
@@ -287,7 +297,7 @@ def read_log(path: str | Path, robot: RobotModel | None = None, topics: dict[str
     >>> all(np.array_equal(b.q, log.q) and np.array_equal(b.tau_cmd, log.tau_cmd) for b in back)
     True
     """
-    raw = read_raw(path, robot, topics, profile=profile, progress=progress, columns=columns)
+    raw = read_raw(path, robot, topics, profile=profile, progress=progress, columns=columns, digest=digest)
     # a plain CSV's mapped joints are already in the robot's order, and may be a subset of it
     order = robot.joint_names if robot and "joint_columns" not in raw.meta else None
     return build_log(raw, joint_order=order, sort=sort, fresh=True, drop_incomplete_joints=drop_incomplete_joints)

@@ -2,22 +2,29 @@
 
 Through sqlite3 every value of every row becomes a Python object, which is most of a ``.db3``
 read. rosbag2's ``messages`` table is a plain rowid table (``id INTEGER PRIMARY KEY, topic_id,
-timestamp, data``), so ``page_batches`` reads it the way sqlite stores it (the file format:
+timestamp, data``), so it is read the way sqlite stores it (the file format:
 https://www.sqlite.org/fileformat2.html): the table b-tree's interior pages give its leaf pages
 in key order; the cells of many leaf pages are parsed at once with numpy, each a payload size,
 the rowid and a record (header size, serial types, then the values); a message's bytes are
 handed over where they lie in the pages read, as ``RawBatch`` offsets.
 
+``scan`` parses every row once, for all topics (``Rows``: topic id, log time, where the data
+lies), which gives an opened file its counts and time span (``db3_store.open_db3``);
+``row_batches`` then reads only the leaf pages that hold a topic's rows. ``page_batches`` parses
+the pages topic by topic, for files that ``scan`` does not read.
+
 It reads only what it can read exactly as sqlite would: anything else (a page that is not a
 table b-tree page, a payload spilled to overflow pages, a value that is neither an integer nor
-a blob, rowids out of order, a short file) raises ``Unusual`` before the batch holding it is
-yielded, and the caller reads the rest with sqlite (``rosbags_container.db3_batches``).
+a blob, rowids out of order, a short file) raises ``Unusual`` (from ``page_batches``, before
+the batch holding it is yielded), and the caller reads the rest with sqlite
+(``rosbags_container.db3_batches``).
 """
 
 from __future__ import annotations
 
 import io
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,23 +40,92 @@ class Unusual(Exception):
     """The file holds something this reader does not read exactly; sqlite can."""
 
 
+@dataclass(frozen=True)
+class Rows:
+    """Every row of a ``messages`` table, grouped by topic id (the rows of ``ids[k]``, ascending,
+    are ``bounds[k]:bounds[k + 1]``), in rowid order within a topic: ``log_ns`` (its timestamp),
+    ``at`` (where its data starts: the leaf's place in ``leaves`` times the page ``size``, plus the
+    data's offset in that page) and ``length`` (bytes of data, int32: within a page)."""
+
+    leaves: np.ndarray  # page numbers of the table's leaves, in key order
+    size: int
+    ids: np.ndarray
+    bounds: np.ndarray
+    log_ns: np.ndarray
+    at: np.ndarray
+    length: np.ndarray
+
+    def counts(self) -> dict[int, int]:
+        """``{topic id: rows}``."""
+        return dict(zip(self.ids.tolist(), np.diff(self.bounds).tolist()))
+
+
+def _open_tree(fh: io.BufferedReader, root: int) -> tuple[int, int, np.ndarray]:
+    """(page size, usable bytes of a page, leaf pages in key order) of the table at ``root``."""
+    head = fh.read(100)
+    if len(head) < 100 or head[18] > 2 or head[19] > 2:
+        raise Unusual("not a file format this reader knows")
+    size = int.from_bytes(head[16:18], "big")
+    size = 65536 if size == 1 else size
+    usable = size - head[20]
+    return size, usable, _leaves(fh, size, usable, root)
+
+
+def scan(path: Path, root: int) -> Rows:
+    """Every row of the rosbag2 ``messages`` table whose b-tree starts at page ``root``, each
+    record checked whole (``Unusual`` where one cannot be read exactly)."""
+    with open(path, "rb") as fh:
+        size, usable, leaves = _open_tree(fh, root)
+        step = max(1, BATCH_BYTES // size)
+        parts, last = [], 0
+        buf = np.empty(step * size, dtype=np.uint8)  # the same pages' memory for every batch: only offsets are kept
+        for a in range(0, leaves.size, step):
+            rowids, topic, batch = _cells(_pages(fh, size, leaves[a : a + step], buf), size, usable, None)
+            if rowids is not None:
+                if rowids[0] <= last:
+                    raise Unusual("rowids out of order")
+                last = rowids[1]
+            parts.append((topic, batch.log_ns, batch.offsets + a * size, batch.lengths.astype(np.int32)))
+    topic, log_ns, at, length = (np.concatenate([p[k] for p in parts]) if parts else np.zeros(0, dtype=np.int64)
+                                 for k in range(4))
+    order = np.argsort(topic, kind="stable")
+    ids, starts = np.unique(topic[order], return_index=True)
+    return Rows(leaves, size, ids, np.append(starts, topic.size), log_ns[order], at[order], length[order])
+
+
+def row_batches(path: Path, rows: Rows, topic_id: int) -> Iterator[RawBatch]:
+    """The messages of ``topic_id`` among ``rows`` (``scan`` of the file at ``path``), in rowid
+    order: only the leaf pages holding them are read, ``BATCH_BYTES`` of them at a time."""
+    k = int(np.searchsorted(rows.ids, topic_id))
+    if k == rows.ids.size or rows.ids[k] != topic_id:
+        return
+    lo, hi = int(rows.bounds[k]), int(rows.bounds[k + 1])
+    at = rows.at[lo:hi]
+    leaf = at // rows.size
+    starts = np.flatnonzero(np.concatenate([[True], leaf[1:] != leaf[:-1]]))  # each leaf's first row (key order)
+    del leaf
+    step = max(1, BATCH_BYTES // rows.size)
+    with open(path, "rb") as fh:
+        for g in range(0, starts.size, step):
+            a, b = int(starts[g]), int(starts[g + step]) if g + step < starts.size else at.size
+            first = starts[g : g + step] - a  # the rows that start each leaf read
+            buf = _pages(fh, rows.size, rows.leaves[at[a + first] // rows.size])
+            place = np.repeat(np.arange(first.size), np.diff(np.append(first, b - a)))  # a row's leaf among them
+            yield RawBatch(buf, place * rows.size + at[a:b] % rows.size, rows.length[lo + a : lo + b].astype(np.int64),
+                           rows.log_ns[lo + a : lo + b])
+
+
 def page_batches(path: Path, root: int, topic_ids: list[int]) -> Iterator[tuple[int, RawBatch]]:
     """``(last rowid read, messages of topic_ids)`` of the rosbag2 ``messages`` table whose
     b-tree starts at page ``root``, ``BATCH_BYTES`` of leaf pages at a time, in rowid order."""
     with open(path, "rb") as fh:
-        head = fh.read(100)
-        if len(head) < 100 or head[18] > 2 or head[19] > 2:
-            raise Unusual("not a file format this reader knows")
-        size = int.from_bytes(head[16:18], "big")
-        size = 65536 if size == 1 else size
-        usable = size - head[20]
-        leaves = _leaves(fh, size, usable, root)
+        size, usable, leaves = _open_tree(fh, root)
         wanted = np.asarray(topic_ids, dtype=np.int64)
         last = 0
         step = max(1, BATCH_BYTES // size)
         for a in range(0, leaves.size, step):
             buf = _pages(fh, size, leaves[a : a + step])
-            rowids, batch = _cells(buf, size, usable, wanted)
+            rowids, _, batch = _cells(buf, size, usable, wanted)
             if rowids is not None:
                 if rowids[0] <= last:
                     raise Unusual("rowids out of order")
@@ -86,9 +162,10 @@ def _leaves(fh: io.BufferedReader, size: int, usable: int, root: int) -> np.ndar
     raise Unusual("b-tree deeper than any file")
 
 
-def _pages(fh: io.BufferedReader, size: int, numbers: np.ndarray) -> np.ndarray:
-    """Pages ``numbers`` (1-based) as one uint8 array, read in runs of consecutive pages."""
-    out = np.empty(numbers.size * size, dtype=np.uint8)
+def _pages(fh: io.BufferedReader, size: int, numbers: np.ndarray, into: np.ndarray | None = None) -> np.ndarray:
+    """Pages ``numbers`` (1-based) as one uint8 array (the start of ``into``, when given: a buffer
+    used again), read in runs of consecutive pages."""
+    out = np.empty(numbers.size * size, dtype=np.uint8) if into is None else into[: numbers.size * size]
     breaks = np.flatnonzero(np.diff(numbers) != 1) + 1
     for a, b in zip([0, *breaks.tolist()], [*breaks.tolist(), numbers.size]):
         fh.seek((int(numbers[a]) - 1) * size)
@@ -97,9 +174,11 @@ def _pages(fh: io.BufferedReader, size: int, numbers: np.ndarray) -> np.ndarray:
     return out
 
 
-def _cells(buf: np.ndarray, size: int, usable: int, wanted: np.ndarray) -> tuple[tuple[int, int] | None, RawBatch]:
-    """``((first, last rowid) or None, messages of the topic ids wanted)`` of the cells of the leaf pages in
-    ``buf``, in key order; the records of other topics are checked only as far as their topic id."""
+def _cells(buf: np.ndarray, size: int, usable: int, wanted: np.ndarray | None
+           ) -> tuple[tuple[int, int] | None, np.ndarray, RawBatch]:
+    """``((first, last rowid) or None, their topic ids, messages of the topic ids wanted)`` of the
+    cells of the leaf pages in ``buf``, in key order (``wanted`` None: of every topic); the records
+    of other topics are checked only as far as their topic id."""
     base = np.arange(0, buf.size, size, dtype=np.int64)
     if np.any(buf[base] != LEAF):
         raise Unusual("a leaf of the messages table is not a table leaf page")
@@ -126,8 +205,9 @@ def _cells(buf: np.ndarray, size: int, usable: int, wanted: np.ndarray) -> tuple
         raise Unusual("a record that does not start (rowid, integer)")
     topic = _ints(buf, rec + header, topic_w, serial[:, 1])
     rowids = (int(rowid[0]), int(rowid[-1])) if rowid.size else None
-    keep = np.flatnonzero(np.isin(topic, wanted))
-    rec, payload, header, n3, topic_w = rec[keep], payload[keep], header[keep], n3[keep], topic_w[keep]
+    if wanted is not None:
+        keep = np.flatnonzero(np.isin(topic, wanted))
+        rec, payload, header, n3, topic_w, topic = rec[keep], payload[keep], header[keep], n3[keep], topic_w[keep], topic[keep]
     serial = buf[rec + n3 + 2].astype(np.int64)
     blob, n4 = _varints(buf, rec + n3 + 3)
     stamp_w = _WIDTH[np.minimum(serial, 9)]
@@ -136,7 +216,7 @@ def _cells(buf: np.ndarray, size: int, usable: int, wanted: np.ndarray) -> tuple
               | (payload != header + topic_w + stamp_w + length)):
         raise Unusual("a record that is not (rowid, integer, integer, blob)")
     values = rec + header + topic_w
-    return rowids, RawBatch(buf, values + stamp_w, length, _ints(buf, values, stamp_w, serial))
+    return rowids, topic, RawBatch(buf, values + stamp_w, length, _ints(buf, values, stamp_w, serial))
 
 
 def _u16(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
@@ -148,36 +228,40 @@ def _u32(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
 
 
 def _varints(buf: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """sqlite varints at ``at`` (big-endian, 7 bits a byte, the ninth byte all 8): (value, bytes)."""
-    value = np.zeros(at.size, dtype=np.uint64)
-    used = np.zeros(at.size, dtype=np.int64)
-    going = np.ones(at.size, dtype=bool)
-    for k in range(9):
-        if not going.any():
+    """sqlite varints at ``at`` (big-endian, 7 bits a byte, the ninth byte all 8): (value, bytes).
+    Each byte after the first is read only for the varints that go on to it."""
+    first = buf[np.minimum(at, buf.size - 1)]
+    value = (first & 0x7F).astype(np.uint64)
+    used = np.ones(at.size, dtype=np.int64)
+    going = np.flatnonzero(first >= 0x80)
+    for k in range(1, 9):
+        if not going.size:
             break
-        byte = buf[np.minimum(at + k, buf.size - 1)].astype(np.uint64)
-        bits, more = (byte, False) if k == 8 else (byte & np.uint64(0x7F), byte >= 0x80)
-        shift = np.uint64(8 if k == 8 else 7)
-        value = np.where(going, (value << shift) | bits, value)
-        used += going
-        going &= more
+        byte = buf[np.minimum(at[going] + k, buf.size - 1)]
+        last = k == 8  # the ninth byte gives all its 8 bits
+        value[going] = (value[going] << np.uint64(8 if last else 7)) | (byte if last else byte & 0x7F).astype(np.uint64)
+        used[going] += 1
+        going = going[byte >= 0x80] if not last else going[:0]
     return value.view(np.int64), used
 
 
 def _ints(buf: np.ndarray, at: np.ndarray, width: np.ndarray, serial: np.ndarray) -> np.ndarray:
     """The big-endian two's-complement integers of ``width`` bytes at ``at`` (serial types 8 and 9:
-    the constants 0 and 1)."""
-    if at.size and int(width[0]) in (1, 2, 4, 8) and np.all(width == width[0]):  # one width: a big-endian view
-        rows = np.lib.stride_tricks.sliding_window_view(buf, int(width[0]))[at]
-        return rows.view(f">i{int(width[0])}")[:, 0].astype(np.int64)
-    value = np.zeros(at.size, dtype=np.uint64)
-    for k in range(8):
-        take = width > k
-        if not take.any():
-            break
-        byte = buf[np.where(take, at + k, 0)].astype(np.uint64)
-        value = np.where(take, (value << np.uint64(8)) | byte, value)
-    out = value.view(np.int64)
-    bits = np.clip(8 * width, 1, 48)  # 8 bytes are already signed as int64
-    negative = (width > 0) & (width < 8) & ((out >> (bits - 1)) & 1 == 1)
-    return np.where(serial == 9, 1, np.where(negative, out - (np.int64(1) << bits), out))
+    the constants 0 and 1), read a width at a time."""
+    windows = np.lib.stride_tricks.sliding_window_view
+    widths = np.flatnonzero(np.bincount(width, minlength=9)[1:]) + 1
+    if widths.size == 1 and int(widths[0]) in (1, 2, 4, 8) and np.all(width == widths[0]):  # the usual case
+        w = int(widths[0])
+        return windows(buf, w)[at].view(f">i{w}")[:, 0].astype(np.int64)
+    out = (serial == 9).astype(np.int64)
+    for w in widths.tolist():
+        take = np.flatnonzero(width == w)
+        rows = windows(buf, w)[at[take]]
+        if w in (1, 2, 4, 8):
+            out[take] = rows.view(f">i{w}")[:, 0]
+            continue
+        value = np.zeros(take.size, dtype=np.int64)  # 3 and 6 bytes: assembled, then the sign
+        for k in range(w):
+            value = value << 8 | rows[:, k]
+        out[take] = np.where(value >> (8 * w - 1) == 1, value - (1 << (8 * w)), value)
+    return out

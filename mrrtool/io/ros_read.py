@@ -41,10 +41,11 @@ from .tf_read import base_from_tf
 from .topics import DEFAULT, DEFAULT_TOPICS, FOUND, Source
 
 
-def open_container(path: Path, fmt: str) -> Container:
-    """The open container of a ROS1 or ROS2 log (``BadInput`` if it cannot be opened); its
-    sha256 is taken beside the read (``digests.hash_beside``: these readers seek)."""
-    hash_beside(path)
+def open_container(path: Path, fmt: str, digest: bool = False) -> Container:
+    """The open container of a ROS1 or ROS2 log (``BadInput`` if it cannot be opened); with
+    ``digest`` its sha256 is taken beside the read (``digests.hash_beside``: these readers seek)."""
+    if digest:
+        hash_beside(path)
     if fmt == "ros1":
         from .ros1bag import open_ros1
 

@@ -4,7 +4,8 @@ A folder whose metadata makes rosbags yield nothing (QoS mismatch in v4 metadata
 ``metadata.yaml`` (a split bag) or whose metadata cannot be used is read from its bare storage
 files; ``meta["reader_notes"]`` says so. Split storage files are read in recording order (the
 metadata's, else by the number in their names). A truncated sqlite3 file is refused from its
-header before sqlite reads it, and rows whose ``topic_id`` names no topic are refused too.
+header before sqlite reads it, and rows whose ``topic_id`` names no topic are refused too. A
+bare plain ``.db3`` is opened without rosbags (``db3_store.open_db3``), else with rosbags.
 Types come from the embedded definitions, else the stock ROS2 Humble store (``typestore.py``).
 """
 
@@ -19,9 +20,10 @@ from rosbags.rosbag2 import Reader
 
 from ..errors import BadInput
 from .container import MAX_RATIO, MIN_LIMIT
+from .db3_store import Db3File, open_db3, opened_files
 from .errors import one_line
 from .rosbags_container import ROSBAGS_ERRORS, RosbagsContainer, orphan_rows, total_rows
-from .rosbags_internals import storages, yields_nothing
+from .rosbags_internals import open_db3_with, storages, yields_nothing
 from .typestore import DEFINITION_ERRORS
 
 DEFAULT_STORE = "ROS2_HUMBLE"
@@ -48,6 +50,7 @@ def _open(path: Path, fmt: str) -> RosbagsContainer:
         return cont
     _check_compressed_files(path)
     reader = Reader(path)
+    open_db3_with(reader, open_db3)
     try:
         reader.open()
     except OPEN_ERRORS as err:
@@ -70,7 +73,7 @@ def _open(path: Path, fmt: str) -> RosbagsContainer:
         reader.close()
         raise
     return RosbagsContainer(path, [reader], "cdr", [p for p, _ in storages(reader)], DEFAULT_STORE,
-                            zstd_messages=reader.compression_mode == "message")
+                            zstd_messages=reader.compression_mode == "message", rows=_rows([reader]))
 
 
 def _check_compressed_files(path: Path) -> None:
@@ -99,35 +102,48 @@ def _open_bare(files: list[Path], source: Path) -> RosbagsContainer:
         for f in files:
             if f.suffix == ".db3":
                 _check_sqlite_size(f, source)
-            reader = Reader(f)
-            try:
-                reader.open()
-            except OPEN_ERRORS as err:
-                raise BadInput(f"{source}: cannot read {f.name} (truncated or corrupt?): {one_line(err)}") from None
+            reader: Any = open_db3(f) if f.suffix == ".db3" else None
+            if reader is None:
+                reader = Reader(f)
+                try:
+                    reader.open()
+                except OPEN_ERRORS as err:
+                    raise BadInput(f"{source}: cannot read {f.name} (truncated or corrupt?): {one_line(err)}") from None
             readers.append(reader)
             _check_orphans(reader, source)
     except BaseException:
         for r in readers:
             r.close()
         raise
-    return RosbagsContainer(source, readers, "cdr", files)
+    return RosbagsContainer(source, readers, "cdr", files, rows=_rows(readers))
+
+
+def _rows(readers: list[Any]) -> dict[Path, Any]:
+    """The scanned rows of the ``.db3`` files behind ``readers`` opened from their pages."""
+    return {f: opened.rows for f, opened in opened_files(readers).items()}
 
 
 def _check_orphans(reader: Any, source: Path) -> None:
     """``BadInput`` when rows of a ``.db3`` behind ``reader`` name a ``topic_id`` its ``topics`` table
     does not hold: their messages have no topic or type, and leaving them out would change the
-    answer without a word. Cheap when there are none: rosbags has counted each topic's rows."""
-    for f, st in storages(reader):
-        if f.suffix != ".db3":
-            continue
-        counted = sum(int(c.msgcount) for c in getattr(st, "connections", []))
-        if total_rows(f) == counted:
-            continue
-        orphans = orphan_rows(f)
+    answer without a word. Cheap when there are none: the page scan (``db3_store``), else rosbags,
+    has counted each topic's rows."""
+    opened = opened_files([reader])
+    found = [(f, o.orphans) for f, o in opened.items()]
+    if not isinstance(reader, Db3File):
+        found += [(f, _orphans(f, st)) for f, st in storages(reader) if f.suffix == ".db3" and f not in opened]
+    for f, orphans in found:
         if orphans:
             listed = ", ".join(f"topic_id {i} ({n} rows)" for i, n in orphans)
             raise BadInput(f"{source}: {f.name}: {sum(n for _, n in orphans)} messages name a topic_id its topics "
                            f"table does not hold: {listed}; the file is damaged")
+
+
+def _orphans(f: Path, st: Any) -> list[tuple[int, int]]:
+    """``rosbags_container.orphan_rows`` of a ``.db3`` opened by rosbags (storage reader ``st``),
+    asked only when its rows outnumber its topics' counts."""
+    counted = sum(int(c.msgcount) for c in getattr(st, "connections", []))
+    return [] if total_rows(f) == counted else orphan_rows(f)
 
 
 def _check_sqlite_size(f: Path, source: Path) -> None:

@@ -6,7 +6,10 @@ straight from the files (of whole-file compressed ones, from rosbags' inflated c
 rosbag2 compressed one by one are inflated by ``container.inflate``), in the order they were
 written, never re-sorted by time: MCAP chunks through their message indexes (``mcap_chunks.py``;
 without usable indexes with the mcap stream reader), sqlite3 rows in bulk per topic in row order
-(``db3_batches``: from the file's pages, ``db3_pages.py``, else in SQL queries). Only a ROS1 bag
+(from the file's pages, scanned once for all topics: ``plain_rows``, ``db3_pages.py``; else
+``db3_batches``: page by page per topic, else in SQL queries). A ``.db3``, bare or in a folder,
+is opened without rosbags' sqlite3 reader where it can be (``db3_store.py``: its scanned rows
+come with it). Only a ROS1 bag
 goes through rosbags' raw message iterator (in log-time order: a clock that stepped back cannot
 be seen there, which ``notes`` says).
 """
@@ -80,7 +83,7 @@ def db3_batches(path: Path, topic: str, msgtype: str) -> Iterator[RawBatch]:
     """
     con = read_only(path)
     try:
-        ids = [int(i) for (i,) in con.execute("SELECT id FROM topics WHERE name = ? AND type = ?", (topic, msgtype))]
+        ids = topic_ids(con, topic, msgtype)
         # two queries: one min() or max() is a b-tree lookup, both in one query a scan
         lo, hi = (con.execute(f"SELECT {f}(id) FROM messages").fetchone()[0] for f in ("min", "max"))
         if not ids or lo is None:
@@ -100,6 +103,26 @@ def db3_batches(path: Path, topic: str, msgtype: str) -> Iterator[RawBatch]:
         yield from sql_batches(con, path, topic, ids, start, int(hi))
     finally:
         con.close()
+
+
+def topic_ids(con: sqlite3.Connection, topic: str, msgtype: str) -> list[int]:
+    """The ``topics`` ids of ``topic`` with type ``msgtype``."""
+    return [int(i) for (i,) in con.execute("SELECT id FROM topics WHERE name = ? AND type = ?", (topic, msgtype))]
+
+
+def plain_rows(path: Path) -> db3_pages.Rows | None:
+    """Every row of a rosbag2 sqlite3 file's ``messages`` table, from its pages
+    (``db3_pages.scan``); None where they cannot be read so exactly (then ``db3_batches``)."""
+    try:
+        con = read_only(path)
+        try:
+            utf8 = con.execute("PRAGMA encoding").fetchone()[0] == "UTF-8"
+            root = _plain_table(con, path) if utf8 else None
+        finally:
+            con.close()
+        return None if root is None else db3_pages.scan(path, root)
+    except (sqlite3.Error, db3_pages.Unusual):
+        return None
 
 
 def _plain_table(con: sqlite3.Connection, path: Path) -> int | None:
@@ -181,13 +204,16 @@ class RosbagsContainer(ContainerBase):
     ``encoding`` is ``"ros1"`` or ``"cdr"``; ``storage`` the storage files behind the readers, in
     recording order, that are read directly (``.mcap`` and ``.db3``; [] to read everything
     through rosbags); ``zstd_messages``: rosbag2 compressed each message of them with zstd.
-    ``mcap_files`` are the ``.mcap`` ones.
+    ``mcap_files`` are the ``.mcap`` ones; ``rows``: the ``.db3`` ones already scanned
+    (``plain_rows``; the others are scanned when first read).
     """
 
     def __init__(self, source: Path, readers: list[Any], encoding: str, storage: list[Path],
-                 default_store: str = "ROS2_HUMBLE", zstd_messages: bool = False) -> None:
+                 default_store: str = "ROS2_HUMBLE", zstd_messages: bool = False,
+                 rows: dict[Path, db3_pages.Rows] | None = None) -> None:
         self.source = source
         self.readers, self.encoding, self.storage = readers, encoding, storage
+        self._rows: dict[Path, db3_pages.Rows | None] = dict(rows or {})
         self.mcap_files = [f for f in storage if f.suffix == ".mcap"]
         self.zstd_messages = zstd_messages
         self.notes: list[str] = []
@@ -257,11 +283,28 @@ class RosbagsContainer(ContainerBase):
         message indexes (``indexed``) or with the stream reader."""
         for path in self.storage:
             if path.suffix == ".db3":
-                yield from db3_batches(path, topic.name, topic.msgtype)
+                yield from self._db3(path, topic)
             elif indexed:
                 yield from mcap_chunks.topic_batches(path, topic.name)
             else:
                 yield from mcap_chunks.stream_batches(path, topic.name)
+
+    def _db3(self, path: Path, topic: TopicInfo) -> Iterator[RawBatch]:
+        """The topic's rows of one ``.db3``: from its rows scanned once (``plain_rows``), else
+        (and for a topic under several ids) ``db3_batches``."""
+        if path not in self._rows:
+            self._rows[path] = plain_rows(path)
+        rows = self._rows[path]
+        if rows is not None:
+            con = read_only(path)
+            try:
+                ids = topic_ids(con, topic.name, topic.msgtype)
+            finally:
+                con.close()
+            if len(ids) < 2:  # a topic under several ids (not rosbag2's way): their rows merged by sqlite
+                yield from db3_pages.row_batches(path, rows, ids[0]) if ids else ()
+                return
+        yield from db3_batches(path, topic.name, topic.msgtype)
 
     def _inflated(self, batch: RawBatch, topic: TopicInfo) -> RawBatch:
         """The batch with each message's zstd frame (rosbag2 per-message compression) inflated."""
@@ -288,6 +331,7 @@ class RosbagsContainer(ContainerBase):
                 yield RawBatch.from_messages(datas, times)
 
     def close(self) -> None:
+        self._rows.clear()
         for reader in self.readers:
             try:
                 reader.close()

@@ -17,7 +17,8 @@ section, as the MCAP format defines them, so readers detect a damaged file.
 Reading: ``bound_ros1_chunks`` bounds the chunk decompression of rosbags' ROS1 reader;
 ``storages`` lists the storage files behind an opened rosbag2 reader (and their
 readers), ``yields_nothing`` tells whether rosbags' message iterator would yield nothing through
-a folder's metadata.
+a folder's metadata; ``open_db3_with`` makes a folder reader open its ``.db3`` files without
+rosbags' counting join (``db3_store.open_db3``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from __future__ import annotations
 import io
 import struct
 import zlib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +65,46 @@ def yields_nothing(reader: Any) -> bool:
     conns = reader.connections
     return not any(y.topic == x.topic and y.msgtype == x.msgtype and y.ext == x.ext
                    for _, st in storages(reader) for x in getattr(st, "connections", []) for y in conns)
+
+
+def open_db3_with(reader: Any, opener: Callable[[Path], Any]) -> None:
+    """Make an unopened ``rosbags.rosbag2.Reader`` of a folder open its sqlite3 storage files with
+    ``opener(path)`` (a ``db3_store.Db3File``: connections with their counts, from one page scan),
+    where it returns one; elsewhere, and for rosbags' message iterator (the copy of other topics,
+    ``passthrough.py``), with rosbags' own sqlite3 reader. The folder's storage readers are
+    ``reader.storage.storages``, made by the class in ``STORAGE_PLUGINS["sqlite3"]``; a reader
+    without them (a bare file, another layout) is left as it is."""
+    plugins = getattr(getattr(reader, "storage", None), "STORAGE_PLUGINS", None)
+    if not isinstance(plugins, dict) or "sqlite3" not in plugins:
+        return
+    base = plugins["sqlite3"]
+
+    class Db3Storage(base):  # type: ignore[misc, valid-type]
+        opened: Any = None
+
+        def open(self) -> None:
+            self.opened = opener(Path(self.path))
+            if self.opened is None:
+                super().open()
+            else:
+                self.connections = [c._replace(owner=self) for c in self.opened.connections]
+
+        def messages(self, connections: Any, start: int | None = None, stop: int | None = None) -> Any:
+            if self.dbconn is None:  # opened from the pages: sqlite opened now, for rosbags' iterator
+                connections = list(connections)
+                mine = self.connections
+                super().open()
+                self.connections = mine
+            return super().messages(connections, start, stop)
+
+        def close(self) -> None:
+            if self.dbconn is not None:
+                super().close()
+            if self.opened is not None:
+                self.opened.close()
+            self.connections, self.opened = [], None
+
+    reader.storage.STORAGE_PLUGINS = {**plugins, "sqlite3": Db3Storage}
 
 
 def bound_ros1_chunks(reader: Any, path: Path) -> None:

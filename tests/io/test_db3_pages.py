@@ -1,6 +1,7 @@
 """A ``.db3`` read from its pages (``db3_pages``) gives exactly what sqlite gives, row for row.
 
-Every file is compared with the sqlite path (``rosbags_container.sql_batches``): the message
+Every file is compared with the sqlite path (``rosbags_container.sql_batches``), through both
+page readers (``page_batches`` topic by topic; ``scan`` once, then ``row_batches``): the message
 bytes, their log times and their order. The files are real sqlite3 databases: the bundled
 third-party bags, and bags written by mrrtool and then changed with sqlite3 itself (rows of
 another topic between, integers of every stored width, payloads spilled to overflow pages,
@@ -18,7 +19,7 @@ import pytest
 
 from mrrtool import BadInput, JointLog, read_log
 from mrrtool.io import write_log
-from mrrtool.io.db3_pages import BATCH_BYTES, Unusual, page_batches
+from mrrtool.io.db3_pages import BATCH_BYTES, Unusual, page_batches, row_batches, scan
 from mrrtool.io.rosbags_container import _plain_table, db3_batches, read_only, sql_batches
 
 EXTERNAL = Path(__file__).resolve().parents[1] / "data" / "external"
@@ -52,6 +53,19 @@ def by_pages(path: Path, name: str) -> tuple[list[bytes], list[int]]:
         con.close()
     assert root is not None
     return messages(b for _, b in page_batches(path, root, ids))
+
+
+def by_rows(path: Path, name: str) -> tuple[list[bytes], list[int]]:
+    """The topic from one scan of the whole table (``Unusual`` if it cannot read it all)."""
+    con = read_only(path)
+    try:
+        root = _plain_table(con, path)
+        ids = [i for (i,) in con.execute("SELECT id FROM topics WHERE name = ?", (name,))]
+    finally:
+        con.close()
+    assert root is not None
+    assert len(ids) == 1
+    return messages(row_batches(path, scan(path, root), ids[0]))
 
 
 def topics(path: Path) -> list[tuple[str, str]]:
@@ -91,6 +105,7 @@ def test_every_bundled_db3_reads_the_same_from_its_pages_as_through_sqlite(path)
     for name, msgtype in topics(path):
         expected = by_sql(path, name, msgtype)
         assert by_pages(path, name) == expected, name
+        assert by_rows(path, name) == expected, name
         assert messages(db3_batches(path, name, msgtype)) == expected, name
 
 
@@ -102,7 +117,7 @@ def test_integers_of_every_stored_width_and_sign_read_as_sqlite_reads_them(tmp_p
     add_rows(path, [(None, ts, bytes([i]) * i) for i, ts in enumerate(stamps)])
     data, log = by_pages(path, "/other")
     assert log == stamps and data == [bytes([i]) * i for i in range(len(stamps))]  # b"" included
-    assert (data, log) == by_sql(path, "/other", "std_msgs/msg/String")
+    assert (data, log) == by_sql(path, "/other", "std_msgs/msg/String") == by_rows(path, "/other")
 
 
 def test_interleaved_topics_deleted_rows_and_interior_pages_read_in_row_order(tmp_path):
@@ -118,7 +133,7 @@ def test_interleaved_topics_deleted_rows_and_interior_pages_read_in_row_order(tm
     for name in ("/a", "/b", "/joint_states"):
         msgtype = dict(topics(path))[name]
         pages = by_pages(path, name)
-        assert pages == by_sql(path, name, msgtype) and len(pages[0]) > 0
+        assert pages == by_sql(path, name, msgtype) == by_rows(path, name) and len(pages[0]) > 0
     assert by_pages(path, "/a")[1] == sorted(by_pages(path, "/a")[1], reverse=True)  # written order, not time
     con = read_only(path)
     root = _plain_table(con, path)
@@ -134,6 +149,8 @@ def test_a_payload_on_overflow_pages_is_read_by_sqlite_from_its_batch_on(tmp_pat
     add_rows(path, [*small, (None, T0, bytes(range(256)) * 40), *small[:100]], "/a")
     with pytest.raises(Unusual, match="overflow"):
         by_pages(path, "/a")
+    with pytest.raises(Unusual, match="overflow"):
+        by_rows(path, "/joint_states")  # the scan checks every row, whichever topic is read
     con = read_only(path)
     root, ids = _plain_table(con, path), [con.execute("SELECT id FROM topics WHERE name = '/a'").fetchone()[0]]
     con.close()
