@@ -4,12 +4,13 @@ The 6-joint JointState recording of ``bench_read.py`` (``--n`` rows at 1 kHz, po
 and torque: 19 float columns written with Python's shortest round-trip repr) as ``.csv`` and as
 ``.csv.gz`` (gzip level 6 of the same text) is read in fresh interpreters, each timed after its
 imports and a small warm-up read of the same format, in interleaved rounds (each round runs every
-case once, in turn). Printed per file: medians of the wall time, each as a ratio to
-``pandas.read_csv`` (C engine) and ``polars.read_csv`` measured in the same rounds (polars only
-where installed: ``pip install polars``, not a dependency), of the CPU time, and of the peak
+case once, in turn). Printed per file: medians of the wall time and of the CPU time, each also
+as ratios to ``pandas.read_csv`` (C engine) and ``polars.read_csv`` measured in the same rounds
+(polars only where installed: ``pip install polars``, not a dependency), and of the peak
 resident memory above the reader's baseline, also as a ratio to the bytes of the arrays read
-(19 columns of float64). ``--before DIR`` (a folder with an older ``mrrtool`` package, e.g. from
-``git archive``) adds that code as a case of the same rounds. Every case's values are checked to
+(19 columns of float64); then mrrtool's ratios to the faster peer. ``--before DIR`` (a folder
+with an older ``mrrtool`` package, e.g. from ``git archive``) adds that code as a case of the
+same rounds. Every case's values are checked to
 be bit-identical to Python's ``float`` of the file's text (the 17-digit round trip). mrrtool's
 read includes the input's sha256, taken in the same pass (the ``--json`` inputs). Figures only;
 on a shared machine, absolute figures measured while other jobs run are pessimistic, the ratios
@@ -135,7 +136,9 @@ def main() -> None:
             kind, tree = cases[name]
             figures[ext, name].append(run(kind, *files[ext], tree))
     small = exact_checksum(plain, args.n)
+    peers = [name for name in cases if name in CASES and CASES[name] != "mrrtool"]
     print(f"CSV read, {args.n} rows x 19 floats; nproc={os.cpu_count()}, medians of {args.rounds} interleaved "
+          f"rounds; wall and CPU time, each also as ratios to {' and '.join(CASES[p] for p in peers)} in the same "
           "rounds; peak: resident memory above the reader's baseline, and as a ratio to the arrays' bytes")
     for ext, (path, _) in files.items():
         med = {name: {k: statistics.median(r[k] for r in figures[ext, name]) for k in ("seconds", "cpu", "peak")}
@@ -144,11 +147,15 @@ def main() -> None:
         print(f"{path.name} ({path.stat().st_size / 1e6:.0f} MB; arrays {arrays / 1e6:.0f} MB)")
         for name in cases:
             m = med[name]
-            ratios = "  ".join(f"{m['seconds'] / med[peer]['seconds']:5.2f}x {CASES[peer]}"
-                               for peer in cases if peer in CASES and CASES[peer] != "mrrtool")
+            wall = " ".join(f"{m['seconds'] / med[peer]['seconds']:5.2f}x" for peer in peers)
+            cpu = " ".join(f"{m['cpu'] / med[peer]['cpu']:5.2f}x" for peer in peers)
             exact = {r["checksum"] for r in figures[ext, name]} == {small}
-            print(f"  {name:<18} {m['seconds']:6.3f} s  {ratios}   CPU {m['cpu']:6.3f} s   peak {m['peak'] / 1e6:5.0f} MB "
-                  f"{m['peak'] / arrays:4.2f}x arrays   exact: {'yes' if exact else 'NO'}")
+            print(f"  {name:<18} wall {m['seconds']:6.3f} s {wall}   CPU {m['cpu']:6.3f} s {cpu}   "
+                  f"peak {m['peak'] / 1e6:5.0f} MB {m['peak'] / arrays:4.2f}x arrays   exact: {'yes' if exact else 'NO'}")
+        fastest = min(peers, key=lambda peer: med[peer]["seconds"])
+        ours = med["mrrtool read_log"]
+        print(f"  mrrtool / the faster peer ({fastest}): wall {ours['seconds'] / med[fastest]['seconds']:.2f}x, "
+              f"CPU {ours['cpu'] / med[fastest]['cpu']:.2f}x; peak {ours['peak'] / arrays:.2f}x the arrays")
     print(f"load average after the run: {os.getloadavg()[0]:.1f}")
 
 

@@ -40,11 +40,13 @@ text cell in a column that is read as numbers, a row with more fields than the h
 
 Reading: one sequential pass over the file's bytes (hashed on the way: ``digests.HashingFile``,
 so a result's input sha256 costs no second read), decompressed on the fly. A canonical file
-whose every cell is a number, plain or gzip, is parsed by one chunked pandas C reader (exact
-floats: ``_float_options``) straight into one array per signal (``_float_rows``), while a second
-thread reads, decompresses and hashes the text ahead (``_Text``); any other file, or one with a
-cell that path does not take, goes the general path, rows parsed ``CHUNK_ROWS`` at a time.
-Either way memory follows the resulting arrays, not the (decompressed) text.
+whose every cell is a number, plain or gzip, is parsed in steps of whole lines by two threads
+(``csv_blocks``: exact floats, straight into one array per signal) while this one reads,
+decompresses and hashes; any other file, or one with a cell that path does not take, goes the
+general path, rows parsed ``CHUNK_ROWS`` at a time. Either way memory follows the resulting
+arrays, not the (decompressed) text. pandas reads a column of integer-looking cells as integers,
+so ``-0`` (``%.17g``'s -0.0) would read as +0: such a column with a zero is read again as floats
+(the general path does so only when the text has a ``-0`` cell).
 """
 
 from __future__ import annotations
@@ -56,10 +58,8 @@ import gzip
 import io
 import json
 import os
-import queue
 import re
 import sys
-import threading
 import warnings
 import zlib
 from dataclasses import dataclass
@@ -74,6 +74,7 @@ from ..log import BASE_FIELDS, JOINT_SIGNALS, SERIES_GROUPS, WRENCH_FIELDS, Join
 from ..output import json_default
 from .align import READER_KEYS, RawLog, Stream
 from .columns import ColumnPattern, JointColumns, expand_patterns, merge_columns, plain_columns
+from .csv_blocks import MAX_LINE_BYTES, PARSE_THREADS, READ_BYTES, Retry, float_options, line_steps, parse_rows
 from .detect import GZIP_MAGIC
 from .errors import TopicNotFound
 from .topics import DEFAULT_TOPICS, Source
@@ -87,7 +88,6 @@ TIME_COLUMNS = ("time", "__time", "%time", "t", "timestamp")  # seconds; ``%time
 DELIMITERS = {",": "commas", "\t": "tabs", ";": "semicolons", " ": "spaces"}  # in the order sniffed
 BOM = b"\xef\xbb\xbf"  # a UTF-8 byte-order mark, skipped before the first line
 _QUOTED = re.compile(r'"[^"]*"')
-MAX_LINE_BYTES = 1 << 20  # any one line: the JSON header, the column names, a row
 MAX_HEADER_DEPTH = 32  # nesting of the ``# mrrtool`` JSON header
 CHUNK_ROWS = 1 << 16  # rows parsed at a time by the general reader
 _EXTRA = "\x00extra"  # the sentinel column of _Table.read
@@ -108,14 +108,15 @@ def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns |
         head = _read_head(opened.lines, source, sidecar=raw is None)
         columns, sep = head.columns, head.sep
         fast = columns[0] == "time" and all(_canonical(c) for c in columns[1:])
-        table = _Table.of_float_csv(opened, head) if fast else _Table.of_rows(opened.lines, head)
-        digest = opened.digest()
-    if table is None:  # a cell the block parse does not take (text, empty, a short row): the general path
-        with _open_lines(raw, source) as opened:
-            for _ in range(head.lines):
-                opened.lines.readline()
-            table = _Table.of_rows(opened.lines, head)
-            digest = opened.digest()
+        parses = [_Table.of_float_csv, _Table.of_rows] if fast else [_Table.of_rows]
+        table, digest = parses[0](opened, head), opened.digest()
+    while not isinstance(table, _Table):
+        if isinstance(table, Retry):  # blank lines, or integer-looking columns with a zero (-0 read as +0)
+            how = table
+        else:  # a cell the block parse does not take (text, empty, a short row): the general path
+            parses, how = parses[1:], Retry()
+        with _reopened(raw, source, head) as opened:
+            table, digest = parses[0](opened, head, how), opened.digest()
     if table.n_rows == 0:
         raise BadInput(f"{source}: CSV has a header but no rows")
     times_found = [c for c in TIME_COLUMNS if c in columns]
@@ -423,6 +424,15 @@ class _Opened:
 
 
 @contextlib.contextmanager
+def _reopened(raw: bytes | None, source: str, head: _Head):
+    """The CSV opened again (``_open_lines``), its header lines read."""
+    with _open_lines(raw, source) as opened:
+        for _ in range(head.lines):
+            opened.lines.readline()
+        yield opened
+
+
+@contextlib.contextmanager
 def _open_lines(raw: bytes | None, source: str):
     """The file (or ``raw`` bytes), decompressed on the fly, as an ``_Opened``; a file that cannot
     be opened is BadInput. The file's bytes are hashed as they are read (``digests.HashingFile``:
@@ -511,6 +521,8 @@ class _FieldCount(io.RawIOBase):
         self._decoder = codecs.getincrementaldecoder("utf-8")()
         self._cr_last = False  # the last read ended with a carriage return
         self._carry_len_all = 0  # bytes of the unfinished line, quoted files too
+        self.negative_zero = False  # a cell ``-0`` seen (pandas reads it as the integer 0); quoted files: True
+        self._tail = np.array([ord("\n")], dtype=np.uint8)  # the last bytes read (at first a line start)
 
     def readable(self) -> bool:
         return True
@@ -518,6 +530,9 @@ class _FieldCount(io.RawIOBase):
     def readinto(self, b) -> int:
         n = self._stream.readinto(b)
         if not n:
+            tail = bytes(self._tail)  # the file ends with a cell -0 and no line end
+            self.negative_zero = self.negative_zero or self._quoted or (
+                tail[-2:] == b"-0" and len(tail) == 3 and tail[0] in (ord("\n"), self._sep))
             if self._carry_len > 1 and not self._quoted:  # a last line without its newline
                 self._check(np.array([self._carry]), np.array([0]))
             try:
@@ -532,6 +547,8 @@ class _FieldCount(io.RawIOBase):
             return n
         newlines = np.flatnonzero(data == ord("\n"))
         commas = np.flatnonzero(data == self._sep)
+        if not self.negative_zero:
+            self._see_negative_zero(data, commas, newlines)
         if not newlines.size:
             self._carry += commas.size
             self._carry_len += n
@@ -547,6 +564,18 @@ class _FieldCount(io.RawIOBase):
         self._carry = int(commas.size - at[-1])
         self._carry_len = n - int(newlines[-1]) - 1
         return n
+
+    def _see_negative_zero(self, data: np.ndarray, commas: np.ndarray, newlines: np.ndarray) -> None:
+        """Set ``negative_zero`` if a cell of ``data`` (its ends: ``commas``, ``newlines``) is
+        ``-0``: before its end (a carriage return before a line end skipped) ``0``, ``-`` and a
+        delimiter or line end."""
+        text = np.concatenate([self._tail, data])
+        ends = np.concatenate([commas, newlines]) + len(self._tail)
+        ends = ends - (text[ends - 1] == ord("\r"))
+        ends = ends[ends >= 3]
+        cells = ends[(text[ends - 1] == ord("0")) & (text[ends - 2] == ord("-"))]
+        self.negative_zero = bool(np.isin(text[cells - 3], (ord("\n"), self._sep)).any())
+        self._tail = text[-3:].copy()
 
     def _check_text(self, chunk: memoryview, data: np.ndarray) -> None:
         """BadInput for a byte of ``chunk`` that is not UTF-8 or a bare carriage return, naming
@@ -617,49 +646,59 @@ class _Table:
         self.source, self.first_row = source, first_row  # first_row: file line of the first row
         self.n_rows = len(next(iter(values.values()))) if values else 0
         self.blocks = blocks or {}  # columns parsed together into one (N, K) block: its K names
+        self.zeros: set[str] = set()  # see ``read``
 
     @classmethod
-    def of_float_csv(cls, opened: _Opened, head: _Head) -> _Table | None:
-        """A canonical all-number CSV parsed into one block per signal (``_float_rows``) from
-        where the header lines end; each column is a view of its block. None where the block
-        parse does not apply (the general path reads the file again)."""
+    def of_float_csv(cls, opened: _Opened, head: _Head, how: Retry = Retry()) -> _Table | Retry | None:
+        """A canonical all-number CSV parsed into one block per signal (``csv_blocks.parse_rows``,
+        parsed as ``how`` tells) from where the header lines end; each column is a view of its
+        block. None where the block parse does not apply (the general path reads the file
+        again); a ``Retry`` to parse it again (blank lines, integer-looking columns with a zero)."""
         columns = head.columns
         groups: dict[str, list[int]] = {}
         for k, column in enumerate(columns):
             groups.setdefault(_signal_of(column)[0] if k else column, []).append(k)
         rest = opened.lines.read1()  # what the line reader holds beyond the header lines
-        ahead = PARSE_THREADS > 1 and (opened.text_size or 0) >= 8 << 20
-        text = _Text(rest, opened.stream, head.source, ahead)
-        parsed = _float_rows(text, columns, list(groups.values()), head.sep, opened.text_size)
-        if parsed is None:
-            return None
+        threads = PARSE_THREADS if (opened.text_size or 0) >= 8 << 20 else 1
+        steps = line_steps(rest, opened.stream, head.source, clean=how.clean)
+        parsed = parse_rows(steps, columns, list(groups.values()), head.sep, opened.text_size, threads, how)
+        if not isinstance(parsed, list):
+            return parsed
         named = {tuple(columns[k] for k in ks): block for ks, block in zip(groups.values(), parsed)}
         values = {c: block[:, j] for names, block in named.items() for j, c in enumerate(names)}
         return cls(values, dict.fromkeys(values, len(parsed[0])), {}, {}, head.source, head.first_row, named)
 
     @classmethod
-    def of_rows(cls, fh: io.BufferedReader, head: _Head) -> _Table:
-        """The general path: the rows of ``fh`` checked line by line (``_FieldCount``) and parsed
-        in chunks (``read``)."""
-        n = len(head.columns)
-        with io.BufferedReader(_FieldCount(fh, n, head.source, head.first_row, head.sep), 1 << 16) as rows:
-            return cls.read(rows, head.columns, head.source, head.first_row, head.sep)
+    def of_rows(cls, opened: _Opened, head: _Head, how: Retry = Retry()) -> _Table | Retry:
+        """The general path: the rows of ``opened`` checked line by line (``_FieldCount``) and parsed
+        in chunks (``read``; the columns ``how.floats`` as float64). If the text has a ``-0``
+        cell and integer-looking columns have a zero, which pandas read as +0: a ``Retry`` with
+        those columns as floats (unless ``how`` has some already)."""
+        counted = _FieldCount(opened.lines, len(head.columns), head.source, head.first_row, head.sep)
+        with io.BufferedReader(counted, 1 << 16) as rows:
+            table = cls.read(rows, head.columns, head.source, head.first_row, head.sep, how.floats)
+        return Retry(frozenset(table.zeros)) if counted.negative_zero and table.zeros and not how.floats else table
 
     @classmethod
-    def read(cls, fh, columns: list[str], source: str, first_row: int, sep: str = ",") -> _Table:
-        """Parse the rows of ``fh`` (fields separated by ``sep``) chunk by chunk (memory: the
-        arrays, not the text)."""
+    def read(cls, fh, columns: list[str], source: str, first_row: int, sep: str = ",",
+             floats: frozenset[str] = frozenset()) -> _Table:
+        """Parse the rows of ``fh`` (fields separated by ``sep``; the columns ``floats`` as
+        float64, others as pandas infers) chunk by chunk (memory: the arrays, not the text).
+        ``zeros`` of the result: the columns of integers, within ±2^53 (exact as floats) and
+        no text, that have a zero (it may have been ``-0``)."""
         import pandas as pd
 
         parts: dict[str, list[np.ndarray]] = {c: [] for c in columns}
         counts = dict.fromkeys(columns, 0)
         text: dict[str, tuple[int, str]] = {}
         first: dict[str, str] = {}
-        names = {c: str for c in columns if NAME_COLUMN.fullmatch(c)}
+        names: dict[str, Any] = {c: str for c in columns if NAME_COLUMN.fullmatch(c)}
+        names.update(dict.fromkeys(floats, np.float64))
+        zeros, wide = set(), set()  # integer columns with a zero; beyond ±2^53
         row = first_row
         try:  # one column more than the header, so that a row with too many fields is seen
             reader = pd.read_csv(fh, sep=sep, header=None, names=[*columns, _EXTRA], index_col=False, engine="c",
-                                 dtype=names, chunksize=CHUNK_ROWS, **_float_options())
+                                 dtype=names, chunksize=CHUNK_ROWS, **float_options())
             for chunk in _strict(reader):
                 extra = chunk.pop(_EXTRA).notna().to_numpy()
                 if extra.any():
@@ -672,6 +711,9 @@ class _Table:
                     counts[c] += int(cells.notna().sum())
                     if cells.dtype.kind in "iuf":
                         parts[c].append(cells.to_numpy())
+                        if cells.dtype.kind in "iu" and len(cells):
+                            zeros.update([c] if not parts[c][-1].all() else [])
+                            wide.update([c] if max(-int(cells.min()), int(cells.max())) > 2**53 else [])
                         continue
                     try:
                         arr = pd.to_numeric(cells.astype(str) if cells.dtype.kind == "b" else cells,
@@ -695,7 +737,9 @@ class _Table:
                             str(err).splitlines()[0])
             raise BadInput(f"{source}: not a readable CSV: {detail}") from None
         values = {c: _joined(parts.pop(c)) for c in columns}  # one column's chunks freed at a time
-        return cls(values, counts, text, first, source, first_row)
+        table = cls(values, counts, text, first, source, first_row)
+        table.zeros = zeros - wide - set(text)
+        return table
 
     def numeric(self, column: str) -> np.ndarray:
         """The column as float64; BadInput naming the line of its first non-numeric cell."""
@@ -851,185 +895,26 @@ def _nanoseconds(table: _Table, column: str) -> np.ndarray:
     return values.astype(np.int64)
 
 
-# --------------------------------------------------------------------------------------------
-# CSV: all-number files parsed by one chunked reader as the text is read (or decompressed) ahead
-# --------------------------------------------------------------------------------------------
-READ_BYTES = 1 << 20  # text read (decompressed, hashed) per step of the read-ahead
-READ_AHEAD = 4  # steps the read-ahead thread may be ahead of the parser
-PARSE_THREADS = max(1, min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1))
-
-
-def _float_options() -> dict:
-    """pandas' float conversion, exact: from pandas 3.1 its C parser has one converter, correctly
-    rounded; before, its default ("high") is not always, so the round-trip converter is asked for."""
-    import pandas as pd
-
-    version = tuple(int(p) for p in re.findall(r"\d+", pd.__version__)[:2])
-    return {} if version >= (3, 1) else {"float_precision": "round_trip"}
-
-
-class _LeftToGeneral(Exception):
-    """A line longer than ``MAX_LINE_BYTES`` or a carriage return that ends no line, on the block
-    path: the general path reads the file and names the line."""
-
-
-class _Text(io.RawIOBase):
-    """The text of ``stream`` after ``head`` (bytes already read), with no line longer than
-    ``MAX_LINE_BYTES`` (_LeftToGeneral: a decompression bomb gets no further). With ``ahead``, a thread
-    reads, decompresses and hashes it up to ``READ_AHEAD`` steps ahead (zlib and sha256 run
-    without the GIL), so that work overlaps the parse on another core."""
-
-    def __init__(self, head: bytes, stream, source: str, ahead: bool, step: int = READ_BYTES) -> None:
-        super().__init__()
-        self._step = step
-        self._stream, self._source, self._line = stream, source, 0  # _line: bytes of the unfinished line
-        self._view = memoryview(b"")
-        self._head: bytes | None = head  # checked when the parser first reads
-        self._ended = False
-        self._cr = False  # the text so far ends with a carriage return
-        self.lines_per_byte = 0.0  # of the first text read, for the size of the result
-        self._queue: queue.Queue | None = None
-        self._stop = threading.Event()
-        if ahead:
-            self._queue = queue.Queue(READ_AHEAD)
-            self._thread = threading.Thread(target=self._ahead, daemon=True)
-            self._thread.start()
-
-    def readable(self) -> bool:
-        return True
-
-    def _next(self) -> bytes:
-        """The next step of text (b"" at the end), checked."""
-        try:
-            data = self._stream.read(self._step)
-        except (OSError, EOFError, zlib.error) as err:
-            raise BadInput(f"{self._source}: damaged or truncated gzip data: {err}") from None
-        return self._checked(data)
-
-    def _checked(self, data: bytes) -> bytes:
-        """``data``, the next text; _LeftToGeneral for a line too long or a bare carriage return."""
-        if not self.lines_per_byte and data:
-            self.lines_per_byte = data.count(b"\n") / len(data)
-        first, last = data.find(b"\n"), data.rfind(b"\n")
-        if self._line + (len(data) if first < 0 else first) > MAX_LINE_BYTES:
-            raise _LeftToGeneral
-        self._line = self._line + len(data) if last < 0 else len(data) - last - 1
-        if self._cr or b"\r" in data:  # a CR must end a line: pandas would split the row there
-            bare = data.count(b"\r") - data.count(b"\r\n") - data.endswith(b"\r")
-            if bare or (self._cr and not data.startswith(b"\n")):
-                raise _LeftToGeneral
-            self._cr = data.endswith(b"\r")
-        return data
-
-    def _ahead(self) -> None:
-        while not self._stop.is_set():
-            try:
-                item: bytes | BaseException = self._next()
-            except BaseException as err:  # handed to the parser's thread, raised there
-                item = err
-            while not self._stop.is_set():
-                try:
-                    self._queue.put(item, timeout=0.1)  # type: ignore[union-attr]
-                    break
-                except queue.Full:
-                    pass
-            if not isinstance(item, bytes) or not item:
-                return
-
-    def readinto(self, b) -> int:
-        if self._head is not None:
-            self._view, self._head = memoryview(self._checked(self._head)), None
-        if not len(self._view) and not self._ended:
-            item = self._next() if self._queue is None else self._queue.get()
-            if isinstance(item, BaseException):
-                self._ended = True
-                raise item
-            self._ended = not item
-            self._view = memoryview(item)
-        n = min(len(b), len(self._view))
-        b[:n] = self._view[:n]
-        self._view = self._view[n:]
-        return n
-
-    def close(self) -> None:
-        self._stop.set()
-        if self._queue is not None:
-            self._thread.join()
-        super().close()
-
-
-def _number_cells(values: np.ndarray) -> np.ndarray:
-    """A parsed column as numbers; ValueError for text cells (an object column) or NaN (an empty
-    or ``nan`` cell, a short row), which the general path reads and reports by line."""
-    if values.dtype.kind not in "iuf" or (values.dtype.kind == "f" and np.isnan(values).any()):
-        raise ValueError("not a number in every cell")
-    return values
-
-
-def _float_rows(text: _Text, columns: list[str], groups: list[list[int]], sep: str = ",",
-                text_size: int | None = None) -> list[np.ndarray] | None:
-    """The rows of an all-number CSV's ``text`` as one ``(N, len(g))`` float64 array per group
-    ``g`` of column indices (a signal's joints), or None if a cell is empty, text or nan, a row
-    has another width than the header, or a line is too long (the general path reads the file).
-
-    One pandas C reader parses the text chunk by chunk (its buffers reused, no new memory per
-    chunk), each chunk's columns copied once into the rows of arrays preallocated from the first
-    chunk's rows per byte and ``text_size`` (+2 %; grown when short), so the peak is about one
-    copy of the result.
-    """
-    import pandas as pd
-
-    out: list[np.ndarray] = []
-    rows = 0
-    handle = io.BufferedReader(text, 1 << 20)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", pd.errors.ParserWarning)  # fields beyond the header's (first row)
-            # dtypes inferred (25-40 % faster than dtype=float64); a later row with more fields than
-            # the header is a ParserError, one with fewer has NaN cells
-            reader = pd.read_csv(handle, sep=sep, header=None, names=columns, index_col=False, engine="c",
-                                 chunksize=CHUNK_ROWS // 2, **_float_options())
-            for chunk in reader:
-                m = len(chunk)
-                if not m:
-                    continue
-                if not out:
-                    guess = int((text_size or 0) * text.lines_per_byte * 1.02) + 1024 if text_size else 16 * m + 1024
-                    out = [np.empty((max(guess, m), len(g))) for g in groups]
-                if rows + m > out[0].shape[0]:
-                    cap = int((rows + m) * 1.25) + 1024
-                    out = [np.concatenate([b[:rows], np.empty((cap - rows, b.shape[1]))]) for b in out]
-                for g, b in zip(groups, out):
-                    for j, k in enumerate(g):  # the parser's own column arrays, no frame-wide copy
-                        b[rows : rows + m, j] = _number_cells(chunk[columns[k]].to_numpy(copy=False))
-                rows += m
-    except pd.errors.EmptyDataError:
-        pass
-    except (ValueError, _LeftToGeneral, pd.errors.ParserError, pd.errors.ParserWarning):
-        return None
-    finally:
-        handle.close()
-    if rows == 0:
-        return None
-    return [b[:rows] for b in out]
-
-
 def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], groups: list[list[int]],
                     threads: int | None = None, min_split: int = 8 << 20, sep: str = ",",
                     step: int = READ_BYTES) -> list[np.ndarray] | None:
     """Parse the rows of a CSV whose every cell is a number straight into one ``(N, len(g))``
     float64 block per group ``g`` of column indices (a signal's joints): the block path of
-    ``read_csv`` (``_float_rows``) on a file (``src`` a path) or its bytes.
+    ``read_csv`` (``csv_blocks.parse_rows``) on a file (``src`` a path) or its bytes.
 
     ``body_start`` is the byte offset of the first data row. With ``threads`` > 1 (default
-    ``PARSE_THREADS``) the text of ``min_split`` bytes or more is read ahead in a second thread.
+    ``PARSE_THREADS``) a text of ``min_split`` bytes or more is parsed by that many threads.
     Blank lines are skipped; "inf" reads as inf (as on the general path). Returns None if any
     cell is empty, text or nan, or a row has the wrong width. ``sep``: the delimiter; ``step``:
     the bytes read at a time.
     """
     size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
-    ahead = (threads or PARSE_THREADS) > 1 and size - body_start >= min_split
-    with io.BytesIO(src) if isinstance(src, bytes) else open(src, "rb") as fh:
-        fh.seek(body_start)
-        text = _Text(b"", fh, src if isinstance(src, str) else "<bytes>", ahead, step)
-        return _float_rows(text, columns, groups, sep, size - body_start)
+    threads = (threads or PARSE_THREADS) if size - body_start >= min_split else 1
+    parsed: list[np.ndarray] | Retry | None = Retry()
+    while isinstance(parsed, Retry):  # again: blank lines taken out, or integer-looking columns as floats
+        how = parsed
+        with io.BytesIO(src) if isinstance(src, bytes) else open(src, "rb") as fh:
+            fh.seek(body_start)
+            steps = line_steps(b"", fh, src if isinstance(src, str) else "<bytes>", step, how.clean)
+            parsed = parse_rows(steps, columns, groups, sep, size - body_start, threads, how)
+    return parsed

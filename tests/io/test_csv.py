@@ -153,3 +153,20 @@ def test_canonical_columns_in_any_order_assemble_each_signal_exactly(tmp_path):
     path.write_text(text.replace("," + repr(float(data[7, 4])) + ",", ",,"))  # an empty cell: the general reader names it
     with pytest.raises(BadInput, match=r"dq has 1 non-finite samples \(first: dq\[j1\] at t=0.070000 s, sample 7\)"):
         read_log(path)
+
+
+@pytest.mark.parametrize("eol, last_eol", [("\n", "\n"), ("\r\n", "\r\n"), ("\n", "")])
+@pytest.mark.parametrize("at", [0, 5000, 9999])  # the first row, past the first 64 KB read, the last row
+def test_one_negative_zero_among_integer_cells_keeps_its_sign_on_the_general_path(tmp_path, eol, last_eol, at):
+    """A plain CSV (the general path) of integer cells: a single ``-0`` anywhere (a CRLF line end
+    after it, or the end of the file without a line end) is read as -0.0, every other zero as +0.0."""
+    q = (np.arange(10_000) % 7).astype(float)  # integers, zeros among them
+    cells = [repr(int(v)) for v in q]
+    cells[at] = "-0"
+    q[at] = -0.0
+    rows = [f"{i},{c}" for i, c in enumerate(cells)]
+    path = tmp_path / "plain.csv"
+    path.write_text("t,angle" + eol + eol.join(rows) + last_eol, newline="")
+    log = read_log(path, topics={"j1:q": "angle"})
+    np.testing.assert_array_equal(np.signbit(log.q[:, 0]), np.signbit(q))
+    np.testing.assert_array_equal(log.q[:, 0], q)

@@ -81,7 +81,5 @@ def test_doubles_read_back_bit_for_bit_however_the_reads_fall(rows, block, threa
                           min_split=0, step=block)
     assert out is not None
     got = np.column_stack([out[0], out[1]])
-    exact = values != 0 if render == "17g" else np.ones(values.shape, bool)
-    # 17g writes -0.0 as "-0": in a block of integer cells pandas reads it as +0 (a known limit)
-    np.testing.assert_array_equal(got, values)
-    np.testing.assert_array_equal(got[exact].view(np.uint64), values[exact].view(np.uint64))
+    # bit for bit, the sign of a zero included (17g writes -0.0 as "-0", an integer-looking cell)
+    np.testing.assert_array_equal(got.view(np.uint64), values.view(np.uint64))

@@ -116,13 +116,6 @@ def test_canonical_csv_reads_back_bit_for_bit(tmp_path_factory, doc, render, gz,
         assert column == "time" or signal_values(log, column) is not None, f"column {column} not read"
 
 
-def csv_xfail(what, in_the_issue=True):
-    """Strict xfail of a defect found on this branch: it turns into a failure when fixed, and the mark goes."""
-    fix = "the layout checks of the reliability work (another branch) fix it" if in_the_issue else \
-        "not part of the reliability issue: needs its own fix in csvlog"
-    return pytest.mark.xfail(strict=True, reason=f"csvlog: {what}; {fix}")
-
-
 def assert_bad_input(path, *words):
     with pytest.raises(BadInput) as err:
         read_log(path)
@@ -232,15 +225,37 @@ def test_damaged_csv_read_holds_only_written_values(tmp_path_factory, damaged, g
         assert_rows_written(log, cols)
 
 
-@csv_xfail("-0 in a column of integer-looking cells reads as +0.0 on the general (pandas) path", in_the_issue=False)
+# the block parse (canonical, all numbers), the general path on a canonical layout (a text column)
+# and on a plain one (a topic mapping)
+NEGATIVE_ZERO_LAYOUTS = {"canonical": ("time,j1/q", "{i},-0", {}), "text column": ("time,j1/q,note", "{i},-0,x", {}),
+                         "plain": ("t,angle", "{i},-0", {"topics": {"j1:q": "angle"}})}
+
+
 @examples(10, shrink=False)
-@given(n=st.integers(1, 6), gz=st.booleans())
-@example(n=1, gz=True)
-def test_negative_zero_survives_every_csv_path(tmp_path_factory, n, gz):
-    """``%.17g`` writes -0.0 as ``-0``; the fast canonical path keeps the sign, pandas' int inference does not."""
-    text = "time,j1/q\n" + "".join(f"{i},-0\n" for i in range(n))
-    log = read_log(write(tmp_path_factory.mktemp("csv") / ("log.csv.gz" if gz else "log.csv"), text.encode(), gz))
+@given(n=st.integers(1, 6), gz=st.booleans(), layout=st.sampled_from(sorted(NEGATIVE_ZERO_LAYOUTS)),
+       step=st.sampled_from(["0.5", "1"]))
+@example(n=1, gz=True, layout="plain", step="1")
+@example(n=3, gz=False, layout="text column", step="1")
+def test_negative_zero_survives_every_csv_path(tmp_path_factory, n, gz, layout, step):
+    """``%.17g`` writes -0.0 as ``-0``; pandas reads a column of integer-looking cells as integers
+    (+0): such a column with a zero is read again as floats, on every path."""
+    header, row, options = NEGATIVE_ZERO_LAYOUTS[layout]
+    text = header + "\n" + "".join(row.format(i=repr(i * float(step)) if step != "1" else i) + "\n" for i in range(n))
+    log = read_log(write(tmp_path_factory.mktemp("csv") / ("log.csv.gz" if gz else "log.csv"), text.encode(), gz),
+                   **options)
     assert same_bits(log.q[:, 0], np.full(n, -0.0), signed_zero=True)
+
+
+def test_zero_in_an_integer_column_stays_positive_and_exact_next_to_negative_zero(tmp_path):
+    """Only a ``-0`` cell is negative: the zeros and integers around it keep their values, on both paths."""
+    for header in ("time,j1/q,j2/q", "time,j1/q,j2/q,note"):
+        note = ",x" if header.endswith("note") else ""
+        rows = [f"0,-0,0{note}", f"1,0,123456{note}", f"2,-0,-5{note}"]
+        path = tmp_path / "z.csv"
+        path.write_text(header + "\n" + "\n".join(rows) + "\n")
+        log = read_log(path)
+        assert same_bits(log.q[:, 0], np.array([-0.0, 0.0, -0.0]), signed_zero=True), header
+        assert same_bits(log.q[:, 1], np.array([0.0, 123456.0, -5.0]), signed_zero=True), header
 
 
 @examples(10)

@@ -1,0 +1,338 @@
+"""An all-number CSV's rows parsed on two cores, straight into one float64 array per signal.
+
+The text after the header lines is read (a ``.csv.gz`` decompressed, the file hashed on the way)
+in the calling thread, ``READ_BYTES`` at a time, and cut at its last line end into steps of whole
+lines (``line_steps``). Each step's rows are counted (its line ends) before it is parsed, so its
+place in the result is known; the steps are dealt in turn to ``PARSE_THREADS`` parsers, each one
+chunked pandas C reader fed its steps as one stream (one reader per thread for the whole file:
+its buffers are reused, no new memory touched per step), which copies each chunk's columns into
+the rows of the steps they came from, in arrays preallocated from the text's size and the first
+step's lines per byte (``parse_rows``). pandas' tokenizer and float converter, zlib, sha256 and
+numpy's counting run without the GIL, so reading and parsing share the cores.
+
+Exact floats: pandas 3.1's C parser has one, correctly rounded, converter (older pandas is asked
+for ``float_precision="round_trip"``: ``float_options``). Its dtype inference reads a chunk of
+integer-looking cells as integers, so ``-0`` would lose its sign: the text is parsed again with
+such columns (a zero among their integers) as float64, as a ``Retry`` says (inference is about
+1.6× faster than asking for float64 throughout). Blank lines, which pandas skips, make the rows
+differ from the line ends: the text is parsed again with them taken out of each step.
+"""
+
+from __future__ import annotations
+
+import collections
+import io
+import os
+import queue
+import re
+import threading
+import warnings
+import zlib
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import BadInput
+
+READ_BYTES = 1 << 20  # text read (decompressed, hashed) per step; at most MAX_LINE_BYTES
+MAX_LINE_BYTES = 1 << 20  # any one line: the JSON header, the column names, a row
+PARSE_CHUNK_ROWS = 1 << 13  # rows per chunk of a parser (its buffers: about 3 MB of 19-column text)
+QUEUED = 2  # steps waiting per parser
+PARSE_THREADS = max(1, min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1))
+_BLANK = re.compile(rb"\n(?:\r?\n)+")  # blank lines (pandas skips them), after a line end
+_LEADING_BLANK = re.compile(rb"\A(?:\r?\n)+")
+
+
+class LeftToGeneral(Exception):
+    """A line longer than ``MAX_LINE_BYTES`` or a carriage return that ends no line: the general
+    path reads the file and names the line."""
+
+
+def float_options() -> dict:
+    """pandas' float conversion, exact: from pandas 3.1 its C parser has one converter, correctly
+    rounded; before, its default ("high") is not always, so the round-trip converter is asked for."""
+    import pandas as pd
+
+    version = tuple(int(p) for p in re.findall(r"\d+", pd.__version__)[:2])
+    return {} if version >= (3, 1) else {"float_precision": "round_trip"}
+
+
+@dataclass(frozen=True)
+class Retry:
+    """How to parse a text again: the columns ``floats`` as float64 (integer-looking columns
+    with a zero: ``-0``), blank lines taken out of each step first (``clean``)."""
+
+    floats: frozenset[str] = frozenset()
+    clean: bool = False
+
+
+Step = tuple[list, int]  # (the text's pieces, bytes or memoryviews; its rows)
+
+
+def line_steps(head: bytes, stream, source: str, step: int = READ_BYTES, clean: bool = False) -> Iterator[Step]:
+    """The text ``head`` then ``stream`` (read ``step`` bytes at a time) in steps of whole lines
+    (the last may lack its line end) with their rows (line ends; blank lines taken out with
+    ``clean``); BadInput for damaged gzip data, LeftToGeneral for a line longer than
+    ``MAX_LINE_BYTES`` or a carriage return that ends no line (pandas would split the row there)."""
+    carry, data = b"", head
+    while True:
+        if data:
+            end = data.rfind(b"\n") + 1
+            if len(carry) + (data.find(b"\n") if end else len(data)) > MAX_LINE_BYTES:
+                raise LeftToGeneral
+            if end:
+                yield _step(carry, data, end, clean)
+                carry = data[end:]
+            else:
+                carry += data
+        try:
+            data = stream.read(step)
+        except (OSError, EOFError, zlib.error) as err:
+            raise BadInput(f"{source}: damaged or truncated gzip data: {err}") from None
+        if not data:
+            if carry:
+                yield _step(b"", carry, len(carry), clean, last=True)
+            return
+
+
+def _step(carry: bytes, data: bytes, end: int, clean: bool, last: bool = False) -> Step:
+    """The step ``carry + data[:end]`` (``carry``: the start of its first line, no line end)."""
+    if data.find(b"\r", 0, end) >= 0 or carry.endswith(b"\r"):
+        pairs = data.count(b"\r\n", 0, end) + (carry.endswith(b"\r") and data.startswith(b"\n"))
+        if carry.count(b"\r") + data.count(b"\r", 0, end) != pairs + (last and data.endswith(b"\r")):
+            raise LeftToGeneral
+    if clean:
+        text = _BLANK.sub(b"\n", _LEADING_BLANK.sub(b"", carry + data[:end]))
+        return [text], text.count(b"\n") + (last and not text.endswith(b"\n") and bool(text))
+    rows = int(np.count_nonzero(np.frombuffer(data, np.uint8, count=end) == ord("\n")))  # without the GIL
+    return [carry, memoryview(data)[:end]], rows + last
+
+
+class _Arrays:
+    """The result: one ``(capacity, len(g))`` float64 array per group ``g`` of column indices,
+    grown (by the dealing thread) under the lock the parsers write under."""
+
+    def __init__(self, groups: list[list[int]]) -> None:
+        self.groups = groups
+        self.blocks: list[np.ndarray] = []
+        self.lock = threading.Lock()
+
+    def reserve(self, rows: int, guess: int) -> None:
+        """Room for ``rows`` rows: ``guess`` rows at first, 1.25× more whenever short."""
+        if not self.blocks:
+            self.blocks = [np.empty((max(rows, guess), len(g))) for g in self.groups]
+        elif rows > self.blocks[0].shape[0]:
+            cap = int(rows * 1.25) + 1024
+            with self.lock:
+                old, self.blocks = self.blocks, [np.empty((cap, len(g))) for g in self.groups]
+                for new, b in zip(self.blocks, old):
+                    new[: b.shape[0]] = b
+
+    def put(self, start: int, cells: list[np.ndarray], at: int, n: int) -> None:
+        """Rows ``at:at + n`` of the chunk's columns ``cells`` as rows ``start:start + n``."""
+        with self.lock:
+            for g, block in zip(self.groups, self.blocks):
+                for j, k in enumerate(g):
+                    block[start : start + n, j] = cells[k][at : at + n]
+
+
+class _Feed(io.RawIOBase):
+    """The steps dealt to one parser, as one stream: ``pull()`` gives the next step's pieces
+    (None: the end)."""
+
+    def __init__(self, pull) -> None:
+        super().__init__()
+        self._pull = pull
+        self._pieces: collections.deque = collections.deque()
+        self._ended = False
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, b) -> int:
+        while not self._pieces:
+            pieces = None if self._ended else self._pull()
+            if pieces is None:
+                self._ended = True
+                return 0
+            self._pieces.extend(memoryview(p) for p in pieces if len(p))
+        view = self._pieces[0]
+        n = min(len(b), len(view))
+        b[:n] = view[:n]
+        if n == len(view):
+            self._pieces.popleft()
+        else:
+            self._pieces[0] = view[n:]
+        return n
+
+
+class _NotNumbers(Exception):
+    """A cell that is not a number (text, empty, nan)."""
+
+
+class _OtherRows(Exception):
+    """Rows other than the steps' line ends (blank lines, which pandas skips, or quoted line ends)."""
+
+
+class _Parser:
+    """One pandas C reader over the steps dealt to it (``spans``: each step's first row in the
+    result and its rows, in the order dealt), writing each chunk's rows where they belong."""
+
+    def __init__(self, pull, columns: list[str], sep: str, floats: frozenset[str], arrays: _Arrays) -> None:
+        self.feed = _Feed(pull)
+        self.spans: collections.deque[tuple[int, int]] = collections.deque()
+        self.columns, self.sep, self.floats, self.arrays = columns, sep, floats, arrays
+        self.zeros: set[str] = set()  # integer-looking columns with a zero: read again as floats
+        self.error: BaseException | None = None
+
+    def run(self) -> None:
+        """Parse until the feed ends; a failure is kept in ``error``."""
+        try:
+            self._parse()
+        except BaseException as err:  # handed to the dealing thread
+            self.error = err
+
+    def _parse(self) -> None:
+        import pandas as pd
+
+        dtype = {c: np.float64 for c in self.floats} or None
+        done = 0  # rows of the first span parsed
+        try:
+            reader = pd.read_csv(io.BufferedReader(self.feed, 1 << 18), sep=self.sep, header=None, names=self.columns,
+                                 index_col=False, engine="c", dtype=dtype, chunksize=PARSE_CHUNK_ROWS, **float_options())
+        except pd.errors.EmptyDataError:  # no steps dealt to this parser
+            reader = iter(())
+        for chunk in reader:
+            cells = [self._numbers(c, chunk[c].to_numpy(copy=False)) for c in self.columns] if len(chunk) else []
+            m, at = len(chunk), 0
+            while at < m:
+                if not self.spans:
+                    raise _OtherRows
+                start, rows = self.spans[0]
+                n = min(rows - done, m - at)
+                self.arrays.put(start + done, cells, at, n)
+                at, done = at + n, done + n
+                if done == rows:
+                    self.spans.popleft()
+                    done = 0
+        if self.spans:
+            raise _OtherRows
+
+    def _numbers(self, column: str, values: np.ndarray) -> np.ndarray:
+        if values.dtype.kind in "iu":
+            if column not in self.floats and not values.all():
+                self.zeros.add(column)  # a zero read as an integer: "-0" would lose its sign
+            return values
+        if values.dtype.kind != "f" or np.isnan(values).any():
+            raise _NotNumbers(column)
+        return values
+
+
+def parse_rows(steps: Iterable[Step], columns: list[str], groups: list[list[int]], sep: str = ",",
+               text_size: int | None = None, threads: int = 1, how: Retry = Retry()) -> list[np.ndarray] | Retry | None:
+    """The rows of ``steps`` (an all-number CSV's text after its header: ``line_steps``) as one
+    ``(N, len(g))`` float64 array per group ``g`` of column indices.
+
+    Parsed by ``threads`` parsers (in threads when more than one, else in this thread), the
+    columns ``how.floats`` as float64, the others by pandas' inference. Returns None if there are
+    no rows, a cell is empty, text or nan, a row has another field count, or a line is too long
+    or has a bare carriage return (the general path reads the file and names the line); a
+    ``Retry`` if the text is to be parsed again (its blank lines taken out, or integer-looking
+    columns with a zero as floats: ``-0``), None if ``how`` did that already. Memory: the arrays
+    (their capacity from ``text_size`` and the first step's lines per byte, +2 %), and a few
+    steps and parser chunks.
+    """
+    import pandas as pd
+
+    arrays = _Arrays(groups)
+    parsers: list[_Parser] = []
+    rows = 0
+
+    def deal(step: Step, parser: _Parser) -> list:
+        """Make room for the rows of ``step`` and give them to ``parser``; its pieces."""
+        nonlocal rows
+        pieces, n = step
+        if n:
+            size = sum(len(p) for p in pieces)
+            arrays.reserve(rows + n, int(text_size * n / size * 1.02) + 1024 if text_size else 16 * n + 1024)
+            parser.spans.append((rows, n))
+            rows += n
+        return pieces
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", pd.errors.ParserWarning)  # a first row longer than the header
+        try:
+            if threads <= 1:
+                ahead = iter(steps)
+
+                def pull() -> list | None:
+                    step = next(ahead, None)
+                    return None if step is None else deal(step, parsers[0])
+
+                parsers.append(_Parser(pull, columns, sep, how.floats, arrays))
+                parsers[0].run()
+            else:
+                _run_threads(steps, parsers, threads, columns, sep, how.floats, arrays, deal)
+        except LeftToGeneral:
+            return None
+    errors = [p.error for p in parsers if p.error is not None]
+    for error in errors:  # anything but "not this path" is raised
+        if not isinstance(error, (_NotNumbers, _OtherRows, LeftToGeneral, ValueError, pd.errors.ParserError,
+                                  pd.errors.ParserWarning, pd.errors.EmptyDataError)):
+            raise error
+    if errors:
+        only_rows = all(isinstance(e, _OtherRows) for e in errors)
+        return Retry(how.floats, clean=True) if only_rows and not how.clean else None
+    zeros = frozenset().union(*(p.zeros for p in parsers))
+    if zeros:
+        return None if how.floats else Retry(zeros, how.clean)
+    return [b[:rows] for b in arrays.blocks] if rows else None
+
+
+def _run_threads(steps: Iterable[Step], parsers: list[_Parser], threads: int, columns: list[str], sep: str,
+                 floats: frozenset[str], arrays: _Arrays, deal) -> None:
+    """Deal ``steps`` in turn to ``threads`` parsers in threads (``QUEUED`` waiting for each);
+    on a failure in any thread, the others stop at their next step."""
+    stop = threading.Event()
+    queues: list[queue.Queue[list | None]] = [queue.Queue(QUEUED) for _ in range(threads)]
+
+    def pull_from(q: queue.Queue):
+        def pull() -> list | None:
+            while not stop.is_set():
+                try:
+                    return q.get(timeout=0.05)
+                except queue.Empty:
+                    pass
+            return None
+        return pull
+
+    def put(q: queue.Queue, item: list | None) -> bool:
+        """``item`` queued for its parser; False once a parser failed (all stop)."""
+        while not stop.is_set():
+            if any(p.error is not None for p in parsers):
+                stop.set()
+                break
+            try:
+                q.put(item, timeout=0.05)
+                return True
+            except queue.Full:
+                pass
+        return False
+
+    parsers += [_Parser(pull_from(q), columns, sep, floats, arrays) for q in queues]
+    workers = [threading.Thread(target=p.run, daemon=True) for p in parsers]
+    for w in workers:
+        w.start()
+    try:
+        for k, step in enumerate(steps):
+            if not put(queues[k % threads], deal(step, parsers[k % threads])):
+                return
+        for q in queues:
+            put(q, None)
+    except BaseException:
+        stop.set()
+        raise
+    finally:
+        for w in workers:
+            w.join()
