@@ -83,10 +83,11 @@ def floor_rate(log: JointLog) -> float:
     return log.dq.size / (time.perf_counter() - t0)
 
 
-def timed_detect(log, robot, method: str, workers: int | None) -> float:
-    t0 = time.perf_counter()
+def timed_detect(log, robot, method: str, workers: int | None) -> tuple[float, float]:
+    """Wall-clock and CPU seconds of one ``detect`` (CPU time is steadier on a shared machine)."""
+    t0, c0 = time.perf_counter(), time.process_time()
     detect(log, robot, threshold=parse_threshold(method), workers=workers)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def core(log, robot, methods, repeat):
@@ -95,11 +96,15 @@ def core(log, robot, methods, repeat):
         detect(log.select(slice(0, 2000)), robot, threshold=parse_threshold(m))  # compile / load the kernel
     floors: list[float] = []
     times: dict[tuple[str, int], list[float]] = {(m, w): [] for m in methods for w in (1, 2)}
+    cpu: dict[str, list[float]] = {m: [] for m in methods}  # one thread
     for _ in range(repeat):  # interleaved
         floors.append(floor_rate(log))
         for m in methods:
             for w in (1, 2):
-                times[m, w].append(timed_detect(log, robot, m, w))
+                wall, used = timed_detect(log, robot, m, w)
+                times[m, w].append(wall)
+                if w == 1:
+                    cpu[m].append(used)
     floor = statistics.median(floors)
     print(f"memory-bound floor (one read of the inputs, one flag out): {floor / 1e6:.0f} M joint-samples/s")
     print("| residual method | 1 thread, M joint-samples/s | 2 threads | 2 threads / floor |")
@@ -110,16 +115,19 @@ def core(log, robot, methods, repeat):
         rates[m] = r1
         print(f"| {m} | {r1 / 1e6:.1f} | {r2 / 1e6:.1f} | {r2 / floor:.2f} |")
     if "glr" in rates and "cusum" in rates:
+        ns = {m: min(cpu[m]) / js * 1e9 for m in ("glr", "cusum")}
         print(f"glr (the default) per thread: {rates['glr'] / 1e6:.1f} M joint-samples/s = "
-              f"{rates['cusum'] / rates['glr']:.1f}x slower than cusum in the same run (target: >= 10 M/s, within 3x)")
+              f"{rates['cusum'] / rates['glr']:.1f}x slower than cusum in the same run (target: >= 10 M/s, within 3x); "
+              f"CPU time, best round: glr {ns['glr']:.0f} ns, cusum {ns['cusum']:.0f} ns per joint-sample = "
+              f"{ns['glr'] / ns['cusum']:.1f}x")
 
 
 def scaling(small: JointLog, large: JointLog, robot, method: str, repeat: int) -> None:
     detect(small.select(slice(0, 2000)), robot, threshold=parse_threshold(method))
     t_small, t_large = [], []
     for _ in range(repeat):
-        t_small.append(timed_detect(small, robot, method, None))
-        t_large.append(timed_detect(large, robot, method, None))
+        t_small.append(timed_detect(small, robot, method, None)[0])
+        t_large.append(timed_detect(large, robot, method, None)[0])
     ratio = statistics.median(t_large) / statistics.median(t_small)
     print(f"scaling [{method}]: {large.duration / 60:.0f} min / {small.duration / 60:.0f} min of log = {ratio:.2f}x the time "
           "(linear: 4; target <= 4.4)")

@@ -121,6 +121,7 @@ def _sections(data):
     return {s["key"]: s for s in data["sections"]}
 
 
+@pytest.mark.slow  # the demo fixture runs every analysis (about 25 s)
 def test_demo_runs_every_analysis(demo):
     out, data = demo
     secs = _sections(data)
@@ -138,6 +139,7 @@ def test_demo_runs_every_analysis(demo):
     assert {i["path"]: i["sha256"] for i in data["inputs"]} == shas
 
 
+@pytest.mark.slow
 def test_demo_findings_match_the_truth(demo):
     _, data = demo
     secs = _sections(data)
@@ -152,7 +154,7 @@ def test_demo_findings_match_the_truth(demo):
     assert secs["door-path"]["result"]["validation"]["all_valid"] is True
     assert secs["fault-free"]["status"] == "ok"
     assert not any(j["alarm"] for j in secs["fault-free"]["result"]["joints"])
-    # the default residual evaluation (glr) finds the bundled faults after 4 / 18 / 2 ms (realistic
+    # the default residual evaluation (glr) finds the bundled faults after 4 / 16 / 2 ms (realistic
     # noise; the ramp grows at 1 N·m/s and needs a few ms more); the thesis reports 2-3 ms noise-free
     for key, joint, fault, within_ms in (("fault-free-swinging", "j1", "free-swinging", 20),
                                          ("fault-ramp", "j2", "ramp", 50), ("fault-saturated", "j1", "saturated", 20)):
@@ -165,6 +167,7 @@ def test_demo_findings_match_the_truth(demo):
     assert secs["formats"]["result"]["max_abs_difference"] == 0.0
 
 
+@pytest.mark.slow
 def test_demo_report_json_is_valid_under_its_schema(demo):
     """Every section's result against the schema its "schema" field names, with jsonschema."""
     out, data = demo
@@ -175,6 +178,7 @@ def test_demo_report_json_is_valid_under_its_schema(demo):
         "mrrtool.door-task-logs/1", "mrrtool.detection/1", "mrrtool.formats/1"}
 
 
+@pytest.mark.slow
 def test_demo_report_files(demo):
     out, data = demo
     page = (out / "report.html").read_text()
@@ -187,6 +191,7 @@ def test_demo_report_files(demo):
     assert json.loads((out / "report.json").read_text())["sections"] == data["sections"]
 
 
+@pytest.mark.slow
 def test_demo_report_in_headless_browser(demo):
     from mrrtool.report import browser_check, find_browser
 

@@ -7,7 +7,13 @@ as the exact recursion y[k] = b0 x[k] + b1 x[k−1] + a y[k−1] (compiled, ``st
 the order of operations of ``scipy.signal.lfilter``) — no Euler loops. FOH is the default for
 measured signals (q̇, τ_s vary continuously); a command held by the drive over each sample
 period is exactly ZOH. The detector's front end runs the same recursion sample by sample
-(``steps.front_end_step``, in the same order of operations, so the two agree bit for bit).
+(``steps.front_end_step``, in the same order of operations, so its channels agree with
+``lowpass`` bit for bit), except that while the joint slides it takes τ_cmd as held: over the
+step to sample k the motor integrates τ_cmd[k−1], so f * τ_cmd gains (b0 + b1) τ_cmd[k−1]
+(ZOH) rather than b0 τ_cmd[k] + b1 τ_cmd[k−1] (FOH), which would leave b0 (τ_cmd[k] − τ_cmd[k−1])
+in r — half the command's change in the innovation, the whole of it for a drive that chatters
+between its limits (docs/design.md, Detection on long logs). While the joint sticks, friction
+balances the applied torque at every instant and the stick model follows τ_cmd[k]: FOH there.
 
 The acceleration-free term of Eq. (5.10)–(5.12), by integration by parts (the thesis prints f(t) * M q̇
 where (5.11) has ḟ(t) * M q̇; docs/design.md, Interpretations of the thesis):

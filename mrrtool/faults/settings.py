@@ -230,7 +230,7 @@ class ThresholdSpec:
     release_tau: float = 0.02  # cusum: baseline time constant during that time, s
     cusum_guard: float = 0.05  # cusum: delay of the baseline, s (must be < release_s)
     stick_allow: float = 0.5  # cusum: while stuck, torque beyond (1 + this) × nominal breakaway is a fault
-    glr_h: float = field(default=30.0, metadata=option(
+    glr_h: float = field(default=55.0, metadata=option(  # 1.25 × the fault-free maximum, docs/design.md
         min=0, max=GAIN_MAX, min_open=True,
         help="glr: decision threshold of the slope GLR (a log-likelihood ratio, unitless)."))
     glr_window: float = 1.0  # glr: candidate change times within this many seconds, s

@@ -6,7 +6,8 @@ the same numbers bit for bit. One sample k of joint j goes through
 
 - ``front_end_step``: the stick-aware regressor (Eq. 2.24–2.28 with ``friction_sign``), the
   exact FOH/ZOH recursion of the filter f(t) = α e^{−βt} (Eq. 5.6–5.13; ``filters``) on six
-  channels, and r of Eq. (5.21) with the acceleration-free term of Eq. (5.10)–(5.12);
+  channels (the command taken as held by the drive while the joint slides), and r of Eq. (5.21)
+  with the acceleration-free term of Eq. (5.10)–(5.12);
 - ``predict_and_adapt``: e = r − Y_f θ̂ (Eq. 5.14, 5.21), then the adaptive law Eq. (5.22) with
   the switching σ-modification Eq. (5.23) (or the normalised law);
 - ``residual_step``: the residual evaluation of ``thresholds`` (fixed, bound, adaptive dead
@@ -26,7 +27,7 @@ the arithmetic of most steps. The glr's baseline model and slope scan are the ex
 their branches and loops keep numba from pairing up the reference counts of *every* array of
 the buffers at every sample, so they are one compiled call (``glr_drift_stat``) on their state
 (one float64 array, ``GlrLayout``, with an int64 view, the counters and the fits' solutions),
-which it reads through views without reference counts (``borrowed``). Their fits are queued
+which it takes by pointer, without reference counts. Their fits are queued
 and solved side by side (``fit_pending``), in the order of operations of one solve, so the
 result is the same to the bit. ``residual_step``, the run-time choice of method used by the
 streaming detector and ``thresholds.evaluate``, is a plain call: inlined, it would bring all six
@@ -134,6 +135,8 @@ class FilterMemory(NamedTuple):
     y: tuple[float, float, float, float, float, float]  # filtered channels
     u: tuple[float, float, float, float, float, float]  # their inputs at the previous sample
     dq0: float  # q̇ at the first sample
+    cmd: float  # τ_cmd at the previous sample: the torque the drive holds until this one
+    stuck: bool  # the joint stuck at the previous sample
 
 
 class ResidualMemory(NamedTuple):
@@ -167,7 +170,7 @@ ZERO6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # six channels at rest
 
 def filter_memory() -> FilterMemory:
     """The memory before the first sample."""
-    return FilterMemory(ZERO6, ZERO6, 0.0)
+    return FilterMemory(ZERO6, ZERO6, 0.0, 0.0, False)
 
 
 def residual_memory(test: ResidualTest) -> ResidualMemory:
@@ -235,14 +238,22 @@ def front_end_step(fe, mem, k, tt, v, tau_cmd, tau_s):
     v2 = v * v
     ex = np.exp(-fe.Ftau * v2) * sg
     y3 = v2 * ex
-    u = (tau_cmd - x - Fs * fe.Ftau * y3 + fe.beta * M * v, v, gl * sg, ex, -Fs * y3, brk if stuck else 0.0)
+    load = Fs * fe.Ftau * y3
+    u = (tau_cmd - x - load + fe.beta * M * v, v, gl * sg, ex, -Fs * y3, brk if stuck else 0.0)
     if k == 0:  # the convolution over an empty interval
-        mem = FilterMemory(ZERO6, u, v)
+        mem = FilterMemory(ZERO6, u, v, tau_cmd, stuck)
     else:
         p, y = mem.u, mem.y
-        mem = FilterMemory((_lowpass(fe, u[0], p[0], y[0]), _lowpass(fe, u[1], p[1], y[1]),
+        # the drive holds the command from the previous sample to this one: where the joint moved
+        # in the step, the motor integrated τ_cmd[k−1], which takes τ_cmd[k]'s place in the weight b0
+        # of this sample (with b1, the exact ZOH term (b0 + b1) τ_cmd[k−1]); stuck at both ends,
+        # friction balanced the applied torque at every instant and the stick model, which follows
+        # τ_cmd at the samples, is filtered alike (FOH)
+        u0 = u[0] if stuck and mem.stuck else mem.cmd - x - load + fe.beta * M * v
+        mem = FilterMemory((_lowpass(fe, u0, p[0], y[0]), _lowpass(fe, u[1], p[1], y[1]),
                             _lowpass(fe, u[2], p[2], y[2]), _lowpass(fe, u[3], p[3], y[3]),
-                            _lowpass(fe, u[4], p[4], y[4]), _lowpass(fe, u[5], p[5], y[5])), u, mem.dq0)
+                            _lowpass(fe, u[4], p[4], y[4]), _lowpass(fe, u[5], p[5], y[5])), u, mem.dq0, tau_cmd,
+                           stuck)
     # the rest of the acceleration-free term: r −= αM q̇ − αM q̇(0) e^{−βt}
     aM = fe.alpha * M
     r = mem.y[R_INPUT] - aM * v
@@ -640,38 +651,47 @@ def drift_innovation(test, w, wi, fit, lay, k, x, yf, learn):
 
 @intrinsic
 def _data_pointer(typingctx, arr):
-    """The pointer to the first element of a contiguous array (for ``borrowed``)."""
+    """The pointer to the first element of a contiguous array (for ``glr_drift_stat``)."""
     def codegen(context, builder, signature, args):
         return context.make_array(arr)(context, builder, args[0]).data
     return types.CPointer(arr.dtype)(arr), codegen
 
 
-@njit(cache=True, nogil=True, inline="always")
-def borrowed(a):
-    """``a`` (contiguous) as an array on the same memory that holds no reference count.
+class GlrConstants(NamedTuple):
+    """The constants of ``glr_drift_stat``: the glr's fields of ``ResidualTest``, under their names."""
 
-    Within a function whose loops and branches keep numba from pairing the reference counts of
-    its array arguments, every call pays an atomic increment and decrement per array and exit
-    path (about 7 ns each, measured). A view without a reference count costs none; it is valid
-    while the caller holds ``a``, so it must not outlive the call.
-    """
-    return carray(_data_pointer(a), a.shape)  # type: ignore[call-arg]  # numba supplies the typing context
+    glr_slots: int
+    glr_stride: int
+    glr_delay: int
+    glr_warmup: int
+    glr_lam: float
+    w_a: float
+    w_b: float
+    floor: float
+    clip: float
 
 
 @njit(cache=True, nogil=True)
-def glr_drift_stat(test, w, wi, bits, fit, k, x, yf, quiet, brk):
+def glr_drift_stat(c, w_at, wi_at, bits_at, fit_at, k, x, y0, y1, y2, y3, quiet, brk):
     """The slope GLR of ``glr_stat`` on the innovation x less its delayed baseline model.
 
     A function of its own (not inlined): inlined, its loops and branches would keep numba from
-    pairing the reference counts of every array of the buffers at every sample. Its own four
-    arrays are ``borrowed`` views, so a call costs none either.
+    pairing the reference counts of every array of the buffers at every sample. It takes its
+    state by pointer (``w_at`` … of ``ResidualBuffers.glr`` …) and its constants as a small tuple
+    (``GlrConstants``): a call copies every scalar of its arguments, and ``ResidualTest`` with
+    four arrays made 74 parameters, which cost more than the arithmetic (docs/design.md,
+    "What the glr costs"). The views on the pointers hold no reference count; they are valid
+    while the caller holds the arrays, so they must not outlive the call.
     """
-    w, wi, bits, fit = borrowed(w), borrowed(wi), borrowed(bits), borrowed(fit)
-    lay = glr_layout(test.glr_slots, test.glr_stride, test.glr_delay)
-    eps, scale = drift_innovation(test, w, wi, fit, lay, k, x, yf, not quiet)
-    z = eps / max(scale, test.floor, GLR_FLOOR * brk)  # a noise-free log: the model's own precision
-    z = min(max(z, -test.clip), test.clip)
-    return slope_glr(test, w, wi, bits, lay, k, z, quiet or k < test.glr_warmup)
+    lay = glr_layout(c.glr_slots, c.glr_stride, c.glr_delay)
+    w = carray(w_at, (lay.size,))
+    wi = carray(wi_at, (I_SAMPLES + FIT_LANES,))
+    bits = carray(bits_at, (lay.size,))
+    fit = carray(fit_at, (5 * FIT_LANES,))
+    eps, scale = drift_innovation(c, w, wi, fit, lay, k, x, (y0, y1, y2, y3), not quiet)
+    z = eps / max(scale, c.floor, GLR_FLOOR * brk)  # a noise-free log: the model's own precision
+    z = min(max(z, -c.clip), c.clip)
+    return slope_glr(c, w, wi, bits, lay, k, z, quiet or k < c.glr_warmup)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -681,7 +701,12 @@ def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
     threshold (alarm when the result exceeds 1)."""
     g, x, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
     quiet = stuck or mem.since <= test.hold
-    slope = glr_drift_stat(test, buf.glr, buf.glr_i, buf.glr_bits, buf.glr_fit, k, x, yf, quiet, brk)
+    c = GlrConstants(test.glr_slots, test.glr_stride, test.glr_delay, test.glr_warmup, test.glr_lam,
+                     test.w_a, test.w_b, test.floor, test.clip)
+    # (numba supplies the intrinsic's typing context)
+    slope = glr_drift_stat(c, _data_pointer(buf.glr), _data_pointer(buf.glr_i),  # type: ignore[call-arg]
+                           _data_pointer(buf.glr_bits), _data_pointer(buf.glr_fit),  # type: ignore[call-arg]
+                           k, x, yf[0], yf[1], yf[2], yf[3], quiet, brk)
     return max(g / test.h, slope / test.glr_h), mem
 
 

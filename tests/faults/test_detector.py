@@ -68,12 +68,13 @@ def test_realistic_delays_within_reference(robot, simlog, fault, joint):
 
 
 # Delays (ms, j1 / j2) from θ̂(0) = θ ± 30 % with the thesis's gains, as the README and docs/design.md
-# ("Table 5.2 conditions", bench/bench_table52.py) report them: {noise: {fault: {evaluation: (j1, j2)}}}
+# ("Table 5.2 conditions", bench/bench_table52.py) report them: {noise: {fault: {evaluation: (j1, j2)}}};
+# measured with the command held by the drive in the front end and glr_h = 55
 REPORTED_MS = {
     "realistic": {"free-swinging": {"sliding": (24, 21), "glr": (2, 2)},
-                  "saturated": {"sliding": (2, 2), "glr": (1, 1)},
-                  "ramp": {"sliding": (21, 21), "glr": (14, 14)}},
-    "none": {"free-swinging": {"sliding": (23, 20)}, "saturated": {"sliding": (1, 1)}, "ramp": {"sliding": (20, 20)}},
+                  "saturated": {"sliding": (2, 2), "glr": (2, 2)},
+                  "ramp": {"sliding": (21, 21), "glr": (15, 15)}},
+    "none": {"free-swinging": {"sliding": (23, 21)}, "saturated": {"sliding": (1, 1)}, "ramp": {"sliding": (20, 20)}},
 }
 
 

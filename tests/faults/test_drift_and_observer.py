@@ -2,6 +2,7 @@
 on the bundled samples."""
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -33,29 +34,57 @@ def test_slope_glr_is_the_likelihood_ratio_of_a_slope():
     assert slope_glr(test, *state, 800, 1.0, True) == 0.0  # a restart drops every candidate
 
 
-def test_glr_finds_a_slow_ramp_that_the_cusum_and_the_sliding_window_miss(robot):
+def test_glr_finds_and_names_a_slow_ramp_that_the_cusum_finds_late_and_neither_it_nor_sliding_names(robot):
+    """The slope test is the one for drifts: it finds a slow ramp within 0.4 s and names it a ramp;
+    the CUSUM (a step test) finds it more than twice as late, and neither it nor the sliding window
+    (which alarms sooner, on |e|) can tell what it is."""
     from mrrtool.experiments.detector_study import draw_runs, simulate_run
 
-    run = draw_runs(27, 1, robot)[26]  # ramp 0.0128 N·m/s on j1 at 22.3 s, the study's seed 1
-    assert run.fault == "ramp" and run.ramp_rate == pytest.approx(0.0128, abs=1e-4)
+    run = draw_runs(27, 1, robot)[26]  # ramp 0.0128 N·m/s on j2 at 22.47 s, 1 s before the run ends
+    assert run.fault == "ramp" and run.joint == "j2" and run.ramp_rate == pytest.approx(0.0128, abs=1e-4)
     log = simulate_run(robot, run)
     glr, cusum, sliding = detect_multi(log, robot, tuple(parse_threshold(m) for m in ("glr", "cusum", "sliding")))
     j = glr.joint(run.joint)
-    assert j.delay_ms is not None and j.delay_ms < 400  # measured 290 ms
-    assert cusum.joint(run.joint).delay_ms is None
+    assert j.delay_ms is not None and j.delay_ms < 400 and j.isolation.fault_type == "ramp"  # measured 298 ms
+    # cusum: measured 766 ms (it missed the ramp before the front end took the command as held)
+    late = cusum.joint(run.joint)
+    assert late.delay_ms is None or late.delay_ms > 2 * j.delay_ms
+    for other in (late, sliding.joint(run.joint)):
+        assert other.isolation is None or other.isolation.fault_type != "ramp"  # measured: unknown (sliding 178 ms)
     assert all(jd.false_alarms == 0 for det in (glr, cusum, sliding) for jd in det.joints)
 
 
-def _observer_log(robot, zeta_step=0.01, t_fault=2.0):
-    """A joint always sliding (q̇ > 0), no load, whose actuator delivers τ_cmd − ζ, ζ a step at t_fault."""
+def _observer_log(robot, zeta_step=0.01, t_fault=2.0, substeps=20):
+    """A joint always sliding (q̇ > 0), no load, whose actuator delivers τ_cmd − ζ, ζ a step at t_fault.
+
+    The drive holds each τ_cmd[k] until the next sample, as a real drive and the simulator do: the
+    motor M q̈ = τ_cmd[k] − ζ[k] − F(q̇) is integrated over each step (RK4) and q̇ sampled. τ_cmd[k]
+    is the torque of q̇ = 0.1 + 0.05 sin 3t at mid-step, so the motion follows that curve closely.
+    """
     jt = robot.joints[0]
-    t = np.arange(3001) * 1e-3
-    dq = 0.1 + 0.05 * np.sin(3 * t)
-    ddq = 0.15 * np.cos(3 * t)
-    tau_act = jt.M * ddq + stribeck(dq, 0.0, jt.friction, jt.gear_ratio)
+    dt = 1e-3
+    t = np.arange(3001) * dt
     zeta = np.where(t >= t_fault, zeta_step, 0.0)
-    one = JointLog(t=t, joint_names=("j1",), dq=dq[:, None], tau_cmd=(tau_act + zeta)[:, None],
-                   tau_s=np.zeros((t.size, 1)))
+    mid = t + dt / 2
+    tau_cmd = jt.M * 0.15 * np.cos(3 * mid) + stribeck(0.1 + 0.05 * np.sin(3 * mid), 0.0, jt.friction,
+                                                       jt.gear_ratio) + zeta
+    fr, h = jt.friction, dt / substeps
+
+    def accel(v, held):  # Eq. (2.22) without load, for q̇ > 0
+        return (held - fr.B * v - fr.Fc - fr.Fs * math.exp(-fr.Ftau * v * v)) / jt.M
+
+    dq = np.empty(t.size)
+    v = dq[0] = 0.1
+    for k in range(t.size - 1):
+        held = float(tau_cmd[k] - zeta[k])
+        for _ in range(substeps):
+            k1 = accel(v, held)
+            k2 = accel(v + h / 2 * k1, held)
+            k3 = accel(v + h / 2 * k2, held)
+            v += h / 6 * (k1 + 2 * k2 + 2 * k3 + accel(v + h * k3, held))
+        dq[k + 1] = v
+    assert dq.min() > 0.04  # sliding throughout
+    one = JointLog(t=t, joint_names=("j1",), dq=dq[:, None], tau_cmd=tau_cmd[:, None], tau_s=np.zeros((t.size, 1)))
     return one, t, dq, zeta, jt
 
 
@@ -65,8 +94,9 @@ def test_momentum_observer_is_the_filtered_fault_torque_and_matches_the_observer
     det = detect(log, robot.for_joints(("j1",)), estimator=EstimatorSettings(estimator="momentum", observer_gain=K),
                  threshold=parse_threshold("fixed:1e-3"), history=True)
     e = det.joint("j1").e
-    # e = K/(s + K) ζ (Eq. 5.14 with f = K e^{−Kt}), unit gain at DC
-    np.testing.assert_allclose(e[100:], lowpass(zeta, K, K, 1e-3)[100:], atol=2e-4 * 0.01)
+    # e = K/(s + K) ζ (Eq. 5.14 with f = K e^{−Kt}), unit gain at DC; ζ is held by the drive like τ_cmd
+    # (measured: 5e-9 N·m off; 1.2e-4 against ζ taken as linear between samples)
+    np.testing.assert_allclose(e[100:], lowpass(zeta, K, K, 1e-3, hold="zoh")[100:], atol=2e-6 * 0.01)
     assert e[-1] == pytest.approx(0.01, rel=1e-3)
     # De Luca & Mattone: r = K [p − p(0) − ∫(τ_cmd − τ_s/γ − F + r) ds], p = M q̇, by forward Euler
     p = jt.M * dq

@@ -106,8 +106,11 @@ def test_stick_aware_sign(robot):
 
 
 def test_fused_front_end_equals_the_friction_module(robot, simlog):
-    """joint_regression's compiled front end reproduces friction.regressor + filters.lowpass."""
-    from mrrtool.faults.filters import accel_free_term, lowpass
+    """joint_regression's compiled front end reproduces friction.regressor + filters.lowpass, with
+    the command held by the drive over every step in which the joint moved (ZOH), Eq. (5.6)–(5.7)."""
+    from scipy.signal import lfilter
+
+    from mrrtool.faults.filters import accel_free_term, coefficients, lowpass
     from mrrtool.friction.model import regressor
 
     log = simlog(None, noise="realistic")
@@ -120,7 +123,16 @@ def test_fused_front_end_equals_the_friction_module(robot, simlog):
     Y[:, 0] = dq
     Y[:, 1:] *= sig[:, None]
     u = ts / jt.gear_ratio + phi * sig
-    r = lowpass(tc, 1, 10, 1e-3) - lowpass(u, 1, 10, 1e-3) - accel_free_term(dq, jt.M, 1, 10, 1e-3, log.t[:5000])
+    # f * τ_cmd step by step: y[k] = a y[k−1] + (the step's input term); ZOH (the drive's hold) where the
+    # joint moved in the step, FOH where it was stuck at both ends (friction balanced the command)
+    b0, b1, a = coefficients(1, 10, 1e-3)
+    _, b1_held, _ = coefficients(1, 10, 1e-3, hold="zoh")
+    moved = ~(reg.stuck[1:] & reg.stuck[:-1])
+    assert 50 < (~moved).sum() < moved.sum()  # both kinds of step occur in this log (130 stuck steps)
+    step = np.where(moved, b1_held * tc[:-1], b0 * tc[1:] + b1 * tc[:-1])
+    cmd_f = np.r_[0.0, lfilter([1.0], [1.0, -a], step)]
+    assert np.abs(cmd_f - lowpass(tc, 1, 10, 1e-3)).max() > 1e-6  # the hold matters at this tolerance
+    r = cmd_f - lowpass(u, 1, 10, 1e-3) - accel_free_term(dq, jt.M, 1, 10, 1e-3, log.t[:5000])
     np.testing.assert_allclose(reg.r, r, atol=1e-15)
     np.testing.assert_allclose(reg.Yf, lowpass(Y, 1, 10, 1e-3), atol=1e-15)
     np.testing.assert_allclose(reg.tau_f, lowpass(tc, 1, 10, 1e-3), atol=1e-15)

@@ -78,3 +78,29 @@ def test_lowpass_is_scipy_lfilter_bit_for_bit(shape):
     assert np.array_equal(lowpass(x, AL, BE, H), want)
     if x.ndim == 2 and x.shape[0]:
         assert np.array_equal(lowpass(x[:, 1], AL, BE, H), want[:, 1])
+
+
+def test_a_command_the_drive_holds_over_each_sample_leaves_no_residual():
+    """The exact motor M v̇ = τ_cmd[k] − B v on [t_k, t_{k+1}) (a drive that holds each command, as
+    a saturated drive chattering between its limits from one sample to the next): the front end's
+    innovation, with the true friction, is zero to the discretisation of v. Taking the command as
+    linear between samples instead (as before) left ±Δτ_cmd/2 = ±0.3 N·m in the innovation."""
+    from mrrtool import load_robot
+    from mrrtool.faults.estimator import EstimatorSettings, joint_regression
+    from mrrtool.faults.thresholds import innovation
+    from mrrtool.robot import Friction
+
+    joint = load_robot("mrr-2link").joints[0]
+    fr = Friction(B=0.12, Fc=0.0, Fs=0.0, Ftau=100.0, g1=0.0, g2=0.0)
+    n = 3000
+    cmd = 0.5 + 0.3 * (-1.0) ** np.arange(n)  # chatter at the sample rate
+    cmd[1500:] += 0.2  # and a step
+    decay = np.exp(-fr.B * H / joint.M)
+    v = np.empty(n)
+    v[0] = 4.0
+    for k in range(n - 1):  # exact for a held command
+        v[k + 1] = cmd[k] / fr.B + (v[k] - cmd[k] / fr.B) * decay
+    reg = joint_regression(v, cmd, np.zeros(n), joint, fr, EstimatorSettings(), H)
+    e = reg.r - reg.Yf @ fr.theta
+    w = innovation(e, H, AL, BE)
+    assert np.max(np.abs(w[1:])) < 3e-4  # N·m (FOH on v, whose decay e^{−Bt/M} is not linear); was 0.3

@@ -58,10 +58,10 @@ def test_late_faults_at_every_phase_are_named_without_alarming_the_healthy_joint
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="j1's ramp saturates its drive and it chatters at the sample rate; j2's "
-                   "torque sensor then varies within a sample, which its residual's discretisation does not "
-                   "follow (docs/design.md, Detection on long logs)")
 def test_a_ramp_on_j1_does_not_alarm_j2_40_s_later():
+    # j1's drive saturates and chatters; j2's controller passes its torque sensor's swings into
+    # its command (Eq. 3.11), which the drive holds over each sample: a residual that took the
+    # command as linear between samples alarmed j2 at 69.61 s (1.18 × the threshold; now 0.27 at most)
     det = _detect("ramp", "j1", 29.0, 72.0)
     assert det.joint("j1").isolation.fault_type == "ramp"
-    assert det.joint("j2").first_alarm_s is None  # 69.61 s
+    assert det.joint("j2").first_alarm_s is None
