@@ -2,8 +2,8 @@
 
 Prints the simulated duration, the wall time, the real-time factor of the whole task and of its
 parts (the closed chain q(phi) and its closed-loop kernel for the trial opening and the switch, the
-tool's own estimate-door and plan-path, the planar opening
-kernel). Run: .venv/bin/python bench/bench_door_task.py [repeats]
+tool's own estimate-door and plan-path, the spatial grasp kernel of the opening).
+Run: .venv/bin/python bench/bench_door_task.py [repeats]
 The machine is shared: figures measured while others run are pessimistic.
 """
 
@@ -17,7 +17,7 @@ import mrrtool.sim.door_plant as dp
 
 
 def main(repeats: int = 3) -> None:
-    timers = {"plan_path": 0.0, "estimate_door": 0.0, "opening_kernel": 0.0, "closed_chain": 0.0, "chain_kernel": 0.0}
+    timers = {"plan_path": 0.0, "estimate_door": 0.0, "grasp_kernel": 0.0, "closed_chain": 0.0, "chain_kernel": 0.0}
 
     def timed(name, fn):
         def wrapper(*a, **k):
@@ -32,8 +32,7 @@ def main(repeats: int = 3) -> None:
     dt.estimate_door = timed("estimate_door", dt.estimate_door)
     dp.closed_chain = timed("closed_chain", dp.closed_chain)
     dp.chain_kernel = timed("chain_kernel", dp.chain_kernel)
-    kernel = dp.opening_kernel
-    dp.opening_kernel = timed("opening_kernel", kernel)
+    dp.grasp_kernel = timed("grasp_kernel", dp.grasp_kernel)
     t0 = time.perf_counter()
     dt.run_door_task(noise="none", open_angle_deg=20.0)  # numba compile / cache load
     print(f"warm-up (numba JIT or cache load): {time.perf_counter() - t0:.2f} s")
@@ -51,7 +50,7 @@ def main(repeats: int = 3) -> None:
     print(f"  simulated {sim / repeats:.1f} s per run in {wall / repeats:.2f} s wall: {sim / wall:.1f}x real time")
     for name, secs in timers.items():
         print(f"  {name:15s} {secs / repeats:6.3f} s per run")
-    print(f"  opening phase physics alone: {opening / max(timers['opening_kernel'], 1e-9):.0f}x real time")
+    print(f"  opening phase physics alone: {opening / max(timers['grasp_kernel'], 1e-9):.0f}x real time")
 
 
 if __name__ == "__main__":

@@ -34,7 +34,11 @@ command.
 
 The hinge side is given to the planner (the direction trials report what they find), and the
 grasp is firm but compliant in the opening (a stiff spring-damper: the thesis assumes a firm
-grasp and observed minor relative motion, sec. 6.1.2).
+grasp and observed minor relative motion, sec. 6.1.2). With ``compliant_estimation`` the
+pre-opening phases run through that same grasp too (``door_plant.grasp_kernel``, base still)
+and the opening carries on from the grasp the switch left; off by default, because the arm's
+encoders then see the knob's arc distorted by the grasp's deflection and the estimate is ~5 cm
+off (docs/design.md, "Chapter 4 numbers").
 
 Base errors (where the thesis is silent; ours):
 
@@ -73,18 +77,21 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ..control import Gains, PassiveParams, controller_arrays, new_state
-from ..door.direction import DIRECTIONS, OpeningDirection, opening_direction
-from ..door.estimation import METHODS, DoorEstimate, estimate_door
+from ..door.direction import OpeningDirection, opening_direction
+from ..door.estimation import DoorEstimate, estimate_door
+from ..door.options import DIRECTIONS
 from ..errors import BadInput, InvalidParameter
 from ..kinematics import arm_base_position, theta2d_for_height
 from ..log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE, JointLog
-from ..options import check_fields, field_options, option
+from ..options import check_fields
 from ..planning import BasePath, DoorGeometry, door_state, plan_path
 from ..robot import RobotModel, load_robot
 from ..sim import door_plant as dp
 from ..sim import door_signals as ds
-from ..sim.scenarios import _controller_meta, shared_options
+from ..sim.scenarios import _controller_meta
 from ..validate import check_finite, check_seed
+from .door_task_options import CASE_OPTIONS, config_field
+from .door_task_options import OPTIONS as OPTIONS  # declared apart from the task: no numpy at --help
 
 # success: door opened to at least target - this (a 10 cm base error at ~1 m from the hinge moves the
 # final angle by ~5 deg), every joint inside its limits, grasp deflection below 2 cm
@@ -95,19 +102,20 @@ T_REST, T_HOLD, T_SWITCH = 0.1, 0.05, 2.0
 # J2's q_d moves (min-jerk) from theta2d to where the switch left J2 in this time at the opening's
 # start, s (ours; ``_opening``)
 T_HOLD_POSTURE = 0.5
+# with ``compliant_estimation`` the trial opening's push is also held while J2 turns faster than this x
+# the yaw's rate limit (ours: the wrist's yaw lags the door while J4, J5 stick or slide in the grasp)
+PUSH_JOINT_SPEED = 2.0
 PUSH_RATE = 40.0  # J2's push during the trial opening (ours): ramp rate of its link torque, N m/s
 # what the pushes are released by (door_plant.chain_kernel's push "measure"): the trials by J2's
 # own encoder, the trial opening by the door angle the arm's encoders show (the wrist's yaw)
 BY_JOINT, BY_WRIST_YAW = 0.0, 1.0
+NO_PUSH = np.array([-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # the kernel's push setting of a phase without one
 # trial pushes for the opening direction (sec. 6.1.1; ours): the candidates in order, each trial's
 # length (s), J2's travel that counts as "the door yields" (rad, ~0.3 deg of door), the speed
 # below which J2 keeps ramping (rad/s, above its velocity estimate's noise) and its torque limit
 # (N m on the link, about twice what the default door's chain needs to break away)
 DIRECTION_TRIALS = ("push", "pull")
 TRIAL_TIME, TRIAL_TRAVEL, TRIAL_SPEED, TRIAL_TORQUE = 1.5, 0.01, 0.02, 40.0
-# below this control rate (Hz) the distributed law's J2 lags the switch by tens of degrees (100 Hz:
-# the chain stops 3.4 deg short of theta2d, J3 6.6 deg off theta3d; 200 Hz: within 0.4 deg)
-MIN_RATE_HZ = 200.0
 # the grasp chain is solved to this x the trial opening, per opening direction (ours): room for the
 # door coasting on after the push (0.4 deg measured); a push door's is shorter, the folded arm must
 # reach it from a start where J5 can still level the wrist (nominal_start)
@@ -152,8 +160,12 @@ class DoorTaskConfig:
         door the way it found; without them it is told ``door_opens``.
     noise : "none" | "realistic" (``mrrtool.sim.door_signals``). seed : random generator seed.
     rate_hz : log rate = the joints' control rate (the controllers run once per logged sample, so
-        a replay reproduces them), at least MIN_RATE_HZ; the physics runs at ``dt`` (s).
+        a replay reproduces them), at least ``door_task_options.MIN_RATE_HZ``; the physics runs at ``dt`` (s).
     grasp : the grasp's spring-damper.
+    compliant_estimation : run the pre-opening phases (direction trials, trial opening, switch)
+        with the opening's compliant grasp (``door_plant.grasp_kernel``, the base still) instead of
+        the rigid closed chain (``door_plant.chain_kernel``). Off by default: at the default grasp
+        the estimate it gives is off by ~5 cm (docs/design.md, "Chapter 4 numbers").
     gains : the distributed controller's gains (``control.Gains``; ``load_term`` on: J2/J3 carry
         the arm's weight, see ``Gains``).
 
@@ -163,51 +175,33 @@ class DoorTaskConfig:
         A value out of its range (checked on construction).
     """
 
-    radius: float = field(default=0.84, metadata=option(min=0, max=10, min_open=True, unit="m",
-                                                        help="Door radius, hinge axis to knob, m."))
-    knob_height: float = field(default=0.40, metadata=option(
-        min=-5, max=5, unit="m", help="Knob height above the arm base {O}, m (0.95 m above the floor with the 0.55 m mount)."))
-    hinge: tuple[float, float, float] | None = field(default=None, metadata=option(
-        kind="floats", count=3, min=-100, max=100, metavar="X,Y,YAW_DEG",
-        help="Hinge position in the base frame at the start and the closed leaf's direction in it.",
-        default_text="base square to the door, J1 on the knob's normal"))
-    hinge_side: str = field(default="right", metadata=option(kind="choice", choices=("right", "left"),
-                                                             help="Hinge side as seen by the robot facing the door."))
-    door_opens: str = field(default="pull", metadata=option(
-        kind="choice", choices=tuple(DIRECTIONS), help="Which way the door opens: pull (towards the robot) or push "
-                                                       "(away from it; the task then ends after the estimation)."))
-    leaf_inertia: float = field(default=4.0, metadata=option(min=0, max=1e4, min_open=True, unit="kg m^2",
-                                                             help="Door leaf inertia about the hinge, kg m^2."))
-    hinge_friction: float = field(default=10.0, metadata=option(min=0, max=1e4, unit="N m",
-                                                                help="Hinge friction (the clamp), Coulomb, N m."))
-    spring: float = field(default=0.0, metadata=option(min=0, max=1e4, unit="N m/rad", help="Closing spring, N m/rad."))
-    open_angle_deg: float = field(default=90.0, metadata=option(min=0, max=180, min_open=True, unit="deg",
-                                                                help="Target door angle, deg."))
+    radius: float = config_field("radius")
+    knob_height: float = config_field("knob_height")
+    hinge: tuple[float, float, float] | None = config_field("hinge")
+    hinge_side: str = config_field("hinge_side")
+    door_opens: str = config_field("door_opens")
+    leaf_inertia: float = config_field("leaf_inertia")
+    hinge_friction: float = config_field("hinge_friction")
+    spring: float = config_field("spring")
+    open_angle_deg: float = config_field("open_angle_deg")
     estimation_angle_deg: float = 12.0
     estimation_time: float = 3.0
-    method: str = field(default="geometric", metadata=option(kind="choice", choices=METHODS,
-                                                             help="Door estimation method the robot uses (mrrtool.door)."))
+    method: str = config_field("method")
     settle: float = 1.0
-    all_active: bool = field(default=False, metadata=option(
-        kind="flag", help="Conventional comparison: J1, J4 position-controlled along the nominal plan."))
-    base_error: float = field(default=0.0, metadata=option(
-        min=0, max=1, unit="m", help="Base tracking error odometry does not see, m (lateral, grows along the path)."))
-    heading_offset_deg: float = field(default=0.0, metadata=option(
-        min=-180, max=180, unit="deg", help="Error of the base heading the robot believes relative to the door, deg."))
+    all_active: bool = config_field("all_active")
+    base_error: float = config_field("base_error")
+    heading_offset_deg: float = config_field("heading_offset_deg")
     base_speed: float = 0.1
     base_yaw_rate: float = 0.15
     base_accel: float = 0.02
-    unknown_direction: bool = field(default=False, metadata=option(
-        kind="flag", help="Find the opening direction first: J2 pushes, then pulls the knob and the direction with "
-                          "the least force build-up wins (meta direction_trials; estimate-door reports it)."))
+    unknown_direction: bool = config_field("unknown_direction")
     noise: str = "realistic"
     seed: int = 0
-    rate_hz: float = field(default=250.0, metadata=option(
-        min=MIN_RATE_HZ, max=1e4, unit="Hz", flag="rate",
-        help="Log rate = the joints' control rate, Hz (at least 200: below, J2 lags the switch)."))
+    rate_hz: float = config_field("rate_hz")
     dt: float = 1e-3
     grasp: dp.GraspModel = dp.GraspModel()
     gains: Gains = Gains(load_term=True)
+    compliant_estimation: bool = False
 
     def __post_init__(self) -> None:
         if self.noise not in ("none", "realistic"):
@@ -241,19 +235,6 @@ class DoorTaskConfig:
         """The simulated door (thesis Fig. 4.8's door simulator)."""
         return dp.DoorModel(radius=self.radius, knob_height=self.knob_height, side=self.side, opens=self.door_opens,
                             leaf_inertia=self.leaf_inertia, hinge_friction=self.hinge_friction, spring=self.spring)
-
-
-#: what the comparison's cases set (``COMPARISON_CASES``): options of a run, not of its ``DoorTaskConfig``
-CASE_OPTIONS = field_options(DoorTaskConfig, ("base_error", "heading_offset_deg", "all_active"))
-#: the options of ``mrrtool simulate door-task``: the scenarios' shared ones (its length is the plan's:
-#: ``duration`` is refused) and ``DoorTaskConfig``'s (``door_task_settings``)
-OPTIONS = (
-    *shared_options("mobile-mrr", None),
-    *field_options(DoorTaskConfig, ("radius", "knob_height", "hinge", "hinge_side", "door_opens", "leaf_inertia",
-                                    "hinge_friction", "spring", "open_angle_deg")),
-    *CASE_OPTIONS,
-    *field_options(DoorTaskConfig, ("unknown_direction", "rate_hz", "method")),
-)
 
 
 @dataclass(frozen=True, eq=False)
@@ -404,27 +385,57 @@ def _minjerk(u):
 
 @dataclass(frozen=True, eq=False)
 class _Phase:
-    """One phase on the log's time base: its times, the true door angle and the true signals."""
+    """One phase on the log's time base: its times, the true door angle, the true signals, the
+    plant's state at its end (the x0 of the phase's kernel: ``door_plant.chain_kernel``'s or
+    ``grasp_kernel``'s) and the ``grasp_kernel``'s rows (``door_plant.O_*`` columns; None on the
+    rigid chain)."""
 
     t: np.ndarray
     door_angle: np.ndarray
     signals: ds.PhaseSignals
     door_rate: np.ndarray
+    end: np.ndarray
+    out: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class _GraspChain:
-    """q(phi) of the grasp chain (``door_plant.closed_chain``), solved to CHAIN_SPAN x the trial opening."""
+    """The grasp at the start: q(phi) of the arm and the door as a rigid chain
+    (``door_plant.closed_chain``, solved to CHAIN_SPAN x the trial opening: the arm's reach and
+    limits, the sense of J2's pull), J2's gravity hold (motor side), the plant's state when the
+    grasp has closed on the knob of the closed door (the first pre-opening phase's x0: at rest;
+    with ``compliant_estimation`` the rigid chain's pose at phi = 0, J2/J3/J5 carrying their
+    links' weight) and the compliant grasp's rest pose, that pose (``door_plant.grasp_rest``: the
+    grasp starts unloaded)."""
 
     task: _Task
     unloaded: dp.ChainCurve
+    hold: float
+    start: np.ndarray
+    rest: np.ndarray
 
     @classmethod
     def solve(cls, task: _Task, cfg: DoorTaskConfig) -> _GraspChain:
         phi_e = cfg.estimation_angle * task.door.opening_sign  # the way the true door opens
         span = CHAIN_SPAN[task.door.opens]
-        return cls(task, dp.closed_chain(task.start, task.model, task.door, phi_e * span, k_trans=cfg.grasp.k_trans,
-                                         n_grid=61, limits_upto=phi_e))
+        chain = dp.closed_chain(task.start, task.model, task.door, phi_e * span, k_trans=cfg.grasp.k_trans,
+                                n_grid=61, limits_upto=phi_e)
+        q = chain.q[np.argmin(np.abs(chain.phi))]
+        start = np.zeros(17)
+        start[[2, 4, 6, 8, 10]] = q[[0, 3, 1, 2, 4]]
+        start[12:] = dp.gravity_loads(q[None, :], task.model)[0]
+        pitch = dp.PitchJoints.from_robot(task.model, float(q[1]), float(q[2]), cfg.grasp)
+        rest = dp.grasp_rest(_still_base(task, 1)[0], start[:12], np.zeros(4), float(task.door.side), pitch.array(),
+                             float(task.model.arm.link_lengths[3]))
+        hold = float(dp.gravity_loads(chain.q[:1], task.model)[0, 1] / task.gam[1])
+        return cls(task, chain, hold, start if cfg.compliant_estimation else np.zeros(7), rest)
+
+
+def _still_base(task: _Task, n: int) -> np.ndarray:
+    """``door_plant.grasp_kernel``'s base rows (n, 9) of the base standing at its start pose."""
+    j1 = arm_base_position(task.start, task.model.arm.mount)
+    row = np.array([j1[0], j1[1], 0.0, 0.0, 0.0, 0.0, task.start[2], 0.0, 0.0])
+    return np.tile(row, (n, 1))
 
 
 @dataclass(frozen=True)
@@ -506,7 +517,8 @@ def _push_settings(chain: _GraspChain, cfg: DoorTaskConfig, t_start: float, dire
     """
     rate = 2 * cfg.estimation_angle / cfg.estimation_time
     sign = _pull_sign(chain) * DIRECTIONS[direction]
-    return np.array([1.0, PUSH_RATE, t_start, cfg.estimation_angle, sign, rate, np.inf, BY_WRIST_YAW])
+    joint_speed = PUSH_JOINT_SPEED * rate if cfg.compliant_estimation else np.inf
+    return np.array([1.0, PUSH_RATE, t_start, cfg.estimation_angle, sign, rate, np.inf, BY_WRIST_YAW, joint_speed])
 
 
 def _pull_sign(chain: _GraspChain) -> float:
@@ -523,16 +535,16 @@ def _direction_trials(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpenin
     phase and the trials for the log's meta ``direction_trials``."""
     mode = [MODE_PASSIVE, MODE_TORQUE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE]
     tff = np.zeros(5)
-    tff[1] = dp.gravity_loads(chain.unloaded.q[:1], chain.task.model)[0, 1] / chain.task.gam[1]
-    x0, parts, specs = np.zeros(7), [], []
+    tff[1] = chain.hold
+    x0, parts, specs = chain.start, [], []
     t_all = times.t[times.in_trials]
     for k, name in enumerate(DIRECTION_TRIALS):
         t0 = k * TRIAL_TIME
         t = t_all[(t_all >= t0 - 1e-9) & (t_all < t0 + TRIAL_TIME - 1e-9)]
         sign = _pull_sign(chain) * DIRECTIONS[name]
-        push = np.array([1.0, PUSH_RATE, t0 + T_REST, TRIAL_TRAVEL, sign, TRIAL_SPEED, TRIAL_TORQUE, BY_JOINT])
-        part = _chain_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), x0)
-        x0 = np.concatenate([[part.door_angle[-1], part.door_rate[-1]], part.signals.tau_s[-1]])
+        push = np.array([1.0, PUSH_RATE, t0 + T_REST, TRIAL_TRAVEL, sign, TRIAL_SPEED, TRIAL_TORQUE, BY_JOINT, TRIAL_SPEED])
+        part = _pre_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), x0)
+        x0 = part.end
         parts.append(part)
         specs.append({"name": f"trial-{k + 1}", "direction": name, "t_start": float(t[0]), "t_end": float(t[-1])})
     return _join(parts), specs
@@ -555,7 +567,8 @@ def _join(parts: list[_Phase]) -> _Phase:
     sig = [p.signals for p in parts]
     fields = {f.name: np.concatenate([getattr(s, f.name) for s in sig]) for f in dataclasses.fields(ds.PhaseSignals)}
     return _Phase(t=np.concatenate([p.t for p in parts]), door_angle=np.concatenate([p.door_angle for p in parts]),
-                  signals=ds.PhaseSignals(**fields), door_rate=np.concatenate([p.door_rate for p in parts]))
+                  signals=ds.PhaseSignals(**fields), door_rate=np.concatenate([p.door_rate for p in parts]),
+                  end=parts[-1].end)
 
 
 def _trial_opening(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, loop: _Loop,
@@ -563,21 +576,34 @@ def _trial_opening(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTi
     """Sec. 4.5.1 step 2, sec. 4.5.2: J2 pulls (``direction`` ``push``: pushes) the door a few
     degrees open, every other joint passive.
 
-    Closed loop (``door_plant.chain_kernel``): J2 in torque mode holds its gravity load plus a
-    small push (``_push_settings``), the passive joints run Eq. (3.7); the door's motion follows
-    from the chain's dynamics.
+    Closed loop (``door_plant.grasp_kernel``, base still): J2 in torque mode holds its gravity
+    load plus a small push (``_push_settings``), the passive joints run Eq. (3.7); the door's
+    motion follows from the dynamics of the arm, the compliant grasp and the door.
     """
     mode = [MODE_PASSIVE, MODE_TORQUE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE]
     t = times.t[times.in_estimation]
     tff = np.zeros(5)
-    tff[1] = dp.gravity_loads(chain.unloaded.q[:1], chain.task.model)[0, 1] / chain.task.gam[1]
+    tff[1] = chain.hold
     push = _push_settings(chain, cfg, times.t_est_start + T_REST, direction)
-    return _chain_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), x0)
+    return _pre_phase(chain, cfg, loop, t, mode, tff, push, np.full((len(t), 5), np.nan), x0)
+
+
+def _pre_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.ndarray, mode: list[int],
+               tff: np.ndarray, push: np.ndarray, qd: np.ndarray, x0: np.ndarray) -> _Phase:
+    """A pre-opening phase from the plant's state x0, closed loop, base still: on the rigid chain
+    (``_chain_phase``) or, with ``compliant_estimation``, through the compliant grasp
+    (``_grasp_phase``)."""
+    phase = (_grasp_phase if cfg.compliant_estimation else _chain_phase)(chain, cfg, loop, t, mode, tff, push, qd, x0)
+    phi = phase.door_angle
+    if np.abs(phi).max() > np.abs(chain.unloaded.phi).max():
+        raise BadInput(f"door task: the trial opening overshot to {math.degrees(np.abs(phi).max()):.1f} deg; "
+                       "lower the estimation angle")
+    return phase
 
 
 def _chain_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.ndarray, mode: list[int],
                  tff: np.ndarray, push: np.ndarray, qd: np.ndarray, x0: np.ndarray) -> _Phase:
-    """A pre-opening phase on the closed chain, closed loop (``door_plant.chain_kernel``)."""
+    """A pre-opening phase on the rigid closed chain (``door_plant.chain_kernel``)."""
     task = chain.task
     phis = np.linspace(chain.unloaded.phi[0], chain.unloaded.phi[-1], 1201)
     q0 = chain.unloaded(phis)
@@ -591,16 +617,47 @@ def _chain_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.nda
                     dp.gravity_loads(q0, task.model), np.array(task.rows), _door_row(task.door),
                     modes, tff, push, qd, t, task.dt_log, _n_sub(cfg, task), loop.sensors, qn, tn, loop.noisy,
                     *loop.arrays, *loop.state, x0, J, X)
-    phi = X[:, dp.X_PHI]
-    if np.abs(phi).max() > np.abs(chain.unloaded.phi).max():
-        raise BadInput(f"door task: the trial opening overshot to {math.degrees(np.abs(phi).max()):.1f} deg; "
-                       "lower the estimation angle")
+    end = np.concatenate([X[-1, [dp.X_PHI, dp.X_DPHI]], J[-1, dp.J_TS]])  # the last sample's
     wrench = np.zeros((n, 6))
     wrench[:, 2] = X[:, dp.X_PULL]
     wrench[:, 3] = -J[:, dp.J_TS, 3]
     wrench[:, 4] = -J[:, dp.J_TS, 4]
-    return _Phase(t=t, door_angle=phi, signals=ds.recorded_signals(J, np.tile(modes, (n, 1)), wrench),
-                  door_rate=X[:, dp.X_DPHI])
+    return _Phase(t=t, door_angle=X[:, dp.X_PHI], signals=ds.recorded_signals(J, np.tile(modes, (n, 1)), wrench),
+                  door_rate=X[:, dp.X_DPHI], end=end)
+
+
+def _grasp_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.ndarray, mode: list[int],
+                 tff: np.ndarray, push: np.ndarray, qd: np.ndarray, x0: np.ndarray) -> _Phase:
+    """A pre-opening phase through the compliant grasp (``door_plant.grasp_kernel``: the opening's)."""
+    task = chain.task
+    n = len(t) * _n_sub(cfg, task) + 1
+    return _run_kernel(task, cfg, loop, t, mode, _still_base(task, n), qd, tff, push, x0, chain.rest)
+
+
+def _run_kernel(task: _Task, cfg: DoorTaskConfig, loop: _Loop, t: np.ndarray, mode: Sequence[int],
+                base: np.ndarray, qd: np.ndarray, tff: np.ndarray, push: np.ndarray, x0: np.ndarray,
+                rest: np.ndarray) -> _Phase:
+    """One phase through ``door_plant.grasp_kernel`` from the plant's state x0: the arm's yaw and
+    pitch dynamics at x0's posture (``PlanarArm``, ``PitchJoints``), the base's rows ``base``."""
+    model = task.model
+    n = len(t)
+    n_sub = _n_sub(cfg, task)
+    q2, q3 = float(x0[6]), float(x0[8])
+    arm = dp.PlanarArm.from_robot(model, q2, q3)
+    pitch = dp.PitchJoints.from_robot(model, q2, q3, cfg.grasp)
+    out = np.zeros((n, dp.N_OUT))
+    J = np.zeros((n, dp.N_J, 5))
+    qn, tn = loop.noise(n)
+    modes = np.array(mode, dtype=np.int64)
+    g = cfg.grasp
+    end = dp.grasp_kernel(
+        np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),
+        _door_row(task.door), np.array([g.k_trans, g.c_trans, g.k_rot, g.c_rot]), np.array(task.rows), base, qd,
+        modes, tff, push, pitch.array(), x0, rest, t, task.dt_log / n_sub, n_sub, n, loop.sensors, qn, tn,
+        loop.noisy, *loop.arrays, *loop.state, out, J)
+    return _Phase(t=t, door_angle=out[:, dp.O_PHI], signals=ds.recorded_signals(J, np.tile(modes, (n, 1)),
+                                                                               ds.wrist_wrench(out)),
+                  door_rate=out[:, dp.O_DPHI], end=end, out=out)
 
 
 def _door_row(door: dp.DoorModel) -> np.ndarray:
@@ -639,9 +696,8 @@ def _switch(chain: _GraspChain, cfg: DoorTaskConfig, times: _PreOpeningTimes, es
     start = trial.signals.qm[-1, 1:2]
     qd = np.full((len(t), 5), np.nan)
     qd[:, 1] = start[0] + (est.theta2d - start[0]) * s2
-    x0 = np.concatenate([[trial.door_angle[-1], trial.door_rate[-1]], trial.signals.tau_s[-1]])
     mode = [MODE_PASSIVE, MODE_ACTIVE, MODE_PASSIVE, MODE_PASSIVE, MODE_PASSIVE]
-    return _chain_phase(chain, cfg, loop, t, mode, np.zeros(5), np.array([-1.0, 0, 0, 0, 0, 0, 0, 0]), qd, x0)
+    return _pre_phase(chain, cfg, loop, t, mode, np.zeros(5), NO_PUSH, qd, trial.end)
 
 
 def _check_motor_torques(task: _Task, phases: dict[str, _Phase]) -> None:
@@ -764,16 +820,29 @@ def _nominal_joint_targets(path: BasePath, q_end: np.ndarray, t_fine: np.ndarray
     return qdes
 
 
-def _opening_loads(task: _Task, switch: _Phase) -> np.ndarray:
-    """Reducer torques at the opening's start: J1/J4 as the switch left them, J2/J3/J5 their links'
-    weight (``PitchJoints``: the grasp's rest pose is the start pose, so it starts unloaded)."""
-    ts = switch.signals.tau_s[-1].copy()
-    ts[[1, 2, 4]] = dp.gravity_loads(switch.signals.q[-1:], task.model)[0, [1, 2, 4]]
-    return ts
+def _opening_start(task: _Task, cfg: DoorTaskConfig, chain: _GraspChain, switch: _Phase,
+                   base0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The plant's state (``door_plant.grasp_kernel``'s x0) and the grasp's rest pose at the
+    opening's start. With ``compliant_estimation`` the grasp is the pre-opening's, as the switch
+    left it; else the arm at rest where the rigid chain left it, J1/J4 loaded as the switch left
+    them, J2/J3/J5 with their links' weight, and the grasp unloaded (its rest pose that pose,
+    ``base0`` the base's first row)."""
+    if cfg.compliant_estimation:
+        return switch.end, chain.rest
+    q_end = switch.signals.q[-1]
+    x0 = np.zeros(17)
+    x0[0] = switch.door_angle[-1]
+    x0[[2, 4, 6, 8, 10]] = q_end[[0, 3, 1, 2, 4]]
+    x0[12:] = switch.signals.tau_s[-1]
+    x0[[13, 14, 16]] = dp.gravity_loads(switch.signals.q[-1:], task.model)[0, [1, 2, 4]]
+    pitch = dp.PitchJoints.from_robot(task.model, float(q_end[1]), float(q_end[2]), cfg.grasp)
+    rest = dp.grasp_rest(base0, x0[:12], np.zeros(4), float(task.door.side), pitch.array(),
+                         float(task.model.arm.link_lengths[3]))
+    return x0, rest
 
 
-def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase,
-             drive: _Drive, loop: _Loop) -> tuple[_Phase, np.ndarray]:
+def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, chain: _GraspChain, switch: _Phase,
+             drive: _Drive, loop: _Loop) -> _Phase:
     """Sec. 4.5.1 step 6, sec. 4.6: the base drives the path (true poses) and pulls the door open.
 
     Multi-mode: J1, J4, J5 passive (Eq. 3.7), J2/J3 active (the distributed law, Eq. 3.11-3.35)
@@ -781,19 +850,15 @@ def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase
     it is in T_HOLD_POSTURE (a jump of q_d kicks the law's q_d' term). Departure from step 5
     (J2/J3 at theta2d/theta3d): with the knob grasped, correcting the switch's residual error
     one joint at a time lifts or lowers the wrist against the grasp (docs/design.md).
-    ``all_active``: J1, J4 active too, along the plan's nominal angles.
-    Returns the phase and the kernel's output rows (``door_plant.O_*`` columns).
+    ``all_active``: J1, J4 active too, along the plan's nominal angles (``door_plant.grasp_kernel``
+    from ``_opening_start``).
     """
-    model, door, dt_log, path = task.model, task.door, task.dt_log, drive.path
+    model, dt_log, path = task.model, task.dt_log, drive.path
     q_end = switch.signals.q[-1]
-    phi0 = float(switch.door_angle[-1])
     n_log = int(round((float(path.t[-1]) + cfg.settle) / dt_log))
     n_sub = _n_sub(cfg, task)
-    h = dt_log / n_sub
-    t_fine = np.arange(n_log * n_sub + 1) * h
+    t_fine = np.arange(n_log * n_sub + 1) * (dt_log / n_sub)
     base = dp.base_inputs(t_fine, path.t - path.t[0], drive.true_poses, model.arm.mount[:2])
-    arm = dp.PlanarArm.from_robot(model, float(q_end[1]), float(q_end[2]))
-    pitch = dp.PitchJoints.from_robot(model, float(q_end[1]), float(q_end[2]), cfg.grasp)
     t = (round(float(switch.t[-1]) / dt_log) + 1 + np.arange(n_log)) * dt_log
     targets = _nominal_joint_targets(path, q_end, np.arange(n_log) * dt_log, cfg.all_active)
     qd = np.full((n_log, 5), np.nan)
@@ -803,21 +868,9 @@ def _opening(task: _Task, cfg: DoorTaskConfig, est: DoorEstimate, switch: _Phase
     active = MODE_ACTIVE if cfg.all_active else MODE_PASSIVE
     if cfg.all_active:
         qd[:, 0], qd[:, 3] = targets[:, 0], targets[:, 3]
-    mode = np.array([active, MODE_ACTIVE, MODE_ACTIVE, active, MODE_PASSIVE], dtype=np.int64)
-    out = np.zeros((n_log, dp.N_OUT))
-    J = np.zeros((n_log, dp.N_J, 5))
-    x0 = np.zeros(12)
-    x0[0], x0[2], x0[4], x0[6], x0[8], x0[10] = phi0, q_end[0], q_end[3], q_end[1], q_end[2], q_end[4]
-    grasp = cfg.grasp
-    qn, tn = loop.noise(n_log)
-    dp.opening_kernel(
-        np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),
-        _door_row(door), np.array([grasp.k_trans, grasp.c_trans, grasp.k_rot, grasp.c_rot]), np.array(task.rows),
-        base, qd, mode, pitch.array(), x0, _opening_loads(task, switch), np.zeros(4), t, h, n_sub, n_log,
-        loop.sensors, qn, tn, loop.noisy, *loop.arrays, *loop.state, out, J)
-    wrench = ds.opening_wrench(out)
-    signals = ds.recorded_signals(J, np.tile(mode, (n_log, 1)), wrench)
-    return _Phase(t=t, door_angle=out[:, dp.O_PHI], signals=signals, door_rate=out[:, dp.O_DPHI]), out
+    mode = [active, MODE_ACTIVE, MODE_ACTIVE, active, MODE_PASSIVE]
+    x0, rest = _opening_start(task, cfg, chain, switch, base[0])
+    return _run_kernel(task, cfg, loop, t, mode, base, qd, np.zeros(5), NO_PUSH, x0, rest)
 
 
 # ------------------------------------------------------------------------------------------
@@ -880,11 +933,11 @@ def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskCon
     loop = _Loop.new(task, cfg, np.random.default_rng(cfg.seed + SENSOR_SEED_OFFSET))
     chain = _GraspChain.solve(task, cfg)
     times = _PreOpeningTimes.of(cfg, task.dt_log)
-    x0, trials, specs, found, read = np.zeros(7), None, list[dict](), None, None
+    x0, trials, specs, found, read = chain.start, None, list[dict](), None, None
     if cfg.unknown_direction:
         trials, specs = _direction_trials(chain, cfg, times, loop)
         found, read = _found_direction(task, cfg, trials, specs)
-        x0 = np.concatenate([[trials.door_angle[-1], trials.door_rate[-1]], trials.signals.tau_s[-1]])
+        x0 = trials.end
         phase_done()
     direction = cfg.door_opens if found is None else found.direction
     trial = _trial_opening(chain, cfg, times, loop, x0, direction)
@@ -898,9 +951,9 @@ def run_door_task(robot: str | RobotModel = "mobile-mrr", *, config: DoorTaskCon
     _check_motor_torques(task, {"estimation": trial})
     phase_done()
     drive = _drive(task, cfg, est, rng)
-    opening, out = _opening(task, cfg, est, switch, drive, loop)
+    opening = _opening(task, cfg, est, chain, switch, drive, loop)
     phase_done()
-    return _record(task, cfg, rng, est, drive, times, (pre, switch, opening), out, loop, specs, read)
+    return _record(task, cfg, rng, est, drive, times, (pre, switch, opening), loop, specs, read)
 
 
 def _push_refused(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: DoorEstimate,
@@ -958,7 +1011,7 @@ def door_task_settings(values: Mapping[str, Any]) -> tuple[DoorTaskConfig, dict[
 
 
 def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: DoorEstimate, drive: _Drive,
-            times: _PreOpeningTimes, phases: tuple[_Phase, _Phase, _Phase], out: np.ndarray,
+            times: _PreOpeningTimes, phases: tuple[_Phase, _Phase, _Phase],
             loop: _Loop, trials: list[dict], read: np.ndarray | None) -> DoorTaskRun:
     """The phases through the robot's sensors as one log (``_log``) and the run's figures."""
     model, path = task.model, drive.path
@@ -970,7 +1023,7 @@ def _record(task: _Task, cfg: DoorTaskConfig, rng: np.random.Generator, est: Doo
     belief = np.vstack([np.tile(drive.belief_start, (n_pre, 1)), _interp_poses(path, t_o)])
     truth_pose = np.vstack([np.tile(task.start, (n_pre, 1)), _interp_poses_arr(path.t - path.t[0], drive.true_poses, t_o)])
     summary = _summary(model, t, np.vstack([p.signals.q for p in phases]), np.vstack([p.signals.wrench for p in phases]),
-                       np.concatenate([p.door_angle for p in phases]), out, t_open0, cfg)
+                       np.concatenate([p.door_angle for p in phases]), opening.out, t_open0, cfg)
     spans = {"switch": [float(times.t_est_end), float(switch.t[-1])], "opening": [t_open0, float(t[-1])]}
     log = _log(task, cfg, rng, est, times, phases, belief, truth_pose, spans, loop, trials, read,
                base_error=cfg.base_error, base_error_sign=drive.error_sign, heading_offset_deg=cfg.heading_offset_deg,

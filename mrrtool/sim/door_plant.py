@@ -24,7 +24,15 @@ motion:
    the door returns to the angle at which ``|J4(phi) - J1| = L`` -- the angle
    ``planning.door_state`` predicts for the start pose.
 
-2. **Opening phase** -- ``opening_kernel`` (numba), spatial where the grasp is. Frames in {G}
+   Or, with the door task's ``compliant_estimation``, the pre-opening through the opening's
+   compliant grasp: ``grasp_kernel`` (below) with the base still, the grasp's rest pose the pose
+   of the rigid chain at phi = 0 (it starts unloaded) and carried on into the opening. Five
+   joints + the door against a 6-D grasp leave no rigid degree of freedom: the door turns only
+   as far as the grasp deflects, J4/J5 stick and slide against it, and the arm's encoders see
+   the knob's arc up to that deflection (docs/design.md, "Chapter 4 numbers": the estimate is
+   then ~5 cm off, which is why it is not the default).
+
+2. **Opening phase** -- ``grasp_kernel`` (numba), spatial where the grasp is. Frames in {G}
    (z up from {O}'s origin): a = base yaw + q1 the forearm's heading, e_a = (cos a, sin a, 0);
    J2/J3's axis n2 = e_a x z (horizontal; + raises the links), J2 at l1 above J1, link 3 along
    x3 = cos(eps) e_a + sin(eps) z with eps = q2 + q3, J4's axis z4 = -sin(eps) e_a + cos(eps) z
@@ -99,8 +107,8 @@ class DoorModel:
     radius : hinge axis to knob, m. knob_height : knob above {O}, m (h of Eq. 4.2).
     side : +1 hinge on the robot's right (a pull door opens ccw), -1 on its left.
     opens : ``pull`` (towards the robot, phi > 0; the frame stop holds phi < 0) or ``push`` (away
-    from it, phi < 0; the stop at phi > 0). The stop is in ``chain_kernel`` only: the opening
-    phase pulls doors open (thesis sec. 6.1.2), so a push door never reaches ``opening_kernel``.
+    from it, phi < 0; the stop at phi > 0), in both kernels (the opening phase pulls doors open,
+    thesis sec. 6.1.2: a push door meets its stop in the pre-opening only).
     leaf_inertia : kg m^2 about the hinge. hinge_friction : the clamp, Coulomb N m (static = same).
     hinge_viscous : N m s/rad (ours, small). spring : closing spring N m/rad (0: none).
     """
@@ -133,8 +141,9 @@ class DoorModel:
 class GraspModel:
     """Firm grasp as a 6-D spring-damper (ours): translational k (N/m) along all three axes,
     rotational (N m/rad) about all three, each with damping (ours: about 0.5 of critical). The
-    opening phase's grasp (``opening_kernel``); the pre-opening chain is rigid (``chain_kernel``)
-    but for ``closed_chain``'s trailing |F|/k_trans."""
+    opening phase's grasp (``grasp_kernel``), and the pre-opening's with the door task's
+    ``compliant_estimation``; else the pre-opening chain is rigid (``chain_kernel``) but for
+    ``closed_chain``'s trailing |F|/k_trans."""
 
     k_trans: float = 2.0e4
     c_trans: float = 250.0
@@ -557,6 +566,25 @@ def _wrap(a):
 
 
 @njit(cache=True)
+def _push_torque(push, ps, J, k, t, dt_log):
+    """The torque-mode joint's push (N m on the link) at sample k, from the readings of sample k - 1
+    in J (the kernels' ``push`` settings; ``ps`` = [torque, state (0 pushing, 2 released), the
+    reading at the start], carried between samples): released (0) once the reading has travelled
+    push[3] rad or the torque has reached push[6]; else ramped at push[1] N m/s (sign push[4]) from
+    push[2] s while the reading's rate is below push[5] and the pushing joint's velocity estimate
+    below push[8] rad/s."""
+    pj = int(push[0])
+    if k > 0 and ps[1] == 0.0 and pj >= 0:
+        seen, rate = _push_reading(J[k - 1], pj, int(push[7]), dt_log)
+        if abs(_wrap(seen - ps[2])) > push[3] or abs(ps[0]) >= push[6]:
+            ps[1] = 2.0
+            ps[0] = 0.0
+        elif t[k] > push[2] and abs(rate) < push[5] and abs(J[k - 1, J_DQM, pj]) < push[8]:
+            ps[0] += push[1] * (t[k] - t[k - 1]) * push[4]
+    return ps[0]
+
+
+@njit(cache=True)
 def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t, dt_log, n_sub,
                  S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, x0, J, X):
     """The estimation phase as one degree of freedom phi (the closed chain q(phi)), closed loop.
@@ -569,12 +597,13 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
     frame stop holds phi against the opening sign, ``DoorModel.opens``); mode (5,) the
     joints' working modes; tff (5,) the torque-mode command (motor side) before the push;
     qd_log (N, 5) the active joints' q_d (NaN: not active).
-    push = [joint (-1: none), rate, t_start, travel, sign, speed, limit, measure]: the torque-mode
-    joint's link torque rises at ``rate`` (N m/s) from ``t_start`` while the measured rate is
-    below ``speed`` rad/s, is held while above, and is released (0) once the measured angle has
-    travelled ``travel`` rad or the torque has reached ``limit`` N m. Measured (``_push_reading``,
-    from the sensors' readings): ``measure`` 0 the pushing joint's own encoder, 1 the wrist's yaw
-    (the door's angle as the arm's encoders see it).
+    push = [joint (-1: none), rate, t_start, travel, sign, speed, limit, measure, joint speed]: the
+    torque-mode joint's link torque rises at ``rate`` (N m/s) from ``t_start`` while the measured
+    rate is below ``speed`` rad/s and the joint's own below ``joint speed``, is held while above,
+    and is released (0) once the measured angle has travelled ``travel`` rad or the torque has
+    reached ``limit`` N m (``_push_torque``). Measured (``_push_reading``, from the sensors'
+    readings): ``measure`` 0 the pushing joint's own encoder, 1 the wrist's yaw (the door's angle
+    as the arm's encoders see it).
 
     Dynamics (Lagrange on phi): (I + sum I_r q_i'^2) phi'' + sum I_r q_i' q_i'' phi'^2 = sum gamma
     (tau_i - Fr_i) q_i' - sum G_i q_i' - b_h phi' - k_s phi - F_h sign phi'; the links are
@@ -602,10 +631,7 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
     brk = np.empty(n)
     brk_pos, brk_neg = np.empty(n), np.empty(n)
     pull = 0.0
-    tau_push = 0.0
-    state = 0  # 0 pushing, 2 released
-    q_start = 0.0
-    seen, rate = 0.0, 0.0
+    ps = np.zeros(3)  # the push: torque, state, start reading (``_push_torque``)
     for k in range(N):
         _interp_row(Q0, phi, grid, q)
         _interp_row(D0, phi, grid, d0)
@@ -615,22 +641,13 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
         rec = J[k]
         for i in range(n):
             tq[i] = tff[i]
-        if k > 0 and state == 0 and pj >= 0:
-            seen, rate = _push_reading(J[k - 1], pj, measure, dt_log)
-            if abs(_wrap(seen - q_start)) > push[3]:
-                state = 2
-                tau_push = 0.0
-            elif abs(tau_push) >= push[6]:
-                state = 2
-                tau_push = 0.0
-            elif t[k] > push[2] and abs(rate) < push[5]:
-                tau_push += push[1] * (t[k] - t[k - 1]) * push[4]
+        tau_push = _push_torque(push, ps, J, k, t, dt_log)
         if pj >= 0:
             tq[pj] += tau_push / rows[pj, 0]
         _control_sample(S, t[k], q, dq, ts, qn[k], tn[k], noisy, P, TH, THK, iY, iI, iJ, hist, mode,
                         qd_log[k], tq, comp, rec)
         if k == 0 and pj >= 0:
-            q_start = _push_reading(rec, pj, measure, dt_log)[0]
+            ps[2] = _push_reading(rec, pj, measure, dt_log)[0]
         X[k, X_PHI], X[k, X_DPHI], X[k, X_PULL], X[k, X_PUSH] = phi, dphi, pull, tau_push
         for i in range(n):
             lim = rows[i, 10]
@@ -690,17 +707,19 @@ def chain_kernel(grid, Q0, D0, DD0, GRV, rows, door, mode, tff, push, qd_log, t,
 
 
 # --------------------------------------------------------------------------------------
-# opening phase: the spatial kernel
+# the spatial kernel: the opening phase (and the pre-opening through the compliant grasp)
 
 # output columns of the kernel (one row per log sample)
 (O_PHI, O_DPHI, O_Q1, O_DQ1, O_Q4, O_DQ4, O_TS1, O_TS4, O_TM1, O_TM4, O_FX, O_FY, O_TG,
  O_TZJ4, O_DDQ1, O_DDQ4, O_STUCK1, O_STUCK4, O_TP5, O_FZ) = range(20)
 O_WRENCH = 20  # first of the wrist sensor's fx, fy, fz, tx, ty, tz (module docstring)
-N_OUT = 26
+O_PUSH = 26  # the torque-mode joint's push, N m on the link
+O_DEFL = 27  # first of the grasp's deflection x, y, z in {G}: the tip minus its rest point, m
+N_OUT = 30
 
 
 def base_inputs(t_fine, t_path, poses, mount) -> np.ndarray:
-    """The kernel's base rows (``opening_kernel``'s ``base``) at t_fine from base poses (M, 3) at t_path.
+    """The kernel's base rows (``grasp_kernel``'s ``base``) at t_fine from base poses (M, 3) at t_path.
 
     J1 position/velocity/acceleration and yaw/rate/acceleration (rows, 9) of a base that follows
     the poses exactly (clamped cubic splines; at rest after the last pose).
@@ -835,26 +854,53 @@ def arm_frames(px, py, a, q2, q3, q4, q5, l1, l2, l3, l4):
 
 
 @njit(cache=True)
-def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, rest, t, dt, n_sub, n_log,
-                   S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, out, J):
-    """Integrate the opening phase closed loop; fills ``out`` (n_log, N_OUT) and J (n_log, N_J, 5).
+def grasp_rest(base0, x0, rest, side, pitch, l4):
+    """The grasp's rest pose (12,): the gripper's pose for the state ``x0`` (as ``grasp_kernel``'s,
+    base row ``base0``) moved by ``rest`` = [d_t, d_n, yaw, pitch] (turned by ``pitch`` about J5's
+    axis and ``yaw`` about the vertical, both through the DAUJ centre, then moved d_t along the
+    leaf and d_n along its normal; zeros: that pose), in the leaf's frame at phi = 0: the knob
+    point, then the rest axes of the gripper's x_s, p5 and d."""
+    phi, q1, q4, q2, q3, q5 = x0[0], x0[2], x0[4], x0[6], x0[8], x0[10]
+    p2, p3, p4, tip, n2, z4, p5, d, xs = arm_frames(base0[0], base0[1], base0[6] + q1, q2, q3, q4, q5, pitch[9],
+                                                    pitch[10], pitch[11], l4)
+    rd, rx = _rot(d, p5, rest[3]), _rot(xs, p5, rest[3])
+    cy, sy = math.cos(rest[2]), math.sin(rest[2])
+    rd, rx, ry = _rot_z(rd, cy, sy), _rot_z(rx, cy, sy), _rot_z(p5, cy, sy)
+    cp, sp = math.cos(phi), math.sin(phi)
+    rk = _lin(1.0, p4, l4, rd)
+    rk = (rk[0] + rest[0] * side * cp - rest[1] * side * sp, rk[1] + rest[0] * sp + rest[1] * cp, rk[2])
+    c0, s0 = math.cos(side * phi), math.sin(side * phi)
+    out = np.empty(12)
+    for i, v in enumerate((rk, rx, ry, rd)):
+        w = _rot_z(v, c0, -s0)
+        out[3 * i], out[3 * i + 1], out[3 * i + 2] = w[0], w[1], w[2]
+    return out
+
+
+@njit(cache=True)
+def grasp_kernel(arm, door, grasp, rows, base, qd_log, mode, tff, push, pitch, x0, rest, t, dt, n_sub, n_log,
+                 S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, out, J):
+    """Integrate the arm, the grasp and the door closed loop; fills ``out`` (n_log, N_OUT) and J
+    (n_log, N_J, 5). Every phase of the door task: the pre-opening ones with the base still, the
+    opening with the base driving its path.
 
     arm = [L, l4, m_a, c_a, i_a, m_b, c_b, i_b] (``PlanarArm``: the yaw dynamics); door = [side, r,
-    I, F_h, b_h, k_s]; grasp = [k_t, c_t, k_r, c_r] (k_r, c_r about the gripper's x_s and d axes,
-    ``PitchJoints``' k5, c5 about J5's); rows (5, 13) ``joint_row``; base
-    (n_log*n_sub+1, 9) per step: J1 x, y, vx, vy, ax, ay, yaw, yaw rate, yaw accel; qd_log (n_log,
-    5) the active joints' q_d (NaN: not active); mode (5,); pitch ``PitchJoints.array``; x0 =
-    [phi, dphi, q1, dq1, q4, dq4, q2, dq2, q3, dq3, q5, dq5]; ts0 (5,) reducer torques at the
-    start; rest = [d_t, d_n, yaw, pitch]: the grasp's rest pose relative to the gripper's pose at
-    the start (turned by ``pitch`` about J5's axis and ``yaw`` about the vertical, both through the
-    DAUJ centre, then moved d_t along the leaf and d_n along its normal; zeros: the start pose);
-    t (n_log,) the control samples' times.
+    I, F_h, b_h, k_s(, opening sign: the frame stop holds phi against it, default +1)]; grasp =
+    [k_t, c_t, k_r, c_r] (k_r, c_r about the gripper's x_s and d axes, ``PitchJoints``' k5, c5
+    about J5's); rows (5, 17) ``joint_row``; base (n_log*n_sub+1, 9) per step: J1 x, y, vx, vy,
+    ax, ay, yaw, yaw rate, yaw accel; qd_log (n_log, 5) the active joints' q_d (NaN: not
+    active); mode (5,); tff (5,) the torque-mode command (motor side) besides the push; push
+    the torque-mode joint's push (as ``chain_kernel``'s, ``_push_torque``); pitch
+    ``PitchJoints.array``; x0 = [phi, dphi, q1, dq1, q4, dq4, q2, dq2, q3, dq3, q5, dq5, reducer
+    torques (5)]; rest (12,) the grasp's rest pose (``grasp_rest``); t (n_log,) the control
+    samples' times.
     At every sample the sensors are read and every joint's controller (``control.controller_step``:
     Eq. (3.11)-(3.35) active, (3.7) passive) sets the motor torques held until the next one.
     Returns the final state (as x0).
     """
     L, l4, m_a, c_a, i_a, m_b, c_b, i_b = arm[0], arm[1], arm[2], arm[3], arm[4], arm[5], arm[6], arm[7]
     side, Id, Fh, bh, ks = door[0], door[2], door[3], door[4], door[5]
+    osign = door[6] if door.shape[0] > 6 else 1.0
     kt, ct, kr, cr = grasp[0], grasp[1], grasp[2], grasp[3]
     a2, bb, ww, i2, i3, i5, k5, c5, g5 = (pitch[0], pitch[1], pitch[2], pitch[3], pitch[4], pitch[5], pitch[6],
                                           pitch[7], pitch[8])
@@ -866,20 +912,21 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
     k_stop, c_stop = 2000.0, 20.0
     zz = (0.0, 0.0, 1.0)
     # the grasp's rest pose, carried by the leaf: stored in the leaf's frame at phi = 0
-    b0 = base[0]
-    p2, p3, p4, tip, n2, z4, p5, d, xs = arm_frames(b0[0], b0[1], b0[6] + q1, q2, q3, q4, q5, l1, l2, l3, l4)
-    rd, rx = _rot(d, p5, rest[3]), _rot(xs, p5, rest[3])
-    cy, sy = math.cos(rest[2]), math.sin(rest[2])
-    rd, rx, ry = _rot_z(rd, cy, sy), _rot_z(rx, cy, sy), _rot_z(p5, cy, sy)
-    cp, sp = math.cos(phi), math.sin(phi)
-    rk = _lin(1.0, p4, l4, rd)
-    rk = (rk[0] + rest[0] * side * cp - rest[1] * side * sp, rk[1] + rest[0] * sp + rest[1] * cp, rk[2])
-    c0, s0 = math.cos(side * phi), math.sin(side * phi)
-    rk, rx, ry, rd = _rot_z(rk, c0, -s0), _rot_z(rx, c0, -s0), _rot_z(ry, c0, -s0), _rot_z(rd, c0, -s0)
-    ts = ts0.copy()
+    rk, rx = (rest[0], rest[1], rest[2]), (rest[3], rest[4], rest[5])
+    ry, rd = (rest[6], rest[7], rest[8]), (rest[9], rest[10], rest[11])
+    # the torque-mode joint's push (state 0 pushing, 2 released)
+    pj = int(push[0])
+    measure = int(push[7])
+    ps = np.zeros(3)  # the push: torque, state, start reading (``_push_torque``)
+    tau_push = 0.0
+    load2 = mode[1] != 0  # g_l only on driven joints (module docstring)
+    load3 = mode[2] != 0
+    tq = np.empty(5)
+    kp = (0.0, 0.0, 0.0)
+    tip = kp
+    ts = x0[12:17].copy()
     qv, dqv = np.empty(5), np.empty(5)
     comp = np.ones(5)
-    tff = np.zeros(5)
     act = np.zeros(5)
     active1 = mode[0] == 1.0
     active4 = mode[3] == 1.0
@@ -893,8 +940,15 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
         qv[0], qv[1], qv[2], qv[3], qv[4] = q1, q2, q3, q4, q5
         dqv[0], dqv[1], dqv[2], dqv[3], dqv[4] = dq1, dq2, dq3, dq4, dq5
         rec = J[k]
+        tau_push = _push_torque(push, ps, J, k, t, dt * n_sub)
+        for i in range(5):
+            tq[i] = tff[i]
+        if pj >= 0:
+            tq[pj] += tau_push / rows[pj, 0]
         _control_sample(S, t[k], qv, dqv, ts, qn[k], tn[k], noisy, P, TH, THK, iY, iI, iJ, hist, mode,
-                        qd_log[k], tff, comp, rec)
+                        qd_log[k], tq, comp, rec)
+        if k == 0 and pj >= 0:
+            ps[2] = _push_reading(rec, pj, measure, dt * n_sub)[0]
         for i in range(5):
             lim = rows[i, 10]
             act[i] = min(max(rec[J_CMD, i], -lim), lim)
@@ -1008,7 +1062,7 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
             # door (its own Karnopp): the grasp's reaction on the leaf about the hinge, sense of phi
             tau_k = -side * (kp[0] * F[1] - kp[1] * F[0] + T[2])
             tau_d = tau_k - bh * dphi - ks * phi
-            if phi < 0.0:
+            if phi * osign < 0.0:  # the frame stop
                 tau_d += -k_stop * 10.0 * phi - c_stop * 5.0 * dphi
             if abs(dphi) < v_eps and abs(tau_d + Id * dphi / dt) <= Fh:
                 ddphi = -dphi / dt
@@ -1023,8 +1077,10 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
             g3 = bb * c23 + ww
             g2 = a2 * math.cos(q2) + g3
             grip = -g5 * _dot(p5, _cross(d, zz))
-            q2n, dq2n, ts[1], _ = joint_step(q2, dq2, act[1], Q2 - g2, i2, j2r, ts[1], dt, v_eps)
-            q3n, dq3n, ts[2], _ = joint_step(q3, dq3, act[2], Q3 - g3, i3, j3r, ts[2], dt, v_eps)
+            q2n, dq2n, ts[1], _ = joint_step(q2, dq2, act[1], Q2 - g2, i2, j2r, ts[1] if load2 else 0.0, dt,
+                                             v_eps)
+            q3n, dq3n, ts[2], _ = joint_step(q3, dq3, act[2], Q3 - g3, i3, j3r, ts[2] if load3 else 0.0, dt,
+                                             v_eps)
             q5, dq5, ts[4], _ = joint_step(q5, dq5, act[4], Q5 + grip, i5, j5r, 0.0, dt, v_eps)
             q2, dq2, q3, dq3 = q2n, dq2n, q3n, dq3n
             # semi-implicit Euler; a sliding joint (or the door) whose velocity reverses within
@@ -1054,4 +1110,25 @@ def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, r
         # the wrist sensor (module docstring): the wrench at the DAUJ centre in the gripper's frame
         o[20], o[21], o[22] = _dot(F, xs), _dot(F, p5), _dot(F, d)
         o[23], o[24], o[25] = _dot(M4, xs), _dot(M4, p5), _dot(M4, d)
-    return np.array([phi, dphi, q1, dq1, q4, dq4, q2, dq2, q3, dq3, q5, dq5])
+        o[O_PUSH] = tau_push
+        o[O_DEFL], o[O_DEFL + 1], o[O_DEFL + 2] = tip[0] - kp[0], tip[1] - kp[1], tip[2] - kp[2]
+    end = np.empty(17)
+    end[:12] = np.array([phi, dphi, q1, dq1, q4, dq4, q2, dq2, q3, dq3, q5, dq5])
+    end[12:] = ts
+    return end
+
+
+@njit(cache=True)
+def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, rest, t, dt, n_sub, n_log,
+                   S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, out, J):
+    """``grasp_kernel`` without a torque-mode push from x0 (12,) and the reducer torques ts0, the
+    grasp's rest pose ``rest`` = [d_t, d_n, yaw, pitch] off the start pose (``grasp_rest``; zeros:
+    it starts unloaded). Returns the final state (as x0)."""
+    state = np.empty(17)
+    state[:12] = x0
+    state[12:] = ts0
+    pose = grasp_rest(base[0], x0, rest, door[0], pitch, arm[1])
+    no_push = np.full(9, 0.0)
+    no_push[0] = -1.0
+    return grasp_kernel(arm, door, grasp, rows, base, qd_log, mode, np.zeros(5), no_push, pitch, state, pose, t, dt,
+                        n_sub, n_log, S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, out, J)[:12]

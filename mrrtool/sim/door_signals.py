@@ -2,7 +2,7 @@
 
 - ``recorded_signals``: a phase's joint signals from a kernel's record (the joints' sensors and
   controllers run inside ``door_plant``'s kernels: ``door_plant.read_sensors``).
-- ``opening_wrench``: the wrist wrench of the opening phase from ``door_plant.opening_kernel``.
+- ``wrist_wrench``: the wrist wrench of a phase from ``door_plant.grasp_kernel``.
 - ``wrench_and_odometry_readings``: the wrist force sensor and the odometry that read them.
 
 Sensor models (``noise="realistic"``): encoder quantisation 2 pi/(4 lines gamma) at the link plus
@@ -52,9 +52,9 @@ def recorded_signals(J: np.ndarray, mode: np.ndarray, wrench: np.ndarray) -> Pha
                         q_des=J[:, dp.J_QD], qm=J[:, dp.J_QM], dqm=J[:, dp.J_DQM], tsm=J[:, dp.J_TSM])
 
 
-def opening_wrench(out: np.ndarray) -> np.ndarray:
-    """The wrist wrench (N, 6; sensor frame, ``door_plant``) of the opening phase from
-    ``door_plant.opening_kernel``'s rows: the grasp's wrench on the gripper at the DAUJ centre
+def wrist_wrench(out: np.ndarray) -> np.ndarray:
+    """The wrist wrench (N, 6; sensor frame, ``door_plant``) of a phase from
+    ``door_plant.grasp_kernel``'s rows: the grasp's wrench on the gripper at the DAUJ centre
     (tared, so the gripper's weight is not in it)."""
     return out[:, dp.O_WRENCH:dp.O_WRENCH + 6].copy()
 

@@ -361,3 +361,89 @@ def test_unknown_direction_trials_and_estimate_door(tmp_path):
     assert push > 1.5 * pull  # 19.0 N against 8.5 N measured (seed 0)
     assert est["radius_m"] == pytest.approx(0.84, abs=2e-3)
     assert est["hinge_in_base_m"] == pytest.approx(log.truth["hinge"], abs=2e-3)
+
+
+# ------------------------------------------------------------------------------------------
+# the pre-opening through the opening's compliant grasp (``compliant_estimation``)
+
+
+@pytest.fixture(scope="module")
+def compliant():
+    return run_door_task(compliant_estimation=True, base_error=0.02, noise="none")
+
+
+def _estimation_deflection(run):
+    """The grasp's deflection the encoders show in the estimation (tip by Eq. 4.3-4.5 of the logged
+    angles minus the true knob; noise off, so the true angles), and |F|/k from the true wrench."""
+    from mrrtool.robot import load_robot
+    from mrrtool.sim import door_plant as dp
+
+    log, tr = run.log, run.log.truth
+    est = np.flatnonzero(log.t <= log.meta["phases"]["estimation"][1])
+    tip, _ = dp.tip_in_door_frame(log.q[est], tr["base_start"], load_robot("mobile-mrr"))
+    phi = tr["door_angle"][est]
+    knob = np.column_stack([tr["radius"] * np.cos(phi), tr["radius"] * np.sin(phi), np.full(len(phi), tr["knob_height"])])
+    f_over_k = np.linalg.norm(log.wrench[est, :3], axis=1) / DoorTaskConfig().grasp.k_trans
+    return tip, knob, f_over_k
+
+
+def test_compliant_estimation_grasp_deflects_by_f_over_k(compliant, mm_2cm):
+    """Through the compliant grasp the arm's encoders see the knob only up to the grasp's
+    deflection, which is the wrist force over the grasp's stiffness (a sample's angles are read at
+    its start, the door angle and the wrench at its end): up to 1.9 mm under 38 N (measured). On the
+    rigid chain the tip is on the knob (to the chain's spline, 8 um) whatever the pull."""
+    tip, knob, f_over_k = _estimation_deflection(compliant)
+    defl = np.linalg.norm(tip[1:] - knob[:-1], axis=1)
+    assert 1.0e-3 < defl.max() <= f_over_k.max() + 1e-4 < 2.5e-3
+    assert np.median(np.abs(defl - f_over_k[:-1])) < 2e-5  # 6 um measured (the grasp's damping)
+    tip, knob, f_over_k = _estimation_deflection(mm_2cm)
+    assert np.linalg.norm(tip - knob, axis=1).max() < 2e-5 and f_over_k.max() > 1e-3
+
+
+def test_compliant_estimation_biases_the_estimate_and_the_grasp_check_refuses_it(compliant, mm_2cm):
+    """The same run on the rigid chain and through the compliant grasp (noise off): the wrist's yaw
+    lags the door by 5.4 deg (J4, J5 stick and slide against the grasp's 50 N m/rad), so the
+    rigid-grasp check refuses the yaw-aided fit (z = +28), and the position-only circle of the
+    deflected arc (J4's 2 N m breakaway through the 0.15 m wrist pushes the tip ~0.7 mm along the
+    leaf) is 53 mm short (measured; 0.0004 mm on the rigid chain). Not an error of the rigid
+    model's size: that is why ``compliant_estimation`` is off by default (docs/design.md)."""
+    from mrrtool.kinematics import wrist_direction
+
+    for run, lag in ((mm_2cm, (-1e-3, 1e-3)), (compliant, (4.0, 7.0))):
+        log = run.log
+        est = log.t <= log.meta["phases"]["estimation"][1]
+        yaw = wrist_direction(log.q[est])
+        door = log.truth["door_angle"][est]
+        assert lag[0] <= math.degrees(door[-1] - (yaw[-1] - yaw[0])) <= lag[1]
+    assert abs(mm_2cm.estimate.radius - mm_2cm.log.truth["radius"]) < 1e-5
+    est, tr = compliant.estimate, compliant.log.truth
+    assert 0.03 < tr["radius"] - est.radius < 0.08
+    check = est.grasp_check
+    assert not check.rigid and check.z > 10 and check.ratio > 1.2
+    assert est.fit == "position-only"
+    assert any("does not turn with the door" in w for w in est.warnings)
+    # a softer grasp (5e3 N/m, 12.5 N m/rad): J4 never breaks away, the gripper's yaw stays put
+    # while the door turns 14 deg (slope -9, z = -68 measured with noise; the radius ~0.1 m short)
+    from mrrtool.sim.door_plant import GraspModel
+
+    soft = run_door_task(compliant_estimation=True, noise="none", open_angle_deg=20.0,
+                         grasp=GraspModel(k_trans=5e3, c_trans=125.0, k_rot=12.5, c_rot=1.5)).estimate
+    assert not soft.grasp_check.rigid and soft.grasp_check.z < -10
+    assert tr["radius"] - soft.radius > 0.05
+
+
+def test_compliant_estimation_replays_every_command(compliant, tmp_path):
+    """replay-controller on the compliant pre-opening's log: every command recomputed exactly."""
+    from mrrtool.control import MODE_TORQUE
+    from mrrtool.io import write_log
+    from mrrtool.replay import replay_open_loop
+    from mrrtool.robot import load_robot
+
+    path = tmp_path / "door.csv"
+    write_log(compliant.log, path)
+    back = read_log(path)
+    result = replay_open_loop(back, load_robot("mobile-mrr"))
+    rms = np.sqrt(np.mean(compliant.log.tau_cmd ** 2, axis=0))
+    for i, (j, r) in enumerate(zip(result.joints, rms)):
+        assert j.n_compared == int(np.sum(back.mode[:, i] != MODE_TORQUE)), j.name
+        assert j.tau_max_diff <= 1e-9 * r, (j.name, j.tau_max_diff, r)
