@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+import sys
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -32,11 +34,11 @@ import numpy as np
 from .chain import MOVABLE, ChainJoint, Inertial, KinematicChain, pose, rpy_of
 from .errors import BadInput, InvalidParameter, listed
 from .log import JOINT_SIGNALS, TOPIC_SIGNALS
+from .robot_keys import FRICTION_KEYS
 
 if TYPE_CHECKING:
     from .log import JointLog
 
-FRICTION_KEYS = ("B", "Fc", "Fs", "Ftau", "g1", "g2")
 # A value the user must fill in (a robot file made from a URDF, which carries none of these):
 # the file loads, the key reads as nan, and ``RobotModel.require_values`` refuses to use it.
 PLACEHOLDER = "FILL IN"
@@ -839,11 +841,7 @@ def _parse_joint(raw: Any, where: str) -> Joint:
     if not lo < hi:
         raise BadInput(f"{where}: position_limits must be [lower, upper] with lower < upper, got [{lo}, {hi}]")
     comp = keys.vector("passive_compensation", 2, default=None, nonnegative=True)
-    axis = np.array(keys.vector("axis", 3, default=(0.0, 0.0, 1.0)))
-    norm = float(np.linalg.norm(axis))
-    if not norm > 0:
-        raise BadInput(f"{where}: axis must be a non-zero 3-vector, got {axis.tolist()}")
-    ax, ay, az = (float(a) for a in axis / norm)
+    ax, ay, az = _unit_axis(keys.vector("axis", 3, default=(0.0, 0.0, 1.0)), where)
     gear_ratio = drive_value(keys, "gear_ratio", positive=True)
     rotor_inertia = drive_value(keys, "rotor_inertia", positive=True)
     torque_limit = drive_value(keys, "torque_limit", positive=True)
@@ -870,6 +868,24 @@ def _parse_joint(raw: Any, where: str) -> Joint:
     for part in (keys, fr, lk, *((neg,) if neg is not None else ())):
         part.reject_unknown()
     return joint
+
+
+def _unit_axis(axis: tuple[float, ...], where: str) -> tuple[float, ...]:
+    """``axis`` divided by its norm; kept as written when that norm is 1 to rounding (4 ulps).
+
+    Normalising is thus idempotent, so the axis ``robot_to_toml`` writes reads back to the same
+    bits (a unit axis has a computed norm within 1 ulp of 1, and dividing by that norm again moved
+    it by an ulp on every round trip). The axis is scaled by its largest component first, so tiny
+    components neither underflow the norm nor lose digits.
+    """
+    scale = max(abs(a) for a in axis)
+    if not scale > 0:
+        raise BadInput(f"{where}: axis must be a non-zero 3-vector, got {list(axis)}")
+    if abs(math.hypot(*axis) - 1.0) <= 4 * sys.float_info.epsilon:
+        return axis
+    scaled = [a / scale for a in axis]
+    norm = math.hypot(*scaled)
+    return tuple(a / norm for a in scaled)
 
 
 def _sane(value: Any) -> bool:

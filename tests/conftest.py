@@ -1,11 +1,36 @@
-"""Shared test fixtures: the path to the bundled third-party data and small synthetic logs with known values."""
+"""Shared test fixtures: the path to the bundled third-party data and small synthetic logs with known
+values; the hypothesis profiles; the order the tests run in.
 
+Hypothesis profiles, for every test that uses hypothesis (the example counts are
+``property/budget.py``'s): ``fast`` (the default, used by CI): derandomized, so a run is
+deterministic and the strict xfails stay strict, and no example database is written.
+``thorough``: ``budget.THOROUGH_FACTOR`` times the examples, with random generation::
+
+    HYPOTHESIS_PROFILE=thorough pytest tests/property --hypothesis-seed=0 --hypothesis-show-statistics
+"""
+
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
 
 from mrrtool import JointLog
+
+for _name, _random in (("fast", False), ("thorough", True)):
+    settings.register_profile(_name, deadline=None, derandomize=not _random, database=None, print_blob=_random,
+                              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "fast"))
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Run the files that hold a test marked ``slow`` first (a stable sort, the same in every xdist
+    worker; a file's tests stay together, so its module fixtures are made once): the long tests are
+    handed out at the start, and short ones fill the end of a parallel run instead of one worker
+    finishing a long test alone."""
+    slow_files = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow_files)
 
 # Unmodified files from public repositories; each folder's README gives its source and license.
 EXTERNAL = Path(__file__).resolve().parent / "data" / "external"

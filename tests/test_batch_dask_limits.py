@@ -3,7 +3,6 @@ with its own error record, lost workers end the outstanding logs with error reco
 
 from __future__ import annotations
 
-import signal
 import time
 from concurrent.futures import Executor, Future
 
@@ -14,19 +13,6 @@ from mrrtool import batch
 from mrrtool.analyses import Analysis
 from mrrtool.batch import EXIT_LOST, make_tasks, run_batch, worst_exit_code
 from mrrtool.cli import cli
-
-
-@pytest.fixture
-def no_hang():
-    """Fail (instead of hanging the suite) if the test takes more than 60 s."""
-    def expired(signum, frame):
-        raise TimeoutError("the test hung")
-
-    old = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(60)
-    yield
-    signal.alarm(0)
-    signal.signal(signal.SIGALRM, old)
 
 
 @pytest.fixture(scope="module")
@@ -54,13 +40,15 @@ def _check_slow_one_timed_out(records, started):
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
-def test_a_log_past_the_timeout_gets_its_record_and_the_others_theirs(no_hang, jobs):
+@pytest.mark.timeout(60)  # fails instead of hanging the suite
+def test_a_log_past_the_timeout_gets_its_record_and_the_others_theirs(jobs):
     started = time.perf_counter()
     records = list(run_batch(make_tasks("nap", ["a", "slow", "b"]), jobs=jobs, table=TABLE, timeout=0.5))
     _check_slow_one_timed_out(records, started)
 
 
-def test_the_timeout_on_a_dask_cluster(no_hang, distributed):
+@pytest.mark.timeout(60)
+def test_the_timeout_on_a_dask_cluster(distributed):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,  # in-process (inproc://)
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         started = time.perf_counter()
@@ -85,7 +73,8 @@ class _Stalled(Executor):
         return future
 
 
-def test_vanished_workers_end_the_outstanding_logs_keeping_the_finished(no_hang, monkeypatch):
+@pytest.mark.timeout(60)
+def test_vanished_workers_end_the_outstanding_logs_keeping_the_finished(monkeypatch):
     monkeypatch.setattr(batch, "STALL_GRACE", 0.3)
     seen = []
     started = time.perf_counter()
@@ -97,7 +86,8 @@ def test_vanished_workers_end_the_outstanding_logs_keeping_the_finished(no_hang,
     assert len(seen) == 3
 
 
-def test_a_lost_worker_is_an_error_record_of_its_log(no_hang):
+@pytest.mark.timeout(60)
+def test_a_lost_worker_is_an_error_record_of_its_log():
     class CommError(OSError):  # what dask.distributed raises when a worker's connection drops
         pass
 
@@ -107,7 +97,8 @@ def test_a_lost_worker_is_an_error_record_of_its_log(no_hang):
     assert records[1].error == "worker lost: CommError: connection to tcp://10.0.0.7 closed"
 
 
-def test_a_scheduler_without_workers_is_refused_within_the_wait(no_hang, distributed, tmp_path):
+@pytest.mark.timeout(60)
+def test_a_scheduler_without_workers_is_refused_within_the_wait(distributed, tmp_path):
     log = tmp_path / "a.csv"
     log.write_text("time,j1/q\n0,0\n0.001,0.1\n")
     with distributed.LocalCluster(n_workers=0, dashboard_address=None, host="127.0.0.1") as cluster:

@@ -90,7 +90,7 @@ print(result)
 def _peak_growth_mb(path) -> tuple[float, str]:
     """Peak RSS growth (MB) of reading ``path`` in a fresh interpreter, and what it gave."""
     out = subprocess.run([sys.executable, "-c", _MEASURE, str(path)], capture_output=True, text=True,
-                         check=True, cwd=path.parent).stdout.splitlines()
+                         check=True, cwd=path.parent, timeout=300).stdout.splitlines()  # a hang fails
     return float(out[0]), out[1]
 
 

@@ -92,6 +92,18 @@ def test_table_values_of_builtins():
     assert 1 - j1.passive_threshold[1] / full == pytest.approx(0.84, abs=0.01)
 
 
+@pytest.mark.parametrize("written, read", [
+    ("[0, 1, 1]", (0.0, 0.7071067811865475, 0.7071067811865475)),  # sqrt(0.5), its norm 1 - 1 ulp
+    ("[0, 3e-200, 4e-200]", (0.0, 0.6, 0.8)),  # the squares underflow: the axis is scaled first
+    ("[0.6, 0.8, 0]", (0.6, 0.8, 0.0)),  # of unit norm to rounding: kept as written
+])
+def test_axis_is_normalised_once_and_reads_back_to_the_same_bits(written, read):
+    joint = parse_robot(MINIMAL.replace("[joints.friction]", f"axis = {written}\n[joints.friction]")).joints[0]
+    assert joint.axis == read
+    assert parse_robot(robot_to_toml(parse_robot(MINIMAL))).joints[0].axis == (0.0, 0.0, 1.0)
+    assert parse_robot(robot_to_toml(dataclasses.replace(parse_robot(MINIMAL), joints=(joint,)))).joints[0].axis == read
+
+
 def test_unknown_robot_is_a_usage_error():
     with pytest.raises(UsageError, match="neither a built-in robot"):
         load_robot("no-such-robot")

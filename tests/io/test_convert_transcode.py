@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
+from property.budget import examples
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from mrrtool.io.codec import RawBatch, UndecodableMessage
@@ -89,7 +90,8 @@ def convert(transcoder, datas):
     return [out[a:a + n].tobytes() for a, n in zip(off.tolist(), length.tolist())]
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.slow
+@examples(100)  # each example builds two typestores (about 0.2 s)
 @given(batches())
 def test_generated_types_convert_like_rosbags_both_ways(case):
     store, datas = case

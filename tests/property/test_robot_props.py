@@ -20,13 +20,6 @@ from mrrtool.io.topics import SIGNALS
 from mrrtool.robot import RobotModel, parse_robot, robot_to_toml
 
 
-def robot_xfail(what, in_the_issue=True):
-    """Strict xfail of a defect found on this branch: it turns into a failure when fixed, and the mark goes."""
-    fix = "the robot-file range checks of the reliability work (another branch) fix it" if in_the_issue else \
-        "not part of the reliability issue: needs its own fix in robot.py"
-    return pytest.mark.xfail(strict=True, reason=f"robot: {what}; {fix}")
-
-
 # ------------------------------------------------------------------------------------------
 # a small TOML writer for generated documents (independent of robot_to_toml)
 # ------------------------------------------------------------------------------------------
@@ -128,12 +121,9 @@ def robot_docs(draw):
     return doc
 
 
-def comparable(model: RobotModel, axis_digits: int | None = None) -> RobotModel:
-    """The model without its source, with the (default) passive compensation written out, and
-    the axes rounded to ``axis_digits`` (None: exact)."""
-    joints = tuple(dataclasses.replace(j, passive_compensation=j.compensation,
-                                       axis=j.axis if axis_digits is None else tuple(round(a, axis_digits) for a in j.axis))
-                   for j in model.joints)
+def comparable(model: RobotModel) -> RobotModel:
+    """The model without its source, with the (default) passive compensation written out."""
+    joints = tuple(dataclasses.replace(j, passive_compensation=j.compensation) for j in model.joints)
     return dataclasses.replace(model, joints=joints, source="")
 
 
@@ -159,23 +149,15 @@ def assert_holds_document(model: RobotModel, doc: dict):
 
 @examples(60)
 @given(doc=robot_docs())
-def test_valid_robot_loads_its_values_and_round_trips(doc):
+@example(doc={"name": "r", "joints": [{"name": "j1", "gear_ratio": 1, "rotor_inertia": 1, "torque_limit": 1,
+                                       "position_limits": [0.0, 1.0], "velocity_limit": 1, "axis": [0.0, 1.0, 1.0],
+                                       "friction": {"B": 0, "Fc": 0, "Fs": 0, "Ftau": 0}}]})
+def test_valid_robot_loads_its_values_and_round_trips_exactly(doc):
+    """``robot_to_toml`` promises the same robot back, to the bit: an axis read once is of unit norm
+    to rounding and is not normalised again (``[0, 1, 1]`` reads as 0.7071067811865475 twice, of
+    computed norm 1 - 1 ulp: dividing by that norm again made it ...476 on the next read)."""
     model = parse_robot(toml_text(doc))
     assert_holds_document(model, doc)
-    again = parse_robot(robot_to_toml(model))
-    assert comparable(again, axis_digits=12) == comparable(model, axis_digits=12)
-
-
-@robot_xfail("an axis is normalised again on every read, so robot_to_toml output drifts by ulps", in_the_issue=False)
-@examples(20, shrink=False)
-@given(doc=robot_docs())
-@example(doc={"name": "r", "joints": [{"name": "j1", "gear_ratio": 1, "rotor_inertia": 1, "torque_limit": 1,
-                                       "position_limits": [0.0, 1.0], "axis": [0.0, 1.0, 1.0],
-                                       "friction": {"B": 0, "Fc": 0, "Fs": 0, "Ftau": 0}}]})
-def test_robot_round_trip_is_exact(doc):
-    """``robot_to_toml`` promises the same robot back; the axis is normalised again on every read
-    (``[0, 1, 1]`` -> 0.7071067811865476 twice, whose norm is not 1.0), so it drifts by ulps."""
-    model = parse_robot(toml_text(doc))
     text = robot_to_toml(model)
     again = parse_robot(text)
     assert comparable(again) == comparable(model) and robot_to_toml(again) == text
@@ -244,11 +226,11 @@ def test_mutated_robot_is_refused_or_round_trips(doc):
     model = parse_outcome(toml_text(doc))
     if model is not None:
         again = parse_robot(robot_to_toml(model))
-        assert comparable(again, axis_digits=12) == comparable(model, axis_digits=12)
+        assert comparable(again) == comparable(model)
 
 
 # ------------------------------------------------------------------------------------------
-# defects the robot range checks (another branch) fix: strict xfails, marks go at merge
+# regression tests of defects these properties found (each failed before its fix)
 # ------------------------------------------------------------------------------------------
 def one_joint_doc(**changes):
     doc = {"name": "r", "joints": [{"name": "j1", "gear_ratio": 100, "rotor_inertia": 1e-5, "torque_limit": 0.3,
@@ -288,7 +270,7 @@ def test_empty_joint_name_is_refused():
 @examples(10)
 @given(lines=st.one_of(st.floats(1e-9, 1e9).filter(lambda x: x != int(x)), st.floats(1e-300, 0.999)))
 def test_fractional_encoder_lines_are_refused(lines):
-    """``encoder_lines = 0.5`` loads as 0 lines today (``int()`` truncates silently)."""
+    """``encoder_lines = 0.5`` loaded as 0 lines before its fix (``int()`` truncated silently)."""
     assert_refused(one_joint_doc(sensors__encoder_lines=lines), "encoder_lines")
 
 
@@ -312,7 +294,7 @@ def test_integer_beyond_pythons_digit_limit_is_bad_input():
 @examples(5)
 @given(depth=st.integers(2_000, 100_000), where=st.sampled_from(["description", "j__origin", "topics__q"]))
 def test_deeply_nested_robot_is_refused(depth, where):
-    """tomllib recurses per nesting level: a deep array is a RecursionError (exit 70) today."""
+    """tomllib recurses per nesting level: a deep array was a RecursionError (exit 70) before its fix."""
     text = one_joint_doc(**{where: "NESTED"}).replace('"NESTED"', "[" * depth + "]" * depth)
     with pytest.raises(BadInput):
         parse_robot(text)
@@ -322,7 +304,7 @@ def test_deeply_nested_robot_is_refused(depth, where):
 @given(axis=vec(3, st.floats(1e200, 1e308)))
 @example(axis=[1e308, 1e308, 0.0])
 def test_huge_axis_normalises_to_a_unit_vector(axis):
-    """A finite axis whose norm overflows normalises to (0, 0, 0) today (a joint about no axis)."""
+    """A finite axis whose norm overflows normalised to (0, 0, 0) before its fix (a joint about no axis)."""
     try:
         joint = parse_robot(one_joint_doc(j__axis=axis)).joints[0]
     except BadInput:
