@@ -43,8 +43,8 @@ def by_sql(path: Path, name: str, msgtype: str) -> tuple[list[bytes], list[int]]
         con.close()
 
 
-def by_pages(path: Path, name: str) -> tuple[list[bytes], list[int]]:
-    """The topic through the page reader alone (``Unusual`` if it cannot read it all)."""
+def _root_and_ids(path: Path, name: str) -> tuple[int, list[int]]:
+    """The messages table's root page and the topic's ids."""
     con = read_only(path)
     try:
         root = _plain_table(con, path)
@@ -52,18 +52,18 @@ def by_pages(path: Path, name: str) -> tuple[list[bytes], list[int]]:
     finally:
         con.close()
     assert root is not None
+    return root, ids
+
+
+def by_pages(path: Path, name: str) -> tuple[list[bytes], list[int]]:
+    """The topic through the page reader alone (``Unusual`` if it cannot read it all)."""
+    root, ids = _root_and_ids(path, name)
     return messages(b for _, b in page_batches(path, root, ids))
 
 
 def by_rows(path: Path, name: str) -> tuple[list[bytes], list[int]]:
     """The topic from one scan of the whole table (``Unusual`` if it cannot read it all)."""
-    con = read_only(path)
-    try:
-        root = _plain_table(con, path)
-        ids = [i for (i,) in con.execute("SELECT id FROM topics WHERE name = ?", (name,))]
-    finally:
-        con.close()
-    assert root is not None
+    root, ids = _root_and_ids(path, name)
     assert len(ids) == 1
     return messages(row_batches(path, scan(path, root), ids[0]))
 
