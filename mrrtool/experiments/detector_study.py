@@ -334,7 +334,7 @@ def evaluate_detector(n_runs: int, *, seed: int = 1, methods: Sequence[str | Thr
     >>> from mrrtool.experiments.detector_study import evaluate_detector
     >>> ev = evaluate_detector(2, seed=3, methods=("cusum",), duration=12.0)
     >>> [(r["run"]["fault"], round(r["methods"]["cusum"]["delay_ms"], 1)) for r in ev.runs]
-    [('saturated', 3.6), ('ramp', 23.1)]
+    [('saturated', 3.6), ('ramp', 21.1)]
     >>> ev.summary["cusum"]["false_alarms"], ev.summary["cusum"]["detection_rate"]
     (0, 1.0)
     """

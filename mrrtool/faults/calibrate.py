@@ -120,7 +120,7 @@ def calibrate(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings 
     >>> log = JointLog(t=t, joint_names=("j1",), dq=dq, tau_cmd=tau_cmd, tau_s=np.zeros_like(dq))
     >>> cal = calibrate(log, robot)
     >>> round(cal.joints["j1"].rho_c, 6), cal.joints["j1"].t_c
-    (5.3e-05, 0.996)
+    (5.3e-05, 0.997)
     """
     check_finite("margin", margin, min=0, max=GAIN_MAX)
     check_finite("eps", eps, min=0, max=GAIN_MAX)

@@ -390,8 +390,8 @@ def detect(log: JointLog, robot: RobotModel, *, estimator: EstimatorSettings | N
     >>> tau_cmd[t >= 1.5, 1] += 0.05
     >>> log = JointLog(t=t, joint_names=("j1", "j2"), dq=dq, tau_cmd=tau_cmd, tau_s=np.zeros_like(dq))
     >>> det = detect(log, robot, threshold=ThresholdSpec(method="fixed", value=1e-3))
-    >>> [(j.name, j.first_alarm_s) for j in det.joints]
-    [('j1', None), ('j2', 1.522)]
+    >>> det.joint("j1").first_alarm_s is None, round(det.joint("j2").first_alarm_s, 3)
+    (True, 1.523)
     >>> det.joint("j2").isolation.fault_type, det.joint("j2").isolation.onset_s
     ('saturated', 1.499)
     """

@@ -165,9 +165,11 @@ def _sliding_part(e, sliding, beta: float, dt: float):
 
 
 def _filtered(x, j: int, alpha: float, beta: float, dt: float):
-    """f * (x · 1[k ≥ j]): the fault starts AT sample j (a jump, not a ramp-in from j − 1)."""
+    """f * (x · 1[k ≥ j]): the fault starts AT sample j (a jump, not a ramp-in from j − 1), held
+    over each step as the drive holds it (ZOH, as ``steps.front_end_step`` takes the command where
+    the joint slides; the hypotheses' ζ enter only there)."""
     out = np.zeros(x.size)
-    out[j:] = lowpass(x[j:], alpha, beta, dt, "foh")
+    out[j:] = lowpass(x[j:], alpha, beta, dt, "zoh")
     return out
 
 
