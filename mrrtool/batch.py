@@ -153,9 +153,11 @@ def _run_task(task: BatchTask, table: Mapping[str, Analysis] | None) -> BatchRec
     digest = None
     try:
         with read_once(task.log) as path:
-            digest = sha256_of(path)
-            analysis = _lookup(task.analysis, table)
-            result = _analyse(analysis, dataclasses.replace(task, log=path), messages)
+            try:
+                analysis = _lookup(task.analysis, table)
+                result = _analyse(analysis, dataclasses.replace(task, log=path), messages)
+            finally:  # taken beside the read (``digest=True``), else here
+                digest = sha256_of(path)
             text = _dumps(result.to_dict() if hasattr(result, "to_dict") else result)
             if path != task.log:
                 text = text.replace(json.dumps(path)[1:-1], json.dumps(task.log)[1:-1])
@@ -195,7 +197,7 @@ def _lookup(name: str, table: Mapping[str, Analysis] | None) -> Analysis:
 def _analyse(analysis: Analysis, task: BatchTask, messages: list[str]) -> Any:
     """Read the task's log as the analysis needs it and run it (``Analysis.run_on``); the notes
     of reading and analysing go to ``messages``."""
-    base = analysis.reader(topics=task.topics, sort=task.sort, profile=task.profile)
+    base = analysis.reader(topics=task.topics, sort=task.sort, profile=task.profile, digest=True)
 
     def read(path: str, robot: Any) -> Any:
         log = base(path, robot)

@@ -1116,19 +1116,3 @@ def grasp_kernel(arm, door, grasp, rows, base, qd_log, mode, tff, push, pitch, x
     end[:12] = np.array([phi, dphi, q1, dq1, q4, dq4, q2, dq2, q3, dq3, q5, dq5])
     end[12:] = ts
     return end
-
-
-@njit(cache=True)
-def opening_kernel(arm, door, grasp, rows, base, qd_log, mode, pitch, x0, ts0, rest, t, dt, n_sub, n_log,
-                   S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, out, J):
-    """``grasp_kernel`` without a torque-mode push from x0 (12,) and the reducer torques ts0, the
-    grasp's rest pose ``rest`` = [d_t, d_n, yaw, pitch] off the start pose (``grasp_rest``; zeros:
-    it starts unloaded). Returns the final state (as x0)."""
-    state = np.empty(17)
-    state[:12] = x0
-    state[12:] = ts0
-    pose = grasp_rest(base[0], x0, rest, door[0], pitch, arm[1])
-    no_push = np.full(9, 0.0)
-    no_push[0] = -1.0
-    return grasp_kernel(arm, door, grasp, rows, base, qd_log, mode, np.zeros(5), no_push, pitch, state, pose, t, dt,
-                        n_sub, n_log, S, qn, tn, noisy, P, TH, THK, iY, iI, iJ, hist, out, J)[:12]

@@ -121,12 +121,16 @@ def _kernel_run(robot, base_rows, n_log, n_sub=4, dt=1e-3, hinge_friction=1e6, a
     ts0 = dp.gravity_loads(np.array([[0.0, t2, -t2, 0.0, 0.0]]), robot)[0]
     S = dp.sensor_state(robot, np.zeros(5), n_sub * dt)
     pitch = dp.PitchJoints.from_robot(robot, t2, -t2, dp.GraspModel())
-    dp.opening_kernel(
-        np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),
-        np.array([1.0, 0.84, 4.0, hinge_friction, 0.2, 0.0]), np.array([2e4, 250.0, 50.0, 3.0]), rows,
-        base_rows, qd, mode, pitch.array(), x0, ts0, np.array([0, 0, 0, pitch0]), np.arange(n_log) * n_sub * dt, dt, n_sub,
-        n_log, S, np.zeros((n_log, 5)), np.zeros((n_log, 5)), False,
-        *controller_arrays(robot, Gains(load_term=True)), *new_state(5), out, J)
+    arm_row = np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b])
+    door = np.array([1.0, 0.84, 4.0, hinge_friction, 0.2, 0.0])
+    state = np.concatenate([x0, ts0])
+    rest = dp.grasp_rest(base_rows[0], x0, np.array([0, 0, 0, pitch0]), door[0], pitch.array(), arm_row[1])
+    no_push = np.zeros(9)
+    no_push[0] = -1.0  # no torque-mode push
+    dp.grasp_kernel(arm_row, door, np.array([2e4, 250.0, 50.0, 3.0]), rows, base_rows, qd, mode, np.zeros(5), no_push,
+                    pitch.array(), state, rest, np.arange(n_log) * n_sub * dt, dt, n_sub, n_log, S,
+                    np.zeros((n_log, 5)), np.zeros((n_log, 5)), False,
+                    *controller_arrays(robot, Gains(load_term=True)), *new_state(5), out, J)
     return arm, out, J
 
 
