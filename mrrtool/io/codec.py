@@ -14,7 +14,8 @@ offsets. The decoder therefore
 2. groups messages by length, parses the first message of a group in Python to find its
    *layout* (where the stamp and the three float64 arrays are, which bytes are structure:
    encapsulation, frame_id, names, counts, padding), and keeps every message of the group whose
-   structural bytes equal the template's (compared column-wise with numpy);
+   structural bytes equal the template's (compared 8 bytes at a time, through unaligned integer
+   views of the messages: ``_matching``);
 3. reads stamps and values of all matching messages at once through ``np.ndarray`` views at the
    computed offsets; messages that do not match become the next template (a name order change
    mid-stream is just another layout);
@@ -148,16 +149,29 @@ def _gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
     return np.lib.stride_tricks.sliding_window_view(buf, width)[offsets]
 
 
+def _int_at(buf: np.ndarray, positions: np.ndarray, dtype: str) -> np.ndarray:
+    """The little-endian integers of ``dtype`` that start at each byte position of ``buf`` (1-D
+    uint8), as int64: gathered from a view of ``buf`` holding one integer at every byte (unaligned,
+    nothing copied but the result). ``IndexError`` for a position whose integer passes the end."""
+    size = np.dtype(dtype).itemsize
+    buf = np.ascontiguousarray(buf)
+    every = np.ndarray((max(buf.size - size + 1, 0),), dtype, buffer=buf, strides=(1,))
+    return every[positions].astype(np.int64)
+
+
+def u16_at(buf: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """Little-endian uint16 at each position (vectorised), as int64."""
+    return _int_at(buf, positions, "<u2")
+
+
 def u32_at(buf: np.ndarray, positions: np.ndarray) -> np.ndarray:
     """Little-endian uint32 at each position (vectorised), as int64."""
-    b = buf[positions[:, None] + np.arange(4)].astype(np.int64)
-    return b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16) | (b[:, 3] << 24)
+    return _int_at(buf, positions, "<u4")
 
 
 def u64_at(buf: np.ndarray, positions: np.ndarray) -> np.ndarray:
-    lo = u32_at(buf, positions)
-    hi = u32_at(buf, positions + 4)
-    return lo | (hi << 32)
+    """Little-endian uint64 at each position (vectorised), as int64 (wrapping past 2**63 - 1)."""
+    return _int_at(buf, positions, "<u8")
 
 
 # --------------------------------------------------------------------------------------------
@@ -300,12 +314,14 @@ class UndecodableMessage(ValueError):
 
 
 def decode_joint_states(batch: RawBatch, encoding: str, deserialize: Deserializer | None,
-                        report: DecodeReport | None = None) -> list[Group]:
+                        report: DecodeReport | None = None, views: bool = False) -> list[Group]:
     """Decode every JointState in ``batch`` (``encoding`` "cdr" or "ros1").
 
     Returns groups of messages (a group = one layout, or one per-message fallback). Messages the
     columnar path cannot take are passed to ``deserialize`` (rosbags); if that raises, the
-    message is counted in ``report.undecodable`` and left out.
+    message is counted in ``report.undecodable`` and left out. ``views``: a group's values may
+    be read-only views of the batch's buffer (for a caller that copies them before the next
+    batch), else they are arrays of their own.
     """
     report = report if report is not None else DecodeReport()
     layout_of = layout_cdr if encoding == "cdr" else layout_ros1
@@ -313,9 +329,12 @@ def decode_joint_states(batch: RawBatch, encoding: str, deserialize: Deserialize
     groups: list[Group] = []
     leftovers: list[np.ndarray] = []
     lengths = batch.lengths
-    uniq, inverse = np.unique(lengths, return_inverse=True)
+    if lengths.size and lengths.min() == lengths.max():  # the usual batch: one length
+        uniq, inverse = lengths[:1], None
+    else:
+        uniq, inverse = np.unique(lengths, return_inverse=True)
     for g, length in enumerate(uniq):
-        rows = np.flatnonzero(inverse == g) if uniq.size > 1 else np.arange(lengths.size)
+        rows = np.flatnonzero(inverse == g) if inverse is not None else np.arange(lengths.size)
         block = _gather(batch.buf, batch.offsets[rows], int(length))
         remaining = np.arange(rows.size)
         tried = 0
@@ -328,14 +347,11 @@ def decode_joint_states(batch: RawBatch, encoding: str, deserialize: Deserialize
                 remaining = remaining[1:]
                 continue
             sub = block[remaining] if remaining.size != rows.size else block
-            match = np.ones(remaining.size, dtype=bool)
-            template = block[first]
-            for a, b in layout.structural():
-                match &= (sub[:, a:b] == template[a:b]).all(axis=1)
+            match = _matching(sub, block[first], layout.structural())
             picked = remaining[match]
             report.layouts += 1
             report.columnar += int(picked.size)
-            groups.append(_group_from_layout(block, picked, rows[picked], layout, stamp_dtype, report))
+            groups.append(_group_from_layout(block, picked, rows[picked], layout, stamp_dtype, report, views))
             remaining = remaining[~match]
         if remaining.size:
             leftovers.append(rows[remaining])
@@ -344,11 +360,41 @@ def decode_joint_states(batch: RawBatch, encoding: str, deserialize: Deserialize
     return groups
 
 
-def _group_from_layout(block, picked, index, layout: Layout, stamp_dtype, report: DecodeReport) -> Group:
+def _matching(block: np.ndarray, template: np.ndarray, spans: list[tuple[int, int]]) -> np.ndarray:
+    """Which rows of ``block`` (``(n, L)`` uint8, each row contiguous) equal ``template`` in every
+    byte of ``spans``: compared 8 bytes at a time (unaligned integer views of the rows, XORed
+    with the template's and ORed together; a span's last word may overlap the one before)."""
+    differ = np.zeros(block.shape[0], dtype=np.uint64)
+    for at, dtype in _words(spans):
+        size = np.dtype(dtype).itemsize
+        differ |= block[:, at : at + size].view(dtype)[:, 0] ^ template[at : at + size].view(dtype)[0]
+    return differ == 0
+
+
+def _words(spans: list[tuple[int, int]]) -> list[tuple[int, str]]:
+    """(offset, little-endian unsigned dtype) pieces covering every byte of ``spans``."""
+    words = []
+    for a, b in spans:
+        at = a
+        while b - at >= 8:
+            words.append((at, "<u8"))
+            at += 8
+        if at < b and b - a >= 8:
+            words.append((b - 8, "<u8"))
+            continue
+        for size in (4, 2, 1):
+            if b - at >= size:
+                words.append((at, f"<u{size}"))
+                at += size
+    return words
+
+
+def _group_from_layout(block, picked, index, layout: Layout, stamp_dtype, report: DecodeReport,
+                       views: bool = False) -> Group:
     sub = block[picked] if picked.size != block.shape[0] else block
     st = layout.stamp
-    sec = np.ascontiguousarray(sub[:, st : st + 4]).view(stamp_dtype)[:, 0].astype(np.int64)
-    nsec = np.ascontiguousarray(sub[:, st + 4 : st + 8]).view("<u4")[:, 0].astype(np.int64)
+    sec = sub[:, st : st + 4].view(stamp_dtype)[:, 0].astype(np.int64)
+    nsec = sub[:, st + 4 : st + 8].view("<u4")[:, 0].astype(np.int64)
     names: tuple[str, ...] = layout.names
     k = len(names)
     positional = not k
@@ -358,7 +404,8 @@ def _group_from_layout(block, picked, index, layout: Layout, stamp_dtype, report
     values = {}
     for name, (off, count) in zip(FIELDS, layout.arrays):
         if count and count == k:
-            values[name] = np.ascontiguousarray(sub[:, off : off + 8 * count]).view("<f8")
+            column = sub[:, off : off + 8 * count].view("<f8")  # unaligned, strided: a view of the bytes
+            values[name] = column if views else np.ascontiguousarray(column)
         elif count:
             report.bad_arrays[name] = report.bad_arrays.get(name, 0) + int(sub.shape[0])
     return Group(np.asarray(index, dtype=np.int64), sec * 1_000_000_000 + nsec, names, values,

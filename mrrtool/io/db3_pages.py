@@ -26,12 +26,13 @@ import io
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from .codec import RawBatch
 
-BATCH_BYTES = 4 << 20  # leaf pages parsed at once: 4 MB of them (1024 of rosbag2's 4 kB pages)
+BATCH_BYTES = 1 << 20  # leaf pages parsed at once: 1 MB of them (256 of rosbag2's 4 kB pages)
 LEAF, INTERIOR = 0x0D, 0x05  # table b-tree page types
 _WIDTH = np.array([0, 1, 2, 3, 4, 6, 8, -1, 0, 0], dtype=np.int64)  # bytes of an integer's serial type 0..9
 
@@ -40,24 +41,54 @@ class Unusual(Exception):
     """The file holds something this reader does not read exactly; sqlite can."""
 
 
+class Piece(NamedTuple):
+    """The rows of one topic among the leaf pages ``scan`` parsed together (``BATCH_BYTES`` of
+    them, from ``first``, the place of the first in ``Rows.leaves``), in rowid order: ``log_ns``
+    (the timestamp), ``offset`` (where the data starts in its page) and ``length`` (bytes of
+    data: within a page, so both fit 16 bits), the rows' leaves given as the places after
+    ``first`` of the leaves holding them (``leaves``, ascending) and their rows in each (``rows``)."""
+
+    first: int
+    log_ns: np.ndarray  # int64
+    offset: np.ndarray  # uint16
+    length: np.ndarray  # uint16
+    leaves: np.ndarray  # int32
+    rows: np.ndarray  # int32
+
+    @classmethod
+    def of(cls, first: int, log_ns: np.ndarray, at: np.ndarray, length: np.ndarray, size: int) -> Piece:
+        """The piece of rows whose data starts at ``at`` (a leaf's place after ``first`` times the
+        page ``size``, plus the offset in it; ascending)."""
+        place = at // size
+        starts = np.flatnonzero(np.concatenate([[True], place[1:] != place[:-1]]))
+        return cls(first, log_ns, (at % size).astype(np.uint16), length.astype(np.uint16),
+                   place[starts].astype(np.int32), np.diff(np.append(starts, place.size)).astype(np.int32))
+
+
 @dataclass(frozen=True)
 class Rows:
-    """Every row of a ``messages`` table, grouped by topic id (the rows of ``ids[k]``, ascending,
-    are ``bounds[k]:bounds[k + 1]``), in rowid order within a topic: ``log_ns`` (its timestamp),
-    ``at`` (where its data starts: the leaf's place in ``leaves`` times the page ``size``, plus the
-    data's offset in that page) and ``length`` (bytes of data, int32: within a page)."""
+    """Every row of a ``messages`` table: ``pieces[topic id]``, the topic's rows ``Piece`` by
+    ``Piece`` in rowid order (12 bytes a row, kept as scanned: never concatenated nor sorted)."""
 
     leaves: np.ndarray  # page numbers of the table's leaves, in key order
     size: int
-    ids: np.ndarray
-    bounds: np.ndarray
-    log_ns: np.ndarray
-    at: np.ndarray
-    length: np.ndarray
+    pieces: dict[int, list[Piece]]
 
     def counts(self) -> dict[int, int]:
-        """``{topic id: rows}``."""
-        return dict(zip(self.ids.tolist(), np.diff(self.bounds).tolist()))
+        """``{topic id: rows}``, by topic id."""
+        return {i: sum(p.log_ns.size for p in self.pieces[i]) for i in sorted(self.pieces)}
+
+    @property
+    def total(self) -> int:
+        """The rows of the table."""
+        return sum(self.counts().values())
+
+    def span(self) -> tuple[int, int] | None:
+        """(first, last) timestamp of the rows; None for an empty table."""
+        stamps = [p.log_ns for ps in self.pieces.values() for p in ps if p.log_ns.size]
+        if not stamps:
+            return None
+        return min(int(t.min()) for t in stamps), max(int(t.max()) for t in stamps)
 
 
 def _open_tree(fh: io.BufferedReader, root: int) -> tuple[int, int, np.ndarray]:
@@ -73,46 +104,42 @@ def _open_tree(fh: io.BufferedReader, root: int) -> tuple[int, int, np.ndarray]:
 
 def scan(path: Path, root: int) -> Rows:
     """Every row of the rosbag2 ``messages`` table whose b-tree starts at page ``root``, each
-    record checked whole (``Unusual`` where one cannot be read exactly)."""
+    record checked whole (``Unusual`` where one cannot be read exactly). What is kept of a row is
+    written once, by the batch of pages that holds it, so the scan needs little more memory than
+    its result."""
     with open(path, "rb") as fh:
         size, usable, leaves = _open_tree(fh, root)
         step = max(1, BATCH_BYTES // size)
-        parts, last = [], 0
+        pieces: dict[int, list[Piece]] = {}
+        last = 0
         buf = np.empty(step * size, dtype=np.uint8)  # the same pages' memory for every batch: only offsets are kept
         for a in range(0, leaves.size, step):
             rowids, topic, batch = _cells(_pages(fh, size, leaves[a : a + step], buf), size, usable, None)
-            if rowids is not None:
-                if rowids[0] <= last:
-                    raise Unusual("rowids out of order")
-                last = rowids[1]
-            parts.append((topic, batch.log_ns, batch.offsets + a * size, batch.lengths.astype(np.int32)))
-    topic, log_ns, at, length = (np.concatenate([p[k] for p in parts]) if parts else np.zeros(0, dtype=np.int64)
-                                 for k in range(4))
-    order = np.argsort(topic, kind="stable")
-    ids, starts = np.unique(topic[order], return_index=True)
-    return Rows(leaves, size, ids, np.append(starts, topic.size), log_ns[order], at[order], length[order])
+            if rowids is None:
+                continue
+            if rowids[0] <= last:
+                raise Unusual("rowids out of order")
+            last = rowids[1]
+            if topic.min() == topic.max():  # the usual batch: one topic
+                piece = Piece.of(a, batch.log_ns, batch.offsets, batch.lengths, size)
+                pieces.setdefault(int(topic[0]), []).append(piece)
+                continue
+            order = np.argsort(topic, kind="stable")
+            ids, starts = np.unique(topic[order], return_index=True)
+            for tid, rows in zip(ids.tolist(), np.split(order, starts[1:])):
+                piece = Piece.of(a, batch.log_ns[rows], batch.offsets[rows], batch.lengths[rows], size)
+                pieces.setdefault(tid, []).append(piece)
+    return Rows(leaves, size, pieces)
 
 
 def row_batches(path: Path, rows: Rows, topic_id: int) -> Iterator[RawBatch]:
     """The messages of ``topic_id`` among ``rows`` (``scan`` of the file at ``path``), in rowid
-    order: only the leaf pages holding them are read, ``BATCH_BYTES`` of them at a time."""
-    k = int(np.searchsorted(rows.ids, topic_id))
-    if k == rows.ids.size or rows.ids[k] != topic_id:
-        return
-    lo, hi = int(rows.bounds[k]), int(rows.bounds[k + 1])
-    at = rows.at[lo:hi]
-    leaf = at // rows.size
-    starts = np.flatnonzero(np.concatenate([[True], leaf[1:] != leaf[:-1]]))  # each leaf's first row (key order)
-    del leaf
-    step = max(1, BATCH_BYTES // rows.size)
+    order, one batch per ``Piece``: only the leaf pages holding them are read."""
     with open(path, "rb") as fh:
-        for g in range(0, starts.size, step):
-            a, b = int(starts[g]), int(starts[g + step]) if g + step < starts.size else at.size
-            first = starts[g : g + step] - a  # the rows that start each leaf read
-            buf = _pages(fh, rows.size, rows.leaves[at[a + first] // rows.size])
-            place = np.repeat(np.arange(first.size), np.diff(np.append(first, b - a)))  # a row's leaf among them
-            yield RawBatch(buf, place * rows.size + at[a:b] % rows.size, rows.length[lo + a : lo + b].astype(np.int64),
-                           rows.log_ns[lo + a : lo + b])
+        for piece in rows.pieces.get(topic_id, []):
+            buf = _pages(fh, rows.size, rows.leaves[piece.first + piece.leaves])
+            place = np.repeat(np.arange(piece.leaves.size, dtype=np.int64) * rows.size, piece.rows)  # among those read
+            yield RawBatch(buf, place + piece.offset, piece.length.astype(np.int64), piece.log_ns)
 
 
 def page_batches(path: Path, root: int, topic_ids: list[int]) -> Iterator[tuple[int, RawBatch]]:

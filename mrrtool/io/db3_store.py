@@ -50,9 +50,10 @@ class Db3File:
         self.connections = [c._replace(msgcount=counted.get(c.id, 0), owner=self) for c in connections]
         known = {c.id for c in connections}
         self.orphans = [(int(i), int(n)) for i, n in counted.items() if i not in known]
-        self.message_count = int(rows.at.size)
-        self.start_time = int(rows.log_ns.min()) if rows.log_ns.size else 2**63 - 1
-        self.end_time = int(rows.log_ns.max()) + 1 if rows.log_ns.size else 0
+        self.message_count = rows.total
+        span = rows.span()
+        self.start_time = span[0] if span else 2**63 - 1
+        self.end_time = span[1] + 1 if span else 0
 
     def messages(self, connections: Collection[Connection] = ()) -> Iterator[tuple[Connection, int, bytes]]:
         """``(connection, log time, data)`` of ``connections`` (all: empty) in log-time order, through

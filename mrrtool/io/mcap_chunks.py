@@ -17,13 +17,14 @@ from pathlib import Path
 from typing import IO
 
 import numpy as np
+import zstandard
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, ChunkIndex, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.summary import Summary
 
 from ..errors import BadInput
-from .codec import RawBatch, u64_at
+from .codec import RawBatch, u16_at, u64_at
 from .container import inflate
 from .errors import FormatError, one_line
 from .thirdparty import BATCH, MCAP_ERRORS
@@ -31,7 +32,7 @@ from .thirdparty import BATCH, MCAP_ERRORS
 _U32 = struct.Struct("<I")
 
 
-def check_crc(records: bytes, crc: int, where: str) -> None:
+def check_crc(records: bytes | memoryview, crc: int, where: str) -> None:
     """``BadInput`` if a chunk's stored CRC-32 of its uncompressed records (0: none stored, as the
     MCAP format allows) does not match ``records``: the file is damaged, its values are not read."""
     if crc and zlib.crc32(records) != crc:
@@ -80,17 +81,19 @@ def mcap_batches(fh: IO[bytes], summary: Summary, channel_ids: set[int]) -> Iter
     chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
     if not chunks:
         raise FormatError("no chunk index")
+    wanted_ids = sorted(channel_ids)
     for ci in chunks:
         ids = sorted(channel_ids & set(ci.message_index_offsets))
         if not ids:
             continue
         buf = _chunk_records(fh, ci)
         log_ns, rec = _index_entries(fh, ci, ids)
-        if rec.size and (rec.max() + 31 > buf.size or np.any(buf[rec] != 0x05)):
+        if rec.size and (rec.min() < 0 or rec.max() + 31 > buf.size or np.any(buf[rec] != 0x05)):
             raise FormatError("message index does not point at message records")
         rec_len = u64_at(buf, rec + 1)
-        chan = buf[rec + 9].astype(np.int64) | (buf[rec + 10].astype(np.int64) << 8)
-        if not np.isin(chan, list(channel_ids)).all() or np.any(rec + 9 + rec_len > buf.size) or np.any(rec_len < 22):
+        chan = u16_at(buf, rec + 9)
+        wanted = chan == wanted_ids[0] if len(wanted_ids) == 1 else np.isin(chan, wanted_ids)
+        if not wanted.all() or np.any(rec + 9 + rec_len > buf.size) or np.any(rec_len < 22):
             raise FormatError("message index entries inconsistent with the chunk's records")
         yield RawBatch(buf, rec + 31, rec_len - 22, log_ns)
 
@@ -112,9 +115,33 @@ def _chunk_records(fh: IO[bytes], ci: ChunkIndex) -> np.ndarray:
     if size != ci.uncompressed_size:
         raise FormatError(f"chunk at byte {ci.chunk_start_offset}: its size ({size}) differs from its index's "
                           f"({ci.uncompressed_size})")
-    records = inflate(memoryview(chunk)[start : start + records_len], compression, size, where)
+    data = memoryview(chunk)[start : start + records_len]
+    if compression in ("", "none"):  # the records in place, not copied
+        check_crc(data, crc, where)
+        return np.frombuffer(chunk, dtype=np.uint8, count=records_len, offset=start)
+    records = _one_frame(data, size) if compression == "zstd" else None
+    if records is None:
+        records = inflate(data, compression, size, where)
     check_crc(records, crc, where)
     return np.frombuffer(records, dtype=np.uint8)
+
+
+ONE_SHOT = 1 << 26  # declared chunk sizes up to this are inflated in one call (``_one_frame``)
+
+
+def _one_frame(data: memoryview, size: int) -> bytes | None:
+    """``data`` inflated in one call when it is a single zstd frame whose header records exactly
+    the chunk's declared ``size`` (at most ``ONE_SHOT``), the usual MCAP chunk: about twice as
+    fast as ``container.inflate``'s pieces, and never past that size. None otherwise, and for
+    data that does not inflate so: ``inflate`` then reads it or says what is wrong."""
+    if not 0 < size <= ONE_SHOT:
+        return None
+    try:
+        if zstandard.frame_content_size(data) != size:
+            return None
+        return zstandard.ZstdDecompressor().decompress(data, allow_extra_data=False)
+    except zstandard.ZstdError:
+        return None
 
 
 def _index_entries(fh: IO[bytes], ci: ChunkIndex, ids: list[int]) -> tuple[np.ndarray, np.ndarray]:

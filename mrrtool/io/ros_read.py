@@ -240,7 +240,7 @@ def _joint_state_columns(cont: Container, topic: TopicInfo, tick: Callable[[int]
     decode = topic.decode if topic.columnar else None
     for batch in cont.batches(topic):
         if topic.columnar:
-            groups = decode_joint_states(batch, cont.encoding, decode, report)
+            groups = decode_joint_states(batch, cont.encoding, decode, report, views=True)
         else:
             groups = decode_per_message(batch, np.arange(batch.size), topic.decode, report)
         asm.add(batch.log_ns, groups)

@@ -188,3 +188,26 @@ def test_a_joint_state_db3_reads_the_same_log_from_its_pages(tmp_path):
     for s in ("t", "q", "dq", "tau_s"):
         assert np.array_equal(getattr(db3, s), getattr(mcap, s)), s
     assert np.array_equal(db3.q, log.q)
+
+
+def test_the_scan_keeps_12_bytes_a_row_and_needs_little_more_while_it_runs(tmp_path):
+    """What a row leaves after the scan (its stamp, 2-byte offset and length, its leaf by run) and
+    the most the scan holds at once, as tracemalloc counts numpy's buffers: the earlier scan kept
+    20 bytes a row and peaked at ~145 (its pieces concatenated, then sorted by topic)."""
+    import tracemalloc
+
+    n = 100_000
+    path = bag(tmp_path, n=10)
+    add_rows(path, [(None, T0 + i, bytes(100)) for i in range(n)], "/a")
+    root, ids = _root_and_ids(path, "/a")
+    tracemalloc.start()
+    try:
+        rows = scan(path, root)
+        kept, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert rows.counts()[ids[0]] == n and rows.total == n + 11  # the log's 10 rows and its metadata message
+    assert kept < 13 * rows.total
+    assert peak < 60 * rows.total
+    stamps = [int(t) for b in row_batches(path, rows, ids[0]) for t in b.log_ns]
+    assert stamps == [T0 + i for i in range(n)]
