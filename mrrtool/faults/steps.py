@@ -23,13 +23,12 @@ builders that fill the constants from the user's settings live in ``estimator`` 
 
 The steps are inlined into the loops that call them (numba's ``inline="always"``): a call to a
 compiled function that takes the buffers' arrays costs a reference count per array, more than
-the arithmetic of most steps. The glr's baseline model and slope scan are the exception: inlined,
-their branches and loops keep numba from pairing up the reference counts of *every* array of
-the buffers at every sample, so they are one compiled call (``glr_drift_stat``) on their state
-(one float64 array, ``GlrLayout``, with an int64 view, the counters and the fits' solutions),
-which it takes by pointer, without reference counts. Their fits are queued
-and solved side by side (``fit_pending``), in the order of operations of one solve, so the
-result is the same to the bit. ``residual_step``, the run-time choice of method used by the
+the arithmetic of most steps. The glr's baseline model and slope scan (``glr_drift_stat``) take
+their state (one float64 array, ``GlrLayout``, with an int64 view, the counters and the fits'
+solutions) by pointer instead: the arrays themselves, inside their branches and loops, keep
+numba from pairing up the reference counts of *every* array of the buffers at every sample.
+Their fits are queued and solved side by side (``fit_pending``), in the order of operations of
+one solve, so the result is the same to the bit. ``residual_step``, the run-time choice of method used by the
 streaming detector and ``thresholds.evaluate``, is a plain call: inlined, it would bring all six
 methods' code into every loop that uses it.
 """
@@ -40,6 +39,7 @@ from math import sqrt
 from typing import NamedTuple
 
 import numpy as np
+from llvmlite import ir
 from numba import carray, types
 from numba.extending import intrinsic
 
@@ -424,24 +424,28 @@ def cusum_update(test, buf, mem, k, e, stuck, brk):
 
 
 class GlrLayout(NamedTuple):
-    """Where the glr's state lies in ``ResidualBuffers.glr`` (float64) and ``glr_i`` (int64)."""
+    """Where the glr's per-candidate state and coefficient ring lie in ``ResidualBuffers.glr``, after
+    its fixed part (``R_AT`` … ``PEND_AT``, at constant offsets)."""
 
     sums: int  # 2 · slots: S_j = Σ (i − j + 1) z_i of the live candidate change times j, oldest first
     n: int  # stride · slots: n = k − j + 1 of a candidate by phase k mod stride, then age, oldest first
     scale: int  # stride · slots: 1 / (2 D_n), D_n = n(n + 1)(2n + 1)/6, laid out as ``n``
-    g: int  # slots: S_j² / (2 D_n) of the live candidates at this sample
-    R: int  # 25: Σ λ^{k−i} φ φᵀ of the baseline model (row-major, lower triangle used)
-    s: int  # 5: Σ λ^{k−i} φ w
-    phi: int  # 5: φ = (1, Y) of this sample
-    yprev: int  # 4: Y_f at the previous sample
-    pend: int  # 21 · FIT_LANES: pending baseline fits by lane: R's packed lower triangle, s, the ridge
+    g: int  # 1: the statistic's maximum, read back as a float from its bit pattern
     coef: int  # ring · 6: baseline coefficients and the residual's MAD, per sample (ring ≥ delay + 1)
     ring: int  # rows of ``coef``, a power of two
     size: int  # length of ``glr``
 
 
+# The fixed part of ``glr``: at constant offsets its indices are constants, which the compiler
+# takes as they are; an index computed from a run-time offset is tested for wrap-around (a compare
+# and a conditional move at every access of the baseline model, about as much as its arithmetic).
+R_AT = 0  # 15: Σ λ^{k−i} φ φᵀ of the baseline model, its lower triangle packed by rows
+S_AT = 15  # 5: Σ λ^{k−i} φ w
+YPREV_AT = 20  # 4: Y_f at the previous sample
+PEND_AT = 24  # 21 · FIT_LANES: the pending baseline fits by lane: R as packed, s, the ridge
+FIXED_SIZE = PEND_AT + 21 * FIT_LANES
 # glr_i: the first live candidate in ``sums``, their count, the fits pending, then their samples
-I_START, I_COUNT, I_PENDING, I_SAMPLES = 0, 1, 2, 3
+I_START, I_COUNT, I_PENDING, I_PHASE, I_SAMPLES = 0, 1, 2, 3, 4
 INF_BITS = 0x7FF0000000000000  # +inf as int64: every larger non-negative pattern is a nan
 
 
@@ -451,17 +455,12 @@ def glr_layout(slots, stride, delay):
     ring = 1
     while ring < delay + 1:
         ring *= 2
-    sums = 0
+    sums = FIXED_SIZE
     n = sums + 2 * slots
     scale = n + stride * slots
     g = scale + stride * slots
-    R = g + slots
-    s = R + 25
-    phi = s + 5
-    yprev = phi + 5
-    pend = yprev + 4
-    coef = pend + 21 * FIT_LANES
-    return GlrLayout(sums, n, scale, g, R, s, phi, yprev, pend, coef, ring, coef + 6 * ring)
+    coef = g + 1
+    return GlrLayout(sums, n, scale, g, coef, ring, coef + 6 * ring)
 
 
 def glr_buffers(test: ResidualTest) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -492,7 +491,7 @@ def fit_pending(w, wi, fit, lay):
     equations, or with a run-time count, the 26 streams of one array need more overlap checks than
     the compiler makes, and the loop stayed scalar (40 ns per fit instead of 10).
     """
-    p, lanes = lay.pend, FIT_LANES
+    p, lanes = PEND_AT, FIT_LANES
     for ln in range(lanes):  # every lane; only the pending ones are stored
         rd = w[p + 20 * lanes + ln]
         l00 = sqrt(w[p + ln] + rd)
@@ -526,9 +525,9 @@ def fit_pending(w, wi, fit, lay):
         fit[4 * lanes + ln] = x4
     mask = lay.ring - 1
     for ln in range(wi[I_PENDING]):
-        r = lay.coef + 6 * (wi[I_SAMPLES + ln] & mask)
+        r = np.uint64(lay.coef + 6 * (wi[I_SAMPLES + ln] & mask))
         for c in range(5):
-            w[r + c] = fit[c * lanes + ln]
+            w[r + np.uint64(c)] = fit[c * lanes + ln]
     wi[I_PENDING] = 0
 
 
@@ -543,16 +542,20 @@ def slope_glr(test, w, wi, bits, lay, k, z, restart):
     ``restart`` drops every candidate (the joint sticks or has just broken away).
 
     The live candidates lie oldest first in one run of ``sums``, their n and 1 / (2 D_n) in one
-    run of the tables (``glr_buffers``): the scan is a loop without division, branch or gather,
-    which the compiler vectorises.
+    run of the tables (``glr_buffers``): the scan is one loop without division, branch or gather,
+    which the compiler vectorises. Each S_j² / (2 D_n) is ≥ 0 or nan, and non-negative floats
+    order as their bit patterns: the loop takes the integer maximum of the patterns (``_bits``),
+    which vectorises where a floating-point maximum (which must skip nan) does not.
     """
+    phase = wi[I_PHASE]  # k mod stride, counted (the callers step k by one from 0): no division
+    wi[I_PHASE] = phase + 1 if phase + 1 < test.glr_stride else 0
     if restart:
         wi[I_START] = 0
         wi[I_COUNT] = 0
         return 0.0
     slots = test.glr_slots
     start, count = wi[I_START], wi[I_COUNT]
-    if k % test.glr_stride == 0:  # a new candidate change time; the oldest leaves a full window
+    if phase == 0:  # a new candidate change time; the oldest leaves a full window
         if count == slots:
             start += 1
             count -= 1
@@ -564,27 +567,26 @@ def slope_glr(test, w, wi, bits, lay, k, z, restart):
         count += 1
         wi[I_START] = start
         wi[I_COUNT] = count
-    s = lay.sums + start
-    o = (k % test.glr_stride) * slots + slots - count
-    n, sc, g = lay.n + o, lay.scale + o, lay.g
-    for i in range(count):  # S_j += n z; S_j² / (2 D_n) (unsigned indices: no wrap-around test, vectorised)
-        v = w[np.uint64(s + i)] + w[np.uint64(n + i)] * z
-        w[np.uint64(s + i)] = v
-        w[np.uint64(g + i)] = v * v * w[np.uint64(sc + i)]
-    # their maximum: each is ≥ 0 or nan, and non-negative floats order as their bit patterns; the
-    # integer maximum is vectorised, a floating-point one (which must skip nan) is not
+    s = np.uint64(lay.sums + start)
+    o = np.uint64(lay.n + phase * slots + slots - count)
+    d = np.uint64(lay.scale - lay.n)  # from a candidate's n to its 1 / (2 D_n)
     best = 0
-    for i in range(count):
-        b = bits[np.uint64(g + i)]
+    for i in range(count):  # S_j += n z, then the bits of S_j² / (2 D_n) (unsigned indices: no wrap-around test)
+        u = np.uint64(i)
+        v = w[s + u] + w[o + u] * z
+        w[s + u] = v
+        b = _bits(v * v * w[o + d + u])  # type: ignore[call-arg,var-annotated]  # (numba types the intrinsic)
         if b > best:
             best = b
     if best <= INF_BITS:
-        bits[g] = best  # read back as the float it is (``bits`` is ``w``'s memory)
-        return w[g]
+        bits[lay.g] = best  # read back as the float it is (``bits`` is ``w``'s memory)
+        return w[lay.g]
     top = 0.0  # a nan among them: the maximum of the others, as comparisons find it
     for i in range(count):
-        if w[g + i] > top:
-            top = w[g + i]
+        u = np.uint64(i)
+        g = w[s + u] * w[s + u] * w[o + d + u]
+        if g > top:
+            top = g
     return top
 
 
@@ -605,48 +607,60 @@ def drift_innovation(test, w, wi, fit, lay, k, x, yf, learn):
     (``fit_pending``) when the queue is full, when a coefficient still queued is to be read, or
     when the model stops learning; each fit is the one a solve at its sample would give.
     """
-    phi, yp = lay.phi, lay.yprev
-    w[phi] = 1.0
+    phi = (1.0, 0.0, 0.0, 0.0, 0.0)
+    if k > 0:
+        phi = (1.0, innovation_sample(yf[0], w[YPREV_AT], test.w_a, test.w_b),
+               innovation_sample(yf[1], w[YPREV_AT + 1], test.w_a, test.w_b),
+               innovation_sample(yf[2], w[YPREV_AT + 2], test.w_a, test.w_b),
+               innovation_sample(yf[3], w[YPREV_AT + 3], test.w_a, test.w_b))
     for c in range(4):
-        w[phi + c + 1] = innovation_sample(yf[c], w[yp + c], test.w_a, test.w_b) if k > 0 else 0.0
-        w[yp + c] = yf[c]
+        w[YPREV_AT + c] = yf[c]
     mask = lay.ring - 1
     eps = x
     scale = 0.0
     if k >= test.glr_delay:
         if wi[I_PENDING] > 0 and wi[I_SAMPLES] <= k - test.glr_delay:
             fit_pending(w, wi, fit, lay)
-        i = lay.coef + 6 * ((k - test.glr_delay) & mask)
+        i = np.uint64(lay.coef + 6 * ((k - test.glr_delay) & mask))
         for c in range(5):
-            eps -= w[phi + c] * w[i + c]
-        scale = w[i + 5] * MAD_TO_SIGMA
-    new = lay.coef + 6 * (k & mask)
-    prev = lay.coef + 6 * ((k - 1) & mask)
+            eps -= phi[c] * w[i + np.uint64(c)]
+        scale = w[i + np.uint64(5)] * MAD_TO_SIGMA
+    new = np.uint64(lay.coef + 6 * (k & mask))
+    prev = np.uint64(lay.coef + 6 * ((k - 1) & mask))
     if not learn:
         if wi[I_PENDING] > 0:
             fit_pending(w, wi, fit, lay)
         for c in range(6):
-            w[new + c] = w[prev + c] if k > 0 else 0.0
+            w[new + np.uint64(c)] = w[prev + np.uint64(c)] if k > 0 else 0.0
     else:
         lam = test.glr_lam
         lane = wi[I_PENDING]
-        p = lay.pend + lane
+        p = np.uint64(PEND_AT + lane)
+        a = 0
         for r in range(5):
-            w[lay.s + r] = lam * w[lay.s + r] + w[phi + r] * x
-            w[p + (15 + r) * FIT_LANES] = w[lay.s + r]
-            tr = r * (r + 1) // 2
+            w[S_AT + r] = lam * w[S_AT + r] + phi[r] * x
+            w[p + np.uint64((15 + r) * FIT_LANES)] = w[S_AT + r]
             for c in range(r + 1):
-                a = lay.R + 5 * r + c
-                w[a] = lam * w[a] + w[phi + r] * w[phi + c]
-                w[p + (tr + c) * FIT_LANES] = w[a]
-        R = lay.R
-        w[p + 20 * FIT_LANES] = 1e-9 * (w[R] + w[R + 6] + w[R + 12] + w[R + 18] + w[R + 24]) + 1e-300  # the ridge
+                w[R_AT + a] = lam * w[R_AT + a] + phi[r] * phi[c]
+                w[p + np.uint64(a * FIT_LANES)] = w[R_AT + a]
+                a += 1
+        # the ridge, from R's diagonal
+        ridge = 1e-9 * ((((w[R_AT] + w[R_AT + 2]) + w[R_AT + 5]) + w[R_AT + 9]) + w[R_AT + 14]) + 1e-300
+        w[p + np.uint64(20 * FIT_LANES)] = ridge
         wi[I_SAMPLES + lane] = k
         wi[I_PENDING] = lane + 1
-        w[new + 5] = w[prev + 5] + (1.0 - lam) * (abs(eps) - w[prev + 5]) if k > 0 else abs(eps)
+        w[new + np.uint64(5)] = w[prev + np.uint64(5)] + (1.0 - lam) * (abs(eps) - w[prev + np.uint64(5)]) if k > 0 else abs(eps)
         if lane + 1 == FIT_LANES:
             fit_pending(w, wi, fit, lay)
     return eps, scale
+
+
+@intrinsic
+def _bits(typingctx, x):
+    """The bit pattern of a float64 as an int64 (for the scan's maximum in ``slope_glr``)."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+    return types.int64(types.float64), codegen
 
 
 @intrinsic
@@ -657,41 +671,26 @@ def _data_pointer(typingctx, arr):
     return types.CPointer(arr.dtype)(arr), codegen
 
 
-class GlrConstants(NamedTuple):
-    """The constants of ``glr_drift_stat``: the glr's fields of ``ResidualTest``, under their names."""
-
-    glr_slots: int
-    glr_stride: int
-    glr_delay: int
-    glr_warmup: int
-    glr_lam: float
-    w_a: float
-    w_b: float
-    floor: float
-    clip: float
-
-
-@njit(cache=True, nogil=True)
-def glr_drift_stat(c, w_at, wi_at, bits_at, fit_at, k, x, y0, y1, y2, y3, quiet, brk):
+@njit(cache=True, nogil=True, inline="always")
+def glr_drift_stat(test, w_at, wi_at, bits_at, fit_at, k, x, y0, y1, y2, y3, quiet, brk):
     """The slope GLR of ``glr_stat`` on the innovation x less its delayed baseline model.
 
-    A function of its own (not inlined): inlined, its loops and branches would keep numba from
-    pairing the reference counts of every array of the buffers at every sample. It takes its
-    state by pointer (``w_at`` … of ``ResidualBuffers.glr`` …) and its constants as a small tuple
-    (``GlrConstants``): a call copies every scalar of its arguments, and ``ResidualTest`` with
-    four arrays made 74 parameters, which cost more than the arithmetic (docs/design.md,
-    "What the glr costs"). The views on the pointers hold no reference count; they are valid
-    while the caller holds the arrays, so they must not outlive the call.
+    It takes its state by pointer (``w_at`` … of ``ResidualBuffers.glr`` …), so that inlined into
+    the pass it adds no reference count: the buffers' arrays themselves, used inside its loops and
+    branches, kept numba from pairing the reference counts of every array of the buffers at
+    every sample (docs/design.md, "What the glr costs"). The views on the pointers hold no
+    reference count; they are valid while the caller holds the arrays, so they must not outlive
+    the call.
     """
-    lay = glr_layout(c.glr_slots, c.glr_stride, c.glr_delay)
+    lay = glr_layout(test.glr_slots, test.glr_stride, test.glr_delay)
     w = carray(w_at, (lay.size,))
     wi = carray(wi_at, (I_SAMPLES + FIT_LANES,))
     bits = carray(bits_at, (lay.size,))
     fit = carray(fit_at, (5 * FIT_LANES,))
-    eps, scale = drift_innovation(c, w, wi, fit, lay, k, x, (y0, y1, y2, y3), not quiet)
-    z = eps / max(scale, c.floor, GLR_FLOOR * brk)  # a noise-free log: the model's own precision
-    z = min(max(z, -c.clip), c.clip)
-    return slope_glr(c, w, wi, bits, lay, k, z, quiet or k < c.glr_warmup)
+    eps, scale = drift_innovation(test, w, wi, fit, lay, k, x, (y0, y1, y2, y3), not quiet)
+    z = eps / max(scale, test.floor, GLR_FLOOR * brk)  # a noise-free log: the model's own precision
+    z = min(max(z, -test.clip), test.clip)
+    return slope_glr(test, w, wi, bits, lay, k, z, quiet or k < test.glr_warmup)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -701,10 +700,8 @@ def glr_stat(test, buf, mem, k, e, yf, stuck, brk):
     threshold (alarm when the result exceeds 1)."""
     g, x, mem = cusum_update(test, buf, mem, k, e, stuck, brk)
     quiet = stuck or mem.since <= test.hold
-    c = GlrConstants(test.glr_slots, test.glr_stride, test.glr_delay, test.glr_warmup, test.glr_lam,
-                     test.w_a, test.w_b, test.floor, test.clip)
     # (numba supplies the intrinsic's typing context)
-    slope = glr_drift_stat(c, _data_pointer(buf.glr), _data_pointer(buf.glr_i),  # type: ignore[call-arg]
+    slope = glr_drift_stat(test, _data_pointer(buf.glr), _data_pointer(buf.glr_i),  # type: ignore[call-arg]
                            _data_pointer(buf.glr_bits), _data_pointer(buf.glr_fit),  # type: ignore[call-arg]
                            k, x, yf[0], yf[1], yf[2], yf[3], quiet, brk)
     return max(g / test.h, slope / test.glr_h), mem

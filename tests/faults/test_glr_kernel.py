@@ -1,5 +1,5 @@
 """The glr's slope statistic as its kernel computes it against a direct evaluation of
-max_j S_j² / (2 D_n), and the glr's compiled call: few arguments, no reference counts."""
+max_j S_j² / (2 D_n), and the glr inlined into its pass without reference counts."""
 
 import re
 
@@ -64,30 +64,33 @@ def test_the_kernels_statistic_is_the_direct_maximum(case):
     assert not bad.any(), np.flatnonzero(bad)[:5]
 
 
-@pytest.mark.slow  # compiles the glr step afresh (about 5 s)
-def test_the_glr_call_copies_few_arguments_and_takes_no_reference_counts():
-    """A call of the glr's compiled function copies every scalar of its arguments: with
-    ``ResidualTest`` and four arrays about 80, which cost more than its arithmetic, and each array
-    took an atomic reference count. It takes a small tuple of constants and pointers. Compiled
-    afresh here (a kernel loaded from the cache cannot be inspected)."""
+@pytest.mark.slow  # compiles the cusum and glr passes afresh (about 30 s)
+def test_the_glr_is_inlined_into_its_pass_without_reference_counts():
+    """The glr's state is taken by pointer (``steps.glr_drift_stat``): inlined into the pass it adds
+    no call at every sample (a call copied its arguments and spilled the pass's registers) and no
+    reference count (the buffers' arrays used inside its loops took two atomic counts each per
+    sample). Compiled afresh here (a kernel loaded from the cache cannot be inspected)."""
     from numba import njit
 
-    test = residual_test(ThresholdSpec(method="glr"), 1e-3, 1.0, 10.0, np.array([0.5, 0.1, 0.3, 0.1]), None)
-    buf = steps.residual_buffers(test)
-    c = steps.GlrConstants(test.glr_slots, test.glr_stride, test.glr_delay, test.glr_warmup, test.glr_lam,
-                           test.w_a, test.w_b, test.floor, test.clip)
-    stat = njit(nogil=True)(steps.glr_drift_stat.py_func)
+    from mrrtool.faults import joint_pass
+    from mrrtool.faults.estimator import EstimatorSettings, adaptive_law, front_end, m0_for
+    from mrrtool.robot import load_robot
 
-    @njit
-    def call(c, w, wi, bits, fit):
-        return stat(c, steps._data_pointer(w), steps._data_pointer(wi), steps._data_pointer(bits),
-                    steps._data_pointer(fit), 0, 0.1, 0.1, 0.2, 0.3, 0.4, False, 1.0)
-
-    assert call(c, buf.glr, buf.glr_i, buf.glr_bits, buf.glr_fit) == 0.0  # in the warm-up
-    ir = stat.inspect_llvm(stat.signatures[0])
-    define = next(m for m in re.finditer(r"define [^\n]*?@\"?(_ZN[^\"(]+)\"?(\([^\n]*)\{\n(.*?)\n}\n", ir, re.S)
-                  if "glr_drift_stat" in m.group(1))
-    params, body = define.group(2), define.group(3)
-    # the result, the exception and 9 constants, 4 pointers, 8 scalars (with ResidualTest and arrays: 74)
-    assert params.count(",") + 1 <= 24, params
-    assert "NRT_incref" not in body and "NRT_decref" not in body
+    estimator, dt = EstimatorSettings(), 1e-3
+    joint = load_robot("mrr-2link").joints[0]
+    nominal = joint.friction
+    x = np.zeros(16)
+    counts, irs = {}, {}
+    for method in ("cusum", "glr"):
+        test = residual_test(ThresholdSpec(method=method), dt, *estimator.filter_gains, nominal.theta, None)
+        kernel = njit(nogil=True)(joint_pass._build.__wrapped__(test.method).py_func)
+        law = adaptive_law(estimator, nominal.theta, m0_for(nominal, estimator), dt)
+        kernel(front_end(estimator, joint, nominal, dt), steps.filter_memory(), law,
+               tuple(float(v) for v in nominal.theta), test, steps.residual_buffers(test), steps.residual_memory(test),
+               x, x, x, np.empty(0), np.arange(16) * dt, 16, np.empty(16, dtype=np.bool_),
+               joint_pass.history_arrays(16, 16))
+        irs[method] = ir = kernel.inspect_llvm(kernel.signatures[0])
+        counts[method] = (ir.count("@NRT_incref"), ir.count("@NRT_decref"))
+    called = set(re.findall(r"@_ZN[0-9A-Za-z_]*?\d+(glr_drift_stat|slope_glr|drift_innovation)", irs["glr"]))
+    assert not called  # inlined: no function of the glr's per-sample work is called
+    assert counts["glr"] == counts["cusum"], counts  # the glr's state adds no reference count
