@@ -3,18 +3,21 @@
 The 6-joint JointState recording of ``bench_read.py`` (``--n`` rows at 1 kHz, position, velocity
 and torque: 19 float columns written with Python's shortest round-trip repr) as ``.csv`` and as
 ``.csv.gz`` (gzip level 6 of the same text) is read in fresh interpreters, each timed after its
-imports and a small warm-up read of the same format, in interleaved rounds (each round runs every
-case once, in turn). Printed per file: medians of the wall time and of the CPU time, each also
-as ratios to ``pandas.read_csv`` (C engine) and ``polars.read_csv`` measured in the same rounds
-(polars only where installed: ``pip install polars``, not a dependency), and of the peak
-resident memory above the reader's baseline, also as a ratio to the bytes of the arrays read
-(19 columns of float64); then mrrtool's ratios to the faster peer. ``--before DIR`` (a folder
-with an older ``mrrtool`` package, e.g. from ``git archive``) adds that code as a case of the
-same rounds. Every case's values are checked to
-be bit-identical to Python's ``float`` of the file's text (the 17-digit round trip). mrrtool's
-read includes the input's sha256, taken in the same pass (the ``--json`` inputs). Figures only;
-on a shared machine, absolute figures measured while other jobs run are pessimistic, the ratios
-less so.
+imports and a warm-up read of the same format (15 000 rows), mrrtool's after numba's start-up
+(as in any process that ran one of its kernels, where its compiled CSV parser is used whatever
+the file's size), in interleaved rounds (each round runs every case once, in turn). Printed per
+file: medians of the wall time and of the CPU time, each also as ratios to ``pandas.read_csv``
+(C engine) and ``polars.read_csv`` measured in the same rounds (polars only where installed:
+``pip install polars``, not a dependency), and of the peak resident memory above the reader's
+baseline, also as a ratio to the bytes of the arrays read (19 columns of float64); then
+mrrtool's ratios to the faster peer, and the median time of the first read of each (but polars)
+in a fresh interpreter, imports included (mrrtool's, below ``csvlog.KERNEL_BYTES``, on the
+pandas path: numba not started). ``--before DIR`` (a folder with an older ``mrrtool`` package,
+e.g. from ``git archive``) adds that code as a case of the same rounds. Every case's values are
+checked to be bit-identical to Python's ``float`` of the file's text (the 17-digit round trip).
+mrrtool's read includes the input's sha256, taken in the same pass (the ``--json`` inputs).
+Figures only; on a shared machine, absolute figures measured while other jobs run are
+pessimistic, the ratios less so.
 
     .venv/bin/python bench/bench_csv.py [--n 600000] [--rounds 5] [--before DIR]
 """
@@ -36,6 +39,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 CASES = {"pandas read_csv": "pandas", "polars read_csv": "polars", "mrrtool read_log": "mrrtool"}
+WARM_ROWS = 15_000  # the warm-up file: about 5 MB of text
 
 
 def _read(kind: str, path: str):
@@ -62,13 +66,24 @@ def _block(kind: str, result):
     return result.drop("time").to_numpy() if kind == "polars" else result.drop(columns="time").to_numpy()
 
 
+def _start_numba() -> None:
+    """numba started (its registries loaded), as by any analysis's first kernel: mrrtool's compiled
+    CSV parser is then used whatever the file's size (``csv_blocks.compiled_code_runs``)."""
+    from mrrtool.io.csvlog import parse_float_csv
+
+    parse_float_csv(b"a\n1.5\n", 2, ["a"], [[0]], kernel=True)
+
+
 def measure(kind: str, path: str, warm: str) -> None:
     """Run in a subprocess: a warm-up read of ``warm``, then one timed read of ``path``; print
     seconds, CPU seconds, peak RSS above the baseline and a checksum of the float bits."""
     import numpy as np
     from bench_read import _rss, _vm_hwm
 
-    _read(kind, warm)
+    if warm != "-":  # "-": the first read of the interpreter, its imports timed with it
+        if kind == "mrrtool" and importlib.util.find_spec("mrrtool.io.csv_kernel"):
+            _start_numba()
+        _read(kind, warm)
     baseline = _rss()
     t0, c0 = time.perf_counter(), time.process_time()
     result = _read(kind, path)
@@ -123,7 +138,7 @@ def main() -> None:
         return measure(*args.measure)
     from bench_read import generate
 
-    plain, warm = generate(args.n)["csv"], generate(1000)["csv"]
+    plain, warm = generate(args.n)["csv"], generate(WARM_ROWS)["csv"]
     files = {".csv": (plain, warm), ".csv.gz": (gzipped(plain), gzipped(warm))}
     cases = {name: (kind, None) for name, kind in CASES.items()
              if kind != "polars" or importlib.util.find_spec("polars") is not None}
@@ -131,10 +146,15 @@ def main() -> None:
         cases["mrrtool before"] = ("mrrtool", args.before)
     keys = [(ext, name) for ext in files for name in cases]
     figures: dict[tuple[str, str], list[dict]] = {key: [] for key in keys}
+    firsts: dict[tuple[str, str], list[float]] = {(ext, name): [] for ext in files for name in cases
+                                                  if name != "polars read_csv"}
     for _ in range(args.rounds):
         for ext, name in keys:
             kind, tree = cases[name]
             figures[ext, name].append(run(kind, *files[ext], tree))
+        for ext, name in firsts:
+            kind, tree = cases[name]
+            firsts[ext, name].append(run(kind, files[ext][0], Path("-"), tree)["seconds"])
     small = exact_checksum(plain, args.n)
     peers = [name for name in cases if name in CASES and CASES[name] != "mrrtool"]
     print(f"CSV read, {args.n} rows x 19 floats; nproc={os.cpu_count()}, medians of {args.rounds} interleaved "
@@ -156,6 +176,9 @@ def main() -> None:
         ours = med["mrrtool read_log"]
         print(f"  mrrtool / the faster peer ({fastest}): wall {ours['seconds'] / med[fastest]['seconds']:.2f}x, "
               f"CPU {ours['cpu'] / med[fastest]['cpu']:.2f}x; peak {ours['peak'] / arrays:.2f}x the arrays")
+        first = {name: statistics.median(firsts[e, name]) for e, name in firsts if e == ext}
+        print("  first read in a fresh interpreter (imports, no numba start-up before it): "
+              + ", ".join(f"{name} {seconds:.3f} s" for name, seconds in first.items()))
     print(f"load average after the run: {os.getloadavg()[0]:.1f}")
 
 

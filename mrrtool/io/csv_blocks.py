@@ -8,7 +8,11 @@ chunked pandas C reader fed its steps as one stream (one reader per thread for t
 its buffers are reused, no new memory touched per step), which copies each chunk's columns into
 the rows of the steps they came from, in arrays preallocated from the text's size and the first
 step's lines per byte (``parse_rows``). pandas' tokenizer and float converter, zlib, sha256 and
-numpy's counting run without the GIL, so reading and parsing share the cores.
+numpy's counting run without the GIL, so reading and parsing share the cores. With ``kernel``
+the parsers are the compiled one instead (``csv_kernel.parse_lines``, also without the GIL):
+each step parsed into a scratch buffer of its rows, then copied into its rows of the arrays
+under their lock (so growing them never races a parse); it takes plain numbers only and
+refuses anything else (the caller then parses the file another way).
 
 Exact floats: pandas 3.1's C parser has one, correctly rounded, converter (older pandas is asked
 for ``float_precision="round_trip"``: ``float_options``). Its dtype inference reads a chunk of
@@ -21,17 +25,21 @@ differ from the line ends: the text is parsed again with them taken out of each 
 from __future__ import annotations
 
 import collections
+import contextlib
 import io
 import os
 import queue
 import re
+import sys
 import threading
 import warnings
 import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+from isal import isal_zlib
 
 from ..errors import BadInput
 
@@ -40,6 +48,8 @@ MAX_LINE_BYTES = 1 << 20  # any one line: the JSON header, the column names, a r
 PARSE_CHUNK_ROWS = 1 << 13  # rows per chunk of a parser (its buffers: about 3 MB of 19-column text)
 QUEUED = 2  # steps waiting per parser
 PARSE_THREADS = max(1, min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1))
+# damaged gzip data, inflated by zlib or ISA-L (whose stubs type its error class as an instance)
+GZIP_ERRORS: tuple[type[BaseException], ...] = (OSError, EOFError, zlib.error, cast(type[BaseException], isal_zlib.error))
 _BLANK = re.compile(rb"\n(?:\r?\n)+")  # blank lines (pandas skips them), after a line end
 _LEADING_BLANK = re.compile(rb"\A(?:\r?\n)+")
 
@@ -56,6 +66,13 @@ def float_options() -> dict:
 
     version = tuple(int(p) for p in re.findall(r"\d+", pd.__version__)[:2])
     return {} if version >= (3, 1) else {"float_precision": "round_trip"}
+
+
+def compiled_code_runs() -> bool:
+    """Whether numba has already started in this process (it loads its registries, among them
+    ``numba.np.arraymath``, when it first compiles or loads a kernel): then the compiled parser
+    (``csv_kernel``) costs no start-up, where otherwise numba's takes about a second."""
+    return "numba.np.arraymath" in sys.modules
 
 
 @dataclass(frozen=True)
@@ -88,7 +105,7 @@ def line_steps(head: bytes, stream, source: str, step: int = READ_BYTES, clean: 
                 carry += data
         try:
             data = stream.read(step)
-        except (OSError, EOFError, zlib.error) as err:
+        except GZIP_ERRORS as err:
             raise BadInput(f"{source}: damaged or truncated gzip data: {err}") from None
         if not data:
             if carry:
@@ -106,7 +123,8 @@ def _step(carry: bytes, data: bytes, end: int, clean: bool, last: bool = False) 
         text = _BLANK.sub(b"\n", _LEADING_BLANK.sub(b"", carry + data[:end]))
         return [text], text.count(b"\n") + (last and not text.endswith(b"\n") and bool(text))
     rows = int(np.count_nonzero(np.frombuffer(data, np.uint8, count=end) == ord("\n")))  # without the GIL
-    return [carry, memoryview(data)[:end]], rows + last
+    first = data.find(b"\n", 0, end) + 1 or end  # the pieces are whole lines: the carry joins its line's end
+    return [carry + data[:first], memoryview(data)[first:end]], rows + last
 
 
 class _Arrays:
@@ -128,6 +146,15 @@ class _Arrays:
                 old, self.blocks = self.blocks, [np.empty((cap, len(g))) for g in self.groups]
                 for new, b in zip(self.blocks, old):
                     new[: b.shape[0]] = b
+
+    def put_step(self, start: int, scratch: np.ndarray, n: int) -> None:
+        """The ``n`` rows of ``scratch`` (its groups' ``(n, len(g))`` blocks one after the other)
+        as rows ``start:start + n``."""
+        with self.lock:
+            first = 0
+            for g, block in zip(self.groups, self.blocks):
+                block[start : start + n] = scratch[first * n : (first + len(g)) * n].reshape(n, len(g))
+                first += len(g)
 
     def put(self, start: int, cells: list[np.ndarray], at: int, n: int) -> None:
         """Rows ``at:at + n`` of the chunk's columns ``cells`` as rows ``start:start + n``."""
@@ -175,15 +202,14 @@ class _OtherRows(Exception):
     """Rows other than the steps' line ends (blank lines, which pandas skips, or quoted line ends)."""
 
 
-class _Parser:
-    """One pandas C reader over the steps dealt to it (``spans``: each step's first row in the
-    result and its rows, in the order dealt), writing each chunk's rows where they belong."""
+class _Worker:
+    """A parser of the steps dealt to it: ``spans`` (each step's first row in the result and its
+    rows, in the order dealt), the integer-looking columns with a zero it read (``zeros``: read
+    again as floats), the failure that stopped it (``error``)."""
 
-    def __init__(self, pull, columns: list[str], sep: str, floats: frozenset[str], arrays: _Arrays) -> None:
-        self.feed = _Feed(pull)
+    def __init__(self) -> None:
         self.spans: collections.deque[tuple[int, int]] = collections.deque()
-        self.columns, self.sep, self.floats, self.arrays = columns, sep, floats, arrays
-        self.zeros: set[str] = set()  # integer-looking columns with a zero: read again as floats
+        self.zeros: set[str] = set()
         self.error: BaseException | None = None
 
     def run(self) -> None:
@@ -192,6 +218,18 @@ class _Parser:
             self._parse()
         except BaseException as err:  # handed to the dealing thread
             self.error = err
+
+    def _parse(self) -> None:
+        raise NotImplementedError
+
+
+class _Parser(_Worker):
+    """One pandas C reader over the steps dealt to it, writing each chunk's rows where they belong."""
+
+    def __init__(self, pull, columns: list[str], sep: str, floats: frozenset[str], arrays: _Arrays) -> None:
+        super().__init__()
+        self.feed = _Feed(pull)
+        self.columns, self.sep, self.floats, self.arrays = columns, sep, floats, arrays
 
     def _parse(self) -> None:
         import pandas as pd
@@ -229,27 +267,79 @@ class _Parser:
         return values
 
 
+class _KernelParser(_Worker):
+    """The compiled kernel (``csv_kernel.parse_lines``) over the steps dealt to it: each step
+    parsed into a scratch buffer of its rows, its fields of more than 19 digits converted by
+    Python's ``float``, then copied into its rows of the result (every cell read as a float: no
+    ``zeros``)."""
+
+    def __init__(self, pull, columns: list[str], sep: str, arrays: _Arrays) -> None:
+        super().__init__()
+        self.pull, self.sep, self.arrays = pull, ord(sep), arrays
+        places = {k: (first, len(g), j) for first, g in zip(np.cumsum([0] + [len(g) for g in arrays.groups]),
+                                                             arrays.groups) for j, k in enumerate(g)}
+        self.layout = np.array([places[k] for k in range(len(columns))], dtype=np.int64)
+
+    def _parse(self) -> None:
+        from .csv_kernel import BLANK, parse_lines
+
+        ncols, odd = len(self.layout), np.empty((1024, 4), dtype=np.int64)
+        while (pieces := self.pull()) is not None:
+            if not any(len(p) for p in pieces):  # a step of blank lines only, taken out: no rows
+                continue
+            start, n = self.spans.popleft()
+            scratch, row = np.empty(n * ncols), 0
+            for piece in pieces:
+                text = np.frombuffer(piece, dtype=np.uint8)
+                listed, parsed = parse_lines(text, ncols, self.sep, scratch, n, row, self.layout, odd)
+                if listed < 0:
+                    raise _OtherRows if listed == BLANK else _NotNumbers
+                for r, k, first, end in odd[:listed].tolist():
+                    first_col, width, place = self.layout[k].tolist()
+                    scratch[first_col * n + r * width + place] = float(bytes(text[first:end]))
+                row += parsed
+            if row != n:
+                raise _OtherRows
+            self.arrays.put_step(start, scratch, n)
+
+
 def parse_rows(steps: Iterable[Step], columns: list[str], groups: list[list[int]], sep: str = ",",
-               text_size: int | None = None, threads: int = 1, how: Retry = Retry()) -> list[np.ndarray] | Retry | None:
+               text_size: int | None = None, threads: int = 1, how: Retry = Retry(),
+               kernel: bool = False) -> list[np.ndarray] | Retry | None:
     """The rows of ``steps`` (an all-number CSV's text after its header: ``line_steps``) as one
     ``(N, len(g))`` float64 array per group ``g`` of column indices.
 
-    Parsed by ``threads`` parsers (in threads when more than one, else in this thread), the
-    columns ``how.floats`` as float64, the others by pandas' inference. Returns None if there are
-    no rows, a cell is empty, text or nan, a row has another field count, or a line is too long
-    or has a bare carriage return (the general path reads the file and names the line); a
-    ``Retry`` if the text is to be parsed again (its blank lines taken out, or integer-looking
-    columns with a zero as floats: ``-0``), None if ``how`` did that already. Memory: the arrays
-    (their capacity from ``text_size`` and the first step's lines per byte, +2 %), and a few
-    steps and parser chunks.
+    Parsed by ``threads`` parsers (in threads when more than one, else in this thread): with
+    ``kernel`` the compiled one (``csv_kernel``: plain numbers only, every cell a float), else
+    pandas' C reader, the columns ``how.floats`` as float64, the others by pandas' inference.
+    Returns None if there are no rows, a cell is empty, text or nan (with ``kernel``: anything
+    the kernel does not take), a row has another field count, or a line is too long or has a
+    bare carriage return (the general path reads the file and names the line); a ``Retry`` if
+    the text is to be parsed again (its blank lines taken out, or integer-looking columns with a
+    zero as floats: ``-0``), None if ``how`` did that already. Memory: the arrays (their capacity
+    from ``text_size`` and the first step's lines per byte, +2 %), and a few steps and parser
+    chunks.
     """
-    import pandas as pd
-
     arrays = _Arrays(groups)
-    parsers: list[_Parser] = []
+    parsers: list[_Worker] = []
     rows = 0
+    quiet: contextlib.AbstractContextManager = contextlib.nullcontext()
+    not_ours: tuple[type[BaseException], ...] = (_NotNumbers, _OtherRows)
+    if kernel:
 
-    def deal(step: Step, parser: _Parser) -> list:
+        def make(pull) -> _Worker:
+            return _KernelParser(pull, columns, sep, arrays)
+    else:
+        import pandas as pd
+
+        quiet = warnings.catch_warnings()
+        not_ours = (_NotNumbers, _OtherRows, ValueError, pd.errors.ParserError, pd.errors.ParserWarning,
+                    pd.errors.EmptyDataError)
+
+        def make(pull) -> _Worker:
+            return _Parser(pull, columns, sep, how.floats, arrays)
+
+    def deal(step: Step, parser: _Worker) -> list:
         """Make room for the rows of ``step`` and give them to ``parser``; its pieces."""
         nonlocal rows
         pieces, n = step
@@ -260,8 +350,9 @@ def parse_rows(steps: Iterable[Step], columns: list[str], groups: list[list[int]
             rows += n
         return pieces
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", pd.errors.ParserWarning)  # a first row longer than the header
+    with quiet:
+        if not kernel:
+            warnings.simplefilter("error", pd.errors.ParserWarning)  # a first row longer than the header
         try:
             if threads <= 1:
                 ahead = iter(steps)
@@ -270,16 +361,15 @@ def parse_rows(steps: Iterable[Step], columns: list[str], groups: list[list[int]
                     step = next(ahead, None)
                     return None if step is None else deal(step, parsers[0])
 
-                parsers.append(_Parser(pull, columns, sep, how.floats, arrays))
+                parsers.append(make(pull))
                 parsers[0].run()
             else:
-                _run_threads(steps, parsers, threads, columns, sep, how.floats, arrays, deal)
+                _run_threads(steps, parsers, threads, make, deal)
         except LeftToGeneral:
             return None
     errors = [p.error for p in parsers if p.error is not None]
     for error in errors:  # anything but "not this path" is raised
-        if not isinstance(error, (_NotNumbers, _OtherRows, LeftToGeneral, ValueError, pd.errors.ParserError,
-                                  pd.errors.ParserWarning, pd.errors.EmptyDataError)):
+        if not isinstance(error, (*not_ours, LeftToGeneral)):
             raise error
     if errors:
         only_rows = all(isinstance(e, _OtherRows) for e in errors)
@@ -290,10 +380,9 @@ def parse_rows(steps: Iterable[Step], columns: list[str], groups: list[list[int]
     return [b[:rows] for b in arrays.blocks] if rows else None
 
 
-def _run_threads(steps: Iterable[Step], parsers: list[_Parser], threads: int, columns: list[str], sep: str,
-                 floats: frozenset[str], arrays: _Arrays, deal) -> None:
-    """Deal ``steps`` in turn to ``threads`` parsers in threads (``QUEUED`` waiting for each);
-    on a failure in any thread, the others stop at their next step."""
+def _run_threads(steps: Iterable[Step], parsers: list, threads: int, make, deal) -> None:
+    """Deal ``steps`` in turn to ``threads`` parsers (``make(pull)``) in threads (``QUEUED``
+    waiting for each); on a failure in any thread, the others stop at their next step."""
     stop = threading.Event()
     queues: list[queue.Queue[list | None]] = [queue.Queue(QUEUED) for _ in range(threads)]
 
@@ -320,7 +409,7 @@ def _run_threads(steps: Iterable[Step], parsers: list[_Parser], threads: int, co
                 pass
         return False
 
-    parsers += [_Parser(pull_from(q), columns, sep, floats, arrays) for q in queues]
+    parsers += [make(pull_from(q)) for q in queues]
     workers = [threading.Thread(target=p.run, daemon=True) for p in parsers]
     for w in workers:
         w.start()

@@ -39,11 +39,14 @@ ends no line, duplicate column names, more than one time column, an empty or non
 text cell in a column that is read as numbers, a row with more fields than the header.
 
 Reading: one sequential pass over the file's bytes (hashed on the way: ``digests.HashingFile``,
-so a result's input sha256 costs no second read), decompressed on the fly. A canonical file
+so a result's input sha256 costs no second read), decompressed on the fly (ISA-L's inflate,
+``isal.igzip``: 2-3× zlib's speed). A canonical file
 whose every cell is a number, plain or gzip, is parsed in steps of whole lines by two threads
 (``csv_blocks``: exact floats, straight into one array per signal) while this one reads,
-decompresses and hashes; any other file, or one with a cell that path does not take, goes the
-general path, rows parsed ``CHUNK_ROWS`` at a time. Either way memory follows the resulting
+decompresses and hashes: by the compiled parser (``csv_kernel``: plain numbers only) once numba
+runs in the process or from ``KERNEL_BYTES`` of text (below, numba's start-up would cost more
+than it saves), else, or when it refuses a cell, by pandas' C parser; any other file, or one
+with a cell neither takes, goes the general path, rows parsed ``CHUNK_ROWS`` at a time. Either way memory follows the resulting
 arrays, not the (decompressed) text. pandas reads a column of integer-looking cells as integers,
 so ``-0`` (``%.17g``'s -0.0) would read as +0: such a column with a zero is read again as floats
 (the general path does so only when the text has a ``-0`` cell).
@@ -54,6 +57,7 @@ from __future__ import annotations
 import codecs
 import contextlib
 import csv
+import functools
 import gzip
 import io
 import json
@@ -61,12 +65,13 @@ import os
 import re
 import sys
 import warnings
-import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from isal import igzip
 
 from ..digests import HashingFile, HashingWriter
 from ..errors import BadInput
@@ -74,7 +79,17 @@ from ..log import BASE_FIELDS, JOINT_SIGNALS, SERIES_GROUPS, WRENCH_FIELDS, Join
 from ..output import json_default
 from .align import READER_KEYS, RawLog, Stream
 from .columns import ColumnPattern, JointColumns, expand_patterns, merge_columns, plain_columns
-from .csv_blocks import MAX_LINE_BYTES, PARSE_THREADS, READ_BYTES, Retry, float_options, line_steps, parse_rows
+from .csv_blocks import (
+    GZIP_ERRORS,
+    MAX_LINE_BYTES,
+    PARSE_THREADS,
+    READ_BYTES,
+    Retry,
+    compiled_code_runs,
+    float_options,
+    line_steps,
+    parse_rows,
+)
 from .detect import GZIP_MAGIC
 from .errors import TopicNotFound
 from .topics import DEFAULT_TOPICS, Source
@@ -90,6 +105,7 @@ BOM = b"\xef\xbb\xbf"  # a UTF-8 byte-order mark, skipped before the first line
 _QUOTED = re.compile(r'"[^"]*"')
 MAX_HEADER_DEPTH = 32  # nesting of the ``# mrrtool`` JSON header
 CHUNK_ROWS = 1 << 16  # rows parsed at a time by the general reader
+KERNEL_BYTES = 256 << 20  # text from which a canonical CSV is tried with the compiled parser first (csv_kernel)
 _EXTRA = "\x00extra"  # the sentinel column of _Table.read
 NAME_COLUMN = re.compile(r"field\.name\d+")
 GROUPS = {"base": ("base", BASE_FIELDS), "wrench": ("wrist", WRENCH_FIELDS)}
@@ -108,7 +124,10 @@ def read_csv(path: str | Path, mapping: dict[str, Source], named: JointColumns |
         head = _read_head(opened.lines, source, sidecar=raw is None)
         columns, sep = head.columns, head.sep
         fast = columns[0] == "time" and all(_canonical(c) for c in columns[1:])
-        parses = [_Table.of_float_csv, _Table.of_rows] if fast else [_Table.of_rows]
+        parses: list[Callable[..., _Table | Retry | None]] = [_Table.of_float_csv, _Table.of_rows] if fast else [
+            _Table.of_rows]
+        if fast and (compiled_code_runs() or (opened.text_size or 0) >= KERNEL_BYTES):
+            parses.insert(0, functools.partial(_Table.of_float_csv, kernel=True))
         table, digest = parses[0](opened, head), opened.digest()
     while not isinstance(table, _Table):
         if isinstance(table, Retry):  # blank lines, or integer-looking columns with a zero (-0 read as +0)
@@ -445,7 +464,7 @@ def _open_lines(raw: bytes | None, source: str):
         raise BadInput(f"{source}: no such file") from None
     except OSError as err:
         raise BadInput(f"{source}: cannot read: {err.strerror or err}") from None
-    stream = gzip.GzipFile(fileobj=inner, mode="rb") if compressed else inner
+    stream = igzip.GzipFile(fileobj=inner, mode="rb") if compressed else inner  # ISA-L: inflates 2-3x faster than zlib
     with inner, stream, io.BufferedReader(_LineLimit(stream, source), 1 << 16) as fh:
         yield _Opened(fh, stream, compressed, size, inner if isinstance(inner, HashingFile) else None)
 
@@ -484,7 +503,7 @@ class _LineLimit(io.RawIOBase):
         view = memoryview(b)[:MAX_LINE_BYTES]
         try:
             n = self._stream.readinto(view)
-        except (OSError, EOFError, zlib.error) as err:
+        except GZIP_ERRORS as err:
             raise BadInput(f"{self._source}: damaged or truncated gzip data: {err}") from None
         data = view[:n].tobytes() if n else b""
         first_nl = data.find(b"\n")
@@ -649,11 +668,13 @@ class _Table:
         self.zeros: set[str] = set()  # see ``read``
 
     @classmethod
-    def of_float_csv(cls, opened: _Opened, head: _Head, how: Retry = Retry()) -> _Table | Retry | None:
+    def of_float_csv(cls, opened: _Opened, head: _Head, how: Retry = Retry(),
+                     kernel: bool = False) -> _Table | Retry | None:
         """A canonical all-number CSV parsed into one block per signal (``csv_blocks.parse_rows``,
-        parsed as ``how`` tells) from where the header lines end; each column is a view of its
-        block. None where the block parse does not apply (the general path reads the file
-        again); a ``Retry`` to parse it again (blank lines, integer-looking columns with a zero)."""
+        parsed as ``how`` tells, by the compiled parser with ``kernel``) from where the header
+        lines end; each column is a view of its block. None where the block parse does not apply
+        (the next way reads the file again); a ``Retry`` to parse it again (blank lines,
+        integer-looking columns with a zero)."""
         columns = head.columns
         groups: dict[str, list[int]] = {}
         for k, column in enumerate(columns):
@@ -661,7 +682,7 @@ class _Table:
         rest = opened.lines.read1()  # what the line reader holds beyond the header lines
         threads = PARSE_THREADS if (opened.text_size or 0) >= 8 << 20 else 1
         steps = line_steps(rest, opened.stream, head.source, clean=how.clean)
-        parsed = parse_rows(steps, columns, list(groups.values()), head.sep, opened.text_size, threads, how)
+        parsed = parse_rows(steps, columns, list(groups.values()), head.sep, opened.text_size, threads, how, kernel)
         if not isinstance(parsed, list):
             return parsed
         named = {tuple(columns[k] for k in ks): block for ks, block in zip(groups.values(), parsed)}
@@ -897,7 +918,7 @@ def _nanoseconds(table: _Table, column: str) -> np.ndarray:
 
 def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], groups: list[list[int]],
                     threads: int | None = None, min_split: int = 8 << 20, sep: str = ",",
-                    step: int = READ_BYTES) -> list[np.ndarray] | None:
+                    step: int = READ_BYTES, kernel: bool = False) -> list[np.ndarray] | None:
     """Parse the rows of a CSV whose every cell is a number straight into one ``(N, len(g))``
     float64 block per group ``g`` of column indices (a signal's joints): the block path of
     ``read_csv`` (``csv_blocks.parse_rows``) on a file (``src`` a path) or its bytes.
@@ -905,7 +926,8 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
     ``body_start`` is the byte offset of the first data row. With ``threads`` > 1 (default
     ``PARSE_THREADS``) a text of ``min_split`` bytes or more is parsed by that many threads.
     Blank lines are skipped; "inf" reads as inf (as on the general path). Returns None if any
-    cell is empty, text or nan, or a row has the wrong width. ``sep``: the delimiter; ``step``:
+    cell is empty, text or nan, or a row has the wrong width (with ``kernel``, by the compiled
+    parser: None also for anything else it does not take). ``sep``: the delimiter; ``step``:
     the bytes read at a time.
     """
     size = len(src) if isinstance(src, bytes) else os.path.getsize(src)
@@ -916,5 +938,5 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
         with io.BytesIO(src) if isinstance(src, bytes) else open(src, "rb") as fh:
             fh.seek(body_start)
             steps = line_steps(b"", fh, src if isinstance(src, str) else "<bytes>", step, how.clean)
-            parsed = parse_rows(steps, columns, groups, sep, size - body_start, threads, how)
+            parsed = parse_rows(steps, columns, groups, sep, size - body_start, threads, how, kernel)
     return parsed

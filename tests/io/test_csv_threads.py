@@ -1,6 +1,7 @@
 """Canonical CSVs large enough (8 MB of text and more) to be parsed by several threads
 (``csv_blocks.parse_rows``), plain and gzip: exact values, the input's sha256 taken in the same
-pass, and every damage deep in the file still refused naming its line, in every thread."""
+pass, and every damage deep in the file still refused naming its line, in every thread; each
+test on both block parsers (``parser``: pandas' C reader, or the compiled one, ``csv_kernel``)."""
 
 import gzip
 import hashlib
@@ -12,10 +13,21 @@ import pytest
 
 from mrrtool import BadInput, read_log
 from mrrtool.digests import sha256_of
+from mrrtool.io import csvlog
 from mrrtool.io.csvlog import parse_float_csv, read_csv
 from mrrtool.io.topics import DEFAULT_TOPICS
 
 ROWS = 40_000  # 13 columns of repr text: about 11 MB, above the threaded size
+
+
+@pytest.fixture(autouse=True, params=["pandas", "compiled"])
+def parser(request, monkeypatch):
+    """The block parser read_log takes: the compiled one from any size, or never (the choice
+    ``csvlog`` makes from the text's size and whether numba runs in the process)."""
+    compiled = request.param == "compiled"
+    monkeypatch.setattr(csvlog, "KERNEL_BYTES", 0 if compiled else 1 << 62)
+    monkeypatch.setattr(csvlog, "compiled_code_runs", lambda: False)
+    return request.param
 
 
 def _text(rows: int = ROWS, seed: int = 5) -> tuple[bytes, dict[str, np.ndarray]]:
