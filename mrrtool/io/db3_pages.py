@@ -6,7 +6,11 @@ timestamp, data``), so it is read the way sqlite stores it (the file format:
 https://www.sqlite.org/fileformat2.html): the table b-tree's interior pages give its leaf pages
 in key order; the cells of many leaf pages are parsed at once with numpy, each a payload size,
 the rowid and a record (header size, serial types, then the values); a message's bytes are
-handed over where they lie in the pages read, as ``RawBatch`` offsets.
+handed over where they lie in the pages read, as ``RawBatch`` offsets. Most records of a
+rosbag2 table are alike (one message size, one header): a batch's cells whose payload size and
+header bytes are its middle cell's, their rowids one apart, are read from their values alone,
+that shape checked once the exact way (``_alike``); every other cell is read the exact way,
+each varint and serial type (``_exact``).
 
 ``scan`` parses every row once, for all topics (``Rows``: topic id, log time, where the data
 lies), which gives an opened file its counts and time span (``db3_store.open_db3``);
@@ -22,6 +26,7 @@ the batch holding it is yielded), and the caller reads the rest with sqlite
 
 from __future__ import annotations
 
+import functools
 import io
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -206,18 +211,127 @@ def _cells(buf: np.ndarray, size: int, usable: int, wanted: np.ndarray | None
     """``((first, last rowid) or None, their topic ids, messages of the topic ids wanted)`` of the
     cells of the leaf pages in ``buf``, in key order (``wanted`` None: of every topic); the records
     of other topics are checked only as far as their topic id."""
+    cell, page = _cell_starts(buf, size, usable)
+    rowid, topic, keep, at, length, log_ns = _records(buf, cell, page, usable, wanted)
+    if rowid.size > 1 and (np.diff(rowid) <= 0).any():
+        raise Unusual("rowids out of order")
+    rowids = (int(rowid[0]), int(rowid[-1])) if rowid.size else None
+    if keep is not None:
+        topic = topic[keep]
+    return rowids, topic, RawBatch(buf, at, length, log_ns)
+
+
+def _cell_starts(buf: np.ndarray, size: int, usable: int) -> tuple[np.ndarray, np.ndarray]:
+    """(where each cell starts, where its page starts) of the leaf pages in ``buf``, in key order."""
     base = np.arange(0, buf.size, size, dtype=np.int64)
-    if np.any(buf[base] != LEAF):
+    if (buf[base] != LEAF).any():
         raise Unusual("a leaf of the messages table is not a table leaf page")
     count = _u16(buf, base + 3)
-    if np.any(8 + 2 * count > usable):
+    if (8 + 2 * count > usable).any():
         raise Unusual("a leaf page with more cells than it holds")
     page = np.repeat(base, count)
     slot = np.arange(page.size) - np.repeat(np.cumsum(count) - count, count)
     ptr = _u16(buf, page + 8 + 2 * slot)
-    if ptr.size and (np.any(ptr < 8 + 2 * np.repeat(count, count)) or np.any(ptr >= usable)):
+    if ptr.size and ((ptr < 8 + 2 * np.repeat(count, count)).any() or (ptr >= usable).any()):
         raise Unusual("a cell pointer outside its page")
-    cell = page + ptr
+    return page + ptr, page
+
+
+def _records(buf: np.ndarray, cell: np.ndarray, page: np.ndarray, usable: int, wanted: np.ndarray | None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]:
+    """``(rowid, topic id, keep, data offset, data length, timestamp)`` of the cells at ``cell`` (in
+    the leaf pages at ``page``): rowid and topic id of every cell, the rest of the cells ``keep``
+    (indices; None: all) of the topics ``wanted``. The records of a rosbag2 table are mostly alike:
+    the cells ``_alike`` finds are read from their values alone, the others by ``_exact``."""
+    alike = _alike(buf, cell, page, usable)
+    if alike is None:
+        return _exact(buf, cell, page, usable, wanted)
+    same, rowid_f, rec, (header, topic_w, topic_s, stamp_w, stamp_s, size) = alike
+    values = rec + header
+    topic_f = _ints_of(buf, values, topic_w, topic_s)
+    stamp_f = _ints_of(buf, values + topic_w, stamp_w, stamp_s)
+    at_f, length_f = values + topic_w + stamp_w, np.full(rec.size, size)
+    if same is None:  # the usual batch: every record alike
+        if wanted is None:
+            return rowid_f, topic_f, None, at_f, length_f, stamp_f
+        keep = np.flatnonzero(np.isin(topic_f, wanted))
+        return rowid_f, topic_f, keep, at_f[keep], length_f[keep], stamp_f[keep]
+    other = np.flatnonzero(~same)
+    same = np.flatnonzero(same)
+    rowid_o, topic_o, keep_o, at_o, length_o, stamp_o = _exact(buf, cell[other], page[other], usable, wanted)
+    rowid, topic, at, length, stamp = (np.empty(cell.size, dtype=np.int64) for _ in range(5))
+    have = other if keep_o is None else other[keep_o]
+    for out, f, o in ((rowid, rowid_f, rowid_o), (topic, topic_f, topic_o)):
+        out[same], out[other] = f[same], o
+    for out, f, o in ((at, at_f, at_o), (length, length_f, length_o), (stamp, stamp_f, stamp_o)):
+        out[same], out[have] = f[same], o
+    if wanted is None:
+        return rowid, topic, None, at, length, stamp
+    keep = np.sort(np.concatenate([same[np.isin(topic_f[same], wanted)], have]))
+    return rowid, topic, keep, at[keep], length[keep], stamp[keep]
+
+
+def _alike(buf: np.ndarray, cell: np.ndarray, page: np.ndarray, usable: int
+           ) -> tuple[np.ndarray | None, np.ndarray, np.ndarray, tuple[int, ...]] | None:
+    """``(alike, rowids, record starts, shape)`` of the cells at ``cell`` where most are alike to
+    the middle one: its payload size and record header (``shape``: header size, topic id width and
+    serial type, timestamp width and serial type, data length), rowids one apart. ``alike`` is a
+    mask of those cells (None: all), whose records are read exactly so, the shape being checked
+    once by ``_exact`` (``_shape``). None where the middle cell or the batch is not so (the cells
+    are then read by ``_exact``)."""
+    if not cell.size or int(cell.max()) > buf.size - 32:
+        return None
+    j = cell.size // 2
+    start = int(cell[j])
+    payload, n1 = _varint(bytes(buf[start : start + 9]))
+    mid, n2 = _varint(bytes(buf[start + n1 : start + n1 + 9]))
+    rowid = np.arange(mid - j, mid - j + cell.size)
+    if n2 > 4 or int(rowid[0]) < 1 or int(rowid[-1]) >= 1 << 28:
+        return None  # (rowids of varints of 1 to 4 bytes)
+    n = 1 + (rowid >= 1 << 7) + (rowid >= 1 << 14) + (rowid >= 1 << 21)  # bytes of each rowid's varint
+    h = int(buf[start + n1 + n2])
+    if not 5 <= h <= 7:  # (rowid, integer, integer, blob): 7 bytes for a blob within a 64 kB page
+        return None
+    shape = _shape(bytes(buf[start : start + n1]), bytes(buf[start + n1 + n2 : start + n1 + n2 + h]), usable)
+    if shape is None:
+        return None
+    same = buf[cell] == buf[start]
+    for k in range(1, n1):
+        same &= buf[cell + k] == buf[start + k]
+    longest = int(n[-1])
+    for k in range(longest):  # the varint of each cell's rowid, byte by byte
+        if int(n[0]) == longest:  # (the usual batch: all as long)
+            same &= buf[cell + n1 + k] == rowid >> 7 * (longest - 1 - k) & 0x7F | (0x80 if k < longest - 1 else 0)
+            continue
+        digit = rowid >> 7 * np.maximum(n - 1 - k, 0) & 0x7F | np.where(k < n - 1, 0x80, 0)
+        same &= (buf[cell + n1 + k] == digit) | (k >= n)
+    rec = cell + n1 + n
+    mask = (1 << 8 * h) - 1  # the header's bytes of the 8 read
+    words = _unaligned(buf, "<i8")[rec]
+    same &= (words & mask) == (int(words[j]) & mask)
+    same &= rec + payload <= page + usable
+    return None if same.all() else same, rowid, rec, shape
+
+
+@functools.lru_cache(maxsize=64)
+def _shape(payload: bytes, header: bytes, usable: int) -> tuple[int, ...] | None:
+    """(header size, topic id width and serial type, timestamp width and serial type, data length)
+    of a record of the payload size and header given (as they lie in a cell), None where
+    ``_exact`` would not read such a record (it reads one so made up, with rowid 1)."""
+    cell = np.zeros(usable, dtype=np.uint8)
+    cell[: len(payload) + 1 + len(header)] = np.frombuffer(payload + b"\x01" + header, dtype=np.uint8)
+    zero = np.zeros(1, dtype=np.int64)
+    try:
+        length = _exact(cell, zero, zero, usable, None)[4]
+    except Unusual:
+        return None
+    topic_s, stamp_s = header[2], header[3]
+    return len(header), int(_WIDTH[topic_s]), topic_s, int(_WIDTH[stamp_s]), stamp_s, int(length[0])
+
+
+def _exact(buf: np.ndarray, cell: np.ndarray, page: np.ndarray, usable: int, wanted: np.ndarray | None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]:
+    """``_records`` of the cells at ``cell``, each varint and serial type read and checked."""
     payload, n1 = _varints(buf, cell)
     rowid, n2 = _varints(buf, cell + n1)
     if rowid.size > 1 and np.any(np.diff(rowid) <= 0):
@@ -230,8 +344,8 @@ def _cells(buf: np.ndarray, size: int, usable: int, wanted: np.ndarray | None
     topic_w = _WIDTH[np.minimum(serial[:, 1], 9)]
     if np.any((serial[:, 0] != 0) | (serial[:, 1] > 9) | (topic_w < 0) | (header + topic_w > payload)):
         raise Unusual("a record that does not start (rowid, integer)")
-    topic = _ints(buf, rec + header, topic_w, serial[:, 1])
-    rowids = (int(rowid[0]), int(rowid[-1])) if rowid.size else None
+    all_topics = topic = _ints(buf, rec + header, topic_w, serial[:, 1])
+    keep = None
     if wanted is not None:
         keep = np.flatnonzero(np.isin(topic, wanted))
         rec, payload, header, n3, topic_w, topic = rec[keep], payload[keep], header[keep], n3[keep], topic_w[keep], topic[keep]
@@ -243,7 +357,13 @@ def _cells(buf: np.ndarray, size: int, usable: int, wanted: np.ndarray | None
               | (payload != header + topic_w + stamp_w + length)):
         raise Unusual("a record that is not (rowid, integer, integer, blob)")
     values = rec + header + topic_w
-    return rowids, topic, RawBatch(buf, values + stamp_w, length, _ints(buf, values, stamp_w, serial))
+    return rowid, all_topics, keep, values + stamp_w, length, _ints(buf, values, stamp_w, serial)
+
+
+def _unaligned(buf: np.ndarray, dtype: str) -> np.ndarray:
+    """``buf`` seen as values of ``dtype`` starting at every byte (a gather reads them at once)."""
+    kind = np.dtype(dtype)
+    return np.ndarray((buf.size - kind.itemsize + 1,), kind, buffer=buf, strides=(1,))
 
 
 def _u16(buf: np.ndarray, at: np.ndarray) -> np.ndarray:
@@ -272,14 +392,30 @@ def _varints(buf: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return value.view(np.int64), used
 
 
+def _varint(data: bytes) -> tuple[int, int]:
+    """The sqlite varint at the start of ``data``: (value, bytes), as ``_varints`` reads many."""
+    value = 0
+    for k, byte in enumerate(data[:8]):
+        value = value << 7 | byte & 0x7F
+        if byte < 0x80:
+            return value, k + 1
+    return value << 8 | data[8], 9
+
+
+def _ints_of(buf: np.ndarray, at: np.ndarray, width: int, serial: int) -> np.ndarray:
+    """``_ints`` of integers all of one ``width`` and ``serial`` type."""
+    if width in (1, 2, 4, 8):
+        return _unaligned(buf, f"<i{width}")[at].byteswap().astype(np.int64, copy=False)
+    return _ints(buf, at, np.full(at.size, width), np.full(at.size, serial))
+
+
 def _ints(buf: np.ndarray, at: np.ndarray, width: np.ndarray, serial: np.ndarray) -> np.ndarray:
     """The big-endian two's-complement integers of ``width`` bytes at ``at`` (serial types 8 and 9:
     the constants 0 and 1), read a width at a time."""
     windows = np.lib.stride_tricks.sliding_window_view
     widths = np.flatnonzero(np.bincount(width, minlength=9)[1:]) + 1
     if widths.size == 1 and int(widths[0]) in (1, 2, 4, 8) and np.all(width == widths[0]):  # the usual case
-        w = int(widths[0])
-        return windows(buf, w)[at].view(f">i{w}")[:, 0].astype(np.int64)
+        return _ints_of(buf, at, int(widths[0]), 0)
     out = (serial == 9).astype(np.int64)
     for w in widths.tolist():
         take = np.flatnonzero(width == w)

@@ -19,7 +19,7 @@ import pytest
 
 from mrrtool import BadInput, JointLog, read_log
 from mrrtool.io import write_log
-from mrrtool.io.db3_pages import BATCH_BYTES, Unusual, page_batches, row_batches, scan
+from mrrtool.io.db3_pages import BATCH_BYTES, Unusual, _alike, _cell_starts, _open_tree, _pages, page_batches, row_batches, scan
 from mrrtool.io.rosbags_container import _plain_table, db3_batches, read_only, sql_batches
 
 EXTERNAL = Path(__file__).resolve().parents[1] / "data" / "external"
@@ -211,3 +211,78 @@ def test_the_scan_keeps_12_bytes_a_row_and_needs_little_more_while_it_runs(tmp_p
     assert peak < 60 * rows.total
     stamps = [int(t) for b in row_batches(path, rows, ids[0]) for t in b.log_ns]
     assert stamps == [T0 + i for i in range(n)]
+
+
+def alike(path: Path, name: str) -> tuple[int, int]:
+    """(cells read as alike to their batch's middle cell, cells) of the table holding ``name``,
+    batch by batch as ``scan`` parses them."""
+    root, _ = _root_and_ids(path, name)
+    same = cells = 0
+    with open(path, "rb") as fh:
+        size, usable, leaves = _open_tree(fh, root)
+        for a in range(0, leaves.size, PAGES):
+            buf = _pages(fh, size, leaves[a : a + PAGES])
+            cell, page = _cell_starts(buf, size, usable)
+            found = _alike(buf, cell, page, usable)
+            cells += cell.size
+            same += 0 if found is None else cell.size if found[0] is None else int(found[0].sum())
+    return same, cells
+
+
+def test_records_alike_to_their_batchs_middle_cell_are_read_from_their_values_and_the_others_exactly(tmp_path):
+    """Rows of one size are read from their values (their payload size and record header the
+    middle cell's, each rowid one more); rows between that differ (another length, a timestamp stored
+    in fewer bytes, another topic, a gap of deleted rows, rowid varints that grow a byte at 128 and
+    16384) are read exactly, and every topic reads as through sqlite."""
+    path = bag(tmp_path, n=10)
+    n = 17_000  # past rowid 16384: a third byte in the rowid's varint
+    rows: list[tuple[int | None, int, bytes]] = [(None, T0 + i, i.to_bytes(4, "little") * 25) for i in range(n)]
+    odd = {500: (None, T0 + 500, bytes(7)), 900: (None, 5, bytes(100)), 1300: (2, T0 + 1300, bytes(100)),
+           9000: (None, -(2**40), bytes(100))}
+    add_rows(path, [odd.get(i, r) for i, r in enumerate(rows)], "/a")
+    add_rows(path, [(None, T0 + i, bytes(100)) for i in range(50)], "/b")
+    with sqlite3.connect(path) as con:
+        con.execute("DELETE FROM messages WHERE id BETWEEN 3000 AND 3003")
+    con.close()
+    for name in ("/a", "/b", "/joint_states"):
+        msgtype = dict(topics(path))[name]
+        pages = by_pages(path, name)
+        assert pages == by_sql(path, name, msgtype) == by_rows(path, name) and len(pages[0]) > 0, name
+    data, log = by_pages(path, "/a")
+    assert len(data) == n - 5 and data[500] == bytes(7) and log[900] == 5 and log[8995] == -(2**40)  # 1 moved, 4 gone
+    same, cells = alike(path, "/a")
+    assert cells == n + 11 + 50 - 4 and 0.75 * cells < same < cells  # most alike (a gap: its batch's rows
+    # before it are read exactly, their rowids not those counted from the middle cell's), the changed rows not
+
+
+def test_a_record_alike_but_for_its_data_being_text_is_refused(tmp_path):
+    """A value of another type changes the record's header: the cell is read exactly, and refused."""
+    path = bag(tmp_path, n=10)
+    add_rows(path, [(None, T0 + i, bytes(100)) for i in range(2000)], "/a")
+    with sqlite3.connect(path) as con:
+        con.execute("UPDATE messages SET data = CAST(data AS TEXT) WHERE id = 1500")
+    con.close()
+    with pytest.raises(Unusual, match=r"not \(rowid, integer, integer, blob\)"):
+        by_pages(path, "/a")
+    with pytest.raises(Unusual, match=r"not \(rowid, integer, integer, blob\)"):
+        by_rows(path, "/joint_states")
+
+
+def test_large_messages_in_64_kb_pages_are_read_alike(tmp_path):
+    """In 64 kB pages a message of 9 kB has a 3-byte blob size: a 7-byte record header."""
+    path = bag(tmp_path, n=10)
+    with sqlite3.connect(path) as con:
+        con.execute("PRAGMA journal_mode = DELETE")
+        con.execute("PRAGMA page_size = 65536")
+        con.execute("VACUUM")
+    con.close()
+    add_rows(path, [(None, T0 + i, i.to_bytes(4, "little") * 2250) for i in range(300)], "/a")
+    assert by_pages(path, "/a") == by_sql(path, "/a", "std_msgs/msg/String") == by_rows(path, "/a")
+    assert by_pages(path, "/a")[0][299] == (299).to_bytes(4, "little") * 2250
+    root, _ = _root_and_ids(path, "/a")
+    with open(path, "rb") as fh:
+        size, usable, leaves = _open_tree(fh, root)
+        buf = _pages(fh, size, leaves[-10:-1])
+    assert size == 65536
+    found = _alike(buf, *_cell_starts(buf, size, usable), usable)
+    assert found is not None and found[0] is None and found[3][0] == 7  # all alike, the header 7 bytes
