@@ -5,9 +5,23 @@
 - The compiled kernels are cached in a user cache folder, ``$NUMBA_CACHE_DIR`` when set, else
   ``$XDG_CACHE_HOME/mrrtool/numba`` (``~/.cache/mrrtool/numba``), never inside the installed package:
   a read-only install works, and nothing is written next to the sources.
-- The folder is keyed by a fingerprint of mrrtool's sources (version and modification times), so a
-  kernel whose callee in another module changed is rebuilt (numba itself only tracks the file of
-  the kernel).
+- The folder is keyed by a fingerprint of mrrtool's sources (their contents, with mrrtool's, numba's
+  and Python's versions), so a kernel whose callee in another module changed is rebuilt (numba
+  itself only tracks the file of the kernel), and inside it each module's kernels are kept under
+  the module's folder in the package (``mrrtool/faults``), not under a hash of its absolute path
+  as numba does: every copy of the same sources (a fresh clone, CI's copy of the checkout, a
+  reinstall) uses the compiled kernels of the others.
+- The folders do not pile up: using a folder marks it (its modification time is set when a
+  process imports a kernel module and after each compilation), and when a process creates a new
+  folder it removes the sibling fingerprint folders unused for :data:`KEEP_DAYS` days and all but
+  the :data:`KEEP_FOLDERS` most recently used, never one used in the last :data:`IN_USE_S`
+  seconds (another process may be loading or writing it; should one be removed under a process
+  that runs longer, numba makes it again when that process saves a kernel, and a kernel not yet
+  loaded is compiled). Best effort: a folder that cannot be removed is left.
+- A kernel compiles once among the processes that share the folder (the pool of ``batch --jobs``,
+  test workers, several commands started together): a process about to compile one waits while
+  another compiles it (a lock file beside it, at most :data:`LOCK_WAIT_S`), then loads what that
+  one saved.
 - When no such folder can be created or written, the kernels are compiled on every run instead of
   failing (numba would stop with "cannot cache function ...: no locator available").
 - The first compilation of a run is announced on stderr in one line, with the time the same
@@ -21,9 +35,11 @@ Only the modules that hold kernels import this module (it imports numba).
 from __future__ import annotations
 
 import atexit
+import contextlib
 import hashlib
 import json
 import os
+import shutil
 import sys
 import tempfile
 import threading
@@ -32,21 +48,56 @@ from pathlib import Path
 from typing import Any
 
 import numba
-from numba.core import config, event
+from numba.core import caching, config, event, sigutils
+from numba.core.compiler_lock import global_compiler_lock
 
 from . import __version__
 
 numba_config: Any = config  # numba's settings module has no type information
-
+PACKAGE = Path(__file__).resolve().parent
+KEEP_DAYS = 14  # a fingerprint folder unused for this long is removed ...
+KEEP_FOLDERS = 8  # ... and so are all but this many most recently used (up to about 7 MB each)
+IN_USE_S = 3600  # ... but never one used this recently
+LOCK_WAIT_S = 600  # the longest a process waits for another compiling the same kernel
 
 
 def _source_fingerprint() -> str:
-    package = Path(__file__).resolve().parent
-    digest = hashlib.sha256(__version__.encode())
-    for source in sorted(package.rglob("*.py")):
-        stat = source.stat()
-        digest.update(f"{source.relative_to(package)}:{stat.st_mtime_ns}:{stat.st_size}".encode())
+    versions = f"{__version__}:{numba.__version__}:{sys.version_info[0]}.{sys.version_info[1]}"
+    digest = hashlib.sha256(versions.encode())
+    for source in sorted(PACKAGE.rglob("*.py")):
+        digest.update(f"{source.relative_to(PACKAGE)}:".encode())
+        digest.update(hashlib.sha256(source.read_bytes()).digest())
     return digest.hexdigest()[:16]
+
+
+def _is_fingerprint(name: str) -> bool:
+    return len(name) == 16 and all(c in "0123456789abcdef" for c in name)
+
+
+def _prune(folder: Path) -> None:
+    """Remove the fingerprint folders beside ``folder`` that :data:`KEEP_DAYS` and
+    :data:`KEEP_FOLDERS` let go, except any used in the last :data:`IN_USE_S` seconds."""
+    now = time.time()
+    try:
+        siblings = [(entry.stat(follow_symlinks=False).st_mtime, entry.path)
+                    for entry in os.scandir(folder.parent)
+                    if _is_fingerprint(entry.name) and entry.is_dir(follow_symlinks=False)
+                    and entry.name != folder.name]
+    except OSError:
+        return
+    for rank, (used, path) in enumerate(sorted(siblings, reverse=True), start=1):  # 0 is ``folder``
+        idle = now - used
+        if idle > IN_USE_S and (rank >= KEEP_FOLDERS or idle > KEEP_DAYS * 86400):
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def _mark_used(folder: Path | None) -> None:
+    """Mark ``folder`` used now (its modification time), so that no other process removes it."""
+    if folder is not None:
+        try:
+            os.utime(folder)
+        except OSError:
+            pass
 
 
 def _writable(folder: Path) -> bool:
@@ -67,7 +118,31 @@ def cache_folder() -> Path | None:
         xdg = os.environ.get("XDG_CACHE_HOME")
         base = (Path(xdg) if xdg else Path.home() / ".cache") / "mrrtool" / "numba"
     folder = base / _source_fingerprint()
-    return folder if _writable(folder) else None
+    created = not folder.is_dir()
+    if not _writable(folder):
+        return None
+    if created:
+        _prune(folder)
+    else:
+        _mark_used(folder)
+    return folder
+
+
+# older numba names it with an underscore and may have no setting to choose a locator: there the
+# kernels are filed under a hash of their folder's path, as numba does, and only same-path copies share
+_UserFolderLocator: Any = vars(caching).get("UserProvidedCacheLocator") or vars(caching)["_UserProvidedCacheLocator"]
+
+
+class _PackageLocator(_UserFolderLocator):
+    """numba's locator for a given cache folder, keeping a kernel under its module's folder in the
+    package (``mrrtool/faults``) instead of a hash of that folder's absolute path."""
+
+    @classmethod
+    def get_suitable_cache_subpath(cls, py_file):
+        try:
+            return str(Path(py_file).resolve().parent.relative_to(PACKAGE.parent))
+        except ValueError:  # not one of mrrtool's sources
+            return super().get_suitable_cache_subpath(py_file)
 
 
 CACHE_FOLDER = cache_folder()
@@ -102,6 +177,53 @@ def record_compile(what: str, seconds: float) -> None:
         pass
 
 
+@contextlib.contextmanager
+def _file_lock(path: Path):
+    """Hold an exclusive lock on ``path`` (``flock``; released when the process ends, however it
+    ends), waiting at most :data:`LOCK_WAIT_S`; without one (no ``fcntl``, an error), go on."""
+    try:
+        import fcntl
+
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except (ImportError, OSError):
+        yield
+        return
+    try:
+        deadline = time.monotonic() + LOCK_WAIT_S
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    break
+                time.sleep(0.05)
+            except OSError:
+                break
+        yield
+    finally:
+        os.close(fd)
+
+
+def _compiled_once(dispatcher, folder: Path):
+    """``dispatcher`` with each compilation under a lock file in ``folder``: another process
+    compiling the same kernel is waited for, and numba then loads what it saved from the cache."""
+    compile_here = dispatcher.compile
+    lock = folder / f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}.lock"
+
+    def compile(sig):
+        args, _ = sigutils.normalize_signature(sig)
+        if tuple(args) in dispatcher.overloads:  # compiled or loaded in this process already
+            return compile_here(sig)
+        # numba's lock (per process, re-entrant) before the file's: the other way round, a thread
+        # holding a callee's file could wait for numba's lock held by a thread that needs that file
+        with global_compiler_lock, _file_lock(lock):
+            return compile_here(sig)
+
+    dispatcher.compile = compile  # numba calls it through the instance, for callees too
+    return dispatcher
+
+
 def announce(what: str, usual_s: float) -> None:
     """Say on stderr, once per process, that the kernels of ``what`` compile now, and for about how
     long: the last measured time on this machine, else ``usual_s``."""
@@ -122,12 +244,13 @@ def njit(*args, cache: bool = True, **options):
         # numba picks its cache locator from its global setting while decorating; kernels built at
         # run time (``faults.joint_pass``) may be decorated in several threads at once
         with _DECORATING:
-            previous = numba_config.CACHE_DIR
+            previous = numba_config.CACHE_DIR, numba_config.CACHE_LOCATOR_CLASSES
             numba_config.CACHE_DIR = str(CACHE_FOLDER)
+            numba_config.CACHE_LOCATOR_CLASSES = f"{__name__}.{_PackageLocator.__name__}"
             try:
-                return numba.njit(cache=True, **options)(function)
+                return _compiled_once(numba.njit(cache=True, **options)(function), CACHE_FOLDER)
             finally:
-                numba_config.CACHE_DIR = previous
+                numba_config.CACHE_DIR, numba_config.CACHE_LOCATOR_CLASSES = previous
 
     return decorate
 
@@ -178,6 +301,7 @@ class _CompileNotice(event.Listener):
             cls.depth -= 1
             if cls.depth == 0:
                 cls.seconds += time.perf_counter() - cls.started
+                _mark_used(CACHE_FOLDER)
 
     @classmethod
     def record(cls) -> None:

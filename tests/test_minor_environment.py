@@ -20,8 +20,9 @@ EXCERPT = Path(__file__).resolve().parents[1] / "mrrtool" / "samples" / "formats
 @pytest.mark.slow
 def test_an_unwritable_home_leaves_only_mrrtool_lines_on_stderr(tmp_path):
     (tmp_path / "home").write_text("a file, so no folder can be made in it (even by root)")
-    env = {**os.environ, "HOME": str(tmp_path / "home"), "NUMBA_CACHE_DIR": str(Path.home() / ".cache" / "mrrtool" /
-                                                                                 "numba")}
+    # the kernels from the run's cache (the suite's, else the user's): an unwritable home, not a cold compile
+    kernels = os.environ.get("NUMBA_CACHE_DIR") or str(Path.home() / ".cache" / "mrrtool" / "numba")
+    env = {**os.environ, "HOME": str(tmp_path / "home"), "NUMBA_CACHE_DIR": kernels}
     for key in ("MPLCONFIGDIR", "XDG_CONFIG_HOME", "XDG_CACHE_HOME"):
         env.pop(key, None)
     done = subprocess.run([sys.executable, "-m", "mrrtool", "detect-faults", str(EXCERPT), "--plot", "fig.png"],
