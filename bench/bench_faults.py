@@ -6,8 +6,10 @@
    loop that reads each joint's three input columns once and writes one flag per sample);
 2. scaling: detection time of 4× the log (64 vs 16 min at the default --minutes) — linear is 4;
 3. memory: peak allocation of ``detect`` (tracemalloc) against the bytes of the log's arrays;
-4. end to end: ``mrrtool detect-faults run.csv`` against a process that only reads the same CSV
-   with ``read_log``, on a 5-minute 2-joint CSV, both as fresh processes (interleaved, medians);
+4. end to end: ``mrrtool detect-faults LOG --json`` against a process that only reads LOG with
+   ``read_log``, both as fresh processes (interleaved, medians of wall-clock and CPU time), on a
+   5-minute 2-joint CSV and on a ``--minutes`` 6-joint MCAP as ``ros2 bag record -s mcap`` writes
+   it (zstd chunks; made once in ``$MRRTOOL_BENCH_DIR``, default /tmp/mrrtool-bench, and reused);
 5. streaming (--follow core): µs per sample for the 6-joint robot.
 
 The log is the simulator's fault experiment (2-link MRR, realistic noise), three seeds side by
@@ -21,6 +23,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -38,6 +42,8 @@ from mrrtool.faults.detector import detect
 from mrrtool.faults.stream import StreamingDetector
 from mrrtool.faults.thresholds import parse_threshold
 from mrrtool.sim.scenarios import fault_experiment
+
+OUT = Path(os.environ.get("MRRTOOL_BENCH_DIR", "/tmp/mrrtool-bench"))  # the long logs, made once
 
 
 def six_joint_robot():
@@ -143,26 +149,65 @@ def memory(log, robot, method: str) -> None:
           f"({inputs / 1e6:.0f} MB): peak {(inputs + peak) / inputs:.2f}x the input arrays (target <= 1.5)")
 
 
-def end_to_end(repeat: int) -> None:
+def end_to_end_logs(tmp: Path, minutes: float) -> list[tuple[str, Path, list[str]]]:
+    """The two logs of the end-to-end part: (label, path, detect-faults options).
+
+    A 5-minute 2-joint CSV (``mrrtool simulate``, a ramp at 200 s) made in ``tmp``, and a
+    ``minutes``-long 6-joint MCAP (``big_log``; ROS2 messages in zstd chunks, as ``ros2 bag record
+    -s mcap`` writes them) with its robot file, made once in ``$MRRTOOL_BENCH_DIR``
+    (``/tmp/mrrtool-bench``) and reused.
+    """
+    from mrrtool.io import write_log
+    from mrrtool.robot import robot_to_toml
+
+    exe = Path(sys.executable).with_name("mrrtool")
+    csv = tmp / "run.csv"
+    subprocess.run([str(exe), "simulate", "fault-experiment", "--duration", "300", "--fault", "ramp",
+                    "--fault-time", "200", "-o", str(csv)], check=True, capture_output=True)
+    OUT.mkdir(parents=True, exist_ok=True)
+    mcap, robot = OUT / f"faults_{minutes:g}min_6j.mcap", OUT / "mrr-6x.toml"
+    if not mcap.exists():
+        t0 = time.perf_counter()
+        write_log(big_log(minutes), mcap)
+        print(f"wrote {mcap} in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    robot.write_text(robot_to_toml(six_joint_robot()))
+    return [("5 min 2-joint CSV", csv, []),
+            (f"{minutes:g} min 6-joint MCAP", mcap, ["--robot", str(robot)])]
+
+
+def timed_run(cmd: list[str]) -> tuple[float, float]:
+    """Wall-clock and CPU seconds (user + system, its threads included) of one process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode not in (0, 1):
+        raise SystemExit(f"{' '.join(cmd)}: exit {done.returncode}: {done.stderr.decode()[-300:]}")
+    return wall, (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+
+
+def end_to_end(repeat: int, minutes: float) -> None:
+    """``mrrtool detect-faults LOG --json`` against a process that only runs ``read_log`` on LOG,
+    both fresh processes in interleaved rounds (the first, not counted, warms the file cache and
+    the kernel cache); medians of wall-clock and CPU time, and the load average meanwhile."""
     exe = Path(sys.executable).with_name("mrrtool")
     with tempfile.TemporaryDirectory(prefix="bench_faults_") as tmp:
-        csv = Path(tmp) / "run.csv"
-        subprocess.run([str(exe), "simulate", "fault-experiment", "--duration", "300", "--fault", "ramp",
-                        "--fault-time", "200", "-o", str(csv)], check=True, capture_output=True)
-        runs = {"read_log": [sys.executable, "-c", f"from mrrtool import read_log; read_log({str(csv)!r})"],
-                "detect-faults": [str(exe), "detect-faults", str(csv), "--json"]}
-        times: dict[str, list[float]] = {k: [] for k in runs}
-        for _ in range(repeat + 1):  # the first round warms the file cache and the kernel cache
-            for k, cmd in runs.items():
-                t0 = time.perf_counter()
-                done = subprocess.run(cmd, capture_output=True)
-                times[k].append(time.perf_counter() - t0)
-                if done.returncode not in (0, 1):
-                    raise SystemExit(f"{' '.join(cmd)}: exit {done.returncode}: {done.stderr.decode()[-300:]}")
-        med = {k: statistics.median(v[1:]) for k, v in times.items()}
-        print(f"end to end, 5 min 2-joint CSV ({csv.stat().st_size / 1e6:.0f} MB): read_log process "
-              f"{med['read_log']:.2f} s, detect-faults {med['detect-faults']:.2f} s = "
-              f"{med['detect-faults'] / med['read_log']:.2f}x (target <= 1.6)")
+        for label, path, options in end_to_end_logs(Path(tmp), minutes):
+            runs = {"read_log": [sys.executable, "-c", f"from mrrtool import read_log; read_log({str(path)!r})"],
+                    "detect-faults": [str(exe), "detect-faults", str(path), "--json", *options]}
+            times: dict[str, list[tuple[float, float]]] = {k: [] for k in runs}
+            load = []
+            for _ in range(repeat + 1):
+                for k, cmd in runs.items():
+                    times[k].append(timed_run(cmd))
+                load.append(os.getloadavg()[0])
+            wall, cpu = ({k: statistics.median(x[i] for x in v[1:]) for k, v in times.items()} for i in (0, 1))
+            print(f"end to end, {label} ({path.stat().st_size / 1e6:.0f} MB), {repeat} interleaved rounds, "
+                  f"load average {min(load):.1f}-{max(load):.1f}: read_log process {wall['read_log']:.2f} s "
+                  f"(CPU {cpu['read_log']:.2f} s), detect-faults {wall['detect-faults']:.2f} s "
+                  f"(CPU {cpu['detect-faults']:.2f} s) = {wall['detect-faults'] / wall['read_log']:.2f}x wall, "
+                  f"{cpu['detect-faults'] / cpu['read_log']:.2f}x CPU (target <= 1.6x wall)")
 
 
 def streaming(log, robot) -> None:
@@ -199,7 +244,7 @@ def main():
             scaling(small, large, robot, m, args.repeat)
         del small, large
     if args.only in (None, "end-to-end"):
-        end_to_end(args.repeat + 2)
+        end_to_end(args.repeat + 2, args.minutes)
     if args.only in (None, "streaming"):
         streaming(big_log(1), robot)
 
