@@ -68,6 +68,14 @@ def by_rows(path: Path, name: str) -> tuple[list[bytes], list[int]]:
     return messages(row_batches(path, scan(path, root), ids[0]))
 
 
+
+def assert_topics_read_as_sqlite(path: Path) -> None:
+    """Each of the bag's topics reads the same through both page readers as through sqlite."""
+    for name in ("/a", "/b", "/joint_states"):
+        msgtype = dict(topics(path))[name]
+        pages = by_pages(path, name)
+        assert pages == by_sql(path, name, msgtype) == by_rows(path, name) and len(pages[0]) > 0, name
+
 def topics(path: Path) -> list[tuple[str, str]]:
     con = read_only(path)
     try:
@@ -130,10 +138,7 @@ def test_interleaved_topics_deleted_rows_and_interior_pages_read_in_row_order(tm
     with sqlite3.connect(path) as con:
         con.execute("DELETE FROM messages WHERE id % 11 = 0")
     con.close()
-    for name in ("/a", "/b", "/joint_states"):
-        msgtype = dict(topics(path))[name]
-        pages = by_pages(path, name)
-        assert pages == by_sql(path, name, msgtype) == by_rows(path, name) and len(pages[0]) > 0
+    assert_topics_read_as_sqlite(path)
     assert by_pages(path, "/a")[1] == sorted(by_pages(path, "/a")[1], reverse=True)  # written order, not time
     con = read_only(path)
     root = _plain_table(con, path)
@@ -244,10 +249,7 @@ def test_records_alike_to_their_batchs_middle_cell_are_read_from_their_values_an
     with sqlite3.connect(path) as con:
         con.execute("DELETE FROM messages WHERE id BETWEEN 3000 AND 3003")
     con.close()
-    for name in ("/a", "/b", "/joint_states"):
-        msgtype = dict(topics(path))[name]
-        pages = by_pages(path, name)
-        assert pages == by_sql(path, name, msgtype) == by_rows(path, name) and len(pages[0]) > 0, name
+    assert_topics_read_as_sqlite(path)
     data, log = by_pages(path, "/a")
     assert len(data) == n - 5 and data[500] == bytes(7) and log[900] == 5 and log[8995] == -(2**40)  # 1 moved, 4 gone
     same, cells = alike(path, "/a")
