@@ -255,6 +255,19 @@ def njit(*args, cache: bool = True, **options):
     return decorate
 
 
+@njit
+def _started(x):
+    return x
+
+
+def start() -> None:
+    """Start numba now rather than at the first kernel: its registries load at the first call of
+    any kernel (about half a second, once per process), here one tiny cached one. For a command
+    that runs kernels after its read, so that the read can take compiled code too (a CSV's
+    parser: ``io.csv_blocks.compiled_code_runs``). Not announced (``_CompileNotice``)."""
+    _started(0.0)
+
+
 def last_compile(what: str) -> float | None:
     """Seconds compiling ``what`` took the last time on this machine (``record_compile``), if known."""
     path = _times_file()
@@ -263,6 +276,11 @@ def last_compile(what: str) -> float | None:
     except (OSError, ValueError, AttributeError):
         return None
     return float(last) if isinstance(last, int | float) else None
+
+
+def _announced_module(module: str) -> bool:
+    """Whether compiling a kernel of ``module`` is announced and timed: mrrtool's, but for ``start``'s."""
+    return module.startswith(__package__ + ".") and module != __name__
 
 
 class _CompileNotice(event.Listener):
@@ -279,7 +297,7 @@ class _CompileNotice(event.Listener):
     def on_start(self, event_):
         dispatcher = event_.data.get("dispatcher")
         module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
-        if not module.startswith(__package__ + "."):
+        if not _announced_module(module):
             return
         cls = type(self)
         if cls.depth == 0:
@@ -297,7 +315,7 @@ class _CompileNotice(event.Listener):
         dispatcher = event_.data.get("dispatcher")
         module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
         cls = type(self)
-        if module.startswith(__package__ + ".") and cls.depth:
+        if _announced_module(module) and cls.depth:
             cls.depth -= 1
             if cls.depth == 0:
                 cls.seconds += time.perf_counter() - cls.started

@@ -53,9 +53,11 @@ class _Usage(DefaultGroup):
 
 
 def _load(log_reader, path, robot_spec, drop_incomplete_joints=False, digest=False):
-    from ..robot import robot_for_log  # numpy: not at --help
+    from ..jit import start  # numba: not at --help
+    from ..robot import robot_for_log
 
     robot = optional_robot(robot_spec)
+    start()  # the kernels run after the read anyway: a CSV is then parsed by compiled code too
     log = log_reader(path, robot, drop_incomplete_joints=drop_incomplete_joints, digest=digest)
     chosen = robot_for_log(log, robot)
     if robot is None:

@@ -142,3 +142,34 @@ def test_evaluate_detector_rejects_bad_drift():
 def test_follow_refuses_batch_only_outputs(tmp_path):
     r = run(["detect-faults", "-", "--follow", "--plot", str(tmp_path / "f.png")], input="")
     assert r.exit_code == 2 and not (tmp_path / "f.png").exists()
+
+
+# the command in this interpreter, then which CSV parser read its log
+CSV_PARSER_PROBE = """
+import sys
+from mrrtool.cli import cli
+try:
+    cli.main(["detect-faults", sys.argv[1], "--json"])
+except SystemExit as end:
+    print(end.code, "mrrtool.io.csv_kernel" in sys.modules, file=sys.stderr)
+"""
+
+
+def test_detect_faults_starts_numba_before_its_read_so_a_csv_takes_the_compiled_parser(tmp_path):
+    """Its kernels run after the read anyway, so detect-faults starts numba first (``jit.start``)
+    and a CSV of any size is parsed by the compiled parser (``io.csv_kernel``); a plain read in a
+    fresh process of the same small file keeps pandas' parser (numba's start would cost more)."""
+    import subprocess
+    import sys
+
+    from mrrtool import samples_dir
+
+    sample = str(samples_dir() / "fault-ramp.csv.gz")
+    ran = subprocess.run([sys.executable, "-c", CSV_PARSER_PROBE, sample], capture_output=True, text=True,
+                         timeout=300)
+    assert ran.stderr.strip().splitlines()[-1] == "0 True", ran.stderr
+    assert json.loads(ran.stdout)["any_alarm"] is True  # the sample's ramp
+    plain = subprocess.run([sys.executable, "-c", "import sys; from mrrtool import read_log; read_log(sys.argv[1]); "
+                            "print('mrrtool.io.csv_kernel' in sys.modules)", sample],
+                           capture_output=True, text=True, timeout=300)
+    assert plain.stdout.strip() == "False", plain.stderr
