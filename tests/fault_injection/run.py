@@ -503,6 +503,13 @@ def fifo_in_batch(folder: Path, timeout: float) -> Run:
     return run
 
 
+def _as_a_terminals_job() -> None:
+    """In the child before it runs: SIGINT as a terminal's foreground job has it, caught by Python.
+    A script's background job (``cmd &`` without job control, nohup) starts with SIGINT ignored,
+    which a child keeps; Ctrl-C would then never reach the command under test."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def signalled(args: list[str], signum: int, after: float, prepare: Callable[[Path], None] | None = None,
               limit_s: float = 10.0) -> Callable[[Path, float], Run]:
     """Send ``signum`` ``after`` s into the run; the run must end within ``limit_s`` s of it."""
@@ -510,7 +517,7 @@ def signalled(args: list[str], signum: int, after: float, prepare: Callable[[Pat
         if prepare:
             prepare(folder)
         proc = subprocess.Popen([*MRRTOOL, *args], cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                start_new_session=True)
+                                start_new_session=True, preexec_fn=_as_a_terminals_job)
         time.sleep(after)
         sent = time.monotonic()
         proc.send_signal(signum)
