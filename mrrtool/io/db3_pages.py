@@ -4,18 +4,21 @@ Through sqlite3 every value of every row becomes a Python object, which is most 
 read. rosbag2's ``messages`` table is a plain rowid table (``id INTEGER PRIMARY KEY, topic_id,
 timestamp, data``), so it is read the way sqlite stores it (the file format:
 https://www.sqlite.org/fileformat2.html): the table b-tree's interior pages give its leaf pages
-in key order; the cells of many leaf pages are parsed at once with numpy, each a payload size,
-the rowid and a record (header size, serial types, then the values); a message's bytes are
-handed over where they lie in the pages read, as ``RawBatch`` offsets. Most records of a
-rosbag2 table are alike (one message size, one header): a batch's cells whose payload size and
-header bytes are its middle cell's, their rowids one apart, are read from their values alone,
-that shape checked once the exact way (``_alike``); every other cell is read the exact way,
-each varint and serial type (``_exact``).
+in key order, a level at a time; the cells of ``BATCH_BYTES`` of leaf pages are parsed at once
+with numpy, each a payload size, the rowid and a record (header size, serial types, then the
+values). A table written in order has its leaves in file order with a few pages of its timestamp
+index between: a batch's pages are then read in one read, those between too (``_read``). Most
+records of a rosbag2 table are alike (one message size, one header): a batch's cells whose
+payload size and header bytes are its middle cell's, their rowids one apart, are read from their
+values alone, that shape checked once the exact way (``_alike``); every other cell is read the
+exact way, each varint and serial type (``_exact``).
 
 ``scan`` parses every row once, for all topics (``Rows``: topic id, log time, where the data
 lies), which gives an opened file its counts and time span (``db3_store.open_db3``);
-``row_batches`` then reads only the leaf pages that hold a topic's rows. ``page_batches`` parses
-the pages topic by topic, for files that ``scan`` does not read.
+``row_batches`` then reads only the leaf pages that hold a topic's rows, ``PART_BYTES`` of them
+a batch, its messages packed end to end when they are of one length. ``page_batches`` parses
+the pages topic by topic, for files that ``scan`` does not read (a message's bytes handed over
+where they lie in the pages read, as ``RawBatch`` offsets).
 
 It reads only what it can read exactly as sqlite would: anything else (a page that is not a
 table b-tree page, a payload spilled to overflow pages, a value that is neither an integer nor
@@ -37,7 +40,9 @@ import numpy as np
 
 from .codec import RawBatch
 
-BATCH_BYTES = 1 << 20  # leaf pages parsed at once: 1 MB of them (256 of rosbag2's 4 kB pages)
+BATCH_BYTES = 4 << 20  # leaf pages parsed at once: 4 MB of them (1024 of rosbag2's 4 kB pages)
+PART_BYTES = 1 << 20  # leaf pages of a batch handed to the decoder (one within a core's cache)
+SPAN = 4  # the pages from a batch's lowest leaf to its highest are read at once if at most 1/SPAN more
 LEAF, INTERIOR = 0x0D, 0x05  # table b-tree page types
 _WIDTH = np.array([0, 1, 2, 3, 4, 6, 8, -1, 0, 0], dtype=np.int64)  # bytes of an integer's serial type 0..9
 
@@ -61,13 +66,12 @@ class Piece(NamedTuple):
     rows: np.ndarray  # int32
 
     @classmethod
-    def of(cls, first: int, log_ns: np.ndarray, at: np.ndarray, length: np.ndarray, size: int) -> Piece:
-        """The piece of rows whose data starts at ``at`` (a leaf's place after ``first`` times the
-        page ``size``, plus the offset in it; ascending)."""
-        place = at // size
-        starts = np.flatnonzero(np.concatenate([[True], place[1:] != place[:-1]]))
-        return cls(first, log_ns, (at % size).astype(np.uint16), length.astype(np.uint16),
-                   place[starts].astype(np.int32), np.diff(np.append(starts, place.size)).astype(np.int32))
+    def of(cls, first: int, log_ns: np.ndarray, offset: np.ndarray, length: np.ndarray, leaf: np.ndarray) -> Piece:
+        """The piece of rows whose data starts at ``offset`` in the leaf at place ``leaf`` after
+        ``first`` (ascending)."""
+        starts = np.flatnonzero(np.concatenate([[True], leaf[1:] != leaf[:-1]]))
+        return cls(first, log_ns, offset.astype(np.uint16), length.astype(np.uint16),
+                   leaf[starts].astype(np.int32), np.diff(np.append(starts, leaf.size)).astype(np.int32))
 
 
 @dataclass(frozen=True)
@@ -117,34 +121,53 @@ def scan(path: Path, root: int) -> Rows:
         step = max(1, BATCH_BYTES // size)
         pieces: dict[int, list[Piece]] = {}
         last = 0
-        buf = np.empty(step * size, dtype=np.uint8)  # the same pages' memory for every batch: only offsets are kept
+        into = np.empty((step + step // SPAN) * size, dtype=np.uint8)  # every batch's pages: only offsets are kept
         for a in range(0, leaves.size, step):
-            rowids, topic, batch = _cells(_pages(fh, size, leaves[a : a + step], buf), size, usable, None)
-            if rowids is None:
+            buf, bases = _read(fh, size, leaves[a : a + step], into)
+            cell, page, count = _cell_starts(buf, bases, usable)
+            rowid, topic, _, at, length, log_ns = _records(buf, cell, page, usable, None)
+            if not rowid.size:
                 continue
-            if rowids[0] <= last:
-                raise Unusual("rowids out of order")
-            last = rowids[1]
-            if topic.min() == topic.max():  # the usual batch: one topic
-                piece = Piece.of(a, batch.log_ns, batch.offsets, batch.lengths, size)
+            last = _in_order(rowid, last)
+            offset = at - page
+            if topic[0] == topic[-1] and topic.min() == topic.max():  # the usual batch: one topic
+                held = np.flatnonzero(count)
+                piece = Piece(a, log_ns, offset.astype(np.uint16), length.astype(np.uint16), held.astype(np.int32),
+                              count[held].astype(np.int32))
                 pieces.setdefault(int(topic[0]), []).append(piece)
                 continue
+            leaf = np.repeat(np.arange(count.size), count)
             order = np.argsort(topic, kind="stable")
             ids, starts = np.unique(topic[order], return_index=True)
             for tid, rows in zip(ids.tolist(), np.split(order, starts[1:])):
-                piece = Piece.of(a, batch.log_ns[rows], batch.offsets[rows], batch.lengths[rows], size)
-                pieces.setdefault(tid, []).append(piece)
+                pieces.setdefault(tid, []).append(Piece.of(a, log_ns[rows], offset[rows], length[rows], leaf[rows]))
     return Rows(leaves, size, pieces)
 
 
 def row_batches(path: Path, rows: Rows, topic_id: int) -> Iterator[RawBatch]:
     """The messages of ``topic_id`` among ``rows`` (``scan`` of the file at ``path``), in rowid
-    order, one batch per ``Piece``: only the leaf pages holding them are read."""
+    order, a batch per ``PART_BYTES`` of a ``Piece``'s leaves: only the leaf pages holding them are
+    read. Messages all of one length are handed over packed end to end, as an MCAP chunk holds
+    them (the decoder then takes them as one block, without copying them out one by one)."""
+    step = max(1, PART_BYTES // rows.size)
     with open(path, "rb") as fh:
         for piece in rows.pieces.get(topic_id, []):
-            buf = _pages(fh, rows.size, rows.leaves[piece.first + piece.leaves])
-            place = np.repeat(np.arange(piece.leaves.size, dtype=np.int64) * rows.size, piece.rows)  # among those read
-            yield RawBatch(buf, place + piece.offset, piece.length.astype(np.int64), piece.log_ns)
+            ends = [0, *np.cumsum(piece.rows).tolist()]  # its rows before each of its leaves
+            for a in range(0, piece.leaves.size, step):
+                b = min(a + step, piece.leaves.size)
+                yield _part(fh, rows, piece, a, b, ends[a], ends[b])
+
+
+def _part(fh: io.BufferedReader, rows: Rows, piece: Piece, a: int, b: int, lo: int, hi: int) -> RawBatch:
+    """The messages in the leaves ``a:b`` of ``piece`` (its rows ``lo:hi``), packed end to end when
+    all of one length (the pages read then let go before the batch is decoded)."""
+    buf, bases = _read(fh, rows.size, rows.leaves[piece.first + piece.leaves[a:b]])
+    at = np.repeat(bases, piece.rows[a:b]) + piece.offset[lo:hi]
+    length, log_ns = piece.length[lo:hi], piece.log_ns[lo:hi]
+    if length.size and length.min() == length.max() and length[0]:
+        n = int(length[0])
+        return RawBatch(_unaligned(buf, f"V{n}")[at].view(np.uint8), np.arange(0, at.size * n, n), np.full(at.size, n), log_ns)
+    return RawBatch(buf, at, length.astype(np.int64), log_ns)
 
 
 def page_batches(path: Path, root: int, topic_ids: list[int]) -> Iterator[tuple[int, RawBatch]]:
@@ -156,42 +179,49 @@ def page_batches(path: Path, root: int, topic_ids: list[int]) -> Iterator[tuple[
         last = 0
         step = max(1, BATCH_BYTES // size)
         for a in range(0, leaves.size, step):
-            buf = _pages(fh, size, leaves[a : a + step])
-            rowids, _, batch = _cells(buf, size, usable, wanted)
-            if rowids is not None:
-                if rowids[0] <= last:
-                    raise Unusual("rowids out of order")
-                last = rowids[1]
-            yield last, batch
+            buf, bases = _read(fh, size, leaves[a : a + step])
+            cell, page, _ = _cell_starts(buf, bases, usable)
+            rowid, _, _, at, length, log_ns = _records(buf, cell, page, usable, wanted)
+            last = _in_order(rowid, last)
+            yield last, RawBatch(buf, at, length, log_ns)
 
 
 def _leaves(fh: io.BufferedReader, size: int, usable: int, root: int) -> np.ndarray:
     """Page numbers of the leaves of the table b-tree at ``root``, in key order (level by level:
-    all leaves of a b-tree are at the same depth)."""
+    all leaves of a b-tree are at the same depth; each interior page gives its cells' children,
+    then its right-most child)."""
     level = np.array([root], dtype=np.int64)
     pages = fh.seek(0, 2) // size
     for _ in range(16):  # deeper than any file of 2^32 pages
         if level.size > pages or level.min() < 2 or level.max() > pages:
             raise Unusual("a b-tree pointer outside the file")
-        kind = _pages(fh, size, level[:1])[0]
-        if kind == LEAF:
+        if _pages(fh, size, level[:1])[0] == LEAF:
             return level
-        if kind != INTERIOR:
-            raise Unusual(f"page {int(level[0])} is not a table b-tree page")
-        children = []
-        for page in level.tolist():
-            p = _pages(fh, size, np.array([page]))
-            if p[0] != INTERIOR:
-                raise Unusual(f"page {page} is not an interior table page")
-            n = int(p[3]) << 8 | int(p[4])
-            if 12 + 2 * n > usable:
-                raise Unusual(f"page {page}: more cells than the page holds")
-            ptr = _u16(p, 12 + 2 * np.arange(n))
-            if n and (ptr.min() < 12 + 2 * n or ptr.max() > usable - 4):
-                raise Unusual(f"page {page}: a cell pointer outside the page")
-            children += [_u32(p, ptr), np.array([_u32(p, np.array([8]))[0]])]
-        level = np.concatenate(children)
+        buf, bases = _read(fh, size, level)
+        cell, _, count = _cell_starts(buf, bases, usable, INTERIOR)
+        right = np.cumsum(count) + np.arange(count.size)  # where each page's right-most child goes
+        level = np.empty(cell.size + count.size, dtype=np.int64)
+        child = np.ones(level.size, dtype=bool)
+        child[right] = False
+        level[right], level[child] = _u32(buf, bases + 8), _u32(buf, cell)
     raise Unusual("b-tree deeper than any file")
+
+
+def _read(fh: io.BufferedReader, size: int, numbers: np.ndarray, into: np.ndarray | None = None
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """``(buf, where each page starts in it)`` of the pages ``numbers`` (1-based; the start of
+    ``into``, when given: a buffer used again). Where they make most of the pages from the lowest
+    to the highest (a table written in order: its leaves, some pages of the timestamp index
+    between), all those are read at once; else only the pages, in runs of consecutive ones."""
+    lo, hi = int(numbers.min()), int(numbers.max())
+    span = hi - lo + 1
+    if span > numbers.size + numbers.size // SPAN:
+        return _pages(fh, size, numbers, into), np.arange(numbers.size, dtype=np.int64) * size
+    out = np.empty(span * size, dtype=np.uint8) if into is None else into[: span * size]
+    fh.seek((lo - 1) * size)
+    if fh.readinto(out.data) != span * size:
+        raise Unusual(f"page {hi} lies past the end of the file")
+    return out, (numbers - lo) * size
 
 
 def _pages(fh: io.BufferedReader, size: int, numbers: np.ndarray, into: np.ndarray | None = None) -> np.ndarray:
@@ -206,35 +236,34 @@ def _pages(fh: io.BufferedReader, size: int, numbers: np.ndarray, into: np.ndarr
     return out
 
 
-def _cells(buf: np.ndarray, size: int, usable: int, wanted: np.ndarray | None
-           ) -> tuple[tuple[int, int] | None, np.ndarray, RawBatch]:
-    """``((first, last rowid) or None, their topic ids, messages of the topic ids wanted)`` of the
-    cells of the leaf pages in ``buf``, in key order (``wanted`` None: of every topic); the records
-    of other topics are checked only as far as their topic id."""
-    cell, page = _cell_starts(buf, size, usable)
-    rowid, topic, keep, at, length, log_ns = _records(buf, cell, page, usable, wanted)
-    if rowid.size > 1 and (np.diff(rowid) <= 0).any():
+def _in_order(rowid: np.ndarray, last: int) -> int:
+    """The last rowid read, after ``rowid`` (a batch's, in key order), which must come after ``last``
+    and each after the one before (``Unusual`` else)."""
+    if not rowid.size:
+        return last
+    if int(rowid[0]) <= last or (rowid.size > 1 and (np.diff(rowid) <= 0).any()):
         raise Unusual("rowids out of order")
-    rowids = (int(rowid[0]), int(rowid[-1])) if rowid.size else None
-    if keep is not None:
-        topic = topic[keep]
-    return rowids, topic, RawBatch(buf, at, length, log_ns)
+    return int(rowid[-1])
 
 
-def _cell_starts(buf: np.ndarray, size: int, usable: int) -> tuple[np.ndarray, np.ndarray]:
-    """(where each cell starts, where its page starts) of the leaf pages in ``buf``, in key order."""
-    base = np.arange(0, buf.size, size, dtype=np.int64)
-    if (buf[base] != LEAF).any():
-        raise Unusual("a leaf of the messages table is not a table leaf page")
-    count = _u16(buf, base + 3)
-    if (8 + 2 * count > usable).any():
-        raise Unusual("a leaf page with more cells than it holds")
-    page = np.repeat(base, count)
-    slot = np.arange(page.size) - np.repeat(np.cumsum(count) - count, count)
-    ptr = _u16(buf, page + 8 + 2 * slot)
-    if ptr.size and ((ptr < 8 + 2 * np.repeat(count, count)).any() or (ptr >= usable).any()):
+def _cell_starts(buf: np.ndarray, bases: np.ndarray, usable: int, kind: int = LEAF
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(where each cell starts, where its page starts, the cells of each page) of the table b-tree
+    pages of ``kind`` (leaves, or interior pages) starting at ``bases`` in ``buf``, in key order."""
+    head, smallest = (8, 1) if kind == LEAF else (12, 4)  # page header, cell bytes
+    if (buf[bases] != kind).any():
+        raise Unusual(f"a page of the messages table is not a table {'leaf' if kind == LEAF else 'interior'} page")
+    count = _u16(buf, bases + 3)
+    if (head + 2 * count > usable).any():
+        raise Unusual("a b-tree page with more cells than it holds")
+    page = np.repeat(bases, count)
+    first = np.cumsum(count) - count  # each page's first cell
+    ptr = buf[np.repeat(bases + head - 2 * first, 2 * count) + np.arange(2 * page.size)].view(">u2")  # (their bytes)
+    held = np.flatnonzero(count)
+    if ptr.size and ((np.minimum.reduceat(ptr, first[held]) < head + 2 * count[held]).any()
+                     or ptr.max() > usable - smallest):
         raise Unusual("a cell pointer outside its page")
-    return page + ptr, page
+    return page + ptr, page, count
 
 
 def _records(buf: np.ndarray, cell: np.ndarray, page: np.ndarray, usable: int, wanted: np.ndarray | None
@@ -246,11 +275,8 @@ def _records(buf: np.ndarray, cell: np.ndarray, page: np.ndarray, usable: int, w
     alike = _alike(buf, cell, page, usable)
     if alike is None:
         return _exact(buf, cell, page, usable, wanted)
-    same, rowid_f, rec, (header, topic_w, topic_s, stamp_w, stamp_s, size) = alike
-    values = rec + header
-    topic_f = _ints_of(buf, values, topic_w, topic_s)
-    stamp_f = _ints_of(buf, values + topic_w, stamp_w, stamp_s)
-    at_f, length_f = values + topic_w + stamp_w, np.full(rec.size, size)
+    same, rowid_f, topic_f, stamp_f, at_f, shape = alike
+    length_f = np.full(cell.size, shape[5])
     if same is None:  # the usual batch: every record alike
         if wanted is None:
             return rowid_f, topic_f, None, at_f, length_f, stamp_f
@@ -272,45 +298,66 @@ def _records(buf: np.ndarray, cell: np.ndarray, page: np.ndarray, usable: int, w
 
 
 def _alike(buf: np.ndarray, cell: np.ndarray, page: np.ndarray, usable: int
-           ) -> tuple[np.ndarray | None, np.ndarray, np.ndarray, tuple[int, ...]] | None:
-    """``(alike, rowids, record starts, shape)`` of the cells at ``cell`` where most are alike to
-    the middle one: its payload size and record header (``shape``: header size, topic id width and
-    serial type, timestamp width and serial type, data length), rowids one apart. ``alike`` is a
-    mask of those cells (None: all), whose records are read exactly so, the shape being checked
-    once by ``_exact`` (``_shape``). None where the middle cell or the batch is not so (the cells
-    are then read by ``_exact``)."""
+           ) -> tuple[np.ndarray | None, np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[int, ...]] | None:
+    """``(alike, rowids, topic ids, timestamps, data offsets, shape)`` of the cells at ``cell``
+    where most are alike to the middle one: its payload size and record header (``shape``: header
+    size, topic id width and serial type, timestamp width and serial type, data length), rowids
+    one apart. ``alike`` is a mask of those cells (None: all), whose records are read exactly so,
+    the shape being checked once by ``_exact`` (``_shape``). Each cell's first 32 bytes are taken
+    at once: its payload size and rowid (as varints of the middle one's and the rowid's lengths)
+    are compared as one word, its header as another, and its values read from them. None where
+    the middle cell or the batch is not so (the cells are then read by ``_exact``)."""
     if not cell.size or int(cell.max()) > buf.size - 32:
         return None
     j = cell.size // 2
     start = int(cell[j])
     payload, n1 = _varint(bytes(buf[start : start + 9]))
     mid, n2 = _varint(bytes(buf[start + n1 : start + n1 + 9]))
-    rowid = np.arange(mid - j, mid - j + cell.size)
-    if n2 > 4 or int(rowid[0]) < 1 or int(rowid[-1]) >= 1 << 28:
+    first = mid - j
+    if n2 > 4 or first < 1 or first + cell.size > 1 << 28:
         return None  # (rowids of varints of 1 to 4 bytes)
-    n = 1 + (rowid >= 1 << 7) + (rowid >= 1 << 14) + (rowid >= 1 << 21)  # bytes of each rowid's varint
     h = int(buf[start + n1 + n2])
     if not 5 <= h <= 7:  # (rowid, integer, integer, blob): 7 bytes for a blob within a 64 kB page
         return None
-    shape = _shape(bytes(buf[start : start + n1]), bytes(buf[start + n1 + n2 : start + n1 + n2 + h]), usable)
+    header = bytes(buf[start + n1 + n2 : start + n1 + n2 + h])
+    shape = _shape(bytes(buf[start : start + n1]), header, usable)
     if shape is None:
         return None
-    same = buf[cell] == buf[start]
-    for k in range(1, n1):
-        same &= buf[cell + k] == buf[start + k]
-    longest = int(n[-1])
-    for k in range(longest):  # the varint of each cell's rowid, byte by byte
-        if int(n[0]) == longest:  # (the usual batch: all as long)
-            same &= buf[cell + n1 + k] == rowid >> 7 * (longest - 1 - k) & 0x7F | (0x80 if k < longest - 1 else 0)
+    _, topic_w, topic_s, stamp_w, stamp_s, _ = shape
+    heads = _unaligned(buf, "V32")[cell].view(np.uint8).reshape(cell.size, 32)  # (a gather of bytes by 32: fast)
+    same = np.zeros(cell.size, dtype=bool)
+    topic, stamp, at = (np.empty(cell.size, dtype=np.int64) for _ in range(3))
+    lo = 0
+    for n in range(1, 5):  # the cells whose rowids are varints of n bytes: a run, the rowids ascending
+        hi = min(max((1 << 7 * n) - first, 0), cell.size)
+        if hi <= lo:
             continue
-        digit = rowid >> 7 * np.maximum(n - 1 - k, 0) & 0x7F | np.where(k < n - 1, 0x80, 0)
-        same &= (buf[cell + n1 + k] == digit) | (k >= n)
-    rec = cell + n1 + n
-    mask = (1 << 8 * h) - 1  # the header's bytes of the 8 read
-    words = _unaligned(buf, "<i8")[rec]
-    same &= (words & mask) == (int(words[j]) & mask)
-    same &= rec + payload <= page + usable
-    return None if same.all() else same, rowid, rec, shape
+        rows, rowid = heads[lo:hi], np.arange(first + lo, first + hi, dtype=np.uint64)
+        shifts = [(8 * (n1 + k), 7 * (n - 1 - k)) for k in range(n)]  # (bit in the word, of the rowid)
+        word = int.from_bytes(buf[start : start + n1].tobytes(), "little") + sum(0x80 << t for t, _ in shifts[:-1])
+        expected = np.full(hi - lo, word, dtype=np.uint64)
+        for t, r in shifts:  # each 7 bits of the rowid moved to its byte at once
+            expected += (rowid << t - r if t >= r else rowid >> r - t) & 0x7F << t
+        rec = n1 + n  # where the record starts in the cell
+        ok = (rows[:, :8].view("<u8")[:, 0] & (1 << 8 * rec) - 1) == expected
+        ok &= (rows[:, rec : rec + 8].view("<u8")[:, 0] & (1 << 8 * h) - 1) == int.from_bytes(header, "little")
+        same[lo:hi] = ok & (cell[lo:hi] + (rec + payload) <= page[lo:hi] + usable)
+        topic[lo:hi] = _column(buf, rows, cell[lo:hi], rec + h, topic_w, topic_s)
+        stamp[lo:hi] = _column(buf, rows, cell[lo:hi], rec + h + topic_w, stamp_w, stamp_s)
+        at[lo:hi] = cell[lo:hi] + (rec + h + topic_w + stamp_w)
+        lo = hi
+    return None if same.all() else same, np.arange(first, first + cell.size), topic, stamp, at, shape
+
+
+def _column(buf: np.ndarray, rows: np.ndarray, cell: np.ndarray, at: int, width: int, serial: int) -> np.ndarray:
+    """The integers of ``width`` bytes and ``serial`` type at ``at`` in the cells at ``cell``, whose
+    first bytes are ``rows`` (a row a cell): a view of those of 1, 2, 4 or 8 bytes, the constant
+    of serial types 8 and 9 (0, 1: rosbag2's first topic id), else ``_ints``."""
+    if width in (1, 2, 4, 8):
+        return rows[:, at : at + width].view(f">i{width}")[:, 0]
+    if not width:
+        return np.full(cell.size, serial - 8)
+    return _ints(buf, cell + at, np.full(cell.size, width), np.full(cell.size, serial))
 
 
 @functools.lru_cache(maxsize=64)

@@ -19,7 +19,19 @@ import pytest
 
 from mrrtool import BadInput, JointLog, read_log
 from mrrtool.io import write_log
-from mrrtool.io.db3_pages import BATCH_BYTES, Unusual, _alike, _cell_starts, _open_tree, _pages, page_batches, row_batches, scan
+from mrrtool.io.db3_pages import (
+    BATCH_BYTES,
+    Unusual,
+    _alike,
+    _cell_starts,
+    _open_tree,
+    _pages,
+    _read,
+    _records,
+    page_batches,
+    row_batches,
+    scan,
+)
 from mrrtool.io.rosbags_container import _plain_table, db3_batches, read_only, sql_batches
 
 EXTERNAL = Path(__file__).resolve().parents[1] / "data" / "external"
@@ -197,11 +209,12 @@ def test_a_joint_state_db3_reads_the_same_log_from_its_pages(tmp_path):
 
 def test_the_scan_keeps_12_bytes_a_row_and_needs_little_more_while_it_runs(tmp_path):
     """What a row leaves after the scan (its stamp, 2-byte offset and length, its leaf by run) and
-    the most the scan holds at once, as tracemalloc counts numpy's buffers: the earlier scan kept
+    the most the scan holds at once beyond that, as tracemalloc counts numpy's buffers: one batch's
+    pages and temporaries, whatever the file's size (here 37 MB, 9 batches). The earlier scan kept
     20 bytes a row and peaked at ~145 (its pieces concatenated, then sorted by topic)."""
     import tracemalloc
 
-    n = 100_000
+    n = 300_000
     path = bag(tmp_path, n=10)
     add_rows(path, [(None, T0 + i, bytes(100)) for i in range(n)], "/a")
     root, ids = _root_and_ids(path, "/a")
@@ -213,7 +226,7 @@ def test_the_scan_keeps_12_bytes_a_row_and_needs_little_more_while_it_runs(tmp_p
         tracemalloc.stop()
     assert rows.counts()[ids[0]] == n and rows.total == n + 11  # the log's 10 rows and its metadata message
     assert kept < 13 * rows.total
-    assert peak < 60 * rows.total
+    assert peak < kept + 3 * BATCH_BYTES
     stamps = [int(t) for b in row_batches(path, rows, ids[0]) for t in b.log_ns]
     assert stamps == [T0 + i for i in range(n)]
 
@@ -226,8 +239,8 @@ def alike(path: Path, name: str) -> tuple[int, int]:
     with open(path, "rb") as fh:
         size, usable, leaves = _open_tree(fh, root)
         for a in range(0, leaves.size, PAGES):
-            buf = _pages(fh, size, leaves[a : a + PAGES])
-            cell, page = _cell_starts(buf, size, usable)
+            buf, bases = _read(fh, size, leaves[a : a + PAGES])
+            cell, page, _ = _cell_starts(buf, bases, usable)
             found = _alike(buf, cell, page, usable)
             cells += cell.size
             same += 0 if found is None else cell.size if found[0] is None else int(found[0].sum())
@@ -286,5 +299,77 @@ def test_large_messages_in_64_kb_pages_are_read_alike(tmp_path):
         size, usable, leaves = _open_tree(fh, root)
         buf = _pages(fh, size, leaves[-10:-1])
     assert size == 65536
-    found = _alike(buf, *_cell_starts(buf, size, usable), usable)
-    assert found is not None and found[0] is None and found[3][0] == 7  # all alike, the header 7 bytes
+    cell, page, _ = _cell_starts(buf, np.arange(9) * size, usable)
+    found = _alike(buf, cell, page, usable)
+    assert found is not None and found[0] is None and found[-1][0] == 7  # all alike, the header 7 bytes
+
+
+def test_timestamps_and_topic_ids_of_every_width_are_read_from_the_values_of_alike_records(tmp_path):
+    """Runs of rows whose timestamps take 3, 6 or 8 bytes (negative ones too) and whose topic ids
+    take none (the constants 0 and 1), 1 or 2 bytes, parsed 16 leaf pages at a time: most rows are
+    read from their values (alike to their batch's middle cell, of one run or the next), and every
+    row, rowid, topic id, timestamp and data, is what sqlite reads."""
+    path = bag(tmp_path, n=10)
+    runs = [(0, -(2**23) + 5), (1, 2**40), (300, -(2**47)), (7, 2**23 - 900), (1, 2**62)]
+    add_rows(path, [(tid, base + i, i.to_bytes(4, "little") * 50) for tid, base in runs for i in range(400)])
+    con = read_only(path)
+    expected = con.execute("SELECT id, topic_id, timestamp, data FROM messages ORDER BY id").fetchall()
+    con.close()
+    root, _ = _root_and_ids(path, "/joint_states")
+    got, same = [], 0
+    with open(path, "rb") as fh:
+        size, usable, leaves = _open_tree(fh, root)
+        for a in range(0, leaves.size, 16):
+            buf, bases = _read(fh, size, leaves[a : a + 16])
+            cell, page, _ = _cell_starts(buf, bases, usable)
+            found = _alike(buf, cell, page, usable)
+            same += 0 if found is None else cell.size if found[0] is None else int(found[0].sum())
+            rowid, topic, _, at, length, stamp = _records(buf, cell, page, usable, None)
+            got += [(int(r), int(t), int(s), buf[x : x + n].tobytes()) for r, t, s, x, n in zip(rowid, topic, stamp, at, length)]
+    assert got == expected and len(got) == 2011
+    assert same > 0.75 * len(got)  # (a batch across two runs: the rows of the run not its middle's read exactly)
+
+
+def test_a_three_level_b_tree_whose_leaves_lie_among_another_tables_pages(tmp_path):
+    """512-byte pages: a b-tree of root, interior pages and leaves; each leaf between pages of
+    another table, so that the leaves are read page by page rather than with the pages between."""
+    path = bag(tmp_path, n=10)
+    with sqlite3.connect(path) as con:
+        con.execute("PRAGMA journal_mode = DELETE")
+        con.execute("PRAGMA page_size = 512")
+        con.execute("VACUUM")
+        con.execute("CREATE TABLE filler (x BLOB)")
+        tid = con.execute("SELECT id FROM topics WHERE name = '/joint_states'").fetchone()[0]
+        for i in range(7000):
+            con.execute("INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)",
+                        (tid, T0 + i, i.to_bytes(4, "little") * 50))
+            con.execute("INSERT INTO filler VALUES (?)", (bytes(450),))
+    con.close()
+    root, _ = _root_and_ids(path, "/joint_states")
+    with open(path, "rb") as fh:
+        size, usable, leaves = _open_tree(fh, root)
+        top = _pages(fh, size, np.array([root]))
+        below = _pages(fh, size, np.array([int.from_bytes(top[8:12].tobytes(), "big")]))
+        buf, bases = _read(fh, size, leaves[:64])
+    assert size == 512 and top[0] == below[0] == 0x05  # root and the level below: interior pages
+    assert buf.size == 64 * size and np.array_equal(bases, np.arange(64) * size)  # the leaves alone
+    data, log = by_rows(path, "/joint_states")
+    assert (data, log) == by_sql(path, "/joint_states", "sensor_msgs/msg/JointState") == by_pages(path, "/joint_states")
+    assert log[-7000:] == [T0 + i for i in range(7000)] and data[-1] == (6999).to_bytes(4, "little") * 50
+
+
+def test_messages_of_one_length_are_handed_over_packed_and_others_where_they_lie(tmp_path):
+    """A batch of messages all of one length holds them end to end (the decoder takes them as one
+    block); a batch of several lengths points into its pages. Both read as sqlite reads them."""
+    path = bag(tmp_path, n=10)
+    add_rows(path, [(None, T0 + i, i.to_bytes(4, "little") * 60) for i in range(3000)], "/a")
+    add_rows(path, [(None, T0 + i, bytes(i % 300)) for i in range(3000)], "/b")
+    root, ids = _root_and_ids(path, "/a")
+    rows = scan(path, root)
+    packed = list(row_batches(path, rows, ids[0]))
+    assert packed and all(np.array_equal(b.offsets, np.arange(b.size) * 240) and b.buf.size == 240 * b.size
+                          for b in packed)
+    other = list(row_batches(path, rows, _root_and_ids(path, "/b")[1][0]))
+    assert other and all(b.buf.size % rows.size == 0 for b in other)  # its pages
+    assert messages(packed) == by_sql(path, "/a", "std_msgs/msg/String")
+    assert messages(other) == by_sql(path, "/b", "std_msgs/msg/String")
