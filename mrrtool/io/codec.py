@@ -134,7 +134,8 @@ class RawBatch:
 def _gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
     """``(n, width)`` uint8 rows starting at ``offsets``: a zero-copy strided view when the
     offsets are evenly spaced (the usual case in a single-topic chunk), else a copy of the rows
-    (taken from a sliding-window view: a row copied whole, not byte by byte through an index)."""
+    (gathered as ``width``-byte items of a view holding one at every byte: a row copied whole, not
+    byte by byte through an index)."""
     n = offsets.size
     if n == 0:
         return np.empty((0, width), dtype=np.uint8)
@@ -146,7 +147,8 @@ def _gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
     if stride >= width and np.all(steps == stride) and first + stride * (n - 1) + width <= buf.size:
         return np.lib.stride_tricks.as_strided(buf[first:], shape=(n, width), strides=(stride, 1),
                                                writeable=False)
-    return np.lib.stride_tricks.sliding_window_view(buf, width)[offsets]
+    rows = np.ndarray((buf.size - width + 1,), f"V{width}", buffer=np.ascontiguousarray(buf), strides=(1,))
+    return rows[offsets].view(np.uint8).reshape(n, width)
 
 
 def _int_at(buf: np.ndarray, positions: np.ndarray, dtype: str) -> np.ndarray:
