@@ -7,9 +7,10 @@ place in the result is known; the steps are dealt in turn to ``PARSE_THREADS`` p
 chunked pandas C reader fed its steps as one stream (one reader per thread for the whole file:
 its buffers are reused, no new memory touched per step), which copies each chunk's columns into
 the rows of the steps they came from, in arrays preallocated from the text's size and the first
-step's lines per byte (``parse_rows``). pandas' tokenizer and float converter, zlib, sha256 and
-numpy's counting run without the GIL, so reading and parsing share the cores. With ``kernel``
-the parsers are the compiled one instead (``csv_kernel.parse_lines``, also without the GIL):
+step's lines per byte (``parse_rows``; each in a map of small pages: ``_empty``). pandas'
+tokenizer and float converter, zlib, sha256 and numpy's counting run without the GIL, so reading
+and parsing share the cores. With ``kernel`` the line ends are counted and the steps parsed by
+compiled code instead (``csv_kernel.count_lines`` and ``parse_lines``, also without the GIL):
 each step parsed into a scratch buffer of its rows, then copied into its rows of the arrays
 under their lock (so growing them never races a parse); it takes plain numbers only and
 refuses anything else (the caller then parses the file another way).
@@ -27,6 +28,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import io
+import mmap
 import os
 import queue
 import re
@@ -34,7 +36,7 @@ import sys
 import threading
 import warnings
 import zlib
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import cast
 
@@ -87,11 +89,18 @@ class Retry:
 Step = tuple[list, int]  # (the text's pieces, bytes or memoryviews; its rows)
 
 
-def line_steps(head: bytes, stream, source: str, step: int = READ_BYTES, clean: bool = False) -> Iterator[Step]:
+def line_steps(head: bytes, stream, source: str, step: int = READ_BYTES, clean: bool = False,
+               kernel: bool = False) -> Iterator[Step]:
     """The text ``head`` then ``stream`` (read ``step`` bytes at a time) in steps of whole lines
-    (the last may lack its line end) with their rows (line ends; blank lines taken out with
+    (the last may lack its line end) with their rows (line ends, counted by the compiled
+    ``csv_kernel.count_lines`` with ``kernel``, else by numpy; blank lines taken out with
     ``clean``); BadInput for damaged gzip data, LeftToGeneral for a line longer than
     ``MAX_LINE_BYTES`` or a carriage return that ends no line (pandas would split the row there)."""
+    count_lines: Callable[[np.ndarray], int] = _numpy_line_ends
+    if kernel:
+        from .csv_kernel import count_lines as compiled
+
+        count_lines = compiled
     carry, data = b"", head
     while True:
         if data:
@@ -99,7 +108,7 @@ def line_steps(head: bytes, stream, source: str, step: int = READ_BYTES, clean: 
             if len(carry) + (data.find(b"\n") if end else len(data)) > MAX_LINE_BYTES:
                 raise LeftToGeneral
             if end:
-                yield _step(carry, data, end, clean)
+                yield _step(carry, data, end, clean, count_lines)
                 carry = data[end:]
             else:
                 carry += data
@@ -109,12 +118,19 @@ def line_steps(head: bytes, stream, source: str, step: int = READ_BYTES, clean: 
             raise BadInput(f"{source}: damaged or truncated gzip data: {err}") from None
         if not data:
             if carry:
-                yield _step(b"", carry, len(carry), clean, last=True)
+                yield _step(b"", carry, len(carry), clean, count_lines, last=True)
             return
 
 
-def _step(carry: bytes, data: bytes, end: int, clean: bool, last: bool = False) -> Step:
-    """The step ``carry + data[:end]`` (``carry``: the start of its first line, no line end)."""
+def _numpy_line_ends(text: np.ndarray) -> int:
+    """The line ends in ``text`` (uint8) by numpy (through a temporary bool array, without the GIL)."""
+    return int(np.count_nonzero(text == ord("\n")))
+
+
+def _step(carry: bytes, data: bytes, end: int, clean: bool, count_lines: Callable[[np.ndarray], int],
+          last: bool = False) -> Step:
+    """The step ``carry + data[:end]`` (``carry``: the start of its first line, no line end), its
+    line ends counted by ``count_lines`` (of a uint8 array, without the GIL)."""
     if data.find(b"\r", 0, end) >= 0 or carry.endswith(b"\r"):
         pairs = data.count(b"\r\n", 0, end) + (carry.endswith(b"\r") and data.startswith(b"\n"))
         if carry.count(b"\r") + data.count(b"\r", 0, end) != pairs + (last and data.endswith(b"\r")):
@@ -122,14 +138,26 @@ def _step(carry: bytes, data: bytes, end: int, clean: bool, last: bool = False) 
     if clean:
         text = _BLANK.sub(b"\n", _LEADING_BLANK.sub(b"", carry + data[:end]))
         return [text], text.count(b"\n") + (last and not text.endswith(b"\n") and bool(text))
-    rows = int(np.count_nonzero(np.frombuffer(data, np.uint8, count=end) == ord("\n")))  # without the GIL
+    rows = int(count_lines(np.frombuffer(data, np.uint8, count=end)))
     first = data.find(b"\n", 0, end) + 1 or end  # the pieces are whole lines: the carry joins its line's end
     return [carry + data[:first], memoryview(data)[first:end]], rows + last
 
 
+def _empty(rows: int, width: int) -> np.ndarray:
+    """An uninitialized ``(rows, width)`` float64 array in a private anonymous map of its own, in
+    small pages: ``np.empty`` asks the kernel for transparent huge pages for a large array, whose
+    first touch (with the copies into it) took from 0.01 s to 0.18 s for the 61 MB of a 143 MB
+    CSV's blocks from one run to the next (small pages: 0.03-0.05 s every time). ``np.empty``
+    where there is no such map."""
+    if not hasattr(mmap, "MAP_PRIVATE"):  # Windows
+        return np.empty((rows, width))
+    pages = mmap.mmap(-1, max(1, rows * width) * 8, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    return np.ndarray((rows, width), np.float64, buffer=pages)  # its views have it as their base
+
+
 class _Arrays:
-    """The result: one ``(capacity, len(g))`` float64 array per group ``g`` of column indices,
-    grown (by the dealing thread) under the lock the parsers write under."""
+    """The result: one ``(capacity, len(g))`` float64 array per group ``g`` of column indices
+    (``_empty``), grown (by the dealing thread) under the lock the parsers write under."""
 
     def __init__(self, groups: list[list[int]]) -> None:
         self.groups = groups
@@ -139,11 +167,11 @@ class _Arrays:
     def reserve(self, rows: int, guess: int) -> None:
         """Room for ``rows`` rows: ``guess`` rows at first, 1.25× more whenever short."""
         if not self.blocks:
-            self.blocks = [np.empty((max(rows, guess), len(g))) for g in self.groups]
+            self.blocks = [_empty(max(rows, guess), len(g)) for g in self.groups]
         elif rows > self.blocks[0].shape[0]:
             cap = int(rows * 1.25) + 1024
             with self.lock:
-                old, self.blocks = self.blocks, [np.empty((cap, len(g))) for g in self.groups]
+                old, self.blocks = self.blocks, [_empty(cap, len(g)) for g in self.groups]
                 for new, b in zip(self.blocks, old):
                     new[: b.shape[0]] = b
 

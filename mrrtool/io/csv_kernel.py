@@ -10,22 +10,36 @@ ties to even; ``-0`` keeps its sign):
   both exact doubles, so one multiplication or division by ``10^|q|`` rounds once, correctly;
 - else the Eisel–Lemire algorithm (D. Lemire, "Number parsing at a gigabyte per second", 2021,
   as in the fast_float library): ``w`` times a 128-bit truncation of ``5^q`` (``POWERS_OF_FIVE``,
-  built at import from Python integers), the 64×64→128-bit products taken from 32-bit halves;
+  built at import from Python integers), each 64×64→128-bit product one machine multiplication
+  (LLVM's ``i128``, ``_mul_high``);
   for a significand of at most 19 digits the 128-bit product always decides the rounding
   (N. Mushtak and D. Lemire, "Fast number parsing without fallback", 2023).
+
+The digits after the point are read eight at a time where eight follow (one 64-bit load, the
+"eight digits" test and their value in three multiplications, as in fast_float; written out in
+``parse_lines``, as a helper taking the text it was slower than one by one: numba counts the
+references to an array passed to a function, atomically, at each call), else one by one; the
+digits before it one by one (most fields have one or two).
 
 A field of more than 19 significant digits is left to the caller (``parse_lines`` lists it):
 Python's ``float`` of exactly those bytes. Anything else — another character, an empty field,
 ``nan``/``inf``, quotes, spaces, another field count, a blank line, a bare carriage return, a
 value beyond the double range — stops the kernel with a code, and the caller parses the file
-another way. Only ``csv_blocks`` imports this module (it imports numba).
+another way. Every array is indexed through ``_u`` (unsigned): numba then leaves out the test for
+a negative index on each byte read (about 30 % of the kernel's time). Only ``csv_blocks`` imports
+this module (it imports numba).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+from llvmlite import ir
+from numba.core import types
+from numba.cpython.unsafe.numbers import leading_zeros
+from numba.extending import intrinsic
 
 from ..jit import njit
 
@@ -57,40 +71,64 @@ def powers_of_five() -> np.ndarray:
 POWERS_OF_FIVE = powers_of_five()
 _TENS = np.array([10.0**k for k in range(23)])  # exact doubles
 _TWOS = np.array([math.ldexp(1.0, e - 1075) for e in range(2047)])  # 2^(e - 1075): a biased exponent e's scale
-_M32 = np.uint64(0xFFFFFFFF)
-_U0, _U1, _U32, _U63 = np.uint64(0), np.uint64(1), np.uint64(32), np.uint64(63)
+_U0, _U1, _U8, _U16, _U32, _U63 = (np.uint64(k) for k in (0, 1, 8, 16, 32, 63))
+# eight digits at a time (as fast_float): "all digits" test, then their value in three multiplications
+_ZEROS, _ABOVE_NINE, _HIGH_BITS = (np.uint64(int(b * 8, 16)) for b in ("30", "46", "80"))
+_PAIRS, _HUNDREDS, _TEN_THOUSANDS = np.uint64(0x000000FF000000FF), np.uint64(100 + (1000000 << 32)), np.uint64(1 + (10000 << 32))
+_E8 = np.uint64(10**8)
+
+
+def _mul_high_ir(typingctx, a, b):
+    """The high 64 bits of the 128-bit product of two uint64, as one LLVM multiplication (``_mul_high``)."""
+
+    def codegen(context, builder, signature, args):
+        wide = ir.IntType(128)
+        product = builder.mul(builder.zext(args[0], wide), builder.zext(args[1], wide))
+        return builder.trunc(builder.lshr(product, ir.Constant(wide, 64)), ir.IntType(64))
+
+    return types.uint64(types.uint64, types.uint64), codegen
+
+
+def _load8_ir(typingctx, text, pos):
+    """The 8 bytes ``text[pos:pos + 8]`` (uint8 array) as one uint64, little-endian (``_load8``;
+    every platform numba runs on is): one unaligned load."""
+
+    def codegen(context, builder, signature, args):
+        data = context.make_array(signature.args[0])(context, builder, args[0]).data
+        word = builder.load(builder.bitcast(builder.gep(data, [args[1]]), ir.IntType(64).as_pointer()))
+        word.align = 1
+        return word
+
+    return types.uint64(text, types.intp), codegen
+
+
+_mul_high: Any = intrinsic(_mul_high_ir)  # numba's intrinsics: no types that mypy follows
+_load8: Any = intrinsic(_load8_ir)
+_leading_zeros: Any = leading_zeros  # the leading zero bits of a nonzero uint64 (LLVM's ctlz)
 
 
 @njit(inline="always")
 def _mul128(a, b):
-    """The high and low 64 bits of ``a * b`` (uint64), from 32-bit halves."""
-    a_lo, a_hi, b_lo, b_hi = a & _M32, a >> _U32, b & _M32, b >> _U32
-    p0, p1, p2 = a_lo * b_lo, a_lo * b_hi, a_hi * b_lo
-    mid = (p0 >> _U32) + (p1 & _M32) + (p2 & _M32)
-    return a_hi * b_hi + (p1 >> _U32) + (p2 >> _U32) + (mid >> _U32), a * b
+    """The high and low 64 bits of ``a * b`` (uint64)."""
+    return _mul_high(a, b), a * b
 
 
 @njit(inline="always")
-def _leading_zeros(w):
-    """The leading zero bits of a nonzero uint64."""
-    n = 0
-    for shift in (32, 16, 8, 4, 2, 1):
-        if w >> np.uint64(64 - shift) == _U0:
-            w <<= np.uint64(shift)
-            n += shift
-    return n
+def _u(index):
+    """``index`` (not negative) as an unsigned array index: no wrap-around test for a negative one."""
+    return np.uint64(index)
 
 
 @njit
 def eisel_lemire(w, q):
     """The double nearest ``w * 10^q`` (``w``: uint64 of at most 19 digits, not 0; ``q`` within
     [SMALLEST_POWER, LARGEST_POWER]), ties to even; inf beyond the range."""
-    lz = _leading_zeros(w)
+    lz = int(_leading_zeros(w))
     w <<= np.uint64(lz)
     row = q - SMALLEST_POWER
-    hi, lo = _mul128(w, POWERS_OF_FIVE[row, 0])
+    hi, lo = _mul128(w, POWERS_OF_FIVE[_u(row), 0])
     if hi & np.uint64(0x1FF) == np.uint64(0x1FF):  # the 55 bits kept may change: the second half
-        second_hi, _ = _mul128(w, POWERS_OF_FIVE[row, 1])
+        second_hi, _ = _mul128(w, POWERS_OF_FIVE[_u(row), 1])
         lo += second_hi
         if second_hi > lo:
             hi += _U1
@@ -114,7 +152,7 @@ def eisel_lemire(w, q):
         power2 += 1
     if power2 >= 0x7FF:
         return math.inf
-    return float(mantissa) * _TWOS[power2]  # exact: a 53-bit integer times a power of two
+    return float(mantissa) * _TWOS[_u(power2)]  # exact: a 53-bit integer times a power of two
 
 
 @njit(inline="always")
@@ -125,7 +163,7 @@ def to_double(w, q, negative):
     elif q > LARGEST_POWER:
         value = math.inf
     elif -22 <= q <= 22 and w <= np.uint64(1 << 53):  # Clinger: both exact, one rounding
-        value = float(w) * _TENS[q] if q >= 0 else float(w) / _TENS[-q]
+        value = float(w) * _TENS[_u(q)] if q >= 0 else float(w) / _TENS[_u(-q)]
     else:
         value = eisel_lemire(w, q)
     return -value if negative else value
@@ -136,11 +174,20 @@ def _significant(text, start, end):
     """The digits of the number ``text[start:end]`` (sign, digits and point) from its first nonzero one."""
     digits, leading = 0, True
     for pos in range(start, end):
-        c = text[pos]
+        c = text[_u(pos)]
         if 48 <= c <= 57:
             leading = leading and c == 48
             digits += not leading
     return digits
+
+
+@njit(nogil=True)
+def count_lines(text):
+    """The line ends (``\\n``) in ``text`` (uint8), without the GIL and with no temporary array."""
+    n = 0
+    for pos in range(text.shape[0]):
+        n += text[_u(pos)] == 10
+    return n
 
 
 @njit(nogil=True)
@@ -155,27 +202,36 @@ def parse_lines(text, ncols, sep, out, rows, row0, layout, odd):
     text is not for this kernel (nothing more is to be trusted then), also beyond ``rows`` rows."""
     pos, end, row, n_odd = 0, text.shape[0], row0, 0
     while pos < end:
-        if text[pos] == 10 or (text[pos] == 13 and pos + 1 < end and text[pos + 1] == 10):
+        if text[_u(pos)] == 10 or (text[_u(pos)] == 13 and pos + 1 < end and text[_u(pos + 1)] == 10):
             return BLANK, row - row0
         if row >= rows:
             return REFUSED, row - row0
         for k in range(ncols):
             field = pos
             negative = False
-            c = text[pos] if pos < end else 0
+            c = text[_u(pos)] if pos < end else 0
             if c == 45 or c == 43:  # - +
                 negative = c == 45
                 pos += 1
             w, first = _U0, pos  # every digit goes into w: leading zeros leave it 0
-            while pos < end and 48 <= text[pos] <= 57:
-                w = w * np.uint64(10) + np.uint64(text[pos] - 48)
+            while pos < end and 48 <= text[_u(pos)] <= 57:
+                w = w * np.uint64(10) + np.uint64(text[_u(pos)] - 48)
                 pos += 1
             digits, q = pos - first, 0
-            if pos < end and text[pos] == 46:  # .
+            if pos < end and text[_u(pos)] == 46:  # .
                 pos += 1
                 q = pos
-                while pos < end and 48 <= text[pos] <= 57:
-                    w = w * np.uint64(10) + np.uint64(text[pos] - 48)
+                while pos + 8 <= end:  # eight digits at a time
+                    v = _load8(text, pos)
+                    if ((v + _ABOVE_NINE) | (v - _ZEROS)) & _HIGH_BITS != _U0:  # not all of them digits
+                        break
+                    v -= _ZEROS
+                    v = v * np.uint64(10) + (v >> _U8)  # pairs of digits, then fours, then all eight
+                    v = ((v & _PAIRS) * _HUNDREDS + ((v >> _U16) & _PAIRS) * _TEN_THOUSANDS) >> _U32
+                    w = w * _E8 + v  # as eight steps of w * 10 + digit (modulo 2^64 too)
+                    pos += 8
+                while pos < end and 48 <= text[_u(pos)] <= 57:
+                    w = w * np.uint64(10) + np.uint64(text[_u(pos)] - 48)
                     pos += 1
                 q -= pos
                 digits -= q
@@ -183,15 +239,15 @@ def parse_lines(text, ncols, sep, out, rows, row0, layout, odd):
                 return REFUSED, row - row0
             if digits > 19:  # too many for w, unless they start with zeros
                 digits = _significant(text, field, pos)
-            if pos < end and (text[pos] == 101 or text[pos] == 69):  # e E
+            if pos < end and (text[_u(pos)] == 101 or text[_u(pos)] == 69):  # e E
                 pos += 1
                 minus = False
-                if pos < end and (text[pos] == 45 or text[pos] == 43):
-                    minus = text[pos] == 45
+                if pos < end and (text[_u(pos)] == 45 or text[_u(pos)] == 43):
+                    minus = text[_u(pos)] == 45
                     pos += 1
                 exponent, exp_digits = 0, 0
-                while pos < end and 48 <= text[pos] <= 57:
-                    exponent = min(exponent * 10 + (text[pos] - 48), _MAX_EXPONENT)
+                while pos < end and 48 <= text[_u(pos)] <= 57:
+                    exponent = min(exponent * 10 + (text[_u(pos)] - 48), _MAX_EXPONENT)
                     exp_digits += 1
                     pos += 1
                 if exp_digits == 0:
@@ -199,14 +255,14 @@ def parse_lines(text, ncols, sep, out, rows, row0, layout, odd):
                 q += -exponent if minus else exponent
             stop = pos
             if k + 1 < ncols:
-                if pos >= end or text[pos] != sep:
+                if pos >= end or text[_u(pos)] != sep:
                     return REFUSED, row - row0
             elif pos < end:
-                if text[pos] == 13 and pos + 1 < end and text[pos + 1] == 10:
+                if text[_u(pos)] == 13 and pos + 1 < end and text[_u(pos + 1)] == 10:
                     pos += 1
-                elif text[pos] != 10:
+                elif text[_u(pos)] != 10:
                     return REFUSED, row - row0
-            at = layout[k, 0] * rows + row * layout[k, 1] + layout[k, 2]
+            at = layout[_u(k), 0] * rows + row * layout[_u(k), 1] + layout[_u(k), 2]
             if digits > 19:
                 if n_odd == odd.shape[0]:
                     return REFUSED, row - row0
@@ -216,7 +272,7 @@ def parse_lines(text, ncols, sep, out, rows, row0, layout, odd):
                 value = to_double(w, q, negative)
                 if math.isinf(value):
                     return REFUSED, row - row0
-                out[at] = value
+                out[_u(at)] = value
             pos += 1
         row += 1
     return n_odd, row - row0

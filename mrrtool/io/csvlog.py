@@ -681,7 +681,7 @@ class _Table:
             groups.setdefault(_signal_of(column)[0] if k else column, []).append(k)
         rest = opened.lines.read1()  # what the line reader holds beyond the header lines
         threads = PARSE_THREADS if (opened.text_size or 0) >= 8 << 20 else 1
-        steps = line_steps(rest, opened.stream, head.source, clean=how.clean)
+        steps = line_steps(rest, opened.stream, head.source, clean=how.clean, kernel=kernel)
         parsed = parse_rows(steps, columns, list(groups.values()), head.sep, opened.text_size, threads, how, kernel)
         if not isinstance(parsed, list):
             return parsed
@@ -937,6 +937,6 @@ def parse_float_csv(src: str | bytes, body_start: int, columns: list[str], group
         how = parsed
         with io.BytesIO(src) if isinstance(src, bytes) else open(src, "rb") as fh:
             fh.seek(body_start)
-            steps = line_steps(b"", fh, src if isinstance(src, str) else "<bytes>", step, how.clean)
+            steps = line_steps(b"", fh, src if isinstance(src, str) else "<bytes>", step, how.clean, kernel)
             parsed = parse_rows(steps, columns, groups, sep, size - body_start, threads, how, kernel)
     return parsed

@@ -285,3 +285,56 @@ def test_a_cell_the_kernel_refuses_is_read_by_the_pandas_path_as_before(tmp_path
     assert csv_kernel.parse_lines(np.frombuffer(lines[20], np.uint8), 7, ord(","), np.empty(7), 1, 0,
                                   np.array([[0, 7, k] for k in range(7)]), np.empty((4, 4), np.int64))[0] < 0
     np.testing.assert_array_equal(read_log(path).q.view(np.uint64), values[:, 1:3].view(np.uint64))
+
+
+@pytest.mark.parametrize("text", [b"", b"\n", b"1.5", b"1.5\n", b"\n\n1,2\r\n3,4", b"x" * 1000 + b"\n" * 77 + b"y" * 33,
+                                  bytes(range(256)) * 9 + b"\n"])
+def test_line_ends_are_counted_as_bytes_count_does(text):
+    """The compiled count (the kernel path's rows per step) agrees with ``bytes.count`` at every length
+    and offset (the vectorized loop's tail too)."""
+    for start in range(0, min(len(text), 40)):
+        view = np.frombuffer(text, np.uint8)[start:]
+        assert csv_kernel.count_lines(view) == text[start:].count(b"\n")
+    assert csv_kernel.count_lines(np.frombuffer(text, np.uint8)) == text.count(b"\n")
+
+
+def test_line_steps_count_the_same_rows_with_the_compiled_count():
+    """Steps of whole lines (a small step: many of them, the last without its line end) have the
+    same pieces and rows whichever count the kernel path takes."""
+    import io
+
+    from mrrtool.io.csv_blocks import line_steps
+
+    text, _ = _canonical_text(3_000)
+    body = text[text.index(b"\n") + 1:].rstrip(b"\n")
+    steps = {kernel: [(b"".join(pieces), rows) for pieces, rows in line_steps(b"", io.BytesIO(body), "t", 4096,
+                                                                               kernel=kernel)]
+             for kernel in (False, True)}
+    assert steps[True] == steps[False] and len(steps[True]) > 50
+    assert sum(rows for _, rows in steps[True]) == 3_000 and b"".join(t for t, _ in steps[True]) == body
+
+
+def test_eight_digits_at_a_time_stop_at_any_other_byte():
+    """A run of digits after the point is read eight bytes at a time: any byte but a digit at any of
+    the eight places (the bytes just above ``9`` and beyond 0x7F too) refuses the field, as it does
+    one digit at a time."""
+    ends = set(b"0123456789,\n\reE")
+    for place in range(8):
+        for byte in sorted(set(range(256)) - ends):
+            digits = bytearray(b"12345678")
+            digits[place] = byte
+            text = b"1.5,0." + bytes(digits) + b"9,2.5\n"
+            listed, _ = csv_kernel.parse_lines(np.frombuffer(text, np.uint8), 3, ord(","), np.empty(3), 1, 0,
+                                               np.array([[0, 3, k] for k in range(3)]), np.empty((4, 4), np.int64))
+            assert listed == csv_kernel.REFUSED, (place, byte)
+
+
+def test_digits_are_read_up_to_the_texts_end_not_beyond():
+    """A last line without its line end, its digits ending anywhere within eight bytes of the text's
+    end, in a buffer that has more digits after it (the rest of a read): only the text's own
+    digits count."""
+    buffer = np.frombuffer(b"0.1234567890123456789" + b"7" * 16, np.uint8)
+    out, odd, layout = np.empty(1), np.empty((4, 4), np.int64), np.array([[0, 1, 0]])
+    for end in range(3, 22):
+        listed, parsed = csv_kernel.parse_lines(buffer[:end], 1, ord(","), out, 1, 0, layout, odd)
+        assert (listed, parsed) == (0, 1) and _bits(out[0]) == _bits(float(buffer[:end].tobytes())), end

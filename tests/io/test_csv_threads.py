@@ -5,6 +5,7 @@ test on both block parsers (``parser``: pandas' C reader, or the compiled one, `
 
 import gzip
 import hashlib
+import os
 import subprocess
 import sys
 
@@ -131,3 +132,20 @@ def test_blank_lines_and_a_last_line_without_its_end_in_threads(tmp_path, csv_te
     path = tmp_path / "gaps.csv"
     path.write_bytes(b"\r\n".join(lines).rstrip(b"\r\n"))
     _check(read_log(path), cols)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork")
+def test_the_blocks_are_the_process_own_memory_after_a_fork(csv_text):
+    """The signal blocks live in private maps of their own (``csv_blocks._empty``): a forked
+    child (a ``batch --jobs`` worker) writing into them leaves the parent's values as they were."""
+    text, cols = csv_text
+    start = text.index(b"\n") + 1
+    blocks = parse_float_csv(text, start, list(cols), [[0], list(range(1, len(cols)))], threads=2, min_split=0)
+    before = blocks[1].copy()
+    pid = os.fork()
+    if pid == 0:  # the child: overwrite, then leave at once
+        blocks[1][:] = 7.0
+        os._exit(0 if np.all(blocks[1] == 7.0) else 1)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+    np.testing.assert_array_equal(blocks[1].view(np.uint64), before.view(np.uint64))
