@@ -17,10 +17,12 @@ Interleaved runs (each round runs every case once, in turn), medians printed:
   without a cache, with its note); the read-only install itself is checked by tests/test_jit.py
   (a copy of the package with every write permission removed).
 
-Figures only, no assertions. The machine is shared: figures measured while other jobs run are
-pessimistic, the ratios less so.
+mrrtool's bytecode cache is compiled first, as an install does (``--as-is``: as found; with
+PYTHONDONTWRITEBYTECODE=1 a working tree's edited modules are otherwise compiled on every run,
+about 0.1 s of ``plan-path``). Figures only, no assertions. The machine is shared: figures
+measured while other jobs run are pessimistic, the ratios less so.
 
-    .venv/bin/python bench/bench_startup.py [--rounds 7] [--cold-rounds 1] [--help-rounds 5]
+    .venv/bin/python bench/bench_startup.py [--rounds 7] [--cold-rounds 1] [--help-rounds 5] [--as-is]
 """
 
 from __future__ import annotations
@@ -121,13 +123,27 @@ def _first_run(script: Path, **env: str) -> tuple[float, int, str]:
     return time.perf_counter() - t0, out.returncode, out.stderr
 
 
+def _compile_package() -> None:
+    """Write mrrtool's bytecode cache, as ``pip install`` does: with PYTHONDONTWRITEBYTECODE=1 and
+    sources newer than their cache (a working tree), every timed run would compile them again."""
+    import mrrtool
+
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(Path(mrrtool.__file__).parent)],
+                   check=True, capture_output=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--cold-rounds", type=int, default=1, help="rounds that also compile from an empty cache")
     parser.add_argument("--help-rounds", type=int, default=5, help="rounds of the --help table (0: skip it)")
+    parser.add_argument("--as-is", action="store_true",
+                        help="leave mrrtool's bytecode cache as found (default: compile it first, as an install does)")
     args = parser.parse_args()
     rounds = args.rounds
+    if not args.as_is:
+        _compile_package()
+    print("mrrtool's bytecode: " + ("as found" if args.as_is else "compiled first, as an install does"))
     if args.help_rounds:
         _help_table(args.help_rounds)
     with tempfile.TemporaryDirectory() as tmp:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -172,3 +174,19 @@ def test_the_monte_carlo_check_does_not_change_the_plan(door_json, tmp_path):
         paths.append(read_path_csv(out))
     for column in ("time", "x", "y", "yaw"):
         np.testing.assert_array_equal(paths[0][column], paths[1][column])
+
+
+def test_json_summary_imports_no_numpy_ma(door_json, tmp_path):
+    """``--json``: the summary's ``reversing`` (the median speed's sign) without ``np.median``,
+    which imports ``numpy.ma`` (16 ms of a plan-path run)."""
+    (tmp_path / "door.json").write_text(door_json)
+    script = f"""\
+import contextlib, io, json, sys
+from mrrtool.cli import cli
+out = io.StringIO()
+with contextlib.redirect_stdout(out):
+    cli.main(["plan-path", {str(tmp_path / "door.json")!r}, "--json", "--mc-runs", "0"], standalone_mode=False)
+print(json.loads(out.getvalue())["reversing"] in (True, False), "numpy.ma" in sys.modules)"""
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["True", "False"]

@@ -8,8 +8,8 @@ from collections.abc import Callable
 import numpy as np
 
 from ..kinematics import wrap_angle
-from .check import CHOOSE, monte_carlo, offset_validity
-from .constraints import pose_checks
+from .check import CHOOSE, offset_validity, success_rate
+from .constraints import pose_checks, pose_valid
 from .geometry import DoorGeometry, canonical_geometry, j1_position, j4_closed, pose_for_door
 from .trajectory import TimedPath
 
@@ -46,17 +46,28 @@ def lateral_coefficients(phi, q1, q4, g: DoorGeometry):
     grasp_yaw - q4 - q1): u . p = -a sin(alpha - grasp_yaw + q1 + q4) - L cos(q1) - mount_x,
     the same at every door angle.
     """
+    c = _lateral_constants(g)
+    D, lc = _lateral_d(c, np.asarray(q1, dtype=float), np.asarray(q4, dtype=float), 0 * np.asarray(phi, dtype=float))
+    return D, np.full_like(D, c[3]), lc + c[3] + 0 * D
+
+
+def _lateral_constants(g: DoorGeometry) -> tuple[float, float, float, float]:
+    """a = |J4(0)|, its angle less grasp_yaw, L and mount_x of ``lateral_coefficients`` (canonical side)."""
     g = canonical_geometry(g)
-    q1, q4 = np.asarray(q1, dtype=float), np.asarray(q4, dtype=float)
     x, y = j4_closed(g)
-    mx = g.mount_xy[0]
-    lc = g.forearm * np.cos(q1)
-    D = -math.hypot(x, y) * np.sin(math.atan2(y, x) - g.grasp_yaw + q1 + q4) - lc - mx + 0 * np.asarray(phi, dtype=float)
-    return D, np.full_like(D, mx), lc + mx + 0 * D
+    return math.hypot(x, y), math.atan2(y, x) - g.grasp_yaw, g.forearm, g.mount_xy[0]
+
+
+def _lateral_d(c: tuple[float, float, float, float], q1: np.ndarray, q4: np.ndarray, zero):
+    """``lateral_coefficients``' D (``zero``: 0 times the door angle, for its shape) and L cos(q1)."""
+    a, angle, forearm, mx = c
+    lc = forearm * np.cos(q1)
+    return -a * np.sin(angle + q1 + q4) - lc - mx + zero, lc
 
 
 LATE_STARTS = (0.7, 0.8)  # fractions of a candidate after which a q4 schedule may take its late target
 DESIGN_ERROR = 0.10  # base tracking error the choice plans for, m: the thesis's larger one (sec. 4.6.1)
+ROWS = 16  # candidates whose schedules and poses are computed at a time (the temporaries stay in the CPU cache)
 
 
 def _smoothstep(x):
@@ -98,11 +109,14 @@ def configuration_candidates(g: DoorGeometry, phi_s: float, q1_s: float, q4_s: f
                     q1f = q1_s + float(wrap_angle(base + dq - q1_s))
                     rows.append((1, sa, sb, q1f, q1f, 1.0))
     fam, wait, span, tgt, late, ls = (np.array(c, dtype=float)[:, None] for c in zip(*rows))
-    phi = phi_s + (phi_t - phi_s) * _smoothstep((sig[None] - wait) / (1 - wait))
-    sched = _smoothstep(sig[None] / span)
-    q1 = np.where(fam == 1, q1_s + (tgt - q1_s) * sched, q1_s)
-    q4_sched = q4_s + (tgt - q4_s) * sched + (late - tgt) * _smoothstep((sig[None] - ls) / np.maximum(1 - ls, 1e-9))
-    q4 = np.where(fam == 0, q4_sched, q4_s)
+    phi, q1, q4 = (np.empty((len(rows), n)) for _ in range(3))
+    for i in range(0, len(rows), ROWS):  # a few schedules at a time: small temporaries
+        r = slice(i, i + ROWS)
+        phi[r] = phi_s + (phi_t - phi_s) * _smoothstep((sig[None] - wait[r]) / (1 - wait[r]))
+        sched = _smoothstep(sig[None] / span[r])
+        q1[r] = np.where(fam[r] == 1, q1_s + (tgt[r] - q1_s) * sched, q1_s)
+        late_change = (late[r] - tgt[r]) * _smoothstep((sig[None] - ls[r]) / np.maximum(1 - ls[r], 1e-9))
+        q4[r] = np.where(fam[r] == 0, q4_s + (tgt[r] - q4_s) * sched + late_change, q4_s)
     _integrate(phi, q1, q4, fam[:, 0] == 0, g)
     return {"phi": phi, "q1": q1, "q4": q4, "family": fam[:, 0], "sigma_a": wait[:, 0], "sigma_b": span[:, 0],
             "target": tgt[:, 0], "late_target": late[:, 0], "late_start": ls[:, 0]}
@@ -110,22 +124,46 @@ def configuration_candidates(g: DoorGeometry, phi_s: float, q1_s: float, q4_s: f
 
 def _integrate(phi: np.ndarray, q1: np.ndarray, q4: np.ndarray, is_q4: np.ndarray, g: DoorGeometry) -> None:
     """Integrate the no-sideways constraint in place along (C, n) schedules, midpoint rule: q1 where
-    ``is_q4`` (q4 scheduled), else q4."""
-    for k in range(phi.shape[1] - 1):
-        dphi = phi[:, k + 1] - phi[:, k]
+    ``is_q4`` (q4 scheduled), else q4.
+
+    The ``lateral_coefficients`` of each step, their constants taken once and the samples along
+    the first axis (contiguous columns); M is the constant mount_x, and the scheduled angle's
+    steps are taken once (``dq4`` where q4 is scheduled, ``m dq1`` where q1 is).
+    """
+    c = _lateral_constants(g)
+    mx = c[3]
+    m = mx if abs(mx) >= 1e-6 else 1e-6
+    dphi = np.diff(phi, axis=1).T.copy()
+    q1t, q4t = q1.T.copy(), q4.T.copy()
+    dq4, m_dq1 = np.diff(q4t, axis=0), m * np.diff(q1t, axis=0)
+    is_q1 = ~is_q4
+    for k in range(q1t.shape[0] - 1):
+        q1a, q1b, q4a, q4b, dp = q1t[k], q1t[k + 1], q4t[k], q4t[k + 1], dphi[k]
         for _ in range(2):
-            D, M, K = lateral_coefficients(0.0, 0.5 * (q1[:, k] + q1[:, k + 1]), 0.5 * (q4[:, k] + q4[:, k + 1]), g)
-            K[np.abs(K) < 1e-6] = 1e-6
-            M[np.abs(M) < 1e-6] = 1e-6
-            np.copyto(q1[:, k + 1], q1[:, k] - (D * dphi + K * (q4[:, k + 1] - q4[:, k])) / M, where=is_q4)
-            np.copyto(q4[:, k + 1], q4[:, k] - (D * dphi + M * (q1[:, k + 1] - q1[:, k])) / K, where=~is_q4)
+            D, lc = _lateral_d(c, 0.5 * (q1a + q1b), 0.5 * (q4a + q4b), 0.0)
+            K = lc + mx  # lateral_coefficients adds 0 D: no change, or NaN where D is, and both updates are NaN there
+            K = np.where(np.abs(K) < 1e-6, 1e-6, K)
+            ddp = D * dp
+            np.copyto(q1b, q1a - (ddp + K * dq4[k]) / m, where=is_q4)
+            np.copyto(q4b, q4a - (ddp + m_dq1[k]) / K, where=is_q1)
+    q1[:] = q1t.T
+    q4[:] = q4t.T
 
 
 def candidate_poses(cand: dict[str, np.ndarray], g: DoorGeometry) -> np.ndarray:
-    """Base poses (C, n, 3) of the candidates, the heading unwrapped along each."""
-    pose = pose_for_door(cand["phi"], cand["q1"], cand["q4"], g)
-    pose[..., 2] = pose[..., 2][:, :1] + np.cumsum(
-        np.concatenate([np.zeros_like(pose[:, :1, 2]), wrap_angle(np.diff(pose[..., 2], axis=1))], axis=1), axis=1)
+    """Base poses (C, n, 3) of the candidates, the heading unwrapped along each.
+
+    A few candidates at a time (``ROWS``): the temporaries stay small (in the CPU cache, no fresh
+    memory for each).
+    """
+    phi, q1, q4 = cand["phi"], cand["q1"], cand["q4"]
+    pose = np.empty(phi.shape + (3,))
+    for i in range(0, len(phi), ROWS):
+        rows = slice(i, i + ROWS)
+        part = pose_for_door(phi[rows], q1[rows], q4[rows], g)
+        part[..., 2] = part[..., 2][:, :1] + np.cumsum(
+            np.concatenate([np.zeros_like(part[:, :1, 2]), wrap_angle(np.diff(part[..., 2], axis=1))], axis=1), axis=1)
+        pose[rows] = part
     return pose
 
 
@@ -191,9 +229,8 @@ def choose_candidate(pose: np.ndarray, score: np.ndarray, g: DoorGeometry,
     tried = []
     for i in np.argsort(-score)[: min(CHOICE_TOP, int(np.isfinite(score).sum()))]:
         path = drive(pose[i])
-        rate = (monte_carlo(path.pose[::2], path.t[::2], g, CHOICE_ERROR, CHOICE_RUNS, CHOICE_SEED,
-                            stream=CHOOSE)["success_rate"]
-                if pose_checks(path.pose, g)["valid"].all() else -1.0)
+        rate = (success_rate(path.pose[::2], path.t[::2], g, CHOICE_ERROR, CHOICE_RUNS, CHOICE_SEED, stream=CHOOSE)
+                if pose_valid(path.pose, g).all() else -1.0)
         tried.append((rate, float(score[i]), int(i), path))
     rate, _, best, path = max(tried, key=lambda r: r[:2])
     return best, path, rate

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..robot import RobotModel
-from .constraints import pose_checks
+from .constraints import pose_checks, pose_valid
 from .geometry import DoorGeometry, canonical_geometry
 from .margin import SafeMargin
 
@@ -82,7 +82,7 @@ def offset_validity(pose: np.ndarray, geom: DoorGeometry, error: float, directio
     for a in np.linspace(0.0, 2 * np.pi, directions, endpoint=False):
         for dyaw in (-h, 0.0, h):
             moved = sub + np.array([error * math.cos(a), error * math.sin(a), dyaw])
-            passed += pose_checks(moved, g)["valid"].mean(axis=-1)
+            passed += pose_valid(moved, g).mean(axis=-1)
     return passed / (3 * directions)
 
 
@@ -110,23 +110,27 @@ def perturbed(pose: np.ndarray, t: np.ndarray, error: float, runs: int = 200, se
 
     tau32 = tau.astype(np.float32)
 
-    def smooth(shape_runs, dims):
+    def smooth(shape_runs, dims):  # (runs, dims, N)
         f = rng.uniform(0.5, 3.0, size=(shape_runs, dims, 3))
         ph = rng.uniform(0, 2 * np.pi, size=(shape_runs, dims, 3))
         a = rng.normal(size=(shape_runs, dims, 3))
         # single precision: a shape needs no more, and numpy's float32 sine is vectorised (~20x faster)
-        arg = (2 * np.pi * f[..., None]).astype(np.float32) * tau32 + ph[..., None].astype(np.float32)
-        sig = np.asarray(np.sum(a[..., None] * np.sin(arg), axis=2, dtype=np.float64))
-        return np.moveaxis(sig, 1, 2)  # (runs, N, dims)
+        wave = (2 * np.pi * f[..., None]).astype(np.float32) * tau32
+        wave += ph[..., None].astype(np.float32)
+        np.sin(wave, out=wave)
+        sig = a[..., 0, None] * wave[:, :, 0]  # the sum over the three sinusoids, in float64
+        for k in (1, 2):
+            sig += a[..., k, None] * wave[:, :, k]
+        return sig
 
     fade = 1 - np.exp(-tau / 0.1)
-    dp = smooth(runs, 2) * fade[None, :, None]
-    dp *= error / np.maximum(np.max(np.hypot(dp[..., 0], dp[..., 1]), axis=1), 1e-12)[:, None, None]
-    dy = smooth(runs, 1)[..., 0] * fade[None]
+    dp = smooth(runs, 2) * fade
+    dp *= error / np.maximum(np.max(np.hypot(dp[:, 0], dp[:, 1]), axis=1), 1e-12)[:, None, None]
+    dy = smooth(runs, 1)[:, 0] * fade
     dy *= (math.atan(error / 1.0) if heading else 0.0) / np.maximum(np.max(np.abs(dy), axis=1), 1e-12)[:, None]
-    pert = pose[None].repeat(runs, axis=0)
-    pert[..., :2] += dp
-    pert[..., 2] += dy
+    pert = np.empty((runs,) + pose.shape)
+    for k, offset in enumerate((dp[:, 0], dp[:, 1], dy)):
+        np.add(pose[:, k], offset, out=pert[..., k])
     return pert
 
 
@@ -138,8 +142,7 @@ def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: floa
     sample of every run is checked (reach, joint limits, collision); ``failed_first`` counts
     the failed runs by the constraint each violates first.
     """
-    pert = perturbed(pose, t, error, runs, seed, heading, stream)
-    chk = pose_checks(pert, canonical_geometry(geom))
+    chk = pose_checks(perturbed(pose, t, error, runs, seed, heading, stream), canonical_geometry(geom))
     ok = chk["valid"].all(axis=1)
     _, names = first_violation(chk)
     return {
@@ -154,3 +157,10 @@ def monte_carlo(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: floa
         "final_door_angle_deg": [math.degrees(float(np.nanmin(chk["phi"][:, -1]))),
                                  math.degrees(float(np.nanmax(chk["phi"][:, -1])))],
     }
+
+
+def success_rate(pose: np.ndarray, t: np.ndarray, geom: DoorGeometry, error: float, runs: int = 200,
+                 seed: int = 0, heading: bool = True, stream: int = REPORT) -> float:
+    """The share of :func:`monte_carlo`'s runs (the same arguments) valid at every sample, alone."""
+    pert = perturbed(pose, t, error, runs, seed, heading, stream)
+    return float(pose_valid(pert, canonical_geometry(geom)).all(axis=1).mean())

@@ -91,11 +91,15 @@ def j4_position(phi, geom: DoorGeometry) -> np.ndarray:
     """J4 (..., 2) in {G}: knob - l4 u(wrist direction); the wrist direction is the leaf's
     outward-facing normal reversed, -n = (s sin phi, -cos phi), turned by ``grasp_yaw``."""
     phi = np.asarray(phi, dtype=float)
-    c, s = np.cos(phi), np.sin(phi)  # the knob's, computed once (knob_position)
+    return np.stack(_j4_xy(np.cos(phi), np.sin(phi), geom), axis=-1)
+
+
+def _j4_xy(c, s, geom: DoorGeometry):
+    """J4's x, y from the cosine and sine of the door angle (``j4_position``, the trigonometry shared)."""
     # wrist direction wd = side * phi - pi/2 + grasp_yaw: cos wd = sin(side phi + grasp_yaw), sin wd = -cos(...)
     cg, sg, ss = math.cos(geom.grasp_yaw), math.sin(geom.grasp_yaw), geom.side * s
     w, r = geom.wrist, geom.radius
-    return np.stack([geom.side * r * c - w * (ss * cg + c * sg), r * s + w * (c * cg - ss * sg)], axis=-1)
+    return geom.side * r * c - w * (ss * cg + c * sg), r * s + w * (c * cg - ss * sg)
 
 
 @lru_cache(maxsize=32)
@@ -109,9 +113,13 @@ def j4_closed(geom: DoorGeometry) -> tuple[float, float]:
 def j1_position(pose: np.ndarray, geom: DoorGeometry) -> np.ndarray:
     """J1 (..., 2) in {G} for base poses (..., 3): base + R(yaw) mount_xy."""
     pose = np.asarray(pose, dtype=float)
+    return np.stack(_j1_xy(pose, np.cos(pose[..., 2]), np.sin(pose[..., 2]), geom), axis=-1)
+
+
+def _j1_xy(pose: np.ndarray, c, s, geom: DoorGeometry):
+    """J1's x, y from the poses and the cosine and sine of their yaw (``j1_position``)."""
     mx, my = geom.mount_xy
-    c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])
-    return np.stack([pose[..., 0] + c * mx - s * my, pose[..., 1] + s * mx + c * my], axis=-1)
+    return pose[..., 0] + c * mx - s * my, pose[..., 1] + s * mx + c * my
 
 
 def door_state(pose: np.ndarray, geom: DoorGeometry) -> dict[str, np.ndarray]:
@@ -122,25 +130,33 @@ def door_state(pose: np.ndarray, geom: DoorGeometry) -> dict[str, np.ndarray]:
     Solves the triangle on the branch with J4 clockwise of J1 about the hinge (s = +1), the one
     the arm is in when it faces the door; the mirrored door is handled by mirroring.
     """
-    p = mirror_pose(pose, geom.side)
-    g = canonical_geometry(geom)
-    j1 = j1_position(p, g)
+    st = canonical_state(mirror_pose(pose, geom.side), canonical_geometry(geom))
+    s = 1.0 if geom.side > 0 else -1.0
+    nan = np.where(st["reach"], 1.0, np.nan)
+    return {"phi": st["phi"] * nan, "q1": s * st["q1"] * nan, "q4": s * st["q4"] * nan, "reach": st["reach"]}
+
+
+def canonical_state(p: np.ndarray, g: DoorGeometry) -> dict[str, np.ndarray]:
+    """``door_state``'s triangle for canonical poses p (..., 3) and geometry g (s = +1), angles
+    not yet NaN where out of reach, with the cosine and sine of the yaw (``cos_yaw``, ``sin_yaw``)
+    and of the door angle (``cos_phi``, ``sin_phi``) it computed, for the constraint checks."""
+    p = np.asarray(p, dtype=float)
+    yaw = p[..., 2]
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    j1x, j1y = _j1_xy(p, cy, sy, g)
     L = g.forearm
     j40 = j4_closed(g)
     a = math.hypot(*j40)
-    d = np.hypot(j1[..., 0], j1[..., 1])
+    d = np.hypot(j1x, j1y)
     cosg = (a * a + d * d - L * L) / (2 * a * np.maximum(d, 1e-12))
     reach = np.abs(cosg) <= 1.0
     gam = np.arccos(np.clip(cosg, -1.0, 1.0))
-    alpha = np.arctan2(j1[..., 1], j1[..., 0])
-    phi = alpha - gam - math.atan2(j40[1], j40[0])
-    j4 = j4_position(phi, g)
-    fore = np.arctan2(j4[..., 1] - j1[..., 1], j4[..., 0] - j1[..., 0])
-    q1 = wrap_angle(fore - p[..., 2])
-    q4 = wrap_angle(phi - math.pi / 2 + g.grasp_yaw - fore)
-    nan = np.where(reach, 1.0, np.nan)
-    s = 1.0 if geom.side > 0 else -1.0
-    return {"phi": phi * nan, "q1": s * q1 * nan, "q4": s * q4 * nan, "reach": reach}
+    phi = np.arctan2(j1y, j1x) - gam - math.atan2(j40[1], j40[0])
+    cp, sp = np.cos(phi), np.sin(phi)
+    j4x, j4y = _j4_xy(cp, sp, g)
+    fore = np.arctan2(j4y - j1y, j4x - j1x)
+    return {"phi": phi, "q1": wrap_angle(fore - yaw), "q4": wrap_angle(phi - math.pi / 2 + g.grasp_yaw - fore),
+            "reach": reach, "cos_yaw": cy, "sin_yaw": sy, "cos_phi": cp, "sin_phi": sp}
 
 
 def pose_for_door(phi, q1, q4, geom: DoorGeometry) -> np.ndarray:

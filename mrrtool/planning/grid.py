@@ -13,36 +13,49 @@ from __future__ import annotations
 import numpy as np
 
 
-def _run_ids(mask: np.ndarray) -> np.ndarray:
-    """Id of the run of True cells along the last axis that holds each cell (any value on False)."""
-    starts = mask.copy()
-    starts[..., 1:] &= ~mask[..., :-1]
-    return np.cumsum(starts.ravel(), dtype=np.int32).reshape(mask.shape)
-
-
 def region_of(mask: np.ndarray, seed: np.ndarray) -> np.ndarray:
     """The cells of ``mask`` (K, T, N) 4-connected, within their grid k, to a True cell of ``seed``.
 
-    Flood fill by whole runs: a run of True cells (along either grid axis) that touches the
-    region joins it entirely; alternating the two axes until nothing changes, so a convex
-    region takes two or three passes.
+    By runs: the runs of True cells along axis 2 are the nodes; two runs of neighbouring rows
+    (axis 1, same grid) touch when the later-starting one's first cell has a True cell of the
+    other beside it, so each run's first cell finds its links up and down. The components are
+    joined by union-find in rounds (each root hooked under the smallest root it links to, then
+    the paths halved until every run points at its root), and the runs whose root holds a seed
+    are kept.
     """
-    cells = np.flatnonzero(mask)
-    along_n = _run_ids(mask).ravel()[cells]  # each True cell's run along axis 2, and along axis 1
-    along_t = _run_ids(np.ascontiguousarray(mask.swapaxes(1, 2))).swapaxes(1, 2).ravel()[cells]
-    hit = np.zeros(max(int(along_n.max(initial=0)), int(along_t.max(initial=0))) + 1, dtype=bool)
-    region, count = seed.ravel()[cells], -1
+    k, t, n = mask.shape
+    flat = mask.ravel()
+    first = mask.copy()
+    first[..., 1:] &= ~mask[..., :-1]
+    starts = np.flatnonzero(first)  # each run's first cell, in order
+    lengths = np.diff(np.append(np.searchsorted(np.flatnonzero(mask), starts), flat.sum()))
+    row = (starts // n) % t
+    links = []
+    for step, inside in ((-n, row > 0), (n, row < t - 1)):
+        near = starts + step
+        has = np.flatnonzero(inside)
+        has = has[flat[near[has]]]
+        links.append((has, np.searchsorted(starts, near[has], side="right") - 1))
+    a = np.concatenate([u for u, _ in links])
+    b = np.concatenate([v for _, v in links])
+    root = np.arange(starts.size)
     while True:
-        for runs in (along_n, along_t):
-            hit[:] = False
-            hit[runs[region]] = True
-            region = hit[runs]
-        now = int(region.sum())
-        if now == count:
-            out = np.zeros(mask.shape, dtype=bool)
-            out.ravel()[cells[region]] = True
-            return out
-        count = now
+        ra, rb = root[a], root[b]
+        apart = ra != rb
+        if not apart.any():
+            break
+        np.minimum.at(root, np.maximum(ra, rb)[apart], np.minimum(ra, rb)[apart])
+        while True:
+            up = root[root]
+            if np.array_equal(up, root):
+                break
+            root = up
+    seeded = np.zeros(starts.size, dtype=bool)
+    seed_cells = np.flatnonzero(seed.ravel() & flat)
+    seeded[root[np.searchsorted(starts, seed_cells, side="right") - 1]] = True
+    out = np.zeros_like(mask)
+    out[mask] = np.repeat(seeded[root], lengths)
+    return out
 
 
 def distance_to_false(mask: np.ndarray) -> np.ndarray:

@@ -60,13 +60,27 @@ class SafeMargin:
         hit = hit[self.valid[k[hit], i[hit], j[hit]]]
         for kk in set(k[hit].tolist()):  # per slice: the nearest invalid cell, by brute force
             sel = hit[k[hit] == kk]
-            fi, fj = np.nonzero(~self.valid[kk])
+            fi, fj = np.nonzero(_invalid_border(self.valid[kk]))  # the only candidates
             if fi.size == 0:
                 out[sel] = np.inf
                 continue
             d2 = (i[sel, None] - fi[None]) ** 2 + (j[sel, None] - fj[None]) ** 2
             out[sel] = np.sqrt(d2.min(axis=1)) * self.resolution
         return out
+
+
+def _invalid_border(valid: np.ndarray) -> np.ndarray:
+    """The invalid cells of a slice (T, N) with a valid 4-neighbour.
+
+    The invalid cell nearest a valid one is among them: its neighbour one step towards the valid
+    cell is nearer to it, so that neighbour is valid.
+    """
+    near = np.zeros_like(valid)
+    near[1:] |= valid[:-1]
+    near[:-1] |= valid[1:]
+    near[:, 1:] |= valid[:, :-1]
+    near[:, :-1] |= valid[:, 1:]
+    return near & ~valid
 
 
 def _j4_frame(phi, geom: DoorGeometry):
@@ -135,22 +149,29 @@ def safe_margin(geom: DoorGeometry, phi_from: float, phi_to: float, nominal_q1=0
     # per slice, the branch nearest the nominal heading, on the cells where either branch holds
     ci, cj = np.nonzero(branch_ok[0] | branch_ok[1])
     cc = cand[:, ci, cj]
-    # nearer = larger cos(branch - nominal), expanded so that no (K, cells) angle is wrapped
-    near = [np.cos(nom_yaw0)[:, None] * np.cos(b)[None] + np.sin(nom_yaw0)[:, None] * np.sin(b)[None] for b in cc]
-    pick = (near[1] > near[0]).astype(np.intp)  # (K, cells)
-    km, mm = np.nonzero(np.where(pick == 0, branch_ok[0][ci, cj][None], branch_ok[1][ci, cj][None]))
-    kk, ii, jj = km, ci[mm], cj[mm]
+    # nearer = larger cos(branch - nominal), expanded so that no (K, cells) angle is wrapped; a few
+    # slices at a time (small temporaries)
+    cn, sn, cb, sb = np.cos(nom_yaw0)[:, None], np.sin(nom_yaw0)[:, None], np.cos(cc), np.sin(cc)
+    pick = np.empty((len(phi), ci.size), dtype=bool)  # (K, cells)
+    for k in range(0, len(phi), 16):
+        r = slice(k, k + 16)
+        pick[r] = cn[r] * cb[1] + sn[r] * sb[1] > cn[r] * cb[0] + sn[r] * sb[0]
+    held = [b[ci, cj] for b in branch_ok]
     valid = np.zeros((len(phi),) + tt.shape, dtype=bool)
     if g.wall:  # the wall does not turn with the leaf: every slice is checked on its own
+        km, mm = np.nonzero(np.where(pick, held[1][None], held[0][None]))
+        kk, ii, jj = km, ci[mm], cj[mm]
         c, s_ = np.cos(phi[kk]), np.sin(phi[kk])
         px = j4[kk, 0] + c * tt[ii, jj] - s_ * nn[ii, jj]
         py = j4[kk, 1] + s_ * tt[ii, jj] + c * nn[ii, jj]
-        pose = np.stack([px, py, cc[pick[km, mm], mm] + phi[kk]], axis=-1)
+        pose = np.stack([px, py, cc[pick[km, mm].astype(np.intp), mm] + phi[kk]], axis=-1)
         valid[kk, ii, jj] = obstacle_clearance(pose, phi[kk], g) > 0
     else:  # the leaf is fixed in the J4 frame: each cell's two branches are checked once, at slice 0
         pose0 = np.stack([np.broadcast_to(j40[0] + tt[ci, cj], cc.shape),
                           np.broadcast_to(j40[1] + nn[ci, cj], cc.shape), cc], axis=-1)
-        valid[kk, ii, jj] = (obstacle_clearance(pose0, np.zeros(cc.shape), g) > 0)[pick[km, mm], mm]
+        clear = obstacle_clearance(pose0, np.zeros(cc.shape), g) > 0
+        good = [h & ok for h, ok in zip(held, clear)]
+        valid.reshape(len(phi), -1)[:, ci * tt.shape[1] + cj] = np.where(pick, good[1][None], good[0][None])
     # the thesis steps outward from the nominal position until a check fails: keep the
     # connected region containing the nominal point of each slice
     seed = np.zeros_like(valid)

@@ -159,7 +159,7 @@ class BasePath(Displayed):
             n_samples=int(self.t.size),
             knots=[{"x": k[0], "y": k[1], "yaw": k[2]} for k in self.knots],
             spline_pieces=pieces,
-            reversing=bool(np.median(self.v) < 0),
+            reversing=bool(_median(self.v) < 0),
             limits=dict(self.limits),
             validation=dict(self.validation),
             monte_carlo=list(self.monte_carlo),
@@ -167,6 +167,13 @@ class BasePath(Displayed):
             warnings=list(self.warnings),
         )
         return d
+
+
+def _median(x: np.ndarray) -> float:
+    """``np.median`` of a 1-D array without NaN, without importing ``numpy.ma`` as it does (16 ms)."""
+    v = np.sort(x)
+    k = v.size // 2
+    return float(v[k] if v.size % 2 else (v[k - 1] + v[k]) / 2)
 
 
 @dataclass(frozen=True)

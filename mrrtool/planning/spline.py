@@ -19,6 +19,7 @@ without importing ``scipy.linalg`` on the path of ``plan-path``; docs/design.md,
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -71,8 +72,7 @@ class HermitePath:
         """Position (order 0) or d^k/du^k (order 1, 2) at global parameters u (M,) -> (M, d)."""
         u = np.asarray(u, dtype=float)
         i = np.clip(np.floor(u).astype(int), 0, self.n_segments - 1)
-        s = (u - i)[:, None]
-        a, b, c, d = self.knots[i], self.knots[i + 1], self.eta[i], self.eta[i + 1]
+        s = u - i
         if order == 0:
             h = ((s - 1) ** 2 * (2 * s + 1), s * s * (3 - 2 * s), s * (s - 1) ** 2, -s * s * (1 - s))
         elif order == 1:
@@ -81,7 +81,13 @@ class HermitePath:
             h = (12 * s - 6, 6 - 12 * s, 6 * s - 4, 6 * s - 2)
         else:
             raise ValueError("order must be 0, 1 or 2")
-        return h[0] * a + h[1] * b + h[2] * c + h[3] * d
+        a, b, c, d = np.take(self._segments, i, axis=2)  # (d, M) each: coordinates first, products along u
+        return (h[0] * a + h[1] * b + h[2] * c + h[3] * d).T
+
+    @cached_property
+    def _segments(self) -> np.ndarray:
+        """(4, d, n-1): a, b, c, d of Eq. (4.14) per coordinate and segment."""
+        return np.stack([self.knots[:-1].T, self.knots[1:].T, self.eta[:-1].T, self.eta[1:].T])
 
 
 def hermite_path(p: np.ndarray, v_init, v_final) -> HermitePath:

@@ -11,11 +11,6 @@ from ..robot import RobotModel
 from .spline import HermitePath, hermite_path
 
 
-def _sample_spline(path: HermitePath, n: int):
-    u = np.linspace(0.0, path.n_segments, n)
-    return u, path.evaluate(u), path.evaluate(u, 1), path.evaluate(u, 2)
-
-
 def _heading(d1: np.ndarray, direction: float) -> np.ndarray:
     yaw = np.arctan2(d1[..., 1], d1[..., 0]) + (math.pi if direction < 0 else 0.0)
     return np.unwrap(yaw, axis=-1)
@@ -76,7 +71,8 @@ def time_law(path: HermitePath, robot: RobotModel, accel_limit: float, n: int = 
     running minimum on the squared speed, w[i + 1] = min(w_lim[i + 1], w[i] + 2 a ds[i]), i.e.
     w = 2 a S + cummin(w_lim - 2 a S) with S the arc length (``_accel_pass``), vectorised.
     """
-    u, p, d1, d2 = _sample_spline(path, n)
+    u = np.linspace(0.0, path.n_segments, n)
+    d1, d2 = path.evaluate(u, 1), path.evaluate(u, 2)
     sp = np.hypot(d1[:, 0], d1[:, 1])
     kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.maximum(sp, 1e-12) ** 3
     ds = 0.5 * (sp[1:] + sp[:-1]) * np.diff(u)
