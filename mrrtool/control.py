@@ -223,10 +223,14 @@ class DistributedController:
     def step(self, t: float, q, dq, tau_s, q_des, mode=None, tau_ff=None, compensation=None) -> np.ndarray:
         """Motor torques at time ``t`` (s) from (n,) measurements; ``mode`` defaults to active."""
         n = self.robot.n_joints
-        f = lambda x, d: np.full(n, d, float) if x is None else np.asarray(x, float).reshape(n)
+        # writable float64 copies, as the simulator's rows (one compiled ``controller_step``)
+        f = lambda x, d: np.full(n, d, float) if x is None else np.array(x, float).reshape(n)
         dt = 0.0 if self._t_prev is None else float(t - self._t_prev)
         self._t_prev = float(t)
-        mode_arr = np.full(n, MODE_ACTIVE, np.int64) if mode is None else np.asarray(mode, np.int64).reshape(n)
+        mode_arr = f(mode, MODE_ACTIVE)
+        if not np.isin(mode_arr, (MODE_PASSIVE, MODE_ACTIVE, MODE_TORQUE)).all():
+            raise InvalidParameter("mode", f"expected {MODE_PASSIVE} (passive), {MODE_ACTIVE} (active) or "
+                                   f"{MODE_TORQUE} (torque) per joint, got {mode_arr.tolist()}")
         tau, u, e = np.zeros(n), np.zeros(n), np.zeros(n)
         from .control_kernels import controller_step
 

@@ -44,7 +44,7 @@ from .control import (
     _TDB,
     _VDB,
 )
-from .jit import njit
+from .jit import inputs, njit
 
 __all__ = ["controller_step", "passive_torque", "run_controller"]
 
@@ -127,6 +127,8 @@ def controller_step(P, TH, THK, iY, iI, iJ, hist, mode, q, dq, tau_s, qd, tau_ff
         side) and desired angle (rad).
     tau_ff : (n,) torque-mode command (N·m, motor side); comp : (n,) passive compensation scale
         (1 = Eq. (3.7), 0 = no compensation).
+        Every caller passes these seven as writable float64 arrays (its own scratch rows): one
+        compiled version serves the simulator, the replay and ``DistributedController``.
     dt : time since the previous sample (s); 0 on the first sample.
     tau_out, u_out, e_out : (n,) outputs τ_i (Eq. 3.11), u_i (Eq. 3.35; 0 when not active), e_i.
 
@@ -146,7 +148,7 @@ def controller_step(P, TH, THK, iY, iI, iJ, hist, mode, q, dq, tau_s, qd, tau_ff
     >>> from mrrtool.robot import load_robot
     >>> P, TH, THK = controller_arrays(load_robot("mrr-2link"))
     >>> tau, u, e = np.zeros(2), np.zeros(2), np.zeros(2)
-    >>> mode = np.full(2, MODE_ACTIVE)
+    >>> mode = np.full(2, float(MODE_ACTIVE))
     >>> q, zero, tau_s = np.array([0.01, 0.0]), np.zeros(2), np.array([0.2, 0.0])
     >>> controller_step(P, TH, THK, *new_state(2), mode, q, zero, tau_s, zero, zero, np.ones(2), 0.0,
     ...                 tau, u, e)
@@ -249,9 +251,19 @@ def controller_step(P, TH, THK, iY, iI, iJ, hist, mode, q, dq, tau_s, qd, tau_ff
         tau_out[i] = tau_s[i] / gam + u     # (3.11)
 
 
-@njit(cache=True)
 def run_controller(P, TH, THK, t, mode, q, dq, tau_s, qd, tau_ff, comp):
-    """The controller over recorded arrays (N, n), open loop. Returns τ, u, e (N, n)."""
+    """The controller over recorded arrays (N, n), open loop. Returns τ, u, e (N, n).
+
+    The recorded arrays reach the compiled loop as read-only float64 views (``jit.inputs``): a
+    log's arrays and arrays made by the caller run the same compiled code.
+    """
+    return _run_controller(P, TH, THK, *inputs(t, mode, q, dq, tau_s, qd, tau_ff, comp))
+
+
+@njit(cache=True)
+def _run_controller(P, TH, THK, t, mode, q, dq, tau_s, qd, tau_ff, comp):
+    """``run_controller``'s loop; each sample's rows are copied into writable scratch rows for
+    ``controller_step``."""
     N, n = q.shape
     iY = np.zeros((n, 4))
     iI = np.zeros((n, n, 2))
@@ -260,10 +272,13 @@ def run_controller(P, TH, THK, t, mode, q, dq, tau_s, qd, tau_ff, comp):
     tau = np.zeros((N, n))
     u = np.zeros((N, n))
     e = np.zeros((N, n))
+    row = np.empty((7, n))
     for k in range(N):
         dt = 0.0
         if k > 0:
             dt = t[k] - t[k - 1]
-        controller_step(P, TH, THK, iY, iI, iJ, hist, mode[k], q[k], dq[k], tau_s[k], qd[k],
-                        tau_ff[k], comp[k], dt, tau[k], u[k], e[k])
+        row[0], row[1], row[2], row[3] = mode[k], q[k], dq[k], tau_s[k]
+        row[4], row[5], row[6] = qd[k], tau_ff[k], comp[k]
+        controller_step(P, TH, THK, iY, iI, iJ, hist, row[0], row[1], row[2], row[3], row[4],
+                        row[5], row[6], dt, tau[k], u[k], e[k])
     return tau, u, e

@@ -29,7 +29,12 @@
   every run that compiles records at exit (``record_compile``, kept beside the cache); a caller
   that compiles ahead (``detect-faults --follow``) announces it itself (``announce``).
 
-Only the modules that hold kernels import this module (it imports numba).
+- A kernel is compiled once per mix of its arguments' types, and numba tells a read-only array
+  from a writable one: the callers pass a kernel's input arrays through :func:`inputs` (read-only
+  views, float64), so a log's read-only arrays and arrays made on the way give one compiled version.
+
+Only the modules that hold kernels, and the functions that call them, import this module (it
+imports numba).
 """
 
 from __future__ import annotations
@@ -48,6 +53,7 @@ from pathlib import Path
 from typing import Any
 
 import numba
+import numpy as np
 from numba.core import caching, config, event, sigutils
 from numba.core.compiler_lock import global_compiler_lock
 
@@ -258,6 +264,22 @@ def njit(*args, cache: bool = True, **options):
 @njit
 def _started(x):
     return x
+
+
+def inputs(*arrays) -> tuple[np.ndarray, ...]:
+    """Read-only float64 views of ``arrays`` (copies only of another dtype), for a kernel's inputs.
+
+    numba compiles a kernel again for each new mix of argument types, and a read-only array (a
+    log's) is another type than a writable one (made by the caller): passing every input through
+    here gives each kernel one compiled version. Outputs and state stay writable; the layout is
+    kept (a strided column stays a view).
+    """
+    views = []
+    for array in arrays:
+        view = np.asarray(array, dtype=np.float64).view()
+        view.flags.writeable = False
+        views.append(view)
+    return tuple(views)
 
 
 def start() -> None:

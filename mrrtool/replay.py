@@ -268,8 +268,7 @@ def replay_open_loop(log: JointLog, robot: RobotModel, *, overrides: dict | None
     comp_on = _compensation_on(log, mode)
     from .control_kernels import run_controller  # numba: imported where the kernel runs
 
-    tau, u, e = run_controller(P, TH, THK, log.t, np.ascontiguousarray(mode), log.q, log.dq, log.tau_s,
-                               log.q_des, np.ascontiguousarray(tau_ff), comp_on)
+    tau, u, e = run_controller(P, TH, THK, log.t, mode, log.q, log.dq, log.tau_s, log.q_des, tau_ff, comp_on)
     notes = []
     joints = []
     track = log.q - log.q_des

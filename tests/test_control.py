@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mrrtool.control import DistributedController, Gains, controller_arrays, passive_torque, run_controller
-from mrrtool.errors import UsageError
+from mrrtool.errors import InvalidParameter, UsageError
 from mrrtool.log import MODE_ACTIVE, MODE_PASSIVE, MODE_TORQUE
 from mrrtool.robot import load_robot
 
@@ -100,6 +100,13 @@ def test_modes_passive_and_torque():
     assert tau[0] == 0.0 and tau[1] == 0.0
 
 
+def test_a_mode_that_is_no_mode_is_refused_naming_the_parameter():
+    ctl = DistributedController(load_robot("mrr-2link"))
+    with pytest.raises(InvalidParameter, match=r"mode: expected 0 \(passive\), 1 \(active\) or 2 \(torque\) per "
+                                               r"joint, got \[0.5, 1.0\]"):
+        ctl.step(0.0, [0, 0], [0, 0], [0, 0], [0, 0], mode=[0.5, 1])
+
+
 def test_gain_overrides():
     g = Gains().with_overrides({"lambda": 12, "k1": 0.5})
     assert g.lam == 12 and g.k1 == 0.5 and g.rho_fq == Gains().rho_fq
@@ -137,8 +144,6 @@ def test_trend_sign_is_what_keeps_tracking_with_quantised_velocity():
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), 1e308, -1.0])
 def test_gain_overrides_refuse_non_finite_and_out_of_range_values(value):
-    from mrrtool.errors import InvalidParameter
-
     with pytest.raises(InvalidParameter, match=r"^overrides: lambda=.*: expected a finite number > 0 and <= 1e\+12") as err:
         Gains().with_overrides({"lambda": value})
     assert err.value.parameter == "overrides"

@@ -612,7 +612,7 @@ def _chain_phase(chain: _GraspChain, cfg: DoorTaskConfig, loop: _Loop, t: np.nda
     J = np.zeros((n, dp.N_J, 5))
     X = np.zeros((n, dp.N_X))
     qn, tn = loop.noise(n)
-    modes = np.array(mode, dtype=np.int64)
+    modes = np.array(mode, dtype=float)  # float64 as every caller's: one compiled controller_step
     dp.chain_kernel(grid, q0, chain.unloaded(phis, 1), chain.unloaded(phis, 2),
                     dp.gravity_loads(q0, task.model), np.array(task.rows), _door_row(task.door),
                     modes, tff, push, qd, t, task.dt_log, _n_sub(cfg, task), loop.sensors, qn, tn, loop.noisy,
@@ -648,7 +648,7 @@ def _run_kernel(task: _Task, cfg: DoorTaskConfig, loop: _Loop, t: np.ndarray, mo
     out = np.zeros((n, dp.N_OUT))
     J = np.zeros((n, dp.N_J, 5))
     qn, tn = loop.noise(n)
-    modes = np.array(mode, dtype=np.int64)
+    modes = np.array(mode, dtype=float)  # float64 as every caller's: one compiled controller_step
     g = cfg.grasp
     end = dp.grasp_kernel(
         np.array([arm.forearm, arm.wrist, arm.m_a, arm.c_a, arm.i_a, arm.m_b, arm.c_b, arm.i_b]),

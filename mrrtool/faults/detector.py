@@ -459,7 +459,8 @@ def detect_multi(log: JointLog, robot: RobotModel, thresholds: Sequence[Threshol
         th0 = (np.asarray(theta0[jt.name], dtype=float) if theta0 and jt.name in theta0
                else perturbed_theta(jt.friction, theta0_pct))
         return [_detect_joint(log, tt, dt, i, jt, th0, estimator, spec, (calibration or {}).get(jt.name),
-                              np.empty(0) if delta is None else delta[:, i], isolate_faults, history, truth)
+                              np.empty((0, log.n_joints)) if delta is None else delta, isolate_faults, history,
+                              truth)
                 for spec in thresholds]
 
     big = log.n_samples * log.n_joints > THREADED_SIZE
@@ -493,7 +494,7 @@ def _detect_joint(log: JointLog, tt: np.ndarray, dt: float, i: int, jt, th0: np.
                   spec: ThresholdSpec, cal: JointCalibration | None, delta: np.ndarray, isolate_faults: bool,
                   history: bool, truth: dict) -> JointDetection:
     """One joint, one residual evaluation: the compiled pass, then isolation of its first alarm."""
-    dq, tau_cmd, tau_s = (cast(np.ndarray, x)[:, i] for x in (log.dq, log.tau_cmd, log.tau_s))
+    tau_cmd, tau_s = (cast(np.ndarray, x)[:, i] for x in (log.tau_cmd, log.tau_s))
     nominal = jt.friction
     fe = front_end(estimator, jt, nominal, dt)
 
@@ -503,14 +504,13 @@ def _detect_joint(log: JointLog, tt: np.ndarray, dt: float, i: int, jt, th0: np.
     test = residual_test(spec, dt, *estimator.filter_gains, nominal.theta, cal)
     n = log.n_samples
     alarm = np.empty(n, dtype=np.bool_)
-    summary, hist = run_pass(fe, law(), test, th0, dq, tau_cmd, tau_s, delta, tt, alarm,
-                             keep=(0, n) if history else None)
+    signals = (log.dq, log.tau_cmd, log.tau_s, delta, i)  # whole arrays: one compiled pass (``run_pass``)
+    summary, hist = run_pass(fe, law(), test, th0, *signals, tt, alarm, keep=(0, n) if history else None)
     k = summary.first_alarm if summary.first_alarm >= 0 else None
     iso = None
     if k is not None and isolate_faults:
         lo, hi = span(k, n, dt)
-        window = hist if history else run_pass(fe, law(), test, th0, dq, tau_cmd, tau_s, delta, tt, alarm, n=hi,
-                                               keep=(lo, hi))[1]
+        window = hist if history else run_pass(fe, law(), test, th0, *signals, tt, alarm, n=hi, keep=(lo, hi))[1]
         a, b = lo - window.lo, hi - window.lo
         kf = max(0, k - int(round(0.1 / dt))) - window.lo
         Yf = window.Yf[a:b]

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..jit import njit
+from ..jit import inputs, njit
 from ..robot import Friction, Joint
 from .filters import coefficients, lowpass
 from .settings import ADAPTATIONS as ADAPTATIONS  # the settings live apart from the kernels (``settings``)
@@ -208,9 +208,8 @@ def joint_regression(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, settin
     JointRegression
         r, Y_f, the stuck flags and the breakaway per sample.
     """
-    dq = np.asarray(dq, dtype=np.float64)  # columns of (N, J) arrays: strided views, no copies
-    tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
-    tau_s = np.asarray(tau_s, dtype=np.float64)
+    # contiguous read-only copies of strided columns (smaller than the outputs): one compiled loop
+    dq, tau_cmd, tau_s = inputs(*(np.ascontiguousarray(x, dtype=np.float64) for x in (dq, tau_cmd, tau_s)))
     n = dq.size
     tt = np.arange(n) * dt if t is None else np.asarray(t, dtype=np.float64) - t[0]
     r = np.empty(n)
@@ -272,9 +271,7 @@ def friction_sign(dq, tau_cmd, tau_s, joint: Joint, nominal: Friction, stick_vel
     """
     from ..friction.model import g_load
 
-    dq = np.asarray(dq, dtype=np.float64)
-    tau_s = np.asarray(tau_s, dtype=np.float64)
-    tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
+    dq, tau_cmd, tau_s = inputs(*(np.ascontiguousarray(x, dtype=np.float64) for x in (dq, tau_cmd, tau_s)))
     brk = g_load(tau_s, joint.gear_ratio, nominal.g1, nominal.g2) * nominal.Fc + nominal.Fs
     out = np.empty(dq.size)
     _sign_loop(dq, tau_cmd, tau_s / joint.gear_ratio, brk, float(stick_velocity), float(stick_hold), out)

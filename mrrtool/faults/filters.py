@@ -60,9 +60,11 @@ def lowpass(x: np.ndarray, alpha: float, beta: float, dt: float, hold: str = "fo
     ----------
     x : (N,) or (N, K) samples at a uniform step ``dt`` (s).
     """
+    from ..jit import inputs
     from .steps import filter_columns
 
-    x = np.asarray(x, dtype=np.float64)
+    # contiguous (a strided column is copied, once, beside its output), read-only: one compiled kernel
+    (x,) = inputs(np.ascontiguousarray(x, dtype=np.float64))
     b0, b1, a = coefficients(alpha, beta, dt, hold)
     y = np.empty(x.shape)
     if x.shape[0]:  # y[0] = 0: the convolution integral over an empty interval

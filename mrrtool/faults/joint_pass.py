@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..jit import njit
+from ..jit import inputs, njit
 from .steps import (
     BOUND,
     CUSUM,
@@ -88,19 +88,25 @@ def history_arrays(lo: int, hi: int) -> History:
                    np.empty(m), np.empty((m, 4)), np.empty(m), np.empty(m))
 
 
-def run_pass(fe: FrontEnd, law: AdaptiveLaw, test: ResidualTest, theta0, dq, tau_cmd, tau_s, delta, tt,
-             alarm: np.ndarray, n: int | None = None, keep: tuple[int, int] | None = None) -> tuple[Summary, History]:
-    """Run the detector over samples 0 … n − 1 of one joint (default all); ``alarm`` (N,) bool is
-    filled; the history of samples ``keep = (lo, hi)`` (hi ≤ n) is returned, empty by default.
+def run_pass(fe: FrontEnd, law: AdaptiveLaw, test: ResidualTest, theta0, dq, tau_cmd, tau_s, delta, joint: int,
+             tt, alarm: np.ndarray, n: int | None = None,
+             keep: tuple[int, int] | None = None) -> tuple[Summary, History]:
+    """Run the detector over samples 0 … n − 1 of column ``joint`` (default all samples); ``alarm``
+    (N,) bool is filled; the history of samples ``keep = (lo, hi)`` (hi ≤ n) is returned, empty by
+    default.
 
-    ``delta`` is f * δ_i of the centralized estimator (Eq. 5.15), or an empty array.
+    ``dq``, ``tau_cmd``, ``tau_s`` are the log's (N, J) arrays, ``delta`` f * δ of the centralized
+    estimator (Eq. 5.15), (N, J), or (0, J) without it: the whole arrays rather than a joint's
+    columns, so that the kernel sees one type whatever the number of joints (a column of a one-joint
+    log is contiguous, of a wider one strided) and is compiled once.
     """
+    dq, tau_cmd, tau_s, delta, tt = inputs(dq, tau_cmd, tau_s, delta, tt)
     n = dq.shape[0] if n is None else n
     lo, hi = keep if keep is not None else (n, n)
     hist = history_arrays(lo, hi)
     th0, th1, th2, th3 = (float(x) for x in theta0)
     out = _pass(test.method)(fe, filter_memory(), law, (th0, th1, th2, th3), test, residual_buffers(test),
-                             residual_memory(test), dq, tau_cmd, tau_s, delta, tt, n, alarm, hist)
+                             residual_memory(test), dq, tau_cmd, tau_s, delta, joint, tt, n, alarm, hist)
     return Summary(*out), hist
 
 
@@ -123,7 +129,7 @@ def _build(method: int):
     ``steps.residual_step`` does, runs several times slower and compiles several times longer).
     """
 
-    def kernel(fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, tt, n, alarm, hist):
+    def kernel(fe, fmem, law, theta, test, buf, rmem, dq, tau_cmd, tau_s, delta, j, tt, n, alarm, hist):
         lo, r_out, yf_out, stuck_out, brk_out, stick_out, e_out, theta_out, stat_out, level_out = hist
         first, last_quiet, closest = -1, -1, 0
         peak_e, peak_stat, best = 0.0, -np.inf, -np.inf
@@ -131,9 +137,9 @@ def _build(method: int):
         coupled = delta.shape[0] > 0
         for k in range(n):
             t = tt[k]
-            r, stuck, brk, fmem = front_end_step(fe, fmem, k, t, dq[k], tau_cmd[k], tau_s[k])
+            r, stuck, brk, fmem = front_end_step(fe, fmem, k, t, dq[k, j], tau_cmd[k, j], tau_s[k, j])
             if coupled:
-                r -= delta[k]
+                r -= delta[k, j]
             y = fmem.y
             yf = (y[YF], y[YF + 1], y[YF + 2], y[YF + 3])
             e, theta_next = predict_and_adapt(law, theta, r, yf[0], yf[1], yf[2], yf[3])

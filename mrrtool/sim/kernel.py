@@ -319,6 +319,7 @@ def simulate_kernel(PP, origin, axis, com, inertia, grav, lugre, n_sub, t,
     tsmeas = np.zeros(n)
     tau_act = np.zeros(n)
     text = np.zeros(n)
+    ref = np.empty((4, n))  # the sample's mode, q_d, τ_ff, compensation as writable rows for controller_step
     wk = new_work(n)
     for k in range(k0, k1):
         dt = t[k + 1] - t[k] if k + 1 < N else (t[k] - t[k - 1] if k > 0 else 1e-3)
@@ -342,8 +343,9 @@ def simulate_kernel(PP, origin, axis, com, inertia, grav, lugre, n_sub, t,
                 dqmeas[i] = dqm[i]
                 tsmeas[i] = ts
         # ---- controller
-        controller_step(CP, TH, THK, iY, iI, iJ, hist, mode[k], qmeas, dqmeas, tsmeas, qd[k],
-                        tau_ff[k], comp[k], dt_prev, tau_cmd, u, e)
+        ref[0], ref[1], ref[2], ref[3] = mode[k], qd[k], tau_ff[k], comp[k]
+        controller_step(CP, TH, THK, iY, iI, iJ, hist, ref[0], qmeas, dqmeas, tsmeas, ref[1],
+                        ref[2], ref[3], dt_prev, tau_cmd, u, e)
         # ---- actuator (limits, faults)
         for i in range(n):
             lim = PP[i, TLIM]

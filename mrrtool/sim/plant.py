@@ -134,7 +134,7 @@ def static_torques(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     PP, origin, axis, com, inertia, grav = plant_arrays(robot)
     from .kernel import gravity_torques  # numba: imported where a kernel runs
 
-    return gravity_torques(PP, origin, axis, com, inertia, grav, np.asarray(q, float))
+    return gravity_torques(PP, origin, axis, com, inertia, grav, np.array(q, float))  # a writable copy, as simulate's
 
 
 def simulate(
@@ -197,8 +197,10 @@ def simulate(
                       ("tau_ext", tau_ext), ("hand_on", hand_on), ("q_hand", q_hand)):
         if arr.shape != (N, n):
             raise InvalidParameter(name, f"must have shape {(N, n)}, got {arr.shape}")
+    from ..jit import inputs
     from . import kernel  # numba: imported where a kernel runs
 
+    given = inputs(t, mode, q_des, tau_ff, comp, tau_ext, hand_on, q_hand)  # read-only views: one compiled kernel
     PP, origin, axis, com, inertia, grav = plant_arrays(robot, options)
     CP, TH, THK = controller_arrays(robot, gains, passive, nominal, compensation)
 
@@ -227,7 +229,7 @@ def simulate(
     tau_noise = rng.normal(0.0, robot.sensors.torque_noise, size=(N, n)) if noisy else np.zeros((N, n))
     bias = np.full(n, robot.sensors.torque_bias if noisy else 0.0)
 
-    q0 = q_des[0].copy() if q0 is None else np.asarray(q0, float)
+    q0 = q_des[0].copy() if q0 is None else np.array(q0, float)
     g0 = kernel.gravity_torques(PP, origin, axis, com, inertia, grav, q0) - tau_ext[0]
     x0 = np.zeros((5, n))
     x0[0] = q0
@@ -238,8 +240,8 @@ def simulate(
     for k0 in range(0, N, step):
         k1 = min(k0 + step, N)
         kernel.simulate_kernel(PP, origin, axis, com, inertia, grav, np.array([1.0 if friction == "lugre" else 0.0]),
-                           int(options.substeps), t, CP, TH, THK, mode, q_des, tau_ff, comp, tau_ext, hand_on,
-                           q_hand, ftype, fk, ramp_t0, framp, ftmax, res, alpha, noisy, tau_noise, bias, x0,
+                           int(options.substeps), given[0], CP, TH, THK, *given[1:], ftype, fk, ramp_t0, framp,
+                           ftmax, res, alpha, noisy, tau_noise, bias, x0,
                            memory, *controllers, k0, k1, out)
         if progress is not None:
             progress(k1, N)

@@ -79,7 +79,7 @@ def test_the_glr_is_inlined_into_its_pass_without_reference_counts():
     estimator, dt = EstimatorSettings(), 1e-3
     joint = load_robot("mrr-2link").joints[0]
     nominal = joint.friction
-    x = np.zeros(16)
+    x = np.zeros((16, 1))
     counts, irs = {}, {}
     for method in ("cusum", "glr"):
         test = residual_test(ThresholdSpec(method=method), dt, *estimator.filter_gains, nominal.theta, None)
@@ -87,7 +87,7 @@ def test_the_glr_is_inlined_into_its_pass_without_reference_counts():
         law = adaptive_law(estimator, nominal.theta, m0_for(nominal, estimator), dt)
         kernel(front_end(estimator, joint, nominal, dt), steps.filter_memory(), law,
                tuple(float(v) for v in nominal.theta), test, steps.residual_buffers(test), steps.residual_memory(test),
-               x, x, x, np.empty(0), np.arange(16) * dt, 16, np.empty(16, dtype=np.bool_),
+               x, x, x, np.empty((0, 1)), 0, np.arange(16) * dt, 16, np.empty(16, dtype=np.bool_),
                joint_pass.history_arrays(16, 16))
         irs[method] = ir = kernel.inspect_llvm(kernel.signatures[0])
         counts[method] = (ir.count("@NRT_incref"), ir.count("@NRT_decref"))

@@ -18,8 +18,8 @@ def _inputs(log, robot, method, i=1):
     fe = front_end(s, jt, jt.friction, DT)
     law = adaptive_law(s, jt.friction.theta, m0_for(jt.friction, s), DT)
     test = residual_test(parse_threshold(method), DT, s.alpha, s.beta, jt.friction.theta, None)
-    cols = (log.dq[:, i], log.tau_cmd[:, i], log.tau_s[:, i])
-    return s, jt, th0, (fe, law, test, th0, *cols, np.empty(0), log.t - log.t[0])
+    signals = (log.dq, log.tau_cmd, log.tau_s, np.empty((0, log.n_joints)), i)
+    return s, jt, th0, (fe, law, test, th0, *signals, log.t - log.t[0])
 
 
 @pytest.mark.parametrize("method", ["glr", "sliding", "bound"])

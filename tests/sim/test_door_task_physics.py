@@ -111,7 +111,7 @@ def _kernel_run(robot, base_rows, n_log, n_sub=4, dt=1e-3, hinge_friction=1e6, a
     rows = np.array([dp.joint_row(j) for j in robot.joints])
     out = np.zeros((n_log, dp.N_OUT))
     J = np.zeros((n_log, dp.N_J, 5))
-    mode = np.array([1 if active else 0, 1, 1, 1 if active else 0, 0], dtype=np.int64)
+    mode = np.array([1 if active else 0, 1, 1, 1 if active else 0, 0], dtype=float)  # as door_task's: compiled once
     qd = np.full((n_log, 5), np.nan)
     qd[:, 1], qd[:, 2] = t2, -t2
     if active:
