@@ -10,6 +10,7 @@ deterministic and the strict xfails stay strict, and no example database is writ
 """
 
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,13 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 from mrrtool import JointLog
+
+# Python's bytecode cache is written while testing, whether PYTHONDONTWRITEBYTECODE is set or not:
+# without it pytest's assertion rewriting parses every test module again in every worker (the
+# collection 12 s instead of 5.5 s a worker), and every command a test starts compiles the
+# modules it imports again.
+sys.dont_write_bytecode = False
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 for _name, _random in (("fast", False), ("thorough", True)):
     settings.register_profile(_name, deadline=None, derandomize=not _random, database=None, print_blob=_random,
