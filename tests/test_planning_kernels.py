@@ -123,3 +123,9 @@ def test_median_is_numpys(n):
     for scale in (1e-300, 1.0, 1e300):
         x = rng.normal(size=n) * scale
         assert _median(x) == np.median(x)
+
+
+def test_median_of_nothing_is_nan_as_numpys():
+    with pytest.warns(RuntimeWarning):
+        assert math.isnan(np.median(np.empty(0)))
+    assert math.isnan(_median(np.empty(0)))

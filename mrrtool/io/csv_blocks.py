@@ -148,10 +148,14 @@ def _empty(rows: int, width: int) -> np.ndarray:
     small pages: ``np.empty`` asks the kernel for transparent huge pages for a large array, whose
     first touch (with the copies into it) took from 0.01 s to 0.18 s for the 61 MB of a 143 MB
     CSV's blocks from one run to the next (small pages: 0.03-0.05 s every time). ``np.empty``
-    where there is no such map."""
+    where there is no such map; MemoryError where the system refuses the map."""
     if not hasattr(mmap, "MAP_PRIVATE"):  # Windows
         return np.empty((rows, width))
-    pages = mmap.mmap(-1, max(1, rows * width) * 8, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    size = max(1, rows * width) * 8
+    try:
+        pages = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    except OSError as err:  # refused as np.empty would be: a MemoryError, the commands' "out of memory"
+        raise MemoryError(f"Unable to allocate {size / 2**30:.2f} GiB for the blocks: {err.strerror}") from None
     return np.ndarray((rows, width), np.float64, buffer=pages)  # its views have it as their base
 
 

@@ -173,6 +173,8 @@ def _median(x: np.ndarray) -> float:
     """``np.median`` of a 1-D array without NaN, without importing ``numpy.ma`` as it does (16 ms)."""
     v = np.sort(x)
     k = v.size // 2
+    if not v.size:
+        return math.nan  # as np.median of nothing
     return float(v[k] if v.size % 2 else (v[k - 1] + v[k]) / 2)
 
 

@@ -149,3 +149,13 @@ def test_the_blocks_are_the_process_own_memory_after_a_fork(csv_text):
     _, status = os.waitpid(pid, 0)
     assert os.waitstatus_to_exitcode(status) == 0
     np.testing.assert_array_equal(blocks[1].view(np.uint64), before.view(np.uint64))
+
+
+def test_blocks_beyond_the_memory_at_hand_are_a_memory_error_as_numpy_gives():
+    """A map the system refuses is a MemoryError (the commands' "out of memory", exit 74), as
+    ``np.empty`` gives, not an OSError: here 4 GB of blocks under a 2 GB address-space limit."""
+    script = ("import resource; resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))\n"
+              "from mrrtool.io.csv_blocks import _empty\n"
+              "try:\n    _empty(1 << 28, 2)\nexcept MemoryError as err:\n    print('MemoryError', err)\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.stdout.startswith("MemoryError Unable to allocate 4.00 GiB for the blocks"), done.stdout + done.stderr
